@@ -1,0 +1,57 @@
+"""The ``meetmarket`` command: one subcommand per module, imported only when used.
+
+Each subcommand module defines ``configure(parser: argparse.ArgumentParser) -> None`` and
+``run(args: argparse.Namespace) -> int``.  Importing lazily keeps ``meetmarket --help`` fast and
+keeps zenoh out of processes that never talk to it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from collections.abc import Sequence
+
+# name -> (module, one-line help)
+SUBCOMMANDS: dict[str, tuple[str, str]] = {
+    "run": ("launch_scripts.swarm_cli", "run a live swarm over zenoh (the main job)"),
+    "simulate": ("launch_scripts.simulate_cli", "run a scenario in the deterministic simulator"),
+    "experiment": ("launch_scripts.experiments", "compare allocation methods on generated scenarios"),
+    "auctioneer": ("launch_scripts.auctioneer_cli", "run one auctioneer process"),
+    "agent": ("launch_scripts.agent_cli", "run one robot agent process"),
+    "meet": ("launch_scripts.meet_cli", "compute a rendezvous or a box push and print it"),
+    "figures": ("launch_scripts.figures", "draw the paper's figures with the corrected numbers"),
+}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="meetmarket",
+        description="Market-based multirobot task allocation with exact meet-point planning.",
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name, (_, help_text) in SUBCOMMANDS.items():
+        sub.add_parser(name, help=help_text, add_help=False)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if not argv or argv[0] not in SUBCOMMANDS:
+        parser = build_parser()
+        if argv and not argv[0].startswith("-"):
+            parser.error(f"unknown command {argv[0]!r}; choose from {', '.join(SUBCOMMANDS)}")
+        parser.parse_args(argv)  # prints help / handles --help
+        parser.print_help()
+        return 2
+    name, rest = argv[0], argv[1:]
+    module_name, help_text = SUBCOMMANDS[name]
+    module = importlib.import_module(module_name)
+    parser = argparse.ArgumentParser(prog=f"meetmarket {name}", description=help_text)
+    module.configure(parser)
+    args = parser.parse_args(rest)
+    return int(module.run(args) or 0)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

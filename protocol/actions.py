@@ -1,0 +1,86 @@
+"""What a state machine asks its driver to do, and the local events a driver feeds back.
+
+The auctioneer and the robot agent are sans-I/O: ``handle(event, now) -> list[Action]``.  The
+simulator and the zenoh runtime are the two drivers that perform these actions.  Nothing here goes
+on the wire; it lives beside the messages because both state machines and both drivers share it.
+
+Addresses: ``Send.to`` is a robot id, :data:`~protocol.messages.AUCTIONEER_ID`, or
+:data:`BROADCAST` (every robot).  The driver maps an address to a key with :mod:`protocol.keys`.
+Times are seconds on the market clock (simulated, or scaled wall clock in live runs).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+from protocol.messages import Message
+
+BROADCAST = "*"
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Send:
+    """Deliver ``message`` to ``to`` (robot id, ``"auctioneer"`` or ``BROADCAST``)."""
+
+    to: str
+    message: Message
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class StartTimer:
+    """Fire :class:`TimerFired` with ``name`` at absolute time ``at``; restarting a name replaces it."""
+
+    name: str
+    at: float
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class CancelTimer:
+    name: str
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Log:
+    """A structured log line; ``event`` is a short snake_case tag, ``detail`` JSON-able."""
+
+    level: Literal["debug", "info", "warning", "error"]
+    event: str
+    detail: dict[str, Any] = field(default_factory=dict)
+
+
+Action = Send | StartTimer | CancelTimer | Log
+
+
+# ---------------------------------------------------------------- local events (never on the wire)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class TimerFired:
+    name: str
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class PeerJoined:
+    """The driver saw robot ``robot``'s liveliness token appear."""
+
+    robot: str
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class PeerLost:
+    """The driver saw robot ``robot``'s liveliness token disappear (killed or lease expired)."""
+
+    robot: str
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Rejected:
+    """Bytes that failed to decode, fed to the state machine so it can log and count them."""
+
+    sender_hint: str
+    reason: str
+
+
+LocalEvent = TimerFired | PeerJoined | PeerLost | Rejected
+Event = Message | LocalEvent

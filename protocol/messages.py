@@ -1,0 +1,228 @@
+"""Every message that crosses the wire, as pydantic v2 models.
+
+One discriminated union, :data:`Message`, tagged by the literal ``kind`` of each model, with one
+module-level :data:`MESSAGE_ADAPTER`.  Every message carries the envelope fields ``v`` (protocol
+version), ``swarm`` (swarm id), ``sender`` (robot id or ``"auctioneer"``) and ``msg_id`` (unique per
+sender).  Units: metres, seconds (on the market clock), metres per second.
+
+Models are frozen, reject unknown fields and reject NaN / infinity, so a decoded message is always
+safe to act on.  A change here is a wire-visible change: ``tests/test_protocol_frames.py`` pins the
+serialized frame of every message.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, TypeAdapter
+
+PROTOCOL_VERSION = 1
+KNOWN_PROTOCOL_VERSIONS: frozenset[int] = frozenset({1})
+
+AUCTIONEER_ID = "auctioneer"
+"""The sender id of the auctioneer; robots may not use it."""
+
+Finite = Annotated[float, Field(allow_inf_nan=False)]
+NonNegative = Annotated[float, Field(ge=0.0, allow_inf_nan=False)]
+Positive = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
+Identifier = Annotated[str, Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.\-]+$")]
+Point = tuple[Finite, Finite]
+"""A point (x, y) in metres."""
+TimedPoint = tuple[NonNegative, Finite, Finite]
+"""A timed waypoint (t, x, y): seconds, metres, metres."""
+
+
+class _Frozen(BaseModel):
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
+
+
+# --------------------------------------------------------------------------- tasks
+
+
+class VisitTask(_Frozen):
+    """One robot goes to ``location`` and stays ``service_time`` seconds."""
+
+    kind: Literal["visit"] = "visit"
+    id: Identifier
+    location: Point
+    service_time: NonNegative = 0.0
+    release_at: NonNegative = 0.0
+
+
+class PushTask(_Frozen):
+    """A box at ``box`` must reach ``goal``.
+
+    One robot pushes at ``solo_speed`` (0: the box needs two robots), two together at
+    ``joint_speed`` (m/s).
+    """
+
+    kind: Literal["push"] = "push"
+    id: Identifier
+    box: Point
+    goal: Point
+    solo_speed: NonNegative
+    joint_speed: Positive
+    release_at: NonNegative = 0.0
+
+
+class RendezvousTask(_Frozen):
+    """Two robots must meet (optionally inside ``region``, a polygon); done when both are there."""
+
+    kind: Literal["rendezvous"] = "rendezvous"
+    id: Identifier
+    region: tuple[Point, ...] | None = Field(default=None, min_length=3)
+    release_at: NonNegative = 0.0
+
+
+Task = Annotated[VisitTask | PushTask | RendezvousTask, Field(discriminator="kind")]
+TASK_ADAPTER: TypeAdapter[VisitTask | PushTask | RendezvousTask] = TypeAdapter(Task)
+
+Objective = Literal["makespan", "total-time"]
+
+
+class PlanSummary(_Frozen):
+    """What a bid promises: when work starts and ends, and where a pair meets.
+
+    ``robots`` lists the bidders in the order the plan uses them (for a push, the robot that reaches
+    the box first comes first).  ``meet_point``/``meet_time`` are set for pair plans.
+    ``route`` is the box's (push) or the first robot's polyline, for display only.
+    """
+
+    robots: tuple[Identifier, ...] = Field(min_length=1, max_length=2)
+    start_time: NonNegative
+    finish_time: NonNegative
+    meet_point: Point | None = None
+    meet_time: NonNegative | None = None
+
+
+# --------------------------------------------------------------------------- envelope
+
+
+class _Envelope(_Frozen):
+    v: int = PROTOCOL_VERSION
+    swarm: Identifier
+    sender: Identifier
+    msg_id: Identifier
+
+
+class RobotState(_Envelope):
+    """A robot's availability: where and when it is free after its committed work."""
+
+    kind: Literal["robot_state"] = "robot_state"
+    robot: Identifier
+    position: Point
+    speed: Positive
+    ready_at: NonNegative
+    available: bool = True
+
+
+class CallForBids(_Envelope):
+    """The auctioneer opens auction ``auction_id`` for ``tasks``; bids close at ``deadline``."""
+
+    kind: Literal["call_for_bids"] = "call_for_bids"
+    auction_id: Identifier
+    round: int = Field(ge=0)
+    tasks: tuple[Task, ...] = Field(min_length=1)
+    deadline: NonNegative
+    objective: Objective = "makespan"
+    team_bids: bool = True
+
+
+class Bid(_Envelope):
+    """A price for one task, by one robot or a pair (``plan.robots``); sent by ``plan.robots[0]``
+    or by the inviter of a pair.  ``price`` is the marginal cost under the objective (seconds)."""
+
+    kind: Literal["bid"] = "bid"
+    auction_id: Identifier
+    task_id: Identifier
+    price: NonNegative
+    plan: PlanSummary
+
+
+class TeamInvite(_Envelope):
+    """The sender asks ``partner`` to bid with it on ``task_id``."""
+
+    kind: Literal["team_invite"] = "team_invite"
+    auction_id: Identifier
+    task_id: Identifier
+    partner: Identifier
+
+
+class TeamReply(_Envelope):
+    """The partner's answer to an invitation, with its availability after its committed work."""
+
+    kind: Literal["team_reply"] = "team_reply"
+    auction_id: Identifier
+    task_id: Identifier
+    inviter: Identifier
+    consent: bool
+    position: Point
+    speed: Positive
+    ready_at: NonNegative
+
+
+class Award(_Envelope):
+    """The auctioneer gives ``task_id`` to ``plan.robots``; each must acknowledge by
+    ``ack_deadline``."""
+
+    kind: Literal["award"] = "award"
+    auction_id: Identifier
+    task_id: Identifier
+    plan: PlanSummary
+    ack_deadline: NonNegative
+
+
+class AwardAck(_Envelope):
+    """A robot accepts (or refuses, with ``reason``) an award."""
+
+    kind: Literal["award_ack"] = "award_ack"
+    auction_id: Identifier
+    task_id: Identifier
+    accepted: bool
+    reason: str = Field(default="", max_length=500)
+
+
+class TaskProgress(_Envelope):
+    """A robot reports a task started, done or failed, with its timed route for that task."""
+
+    kind: Literal["task_progress"] = "task_progress"
+    task_id: Identifier
+    status: Literal["started", "done", "failed"]
+    time: NonNegative
+    reason: str = Field(default="", max_length=500)
+    route: tuple[TimedPoint, ...] = ()
+    box_route: tuple[TimedPoint, ...] = ()
+    meet_point: Point | None = None
+
+
+class CancelTask(_Envelope):
+    """The auctioneer withdraws ``task_id`` (robots drop it from their schedules)."""
+
+    kind: Literal["cancel"] = "cancel"
+    task_id: Identifier
+    reason: str = Field(default="", max_length=500)
+
+
+Message = Annotated[
+    RobotState
+    | CallForBids
+    | Bid
+    | TeamInvite
+    | TeamReply
+    | Award
+    | AwardAck
+    | TaskProgress
+    | CancelTask,
+    Field(discriminator="kind"),
+]
+MESSAGE_ADAPTER: TypeAdapter[
+    RobotState
+    | CallForBids
+    | Bid
+    | TeamInvite
+    | TeamReply
+    | Award
+    | AwardAck
+    | TaskProgress
+    | CancelTask
+] = TypeAdapter(Message)
