@@ -1,0 +1,39 @@
+"""Exact time-optimal meet points for two robots among polygonal obstacles.
+
+Implements "Meet Point Planning for Multirobot Coordination" (Thm 1, Thm 2, Cor. 1, Sec. III box
+pushing, Sec. IV node-pair search) with the corrections of ``shared/paper/ERRATA.md``: waiting is
+allowed, and the locus is only used where both robots exist.  Units: metres, seconds, m/s.
+"""
+
+from meetpoint.boxpush import box_push
+from meetpoint.errors import (
+    GeometryError,
+    InvalidObstacleError,
+    InvalidPointError,
+    InvalidRegionError,
+    InvalidSpeedError,
+    PointBlockedError,
+    UnreachableError,
+)
+from meetpoint.locus import meet_points, meet_window
+from meetpoint.rendezvous import rendezvous
+from meetpoint.types import Meeting, Mover, PushPlan
+from meetpoint.world import World
+
+__all__ = [
+    "GeometryError",
+    "InvalidObstacleError",
+    "InvalidPointError",
+    "InvalidRegionError",
+    "InvalidSpeedError",
+    "Meeting",
+    "Mover",
+    "PointBlockedError",
+    "PushPlan",
+    "UnreachableError",
+    "World",
+    "box_push",
+    "meet_points",
+    "meet_window",
+    "rendezvous",
+]

@@ -1,0 +1,97 @@
+"""Small frozen value types of the public API.  Units: metres, seconds, metres per second."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+from meetpoint.errors import InvalidPointError, InvalidSpeedError
+
+Point = tuple[float, float]
+
+
+def as_point(value: Any, name: str) -> Point:
+    """``value`` as a finite (x, y) tuple of floats, or :class:`InvalidPointError` naming ``name``."""
+    try:
+        x, y = (float(c) for c in value)
+    except (TypeError, ValueError):
+        raise InvalidPointError(f"{name} must be a pair of numbers (x, y), got {value!r}") from None
+    if not (math.isfinite(x) and math.isfinite(y)):
+        raise InvalidPointError(f"{name} must have finite coordinates, got {value!r}")
+    return (x, y)
+
+
+def check_speed(value: float, name: str, *, allow_zero: bool = False) -> float:
+    """``value`` as a float speed (m/s) > 0 (or >= 0), or :class:`InvalidSpeedError`."""
+    try:
+        speed = float(value)
+    except (TypeError, ValueError):
+        raise InvalidSpeedError(f"{name} must be a number, got {value!r}") from None
+    ok = speed >= 0.0 if allow_zero else speed > 0.0
+    if not (math.isfinite(speed) and ok):
+        bound = ">= 0" if allow_zero else "> 0"
+        raise InvalidSpeedError(f"{name} must be finite and {bound} m/s, got {value!r}")
+    return speed
+
+
+@dataclass(frozen=True, slots=True)
+class Mover:
+    """A robot (or a pushed box) at ``position`` (m), moving at ``speed`` (m/s) from ``ready_at`` (s).
+
+    ``speed`` may be 0 only for a box that one robot cannot push (``box_push``).
+    """
+
+    position: Point
+    speed: float
+    ready_at: float = 0.0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "position", as_point(self.position, "Mover.position"))
+        object.__setattr__(self, "speed", check_speed(self.speed, "Mover.speed", allow_zero=True))
+        ready = float(self.ready_at)
+        if not math.isfinite(ready):
+            raise InvalidSpeedError(f"Mover.ready_at must be finite seconds, got {self.ready_at!r}")
+        object.__setattr__(self, "ready_at", ready)
+
+
+@dataclass(frozen=True, slots=True)
+class Meeting:
+    """Where and when two movers meet.
+
+    ``time`` is absolute (s); ``path_a``/``path_b`` are polylines from each start to ``point``;
+    ``wait_a``/``wait_b`` are the seconds each spends waiting at ``point`` for the other.
+    """
+
+    point: Point
+    time: float
+    path_a: tuple[Point, ...]
+    path_b: tuple[Point, ...]
+    wait_a: float
+    wait_b: float
+
+
+@dataclass(frozen=True, slots=True)
+class PushPlan:
+    """The best way to get a box to its goal, alone or with a helper (times absolute, s).
+
+    ``finish_time = min(solo_finish_time, team_finish_time)``; ``meet`` is the team's meeting
+    (``None`` only when no team plan exists); ``box_route`` is the box's polyline to the goal
+    under the better plan; ``stats`` holds search counters (``pairs_total``, ``pairs_evaluated``,
+    ``pairs_pruned``, ``seconds``).
+    """
+
+    solo_finish_time: float
+    team_finish_time: float
+    meet: Meeting | None
+    box_route: tuple[Point, ...]
+    stats: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def finish_time(self) -> float:
+        return min(self.solo_finish_time, self.team_finish_time)
+
+    @property
+    def uses_team(self) -> bool:
+        """True when pushing with the helper is strictly faster than pushing alone."""
+        return self.meet is not None and self.team_finish_time < self.solo_finish_time
