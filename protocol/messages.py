@@ -126,6 +126,8 @@ class CallForBids(_Envelope):
     deadline: NonNegative
     objective: Objective = "makespan"
     team_bids: bool = True
+    robots: tuple[Identifier, ...] = ()
+    """The robot ids in the swarm, so robots know whom they may invite (empty: unknown)."""
 
 
 class Bid(_Envelope):
