@@ -1,0 +1,537 @@
+"""The zenoh driver for one state machine (an ``Auctioneer`` or a ``RobotAgent``) in one process.
+
+The state machines are sans-I/O (``start(now)``, ``handle(event, now) -> [Action]``); this module
+is the thin layer that moves their bytes over zenoh and gives them a clock:
+
+- zenoh callbacks only enqueue ``(arrival wall time, key, raw bytes)`` (or a liveliness change) on
+  one queue: a slow handler must never stall zenoh's callback threads (ZENOH-NOTES "Pitfalls");
+- one worker thread decodes (``protocol.codec``; a decode failure becomes a ``Rejected`` event,
+  logged, never a crash), calls ``handle(event, now)`` and performs the actions:
+  ``Send`` -> ``put`` on ``protocol.keys.key_for_send`` with ``CongestionControl.BLOCK`` (bids,
+  awards and acks must arrive), ``StartTimer``/``CancelTimer`` -> a timer heap in the worker,
+  ``Log`` -> one JSON line on the process log;
+- messages and due timers are handled in order of time; a message that arrived before a timer's
+  due time is handled first (the simulator's rule: at equal times messages before timers).
+
+Market time is ``(wall seconds since the shared epoch) * time_scale`` (:class:`MarketClock`).  All
+processes of a swarm share one epoch: the auctioneer chooses it once every expected robot's
+liveliness token is up, publishes it on the swarm's clock key (and answers queries for it, for
+robots that join later), and only then starts; a robot starts when it learns the clock.
+"""
+
+from __future__ import annotations
+
+import heapq
+import itertools
+import json
+import logging
+import os
+import queue
+import signal
+import sys
+import threading
+import time
+import traceback
+from collections import Counter
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from types import FrameType
+from typing import Any, Protocol
+
+import zenoh
+
+from protocol.actions import (
+    Action,
+    CancelTimer,
+    Event,
+    LocalEvent,
+    Log,
+    Rejected,
+    Send,
+    StartTimer,
+    TimerFired,
+)
+
+LOGGER_NAME = "meetmarket.live"
+POLL_INTERVAL = 0.1
+"""Seconds the worker sleeps at most between checks of its stop flag and parent process."""
+
+
+class StateMachine(Protocol):
+    """What the driver needs of an ``Auctioneer`` or a ``RobotAgent``."""
+
+    def start(self, now: float) -> list[Action]: ...
+
+    def handle(self, event: Event, now: float) -> list[Action]: ...
+
+
+# --------------------------------------------------------------------------- the market clock
+
+
+@dataclass(frozen=True, slots=True)
+class MarketClock:
+    """Market time = (wall seconds since ``epoch``) × ``time_scale``.
+
+    ``epoch`` is Unix time (s) shared by every process of a swarm; ``time_scale`` is market
+    seconds per wall second (10: robots move ten times faster than real time).
+    """
+
+    epoch: float
+    time_scale: float
+
+    def __post_init__(self) -> None:
+        if not (self.time_scale > 0 and self.time_scale < float("inf")):
+            raise ValueError(f"time_scale must be a positive number, got {self.time_scale!r}")
+
+    def market_time(self, wall: float) -> float:
+        """Market seconds at Unix time ``wall`` (never negative)."""
+        return max(0.0, (wall - self.epoch) * self.time_scale)
+
+    def wall_time(self, market: float) -> float:
+        """Unix time at which the market clock reads ``market`` seconds."""
+        return self.epoch + market / self.time_scale
+
+    def now(self) -> float:
+        return self.market_time(time.time())
+
+    def to_bytes(self, swarm: str) -> bytes:
+        return json.dumps(
+            {"swarm": swarm, "epoch": self.epoch, "time_scale": self.time_scale}
+        ).encode()
+
+    @classmethod
+    def from_bytes(cls, data: bytes, swarm: str) -> MarketClock:
+        """The clock announced in ``data``; ``ValueError`` with a reason if it is not one."""
+        try:
+            fields = json.loads(data)
+            if fields["swarm"] != swarm:
+                raise ValueError(f"clock is for swarm {fields['swarm']!r}, not {swarm!r}")
+            return cls(epoch=float(fields["epoch"]), time_scale=float(fields["time_scale"]))
+        except (KeyError, TypeError, json.JSONDecodeError) as error:
+            raise ValueError(f"malformed clock announcement: {error}") from None
+
+
+# --------------------------------------------------------------------------- timers
+
+
+class TimerHeap:
+    """Named one-shot timers on the market clock; restarting a name replaces it (lazy deletion)."""
+
+    def __init__(self) -> None:
+        self._heap: list[tuple[float, int, str]] = []
+        self._live: dict[str, int] = {}
+        self._seq = itertools.count()
+
+    def start(self, name: str, at: float) -> None:
+        seq = next(self._seq)
+        self._live[name] = seq
+        heapq.heappush(self._heap, (at, seq, name))
+
+    def cancel(self, name: str) -> None:
+        self._live.pop(name, None)
+
+    def _drop_stale(self) -> None:
+        while self._heap and self._live.get(self._heap[0][2]) != self._heap[0][1]:
+            heapq.heappop(self._heap)
+
+    def next_at(self) -> float | None:
+        """Market time of the earliest live timer, or ``None``."""
+        self._drop_stale()
+        return self._heap[0][0] if self._heap else None
+
+    def pop(self) -> tuple[float, str]:
+        """Remove and return ``(at, name)`` of the earliest live timer."""
+        self._drop_stale()
+        at, _, name = heapq.heappop(self._heap)
+        del self._live[name]
+        return at, name
+
+    def __len__(self) -> int:
+        return len(self._live)
+
+
+# --------------------------------------------------------------------------- structured logging
+
+
+class JsonLineFormatter(logging.Formatter):
+    """One JSON object per line: ``{"wall", "level", "node", "event", ...detail}``."""
+
+    def __init__(self, node: str) -> None:
+        super().__init__()
+        self.node = node
+
+    def format(self, record: logging.LogRecord) -> str:
+        line: dict[str, Any] = {
+            "wall": round(record.created, 4),
+            "level": record.levelname.lower(),
+            "node": self.node,
+        }
+        fields = getattr(record, "fields", None)
+        if isinstance(fields, dict):
+            line.update(fields)
+        else:
+            line["event"] = "message"
+            line["text"] = record.getMessage()
+        if record.exc_info:
+            line["traceback"] = "".join(traceback.format_exception(*record.exc_info))
+        return json.dumps(line, default=str)
+
+
+def configure_logging(node: str, level: str = "info", stream: Any = None) -> logging.Logger:
+    """The process's JSON-lines logger (to stderr unless ``stream`` is given)."""
+    logger = logging.getLogger(LOGGER_NAME)
+    logger.handlers.clear()
+    handler = logging.StreamHandler(stream or sys.stderr)
+    handler.setFormatter(JsonLineFormatter(node))
+    logger.addHandler(handler)
+    logger.setLevel(level.upper())
+    logger.propagate = False
+    return logger
+
+
+_LEVELS = {
+    "debug": logging.DEBUG,
+    "info": logging.INFO,
+    "warning": logging.WARNING,
+    "error": logging.ERROR,
+}
+
+
+def log_event(logger: logging.Logger, level: str, event: str, **detail: Any) -> None:
+    logger.log(
+        _LEVELS.get(level, logging.INFO), event, extra={"fields": {"event": event, **detail}}
+    )
+
+
+# --------------------------------------------------------------------------- the driver
+
+
+@dataclass(frozen=True, slots=True)
+class _Inbound:
+    arrival: float
+    """Unix time (s) the callback saw it."""
+    key: str
+    payload: bytes | None = None
+    local: LocalEvent | None = None
+
+
+Decoder = Callable[[bytes], Any]
+KeyForSend = Callable[[str, Send], str]
+
+
+@dataclass
+class DriverStats:
+    """What one driver saw and did, for the run report and the benchmark."""
+
+    received: Counter[str] = field(default_factory=Counter)
+    sent: Counter[str] = field(default_factory=Counter)
+    rejected: int = 0
+    handler_errors: int = 0
+    timers_fired: int = 0
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "received": dict(self.received),
+            "sent": dict(self.sent),
+            "rejected": self.rejected,
+            "handler_errors": self.handler_errors,
+            "timers_fired": self.timers_fired,
+        }
+
+
+class LiveDriver:
+    """Drives one state machine: zenoh callbacks enqueue, :meth:`run_worker` handles.
+
+    ``publish(key, payload)`` performs a ``Send`` (a BLOCK ``put`` in production; tests may pass
+    anything).  ``finished()`` is polled after every step; when it returns true the worker stops.
+    """
+
+    def __init__(
+        self,
+        *,
+        machine: StateMachine,
+        node_id: str,
+        swarm: str,
+        publish: Callable[[str, bytes], None],
+        key_for_send: KeyForSend,
+        decode: Decoder,
+        encode: Callable[[Any], bytes],
+        decode_errors: tuple[type[BaseException], ...],
+        logger: logging.Logger,
+        finished: Callable[[], bool] = lambda: False,
+    ) -> None:
+        self.machine = machine
+        self.node_id = node_id
+        self.swarm = swarm
+        self._publish = publish
+        self._key_for_send = key_for_send
+        self._decode = decode
+        self._encode = encode
+        self._decode_errors = decode_errors
+        self.logger = logger
+        self._finished = finished
+        self._inbox: queue.SimpleQueue[_Inbound] = queue.SimpleQueue()
+        self._timers = TimerHeap()
+        self._stop = threading.Event()
+        self._last_now = 0.0
+        self.clock: MarketClock | None = None
+        self.stats = DriverStats()
+        self.done = threading.Event()
+        """Set when the worker has stopped (finished, asked to stop, or crashed)."""
+        self.failure: BaseException | None = None
+
+    # ---- called from zenoh callback threads: enqueue only
+    def on_sample(self, sample: zenoh.Sample) -> None:
+        self._inbox.put(_Inbound(time.time(), str(sample.key_expr), sample.payload.to_bytes()))
+
+    def on_bytes(self, key: str, payload: bytes) -> None:
+        self._inbox.put(_Inbound(time.time(), key, payload))
+
+    def on_local(self, event: LocalEvent, key: str = "") -> None:
+        self._inbox.put(_Inbound(time.time(), key, local=event))
+
+    def stop(self) -> None:
+        self._stop.set()
+        self._inbox.put(_Inbound(time.time(), "", local=None))  # wake the worker
+
+    @property
+    def stopping(self) -> bool:
+        return self._stop.is_set()
+
+    # ---- the worker
+    def run_worker(self, clock: MarketClock, *, alive: Callable[[], bool] = lambda: True) -> None:
+        """Start the machine on ``clock`` and handle events until stopped or finished.
+
+        ``alive()`` is checked every :data:`POLL_INTERVAL` (e.g. "is my parent process still
+        there"); when it turns false the worker stops.
+        """
+        self.clock = clock
+        try:
+            self._perform(self.machine.start(self._market_now(time.time())))
+            pending: list[_Inbound] = []
+            while not self._stop.is_set() and not self._finished():
+                self._wait_for_work(pending)
+                self._step(pending)
+                if not alive():
+                    log_event(self.logger, "warning", "parent_gone")
+                    break
+        except BaseException as error:  # a crash of the worker must still end the process
+            self.failure = error
+            self.logger.error(
+                "worker_crashed",
+                exc_info=True,
+                extra={"fields": {"event": "worker_crashed", "error": repr(error)}},
+            )
+        finally:
+            self.done.set()
+
+    def _market_now(self, wall: float) -> float:
+        assert self.clock is not None
+        self._last_now = max(self._last_now, self.clock.market_time(wall))
+        return self._last_now
+
+    def _wait_for_work(self, pending: list[_Inbound]) -> None:
+        """Move queued items to ``pending``, blocking until one arrives or a timer is due."""
+        assert self.clock is not None
+        if not pending:
+            next_at = self._timers.next_at()
+            timeout = POLL_INTERVAL
+            if next_at is not None:
+                timeout = min(timeout, max(0.0, self.clock.wall_time(next_at) - time.time()))
+            try:
+                pending.append(
+                    self._inbox.get(timeout=timeout) if timeout > 0 else self._inbox.get_nowait()
+                )
+            except queue.Empty:
+                return
+        while True:
+            try:
+                pending.append(self._inbox.get_nowait())
+            except queue.Empty:
+                return
+
+    def _step(self, pending: list[_Inbound]) -> None:
+        """Handle everything that is due, in time order (messages before timers at ties)."""
+        assert self.clock is not None
+        while not self._stop.is_set():
+            next_at = self._timers.next_at()
+            timer_wall = None if next_at is None else self.clock.wall_time(next_at)
+            if pending and (timer_wall is None or pending[0].arrival <= timer_wall):
+                self._handle_inbound(pending.pop(0))
+            elif timer_wall is not None and timer_wall <= time.time():
+                at, name = self._timers.pop()
+                self.stats.timers_fired += 1
+                self._last_now = max(self._last_now, at)
+                self._dispatch(TimerFired(name=name), self._last_now)
+            else:
+                return
+            if self._finished():
+                return
+
+    def _handle_inbound(self, item: _Inbound) -> None:
+        now = self._market_now(item.arrival)
+        if item.local is not None:
+            self._dispatch(item.local, now)
+            return
+        if item.payload is None:
+            return  # a wake-up from stop()
+        try:
+            message = self._decode(item.payload)
+        except self._decode_errors as error:
+            self.stats.rejected += 1
+            reason = str(error) or type(error).__name__
+            log_event(
+                self.logger,
+                "warning",
+                "decode_failed",
+                key=item.key,
+                reason=reason,
+                size=len(item.payload),
+            )
+            self._dispatch(Rejected(sender_hint=item.key, reason=reason), now)
+            return
+        if message.sender == self.node_id:
+            return  # our own broadcast echoed back by zenoh
+        if message.swarm != self.swarm:
+            self.stats.rejected += 1
+            reason = f"message for swarm {message.swarm!r} on a {self.swarm!r} key"
+            log_event(self.logger, "warning", "wrong_swarm", key=item.key, reason=reason)
+            self._dispatch(Rejected(sender_hint=message.sender, reason=reason), now)
+            return
+        self.stats.received[message.kind] += 1
+        self._dispatch(message, now)
+
+    def _dispatch(self, event: Event, now: float) -> None:
+        try:
+            actions = self.machine.handle(event, now)
+        except Exception as error:
+            # A bug in a state machine: log it loudly, keep serving the other events.
+            self.stats.handler_errors += 1
+            self.logger.error(
+                "handler_error",
+                exc_info=True,
+                extra={
+                    "fields": {
+                        "event": "handler_error",
+                        "input": type(event).__name__,
+                        "error": repr(error),
+                        "market_time": now,
+                    }
+                },
+            )
+            return
+        self._perform(actions)
+
+    def _perform(self, actions: Iterable[Action]) -> None:
+        for action in actions:
+            if isinstance(action, Send):
+                key = self._key_for_send(self.swarm, action)
+                self._publish(key, self._encode(action.message))
+                self.stats.sent[action.message.kind] += 1
+            elif isinstance(action, StartTimer):
+                self._timers.start(action.name, action.at)
+            elif isinstance(action, CancelTimer):
+                self._timers.cancel(action.name)
+            elif isinstance(action, Log):
+                log_event(
+                    self.logger,
+                    action.level,
+                    action.event,
+                    market_time=self._last_now,
+                    **action.detail,
+                )
+            else:
+                raise TypeError(f"unknown action {action!r}")
+
+
+# --------------------------------------------------------------------------- process plumbing
+
+
+def blocking_publisher(session: zenoh.Session) -> Callable[[str, bytes], None]:
+    """``publish(key, payload)``: a reliable put (BLOCK: never dropped under congestion)."""
+    block = zenoh.CongestionControl.BLOCK
+
+    def publish(key: str, payload: bytes) -> None:
+        session.put(key, payload, congestion_control=block)
+
+    return publish
+
+
+@contextmanager
+def stop_on_signals(stop: Callable[[], None]) -> Iterator[None]:
+    """Call ``stop()`` on SIGINT/SIGTERM inside the block (main thread only); restore after."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handler(signum: int, frame: FrameType | None) -> None:
+        stop()
+
+    previous = {sig: signal.signal(sig, handler) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for sig, old in previous.items():
+            signal.signal(sig, old)
+
+
+def parent_watch(parent_pid: int | None) -> Callable[[], bool]:
+    """``alive()`` that turns false once ``parent_pid`` is no longer our parent (it died)."""
+    if parent_pid is None:
+        return lambda: True
+    return lambda: os.getppid() == parent_pid
+
+
+def robot_id_from_alive_key(key: str, pattern_prefix: str, suffix: str) -> str | None:
+    """The robot id in a liveliness key ``<prefix><id><suffix>``, or ``None``."""
+    if key.startswith(pattern_prefix) and key.endswith(suffix):
+        robot = key[len(pattern_prefix) : len(key) - len(suffix)]
+        return robot or None
+    return None
+
+
+def wait_until(
+    condition: Callable[[], bool],
+    timeout: float,
+    stopping: Callable[[], bool],
+    interval: float = 0.01,
+) -> bool:
+    """Poll ``condition`` until true (-> True), ``timeout`` seconds pass or ``stopping()``."""
+    deadline = time.monotonic() + timeout
+    while not condition():
+        if stopping() or time.monotonic() >= deadline:
+            return False
+        time.sleep(interval)
+    return True
+
+
+def join_worker(
+    driver: LiveDriver, thread: threading.Thread, alive: Callable[[], bool] = lambda: True
+) -> None:
+    """Wait in the main thread (signals stay deliverable) until the worker ends."""
+    while thread.is_alive():
+        thread.join(timeout=POLL_INTERVAL)
+        if not alive():
+            driver.stop()
+
+
+def summary_fields(driver: LiveDriver) -> dict[str, Any]:
+    return {"stats": driver.stats.as_dict(), "pending_timers": len(driver._timers)}
+
+
+__all__: Sequence[str] = (
+    "DriverStats",
+    "JsonLineFormatter",
+    "LiveDriver",
+    "MarketClock",
+    "StateMachine",
+    "TimerHeap",
+    "blocking_publisher",
+    "configure_logging",
+    "join_worker",
+    "log_event",
+    "parent_watch",
+    "stop_on_signals",
+    "wait_until",
+)
