@@ -184,6 +184,7 @@ class EventLoop:
 
     def step(self) -> bool:
         """Process the next event; ``False`` when there is none."""
+        self._drop_stale_timers()
         if not self._queue:
             return False
         entry = heapq.heappop(self._queue)
@@ -198,14 +199,25 @@ class EventLoop:
         if isinstance(payload, _Delivery):
             self._deliver(payload)
         elif isinstance(payload, _Timer):
-            self._fire(entry.seq, payload)
+            self._fire(payload)
         else:
             self._peer(payload)
         return True
 
+    def _drop_stale_timers(self) -> None:
+        """Pop cancelled or replaced timers off the top, so they never move the clock."""
+        while self._queue:
+            top = self._queue[0]
+            if not isinstance(top.payload, _Timer):
+                return
+            if self._timers.get((top.payload.owner, top.payload.name)) == top.seq:
+                return
+            heapq.heappop(self._queue)
+
     def run(self, *, until: Callable[[], bool], horizon: float = float("inf")) -> bool:
         """Step until ``until()`` holds (``True``), or no event is left before ``horizon``."""
         while not until():
+            self._drop_stale_timers()
             if not self._queue or self._queue[0].time > horizon:
                 return until()
             self.step()
@@ -238,16 +250,13 @@ class EventLoop:
                 "from": d.sender,
                 "to": d.recipient,
                 "kind": kind,
-                "data": d.data.decode("utf-8", "backslashreplace"),
+                "msg": _frame_as_json(d.data),
             }
         )
         self._dispatch(d.recipient, message)
 
-    def _fire(self, seq: int, timer: _Timer) -> None:
-        key = (timer.owner, timer.name)
-        if self._timers.get(key) != seq:
-            return  # cancelled or restarted: a stale heap entry
-        del self._timers[key]
+    def _fire(self, timer: _Timer) -> None:
+        del self._timers[(timer.owner, timer.name)]
         if timer.owner in self.dead:
             return
         self.stats.timers += 1
@@ -324,6 +333,14 @@ class EventLoop:
     def _record(self, entry: dict[str, Any]) -> None:
         line = {"t": self.now, **entry}
         self.log.append(json.dumps(line, sort_keys=True, separators=(",", ":"), default=_jsonable))
+
+
+def _frame_as_json(data: bytes) -> Any:
+    """A frame for the log: the JSON it carries (the codec's frames are JSON), else its text."""
+    try:
+        return json.loads(data)
+    except ValueError:
+        return data.decode("utf-8", "backslashreplace")
 
 
 def _jsonable(value: Any) -> Any:
