@@ -29,7 +29,9 @@ class Send:
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class StartTimer:
-    """Fire :class:`TimerFired` with ``name`` at absolute time ``at``; restarting a name replaces it."""
+    """Fire :class:`TimerFired` with ``name`` at absolute time ``at`` (s).
+
+    Restarting a name replaces it."""
 
     name: str
     at: float

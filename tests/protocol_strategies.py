@@ -1,0 +1,201 @@
+"""Hypothesis strategies for every wire message, and one fixed example of each kind.
+
+Strategies draw only valid field values (so every drawn message must round-trip); ids can be
+drawn from a small pool so that state-machine tests hit existing tasks, robots and auctions.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+from hypothesis import strategies as st
+
+from protocol.messages import (
+    Award,
+    AwardAck,
+    Bid,
+    CallForBids,
+    CancelTask,
+    Message,
+    PlanSummary,
+    PushTask,
+    RendezvousTask,
+    RobotState,
+    TaskProgress,
+    TeamInvite,
+    TeamReply,
+    VisitTask,
+)
+
+IDS = st.from_regex(r"[A-Za-z0-9_.\-]{1,12}", fullmatch=True)
+NONNEG = st.floats(min_value=0.0, max_value=1e6, allow_nan=False, allow_infinity=False)
+POSITIVE = st.floats(min_value=1e-3, max_value=1e3, allow_nan=False, allow_infinity=False)
+COORD = st.floats(min_value=-1e4, max_value=1e4, allow_nan=False, allow_infinity=False)
+POINT = st.tuples(COORD, COORD)
+TIMED = st.tuples(NONNEG, COORD, COORD)
+REASON = st.text(max_size=40)
+
+
+def ids_from(pool: Sequence[str] | None) -> st.SearchStrategy[str]:
+    return IDS if pool is None else st.sampled_from(list(pool))
+
+
+def tasks(
+    task_ids: Sequence[str] | None = None,
+) -> st.SearchStrategy[VisitTask | PushTask | RendezvousTask]:
+    tid = ids_from(task_ids)
+    visit = st.builds(VisitTask, id=tid, location=POINT, service_time=NONNEG, release_at=NONNEG)
+    push = st.builds(
+        PushTask,
+        id=tid,
+        box=POINT,
+        goal=POINT,
+        solo_speed=st.one_of(st.just(0.0), POSITIVE),
+        joint_speed=POSITIVE,
+        release_at=NONNEG,
+    )
+    rendezvous = st.builds(
+        RendezvousTask,
+        id=tid,
+        region=st.one_of(st.none(), st.lists(POINT, min_size=3, max_size=5).map(tuple)),
+        release_at=NONNEG,
+    )
+    return st.one_of(visit, push, rendezvous)
+
+
+def plans(robot_ids: Sequence[str] | None = None) -> st.SearchStrategy[PlanSummary]:
+    rid = ids_from(robot_ids)
+    return st.builds(
+        PlanSummary,
+        robots=st.one_of(st.tuples(rid), st.tuples(rid, rid)),
+        start_time=NONNEG,
+        finish_time=NONNEG,
+        meet_point=st.one_of(st.none(), POINT),
+        meet_time=st.one_of(st.none(), NONNEG),
+    )
+
+
+def messages(
+    *,
+    swarm: Sequence[str] | None = None,
+    robots: Sequence[str] | None = None,
+    task_ids: Sequence[str] | None = None,
+    auctions: Sequence[str] | None = None,
+    kinds: Sequence[str] | None = None,
+) -> st.SearchStrategy[Message]:
+    """Any valid message; ids drawn from the given pools (any valid id when a pool is None)."""
+    sw, rid, tid, aid = ids_from(swarm), ids_from(robots), ids_from(task_ids), ids_from(auctions)
+    env = {"swarm": sw, "sender": rid, "msg_id": IDS}
+    by_kind: dict[str, st.SearchStrategy[Message]] = {
+        "robot_state": st.builds(
+            RobotState,
+            **env,
+            robot=rid,
+            position=POINT,
+            speed=POSITIVE,
+            ready_at=NONNEG,
+            available=st.booleans(),
+        ),
+        "call_for_bids": st.builds(
+            CallForBids,
+            **env,
+            auction_id=aid,
+            round=st.integers(0, 10_000),
+            tasks=st.lists(tasks(task_ids), min_size=1, max_size=3).map(tuple),
+            deadline=NONNEG,
+            objective=st.sampled_from(["makespan", "total-time"]),
+            team_bids=st.booleans(),
+            robots=st.lists(rid, max_size=3).map(tuple),
+        ),
+        "bid": st.builds(Bid, **env, auction_id=aid, task_id=tid, price=NONNEG, plan=plans(robots)),
+        "team_invite": st.builds(TeamInvite, **env, auction_id=aid, task_id=tid, partner=rid),
+        "team_reply": st.builds(
+            TeamReply,
+            **env,
+            auction_id=aid,
+            task_id=tid,
+            inviter=rid,
+            consent=st.booleans(),
+            position=POINT,
+            speed=POSITIVE,
+            ready_at=NONNEG,
+        ),
+        "award": st.builds(
+            Award, **env, auction_id=aid, task_id=tid, plan=plans(robots), ack_deadline=NONNEG
+        ),
+        "award_ack": st.builds(
+            AwardAck, **env, auction_id=aid, task_id=tid, accepted=st.booleans(), reason=REASON
+        ),
+        "task_progress": st.builds(
+            TaskProgress,
+            **env,
+            task_id=tid,
+            status=st.sampled_from(["started", "done", "failed"]),
+            time=NONNEG,
+            reason=REASON,
+            route=st.lists(TIMED, max_size=4).map(tuple),
+            box_route=st.lists(TIMED, max_size=3).map(tuple),
+            meet_point=st.one_of(st.none(), POINT),
+        ),
+        "cancel": st.builds(CancelTask, **env, task_id=tid, reason=REASON),
+    }
+    chosen = list(by_kind) if kinds is None else list(kinds)
+    return st.one_of(*(by_kind[k] for k in chosen))
+
+
+_ENV = {"swarm": "s1", "msg_id": "m7"}
+_PAIR_PLAN = PlanSummary(
+    robots=("r1", "r2"), start_time=1.5, finish_time=9.25, meet_point=(4.0, 2.5), meet_time=3.0
+)
+
+EXAMPLES: dict[str, Message] = {
+    "robot_state": RobotState(
+        **_ENV, sender="r1", robot="r1", position=(1.0, 2.0), speed=0.5, ready_at=0.0
+    ),
+    "call_for_bids": CallForBids(
+        **_ENV,
+        sender="auctioneer",
+        auction_id="a1",
+        round=1,
+        tasks=(
+            VisitTask(id="v1", location=(12.0, 3.0), service_time=1.0),
+            PushTask(id="b1", box=(10.0, 12.0), goal=(25.0, 15.0), solo_speed=0.0, joint_speed=0.8),
+            RendezvousTask(id="m1", region=((14.0, 2.0), (18.0, 2.0), (18.0, 6.0)), release_at=5.0),
+        ),
+        deadline=0.2,
+        robots=("r1", "r2"),
+    ),
+    "bid": Bid(**_ENV, sender="r1", auction_id="a1", task_id="b1", price=9.25, plan=_PAIR_PLAN),
+    "team_invite": TeamInvite(**_ENV, sender="r1", auction_id="a1", task_id="b1", partner="r2"),
+    "team_reply": TeamReply(
+        **_ENV,
+        sender="r2",
+        auction_id="a1",
+        task_id="b1",
+        inviter="r1",
+        consent=True,
+        position=(3.0, 4.0),
+        speed=1.0,
+        ready_at=2.0,
+    ),
+    "award": Award(
+        **_ENV,
+        sender="auctioneer",
+        auction_id="a1",
+        task_id="b1",
+        plan=_PAIR_PLAN,
+        ack_deadline=1.2,
+    ),
+    "award_ack": AwardAck(**_ENV, sender="r2", auction_id="a1", task_id="b1", accepted=True),
+    "task_progress": TaskProgress(
+        **_ENV,
+        sender="r1",
+        task_id="b1",
+        status="done",
+        time=9.25,
+        route=((1.5, 1.0, 2.0), (3.0, 4.0, 2.5)),
+        box_route=((3.0, 10.0, 12.0), (9.25, 25.0, 15.0)),
+        meet_point=(4.0, 2.5),
+    ),
+    "cancel": CancelTask(**_ENV, sender="auctioneer", task_id="b1", reason="cancelled"),
+}
