@@ -223,7 +223,7 @@ class WorldInput:
     """What the world was made from (kept for printing and plotting)."""
 
     source: str
-    bounds: tuple[float, float, float, float]
+    bounds: tuple[float, float, float, float] | None  # None: the unbounded plane
     clearance: float
     obstacles: list[list[Point]]
 
@@ -297,17 +297,7 @@ def load_world_file(path: Path) -> WorldInput:
     return WorldInput(str(path), (b[0], b[1], b[2], b[3]), clearance, obstacles)
 
 
-def free_plane(points: Sequence[Point], region: Sequence[Point] | None) -> WorldInput:
-    """A world without obstacles whose bounds cannot matter.
-
-    In a free plane the optimum lies in the convex hull of the inputs (projecting any point onto
-    that hull shortens every distance to them), so a box around them with a margin is exact.
-    """
-    pts = list(points) + list(region or [])
-    xs, ys = [p[0] for p in pts], [p[1] for p in pts]
-    extent = max(max(xs) - min(xs), max(ys) - min(ys), 1.0)
-    m = extent
-    return WorldInput("free plane", (min(xs) - m, min(ys) - m, max(xs) + m, max(ys) + m), 0.0, [])
+FREE_PLANE = WorldInput("free plane", None, 0.0, [])
 
 
 def build_world(spec: WorldInput) -> Any:
@@ -322,8 +312,9 @@ def build_world(spec: WorldInput) -> Any:
 def check_free(world: Any, spec: WorldInput, flag: str, p: Point) -> None:
     if world.is_free(p):
         return
-    xmin, ymin, xmax, ymax = spec.bounds
-    if not (xmin <= p[0] <= xmax and ymin <= p[1] <= ymax):
+    if spec.bounds is not None and not (
+        spec.bounds[0] <= p[0] <= spec.bounds[2] and spec.bounds[1] <= p[1] <= spec.bounds[3]
+    ):
         why = f"outside the bounds {list(spec.bounds)} of {spec.source}"
     else:
         why = (
@@ -351,7 +342,7 @@ def _length(path: Sequence[Sequence[float]]) -> float:
 
 
 def _where(spec: WorldInput) -> str:
-    if not spec.obstacles and spec.source == "free plane":
+    if spec is FREE_PLANE:
         return "free plane"
     return f"world {spec.source} ({len(spec.obstacles)} obstacles, clearance {spec.clearance:g} m)"
 
@@ -498,7 +489,7 @@ def plot_result(r: dict[str, Any], spec: WorldInput, path: Path) -> None:
     from launch_scripts import figures as fg
 
     fig, ax = fg.new_axes(8.0, 6.4)
-    if spec.obstacles or spec.source != "free plane":
+    if spec.bounds is not None:
         fg.draw_bounds(ax, spec.bounds)
     fg.draw_obstacles(ax, spec.obstacles, spec.clearance)
     if r["kind"] == "rendezvous":
@@ -617,11 +608,7 @@ def run(args: argparse.Namespace) -> int:
             points = {"--a": args.a, "--b": args.b}
         else:
             points = {"--box": args.box, "--helper": args.helper, "--goal": args.goal}
-        spec = (
-            load_world_file(args.world)
-            if args.world is not None
-            else free_plane(list(points.values()), args.region)
-        )
+        spec = load_world_file(args.world) if args.world is not None else FREE_PLANE
         world = build_world(spec)
         for flag, p in points.items():
             check_free(world, spec, flag, p)
