@@ -1,0 +1,178 @@
+"""Box pushing (Section III, corrected by ERRATA): push alone, or meet a helper and push together.
+
+The box starts at ``box.position`` at ``box.ready_at`` (when the first robot is there) and moves at
+``box.speed`` pushed alone (0: one robot cannot move it).  The helper walks at ``helper.speed``
+from ``helper.ready_at``.  Together they push at ``joint_speed``.  The team finish for a meeting
+point m is ``max(T_box(m), T_helper(m)) + D(m, goal)/joint_speed`` (waiting allowed); the best m
+comes from the Section IV node-pair search in :mod:`meetpoint.search`.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+from typing import Literal
+
+from meetpoint.errors import InvalidSpeedError, UnreachableError
+from meetpoint.search import PushSearch, SearchResult, Side, make_side, trace_pairs_of
+from meetpoint.types import Meeting, Mover, Point, PushPlan, as_point, check_speed
+from meetpoint.world import World
+
+Search = Literal["bounded", "exhaustive"]
+
+
+def box_push(
+    world: World,
+    box: Mover,
+    helper: Mover,
+    goal: Sequence[float],
+    joint_speed: float,
+    search: Search = "bounded",
+) -> PushPlan:
+    """The fastest way to get the box to ``goal``: alone, or with ``helper`` joining it.
+
+    Returns a :class:`PushPlan` with absolute times (s).  ``search="exhaustive"`` evaluates every
+    node pair of Section IV; ``"bounded"`` (default) skips pairs whose admissible lower bound
+    cannot beat the best plan so far and returns the same optimum.
+
+    Raises :class:`PointBlockedError` for a box, helper or goal that is not free,
+    :class:`UnreachableError` when the goal cannot be reached from the box (e.g. an enclosed
+    pocket) and :class:`InvalidSpeedError` for a non-positive helper or joint speed.
+    """
+    plan, _ = _solve(world, box, helper, goal, joint_speed, search, trace=False)
+    return plan
+
+
+def trace_pairs(
+    world: World, box: Mover, helper: Mover, goal: Sequence[float], joint_speed: float
+) -> tuple[list[tuple[Point, Point]], list[tuple[Point, Point]]]:
+    """Node pairs (box-side point, helper-side point) the bounded search evaluated and pruned."""
+    _, traced = _solve(world, box, helper, goal, joint_speed, "bounded", trace=True)
+    return traced
+
+
+def _solve(
+    world: World, box: Mover, helper: Mover, goal: Sequence[float], joint_speed: float,
+    search: str, trace: bool,
+) -> tuple[PushPlan, tuple[list[tuple[Point, Point]], list[tuple[Point, Point]]]]:
+    started = time.perf_counter()
+    if search not in ("bounded", "exhaustive"):
+        raise ValueError(f"search must be 'bounded' or 'exhaustive', got {search!r}")
+    kj = check_speed(joint_speed, "joint_speed")
+    kb = check_speed(helper.speed, "helper.speed")
+    ka = box.speed
+    pbox = world.require_free(box.position, "box.position")
+    phelp = world.require_free(helper.position, "helper.position")
+    pgoal = world.require_free(as_point(goal, "goal"), "goal")
+    try:
+        box_goal = world.distance(pbox, pgoal)
+    except UnreachableError:
+        raise UnreachableError(
+            f"goal {pgoal} cannot be reached from box {pbox} (separate or enclosed free region)"
+        ) from None
+    solo = box.ready_at + box_goal / ka if ka > 0 else math.inf
+    solo_route = tuple(world.path(pbox, pgoal))
+    try:
+        helper_box = world.distance(phelp, pbox)
+    except UnreachableError:
+        helper_box = math.inf
+    empty: tuple[list[tuple[Point, Point]], list[tuple[Point, Point]]] = ([], [])
+    if not math.isfinite(helper_box):
+        stats = _stats(0, 0, started)
+        return PushPlan(solo, math.inf, None, solo_route, stats), empty
+    if ka == 0:
+        # the box waits at its start for the helper, then they push together
+        meet = _meeting(world, pbox, box.ready_at, 0.0, phelp, helper.ready_at, kb, pbox)
+        team = meet.time + box_goal / kj
+        stats = _stats(1, 1, started)
+        return PushPlan(solo, team, meet, tuple(world.path(pbox, pgoal)), stats), empty
+    if ka < 0:
+        raise InvalidSpeedError(f"box.speed must be >= 0 m/s, got {ka}")
+
+    reach_box = world.reach(pbox, "box.position")
+    reach_help = world.reach(phelp, "helper.position")
+    reach_goal = world.reach(pgoal, "goal")
+    nodes = world.nodes
+    A = make_side(pbox, box.ready_at, reach_box.to_node, ka, nodes)
+    B = make_side(phelp, helper.ready_at, reach_help.to_node, kb, nodes)
+    G = make_side(pgoal, 0.0, reach_goal.to_node, 1.0, nodes)
+    help_goal = world.distance(phelp, pgoal)
+
+    # first incumbent: meeting at a node, a start or the goal (one robot waits there).  Pushing
+    # alone is compared only at the end: team_finish_time is the team's own optimum.
+    best_value, best_point = math.inf, None
+    node_candidates = _node_values(A, B, G, kj)
+    for value, point in node_candidates:
+        if value < best_value:
+            best_value, best_point = value, point
+    special = [
+        (max(box.ready_at, helper.ready_at + helper_box / kb) + box_goal / kj, pbox),
+        (max(box.ready_at + world.distance(pbox, phelp) / ka, helper.ready_at) + help_goal / kj,
+         phelp),
+        (max(box.ready_at + box_goal / ka, helper.ready_at + help_goal / kb), pgoal),
+    ]
+    for value, point in special:
+        if value < best_value:
+            best_value, best_point = value, point
+
+    searcher = PushSearch(world, A, B, G, ka, kb, kj, pgoal)
+    searcher.set_start_goal_distances(box_goal, help_goal)
+    result: SearchResult = searcher.run(best_value, bounded=(search == "bounded"), trace=trace)
+    if result.point is not None:
+        best_point = result.point
+    traced = trace_pairs_of(result, A, B) if trace else empty
+    stats = _stats(result.pairs_total, result.pairs_evaluated, started)
+    if best_point is None:  # unreachable: the box's start is always a candidate
+        raise UnreachableError(f"helper at {phelp} cannot reach the box at {pbox}")
+    meet = _meeting(world, pbox, box.ready_at, ka, phelp, helper.ready_at, kb, best_point)
+    team = meet.time + world.distance(best_point, pgoal) / kj
+    if solo <= team:
+        route = solo_route
+    else:
+        route = _concat(meet.path_a, tuple(world.path(best_point, pgoal)))
+    return PushPlan(solo, team, meet, route, stats), traced
+
+
+def _node_values(A: Side, B: Side, G: Side, kj: float) -> list[tuple[float, Point]]:
+    """Exact finish times for meeting at each graph node (both sides know their times there)."""
+    ta = {int(lbl): float(t) for lbl, t in zip(A.labels, A.times, strict=True) if lbl >= 0}
+    tb = {int(lbl): float(t) for lbl, t in zip(B.labels, B.times, strict=True) if lbl >= 0}
+    out: list[tuple[float, Point]] = []
+    for lbl, gamma, p in zip(G.labels, G.times, G.points, strict=True):
+        k = int(lbl)
+        if k >= 0 and k in ta and k in tb:
+            out.append((max(ta[k], tb[k]) + float(gamma) / kj, (float(p[0]), float(p[1]))))
+    return out
+
+
+def _meeting(world: World, pa: Point, sa: float, ka: float, pb: Point, sb: float, kb: float,
+             m: Point) -> Meeting:
+    """The Meeting at ``m``: each mover's shortest path there, arrival times and waits."""
+    path_a = tuple(world.path(pa, m))
+    path_b = tuple(world.path(pb, m))
+    da = world.distance(pa, m)
+    db = world.distance(pb, m)
+    arrive_a = sa if da == 0 else (sa + da / ka if ka > 0 else math.inf)
+    arrive_b = sb if db == 0 else sb + db / kb
+    t = max(arrive_a, arrive_b)
+    return Meeting(point=m, time=t, path_a=path_a, path_b=path_b,
+                   wait_a=t - arrive_a, wait_b=t - arrive_b)
+
+
+def _concat(first: tuple[Point, ...], second: tuple[Point, ...]) -> tuple[Point, ...]:
+    if first and second and first[-1] == second[0]:
+        return first + second[1:]
+    return first + second
+
+
+def _stats(total: int, evaluated: int, started: float) -> dict[str, float]:
+    return {
+        "pairs_total": float(total),
+        "pairs_evaluated": float(evaluated),
+        "pairs_pruned": float(total - evaluated),
+        "seconds": time.perf_counter() - started,
+    }
+
+
+__all__ = ["box_push", "trace_pairs"]

@@ -1,0 +1,277 @@
+"""Section IV: the global time-optimal meeting over pairs of visibility-graph nodes.
+
+Every meeting point m is reached by each mover along a shortest path whose last graph node
+(or the mover's own start) sees m.  For a box push the objective (ERRATA) is
+
+    F(m) = max(T_A(m), T_B(m)) + D(m, goal) / k_joint,     T_X(m) = s_X + D(p_X, m) / k_X,
+
+and with last nodes n_a, n_b and first node n_g on the way to the goal it reads
+
+    f(m) = max(tau_a + |m - n_a|/k_a, tau_b + |m - n_b|/k_b) + (gamma_g + |m - n_g|)/k_joint,
+
+where tau are arrival times at the nodes and gamma_g = D(n_g, goal).  f is convex in m and
+F(m) = min over node triples visible from m of f(m), so the optimum m* is either a graph node
+(one robot waiting there: the box's start, the helper's start, the goal, a corner) or the
+unconstrained minimum of the f of its own triple, which lies on the Theorem 2 locus of
+(n_a, n_b) with ``dt = tau_b - tau_a`` (points off the locus reduce to a node, because there one
+robot waits and the other's cost is linear along its path).  A candidate point is *feasible*
+when it is free and sees its triple's nodes; its f value is then a finish time the robots can
+really achieve, and the smallest feasible candidate value is F(m*).
+
+Lower bounds, one per node pair (n_a, n_b), each admissible (never above any candidate value of
+the pair, so pruning never loses the optimum):
+
+1. ``T_meet = max(tau_a, tau_b, (|n_a n_b| + k_a tau_a + k_b tau_b)/(k_a + k_b))``: the earliest
+   time the two can be together at all when each starts from its node at its arrival time
+   (ERRATA's closed form in the free plane; obstacles only lengthen paths).  The finish is at
+   least the meeting time.
+2. ``tau_a + D(n_a, goal)/max(k_a, k_joint)``: the box must still cover the geodesic from n_a to the
+   goal (triangle inequality through m, which sees n_a), at no more than max(k_a, k_joint).
+3. The same for the helper from n_b (it must reach the goal with the box).
+
+The first incumbent is the best of pushing alone and of meeting at a graph node (all nodes, the
+two starts and the goal, evaluated exactly from the single-source distances).  The bounded search
+expands pairs in increasing lower bound and stops when the next bound cannot beat the incumbent;
+the exhaustive search evaluates every pair.  Both score each pair with the same function, so they
+return the same optimum.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+
+from meetpoint._numeric import GOLDEN, locus_points, windows
+from meetpoint.types import Point
+from meetpoint.world import World
+
+FloatArray = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.intp]
+
+SAMPLES = 48
+"""Locus samples per branch before golden-section refinement."""
+GOLDEN_STEPS = 64
+"""Golden-section iterations: the bracket shrinks to 0.618^64 ~ 4e-14 of a sample step."""
+_BATCH_POINTS = 400_000
+
+
+@dataclass(frozen=True, slots=True)
+class Side:
+    """One mover's view of the graph: candidate 'last nodes' and arrival times there.
+
+    ``points[0]`` is the mover's own start; ``labels`` are node indices (-1 for the start).
+    """
+
+    points: FloatArray
+    times: FloatArray
+    labels: IntArray
+
+
+@dataclass(slots=True)
+class SearchResult:
+    value: float
+    point: Point | None
+    pairs_total: int
+    pairs_evaluated: int
+    seconds: float
+    evaluated: list[tuple[int, int]] = field(default_factory=list)
+    lower_bounds: FloatArray | None = None
+
+
+def make_side(start: Point, start_time: float, to_node: FloatArray, speed: float,
+              nodes: FloatArray) -> Side:
+    finite = np.flatnonzero(np.isfinite(to_node))
+    pts = np.vstack([np.array([start]), nodes[finite]]) if len(finite) else np.array([start])
+    times = np.concatenate([[start_time], start_time + to_node[finite] / speed])
+    labels = np.concatenate([[-1], finite]).astype(np.intp)
+    return Side(pts.astype(np.float64), times.astype(np.float64), labels)
+
+
+def _triple_candidates(
+    a: FloatArray, alpha: FloatArray, b: FloatArray, beta: FloatArray,
+    g: FloatArray, gamma: FloatArray, ka: float, kb: float, kj: float, cap: float,
+) -> tuple[FloatArray, FloatArray]:
+    """For each triple, the locus minima of f on both branches: values (T, 2), points (T, 2, 2).
+
+    Unusable branches get value inf.  Only meeting times below ``cap`` matter (f >= meet time).
+    """
+    n = len(a)
+    values = np.full((n, 2), np.inf)
+    points = np.zeros((n, 2, 2))
+    if n == 0:
+        return values, points
+    diff = b - a
+    d = np.hypot(diff[:, 0], diff[:, 1])
+    dt = beta - alpha
+    lo, hi, ok = windows(d, ka, kb, dt)
+    hi = np.minimum(hi, cap - alpha)
+    ok &= lo <= hi
+    generic = ok & (d > 1e-12 * (1.0 + np.abs(a).max(axis=1)))
+    idx = np.flatnonzero(generic)
+    if len(idx):
+        ai, bi, gi = a[idx][:, None], b[idx][:, None], g[idx][:, None]
+        al, ga, dti = alpha[idx][:, None], gamma[idx][:, None], dt[idx][:, None]
+        l, h = lo[idx][:, None], hi[idx][:, None]
+        steps = np.linspace(0.0, 1.0, SAMPLES)[None, :]
+        s = l + (h - l) * steps
+        width = (h - l) / (SAMPLES - 1)
+        for k, side in enumerate((1.0, -1.0)):
+
+            def phi(ss: FloatArray, side: float = side) -> FloatArray:
+                m = locus_points(ai, bi, ka, kb, dti, ss, side)
+                return np.asarray(
+                    al + ss + (ga + np.hypot(*(m - gi).transpose(2, 0, 1))) / kj
+                )
+
+            vals = phi(s)
+            best = np.argmin(vals, axis=1)
+            centre = s[np.arange(len(idx)), best][:, None]
+            x0 = np.maximum(l, centre - width)
+            x1 = np.minimum(h, centre + width)
+            # golden-section search on [x0, x1] (phi is smooth there away from the window ends)
+            for _ in range(GOLDEN_STEPS):
+                c = x1 - GOLDEN * (x1 - x0)
+                e = x0 + GOLDEN * (x1 - x0)
+                left = phi(c) < phi(e)
+                x1 = np.where(left, e, x1)
+                x0 = np.where(left, x0, c)
+            # the sampled best, the refined point and both window ends compete
+            cand_s = np.concatenate([centre, (x0 + x1) / 2.0, l, h], axis=1)
+            cand_v = phi(cand_s)
+            pick = np.argmin(cand_v, axis=1)
+            rows = np.arange(len(idx))
+            s_best = cand_s[rows, pick][:, None]
+            values[idx, k] = cand_v[rows, pick]
+            points[idx, k] = locus_points(ai, bi, ka, kb, dti, s_best, side)[:, 0]
+    # coincident nodes: the circles are concentric and meet on the radius where both arrive
+    same = np.flatnonzero(ok & ~generic & (abs(1 / ka - 1 / kb) > 0))
+    if len(same):
+        r = (beta[same] - alpha[same]) / (1 / ka - 1 / kb)
+        good = r >= 0
+        t = alpha[same] + np.maximum(r, 0) / ka
+        toward = g[same] - a[same]
+        dist = np.hypot(toward[:, 0], toward[:, 1])
+        unit = np.where(dist[:, None] > 0, toward / np.where(dist > 0, dist, 1)[:, None], [1.0, 0.0])
+        m = a[same] + unit * np.maximum(r, 0)[:, None]
+        v = t + (gamma[same] + np.hypot(*(m - g[same]).T)) / kj
+        values[same, 0] = np.where(good, v, np.inf)
+        points[same, 0] = m
+    return values, points
+
+
+class PushSearch:
+    """The node-pair search for one box-push query (Section IV), exhaustive or bounded."""
+
+    def __init__(self, world: World, box: Side, helper: Side, goal: Side,
+                 ka: float, kb: float, kj: float, goal_point: Point) -> None:
+        self.world, self.A, self.B, self.G = world, box, helper, goal
+        self.ka, self.kb, self.kj = ka, kb, kj
+        self.goal_point = goal_point
+        # geodesic to the goal from every A-side and B-side point (for bounds 2 and 3)
+        gamma_by_label = {int(lbl): float(v) for lbl, v in zip(goal.labels, goal.times, strict=True)}
+        self.gamma_a = np.array([gamma_by_label.get(int(x), np.inf) for x in box.labels])
+        self.gamma_b = np.array([gamma_by_label.get(int(x), np.inf) for x in helper.labels])
+
+    def set_start_goal_distances(self, box_to_goal: float, helper_to_goal: float) -> None:
+        self.gamma_a[0] = box_to_goal
+        self.gamma_b[0] = helper_to_goal
+
+    def lower_bounds(self) -> FloatArray:
+        """Admissible lower bound (s) for every pair (i over A-side, j over B-side)."""
+        A, B, ka, kb, kj = self.A, self.B, self.ka, self.kb, self.kj
+        diff = A.points[:, None, :] - B.points[None, :, :]
+        d = np.hypot(diff[..., 0], diff[..., 1])
+        ta, tb = A.times[:, None], B.times[None, :]
+        meet = np.maximum(np.maximum(ta, tb), (d + ka * ta + kb * tb) / (ka + kb))
+        lb_a = (A.times + self.gamma_a / max(ka, kj))[:, None]
+        lb_b = (B.times + self.gamma_b / max(kb, kj))[None, :]
+        return np.asarray(np.maximum(meet, np.maximum(lb_a, lb_b)))
+
+    def run(self, incumbent: float, bounded: bool, trace: bool = False) -> SearchResult:
+        started = time.perf_counter()
+        lb = self.lower_bounds()
+        na, nb = lb.shape
+        order = np.argsort(lb, axis=None, kind="stable") if bounded else np.arange(na * nb)
+        flat_lb = lb.ravel()
+        ng = len(self.G.points)
+        per_batch = max(1, _BATCH_POINTS // (ng * 2 * SAMPLES))
+        best_value, best_point = incumbent, None
+        evaluated = 0
+        pairs_seen: list[tuple[int, int]] = []
+        pos = 0
+        while pos < len(order):
+            if bounded and flat_lb[order[pos]] >= best_value:
+                break
+            batch = order[pos: pos + per_batch]
+            if bounded:
+                batch = batch[flat_lb[batch] < best_value]
+            pos += per_batch
+            if len(batch) == 0:
+                continue
+            evaluated += len(batch)
+            if trace:
+                pairs_seen += [(int(k // nb), int(k % nb)) for k in batch]
+            value, point = self._evaluate(batch // nb, batch % nb, best_value)
+            if point is not None and value < best_value:
+                best_value, best_point = value, point
+        return SearchResult(
+            value=best_value, point=best_point, pairs_total=na * nb, pairs_evaluated=evaluated,
+            seconds=time.perf_counter() - started, evaluated=pairs_seen, lower_bounds=lb,
+        )
+
+    def _evaluate(self, ia: IntArray, ib: IntArray, cap: float) -> tuple[float, Point | None]:
+        """Best feasible locus candidate of these pairs below ``cap``."""
+        A, B, G = self.A, self.B, self.G
+        ng = len(G.points)
+        ta = np.repeat(ia, ng)
+        tb = np.repeat(ib, ng)
+        tg = np.tile(np.arange(ng), len(ia))
+        values, points = _triple_candidates(
+            A.points[ta], A.times[ta], B.points[tb], B.times[tb], G.points[tg], G.times[tg],
+            self.ka, self.kb, self.kj, cap,
+        )
+        flat_v = values.ravel()
+        flat_p = points.reshape(-1, 2)
+        owner = np.repeat(np.arange(len(ta)), 2)
+        live = np.flatnonzero(flat_v < cap)
+        if len(live) == 0:
+            return cap, None
+        live = live[np.lexsort((live, flat_v[live]))]
+        for chunk_start in range(0, len(live), 64):
+            chunk = live[chunk_start: chunk_start + 64]
+            m = flat_p[chunk]
+            t = owner[chunk]
+            ok = self.world._free_mask(m)
+            for ends in (A.points[ta[t]], B.points[tb[t]], G.points[tg[t]]):
+                sel = np.flatnonzero(ok)
+                if len(sel) == 0:
+                    break
+                ok[sel] = self.world._segments_free(m[sel], ends[sel])
+            hit = np.flatnonzero(ok)
+            if len(hit):
+                k = chunk[hit[0]]
+                return float(flat_v[k]), (float(flat_p[k, 0]), float(flat_p[k, 1]))
+        return cap, None
+
+
+def trace_pairs_of(result: SearchResult, box: Side, helper: Side
+                   ) -> tuple[list[tuple[Point, Point]], list[tuple[Point, Point]]]:
+    """(evaluated, pruned) node pairs of a traced search, as coordinate pairs."""
+    seen = set(result.evaluated)
+    ev: list[tuple[Point, Point]] = []
+    pr: list[tuple[Point, Point]] = []
+    for i in range(len(box.points)):
+        for j in range(len(helper.points)):
+            pair = ((float(box.points[i, 0]), float(box.points[i, 1])),
+                    (float(helper.points[j, 0]), float(helper.points[j, 1])))
+            (ev if (i, j) in seen else pr).append(pair)
+    return ev, pr
+
+
+def polyline_length(points: Sequence[Point]) -> float:
+    return float(sum(math.dist(p, q) for p, q in zip(points, points[1:], strict=False)))

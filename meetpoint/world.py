@@ -1,0 +1,479 @@
+"""The world: polygonal obstacles inside optional bounds, and its visibility graph (Thm 1).
+
+Obstacles are inflated by ``clearance`` (the robot radius) with a mitred buffer, so corners stay
+corners; the bounds shrink by the same amount.  Free space is closed: touching an obstacle's edge
+is allowed, entering its interior is not.
+
+The visibility graph is built once per :class:`World` and never mutated afterwards, so one world
+can answer queries from several threads.  Only corners that can lie on a shortest path are nodes:
+vertices of the free region where the free angle exceeds 180 degrees (convex obstacle corners).
+Only *bitangent* edges are kept (the line through both ends has each end's obstacle wedge on one
+side): a shortest path can bend at a corner only by wrapping around it, so no other edge can be on
+one (de Berg et al., "Visibility graphs", and the paper's Section II).  All-pairs shortest distances
+between nodes are computed once (Dijkstra, scipy); a query then only connects its two points.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+import shapely
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import shortest_path
+from shapely.geometry import LineString, MultiPolygon, Polygon, box
+from shapely.geometry.base import BaseGeometry
+
+from meetpoint._kernels import BLOCKED, DEGENERATE, segment_status
+from meetpoint.errors import (
+    InvalidObstacleError,
+    InvalidPointError,
+    PointBlockedError,
+    UnreachableError,
+)
+from meetpoint.types import Point, as_point
+
+FloatArray = npt.NDArray[np.float64]
+
+_REL_TOL = 1e-10
+"""Collinearity / touching tolerance, relative to the world's extent."""
+
+
+@dataclass(frozen=True, slots=True)
+class _Reach:
+    """Shortest distances from one point to every graph node, and the nodes it sees directly."""
+
+    point: Point
+    to_node: FloatArray  # (n,) geodesic distance point -> node i (inf if unreachable)
+    visible: npt.NDArray[np.intp]  # indices of nodes visible from point (and tangent there)
+    direct: FloatArray  # (len(visible),) Euclidean distance point -> those nodes
+
+
+class World:
+    """Polygonal obstacles, optional rectangular bounds, and a robot ``clearance`` (m).
+
+    Parameters
+    ----------
+    obstacles:
+        Polygons as sequences of (x, y) vertices (metres); overlapping ones are merged.
+    bounds:
+        ``(xmin, ymin, xmax, ymax)`` in metres, or ``None`` for the unbounded plane.
+    clearance:
+        Robot radius (m): obstacles grow and bounds shrink by this much.
+
+    Raises
+    ------
+    InvalidObstacleError
+        A polygon with fewer than 3 distinct vertices, zero area, self-intersections or
+        non-finite coordinates (the message gives its index and the reason).
+    GeometryError
+        Invalid bounds or clearance.
+    """
+
+    def __init__(
+        self,
+        obstacles: Iterable[Sequence[Sequence[float]]] = (),
+        bounds: Sequence[float] | None = None,
+        clearance: float = 0.0,
+    ) -> None:
+        self.clearance = _check_clearance(clearance)
+        self.obstacles: tuple[Polygon, ...] = tuple(
+            _polygon(o, f"obstacles[{i}]") for i, o in enumerate(obstacles)
+        )
+        self.bounds: tuple[float, float, float, float] | None = (
+            None if bounds is None else _check_bounds(bounds)
+        )
+        blocked = _inflate(self.obstacles, self.clearance)
+        self._blocked: BaseGeometry = blocked
+        inner: Polygon | None = None
+        if self.bounds is not None:
+            xmin, ymin, xmax, ymax = self.bounds
+            c = self.clearance
+            if xmax - xmin <= 2 * c or ymax - ymin <= 2 * c:
+                raise InvalidObstacleError(
+                    f"bounds {self.bounds} leave no room for clearance {c} m"
+                )
+            inner = box(xmin + c, ymin + c, xmax - c, ymax - c)
+        self._inner = inner
+        free: BaseGeometry | None = None if inner is None else inner.difference(blocked)
+        if free is not None and free.is_empty:
+            raise InvalidObstacleError("the obstacles (with clearance) cover the whole world")
+        self._free = free
+        extent = self._extent()
+        self._tol = _REL_TOL * extent
+        rings = _free_side_rings(free, blocked)
+        self._edges = _edges(rings)
+        self._boundary = shapely.boundary(free) if free is not None else shapely.boundary(blocked)
+        for geom in (free, blocked, self._boundary):
+            if geom is not None and not geom.is_empty:
+                shapely.prepare(geom)
+        self.nodes, self._prev, self._next = _reflex_corners(rings)
+        self._dist, self._pred = self._all_pairs()
+
+    # ------------------------------------------------------------------ construction helpers
+
+    def _extent(self) -> float:
+        geoms: list[BaseGeometry] = [self._blocked]
+        if self._inner is not None:
+            geoms.append(self._inner)
+        xs: list[float] = []
+        ys: list[float] = []
+        for g in geoms:
+            if not g.is_empty:
+                x0, y0, x1, y1 = g.bounds
+                xs += [x0, x1]
+                ys += [y0, y1]
+        if not xs:
+            return 1.0
+        return max(1.0, max(xs) - min(xs), max(ys) - min(ys), *map(abs, xs), *map(abs, ys))
+
+    def _all_pairs(self) -> tuple[FloatArray, npt.NDArray[np.int32]]:
+        n = len(self.nodes)
+        if n == 0:
+            return np.zeros((0, 0)), np.zeros((0, 0), dtype=np.int32)
+        i, j = np.triu_indices(n, 1)
+        pts = self.nodes
+        keep = self._tangent(i, pts[j]) & self._tangent(j, pts[i])
+        i, j = i[keep], j[keep]
+        ok = self._segments_free(pts[i], pts[j])
+        i, j = i[ok], j[ok]
+        w = np.hypot(*(pts[i] - pts[j]).T)
+        graph = coo_matrix(
+            (np.concatenate([w, w]), (np.concatenate([i, j]), np.concatenate([j, i]))),
+            shape=(n, n),
+        ).tocsr()
+        self.graph_edges = int(len(w))
+        dist, pred = shortest_path(graph, method="D", directed=False, return_predecessors=True)
+        return np.asarray(dist, dtype=np.float64), np.asarray(pred, dtype=np.int32)
+
+    def _tangent(self, node: npt.NDArray[np.intp], toward: FloatArray) -> npt.NDArray[np.bool_]:
+        """Whether the line from each ``node`` toward a point leaves its obstacle wedge on one side."""
+        base = self.nodes[node]
+        d = toward - base
+        a = self._prev[node] - base
+        b = self._next[node] - base
+        ca = d[:, 0] * a[:, 1] - d[:, 1] * a[:, 0]
+        cb = d[:, 0] * b[:, 1] - d[:, 1] * b[:, 0]
+        tol = self._tol * (np.hypot(d[:, 0], d[:, 1]) + 1.0)
+        return ~(((ca > tol) & (cb < -tol)) | ((ca < -tol) & (cb > tol)))
+
+    def _segments_free(self, starts: FloatArray, ends: FloatArray) -> npt.NDArray[np.bool_]:
+        """Exact free-space test for each segment (both ends assumed free)."""
+        if len(starts) == 0:
+            return np.zeros(0, dtype=bool)
+        status = segment_status(
+            np.ascontiguousarray(starts, dtype=np.float64),
+            np.ascontiguousarray(ends, dtype=np.float64),
+            self._edges,
+            self._tol,
+        )
+        ok = status != BLOCKED
+        unsure = np.flatnonzero(status == DEGENERATE)
+        if len(unsure):
+            ok[unsure] = self._segments_free_exact(starts[unsure], ends[unsure])
+        return ok
+
+    def _segments_free_exact(self, starts: FloatArray, ends: FloatArray) -> npt.NDArray[np.bool_]:
+        lines = shapely.linestrings(np.stack([starts, ends], axis=1))
+        if self._free is not None:
+            return np.asarray(shapely.covers(self._free, lines), dtype=bool)
+        if self._blocked.is_empty:
+            return np.ones(len(starts), dtype=bool)
+        inside = shapely.relate_pattern(lines, self._blocked, "T********")
+        return ~np.asarray(inside, dtype=bool)
+
+    # ------------------------------------------------------------------ public queries
+
+    def is_free(self, p: Sequence[float]) -> bool:
+        """True when ``p`` is in free space (inside the bounds, not inside an inflated obstacle)."""
+        x, y = as_point(p, "point")
+        return bool(self._free_mask(np.array([[x, y]]))[0])
+
+    def _free_mask(self, pts: FloatArray) -> npt.NDArray[np.bool_]:
+        geoms = shapely.points(pts)
+        if self._free is not None:
+            return np.asarray(shapely.covers(self._free, geoms), dtype=bool)
+        if self._blocked.is_empty:
+            return np.ones(len(pts), dtype=bool)
+        return ~np.asarray(shapely.contains_properly(self._blocked, geoms), dtype=bool) & ~(
+            np.asarray(shapely.within(geoms, self._blocked), dtype=bool)
+            & ~np.asarray(shapely.intersects(geoms, shapely.boundary(self._blocked)), dtype=bool)
+        )
+
+    def visible(self, a: Sequence[float], b: Sequence[float]) -> bool:
+        """True when the segment a-b stays in free space (touching an edge is fine)."""
+        pa, pb = as_point(a, "a"), as_point(b, "b")
+        if not (self.is_free(pa) and self.is_free(pb)):
+            return False
+        return self._visible_pair(pa, pb)
+
+    def _visible_pair(self, pa: Point, pb: Point) -> bool:
+        s, e = np.array([pa]), np.array([pb])
+        if self._on_boundary(pa) or self._on_boundary(pb):
+            return bool(self._segments_free_exact(s, e)[0])
+        return bool(self._segments_free(s, e)[0])
+
+    def _on_boundary(self, p: Point) -> bool:
+        if self._boundary.is_empty:
+            return False
+        return bool(shapely.dwithin(self._boundary, shapely.Point(p), self._tol))
+
+    def visible_from(self, p: Sequence[float], targets: FloatArray) -> npt.NDArray[np.bool_]:
+        """Which of ``targets`` (k, 2) the free point ``p`` sees (vectorised :meth:`visible`)."""
+        pp = as_point(p, "point")
+        targets = np.asarray(targets, dtype=np.float64).reshape(-1, 2)
+        starts = np.repeat(np.array([pp]), len(targets), axis=0)
+        free = self._free_mask(targets)
+        out = np.zeros(len(targets), dtype=bool)
+        idx = np.flatnonzero(free)
+        if len(idx):
+            if self._on_boundary(pp):
+                out[idx] = self._segments_free_exact(starts[idx], targets[idx])
+            else:
+                out[idx] = self._segments_free(starts[idx], targets[idx])
+        return out
+
+    def require_free(self, p: Sequence[float], name: str) -> Point:
+        """``p`` as a point, or :class:`PointBlockedError` saying why ``name`` is not free."""
+        pp = as_point(p, name)
+        if self.is_free(pp):
+            return pp
+        if self._inner is not None and not self._inner.covers(shapely.Point(pp)):
+            raise PointBlockedError(
+                f"{name} {pp} is outside the bounds {self.bounds}"
+                + (f" (shrunk by clearance {self.clearance} m)" if self.clearance else "")
+            )
+        hit = [
+            i
+            for i, o in enumerate(self.obstacles)
+            if o.buffer(self.clearance, join_style="mitre").contains(shapely.Point(pp))
+        ]
+        which = f"obstacles[{hit[0]}]" if hit else "an obstacle"
+        extra = f" or within clearance {self.clearance} m of it" if self.clearance else ""
+        raise PointBlockedError(f"{name} {pp} is inside {which}{extra}")
+
+    def reach(self, p: Sequence[float], name: str = "point") -> _Reach:
+        """Geodesic distances from free point ``p`` to every graph node."""
+        pp = self.require_free(p, name)
+        n = len(self.nodes)
+        if n == 0:
+            return _Reach(pp, np.zeros(0), np.zeros(0, dtype=np.intp), np.zeros(0))
+        target = np.array(pp)
+        cand = np.flatnonzero(self._tangent(np.arange(n), np.repeat(target[None], n, axis=0)))
+        starts = np.repeat(target[None], len(cand), axis=0)
+        if self._on_boundary(pp):
+            ok = self._segments_free_exact(starts, self.nodes[cand])
+        else:
+            ok = self._segments_free(starts, self.nodes[cand])
+        vis = cand[ok]
+        direct = np.hypot(*(self.nodes[vis] - target).T) if len(vis) else np.zeros(0)
+        if len(vis):
+            to_node = np.min(direct[:, None] + self._dist[vis], axis=0)
+        else:
+            to_node = np.full(n, math.inf)
+        return _Reach(pp, to_node, vis, direct)
+
+    def distance(self, a: Sequence[float], b: Sequence[float]) -> float:
+        """Obstacle-avoiding shortest distance from ``a`` to ``b`` (m).
+
+        Raises :class:`PointBlockedError` for a point that is not free and
+        :class:`UnreachableError` when no free path joins them.
+        """
+        return self._shortest(a, b)[0]
+
+    def path(self, a: Sequence[float], b: Sequence[float]) -> list[Point]:
+        """The shortest free polyline from ``a`` to ``b`` (both ends included)."""
+        return self._shortest(a, b)[1]
+
+    def _shortest(self, a: Sequence[float], b: Sequence[float]) -> tuple[float, list[Point]]:
+        pa, pb = self.require_free(a, "a"), self.require_free(b, "b")
+        if pa == pb:
+            return 0.0, [pa, pb]
+        if self._visible_pair(pa, pb):
+            return math.hypot(pb[0] - pa[0], pb[1] - pa[1]), [pa, pb]
+        ra, rb = self.reach(pa, "a"), self.reach(pb, "b")
+        return self.join(ra, rb)
+
+    def join(self, ra: _Reach, rb: _Reach) -> tuple[float, list[Point]]:
+        """Shortest path between two reached points that do not see each other."""
+        if len(ra.visible) == 0 or len(rb.visible) == 0:
+            raise UnreachableError(f"no free path from {ra.point} to {rb.point}")
+        total = ra.direct[:, None] + self._dist[np.ix_(ra.visible, rb.visible)] + rb.direct[None, :]
+        k = int(np.argmin(total))
+        best = float(total.flat[k])
+        if not math.isfinite(best):
+            raise UnreachableError(
+                f"no free path from {ra.point} to {rb.point}: they lie in separate free regions"
+            )
+        i, j = divmod(k, len(rb.visible))
+        chain = self.node_chain(int(ra.visible[i]), int(rb.visible[j]))
+        return best, [ra.point, *[self.node_point(c) for c in chain], rb.point]
+
+    def node_chain(self, i: int, j: int) -> list[int]:
+        """Node indices of the shortest graph path from node ``i`` to node ``j``."""
+        chain = [j]
+        while chain[-1] != i:
+            prev = int(self._pred[i, chain[-1]])
+            if prev < 0:
+                raise UnreachableError(f"graph nodes {i} and {j} are not connected")
+            chain.append(prev)
+        return chain[::-1]
+
+    def node_point(self, i: int) -> Point:
+        return (float(self.nodes[i, 0]), float(self.nodes[i, 1]))
+
+    def path_via(self, start: _Reach, node: int, end: Point) -> list[Point]:
+        """Polyline: ``start`` -> its best visible entry node -> ... -> ``node`` -> ``end``."""
+        if len(start.visible) == 0:
+            raise UnreachableError(f"{start.point} sees no graph node")
+        via = start.direct + self._dist[start.visible, node]
+        first = int(start.visible[int(np.argmin(via))])
+        chain = self.node_chain(first, node)
+        pts = [start.point, *[self.node_point(c) for c in chain]]
+        if pts[-1] != end:
+            pts.append(end)
+        return pts
+
+    @property
+    def node_distances(self) -> FloatArray:
+        """All-pairs shortest distances between graph nodes (read-only view, m)."""
+        view = self._dist.view()
+        view.flags.writeable = False
+        return view
+
+    @property
+    def free_region(self) -> BaseGeometry | None:
+        """Free space as a shapely geometry (``None`` for the unbounded plane)."""
+        return self._free
+
+    @property
+    def blocked_region(self) -> BaseGeometry:
+        """The inflated obstacles as one shapely geometry."""
+        return self._blocked
+
+    def __repr__(self) -> str:
+        return (
+            f"World({len(self.obstacles)} obstacles, bounds={self.bounds}, "
+            f"clearance={self.clearance}, {len(self.nodes)} nodes)"
+        )
+
+
+# ---------------------------------------------------------------------- validation helpers
+
+
+def _check_clearance(value: Any) -> float:
+    try:
+        c = float(value)
+    except (TypeError, ValueError):
+        raise InvalidObstacleError(f"clearance must be a number of metres, got {value!r}") from None
+    if not (math.isfinite(c) and c >= 0):
+        raise InvalidObstacleError(f"clearance must be finite and >= 0 m, got {value!r}")
+    return c
+
+
+def _check_bounds(bounds: Sequence[float]) -> tuple[float, float, float, float]:
+    try:
+        xmin, ymin, xmax, ymax = (float(v) for v in bounds)
+    except (TypeError, ValueError):
+        raise InvalidObstacleError(
+            f"bounds must be (xmin, ymin, xmax, ymax), got {bounds!r}"
+        ) from None
+    if not all(math.isfinite(v) for v in (xmin, ymin, xmax, ymax)):
+        raise InvalidObstacleError(f"bounds must be finite, got {bounds!r}")
+    if not (xmin < xmax and ymin < ymax):
+        raise InvalidObstacleError(f"bounds need xmin < xmax and ymin < ymax, got {bounds!r}")
+    return (xmin, ymin, xmax, ymax)
+
+
+def _polygon(vertices: Sequence[Sequence[float]], name: str) -> Polygon:
+    try:
+        pts = np.asarray(vertices, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InvalidObstacleError(f"{name} must be a list of (x, y) vertices") from None
+    if pts.ndim != 2 or pts.shape[1] != 2:
+        raise InvalidObstacleError(f"{name} must be a list of (x, y) vertices, got shape {pts.shape}")
+    if not np.isfinite(pts).all():
+        raise InvalidObstacleError(f"{name} has a non-finite coordinate (NaN or inf)")
+    if len(pts) > 1 and np.array_equal(pts[0], pts[-1]):
+        pts = pts[:-1]
+    distinct = np.unique(pts, axis=0)
+    if len(distinct) < 3:
+        raise InvalidObstacleError(f"{name} needs at least 3 distinct vertices, got {len(distinct)}")
+    poly = Polygon(pts)
+    if poly.area <= 0.0:
+        raise InvalidObstacleError(f"{name} is degenerate (zero area)")
+    if not poly.is_valid:
+        reason = shapely.is_valid_reason(poly)
+        raise InvalidObstacleError(f"{name} is not a simple polygon: {reason}")
+    return poly
+
+
+def _inflate(obstacles: Sequence[Polygon], clearance: float) -> BaseGeometry:
+    if not obstacles:
+        return Polygon()
+    if clearance > 0:
+        grown = [o.buffer(clearance, join_style="mitre", mitre_limit=10.0) for o in obstacles]
+    else:
+        grown = list(obstacles)
+    merged = shapely.union_all(grown)
+    return shapely.normalize(merged)
+
+
+def _polygons(geom: BaseGeometry | None) -> list[Polygon]:
+    if geom is None or geom.is_empty:
+        return []
+    if isinstance(geom, Polygon):
+        return [geom]
+    if isinstance(geom, MultiPolygon):
+        return list(geom.geoms)
+    return [g for g in getattr(geom, "geoms", []) if isinstance(g, Polygon)]
+
+
+def _free_side_rings(free: BaseGeometry | None, blocked: BaseGeometry) -> list[FloatArray]:
+    """Boundary rings of free space, each oriented with free space on its left (closing vertex
+    dropped)."""
+    rings: list[FloatArray] = []
+    if free is not None:
+        for poly in _polygons(free):
+            poly = shapely.orient_polygons(poly, exterior_cw=False)  # exterior CCW, holes CW
+            rings.append(np.asarray(poly.exterior.coords, dtype=np.float64)[:-1])
+            rings += [np.asarray(r.coords, dtype=np.float64)[:-1] for r in poly.interiors]
+    else:
+        for poly in _polygons(blocked):
+            poly = shapely.orient_polygons(poly, exterior_cw=True)  # free outside: exterior CW
+            rings.append(np.asarray(poly.exterior.coords, dtype=np.float64)[:-1])
+            rings += [np.asarray(r.coords, dtype=np.float64)[:-1] for r in poly.interiors]
+    return [r for r in rings if len(r) >= 3]
+
+
+def _edges(rings: list[FloatArray]) -> FloatArray:
+    if not rings:
+        return np.zeros((0, 4))
+    return np.ascontiguousarray(
+        np.concatenate([np.hstack([r, np.roll(r, -1, axis=0)]) for r in rings]), dtype=np.float64
+    )
+
+
+def _reflex_corners(rings: list[FloatArray]) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Vertices where free space turns more than 180 degrees (right turns, free on the left),
+    with each one's previous and next ring vertex."""
+    nodes, prev, nxt = [], [], []
+    for r in rings:
+        p, n = np.roll(r, 1, axis=0), np.roll(r, -1, axis=0)
+        turn = (r[:, 0] - p[:, 0]) * (n[:, 1] - r[:, 1]) - (r[:, 1] - p[:, 1]) * (n[:, 0] - r[:, 0])
+        keep = turn < 0
+        nodes.append(r[keep])
+        prev.append(p[keep])
+        nxt.append(n[keep])
+    if not nodes:
+        empty = np.zeros((0, 2))
+        return empty, empty, empty
+    return (np.concatenate(nodes), np.concatenate(prev), np.concatenate(nxt))
+
+
+def segment(a: Point, b: Point) -> LineString:
+    return LineString([a, b])
