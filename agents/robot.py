@@ -1,0 +1,653 @@
+"""The robot agent: a sans-I/O state machine, ``handle(event, now) -> list[Action]``.
+
+It prices tasks (:mod:`agents.pricing`) against its committed work (:mod:`agents.schedule`),
+bids, forms pairs, commits awards and reports progress on timers.  No zenoh, no clock, no
+randomness: the simulator and the zenoh runtime drive the same object (``docs/CONTRACTS.md``).
+
+Pair flow (one pair bid per pair and task):
+
+1. On ``CallForBids`` a robot invites, for each push and rendezvous task, up to ``max_partners``
+   peers whose id is **larger** than its own (so the two robots of a pair never both invite; the
+   inviter tries both orders of a push itself).  Peers come from ``CallForBids.robots``,
+   ``RobotState`` broadcasts, ``PeerJoined`` and invitations; the most promising by a
+   straight-line estimate are invited first.
+2. The invited robot answers ``TeamReply`` to the inviter **and** to the auctioneer, with consent
+   and its availability after its committed work (never earlier than the auction's award time).
+3. The inviter prices the pair with the meet-point solver and sends one ``Bid`` whose
+   ``plan.robots`` lists the pusher first.  A refusal, or a team no faster than pushing alone,
+   yields no pair bid.
+4. On ``Award`` each robot re-builds its own leg from the plan's meeting point and time and its
+   current committed work, and refuses (``AwardAck(accepted=False)``, with the reason) if it can
+   no longer make the meeting: a robot is never double-booked.
+
+Timing: a bid assumes work starts no earlier than ``deadline + start_margin`` (the award cannot
+arrive sooner).  Live drivers, whose awards arrive some milliseconds after the deadline, set
+``start_margin`` to cover that delay.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import OrderedDict
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+from agents.pricing import (
+    Availability,
+    NoBid,
+    Quote,
+    is_pair_task,
+    pair_role,
+    quote_pair,
+    quote_single,
+    rank_partners,
+)
+from agents.routes import TIME_TOLERANCE, Geometry, Point
+from agents.schedule import Job, Leg, MissedMeeting, Schedule, Task, single_job
+from meetpoint import GeometryError, World
+from protocol.actions import (
+    BROADCAST,
+    Action,
+    CancelTimer,
+    Event,
+    Log,
+    PeerJoined,
+    PeerLost,
+    Rejected,
+    Send,
+    StartTimer,
+    TimerFired,
+)
+from protocol.messages import (
+    AUCTIONEER_ID,
+    Award,
+    AwardAck,
+    Bid,
+    CallForBids,
+    CancelTask,
+    Objective,
+    PushTask,
+    RobotState,
+    TaskProgress,
+    TeamInvite,
+    TeamReply,
+)
+
+_KEEP_AUCTIONS = 256
+"""Auctions remembered (to answer late invitations and awards); older ones are forgotten."""
+
+_TIMER_PREFIX = "task:"
+
+
+def timer_name(task_id: str, what: Literal["start", "done"]) -> str:
+    """The timer a robot sets for the start or the end of its leg of ``task_id``."""
+    return f"{_TIMER_PREFIX}{task_id}:{what}"
+
+
+@dataclass(slots=True)
+class _Auction:
+    auction_id: str
+    tasks: dict[str, Task]
+    deadline: float
+    objective: Objective
+    earliest_start: float
+
+
+@dataclass(frozen=True, slots=True)
+class _Offer:
+    """What the robot promised for an (auction, task, team): its start-time floor and objective."""
+
+    earliest_start: float
+    objective: Objective
+    availability: Availability | None = None
+
+
+@dataclass(slots=True)
+class _Outbox:
+    """Actions produced while handling one event, in order."""
+
+    actions: list[Action] = field(default_factory=list)
+
+    def log(
+        self, level: Literal["debug", "info", "warning", "error"], event: str, **detail: Any
+    ) -> None:
+        self.actions.append(Log(level=level, event=event, detail=detail))
+
+
+class RobotAgent:
+    """One robot of swarm ``swarm``: at ``position`` (m), moving at ``speed`` (m/s) in ``world``.
+
+    ``max_partners``: how many peers it invites per pair task and auction.  ``start_margin`` (s):
+    added to an auction's deadline to get the earliest start of awarded work.  ``share_state``:
+    also broadcast its ``RobotState`` to peers (they use it to pick partners).
+    """
+
+    def __init__(
+        self,
+        robot_id: str,
+        swarm: str,
+        world: World,
+        position: Point,
+        speed: float,
+        *,
+        max_partners: int = 3,
+        start_margin: float = 0.0,
+        share_state: bool = True,
+    ) -> None:
+        if robot_id in (AUCTIONEER_ID, BROADCAST) or not robot_id:
+            raise ValueError(f"robot_id {robot_id!r} is reserved or empty")
+        if not (math.isfinite(speed) and speed > 0.0):
+            raise ValueError(f"robot {robot_id!r}: speed must be finite and > 0 m/s, got {speed!r}")
+        if max_partners < 0:
+            raise ValueError(f"robot {robot_id!r}: max_partners must be >= 0, got {max_partners}")
+        if not (math.isfinite(start_margin) and start_margin >= 0.0):
+            raise ValueError(f"robot {robot_id!r}: start_margin must be >= 0 s, got {start_margin}")
+        pos = (float(position[0]), float(position[1]))
+        if not world.is_free(pos):
+            raise ValueError(
+                f"robot {robot_id!r}: position {pos} is inside an obstacle or outside the world"
+            )
+        self.robot_id = robot_id
+        self.swarm = swarm
+        self.speed = float(speed)
+        self.max_partners = max_partners
+        self.start_margin = float(start_margin)
+        self.share_state = share_state
+        self.geometry = Geometry(world)
+        self.schedule = Schedule(geometry=self.geometry, speed=self.speed, origin_position=pos)
+        self._peers: dict[str, Availability | None] = {}
+        self._auctions: OrderedDict[str, _Auction] = OrderedDict()
+        self._tasks: dict[str, Task] = {}
+        self._offers: dict[tuple[str, str, tuple[str, ...]], _Offer] = {}
+        self._invited: set[tuple[str, str, str]] = set()
+        self._early_invites: list[TeamInvite] = []
+        self._timers: dict[str, float] = {}
+        self._reported_state: tuple[Point, float] | None = None
+        self._seq = 0
+        self._running = False
+
+    # ------------------------------------------------------------------ public API
+
+    @property
+    def peers(self) -> tuple[str, ...]:
+        """Robot ids this robot knows of (candidate partners), sorted."""
+        return tuple(sorted(self._peers))
+
+    def start(self, now: float) -> list[Action]:
+        """Begin at market time ``now`` (s): announce availability to the auctioneer."""
+        self._running = True
+        self.schedule.origin_time = float(now)
+        out = _Outbox()
+        self._report_state(out, force=True)
+        return out.actions
+
+    def handle(self, event: Event, now: float) -> list[Action]:
+        """React to one decoded message or local event at market time ``now`` (s)."""
+        if not self._running:
+            raise RuntimeError(f"robot {self.robot_id!r}: call start(now) before handle()")
+        out = _Outbox()
+        self._catch_up(out, now)
+        if isinstance(event, TimerFired):
+            self._on_timer(out, event, now)
+        elif isinstance(event, PeerJoined):
+            if event.robot != self.robot_id:
+                self._peers.setdefault(event.robot, None)
+        elif isinstance(event, PeerLost):
+            self._peers.pop(event.robot, None)
+            self._invited = {k for k in self._invited if k[2] != event.robot}
+        elif isinstance(event, Rejected):
+            out.log("warning", "rejected_input", sender=event.sender_hint, reason=event.reason)
+        elif event.swarm != self.swarm:
+            out.log("warning", "foreign_swarm", swarm=event.swarm, sender=event.sender)
+        elif event.sender == self.robot_id:
+            pass  # our own broadcast coming back
+        elif isinstance(event, CallForBids | Award | CancelTask) and event.sender != AUCTIONEER_ID:
+            out.log("warning", "not_from_auctioneer", kind=event.kind, sender=event.sender)
+        elif isinstance(event, CallForBids):
+            self._on_call_for_bids(out, event, now)
+        elif isinstance(event, TeamInvite):
+            self._on_invite(out, event, now)
+        elif isinstance(event, TeamReply):
+            self._on_reply(out, event, now)
+        elif isinstance(event, Award):
+            self._on_award(out, event, now)
+        elif isinstance(event, CancelTask):
+            self._on_cancel(out, event, now)
+        elif isinstance(event, RobotState):
+            self._on_peer_state(event)
+        else:
+            out.log("debug", "ignored", kind=event.kind, sender=event.sender)
+        self._sync_timers(out)
+        self._report_state(out)
+        return out.actions
+
+    # ------------------------------------------------------------------ auctions and bids
+
+    def _on_call_for_bids(self, out: _Outbox, cfb: CallForBids, now: float) -> None:
+        earliest = max(now, cfb.deadline + self.start_margin)
+        auction = _Auction(
+            auction_id=cfb.auction_id,
+            tasks={t.id: t for t in cfb.tasks},
+            deadline=cfb.deadline,
+            objective=cfb.objective,
+            earliest_start=earliest,
+        )
+        self._remember(auction)
+        for robot in cfb.robots:
+            if robot != self.robot_id:
+                self._peers.setdefault(robot, None)
+        if now > cfb.deadline:
+            out.log(
+                "warning", "call_for_bids_expired", auction=cfb.auction_id, deadline=cfb.deadline
+            )
+            return
+        for task in cfb.tasks:
+            self._tasks[task.id] = task
+        early = [i for i in self._early_invites if i.auction_id == cfb.auction_id]
+        self._early_invites = [i for i in self._early_invites if i.auction_id != cfb.auction_id]
+        for invite in early:
+            self._on_invite(out, invite, now)
+        for task in cfb.tasks:
+            if self.schedule.leg(task.id) is not None:
+                out.log("info", "already_committed", auction=cfb.auction_id, task=task.id)
+                continue
+            if single_job(task, self.robot_id, earliest) is not None:
+                self._bid_single(out, auction, task, now)
+            if cfb.team_bids and is_pair_task(task):
+                self._invite(out, auction, task)
+
+    def _bid_single(self, out: _Outbox, auction: _Auction, task: Task, now: float) -> None:
+        try:
+            quote = quote_single(
+                self.schedule,
+                task,
+                self.robot_id,
+                auction.objective,
+                now=now,
+                earliest_start=auction.earliest_start,
+            )
+        except NoBid as exc:
+            out.log("info", "no_bid", auction=auction.auction_id, task=task.id, reason=str(exc))
+            return
+        self._send_bid(out, auction, quote, availability=None)
+
+    def _send_bid(
+        self, out: _Outbox, auction: _Auction, quote: Quote, availability: Availability | None
+    ) -> None:
+        key = (auction.auction_id, quote.task_id, _unordered(*quote.plan.robots))
+        self._offers[key] = _Offer(auction.earliest_start, auction.objective, availability)
+        bid = Bid(
+            **self._envelope(),
+            auction_id=auction.auction_id,
+            task_id=quote.task_id,
+            price=quote.price,
+            plan=quote.plan,
+        )
+        out.actions.append(Send(to=AUCTIONEER_ID, message=bid))
+        out.log(
+            "debug",
+            "bid",
+            auction=auction.auction_id,
+            task=quote.task_id,
+            team=list(quote.plan.robots),
+            price=quote.price,
+        )
+
+    def _my_availability(self, auction: _Auction) -> Availability:
+        position, ready = self.schedule.availability(auction.earliest_start)
+        return Availability(
+            robot=self.robot_id, position=position, speed=self.speed, ready_at=ready
+        )
+
+    def _invite(self, out: _Outbox, auction: _Auction, task: Task) -> None:
+        candidates = {r: a for r, a in self._peers.items() if r > self.robot_id}
+        if not candidates or self.max_partners == 0:
+            return
+        me = self._my_availability(auction)
+        for partner in rank_partners(task, me, candidates, self.max_partners):
+            self._invited.add((auction.auction_id, task.id, partner))
+            invite = TeamInvite(
+                **self._envelope(), auction_id=auction.auction_id, task_id=task.id, partner=partner
+            )
+            out.actions.append(Send(to=partner, message=invite))
+            out.log("debug", "invite", auction=auction.auction_id, task=task.id, partner=partner)
+
+    def _on_invite(self, out: _Outbox, invite: TeamInvite, now: float) -> None:
+        if invite.partner != self.robot_id:
+            out.log("warning", "invite_not_for_me", partner=invite.partner, sender=invite.sender)
+            return
+        self._peers.setdefault(invite.sender, None)
+        auction = self._auctions.get(invite.auction_id)
+        if auction is None and len(self._early_invites) < _KEEP_AUCTIONS:
+            # Live transports do not order messages from different senders: the invitation can
+            # overtake the call for bids it refers to.  Answer it when the call arrives.
+            self._early_invites.append(invite)
+            return
+        task = auction.tasks.get(invite.task_id) if auction is not None else None
+        refusal = ""
+        if auction is None or task is None:
+            refusal = "unknown auction or task"
+        elif now > auction.deadline:
+            refusal = "the auction's bidding has closed"
+        elif not is_pair_task(task):
+            refusal = f"a {task.kind} task is done by one robot"
+        elif self.schedule.leg(task.id) is not None:
+            refusal = "already committed to this task"
+        elif isinstance(task, PushTask):
+            try:
+                self.geometry.distance(self.schedule.end_position, task.box)
+            except GeometryError as exc:
+                refusal = f"cannot reach the box: {exc}"
+        if auction is not None:
+            me = self._my_availability(auction)
+        else:
+            position, ready = self.schedule.availability(now)
+            me = Availability(
+                robot=self.robot_id, position=position, speed=self.speed, ready_at=ready
+            )
+        reply = TeamReply(
+            **self._envelope(),
+            auction_id=invite.auction_id,
+            task_id=invite.task_id,
+            inviter=invite.sender,
+            consent=not refusal,
+            position=me.position,
+            speed=me.speed,
+            ready_at=me.ready_at,
+        )
+        out.actions.append(Send(to=invite.sender, message=reply))
+        out.actions.append(Send(to=AUCTIONEER_ID, message=reply))
+        if refusal:
+            out.log(
+                "info", "invite_refused", task=invite.task_id, inviter=invite.sender, reason=refusal
+            )
+            return
+        assert auction is not None
+        team_key = (invite.auction_id, invite.task_id, _unordered(self.robot_id, invite.sender))
+        self._offers[team_key] = _Offer(auction.earliest_start, auction.objective, me)
+
+    def _on_reply(self, out: _Outbox, reply: TeamReply, now: float) -> None:
+        key = (reply.auction_id, reply.task_id, reply.sender)
+        if reply.inviter != self.robot_id or key not in self._invited:
+            out.log("warning", "unexpected_team_reply", task=reply.task_id, sender=reply.sender)
+            return
+        self._invited.discard(key)
+        partner = Availability(
+            robot=reply.sender, position=reply.position, speed=reply.speed, ready_at=reply.ready_at
+        )
+        self._peers[reply.sender] = partner
+        if not reply.consent:
+            out.log("info", "partner_declined", task=reply.task_id, partner=reply.sender)
+            return
+        auction = self._auctions.get(reply.auction_id)
+        task = auction.tasks.get(reply.task_id) if auction is not None else None
+        if auction is None or task is None:
+            out.log("warning", "reply_for_forgotten_auction", auction=reply.auction_id)
+            return
+        if now > auction.deadline:
+            out.log("info", "team_reply_too_late", task=reply.task_id, partner=reply.sender)
+            return
+        if self.schedule.leg(task.id) is not None:
+            return
+        me = self._my_availability(auction)
+        try:
+            quote = quote_pair(self.geometry, task, me, partner, auction.objective)
+        except NoBid as exc:
+            out.log("info", "no_pair_bid", task=task.id, partner=reply.sender, reason=str(exc))
+            return
+        self._send_bid(out, auction, quote, availability=me)
+
+    # ------------------------------------------------------------------ awards
+
+    def _on_award(self, out: _Outbox, award: Award, now: float) -> None:
+        team = award.plan.robots
+        if self.robot_id not in team:
+            out.log("warning", "award_not_for_me", task=award.task_id, team=list(team))
+            return
+        existing = self.schedule.leg(award.task_id)
+        if existing is not None:
+            if existing.job.team == team:
+                self._ack(out, award, accepted=True)  # a repeated award: same answer
+            else:
+                self._ack(
+                    out, award, accepted=False, reason="already doing this task in another team"
+                )
+            return
+        auction = self._auctions.get(award.auction_id)
+        task = auction.tasks.get(award.task_id) if auction is not None else None
+        if task is None:
+            task = self._tasks.get(award.task_id)
+        if task is None:
+            self._ack(out, award, accepted=False, reason=f"unknown task {award.task_id!r}")
+            return
+        if now > award.ack_deadline + TIME_TOLERANCE:
+            self._ack(out, award, accepted=False, reason="award arrived after its ack deadline")
+            return
+        if len(team) == 1:
+            reason = self._commit_single(award, task, now)
+        else:
+            reason = self._commit_pair(award, task, now)
+        self._ack(out, award, accepted=not reason, reason=reason)
+        self._forget_offers(award.task_id)
+        if not reason:
+            out.log("info", "committed", task=award.task_id, team=list(team))
+
+    def _commit_single(self, award: Award, task: Task, now: float) -> str:
+        """Insert an awarded single task; returns a refusal reason, or "" when committed."""
+        offer = self._offers.get((award.auction_id, award.task_id, _unordered(*award.plan.robots)))
+        if offer is None:
+            return "no bid on record for this award"
+        job = single_job(task, self.robot_id, max(now, offer.earliest_start))
+        if job is None:
+            return f"task {task.id!r} needs two robots"
+        try:
+            insertion = self.schedule.best_insertion(job, offer.objective, now)
+        except GeometryError as exc:
+            return f"task is unreachable: {exc}"
+        finish = insertion.leg.finish_time
+        if finish > award.plan.finish_time + TIME_TOLERANCE:
+            return (
+                f"schedule changed since the bid: would finish at {finish:.3f} s, "
+                f"promised {award.plan.finish_time:.3f} s"
+            )
+        self.schedule.commit(insertion)
+        return ""
+
+    def _commit_pair(self, award: Award, task: Task, now: float) -> str:
+        """Append an awarded pair task; returns a refusal reason, or "" when committed."""
+        plan = award.plan
+        other = next(r for r in plan.robots if r != self.robot_id)
+        offer = self._offers.get(
+            (award.auction_id, award.task_id, _unordered(self.robot_id, other))
+        )
+        if offer is None:
+            return f"no consent or bid on record for a pair with {other!r}"
+        if not is_pair_task(task):
+            return f"a {task.kind} task is done by one robot"
+        if plan.meet_point is None or plan.meet_time is None:
+            return "a pair plan must give meet_point and meet_time"
+        job = Job(
+            task=task,
+            role=pair_role(task, plan.robots, self.robot_id),
+            team=plan.robots,
+            not_before=max(now, offer.earliest_start),
+            meet_point=(plan.meet_point[0], plan.meet_point[1]),
+            meet_time=plan.meet_time,
+        )
+        try:
+            leg = self.schedule.plan_pair_leg(job)
+        except MissedMeeting as exc:
+            return f"the plan no longer fits my schedule: {exc}"
+        except GeometryError as exc:
+            return f"cannot reach the meeting: {exc}"
+        if leg.finish_time > plan.finish_time + TIME_TOLERANCE:
+            return f"would finish at {leg.finish_time:.3f} s, plan says {plan.finish_time:.3f} s"
+        self.schedule.append_pair(job)
+        return ""
+
+    def _ack(self, out: _Outbox, award: Award, *, accepted: bool, reason: str = "") -> None:
+        ack = AwardAck(
+            **self._envelope(),
+            auction_id=award.auction_id,
+            task_id=award.task_id,
+            accepted=accepted,
+            reason=reason[:500],
+        )
+        out.actions.append(Send(to=AUCTIONEER_ID, message=ack))
+        if not accepted:
+            out.log("warning", "award_refused", task=award.task_id, reason=reason)
+
+    def _forget_offers(self, task_id: str) -> None:
+        self._offers = {k: v for k, v in self._offers.items() if k[1] != task_id}
+        self._invited = {k for k in self._invited if k[1] != task_id}
+
+    # ------------------------------------------------------------------ cancellation
+
+    def _on_cancel(self, out: _Outbox, cancel: CancelTask, now: float) -> None:
+        self._forget_offers(cancel.task_id)
+        removal = self.schedule.remove(cancel.task_id, now)
+        if removal is None:
+            out.log("debug", "cancel_not_in_schedule", task=cancel.task_id)
+            return
+        why = f"cancelled: {cancel.reason}" if cancel.reason else "cancelled"
+        if removal.was_started:
+            self._progress(out, removal.removed, "failed", now, reason=why)
+        else:
+            out.log("info", "task_dropped", task=cancel.task_id, reason=why)
+        for leg, reason in removal.missed:
+            self._progress(out, leg, "failed", now, reason=reason, with_route=False)
+
+    # ------------------------------------------------------------------ progress on timers
+
+    def _on_timer(self, out: _Outbox, timer: TimerFired, now: float) -> None:
+        self._timers.pop(timer.name, None)
+        if not timer.name.startswith(_TIMER_PREFIX):
+            out.log("debug", "unknown_timer", name=timer.name)
+            return
+        task_id, _, what = timer.name[len(_TIMER_PREFIX) :].rpartition(":")
+        leg = self.schedule.leg(task_id)
+        if leg is None:
+            return  # a timer of a task that finished or was dropped
+        if what == "start":
+            self._finish_before(out, task_id, now)
+            self._start(out, leg, now)
+        elif what == "done" and leg.finish_time <= now + TIME_TOLERANCE:
+            self._complete_through(out, task_id, now)
+
+    def _start(self, out: _Outbox, leg: Leg, now: float) -> None:
+        if leg.task_id in self.schedule.started:
+            return
+        self.schedule.mark_started(leg.task_id)
+        # Report the planned instants: they are what the route shows, even if a live timer is late.
+        self._progress(out, leg, "started", leg.start_time, with_route=False)
+
+    def _finish_before(self, out: _Outbox, task_id: str, now: float) -> None:
+        """Complete the legs before ``task_id`` that are due (timers at equal times, any order)."""
+        index = self.schedule.index_of(task_id)
+        if index:
+            previous = self.schedule.legs[index - 1]
+            if previous.finish_time <= now + TIME_TOLERANCE:
+                self._complete_through(out, previous.task_id, now)
+
+    def _complete_through(self, out: _Outbox, task_id: str, now: float) -> None:
+        for leg in list(self.schedule.legs):
+            self._start(out, leg, now)
+            if leg.task_id == task_id:
+                break
+        for leg in self.schedule.complete(task_id):
+            self._progress(out, leg, "done", leg.finish_time)
+
+    def _catch_up(self, out: _Outbox, now: float) -> None:
+        """Report legs whose times passed without their timer (a late live timer)."""
+        for leg in list(self.schedule.legs):
+            if leg.finish_time < now - TIME_TOLERANCE:
+                self._complete_through(out, leg.task_id, now)
+            elif leg.start_time < now - TIME_TOLERANCE:
+                self._start(out, leg, now)
+                break
+            else:
+                break
+
+    def _progress(
+        self,
+        out: _Outbox,
+        leg: Leg,
+        status: Literal["started", "done", "failed"],
+        now: float,
+        *,
+        reason: str = "",
+        with_route: bool = True,
+    ) -> None:
+        msg = TaskProgress(
+            **self._envelope(),
+            task_id=leg.task_id,
+            status=status,
+            time=now,
+            reason=reason[:500],
+            route=leg.route if with_route else (),
+            box_route=leg.box_route if with_route else (),
+            meet_point=leg.job.meet_point,
+        )
+        out.actions.append(Send(to=AUCTIONEER_ID, message=msg))
+
+    def _sync_timers(self, out: _Outbox) -> None:
+        wanted: dict[str, float] = {}
+        for leg in self.schedule.legs:
+            if leg.task_id not in self.schedule.started:
+                wanted[timer_name(leg.task_id, "start")] = leg.start_time
+            wanted[timer_name(leg.task_id, "done")] = leg.finish_time
+        for name in sorted(set(self._timers) - set(wanted)):
+            out.actions.append(CancelTimer(name=name))
+            del self._timers[name]
+        for name, at in wanted.items():
+            if self._timers.get(name) != at:
+                out.actions.append(StartTimer(name=name, at=at))
+                self._timers[name] = at
+
+    # ------------------------------------------------------------------ peers and state
+
+    def _on_peer_state(self, state: RobotState) -> None:
+        if state.robot == self.robot_id:
+            return
+        if state.available:
+            self._peers[state.robot] = Availability(
+                robot=state.robot,
+                position=state.position,
+                speed=state.speed,
+                ready_at=state.ready_at,
+            )
+        else:
+            self._peers.pop(state.robot, None)
+
+    def _report_state(self, out: _Outbox, *, force: bool = False) -> None:
+        state = (self.schedule.end_position, self.schedule.end_time)
+        if not force and state == self._reported_state:
+            return
+        self._reported_state = state
+        msg = RobotState(
+            **self._envelope(),
+            robot=self.robot_id,
+            position=state[0],
+            speed=self.speed,
+            ready_at=state[1],
+        )
+        out.actions.append(Send(to=AUCTIONEER_ID, message=msg))
+        if self.share_state:
+            out.actions.append(Send(to=BROADCAST, message=msg))
+
+    def _remember(self, auction: _Auction) -> None:
+        self._auctions[auction.auction_id] = auction
+        self._auctions.move_to_end(auction.auction_id)
+        while len(self._auctions) > _KEEP_AUCTIONS:
+            old, _ = self._auctions.popitem(last=False)
+            self._offers = {k: v for k, v in self._offers.items() if k[0] != old}
+            self._invited = {k for k in self._invited if k[0] != old}
+
+    def _envelope(self) -> dict[str, Any]:
+        self._seq += 1
+        return {"swarm": self.swarm, "sender": self.robot_id, "msg_id": f"m{self._seq}"}
+
+
+def _unordered(*robots: str) -> tuple[str, ...]:
+    """The key of an offer: the bidders' ids, sorted (a pair's order is the solver's choice)."""
+    return tuple(sorted(robots))

@@ -1,0 +1,151 @@
+"""Timed routes: polylines with a clock, and a caching view of the world's shortest paths.
+
+A timed route is a tuple of waypoints ``(t, x, y)`` (seconds, metres, metres) with non-decreasing
+``t``; between two waypoints the mover goes in a straight line at constant speed.  A wait is two
+waypoints at the same place.  Everything a robot reports on the wire is built here, so the rules
+"never faster than the mover's speed" and "only along the world's obstacle-free paths" live in one
+place.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Iterable, Sequence
+
+from meetpoint import World
+
+Point = tuple[float, float]
+TimedPoint = tuple[float, float, float]
+
+TIME_TOLERANCE = 1e-6
+"""Seconds by which two computed times may differ and still count as equal (float noise)."""
+
+_SAME_PLACE = 1e-9
+"""Metres below which two points are the same place."""
+
+
+def polyline_length(points: Sequence[Point]) -> float:
+    """Length (m) of the polyline through ``points``; 0 for fewer than two points."""
+    return sum(math.dist(a, b) for a, b in itertools.pairwise(points))
+
+
+def same_place(a: Point, b: Point) -> bool:
+    return math.dist(a, b) <= _SAME_PLACE
+
+
+class Route:
+    """A timed route under construction, always extended at its end (a small builder).
+
+    Keeping the builder separate from the frozen tuple it produces means every leg of a robot is
+    made by the same three moves: :meth:`wait_until`, :meth:`move_along` and :meth:`result`.
+    """
+
+    def __init__(self, t: float, position: Point) -> None:
+        self._points: list[TimedPoint] = [(t, position[0], position[1])]
+
+    @property
+    def time(self) -> float:
+        return self._points[-1][0]
+
+    @property
+    def position(self) -> Point:
+        _, x, y = self._points[-1]
+        return (x, y)
+
+    def wait_until(self, t: float) -> None:
+        """Stay where the route ends until ``t`` (s); no-op if ``t`` is not later."""
+        if t > self.time + 1e-12:
+            x, y = self.position
+            self._points.append((t, x, y))
+
+    def move_along(self, path: Sequence[Point], speed: float) -> None:
+        """Follow ``path`` at ``speed`` (m/s), joining its first point to the route's end."""
+        if speed <= 0.0:
+            raise ValueError(f"speed must be > 0 m/s to move, got {speed!r}")
+        for point in path:
+            here = self.position
+            step = math.dist(here, point)
+            if step <= _SAME_PLACE:
+                continue
+            self._points.append((self.time + step / speed, float(point[0]), float(point[1])))
+
+    def result(self) -> tuple[TimedPoint, ...]:
+        return tuple(self._points)
+
+
+def position_at(route: Sequence[TimedPoint], t: float) -> Point:
+    """Where a mover following ``route`` is at time ``t`` (clamped to the route's ends)."""
+    if not route:
+        raise ValueError("an empty route has no position")
+    if t <= route[0][0]:
+        return (route[0][1], route[0][2])
+    for (t0, x0, y0), (t1, x1, y1) in itertools.pairwise(route):
+        if t <= t1:
+            if t1 <= t0:
+                return (x1, y1)
+            f = (t - t0) / (t1 - t0)
+            return (x0 + f * (x1 - x0), y0 + f * (y1 - y0))
+    return (route[-1][1], route[-1][2])
+
+
+def route_until(route: Sequence[TimedPoint], t: float) -> tuple[TimedPoint, ...]:
+    """The part of ``route`` up to time ``t``, ending with the interpolated waypoint at ``t``."""
+    if not route:
+        return ()
+    if t <= route[0][0]:
+        return (route[0],)
+    kept = [p for p in route if p[0] < t]
+    if route[-1][0] <= t:
+        return tuple(route)
+    x, y = position_at(route, t)
+    return (*kept, (t, x, y))
+
+
+def concatenate(routes: Iterable[Sequence[TimedPoint]]) -> tuple[TimedPoint, ...]:
+    """Join consecutive routes, dropping the waypoint repeated where one ends, the next begins."""
+    out: list[TimedPoint] = []
+    for route in routes:
+        for p in route:
+            if out and abs(out[-1][0] - p[0]) <= 1e-12 and same_place(out[-1][1:], p[1:]):
+                continue
+            out.append(p)
+    return tuple(out)
+
+
+class Geometry:
+    """A robot's view of a :class:`meetpoint.World`: shortest paths and distances, memoised.
+
+    Pricing asks the same few distances many times (every insertion position re-times the tail of
+    the schedule), so each ordered pair of points is planned once.  Distances are the lengths of
+    the returned paths, so a leg's timing and its route always agree to the last bit.
+    """
+
+    _MAX_ENTRIES = 50_000
+    """Forget everything past this many pairs (robots that stop mid-way add new points)."""
+
+    def __init__(self, world: World) -> None:
+        self.world = world
+        self._paths: dict[tuple[Point, Point], tuple[tuple[Point, ...], float]] = {}
+
+    def _lookup(self, a: Point, b: Point) -> tuple[tuple[Point, ...], float]:
+        key = (a, b)
+        cached = self._paths.get(key)
+        if cached is None:
+            if same_place(a, b):
+                path: tuple[Point, ...] = (a, b)
+            else:
+                path = tuple((float(x), float(y)) for x, y in self.world.path(a, b))
+            cached = (path, polyline_length(path))
+            if len(self._paths) >= self._MAX_ENTRIES:
+                self._paths.clear()
+            self._paths[key] = cached
+        return cached
+
+    def path(self, a: Point, b: Point) -> tuple[Point, ...]:
+        """Shortest obstacle-free polyline ``a`` -> ``b`` (raises ``meetpoint.GeometryError``)."""
+        return self._lookup(a, b)[0]
+
+    def distance(self, a: Point, b: Point) -> float:
+        """Geodesic distance (m) from ``a`` to ``b``: the length of :meth:`path`."""
+        return self._lookup(a, b)[1]

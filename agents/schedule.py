@@ -1,0 +1,470 @@
+"""A robot's committed work as a timeline of legs, and where a new task fits best.
+
+A *job* is what the robot promised to do for one task; a *leg* is that job timed: when the robot
+leaves, when it finishes, and its timed route from the end of its previous leg.  Legs run back to
+back in list order; a leg departs at ``max(previous finish, job.not_before)``.
+
+Single-robot jobs (a visit, pushing a box alone) are *flexible*: inserting a task before them
+delays them.  Two kinds of leg are *anchors* that nothing may be inserted before:
+
+- a leg already started (the robot is on its way), and
+- a pair leg (pushing with a helper, a rendezvous).  Its meeting point and meeting time are shared
+  with the partner, who planned its own day around them; moving them would break the partner's
+  plan.  A pair leg is therefore always appended after the robot's committed work (the
+  availability it promised) and its meeting time never moves; only the approach to the meeting is
+  re-planned when an earlier task is cancelled (the robot then waits longer at the meeting).
+
+Times are seconds on the market clock, distances metres, speeds m/s.
+
+Marginal cost of a new task at insertion position ``i`` (the price of a single bid):
+
+- ``makespan`` (MiniMax): the robot's schedule end time after insertion (absolute, s);
+- ``total-time`` (MiniSum): the increase of the sum of the finish times of the robot's tasks
+  (the new task's finish plus the delay it causes to every later task, s).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal
+
+from agents.routes import TIME_TOLERANCE, Geometry, Point, Route, TimedPoint, route_until
+from protocol.messages import Objective, PushTask, RendezvousTask, VisitTask
+
+Task = VisitTask | PushTask | RendezvousTask
+Role = Literal["visit", "solo-push", "pusher", "helper", "meet"]
+"""What a robot does for a task: ``pusher`` reaches the box first and pushes it to the meeting,
+``helper`` walks to the meeting; both then push together; ``meet`` is one side of a rendezvous."""
+
+PAIR_ROLES: frozenset[str] = frozenset({"pusher", "helper", "meet"})
+
+_ROLE_TASK: dict[str, type[VisitTask | PushTask | RendezvousTask]] = {
+    "visit": VisitTask,
+    "solo-push": PushTask,
+    "pusher": PushTask,
+    "helper": PushTask,
+    "meet": RendezvousTask,
+}
+
+
+class MissedMeeting(ValueError):
+    """A pair leg cannot reach its meeting by the agreed time from where the robot would start."""
+
+
+class StaleInsertion(ValueError):
+    """An insertion was computed against an older version of the schedule."""
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Job:
+    """What a robot promised to do for ``task``, independent of when it starts.
+
+    ``not_before`` (s) is the earliest departure (a task cannot start before it was awarded).
+    Pair roles carry the shared ``meet_point`` (m) and ``meet_time`` (s); ``team`` lists the
+    robots in plan order (the pusher first).
+    """
+
+    task: Task
+    role: Role
+    team: tuple[str, ...]
+    not_before: float = 0.0
+    meet_point: Point | None = None
+    meet_time: float | None = None
+
+    def __post_init__(self) -> None:
+        expected = _ROLE_TASK[self.role]
+        if not isinstance(self.task, expected):
+            raise ValueError(
+                f"role {self.role!r} does not fit task {self.task.id!r} of kind {self.task.kind!r}"
+            )
+        if (
+            self.role == "solo-push"
+            and isinstance(self.task, PushTask)
+            and (self.task.solo_speed <= 0.0)
+        ):
+            raise ValueError(f"task {self.task.id!r}: solo_speed is 0, one robot cannot push it")
+        if self.is_pair and (self.meet_point is None or self.meet_time is None):
+            raise ValueError(f"role {self.role!r} needs meet_point and meet_time")
+
+    @property
+    def task_id(self) -> str:
+        return self.task.id
+
+    @property
+    def is_pair(self) -> bool:
+        return self.role in PAIR_ROLES
+
+
+def single_job(task: Task, robot: str, not_before: float) -> Job | None:
+    """The job of doing ``task`` alone, or ``None`` if one robot cannot do it."""
+    if isinstance(task, VisitTask):
+        return Job(task=task, role="visit", team=(robot,), not_before=not_before)
+    if isinstance(task, PushTask) and task.solo_speed > 0.0:
+        return Job(task=task, role="solo-push", team=(robot,), not_before=not_before)
+    return None
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Leg:
+    """A job timed: departure ``start_time``, ``finish_time`` (s), and the robot's ``route``.
+
+    ``route`` runs from the end of the previous leg (its finish time and place; an idle robot
+    waits there) to this leg's end.  ``box_route`` is the box's timed route for a push the robot
+    leads (alone, or as the pusher of a pair), from the moment the box starts moving.
+    """
+
+    job: Job
+    start_time: float
+    finish_time: float
+    route: tuple[TimedPoint, ...]
+    box_route: tuple[TimedPoint, ...] = ()
+
+    @property
+    def task_id(self) -> str:
+        return self.job.task_id
+
+    @property
+    def end_position(self) -> Point:
+        _, x, y = self.route[-1]
+        return (x, y)
+
+
+def job_duration(geo: Geometry, job: Job, speed: float, start: Point) -> tuple[float, Point]:
+    """Seconds a flexible job takes from departure at ``start``, and where it ends."""
+    task = job.task
+    if job.role == "visit" and isinstance(task, VisitTask):
+        return geo.distance(start, task.location) / speed + task.service_time, task.location
+    if job.role == "solo-push" and isinstance(task, PushTask):
+        walk = geo.distance(start, task.box) / speed
+        return walk + geo.distance(task.box, task.goal) / task.solo_speed, task.goal
+    raise ValueError(f"job for {job.task_id!r} with role {job.role!r} has no free timing")
+
+
+def build_leg(geo: Geometry, job: Job, speed: float, prev_time: float, prev_pos: Point) -> Leg:
+    """Time ``job`` for a robot (``speed`` m/s) that ended its previous leg at ``prev_pos`` at
+    ``prev_time``.  Raises :class:`MissedMeeting` if a pair leg cannot make its meeting, and
+    ``meetpoint.GeometryError`` if a place is unreachable."""
+    start = max(prev_time, job.not_before)
+    route = Route(prev_time, prev_pos)
+    route.wait_until(start)
+    task = job.task
+    box_route: tuple[TimedPoint, ...] = ()
+    if job.role == "visit" and isinstance(task, VisitTask):
+        route.move_along(geo.path(prev_pos, task.location), speed)
+        route.wait_until(route.time + task.service_time)
+    elif job.role == "solo-push" and isinstance(task, PushTask):
+        route.move_along(geo.path(prev_pos, task.box), speed)
+        box = Route(route.time, task.box)
+        for mover in (route, box):
+            mover.move_along(geo.path(task.box, task.goal), task.solo_speed)
+        box_route = box.result()
+    elif job.role == "pusher" and isinstance(task, PushTask):
+        meet, meet_time = _meeting(job)
+        route.move_along(geo.path(prev_pos, task.box), speed)
+        box = Route(route.time, task.box)
+        to_meet = geo.path(task.box, meet)
+        if geo.distance(task.box, meet) > 1e-9:
+            if task.solo_speed <= 0.0:
+                raise MissedMeeting(
+                    f"task {task.id!r}: the box cannot move alone (solo_speed 0) but the meeting "
+                    f"point {meet} is away from the box {task.box}"
+                )
+            for mover in (route, box):
+                mover.move_along(to_meet, task.solo_speed)
+        _check_on_time(task.id, job.role, route.time, meet_time)
+        for mover in (route, box):
+            mover.wait_until(meet_time)
+            mover.move_along(geo.path(meet, task.goal), task.joint_speed)
+        box_route = box.result()
+    elif job.role == "helper" and isinstance(task, PushTask):
+        meet, meet_time = _meeting(job)
+        route.move_along(geo.path(prev_pos, meet), speed)
+        _check_on_time(task.id, job.role, route.time, meet_time)
+        route.wait_until(meet_time)
+        route.move_along(geo.path(meet, task.goal), task.joint_speed)
+    elif job.role == "meet" and isinstance(task, RendezvousTask):
+        meet, meet_time = _meeting(job)
+        route.move_along(geo.path(prev_pos, meet), speed)
+        _check_on_time(task.id, job.role, route.time, meet_time)
+        route.wait_until(meet_time)
+    else:  # pragma: no cover - Job.__post_init__ pairs roles with task kinds
+        raise ValueError(f"role {job.role!r} does not fit task {task.id!r}")
+    return Leg(
+        job=job, start_time=start, finish_time=route.time, route=route.result(), box_route=box_route
+    )
+
+
+def _meeting(job: Job) -> tuple[Point, float]:
+    assert job.meet_point is not None and job.meet_time is not None  # checked in Job
+    return job.meet_point, job.meet_time
+
+
+def _check_on_time(task_id: str, role: str, arrival: float, meet_time: float) -> None:
+    if arrival > meet_time + TIME_TOLERANCE:
+        raise MissedMeeting(
+            f"task {task_id!r} ({role}): arrives at the meeting at {arrival:.6f} s, "
+            f"after the agreed meeting time {meet_time:.6f} s"
+        )
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Insertion:
+    """The outcome of inserting ``job`` at position ``index`` of a schedule (not yet committed).
+
+    ``legs`` are the new leg followed by the re-timed legs after it; ``makespan`` is the robot's
+    schedule end after insertion (s); ``added_finish_time`` the increase of the sum of its tasks'
+    finish times (s).
+    """
+
+    job: Job
+    index: int
+    legs: tuple[Leg, ...]
+    version: int
+    makespan: float
+    added_finish_time: float
+
+    @property
+    def leg(self) -> Leg:
+        return self.legs[0]
+
+    def cost(self, objective: Objective) -> float:
+        """The marginal cost under ``objective`` (the price of a single bid), s."""
+        return self.makespan if objective == "makespan" else self.added_finish_time
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Removal:
+    """What dropping a task did: the ``removed`` leg (cut at the time it stopped if it had
+    started), the legs re-timed after it, and pair legs that can no longer make their meeting
+    (dropped too, each with a reason)."""
+
+    removed: Leg
+    was_started: bool
+    retimed: tuple[Leg, ...]
+    missed: tuple[tuple[Leg, str], ...] = ()
+
+
+@dataclass(slots=True)
+class Schedule:
+    """The committed, unfinished legs of one robot (``speed`` m/s), in order.
+
+    ``origin_time``/``origin_position``: where and when the last finished leg ended (at first,
+    the robot's start).  ``version`` changes whenever the legs change, so a computed
+    :class:`Insertion` can tell it is stale.
+    """
+
+    geometry: Geometry
+    speed: float
+    origin_position: Point
+    origin_time: float = 0.0
+    legs: list[Leg] = field(default_factory=list)
+    version: int = 0
+    started: set[str] = field(default_factory=set)
+
+    # ------------------------------------------------------------------ queries
+
+    @property
+    def end_time(self) -> float:
+        """When the robot is free after its committed work (s); in the past if it is idle."""
+        return self.legs[-1].finish_time if self.legs else self.origin_time
+
+    @property
+    def end_position(self) -> Point:
+        """Where the robot is after its committed work (m)."""
+        return self.legs[-1].end_position if self.legs else self.origin_position
+
+    def availability(self, not_before: float) -> tuple[Point, float]:
+        """Position and ready time after committed work, no earlier than ``not_before``."""
+        return self.end_position, max(self.end_time, not_before)
+
+    def index_of(self, task_id: str) -> int | None:
+        for i, leg in enumerate(self.legs):
+            if leg.task_id == task_id:
+                return i
+        return None
+
+    def leg(self, task_id: str) -> Leg | None:
+        i = self.index_of(task_id)
+        return None if i is None else self.legs[i]
+
+    def is_started(self, leg: Leg, now: float) -> bool:
+        return leg.task_id in self.started or leg.start_time < now - TIME_TOLERANCE
+
+    def anchor(self, now: float) -> int:
+        """Index of the last leg nothing may be inserted before (started or pair), or -1."""
+        for i in range(len(self.legs) - 1, -1, -1):
+            leg = self.legs[i]
+            if leg.job.is_pair or self.is_started(leg, now):
+                return i
+        return -1
+
+    def insertion_positions(self, now: float) -> range:
+        """Where a flexible job may go: after the anchor, up to the end."""
+        return range(self.anchor(now) + 1, len(self.legs) + 1)
+
+    def _previous_end(self, index: int) -> tuple[float, Point]:
+        if index == 0:
+            return self.origin_time, self.origin_position
+        prev = self.legs[index - 1]
+        return prev.finish_time, prev.end_position
+
+    def _cheap_costs(self, job: Job, index: int) -> tuple[float, float]:
+        """(makespan, added finish time) of inserting ``job`` at ``index`` from durations alone."""
+        t, here = self._previous_end(index)
+        duration, here = job_duration(self.geometry, job, self.speed, here)
+        t = max(t, job.not_before) + duration
+        added = t
+        for leg in self.legs[index:]:
+            duration, here = job_duration(self.geometry, leg.job, self.speed, here)
+            t = max(t, leg.job.not_before) + duration
+            added += t - leg.finish_time
+        return t, added
+
+    def insertion_at(self, job: Job, index: int, now: float) -> Insertion:
+        """Insert the flexible ``job`` at position ``index`` (must be after the anchor)."""
+        if job.is_pair:
+            raise ValueError(f"pair job {job.task_id!r} is appended with append_pair, not inserted")
+        if self.index_of(job.task_id) is not None:
+            raise ValueError(f"task {job.task_id!r} is already in the schedule")
+        allowed = self.insertion_positions(now)
+        if index not in allowed:
+            raise ValueError(
+                f"cannot insert {job.task_id!r} at position {index}: allowed {list(allowed)}"
+            )
+        t, here = self._previous_end(index)
+        legs: list[Leg] = []
+        for j in (job, *(leg.job for leg in self.legs[index:])):
+            leg = build_leg(self.geometry, j, self.speed, t, here)
+            legs.append(leg)
+            t, here = leg.finish_time, leg.end_position
+        added = sum(leg.finish_time for leg in legs) - sum(
+            leg.finish_time for leg in self.legs[index:]
+        )
+        return Insertion(
+            job=job,
+            index=index,
+            legs=tuple(legs),
+            version=self.version,
+            makespan=legs[-1].finish_time,
+            added_finish_time=added,
+        )
+
+    def best_insertion(self, job: Job, objective: Objective, now: float) -> Insertion:
+        """The insertion of ``job`` with the least marginal cost under ``objective``.
+
+        Ties go to the smaller cost under the other objective, then to the earlier position.
+        Raises ``meetpoint.GeometryError`` if the task's places are unreachable.
+        """
+        if self.index_of(job.task_id) is not None:
+            raise ValueError(f"task {job.task_id!r} is already in the schedule")
+        best: tuple[float, float, int] | None = None
+        for index in self.insertion_positions(now):
+            makespan, added = self._cheap_costs(job, index)
+            key = (makespan, added, index) if objective == "makespan" else (added, makespan, index)
+            # Costs within float noise count as ties, so the earlier position wins them.
+            if (
+                best is None
+                or key[0] < best[0] - 1e-9
+                or (key[0] <= best[0] + 1e-9 and key[1:] < best[1:])
+            ):
+                best = key
+        assert best is not None  # the end of the schedule is always a position
+        return self.insertion_at(job, best[2], now)
+
+    # ------------------------------------------------------------------ changes
+
+    def commit(self, insertion: Insertion) -> None:
+        """Make ``insertion`` part of the schedule (raises :class:`StaleInsertion`)."""
+        if insertion.version != self.version:
+            raise StaleInsertion(
+                f"insertion of {insertion.job.task_id!r} was computed for schedule version "
+                f"{insertion.version}, the schedule is at version {self.version}"
+            )
+        self.legs[insertion.index :] = insertion.legs
+        self.version += 1
+
+    def plan_pair_leg(self, job: Job) -> Leg:
+        """Time the pair ``job`` after all committed work (raises :class:`MissedMeeting`)."""
+        if not job.is_pair:
+            raise ValueError(f"job {job.task_id!r} ({job.role}) is not a pair job")
+        if self.index_of(job.task_id) is not None:
+            raise ValueError(f"task {job.task_id!r} is already in the schedule")
+        return build_leg(self.geometry, job, self.speed, self.end_time, self.end_position)
+
+    def append_pair(self, job: Job) -> Leg:
+        """Append the pair ``job`` after all committed work (raises :class:`MissedMeeting`)."""
+        leg = self.plan_pair_leg(job)
+        self.legs.append(leg)
+        self.version += 1
+        return leg
+
+    def mark_started(self, task_id: str) -> None:
+        self.started.add(task_id)
+
+    def complete(self, task_id: str) -> list[Leg]:
+        """Finish every leg up to and including ``task_id``'s; returns them in order."""
+        index = self.index_of(task_id)
+        if index is None:
+            return []
+        done = self.legs[: index + 1]
+        del self.legs[: index + 1]
+        last = done[-1]
+        self.origin_time, self.origin_position = last.finish_time, last.end_position
+        for leg in done:
+            self.started.discard(leg.task_id)
+        self.version += 1
+        return done
+
+    def remove(self, task_id: str, now: float) -> Removal | None:
+        """Drop ``task_id``; a started leg stops where the robot is at ``now``.
+
+        The legs after it are re-timed (flexible ones move earlier; pair ones keep their meeting
+        and wait longer, or are dropped as missed if the new approach would be late).
+        Returns ``None`` if the task is not in the schedule.
+        """
+        index = self.index_of(task_id)
+        if index is None:
+            return None
+        leg = self.legs[index]
+        started = self.is_started(leg, now)
+        removed = leg
+        if started:
+            if index != 0:
+                raise RuntimeError(
+                    f"task {task_id!r} started while earlier legs are unfinished: "
+                    "complete them first"
+                )
+            route = route_until(leg.route, now)
+            box = leg.box_route
+            box_cut = route_until(box, now) if box and box[0][0] <= now else ()
+            removed = Leg(
+                job=leg.job,
+                start_time=leg.start_time,
+                finish_time=max(now, leg.start_time),
+                route=route,
+                box_route=box_cut,
+            )
+            _, x, y = route[-1]
+            self.origin_time, self.origin_position = max(now, self.origin_time), (x, y)
+        del self.legs[index]
+        self.started.discard(task_id)
+        retimed, missed = self._retime_from(index)
+        self.version += 1
+        return Removal(removed=removed, was_started=started, retimed=retimed, missed=missed)
+
+    def _retime_from(self, index: int) -> tuple[tuple[Leg, ...], tuple[tuple[Leg, str], ...]]:
+        t, here = self._previous_end(index)
+        kept: list[Leg] = []
+        missed: list[tuple[Leg, str]] = []
+        for old in self.legs[index:]:
+            try:
+                leg = build_leg(self.geometry, old.job, self.speed, t, here)
+            except MissedMeeting as exc:
+                missed.append((old, str(exc)))
+                continue
+            kept.append(leg)
+            t, here = leg.finish_time, leg.end_position
+        self.legs[index:] = kept
+        for leg, _ in missed:
+            self.started.discard(leg.task_id)
+        return tuple(kept), tuple(missed)
