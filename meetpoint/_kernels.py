@@ -29,7 +29,8 @@ def _strictly_inside(t: float, length2: float, tol: float) -> bool:
     if length2 <= 0.0:
         return False
     margin = tol / np.sqrt(length2)
-    return margin < t < 1.0 - margin
+    inside: bool = margin < t < 1.0 - margin
+    return inside
 
 
 @njit(cache=True, nogil=True)

@@ -14,6 +14,7 @@ expanded in increasing order of their free-plane lower bound (Section IV's bound
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Sequence
 
@@ -184,7 +185,7 @@ def _split(path: Sequence[Point], distance: float) -> tuple[list[Point], Point]:
     """The prefix of ``path`` of length ``distance`` (m) and the point where it ends."""
     out = [path[0]]
     left = distance
-    for p, q in zip(path, path[1:], strict=False):
+    for p, q in itertools.pairwise(path):
         seg = math.dist(p, q)
         if left <= seg:
             if left <= 0:
@@ -204,7 +205,7 @@ def _meeting(pa: Point, sa: float, ka: float, path_a: Sequence[Point], pb: Point
              ) -> Meeting:
     point = path_a[-1]
     if dist_a is None:
-        dist_a = sum(math.dist(p, q) for p, q in zip(path_a, path_a[1:], strict=False))
+        dist_a = sum(math.dist(p, q) for p, q in itertools.pairwise(path_a))
     arrive_a = sa + dist_a / ka
     arrive_b = sb + dist_b / kb
     t = max(arrive_a, arrive_b)
@@ -219,4 +220,4 @@ def _meeting(pa: Point, sa: float, ka: float, path_a: Sequence[Point], pb: Point
                    wait_a=t - arrive_a, wait_b=t - arrive_b)
 
 
-__all__ = ["rendezvous", "as_point"]
+__all__ = ["as_point", "rendezvous"]

@@ -38,6 +38,7 @@ return the same optimum.
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 from collections.abc import Sequence
@@ -116,10 +117,10 @@ def _triple_candidates(
     if len(idx):
         ai, bi, gi = a[idx][:, None], b[idx][:, None], g[idx][:, None]
         al, ga, dti = alpha[idx][:, None], gamma[idx][:, None], dt[idx][:, None]
-        l, h = lo[idx][:, None], hi[idx][:, None]
+        lo_i, h = lo[idx][:, None], hi[idx][:, None]
         steps = np.linspace(0.0, 1.0, SAMPLES)[None, :]
-        s = l + (h - l) * steps
-        width = (h - l) / (SAMPLES - 1)
+        s = lo_i + (h - lo_i) * steps
+        width = (h - lo_i) / (SAMPLES - 1)
         for k, side in enumerate((1.0, -1.0)):
 
             def phi(ss: FloatArray, side: float = side) -> FloatArray:
@@ -131,7 +132,7 @@ def _triple_candidates(
             vals = phi(s)
             best = np.argmin(vals, axis=1)
             centre = s[np.arange(len(idx)), best][:, None]
-            x0 = np.maximum(l, centre - width)
+            x0 = np.maximum(lo_i, centre - width)
             x1 = np.minimum(h, centre + width)
             # golden-section search on [x0, x1] (phi is smooth there away from the window ends)
             for _ in range(GOLDEN_STEPS):
@@ -141,7 +142,7 @@ def _triple_candidates(
                 x1 = np.where(left, e, x1)
                 x0 = np.where(left, x0, c)
             # the sampled best, the refined point and both window ends compete
-            cand_s = np.concatenate([centre, (x0 + x1) / 2.0, l, h], axis=1)
+            cand_s = np.concatenate([centre, (x0 + x1) / 2.0, lo_i, h], axis=1)
             cand_v = phi(cand_s)
             pick = np.argmin(cand_v, axis=1)
             rows = np.arange(len(idx))
@@ -274,4 +275,4 @@ def trace_pairs_of(result: SearchResult, box: Side, helper: Side
 
 
 def polyline_length(points: Sequence[Point]) -> float:
-    return float(sum(math.dist(p, q) for p, q in zip(points, points[1:], strict=False)))
+    return float(sum(math.dist(p, q) for p, q in itertools.pairwise(points)))

@@ -31,7 +31,6 @@ from shapely.geometry.base import BaseGeometry
 from meetpoint._kernels import BLOCKED, DEGENERATE, segment_status
 from meetpoint.errors import (
     InvalidObstacleError,
-    InvalidPointError,
     PointBlockedError,
     UnreachableError,
 )
@@ -146,7 +145,7 @@ class World:
             (np.concatenate([w, w]), (np.concatenate([i, j]), np.concatenate([j, i]))),
             shape=(n, n),
         ).tocsr()
-        self.graph_edges = int(len(w))
+        self.graph_edges = len(w)
         dist, pred = shortest_path(graph, method="D", directed=False, return_predecessors=True)
         return np.asarray(dist, dtype=np.float64), np.asarray(pred, dtype=np.int32)
 
@@ -159,7 +158,8 @@ class World:
         ca = d[:, 0] * a[:, 1] - d[:, 1] * a[:, 0]
         cb = d[:, 0] * b[:, 1] - d[:, 1] * b[:, 0]
         tol = self._tol * (np.hypot(d[:, 0], d[:, 1]) + 1.0)
-        return ~(((ca > tol) & (cb < -tol)) | ((ca < -tol) & (cb > tol)))
+        crossing: npt.NDArray[np.bool_] = ((ca > tol) & (cb < -tol)) | ((ca < -tol) & (cb > tol))
+        return ~crossing
 
     def _segments_free(self, starts: FloatArray, ends: FloatArray) -> npt.NDArray[np.bool_]:
         """Exact free-space test for each segment (both ends assumed free)."""
@@ -171,7 +171,7 @@ class World:
             self._edges,
             self._tol,
         )
-        ok = status != BLOCKED
+        ok: npt.NDArray[np.bool_] = status != BLOCKED
         unsure = np.flatnonzero(status == DEGENERATE)
         if len(unsure):
             ok[unsure] = self._segments_free_exact(starts[unsure], ends[unsure])
@@ -180,11 +180,14 @@ class World:
     def _segments_free_exact(self, starts: FloatArray, ends: FloatArray) -> npt.NDArray[np.bool_]:
         lines = shapely.linestrings(np.stack([starts, ends], axis=1))
         if self._free is not None:
-            return np.asarray(shapely.covers(self._free, lines), dtype=bool)
+            covered: npt.NDArray[np.bool_] = np.asarray(shapely.covers(self._free, lines), dtype=bool)
+            return covered
         if self._blocked.is_empty:
             return np.ones(len(starts), dtype=bool)
-        inside = shapely.relate_pattern(lines, self._blocked, "T********")
-        return ~np.asarray(inside, dtype=bool)
+        inside: npt.NDArray[np.bool_] = np.asarray(
+            shapely.relate_pattern(lines, self._blocked, "T********"), dtype=bool
+        )
+        return ~inside
 
     # ------------------------------------------------------------------ public queries
 
@@ -196,13 +199,15 @@ class World:
     def _free_mask(self, pts: FloatArray) -> npt.NDArray[np.bool_]:
         geoms = shapely.points(pts)
         if self._free is not None:
-            return np.asarray(shapely.covers(self._free, geoms), dtype=bool)
+            covered: npt.NDArray[np.bool_] = np.asarray(shapely.covers(self._free, geoms), dtype=bool)
+            return covered
         if self._blocked.is_empty:
             return np.ones(len(pts), dtype=bool)
-        return ~np.asarray(shapely.contains_properly(self._blocked, geoms), dtype=bool) & ~(
-            np.asarray(shapely.within(geoms, self._blocked), dtype=bool)
-            & ~np.asarray(shapely.intersects(geoms, shapely.boundary(self._blocked)), dtype=bool)
+        # unbounded plane: free unless strictly inside an obstacle (its boundary is free)
+        inside: npt.NDArray[np.bool_] = np.asarray(
+            shapely.contains_properly(self._blocked, geoms), dtype=bool
         )
+        return ~inside
 
     def visible(self, a: Sequence[float], b: Sequence[float]) -> bool:
         """True when the segment a-b stays in free space (touching an edge is fine)."""
@@ -464,7 +469,8 @@ def _reflex_corners(rings: list[FloatArray]) -> tuple[FloatArray, FloatArray, Fl
     nodes, prev, nxt = [], [], []
     for r in rings:
         p, n = np.roll(r, 1, axis=0), np.roll(r, -1, axis=0)
-        turn = (r[:, 0] - p[:, 0]) * (n[:, 1] - r[:, 1]) - (r[:, 1] - p[:, 1]) * (n[:, 0] - r[:, 0])
+        u, v = r - p, n - r
+        turn: FloatArray = u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0]
         keep = turn < 0
         nodes.append(r[keep])
         prev.append(p[keep])
