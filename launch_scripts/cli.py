@@ -19,6 +19,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "experiment": ("launch_scripts.experiments", "compare allocation methods on generated scenarios"),
     "auctioneer": ("launch_scripts.auctioneer_cli", "run one auctioneer process"),
     "agent": ("launch_scripts.agent_cli", "run one robot agent process"),
+    "hub": ("launch_scripts.hub_cli", "run a zenoh router (hub) a swarm's processes connect to"),
     "meet": ("launch_scripts.meet_cli", "compute a rendezvous or a box push and print it"),
     "figures": ("launch_scripts.figures", "draw the paper's figures with the corrected numbers"),
 }

@@ -34,24 +34,28 @@ import time
 import traceback
 from collections import Counter
 from collections.abc import Callable, Iterable, Iterator, Sequence
-from contextlib import contextmanager
+from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass, field
 from types import FrameType
 from typing import Any, Protocol
 
 import zenoh
 
+from protocol import codec, keys
 from protocol.actions import (
     Action,
     CancelTimer,
     Event,
     LocalEvent,
     Log,
+    PeerJoined,
+    PeerLost,
     Rejected,
     Send,
     StartTimer,
     TimerFired,
 )
+from protocol.messages import AUCTIONEER_ID
 
 LOGGER_NAME = "meetmarket.live"
 POLL_INTERVAL = 0.1
@@ -96,9 +100,7 @@ class MarketClock:
         return self.market_time(time.time())
 
     def to_bytes(self, swarm: str) -> bytes:
-        return json.dumps(
-            {"swarm": swarm, "epoch": self.epoch, "time_scale": self.time_scale}
-        ).encode()
+        return json.dumps({"swarm": swarm, "epoch": self.epoch, "time_scale": self.time_scale}).encode()
 
     @classmethod
     def from_bytes(cls, data: bytes, swarm: str) -> MarketClock:
@@ -199,9 +201,7 @@ _LEVELS = {
 
 
 def log_event(logger: logging.Logger, level: str, event: str, **detail: Any) -> None:
-    logger.log(
-        _LEVELS.get(level, logging.INFO), event, extra={"fields": {"event": event, **detail}}
-    )
+    logger.log(_LEVELS.get(level, logging.INFO), event, extra={"fields": {"event": event, **detail}})
 
 
 # --------------------------------------------------------------------------- the driver
@@ -245,6 +245,8 @@ class LiveDriver:
 
     ``publish(key, payload)`` performs a ``Send`` (a BLOCK ``put`` in production; tests may pass
     anything).  ``finished()`` is polled after every step; when it returns true the worker stops.
+    ``key_check(key, message)`` may return a reason to refuse a message that arrived on a key it
+    does not belong on (e.g. a bid on another robot's bid key); the default accepts everything.
     """
 
     def __init__(
@@ -254,12 +256,13 @@ class LiveDriver:
         node_id: str,
         swarm: str,
         publish: Callable[[str, bytes], None],
-        key_for_send: KeyForSend,
-        decode: Decoder,
-        encode: Callable[[Any], bytes],
-        decode_errors: tuple[type[BaseException], ...],
         logger: logging.Logger,
         finished: Callable[[], bool] = lambda: False,
+        key_for_send: KeyForSend = keys.key_for_send,
+        decode: Decoder = codec.decode,
+        encode: Callable[[Any], bytes] = codec.encode,
+        decode_errors: tuple[type[BaseException], ...] = (codec.ProtocolError,),
+        key_check: Callable[[str, Any], str | None] | None = None,
     ) -> None:
         self.machine = machine
         self.node_id = node_id
@@ -271,6 +274,7 @@ class LiveDriver:
         self._decode_errors = decode_errors
         self.logger = logger
         self._finished = finished
+        self._key_check = key_check
         self._inbox: queue.SimpleQueue[_Inbound] = queue.SimpleQueue()
         self._timers = TimerHeap()
         self._stop = threading.Event()
@@ -340,9 +344,7 @@ class LiveDriver:
             if next_at is not None:
                 timeout = min(timeout, max(0.0, self.clock.wall_time(next_at) - time.time()))
             try:
-                pending.append(
-                    self._inbox.get(timeout=timeout) if timeout > 0 else self._inbox.get_nowait()
-                )
+                pending.append(self._inbox.get(timeout=timeout) if timeout > 0 else self._inbox.get_nowait())
             except queue.Empty:
                 return
         while True:
@@ -393,11 +395,23 @@ class LiveDriver:
             return
         if message.sender == self.node_id:
             return  # our own broadcast echoed back by zenoh
+        refusal: str | None = None
         if message.swarm != self.swarm:
+            refusal = f"message for swarm {message.swarm!r} on a {self.swarm!r} key"
+        elif self._key_check is not None:
+            refusal = self._key_check(item.key, message)
+        if refusal is not None:
             self.stats.rejected += 1
-            reason = f"message for swarm {message.swarm!r} on a {self.swarm!r} key"
-            log_event(self.logger, "warning", "wrong_swarm", key=item.key, reason=reason)
-            self._dispatch(Rejected(sender_hint=message.sender, reason=reason), now)
+            log_event(
+                self.logger,
+                "warning",
+                "refused_on_arrival",
+                key=item.key,
+                reason=refusal,
+                sender=message.sender,
+                kind=message.kind,
+            )
+            self._dispatch(Rejected(sender_hint=message.sender, reason=refusal), now)
             return
         self.stats.received[message.kind] += 1
         self._dispatch(message, now)
@@ -445,6 +459,39 @@ class LiveDriver:
                 raise TypeError(f"unknown action {action!r}")
 
 
+# --------------------------------------------------------------------------- driver-level keys
+
+# Keys of the live runtime itself (not of the market protocol, so not in protocol.keys): the
+# shared clock and the auctioneer's liveliness token.  Written once, here.
+
+
+def clock_key(swarm: str) -> str:
+    """``meetmarket/<swarm>/clock``: the market clock (epoch, time scale) as JSON."""
+    return f"{keys.swarm_prefix(swarm)}/clock"
+
+
+def auctioneer_alive_key(swarm: str) -> str:
+    """``meetmarket/<swarm>/auctioneer/alive``: the auctioneer's liveliness token."""
+    return f"{keys.swarm_prefix(swarm)}/auctioneer/alive"
+
+
+def bid_on_own_key(swarm: str) -> Callable[[str, Any], str | None]:
+    """A ``key_check``: a bid must arrive on its sender's bid key of its auction."""
+
+    def check(key: str, message: Any) -> str | None:
+        if message.kind != "bid":
+            return None
+        try:
+            expected = keys.bid_key(swarm, message.auction_id, message.sender)
+        except codec.ProtocolError as error:
+            return str(error)
+        if key != expected:
+            return f"bid from {message.sender!r} arrived on {key!r}, not on its own bid key"
+        return None
+
+    return check
+
+
 # --------------------------------------------------------------------------- process plumbing
 
 
@@ -483,55 +530,267 @@ def parent_watch(parent_pid: int | None) -> Callable[[], bool]:
     return lambda: os.getppid() == parent_pid
 
 
-def robot_id_from_alive_key(key: str, pattern_prefix: str, suffix: str) -> str | None:
-    """The robot id in a liveliness key ``<prefix><id><suffix>``, or ``None``."""
-    if key.startswith(pattern_prefix) and key.endswith(suffix):
-        robot = key[len(pattern_prefix) : len(key) - len(suffix)]
-        return robot or None
-    return None
+class _Latch:
+    """A value set once from a callback thread, awaited from the main thread."""
+
+    def __init__(self) -> None:
+        self._event = threading.Event()
+        self.value: Any = None
+
+    def set(self, value: Any) -> None:
+        if not self._event.is_set():
+            self.value = value
+            self._event.set()
+
+    def wait(self, timeout: float) -> bool:
+        return self._event.wait(timeout)
+
+    def is_set(self) -> bool:
+        return self._event.is_set()
 
 
-def wait_until(
+def _wait_in_main_thread(
     condition: Callable[[], bool],
-    timeout: float,
+    timeout: float | None,
     stopping: Callable[[], bool],
-    interval: float = 0.01,
+    alive: Callable[[], bool],
+    every: Callable[[], None] = lambda: None,
 ) -> bool:
-    """Poll ``condition`` until true (-> True), ``timeout`` seconds pass or ``stopping()``."""
-    deadline = time.monotonic() + timeout
+    """Wait (signals stay deliverable) until ``condition()``; False on timeout, stop or orphan."""
+    deadline = None if timeout is None else time.monotonic() + timeout
     while not condition():
-        if stopping() or time.monotonic() >= deadline:
+        if stopping() or not alive():
             return False
-        time.sleep(interval)
+        if deadline is not None and time.monotonic() >= deadline:
+            return False
+        every()
+        time.sleep(0.02)
     return True
 
 
-def join_worker(
-    driver: LiveDriver, thread: threading.Thread, alive: Callable[[], bool] = lambda: True
-) -> None:
-    """Wait in the main thread (signals stay deliverable) until the worker ends."""
+def _run_worker_in_thread(driver: LiveDriver, clock: MarketClock, alive: Callable[[], bool]) -> None:
+    thread = threading.Thread(
+        target=driver.run_worker,
+        args=(clock,),
+        kwargs={"alive": alive},
+        name=f"meetmarket-worker-{driver.node_id}",
+    )
+    thread.start()
+    # The main thread only waits, so SIGINT/SIGTERM handlers run promptly.
     while thread.is_alive():
         thread.join(timeout=POLL_INTERVAL)
-        if not alive():
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class NodeReport:
+    """How a node's run ended."""
+
+    exit_code: int
+    reason: str
+    stats: dict[str, Any]
+
+
+def run_robot_node(
+    machine: StateMachine,
+    *,
+    swarm: str,
+    robot_id: str,
+    config: zenoh.Config,
+    logger: logging.Logger,
+    parent_pid: int | None = None,
+    clock_timeout: float | None = None,
+    stay_after_market: bool = False,
+) -> NodeReport:
+    """Run one robot until stopped (signal, parent gone) or the auctioneer leaves.
+
+    Opens the session, subscribes to the robot's keys (``protocol.keys.robot_subscriptions``),
+    holds its liveliness token, waits for the market clock (published by the auctioneer, or
+    fetched with a query when the robot joins late) and then runs the worker.  When the
+    auctioneer's token disappears after it was seen (the market closed, or the auctioneer died)
+    the robot exits, unless ``stay_after_market``.
+    """
+    from launch_scripts.zenoh_config import open_session
+
+    alive = parent_watch(parent_pid)
+    with open_session(config) as session, ExitStack() as stack:
+        driver = LiveDriver(
+            machine=machine,
+            node_id=robot_id,
+            swarm=swarm,
+            publish=blocking_publisher(session),
+            logger=logger,
+        )
+        clock_latch = _Latch()
+        auctioneer_seen = threading.Event()
+        ended = _Latch()
+
+        def on_clock(sample: zenoh.Sample) -> None:
+            try:
+                clock_latch.set(MarketClock.from_bytes(sample.payload.to_bytes(), swarm))
+            except ValueError as error:
+                log_event(logger, "warning", "bad_clock", reason=str(error))
+
+        def on_auctioneer(sample: zenoh.Sample) -> None:
+            if sample.kind == zenoh.SampleKind.PUT:
+                auctioneer_seen.set()
+            elif auctioneer_seen.is_set() and not stay_after_market:
+                ended.set("auctioneer_left")
+                driver.stop()
+
+        def stop() -> None:
+            ended.set("signal")
             driver.stop()
+
+        for key in keys.robot_subscriptions(swarm, robot_id):
+            stack.enter_context(session.declare_subscriber(key, driver.on_sample))
+        stack.enter_context(session.declare_subscriber(clock_key(swarm), on_clock))
+        stack.enter_context(
+            session.liveliness().declare_subscriber(auctioneer_alive_key(swarm), on_auctioneer, history=True)
+        )
+        stack.enter_context(session.liveliness().declare_token(keys.robot_alive_key(swarm, robot_id)))
+        stack.enter_context(stop_on_signals(stop))
+        log_event(logger, "info", "robot_up", robot=robot_id, swarm=swarm)
+
+        last_query = [0.0]
+
+        def ask_for_clock() -> None:
+            # A robot that joins after the clock was put asks the auctioneer's queryable.
+            if time.monotonic() - last_query[0] < 0.25:
+                return
+            last_query[0] = time.monotonic()
+            for reply in session.get(clock_key(swarm), timeout=0.2):
+                if reply.ok is not None:
+                    on_clock(reply.ok)
+
+        if not _wait_in_main_thread(
+            clock_latch.is_set, clock_timeout, driver_stopping(driver), alive, every=ask_for_clock
+        ):
+            reason = ended.value or ("parent_gone" if not alive() else "no_clock")
+            log_event(logger, "warning" if reason == "no_clock" else "info", "robot_down", reason=reason)
+            return NodeReport(
+                exit_code=1 if reason == "no_clock" else 0,
+                reason=reason,
+                stats=driver.stats.as_dict(),
+            )
+        clock = clock_latch.value
+        log_event(logger, "info", "clock", epoch=clock.epoch, time_scale=clock.time_scale)
+        _run_worker_in_thread(driver, clock, alive)
+        reason = ended.value or ("parent_gone" if not alive() else "stopped")
+        if driver.failure is not None:
+            reason = "worker_crashed"
+        log_event(logger, "info", "robot_down", reason=reason, **summary_fields(driver))
+        return NodeReport(exit_code=1 if driver.failure else 0, reason=reason, stats=driver.stats.as_dict())
+
+
+def driver_stopping(driver: LiveDriver) -> Callable[[], bool]:
+    return lambda: driver.stopping
+
+
+def run_auctioneer_node(
+    machine: StateMachine,
+    *,
+    swarm: str,
+    config: zenoh.Config,
+    expected_robots: Sequence[str],
+    time_scale: float,
+    logger: logging.Logger,
+    finished: Callable[[], bool],
+    wait_robots: float = 30.0,
+    parent_pid: int | None = None,
+    on_clock: Callable[[MarketClock], None] = lambda clock: None,
+) -> NodeReport:
+    """Run the auctioneer until ``finished()``, a signal, or the parent's death.
+
+    Watches every robot's liveliness token (history=True, so tokens that existed before are seen)
+    and feeds ``PeerJoined``/``PeerLost``.  Waits up to ``wait_robots`` seconds for every
+    expected robot's token, then fixes the market clock's epoch, publishes it (and answers
+    queries for it) and starts the market.
+    """
+    from launch_scripts.zenoh_config import open_session
+
+    alive = parent_watch(parent_pid)
+    with open_session(config) as session, ExitStack() as stack:
+        driver = LiveDriver(
+            machine=machine,
+            node_id=AUCTIONEER_ID,
+            swarm=swarm,
+            publish=blocking_publisher(session),
+            logger=logger,
+            finished=finished,
+            key_check=bid_on_own_key(swarm),
+        )
+        alive_robots: set[str] = set()
+        lock = threading.Lock()
+        clock_latch = _Latch()
+        interrupted = _Latch()
+
+        def on_robot_token(sample: zenoh.Sample) -> None:
+            key = str(sample.key_expr)
+            try:
+                robot = keys.robot_from_alive_key(swarm, key)
+            except codec.ProtocolError as error:
+                log_event(logger, "warning", "foreign_token", key=key, reason=str(error))
+                return
+            joined = sample.kind == zenoh.SampleKind.PUT
+            with lock:
+                (alive_robots.add if joined else alive_robots.discard)(robot)
+            log_event(logger, "info", "peer_joined" if joined else "peer_lost", robot=robot)
+            event: LocalEvent = PeerJoined(robot=robot) if joined else PeerLost(robot=robot)
+            driver.on_local(event, key)
+
+        def on_clock_query(query: zenoh.Query) -> None:
+            with query:
+                if clock_latch.is_set():
+                    query.reply(clock_key(swarm), clock_latch.value.to_bytes(swarm))
+
+        def stop() -> None:
+            interrupted.set("signal")
+            driver.stop()
+
+        for key in keys.auctioneer_subscriptions(swarm):
+            stack.enter_context(session.declare_subscriber(key, driver.on_sample))
+        stack.enter_context(session.declare_queryable(clock_key(swarm), on_clock_query))
+        stack.enter_context(
+            session.liveliness().declare_subscriber(keys.alive_pattern(swarm), on_robot_token, history=True)
+        )
+        stack.enter_context(session.liveliness().declare_token(auctioneer_alive_key(swarm)))
+        stack.enter_context(stop_on_signals(stop))
+        log_event(logger, "info", "auctioneer_up", swarm=swarm, robots=list(expected_robots))
+
+        expected = set(expected_robots)
+
+        def everyone_here() -> bool:
+            with lock:
+                return expected <= alive_robots
+
+        all_here = _wait_in_main_thread(everyone_here, wait_robots, driver_stopping(driver), alive)
+        if driver.stopping or not alive():
+            return NodeReport(
+                exit_code=0, reason=interrupted.value or "parent_gone", stats=driver.stats.as_dict()
+            )
+        if not all_here:
+            with lock:
+                missing = sorted(expected - alive_robots)
+            log_event(logger, "warning", "robots_missing", robots=missing, waited=wait_robots)
+        clock = MarketClock(epoch=time.time(), time_scale=time_scale)
+        clock_latch.set(clock)
+        session.put(
+            clock_key(swarm),
+            clock.to_bytes(swarm),
+            congestion_control=zenoh.CongestionControl.BLOCK,
+        )
+        log_event(logger, "info", "clock", epoch=clock.epoch, time_scale=time_scale)
+        on_clock(clock)
+        _run_worker_in_thread(driver, clock, alive)
+        if driver.failure is not None:
+            reason, code = "worker_crashed", 1
+        elif finished():
+            reason, code = "finished", 0
+        else:
+            reason, code = interrupted.value or ("parent_gone" if not alive() else "stopped"), 1
+        log_event(logger, "info", "auctioneer_down", reason=reason, **summary_fields(driver))
+        return NodeReport(exit_code=code, reason=reason, stats=driver.stats.as_dict())
 
 
 def summary_fields(driver: LiveDriver) -> dict[str, Any]:
     return {"stats": driver.stats.as_dict(), "pending_timers": len(driver._timers)}
-
-
-__all__: Sequence[str] = (
-    "DriverStats",
-    "JsonLineFormatter",
-    "LiveDriver",
-    "MarketClock",
-    "StateMachine",
-    "TimerHeap",
-    "blocking_publisher",
-    "configure_logging",
-    "join_worker",
-    "log_event",
-    "parent_watch",
-    "stop_on_signals",
-    "wait_until",
-)

@@ -168,8 +168,14 @@ def add_zenoh_arguments(
     *,
     default_mode: str = "peer",
     default_connect: Sequence[str] = (),
+    default_listen: Sequence[str] = (),
 ) -> None:
-    """Add the shared ``--mode/--connect/--listen/--zenoh-config/--multicast-scouting`` flags."""
+    """Add the shared ``--mode/--connect/--listen/--zenoh-config/--multicast-scouting`` flags.
+
+    ``default_connect``/``default_listen`` apply when neither the flag nor ``--zenoh-config`` is
+    given (``default_listen`` only outside client mode).
+    """
+    listen_default = ", ".join(default_listen) or f"{LOOPBACK_LISTEN} for peers and routers"
     group = parser.add_argument_group("zenoh")
     group.add_argument(
         "--mode",
@@ -190,8 +196,7 @@ def add_zenoh_arguments(
         action="append",
         default=None,
         metavar="ENDPOINT",
-        help=f"zenoh endpoint to listen on (repeatable; default {LOOPBACK_LISTEN} for peers "
-        "and routers)",
+        help=f"zenoh endpoint to listen on (repeatable; default {listen_default})",
     )
     group.add_argument(
         "--zenoh-config",
@@ -210,11 +215,12 @@ def add_zenoh_arguments(
         type=int,
         default=DEFAULT_LEASE_MS,
         metavar="MS",
-        help=f"zenoh link lease in ms: a hung process is declared gone after it "
-        f"(default {DEFAULT_LEASE_MS})",
+        help=f"zenoh link lease in ms: a hung process is declared gone after it (default {DEFAULT_LEASE_MS})",
     )
     parser.set_defaults(
-        _zenoh_default_mode=default_mode, _zenoh_default_connect=tuple(default_connect)
+        _zenoh_default_mode=default_mode,
+        _zenoh_default_connect=tuple(default_connect),
+        _zenoh_default_listen=tuple(default_listen),
     )
 
 
@@ -223,13 +229,17 @@ def settings_from_args(args: argparse.Namespace, **overrides: Any) -> ZenohSetti
     connect = tuple(args.connect) if args.connect else ()
     if not connect and args.zenoh_config is None:
         connect = tuple(getattr(args, "_zenoh_default_connect", ()))
+    listen = tuple(args.listen) if args.listen else None
+    mode = args.mode or getattr(args, "_zenoh_default_mode", "peer")
+    if listen is None and args.zenoh_config is None and mode != "client":
+        listen = tuple(getattr(args, "_zenoh_default_listen", ())) or None
     if args.lease_ms <= 0:
         raise ZenohConfigError(f"--lease-ms must be a positive number of ms, got {args.lease_ms}")
     values: dict[str, Any] = {
         "mode": args.mode,
         "default_mode": getattr(args, "_zenoh_default_mode", "peer"),
         "connect": connect,
-        "listen": tuple(args.listen) if args.listen else None,
+        "listen": listen,
         "config_file": args.zenoh_config,
         "multicast_scouting": bool(args.multicast_scouting),
         "lease_ms": int(args.lease_ms),

@@ -1,0 +1,83 @@
+"""``meetmarket agent --id r1 --scenario F``: run one robot of a live swarm in this process.
+
+The robot holds its liveliness token (``meetmarket/<swarm>/robot/<id>/alive``), waits for the
+auctioneer's market clock, bids, executes its awards on the scaled wall clock and reports
+progress.  It exits on SIGINT/SIGTERM, or when the auctioneer's token disappears after the market
+(``--stay`` keeps it running for the next one).  Logs are JSON lines on stderr.
+
+Alone on a machine it connects to ``tcp/127.0.0.1:7447`` (where ``meetmarket auctioneer``
+listens); give ``--connect tcp/HOST:PORT`` to join a swarm elsewhere.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    from launch_scripts.auctioneer_cli import DEFAULT_ENDPOINT, add_common_arguments
+    from launch_scripts.zenoh_config import add_zenoh_arguments
+
+    parser.add_argument("--id", required=True, metavar="ROBOT", help="this robot's id")
+    add_common_arguments(parser)
+    parser.add_argument(
+        "--clock-timeout",
+        type=float,
+        default=None,
+        metavar="S",
+        help="give up if no auctioneer has published the market clock after S seconds (default: wait)",
+    )
+    parser.add_argument(
+        "--stay",
+        action="store_true",
+        help="keep running when the auctioneer leaves (default: exit with it)",
+    )
+    add_zenoh_arguments(parser, default_connect=[DEFAULT_ENDPOINT])
+
+
+def _fail(message: str, code: int = 2) -> int:
+    print(f"meetmarket agent: error: {message}", file=sys.stderr)
+    return code
+
+
+def run(args: argparse.Namespace) -> int:
+    from launch_scripts.auctioneer_cli import load_live_scenario
+    from launch_scripts.live import configure_logging, run_robot_node
+    from launch_scripts.scenario import ScenarioError
+    from launch_scripts.zenoh_config import ZenohConfigError, config_from_args
+
+    try:
+        scenario = load_live_scenario(args)
+    except (ScenarioError, ValueError) as error:
+        return _fail(str(error))
+    if args.id not in scenario.robot_ids:
+        return _fail(
+            f"--id {args.id!r} is not a robot of {scenario.source}; its robots are "
+            f"{', '.join(scenario.robot_ids)}"
+        )
+    try:
+        config = config_from_args(args)
+    except ZenohConfigError as error:
+        return _fail(str(error))
+
+    from agents.robot import RobotAgent
+
+    swarm = args.swarm or scenario.name
+    spec = scenario.robot(args.id)
+    machine = RobotAgent(spec.id, swarm, scenario.world, spec.position, spec.speed)
+    logger = configure_logging(args.id, args.log_level)
+    try:
+        report = run_robot_node(
+            machine,
+            swarm=swarm,
+            robot_id=args.id,
+            config=config,
+            logger=logger,
+            parent_pid=args.parent_pid,
+            clock_timeout=args.clock_timeout,
+            stay_after_market=args.stay,
+        )
+    except ZenohConfigError as error:
+        return _fail(str(error))
+    return report.exit_code
