@@ -513,13 +513,14 @@ def _check_free(
         raise ScenarioError(scenario.source, field, f"{label}: {exc}", list(point)) from None
     if not free:
         clearance = scenario.world_spec.clearance
-        near = f" or within the clearance {clearance:g} m of one" if clearance > 0 else ""
-        raise ScenarioError(
-            scenario.source,
-            field,
-            f"{label} is inside an obstacle{near}, or too close to the world's edge",
-            list(point),
-        )
+        edge = min(x - xmin, xmax - x, y - ymin, ymax - y)
+        if edge < clearance:
+            reason = f"{label} is closer to the world's edge than the clearance {clearance:g} m"
+        elif clearance > 0:
+            reason = f"{label} is inside an obstacle or within the clearance {clearance:g} m of one"
+        else:
+            reason = f"{label} is inside an obstacle"
+        raise ScenarioError(scenario.source, field, reason, list(point))
 
 
 class _Reachability:
