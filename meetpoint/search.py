@@ -56,8 +56,9 @@ IntArray = npt.NDArray[np.intp]
 
 SAMPLES = 48
 """Locus samples per branch before golden-section refinement."""
-GOLDEN_STEPS = 64
-"""Golden-section iterations: the bracket shrinks to 0.618^64 ~ 4e-14 of a sample step."""
+GOLDEN_STEPS = 48
+"""Golden-section iterations: the bracket shrinks to 0.618^48 ~ 1e-10 of a sample step (the
+value, quadratic near a smooth minimum, to ~1e-20 relative)."""
 _BATCH_POINTS = 400_000
 
 
@@ -182,6 +183,13 @@ class PushSearch:
         self.gamma_a[0] = box_to_goal
         self.gamma_b[0] = helper_to_goal
 
+    def _meet_lb(self, ia: IntArray, ib: IntArray) -> FloatArray:
+        """ERRATA's free-plane earliest meeting of each pair, from their nodes (s)."""
+        ka, kb = self.ka, self.kb
+        d = np.hypot(*(self.A.points[ia] - self.B.points[ib]).T)
+        ta, tb = self.A.times[ia], self.B.times[ib]
+        return np.asarray(np.maximum(np.maximum(ta, tb), (d + ka * ta + kb * tb) / (ka + kb)))
+
     def lower_bounds(self) -> FloatArray:
         """Admissible lower bound (s) for every pair (i over A-side, j over B-side)."""
         A, B, ka, kb, kj = self.A, self.B, self.ka, self.kb, self.kj
@@ -232,9 +240,22 @@ class PushSearch:
         ta = np.repeat(ia, ng)
         tb = np.repeat(ib, ng)
         tg = np.tile(np.arange(ng), len(ia))
+        # triple bound: f(m) >= meeting time, and each mover still has to get from its node to
+        # the goal through n_g (weighted triangle inequality), so hopeless triples are skipped
+        ka, kb, kj = self.ka, self.kb, self.kj
+        gam = G.times[tg]
+        lb = np.maximum(
+            self._meet_lb(ta, tb) + gam / kj,
+            np.maximum(
+                A.times[ta] + gam / kj + np.hypot(*(A.points[ta] - G.points[tg]).T) / max(ka, kj),
+                B.times[tb] + gam / kj + np.hypot(*(B.points[tb] - G.points[tg]).T) / max(kb, kj),
+            ),
+        )
+        hopeful = np.flatnonzero(lb < cap)
+        ta, tb, tg = ta[hopeful], tb[hopeful], tg[hopeful]
         values, points = _triple_candidates(
             A.points[ta], A.times[ta], B.points[tb], B.times[tb], G.points[tg], G.times[tg],
-            self.ka, self.kb, self.kj, cap,
+            ka, kb, kj, cap,
         )
         flat_v = values.ravel()
         flat_p = points.reshape(-1, 2)
