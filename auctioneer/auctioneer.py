@@ -1,0 +1,1164 @@
+"""The market as a sans-I/O state machine: messages and local events in, actions out.
+
+``Auctioneer.start(now)`` then ``Auctioneer.handle(event, now)`` for every decoded message and
+local event (timers, robots' liveliness, undecodable frames); both return the actions for the
+driver (``Send``, ``StartTimer``, ``CancelTimer``, ``Log``).  No I/O, no wall clock, no randomness:
+the same events at the same times give the same actions.  Times are market seconds.
+
+How a market runs:
+
+1. **Join.**  Robots announce themselves with ``RobotState`` (position, speed).  The first round
+   starts when every expected robot has joined, or ``join_timeout`` after the start with whoever
+   joined.  Robots not in the expected list may join too (a live swarm can grow).
+2. **Rounds.**  One auction round at a time: a ``CallForBids`` broadcast with every open released
+   task, bids until ``deadline = now + bid_window``, then clearing (:mod:`auctioneer.clearing`),
+   an ``Award`` to every robot of each winning plan, acks until ``now + ack_timeout``.  When every
+   award is acknowledged (or withdrawn) the round closes and the next one starts at once if tasks
+   are still open.
+3. **Work.**  Holders report ``TaskProgress``; a task is done when every robot of its plan reported
+   ``done``.  Its result (times, meet point, routes) is assembled from those reports.
+4. **Recovery.**  An award refused or not acknowledged in time, a holder's ``failed`` report, or
+   the loss of a holder (``PeerLost``) puts the task back on the market; the other holders get a
+   ``CancelTask`` so they release their schedules.  A task no remaining robot can do, one that got
+   no valid bid for ``max_idle_rounds`` rounds, or one whose awards fell through
+   ``max_award_attempts`` times, fails with its reason.  Tasks with ``release_at`` enter the market
+   at that time; cancellations withdraw a task at their time.
+
+Every message the rules do not allow is refused: a ``Log(event="refused")`` with a stable reason
+code (``late_bid``, ``duplicate_bid``, ``pair_without_consent``...) and a human detail; refusals
+are counted by reason (:attr:`Auctioneer.refusals`, and ``results()["refusals"]``).  The states
+and their transitions are the tables of :mod:`auctioneer.lifecycle`.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+from auctioneer.clearing import Candidate, clear
+from auctioneer.config import MarketConfig
+from auctioneer.lifecycle import (
+    HELD_TASK_STATES,
+    TERMINAL_TASK_STATES,
+    RoundEvent,
+    RoundState,
+    TaskEvent,
+    TaskState,
+    TransitionRefused,
+    next_round_state,
+    next_task_state,
+)
+from protocol.actions import (
+    BROADCAST,
+    Action,
+    CancelTimer,
+    Event,
+    Log,
+    PeerJoined,
+    PeerLost,
+    Rejected,
+    Send,
+    StartTimer,
+    TimerFired,
+)
+from protocol.codec import LocalProtocolError
+from protocol.keys import check_id
+from protocol.messages import (
+    AUCTIONEER_ID,
+    Award,
+    AwardAck,
+    Bid,
+    CallForBids,
+    CancelTask,
+    PlanSummary,
+    PushTask,
+    RendezvousTask,
+    RobotState,
+    TaskProgress,
+    TeamReply,
+    VisitTask,
+)
+
+Task = VisitTask | PushTask | RendezvousTask
+Point = tuple[float, float]
+TimedPoint = tuple[float, float, float]
+
+MAX_PLAN_SECONDS = 1e9
+"""Prices and plan times beyond this (about 31 years) are refused: nobody means them, and
+they would only upset the MILP's numerics."""
+
+JOIN_TIMER = "join"
+
+
+def _deadline_timer(auction_id: str) -> str:
+    return f"deadline:{auction_id}"
+
+
+def _ack_timer(auction_id: str) -> str:
+    return f"acks:{auction_id}"
+
+
+def _release_timer(task_id: str) -> str:
+    return f"release:{task_id}"
+
+
+def _cancel_timer(task_id: str) -> str:
+    return f"cancel:{task_id}"
+
+
+def team_sizes(task: Task, team_bids: bool) -> frozenset[int]:
+    """How many robots may do ``task``: a visit one, a rendezvous two, a push one or two (two
+    only when ``solo_speed`` is 0); pairs only with ``team_bids``."""
+    if isinstance(task, VisitTask):
+        sizes = {1}
+    elif isinstance(task, RendezvousTask):
+        sizes = {2}
+    else:
+        sizes = {1, 2} if task.solo_speed > 0 else {2}
+    if not team_bids:
+        sizes.discard(2)
+    return frozenset(sizes)
+
+
+class _Refuse(Exception):
+    """Internal: abandon handling a message; it is logged and counted as ``reason``."""
+
+    def __init__(self, reason: str, detail: str) -> None:
+        super().__init__(detail)
+        self.reason = reason
+        self.detail = detail
+
+
+@dataclass(slots=True)
+class _Robot:
+    id: str
+    expected: bool
+    joined_at: float | None = None
+    start_position: Point | None = None
+    position: Point | None = None
+    speed: float | None = None
+    ready_at: float = 0.0
+    available: bool = True
+    token: bool | None = None
+    """Liveliness token: ``None`` never reported by the driver, then present / gone."""
+    lost_at: float | None = None
+    orphaned: set[str] = field(default_factory=set)
+    """Tasks re-auctioned when the robot was lost: cancelled with it should it come back."""
+
+    @property
+    def alive(self) -> bool:
+        return self.joined_at is not None and self.lost_at is None
+
+
+@dataclass(slots=True)
+class _Award:
+    auction_id: str
+    task_id: str
+    plan: PlanSummary
+    price: float
+    awarded_at: float
+    acks: set[str] = field(default_factory=set)
+    committed: bool = False
+    withdrawn_by: str = ""
+    """Why the award was taken back (``ack_timeout``, ``refused``, ``robot_lost``...); "" if not."""
+
+    @property
+    def withdrawn(self) -> bool:
+        return bool(self.withdrawn_by)
+
+    @property
+    def resolved(self) -> bool:
+        return self.committed or self.withdrawn
+
+
+@dataclass(slots=True)
+class _Task:
+    task: Task
+    state: TaskState = TaskState.PENDING
+    auction_id: str | None = None
+    award: _Award | None = None
+    started: dict[str, float] = field(default_factory=dict)
+    done: dict[str, TaskProgress] = field(default_factory=dict)
+    idle_rounds: int = 0
+    failed_awards: int = 0
+    awards: int = 0
+    reason: str = ""
+    former_holders: set[str] = field(default_factory=set)
+    start_time: float | None = None
+    finish_time: float | None = None
+    meet_point: Point | None = None
+    box_route: tuple[TimedPoint, ...] = ()
+
+
+@dataclass(slots=True)
+class _Round:
+    auction_id: str
+    number: int
+    opened_at: float
+    deadline: float
+    task_ids: tuple[str, ...]
+    state: RoundState = RoundState.ANNOUNCED
+    bids: dict[tuple[str, tuple[str, ...]], Bid] = field(default_factory=dict)
+    consents: dict[tuple[str, str], set[str]] = field(default_factory=dict)
+    """(task, inviter) -> partners whose TeamReply(consent=True) the auctioneer saw."""
+    declined: dict[tuple[str, str], set[str]] = field(default_factory=dict)
+    awards: dict[str, _Award] = field(default_factory=dict)
+
+
+class Auctioneer:
+    """The market for one swarm; see the module docstring.
+
+    ``tasks`` are wire task models (ids unique), ``robots`` the ids expected in the swarm,
+    ``cancellations`` maps task ids to the market time (s) at which they are withdrawn.
+    """
+
+    def __init__(
+        self,
+        swarm: str,
+        tasks: Iterable[Task],
+        market: MarketConfig,
+        robots: Iterable[str],
+        cancellations: Mapping[str, float] | None = None,
+    ) -> None:
+        self.swarm = check_id("swarm", swarm)
+        self.market = market
+        self._tasks: dict[str, _Task] = {}
+        for task in tasks:
+            if task.id in self._tasks:
+                raise ValueError(f"task id {task.id!r} appears twice")
+            self._tasks[task.id] = _Task(task=task)
+        self._robots: dict[str, _Robot] = {}
+        for robot in robots:
+            check_id("robot", robot)
+            if robot == AUCTIONEER_ID:
+                raise ValueError(f"robot id {robot!r} is reserved for the auctioneer")
+            if robot in self._robots:
+                raise ValueError(f"robot id {robot!r} appears twice")
+            self._robots[robot] = _Robot(id=robot, expected=True)
+        if not self._robots:
+            raise ValueError("a market needs at least one expected robot")
+        self._cancellations: dict[str, float] = {}
+        for task_id, at in (cancellations or {}).items():
+            if task_id not in self._tasks:
+                raise ValueError(f"cancellation for unknown task {task_id!r}")
+            if not (at >= 0.0 and at < float("inf")):
+                raise ValueError(f"cancellation time of task {task_id!r} must be >= 0 s, got {at}")
+            self._cancellations[task_id] = float(at)
+        self._started = False
+        self._market_open = False
+        self._now = 0.0
+        self._msg_count = 0
+        self._round: _Round | None = None
+        self._rounds: dict[str, _Round] = {}
+        self._refusals: Counter[str] = Counter()
+        self._reauctions: list[dict[str, Any]] = []
+        self._segments: dict[str, list[tuple[TimedPoint, ...]]] = {}
+        self._finish_logged = False
+
+    # ------------------------------------------------------------------ public view
+
+    @property
+    def finished(self) -> bool:
+        """Every task is done, failed or cancelled."""
+        return all(rec.state in TERMINAL_TASK_STATES for rec in self._tasks.values())
+
+    @property
+    def refusals(self) -> dict[str, int]:
+        """How many messages were refused, by reason code."""
+        return dict(sorted(self._refusals.items()))
+
+    @property
+    def round_state(self) -> RoundState | None:
+        """The current (or last) auction round's state; ``None`` before the first round."""
+        return None if self._round is None else self._round.state
+
+    @property
+    def current_auction(self) -> str | None:
+        return None if self._round is None else self._round.auction_id
+
+    @property
+    def alive_robots(self) -> tuple[str, ...]:
+        return tuple(r.id for r in self._robots.values() if r.alive)
+
+    def task_state(self, task_id: str) -> TaskState:
+        return self._tasks[task_id].state
+
+    def task_team(self, task_id: str) -> tuple[str, ...]:
+        award = self._tasks[task_id].award
+        return () if award is None else award.plan.robots
+
+    # ------------------------------------------------------------------ driving
+
+    def start(self, now: float) -> list[Action]:
+        """Release the tasks due now, arm release / cancellation / join timers."""
+        if self._started:
+            raise LocalProtocolError("started_twice", "Auctioneer.start() called twice")
+        self._started = True
+        self._now = now
+        out: list[Action] = [
+            Log(
+                level="info",
+                event="market_start",
+                detail={
+                    "swarm": self.swarm,
+                    "tasks": list(self._tasks),
+                    "robots": list(self._robots),
+                    "objective": self.market.objective,
+                    "clearing": self.market.clearing,
+                },
+            )
+        ]
+        for rec in self._tasks.values():
+            if rec.task.release_at <= now:
+                self._move(rec, TaskEvent.RELEASE, out)
+            else:
+                out.append(StartTimer(name=_release_timer(rec.task.id), at=rec.task.release_at))
+        for task_id, at in self._cancellations.items():
+            if at <= now:
+                self._cancel(self._tasks[task_id], now, out)
+            else:
+                out.append(StartTimer(name=_cancel_timer(task_id), at=at))
+        if not self.finished:
+            out.append(StartTimer(name=JOIN_TIMER, at=now + self.market.join_timeout))
+        self._after(now, out)
+        return out
+
+    def handle(self, event: Event, now: float) -> list[Action]:
+        """React to one decoded message or local event at market time ``now`` (s).
+
+        Never raises on anything a peer can send: what the rules do not allow is refused (logged
+        and counted).
+        """
+        if not self._started:
+            raise LocalProtocolError("not_started", "Auctioneer.handle() before start()")
+        now = max(now, self._now)  # a driver's clock may jitter; market time never runs back
+        self._now = now
+        out: list[Action] = []
+        try:
+            self._dispatch(event, now, out)
+        except _Refuse as refusal:
+            self._refuse(event, refusal.reason, refusal.detail, out)
+        self._after(now, out)
+        return out
+
+    def _dispatch(self, event: Event, now: float, out: list[Action]) -> None:
+        if isinstance(event, TimerFired):
+            self._on_timer(event.name, now, out)
+        elif isinstance(event, PeerJoined):
+            self._on_peer_joined(event.robot, now, out)
+        elif isinstance(event, PeerLost):
+            self._on_peer_lost(event.robot, now, out)
+        elif isinstance(event, Rejected):
+            raise _Refuse("malformed_frame", event.reason)
+        else:
+            if event.swarm != self.swarm:
+                raise _Refuse("wrong_swarm", f"message for swarm {event.swarm!r}, this is {self.swarm!r}")
+            if isinstance(event, RobotState):
+                self._on_robot_state(event, now, out)
+            elif isinstance(event, Bid):
+                self._on_bid(event, now, out)
+            elif isinstance(event, TeamReply):
+                self._on_team_reply(event, now, out)
+            elif isinstance(event, AwardAck):
+                self._on_ack(event, now, out)
+            elif isinstance(event, TaskProgress):
+                self._on_progress(event, now, out)
+            else:
+                raise _Refuse("unexpected_kind", f"the auctioneer does not accept {event.kind!r} messages")
+
+    # ------------------------------------------------------------------ robots
+
+    def _on_robot_state(self, msg: RobotState, now: float, out: list[Action]) -> None:
+        if msg.robot != msg.sender:
+            raise _Refuse("robot_state_for_other", f"{msg.sender!r} sent the state of {msg.robot!r}")
+        if msg.sender == AUCTIONEER_ID:
+            raise _Refuse("reserved_id", f"{AUCTIONEER_ID!r} is not a robot id")
+        robot = self._robots.get(msg.sender)
+        if robot is not None and robot.token is False:
+            raise _Refuse(
+                "sender_not_alive", f"{msg.sender!r} sent its state but its liveliness token is gone"
+            )
+        if robot is None:
+            robot = self._robots[msg.sender] = _Robot(id=msg.sender, expected=False)
+        first = robot.joined_at is None
+        robot.position, robot.speed = msg.position, msg.speed
+        robot.ready_at, robot.available = msg.ready_at, msg.available
+        if first:
+            robot.joined_at = now
+            robot.start_position = msg.position
+            out.append(
+                Log(
+                    level="info",
+                    event="robot_joined",
+                    detail={"robot": robot.id, "expected": robot.expected, "position": list(msg.position)},
+                )
+            )
+        elif robot.lost_at is not None:
+            self._rejoin(robot, now, out)
+        if not self._market_open and all(
+            r.joined_at is not None for r in self._robots.values() if r.expected
+        ):
+            self._open_market(now, out)
+
+    def _on_peer_joined(self, robot_id: str, now: float, out: list[Action]) -> None:
+        robot = self._robots.get(robot_id)
+        if robot is None:
+            robot = self._robots[robot_id] = _Robot(id=robot_id, expected=False)
+        robot.token = True
+        if robot.lost_at is not None and robot.joined_at is not None:
+            self._rejoin(robot, now, out)
+        elif robot.lost_at is not None:
+            robot.lost_at = None
+
+    def _rejoin(self, robot: _Robot, now: float, out: list[Action]) -> None:
+        """A lost robot is back: it may still hold tasks that were re-auctioned; drop them."""
+        robot.lost_at = None
+        for task_id in sorted(robot.orphaned):
+            out.append(
+                self._send(robot.id, CancelTask, task_id=task_id, reason="re-auctioned after you were lost")
+            )
+        out.append(
+            Log(
+                level="info",
+                event="robot_rejoined",
+                detail={"robot": robot.id, "cancelled": sorted(robot.orphaned)},
+            )
+        )
+        robot.orphaned.clear()
+
+    def _on_peer_lost(self, robot_id: str, now: float, out: list[Action]) -> None:
+        robot = self._robots.get(robot_id)
+        if robot is None:
+            out.append(Log(level="debug", event="unknown_peer_lost", detail={"robot": robot_id}))
+            return
+        robot.token = False
+        if not robot.alive:
+            robot.lost_at = now if robot.lost_at is None else robot.lost_at
+            return
+        robot.lost_at = now
+        held = [
+            rec
+            for rec in self._tasks.values()
+            if rec.state in HELD_TASK_STATES and rec.award is not None and robot_id in rec.award.plan.robots
+        ]
+        out.append(
+            Log(
+                level="warning",
+                event="robot_lost",
+                detail={"robot": robot_id, "tasks": [rec.task.id for rec in held]},
+            )
+        )
+        for rec in held:
+            robot.orphaned.add(rec.task.id)
+            self._withdraw(
+                rec,
+                TaskEvent.ROBOT_LOST,
+                cause="robot_lost",
+                detail=f"{robot_id} lost",
+                now=now,
+                out=out,
+                counts_as_attempt=False,
+            )
+
+    # ------------------------------------------------------------------ the market
+
+    def _open_market(self, now: float, out: list[Action]) -> None:
+        self._market_open = True
+        out.append(CancelTimer(name=JOIN_TIMER))
+        joined = [r.id for r in self._robots.values() if r.joined_at is not None]
+        missing = [r.id for r in self._robots.values() if r.expected and r.joined_at is None]
+        out.append(Log(level="info", event="market_open", detail={"robots": joined, "missing": missing}))
+
+    def _on_timer(self, name: str, now: float, out: list[Action]) -> None:
+        kind, _, arg = name.partition(":")
+        rnd = self._round
+        if name == JOIN_TIMER:
+            if not self._market_open:
+                self._open_market(now, out)
+        elif kind == "deadline" and rnd is not None and rnd.auction_id == arg:
+            if rnd.state is RoundState.ANNOUNCED:
+                self._clear_round(rnd, now, out)
+        elif kind == "acks" and rnd is not None and rnd.auction_id == arg:
+            if rnd.state is RoundState.AWARDING:
+                self._ack_timeout(rnd, now, out)
+        elif kind == "release" and arg in self._tasks:
+            rec = self._tasks[arg]
+            if rec.state is TaskState.PENDING:
+                self._move(rec, TaskEvent.RELEASE, out)
+                out.append(Log(level="info", event="task_released", detail={"task": arg}))
+        elif kind == "cancel" and arg in self._tasks:
+            self._cancel(self._tasks[arg], now, out)
+        elif kind in ("deadline", "acks"):
+            pass  # a stale timer of an earlier round
+        else:
+            out.append(Log(level="warning", event="unknown_timer", detail={"name": name}))
+
+    def _after(self, now: float, out: list[Action]) -> None:
+        """What follows any event: settle the round, give up the impossible, start a round."""
+        rnd = self._round
+        if (
+            rnd is not None
+            and rnd.state is RoundState.AWARDING
+            and all(a.resolved for a in rnd.awards.values())
+        ):
+            out.append(CancelTimer(name=_ack_timer(rnd.auction_id)))
+            self._move_round(rnd, RoundEvent.SETTLED, out)
+        if self._market_open:
+            self._give_up_impossible(out)
+            if (rnd is None or rnd.state is RoundState.CLOSED) and any(
+                r.state is TaskState.OPEN for r in self._tasks.values()
+            ):
+                self._start_round(now, out)
+        if self.finished and not self._finish_logged:
+            self._finish_logged = True
+            out.append(
+                Log(
+                    level="info",
+                    event="market_finished",
+                    detail={
+                        "makespan": self._makespan(),
+                        "total_time": self._total_time(),
+                        "statuses": dict(Counter(r.state.value for r in self._tasks.values())),
+                    },
+                )
+            )
+
+    def _give_up_impossible(self, out: list[Action]) -> None:
+        alive = len(self.alive_robots)
+        for rec in self._tasks.values():
+            if rec.state is not TaskState.OPEN:
+                continue
+            sizes = team_sizes(rec.task, self.market.team_bids)
+            if not sizes:
+                self._fail(rec, "needs two robots, but team bids are disabled", out)
+            elif min(sizes) > alive:
+                need = min(sizes)
+                self._fail(
+                    rec,
+                    f"needs {need} robot{'s' if need > 1 else ''}, {alive} alive in the swarm",
+                    out,
+                )
+
+    def _start_round(self, now: float, out: list[Action]) -> None:
+        task_ids = tuple(tid for tid, rec in self._tasks.items() if rec.state is TaskState.OPEN)
+        number = len(self._rounds) + 1
+        rnd = _Round(
+            auction_id=f"a{number}",
+            number=number,
+            opened_at=now,
+            deadline=now + self.market.bid_window,
+            task_ids=task_ids,
+        )
+        self._round = self._rounds[rnd.auction_id] = rnd
+        for tid in task_ids:
+            self._tasks[tid].auction_id = rnd.auction_id
+        out.append(
+            self._send(
+                BROADCAST,
+                CallForBids,
+                auction_id=rnd.auction_id,
+                round=number,
+                tasks=tuple(self._tasks[tid].task for tid in task_ids),
+                deadline=rnd.deadline,
+                objective=self.market.objective,
+                team_bids=self.market.team_bids,
+                robots=self.alive_robots,
+            )
+        )
+        out.append(StartTimer(name=_deadline_timer(rnd.auction_id), at=rnd.deadline))
+        out.append(
+            Log(
+                level="info",
+                event="round_open",
+                detail={"auction": rnd.auction_id, "tasks": list(task_ids), "deadline": rnd.deadline},
+            )
+        )
+
+    # ------------------------------------------------------------------ bids
+
+    def _round_for(self, auction_id: str, event: RoundEvent, now: float) -> _Round:
+        rnd = self._rounds.get(auction_id)
+        if rnd is None:
+            raise _Refuse("unknown_auction", f"no auction {auction_id!r}")
+        if rnd is not self._round:
+            raise _Refuse("closed_auction", f"auction {auction_id!r} is closed")
+        try:
+            next_round_state(rnd.state, event)
+        except TransitionRefused as refused:
+            raise _Refuse(refused.reason, f"auction {auction_id!r} is {rnd.state}") from None
+        if event in (RoundEvent.BID, RoundEvent.TEAM_REPLY) and now > rnd.deadline:
+            raise _Refuse(
+                "late_bid" if event is RoundEvent.BID else "late_team_reply",
+                f"arrived at {now:.6g} s, after the deadline {rnd.deadline:.6g} s",
+            )
+        return rnd
+
+    def _task_in_round(self, task_id: str, rnd: _Round, event: TaskEvent) -> _Task:
+        rec = self._tasks.get(task_id)
+        if rec is None:
+            raise _Refuse("unknown_task", f"no task {task_id!r}")
+        if task_id not in rnd.task_ids:
+            raise _Refuse("task_not_in_auction", f"task {task_id!r} is not in auction {rnd.auction_id!r}")
+        self._check_allowed(rec, event)
+        return rec
+
+    def _check_allowed(self, rec: _Task, event: TaskEvent) -> None:
+        try:
+            next_task_state(rec.state, event)
+        except TransitionRefused as refused:
+            raise _Refuse(refused.reason, f"task {rec.task.id!r} is {rec.state}") from None
+
+    def _alive_sender(self, sender: str) -> _Robot:
+        robot = self._robots.get(sender)
+        if robot is None or not robot.alive:
+            why = (
+                "has been lost"
+                if robot is not None and robot.lost_at is not None
+                else ("has not joined the swarm")
+            )
+            raise _Refuse("sender_not_alive", f"{sender!r} {why}")
+        return robot
+
+    def _on_bid(self, bid: Bid, now: float, out: list[Action]) -> None:
+        sender = self._alive_sender(bid.sender)
+        rnd = self._round_for(bid.auction_id, RoundEvent.BID, now)
+        rec = self._task_in_round(bid.task_id, rnd, TaskEvent.BID)
+        plan = bid.plan
+        if bid.sender not in plan.robots:
+            raise _Refuse("sender_not_bidder", f"{bid.sender!r} bid for {list(plan.robots)} without itself")
+        if len(set(plan.robots)) != len(plan.robots):
+            raise _Refuse("pair_repeats_robot", f"plan names {plan.robots[0]!r} twice")
+        sizes = team_sizes(rec.task, self.market.team_bids)
+        if len(plan.robots) not in sizes:
+            if len(plan.robots) == 2 and not self.market.team_bids:
+                raise _Refuse("team_bids_disabled", "this market takes single-robot bids only")
+            raise _Refuse(
+                "wrong_team_size",
+                f"a {rec.task.kind} task {rec.task.id!r} takes {' or '.join(map(str, sorted(sizes)))}"
+                f" robot(s), the bid names {len(plan.robots)}",
+            )
+        for robot_id in plan.robots:
+            robot = self._robots.get(robot_id)
+            if robot is None or not robot.alive:
+                raise _Refuse("bidder_not_alive", f"plan names {robot_id!r}, who is not alive")
+        if not sender.available:
+            raise _Refuse("sender_unavailable", f"{bid.sender!r} reported it takes no new work")
+        if plan.finish_time < plan.start_time:
+            raise _Refuse(
+                "inconsistent_plan",
+                f"plan finishes at {plan.finish_time} s, before it starts at {plan.start_time} s",
+            )
+        if max(bid.price, plan.finish_time) > MAX_PLAN_SECONDS:
+            raise _Refuse("price_out_of_range", f"price {bid.price} s / finish {plan.finish_time} s")
+        key = (rec.task.id, tuple(sorted(plan.robots)))
+        if key in rnd.bids:
+            raise _Refuse(
+                "duplicate_bid",
+                f"{list(key[1])} already bid for {rec.task.id!r} in auction {rnd.auction_id!r}",
+            )
+        if len(plan.robots) == 2:
+            partner = next(r for r in plan.robots if r != bid.sender)
+            if partner in rnd.declined.get((rec.task.id, bid.sender), set()):
+                raise _Refuse(
+                    "pair_without_consent",
+                    f"{partner!r} declined {bid.sender!r}'s invitation for {rec.task.id!r}",
+                )
+        rnd.bids[key] = bid
+        self._move(rec, TaskEvent.BID, out)
+        out.append(
+            Log(
+                level="debug",
+                event="bid",
+                detail={
+                    "auction": rnd.auction_id,
+                    "task": rec.task.id,
+                    "robots": list(plan.robots),
+                    "price": bid.price,
+                },
+            )
+        )
+
+    def _on_team_reply(self, msg: TeamReply, now: float, out: list[Action]) -> None:
+        self._alive_sender(msg.sender)
+        rnd = self._round_for(msg.auction_id, RoundEvent.TEAM_REPLY, now)
+        rec = self._task_in_round(msg.task_id, rnd, TaskEvent.TEAM_REPLY)
+        if msg.inviter == msg.sender:
+            raise _Refuse("team_reply_to_self", f"{msg.sender!r} answered its own invitation")
+        key = (rec.task.id, msg.inviter)
+        agreed = rnd.consents.setdefault(key, set())
+        declined = rnd.declined.setdefault(key, set())
+        if msg.consent:
+            agreed.add(msg.sender)
+            declined.discard(msg.sender)
+        else:
+            declined.add(msg.sender)
+            agreed.discard(msg.sender)
+        self._move(rec, TaskEvent.TEAM_REPLY, out)
+
+    def _clear_round(self, rnd: _Round, now: float, out: list[Action]) -> None:
+        self._move_round(rnd, RoundEvent.DEADLINE, out)
+        candidates: list[Candidate] = []
+        bids: dict[tuple[str, tuple[str, ...]], Bid] = {}
+        for key, bid in rnd.bids.items():
+            rec = self._tasks[bid.task_id]
+            robots = bid.plan.robots
+            if rec.state is not TaskState.OPEN or rec.auction_id != rnd.auction_id:
+                continue  # cancelled or failed since the bid came in
+            if not all(self._robots[r].alive for r in robots):
+                continue  # a bidder was lost since
+            if len(robots) == 2:
+                partner = next(r for r in robots if r != bid.sender)
+                if partner not in rnd.consents.get((bid.task_id, bid.sender), set()):
+                    self._refuse(
+                        bid,
+                        "pair_without_consent",
+                        f"no TeamReply(consent=true) from {partner!r} for {bid.sender!r}'s "
+                        f"invitation to {bid.task_id!r} in auction {rnd.auction_id!r}",
+                        out,
+                    )
+                    continue
+            candidates.append(Candidate(task_id=bid.task_id, robots=robots, price=bid.price))
+            bids[key] = bid
+        winners = clear(candidates, self.market.objective, self.market.clearing, self._current_objective())
+        with_bids = {c.task_id for c in candidates}
+        for tid in rnd.task_ids:
+            rec = self._tasks[tid]
+            if rec.state is not TaskState.OPEN:
+                continue
+            if tid in with_bids:
+                rec.idle_rounds = 0
+                continue
+            rec.idle_rounds += 1
+            self._move(rec, TaskEvent.IDLE_ROUND, out)
+            if rec.idle_rounds >= self.market.max_idle_rounds:
+                self._fail(rec, f"no valid bid in {rec.idle_rounds} consecutive auction rounds", out)
+        out.append(
+            Log(
+                level="info",
+                event="round_cleared",
+                detail={
+                    "auction": rnd.auction_id,
+                    "bids": len(candidates),
+                    "awards": [[c.task_id, list(c.robots), c.price] for c in winners],
+                },
+            )
+        )
+        if not winners:
+            self._move_round(rnd, RoundEvent.NOTHING_TO_AWARD, out)
+            return
+        ack_deadline = now + self.market.ack_timeout
+        for winner in winners:
+            bid = bids[(winner.task_id, winner.team)]
+            rec = self._tasks[winner.task_id]
+            award = _Award(
+                auction_id=rnd.auction_id,
+                task_id=rec.task.id,
+                plan=bid.plan,
+                price=bid.price,
+                awarded_at=now,
+            )
+            rec.award = rnd.awards[rec.task.id] = award
+            rec.awards += 1
+            rec.started.clear()
+            rec.done.clear()
+            self._move(rec, TaskEvent.AWARD, out)
+            for robot_id in bid.plan.robots:
+                out.append(
+                    self._send(
+                        robot_id,
+                        Award,
+                        auction_id=rnd.auction_id,
+                        task_id=rec.task.id,
+                        plan=bid.plan,
+                        ack_deadline=ack_deadline,
+                    )
+                )
+        self._move_round(rnd, RoundEvent.AWARDS_SENT, out)
+        out.append(StartTimer(name=_ack_timer(rnd.auction_id), at=ack_deadline))
+
+    def _current_objective(self) -> float:
+        """The team objective (s) of the work awarded so far, as clearing weighs new awards."""
+        awarded = [
+            rec
+            for rec in self._tasks.values()
+            if rec.award is not None and (rec.state in HELD_TASK_STATES or rec.state is TaskState.DONE)
+        ]
+        if self.market.objective == "makespan":
+            values = [0.0]
+            for rec in awarded:
+                assert rec.award is not None
+                values.append(rec.award.price)
+                if rec.finish_time is not None:
+                    values.append(rec.finish_time)
+            return max(values)
+        return sum(rec.award.price for rec in awarded if rec.award is not None)
+
+    # ------------------------------------------------------------------ awards
+
+    def _on_ack(self, ack: AwardAck, now: float, out: list[Action]) -> None:
+        self._alive_sender(ack.sender)
+        rnd = self._rounds.get(ack.auction_id)
+        if rnd is None:
+            raise _Refuse("unknown_auction", f"no auction {ack.auction_id!r}")
+        rec = self._tasks.get(ack.task_id)
+        if rec is None:
+            raise _Refuse("unknown_task", f"no task {ack.task_id!r}")
+        award = rnd.awards.get(ack.task_id)
+        if award is None or ack.sender not in award.plan.robots:
+            raise _Refuse(
+                "ack_not_awarded",
+                f"{ack.sender!r} was not awarded {ack.task_id!r} in auction {ack.auction_id!r}",
+            )
+        if award.withdrawn:
+            late = award.withdrawn_by == "ack_timeout"
+            raise _Refuse(
+                "late_ack" if late else "award_withdrawn",
+                f"the award of {ack.task_id!r} was withdrawn ({award.withdrawn_by})",
+            )
+        if ack.sender in award.acks:
+            raise _Refuse("duplicate_ack", f"{ack.sender!r} already acknowledged {ack.task_id!r}")
+        if not ack.accepted:
+            self._check_allowed(rec, TaskEvent.REFUSAL)
+            self._withdraw(
+                rec,
+                TaskEvent.REFUSAL,
+                cause="refused",
+                detail=f"{ack.sender} refused: {ack.reason}",
+                now=now,
+                out=out,
+                counts_as_attempt=True,
+            )
+            return
+        everyone = award.acks | {ack.sender} >= set(award.plan.robots)
+        self._check_allowed(rec, TaskEvent.ALL_ACKED if everyone else TaskEvent.ACK)
+        award.acks.add(ack.sender)
+        if rnd.state is RoundState.AWARDING:
+            self._move_round(rnd, RoundEvent.ACK, out)
+        if not everyone:
+            self._move(rec, TaskEvent.ACK, out)
+            return
+        award.committed = True
+        self._move(rec, TaskEvent.ALL_ACKED, out)
+        out.append(
+            Log(
+                level="info",
+                event="committed",
+                detail={"task": rec.task.id, "robots": list(award.plan.robots)},
+            )
+        )
+        if rec.started or rec.done:  # a partner started before the last ack arrived
+            self._move(rec, TaskEvent.STARTED, out)
+
+    def _ack_timeout(self, rnd: _Round, now: float, out: list[Action]) -> None:
+        for task_id, award in rnd.awards.items():
+            if award.resolved:
+                continue
+            missing = sorted(set(award.plan.robots) - award.acks)
+            self._withdraw(
+                self._tasks[task_id],
+                TaskEvent.ACK_TIMEOUT,
+                cause="ack_timeout",
+                detail=f"no ack from {', '.join(missing)} by {now:.6g} s",
+                now=now,
+                out=out,
+                counts_as_attempt=True,
+            )
+        self._move_round(rnd, RoundEvent.ACK_TIMEOUT, out)
+
+    def _withdraw(
+        self,
+        rec: _Task,
+        event: TaskEvent,
+        *,
+        cause: str,
+        detail: str,
+        now: float,
+        out: list[Action],
+        counts_as_attempt: bool,
+    ) -> None:
+        """Take a held task back (to ``OPEN``) and tell its other holders to release it."""
+        award = rec.award
+        assert award is not None
+        award.withdrawn_by = cause
+        robots = award.plan.robots
+        rec.former_holders.update(robots)
+        self._move(rec, event, out)
+        rec.award = None
+        rec.auction_id = None
+        rec.started.clear()
+        rec.done.clear()
+        for robot_id in robots:
+            robot = self._robots.get(robot_id)
+            if robot is not None and robot.alive:
+                out.append(self._send(robot_id, CancelTask, task_id=rec.task.id, reason=f"{cause}: {detail}"))
+        self._reauctions.append(
+            {"task": rec.task.id, "time": now, "cause": cause, "robots": list(robots), "detail": detail}
+        )
+        out.append(
+            Log(
+                level="warning",
+                event="reauction",
+                detail={"task": rec.task.id, "cause": cause, "robots": list(robots), "detail": detail},
+            )
+        )
+        if counts_as_attempt:
+            rec.failed_awards += 1
+            if rec.failed_awards >= self.market.max_award_attempts:
+                self._fail(rec, f"{rec.failed_awards} awards fell through (last: {cause}: {detail})", out)
+
+    # ------------------------------------------------------------------ progress
+
+    def _on_progress(self, msg: TaskProgress, now: float, out: list[Action]) -> None:
+        self._alive_sender(msg.sender)
+        rec = self._tasks.get(msg.task_id)
+        if rec is None:
+            raise _Refuse("unknown_task", f"no task {msg.task_id!r}")
+        award = rec.award
+        current = award is not None and not award.withdrawn and msg.sender in award.plan.robots
+        if award is None or not current or rec.state not in HELD_TASK_STATES:
+            if not current and msg.sender in rec.former_holders and msg.route:
+                # it moved for the task before the task was taken back: keep its route whole
+                self._segments_add(msg)
+                out.append(
+                    Log(
+                        level="info",
+                        event="route_from_former_holder",
+                        detail={"task": rec.task.id, "robot": msg.sender, "status": msg.status},
+                    )
+                )
+                return
+            if rec.state in TERMINAL_TASK_STATES:
+                raise _Refuse("task_finished", f"task {rec.task.id!r} is {rec.state}")
+            raise _Refuse("progress_not_holder", f"{msg.sender!r} does not hold {rec.task.id!r}")
+        if rec.state is TaskState.AWARDED and msg.sender not in award.acks:
+            raise _Refuse("progress_before_ack", f"{msg.sender!r} reported {msg.status} before its ack")
+        if msg.status == "failed":
+            self._segments_add(msg)
+            self._withdraw(
+                rec,
+                TaskEvent.REPORTED_FAILED,
+                cause="reported_failed",
+                detail=f"{msg.sender} failed: {msg.reason}",
+                now=now,
+                out=out,
+                counts_as_attempt=True,
+            )
+            return
+        if msg.status == "started":
+            if msg.sender in rec.started:
+                raise _Refuse("duplicate_progress", f"{msg.sender!r} already started {rec.task.id!r}")
+            self._check_allowed(rec, TaskEvent.STARTED)
+            rec.started[msg.sender] = msg.time
+            self._move(rec, TaskEvent.STARTED, out)
+            return
+        if msg.sender in rec.done:
+            raise _Refuse("duplicate_progress", f"{msg.sender!r} already reported {rec.task.id!r} done")
+        everyone = set(rec.done) | {msg.sender} >= set(award.plan.robots)
+        event = TaskEvent.ALL_DONE if everyone else TaskEvent.DONE
+        self._check_allowed(rec, event)
+        rec.done[msg.sender] = msg
+        self._segments_add(msg)
+        self._move(rec, event, out)
+        if everyone:
+            self._complete(rec, award, out)
+
+    def _segments_add(self, msg: TaskProgress) -> None:
+        if msg.route:
+            self._segments.setdefault(msg.sender, []).append(msg.route)
+
+    def _complete(self, rec: _Task, award: _Award, out: list[Action]) -> None:
+        reports = [rec.done[r] for r in award.plan.robots]
+        rec.finish_time = max(p.time for p in reports)
+        starts = list(rec.started.values()) or [award.plan.start_time]
+        rec.start_time = min(min(starts), rec.finish_time)
+        rec.meet_point = next(
+            (p.meet_point for p in reports if p.meet_point is not None), award.plan.meet_point
+        )
+        rec.box_route = next((p.box_route for p in reports if p.box_route), ())
+        out.append(
+            Log(
+                level="info",
+                event="task_done",
+                detail={
+                    "task": rec.task.id,
+                    "robots": list(award.plan.robots),
+                    "start_time": rec.start_time,
+                    "finish_time": rec.finish_time,
+                },
+            )
+        )
+
+    # ------------------------------------------------------------------ endings
+
+    def _cancel(self, rec: _Task, now: float, out: list[Action]) -> None:
+        if rec.state in TERMINAL_TASK_STATES:
+            out.append(
+                Log(
+                    level="info",
+                    event="cancel_ignored",
+                    detail={"task": rec.task.id, "state": rec.state.value},
+                )
+            )
+            return
+        award = rec.award
+        if rec.state in HELD_TASK_STATES and award is not None:
+            award.withdrawn_by = "cancelled"
+            rec.former_holders.update(award.plan.robots)
+            for robot_id in award.plan.robots:
+                if self._robots[robot_id].alive:
+                    out.append(self._send(robot_id, CancelTask, task_id=rec.task.id, reason="cancelled"))
+        self._move(rec, TaskEvent.CANCEL, out)
+        rec.reason = f"cancelled at {now:.6g} s"
+        out.append(Log(level="info", event="task_cancelled", detail={"task": rec.task.id}))
+
+    def _fail(self, rec: _Task, reason: str, out: list[Action]) -> None:
+        self._move(rec, TaskEvent.GIVE_UP, out)
+        rec.reason = reason
+        out.append(Log(level="warning", event="task_failed", detail={"task": rec.task.id, "reason": reason}))
+
+    # ------------------------------------------------------------------ plumbing
+
+    def _move(self, rec: _Task, event: TaskEvent, out: list[Action]) -> None:
+        before = rec.state
+        rec.state = next_task_state(before, event)
+        if rec.state is not before:
+            out.append(
+                Log(
+                    level="debug",
+                    event="task_state",
+                    detail={
+                        "task": rec.task.id,
+                        "from": before.value,
+                        "event": event.value,
+                        "to": rec.state.value,
+                    },
+                )
+            )
+
+    def _move_round(self, rnd: _Round, event: RoundEvent, out: list[Action]) -> None:
+        before = rnd.state
+        rnd.state = next_round_state(before, event)
+        if rnd.state is not before:
+            out.append(
+                Log(
+                    level="debug",
+                    event="round_state",
+                    detail={
+                        "auction": rnd.auction_id,
+                        "from": before.value,
+                        "event": event.value,
+                        "to": rnd.state.value,
+                    },
+                )
+            )
+
+    def _send(self, to: str, kind: type[Any], **fields: Any) -> Send:
+        self._msg_count += 1
+        message = kind(swarm=self.swarm, sender=AUCTIONEER_ID, msg_id=f"m{self._msg_count}", **fields)
+        return Send(to=to, message=message)
+
+    def _refuse(self, event: Event, reason: str, detail: str, out: list[Action]) -> None:
+        self._refusals[reason] += 1
+        if isinstance(event, Rejected):
+            kind, sender, msg_id = "frame", event.sender_hint, ""
+        elif isinstance(event, TimerFired | PeerJoined | PeerLost):
+            kind, sender, msg_id = type(event).__name__, "", ""
+        else:
+            kind, sender, msg_id = event.kind, event.sender, event.msg_id
+        out.append(
+            Log(
+                level="warning",
+                event="refused",
+                detail={
+                    "reason": reason,
+                    "kind": kind,
+                    "sender": sender,
+                    "msg_id": msg_id,
+                    "detail": detail,
+                },
+            )
+        )
+
+    # ------------------------------------------------------------------ results
+
+    def _makespan(self) -> float:
+        return max(
+            (
+                r.finish_time
+                for r in self._tasks.values()
+                if r.finish_time is not None and r.state is TaskState.DONE
+            ),
+            default=0.0,
+        )
+
+    def _total_time(self) -> float:
+        return sum(
+            (
+                r.finish_time
+                for r in self._tasks.values()
+                if r.finish_time is not None and r.state is TaskState.DONE
+            ),
+            0.0,
+        )
+
+    def results(self) -> dict[str, Any]:
+        """The results JSON of docs/CONTRACTS.md (the driver adds ``scenario`` and ``seed``)."""
+        tasks = []
+        for rec in self._tasks.values():
+            award = rec.award
+            start = rec.start_time
+            if start is None and rec.started:
+                start = min(rec.started.values())
+            tasks.append(
+                {
+                    "id": rec.task.id,
+                    "kind": rec.task.kind,
+                    "status": rec.state.value,
+                    "team": [] if award is None else list(award.plan.robots),
+                    "start_time": start,
+                    "finish_time": rec.finish_time if rec.state is TaskState.DONE else None,
+                    "meet_point": None if rec.meet_point is None else list(rec.meet_point),
+                    "reason": rec.reason,
+                }
+            )
+        robots = [
+            {
+                "id": robot.id,
+                "route": self._route(robot),
+                "lost_at": robot.lost_at,
+            }
+            for robot in self._robots.values()
+            if robot.expected or robot.joined_at is not None
+        ]
+        box_routes = {
+            rec.task.id: [list(p) for p in rec.box_route]
+            for rec in self._tasks.values()
+            if isinstance(rec.task, PushTask) and rec.state is TaskState.DONE and rec.box_route
+        }
+        return {
+            "objective": self.market.objective,
+            "clearing": self.market.clearing,
+            "makespan": self._makespan(),
+            "total_time": self._total_time(),
+            "tasks": tasks,
+            "robots": robots,
+            "box_routes": box_routes,
+            "rounds": len(self._rounds),
+            "refusals": self.refusals,
+            "reauctions": [dict(r) for r in self._reauctions],
+        }
+
+    def _route(self, robot: _Robot) -> list[list[float]]:
+        """The robot's timed waypoints: its start, then its task routes in time order."""
+        route: list[list[float]] = []
+        if robot.start_position is not None:
+            route.append([0.0, robot.start_position[0], robot.start_position[1]])
+        segments = sorted((seg for seg in self._segments.get(robot.id, []) if seg), key=lambda seg: seg[0][0])
+        for segment in segments:
+            for point in segment:
+                waypoint = [float(point[0]), float(point[1]), float(point[2])]
+                if not route or waypoint != route[-1]:
+                    route.append(waypoint)
+        return route

@@ -1,0 +1,45 @@
+"""How the market runs: objective, clearing rule, team bids and its timing (market seconds)."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from protocol.messages import Objective
+
+Clearing = Literal["sequential", "combinatorial"]
+
+
+class MarketConfig(BaseModel):
+    """The auctioneer's settings, validated (frozen; unknown keys are refused).
+
+    Times are market seconds (simulated, or scaled wall clock in live runs).
+
+    - ``objective``: ``makespan`` (MiniMax: the latest finish) or ``total-time`` (MiniSum: the sum
+      of the tasks' finish times).
+    - ``clearing``: ``sequential`` (SSI: one award per round) or ``combinatorial`` (a set of
+      awards per round, chosen exactly by a set-packing MILP).
+    - ``team_bids``: whether pair bids are allowed (without them push tasks with
+      ``solo_speed = 0`` and rendezvous tasks cannot be done and fail at once).
+    - ``bid_window``: how long a call for bids stays open.
+    - ``ack_timeout``: how long awarded robots have to acknowledge before the task goes back to
+      auction.
+    - ``join_timeout``: how long to wait for every expected robot's ``RobotState`` before the
+      first round starts with whoever joined.
+    - ``max_idle_rounds``: consecutive rounds in which a task gets no valid bid before it is
+      reported failed.
+    - ``max_award_attempts``: awards of one task that may fall through (refused, not acknowledged,
+      reported failed) before it is reported failed; a robot's loss does not count.
+    """
+
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
+
+    objective: Objective = "makespan"
+    clearing: Clearing = "sequential"
+    team_bids: bool = True
+    bid_window: float = Field(default=0.2, gt=0.0)
+    ack_timeout: float = Field(default=1.0, gt=0.0)
+    join_timeout: float = Field(default=5.0, gt=0.0)
+    max_idle_rounds: int = Field(default=3, ge=1)
+    max_award_attempts: int = Field(default=5, ge=1)
