@@ -435,6 +435,12 @@ class Schedule:
                     "complete them first"
                 )
             route = route_until(leg.route, now)
+            _, x, y = route[-1]
+            if len(route) > 1 and not self.geometry.world.is_free((x, y)):
+                # Float noise put the stopping point a hair inside an obstacle's margin, where no
+                # path may start: stop at the last waypoint passed instead (waiting there).
+                _, x, y = route[-2]
+                route = (*route[:-1], (route[-1][0], x, y))
             box = leg.box_route
             box_cut = route_until(box, now) if box and box[0][0] <= now else ()
             removed = Leg(
@@ -444,7 +450,6 @@ class Schedule:
                 route=route,
                 box_route=box_cut,
             )
-            _, x, y = route[-1]
             self.origin_time, self.origin_position = max(now, self.origin_time), (x, y)
         del self.legs[index]
         self.started.discard(task_id)
