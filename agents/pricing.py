@@ -160,7 +160,7 @@ def _best_push_order(
     geo: Geometry, task: PushTask, first: Availability, second: Availability
 ) -> tuple[tuple[str, Leg], tuple[str, Leg]]:
     reasons: list[str] = []
-    best: tuple[float, tuple[tuple[str, Leg], tuple[str, Leg]]] | None = None
+    best: tuple[tuple[float, float], tuple[tuple[str, Leg], tuple[str, Leg]]] | None = None
     try:
         alone = min(solo_push_finish(geo, task, first), solo_push_finish(geo, task, second))
     except GeometryError as exc:
@@ -178,8 +178,14 @@ def _best_push_order(
                 f"pushing alone at {alone:.3f} s"
             )
             continue
-        if best is None or finish < best[0] - 1e-9:
-            best = (finish, legs)
+        # Equal finishes (e.g. a box that cannot move alone): the robot at the box first leads.
+        at_box = legs[0][1].box_route[0][0]
+        if best is None:
+            best = ((finish, at_box), legs)
+            continue
+        best_finish, best_at_box = best[0]
+        if finish < best_finish - 1e-9 or (finish <= best_finish + 1e-9 and at_box < best_at_box):
+            best = ((finish, at_box), legs)
     if best is None:
         raise NoBid(f"task {task.id!r}: no pair push worth bidding ({'; '.join(reasons)})")
     return best[1]
