@@ -94,7 +94,9 @@ def quote_single(
 ) -> Quote:
     """The single-robot bid of ``robot`` for ``task``: best insertion in ``schedule``.
 
-    ``earliest_start`` (s) is when the task could start at the soonest (the auction's award time).
+    ``earliest_start`` (s) is when the task could start at the soonest (the auction's award time);
+    ``now`` (s) decides which legs have departed (anchors): pass the award time when pricing a
+    bid, since by then the legs leaving before it are under way.
     Raises :class:`NoBid` if one robot cannot do the task or cannot reach it.
     """
     job = single_job(task, robot, earliest_start)

@@ -236,34 +236,34 @@ class RobotAgent:
         for robot in cfb.robots:
             if robot != self.robot_id:
                 self._peers.setdefault(robot, None)
+        for task in cfb.tasks:
+            self._tasks[task.id] = task
+        early = [i for i in self._early_invites if i.auction_id == cfb.auction_id]
+        self._early_invites = [i for i in self._early_invites if i.auction_id != cfb.auction_id]
+        for invite in early:
+            self._on_invite(out, invite, now)  # answered (refused, if bidding has closed)
         if now > cfb.deadline:
             out.log(
                 "warning", "call_for_bids_expired", auction=cfb.auction_id, deadline=cfb.deadline
             )
             return
         for task in cfb.tasks:
-            self._tasks[task.id] = task
-        early = [i for i in self._early_invites if i.auction_id == cfb.auction_id]
-        self._early_invites = [i for i in self._early_invites if i.auction_id != cfb.auction_id]
-        for invite in early:
-            self._on_invite(out, invite, now)
-        for task in cfb.tasks:
             if self.schedule.leg(task.id) is not None:
                 out.log("info", "already_committed", auction=cfb.auction_id, task=task.id)
                 continue
             if single_job(task, self.robot_id, earliest) is not None:
-                self._bid_single(out, auction, task, now)
+                self._bid_single(out, auction, task)
             if cfb.team_bids and is_pair_task(task):
                 self._invite(out, auction, task)
 
-    def _bid_single(self, out: _Outbox, auction: _Auction, task: Task, now: float) -> None:
+    def _bid_single(self, out: _Outbox, auction: _Auction, task: Task) -> None:
         try:
             quote = quote_single(
                 self.schedule,
                 task,
                 self.robot_id,
                 auction.objective,
-                now=now,
+                now=auction.earliest_start,  # legs leaving before the award are under way by then
                 earliest_start=auction.earliest_start,
             )
         except NoBid as exc:

@@ -291,15 +291,22 @@ class Schedule:
         return leg.task_id in self.started or leg.start_time < now - TIME_TOLERANCE
 
     def anchor(self, now: float) -> int:
-        """Index of the last leg nothing may be inserted before (started or pair), or -1."""
+        """Index of the last leg nothing may be inserted before, or -1: a pair leg, or a leg that
+        has departed by ``now`` (``start_time <= now``; inclusive, so a leg due to leave at the
+        very instant an award arrives is not overtaken whichever of the two a driver runs first).
+        """
         for i in range(len(self.legs) - 1, -1, -1):
             leg = self.legs[i]
-            if leg.job.is_pair or self.is_started(leg, now):
+            if (
+                leg.job.is_pair
+                or leg.task_id in self.started
+                or leg.start_time <= now + TIME_TOLERANCE
+            ):
                 return i
         return -1
 
     def insertion_positions(self, now: float) -> range:
-        """Where a flexible job may go: after the anchor, up to the end."""
+        """Where a flexible job may go at time ``now``: after the anchor, up to the end."""
         return range(self.anchor(now) + 1, len(self.legs) + 1)
 
     def _previous_end(self, index: int) -> tuple[float, Point]:

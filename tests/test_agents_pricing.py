@@ -150,14 +150,14 @@ def test_single_bids_price_the_best_insertion_under_the_objective() -> None:
     geo = Geometry(World(bounds=(-50, -50, 50, 50)))
     sched = Schedule(geometry=geo, speed=1.0, origin_position=(0.0, 0.0))
     for i in range(3):
-        job = single_job(VisitTask(id=f"a{i}", location=(10.0, 0.0)), "r1", 0.0)
+        job = single_job(VisitTask(id=f"a{i}", location=(10.0, 0.0)), "r1", 1.0)
         assert job is not None
         sched.commit(sched.insertion_at(job, i, 0.0))
     task = VisitTask(id="b", location=(-5.0, 0.0))
     mm = quote_single(sched, task, "r1", "makespan", now=0.0, earliest_start=0.0)
     ts = quote_single(sched, task, "r1", "total-time", now=0.0, earliest_start=0.0)
     assert (mm.price, mm.finish_time) == (pytest.approx(20.0), pytest.approx(5.0))
-    assert (ts.price, ts.finish_time) == (pytest.approx(25.0), pytest.approx(25.0))
+    assert (ts.price, ts.finish_time) == (pytest.approx(26.0), pytest.approx(26.0))
     assert ts.plan.robots == ("r1",) and ts.plan.meet_point is None
     assert ts.insertion is not None and ts.insertion.index == 3
 

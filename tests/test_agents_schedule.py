@@ -110,7 +110,7 @@ def make_instance(rng: random.Random, name: str) -> tuple[Schedule, float, Job, 
     mode = rng.choice(["none", "started", "pair"])
     n_before = rng.randint(0, 2)
     for i in range(n_before):
-        job = single_job(random_task(rng, name, f"p{i}"), "r1", now)
+        job = single_job(random_task(rng, name, f"p{i}"), "r1", now + 1.0)
         assert job is not None
         sched.commit(sched.insertion_at(job, rng.randint(0, len(sched.legs)), now))
     anchor = -1
@@ -129,7 +129,7 @@ def make_instance(rng: random.Random, name: str) -> tuple[Schedule, float, Job, 
         sched.append_pair(job)
         anchor = len(sched.legs) - 1
     for i in range(rng.randint(0, 3)):
-        job = single_job(random_task(rng, name, f"q{i}"), "r1", now)
+        job = single_job(random_task(rng, name, f"q{i}"), "r1", now + 1.0)
         assert job is not None
         positions = sched.insertion_positions(now)
         sched.commit(sched.insertion_at(job, rng.choice(list(positions)), now))
@@ -187,25 +187,26 @@ def free_schedule(speed: float = 1.0, start: tuple[float, float] = (0.0, 0.0)) -
     return Schedule(geometry=Geometry(World(bounds=(-50, -50, 50, 50))), speed=speed, origin_position=start)
 
 
-def visit(task_id: str, x: float, y: float = 0.0, service: float = 0.0) -> Job:
-    job = single_job(VisitTask(id=task_id, location=(x, y), service_time=service), "r1", 0.0)
+def visit(task_id: str, x: float, y: float = 0.0, not_before: float = 0.0) -> Job:
+    job = single_job(VisitTask(id=task_id, location=(x, y)), "r1", not_before)
     assert job is not None
     return job
 
 
 def test_makespan_and_total_time_choose_different_positions() -> None:
-    # Three visits at x=10 (each done at t=10).  A new visit at x=-5: first, it costs the three a
-    # 10 s delay each but ends the day at 20 s; last, it ends the day at 25 s but delays nobody.
+    # Three visits at x=10, leaving at t=1 (each done at t=11).  A new visit at x=-5: first, it
+    # delays the three by 9 s each but ends the day at 20 s; last, it ends the day at 26 s but
+    # delays nobody.
     sched = free_schedule()
     for i in range(3):
-        sched.commit(sched.insertion_at(visit(f"a{i}", 10.0), i, 0.0))
+        sched.commit(sched.insertion_at(visit(f"a{i}", 10.0, not_before=1.0), i, 0.0))
     new = visit("b", -5.0)
     mini_max = sched.best_insertion(new, "makespan", 0.0)
     assert (mini_max.index, mini_max.cost("makespan")) == (0, pytest.approx(20.0))
-    assert mini_max.cost("total-time") == pytest.approx(5.0 + 3 * 10.0)
+    assert mini_max.cost("total-time") == pytest.approx(5.0 + 3 * 9.0)
     mini_sum = sched.best_insertion(new, "total-time", 0.0)
-    assert (mini_sum.index, mini_sum.cost("total-time")) == (3, pytest.approx(25.0))
-    assert mini_sum.cost("makespan") == pytest.approx(25.0)
+    assert (mini_sum.index, mini_sum.cost("total-time")) == (3, pytest.approx(26.0))
+    assert mini_sum.cost("makespan") == pytest.approx(26.0)
 
 
 def test_marginal_cost_of_a_solo_push_counts_walking_and_pushing() -> None:
@@ -231,9 +232,10 @@ def test_one_robot_cannot_take_a_box_that_needs_two() -> None:
 
 def test_nothing_is_inserted_before_a_started_leg() -> None:
     sched = free_schedule()
-    sched.commit(sched.insertion_at(visit("far", 10.0), 0, 0.0))
+    sched.commit(sched.insertion_at(visit("far", 10.0, not_before=1.0), 0, 0.0))
     near = visit("near", 1.0)
-    assert sched.best_insertion(near, "makespan", 0.0).index == 0  # not started yet: in front
+    assert sched.best_insertion(near, "makespan", 0.5).index == 0  # not left yet: in front
+    assert sched.best_insertion(near, "makespan", 1.0).index == 1  # leaving now: behind
     assert sched.best_insertion(near, "makespan", 2.0).index == 1  # on its way: behind
     sched.mark_started("far")
     assert sched.insertion_positions(0.0) == range(1, 2)
@@ -298,7 +300,7 @@ def test_cancelling_a_started_leg_stops_the_robot_where_it_is() -> None:
 def test_cancelling_a_waiting_leg_in_the_middle_moves_the_rest_earlier() -> None:
     sched = free_schedule()
     for i, x in enumerate((5.0, 10.0, 15.0)):
-        sched.commit(sched.insertion_at(visit(f"v{i}", x), i, 0.0))
+        sched.commit(sched.insertion_at(visit(f"v{i}", x), i, -1.0))
     removal = sched.remove("v1", 1.0)
     assert removal is not None and not removal.was_started
     assert [leg.finish_time for leg in sched.legs] == [5.0, 15.0]
