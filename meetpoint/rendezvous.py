@@ -113,7 +113,8 @@ def _in_region(world: World, a: Mover, ka: float, pa: Point, b: Mover, kb: float
         keep = keep[np.argsort(values[keep], kind="stable")]
         for k in keep:
             m = (float(points[k, 0]), float(points[k, 1]))
-            if not allowed.covers(shapely.Point(m)):
+            # edge minima sit on the boundary: allow the rounding of the interpolation
+            if not shapely.dwithin(allowed, shapely.Point(m), 1e-9 * (1.0 + abs(m[0]) + abs(m[1]))):
                 continue
             i, j = ia[owner[k]], ib[owner[k]]
             ends = np.array([A.points[i], B.points[j]])

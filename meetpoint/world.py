@@ -104,6 +104,8 @@ class World:
         self._free = free
         extent = self._extent()
         self._tol = _REL_TOL * extent
+        # lazily built, write-once geometry (a racing duplicate build is harmless)
+        self._cache: dict[str, BaseGeometry] = {}
         rings = _free_side_rings(free, blocked)
         self._edges = _edges(rings)
         self._boundary = shapely.boundary(free) if free is not None else shapely.boundary(blocked)
@@ -181,13 +183,35 @@ class World:
         lines = shapely.linestrings(np.stack([starts, ends], axis=1))
         if self._free is not None:
             covered: npt.NDArray[np.bool_] = np.asarray(shapely.covers(self._free, lines), dtype=bool)
+            doubt = np.flatnonzero(~covered)
+            if len(doubt):  # ends on an edge up to rounding: judge against the tolerance band
+                covered[doubt] = shapely.covers(self._free_band(), lines[doubt])
             return covered
         if self._blocked.is_empty:
             return np.ones(len(starts), dtype=bool)
         inside: npt.NDArray[np.bool_] = np.asarray(
-            shapely.relate_pattern(lines, self._blocked, "T********"), dtype=bool
+            shapely.relate_pattern(lines, self._blocked_core(), "T********"), dtype=bool
         )
         return ~inside
+
+    def _free_band(self) -> BaseGeometry:
+        """Free space grown by the rounding tolerance (built on first use; immutable after)."""
+        band = self._cache.get("free_band")
+        if band is None:
+            assert self._free is not None
+            band = self._free.buffer(self._tol, join_style="mitre")
+            shapely.prepare(band)
+            self._cache["free_band"] = band
+        return band
+
+    def _blocked_core(self) -> BaseGeometry:
+        """Obstacles shrunk by the rounding tolerance (built on first use; immutable after)."""
+        core = self._cache.get("blocked_core")
+        if core is None:
+            core = self._blocked.buffer(-self._tol, join_style="mitre")
+            shapely.prepare(core)
+            self._cache["blocked_core"] = core
+        return core
 
     # ------------------------------------------------------------------ public queries
 
@@ -198,15 +222,23 @@ class World:
 
     def _free_mask(self, pts: FloatArray) -> npt.NDArray[np.bool_]:
         geoms = shapely.points(pts)
+        # points within the rounding tolerance of free space count as free: a meeting computed on
+        # an obstacle's edge must not be rejected because interpolation put it 1e-16 m inside
         if self._free is not None:
-            covered: npt.NDArray[np.bool_] = np.asarray(shapely.covers(self._free, geoms), dtype=bool)
-            return covered
+            free: npt.NDArray[np.bool_] = np.asarray(shapely.covers(self._free, geoms), dtype=bool)
+            near = np.flatnonzero(~free)
+            if len(near):
+                free[near] = shapely.dwithin(self._free, geoms[near], self._tol)
+            return free
         if self._blocked.is_empty:
             return np.ones(len(pts), dtype=bool)
         # unbounded plane: free unless strictly inside an obstacle (its boundary is free)
         inside: npt.NDArray[np.bool_] = np.asarray(
             shapely.contains_properly(self._blocked, geoms), dtype=bool
         )
+        deep = np.flatnonzero(inside)
+        if len(deep):
+            inside[deep] = ~shapely.dwithin(self._boundary, geoms[deep], self._tol)
         return ~inside
 
     def visible(self, a: Sequence[float], b: Sequence[float]) -> bool:
