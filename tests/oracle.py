@@ -4,7 +4,8 @@ Written from scratch with shapely, numpy and scipy; it never imports :mod:`meetp
 property tests comparing the two are a true second opinion.  Units: metres, seconds, m/s.
 
 * Free space is ``box(bounds) - union(obstacles)`` as a *closed* set (touching an obstacle's edge
-  is allowed), obstacles optionally inflated by ``clearance`` with a mitred buffer.
+  is allowed), obstacles optionally inflated by ``clearance`` with a mitred buffer and the bounds
+  shrunk by it.
 * Visibility is decided by ``free.covers(segment)`` (exact GEOS predicates), vectorised over
   arrays of segments with shapely 2.
 * Geodesic distances come from Dijkstra on the visibility graph over **all** vertices of the free
@@ -65,19 +66,20 @@ class Oracle:
         self.clearance = float(clearance)
         polys = [Polygon(o) for o in obstacles]
         if clearance > 0:
-            polys = [
-                p.buffer(clearance, join_style="mitre", mitre_limit=mitre_limit) for p in polys
-            ]
+            polys = [p.buffer(clearance, join_style="mitre", mitre_limit=mitre_limit) for p in polys]
         self.obstacles = polys
         self.blocked = unary_union(polys) if polys else Polygon()
-        self.free = box(*self.bounds).difference(self.blocked)
-        shapely.prepare(self.free)
+        # the robot's radius keeps it off the arena's walls too (World's documented choice)
         xmin, ymin, xmax, ymax = self.bounds
+        c = self.clearance
+        self.free = box(xmin + c, ymin + c, xmax - c, ymax - c).difference(self.blocked)
+        shapely.prepare(self.free)
         self.scale = max(xmax - xmin, ymax - ymin)
         coords = shapely.get_coordinates(self.free)
         self.vertices = np.unique(coords, axis=0) if len(coords) else np.zeros((0, 2))
         self._vv: np.ndarray | None = None
         self._tolerant: Any = None
+        self._grown_free: Any = None
         self._fields: dict[tuple[tuple[float, float], ...], DistanceField] = {}
 
     # ------------------------------------------------------------------ predicates
@@ -87,6 +89,13 @@ class Oracle:
             self._tolerant = self.free.buffer(eps * self.scale, join_style="mitre")
             shapely.prepare(self._tolerant)
         return self._tolerant
+
+    def _grown(self) -> Any:
+        """Free space grown by 1e-6 * scale: only for the sound pre-rejection of segments."""
+        if self._grown_free is None:
+            self._grown_free = self.free.buffer(1e-6 * self.scale, join_style="mitre")
+            shapely.prepare(self._grown_free)
+        return self._grown_free
 
     def is_free(self, points: Any, tolerant: bool = False) -> np.ndarray:
         pts = _as_array(points)
@@ -102,13 +111,15 @@ class Oracle:
         same = np.all(a == b, axis=1)
         if same.any():
             out[same] = shapely.covers(region, shapely.points(a[same]))
-        # cheap sound rejection first: a segment with a sample point outside the region is not
-        # covered; only the survivors pay for the exact (slower) line predicate
+        # cheap sound rejection first: a segment with a sample point clearly outside the region
+        # is not covered (clearly: a rounded sample of a segment along an edge may fall 1e-17
+        # inside the obstacle); only the survivors pay for the exact (slower) line predicate
         alive = ~same
+        grown = self._grown()
         for frac in (0.5, 0.25, 0.75):
             idx = np.nonzero(alive)[0]
             mid = a[idx] + (b[idx] - a[idx]) * frac
-            alive[idx] = shapely.covers(region, shapely.points(mid))
+            alive[idx] = shapely.covers(grown, shapely.points(mid))
         idx = np.nonzero(alive)[0]
         if len(idx):
             lines = shapely.linestrings(np.stack([a[idx], b[idx]], axis=1))
@@ -161,16 +172,12 @@ class Oracle:
             keep &= shapely.covers(within, shapely.points(pts))
         return pts[keep]
 
-    def random_free_points(
-        self, rng: np.random.Generator, count: int, margin: float = 0.0
-    ) -> np.ndarray:
+    def random_free_points(self, rng: np.random.Generator, count: int, margin: float = 0.0) -> np.ndarray:
         xmin, ymin, xmax, ymax = self.bounds
         out: list[np.ndarray] = []
         total = 0
         while total < count:
-            pts = rng.uniform(
-                [xmin + margin, ymin + margin], [xmax - margin, ymax - margin], (4 * count, 2)
-            )
+            pts = rng.uniform([xmin + margin, ymin + margin], [xmax - margin, ymax - margin], (4 * count, 2))
             pts = pts[self.is_free(pts)]
             if margin > 0 and len(pts):
                 far = shapely.distance(self.blocked, shapely.points(pts)) > margin
@@ -404,16 +411,11 @@ def _rotated_rect(cx: float, cy: float, length: float, width: float, angle: floa
     return [_round((cx + c * u - s * v, cy + s * u + c * v)) for u, v in corners]
 
 
-def _triangle(
-    rng: np.random.Generator, cx: float, cy: float, size: float, min_angle: float
-) -> list[Pt]:
+def _triangle(rng: np.random.Generator, cx: float, cy: float, size: float, min_angle: float) -> list[Pt]:
     while True:
         angs = np.sort(rng.uniform(0, 2 * np.pi, 3))
         radii = rng.uniform(0.6, 1.0, 3) * size
-        pts = [
-            _round((cx + r * math.cos(a), cy + r * math.sin(a)))
-            for a, r in zip(angs, radii, strict=True)
-        ]
+        pts = [_round((cx + r * math.cos(a), cy + r * math.sin(a))) for a, r in zip(angs, radii, strict=True)]
         P = np.array(pts)
         ok = True
         for i in range(3):
@@ -438,9 +440,7 @@ def _u_shape(x: float, y: float, w: float, h: float, t: float, turn: int) -> lis
     return _orient(pts, x, y, w, h, turn)
 
 
-def _orient(
-    pts: list[tuple[float, float]], x: float, y: float, w: float, h: float, turn: int
-) -> list[Pt]:
+def _orient(pts: list[tuple[float, float]], x: float, y: float, w: float, h: float, turn: int) -> list[Pt]:
     out = []
     for u, v in pts:
         for _ in range(turn % 4):
@@ -508,10 +508,71 @@ def random_world(
                 obstacles.append([_round(p) for p in rect(lo + gap, y, hi, y + th)])
     else:
         for _ in range(int(count)):
-            k = (
-                kind
-                if kind != "mixed"
-                else str(rng.choice(["rects", "triangles", "walls", "concave"]))
-            )
+            k = kind if kind != "mixed" else str(rng.choice(["rects", "triangles", "walls", "concave"]))
             obstacles.append(one(k))
     return WorldSpec(kind, obstacles, (0.0, 0.0, 10.0, 10.0), clearance)
+
+
+# ---------------------------------------------------------------------- checks on solver output
+def rel_close(x: float, y: float, rel: float = 1e-9, abs_: float = 1e-12) -> bool:
+    """|x - y| <= rel * max(|x|, |y|) + abs_, with inf == inf."""
+    if math.isinf(x) or math.isinf(y):
+        return x == y
+    return abs(x - y) <= rel * max(abs(x), abs(y)) + abs_
+
+
+def check_polyline(
+    oracle: Oracle,
+    path: Sequence[Pt],
+    start: Pt,
+    end: Pt,
+    length: float | None = None,
+    tolerant: bool = True,
+) -> list[str]:
+    """Problems with a solver's polyline (empty list when fine): ends, freedom, length."""
+    problems: list[str] = []
+    pts = _as_array(path)
+    if len(pts) == 0:
+        return ["empty path"]
+    if not np.allclose(pts[0], start, rtol=0, atol=1e-12 * (1 + oracle.scale)):
+        problems.append(f"starts at {tuple(pts[0])}, not {start}")
+    if not np.allclose(pts[-1], end, rtol=0, atol=1e-9 * (1 + oracle.scale)):
+        problems.append(f"ends at {tuple(pts[-1])}, not {end}")
+    if not oracle.polyline_is_free(path, tolerant=tolerant):
+        problems.append("leaves free space")
+    if length is not None and not rel_close(polyline_length(path), length, 1e-9, 1e-9):
+        problems.append(f"length {polyline_length(path)!r} != {length!r}")
+    return problems
+
+
+def check_meeting(oracle: Oracle, meeting: Any, a: OMover, b: OMover) -> list[str]:
+    """Problems with a solver's ``Meeting`` of a and b (empty list when consistent).
+
+    time = max arrival, waits = time - arrival, paths run from each start to the point through
+    free space and are as long as the oracle's geodesic there.
+    """
+    problems: list[str] = []
+    m = (float(meeting.point[0]), float(meeting.point[1]))
+    if not oracle.is_free([m], tolerant=True)[0]:
+        problems.append(f"point {m} is not free")
+    dist = oracle.geodesic([a.position, b.position], [m], tolerant=True)[:, 0]
+    arrivals = []
+    for mover, dm in zip((a, b), dist, strict=True):
+        if mover.speed == 0:
+            at_start = math.dist(m, mover.position) <= 1e-12 * (1 + oracle.scale)
+            arrivals.append(mover.ready_at if at_start else math.inf)
+        else:
+            arrivals.append(mover.ready_at + dm / mover.speed)
+    time = float(meeting.time)
+    tol = 1e-9 * max(1.0, abs(time))
+    if not rel_close(time, max(arrivals)):
+        problems.append(f"time {time!r} != max arrival {max(arrivals)!r}")
+    for name, wait, arrival in (("a", meeting.wait_a, arrivals[0]), ("b", meeting.wait_b, arrivals[1])):
+        if not abs(wait - (time - arrival)) <= tol or wait < -tol:
+            problems.append(f"wait_{name} {wait!r} != time - arrival {time - arrival!r}")
+    for name, path, mover, dm in (
+        ("a", meeting.path_a, a, dist[0]),
+        ("b", meeting.path_b, b, dist[1]),
+    ):
+        problems += [f"path_{name}: {p}" for p in check_polyline(oracle, path, mover.position, m, dm)]
+    return problems

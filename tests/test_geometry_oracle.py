@@ -51,10 +51,10 @@ def test_visibility_allows_touching_and_forbids_crossing() -> None:
 
 def test_clearance_inflates_with_mitred_corners() -> None:
     oracle = Oracle([rect(4, 4, 6, 6)], (0, 0, 10, 10), clearance=0.5)
-    # mitred: the inflated square is [3.5, 6.5]^2 with sharp corners
+    # mitred: the inflated square is [3.5, 6.5]^2 with sharp corners; the bounds shrink too
     assert sorted(map(tuple, oracle.vertices.tolist()))[:5] == [
-        (0.0, 0.0),
-        (0.0, 10.0),
+        (0.5, 0.5),
+        (0.5, 9.5),
         (3.5, 3.5),
         (3.5, 6.5),
         (6.5, 3.5),
