@@ -14,6 +14,9 @@ from __future__ import annotations
 import argparse
 import sys
 
+AWARD_MARGIN = 0.1
+"""Wall seconds between an auction's deadline and the earliest start of the work it awards."""
+
 
 def configure(parser: argparse.ArgumentParser) -> None:
     from launch_scripts.auctioneer_cli import DEFAULT_ENDPOINT, add_common_arguments
@@ -43,7 +46,7 @@ def _fail(message: str, code: int = 2) -> int:
 
 def run(args: argparse.Namespace) -> int:
     from launch_scripts.auctioneer_cli import load_live_scenario
-    from launch_scripts.live import configure_logging, run_robot_node
+    from launch_scripts.live import MarketClock, configure_logging, run_robot_node
     from launch_scripts.scenario import ScenarioError
     from launch_scripts.zenoh_config import ZenohConfigError, config_from_args
 
@@ -65,11 +68,24 @@ def run(args: argparse.Namespace) -> int:
 
     swarm = args.swarm or scenario.name
     spec = scenario.robot(args.id)
-    machine = RobotAgent(spec.id, swarm, scenario.world, spec.position, spec.speed)
+    world = scenario.world
+
+    def make_robot(clock: MarketClock) -> RobotAgent:
+        # Awards reach a live robot some milliseconds after the deadline: plan work to start
+        # no earlier than AWARD_MARGIN wall seconds after it.
+        return RobotAgent(
+            spec.id,
+            swarm,
+            world,
+            spec.position,
+            spec.speed,
+            start_margin=AWARD_MARGIN * clock.time_scale,
+        )
+
     logger = configure_logging(args.id, args.log_level)
     try:
         report = run_robot_node(
-            machine,
+            make_robot,
             swarm=swarm,
             robot_id=args.id,
             config=config,

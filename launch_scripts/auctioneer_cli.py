@@ -26,6 +26,11 @@ DEFAULT_TIME_SCALE = 10.0
 """Market seconds per wall second (robots move ten times faster than real time)."""
 
 
+JOIN_TIMEOUT = 5.0
+"""Wall seconds the market waits for robots' first RobotState after it starts (the robots'
+liveliness tokens are already up by then, so this only matters on a very loaded machine)."""
+
+
 def add_common_arguments(parser: argparse.ArgumentParser) -> None:
     """Flags shared by ``auctioneer`` and ``agent``: the scenario, the swarm, logging."""
     parser.add_argument(
@@ -84,8 +89,8 @@ def load_live_scenario(args: argparse.Namespace) -> Any:
 def live_market_config(scenario: Any, time_scale: float) -> Any:
     """The auctioneer's :class:`MarketConfig` for a live run.
 
-    ``[market] bid_window`` and ``ack_timeout`` are wall seconds; the state machine counts in
-    market seconds, so they are multiplied by ``time_scale``.
+    ``[market] bid_window`` and ``ack_timeout`` (and :data:`JOIN_TIMEOUT`) are wall seconds; the
+    state machine counts in market seconds, so they are multiplied by ``time_scale``.
     """
     from auctioneer.config import MarketConfig
 
@@ -95,6 +100,7 @@ def live_market_config(scenario: Any, time_scale: float) -> Any:
         team_bids=scenario.market.team_bids,
         bid_window=scenario.market.bid_window * time_scale,
         ack_timeout=scenario.market.ack_timeout * time_scale,
+        join_timeout=JOIN_TIMEOUT * time_scale,
     )
 
 

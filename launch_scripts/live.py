@@ -200,8 +200,22 @@ _LEVELS = {
 }
 
 
-def log_event(logger: logging.Logger, level: str, event: str, **detail: Any) -> None:
-    logger.log(_LEVELS.get(level, logging.INFO), event, extra={"fields": {"event": event, **detail}})
+_RESERVED_FIELDS = frozenset({"wall", "level", "node", "event", "market_time"})
+
+
+def log_event(
+    logger: logging.Logger,
+    level: str,
+    event: str,
+    detail: dict[str, Any] | None = None,
+    **more: Any,
+) -> None:
+    """One JSON log line; ``detail`` keys that clash with the line's own get a ``detail_``
+    prefix (a state machine's ``Log.detail`` may well contain ``"event"``)."""
+    fields: dict[str, Any] = {"event": event}
+    for key, value in itertools.chain((detail or {}).items(), more.items()):
+        fields[f"detail_{key}" if key in _RESERVED_FIELDS and key in fields else key] = value
+    logger.log(_LEVELS.get(level, logging.INFO), event, extra={"fields": fields})
 
 
 # --------------------------------------------------------------------------- the driver
@@ -247,12 +261,15 @@ class LiveDriver:
     anything).  ``finished()`` is polled after every step; when it returns true the worker stops.
     ``key_check(key, message)`` may return a reason to refuse a message that arrived on a key it
     does not belong on (e.g. a bid on another robot's bid key); the default accepts everything.
+    With ``alive_senders_only`` a message whose sender holds no liveliness token (as of the
+    ``PeerJoined``/``PeerLost`` events handled so far) is refused the same way: on the live bus
+    liveliness, not a self-declared ``RobotState``, says who is in the swarm.
     """
 
     def __init__(
         self,
         *,
-        machine: StateMachine,
+        machine: StateMachine | None,
         node_id: str,
         swarm: str,
         publish: Callable[[str, bytes], None],
@@ -263,6 +280,7 @@ class LiveDriver:
         encode: Callable[[Any], bytes] = codec.encode,
         decode_errors: tuple[type[BaseException], ...] = (codec.ProtocolError,),
         key_check: Callable[[str, Any], str | None] | None = None,
+        alive_senders_only: bool = False,
     ) -> None:
         self.machine = machine
         self.node_id = node_id
@@ -275,6 +293,9 @@ class LiveDriver:
         self.logger = logger
         self._finished = finished
         self._key_check = key_check
+        self._alive_senders_only = alive_senders_only
+        self.alive_peers: set[str] = set()
+        """Robots whose liveliness token is up, in the order the worker handled the changes."""
         self._inbox: queue.SimpleQueue[_Inbound] = queue.SimpleQueue()
         self._timers = TimerHeap()
         self._stop = threading.Event()
@@ -312,6 +333,8 @@ class LiveDriver:
         """
         self.clock = clock
         try:
+            if self.machine is None:
+                raise RuntimeError("LiveDriver.run_worker: no state machine to drive")
             self._perform(self.machine.start(self._market_now(time.time())))
             pending: list[_Inbound] = []
             while not self._stop.is_set() and not self._finished():
@@ -374,6 +397,10 @@ class LiveDriver:
     def _handle_inbound(self, item: _Inbound) -> None:
         now = self._market_now(item.arrival)
         if item.local is not None:
+            if isinstance(item.local, PeerJoined):
+                self.alive_peers.add(item.local.robot)
+            elif isinstance(item.local, PeerLost):
+                self.alive_peers.discard(item.local.robot)
             self._dispatch(item.local, now)
             return
         if item.payload is None:
@@ -398,6 +425,8 @@ class LiveDriver:
         refusal: str | None = None
         if message.swarm != self.swarm:
             refusal = f"message for swarm {message.swarm!r} on a {self.swarm!r} key"
+        elif self._alive_senders_only and message.sender not in self.alive_peers:
+            refusal = f"sender {message.sender!r} holds no liveliness token in swarm {self.swarm!r}"
         elif self._key_check is not None:
             refusal = self._key_check(item.key, message)
         if refusal is not None:
@@ -417,6 +446,7 @@ class LiveDriver:
         self._dispatch(message, now)
 
     def _dispatch(self, event: Event, now: float) -> None:
+        assert self.machine is not None
         try:
             actions = self.machine.handle(event, now)
         except Exception as error:
@@ -448,13 +478,8 @@ class LiveDriver:
             elif isinstance(action, CancelTimer):
                 self._timers.cancel(action.name)
             elif isinstance(action, Log):
-                log_event(
-                    self.logger,
-                    action.level,
-                    action.event,
-                    market_time=self._last_now,
-                    **action.detail,
-                )
+                fields = {"market_time": round(self._last_now, 4), **action.detail}
+                log_event(self.logger, action.level, action.event, fields)
             else:
                 raise TypeError(f"unknown action {action!r}")
 
@@ -591,7 +616,7 @@ class NodeReport:
 
 
 def run_robot_node(
-    machine: StateMachine,
+    make_machine: Callable[[MarketClock], StateMachine],
     *,
     swarm: str,
     robot_id: str,
@@ -607,14 +632,15 @@ def run_robot_node(
     holds its liveliness token, waits for the market clock (published by the auctioneer, or
     fetched with a query when the robot joins late) and then runs the worker.  When the
     auctioneer's token disappears after it was seen (the market closed, or the auctioneer died)
-    the robot exits, unless ``stay_after_market``.
+    the robot exits, unless ``stay_after_market``.  The state machine is made by
+    ``make_machine(clock)`` once the clock is known (its timing margins depend on the time scale).
     """
     from launch_scripts.zenoh_config import open_session
 
     alive = parent_watch(parent_pid)
     with open_session(config) as session, ExitStack() as stack:
         driver = LiveDriver(
-            machine=machine,
+            machine=None,  # made once the clock is known
             node_id=robot_id,
             swarm=swarm,
             publish=blocking_publisher(session),
@@ -674,6 +700,7 @@ def run_robot_node(
             )
         clock = clock_latch.value
         log_event(logger, "info", "clock", epoch=clock.epoch, time_scale=clock.time_scale)
+        driver.machine = make_machine(clock)
         _run_worker_in_thread(driver, clock, alive)
         reason = ended.value or ("parent_gone" if not alive() else "stopped")
         if driver.failure is not None:
@@ -718,6 +745,7 @@ def run_auctioneer_node(
             logger=logger,
             finished=finished,
             key_check=bid_on_own_key(swarm),
+            alive_senders_only=True,
         )
         alive_robots: set[str] = set()
         lock = threading.Lock()

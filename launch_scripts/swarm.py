@@ -294,6 +294,8 @@ class SwarmWatch:
     joined: dict[str, float] = field(default_factory=dict)
     lost: dict[str, float] = field(default_factory=dict)
     auctioneer_alive: bool = False
+    market_closed: float | None = None
+    """Unix time the auctioneer's token went away (the market is over, or it died)."""
     _inbox: queue.SimpleQueue[tuple[str, float, str, Any]] = field(default_factory=queue.SimpleQueue)
 
     # zenoh callbacks: enqueue only
@@ -324,6 +326,8 @@ class SwarmWatch:
 
         if key == auctioneer_alive_key(self.swarm):
             self.auctioneer_alive = up
+            if not up and self.market_closed is None:
+                self.market_closed = wall
             return
         try:
             robot = keys.robot_from_alive_key(self.swarm, key)
@@ -334,7 +338,8 @@ class SwarmWatch:
             self.joined.setdefault(robot, wall)
         else:
             self.alive.discard(robot)
-            self.lost.setdefault(robot, wall)
+            if self.market_closed is None:  # robots leave by themselves after the market
+                self.lost.setdefault(robot, wall)
 
     def _message(self, wall: float, key: str, data: bytes) -> None:
         from launch_scripts.live import MarketClock, clock_key
@@ -529,6 +534,7 @@ def run_swarm(
             if options.zenoh_config is not None:
                 hub_args += ["--zenoh-config", str(options.zenoh_config)]
             hub = supervisor.start("hub", meetmarket_argv("hub", *hub_args))
+            _wait_for_hub(hub, connect, interrupted)
             settings = ZenohSettings(
                 mode="client",
                 connect=tuple(connect),
@@ -607,6 +613,41 @@ def run_swarm(
         elif not ok:
             with contextlib.suppress(OSError):
                 (run_dir / "hub.sock").unlink()
+
+
+def _endpoint_reachable(endpoint: str) -> bool | None:
+    """Whether something accepts connections at ``endpoint`` (None: cannot tell for this kind)."""
+    import socket
+
+    kind, _, address = endpoint.partition("/")
+    address = address.split("#", 1)[0]
+    if kind.startswith("unixsock"):
+        return os.path.exists(address)
+    if kind == "tcp":
+        host, _, port = address.rpartition(":")
+        try:
+            with socket.create_connection((host.strip("[]"), int(port)), timeout=0.2):
+                return True
+        except (OSError, ValueError):
+            return False
+    return None
+
+
+def _wait_for_hub(
+    hub: Child, endpoints: Sequence[str], interrupted: threading.Event, timeout: float = 20.0
+) -> None:
+    """Wait until the hub accepts connections: a client's own retry backs off for a second."""
+    deadline = time.monotonic() + timeout
+    while not any(_endpoint_reachable(e) is not False for e in endpoints):
+        if not hub.running():
+            raise SwarmError(f"the hub exited at once (code {hub.returncode()}):\n{hub.log_tail()}")
+        if interrupted.is_set():
+            raise Interrupted("interrupted while the hub started")
+        if time.monotonic() > deadline:
+            raise SwarmError(
+                f"the hub did not listen on {', '.join(endpoints)} within {timeout:.0f} s:\n{hub.log_tail()}"
+            )
+        time.sleep(0.01)
 
 
 def _connectable(endpoint: str) -> str:

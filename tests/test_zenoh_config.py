@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 import json
+import subprocess
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -118,5 +120,20 @@ def test_a_bad_endpoint_or_key_names_the_key() -> None:
 
 
 def test_the_config_opens_a_working_session() -> None:
-    with zenoh.open(build_config(ZenohSettings())) as session:
-        assert str(session.info.zid())
+    # In a child process: a process that opened a zenoh session must never fork afterwards,
+    # and other tests in this worker might.
+    code = (
+        "import zenoh\n"
+        "from launch_scripts.zenoh_config import ZenohSettings, build_config\n"
+        "with zenoh.open(build_config(ZenohSettings())) as s:\n"
+        "    print(s.info.zid())\n"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        cwd=Path(__file__).resolve().parents[1],
+    )
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip()

@@ -1,0 +1,69 @@
+"""A zenoh peer remote-controlled through stdin/stdout, for protocol tests.
+
+The test process never opens a zenoh session itself (a process that did must never fork, and
+other tests in the same worker might); it drives this process instead, one JSON command per line
+on stdin, and reads one JSON event per line on stdout:
+
+    {"op": "token", "key": K}            declare a liveliness token
+    {"op": "sub", "key": K}              subscribe; samples come back as
+                                         {"event": "sample", "key": K, "data": BASE64}
+    {"op": "put", "key": K, "data": B64} put raw bytes (CongestionControl.BLOCK)
+    {"op": "quit"}
+
+Each command is answered with {"event": "ok", "n": <command number>}.
+Usage: python raw_peer.py ENDPOINT
+"""
+
+from __future__ import annotations
+
+import base64
+import json
+import sys
+import threading
+
+import zenoh
+
+from launch_scripts.zenoh_config import ZenohSettings, build_config
+
+_lock = threading.Lock()
+
+
+def emit(event: dict[str, object]) -> None:
+    with _lock:
+        sys.stdout.write(json.dumps(event) + "\n")
+        sys.stdout.flush()
+
+
+def on_sample(sample: zenoh.Sample) -> None:
+    data = base64.b64encode(sample.payload.to_bytes()).decode()
+    emit({"event": "sample", "key": str(sample.key_expr), "data": data})
+
+
+def main(endpoint: str) -> int:
+    config = build_config(ZenohSettings(mode="client", connect=(endpoint,)))
+    held: list[object] = []
+    with zenoh.open(config) as session:
+        emit({"event": "ready"})
+        for n, line in enumerate(sys.stdin):
+            command = json.loads(line)
+            op = command["op"]
+            if op == "quit":
+                break
+            if op == "token":
+                held.append(session.liveliness().declare_token(command["key"]))
+            elif op == "sub":
+                held.append(session.declare_subscriber(command["key"], on_sample))
+            elif op == "put":
+                session.put(
+                    command["key"],
+                    base64.b64decode(command["data"]),
+                    congestion_control=zenoh.CongestionControl.BLOCK,
+                )
+            emit({"event": "ok", "n": n})
+        for entity in reversed(held):
+            entity.undeclare()  # type: ignore[attr-defined]
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main(sys.argv[1]))

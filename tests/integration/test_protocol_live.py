@@ -1,0 +1,227 @@
+"""A scripted fake robot speaking raw protocol bytes against a real auctioneer process.
+
+The fake (:class:`RawPeer`, a separate process with its own zenoh session) impersonates robots
+``r1`` and ``r2`` of a two-visit market (single-robot bids, time scale 1) and misbehaves in every
+way the issue lists — malformed bytes, bids for unknown tasks, a bid from a robot that is not alive
+in the swarm, duplicate bids, a bid put on another robot's key, an award ack from the wrong robot,
+a late bid — between the honest messages that let the auction complete.  Each misdeed must be
+refused with its reason (the auctioneer's ``refused`` log lines and ``results["refusals"]``), the
+auctioneer must not crash, and both tasks must end ``done`` by the robot they were awarded to.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from launch_scripts.live import MarketClock, clock_key
+from protocol import keys
+from protocol.codec import decode, encode
+from protocol.messages import (
+    Award,
+    AwardAck,
+    Bid,
+    CallForBids,
+    Message,
+    PlanSummary,
+    RobotState,
+    TaskProgress,
+)
+from tests.integration.conftest import Proc, RawPeer, meetmarket
+
+pytestmark = pytest.mark.integration
+
+SWARM = "protocol-test"
+SCENARIO = """
+name = "protocol-test"
+seed = 3
+[world]
+bounds = [0, 0, 10, 10]
+[[robots]]
+id = "r1"
+position = [1, 1]
+speed = 1.0
+[[robots]]
+id = "r2"
+position = [9, 9]
+speed = 1.0
+[[tasks]]
+id = "v1"
+kind = "visit"
+location = [2, 1]
+[[tasks]]
+id = "v2"
+kind = "visit"
+location = [9, 8]
+[market]
+team_bids = false
+bid_window = 1.0
+ack_timeout = 3.0
+"""
+POSITIONS = {"r1": (1.0, 1.0), "r2": (9.0, 9.0)}
+
+_ids = itertools.count()
+
+
+def envelope(sender: str) -> dict[str, Any]:
+    return {"swarm": SWARM, "sender": sender, "msg_id": f"{sender}-{next(_ids)}"}
+
+
+def bid(sender: str, auction: str, task: str, price: float, start: float) -> Bid:
+    plan = PlanSummary(robots=(sender,), start_time=start, finish_time=start + price)
+    return Bid(**envelope(sender), auction_id=auction, task_id=task, price=start + price, plan=plan)
+
+
+def is_kind(kind: type[Any], **fields: Any) -> Callable[[str, bytes], bool]:
+    def match(key: str, data: bytes) -> bool:
+        try:
+            message = decode(data)
+        except ValueError:
+            return False
+        return isinstance(message, kind) and all(getattr(message, k) == v for k, v in fields.items())
+
+    return match
+
+
+def received(peer: RawPeer, kind: type[Any], **fields: Any) -> Any:
+    _, data = peer.wait_for_sample(is_kind(kind, **fields), timeout=30)
+    return decode(data)
+
+
+def send(peer: RawPeer, message: Message, key: str | None = None) -> None:
+    if key is None:
+        if isinstance(message, Bid):
+            key = keys.bid_key(SWARM, message.auction_id, message.sender)
+        else:
+            key = keys.auctioneer_inbox_key(SWARM)
+    peer.put(key, encode(message))
+
+
+def refusals(proc: Proc) -> list[dict[str, Any]]:
+    return [line for line in proc.log_lines() if line.get("event") == "refused"]
+
+
+@pytest.mark.timeout(120)
+def test_every_misbehaviour_is_refused_with_a_reason_and_the_auction_completes(
+    hub: str, raw_peer: RawPeer, procs: Callable[..., Proc], run_dir: Path
+) -> None:
+    scenario = run_dir / "protocol.toml"
+    scenario.write_text(SCENARIO)
+    for robot in ("r1", "r2"):
+        raw_peer.subscribe(keys.robot_inbox_key(SWARM, robot))
+    raw_peer.subscribe(keys.broadcast_key(SWARM))
+    raw_peer.subscribe(clock_key(SWARM))
+    raw_peer.token(keys.robot_alive_key(SWARM, "r1"))
+    raw_peer.token(keys.robot_alive_key(SWARM, "r2"))
+    out = run_dir / "results.json"
+    auctioneer = procs(
+        "auctioneer",
+        meetmarket(
+            "auctioneer",
+            "--scenario",
+            str(scenario),
+            "--time-scale",
+            "1",
+            "--out",
+            str(out),
+            "--mode",
+            "client",
+            "--connect",
+            hub,
+            "--wait-robots",
+            "30",
+            "--log-level",
+            "debug",
+        ),
+    )
+
+    _, clock_bytes = raw_peer.wait_for_sample(lambda k, d: k == clock_key(SWARM), timeout=30)
+    clock = MarketClock.from_bytes(clock_bytes, SWARM)
+    for robot, position in POSITIONS.items():
+        send(raw_peer, RobotState(**envelope(robot), robot=robot, position=position, speed=1.0, ready_at=0.0))
+
+    # Round 1: both tasks on offer.
+    call = received(raw_peer, CallForBids)
+    assert {t.id for t in call.tasks} == {"v1", "v2"}
+    a1, start = call.auction_id, call.deadline + 1.0
+    raw_peer.put(keys.auctioneer_inbox_key(SWARM), b"\x00 this is not a frame")
+    raw_peer.put(keys.bid_key(SWARM, a1, "r1"), b'{"v": 1, "kind": "bid", "swarm": ')
+    send(raw_peer, bid("r1", a1, "no-such-task", 3.0, start))
+    send(raw_peer, bid("ghost", a1, "v1", 0.5, start))  # never joined, no liveliness token
+    # A robot that announces itself but holds no liveliness token is not alive either.
+    send(
+        raw_peer,
+        RobotState(**envelope("phantom"), robot="phantom", position=(5.0, 5.0), speed=1.0, ready_at=0.0),
+    )
+    send(raw_peer, bid("phantom", a1, "v1", 0.4, start))
+    send(raw_peer, bid("r1", a1, "v1", 1.0, start))  # the honest, winning bid
+    send(raw_peer, bid("r1", a1, "v1", 0.9, start))  # duplicate
+    send(raw_peer, bid("r2", a1, "v2", 1.0, start + 5), key=keys.bid_key(SWARM, a1, "r1"))  # on r1's key
+    send(raw_peer, bid("r2", a1, "v2", 1.0, start + 5))
+
+    award = received(raw_peer, Award, task_id="v1")
+    assert award.plan.robots == ("r1",)
+    send(raw_peer, AwardAck(**envelope("r2"), auction_id=a1, task_id="v1", accepted=True))
+    send(raw_peer, AwardAck(**envelope("r1"), auction_id=a1, task_id="v1", accepted=True))
+    send(raw_peer, bid("r2", a1, "v2", 0.5, start))  # round 1 is closed: late
+
+    # Round 2: only v2 is left.
+    call2 = received(raw_peer, CallForBids, tasks=(call.tasks[1],))
+    a2, start2 = call2.auction_id, call2.deadline + 1.0
+    send(raw_peer, bid("r2", a2, "v2", 1.0, start2))
+    award2 = received(raw_peer, Award, task_id="v2")
+    assert award2.plan.robots == ("r2",)
+    send(raw_peer, AwardAck(**envelope("r2"), auction_id=a2, task_id="v2", accepted=True))
+
+    now = clock.now()
+    for robot, task, (x, y), goal in (
+        ("r1", "v1", POSITIONS["r1"], (2.0, 1.0)),
+        ("r2", "v2", POSITIONS["r2"], (9.0, 8.0)),
+    ):
+        route = ((now, x, y), (now + 1.0, goal[0], goal[1]))
+        send(raw_peer, TaskProgress(**envelope(robot), task_id=task, status="started", time=now, route=()))
+        send(
+            raw_peer,
+            TaskProgress(**envelope(robot), task_id=task, status="done", time=now + 1.0, route=route),
+        )
+
+    assert auctioneer.wait(timeout=30) == 0, auctioneer.log()
+    results = json.loads(out.read_text())
+    status = {t["id"]: (t["status"], t["team"]) for t in results["tasks"]}
+    assert status == {"v1": ("done", ["r1"]), "v2": ("done", ["r2"])}
+
+    logged = refusals(auctioneer)
+    reasons = [line["reason"] for line in logged]
+    assert all(line["detail"] for line in logged), "every refusal explains itself"
+    assert reasons.count("malformed_frame") >= 3  # two bad frames + the bid on r1's key
+    assert "unknown_task" in reasons or "task_not_in_auction" in reasons
+    assert "duplicate_bid" in reasons
+    assert "ack_not_awarded" in reasons
+    assert "late_bid" in reasons or "closed_auction" in reasons
+    assert results["refusals"] == _count(reasons)  # counted as logged
+    # The driver refuses what arrives from outside the swarm (no liveliness token: the ghost's
+    # bid, the phantom's state and bid) or on the wrong key, and hands the state machine a
+    # Rejected event, which it logs and counts as a malformed frame.
+    on_arrival = [line for line in auctioneer.log_lines() if line.get("event") == "refused_on_arrival"]
+    no_token = [line for line in on_arrival if "no liveliness token" in line["reason"]]
+    assert sorted(line["sender"] for line in no_token) == ["ghost", "phantom", "phantom"]
+    wrong_key = [line for line in on_arrival if "own bid key" in line["reason"]]
+    assert len(wrong_key) == 1 and wrong_key[0]["sender"] == "r2"
+    assert wrong_key[0]["key"] == keys.bid_key(SWARM, a1, "r1")
+    assert reasons.count("malformed_frame") == 2 + len(on_arrival)
+    print("refusals:", json.dumps([(r["reason"], r["detail"]) for r in logged], indent=1))
+    assert not [
+        line for line in auctioneer.log_lines() if line.get("event") in ("handler_error", "worker_crashed")
+    ]
+
+
+def _count(items: list[str]) -> dict[str, int]:
+    counts: dict[str, int] = {}
+    for item in items:
+        counts[item] = counts.get(item, 0) + 1
+    return counts
