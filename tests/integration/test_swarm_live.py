@@ -1,0 +1,285 @@
+"""``meetmarket run`` end to end: hub, auctioneer and one OS process per robot over real zenoh.
+
+Each test runs the real command in a child process (the pytest process never opens a zenoh
+session), with its own hub on a private unix socket, so tests run in parallel and repeatedly.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import time
+from pathlib import Path
+from typing import Any
+
+import psutil
+import pytest
+
+from tests.integration.conftest import ROOT, child_env, meetmarket
+
+pytestmark = pytest.mark.integration
+
+TIME_SCALE = 10.0
+BID_WINDOW = 0.15
+"""Wall seconds per auction round."""
+
+SMALL = f"""
+name = "live-small"
+seed = 11
+[world]
+bounds = [0, 0, 12, 8]
+clearance = 0.2
+obstacles = [[[5, 2], [7, 2], [7, 5], [5, 5]]]
+[[robots]]
+id = "r1"
+position = [1, 1]
+speed = 1.0
+[[robots]]
+id = "r2"
+position = [11, 7]
+speed = 1.0
+[[robots]]
+id = "r3"
+position = [1, 7]
+speed = 0.8
+[[tasks]]
+id = "v1"
+kind = "visit"
+location = [10, 1]
+service_time = 0.5
+[[tasks]]
+id = "v2"
+kind = "visit"
+location = [3, 4]
+[[tasks]]
+id = "b1"
+kind = "push"
+box = [9, 6]
+goal = [3, 6.5]
+solo_speed = 0.0
+joint_speed = 0.8
+[[tasks]]
+id = "m1"
+kind = "rendezvous"
+[market]
+bid_window = {BID_WINDOW}
+ack_timeout = 1.0
+[sim]
+# The same market-time rounds as the live run: bid_window x time scale.
+bid_window = {BID_WINDOW * TIME_SCALE}
+ack_timeout = 10.0
+"""
+
+# r2 and r3 wait next to a box only two robots can push; r1 is far away with two visits.  The pair
+# (r2, r3) gets the box; r2 is killed when it starts, so the box must go to r1 + r3.
+KILL = f"""
+name = "live-kill"
+seed = 5
+[world]
+bounds = [0, 0, 20, 10]
+clearance = 0.2
+[[robots]]
+id = "r1"
+position = [1, 5]
+speed = 1.0
+[[robots]]
+id = "r2"
+position = [15, 3]
+speed = 1.0
+[[robots]]
+id = "r3"
+position = [15, 7]
+speed = 1.0
+[[tasks]]
+id = "b1"
+kind = "push"
+box = [14, 5]
+goal = [6, 5]
+solo_speed = 0.0
+joint_speed = 0.5
+[[tasks]]
+id = "v1"
+kind = "visit"
+location = [2, 2]
+[[tasks]]
+id = "v2"
+kind = "visit"
+location = [2, 8]
+[market]
+bid_window = {BID_WINDOW}
+ack_timeout = 1.0
+"""
+
+
+def run_meetmarket(
+    scenario: Path, out: Path, log_dir: Path, *extra: str, timeout: float = 120
+) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        meetmarket(
+            "run",
+            str(scenario),
+            "--out",
+            str(out),
+            "--no-progress",
+            "--log-dir",
+            str(log_dir),
+            "--time-scale",
+            str(TIME_SCALE),
+            *extra,
+        ),
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        env=child_env(),
+        cwd=ROOT,
+    )
+
+
+def tasks_by_id(results: dict[str, Any]) -> dict[str, dict[str, Any]]:
+    return {t["id"]: t for t in results["tasks"]}
+
+
+@pytest.mark.timeout(180)
+def test_run_allocates_like_the_simulator(run_dir: Path) -> None:
+    """The live run and the simulator give every task to the same team.
+
+    Both see the same market: ``[sim] bid_window`` is the live window times the time scale, so
+    rounds last as long in market time.  What differs, so times are compared loosely:
+
+    - live robots plan work to start ``AWARD_MARGIN`` (0.1 s wall = 1 s market here) after a
+      round's deadline, because the award needs a few milliseconds to arrive; the simulator's
+      robots start at the deadline;
+    - a live round opens when the previous round's acks have arrived (milliseconds later, i.e.
+      tenths of market seconds at this scale), not at the same instant;
+    - the live market clock starts when every robot's liveliness token is up, and each robot's
+      ``RobotState`` reaches the auctioneer a few milliseconds later.
+
+    So each finish time may lag by about one margin per round plus the messaging delays; the
+    allocation (who does what, in which order for a push) is the same unless two bids were
+    within that slack of each other, which this scenario avoids.
+    """
+    from launch_scripts.scenario import load_scenario
+    from launch_scripts.sim import simulate
+
+    scenario = run_dir / "small.toml"
+    scenario.write_text(SMALL)
+    out = run_dir / "live.json"
+    done = run_meetmarket(scenario, out, run_dir / "logs")
+    assert done.returncode == 0, done.stderr + done.stdout
+    assert "makespan" in done.stdout  # the results table was printed
+    live = json.loads(out.read_text())
+    sim = simulate(load_scenario(scenario)).results
+
+    live_tasks, sim_tasks = tasks_by_id(live), tasks_by_id(sim)
+    assert {t: (v["status"], v["team"]) for t, v in live_tasks.items()} == {
+        t: (v["status"], v["team"]) for t, v in sim_tasks.items()
+    }
+    rounds = live["rounds"]
+    slack = rounds * (0.1 * TIME_SCALE + 0.5) + 1.0
+    for task_id, sim_task in sim_tasks.items():
+        if sim_task["status"] == "done":
+            lag = live_tasks[task_id]["finish_time"] - sim_task["finish_time"]
+            assert -0.5 <= lag <= slack, (task_id, lag, slack)
+    assert live["live"]["robots"] == ["r1", "r2", "r3"]
+    assert live["live"]["killed"] == [] and live["live"]["lost"] == {}
+    assert set(live["live"]["exit_codes"].values()) == {0}  # everyone exited by themselves
+
+
+@pytest.mark.timeout(180)
+def test_kill_9_of_a_robot_mid_task_reawards_its_tasks_and_completes(run_dir: Path) -> None:
+    scenario = run_dir / "kill.toml"
+    scenario.write_text(KILL)
+    out = run_dir / "kill.json"
+    done = run_meetmarket(scenario, out, run_dir / "logs", "--kill", "r2@start")
+    assert done.returncode == 0, done.stderr + done.stdout
+    results = json.loads(out.read_text())
+    tasks = tasks_by_id(results)
+    assert {t["status"] for t in tasks.values()} == {"done"}, tasks
+    assert sorted(tasks["b1"]["team"]) == ["r1", "r3"]  # the partner r3 stayed, r1 stepped in
+    assert all("r2" not in t["team"] for t in tasks.values())
+    live = results["live"]
+    assert live["killed"] == ["r2"]
+    assert "r2" in live["lost"]
+    assert any(r["task"] == "b1" and "r2" in r["from"] and "r2" in r["lost"] for r in live["reawards"])
+    assert any(r.get("task") == "b1" for r in results["reauctions"])
+    assert live["exit_codes"]["r2"] == -signal.SIGKILL
+    # The report says so, too.
+    assert "killed (kill -9): r2" in done.stdout
+    assert "re-awarded: b1" in done.stdout
+
+
+@pytest.mark.timeout(120)
+def test_ctrl_c_stops_every_process(run_dir: Path) -> None:
+    scenario = run_dir / "small.toml"
+    scenario.write_text(SMALL.replace(f"bid_window = {BID_WINDOW}\n", "bid_window = 1.0\n", 1))
+    launcher = subprocess.Popen(
+        meetmarket(
+            "run", str(scenario), "--no-progress", "--time-scale", "1", "--log-dir", str(run_dir / "logs")
+        ),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        env=child_env(),
+        cwd=ROOT,
+    )
+    try:
+        me = psutil.Process(launcher.pid)
+        deadline = time.monotonic() + 60
+        children: list[psutil.Process] = []
+        # hub + auctioneer + 3 robots, and the market clock running (the auctioneer logged it)
+        while time.monotonic() < deadline:
+            children = me.children(recursive=True)
+            log = run_dir / "logs" / "auctioneer.log"
+            if len(children) >= 5 and log.exists() and '"clock"' in log.read_text():
+                break
+            time.sleep(0.1)
+        assert len(children) == 5, children
+        os.kill(launcher.pid, signal.SIGINT)
+        _, stderr = launcher.communicate(timeout=30)
+        assert launcher.returncode == 130, stderr
+        assert b"interrupted" in stderr
+        gone, alive = psutil.wait_procs(children, timeout=5)
+        assert not alive, alive
+    finally:
+        if launcher.poll() is None:
+            launcher.kill()
+            launcher.wait()
+
+
+@pytest.mark.timeout(60)
+def test_a_bad_scenario_is_one_clear_line_and_exit_2(run_dir: Path) -> None:
+    bad = run_dir / "bad.toml"
+    bad.write_text(SMALL.replace("speed = 0.8", "speed = -1.0"))
+    done = subprocess.run(
+        meetmarket("run", str(bad), "--no-progress"),
+        capture_output=True,
+        text=True,
+        timeout=60,
+        env=child_env(),
+        cwd=ROOT,
+    )
+    assert done.returncode == 2
+    assert "bad.toml" in done.stderr and "robots[2].speed" in done.stderr
+    assert "Traceback" not in done.stderr
+
+
+@pytest.mark.timeout(180)
+def test_run_without_arguments_runs_the_bundled_default_scenario(run_dir: Path) -> None:
+    out = run_dir / "default.json"
+    done = subprocess.run(
+        meetmarket("run", "--out", str(out), "--no-progress", "--time-scale", "20"),
+        capture_output=True,
+        text=True,
+        timeout=170,
+        env=child_env(),
+        cwd=run_dir,
+    )
+    assert done.returncode == 0, done.stderr + done.stdout
+    results = json.loads(out.read_text())
+    assert results["scenario"] == "warehouse"
+    statuses = {t["id"]: t["status"] for t in results["tasks"]}
+    assert len(statuses) == 11
+    assert statuses["v5"] == "cancelled"  # withdrawn at 6 s by the scenario
+    assert {s for t, s in statuses.items() if t != "v5"} == {"done"}
+    assert len(results["live"]["robots"]) == 5
