@@ -239,7 +239,7 @@ def test_ctrl_c_stops_every_process(run_dir: Path) -> None:
         _, stderr = launcher.communicate(timeout=30)
         assert launcher.returncode == 130, stderr
         assert b"interrupted" in stderr
-        gone, alive = psutil.wait_procs(children, timeout=5)
+        _gone, alive = psutil.wait_procs(children, timeout=5)
         assert not alive, alive
     finally:
         if launcher.poll() is None:
