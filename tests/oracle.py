@@ -161,8 +161,9 @@ class Oracle:
         return float(self.geodesic([a], [b])[0, 0])
 
     def grid(self, n: int, within: Any = None, margin: float = 0.0) -> np.ndarray:
-        """Free points of an n x n lattice over the bounds (shrunk by ``margin``), in ``within``."""
-        xmin, ymin, xmax, ymax = self.bounds
+        """Free points of an n x n lattice over the bounds (shrunk by ``margin``), or over the
+        bounding box of ``within`` and inside it."""
+        xmin, ymin, xmax, ymax = self.bounds if within is None else within.bounds
         xs = np.linspace(xmin + margin, xmax - margin, n)
         ys = np.linspace(ymin + margin, ymax - margin, n)
         pts = np.stack(np.meshgrid(xs, ys), axis=-1).reshape(-1, 2)
@@ -236,7 +237,8 @@ def polyline_length(path: Sequence[Pt]) -> float:
 def _arrival(mover: OMover, dist: np.ndarray, points: np.ndarray) -> np.ndarray:
     """T(m) = ready_at + D(position, m) / speed; speed 0: it only 'arrives' where it stands."""
     if mover.speed == 0:
-        here = np.all(points == np.asarray(mover.position), axis=1)
+        pos = np.asarray(mover.position)
+        here = np.all(np.abs(points - pos) <= 1e-12 * (1 + np.abs(pos)), axis=1)
         return np.where(here, mover.ready_at, np.inf)
     return mover.ready_at + dist / mover.speed
 
@@ -576,3 +578,72 @@ def check_meeting(oracle: Oracle, meeting: Any, a: OMover, b: OMover) -> list[st
     ):
         problems += [f"path_{name}: {p}" for p in check_polyline(oracle, path, mover.position, m, dm)]
     return problems
+
+
+def check_push_plan(
+    oracle: Oracle,
+    plan: Any,
+    box_mover: OMover,
+    helper: OMover,
+    goal: Pt,
+    joint_speed: float,
+    grid_n: int = 30,
+) -> tuple[list[str], Optimum]:
+    """Problems with a solver's ``PushPlan`` (empty when right), and the brute-force optimum.
+
+    The team finish must be <= the brute-force optimum over grid + nodes (polished), equal the
+    true objective at the plan's own meet point, and agree with the meeting's fields; the solo
+    time is exact; finish = min; the box route is free, runs box -> goal, and is as long as the
+    chosen plan says.
+    """
+    problems: list[str] = []
+
+    def objective(m: np.ndarray) -> np.ndarray:
+        return push_values(oracle, box_mover, helper, goal, joint_speed, m)
+
+    extras = [box_mover.position, helper.position, goal]
+    brute = brute_minimum(oracle, objective, grid_n, extras)
+    solo = solo_time(oracle, box_mover, goal)
+    if not rel_close(plan.solo_finish_time, solo):
+        problems.append(f"solo {plan.solo_finish_time!r} != oracle {solo!r}")
+    team = float(plan.team_finish_time)
+    if not math.isfinite(brute.value):
+        if plan.meet is not None or math.isfinite(team):
+            problems.append(f"a team plan ({team!r}) where none can exist")
+    elif plan.meet is None:
+        problems.append(f"no team plan, but the oracle finds {brute.value!r}")
+    else:
+        if team > brute.value * (1 + 1e-9) + 1e-12:
+            problems.append(f"team {team!r} worse than brute force {brute.value!r} at {brute.point}")
+        m = (float(plan.meet.point[0]), float(plan.meet.point[1]))
+        own = float(push_values(oracle, box_mover, helper, goal, joint_speed, [m], True)[0])
+        if not rel_close(team, own):
+            problems.append(f"team {team!r} != objective {own!r} at its own point {m}")
+        to_goal = float(oracle.geodesic([goal], [m], tolerant=True)[0, 0])
+        if not rel_close(team, plan.meet.time + to_goal / joint_speed):
+            problems.append(f"team {team!r} != meet.time + D(m, goal)/k_joint")
+        problems += [f"meet: {p}" for p in check_meeting(oracle, plan.meet, box_mover, helper)]
+    if not rel_close(plan.finish_time, min(plan.solo_finish_time, team)):
+        problems.append(f"finish_time {plan.finish_time!r} != min(solo, team)")
+    if math.isfinite(plan.finish_time):
+        route = plan.box_route
+        problems += [
+            f"box_route: {p}" for p in check_polyline(oracle, route, box_mover.position, goal, tolerant=True)
+        ]
+        length = polyline_length(route)
+        solo_len = oracle.distance(box_mover.position, goal)
+        lengths = []
+        if plan.solo_finish_time <= team * (1 + 1e-9):
+            lengths.append(solo_len)
+        if plan.meet is not None and team <= plan.solo_finish_time * (1 + 1e-9):
+            m = (float(plan.meet.point[0]), float(plan.meet.point[1]))
+            dist = oracle.geodesic([box_mover.position, goal], [m], tolerant=True)[:, 0]
+            lengths.append(float(dist.sum()))
+        if not any(rel_close(length, x, 1e-9, 1e-9) for x in lengths):
+            problems.append(f"box_route length {length!r} matches no plan length {lengths}")
+    for key in ("pairs_total", "pairs_evaluated", "seconds"):
+        if key not in plan.stats:
+            problems.append(f"stats lacks {key!r}")
+    if plan.stats.get("pairs_evaluated", 0) > plan.stats.get("pairs_total", math.inf):
+        problems.append(f"stats: evaluated > total: {plan.stats}")
+    return problems, brute

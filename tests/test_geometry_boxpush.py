@@ -1,0 +1,148 @@
+"""``box_push`` (search="exhaustive") against the brute-force oracle, plus ERRATA's Fig. 4.
+
+Objective (ERRATA): team = min over free m of max(T_box(m), T_helper(m)) + D(m, goal)/k_joint,
+solo = T_box(goal); k_solo = 0 means the box only moves with the helper (it waits at its start).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from meetpoint import Mover, World, box_push
+from tests.oracle import (
+    OMover,
+    Oracle,
+    WorldSpec,
+    check_push_plan,
+    random_world,
+    rect,
+)
+
+SIZES = ("small", "medium", "small")
+WORLDS = [random_world(400 + s, size=SIZES[s % 3]) for s in range(12)] + [
+    random_world(500 + s, clearance=0.2) for s in range(3)
+]
+
+
+def _ids(worlds: list[WorldSpec]) -> list[str]:
+    return [f"{i}-{w.kind}-c{w.clearance:g}" for i, w in enumerate(worlds)]
+
+
+def _mover(m: OMover) -> Mover:
+    return Mover(position=m.position, speed=m.speed, ready_at=m.ready_at)
+
+
+def random_push(
+    oracle: Oracle, rng: np.random.Generator, margin: float = 0.0
+) -> tuple[OMover, OMover, tuple[float, float], float]:
+    """A random box, helper, goal and joint speed in one connected piece of free space."""
+    while True:
+        p, q, g = (tuple(float(c) for c in x) for x in oracle.random_free_points(rng, 3, margin))
+        if oracle.connected(p, g) and oracle.connected(p, q):
+            break
+    k_solo = 0.0 if rng.random() < 0.2 else float(rng.uniform(0.3, 2.0))
+    box = OMover(p, k_solo, float(rng.uniform(0, 2)) if rng.random() < 0.6 else 0.0)
+    helper = OMover(q, float(rng.uniform(0.3, 3.0)), float(rng.uniform(0, 3)))
+    return box, helper, g, float(rng.uniform(0.5, 4.0))
+
+
+def assert_plan(
+    oracle: Oracle,
+    world: World,
+    box: OMover,
+    helper: OMover,
+    goal: tuple[float, float],
+    joint: float,
+    search: str,
+    grid_n: int = 30,
+):  # type: ignore[no-untyped-def]
+    plan = box_push(world, _mover(box), _mover(helper), goal, joint, search=search)
+    problems, brute = check_push_plan(oracle, plan, box, helper, goal, joint, grid_n)
+    assert not problems, (box, helper, goal, joint, search, problems)
+    return plan, brute
+
+
+@pytest.mark.parametrize("spec", WORLDS, ids=_ids(WORLDS))
+def test_exhaustive_push_is_optimal_and_consistent(spec: WorldSpec) -> None:
+    oracle = spec.oracle()
+    world = World(**spec.kwargs())
+    rng = np.random.default_rng(len(spec.obstacles) * 13 + 5)
+    margin = 1e-3 if spec.clearance else 0.0
+    for _ in range(2):
+        assert_plan(oracle, world, *random_push(oracle, rng, margin), "exhaustive")
+
+
+# ---------------------------------------------------------------------- pinned cases
+PLANE = World(obstacles=[], bounds=None)
+PLANE_ORACLE = Oracle([], (-50, -50, 150, 150))
+
+
+def test_fig4_team_is_slower_than_pushing_alone() -> None:
+    """ERRATA: team best ~0.7821 s met near (0.829, 0.139) at ~0.420 s; solo |goal|/2 ~ 0.6708 s."""
+    box, helper, goal = OMover((0, 0), 2.0, 0.0), OMover((1, 0), 1.0, 0.2), (0.6, 1.2)
+    for search in ("exhaustive", "bounded"):
+        plan = box_push(PLANE, _mover(box), _mover(helper), goal, 3.0, search=search)
+        assert plan.team_finish_time == pytest.approx(0.7821, abs=5e-5)
+        assert plan.meet is not None
+        assert plan.meet.point == pytest.approx((0.829, 0.139), abs=5e-4)
+        assert plan.meet.time == pytest.approx(0.420, abs=5e-4)
+        assert plan.solo_finish_time == pytest.approx(math.hypot(0.6, 1.2) / 2, rel=1e-12)
+        assert plan.solo_finish_time == pytest.approx(0.6708, abs=5e-5)
+        assert plan.finish_time == plan.solo_finish_time and not plan.uses_team
+        assert np.allclose(plan.box_route, [(0, 0), goal])
+    oracle = Oracle([], (-3, -3, 3, 3))
+    assert_plan(oracle, PLANE, box, helper, goal, 3.0, "exhaustive", grid_n=41)
+
+
+def test_k_solo_zero_box_waits_at_its_start_for_the_helper() -> None:
+    box, helper, goal = OMover((0, 0), 0.0, 1.0), OMover((3, 4), 1.0, 0.0), (10.0, 0.0)
+    plan, _ = assert_plan(PLANE_ORACLE, PLANE, box, helper, goal, 2.0, "exhaustive")
+    assert plan.solo_finish_time == math.inf
+    assert plan.team_finish_time == pytest.approx(5.0 + 10.0 / 2.0, rel=1e-12)
+    assert plan.meet.point == pytest.approx((0.0, 0.0), abs=1e-12)
+    assert plan.meet.wait_a == pytest.approx(4.0, rel=1e-12)
+    assert plan.uses_team and plan.finish_time == plan.team_finish_time
+
+
+def test_helper_far_away_means_pushing_alone() -> None:
+    box, helper, goal = OMover((0, 0), 1.0), OMover((100, 100), 1.0), (5.0, 0.0)
+    plan, _ = assert_plan(PLANE_ORACLE, PLANE, box, helper, goal, 2.0, "exhaustive")
+    assert plan.finish_time == pytest.approx(5.0, rel=1e-12) and not plan.uses_team
+    assert np.allclose(plan.box_route, [(0, 0), (5, 0)])
+
+
+def test_slow_helper_near_the_goal_joins_on_the_way() -> None:
+    # box pushes alone at 1 m/s towards (10, 0); the helper (0.5 m/s) waits near the goal
+    box, helper, goal = OMover((0, 0), 1.0), OMover((8, 1), 0.5), (10.0, 0.0)
+    plan, _ = assert_plan(PLANE_ORACLE, PLANE, box, helper, goal, 3.0, "exhaustive")
+    assert plan.uses_team and plan.team_finish_time < plan.solo_finish_time == 10.0
+
+
+def test_coincident_box_and_helper_push_together_from_the_start() -> None:
+    box, helper, goal = OMover((1, 1), 1.0), OMover((1, 1), 1.0), (5.0, 1.0)
+    plan, _ = assert_plan(PLANE_ORACLE, PLANE, box, helper, goal, 2.0, "exhaustive")
+    assert plan.team_finish_time == pytest.approx(2.0, rel=1e-12)
+    assert plan.meet.point == pytest.approx((1.0, 1.0), abs=1e-12) and plan.meet.time == 0.0
+
+
+@pytest.mark.parametrize(("ready", "team"), [(1e6, None), (-1e6, 2.0)])
+def test_huge_helper_ready_time_of_either_sign(ready: float, team: float | None) -> None:
+    box, helper, goal = OMover((0, 0), 1.0), OMover((3, 0), 1.0, ready), (4.0, 0.0)
+    plan, _ = assert_plan(PLANE_ORACLE, PLANE, box, helper, goal, 2.0, "exhaustive")
+    if team is None:  # the helper shows up after a million seconds: push alone
+        assert plan.team_finish_time >= 1e6 and plan.finish_time == pytest.approx(4.0)
+    else:  # the helper has been everywhere for ages: push together from the start
+        assert plan.team_finish_time == pytest.approx(team, rel=1e-12)
+        assert plan.meet.point == pytest.approx((0.0, 0.0), abs=1e-9)
+
+
+def test_goal_behind_a_wall_goes_around_it() -> None:
+    spec = WorldSpec("wall", [rect(4.5, 1, 5.5, 9)])
+    oracle, world = spec.oracle(), World(**spec.kwargs())
+    box, helper, goal = OMover((3, 5), 1.0), OMover((2, 8), 1.5, 0.5), (7.0, 5.0)
+    plan, _ = assert_plan(oracle, world, box, helper, goal, 2.5, "exhaustive", grid_n=41)
+    assert plan.uses_team
+    assert len(plan.box_route) >= 4  # pushed round a corner of the wall
