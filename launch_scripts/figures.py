@@ -50,18 +50,19 @@ MEET = "#2ca02c"
 GOAL = "#9467bd"
 GRAPH = "#9a9a9a"
 
-# The Fig. 1 world (metres): five obstacles between two robots on the far left and right; the
-# second one is the six-sided obstacle whose bottom corner is R1's last node in Fig. 3.
+# The Fig. 1 world (metres): five obstacles between two robots on the far left and right.  As in
+# the paper, R1's last visibility node is the bottom corner of the six-sided obstacle and R2 sees
+# the meet point from its start (Fig. 3).
 FIG1_OBSTACLES: list[list[Point]] = [
-    [(1.6, 3.3), (2.9, 3.0), (3.2, 4.6), (2.0, 5.0)],
-    [(3.6, 1.3), (4.6, 0.8), (5.6, 1.3), (5.6, 2.5), (4.6, 3.0), (3.6, 2.5)],
-    [(4.2, 3.8), (6.0, 3.6), (5.4, 5.3)],
-    [(6.6, 0.6), (7.8, 0.6), (7.8, 2.4), (6.6, 2.4)],
-    [(6.6, 3.3), (8.2, 3.1), (8.6, 4.2), (7.4, 4.0), (7.0, 5.0)],
+    [(2.0, 1.0), (3.2, 1.4), (2.9, 3.0), (1.6, 2.7)],
+    [(4.6, 3.0), (5.6, 3.5), (5.6, 4.7), (4.6, 5.2), (3.6, 4.7), (3.6, 3.5)],
+    [(5.4, 0.7), (6.0, 2.4), (4.2, 2.2)],
+    [(6.6, 3.6), (7.8, 3.6), (7.8, 5.4), (6.6, 5.4)],
+    [(7.0, 1.0), (7.4, 2.0), (8.6, 1.8), (8.2, 2.9), (6.6, 2.7)],
 ]
 FIG1_BOUNDS = (0.0, 0.0, 10.0, 6.0)
-FIG1_A: Point = (0.5, 2.2)
-FIG1_B: Point = (9.5, 1.6)
+FIG1_A: Point = (0.5, 3.8)
+FIG1_B: Point = (9.5, 3.1)
 FIG1_KA, FIG1_KB = 2.0, 1.0
 
 # Fig. 2 / Fig. 4 (ERRATA): R1 at (0, 0) from t = 0, R2 at (d, 0) from dt.
@@ -125,19 +126,25 @@ def draw_path(ax: Axes, path: Sequence[Sequence[float]], **kwargs: Any) -> None:
     ax.plot(pts[:, 0], pts[:, 1], **kwargs)
 
 
-def finish_axes(ax: Axes, title: str, legend: bool = True, loc: str = "best") -> None:
+def finish_axes(ax: Axes, title: str, legend: str | None = "best") -> None:
+    """Equal aspect, labelled axes in metres, a light grid, and the legend: ``"right"`` or
+    ``"below"`` put it outside the axes (never over the drawing), else a matplotlib ``loc``."""
     ax.set_aspect("equal", adjustable="box")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.set_title(title, fontsize=10)
     ax.grid(True, color="#e6e6e6", lw=0.6, zorder=0)
     ax.set_axisbelow(True)
-    if legend:
-        ax.legend(loc=loc, fontsize=8, framealpha=0.9)
+    if legend == "right":
+        ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8, framealpha=0.95)
+    elif legend == "below":
+        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=3, fontsize=8, framealpha=0.95)
+    elif legend is not None:
+        ax.legend(loc=legend, fontsize=8, framealpha=0.9)
 
 
 def save(fig: Figure, path: Path, dpi: int) -> Path:
-    fig.savefig(path, dpi=dpi)
+    fig.savefig(path, dpi=dpi, bbox_inches="tight", pad_inches=0.15)  # keep outside legends
     plt.close(fig)
     return path
 
@@ -169,10 +176,7 @@ def locus_branches(
     # Denser near the ends, where the locus turns fastest.
     u = (1.0 - np.cos(np.linspace(0.0, math.pi, samples))) / 2.0
     times = lo + (hi - lo) * u
-    pts = [
-        np.asarray(meet_points(p1, p2, k1, k2, dt, float(t)), dtype=float).reshape(-1, 2)
-        for t in times
-    ]
+    pts = [np.asarray(meet_points(p1, p2, k1, k2, dt, float(t)), dtype=float).reshape(-1, 2) for t in times]
     return times, pts
 
 
@@ -228,7 +232,7 @@ def figure1(out: Path, dpi: int) -> Path:
     path = world.path(FIG1_A, FIG1_B)
     length = world.distance(FIG1_A, FIG1_B)
 
-    fig, (left, right) = new_axes(13.0, 4.6, ncols=2)
+    fig, (left, right) = new_axes(13.0, 5.4, ncols=2)
     for ax in (left, right):
         draw_bounds(ax, FIG1_BOUNDS)
         draw_obstacles(ax, FIG1_OBSTACLES)
@@ -259,7 +263,7 @@ def figure1(out: Path, dpi: int) -> Path:
             edgecolor="black",
             label=f"R2 (k2 = {FIG1_KB:g} m/s)",
         )
-    finish_axes(left, "Fig. 1 (left): visibility graph", loc="upper right")
+    finish_axes(left, "Fig. 1 (left): visibility graph (obstacle corners and robots)", "below")
 
     draw_path(
         right,
@@ -292,13 +296,12 @@ def figure1(out: Path, dpi: int) -> Path:
         color=MEET,
         edgecolor="black",
         zorder=6,
-        label=f"meet point ({meeting.point[0]:.3f}, {meeting.point[1]:.3f}), "
-        f"t = {meeting.time:.3f} s",
+        label=f"meet point ({meeting.point[0]:.3f}, {meeting.point[1]:.3f}), t = {meeting.time:.3f} s",
     )
     finish_axes(
         right,
         "Fig. 1 (right): time-optimal meet, R1 twice as fast (Thm 1: d1 = 2/3 d_P)",
-        loc="upper right",
+        legend="below",
     )
     return save(fig, out / "fig1_visibility_meet.png", dpi)
 
@@ -320,9 +323,7 @@ def figure2(out: Path, dpi: int) -> Path:
     for t in np.linspace(lo, hi, 5):
         ax.add_patch(Circle(p1, k1 * t, fill=False, color=ROBOT_A, alpha=0.18, lw=0.8))
         if t >= dt:
-            ax.add_patch(
-                Circle(p2, k2 * (t - dt), fill=False, color=ROBOT_B, alpha=0.25, lw=0.8, ls="--")
-            )
+            ax.add_patch(Circle(p2, k2 * (t - dt), fill=False, color=ROBOT_B, alpha=0.25, lw=0.8, ls="--"))
     ax.add_patch(
         Circle(
             p1,
@@ -358,9 +359,7 @@ def figure2(out: Path, dpi: int) -> Path:
         q = np.asarray(meet_points(p1, p2, k1, k2, dt, t), dtype=float).reshape(-1, 2)
         if len(q):
             ax.scatter(q[:1, 0], q[:1, 1], marker="s", s=40, color="black", zorder=6)
-            ax.annotate(
-                f"{name} = {t:.3g} s", q[0], textcoords="offset points", xytext=(6, -14), fontsize=9
-            )
+            ax.annotate(f"{name} = {t:.3g} s", q[0], textcoords="offset points", xytext=(6, -14), fontsize=9)
     ax.scatter(
         shown[:, 0],
         shown[:, 1],
@@ -371,9 +370,7 @@ def figure2(out: Path, dpi: int) -> Path:
         label=f"candidate meet points at t = {t_show:g} s",
     )
     for q in shown:
-        ax.annotate(
-            f"({q[0]:.3f}, {q[1]:.3f})", q, textcoords="offset points", xytext=(8, 4), fontsize=9
-        )
+        ax.annotate(f"({q[0]:.3f}, {q[1]:.3f})", q, textcoords="offset points", xytext=(8, 4), fontsize=9)
     ax.scatter(
         *p1,
         s=90,
@@ -397,7 +394,7 @@ def figure2(out: Path, dpi: int) -> Path:
         ax,
         f"Fig. 2: meet locus, k1 = {k1:g}, k2 = {k2:g}, d = {d:g} m, dt = {dt:g} s\n"
         f"valid meet times [{lo:.3g} s, {hi:.3g} s] (ERRATA; printed as [0.4, 0.6])",
-        loc="lower left",
+        legend="lower left",
     )
     return save(fig, out / "fig2_locus.png", dpi)
 
@@ -405,8 +402,15 @@ def figure2(out: Path, dpi: int) -> Path:
 def last_node(path: Sequence[Sequence[float]]) -> tuple[Point, float]:
     """A path's last bend before its end point (its start if straight) and the length up to it."""
     pts = [(float(p[0]), float(p[1])) for p in path]
-    node = pts[-2] if len(pts) >= 2 else pts[0]
-    return node, polyline_length(pts[:-1]) if len(pts) >= 2 else 0.0
+    if len(pts) < 2:
+        return pts[0], 0.0
+    return pts[-2], polyline_length(pts[:-1])
+
+
+def _scatter(ax: Axes, pts: Sequence[Point], **kwargs: Any) -> None:
+    if pts:
+        xs, ys = zip(*pts, strict=True)
+        ax.scatter(xs, ys, **kwargs)
 
 
 def figure3(out: Path, dpi: int) -> Path:
@@ -423,49 +427,55 @@ def figure3(out: Path, dpi: int) -> Path:
     window = meet_window(d, k1, k2, dt)
     if window is None:
         raise RuntimeError("no meet window from the Fig. 3 last nodes")
-    _times, pts = locus_branches(n1, n2, k1, k2, dt, window, samples=900, horizon=6.0)
-    valid, hidden, blocked = [], [], []
+    _, pts = locus_branches(n1, n2, k1, k2, dt, window, samples=1500, horizon=6.0)
+    xmin, ymin, xmax, ymax = FIG1_BOUNDS
+    valid, hidden, blocked, outside = [], [], [], []
     for group in pts:
         for q in group:
             qt = (float(q[0]), float(q[1]))
-            if not world.is_free(qt):
+            if not (xmin <= qt[0] <= xmax and ymin <= qt[1] <= ymax):
+                outside.append(qt)
+            elif not world.is_free(qt):
                 blocked.append(qt)
             elif world.visible(n1, qt) and world.visible(n2, qt):
                 valid.append(qt)
             else:
                 hidden.append(qt)
 
-    fig, ax = new_axes(10.0, 6.4)
+    fig, ax = new_axes(12.5, 5.6)
     draw_bounds(ax, FIG1_BOUNDS)
     draw_obstacles(ax, FIG1_OBSTACLES)
-    draw_path(ax, meeting.path_a, color=ROBOT_A, lw=2.0, zorder=4, label="R1's path to the meet")
-    draw_path(ax, meeting.path_b, color=ROBOT_B, lw=2.0, zorder=4, label="R2's path to the meet")
-    if valid:
-        ax.scatter(
-            *zip(*valid, strict=True),
-            s=5,
-            color=MEET,
-            zorder=5,
-            label=f"meet locus: free and seen from both last nodes ({len(valid)})",
-        )
-    if hidden:
-        ax.scatter(
-            *zip(*hidden, strict=True),
-            s=5,
-            color="#ff9f1c",
-            zorder=5,
-            label=f"free but hidden from a last node: discarded ({len(hidden)})",
-        )
-    if blocked:
-        ax.scatter(
-            *zip(*blocked, strict=True),
-            s=7,
-            marker="x",
-            color="#e377c2",
-            zorder=5,
-            lw=0.8,
-            label=f"inside an obstacle: discarded ({len(blocked)})",
-        )
+    draw_path(ax, meeting.path_a, color=ROBOT_A, lw=2.0, zorder=4, label="R1's path (Fig. 1)")
+    draw_path(ax, meeting.path_b, color=ROBOT_B, lw=2.0, zorder=4, label="R2's path (Fig. 1)")
+    _scatter(
+        ax,
+        valid,
+        s=6,
+        color=MEET,
+        zorder=5,
+        label=f"meet locus: free, seen from both last nodes ({len(valid)} samples)",
+    )
+    _scatter(
+        ax,
+        hidden,
+        s=6,
+        color="#ff9f1c",
+        zorder=5,
+        label=f"free but hidden from a last node: discarded ({len(hidden)})",
+    )
+    _scatter(
+        ax,
+        blocked,
+        s=9,
+        marker="x",
+        lw=0.8,
+        color="#e377c2",
+        zorder=5,
+        label=f"inside an obstacle: discarded ({len(blocked)})",
+    )
+    _scatter(
+        ax, outside, s=4, color="#c7c7c7", zorder=5, label=f"outside the world: discarded ({len(outside)})"
+    )
     ax.scatter(
         *n1,
         s=110,
@@ -499,12 +509,11 @@ def figure3(out: Path, dpi: int) -> Path:
     hi_txt = "inf" if not math.isfinite(hi) else f"{hi:.3f}"
     finish_axes(
         ax,
-        "Fig. 3: meet locus from the last visibility nodes "
-        f"(d = {d:.3f} m, dt = {dt:.3f} s, window [{lo:.3f}, {hi_txt}] s after R1's "
-        "node)",
-        loc="upper left",
+        "Fig. 3: meet locus from the last visibility nodes\n"
+        f"d = {d:.3f} m, dt = {dt:.3f} s, t in [{lo:.3f}, {hi_txt}] s after R1 "
+        "reaches its node",
+        legend="right",
     )
-    ax.legend(loc="upper left", fontsize=7.5, framealpha=0.92)
     return save(fig, out / "fig3_locus_obstacles.png", dpi)
 
 
@@ -513,7 +522,7 @@ def figure4(out: Path, dpi: int) -> Path:
 
     k1, k2, d, dt, k3 = FIG2_K1, FIG2_K2, FIG2_D, FIG2_DT, FIG4_K_JOINT
     p1, p2, goal = (0.0, 0.0), (d, 0.0), FIG4_GOAL
-    world = World(obstacles=[], bounds=(-3.0, -3.0, 4.0, 4.0), clearance=0.0)
+    world = World(obstacles=[], bounds=None, clearance=0.0)  # the free plane of Figs. 2 and 4
     plan = box_push(world, Mover(p1, k1, 0.0), Mover(p2, k2, dt), goal, k3)
     window = meet_window(d, k1, k2, dt)
     if window is None or plan.meet is None:
@@ -523,7 +532,7 @@ def figure4(out: Path, dpi: int) -> Path:
     team, solo = plan.team_finish_time, plan.solo_finish_time
     better = "pushing alone" if solo <= team else "the team"
 
-    fig, (ax, ax_t) = new_axes(13.0, 5.6, ncols=2)
+    fig, (ax, ax_t) = new_axes(13.0, 6.4, ncols=2)
     draw_locus(ax, p1, p2, times, pts, color="#7f7f7f", lw=1.4, label="meet locus (Fig. 2)")
     draw_path(
         ax,
@@ -534,15 +543,10 @@ def figure4(out: Path, dpi: int) -> Path:
         zorder=3,
         label=f"solo push at {k1:g} m/s: finish {solo:.4f} s",
     )
-    draw_path(ax, plan.meet.path_a, color=ROBOT_A, lw=2.4, zorder=4, label="box (R1) to meet")
-    draw_path(ax, plan.meet.path_b, color=ROBOT_B, lw=2.4, zorder=4, label="R2 to meet")
+    draw_path(ax, plan.meet.path_a, color=ROBOT_A, lw=2.4, zorder=4, label="box (R1) to the meet")
+    draw_path(ax, plan.meet.path_b, color=ROBOT_B, lw=2.4, zorder=4, label="R2 to the meet")
     draw_path(
-        ax,
-        [m, goal],
-        color=MEET,
-        lw=2.4,
-        zorder=4,
-        label=f"joint push at {k3:g} m/s: finish {team:.4f} s",
+        ax, [m, goal], color=MEET, lw=2.4, zorder=4, label=f"joint push at {k3:g} m/s: finish {team:.4f} s"
     )
     ax.scatter(
         *m,
@@ -550,35 +554,46 @@ def figure4(out: Path, dpi: int) -> Path:
         color=MEET,
         edgecolor="black",
         zorder=6,
-        label=f"optimal meet ({m[0]:.3f}, {m[1]:.3f}) at {plan.meet.time:.3f} s",
+        label=f"best team meet ({m[0]:.3f}, {m[1]:.3f}) at t = {plan.meet.time:.3f} s",
     )
-    ax.scatter(*p1, s=90, color=ROBOT_A, edgecolor="black", zorder=7, label="R1 with the box")
-    ax.scatter(*p2, s=90, color=ROBOT_B, edgecolor="black", zorder=7, label=f"R2, from {dt:g} s")
     ax.scatter(
-        *goal, s=160, marker="*", color=GOAL, edgecolor="black", zorder=7, label=f"goal {goal}"
+        *p1, s=90, color=ROBOT_A, edgecolor="black", zorder=7, label="R1 with the box at (0, 0), from 0 s"
     )
+    ax.scatter(
+        *p2,
+        s=90,
+        color=ROBOT_B,
+        edgecolor="black",
+        zorder=7,
+        label=f"R2 at ({d:g}, 0), {k2:g} m/s, from {dt:g} s",
+    )
+    ax.scatter(*goal, s=180, marker="*", color=GOAL, edgecolor="black", zorder=7, label=f"goal {goal}")
     ax.text(
         0.98,
-        0.02,
-        f"{better} is better:\nsolo {solo:.4f} s vs team {team:.4f} s",
+        0.03,
+        f"{better} is better:\nsolo {solo:.4f} s < team {team:.4f} s"
+        if solo <= team
+        else f"{better} is better:\nteam {team:.4f} s < solo {solo:.4f} s",
         transform=ax.transAxes,
         ha="right",
         va="bottom",
         fontsize=10,
         bbox={"boxstyle": "round", "facecolor": "#fff6d5", "edgecolor": "#c9a227"},
     )
-    ax.set_xlim(-0.7, 1.9)
-    ax.set_ylim(-1.0, 1.45)
-    finish_axes(ax, f"Fig. 4: box push, k_joint = {k3:g} m/s, goal {goal}", loc="upper left")
-    ax.legend(loc="upper left", fontsize=7.5, framealpha=0.92)
+    ax.set_xlim(-0.3, 1.8)
+    ax.set_ylim(-0.5, 1.35)
+    finish_axes(ax, f"Fig. 4: box push, k_joint = {k3:g} m/s, goal {goal}", legend="below")
 
     # Finish time along each branch of the locus: tau(t) = t + |goal - m(t)| / k3 (Sec. III).
-    left, right = _branch_times(p1, p2, times, pts)
-    for (tt, qq), name, style in ((left, "upper branch", "-"), (right, "lower branch", "--")):
+    upper, lower = _branch_times(p1, p2, times, pts)
+    for (tt, qq), name, style in (
+        (upper, "upper branch (y > 0)", "-"),
+        (lower, "lower branch (y < 0)", "--"),
+    ):
         if len(tt):
             tau = tt + np.hypot(goal[0] - qq[:, 0], goal[1] - qq[:, 1]) / k3
             ax_t.plot(tt, tau, color="black", ls=style, lw=1.5, label=f"team finish, {name}")
-    ax_t.axhline(solo, color=ROBOT_A, ls=":", lw=1.6, label=f"solo finish {solo:.4f} s")
+    ax_t.axhline(solo, color=ROBOT_A, ls=":", lw=1.8, label=f"solo finish {solo:.4f} s")
     ax_t.scatter(
         [plan.meet.time],
         [team],
@@ -590,15 +605,16 @@ def figure4(out: Path, dpi: int) -> Path:
     )
     ax_t.set_xlabel("meet time t (s)")
     ax_t.set_ylabel("finish time at the goal (s)")
-    ax_t.set_title("finish time along the locus (Eqn. 13's extrema)", fontsize=10)
+    ax_t.set_title("finish time if they meet on the locus at time t (Sec. III, Eqn. 13)", fontsize=10)
     ax_t.grid(True, color="#e6e6e6", lw=0.6)
-    ax_t.legend(fontsize=8)
+    ax_t.legend(fontsize=8, loc="upper left")
     return save(fig, out / "fig4_box_push.png", dpi)
 
 
 def _branch_times(
     p1: Point, p2: Point, times: np.ndarray, pts: list[np.ndarray]
 ) -> tuple[tuple[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]:
+    """(times, points) of the locus left of p1 -> p2 and of the one right of it."""
     ux, uy = p2[0] - p1[0], p2[1] - p1[1]
     branches: dict[bool, tuple[list[float], list[np.ndarray]]] = {True: ([], []), False: ([], [])}
     for t, group in zip(times, pts, strict=True):
@@ -629,34 +645,32 @@ def figure5(out: Path, dpi: int) -> Path:
     box, helper, k_joint = Mover(box_p, 0.5), Mover(helper_p, 1.0), 1.5
     trace = _trace_pairs(world, box, helper, goal, k_joint)
     plan = box_push(world, box, helper, goal, k_joint, search="bounded")
+    evaluated, pruned = trace["evaluated"], trace["pruned"]
+    total = len(evaluated) + len(pruned)
 
-    fig, ax = new_axes(9.0, 8.4)
+    fig, (ax, ax_m) = new_axes(15.0, 7.2, ncols=2)
     draw_bounds(ax, spec.bounds)
     draw_obstacles(ax, spec.obstacles)
-    for pairs, colour, lw, alpha, name, z in (
-        (trace["pruned"], "#c7c7c7", 0.35, 0.5, "pruned", 1),
-        (trace["evaluated"], "#ff7f0e", 1.1, 0.9, "evaluated", 3),
-    ):
-        for i, (p, q) in enumerate(pairs):
-            ax.plot(
-                [p[0], q[0]],
-                [p[1], q[1]],
-                color=colour,
-                lw=lw,
-                alpha=alpha,
-                zorder=z,
-                label=f"{name} node pairs ({len(pairs)})" if i == 0 else None,
-            )
+    for i, (p, q) in enumerate(evaluated):
+        ax.plot(
+            [p[0], q[0]],
+            [p[1], q[1]],
+            color="#ff7f0e",
+            lw=0.9,
+            alpha=0.85,
+            zorder=3,
+            label=f"evaluated pair: box-side node - helper-side node ({len(evaluated)})" if i == 0 else None,
+        )
     if plan.meet is not None:
-        draw_path(ax, plan.meet.path_a, color=ROBOT_A, lw=2.2, zorder=5)
-        draw_path(ax, plan.meet.path_b, color=ROBOT_B, lw=2.2, zorder=5)
+        draw_path(ax, plan.meet.path_a, color=ROBOT_A, lw=2.2, zorder=5, label="box to the meet")
+        draw_path(ax, plan.meet.path_b, color=ROBOT_B, lw=2.2, zorder=5, label="helper to the meet")
         ax.scatter(
             *plan.meet.point,
             s=110,
             color=MEET,
             edgecolor="black",
             zorder=7,
-            label=f"team meet, finish {plan.team_finish_time:.3f} s",
+            label=f"team meet, team finish {plan.team_finish_time:.3f} s",
         )
     draw_path(
         ax,
@@ -665,8 +679,7 @@ def figure5(out: Path, dpi: int) -> Path:
         lw=2.0,
         ls="--",
         zorder=5,
-        label=f"box route ({'team' if plan.uses_team else 'solo'}), "
-        f"finish {plan.finish_time:.3f} s",
+        label=f"box route ({'team' if plan.uses_team else 'solo'}), finish {plan.finish_time:.3f} s",
     )
     ax.scatter(
         *box_p,
@@ -675,34 +688,85 @@ def figure5(out: Path, dpi: int) -> Path:
         color=ROBOT_A,
         edgecolor="black",
         zorder=8,
-        label=f"box, alone {box.speed:g} m/s",
+        label=f"box, alone {box.speed:g} m/s (solo {plan.solo_finish_time:.3f} s)",
     )
     ax.scatter(
-        *helper_p,
-        s=90,
-        color=ROBOT_B,
-        edgecolor="black",
-        zorder=8,
-        label=f"helper, {helper.speed:g} m/s",
+        *helper_p, s=90, color=ROBOT_B, edgecolor="black", zorder=8, label=f"helper, {helper.speed:g} m/s"
     )
     ax.scatter(*goal, s=170, marker="*", color=GOAL, edgecolor="black", zorder=8, label="goal")
-    total = plan.stats.get("pairs_total", len(trace["evaluated"]) + len(trace["pruned"]))
-    evaluated = plan.stats.get("pairs_evaluated", len(trace["evaluated"]))
     finish_axes(
         ax,
-        f"Fig. 5: bounded search, joint {k_joint:g} m/s: {int(evaluated)} of "
-        f"{int(total)} node pairs evaluated",
-        loc="upper right",
+        f"Fig. 5 (left): the {len(evaluated)} node pairs a bounded search evaluated (joint {k_joint:g} m/s)",
+        legend="below",
     )
-    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8)
+
+    # Right: every pair as a cell, box-side nodes by geodesic distance from the box, helper-side
+    # nodes by distance from the helper, so the evaluated ones cluster where bounds are low.
+    box_nodes = sorted({p for p, _ in evaluated + pruned}, key=lambda p: world.distance(box_p, p))
+    helper_nodes = sorted({q for _, q in evaluated + pruned}, key=lambda q: world.distance(helper_p, q))
+    bi = {p: i for i, p in enumerate(box_nodes)}
+    hi = {q: j for j, q in enumerate(helper_nodes)}
+    grid = np.zeros((len(box_nodes), len(helper_nodes)))
+    for p, q in evaluated:
+        grid[bi[p], hi[q]] = 1.0
+    from matplotlib.colors import ListedColormap
+
+    ax_m.imshow(
+        grid,
+        cmap=ListedColormap(["#e8e8e8", "#ff7f0e"]),
+        vmin=0,
+        vmax=1,
+        origin="lower",
+        interpolation="nearest",
+        aspect="equal",
+    )
+    if plan.meet is not None and len(plan.meet.path_a) >= 2 and len(plan.meet.path_b) >= 2:
+        best = (tuple(plan.meet.path_a[-2]), tuple(plan.meet.path_b[-2]))  # last nodes passed
+        if best[0] in bi and best[1] in hi:
+            ax_m.scatter(
+                [hi[best[1]]],
+                [bi[best[0]]],
+                marker="*",
+                s=160,
+                color="black",
+                zorder=5,
+                label="the optimum's pair (last nodes passed)",
+            )
+    ax_m.set_xlabel("helper-side node (nearest to the helper first)")
+    ax_m.set_ylabel("box-side node (nearest to the box first)")
+    share = 100.0 * len(evaluated) / max(total, 1)
+    ax_m.set_title(
+        f"Fig. 5 (right): evaluated (orange) vs pruned (grey) pairs: "
+        f"{len(evaluated)} of {total} ({share:.1f} %)",
+        fontsize=10,
+    )
+    from matplotlib.patches import Patch
+
+    handles, _ = ax_m.get_legend_handles_labels()
+    ax_m.legend(
+        handles=[
+            *handles,
+            Patch(color="#ff7f0e", label=f"evaluated ({len(evaluated)})"),
+            Patch(color="#e8e8e8", label=f"pruned ({len(pruned)})"),
+        ],
+        loc="upper center",
+        bbox_to_anchor=(0.5, -0.1),
+        ncol=3,
+        fontsize=8,
+    )
     return save(fig, out / "fig5_search_pairs.png", dpi)
 
 
 def _trace_pairs(world: Any, box: Any, helper: Any, goal: Point, k_joint: float) -> dict[str, Any]:
-    """Evaluated and pruned node pairs of one bounded search, as point pairs."""
-    from meetpoint import search
+    """Evaluated and pruned node pairs of one bounded search, as point pairs.
 
-    trace = search.trace_pairs(world, box, helper, goal, k_joint)
+    ``trace_pairs`` was planned for :mod:`meetpoint.search` and landed in :mod:`meetpoint.boxpush`
+    (which owns the box-push set-up); take it from wherever it is.
+    """
+    from meetpoint import boxpush, search
+
+    trace_fn = getattr(search, "trace_pairs", None) or boxpush.trace_pairs
+    trace = trace_fn(world, box, helper, goal, k_joint)
     if isinstance(trace, dict):
         evaluated, pruned = trace["evaluated"], trace["pruned"]
     else:
@@ -743,9 +807,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     out = Path(args.out)
     if not (40 <= args.dpi <= 600):
-        print(
-            f"meetmarket figures: error: --dpi must be in 40..600, got {args.dpi}", file=sys.stderr
-        )
+        print(f"meetmarket figures: error: --dpi must be in 40..600, got {args.dpi}", file=sys.stderr)
         return 2
     if out.exists() and not out.is_dir():
         print(
@@ -766,8 +828,7 @@ def run(args: argparse.Namespace) -> int:
             path = FIGURES[key](out, args.dpi)
         except OSError as exc:
             print(
-                f"meetmarket figures: error: cannot write figure {key} into {out}: "
-                f"{exc.strerror or exc}",
+                f"meetmarket figures: error: cannot write figure {key} into {out}: {exc.strerror or exc}",
                 file=sys.stderr,
             )
             return 2
