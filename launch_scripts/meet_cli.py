@@ -589,7 +589,7 @@ def plot_result(r: dict[str, Any], spec: WorldInput, path: Path) -> None:
             f"box push: solo {_fmt_time(r['solo_finish_time'])}, "
             f"team {_fmt_time(r['team_finish_time'])} (joint {r['joint_speed']:g} m/s)"
         )
-    fg.finish_axes(ax, f"{title}\n{r['world']}", loc="best")
+    fg.finish_axes(ax, f"{title}\n{r['world']}", legend="below")
     fg.save(fig, path, 130)
 
 
