@@ -35,7 +35,7 @@ from agents.schedule import (
     build_leg,
     single_job,
 )
-from meetpoint import GeometryError, Mover, box_push, rendezvous
+from meetpoint import GeometryError, Mover
 from protocol.messages import Objective, PlanSummary, PushTask, RendezvousTask
 
 
@@ -167,8 +167,16 @@ def _best_push_order(
         alone = min(solo_push_finish(geo, task, first), solo_push_finish(geo, task, second))
     except GeometryError as exc:
         raise NoBid(f"task {task.id!r}: the box is unreachable: {exc}") from None
+    fastest = max(task.solo_speed, task.joint_speed)
     for pusher, helper in ((first, second), (second, first)):
         try:
+            # A cheap bound first: the box leaves when the pusher gets there and can go no
+            # faster than the faster of the two push speeds; no solver call if that loses.
+            walk = geo.distance(pusher.position, task.box) / pusher.speed
+            bound = pusher.ready_at + walk + geo.distance(task.box, task.goal) / fastest
+            if bound >= alone - 1e-9:
+                reasons.append(f"{pusher.robot} first: cannot beat pushing alone ({alone:.3f} s)")
+                continue
             legs = _push_legs(geo, task, pusher, helper)
         except (GeometryError, MissedMeeting, NoBid) as exc:
             reasons.append(f"{pusher.robot} first: {exc}")
@@ -176,8 +184,7 @@ def _best_push_order(
         finish = max(legs[0][1].finish_time, legs[1][1].finish_time)
         if finish >= alone - 1e-9:
             reasons.append(
-                f"{pusher.robot} first: team finishes at {finish:.3f} s, "
-                f"pushing alone at {alone:.3f} s"
+                f"{pusher.robot} first: team finishes at {finish:.3f} s, pushing alone at {alone:.3f} s"
             )
             continue
         # Equal finishes (e.g. a box that cannot move alone): the robot at the box first leads.
@@ -198,10 +205,9 @@ def _push_legs(
 ) -> tuple[tuple[str, Leg], tuple[str, Leg]]:
     at_box = pusher.ready_at + geo.distance(pusher.position, task.box) / pusher.speed
     box = Mover(task.box, task.solo_speed, at_box)
-    plan = box_push(geo.world, box, helper.mover(), task.goal, task.joint_speed)
-    if plan.meet is None:
+    meet = geo.push_meeting(box, helper.mover(), task.goal, task.joint_speed)
+    if meet is None:
         raise NoBid("the solver found no team plan")
-    meet = (float(plan.meet.point[0]), float(plan.meet.point[1]))
     to_meet = geo.distance(task.box, meet)
     if to_meet > 1e-9 and task.solo_speed <= 0.0:
         raise NoBid(f"the box cannot move alone, yet the meeting point {meet} is away from it")
@@ -219,10 +225,8 @@ def _push_legs(
 def _rendezvous_legs(
     geo: Geometry, task: RendezvousTask, first: Availability, second: Availability
 ) -> tuple[tuple[str, Leg], tuple[str, Leg]]:
-    region = list(task.region) if task.region is not None else None
     try:
-        meeting = rendezvous(geo.world, first.mover(), second.mover(), region=region)
-        meet = (float(meeting.point[0]), float(meeting.point[1]))
+        meet = geo.rendezvous_meeting(first.mover(), second.mover(), task.region)
         arrivals = (r.ready_at + geo.distance(r.position, meet) / r.speed for r in (first, second))
         meet_time = max(arrivals)
         team = (first.robot, second.robot)

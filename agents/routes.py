@@ -13,7 +13,7 @@ import itertools
 import math
 from collections.abc import Iterable, Sequence
 
-from meetpoint import World
+from meetpoint import GeometryError, Mover, World, box_push, rendezvous
 
 Point = tuple[float, float]
 TimedPoint = tuple[float, float, float]
@@ -127,6 +127,7 @@ class Geometry:
     def __init__(self, world: World) -> None:
         self.world = world
         self._paths: dict[tuple[Point, Point], tuple[tuple[Point, ...], float]] = {}
+        self._meetings: dict[tuple[object, ...], Point | GeometryError | None] = {}
 
     def _lookup(self, a: Point, b: Point) -> tuple[tuple[Point, ...], float]:
         key = (a, b)
@@ -149,3 +150,75 @@ class Geometry:
     def distance(self, a: Point, b: Point) -> float:
         """Geodesic distance (m) from ``a`` to ``b``: the length of :meth:`path`."""
         return self._lookup(a, b)[1]
+
+    # Meeting points.  The meet-point solver is the costly part of a pair bid (tens of ms for a
+    # push), and the same question comes back every round while a task stays open; its answer
+    # only depends on the difference of the two ready times (shifting both shifts the plan), so
+    # it is memoised on that lag.  Only the point is kept: callers time the meeting themselves.
+
+    def push_meeting(
+        self,
+        box: Mover,
+        helper: Mover,
+        goal: Point,
+        joint_speed: float,
+    ) -> Point | None:
+        """Where ``helper`` should join ``box`` (:func:`meetpoint.box_push`; ``None``: no team
+        plan).  Raises ``meetpoint.GeometryError`` for unreachable places."""
+        lag = round(box.ready_at - helper.ready_at, 9)
+        key = ("push", box.position, box.speed, helper.position, helper.speed, lag, goal, joint_speed)
+        if key not in self._meetings:
+            shift = min(lag, 0.0)
+            try:
+                plan = box_push(
+                    self.world,
+                    Mover(box.position, box.speed, lag - shift),
+                    Mover(helper.position, helper.speed, -shift),
+                    goal,
+                    joint_speed,
+                )
+                found: Point | GeometryError | None = (
+                    None if plan.meet is None else _as_point(plan.meet.point)
+                )
+            except GeometryError as exc:
+                found = exc
+            self._remember_meeting(key, found)
+        return self._recall_meeting(key)
+
+    def rendezvous_meeting(self, a: Mover, b: Mover, region: Sequence[Point] | None = None) -> Point:
+        """Where ``a`` and ``b`` meet earliest (:func:`meetpoint.rendezvous`), inside ``region``
+        if given.  Raises ``meetpoint.GeometryError``."""
+        lag = round(a.ready_at - b.ready_at, 9)
+        zone = tuple(region) if region is not None else None
+        key = ("meet", a.position, a.speed, b.position, b.speed, lag, zone)
+        if key not in self._meetings:
+            shift = min(lag, 0.0)
+            try:
+                meeting = rendezvous(
+                    self.world,
+                    Mover(a.position, a.speed, lag - shift),
+                    Mover(b.position, b.speed, -shift),
+                    region=None if zone is None else list(zone),
+                )
+                found: Point | GeometryError | None = _as_point(meeting.point)
+            except GeometryError as exc:
+                found = exc
+            self._remember_meeting(key, found)
+        point = self._recall_meeting(key)
+        assert point is not None
+        return point
+
+    def _remember_meeting(self, key: tuple[object, ...], found: Point | GeometryError | None) -> None:
+        if len(self._meetings) >= self._MAX_ENTRIES:
+            self._meetings.clear()
+        self._meetings[key] = found
+
+    def _recall_meeting(self, key: tuple[object, ...]) -> Point | None:
+        found = self._meetings[key]
+        if isinstance(found, GeometryError):
+            raise found
+        return found
+
+
+def _as_point(p: Sequence[float]) -> Point:
+    return (float(p[0]), float(p[1]))
