@@ -166,6 +166,54 @@ def _triple_candidates(
     return values, points
 
 
+def joint_bound(ta: FloatArray, tb: FloatArray, ga: FloatArray, gb: FloatArray, d: FloatArray,
+                ka: float, kb: float, kj: float) -> FloatArray:
+    """Bound 4: a lower bound on every finish time of the pair, meeting and push charged together.
+
+    For a meeting point m seen from both nodes, with ``ra = |m - n_a|`` and ``rb = |m - n_b|``:
+    ``ra + rb >= d`` and ``|ra - rb| <= d`` (triangle inequality), the meeting is no earlier than
+    ``max(ta + ra/ka, tb + rb/kb)``, and the push still covers ``D(m, goal) >= max(0, ga - ra,
+    gb - rb)`` (geodesic triangle inequality through the nodes) at ``kj``.  The minimum of this
+    convex piecewise-linear function of (ra, rb) over that polygon is a lower bound on f for the
+    pair; it sits at a vertex of the arrangement of the lines bounding its pieces, so we evaluate
+    every pairwise intersection (a 2-variable LP solved by enumeration, vectorised over pairs).
+    """
+    n = len(ta)
+    ones, zeros = np.ones(n), np.zeros(n)
+    # lines a*ra + b*rb = c
+    lines = [
+        (ones, zeros, zeros),  # ra = 0
+        (zeros, ones, zeros),  # rb = 0
+        (ones, ones, d),  # ra + rb = d
+        (ones, -ones, d),  # ra - rb = d
+        (-ones, ones, d),  # rb - ra = d
+        (ones / ka, -ones / kb, tb - ta),  # both arrive together
+        (ones, -ones, ga - gb),  # the two push bounds agree
+        (ones, zeros, ga),  # box's push bound reaches 0
+        (zeros, ones, gb),  # helper's push bound reaches 0
+    ]
+    best = np.full(n, np.inf)
+    slack = 1e-9 * (1.0 + d)
+    for p in range(len(lines)):
+        a1, b1, c1 = lines[p]
+        for q in range(p + 1, len(lines)):
+            a2, b2, c2 = lines[q]
+            det = a1 * b2 - a2 * b1
+            ok = np.abs(det) > 1e-15
+            safe = np.where(ok, det, 1.0)
+            ra = (c1 * b2 - c2 * b1) / safe
+            rb = (a1 * c2 - a2 * c1) / safe
+            ok &= (ra >= -slack) & (rb >= -slack) & (ra + rb >= d - slack)
+            ok &= np.abs(ra - rb) <= d + slack
+            ra, rb = np.maximum(ra, 0.0), np.maximum(rb, 0.0)
+            value = np.maximum(ta + ra / ka, tb + rb / kb) + np.maximum(
+                0.0, np.maximum(ga - ra, gb - rb)
+            ) / kj
+            best = np.where(ok, np.minimum(best, value), best)
+    # numerical safety: the enumeration is exact up to rounding, so give back a hair
+    return np.asarray(best - 1e-12 * (1.0 + np.abs(best)))
+
+
 class PushSearch:
     """The node-pair search for one box-push query (Section IV), exhaustive or bounded."""
 
@@ -190,8 +238,12 @@ class PushSearch:
         ta, tb = self.A.times[ia], self.B.times[ib]
         return np.asarray(np.maximum(np.maximum(ta, tb), (d + ka * ta + kb * tb) / (ka + kb)))
 
-    def lower_bounds(self) -> FloatArray:
-        """Admissible lower bound (s) for every pair (i over A-side, j over B-side)."""
+    def lower_bounds(self, cap: float = math.inf) -> FloatArray:
+        """Admissible lower bound (s) for every pair (i over A-side, j over B-side).
+
+        Bounds 1-3 of the module docstring first; pairs they cannot rule out against ``cap`` get
+        the tighter :func:`joint_bound`, which charges meeting and remaining push together.
+        """
         A, B, ka, kb, kj = self.A, self.B, self.ka, self.kb, self.kj
         diff = A.points[:, None, :] - B.points[None, :, :]
         d = np.hypot(diff[..., 0], diff[..., 1])
@@ -199,11 +251,19 @@ class PushSearch:
         meet = np.maximum(np.maximum(ta, tb), (d + ka * ta + kb * tb) / (ka + kb))
         lb_a = (A.times + self.gamma_a / max(ka, kj))[:, None]
         lb_b = (B.times + self.gamma_b / max(kb, kj))[None, :]
-        return np.asarray(np.maximum(meet, np.maximum(lb_a, lb_b)))
+        lb = np.asarray(np.maximum(meet, np.maximum(lb_a, lb_b)))
+        open_i, open_j = np.nonzero(lb < cap)
+        if len(open_i):
+            joint = joint_bound(
+                A.times[open_i], B.times[open_j], self.gamma_a[open_i], self.gamma_b[open_j],
+                d[open_i, open_j], ka, kb, kj,
+            )
+            lb[open_i, open_j] = np.maximum(lb[open_i, open_j], joint)
+        return lb
 
     def run(self, incumbent: float, bounded: bool, trace: bool = False) -> SearchResult:
         started = time.perf_counter()
-        lb = self.lower_bounds()
+        lb = self.lower_bounds(incumbent if bounded else math.inf)
         na, nb = lb.shape
         order = np.argsort(lb, axis=None, kind="stable") if bounded else np.arange(na * nb)
         flat_lb = lb.ravel()
