@@ -550,10 +550,10 @@ def plot_result(r: dict[str, Any], spec: WorldInput, path: Path) -> None:
             )
             ax.scatter(
                 *m["point"],
-                s=120,
+                s=70,
                 color=fg.MEET,
                 edgecolor="black",
-                zorder=7,
+                zorder=9,
                 label=f"team meet at {m['time']:.3f} s",
             )
         fg.draw_path(
