@@ -108,9 +108,7 @@ class _Outbox:
 
     actions: list[Action] = field(default_factory=list)
 
-    def log(
-        self, level: Literal["debug", "info", "warning", "error"], event: str, **detail: Any
-    ) -> None:
+    def log(self, level: Literal["debug", "info", "warning", "error"], event: str, **detail: Any) -> None:
         self.actions.append(Log(level=level, event=event, detail=detail))
 
 
@@ -144,9 +142,7 @@ class RobotAgent:
             raise ValueError(f"robot {robot_id!r}: start_margin must be >= 0 s, got {start_margin}")
         pos = (float(position[0]), float(position[1]))
         if not world.is_free(pos):
-            raise ValueError(
-                f"robot {robot_id!r}: position {pos} is inside an obstacle or outside the world"
-            )
+            raise ValueError(f"robot {robot_id!r}: position {pos} is inside an obstacle or outside the world")
         self.robot_id = robot_id
         self.swarm = swarm
         self.speed = float(speed)
@@ -190,7 +186,7 @@ class RobotAgent:
         if isinstance(event, TimerFired):
             self._on_timer(out, event, now)
         elif isinstance(event, PeerJoined):
-            if event.robot != self.robot_id:
+            if event.robot not in (self.robot_id, AUCTIONEER_ID):
                 self._peers.setdefault(event.robot, None)
         elif isinstance(event, PeerLost):
             self._peers.pop(event.robot, None)
@@ -243,9 +239,7 @@ class RobotAgent:
         for invite in early:
             self._on_invite(out, invite, now)  # answered (refused, if bidding has closed)
         if now > cfb.deadline:
-            out.log(
-                "warning", "call_for_bids_expired", auction=cfb.auction_id, deadline=cfb.deadline
-            )
+            out.log("warning", "call_for_bids_expired", auction=cfb.auction_id, deadline=cfb.deadline)
             return
         for task in cfb.tasks:
             if self.schedule.leg(task.id) is not None:
@@ -295,9 +289,7 @@ class RobotAgent:
 
     def _my_availability(self, auction: _Auction) -> Availability:
         position, ready = self.schedule.availability(auction.earliest_start)
-        return Availability(
-            robot=self.robot_id, position=position, speed=self.speed, ready_at=ready
-        )
+        return Availability(robot=self.robot_id, position=position, speed=self.speed, ready_at=ready)
 
     def _invite(self, out: _Outbox, auction: _Auction, task: Task) -> None:
         candidates = {r: a for r, a in self._peers.items() if r > self.robot_id}
@@ -342,9 +334,7 @@ class RobotAgent:
             me = self._my_availability(auction)
         else:
             position, ready = self.schedule.availability(now)
-            me = Availability(
-                robot=self.robot_id, position=position, speed=self.speed, ready_at=ready
-            )
+            me = Availability(robot=self.robot_id, position=position, speed=self.speed, ready_at=ready)
         reply = TeamReply(
             **self._envelope(),
             auction_id=invite.auction_id,
@@ -358,9 +348,7 @@ class RobotAgent:
         out.actions.append(Send(to=invite.sender, message=reply))
         out.actions.append(Send(to=AUCTIONEER_ID, message=reply))
         if refusal:
-            out.log(
-                "info", "invite_refused", task=invite.task_id, inviter=invite.sender, reason=refusal
-            )
+            out.log("info", "invite_refused", task=invite.task_id, inviter=invite.sender, reason=refusal)
             return
         assert auction is not None
         team_key = (invite.auction_id, invite.task_id, _unordered(self.robot_id, invite.sender))
@@ -409,9 +397,7 @@ class RobotAgent:
             if existing.job.team == team:
                 self._ack(out, award, accepted=True)  # a repeated award: same answer
             else:
-                self._ack(
-                    out, award, accepted=False, reason="already doing this task in another team"
-                )
+                self._ack(out, award, accepted=False, reason="already doing this task in another team")
             return
         auction = self._auctions.get(award.auction_id)
         task = auction.tasks.get(award.task_id) if auction is not None else None
@@ -457,9 +443,7 @@ class RobotAgent:
         """Append an awarded pair task; returns a refusal reason, or "" when committed."""
         plan = award.plan
         other = next(r for r in plan.robots if r != self.robot_id)
-        offer = self._offers.get(
-            (award.auction_id, award.task_id, _unordered(self.robot_id, other))
-        )
+        offer = self._offers.get((award.auction_id, award.task_id, _unordered(self.robot_id, other)))
         if offer is None:
             return f"no consent or bid on record for a pair with {other!r}"
         if not is_pair_task(task):
@@ -607,8 +591,8 @@ class RobotAgent:
     # ------------------------------------------------------------------ peers and state
 
     def _on_peer_state(self, state: RobotState) -> None:
-        if state.robot == self.robot_id:
-            return
+        if state.robot in (self.robot_id, AUCTIONEER_ID) or state.robot != state.sender:
+            return  # only a robot speaks for itself
         if state.available:
             self._peers[state.robot] = Availability(
                 robot=state.robot,
