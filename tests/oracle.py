@@ -219,6 +219,43 @@ class DistanceField:
         self.dist = dist
 
     def at(self, targets: Any, tolerant: bool = False) -> np.ndarray:
+        """(S, T) geodesic distances from each source to each target."""
+        tgt = _as_array(targets)
+        n_src, n_tgt, n_nodes = len(self.sources), len(tgt), len(self.nodes)
+        legs = np.hypot(*(tgt[:, None, :] - self.nodes[None, :, :]).transpose(2, 0, 1))
+        cand = self.dist[:, None, :] + legs[None, :, :]  # (S, T, N) value if node n sees target t
+        order = np.argsort(cand, axis=2, kind="stable")
+        ranked = np.take_along_axis(cand, order, axis=2)
+        out = np.full((n_src, n_tgt), np.inf)
+        seen = np.zeros((n_tgt, n_nodes), dtype=np.int8)  # 0 unknown, 1 visible, -1 hidden
+        # Candidates in ascending order: the first one whose node sees the target is the min.
+        # Test them in growing batches so most targets resolve after a few segments.
+        open_ = np.isfinite(ranked[:, :, 0])
+        start, batch = 0, 2
+        while open_.any() and start < n_nodes:
+            stop = min(n_nodes, start + batch)
+            s_idx, t_idx = np.nonzero(open_)
+            nodes = order[s_idx, t_idx, start:stop]  # (K, B)
+            t_rep = np.repeat(t_idx, stop - start)
+            n_flat = nodes.ravel()
+            unknown = seen[t_rep, n_flat] == 0
+            if unknown.any():
+                pairs = np.unique(np.stack([t_rep[unknown], n_flat[unknown]], axis=1), axis=0)
+                vis = self.oracle.visible_pairs(tgt[pairs[:, 0]], self.nodes[pairs[:, 1]], tolerant)
+                seen[pairs[:, 0], pairs[:, 1]] = np.where(vis, 1, -1)
+            ok = (seen[t_rep, n_flat] == 1).reshape(nodes.shape)
+            vals = ranked[s_idx, t_idx, start:stop]
+            ok &= np.isfinite(vals)
+            hit = ok.any(axis=1)
+            first = np.argmax(ok, axis=1)
+            out[s_idx[hit], t_idx[hit]] = vals[hit, first[hit]]
+            done = hit | ~np.isfinite(vals[:, -1])
+            open_[s_idx[done], t_idx[done]] = False
+            start, batch = stop, batch * 2
+        return out
+
+    def at_full(self, targets: Any, tolerant: bool = False) -> np.ndarray:
+        """Same as :meth:`at`, testing every target-node segment (slow; cross-checks ``at``)."""
         tgt = _as_array(targets)
         vis = self.oracle.visible_matrix(tgt, self.nodes, tolerant)  # (T, N)
         legs = np.hypot(*(tgt[:, None, :] - self.nodes[None, :, :]).transpose(2, 0, 1))
@@ -513,6 +550,20 @@ def random_world(
             k = kind if kind != "mixed" else str(rng.choice(["rects", "triangles", "walls", "concave"]))
             obstacles.append(one(k))
     return WorldSpec(kind, obstacles, (0.0, 0.0, 10.0, 10.0), clearance)
+
+
+def random_push(
+    oracle: Oracle, rng: np.random.Generator, margin: float = 0.0
+) -> tuple[OMover, OMover, tuple[float, float], float]:
+    """A random box, helper, goal and joint speed in one connected piece of free space."""
+    while True:
+        p, q, g = (tuple(float(c) for c in x) for x in oracle.random_free_points(rng, 3, margin))
+        if oracle.connected(p, g) and oracle.connected(p, q):
+            break
+    k_solo = 0.0 if rng.random() < 0.2 else float(rng.uniform(0.3, 2.0))
+    box = OMover(p, k_solo, float(rng.uniform(0, 2)) if rng.random() < 0.6 else 0.0)
+    helper = OMover(q, float(rng.uniform(0.3, 3.0)), float(rng.uniform(0, 3)))
+    return box, helper, g, float(rng.uniform(0.5, 4.0))
 
 
 # ---------------------------------------------------------------------- checks on solver output

@@ -79,6 +79,17 @@ def test_geodesic_is_a_symmetric_metric_at_least_euclidean(seed: int) -> None:
         assert np.all(dist[finite] <= through[finite] + 1e-9)
 
 
+@pytest.mark.parametrize("seed", range(6))
+def test_lazy_distance_field_equals_testing_every_segment(seed: int) -> None:
+    oracle = random_world(seed, size="medium").oracle()
+    rng = np.random.default_rng(seed)
+    field = oracle.field(oracle.random_free_points(rng, 3))
+    targets = np.vstack([oracle.grid(15), oracle.vertices, rng.uniform(0, 10, (50, 2))])
+    lazy, full = field.at(targets), field.at_full(targets)
+    assert np.array_equal(np.isfinite(lazy), np.isfinite(full))
+    assert np.allclose(lazy[np.isfinite(lazy)], full[np.isfinite(full)], rtol=1e-13, atol=0)
+
+
 @pytest.mark.parametrize("seed", range(4))
 def test_grid_never_beats_the_rendezvous_closed_form(seed: int) -> None:
     """Two oracle routes to the same answer: ERRATA's closed form and the polished grid."""
