@@ -91,6 +91,8 @@ class _Auction:
     deadline: float
     objective: Objective
     earliest_start: float
+    robots: frozenset[str] = frozenset()
+    """The swarm's robots as the call listed them (empty: the call did not say)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -227,6 +229,7 @@ class RobotAgent:
             deadline=cfb.deadline,
             objective=cfb.objective,
             earliest_start=earliest,
+            robots=frozenset(cfb.robots),
         )
         self._remember(auction)
         for robot in cfb.robots:
@@ -292,7 +295,11 @@ class RobotAgent:
         return Availability(robot=self.robot_id, position=position, speed=self.speed, ready_at=ready)
 
     def _invite(self, out: _Outbox, auction: _Auction, task: Task) -> None:
-        candidates = {r: a for r, a in self._peers.items() if r > self.robot_id}
+        candidates = {
+            r: a
+            for r, a in self._peers.items()
+            if r > self.robot_id and (not auction.robots or r in auction.robots)
+        }
         if not candidates or self.max_partners == 0:
             return
         me = self._my_availability(auction)

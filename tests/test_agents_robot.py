@@ -50,6 +50,7 @@ def make_bus(*names: str, **kwargs: Any) -> Bus:
 
 def call(bus: Bus, *tasks: Any, to: str = BROADCAST, window: float = 0.2, **kw: Any) -> str:
     auction = bus.next_id()
+    kw.setdefault("robots", tuple(sorted(bus.robots)))
     cfb = CallForBids(
         swarm="s",
         sender=AUCTIONEER_ID,
@@ -58,7 +59,6 @@ def call(bus: Bus, *tasks: Any, to: str = BROADCAST, window: float = 0.2, **kw: 
         round=0,
         tasks=tasks,
         deadline=bus.now + window,
-        robots=tuple(sorted(bus.robots)),
         **kw,
     )
     bus.send(to, cfb)
@@ -182,6 +182,13 @@ def test_max_partners_limits_the_invitations() -> None:
     invites = sorted((m.sender, m.partner) for _, _, m in bus.sent if isinstance(m, TeamInvite))
     # r1 invites one of r2/r3 (the nearer by its estimate), r2 invites r3, r3 nobody.
     assert invites == [("r1", "r2"), ("r2", "r3")]
+
+
+def test_robots_missing_from_the_call_are_not_invited() -> None:
+    bus = make_bus("r1", "r2", "r3")
+    call(bus, RendezvousTask(id="m"), robots=("r1", "r3"))  # r2 is gone, as far as the market knows
+    invites = sorted((m.sender, m.partner) for _, _, m in bus.sent if isinstance(m, TeamInvite))
+    assert invites == [("r1", "r3")]
 
 
 # --------------------------------------------------------------------------- awards and progress
