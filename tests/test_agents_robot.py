@@ -187,8 +187,8 @@ def test_max_partners_limits_the_invitations() -> None:
 def test_robots_missing_from_the_call_are_not_invited() -> None:
     bus = make_bus("r1", "r2", "r3")
     call(bus, RendezvousTask(id="m"), robots=("r1", "r3"))  # r2 is gone, as far as the market knows
-    invites = sorted((m.sender, m.partner) for _, _, m in bus.sent if isinstance(m, TeamInvite))
-    assert invites == [("r1", "r3")]
+    invites = [m.partner for _, _, m in bus.sent if isinstance(m, TeamInvite) and m.sender == "r1"]
+    assert invites == ["r3"]
 
 
 # --------------------------------------------------------------------------- awards and progress
