@@ -77,11 +77,7 @@ class Job:
             raise ValueError(
                 f"role {self.role!r} does not fit task {self.task.id!r} of kind {self.task.kind!r}"
             )
-        if (
-            self.role == "solo-push"
-            and isinstance(self.task, PushTask)
-            and (self.task.solo_speed <= 0.0)
-        ):
+        if self.role == "solo-push" and isinstance(self.task, PushTask) and (self.task.solo_speed <= 0.0):
             raise ValueError(f"task {self.task.id!r}: solo_speed is 0, one robot cannot push it")
         if self.is_pair and (self.meet_point is None or self.meet_time is None):
             raise ValueError(f"role {self.role!r} needs meet_point and meet_time")
@@ -189,9 +185,7 @@ def build_leg(geo: Geometry, job: Job, speed: float, prev_time: float, prev_pos:
         route.wait_until(meet_time)
     else:  # pragma: no cover - Job.__post_init__ pairs roles with task kinds
         raise ValueError(f"role {job.role!r} does not fit task {task.id!r}")
-    return Leg(
-        job=job, start_time=start, finish_time=route.time, route=route.result(), box_route=box_route
-    )
+    return Leg(job=job, start_time=start, finish_time=route.time, route=route.result(), box_route=box_route)
 
 
 def _meeting(job: Job) -> tuple[Point, float]:
@@ -297,11 +291,7 @@ class Schedule:
         """
         for i in range(len(self.legs) - 1, -1, -1):
             leg = self.legs[i]
-            if (
-                leg.job.is_pair
-                or leg.task_id in self.started
-                or leg.start_time <= now + TIME_TOLERANCE
-            ):
+            if leg.job.is_pair or leg.task_id in self.started or leg.start_time <= now + TIME_TOLERANCE:
                 return i
         return -1
 
@@ -335,18 +325,14 @@ class Schedule:
             raise ValueError(f"task {job.task_id!r} is already in the schedule")
         allowed = self.insertion_positions(now)
         if index not in allowed:
-            raise ValueError(
-                f"cannot insert {job.task_id!r} at position {index}: allowed {list(allowed)}"
-            )
+            raise ValueError(f"cannot insert {job.task_id!r} at position {index}: allowed {list(allowed)}")
         t, here = self._previous_end(index)
         legs: list[Leg] = []
         for j in (job, *(leg.job for leg in self.legs[index:])):
             leg = build_leg(self.geometry, j, self.speed, t, here)
             legs.append(leg)
             t, here = leg.finish_time, leg.end_position
-        added = sum(leg.finish_time for leg in legs) - sum(
-            leg.finish_time for leg in self.legs[index:]
-        )
+        added = sum(leg.finish_time for leg in legs) - sum(leg.finish_time for leg in self.legs[index:])
         return Insertion(
             job=job,
             index=index,
@@ -369,11 +355,7 @@ class Schedule:
             makespan, added = self._cheap_costs(job, index)
             key = (makespan, added, index) if objective == "makespan" else (added, makespan, index)
             # Costs within float noise count as ties, so the earlier position wins them.
-            if (
-                best is None
-                or key[0] < best[0] - 1e-9
-                or (key[0] <= best[0] + 1e-9 and key[1:] < best[1:])
-            ):
+            if best is None or key[0] < best[0] - 1e-9 or (key[0] <= best[0] + 1e-9 and key[1:] < best[1:]):
                 best = key
         assert best is not None  # the end of the schedule is always a position
         return self.insertion_at(job, best[2], now)
@@ -438,8 +420,7 @@ class Schedule:
         if started:
             if index != 0:
                 raise RuntimeError(
-                    f"task {task_id!r} started while earlier legs are unfinished: "
-                    "complete them first"
+                    f"task {task_id!r} started while earlier legs are unfinished: complete them first"
                 )
             route = route_until(leg.route, now)
             _, x, y = route[-1]
