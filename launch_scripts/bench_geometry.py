@@ -25,6 +25,7 @@ import io
 import itertools
 import math
 import multiprocessing as mp
+import os
 import pstats
 import statistics
 import sys
@@ -38,6 +39,7 @@ import numpy as np
 from launch_scripts.worldgen import Point, WorldSpec, random_free_points, random_world
 
 ENGINES = ("world", "extremitypathfinder", "pyvisgraph")
+WARM_VERTICES = 200
 TOLERANCE = 1e-9
 Query = Callable[[Point, Point], tuple[float, list[Point]]]
 
@@ -134,24 +136,26 @@ def engine_version(engine: str) -> str:
 
 
 def _child(engine: str, spec: WorldSpec, pairs: list[tuple[Point, Point]], conn: Any) -> None:
-    """Warm up on a tiny world (imports, JIT), then time build and each query; stream results."""
+    """Warm up (imports, numba compilation or cache loading: once-per-process costs), then time
+    the build and each query, in wall and CPU seconds; stream the results to the parent."""
     try:
         builder = BUILDERS[engine]
-        warm = random_world(12, seed=12345)
+        # Big enough that World takes its compiled (numba) code path too, not only the numpy one.
+        warm = random_world(WARM_VERTICES, seed=12345)
         warm_q = builder(warm)
-        a, b = random_free_points(warm, 2, np.random.default_rng(1))
-        warm_q(a, b)
+        for a, b in itertools.pairwise(random_free_points(warm, 3, np.random.default_rng(1))):
+            warm_q(a, b)
 
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         query = builder(spec)
-        conn.send(("build", time.perf_counter() - t0))
+        conn.send(("build", time.perf_counter() - t0, time.process_time() - c0))
         timed = getattr(query, "timed", query)
         for a, b in pairs:
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             timed(a, b)
-            elapsed = time.perf_counter() - t0
+            elapsed, cpu = time.perf_counter() - t0, time.process_time() - c0
             length, path = query(a, b)
-            conn.send(("query", elapsed, length, path))
+            conn.send(("query", elapsed, cpu, length, path))
         conn.send(("done",))
     except BaseException as exc:  # report, never hang the parent
         conn.send(("error", f"{type(exc).__name__}: {exc}"))
@@ -163,7 +167,9 @@ def _child(engine: str, spec: WorldSpec, pairs: list[tuple[Point, Point]], conn:
 class EngineResult:
     engine: str
     build_s: float | None = None
+    build_cpu: float | None = None
     query_s: list[float] = field(default_factory=list)
+    query_cpu: list[float] = field(default_factory=list)
     lengths: list[float] = field(default_factory=list)
     paths: list[list[Point]] = field(default_factory=list)
     note: str = ""
@@ -171,6 +177,10 @@ class EngineResult:
     @property
     def query_median(self) -> float | None:
         return statistics.median(self.query_s) if self.query_s else None
+
+    @property
+    def query_cpu_median(self) -> float | None:
+        return statistics.median(self.query_cpu) if self.query_cpu else None
 
 
 def run_engine(
@@ -190,9 +200,7 @@ def run_engine(
             if left <= 0 or not parent.poll(left):
                 done = len(result.query_s)
                 result.note = f"over budget {budget_s:.0f} s: " + (
-                    "build not finished"
-                    if result.build_s is None
-                    else f"{done}/{len(pairs)} queries"
+                    "build not finished" if result.build_s is None else f"{done}/{len(pairs)} queries"
                 )
                 break
             try:
@@ -201,11 +209,12 @@ def run_engine(
                 result.note = f"child exited with code {proc.exitcode}"
                 break
             if msg[0] == "build":
-                result.build_s = msg[1]
+                result.build_s, result.build_cpu = msg[1], msg[2]
             elif msg[0] == "query":
                 result.query_s.append(msg[1])
-                result.lengths.append(msg[2])
-                result.paths.append(msg[3])
+                result.query_cpu.append(msg[2])
+                result.lengths.append(msg[3])
+                result.paths.append(msg[4])
             elif msg[0] == "error":
                 result.note = msg[1]
                 break
@@ -248,9 +257,7 @@ class SizeResult:
     world_self_diff: float | None  # World: distance() vs length of path()
 
 
-def bench_size(
-    target: int, queries: int, seed: int, engines: Sequence[str], budget_s: float
-) -> SizeResult:
+def bench_size(target: int, queries: int, seed: int, engines: Sequence[str], budget_s: float) -> SizeResult:
     spec = random_world(target, seed=seed + target)
     rng = np.random.default_rng(seed + 7 * target + 1)
     pts = random_free_points(spec, 2 * queries, rng)
@@ -286,18 +293,23 @@ def table_rows(sizes: list[SizeResult]) -> list[list[str]]:
         for engine, r in s.results.items():
             if engine == ref_name:
                 diff = s.world_self_diff if engine == "world" else None
-                build_ratio = query_ratio = "1.0x"
+                build_ratio = query_ratio = "1.0x; 1.0x"
             else:
                 diff = max_relative_difference(ref.lengths, r.lengths)
-                build_ratio = _fmt_ratio(r.build_s, ref.build_s)
-                query_ratio = _fmt_ratio(r.query_median, ref.query_median)
+                build_ratio = (
+                    f"{_fmt_ratio(r.build_s, ref.build_s)}; {_fmt_ratio(r.build_cpu, ref.build_cpu)}"
+                )
+                query_ratio = (
+                    f"{_fmt_ratio(r.query_median, ref.query_median)}; "
+                    f"{_fmt_ratio(r.query_cpu_median, ref.query_cpu_median)}"
+                )
             rows.append(
                 [
                     str(s.spec.vertex_count),
                     str(len(s.spec.obstacles)),
                     engine,
-                    _fmt_s(r.build_s),
-                    _fmt_s(r.query_median, 1e3, 2),
+                    f"{_fmt_s(r.build_s)}; {_fmt_s(r.build_cpu)}",
+                    f"{_fmt_s(r.query_median, 1e3, 2)}; {_fmt_s(r.query_cpu_median, 1e3, 2)}",
                     build_ratio,
                     query_ratio,
                     _fmt_diff(diff),
@@ -311,10 +323,10 @@ HEADERS = [
     "vertices",
     "obstacles",
     "engine",
-    "build (s)",
-    "query median (ms)",
-    "build / ref",
-    "query / ref",
+    "build s (wall; cpu)",
+    "query median ms (wall; cpu)",
+    "build / ref (wall; cpu)",
+    "query / ref (wall; cpu)",
     "max rel. length diff vs ref",
     "note",
 ]
@@ -347,6 +359,8 @@ def markdown_table(rows: list[list[str]]) -> str:
 
 def profile_world(spec: WorldSpec, pairs: list[tuple[Point, Point]], top: int = 25) -> str:
     """cProfile of World's build and its queries on ``spec``; the hotspots as text."""
+    warm = random_world(WARM_VERTICES, seed=12345)  # once-per-process costs out of the profile
+    build_world(warm)(*random_free_points(warm, 2, np.random.default_rng(1)))
     prof = cProfile.Profile()
     prof.enable()
     query = build_world(spec)
@@ -400,10 +414,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         sizes.append(bench_size(v, args.queries, args.seed, args.engines, args.budget))
     rows = table_rows(sizes)
     versions = ", ".join(engine_version(e) for e in args.engines)
+    load = ", ".join(f"{v:.1f}" for v in os.getloadavg())
     print_table(
         rows,
         f"Visibility graph build and shortest-path query ({args.queries} queries, "
-        f"seed {args.seed}; ref = {args.engines[0]}; {versions})",
+        f"seed {args.seed}; ref = {args.engines[0]}; {versions}; load average {load} on "
+        f"{os.cpu_count()} CPUs)",
     )
     if args.markdown:
         print(markdown_table(rows))
@@ -426,6 +442,11 @@ def main(argv: Sequence[str] | None = None) -> int:
             f"(goal 15x: {'met' if b >= 15 else 'NOT met'}), query {q:.1f}x "
             f"(goal 10x: {'met' if q >= 10 else 'NOT met'})"
         )
+        if ref.build_cpu and epf.build_cpu and ref.query_cpu_median and epf.query_cpu_median:
+            print(
+                f"(CPU time: build {epf.build_cpu / ref.build_cpu:.1f}x, "
+                f"query {epf.query_cpu_median / ref.query_cpu_median:.1f}x)"
+            )
     print(
         f"largest relative path-length difference between any two engines: {worst:.2e} "
         f"({'ok' if worst <= TOLERANCE else 'FAIL'}, limit {TOLERANCE:g})"
