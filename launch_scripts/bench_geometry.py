@@ -400,8 +400,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     parser.add_argument(
         "--profile",
-        action="store_true",
-        help="also cProfile World on the largest world and print the hotspots",
+        nargs="?",
+        type=int,
+        const=0,
+        default=None,
+        metavar="VERTICES",
+        help="also cProfile World on one of the worlds (default: the largest) and print the hotspots",
     )
     parser.add_argument("--markdown", action="store_true", help="also print a Markdown table")
     args = parser.parse_args(argv)
@@ -452,11 +456,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         f"({'ok' if worst <= TOLERANCE else 'FAIL'}, limit {TOLERANCE:g})"
     )
 
-    if args.profile and "world" in args.engines:
+    if args.profile is not None and "world" in args.engines:
+        chosen = next((s for s in sizes if s.target == args.profile), largest)
         rng = np.random.default_rng(args.seed)
-        pts = random_free_points(largest.spec, 2 * args.queries, rng)
+        pts = random_free_points(chosen.spec, 2 * args.queries, rng)
         pairs = [(pts[2 * i], pts[2 * i + 1]) for i in range(args.queries)]
-        print(profile_world(largest.spec, pairs))
+        print(f"== cProfile of World on the {chosen.spec.vertex_count}-vertex world ==")
+        print(profile_world(chosen.spec, pairs))
     return 0 if worst <= TOLERANCE else 1
 
 
