@@ -92,7 +92,11 @@ class Job:
 
 
 def single_job(task: Task, robot: str, not_before: float) -> Job | None:
-    """The job of doing ``task`` alone, or ``None`` if one robot cannot do it."""
+    """The job of doing ``task`` alone, or ``None`` if one robot cannot do it.
+
+    It leaves no earlier than ``not_before`` (s), nor before the task's ``release_at``.
+    """
+    not_before = max(not_before, task.release_at)
     if isinstance(task, VisitTask):
         return Job(task=task, role="visit", team=(robot,), not_before=not_before)
     if isinstance(task, PushTask) and task.solo_speed > 0.0:

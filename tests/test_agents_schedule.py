@@ -224,6 +224,13 @@ def test_marginal_cost_of_a_solo_push_counts_walking_and_pushing() -> None:
     assert ins.leg.route[:2] == ((0.0, 0.0, 0.0), (1.0, 0.0, 0.0)), "an idle robot waits in place"
 
 
+def test_a_task_never_starts_before_its_release() -> None:
+    sched = free_schedule()
+    job = single_job(VisitTask(id="v", location=(3.0, 0.0), release_at=8.0), "r1", 2.0)
+    assert job is not None and job.not_before == 8.0
+    assert sched.best_insertion(job, "makespan", 2.0).leg.finish_time == 11.0
+
+
 def test_one_robot_cannot_take_a_box_that_needs_two() -> None:
     task = PushTask(id="b", box=(1.0, 0.0), goal=(2.0, 0.0), solo_speed=0.0, joint_speed=1.0)
     assert single_job(task, "r1", 0.0) is None
