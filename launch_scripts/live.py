@@ -11,7 +11,9 @@ is the thin layer that moves their bytes over zenoh and gives them a clock:
   awards and acks must arrive), ``StartTimer``/``CancelTimer`` -> a timer heap in the worker,
   ``Log`` -> one JSON line on the process log;
 - messages and due timers are handled in order of time; a message that arrived before a timer's
-  due time is handled first (the simulator's rule: at equal times messages before timers).
+  due time is handled first (the simulator's rule: at equal times messages before timers).  A
+  message is handled at the present market time, capped at the next due timer's time; a timer
+  at its own time, or the present if the worker is late.
 
 Market time is ``(wall seconds since the shared epoch) * time_scale`` (:class:`MarketClock`).  All
 processes of a swarm share one epoch: the auctioneer chooses it once every expected robot's
@@ -32,7 +34,7 @@ import sys
 import threading
 import time
 import traceback
-from collections import Counter
+from collections import Counter, deque
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass, field
@@ -336,7 +338,7 @@ class LiveDriver:
             if self.machine is None:
                 raise RuntimeError("LiveDriver.run_worker: no state machine to drive")
             self._perform(self.machine.start(self._market_now(time.time())))
-            pending: list[_Inbound] = []
+            pending: deque[_Inbound] = deque()
             while not self._stop.is_set() and not self._finished():
                 self._wait_for_work(pending)
                 self._step(pending)
@@ -358,7 +360,22 @@ class LiveDriver:
         self._last_now = max(self._last_now, self.clock.market_time(wall))
         return self._last_now
 
-    def _wait_for_work(self, pending: list[_Inbound]) -> None:
+    def _now_for_message(self) -> float:
+        """Market time to handle a message at: the present, but not past the next due timer.
+
+        A message handled before a timer arrived before that timer was due: it must not look
+        as if it came after (a bid that arrived in time is never late because the worker was
+        busy).  Otherwise the present, so the machine's own deadlines start from when it acts.
+        """
+        assert self.clock is not None
+        now = self.clock.now()
+        next_at = self._timers.next_at()
+        if next_at is not None:
+            now = min(now, next_at)
+        self._last_now = max(self._last_now, now)
+        return self._last_now
+
+    def _wait_for_work(self, pending: deque[_Inbound]) -> None:
         """Move queued items to ``pending``, blocking until one arrives or a timer is due."""
         assert self.clock is not None
         if not pending:
@@ -370,24 +387,29 @@ class LiveDriver:
                 pending.append(self._inbox.get(timeout=timeout) if timeout > 0 else self._inbox.get_nowait())
             except queue.Empty:
                 return
+        self._drain_inbox(pending)
+
+    def _drain_inbox(self, pending: deque[_Inbound]) -> None:
         while True:
             try:
                 pending.append(self._inbox.get_nowait())
             except queue.Empty:
                 return
 
-    def _step(self, pending: list[_Inbound]) -> None:
+    def _step(self, pending: deque[_Inbound]) -> None:
         """Handle everything that is due, in time order (messages before timers at ties)."""
         assert self.clock is not None
         while not self._stop.is_set():
+            self._drain_inbox(pending)  # what arrived while we were busy may precede a timer
             next_at = self._timers.next_at()
             timer_wall = None if next_at is None else self.clock.wall_time(next_at)
             if pending and (timer_wall is None or pending[0].arrival <= timer_wall):
-                self._handle_inbound(pending.pop(0))
+                self._handle_inbound(pending.popleft())
             elif timer_wall is not None and timer_wall <= time.time():
                 at, name = self._timers.pop()
                 self.stats.timers_fired += 1
-                self._last_now = max(self._last_now, at)
+                # Never before its time; when the worker is late, the present.
+                self._last_now = max(self._last_now, at, self.clock.now())
                 self._dispatch(TimerFired(name=name), self._last_now)
             else:
                 return
@@ -395,7 +417,7 @@ class LiveDriver:
                 return
 
     def _handle_inbound(self, item: _Inbound) -> None:
-        now = self._market_now(item.arrival)
+        now = self._now_for_message()
         if item.local is not None:
             if isinstance(item.local, PeerJoined):
                 self.alive_peers.add(item.local.robot)

@@ -282,6 +282,8 @@ class SwarmWatch:
     announced: dict[str, float] = field(default_factory=dict)
     """auction id -> Unix time the call for bids was seen."""
     deadlines: dict[str, float] = field(default_factory=dict)
+    calls: list[tuple[float, str, tuple[str, ...]]] = field(default_factory=list)
+    """(Unix time seen, auction id, task ids) of every call for bids."""
     awards: list[AwardRecord] = field(default_factory=list)
     team: dict[str, tuple[str, ...]] = field(default_factory=dict)
     """task id -> the team of its latest award."""
@@ -358,6 +360,7 @@ class SwarmWatch:
         self.messages[message.kind] += 1
         self.bytes_seen += len(data)
         if isinstance(message, CallForBids):
+            self.calls.append((wall, message.auction_id, tuple(t.id for t in message.tasks)))
             self.announced.setdefault(message.auction_id, wall)
             self.deadlines[message.auction_id] = message.deadline
         elif isinstance(message, Award):
@@ -404,6 +407,14 @@ class SwarmWatch:
                 )
             previous[award.task_id] = award.team
         return out
+
+    def held_by(self, robot: str, before: float) -> set[str]:
+        """Tasks whose latest award before Unix time ``before`` included ``robot``."""
+        latest: dict[str, tuple[str, ...]] = {}
+        for award in self.awards:
+            if award.wall <= before:
+                latest[award.task_id] = award.team
+        return {t for t, team in latest.items() if robot in team}
 
     def latencies(self) -> list[float]:
         """Seconds from a call for bids to each of its awards, as seen at the hub."""
@@ -535,6 +546,37 @@ def run_swarm(
                 hub_args += ["--zenoh-config", str(options.zenoh_config)]
             hub = supervisor.start("hub", meetmarket_argv("hub", *hub_args))
             _wait_for_hub(hub, connect, interrupted)
+            # Every child is started before this process opens a zenoh session (fork + exec
+            # is safe either way; this keeps the question from arising).
+            common = [
+                "--scenario",
+                str(scenario_file),
+                "--swarm",
+                swarm,
+                "--parent-pid",
+                me,
+                "--log-level",
+                options.log_level,
+                *_zenoh_flags(options, connect),
+            ]
+            for robot_id in scenario.robot_ids:
+                supervisor.start(robot_id, meetmarket_argv("agent", "--id", robot_id, *common))
+            supervisor.start(
+                "auctioneer",
+                meetmarket_argv(
+                    "auctioneer",
+                    *common,
+                    "--time-scale",
+                    repr(options.time_scale),
+                    "--out",
+                    str(results_file),
+                    "--wait-robots",
+                    repr(options.wait_robots),
+                ),
+            )
+            on_event(
+                f"started hub, auctioneer and {len(scenario.robot_ids)} robot processes (logs: {log_dir})"
+            )
             settings = ZenohSettings(
                 mode="client",
                 connect=tuple(connect),
@@ -543,52 +585,22 @@ def run_swarm(
                 connect_timeout=10.0,
             )
             with open_session(build_config(settings)) as session, contextlib.ExitStack() as subs:
-                if not hub.running():
-                    raise SwarmError(f"the hub exited at once:\n{hub.log_tail()}")
                 prefix = keys.swarm_prefix(swarm)
                 subs.enter_context(session.declare_subscriber(f"{prefix}/**", watch.on_sample))
-                subs.enter_context(
-                    session.liveliness().declare_subscriber(
-                        keys.alive_pattern(swarm), watch.on_token, history=True
+                for pattern in (keys.alive_pattern(swarm), auctioneer_alive_key(swarm)):
+                    subs.enter_context(
+                        session.liveliness().declare_subscriber(pattern, watch.on_token, history=True)
                     )
-                )
-                subs.enter_context(
-                    session.liveliness().declare_subscriber(
-                        auctioneer_alive_key(swarm), watch.on_token, history=True
-                    )
-                )
-                assert clock_key(swarm).startswith(prefix)
 
-                common = [
-                    "--scenario",
-                    str(scenario_file),
-                    "--swarm",
-                    swarm,
-                    "--parent-pid",
-                    me,
-                    "--log-level",
-                    options.log_level,
-                    *_zenoh_flags(options, connect),
-                ]
-                for robot_id in scenario.robot_ids:
-                    supervisor.start(robot_id, meetmarket_argv("agent", "--id", robot_id, *common))
-                supervisor.start(
-                    "auctioneer",
-                    meetmarket_argv(
-                        "auctioneer",
-                        *common,
-                        "--time-scale",
-                        repr(options.time_scale),
-                        "--out",
-                        str(results_file),
-                        "--wait-robots",
-                        repr(options.wait_robots),
-                    ),
+                def fetch_clock() -> None:
+                    # In case the clock was put before our subscription was in place.
+                    for reply in session.get(clock_key(swarm), timeout=0.5):
+                        if reply.ok is not None:
+                            watch.on_sample(reply.ok)
+
+                _supervise(
+                    supervisor, watch, scenario, kills, timeout, interrupted, on_update, on_event, fetch_clock
                 )
-                on_event(
-                    f"started hub, auctioneer and {len(scenario.robot_ids)} robot processes (logs: {log_dir})"
-                )
-                _supervise(supervisor, watch, scenario, kills, timeout, interrupted, on_update, on_event)
                 # The market is over: robots exit by themselves once the auctioneer's token
                 # is gone; give them a moment, then make sure.
                 robots = list(scenario.robot_ids)
@@ -664,6 +676,7 @@ def _supervise(
     interrupted: threading.Event,
     on_update: Callable[[SwarmWatch, Scenario], None],
     on_event: Callable[[str], None],
+    fetch_clock: Callable[[], None] = lambda: None,
 ) -> None:
     """Watch until the auctioneer exits; perform kills; raise on trouble."""
     deadline = time.monotonic() + timeout
@@ -673,8 +686,13 @@ def _supervise(
     reported_lost: set[str] = set()
     reported_reawards = 0
     exited: set[str] = set()
+    clock_asked = 0.0
     while True:
         watch.drain()
+        if watch.clock is None and watch.auctioneer_alive and time.monotonic() > clock_asked + 1:
+            clock_asked = time.monotonic()
+            fetch_clock()
+            watch.drain()
         now = watch.market_now()
         for kill in list(pending):
             due = (kill.at is not None and now is not None and now >= kill.at) or (
@@ -686,7 +704,7 @@ def _supervise(
                     when = f"t={now:.2f} s" if now is not None else "start"
                     on_event(f"kill -9 {kill.robot} (pid {supervisor.children[kill.robot].pid}) at {when}")
         for robot, wall in watch.lost.items():
-            if robot not in reported_lost and watch.clock is not None:
+            if robot not in reported_lost and watch.clock is not None and auctioneer.running():
                 reported_lost.add(robot)
                 on_event(f"robot {robot} lost at t={watch.clock.market_time(wall):.2f} s")
         reawards = watch.reawards()
@@ -731,6 +749,7 @@ def _collect_results(
             f"(logs: {supervisor.log_dir}):\n{auctioneer.log_tail()}"
         )
     results: dict[str, Any] = json.loads(results_file.read_text(encoding="utf-8"))
+    market_end = results_file.stat().st_mtime  # written the moment the market finished
     live = dict(results.get("live", {}))
     latencies = watch.latencies()
     n_tasks = max(1, len(scenario.tasks))
@@ -742,6 +761,7 @@ def _collect_results(
             "lost": {
                 r: None if watch.clock is None else round(watch.clock.market_time(w), 3)
                 for r, w in sorted(watch.lost.items())
+                if w < market_end  # robots leave by themselves once the market is over
             },
             "reawards": [{k: v for k, v in r.items() if k != "wall"} for r in watch.reawards()],
             "messages": dict(sorted(watch.messages.items())),

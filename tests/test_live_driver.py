@@ -49,6 +49,7 @@ class Recorder:
         self.seen: list[tuple[Event, float]] = []
         self.replies: dict[str, list[Action]] = {}
         self.finish_after: int | None = None
+        self.slow = 0.0
 
     def start(self, now: float) -> list[Action]:
         return list(self.on_start)
@@ -57,6 +58,8 @@ class Recorder:
         self.seen.append((event, now))
         if isinstance(event, CancelTask) and event.task_id == "boom":
             raise RuntimeError("bug in the state machine")
+        if isinstance(event, CancelTask) and event.task_id == "slow":
+            time.sleep(self.slow)
         key = event.name if isinstance(event, TimerFired) else getattr(event, "task_id", "")
         return list(self.replies.get(key, []))
 
@@ -177,7 +180,30 @@ def test_timers_fire_in_order_at_their_market_time_and_restarting_replaces() -> 
         h.wait_for(lambda: len(machine.seen) == 3)
         time.sleep(0.05)
     fired = [(e.name, now) for e, now in machine.seen if isinstance(e, TimerFired)]
-    assert fired == [("early", 10.0), ("moved", 20.0), ("late", 30.0)]
+    assert [name for name, _ in fired] == ["early", "moved", "late"]
+    for (_, now), at in zip(fired, (10.0, 20.0, 30.0), strict=True):
+        # never early; late only by the worker's wake-up delay (< 0.2 wall s x 200)
+        assert at <= now < at + 40.0
+
+
+def test_a_message_handled_before_a_due_timer_is_not_dated_after_it() -> None:
+    """A bid that arrived in time stays in time even when the worker was busy."""
+    machine = Recorder()
+    machine.slow = 0.15
+    with Harness(machine, time_scale=1.0) as h:
+        h.wait_for(lambda: h.driver.clock is not None)
+        due = h.clock.now() + 0.08
+        machine.replies["arm"] = [StartTimer(name="deadline", at=due)]
+        h.driver.on_bytes("test/s1/me", encode(cancel("r1", "arm")))
+        h.driver.on_bytes("test/s1/me", encode(cancel("r1", "slow")))  # keeps the worker busy
+        time.sleep(0.02)
+        h.driver.on_bytes("test/s1/me", encode(cancel("r1", "in-time")))  # before the deadline
+        h.wait_for(lambda: len(machine.seen) == 4)
+    names = [getattr(e, "task_id", getattr(e, "name", "")) for e, _ in machine.seen]
+    assert names == ["arm", "slow", "in-time", "deadline"]
+    in_time_now, timer_now = machine.seen[2][1], machine.seen[3][1]
+    assert in_time_now <= due  # handled after the due time, dated no later than it
+    assert timer_now >= due + 0.05  # the timer itself fired late, at the present
 
 
 def test_a_message_that_arrived_before_a_due_timer_is_handled_first() -> None:
