@@ -15,6 +15,12 @@ Pair plans come from the meet-point solver: :func:`meetpoint.box_push` (the robo
 the box first pushes it alone towards the meeting point, the helper walks there, both push on at
 the joint speed; both orders are tried) and :func:`meetpoint.rendezvous`.  A pair push is only
 offered when the team beats either robot pushing alone (paper, end of Sec. III; ERRATA "Figures").
+
+Only the meeting *point* is taken from the solver.  Each robot builds its own leg from the point
+along the world's shortest paths (the partner sees nothing but the bid's ``PlanSummary``, so this
+is the one construction both sides can repeat exactly), and the meeting time is when the later
+of the two gets there: never later than the solver's time, since a shortest path is never slower
+than the solver's path to the same point.
 """
 
 from __future__ import annotations
