@@ -1,40 +1,36 @@
-"""Compiled segment-visibility kernels (numba).
+"""Segment-visibility kernels: a numpy one for small jobs and a compiled (numba) one for large.
 
 Shapely's prepared ``covers`` costs ~40 µs per segment against a 1000-vertex free region; the
 visibility graph needs ~10^5 segment tests, so the common case runs here instead: exact orientation
-tests of each segment against every boundary edge, with an early exit on the first proper crossing.
-Segments that merely touch a vertex or run along an edge are reported as *degenerate* and re-checked
-exactly with shapely by the caller, so the kernel never has to decide a touching case.
+tests of each segment against every boundary edge.  Segments that merely touch a vertex or run along
+an edge are reported as *degenerate* and re-checked exactly with shapely by the caller, so the
+kernels never have to decide a touching case.
+
+Both kernels give identical answers.  numba is imported only for jobs above
+:data:`COMPILED_ABOVE` segment-edge tests: a robot process pricing tasks in a small warehouse never
+pays numba's ~50 MB of resident memory and its compile time.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from functools import cache
+from typing import Any
+
 import numpy as np
 import numpy.typing as npt
-from numba import njit
 
 FREE = 0
 BLOCKED = 1
 DEGENERATE = 2
 
 
-@njit(cache=True, nogil=True)
-def _orient(ax: float, ay: float, bx: float, by: float, cx: float, cy: float) -> float:
-    return (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
+COMPILED_ABOVE = 300_000
+"""Segment-edge test count above which the compiled kernel is used."""
+_CHUNK = 250_000
 
 
-@njit(cache=True, nogil=True)
-def _strictly_inside(t: float, length2: float, tol: float) -> bool:
-    # parameter t along a segment of squared length length2, away from both ends by more than tol
-    if length2 <= 0.0:
-        return False
-    margin = tol / np.sqrt(length2)
-    inside: bool = margin < t < 1.0 - margin
-    return inside
-
-
-@njit(cache=True, nogil=True)
-def segment_status(  # pragma: no cover - compiled
+def segment_status(
     starts: npt.NDArray[np.float64],
     ends: npt.NDArray[np.float64],
     edges: npt.NDArray[np.float64],
@@ -44,58 +40,80 @@ def segment_status(  # pragma: no cover - compiled
 
     ``tol`` is an absolute length (m): orientations within ``tol * length`` count as collinear.
     """
-    n = starts.shape[0]
-    m = edges.shape[0]
-    out = np.zeros(n, dtype=np.int8)
-    for i in range(n):
-        px, py = starts[i, 0], starts[i, 1]
-        qx, qy = ends[i, 0], ends[i, 1]
-        sminx, smaxx = min(px, qx) - tol, max(px, qx) + tol
-        sminy, smaxy = min(py, qy) - tol, max(py, qy) + tol
-        slen2 = (qx - px) ** 2 + (qy - py) ** 2
+    if len(starts) * len(edges) > COMPILED_ABOVE:
+        status: npt.NDArray[np.int8] = _compiled()(starts, ends, edges, tol)
+        return status
+    return _status_numpy(starts, ends, edges, tol)
+
+
+def _status_numpy(
+    starts: npt.NDArray[np.float64],
+    ends: npt.NDArray[np.float64],
+    edges: npt.NDArray[np.float64],
+    tol: float,
+) -> npt.NDArray[np.int8]:
+    out = np.zeros(len(starts), dtype=np.int8)
+    if len(edges) == 0 or len(starts) == 0:
+        return out
+    step = max(1, _CHUNK // len(edges))
+    c, d = edges[None, :, 0:2], edges[None, :, 2:4]
+    e = d - c
+    elen2 = (e**2).sum(-1)
+    elen = np.sqrt(elen2)
+    for lo in range(0, len(starts), step):
+        p = starts[lo : lo + step, None, :]
+        q = ends[lo : lo + step, None, :]
+        s = q - p
+        slen2 = (s**2).sum(-1)
         slen = np.sqrt(slen2)
-        status = FREE
-        for j in range(m):
-            cx, cy, dx, dy = edges[j, 0], edges[j, 1], edges[j, 2], edges[j, 3]
-            if max(cx, dx) < sminx or min(cx, dx) > smaxx:
-                continue
-            if max(cy, dy) < sminy or min(cy, dy) > smaxy:
-                continue
-            elen2 = (dx - cx) ** 2 + (dy - cy) ** 2
-            elen = np.sqrt(elen2)
-            o1 = _orient(cx, cy, dx, dy, px, py)
-            o2 = _orient(cx, cy, dx, dy, qx, qy)
-            o3 = _orient(px, py, qx, qy, cx, cy)
-            o4 = _orient(px, py, qx, qy, dx, dy)
-            te = tol * elen
-            ts = tol * slen
-            if ((o1 > te and o2 < -te) or (o1 < -te and o2 > te)) and (
-                (o3 > ts and o4 < -ts) or (o3 < -ts and o4 > ts)
-            ):
-                status = BLOCKED
-                break
-            if status == DEGENERATE:
-                continue
-            # an edge end touching the open segment, or a segment end touching the open edge
-            if abs(o3) <= ts and slen2 > 0.0:
-                t = ((cx - px) * (qx - px) + (cy - py) * (qy - py)) / slen2
-                if _strictly_inside(t, slen2, tol):
-                    status = DEGENERATE
-                    continue
-            if abs(o4) <= ts and slen2 > 0.0:
-                t = ((dx - px) * (qx - px) + (dy - py) * (qy - py)) / slen2
-                if _strictly_inside(t, slen2, tol):
-                    status = DEGENERATE
-                    continue
-            if abs(o1) <= te and elen2 > 0.0:
-                t = ((px - cx) * (dx - cx) + (py - cy) * (dy - cy)) / elen2
-                if _strictly_inside(t, elen2, tol):
-                    status = DEGENERATE
-                    continue
-            if abs(o2) <= te and elen2 > 0.0:
-                t = ((qx - cx) * (dx - cx) + (qy - cy) * (dy - cy)) / elen2
-                if _strictly_inside(t, elen2, tol):
-                    status = DEGENERATE
-                    continue
-        out[i] = status
+        box = (
+            (np.maximum(c[..., 0], d[..., 0]) >= np.minimum(p[..., 0], q[..., 0]) - tol)
+            & (np.minimum(c[..., 0], d[..., 0]) <= np.maximum(p[..., 0], q[..., 0]) + tol)
+            & (np.maximum(c[..., 1], d[..., 1]) >= np.minimum(p[..., 1], q[..., 1]) - tol)
+            & (np.minimum(c[..., 1], d[..., 1]) <= np.maximum(p[..., 1], q[..., 1]) + tol)
+        )
+
+        def orient(a: Any, b: Any, x: Any) -> Any:
+            return (b[..., 0] - a[..., 0]) * (x[..., 1] - a[..., 1]) - (b[..., 1] - a[..., 1]) * (
+                x[..., 0] - a[..., 0]
+            )
+
+        o1, o2 = orient(c, d, p), orient(c, d, q)
+        o3, o4 = orient(p, q, c), orient(p, q, d)
+        te, ts = tol * elen, tol * slen
+        crosses = (
+            box
+            & (((o1 > te) & (o2 < -te)) | ((o1 < -te) & (o2 > te)))
+            & (((o3 > ts) & (o4 < -ts)) | ((o3 < -ts) & (o4 > ts)))
+        )
+
+        def inside(t: Any, length2: Any) -> Any:
+            margin = tol / np.sqrt(np.where(length2 > 0, length2, 1.0))
+            return (length2 > 0) & (t > margin) & (t < 1.0 - margin)
+
+        safe_s = np.where(slen2 > 0, slen2, 1.0)
+        safe_e = np.where(elen2 > 0, elen2, 1.0)
+        t3 = ((c - p) * s).sum(-1) / safe_s
+        t4 = ((d - p) * s).sum(-1) / safe_s
+        t1 = ((p - c) * e).sum(-1) / safe_e
+        t2 = ((q - c) * e).sum(-1) / safe_e
+        touch = box & (
+            ((np.abs(o3) <= ts) & inside(t3, slen2))
+            | ((np.abs(o4) <= ts) & inside(t4, slen2))
+            | ((np.abs(o1) <= te) & inside(t1, elen2))
+            | ((np.abs(o2) <= te) & inside(t2, elen2))
+        )
+        blocked = crosses.any(axis=1)
+        degenerate = touch.any(axis=1) & ~blocked
+        chunk = out[lo : lo + step]
+        chunk[blocked] = BLOCKED
+        chunk[degenerate] = DEGENERATE
     return out
+
+
+@cache
+def _compiled() -> Callable[..., npt.NDArray[np.int8]]:
+    """The compiled kernel, imported (compiled or loaded from numba's cache) on first use."""
+    from meetpoint._compiled import segment_status_compiled
+
+    return segment_status_compiled

@@ -17,7 +17,7 @@ from typing import Literal
 from meetpoint.errors import InvalidSpeedError, UnreachableError
 from meetpoint.search import PushSearch, SearchResult, Side, make_side, trace_pairs_of
 from meetpoint.types import Meeting, Mover, Point, PushPlan, as_point, check_speed
-from meetpoint.world import World
+from meetpoint.world import Reach, World
 
 Search = Literal["bounded", "exhaustive"]
 
@@ -62,57 +62,47 @@ def _solve(
     kj = check_speed(joint_speed, "joint_speed")
     kb = check_speed(helper.speed, "helper.speed")
     ka = box.speed
-    pbox = world.require_free(box.position, "box.position")
-    phelp = world.require_free(helper.position, "helper.position")
-    pgoal = world.require_free(as_point(goal, "goal"), "goal")
+    if ka < 0:
+        raise InvalidSpeedError(f"box.speed must be >= 0 m/s, got {ka}")
+    reach_box = world.reach(box.position, "box.position")
+    reach_help = world.reach(helper.position, "helper.position")
+    reach_goal = world.reach(as_point(goal, "goal"), "goal")
+    pbox, phelp, pgoal = reach_box.point, reach_help.point, reach_goal.point
     try:
-        box_goal = world.distance(pbox, pgoal)
+        box_goal, solo_path = world.connect(reach_box, reach_goal)
     except UnreachableError:
         raise UnreachableError(
             f"goal {pgoal} cannot be reached from box {pbox} (separate or enclosed free region)"
         ) from None
     solo = box.ready_at + box_goal / ka if ka > 0 else math.inf
-    solo_route = tuple(world.path(pbox, pgoal))
-    try:
-        helper_box = world.distance(phelp, pbox)
-    except UnreachableError:
-        helper_box = math.inf
+    solo_route = tuple(solo_path)
     empty: tuple[list[tuple[Point, Point]], list[tuple[Point, Point]]] = ([], [])
-    if not math.isfinite(helper_box):
-        stats = _stats(0, 0, started)
-        return PushPlan(solo, math.inf, None, solo_route, stats), empty
+    try:
+        helper_box, _ = world.connect(reach_help, reach_box)
+    except UnreachableError:
+        return PushPlan(solo, math.inf, None, solo_route, _stats(0, 0, started)), empty
     if ka == 0:
         # the box waits at its start for the helper, then they push together
-        meet = _meeting(world, pbox, box.ready_at, 0.0, phelp, helper.ready_at, kb, pbox)
+        meet = _meeting(world, box.ready_at, 0.0, reach_box, helper.ready_at, kb, reach_help,
+                        reach_box)
         team = meet.time + box_goal / kj
-        stats = _stats(1, 1, started)
-        return PushPlan(solo, team, meet, tuple(world.path(pbox, pgoal)), stats), empty
-    if ka < 0:
-        raise InvalidSpeedError(f"box.speed must be >= 0 m/s, got {ka}")
+        return PushPlan(solo, team, meet, solo_route, _stats(1, 1, started)), empty
 
-    reach_box = world.reach(pbox, "box.position")
-    reach_help = world.reach(phelp, "helper.position")
-    reach_goal = world.reach(pgoal, "goal")
     nodes = world.nodes
     A = make_side(pbox, box.ready_at, reach_box.to_node, ka, nodes)
     B = make_side(phelp, helper.ready_at, reach_help.to_node, kb, nodes)
     G = make_side(pgoal, 0.0, reach_goal.to_node, 1.0, nodes)
-    help_goal = world.distance(phelp, pgoal)
+    help_goal, _ = world.connect(reach_help, reach_goal)
 
     # first incumbent: meeting at a node, a start or the goal (one robot waits there).  Pushing
     # alone is compared only at the end: team_finish_time is the team's own optimum.
     best_value, best_point = math.inf, None
-    node_candidates = _node_values(A, B, G, kj)
-    for value, point in node_candidates:
-        if value < best_value:
-            best_value, best_point = value, point
     special = [
         (max(box.ready_at, helper.ready_at + helper_box / kb) + box_goal / kj, pbox),
-        (max(box.ready_at + world.distance(pbox, phelp) / ka, helper.ready_at) + help_goal / kj,
-         phelp),
+        (max(box.ready_at + helper_box / ka, helper.ready_at) + help_goal / kj, phelp),
         (max(box.ready_at + box_goal / ka, helper.ready_at + help_goal / kb), pgoal),
     ]
-    for value, point in special:
+    for value, point in [*_node_values(A, B, G, kj), *special]:
         if value < best_value:
             best_value, best_point = value, point
 
@@ -123,14 +113,13 @@ def _solve(
         best_point = result.point
     traced = trace_pairs_of(result, A, B) if trace else empty
     stats = _stats(result.pairs_total, result.pairs_evaluated, started)
-    if best_point is None:  # unreachable: the box's start is always a candidate
-        raise UnreachableError(f"helper at {phelp} cannot reach the box at {pbox}")
-    meet = _meeting(world, pbox, box.ready_at, ka, phelp, helper.ready_at, kb, best_point)
-    team = meet.time + world.distance(best_point, pgoal) / kj
-    if solo <= team:
-        route = solo_route
-    else:
-        route = _concat(meet.path_a, tuple(world.path(best_point, pgoal)))
+    assert best_point is not None  # the box's start is always a finite candidate
+    reach_meet = world.reach(best_point, "meeting point")
+    meet = _meeting(world, box.ready_at, ka, reach_box, helper.ready_at, kb, reach_help,
+                    reach_meet)
+    meet_goal, push_path = world.connect(reach_meet, reach_goal)
+    team = meet.time + meet_goal / kj
+    route = solo_route if solo <= team else _concat(meet.path_a, tuple(push_path))
     return PushPlan(solo, team, meet, route, stats), traced
 
 
@@ -146,17 +135,15 @@ def _node_values(A: Side, B: Side, G: Side, kj: float) -> list[tuple[float, Poin
     return out
 
 
-def _meeting(world: World, pa: Point, sa: float, ka: float, pb: Point, sb: float, kb: float,
-             m: Point) -> Meeting:
-    """The Meeting at ``m``: each mover's shortest path there, arrival times and waits."""
-    path_a = tuple(world.path(pa, m))
-    path_b = tuple(world.path(pb, m))
-    da = world.distance(pa, m)
-    db = world.distance(pb, m)
+def _meeting(world: World, sa: float, ka: float, ra: Reach, sb: float, kb: float, rb: Reach,
+             rm: Reach) -> Meeting:
+    """The Meeting at ``rm.point``: each mover's shortest path there, arrival times and waits."""
+    da, path_a = world.connect(ra, rm)
+    db, path_b = world.connect(rb, rm)
     arrive_a = sa if da == 0 else (sa + da / ka if ka > 0 else math.inf)
     arrive_b = sb if db == 0 else sb + db / kb
     t = max(arrive_a, arrive_b)
-    return Meeting(point=m, time=t, path_a=path_a, path_b=path_b,
+    return Meeting(point=rm.point, time=t, path_a=tuple(path_a), path_b=tuple(path_b),
                    wait_a=t - arrive_a, wait_b=t - arrive_b)
 
 

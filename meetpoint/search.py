@@ -329,11 +329,12 @@ class PushSearch:
             m = flat_p[chunk]
             t = owner[chunk]
             ok = self.world._free_mask(m)
-            for ends in (A.points[ta[t]], B.points[tb[t]], G.points[tg[t]]):
-                sel = np.flatnonzero(ok)
-                if len(sel) == 0:
-                    break
-                ok[sel] = self.world._segments_free(m[sel], ends[sel])
+            sel = np.flatnonzero(ok)
+            if len(sel):
+                # one kernel call for the three legs of every candidate
+                legs = [A.points[ta[t[sel]]], B.points[tb[t[sel]]], G.points[tg[t[sel]]]]
+                seen = self.world._segments_free(np.concatenate([m[sel]] * 3), np.concatenate(legs))
+                ok[sel] = seen.reshape(3, -1).all(axis=0)
             hit = np.flatnonzero(ok)
             if len(hit):
                 k = chunk[hit[0]]

@@ -23,9 +23,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 import shapely
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import shortest_path
-from shapely.geometry import LineString, MultiPolygon, Polygon, box
+from shapely.geometry import MultiPolygon, Polygon, box
 from shapely.geometry.base import BaseGeometry
 
 from meetpoint._kernels import BLOCKED, DEGENERATE, segment_status
@@ -38,12 +36,15 @@ from meetpoint.types import Point, as_point
 
 FloatArray = npt.NDArray[np.float64]
 
+_FLOYD_MAX_NODES = 400
+"""Up to this many nodes all-pairs distances come from a vectorised Floyd-Warshall (no scipy)."""
+
 _REL_TOL = 1e-10
 """Collinearity / touching tolerance, relative to the world's extent."""
 
 
 @dataclass(frozen=True, slots=True)
-class _Reach:
+class Reach:
     """Shortest distances from one point to every graph node, and the nodes it sees directly."""
 
     point: Point
@@ -143,11 +144,18 @@ class World:
         ok = self._segments_free(pts[i], pts[j])
         i, j = i[ok], j[ok]
         w = np.hypot(*(pts[i] - pts[j]).T)
+        self.graph_edges = len(w)
+        if n <= _FLOYD_MAX_NODES:
+            return _floyd_warshall(n, i, j, w)
+        # large graphs: scipy's Dijkstra from every node (imported here: robot processes in small
+        # worlds never load scipy, which saves ~18 MB of resident memory each)
+        from scipy.sparse import coo_matrix
+        from scipy.sparse.csgraph import shortest_path
+
         graph = coo_matrix(
             (np.concatenate([w, w]), (np.concatenate([i, j]), np.concatenate([j, i]))),
             shape=(n, n),
         ).tocsr()
-        self.graph_edges = len(w)
         dist, pred = shortest_path(graph, method="D", directed=False, return_predecessors=True)
         return np.asarray(dist, dtype=np.float64), np.asarray(pred, dtype=np.int32)
 
@@ -293,12 +301,12 @@ class World:
         extra = f" or within clearance {self.clearance} m of it" if self.clearance else ""
         raise PointBlockedError(f"{name} {pp} is inside {which}{extra}")
 
-    def reach(self, p: Sequence[float], name: str = "point") -> _Reach:
+    def reach(self, p: Sequence[float], name: str = "point") -> Reach:
         """Geodesic distances from free point ``p`` to every graph node."""
         pp = self.require_free(p, name)
         n = len(self.nodes)
         if n == 0:
-            return _Reach(pp, np.zeros(0), np.zeros(0, dtype=np.intp), np.zeros(0))
+            return Reach(pp, np.zeros(0), np.zeros(0, dtype=np.intp), np.zeros(0))
         target = np.array(pp)
         cand = np.flatnonzero(self._tangent(np.arange(n), np.repeat(target[None], n, axis=0)))
         starts = np.repeat(target[None], len(cand), axis=0)
@@ -312,7 +320,7 @@ class World:
             to_node = np.min(direct[:, None] + self._dist[vis], axis=0)
         else:
             to_node = np.full(n, math.inf)
-        return _Reach(pp, to_node, vis, direct)
+        return Reach(pp, to_node, vis, direct)
 
     def distance(self, a: Sequence[float], b: Sequence[float]) -> float:
         """Obstacle-avoiding shortest distance from ``a`` to ``b`` (m).
@@ -331,11 +339,18 @@ class World:
         if pa == pb:
             return 0.0, [pa, pb]
         if self._visible_pair(pa, pb):
-            return math.hypot(pb[0] - pa[0], pb[1] - pa[1]), [pa, pb]
-        ra, rb = self.reach(pa, "a"), self.reach(pb, "b")
+            return math.dist(pa, pb), [pa, pb]
+        return self.join(self.reach(pa, "a"), self.reach(pb, "b"))
+
+    def connect(self, ra: Reach, rb: Reach) -> tuple[float, list[Point]]:
+        """Shortest distance and path between two already reached points (reuses their reach)."""
+        if ra.point == rb.point:
+            return 0.0, [ra.point, rb.point]
+        if self._visible_pair(ra.point, rb.point):
+            return math.dist(ra.point, rb.point), [ra.point, rb.point]
         return self.join(ra, rb)
 
-    def join(self, ra: _Reach, rb: _Reach) -> tuple[float, list[Point]]:
+    def join(self, ra: Reach, rb: Reach) -> tuple[float, list[Point]]:
         """Shortest path between two reached points that do not see each other."""
         if len(ra.visible) == 0 or len(rb.visible) == 0:
             raise UnreachableError(f"no free path from {ra.point} to {rb.point}")
@@ -363,7 +378,7 @@ class World:
     def node_point(self, i: int) -> Point:
         return (float(self.nodes[i, 0]), float(self.nodes[i, 1]))
 
-    def path_via(self, start: _Reach, node: int, end: Point) -> list[Point]:
+    def path_via(self, start: Reach, node: int, end: Point) -> list[Point]:
         """Polyline: ``start`` -> its best visible entry node -> ... -> ``node`` -> ``end``."""
         if len(start.visible) == 0:
             raise UnreachableError(f"{start.point} sees no graph node")
@@ -513,5 +528,22 @@ def _reflex_corners(rings: list[FloatArray]) -> tuple[FloatArray, FloatArray, Fl
     return (np.concatenate(nodes), np.concatenate(prev), np.concatenate(nxt))
 
 
-def segment(a: Point, b: Point) -> LineString:
-    return LineString([a, b])
+def _floyd_warshall(
+    n: int, i: npt.NDArray[np.intp], j: npt.NDArray[np.intp], w: FloatArray
+) -> tuple[FloatArray, npt.NDArray[np.int32]]:
+    """All-pairs shortest distances and predecessors (``pred[s, t]`` = node before t on the way
+    from s; -9999 where none, as scipy does) of the undirected graph with edges (i, j, w)."""
+    dist = np.full((n, n), np.inf)
+    dist[i, j] = w
+    dist[j, i] = w
+    np.fill_diagonal(dist, 0.0)
+    pred = np.full((n, n), -9999, dtype=np.int32)
+    pred[i, j] = i
+    pred[j, i] = j
+    for k in range(n):
+        via = dist[:, k, None] + dist[None, k, :]
+        better = via < dist
+        if better.any():
+            dist = np.where(better, via, dist)
+            pred = np.where(better, pred[k][None, :], pred)
+    return dist, pred
