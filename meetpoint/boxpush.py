@@ -106,7 +106,7 @@ def _solve(
         if value < best_value:
             best_value, best_point = value, point
 
-    searcher = PushSearch(world, A, B, G, ka, kb, kj, pgoal)
+    searcher = PushSearch(world, A, B, G, ka, kb, kj)
     searcher.set_start_goal_distances(box_goal, help_goal)
     result: SearchResult = searcher.run(best_value, bounded=(search == "bounded"), trace=trace)
     if result.point is not None:

@@ -38,10 +38,8 @@ return the same optimum.
 
 from __future__ import annotations
 
-import itertools
 import math
 import time
-from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -218,10 +216,9 @@ class PushSearch:
     """The node-pair search for one box-push query (Section IV), exhaustive or bounded."""
 
     def __init__(self, world: World, box: Side, helper: Side, goal: Side,
-                 ka: float, kb: float, kj: float, goal_point: Point) -> None:
+                 ka: float, kb: float, kj: float) -> None:
         self.world, self.A, self.B, self.G = world, box, helper, goal
         self.ka, self.kb, self.kj = ka, kb, kj
-        self.goal_point = goal_point
         # geodesic to the goal from every A-side and B-side point (for bounds 2 and 3)
         gamma_by_label = {int(lbl): float(v) for lbl, v in zip(goal.labels, goal.times, strict=True)}
         self.gamma_a = np.array([gamma_by_label.get(int(x), np.inf) for x in box.labels])
@@ -354,7 +351,3 @@ def trace_pairs_of(result: SearchResult, box: Side, helper: Side
                     (float(helper.points[j, 0]), float(helper.points[j, 1])))
             (ev if (i, j) in seen else pr).append(pair)
     return ev, pr
-
-
-def polyline_length(points: Sequence[Point]) -> float:
-    return float(sum(math.dist(p, q) for p, q in itertools.pairwise(points)))
