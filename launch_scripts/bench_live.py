@@ -5,10 +5,11 @@ warehouse, sequential clearing, one award per round) with the real processes of
 ``meetmarket run`` (hub, auctioneer, one OS process per robot), kills one robot with ``kill -9``
 when it starts its first task, and prints one table row:
 
-- announce-to-award latency: from a call for bids to each of its awards, both seen at the hub
-  (median and p99), against the configured bid window — the window is the baseline, measured in
-  the same run as the configured value the latency cannot beat; the ratio and the overhead
-  (latency − window) are reported;
+- announce-to-award latency: from the auctioneer's put of a call for bids (the wall time of its
+  ``round_open`` log line) to each award of that round as seen by the launcher's session at the
+  hub (median, p99), against the configured bid window — the baseline the latency cannot beat;
+  the ratio and the overhead (latency − window) are reported.  "hub median" measures from the
+  call as seen at the hub instead, i.e. after the router fanned it out to every robot;
 - tasks allocated per second (awards / wall seconds from the first call to the last award);
 - messages per task (every message put in the swarm, seen at the hub, / tasks);
 - memory of each robot process (psutil, sampled while the market runs): RSS, and also PSS/USS,
@@ -25,6 +26,7 @@ RSS each.  Nothing here asserts; it measures and prints.
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import random
 import statistics
@@ -122,6 +124,8 @@ class Row:
     tasks: int
     window_ms: float
     median_ms: float | None
+    hub_median_ms: float | None
+    """From the call for bids as *seen at the hub* (after its fan-out to every robot)."""
     p99_ms: float | None
     tasks_per_s: float | None
     messages_per_task: float
@@ -138,7 +142,9 @@ class Row:
     late_bids: int
 
 
-def run_one(robots: int, tasks: int, window: float, time_scale: float, seed: int) -> Row:
+def run_one(
+    robots: int, tasks: int, window: float, time_scale: float, seed: int, keep_logs: Path | None = None
+) -> Row:
     from launch_scripts.swarm import Kill, SwarmOptions, percentile, run_swarm
 
     with tempfile.TemporaryDirectory(prefix="mmb-") as tmp:
@@ -163,7 +169,7 @@ def run_one(robots: int, tasks: int, window: float, time_scale: float, seed: int
             kills=(Kill(victim, None),),
             wait_robots=300.0,
             timeout=900.0,
-            log_dir=folder / "logs",
+            log_dir=(keep_logs / f"n{robots}") if keep_logs else folder / "logs",
         )
 
         # The supervisor's children are known only inside run_swarm: find them through psutil.
@@ -189,7 +195,9 @@ def run_one(robots: int, tasks: int, window: float, time_scale: float, seed: int
             finder.join(timeout=2)
         wall = time.time() - started
         watch = outcome.watch
-        latencies = sorted(watch.latencies())
+        hub_latencies = sorted(watch.latencies())
+        sent = announce_times(outcome.log_dir / "auctioneer.log")
+        latencies = sorted(a.wall - sent[a.auction_id] for a in watch.awards if a.auction_id in sent)
         awards = watch.awards
         first_call = min(watch.announced.values()) if watch.announced else None
         rate = None
@@ -217,6 +225,7 @@ def run_one(robots: int, tasks: int, window: float, time_scale: float, seed: int
             window_ms=window * 1000,
             median_ms=percentile(latencies, 50) * 1000 if latencies else None,
             p99_ms=percentile(latencies, 99) * 1000 if latencies else None,
+            hub_median_ms=percentile(hub_latencies, 50) * 1000 if hub_latencies else None,
             tasks_per_s=rate,
             messages_per_task=sum(watch.messages.values()) / max(1, tasks),
             rss_mb=statistics.median(rss) if rss else None,
@@ -231,6 +240,21 @@ def run_one(robots: int, tasks: int, window: float, time_scale: float, seed: int
             done=statuses.count("done"),
             late_bids=sum(n for r, n in results.get("refusals", {}).items() if "late" in r),
         )
+
+
+def announce_times(log: Path) -> dict[str, float]:
+    """auction id -> Unix time the auctioneer sent its call for bids (its ``round_open`` line,
+    logged right after the put)."""
+    out: dict[str, float] = {}
+    for line in log.read_text(encoding="utf-8", errors="replace").splitlines():
+        if '"round_open"' not in line:
+            continue
+        try:
+            item = json.loads(line)
+        except ValueError:
+            continue
+        out.setdefault(item["auction"], float(item["wall"]))
+    return out
 
 
 def _cmdline(process: Any) -> list[str]:
@@ -252,6 +276,7 @@ COLUMNS = (
     "window ms",
     "median ms",
     "p99 ms",
+    "hub median ms",
     "median/window",
     "overhead ms",
     "tasks/s",
@@ -281,6 +306,7 @@ def table_rows(rows: list[Row]) -> list[list[str]]:
                 _fmt(r.window_ms),
                 _fmt(r.median_ms, 1),
                 _fmt(r.p99_ms, 1),
+                _fmt(r.hub_median_ms, 1),
                 _fmt(ratio, 3),
                 _fmt(overhead, 1),
                 _fmt(r.tasks_per_s, 2),
@@ -319,12 +345,19 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--window", type=float, default=0.2, help="bid window (wall s)")
     parser.add_argument("--time-scale", type=float, default=20.0)
     parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument(
+        "--keep-logs",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="keep every process's log under DIR/n<robots>/",
+    )
     args = parser.parse_args(argv)
     rows = []
     for n in args.robots:
         tasks = max(1, round(n * args.tasks_per_robot))
         print(f"running {n} robots, {tasks} tasks ...", file=sys.stderr, flush=True)
-        rows.append(run_one(n, tasks, args.window, args.time_scale, args.seed))
+        rows.append(run_one(n, tasks, args.window, args.time_scale, args.seed, args.keep_logs))
         print_table(rows)
     return 0
 
