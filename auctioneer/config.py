@@ -22,7 +22,8 @@ class MarketConfig(BaseModel):
       awards per round, chosen exactly by a set-packing MILP).
     - ``team_bids``: whether pair bids are allowed (without them push tasks with
       ``solo_speed = 0`` and rendezvous tasks cannot be done and fail at once).
-    - ``bid_window``: how long a call for bids stays open.
+    - ``bid_window``: how long a call for bids stays open (0 suits the simulator, where messages
+      take no market time and are delivered before a timer due at the same instant).
     - ``ack_timeout``: how long awarded robots have to acknowledge before the task goes back to
       auction.
     - ``join_timeout``: how long to wait for every expected robot's ``RobotState`` before the
@@ -38,7 +39,7 @@ class MarketConfig(BaseModel):
     objective: Objective = "makespan"
     clearing: Clearing = "sequential"
     team_bids: bool = True
-    bid_window: float = Field(default=0.2, gt=0.0)
+    bid_window: float = Field(default=0.2, ge=0.0)
     ack_timeout: float = Field(default=1.0, gt=0.0)
     join_timeout: float = Field(default=5.0, gt=0.0)
     max_idle_rounds: int = Field(default=3, ge=1)

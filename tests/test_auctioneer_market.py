@@ -25,7 +25,7 @@ def test_market_config_defaults_and_validation() -> None:
         0.2,
     )
     with pytest.raises(ValidationError, match="bid_window"):
-        MarketConfig(bid_window=0)
+        MarketConfig(bid_window=-0.1)
     with pytest.raises(ValidationError, match="clearing"):
         MarketConfig(clearing="dutch")  # type: ignore[arg-type]
     with pytest.raises(ValidationError, match="max_idle_rounds"):

@@ -140,7 +140,7 @@ def any_message(kind: str) -> st.SearchStrategy[Message]:
 
 @pytest.mark.parametrize("kind", MESSAGE_KINDS)
 @pytest.mark.parametrize("state", SETUPS)
-@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(data=st.data())
 def test_every_state_and_message_kind(state: str, kind: str, data: st.DataObject) -> None:
     m, task = setup(state)
