@@ -99,7 +99,7 @@ def test_bounded_beats_the_brute_force_grid(i: int) -> None:
 # ---------------------------------------------------------------------- adversarial worlds
 LATTICE = WorldSpec(
     "lattice",
-    [rect(0.75 + 2 * i, 0.75 + 2 * j, 1.25 + 2 * i, 1.25 + 2 * j) for i in range(5) for j in range(5)],
+    [rect(1 + 2.5 * i, 1 + 2.5 * j, 1.5 + 2.5 * i, 1.5 + 2.5 * j) for i in range(4) for j in range(4)],
 )
 SERPENTINE = WorldSpec(
     "serpentine",
@@ -115,8 +115,9 @@ WALLS = WorldSpec("walls", [rect(3, 0, 3.25, 8), rect(6, 2, 6.25, 10)])
 
 ADVERSARIAL = [
     # symmetric: many node pairs with (nearly) equal bounds
-    ("lattice-symmetric", LATTICE, OMover((0.25, 0.25), 1.0), OMover((9.75, 0.25), 1.0), (5.25, 9.75), 2.0),
-    ("lattice-centre", LATTICE, OMover((0.25, 5.25), 1.0), OMover((9.75, 5.25), 1.0), (5.25, 5.25), 2.0),
+    ("lattice-symmetric", LATTICE, OMover((0.25, 0.25), 1.0), OMover((9.75, 0.25), 1.0), (5.0, 9.75), 2.0),
+    ("lattice-centre", LATTICE, OMover((0.25, 5.0), 1.0), OMover((9.75, 5.0), 1.0), (5.0, 5.0), 2.0),
+    ("goal-at-a-corner", LATTICE, OMover((0.25, 0.25), 1.0), OMover((9.75, 9.75), 1.0), (6.0, 6.0), 2.0),
     ("lattice-coincident", LATTICE, OMover((2.25, 2.25), 1.0), OMover((2.25, 2.25), 1.0), (8.25, 8.25), 1.5),
     # long corridors
     ("serpentine-end-to-end", SERPENTINE, OMover((0.5, 0.5), 1.0), OMover((9.5, 0.5), 1.5), (0.5, 9.5), 2.5),
@@ -154,7 +155,7 @@ ADVERSARIAL = [
         "helper-slower-lattice",
         LATTICE,
         OMover((0.25, 0.25), 1.5),
-        OMover((6.25, 6.25), 0.4),
+        OMover((7.25, 7.25), 0.4),
         (9.75, 9.75),
         2.0,
     ),
