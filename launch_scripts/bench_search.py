@@ -57,9 +57,7 @@ def random_queries(spec: WorldSpec, count: int, rng: np.random.Generator) -> lis
     for i in range(count):
         k_solo = 0.0 if i % 4 == 0 else float(rng.uniform(0.3, 1.2))
         k_helper = (
-            float(rng.uniform(0.15, 0.9)) * max(k_solo, 0.4)
-            if i % 3 == 1
-            else float(rng.uniform(0.6, 2.0))
+            float(rng.uniform(0.15, 0.9)) * max(k_solo, 0.4) if i % 3 == 1 else float(rng.uniform(0.6, 2.0))
         )
         k_joint = float(rng.uniform(0.8, 1.6)) * max(k_solo, k_helper, 0.5)
         helper_ready = float(rng.uniform(0.0, side / 2)) if i % 5 == 2 else 0.0
@@ -78,22 +76,23 @@ def random_queries(spec: WorldSpec, count: int, rng: np.random.Generator) -> lis
     return out
 
 
-def solve(world: Any, q: PushQuery, search: str) -> tuple[float, Any]:
-    """(wall seconds, PushPlan) of one search."""
+def solve(world: Any, q: PushQuery, search: str) -> tuple[float, float, Any]:
+    """(wall seconds, CPU seconds, PushPlan) of one search."""
     from meetpoint import Mover, box_push
 
     box = Mover(q.box, q.k_solo, q.box_ready)
     helper = Mover(q.helper, q.k_helper, q.helper_ready)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     plan = box_push(world, box, helper, q.goal, q.k_joint, search=search)
-    return time.perf_counter() - t0, plan
+    return time.perf_counter() - t0, time.process_time() - c0, plan
 
 
 def _child(spec: WorldSpec, queries: list[PushQuery], conn: Any) -> None:
     try:
         from meetpoint import World
 
-        warm = random_world(12, seed=4321)  # imports and first-call costs, outside the timing
+        # Imports, numba compilation/cache loading: once-per-process costs, outside the timing.
+        warm = random_world(200, seed=4321)
         ww = World(**warm.as_kwargs())  # type: ignore[arg-type]
         for q in random_queries(warm, 2, np.random.default_rng(0)):
             solve(ww, q, "bounded")
@@ -105,13 +104,15 @@ def _child(spec: WorldSpec, queries: list[PushQuery], conn: Any) -> None:
         for i, q in enumerate(queries):
             order = ("bounded", "exhaustive") if i % 2 == 0 else ("exhaustive", "bounded")
             res = {s: solve(world, q, s) for s in order}
-            (tb, pb), (te, pe) = res["bounded"], res["exhaustive"]
+            (tb, cb, pb), (te, ce, pe) = res["bounded"], res["exhaustive"]
             conn.send(
                 (
                     "query",
                     {
                         "bounded_s": tb,
                         "exhaustive_s": te,
+                        "bounded_cpu": cb,
+                        "exhaustive_cpu": ce,
                         "bounded_finish": pb.finish_time,
                         "exhaustive_finish": pe.finish_time,
                         "bounded_team": pb.team_finish_time,
@@ -150,9 +151,7 @@ def run_size(spec: WorldSpec, queries: list[PushQuery], budget_s: float) -> Size
         while True:
             left = deadline - time.monotonic()
             if left <= 0 or not parent.poll(left):
-                result.note = (
-                    f"over budget {budget_s:.0f} s after {len(result.rows)}/{len(queries)} queries"
-                )
+                result.note = f"over budget {budget_s:.0f} s after {len(result.rows)}/{len(queries)} queries"
                 break
             try:
                 msg = parent.recv()
@@ -191,6 +190,8 @@ def summarise(s: SizeResult) -> dict[str, Any]:
     if not rows:
         return {"n": 0}
     frac = [r["stats"]["pairs_evaluated"] / max(r["stats"]["pairs_total"], 1) for r in rows]
+    # k_solo = 0: the box cannot move alone, so its only node is its start: 1 pair, trivially 100 %
+    nontrivial = [f for f, r in zip(frac, rows, strict=True) if r["stats"]["pairs_total"] > 1]
     diffs = [relative_difference(r["bounded_finish"], r["exhaustive_finish"]) for r in rows]
     team_diffs = [relative_difference(r["bounded_team"], r["exhaustive_team"]) for r in rows]
     tb = [r["bounded_s"] for r in rows]
@@ -200,18 +201,19 @@ def summarise(s: SizeResult) -> dict[str, Any]:
         "pairs_total": statistics.median(r["stats"]["pairs_total"] for r in rows),
         "pairs_evaluated": statistics.median(r["stats"]["pairs_evaluated"] for r in rows),
         "fraction": statistics.median(frac),
-        "fraction_max": max(frac),
+        "fraction_max": max(nontrivial, default=math.nan),
         "bounded_s": statistics.median(tb),
         "exhaustive_s": statistics.median(te),
         "speedup_of_medians": statistics.median(te) / max(statistics.median(tb), 1e-12),
         "speedup_median": statistics.median(e / max(b, 1e-12) for b, e in zip(tb, te, strict=True)),
+        "speedup_cpu": statistics.median(r["exhaustive_cpu"] for r in rows)
+        / max(statistics.median(r["bounded_cpu"] for r in rows), 1e-12),
         "max_diff": max(diffs),
         "max_team_diff": max(team_diffs),
         "mismatches": sum(d > TOLERANCE for d in diffs),
         "k_solo_zero": sum(q.k_solo == 0 for q in s.queries[: len(rows)]),
         "team_wins": sum(
-            r["exhaustive_team"] < r["exhaustive_finish"] + 1e-12
-            and math.isfinite(r["exhaustive_team"])
+            r["exhaustive_team"] < r["exhaustive_finish"] + 1e-12 and math.isfinite(r["exhaustive_team"])
             for r in rows
         ),
     }
@@ -219,17 +221,18 @@ def summarise(s: SizeResult) -> dict[str, Any]:
 
 HEADERS = [
     "vertices",
-    "graph nodes",
+    "nodes",
     "queries",
-    "pairs total (median)",
-    "pairs evaluated (median)",
-    "evaluated / total (median, max)",
-    "bounded (ms, median)",
-    "exhaustive (ms, median)",
-    "speedup (ratio of medians; median ratio)",
+    "pairs total",
+    "pairs evaluated",
+    "evaluated / total (median; max of k_solo > 0)",
+    "bounded ms",
+    "exhaustive ms",
+    "speedup (wall; cpu; median of ratios)",
     "max rel. finish diff",
     "note",
 ]
+"""Counts and times are medians over the queries."""
 
 
 def table_rows(sizes: list[SizeResult]) -> list[list[str]]:
@@ -240,7 +243,7 @@ def table_rows(sizes: list[SizeResult]) -> list[list[str]]:
             rows.append([str(s.spec.vertex_count), str(s.nodes or "—"), "0", *["—"] * 7, s.note])
             continue
         note = s.note
-        extra = f"k_solo=0: {m['k_solo_zero']}, team better: {m['team_wins']}"
+        extra = f"k_solo=0: {m['k_solo_zero']}, team wins: {m['team_wins']}"
         note = f"{note}; {extra}" if note else extra
         if m["mismatches"]:
             note = f"{m['mismatches']} MISMATCHES; {note}"
@@ -254,7 +257,7 @@ def table_rows(sizes: list[SizeResult]) -> list[list[str]]:
                 f"{100 * m['fraction']:.2f} %, {100 * m['fraction_max']:.2f} %",
                 f"{1e3 * m['bounded_s']:.2f}",
                 f"{1e3 * m['exhaustive_s']:.1f}",
-                f"{m['speedup_of_medians']:.1f}x; {m['speedup_median']:.1f}x",
+                f"{m['speedup_of_medians']:.1f}x; {m['speedup_cpu']:.1f}x; {m['speedup_median']:.1f}x",
                 f"{m['max_diff']:.1e}",
                 note,
             ]
@@ -301,6 +304,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "and noted in the table (default 600)",
     )
     parser.add_argument("--markdown", action="store_true", help="also print a Markdown table")
+    parser.add_argument("--verbose", action="store_true", help="also print every query's numbers")
     args = parser.parse_args(argv)
     if args.queries < 1 or any(v < 3 for v in args.vertices) or args.budget <= 0:
         parser.error("--queries must be >= 1, --vertices >= 3 each, --budget > 0")
@@ -311,11 +315,24 @@ def main(argv: Sequence[str] | None = None) -> int:
         queries = random_queries(spec, args.queries, np.random.default_rng(args.seed + 3 * v))
         print(f"world of ~{v} vertices ...", file=sys.stderr, flush=True)
         sizes.append(run_size(spec, queries, args.budget))
+    if args.verbose:
+        for s in sizes:
+            for q, r in zip(s.queries, s.rows, strict=False):
+                st = r["stats"]
+                print(
+                    f"V={s.spec.vertex_count} k_solo={q.k_solo:.2f} k_helper={q.k_helper:.2f} "
+                    f"k_joint={q.k_joint:.2f} helper_ready={q.helper_ready:.1f}: "
+                    f"{st['pairs_evaluated']:.0f}/{st['pairs_total']:.0f} pairs, "
+                    f"bounded {1e3 * r['bounded_s']:.2f} ms, "
+                    f"exhaustive {1e3 * r['exhaustive_s']:.1f} ms, "
+                    f"finish {r['bounded_finish']:.6f} / {r['exhaustive_finish']:.6f}"
+                )
     rows = table_rows(sizes)
     print_table(
         rows,
         f"Box push: bounded vs exhaustive node-pair search "
-        f"({args.queries} queries per world, seed {args.seed}, measured in the same run)",
+        f"({args.queries} queries per world, seed {args.seed}, measured in the same run; "
+        f"counts and times are medians over the queries)",
     )
     if args.markdown:
         print(markdown_table(rows))
@@ -327,7 +344,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(
             f"at {largest.spec.vertex_count} vertices: {100 * m['fraction']:.2f} % of pairs "
             f"evaluated (goal <= 1 %: {'met' if m['fraction'] <= 0.01 else 'NOT met'}), "
-            f"{m['speedup_of_medians']:.1f}x faster than exhaustive "
+            f"{m['speedup_of_medians']:.1f}x faster than exhaustive (wall; "
+            f"{m['speedup_cpu']:.1f}x in CPU time) "
             f"(goal >= 50x: {'met' if m['speedup_of_medians'] >= 50 else 'NOT met'})"
         )
     print(
