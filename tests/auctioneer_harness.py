@@ -87,6 +87,8 @@ class Market:
     def event(self, event: Event, at: float | None = None) -> list[Action]:
         if at is not None:
             self.now = max(self.now, at)
+        if isinstance(event, TimerFired):
+            self.timers.pop(event.name, None)  # a fired timer is gone, even one fired early
         return self._record(self.auctioneer.handle(event, self.now))
 
     def fire(self, name: str) -> list[Action]:

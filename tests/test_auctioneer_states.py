@@ -26,7 +26,7 @@ from auctioneer.lifecycle import (
     RoundState,
     TaskState,
 )
-from protocol.actions import Action, Log, PeerJoined, PeerLost, TimerFired
+from protocol.actions import Action, Log, PeerJoined, PeerLost, Rejected, TimerFired
 from protocol.codec import MESSAGE_KINDS
 from protocol.messages import Award, CallForBids, Message
 from tests.auctioneer_harness import SWARM, Market, push, sends, visit
@@ -333,3 +333,30 @@ def test_a_cooperative_swarm_does_everything() -> None:
     m.join(*ROBOTS)
     cooperate(m)
     assert {t["status"] for t in m.auctioneer.results()["tasks"]} == {"done"}
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    events=st.lists(
+        st.one_of(
+            st.builds(
+                TimerFired,
+                name=st.one_of(
+                    st.text(max_size=12),
+                    st.sampled_from(["join", "deadline:a1", "acks:a1", "release:zz", "cancel:u", "acks:a7"]),
+                ),
+            ),
+            st.builds(PeerLost, robot=st.one_of(st.text(max_size=8), st.sampled_from(ROBOT_POOL))),
+            st.builds(PeerJoined, robot=st.one_of(st.text(max_size=8), st.sampled_from(ROBOT_POOL))),
+            st.builds(Rejected, sender_hint=st.text(max_size=20), reason=st.text(max_size=40)),
+        ),
+        max_size=12,
+    ),
+    start=st.sampled_from(SETUPS),
+)
+def test_local_events_with_any_content_never_break_the_market(events: list[object], start: str) -> None:
+    m, _ = setup(start)
+    for ev in events:
+        m.event(ev, at=m.now + 0.1)  # type: ignore[arg-type]
+        check_invariants(m)
+    cooperate(m)
