@@ -395,8 +395,6 @@ class Auctioneer:
                     detail={"robot": robot.id, "expected": robot.expected, "position": list(msg.position)},
                 )
             )
-        elif robot.lost_at is not None:
-            self._rejoin(robot, now, out)
         if not self._market_open and all(
             r.joined_at is not None for r in self._robots.values() if r.expected
         ):

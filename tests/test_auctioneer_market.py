@@ -704,3 +704,30 @@ def _script() -> list[object]:
 
 def test_the_same_events_give_the_same_actions() -> None:
     assert _script() == _script()
+
+
+def test_results_match_the_shared_results_checker() -> None:
+    """``results()`` plus the driver's ``scenario``/``seed`` is what ``launch_scripts.results``
+    accepts (the contract both ``simulate`` and ``run`` write)."""
+    from launch_scripts.results import validate_results
+
+    m = Market([visit("v1"), push("b1"), visit("v2")], robots=("r1", "r2", "r3"), cancellations={"v2": 0.5})
+    m.join("r1", "r2", "r3")
+    m.award("v1", "r3", price=2.0)
+    m.progress("r3", "v1", "done", time=2.0, route=((0.0, 0.0, 0.0), (2.0, 2.0, 0.0)))
+    m.reply("r2", "r1", "b1")
+    m.bid("r1", "b1", 9.0, team=("r1", "r2"))
+    m.fire("deadline")
+    m.ack("r1", "b1")
+    m.ack("r2", "b1")
+    m.run_timers_until(1.0)
+    box = ((3.0, 2.0, 2.0), (9.0, 8.0, 8.0))
+    m.progress(
+        "r1", "b1", "done", time=9.0, route=((0.0, 0.0, 0.0), (3.0, 2.0, 2.0), (9.0, 8.0, 8.0)), box_route=box
+    )
+    m.progress("r2", "b1", "done", time=9.0, route=((0.0, 0.0, 0.0), (3.0, 2.0, 2.0), (9.0, 8.0, 8.0)))
+    assert m.auctioneer.finished
+    results = {"scenario": "hand", "seed": 0, **m.auctioneer.results()}
+    model = validate_results(results)
+    assert model.makespan == 9.0 and model.total_time == 11.0
+    assert [t.status for t in model.tasks] == ["done", "done", "cancelled"]
