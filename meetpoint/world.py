@@ -36,6 +36,9 @@ from meetpoint.types import Point, as_point
 
 FloatArray = npt.NDArray[np.float64]
 
+MITRE_LIMIT = 5.0
+"""Shapely's default: a corner sharper than ~23 degrees is bevelled at 5 x clearance, not spiked."""
+
 _FLOYD_MAX_NODES = 400
 """Up to this many nodes all-pairs distances come from a vectorised Floyd-Warshall (no scipy)."""
 
@@ -295,7 +298,7 @@ class World:
         hit = [
             i
             for i, o in enumerate(self.obstacles)
-            if o.buffer(self.clearance, join_style="mitre").contains(shapely.Point(pp))
+            if o.buffer(self.clearance, join_style="mitre", mitre_limit=MITRE_LIMIT).contains(shapely.Point(pp))
         ]
         which = f"obstacles[{hit[0]}]" if hit else "an obstacle"
         extra = f" or within clearance {self.clearance} m of it" if self.clearance else ""
@@ -468,7 +471,7 @@ def _inflate(obstacles: Sequence[Polygon], clearance: float) -> BaseGeometry:
     if not obstacles:
         return Polygon()
     if clearance > 0:
-        grown = [o.buffer(clearance, join_style="mitre", mitre_limit=10.0) for o in obstacles]
+        grown = [o.buffer(clearance, join_style="mitre", mitre_limit=MITRE_LIMIT) for o in obstacles]
     else:
         grown = list(obstacles)
     merged = shapely.union_all(grown)
