@@ -295,11 +295,9 @@ class World:
                 f"{name} {pp} is outside the bounds {self.bounds}"
                 + (f" (shrunk by clearance {self.clearance} m)" if self.clearance else "")
             )
-        hit = [
-            i
-            for i, o in enumerate(self.obstacles)
-            if o.buffer(self.clearance, join_style="mitre", mitre_limit=MITRE_LIMIT).contains(shapely.Point(pp))
-        ]
+        where = shapely.Point(pp)
+        grown = (_inflate([o], self.clearance) for o in self.obstacles)
+        hit = [i for i, g in enumerate(grown) if g.contains(where)]
         which = f"obstacles[{hit[0]}]" if hit else "an obstacle"
         extra = f" or within clearance {self.clearance} m of it" if self.clearance else ""
         raise PointBlockedError(f"{name} {pp} is inside {which}{extra}")
