@@ -175,6 +175,46 @@ class TaskTimer:
         self._cache[key] = step
         return step
 
+    def pair_lower_bound(
+        self, task_id: str, a: str, b: str, avail_a: Avail, avail_b: Avail
+    ) -> float:
+        """A cheap lower bound (s) on :meth:`pair`'s finish time (``inf``: no pair plan).
+
+        Push: the box cannot leave before its pusher reaches it, nor move faster than
+        ``max(solo, joint)``; the helper cannot reach the goal faster than ``max(its speed,
+        joint)`` (triangle inequality).  Rendezvous: ERRATA's closed form on the geodesic between
+        the two, ``max(s1, s2, (L + k1 s1 + k2 s2) / (k1 + k2))`` (exact without a region).
+        """
+        task = self.tasks[task_id]
+        geo = self.geometry
+        ka, kb = self.speeds[a], self.speeds[b]
+        sa, sb = max(avail_a.time, task.release_at), max(avail_b.time, task.release_at)
+        try:
+            if isinstance(task, PushTask):
+                carry = geo.distance(task.box, task.goal)
+                bounds = []
+                for (sp, pp, kp), (sh, ph, kh) in (
+                    ((sa, avail_a.position, ka), (sb, avail_b.position, kb)),
+                    ((sb, avail_b.position, kb), (sa, avail_a.position, ka)),
+                ):
+                    at_box = sp + geo.distance(pp, task.box) / kp
+                    to_box = geo.distance(ph, task.box)
+                    helper_done = sh + geo.distance(ph, task.goal) / max(kh, task.joint_speed)
+                    bounds.append(
+                        max(
+                            _push_bound(at_box, sh, to_box, kh, carry, task.solo_speed,
+                                        task.joint_speed),
+                            helper_done,
+                        )
+                    )
+                return min(bounds)
+            if isinstance(task, RendezvousTask):
+                gap = geo.distance(avail_a.position, avail_b.position)
+                return max(sa, sb, (gap + ka * sa + kb * sb) / (ka + kb)) - _EPS
+        except GeometryError:
+            return math.inf
+        return math.inf
+
     def options(self, task_id: str, robots: Sequence[str], avails: Sequence[Avail]) -> list[Step]:
         """Every way to do ``task_id`` next: each robot alone, each pair together."""
         out: list[Step] = []
@@ -188,6 +228,101 @@ class TaskTimer:
                 if step is not None:
                     out.append(step)
         return out
+
+
+def _push_bound(
+    at_box: float, helper_start: float, helper_to_box: float, helper_speed: float,
+    carry: float, solo: float, joint: float,
+) -> float:
+    """Lower bound (s) on a pair push's finish.
+
+    If the box travels ``x`` metres alone before the meeting: the box is there no earlier than
+    ``at_box + x / solo``, the helper no earlier than ``helper_start + (helper_to_box - x) /
+    helper_speed`` (triangle inequality), and ``carry - x`` metres remain at ``joint`` m/s.  The
+    bound is the minimum over ``x`` in [0, carry] of that piecewise-linear function, reached at an
+    end or where the two arrival lines cross.
+    """
+
+    def finish(x: float) -> float:
+        box = at_box + (x / solo if x > 0.0 else 0.0)
+        helper = helper_start + max(0.0, helper_to_box - x) / helper_speed
+        return max(box, helper) + (carry - x) / joint
+
+    if solo <= 0.0:
+        return finish(0.0)
+    candidates = [0.0, carry]
+    cross = (helper_start + helper_to_box / helper_speed - at_box) / (1.0 / solo + 1.0 / helper_speed)
+    if 0.0 < cross < carry:
+        candidates.append(cross)
+    return min(finish(x) for x in candidates) - _EPS
+
+
+class _WorkBound:
+    """A makespan lower bound from the work left: robot-seconds no plan can avoid.
+
+    Each remaining task needs a robot to get to it from somewhere (its current place, or the end
+    of another remaining task) at no more than the fastest speed, plus its own work: the service
+    time of a visit; for a push, moving the box ``carry`` metres costs at least
+    ``carry * min(1 / solo, 2 / joint)`` robot-seconds (alone, or two robots at once).  Robot
+    ``r`` can give at most ``M - ready_r`` seconds before time ``M``, so the makespan ``M`` is at
+    least the smallest value with ``sum_r max(0, M - ready_r) >= work`` (water filling).
+    Valid under the same condition as the search's other bound (no push faster than a robot).
+    """
+
+    def __init__(self, timer: TaskTimer, robots: Sequence[str]) -> None:
+        self.timer = timer
+        self.top_speed = max(timer.speeds[r] for r in robots)
+        self.own: dict[str, float] = {}
+        self.start: dict[str, Point | None] = {}
+        self.end: dict[str, Point | None] = {}
+        geo = timer.geometry
+        for task_id, task in timer.tasks.items():
+            if isinstance(task, VisitTask):
+                self.own[task_id] = task.service_time
+                self.start[task_id] = self.end[task_id] = task.location
+            elif isinstance(task, PushTask):
+                try:
+                    carry = geo.distance(task.box, task.goal)
+                except GeometryError:
+                    carry = 0.0
+                per_metre = 2.0 / task.joint_speed
+                if task.solo_speed > 0.0:
+                    per_metre = min(per_metre, 1.0 / task.solo_speed)
+                self.own[task_id] = carry * per_metre
+                self.start[task_id], self.end[task_id] = task.box, task.goal
+            else:
+                self.own[task_id] = 0.0
+                self.start[task_id] = self.end[task_id] = None  # anywhere
+
+    def _distance(self, a: Point, b: Point) -> float:
+        try:
+            return self.timer.geometry.distance(a, b)
+        except GeometryError:
+            return math.inf
+
+    def makespan_bound(self, avails: Sequence[Avail], remaining: Sequence[str]) -> float:
+        work = 0.0
+        open_ends = any(self.end[t] is None for t in remaining)
+        for t in remaining:
+            work += self.own[t]
+            target = self.start[t]
+            if target is None or open_ends:
+                continue
+            sources = [a.position for a in avails]
+            sources += [e for u in remaining if u != t and (e := self.end[u]) is not None]
+            work += min(self._distance(p, target) for p in sources) / self.top_speed
+        if work <= 0.0 or not math.isfinite(work):
+            return 0.0
+        ready = sorted(a.time for a in avails)
+        # Water filling: raise M past the ready times until the robots can absorb the work.
+        filled = 0.0
+        for k in range(len(ready)):
+            nxt = ready[k + 1] if k + 1 < len(ready) else math.inf
+            capacity = (nxt - ready[k]) * (k + 1)
+            if filled + capacity >= work:
+                return ready[k] + (work - filled) / (k + 1) - _EPS
+            filled += capacity
+        return 0.0  # pragma: no cover - the last capacity is infinite
 
 
 def initial_avails(scenario: Scenario) -> list[Avail]:
@@ -241,6 +376,8 @@ def exhaustive_optimum(
     start = initial_avails(scenario)
     tasks, failed = _feasible_tasks(timer, robots, start)
     tight_bound = timer.speed_consistent()
+    pair_tasks = {t: not isinstance(timer.tasks[t], VisitTask) for t in tasks}
+    work = _WorkBound(timer, robots)
     clock = time.perf_counter()
 
     greedy = greedy_nearest(scenario, objective, timer=timer)
@@ -269,25 +406,61 @@ def exhaustive_optimum(
             if value < best_value - _EPS or best_steps is None:
                 best_value, best_steps = value, steps
             return
-        children: list[tuple[float, int, Step]] = []
+        # Children: (lower bound on finish, task position, team, exact step if known).  Single
+        # steps are cheap and exact; pair steps are priced only when the search reaches them.
+        children: list[tuple[float, int, tuple[str, ...], Step | None]] = []
         bounds: list[float] = []
         for k, task_id in enumerate(remaining):
-            options = timer.options(task_id, robots, avails)
-            if not options:
+            earliest = math.inf
+            alone = [math.inf] * len(robots)
+            for i, r in enumerate(robots):
+                step = timer.single(task_id, r, avails[i])
+                if step is not None:
+                    alone[i] = step.finish_time
+                    earliest = min(earliest, step.finish_time)
+                    children.append((step.finish_time, k, step.team, step))
+            if pair_tasks[task_id]:
+                for i, j in itertools.combinations(range(len(robots)), 2):
+                    a, b = robots[i], robots[j]
+                    low = timer.pair_lower_bound(task_id, a, b, avails[i], avails[j])
+                    if not math.isfinite(low):
+                        continue
+                    earliest = min(earliest, low)
+                    # A pair push is only planned when it beats both pushing alone, so a pair
+                    # whose members would finish alone before ``last`` would too: out of order.
+                    if min(alone[i], alone[j]) < last - _EPS:
+                        continue
+                    children.append((low, k, (a, b), None))
+            if not math.isfinite(earliest):
                 return  # cannot happen for feasible tasks; keeps the search honest
-            earliest = min(o.finish_time for o in options)
             bounds.append(max(last, earliest) if tight_bound else last)
-            # Steps are generated in non-decreasing finish time: one order per plan.
-            children.extend((o.finish_time, k, o) for o in options if o.finish_time >= last - _EPS)
-        bound = max(makespan, *bounds) if objective == "makespan" else total + math.fsum(bounds)
+        if objective == "makespan":
+            bound = max(makespan, *bounds)
+            if tight_bound and bound < best_value - _EPS:
+                bound = max(bound, work.makespan_bound(avails, remaining))
+        else:
+            bound = total + math.fsum(bounds)
         if bound >= best_value - _EPS:
             return
-        children.sort(key=lambda c: (c[0], c[1], c[2].team))
-        for finish, k, step in children:
-            if objective == "makespan" and max(makespan, finish) >= best_value - _EPS:
-                break  # sorted by finish: every later child is no better
-            if objective == "total-time" and total + finish * len(remaining) >= best_value - _EPS:
+        children.sort(key=lambda c: (c[0], c[1], c[2]))
+        for low, k, team, known in children:
+            if objective == "makespan" and max(makespan, low) >= best_value - _EPS:
+                break  # sorted by lower bound: every later child is no better
+            if objective == "total-time" and total + low * len(remaining) >= best_value - _EPS:
                 break  # every remaining task finishes at or after this one
+            step = known
+            if step is None:
+                i, j = index[team[0]], index[team[1]]
+                step = timer.pair(remaining[k], team[0], team[1], avails[i], avails[j])
+                if step is None:
+                    continue
+            finish = step.finish_time
+            if finish < last - _EPS:
+                continue  # steps are generated in non-decreasing finish time: one order per plan
+            if objective == "makespan" and max(makespan, finish) >= best_value - _EPS:
+                continue
+            if objective == "total-time" and total + finish * len(remaining) >= best_value - _EPS:
+                continue
             search(
                 _apply(step, index, avails),
                 remaining[:k] + remaining[k + 1 :],
