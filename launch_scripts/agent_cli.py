@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from typing import Any
 
 AWARD_MARGIN = 0.1
 """Wall seconds between an auction's deadline and the earliest start of the work it awards."""
@@ -46,14 +47,20 @@ def _fail(message: str, code: int = 2) -> int:
 
 def run(args: argparse.Namespace) -> int:
     from launch_scripts.auctioneer_cli import load_live_scenario
-    from launch_scripts.live import MarketClock, configure_logging, run_robot_node
     from launch_scripts.scenario import ScenarioError
-    from launch_scripts.zenoh_config import ZenohConfigError, config_from_args
 
     try:
         scenario = load_live_scenario(args)
     except (ScenarioError, ValueError) as error:
         return _fail(str(error))
+    return run_loaded(scenario, args)
+
+
+def run_loaded(scenario: Any, args: argparse.Namespace) -> int:
+    """Run robot ``args.id`` of an already loaded ``scenario`` (also used by the robot host)."""
+    from launch_scripts.live import MarketClock, configure_logging, run_robot_node
+    from launch_scripts.zenoh_config import ZenohConfigError, config_from_args
+
     if args.id not in scenario.robot_ids:
         return _fail(
             f"--id {args.id!r} is not a robot of {scenario.source}; its robots are "

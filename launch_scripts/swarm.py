@@ -52,6 +52,10 @@ if TYPE_CHECKING:
 
 GRACE_SECONDS = 3.0
 """How long a child has to exit after SIGTERM before it gets SIGKILL."""
+ROBOT_HOST = "robot-host"
+ROBOT_PROCESSES = ("zygote", "spawn")
+"""How robot processes start: forked by the robot host after it loaded everything once
+(``zygote``), or each its own ``meetmarket agent`` subprocess (``spawn``)."""
 
 
 # --------------------------------------------------------------------------- robot count
@@ -144,6 +148,8 @@ class SwarmOptions:
     timeout: float | None = None
     """Wall seconds before the run is abandoned (default: generous, from the scenario)."""
     wait_robots: float = 60.0
+    robot_processes: str = "zygote"
+    """``zygote`` or ``spawn`` (see :data:`ROBOT_PROCESSES`)."""
     progress: bool = True
     log_level: str = "info"
 
@@ -153,23 +159,53 @@ class SwarmOptions:
 
 @dataclass
 class Child:
+    """A process we started: a ``subprocess`` child, or a robot forked by the robot host (whose
+    pid and exit code the host reports)."""
+
     name: str
     argv: list[str]
     log_path: Path
     process: subprocess.Popen[bytes] | None = None
     killed_at: float | None = None
     """Unix time of our ``kill -9`` (a scheduled failure), if any."""
+    host: Child | None = None
+    """For a forked robot: the robot host that forked it."""
+    forked_pid: int | None = None
+    forked_exit: int | None = None
 
     @property
     def pid(self) -> int:
-        assert self.process is not None
-        return self.process.pid
+        if self.process is not None:
+            return self.process.pid
+        assert self.forked_pid is not None, f"{self.name} has no pid yet"
+        return self.forked_pid
 
     def running(self) -> bool:
-        return self.process is not None and self.process.poll() is None
+        if self.process is not None:
+            return self.process.poll() is None
+        if self.host is None or self.forked_exit is not None:
+            return False
+        if self.forked_pid is None:
+            return self.host.running()  # not forked yet
+        if self.host.running():
+            return True
+        try:  # the host is gone without a report: is the robot still there?
+            os.kill(self.forked_pid, 0)
+        except ProcessLookupError:
+            return False
+        return True
 
     def returncode(self) -> int | None:
-        return None if self.process is None else self.process.poll()
+        if self.process is not None:
+            return self.process.poll()
+        return self.forked_exit
+
+    def signal(self, sig: int) -> None:
+        with contextlib.suppress(ProcessLookupError, AssertionError):
+            if self.process is not None:
+                self.process.send_signal(sig)
+            elif self.forked_pid is not None:
+                os.kill(self.forked_pid, sig)
 
     def log_tail(self, lines: int = 15) -> str:
         try:
@@ -185,6 +221,7 @@ class Supervisor:
     def __init__(self, log_dir: Path) -> None:
         self.log_dir = log_dir
         self.children: dict[str, Child] = {}
+        self._readers: list[threading.Thread] = []
 
     def start(self, name: str, argv: list[str]) -> Child:
         log_path = self.log_dir / f"{name}.log"
@@ -204,14 +241,47 @@ class Supervisor:
         self.children[name] = child
         return child
 
+    def start_host(self, name: str, argv: list[str], robots: Sequence[str]) -> Child:
+        """Start the robot host (``launch_scripts.robot_host``), which forks ``robots``."""
+        log_path = self.log_dir / f"{name}.log"
+        host = Child(name, argv, log_path)
+        with open(log_path, "wb") as log:
+            host.process = subprocess.Popen(
+                argv,
+                stdin=subprocess.DEVNULL,
+                stdout=subprocess.PIPE,
+                stderr=log,
+                start_new_session=True,
+                close_fds=True,
+                env=_child_env(),
+            )
+        self.children[name] = host
+        forked = {r: Child(r, argv, self.log_dir / f"{r}.log", host=host) for r in robots}
+        self.children.update(forked)
+
+        def read_reports() -> None:
+            assert host.process is not None and host.process.stdout is not None
+            for line in host.process.stdout:
+                with contextlib.suppress(ValueError, KeyError, TypeError):
+                    report = json.loads(line)
+                    child = forked[report["robot"]]
+                    if "pid" in report:
+                        child.forked_pid = int(report["pid"])
+                    if "exit" in report:
+                        child.forked_exit = int(report["exit"])
+
+        reader = threading.Thread(target=read_reports, name=f"{name}-reports", daemon=True)
+        reader.start()
+        self._readers.append(reader)
+        return host
+
     def kill(self, name: str) -> bool:
         """``kill -9`` child ``name``; False if it was not running."""
         child = self.children[name]
-        if not child.running():
+        if not child.running() or (child.process is None and child.forked_pid is None):
             return False
         child.killed_at = time.time()
-        with contextlib.suppress(ProcessLookupError):
-            child.process.kill()  # type: ignore[union-attr]
+        child.signal(signal.SIGKILL)
         return True
 
     def shutdown(self, names: Sequence[str] | None = None, grace: float = GRACE_SECONDS) -> None:
@@ -219,18 +289,19 @@ class Supervisor:
         targets = [self.children[n] for n in (list(self.children) if names is None else names)]
         for child in targets:
             if child.running():
-                with contextlib.suppress(ProcessLookupError):
-                    child.process.terminate()  # type: ignore[union-attr]
+                child.signal(signal.SIGTERM)
         deadline = time.monotonic() + grace
+        while any(c.running() for c in targets) and time.monotonic() < deadline:
+            time.sleep(0.02)
         for child in targets:
-            if child.process is None:
-                continue
-            try:
-                child.process.wait(timeout=max(0.0, deadline - time.monotonic()))
-            except subprocess.TimeoutExpired:
-                with contextlib.suppress(ProcessLookupError):
-                    os.killpg(child.pid, signal.SIGKILL)
-                child.process.wait(timeout=5)
+            if child.running():
+                with contextlib.suppress(ProcessLookupError, AssertionError):
+                    os.killpg(child.pid, signal.SIGKILL)  # each child leads its own group
+            if child.process is not None:
+                with contextlib.suppress(subprocess.TimeoutExpired):
+                    child.process.wait(timeout=5)
+        for reader in self._readers:
+            reader.join(timeout=0.5)
 
     def wait_all(self, names: Sequence[str], timeout: float) -> bool:
         """Wait until every child in ``names`` has exited; False on timeout."""
@@ -245,6 +316,10 @@ class Supervisor:
 def _child_env() -> dict[str, str]:
     env = dict(os.environ)
     env.setdefault("PYTHONUNBUFFERED", "1")
+    # One BLAS thread per process: robots do small numpy work, and 50 processes with a thread
+    # pool each would only fight over two cores (and fork more cleanly without them).
+    for name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+        env.setdefault(name, "1")
     # Children must import this very source tree, whatever the caller's working directory.
     root = str(Path(__file__).resolve().parent.parent)
     env["PYTHONPATH"] = root + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
@@ -545,9 +620,9 @@ def run_swarm(
             if options.zenoh_config is not None:
                 hub_args += ["--zenoh-config", str(options.zenoh_config)]
             hub = supervisor.start("hub", meetmarket_argv("hub", *hub_args))
-            _wait_for_hub(hub, connect, interrupted)
             # Every child is started before this process opens a zenoh session (fork + exec
-            # is safe either way; this keeps the question from arising).
+            # is safe either way; this keeps the question from arising).  They import for a
+            # second before they connect, by which time the hub listens.
             common = [
                 "--scenario",
                 str(scenario_file),
@@ -559,8 +634,24 @@ def run_swarm(
                 options.log_level,
                 *_zenoh_flags(options, connect),
             ]
-            for robot_id in scenario.robot_ids:
-                supervisor.start(robot_id, meetmarket_argv("agent", "--id", robot_id, *common))
+            if options.robot_processes == "zygote":
+                supervisor.start_host(
+                    ROBOT_HOST,
+                    [
+                        sys.executable,
+                        "-m",
+                        "launch_scripts.robot_host",
+                        "--ids",
+                        *scenario.robot_ids,
+                        "--log-dir",
+                        str(log_dir),
+                        *common,
+                    ],
+                    scenario.robot_ids,
+                )
+            else:
+                for robot_id in scenario.robot_ids:
+                    supervisor.start(robot_id, meetmarket_argv("agent", "--id", robot_id, *common))
             supervisor.start(
                 "auctioneer",
                 meetmarket_argv(
@@ -577,6 +668,7 @@ def run_swarm(
             on_event(
                 f"started hub, auctioneer and {len(scenario.robot_ids)} robot processes (logs: {log_dir})"
             )
+            _wait_for_hub(hub, connect, interrupted)
             settings = ZenohSettings(
                 mode="client",
                 connect=tuple(connect),
@@ -606,6 +698,8 @@ def run_swarm(
                 robots = list(scenario.robot_ids)
                 supervisor.wait_all(robots, timeout=GRACE_SECONDS)
                 supervisor.shutdown(robots)
+                if ROBOT_HOST in supervisor.children:
+                    supervisor.shutdown([ROBOT_HOST])
                 watch.drain()
             # The session is closed before the hub goes (no reconnect noise).
             supervisor.shutdown(["hub"])
@@ -715,7 +809,7 @@ def _supervise(
             )
         reported_reawards = len(reawards)
         for name, child in supervisor.children.items():
-            if name in ("auctioneer", "hub") or name in exited or child.running():
+            if name in ("auctioneer", "hub", ROBOT_HOST) or name in exited or child.running():
                 continue
             exited.add(name)
             if child.killed_at is None and watch.auctioneer_alive:

@@ -24,9 +24,14 @@ import re
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import zenoh
+if TYPE_CHECKING:
+    import zenoh
+
+# zenoh itself is imported inside the functions that need it: the robot host
+# (launch_scripts.robot_host) parses these flags but must not import zenoh before it forks.
+
 
 MODES = ("peer", "client", "router")
 DEFAULT_LEASE_MS = 1000
@@ -74,6 +79,8 @@ def _zenoh_reason(error: BaseException) -> str:
 
 
 def _insert(config: zenoh.Config, key: str, value: Any, origin: str) -> None:
+    import zenoh
+
     try:
         config.insert_json5(key, json.dumps(value))
     except zenoh.ZError as error:
@@ -83,6 +90,8 @@ def _insert(config: zenoh.Config, key: str, value: Any, origin: str) -> None:
 
 
 def _get(config: zenoh.Config, key: str) -> Any:
+    import zenoh
+
     try:
         return json.loads(config.get_json(key))
     except (zenoh.ZError, ValueError):
@@ -91,6 +100,8 @@ def _get(config: zenoh.Config, key: str) -> Any:
 
 def load_config_file(path: Path) -> zenoh.Config:
     """A user's JSON5 zenoh config file, or :class:`ZenohConfigError` naming the file."""
+    import zenoh
+
     if not path.is_file():
         raise ZenohConfigError(f"zenoh config file {str(path)!r} does not exist")
     try:
@@ -103,6 +114,8 @@ def load_config_file(path: Path) -> zenoh.Config:
 
 def build_config(settings: ZenohSettings) -> zenoh.Config:
     """The ``zenoh.Config`` for ``settings`` (see the module docstring for the precedence)."""
+    import zenoh
+
     if settings.config_file is not None:
         config = load_config_file(settings.config_file)
         origin = f"after loading {str(settings.config_file)!r}"
@@ -149,6 +162,8 @@ def build_config(settings: ZenohSettings) -> zenoh.Config:
 
 def open_session(config: zenoh.Config) -> zenoh.Session:
     """``zenoh.open`` with a clear error (e.g. the router is not there, the port is taken)."""
+    import zenoh
+
     try:
         return zenoh.open(config)
     except zenoh.ZError as error:

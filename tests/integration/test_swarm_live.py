@@ -196,7 +196,8 @@ def test_kill_9_of_a_robot_mid_task_reawards_its_tasks_and_completes(run_dir: Pa
     assert done.returncode == 0, done.stderr + done.stdout
     results = json.loads(out.read_text())
     tasks = tasks_by_id(results)
-    assert {t["status"] for t in tasks.values()} == {"done"}, tasks
+    log = (run_dir / "logs" / "auctioneer.log").read_text()
+    assert {t["status"] for t in tasks.values()} == {"done"}, (tasks, log[-6000:])
     assert sorted(tasks["b1"]["team"]) == ["r1", "r3"]  # the partner r3 stayed, r1 stepped in
     assert all("r2" not in t["team"] for t in tasks.values())
     live = results["live"]
@@ -227,14 +228,14 @@ def test_ctrl_c_stops_every_process(run_dir: Path) -> None:
         me = psutil.Process(launcher.pid)
         deadline = time.monotonic() + 60
         children: list[psutil.Process] = []
-        # hub + auctioneer + 3 robots, and the market clock running (the auctioneer logged it)
+        # hub + auctioneer + robot host + 3 robots, the market clock running
         while time.monotonic() < deadline:
             children = me.children(recursive=True)
             log = run_dir / "logs" / "auctioneer.log"
-            if len(children) >= 5 and log.exists() and '"clock"' in log.read_text():
+            if len(children) >= 6 and log.exists() and '"clock"' in log.read_text():
                 break
             time.sleep(0.1)
-        assert len(children) == 5, children
+        assert len(children) == 6, children
         os.kill(launcher.pid, signal.SIGINT)
         _, stderr = launcher.communicate(timeout=30)
         assert launcher.returncode == 130, stderr
