@@ -34,6 +34,7 @@ import numpy as np
 import numpy.typing as npt
 from scipy.optimize import Bounds, LinearConstraint, milp
 from scipy.sparse import csr_array
+from scipy.sparse.csgraph import maximum_bipartite_matching
 
 from auctioneer.config import Clearing
 from protocol.messages import Objective
@@ -90,29 +91,20 @@ def clear_combinatorial(
     candidates: Iterable[Candidate], objective: Objective, current: float
 ) -> list[Candidate]:
     """The optimal set packing of ``candidates`` (sorted by task id); see the module docstring."""
-    pool = sorted(candidates, key=lambda c: (c.task_id, c.team, c.price))
+    pool = _undominated(sorted(candidates, key=lambda c: (c.task_id, c.team, c.price)))
     if not pool:
         return []
-    packing = _packing_constraint(pool)
-    n = len(pool)
-    ones = np.ones(n)
-    prices = np.array([c.price for c in pool], dtype=float)
-
+    packing = _Packing(pool)
+    everything = np.ones(len(pool), dtype=bool)
     # (1) as many tasks as possible
-    chosen = _solve(-ones, [packing], np.ones(n))
-    count = int(chosen.sum())
+    count = packing.max_count(everything)
     if count == 0:
         return []
-    exactly_count = LinearConstraint(ones[np.newaxis, :], count, count)
-    allowed = np.ones(n)
+    allowed = everything
     if objective == "makespan":
-        # (2) the smallest makespan: minimise z with z >= current and z >= price_b * x_b
-        with_z = _solve_min_makespan(pool, prices, packing, count, current)
-        makespan = objective_after(objective, current, prices[with_z])
-        # (3) among packings of that size and makespan: the smallest sum of prices.  Using the
-        # exact makespan of the stage-2 solution as a bound keeps solver tolerances out of it.
-        allowed = (prices <= makespan).astype(float)
-    chosen = _solve(prices, [packing, exactly_count], allowed)
+        # (2) the smallest makespan, then (3) below: the smallest sum among those packings
+        allowed = packing.prices <= packing.min_bottleneck(count, current)
+    chosen = packing.min_price_sum(count, allowed)
     return [pool[i] for i in np.flatnonzero(chosen)]
 
 
@@ -125,76 +117,114 @@ def clear(
     return clear_combinatorial(candidates, objective, current)
 
 
-# --------------------------------------------------------------------------- MILP helpers
+# --------------------------------------------------------------------------- helpers
 
 
-def _packing_constraint(pool: Sequence[Candidate]) -> LinearConstraint:
-    """Each task and each robot in at most one chosen candidate."""
-    tasks = sorted({c.task_id for c in pool})
-    robots = sorted({r for c in pool for r in c.robots})
-    row_of = {("task", t): i for i, t in enumerate(tasks)}
-    row_of.update({("robot", r): len(tasks) + i for i, r in enumerate(robots)})
-    rows: list[int] = []
-    cols: list[int] = []
-    for j, c in enumerate(pool):
-        for key in [("task", c.task_id), *(("robot", r) for r in set(c.robots))]:
-            rows.append(row_of[key])
-            cols.append(j)
-    matrix = csr_array((np.ones(len(rows)), (np.array(rows), np.array(cols))), shape=(len(row_of), len(pool)))
-    return LinearConstraint(matrix, -np.inf, 1.0)
+def _undominated(pool: list[Candidate]) -> list[Candidate]:
+    """Drop pair candidates beaten by a single of one of their robots for the same task: swapping
+    the pair for the single keeps any packing feasible and no worse, so the optimum is unchanged."""
+    best_single: dict[tuple[str, str], float] = {}
+    for c in pool:
+        if len(c.robots) == 1:
+            key = (c.task_id, c.robots[0])
+            best_single[key] = min(c.price, best_single.get(key, np.inf))
+    return [
+        c
+        for c in pool
+        if len(c.robots) == 1 or not any(best_single.get((c.task_id, r), np.inf) <= c.price for r in c.robots)
+    ]
 
 
-def _solve(cost: _Floats, constraints: list[LinearConstraint], upper: _Floats) -> _Mask:
-    """Binary x minimising ``cost @ x``; returns x as a boolean mask."""
+class _Packing:
+    """The set-packing model of one round: candidates x (tasks, robots)."""
+
+    def __init__(self, pool: Sequence[Candidate]) -> None:
+        self.n = len(pool)
+        self.prices: _Floats = np.array([c.price for c in pool], dtype=float)
+        tasks = sorted({c.task_id for c in pool})
+        robots = sorted({r for c in pool for r in c.robots})
+        task_row = {t: i for i, t in enumerate(tasks)}
+        robot_row = {r: len(tasks) + i for i, r in enumerate(robots)}
+        rows: list[int] = []
+        cols: list[int] = []
+        for j, c in enumerate(pool):
+            for row in [task_row[c.task_id], *sorted({robot_row[r] for r in c.robots})]:
+                rows.append(row)
+                cols.append(j)
+        self.matrix = csr_array(
+            (np.ones(len(rows)), (np.array(rows), np.array(cols))),
+            shape=(len(tasks) + len(robots), self.n),
+        )
+        self.single = np.array([len(c.robots) == 1 for c in pool], dtype=bool)
+        self._robots_of = [c.robots for c in pool]
+        # for singles the packing is a bipartite matching of tasks to robots
+        self._task_of = np.array([task_row[c.task_id] for c in pool])
+        self._robot_of = np.array([robot_row[c.robots[0]] - len(tasks) for c in pool])
+        self._shape = (len(tasks), len(robots))
+        self._task_rows = len(tasks)
+
+    def max_count(self, allowed: _Mask) -> int:
+        """The most candidates among ``allowed`` that can be awarded together."""
+        if not allowed.any():
+            return 0
+        singles = allowed & self.single
+        matched = self._matching_size(singles) if singles.any() else 0
+        # no packing beats one award per task (or per robot): a matching of singles that reaches
+        # that bound is optimal without a MILP (for singles only, the matching is the answer)
+        tasks = len(np.unique(self._task_of[allowed]))
+        robots = len({r for j in np.flatnonzero(allowed) for r in self._robots_of[j]})
+        if matched >= min(tasks, robots) or not (allowed & ~self.single).any():
+            return matched
+        columns = np.flatnonzero(allowed)
+        sub = LinearConstraint(self.matrix[:, columns], -np.inf, 1.0)
+        return int(_solve(-np.ones(len(columns)), [sub]).sum())
+
+    def _matching_size(self, singles: _Mask) -> int:
+        graph = csr_array(
+            (np.ones(int(singles.sum())), (self._task_of[singles], self._robot_of[singles])),
+            shape=self._shape,
+        )
+        return int((maximum_bipartite_matching(graph, perm_type="column") >= 0).sum())
+
+    def min_bottleneck(self, count: int, current: float) -> float:
+        """The smallest team makespan of a packing of ``count`` candidates: ``max(current, the
+        largest price)``, found by bisection over the candidates' prices (each step a count)."""
+        thresholds = np.unique(self.prices[self.prices > current])
+        # lower bound: ``count`` awards need ``count`` distinct tasks, each at its cheapest price
+        cheapest = np.full(self._task_rows, np.inf)
+        np.minimum.at(cheapest, self._task_of, self.prices)
+        bound = max(current, float(np.sort(cheapest)[count - 1]))
+        if bound <= current and self.max_count(self.prices <= current) >= count:
+            return current
+        lo = int(np.searchsorted(thresholds, bound))
+        hi = len(thresholds) - 1  # every candidate allowed: ``count`` is reachable by definition
+        while lo < hi:
+            mid = (lo + hi) // 2
+            if self.max_count(self.prices <= thresholds[mid]) >= count:
+                hi = mid
+            else:
+                lo = mid + 1
+        return max(current, float(thresholds[lo]))
+
+    def min_price_sum(self, count: int, allowed: _Mask) -> _Mask:
+        """Among packings of ``count`` allowed candidates, the one with the smallest price sum."""
+        columns = np.flatnonzero(allowed)
+        packing = LinearConstraint(self.matrix[:, columns], -np.inf, 1.0)
+        exactly = LinearConstraint(np.ones((1, len(columns))), count, count)
+        chosen = np.zeros(self.n, dtype=bool)
+        chosen[columns] = _solve(self.prices[columns], [packing, exactly])
+        return chosen
+
+
+def _solve(cost: _Floats, constraints: list[LinearConstraint]) -> _Mask:
+    """Binary x minimising ``cost @ x`` (exactly: no MIP gap); returns x as a boolean mask."""
     result = milp(
         cost,
         constraints=constraints,
         integrality=np.ones(len(cost)),
-        bounds=Bounds(np.zeros(len(cost)), upper),
+        bounds=Bounds(0.0, 1.0),
         options={"mip_rel_gap": 0.0},
     )
     if not result.success or result.x is None:
         raise ClearingError(f"winner determination failed: {result.message}")
     return np.asarray(result.x) > 0.5
-
-
-def _solve_min_makespan(
-    pool: Sequence[Candidate],
-    prices: _Floats,
-    packing: LinearConstraint,
-    count: int,
-    current: float,
-) -> _Mask:
-    """Stage 2 for ``makespan``: x (and z) minimising z; returns x as a boolean mask."""
-    n = len(pool)
-    # variables [x_0 .. x_{n-1}, z]
-    cost = np.zeros(n + 1)
-    cost[n] = 1.0
-    packing_z = LinearConstraint(_with_zero_column(packing.A), packing.lb, packing.ub)
-    count_row = np.zeros((1, n + 1))
-    count_row[0, :n] = 1.0
-    # z - price_b * x_b >= 0
-    dominance = np.zeros((n, n + 1))
-    dominance[np.arange(n), np.arange(n)] = -prices
-    dominance[:, n] = 1.0
-    result = milp(
-        cost,
-        constraints=[
-            packing_z,
-            LinearConstraint(count_row, count, count),
-            LinearConstraint(dominance, 0.0, np.inf),
-        ],
-        integrality=np.concatenate([np.ones(n), [0.0]]),
-        bounds=Bounds(np.concatenate([np.zeros(n), [current]]), np.full(n + 1, np.inf)),
-        options={"mip_rel_gap": 0.0},
-    )
-    if not result.success or result.x is None:
-        raise ClearingError(f"winner determination failed: {result.message}")
-    return np.asarray(result.x[:n]) > 0.5
-
-
-def _with_zero_column(matrix: object) -> csr_array:
-    base = csr_array(matrix)
-    rows, cols = base.shape
-    coo = base.tocoo()
-    return csr_array((coo.data, (coo.row, coo.col)), shape=(rows, cols + 1))

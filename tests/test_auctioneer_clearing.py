@@ -58,9 +58,9 @@ TASKS = ["t1", "t2", "t3", "t4"]
 
 
 @st.composite
-def instances(draw: st.DrawFn) -> list[Candidate]:
+def instances(draw: st.DrawFn, pairs: bool = True) -> list[Candidate]:
     """Up to 9 candidates over 4 tasks and 4 robots, unique per (task, team); prices with ties."""
-    teams = [(r,) for r in ROBOTS] + list(itertools.combinations(ROBOTS, 2))
+    teams = [(r,) for r in ROBOTS] + (list(itertools.combinations(ROBOTS, 2)) if pairs else [])
     keys = draw(st.lists(st.tuples(st.sampled_from(TASKS), st.sampled_from(teams)), max_size=9, unique=True))
     price = st.one_of(
         st.integers(0, 6).map(float),
@@ -75,7 +75,7 @@ def instances(draw: st.DrawFn) -> list[Candidate]:
 
 @settings(max_examples=120, deadline=None)
 @given(
-    pool=instances(),
+    pool=st.one_of(instances(), instances(pairs=False)),
     objective=st.sampled_from(["makespan", "total-time"]),
     current=st.sampled_from([0.0, 3.0, 10.0]),
 )
