@@ -17,6 +17,12 @@ Two rules:
   most once (set packing), chosen exactly with :func:`scipy.optimize.milp` in lexicographic
   stages: (1) as many tasks as possible; then (2) ``makespan``: the smallest team makespan, and
   (3) the smallest sum of prices among those; ``total-time``: (2) the smallest sum of prices.
+  The makespan of a packing is ``current`` or one of its prices, so stage (2) bisects over the
+  prices, each step asking stage (1)'s question of the candidates at or below the threshold;
+  there are no float tolerances in it.  Stage (1) is a bipartite matching (tasks to robots) when
+  it can be: when only single-robot candidates are involved, or when a matching of the singles
+  already reaches the bound of one award per task or per robot.  Pair candidates beaten by a
+  single of one of their robots for the same task are dropped first (they can never do better).
   Candidates are put in canonical order before the model is built and HiGHS is deterministic, so
   the same candidates always give the same awards, whatever order the bids arrived in.
 
