@@ -11,12 +11,13 @@ import math
 import numpy as np
 import pytest
 
-from meetpoint import Mover, World, box_push
+from meetpoint import Mover, World, box_push, rendezvous
 from tests.oracle import (
     OMover,
     Oracle,
     WorldSpec,
     check_push_plan,
+    random_push,
     random_world,
     rect,
 )
@@ -33,20 +34,6 @@ def _ids(worlds: list[WorldSpec]) -> list[str]:
 
 def _mover(m: OMover) -> Mover:
     return Mover(position=m.position, speed=m.speed, ready_at=m.ready_at)
-
-
-def random_push(
-    oracle: Oracle, rng: np.random.Generator, margin: float = 0.0
-) -> tuple[OMover, OMover, tuple[float, float], float]:
-    """A random box, helper, goal and joint speed in one connected piece of free space."""
-    while True:
-        p, q, g = (tuple(float(c) for c in x) for x in oracle.random_free_points(rng, 3, margin))
-        if oracle.connected(p, g) and oracle.connected(p, q):
-            break
-    k_solo = 0.0 if rng.random() < 0.2 else float(rng.uniform(0.3, 2.0))
-    box = OMover(p, k_solo, float(rng.uniform(0, 2)) if rng.random() < 0.6 else 0.0)
-    helper = OMover(q, float(rng.uniform(0.3, 3.0)), float(rng.uniform(0, 3)))
-    return box, helper, g, float(rng.uniform(0.5, 4.0))
 
 
 def assert_plan(
@@ -146,3 +133,49 @@ def test_goal_behind_a_wall_goes_around_it() -> None:
     plan, _ = assert_plan(oracle, world, box, helper, goal, 2.5, "exhaustive", grid_n=41)
     assert plan.uses_team
     assert len(plan.box_route) >= 4  # pushed round a corner of the wall
+
+
+@pytest.mark.parametrize("k_solo", [0.0, 0.5])
+def test_box_already_at_the_goal_is_done_when_ready(k_solo: float) -> None:
+    """T_box(goal) = ready_at when the box stands on the goal, even if it cannot move alone."""
+    box, helper, goal = OMover((1, 1), k_solo, 2.0), OMover((5, 5), 1.0), (1.0, 1.0)
+    plan, _ = assert_plan(PLANE_ORACLE, PLANE, box, helper, goal, 2.0, "exhaustive")
+    assert plan.solo_finish_time == 2.0 and plan.finish_time == 2.0
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_answers_do_not_depend_on_units_or_origin(seed: int) -> None:
+    """Scaling the world (mm, km) or moving its origin scales/keeps every answer (1e-8 rel):
+    catches absolute epsilons hidden in the solver."""
+    spec = random_world(3000 + seed, size=("small", "medium")[seed % 2], clearance=0.15 * (seed % 2))
+    oracle = spec.oracle()
+    box, helper, goal, joint = random_push(oracle, np.random.default_rng(seed), 1e-3)
+
+    def answers(scale: float, offset: float) -> tuple[float, ...]:
+        def pt(p: tuple[float, float]) -> tuple[float, float]:
+            return (p[0] * scale + offset, p[1] * scale + offset)
+
+        world = World(
+            obstacles=[[pt(v) for v in poly] for poly in spec.obstacles],
+            bounds=(offset, offset, 10 * scale + offset, 10 * scale + offset),
+            clearance=spec.clearance * scale,
+        )
+        b = Mover(pt(box.position), box.speed * scale, box.ready_at)
+        h = Mover(pt(helper.position), helper.speed * scale, helper.ready_at)
+        walker = Mover(pt(box.position), max(box.speed, 0.5) * scale, box.ready_at)
+        return (
+            world.distance(pt(box.position), pt(goal)) / scale,
+            rendezvous(world, walker, h).time,
+            box_push(world, b, h, pt(goal), joint * scale, search="exhaustive").finish_time,
+            box_push(world, b, h, pt(goal), joint * scale, search="bounded").team_finish_time,
+        )
+
+    base = answers(1.0, 0.0)
+    for scale, offset in ((1e-3, 0.0), (1e3, 0.0), (1.0, 1e3), (1e-2, -5.0)):
+        got = answers(scale, offset)
+        assert all(math.isclose(g, e, rel_tol=1e-8) for g, e in zip(got, base, strict=True)), (
+            scale,
+            offset,
+            got,
+            base,
+        )
