@@ -279,3 +279,11 @@ def test_encode_refuses_an_oversize_frame() -> None:
     with pytest.raises(LocalProtocolError) as info:
         encode(msg)
     assert info.value.reason == "oversize_frame"
+
+
+def test_unknown_task_kind_inside_a_call_for_bids() -> None:
+    tasks = json.loads(encode(EXAMPLES["call_for_bids"]))["tasks"]
+    tasks[0]["kind"] = "fly"
+    err = refusal(frame("call_for_bids", tasks=tasks))
+    assert "call_for_bids.tasks.0: Input tag 'fly' found using 'kind'" in str(err)
+    assert "'visit', 'push', 'rendezvous'" in str(err)
