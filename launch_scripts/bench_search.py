@@ -254,7 +254,7 @@ def table_rows(sizes: list[SizeResult]) -> list[list[str]]:
                 str(m["n"]),
                 f"{m['pairs_total']:.0f}",
                 f"{m['pairs_evaluated']:.0f}",
-                f"{100 * m['fraction']:.2f} %, {100 * m['fraction_max']:.2f} %",
+                f"{100 * m['fraction']:.2f} %; {100 * m['fraction_max']:.2f} %",
                 f"{1e3 * m['bounded_s']:.2f}",
                 f"{1e3 * m['exhaustive_s']:.1f}",
                 f"{m['speedup_of_medians']:.1f}x; {m['speedup_cpu']:.1f}x; {m['speedup_median']:.1f}x",
