@@ -83,7 +83,7 @@ def solve(world: Any, q: PushQuery, search: str) -> tuple[float, float, Any]:
     box = Mover(q.box, q.k_solo, q.box_ready)
     helper = Mover(q.helper, q.k_helper, q.helper_ready)
     t0, c0 = time.perf_counter(), time.process_time()
-    plan = box_push(world, box, helper, q.goal, q.k_joint, search=search)
+    plan = box_push(world, box, helper, q.goal, q.k_joint, search=search)  # type: ignore[arg-type]
     return time.perf_counter() - t0, time.process_time() - c0, plan
 
 

@@ -34,12 +34,14 @@ import itertools
 
 import matplotlib.pyplot as plt
 import numpy as np
+import numpy.typing as npt
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle
 from matplotlib.patches import Polygon as PolygonPatch
 
 Point = tuple[float, float]
+Array = npt.NDArray[np.float64]
 
 # --- colours shared with `meetmarket meet --plot` --------------------------------------------
 OBSTACLE = "#303030"
@@ -140,7 +142,7 @@ def finish_axes(ax: Axes, title: str, legend: str | None = "best") -> None:
     elif legend == "below":
         ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=3, fontsize=8, framealpha=0.95)
     elif legend is not None:
-        ax.legend(loc=legend, fontsize=8, framealpha=0.9)
+        ax.legend(loc=legend, fontsize=8, framealpha=0.9)  # type: ignore[call-overload]
 
 
 def save(fig: Figure, path: Path, dpi: int) -> Path:
@@ -163,7 +165,7 @@ def locus_branches(
     window: tuple[float, float],
     samples: int = 600,
     horizon: float | None = None,
-) -> tuple[np.ndarray, list[np.ndarray]]:
+) -> tuple[Array, list[Array]]:
     """Sampled meet times in ``window`` and, per time, the 0-2 locus points (Thm 2 + Cor. 1).
 
     An unbounded window (``math.inf``) is cut at ``horizon`` seconds after its start.
@@ -180,27 +182,24 @@ def locus_branches(
     return times, pts
 
 
-def split_branches(
-    p1: Point, p2: Point, times: np.ndarray, pts: list[np.ndarray]
-) -> tuple[np.ndarray, np.ndarray]:
+def split_branches(p1: Point, p2: Point, times: Array, pts: list[Array]) -> tuple[Array, Array]:
     """The two branches of a sampled locus (left and right of the line p1 -> p2), each ordered in t,
     joined into one closed loop through the window's end points."""
     ux, uy = p2[0] - p1[0], p2[1] - p1[1]
-    left, right = [], []
+    left: list[Array] = []
+    right: list[Array] = []
     for group in pts:
         for q in group:
             side = ux * (q[1] - p1[1]) - uy * (q[0] - p1[0])
             (left if side >= 0 else right).append(q)
             if len(group) == 1:  # a touching point lies on both branches
                 (right if side >= 0 else left).append(q)
-    left_arr = np.asarray(left, dtype=float).reshape(-1, 2)
-    right_arr = np.asarray(right, dtype=float).reshape(-1, 2)
+    left_arr = np.asarray(left, dtype=np.float64).reshape(-1, 2)
+    right_arr = np.asarray(right, dtype=np.float64).reshape(-1, 2)
     return left_arr, right_arr
 
 
-def draw_locus(
-    ax: Axes, p1: Point, p2: Point, times: np.ndarray, pts: list[np.ndarray], **kwargs: Any
-) -> None:
+def draw_locus(ax: Axes, p1: Point, p2: Point, times: Array, pts: list[Array], **kwargs: Any) -> None:
     left, right = split_branches(p1, p2, times, pts)
     loop = np.vstack([left, right[::-1]]) if len(right) else left
     if len(loop):
@@ -612,11 +611,11 @@ def figure4(out: Path, dpi: int) -> Path:
 
 
 def _branch_times(
-    p1: Point, p2: Point, times: np.ndarray, pts: list[np.ndarray]
-) -> tuple[tuple[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]:
+    p1: Point, p2: Point, times: Array, pts: list[Array]
+) -> tuple[tuple[Array, Array], tuple[Array, Array]]:
     """(times, points) of the locus left of p1 -> p2 and of the one right of it."""
     ux, uy = p2[0] - p1[0], p2[1] - p1[1]
-    branches: dict[bool, tuple[list[float], list[np.ndarray]]] = {True: ([], []), False: ([], [])}
+    branches: dict[bool, tuple[list[float], list[Array]]] = {True: ([], []), False: ([], [])}
     for t, group in zip(times, pts, strict=True):
         for q in group:
             side = ux * (q[1] - p1[1]) - uy * (q[0] - p1[0]) >= 0

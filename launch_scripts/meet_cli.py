@@ -95,9 +95,7 @@ def region_arg(text: str) -> list[Point]:
         try:
             out.append(point_arg(c))
         except argparse.ArgumentTypeError:
-            raise argparse.ArgumentTypeError(
-                f"corner {c!r} is not X,Y (two numbers) in {text!r}"
-            ) from None
+            raise argparse.ArgumentTypeError(f"corner {c!r} is not X,Y (two numbers) in {text!r}") from None
     return out
 
 
@@ -109,9 +107,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.epilog = "Points are X,Y in metres; write --a=-1,2 when X is negative."
     parser.formatter_class = argparse.RawDescriptionHelpFormatter
     # Let "-1.5,2" be a value, not an unknown option.
-    parser._negative_number_matcher = re.compile(  # type: ignore[attr-defined]
-        rf"^-{_NUMBER[len('[-+]?') :]}(?:,\s*{_NUMBER})?$"
-    )
+    parser._negative_number_matcher = re.compile(rf"^-{_NUMBER[len('[-+]?') :]}(?:,\s*{_NUMBER})?$")
 
     where = parser.add_argument_group("world")
     where.add_argument(
@@ -171,9 +167,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
         help="when the helper is ready to move (s, default 0)",
     )
     push.add_argument("--goal", type=point_arg, metavar="X,Y", help="where the box must go (m)")
-    push.add_argument(
-        "--k-joint", type=speed_arg, metavar="K", help="speed of the box pushed by both (m/s)"
-    )
+    push.add_argument("--k-joint", type=speed_arg, metavar="K", help="speed of the box pushed by both (m/s)")
     push.add_argument(
         "--search",
         choices=("bounded", "exhaustive"),
@@ -258,29 +252,22 @@ def load_world_file(path: Path) -> WorldInput:
         unknown = sorted(set(table) - known)
         if unknown:
             raise InputError(
-                f"{path}: {prefix}{unknown[0]}: unknown field (expected one of "
-                f"{', '.join(sorted(known))})"
+                f"{path}: {prefix}{unknown[0]}: unknown field (expected one of {', '.join(sorted(known))})"
             )
     if "bounds" not in table:
         raise InputError(f"{path}: {prefix}bounds: missing (expected [xmin, ymin, xmax, ymax])")
     raw_bounds = table["bounds"]
     if not isinstance(raw_bounds, list) or len(raw_bounds) != 4:
-        raise InputError(
-            f"{path}: {prefix}bounds: expected [xmin, ymin, xmax, ymax], got {raw_bounds!r}"
-        )
+        raise InputError(f"{path}: {prefix}bounds: expected [xmin, ymin, xmax, ymax], got {raw_bounds!r}")
     b = [_number(v, f"{path}: {prefix}bounds[{i}]") for i, v in enumerate(raw_bounds)]
     if not (b[0] < b[2] and b[1] < b[3]):
-        raise InputError(
-            f"{path}: {prefix}bounds: need xmin < xmax and ymin < ymax, got {raw_bounds!r}"
-        )
+        raise InputError(f"{path}: {prefix}bounds: need xmin < xmax and ymin < ymax, got {raw_bounds!r}")
     clearance = _number(table.get("clearance", 0.0), f"{path}: {prefix}clearance")
     if clearance < 0:
         raise InputError(f"{path}: {prefix}clearance: must be >= 0 m, got {clearance!r}")
     raw_obstacles = table.get("obstacles", [])
     if not isinstance(raw_obstacles, list):
-        raise InputError(
-            f"{path}: {prefix}obstacles: expected a list of polygons, got {raw_obstacles!r}"
-        )
+        raise InputError(f"{path}: {prefix}obstacles: expected a list of polygons, got {raw_obstacles!r}")
     obstacles = []
     for i, poly in enumerate(raw_obstacles):
         where = f"{path}: {prefix}obstacles[{i}]"
@@ -290,9 +277,7 @@ def load_world_file(path: Path) -> WorldInput:
         for j, corner in enumerate(poly):
             if not isinstance(corner, list) or len(corner) != 2:
                 raise InputError(f"{where}[{j}]: expected [x, y], got {corner!r}")
-            corners.append(
-                (_number(corner[0], f"{where}[{j}][0]"), _number(corner[1], f"{where}[{j}][1]"))
-            )
+            corners.append((_number(corner[0], f"{where}[{j}][0]"), _number(corner[1], f"{where}[{j}][1]")))
         obstacles.append(corners)
     return WorldInput(str(path), (b[0], b[1], b[2], b[3]), clearance, obstacles)
 
@@ -411,9 +396,7 @@ def compute_push(args: argparse.Namespace, world: Any, spec: WorldInput) -> dict
         "solo_finish_time": plan.solo_finish_time,
         "team_finish_time": plan.team_finish_time,
         "finish_time": plan.finish_time,
-        "better": "team"
-        if plan.uses_team
-        else ("solo" if math.isfinite(plan.finish_time) else "none"),
+        "better": "team" if plan.uses_team else ("solo" if math.isfinite(plan.finish_time) else "none"),
         "meet": meet,
         "box_route": [list(p) for p in plan.box_route],
         "stats": dict(plan.stats),
@@ -439,9 +422,7 @@ def format_result(r: dict[str, Any]) -> str:
     lines = []
     if r["kind"] == "rendezvous":
         lines.append(
-            f"rendezvous in a {r['world']}"
-            if r["world"] == "free plane"
-            else f"rendezvous in {r['world']}"
+            f"rendezvous in a {r['world']}" if r["world"] == "free plane" else f"rendezvous in {r['world']}"
         )
         if r["region"]:
             lines.append(f"  region        {' '.join(_fmt_pt(p) for p in r['region'])}")
@@ -457,9 +438,7 @@ def format_result(r: dict[str, Any]) -> str:
             lines.append(f"    path        {_fmt_path(s['path'])}")
         return "\n".join(lines)
 
-    lines.append(
-        f"box push in a {r['world']}" if r["world"] == "free plane" else f"box push in {r['world']}"
-    )
+    lines.append(f"box push in a {r['world']}" if r["world"] == "free plane" else f"box push in {r['world']}")
     solo_note = "" if r["box"]["solo_speed"] > 0 else " (k_solo = 0: one robot cannot move it)"
     lines.append(f"  solo finish   {_fmt_time(r['solo_finish_time'])}{solo_note}")
     lines.append(f"  team finish   {_fmt_time(r['team_finish_time'])}")
@@ -537,9 +516,7 @@ def plot_result(r: dict[str, Any], spec: WorldInput, path: Path) -> None:
     else:
         m = r["meet"]
         if m is not None:
-            fg.draw_path(
-                ax, m["box_path"], color=fg.ROBOT_A, lw=2.2, zorder=4, label="box to team meet"
-            )
+            fg.draw_path(ax, m["box_path"], color=fg.ROBOT_A, lw=2.2, zorder=4, label="box to team meet")
             fg.draw_path(
                 ax,
                 m["helper_path"],
@@ -582,9 +559,7 @@ def plot_result(r: dict[str, Any], spec: WorldInput, path: Path) -> None:
             zorder=8,
             label=f"helper, {r['helper']['speed']:g} m/s",
         )
-        ax.scatter(
-            *r["goal"], s=170, marker="*", color=fg.GOAL, edgecolor="black", zorder=8, label="goal"
-        )
+        ax.scatter(*r["goal"], s=170, marker="*", color=fg.GOAL, edgecolor="black", zorder=8, label="goal")
         title = (
             f"box push: solo {_fmt_time(r['solo_finish_time'])}, "
             f"team {_fmt_time(r['team_finish_time'])} (joint {r['joint_speed']:g} m/s)"

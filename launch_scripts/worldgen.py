@@ -19,11 +19,13 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 import shapely
 from shapely.geometry import Point as ShapelyPoint
 from shapely.geometry import Polygon
 
 Point = tuple[float, float]
+Array = npt.NDArray[np.float64]
 Bounds = tuple[float, float, float, float]
 
 KINDS = ("rect", "triangle", "concave")
@@ -80,7 +82,7 @@ def _fmt(v: float) -> str:
     return repr(float(v))
 
 
-def _angles_ok(coords: np.ndarray) -> bool:
+def _angles_ok(coords: Array) -> bool:
     """Every interior angle in [_MIN_ANGLE, pi - _MIN_ANGLE/4] or reflex by a clear margin."""
     n = len(coords)
     for i in range(n):
@@ -97,34 +99,30 @@ def _angles_ok(coords: np.ndarray) -> bool:
     return True
 
 
-def _rectangle(rng: np.random.Generator, centre: np.ndarray, size: float) -> np.ndarray:
+def _rectangle(rng: np.random.Generator, centre: Array, size: float) -> Array:
     w = size * rng.uniform(0.5, 1.6)
     h = size * rng.uniform(0.3, 1.2)
     box = np.array([[-w, -h], [w, -h], [w, h], [-w, h]]) / 2.0
     return _place(rng, box, centre)
 
 
-def _triangle(rng: np.random.Generator, centre: np.ndarray, size: float) -> np.ndarray:
+def _triangle(rng: np.random.Generator, centre: Array, size: float) -> Array:
     angles = np.sort(rng.uniform(0.0, 2 * math.pi, 3))
     radii = size * rng.uniform(0.5, 1.0, 3)
     pts = np.column_stack([radii * np.cos(angles), radii * np.sin(angles)])
     return _place(rng, pts, centre, rotate=False)
 
 
-def _concave(rng: np.random.Generator, centre: np.ndarray, size: float, n: int) -> np.ndarray:
+def _concave(rng: np.random.Generator, centre: Array, size: float, n: int) -> Array:
     """A star-shaped polygon with ``n`` vertices: sorted angles, alternating radii (concave)."""
     jitter = rng.uniform(0.15, 0.85, n)
     angles = (np.arange(n) + jitter) * (2 * math.pi / n)
-    radii = size * np.where(
-        np.arange(n) % 2 == 0, rng.uniform(0.75, 1.0, n), rng.uniform(0.3, 0.6, n)
-    )
+    radii = size * np.where(np.arange(n) % 2 == 0, rng.uniform(0.75, 1.0, n), rng.uniform(0.3, 0.6, n))
     pts = np.column_stack([radii * np.cos(angles), radii * np.sin(angles)])
     return _place(rng, pts, centre, rotate=False)
 
 
-def _place(
-    rng: np.random.Generator, pts: np.ndarray, centre: np.ndarray, rotate: bool = True
-) -> np.ndarray:
+def _place(rng: np.random.Generator, pts: Array, centre: Array, rotate: bool = True) -> Array:
     if rotate:
         th = rng.uniform(0.0, math.pi)
         rot = np.array([[math.cos(th), -math.sin(th)], [math.sin(th), math.cos(th)]])
@@ -132,9 +130,7 @@ def _place(
     return pts + centre
 
 
-def _vertex_plan(
-    rng: np.random.Generator, target: int, kinds: Sequence[str]
-) -> list[tuple[str, int]]:
+def _vertex_plan(rng: np.random.Generator, target: int, kinds: Sequence[str]) -> list[tuple[str, int]]:
     """Obstacle kinds and vertex counts summing to exactly ``target`` (>= 3).
 
     To hit the count exactly, the last obstacle or two may be of another kind than ``kinds``.

@@ -61,9 +61,7 @@ def assert_clean_error(code: int, err: str, *needles: str) -> None:
 # --- figures ----------------------------------------------------------------------------------
 
 
-def test_figures_writes_every_figure_as_a_png(
-    tmp_path: Path, capsys: pytest.CaptureFixture[str]
-) -> None:
+def test_figures_writes_every_figure_as_a_png(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     code, out, err = run_cli(["figures", "--out", str(tmp_path / "figs"), "--dpi", "60"], capsys)
     assert code == 0, err
     written = [Path(line) for line in out.split()]
@@ -79,12 +77,8 @@ def test_figures_writes_every_figure_as_a_png(
         assert_png(path)
 
 
-def test_figures_only_draws_the_chosen_ones(
-    tmp_path: Path, capsys: pytest.CaptureFixture[str]
-) -> None:
-    code, out, _ = run_cli(
-        ["figures", "--out", str(tmp_path), "--only", "2", "--dpi", "50"], capsys
-    )
+def test_figures_only_draws_the_chosen_ones(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    code, out, _ = run_cli(["figures", "--out", str(tmp_path), "--only", "2", "--dpi", "50"], capsys)
     assert code == 0
     assert [Path(p).name for p in out.split()] == ["fig2_locus.png"]
 
@@ -115,9 +109,7 @@ def test_meet_rendezvous_in_free_plane_is_the_closed_form(
     assert r["b"]["wait"] == pytest.approx(0.0, abs=1e-9)
 
 
-def test_meet_rendezvous_around_a_wall_with_plot(
-    tmp_path: Path, capsys: pytest.CaptureFixture[str]
-) -> None:
+def test_meet_rendezvous_around_a_wall_with_plot(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     world = tmp_path / "wall.toml"
     world.write_text(WALL_TOML)
     plot = tmp_path / "meet.png"
@@ -148,9 +140,7 @@ def test_meet_rendezvous_negative_coordinates_and_region(
 # --- meet: box push ---------------------------------------------------------------------------
 
 
-def test_meet_box_push_fig4_solo_beats_team(
-    tmp_path: Path, capsys: pytest.CaptureFixture[str]
-) -> None:
+def test_meet_box_push_fig4_solo_beats_team(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     plot = tmp_path / "push.png"
     code, out, err = run_cli([*PUSH_FIG4, "--plot", str(plot)], capsys)
     assert code == 0, err
@@ -247,9 +237,7 @@ def test_meet_missing_world_file(tmp_path: Path, capsys: pytest.CaptureFixture[s
     assert_clean_error(code, err, "--world", str(missing), "no such file")
 
 
-def test_meet_plot_into_missing_directory(
-    tmp_path: Path, capsys: pytest.CaptureFixture[str]
-) -> None:
+def test_meet_plot_into_missing_directory(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     plot = tmp_path / "no" / "such" / "dir.png"
     code, _, err = run_cli([*PUSH_FIG4, "--plot", str(plot)], capsys)
     assert_clean_error(code, err, "--plot", "does not exist")
