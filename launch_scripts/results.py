@@ -167,7 +167,7 @@ def _fmt_time(value: float | None) -> str:
 
 
 def _fmt_point(value: Sequence[float] | None) -> str:
-    return "-" if value is None else f"({value[0]:.2f}, {value[1]:.2f})"
+    return "-" if value is None else f"({value[0]:.1f}, {value[1]:.1f})"
 
 
 _STATUS_STYLE = {"done": "green", "failed": "red", "cancelled": "yellow"}
