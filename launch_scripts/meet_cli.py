@@ -14,9 +14,9 @@ helper joins, together they push at ``--k-joint``)::
 
 Without ``--world`` the robots are in a free plane.  A world file is TOML with the scenario
 files' ``[world]`` table (``bounds``, ``clearance``, ``obstacles``; a whole scenario file works
-too, its other tables are ignored).  Points are ``X,Y`` in metres (write ``--a=-1,2`` for a
-negative x), speeds m/s, times s.  Bad input prints one line naming the flag, file or field and
-the value, and exits 2.
+too, its other tables are ignored, e.g. ``--world launch_scripts/scenarios/warehouse.toml``).
+Points are ``X,Y`` in metres (negative ones too: ``--a -1.5,2``), speeds m/s, times s.  Bad
+input prints one line naming the flag, file or field and the value, and exits 2.
 """
 
 from __future__ import annotations
@@ -104,7 +104,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
         "Compute the earliest rendezvous of two robots (--a/--b) or the best box push "
         "(--box/--helper/--goal) in a free plane or a TOML world, and print it."
     )
-    parser.epilog = "Points are X,Y in metres; write --a=-1,2 when X is negative."
+    parser.epilog = "Points are X,Y in metres (negative ones too: --a -1.5,2); speeds m/s; times s."
     parser.formatter_class = argparse.RawDescriptionHelpFormatter
     # Let "-1.5,2" be a value, not an unknown option.
     parser._negative_number_matcher = re.compile(rf"^-{_NUMBER[len('[-+]?') :]}(?:,\s*{_NUMBER})?$")
