@@ -13,6 +13,7 @@ pays numba's ~50 MB of resident memory and its compile time.
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Callable
 from functools import cache
 from typing import Any
@@ -25,7 +26,7 @@ BLOCKED = 1
 DEGENERATE = 2
 
 
-COMPILED_ABOVE = 300_000
+COMPILED_ABOVE = 20_000
 """Segment-edge test count above which the compiled kernel is used."""
 _CHUNK = 250_000
 
@@ -40,7 +41,8 @@ def segment_status(
 
     ``tol`` is an absolute length (m): orientations within ``tol * length`` count as collinear.
     """
-    if len(starts) * len(edges) > COMPILED_ABOVE:
+    # once numba is loaded in this process it is the faster kernel for every job size
+    if len(starts) * len(edges) > COMPILED_ABOVE or "meetpoint._compiled" in sys.modules:
         status: npt.NDArray[np.int8] = _compiled()(starts, ends, edges, tol)
         return status
     return _status_numpy(starts, ends, edges, tol)
