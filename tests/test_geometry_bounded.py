@@ -79,9 +79,10 @@ def test_bounded_equals_exhaustive_on_random_worlds(chunk: int) -> None:
         oracle = spec.oracle()
         world = World(**spec.kwargs())
         rng = np.random.default_rng(i)
-        case = random_push(oracle, rng, 1e-3 if spec.clearance else 0.0)
-        bounded, _ = compare_searches(oracle, world, *case)
-        pruned += bounded.stats["pairs_pruned"] > 0
+        for _ in range(2):  # two push problems per world: 400 in all
+            case = random_push(oracle, rng, 1e-3 if spec.clearance else 0.0)
+            bounded, _ = compare_searches(oracle, world, *case)
+            pruned += bounded.stats["pairs_pruned"] > 0
     assert pruned > 0  # the bound does work on these worlds, so agreement is not vacuous
 
 

@@ -20,9 +20,7 @@ from tests.oracle import circles_meet
 N_CASES = 12_000
 
 
-def _violation(
-    d: np.ndarray, k1: np.ndarray, k2: np.ndarray, dt: np.ndarray, t: np.ndarray
-) -> np.ndarray:
+def _violation(d: np.ndarray, k1: np.ndarray, k2: np.ndarray, dt: np.ndarray, t: np.ndarray) -> np.ndarray:
     """How far (metres or seconds) time t is from a valid meeting; <= 0 means the circles meet."""
     r1, r2 = k1 * t, k2 * (t - dt)
     return np.maximum.reduce([d - r1 - r2, np.abs(r1 - r2) - d, -t, dt - t])
@@ -57,9 +55,7 @@ def _times(c: dict[str, np.ndarray], lo: np.ndarray, hi: np.ndarray, has: np.nda
     horizon = 2 + np.abs(dt) * (1 + k2 / np.minimum(k1, k2)) + 2 * d / np.minimum(k1, k2)
     broad = rng.uniform(-2, 1, N_CASES) * horizon
     width = np.where(np.isfinite(hi), hi - lo, 1 + np.abs(lo))
-    near = lo + rng.uniform(-0.25, 1.25, N_CASES) * np.where(
-        width > 0, width, 1e-3 * (1 + np.abs(lo))
-    )
+    near = lo + rng.uniform(-0.25, 1.25, N_CASES) * np.where(width > 0, width, 1e-3 * (1 + np.abs(lo)))
     return np.where(has & (rng.random(N_CASES) < 0.7), near, broad)
 
 
@@ -118,9 +114,7 @@ def test_meet_points_agree_with_circle_intersection_brute_force() -> None:
     maybe = circles_meet(d, k1, k2, dt, t, tol=1e-9 * scale)
     counts = {0: 0, 2: 0}
     for i in range(N_CASES):
-        pts = meet_points(
-            tuple(p1[i]), tuple(p2[i]), float(k1[i]), float(k2[i]), float(dt[i]), float(t[i])
-        )
+        pts = meet_points(tuple(p1[i]), tuple(p2[i]), float(k1[i]), float(k2[i]), float(dt[i]), float(t[i]))
         r1, r2 = k1[i] * t[i], k2[i] * (t[i] - dt[i])
         # the intersection of two big circles far apart in size is ill-conditioned by (r1+r2)/d
         tol = 1e-10 * (1 + r1 + r2 + abs(p1[i]).max()) * (1 + (abs(r1) + abs(r2)) / d[i])
@@ -137,9 +131,7 @@ def test_meet_points_agree_with_circle_intersection_brute_force() -> None:
             assert pts == [], (i, pts)
             counts[0] += 1
         else:
-            assert len(pts) <= 2 and _on_circles(
-                pts, p1[i], p2[i], max(r1, 0), max(r2, 0), 1e3 * tol
-            )
+            assert len(pts) <= 2 and _on_circles(pts, p1[i], p2[i], max(r1, 0), max(r2, 0), 1e3 * tol)
     assert counts[0] > 2000 and counts[2] > 2000
 
 
@@ -170,9 +162,7 @@ def test_fig2_rotated_and_translated_by_corollary_1() -> None:
 
 
 @pytest.mark.parametrize(("t", "point"), [(0.4, (0.8, 0.0)), (0.8, (1.6, 0.0))])
-def test_fig2_window_ends_touch_on_the_line_of_centres(
-    t: float, point: tuple[float, float]
-) -> None:
+def test_fig2_window_ends_touch_on_the_line_of_centres(t: float, point: tuple[float, float]) -> None:
     got = meet_points((0.0, 0.0), (1.0, 0.0), 2.0, 1.0, 0.2, t)
     assert 1 <= len(got) <= 2
     assert np.allclose(got, [point] * len(got), atol=1e-6)

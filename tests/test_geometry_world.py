@@ -7,6 +7,7 @@ random free points, obstacle vertices and points exactly on obstacle edges.
 
 from __future__ import annotations
 
+import itertools
 import math
 import threading
 
@@ -15,7 +16,7 @@ import pytest
 import shapely
 from shapely.geometry import LineString, Polygon
 
-from meetpoint import UnreachableError, World
+from meetpoint import Mover, UnreachableError, World, box_push, rendezvous
 from tests.oracle import (
     Oracle,
     WorldSpec,
@@ -100,7 +101,7 @@ def test_paths_keep_the_clearance_from_every_obstacle(spec: WorldSpec) -> None:
     world = World(**spec.kwargs())
     raw = shapely.union_all([Polygon(o) for o in spec.obstacles])
     pts = oracle.random_free_points(np.random.default_rng(3), 6, margin=1e-3)
-    for a, b in zip(pts[:-1], pts[1:], strict=True):
+    for a, b in itertools.pairwise(pts):
         if not oracle.connected(tuple(a), tuple(b)):
             continue
         path = world.path(tuple(a), tuple(b))
@@ -184,23 +185,37 @@ def test_unbounded_plane_is_straight_lines() -> None:
 
 
 def test_concurrent_queries_give_the_sequential_answers() -> None:
+    """One World shared by threads (as robots' planners do): same answers as one at a time."""
     spec = PLAIN[4]
     oracle = spec.oracle()
     world = World(**spec.kwargs())
-    pts = oracle.random_free_points(np.random.default_rng(9), 16)
-    pairs = [(tuple(pts[i]), tuple(pts[(i * 7 + 3) % 16])) for i in range(16)]
+    pts = [tuple(p) for p in oracle.random_free_points(np.random.default_rng(9), 16)]
+    pairs = [(pts[i], pts[(i * 7 + 3) % 16]) for i in range(16)]
+
+    def query(k: int) -> tuple[float, float, float]:
+        a, b = pairs[k]
+        walker, helper = Mover(a, 1.0, 0.5), Mover(b, 1.5)
+        return (
+            world.distance(a, b),
+            rendezvous(world, walker, helper).time,
+            box_push(world, walker, helper, pts[(k + 5) % 16], 2.0).finish_time,
+        )
+
+    sequential = [query(k) for k in range(16)]
     exact = [oracle.distance(a, b) for a, b in pairs]
-    results: dict[int, list[float]] = {}
+    assert all(rel_close(s[0], e) for s, e in zip(sequential, exact, strict=True))
+    results: dict[int, list[tuple[float, float, float]]] = {}
 
     def worker(k: int) -> None:
-        order = pairs[k:] + pairs[:k]
-        results[k] = [world.distance(a, b) for a, b in order]
+        order = list(range(k, 16)) + list(range(k))
+        results[k] = [query(j) for j in order]
 
-    threads = [threading.Thread(target=worker, args=(k,)) for k in range(6)]
+    threads = [threading.Thread(target=worker, args=(k,)) for k in range(4)]
     for th in threads:
         th.start()
     for th in threads:
         th.join()
+    assert len(results) == 4
     for k, got in results.items():
-        expected = exact[k:] + exact[:k]
-        assert all(rel_close(g, e) for g, e in zip(got, expected, strict=True)), k
+        expected = sequential[k:] + sequential[:k]
+        assert got == expected, k
