@@ -43,6 +43,9 @@ HAND = [
         [rect(3, 3, 7, 3.5), rect(3, 6.5, 7, 7), rect(3, 3, 3.5, 7), rect(6.5, 3, 7, 7)],
     ),
     WorldSpec("corridor", [rect(0, 4, 8, 4.5), rect(2, 5.5, 10, 6)]),
+    # a 0.3 m slot between two blocks: closed by a 0.2 m clearance, still open at 0.1 m
+    WorldSpec("slot closed", [rect(2, 2, 4.85, 8), rect(5.15, 2, 8, 8)], clearance=0.2),
+    WorldSpec("slot open", [rect(2, 2, 4.85, 8), rect(5.15, 2, 8, 8)], clearance=0.1),
 ]
 ALL = PLAIN + CLEAR + HAND
 
@@ -77,6 +80,8 @@ def test_distance_and_path_match_the_oracle(spec: WorldSpec) -> None:
     pts = query_points(spec, oracle, seed=len(spec.obstacles))
     if spec.kind == "enclosed room":
         pts = np.vstack([pts, [(5.0, 5.0)]])  # inside the room
+    if spec.kind.startswith("slot"):
+        pts = np.vstack([pts, [(5.0, 1.0), (5.0, 9.0)]])  # either end of the slot
     exact = oracle.geodesic(pts, pts)
     checked = 0
     for i in range(len(pts)):
