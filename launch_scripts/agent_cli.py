@@ -12,6 +12,7 @@ listens); give ``--connect tcp/HOST:PORT`` to join a swarm elsewhere.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import sys
 from typing import Any
 
@@ -38,6 +39,30 @@ def configure(parser: argparse.ArgumentParser) -> None:
         help="keep running when the auctioneer leaves (default: exit with it)",
     )
     add_zenoh_arguments(parser, default_connect=[DEFAULT_ENDPOINT])
+
+
+def warm_up(robot: Any, scenario: Any) -> None:
+    """Plan the paths the first call for bids will ask for, before the robot shows its token.
+
+    A robot's first pricing plans a path from its start to every task (tens of ms for 50 tasks);
+    fifty robots doing that at once on two cores miss a 0.2 s bid window.  A robot whose
+    liveliness token is up is ready to bid at once.
+    """
+    from meetpoint import GeometryError
+
+    start = tuple(robot.schedule.origin_position)
+    for task in scenario.protocol_tasks():
+        for a, b in _warm_pairs(start, task):
+            with contextlib.suppress(GeometryError):
+                robot.geometry.distance(a, b)
+
+
+def _warm_pairs(start: Any, task: Any) -> list[tuple[Any, Any]]:
+    if task.kind == "visit":
+        return [(start, tuple(task.location))]
+    if task.kind == "push":
+        return [(start, tuple(task.box)), (tuple(task.box), tuple(task.goal))]
+    return []
 
 
 def _fail(message: str, code: int = 2) -> int:
@@ -75,19 +100,15 @@ def run_loaded(scenario: Any, args: argparse.Namespace) -> int:
 
     swarm = args.swarm or scenario.name
     spec = scenario.robot(args.id)
-    world = scenario.world
+    robot = RobotAgent(spec.id, swarm, scenario.world, spec.position, spec.speed)
+    warm_up(robot, scenario)
 
     def make_robot(clock: MarketClock) -> RobotAgent:
         # Awards reach a live robot some milliseconds after the deadline: plan work to start
-        # no earlier than AWARD_MARGIN wall seconds after it.
-        return RobotAgent(
-            spec.id,
-            swarm,
-            world,
-            spec.position,
-            spec.speed,
-            start_margin=AWARD_MARGIN * clock.time_scale,
-        )
+        # no earlier than AWARD_MARGIN wall seconds after it (a market-time margin, so it is
+        # known only with the clock's time scale).
+        robot.start_margin = AWARD_MARGIN * clock.time_scale
+        return robot
 
     logger = configure_logging(args.id, args.log_level)
     try:

@@ -3,7 +3,7 @@
 For each robot count N it runs a generated market (N robots, N visit tasks in a 40 × 30 m
 warehouse, sequential clearing, one award per round) with the real processes of
 ``meetmarket run`` (hub, auctioneer, one OS process per robot), kills one robot with ``kill -9``
-when it starts its first task, and prints one table row:
+as soon as it is mid-task (started, not done), and prints one table row:
 
 - announce-to-award latency: from the auctioneer's put of a call for bids (the wall time of its
   ``round_open`` log line) to each award of that round as seen by the launcher's session at the
@@ -26,13 +26,13 @@ RSS each.  Nothing here asserts; it measures and prints.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 import random
 import statistics
 import sys
 import tempfile
-import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -120,6 +120,7 @@ class MemorySampler:
 
 @dataclass
 class Row:
+    processes: str
     robots: int
     tasks: int
     window_ms: float
@@ -143,7 +144,13 @@ class Row:
 
 
 def run_one(
-    robots: int, tasks: int, window: float, time_scale: float, seed: int, keep_logs: Path | None = None
+    robots: int,
+    tasks: int,
+    window: float,
+    time_scale: float,
+    seed: int,
+    keep_logs: Path | None = None,
+    processes: str = "zygote",
 ) -> Row:
     from launch_scripts.swarm import Kill, SwarmOptions, percentile, run_swarm
 
@@ -153,14 +160,17 @@ def run_one(
         memory = MemorySampler()
         started = time.time()
         clock_seen: list[float] = []
-        pids: dict[str, list[int]] = {"robots": []}
-        lock = threading.Lock()
 
         def on_update(watch: Any, scenario: Any) -> None:
             if watch.clock is not None and not clock_seen:
                 clock_seen.append(time.time())
-            with lock:
-                memory.sample(pids["robots"])
+            robot_pids = []
+            for robot_id in scenario.robot_ids:
+                child = watch.children.get(robot_id)
+                if child is not None and child.running():
+                    with contextlib.suppress(AssertionError):
+                        robot_pids.append(child.pid)
+            memory.sample(robot_pids)
 
         victim = "r2" if robots > 1 else "r1"
         options = SwarmOptions(
@@ -168,31 +178,12 @@ def run_one(
             time_scale=time_scale,
             kills=(Kill(victim, None),),
             wait_robots=300.0,
+            robot_processes=processes,
             timeout=900.0,
             log_dir=(keep_logs / f"n{robots}") if keep_logs else folder / "logs",
         )
 
-        # The supervisor's children are known only inside run_swarm: find them through psutil.
-        import psutil
-
-        me = psutil.Process()
-
-        def find_robots() -> None:
-            while not stop.is_set():
-                found = [p.pid for p in me.children() if "agent" in " ".join(_cmdline(p))]
-                with lock:
-                    if found:
-                        pids["robots"] = sorted(set(pids["robots"]) | set(found))
-                time.sleep(0.5)
-
-        stop = threading.Event()
-        finder = threading.Thread(target=find_robots, daemon=True)
-        finder.start()
-        try:
-            outcome = run_swarm(options, on_update=on_update)
-        finally:
-            stop.set()
-            finder.join(timeout=2)
+        outcome = run_swarm(options, on_update=on_update)
         wall = time.time() - started
         watch = outcome.watch
         hub_latencies = sorted(watch.latencies())
@@ -220,6 +211,7 @@ def run_one(
         results = outcome.results
         statuses = [t["status"] for t in results["tasks"]]
         return Row(
+            processes=processes,
             robots=robots,
             tasks=tasks,
             window_ms=window * 1000,
@@ -257,13 +249,6 @@ def announce_times(log: Path) -> dict[str, float]:
     return out
 
 
-def _cmdline(process: Any) -> list[str]:
-    try:
-        return list(process.cmdline())
-    except Exception:
-        return []
-
-
 def _fmt(value: float | None, digits: int = 0) -> str:
     if value is None or (isinstance(value, float) and math.isnan(value)):
         return "-"
@@ -271,6 +256,7 @@ def _fmt(value: float | None, digits: int = 0) -> str:
 
 
 COLUMNS = (
+    "processes",
     "robots",
     "tasks",
     "window ms",
@@ -301,6 +287,7 @@ def table_rows(rows: list[Row]) -> list[list[str]]:
         overhead = None if r.median_ms is None else r.median_ms - r.window_ms
         out.append(
             [
+                r.processes,
                 str(r.robots),
                 str(r.tasks),
                 _fmt(r.window_ms),
@@ -346,6 +333,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--time-scale", type=float, default=20.0)
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument(
+        "--baseline-spawn",
+        type=int,
+        nargs="*",
+        default=[],
+        metavar="N",
+        help="also run these robot counts with one `meetmarket agent` subprocess per robot "
+        "(the spawn baseline for start-up time and memory)",
+    )
+    parser.add_argument(
         "--keep-logs",
         type=Path,
         default=None,
@@ -354,10 +350,11 @@ def main(argv: list[str] | None = None) -> int:
     )
     args = parser.parse_args(argv)
     rows = []
-    for n in args.robots:
+    runs = [(n, "zygote") for n in args.robots] + [(n, "spawn") for n in args.baseline_spawn]
+    for n, processes in runs:
         tasks = max(1, round(n * args.tasks_per_robot))
-        print(f"running {n} robots, {tasks} tasks ...", file=sys.stderr, flush=True)
-        rows.append(run_one(n, tasks, args.window, args.time_scale, args.seed, args.keep_logs))
+        print(f"running {n} robots ({processes}), {tasks} tasks ...", file=sys.stderr, flush=True)
+        rows.append(run_one(n, tasks, args.window, args.time_scale, args.seed, args.keep_logs, processes))
         print_table(rows)
     return 0
 

@@ -107,8 +107,8 @@ def scenario_with_robot_count(scenario: Scenario, count: int) -> Scenario:
 
 @dataclass(frozen=True, slots=True)
 class Kill:
-    """``kill -9`` robot ``robot`` at market time ``at`` (s), or when it first reports a task
-    started (``at is None``)."""
+    """``kill -9`` robot ``robot`` at market time ``at`` (s), or (``at is None``) as soon as it
+    is mid-task: it reported a task started and not yet done."""
 
     robot: str
     at: float | None
@@ -367,10 +367,14 @@ class SwarmWatch:
     """task id -> done | failed | cancelled (as far as the messages tell)."""
     started: dict[str, float] = field(default_factory=dict)
     """robot id -> Unix time it first reported a task started."""
+    working: dict[str, set[str]] = field(default_factory=dict)
+    """robot id -> tasks it reported started and not yet done (it is mid-task)."""
     alive: set[str] = field(default_factory=set)
     joined: dict[str, float] = field(default_factory=dict)
     lost: dict[str, float] = field(default_factory=dict)
     auctioneer_alive: bool = False
+    children: dict[str, Child] = field(default_factory=dict)
+    """The processes of the run, by name (robot ids, ``auctioneer``, ``hub``...)."""
     market_closed: float | None = None
     """Unix time the auctioneer's token went away (the market is over, or it died)."""
     _inbox: queue.SimpleQueue[tuple[str, float, str, Any]] = field(default_factory=queue.SimpleQueue)
@@ -447,7 +451,9 @@ class SwarmWatch:
         elif isinstance(message, TaskProgress):
             if message.status == "started":
                 self.started.setdefault(message.sender, wall)
+                self.working.setdefault(message.sender, set()).add(message.task_id)
             elif message.status == "done":
+                self.working.get(message.sender, set()).discard(message.task_id)
                 reporters = self.done_by.setdefault(message.task_id, set())
                 reporters.add(message.sender)
                 if reporters >= set(self.team.get(message.task_id, ())):
@@ -611,6 +617,7 @@ def run_swarm(
     me = str(os.getpid())
     supervisor = Supervisor(log_dir)
     watch = SwarmWatch(swarm=swarm, tasks=tuple(t.id for t in scenario.tasks))
+    watch.children = supervisor.children
     ok = False
     try:
         with _interruptible() as interrupted:
@@ -790,7 +797,7 @@ def _supervise(
         now = watch.market_now()
         for kill in list(pending):
             due = (kill.at is not None and now is not None and now >= kill.at) or (
-                kill.at is None and kill.robot in watch.started
+                kill.at is None and bool(watch.working.get(kill.robot))
             )
             if due:
                 pending.remove(kill)

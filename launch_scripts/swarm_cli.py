@@ -50,8 +50,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
         action="append",
         default=[],
         metavar="ROBOT@T",
-        help="kill -9 a robot process at market time T seconds, or at its first task start "
-        "(ROBOT@start); repeatable.  The scenario's [[robots]] fail_at does the same",
+        help="kill -9 a robot process at market time T seconds, or as soon as it is mid-task "
+        "(ROBOT@start: it reported a task started and not yet done); repeatable.  The "
+        "scenario's [[robots]] fail_at does the same",
     )
     parser.add_argument("--swarm", default=None, metavar="ID", help="swarm id (default: the scenario's name)")
     parser.add_argument(
@@ -90,6 +91,14 @@ def configure(parser: argparse.ArgumentParser) -> None:
         metavar="S",
         help="give up after S wall seconds (default: generous)",
     )
+    parser.add_argument(
+        "--robot-processes",
+        choices=("zygote", "spawn"),
+        default="zygote",
+        help="zygote (default): one robot host loads the code and scenario once and forks a "
+        "process per robot before any zenoh session exists; spawn: a `meetmarket agent` "
+        "subprocess per robot (slower start, more memory)",
+    )
     parser.add_argument("--no-progress", action="store_true", help="no live progress display")
     parser.add_argument("--quiet", action="store_true", help="do not print the results table")
 
@@ -124,6 +133,7 @@ def _options(args: argparse.Namespace) -> Any:
         log_dir=args.log_dir,
         timeout=args.timeout,
         progress=not args.no_progress,
+        robot_processes=args.robot_processes,
     )
 
 
