@@ -15,7 +15,7 @@ import pytest
 import shapely
 from shapely.geometry import Point, Polygon
 
-from meetpoint import Mover, UnreachableError, World, rendezvous
+from meetpoint import InvalidRegionError, Mover, UnreachableError, World, rendezvous
 from tests.oracle import (
     OMover,
     Oracle,
@@ -98,12 +98,15 @@ def test_region_constrained_meeting_beats_every_grid_point_of_the_region(spec: W
     length = oracle.distance(a.position, b.position)
     assert math.isfinite(length), "these seeds put both starts in one piece of free space"
     unconstrained = rendezvous_closed_form(length, a, b)
+    checked = 0
     for region in _regions(rng):
         poly = Polygon(region)
-        if oracle.free.intersection(poly).area < 1e-3:
-            continue
-        reach = oracle.grid(40, within=poly)
-        if not len(reach) or not np.isfinite(rendezvous_values(oracle, a, b, reach)).any():
+        # every piece of (free space & region) has corners: if none is reachable by both, no
+        # point of the region is
+        corners = shapely.get_coordinates(oracle.free.intersection(poly))
+        if not len(corners) or not np.isfinite(rendezvous_values(oracle, a, b, corners)).any():
+            with pytest.raises(InvalidRegionError):
+                rendezvous(world, _mover(a), _mover(b), region=region)
             continue
         meeting = rendezvous(world, _mover(a), _mover(b), region=region)
         opt = brute_minimum(
@@ -111,14 +114,16 @@ def test_region_constrained_meeting_beats_every_grid_point_of_the_region(spec: W
             lambda m, a=a, b=b: rendezvous_values(oracle, a, b, m),
             30,
             region=poly,
-            extra_points=shapely.get_coordinates(oracle.free.intersection(poly)),
+            extra_points=corners,
         )
+        checked += 1
         assert poly.buffer(1e-9).covers(Point(meeting.point))
         assert meeting.time <= opt.value * (1 + 1e-9) + 1e-12, (region, meeting, opt.value)
         assert meeting.time >= unconstrained * (1 - 1e-9) - 1e-12
         recomputed = float(rendezvous_values(oracle, a, b, [meeting.point], tolerant=True)[0])
         assert rel_close(recomputed, meeting.time), (recomputed, meeting.time)
         assert not check_meeting(oracle, meeting, a, b), check_meeting(oracle, meeting, a, b)
+    assert checked >= 1
 
 
 # ---------------------------------------------------------------------- pinned cases (ERRATA)
