@@ -189,7 +189,9 @@ def run_instance(
     timer = TaskTimer(scenario)
     runs: list[Run] = []
 
-    def record(objective: str, method: str, solve: Callable[[], tuple[float, float, int, bool]]):
+    def record(
+        objective: str, method: str, solve: Callable[[], tuple[float, float, int, bool]]
+    ) -> None:
         clock = time.perf_counter()
         makespan, total, done, exact = solve()
         runs.append(

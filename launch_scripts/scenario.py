@@ -34,6 +34,7 @@ path (``tasks[2].solo_speed``) and the offending value.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import tomllib
 from collections.abc import Iterable, Mapping
@@ -285,19 +286,10 @@ class Scenario:
 
 
 def _replace(scenario: Scenario, **changes: Any) -> Scenario:
-    fields = {
-        "name": scenario.name,
-        "seed": scenario.seed,
-        "world_spec": scenario.world_spec,
-        "robots": scenario.robots,
-        "tasks": scenario.tasks,
-        "market": scenario.market,
-        "sim": scenario.sim,
-        "source": scenario.source,
-        "description": scenario.description,
-    }
-    fields.update(changes)
-    return Scenario(**fields)
+    new = dataclasses.replace(scenario, **changes)
+    if "world" in scenario.__dict__:  # the world does not depend on the market: share it
+        new.__dict__["world"] = scenario.__dict__["world"]
+    return new
 
 
 # ----------------------------------------------------------------------------- loading

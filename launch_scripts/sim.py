@@ -38,6 +38,8 @@ from protocol.actions import (
 from protocol.messages import AUCTIONEER_ID, Message
 
 if TYPE_CHECKING:
+    from agents.robot import RobotAgent
+    from auctioneer.auctioneer import Auctioneer
     from launch_scripts.scenario import Scenario
 
 # Priorities at equal times (lower first).
@@ -374,7 +376,7 @@ class SimResult:
         Path(path).write_text(self.log_text, encoding="utf-8")
 
 
-def build_machines(scenario: Scenario) -> dict[str, Machine]:
+def build_machines(scenario: Scenario) -> tuple[Auctioneer, dict[str, RobotAgent]]:
     """One auctioneer and one robot agent per robot, as the scenario describes them.
 
     The auctioneer's bid window and ack timeout come from ``[sim]`` (market seconds): the
@@ -392,19 +394,19 @@ def build_machines(scenario: Scenario) -> dict[str, Machine]:
         ack_timeout=scenario.sim.ack_timeout,
     )
     swarm = scenario.name
-    machines: dict[str, Machine] = {
-        AUCTIONEER_ID: Auctioneer(
-            swarm,
-            scenario.protocol_tasks(),
-            market,
-            scenario.robot_ids,
-            cancellations=scenario.cancellations,
-        )
-    }
+    auctioneer = Auctioneer(
+        swarm,
+        scenario.protocol_tasks(),
+        market,
+        scenario.robot_ids,
+        cancellations=scenario.cancellations,
+    )
     world = scenario.world
-    for robot in scenario.robots:
-        machines[robot.id] = RobotAgent(robot.id, swarm, world, robot.position, robot.speed)
-    return machines
+    robots = {
+        robot.id: RobotAgent(robot.id, swarm, world, robot.position, robot.speed)
+        for robot in scenario.robots
+    }
+    return auctioneer, robots
 
 
 def simulate(scenario: Scenario) -> SimResult:
@@ -412,13 +414,13 @@ def simulate(scenario: Scenario) -> SimResult:
 
     Deterministic: the same scenario gives the same results and a byte-identical log.
     """
-    machines = build_machines(scenario)
+    auctioneer, robots = build_machines(scenario)
+    machines: dict[str, Machine] = {AUCTIONEER_ID: auctioneer, **robots}
     loop = EventLoop(machines)
     for robot in scenario.robots:
         if robot.fail_at is not None:
             loop.schedule_peer(robot.id, robot.fail_at, lost=True)
     loop.start(order=[AUCTIONEER_ID, *scenario.robot_ids])
-    auctioneer = machines[AUCTIONEER_ID]
     finished = loop.run(until=lambda: bool(auctioneer.finished), horizon=scenario.sim.horizon)
     results = dict(auctioneer.results())
     results["scenario"] = scenario.name
