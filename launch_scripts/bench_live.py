@@ -14,6 +14,8 @@ as soon as it is mid-task (started, not done), and prints one table row:
 - messages per task (every message put in the swarm, seen at the hub, / tasks);
 - memory of each robot process (psutil, sampled while the market runs): RSS, and also PSS/USS,
   since RSS counts the shared library pages every process maps;
+- from stopping another robot with SIGSTOP (hung, socket open) to the hub seeing its token
+  vanish: the zenoh lease (1 s) at work;
 - from the ``kill -9`` to the hub seeing the token vanish, to the first call for bids that
   offers one of the dead robot's tasks again, and to the first re-award of one of them (with
   sequential clearing that may take several rounds: one award per round);
@@ -135,6 +137,7 @@ class Row:
     pss_mb: float | None
     uss_mb: float | None
     kill_to_lost_ms: float | None
+    hang_to_lost_ms: float | None
     kill_to_reaward_ms: float | None
     kill_to_offer_ms: float | None
     startup_s: float | None
@@ -173,10 +176,11 @@ def run_one(
             memory.sample(robot_pids)
 
         victim = "r2" if robots > 1 else "r1"
+        hung = "r3" if robots > 3 else None  # SIGSTOP: found only by its lease
         options = SwarmOptions(
             scenario_path=path,
             time_scale=time_scale,
-            kills=(Kill(victim, None),),
+            kills=(Kill(victim, None),) + ((Kill(hung, None, hang=True),) if hung else ()),
             wait_robots=300.0,
             robot_processes=processes,
             timeout=900.0,
@@ -225,6 +229,9 @@ def run_one(
             pss_mb=statistics.median(memory.pss[p] for p in alive_pids) if alive_pids else None,
             uss_mb=statistics.median(memory.uss[p] for p in alive_pids) if alive_pids else None,
             kill_to_lost_ms=None if killed is None or lost is None else (lost - killed) * 1000,
+            hang_to_lost_ms=_delay_ms(outcome.children[hung].killed_at, watch.lost.get(hung))
+            if hung
+            else None,
             kill_to_reaward_ms=kill_to_reaward,
             kill_to_offer_ms=kill_to_offer,
             startup_s=clock_seen[0] - started if clock_seen else None,
@@ -249,6 +256,10 @@ def announce_times(log: Path) -> dict[str, float]:
     return out
 
 
+def _delay_ms(start: float | None, end: float | None) -> float | None:
+    return None if start is None or end is None else (end - start) * 1000
+
+
 def _fmt(value: float | None, digits: int = 0) -> str:
     if value is None or (isinstance(value, float) and math.isnan(value)):
         return "-"
@@ -271,6 +282,7 @@ COLUMNS = (
     "PSS MB",
     "USS MB",
     "kill->lost ms",
+    "hang->lost ms",
     "kill->re-offer ms",
     "kill->re-award ms",
     "startup s",
@@ -302,6 +314,7 @@ def table_rows(rows: list[Row]) -> list[list[str]]:
                 _fmt(r.pss_mb),
                 _fmt(r.uss_mb),
                 _fmt(r.kill_to_lost_ms, 1),
+                _fmt(r.hang_to_lost_ms),
                 _fmt(r.kill_to_offer_ms),
                 _fmt(r.kill_to_reaward_ms),
                 _fmt(r.startup_s, 1),

@@ -108,26 +108,30 @@ def scenario_with_robot_count(scenario: Scenario, count: int) -> Scenario:
 @dataclass(frozen=True, slots=True)
 class Kill:
     """``kill -9`` robot ``robot`` at market time ``at`` (s), or (``at is None``) as soon as it
-    is mid-task: it reported a task started and not yet done."""
+    is mid-task: it reported a task started and not yet done.  With ``hang`` the robot is
+    stopped (SIGSTOP) instead: its socket stays open, so only its zenoh lease (~1 s) gives it
+    away."""
 
     robot: str
     at: float | None
+    hang: bool = False
 
     @classmethod
-    def parse(cls, text: str) -> Kill:
+    def parse(cls, text: str, *, hang: bool = False) -> Kill:
         """``"r2@12.5"`` (market seconds) or ``"r2@start"``; ``ValueError`` naming the text."""
+        flag = "--hang" if hang else "--kill"
         robot, sep, when = text.partition("@")
         if not sep or not robot:
-            raise ValueError(f"--kill {text!r}: expected ROBOT@SECONDS or ROBOT@start")
+            raise ValueError(f"{flag} {text!r}: expected ROBOT@SECONDS or ROBOT@start")
         if when == "start":
-            return cls(robot, None)
+            return cls(robot, None, hang)
         try:
             at = float(when)
         except ValueError:
-            raise ValueError(f"--kill {text!r}: {when!r} is not a number of seconds") from None
+            raise ValueError(f"{flag} {text!r}: {when!r} is not a number of seconds") from None
         if not (at >= 0 and math.isfinite(at)):
-            raise ValueError(f"--kill {text!r}: the time must be >= 0 s")
-        return cls(robot, at)
+            raise ValueError(f"{flag} {text!r}: the time must be >= 0 s")
+        return cls(robot, at, hang)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -167,7 +171,9 @@ class Child:
     log_path: Path
     process: subprocess.Popen[bytes] | None = None
     killed_at: float | None = None
-    """Unix time of our ``kill -9`` (a scheduled failure), if any."""
+    """Unix time of our ``kill -9`` or SIGSTOP (a scheduled failure), if any."""
+    hung: bool = False
+    """Stopped with SIGSTOP rather than killed."""
     host: Child | None = None
     """For a forked robot: the robot host that forked it."""
     forked_pid: int | None = None
@@ -275,13 +281,14 @@ class Supervisor:
         self._readers.append(reader)
         return host
 
-    def kill(self, name: str) -> bool:
-        """``kill -9`` child ``name``; False if it was not running."""
+    def kill(self, name: str, *, hang: bool = False) -> bool:
+        """``kill -9`` child ``name`` (or SIGSTOP it: ``hang``); False if it was not running."""
         child = self.children[name]
         if not child.running() or (child.process is None and child.forked_pid is None):
             return False
         child.killed_at = time.time()
-        child.signal(signal.SIGKILL)
+        child.hung = hang
+        child.signal(signal.SIGSTOP if hang else signal.SIGKILL)
         return True
 
     def shutdown(self, names: Sequence[str] | None = None, grace: float = GRACE_SECONDS) -> None:
@@ -290,6 +297,8 @@ class Supervisor:
         for child in targets:
             if child.running():
                 child.signal(signal.SIGTERM)
+                if child.hung:
+                    child.signal(signal.SIGCONT)  # a stopped process acts on SIGTERM only now
         deadline = time.monotonic() + grace
         while any(c.running() for c in targets) and time.monotonic() < deadline:
             time.sleep(0.02)
@@ -801,9 +810,11 @@ def _supervise(
             )
             if due:
                 pending.remove(kill)
-                if supervisor.kill(kill.robot):
+                if supervisor.kill(kill.robot, hang=kill.hang):
                     when = f"t={now:.2f} s" if now is not None else "start"
-                    on_event(f"kill -9 {kill.robot} (pid {supervisor.children[kill.robot].pid}) at {when}")
+                    how = "kill -STOP (hung)" if kill.hang else "kill -9"
+                    pid = supervisor.children[kill.robot].pid
+                    on_event(f"{how} {kill.robot} (pid {pid}) at {when}")
         for robot, wall in watch.lost.items():
             if robot not in reported_lost and watch.clock is not None and auctioneer.running():
                 reported_lost.add(robot)
@@ -858,7 +869,10 @@ def _collect_results(
     live.update(
         {
             "robots": list(scenario.robot_ids),
-            "killed": sorted(n for n, c in supervisor.children.items() if c.killed_at is not None),
+            "killed": sorted(
+                n for n, c in supervisor.children.items() if c.killed_at is not None and not c.hung
+            ),
+            "hung": sorted(n for n, c in supervisor.children.items() if c.hung),
             "lost": {
                 r: None if watch.clock is None else round(watch.clock.market_time(w), 3)
                 for r, w in sorted(watch.lost.items())

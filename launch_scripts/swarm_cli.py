@@ -54,6 +54,14 @@ def configure(parser: argparse.ArgumentParser) -> None:
         "(ROBOT@start: it reported a task started and not yet done); repeatable.  The "
         "scenario's [[robots]] fail_at does the same",
     )
+    parser.add_argument(
+        "--hang",
+        action="append",
+        default=[],
+        metavar="ROBOT@T",
+        help="like --kill, but stop the process (SIGSTOP): it keeps its socket open, so only its "
+        "zenoh lease (--lease-ms) tells the swarm it is gone",
+    )
     parser.add_argument("--swarm", default=None, metavar="ID", help="swarm id (default: the scenario's name)")
     parser.add_argument(
         "--listen",
@@ -126,7 +134,7 @@ def _options(args: argparse.Namespace) -> Any:
         robots=args.robots,
         time_scale=args.time_scale,
         swarm=args.swarm,
-        kills=tuple(Kill.parse(k) for k in args.kill),
+        kills=tuple(Kill.parse(k) for k in args.kill) + tuple(Kill.parse(k, hang=True) for k in args.hang),
         hub_listen=tuple(args.listen or ()),
         zenoh_config=args.zenoh_config,
         lease_ms=args.lease_ms,
@@ -197,6 +205,9 @@ def print_run_report(results: dict[str, Any], console: Any) -> None:
     for robot in live.get("killed", []):
         lost = live.get("lost", {}).get(robot)
         console.print(f"  killed (kill -9): {robot}, lost at t={lost} s", highlight=False)
+    for robot in live.get("hung", []):
+        lost = live.get("lost", {}).get(robot)
+        console.print(f"  hung (SIGSTOP): {robot}, lost at t={lost} s (lease expired)", highlight=False)
     for item in live.get("reawards", []):
         console.print(
             f"  re-awarded: {item['task']} {'+'.join(item['from'])} -> "

@@ -211,6 +211,22 @@ def test_kill_9_of_a_robot_mid_task_reawards_its_tasks_and_completes(run_dir: Pa
     assert "re-awarded: b1" in done.stdout
 
 
+@pytest.mark.timeout(180)
+def test_a_hung_robot_is_lost_when_its_lease_expires_and_its_tasks_move(run_dir: Path) -> None:
+    """SIGSTOP keeps the socket open: only the 1 s zenoh lease reveals the robot is gone."""
+    scenario = run_dir / "kill.toml"
+    scenario.write_text(KILL)
+    out = run_dir / "hang.json"
+    done = run_meetmarket(scenario, out, run_dir / "logs", "--hang", "r2@start")
+    assert done.returncode == 0, done.stderr + done.stdout
+    results = json.loads(out.read_text())
+    tasks = tasks_by_id(results)
+    assert {t["status"] for t in tasks.values()} == {"done"}, tasks
+    assert sorted(tasks["b1"]["team"]) == ["r1", "r3"]
+    assert results["live"]["hung"] == ["r2"] and "r2" in results["live"]["lost"]
+    assert "hung (SIGSTOP): r2" in done.stdout
+
+
 @pytest.mark.timeout(120)
 def test_ctrl_c_stops_every_process(run_dir: Path) -> None:
     scenario = run_dir / "small.toml"
