@@ -166,7 +166,8 @@ def test_run_allocates_like_the_simulator(run_dir: Path) -> None:
     scenario = run_dir / "small.toml"
     scenario.write_text(SMALL)
     out = run_dir / "live.json"
-    done = run_meetmarket(scenario, out, run_dir / "logs")
+    # One `meetmarket agent` subprocess per robot here (the other tests use the robot host).
+    done = run_meetmarket(scenario, out, run_dir / "logs", "--robot-processes", "spawn")
     assert done.returncode == 0, done.stderr + done.stdout
     assert "makespan" in done.stdout  # the results table was printed
     live = json.loads(out.read_text())
@@ -258,6 +259,12 @@ def test_ctrl_c_stops_every_process(run_dir: Path) -> None:
         assert b"interrupted" in stderr
         _gone, alive = psutil.wait_procs(children, timeout=5)
         assert not alive, alive
+        # ... and they went cleanly, on their signal, not by SIGKILL after the grace period.
+        for name in ("r1", "r2", "r3", "auctioneer"):
+            lines = (run_dir / "logs" / f"{name}.log").read_text().splitlines()
+            last = json.loads(lines[-1])
+            assert last["event"] in ("robot_down", "auctioneer_down"), (name, last)
+            assert last["reason"] in ("signal", "auctioneer_left"), (name, last)
     finally:
         if launcher.poll() is None:
             launcher.kill()
@@ -282,10 +289,10 @@ def test_a_bad_scenario_is_one_clear_line_and_exit_2(run_dir: Path) -> None:
 
 
 @pytest.mark.timeout(180)
-def test_run_without_arguments_runs_the_bundled_default_scenario(run_dir: Path) -> None:
+def test_run_without_a_scenario_runs_the_bundled_default_with_an_extra_robot(run_dir: Path) -> None:
     out = run_dir / "default.json"
     done = subprocess.run(
-        meetmarket("run", "--out", str(out), "--no-progress", "--time-scale", "20"),
+        meetmarket("run", "--out", str(out), "--no-progress", "--time-scale", "20", "--robots", "6"),
         capture_output=True,
         text=True,
         timeout=170,
@@ -299,4 +306,5 @@ def test_run_without_arguments_runs_the_bundled_default_scenario(run_dir: Path) 
     assert len(statuses) == 11
     assert statuses["v5"] == "cancelled"  # withdrawn at 6 s by the scenario
     assert {s for t, s in statuses.items() if t != "v5"} == {"done"}
-    assert len(results["live"]["robots"]) == 5
+    assert results["live"]["robots"] == ["r1", "r2", "r3", "r4", "r5", "r6"]  # one generated
+    assert len(results["robots"]) == 6
