@@ -574,6 +574,11 @@ def rel_close(x: float, y: float, rel: float = 1e-9, abs_: float = 1e-12) -> boo
     return abs(x - y) <= rel * max(abs(x), abs(y)) + abs_
 
 
+def at_most(x: float, y: float, rel: float = 1e-9, abs_: float = 1e-12) -> bool:
+    """x <= y up to rel * |y| + abs_ (sign-safe: times may be negative)."""
+    return x <= y + rel * abs(y) + abs_
+
+
 def check_polyline(
     oracle: Oracle,
     path: Sequence[Pt],
@@ -664,7 +669,7 @@ def check_push_plan(
     elif plan.meet is None:
         problems.append(f"no team plan, but the oracle finds {brute.value!r}")
     else:
-        if team > brute.value * (1 + 1e-9) + 1e-12:
+        if not at_most(team, brute.value):
             problems.append(f"team {team!r} worse than brute force {brute.value!r} at {brute.point}")
         m = (float(plan.meet.point[0]), float(plan.meet.point[1]))
         own = float(push_values(oracle, box_mover, helper, goal, joint_speed, [m], True)[0])
@@ -684,9 +689,9 @@ def check_push_plan(
         length = polyline_length(route)
         solo_len = oracle.distance(box_mover.position, goal)
         lengths = []
-        if plan.solo_finish_time <= team * (1 + 1e-9):
+        if at_most(plan.solo_finish_time, team):
             lengths.append(solo_len)
-        if plan.meet is not None and team <= plan.solo_finish_time * (1 + 1e-9):
+        if plan.meet is not None and at_most(team, plan.solo_finish_time):
             m = (float(plan.meet.point[0]), float(plan.meet.point[1]))
             dist = oracle.geodesic([box_mover.position, goal], [m], tolerant=True)[:, 0]
             lengths.append(float(dist.sum()))

@@ -10,6 +10,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import Phase, assume, given, settings
+from hypothesis import strategies as st
 
 from meetpoint import Mover, World, box_push, rendezvous
 from tests.oracle import (
@@ -179,3 +181,38 @@ def test_answers_do_not_depend_on_units_or_origin(seed: int) -> None:
             got,
             base,
         )
+
+
+# ---------------------------------------------------------------------- Hypothesis: free plane
+HULL_ORACLE = Oracle([], (-6, -6, 6, 6))  # the best meeting lies in the hull of box, helper, goal
+coord = st.one_of(st.integers(-3, 3).map(float), st.floats(-5, 5, allow_nan=False))
+speed = st.one_of(st.sampled_from([1.0, 2.0]), st.floats(0.1, 10))
+ready = st.one_of(st.just(0.0), st.floats(-20, 20))
+
+
+@settings(max_examples=25, derandomize=True, deadline=None, phases=[Phase.explicit, Phase.generate])
+@given(
+    st.tuples(coord, coord),
+    st.one_of(st.just(0.0), speed),
+    ready,
+    st.tuples(coord, coord),
+    speed,
+    ready,
+    st.tuples(coord, coord),
+    speed,
+    st.sampled_from(["exhaustive", "bounded"]),
+)
+def test_free_plane_push_against_brute_force(
+    p: tuple[float, float],
+    k_solo: float,
+    s_box: float,
+    q: tuple[float, float],
+    k_help: float,
+    s_help: float,
+    goal: tuple[float, float],
+    joint: float,
+    search: str,
+) -> None:
+    assume(not (k_solo == 0 and p == goal))  # pinned by test_box_already_at_the_goal_is_done_when_ready
+    box, helper = OMover(p, k_solo, s_box), OMover(q, k_help, s_help)
+    assert_plan(HULL_ORACLE, PLANE, box, helper, goal, joint, search, grid_n=25)

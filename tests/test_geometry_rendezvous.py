@@ -13,6 +13,8 @@ import math
 import numpy as np
 import pytest
 import shapely
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from shapely.geometry import Point, Polygon
 
 from meetpoint import InvalidRegionError, Mover, UnreachableError, World, rendezvous
@@ -20,6 +22,7 @@ from tests.oracle import (
     OMover,
     Oracle,
     WorldSpec,
+    at_most,
     brute_minimum,
     check_meeting,
     random_world,
@@ -73,7 +76,7 @@ def test_earliest_meeting_matches_closed_form_and_beats_the_grid(spec: WorldSpec
         assert rel_close(meeting.time, exact), (a, b, meeting.time, exact)
         grid = oracle.grid(20)
         values = rendezvous_values(oracle, a, b, np.vstack([grid, oracle.vertices]))
-        assert meeting.time <= values.min() * (1 + 1e-9) + 1e-12
+        assert at_most(meeting.time, values.min())
         assert rel_close(
             float(rendezvous_values(oracle, a, b, [meeting.point], tolerant=True)[0]), meeting.time
         )
@@ -118,8 +121,8 @@ def test_region_constrained_meeting_beats_every_grid_point_of_the_region(spec: W
         )
         checked += 1
         assert poly.buffer(1e-9).covers(Point(meeting.point))
-        assert meeting.time <= opt.value * (1 + 1e-9) + 1e-12, (region, meeting, opt.value)
-        assert meeting.time >= unconstrained * (1 - 1e-9) - 1e-12
+        assert at_most(meeting.time, opt.value), (region, meeting, opt.value)
+        assert at_most(unconstrained, meeting.time)
         recomputed = float(rendezvous_values(oracle, a, b, [meeting.point], tolerant=True)[0])
         assert rel_close(recomputed, meeting.time), (recomputed, meeting.time)
         assert not check_meeting(oracle, meeting, a, b), check_meeting(oracle, meeting, a, b)
@@ -129,6 +132,7 @@ def test_region_constrained_meeting_beats_every_grid_point_of_the_region(spec: W
 # ---------------------------------------------------------------------- pinned cases (ERRATA)
 PLANE = World(obstacles=[], bounds=(-10, -10, 10, 10))
 PLANE_ORACLE = Oracle([], (-10, -10, 10, 10))
+UNBOUNDED = World(obstacles=[], bounds=None)
 
 
 def _meet(a: OMover, b: OMover, world: World = PLANE, oracle: Oracle = PLANE_ORACLE):  # type: ignore[no-untyped-def]
@@ -215,3 +219,29 @@ def test_meeting_through_a_corridor() -> None:
     assert m.time == pytest.approx(
         rendezvous_closed_form(oracle.distance(a.position, b.position), a, b), rel=1e-12
     )
+
+
+# ---------------------------------------------------------------------- Hypothesis: free plane
+coord = st.one_of(st.integers(-3, 3).map(float), st.floats(-1e3, 1e3, allow_nan=False))
+speed = st.one_of(st.sampled_from([1.0, 2.0]), st.floats(1e-2, 1e2))
+ready = st.one_of(st.just(0.0), st.floats(-1e4, 1e4))
+
+
+@settings(max_examples=200, derandomize=True, deadline=None)
+@given(coord, coord, speed, ready, coord, coord, speed, ready)
+def test_free_plane_rendezvous_is_errata_closed_form(
+    x1: float, y1: float, k1: float, s1: float, x2: float, y2: float, k2: float, s2: float
+) -> None:
+    a, b = OMover((x1, y1), k1, s1), OMover((x2, y2), k2, s2)
+    meeting = rendezvous(UNBOUNDED, _mover(a), _mover(b))
+    length = math.dist(a.position, b.position)
+    exact = rendezvous_closed_form(length, a, b)
+    scale = 1e-9 * (abs(exact) + length / min(k1, k2) + abs(s1) + abs(s2) + 1)
+    assert abs(meeting.time - exact) <= scale
+    for mover, path, wait in ((a, meeting.path_a, meeting.wait_a), (b, meeting.path_b, meeting.wait_b)):
+        arrival = mover.ready_at + math.dist(mover.position, meeting.point) / mover.speed
+        assert arrival <= meeting.time + scale  # it gets there in time...
+        assert abs(wait - (meeting.time - arrival)) <= scale  # ...and waits the rest
+        assert tuple(path[0]) == mover.position
+        assert math.dist(path[-1], meeting.point) <= 1e-9 * (1 + length)
+    assert min(meeting.wait_a, meeting.wait_b) <= scale  # somebody arrives just in time
