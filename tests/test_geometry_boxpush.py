@@ -216,3 +216,41 @@ def test_free_plane_push_against_brute_force(
     assume(not (k_solo == 0 and p == goal))  # pinned by test_box_already_at_the_goal_is_done_when_ready
     box, helper = OMover(p, k_solo, s_box), OMover(q, k_help, s_help)
     assert_plan(HULL_ORACLE, PLANE, box, helper, goal, joint, search, grid_n=25)
+
+
+def _corners_and_edge_points(spec: WorldSpec, oracle: Oracle) -> tuple[np.ndarray, np.ndarray]:
+    verts = np.array([v for poly in spec.obstacles for v in poly], dtype=float)
+    mids = [
+        ((x0 + x1) / 2, (y0 + y1) / 2)
+        for poly in spec.obstacles
+        for (x0, y0), (x1, y1) in zip(poly, poly[1:] + poly[:1], strict=True)
+        if x0 == x1 or y0 == y1  # axis-aligned: the midpoint lies exactly on the edge
+    ]
+    edges = np.array(mids, dtype=float).reshape(-1, 2)
+    return verts[oracle.is_free(verts)], edges[oracle.is_free(edges)]
+
+
+EDGE_WORLDS = [random_world(5000 + i, kind=("rects", "concave", "corridor")[i % 3]) for i in range(6)]
+
+
+@pytest.mark.parametrize("spec", EDGE_WORLDS, ids=_ids(EDGE_WORLDS))
+def test_push_from_corners_and_edges(spec: WorldSpec) -> None:
+    """Box on an obstacle corner, helper on an edge, goal on another corner (touching is free)."""
+    oracle, world = spec.oracle(), World(**spec.kwargs())
+    verts, edges = _corners_and_edge_points(spec, oracle)
+    rng = np.random.default_rng(len(verts))
+    done = 0
+    for _ in range(10):
+        p, g = (tuple(float(c) for c in verts[k]) for k in rng.choice(len(verts), 2, replace=False))
+        q = tuple(float(c) for c in edges[rng.integers(len(edges))])
+        if not (oracle.connected(p, g) and oracle.connected(p, q)):
+            continue
+        box = OMover(p, (0.0, 1.0, 0.6)[done % 3], float(rng.uniform(0, 2)))
+        helper = OMover(q, float(rng.uniform(0.5, 2)), float(rng.uniform(0, 2)))
+        assert_plan(
+            oracle, world, box, helper, g, float(rng.uniform(1, 3)), ("exhaustive", "bounded")[done % 2]
+        )
+        done += 1
+        if done == 2:
+            break
+    assert done == 2
