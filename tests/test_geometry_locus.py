@@ -126,6 +126,9 @@ def test_meet_points_agree_with_circle_intersection_brute_force() -> None:
             u = (p2[i] - p1[i]) / d[i]
             off = mid - p1[i]
             assert abs(off[0] * u[1] - off[1] * u[0]) <= tol
+            # documented order: the upper (left of p1 -> p2) point first, then the lower one
+            sides = [u[0] * (m[1] - p1[i][1]) - u[1] * (m[0] - p1[i][0]) for m in pts]
+            assert sides[0] >= -tol and sides[1] <= tol, (i, pts)
             counts[2] += 1
         elif not maybe[i]:
             assert pts == [], (i, pts)
@@ -145,9 +148,9 @@ def test_fig2_two_candidate_points_at_t_0_68() -> None:
     x = (1 + r1**2 - r2**2) / 2  # ERRATA's corrected x(t)
     y = math.sqrt(r1**2 - x**2)
     assert x == pytest.approx(1.3096) and y == pytest.approx(0.3668076335)
-    got = sorted(meet_points((0.0, 0.0), (1.0, 0.0), 2.0, 1.0, 0.2, 0.68))
+    got = meet_points((0.0, 0.0), (1.0, 0.0), 2.0, 1.0, 0.2, 0.68)
     assert len(got) == 2
-    assert np.allclose(got, [(x, -y), (x, y)], rtol=1e-12, atol=1e-12)
+    assert np.allclose(got, [(x, y), (x, -y)], rtol=1e-12, atol=1e-12)  # upper side first
 
 
 def test_fig2_rotated_and_translated_by_corollary_1() -> None:
