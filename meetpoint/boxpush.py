@@ -74,8 +74,12 @@ def _solve(
         raise UnreachableError(
             f"goal {pgoal} cannot be reached from box {pbox} (separate or enclosed free region)"
         ) from None
-    solo = box.ready_at + box_goal / ka if ka > 0 else math.inf
-    solo_route = tuple(solo_path)
+    if box_goal == 0.0:
+        solo = box.ready_at  # already there: nothing to push, even for a box that cannot move
+    else:
+        solo = box.ready_at + box_goal / ka if ka > 0 else math.inf
+    # a box that cannot move alone promises no route unless a team plan exists
+    solo_route = tuple(solo_path) if math.isfinite(solo) else (pbox,)
     empty: tuple[list[tuple[Point, Point]], list[tuple[Point, Point]]] = ([], [])
     try:
         helper_box, _ = world.connect(reach_help, reach_box)
@@ -86,7 +90,8 @@ def _solve(
         meet = _meeting(world, box.ready_at, 0.0, reach_box, helper.ready_at, kb, reach_help,
                         reach_box)
         team = meet.time + box_goal / kj
-        return PushPlan(solo, team, meet, solo_route, _stats(1, 1, started)), empty
+        route = solo_route if solo <= team else tuple(solo_path)
+        return PushPlan(solo, team, meet, route, _stats(1, 1, started)), empty
 
     nodes = world.nodes
     A = make_side(pbox, box.ready_at, reach_box.to_node, ka, nodes)

@@ -52,6 +52,7 @@ class Reach:
 
     point: Point
     to_node: FloatArray  # (n,) geodesic distance point -> node i (inf if unreachable)
+    #                      (ending at the node: the path need not wrap around it)
     visible: npt.NDArray[np.intp]  # indices of nodes visible from point (and tangent there)
     direct: FloatArray  # (len(visible),) Euclidean distance point -> those nodes
 
@@ -139,14 +140,25 @@ class World:
     def _all_pairs(self) -> tuple[FloatArray, npt.NDArray[np.int32]]:
         n = len(self.nodes)
         if n == 0:
+            self._last_leg = np.zeros((0, 0))
+            self.graph_edges = 0
             return np.zeros((0, 0)), np.zeros((0, 0), dtype=np.int32)
         i, j = np.triu_indices(n, 1)
         pts = self.nodes
-        keep = self._tangent(i, pts[j]) & self._tangent(j, pts[i])
-        i, j = i[keep], j[keep]
+        at_i, at_j = self._tangent(i, pts[j]), self._tangent(j, pts[i])
+        keep = at_i | at_j
+        i, j, at_i, at_j = i[keep], j[keep], at_i[keep], at_j[keep]
         ok = self._segments_free(pts[i], pts[j])
-        i, j = i[ok], j[ok]
-        w = np.hypot(*(pts[i] - pts[j]).T)
+        i, j, at_i, at_j = i[ok], j[ok], at_i[ok], at_j[ok]
+        length = np.hypot(*(pts[i] - pts[j]).T)
+        # last legs into a node: a path may bend at u and then end at k without wrapping k, so
+        # u -> k needs tangency at u only (used for distances *to* nodes, see reach())
+        last_leg = np.full((n, n), np.inf)
+        last_leg[i[at_i], j[at_i]] = length[at_i]
+        last_leg[j[at_j], i[at_j]] = length[at_j]
+        self._last_leg = last_leg
+        both = at_i & at_j
+        i, j, w = i[both], j[both], length[both]
         self.graph_edges = len(w)
         if n <= _FLOYD_MAX_NODES:
             return _floyd_warshall(n, i, j, w)
@@ -309,18 +321,22 @@ class World:
         if n == 0:
             return Reach(pp, np.zeros(0), np.zeros(0, dtype=np.intp), np.zeros(0))
         target = np.array(pp)
-        cand = np.flatnonzero(self._tangent(np.arange(n), np.repeat(target[None], n, axis=0)))
-        starts = np.repeat(target[None], len(cand), axis=0)
+        starts = np.repeat(target[None], n, axis=0)
         if self._on_boundary(pp):
-            ok = self._segments_free_exact(starts, self.nodes[cand])
+            seen = self._segments_free_exact(starts, self.nodes)
         else:
-            ok = self._segments_free(starts, self.nodes[cand])
-        vis = cand[ok]
-        direct = np.hypot(*(self.nodes[vis] - target).T) if len(vis) else np.zeros(0)
+            seen = self._segments_free(starts, self.nodes)
+        straight = np.where(seen, np.hypot(*(self.nodes - target).T), np.inf)
+        # paths that bend at a node leave p tangentially to it; a path may also end at a node
+        # without wrapping it (straight from p, or a last leg tangent only where it bends)
+        vis = np.flatnonzero(seen & self._tangent(np.arange(n), starts))
+        direct = straight[vis]
         if len(vis):
-            to_node = np.min(direct[:, None] + self._dist[vis], axis=0)
+            through = np.min(direct[:, None] + self._dist[vis], axis=0)
+            last = np.min(through[:, None] + self._last_leg, axis=0)
+            to_node = np.minimum(np.minimum(through, last), straight)
         else:
-            to_node = np.full(n, math.inf)
+            to_node = straight
         return Reach(pp, to_node, vis, direct)
 
     def distance(self, a: Sequence[float], b: Sequence[float]) -> float:
@@ -378,25 +394,6 @@ class World:
 
     def node_point(self, i: int) -> Point:
         return (float(self.nodes[i, 0]), float(self.nodes[i, 1]))
-
-    def path_via(self, start: Reach, node: int, end: Point) -> list[Point]:
-        """Polyline: ``start`` -> its best visible entry node -> ... -> ``node`` -> ``end``."""
-        if len(start.visible) == 0:
-            raise UnreachableError(f"{start.point} sees no graph node")
-        via = start.direct + self._dist[start.visible, node]
-        first = int(start.visible[int(np.argmin(via))])
-        chain = self.node_chain(first, node)
-        pts = [start.point, *[self.node_point(c) for c in chain]]
-        if pts[-1] != end:
-            pts.append(end)
-        return pts
-
-    @property
-    def node_distances(self) -> FloatArray:
-        """All-pairs shortest distances between graph nodes (read-only view, m)."""
-        view = self._dist.view()
-        view.flags.writeable = False
-        return view
 
     @property
     def free_region(self) -> BaseGeometry | None:
