@@ -14,7 +14,7 @@ import time
 from collections.abc import Sequence
 from typing import Literal
 
-from meetpoint.errors import InvalidSpeedError, UnreachableError
+from meetpoint.errors import GeometryError, InvalidSpeedError, UnreachableError
 from meetpoint.search import PushSearch, SearchResult, Side, make_side, trace_pairs_of
 from meetpoint.types import Meeting, Mover, Point, PushPlan, as_point, check_speed
 from meetpoint.world import Reach, World
@@ -58,7 +58,10 @@ def _solve(
 ) -> tuple[PushPlan, tuple[list[tuple[Point, Point]], list[tuple[Point, Point]]]]:
     started = time.perf_counter()
     if search not in ("bounded", "exhaustive"):
-        raise ValueError(f"search must be 'bounded' or 'exhaustive', got {search!r}")
+        raise GeometryError(f"search must be 'bounded' or 'exhaustive', got {search!r}")
+    for name, mover in (("box", box), ("helper", helper)):
+        if not isinstance(mover, Mover):
+            raise GeometryError(f"{name} must be a meetpoint.Mover, got {type(mover).__name__}")
     kj = check_speed(joint_speed, "joint_speed")
     kb = check_speed(helper.speed, "helper.speed")
     ka = box.speed

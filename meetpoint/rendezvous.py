@@ -24,7 +24,7 @@ import shapely
 from shapely.geometry import Polygon
 
 from meetpoint._numeric import GOLDEN
-from meetpoint.errors import InvalidRegionError, UnreachableError
+from meetpoint.errors import GeometryError, InvalidRegionError, UnreachableError
 from meetpoint.search import make_side
 from meetpoint.types import Meeting, Mover, Point, as_point, check_speed
 from meetpoint.world import World
@@ -38,6 +38,9 @@ def rendezvous(
     """The earliest possible meeting of ``a`` and ``b`` (absolute time, s), inside ``region`` if
     given.  Raises :class:`PointBlockedError`, :class:`UnreachableError`, :class:`InvalidSpeedError`
     or :class:`InvalidRegionError` (a degenerate region, or one with no reachable free point)."""
+    for name, mover in (("a", a), ("b", b)):
+        if not isinstance(mover, Mover):
+            raise GeometryError(f"{name} must be a meetpoint.Mover, got {type(mover).__name__}")
     ka = check_speed(a.speed, "a.speed")
     kb = check_speed(b.speed, "b.speed")
     pa = world.require_free(a.position, "a.position")
