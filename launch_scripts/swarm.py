@@ -729,7 +729,10 @@ def run_swarm(
                 supervisor.children,
             )
     finally:
-        supervisor.shutdown()
+        # The auctioneer first: robots vanishing under a running market would make it re-auction
+        # and fail their tasks on the way out.  Then the robots, then the hub they talk through.
+        for stage in (["auctioneer"], [n for n in supervisor.children if n != "hub"], ["hub"]):
+            supervisor.shutdown([n for n in stage if n in supervisor.children])
         if ok and options.log_dir is None:
             shutil.rmtree(run_dir, ignore_errors=True)
         elif not ok:

@@ -22,7 +22,7 @@ from tests.integration.conftest import ROOT, child_env, meetmarket
 pytestmark = pytest.mark.integration
 
 TIME_SCALE = 10.0
-BID_WINDOW = 0.15
+BID_WINDOW = 0.25
 """Wall seconds per auction round."""
 
 SMALL = f"""
