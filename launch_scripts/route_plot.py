@@ -62,7 +62,8 @@ def plot_routes(scenario: Scenario, results: Mapping[str, Any], path: str | Path
             if route:
                 xs = [p[1] for p in route]
                 ys = [p[2] for p in route]
-                ax.plot(xs, ys, "--", lw=2.2, color="saddlebrown", alpha=0.8, zorder=3)
+                # Above the robots' lines: a pushing robot's route runs along the box's.
+                ax.plot(xs, ys, ":", lw=3.0, color="saddlebrown", alpha=0.9, zorder=5)
 
         meets = [t for t in results.get("tasks", []) if t.get("meet_point") is not None]
         for task in meets:
