@@ -503,16 +503,21 @@ def _check_free(
         free = world.is_free(point)
     except GeometryError as exc:
         raise ScenarioError(scenario.source, field, f"{label}: {exc}", list(point)) from None
-    if not free:
-        clearance = scenario.world_spec.clearance
-        edge = min(x - xmin, xmax - x, y - ymin, ymax - y)
-        if edge < clearance:
-            reason = f"{label} is closer to the world's edge than the clearance {clearance:g} m"
-        elif clearance > 0:
-            reason = f"{label} is inside an obstacle or within the clearance {clearance:g} m of one"
-        else:
-            reason = f"{label} is inside an obstacle"
-        raise ScenarioError(scenario.source, field, reason, list(point))
+    if free:
+        return
+    clearance = scenario.world_spec.clearance
+    edge = min(x - xmin, xmax - x, y - ymin, ymax - y)
+    if edge < clearance:
+        reason = f"{label} is closer to the world's edge than the clearance {clearance:g} m"
+    else:
+        # meetpoint says which obstacle (index in world.obstacles) the point is in.
+        try:
+            world.require_free(point, "point")
+            reason = f"{label} is not in free space"
+        except GeometryError as exc:
+            detail = str(exc).removeprefix("point ")
+            reason = f"{label} is not in free space: {detail}"
+    raise ScenarioError(scenario.source, field, reason, list(point))
 
 
 class _Reachability:

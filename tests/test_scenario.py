@@ -301,13 +301,13 @@ def test_self_intersecting_obstacle(tmp_path: Path) -> None:
 def test_robot_inside_an_obstacle(tmp_path: Path) -> None:
     text = _base().replace("position = [1, 1]", "position = [5, 5.5]")
     err = _error(tmp_path, text)
-    _assert_names(err, "robots[0].position", "robot 'r1'", "inside an obstacle", "[5.0, 5.5]")
+    _assert_names(err, "robots[0].position", "robot 'r1'", "inside obstacles[0]", "[5.0, 5.5]")
 
 
 def test_robot_within_clearance_of_an_obstacle(tmp_path: Path) -> None:
     text = _base().replace("position = [1, 1]", "position = [3.9, 5]")
     err = _error(tmp_path, text)
-    _assert_names(err, "robots[0].position", "robot 'r1'", "clearance 0.2 m", "[3.9, 5.0]")
+    _assert_names(err, "robots[0].position", "robot 'r1'", "within clearance 0.2 m", "[3.9, 5.0]")
 
 
 def test_robot_outside_bounds(tmp_path: Path) -> None:
