@@ -10,8 +10,11 @@ one-order-per-plan generation.
 from __future__ import annotations
 
 import itertools
+import json
 import math
 from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -24,7 +27,7 @@ from launch_scripts.offline import (
     greedy_nearest,
     initial_avails,
 )
-from launch_scripts.scenario import PushSpec, Scenario, scenario_from_dict
+from launch_scripts.scenario import PushSpec, Scenario, load_scenario, scenario_from_dict
 from protocol.messages import VisitTask
 
 
@@ -145,3 +148,29 @@ def test_generator_is_deterministic_and_push_heavy_needs_no_pairs() -> None:
     assert len(pushes) >= 4
     assert all(t.solo_speed > 0 for t in pushes)
     assert {t.kind for t in heavy.tasks} <= {"push", "visit"}
+
+
+def test_experiment_cli_writes_table_json_plot_and_scenarios(tmp_path: Path, capsys: Any) -> None:
+    from launch_scripts.cli import main
+
+    code = main(["experiment", "--seeds", "2", "--robots", "2", "--tasks", "3",
+                 "--objective", "makespan", "--out", str(tmp_path)])
+    assert code == 0
+    printed = capsys.readouterr().out
+    for method in ("market-seq", "market-comb", "single-only", "greedy", "optimum"):
+        assert method in printed
+    data = json.loads((tmp_path / "experiment.json").read_text())
+    assert {r["method"] for r in data["runs"]} == {
+        "market-seq", "market-comb", "single-only", "greedy", "optimum"
+    }
+    assert (tmp_path / "experiment.png").read_bytes()[:4] == b"\x89PNG"
+    saved = sorted((tmp_path / "scenarios").glob("*.toml"))
+    assert len(saved) == 2
+    again = load_scenario(saved[0])
+    assert again.to_toml() == generate_scenario(again.seed, 2, 3).to_toml()
+
+
+def test_experiment_cli_rejects_bad_counts(tmp_path: Path) -> None:
+    from launch_scripts.cli import main
+
+    assert main(["experiment", "--seeds", "0", "--out", str(tmp_path)]) == 2
