@@ -175,12 +175,12 @@ def run_one(
                         robot_pids.append(child.pid)
             memory.sample(robot_pids)
 
-        victim = "r2" if robots > 1 else "r1"
-        hung = "r3" if robots > 3 else None  # SIGSTOP: found only by its lease
         options = SwarmOptions(
             scenario_path=path,
             time_scale=time_scale,
-            kills=(Kill(victim, None),) + ((Kill(hung, None, hang=True),) if hung else ()),
+            # the first robot mid-task is killed, the next one hung (SIGSTOP: only its lease
+            # gives it away)
+            kills=(Kill("*", None), Kill("*", None, hang=True)),
             wait_robots=300.0,
             robot_processes=processes,
             timeout=900.0,
@@ -199,7 +199,10 @@ def run_one(
         if awards and first_call is not None:
             span = max(a.wall for a in awards) - first_call
             rate = len({a.task_id for a in awards}) / span if span > 0 else None
-        killed = outcome.children[victim].killed_at
+        victims = [c for c in outcome.children.values() if c.killed_at is not None]
+        victim = next((c.name for c in victims if not c.hung), "-")
+        hung = next((c.name for c in victims if c.hung), None)
+        killed = outcome.children[victim].killed_at if victim != "-" else None
         lost = watch.lost.get(victim)
         reawards = [r for r in watch.reawards() if victim in r["from"]]
         kill_to_reaward = kill_to_offer = None

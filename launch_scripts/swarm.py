@@ -53,6 +53,8 @@ if TYPE_CHECKING:
 GRACE_SECONDS = 3.0
 """How long a child has to exit after SIGTERM before it gets SIGKILL."""
 ROBOT_HOST = "robot-host"
+ANY_ROBOT = "*"
+"""In a kill spec: whichever robot is mid-task first (``--kill '*@start'``)."""
 ROBOT_PROCESSES = ("zygote", "spawn")
 """How robot processes start: forked by the robot host after it loaded everything once
 (``zygote``), or each its own ``meetmarket agent`` subprocess (``spawn``)."""
@@ -609,7 +611,7 @@ def run_swarm(
         if robot.fail_at is not None:
             kills.append(Kill(robot.id, robot.fail_at))
     for kill in kills:
-        if kill.robot not in known:
+        if kill.robot not in known and kill.robot != ANY_ROBOT:
             raise SwarmError(
                 f"--kill {kill.robot!r}: no such robot; robots are {', '.join(scenario.robot_ids)}"
             )
@@ -808,16 +810,26 @@ def _supervise(
             watch.drain()
         now = watch.market_now()
         for kill in list(pending):
+            robot = kill.robot
+            if robot == ANY_ROBOT:  # the first robot seen mid-task that is not a victim yet
+                robot = next(
+                    (
+                        r
+                        for r in sorted(watch.working)
+                        if watch.working[r] and supervisor.children[r].killed_at is None
+                    ),
+                    ANY_ROBOT,
+                )
             due = (kill.at is not None and now is not None and now >= kill.at) or (
-                kill.at is None and bool(watch.working.get(kill.robot))
+                kill.at is None and bool(watch.working.get(robot))
             )
-            if due:
+            if due and robot != ANY_ROBOT:
                 pending.remove(kill)
-                if supervisor.kill(kill.robot, hang=kill.hang):
+                if supervisor.kill(robot, hang=kill.hang):
                     when = f"t={now:.2f} s" if now is not None else "start"
                     how = "kill -STOP (hung)" if kill.hang else "kill -9"
-                    pid = supervisor.children[kill.robot].pid
-                    on_event(f"{how} {kill.robot} (pid {pid}) at {when}")
+                    pid = supervisor.children[robot].pid
+                    on_event(f"{how} {robot} (pid {pid}) at {when}")
         for robot, wall in watch.lost.items():
             if robot not in reported_lost and watch.clock is not None and auctioneer.running():
                 reported_lost.add(robot)
