@@ -8,8 +8,10 @@ as soon as it is mid-task (started, not done), and prints one table row:
 - announce-to-award latency: from the auctioneer's put of a call for bids (the wall time of its
   ``round_open`` log line) to each award of that round as seen by the launcher's session at the
   hub (median, p99), against the configured bid window — the baseline the latency cannot beat;
-  the ratio and the overhead (latency − window) are reported.  "hub median" measures from the
-  call as seen at the hub instead, i.e. after the router fanned it out to every robot;
+  the ratio is reported.  "hub median" measures from the call as seen at the hub instead (after
+  the router fanned it out to every robot); "deadline->award" from the round's deadline on the
+  market clock to its award seen at the hub: the cost of closing a round (timer wake-up,
+  clearing, the award's trip);
 - tasks allocated per second (awards / wall seconds from the first call to the last award);
 - messages per task (every message put in the swarm, seen at the hub, / tasks);
 - memory of each robot process (psutil, sampled while the market runs): RSS, and also PSS/USS,
@@ -128,6 +130,9 @@ class Row:
     window_ms: float
     median_ms: float | None
     hub_median_ms: float | None
+    close_median_ms: float | None
+    """From a round's deadline (on the market clock) to its award seen at the hub."""
+    close_p99_ms: float | None
     """From the call for bids as *seen at the hub* (after its fan-out to every robot)."""
     p99_ms: float | None
     tasks_per_s: float | None
@@ -193,6 +198,12 @@ def run_one(
         hub_latencies = sorted(watch.latencies())
         sent = announce_times(outcome.log_dir / "auctioneer.log")
         latencies = sorted(a.wall - sent[a.auction_id] for a in watch.awards if a.auction_id in sent)
+        clock = watch.clock
+        closing = sorted(
+            a.wall - clock.wall_time(watch.deadlines[a.auction_id])
+            for a in watch.awards
+            if clock is not None and a.auction_id in watch.deadlines
+        )
         awards = watch.awards
         first_call = min(watch.announced.values()) if watch.announced else None
         rate = None
@@ -225,6 +236,8 @@ def run_one(
             median_ms=percentile(latencies, 50) * 1000 if latencies else None,
             p99_ms=percentile(latencies, 99) * 1000 if latencies else None,
             hub_median_ms=percentile(hub_latencies, 50) * 1000 if hub_latencies else None,
+            close_median_ms=percentile(closing, 50) * 1000 if closing else None,
+            close_p99_ms=percentile(closing, 99) * 1000 if closing else None,
             tasks_per_s=rate,
             messages_per_task=sum(watch.messages.values()) / max(1, tasks),
             rss_mb=statistics.median(rss) if rss else None,
@@ -278,7 +291,7 @@ COLUMNS = (
     "p99 ms",
     "hub median ms",
     "median/window",
-    "overhead ms",
+    "deadline->award ms (p99)",
     "tasks/s",
     "msgs/task",
     "RSS MB (max)",
@@ -299,7 +312,6 @@ def table_rows(rows: list[Row]) -> list[list[str]]:
     out = []
     for r in rows:
         ratio = None if r.median_ms is None else r.median_ms / r.window_ms
-        overhead = None if r.median_ms is None else r.median_ms - r.window_ms
         out.append(
             [
                 r.processes,
@@ -310,7 +322,7 @@ def table_rows(rows: list[Row]) -> list[list[str]]:
                 _fmt(r.p99_ms, 1),
                 _fmt(r.hub_median_ms, 1),
                 _fmt(ratio, 3),
-                _fmt(overhead, 1),
+                f"{_fmt(r.close_median_ms, 1)} ({_fmt(r.close_p99_ms, 1)})",
                 _fmt(r.tasks_per_s, 2),
                 _fmt(r.messages_per_task, 1),
                 f"{_fmt(r.rss_mb)} ({_fmt(r.rss_max_mb)})",
