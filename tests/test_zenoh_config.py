@@ -137,3 +137,21 @@ def test_the_config_opens_a_working_session() -> None:
     )
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip()
+
+
+def test_a_default_listen_endpoint_applies_to_peers_not_to_clients() -> None:
+    peer = settings_from_args(parse([], default_listen=["tcp/127.0.0.1:7447"]))
+    assert peer.listen == ("tcp/127.0.0.1:7447",)
+    client = settings_from_args(
+        parse(["--mode", "client", "--connect", "tcp/127.0.0.1:1"], default_listen=["tcp/127.0.0.1:7447"])
+    )
+    assert client.listen is None
+    explicit = settings_from_args(
+        parse(["--listen", "tcp/127.0.0.1:9"], default_listen=["tcp/127.0.0.1:7447"])
+    )
+    assert explicit.listen == ("tcp/127.0.0.1:9",)
+
+
+def test_the_lease_must_be_positive() -> None:
+    with pytest.raises(ZenohConfigError, match="--lease-ms"):
+        settings_from_args(parse(["--lease-ms", "0"]))
