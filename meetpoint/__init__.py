@@ -12,6 +12,7 @@ from meetpoint.errors import (
     InvalidPointError,
     InvalidRegionError,
     InvalidSpeedError,
+    InvalidWorldError,
     PointBlockedError,
     UnreachableError,
 )
@@ -26,6 +27,7 @@ __all__ = [
     "InvalidPointError",
     "InvalidRegionError",
     "InvalidSpeedError",
+    "InvalidWorldError",
     "Meeting",
     "Mover",
     "PointBlockedError",

@@ -11,6 +11,10 @@ class InvalidObstacleError(GeometryError):
     """An obstacle polygon is degenerate, self-intersecting, or has non-finite coordinates."""
 
 
+class InvalidWorldError(GeometryError):
+    """The bounds or the clearance are invalid, or the obstacles leave no free space."""
+
+
 class InvalidPointError(GeometryError):
     """A point has NaN/inf coordinates or the wrong shape."""
 

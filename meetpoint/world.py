@@ -10,7 +10,9 @@ vertices of the free region where the free angle exceeds 180 degrees (convex obs
 Only *bitangent* edges are kept (the line through both ends has each end's obstacle wedge on one
 side): a shortest path can bend at a corner only by wrapping around it, so no other edge can be on
 one (de Berg et al., "Visibility graphs", and the paper's Section II).  All-pairs shortest distances
-between nodes are computed once (Dijkstra, scipy); a query then only connects its two points.
+between nodes are computed once (vectorised Floyd-Warshall up to 400 nodes, scipy's Dijkstra
+beyond); a query then only connects its two points.  Distances *to* a node also allow a last leg
+that is tangent only where it bends: a path may end at a corner without wrapping it.
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ from shapely.geometry.base import BaseGeometry
 from meetpoint._kernels import BLOCKED, DEGENERATE, segment_status
 from meetpoint.errors import (
     InvalidObstacleError,
+    InvalidWorldError,
     PointBlockedError,
     UnreachableError,
 )
@@ -74,8 +77,8 @@ class World:
     InvalidObstacleError
         A polygon with fewer than 3 distinct vertices, zero area, self-intersections or
         non-finite coordinates (the message gives its index and the reason).
-    GeometryError
-        Invalid bounds or clearance.
+    InvalidWorldError
+        Invalid bounds or clearance, or no free space left.
     """
 
     def __init__(
@@ -98,14 +101,12 @@ class World:
             xmin, ymin, xmax, ymax = self.bounds
             c = self.clearance
             if xmax - xmin <= 2 * c or ymax - ymin <= 2 * c:
-                raise InvalidObstacleError(
-                    f"bounds {self.bounds} leave no room for clearance {c} m"
-                )
+                raise InvalidWorldError(f"bounds {self.bounds} leave no room for clearance {c} m")
             inner = box(xmin + c, ymin + c, xmax - c, ymax - c)
         self._inner = inner
         free: BaseGeometry | None = None if inner is None else inner.difference(blocked)
         if free is not None and free.is_empty:
-            raise InvalidObstacleError("the obstacles (with clearance) cover the whole world")
+            raise InvalidWorldError("the obstacles (with clearance) cover the whole world")
         self._free = free
         extent = self._extent()
         self._tol = _REL_TOL * extent
@@ -419,9 +420,9 @@ def _check_clearance(value: Any) -> float:
     try:
         c = float(value)
     except (TypeError, ValueError):
-        raise InvalidObstacleError(f"clearance must be a number of metres, got {value!r}") from None
+        raise InvalidWorldError(f"clearance must be a number of metres, got {value!r}") from None
     if not (math.isfinite(c) and c >= 0):
-        raise InvalidObstacleError(f"clearance must be finite and >= 0 m, got {value!r}")
+        raise InvalidWorldError(f"clearance must be finite and >= 0 m, got {value!r}")
     return c
 
 
@@ -429,13 +430,13 @@ def _check_bounds(bounds: Sequence[float]) -> tuple[float, float, float, float]:
     try:
         xmin, ymin, xmax, ymax = (float(v) for v in bounds)
     except (TypeError, ValueError):
-        raise InvalidObstacleError(
+        raise InvalidWorldError(
             f"bounds must be (xmin, ymin, xmax, ymax), got {bounds!r}"
         ) from None
     if not all(math.isfinite(v) for v in (xmin, ymin, xmax, ymax)):
-        raise InvalidObstacleError(f"bounds must be finite, got {bounds!r}")
+        raise InvalidWorldError(f"bounds must be finite, got {bounds!r}")
     if not (xmin < xmax and ymin < ymax):
-        raise InvalidObstacleError(f"bounds need xmin < xmax and ymin < ymax, got {bounds!r}")
+        raise InvalidWorldError(f"bounds need xmin < xmax and ymin < ymax, got {bounds!r}")
     return (xmin, ymin, xmax, ymax)
 
 
