@@ -122,7 +122,7 @@ def _solve(
     traced = trace_pairs_of(result, A, B) if trace else empty
     stats = _stats(result.pairs_total, result.pairs_evaluated, started)
     assert best_point is not None  # the box's start is always a finite candidate
-    reach_meet = world.reach(best_point, "meeting point")
+    reach_meet = world.sight(best_point, "meeting point")
     meet = _meeting(world, box.ready_at, ka, reach_box, helper.ready_at, kb, reach_help,
                     reach_meet)
     meet_goal, push_path = world.connect(reach_meet, reach_goal)

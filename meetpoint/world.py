@@ -54,8 +54,8 @@ class Reach:
     """Shortest distances from one point to every graph node, and the nodes it sees directly."""
 
     point: Point
-    to_node: FloatArray  # (n,) geodesic distance point -> node i (inf if unreachable)
-    #                      (ending at the node: the path need not wrap around it)
+    to_node: FloatArray  # (n,) geodesic distance point -> node i (inf if unreachable), ending at
+    #                      the node (no need to wrap it); empty for World.sight()
     visible: npt.NDArray[np.intp]  # indices of nodes visible from point (and tangent there)
     direct: FloatArray  # (len(visible),) Euclidean distance point -> those nodes
 
@@ -110,8 +110,8 @@ class World:
         self._free = free
         extent = self._extent()
         self._tol = _REL_TOL * extent
-        # lazily built, write-once geometry (a racing duplicate build is harmless)
-        self._cache: dict[str, BaseGeometry] = {}
+        # lazily built, write-once data (a racing duplicate build is harmless)
+        self._cache: dict[str, Any] = {}
         rings = _free_side_rings(free, blocked)
         self._edges = _edges(rings)
         self._boundary = shapely.boundary(free) if free is not None else shapely.boundary(blocked)
@@ -141,25 +141,24 @@ class World:
     def _all_pairs(self) -> tuple[FloatArray, npt.NDArray[np.int32]]:
         n = len(self.nodes)
         if n == 0:
-            self._last_leg = np.zeros((0, 0))
+            empty = np.zeros(0, dtype=np.intp)
+            self._one_sided = (empty, empty, np.zeros(0, dtype=bool))
+            self._bitangent = (empty, empty, np.zeros(0))
             self.graph_edges = 0
             return np.zeros((0, 0)), np.zeros((0, 0), dtype=np.int32)
         i, j = np.triu_indices(n, 1)
         pts = self.nodes
         at_i, at_j = self._tangent(i, pts[j]), self._tangent(j, pts[i])
-        keep = at_i | at_j
-        i, j, at_i, at_j = i[keep], j[keep], at_i[keep], at_j[keep]
-        ok = self._segments_free(pts[i], pts[j])
-        i, j, at_i, at_j = i[ok], j[ok], at_i[ok], at_j[ok]
-        length = np.hypot(*(pts[i] - pts[j]).T)
-        # last legs into a node: a path may bend at u and then end at k without wrapping k, so
-        # u -> k needs tangency at u only (used for distances *to* nodes, see reach())
-        last_leg = np.full((n, n), np.inf)
-        last_leg[i[at_i], j[at_i]] = length[at_i]
-        last_leg[j[at_j], i[at_j]] = length[at_j]
-        self._last_leg = last_leg
         both = at_i & at_j
-        i, j, w = i[both], j[both], length[both]
+        # pairs tangent at one end only can be a path's last leg into a node (see _last_legs);
+        # they are tested on first use, so a World that only answers distance queries never pays
+        one = at_i ^ at_j
+        self._one_sided = (i[one], j[one], at_i[one])
+        i, j = i[both], j[both]
+        ok = self._segments_free(pts[i], pts[j])
+        i, j = i[ok], j[ok]
+        w = np.hypot(*(pts[i] - pts[j]).T)
+        self._bitangent = (i, j, w)
         self.graph_edges = len(w)
         if n <= _FLOYD_MAX_NODES:
             return _floyd_warshall(n, i, j, w)
@@ -315,8 +314,51 @@ class World:
         extra = f" or within clearance {self.clearance} m of it" if self.clearance else ""
         raise PointBlockedError(f"{name} {pp} is inside {which}{extra}")
 
+    def _last_legs(self) -> FloatArray:
+        """``L[u, k]``: length of the free segment u -> k that is tangent at u (inf if none).
+
+        A path that bends at u may end at node k without wrapping k, so its last leg needs
+        tangency at u only.  Built on first use and never changed afterwards.
+        """
+        cached = self._cache.get("last_legs")
+        if cached is None:
+            n = len(self.nodes)
+            i, j, at_i = self._one_sided
+            ok = self._segments_free(self.nodes[i], self.nodes[j])
+            i, j, at_i = i[ok], j[ok], at_i[ok]
+            length = np.hypot(*(self.nodes[i] - self.nodes[j]).T)
+            legs = np.full((n, n), np.inf)
+            bi, bj, bw = self._bitangent
+            legs[bi, bj] = bw
+            legs[bj, bi] = bw
+            legs[i[at_i], j[at_i]] = length[at_i]
+            legs[j[~at_i], i[~at_i]] = length[~at_i]
+            legs.flags.writeable = False
+            self._cache["last_legs"] = legs
+            cached = legs
+        assert isinstance(cached, np.ndarray)
+        return cached
+
+    def sight(self, p: Sequence[float], name: str = "point") -> Reach:
+        """The graph nodes free point ``p`` sees tangentially (enough to join it to another
+        point); ``to_node`` is left empty."""
+        pp = self.require_free(p, name)
+        n = len(self.nodes)
+        if n == 0:
+            return Reach(pp, np.zeros(0), np.zeros(0, dtype=np.intp), np.zeros(0))
+        target = np.array(pp)
+        cand = np.flatnonzero(self._tangent(np.arange(n), np.repeat(target[None], n, axis=0)))
+        starts = np.repeat(target[None], len(cand), axis=0)
+        if self._on_boundary(pp):
+            ok = self._segments_free_exact(starts, self.nodes[cand])
+        else:
+            ok = self._segments_free(starts, self.nodes[cand])
+        vis = cand[ok]
+        direct = np.hypot(*(self.nodes[vis] - target).T) if len(vis) else np.zeros(0)
+        return Reach(pp, np.zeros(0), vis, direct)
+
     def reach(self, p: Sequence[float], name: str = "point") -> Reach:
-        """Geodesic distances from free point ``p`` to every graph node."""
+        """Geodesic distances from free point ``p`` to every graph node (and its :meth:`sight`)."""
         pp = self.require_free(p, name)
         n = len(self.nodes)
         if n == 0:
@@ -334,7 +376,7 @@ class World:
         direct = straight[vis]
         if len(vis):
             through = np.min(direct[:, None] + self._dist[vis], axis=0)
-            last = np.min(through[:, None] + self._last_leg, axis=0)
+            last = np.min(through[:, None] + self._last_legs(), axis=0)
             to_node = np.minimum(np.minimum(through, last), straight)
         else:
             to_node = straight
@@ -358,7 +400,7 @@ class World:
             return 0.0, [pa, pb]
         if self._visible_pair(pa, pb):
             return math.dist(pa, pb), [pa, pb]
-        return self.join(self.reach(pa, "a"), self.reach(pb, "b"))
+        return self.join(self.sight(pa, "a"), self.sight(pb, "b"))
 
     def connect(self, ra: Reach, rb: Reach) -> tuple[float, list[Point]]:
         """Shortest distance and path between two already reached points (reuses their reach)."""
