@@ -171,7 +171,8 @@ class World:
             (np.concatenate([w, w]), (np.concatenate([i, j]), np.concatenate([j, i]))),
             shape=(n, n),
         ).tocsr()
-        dist, pred = shortest_path(graph, method="D", directed=False, return_predecessors=True)
+        # both directions are in the matrix: directed=True skips scipy's symmetrisation (~15 %)
+        dist, pred = shortest_path(graph, method="D", directed=True, return_predecessors=True)
         return np.asarray(dist, dtype=np.float64), np.asarray(pred, dtype=np.int32)
 
     def _tangent(self, node: npt.NDArray[np.intp], toward: FloatArray) -> npt.NDArray[np.bool_]:
