@@ -10,7 +10,7 @@ vertices of the free region where the free angle exceeds 180 degrees (convex obs
 Only *bitangent* edges are kept (the line through both ends has each end's obstacle wedge on one
 side): a shortest path can bend at a corner only by wrapping around it, so no other edge can be on
 one (de Berg et al., "Visibility graphs", and the paper's Section II).  All-pairs shortest distances
-between nodes are computed once (vectorised Floyd-Warshall up to 400 nodes, scipy's Dijkstra
+between nodes are computed once (vectorised Floyd-Warshall up to 150 nodes, scipy's Dijkstra
 beyond); a query then only connects its two points.  Distances *to* a node also allow a last leg
 that is tangent only where it bends: a path may end at a corner without wrapping it.
 """
@@ -42,8 +42,9 @@ FloatArray = npt.NDArray[np.float64]
 MITRE_LIMIT = 5.0
 """Shapely's default: a corner sharper than ~23 degrees is bevelled at 5 x clearance, not spiked."""
 
-_FLOYD_MAX_NODES = 400
-"""Up to this many nodes all-pairs distances come from a vectorised Floyd-Warshall (no scipy)."""
+_FLOYD_MAX_NODES = 150
+"""Up to this many nodes all-pairs distances come from a vectorised Floyd-Warshall: no scipy import
+(~18 MB per robot process) and, this small, as fast as Dijkstra from every node."""
 
 _REL_TOL = 1e-10
 """Collinearity / touching tolerance, relative to the world's extent."""
