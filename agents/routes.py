@@ -14,6 +14,7 @@ import math
 from collections.abc import Iterable, Sequence
 
 from meetpoint import GeometryError, Mover, World, box_push, rendezvous
+from meetpoint.types import polyline_length
 
 Point = tuple[float, float]
 TimedPoint = tuple[float, float, float]
@@ -23,11 +24,6 @@ TIME_TOLERANCE = 1e-6
 
 _SAME_PLACE = 1e-9
 """Metres below which two points are the same place."""
-
-
-def polyline_length(points: Sequence[Point]) -> float:
-    """Length (m) of the polyline through ``points``; 0 for fewer than two points."""
-    return sum(math.dist(a, b) for a, b in itertools.pairwise(points))
 
 
 def same_place(a: Point, b: Point) -> bool:

@@ -37,15 +37,12 @@ from typing import Any
 import numpy as np
 
 from launch_scripts.worldgen import Point, WorldSpec, random_free_points, random_world
+from meetpoint.types import polyline_length
 
 ENGINES = ("world", "extremitypathfinder", "pyvisgraph")
 WARM_VERTICES = 200
 TOLERANCE = 1e-9
 Query = Callable[[Point, Point], tuple[float, list[Point]]]
-
-
-def polyline_length(path: Sequence[Sequence[float]]) -> float:
-    return float(sum(math.dist(p, q) for p, q in itertools.pairwise(path)))
 
 
 # --- engines: build(spec) -> query(a, b) -> (length, path) ------------------------------------

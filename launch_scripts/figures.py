@@ -30,7 +30,6 @@ import matplotlib
 
 matplotlib.use("Agg")
 
-import itertools
 
 import matplotlib.pyplot as plt
 import numpy as np
@@ -39,6 +38,8 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle
 from matplotlib.patches import Polygon as PolygonPatch
+
+from meetpoint.types import polyline_length
 
 Point = tuple[float, float]
 Array = npt.NDArray[np.float64]
@@ -149,11 +150,6 @@ def save(fig: Figure, path: Path, dpi: int) -> Path:
     fig.savefig(path, dpi=dpi, bbox_inches="tight", pad_inches=0.15)  # keep outside legends
     plt.close(fig)
     return path
-
-
-def polyline_length(path: Sequence[Sequence[float]]) -> float:
-    pts = [tuple(p) for p in path]
-    return float(sum(math.dist(p, q) for p, q in itertools.pairwise(pts)))
 
 
 def locus_branches(

@@ -2,13 +2,20 @@
 
 from __future__ import annotations
 
+import itertools
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 from meetpoint.errors import InvalidPointError, InvalidSpeedError
 
 Point = tuple[float, float]
+
+
+def polyline_length(points: Sequence[Sequence[float]]) -> float:
+    """Length (m) of the polyline through ``points``; 0 for fewer than two points."""
+    return float(sum(math.dist(p, q) for p, q in itertools.pairwise(points)))
 
 
 def as_point(value: Any, name: str) -> Point:
