@@ -32,9 +32,10 @@ def windows(
 
 
 def locus_points(
-    a: FloatArray, b: FloatArray, k1: float, k2: float, dt: FloatArray, s: FloatArray, side: float
+    a: FloatArray, b: FloatArray, k1: float, k2: float, dt: FloatArray, s: FloatArray,
+    side: float | FloatArray,
 ) -> FloatArray:
-    """Meet points (..., 2) at relative time ``s`` on one side (+1 upper, -1 lower) of a -> b.
+    """Meet points (..., 2) at relative time ``s`` on a side (+1 upper, -1 lower) of a -> b.
 
     ERRATA Thm 2: ``x = (d^2 + r1^2 - r2^2)/(2d)``, ``y = ±sqrt(r1^2 - x^2)`` (clipped at 0 where
     rounding makes it negative at the window's ends), rotated onto a -> b (Cor. 1).

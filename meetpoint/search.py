@@ -114,40 +114,40 @@ def _triple_candidates(
     generic = ok & (d > 1e-12 * (1.0 + np.abs(a).max(axis=1)))
     idx = np.flatnonzero(generic)
     if len(idx):
-        ai, bi, gi = a[idx][:, None], b[idx][:, None], g[idx][:, None]
-        al, ga, dti = alpha[idx][:, None], gamma[idx][:, None], dt[idx][:, None]
-        lo_i, h = lo[idx][:, None], hi[idx][:, None]
-        steps = np.linspace(0.0, 1.0, SAMPLES)[None, :]
-        s = lo_i + (h - lo_i) * steps
+        # axes: (triple, branch, sample); branch 0 is the upper side of n_a -> n_b, 1 the lower
+        side = np.array([1.0, -1.0])[None, :, None]
+        ai, bi, gi = (x[idx][:, None, None, :] for x in (a, b, g))
+        al, ga, dti = (x[idx][:, None, None] for x in (alpha, gamma, dt))
+        lo_i, h = lo[idx][:, None, None], hi[idx][:, None, None]
+
+        def phi(ss: FloatArray) -> FloatArray:
+            m = locus_points(ai, bi, ka, kb, dti, ss, side)
+            return np.asarray(al + ss + (ga + np.hypot(*np.moveaxis(m - gi, -1, 0))) / kj)
+
+        steps = np.linspace(0.0, 1.0, SAMPLES)[None, None, :]
+        samples = lo_i + (h - lo_i) * steps  # (T, 1, S): the same times on both branches
+        vals = phi(np.broadcast_to(samples, (len(idx), 2, SAMPLES)))
+        best = np.argmin(vals, axis=2)[..., None]
+        centre = np.take_along_axis(np.broadcast_to(samples, vals.shape), best, axis=2)
         width = (h - lo_i) / (SAMPLES - 1)
-        for k, side in enumerate((1.0, -1.0)):
-
-            def phi(ss: FloatArray, side: float = side) -> FloatArray:
-                m = locus_points(ai, bi, ka, kb, dti, ss, side)
-                return np.asarray(
-                    al + ss + (ga + np.hypot(*(m - gi).transpose(2, 0, 1))) / kj
-                )
-
-            vals = phi(s)
-            best = np.argmin(vals, axis=1)
-            centre = s[np.arange(len(idx)), best][:, None]
-            x0 = np.maximum(lo_i, centre - width)
-            x1 = np.minimum(h, centre + width)
-            # golden-section search on [x0, x1] (phi is smooth there away from the window ends)
-            for _ in range(GOLDEN_STEPS):
-                c = x1 - GOLDEN * (x1 - x0)
-                e = x0 + GOLDEN * (x1 - x0)
-                left = phi(c) < phi(e)
-                x1 = np.where(left, e, x1)
-                x0 = np.where(left, x0, c)
-            # the sampled best, the refined point and both window ends compete
-            cand_s = np.concatenate([centre, (x0 + x1) / 2.0, lo_i, h], axis=1)
-            cand_v = phi(cand_s)
-            pick = np.argmin(cand_v, axis=1)
-            rows = np.arange(len(idx))
-            s_best = cand_s[rows, pick][:, None]
-            values[idx, k] = cand_v[rows, pick]
-            points[idx, k] = locus_points(ai, bi, ka, kb, dti, s_best, side)[:, 0]
+        x0 = np.maximum(lo_i, centre - width)
+        x1 = np.minimum(h, centre + width)
+        # golden-section search on [x0, x1], both probes of both branches in one evaluation
+        for _ in range(GOLDEN_STEPS):
+            c = x1 - GOLDEN * (x1 - x0)
+            e = x0 + GOLDEN * (x1 - x0)
+            fc, fe = np.split(phi(np.concatenate([c, e], axis=2)), 2, axis=2)
+            left = fc < fe
+            x1 = np.where(left, e, x1)
+            x0 = np.where(left, x0, c)
+        # the sampled best, the refined point and both window ends compete
+        ends = np.broadcast_to(np.concatenate([lo_i, h], axis=2), (len(idx), 2, 2))
+        cand_s = np.concatenate([centre, (x0 + x1) / 2.0, ends], axis=2)
+        cand_v = phi(cand_s)
+        pick = np.argmin(cand_v, axis=2)[..., None]
+        s_best = np.take_along_axis(cand_s, pick, axis=2)
+        values[idx] = np.take_along_axis(cand_v, pick, axis=2)[..., 0]
+        points[idx] = locus_points(ai, bi, ka, kb, dti, s_best, side)[:, :, 0, :]
     # coincident nodes: the circles are concentric and meet on the radius where both arrive
     same = np.flatnonzero(ok & ~generic & (abs(1 / ka - 1 / kb) > 0))
     if len(same):
