@@ -160,6 +160,7 @@ class RobotAgent:
         self._invited: set[tuple[str, str, str]] = set()
         self._early_invites: list[TeamInvite] = []
         self._timers: dict[str, float] = {}
+        self._awarded_in: dict[str, str] = {}  # task id -> auction of its committed award
         self._reported_state: tuple[Point, float] | None = None
         self._seq = 0
         self._running = False
@@ -423,6 +424,7 @@ class RobotAgent:
         self._ack(out, award, accepted=not reason, reason=reason)
         self._forget_offers(award.task_id)
         if not reason:
+            self._awarded_in[award.task_id] = award.auction_id
             out.log("info", "committed", task=award.task_id, team=list(team))
 
     def _commit_single(self, award: Award, task: Task, now: float) -> str:
@@ -578,6 +580,7 @@ class RobotAgent:
             route=leg.route if with_route else (),
             box_route=leg.box_route if with_route else (),
             meet_point=leg.job.meet_point,
+            auction_id=self._awarded_in.get(leg.task_id),
         )
         out.actions.append(Send(to=AUCTIONEER_ID, message=msg))
 

@@ -914,7 +914,13 @@ class Auctioneer:
         if rec is None:
             raise _Refuse("unknown_task", f"no task {msg.task_id!r}")
         award = rec.award
-        current = award is not None and not award.withdrawn and msg.sender in award.plan.robots
+        current = (
+            award is not None
+            and not award.withdrawn
+            and msg.sender in award.plan.robots
+            # a late report about a withdrawn award of the same task is not about this one
+            and msg.auction_id in (None, award.auction_id)
+        )
         if award is None or not current or rec.state not in HELD_TASK_STATES:
             if not current and msg.sender in rec.former_holders and msg.route:
                 # it moved for the task before the task was taken back: keep its route whole

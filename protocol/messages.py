@@ -185,7 +185,12 @@ class AwardAck(_Envelope):
 
 
 class TaskProgress(_Envelope):
-    """A robot reports a task started, done or failed, with its timed route for that task."""
+    """A robot reports a task started, done or failed, with its timed route for that task.
+
+    ``auction_id`` names the auction whose award the report is about, so the auctioneer can tell a
+    late report about an award it withdrew from one about the task's current award (the same robot
+    may be awarded the same task again).  ``None`` only from senders that predate the field.
+    """
 
     kind: Literal["task_progress"] = "task_progress"
     task_id: Identifier
@@ -195,6 +200,7 @@ class TaskProgress(_Envelope):
     route: tuple[TimedPoint, ...] = ()
     box_route: tuple[TimedPoint, ...] = ()
     meet_point: Point | None = None
+    auction_id: Identifier | None = None
 
 
 class CancelTask(_Envelope):

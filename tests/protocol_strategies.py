@@ -136,6 +136,7 @@ def messages(
             route=st.lists(TIMED, max_size=4).map(tuple),
             box_route=st.lists(TIMED, max_size=3).map(tuple),
             meet_point=st.one_of(st.none(), POINT),
+            auction_id=st.one_of(st.none(), aid),
         ),
         "cancel": st.builds(CancelTask, **env, task_id=tid, reason=REASON),
     }
@@ -196,6 +197,7 @@ EXAMPLES: dict[str, Message] = {
         route=((1.5, 1.0, 2.0), (3.0, 4.0, 2.5)),
         box_route=((3.0, 10.0, 12.0), (9.25, 25.0, 15.0)),
         meet_point=(4.0, 2.5),
+        auction_id="a1",
     ),
     "cancel": CancelTask(**_ENV, sender="auctioneer", task_id="b1", reason="cancelled"),
 }

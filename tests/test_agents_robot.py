@@ -234,6 +234,7 @@ def test_an_awarded_pair_push_and_visit_run_to_done_with_valid_routes() -> None:
     for robot in ("r1", "r2"):
         statuses = [p.status for p in progress(bus, "b", robot)]
         assert statuses == ["started", "done"]
+        assert {p.auction_id for p in progress(bus, "b", robot)} == {pair.auction_id}
         done = done_route(bus, "b", robot)
         assert done.time == pytest.approx(pair.plan.finish_time)
         assert done.meet_point == pair.plan.meet_point

@@ -489,6 +489,25 @@ def test_ack_timeout_puts_the_task_back_on_the_market() -> None:
     assert m.auctioneer.task_state("v1") is TaskState.COMMITTED and m.auctioneer.task_team("v1") == ("r2",)
 
 
+def test_a_late_report_about_a_withdrawn_award_is_not_taken_for_the_new_one() -> None:
+    """r1 loses v1 to an ack timeout (auction a1), then wins it again (a2).  A report that names
+    a1 is about the withdrawn award: it must not start the task of the a2 award."""
+    m = Market([visit("v1")])
+    m.join("r1", "r2")
+    m.bid("r1", "v1", 2.0)
+    m.fire("deadline")
+    out = m.fire("acks")  # no ack: the a1 award is withdrawn, a2 opens
+    assert [s.message.auction_id for s in sends(out, "call_for_bids")] == ["a2"]
+    m.bid("r1", "v1", 3.0)
+    m.fire("deadline")
+    m.ack("r1", "v1")
+    assert m.auctioneer.task_state("v1") is TaskState.COMMITTED
+    assert refusals(m.progress("r1", "v1", "started", auction_id="a1")) == ["progress_not_holder"]
+    assert m.auctioneer.task_state("v1") is TaskState.COMMITTED
+    assert refusals(m.progress("r1", "v1", "started", auction_id="a2")) == []
+    assert m.auctioneer.task_state("v1") is TaskState.IN_PROGRESS
+
+
 def test_ack_timeout_of_a_pair_where_one_acknowledged() -> None:
     m = Market([push("b1")])
     m.join("r1", "r2")

@@ -52,7 +52,7 @@ PINNED: dict[str, bytes] = {
         b'{"v":1,"swarm":"s1","sender":"r1","msg_id":"m7","kind":"task_progress",'
         b'"task_id":"b1","status":"done","time":9.25,"reason":"",'
         b'"route":[[1.5,1.0,2.0],[3.0,4.0,2.5]],'
-        b'"box_route":[[3.0,10.0,12.0],[9.25,25.0,15.0]],"meet_point":[4.0,2.5]}'
+        b'"box_route":[[3.0,10.0,12.0],[9.25,25.0,15.0]],"meet_point":[4.0,2.5],"auction_id":"a1"}'
     ),
     "cancel": (
         b'{"v":1,"swarm":"s1","sender":"auctioneer","msg_id":"m7","kind":"cancel",'
