@@ -288,3 +288,27 @@ def test_a_suboptimal_plan_is_caught() -> None:
     )
     problems, _ = check_push_plan(oracle, fake, box, helper, goal, 2.0, grid_n=25)
     assert problems and all("worse than brute force" in p for p in problems), problems
+
+
+def test_an_inadmissible_bound_would_be_caught(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Inflate every pair bound by 25 % (no longer admissible): comparing the bounded search with
+    the exhaustive one, as the tests above do, must expose it on these seeded worlds."""
+    from meetpoint.search import PushSearch
+
+    honest = PushSearch.lower_bounds
+
+    def inflated(self: PushSearch, cap: float = float("inf")) -> np.ndarray:
+        return np.asarray(honest(self, cap)) * 1.25
+
+    monkeypatch.setattr(PushSearch, "lower_bounds", inflated)
+    caught = 0
+    for i in range(24):
+        spec = _world_spec(i)
+        oracle = spec.oracle()
+        world = World(**spec.kwargs())
+        box, helper, goal, joint = random_push(oracle, np.random.default_rng(i))
+        args = (world, _mover(box), _mover(helper), goal, joint)
+        bounded = box_push(*args, search="bounded")
+        exhaustive = box_push(*args, search="exhaustive")
+        caught += not rel_close(bounded.team_finish_time, exhaustive.team_finish_time)
+    assert caught > 0
