@@ -24,7 +24,6 @@ import cProfile
 import io
 import itertools
 import math
-import multiprocessing as mp
 import os
 import pstats
 import statistics
@@ -36,6 +35,7 @@ from typing import Any
 
 import numpy as np
 
+from launch_scripts.bench_child import stream_child
 from launch_scripts.worldgen import Point, WorldSpec, random_free_points, random_world
 from meetpoint.types import polyline_length
 
@@ -184,47 +184,28 @@ def run_engine(
     engine: str, spec: WorldSpec, pairs: list[tuple[Point, Point]], budget_s: float
 ) -> EngineResult:
     """Run one engine in a spawned child; stop it once it has used ``budget_s`` seconds."""
-    ctx = mp.get_context("spawn")
-    parent, child = ctx.Pipe(duplex=False)
-    proc = ctx.Process(target=_child, args=(engine, spec, pairs, child), daemon=True)
-    proc.start()
-    child.close()
     result = EngineResult(engine)
-    deadline = time.monotonic() + budget_s
-    try:
-        while True:
-            left = deadline - time.monotonic()
-            if left <= 0 or not parent.poll(left):
-                done = len(result.query_s)
-                result.note = f"over budget {budget_s:.0f} s: " + (
-                    "build not finished" if result.build_s is None else f"{done}/{len(pairs)} queries"
-                )
-                break
-            try:
-                msg = parent.recv()
-            except EOFError:
-                result.note = f"child exited with code {proc.exitcode}"
-                break
-            if msg[0] == "build":
-                result.build_s, result.build_cpu = msg[1], msg[2]
-            elif msg[0] == "query":
-                result.query_s.append(msg[1])
-                result.query_cpu.append(msg[2])
-                result.lengths.append(msg[3])
-                result.paths.append(msg[4])
-            elif msg[0] == "error":
-                result.note = msg[1]
-                break
-            else:
-                break
-    finally:
-        if proc.is_alive():
-            proc.terminate()
-        proc.join(5)
-        if proc.is_alive():
-            proc.kill()
-            proc.join()
-        parent.close()
+
+    def on_message(msg: tuple[Any, ...]) -> bool:
+        if msg[0] == "build":
+            result.build_s, result.build_cpu = msg[1], msg[2]
+        elif msg[0] == "query":
+            result.query_s.append(msg[1])
+            result.query_cpu.append(msg[2])
+            result.lengths.append(msg[3])
+            result.paths.append(msg[4])
+        else:
+            return False
+        return True
+
+    def over_budget() -> str:
+        if result.build_s is None:
+            return f"over budget {budget_s:.0f} s: build not finished"
+        return f"over budget {budget_s:.0f} s: {len(result.query_s)}/{len(pairs)} queries"
+
+    note = stream_child(_child, (engine, spec, pairs), budget_s, on_message, over_budget)
+    if note is not None:
+        result.note = note
     return result
 
 

@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import multiprocessing as mp
 import statistics
 import sys
 import time
@@ -29,6 +28,7 @@ from typing import Any
 
 import numpy as np
 
+from launch_scripts.bench_child import stream_child
 from launch_scripts.worldgen import Point, WorldSpec, random_free_points, random_world
 
 TOLERANCE = 1e-9
@@ -140,41 +140,23 @@ class SizeResult:
 
 
 def run_size(spec: WorldSpec, queries: list[PushQuery], budget_s: float) -> SizeResult:
-    ctx = mp.get_context("spawn")
-    parent, child = ctx.Pipe(duplex=False)
-    proc = ctx.Process(target=_child, args=(spec, queries, child), daemon=True)
-    proc.start()
-    child.close()
     result = SizeResult(spec, queries)
-    deadline = time.monotonic() + budget_s
-    try:
-        while True:
-            left = deadline - time.monotonic()
-            if left <= 0 or not parent.poll(left):
-                result.note = f"over budget {budget_s:.0f} s after {len(result.rows)}/{len(queries)} queries"
-                break
-            try:
-                msg = parent.recv()
-            except EOFError:
-                result.note = f"child exited with code {proc.exitcode}"
-                break
-            if msg[0] == "world":
-                result.build_s, result.nodes = msg[1], msg[2]
-            elif msg[0] == "query":
-                result.rows.append(msg[1])
-            elif msg[0] == "error":
-                result.note = msg[1]
-                break
-            else:
-                break
-    finally:
-        if proc.is_alive():
-            proc.terminate()
-        proc.join(5)
-        if proc.is_alive():
-            proc.kill()
-            proc.join()
-        parent.close()
+
+    def on_message(msg: tuple[Any, ...]) -> bool:
+        if msg[0] == "world":
+            result.build_s, result.nodes = msg[1], msg[2]
+        elif msg[0] == "query":
+            result.rows.append(msg[1])
+        else:
+            return False
+        return True
+
+    def over_budget() -> str:
+        return f"over budget {budget_s:.0f} s after {len(result.rows)}/{len(queries)} queries"
+
+    note = stream_child(_child, (spec, queries), budget_s, on_message, over_budget)
+    if note is not None:
+        result.note = note
     return result
 
 
