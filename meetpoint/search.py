@@ -80,7 +80,6 @@ class SearchResult:
     pairs_evaluated: int
     seconds: float
     evaluated: list[tuple[int, int]] = field(default_factory=list)
-    lower_bounds: FloatArray | None = None
 
 
 def make_side(start: Point, start_time: float, to_node: FloatArray, speed: float,
@@ -287,7 +286,7 @@ class PushSearch:
                 best_value, best_point = value, point
         return SearchResult(
             value=best_value, point=best_point, pairs_total=na * nb, pairs_evaluated=evaluated,
-            seconds=time.perf_counter() - started, evaluated=pairs_seen, lower_bounds=lb,
+            seconds=time.perf_counter() - started, evaluated=pairs_seen,
         )
 
     def _evaluate(self, ia: IntArray, ib: IntArray, cap: float) -> tuple[float, Point | None]:

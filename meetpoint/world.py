@@ -145,7 +145,6 @@ class World:
             empty = np.zeros(0, dtype=np.intp)
             self._one_sided = (empty, empty, np.zeros(0, dtype=bool))
             self._bitangent = (empty, empty, np.zeros(0))
-            self.graph_edges = 0
             return np.zeros((0, 0)), np.zeros((0, 0), dtype=np.int32)
         i, j = np.triu_indices(n, 1)
         pts = self.nodes
@@ -160,7 +159,6 @@ class World:
         i, j = i[ok], j[ok]
         w = np.hypot(*(pts[i] - pts[j]).T)
         self._bitangent = (i, j, w)
-        self.graph_edges = len(w)
         if n <= _FLOYD_MAX_NODES:
             return _floyd_warshall(n, i, j, w)
         # large graphs: scipy's Dijkstra from every node (imported here: robot processes in small
