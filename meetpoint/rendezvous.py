@@ -45,7 +45,7 @@ def rendezvous(
     kb = check_speed(b.speed, "b.speed")
     pa = world.require_free(a.position, "a.position")
     pb = world.require_free(b.position, "b.position")
-    length, path = world.distance(pa, pb), world.path(pa, pb)
+    length, path = world.connect(world.sight(pa, "a.position"), world.sight(pb, "b.position"))
     t_star = max(a.ready_at, b.ready_at, (length + ka * a.ready_at + kb * b.ready_at) / (ka + kb))
     along = min(length, ka * (t_star - a.ready_at))
     head, point = _split(path, along)
@@ -88,8 +88,10 @@ def _in_region(world: World, a: Mover, ka: float, pa: Point, b: Mover, kb: float
     # vertices of region ∩ free: exact value from the world's distances
     verts = _vertices(allowed)
     for v in verts:
+        rv = world.sight(v, "region vertex")
         try:
-            value = max(a.ready_at + world.distance(pa, v) / ka, b.ready_at + world.distance(pb, v) / kb)
+            da, db = world.connect(ra, rv)[0], world.connect(rb, rv)[0]
+            value = max(a.ready_at + da / ka, b.ready_at + db / kb)
         except UnreachableError:
             continue
         if value < best_value:
@@ -126,9 +128,9 @@ def _in_region(world: World, a: Mover, ka: float, pa: Point, b: Mover, kb: float
                 break
     if best_point is None:
         raise InvalidRegionError("no free point of the region can be reached by both movers")
-    path_a = world.path(pa, best_point)
-    path_b = world.path(pb, best_point)
-    da, db = world.distance(pa, best_point), world.distance(pb, best_point)
+    rm = world.sight(best_point, "meeting point")
+    da, path_a = world.connect(ra, rm)
+    db, path_b = world.connect(rb, rm)
     return _meeting(pa, a.ready_at, ka, path_a, pb, b.ready_at, kb, path_b, db, da)
 
 
