@@ -14,14 +14,17 @@ from collections.abc import Sequence
 
 # name -> (module, one-line help)
 SUBCOMMANDS: dict[str, tuple[str, str]] = {
-    "run": ("launch_scripts.swarm_cli", "run a live swarm over zenoh (the main job)"),
-    "simulate": ("launch_scripts.simulate_cli", "run a scenario in the deterministic simulator"),
-    "experiment": ("launch_scripts.experiments", "compare allocation methods on generated scenarios"),
-    "auctioneer": ("launch_scripts.auctioneer_cli", "run one auctioneer process"),
-    "agent": ("launch_scripts.agent_cli", "run one robot agent process"),
-    "hub": ("launch_scripts.hub_cli", "run a zenoh router (hub) a swarm's processes connect to"),
-    "meet": ("launch_scripts.meet_cli", "compute a rendezvous or a box push and print it"),
-    "figures": ("launch_scripts.figures", "draw the paper's figures with the corrected numbers"),
+    "run": ("launch_scripts.commands.run", "run a live swarm over zenoh (the main job)"),
+    "simulate": ("launch_scripts.commands.simulate", "run a scenario in the deterministic simulator"),
+    "experiment": (
+        "launch_scripts.evaluation.experiments",
+        "compare allocation methods on generated scenarios",
+    ),
+    "auctioneer": ("launch_scripts.commands.auctioneer", "run one auctioneer process"),
+    "agent": ("launch_scripts.commands.agent", "run one robot agent process"),
+    "hub": ("launch_scripts.commands.hub", "run a zenoh router (hub) a swarm's processes connect to"),
+    "meet": ("launch_scripts.commands.meet", "compute a rendezvous or a box push and print it"),
+    "figures": ("launch_scripts.plots.figures", "draw the paper's figures with the corrected numbers"),
 }
 
 

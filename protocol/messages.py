@@ -6,7 +6,7 @@ version), ``swarm`` (swarm id), ``sender`` (robot id or ``"auctioneer"``) and ``
 sender).  Units: metres, seconds (on the market clock), metres per second.
 
 Models are frozen, reject unknown fields and reject NaN / infinity, so a decoded message is always
-safe to act on.  A change here is a wire-visible change: ``tests/test_protocol_frames.py`` pins the
+safe to act on.  A change here is a wire-visible change: ``tests/protocol/test_frames.py`` pins the
 serialized frame of every message.
 """
 

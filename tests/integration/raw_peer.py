@@ -23,7 +23,7 @@ import threading
 
 import zenoh
 
-from launch_scripts.zenoh_config import ZenohSettings, build_config
+from launch_scripts.runtime.zenoh_config import ZenohSettings, build_config
 
 _lock = threading.Lock()
 

@@ -19,7 +19,7 @@ from typing import Any
 
 import pytest
 
-from launch_scripts.live import MarketClock, clock_key
+from launch_scripts.runtime.live import MarketClock, clock_key
 from protocol import keys
 from protocol.codec import decode, encode
 from protocol.messages import (

@@ -160,8 +160,8 @@ def test_run_allocates_like_the_simulator(run_dir: Path) -> None:
     allocation (who does what, in which order for a push) is the same unless two bids were
     within that slack of each other, which this scenario avoids.
     """
-    from launch_scripts.scenario import load_scenario
-    from launch_scripts.sim import simulate
+    from launch_scripts.drive.sim import simulate
+    from launch_scripts.scenario.schema import load_scenario
 
     scenario = run_dir / "small.toml"
     scenario.write_text(SMALL)

@@ -1,0 +1,391 @@
+"""Benchmark of the live swarm: ``python -m launch_scripts.bench.live [--robots 5 10 20 50]``.
+
+For each robot count N it runs a generated market (N robots, N visit tasks in a 40 × 30 m
+warehouse, sequential clearing, one award per round) with the real processes of
+``meetmarket run`` (hub, auctioneer, one OS process per robot), kills one robot with ``kill -9``
+as soon as it is mid-task (started, not done), and prints one table row:
+
+- announce-to-award latency: from the auctioneer's put of a call for bids (the wall time of its
+  ``round_open`` log line) to each award of that round as seen by the launcher's session at the
+  hub (median, p99), against the configured bid window — the baseline the latency cannot beat;
+  the ratio is reported.  "hub median" measures from the call as seen at the hub instead (after
+  the router fanned it out to every robot); "deadline->award" from the round's deadline on the
+  market clock to its award seen at the hub: the cost of closing a round (timer wake-up,
+  clearing, the award's trip);
+- tasks allocated per second (awards / wall seconds from the first call to the last award);
+- messages per task (every message put in the swarm, seen at the hub, / tasks);
+- memory of each robot process (psutil, sampled while the market runs): RSS, and also PSS/USS,
+  since RSS counts the shared library pages every process maps;
+- from stopping another robot with SIGSTOP (hung, socket open) to the hub seeing its token
+  vanish: the zenoh lease (1 s) at work;
+- from the ``kill -9`` to the hub seeing the token vanish, to the first call for bids that
+  offers one of the dead robot's tasks again, and to the first re-award of one of them (with
+  sequential clearing that may take several rounds: one award per round);
+- start-up: wall seconds from launch to the market clock.
+
+Goals (issue 5): median latency <= window + 20 ms at 20 robots; 50 robot processes at <= 60 MB
+RSS each.  Nothing here asserts; it measures and prints.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import json
+import math
+import random
+import statistics
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+BASE = """
+name = "bench"
+seed = {seed}
+[world]
+bounds = [0, 0, 40, 30]
+clearance = 0.3
+obstacles = [
+  [[6, 6], [12, 6], [12, 9], [6, 9]],
+  [[16, 6], [22, 6], [22, 9], [16, 9]],
+  [[26, 6], [32, 6], [32, 9], [26, 9]],
+  [[6, 18], [12, 18], [12, 21], [6, 21]],
+  [[16, 18], [22, 18], [22, 21], [16, 21]],
+  [[26, 18], [32, 18], [32, 21], [26, 21]],
+]
+[[robots]]
+id = "r1"
+position = [1, 1]
+speed = 1.0
+[market]
+objective = "makespan"
+clearing = "sequential"
+team_bids = false
+bid_window = {window}
+ack_timeout = 2.0
+"""
+
+
+def bench_scenario(robots: int, tasks: int, window: float, seed: int, folder: Path) -> Path:
+    """A generated scenario file: ``robots`` robots, ``tasks`` visits at free seeded spots."""
+    from launch_scripts.scenario.schema import load_scenario, scenario_from_dict
+    from launch_scripts.swarm.launcher import scenario_with_robot_count
+
+    base_path = folder / "base.toml"
+    base_path.write_text(BASE.format(seed=seed, window=window))
+    scenario = scenario_with_robot_count(load_scenario(base_path), robots)
+    rng = random.Random(seed)
+    world = scenario.world
+    spots: list[tuple[float, float]] = []
+    while len(spots) < tasks:
+        point = (round(rng.uniform(0.5, 39.5), 2), round(rng.uniform(0.5, 29.5), 2))
+        if world.is_free(point):
+            spots.append(point)
+    text = scenario.to_toml()
+    for i, (x, y) in enumerate(spots, 1):
+        text += f'\n[[tasks]]\nid = "v{i}"\nkind = "visit"\nlocation = [{x}, {y}]\n'
+    path = folder / f"bench-{robots}.toml"
+    path.write_text(text)
+    import tomllib
+
+    scenario_from_dict(tomllib.loads(text), source=str(path))  # fail here, not in 50 processes
+    return path
+
+
+@dataclass
+class MemorySampler:
+    """Samples the memory of the robot processes while the run goes on (MB)."""
+
+    every: float = 1.0
+    rss: dict[int, float] = field(default_factory=dict)
+    pss: dict[int, float] = field(default_factory=dict)
+    uss: dict[int, float] = field(default_factory=dict)
+    _last: float = 0.0
+
+    def sample(self, pids: list[int]) -> None:
+        import psutil
+
+        if time.monotonic() - self._last < self.every:
+            return
+        self._last = time.monotonic()
+        for pid in pids:
+            try:
+                info = psutil.Process(pid).memory_full_info()
+            except (psutil.Error, OSError):
+                continue
+            mb = 1024.0 * 1024.0
+            self.rss[pid] = max(self.rss.get(pid, 0.0), info.rss / mb)
+            self.pss[pid] = max(self.pss.get(pid, 0.0), getattr(info, "pss", 0.0) / mb)
+            self.uss[pid] = max(self.uss.get(pid, 0.0), info.uss / mb)
+
+
+@dataclass
+class Row:
+    processes: str
+    robots: int
+    tasks: int
+    window_ms: float
+    median_ms: float | None
+    hub_median_ms: float | None
+    close_median_ms: float | None
+    """From a round's deadline (on the market clock) to its award seen at the hub."""
+    close_p99_ms: float | None
+    """From the call for bids as *seen at the hub* (after its fan-out to every robot)."""
+    p99_ms: float | None
+    tasks_per_s: float | None
+    messages_per_task: float
+    rss_mb: float | None
+    rss_max_mb: float | None
+    pss_mb: float | None
+    uss_mb: float | None
+    kill_to_lost_ms: float | None
+    hang_to_lost_ms: float | None
+    kill_to_reaward_ms: float | None
+    kill_to_offer_ms: float | None
+    startup_s: float | None
+    wall_s: float
+    done: int
+    late_bids: int
+
+
+def run_one(
+    robots: int,
+    tasks: int,
+    window: float,
+    time_scale: float,
+    seed: int,
+    keep_logs: Path | None = None,
+    processes: str = "zygote",
+) -> Row:
+    from launch_scripts.swarm.launcher import Kill, SwarmOptions, percentile, run_swarm
+
+    with tempfile.TemporaryDirectory(prefix="mmb-") as tmp:
+        folder = Path(tmp)
+        path = bench_scenario(robots, tasks, window, seed, folder)
+        memory = MemorySampler()
+        started = time.time()
+        clock_seen: list[float] = []
+
+        def on_update(watch: Any, scenario: Any) -> None:
+            if watch.clock is not None and not clock_seen:
+                clock_seen.append(time.time())
+            robot_pids = []
+            for robot_id in scenario.robot_ids:
+                child = watch.children.get(robot_id)
+                if child is not None and child.running():
+                    with contextlib.suppress(AssertionError):
+                        robot_pids.append(child.pid)
+            memory.sample(robot_pids)
+
+        options = SwarmOptions(
+            scenario_path=path,
+            time_scale=time_scale,
+            # the first robot mid-task is killed, the next one hung (SIGSTOP: only its lease
+            # gives it away)
+            kills=(Kill("*", None), Kill("*", None, hang=True)),
+            wait_robots=300.0,
+            robot_processes=processes,
+            timeout=900.0,
+            log_dir=(keep_logs / f"n{robots}") if keep_logs else folder / "logs",
+        )
+
+        outcome = run_swarm(options, on_update=on_update)
+        wall = time.time() - started
+        watch = outcome.watch
+        hub_latencies = sorted(watch.latencies())
+        sent = announce_times(outcome.log_dir / "auctioneer.log")
+        latencies = sorted(a.wall - sent[a.auction_id] for a in watch.awards if a.auction_id in sent)
+        clock = watch.clock
+        closing = sorted(
+            a.wall - clock.wall_time(watch.deadlines[a.auction_id])
+            for a in watch.awards
+            if clock is not None and a.auction_id in watch.deadlines
+        )
+        awards = watch.awards
+        first_call = min(watch.announced.values()) if watch.announced else None
+        rate = None
+        if awards and first_call is not None:
+            span = max(a.wall for a in awards) - first_call
+            rate = len({a.task_id for a in awards}) / span if span > 0 else None
+        victims = [c for c in outcome.children.values() if c.killed_at is not None]
+        victim = next((c.name for c in victims if not c.hung), "-")
+        hung = next((c.name for c in victims if c.hung), None)
+        killed = outcome.children[victim].killed_at if victim != "-" else None
+        lost = watch.lost.get(victim)
+        reawards = [r for r in watch.reawards() if victim in r["from"]]
+        kill_to_reaward = kill_to_offer = None
+        if killed is not None and reawards:
+            kill_to_reaward = (min(r["wall"] for r in reawards) - killed) * 1000
+        if killed is not None:
+            held = watch.held_by(victim, killed)
+            offers = [w for w, _, ids in watch.calls if w > killed and held & set(ids)]
+            if offers:
+                kill_to_offer = (min(offers) - killed) * 1000
+        alive_pids = [pid for pid in memory.rss if pid != outcome.pids.get(victim)]
+        rss = [memory.rss[p] for p in alive_pids]
+        results = outcome.results
+        statuses = [t["status"] for t in results["tasks"]]
+        return Row(
+            processes=processes,
+            robots=robots,
+            tasks=tasks,
+            window_ms=window * 1000,
+            median_ms=percentile(latencies, 50) * 1000 if latencies else None,
+            p99_ms=percentile(latencies, 99) * 1000 if latencies else None,
+            hub_median_ms=percentile(hub_latencies, 50) * 1000 if hub_latencies else None,
+            close_median_ms=percentile(closing, 50) * 1000 if closing else None,
+            close_p99_ms=percentile(closing, 99) * 1000 if closing else None,
+            tasks_per_s=rate,
+            messages_per_task=sum(watch.messages.values()) / max(1, tasks),
+            rss_mb=statistics.median(rss) if rss else None,
+            rss_max_mb=max(rss) if rss else None,
+            pss_mb=statistics.median(memory.pss[p] for p in alive_pids) if alive_pids else None,
+            uss_mb=statistics.median(memory.uss[p] for p in alive_pids) if alive_pids else None,
+            kill_to_lost_ms=None if killed is None or lost is None else (lost - killed) * 1000,
+            hang_to_lost_ms=_delay_ms(outcome.children[hung].killed_at, watch.lost.get(hung))
+            if hung
+            else None,
+            kill_to_reaward_ms=kill_to_reaward,
+            kill_to_offer_ms=kill_to_offer,
+            startup_s=clock_seen[0] - started if clock_seen else None,
+            wall_s=wall,
+            done=statuses.count("done"),
+            late_bids=sum(n for r, n in results.get("refusals", {}).items() if "late" in r),
+        )
+
+
+def announce_times(log: Path) -> dict[str, float]:
+    """auction id -> Unix time the auctioneer sent its call for bids (its ``round_open`` line,
+    logged right after the put)."""
+    out: dict[str, float] = {}
+    for line in log.read_text(encoding="utf-8", errors="replace").splitlines():
+        if '"round_open"' not in line:
+            continue
+        try:
+            item = json.loads(line)
+        except ValueError:
+            continue
+        out.setdefault(item["auction"], float(item["wall"]))
+    return out
+
+
+def _delay_ms(start: float | None, end: float | None) -> float | None:
+    return None if start is None or end is None else (end - start) * 1000
+
+
+def _fmt(value: float | None, digits: int = 0) -> str:
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return "-"
+    return f"{value:.{digits}f}"
+
+
+COLUMNS = (
+    "processes",
+    "robots",
+    "tasks",
+    "window ms",
+    "median ms",
+    "p99 ms",
+    "hub median ms",
+    "median/window",
+    "deadline->award ms (p99)",
+    "tasks/s",
+    "msgs/task",
+    "RSS MB (max)",
+    "PSS MB",
+    "USS MB",
+    "kill->lost ms",
+    "hang->lost ms",
+    "kill->re-offer ms",
+    "kill->re-award ms",
+    "startup s",
+    "wall s",
+    "done",
+    "late bids",
+)
+
+
+def table_rows(rows: list[Row]) -> list[list[str]]:
+    out = []
+    for r in rows:
+        ratio = None if r.median_ms is None else r.median_ms / r.window_ms
+        out.append(
+            [
+                r.processes,
+                str(r.robots),
+                str(r.tasks),
+                _fmt(r.window_ms),
+                _fmt(r.median_ms, 1),
+                _fmt(r.p99_ms, 1),
+                _fmt(r.hub_median_ms, 1),
+                _fmt(ratio, 3),
+                f"{_fmt(r.close_median_ms, 1)} ({_fmt(r.close_p99_ms, 1)})",
+                _fmt(r.tasks_per_s, 2),
+                _fmt(r.messages_per_task, 1),
+                f"{_fmt(r.rss_mb)} ({_fmt(r.rss_max_mb)})",
+                _fmt(r.pss_mb),
+                _fmt(r.uss_mb),
+                _fmt(r.kill_to_lost_ms, 1),
+                _fmt(r.hang_to_lost_ms),
+                _fmt(r.kill_to_offer_ms),
+                _fmt(r.kill_to_reaward_ms),
+                _fmt(r.startup_s, 1),
+                _fmt(r.wall_s, 1),
+                f"{r.done}/{r.tasks}",
+                str(r.late_bids),
+            ]
+        )
+    return out
+
+
+def print_table(rows: list[Row]) -> None:
+    """A Markdown table (pastes into a note as is)."""
+    body = table_rows(rows)
+    widths = [max(len(c), *(len(row[i]) for row in body)) for i, c in enumerate(COLUMNS)]
+    line = "| " + " | ".join(c.rjust(w) for c, w in zip(COLUMNS, widths, strict=True)) + " |"
+    print(line)
+    print("|" + "|".join("-" * (w + 1) + ":" for w in widths) + "|")
+    for row in body:
+        print("| " + " | ".join(c.rjust(w) for c, w in zip(row, widths, strict=True)) + " |")
+    sys.stdout.flush()
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--robots", type=int, nargs="+", default=[5, 10, 20])
+    parser.add_argument("--tasks-per-robot", type=float, default=1.0)
+    parser.add_argument("--window", type=float, default=0.2, help="bid window (wall s)")
+    parser.add_argument("--time-scale", type=float, default=20.0)
+    parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument(
+        "--baseline-spawn",
+        type=int,
+        nargs="*",
+        default=[],
+        metavar="N",
+        help="also run these robot counts with one `meetmarket agent` subprocess per robot "
+        "(the spawn baseline for start-up time and memory)",
+    )
+    parser.add_argument(
+        "--keep-logs",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="keep every process's log under DIR/n<robots>/",
+    )
+    args = parser.parse_args(argv)
+    rows = []
+    runs = [(n, "zygote") for n in args.robots] + [(n, "spawn") for n in args.baseline_spawn]
+    for n, processes in runs:
+        tasks = max(1, round(n * args.tasks_per_robot))
+        print(f"running {n} robots ({processes}), {tasks} tasks ...", file=sys.stderr, flush=True)
+        rows.append(run_one(n, tasks, args.window, args.time_scale, args.seed, args.keep_logs, processes))
+        print_table(rows)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

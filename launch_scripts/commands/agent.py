@@ -1,0 +1,127 @@
+"""``meetmarket agent --id r1 --scenario F``: run one robot of a live swarm in this process.
+
+The robot holds its liveliness token (``meetmarket/<swarm>/robot/<id>/alive``), waits for the
+auctioneer's market clock, bids, executes its awards on the scaled wall clock and reports
+progress.  It exits on SIGINT/SIGTERM, or when the auctioneer's token disappears after the market
+(``--stay`` keeps it running for the next one).  Logs are JSON lines on stderr.
+
+Alone on a machine it connects to ``tcp/127.0.0.1:7447`` (where ``meetmarket auctioneer``
+listens); give ``--connect tcp/HOST:PORT`` to join a swarm elsewhere.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import sys
+from typing import Any
+
+AWARD_MARGIN = 0.1
+"""Wall seconds between an auction's deadline and the earliest start of the work it awards."""
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    from launch_scripts.commands.auctioneer import DEFAULT_ENDPOINT, add_common_arguments
+    from launch_scripts.runtime.zenoh_config import add_zenoh_arguments
+
+    parser.add_argument("--id", required=True, metavar="ROBOT", help="this robot's id")
+    add_common_arguments(parser)
+    parser.add_argument(
+        "--clock-timeout",
+        type=float,
+        default=None,
+        metavar="S",
+        help="give up if no auctioneer has published the market clock after S seconds (default: wait)",
+    )
+    parser.add_argument(
+        "--stay",
+        action="store_true",
+        help="keep running when the auctioneer leaves (default: exit with it)",
+    )
+    add_zenoh_arguments(parser, default_connect=[DEFAULT_ENDPOINT])
+
+
+def warm_up(robot: Any, scenario: Any) -> None:
+    """Plan the paths the first call for bids will ask for, before the robot shows its token.
+
+    A robot's first pricing plans a path from its start to every task (tens of ms for 50 tasks);
+    fifty robots doing that at once on two cores miss a 0.2 s bid window.  A robot whose
+    liveliness token is up is ready to bid at once.
+    """
+    from meetpoint import GeometryError
+
+    start = tuple(robot.schedule.origin_position)
+    for task in scenario.protocol_tasks():
+        for a, b in _warm_pairs(start, task):
+            with contextlib.suppress(GeometryError):
+                robot.geometry.distance(a, b)
+
+
+def _warm_pairs(start: Any, task: Any) -> list[tuple[Any, Any]]:
+    if task.kind == "visit":
+        return [(start, tuple(task.location))]
+    if task.kind == "push":
+        return [(start, tuple(task.box)), (tuple(task.box), tuple(task.goal))]
+    return []
+
+
+def _fail(message: str, code: int = 2) -> int:
+    print(f"meetmarket agent: error: {message}", file=sys.stderr)
+    return code
+
+
+def run(args: argparse.Namespace) -> int:
+    from launch_scripts.commands.auctioneer import load_live_scenario
+    from launch_scripts.scenario.schema import ScenarioError
+
+    try:
+        scenario = load_live_scenario(args)
+    except (ScenarioError, ValueError) as error:
+        return _fail(str(error))
+    return run_loaded(scenario, args)
+
+
+def run_loaded(scenario: Any, args: argparse.Namespace) -> int:
+    """Run robot ``args.id`` of an already loaded ``scenario`` (also used by the robot host)."""
+    from launch_scripts.runtime.live import MarketClock, configure_logging, run_robot_node
+    from launch_scripts.runtime.zenoh_config import ZenohConfigError, config_from_args
+
+    if args.id not in scenario.robot_ids:
+        return _fail(
+            f"--id {args.id!r} is not a robot of {scenario.source}; its robots are "
+            f"{', '.join(scenario.robot_ids)}"
+        )
+    try:
+        config = config_from_args(args)
+    except ZenohConfigError as error:
+        return _fail(str(error))
+
+    from agents.robot import RobotAgent
+
+    swarm = args.swarm or scenario.name
+    spec = scenario.robot(args.id)
+    robot = RobotAgent(spec.id, swarm, scenario.world, spec.position, spec.speed)
+    warm_up(robot, scenario)
+
+    def make_robot(clock: MarketClock) -> RobotAgent:
+        # Awards reach a live robot some milliseconds after the deadline: plan work to start
+        # no earlier than AWARD_MARGIN wall seconds after it (a market-time margin, so it is
+        # known only with the clock's time scale).
+        robot.start_margin = AWARD_MARGIN * clock.time_scale
+        return robot
+
+    logger = configure_logging(args.id, args.log_level)
+    try:
+        report = run_robot_node(
+            make_robot,
+            swarm=swarm,
+            robot_id=args.id,
+            config=config,
+            logger=logger,
+            parent_pid=args.parent_pid,
+            clock_timeout=args.clock_timeout,
+            stay_after_market=args.stay,
+        )
+    except ZenohConfigError as error:
+        return _fail(str(error))
+    return report.exit_code

@@ -1,0 +1,181 @@
+"""``meetmarket auctioneer --scenario F``: run the auctioneer of a live swarm in this process.
+
+It waits for every robot of the scenario to show its liveliness token (``--wait-robots``), fixes
+the market clock, runs the market over zenoh until every task is done, failed or cancelled, and
+writes the results JSON (``--out``, the same format as ``meetmarket simulate``, plus a ``live``
+section) or prints it on stdout.  Logs are JSON lines on stderr.
+
+Alone on a machine it listens on ``tcp/127.0.0.1:7447`` so robots started with
+``meetmarket agent --id r1 --scenario F`` find it; across machines give ``--listen`` (and the
+robots ``--connect``), or point everything at a zenoh router.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
+"""Where a stand-alone auctioneer listens and a stand-alone robot connects."""
+DEFAULT_TIME_SCALE = 10.0
+"""Market seconds per wall second (robots move ten times faster than real time)."""
+
+
+JOIN_TIMEOUT = 5.0
+"""Wall seconds the market waits for robots' first RobotState after it starts (the robots'
+liveliness tokens are already up by then, so this only matters on a very loaded machine)."""
+
+
+def add_common_arguments(parser: argparse.ArgumentParser) -> None:
+    """Flags shared by ``auctioneer`` and ``agent``: the scenario, the swarm, logging."""
+    parser.add_argument(
+        "--scenario",
+        required=True,
+        metavar="FILE",
+        help="the scenario TOML file (or the name of a bundled one)",
+    )
+    parser.add_argument(
+        "--robots",
+        type=int,
+        default=None,
+        metavar="N",
+        help="use N robots: the scenario's first N, or more generated at free positions "
+        "(every process of the swarm must be given the same N)",
+    )
+    parser.add_argument("--swarm", default=None, metavar="ID", help="swarm id (default: the scenario's name)")
+    parser.add_argument("--log-level", default="info", choices=("debug", "info", "warning"))
+    parser.add_argument("--parent-pid", type=int, default=None, help=argparse.SUPPRESS)
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    from launch_scripts.runtime.zenoh_config import add_zenoh_arguments
+
+    add_common_arguments(parser)
+    parser.add_argument(
+        "--time-scale",
+        type=float,
+        default=DEFAULT_TIME_SCALE,
+        metavar="X",
+        help=f"market seconds per wall second (default {DEFAULT_TIME_SCALE:g}); the robots "
+        "learn it from the auctioneer",
+    )
+    parser.add_argument("--out", metavar="FILE", help="write the results JSON here (else stdout)")
+    parser.add_argument(
+        "--wait-robots",
+        type=float,
+        default=60.0,
+        metavar="S",
+        help="seconds to wait for every robot's liveliness token before starting (default 60)",
+    )
+    add_zenoh_arguments(parser, default_listen=[DEFAULT_ENDPOINT])
+
+
+def load_live_scenario(args: argparse.Namespace) -> Any:
+    """The scenario named by ``--scenario`` with ``--robots`` applied (errors: ScenarioError)."""
+    from launch_scripts.scenario.schema import load_scenario, resolve_scenario_path
+    from launch_scripts.swarm.launcher import scenario_with_robot_count
+
+    scenario = load_scenario(resolve_scenario_path(args.scenario))
+    if args.robots is not None:
+        scenario = scenario_with_robot_count(scenario, args.robots)
+    return scenario
+
+
+def live_market_config(scenario: Any, time_scale: float) -> Any:
+    """The auctioneer's :class:`MarketConfig` for a live run.
+
+    ``[market] bid_window`` and ``ack_timeout`` (and :data:`JOIN_TIMEOUT`) are wall seconds; the
+    state machine counts in market seconds, so they are multiplied by ``time_scale``.
+    """
+    from auctioneer.config import MarketConfig
+
+    return MarketConfig(
+        objective=scenario.market.objective,
+        clearing=scenario.market.clearing,
+        team_bids=scenario.market.team_bids,
+        bid_window=scenario.market.bid_window * time_scale,
+        ack_timeout=scenario.market.ack_timeout * time_scale,
+        join_timeout=JOIN_TIMEOUT * time_scale,
+    )
+
+
+def _fail(message: str, code: int = 2) -> int:
+    print(f"meetmarket auctioneer: error: {message}", file=sys.stderr)
+    return code
+
+
+def write_atomically(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` so a reader never sees half a file."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    partial = path.with_name(f".{path.name}.{os.getpid()}.partial")
+    partial.write_text(text, encoding="utf-8")
+    os.replace(partial, path)
+
+
+def run(args: argparse.Namespace) -> int:
+    from launch_scripts.runtime.live import configure_logging, run_auctioneer_node
+    from launch_scripts.runtime.zenoh_config import ZenohConfigError, config_from_args
+    from launch_scripts.scenario.schema import ScenarioError
+
+    if not (args.time_scale > 0 and args.time_scale < float("inf")):
+        return _fail(f"--time-scale must be a positive number, got {args.time_scale}")
+    try:
+        scenario = load_live_scenario(args)
+    except ScenarioError as error:
+        return _fail(str(error))
+    except ValueError as error:  # --robots out of range
+        return _fail(str(error))
+    swarm = args.swarm or scenario.name
+    try:
+        config = config_from_args(args)
+    except ZenohConfigError as error:
+        return _fail(str(error))
+
+    from auctioneer.auctioneer import Auctioneer
+
+    machine = Auctioneer(
+        swarm,
+        scenario.protocol_tasks(),
+        live_market_config(scenario, args.time_scale),
+        scenario.robot_ids,
+        cancellations=scenario.cancellations,
+    )
+    logger = configure_logging("auctioneer", args.log_level)
+    started = time.time()
+    try:
+        report = run_auctioneer_node(
+            machine,
+            swarm=swarm,
+            config=config,
+            expected_robots=scenario.robot_ids,
+            time_scale=args.time_scale,
+            logger=logger,
+            finished=lambda: bool(machine.finished),
+            wait_robots=args.wait_robots,
+            parent_pid=args.parent_pid,
+        )
+    except ZenohConfigError as error:
+        return _fail(str(error))
+    if report.reason != "finished":
+        return report.exit_code or 1
+    results = dict(machine.results())
+    results["scenario"] = scenario.name
+    results["seed"] = scenario.seed
+    results["live"] = {
+        "swarm": swarm,
+        "time_scale": args.time_scale,
+        "bid_window_wall": scenario.market.bid_window,
+        "wall_seconds": round(time.time() - started, 3),
+        "auctioneer": report.stats,
+    }
+    text = json.dumps(results, indent=2, allow_nan=False) + "\n"
+    if args.out:
+        write_atomically(Path(args.out), text)
+    else:
+        sys.stdout.write(text)
+    return 0

@@ -1,0 +1,99 @@
+"""``meetmarket simulate SCENARIO``: run a scenario in the deterministic simulator.
+
+Prints a results table, and on request writes the results JSON (``--out``), the event log
+(``--log``, one JSON object per line) and a picture of the routes (``--plot``).  A bad scenario is
+one line on stderr and exit code 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from launch_scripts.scenario.schema import (
+    ScenarioError,
+    bundled_scenarios,
+    load_scenario,
+    resolve_scenario_path,
+)
+
+
+def configure(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "scenario",
+        nargs="?",
+        help="a scenario TOML file, or the name of a bundled one "
+        f"({', '.join(bundled_scenarios())}); default: warehouse",
+    )
+    parser.add_argument("--out", metavar="FILE", help="write the results JSON here")
+    parser.add_argument("--plot", metavar="FILE", help="draw routes and meet points to this PNG")
+    parser.add_argument("--log", metavar="FILE", help="write the event log (JSON lines) here")
+    parser.add_argument(
+        "--clearing", choices=("sequential", "combinatorial"), help="override [market] clearing"
+    )
+    parser.add_argument(
+        "--objective", choices=("makespan", "total-time"), help="override [market] objective"
+    )
+    parser.add_argument(
+        "--team-bids",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="override [market] team_bids",
+    )
+    parser.add_argument("--quiet", action="store_true", help="do not print the results table")
+
+
+def _fail(message: str, code: int) -> int:
+    print(f"meetmarket simulate: error: {message}", file=sys.stderr)
+    return code
+
+
+def run(args: argparse.Namespace) -> int:
+    from launch_scripts.drive.sim import SimulationError, simulate
+    from launch_scripts.evaluation.results import ResultsError, print_results_table, write_results
+
+    try:
+        scenario = load_scenario(resolve_scenario_path(args.scenario))
+    except ScenarioError as exc:
+        return _fail(str(exc), 2)
+    overrides = {
+        key: value
+        for key, value in (
+            ("clearing", args.clearing),
+            ("objective", args.objective),
+            ("team_bids", args.team_bids),
+        )
+        if value is not None
+    }
+    if overrides:
+        scenario = scenario.with_market(**overrides)
+
+    try:
+        outcome = simulate(scenario)
+    except SimulationError as exc:
+        return _fail(f"simulation of {scenario.source} failed: {exc}", 1)
+
+    if not args.quiet:
+        from rich.console import Console
+
+        print_results_table(outcome.results, Console())
+    try:
+        if args.log:
+            outcome.write_log(args.log)
+        if args.out:
+            write_results(outcome.results, args.out)
+        if args.plot:
+            from launch_scripts.plots.routes import plot_routes
+
+            plot_routes(scenario, outcome.results, args.plot)
+    except OSError as exc:
+        return _fail(f"cannot write {exc.filename}: {exc.strerror}", 2)
+    except ResultsError as exc:
+        return _fail(f"the simulator produced invalid results: {exc}", 1)
+    if not outcome.finished:
+        return _fail(
+            f"the run stopped at t={outcome.end_time:.2f} s with tasks still open "
+            f"([sim] horizon = {scenario.sim.horizon:g} s, or no event left)",
+            1,
+        )
+    return 0

@@ -1,0 +1,846 @@
+"""The zenoh driver for one state machine (an ``Auctioneer`` or a ``RobotAgent``) in one process.
+
+The state machines are sans-I/O (``start(now)``, ``handle(event, now) -> [Action]``); this module
+is the thin layer that moves their bytes over zenoh and gives them a clock:
+
+- zenoh callbacks only enqueue ``(arrival wall time, key, raw bytes)`` (or a liveliness change) on
+  one queue: a slow handler must never stall zenoh's callback threads (ZENOH-NOTES "Pitfalls");
+- one worker thread decodes (``protocol.codec``; a decode failure becomes a ``Rejected`` event,
+  logged, never a crash), calls ``handle(event, now)`` and performs the actions:
+  ``Send`` -> ``put`` on ``protocol.keys.key_for_send`` with ``CongestionControl.BLOCK`` (bids,
+  awards and acks must arrive), ``StartTimer``/``CancelTimer`` -> a timer heap in the worker,
+  ``Log`` -> one JSON line on the process log;
+- messages and due timers are handled in order of time; a message that arrived before a timer's
+  due time is handled first (the simulator's rule: at equal times messages before timers).  A
+  message is handled at the present market time, capped at the next due timer's time; a timer
+  at its own time, or the present if the worker is late.
+
+Market time is ``(wall seconds since the shared epoch) * time_scale`` (:class:`MarketClock`).  All
+processes of a swarm share one epoch: the auctioneer chooses it once every expected robot's
+liveliness token is up, publishes it on the swarm's clock key (and answers queries for it, for
+robots that join later), and only then starts; a robot starts when it learns the clock.
+"""
+
+from __future__ import annotations
+
+import heapq
+import itertools
+import json
+import logging
+import os
+import queue
+import signal
+import sys
+import threading
+import time
+import traceback
+from collections import Counter, deque
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from contextlib import ExitStack, contextmanager
+from dataclasses import dataclass, field
+from types import FrameType
+from typing import Any, Protocol
+
+import zenoh
+
+from protocol import codec, keys
+from protocol.actions import (
+    Action,
+    CancelTimer,
+    Event,
+    LocalEvent,
+    Log,
+    PeerJoined,
+    PeerLost,
+    Rejected,
+    Send,
+    StartTimer,
+    TimerFired,
+)
+from protocol.messages import AUCTIONEER_ID
+
+LOGGER_NAME = "meetmarket.live"
+POLL_INTERVAL = 0.1
+"""Seconds the worker sleeps at most between checks of its stop flag and parent process."""
+
+
+class StateMachine(Protocol):
+    """What the driver needs of an ``Auctioneer`` or a ``RobotAgent``."""
+
+    def start(self, now: float) -> list[Action]: ...
+
+    def handle(self, event: Event, now: float) -> list[Action]: ...
+
+
+# --------------------------------------------------------------------------- the market clock
+
+
+@dataclass(frozen=True, slots=True)
+class MarketClock:
+    """Market time = (wall seconds since ``epoch``) × ``time_scale``.
+
+    ``epoch`` is Unix time (s) shared by every process of a swarm; ``time_scale`` is market
+    seconds per wall second (10: robots move ten times faster than real time).
+    """
+
+    epoch: float
+    time_scale: float
+
+    def __post_init__(self) -> None:
+        if not (self.time_scale > 0 and self.time_scale < float("inf")):
+            raise ValueError(f"time_scale must be a positive number, got {self.time_scale!r}")
+
+    def market_time(self, wall: float) -> float:
+        """Market seconds at Unix time ``wall`` (never negative)."""
+        return max(0.0, (wall - self.epoch) * self.time_scale)
+
+    def wall_time(self, market: float) -> float:
+        """Unix time at which the market clock reads ``market`` seconds."""
+        return self.epoch + market / self.time_scale
+
+    def now(self) -> float:
+        return self.market_time(time.time())
+
+    def to_bytes(self, swarm: str) -> bytes:
+        return json.dumps({"swarm": swarm, "epoch": self.epoch, "time_scale": self.time_scale}).encode()
+
+    @classmethod
+    def from_bytes(cls, data: bytes, swarm: str) -> MarketClock:
+        """The clock announced in ``data``; ``ValueError`` with a reason if it is not one."""
+        try:
+            fields = json.loads(data)
+            if fields["swarm"] != swarm:
+                raise ValueError(f"clock is for swarm {fields['swarm']!r}, not {swarm!r}")
+            return cls(epoch=float(fields["epoch"]), time_scale=float(fields["time_scale"]))
+        except (KeyError, TypeError, json.JSONDecodeError) as error:
+            raise ValueError(f"malformed clock announcement: {error}") from None
+
+
+# --------------------------------------------------------------------------- timers
+
+
+class TimerHeap:
+    """Named one-shot timers on the market clock; restarting a name replaces it (lazy deletion)."""
+
+    def __init__(self) -> None:
+        self._heap: list[tuple[float, int, str]] = []
+        self._live: dict[str, int] = {}
+        self._seq = itertools.count()
+
+    def start(self, name: str, at: float) -> None:
+        seq = next(self._seq)
+        self._live[name] = seq
+        heapq.heappush(self._heap, (at, seq, name))
+
+    def cancel(self, name: str) -> None:
+        self._live.pop(name, None)
+
+    def _drop_stale(self) -> None:
+        while self._heap and self._live.get(self._heap[0][2]) != self._heap[0][1]:
+            heapq.heappop(self._heap)
+
+    def next_at(self) -> float | None:
+        """Market time of the earliest live timer, or ``None``."""
+        self._drop_stale()
+        return self._heap[0][0] if self._heap else None
+
+    def pop(self) -> tuple[float, str]:
+        """Remove and return ``(at, name)`` of the earliest live timer."""
+        self._drop_stale()
+        at, _, name = heapq.heappop(self._heap)
+        del self._live[name]
+        return at, name
+
+    def __len__(self) -> int:
+        return len(self._live)
+
+
+# --------------------------------------------------------------------------- structured logging
+
+
+class JsonLineFormatter(logging.Formatter):
+    """One JSON object per line: ``{"wall", "level", "node", "event", ...detail}``."""
+
+    def __init__(self, node: str) -> None:
+        super().__init__()
+        self.node = node
+
+    def format(self, record: logging.LogRecord) -> str:
+        line: dict[str, Any] = {
+            "wall": round(record.created, 4),
+            "level": record.levelname.lower(),
+            "node": self.node,
+        }
+        fields = getattr(record, "fields", None)
+        if isinstance(fields, dict):
+            line.update(fields)
+        else:
+            line["event"] = "message"
+            line["text"] = record.getMessage()
+        if record.exc_info:
+            line["traceback"] = "".join(traceback.format_exception(*record.exc_info))
+        return json.dumps(line, default=str)
+
+
+def configure_logging(node: str, level: str = "info", stream: Any = None) -> logging.Logger:
+    """The process's JSON-lines logger (to stderr unless ``stream`` is given)."""
+    logger = logging.getLogger(LOGGER_NAME)
+    logger.handlers.clear()
+    handler = logging.StreamHandler(stream or sys.stderr)
+    handler.setFormatter(JsonLineFormatter(node))
+    logger.addHandler(handler)
+    logger.setLevel(level.upper())
+    logger.propagate = False
+    return logger
+
+
+_LEVELS = {
+    "debug": logging.DEBUG,
+    "info": logging.INFO,
+    "warning": logging.WARNING,
+    "error": logging.ERROR,
+}
+
+
+_RESERVED_FIELDS = frozenset({"wall", "level", "node", "event", "market_time"})
+
+
+def log_event(
+    logger: logging.Logger,
+    level: str,
+    event: str,
+    detail: dict[str, Any] | None = None,
+    **more: Any,
+) -> None:
+    """One JSON log line; ``detail`` keys that clash with the line's own get a ``detail_``
+    prefix (a state machine's ``Log.detail`` may well contain ``"event"``)."""
+    fields: dict[str, Any] = {"event": event}
+    for key, value in itertools.chain((detail or {}).items(), more.items()):
+        fields[f"detail_{key}" if key in _RESERVED_FIELDS and key in fields else key] = value
+    logger.log(_LEVELS.get(level, logging.INFO), event, extra={"fields": fields})
+
+
+# --------------------------------------------------------------------------- the driver
+
+
+@dataclass(frozen=True, slots=True)
+class _Inbound:
+    arrival: float
+    """Unix time (s) the callback saw it."""
+    key: str
+    payload: bytes | None = None
+    local: LocalEvent | None = None
+
+
+Decoder = Callable[[bytes], Any]
+KeyForSend = Callable[[str, Send], str]
+
+
+@dataclass
+class DriverStats:
+    """What one driver saw and did, for the run report and the benchmark."""
+
+    received: Counter[str] = field(default_factory=Counter)
+    sent: Counter[str] = field(default_factory=Counter)
+    rejected: int = 0
+    handler_errors: int = 0
+    timers_fired: int = 0
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "received": dict(self.received),
+            "sent": dict(self.sent),
+            "rejected": self.rejected,
+            "handler_errors": self.handler_errors,
+            "timers_fired": self.timers_fired,
+        }
+
+
+class LiveDriver:
+    """Drives one state machine: zenoh callbacks enqueue, :meth:`run_worker` handles.
+
+    ``publish(key, payload)`` performs a ``Send`` (a BLOCK ``put`` in production; tests may pass
+    anything).  ``finished()`` is polled after every step; when it returns true the worker stops.
+    ``key_check(key, message)`` may return a reason to refuse a message that arrived on a key it
+    does not belong on (e.g. a bid on another robot's bid key); the default accepts everything.
+    With ``alive_senders_only`` a message whose sender holds no liveliness token (as of the
+    ``PeerJoined``/``PeerLost`` events handled so far) is refused the same way: on the live bus
+    liveliness, not a self-declared ``RobotState``, says who is in the swarm.
+    """
+
+    def __init__(
+        self,
+        *,
+        machine: StateMachine | None,
+        node_id: str,
+        swarm: str,
+        publish: Callable[[str, bytes], None],
+        logger: logging.Logger,
+        finished: Callable[[], bool] = lambda: False,
+        key_for_send: KeyForSend = keys.key_for_send,
+        decode: Decoder = codec.decode,
+        encode: Callable[[Any], bytes] = codec.encode,
+        decode_errors: tuple[type[BaseException], ...] = (codec.ProtocolError,),
+        key_check: Callable[[str, Any], str | None] | None = None,
+        alive_senders_only: bool = False,
+    ) -> None:
+        self.machine = machine
+        self.node_id = node_id
+        self.swarm = swarm
+        self._publish = publish
+        self._key_for_send = key_for_send
+        self._decode = decode
+        self._encode = encode
+        self._decode_errors = decode_errors
+        self.logger = logger
+        self._finished = finished
+        self._key_check = key_check
+        self._alive_senders_only = alive_senders_only
+        self.alive_peers: set[str] = set()
+        """Robots whose liveliness token is up, in the order the worker handled the changes."""
+        self._inbox: queue.SimpleQueue[_Inbound] = queue.SimpleQueue()
+        self._timers = TimerHeap()
+        self._stop = threading.Event()
+        self._last_now = 0.0
+        self.clock: MarketClock | None = None
+        self.stats = DriverStats()
+        self.done = threading.Event()
+        """Set when the worker has stopped (finished, asked to stop, or crashed)."""
+        self.failure: BaseException | None = None
+
+    # ---- called from zenoh callback threads: enqueue only
+    def on_sample(self, sample: zenoh.Sample) -> None:
+        self._inbox.put(_Inbound(time.time(), str(sample.key_expr), sample.payload.to_bytes()))
+
+    def on_bytes(self, key: str, payload: bytes) -> None:
+        self._inbox.put(_Inbound(time.time(), key, payload))
+
+    def on_local(self, event: LocalEvent, key: str = "") -> None:
+        self._inbox.put(_Inbound(time.time(), key, local=event))
+
+    def stop(self) -> None:
+        self._stop.set()
+        self._inbox.put(_Inbound(time.time(), "", local=None))  # wake the worker
+
+    @property
+    def stopping(self) -> bool:
+        return self._stop.is_set()
+
+    # ---- the worker
+    def run_worker(self, clock: MarketClock, *, alive: Callable[[], bool] = lambda: True) -> None:
+        """Start the machine on ``clock`` and handle events until stopped or finished.
+
+        ``alive()`` is checked every :data:`POLL_INTERVAL` (e.g. "is my parent process still
+        there"); when it turns false the worker stops.
+        """
+        self.clock = clock
+        try:
+            if self.machine is None:
+                raise RuntimeError("LiveDriver.run_worker: no state machine to drive")
+            self._perform(self.machine.start(self._market_now(time.time())))
+            pending: deque[_Inbound] = deque()
+            while not self._stop.is_set() and not self._finished():
+                self._wait_for_work(pending)
+                self._step(pending)
+                if not alive():
+                    log_event(self.logger, "warning", "parent_gone")
+                    break
+        except BaseException as error:  # a crash of the worker must still end the process
+            self.failure = error
+            self.logger.error(
+                "worker_crashed",
+                exc_info=True,
+                extra={"fields": {"event": "worker_crashed", "error": repr(error)}},
+            )
+        finally:
+            self.done.set()
+
+    def _market_now(self, wall: float) -> float:
+        assert self.clock is not None
+        self._last_now = max(self._last_now, self.clock.market_time(wall))
+        return self._last_now
+
+    def _now_for_message(self) -> float:
+        """Market time to handle a message at: the present, but not past the next due timer.
+
+        A message handled before a timer arrived before that timer was due: it must not look
+        as if it came after (a bid that arrived in time is never late because the worker was
+        busy).  Otherwise the present, so the machine's own deadlines start from when it acts.
+        """
+        assert self.clock is not None
+        now = self.clock.now()
+        next_at = self._timers.next_at()
+        if next_at is not None:
+            now = min(now, next_at)
+        self._last_now = max(self._last_now, now)
+        return self._last_now
+
+    def _wait_for_work(self, pending: deque[_Inbound]) -> None:
+        """Move queued items to ``pending``, blocking until one arrives or a timer is due."""
+        assert self.clock is not None
+        if not pending:
+            next_at = self._timers.next_at()
+            timeout = POLL_INTERVAL
+            if next_at is not None:
+                timeout = min(timeout, max(0.0, self.clock.wall_time(next_at) - time.time()))
+            try:
+                pending.append(self._inbox.get(timeout=timeout) if timeout > 0 else self._inbox.get_nowait())
+            except queue.Empty:
+                return
+        self._drain_inbox(pending)
+
+    def _drain_inbox(self, pending: deque[_Inbound]) -> None:
+        while True:
+            try:
+                pending.append(self._inbox.get_nowait())
+            except queue.Empty:
+                return
+
+    def _step(self, pending: deque[_Inbound]) -> None:
+        """Handle everything that is due, in time order (messages before timers at ties)."""
+        assert self.clock is not None
+        while not self._stop.is_set():
+            self._drain_inbox(pending)  # what arrived while we were busy may precede a timer
+            next_at = self._timers.next_at()
+            timer_wall = None if next_at is None else self.clock.wall_time(next_at)
+            if pending and (timer_wall is None or pending[0].arrival <= timer_wall):
+                self._handle_inbound(pending.popleft())
+            elif timer_wall is not None and timer_wall <= time.time():
+                at, name = self._timers.pop()
+                self.stats.timers_fired += 1
+                # Never before its time; when the worker is late, the present.
+                self._last_now = max(self._last_now, at, self.clock.now())
+                self._dispatch(TimerFired(name=name), self._last_now)
+            else:
+                return
+            if self._finished():
+                return
+
+    def _handle_inbound(self, item: _Inbound) -> None:
+        now = self._now_for_message()
+        if item.local is not None:
+            if isinstance(item.local, PeerJoined):
+                self.alive_peers.add(item.local.robot)
+            elif isinstance(item.local, PeerLost):
+                self.alive_peers.discard(item.local.robot)
+            self._dispatch(item.local, now)
+            return
+        if item.payload is None:
+            return  # a wake-up from stop()
+        try:
+            message = self._decode(item.payload)
+        except self._decode_errors as error:
+            self.stats.rejected += 1
+            reason = str(error) or type(error).__name__
+            log_event(
+                self.logger,
+                "warning",
+                "decode_failed",
+                key=item.key,
+                reason=reason,
+                size=len(item.payload),
+            )
+            self._dispatch(Rejected(sender_hint=item.key, reason=reason), now)
+            return
+        if message.sender == self.node_id:
+            return  # our own broadcast echoed back by zenoh
+        refusal: str | None = None
+        if message.swarm != self.swarm:
+            refusal = f"message for swarm {message.swarm!r} on a {self.swarm!r} key"
+        elif self._alive_senders_only and message.sender not in self.alive_peers:
+            refusal = f"sender {message.sender!r} holds no liveliness token in swarm {self.swarm!r}"
+        elif self._key_check is not None:
+            refusal = self._key_check(item.key, message)
+        if refusal is not None:
+            self.stats.rejected += 1
+            log_event(
+                self.logger,
+                "warning",
+                "refused_on_arrival",
+                key=item.key,
+                reason=refusal,
+                sender=message.sender,
+                kind=message.kind,
+            )
+            self._dispatch(Rejected(sender_hint=message.sender, reason=refusal), now)
+            return
+        self.stats.received[message.kind] += 1
+        self._dispatch(message, now)
+
+    def _dispatch(self, event: Event, now: float) -> None:
+        assert self.machine is not None
+        try:
+            actions = self.machine.handle(event, now)
+        except Exception as error:
+            # A bug in a state machine: log it loudly, keep serving the other events.
+            self.stats.handler_errors += 1
+            self.logger.error(
+                "handler_error",
+                exc_info=True,
+                extra={
+                    "fields": {
+                        "event": "handler_error",
+                        "input": type(event).__name__,
+                        "error": repr(error),
+                        "market_time": now,
+                    }
+                },
+            )
+            return
+        self._perform(actions)
+
+    def _perform(self, actions: Iterable[Action]) -> None:
+        for action in actions:
+            if isinstance(action, Send):
+                key = self._key_for_send(self.swarm, action)
+                self._publish(key, self._encode(action.message))
+                self.stats.sent[action.message.kind] += 1
+            elif isinstance(action, StartTimer):
+                self._timers.start(action.name, action.at)
+            elif isinstance(action, CancelTimer):
+                self._timers.cancel(action.name)
+            elif isinstance(action, Log):
+                fields = {"market_time": round(self._last_now, 4), **action.detail}
+                log_event(self.logger, action.level, action.event, fields)
+            else:
+                raise TypeError(f"unknown action {action!r}")
+
+
+# --------------------------------------------------------------------------- driver-level keys
+
+# Keys of the live runtime itself (not of the market protocol, so not in protocol.keys): the
+# shared clock and the auctioneer's liveliness token.  Written once, here.
+
+
+def clock_key(swarm: str) -> str:
+    """``meetmarket/<swarm>/clock``: the market clock (epoch, time scale) as JSON."""
+    return f"{keys.swarm_prefix(swarm)}/clock"
+
+
+def auctioneer_alive_key(swarm: str) -> str:
+    """``meetmarket/<swarm>/auctioneer/alive``: the auctioneer's liveliness token."""
+    return f"{keys.swarm_prefix(swarm)}/auctioneer/alive"
+
+
+def bid_on_own_key(swarm: str) -> Callable[[str, Any], str | None]:
+    """A ``key_check``: a bid must arrive on its sender's bid key of its auction."""
+
+    def check(key: str, message: Any) -> str | None:
+        if message.kind != "bid":
+            return None
+        try:
+            expected = keys.bid_key(swarm, message.auction_id, message.sender)
+        except codec.ProtocolError as error:
+            return str(error)
+        if key != expected:
+            return f"bid from {message.sender!r} arrived on {key!r}, not on its own bid key"
+        return None
+
+    return check
+
+
+# --------------------------------------------------------------------------- process plumbing
+
+
+def blocking_publisher(session: zenoh.Session) -> Callable[[str, bytes], None]:
+    """``publish(key, payload)``: a reliable put (BLOCK: never dropped under congestion)."""
+    block = zenoh.CongestionControl.BLOCK
+
+    def publish(key: str, payload: bytes) -> None:
+        session.put(key, payload, congestion_control=block)
+
+    return publish
+
+
+@contextmanager
+def stop_on_signals(stop: Callable[[], None]) -> Iterator[None]:
+    """Call ``stop()`` on SIGINT/SIGTERM inside the block (main thread only); restore after."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handler(signum: int, frame: FrameType | None) -> None:
+        stop()
+
+    previous = {sig: signal.signal(sig, handler) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for sig, old in previous.items():
+            signal.signal(sig, old)
+
+
+def parent_watch(parent_pid: int | None) -> Callable[[], bool]:
+    """``alive()`` that turns false once ``parent_pid`` is no longer our parent (it died)."""
+    if parent_pid is None:
+        return lambda: True
+    return lambda: os.getppid() == parent_pid
+
+
+class _Latch:
+    """A value set once from a callback thread, awaited from the main thread."""
+
+    def __init__(self) -> None:
+        self._event = threading.Event()
+        self.value: Any = None
+
+    def set(self, value: Any) -> None:
+        if not self._event.is_set():
+            self.value = value
+            self._event.set()
+
+    def wait(self, timeout: float) -> bool:
+        return self._event.wait(timeout)
+
+    def is_set(self) -> bool:
+        return self._event.is_set()
+
+
+def _wait_in_main_thread(
+    condition: Callable[[], bool],
+    timeout: float | None,
+    stopping: Callable[[], bool],
+    alive: Callable[[], bool],
+    every: Callable[[], None] = lambda: None,
+) -> bool:
+    """Wait (signals stay deliverable) until ``condition()``; False on timeout, stop or orphan."""
+    deadline = None if timeout is None else time.monotonic() + timeout
+    while not condition():
+        if stopping() or not alive():
+            return False
+        if deadline is not None and time.monotonic() >= deadline:
+            return False
+        every()
+        time.sleep(0.02)
+    return True
+
+
+def _run_worker_in_thread(driver: LiveDriver, clock: MarketClock, alive: Callable[[], bool]) -> None:
+    thread = threading.Thread(
+        target=driver.run_worker,
+        args=(clock,),
+        kwargs={"alive": alive},
+        name=f"meetmarket-worker-{driver.node_id}",
+    )
+    thread.start()
+    # The main thread only waits, so SIGINT/SIGTERM handlers run promptly.
+    while thread.is_alive():
+        thread.join(timeout=POLL_INTERVAL)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class NodeReport:
+    """How a node's run ended."""
+
+    exit_code: int
+    reason: str
+    stats: dict[str, Any]
+
+
+def run_robot_node(
+    make_machine: Callable[[MarketClock], StateMachine],
+    *,
+    swarm: str,
+    robot_id: str,
+    config: zenoh.Config,
+    logger: logging.Logger,
+    parent_pid: int | None = None,
+    clock_timeout: float | None = None,
+    stay_after_market: bool = False,
+) -> NodeReport:
+    """Run one robot until stopped (signal, parent gone) or the auctioneer leaves.
+
+    Opens the session, subscribes to the robot's keys (``protocol.keys.robot_subscriptions``),
+    holds its liveliness token, waits for the market clock (published by the auctioneer, or
+    fetched with a query when the robot joins late) and then runs the worker.  When the
+    auctioneer's token disappears after it was seen (the market closed, or the auctioneer died)
+    the robot exits, unless ``stay_after_market``.  The state machine is made by
+    ``make_machine(clock)`` once the clock is known (its timing margins depend on the time scale).
+    """
+    from launch_scripts.runtime.zenoh_config import open_session
+
+    alive = parent_watch(parent_pid)
+    with open_session(config) as session, ExitStack() as stack:
+        driver = LiveDriver(
+            machine=None,  # made once the clock is known
+            node_id=robot_id,
+            swarm=swarm,
+            publish=blocking_publisher(session),
+            logger=logger,
+        )
+        clock_latch = _Latch()
+        auctioneer_seen = threading.Event()
+        ended = _Latch()
+
+        def on_clock(sample: zenoh.Sample) -> None:
+            try:
+                clock_latch.set(MarketClock.from_bytes(sample.payload.to_bytes(), swarm))
+            except ValueError as error:
+                log_event(logger, "warning", "bad_clock", reason=str(error))
+
+        def on_auctioneer(sample: zenoh.Sample) -> None:
+            if sample.kind == zenoh.SampleKind.PUT:
+                auctioneer_seen.set()
+            elif auctioneer_seen.is_set() and not stay_after_market:
+                ended.set("auctioneer_left")
+                driver.stop()
+
+        def stop() -> None:
+            ended.set("signal")
+            driver.stop()
+
+        for key in keys.robot_subscriptions(swarm, robot_id):
+            stack.enter_context(session.declare_subscriber(key, driver.on_sample))
+        stack.enter_context(session.declare_subscriber(clock_key(swarm), on_clock))
+        stack.enter_context(
+            session.liveliness().declare_subscriber(auctioneer_alive_key(swarm), on_auctioneer, history=True)
+        )
+        stack.enter_context(session.liveliness().declare_token(keys.robot_alive_key(swarm, robot_id)))
+        stack.enter_context(stop_on_signals(stop))
+        log_event(logger, "info", "robot_up", robot=robot_id, swarm=swarm)
+
+        last_query = [0.0]
+
+        def ask_for_clock() -> None:
+            # A robot that joins after the clock was put asks the auctioneer's queryable.
+            if time.monotonic() - last_query[0] < 0.25:
+                return
+            last_query[0] = time.monotonic()
+            for reply in session.get(clock_key(swarm), timeout=0.2):
+                if reply.ok is not None:
+                    on_clock(reply.ok)
+
+        if not _wait_in_main_thread(
+            clock_latch.is_set, clock_timeout, driver_stopping(driver), alive, every=ask_for_clock
+        ):
+            reason = ended.value or ("parent_gone" if not alive() else "no_clock")
+            log_event(logger, "warning" if reason == "no_clock" else "info", "robot_down", reason=reason)
+            return NodeReport(
+                exit_code=1 if reason == "no_clock" else 0,
+                reason=reason,
+                stats=driver.stats.as_dict(),
+            )
+        clock = clock_latch.value
+        log_event(logger, "info", "clock", epoch=clock.epoch, time_scale=clock.time_scale)
+        driver.machine = make_machine(clock)
+        _run_worker_in_thread(driver, clock, alive)
+        reason = ended.value or ("parent_gone" if not alive() else "stopped")
+        if driver.failure is not None:
+            reason = "worker_crashed"
+        log_event(logger, "info", "robot_down", reason=reason, **summary_fields(driver))
+        return NodeReport(exit_code=1 if driver.failure else 0, reason=reason, stats=driver.stats.as_dict())
+
+
+def driver_stopping(driver: LiveDriver) -> Callable[[], bool]:
+    return lambda: driver.stopping
+
+
+def run_auctioneer_node(
+    machine: StateMachine,
+    *,
+    swarm: str,
+    config: zenoh.Config,
+    expected_robots: Sequence[str],
+    time_scale: float,
+    logger: logging.Logger,
+    finished: Callable[[], bool],
+    wait_robots: float = 30.0,
+    parent_pid: int | None = None,
+    on_clock: Callable[[MarketClock], None] = lambda clock: None,
+) -> NodeReport:
+    """Run the auctioneer until ``finished()``, a signal, or the parent's death.
+
+    Watches every robot's liveliness token (history=True, so tokens that existed before are seen)
+    and feeds ``PeerJoined``/``PeerLost``.  Waits up to ``wait_robots`` seconds for every
+    expected robot's token, then fixes the market clock's epoch, publishes it (and answers
+    queries for it) and starts the market.
+    """
+    from launch_scripts.runtime.zenoh_config import open_session
+
+    alive = parent_watch(parent_pid)
+    with open_session(config) as session, ExitStack() as stack:
+        driver = LiveDriver(
+            machine=machine,
+            node_id=AUCTIONEER_ID,
+            swarm=swarm,
+            publish=blocking_publisher(session),
+            logger=logger,
+            finished=finished,
+            key_check=bid_on_own_key(swarm),
+            alive_senders_only=True,
+        )
+        alive_robots: set[str] = set()
+        lock = threading.Lock()
+        clock_latch = _Latch()
+        interrupted = _Latch()
+
+        def on_robot_token(sample: zenoh.Sample) -> None:
+            key = str(sample.key_expr)
+            try:
+                robot = keys.robot_from_alive_key(swarm, key)
+            except codec.ProtocolError as error:
+                log_event(logger, "warning", "foreign_token", key=key, reason=str(error))
+                return
+            joined = sample.kind == zenoh.SampleKind.PUT
+            with lock:
+                (alive_robots.add if joined else alive_robots.discard)(robot)
+            log_event(logger, "info", "peer_joined" if joined else "peer_lost", robot=robot)
+            event: LocalEvent = PeerJoined(robot=robot) if joined else PeerLost(robot=robot)
+            driver.on_local(event, key)
+
+        def on_clock_query(query: zenoh.Query) -> None:
+            with query:
+                if clock_latch.is_set():
+                    query.reply(clock_key(swarm), clock_latch.value.to_bytes(swarm))
+
+        def stop() -> None:
+            interrupted.set("signal")
+            driver.stop()
+
+        for key in keys.auctioneer_subscriptions(swarm):
+            stack.enter_context(session.declare_subscriber(key, driver.on_sample))
+        stack.enter_context(session.declare_queryable(clock_key(swarm), on_clock_query))
+        stack.enter_context(
+            session.liveliness().declare_subscriber(keys.alive_pattern(swarm), on_robot_token, history=True)
+        )
+        stack.enter_context(session.liveliness().declare_token(auctioneer_alive_key(swarm)))
+        stack.enter_context(stop_on_signals(stop))
+        log_event(logger, "info", "auctioneer_up", swarm=swarm, robots=list(expected_robots))
+
+        expected = set(expected_robots)
+
+        def everyone_here() -> bool:
+            with lock:
+                return expected <= alive_robots
+
+        all_here = _wait_in_main_thread(everyone_here, wait_robots, driver_stopping(driver), alive)
+        if driver.stopping or not alive():
+            return NodeReport(
+                exit_code=0, reason=interrupted.value or "parent_gone", stats=driver.stats.as_dict()
+            )
+        if not all_here:
+            with lock:
+                missing = sorted(expected - alive_robots)
+            log_event(logger, "warning", "robots_missing", robots=missing, waited=wait_robots)
+        clock = MarketClock(epoch=time.time(), time_scale=time_scale)
+        clock_latch.set(clock)
+        session.put(
+            clock_key(swarm),
+            clock.to_bytes(swarm),
+            congestion_control=zenoh.CongestionControl.BLOCK,
+        )
+        log_event(logger, "info", "clock", epoch=clock.epoch, time_scale=time_scale)
+        on_clock(clock)
+        _run_worker_in_thread(driver, clock, alive)
+        if driver.failure is not None:
+            reason, code = "worker_crashed", 1
+        elif finished():
+            reason, code = "finished", 0
+        else:
+            reason, code = interrupted.value or ("parent_gone" if not alive() else "stopped"), 1
+        log_event(logger, "info", "auctioneer_down", reason=reason, **summary_fields(driver))
+        return NodeReport(exit_code=code, reason=reason, stats=driver.stats.as_dict())
+
+
+def summary_fields(driver: LiveDriver) -> dict[str, Any]:
+    return {"stats": driver.stats.as_dict(), "pending_timers": len(driver._timers)}

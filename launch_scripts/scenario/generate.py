@@ -1,0 +1,140 @@
+"""Seeded random scenarios for the experiments.
+
+A generated scenario is a world from :func:`launch_scripts.scenario.worldgen.random_world` (disjoint
+rectangles and triangles, a gap apart, so free space stays connected), robots and tasks at random
+free points.  Same arguments -> the same scenario on every machine (``numpy.random.default_rng``).
+
+Two task mixes:
+
+- ``mixed``: visits, box pushes (a third of them too heavy for one robot) and rendezvous;
+- ``push_heavy``: mostly box pushes, every box movable by one robot but slowly (0.2-0.35 m/s
+  alone, 0.7-0.9 m/s with a helper), plus a few visits.  No task needs two robots, so the market
+  without team bids can finish every task and the two are compared on the same work.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from launch_scripts.scenario.schema import Scenario, ScenarioError, scenario_from_dict
+from launch_scripts.scenario.worldgen import random_free_points, random_world
+
+CLEARANCE = 0.25
+"""Robot radius (m) in generated worlds."""
+
+_GAP = 1.0  # m between obstacles: > 2 x clearance, so free space never falls apart
+_CELL = 5.5  # m of world side per obstacle
+_MIN_PUSH = 2.5  # m: boxes start at least this far from their goals
+
+
+def generate_scenario(
+    seed: int,
+    robots: int = 3,
+    tasks: int = 5,
+    *,
+    push_heavy: bool = False,
+    obstacles: int = 3,
+    objective: str = "makespan",
+    clearing: str = "sequential",
+    team_bids: bool = True,
+) -> Scenario:
+    """A random scenario with ``robots`` robots and ``tasks`` tasks, validated like a file.
+
+    ``obstacles`` is the number of obstacles; the world's side grows with its square root.
+    """
+    if robots < 1 or tasks < 1:
+        raise ValueError(f"need at least one robot and one task, got {robots=}, {tasks=}")
+    for attempt in range(20):
+        data = _scenario_data(
+            seed, attempt, robots, tasks, push_heavy, obstacles, objective, clearing, team_bids
+        )
+        try:
+            return scenario_from_dict(data, source=f"<generated seed={seed}>")
+        except ScenarioError:  # pragma: no cover - a point that meetpoint finds blocked
+            continue
+    raise RuntimeError(f"could not generate a valid scenario for seed {seed}")
+
+
+def _scenario_data(
+    seed: int,
+    attempt: int,
+    n_robots: int,
+    n_tasks: int,
+    push_heavy: bool,
+    n_obstacles: int,
+    objective: str,
+    clearing: str,
+    team_bids: bool,
+) -> dict[str, object]:
+    rng = np.random.default_rng([seed, attempt, n_robots, n_tasks, int(push_heavy)])
+    world_seed = int(rng.integers(0, 2**31 - 1))
+    vertices = max(3, 4 * n_obstacles)
+    spec = random_world(vertices, seed=world_seed, kinds=("rect", "triangle"), gap=_GAP, cell=_CELL)
+    margin = CLEARANCE + 0.25
+
+    def points(count: int) -> list[list[float]]:
+        return [
+            [round(x, 3), round(y, 3)]
+            for x, y in random_free_points(spec, count, rng, margin=margin)
+        ]
+
+    robot_points = points(n_robots)
+    robots = [
+        {"id": f"r{i + 1}", "position": p, "speed": round(float(rng.uniform(0.9, 1.2)), 3)}
+        for i, p in enumerate(robot_points)
+    ]
+    kinds = _task_kinds(rng, n_tasks, n_robots, push_heavy)
+    tasks: list[dict[str, object]] = []
+    for i, kind in enumerate(kinds):
+        if kind == "visit":
+            (loc,) = points(1)
+            service = round(float(rng.choice([0.0, 0.5, 1.0, 2.0])), 3)
+            tasks.append(
+                {"id": f"v{i + 1}", "kind": "visit", "location": loc, "service_time": service}
+            )
+        elif kind == "push":
+            box, goal = points(2)
+            while math.dist(box, goal) < _MIN_PUSH:
+                box, goal = points(2)
+            heavy = not push_heavy and n_robots >= 2 and rng.random() < 1 / 3
+            solo = 0.0 if heavy else round(float(rng.uniform(0.2, 0.35)), 3)
+            tasks.append(
+                {
+                    "id": f"b{i + 1}",
+                    "kind": "push",
+                    "box": box,
+                    "goal": goal,
+                    "solo_speed": solo,
+                    "joint_speed": round(float(rng.uniform(0.7, 0.9)), 3),
+                }
+            )
+        else:
+            tasks.append({"id": f"m{i + 1}", "kind": "rendezvous"})
+    return {
+        "name": f"gen-{'push' if push_heavy else 'mixed'}-s{seed}",
+        "seed": seed,
+        "world": {
+            "bounds": list(spec.bounds),
+            "clearance": CLEARANCE,
+            "obstacles": [[list(p) for p in poly] for poly in spec.obstacles],
+        },
+        "robots": robots,
+        "tasks": tasks,
+        "market": {"objective": objective, "clearing": clearing, "team_bids": team_bids},
+    }
+
+
+def _task_kinds(
+    rng: np.random.Generator, n_tasks: int, n_robots: int, push_heavy: bool
+) -> list[str]:
+    if push_heavy:
+        weights = {"push": 0.8, "visit": 0.2, "rendezvous": 0.0}
+    elif n_robots < 2:
+        weights = {"push": 0.5, "visit": 0.5, "rendezvous": 0.0}
+    else:
+        weights = {"push": 0.4, "visit": 0.4, "rendezvous": 0.2}
+    names = [k for k, w in weights.items() if w > 0]
+    probs = np.array([weights[k] for k in names])
+    return [str(k) for k in rng.choice(names, size=n_tasks, p=probs / probs.sum())]

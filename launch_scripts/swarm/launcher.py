@@ -1,0 +1,928 @@
+"""``meetmarket run``: a whole live swarm on this machine — hub, auctioneer and one process per robot.
+
+What :func:`run_swarm` does, in order:
+
+1. writes the effective scenario (``--robots N`` applied) into a private run directory;
+2. starts the hub: ``meetmarket hub``, a zenoh router in its own Python process, listening on a
+   unix socket in the run directory (no port to clash with a parallel run) or on ``hub_listen``;
+3. connects its own client session to the hub to watch the swarm (every message, every
+   liveliness token, the market clock): the live progress, the kill schedule and the run report
+   come from what it sees;
+4. starts one ``meetmarket agent`` process per robot and one ``meetmarket auctioneer`` process,
+   all zenoh clients of the hub, in their own process group, each told our pid so it exits if we
+   vanish (``kill -9`` of the launcher included);
+5. kills robots with ``kill -9`` as scheduled (``[[robots]] fail_at`` in the scenario, or
+   ``--kill ROBOT@T``), like the simulator's simulated deaths;
+6. waits for the auctioneer to finish (every task done, failed or cancelled) and reads the
+   results JSON it wrote, adds a ``live`` section (kills, losses, re-awards, message counts,
+   announce-to-award latencies) and returns it;
+7. always, also on Ctrl-C or an error: SIGTERM to every child still running, SIGKILL after a
+   grace period, sessions closed, nothing left behind.
+
+Processes are started with ``subprocess`` (fork + exec), never a bare fork: a process that ever
+opened a zenoh session hangs in a forked child (ZENOH-NOTES).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import json
+import math
+import os
+import queue
+import random
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from collections import Counter
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    import zenoh
+
+    from launch_scripts.scenario.schema import Scenario
+
+GRACE_SECONDS = 3.0
+"""How long a child has to exit after SIGTERM before it gets SIGKILL."""
+ROBOT_HOST = "robot-host"
+ANY_ROBOT = "*"
+"""In a kill spec: whichever robot is mid-task first (``--kill '*@start'``)."""
+ROBOT_PROCESSES = ("zygote", "spawn")
+"""How robot processes start: forked by the robot host after it loaded everything once
+(``zygote``), or each its own ``meetmarket agent`` subprocess (``spawn``)."""
+
+
+# --------------------------------------------------------------------------- robot count
+
+
+def scenario_with_robot_count(scenario: Scenario, count: int) -> Scenario:
+    """``scenario`` with exactly ``count`` robots: its first ``count``, or more added.
+
+    Added robots get ids ``r<k>`` not used yet, the speeds of the scenario's robots in turn, and
+    positions drawn (seeded by the scenario's seed, so every process draws the same) in free
+    space, reachable from the first robot, at least ``4 × clearance`` (and 0.5 m) from every
+    other robot.  ``ValueError`` if ``count < 1`` or no such positions can be found.
+    """
+    from launch_scripts.scenario.schema import RobotSpec
+
+    if count < 1:
+        raise ValueError(f"--robots must be at least 1, got {count}")
+    robots = list(scenario.robots[:count])
+    if len(robots) == len(scenario.robots) and count == len(robots):
+        return scenario
+    world = scenario.world
+    xmin, ymin, xmax, ymax = scenario.world_spec.bounds
+    spacing = max(4.0 * scenario.world_spec.clearance, 0.5)
+    anchor = scenario.robots[0].position
+    rng = random.Random(f"meetmarket-robots-{scenario.seed}")
+    taken = {r.id for r in scenario.robots}
+    speeds = [r.speed for r in scenario.robots]
+    serial = 1
+    attempts = 0
+    while len(robots) < count:
+        attempts += 1
+        if attempts > 200 * count:
+            raise ValueError(f"cannot place {count} robots in {scenario.source}: free space is too crowded")
+        point = (round(rng.uniform(xmin, xmax), 3), round(rng.uniform(ymin, ymax), 3))
+        if any(math.dist(point, r.position) < spacing for r in robots):
+            continue
+        if not world.is_free(point) or not math.isfinite(world.distance(anchor, point)):
+            continue
+        while f"r{serial}" in taken:
+            serial += 1
+        taken.add(f"r{serial}")
+        speed = speeds[(len(robots)) % len(speeds)]
+        robots.append(RobotSpec(id=f"r{serial}", position=point, speed=speed))
+    return dataclasses.replace(scenario, robots=tuple(robots))
+
+
+# --------------------------------------------------------------------------- options and kills
+
+
+@dataclass(frozen=True, slots=True)
+class Kill:
+    """``kill -9`` robot ``robot`` at market time ``at`` (s), or (``at is None``) as soon as it
+    is mid-task: it reported a task started and not yet done.  With ``hang`` the robot is
+    stopped (SIGSTOP) instead: its socket stays open, so only its zenoh lease (~1 s) gives it
+    away."""
+
+    robot: str
+    at: float | None
+    hang: bool = False
+
+    @classmethod
+    def parse(cls, text: str, *, hang: bool = False) -> Kill:
+        """``"r2@12.5"`` (market seconds) or ``"r2@start"``; ``ValueError`` naming the text."""
+        flag = "--hang" if hang else "--kill"
+        robot, sep, when = text.partition("@")
+        if not sep or not robot:
+            raise ValueError(f"{flag} {text!r}: expected ROBOT@SECONDS or ROBOT@start")
+        if when == "start":
+            return cls(robot, None, hang)
+        try:
+            at = float(when)
+        except ValueError:
+            raise ValueError(f"{flag} {text!r}: {when!r} is not a number of seconds") from None
+        if not (at >= 0 and math.isfinite(at)):
+            raise ValueError(f"{flag} {text!r}: the time must be >= 0 s")
+        return cls(robot, at, hang)
+
+
+@dataclass(frozen=True, kw_only=True)
+class SwarmOptions:
+    """What ``meetmarket run`` was asked to do."""
+
+    scenario_path: Path
+    robots: int | None = None
+    time_scale: float = 10.0
+    swarm: str | None = None
+    kills: tuple[Kill, ...] = ()
+    hub_listen: tuple[str, ...] = ()
+    """Endpoints for the hub (default: a unix socket in the run directory)."""
+    zenoh_config: Path | None = None
+    lease_ms: int = 1000
+    log_dir: Path | None = None
+    """Keep the processes' logs here (default: a temporary directory, kept only on failure)."""
+    timeout: float | None = None
+    """Wall seconds before the run is abandoned (default: generous, from the scenario)."""
+    wait_robots: float = 60.0
+    robot_processes: str = "zygote"
+    """``zygote`` or ``spawn`` (see :data:`ROBOT_PROCESSES`)."""
+    progress: bool = True
+    log_level: str = "info"
+
+
+# --------------------------------------------------------------------------- child processes
+
+
+@dataclass
+class Child:
+    """A process we started: a ``subprocess`` child, or a robot forked by the robot host (whose
+    pid and exit code the host reports)."""
+
+    name: str
+    argv: list[str]
+    log_path: Path
+    process: subprocess.Popen[bytes] | None = None
+    killed_at: float | None = None
+    """Unix time of our ``kill -9`` or SIGSTOP (a scheduled failure), if any."""
+    hung: bool = False
+    """Stopped with SIGSTOP rather than killed."""
+    host: Child | None = None
+    """For a forked robot: the robot host that forked it."""
+    forked_pid: int | None = None
+    forked_exit: int | None = None
+
+    @property
+    def pid(self) -> int:
+        if self.process is not None:
+            return self.process.pid
+        assert self.forked_pid is not None, f"{self.name} has no pid yet"
+        return self.forked_pid
+
+    def running(self) -> bool:
+        if self.process is not None:
+            return self.process.poll() is None
+        if self.host is None or self.forked_exit is not None:
+            return False
+        if self.forked_pid is None:
+            return self.host.running()  # not forked yet
+        if self.host.running():
+            return True
+        try:  # the host is gone without a report: is the robot still there?
+            os.kill(self.forked_pid, 0)
+        except ProcessLookupError:
+            return False
+        return True
+
+    def returncode(self) -> int | None:
+        if self.process is not None:
+            return self.process.poll()
+        return self.forked_exit
+
+    def signal(self, sig: int) -> None:
+        with contextlib.suppress(ProcessLookupError, AssertionError):
+            if self.process is not None:
+                self.process.send_signal(sig)
+            elif self.forked_pid is not None:
+                os.kill(self.forked_pid, sig)
+
+    def log_tail(self, lines: int = 15) -> str:
+        try:
+            text = self.log_path.read_text(encoding="utf-8", errors="replace")
+        except OSError:
+            return ""
+        return "\n".join(text.splitlines()[-lines:])
+
+
+class Supervisor:
+    """Starts children in their own session and makes sure none outlives :meth:`shutdown`."""
+
+    def __init__(self, log_dir: Path) -> None:
+        self.log_dir = log_dir
+        self.children: dict[str, Child] = {}
+        self._readers: list[threading.Thread] = []
+
+    def start(self, name: str, argv: list[str]) -> Child:
+        log_path = self.log_dir / f"{name}.log"
+        child = Child(name, argv, log_path)
+        with open(log_path, "wb") as log:
+            # start_new_session: the terminal's Ctrl-C reaches only us; we stop the children in
+            # order.  fork + exec (subprocess), never a bare fork: zenoh forbids it.
+            child.process = subprocess.Popen(
+                argv,
+                stdin=subprocess.DEVNULL,
+                stdout=log,
+                stderr=subprocess.STDOUT,
+                start_new_session=True,
+                close_fds=True,
+                env=_child_env(),
+            )
+        self.children[name] = child
+        return child
+
+    def start_host(self, name: str, argv: list[str], robots: Sequence[str]) -> Child:
+        """Start the robot host (``launch_scripts.commands.robot_host``), which forks ``robots``."""
+        log_path = self.log_dir / f"{name}.log"
+        host = Child(name, argv, log_path)
+        with open(log_path, "wb") as log:
+            host.process = subprocess.Popen(
+                argv,
+                stdin=subprocess.DEVNULL,
+                stdout=subprocess.PIPE,
+                stderr=log,
+                start_new_session=True,
+                close_fds=True,
+                env=_child_env(),
+            )
+        self.children[name] = host
+        forked = {r: Child(r, argv, self.log_dir / f"{r}.log", host=host) for r in robots}
+        self.children.update(forked)
+
+        def read_reports() -> None:
+            assert host.process is not None and host.process.stdout is not None
+            for line in host.process.stdout:
+                with contextlib.suppress(ValueError, KeyError, TypeError):
+                    report = json.loads(line)
+                    child = forked[report["robot"]]
+                    if "pid" in report:
+                        child.forked_pid = int(report["pid"])
+                    if "exit" in report:
+                        child.forked_exit = int(report["exit"])
+
+        reader = threading.Thread(target=read_reports, name=f"{name}-reports", daemon=True)
+        reader.start()
+        self._readers.append(reader)
+        return host
+
+    def kill(self, name: str, *, hang: bool = False) -> bool:
+        """``kill -9`` child ``name`` (or SIGSTOP it: ``hang``); False if it was not running."""
+        child = self.children[name]
+        if not child.running() or (child.process is None and child.forked_pid is None):
+            return False
+        child.killed_at = time.time()
+        child.hung = hang
+        child.signal(signal.SIGSTOP if hang else signal.SIGKILL)
+        return True
+
+    def shutdown(self, names: Sequence[str] | None = None, grace: float = GRACE_SECONDS) -> None:
+        """SIGTERM ``names`` (default all), wait up to ``grace`` s, SIGKILL whatever is left."""
+        targets = [self.children[n] for n in (list(self.children) if names is None else names)]
+        for child in targets:
+            if child.running():
+                child.signal(signal.SIGTERM)
+                if child.hung:
+                    child.signal(signal.SIGCONT)  # a stopped process acts on SIGTERM only now
+        deadline = time.monotonic() + grace
+        while any(c.running() for c in targets) and time.monotonic() < deadline:
+            time.sleep(0.02)
+        for child in targets:
+            if child.running():
+                with contextlib.suppress(ProcessLookupError, AssertionError):
+                    os.killpg(child.pid, signal.SIGKILL)  # each child leads its own group
+            if child.process is not None:
+                with contextlib.suppress(subprocess.TimeoutExpired):
+                    child.process.wait(timeout=5)
+        for reader in self._readers:
+            reader.join(timeout=0.5)
+
+    def wait_all(self, names: Sequence[str], timeout: float) -> bool:
+        """Wait until every child in ``names`` has exited; False on timeout."""
+        deadline = time.monotonic() + timeout
+        while any(self.children[n].running() for n in names):
+            if time.monotonic() > deadline:
+                return False
+            time.sleep(0.05)
+        return True
+
+
+def _child_env() -> dict[str, str]:
+    env = dict(os.environ)
+    env.setdefault("PYTHONUNBUFFERED", "1")
+    # One BLAS thread per process: robots do small numpy work, and 50 processes with a thread
+    # pool each would only fight over two cores (and fork more cleanly without them).
+    for name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+        env.setdefault(name, "1")
+    # Children must import this very source tree, whatever the caller's working directory.
+    root = str(Path(__file__).resolve().parents[2])
+    env["PYTHONPATH"] = root + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
+    return env
+
+
+def meetmarket_argv(command: str, *args: str) -> list[str]:
+    """``python -m launch_scripts.cli COMMAND ARGS`` with this interpreter."""
+    return [sys.executable, "-m", "launch_scripts.cli", command, *args]
+
+
+# --------------------------------------------------------------------------- watching the swarm
+
+
+@dataclass
+class AwardRecord:
+    wall: float
+    auction_id: str
+    task_id: str
+    team: tuple[str, ...]
+    announced_wall: float | None
+    """When the hub saw the call for bids of this auction (for the latency)."""
+
+
+@dataclass
+class SwarmWatch:
+    """What the launcher's session sees of the swarm; updated only by :meth:`drain`."""
+
+    swarm: str
+    tasks: tuple[str, ...]
+    clock: Any = None
+    messages: Counter[str] = field(default_factory=Counter)
+    bytes_seen: int = 0
+    undecodable: int = 0
+    announced: dict[str, float] = field(default_factory=dict)
+    """auction id -> Unix time the call for bids was seen."""
+    deadlines: dict[str, float] = field(default_factory=dict)
+    calls: list[tuple[float, str, tuple[str, ...]]] = field(default_factory=list)
+    """(Unix time seen, auction id, task ids) of every call for bids."""
+    awards: list[AwardRecord] = field(default_factory=list)
+    team: dict[str, tuple[str, ...]] = field(default_factory=dict)
+    """task id -> the team of its latest award."""
+    done_by: dict[str, set[str]] = field(default_factory=dict)
+    finished: dict[str, str] = field(default_factory=dict)
+    """task id -> done | failed | cancelled (as far as the messages tell)."""
+    started: dict[str, float] = field(default_factory=dict)
+    """robot id -> Unix time it first reported a task started."""
+    working: dict[str, set[str]] = field(default_factory=dict)
+    """robot id -> tasks it reported started and not yet done (it is mid-task)."""
+    alive: set[str] = field(default_factory=set)
+    joined: dict[str, float] = field(default_factory=dict)
+    lost: dict[str, float] = field(default_factory=dict)
+    auctioneer_alive: bool = False
+    children: dict[str, Child] = field(default_factory=dict)
+    """The processes of the run, by name (robot ids, ``auctioneer``, ``hub``...)."""
+    market_closed: float | None = None
+    """Unix time the auctioneer's token went away (the market is over, or it died)."""
+    _inbox: queue.SimpleQueue[tuple[str, float, str, Any]] = field(default_factory=queue.SimpleQueue)
+
+    # zenoh callbacks: enqueue only
+    def on_sample(self, sample: zenoh.Sample) -> None:
+        self._inbox.put(("msg", time.time(), str(sample.key_expr), sample.payload.to_bytes()))
+
+    def on_token(self, sample: zenoh.Sample) -> None:
+        import zenoh
+
+        self._inbox.put(("token", time.time(), str(sample.key_expr), sample.kind == zenoh.SampleKind.PUT))
+
+    def drain(self) -> None:
+        """Apply everything seen since the last call (main thread)."""
+        while True:
+            try:
+                what, wall, key, data = self._inbox.get_nowait()
+            except queue.Empty:
+                return
+            if what == "token":
+                self._token(wall, key, bool(data))
+            else:
+                self._message(wall, key, data)
+
+    def _token(self, wall: float, key: str, up: bool) -> None:
+        from launch_scripts.runtime.live import auctioneer_alive_key
+        from protocol import keys
+        from protocol.codec import ProtocolError
+
+        if key == auctioneer_alive_key(self.swarm):
+            self.auctioneer_alive = up
+            if not up and self.market_closed is None:
+                self.market_closed = wall
+            return
+        try:
+            robot = keys.robot_from_alive_key(self.swarm, key)
+        except ProtocolError:
+            return
+        if up:
+            self.alive.add(robot)
+            self.joined.setdefault(robot, wall)
+        else:
+            self.alive.discard(robot)
+            if self.market_closed is None:  # robots leave by themselves after the market
+                self.lost.setdefault(robot, wall)
+
+    def _message(self, wall: float, key: str, data: bytes) -> None:
+        from launch_scripts.runtime.live import MarketClock, clock_key
+        from protocol.codec import ProtocolError, decode
+        from protocol.messages import Award, CallForBids, CancelTask, TaskProgress
+
+        if key == clock_key(self.swarm):
+            with contextlib.suppress(ValueError):
+                self.clock = MarketClock.from_bytes(data, self.swarm)
+            return
+        try:
+            message = decode(data)
+        except ProtocolError:
+            self.undecodable += 1
+            return
+        self.messages[message.kind] += 1
+        self.bytes_seen += len(data)
+        if isinstance(message, CallForBids):
+            self.calls.append((wall, message.auction_id, tuple(t.id for t in message.tasks)))
+            self.announced.setdefault(message.auction_id, wall)
+            self.deadlines[message.auction_id] = message.deadline
+        elif isinstance(message, Award):
+            team = tuple(message.plan.robots)
+            announced = self.announced.get(message.auction_id)
+            self.awards.append(AwardRecord(wall, message.auction_id, message.task_id, team, announced))
+            self.team[message.task_id] = team
+            self.done_by[message.task_id] = set()
+        elif isinstance(message, TaskProgress):
+            if message.status == "started":
+                self.started.setdefault(message.sender, wall)
+                self.working.setdefault(message.sender, set()).add(message.task_id)
+            elif message.status == "done":
+                self.working.get(message.sender, set()).discard(message.task_id)
+                reporters = self.done_by.setdefault(message.task_id, set())
+                reporters.add(message.sender)
+                if reporters >= set(self.team.get(message.task_id, ())):
+                    self.finished[message.task_id] = "done"
+            else:
+                self.finished.setdefault(message.task_id, "failed")
+        elif isinstance(message, CancelTask):
+            self.finished[message.task_id] = "cancelled"
+
+    def market_now(self) -> float | None:
+        return None if self.clock is None else self.clock.now()
+
+    def reawards(self) -> list[dict[str, Any]]:
+        """Awards of a task that had been awarded before to a team with a lost robot."""
+        out = []
+        previous: dict[str, tuple[str, ...]] = {}
+        for award in self.awards:
+            before = previous.get(award.task_id)
+            if before is not None and before != award.team:
+                lost = [r for r in before if r in self.lost and self.lost[r] <= award.wall]
+                out.append(
+                    {
+                        "task": award.task_id,
+                        "from": list(before),
+                        "to": list(award.team),
+                        "lost": lost,
+                        "wall": award.wall,
+                        "market_time": None
+                        if self.clock is None
+                        else round(self.clock.market_time(award.wall), 3),
+                    }
+                )
+            previous[award.task_id] = award.team
+        return out
+
+    def held_by(self, robot: str, before: float) -> set[str]:
+        """Tasks whose latest award before Unix time ``before`` included ``robot``."""
+        latest: dict[str, tuple[str, ...]] = {}
+        for award in self.awards:
+            if award.wall <= before:
+                latest[award.task_id] = award.team
+        return {t for t, team in latest.items() if robot in team}
+
+    def latencies(self) -> list[float]:
+        """Seconds from a call for bids to each of its awards, as seen at the hub."""
+        return [a.wall - a.announced_wall for a in self.awards if a.announced_wall is not None]
+
+
+# --------------------------------------------------------------------------- the run
+
+
+class SwarmError(RuntimeError):
+    """The live run could not complete; the message says why (and where the logs are)."""
+
+
+@dataclass
+class SwarmOutcome:
+    """The results JSON (with its ``live`` section), the watch, and where the logs are."""
+
+    results: dict[str, Any]
+    watch: SwarmWatch
+    log_dir: Path
+    pids: dict[str, int]
+    children: dict[str, Child]
+
+
+def _hub_endpoint(run_dir: Path) -> str:
+    return f"unixsock-stream/{run_dir / 'hub.sock'}"
+
+
+def _short_run_dir() -> Path:
+    # A unix socket path must stay under ~108 bytes: a short private directory in /tmp.
+    return Path(tempfile.mkdtemp(prefix="mm-", dir="/tmp" if os.path.isdir("/tmp") else None))
+
+
+def _zenoh_flags(options: SwarmOptions, endpoints: Sequence[str]) -> list[str]:
+    flags = ["--mode", "client", "--lease-ms", str(options.lease_ms)]
+    for endpoint in endpoints:
+        flags += ["--connect", endpoint]
+    if options.zenoh_config is not None:
+        flags += ["--zenoh-config", str(options.zenoh_config)]
+    return flags
+
+
+def _default_timeout(scenario: Scenario, time_scale: float) -> float:
+    """Wall seconds a run may take before it is abandoned: very generous."""
+    xmin, ymin, xmax, ymax = scenario.world_spec.bounds
+    span = math.hypot(xmax - xmin, ymax - ymin) / min(r.speed for r in scenario.robots)
+    slowest_push = min([getattr(t, "joint_speed", 1.0) for t in scenario.tasks] + [1.0])
+    market = (len(scenario.tasks) + 1) * span * (1.0 / slowest_push + 1.0)
+    rounds = (len(scenario.tasks) + 1) * 6 * scenario.market.bid_window
+    return 60.0 + market / time_scale + rounds
+
+
+@contextlib.contextmanager
+def _interruptible() -> Iterator[threading.Event]:
+    """An event set by SIGINT/SIGTERM while the block runs (main thread only)."""
+    stop = threading.Event()
+    if threading.current_thread() is not threading.main_thread():
+        yield stop
+        return
+
+    def handler(signum: int, frame: Any) -> None:
+        stop.set()
+
+    previous = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield stop
+    finally:
+        for s, old in previous.items():
+            signal.signal(s, old)
+
+
+class Interrupted(SwarmError):
+    """Ctrl-C (SIGINT) or SIGTERM stopped the run."""
+
+
+def run_swarm(
+    options: SwarmOptions,
+    *,
+    on_update: Callable[[SwarmWatch, Scenario], None] = lambda watch, scenario: None,
+    on_event: Callable[[str], None] = lambda text: None,
+) -> SwarmOutcome:
+    """Run the swarm described by ``options`` to the end; see the module docstring.
+
+    ``on_update(watch, scenario)`` is called about ten times a second (progress display);
+    ``on_event(text)`` for notable events (a kill, a robot lost, a task re-awarded).
+    Raises :class:`SwarmError` (or :class:`Interrupted`) when the run cannot complete; the
+    processes are gone either way.
+    """
+    from launch_scripts.runtime.live import auctioneer_alive_key, clock_key
+    from launch_scripts.runtime.zenoh_config import ZenohSettings, build_config, open_session
+    from launch_scripts.scenario.schema import load_scenario
+    from protocol import keys
+
+    scenario = load_scenario(options.scenario_path)
+    if options.robots is not None:
+        scenario = scenario_with_robot_count(scenario, options.robots)
+    swarm = options.swarm or scenario.name
+    keys.check_id("swarm", swarm)
+    known = set(scenario.robot_ids)
+    kills = list(options.kills)
+    for robot in scenario.robots:
+        if robot.fail_at is not None:
+            kills.append(Kill(robot.id, robot.fail_at))
+    for kill in kills:
+        if kill.robot not in known and kill.robot != ANY_ROBOT:
+            raise SwarmError(
+                f"--kill {kill.robot!r}: no such robot; robots are {', '.join(scenario.robot_ids)}"
+            )
+
+    run_dir = _short_run_dir()
+    log_dir = options.log_dir or run_dir / "logs"
+    log_dir.mkdir(parents=True, exist_ok=True)
+    scenario_file = run_dir / "scenario.toml"
+    scenario_file.write_text(scenario.to_toml(), encoding="utf-8")
+    results_file = run_dir / "results.json"
+    hub_endpoints = list(options.hub_listen) or [_hub_endpoint(run_dir)]
+    connect = [_connectable(e) for e in hub_endpoints]
+    timeout = options.timeout or _default_timeout(scenario, options.time_scale)
+    me = str(os.getpid())
+    supervisor = Supervisor(log_dir)
+    watch = SwarmWatch(swarm=swarm, tasks=tuple(t.id for t in scenario.tasks))
+    watch.children = supervisor.children
+    ok = False
+    try:
+        with _interruptible() as interrupted:
+            hub_args = ["--parent-pid", me, "--lease-ms", str(options.lease_ms)]
+            for endpoint in hub_endpoints:
+                hub_args += ["--listen", endpoint]
+            if options.zenoh_config is not None:
+                hub_args += ["--zenoh-config", str(options.zenoh_config)]
+            hub = supervisor.start("hub", meetmarket_argv("hub", *hub_args))
+            # Every child is started before this process opens a zenoh session (fork + exec
+            # is safe either way; this keeps the question from arising).  They import for a
+            # second before they connect, by which time the hub listens.
+            common = [
+                "--scenario",
+                str(scenario_file),
+                "--swarm",
+                swarm,
+                "--parent-pid",
+                me,
+                "--log-level",
+                options.log_level,
+                *_zenoh_flags(options, connect),
+            ]
+            if options.robot_processes == "zygote":
+                supervisor.start_host(
+                    ROBOT_HOST,
+                    [
+                        sys.executable,
+                        "-m",
+                        "launch_scripts.commands.robot_host",
+                        "--ids",
+                        *scenario.robot_ids,
+                        "--log-dir",
+                        str(log_dir),
+                        *common,
+                    ],
+                    scenario.robot_ids,
+                )
+            else:
+                for robot_id in scenario.robot_ids:
+                    supervisor.start(robot_id, meetmarket_argv("agent", "--id", robot_id, *common))
+            supervisor.start(
+                "auctioneer",
+                meetmarket_argv(
+                    "auctioneer",
+                    *common,
+                    "--time-scale",
+                    repr(options.time_scale),
+                    "--out",
+                    str(results_file),
+                    "--wait-robots",
+                    repr(options.wait_robots),
+                ),
+            )
+            on_event(
+                f"started hub, auctioneer and {len(scenario.robot_ids)} robot processes (logs: {log_dir})"
+            )
+            _wait_for_hub(hub, connect, interrupted)
+            settings = ZenohSettings(
+                mode="client",
+                connect=tuple(connect),
+                config_file=options.zenoh_config,
+                lease_ms=options.lease_ms,
+                connect_timeout=10.0,
+            )
+            with open_session(build_config(settings)) as session, contextlib.ExitStack() as subs:
+                prefix = keys.swarm_prefix(swarm)
+                subs.enter_context(session.declare_subscriber(f"{prefix}/**", watch.on_sample))
+                for pattern in (keys.alive_pattern(swarm), auctioneer_alive_key(swarm)):
+                    subs.enter_context(
+                        session.liveliness().declare_subscriber(pattern, watch.on_token, history=True)
+                    )
+
+                def fetch_clock() -> None:
+                    # In case the clock was put before our subscription was in place.
+                    for reply in session.get(clock_key(swarm), timeout=0.5):
+                        if reply.ok is not None:
+                            watch.on_sample(reply.ok)
+
+                _supervise(
+                    supervisor, watch, scenario, kills, timeout, interrupted, on_update, on_event, fetch_clock
+                )
+                # The market is over: robots exit by themselves once the auctioneer's token
+                # is gone; give them a moment, then make sure.
+                robots = list(scenario.robot_ids)
+                supervisor.wait_all(robots, timeout=GRACE_SECONDS)
+                supervisor.shutdown(robots)
+                if ROBOT_HOST in supervisor.children:
+                    supervisor.shutdown([ROBOT_HOST])
+                watch.drain()
+            # The session is closed before the hub goes (no reconnect noise).
+            supervisor.shutdown(["hub"])
+            results = _collect_results(results_file, supervisor, watch, scenario, options)
+            ok = True
+            return SwarmOutcome(
+                results,
+                watch,
+                log_dir,
+                {n: c.pid for n, c in supervisor.children.items()},
+                supervisor.children,
+            )
+    finally:
+        # The auctioneer first: robots vanishing under a running market would make it re-auction
+        # and fail their tasks on the way out.  Then the robots, then the hub they talk through.
+        for stage in (["auctioneer"], [n for n in supervisor.children if n != "hub"], ["hub"]):
+            supervisor.shutdown([n for n in stage if n in supervisor.children])
+        if ok and options.log_dir is None:
+            shutil.rmtree(run_dir, ignore_errors=True)
+        elif not ok:
+            with contextlib.suppress(OSError):
+                (run_dir / "hub.sock").unlink()
+
+
+def _endpoint_reachable(endpoint: str) -> bool | None:
+    """Whether something accepts connections at ``endpoint`` (None: cannot tell for this kind)."""
+    import socket
+
+    kind, _, address = endpoint.partition("/")
+    address = address.split("#", 1)[0]
+    if kind.startswith("unixsock"):
+        return os.path.exists(address)
+    if kind == "tcp":
+        host, _, port = address.rpartition(":")
+        try:
+            with socket.create_connection((host.strip("[]"), int(port)), timeout=0.2):
+                return True
+        except (OSError, ValueError):
+            return False
+    return None
+
+
+def _wait_for_hub(
+    hub: Child, endpoints: Sequence[str], interrupted: threading.Event, timeout: float = 20.0
+) -> None:
+    """Wait until the hub accepts connections: a client's own retry backs off for a second."""
+    deadline = time.monotonic() + timeout
+    while not any(_endpoint_reachable(e) is not False for e in endpoints):
+        if not hub.running():
+            raise SwarmError(f"the hub exited at once (code {hub.returncode()}):\n{hub.log_tail()}")
+        if interrupted.is_set():
+            raise Interrupted("interrupted while the hub started")
+        if time.monotonic() > deadline:
+            raise SwarmError(
+                f"the hub did not listen on {', '.join(endpoints)} within {timeout:.0f} s:\n{hub.log_tail()}"
+            )
+        time.sleep(0.01)
+
+
+def _connectable(endpoint: str) -> str:
+    """An endpoint a local client can connect to (``0.0.0.0``/``[::]`` -> loopback)."""
+    return endpoint.replace("/0.0.0.0:", "/127.0.0.1:").replace("/[::]:", "/[::1]:")
+
+
+def _supervise(
+    supervisor: Supervisor,
+    watch: SwarmWatch,
+    scenario: Scenario,
+    kills: list[Kill],
+    timeout: float,
+    interrupted: threading.Event,
+    on_update: Callable[[SwarmWatch, Scenario], None],
+    on_event: Callable[[str], None],
+    fetch_clock: Callable[[], None] = lambda: None,
+) -> None:
+    """Watch until the auctioneer exits; perform kills; raise on trouble."""
+    deadline = time.monotonic() + timeout
+    auctioneer = supervisor.children["auctioneer"]
+    hub = supervisor.children["hub"]
+    pending = list(kills)
+    reported_lost: set[str] = set()
+    reported_reawards = 0
+    exited: set[str] = set()
+    clock_asked = 0.0
+    while True:
+        watch.drain()
+        if watch.clock is None and watch.auctioneer_alive and time.monotonic() > clock_asked + 1:
+            clock_asked = time.monotonic()
+            fetch_clock()
+            watch.drain()
+        now = watch.market_now()
+        for kill in list(pending):
+            robot = kill.robot
+            if robot == ANY_ROBOT:  # the first robot seen mid-task that is not a victim yet
+                robot = next(
+                    (
+                        r
+                        for r in sorted(watch.working)
+                        if watch.working[r] and supervisor.children[r].killed_at is None
+                    ),
+                    ANY_ROBOT,
+                )
+            due = (kill.at is not None and now is not None and now >= kill.at) or (
+                kill.at is None and bool(watch.working.get(robot))
+            )
+            if due and robot != ANY_ROBOT:
+                pending.remove(kill)
+                if supervisor.kill(robot, hang=kill.hang):
+                    when = f"t={now:.2f} s" if now is not None else "start"
+                    how = "kill -STOP (hung)" if kill.hang else "kill -9"
+                    pid = supervisor.children[robot].pid
+                    on_event(f"{how} {robot} (pid {pid}) at {when}")
+        for robot, wall in watch.lost.items():
+            if robot not in reported_lost and watch.clock is not None and auctioneer.running():
+                reported_lost.add(robot)
+                on_event(f"robot {robot} lost at t={watch.clock.market_time(wall):.2f} s")
+        reawards = watch.reawards()
+        for item in reawards[reported_reawards:]:
+            on_event(
+                f"task {item['task']} re-awarded: {'+'.join(item['from'])} -> "
+                f"{'+'.join(item['to'])} at t={item['market_time']} s"
+            )
+        reported_reawards = len(reawards)
+        for name, child in supervisor.children.items():
+            if name in ("auctioneer", "hub", ROBOT_HOST) or name in exited or child.running():
+                continue
+            exited.add(name)
+            if child.killed_at is None and watch.auctioneer_alive:
+                on_event(f"robot process {name} exited with code {child.returncode()}")
+        on_update(watch, scenario)
+        if interrupted.is_set():
+            raise Interrupted("interrupted: stopping every process")
+        if not auctioneer.running():
+            return
+        if not hub.running():
+            raise SwarmError(f"the hub died (exit {hub.returncode()}):\n{hub.log_tail()}")
+        if time.monotonic() > deadline:
+            raise SwarmError(
+                f"the market did not finish within {timeout:.0f} s of wall time (logs: {supervisor.log_dir})"
+            )
+        time.sleep(0.05)
+
+
+def _collect_results(
+    results_file: Path,
+    supervisor: Supervisor,
+    watch: SwarmWatch,
+    scenario: Scenario,
+    options: SwarmOptions,
+) -> dict[str, Any]:
+    auctioneer = supervisor.children["auctioneer"]
+    code = auctioneer.returncode()
+    if code != 0 or not results_file.exists():
+        raise SwarmError(
+            f"the auctioneer exited with code {code} without results "
+            f"(logs: {supervisor.log_dir}):\n{auctioneer.log_tail()}"
+        )
+    results: dict[str, Any] = json.loads(results_file.read_text(encoding="utf-8"))
+    market_end = results_file.stat().st_mtime  # written the moment the market finished
+    live = dict(results.get("live", {}))
+    latencies = watch.latencies()
+    n_tasks = max(1, len(scenario.tasks))
+    total_messages = sum(watch.messages.values())
+    live.update(
+        {
+            "robots": list(scenario.robot_ids),
+            "killed": sorted(
+                n for n, c in supervisor.children.items() if c.killed_at is not None and not c.hung
+            ),
+            "hung": sorted(n for n, c in supervisor.children.items() if c.hung),
+            "lost": {
+                r: None if watch.clock is None else round(watch.clock.market_time(w), 3)
+                for r, w in sorted(watch.lost.items())
+                if w < market_end  # robots leave by themselves once the market is over
+            },
+            "reawards": [{k: v for k, v in r.items() if k != "wall"} for r in watch.reawards()],
+            "messages": dict(sorted(watch.messages.items())),
+            "messages_total": total_messages,
+            "messages_per_task": round(total_messages / n_tasks, 2),
+            "bytes_total": watch.bytes_seen,
+            "announce_to_award_s": _percentiles(latencies),
+            "exit_codes": {n: c.returncode() for n, c in supervisor.children.items()},
+        }
+    )
+    results["live"] = live
+    return results
+
+
+def _percentiles(values: Sequence[float]) -> dict[str, float | int | None]:
+    if not values:
+        return {"count": 0, "median": None, "p99": None, "max": None}
+    ordered = sorted(values)
+    return {
+        "count": len(ordered),
+        "median": round(percentile(ordered, 50), 4),
+        "p99": round(percentile(ordered, 99), 4),
+        "max": round(ordered[-1], 4),
+    }
+
+
+def percentile(ordered: Sequence[float], q: float) -> float:
+    """The ``q``-th percentile of sorted ``ordered`` (linear interpolation)."""
+    if len(ordered) == 1:
+        return float(ordered[0])
+    rank = (len(ordered) - 1) * q / 100.0
+    low = math.floor(rank)
+    high = min(low + 1, len(ordered) - 1)
+    return float(ordered[low] + (ordered[high] - ordered[low]) * (rank - low))

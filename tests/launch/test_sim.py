@@ -1,0 +1,406 @@
+"""The simulator with the real auctioneer and robot agents.
+
+Every run's results are checked by an independent physical checker written here (shapely only,
+nothing from meetpoint or agents): no leg faster than the mover may go, no leg through an
+obstacle or closer to it than the clearance, waits as repeated points, boxes moving only when
+pushed, and every task accounted for.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import math
+import os
+import subprocess
+import sys
+from collections.abc import Mapping, Sequence
+from functools import cache
+from pathlib import Path
+from typing import Any
+
+import pytest
+from shapely.geometry import LineString, Point, Polygon, box
+
+from launch_scripts.drive.sim import SimResult, simulate
+from launch_scripts.evaluation.results import validate_results
+from launch_scripts.scenario.schema import (
+    PushSpec,
+    RendezvousSpec,
+    Scenario,
+    VisitSpec,
+    bundled_scenario_path,
+    load_scenario,
+    scenario_from_dict,
+)
+
+REPO = Path(__file__).resolve().parents[2]
+TOL = 1e-6  # m and s: float noise allowed by the checker
+SPEED_TOL = 1e-6  # relative
+
+
+# ----------------------------------------------------------------------------- the checker
+
+
+def _position_at(route: Sequence[Sequence[float]], t: float) -> tuple[float, float] | None:
+    """Where a timed route is at ``t`` (None outside its time span)."""
+    if not route or t < route[0][0] - TOL or t > route[-1][0] + TOL:
+        return None
+    for (t0, x0, y0), (t1, x1, y1) in itertools.pairwise(route):
+        if t0 - TOL <= t <= t1 + TOL:
+            if t1 - t0 <= TOL:
+                return (x1, y1)
+            f = min(1.0, max(0.0, (t - t0) / (t1 - t0)))
+            return (x0 + f * (x1 - x0), y0 + f * (y1 - y0))
+    return (route[-1][1], route[-1][2])
+
+
+def _close(a: Sequence[float], b: Sequence[float], tol: float = 1e-5) -> bool:
+    return math.dist(a, b) <= tol
+
+
+def route_problems(scenario: Scenario, results: Mapping[str, Any]) -> list[str]:
+    """Everything physically wrong with ``results`` for ``scenario`` (empty: all is well)."""
+    problems: list[str] = []
+    spec = scenario.world_spec
+    clearance = spec.clearance
+    obstacles = [Polygon(p) for p in spec.obstacles]
+    xmin, ymin, xmax, ymax = spec.bounds
+    inner = box(xmin + clearance - TOL, ymin + clearance - TOL, xmax - clearance + TOL,
+                ymax - clearance + TOL)
+    tasks = {t.id: t for t in scenario.tasks}
+    reported = {t["id"]: t for t in results["tasks"]}
+
+    def check_leg(label: str, a: Sequence[float], b: Sequence[float], top: float) -> None:
+        (t0, x0, y0), (t1, x1, y1) = a, b
+        dt, dist = t1 - t0, math.hypot(x1 - x0, y1 - y0)
+        if dt < -TOL:
+            problems.append(f"{label}: goes back in time {t0} -> {t1}")
+            return
+        if dist > TOL and (dt <= 0 or dist / dt > top * (1 + SPEED_TOL) + TOL):
+            problems.append(
+                f"{label}: leg {a} -> {b} at {dist / max(dt, 1e-12):.6f} m/s, limit {top} m/s"
+            )
+        seg = LineString([(x0, y0), (x1, y1)]) if dist > TOL else Point(x0, y0)
+        if not inner.covers(seg):
+            problems.append(f"{label}: leg {a} -> {b} leaves the bounds (clearance {clearance})")
+        for i, obstacle in enumerate(obstacles):
+            gap = seg.distance(obstacle)
+            if gap < clearance - 1e-6:
+                problems.append(
+                    f"{label}: leg {a} -> {b} comes {gap:.6f} m from obstacle {i} "
+                    f"(clearance {clearance} m)"
+                )
+
+    # Robots: start where the scenario says, never faster than allowed.  While a robot is on a
+    # push team, the push speeds are allowed too; otherwise a leg is a wait or at full speed.
+    for robot in results["robots"]:
+        rid, route = robot["id"], robot["route"]
+        spec_robot = scenario.robot(rid)
+        if not route:
+            problems.append(f"robot {rid}: empty route")
+            continue
+        if route[0][0] != 0.0 or not _close(route[0][1:], spec_robot.position):
+            problems.append(f"robot {rid}: route starts at {route[0]}, not at its start at t=0")
+        pushes = [
+            (tasks[t["id"]], t)
+            for t in results["tasks"]
+            if t["kind"] == "push" and rid in (t.get("team") or []) and t["status"] == "done"
+        ]
+        for a, b in itertools.pairwise(route):
+            speeds = {spec_robot.speed}
+            for task, rep in pushes:
+                if rep["start_time"] - TOL <= a[0] and b[0] <= rep["finish_time"] + TOL:
+                    assert isinstance(task, PushSpec)
+                    speeds |= {task.solo_speed, task.joint_speed}
+            check_leg(f"robot {rid}", a, b, max(speeds))
+            dist, dt = math.dist(a[1:], b[1:]), b[0] - a[0]
+            if dist > TOL and dt > TOL:
+                v = dist / dt
+                if not any(abs(v - s) <= 1e-6 * max(1.0, s) for s in speeds if s > 0):
+                    problems.append(
+                        f"robot {rid}: leg {a} -> {b} at {v:.6f} m/s, neither a wait nor one "
+                        f"of its speeds {sorted(speeds)}"
+                    )
+
+    # Boxes: start at the box, end at the goal when done, move only with a pusher on them.
+    routes = {r["id"]: r["route"] for r in results["robots"]}
+    for task_id, route in (results.get("box_routes") or {}).items():
+        task = tasks.get(task_id)
+        if not isinstance(task, PushSpec):
+            problems.append(f"box route for {task_id!r}, which is not a push task")
+            continue
+        rep = reported[task_id]
+        if route and not _close(route[0][1:], task.box):
+            problems.append(f"box {task_id}: starts at {route[0][1:]}, not at {task.box}")
+        if rep["status"] == "done":
+            if not route or not _close(route[-1][1:], task.goal):
+                problems.append(f"box {task_id}: done but its route does not end at the goal")
+            elif abs(route[-1][0] - rep["finish_time"]) > 1e-5:
+                problems.append(f"box {task_id}: reaches the goal at {route[-1][0]}, "
+                                f"finish_time {rep['finish_time']}")
+        team = rep.get("team") or []
+        for a, b in itertools.pairwise(route):
+            if math.dist(a[1:], b[1:]) <= TOL:
+                continue
+            with_box = [
+                r for r in team
+                if all(
+                    (p := _position_at(routes.get(r, []), t)) is not None
+                    and _close(p, q, 1e-4)
+                    for t, q in ((a[0], a[1:]), (b[0], b[1:]))
+                )
+            ]
+            if not with_box:
+                problems.append(f"box {task_id}: leg {a} -> {b} moves with no robot pushing it")
+                continue
+            top = task.joint_speed if len(with_box) >= 2 else task.solo_speed
+            check_leg(f"box {task_id}", a, b, top)
+
+    # Tasks: each one reported once, finished, with a reason when not done; done ones really done.
+    if set(reported) != set(tasks):
+        problems.append(f"tasks reported {sorted(reported)} != scenario tasks {sorted(tasks)}")
+    for task_id, rep in reported.items():
+        task = tasks.get(task_id)
+        status = rep["status"]
+        if status not in ("done", "failed", "cancelled"):
+            problems.append(f"task {task_id}: status {status!r} is not final")
+        if status in ("failed", "cancelled") and not rep.get("reason"):
+            problems.append(f"task {task_id}: {status} without a reason")
+        if status != "done" or task is None:
+            continue
+        finish = rep["finish_time"]
+        team = rep["team"]
+        if rep["start_time"] < task.release_at - TOL:
+            problems.append(f"task {task_id}: starts at {rep['start_time']} before its release")
+        if isinstance(task, VisitSpec):
+            stay = [
+                p for p in routes[team[0]]
+                if _close(p[1:], task.location) and p[0] <= finish + TOL
+            ]
+            if not stay or max(p[0] for p in stay) - min(p[0] for p in stay) < (
+                task.service_time - 1e-5
+            ):
+                problems.append(f"task {task_id}: {team[0]} never stays {task.service_time} s "
+                                f"at {task.location}")
+        elif isinstance(task, RendezvousSpec):
+            meet = rep["meet_point"]
+            if len(team) != 2 or meet is None:
+                problems.append(f"task {task_id}: rendezvous done without a pair and a point")
+                continue
+            for r in team:
+                p = _position_at(routes[r], finish)
+                if p is None or not _close(p, meet, 1e-4):
+                    problems.append(f"task {task_id}: {r} is at {p}, not at {meet} at {finish}")
+            if task.region is not None and not Polygon(task.region).buffer(1e-6).covers(
+                Point(meet)
+            ):
+                problems.append(f"task {task_id}: meets at {meet}, outside its region")
+        elif isinstance(task, PushSpec):
+            if task.solo_speed == 0 and len(team) < 2:
+                problems.append(f"task {task_id}: a box that needs two robots pushed by {team}")
+            for r in team:
+                p = _position_at(routes[r], finish)
+                if p is None or not _close(p, task.goal, 1e-4):
+                    problems.append(f"task {task_id}: {r} is not at the goal when it is done")
+    done = [t["finish_time"] for t in results["tasks"] if t["status"] == "done"]
+    if abs(results["makespan"] - max(done, default=0.0)) > 1e-6:
+        problems.append("makespan is not the latest done finish time")
+    return problems
+
+
+def test_the_checker_catches_what_it_should() -> None:
+    """The checker is a test oracle: it must flag broken results, not just pass good ones."""
+    scenario = load_scenario(bundled_scenario_path("small"))
+    good = _run("small").results
+    assert route_problems(scenario, good) == []
+
+    def broken(edit: Any) -> list[str]:
+        copy = json.loads(json.dumps(good))
+        edit(copy)
+        return route_problems(scenario, copy)
+
+    def too_fast(r: dict[str, Any]) -> None:
+        route = r["robots"][0]["route"]
+        route[1][0] = route[0][0] + 1e-3
+
+    def through_obstacle(r: dict[str, Any]) -> None:
+        route = r["robots"][0]["route"]
+        t = route[-1][0]
+        route.extend([[t + 100, 5.0, 3.5], [t + 200, route[-1][1], route[-1][2]]])
+
+    def teleport_box(r: dict[str, Any]) -> None:
+        route = next(iter(r["box_routes"].values()))
+        route.append([route[-1][0] + 1000.0, 9.0, 1.0])
+
+    def unfinished(r: dict[str, Any]) -> None:
+        r["tasks"][0]["status"] = "open"
+
+    assert any("m/s" in p for p in broken(too_fast))
+    assert any("obstacle" in p for p in broken(through_obstacle))
+    assert any("box" in p for p in broken(teleport_box))
+    assert any("not final" in p for p in broken(unfinished))
+
+
+# ----------------------------------------------------------------------------- runs
+
+
+@cache
+def _run(name: str) -> SimResult:
+    return simulate(load_scenario(bundled_scenario_path(name)))
+
+
+@pytest.mark.parametrize("name", ["small", "corridor", "warehouse"])
+def test_bundled_scenario_runs_to_the_end_with_physically_valid_routes(name: str) -> None:
+    scenario = load_scenario(bundled_scenario_path(name))
+    outcome = _run(name)
+    assert outcome.finished
+    validate_results(outcome.results)
+    assert route_problems(scenario, outcome.results) == []
+    assert outcome.results["scenario"] == name and outcome.results["seed"] == scenario.seed
+    # The bus carried every message as bytes through the codec.
+    assert outcome.stats.messages > 0 and outcome.stats.bytes > 0 and outcome.stats.rejected == 0
+
+
+def test_warehouse_does_all_its_work_with_pairs_and_honours_the_cancellation() -> None:
+    results = _run("warehouse").results
+    status = {t["id"]: t["status"] for t in results["tasks"]}
+    assert status.pop("v5") == "cancelled"
+    assert set(status.values()) == {"done"}
+    teams = {t["id"]: t["team"] for t in results["tasks"]}
+    assert len(teams["b2"]) == 2 and len(teams["b4"]) == 2  # too heavy for one robot
+    assert len(teams["m1"]) == 2 and len(teams["m2"]) == 2
+
+
+def _log_in_subprocess(tmp_path: Path, hashseed: str) -> bytes:
+    log = tmp_path / f"log-{hashseed}.jsonl"
+    env = {**os.environ, "PYTHONHASHSEED": hashseed}
+    proc = subprocess.run(
+        [sys.executable, "-m", "launch_scripts.cli", "simulate", "small", "--quiet",
+         "--log", str(log)],
+        cwd=REPO, env=env, capture_output=True, text=True, timeout=240,
+    )
+    assert proc.returncode == 0, proc.stderr
+    return log.read_bytes()
+
+
+def test_same_scenario_gives_a_byte_identical_event_log_across_processes(tmp_path: Path) -> None:
+    # Different hash seeds: set/dict order of strings differs between the two processes, so any
+    # order that leaks from hashing into the log would show.
+    first = _log_in_subprocess(tmp_path, "1")
+    second = _log_in_subprocess(tmp_path, "4242")
+    assert first == second
+    in_process = _run("small").log_text.encode()
+    assert first == in_process
+    lines = first.decode().splitlines()
+    kinds = {json.loads(line)["type"] for line in lines}
+    assert {"msg", "timer", "log", "peer"} <= kinds
+
+
+def test_a_robot_that_dies_has_its_work_reauctioned_and_everything_gets_done() -> None:
+    base = load_scenario(bundled_scenario_path("small"))
+    data = json.loads(json.dumps({
+        "name": "small-failure",
+        "seed": 5,
+        "world": base.world_spec.model_dump(),
+        "robots": [r.model_dump(exclude_none=True) for r in base.robots]
+        + [{"id": "r3", "position": [9.0, 1.0], "speed": 1.0, "fail_at": 2.0}],
+        "tasks": [t.model_dump(exclude_none=True) for t in base.tasks]
+        + [{"id": "v2", "kind": "visit", "location": [9.0, 3.0]}],
+    }))
+    scenario = scenario_from_dict(data)
+    outcome = simulate(scenario)
+    results = outcome.results
+    assert outcome.finished
+    assert route_problems(scenario, results) == []
+    assert all(t["status"] == "done" for t in results["tasks"])
+    lost = {r["id"]: r.get("lost_at") for r in results["robots"]}
+    assert lost["r3"] == 2.0
+    moved = {r["task"] for r in results["reauctions"] if r["cause"] == "robot_lost"}
+    assert moved, results["reauctions"]
+    for task in results["tasks"]:
+        if task["id"] in moved:
+            assert "r3" not in task["team"]
+        if "r3" in task["team"]:
+            assert task["finish_time"] <= 2.0  # finished before it died
+
+
+def _two_robots_one_heavy_box(team_bids: bool) -> Scenario:
+    return scenario_from_dict(
+        {
+            "name": "team-vs-single",
+            "seed": 2,
+            "world": {"bounds": [0, 0, 20, 10], "clearance": 0.2,
+                      "obstacles": [[[8, 0], [9, 0], [9, 4], [8, 4]]]},
+            "robots": [
+                {"id": "r1", "position": [1, 1], "speed": 1.0},
+                {"id": "r2", "position": [3, 8], "speed": 1.0},
+            ],
+            "tasks": [
+                {"id": "b1", "kind": "push", "box": [2, 5], "goal": [18, 5],
+                 "solo_speed": 0.25, "joint_speed": 0.9},
+                {"id": "v1", "kind": "visit", "location": [15, 2]},
+            ],
+            "market": {"team_bids": team_bids},
+        }
+    )
+
+
+def test_team_bids_beat_single_bids_when_one_robot_pushes_slowly() -> None:
+    with_teams = simulate(_two_robots_one_heavy_box(True)).results
+    singles = simulate(_two_robots_one_heavy_box(False)).results
+    for results, scenario in ((with_teams, _two_robots_one_heavy_box(True)),
+                              (singles, _two_robots_one_heavy_box(False))):
+        assert route_problems(scenario, results) == []
+        assert all(t["status"] == "done" for t in results["tasks"])
+    box = next(t for t in with_teams["tasks"] if t["id"] == "b1")
+    assert len(box["team"]) == 2 and box["meet_point"] is not None
+    assert all(len(t["team"]) == 1 for t in singles["tasks"])
+    # 16 m of box at 0.25 m/s alone is > 64 s; together at 0.9 m/s it is < 18 s.
+    assert with_teams["makespan"] < 0.6 * singles["makespan"]
+
+
+def test_without_team_bids_tasks_that_need_two_robots_fail_with_a_reason() -> None:
+    scenario = load_scenario(bundled_scenario_path("small")).with_market(team_bids=False)
+    results = simulate(scenario).results
+    status = {t["id"]: (t["status"], t["reason"]) for t in results["tasks"]}
+    assert status["m1"][0] == "failed" and status["m1"][1]
+    assert status["v1"][0] == "done" and status["b1"][0] == "done"
+    assert route_problems(scenario, results) == []
+
+
+def test_combinatorial_clearing_runs_and_is_valid() -> None:
+    scenario = load_scenario(bundled_scenario_path("small")).with_market(clearing="combinatorial")
+    outcome = simulate(scenario)
+    assert outcome.finished and outcome.results["clearing"] == "combinatorial"
+    assert route_problems(scenario, outcome.results) == []
+
+
+def test_simulate_cli_writes_results_log_and_plot(tmp_path: Path) -> None:
+    from launch_scripts.cli import main
+
+    out, log, plot = tmp_path / "r.json", tmp_path / "e.jsonl", tmp_path / "p.png"
+    code = main(["simulate", "small", "--quiet", "--out", str(out), "--log", str(log),
+                 "--plot", str(plot)])
+    assert code == 0
+    results = json.loads(out.read_text())
+    validate_results(results)
+    assert results["scenario"] == "small"
+    assert log.read_text().count("\n") > 10
+    assert plot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_simulate_cli_bad_scenario_is_one_line_and_exit_code_2(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.toml"
+    bad.write_text('name = "x"\n[world]\nbounds = [0, 0, 5, 5]\n[[robots]]\nid = "r1"\n'
+                   'position = [1, 1]\nspeed = -2\n')
+    proc = subprocess.run(
+        [sys.executable, "-m", "launch_scripts.cli", "simulate", str(bad)],
+        cwd=REPO, capture_output=True, text=True, timeout=120,
+    )
+    assert proc.returncode == 2
+    assert proc.stdout == ""
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1, proc.stderr
+    assert str(bad) in lines[0] and "robots[0].speed" in lines[0] and "-2" in lines[0]
+    assert "Traceback" not in proc.stderr
