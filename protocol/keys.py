@@ -7,6 +7,8 @@ Layout under ``meetmarket/<swarm>/``::
     robot/<robot>/inbox               auctioneer or a partner -> one robot
     robot/<robot>/alive               the robot's liveliness token
     broadcast                         auctioneer -> every robot (calls for bids)
+    clock                             the market clock (epoch, time scale), published by the live runtime
+    auctioneer/alive                  the auctioneer's liveliness token (robots exit when it goes)
 
 Ids are checked before they become part of a key: a ``/`` would add a chunk and ``*``, ``$``,
 ``?``, ``#`` are wildcard or reserved characters in zenoh key expressions.  Valid ids are exactly
@@ -90,6 +92,16 @@ def alive_pattern(swarm: str) -> str:
 def broadcast_key(swarm: str) -> str:
     """``meetmarket/<swarm>/broadcast``: auctioneer to every robot."""
     return f"{swarm_prefix(swarm)}/broadcast"
+
+
+def clock_key(swarm: str) -> str:
+    """``meetmarket/<swarm>/clock``: the market clock (epoch, time scale) as JSON."""
+    return f"{swarm_prefix(swarm)}/clock"
+
+
+def auctioneer_alive_key(swarm: str) -> str:
+    """``meetmarket/<swarm>/auctioneer/alive``: the auctioneer's liveliness token."""
+    return f"{swarm_prefix(swarm)}/auctioneer/alive"
 
 
 def robot_from_alive_key(swarm: str, key: str) -> str:

@@ -71,8 +71,8 @@ ack_timeout = 2.0
 
 def bench_scenario(robots: int, tasks: int, window: float, seed: int, folder: Path) -> Path:
     """A generated scenario file: ``robots`` robots, ``tasks`` visits at free seeded spots."""
+    from launch_scripts.scenario.robot_count import scenario_with_robot_count
     from launch_scripts.scenario.schema import load_scenario, scenario_from_dict
-    from launch_scripts.swarm.launcher import scenario_with_robot_count
 
     base_path = folder / "base.toml"
     base_path.write_text(BASE.format(seed=seed, window=window))

@@ -77,8 +77,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 def load_live_scenario(args: argparse.Namespace) -> Any:
     """The scenario named by ``--scenario`` with ``--robots`` applied (errors: ScenarioError)."""
+    from launch_scripts.scenario.robot_count import scenario_with_robot_count
     from launch_scripts.scenario.schema import load_scenario, resolve_scenario_path
-    from launch_scripts.swarm.launcher import scenario_with_robot_count
 
     scenario = load_scenario(resolve_scenario_path(args.scenario))
     if args.robots is not None:

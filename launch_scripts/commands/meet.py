@@ -465,12 +465,12 @@ def format_result(r: dict[str, Any]) -> str:
 
 
 def plot_result(r: dict[str, Any], spec: WorldInput, path: Path) -> None:
-    from launch_scripts.plots import figures as fg
+    from launch_scripts.plots import drawing
 
-    fig, ax = fg.new_axes(8.0, 6.4)
+    fig, ax = drawing.new_axes(8.0, 6.4)
     if spec.bounds is not None:
-        fg.draw_bounds(ax, spec.bounds)
-    fg.draw_obstacles(ax, spec.obstacles, spec.clearance)
+        drawing.draw_bounds(ax, spec.bounds)
+    drawing.draw_obstacles(ax, spec.obstacles, spec.clearance)
     if r["kind"] == "rendezvous":
         if r["region"]:
             from matplotlib.patches import Polygon as PolygonPatch
@@ -480,15 +480,15 @@ def plot_result(r: dict[str, Any], spec: WorldInput, path: Path) -> None:
                     r["region"],
                     closed=True,
                     facecolor="#c7e9c0",
-                    edgecolor=fg.MEET,
+                    edgecolor=drawing.MEET,
                     ls="--",
                     zorder=1,
                     label="region",
                 )
             )
-        for name, colour in (("a", fg.ROBOT_A), ("b", fg.ROBOT_B)):
+        for name, colour in (("a", drawing.ROBOT_A), ("b", drawing.ROBOT_B)):
             s = r[name]
-            fg.draw_path(
+            drawing.draw_path(
                 ax,
                 s["path"],
                 color=colour,
@@ -507,7 +507,7 @@ def plot_result(r: dict[str, Any], spec: WorldInput, path: Path) -> None:
         ax.scatter(
             *r["point"],
             s=130,
-            color=fg.MEET,
+            color=drawing.MEET,
             edgecolor="black",
             zorder=7,
             label=f"meet {_fmt_pt(r['point'])} at {r['time']:.3f} s",
@@ -516,11 +516,13 @@ def plot_result(r: dict[str, Any], spec: WorldInput, path: Path) -> None:
     else:
         m = r["meet"]
         if m is not None:
-            fg.draw_path(ax, m["box_path"], color=fg.ROBOT_A, lw=2.2, zorder=4, label="box to team meet")
-            fg.draw_path(
+            drawing.draw_path(
+                ax, m["box_path"], color=drawing.ROBOT_A, lw=2.2, zorder=4, label="box to team meet"
+            )
+            drawing.draw_path(
                 ax,
                 m["helper_path"],
-                color=fg.ROBOT_B,
+                color=drawing.ROBOT_B,
                 lw=2.2,
                 zorder=4,
                 label="helper to team meet",
@@ -528,15 +530,15 @@ def plot_result(r: dict[str, Any], spec: WorldInput, path: Path) -> None:
             ax.scatter(
                 *m["point"],
                 s=70,
-                color=fg.MEET,
+                color=drawing.MEET,
                 edgecolor="black",
                 zorder=9,
                 label=f"team meet at {m['time']:.3f} s",
             )
-        fg.draw_path(
+        drawing.draw_path(
             ax,
             r["box_route"],
-            color=fg.GOAL,
+            color=drawing.GOAL,
             lw=2.0,
             ls="--",
             zorder=5,
@@ -546,7 +548,7 @@ def plot_result(r: dict[str, Any], spec: WorldInput, path: Path) -> None:
             *r["box"]["start"],
             s=120,
             marker="s",
-            color=fg.ROBOT_A,
+            color=drawing.ROBOT_A,
             edgecolor="black",
             zorder=8,
             label=f"box, alone {r['box']['solo_speed']:g} m/s",
@@ -554,18 +556,20 @@ def plot_result(r: dict[str, Any], spec: WorldInput, path: Path) -> None:
         ax.scatter(
             *r["helper"]["start"],
             s=90,
-            color=fg.ROBOT_B,
+            color=drawing.ROBOT_B,
             edgecolor="black",
             zorder=8,
             label=f"helper, {r['helper']['speed']:g} m/s",
         )
-        ax.scatter(*r["goal"], s=170, marker="*", color=fg.GOAL, edgecolor="black", zorder=8, label="goal")
+        ax.scatter(
+            *r["goal"], s=170, marker="*", color=drawing.GOAL, edgecolor="black", zorder=8, label="goal"
+        )
         title = (
             f"box push: solo {_fmt_time(r['solo_finish_time'])}, "
             f"team {_fmt_time(r['team_finish_time'])} (joint {r['joint_speed']:g} m/s)"
         )
-    fg.finish_axes(ax, f"{title}\n{r['world']}", legend="below")
-    fg.save(fig, path, 130)
+    drawing.finish_axes(ax, f"{title}\n{r['world']}", legend="below")
+    drawing.save(fig, path, 130)
 
 
 def run(args: argparse.Namespace) -> int:

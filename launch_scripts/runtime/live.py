@@ -506,22 +506,6 @@ class LiveDriver:
                 raise TypeError(f"unknown action {action!r}")
 
 
-# --------------------------------------------------------------------------- driver-level keys
-
-# Keys of the live runtime itself (not of the market protocol, so not in protocol.keys): the
-# shared clock and the auctioneer's liveliness token.  Written once, here.
-
-
-def clock_key(swarm: str) -> str:
-    """``meetmarket/<swarm>/clock``: the market clock (epoch, time scale) as JSON."""
-    return f"{keys.swarm_prefix(swarm)}/clock"
-
-
-def auctioneer_alive_key(swarm: str) -> str:
-    """``meetmarket/<swarm>/auctioneer/alive``: the auctioneer's liveliness token."""
-    return f"{keys.swarm_prefix(swarm)}/auctioneer/alive"
-
-
 def bid_on_own_key(swarm: str) -> Callable[[str, Any], str | None]:
     """A ``key_check``: a bid must arrive on its sender's bid key of its auction."""
 
@@ -691,9 +675,11 @@ def run_robot_node(
 
         for key in keys.robot_subscriptions(swarm, robot_id):
             stack.enter_context(session.declare_subscriber(key, driver.on_sample))
-        stack.enter_context(session.declare_subscriber(clock_key(swarm), on_clock))
+        stack.enter_context(session.declare_subscriber(keys.clock_key(swarm), on_clock))
         stack.enter_context(
-            session.liveliness().declare_subscriber(auctioneer_alive_key(swarm), on_auctioneer, history=True)
+            session.liveliness().declare_subscriber(
+                keys.auctioneer_alive_key(swarm), on_auctioneer, history=True
+            )
         )
         stack.enter_context(session.liveliness().declare_token(keys.robot_alive_key(swarm, robot_id)))
         stack.enter_context(stop_on_signals(stop))
@@ -706,7 +692,7 @@ def run_robot_node(
             if time.monotonic() - last_query[0] < 0.25:
                 return
             last_query[0] = time.monotonic()
-            for reply in session.get(clock_key(swarm), timeout=0.2):
+            for reply in session.get(keys.clock_key(swarm), timeout=0.2):
                 if reply.ok is not None:
                     on_clock(reply.ok)
 
@@ -791,7 +777,7 @@ def run_auctioneer_node(
         def on_clock_query(query: zenoh.Query) -> None:
             with query:
                 if clock_latch.is_set():
-                    query.reply(clock_key(swarm), clock_latch.value.to_bytes(swarm))
+                    query.reply(keys.clock_key(swarm), clock_latch.value.to_bytes(swarm))
 
         def stop() -> None:
             interrupted.set("signal")
@@ -799,11 +785,11 @@ def run_auctioneer_node(
 
         for key in keys.auctioneer_subscriptions(swarm):
             stack.enter_context(session.declare_subscriber(key, driver.on_sample))
-        stack.enter_context(session.declare_queryable(clock_key(swarm), on_clock_query))
+        stack.enter_context(session.declare_queryable(keys.clock_key(swarm), on_clock_query))
         stack.enter_context(
             session.liveliness().declare_subscriber(keys.alive_pattern(swarm), on_robot_token, history=True)
         )
-        stack.enter_context(session.liveliness().declare_token(auctioneer_alive_key(swarm)))
+        stack.enter_context(session.liveliness().declare_token(keys.auctioneer_alive_key(swarm)))
         stack.enter_context(stop_on_signals(stop))
         log_event(logger, "info", "auctioneer_up", swarm=swarm, robots=list(expected_robots))
 
@@ -825,7 +811,7 @@ def run_auctioneer_node(
         clock = MarketClock(epoch=time.time(), time_scale=time_scale)
         clock_latch.set(clock)
         session.put(
-            clock_key(swarm),
+            keys.clock_key(swarm),
             clock.to_bytes(swarm),
             congestion_control=zenoh.CongestionControl.BLOCK,
         )

@@ -26,12 +26,10 @@ opened a zenoh session hangs in a forked child (ZENOH-NOTES).
 from __future__ import annotations
 
 import contextlib
-import dataclasses
 import json
 import math
 import os
 import queue
-import random
 import shutil
 import signal
 import subprocess
@@ -58,50 +56,6 @@ ANY_ROBOT = "*"
 ROBOT_PROCESSES = ("zygote", "spawn")
 """How robot processes start: forked by the robot host after it loaded everything once
 (``zygote``), or each its own ``meetmarket agent`` subprocess (``spawn``)."""
-
-
-# --------------------------------------------------------------------------- robot count
-
-
-def scenario_with_robot_count(scenario: Scenario, count: int) -> Scenario:
-    """``scenario`` with exactly ``count`` robots: its first ``count``, or more added.
-
-    Added robots get ids ``r<k>`` not used yet, the speeds of the scenario's robots in turn, and
-    positions drawn (seeded by the scenario's seed, so every process draws the same) in free
-    space, reachable from the first robot, at least ``4 × clearance`` (and 0.5 m) from every
-    other robot.  ``ValueError`` if ``count < 1`` or no such positions can be found.
-    """
-    from launch_scripts.scenario.schema import RobotSpec
-
-    if count < 1:
-        raise ValueError(f"--robots must be at least 1, got {count}")
-    robots = list(scenario.robots[:count])
-    if len(robots) == len(scenario.robots) and count == len(robots):
-        return scenario
-    world = scenario.world
-    xmin, ymin, xmax, ymax = scenario.world_spec.bounds
-    spacing = max(4.0 * scenario.world_spec.clearance, 0.5)
-    anchor = scenario.robots[0].position
-    rng = random.Random(f"meetmarket-robots-{scenario.seed}")
-    taken = {r.id for r in scenario.robots}
-    speeds = [r.speed for r in scenario.robots]
-    serial = 1
-    attempts = 0
-    while len(robots) < count:
-        attempts += 1
-        if attempts > 200 * count:
-            raise ValueError(f"cannot place {count} robots in {scenario.source}: free space is too crowded")
-        point = (round(rng.uniform(xmin, xmax), 3), round(rng.uniform(ymin, ymax), 3))
-        if any(math.dist(point, r.position) < spacing for r in robots):
-            continue
-        if not world.is_free(point) or not math.isfinite(world.distance(anchor, point)):
-            continue
-        while f"r{serial}" in taken:
-            serial += 1
-        taken.add(f"r{serial}")
-        speed = speeds[(len(robots)) % len(speeds)]
-        robots.append(RobotSpec(id=f"r{serial}", position=point, speed=speed))
-    return dataclasses.replace(scenario, robots=tuple(robots))
 
 
 # --------------------------------------------------------------------------- options and kills
@@ -412,11 +366,10 @@ class SwarmWatch:
                 self._message(wall, key, data)
 
     def _token(self, wall: float, key: str, up: bool) -> None:
-        from launch_scripts.runtime.live import auctioneer_alive_key
         from protocol import keys
         from protocol.codec import ProtocolError
 
-        if key == auctioneer_alive_key(self.swarm):
+        if key == keys.auctioneer_alive_key(self.swarm):
             self.auctioneer_alive = up
             if not up and self.market_closed is None:
                 self.market_closed = wall
@@ -434,11 +387,12 @@ class SwarmWatch:
                 self.lost.setdefault(robot, wall)
 
     def _message(self, wall: float, key: str, data: bytes) -> None:
-        from launch_scripts.runtime.live import MarketClock, clock_key
+        from launch_scripts.runtime.live import MarketClock
+        from protocol import keys
         from protocol.codec import ProtocolError, decode
         from protocol.messages import Award, CallForBids, CancelTask, TaskProgress
 
-        if key == clock_key(self.swarm):
+        if key == keys.clock_key(self.swarm):
             with contextlib.suppress(ValueError):
                 self.clock = MarketClock.from_bytes(data, self.swarm)
             return
@@ -595,8 +549,8 @@ def run_swarm(
     Raises :class:`SwarmError` (or :class:`Interrupted`) when the run cannot complete; the
     processes are gone either way.
     """
-    from launch_scripts.runtime.live import auctioneer_alive_key, clock_key
     from launch_scripts.runtime.zenoh_config import ZenohSettings, build_config, open_session
+    from launch_scripts.scenario.robot_count import scenario_with_robot_count
     from launch_scripts.scenario.schema import load_scenario
     from protocol import keys
 
@@ -697,14 +651,14 @@ def run_swarm(
             with open_session(build_config(settings)) as session, contextlib.ExitStack() as subs:
                 prefix = keys.swarm_prefix(swarm)
                 subs.enter_context(session.declare_subscriber(f"{prefix}/**", watch.on_sample))
-                for pattern in (keys.alive_pattern(swarm), auctioneer_alive_key(swarm)):
+                for pattern in (keys.alive_pattern(swarm), keys.auctioneer_alive_key(swarm)):
                     subs.enter_context(
                         session.liveliness().declare_subscriber(pattern, watch.on_token, history=True)
                     )
 
                 def fetch_clock() -> None:
                     # In case the clock was put before our subscription was in place.
-                    for reply in session.get(clock_key(swarm), timeout=0.5):
+                    for reply in session.get(keys.clock_key(swarm), timeout=0.5):
                         if reply.ok is not None:
                             watch.on_sample(reply.ok)
 

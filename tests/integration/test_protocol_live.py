@@ -19,7 +19,7 @@ from typing import Any
 
 import pytest
 
-from launch_scripts.runtime.live import MarketClock, clock_key
+from launch_scripts.runtime.live import MarketClock
 from protocol import keys
 from protocol.codec import decode, encode
 from protocol.messages import (
@@ -115,7 +115,7 @@ def test_every_misbehaviour_is_refused_with_a_reason_and_the_auction_completes(
     for robot in ("r1", "r2"):
         raw_peer.subscribe(keys.robot_inbox_key(SWARM, robot))
     raw_peer.subscribe(keys.broadcast_key(SWARM))
-    raw_peer.subscribe(clock_key(SWARM))
+    raw_peer.subscribe(keys.clock_key(SWARM))
     raw_peer.token(keys.robot_alive_key(SWARM, "r1"))
     raw_peer.token(keys.robot_alive_key(SWARM, "r2"))
     out = run_dir / "results.json"
@@ -140,7 +140,7 @@ def test_every_misbehaviour_is_refused_with_a_reason_and_the_auction_completes(
         ),
     )
 
-    _, clock_bytes = raw_peer.wait_for_sample(lambda k, d: k == clock_key(SWARM), timeout=30)
+    _, clock_bytes = raw_peer.wait_for_sample(lambda k, d: k == keys.clock_key(SWARM), timeout=30)
     clock = MarketClock.from_bytes(clock_bytes, SWARM)
     for robot, position in POSITIONS.items():
         send(raw_peer, RobotState(**envelope(robot), robot=robot, position=position, speed=1.0, ready_at=0.0))

@@ -6,8 +6,9 @@ import math
 
 import pytest
 
+from launch_scripts.scenario.robot_count import scenario_with_robot_count
 from launch_scripts.scenario.schema import load_scenario, resolve_scenario_path
-from launch_scripts.swarm.launcher import Kill, scenario_with_robot_count
+from launch_scripts.swarm.launcher import Kill
 
 
 def test_fewer_robots_keeps_the_first_ones() -> None:

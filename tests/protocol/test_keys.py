@@ -21,6 +21,16 @@ def test_the_key_layout() -> None:
     assert keys.robot_alive_key("s1", "r2") == "meetmarket/s1/robot/r2/alive"
     assert keys.alive_pattern("s1") == "meetmarket/s1/robot/*/alive"
     assert keys.broadcast_key("s1") == "meetmarket/s1/broadcast"
+    assert keys.clock_key("s1") == "meetmarket/s1/clock"
+    assert keys.auctioneer_alive_key("s1") == "meetmarket/s1/auctioneer/alive"
+
+
+def test_the_auctioneers_token_is_not_mistaken_for_a_robots() -> None:
+    """A watcher of ``alive_pattern`` must never see the auctioneer's token as a robot's."""
+    token = keys.auctioneer_alive_key("s1")
+    assert not _matches(keys.alive_pattern("s1"), token)
+    with pytest.raises(RemoteProtocolError):
+        keys.robot_from_alive_key("s1", token)
 
 
 def test_bids_for_the_auctioneer_go_on_the_bidders_bid_key() -> None:
