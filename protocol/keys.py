@@ -56,6 +56,11 @@ def swarm_prefix(swarm: str) -> str:
     return f"{ROOT}/{check_id('swarm', swarm)}"
 
 
+def swarm_pattern(swarm: str) -> str:
+    """``meetmarket/<swarm>/**``: every key of one swarm (what an observer of the swarm watches)."""
+    return f"{swarm_prefix(swarm)}/**"
+
+
 def auctioneer_inbox_key(swarm: str) -> str:
     """``meetmarket/<swarm>/auctioneer/inbox``: everything robots send the auctioneer but bids."""
     return f"{swarm_prefix(swarm)}/auctioneer/inbox"

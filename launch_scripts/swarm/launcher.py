@@ -44,8 +44,6 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
-    import zenoh
-
     from launch_scripts.scenario.schema import Scenario
 
 GRACE_SECONDS = 3.0
@@ -344,14 +342,12 @@ class SwarmWatch:
     """Unix time the auctioneer's token went away (the market is over, or it died)."""
     _inbox: queue.SimpleQueue[tuple[str, float, str, Any]] = field(default_factory=queue.SimpleQueue)
 
-    # zenoh callbacks: enqueue only
-    def on_sample(self, sample: zenoh.Sample) -> None:
-        self._inbox.put(("msg", time.time(), str(sample.key_expr), sample.payload.to_bytes()))
+    # called on zenoh's threads (through runtime.callbacks): enqueue only
+    def on_message(self, key: str, payload: bytes) -> None:
+        self._inbox.put(("msg", time.time(), key, payload))
 
-    def on_token(self, sample: zenoh.Sample) -> None:
-        import zenoh
-
-        self._inbox.put(("token", time.time(), str(sample.key_expr), sample.kind == zenoh.SampleKind.PUT))
+    def on_token(self, key: str, up: bool) -> None:
+        self._inbox.put(("token", time.time(), key, up))
 
     def drain(self) -> None:
         """Apply everything seen since the last call (main thread)."""
@@ -549,6 +545,7 @@ def run_swarm(
     Raises :class:`SwarmError` (or :class:`Interrupted`) when the run cannot complete; the
     processes are gone either way.
     """
+    from launch_scripts.runtime.callbacks import message_callback, token_callback
     from launch_scripts.runtime.zenoh_config import ZenohSettings, build_config, open_session
     from launch_scripts.scenario.robot_count import scenario_with_robot_count
     from launch_scripts.scenario.schema import load_scenario
@@ -649,18 +646,19 @@ def run_swarm(
                 connect_timeout=10.0,
             )
             with open_session(build_config(settings)) as session, contextlib.ExitStack() as subs:
-                prefix = keys.swarm_prefix(swarm)
-                subs.enter_context(session.declare_subscriber(f"{prefix}/**", watch.on_sample))
+                on_message = message_callback(watch.on_message)
+                on_token = token_callback(watch.on_token)
+                subs.enter_context(session.declare_subscriber(keys.swarm_pattern(swarm), on_message))
                 for pattern in (keys.alive_pattern(swarm), keys.auctioneer_alive_key(swarm)):
                     subs.enter_context(
-                        session.liveliness().declare_subscriber(pattern, watch.on_token, history=True)
+                        session.liveliness().declare_subscriber(pattern, on_token, history=True)
                     )
 
                 def fetch_clock() -> None:
                     # In case the clock was put before our subscription was in place.
                     for reply in session.get(keys.clock_key(swarm), timeout=0.5):
                         if reply.ok is not None:
-                            watch.on_sample(reply.ok)
+                            on_message(reply.ok)
 
                 _supervise(
                     supervisor, watch, scenario, kills, timeout, interrupted, on_update, on_event, fetch_clock

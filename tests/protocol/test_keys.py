@@ -22,6 +22,7 @@ def test_the_key_layout() -> None:
     assert keys.alive_pattern("s1") == "meetmarket/s1/robot/*/alive"
     assert keys.broadcast_key("s1") == "meetmarket/s1/broadcast"
     assert keys.clock_key("s1") == "meetmarket/s1/clock"
+    assert keys.swarm_pattern("s1") == "meetmarket/s1/**"
     assert keys.auctioneer_alive_key("s1") == "meetmarket/s1/auctioneer/alive"
 
 
