@@ -28,8 +28,7 @@ from protocol.messages import (
     TaskProgress,
     VisitTask,
 )
-from tests.agents.test_robot import SPEC, SPEEDS, STARTS, WORLD
-from tests.support.agents import Bus, Phase, route_problems
+from tests.support.agents import SPEC, SPEEDS, STARTS, WORLD, Bus, Phase, route_problems
 
 POOL = {
     "v1": VisitTask(id="v1", location=(3.0, 17.0), service_time=1.0),

@@ -10,7 +10,6 @@ from typing import Any
 import pytest
 
 from agents.robot import RobotAgent, timer_name
-from meetpoint import World
 from protocol.actions import BROADCAST, PeerLost, TimerFired
 from protocol.messages import (
     AUCTIONEER_ID,
@@ -26,17 +25,8 @@ from protocol.messages import (
     TeamReply,
     VisitTask,
 )
-from tests.support.agents import Bus, Phase, position_on, route_problems
-from tests.support.oracle import rect
+from tests.support.agents import SPEC, SPEEDS, STARTS, WORLD, Bus, Phase, position_on, route_problems
 
-SPEC: dict[str, Any] = {
-    "obstacles": [rect(6.0, 6.0, 14.0, 12.0)],
-    "bounds": (0.0, 0.0, 20.0, 20.0),
-    "clearance": 0.25,
-}
-WORLD = World(**SPEC)
-SPEEDS = {"r1": 1.0, "r2": 1.5, "r3": 1.0}
-STARTS = {"r1": (2.0, 7.0), "r2": (10.0, 2.0), "r3": (18.0, 18.0)}
 PUSH = PushTask(id="b", box=(2.0, 9.0), goal=(18.0, 9.0), solo_speed=0.2, joint_speed=1.0)
 FAR = VisitTask(id="far", location=(17.0, 17.0))
 

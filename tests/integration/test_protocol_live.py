@@ -32,7 +32,7 @@ from protocol.messages import (
     RobotState,
     TaskProgress,
 )
-from tests.integration.conftest import Proc, RawPeer, meetmarket
+from tests.support.processes import Proc, RawPeer, meetmarket
 
 pytestmark = pytest.mark.integration
 

@@ -17,7 +17,7 @@ from typing import Any
 import psutil
 import pytest
 
-from tests.integration.conftest import ROOT, child_env, meetmarket
+from tests.support.processes import ROOT, child_env, meetmarket
 
 pytestmark = pytest.mark.integration
 

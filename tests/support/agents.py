@@ -22,9 +22,11 @@ from typing import Any
 from shapely.geometry import LineString, Polygon
 
 from agents.robot import RobotAgent
+from meetpoint import World
 from protocol.actions import BROADCAST, CancelTimer, Log, Send, StartTimer, TimerFired
 from protocol.codec import decode, encode
 from protocol.messages import AUCTIONEER_ID, Message
+from tests.support.oracle import rect
 
 TimedPoint = tuple[float, float, float]
 
@@ -166,3 +168,17 @@ def position_on(route: Sequence[TimedPoint], t: float) -> tuple[float, float]:
             f = 0.0 if t1 == t0 else (t - t0) / (t1 - t0)
             return x0 + f * (x1 - x0), y0 + f * (y1 - y0)
     return route[-1][1], route[-1][2]
+
+
+# --------------------------------------------------------------------------- the agent tests' world
+
+# A 20 m x 20 m room with one 8 m x 6 m obstacle in the middle; three robots with their speeds
+# (m/s) and start positions (metres).
+SPEC: dict[str, Any] = {
+    "obstacles": [rect(6.0, 6.0, 14.0, 12.0)],
+    "bounds": (0.0, 0.0, 20.0, 20.0),
+    "clearance": 0.25,
+}
+WORLD = World(**SPEC)
+SPEEDS = {"r1": 1.0, "r2": 1.5, "r3": 1.0}
+STARTS = {"r1": (2.0, 7.0), "r2": (10.0, 2.0), "r3": (18.0, 18.0)}
