@@ -1,7 +1,7 @@
 """Exact time-optimal meet points for two robots among polygonal obstacles.
 
 Implements "Meet Point Planning for Multirobot Coordination" (Thm 1, Thm 2, Cor. 1, Sec. III box
-pushing, Sec. IV node-pair search) with the corrections of ``shared/paper/ERRATA.md``: waiting is
+pushing, Sec. IV node-pair search) with the corrections of ``docs/ERRATA.md``: waiting is
 allowed, and the locus is only used where both robots exist.  Units: metres, seconds, m/s.
 """
 

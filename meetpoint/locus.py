@@ -3,7 +3,7 @@
 R1 is at p1 from time 0 and moves at k1; R2 is at p2 from time dt (R1's clock; dt may be
 negative) and moves at k2.  At time t their reach circles have radii ``r1 = k1 t`` (t >= 0) and
 ``r2 = k2 (t - dt)`` (t >= dt); they can meet at time t exactly where the circles intersect.
-All formulas follow ERRATA.md, which corrects the paper's Eqn 6 (x(t) divides by 2d, not k^2)
+All formulas follow docs/ERRATA.md, which corrects the paper's Eqn 6 (x(t) divides by 2d, not k^2)
 and its emptiness condition, and forbids using r2 before R2 exists (t < dt).
 """
 

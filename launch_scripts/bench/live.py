@@ -23,7 +23,7 @@ as soon as it is mid-task (started, not done), and prints one table row:
   sequential clearing that may take several rounds: one award per round);
 - start-up: wall seconds from launch to the market clock.
 
-Goals (issue 5): median latency <= window + 20 ms at 20 robots; 50 robot processes at <= 60 MB
+Goals: median latency <= window + 20 ms at 20 robots; 50 robot processes at <= 60 MB
 RSS each.  Nothing here asserts; it measures and prints.
 """
 

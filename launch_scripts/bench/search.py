@@ -1,4 +1,4 @@
-"""Benchmark: bounded vs exhaustive node-pair search for box pushing (issue 3, paper Sec. IV).
+"""Benchmark: bounded vs exhaustive node-pair search for box pushing (paper Sec. IV).
 
     python -m launch_scripts.bench.search [--vertices 50 100 200 400] [--queries 20] [--seed 0]
 

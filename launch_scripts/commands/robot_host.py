@@ -11,8 +11,8 @@ token and worker.  The children share the host's pages copy-on-write (``gc.freez
 garbage collector from touching them), so each costs a few MB of its own memory.
 
 Forking is safe here because this process never opens a zenoh session — it never even imports
-zenoh (checked before every fork): ZENOH-NOTES "fork after a session was ever opened hangs the
-child" is about the parent's session, and each child opens its own after the fork.
+zenoh (checked before every fork).  A fork hangs only when the parent ever opened a session;
+each child opens its own after the fork.
 
 Protocol with the launcher, one JSON object per line on stdout:
 ``{"robot": "r1", "pid": 1234}`` when a child is forked, ``{"robot": "r1", "exit": code}`` when

@@ -11,8 +11,8 @@ the inputs of each figure), so a figure is also a visual check of the solver:
   Fig. 1 world; points inside obstacles are discarded (and points the last nodes cannot see).
 * ``fig4_box_push.png`` — Fig. 4: the box-push optimum (k_joint = 3, goal (0.6, 1.2)) against
   pushing alone, and the finish time along the locus.
-* ``fig5_search_pairs.png`` — issue 3: which node pairs one bounded box-push search evaluated
-  and which it pruned.
+* ``fig5_search_pairs.png`` — the node-pair search (Sec. IV): which node pairs one bounded
+  box-push search evaluated and which it pruned.
 
 Images are written with matplotlib's Agg backend (no display needed).
 """

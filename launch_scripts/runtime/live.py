@@ -4,7 +4,7 @@ The state machines are sans-I/O (``start(now)``, ``handle(event, now) -> [Action
 is the thin layer that moves their bytes over zenoh and gives them a clock:
 
 - zenoh callbacks only enqueue ``(arrival wall time, key, raw bytes)`` (or a liveliness change) on
-  one queue: a slow handler must never stall zenoh's callback threads (ZENOH-NOTES "Pitfalls");
+  one queue: a slow handler must never stall zenoh's callback threads (they also deliver other samples);
 - one worker thread decodes (``protocol.codec``; a decode failure becomes a ``Rejected`` event,
   logged, never a crash), calls ``handle(event, now)`` and performs the actions:
   ``Send`` -> ``put`` on ``protocol.keys.key_for_send`` with ``CongestionControl.BLOCK`` (bids,

@@ -1,7 +1,7 @@
 """One zenoh configuration for every meetmarket process, and the command-line flags that shape it.
 
 Every process (hub, auctioneer, robot) builds its ``zenoh.Config`` here, so they all agree on the
-things that matter for the market (see ``shared/ZENOH-NOTES.md``):
+things that matter for the market (each measured with zenoh 1.x):
 
 - multicast scouting is off (it may not work in sandboxes; endpoints are explicit), and
   ``scouting/delay`` is 0 ms (the default 500 ms would delay every open);

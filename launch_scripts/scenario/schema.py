@@ -1,7 +1,7 @@
 """Scenario files: TOML -> a validated :class:`Scenario`.
 
 A scenario is a world (bounds, robot clearance, polygonal obstacles), robots, tasks and market
-settings.  The shape is fixed by issue 4 (keys may be added, never renamed)::
+settings.  The shape is stable: keys may be added, never renamed::
 
     name = "warehouse"
     seed = 7

@@ -20,7 +20,7 @@ What :func:`run_swarm` does, in order:
    grace period, sessions closed, nothing left behind.
 
 Processes are started with ``subprocess`` (fork + exec), never a bare fork: a process that ever
-opened a zenoh session hangs in a forked child (ZENOH-NOTES).
+opened a zenoh session hangs in a forked child (measured with zenoh 1.x).
 """
 
 from __future__ import annotations

@@ -2,7 +2,7 @@
 
 The commands run on tiny inputs and must write non-empty PNGs; bad input must give one clear
 line on stderr naming the flag / file / field and the value, exit 2, and no traceback.  The
-printed numbers are checked against closed forms (ERRATA.md), not against the solver itself.
+printed numbers are checked against closed forms (docs/ERRATA.md), not against the solver itself.
 """
 
 from __future__ import annotations

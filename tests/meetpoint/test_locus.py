@@ -1,7 +1,7 @@
 """Theorem 2 and Corollary 1 (``meet_window``, ``meet_points``) against a circle brute force.
 
 The brute force (``tests/support/oracle.py``) asks directly whether R1's reach circle (centre p1, radius
-k1 t, t >= 0) and R2's (centre p2, radius k2 (t - dt), t >= dt) intersect, as ERRATA.md states the
+k1 t, t >= 0) and R2's (centre p2, radius k2 (t - dt), t >= dt) intersect, as docs/ERRATA.md states the
 condition: |r1 - r2| <= d <= r1 + r2.  Near the window's ends that question is ill-conditioned,
 so each random case is sandwiched: meeting with margin => inside the window => meeting within
 tolerance.

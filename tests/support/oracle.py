@@ -12,7 +12,7 @@ property tests comparing the two are a true second opinion.  Units: metres, seco
   region's boundary plus the query points; the distance to any other point ``p`` is
   ``min over nodes v visible from p of dist(v) + |v - p|`` (a shortest path's last bend is a
   node that sees ``p``).
-* The objectives of ERRATA.md are evaluated on a dense grid of free points plus every graph
+* The objectives of docs/ERRATA.md are evaluated on a dense grid of free points plus every graph
   node, then polished locally (Nelder-Mead on the true objective), giving an upper bound on the
   true optimum that any exact solver must meet.
 """
