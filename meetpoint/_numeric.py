@@ -11,9 +11,7 @@ BoolArray = npt.NDArray[np.bool_]
 GOLDEN = (np.sqrt(5.0) - 1.0) / 2.0
 
 
-def windows(
-    d: FloatArray, k1: float, k2: float, dt: FloatArray
-) -> tuple[FloatArray, FloatArray, BoolArray]:
+def windows(d: FloatArray, k1: float, k2: float, dt: FloatArray) -> tuple[FloatArray, FloatArray, BoolArray]:
     """Vectorised :func:`meetpoint.locus.meet_window`: (lo, hi, nonempty) in R1's clock."""
     t_l = (d + k2 * dt) / (k1 + k2)
     lo = np.maximum(np.maximum(0.0, dt), t_l)
@@ -32,7 +30,12 @@ def windows(
 
 
 def locus_points(
-    a: FloatArray, b: FloatArray, k1: float, k2: float, dt: FloatArray, s: FloatArray,
+    a: FloatArray,
+    b: FloatArray,
+    k1: float,
+    k2: float,
+    dt: FloatArray,
+    s: FloatArray,
     side: float | FloatArray,
 ) -> FloatArray:
     """Meet points (..., 2) at relative time ``s`` on a side (+1 upper, -1 lower) of a -> b.

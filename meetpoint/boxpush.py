@@ -53,8 +53,13 @@ def trace_pairs(
 
 
 def _solve(
-    world: World, box: Mover, helper: Mover, goal: Sequence[float], joint_speed: float,
-    search: str, trace: bool,
+    world: World,
+    box: Mover,
+    helper: Mover,
+    goal: Sequence[float],
+    joint_speed: float,
+    search: str,
+    trace: bool,
 ) -> tuple[PushPlan, tuple[list[tuple[Point, Point]], list[tuple[Point, Point]]]]:
     started = time.perf_counter()
     if search not in ("bounded", "exhaustive"):
@@ -90,8 +95,7 @@ def _solve(
         return PushPlan(solo, math.inf, None, solo_route, _stats(0, 0, started)), empty
     if ka == 0:
         # the box waits at its start for the helper, then they push together
-        meet = _meeting(world, box.ready_at, 0.0, reach_box, helper.ready_at, kb, reach_help,
-                        reach_box)
+        meet = _meeting(world, box.ready_at, 0.0, reach_box, helper.ready_at, kb, reach_help, reach_box)
         team = meet.time + box_goal / kj
         route = solo_route if solo <= team else tuple(solo_path)
         return PushPlan(solo, team, meet, route, _stats(1, 1, started)), empty
@@ -123,8 +127,7 @@ def _solve(
     stats = _stats(result.pairs_total, result.pairs_evaluated, started)
     assert best_point is not None  # the box's start is always a finite candidate
     reach_meet = world.sight(best_point, "meeting point")
-    meet = _meeting(world, box.ready_at, ka, reach_box, helper.ready_at, kb, reach_help,
-                    reach_meet)
+    meet = _meeting(world, box.ready_at, ka, reach_box, helper.ready_at, kb, reach_help, reach_meet)
     meet_goal, push_path = world.connect(reach_meet, reach_goal)
     team = meet.time + meet_goal / kj
     route = solo_route if solo <= team else _concat(meet.path_a, tuple(push_path))
@@ -143,16 +146,23 @@ def _node_values(A: Side, B: Side, G: Side, kj: float) -> list[tuple[float, Poin
     return out
 
 
-def _meeting(world: World, sa: float, ka: float, ra: Reach, sb: float, kb: float, rb: Reach,
-             rm: Reach) -> Meeting:
+def _meeting(
+    world: World, sa: float, ka: float, ra: Reach, sb: float, kb: float, rb: Reach, rm: Reach
+) -> Meeting:
     """The Meeting at ``rm.point``: each mover's shortest path there, arrival times and waits."""
     da, path_a = world.connect(ra, rm)
     db, path_b = world.connect(rb, rm)
     arrive_a = sa if da == 0 else (sa + da / ka if ka > 0 else math.inf)
     arrive_b = sb if db == 0 else sb + db / kb
     t = max(arrive_a, arrive_b)
-    return Meeting(point=rm.point, time=t, path_a=tuple(path_a), path_b=tuple(path_b),
-                   wait_a=t - arrive_a, wait_b=t - arrive_b)
+    return Meeting(
+        point=rm.point,
+        time=t,
+        path_a=tuple(path_a),
+        path_b=tuple(path_b),
+        wait_a=t - arrive_a,
+        wait_b=t - arrive_b,
+    )
 
 
 def _concat(first: tuple[Point, ...], second: tuple[Point, ...]) -> tuple[Point, ...]:

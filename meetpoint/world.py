@@ -472,9 +472,7 @@ def _check_bounds(bounds: Sequence[float]) -> tuple[float, float, float, float]:
     try:
         xmin, ymin, xmax, ymax = (float(v) for v in bounds)
     except (TypeError, ValueError):
-        raise InvalidWorldError(
-            f"bounds must be (xmin, ymin, xmax, ymax), got {bounds!r}"
-        ) from None
+        raise InvalidWorldError(f"bounds must be (xmin, ymin, xmax, ymax), got {bounds!r}") from None
     if not all(math.isfinite(v) for v in (xmin, ymin, xmax, ymax)):
         raise InvalidWorldError(f"bounds must be finite, got {bounds!r}")
     if not (xmin < xmax and ymin < ymax):

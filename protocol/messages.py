@@ -212,25 +212,9 @@ class CancelTask(_Envelope):
 
 
 Message = Annotated[
-    RobotState
-    | CallForBids
-    | Bid
-    | TeamInvite
-    | TeamReply
-    | Award
-    | AwardAck
-    | TaskProgress
-    | CancelTask,
+    RobotState | CallForBids | Bid | TeamInvite | TeamReply | Award | AwardAck | TaskProgress | CancelTask,
     Field(discriminator="kind"),
 ]
 MESSAGE_ADAPTER: TypeAdapter[
-    RobotState
-    | CallForBids
-    | Bid
-    | TeamInvite
-    | TeamReply
-    | Award
-    | AwardAck
-    | TaskProgress
-    | CancelTask
+    RobotState | CallForBids | Bid | TeamInvite | TeamReply | Award | AwardAck | TaskProgress | CancelTask
 ] = TypeAdapter(Message)

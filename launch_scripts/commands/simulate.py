@@ -31,9 +31,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--clearing", choices=("sequential", "combinatorial"), help="override [market] clearing"
     )
-    parser.add_argument(
-        "--objective", choices=("makespan", "total-time"), help="override [market] objective"
-    )
+    parser.add_argument("--objective", choices=("makespan", "total-time"), help="override [market] objective")
     parser.add_argument(
         "--team-bids",
         action=argparse.BooleanOptionalAction,

@@ -189,9 +189,7 @@ def run_instance(
     timer = TaskTimer(scenario)
     runs: list[Run] = []
 
-    def record(
-        objective: str, method: str, solve: Callable[[], tuple[float, float, int, bool]]
-    ) -> None:
+    def record(objective: str, method: str, solve: Callable[[], tuple[float, float, int, bool]]) -> None:
         clock = time.perf_counter()
         makespan, total, done, exact = solve()
         runs.append(
@@ -265,11 +263,7 @@ def summarise(runs: Sequence[Run]) -> dict[str, Any]:
         optimum = {r.seed: r for r in mine if r.method == "optimum" and r.exact and r.complete}
         # The total-time ratio compares with the total-time optimum, the makespan ratio with the
         # makespan optimum, whichever objective the method ran under.
-        opt_any = {
-            (r.objective, r.seed): r
-            for r in runs
-            if r.method == "optimum" and r.exact and r.complete
-        }
+        opt_any = {(r.objective, r.seed): r for r in runs if r.method == "optimum" and r.exact and r.complete}
         per_method: dict[str, Any] = {}
         for method in METHODS:
             these = [r for r in mine if r.method == method]
@@ -401,8 +395,7 @@ def plot_summary(runs: Sequence[Run], title: str, path: Path) -> Path:
                 ratios = [
                     getattr(r, metric) / opt[r.seed]
                     for r in runs
-                    if r.method == method and r.objective == objective and r.complete
-                    and opt.get(r.seed)
+                    if r.method == method and r.objective == objective and r.complete and opt.get(r.seed)
                 ]
                 if ratios:
                     labels.append(method)

@@ -160,9 +160,7 @@ class TaskTimer:
             except (NoBid, GeometryError):
                 quote = None
             if quote is not None:
-                ends = tuple(
-                    Avail(leg.end_position, leg.finish_time) for _, leg in quote.legs
-                )
+                ends = tuple(Avail(leg.end_position, leg.finish_time) for _, leg in quote.legs)
                 step = Step(
                     task_id,
                     tuple(rid for rid, _ in quote.legs),
@@ -175,9 +173,7 @@ class TaskTimer:
         self._cache[key] = step
         return step
 
-    def pair_lower_bound(
-        self, task_id: str, a: str, b: str, avail_a: Avail, avail_b: Avail
-    ) -> float:
+    def pair_lower_bound(self, task_id: str, a: str, b: str, avail_a: Avail, avail_b: Avail) -> float:
         """A cheap lower bound (s) on :meth:`pair`'s finish time (``inf``: no pair plan).
 
         Push: the box cannot leave before its pusher reaches it, nor move faster than
@@ -202,8 +198,7 @@ class TaskTimer:
                     helper_done = sh + geo.distance(ph, task.goal) / max(kh, task.joint_speed)
                     bounds.append(
                         max(
-                            _push_bound(at_box, sh, to_box, kh, carry, task.solo_speed,
-                                        task.joint_speed),
+                            _push_bound(at_box, sh, to_box, kh, carry, task.solo_speed, task.joint_speed),
                             helper_done,
                         )
                     )
@@ -231,8 +226,13 @@ class TaskTimer:
 
 
 def _push_bound(
-    at_box: float, helper_start: float, helper_to_box: float, helper_speed: float,
-    carry: float, solo: float, joint: float,
+    at_box: float,
+    helper_start: float,
+    helper_to_box: float,
+    helper_speed: float,
+    carry: float,
+    solo: float,
+    joint: float,
 ) -> float:
     """Lower bound (s) on a pair push's finish.
 
@@ -345,9 +345,7 @@ def _feasible_tasks(
     for task_id, task in timer.tasks.items():
         if timer.options(task_id, robots, avails):
             ok.append(task_id)
-        elif isinstance(task, RendezvousTask) or (
-            isinstance(task, PushTask) and not task.solo_speed
-        ):
+        elif isinstance(task, RendezvousTask) or (isinstance(task, PushTask) and not task.solo_speed):
             failed[task_id] = "no pair of robots can do it"
         else:
             failed[task_id] = "no robot can reach it"

@@ -149,9 +149,7 @@ def read_results(path: str | Path) -> dict[str, Any]:
 
 def route_length(route: Sequence[Sequence[float]]) -> float:
     """Metres travelled along a timed route ``[[t, x, y], ...]``."""
-    return math.fsum(
-        math.hypot(b[1] - a[1], b[2] - a[2]) for a, b in itertools.pairwise(route)
-    )
+    return math.fsum(math.hypot(b[1] - a[1], b[2] - a[2]) for a, b in itertools.pairwise(route))
 
 
 def status_counts(results: Mapping[str, Any]) -> dict[str, int]:

@@ -38,13 +38,9 @@ def plot_routes(scenario: Scenario, results: Mapping[str, Any], path: str | Path
             elif isinstance(task, PushSpec):
                 ax.plot(*task.box, "s", ms=8, color="saddlebrown", alpha=alpha, zorder=3)
                 ax.plot(*task.goal, "*", ms=11, color="saddlebrown", alpha=alpha, zorder=3)
-                ax.annotate(
-                    task.id, task.box, textcoords="offset points", xytext=(4, 4), fontsize=8
-                )
+                ax.annotate(task.id, task.box, textcoords="offset points", xytext=(4, 4), fontsize=8)
             elif isinstance(task, RendezvousSpec) and task.region is not None:
-                ax.add_patch(
-                    PolygonPatch(task.region, closed=True, fill=False, ls=":", color="tab:purple")
-                )
+                ax.add_patch(PolygonPatch(task.region, closed=True, fill=False, ls=":", color="tab:purple"))
 
         cmap = plt.get_cmap("tab10")
         for i, robot in enumerate(results.get("robots", [])):
@@ -70,8 +66,12 @@ def plot_routes(scenario: Scenario, results: Mapping[str, Any], path: str | Path
             x, y = task["meet_point"]
             ax.plot(x, y, "X", ms=10, color="crimson", zorder=6)
             ax.annotate(
-                f"meet {task['id']}", (x, y), textcoords="offset points", xytext=(5, -10),
-                fontsize=8, color="crimson",
+                f"meet {task['id']}",
+                (x, y),
+                textcoords="offset points",
+                xytext=(5, -10),
+                fontsize=8,
+                color="crimson",
             )
 
         ax.set_xlim(xmin - 0.02 * width, xmax + 0.02 * width)

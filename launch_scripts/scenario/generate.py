@@ -75,10 +75,7 @@ def _scenario_data(
     margin = CLEARANCE + 0.25
 
     def points(count: int) -> list[list[float]]:
-        return [
-            [round(x, 3), round(y, 3)]
-            for x, y in random_free_points(spec, count, rng, margin=margin)
-        ]
+        return [[round(x, 3), round(y, 3)] for x, y in random_free_points(spec, count, rng, margin=margin)]
 
     robot_points = points(n_robots)
     robots = [
@@ -91,9 +88,7 @@ def _scenario_data(
         if kind == "visit":
             (loc,) = points(1)
             service = round(float(rng.choice([0.0, 0.5, 1.0, 2.0])), 3)
-            tasks.append(
-                {"id": f"v{i + 1}", "kind": "visit", "location": loc, "service_time": service}
-            )
+            tasks.append({"id": f"v{i + 1}", "kind": "visit", "location": loc, "service_time": service})
         elif kind == "push":
             box, goal = points(2)
             while math.dist(box, goal) < _MIN_PUSH:
@@ -126,9 +121,7 @@ def _scenario_data(
     }
 
 
-def _task_kinds(
-    rng: np.random.Generator, n_tasks: int, n_robots: int, push_heavy: bool
-) -> list[str]:
+def _task_kinds(rng: np.random.Generator, n_tasks: int, n_robots: int, push_heavy: bool) -> list[str]:
     if push_heavy:
         weights = {"push": 0.8, "visit": 0.2, "rendezvous": 0.0}
     elif n_robots < 2:

@@ -85,9 +85,7 @@ Positive = Annotated[float, Strict(), Field(gt=0.0, allow_inf_nan=False)]
 Flag = Annotated[bool, Strict()]
 Text = Annotated[str, Strict()]
 # Same rule as protocol.messages.Identifier, so every id can go on the wire.
-Identifier = Annotated[
-    str, Strict(), Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.\-]+$")
-]
+Identifier = Annotated[str, Strict(), Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.\-]+$")]
 Point = tuple[Number, Number]
 """A point (x, y) in metres."""
 Polygon = Annotated[list[Point], Field(min_length=3)]
@@ -487,9 +485,7 @@ def _polygon_problem(points: list[tuple[float, float]]) -> str:
     return ""
 
 
-def _check_free(
-    world: World, scenario: Scenario, field: str, label: str, point: tuple[float, float]
-) -> None:
+def _check_free(world: World, scenario: Scenario, field: str, label: str, point: tuple[float, float]) -> None:
     xmin, ymin, xmax, ymax = scenario.world_spec.bounds
     x, y = point
     if not (xmin <= x <= xmax and ymin <= y <= ymax):
@@ -605,9 +601,7 @@ def _check_reachable(
                     region=[tuple(p) for p in task.region],
                 )
             except GeometryError as exc:
-                raise ScenarioError(
-                    source, f"tasks[{i}].region", f"{label}: {exc}", task.region
-                ) from None
+                raise ScenarioError(source, f"tasks[{i}].region", f"{label}: {exc}", task.region) from None
 
 
 # ----------------------------------------------------------------------------- TOML output

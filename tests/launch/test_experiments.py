@@ -42,11 +42,15 @@ def _brute_force(scenario: Scenario, objective: str, timer: TaskTimer) -> float:
         choices.append(teams)
     best = math.inf
     for assignment in itertools.product(*choices):
-        lists = {r: [t for t, team in zip(tasks, assignment, strict=True) if r in team]
-                 for r in robots}
+        lists = {r: [t for t, team in zip(tasks, assignment, strict=True) if r in team] for r in robots}
         for orders in itertools.product(*(itertools.permutations(lists[r]) for r in robots)):
-            value = _evaluate(scenario, objective, timer, dict(zip(tasks, assignment, strict=True)),
-                              dict(zip(robots, orders, strict=True)))
+            value = _evaluate(
+                scenario,
+                objective,
+                timer,
+                dict(zip(tasks, assignment, strict=True)),
+                dict(zip(robots, orders, strict=True)),
+            )
             best = min(best, value)
     return best
 
@@ -62,8 +66,7 @@ def _evaluate(
     queue = {r: list(o) for r, o in order.items()}
     finishes: list[float] = []
     while any(queue.values()):
-        ready = [t for t, team in team_of.items()
-                 if all(queue[r] and queue[r][0] == t for r in team)]
+        ready = [t for t, team in team_of.items() if all(queue[r] and queue[r][0] == t for r in team)]
         if not ready:
             return math.inf  # deadlock: two robots wait for each other
         for t in ready:
@@ -122,15 +125,21 @@ def test_optimum_is_no_worse_than_any_method(seed: int) -> None:
 
 
 def test_greedy_gives_each_task_to_the_nearest_robot() -> None:
-    scenario = scenario_from_dict({
-        "name": "greedy",
-        "world": {"bounds": [0, 0, 10, 10]},
-        "robots": [{"id": "a", "position": [1, 1], "speed": 1.0},
-                   {"id": "b", "position": [9, 9], "speed": 5.0}],
-        "tasks": [{"id": "v1", "kind": "visit", "location": [2, 2]},
-                  {"id": "v2", "kind": "visit", "location": [8, 8]},
-                  {"id": "m1", "kind": "rendezvous"}],
-    })
+    scenario = scenario_from_dict(
+        {
+            "name": "greedy",
+            "world": {"bounds": [0, 0, 10, 10]},
+            "robots": [
+                {"id": "a", "position": [1, 1], "speed": 1.0},
+                {"id": "b", "position": [9, 9], "speed": 5.0},
+            ],
+            "tasks": [
+                {"id": "v1", "kind": "visit", "location": [2, 2]},
+                {"id": "v2", "kind": "visit", "location": [8, 8]},
+                {"id": "m1", "kind": "rendezvous"},
+            ],
+        }
+    )
     plan = greedy_nearest(scenario)
     teams = {s.task_id: s.team for s in plan.steps}
     assert teams["v1"] == ("a",) and teams["v2"] == ("b",)
@@ -153,15 +162,32 @@ def test_generator_is_deterministic_and_push_heavy_needs_no_pairs() -> None:
 def test_experiment_cli_writes_table_json_plot_and_scenarios(tmp_path: Path, capsys: Any) -> None:
     from launch_scripts.cli import main
 
-    code = main(["experiment", "--seeds", "2", "--robots", "2", "--tasks", "3",
-                 "--objective", "makespan", "--out", str(tmp_path)])
+    code = main(
+        [
+            "experiment",
+            "--seeds",
+            "2",
+            "--robots",
+            "2",
+            "--tasks",
+            "3",
+            "--objective",
+            "makespan",
+            "--out",
+            str(tmp_path),
+        ]
+    )
     assert code == 0
     printed = capsys.readouterr().out
     for method in ("market-seq", "market-comb", "single-only", "greedy", "optimum"):
         assert method in printed
     data = json.loads((tmp_path / "experiment.json").read_text())
     assert {r["method"] for r in data["runs"]} == {
-        "market-seq", "market-comb", "single-only", "greedy", "optimum"
+        "market-seq",
+        "market-comb",
+        "single-only",
+        "greedy",
+        "optimum",
     }
     assert (tmp_path / "experiment.png").read_bytes()[:4] == b"\x89PNG"
     saved = sorted((tmp_path / "scenarios").glob("*.toml"))

@@ -66,8 +66,9 @@ def route_problems(scenario: Scenario, results: Mapping[str, Any]) -> list[str]:
     clearance = spec.clearance
     obstacles = [Polygon(p) for p in spec.obstacles]
     xmin, ymin, xmax, ymax = spec.bounds
-    inner = box(xmin + clearance - TOL, ymin + clearance - TOL, xmax - clearance + TOL,
-                ymax - clearance + TOL)
+    inner = box(
+        xmin + clearance - TOL, ymin + clearance - TOL, xmax - clearance + TOL, ymax - clearance + TOL
+    )
     tasks = {t.id: t for t in scenario.tasks}
     reported = {t["id"]: t for t in results["tasks"]}
 
@@ -78,9 +79,7 @@ def route_problems(scenario: Scenario, results: Mapping[str, Any]) -> list[str]:
             problems.append(f"{label}: goes back in time {t0} -> {t1}")
             return
         if dist > TOL and (dt <= 0 or dist / dt > top * (1 + SPEED_TOL) + TOL):
-            problems.append(
-                f"{label}: leg {a} -> {b} at {dist / max(dt, 1e-12):.6f} m/s, limit {top} m/s"
-            )
+            problems.append(f"{label}: leg {a} -> {b} at {dist / max(dt, 1e-12):.6f} m/s, limit {top} m/s")
         seg = LineString([(x0, y0), (x1, y1)]) if dist > TOL else Point(x0, y0)
         if not inner.covers(seg):
             problems.append(f"{label}: leg {a} -> {b} leaves the bounds (clearance {clearance})")
@@ -88,8 +87,7 @@ def route_problems(scenario: Scenario, results: Mapping[str, Any]) -> list[str]:
             gap = seg.distance(obstacle)
             if gap < clearance - 1e-6:
                 problems.append(
-                    f"{label}: leg {a} -> {b} comes {gap:.6f} m from obstacle {i} "
-                    f"(clearance {clearance} m)"
+                    f"{label}: leg {a} -> {b} comes {gap:.6f} m from obstacle {i} (clearance {clearance} m)"
                 )
 
     # Robots: start where the scenario says, never faster than allowed.  While a robot is on a
@@ -137,17 +135,18 @@ def route_problems(scenario: Scenario, results: Mapping[str, Any]) -> list[str]:
             if not route or not _close(route[-1][1:], task.goal):
                 problems.append(f"box {task_id}: done but its route does not end at the goal")
             elif abs(route[-1][0] - rep["finish_time"]) > 1e-5:
-                problems.append(f"box {task_id}: reaches the goal at {route[-1][0]}, "
-                                f"finish_time {rep['finish_time']}")
+                problems.append(
+                    f"box {task_id}: reaches the goal at {route[-1][0]}, finish_time {rep['finish_time']}"
+                )
         team = rep.get("team") or []
         for a, b in itertools.pairwise(route):
             if math.dist(a[1:], b[1:]) <= TOL:
                 continue
             with_box = [
-                r for r in team
+                r
+                for r in team
                 if all(
-                    (p := _position_at(routes.get(r, []), t)) is not None
-                    and _close(p, q, 1e-4)
+                    (p := _position_at(routes.get(r, []), t)) is not None and _close(p, q, 1e-4)
                     for t, q in ((a[0], a[1:]), (b[0], b[1:]))
                 )
             ]
@@ -174,15 +173,11 @@ def route_problems(scenario: Scenario, results: Mapping[str, Any]) -> list[str]:
         if rep["start_time"] < task.release_at - TOL:
             problems.append(f"task {task_id}: starts at {rep['start_time']} before its release")
         if isinstance(task, VisitSpec):
-            stay = [
-                p for p in routes[team[0]]
-                if _close(p[1:], task.location) and p[0] <= finish + TOL
-            ]
-            if not stay or max(p[0] for p in stay) - min(p[0] for p in stay) < (
-                task.service_time - 1e-5
-            ):
-                problems.append(f"task {task_id}: {team[0]} never stays {task.service_time} s "
-                                f"at {task.location}")
+            stay = [p for p in routes[team[0]] if _close(p[1:], task.location) and p[0] <= finish + TOL]
+            if not stay or max(p[0] for p in stay) - min(p[0] for p in stay) < (task.service_time - 1e-5):
+                problems.append(
+                    f"task {task_id}: {team[0]} never stays {task.service_time} s at {task.location}"
+                )
         elif isinstance(task, RendezvousSpec):
             meet = rep["meet_point"]
             if len(team) != 2 or meet is None:
@@ -192,9 +187,7 @@ def route_problems(scenario: Scenario, results: Mapping[str, Any]) -> list[str]:
                 p = _position_at(routes[r], finish)
                 if p is None or not _close(p, meet, 1e-4):
                     problems.append(f"task {task_id}: {r} is at {p}, not at {meet} at {finish}")
-            if task.region is not None and not Polygon(task.region).buffer(1e-6).covers(
-                Point(meet)
-            ):
+            if task.region is not None and not Polygon(task.region).buffer(1e-6).covers(Point(meet)):
                 problems.append(f"task {task_id}: meets at {meet}, outside its region")
         elif isinstance(task, PushSpec):
             if task.solo_speed == 0 and len(team) < 2:
@@ -276,9 +269,12 @@ def _log_in_subprocess(tmp_path: Path, hashseed: str) -> bytes:
     log = tmp_path / f"log-{hashseed}.jsonl"
     env = {**os.environ, "PYTHONHASHSEED": hashseed}
     proc = subprocess.run(
-        [sys.executable, "-m", "launch_scripts.cli", "simulate", "small", "--quiet",
-         "--log", str(log)],
-        cwd=REPO, env=env, capture_output=True, text=True, timeout=240,
+        [sys.executable, "-m", "launch_scripts.cli", "simulate", "small", "--quiet", "--log", str(log)],
+        cwd=REPO,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=240,
     )
     assert proc.returncode == 0, proc.stderr
     return log.read_bytes()
@@ -299,15 +295,19 @@ def test_same_scenario_gives_a_byte_identical_event_log_across_processes(tmp_pat
 
 def test_a_robot_that_dies_has_its_work_reauctioned_and_everything_gets_done() -> None:
     base = load_scenario(bundled_scenario_path("small"))
-    data = json.loads(json.dumps({
-        "name": "small-failure",
-        "seed": 5,
-        "world": base.world_spec.model_dump(),
-        "robots": [r.model_dump(exclude_none=True) for r in base.robots]
-        + [{"id": "r3", "position": [9.0, 1.0], "speed": 1.0, "fail_at": 2.0}],
-        "tasks": [t.model_dump(exclude_none=True) for t in base.tasks]
-        + [{"id": "v2", "kind": "visit", "location": [9.0, 3.0]}],
-    }))
+    data = json.loads(
+        json.dumps(
+            {
+                "name": "small-failure",
+                "seed": 5,
+                "world": base.world_spec.model_dump(),
+                "robots": [r.model_dump(exclude_none=True) for r in base.robots]
+                + [{"id": "r3", "position": [9.0, 1.0], "speed": 1.0, "fail_at": 2.0}],
+                "tasks": [t.model_dump(exclude_none=True) for t in base.tasks]
+                + [{"id": "v2", "kind": "visit", "location": [9.0, 3.0]}],
+            }
+        )
+    )
     scenario = scenario_from_dict(data)
     outcome = simulate(scenario)
     results = outcome.results
@@ -330,15 +330,24 @@ def _two_robots_one_heavy_box(team_bids: bool) -> Scenario:
         {
             "name": "team-vs-single",
             "seed": 2,
-            "world": {"bounds": [0, 0, 20, 10], "clearance": 0.2,
-                      "obstacles": [[[8, 0], [9, 0], [9, 4], [8, 4]]]},
+            "world": {
+                "bounds": [0, 0, 20, 10],
+                "clearance": 0.2,
+                "obstacles": [[[8, 0], [9, 0], [9, 4], [8, 4]]],
+            },
             "robots": [
                 {"id": "r1", "position": [1, 1], "speed": 1.0},
                 {"id": "r2", "position": [3, 8], "speed": 1.0},
             ],
             "tasks": [
-                {"id": "b1", "kind": "push", "box": [2, 5], "goal": [18, 5],
-                 "solo_speed": 0.25, "joint_speed": 0.9},
+                {
+                    "id": "b1",
+                    "kind": "push",
+                    "box": [2, 5],
+                    "goal": [18, 5],
+                    "solo_speed": 0.25,
+                    "joint_speed": 0.9,
+                },
                 {"id": "v1", "kind": "visit", "location": [15, 2]},
             ],
             "market": {"team_bids": team_bids},
@@ -349,8 +358,10 @@ def _two_robots_one_heavy_box(team_bids: bool) -> Scenario:
 def test_team_bids_beat_single_bids_when_one_robot_pushes_slowly() -> None:
     with_teams = simulate(_two_robots_one_heavy_box(True)).results
     singles = simulate(_two_robots_one_heavy_box(False)).results
-    for results, scenario in ((with_teams, _two_robots_one_heavy_box(True)),
-                              (singles, _two_robots_one_heavy_box(False))):
+    for results, scenario in (
+        (with_teams, _two_robots_one_heavy_box(True)),
+        (singles, _two_robots_one_heavy_box(False)),
+    ):
         assert route_problems(scenario, results) == []
         assert all(t["status"] == "done" for t in results["tasks"])
     box = next(t for t in with_teams["tasks"] if t["id"] == "b1")
@@ -380,8 +391,7 @@ def test_simulate_cli_writes_results_log_and_plot(tmp_path: Path) -> None:
     from launch_scripts.cli import main
 
     out, log, plot = tmp_path / "r.json", tmp_path / "e.jsonl", tmp_path / "p.png"
-    code = main(["simulate", "small", "--quiet", "--out", str(out), "--log", str(log),
-                 "--plot", str(plot)])
+    code = main(["simulate", "small", "--quiet", "--out", str(out), "--log", str(log), "--plot", str(plot)])
     assert code == 0
     results = json.loads(out.read_text())
     validate_results(results)
@@ -392,11 +402,15 @@ def test_simulate_cli_writes_results_log_and_plot(tmp_path: Path) -> None:
 
 def test_simulate_cli_bad_scenario_is_one_line_and_exit_code_2(tmp_path: Path) -> None:
     bad = tmp_path / "bad.toml"
-    bad.write_text('name = "x"\n[world]\nbounds = [0, 0, 5, 5]\n[[robots]]\nid = "r1"\n'
-                   'position = [1, 1]\nspeed = -2\n')
+    bad.write_text(
+        'name = "x"\n[world]\nbounds = [0, 0, 5, 5]\n[[robots]]\nid = "r1"\nposition = [1, 1]\nspeed = -2\n'
+    )
     proc = subprocess.run(
         [sys.executable, "-m", "launch_scripts.cli", "simulate", str(bad)],
-        cwd=REPO, capture_output=True, text=True, timeout=120,
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=120,
     )
     assert proc.returncode == 2
     assert proc.stdout == ""

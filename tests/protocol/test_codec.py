@@ -102,9 +102,7 @@ def test_empty_frame(data: bytes) -> None:
     assert refusal(data).reason == "empty_frame"
 
 
-@pytest.mark.parametrize(
-    ("data", "shown"), [(b"[1, 2]", "array"), (b'"bid"', "string"), (b"3", "number")]
-)
+@pytest.mark.parametrize(("data", "shown"), [(b"[1, 2]", "array"), (b'"bid"', "string"), (b"3", "number")])
 def test_not_an_object(data: bytes, shown: str) -> None:
     err = refusal(data)
     assert err.reason == "not_an_object" and shown in str(err)
@@ -273,9 +271,7 @@ def test_encode_refuses_an_unknown_version_as_our_bug() -> None:
 
 def test_encode_refuses_an_oversize_frame() -> None:
     route = tuple((float(i), 1.0, 2.0) for i in range(MAX_FRAME_BYTES // 10))
-    msg = TaskProgress(
-        swarm="s", sender="r1", msg_id="m", task_id="t", status="done", time=1.0, route=route
-    )
+    msg = TaskProgress(swarm="s", sender="r1", msg_id="m", task_id="t", status="done", time=1.0, route=route)
     with pytest.raises(LocalProtocolError) as info:
         encode(msg)
     assert info.value.reason == "oversize_frame"

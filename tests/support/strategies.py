@@ -150,9 +150,7 @@ _PAIR_PLAN = PlanSummary(
 )
 
 EXAMPLES: dict[str, Message] = {
-    "robot_state": RobotState(
-        **_ENV, sender="r1", robot="r1", position=(1.0, 2.0), speed=0.5, ready_at=0.0
-    ),
+    "robot_state": RobotState(**_ENV, sender="r1", robot="r1", position=(1.0, 2.0), speed=0.5, ready_at=0.0),
     "call_for_bids": CallForBids(
         **_ENV,
         sender="auctioneer",
