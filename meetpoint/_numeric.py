@@ -9,30 +9,38 @@ import numpy.typing as npt
 FloatArray = npt.NDArray[np.float64]
 BoolArray = npt.NDArray[np.bool_]
 GOLDEN = (np.sqrt(5.0) - 1.0) / 2.0
+_EPS = 1e-12
 
 
-def windows(
-    d: FloatArray, k1: float, k2: float, dt: FloatArray
-) -> tuple[FloatArray, FloatArray, BoolArray]:
-    """Vectorised :func:`meetpoint.locus.meet_window`: (lo, hi, nonempty) in R1's clock."""
+def windows(d: FloatArray, k1: float, k2: float, dt: FloatArray) -> tuple[FloatArray, FloatArray, BoolArray]:
+    """Vectorised :func:`meetpoint.locus.meet_window`: (lo, hi, nonempty) in R1's clock.
+
+    Emptiness allows a slack of 1e-12 relative to the times involved (never an absolute one), as
+    the scalar version does.
+    """
     t_l = (d + k2 * dt) / (k1 + k2)
     lo = np.maximum(np.maximum(0.0, dt), t_l)
     if k1 > k2:
         hi = (d - k2 * dt) / (k1 - k2)
         lo = np.maximum(lo, -(d + k2 * dt) / (k1 - k2))
-        ok = lo <= hi * (1 + 1e-12) + 1e-12
+        ok = lo <= hi + _EPS * (np.abs(lo) + np.abs(hi) + np.abs(dt))
     elif k2 > k1:
         hi = (d + k2 * dt) / (k2 - k1)
         lo = np.maximum(lo, (k2 * dt - d) / (k2 - k1))
-        ok = lo <= hi * (1 + 1e-12) + 1e-12
+        ok = lo <= hi + _EPS * (np.abs(lo) + np.abs(hi) + np.abs(dt))
     else:
         hi = np.full_like(lo, np.inf)
-        ok = np.abs(k1 * dt) <= d * (1 + 1e-12) + 1e-12
+        ok = np.abs(k1 * dt) <= d + _EPS * (d + np.abs(k1 * dt))
     return lo, np.maximum(lo, hi), ok
 
 
 def locus_points(
-    a: FloatArray, b: FloatArray, k1: float, k2: float, dt: FloatArray, s: FloatArray,
+    a: FloatArray,
+    b: FloatArray,
+    k1: float,
+    k2: float,
+    dt: FloatArray,
+    s: FloatArray,
     side: float | FloatArray,
 ) -> FloatArray:
     """Meet points (..., 2) at relative time ``s`` on a side (+1 upper, -1 lower) of a -> b.

@@ -16,7 +16,7 @@ class InvalidWorldError(GeometryError):
 
 
 class InvalidPointError(GeometryError):
-    """A point has NaN/inf coordinates or the wrong shape."""
+    """A point has NaN/inf or out-of-range coordinates, or the wrong shape."""
 
 
 class PointBlockedError(GeometryError):
@@ -28,7 +28,11 @@ class UnreachableError(GeometryError):
 
 
 class InvalidSpeedError(GeometryError):
-    """A speed is non-positive where one is required, negative, or not finite."""
+    """A speed is non-positive where one is required, negative, not finite, or out of range."""
+
+
+class InvalidTimeError(GeometryError):
+    """A time (a ready time, a delay, a query time) is not a finite number of seconds in range."""
 
 
 class InvalidRegionError(GeometryError):

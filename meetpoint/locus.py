@@ -13,19 +13,20 @@ import math
 from collections.abc import Sequence
 
 from meetpoint.errors import InvalidPointError
-from meetpoint.types import Point, as_point, check_speed
+from meetpoint.limits import DISTANCE_MAX
+from meetpoint.types import Point, as_number, as_point, check_speed, check_time
 
 _EPS = 1e-12
+"""Relative slack of the window tests: rounding of the formulas, relative to the times involved."""
 
 
-def _check_scalar(value: float, name: str, *, nonnegative: bool = False) -> float:
+def _check_distance(value: float, name: str) -> float:
     try:
-        v = float(value)
+        v = as_number(value)
     except (TypeError, ValueError):
-        raise InvalidPointError(f"{name} must be a number, got {value!r}") from None
-    if not math.isfinite(v) or (nonnegative and v < 0):
-        need = "finite and >= 0" if nonnegative else "finite"
-        raise InvalidPointError(f"{name} must be {need}, got {value!r}")
+        raise InvalidPointError(f"{name} must be a number of metres, got {value!r}") from None
+    if not (math.isfinite(v) and 0.0 <= v <= DISTANCE_MAX):
+        raise InvalidPointError(f"{name} must be within 0 .. {DISTANCE_MAX:g} m, got {value!r}")
     return v
 
 
@@ -49,10 +50,16 @@ def meet_window(d: float, k1: float, k2: float, dt: float) -> tuple[float, float
     >>> meet_window(2.0, 1.0, 1.0, 3.0) is None  # R1 could reach R2's start before R2 exists...
     True
     """
-    d = _check_scalar(d, "d", nonnegative=True)
+    d = _check_distance(d, "d")
     k1 = check_speed(k1, "k1")
     k2 = check_speed(k2, "k2")
-    dt = _check_scalar(dt, "dt")
+    dt = check_time(dt, "dt")
+    return _window(d, k1, k2, dt)
+
+
+def _window(d: float, k1: float, k2: float, dt: float) -> tuple[float, float] | None:
+    """:func:`meet_window` on checked input.  Emptiness is judged with a slack relative to the
+    times involved, so the answer does not depend on the units (or the scale of the world)."""
     t_l = (d + k2 * dt) / (k1 + k2)
     lo = max(0.0, dt, t_l)
     if k1 > k2:
@@ -62,10 +69,10 @@ def meet_window(d: float, k1: float, k2: float, dt: float) -> tuple[float, float
         hi = (d + k2 * dt) / (k2 - k1)
         lo = max(lo, (k2 * dt - d) / (k2 - k1))
     else:
-        if abs(k1 * dt) > d * (1 + _EPS) + _EPS:
+        if abs(k1 * dt) > d + _EPS * (d + abs(k1 * dt)):
             return None
         hi = math.inf
-    if lo > hi * (1 + _EPS) + _EPS:
+    if lo > hi + _EPS * (abs(lo) + abs(hi) + abs(dt)):
         return None
     return (lo, max(lo, hi))
 
@@ -79,7 +86,8 @@ def meet_points(
     ``x(t) = (d^2 + r1^2 - r2^2) / (2 d)``, ``y(t) = ±sqrt(r1^2 - x^2)``, then rotated by
     ``theta = atan2(y2 - y1, x2 - x1)`` and translated to ``p1`` (Cor. 1, Eqn 12).
     Returns ``[]`` outside :func:`meet_window`, one point where the circles touch, else two
-    (upper, then lower side of the line p1 -> p2).
+    (upper, then lower side of the line p1 -> p2).  Coordinates must lie within ±1e6 m, speeds
+    within 1e-9 .. 1e9 m/s and times within ±1e12 s (:mod:`meetpoint.limits`).
 
     When the starts coincide (d = 0) the circles are concentric: they meet only when
     ``r1 = r2``; then every point of that circle is a meet point and the two points on the
@@ -89,17 +97,19 @@ def meet_points(
     x2, y2 = as_point(p2, "p2")
     k1 = check_speed(k1, "k1")
     k2 = check_speed(k2, "k2")
-    dt = _check_scalar(dt, "dt")
-    t = _check_scalar(t, "t")
+    dt = check_time(dt, "dt")
+    t = check_time(t, "t")
     d = math.hypot(x2 - x1, y2 - y1)
-    window = meet_window(d, k1, k2, dt)
-    scale = max(1.0, abs(t), abs(dt))
-    if window is None or t < window[0] - _EPS * scale or t > window[1] + _EPS * scale:
+    window = _window(d, k1, k2, dt)
+    if window is None:
+        return []
+    slack = _EPS * (abs(t) + abs(dt) + abs(window[0]))
+    if t < window[0] - slack or t > window[1] + slack:
         return []
     r1 = k1 * max(t, 0.0)
     r2 = k2 * max(t - dt, 0.0)
-    if d <= _EPS * max(1.0, r1, r2):
-        if r1 <= _EPS:
+    if d <= _EPS * max(r1, r2):
+        if r1 == 0.0:
             return [(x1, y1)]
         return [(x1 + r1, y1), (x1 - r1, y1)]
     x = (d * d + r1 * r1 - r2 * r2) / (2.0 * d)
@@ -107,7 +117,7 @@ def meet_points(
     y = math.sqrt(y2sq) if y2sq > 0 else 0.0
     c, s = (x2 - x1) / d, (y2 - y1) / d
     upper = (x1 + c * x - s * y, y1 + s * x + c * y)
-    if y <= _EPS * max(1.0, r1):
+    if y <= _EPS * r1:
         return [upper]
     lower = (x1 + c * x + s * y, y1 + s * x - c * y)
     return [upper, lower]

@@ -32,9 +32,7 @@ from meetpoint.world import World
 FloatArray = npt.NDArray[np.float64]
 
 
-def rendezvous(
-    world: World, a: Mover, b: Mover, region: Sequence[Sequence[float]] | None = None
-) -> Meeting:
+def rendezvous(world: World, a: Mover, b: Mover, region: Sequence[Sequence[float]] | None = None) -> Meeting:
     """The earliest possible meeting of ``a`` and ``b`` (absolute time, s), inside ``region`` if
     given.  Raises :class:`PointBlockedError`, :class:`UnreachableError`, :class:`InvalidSpeedError`
     or :class:`InvalidRegionError` (a degenerate region, or one with no reachable free point)."""
@@ -72,8 +70,9 @@ def _region(region: Sequence[Sequence[float]]) -> Polygon:
     return poly
 
 
-def _in_region(world: World, a: Mover, ka: float, pa: Point, b: Mover, kb: float, pb: Point,
-               poly: Polygon) -> Meeting:
+def _in_region(
+    world: World, a: Mover, ka: float, pa: Point, b: Mover, kb: float, pb: Point, poly: Polygon
+) -> Meeting:
     free = world.free_region
     allowed = poly.intersection(free) if free is not None else poly.difference(world.blocked_region)
     allowed = shapely.normalize(allowed)
@@ -97,6 +96,8 @@ def _in_region(world: World, a: Mover, ka: float, pa: Point, b: Mover, kb: float
         if value < best_value:
             best_value, best_point = value, v
     edges = _edges(allowed)
+    # edge minima sit on the boundary up to the interpolation's rounding (relative to the scale)
+    near = 1e-9 * max(world.scale, *(abs(c) for c in shapely.bounds(allowed)))
 
     diff = A.points[:, None, :] - B.points[None, :, :]
     d = np.hypot(diff[..., 0], diff[..., 1])
@@ -106,7 +107,7 @@ def _in_region(world: World, a: Mover, ka: float, pa: Point, b: Mover, kb: float
     nb = lb.shape[1]
     flat = lb.ravel()
     for start in range(0, len(order), 32):
-        batch = order[start:start + 32]
+        batch = order[start : start + 32]
         batch = batch[flat[batch] < best_value]
         if len(batch) == 0:
             break
@@ -118,8 +119,7 @@ def _in_region(world: World, a: Mover, ka: float, pa: Point, b: Mover, kb: float
         keep = keep[np.argsort(values[keep], kind="stable")]
         for k in keep:
             m = (float(points[k, 0]), float(points[k, 1]))
-            # edge minima sit on the boundary: allow the rounding of the interpolation
-            if not shapely.dwithin(allowed, shapely.Point(m), 1e-9 * (1.0 + abs(m[0]) + abs(m[1]))):
+            if not shapely.dwithin(allowed, shapely.Point(m), near):
                 continue
             i, j = ia[owner[k]], ib[owner[k]]
             ends = np.array([A.points[i], B.points[j]])
@@ -134,9 +134,9 @@ def _in_region(world: World, a: Mover, ka: float, pa: Point, b: Mover, kb: float
     return _meeting(pa, a.ready_at, ka, path_a, pb, b.ready_at, kb, path_b, db, da)
 
 
-def _pair_candidates(pa: FloatArray, sa: FloatArray, pb: FloatArray, sb: FloatArray,
-                     ka: float, kb: float, edges: FloatArray
-                     ) -> tuple[FloatArray, FloatArray, npt.NDArray[np.intp]]:
+def _pair_candidates(
+    pa: FloatArray, sa: FloatArray, pb: FloatArray, sb: FloatArray, ka: float, kb: float, edges: FloatArray
+) -> tuple[FloatArray, FloatArray, npt.NDArray[np.intp]]:
     """Per pair: the free-plane meeting, and the minimum along each edge (golden section on a
     convex function).  Returns values, points and the owning pair of each candidate."""
     n = len(pa)
@@ -156,8 +156,12 @@ def _pair_candidates(pa: FloatArray, sa: FloatArray, pb: FloatArray, sb: FloatAr
 
         def g(s: FloatArray) -> FloatArray:
             m = e0 + (e1 - e0) * s[..., None]
-            return np.asarray(np.maximum(SA + np.hypot(*(m - A).transpose(2, 0, 1)) / ka,
-                                         SB + np.hypot(*(m - B).transpose(2, 0, 1)) / kb))
+            return np.asarray(
+                np.maximum(
+                    SA + np.hypot(*(m - A).transpose(2, 0, 1)) / ka,
+                    SB + np.hypot(*(m - B).transpose(2, 0, 1)) / kb,
+                )
+            )
 
         lo = np.zeros(e0.shape[:2])
         hi = np.ones(e0.shape[:2])
@@ -206,9 +210,18 @@ def _split(path: Sequence[Point], distance: float) -> tuple[list[Point], Point]:
     return out, out[-1]
 
 
-def _meeting(pa: Point, sa: float, ka: float, path_a: Sequence[Point], pb: Point, sb: float,
-             kb: float, path_b: Sequence[Point], dist_b: float, dist_a: float | None = None
-             ) -> Meeting:
+def _meeting(
+    pa: Point,
+    sa: float,
+    ka: float,
+    path_a: Sequence[Point],
+    pb: Point,
+    sb: float,
+    kb: float,
+    path_b: Sequence[Point],
+    dist_b: float,
+    dist_a: float | None = None,
+) -> Meeting:
     point = path_a[-1]
     if dist_a is None:
         dist_a = sum(math.dist(p, q) for p, q in itertools.pairwise(path_a))
@@ -222,8 +235,14 @@ def _meeting(pa: Point, sa: float, ka: float, path_a: Sequence[Point], pb: Point
         path_b.append(path_b[0])
     if path_b[-1] != point:  # rounding at the split: end both paths at the same point
         path_b[-1] = point
-    return Meeting(point=point, time=t, path_a=tuple(path_a), path_b=tuple(path_b),
-                   wait_a=t - arrive_a, wait_b=t - arrive_b)
+    return Meeting(
+        point=point,
+        time=t,
+        path_a=tuple(path_a),
+        path_b=tuple(path_b),
+        wait_a=t - arrive_a,
+        wait_b=t - arrive_b,
+    )
 
 
 __all__ = ["as_point", "rendezvous"]

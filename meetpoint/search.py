@@ -82,8 +82,7 @@ class SearchResult:
     evaluated: list[tuple[int, int]] = field(default_factory=list)
 
 
-def make_side(start: Point, start_time: float, to_node: FloatArray, speed: float,
-              nodes: FloatArray) -> Side:
+def make_side(start: Point, start_time: float, to_node: FloatArray, speed: float, nodes: FloatArray) -> Side:
     finite = np.flatnonzero(np.isfinite(to_node))
     pts = np.vstack([np.array([start]), nodes[finite]]) if len(finite) else np.array([start])
     times = np.concatenate([[start_time], start_time + to_node[finite] / speed])
@@ -92,8 +91,16 @@ def make_side(start: Point, start_time: float, to_node: FloatArray, speed: float
 
 
 def _triple_candidates(
-    a: FloatArray, alpha: FloatArray, b: FloatArray, beta: FloatArray,
-    g: FloatArray, gamma: FloatArray, ka: float, kb: float, kj: float, cap: float,
+    a: FloatArray,
+    alpha: FloatArray,
+    b: FloatArray,
+    beta: FloatArray,
+    g: FloatArray,
+    gamma: FloatArray,
+    ka: float,
+    kb: float,
+    kj: float,
+    cap: float,
 ) -> tuple[FloatArray, FloatArray]:
     """For each triple, the locus minima of f on both branches: values (T, 2), points (T, 2, 2).
 
@@ -110,7 +117,8 @@ def _triple_candidates(
     lo, hi, ok = windows(d, ka, kb, dt)
     hi = np.minimum(hi, cap - alpha)
     ok &= lo <= hi
-    generic = ok & (d > 1e-12 * (1.0 + np.abs(a).max(axis=1)))
+    # coincident nodes (up to rounding of their coordinates) take the concentric branch below
+    generic = ok & (d > 1e-12 * np.maximum(np.abs(a).max(axis=1), np.abs(b).max(axis=1)))
     idx = np.flatnonzero(generic)
     if len(idx):
         # axes: (triple, branch, sample); branch 0 is the upper side of n_a -> n_b, 1 the lower
@@ -163,8 +171,16 @@ def _triple_candidates(
     return values, points
 
 
-def joint_bound(ta: FloatArray, tb: FloatArray, ga: FloatArray, gb: FloatArray, d: FloatArray,
-                ka: float, kb: float, kj: float) -> FloatArray:
+def joint_bound(
+    ta: FloatArray,
+    tb: FloatArray,
+    ga: FloatArray,
+    gb: FloatArray,
+    d: FloatArray,
+    ka: float,
+    kb: float,
+    kj: float,
+) -> FloatArray:
     """Bound 4: a lower bound on every finish time of the pair, meeting and push charged together.
 
     For a meeting point m seen from both nodes, with ``ra = |m - n_a|`` and ``rb = |m - n_b|``:
@@ -190,32 +206,39 @@ def joint_bound(ta: FloatArray, tb: FloatArray, ga: FloatArray, gb: FloatArray, 
         (zeros, ones, gb),  # helper's push bound reaches 0
     ]
     best = np.full(n, np.inf)
-    slack = 1e-9 * (1.0 + d)
+    # rounding slack relative to the lengths involved (unreachable goals have ga/gb = inf)
+    # (too little slack could drop the true minimum's vertex and make the bound inadmissible)
+    finite_g = np.maximum(
+        np.where(np.isfinite(ga), np.abs(ga), 0.0), np.where(np.isfinite(gb), np.abs(gb), 0.0)
+    )
+    slack = 1e-9 * np.maximum(np.maximum(d, finite_g), np.abs(tb - ta) * max(ka, kb))
     for p in range(len(lines)):
         a1, b1, c1 = lines[p]
         for q in range(p + 1, len(lines)):
             a2, b2, c2 = lines[q]
             det = a1 * b2 - a2 * b1
-            ok = np.abs(det) > 1e-15
+            ok = np.abs(det) > 1e-12 * (np.abs(a1 * b2) + np.abs(a2 * b1))
             safe = np.where(ok, det, 1.0)
             ra = (c1 * b2 - c2 * b1) / safe
             rb = (a1 * c2 - a2 * c1) / safe
             ok &= (ra >= -slack) & (rb >= -slack) & (ra + rb >= d - slack)
             ok &= np.abs(ra - rb) <= d + slack
             ra, rb = np.maximum(ra, 0.0), np.maximum(rb, 0.0)
-            value = np.maximum(ta + ra / ka, tb + rb / kb) + np.maximum(
-                0.0, np.maximum(ga - ra, gb - rb)
-            ) / kj
+            value = (
+                np.maximum(ta + ra / ka, tb + rb / kb) + np.maximum(0.0, np.maximum(ga - ra, gb - rb)) / kj
+            )
             best = np.where(ok, np.minimum(best, value), best)
-    # numerical safety: the enumeration is exact up to rounding, so give back a hair
-    return np.asarray(best - 1e-12 * (1.0 + np.abs(best)))
+    # numerical safety: the enumeration is exact up to rounding, so give back a hair (relative to
+    # the times involved, never an absolute amount: the bound must stay admissible at any scale)
+    return np.asarray(best - 1e-12 * (np.abs(best) + np.abs(ta) + np.abs(tb)))
 
 
 class PushSearch:
     """The node-pair search for one box-push query (Section IV), exhaustive or bounded."""
 
-    def __init__(self, world: World, box: Side, helper: Side, goal: Side,
-                 ka: float, kb: float, kj: float) -> None:
+    def __init__(
+        self, world: World, box: Side, helper: Side, goal: Side, ka: float, kb: float, kj: float
+    ) -> None:
         self.world, self.A, self.B, self.G = world, box, helper, goal
         self.ka, self.kb, self.kj = ka, kb, kj
         # geodesic to the goal from every A-side and B-side point (for bounds 2 and 3)
@@ -251,8 +274,14 @@ class PushSearch:
         open_i, open_j = np.nonzero(lb < cap)
         if len(open_i):
             joint = joint_bound(
-                A.times[open_i], B.times[open_j], self.gamma_a[open_i], self.gamma_b[open_j],
-                d[open_i, open_j], ka, kb, kj,
+                A.times[open_i],
+                B.times[open_j],
+                self.gamma_a[open_i],
+                self.gamma_b[open_j],
+                d[open_i, open_j],
+                ka,
+                kb,
+                kj,
             )
             lb[open_i, open_j] = np.maximum(lb[open_i, open_j], joint)
         return lb
@@ -272,7 +301,7 @@ class PushSearch:
         while pos < len(order):
             if bounded and flat_lb[order[pos]] >= best_value:
                 break
-            batch = order[pos: pos + per_batch]
+            batch = order[pos : pos + per_batch]
             if bounded:
                 batch = batch[flat_lb[batch] < best_value]
             pos += per_batch
@@ -285,8 +314,12 @@ class PushSearch:
             if point is not None and value < best_value:
                 best_value, best_point = value, point
         return SearchResult(
-            value=best_value, point=best_point, pairs_total=na * nb, pairs_evaluated=evaluated,
-            seconds=time.perf_counter() - started, evaluated=pairs_seen,
+            value=best_value,
+            point=best_point,
+            pairs_total=na * nb,
+            pairs_evaluated=evaluated,
+            seconds=time.perf_counter() - started,
+            evaluated=pairs_seen,
         )
 
     def _evaluate(self, ia: IntArray, ib: IntArray, cap: float) -> tuple[float, Point | None]:
@@ -310,8 +343,16 @@ class PushSearch:
         hopeful = np.flatnonzero(lb < cap)
         ta, tb, tg = ta[hopeful], tb[hopeful], tg[hopeful]
         values, points = _triple_candidates(
-            A.points[ta], A.times[ta], B.points[tb], B.times[tb], G.points[tg], G.times[tg],
-            ka, kb, kj, cap,
+            A.points[ta],
+            A.times[ta],
+            B.points[tb],
+            B.times[tb],
+            G.points[tg],
+            G.times[tg],
+            ka,
+            kb,
+            kj,
+            cap,
         )
         flat_v = values.ravel()
         flat_p = points.reshape(-1, 2)
@@ -321,7 +362,7 @@ class PushSearch:
             return cap, None
         live = live[np.lexsort((live, flat_v[live]))]
         for chunk_start in range(0, len(live), 64):
-            chunk = live[chunk_start: chunk_start + 64]
+            chunk = live[chunk_start : chunk_start + 64]
             m = flat_p[chunk]
             t = owner[chunk]
             ok = self.world._free_mask(m)
@@ -338,15 +379,18 @@ class PushSearch:
         return cap, None
 
 
-def trace_pairs_of(result: SearchResult, box: Side, helper: Side
-                   ) -> tuple[list[tuple[Point, Point]], list[tuple[Point, Point]]]:
+def trace_pairs_of(
+    result: SearchResult, box: Side, helper: Side
+) -> tuple[list[tuple[Point, Point]], list[tuple[Point, Point]]]:
     """(evaluated, pruned) node pairs of a traced search, as coordinate pairs."""
     seen = set(result.evaluated)
     ev: list[tuple[Point, Point]] = []
     pr: list[tuple[Point, Point]] = []
     for i in range(len(box.points)):
         for j in range(len(helper.points)):
-            pair = ((float(box.points[i, 0]), float(box.points[i, 1])),
-                    (float(helper.points[j, 0]), float(helper.points[j, 1])))
+            pair = (
+                (float(box.points[i, 0]), float(box.points[i, 1])),
+                (float(helper.points[j, 0]), float(helper.points[j, 1])),
+            )
             (ev if (i, j) in seen else pr).append(pair)
     return ev, pr

@@ -35,7 +35,8 @@ from meetpoint.errors import (
     PointBlockedError,
     UnreachableError,
 )
-from meetpoint.types import Point, as_point
+from meetpoint.limits import COORDINATE_MAX, DETAIL_MIN, ROUNDING_TOL, SCALE_MIN, TOUCH_TOL
+from meetpoint.types import Point, as_number, as_point
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -45,9 +46,6 @@ MITRE_LIMIT = 5.0
 _FLOYD_MAX_NODES = 150
 """Up to this many nodes all-pairs distances come from a vectorised Floyd-Warshall: no scipy import
 (~18 MB per robot process) and, this small, as fast as Dijkstra from every node."""
-
-_REL_TOL = 1e-10
-"""Collinearity / touching tolerance, relative to the world's extent."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -73,13 +71,24 @@ class World:
     clearance:
         Robot radius (m): obstacles grow and bounds shrink by this much.
 
+    Accepted ranges (:mod:`meetpoint.limits`)
+    ------------------------------------------
+    Every coordinate (bounds, vertices, query points) within ±1e6 m.  The world's ``scale`` -- the
+    largest coordinate magnitude of its bounds and obstacles -- at least 1e-6 m; every obstacle
+    edge and a non-zero clearance at least ``1e-9 * scale``.  All tolerances are relative to the
+    scale (lengths below ``1e-10 * scale`` count as touching), so inside these ranges a world
+    scaled by any factor gives the same distances, paths and meetings scaled by that factor, to
+    ~1e-9 relative.
+
     Raises
     ------
     InvalidObstacleError
-        A polygon with fewer than 3 distinct vertices, zero area, self-intersections or
-        non-finite coordinates (the message gives its index and the reason).
+        ``obstacles`` is not a list of polygons, or a polygon has fewer than 3 distinct vertices,
+        zero area, self-intersections, non-finite or out-of-range coordinates, or an edge shorter
+        than ``1e-9 * scale`` (the message gives its index and the reason).
     InvalidWorldError
-        Invalid bounds or clearance, or no free space left.
+        Invalid or out-of-range bounds or clearance, a world smaller than 1e-6 m, or no free
+        space left.
     """
 
     def __init__(
@@ -89,11 +98,16 @@ class World:
         clearance: float = 0.0,
     ) -> None:
         self.clearance = _check_clearance(clearance)
-        self.obstacles: tuple[Polygon, ...] = tuple(
-            _polygon(o, f"obstacles[{i}]") for i, o in enumerate(obstacles)
-        )
+        rings = [_ring(o, f"obstacles[{i}]") for i, o in enumerate(_obstacle_list(obstacles))]
         self.bounds: tuple[float, float, float, float] | None = (
             None if bounds is None else _check_bounds(bounds)
+        )
+        self.scale = _scale(rings, self.bounds)
+        """Largest coordinate magnitude (m) of the bounds and obstacles; every tolerance is
+        relative to it (0 for the empty unbounded plane)."""
+        _check_details(rings, self.clearance, self.scale)
+        self.obstacles: tuple[Polygon, ...] = tuple(
+            _polygon(r, f"obstacles[{i}]") for i, r in enumerate(rings)
         )
         blocked = _inflate(self.obstacles, self.clearance)
         self._blocked: BaseGeometry = blocked
@@ -109,8 +123,7 @@ class World:
         if free is not None and free.is_empty:
             raise InvalidWorldError("the obstacles (with clearance) cover the whole world")
         self._free = free
-        extent = self._extent()
-        self._tol = _REL_TOL * extent
+        self._tol = TOUCH_TOL * self.scale
         # lazily built, write-once data (a racing duplicate build is harmless)
         self._cache: dict[str, Any] = {}
         rings = _free_side_rings(free, blocked)
@@ -123,21 +136,6 @@ class World:
         self._dist, self._pred = self._all_pairs()
 
     # ------------------------------------------------------------------ construction helpers
-
-    def _extent(self) -> float:
-        geoms: list[BaseGeometry] = [self._blocked]
-        if self._inner is not None:
-            geoms.append(self._inner)
-        xs: list[float] = []
-        ys: list[float] = []
-        for g in geoms:
-            if not g.is_empty:
-                x0, y0, x1, y1 = g.bounds
-                xs += [x0, x1]
-                ys += [y0, y1]
-        if not xs:
-            return 1.0
-        return max(1.0, max(xs) - min(xs), max(ys) - min(ys), *map(abs, xs), *map(abs, ys))
 
     def _all_pairs(self) -> tuple[FloatArray, npt.NDArray[np.int32]]:
         n = len(self.nodes)
@@ -182,20 +180,22 @@ class World:
         b = self._next[node] - base
         ca = d[:, 0] * a[:, 1] - d[:, 1] * a[:, 0]
         cb = d[:, 0] * b[:, 1] - d[:, 1] * b[:, 0]
-        tol = self._tol * (np.hypot(d[:, 0], d[:, 1]) + 1.0)
-        crossing: npt.NDArray[np.bool_] = ((ca > tol) & (cb < -tol)) | ((ca < -tol) & (cb > tol))
+        # cross products are areas (m^2): the tolerance is a length times the longer side
+        length = np.hypot(d[:, 0], d[:, 1])
+        ta = self._tol * np.maximum(length, np.hypot(a[:, 0], a[:, 1]))
+        tb = self._tol * np.maximum(length, np.hypot(b[:, 0], b[:, 1]))
+        crossing: npt.NDArray[np.bool_] = ((ca > ta) & (cb < -tb)) | ((ca < -ta) & (cb > tb))
         return ~crossing
 
     def _segments_free(self, starts: FloatArray, ends: FloatArray) -> npt.NDArray[np.bool_]:
         """Exact free-space test for each segment (both ends assumed free)."""
         if len(starts) == 0:
             return np.zeros(0, dtype=bool)
-        status = segment_status(
-            np.ascontiguousarray(starts, dtype=np.float64),
-            np.ascontiguousarray(ends, dtype=np.float64),
-            self._edges,
-            self._tol,
-        )
+        starts = np.ascontiguousarray(starts, dtype=np.float64)
+        ends = np.ascontiguousarray(ends, dtype=np.float64)
+        # far query points (unbounded plane) carry more rounding than the world's own scale
+        far = max(float(np.abs(starts).max()), float(np.abs(ends).max()))
+        status = segment_status(starts, ends, self._edges, max(self._tol, ROUNDING_TOL * far))
         ok: npt.NDArray[np.bool_] = status != BLOCKED
         unsure = np.flatnonzero(status == DEGENERATE)
         if len(unsure):
@@ -460,30 +460,55 @@ class World:
 
 def _check_clearance(value: Any) -> float:
     try:
-        c = float(value)
+        c = as_number(value)
     except (TypeError, ValueError):
         raise InvalidWorldError(f"clearance must be a number of metres, got {value!r}") from None
-    if not (math.isfinite(c) and c >= 0):
-        raise InvalidWorldError(f"clearance must be finite and >= 0 m, got {value!r}")
+    if not (math.isfinite(c) and 0 <= c <= COORDINATE_MAX):
+        raise InvalidWorldError(
+            f"clearance must be finite and within 0 .. {COORDINATE_MAX:g} m, got {value!r}"
+        )
     return c
 
 
-def _check_bounds(bounds: Sequence[float]) -> tuple[float, float, float, float]:
+def _check_bounds(bounds: Any) -> tuple[float, float, float, float]:
     try:
-        xmin, ymin, xmax, ymax = (float(v) for v in bounds)
+        if isinstance(bounds, (str, bytes)):
+            raise TypeError
+        xmin, ymin, xmax, ymax = (as_number(v) for v in bounds)
     except (TypeError, ValueError):
         raise InvalidWorldError(
-            f"bounds must be (xmin, ymin, xmax, ymax), got {bounds!r}"
+            f"bounds must be (xmin, ymin, xmax, ymax) in metres, got {bounds!r}"
         ) from None
     if not all(math.isfinite(v) for v in (xmin, ymin, xmax, ymax)):
         raise InvalidWorldError(f"bounds must be finite, got {bounds!r}")
+    if max(abs(xmin), abs(ymin), abs(xmax), abs(ymax)) > COORDINATE_MAX:
+        raise InvalidWorldError(
+            f"bounds {bounds!r} are out of range: coordinates must be within ±{COORDINATE_MAX:g} m"
+        )
     if not (xmin < xmax and ymin < ymax):
         raise InvalidWorldError(f"bounds need xmin < xmax and ymin < ymax, got {bounds!r}")
     return (xmin, ymin, xmax, ymax)
 
 
-def _polygon(vertices: Sequence[Sequence[float]], name: str) -> Polygon:
+def _obstacle_list(obstacles: Any) -> list[Any]:
+    if obstacles is None or isinstance(obstacles, (str, bytes)):
+        raise InvalidObstacleError(
+            f"obstacles must be a list of polygons (lists of (x, y) vertices), got {obstacles!r}"
+        )
     try:
+        return list(obstacles)
+    except TypeError:
+        raise InvalidObstacleError(
+            f"obstacles must be a list of polygons (lists of (x, y) vertices), got {obstacles!r}"
+        ) from None
+
+
+def _ring(vertices: Any, name: str) -> FloatArray:
+    """The vertices (k, 2) of one obstacle, checked for shape and range, with repeated
+    consecutive vertices and the closing vertex dropped."""
+    try:
+        if isinstance(vertices, (str, bytes)):
+            raise TypeError
         pts = np.asarray(vertices, dtype=np.float64)
     except (TypeError, ValueError):
         raise InvalidObstacleError(f"{name} must be a list of (x, y) vertices") from None
@@ -491,8 +516,56 @@ def _polygon(vertices: Sequence[Sequence[float]], name: str) -> Polygon:
         raise InvalidObstacleError(f"{name} must be a list of (x, y) vertices, got shape {pts.shape}")
     if not np.isfinite(pts).all():
         raise InvalidObstacleError(f"{name} has a non-finite coordinate (NaN or inf)")
+    if len(pts) and float(np.abs(pts).max()) > COORDINATE_MAX:
+        raise InvalidObstacleError(
+            f"{name} has a coordinate of {float(np.abs(pts).max()):g} m, out of range: "
+            f"coordinates must be within ±{COORDINATE_MAX:g} m"
+        )
+    if len(pts) > 1:
+        keep = np.any(pts != np.roll(pts, 1, axis=0), axis=1)
+        keep[0] = True
+        pts = pts[keep]
     if len(pts) > 1 and np.array_equal(pts[0], pts[-1]):
         pts = pts[:-1]
+    return pts
+
+
+def _scale(rings: Sequence[FloatArray], bounds: tuple[float, float, float, float] | None) -> float:
+    """Largest coordinate magnitude (m) of the obstacles and bounds; refused below SCALE_MIN."""
+    mags = [float(np.abs(r).max()) for r in rings if len(r)]
+    if bounds is not None:
+        mags += [abs(v) for v in bounds]
+    if not mags:
+        return 0.0
+    scale = max(mags)
+    if scale < SCALE_MIN:
+        raise InvalidWorldError(
+            f"the world's scale (its largest coordinate magnitude) is {scale:g} m, below the "
+            f"smallest accepted {SCALE_MIN:g} m"
+        )
+    return scale
+
+
+def _check_details(rings: Sequence[FloatArray], clearance: float, scale: float) -> None:
+    """Refuse details finer than the tolerances can resolve (edges, clearance) at this scale."""
+    finest = DETAIL_MIN * scale
+    if 0 < clearance < finest:
+        raise InvalidWorldError(
+            f"clearance {clearance:g} m is below {DETAIL_MIN:g} x the world's scale "
+            f"({scale:g} m): use 0 or at least {finest:g} m"
+        )
+    for i, r in enumerate(rings):
+        if len(r) < 2:
+            continue
+        edge = np.hypot(*(np.roll(r, -1, axis=0) - r).T)
+        if float(edge.min()) < finest:
+            raise InvalidObstacleError(
+                f"obstacles[{i}] has an edge of {float(edge.min()):g} m, shorter than "
+                f"{DETAIL_MIN:g} x the world's scale ({scale:g} m) = {finest:g} m"
+            )
+
+
+def _polygon(pts: FloatArray, name: str) -> Polygon:
     distinct = np.unique(pts, axis=0)
     if len(distinct) < 3:
         raise InvalidObstacleError(f"{name} needs at least 3 distinct vertices, got {len(distinct)}")
