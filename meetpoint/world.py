@@ -31,6 +31,7 @@ from shapely.geometry.base import BaseGeometry
 from meetpoint._kernels import BLOCKED, DEGENERATE, segment_status
 from meetpoint.errors import (
     InvalidObstacleError,
+    InvalidPointError,
     InvalidWorldError,
     PointBlockedError,
     UnreachableError,
@@ -285,7 +286,7 @@ class World:
     def visible_from(self, p: Sequence[float], targets: FloatArray) -> npt.NDArray[np.bool_]:
         """Which of ``targets`` (k, 2) the free point ``p`` sees (vectorised :meth:`visible`)."""
         pp = as_point(p, "point")
-        targets = np.asarray(targets, dtype=np.float64).reshape(-1, 2)
+        targets = _as_points(targets, "targets")
         starts = np.repeat(np.array([pp]), len(targets), axis=0)
         free = self._free_mask(targets)
         out = np.zeros(len(targets), dtype=bool)
@@ -488,6 +489,29 @@ def _check_bounds(bounds: Any) -> tuple[float, float, float, float]:
     if not (xmin < xmax and ymin < ymax):
         raise InvalidWorldError(f"bounds need xmin < xmax and ymin < ymax, got {bounds!r}")
     return (xmin, ymin, xmax, ymax)
+
+
+def _as_points(value: Any, name: str) -> FloatArray:
+    """``value`` as a (k, 2) array of finite in-range points, or :class:`InvalidPointError`."""
+    try:
+        if isinstance(value, (str, bytes)):
+            raise TypeError
+        pts = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InvalidPointError(f"{name} must be a list of (x, y) points, got {value!r}") from None
+    if pts.size == 0:
+        return np.zeros((0, 2))
+    if pts.shape[-1] != 2:
+        raise InvalidPointError(f"{name} must be a list of (x, y) points, got shape {pts.shape}")
+    pts = pts.reshape(-1, 2)
+    bad = ~np.isfinite(pts).all(axis=1) | (np.abs(pts) > COORDINATE_MAX).any(axis=1)
+    if bad.any():
+        k = int(np.argmax(bad))
+        raise InvalidPointError(
+            f"{name}[{k}] {tuple(float(c) for c in pts[k])} must have finite coordinates within "
+            f"±{COORDINATE_MAX:g} m"
+        )
+    return pts
 
 
 def _obstacle_list(obstacles: Any) -> list[Any]:
