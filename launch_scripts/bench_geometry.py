@@ -13,6 +13,10 @@ engines must agree to 1e-9 relative: the script exits 1 if any pair differs more
 World's query is ``world.path(a, b)`` (the polyline, like the baselines return), and the length
 compared is ``world.distance(a, b)``; the script also checks that the two agree.
 
+A second table gives each engine's *first* build in a fresh process, before anything is
+warmed: once with an empty numba cache (``NUMBA_CACHE_DIR`` pointed at a new directory: the first
+run after installation) and once with that cache filled, next to the warm build of the main table.
+
 ``--profile`` additionally runs World's build and queries on the largest world under cProfile and
 prints the hotspots.  Not a test: nothing here asserts on time.
 """
@@ -28,6 +32,7 @@ import os
 import pstats
 import statistics
 import sys
+import tempfile
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -132,16 +137,19 @@ def engine_version(engine: str) -> str:
 # --- the child process ----------------------------------------------------------------------
 
 
-def _child(engine: str, spec: WorldSpec, pairs: list[tuple[Point, Point]], conn: Any) -> None:
-    """Warm up (imports, numba compilation or cache loading: once-per-process costs), then time
-    the build and each query, in wall and CPU seconds; stream the results to the parent."""
+def _child(engine: str, spec: WorldSpec, pairs: list[tuple[Point, Point]], warm_up: bool, conn: Any) -> None:
+    """Warm up (imports, numba compilation or cache loading: once-per-process costs) unless
+    ``warm_up`` is False, then time the build and each query, in wall and CPU seconds; stream the
+    results to the parent.  Without the warm-up the first build includes the engine's import and
+    whatever numba has to compile or load: what a user's first call in a fresh process costs."""
     try:
         builder = BUILDERS[engine]
-        # Big enough that World takes its compiled (numba) code path too, not only the numpy one.
-        warm = random_world(WARM_VERTICES, seed=12345)
-        warm_q = builder(warm)
-        for a, b in itertools.pairwise(random_free_points(warm, 3, np.random.default_rng(1))):
-            warm_q(a, b)
+        if warm_up:
+            # Big enough that World takes its compiled (numba) code path too, not only the numpy one.
+            warm = random_world(WARM_VERTICES, seed=12345)
+            warm_q = builder(warm)
+            for a, b in itertools.pairwise(random_free_points(warm, 3, np.random.default_rng(1))):
+                warm_q(a, b)
 
         t0, c0 = time.perf_counter(), time.process_time()
         query = builder(spec)
@@ -181,7 +189,7 @@ class EngineResult:
 
 
 def run_engine(
-    engine: str, spec: WorldSpec, pairs: list[tuple[Point, Point]], budget_s: float
+    engine: str, spec: WorldSpec, pairs: list[tuple[Point, Point]], budget_s: float, warm_up: bool = True
 ) -> EngineResult:
     """Run one engine in a spawned child; stop it once it has used ``budget_s`` seconds."""
     result = EngineResult(engine)
@@ -203,7 +211,7 @@ def run_engine(
             return f"over budget {budget_s:.0f} s: build not finished"
         return f"over budget {budget_s:.0f} s: {len(result.query_s)}/{len(pairs)} queries"
 
-    note = stream_child(_child, (engine, spec, pairs), budget_s, on_message, over_budget)
+    note = stream_child(_child, (engine, spec, pairs, warm_up), budget_s, on_message, over_budget)
     if note is not None:
         result.note = note
     return result
@@ -228,24 +236,53 @@ def max_relative_difference(ref: list[float], other: list[float]) -> float | Non
 
 
 @dataclass
+class FirstRun:
+    """One engine's first build in a fresh process: with an empty numba cache, then a filled one."""
+
+    cold: EngineResult
+    cached: EngineResult
+
+
+@dataclass
 class SizeResult:
     target: int
     spec: WorldSpec
     results: dict[str, EngineResult]
     world_self_diff: float | None  # World: distance() vs length of path()
+    first: dict[str, FirstRun] = field(default_factory=dict)
 
 
-def bench_size(target: int, queries: int, seed: int, engines: Sequence[str], budget_s: float) -> SizeResult:
+def first_runs(engine: str, spec: WorldSpec, pairs: list[tuple[Point, Point]], budget_s: float) -> FirstRun:
+    """Two fresh children without warm-up sharing a new numba cache directory: the first finds it
+    empty (a first run after installation: numba compiles), the second finds it filled."""
+    saved = os.environ.get("NUMBA_CACHE_DIR")
+    with tempfile.TemporaryDirectory(prefix="bench-numba-") as cache_dir:
+        os.environ["NUMBA_CACHE_DIR"] = cache_dir  # inherited by the spawned children
+        try:
+            cold = run_engine(engine, spec, pairs[:1], budget_s, warm_up=False)
+            cached = run_engine(engine, spec, pairs[:1], budget_s, warm_up=False)
+        finally:
+            if saved is None:
+                os.environ.pop("NUMBA_CACHE_DIR", None)
+            else:
+                os.environ["NUMBA_CACHE_DIR"] = saved
+    return FirstRun(cold, cached)
+
+
+def bench_size(
+    target: int, queries: int, seed: int, engines: Sequence[str], budget_s: float, first: bool = True
+) -> SizeResult:
     spec = random_world(target, seed=seed + target)
     rng = np.random.default_rng(seed + 7 * target + 1)
     pts = random_free_points(spec, 2 * queries, rng)
     pairs = [(pts[2 * i], pts[2 * i + 1]) for i in range(queries)]
+    firsts = {e: first_runs(e, spec, pairs, budget_s) for e in engines} if first else {}
     results = {e: run_engine(e, spec, pairs, budget_s) for e in engines}
     self_diff = None  # World: distance() against the length of the polyline path()
     w = results.get("world")
     if w is not None and w.paths:
         self_diff = max_relative_difference(w.lengths, [polyline_length(p) for p in w.paths])
-    return SizeResult(target, spec, results, self_diff)
+    return SizeResult(target, spec, results, self_diff, firsts)
 
 
 def _fmt_s(v: float | None, scale: float = 1.0, digits: int = 3) -> str:
@@ -297,6 +334,47 @@ def table_rows(sizes: list[SizeResult]) -> list[list[str]]:
     return rows
 
 
+FIRST_HEADERS = [
+    "vertices",
+    "engine",
+    "cold: first build s, empty numba cache (wall; cpu)",
+    "first build s, numba cache filled (wall; cpu)",
+    "warm build s (wall; cpu)",
+    "cold / warm (wall; cpu)",
+    "cached / warm (wall; cpu)",
+    "cold first query ms",
+    "note",
+]
+
+
+def first_rows(sizes: list[SizeResult]) -> list[list[str]]:
+    """One row per (world, engine): the first build in a fresh process against the warm build.
+
+    "cold" is the first run after installation (nothing compiled yet); "cached" a later fresh
+    process; "warm" the build after the process has already built one world (the main table)."""
+    rows = []
+    for s in sizes:
+        for engine, f in s.first.items():
+            warm = s.results[engine]
+            notes = "; ".join(n for n in (f.cold.note, f.cached.note) if n)
+            rows.append(
+                [
+                    str(s.spec.vertex_count),
+                    engine,
+                    f"{_fmt_s(f.cold.build_s)}; {_fmt_s(f.cold.build_cpu)}",
+                    f"{_fmt_s(f.cached.build_s)}; {_fmt_s(f.cached.build_cpu)}",
+                    f"{_fmt_s(warm.build_s)}; {_fmt_s(warm.build_cpu)}",
+                    f"{_fmt_ratio(f.cold.build_s, warm.build_s)}; "
+                    f"{_fmt_ratio(f.cold.build_cpu, warm.build_cpu)}",
+                    f"{_fmt_ratio(f.cached.build_s, warm.build_s)}; "
+                    f"{_fmt_ratio(f.cached.build_cpu, warm.build_cpu)}",
+                    _fmt_s(f.cold.query_s[0] if f.cold.query_s else None, 1e3, 2),
+                    notes,
+                ]
+            )
+    return rows
+
+
 HEADERS = [
     "vertices",
     "obstacles",
@@ -310,27 +388,27 @@ HEADERS = [
 ]
 
 
-def print_table(rows: list[list[str]], title: str) -> None:
+def print_table(rows: list[list[str]], title: str, headers: Sequence[str] = HEADERS) -> None:
     try:
         from rich.console import Console
         from rich.table import Table
     except ImportError:  # pragma: no cover - rich is a dependency, but keep plain output possible
         print(title)
-        widths = [max(len(h), *(len(r[i]) for r in rows)) for i, h in enumerate(HEADERS)]
-        print("  ".join(h.ljust(w) for h, w in zip(HEADERS, widths, strict=True)))
+        widths = [max(len(h), *(len(r[i]) for r in rows)) for i, h in enumerate(headers)]
+        print("  ".join(h.ljust(w) for h, w in zip(headers, widths, strict=True)))
         for r in rows:
             print("  ".join(c.ljust(w) for c, w in zip(r, widths, strict=True)))
         return
     table = Table(title=title)
-    for i, h in enumerate(HEADERS):
-        table.add_column(h, justify="left" if i in (2, 8) else "right")
+    for h in headers:
+        table.add_column(h, justify="left" if h in ("engine", "note") else "right")
     for r in rows:
         table.add_row(*r)
     Console(width=200).print(table)
 
 
-def markdown_table(rows: list[list[str]]) -> str:
-    lines = ["| " + " | ".join(HEADERS) + " |", "|" + "---|" * len(HEADERS)]
+def markdown_table(rows: list[list[str]], headers: Sequence[str] = HEADERS) -> str:
+    lines = ["| " + " | ".join(headers) + " |", "|" + "---|" * len(headers)]
     lines += ["| " + " | ".join(r) + " |" for r in rows]
     return "\n".join(lines)
 
@@ -386,6 +464,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         help="also cProfile World on one of the worlds (default: the largest) and print the hotspots",
     )
     parser.add_argument("--markdown", action="store_true", help="also print a Markdown table")
+    parser.add_argument(
+        "--no-first-run",
+        action="store_true",
+        help="skip the first-build-in-a-fresh-process table (cold and cached numba cache)",
+    )
     args = parser.parse_args(argv)
     if args.queries < 1 or any(v < 3 for v in args.vertices) or args.budget <= 0:
         parser.error("--queries must be >= 1, --vertices >= 3 each, --budget > 0")
@@ -393,7 +476,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     sizes = []
     for v in args.vertices:
         print(f"world of ~{v} vertices ...", file=sys.stderr, flush=True)
-        sizes.append(bench_size(v, args.queries, args.seed, args.engines, args.budget))
+        sizes.append(bench_size(v, args.queries, args.seed, args.engines, args.budget, not args.no_first_run))
     rows = table_rows(sizes)
     versions = ", ".join(engine_version(e) for e in args.engines)
     load = ", ".join(f"{v:.1f}" for v in os.getloadavg())
@@ -405,6 +488,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     if args.markdown:
         print(markdown_table(rows))
+    if not args.no_first_run:
+        first = first_rows(sizes)
+        print_table(
+            first,
+            "First build in a fresh process (incl. what the engine imports on first use): cold = empty "
+            "numba cache (first run after installation), cached = numba cache filled; warm = the main "
+            "table's build",
+            FIRST_HEADERS,
+        )
+        if args.markdown:
+            print(markdown_table(first, FIRST_HEADERS))
 
     worst = 0.0
     for s in sizes:
