@@ -145,7 +145,10 @@ def _child(engine: str, spec: WorldSpec, pairs: list[tuple[Point, Point]], warm_
     try:
         builder = BUILDERS[engine]
         if warm_up:
-            # Big enough that World takes its compiled (numba) code path too, not only the numpy one.
+            if engine == "world":  # steady state: a busy process has loaded the compiled kernel
+                from meetpoint import load_compiled_kernel
+
+                load_compiled_kernel()
             warm = random_world(WARM_VERTICES, seed=12345)
             warm_q = builder(warm)
             for a, b in itertools.pairwise(random_free_points(warm, 3, np.random.default_rng(1))):

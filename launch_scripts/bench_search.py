@@ -89,9 +89,11 @@ def solve(world: Any, q: PushQuery, search: str) -> tuple[float, float, Any]:
 
 def _child(spec: WorldSpec, queries: list[PushQuery], conn: Any) -> None:
     try:
-        from meetpoint import World
+        from meetpoint import World, load_compiled_kernel
 
-        # Imports, numba compilation/cache loading: once-per-process costs, outside the timing.
+        # Imports, numba compilation/cache loading: once-per-process costs, outside the timing
+        # (a long-running process has loaded the compiled kernel by the time worlds are large).
+        load_compiled_kernel()
         warm = random_world(200, seed=4321)
         ww = World(**warm.as_kwargs())  # type: ignore[arg-type]
         for q in random_queries(warm, 2, np.random.default_rng(0)):

@@ -5,6 +5,7 @@ pushing, Sec. IV node-pair search) with the corrections of ``shared/paper/ERRATA
 allowed, and the locus is only used where both robots exist.  Units: metres, seconds, m/s.
 """
 
+from meetpoint._kernels import load_compiled_kernel
 from meetpoint.boxpush import box_push
 from meetpoint.errors import (
     GeometryError,
@@ -37,6 +38,7 @@ __all__ = [
     "UnreachableError",
     "World",
     "box_push",
+    "load_compiled_kernel",
     "meet_points",
     "meet_window",
     "rendezvous",

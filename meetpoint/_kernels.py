@@ -6,9 +6,13 @@ tests of each segment against every boundary edge.  Segments that merely touch a
 an edge are reported as *degenerate* and re-checked exactly with shapely by the caller, so the
 kernels never have to decide a touching case.
 
-Both kernels give identical answers.  numba is imported only for jobs above
-:data:`COMPILED_ABOVE` segment-edge tests: a robot process pricing tasks in a small warehouse never
-pays numba's ~50 MB of resident memory and its compile time.
+Both kernels give bit-identical answers.  The compiled one is ~15x faster per segment-edge test
+(~3 ns against ~40 ns), but loading it costs ~0.4 s (numba's import and its on-disk cache), and
+~1.5 s more on the first run after installation, when numba compiles it.  So a process starts on
+the numpy kernel and loads the compiled one only once its work would have paid for the load: a
+single job, or all numpy jobs so far, above :data:`COMPILED_ABOVE` tests (a rent-or-buy rule, never
+more than twice the better choice in hindsight).  A robot process pricing tasks in a small
+warehouse never loads numba (~50 MB of resident memory).
 """
 
 from __future__ import annotations
@@ -26,9 +30,12 @@ BLOCKED = 1
 DEGENERATE = 2
 
 
-COMPILED_ABOVE = 20_000
-"""Segment-edge test count above which the compiled kernel is used."""
-_CHUNK = 250_000
+COMPILED_ABOVE = 10_000_000
+"""Segment-edge tests (in one job, or in all numpy jobs of the process so far) above which the
+compiled kernel is loaded: ~0.4 s of numpy work, about what loading the compiled kernel costs."""
+_CHUNK = 1_000_000
+"""Segment-edge pairs per bounding-box pass of the numpy kernel (bounds its temporary memory)."""
+_numpy_tests = 0  # tests run by the numpy kernel in this process (an estimate under threads)
 
 
 def segment_status(
@@ -41,10 +48,13 @@ def segment_status(
 
     ``tol`` is an absolute length (m): orientations within ``tol * length`` count as collinear.
     """
+    global _numpy_tests
+    work = len(starts) * len(edges)
     # once numba is loaded in this process it is the faster kernel for every job size
-    if len(starts) * len(edges) > COMPILED_ABOVE or "meetpoint._compiled" in sys.modules:
-        status: npt.NDArray[np.int8] = _compiled()(starts, ends, edges, tol)
+    if "meetpoint._compiled" in sys.modules or max(work, _numpy_tests) > COMPILED_ABOVE:
+        status: npt.NDArray[np.int8] = load_compiled_kernel()(starts, ends, edges, tol)
         return status
+    _numpy_tests += work
     return _status_numpy(starts, ends, edges, tol)
 
 
@@ -54,68 +64,72 @@ def _status_numpy(
     edges: npt.NDArray[np.float64],
     tol: float,
 ) -> npt.NDArray[np.int8]:
+    """The compiled kernel's tests, vectorised: a dense bounding-box filter, then the exact
+    orientation tests on the (few) segment-edge pairs whose boxes overlap, in the same operation
+    order as the compiled kernel so both give bit-identical answers."""
     out = np.zeros(len(starts), dtype=np.int8)
     if len(edges) == 0 or len(starts) == 0:
         return out
+    cx_all, cy_all, dx_all, dy_all = edges[:, 0], edges[:, 1], edges[:, 2], edges[:, 3]
+    e_minx, e_maxx = np.minimum(cx_all, dx_all), np.maximum(cx_all, dx_all)
+    e_miny, e_maxy = np.minimum(cy_all, dy_all), np.maximum(cy_all, dy_all)
     step = max(1, _CHUNK // len(edges))
-    c, d = edges[None, :, 0:2], edges[None, :, 2:4]
-    e = d - c
-    elen2 = (e**2).sum(-1)
-    elen = np.sqrt(elen2)
     for lo in range(0, len(starts), step):
-        p = starts[lo : lo + step, None, :]
-        q = ends[lo : lo + step, None, :]
-        s = q - p
-        slen2 = (s**2).sum(-1)
-        slen = np.sqrt(slen2)
-        box = (
-            (np.maximum(c[..., 0], d[..., 0]) >= np.minimum(p[..., 0], q[..., 0]) - tol)
-            & (np.minimum(c[..., 0], d[..., 0]) <= np.maximum(p[..., 0], q[..., 0]) + tol)
-            & (np.maximum(c[..., 1], d[..., 1]) >= np.minimum(p[..., 1], q[..., 1]) - tol)
-            & (np.minimum(c[..., 1], d[..., 1]) <= np.maximum(p[..., 1], q[..., 1]) + tol)
+        p_all, q_all = starts[lo : lo + step], ends[lo : lo + step]
+        s_minx = (np.minimum(p_all[:, 0], q_all[:, 0]) - tol)[:, None]
+        s_maxx = (np.maximum(p_all[:, 0], q_all[:, 0]) + tol)[:, None]
+        s_miny = (np.minimum(p_all[:, 1], q_all[:, 1]) - tol)[:, None]
+        s_maxy = (np.maximum(p_all[:, 1], q_all[:, 1]) + tol)[:, None]
+        box = (e_maxx >= s_minx) & (e_minx <= s_maxx) & (e_maxy >= s_miny) & (e_miny <= s_maxy)
+        si, ei = np.nonzero(box)
+        if len(si) == 0:
+            continue
+        px, py = p_all[si, 0], p_all[si, 1]
+        qx, qy = q_all[si, 0], q_all[si, 1]
+        cx, cy, dx, dy = cx_all[ei], cy_all[ei], dx_all[ei], dy_all[ei]
+        slen2 = (qx - px) ** 2 + (qy - py) ** 2
+        elen2 = (dx - cx) ** 2 + (dy - cy) ** 2
+        ts, te = tol * np.sqrt(slen2), tol * np.sqrt(elen2)
+        o1 = (dx - cx) * (py - cy) - (dy - cy) * (px - cx)
+        o2 = (dx - cx) * (qy - cy) - (dy - cy) * (qx - cx)
+        o3 = (qx - px) * (cy - py) - (qy - py) * (cx - px)
+        o4 = (qx - px) * (dy - py) - (qy - py) * (dx - px)
+        crosses = (((o1 > te) & (o2 < -te)) | ((o1 < -te) & (o2 > te))) & (
+            ((o3 > ts) & (o4 < -ts)) | ((o3 < -ts) & (o4 > ts))
         )
-
-        def orient(a: Any, b: Any, x: Any) -> Any:
-            return (b[..., 0] - a[..., 0]) * (x[..., 1] - a[..., 1]) - (b[..., 1] - a[..., 1]) * (
-                x[..., 0] - a[..., 0]
-            )
-
-        o1, o2 = orient(c, d, p), orient(c, d, q)
-        o3, o4 = orient(p, q, c), orient(p, q, d)
-        te, ts = tol * elen, tol * slen
-        crosses = (
-            box
-            & (((o1 > te) & (o2 < -te)) | ((o1 < -te) & (o2 > te)))
-            & (((o3 > ts) & (o4 < -ts)) | ((o3 < -ts) & (o4 > ts)))
-        )
-
-        def inside(t: Any, length2: Any) -> Any:
-            margin = tol / np.sqrt(np.where(length2 > 0, length2, 1.0))
-            return (length2 > 0) & (t > margin) & (t < 1.0 - margin)
-
         safe_s = np.where(slen2 > 0, slen2, 1.0)
         safe_e = np.where(elen2 > 0, elen2, 1.0)
-        t3 = ((c - p) * s).sum(-1) / safe_s
-        t4 = ((d - p) * s).sum(-1) / safe_s
-        t1 = ((p - c) * e).sum(-1) / safe_e
-        t2 = ((q - c) * e).sum(-1) / safe_e
-        touch = box & (
-            ((np.abs(o3) <= ts) & inside(t3, slen2))
-            | ((np.abs(o4) <= ts) & inside(t4, slen2))
-            | ((np.abs(o1) <= te) & inside(t1, elen2))
-            | ((np.abs(o2) <= te) & inside(t2, elen2))
+        margin_s, margin_e = tol / np.sqrt(safe_s), tol / np.sqrt(safe_e)
+
+        def inside(t: Any, margin: Any, length2: Any) -> Any:
+            return (length2 > 0) & (margin < t) & (t < 1.0 - margin)
+
+        t3 = ((cx - px) * (qx - px) + (cy - py) * (qy - py)) / safe_s
+        t4 = ((dx - px) * (qx - px) + (dy - py) * (qy - py)) / safe_s
+        t1 = ((px - cx) * (dx - cx) + (py - cy) * (dy - cy)) / safe_e
+        t2 = ((qx - cx) * (dx - cx) + (qy - cy) * (dy - cy)) / safe_e
+        touch = (
+            ((np.abs(o3) <= ts) & inside(t3, margin_s, slen2))
+            | ((np.abs(o4) <= ts) & inside(t4, margin_s, slen2))
+            | ((np.abs(o1) <= te) & inside(t1, margin_e, elen2))
+            | ((np.abs(o2) <= te) & inside(t2, margin_e, elen2))
         )
-        blocked = crosses.any(axis=1)
-        degenerate = touch.any(axis=1) & ~blocked
         chunk = out[lo : lo + step]
-        chunk[blocked] = BLOCKED
-        chunk[degenerate] = DEGENERATE
+        chunk[si[touch]] = DEGENERATE
+        chunk[si[crosses]] = BLOCKED  # a crossing anywhere wins over touching elsewhere
     return out
 
 
 @cache
-def _compiled() -> Callable[..., npt.NDArray[np.int8]]:
-    """The compiled kernel, imported (compiled or loaded from numba's cache) on first use."""
+def load_compiled_kernel() -> Callable[..., npt.NDArray[np.int8]]:
+    """The compiled kernel, imported now (compiled, or loaded from numba's cache) if not yet.
+
+    Worlds load it on their own when their work pays for it; a long-running process that will
+    build large worlds can call this at start-up (in a background thread, say) to take the
+    ~0.4 s load -- ~2 s on the first run after installation -- off its first answer.  numba caches
+    the compiled code next to the module, or, where that is read-only (a system site-packages),
+    in the user's cache directory (``NUMBA_CACHE_DIR`` overrides both).
+    """
     from meetpoint._compiled import segment_status_compiled
 
     return segment_status_compiled

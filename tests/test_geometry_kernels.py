@@ -1,0 +1,81 @@
+"""The numpy and compiled segment-visibility kernels agree bit for bit, and match shapely.
+
+World starts every process on the numpy kernel and switches to the compiled one once the work
+pays for loading it, so the two must give identical answers, touching cases included.  Segments
+and edges are drawn on a small lattice (shared endpoints, collinear overlaps, a vertex on an edge
+are then common) and scaled to 1e-6 .. 1e6 m.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import shapely
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from meetpoint._kernels import BLOCKED, DEGENERATE, FREE, _status_numpy, load_compiled_kernel
+
+lattice = st.tuples(st.integers(0, 6), st.integers(0, 6))
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    segments=st.lists(st.tuples(lattice, lattice), min_size=1, max_size=12),
+    edges=st.lists(st.tuples(lattice, lattice), min_size=1, max_size=12),
+    exponent=st.integers(-6, 5),
+)
+def test_numpy_and_compiled_kernels_agree_and_match_shapely(
+    segments: list[tuple[tuple[int, int], tuple[int, int]]],
+    edges: list[tuple[tuple[int, int], tuple[int, int]]],
+    exponent: int,
+) -> None:
+    s = 10.0**exponent
+    base_seg = np.array(segments, dtype=np.float64)  # (S, 2, 2), exact small integers
+    base_edg = np.array(edges, dtype=np.float64).reshape(-1, 4)
+    seg, edg = base_seg * s, base_edg * s
+    starts, ends = np.ascontiguousarray(seg[:, 0]), np.ascontiguousarray(seg[:, 1])
+    fast = _status_numpy(starts, ends, edg, 1e-10 * 6 * s)
+    compiled = load_compiled_kernel()(starts, ends, edg, 1e-10 * 6 * s)
+    assert np.array_equal(fast, compiled), (fast, compiled)
+    # scaled coordinates are rounded, but far less than the tolerance: same answers as unscaled
+    unscaled = _status_numpy(
+        np.ascontiguousarray(base_seg[:, 0]), np.ascontiguousarray(base_seg[:, 1]), base_edg, 6e-10
+    )
+    assert np.array_equal(fast, unscaled), (fast, unscaled)
+    # shapely's exact predicates on the integer lattice: a proper crossing (interiors meet in one
+    # point, no end on the other) is BLOCKED; otherwise an end of one strictly inside the other
+    # (touching, overlapping) is DEGENERATE; anything else (apart, sharing only ends) is FREE
+    walls = [w for w in shapely.linestrings(base_edg.reshape(-1, 2, 2)) if shapely.length(w) > 0]
+    for i, line in enumerate(shapely.linestrings(base_seg)):
+        if shapely.length(line) == 0:
+            continue
+        crossing = any(shapely.relate_pattern(line, w, "0F*F*****") for w in walls)
+        touching = any(
+            shapely.relate_pattern(p, other, "0********")
+            for w in walls
+            for p, other in [(q, line) for q in shapely.points(shapely.get_coordinates(w))]
+            + [(q, w) for q in shapely.points(shapely.get_coordinates(line))]
+        )
+        expected = BLOCKED if crossing else DEGENERATE if touching else FREE
+        assert fast[i] == expected, (i, segments[i], fast[i], expected)
+
+
+def test_a_small_world_never_loads_numba() -> None:
+    """A robot process pricing tasks in a small world stays on the numpy kernel (no numba import:
+    ~50 MB less resident memory, no compile on a fresh install)."""
+    code = (
+        "import sys\n"
+        "from meetpoint import World, Mover, rendezvous, box_push\n"
+        "w = World([[(2, 2), (6, 2), (6, 5), (2, 5)], [(4, 3), (8, 3), (8, 7), (4, 7)]], (0, 0, 10, 10))\n"
+        "for i in range(30):\n"
+        "    rendezvous(w, Mover((1, 1 + i / 10), 1.0), Mover((9, 9), 1.5))\n"
+        "box_push(w, Mover((1, 1), 0.5), Mover((9, 9), 1.0), (9, 1), 1.0)\n"
+        "print('numba' in sys.modules)\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=120
+    )
+    assert out.stdout.strip() == "False", out
