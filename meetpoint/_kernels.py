@@ -35,6 +35,8 @@ COMPILED_ABOVE = 10_000_000
 compiled kernel is loaded: ~0.4 s of numpy work, about what loading the compiled kernel costs."""
 _CHUNK = 1_000_000
 """Segment-edge pairs per bounding-box pass of the numpy kernel (bounds its temporary memory)."""
+_CALL_OVERHEAD = 10_000
+"""A numpy kernel call's fixed cost (~0.4 ms of numpy calls), in segment-edge tests."""
 _numpy_tests = 0  # tests run by the numpy kernel in this process (an estimate under threads)
 
 
@@ -49,7 +51,8 @@ def segment_status(
     ``tol`` is an absolute length (m): orientations within ``tol * length`` count as collinear.
     """
     global _numpy_tests
-    work = len(starts) * len(edges)
+    # a numpy call costs ~0.4 ms of fixed overhead: count it as that many segment-edge tests
+    work = len(starts) * len(edges) + _CALL_OVERHEAD
     # once numba is loaded in this process it is the faster kernel for every job size
     if "meetpoint._compiled" in sys.modules or max(work, _numpy_tests) > COMPILED_ABOVE:
         status: npt.NDArray[np.int8] = load_compiled_kernel()(starts, ends, edges, tol)
@@ -97,23 +100,33 @@ def _status_numpy(
         crosses = (((o1 > te) & (o2 < -te)) | ((o1 < -te) & (o2 > te))) & (
             ((o3 > ts) & (o4 < -ts)) | ((o3 < -ts) & (o4 > ts))
         )
-        safe_s = np.where(slen2 > 0, slen2, 1.0)
-        safe_e = np.where(elen2 > 0, elen2, 1.0)
-        margin_s, margin_e = tol / np.sqrt(safe_s), tol / np.sqrt(safe_e)
-
-        def inside(t: Any, margin: Any, length2: Any) -> Any:
-            return (length2 > 0) & (margin < t) & (t < 1.0 - margin)
-
-        t3 = ((cx - px) * (qx - px) + (cy - py) * (qy - py)) / safe_s
-        t4 = ((dx - px) * (qx - px) + (dy - py) * (qy - py)) / safe_s
-        t1 = ((px - cx) * (dx - cx) + (py - cy) * (dy - cy)) / safe_e
-        t2 = ((qx - cx) * (dx - cx) + (qy - cy) * (dy - cy)) / safe_e
-        touch = (
-            ((np.abs(o3) <= ts) & inside(t3, margin_s, slen2))
-            | ((np.abs(o4) <= ts) & inside(t4, margin_s, slen2))
-            | ((np.abs(o1) <= te) & inside(t1, margin_e, elen2))
-            | ((np.abs(o2) <= te) & inside(t2, margin_e, elen2))
+        # touching needs an end within tolerance of the other's line: test only those pairs
+        near = np.flatnonzero(
+            (np.abs(o1) <= te) | (np.abs(o2) <= te) | (np.abs(o3) <= ts) | (np.abs(o4) <= ts)
         )
+        touch = np.zeros(len(si), dtype=bool)
+        if len(near):
+            px, py, qx, qy = px[near], py[near], qx[near], qy[near]
+            cx, cy, dx, dy = cx[near], cy[near], dx[near], dy[near]
+            o1, o2, o3, o4 = o1[near], o2[near], o3[near], o4[near]
+            slen2, elen2, ts, te = slen2[near], elen2[near], ts[near], te[near]
+            safe_s = np.where(slen2 > 0, slen2, 1.0)
+            safe_e = np.where(elen2 > 0, elen2, 1.0)
+            margin_s, margin_e = tol / np.sqrt(safe_s), tol / np.sqrt(safe_e)
+
+            def inside(t: Any, margin: Any, length2: Any) -> Any:
+                return (length2 > 0) & (margin < t) & (t < 1.0 - margin)
+
+            t3 = ((cx - px) * (qx - px) + (cy - py) * (qy - py)) / safe_s
+            t4 = ((dx - px) * (qx - px) + (dy - py) * (qy - py)) / safe_s
+            t1 = ((px - cx) * (dx - cx) + (py - cy) * (dy - cy)) / safe_e
+            t2 = ((qx - cx) * (dx - cx) + (qy - cy) * (dy - cy)) / safe_e
+            touch[near] = (
+                ((np.abs(o3) <= ts) & inside(t3, margin_s, slen2))
+                | ((np.abs(o4) <= ts) & inside(t4, margin_s, slen2))
+                | ((np.abs(o1) <= te) & inside(t1, margin_e, elen2))
+                | ((np.abs(o2) <= te) & inside(t2, margin_e, elen2))
+            )
         chunk = out[lo : lo + step]
         chunk[si[touch]] = DEGENERATE
         chunk[si[crosses]] = BLOCKED  # a crossing anywhere wins over touching elsewhere
