@@ -72,6 +72,12 @@ class World:
     clearance:
         Robot radius (m): obstacles grow and bounds shrink by this much.
 
+    Attributes
+    ----------
+    scale:
+        The largest coordinate magnitude (m) of the bounds and obstacles (0 for the empty
+        unbounded plane); every tolerance is relative to it.
+
     Accepted ranges (:mod:`meetpoint.limits`)
     ------------------------------------------
     Every coordinate (bounds, vertices, query points) within ±1e6 m.  The world's ``scale`` -- the
@@ -99,16 +105,15 @@ class World:
         clearance: float = 0.0,
     ) -> None:
         self.clearance = _check_clearance(clearance)
-        rings = [_ring(o, f"obstacles[{i}]") for i, o in enumerate(_obstacle_list(obstacles))]
+        outlines = [_ring(o, f"obstacles[{i}]") for i, o in enumerate(_obstacle_list(obstacles))]
         self.bounds: tuple[float, float, float, float] | None = (
             None if bounds is None else _check_bounds(bounds)
         )
-        self.scale = _scale(rings, self.bounds)
-        """Largest coordinate magnitude (m) of the bounds and obstacles; every tolerance is
-        relative to it (0 for the empty unbounded plane)."""
-        _check_details(rings, self.clearance, self.scale)
+        # largest coordinate magnitude (m): every tolerance is relative to it
+        self.scale: float = _scale(outlines, self.bounds)
+        _check_details(outlines, self.clearance, self.scale)
         self.obstacles: tuple[Polygon, ...] = tuple(
-            _polygon(r, f"obstacles[{i}]") for i, r in enumerate(rings)
+            _polygon(r, f"obstacles[{i}]") for i, r in enumerate(outlines)
         )
         blocked = _inflate(self.obstacles, self.clearance)
         self._blocked: BaseGeometry = blocked
