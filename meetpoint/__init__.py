@@ -5,6 +5,7 @@ pushing, Sec. IV node-pair search) with the corrections of ``docs/ERRATA.md``: w
 allowed, and the locus is only used where both robots exist.  Units: metres, seconds, m/s.
 """
 
+from meetpoint._kernels import load_compiled_kernel
 from meetpoint.boxpush import box_push
 from meetpoint.errors import (
     GeometryError,
@@ -12,6 +13,7 @@ from meetpoint.errors import (
     InvalidPointError,
     InvalidRegionError,
     InvalidSpeedError,
+    InvalidTimeError,
     InvalidWorldError,
     PointBlockedError,
     UnreachableError,
@@ -27,6 +29,7 @@ __all__ = [
     "InvalidPointError",
     "InvalidRegionError",
     "InvalidSpeedError",
+    "InvalidTimeError",
     "InvalidWorldError",
     "Meeting",
     "Mover",
@@ -35,6 +38,7 @@ __all__ = [
     "UnreachableError",
     "World",
     "box_push",
+    "load_compiled_kernel",
     "meet_points",
     "meet_window",
     "rendezvous",

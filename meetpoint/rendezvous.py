@@ -96,6 +96,8 @@ def _in_region(
         if value < best_value:
             best_value, best_point = value, v
     edges = _edges(allowed)
+    # edge minima sit on the boundary up to the interpolation's rounding (relative to the scale)
+    near = 1e-9 * max(world.scale, *(abs(c) for c in shapely.bounds(allowed)))
 
     diff = A.points[:, None, :] - B.points[None, :, :]
     d = np.hypot(diff[..., 0], diff[..., 1])
@@ -117,8 +119,7 @@ def _in_region(
         keep = keep[np.argsort(values[keep], kind="stable")]
         for k in keep:
             m = (float(points[k, 0]), float(points[k, 1]))
-            # edge minima sit on the boundary: allow the rounding of the interpolation
-            if not shapely.dwithin(allowed, shapely.Point(m), 1e-9 * (1.0 + abs(m[0]) + abs(m[1]))):
+            if not shapely.dwithin(allowed, shapely.Point(m), near):
                 continue
             i, j = ia[owner[k]], ib[owner[k]]
             ends = np.array([A.points[i], B.points[j]])

@@ -117,7 +117,8 @@ def _triple_candidates(
     lo, hi, ok = windows(d, ka, kb, dt)
     hi = np.minimum(hi, cap - alpha)
     ok &= lo <= hi
-    generic = ok & (d > 1e-12 * (1.0 + np.abs(a).max(axis=1)))
+    # coincident nodes (up to rounding of their coordinates) take the concentric branch below
+    generic = ok & (d > 1e-12 * np.maximum(np.abs(a).max(axis=1), np.abs(b).max(axis=1)))
     idx = np.flatnonzero(generic)
     if len(idx):
         # axes: (triple, branch, sample); branch 0 is the upper side of n_a -> n_b, 1 the lower
@@ -205,13 +206,18 @@ def joint_bound(
         (zeros, ones, gb),  # helper's push bound reaches 0
     ]
     best = np.full(n, np.inf)
-    slack = 1e-9 * (1.0 + d)
+    # rounding slack relative to the lengths involved (unreachable goals have ga/gb = inf)
+    # (too little slack could drop the true minimum's vertex and make the bound inadmissible)
+    finite_g = np.maximum(
+        np.where(np.isfinite(ga), np.abs(ga), 0.0), np.where(np.isfinite(gb), np.abs(gb), 0.0)
+    )
+    slack = 1e-9 * np.maximum(np.maximum(d, finite_g), np.abs(tb - ta) * max(ka, kb))
     for p in range(len(lines)):
         a1, b1, c1 = lines[p]
         for q in range(p + 1, len(lines)):
             a2, b2, c2 = lines[q]
             det = a1 * b2 - a2 * b1
-            ok = np.abs(det) > 1e-15
+            ok = np.abs(det) > 1e-12 * (np.abs(a1 * b2) + np.abs(a2 * b1))
             safe = np.where(ok, det, 1.0)
             ra = (c1 * b2 - c2 * b1) / safe
             rb = (a1 * c2 - a2 * c1) / safe
@@ -222,8 +228,9 @@ def joint_bound(
                 np.maximum(ta + ra / ka, tb + rb / kb) + np.maximum(0.0, np.maximum(ga - ra, gb - rb)) / kj
             )
             best = np.where(ok, np.minimum(best, value), best)
-    # numerical safety: the enumeration is exact up to rounding, so give back a hair
-    return np.asarray(best - 1e-12 * (1.0 + np.abs(best)))
+    # numerical safety: the enumeration is exact up to rounding, so give back a hair (relative to
+    # the times involved, never an absolute amount: the bound must stay admissible at any scale)
+    return np.asarray(best - 1e-12 * (np.abs(best) + np.abs(ta) + np.abs(tb)))
 
 
 class PushSearch:
