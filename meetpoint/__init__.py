@@ -16,12 +16,14 @@ from meetpoint.errors import (
     PointBlockedError,
     UnreachableError,
 )
+from meetpoint.gather import Gathering, gather
 from meetpoint.locus import meet_points, meet_window
 from meetpoint.rendezvous import rendezvous
 from meetpoint.types import Meeting, Mover, PushPlan
 from meetpoint.world import World
 
 __all__ = [
+    "Gathering",
     "GeometryError",
     "InvalidObstacleError",
     "InvalidPointError",
@@ -35,6 +37,7 @@ __all__ = [
     "UnreachableError",
     "World",
     "box_push",
+    "gather",
     "meet_points",
     "meet_window",
     "rendezvous",

@@ -87,6 +87,7 @@ import math
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from functools import partial
 from typing import Literal
 
 import numpy as np
@@ -219,8 +220,9 @@ def meet_bound(d: FloatArray, t1: FloatArray, k1: FloatArray, t2: FloatArray, k2
 
 
 class _GatherSearch:
-    def __init__(self, world: World, movers: list[Mover], reaches: list[Reach], domain: _Domain,
-                 bounded: bool) -> None:
+    def __init__(
+        self, world: World, movers: list[Mover], reaches: list[Reach], domain: _Domain, bounded: bool
+    ) -> None:
         self.world, self.domain, self.bounded = world, domain, bounded
         self.n_movers = len(movers)
         self.starts = np.array([m.position for m in movers], dtype=np.float64)
@@ -319,7 +321,7 @@ class _GatherSearch:
             idx = idx[seen.reshape(-1, r).all(axis=1)]
         step = _EXACT_CHUNK if self.bounded else len(idx)
         for lo in range(0, len(idx), max(step, 1)):
-            chunk = idx[lo: lo + step]
+            chunk = idx[lo : lo + step]
             if self.bounded:
                 chunk = chunk[lb[chunk] < self.best_value]
                 if len(chunk) == 0:
@@ -372,13 +374,13 @@ class _GatherSearch:
         plb, done = self.pair_lb[(i, j)], self.refined[(i, j)]
         todo = np.flatnonzero(~done[a, b] & (plb[a, b] < self.best_value))
         for lo in range(0, len(todo), _BATCH):
-            sel = todo[lo: lo + _BATCH]
+            sel = todo[lo : lo + _BATCH]
             aa, bb = a[sel], b[sel]
             lb = plb[aa, bb]
-            for l in range(self.n_movers):
-                if l in (i, j):
+            for m3 in range(self.n_movers):
+                if m3 in (i, j):
                     continue
-                third = np.maximum(self.pair_matrix(i, l)[aa], self.pair_matrix(j, l)[bb]).min(axis=1)
+                third = np.maximum(self.pair_matrix(i, m3)[aa], self.pair_matrix(j, m3)[bb]).min(axis=1)
                 lb = np.maximum(lb, third)
             plb[aa, bb] = lb
             done[aa, bb] = True
@@ -406,7 +408,9 @@ class _GatherSearch:
         self._process(
             flb,
             lambda sel: self._pair_candidates(fi[sel], fa[sel], fj[sel], fb[sel]),
-            lambda sel: np.stack([self._anchor(fi[sel], fa[sel])[0], self._anchor(fj[sel], fb[sel])[0]], axis=1),
+            lambda sel: np.stack(
+                [self._anchor(fi[sel], fa[sel])[0], self._anchor(fj[sel], fb[sel])[0]], axis=1
+            ),
         )
 
     def _process(self, lb: FloatArray, compute: _Compute, hull: _Hull | None = None) -> None:
@@ -417,7 +421,7 @@ class _GatherSearch:
         it are skipped before their candidates are computed (bounded search only)."""
         order = np.argsort(lb, kind="stable") if self.bounded else np.arange(len(lb))
         for lo in range(0, len(order), _BATCH):
-            sel = order[lo: lo + _BATCH]
+            sel = order[lo : lo + _BATCH]
             if self.bounded:
                 sel = sel[lb[sel] < self.best_value]
                 if len(sel) == 0:
@@ -445,8 +449,10 @@ class _GatherSearch:
             dist = np.minimum(dist, np.hypot(*np.moveaxis(p - near, -1, 0)))
         if r == 3:
             o = [
-                (corners[:, (q + 1) % 3, None, 0] - corners[:, q, None, 0]) * (p[..., 1] - corners[:, q, None, 1])
-                - (corners[:, (q + 1) % 3, None, 1] - corners[:, q, None, 1]) * (p[..., 0] - corners[:, q, None, 0])
+                (corners[:, (q + 1) % 3, None, 0] - corners[:, q, None, 0])
+                * (p[..., 1] - corners[:, q, None, 1])
+                - (corners[:, (q + 1) % 3, None, 1] - corners[:, q, None, 1])
+                * (p[..., 0] - corners[:, q, None, 0])
                 for q in range(3)
             ]
             inside = ((o[0] >= 0) & (o[1] >= 0) & (o[2] >= 0)) | ((o[0] <= 0) & (o[1] <= 0) & (o[2] <= 0))
@@ -463,8 +469,9 @@ class _GatherSearch:
             times[sel] = self.sides[m].times[a[sel]]
         return pts, times, self.speed[i]
 
-    def _pair_candidates(self, i: IntArray, a: IntArray, j: IntArray, b: IntArray
-                         ) -> tuple[FloatArray, FloatArray, FloatArray]:
+    def _pair_candidates(
+        self, i: IntArray, a: IntArray, j: IntArray, b: IntArray
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
         c1, t1, k1 = self._anchor(i, a)
         c2, t2, k2 = self._anchor(j, b)
         d = np.hypot(*(c2 - c1).T)
@@ -486,14 +493,15 @@ class _GatherSearch:
         unit = (e1 - e0) / np.where(length > 0, length, 1.0)[:, None]
         return e0, unit, length
 
-    def _edge_cone(self, c: FloatArray, e0: FloatArray, unit: FloatArray, length: FloatArray
-                   ) -> tuple[FloatArray, FloatArray, FloatArray]:
+    def _edge_cone(
+        self, c: FloatArray, e0: FloatArray, unit: FloatArray, length: FloatArray
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
         """For cones at c (..., 2) against edges: foot parameter, height, distance to segment."""
         rel = c - e0
         t = rel[..., 0] * unit[..., 0] + rel[..., 1] * unit[..., 1]
         h = np.abs(rel[..., 0] * unit[..., 1] - rel[..., 1] * unit[..., 0])
         out = np.maximum(np.maximum(-t, t - length), 0.0)
-        return t, h, np.hypot(out, h)
+        return np.asarray(t, dtype=np.float64), np.asarray(h, dtype=np.float64), np.hypot(out, h)
 
     def _edge_lbs(self) -> None:
         """Edge-anchor bounds ``EA_i[e, a]``: the anchor cone's least value on edge e, the edge's
@@ -501,8 +509,9 @@ class _GatherSearch:
         e0, unit, length = self._edge_geometry()
         raw = []
         for i, side in enumerate(self.sides):
-            _, _, dd = self._edge_cone(side.points[None, :, :], e0[:, None, :], unit[:, None, :],
-                                       length[:, None])
+            _, _, dd = self._edge_cone(
+                side.points[None, :, :], e0[:, None, :], unit[:, None, :], length[:, None]
+            )
             raw.append(side.times[None, :] + dd / self.speed[i])
         edge_lb = np.max([r.min(axis=1) for r in raw], axis=0)
         self.edge_anchor_lb = [
@@ -516,12 +525,14 @@ class _GatherSearch:
         ea, done = self.edge_anchor_lb[i], self.edge_refined[i]
         todo = np.flatnonzero(~done[e, a] & (ea[e, a] < self.best_value))
         for lo in range(0, len(todo), _BATCH):
-            sel = todo[lo: lo + _BATCH]
+            sel = todo[lo : lo + _BATCH]
             ee, aa = e[sel], a[sel]
             lb = ea[ee, aa]
             for j in range(self.n_movers):
                 if j != i:
-                    lb = np.maximum(lb, np.maximum(self.edge_anchor_lb[j][ee], self.pair_matrix(i, j)[aa]).min(axis=1))
+                    lb = np.maximum(
+                        lb, np.maximum(self.edge_anchor_lb[j][ee], self.pair_matrix(i, j)[aa]).min(axis=1)
+                    )
             ea[ee, aa] = lb
             done[ee, aa] = True
         return ea[e, a]
@@ -546,8 +557,9 @@ class _GatherSearch:
         fe, fi, fa = (np.concatenate(x).astype(np.intp) for x in (fam_e, fam_i, fam_a))
         self._process(np.concatenate(fam_lb), lambda sel: self._single_candidates(fe[sel], fi[sel], fa[sel]))
 
-    def _single_candidates(self, e: IntArray, i: IntArray, a: IntArray
-                           ) -> tuple[FloatArray, FloatArray, FloatArray]:
+    def _single_candidates(
+        self, e: IntArray, i: IntArray, a: IntArray
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
         e0, unit, length = (x[e] for x in self._edge_geometry())
         c, t, k = self._anchor(i, a)
         foot, h, _ = self._edge_cone(c, e0, unit, length)
@@ -577,10 +589,8 @@ class _GatherSearch:
                 fi, fj = np.full(len(fe), i), np.full(len(fe), j)
                 self._process(
                     lb,
-                    lambda sel, fe=fe, fi=fi, fa=fa, fj=fj, fb=fb: self._crossing_candidates(
-                        fe[sel], fi[sel], fa[sel], fj[sel], fb[sel]),
-                    lambda sel, fe=fe, fi=fi, fa=fa, fj=fj, fb=fb: self._between_feet(
-                        fe[sel], fi[sel], fa[sel], fj[sel], fb[sel]),
+                    partial(self._crossing_candidates, fe, fi, fa, fj, fb),
+                    partial(self._between_feet, fe, fi, fa, fj, fb),
                 )
             else:
                 # exhaustive: every edge x pair, one anchor of mover i at a time (bounded memory)
@@ -590,12 +600,16 @@ class _GatherSearch:
                     fb = np.tile(np.arange(nb), n_edges)
                     fa = np.full(len(fe), a0)
                     fi, fj = np.full(len(fe), i), np.full(len(fe), j)
-                    self._process(np.zeros(len(fe)), lambda sel, fe=fe, fi=fi, fa=fa, fj=fj, fb=fb:
-                                  self._crossing_candidates(fe[sel], fi[sel], fa[sel], fj[sel], fb[sel]))
+                    self._process(
+                        np.zeros(len(fe)),
+                        partial(self._crossing_candidates, fe, fi, fa, fj, fb),
+                    )
 
-    def _between_feet(self, e: IntArray, i: IntArray, a: IntArray, j: IntArray, b: IntArray
-                      ) -> FloatArray:
+    def _between_feet(
+        self, fe: IntArray, fi: IntArray, fa: IntArray, fj: IntArray, fb: IntArray, sel: IntArray
+    ) -> FloatArray:
         """The piece of edge e between the two cones' feet, where their crossing must lie."""
+        e, i, a, j, b = fe[sel], fi[sel], fa[sel], fj[sel], fb[sel]
         e0, unit, length = (x[e] for x in self._edge_geometry())
         fa_ = self._edge_cone(self._anchor(i, a)[0], e0, unit, length)[0]
         fb_ = self._edge_cone(self._anchor(j, b)[0], e0, unit, length)[0]
@@ -603,9 +617,11 @@ class _GatherSearch:
         hi = np.clip(np.maximum(fa_, fb_), 0.0, length)
         return np.stack([e0 + unit * lo[:, None], e0 + unit * hi[:, None]], axis=1)
 
-    def _crossing_candidates(self, e: IntArray, i: IntArray, a: IntArray, j: IntArray, b: IntArray
-                             ) -> tuple[FloatArray, FloatArray, FloatArray]:
+    def _crossing_candidates(
+        self, fe: IntArray, fi: IntArray, fa: IntArray, fj: IntArray, fb: IntArray, sel: IntArray
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Where two cones are equal between their feet on the line of edge e (family E2)."""
+        e, i, a, j, b = fe[sel], fi[sel], fa[sel], fj[sel], fb[sel]
         e0, unit, length = (x[e] for x in self._edge_geometry())
         ca, ta, ka = self._anchor(i, a)
         cb, tb, kb = self._anchor(j, b)
@@ -641,8 +657,8 @@ class _GatherSearch:
     # ------------------------------------------------------------------ triples
 
     def _triples(self) -> None:
-        for i, j, l in itertools.combinations(range(self.n_movers), 3):
-            pij, pil, pjl = self.pair_lb[(i, j)], self.pair_lb[(i, l)], self.pair_lb[(j, l)]
+        for i, j, k3 in itertools.combinations(range(self.n_movers), 3):
+            pij, pil, pjl = self.pair_lb[(i, j)], self.pair_lb[(i, k3)], self.pair_lb[(j, k3)]
             self.total += pij.shape[0] * pij.shape[1] * pil.shape[1]
             if self.bounded:
                 a, b = np.nonzero(pij < self.best_value)
@@ -657,8 +673,7 @@ class _GatherSearch:
                 lb = np.maximum(np.maximum(pij[fa, fb], pil[fa, fc]), pjl[fb, fc])
                 self._process(
                     lb,
-                    lambda sel, fa=fa, fb=fb, fc=fc, i=i, j=j, l=l: self._triple_candidates(
-                        i, fa[sel], j, fb[sel], l, fc[sel]),
+                    partial(self._triple_candidates, i, fa, j, fb, k3, fc),
                 )
             else:
                 nb, nc = pij.shape[1], pil.shape[1]
@@ -666,16 +681,20 @@ class _GatherSearch:
                     fb = np.repeat(np.arange(nb), nc)
                     fc = np.tile(np.arange(nc), nb)
                     fa = np.full(len(fb), a0)
-                    self._process(np.zeros(len(fb)), lambda sel, fa=fa, fb=fb, fc=fc, i=i, j=j, l=l:
-                                  self._triple_candidates(i, fa[sel], j, fb[sel], l, fc[sel]))
+                    self._process(
+                        np.zeros(len(fb)),
+                        partial(self._triple_candidates, i, fa, j, fb, k3, fc),
+                    )
 
-    def _triple_candidates(self, i: int, a: IntArray, j: int, b: IntArray, l: int, c: IntArray
-                           ) -> tuple[FloatArray, FloatArray, FloatArray]:
-        A, B, C = self.sides[i], self.sides[j], self.sides[l]
+    def _triple_candidates(
+        self, i: int, fa: IntArray, j: int, fb: IntArray, k3: int, fc: IntArray, sel: IntArray
+    ) -> tuple[FloatArray, FloatArray, FloatArray]:
+        a, b, c = fa[sel], fb[sel], fc[sel]
+        A, B, C = self.sides[i], self.sides[j], self.sides[k3]
         cones = (
             (A.points[a], A.times[a], float(self.speed[i])),
             (B.points[b], B.times[b], float(self.speed[j])),
-            (C.points[c], C.times[c], float(self.speed[l])),
+            (C.points[c], C.times[c], float(self.speed[k3])),
         )
         cap = self.best_value if self.bounded else math.inf
         pts, value = apollonius_points(*cones, cap=cap)  # (K, 4, 2), (K, 4)
@@ -714,18 +733,23 @@ def apollonius_points(
 
     def solve(r2: FloatArray, r3: FloatArray) -> FloatArray:
         # M p = r with rows q2, q3
-        return np.stack([(r2 * q3[:, 1] - r3 * q2[:, 1]) / safe, (q2[:, 0] * r3 - q3[:, 0] * r2) / safe], axis=1)
+        return np.stack(
+            [(r2 * q3[:, 1] - r3 * q2[:, 1]) / safe, (q2[:, 0] * r3 - q3[:, 0] * r2) / safe], axis=1
+        )
 
     p2 = solve(np.full(n, -(k2 * k2 - k1 * k1) / 2), np.full(n, -(k3 * k3 - k1 * k1) / 2))
     p1 = solve(k2 * k2 * s2, k3 * k3 * s3)
     p0 = solve(((q2 * q2).sum(1) - k2 * k2 * s2 * s2) / 2, ((q3 * q3).sum(1) - k3 * k3 * s3 * s3) / 2)
-    coef = np.stack([
-        (p2 * p2).sum(1),
-        2 * (p2 * p1).sum(1),
-        (p1 * p1).sum(1) + 2 * (p2 * p0).sum(1) - k1 * k1,
-        2 * (p1 * p0).sum(1),
-        (p0 * p0).sum(1),
-    ], axis=1)
+    coef = np.stack(
+        [
+            (p2 * p2).sum(1),
+            2 * (p2 * p1).sum(1),
+            (p1 * p1).sum(1) + 2 * (p2 * p0).sum(1) - k1 * k1,
+            2 * (p1 * p0).sum(1),
+            (p0 * p0).sum(1),
+        ],
+        axis=1,
+    )
     roots = _real_roots(coef)  # (K, 4) in relative time, nan where none
     tmin = np.maximum(0.0, np.maximum(s2, s3))
     apex = np.stack([np.zeros_like(q2), q2, q3], axis=1)  # (K, 3, 2)
@@ -735,7 +759,7 @@ def apollonius_points(
         T = roots[:, slot]
         live = good & np.isfinite(T)
         slack = 1e-6 * (1.0 + np.abs(T))
-        live &= (T >= tmin - slack) & (T + t1 < cap + slack)
+        live &= (tmin - slack <= T) & (T + t1 < cap + slack)
         if not live.any():
             continue
         idx = np.flatnonzero(live)
@@ -746,8 +770,10 @@ def apollonius_points(
             rel = p[:, None, :] - ap
             r = np.hypot(rel[..., 0], rel[..., 1])
             g = r - speeds[None, :] * (TT[:, None] - tm)
-            jac = np.concatenate([rel / np.where(r > 0, r, 1.0)[..., None],
-                                  -np.broadcast_to(speeds, r.shape)[..., None]], axis=2)
+            jac = np.concatenate(
+                [rel / np.where(r > 0, r, 1.0)[..., None], -np.broadcast_to(speeds, r.shape)[..., None]],
+                axis=2,
+            )
             ok = np.abs(np.linalg.det(jac)) > 1e-14
             step = np.zeros((len(idx), 3))
             if ok.any():
@@ -758,7 +784,7 @@ def apollonius_points(
         r = np.hypot(rel[..., 0], rel[..., 1])
         resid = np.abs(r - speeds[None, :] * (TT[:, None] - tm)).max(axis=1)
         value = (tm + r / speeds[None, :]).max(axis=1)
-        okv = (TT >= tmin[idx] - 1e-9 * (1 + np.abs(TT))) & (resid <= 1e-7 * scale[idx])
+        okv = (tmin[idx] - 1e-9 * (1 + np.abs(TT)) <= TT) & (resid <= 1e-7 * scale[idx])
         okv &= (r > 1e-12 * scale[idx, None]).all(axis=1)
         # 0 in the hull of the three gradient directions: the three cross products share a sign
         u = rel / np.where(r > 0, r, 1.0)[..., None]
@@ -787,7 +813,7 @@ def _real_roots(coef: FloatArray) -> FloatArray:
         deg = 4 - k
         if len(idx) == 0:
             continue
-        c = coef[idx, k:] / coef[idx, k:k + 1]
+        c = coef[idx, k:] / coef[idx, k : k + 1]
         comp = np.zeros((len(idx), deg, deg))
         comp[:, 0, :] = -c[:, 1:]
         if deg > 1:

@@ -300,7 +300,9 @@ def rendezvous_closed_form(length: float, a: OMover, b: OMover) -> float:
     return max(s1, s2, (length + k1 * s1 + k2 * s2) / (k1 + k2))
 
 
-def gather_values(oracle: Oracle, movers: Sequence[OMover], points: Any, tolerant: bool = False) -> np.ndarray:
+def gather_values(
+    oracle: Oracle, movers: Sequence[OMover], points: Any, tolerant: bool = False
+) -> np.ndarray:
     """max_i T_i(m) at each point: the earliest all movers can be together there, waiting allowed."""
     pts = _as_array(points)
     dist = oracle.geodesic([m.position for m in movers], pts, tolerant)

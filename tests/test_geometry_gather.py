@@ -212,7 +212,9 @@ def test_apollonius_points_recover_a_planted_three_way_tie() -> None:
     err = np.hypot(*(pts - p[:, None, :]).transpose(2, 0, 1))
     best = np.where(np.isfinite(values), err, np.inf).min(axis=1)
     assert (best < 1e-9).all(), best.max()
-    found = np.take_along_axis(values, np.argmin(np.where(np.isfinite(values), err, np.inf), axis=1)[:, None], 1)
+    found = np.take_along_axis(
+        values, np.argmin(np.where(np.isfinite(values), err, np.inf), axis=1)[:, None], 1
+    )
     assert np.allclose(found[:, 0], t_star, rtol=1e-12, atol=1e-9)
     # equal speeds: the quartic drops to a quadratic
     same = [(apex[:, k], t_star - radius[:, k], 1.0) for k in range(3)]
