@@ -19,6 +19,7 @@ from meetpoint.errors import (
 from meetpoint.gather import Gathering, gather
 from meetpoint.locus import meet_points, meet_window
 from meetpoint.rendezvous import rendezvous
+from meetpoint.teampush import TeamPushPlan, team_push
 from meetpoint.types import Meeting, Mover, PushPlan
 from meetpoint.world import World
 
@@ -34,6 +35,7 @@ __all__ = [
     "Mover",
     "PointBlockedError",
     "PushPlan",
+    "TeamPushPlan",
     "UnreachableError",
     "World",
     "box_push",
@@ -41,4 +43,5 @@ __all__ = [
     "meet_points",
     "meet_window",
     "rendezvous",
+    "team_push",
 ]
