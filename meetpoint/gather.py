@@ -118,6 +118,10 @@ _NEWTON_STEPS = 3
 _Compute = Callable[[IntArray], tuple[FloatArray, FloatArray, FloatArray | None]]
 """Candidate points, their family values g_B(p) and anchor points of a batch of families."""
 _Hull = Callable[[IntArray], FloatArray]
+_Rays = Callable[[IntArray], list[tuple[int | IntArray, IntArray, FloatArray, FloatArray]]]
+_ALL, _WEDGE, _EMPTY = 0, 1, 2
+"""Arrival wedge kinds: any direction (a start, or tied predecessors), one wedge, none (the
+shortest path reaches the node without wrapping it, so no shortest path bends there)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -234,6 +238,7 @@ class _GatherSearch:
             make_side(m.position, m.ready_at, r.to_node, m.speed, world.nodes)
             for m, r in zip(movers, reaches, strict=True)
         ]
+        self.wedges = [_arrival_wedges(world, side, r) for side, r in zip(self.sides, reaches, strict=True)]
         # raw pair bounds: free-plane earliest meeting of every two anchor cones (i < j)
         self.raw: dict[tuple[int, int], FloatArray] = {}
         for i, j in itertools.combinations(range(self.n_movers), 2):
@@ -336,8 +341,8 @@ class _GatherSearch:
 
     def run(self) -> None:
         self._nodes_and_starts()
-        self._vertices()
         self._pairs()
+        self._vertices()
         self._edge_singles()
         self._edge_pairs()
         self._triples()
@@ -411,9 +416,12 @@ class _GatherSearch:
             lambda sel: np.stack(
                 [self._anchor(fi[sel], fa[sel])[0], self._anchor(fj[sel], fb[sel])[0]], axis=1
             ),
+            partial(self._pair_rays, fi, fa, fj, fb),
         )
 
-    def _process(self, lb: FloatArray, compute: _Compute, hull: _Hull | None = None) -> None:
+    def _process(
+        self, lb: FloatArray, compute: _Compute, hull: _Hull | None = None, rays: _Rays | None = None
+    ) -> None:
         """Families in increasing bound, in batches, stopping when the bound reaches the best.
 
         ``hull(sel)`` gives the convex set (K, r, 2: a segment or a triangle) that must hold each
@@ -426,6 +434,10 @@ class _GatherSearch:
                 sel = sel[lb[sel] < self.best_value]
                 if len(sel) == 0:
                     break
+                if rays is not None:
+                    sel = sel[self.wedges_meet(rays(sel))]
+                    if len(sel) == 0:
+                        continue
                 if hull is not None:
                     sel = sel[self.hull_lb(hull(sel)) < self.best_value]
                     if len(sel) == 0:
@@ -433,6 +445,24 @@ class _GatherSearch:
             self.evaluated += len(sel)
             pts, relaxed, anchors = compute(sel)
             self.offer(pts, relaxed, anchors)
+
+    def wedges_meet(
+        self, members: list[tuple[int | IntArray, IntArray, FloatArray, FloatArray]]
+    ) -> BoolArray:
+        """For each family, whether every member's arrival wedge meets the cone of directions
+        (spanned by two rays from its anchor) in which the family's optimum must lie."""
+        ok: BoolArray | None = None
+        for mover, anchor, r1, r2 in members:
+            movers = np.broadcast_to(np.asarray(mover), anchor.shape)
+            here = np.ones(len(anchor), dtype=bool)
+            for m in np.unique(movers):
+                sel = np.flatnonzero(movers == m)
+                w, f, sigma, mode = (x[anchor[sel]] for x in self.wedges[int(m)])
+                meet = _cones_meet(w, f, sigma, r1[sel], r2[sel])
+                here[sel] = np.where(mode == _ALL, True, np.where(mode == _EMPTY, False, meet))
+            ok = here if ok is None else ok & here
+        assert ok is not None
+        return ok
 
     def hull_lb(self, corners: FloatArray) -> FloatArray:
         """max_j s_j + dist(p_j, hull)/k_j for segments (K, 2, 2) or triangles (K, 3, 2) (s)."""
@@ -468,6 +498,14 @@ class _GatherSearch:
             pts[sel] = self.sides[m].points[a[sel]]
             times[sel] = self.sides[m].times[a[sel]]
         return pts, times, self.speed[i]
+
+    def _pair_rays(
+        self, fi: IntArray, fa: IntArray, fj: IntArray, fb: IntArray, sel: IntArray
+    ) -> list[tuple[int | IntArray, IntArray, FloatArray, FloatArray]]:
+        """The balance point lies on the segment: each anchor looks straight at the other."""
+        i, a, j, b = fi[sel], fa[sel], fj[sel], fb[sel]
+        ca, cb = self._anchor(i, a)[0], self._anchor(j, b)[0]
+        return [(i, a, cb - ca, cb - ca), (j, b, ca - cb, ca - cb)]
 
     def _pair_candidates(
         self, i: IntArray, a: IntArray, j: IntArray, b: IntArray
@@ -555,7 +593,19 @@ class _GatherSearch:
             fam_a.append(a)
             fam_lb.append(value)
         fe, fi, fa = (np.concatenate(x).astype(np.intp) for x in (fam_e, fam_i, fam_a))
-        self._process(np.concatenate(fam_lb), lambda sel: self._single_candidates(fe[sel], fi[sel], fa[sel]))
+        self._process(
+            np.concatenate(fam_lb),
+            lambda sel: self._single_candidates(fe[sel], fi[sel], fa[sel]),
+            rays=partial(self._foot_rays, fe, fi, fa),
+        )
+
+    def _foot_rays(
+        self, fe: IntArray, fi: IntArray, fa: IntArray, sel: IntArray
+    ) -> list[tuple[int | IntArray, IntArray, FloatArray, FloatArray]]:
+        e, i, a = fe[sel], fi[sel], fa[sel]
+        pts = self._single_candidates(e, i, a)[0]
+        c = self._anchor(i, a)[0]
+        return [(i, a, pts - c, pts - c)]
 
     def _single_candidates(
         self, e: IntArray, i: IntArray, a: IntArray
@@ -591,6 +641,7 @@ class _GatherSearch:
                     lb,
                     partial(self._crossing_candidates, fe, fi, fa, fj, fb),
                     partial(self._between_feet, fe, fi, fa, fj, fb),
+                    partial(self._feet_rays, fe, fi, fa, fj, fb),
                 )
             else:
                 # exhaustive: every edge x pair, one anchor of mover i at a time (bounded memory)
@@ -616,6 +667,18 @@ class _GatherSearch:
         lo = np.clip(np.minimum(fa_, fb_), 0.0, length)
         hi = np.clip(np.maximum(fa_, fb_), 0.0, length)
         return np.stack([e0 + unit * lo[:, None], e0 + unit * hi[:, None]], axis=1)
+
+    def _feet_rays(
+        self, fe: IntArray, fi: IntArray, fa: IntArray, fj: IntArray, fb: IntArray, sel: IntArray
+    ) -> list[tuple[int | IntArray, IntArray, FloatArray, FloatArray]]:
+        """The crossing lies between the feet: each anchor looks into that piece of the edge."""
+        piece = self._between_feet(fe, fi, fa, fj, fb, sel)
+        i, a, j, b = fi[sel], fa[sel], fj[sel], fb[sel]
+        ca, cb = self._anchor(i, a)[0], self._anchor(j, b)[0]
+        return [
+            (i, a, piece[:, 0] - ca, piece[:, 1] - ca),
+            (j, b, piece[:, 0] - cb, piece[:, 1] - cb),
+        ]
 
     def _crossing_candidates(
         self, fe: IntArray, fi: IntArray, fa: IntArray, fj: IntArray, fb: IntArray, sel: IntArray
@@ -674,6 +737,7 @@ class _GatherSearch:
                 self._process(
                     lb,
                     partial(self._triple_candidates, i, fa, j, fb, k3, fc),
+                    rays=partial(self._triangle_rays, i, fa, j, fb, k3, fc),
                 )
             else:
                 nb, nc = pij.shape[1], pil.shape[1]
@@ -685,6 +749,14 @@ class _GatherSearch:
                         np.zeros(len(fb)),
                         partial(self._triple_candidates, i, fa, j, fb, k3, fc),
                     )
+
+    def _triangle_rays(
+        self, i: int, fa: IntArray, j: int, fb: IntArray, k3: int, fc: IntArray, sel: IntArray
+    ) -> list[tuple[int | IntArray, IntArray, FloatArray, FloatArray]]:
+        """The optimum of a triple lies inside the triangle of its apexes."""
+        a, b, c = fa[sel], fb[sel], fc[sel]
+        pa, pb, pc = self.sides[i].points[a], self.sides[j].points[b], self.sides[k3].points[c]
+        return [(i, a, pb - pa, pc - pa), (j, b, pa - pb, pc - pb), (k3, c, pa - pc, pb - pc)]
 
     def _triple_candidates(
         self, i: int, fa: IntArray, j: int, fb: IntArray, k3: int, fc: IntArray, sel: IntArray
@@ -701,6 +773,81 @@ class _GatherSearch:
         anchors = np.stack([cones[0][0], cones[1][0], cones[2][0]], axis=1)
         anchors = np.repeat(anchors, pts.shape[1], axis=0)
         return pts.reshape(-1, 2), value.reshape(-1), anchors
+
+
+def _arrival_wedges(
+    world: World, side: Side, reach: Reach
+) -> tuple[FloatArray, FloatArray, FloatArray, IntArray]:
+    """Per anchor of a mover, the directions in which a shortest path can leave it.
+
+    A shortest path bends at (or passes) node a only wrapping a's obstacle: it arrives along a
+    leg tangent at a from its predecessor u (the start or a bitangent neighbour) and leaves
+    turning towards the obstacle, no further than the obstacle's edge.  So the last leg to the
+    gathering point lies in the wedge from w = a - u to that edge f (at most 180 degrees).  With
+    several tied predecessors any direction is kept; with none tangent the node is only ever an
+    endpoint.  Returns unit w, unit f, the turn sign, and the kind (``_ALL`` / ``_WEDGE`` /
+    ``_EMPTY``) per anchor of ``side``.
+    """
+    m = len(side.labels)
+    w = np.zeros((m, 2))
+    f = np.zeros((m, 2))
+    sigma = np.ones(m)
+    mode = np.full(m, _ALL, dtype=np.intp)
+    n = len(world.nodes)
+    if n == 0 or m <= 1:
+        return w, f, sigma, mode
+    to_node = reach.to_node
+    tol = 1e-9 * (1.0 + np.where(np.isfinite(to_node), to_node, 0.0))
+    bi, bj, bw = world._bitangent
+    u_from = np.concatenate([bi, bj, np.full(len(reach.visible), -1)])
+    u_to = np.concatenate([bj, bi, reach.visible])
+    via = np.concatenate([to_node[bi] + bw, to_node[bj] + bw, reach.direct])
+    tight = via <= to_node[u_to] + tol[u_to]
+    count = np.bincount(u_to[tight], minlength=n)
+    pred = np.full(n, -2, dtype=np.intp)
+    pred[u_to[tight]] = u_from[tight]
+    labels = side.labels[1:]
+    kinds = np.where(count[labels] == 0, _EMPTY, np.where(count[labels] == 1, _WEDGE, _ALL))
+    node_pt = world.nodes[labels]
+    prev_pt = np.where((pred[labels] >= 0)[:, None], world.nodes[np.maximum(pred[labels], 0)], side.points[0])
+    inc = node_pt - prev_pt
+    inc_len = np.hypot(inc[:, 0], inc[:, 1])
+    e1 = world._prev[labels] - node_pt
+    e2 = world._next[labels] - node_pt
+    e1 /= np.maximum(np.hypot(e1[:, 0], e1[:, 1]), 1e-300)[:, None]
+    e2 /= np.maximum(np.hypot(e2[:, 0], e2[:, 1]), 1e-300)[:, None]
+    wu = inc / np.maximum(inc_len, 1e-300)[:, None]
+    side_of = _cross(wu, e1) + _cross(wu, e2)
+    first = np.where(((wu * e1).sum(1) >= (wu * e2).sum(1))[:, None], e1, e2)
+    degenerate = (inc_len <= 0) | (np.abs(side_of) <= 1e-12)
+    kinds = np.where((kinds == _WEDGE) & degenerate, _ALL, kinds)
+    w[1:], f[1:], sigma[1:], mode[1:] = wu, first, np.where(side_of >= 0, 1.0, -1.0), kinds
+    return w, f, sigma, mode
+
+
+def _in_cone(d: FloatArray, w: FloatArray, f: FloatArray, sigma: FloatArray) -> BoolArray:
+    """Whether direction d lies in the convex cone turning from unit w by sigma towards unit f."""
+    norm = np.hypot(d[:, 0], d[:, 1])
+    eps = 1e-9 * norm
+    return np.asarray(
+        (sigma * _cross(w, d) >= -eps) & (sigma * _cross(d, f) >= -eps) & ((d * (w + f)).sum(1) >= -eps)
+        | (norm == 0)
+    )
+
+
+def _cones_meet(w: FloatArray, f: FloatArray, sigma: FloatArray, r1: FloatArray, r2: FloatArray) -> BoolArray:
+    """Whether the wedge (w, f, sigma) meets the cone spanned by rays r1 and r2 (< 180 degrees):
+    two convex cones at one apex meet iff one holds a boundary ray of the other."""
+    n1 = r1 / np.maximum(np.hypot(r1[:, 0], r1[:, 1]), 1e-300)[:, None]
+    n2 = r2 / np.maximum(np.hypot(r2[:, 0], r2[:, 1]), 1e-300)[:, None]
+    turn = _cross(n1, n2)
+    s = np.where(turn >= 0, 1.0, -1.0)
+    return np.asarray(
+        _in_cone(r1, w, f, sigma)
+        | _in_cone(r2, w, f, sigma)
+        | _in_cone(w, n1, n2, s)
+        | _in_cone(f, n1, n2, s)
+    )
 
 
 def apollonius_points(
