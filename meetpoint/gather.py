@@ -59,22 +59,34 @@ A, V, P, T, E1, E2 is T*.
 
 Bounds (Section IV style; each admissible for the *optimal* basis, which is all pruning needs)
 ----------------------------------------------------------------------------------------------
-The optimal basis B (one to three mover-anchors, with p* its candidate) has g_B(p*) = T* and
-T* >= s_j + |p* - p_j|/k_j for every mover j (geodesics are no shorter than straight lines).
-So T* is at least the free-plane earliest meeting ``max(t1, t2, (d + k1 t1 + k2 t2)/(k1 + k2))``
-of any two of these cones (an anchor's cone, a mover's straight-line cone):
+At p* every mover j arrives through a true anchor b_j with f_jb_j(p*) = T_j(p*) <= T*, and the
+members of the optimal basis B have f = T* there.  So T* is at least the minimum over p (in any
+set known to hold p*) of the max of any cones of true anchors; with some anchors unknown, the
+minimum over their choices.  With the free-plane earliest meeting of two cones,
+``max(t1, t2, (d + k1 t1 + k2 t2)/(k1 + k2))`` (ERRATA), this gives:
 
-* anchor bound ``A_ia``: tau_ia and the meeting bound with every other mover's straight cone;
-* pair bound: the meeting bound of the two anchor cones, and both anchor bounds;
+* anchor bound ``A_ia``: tau_ia, and for every other mover j the least meeting bound with any of
+  j's anchor cones (j must arrive through one of them);
+* pair bound ``P_ij[a, b]``: the two cones' meeting bound and both anchor bounds, refined (for
+  pairs still below the incumbent) by every third mover l: ``min_c max(P_il[a, c], P_jl[b, c])``;
 * triple bound: the largest of its three pair bounds;
 * edge bounds: a cone's least value on segment e is tau + dist(a, e)/k; an edge's own bound is
-  the largest such value over the movers' straight cones; E1/E2 families take the largest of the
-  bounds that apply.
+  the largest over movers of their best anchor's value; E1 takes the largest that applies,
+  refined by every other mover j: ``min_b max(EA_j[e, b], P_ij[a, b])``; E2 the largest of its
+  pair bound and both edge-anchor bounds;
+* localisation: a pair's optimum lies on the segment of its apexes, a triple's inside their
+  triangle (0 is in the hull of the gradients), an E2 crossing between the two feet; no mover
+  can be there before ``s_j + dist(p_j, that set)/k_j``;
+* arrival wedges: a shortest path bends at (or passes) a node only by wrapping its obstacle, so
+  the last leg leaves node a inside the wedge between the extension of its incoming leg and the
+  obstacle's edge (any direction when several predecessors tie; none when the shortest path
+  reaches a without a leg tangent there).  A family is dropped when some member's wedge misses
+  the directions towards where its optimum must lie (the segment, triangle or edge piece).
 
 A family whose bound is >= the incumbent cannot hold a better optimum and is skipped.  A computed
 candidate point p is scored only while ``max(g_B(p), max_j s_j + |p - p_j|/k_j)`` is below the
 incumbent, and only if it sees its own anchors (the optimal basis does).  The first incumbent is
-the best graph node (exact from the single-source distances); then come Omega's vertices, pairs,
+the best graph node (exact from the single-source distances); then come pairs, Omega's vertices,
 edge families and triples, each in increasing bound.  ``search="exhaustive"`` computes every
 family's candidates and scores every one of them that lies in Omega; both searches score with the
 same function, so they return the same optimum.  Units: metres, seconds, m/s.
