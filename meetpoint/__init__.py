@@ -18,12 +18,15 @@ from meetpoint.errors import (
     PointBlockedError,
     UnreachableError,
 )
+from meetpoint.gather import Gathering, gather
 from meetpoint.locus import meet_points, meet_window
 from meetpoint.rendezvous import rendezvous
+from meetpoint.teampush import TeamPushPlan, team_push
 from meetpoint.types import Meeting, Mover, PushPlan
 from meetpoint.world import World
 
 __all__ = [
+    "Gathering",
     "GeometryError",
     "InvalidObstacleError",
     "InvalidPointError",
@@ -35,11 +38,14 @@ __all__ = [
     "Mover",
     "PointBlockedError",
     "PushPlan",
+    "TeamPushPlan",
     "UnreachableError",
     "World",
     "box_push",
+    "gather",
     "load_compiled_kernel",
     "meet_points",
     "meet_window",
     "rendezvous",
+    "team_push",
 ]
