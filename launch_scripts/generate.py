@@ -9,7 +9,8 @@ Two task mixes:
 - ``mixed``: visits, box pushes (a third of them too heavy for one robot) and rendezvous;
 - ``push_heavy``: mostly box pushes, every box movable by one robot but slowly (0.2-0.35 m/s
   alone, 0.7-0.9 m/s with a helper), plus a few visits.  No task needs two robots, so the market
-  without team bids can finish every task and the two are compared on the same work.
+  without team bids can finish every task and the two are compared on the same work;
+- ``visit_only``: visits only (a routing problem, what offline vehicle-routing solvers know).
 """
 
 from __future__ import annotations
@@ -39,6 +40,7 @@ def generate_scenario(
     objective: str = "makespan",
     clearing: str = "sequential",
     team_bids: bool = True,
+    visit_only: bool = False,
 ) -> Scenario:
     """A random scenario with ``robots`` robots and ``tasks`` tasks, validated like a file.
 
@@ -46,10 +48,11 @@ def generate_scenario(
     """
     if robots < 1 or tasks < 1:
         raise ValueError(f"need at least one robot and one task, got {robots=}, {tasks=}")
+    if push_heavy and visit_only:
+        raise ValueError("push_heavy and visit_only are two different task mixes: pick one")
+    mix = "visit" if visit_only else "push" if push_heavy else "mixed"
     for attempt in range(20):
-        data = _scenario_data(
-            seed, attempt, robots, tasks, push_heavy, obstacles, objective, clearing, team_bids
-        )
+        data = _scenario_data(seed, attempt, robots, tasks, mix, obstacles, objective, clearing, team_bids)
         try:
             return scenario_from_dict(data, source=f"<generated seed={seed}>")
         except ScenarioError:  # pragma: no cover - a point that meetpoint finds blocked
@@ -62,38 +65,36 @@ def _scenario_data(
     attempt: int,
     n_robots: int,
     n_tasks: int,
-    push_heavy: bool,
+    mix: str,
     n_obstacles: int,
     objective: str,
     clearing: str,
     team_bids: bool,
 ) -> dict[str, object]:
-    rng = np.random.default_rng([seed, attempt, n_robots, n_tasks, int(push_heavy)])
+    push_heavy = mix == "push"
+    # The visit-only mix gets its own stream; the other two keep the seeds they always had.
+    key = [seed, attempt, n_robots, n_tasks, int(push_heavy)] + ([2] if mix == "visit" else [])
+    rng = np.random.default_rng(key)
     world_seed = int(rng.integers(0, 2**31 - 1))
     vertices = max(3, 4 * n_obstacles)
     spec = random_world(vertices, seed=world_seed, kinds=("rect", "triangle"), gap=_GAP, cell=_CELL)
     margin = CLEARANCE + 0.25
 
     def points(count: int) -> list[list[float]]:
-        return [
-            [round(x, 3), round(y, 3)]
-            for x, y in random_free_points(spec, count, rng, margin=margin)
-        ]
+        return [[round(x, 3), round(y, 3)] for x, y in random_free_points(spec, count, rng, margin=margin)]
 
     robot_points = points(n_robots)
     robots = [
         {"id": f"r{i + 1}", "position": p, "speed": round(float(rng.uniform(0.9, 1.2)), 3)}
         for i, p in enumerate(robot_points)
     ]
-    kinds = _task_kinds(rng, n_tasks, n_robots, push_heavy)
+    kinds = _task_kinds(rng, n_tasks, n_robots, mix)
     tasks: list[dict[str, object]] = []
     for i, kind in enumerate(kinds):
         if kind == "visit":
             (loc,) = points(1)
             service = round(float(rng.choice([0.0, 0.5, 1.0, 2.0])), 3)
-            tasks.append(
-                {"id": f"v{i + 1}", "kind": "visit", "location": loc, "service_time": service}
-            )
+            tasks.append({"id": f"v{i + 1}", "kind": "visit", "location": loc, "service_time": service})
         elif kind == "push":
             box, goal = points(2)
             while math.dist(box, goal) < _MIN_PUSH:
@@ -113,7 +114,7 @@ def _scenario_data(
         else:
             tasks.append({"id": f"m{i + 1}", "kind": "rendezvous"})
     return {
-        "name": f"gen-{'push' if push_heavy else 'mixed'}-s{seed}",
+        "name": f"gen-{mix}-s{seed}",
         "seed": seed,
         "world": {
             "bounds": list(spec.bounds),
@@ -126,10 +127,10 @@ def _scenario_data(
     }
 
 
-def _task_kinds(
-    rng: np.random.Generator, n_tasks: int, n_robots: int, push_heavy: bool
-) -> list[str]:
-    if push_heavy:
+def _task_kinds(rng: np.random.Generator, n_tasks: int, n_robots: int, mix: str) -> list[str]:
+    if mix == "visit":
+        return ["visit"] * n_tasks
+    if mix == "push":
         weights = {"push": 0.8, "visit": 0.2, "rendezvous": 0.0}
     elif n_robots < 2:
         weights = {"push": 0.5, "visit": 0.5, "rendezvous": 0.0}

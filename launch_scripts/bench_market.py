@@ -1,0 +1,389 @@
+"""Benchmark of the market's allocations and cost: ``python -m launch_scripts.bench_market``.
+
+Prints one table; every number in it is measured in the same run on the same instances.  For each
+size (robots x tasks, a task mix) and seed, a scenario is generated
+(:func:`launch_scripts.generate.generate_scenario`: a 20-40 m world with random obstacles) and
+
+- the market runs in the simulator (``meetmarket simulate``: sequential clearing, team bids on,
+  objective ``makespan``); its makespan is divided by the reference's;
+- on the same instance, the market with objective ``total-time``, against the reference's total
+  time (only where the reference is the exact optimum of that objective);
+- the single-robot-only market (team bids off, the Open-RMF way) as the baseline, where the
+  instance has tasks a pair can bid for (on visit-only instances no robot ever invites a partner,
+  so the two markets are the same run);
+- the reference: the exact optimum (:func:`launch_scripts.offline.exhaustive_optimum`) on the
+  tiny sizes; OR-Tools' min-max routing (:mod:`launch_scripts.ortools_reference`, guided local
+  search for ``--ortools-seconds``) on visit-only sizes; on larger mixed sizes, where no offline
+  solver knows two-robot tasks, the greedy nearest-robot plan
+  (:func:`launch_scripts.offline.greedy_nearest`), marked as such.
+
+Columns: ratios (median and worst over seeds); ``sim s``: wall seconds of the market's
+``simulate`` call (median; the machine is shared, so wall times are noisy); messages per task
+(every delivered message / tasks); trades made (from the results' ``trades`` if the market reports
+them, else 0).  Each market run happens in its own process under ``--budget`` seconds, so a size
+too slow for the current code is cut off and noted instead of hanging the benchmark.
+Nothing here asserts; it measures and prints.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import statistics
+import sys
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+
+@dataclass(frozen=True)
+class Size:
+    """One benchmark size: ``robots`` x ``tasks`` of a task ``mix`` in a world of ``obstacles``."""
+
+    robots: int
+    tasks: int
+    mix: str  # "mixed" or "visit"
+    obstacles: int
+    reference: str  # "optimum", "ortools" or "greedy"
+
+    @property
+    def label(self) -> str:
+        return f"{self.robots}x{self.tasks} {'visit-only' if self.mix == 'visit' else self.mix}"
+
+
+# Obstacle counts give worlds of about 20 m (13 obstacles) to 40 m (53) a side.
+SIZES: dict[str, Size] = {
+    "3x5-mixed": Size(3, 5, "mixed", 13, "optimum"),
+    "3x8-visit": Size(3, 8, "visit", 13, "optimum"),
+    "10x40-mixed": Size(10, 40, "mixed", 20, "greedy"),
+    "10x100-visit": Size(10, 100, "visit", 30, "ortools"),
+    "20x200-visit": Size(20, 200, "visit", 40, "ortools"),
+    "50x500-visit": Size(50, 500, "visit", 53, "ortools"),
+}
+QUICK_SIZES: dict[str, Size] = {
+    "2x3-mixed": Size(2, 3, "mixed", 3, "optimum"),
+    "2x4-visit": Size(2, 4, "visit", 3, "ortools"),
+}
+
+
+@dataclass(frozen=True)
+class MarketRun:
+    """One simulated market run (times in seconds)."""
+
+    makespan: float
+    total_time: float
+    wall: float
+    messages: int
+    trades: int
+    done: int
+    tasks: int
+
+
+@dataclass
+class Outcome:
+    """Everything measured on one instance; ``None`` where not measured, with ``notes``."""
+
+    market: MarketRun | None = None
+    market_total: MarketRun | None = None
+    single: MarketRun | None = None
+    ref_makespan: float | None = None
+    ref_total: float | None = None
+    ref_wall: float | None = None
+    ref_name: str = ""
+    notes: list[str] = field(default_factory=list)
+
+
+def make_scenario(size: Size, seed: int, **market: Any) -> Any:
+    from launch_scripts.generate import generate_scenario
+
+    return generate_scenario(
+        seed,
+        size.robots,
+        size.tasks,
+        visit_only=size.mix == "visit",
+        obstacles=size.obstacles,
+        **market,
+    )
+
+
+def _count_trades(results: dict[str, Any]) -> int:
+    trades = results.get("trades", 0)
+    return len(trades) if isinstance(trades, list | tuple | dict) else int(trades)
+
+
+def run_market(size: Size, seed: int, objective: str, team_bids: bool) -> MarketRun:
+    """Simulate the market on the instance (the wall time covers ``simulate`` only)."""
+    from launch_scripts.sim import simulate
+
+    scenario = make_scenario(size, seed, objective=objective, team_bids=team_bids)
+    clock = time.perf_counter()
+    outcome = simulate(scenario)
+    wall = time.perf_counter() - clock
+    results = outcome.results
+    done = sum(1 for t in results["tasks"] if t["status"] == "done")
+    return MarketRun(
+        makespan=float(results["makespan"]),
+        total_time=float(results["total_time"]),
+        wall=wall,
+        messages=outcome.stats.messages,
+        trades=_count_trades(results),
+        done=done,
+        tasks=len(results["tasks"]),
+    )
+
+
+def _market_child(size: Size, seed: int, objective: str, team_bids: bool, conn: Any) -> None:
+    try:
+        conn.send(("done", run_market(size, seed, objective, team_bids)))
+    except Exception as exc:  # reported in the table, not raised in a child nobody watches
+        conn.send(("error", f"{type(exc).__name__}: {exc}"))
+
+
+def market_within(
+    size: Size, seed: int, objective: str, team_bids: bool, budget: float | None
+) -> tuple[MarketRun | None, str]:
+    """:func:`run_market` in a child process under ``budget`` s (in this process if ``None``)."""
+    if budget is None:
+        return run_market(size, seed, objective, team_bids), ""
+    from launch_scripts.bench_child import stream_child
+
+    got: list[MarketRun] = []
+
+    def on_message(msg: tuple[Any, ...]) -> bool:
+        got.append(msg[1])
+        return False
+
+    note = stream_child(
+        _market_child,
+        (size, seed, objective, team_bids),
+        budget,
+        on_message,
+        lambda: f"market ({objective}{'' if team_bids else ', single-only'}) over {budget:g} s",
+    )
+    return (got[0] if got else None), note or ""
+
+
+def run_reference(size: Size, seed: int, ortools_seconds: float) -> tuple[float, float, float, str]:
+    """(makespan, total time or nan, wall s, name) of the size's reference plan."""
+    scenario = make_scenario(size, seed)
+    clock = time.perf_counter()
+    if size.reference == "ortools":
+        from launch_scripts.ortools_reference import plan_visits
+
+        plan = plan_visits(scenario, time_limit=ortools_seconds)
+        return plan.makespan, math.nan, time.perf_counter() - clock, "OR-Tools"
+    from launch_scripts.offline import exhaustive_optimum, greedy_nearest
+
+    if size.reference == "greedy":
+        greedy = greedy_nearest(scenario, "makespan")
+        return greedy.makespan, math.nan, time.perf_counter() - clock, "greedy"
+    best = exhaustive_optimum(scenario, "makespan")
+    best_total = exhaustive_optimum(scenario, "total-time")
+    name = "optimum" if best.exact and best_total.exact else "optimum (node limit hit)"
+    return best.makespan, best_total.total_time, time.perf_counter() - clock, name
+
+
+def ortools_available() -> bool:
+    try:
+        import ortools.constraint_solver.pywrapcp  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def measure(
+    size: Size, seed: int, *, ortools_seconds: float, budget: float | None, have_ortools: bool
+) -> Outcome:
+    out = Outcome()
+    if size.reference == "ortools" and not have_ortools:
+        out.notes.append("ortools not installed (pip install '.[bench]'): no reference")
+    else:
+        try:
+            ms, tt, wall, name = run_reference(size, seed, ortools_seconds)
+            out.ref_makespan, out.ref_wall, out.ref_name = ms, wall, name
+            out.ref_total = None if math.isnan(tt) else tt
+        except Exception as exc:
+            out.notes.append(f"reference failed: {type(exc).__name__}: {exc}")
+    out.market, note = market_within(size, seed, "makespan", True, budget)
+    if note:
+        out.notes.append(note)
+    if out.ref_total is not None:
+        out.market_total, note = market_within(size, seed, "total-time", True, budget)
+        if note:
+            out.notes.append(note)
+    if size.mix != "visit":
+        out.single, note = market_within(size, seed, "makespan", False, budget)
+        if note:
+            out.notes.append(note)
+    return out
+
+
+# ----------------------------------------------------------------------------- table
+
+HEADERS = (
+    "size",
+    "reference",
+    "seeds",
+    "makespan / ref (median, worst)",
+    "total time / ref (median, worst)",
+    "single-only makespan / ref",
+    "done",
+    "sim s",
+    "msgs / task",
+    "trades",
+    "ref s",
+)
+
+
+def _ratios(values: Sequence[tuple[float | None, float | None]]) -> list[float]:
+    return [a / b for a, b in values if a is not None and b is not None and b > 0.0]
+
+
+def _fmt_ratios(ratios: list[float]) -> str:
+    if not ratios:
+        return "-"
+    return f"{statistics.median(ratios):.3f}x, {max(ratios):.3f}x"
+
+
+def _median(values: Sequence[float], fmt: str) -> str:
+    return format(statistics.median(values), fmt) if values else "-"
+
+
+def table_row(size: Size, outcomes: Sequence[Outcome]) -> list[str]:
+    markets = [o.market for o in outcomes if o.market is not None]
+    makespan = _ratios([(o.market.makespan if o.market else None, o.ref_makespan) for o in outcomes])
+    total = _ratios([(o.market_total.total_time if o.market_total else None, o.ref_total) for o in outcomes])
+    single = _ratios([(o.single.makespan if o.single else None, o.ref_makespan) for o in outcomes])
+    if size.mix == "visit":
+        single_text = "= market (no pair tasks)"
+    else:
+        single_done = [o.single for o in outcomes if o.single is not None]
+        incomplete = sum(1 for s in single_done if s.done < s.tasks)
+        single_text = _fmt_ratios(single)
+        if incomplete:
+            single_text += f" ({incomplete} incomplete)"
+    done = f"{sum(m.done for m in markets)}/{sum(m.tasks for m in markets)}" if markets else "-"
+    names = sorted({o.ref_name for o in outcomes if o.ref_name}) or ["-"]
+    return [
+        size.label,
+        ", ".join(names),
+        str(len(outcomes)),
+        _fmt_ratios(makespan),
+        _fmt_ratios(total),
+        single_text,
+        done,
+        _median([m.wall for m in markets], ".2f"),
+        _median([m.messages / m.tasks for m in markets], ".1f"),
+        str(sum(m.trades for m in markets)) if markets else "-",
+        _median([o.ref_wall for o in outcomes if o.ref_wall is not None], ".1f"),
+    ]
+
+
+def print_table(rows: list[list[str]], title: str) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    table = Table(title=title, title_justify="left")
+    for i, h in enumerate(HEADERS):
+        table.add_column(h, justify="left" if i < 2 else "right")
+    for r in rows:
+        table.add_row(*r)
+    Console(width=200).print(table)
+
+
+def markdown_table(rows: list[list[str]]) -> str:
+    lines = ["| " + " | ".join(HEADERS) + " |", "|" + "---|" * len(HEADERS)]
+    lines += ["| " + " | ".join(r) + " |" for r in rows]
+    return "\n".join(lines)
+
+
+def _size_arg(text: str) -> str:
+    if text not in SIZES and text not in QUICK_SIZES:
+        raise argparse.ArgumentTypeError(
+            f"unknown size {text!r}; choose from {', '.join([*SIZES, *QUICK_SIZES])}"
+        )
+    return text
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="python -m launch_scripts.bench_market", description=__doc__.split("\n\n")[0]
+    )
+    parser.add_argument(
+        "--sizes",
+        nargs="+",
+        type=_size_arg,
+        metavar="SIZE",
+        help=f"sizes to run (default: all of {', '.join(SIZES)})",
+    )
+    parser.add_argument("--seeds", type=int, default=3, help="instances per size (default 3)")
+    parser.add_argument(
+        "--large-seeds",
+        type=int,
+        default=1,
+        metavar="N",
+        help="instances for sizes of more than 200 tasks (default 1)",
+    )
+    parser.add_argument(
+        "--ortools-seconds",
+        type=float,
+        default=30.0,
+        help="OR-Tools' guided local search time limit per instance (default 30)",
+    )
+    parser.add_argument(
+        "--budget",
+        type=float,
+        default=1800.0,
+        help="wall seconds one market run may take before it is cut off (default 1800)",
+    )
+    parser.add_argument(
+        "--quick",
+        action="store_true",
+        help="a smoke run: tiny sizes, one seed, 1 s of OR-Tools, everything in this process",
+    )
+    parser.add_argument("--markdown", action="store_true", help="also print a Markdown table")
+    args = parser.parse_args(argv)
+    if args.seeds < 1 or args.large_seeds < 1:
+        parser.error(f"--seeds and --large-seeds must be >= 1, got {args.seeds}, {args.large_seeds}")
+    if not (args.ortools_seconds > 0 and math.isfinite(args.ortools_seconds)):
+        parser.error(f"--ortools-seconds must be a positive number, got {args.ortools_seconds}")
+    if not (args.budget > 0):
+        parser.error(f"--budget must be > 0 s, got {args.budget}")
+    every = {**SIZES, **QUICK_SIZES}
+    if args.quick:
+        names = args.sizes or list(QUICK_SIZES)
+        seeds, large_seeds, ortools_seconds, budget = 1, 1, 1.0, None
+    else:
+        names = args.sizes or list(SIZES)
+        seeds, large_seeds = args.seeds, args.large_seeds
+        ortools_seconds, budget = args.ortools_seconds, args.budget
+    have_ortools = ortools_available()
+    rows: list[list[str]] = []
+    notes: list[str] = []
+    for name in names:
+        size = every[name]
+        count = large_seeds if size.tasks > 200 else seeds
+        outcomes = []
+        for seed in range(count):
+            print(f"{size.label}, seed {seed} ...", file=sys.stderr, flush=True)
+            outcome = measure(
+                size, seed, ortools_seconds=ortools_seconds, budget=budget, have_ortools=have_ortools
+            )
+            notes += [f"{size.label} seed {seed}: {n}" for n in outcome.notes]
+            outcomes.append(outcome)
+        rows.append(table_row(size, outcomes))
+    print_table(
+        rows,
+        "Market (simulate, sequential clearing, team bids) against the reference, same instances, "
+        f"same run; OR-Tools {ortools_seconds:g} s; wall times on a shared machine are noisy",
+    )
+    for note in notes:
+        print(f"note: {note}")
+    if args.markdown:
+        print(markdown_table(rows))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
