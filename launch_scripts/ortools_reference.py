@@ -138,9 +138,9 @@ def plan_visits(scenario: Scenario, *, time_limit: float = 30.0) -> RoutingPlan:
     """
     if not (math.isfinite(time_limit) and time_limit > 0.0):
         raise ReferenceError(f"time_limit must be a positive number of seconds, got {time_limit!r}")
+    visits = _visits(scenario)
     from ortools.constraint_solver import pywrapcp, routing_enums_pb2
 
-    visits = _visits(scenario)
     robots = scenario.robots
     n_tasks, n_robots = len(visits), len(robots)
     places: list[Point] = [v.location for v in visits]
