@@ -32,13 +32,13 @@ from collections import OrderedDict
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
+from agents.pair_quotes import PairQuotes
 from agents.pricing import (
     Availability,
     NoBid,
     Quote,
     is_pair_task,
     pair_role,
-    quote_pair,
     quote_single,
     rank_partners,
 )
@@ -153,6 +153,7 @@ class RobotAgent:
         self.share_state = share_state
         self.geometry = Geometry(world)
         self.schedule = Schedule(geometry=self.geometry, speed=self.speed, origin_position=pos)
+        self.pair_quotes = PairQuotes(self.geometry)
         self._peers: dict[str, Availability | None] = {}
         self._auctions: OrderedDict[str, _Auction] = OrderedDict()
         self._tasks: dict[str, Task] = {}
@@ -387,7 +388,7 @@ class RobotAgent:
             return
         me = self._my_availability(auction)
         try:
-            quote = quote_pair(self.geometry, task, me, partner, auction.objective)
+            quote = self.pair_quotes.quote(task, me, partner, auction.objective)
         except NoBid as exc:
             out.log("info", "no_pair_bid", task=task.id, partner=reply.sender, reason=str(exc))
             return

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import weakref
 from collections.abc import Iterable, Sequence
 
 from meetpoint import GeometryError, Mover, World, box_push, rendezvous
@@ -109,20 +110,37 @@ def concatenate(routes: Iterable[Sequence[TimedPoint]]) -> tuple[TimedPoint, ...
     return tuple(out)
 
 
+PathTable = dict[tuple[Point, Point], tuple[tuple[Point, ...], float]]
+
+_WORLD_PATHS: weakref.WeakKeyDictionary[World, PathTable] = weakref.WeakKeyDictionary()
+"""Shortest paths per world, shared by every :class:`Geometry` of that world: a path is a pure
+function of the world and its two ends, and the robots of one process (the simulator runs them
+all) keep asking for the same ones, from task site to task site."""
+
+
+def _paths_of(world: World) -> PathTable:
+    table = _WORLD_PATHS.get(world)
+    if table is None:
+        table = {}
+        _WORLD_PATHS[world] = table
+    return table
+
+
 class Geometry:
     """A robot's view of a :class:`meetpoint.World`: shortest paths and distances, memoised.
 
     Pricing asks the same few distances many times (every insertion position re-times the tail of
-    the schedule), so each ordered pair of points is planned once.  Distances are the lengths of
-    the returned paths, so a leg's timing and its route always agree to the last bit.
+    the schedule), so each ordered pair of points is planned once per world (the table is shared
+    with the other robots of the world in this process).  Distances are the lengths of the
+    returned paths, so a leg's timing and its route always agree to the last bit.
     """
 
-    _MAX_ENTRIES = 50_000
-    """Forget everything past this many pairs (robots that stop mid-way add new points)."""
+    _MAX_ENTRIES = 200_000
+    """Forget every path past this many pairs (robots that stop mid-way add new points)."""
 
     def __init__(self, world: World) -> None:
         self.world = world
-        self._paths: dict[tuple[Point, Point], tuple[tuple[Point, ...], float]] = {}
+        self._paths = _paths_of(world)
         self._meetings: dict[tuple[object, ...], Point | GeometryError | None] = {}
 
     def _lookup(self, a: Point, b: Point) -> tuple[tuple[Point, ...], float]:
@@ -146,6 +164,9 @@ class Geometry:
     def distance(self, a: Point, b: Point) -> float:
         """Geodesic distance (m) from ``a`` to ``b``: the length of :meth:`path`."""
         return self._lookup(a, b)[1]
+
+    _MAX_MEETINGS = 50_000
+    """Forget every meeting point past this many (they are this robot's own questions)."""
 
     # Meeting points.  The meet-point solver is the costly part of a pair bid (tens of ms for a
     # push), and the same question comes back every round while a task stays open; its answer
@@ -205,7 +226,7 @@ class Geometry:
         return point
 
     def _remember_meeting(self, key: tuple[object, ...], found: Point | GeometryError | None) -> None:
-        if len(self._meetings) >= self._MAX_ENTRIES:
+        if len(self._meetings) >= self._MAX_MEETINGS:
             self._meetings.clear()
         self._meetings[key] = found
 

@@ -140,6 +140,16 @@ def job_duration(geo: Geometry, job: Job, speed: float, start: Point) -> tuple[f
     raise ValueError(f"job for {job.task_id!r} with role {job.role!r} has no free timing")
 
 
+def job_end(job: Job) -> Point:
+    """Where the flexible ``job`` leaves the robot (the place :func:`job_duration` returns)."""
+    task = job.task
+    if job.role == "visit" and isinstance(task, VisitTask):
+        return task.location
+    if job.role == "solo-push" and isinstance(task, PushTask):
+        return task.goal
+    raise ValueError(f"job for {job.task_id!r} with role {job.role!r} has no free timing")
+
+
 def build_leg(geo: Geometry, job: Job, speed: float, prev_time: float, prev_pos: Point) -> Leg:
     """Time ``job`` for a robot (``speed`` m/s) that ended its previous leg at ``prev_pos`` at
     ``prev_time``.  Raises :class:`MissedMeeting` if a pair leg cannot make its meeting, and
@@ -258,6 +268,9 @@ class Schedule:
     legs: list[Leg] = field(default_factory=list)
     version: int = 0
     started: set[str] = field(default_factory=set)
+    _tail: list[tuple[Job, Job, float, Point] | None] = field(default_factory=list, repr=False, compare=False)
+    """Memo of :meth:`_follow`: entry ``k`` is the duration (s) and end of ``legs[k]`` after
+    ``legs[k - 1]``, with both jobs, so a changed leg is never read from a stale entry."""
 
     # ------------------------------------------------------------------ queries
 
@@ -309,14 +322,35 @@ class Schedule:
         prev = self.legs[index - 1]
         return prev.finish_time, prev.end_position
 
+    def _follow(self, k: int) -> tuple[float, Point]:
+        """:func:`job_duration` of ``legs[k]`` (k >= 1) departing where ``legs[k - 1]``'s job ends.
+
+        A flexible job ends at a fixed place (the visit's location, the push's goal), so this
+        does not depend on where an inserted task goes: every insertion position of every task
+        priced against this schedule reads the same value, computed once.
+        """
+        prev, job = self.legs[k - 1].job, self.legs[k].job
+        if len(self._tail) < len(self.legs):
+            self._tail.extend([None] * (len(self.legs) - len(self._tail)))
+        entry = self._tail[k]
+        if entry is None or entry[0] is not prev or entry[1] is not job:
+            duration, end = job_duration(self.geometry, job, self.speed, job_end(prev))
+            entry = (prev, job, duration, end)
+            self._tail[k] = entry
+        return entry[2], entry[3]
+
     def _cheap_costs(self, job: Job, index: int) -> tuple[float, float]:
         """(makespan, added finish time) of inserting ``job`` at ``index`` from durations alone."""
         t, here = self._previous_end(index)
         duration, here = job_duration(self.geometry, job, self.speed, here)
         t = max(t, job.not_before) + duration
         added = t
-        for leg in self.legs[index:]:
-            duration, here = job_duration(self.geometry, leg.job, self.speed, here)
+        for k in range(index, len(self.legs)):
+            leg = self.legs[k]
+            if k == index:  # departs where the new job ends
+                duration, here = job_duration(self.geometry, leg.job, self.speed, here)
+            else:
+                duration, here = self._follow(k)
             t = max(t, leg.job.not_before) + duration
             added += t - leg.finish_time
         return t, added

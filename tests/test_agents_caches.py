@@ -1,0 +1,124 @@
+"""The pricing caches change no price: each cached answer equals the one computed from scratch.
+
+- a schedule's memo of tail durations (:meth:`Schedule._follow`): after any sequence of
+  commits, removals and completions, every insertion cost equals that of a schedule built fresh
+  from the same legs (and the legs themselves are checked against the oracle in
+  test_agents_schedule.py);
+- the per-world path table of :class:`agents.routes.Geometry`: shared by every view of a world,
+  never by two worlds, and equal to the world's own shortest path;
+- :class:`agents.pair_quotes.PairQuotes`: the same quote (or the same refusal) as
+  :func:`agents.pricing.quote_pair`, recomputed when an availability changes.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import random
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from agents.pair_quotes import PairQuotes
+from agents.pricing import Availability, NoBid, quote_pair
+from agents.routes import Geometry
+from agents.schedule import Schedule, single_job
+from meetpoint import World
+from protocol.messages import PushTask, RendezvousTask, VisitTask
+from tests.oracle import rect
+
+WALLED = {"obstacles": [rect(6.0, 6.0, 14.0, 12.0)], "bounds": (0.0, 0.0, 20.0, 20.0), "clearance": 0.25}
+
+
+def _free_point(rng: random.Random, world: World) -> tuple[float, float]:
+    while True:
+        p = (round(rng.uniform(0.5, 19.5), 3), round(rng.uniform(0.5, 19.5), 3))
+        if world.is_free(p):
+            return p
+
+
+def _task(rng: random.Random, world: World, task_id: str) -> VisitTask | PushTask:
+    if rng.random() < 0.6:
+        return VisitTask(id=task_id, location=_free_point(rng, world), service_time=rng.choice([0.0, 1.5]))
+    return PushTask(
+        id=task_id,
+        box=_free_point(rng, world),
+        goal=_free_point(rng, world),
+        solo_speed=round(rng.uniform(0.2, 1.0), 3),
+        joint_speed=1.0,
+    )
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 10_000), steps=st.integers(4, 12))
+def test_cached_insertion_costs_equal_a_fresh_schedules(seed: int, steps: int) -> None:
+    rng = random.Random(seed)
+    world = World(**WALLED)
+    sched = Schedule(geometry=Geometry(world), speed=1.1, origin_position=_free_point(rng, world))
+    now = 0.0
+    for i in range(steps):
+        probe = single_job(_task(rng, world, f"p{i}"), "r1", now)
+        assert probe is not None
+        fresh = dataclasses.replace(sched, legs=list(sched.legs), started=set(sched.started), _tail=[])
+        for index in sched.insertion_positions(now):
+            # Bit for bit: the memo must not change a price even in the last digit.
+            assert sched._cheap_costs(probe, index) == fresh._cheap_costs(probe, index)
+        for objective in ("makespan", "total-time"):
+            a, b = sched.best_insertion(probe, objective, now), fresh.best_insertion(probe, objective, now)
+            assert (a.index, a.makespan, a.added_finish_time) == (b.index, b.makespan, b.added_finish_time)
+        action = rng.random()
+        if action < 0.6 or not sched.legs:
+            job = single_job(_task(rng, world, f"t{i}"), "r1", now)
+            assert job is not None
+            sched.commit(sched.best_insertion(job, rng.choice(["makespan", "total-time"]), now))
+        elif action < 0.8:
+            sched.remove(rng.choice(sched.legs).task_id, now)
+        else:
+            first = sched.legs[0]
+            now = max(now, first.finish_time)
+            sched.complete(first.task_id)
+
+
+def test_views_of_one_world_share_paths_and_two_worlds_do_not() -> None:
+    world, other = World(**WALLED), World(bounds=(0.0, 0.0, 20.0, 20.0))
+    a, b, c = Geometry(world), Geometry(world), Geometry(other)
+    start, end = (2.0, 9.0), (18.0, 9.0)  # the obstacle is in between
+    assert a.path(start, end) == tuple(world.path(start, end))
+    assert b._paths is a._paths and (start, end) in b._paths
+    assert (start, end) not in c._paths
+    assert c.distance(start, end) == pytest.approx(16.0)
+    assert a.distance(start, end) > 16.0 + 1.0
+
+
+def _robot(name: str, x: float, y: float, speed: float = 1.0, ready: float = 0.0) -> Availability:
+    return Availability(robot=name, position=(x, y), speed=speed, ready_at=ready)
+
+
+def test_pair_quotes_equal_quote_pair_and_follow_availability_changes() -> None:
+    geo = Geometry(World(**WALLED))
+    quotes = PairQuotes(Geometry(World(**WALLED)))
+    push = PushTask(id="b", box=(2.0, 9.0), goal=(18.0, 5.0), solo_speed=0.2, joint_speed=1.0)
+    meet = RendezvousTask(id="m")
+    a, b = _robot("r1", 2.0, 4.0), _robot("r2", 16.0, 14.0, speed=1.4, ready=2.0)
+    for task in (push, meet):
+        first = quotes.quote(task, a, b, "makespan")
+        assert first == quote_pair(geo, task, a, b, "makespan")
+        assert quotes.quote(task, a, b, "makespan") is first
+    assert (quotes.hits, quotes.misses) == (2, 2)
+    later = dataclasses.replace(b, ready_at=9.0)
+    moved = quotes.quote(push, a, later, "makespan")
+    assert quotes.misses == 3
+    assert moved == quote_pair(geo, push, a, later, "makespan")
+    assert moved.finish_time > first.finish_time or moved.plan != first.plan
+
+
+def test_pair_quotes_repeat_a_refusal_with_its_reason() -> None:
+    quotes = PairQuotes(Geometry(World(**WALLED)))
+    easy = PushTask(id="b", box=(2.0, 9.0), goal=(4.0, 9.0), solo_speed=1.0, joint_speed=1.0)
+    a, b = _robot("r1", 2.0, 8.0), _robot("r2", 18.0, 18.0)
+    with pytest.raises(NoBid) as first:
+        quotes.quote(easy, a, b, "makespan")
+    with pytest.raises(NoBid) as again:
+        quotes.quote(easy, a, b, "makespan")
+    assert str(again.value) == str(first.value) and "no pair push" in str(first.value)
+    assert (quotes.hits, quotes.misses) == (1, 1)
