@@ -18,7 +18,8 @@ size (robots x tasks, a task mix) and seed, a scenario is generated
   (:func:`launch_scripts.offline.greedy_nearest`), marked as such.
 
 Columns: ratios (median and worst over seeds); ``sim s``: wall seconds of the market's
-``simulate`` call (median; the machine is shared, so wall times are noisy); messages per task
+``simulate`` call (median; the machine is shared, so wall times are noisy; the CPU seconds of
+the same call, in brackets, move much less with the load); messages per task
 (every delivered message / tasks); trades made (from the results' ``trades`` if the market reports
 them, else 0).  Each market run happens in its own process under ``--budget`` seconds, so a size
 too slow for the current code is cut off and noted instead of hanging the benchmark.
@@ -74,6 +75,7 @@ class MarketRun:
     makespan: float
     total_time: float
     wall: float
+    cpu: float
     messages: int
     trades: int
     done: int
@@ -113,19 +115,20 @@ def _count_trades(results: dict[str, Any]) -> int:
 
 
 def run_market(size: Size, seed: int, objective: str, team_bids: bool) -> MarketRun:
-    """Simulate the market on the instance (the wall time covers ``simulate`` only)."""
+    """Simulate the market on the instance (wall and CPU time cover ``simulate`` only)."""
     from launch_scripts.sim import simulate
 
     scenario = make_scenario(size, seed, objective=objective, team_bids=team_bids)
-    clock = time.perf_counter()
+    clock, cpu = time.perf_counter(), time.process_time()
     outcome = simulate(scenario)
-    wall = time.perf_counter() - clock
+    wall, cpu = time.perf_counter() - clock, time.process_time() - cpu
     results = outcome.results
     done = sum(1 for t in results["tasks"] if t["status"] == "done")
     return MarketRun(
         makespan=float(results["makespan"]),
         total_time=float(results["total_time"]),
         wall=wall,
+        cpu=cpu,
         messages=outcome.stats.messages,
         trades=_count_trades(results),
         done=done,
@@ -229,7 +232,7 @@ HEADERS = (
     "total time / ref (median, worst)",
     "single-only makespan / ref",
     "done",
-    "sim s",
+    "sim s (CPU s)",
     "msgs / task",
     "trades",
     "ref s",
@@ -273,7 +276,7 @@ def table_row(size: Size, outcomes: Sequence[Outcome]) -> list[str]:
         _fmt_ratios(total),
         single_text,
         done,
-        _median([m.wall for m in markets], ".2f"),
+        f"{_median([m.wall for m in markets], '.2f')} ({_median([m.cpu for m in markets], '.2f')})",
         _median([m.messages / m.tasks for m in markets], ".1f"),
         str(sum(m.trades for m in markets)) if markets else "-",
         _median([o.ref_wall for o in outcomes if o.ref_wall is not None], ".1f"),
