@@ -469,7 +469,9 @@ class _GatherSearch:
             here = np.ones(len(anchor), dtype=bool)
             for m in np.unique(movers):
                 sel = np.flatnonzero(movers == m)
-                w, f, sigma, mode = (x[anchor[sel]] for x in self.wedges[int(m)])
+                w_all, f_all, sigma_all, mode_all = self.wedges[int(m)]
+                at = anchor[sel]
+                w, f, sigma, mode = w_all[at], f_all[at], sigma_all[at], mode_all[at]
                 meet = _cones_meet(w, f, sigma, r1[sel], r2[sel])
                 here[sel] = np.where(mode == _ALL, True, np.where(mode == _EMPTY, False, meet))
             ok = here if ok is None else ok & here
@@ -572,7 +574,8 @@ class _GatherSearch:
     def refine_edge_anchors(self, i: int, e: IntArray, a: IntArray) -> FloatArray:
         """Tighter edge-anchor bounds: every other mover j reaches the point on e through one of
         its anchors b, so the bound is at least ``min_b max(EA_j[e, b], P_ij[a, b])``."""
-        ea, done = self.edge_anchor_lb[i], self.edge_refined[i]
+        ea: FloatArray = self.edge_anchor_lb[i]
+        done = self.edge_refined[i]
         todo = np.flatnonzero(~done[e, a] & (ea[e, a] < self.best_value))
         for lo in range(0, len(todo), _BATCH):
             sel = todo[lo : lo + _BATCH]
