@@ -119,7 +119,8 @@ class RobotAgent:
 
     ``max_partners``: how many peers it invites per pair task and auction.  ``start_margin`` (s):
     added to an auction's deadline to get the earliest start of awarded work.  ``share_state``:
-    also broadcast its ``RobotState`` to peers (they use it to pick partners).
+    also broadcast its ``RobotState`` to peers (they use it to pick partners).  ``geometry``: the
+    memoised paths to use (default: new ones for ``world``), e.g. ones planned before it starts.
     """
 
     def __init__(
@@ -133,6 +134,7 @@ class RobotAgent:
         max_partners: int = 3,
         start_margin: float = 0.0,
         share_state: bool = True,
+        geometry: Geometry | None = None,
     ) -> None:
         if robot_id in (AUCTIONEER_ID, BROADCAST) or not robot_id:
             raise ValueError(f"robot_id {robot_id!r} is reserved or empty")
@@ -151,7 +153,7 @@ class RobotAgent:
         self.max_partners = max_partners
         self.start_margin = float(start_margin)
         self.share_state = share_state
-        self.geometry = Geometry(world)
+        self.geometry = geometry if geometry is not None else Geometry(world)
         self.schedule = Schedule(geometry=self.geometry, speed=self.speed, origin_position=pos)
         self._peers: dict[str, Availability | None] = {}
         self._auctions: OrderedDict[str, _Auction] = OrderedDict()

@@ -16,9 +16,6 @@ import contextlib
 import sys
 from typing import Any
 
-AWARD_MARGIN = 0.1
-"""Wall seconds between an auction's deadline and the earliest start of the work it awards."""
-
 
 def configure(parser: argparse.ArgumentParser) -> None:
     from launch_scripts.commands.auctioneer import DEFAULT_ENDPOINT, add_common_arguments
@@ -41,7 +38,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
     add_zenoh_arguments(parser, default_connect=[DEFAULT_ENDPOINT])
 
 
-def warm_up(robot: Any, scenario: Any) -> None:
+def warm_up(geometry: Any, start: Any, scenario: Any) -> None:
     """Plan the paths the first call for bids will ask for, before the robot shows its token.
 
     A robot's first pricing plans a path from its start to every task (tens of ms for 50 tasks);
@@ -50,11 +47,10 @@ def warm_up(robot: Any, scenario: Any) -> None:
     """
     from meetpoint import GeometryError
 
-    start = tuple(robot.schedule.origin_position)
     for task in scenario.protocol_tasks():
         for a, b in _warm_pairs(start, task):
             with contextlib.suppress(GeometryError):
-                robot.geometry.distance(a, b)
+                geometry.distance(a, b)
 
 
 def _warm_pairs(start: Any, task: Any) -> list[tuple[Any, Any]]:
@@ -97,18 +93,17 @@ def run_loaded(scenario: Any, args: argparse.Namespace) -> int:
         return _fail(str(error))
 
     from agents.robot import RobotAgent
+    from agents.routes import Geometry
+    from launch_scripts.drive.build import build_robot
 
     swarm = args.swarm or scenario.name
-    spec = scenario.robot(args.id)
-    robot = RobotAgent(spec.id, swarm, scenario.world, spec.position, spec.speed)
-    warm_up(robot, scenario)
+    geometry = Geometry(scenario.world)
+    x, y = scenario.robot(args.id).position
+    warm_up(geometry, (float(x), float(y)), scenario)
 
     def make_robot(clock: MarketClock) -> RobotAgent:
-        # Awards reach a live robot some milliseconds after the deadline: plan work to start
-        # no earlier than AWARD_MARGIN wall seconds after it (a market-time margin, so it is
-        # known only with the clock's time scale).
-        robot.start_margin = AWARD_MARGIN * clock.time_scale
-        return robot
+        # The robot's timing margins are market times: known only with the clock's time scale.
+        return build_robot(scenario, args.id, swarm=swarm, time_scale=clock.time_scale, geometry=geometry)
 
     logger = configure_logging(args.id, args.log_level)
     try:

@@ -26,11 +26,6 @@ DEFAULT_TIME_SCALE = 10.0
 """Market seconds per wall second (robots move ten times faster than real time)."""
 
 
-JOIN_TIMEOUT = 5.0
-"""Wall seconds the market waits for robots' first RobotState after it starts (the robots'
-liveliness tokens are already up by then, so this only matters on a very loaded machine)."""
-
-
 def add_common_arguments(parser: argparse.ArgumentParser) -> None:
     """Flags shared by ``auctioneer`` and ``agent``: the scenario, the swarm, logging."""
     parser.add_argument(
@@ -86,24 +81,6 @@ def load_live_scenario(args: argparse.Namespace) -> Any:
     return scenario
 
 
-def live_market_config(scenario: Any, time_scale: float) -> Any:
-    """The auctioneer's :class:`MarketConfig` for a live run.
-
-    ``[market] bid_window`` and ``ack_timeout`` (and :data:`JOIN_TIMEOUT`) are wall seconds; the
-    state machine counts in market seconds, so they are multiplied by ``time_scale``.
-    """
-    from auctioneer.config import MarketConfig
-
-    return MarketConfig(
-        objective=scenario.market.objective,
-        clearing=scenario.market.clearing,
-        team_bids=scenario.market.team_bids,
-        bid_window=scenario.market.bid_window * time_scale,
-        ack_timeout=scenario.market.ack_timeout * time_scale,
-        join_timeout=JOIN_TIMEOUT * time_scale,
-    )
-
-
 def _fail(message: str, code: int = 2) -> int:
     print(f"meetmarket auctioneer: error: {message}", file=sys.stderr)
     return code
@@ -136,15 +113,9 @@ def run(args: argparse.Namespace) -> int:
     except ZenohConfigError as error:
         return _fail(str(error))
 
-    from auctioneer.auctioneer import Auctioneer
+    from launch_scripts.drive.build import build_auctioneer
 
-    machine = Auctioneer(
-        swarm,
-        scenario.protocol_tasks(),
-        live_market_config(scenario, args.time_scale),
-        scenario.robot_ids,
-        cancellations=scenario.cancellations,
-    )
+    machine = build_auctioneer(scenario, swarm=swarm, time_scale=args.time_scale)
     logger = configure_logging("auctioneer", args.log_level)
     started = time.time()
     try:

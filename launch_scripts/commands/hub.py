@@ -22,7 +22,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from launch_scripts.runtime.live import parent_watch, stop_on_signals
+    from launch_scripts.drive.signals import stop_on_signals
+    from launch_scripts.runtime.live import parent_watch
     from launch_scripts.runtime.zenoh_config import ZenohConfigError, config_from_args, open_session
 
     alive = parent_watch(args.parent_pid)

@@ -83,6 +83,7 @@ def _child(robot: str, scenario: Any, args: argparse.Namespace, log_path: Path) 
 
 def run(args: argparse.Namespace) -> int:
     from launch_scripts.commands.auctioneer import load_live_scenario
+    from launch_scripts.drive.signals import stop_on_signals
     from launch_scripts.scenario.schema import ScenarioError
 
     try:
@@ -101,53 +102,52 @@ def run(args: argparse.Namespace) -> int:
     children: dict[int, str] = {}
     stopping = {"at": None}  # when we began stopping the children (monotonic s)
 
-    def stop(signum: int = signal.SIGTERM, frame: Any = None) -> None:
+    def stop() -> None:
         if stopping["at"] is None:
             stopping["at"] = time.monotonic()  # type: ignore[assignment]
             for pid in list(children):
                 _signal(pid, signal.SIGTERM)
 
-    signal.signal(signal.SIGTERM, stop)
-    signal.signal(signal.SIGINT, stop)
-    gc.collect()
-    gc.freeze()  # keep the collector off the pages the children share
-    for robot in args.ids:
-        if "zenoh" in sys.modules:
-            raise RuntimeError("robot host imported zenoh before forking: refusing to fork")
-        if stopping["at"] is not None:
-            break
-        pid = os.fork()
-        if pid == 0:
-            code = 1
-            try:
-                code = _child(robot, scenario, args, args.log_dir / f"{robot}.log")
-            except BaseException:
-                traceback.print_exc()
-            finally:
-                sys.stdout.flush()
-                sys.stderr.flush()
-                os._exit(code)
-        children[pid] = robot
-        _emit({"robot": robot, "pid": pid})
+    with stop_on_signals(stop):
+        gc.collect()
+        gc.freeze()  # keep the collector off the pages the children share
+        for robot in args.ids:
+            if "zenoh" in sys.modules:
+                raise RuntimeError("robot host imported zenoh before forking: refusing to fork")
+            if stopping["at"] is not None:
+                break
+            pid = os.fork()
+            if pid == 0:
+                code = 1
+                try:
+                    code = _child(robot, scenario, args, args.log_dir / f"{robot}.log")
+                except BaseException:
+                    traceback.print_exc()
+                finally:
+                    sys.stdout.flush()
+                    sys.stderr.flush()
+                    os._exit(code)
+            children[pid] = robot
+            _emit({"robot": robot, "pid": pid})
 
-    parent = args.parent_pid
-    while children:
-        try:
-            pid, status = os.waitpid(-1, os.WNOHANG)
-        except ChildProcessError:
-            break
-        if pid:
-            robot = children.pop(pid, None)
-            if robot is not None:
-                _emit({"robot": robot, "exit": _exit_code(status)})
-            continue
-        if parent is not None and os.getppid() != parent:
-            stop()
-        started = stopping["at"]
-        if started is not None and time.monotonic() - started > GRACE_SECONDS:
-            for pid in list(children):
-                _signal(pid, signal.SIGKILL)
-        time.sleep(0.02)
+        parent = args.parent_pid
+        while children:
+            try:
+                pid, status = os.waitpid(-1, os.WNOHANG)
+            except ChildProcessError:
+                break
+            if pid:
+                robot = children.pop(pid, None)
+                if robot is not None:
+                    _emit({"robot": robot, "exit": _exit_code(status)})
+                continue
+            if parent is not None and os.getppid() != parent:
+                stop()
+            started = stopping["at"]
+            if started is not None and time.monotonic() - started > GRACE_SECONDS:
+                for pid in list(children):
+                    _signal(pid, signal.SIGKILL)
+            time.sleep(0.02)
     _emit({"host": "done"})
     return 0
 

@@ -20,41 +20,36 @@ import json
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Protocol
+from typing import TYPE_CHECKING, Any
 
+from launch_scripts.drive.build import build_machines
+from launch_scripts.drive.kernel import (
+    MESSAGE,
+    PEER,
+    Machine,
+    TimerHeap,
+    UnknownActionError,
+    handled_before_timer,
+    perform,
+)
 from protocol.actions import (
     BROADCAST,
     Action,
-    CancelTimer,
     Event,
     Log,
     PeerJoined,
     PeerLost,
     Rejected,
     Send,
-    StartTimer,
     TimerFired,
 )
 from protocol.messages import AUCTIONEER_ID, Message
 
 if TYPE_CHECKING:
-    from agents.robot import RobotAgent
-    from auctioneer.auctioneer import Auctioneer
     from launch_scripts.scenario.schema import Scenario
-
-# Priorities at equal times (lower first).
-DELIVER, PEER, TIMER = 0, 1, 2
 
 MAX_EVENTS = 2_000_000
 """A run that needs more events than this is live-locked (machines answering each other forever)."""
-
-
-class Machine(Protocol):
-    """A sans-I/O state machine: the auctioneer or a robot agent."""
-
-    def start(self, now: float) -> list[Action]: ...
-
-    def handle(self, event: Event, now: float) -> list[Action]: ...
 
 
 class SimulationError(RuntimeError):
@@ -79,12 +74,6 @@ class _Delivery:
 
 
 @dataclass
-class _Timer:
-    owner: str
-    name: str
-
-
-@dataclass
 class _PeerEvent:
     robot: str
     lost: bool
@@ -95,7 +84,7 @@ class _Entry:
     time: float
     priority: int
     seq: int
-    payload: _Delivery | _Timer | _PeerEvent = field(compare=False)
+    payload: _Delivery | _PeerEvent = field(compare=False)
 
 
 @dataclass
@@ -117,6 +106,8 @@ class EventLoop:
     ``machines`` maps an address to its machine: :data:`~protocol.messages.AUCTIONEER_ID` for the
     auctioneer, the robot ids for the robots (``Send(to=BROADCAST)`` reaches every robot but the
     sender).  ``encode``/``decode``/``decode_error`` default to :mod:`protocol.codec`.
+    Messages and peer events wait on one queue, timers in a :class:`~launch_scripts.drive.kernel.TimerHeap`;
+    the next event is the earlier of the two by the kernel's ordering rule.
     """
 
     def __init__(
@@ -144,15 +135,14 @@ class EventLoop:
         self.dead: set[str] = set()
         self._queue: list[_Entry] = []
         self._seq = 0
-        self._timers: dict[tuple[str, str], int] = {}
+        self.timers = TimerHeap()
         self._max_events = max_events
 
     # ----------------------------------------------------------------- scheduling
 
-    def _push(self, time: float, priority: int, payload: _Delivery | _Timer | _PeerEvent) -> int:
+    def _push(self, time: float, priority: int, payload: _Delivery | _PeerEvent) -> None:
         self._seq += 1
         heapq.heappush(self._queue, _Entry(time, priority, self._seq, payload))
-        return self._seq
 
     def schedule_peer(self, robot: str, at: float, *, lost: bool = True) -> None:
         """At market time ``at`` robot ``robot`` dies (``lost``) or joins."""
@@ -160,11 +150,13 @@ class EventLoop:
 
     @property
     def pending(self) -> int:
-        return len(self._queue)
+        return len(self._queue) + len(self.timers)
 
-    @property
-    def next_time(self) -> float | None:
-        return self._queue[0].time if self._queue else None
+    def _next_time(self) -> float | None:
+        timer_at = self.timers.next_at()
+        if not self._queue:
+            return timer_at
+        return self._queue[0].time if timer_at is None else min(self._queue[0].time, timer_at)
 
     # ----------------------------------------------------------------- running
 
@@ -186,40 +178,36 @@ class EventLoop:
 
     def step(self) -> bool:
         """Process the next event; ``False`` when there is none."""
-        self._drop_stale_timers()
-        if not self._queue:
+        timer_at = self.timers.next_at()
+        if not self._queue and timer_at is None:
             return False
-        entry = heapq.heappop(self._queue)
-        self.now = max(self.now, entry.time)
+        entry: _Entry | None = None
+        if self._queue and (
+            timer_at is None or handled_before_timer(self._queue[0].time, self._queue[0].priority, timer_at)
+        ):
+            entry = heapq.heappop(self._queue)
+            self.now = max(self.now, entry.time)
+        else:
+            at, owner, name = self.timers.pop()
+            self.now = max(self.now, at)
         self.stats.events += 1
         if self.stats.events > self._max_events:
             raise SimulationError(
                 f"more than {self._max_events} events by t={self.now:.6g} s: the machines never settle"
             )
-        payload = entry.payload
-        if isinstance(payload, _Delivery):
-            self._deliver(payload)
-        elif isinstance(payload, _Timer):
-            self._fire(payload)
+        if entry is None:
+            self._fire(owner, name)
+        elif isinstance(entry.payload, _Delivery):
+            self._deliver(entry.payload)
         else:
-            self._peer(payload)
+            self._peer(entry.payload)
         return True
-
-    def _drop_stale_timers(self) -> None:
-        """Pop cancelled or replaced timers off the top, so they never move the clock."""
-        while self._queue:
-            top = self._queue[0]
-            if not isinstance(top.payload, _Timer):
-                return
-            if self._timers.get((top.payload.owner, top.payload.name)) == top.seq:
-                return
-            heapq.heappop(self._queue)
 
     def run(self, *, until: Callable[[], bool], horizon: float = float("inf")) -> bool:
         """Step until ``until()`` holds (``True``), or no event is left before ``horizon``."""
         while not until():
-            self._drop_stale_timers()
-            if not self._queue or self._queue[0].time > horizon:
+            next_time = self._next_time()
+            if next_time is None or next_time > horizon:
                 return until()
             self.step()
         return True
@@ -254,21 +242,19 @@ class EventLoop:
         )
         self._dispatch(d.recipient, message)
 
-    def _fire(self, timer: _Timer) -> None:
-        del self._timers[(timer.owner, timer.name)]
-        if timer.owner in self.dead:
+    def _fire(self, owner: str, name: str) -> None:
+        if owner in self.dead:
             return
         self.stats.timers += 1
-        self._record({"type": "timer", "who": timer.owner, "name": timer.name})
-        self._dispatch(timer.owner, TimerFired(name=timer.name))
+        self._record({"type": "timer", "who": owner, "name": name})
+        self._dispatch(owner, TimerFired(name=name))
 
     def _peer(self, event: _PeerEvent) -> None:
         if event.lost:
             if event.robot in self.dead or event.robot not in self.machines:
                 return
             self.dead.add(event.robot)
-            for key in [k for k in self._timers if k[0] == event.robot]:
-                del self._timers[key]
+            self.timers.cancel_all(event.robot)
             self._record({"type": "peer", "event": "lost", "robot": event.robot})
             if AUCTIONEER_ID in self.machines:
                 self._dispatch(AUCTIONEER_ID, PeerLost(robot=event.robot))
@@ -290,29 +276,24 @@ class EventLoop:
         self._perform(name, self._call(name, lambda m: m.handle(event, self.now)))
 
     def _perform(self, owner: str, actions: list[Action]) -> None:
-        for action in actions:
-            if isinstance(action, Send):
-                self._send(owner, action)
-            elif isinstance(action, StartTimer):
-                at = max(float(action.at), self.now)
-                seq = self._push(at, TIMER, _Timer(owner, action.name))
-                self._timers[(owner, action.name)] = seq
-            elif isinstance(action, CancelTimer):
-                self._timers.pop((owner, action.name), None)
-            elif isinstance(action, Log):
-                self._record(
-                    {
-                        "type": "log",
-                        "who": owner,
-                        "level": action.level,
-                        "event": action.event,
-                        "detail": action.detail,
-                    }
-                )
-            else:
-                raise SimulationError(f"{owner} returned an unknown action {action!r}")
+        try:
+            perform(owner, actions, self.now, self.timers, self)
+        except UnknownActionError as exc:
+            raise SimulationError(str(exc)) from None
 
-    def _send(self, sender: str, action: Send) -> None:
+    def log_action(self, owner: str, action: Log) -> None:
+        self._record(
+            {
+                "type": "log",
+                "who": owner,
+                "level": action.level,
+                "event": action.event,
+                "detail": action.detail,
+            }
+        )
+
+    def send(self, sender: str, action: Send) -> None:
+        """Put ``action``'s message, encoded, on the bus at the present time (kernel ``Effects``)."""
         if sender in self.dead:
             return
         data = self._encode(action.message)
@@ -325,7 +306,7 @@ class EventLoop:
             self._record({"type": "undeliverable", "from": sender, "to": action.to})
             return
         for recipient in recipients:
-            self._push(self.now, DELIVER, _Delivery(sender, recipient, data))
+            self._push(self.now, MESSAGE, _Delivery(sender, recipient, data))
 
     def _record(self, entry: dict[str, Any]) -> None:
         line = {"t": self.now, **entry}
@@ -371,45 +352,14 @@ class SimResult:
         Path(path).write_text(self.log_text, encoding="utf-8")
 
 
-def build_machines(scenario: Scenario) -> tuple[Auctioneer, dict[str, RobotAgent]]:
-    """One auctioneer and one robot agent per robot, as the scenario describes them.
-
-    The auctioneer's bid window and ack timeout come from ``[sim]`` (market seconds): the
-    ``[market]`` values are wall seconds for live runs.
-    """
-    from agents.robot import RobotAgent
-    from auctioneer.auctioneer import Auctioneer
-    from auctioneer.config import MarketConfig
-
-    market = MarketConfig(
-        objective=scenario.market.objective,
-        clearing=scenario.market.clearing,
-        team_bids=scenario.market.team_bids,
-        bid_window=scenario.sim.bid_window,
-        ack_timeout=scenario.sim.ack_timeout,
-    )
-    swarm = scenario.name
-    auctioneer = Auctioneer(
-        swarm,
-        scenario.protocol_tasks(),
-        market,
-        scenario.robot_ids,
-        cancellations=scenario.cancellations,
-    )
-    world = scenario.world
-    robots = {
-        robot.id: RobotAgent(robot.id, swarm, world, robot.position, robot.speed) for robot in scenario.robots
-    }
-    return auctioneer, robots
-
-
 def simulate(scenario: Scenario) -> SimResult:
     """Run ``scenario`` to the end (every task done, failed or cancelled) or to ``[sim] horizon``.
 
     Deterministic: the same scenario gives the same results and a byte-identical log.
     """
-    auctioneer, robots = build_machines(scenario)
-    machines: dict[str, Machine] = {AUCTIONEER_ID: auctioneer, **robots}
+    built = build_machines(scenario)
+    auctioneer = built.auctioneer
+    machines: dict[str, Machine] = {AUCTIONEER_ID: auctioneer, **built.robots}
     loop = EventLoop(machines)
     for robot in scenario.robots:
         if robot.fail_at is not None:

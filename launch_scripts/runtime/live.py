@@ -23,30 +23,28 @@ robots that join later), and only then starts; a robot starts when it learns the
 
 from __future__ import annotations
 
-import heapq
 import itertools
 import json
 import logging
 import os
 import queue
-import signal
 import sys
 import threading
 import time
 import traceback
 from collections import Counter, deque
-from collections.abc import Callable, Iterable, Iterator, Sequence
-from contextlib import ExitStack, contextmanager
+from collections.abc import Callable, Iterable, Sequence
+from contextlib import ExitStack
 from dataclasses import dataclass, field
-from types import FrameType
-from typing import Any, Protocol
+from typing import Any
 
 import zenoh
 
+from launch_scripts.drive.kernel import MESSAGE, PEER, Machine, TimerHeap, handled_before_timer, perform
+from launch_scripts.drive.signals import stop_on_signals
 from protocol import codec, keys
 from protocol.actions import (
     Action,
-    CancelTimer,
     Event,
     LocalEvent,
     Log,
@@ -54,7 +52,6 @@ from protocol.actions import (
     PeerLost,
     Rejected,
     Send,
-    StartTimer,
     TimerFired,
 )
 from protocol.messages import AUCTIONEER_ID
@@ -62,14 +59,6 @@ from protocol.messages import AUCTIONEER_ID
 LOGGER_NAME = "meetmarket.live"
 POLL_INTERVAL = 0.1
 """Seconds the worker sleeps at most between checks of its stop flag and parent process."""
-
-
-class StateMachine(Protocol):
-    """What the driver needs of an ``Auctioneer`` or a ``RobotAgent``."""
-
-    def start(self, now: float) -> list[Action]: ...
-
-    def handle(self, event: Event, now: float) -> list[Action]: ...
 
 
 # --------------------------------------------------------------------------- the market clock
@@ -114,45 +103,6 @@ class MarketClock:
             return cls(epoch=float(fields["epoch"]), time_scale=float(fields["time_scale"]))
         except (KeyError, TypeError, json.JSONDecodeError) as error:
             raise ValueError(f"malformed clock announcement: {error}") from None
-
-
-# --------------------------------------------------------------------------- timers
-
-
-class TimerHeap:
-    """Named one-shot timers on the market clock; restarting a name replaces it (lazy deletion)."""
-
-    def __init__(self) -> None:
-        self._heap: list[tuple[float, int, str]] = []
-        self._live: dict[str, int] = {}
-        self._seq = itertools.count()
-
-    def start(self, name: str, at: float) -> None:
-        seq = next(self._seq)
-        self._live[name] = seq
-        heapq.heappush(self._heap, (at, seq, name))
-
-    def cancel(self, name: str) -> None:
-        self._live.pop(name, None)
-
-    def _drop_stale(self) -> None:
-        while self._heap and self._live.get(self._heap[0][2]) != self._heap[0][1]:
-            heapq.heappop(self._heap)
-
-    def next_at(self) -> float | None:
-        """Market time of the earliest live timer, or ``None``."""
-        self._drop_stale()
-        return self._heap[0][0] if self._heap else None
-
-    def pop(self) -> tuple[float, str]:
-        """Remove and return ``(at, name)`` of the earliest live timer."""
-        self._drop_stale()
-        at, _, name = heapq.heappop(self._heap)
-        del self._live[name]
-        return at, name
-
-    def __len__(self) -> int:
-        return len(self._live)
 
 
 # --------------------------------------------------------------------------- structured logging
@@ -271,7 +221,7 @@ class LiveDriver:
     def __init__(
         self,
         *,
-        machine: StateMachine | None,
+        machine: Machine | None,
         node_id: str,
         swarm: str,
         publish: Callable[[str, bytes], None],
@@ -283,8 +233,10 @@ class LiveDriver:
         decode_errors: tuple[type[BaseException], ...] = (codec.ProtocolError,),
         key_check: Callable[[str, Any], str | None] | None = None,
         alive_senders_only: bool = False,
+        wall: Callable[[], float] = time.time,
     ) -> None:
         self.machine = machine
+        self._wall = wall
         self.node_id = node_id
         self.swarm = swarm
         self._publish = publish
@@ -299,7 +251,8 @@ class LiveDriver:
         self.alive_peers: set[str] = set()
         """Robots whose liveliness token is up, in the order the worker handled the changes."""
         self._inbox: queue.SimpleQueue[_Inbound] = queue.SimpleQueue()
-        self._timers = TimerHeap()
+        self._pending: deque[_Inbound] = deque()
+        self.timers = TimerHeap()
         self._stop = threading.Event()
         self._last_now = 0.0
         self.clock: MarketClock | None = None
@@ -310,17 +263,17 @@ class LiveDriver:
 
     # ---- called from zenoh callback threads: enqueue only
     def on_sample(self, sample: zenoh.Sample) -> None:
-        self._inbox.put(_Inbound(time.time(), str(sample.key_expr), sample.payload.to_bytes()))
+        self._inbox.put(_Inbound(self._wall(), str(sample.key_expr), sample.payload.to_bytes()))
 
     def on_bytes(self, key: str, payload: bytes) -> None:
-        self._inbox.put(_Inbound(time.time(), key, payload))
+        self._inbox.put(_Inbound(self._wall(), key, payload))
 
     def on_local(self, event: LocalEvent, key: str = "") -> None:
-        self._inbox.put(_Inbound(time.time(), key, local=event))
+        self._inbox.put(_Inbound(self._wall(), key, local=event))
 
     def stop(self) -> None:
         self._stop.set()
-        self._inbox.put(_Inbound(time.time(), "", local=None))  # wake the worker
+        self._inbox.put(_Inbound(self._wall(), "", local=None))  # wake the worker
 
     @property
     def stopping(self) -> bool:
@@ -333,15 +286,11 @@ class LiveDriver:
         ``alive()`` is checked every :data:`POLL_INTERVAL` (e.g. "is my parent process still
         there"); when it turns false the worker stops.
         """
-        self.clock = clock
         try:
-            if self.machine is None:
-                raise RuntimeError("LiveDriver.run_worker: no state machine to drive")
-            self._perform(self.machine.start(self._market_now(time.time())))
-            pending: deque[_Inbound] = deque()
+            self.begin(clock)
             while not self._stop.is_set() and not self._finished():
-                self._wait_for_work(pending)
-                self._step(pending)
+                self._wait_for_work()
+                self.handle_due()
                 if not alive():
                     log_event(self.logger, "warning", "parent_gone")
                     break
@@ -355,10 +304,17 @@ class LiveDriver:
         finally:
             self.done.set()
 
-    def _market_now(self, wall: float) -> float:
+    def begin(self, clock: MarketClock) -> None:
+        """Start the machine on ``clock`` (what :meth:`run_worker` does first)."""
+        self.clock = clock
+        if self.machine is None:
+            raise RuntimeError("LiveDriver: no state machine to drive")
+        self._last_now = max(self._last_now, clock.market_time(self._wall()))
+        self._perform(self.machine.start(self._last_now))
+
+    def _market_now(self) -> float:
         assert self.clock is not None
-        self._last_now = max(self._last_now, self.clock.market_time(wall))
-        return self._last_now
+        return self.clock.market_time(self._wall())
 
     def _now_for_message(self) -> float:
         """Market time to handle a message at: the present, but not past the next due timer.
@@ -367,49 +323,54 @@ class LiveDriver:
         as if it came after (a bid that arrived in time is never late because the worker was
         busy).  Otherwise the present, so the machine's own deadlines start from when it acts.
         """
-        assert self.clock is not None
-        now = self.clock.now()
-        next_at = self._timers.next_at()
+        now = self._market_now()
+        next_at = self.timers.next_at()
         if next_at is not None:
             now = min(now, next_at)
         self._last_now = max(self._last_now, now)
         return self._last_now
 
-    def _wait_for_work(self, pending: deque[_Inbound]) -> None:
-        """Move queued items to ``pending``, blocking until one arrives or a timer is due."""
+    def _wait_for_work(self) -> None:
+        """Move queued items to the pending ones, blocking until one arrives or a timer is due."""
         assert self.clock is not None
-        if not pending:
-            next_at = self._timers.next_at()
+        if not self._pending:
+            next_at = self.timers.next_at()
             timeout = POLL_INTERVAL
             if next_at is not None:
-                timeout = min(timeout, max(0.0, self.clock.wall_time(next_at) - time.time()))
+                timeout = min(timeout, max(0.0, self.clock.wall_time(next_at) - self._wall()))
             try:
-                pending.append(self._inbox.get(timeout=timeout) if timeout > 0 else self._inbox.get_nowait())
+                item = self._inbox.get(timeout=timeout) if timeout > 0 else self._inbox.get_nowait()
             except queue.Empty:
                 return
-        self._drain_inbox(pending)
+            self._pending.append(item)
+        self._drain_inbox()
 
-    def _drain_inbox(self, pending: deque[_Inbound]) -> None:
+    def _drain_inbox(self) -> None:
         while True:
             try:
-                pending.append(self._inbox.get_nowait())
+                self._pending.append(self._inbox.get_nowait())
             except queue.Empty:
                 return
 
-    def _step(self, pending: deque[_Inbound]) -> None:
-        """Handle everything that is due, in time order (messages before timers at ties)."""
+    def handle_due(self) -> None:
+        """Handle everything that is due by the wall clock, in the kernel's order (messages and
+        peer events that arrived by a timer's due time before it)."""
         assert self.clock is not None
         while not self._stop.is_set():
-            self._drain_inbox(pending)  # what arrived while we were busy may precede a timer
-            next_at = self._timers.next_at()
+            self._drain_inbox()  # what arrived while we were busy may precede a timer
+            next_at = self.timers.next_at()
             timer_wall = None if next_at is None else self.clock.wall_time(next_at)
-            if pending and (timer_wall is None or pending[0].arrival <= timer_wall):
-                self._handle_inbound(pending.popleft())
-            elif timer_wall is not None and timer_wall <= time.time():
-                at, name = self._timers.pop()
+            first = self._pending[0] if self._pending else None
+            if first is not None and (
+                timer_wall is None
+                or handled_before_timer(first.arrival, MESSAGE if first.local is None else PEER, timer_wall)
+            ):
+                self._handle_inbound(self._pending.popleft())
+            elif timer_wall is not None and timer_wall <= self._wall():
+                at, _, name = self.timers.pop()
                 self.stats.timers_fired += 1
                 # Never before its time; when the worker is late, the present.
-                self._last_now = max(self._last_now, at, self.clock.now())
+                self._last_now = max(self._last_now, at, self._market_now())
                 self._dispatch(TimerFired(name=name), self._last_now)
             else:
                 return
@@ -490,20 +451,17 @@ class LiveDriver:
         self._perform(actions)
 
     def _perform(self, actions: Iterable[Action]) -> None:
-        for action in actions:
-            if isinstance(action, Send):
-                key = self._key_for_send(self.swarm, action)
-                self._publish(key, self._encode(action.message))
-                self.stats.sent[action.message.kind] += 1
-            elif isinstance(action, StartTimer):
-                self._timers.start(action.name, action.at)
-            elif isinstance(action, CancelTimer):
-                self._timers.cancel(action.name)
-            elif isinstance(action, Log):
-                fields = {"market_time": round(self._last_now, 4), **action.detail}
-                log_event(self.logger, action.level, action.event, fields)
-            else:
-                raise TypeError(f"unknown action {action!r}")
+        perform(self.node_id, actions, self._last_now, self.timers, self)
+
+    def send(self, owner: str, action: Send) -> None:
+        """Publish ``action``'s message on its key (kernel ``Effects``)."""
+        self._publish(self._key_for_send(self.swarm, action), self._encode(action.message))
+        self.stats.sent[action.message.kind] += 1
+
+    def log_action(self, owner: str, action: Log) -> None:
+        """A machine's ``Log`` as a JSON line, with the market time (kernel ``Effects``)."""
+        fields = {"market_time": round(self._last_now, 4), **action.detail}
+        log_event(self.logger, action.level, action.event, fields)
 
 
 def bid_on_own_key(swarm: str) -> Callable[[str, Any], str | None]:
@@ -534,24 +492,6 @@ def blocking_publisher(session: zenoh.Session) -> Callable[[str, bytes], None]:
         session.put(key, payload, congestion_control=block)
 
     return publish
-
-
-@contextmanager
-def stop_on_signals(stop: Callable[[], None]) -> Iterator[None]:
-    """Call ``stop()`` on SIGINT/SIGTERM inside the block (main thread only); restore after."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-
-    def handler(signum: int, frame: FrameType | None) -> None:
-        stop()
-
-    previous = {sig: signal.signal(sig, handler) for sig in (signal.SIGINT, signal.SIGTERM)}
-    try:
-        yield
-    finally:
-        for sig, old in previous.items():
-            signal.signal(sig, old)
 
 
 def parent_watch(parent_pid: int | None) -> Callable[[], bool]:
@@ -622,7 +562,7 @@ class NodeReport:
 
 
 def run_robot_node(
-    make_machine: Callable[[MarketClock], StateMachine],
+    make_machine: Callable[[MarketClock], Machine],
     *,
     swarm: str,
     robot_id: str,
@@ -722,7 +662,7 @@ def driver_stopping(driver: LiveDriver) -> Callable[[], bool]:
 
 
 def run_auctioneer_node(
-    machine: StateMachine,
+    machine: Machine,
     *,
     swarm: str,
     config: zenoh.Config,
@@ -829,4 +769,4 @@ def run_auctioneer_node(
 
 
 def summary_fields(driver: LiveDriver) -> dict[str, Any]:
-    return {"stats": driver.stats.as_dict(), "pending_timers": len(driver._timers)}
+    return {"stats": driver.stats.as_dict(), "pending_timers": len(driver.timers)}

@@ -43,6 +43,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from launch_scripts.drive.signals import stop_on_signals
+
 if TYPE_CHECKING:
     from launch_scripts.scenario.schema import Scenario
 
@@ -513,19 +515,8 @@ def _default_timeout(scenario: Scenario, time_scale: float) -> float:
 def _interruptible() -> Iterator[threading.Event]:
     """An event set by SIGINT/SIGTERM while the block runs (main thread only)."""
     stop = threading.Event()
-    if threading.current_thread() is not threading.main_thread():
+    with stop_on_signals(stop.set):
         yield stop
-        return
-
-    def handler(signum: int, frame: Any) -> None:
-        stop.set()
-
-    previous = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
-    try:
-        yield stop
-    finally:
-        for s, old in previous.items():
-            signal.signal(s, old)
 
 
 class Interrupted(SwarmError):

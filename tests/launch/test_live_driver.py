@@ -12,7 +12,8 @@ from typing import Any
 import pydantic
 import pytest
 
-from launch_scripts.runtime.live import LiveDriver, MarketClock, TimerHeap, configure_logging
+from launch_scripts.drive.kernel import TimerHeap
+from launch_scripts.runtime.live import LiveDriver, MarketClock, configure_logging
 from protocol.actions import (
     Action,
     CancelTimer,
@@ -68,11 +69,28 @@ class Recorder:
         return self.finish_after is not None and len(self.seen) >= self.finish_after
 
 
+class FakeWall:
+    """The driver's wall clock (Unix seconds), moved by the test."""
+
+    def __init__(self, t: float = 1000.0) -> None:
+        self.t = t
+
+    def __call__(self) -> float:
+        return self.t
+
+
+EPOCH = 1000.0
+
+
 class Harness:
+    """A driver on a fake wall clock; the test calls :meth:`LiveDriver.handle_due` itself (no
+    worker thread), so every market time it sees is exact."""
+
     def __init__(self, machine: Recorder, time_scale: float = 100.0) -> None:
         self.machine = machine
         self.published: list[tuple[str, bytes]] = []
         self.log = io.StringIO()
+        self.wall = FakeWall(EPOCH)
         self.driver = LiveDriver(
             machine=machine,
             node_id="me",
@@ -84,27 +102,21 @@ class Harness:
             decode_errors=(pydantic.ValidationError,),
             logger=configure_logging("me", "debug", self.log),
             finished=lambda: machine.finished,
+            wall=self.wall,
         )
-        self.clock = MarketClock(epoch=time.time(), time_scale=time_scale)
-        self.thread = threading.Thread(target=lambda: self.driver.run_worker(self.clock))
+        self.clock = MarketClock(epoch=EPOCH, time_scale=time_scale)
 
     def _publish(self, key: str, payload: bytes) -> None:
         self.published.append((key, payload))
 
-    def __enter__(self) -> Harness:
-        self.thread.start()
+    def begin(self) -> Harness:
+        self.driver.begin(self.clock)
         return self
 
-    def __exit__(self, *exc: object) -> None:
-        self.driver.stop()
-        self.thread.join(timeout=5)
-        assert not self.thread.is_alive()
-
-    def wait_for(self, condition: Any, timeout: float = 5.0) -> None:
-        deadline = time.monotonic() + timeout
-        while not condition():
-            assert time.monotonic() < deadline, "timed out"
-            time.sleep(0.005)
+    def at(self, wall: float) -> None:
+        """Move the wall clock to ``wall`` and handle everything due."""
+        self.wall.t = wall
+        self.driver.handle_due()
 
     def log_lines(self) -> list[dict[str, Any]]:
         return [json.loads(line) for line in self.log.getvalue().splitlines()]
@@ -112,8 +124,8 @@ class Harness:
 
 def test_start_actions_are_published_with_the_key_for_their_address() -> None:
     machine = Recorder(on_start=[Send(to="r2", message=cancel("me", "t1"))])
-    with Harness(machine) as h:
-        h.wait_for(lambda: h.published)
+    h = Harness(machine).begin()
+    assert len(h.published) == 1
     key, payload = h.published[0]
     assert key == "test/s1/r2"
     assert decode(payload) == cancel("me", "t1")
@@ -122,46 +134,45 @@ def test_start_actions_are_published_with_the_key_for_their_address() -> None:
 
 def test_decoded_messages_reach_handle_with_market_time() -> None:
     machine = Recorder()
-    with Harness(machine, time_scale=10.0) as h:
-        time.sleep(0.05)
-        h.driver.on_bytes("test/s1/me", encode(cancel("r1", "t1")))
-        h.wait_for(lambda: machine.seen)
-    event, now = machine.seen[0]
-    assert event == cancel("r1", "t1")
-    assert 0.4 < now < 5.0  # 10 x wall seconds since the epoch
+    h = Harness(machine, time_scale=10.0).begin()
+    h.wall.t = EPOCH + 0.5
+    h.driver.on_bytes("test/s1/me", encode(cancel("r1", "t1")))
+    h.at(EPOCH + 0.75)
+    # handled at the present: 10 x 0.75 wall seconds since the epoch
+    assert machine.seen == [(cancel("r1", "t1"), 7.5)]
 
 
 def test_malformed_bytes_become_a_rejected_event_and_a_log_line() -> None:
     machine = Recorder()
-    with Harness(machine) as h:
-        h.driver.on_bytes("test/s1/bad", b"\xff not json")
-        h.driver.on_bytes("test/s1/me", encode(cancel("r1", "t1")))
-        h.wait_for(lambda: len(machine.seen) == 2)
+    h = Harness(machine).begin()
+    h.driver.on_bytes("test/s1/bad", b"\xff not json")
+    h.driver.on_bytes("test/s1/me", encode(cancel("r1", "t1")))
+    h.at(EPOCH)
+    assert len(machine.seen) == 2
     rejected, _ = machine.seen[0]
     assert isinstance(rejected, Rejected)
     assert rejected.sender_hint == "test/s1/bad"
     assert rejected.reason
     assert machine.seen[1][0] == cancel("r1", "t1")  # the worker carried on
     assert h.driver.stats.rejected == 1
-    assert any(line["event"] == "decode_failed" for line in h.log_lines())
+    assert [line["event"] for line in h.log_lines()].count("decode_failed") == 1
 
 
 def test_a_message_for_another_swarm_is_rejected() -> None:
     machine = Recorder()
-    with Harness(machine) as h:
-        h.driver.on_bytes("test/s1/me", encode(cancel("r1", "t1", swarm="other")))
-        h.wait_for(lambda: machine.seen)
-    event, _ = machine.seen[0]
+    h = Harness(machine).begin()
+    h.driver.on_bytes("test/s1/me", encode(cancel("r1", "t1", swarm="other")))
+    h.at(EPOCH)
+    [(event, _)] = machine.seen
     assert isinstance(event, Rejected) and "other" in event.reason
 
 
 def test_own_echoed_broadcasts_are_not_handled() -> None:
     machine = Recorder()
-    with Harness(machine) as h:
-        h.driver.on_bytes("test/s1/*", encode(cancel("me", "t1")))
-        h.driver.on_bytes("test/s1/me", encode(cancel("r1", "t2")))
-        h.wait_for(lambda: machine.seen)
-        time.sleep(0.05)
+    h = Harness(machine).begin()
+    h.driver.on_bytes("test/s1/*", encode(cancel("me", "t1")))
+    h.driver.on_bytes("test/s1/me", encode(cancel("r1", "t2")))
+    h.at(EPOCH)
     assert [e for e, _ in machine.seen] == [cancel("r1", "t2")]
 
 
@@ -176,88 +187,123 @@ def test_timers_fire_in_order_at_their_market_time_and_restarting_replaces() -> 
             CancelTimer(name="cancelled"),
         ]
     )
-    with Harness(machine, time_scale=200.0) as h:
-        h.wait_for(lambda: len(machine.seen) == 3)
-        time.sleep(0.05)
+    h = Harness(machine, time_scale=160.0).begin()
+    h.at(EPOCH + 0.05)  # market 8: nothing due yet
+    assert machine.seen == []
+    h.at(EPOCH + 0.0625)  # market 10: "early", at its time
+    h.at(EPOCH + 0.125)  # market 20: "moved", the replacement (not the one at 5)
+    h.at(EPOCH + 0.3125)  # market 50: the worker is late for "late": it fires at the present
     fired = [(e.name, now) for e, now in machine.seen if isinstance(e, TimerFired)]
-    assert [name for name, _ in fired] == ["early", "moved", "late"]
-    for (_, now), at in zip(fired, (10.0, 20.0, 30.0), strict=True):
-        # never early; late only by the worker's wake-up delay (< 0.2 wall s x 200)
-        assert at <= now < at + 40.0
+    assert fired == [("early", 10.0), ("moved", 20.0), ("late", 50.0)]
+    assert len(h.driver.timers) == 0
 
 
 def test_a_message_handled_before_a_due_timer_is_not_dated_after_it() -> None:
     """A bid that arrived in time stays in time even when the worker was busy."""
     machine = Recorder()
-    machine.slow = 0.15
-    with Harness(machine, time_scale=1.0) as h:
-        h.wait_for(lambda: h.driver.clock is not None)
-        due = h.clock.now() + 0.08
-        machine.replies["arm"] = [StartTimer(name="deadline", at=due)]
-        h.driver.on_bytes("test/s1/me", encode(cancel("r1", "arm")))
-        h.driver.on_bytes("test/s1/me", encode(cancel("r1", "slow")))  # keeps the worker busy
-        time.sleep(0.02)
-        h.driver.on_bytes("test/s1/me", encode(cancel("r1", "in-time")))  # before the deadline
-        h.wait_for(lambda: len(machine.seen) == 4)
+    h = Harness(machine, time_scale=1.0).begin()
+    machine.replies["arm"] = [StartTimer(name="deadline", at=0.5)]
+    h.driver.on_bytes("test/s1/me", encode(cancel("r1", "arm")))
+    h.at(EPOCH + 0.25)
+    h.wall.t = EPOCH + 0.375
+    h.driver.on_bytes("test/s1/me", encode(cancel("r1", "in-time")))  # before the deadline
+    h.at(EPOCH + 0.75)  # the worker comes back after the deadline
     names = [getattr(e, "task_id", getattr(e, "name", "")) for e, _ in machine.seen]
-    assert names == ["arm", "slow", "in-time", "deadline"]
-    in_time_now, timer_now = machine.seen[2][1], machine.seen[3][1]
-    assert in_time_now <= due  # handled after the due time, dated no later than it
-    assert timer_now >= due + 0.05  # the timer itself fired late, at the present
+    assert names == ["arm", "in-time", "deadline"]
+    # handled after the due time, dated at it; the timer itself fired late, at the present
+    assert [now for _, now in machine.seen] == [0.25, 0.5, 0.75]
+
+
+def test_a_message_that_arrived_after_a_due_timer_is_handled_after_it() -> None:
+    machine = Recorder()
+    h = Harness(machine, time_scale=1.0).begin()
+    machine.replies["arm"] = [StartTimer(name="deadline", at=0.5)]
+    h.driver.on_bytes("test/s1/me", encode(cancel("r1", "arm")))
+    h.at(EPOCH + 0.25)
+    h.wall.t = EPOCH + 0.625
+    h.driver.on_bytes("test/s1/me", encode(cancel("r1", "late")))
+    h.at(EPOCH + 0.75)
+    assert [(getattr(e, "task_id", getattr(e, "name", "")), now) for e, now in machine.seen] == [
+        ("arm", 0.25),
+        ("deadline", 0.75),
+        ("late", 0.75),
+    ]
 
 
 def test_a_message_that_arrived_before_a_due_timer_is_handled_first() -> None:
-    machine = Recorder()
+    machine = Recorder(on_start=[StartTimer(name="deadline", at=0.0)])
     h = Harness(machine, time_scale=1.0)
-    # Queued before the worker runs, so both are pending when it starts: the timer at market
-    # time 0 is due, but the message arrived earlier still.
+    # Queued before the machine starts: the timer at market time 0 is due at once, but the
+    # message arrived earlier still (before the epoch).
+    h.wall.t = EPOCH - 0.5
     h.driver.on_bytes("test/s1/me", encode(cancel("r1", "t1")))
-    machine.on_start = [StartTimer(name="deadline", at=0.0)]
-    time.sleep(0.01)
-    h.clock = MarketClock(epoch=time.time(), time_scale=1.0)  # timer due after the arrival
-    with h:
-        h.wait_for(lambda: len(machine.seen) == 2)
-    assert isinstance(machine.seen[0][0], CancelTask)
-    assert machine.seen[1][0] == TimerFired(name="deadline")
+    h.wall.t = EPOCH
+    h.begin()
+    h.at(EPOCH)
+    assert machine.seen == [(cancel("r1", "t1"), 0.0), (TimerFired(name="deadline"), 0.0)]
+
+
+def test_at_the_same_instant_a_message_comes_before_a_timer() -> None:
+    machine = Recorder(on_start=[StartTimer(name="deadline", at=2.0)])
+    h = Harness(machine, time_scale=4.0).begin()
+    h.wall.t = EPOCH + 0.5  # market 2.0: the timer's own instant
+    h.driver.on_bytes("test/s1/me", encode(cancel("r1", "t1")))
+    h.at(EPOCH + 0.5)
+    assert machine.seen == [(cancel("r1", "t1"), 2.0), (TimerFired(name="deadline"), 2.0)]
 
 
 def test_handler_exceptions_are_logged_and_the_worker_keeps_going() -> None:
     machine = Recorder()
-    with Harness(machine) as h:
-        h.driver.on_bytes("test/s1/me", encode(cancel("r1", "boom")))
-        h.driver.on_bytes("test/s1/me", encode(cancel("r1", "t2")))
-        h.wait_for(lambda: len(machine.seen) == 2)
+    h = Harness(machine).begin()
+    h.driver.on_bytes("test/s1/me", encode(cancel("r1", "boom")))
+    h.driver.on_bytes("test/s1/me", encode(cancel("r1", "t2")))
+    h.at(EPOCH)
+    assert len(machine.seen) == 2
     assert h.driver.stats.handler_errors == 1
     errors = [line for line in h.log_lines() if line["event"] == "handler_error"]
-    assert errors and "bug in the state machine" in errors[0]["error"]
+    assert len(errors) == 1 and "bug in the state machine" in errors[0]["error"]
     assert "Traceback" in errors[0]["traceback"]
 
 
 def test_log_actions_become_json_lines_with_their_detail() -> None:
     machine = Recorder(on_start=[Log(level="warning", event="late_bid", detail={"robot": "r3"})])
-    with Harness(machine) as h:
-        h.wait_for(lambda: "late_bid" in h.log.getvalue())
-    line = next(x for x in h.log_lines() if x["event"] == "late_bid")
+    h = Harness(machine, time_scale=10.0)
+    h.wall.t = EPOCH + 0.25
+    h.begin()
+    [line] = [x for x in h.log_lines() if x["event"] == "late_bid"]
     assert line["level"] == "warning" and line["robot"] == "r3" and line["node"] == "me"
+    assert line["market_time"] == 2.5
 
 
 def test_local_events_are_handled_in_arrival_order() -> None:
     machine = Recorder()
-    with Harness(machine) as h:
-        h.driver.on_local(PeerJoined(robot="r1"))
-        h.driver.on_bytes("test/s1/me", encode(cancel("r1", "t1")))
-        h.wait_for(lambda: len(machine.seen) == 2)
-    assert machine.seen[0][0] == PeerJoined(robot="r1")
+    h = Harness(machine).begin()
+    h.driver.on_local(PeerJoined(robot="r1"))
+    h.driver.on_bytes("test/s1/me", encode(cancel("r1", "t1")))
+    h.at(EPOCH)
+    assert [e for e, _ in machine.seen] == [PeerJoined(robot="r1"), cancel("r1", "t1")]
 
 
-def test_the_worker_stops_by_itself_when_the_machine_is_finished() -> None:
+def test_the_worker_thread_stops_by_itself_when_the_machine_is_finished() -> None:
     machine = Recorder()
     machine.finish_after = 1
     h = Harness(machine)
-    h.thread.start()
+    thread = threading.Thread(target=lambda: h.driver.run_worker(h.clock))
+    thread.start()
     h.driver.on_bytes("test/s1/me", encode(cancel("r1", "t1")))
-    h.thread.join(timeout=5)
-    assert not h.thread.is_alive() and h.driver.done.is_set()
+    thread.join(timeout=5)
+    assert not thread.is_alive() and h.driver.done.is_set()
+    assert h.driver.failure is None and [e for e, _ in machine.seen] == [cancel("r1", "t1")]
+
+
+def test_the_worker_thread_stops_when_asked() -> None:
+    machine = Recorder()
+    h = Harness(machine)
+    thread = threading.Thread(target=lambda: h.driver.run_worker(h.clock))
+    thread.start()
+    h.driver.stop()
+    thread.join(timeout=5)
+    assert not thread.is_alive() and h.driver.done.is_set() and h.driver.failure is None
 
 
 def test_market_clock_maps_wall_to_market_time_and_back() -> None:
@@ -274,14 +320,17 @@ def test_market_clock_maps_wall_to_market_time_and_back() -> None:
         MarketClock(epoch=0.0, time_scale=0.0)
 
 
-def test_timer_heap_replaces_and_cancels_by_name() -> None:
+def test_timer_heap_replaces_and_cancels_by_owner_and_name() -> None:
     heap = TimerHeap()
-    heap.start("a", 3.0)
-    heap.start("b", 1.0)
-    heap.start("a", 0.5)
-    heap.start("c", 2.0)
-    heap.cancel("c")
-    assert len(heap) == 2
-    assert heap.pop() == (0.5, "a")
-    assert heap.pop() == (1.0, "b")
+    heap.start("me", "a", 3.0)
+    heap.start("me", "b", 1.0)
+    heap.start("me", "a", 0.5)
+    heap.start("me", "c", 2.0)
+    heap.start("you", "a", 0.75)
+    heap.cancel("me", "c")
+    assert len(heap) == 3
+    assert heap.armed("me") == {"a": 0.5, "b": 1.0}
+    assert heap.pop() == (0.5, "me", "a")
+    heap.cancel_all("you")
+    assert heap.pop() == (1.0, "me", "b")
     assert heap.next_at() is None

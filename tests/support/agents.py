@@ -1,9 +1,12 @@
 """Test support for the robot agents: an in-memory bus of encoded bytes, and a route checker.
 
 The bus plays the simulator's part for a handful of :class:`~agents.robot.RobotAgent`: every
-message goes through :func:`protocol.codec.encode`/:func:`~protocol.codec.decode`; at one time all
-pending messages are delivered (first in, first out) before any timer fires; timers fire in time
-order.  The test itself plays the auctioneer: it reads what robots sent to ``"auctioneer"`` and
+message goes through :func:`protocol.codec.encode`/:func:`~protocol.codec.decode`; actions go
+through the driver kernel's interpreter and timer heap (:mod:`launch_scripts.drive.kernel`); at
+one time all pending messages are delivered (first in, first out) before any timer fires (the
+kernel's ordering rule); timers fire in time order.
+
+The test itself plays the auctioneer: it reads what robots sent to ``"auctioneer"`` and
 injects calls for bids, awards and cancellations.
 
 The route checker is independent of :mod:`agents`: shapely for obstacles, plain arithmetic for
@@ -22,8 +25,9 @@ from typing import Any
 from shapely.geometry import LineString, Polygon
 
 from agents.robot import RobotAgent
+from launch_scripts.drive.kernel import TimerHeap, perform
 from meetpoint import World
-from protocol.actions import BROADCAST, CancelTimer, Log, Send, StartTimer, TimerFired
+from protocol.actions import BROADCAST, Action, Log, Send, TimerFired
 from protocol.codec import decode, encode
 from protocol.messages import AUCTIONEER_ID, Message
 from tests.support.oracle import rect
@@ -41,7 +45,7 @@ class Bus:
     logs: list[tuple[str, Log]] = field(default_factory=list)
     sent: list[tuple[str, str, Message]] = field(default_factory=list)
     _queue: deque[tuple[str, bytes]] = field(default_factory=deque)
-    _timers: dict[tuple[str, str], float] = field(default_factory=dict)
+    _timers: TimerHeap = field(default_factory=TimerHeap)
     _seq: int = 0
 
     def start(self) -> None:
@@ -68,39 +72,23 @@ class Bus:
         """Fire timers in time order up to ``t`` (messages at each instant first)."""
         while True:
             self.settle()
-            due = [(at, key) for key, at in self._timers.items() if at <= t]
-            if not due:
+            due = self._timers.next_at()
+            if due is None or due > t:
                 break
-            at, key = min(due)
-            del self._timers[key]
+            at, robot_id, name = self._timers.pop()
             self.now = max(self.now, at)
-            robot_id, name = key
             self._perform(robot_id, self.robots[robot_id].handle(TimerFired(name=name), self.now))
         self.now = max(self.now, t)
 
     def timers_of(self, robot_id: str) -> dict[str, float]:
-        return {name: at for (rid, name), at in self._timers.items() if rid == robot_id}
+        return self._timers.armed(robot_id)
 
     def next_id(self) -> str:
         self._seq += 1
         return f"a{self._seq}"
 
-    def _perform(self, robot_id: str, actions: Iterable[Any]) -> None:
-        for action in actions:
-            if isinstance(action, Send):
-                self.sent.append((robot_id, action.to, action.message))
-                if action.to == AUCTIONEER_ID:
-                    self.to_auctioneer.append(decode(encode(action.message)))
-                else:
-                    self._queue.append((action.to, encode(action.message)))
-            elif isinstance(action, StartTimer):
-                self._timers[(robot_id, action.name)] = action.at
-            elif isinstance(action, CancelTimer):
-                self._timers.pop((robot_id, action.name), None)
-            elif isinstance(action, Log):
-                self.logs.append((robot_id, action))
-            else:  # pragma: no cover - a new action kind the bus does not know
-                raise AssertionError(f"unknown action {action!r}")
+    def _perform(self, robot_id: str, actions: Iterable[Action]) -> None:
+        perform(robot_id, actions, self.now, self._timers, _BusEffects(self))
 
     def received(self, kind: str, **where: Any) -> list[Any]:
         """Messages sent to the auctioneer of ``kind`` whose fields equal ``where``."""
@@ -109,6 +97,23 @@ class Bus:
             for m in self.to_auctioneer
             if m.kind == kind and all(getattr(m, k) == v for k, v in where.items())
         ]
+
+
+@dataclass
+class _BusEffects:
+    """Where the robots' messages and log lines go (the kernel's ``Effects``)."""
+
+    bus: Bus
+
+    def send(self, robot_id: str, action: Send) -> None:
+        self.bus.sent.append((robot_id, action.to, action.message))
+        if action.to == AUCTIONEER_ID:
+            self.bus.to_auctioneer.append(decode(encode(action.message)))
+        else:
+            self.bus._queue.append((action.to, encode(action.message)))
+
+    def log_action(self, robot_id: str, action: Log) -> None:
+        self.bus.logs.append((robot_id, action))
 
 
 # --------------------------------------------------------------------------- route checking

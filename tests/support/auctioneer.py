@@ -1,8 +1,9 @@
 """Drive an :class:`~auctioneer.auctioneer.Auctioneer` by hand, the way a driver would.
 
 Every message goes through ``protocol.codec.encode``/``decode`` in both directions (what the
-auctioneer receives and what it sends), so these tests exercise the wire format too.  Timers are
-kept like a driver keeps them: ``StartTimer`` arms or replaces, ``CancelTimer`` disarms.
+auctioneer receives and what it sends), so these tests exercise the wire format too.  Actions go
+through the driver kernel's interpreter and timer heap (:mod:`launch_scripts.drive.kernel`), as in
+the simulator and the live driver; the test decides when timers fire.
 """
 
 from __future__ import annotations
@@ -12,9 +13,11 @@ from typing import Any
 
 from auctioneer.auctioneer import Auctioneer
 from auctioneer.config import MarketConfig
-from protocol.actions import Action, CancelTimer, Event, Log, Send, StartTimer, TimerFired
+from launch_scripts.drive.kernel import TimerHeap, perform
+from protocol.actions import Action, Event, Log, Send, TimerFired
 from protocol.codec import decode, encode
 from protocol.messages import (
+    AUCTIONEER_ID,
     AwardAck,
     Bid,
     Message,
@@ -55,26 +58,29 @@ class Market:
     ) -> None:
         self.auctioneer = Auctioneer(SWARM, tasks, MarketConfig(**market), robots, cancellations)
         self.now = 0.0
-        self.timers: dict[str, float] = {}
+        self.timer_heap = TimerHeap()
         self.history: list[Action] = []
         self._ids = 0
         self.started = self._record(self.auctioneer.start(0.0))
 
     # ----------------------------------------------------------------- plumbing
 
+    @property
+    def timers(self) -> dict[str, float]:
+        """The armed timers: name -> due time (market s); a copy."""
+        return self.timer_heap.armed(AUCTIONEER_ID)
+
+    def send(self, owner: str, action: Send) -> None:
+        # what the auctioneer sends must survive the wire unchanged
+        assert decode(encode(action.message)) == action.message
+
+    def log_action(self, owner: str, action: Log) -> None:
+        pass  # in ``history`` with every other action
+
     def _record(self, actions: list[Action]) -> list[Action]:
-        checked: list[Action] = []
-        for action in actions:
-            if isinstance(action, Send):
-                # what the auctioneer sends must survive the wire unchanged
-                assert decode(encode(action.message)) == action.message
-            elif isinstance(action, StartTimer):
-                self.timers[action.name] = action.at
-            elif isinstance(action, CancelTimer):
-                self.timers.pop(action.name, None)
-            checked.append(action)
-        self.history.extend(checked)
-        return checked
+        perform(AUCTIONEER_ID, actions, self.now, self.timer_heap, self)
+        self.history.extend(actions)
+        return actions
 
     def msg_id(self) -> str:
         self._ids += 1
@@ -88,24 +94,21 @@ class Market:
         if at is not None:
             self.now = max(self.now, at)
         if isinstance(event, TimerFired):
-            self.timers.pop(event.name, None)  # a fired timer is gone, even one fired early
+            self.timer_heap.cancel(AUCTIONEER_ID, event.name)  # a fired timer is gone, even one fired early
         return self._record(self.auctioneer.handle(event, self.now))
 
     def fire(self, name: str) -> list[Action]:
         """Fire an armed timer at its time (``name`` may be a prefix such as ``"deadline"``)."""
-        matches = [n for n in self.timers if n == name or n.startswith(name + ":")]
-        assert len(matches) == 1, f"timer {name!r}: armed {sorted(self.timers)}"
-        at = self.timers.pop(matches[0])
-        return self.event(TimerFired(name=matches[0]), at)
+        armed = self.timers
+        matches = [n for n in armed if n == name or n.startswith(name + ":")]
+        assert len(matches) == 1, f"timer {name!r}: armed {sorted(armed)}"
+        return self.event(TimerFired(name=matches[0]), armed[matches[0]])
 
     def run_timers_until(self, t: float) -> list[Action]:
         """Fire every timer due by ``t`` in time order (as a driver would), then move to ``t``."""
         out: list[Action] = []
-        while self.timers:
-            name, at = min(self.timers.items(), key=lambda item: (item[1], item[0]))
-            if at > t:
-                break
-            del self.timers[name]
+        while (due := self.timer_heap.next_at()) is not None and due <= t:
+            at, _, name = self.timer_heap.pop()
             out += self.event(TimerFired(name=name), at)
         self.now = max(self.now, t)
         return out

@@ -1,0 +1,120 @@
+"""The market's machines for a scenario, with one set of timing rules for every driver.
+
+The simulator, ``meetmarket auctioneer``/``agent`` (and through them ``meetmarket run`` and the
+robot host) all build their machines here, so a simulated and a live market differ only in
+:func:`market_config`'s clock rule:
+
+- simulated (``time_scale=None``): the ``[sim]`` bid window and ack timeout, in market seconds;
+  robots start awarded work right at the auction's deadline (messages take no market time);
+- live (``time_scale`` market seconds per wall second): the ``[market]`` bid window and ack
+  timeout and :data:`JOIN_TIMEOUT` are wall seconds, scaled to market seconds; robots plan awarded
+  work to start :data:`AWARD_MARGIN` wall seconds after the deadline (an award reaches a live
+  robot some milliseconds late).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from agents.robot import RobotAgent
+    from agents.routes import Geometry
+    from auctioneer.auctioneer import Auctioneer
+    from auctioneer.config import MarketConfig
+    from launch_scripts.scenario.schema import Scenario
+
+AWARD_MARGIN = 0.1
+"""Wall seconds between an auction's deadline and the earliest start of the work it awards (live)."""
+JOIN_TIMEOUT = 5.0
+"""Wall seconds the live market waits for robots' first RobotState after it starts (their
+liveliness tokens are already up by then, so this only matters on a very loaded machine)."""
+
+
+def market_config(scenario: Scenario, time_scale: float | None = None) -> MarketConfig:
+    """The auctioneer's settings for ``scenario``: simulated (``None``) or live at ``time_scale``."""
+    from auctioneer.config import MarketConfig
+
+    market = scenario.market
+    if time_scale is None:  # market seconds already
+        bid_window, ack_timeout, join_timeout = (
+            scenario.sim.bid_window,
+            scenario.sim.ack_timeout,
+            JOIN_TIMEOUT,
+        )
+    else:
+        bid_window = market.bid_window * time_scale
+        ack_timeout = market.ack_timeout * time_scale
+        join_timeout = JOIN_TIMEOUT * time_scale
+    return MarketConfig(
+        objective=market.objective,
+        clearing=market.clearing,
+        team_bids=market.team_bids,
+        bid_window=bid_window,
+        ack_timeout=ack_timeout,
+        join_timeout=join_timeout,
+    )
+
+
+def start_margin(time_scale: float | None) -> float:
+    """Market seconds a robot adds to an auction's deadline for the earliest start of its award."""
+    return 0.0 if time_scale is None else AWARD_MARGIN * time_scale
+
+
+def build_auctioneer(
+    scenario: Scenario, *, swarm: str | None = None, time_scale: float | None = None
+) -> Auctioneer:
+    """The auctioneer of ``scenario`` (swarm id: ``swarm``, default the scenario's name)."""
+    from auctioneer.auctioneer import Auctioneer
+
+    return Auctioneer(
+        swarm or scenario.name,
+        scenario.protocol_tasks(),
+        market_config(scenario, time_scale),
+        scenario.robot_ids,
+        cancellations=scenario.cancellations,
+    )
+
+
+def build_robot(
+    scenario: Scenario,
+    robot_id: str,
+    *,
+    swarm: str | None = None,
+    time_scale: float | None = None,
+    geometry: Geometry | None = None,
+) -> RobotAgent:
+    """Robot ``robot_id`` of ``scenario``; ``geometry``: paths already planned in its world."""
+    from agents.robot import RobotAgent
+
+    spec = scenario.robot(robot_id)
+    return RobotAgent(
+        spec.id,
+        swarm or scenario.name,
+        scenario.world,
+        spec.position,
+        spec.speed,
+        start_margin=start_margin(time_scale),
+        geometry=geometry,
+    )
+
+
+@dataclass(frozen=True)
+class Machines:
+    """One auctioneer and one robot agent per robot (in the scenario's order)."""
+
+    auctioneer: Auctioneer
+    robots: dict[str, RobotAgent]
+
+
+def build_machines(
+    scenario: Scenario, *, swarm: str | None = None, time_scale: float | None = None
+) -> Machines:
+    """Every machine of ``scenario``, as :func:`build_auctioneer` and :func:`build_robot` make them."""
+    return Machines(
+        auctioneer=build_auctioneer(scenario, swarm=swarm, time_scale=time_scale),
+        robots={
+            robot_id: build_robot(scenario, robot_id, swarm=swarm, time_scale=time_scale)
+            for robot_id in scenario.robot_ids
+        },
+    )
