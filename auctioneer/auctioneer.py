@@ -50,6 +50,7 @@ from auctioneer.lifecycle import (
     next_round_state,
     next_task_state,
 )
+from auctioneer.results import MarketResults
 from protocol.actions import (
     BROADCAST,
     Action,
@@ -1108,7 +1109,8 @@ class Auctioneer:
         )
 
     def results(self) -> dict[str, Any]:
-        """The results JSON of docs/CONTRACTS.md (the driver adds ``scenario`` and ``seed``)."""
+        """The results JSON of docs/CONTRACTS.md, through :class:`~auctioneer.results.MarketResults`
+        (the driver adds ``scenario`` and ``seed``: :func:`~auctioneer.results.results_document`)."""
         tasks = []
         for rec in self._tasks.values():
             award = rec.award
@@ -1141,18 +1143,20 @@ class Auctioneer:
             for rec in self._tasks.values()
             if isinstance(rec.task, PushTask) and rec.state is TaskState.DONE and rec.box_route
         }
-        return {
-            "objective": self.market.objective,
-            "clearing": self.market.clearing,
-            "makespan": self._makespan(),
-            "total_time": self._total_time(),
-            "tasks": tasks,
-            "robots": robots,
-            "box_routes": box_routes,
-            "rounds": len(self._rounds),
-            "refusals": self.refusals,
-            "reauctions": [dict(r) for r in self._reauctions],
-        }
+        return MarketResults.model_validate(
+            {
+                "objective": self.market.objective,
+                "clearing": self.market.clearing,
+                "makespan": self._makespan(),
+                "total_time": self._total_time(),
+                "tasks": tasks,
+                "robots": robots,
+                "box_routes": box_routes,
+                "rounds": len(self._rounds),
+                "refusals": self.refusals,
+                "reauctions": self._reauctions,
+            }
+        ).to_json()
 
     def _route(self, robot: _Robot) -> list[list[float]]:
         """The robot's timed waypoints: its start, then its task routes in time order."""

@@ -13,7 +13,6 @@ robots ``--connect``), or point everything at a zenoh router.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 import time
@@ -134,17 +133,22 @@ def run(args: argparse.Namespace) -> int:
         return _fail(str(error))
     if report.reason != "finished":
         return report.exit_code or 1
-    results = dict(machine.results())
-    results["scenario"] = scenario.name
-    results["seed"] = scenario.seed
-    results["live"] = {
+    from auctioneer.results import results_document
+    from launch_scripts.evaluation.results import ResultsError, results_text
+
+    live = {
         "swarm": swarm,
         "time_scale": args.time_scale,
         "bid_window_wall": scenario.market.bid_window,
         "wall_seconds": round(time.time() - started, 3),
         "auctioneer": report.stats,
     }
-    text = json.dumps(results, indent=2, allow_nan=False) + "\n"
+    try:
+        text = results_text(
+            results_document(machine.results(), scenario=scenario.name, seed=scenario.seed, live=live)
+        )
+    except (ResultsError, ValueError) as error:
+        return _fail(f"the market produced invalid results: {error}", 1)
     if args.out:
         write_atomically(Path(args.out), text)
     else:

@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from auctioneer.results import results_document
 from launch_scripts.drive.build import build_machines
 from launch_scripts.drive.kernel import (
     MESSAGE,
@@ -366,9 +367,7 @@ def simulate(scenario: Scenario) -> SimResult:
             loop.schedule_peer(robot.id, robot.fail_at, lost=True)
     loop.start(order=[AUCTIONEER_ID, *scenario.robot_ids])
     finished = loop.run(until=lambda: bool(auctioneer.finished), horizon=scenario.sim.horizon)
-    results = dict(auctioneer.results())
-    results["scenario"] = scenario.name
-    results["seed"] = scenario.seed
+    results = results_document(auctioneer.results(), scenario=scenario.name, seed=scenario.seed).to_json()
     return SimResult(
         results=results,
         log=tuple(loop.log),

@@ -818,7 +818,12 @@ def _collect_results(
             f"the auctioneer exited with code {code} without results "
             f"(logs: {supervisor.log_dir}):\n{auctioneer.log_tail()}"
         )
-    results: dict[str, Any] = json.loads(results_file.read_text(encoding="utf-8"))
+    from auctioneer.results import validate_results
+
+    try:
+        results = validate_results(json.loads(results_file.read_text(encoding="utf-8"))).to_json()
+    except ValueError as error:  # not JSON, or not the results JSON
+        raise SwarmError(f"{results_file}: {error}") from None
     market_end = results_file.stat().st_mtime  # written the moment the market finished
     live = dict(results.get("live", {}))
     latencies = watch.latencies()
