@@ -1,10 +1,10 @@
-"""How the market runs: objective, clearing rule, team bids and its timing (market seconds)."""
+"""How the market runs: objective, clearing rule, team bids and its timing (seconds)."""
 
 from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, StrictBool, StrictFloat, StrictInt
 
 from protocol.messages import Objective
 
@@ -12,9 +12,12 @@ Clearing = Literal["sequential", "combinatorial"]
 
 
 class MarketConfig(BaseModel):
-    """The auctioneer's settings, validated (frozen; unknown keys are refused).
+    """The market's settings, validated (frozen; unknown keys and mistyped values are refused).
 
-    Times are market seconds (simulated, or scaled wall clock in live runs).
+    The one model of them: the auctioneer counts its times in market seconds; a scenario's
+    ``[market]`` table is this model with its times in wall seconds of a live run, which
+    ``launch_scripts.drive.build.market_config`` turns into the auctioneer's (scaled by the time
+    scale live, the ``[sim]`` bid window and ack timeout in the simulator).
 
     - ``objective``: ``makespan`` (MiniMax: the latest finish) or ``total-time`` (MiniSum: the sum
       of the tasks' finish times).
@@ -38,9 +41,9 @@ class MarketConfig(BaseModel):
 
     objective: Objective = "makespan"
     clearing: Clearing = "sequential"
-    team_bids: bool = True
-    bid_window: float = Field(default=0.2, ge=0.0)
-    ack_timeout: float = Field(default=1.0, gt=0.0)
-    join_timeout: float = Field(default=5.0, gt=0.0)
-    max_idle_rounds: int = Field(default=3, ge=1)
-    max_award_attempts: int = Field(default=5, ge=1)
+    team_bids: StrictBool = True
+    bid_window: StrictFloat = Field(default=0.2, ge=0.0)
+    ack_timeout: StrictFloat = Field(default=1.0, gt=0.0)
+    join_timeout: StrictFloat = Field(default=5.0, gt=0.0)
+    max_idle_rounds: StrictInt = Field(default=3, ge=1)
+    max_award_attempts: StrictInt = Field(default=5, ge=1)

@@ -36,7 +36,7 @@ from typing import Any
 import numpy as np
 
 from launch_scripts.bench.child import stream_child
-from launch_scripts.scenario.worldgen import Point, WorldSpec, random_free_points, random_world
+from launch_scripts.scenario.worldgen import GeneratedWorld, Point, random_free_points, random_world
 from meetpoint.types import polyline_length
 
 ENGINES = ("world", "extremitypathfinder", "pyvisgraph")
@@ -48,7 +48,7 @@ Query = Callable[[Point, Point], tuple[float, list[Point]]]
 # --- engines: build(spec) -> query(a, b) -> (length, path) ------------------------------------
 
 
-def build_world(spec: WorldSpec) -> Query:
+def build_world(spec: GeneratedWorld) -> Query:
     from meetpoint import World
 
     world = World(**spec.as_kwargs())  # type: ignore[arg-type]
@@ -67,7 +67,7 @@ def build_world(spec: WorldSpec) -> Query:
     return query
 
 
-def build_extremitypathfinder(spec: WorldSpec) -> Query:
+def build_extremitypathfinder(spec: GeneratedWorld) -> Query:
     from extremitypathfinder import PolygonEnvironment
 
     xmin, ymin, xmax, ymax = spec.bounds
@@ -85,7 +85,7 @@ def build_extremitypathfinder(spec: WorldSpec) -> Query:
     return query
 
 
-def build_pyvisgraph(spec: WorldSpec) -> Query:
+def build_pyvisgraph(spec: GeneratedWorld) -> Query:
     # pyvisgraph has no outer boundary.  That is harmless here: obstacles lie inside the convex
     # bounds, so every shortest path between points in the bounds stays inside them (its corners
     # are obstacle corners, and the bounds are convex).
@@ -106,7 +106,7 @@ def build_pyvisgraph(spec: WorldSpec) -> Query:
     return query
 
 
-BUILDERS: dict[str, Callable[[WorldSpec], Query]] = {
+BUILDERS: dict[str, Callable[[GeneratedWorld], Query]] = {
     "world": build_world,
     "extremitypathfinder": build_extremitypathfinder,
     "pyvisgraph": build_pyvisgraph,
@@ -132,7 +132,7 @@ def engine_version(engine: str) -> str:
 # --- the child process ----------------------------------------------------------------------
 
 
-def _child(engine: str, spec: WorldSpec, pairs: list[tuple[Point, Point]], conn: Any) -> None:
+def _child(engine: str, spec: GeneratedWorld, pairs: list[tuple[Point, Point]], conn: Any) -> None:
     """Warm up (imports, numba compilation or cache loading: once-per-process costs), then time
     the build and each query, in wall and CPU seconds; stream the results to the parent."""
     try:
@@ -181,7 +181,7 @@ class EngineResult:
 
 
 def run_engine(
-    engine: str, spec: WorldSpec, pairs: list[tuple[Point, Point]], budget_s: float
+    engine: str, spec: GeneratedWorld, pairs: list[tuple[Point, Point]], budget_s: float
 ) -> EngineResult:
     """Run one engine in a spawned child; stop it once it has used ``budget_s`` seconds."""
     result = EngineResult(engine)
@@ -230,7 +230,7 @@ def max_relative_difference(ref: list[float], other: list[float]) -> float | Non
 @dataclass
 class SizeResult:
     target: int
-    spec: WorldSpec
+    spec: GeneratedWorld
     results: dict[str, EngineResult]
     world_self_diff: float | None  # World: distance() vs length of path()
 
@@ -335,7 +335,7 @@ def markdown_table(rows: list[list[str]]) -> str:
     return "\n".join(lines)
 
 
-def profile_world(spec: WorldSpec, pairs: list[tuple[Point, Point]], top: int = 25) -> str:
+def profile_world(spec: GeneratedWorld, pairs: list[tuple[Point, Point]], top: int = 25) -> str:
     """cProfile of World's build and its queries on ``spec``; the hotspots as text."""
     warm = random_world(WARM_VERTICES, seed=12345)  # once-per-process costs out of the profile
     build_world(warm)(*random_free_points(warm, 2, np.random.default_rng(1)))

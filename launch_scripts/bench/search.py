@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 
 from launch_scripts.bench.child import stream_child
-from launch_scripts.scenario.worldgen import Point, WorldSpec, random_free_points, random_world
+from launch_scripts.scenario.worldgen import GeneratedWorld, Point, random_free_points, random_world
 
 TOLERANCE = 1e-9
 
@@ -48,7 +48,7 @@ class PushQuery:
     k_joint: float
 
 
-def random_queries(spec: WorldSpec, count: int, rng: np.random.Generator) -> list[PushQuery]:
+def random_queries(spec: GeneratedWorld, count: int, rng: np.random.Generator) -> list[PushQuery]:
     """Mixed queries: every 4th box cannot move alone, every 3rd helper is slower than the box,
     every 5th helper is busy for a while before it can start."""
     pts = random_free_points(spec, 3 * count, rng)
@@ -87,7 +87,7 @@ def solve(world: Any, q: PushQuery, search: str) -> tuple[float, float, Any]:
     return time.perf_counter() - t0, time.process_time() - c0, plan
 
 
-def _child(spec: WorldSpec, queries: list[PushQuery], conn: Any) -> None:
+def _child(spec: GeneratedWorld, queries: list[PushQuery], conn: Any) -> None:
     try:
         from meetpoint import World
 
@@ -131,7 +131,7 @@ def _child(spec: WorldSpec, queries: list[PushQuery], conn: Any) -> None:
 
 @dataclass
 class SizeResult:
-    spec: WorldSpec
+    spec: GeneratedWorld
     queries: list[PushQuery]
     build_s: float | None = None
     nodes: int | None = None
@@ -139,7 +139,7 @@ class SizeResult:
     note: str = ""
 
 
-def run_size(spec: WorldSpec, queries: list[PushQuery], budget_s: float) -> SizeResult:
+def run_size(spec: GeneratedWorld, queries: list[PushQuery], budget_s: float) -> SizeResult:
     result = SizeResult(spec, queries)
 
     def on_message(msg: tuple[Any, ...]) -> bool:

@@ -6,8 +6,8 @@ robot host) all build their machines here, so a simulated and a live market diff
 
 - simulated (``time_scale=None``): the ``[sim]`` bid window and ack timeout, in market seconds;
   robots start awarded work right at the auction's deadline (messages take no market time);
-- live (``time_scale`` market seconds per wall second): the ``[market]`` bid window and ack
-  timeout and :data:`JOIN_TIMEOUT` are wall seconds, scaled to market seconds; robots plan awarded
+- live (``time_scale`` market seconds per wall second): the ``[market]`` bid window, ack timeout
+  and join timeout are wall seconds, scaled to market seconds; robots plan awarded
   work to start :data:`AWARD_MARGIN` wall seconds after the deadline (an award reaches a live
   robot some milliseconds late).
 """
@@ -26,33 +26,21 @@ if TYPE_CHECKING:
 
 AWARD_MARGIN = 0.1
 """Wall seconds between an auction's deadline and the earliest start of the work it awards (live)."""
-JOIN_TIMEOUT = 5.0
-"""Wall seconds the live market waits for robots' first RobotState after it starts (their
-liveliness tokens are already up by then, so this only matters on a very loaded machine)."""
 
 
 def market_config(scenario: Scenario, time_scale: float | None = None) -> MarketConfig:
     """The auctioneer's settings for ``scenario``: simulated (``None``) or live at ``time_scale``."""
-    from auctioneer.config import MarketConfig
-
     market = scenario.market
-    if time_scale is None:  # market seconds already
-        bid_window, ack_timeout, join_timeout = (
-            scenario.sim.bid_window,
-            scenario.sim.ack_timeout,
-            JOIN_TIMEOUT,
+    if time_scale is None:  # the [sim] values are market seconds already
+        return market.model_copy(
+            update={"bid_window": scenario.sim.bid_window, "ack_timeout": scenario.sim.ack_timeout}
         )
-    else:
-        bid_window = market.bid_window * time_scale
-        ack_timeout = market.ack_timeout * time_scale
-        join_timeout = JOIN_TIMEOUT * time_scale
-    return MarketConfig(
-        objective=market.objective,
-        clearing=market.clearing,
-        team_bids=market.team_bids,
-        bid_window=bid_window,
-        ack_timeout=ack_timeout,
-        join_timeout=join_timeout,
+    return market.model_copy(
+        update={
+            "bid_window": market.bid_window * time_scale,
+            "ack_timeout": market.ack_timeout * time_scale,
+            "join_timeout": market.join_timeout * time_scale,
+        }
     )
 
 

@@ -6,11 +6,13 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+from auctioneer.results import Results
 from launch_scripts.scenario.schema import PushSpec, RendezvousSpec, Scenario, VisitSpec
 
 
-def plot_routes(scenario: Scenario, results: Mapping[str, Any], path: str | Path) -> Path:
+def plot_routes(scenario: Scenario, results: Mapping[str, Any] | Results, path: str | Path) -> Path:
     """Draw ``results`` (the results JSON of a run of ``scenario``) to the image file ``path``."""
+    doc = results if isinstance(results, Results) else Results.model_validate(results)
     import matplotlib
 
     matplotlib.use("Agg")
@@ -27,7 +29,7 @@ def plot_routes(scenario: Scenario, results: Mapping[str, Any], path: str | Path
         for poly in scenario.world_spec.obstacles:
             ax.add_patch(PolygonPatch(poly, closed=True, color="0.55", zorder=1))
 
-        status = {t["id"]: t["status"] for t in results.get("tasks", [])}
+        status = {t.id: t.status.value for t in doc.tasks}
         for task in scenario.tasks:
             done = status.get(task.id) == "done"
             alpha = 1.0 if done else 0.4
@@ -43,30 +45,31 @@ def plot_routes(scenario: Scenario, results: Mapping[str, Any], path: str | Path
                 ax.add_patch(PolygonPatch(task.region, closed=True, fill=False, ls=":", color="tab:purple"))
 
         cmap = plt.get_cmap("tab10")
-        for i, robot in enumerate(results.get("robots", [])):
-            route = robot.get("route") or []
+        for i, robot in enumerate(doc.robots):
+            route = robot.route
             if not route:
                 continue
             colour = cmap(i % 10)
             xs = [p[1] for p in route]
             ys = [p[2] for p in route]
-            ax.plot(xs, ys, "-", lw=1.6, color=colour, label=robot["id"], zorder=4)
+            ax.plot(xs, ys, "-", lw=1.6, color=colour, label=robot.id, zorder=4)
             ax.plot(xs[0], ys[0], "^", ms=8, color=colour, zorder=5)
             ax.plot(xs[-1], ys[-1], "o", ms=4, color=colour, zorder=5)
 
-        for _task_id, route in sorted((results.get("box_routes") or {}).items()):
+        for _task_id, route in sorted(doc.box_routes.items()):
             if route:
                 xs = [p[1] for p in route]
                 ys = [p[2] for p in route]
                 # Above the robots' lines: a pushing robot's route runs along the box's.
                 ax.plot(xs, ys, ":", lw=3.0, color="saddlebrown", alpha=0.9, zorder=5)
 
-        meets = [t for t in results.get("tasks", []) if t.get("meet_point") is not None]
-        for task in meets:
-            x, y = task["meet_point"]
+        for outcome in doc.tasks:
+            if outcome.meet_point is None:
+                continue
+            x, y = outcome.meet_point
             ax.plot(x, y, "X", ms=10, color="crimson", zorder=6)
             ax.annotate(
-                f"meet {task['id']}",
+                f"meet {outcome.id}",
                 (x, y),
                 textcoords="offset points",
                 xytext=(5, -10),
@@ -79,10 +82,7 @@ def plot_routes(scenario: Scenario, results: Mapping[str, Any], path: str | Path
         ax.set_aspect("equal")
         ax.set_xlabel("x (m)")
         ax.set_ylabel("y (m)")
-        ax.set_title(
-            f"{scenario.name}: makespan {results.get('makespan', 0.0):.1f} s, "
-            f"total time {results.get('total_time', 0.0):.1f} s"
-        )
+        ax.set_title(f"{scenario.name}: makespan {doc.makespan:.1f} s, total time {doc.total_time:.1f} s")
         ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, title="robots")
         fig.tight_layout()
         path = Path(path)

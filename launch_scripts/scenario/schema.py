@@ -46,6 +46,7 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, Strict, ValidationError, field_validator
 
+from auctioneer.config import MarketConfig
 from meetpoint import GeometryError, Mover, World, rendezvous
 from protocol.messages import AUCTIONEER_ID, PushTask, RendezvousTask, VisitTask
 
@@ -82,7 +83,6 @@ def _short_repr(value: Any, limit: int = 80) -> str:
 Number = Annotated[float, Strict(), Field(allow_inf_nan=False)]
 NonNegative = Annotated[float, Strict(), Field(ge=0.0, allow_inf_nan=False)]
 Positive = Annotated[float, Strict(), Field(gt=0.0, allow_inf_nan=False)]
-Flag = Annotated[bool, Strict()]
 Text = Annotated[str, Strict()]
 # Same rule as protocol.messages.Identifier, so every id can go on the wire.
 Identifier = Annotated[str, Strict(), Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.\-]+$")]
@@ -183,22 +183,14 @@ TaskSpec = Annotated[VisitSpec | PushSpec | RendezvousSpec, Field(discriminator=
 ProtocolTask = VisitTask | PushTask | RendezvousTask
 
 
-class MarketSpec(_Spec):
-    """How the market runs.  ``bid_window``/``ack_timeout`` are wall seconds in live runs."""
-
-    objective: Literal["makespan", "total-time"] = "makespan"
-    clearing: Literal["sequential", "combinatorial"] = "sequential"
-    team_bids: Flag = True
-    bid_window: Positive = 0.2
-    ack_timeout: Positive = 1.0
-
-
 class SimSpec(_Spec):
     """Simulator settings, in market seconds.
 
     Messages travel in zero time; ``bid_window`` is how long an auction round stays open (0: the
-    round closes once every bid already sent has arrived, so bidding takes no market time);
-    ``horizon`` stops a run that never finishes.
+    round closes once every bid already sent has arrived, so bidding takes no market time) and
+    ``ack_timeout`` how long awarded robots have to acknowledge: the simulator's values for the
+    ``[market]`` (:class:`~auctioneer.config.MarketConfig`) keys of the same names, which are wall
+    seconds of live runs.  ``horizon`` stops a run that never finishes.
     """
 
     bid_window: NonNegative = 0.0
@@ -213,7 +205,7 @@ class _ScenarioFile(_Spec):
     world: WorldSpec
     robots: list[RobotSpec] = Field(min_length=1)
     tasks: list[TaskSpec] = Field(default_factory=list)
-    market: MarketSpec = Field(default_factory=MarketSpec)
+    market: MarketConfig = Field(default_factory=MarketConfig)
     sim: SimSpec = Field(default_factory=SimSpec)
 
 
@@ -229,7 +221,7 @@ class Scenario:
     world_spec: WorldSpec
     robots: tuple[RobotSpec, ...]
     tasks: tuple[VisitSpec | PushSpec | RendezvousSpec, ...]
-    market: MarketSpec
+    market: MarketConfig
     sim: SimSpec
     source: str = "<scenario>"
     description: str = ""
@@ -275,7 +267,7 @@ class Scenario:
 
     def with_market(self, **changes: Any) -> Scenario:
         """A copy with some ``[market]`` keys replaced (e.g. ``team_bids=False``)."""
-        market = MarketSpec.model_validate({**self.market.model_dump(), **changes})
+        market = MarketConfig.model_validate({**self.market.model_dump(exclude_unset=True), **changes})
         return _replace(self, market=market)
 
     def to_toml(self) -> str:
@@ -357,6 +349,7 @@ def scenario_from_dict(data: Mapping[str, Any], source: str = "<scenario>") -> S
         description=spec.description,
     )
     _check_ids(scenario)
+    _check_market(scenario)
     _check_geometry(scenario)
     return scenario
 
@@ -438,6 +431,17 @@ def _check_ids(scenario: Scenario) -> None:
                 f"task {task.id!r} is cancelled before it is released at {task.release_at} s",
                 task.cancel_at,
             )
+
+
+def _check_market(scenario: Scenario) -> None:
+    # A live round needs time for the bids to arrive (the simulator's is [sim] bid_window).
+    if scenario.market.bid_window <= 0.0:
+        raise ScenarioError(
+            scenario.source,
+            "market.bid_window",
+            "must be greater than 0 (wall seconds per round in live runs)",
+            scenario.market.bid_window,
+        )
 
 
 def _check_geometry(scenario: Scenario) -> None:
@@ -629,6 +633,10 @@ def _toml_table(lines: list[str], header: str, data: Mapping[str, Any]) -> None:
             lines.append(f"{key} = {_toml_value(value)}")
 
 
+_MARKET_KEYS = {"objective", "clearing", "team_bids", "bid_window", "ack_timeout"}
+"""The ``[market]`` keys every written scenario spells out (the others only when set)."""
+
+
 def _to_toml(scenario: Scenario) -> str:
     lines = [f"name = {_toml_value(scenario.name)}", f"seed = {scenario.seed}"]
     if scenario.description:
@@ -640,6 +648,7 @@ def _to_toml(scenario: Scenario) -> str:
         data = task.model_dump()
         data = {"id": data.pop("id"), "kind": data.pop("kind"), **data}
         _toml_table(lines, "[[tasks]]", data)
-    _toml_table(lines, "[market]", scenario.market.model_dump())
+    market = scenario.market
+    _toml_table(lines, "[market]", market.model_dump(include=_MARKET_KEYS | market.model_fields_set))
     _toml_table(lines, "[sim]", scenario.sim.model_dump())
     return "\n".join(lines) + "\n"

@@ -39,7 +39,7 @@ _MIN_EDGE = 0.12
 
 
 @dataclass(frozen=True)
-class WorldSpec:
+class GeneratedWorld:
     """A generated world: ``bounds`` (xmin, ymin, xmax, ymax) and obstacle vertex lists (m).
 
     Obstacles are counter-clockwise, without a repeated closing vertex, pairwise at least
@@ -156,7 +156,7 @@ def random_world(
     kinds: Sequence[str] = KINDS,
     gap: float = 0.25,
     cell: float = _CELL,
-) -> WorldSpec:
+) -> GeneratedWorld:
     """A random world whose obstacles have exactly ``target_vertices`` corners in total.
 
     ``kinds`` picks from ``"rect"``, ``"triangle"``, ``"concave"``; ``gap`` (m) is the least
@@ -211,11 +211,11 @@ def random_world(
                 f"could not place obstacle {len(obstacles) + 1} of {len(plan)} "
                 f"(target_vertices={target_vertices}, seed={seed}); lower gap or raise cell"
             )
-    return WorldSpec(bounds=bounds, obstacles=tuple(obstacles), seed=seed, gap=gap)
+    return GeneratedWorld(bounds=bounds, obstacles=tuple(obstacles), seed=seed, gap=gap)
 
 
 def random_free_points(
-    spec: WorldSpec, count: int, rng: np.random.Generator, *, margin: float | None = None
+    spec: GeneratedWorld, count: int, rng: np.random.Generator, *, margin: float | None = None
 ) -> list[Point]:
     """``count`` points uniformly in the bounds, each at least ``margin`` (m) from every obstacle
     and from the boundary (default: half the world's gap), so no library sees a point on an edge."""

@@ -8,6 +8,8 @@ from pathlib import Path
 
 import pytest
 
+from auctioneer.config import MarketConfig
+from launch_scripts.drive.build import market_config
 from launch_scripts.scenario.schema import (
     PushSpec,
     RendezvousSpec,
@@ -267,6 +269,29 @@ def test_bad_bounds(tmp_path: Path) -> None:
 def test_bad_objective(tmp_path: Path) -> None:
     err = _error(tmp_path, _base(tail='[market]\nobjective = "fastest"'))
     _assert_names(err, "market.objective", "'fastest'")
+
+
+def test_market_is_the_auctioneers_config_model_strictly_typed(tmp_path: Path) -> None:
+    s = load_scenario(_write(tmp_path, _base(tail="[market]\nbid_window = 0.5\nmax_idle_rounds = 4")))
+    assert isinstance(s.market, MarketConfig)
+    assert (s.market.bid_window, s.market.max_idle_rounds, s.market.ack_timeout) == (0.5, 4, 1.0)
+    err = _error(tmp_path, _base(tail='[market]\nteam_bids = "yes"'))
+    _assert_names(err, "market.team_bids", "'yes'")
+    err = _error(tmp_path, _base(tail="[market]\nbid_window = 0.0"))
+    _assert_names(err, "market.bid_window", "greater than 0", "0.0")
+
+
+def test_live_and_simulated_market_configs_follow_one_rule(tmp_path: Path) -> None:
+    s = load_scenario(
+        _write(
+            tmp_path, _base(tail="[market]\nbid_window = 0.25\nack_timeout = 0.5\n[sim]\nack_timeout = 2.0")
+        )
+    )
+    sim = market_config(s)
+    assert (sim.bid_window, sim.ack_timeout, sim.join_timeout) == (0.0, 2.0, 5.0)
+    live = market_config(s, time_scale=8.0)
+    assert (live.bid_window, live.ack_timeout, live.join_timeout) == (2.0, 4.0, 40.0)
+    assert (live.objective, live.clearing, live.team_bids) == (s.market.objective, s.market.clearing, True)
 
 
 def test_duplicate_robot_id(tmp_path: Path) -> None:
