@@ -582,7 +582,7 @@ class RobotAgent:
             route=leg.route if with_route else (),
             box_route=leg.box_route if with_route else (),
             meet_point=leg.job.meet_point,
-            auction_id=self._awarded_in.get(leg.task_id),
+            auction_id=self._awarded_in[leg.task_id],  # every leg comes from a committed award
         )
         out.actions.append(Send(to=AUCTIONEER_ID, message=msg))
 

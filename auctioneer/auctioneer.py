@@ -159,7 +159,6 @@ class _Award:
     task_id: str
     plan: PlanSummary
     price: float
-    awarded_at: float
     acks: set[str] = field(default_factory=set)
     committed: bool = False
     withdrawn_by: str = ""
@@ -197,7 +196,6 @@ class _Task:
 class _Round:
     auction_id: str
     number: int
-    opened_at: float
     deadline: float
     task_ids: tuple[str, ...]
     state: RoundState = RoundState.ANNOUNCED
@@ -546,7 +544,6 @@ class Auctioneer:
         rnd = _Round(
             auction_id=f"a{number}",
             number=number,
-            opened_at=now,
             deadline=now + self.market.bid_window,
             task_ids=task_ids,
         )
@@ -756,7 +753,6 @@ class Auctioneer:
                 task_id=rec.task.id,
                 plan=bid.plan,
                 price=bid.price,
-                awarded_at=now,
             )
             rec.award = rnd.awards[rec.task.id] = award
             rec.awards += 1
@@ -920,7 +916,7 @@ class Auctioneer:
             and not award.withdrawn
             and msg.sender in award.plan.robots
             # a late report about a withdrawn award of the same task is not about this one
-            and msg.auction_id in (None, award.auction_id)
+            and msg.auction_id == award.auction_id
         )
         if award is None or not current or rec.state not in HELD_TASK_STATES:
             if not current and msg.sender in rec.former_holders and msg.route:

@@ -218,11 +218,3 @@ def next_task_state(state: TaskState, event: TaskEvent) -> TaskState:
         return TASK_TRANSITIONS[state][event]
     except KeyError:
         raise TransitionRefused(_task_refusal(state, event), "task", state, event) from None
-
-
-def round_allows(state: RoundState, event: RoundEvent) -> bool:
-    return event in ROUND_TRANSITIONS[state]
-
-
-def task_allows(state: TaskState, event: TaskEvent) -> bool:
-    return event in TASK_TRANSITIONS[state]

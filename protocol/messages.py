@@ -85,7 +85,6 @@ class PlanSummary(_Frozen):
 
     ``robots`` lists the bidders in the order the plan uses them (for a push, the robot that reaches
     the box first comes first).  ``meet_point``/``meet_time`` are set for pair plans.
-    ``route`` is the box's (push) or the first robot's polyline, for display only.
     """
 
     robots: tuple[Identifier, ...] = Field(min_length=1, max_length=2)
@@ -189,7 +188,7 @@ class TaskProgress(_Envelope):
 
     ``auction_id`` names the auction whose award the report is about, so the auctioneer can tell a
     late report about an award it withdrew from one about the task's current award (the same robot
-    may be awarded the same task again).  ``None`` only from senders that predate the field.
+    may be awarded the same task again).
     """
 
     kind: Literal["task_progress"] = "task_progress"
@@ -200,7 +199,7 @@ class TaskProgress(_Envelope):
     route: tuple[TimedPoint, ...] = ()
     box_route: tuple[TimedPoint, ...] = ()
     meet_point: Point | None = None
-    auction_id: Identifier | None = None
+    auction_id: Identifier
 
 
 class CancelTask(_Envelope):

@@ -18,8 +18,6 @@ from auctioneer.lifecycle import (
     TransitionRefused,
     next_round_state,
     next_task_state,
-    round_allows,
-    task_allows,
 )
 from protocol.codec import ProtocolError
 
@@ -27,30 +25,119 @@ TASK_PAIRS = list(itertools.product(TaskState, TaskEvent))
 ROUND_PAIRS = list(itertools.product(RoundState, RoundEvent))
 
 
+def _table(text: str) -> dict[tuple[str, str], str]:
+    rows = (line.split() for line in text.strip().splitlines())
+    return {(state, event): after for state, event, after in rows}
+
+
+# The lifecycle as docs/CONTRACTS.md describes it, written out: (state, event) -> next state.
+# Every pair not listed is refused.
+EXPECTED_TASK = _table(
+    """
+    pending release open
+    pending cancel cancelled
+    open bid open
+    open team_reply open
+    open award awarded
+    open idle_round open
+    open give_up failed
+    open cancel cancelled
+    awarded ack awarded
+    awarded all_acked committed
+    awarded refusal open
+    awarded ack_timeout open
+    awarded started awarded
+    awarded done awarded
+    awarded reported_failed open
+    awarded robot_lost open
+    awarded cancel cancelled
+    committed started in_progress
+    committed done in_progress
+    committed all_done done
+    committed reported_failed open
+    committed robot_lost open
+    committed cancel cancelled
+    in_progress started in_progress
+    in_progress done in_progress
+    in_progress all_done done
+    in_progress reported_failed open
+    in_progress robot_lost open
+    in_progress cancel cancelled
+    """
+)
+EXPECTED_ROUND = _table(
+    """
+    announced bid announced
+    announced team_reply announced
+    announced deadline clearing
+    clearing awards_sent awarding
+    clearing nothing_to_award closed
+    awarding ack awarding
+    awarding settled closed
+    awarding ack_timeout closed
+    """
+)
+# Refusal codes the auctioneer counts (results "refusals"), for the round's refused pairs.
+EXPECTED_ROUND_REFUSALS = {
+    ("clearing", "bid"): "late_bid",
+    ("awarding", "bid"): "late_bid",
+    ("closed", "bid"): "closed_auction",
+    ("clearing", "team_reply"): "late_team_reply",
+    ("awarding", "team_reply"): "late_team_reply",
+    ("closed", "team_reply"): "closed_auction",
+    ("announced", "ack"): "ack_not_awarded",
+    ("clearing", "ack"): "ack_not_awarded",
+    ("closed", "ack"): "late_ack",
+}
+
+
+def _expected_task_refusal(state: str, event: str) -> str:
+    if state in ("done", "failed", "cancelled"):
+        return "task_finished"
+    if event in ("bid", "team_reply"):
+        return "task_not_open"
+    if event in ("ack", "all_acked", "refusal"):
+        return "ack_not_awarded"
+    if event in ("started", "done", "all_done", "reported_failed"):
+        return "progress_not_holder"
+    return "not_allowed"
+
+
+def test_the_tables_allow_exactly_the_documented_pairs() -> None:
+    assert len(EXPECTED_TASK) == 29 and len(EXPECTED_ROUND) == 8
+    task_allowed = {(s.value, e.value) for s, row in TASK_TRANSITIONS.items() for e in row}
+    round_allowed = {(s.value, e.value) for s, row in ROUND_TRANSITIONS.items() for e in row}
+    assert task_allowed == set(EXPECTED_TASK)
+    assert round_allowed == set(EXPECTED_ROUND)
+
+
 @pytest.mark.parametrize(("state", "event"), TASK_PAIRS)
-def test_every_task_pair_lands_in_a_state_or_is_refused_with_a_reason(
+def test_every_task_pair_lands_in_its_state_or_is_refused_with_its_reason(
     state: TaskState, event: TaskEvent
 ) -> None:
-    if task_allows(state, event):
-        assert next_task_state(state, event) in TaskState
+    expected = EXPECTED_TASK.get((state.value, event.value))
+    if expected is not None:
+        assert next_task_state(state, event) == TaskState(expected)
     else:
         with pytest.raises(TransitionRefused) as info:
             next_task_state(state, event)
-        assert info.value.reason and info.value.state == state and info.value.event == event
+        assert info.value.reason == _expected_task_refusal(state.value, event.value)
+        assert info.value.state == state and info.value.event == event
         assert state.value in str(info.value) and event.value in str(info.value)
         assert isinstance(info.value, ProtocolError)
 
 
 @pytest.mark.parametrize(("state", "event"), ROUND_PAIRS)
-def test_every_round_pair_lands_in_a_state_or_is_refused_with_a_reason(
+def test_every_round_pair_lands_in_its_state_or_is_refused_with_its_reason(
     state: RoundState, event: RoundEvent
 ) -> None:
-    if round_allows(state, event):
-        assert next_round_state(state, event) in RoundState
+    expected = EXPECTED_ROUND.get((state.value, event.value))
+    if expected is not None:
+        assert next_round_state(state, event) == RoundState(expected)
     else:
         with pytest.raises(TransitionRefused) as info:
             next_round_state(state, event)
-        assert info.value.reason
+        assert info.value.reason == EXPECTED_ROUND_REFUSALS.get((state.value, event.value), "not_allowed")
 
 
 def test_tables_cover_every_state() -> None:

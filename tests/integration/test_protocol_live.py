@@ -179,15 +179,16 @@ def test_every_misbehaviour_is_refused_with_a_reason_and_the_auction_completes(
     send(raw_peer, AwardAck(**envelope("r2"), auction_id=a2, task_id="v2", accepted=True))
 
     now = clock.now()
-    for robot, task, (x, y), goal in (
-        ("r1", "v1", POSITIONS["r1"], (2.0, 1.0)),
-        ("r2", "v2", POSITIONS["r2"], (9.0, 8.0)),
+    for robot, auction, task, (x, y), goal in (
+        ("r1", a1, "v1", POSITIONS["r1"], (2.0, 1.0)),
+        ("r2", a2, "v2", POSITIONS["r2"], (9.0, 8.0)),
     ):
         route = ((now, x, y), (now + 1.0, goal[0], goal[1]))
-        send(raw_peer, TaskProgress(**envelope(robot), task_id=task, status="started", time=now, route=()))
+        progress = {"auction_id": auction, "task_id": task}
+        send(raw_peer, TaskProgress(**envelope(robot), **progress, status="started", time=now, route=()))
         send(
             raw_peer,
-            TaskProgress(**envelope(robot), task_id=task, status="done", time=now + 1.0, route=route),
+            TaskProgress(**envelope(robot), **progress, status="done", time=now + 1.0, route=route),
         )
 
     assert auctioneer.wait(timeout=30) == 0, auctioneer.log()

@@ -271,7 +271,9 @@ def test_encode_refuses_an_unknown_version_as_our_bug() -> None:
 
 def test_encode_refuses_an_oversize_frame() -> None:
     route = tuple((float(i), 1.0, 2.0) for i in range(MAX_FRAME_BYTES // 10))
-    msg = TaskProgress(swarm="s", sender="r1", msg_id="m", task_id="t", status="done", time=1.0, route=route)
+    msg = TaskProgress(
+        swarm="s", sender="r1", msg_id="m", auction_id="a1", task_id="t", status="done", time=1.0, route=route
+    )
     with pytest.raises(LocalProtocolError) as info:
         encode(msg)
     assert info.value.reason == "oversize_frame"

@@ -205,10 +205,19 @@ class Market:
             )
         )
 
+    def awarded_in(self, task: str) -> str:
+        """The auction of the last award of ``task`` the auctioneer sent (or of the current round)."""
+        awards = [s.message for s in sends(self.history, "award") if s.message.task_id == task]
+        if awards:
+            return str(awards[-1].auction_id)
+        return self.auctioneer.current_auction or "a0"
+
     def progress(
         self, robot: str, task: str, status: str, time: float | None = None, **kw: Any
     ) -> list[Action]:
+        """``robot`` reports on ``task`` (about the task's last award unless ``auction_id=``)."""
         at = kw.pop("at", None)
+        kw.setdefault("auction_id", self.awarded_in(task))
         return self.deliver(
             TaskProgress(
                 swarm=SWARM,

@@ -136,7 +136,7 @@ def messages(
             route=st.lists(TIMED, max_size=4).map(tuple),
             box_route=st.lists(TIMED, max_size=3).map(tuple),
             meet_point=st.one_of(st.none(), POINT),
-            auction_id=st.one_of(st.none(), aid),
+            auction_id=aid,
         ),
         "cancel": st.builds(CancelTask, **env, task_id=tid, reason=REASON),
     }
