@@ -149,10 +149,6 @@ class EventLoop:
         """At market time ``at`` robot ``robot`` dies (``lost``) or joins."""
         self._push(at, PEER, _PeerEvent(robot, lost))
 
-    @property
-    def pending(self) -> int:
-        return len(self._queue) + len(self.timers)
-
     def _next_time(self) -> float | None:
         timer_at = self.timers.next_at()
         if not self._queue:

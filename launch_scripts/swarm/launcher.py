@@ -318,7 +318,6 @@ class SwarmWatch:
     clock: Any = None
     messages: Counter[str] = field(default_factory=Counter)
     bytes_seen: int = 0
-    undecodable: int = 0
     announced: dict[str, float] = field(default_factory=dict)
     """auction id -> Unix time the call for bids was seen."""
     deadlines: dict[str, float] = field(default_factory=dict)
@@ -397,8 +396,7 @@ class SwarmWatch:
         try:
             message = decode(data)
         except ProtocolError:
-            self.undecodable += 1
-            return
+            return  # not a market frame: nothing to count
         self.messages[message.kind] += 1
         self.bytes_seen += len(data)
         if isinstance(message, CallForBids):

@@ -12,7 +12,9 @@ import math
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
+import numpy as np
 import pytest
 from shapely.geometry import Polygon, box
 
@@ -75,6 +77,48 @@ def test_figures_writes_every_figure_as_a_png(tmp_path: Path, capsys: pytest.Cap
     ]
     for path in written:
         assert_png(path)
+
+
+def test_figure_2_draws_the_closed_form_locus_and_meet_points(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Fig. 2's robots (ERRATA): R1 at (0, 0), 2 m/s from 0 s; R2 at (1, 0), 1 m/s from 0.2 s.
+
+    A meet point q at time t has |q| = 2 t and |q - (1, 0)| = t - 0.2; the robots can meet from
+    t = 0.4 s (head on: 2 t + (t - 0.2) = 1) to t = 0.8 s (R1 catching up: 2 t - (t - 0.2) = 1).
+    """
+    from launch_scripts.plots import figures
+
+    drawn: list[Any] = []
+    real_save = figures.save
+
+    def keep(fig: Any, path: Path, dpi: int) -> Path:
+        drawn.append(fig)
+        return real_save(fig, path, dpi)
+
+    monkeypatch.setattr(figures, "save", keep)
+    assert_png(figures.figure2(tmp_path, 50))
+    (ax,) = drawn[0].axes
+    (locus,) = [line for line in ax.get_lines() if line.get_label().startswith("meet locus")]
+    assert locus.get_label() == "meet locus, t in [0.4 s, 0.8 s]"
+    points = np.column_stack([locus.get_xdata(), locus.get_ydata()])
+    assert len(points) > 100
+    t = np.hypot(points[:, 0], points[:, 1]) / 2.0  # from |q| = 2 t
+    assert np.all((t > 0.4 - 1e-6) & (t < 0.8 + 1e-6))
+    np.testing.assert_allclose(np.hypot(points[:, 0] - 1.0, points[:, 1]), t - 0.2, atol=1e-9)
+    # the loop reaches both ends of the window: the head-on and the catch-up meetings
+    assert t.min() == pytest.approx(0.4, abs=1e-6) and t.max() == pytest.approx(0.8, abs=1e-6)
+
+    # the candidate meet points at t = 0.68 s: circles r1 = 1.36 m round R1, r2 = 0.48 m round R2
+    r1, r2 = 1.36, 0.48
+    x = (r1**2 - r2**2 + 1.0) / 2.0
+    y = math.sqrt(r1**2 - x**2)
+    (candidates,) = [c for c in ax.collections if c.get_label().startswith("candidate meet points")]
+    found = sorted(map(tuple, np.asarray(candidates.get_offsets()).tolist()), key=lambda q: q[1])
+    assert found == [pytest.approx((x, -y), abs=1e-9), pytest.approx((x, y), abs=1e-9)]
+    labels = [line.get_label() for line in ax.patches]
+    assert "R1 reach at t = 0.68 s (r = 1.36 m)" in labels
+    assert "R2 reach at t = 0.68 s (r = 0.48 m)" in labels
 
 
 def test_figures_only_draws_the_chosen_ones(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
