@@ -119,7 +119,8 @@ class RobotAgent:
 
     ``max_partners``: how many peers it invites per pair task and auction.  ``start_margin`` (s):
     added to an auction's deadline to get the earliest start of awarded work.  ``share_state``:
-    also broadcast its ``RobotState`` to peers (they use it to pick partners).
+    also broadcast its ``RobotState`` to peers (they use it to pick partners).  ``geometry``: the
+    memoised paths to use (default: new ones for ``world``), e.g. ones planned before it starts.
     """
 
     def __init__(
@@ -133,6 +134,7 @@ class RobotAgent:
         max_partners: int = 3,
         start_margin: float = 0.0,
         share_state: bool = True,
+        geometry: Geometry | None = None,
     ) -> None:
         if robot_id in (AUCTIONEER_ID, BROADCAST) or not robot_id:
             raise ValueError(f"robot_id {robot_id!r} is reserved or empty")
@@ -151,7 +153,7 @@ class RobotAgent:
         self.max_partners = max_partners
         self.start_margin = float(start_margin)
         self.share_state = share_state
-        self.geometry = Geometry(world)
+        self.geometry = geometry if geometry is not None else Geometry(world)
         self.schedule = Schedule(geometry=self.geometry, speed=self.speed, origin_position=pos)
         self.pair_quotes = PairQuotes(self.geometry)
         self._peers: dict[str, Availability | None] = {}
@@ -581,7 +583,7 @@ class RobotAgent:
             route=leg.route if with_route else (),
             box_route=leg.box_route if with_route else (),
             meet_point=leg.job.meet_point,
-            auction_id=self._awarded_in.get(leg.task_id),
+            auction_id=self._awarded_in[leg.task_id],  # every leg comes from a committed award
         )
         out.actions.append(Send(to=AUCTIONEER_ID, message=msg))
 

@@ -50,6 +50,7 @@ from auctioneer.lifecycle import (
     next_round_state,
     next_task_state,
 )
+from auctioneer.results import MarketResults
 from protocol.actions import (
     BROADCAST,
     Action,
@@ -158,7 +159,6 @@ class _Award:
     task_id: str
     plan: PlanSummary
     price: float
-    awarded_at: float
     acks: set[str] = field(default_factory=set)
     committed: bool = False
     withdrawn_by: str = ""
@@ -196,7 +196,6 @@ class _Task:
 class _Round:
     auction_id: str
     number: int
-    opened_at: float
     deadline: float
     task_ids: tuple[str, ...]
     state: RoundState = RoundState.ANNOUNCED
@@ -545,7 +544,6 @@ class Auctioneer:
         rnd = _Round(
             auction_id=f"a{number}",
             number=number,
-            opened_at=now,
             deadline=now + self.market.bid_window,
             task_ids=task_ids,
         )
@@ -755,7 +753,6 @@ class Auctioneer:
                 task_id=rec.task.id,
                 plan=bid.plan,
                 price=bid.price,
-                awarded_at=now,
             )
             rec.award = rnd.awards[rec.task.id] = award
             rec.awards += 1
@@ -919,7 +916,7 @@ class Auctioneer:
             and not award.withdrawn
             and msg.sender in award.plan.robots
             # a late report about a withdrawn award of the same task is not about this one
-            and msg.auction_id in (None, award.auction_id)
+            and msg.auction_id == award.auction_id
         )
         if award is None or not current or rec.state not in HELD_TASK_STATES:
             if not current and msg.sender in rec.former_holders and msg.route:
@@ -1108,7 +1105,8 @@ class Auctioneer:
         )
 
     def results(self) -> dict[str, Any]:
-        """The results JSON of docs/CONTRACTS.md (the driver adds ``scenario`` and ``seed``)."""
+        """The results JSON of docs/CONTRACTS.md, through :class:`~auctioneer.results.MarketResults`
+        (the driver adds ``scenario`` and ``seed``: :func:`~auctioneer.results.results_document`)."""
         tasks = []
         for rec in self._tasks.values():
             award = rec.award
@@ -1141,18 +1139,20 @@ class Auctioneer:
             for rec in self._tasks.values()
             if isinstance(rec.task, PushTask) and rec.state is TaskState.DONE and rec.box_route
         }
-        return {
-            "objective": self.market.objective,
-            "clearing": self.market.clearing,
-            "makespan": self._makespan(),
-            "total_time": self._total_time(),
-            "tasks": tasks,
-            "robots": robots,
-            "box_routes": box_routes,
-            "rounds": len(self._rounds),
-            "refusals": self.refusals,
-            "reauctions": [dict(r) for r in self._reauctions],
-        }
+        return MarketResults.model_validate(
+            {
+                "objective": self.market.objective,
+                "clearing": self.market.clearing,
+                "makespan": self._makespan(),
+                "total_time": self._total_time(),
+                "tasks": tasks,
+                "robots": robots,
+                "box_routes": box_routes,
+                "rounds": len(self._rounds),
+                "refusals": self.refusals,
+                "reauctions": self._reauctions,
+            }
+        ).to_json()
 
     def _route(self, robot: _Robot) -> list[list[float]]:
         """The robot's timed waypoints: its start, then its task routes in time order."""

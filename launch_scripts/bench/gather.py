@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 
 from launch_scripts.bench.child import stream_child
-from launch_scripts.scenario.worldgen import Point, WorldSpec, random_free_points, random_world
+from launch_scripts.scenario.worldgen import GeneratedWorld, Point, random_free_points, random_world
 
 TOLERANCE = 1e-9
 
@@ -44,7 +44,7 @@ class GatherQuery:
     ready: tuple[float, ...]
 
 
-def random_queries(spec: WorldSpec, n: int, count: int, rng: np.random.Generator) -> list[GatherQuery]:
+def random_queries(spec: GeneratedWorld, n: int, count: int, rng: np.random.Generator) -> list[GatherQuery]:
     side = spec.bounds[2] - spec.bounds[0]
     out = []
     for q in range(count):
@@ -65,7 +65,7 @@ def solve(world: Any, q: GatherQuery, search: str) -> tuple[float, Any]:
     return time.perf_counter() - t0, g
 
 
-def _child(spec: WorldSpec, queries: list[GatherQuery], conn: Any) -> None:
+def _child(spec: GeneratedWorld, queries: list[GatherQuery], conn: Any) -> None:
     try:
         from meetpoint import World
 
@@ -91,7 +91,7 @@ def _child(spec: WorldSpec, queries: list[GatherQuery], conn: Any) -> None:
 
 @dataclass
 class Cell:
-    spec: WorldSpec
+    spec: GeneratedWorld
     movers: int
     queries: list[GatherQuery]
     nodes: int | None = None
@@ -100,7 +100,7 @@ class Cell:
     note: str = ""
 
 
-def run_cell(spec: WorldSpec, n: int, queries: list[GatherQuery], budget_s: float) -> Cell:
+def run_cell(spec: GeneratedWorld, n: int, queries: list[GatherQuery], budget_s: float) -> Cell:
     cell = Cell(spec, n, queries)
 
     def on_message(msg: tuple[Any, ...]) -> bool:

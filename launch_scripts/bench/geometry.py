@@ -41,7 +41,7 @@ from typing import Any
 import numpy as np
 
 from launch_scripts.bench.child import stream_child
-from launch_scripts.scenario.worldgen import Point, WorldSpec, random_free_points, random_world
+from launch_scripts.scenario.worldgen import GeneratedWorld, Point, random_free_points, random_world
 from meetpoint.types import polyline_length
 
 ENGINES = ("world", "extremitypathfinder", "pyvisgraph")
@@ -53,7 +53,7 @@ Query = Callable[[Point, Point], tuple[float, list[Point]]]
 # --- engines: build(spec) -> query(a, b) -> (length, path) ------------------------------------
 
 
-def build_world(spec: WorldSpec) -> Query:
+def build_world(spec: GeneratedWorld) -> Query:
     from meetpoint import World
 
     world = World(**spec.as_kwargs())  # type: ignore[arg-type]
@@ -72,7 +72,7 @@ def build_world(spec: WorldSpec) -> Query:
     return query
 
 
-def build_extremitypathfinder(spec: WorldSpec) -> Query:
+def build_extremitypathfinder(spec: GeneratedWorld) -> Query:
     from extremitypathfinder import PolygonEnvironment
 
     xmin, ymin, xmax, ymax = spec.bounds
@@ -90,7 +90,7 @@ def build_extremitypathfinder(spec: WorldSpec) -> Query:
     return query
 
 
-def build_pyvisgraph(spec: WorldSpec) -> Query:
+def build_pyvisgraph(spec: GeneratedWorld) -> Query:
     # pyvisgraph has no outer boundary.  That is harmless here: obstacles lie inside the convex
     # bounds, so every shortest path between points in the bounds stays inside them (its corners
     # are obstacle corners, and the bounds are convex).
@@ -111,7 +111,7 @@ def build_pyvisgraph(spec: WorldSpec) -> Query:
     return query
 
 
-BUILDERS: dict[str, Callable[[WorldSpec], Query]] = {
+BUILDERS: dict[str, Callable[[GeneratedWorld], Query]] = {
     "world": build_world,
     "extremitypathfinder": build_extremitypathfinder,
     "pyvisgraph": build_pyvisgraph,
@@ -137,7 +137,9 @@ def engine_version(engine: str) -> str:
 # --- the child process ----------------------------------------------------------------------
 
 
-def _child(engine: str, spec: WorldSpec, pairs: list[tuple[Point, Point]], warm_up: bool, conn: Any) -> None:
+def _child(
+    engine: str, spec: GeneratedWorld, pairs: list[tuple[Point, Point]], warm_up: bool, conn: Any
+) -> None:
     """Warm up (imports, numba compilation or cache loading: once-per-process costs) unless
     ``warm_up`` is False, then time the build and each query, in wall and CPU seconds; stream the
     results to the parent.  Without the warm-up the first build includes the engine's import and
@@ -192,7 +194,7 @@ class EngineResult:
 
 
 def run_engine(
-    engine: str, spec: WorldSpec, pairs: list[tuple[Point, Point]], budget_s: float, warm_up: bool = True
+    engine: str, spec: GeneratedWorld, pairs: list[tuple[Point, Point]], budget_s: float, warm_up: bool = True
 ) -> EngineResult:
     """Run one engine in a spawned child; stop it once it has used ``budget_s`` seconds."""
     result = EngineResult(engine)
@@ -249,13 +251,15 @@ class FirstRun:
 @dataclass
 class SizeResult:
     target: int
-    spec: WorldSpec
+    spec: GeneratedWorld
     results: dict[str, EngineResult]
     world_self_diff: float | None  # World: distance() vs length of path()
     first: dict[str, FirstRun] = field(default_factory=dict)
 
 
-def first_runs(engine: str, spec: WorldSpec, pairs: list[tuple[Point, Point]], budget_s: float) -> FirstRun:
+def first_runs(
+    engine: str, spec: GeneratedWorld, pairs: list[tuple[Point, Point]], budget_s: float
+) -> FirstRun:
     """Two fresh children without warm-up sharing a new numba cache directory: the first finds it
     empty (a first run after installation: numba compiles), the second finds it filled."""
     saved = os.environ.get("NUMBA_CACHE_DIR")
@@ -416,7 +420,7 @@ def markdown_table(rows: list[list[str]], headers: Sequence[str] = HEADERS) -> s
     return "\n".join(lines)
 
 
-def profile_world(spec: WorldSpec, pairs: list[tuple[Point, Point]], top: int = 25) -> str:
+def profile_world(spec: GeneratedWorld, pairs: list[tuple[Point, Point]], top: int = 25) -> str:
     """cProfile of World's build and its queries on ``spec``; the hotspots as text."""
     warm = random_world(WARM_VERTICES, seed=12345)  # once-per-process costs out of the profile
     build_world(warm)(*random_free_points(warm, 2, np.random.default_rng(1)))

@@ -13,7 +13,6 @@ robots ``--connect``), or point everything at a zenoh router.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 import time
@@ -24,11 +23,6 @@ DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
 """Where a stand-alone auctioneer listens and a stand-alone robot connects."""
 DEFAULT_TIME_SCALE = 10.0
 """Market seconds per wall second (robots move ten times faster than real time)."""
-
-
-JOIN_TIMEOUT = 5.0
-"""Wall seconds the market waits for robots' first RobotState after it starts (the robots'
-liveliness tokens are already up by then, so this only matters on a very loaded machine)."""
 
 
 def add_common_arguments(parser: argparse.ArgumentParser) -> None:
@@ -86,24 +80,6 @@ def load_live_scenario(args: argparse.Namespace) -> Any:
     return scenario
 
 
-def live_market_config(scenario: Any, time_scale: float) -> Any:
-    """The auctioneer's :class:`MarketConfig` for a live run.
-
-    ``[market] bid_window`` and ``ack_timeout`` (and :data:`JOIN_TIMEOUT`) are wall seconds; the
-    state machine counts in market seconds, so they are multiplied by ``time_scale``.
-    """
-    from auctioneer.config import MarketConfig
-
-    return MarketConfig(
-        objective=scenario.market.objective,
-        clearing=scenario.market.clearing,
-        team_bids=scenario.market.team_bids,
-        bid_window=scenario.market.bid_window * time_scale,
-        ack_timeout=scenario.market.ack_timeout * time_scale,
-        join_timeout=JOIN_TIMEOUT * time_scale,
-    )
-
-
 def _fail(message: str, code: int = 2) -> int:
     print(f"meetmarket auctioneer: error: {message}", file=sys.stderr)
     return code
@@ -136,15 +112,9 @@ def run(args: argparse.Namespace) -> int:
     except ZenohConfigError as error:
         return _fail(str(error))
 
-    from auctioneer.auctioneer import Auctioneer
+    from launch_scripts.drive.build import build_auctioneer
 
-    machine = Auctioneer(
-        swarm,
-        scenario.protocol_tasks(),
-        live_market_config(scenario, args.time_scale),
-        scenario.robot_ids,
-        cancellations=scenario.cancellations,
-    )
+    machine = build_auctioneer(scenario, swarm=swarm, time_scale=args.time_scale)
     logger = configure_logging("auctioneer", args.log_level)
     started = time.time()
     try:
@@ -163,17 +133,22 @@ def run(args: argparse.Namespace) -> int:
         return _fail(str(error))
     if report.reason != "finished":
         return report.exit_code or 1
-    results = dict(machine.results())
-    results["scenario"] = scenario.name
-    results["seed"] = scenario.seed
-    results["live"] = {
+    from auctioneer.results import results_document
+    from launch_scripts.evaluation.results import ResultsError, results_text
+
+    live = {
         "swarm": swarm,
         "time_scale": args.time_scale,
         "bid_window_wall": scenario.market.bid_window,
         "wall_seconds": round(time.time() - started, 3),
         "auctioneer": report.stats,
     }
-    text = json.dumps(results, indent=2, allow_nan=False) + "\n"
+    try:
+        text = results_text(
+            results_document(machine.results(), scenario=scenario.name, seed=scenario.seed, live=live)
+        )
+    except (ResultsError, ValueError) as error:
+        return _fail(f"the market produced invalid results: {error}", 1)
     if args.out:
         write_atomically(Path(args.out), text)
     else:

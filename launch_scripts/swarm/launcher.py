@@ -43,6 +43,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from launch_scripts.drive.signals import stop_on_signals
+
 if TYPE_CHECKING:
     from launch_scripts.scenario.schema import Scenario
 
@@ -316,7 +318,6 @@ class SwarmWatch:
     clock: Any = None
     messages: Counter[str] = field(default_factory=Counter)
     bytes_seen: int = 0
-    undecodable: int = 0
     announced: dict[str, float] = field(default_factory=dict)
     """auction id -> Unix time the call for bids was seen."""
     deadlines: dict[str, float] = field(default_factory=dict)
@@ -395,8 +396,7 @@ class SwarmWatch:
         try:
             message = decode(data)
         except ProtocolError:
-            self.undecodable += 1
-            return
+            return  # not a market frame: nothing to count
         self.messages[message.kind] += 1
         self.bytes_seen += len(data)
         if isinstance(message, CallForBids):
@@ -513,19 +513,8 @@ def _default_timeout(scenario: Scenario, time_scale: float) -> float:
 def _interruptible() -> Iterator[threading.Event]:
     """An event set by SIGINT/SIGTERM while the block runs (main thread only)."""
     stop = threading.Event()
-    if threading.current_thread() is not threading.main_thread():
+    with stop_on_signals(stop.set):
         yield stop
-        return
-
-    def handler(signum: int, frame: Any) -> None:
-        stop.set()
-
-    previous = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
-    try:
-        yield stop
-    finally:
-        for s, old in previous.items():
-            signal.signal(s, old)
 
 
 class Interrupted(SwarmError):
@@ -827,7 +816,12 @@ def _collect_results(
             f"the auctioneer exited with code {code} without results "
             f"(logs: {supervisor.log_dir}):\n{auctioneer.log_tail()}"
         )
-    results: dict[str, Any] = json.loads(results_file.read_text(encoding="utf-8"))
+    from auctioneer.results import validate_results
+
+    try:
+        results = validate_results(json.loads(results_file.read_text(encoding="utf-8"))).to_json()
+    except ValueError as error:  # not JSON, or not the results JSON
+        raise SwarmError(f"{results_file}: {error}") from None
     market_end = results_file.stat().st_mtime  # written the moment the market finished
     live = dict(results.get("live", {}))
     latencies = watch.latencies()
