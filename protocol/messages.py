@@ -14,7 +14,14 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, TypeAdapter
+from pydantic import Field, TypeAdapter
+
+from protocol.fields import Finite as Finite
+from protocol.fields import Frozen, Identifier, NonNegative, Point, Positive, TimedPoint
+from protocol.tasks import TASK_KINDS, WireTask, rebuild_models
+from protocol.tasks.push import PushTask as PushTask
+from protocol.tasks.rendezvous import RendezvousTask as RendezvousTask
+from protocol.tasks.visit import VisitTask as VisitTask
 
 PROTOCOL_VERSION = 1
 KNOWN_PROTOCOL_VERSIONS: frozenset[int] = frozenset({1})
@@ -22,65 +29,16 @@ KNOWN_PROTOCOL_VERSIONS: frozenset[int] = frozenset({1})
 AUCTIONEER_ID = "auctioneer"
 """The sender id of the auctioneer; robots may not use it."""
 
-Finite = Annotated[float, Field(allow_inf_nan=False)]
-NonNegative = Annotated[float, Field(ge=0.0, allow_inf_nan=False)]
-Positive = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
-Identifier = Annotated[str, Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.\-]+$")]
-Point = tuple[Finite, Finite]
-"""A point (x, y) in metres."""
-TimedPoint = tuple[NonNegative, Finite, Finite]
-"""A timed waypoint (t, x, y): seconds, metres, metres."""
-
-
-class _Frozen(BaseModel):
-    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
-
-
 # --------------------------------------------------------------------------- tasks
 
-
-class VisitTask(_Frozen):
-    """One robot goes to ``location`` and stays ``service_time`` seconds."""
-
-    kind: Literal["visit"] = "visit"
-    id: Identifier
-    location: Point
-    service_time: NonNegative = 0.0
-    release_at: NonNegative = 0.0
-
-
-class PushTask(_Frozen):
-    """A box at ``box`` must reach ``goal``.
-
-    One robot pushes at ``solo_speed`` (0: the box needs two robots), two together at
-    ``joint_speed`` (m/s).
-    """
-
-    kind: Literal["push"] = "push"
-    id: Identifier
-    box: Point
-    goal: Point
-    solo_speed: NonNegative
-    joint_speed: Positive
-    release_at: NonNegative = 0.0
-
-
-class RendezvousTask(_Frozen):
-    """Two robots must meet (optionally inside ``region``, a polygon); done when both are there."""
-
-    kind: Literal["rendezvous"] = "rendezvous"
-    id: Identifier
-    region: tuple[Point, ...] | None = Field(default=None, min_length=3)
-    release_at: NonNegative = 0.0
-
-
-Task = Annotated[VisitTask | PushTask | RendezvousTask, Field(discriminator="kind")]
-TASK_ADAPTER: TypeAdapter[VisitTask | PushTask | RendezvousTask] = TypeAdapter(Task)
+# The task kinds live in protocol/tasks/ (one module each); the union is the registered kinds.
+Task = Annotated[WireTask, TASK_KINDS.wire_union()]
+TASK_ADAPTER: TypeAdapter[WireTask] = TypeAdapter(Task)
 
 Objective = Literal["makespan", "total-time"]
 
 
-class PlanSummary(_Frozen):
+class PlanSummary(Frozen):
     """What a bid promises: when work starts and ends, and where a pair meets.
 
     ``robots`` lists the bidders in the order the plan uses them (for a push, the robot that reaches
@@ -88,7 +46,8 @@ class PlanSummary(_Frozen):
     ``route`` is the box's (push) or the first robot's polyline, for display only.
     """
 
-    robots: tuple[Identifier, ...] = Field(min_length=1, max_length=2)
+    robots: Annotated[tuple[Identifier, ...], Field(min_length=1), TASK_KINDS.team_bound()]
+    """At most the largest team size of any task kind (:mod:`protocol.tasks`)."""
     start_time: NonNegative
     finish_time: NonNegative
     meet_point: Point | None = None
@@ -98,7 +57,7 @@ class PlanSummary(_Frozen):
 # --------------------------------------------------------------------------- envelope
 
 
-class _Envelope(_Frozen):
+class _Envelope(Frozen):
     v: int = PROTOCOL_VERSION
     swarm: Identifier
     sender: Identifier
@@ -218,3 +177,13 @@ Message = Annotated[
 MESSAGE_ADAPTER: TypeAdapter[
     RobotState | CallForBids | Bid | TeamInvite | TeamReply | Award | AwardAck | TaskProgress | CancelTask
 ] = TypeAdapter(Message)
+
+
+def _rebuild() -> None:
+    """A task kind was registered: rebuild every model holding the task union or a team."""
+    rebuild_models(PlanSummary, CallForBids, Bid, Award)()
+    for adapter in (TASK_ADAPTER, MESSAGE_ADAPTER):
+        adapter.rebuild(force=True)
+
+
+TASK_KINDS.on_change(_rebuild)

@@ -1,0 +1,106 @@
+"""What a task kind declares on the protocol layer: its wire model and its scenario entry.
+
+A task kind is one module per layer (see ``docs/EXTENDING.md``): this layer holds what every
+other layer needs to agree on, so the wire, the auctioneer, the robots and the scenario loader
+read it from one place:
+
+- the **wire model** (a :class:`WireTask` subclass with a literal ``kind``), which also says how
+  many robots may do a task (:meth:`WireTask.team_sizes`), the roles they play, and whether the
+  work moves an object whose route the results keep (``box_route``);
+- the **scenario entry** (a :class:`TaskEntry` subclass): the ``[[tasks]]`` table of a scenario
+  file, strictly typed (TOML has real types), converted to the wire model by ``to_task``; it
+  also names the task's places (``places``), which the loader checks are free and reachable and
+  the route plots draw.
+
+Units: metres, seconds, metres per second.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Annotated, ClassVar
+
+from pydantic import Field, Strict
+
+from protocol.fields import Frozen
+
+
+class WireTask(Frozen):
+    """The base of every task's wire model.
+
+    It declares no pydantic fields (each kind lists all of its own, so the order of the keys on
+    the wire is the kind's own); the three every kind has are declared for the type checker.
+    """
+
+    if TYPE_CHECKING:
+        kind: str
+        id: str
+        release_at: float
+
+    ROLES: ClassVar[tuple[str, ...]] = ()
+    """The roles robots play in this kind of task (the agents' legs), e.g. ``("visit",)``."""
+    MAX_TEAM_SIZE: ClassVar[int] = 1
+    """The largest team :meth:`team_sizes` ever allows (bounds the wire's ``plan.robots``)."""
+    HAS_BOX_ROUTE: ClassVar[bool] = False
+    """Whether the work moves an object whose timed route the results keep (``box_routes``)."""
+
+    def team_sizes(self) -> frozenset[int]:
+        """How many robots may do this task together (every allowed team size)."""
+        raise NotImplementedError(f"task kind {self.kind!r} does not say its team sizes")
+
+
+# Strict: TOML has real types, so "1.0" (a string) for a speed is a mistake worth reporting.
+StrictNumber = Annotated[float, Strict(), Field(allow_inf_nan=False)]
+StrictNonNegative = Annotated[float, Strict(), Field(ge=0.0, allow_inf_nan=False)]
+StrictPositive = Annotated[float, Strict(), Field(gt=0.0, allow_inf_nan=False)]
+# Same rule as protocol.fields.Identifier, so every id can go on the wire.
+StrictIdentifier = Annotated[str, Strict(), Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.\-]+$")]
+StrictPoint = tuple[StrictNumber, StrictNumber]
+"""A point (x, y) in metres."""
+Polygon = Annotated[list[StrictPoint], Field(min_length=3)]
+
+
+@dataclass(frozen=True, slots=True)
+class Place:
+    """A point of a task a robot (or the object it moves) must get to.
+
+    ``field`` names the scenario field (``location``, ``box``), ``what`` says what it is for
+    messages (``""`` for the task itself, ``"box"``); ``point`` is in metres.  ``reached_by``
+    says who must get there: ``"robot"`` (some robot can reach it) or ``"box"`` (the object moved
+    from the place named by the previous entry).
+    """
+
+    field: str
+    what: str
+    point: tuple[float, float]
+    reached_by: str = "robot"
+
+
+class TaskEntry(Frozen):
+    """The base of every task's scenario entry (one ``[[tasks]]`` table)."""
+
+    if TYPE_CHECKING:
+        kind: str
+
+    id: StrictIdentifier
+    release_at: StrictNonNegative = 0.0
+    """Market time (s) at which the task enters the market."""
+    cancel_at: StrictNonNegative | None = None
+    """Market time (s) at which the task is withdrawn; ``None``: never."""
+
+    def to_task(self) -> WireTask:
+        """This entry as the wire model the market trades."""
+        raise NotImplementedError(f"task kind {self.kind!r} has no wire model")
+
+    def places(self) -> tuple[Place, ...]:
+        """The points robots must reach, for the scenario checks and the route plots."""
+        return ()
+
+
+@dataclass(frozen=True, slots=True)
+class TaskKind:
+    """One task kind on the protocol layer: its ``kind`` tag, wire model and scenario entry."""
+
+    name: str
+    wire: type[WireTask]
+    entry: type[TaskEntry]
