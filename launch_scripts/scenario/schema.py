@@ -37,7 +37,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import tomllib
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 from functools import cached_property
 from importlib import resources
@@ -47,7 +47,12 @@ from typing import Annotated, Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, Strict, ValidationError, field_validator
 
 from meetpoint import GeometryError, Mover, World, rendezvous
-from protocol.messages import AUCTIONEER_ID, PushTask, RendezvousTask, VisitTask
+from protocol.messages import AUCTIONEER_ID
+from protocol.tasks import TASK_KINDS, TaskEntry, WireTask, rebuild_models
+from protocol.tasks.kind import Polygon as Polygon
+from protocol.tasks.push import PushSpec
+from protocol.tasks.rendezvous import RendezvousSpec
+from protocol.tasks.visit import VisitSpec as VisitSpec
 
 # ----------------------------------------------------------------------------- errors
 
@@ -88,7 +93,6 @@ Text = Annotated[str, Strict()]
 Identifier = Annotated[str, Strict(), Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.\-]+$")]
 Point = tuple[Number, Number]
 """A point (x, y) in metres."""
-Polygon = Annotated[list[Point], Field(min_length=3)]
 
 
 class _Spec(BaseModel):
@@ -123,64 +127,10 @@ class RobotSpec(_Spec):
     """Market time (s) at which the robot dies (simulated failure); ``None``: never."""
 
 
-class _TaskSpec(_Spec):
-    id: Identifier
-    release_at: NonNegative = 0.0
-    """Market time (s) at which the task enters the market."""
-    cancel_at: NonNegative | None = None
-    """Market time (s) at which the task is withdrawn; ``None``: never."""
-
-
-class VisitSpec(_TaskSpec):
-    """One robot goes to ``location`` and stays ``service_time`` seconds."""
-
-    kind: Literal["visit"]
-    location: Point
-    service_time: NonNegative = 0.0
-
-    def to_task(self) -> VisitTask:
-        return VisitTask(
-            id=self.id,
-            location=self.location,
-            service_time=self.service_time,
-            release_at=self.release_at,
-        )
-
-
-class PushSpec(_TaskSpec):
-    """A box at ``box`` must reach ``goal``; one robot pushes at ``solo_speed`` (0: needs two),
-    two together at ``joint_speed`` (m/s)."""
-
-    kind: Literal["push"]
-    box: Point
-    goal: Point
-    solo_speed: NonNegative
-    joint_speed: Positive
-
-    def to_task(self) -> PushTask:
-        return PushTask(
-            id=self.id,
-            box=self.box,
-            goal=self.goal,
-            solo_speed=self.solo_speed,
-            joint_speed=self.joint_speed,
-            release_at=self.release_at,
-        )
-
-
-class RendezvousSpec(_TaskSpec):
-    """Two robots must meet, inside ``region`` (a polygon) when given."""
-
-    kind: Literal["rendezvous"]
-    region: Polygon | None = None
-
-    def to_task(self) -> RendezvousTask:
-        region = None if self.region is None else tuple(self.region)
-        return RendezvousTask(id=self.id, region=region, release_at=self.release_at)
-
-
-TaskSpec = Annotated[VisitSpec | PushSpec | RendezvousSpec, Field(discriminator="kind")]
-ProtocolTask = VisitTask | PushTask | RendezvousTask
+# A task kind's scenario entry lives with its wire model in protocol/tasks/<kind>.py; the
+# ``[[tasks]]`` union is the registered kinds.
+TaskSpec = Annotated[TaskEntry, TASK_KINDS.entry_union()]
+ProtocolTask = WireTask
 
 
 class MarketSpec(_Spec):
@@ -217,6 +167,9 @@ class _ScenarioFile(_Spec):
     sim: SimSpec = Field(default_factory=SimSpec)
 
 
+TASK_KINDS.on_change(rebuild_models(_ScenarioFile))  # a new kind loads from scenario files
+
+
 # ----------------------------------------------------------------------------- the scenario
 
 
@@ -228,7 +181,7 @@ class Scenario:
     seed: int
     world_spec: WorldSpec
     robots: tuple[RobotSpec, ...]
-    tasks: tuple[VisitSpec | PushSpec | RendezvousSpec, ...]
+    tasks: tuple[TaskEntry, ...]
     market: MarketSpec
     sim: SimSpec
     source: str = "<scenario>"
@@ -267,7 +220,7 @@ class Scenario:
                 return r
         raise KeyError(robot_id)
 
-    def task(self, task_id: str) -> VisitSpec | PushSpec | RendezvousSpec:
+    def task(self, task_id: str) -> TaskEntry:
         for t in self.tasks:
             if t.id == task_id:
                 return t
@@ -457,15 +410,9 @@ def _check_geometry(scenario: Scenario) -> None:
         _check_free(world, scenario, f"robots[{i}].position", f"robot {robot.id!r}", robot.position)
     for i, task in enumerate(scenario.tasks):
         label = f"{task.kind} task {task.id!r}"
-        if isinstance(task, VisitSpec):
-            _check_free(world, scenario, f"tasks[{i}].location", label, task.location)
-        elif isinstance(task, PushSpec):
-            _check_free(world, scenario, f"tasks[{i}].box", f"{label}: box", task.box)
-            _check_free(world, scenario, f"tasks[{i}].goal", f"{label}: goal", task.goal)
-        elif task.region is not None:
-            problem = _polygon_problem(task.region)
-            if problem:
-                raise ScenarioError(source, f"tasks[{i}].region", problem, task.region)
+        for place in task.places():
+            what = f"{label}: {place.what}" if place.what else label
+            _check_free(world, scenario, f"tasks[{i}].{place.field}", what, place.point)
 
     reach = _Reachability(world, scenario.robots)
     for i, task in enumerate(scenario.tasks):
@@ -542,66 +489,89 @@ class _Reachability:
         return out
 
 
-def _check_reachable(
-    scenario: Scenario,
-    reach: _Reachability,
-    i: int,
-    task: VisitSpec | PushSpec | RendezvousSpec,
-) -> None:
+_POCKET = "it lies in an enclosed pocket of free space"
+
+
+def _check_reachable(scenario: Scenario, reach: _Reachability, i: int, task: TaskEntry) -> None:
+    """The kind's own reachability check, or: every place a robot must reach is reachable."""
+    _KIND_CHECKS.get(task.kind, _check_places)(scenario, reach, i, task)
+
+
+def _check_places(scenario: Scenario, reach: _Reachability, i: int, task: TaskEntry) -> None:
+    label = f"{task.kind} task {task.id!r}"
+    for place in task.places():
+        if place.reached_by == "robot" and not reach.robots_reaching(place.point):
+            what = f"{label}: {place.what}" if place.what else label
+            raise ScenarioError(
+                scenario.source,
+                f"tasks[{i}].{place.field}",
+                f"{what} cannot be reached by any robot: {_POCKET}",
+                list(place.point),
+            )
+
+
+def _check_push(scenario: Scenario, reach: _Reachability, i: int, task: TaskEntry) -> None:
+    assert isinstance(task, PushSpec)
     source = scenario.source
     label = f"{task.kind} task {task.id!r}"
-    pocket = "it lies in an enclosed pocket of free space"
-    if isinstance(task, VisitSpec):
-        if not reach.robots_reaching(task.location):
-            raise ScenarioError(
-                source,
-                f"tasks[{i}].location",
-                f"{label} cannot be reached by any robot: {pocket}",
-                list(task.location),
+    if not reach.connected(task.box, task.goal):
+        raise ScenarioError(
+            source,
+            f"tasks[{i}].goal",
+            f"{label}: the goal cannot be reached from the box at {list(task.box)}: {_POCKET}",
+            list(task.goal),
+        )
+    pushers = reach.robots_reaching(task.box)
+    if not pushers:
+        raise ScenarioError(
+            source,
+            f"tasks[{i}].box",
+            f"{label}: no robot can reach the box: {_POCKET}",
+            list(task.box),
+        )
+    if task.solo_speed == 0.0 and len(pushers) < 2:
+        have = "only one robot" if pushers else "no robot"
+        raise ScenarioError(
+            source,
+            f"tasks[{i}].solo_speed",
+            f"{label} needs two robots (solo_speed 0) but {have} can reach its box",
+            task.solo_speed,
+        )
+
+
+def _check_rendezvous(scenario: Scenario, reach: _Reachability, i: int, task: TaskEntry) -> None:
+    assert isinstance(task, RendezvousSpec)
+    source = scenario.source
+    label = f"{task.kind} task {task.id!r}"
+    if task.region is not None:
+        problem = _polygon_problem(task.region)
+        if problem:
+            raise ScenarioError(source, f"tasks[{i}].region", problem, task.region)
+    pairs = reach.pairs()
+    if not pairs:
+        raise ScenarioError(
+            source,
+            f"tasks[{i}]",
+            f"{label} needs two robots that can reach each other; this scenario has none",
+        )
+    if task.region is not None:
+        a, b = pairs[0]
+        try:
+            rendezvous(
+                reach.world,
+                Mover(a.position, a.speed),
+                Mover(b.position, b.speed),
+                region=[tuple(p) for p in task.region],
             )
-    elif isinstance(task, PushSpec):
-        if not reach.connected(task.box, task.goal):
-            raise ScenarioError(
-                source,
-                f"tasks[{i}].goal",
-                f"{label}: the goal cannot be reached from the box at {list(task.box)}: {pocket}",
-                list(task.goal),
-            )
-        pushers = reach.robots_reaching(task.box)
-        if not pushers:
-            raise ScenarioError(
-                source,
-                f"tasks[{i}].box",
-                f"{label}: no robot can reach the box: {pocket}",
-                list(task.box),
-            )
-        if task.solo_speed == 0.0 and len(pushers) < 2:
-            have = "only one robot" if pushers else "no robot"
-            raise ScenarioError(
-                source,
-                f"tasks[{i}].solo_speed",
-                f"{label} needs two robots (solo_speed 0) but {have} can reach its box",
-                task.solo_speed,
-            )
-    else:
-        pairs = reach.pairs()
-        if not pairs:
-            raise ScenarioError(
-                source,
-                f"tasks[{i}]",
-                f"{label} needs two robots that can reach each other; this scenario has none",
-            )
-        if task.region is not None:
-            a, b = pairs[0]
-            try:
-                rendezvous(
-                    reach.world,
-                    Mover(a.position, a.speed),
-                    Mover(b.position, b.speed),
-                    region=[tuple(p) for p in task.region],
-                )
-            except GeometryError as exc:
-                raise ScenarioError(source, f"tasks[{i}].region", f"{label}: {exc}", task.region) from None
+        except GeometryError as exc:
+            raise ScenarioError(source, f"tasks[{i}].region", f"{label}: {exc}", task.region) from None
+
+
+_KIND_CHECKS: dict[str, Callable[[Scenario, _Reachability, int, TaskEntry], None]] = {
+    "push": _check_push,
+    "rendezvous": _check_rendezvous,
+}
+"""Kinds whose reachability needs more than "a robot reaches each place" (by ``kind`` tag)."""
 
 
 # ----------------------------------------------------------------------------- TOML output
