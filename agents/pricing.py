@@ -29,12 +29,12 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 
+from agents.kinds import pricing_for
 from agents.routes import Geometry, Point
 from agents.schedule import (
     Insertion,
     Job,
     Leg,
-    MissedMeeting,
     Role,
     Schedule,
     Task,
@@ -42,7 +42,7 @@ from agents.schedule import (
     single_job,
 )
 from meetpoint import GeometryError, Mover
-from protocol.messages import Objective, PlanSummary, PushTask, RendezvousTask
+from protocol.messages import Objective, PlanSummary
 
 
 class NoBid(Exception):
@@ -85,8 +85,9 @@ class Quote:
 
 
 def is_pair_task(task: Task) -> bool:
-    """Tasks a pair can bid for: every push (even one a robot can do alone) and rendezvous."""
-    return isinstance(task, PushTask | RendezvousTask)
+    """Tasks a team can bid for (its kind allows a team of two or more: every push, even one a
+    robot can do alone, and every rendezvous)."""
+    return max(task.team_sizes()) > 1
 
 
 def quote_single(
@@ -135,18 +136,15 @@ def quote_pair(
     """
     if first.robot == second.robot:
         raise NoBid(f"a pair needs two robots, got {first.robot!r} twice")
-    if isinstance(task, PushTask):
-        legs = _best_push_order(geo, task, first, second)
-    elif isinstance(task, RendezvousTask):
-        legs = _rendezvous_legs(geo, task, first, second)
-    else:
+    if not is_pair_task(task):
         raise NoBid(f"task {task.id!r} ({task.kind}) is done by one robot")
-    (a, leg_a), (b, leg_b) = legs
-    finish = max(leg_a.finish_time, leg_b.finish_time)
-    meet_point, meet_time = leg_a.job.meet_point, leg_a.job.meet_time
+    legs = pricing_for(task.kind).team_legs(geo, task, first, second)
+    finish = max(leg.finish_time for _, leg in legs)
+    lead = legs[0][1].job
+    meet_point, meet_time = lead.meet_point, lead.meet_time
     plan = PlanSummary(
-        robots=(a, b),
-        start_time=min(leg_a.start_time, leg_b.start_time),
+        robots=tuple(robot for robot, _ in legs),
+        start_time=min(leg.start_time for _, leg in legs),
         finish_time=finish,
         meet_point=meet_point,
         meet_time=meet_time,
@@ -156,103 +154,17 @@ def quote_pair(
     return Quote(task_id=task.id, price=finish, finish_time=finish, plan=plan, legs=legs)
 
 
-def solo_push_finish(geo: Geometry, task: PushTask, robot: Availability) -> float:
-    """When ``robot`` alone gets the box to the goal from its availability (inf if it cannot)."""
-    if task.solo_speed <= 0.0:
-        return math.inf
-    walk = geo.distance(robot.position, task.box) / robot.speed
-    return robot.ready_at + walk + geo.distance(task.box, task.goal) / task.solo_speed
-
-
-def _best_push_order(
-    geo: Geometry, task: PushTask, first: Availability, second: Availability
-) -> tuple[tuple[str, Leg], tuple[str, Leg]]:
-    reasons: list[str] = []
-    best: tuple[tuple[float, float], tuple[tuple[str, Leg], tuple[str, Leg]]] | None = None
-    try:
-        alone = min(solo_push_finish(geo, task, first), solo_push_finish(geo, task, second))
-    except GeometryError as exc:
-        raise NoBid(f"task {task.id!r}: the box is unreachable: {exc}") from None
-    fastest = max(task.solo_speed, task.joint_speed)
-    for pusher, helper in ((first, second), (second, first)):
-        try:
-            # A cheap bound first: the box leaves when the pusher gets there and can go no
-            # faster than the faster of the two push speeds; no solver call if that loses.
-            walk = geo.distance(pusher.position, task.box) / pusher.speed
-            bound = pusher.ready_at + walk + geo.distance(task.box, task.goal) / fastest
-            if bound >= alone - 1e-9:
-                reasons.append(f"{pusher.robot} first: cannot beat pushing alone ({alone:.3f} s)")
-                continue
-            legs = _push_legs(geo, task, pusher, helper)
-        except (GeometryError, MissedMeeting, NoBid) as exc:
-            reasons.append(f"{pusher.robot} first: {exc}")
-            continue
-        finish = max(legs[0][1].finish_time, legs[1][1].finish_time)
-        if finish >= alone - 1e-9:
-            reasons.append(
-                f"{pusher.robot} first: team finishes at {finish:.3f} s, pushing alone at {alone:.3f} s"
-            )
-            continue
-        # Equal finishes (e.g. a box that cannot move alone): the robot at the box first leads.
-        at_box = legs[0][1].box_route[0][0]
-        if best is None:
-            best = ((finish, at_box), legs)
-            continue
-        best_finish, best_at_box = best[0]
-        if finish < best_finish - 1e-9 or (finish <= best_finish + 1e-9 and at_box < best_at_box):
-            best = ((finish, at_box), legs)
-    if best is None:
-        raise NoBid(f"task {task.id!r}: no pair push worth bidding ({'; '.join(reasons)})")
-    return best[1]
-
-
-def _push_legs(
-    geo: Geometry, task: PushTask, pusher: Availability, helper: Availability
-) -> tuple[tuple[str, Leg], tuple[str, Leg]]:
-    at_box = pusher.ready_at + geo.distance(pusher.position, task.box) / pusher.speed
-    box = Mover(task.box, task.solo_speed, at_box)
-    meet = geo.push_meeting(box, helper.mover(), task.goal, task.joint_speed)
-    if meet is None:
-        raise NoBid("the solver found no team plan")
-    to_meet = geo.distance(task.box, meet)
-    if to_meet > 1e-9 and task.solo_speed <= 0.0:
-        raise NoBid(f"the box cannot move alone, yet the meeting point {meet} is away from it")
-    # Meet as soon as both can be there along shortest paths: never later than the solver's time.
-    box_there = at_box + (to_meet / task.solo_speed if to_meet > 1e-9 else 0.0)
-    helper_there = helper.ready_at + geo.distance(helper.position, meet) / helper.speed
-    meet_time = max(box_there, helper_there)
-    team = (pusher.robot, helper.robot)
-    return (
-        (pusher.robot, _pair_leg(geo, task, "pusher", team, pusher, meet, meet_time)),
-        (helper.robot, _pair_leg(geo, task, "helper", team, helper, meet, meet_time)),
-    )
-
-
-def _rendezvous_legs(
-    geo: Geometry, task: RendezvousTask, first: Availability, second: Availability
-) -> tuple[tuple[str, Leg], tuple[str, Leg]]:
-    try:
-        meet = geo.rendezvous_meeting(first.mover(), second.mover(), task.region)
-        arrivals = (r.ready_at + geo.distance(r.position, meet) / r.speed for r in (first, second))
-        meet_time = max(arrivals)
-        team = (first.robot, second.robot)
-        return (
-            (first.robot, _pair_leg(geo, task, "meet", team, first, meet, meet_time)),
-            (second.robot, _pair_leg(geo, task, "meet", team, second, meet, meet_time)),
-        )
-    except (GeometryError, MissedMeeting) as exc:
-        raise NoBid(f"task {task.id!r}: no meeting: {exc}") from None
-
-
-def _pair_leg(
+def team_leg(
     geo: Geometry,
-    task: PushTask | RendezvousTask,
+    task: Task,
     role: Role,
-    team: tuple[str, str],
+    team: tuple[str, ...],
     robot: Availability,
     meet: Point,
     meet_time: float,
 ) -> Leg:
+    """The leg ``robot`` commits in ``role`` of a team plan meeting at ``meet`` at ``meet_time``
+    (m, s), from its availability."""
     job = Job(
         task=task,
         role=role,
@@ -266,11 +178,7 @@ def _pair_leg(
 
 def pair_role(task: Task, team: tuple[str, ...], robot: str) -> Role:
     """The role of ``robot`` in a pair plan for ``task`` (the pusher is listed first)."""
-    if isinstance(task, PushTask):
-        return "pusher" if team[0] == robot else "helper"
-    if isinstance(task, RendezvousTask):
-        return "meet"
-    raise ValueError(f"task {task.id!r} ({task.kind}) has no pair roles")
+    return pricing_for(task.kind).team_role(task, team, robot)
 
 
 def rank_partners(
@@ -290,14 +198,7 @@ def rank_partners(
     def estimate(peer: Availability | None) -> float:
         if peer is None:
             return math.inf
-        if isinstance(task, PushTask):
-            arrive = max(r.ready_at + math.dist(r.position, task.box) / r.speed for r in (me, peer))
-            return arrive + math.dist(task.box, task.goal) / task.joint_speed
-        if isinstance(task, RendezvousTask):
-            gap = math.dist(me.position, peer.position)
-            k1, k2, s1, s2 = me.speed, peer.speed, me.ready_at, peer.ready_at
-            return max(s1, s2, (gap + k1 * s1 + k2 * s2) / (k1 + k2))
-        return math.inf
+        return pricing_for(task.kind).partner_estimate(task, me, peer)
 
     ranked = sorted(candidates.items(), key=lambda item: (estimate(item[1]), item[0]))
     return [robot for robot, _ in ranked[: max(0, limit)]]

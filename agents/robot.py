@@ -32,6 +32,7 @@ from collections import OrderedDict
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
+from agents.kinds import pricing_for
 from agents.pricing import (
     Availability,
     NoBid,
@@ -66,7 +67,6 @@ from protocol.messages import (
     CallForBids,
     CancelTask,
     Objective,
-    PushTask,
     RobotState,
     TaskProgress,
     TeamInvite,
@@ -333,11 +333,8 @@ class RobotAgent:
             refusal = f"a {task.kind} task is done by one robot"
         elif self.schedule.leg(task.id) is not None:
             refusal = "already committed to this task"
-        elif isinstance(task, PushTask):
-            try:
-                self.geometry.distance(self.schedule.end_position, task.box)
-            except GeometryError as exc:
-                refusal = f"cannot reach the box: {exc}"
+        else:
+            refusal = pricing_for(task.kind).invite_refusal(self.geometry, task, self.schedule.end_position)
         if auction is not None:
             me = self._my_availability(auction)
         else:

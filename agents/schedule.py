@@ -26,25 +26,18 @@ Marginal cost of a new task at insertion position ``i`` (the price of a single b
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Literal
 
+from agents.kinds import pricing_for
 from agents.routes import TIME_TOLERANCE, Geometry, Point, Route, TimedPoint, route_until
-from protocol.messages import Objective, PushTask, RendezvousTask, VisitTask
+from protocol.messages import Objective
+from protocol.tasks import WireTask
 
-Task = VisitTask | PushTask | RendezvousTask
-Role = Literal["visit", "solo-push", "pusher", "helper", "meet"]
-"""What a robot does for a task: ``pusher`` reaches the box first and pushes it to the meeting,
-``helper`` walks to the meeting; both then push together; ``meet`` is one side of a rendezvous."""
-
-PAIR_ROLES: frozenset[str] = frozenset({"pusher", "helper", "meet"})
-
-_ROLE_TASK: dict[str, type[VisitTask | PushTask | RendezvousTask]] = {
-    "visit": VisitTask,
-    "solo-push": PushTask,
-    "pusher": PushTask,
-    "helper": PushTask,
-    "meet": RendezvousTask,
-}
+Task = WireTask
+Role = str
+"""What a robot does for a task, one of its kind's ``ROLES`` (``protocol/tasks``): ``visit``;
+``solo-push``; ``pusher`` reaches the box first and pushes it to the meeting, ``helper`` walks to
+the meeting, both then push together; ``meet`` is one side of a rendezvous.  A kind's team roles
+(``agents/kinds``) are the pair roles."""
 
 
 class MissedMeeting(ValueError):
@@ -72,13 +65,11 @@ class Job:
     meet_time: float | None = None
 
     def __post_init__(self) -> None:
-        expected = _ROLE_TASK[self.role]
-        if not isinstance(self.task, expected):
+        if self.role not in type(self.task).ROLES:
             raise ValueError(
                 f"role {self.role!r} does not fit task {self.task.id!r} of kind {self.task.kind!r}"
             )
-        if self.role == "solo-push" and isinstance(self.task, PushTask) and (self.task.solo_speed <= 0.0):
-            raise ValueError(f"task {self.task.id!r}: solo_speed is 0, one robot cannot push it")
+        pricing_for(self.task.kind).check_job(self)
         if self.is_pair and (self.meet_point is None or self.meet_time is None):
             raise ValueError(f"role {self.role!r} needs meet_point and meet_time")
 
@@ -88,7 +79,7 @@ class Job:
 
     @property
     def is_pair(self) -> bool:
-        return self.role in PAIR_ROLES
+        return self.role in pricing_for(self.task.kind).team_roles
 
 
 def single_job(task: Task, robot: str, not_before: float) -> Job | None:
@@ -97,11 +88,10 @@ def single_job(task: Task, robot: str, not_before: float) -> Job | None:
     It leaves no earlier than ``not_before`` (s), nor before the task's ``release_at``.
     """
     not_before = max(not_before, task.release_at)
-    if isinstance(task, VisitTask):
-        return Job(task=task, role="visit", team=(robot,), not_before=not_before)
-    if isinstance(task, PushTask) and task.solo_speed > 0.0:
-        return Job(task=task, role="solo-push", team=(robot,), not_before=not_before)
-    return None
+    role = pricing_for(task.kind).solo_role(task)
+    if role is None:
+        return None
+    return Job(task=task, role=role, team=(robot,), not_before=not_before)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -131,13 +121,7 @@ class Leg:
 
 def job_duration(geo: Geometry, job: Job, speed: float, start: Point) -> tuple[float, Point]:
     """Seconds a flexible job takes from departure at ``start``, and where it ends."""
-    task = job.task
-    if job.role == "visit" and isinstance(task, VisitTask):
-        return geo.distance(start, task.location) / speed + task.service_time, task.location
-    if job.role == "solo-push" and isinstance(task, PushTask):
-        walk = geo.distance(start, task.box) / speed
-        return walk + geo.distance(task.box, task.goal) / task.solo_speed, task.goal
-    raise ValueError(f"job for {job.task_id!r} with role {job.role!r} has no free timing")
+    return pricing_for(job.task.kind).solo_duration(geo, job, speed, start)
 
 
 def build_leg(geo: Geometry, job: Job, speed: float, prev_time: float, prev_pos: Point) -> Leg:
@@ -147,57 +131,18 @@ def build_leg(geo: Geometry, job: Job, speed: float, prev_time: float, prev_pos:
     start = max(prev_time, job.not_before)
     route = Route(prev_time, prev_pos)
     route.wait_until(start)
-    task = job.task
-    box_route: tuple[TimedPoint, ...] = ()
-    if job.role == "visit" and isinstance(task, VisitTask):
-        route.move_along(geo.path(prev_pos, task.location), speed)
-        route.wait_until(route.time + task.service_time)
-    elif job.role == "solo-push" and isinstance(task, PushTask):
-        route.move_along(geo.path(prev_pos, task.box), speed)
-        box = Route(route.time, task.box)
-        for mover in (route, box):
-            mover.move_along(geo.path(task.box, task.goal), task.solo_speed)
-        box_route = box.result()
-    elif job.role == "pusher" and isinstance(task, PushTask):
-        meet, meet_time = _meeting(job)
-        route.move_along(geo.path(prev_pos, task.box), speed)
-        box = Route(route.time, task.box)
-        to_meet = geo.path(task.box, meet)
-        if geo.distance(task.box, meet) > 1e-9:
-            if task.solo_speed <= 0.0:
-                raise MissedMeeting(
-                    f"task {task.id!r}: the box cannot move alone (solo_speed 0) but the meeting "
-                    f"point {meet} is away from the box {task.box}"
-                )
-            for mover in (route, box):
-                mover.move_along(to_meet, task.solo_speed)
-        _check_on_time(task.id, job.role, route.time, meet_time)
-        for mover in (route, box):
-            mover.wait_until(meet_time)
-            mover.move_along(geo.path(meet, task.goal), task.joint_speed)
-        box_route = box.result()
-    elif job.role == "helper" and isinstance(task, PushTask):
-        meet, meet_time = _meeting(job)
-        route.move_along(geo.path(prev_pos, meet), speed)
-        _check_on_time(task.id, job.role, route.time, meet_time)
-        route.wait_until(meet_time)
-        route.move_along(geo.path(meet, task.goal), task.joint_speed)
-    elif job.role == "meet" and isinstance(task, RendezvousTask):
-        meet, meet_time = _meeting(job)
-        route.move_along(geo.path(prev_pos, meet), speed)
-        _check_on_time(task.id, job.role, route.time, meet_time)
-        route.wait_until(meet_time)
-    else:  # pragma: no cover - Job.__post_init__ pairs roles with task kinds
-        raise ValueError(f"role {job.role!r} does not fit task {task.id!r}")
+    box_route = pricing_for(job.task.kind).walk(geo, job, speed, route)
     return Leg(job=job, start_time=start, finish_time=route.time, route=route.result(), box_route=box_route)
 
 
-def _meeting(job: Job) -> tuple[Point, float]:
+def job_meeting(job: Job) -> tuple[Point, float]:
+    """A team job's meeting point (m) and time (s)."""
     assert job.meet_point is not None and job.meet_time is not None  # checked in Job
     return job.meet_point, job.meet_time
 
 
-def _check_on_time(task_id: str, role: str, arrival: float, meet_time: float) -> None:
+def check_on_time(task_id: str, role: str, arrival: float, meet_time: float) -> None:
+    """Raise :class:`MissedMeeting` if arriving at ``arrival`` (s) misses ``meet_time`` (s)."""
     if arrival > meet_time + TIME_TOLERANCE:
         raise MissedMeeting(
             f"task {task_id!r} ({role}): arrives at the meeting at {arrival:.6f} s, "

@@ -14,10 +14,10 @@ from agents.pricing import (
     quote_pair,
     quote_single,
     rank_partners,
-    solo_push_finish,
 )
 from agents.routes import Geometry
 from agents.schedule import Schedule, single_job
+from agents.tasks.push import solo_push_finish
 from meetpoint import World
 from protocol.messages import PushTask, RendezvousTask, VisitTask
 from tests.support.agents import Phase, position_on, route_problems

@@ -1,0 +1,110 @@
+"""The agents' side of each task kind: how a robot times and prices it (one hook per kind).
+
+The protocol layer says what a kind *is* (``protocol/tasks``); this says how a robot *does* it:
+the role one robot plays alone (if any), how long that takes, how a leg moves the robot (and the
+box it pushes), and how a team plans it (the meet-point solver for a pair).  The schedule and
+the pricing dispatch through :func:`pricing_for`; the hooks of the built-in kinds live in
+``agents/tasks/`` (one module each) and register there.
+
+A kind with no hook here is not priced: robots do not bid for it (every method of the default
+:class:`KindPricing` says so), so the auctioneer fails it after its idle rounds; that is the
+clean refusal a new kind gets until its pricing exists.
+
+Units: metres, seconds (market clock), metres per second.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING, ClassVar
+
+if TYPE_CHECKING:  # the hooks build on these, which dispatch through this module
+    from agents.pricing import Availability
+    from agents.routes import Geometry, Point, Route, TimedPoint
+    from agents.schedule import Job, Leg
+    from protocol.tasks import WireTask
+
+
+class NotPriced(ValueError):
+    """A robot cannot time or price this task (no hook for its kind, or not that role)."""
+
+
+class KindPricing:
+    """How robots do one task kind.  Subclass it per kind; the defaults refuse.
+
+    ``kind`` is the wire ``kind`` tag; ``team_roles`` are the roles of robots working as a team
+    (their legs are *anchors*: a shared meeting nothing may be inserted before).
+    """
+
+    kind: ClassVar[str] = ""
+    team_roles: ClassVar[frozenset[str]] = frozenset()
+
+    def solo_role(self, task: WireTask) -> str | None:
+        """The role of one robot doing ``task`` alone, or ``None`` if one robot cannot."""
+        return None
+
+    def check_job(self, job: Job) -> None:
+        """Raise ``ValueError`` if ``job`` cannot be done (beyond its role fitting the kind)."""
+
+    def solo_duration(self, geo: Geometry, job: Job, speed: float, start: Point) -> tuple[float, Point]:
+        """Seconds a robot (``speed`` m/s) takes for a solo ``job`` departing ``start``, and where
+        it ends."""
+        raise NotPriced(f"job for {job.task_id!r} with role {job.role!r} has no free timing")
+
+    def walk(self, geo: Geometry, job: Job, speed: float, route: Route) -> tuple[TimedPoint, ...]:
+        """Move ``route`` (the robot, at its departure) through ``job``; the box's timed route
+        if the robot moves one, else ``()``.  Raises ``agents.schedule.MissedMeeting`` if a team
+        leg cannot make its meeting."""
+        raise NotPriced(f"role {job.role!r} does not fit task {job.task_id!r}")
+
+    def team_legs(
+        self, geo: Geometry, task: WireTask, first: Availability, second: Availability
+    ) -> tuple[tuple[str, Leg], ...]:
+        """Each robot of the team's plan (plan order) with the leg it would commit.  Raises
+        ``agents.pricing.NoBid`` when there is no team plan worth bidding."""
+        from agents.pricing import NoBid  # the pricing dispatches through this module
+
+        raise NoBid(f"task {task.id!r} ({task.kind}): robots cannot price a team for this kind")
+
+    def team_role(self, task: WireTask, team: tuple[str, ...], robot: str) -> str:
+        """The role of ``robot`` in a team plan for ``task`` (``team`` in plan order)."""
+        raise NotPriced(f"task {task.id!r} ({task.kind}) has no pair roles")
+
+    def partner_estimate(self, task: WireTask, me: Availability, peer: Availability) -> float:
+        """A cheap guess of the team's finish (s), to rank partners before the solver runs."""
+        return math.inf
+
+    def invite_refusal(self, geo: Geometry, task: WireTask, position: Point) -> str:
+        """Why a robot ending its work at ``position`` declines to team up ("" if it accepts)."""
+        return ""
+
+
+_HOOKS: dict[str, KindPricing] = {}
+_NOT_PRICED = KindPricing()
+
+
+def register(hook: KindPricing) -> KindPricing:
+    """Add the agents' hook of one kind (once per kind)."""
+    if not hook.kind:
+        raise ValueError(f"{type(hook).__name__}.kind is empty")
+    if hook.kind in _HOOKS:
+        raise ValueError(f"task kind {hook.kind!r} already has agents' pricing")
+    _HOOKS[hook.kind] = hook
+    return hook
+
+
+def unregister(kind: str) -> None:
+    """Remove a kind's hook (tests that register a toy kind clean up with this)."""
+    del _HOOKS[kind]
+
+
+def pricing_for(kind: str) -> KindPricing:
+    """The hook of ``kind``, or the default that refuses to price it."""
+    _load_builtin_kinds()
+    return _HOOKS.get(kind, _NOT_PRICED)
+
+
+def _load_builtin_kinds() -> None:
+    # Imported on first use, not at the top: the built-in hooks build on agents.schedule and
+    # agents.pricing, which import this module.
+    import agents.tasks  # noqa: F401

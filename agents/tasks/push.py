@@ -1,0 +1,171 @@
+"""How robots do a ``push``: one robot alone, or a pusher and a helper that meet (Sec. III).
+
+The robot that reaches the box first pushes it alone towards the meeting point the meet-point
+solver picks (:func:`meetpoint.box_push`), the helper walks there, both push on at the joint
+speed; both orders are tried.  A pair push is only offered when the team beats either robot
+pushing alone (paper, end of Sec. III; ERRATA "Figures").
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING
+
+from agents.kinds import KindPricing
+from agents.pricing import Availability, NoBid, team_leg
+from agents.routes import Geometry, Point, Route, TimedPoint
+from agents.schedule import MissedMeeting, check_on_time, job_meeting
+from meetpoint import GeometryError, Mover
+from protocol.tasks.push import PushTask
+
+if TYPE_CHECKING:
+    from agents.schedule import Job, Leg
+    from protocol.tasks import WireTask
+
+
+class PushPricing(KindPricing):
+    kind = "push"
+    team_roles = frozenset({"pusher", "helper"})
+
+    def solo_role(self, task: WireTask) -> str | None:
+        assert isinstance(task, PushTask)
+        return "solo-push" if task.solo_speed > 0.0 else None
+
+    def check_job(self, job: Job) -> None:
+        task = job.task
+        assert isinstance(task, PushTask)
+        if job.role == "solo-push" and task.solo_speed <= 0.0:
+            raise ValueError(f"task {task.id!r}: solo_speed is 0, one robot cannot push it")
+
+    def solo_duration(self, geo: Geometry, job: Job, speed: float, start: Point) -> tuple[float, Point]:
+        task = job.task
+        assert isinstance(task, PushTask) and job.role == "solo-push"
+        walk = geo.distance(start, task.box) / speed
+        return walk + geo.distance(task.box, task.goal) / task.solo_speed, task.goal
+
+    def walk(self, geo: Geometry, job: Job, speed: float, route: Route) -> tuple[TimedPoint, ...]:
+        task = job.task
+        assert isinstance(task, PushTask)
+        if job.role == "helper":
+            meet, meet_time = job_meeting(job)
+            route.move_along(geo.path(route.position, meet), speed)
+            check_on_time(task.id, job.role, route.time, meet_time)
+            route.wait_until(meet_time)
+            route.move_along(geo.path(meet, task.goal), task.joint_speed)
+            return ()
+        route.move_along(geo.path(route.position, task.box), speed)
+        box = Route(route.time, task.box)
+        if job.role == "solo-push":
+            for mover in (route, box):
+                mover.move_along(geo.path(task.box, task.goal), task.solo_speed)
+            return box.result()
+        meet, meet_time = job_meeting(job)  # the pusher
+        to_meet = geo.path(task.box, meet)
+        if geo.distance(task.box, meet) > 1e-9:
+            if task.solo_speed <= 0.0:
+                raise MissedMeeting(
+                    f"task {task.id!r}: the box cannot move alone (solo_speed 0) but the meeting "
+                    f"point {meet} is away from the box {task.box}"
+                )
+            for mover in (route, box):
+                mover.move_along(to_meet, task.solo_speed)
+        check_on_time(task.id, job.role, route.time, meet_time)
+        for mover in (route, box):
+            mover.wait_until(meet_time)
+            mover.move_along(geo.path(meet, task.goal), task.joint_speed)
+        return box.result()
+
+    def team_legs(
+        self, geo: Geometry, task: WireTask, first: Availability, second: Availability
+    ) -> tuple[tuple[str, Leg], ...]:
+        assert isinstance(task, PushTask)
+        return best_push_order(geo, task, first, second)
+
+    def team_role(self, task: WireTask, team: tuple[str, ...], robot: str) -> str:
+        return "pusher" if team[0] == robot else "helper"
+
+    def partner_estimate(self, task: WireTask, me: Availability, peer: Availability) -> float:
+        # The pair's finish when meeting at the box, in straight lines.
+        assert isinstance(task, PushTask)
+        arrive = max(r.ready_at + math.dist(r.position, task.box) / r.speed for r in (me, peer))
+        return arrive + math.dist(task.box, task.goal) / task.joint_speed
+
+    def invite_refusal(self, geo: Geometry, task: WireTask, position: Point) -> str:
+        assert isinstance(task, PushTask)
+        try:
+            geo.distance(position, task.box)
+        except GeometryError as exc:
+            return f"cannot reach the box: {exc}"
+        return ""
+
+
+def solo_push_finish(geo: Geometry, task: PushTask, robot: Availability) -> float:
+    """When ``robot`` alone gets the box to the goal from its availability (inf if it cannot)."""
+    if task.solo_speed <= 0.0:
+        return math.inf
+    walk = geo.distance(robot.position, task.box) / robot.speed
+    return robot.ready_at + walk + geo.distance(task.box, task.goal) / task.solo_speed
+
+
+def best_push_order(
+    geo: Geometry, task: PushTask, first: Availability, second: Availability
+) -> tuple[tuple[str, Leg], tuple[str, Leg]]:
+    reasons: list[str] = []
+    best: tuple[tuple[float, float], tuple[tuple[str, Leg], tuple[str, Leg]]] | None = None
+    try:
+        alone = min(solo_push_finish(geo, task, first), solo_push_finish(geo, task, second))
+    except GeometryError as exc:
+        raise NoBid(f"task {task.id!r}: the box is unreachable: {exc}") from None
+    fastest = max(task.solo_speed, task.joint_speed)
+    for pusher, helper in ((first, second), (second, first)):
+        try:
+            # A cheap bound first: the box leaves when the pusher gets there and can go no
+            # faster than the faster of the two push speeds; no solver call if that loses.
+            walk = geo.distance(pusher.position, task.box) / pusher.speed
+            bound = pusher.ready_at + walk + geo.distance(task.box, task.goal) / fastest
+            if bound >= alone - 1e-9:
+                reasons.append(f"{pusher.robot} first: cannot beat pushing alone ({alone:.3f} s)")
+                continue
+            legs = push_legs(geo, task, pusher, helper)
+        except (GeometryError, MissedMeeting, NoBid) as exc:
+            reasons.append(f"{pusher.robot} first: {exc}")
+            continue
+        finish = max(legs[0][1].finish_time, legs[1][1].finish_time)
+        if finish >= alone - 1e-9:
+            reasons.append(
+                f"{pusher.robot} first: team finishes at {finish:.3f} s, pushing alone at {alone:.3f} s"
+            )
+            continue
+        # Equal finishes (e.g. a box that cannot move alone): the robot at the box first leads.
+        at_box = legs[0][1].box_route[0][0]
+        if best is None:
+            best = ((finish, at_box), legs)
+            continue
+        best_finish, best_at_box = best[0]
+        if finish < best_finish - 1e-9 or (finish <= best_finish + 1e-9 and at_box < best_at_box):
+            best = ((finish, at_box), legs)
+    if best is None:
+        raise NoBid(f"task {task.id!r}: no pair push worth bidding ({'; '.join(reasons)})")
+    return best[1]
+
+
+def push_legs(
+    geo: Geometry, task: PushTask, pusher: Availability, helper: Availability
+) -> tuple[tuple[str, Leg], tuple[str, Leg]]:
+    at_box = pusher.ready_at + geo.distance(pusher.position, task.box) / pusher.speed
+    box = Mover(task.box, task.solo_speed, at_box)
+    meet = geo.push_meeting(box, helper.mover(), task.goal, task.joint_speed)
+    if meet is None:
+        raise NoBid("the solver found no team plan")
+    to_meet = geo.distance(task.box, meet)
+    if to_meet > 1e-9 and task.solo_speed <= 0.0:
+        raise NoBid(f"the box cannot move alone, yet the meeting point {meet} is away from it")
+    # Meet as soon as both can be there along shortest paths: never later than the solver's time.
+    box_there = at_box + (to_meet / task.solo_speed if to_meet > 1e-9 else 0.0)
+    helper_there = helper.ready_at + geo.distance(helper.position, meet) / helper.speed
+    meet_time = max(box_there, helper_there)
+    team = (pusher.robot, helper.robot)
+    return (
+        (pusher.robot, team_leg(geo, task, "pusher", team, pusher, meet, meet_time)),
+        (helper.robot, team_leg(geo, task, "helper", team, helper, meet, meet_time)),
+    )
