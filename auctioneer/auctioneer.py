@@ -73,15 +73,13 @@ from protocol.messages import (
     CallForBids,
     CancelTask,
     PlanSummary,
-    PushTask,
-    RendezvousTask,
     RobotState,
     TaskProgress,
     TeamReply,
-    VisitTask,
 )
+from protocol.tasks import WireTask
 
-Task = VisitTask | PushTask | RendezvousTask
+Task = WireTask
 Point = tuple[float, float]
 TimedPoint = tuple[float, float, float]
 
@@ -109,17 +107,11 @@ def _cancel_timer(task_id: str) -> str:
 
 
 def team_sizes(task: Task, team_bids: bool) -> frozenset[int]:
-    """How many robots may do ``task``: a visit one, a rendezvous two, a push one or two (two
-    only when ``solo_speed`` is 0); pairs only with ``team_bids``."""
-    if isinstance(task, VisitTask):
-        sizes = {1}
-    elif isinstance(task, RendezvousTask):
-        sizes = {2}
-    else:
-        sizes = {1, 2} if task.solo_speed > 0 else {2}
-    if not team_bids:
-        sizes.discard(2)
-    return frozenset(sizes)
+    """How many robots may do ``task``: its kind says (``protocol/tasks``: a visit one, a
+    rendezvous two, a push one or two, two only when ``solo_speed`` is 0); teams only with
+    ``team_bids``."""
+    sizes = task.team_sizes()
+    return sizes if team_bids else frozenset(n for n in sizes if n == 1)
 
 
 class _Refuse(Exception):
@@ -630,7 +622,7 @@ class Auctioneer:
             raise _Refuse("pair_repeats_robot", f"plan names {plan.robots[0]!r} twice")
         sizes = team_sizes(rec.task, self.market.team_bids)
         if len(plan.robots) not in sizes:
-            if len(plan.robots) == 2 and not self.market.team_bids:
+            if len(plan.robots) > 1 and not self.market.team_bids:
                 raise _Refuse("team_bids_disabled", "this market takes single-robot bids only")
             raise _Refuse(
                 "wrong_team_size",
@@ -656,9 +648,9 @@ class Auctioneer:
                 "duplicate_bid",
                 f"{list(key[1])} already bid for {rec.task.id!r} in auction {rnd.auction_id!r}",
             )
-        if len(plan.robots) == 2:
-            partner = next(r for r in plan.robots if r != bid.sender)
-            if partner in rnd.declined.get((rec.task.id, bid.sender), set()):
+        declined = rnd.declined.get((rec.task.id, bid.sender), set())
+        for partner in (r for r in plan.robots if r != bid.sender):  # every partner of a team
+            if partner in declined:
                 raise _Refuse(
                     "pair_without_consent",
                     f"{partner!r} declined {bid.sender!r}'s invitation for {rec.task.id!r}",
@@ -706,17 +698,17 @@ class Auctioneer:
                 continue  # cancelled or failed since the bid came in
             if not all(self._robots[r].alive for r in robots):
                 continue  # a bidder was lost since
-            if len(robots) == 2:
-                partner = next(r for r in robots if r != bid.sender)
-                if partner not in rnd.consents.get((bid.task_id, bid.sender), set()):
-                    self._refuse(
-                        bid,
-                        "pair_without_consent",
-                        f"no TeamReply(consent=true) from {partner!r} for {bid.sender!r}'s "
-                        f"invitation to {bid.task_id!r} in auction {rnd.auction_id!r}",
-                        out,
-                    )
-                    continue
+            consents = rnd.consents.get((bid.task_id, bid.sender), set())
+            silent = [r for r in robots if r != bid.sender and r not in consents]
+            if silent:  # every partner of a team must have said yes
+                self._refuse(
+                    bid,
+                    "pair_without_consent",
+                    f"no TeamReply(consent=true) from {silent[0]!r} for {bid.sender!r}'s "
+                    f"invitation to {bid.task_id!r} in auction {rnd.auction_id!r}",
+                    out,
+                )
+                continue
             candidates.append(Candidate(task_id=bid.task_id, robots=robots, price=bid.price))
             bids[key] = bid
         winners = clear(candidates, self.market.objective, self.market.clearing, self._current_objective())
@@ -1139,7 +1131,7 @@ class Auctioneer:
         box_routes = {
             rec.task.id: [list(p) for p in rec.box_route]
             for rec in self._tasks.values()
-            if isinstance(rec.task, PushTask) and rec.state is TaskState.DONE and rec.box_route
+            if rec.task.HAS_BOX_ROUTE and rec.state is TaskState.DONE and rec.box_route
         }
         return {
             "objective": self.market.objective,
