@@ -31,15 +31,17 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
-from agents.pricing import Availability, NoBid, quote_pair
+from agents.pricing import Availability, NoBid, is_pair_task, quote_pair
 from agents.routes import Geometry
 from agents.schedule import job_duration, single_job
+from launch_scripts.evaluation.tasks.hook import OfflineHook, Start, hook_for
 from launch_scripts.scenario.schema import Scenario
 from meetpoint import GeometryError
-from protocol.messages import Objective, PushTask, RendezvousTask, VisitTask
+from protocol.messages import Objective
+from protocol.tasks import WireTask
 
 Point = tuple[float, float]
-ProtocolTask = VisitTask | PushTask | RendezvousTask
+ProtocolTask = WireTask
 
 _EPS = 1e-9
 
@@ -104,17 +106,22 @@ class TaskTimer:
         self.geometry = Geometry(self.world)
         self.speeds = {r.id: r.speed for r in scenario.robots}
         self.tasks: dict[str, ProtocolTask] = {t.id: t.to_task() for t in scenario.tasks}
+        self.hooks: dict[str, OfflineHook] = {}
+        for task in self.tasks.values():
+            hook = hook_for(task.kind)
+            if hook is None:
+                raise ValueError(
+                    f"{scenario.source}: task {task.id!r}: the offline optimum has no hook for "
+                    f"task kind {task.kind!r} (launch_scripts/evaluation/tasks)"
+                )
+            self.hooks[task.id] = hook
         self._cache: dict[tuple[object, ...], Step | None] = {}
         self.calls = 0
 
     def speed_consistent(self) -> bool:
         """True when no push moves faster than the slowest robot (the search's bound needs it)."""
         slowest = min(self.speeds.values())
-        return all(
-            max(t.solo_speed, t.joint_speed) <= slowest + _EPS
-            for t in self.tasks.values()
-            if isinstance(t, PushTask)
-        )
+        return all(self.hooks[t.id].fastest_object_speed(t) <= slowest + _EPS for t in self.tasks.values())
 
     def single(self, task_id: str, robot: str, avail: Avail) -> Step | None:
         """``robot`` does ``task_id`` alone from ``avail``; ``None`` if it cannot."""
@@ -145,7 +152,7 @@ class TaskTimer:
             return self._cache[key]
         task = self.tasks[task_id]
         step: Step | None = None
-        if not isinstance(task, VisitTask):
+        if is_pair_task(task):
             first, second = (
                 Availability(
                     robot=rid,
@@ -176,39 +183,16 @@ class TaskTimer:
     def pair_lower_bound(self, task_id: str, a: str, b: str, avail_a: Avail, avail_b: Avail) -> float:
         """A cheap lower bound (s) on :meth:`pair`'s finish time (``inf``: no pair plan).
 
-        Push: the box cannot leave before its pusher reaches it, nor move faster than
-        ``max(solo, joint)``; the helper cannot reach the goal faster than ``max(its speed,
-        joint)`` (triangle inequality).  Rendezvous: ERRATA's closed form on the geodesic between
-        the two, ``max(s1, s2, (L + k1 s1 + k2 s2) / (k1 + k2))`` (exact without a region).
+        The kind's hook gives it (``evaluation/tasks``).
         """
         task = self.tasks[task_id]
-        geo = self.geometry
-        ka, kb = self.speeds[a], self.speeds[b]
         sa, sb = max(avail_a.time, task.release_at), max(avail_b.time, task.release_at)
+        first = Start(sa, avail_a.position, self.speeds[a])
+        second = Start(sb, avail_b.position, self.speeds[b])
         try:
-            if isinstance(task, PushTask):
-                carry = geo.distance(task.box, task.goal)
-                bounds = []
-                for (sp, pp, kp), (sh, ph, kh) in (
-                    ((sa, avail_a.position, ka), (sb, avail_b.position, kb)),
-                    ((sb, avail_b.position, kb), (sa, avail_a.position, ka)),
-                ):
-                    at_box = sp + geo.distance(pp, task.box) / kp
-                    to_box = geo.distance(ph, task.box)
-                    helper_done = sh + geo.distance(ph, task.goal) / max(kh, task.joint_speed)
-                    bounds.append(
-                        max(
-                            _push_bound(at_box, sh, to_box, kh, carry, task.solo_speed, task.joint_speed),
-                            helper_done,
-                        )
-                    )
-                return min(bounds)
-            if isinstance(task, RendezvousTask):
-                gap = geo.distance(avail_a.position, avail_b.position)
-                return max(sa, sb, (gap + ka * sa + kb * sb) / (ka + kb)) - _EPS
+            return self.hooks[task_id].pair_lower_bound(self.geometry, task, first, second)
         except GeometryError:
             return math.inf
-        return math.inf
 
     def options(self, task_id: str, robots: Sequence[str], avails: Sequence[Avail]) -> list[Step]:
         """Every way to do ``task_id`` next: each robot alone, each pair together."""
@@ -217,44 +201,12 @@ class TaskTimer:
             step = self.single(task_id, r, avails[i])
             if step is not None:
                 out.append(step)
-        if not isinstance(self.tasks[task_id], VisitTask):
+        if is_pair_task(self.tasks[task_id]):
             for i, j in itertools.combinations(range(len(robots)), 2):
                 step = self.pair(task_id, robots[i], robots[j], avails[i], avails[j])
                 if step is not None:
                     out.append(step)
         return out
-
-
-def _push_bound(
-    at_box: float,
-    helper_start: float,
-    helper_to_box: float,
-    helper_speed: float,
-    carry: float,
-    solo: float,
-    joint: float,
-) -> float:
-    """Lower bound (s) on a pair push's finish.
-
-    If the box travels ``x`` metres alone before the meeting: the box is there no earlier than
-    ``at_box + x / solo``, the helper no earlier than ``helper_start + (helper_to_box - x) /
-    helper_speed`` (triangle inequality), and ``carry - x`` metres remain at ``joint`` m/s.  The
-    bound is the minimum over ``x`` in [0, carry] of that piecewise-linear function, reached at an
-    end or where the two arrival lines cross.
-    """
-
-    def finish(x: float) -> float:
-        box = at_box + (x / solo if x > 0.0 else 0.0)
-        helper = helper_start + max(0.0, helper_to_box - x) / helper_speed
-        return max(box, helper) + (carry - x) / joint
-
-    if solo <= 0.0:
-        return finish(0.0)
-    candidates = [0.0, carry]
-    cross = (helper_start + helper_to_box / helper_speed - at_box) / (1.0 / solo + 1.0 / helper_speed)
-    if 0.0 < cross < carry:
-        candidates.append(cross)
-    return min(finish(x) for x in candidates) - _EPS
 
 
 class _WorkBound:
@@ -275,24 +227,9 @@ class _WorkBound:
         self.own: dict[str, float] = {}
         self.start: dict[str, Point | None] = {}
         self.end: dict[str, Point | None] = {}
-        geo = timer.geometry
         for task_id, task in timer.tasks.items():
-            if isinstance(task, VisitTask):
-                self.own[task_id] = task.service_time
-                self.start[task_id] = self.end[task_id] = task.location
-            elif isinstance(task, PushTask):
-                try:
-                    carry = geo.distance(task.box, task.goal)
-                except GeometryError:
-                    carry = 0.0
-                per_metre = 2.0 / task.joint_speed
-                if task.solo_speed > 0.0:
-                    per_metre = min(per_metre, 1.0 / task.solo_speed)
-                self.own[task_id] = carry * per_metre
-                self.start[task_id], self.end[task_id] = task.box, task.goal
-            else:
-                self.own[task_id] = 0.0
-                self.start[task_id] = self.end[task_id] = None  # anywhere
+            own, start, end = timer.hooks[task_id].work(timer.geometry, task)
+            self.own[task_id], self.start[task_id], self.end[task_id] = own, start, end
 
     def _distance(self, a: Point, b: Point) -> float:
         try:
@@ -345,7 +282,7 @@ def _feasible_tasks(
     for task_id, task in timer.tasks.items():
         if timer.options(task_id, robots, avails):
             ok.append(task_id)
-        elif isinstance(task, RendezvousTask) or (isinstance(task, PushTask) and not task.solo_speed):
+        elif 1 not in task.team_sizes():
             failed[task_id] = "no pair of robots can do it"
         else:
             failed[task_id] = "no robot can reach it"
@@ -374,7 +311,7 @@ def exhaustive_optimum(
     start = initial_avails(scenario)
     tasks, failed = _feasible_tasks(timer, robots, start)
     tight_bound = timer.speed_consistent()
-    pair_tasks = {t: not isinstance(timer.tasks[t], VisitTask) for t in tasks}
+    pair_tasks = {t: is_pair_task(timer.tasks[t]) for t in tasks}
     work = _WorkBound(timer, robots)
     clock = time.perf_counter()
 
@@ -511,17 +448,16 @@ def greedy_nearest(
     for i in order:
         task = timer.tasks[scenario.tasks[i].id]
         step: Step | None = None
-        if isinstance(task, VisitTask | PushTask) and single_job(task, "x", 0.0) is not None:
-            target = task.location if isinstance(task, VisitTask) else task.box
+        target = timer.hooks[task.id].greedy_target(task)
+        if target is not None and single_job(task, "x", 0.0) is not None:
             ranked = sorted(robots, key=lambda r: (distance(avails[index[r]].position, target), r))
             for r in ranked:
                 step = timer.single(task.id, r, avails[index[r]])
                 if step is not None:
                     break
         else:
-            if isinstance(task, PushTask):
-                box = task.box
-                ranked = sorted(robots, key=lambda r: (distance(avails[index[r]].position, box), r))
+            if target is not None:
+                ranked = sorted(robots, key=lambda r: (distance(avails[index[r]].position, target), r))
                 pairs = list(itertools.combinations(ranked, 2))  # the nearest two first
             else:
                 pairs = sorted(

@@ -6,7 +6,15 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from launch_scripts.scenario.schema import PushSpec, RendezvousSpec, Scenario, VisitSpec
+from launch_scripts.scenario.schema import Scenario
+
+# How a task's places are drawn, by what they are (``protocol.tasks.Place.what``); the task's
+# own place ("") and anything else: a ring.
+_MARKERS: dict[str, tuple[str, float, str]] = {
+    "": ("o", 7, "tab:blue"),
+    "box": ("s", 8, "saddlebrown"),
+    "goal": ("*", 11, "saddlebrown"),
+}
 
 
 def plot_routes(scenario: Scenario, results: Mapping[str, Any], path: str | Path) -> Path:
@@ -31,16 +39,15 @@ def plot_routes(scenario: Scenario, results: Mapping[str, Any], path: str | Path
         for task in scenario.tasks:
             done = status.get(task.id) == "done"
             alpha = 1.0 if done else 0.4
-            if isinstance(task, VisitSpec):
-                x, y = task.location
-                ax.plot(x, y, "o", ms=7, mfc="none", mec="tab:blue", alpha=alpha, zorder=3)
-                ax.annotate(task.id, (x, y), textcoords="offset points", xytext=(4, 4), fontsize=8)
-            elif isinstance(task, PushSpec):
-                ax.plot(*task.box, "s", ms=8, color="saddlebrown", alpha=alpha, zorder=3)
-                ax.plot(*task.goal, "*", ms=11, color="saddlebrown", alpha=alpha, zorder=3)
-                ax.annotate(task.id, task.box, textcoords="offset points", xytext=(4, 4), fontsize=8)
-            elif isinstance(task, RendezvousSpec) and task.region is not None:
-                ax.add_patch(PolygonPatch(task.region, closed=True, fill=False, ls=":", color="tab:purple"))
+            places = task.places()
+            for place in places:
+                marker, size, tint = _MARKERS.get(place.what, _MARKERS[""])
+                style: dict[str, Any] = {"mfc": "none", "mec": tint} if marker == "o" else {"color": tint}
+                ax.plot(*place.point, marker, ms=size, alpha=alpha, zorder=3, **style)
+            if places:
+                ax.annotate(task.id, places[0].point, textcoords="offset points", xytext=(4, 4), fontsize=8)
+            for region in task.regions():
+                ax.add_patch(PolygonPatch(region, closed=True, fill=False, ls=":", color="tab:purple"))
 
         cmap = plt.get_cmap("tab10")
         for i, robot in enumerate(results.get("robots", [])):

@@ -96,6 +96,10 @@ class TaskEntry(Frozen):
         """The points robots must reach, for the scenario checks and the route plots."""
         return ()
 
+    def regions(self) -> tuple[list[tuple[float, float]], ...]:
+        """Polygons the task is confined to (m), for the route plots."""
+        return ()
+
 
 @dataclass(frozen=True, slots=True)
 class TaskKind:

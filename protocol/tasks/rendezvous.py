@@ -35,5 +35,8 @@ class RendezvousSpec(TaskEntry):
         region = None if self.region is None else tuple(self.region)
         return RendezvousTask(id=self.id, region=region, release_at=self.release_at)
 
+    def regions(self) -> tuple[list[tuple[float, float]], ...]:
+        return () if self.region is None else (self.region,)
+
 
 KIND = TaskKind("rendezvous", RendezvousTask, RendezvousSpec)
