@@ -100,11 +100,20 @@ def unregister(kind: str) -> None:
 
 def pricing_for(kind: str) -> KindPricing:
     """The hook of ``kind``, or the default that refuses to price it."""
-    _load_builtin_kinds()
-    return _HOOKS.get(kind, _NOT_PRICED)
+    hook = _HOOKS.get(kind)
+    if hook is None and not _BUILTINS_LOADED:
+        _load_builtin_kinds()
+        hook = _HOOKS.get(kind)
+    return _NOT_PRICED if hook is None else hook
+
+
+_BUILTINS_LOADED = False
 
 
 def _load_builtin_kinds() -> None:
     # Imported on first use, not at the top: the built-in hooks build on agents.schedule and
     # agents.pricing, which import this module.
+    global _BUILTINS_LOADED
     import agents.tasks  # noqa: F401
+
+    _BUILTINS_LOADED = True
