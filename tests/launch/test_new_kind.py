@@ -128,16 +128,18 @@ class LiftSpec(TaskEntry):
 
 @pytest.fixture
 def toy_kinds() -> Iterator[None]:
-    # The registration lines (protocol/tasks/__init__.py, agents/tasks/__init__.py).
-    TASK_KINDS.register(TaskKind("survey", SurveyTask, SurveySpec))
-    TASK_KINDS.register(TaskKind("lift", LiftTask, LiftSpec))
-    kinds.register(SurveyPricing())
     try:
+        # The registration lines (protocol/tasks/__init__.py, agents/tasks/__init__.py).
+        TASK_KINDS.register(TaskKind("survey", SurveyTask, SurveySpec))
+        TASK_KINDS.register(TaskKind("lift", LiftTask, LiftSpec))
+        kinds.register(SurveyPricing())
         yield
-    finally:
-        kinds.unregister("survey")
-        TASK_KINDS.unregister("lift")
-        TASK_KINDS.unregister("survey")
+    finally:  # leave the registries as the other tests expect them
+        if kinds.pricing_for("survey").kind == "survey":
+            kinds.unregister("survey")
+        for name in ("lift", "survey"):
+            if name in TASK_KINDS:
+                TASK_KINDS.unregister(name)
 
 
 SCENARIO = """
@@ -244,3 +246,13 @@ def test_a_kind_no_robot_can_price_fails_cleanly(toy_kinds: None, tmp_path: Path
     assert tasks["l1"]["reason"] == "no valid bid in 3 consecutive auction rounds"
     assert tasks["s1"]["status"] == "done" and tasks["v1"]["status"] == "done"
     assert math.isfinite(result.end_time)
+
+
+def test_a_kind_registers_once_and_under_its_own_tag() -> None:
+    from protocol.tasks.visit import KIND as VISIT
+
+    with pytest.raises(ValueError, match="task kind 'visit' is already registered"):
+        TASK_KINDS.register(VISIT)
+    with pytest.raises(ValueError, match=r"SurveyTask\.kind must be Literal\['lift'\]"):
+        TASK_KINDS.register(TaskKind("lift", SurveyTask, LiftSpec))
+    assert TASK_KINDS.names() == ("visit", "push", "rendezvous")
