@@ -256,3 +256,27 @@ def test_a_kind_registers_once_and_under_its_own_tag() -> None:
     with pytest.raises(ValueError, match=r"SurveyTask\.kind must be Literal\['lift'\]"):
         TASK_KINDS.register(TaskKind("lift", SurveyTask, LiftSpec))
     assert TASK_KINDS.names() == ("visit", "push", "rendezvous")
+
+
+def test_the_auctioneer_takes_the_team_size_the_kind_declares(toy_kinds: None) -> None:
+    from tests.support.auctioneer import Market, refusals, sends
+
+    def market() -> Market:
+        m = Market([LiftTask(id="l1", at=(5.0, 5.0))], robots=("r1", "r2", "r3"))
+        m.join("r1", "r2", "r3")
+        return m
+
+    m = market()
+    assert refusals(m.bid("r1", "l1", 5.0, team=("r1", "r2"))) == ["wrong_team_size"]
+    m.reply("r2", "r1", "l1")  # r3 never answers
+    assert refusals(m.bid("r1", "l1", 6.0, team=("r1", "r2", "r3"))) == []
+    out = m.fire("deadline")
+    assert refusals(out) == ["pair_without_consent"] and not sends(out, "award")
+
+    m = market()
+    m.reply("r2", "r1", "l1")
+    m.reply("r3", "r1", "l1")
+    m.bid("r1", "l1", 6.0, team=("r1", "r2", "r3"))
+    awards = sends(m.fire("deadline"), "award")
+    assert {a.to for a in awards} == {"r1", "r2", "r3"}
+    assert all(a.message.plan.robots == ("r1", "r2", "r3") for a in awards)
