@@ -26,9 +26,10 @@ from protocol.messages import (
     TeamReply,
     VisitTask,
 )
+from protocol.tasks import WireTask
 
 SWARM = "s1"
-Task = VisitTask | PushTask | RendezvousTask
+Task = WireTask
 
 
 def visit(task_id: str, x: float = 5.0, y: float = 5.0, **kw: Any) -> VisitTask:
