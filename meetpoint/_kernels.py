@@ -10,9 +10,10 @@ Both kernels give bit-identical answers.  The compiled one is ~15x faster per se
 (~3 ns against ~40 ns), but loading it costs ~0.4 s (numba's import and its on-disk cache), and
 ~1.5 s more on the first run after installation, when numba compiles it.  So a process starts on
 the numpy kernel and loads the compiled one only once its work would have paid for the load: a
-single job, or all numpy jobs so far, above :data:`COMPILED_ABOVE` tests (a rent-or-buy rule, never
-more than twice the better choice in hindsight).  A robot process pricing tasks in a small
-warehouse never loads numba (~50 MB of resident memory).
+single job, or all numpy jobs so far, above :data:`COMPILED_ABOVE` tests (rent-or-buy on the
+count of tests, so at most about twice the better choice in hindsight for large jobs; the numpy
+calls' fixed overhead is not counted, so a robot process pricing tasks in a small warehouse never
+loads numba and its ~50 MB of resident memory).
 """
 
 from __future__ import annotations
@@ -35,8 +36,6 @@ COMPILED_ABOVE = 10_000_000
 compiled kernel is loaded: ~0.4 s of numpy work, about what loading the compiled kernel costs."""
 _CHUNK = 1_000_000
 """Segment-edge pairs per bounding-box pass of the numpy kernel (bounds its temporary memory)."""
-_CALL_OVERHEAD = 10_000
-"""A numpy kernel call's fixed cost (~0.4 ms of numpy calls), in segment-edge tests."""
 _numpy_tests = 0  # tests run by the numpy kernel in this process (an estimate under threads)
 
 
@@ -51,8 +50,9 @@ def segment_status(
     ``tol`` is an absolute length (m): orientations within ``tol * length`` count as collinear.
     """
     global _numpy_tests
-    # a numpy call costs ~0.4 ms of fixed overhead: count it as that many segment-edge tests
-    work = len(starts) * len(edges) + _CALL_OVERHEAD
+    # only tests count, not the numpy calls' fixed overhead: a process answering small queries
+    # stays lean (no numba) however long it runs
+    work = len(starts) * len(edges)
     # once numba is loaded in this process it is the faster kernel for every job size
     if "meetpoint._compiled" in sys.modules or max(work, _numpy_tests) > COMPILED_ABOVE:
         status: npt.NDArray[np.int8] = load_compiled_kernel()(starts, ends, edges, tol)
