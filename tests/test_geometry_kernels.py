@@ -70,8 +70,8 @@ def test_a_small_world_never_loads_numba() -> None:
         "import sys\n"
         "from meetpoint import World, Mover, rendezvous, box_push\n"
         "w = World([[(2, 2), (6, 2), (6, 5), (2, 5)], [(4, 3), (8, 3), (8, 7), (4, 7)]], (0, 0, 10, 10))\n"
-        "for i in range(30):\n"
-        "    rendezvous(w, Mover((1, 1 + i / 10), 1.0), Mover((9, 9), 1.5))\n"
+        "for i in range(1500):  # a long run of small queries\n"
+        "    rendezvous(w, Mover((1, 1 + i / 1500), 1.0), Mover((9, 9), 1.5))\n"
         "box_push(w, Mover((1, 1), 0.5), Mover((9, 9), 1.0), (9, 1), 1.0)\n"
         "print('numba' in sys.modules)\n"
     )
