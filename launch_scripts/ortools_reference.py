@@ -11,7 +11,9 @@ The model, as the routing library's own min-max examples build it:
   (:func:`agents.schedule.job_duration`);
 - a *global span cost* on that dimension (the latest route end, since every route starts at 0:
   the makespan) plus the summed transit times as the arc cost (a tie-breaker for idle detours);
-- guided local search for a fixed time limit, from a path-cheapest-arc first solution.
+- guided local search for a fixed time limit (wall time: on a loaded machine the search gets
+  less done), from a parallel-cheapest-insertion first solution (path-cheapest-arc strands most
+  tasks on a few robots at a few hundred places, and the search does not undo it in 30 s).
 
 Distances are geodesic (obstacle-avoiding, metres) in the scenario's world, the matrix the market
 sees; the solver works on times rounded to milliseconds, and the routes it returns are re-timed
@@ -166,11 +168,9 @@ def plan_visits(scenario: Scenario, *, time_limit: float = 30.0) -> RoutingPlan:
         # Open routes: stopping costs nothing but the last visit's own service time.
         table[:, dummy] = np.rint(service * _SCALE).astype(np.int64)
         transits.append(table.tolist())
-
-        def transit(i: int, j: int, table: list[list[int]] = transits[-1]) -> int:
-            return table[manager.IndexToNode(i)][manager.IndexToNode(j)]
-
-        callbacks.append(routing.RegisterTransitCallback(transit))
+        # A matrix the solver reads itself: a Python callback per arc evaluation is so slow that
+        # at a few hundred places the search barely leaves its first solution in 30 s.
+        callbacks.append(routing.RegisterTransitMatrix(transits[-1]))
     for k, callback in enumerate(callbacks):
         routing.SetArcCostEvaluatorOfVehicle(callback, k)
     horizon = int(sum(max(row) for row in transits[0])) * 2 + 1
@@ -178,7 +178,7 @@ def plan_visits(scenario: Scenario, *, time_limit: float = 30.0) -> RoutingPlan:
     routing.GetDimensionOrDie("time").SetGlobalSpanCostCoefficient(_SPAN_WEIGHT)
 
     params = pywrapcp.DefaultRoutingSearchParameters()
-    params.first_solution_strategy = routing_enums_pb2.FirstSolutionStrategy.PATH_CHEAPEST_ARC
+    params.first_solution_strategy = routing_enums_pb2.FirstSolutionStrategy.PARALLEL_CHEAPEST_INSERTION
     params.local_search_metaheuristic = routing_enums_pb2.LocalSearchMetaheuristic.GUIDED_LOCAL_SEARCH
     params.time_limit.FromMilliseconds(int(time_limit * 1000))
     clock = time.perf_counter()
