@@ -11,9 +11,9 @@ fraction), of both wall times and of their ratio, and the largest relative diffe
 two gathering times, which must be <= 1e-9: the script exits 1 if any query differs more.
 
 The exhaustive search scores every candidate of every family, which grows like N^3 nodes^3:
-each (world, N) cell has a time budget, and queries the exhaustive search did not finish are
-noted (their speed-up is then at least budget / bounded time).  Not a test: nothing here asserts
-on time.
+each (world, N) cell has a time budget; a cell whose exhaustive search did not finish notes the
+speed-up the interrupted query had already reached (time it ran / bounded time).  Not a test:
+nothing here asserts on time.
 """
 
 from __future__ import annotations
@@ -98,12 +98,16 @@ class Cell:
     bounded: dict[int, tuple[float, float, dict[str, float]]] = field(default_factory=dict)
     exhaustive: dict[int, tuple[float, float, dict[str, float]]] = field(default_factory=dict)
     note: str = ""
+    cut_after: float | None = None  # seconds the interrupted search had run when cut off
 
 
 def run_cell(spec: WorldSpec, n: int, queries: list[GatherQuery], budget_s: float) -> Cell:
     cell = Cell(spec, n, queries)
+    started = time.monotonic()
+    last = [started]
 
     def on_message(msg: tuple[Any, ...]) -> bool:
+        last[0] = time.monotonic()
         if msg[0] == "world":
             cell.nodes = msg[1]
         elif msg[0] in ("bounded", "exhaustive"):
@@ -113,6 +117,8 @@ def run_cell(spec: WorldSpec, n: int, queries: list[GatherQuery], budget_s: floa
         return True
 
     def over_budget() -> str:
+        # the search under way started with the last message; it ran until the budget ran out
+        cell.cut_after = started + budget_s - last[0]
         return (
             f"budget {budget_s:.0f} s: exhaustive finished {len(cell.exhaustive)}/{len(queries)}, "
             f"bounded {len(cell.bounded)}/{len(queries)}"
@@ -171,7 +177,7 @@ def summarise(c: Cell) -> dict[str, Any]:
     }
 
 
-def table_rows(cells: list[Cell], budget_s: float) -> list[list[str]]:
+def table_rows(cells: list[Cell]) -> list[list[str]]:
     rows = []
     for c in cells:
         m = summarise(c)
@@ -181,9 +187,13 @@ def table_rows(cells: list[Cell], budget_s: float) -> list[list[str]]:
             )
             continue
         note = c.note
-        if m["compared"] < m["n"]:
-            floor = budget_s / max(m["bounded_s"], 1e-12)
-            extra = f"speed-up >= {floor:.0f}x where exhaustive did not finish"
+        cut = len(c.exhaustive)  # the exhaustive run under way when the budget ran out
+        if c.cut_after is not None and len(c.bounded) == len(c.queries) and cut in c.bounded:
+            floor = c.cut_after / max(c.bounded[cut][0], 1e-12)
+            extra = (
+                f"exhaustive query {cut + 1} cut after {c.cut_after:.0f} s, bounded took "
+                f"{1e3 * c.bounded[cut][0]:.0f} ms there (speed-up >= {floor:.0f}x)"
+            )
             note = f"{note}; {extra}" if note else extra
         if m["mismatches"]:
             note = f"{m['mismatches']} MISMATCHES; {note}"
@@ -261,7 +271,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             queries = random_queries(spec, n, args.queries, np.random.default_rng(args.seed + 7 * v + n))
             print(f"world of ~{v} vertices, N = {n} ...", file=sys.stderr, flush=True)
             cells.append(run_cell(spec, n, queries, args.budget))
-    rows = table_rows(cells, args.budget)
+    rows = table_rows(cells)
     print_table(
         rows,
         f"gather: bounded vs exhaustive candidate search ({args.queries} queries per cell, "
