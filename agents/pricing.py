@@ -15,6 +15,9 @@ Pair plans come from the meet-point solver: :func:`meetpoint.box_push` (the robo
 the box first pushes it alone towards the meeting point, the helper walks there, both push on at
 the joint speed; both orders are tried) and :func:`meetpoint.rendezvous`.  A pair push is only
 offered when the team beats either robot pushing alone (paper, end of Sec. III; ERRATA "Figures").
+Speeds are capped where they are used, here and in the solver's input: a robot pushes alone no
+faster than itself, a team no faster than its slower member (:func:`agents.schedule.solo_push_speed`,
+:func:`agents.schedule.team_push_speed`).
 
 Only the meeting *point* is taken from the solver.  Each robot builds its own leg from the point
 along the world's shortest paths (the partner sees nothing but the bid's ``PlanSummary``, so this
@@ -40,6 +43,8 @@ from agents.schedule import (
     Task,
     build_leg,
     single_job,
+    solo_push_speed,
+    team_push_speed,
 )
 from meetpoint import GeometryError, Mover
 from protocol.messages import Objective, PlanSummary, PushTask, RendezvousTask
@@ -158,10 +163,11 @@ def quote_pair(
 
 def solo_push_finish(geo: Geometry, task: PushTask, robot: Availability) -> float:
     """When ``robot`` alone gets the box to the goal from its availability (inf if it cannot)."""
-    if task.solo_speed <= 0.0:
+    pushing = solo_push_speed(task, robot.speed)
+    if pushing <= 0.0:
         return math.inf
     walk = geo.distance(robot.position, task.box) / robot.speed
-    return robot.ready_at + walk + geo.distance(task.box, task.goal) / task.solo_speed
+    return robot.ready_at + walk + geo.distance(task.box, task.goal) / pushing
 
 
 def _best_push_order(
@@ -173,8 +179,8 @@ def _best_push_order(
         alone = min(solo_push_finish(geo, task, first), solo_push_finish(geo, task, second))
     except GeometryError as exc:
         raise NoBid(f"task {task.id!r}: the box is unreachable: {exc}") from None
-    fastest = max(task.solo_speed, task.joint_speed)
     for pusher, helper in ((first, second), (second, first)):
+        fastest = max(solo_push_speed(task, pusher.speed), team_push_speed(task, pusher.speed, helper.speed))
         try:
             # A cheap bound first: the box leaves when the pusher gets there and can go no
             # faster than the faster of the two push speeds; no solver call if that loses.
@@ -210,21 +216,23 @@ def _push_legs(
     geo: Geometry, task: PushTask, pusher: Availability, helper: Availability
 ) -> tuple[tuple[str, Leg], tuple[str, Leg]]:
     at_box = pusher.ready_at + geo.distance(pusher.position, task.box) / pusher.speed
-    box = Mover(task.box, task.solo_speed, at_box)
-    meet = geo.push_meeting(box, helper.mover(), task.goal, task.joint_speed)
+    alone = solo_push_speed(task, pusher.speed)
+    together = team_push_speed(task, pusher.speed, helper.speed)
+    box = Mover(task.box, alone, at_box)
+    meet = geo.push_meeting(box, helper.mover(), task.goal, together)
     if meet is None:
         raise NoBid("the solver found no team plan")
     to_meet = geo.distance(task.box, meet)
-    if to_meet > 1e-9 and task.solo_speed <= 0.0:
+    if to_meet > 1e-9 and alone <= 0.0:
         raise NoBid(f"the box cannot move alone, yet the meeting point {meet} is away from it")
     # Meet as soon as both can be there along shortest paths: never later than the solver's time.
-    box_there = at_box + (to_meet / task.solo_speed if to_meet > 1e-9 else 0.0)
+    box_there = at_box + (to_meet / alone if to_meet > 1e-9 else 0.0)
     helper_there = helper.ready_at + geo.distance(helper.position, meet) / helper.speed
     meet_time = max(box_there, helper_there)
     team = (pusher.robot, helper.robot)
     return (
-        (pusher.robot, _pair_leg(geo, task, "pusher", team, pusher, meet, meet_time)),
-        (helper.robot, _pair_leg(geo, task, "helper", team, helper, meet, meet_time)),
+        (pusher.robot, _pair_leg(geo, task, "pusher", team, pusher, meet, meet_time, together)),
+        (helper.robot, _pair_leg(geo, task, "helper", team, helper, meet, meet_time, together)),
     )
 
 
@@ -252,6 +260,7 @@ def _pair_leg(
     robot: Availability,
     meet: Point,
     meet_time: float,
+    team_speed: float | None = None,
 ) -> Leg:
     job = Job(
         task=task,
@@ -260,6 +269,7 @@ def _pair_leg(
         not_before=robot.ready_at,
         meet_point=meet,
         meet_time=meet_time,
+        team_speed=team_speed,
     )
     return build_leg(geo, job, robot.speed, robot.ready_at, robot.position)
 
@@ -292,7 +302,7 @@ def rank_partners(
             return math.inf
         if isinstance(task, PushTask):
             arrive = max(r.ready_at + math.dist(r.position, task.box) / r.speed for r in (me, peer))
-            return arrive + math.dist(task.box, task.goal) / task.joint_speed
+            return arrive + math.dist(task.box, task.goal) / team_push_speed(task, me.speed, peer.speed)
         if isinstance(task, RendezvousTask):
             gap = math.dist(me.position, peer.position)
             k1, k2, s1, s2 = me.speed, peer.speed, me.ready_at, peer.ready_at

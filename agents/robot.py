@@ -43,7 +43,7 @@ from agents.pricing import (
     rank_partners,
 )
 from agents.routes import TIME_TOLERANCE, Geometry, Point
-from agents.schedule import Job, Leg, MissedMeeting, Schedule, Task, single_job
+from agents.schedule import Job, Leg, MissedMeeting, Schedule, Task, single_job, team_push_speed
 from meetpoint import GeometryError, World
 from protocol.actions import (
     BROADCAST,
@@ -97,11 +97,14 @@ class _Auction:
 
 @dataclass(frozen=True, slots=True)
 class _Offer:
-    """What the robot promised for an (auction, task, team): its start-time floor and objective."""
+    """What the robot promised for an (auction, task, team): its start-time floor and objective,
+    and for a pair the partner's top speed (m/s; a pushing team is no faster than its slower
+    member)."""
 
     earliest_start: float
     objective: Objective
     availability: Availability | None = None
+    partner_speed: float | None = None
 
 
 @dataclass(slots=True)
@@ -270,10 +273,15 @@ class RobotAgent:
         self._send_bid(out, auction, quote, availability=None)
 
     def _send_bid(
-        self, out: _Outbox, auction: _Auction, quote: Quote, availability: Availability | None
+        self,
+        out: _Outbox,
+        auction: _Auction,
+        quote: Quote,
+        availability: Availability | None,
+        partner_speed: float | None = None,
     ) -> None:
         key = (auction.auction_id, quote.task_id, _unordered(*quote.plan.robots))
-        self._offers[key] = _Offer(auction.earliest_start, auction.objective, availability)
+        self._offers[key] = _Offer(auction.earliest_start, auction.objective, availability, partner_speed)
         bid = Bid(
             **self._envelope(),
             auction_id=auction.auction_id,
@@ -307,7 +315,11 @@ class RobotAgent:
         for partner in rank_partners(task, me, candidates, self.max_partners):
             self._invited.add((auction.auction_id, task.id, partner))
             invite = TeamInvite(
-                **self._envelope(), auction_id=auction.auction_id, task_id=task.id, partner=partner
+                **self._envelope(),
+                auction_id=auction.auction_id,
+                task_id=task.id,
+                partner=partner,
+                speed=self.speed,
             )
             out.actions.append(Send(to=partner, message=invite))
             out.log("debug", "invite", auction=auction.auction_id, task=task.id, partner=partner)
@@ -360,7 +372,7 @@ class RobotAgent:
             return
         assert auction is not None
         team_key = (invite.auction_id, invite.task_id, _unordered(self.robot_id, invite.sender))
-        self._offers[team_key] = _Offer(auction.earliest_start, auction.objective, me)
+        self._offers[team_key] = _Offer(auction.earliest_start, auction.objective, me, invite.speed)
 
     def _on_reply(self, out: _Outbox, reply: TeamReply, now: float) -> None:
         key = (reply.auction_id, reply.task_id, reply.sender)
@@ -391,7 +403,7 @@ class RobotAgent:
         except NoBid as exc:
             out.log("info", "no_pair_bid", task=task.id, partner=reply.sender, reason=str(exc))
             return
-        self._send_bid(out, auction, quote, availability=me)
+        self._send_bid(out, auction, quote, availability=me, partner_speed=partner.speed)
 
     # ------------------------------------------------------------------ awards
 
@@ -459,6 +471,11 @@ class RobotAgent:
             return f"a {task.kind} task is done by one robot"
         if plan.meet_point is None or plan.meet_time is None:
             return "a pair plan must give meet_point and meet_time"
+        team_speed = None
+        if isinstance(task, PushTask):
+            if offer.partner_speed is None:
+                return f"the top speed of partner {other!r} is unknown"
+            team_speed = team_push_speed(task, self.speed, offer.partner_speed)
         job = Job(
             task=task,
             role=pair_role(task, plan.robots, self.robot_id),
@@ -466,6 +483,7 @@ class RobotAgent:
             not_before=max(now, offer.earliest_start),
             meet_point=(plan.meet_point[0], plan.meet_point[1]),
             meet_time=plan.meet_time,
+            team_speed=team_speed,
         )
         try:
             leg = self.schedule.plan_pair_leg(job)

@@ -16,6 +16,11 @@ delays them.  Two kinds of leg are *anchors* that nothing may be inserted before
 
 Times are seconds on the market clock, distances metres, speeds m/s.
 
+Speeds are physical: a robot pushing a box alone moves it at ``min(solo_speed, its speed)``, a
+team pushes at ``min(joint_speed, both robots' speeds)`` (a team moves no faster than its slowest
+member; :func:`solo_push_speed`, :func:`team_push_speed`), so no timed route is ever faster than
+the robot that drives it.
+
 Marginal cost of a new task at insertion position ``i`` (the price of a single bid):
 
 - ``makespan`` (MiniMax): the robot's schedule end time after insertion (absolute, s);
@@ -47,6 +52,18 @@ _ROLE_TASK: dict[str, type[VisitTask | PushTask | RendezvousTask]] = {
 }
 
 
+def solo_push_speed(task: PushTask, robot_speed: float) -> float:
+    """How fast (m/s) a robot moving at ``robot_speed`` pushes ``task``'s box alone: at the task's
+    ``solo_speed``, but no faster than the robot itself (0: one robot cannot move it)."""
+    return min(task.solo_speed, robot_speed)
+
+
+def team_push_speed(task: PushTask, *robot_speeds: float) -> float:
+    """How fast (m/s) robots moving at ``robot_speeds`` push ``task``'s box together: at the
+    task's ``joint_speed``, but no faster than the slowest of them."""
+    return min(task.joint_speed, *robot_speeds)
+
+
 class MissedMeeting(ValueError):
     """A pair leg cannot reach its meeting by the agreed time from where the robot would start."""
 
@@ -61,7 +78,9 @@ class Job:
 
     ``not_before`` (s) is the earliest departure (a task cannot start before it was awarded).
     Pair roles carry the shared ``meet_point`` (m) and ``meet_time`` (s); ``team`` lists the
-    robots in plan order (the pusher first).
+    robots in plan order (the pusher first).  A pair push also carries ``team_speed`` (m/s), the
+    speed both push at after meeting (:func:`team_push_speed` of the two robots): both robots time
+    their legs with the same number.
     """
 
     task: Task
@@ -70,6 +89,7 @@ class Job:
     not_before: float = 0.0
     meet_point: Point | None = None
     meet_time: float | None = None
+    team_speed: float | None = None
 
     def __post_init__(self) -> None:
         expected = _ROLE_TASK[self.role]
@@ -81,6 +101,8 @@ class Job:
             raise ValueError(f"task {self.task.id!r}: solo_speed is 0, one robot cannot push it")
         if self.is_pair and (self.meet_point is None or self.meet_time is None):
             raise ValueError(f"role {self.role!r} needs meet_point and meet_time")
+        if self.role in ("pusher", "helper") and not (self.team_speed is not None and self.team_speed > 0.0):
+            raise ValueError(f"role {self.role!r} needs team_speed > 0 m/s, got {self.team_speed!r}")
 
     @property
     def task_id(self) -> str:
@@ -136,7 +158,7 @@ def job_duration(geo: Geometry, job: Job, speed: float, start: Point) -> tuple[f
         return geo.distance(start, task.location) / speed + task.service_time, task.location
     if job.role == "solo-push" and isinstance(task, PushTask):
         walk = geo.distance(start, task.box) / speed
-        return walk + geo.distance(task.box, task.goal) / task.solo_speed, task.goal
+        return walk + geo.distance(task.box, task.goal) / solo_push_speed(task, speed), task.goal
     raise ValueError(f"job for {job.task_id!r} with role {job.role!r} has no free timing")
 
 
@@ -156,7 +178,7 @@ def build_leg(geo: Geometry, job: Job, speed: float, prev_time: float, prev_pos:
         route.move_along(geo.path(prev_pos, task.box), speed)
         box = Route(route.time, task.box)
         for mover in (route, box):
-            mover.move_along(geo.path(task.box, task.goal), task.solo_speed)
+            mover.move_along(geo.path(task.box, task.goal), solo_push_speed(task, speed))
         box_route = box.result()
     elif job.role == "pusher" and isinstance(task, PushTask):
         meet, meet_time = _meeting(job)
@@ -170,18 +192,19 @@ def build_leg(geo: Geometry, job: Job, speed: float, prev_time: float, prev_pos:
                     f"point {meet} is away from the box {task.box}"
                 )
             for mover in (route, box):
-                mover.move_along(to_meet, task.solo_speed)
+                mover.move_along(to_meet, solo_push_speed(task, speed))
         _check_on_time(task.id, job.role, route.time, meet_time)
+        together = _team_speed(job, speed)
         for mover in (route, box):
             mover.wait_until(meet_time)
-            mover.move_along(geo.path(meet, task.goal), task.joint_speed)
+            mover.move_along(geo.path(meet, task.goal), together)
         box_route = box.result()
     elif job.role == "helper" and isinstance(task, PushTask):
         meet, meet_time = _meeting(job)
         route.move_along(geo.path(prev_pos, meet), speed)
         _check_on_time(task.id, job.role, route.time, meet_time)
         route.wait_until(meet_time)
-        route.move_along(geo.path(meet, task.goal), task.joint_speed)
+        route.move_along(geo.path(meet, task.goal), _team_speed(job, speed))
     elif job.role == "meet" and isinstance(task, RendezvousTask):
         meet, meet_time = _meeting(job)
         route.move_along(geo.path(prev_pos, meet), speed)
@@ -195,6 +218,15 @@ def build_leg(geo: Geometry, job: Job, speed: float, prev_time: float, prev_pos:
 def _meeting(job: Job) -> tuple[Point, float]:
     assert job.meet_point is not None and job.meet_time is not None  # checked in Job
     return job.meet_point, job.meet_time
+
+
+def _team_speed(job: Job, speed: float) -> float:
+    assert job.team_speed is not None  # checked in Job
+    if job.team_speed > speed * (1.0 + 1e-12):
+        raise ValueError(
+            f"task {job.task_id!r}: team speed {job.team_speed} m/s is faster than this robot ({speed} m/s)"
+        )
+    return job.team_speed
 
 
 def _check_on_time(task_id: str, role: str, arrival: float, meet_time: float) -> None:

@@ -53,7 +53,8 @@ class PushTask(_Frozen):
     """A box at ``box`` must reach ``goal``.
 
     One robot pushes at ``solo_speed`` (0: the box needs two robots), two together at
-    ``joint_speed`` (m/s).
+    ``joint_speed`` (m/s); no robot moves faster than its own speed, so the speeds used are
+    ``min(solo_speed, robot)`` and ``min(joint_speed, robot 1, robot 2)``.
     """
 
     kind: Literal["push"] = "push"
@@ -142,12 +143,17 @@ class Bid(_Envelope):
 
 
 class TeamInvite(_Envelope):
-    """The sender asks ``partner`` to bid with it on ``task_id``."""
+    """The sender asks ``partner`` to bid with it on ``task_id``.
+
+    ``speed`` is the sender's top speed (m/s): a pair pushes no faster than its slower member, so
+    the partner needs it to time its own leg of the plan.
+    """
 
     kind: Literal["team_invite"] = "team_invite"
     auction_id: Identifier
     task_id: Identifier
     partner: Identifier
+    speed: Positive
 
 
 class TeamReply(_Envelope):

@@ -23,6 +23,11 @@ settings.  The shape is stable: keys may be added, never renamed::
     team_bids = true
     bid_window = 0.2                 # seconds of wall time per round in live runs
 
+Push speeds are what the box allows; robots are the other limit: a robot pushing alone moves the
+box at ``min(solo_speed, its speed)``, a pair at ``min(joint_speed, both robots' speeds)`` (a team
+moves no faster than its slowest member).  Bids, meeting points and reported routes all use these
+capped speeds.
+
 Keys added here (all optional): ``[[tasks]] cancel_at`` (market seconds: the task is withdrawn),
 ``[[robots]] fail_at`` (market seconds: the robot dies, so its work is re-auctioned),
 ``[market] ack_timeout`` (seconds to acknowledge an award in live runs), and a ``[sim]`` table for
@@ -149,7 +154,7 @@ class VisitSpec(_TaskSpec):
 
 class PushSpec(_TaskSpec):
     """A box at ``box`` must reach ``goal``; one robot pushes at ``solo_speed`` (0: needs two),
-    two together at ``joint_speed`` (m/s)."""
+    two together at ``joint_speed`` (m/s), each capped by the pushing robots' own speeds."""
 
     kind: Literal["push"]
     box: Point

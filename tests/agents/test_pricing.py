@@ -31,9 +31,19 @@ def robot(name: str, x: float, y: float, speed: float = 1.0, ready: float = 0.0)
     return Availability(robot=name, position=(x, y), speed=speed, ready_at=ready)
 
 
-def check_push_quote(quote: Quote, task: PushTask, spec: dict, speeds: dict[str, float]) -> None:
+def check_push_quote(
+    quote: Quote,
+    task: PushTask,
+    spec: dict,
+    speeds: dict[str, float],
+    solo: float | None = None,
+    joint: float | None = None,
+) -> None:
     """Both legs physically valid; they meet at the meet point at the meet time; the pusher moves
-    with the box from the box's start; the box reaches the goal at the finish."""
+    with the box from the box's start; the box reaches the goal at the finish.  ``solo``/``joint``
+    are the speed limits of the box alone and of the team (default: the task's)."""
+    solo = task.solo_speed if solo is None else solo
+    joint = task.joint_speed if joint is None else joint
     pusher, helper = quote.plan.robots
     meet, at = quote.plan.meet_point, quote.plan.meet_time
     assert meet is not None and at is not None
@@ -44,17 +54,17 @@ def check_push_quote(quote: Quote, task: PushTask, spec: dict, speeds: dict[str,
     assert not b.box_route
     phases_a = [
         Phase(-math.inf, speeds[pusher]),
-        Phase(box[0][0], task.solo_speed or 1e-12),
-        Phase(at, task.joint_speed),
+        Phase(box[0][0], solo or 1e-12),
+        Phase(at, joint),
     ]
-    phases_b = [Phase(-math.inf, speeds[helper]), Phase(at, task.joint_speed)]
+    phases_b = [Phase(-math.inf, speeds[helper]), Phase(at, joint)]
     for route, phases in ((a.route, phases_a), (b.route, phases_b)):
         assert not route_problems(route, phases, spec["obstacles"], spec["clearance"])
         assert position_on(route, at) == pytest.approx(meet, abs=1e-9)
         assert route[-1][0] == pytest.approx(quote.finish_time)
     assert not route_problems(
         box,
-        [Phase(-math.inf, task.solo_speed or 1e-12), Phase(at, task.joint_speed)],
+        [Phase(-math.inf, solo or 1e-12), Phase(at, joint)],
         spec["obstacles"],
         spec["clearance"],
     )
@@ -81,6 +91,29 @@ def test_a_pair_push_beats_pushing_alone_and_matches_the_brute_force_optimum(spe
     box_mover = OMover(task.box, task.solo_speed, at_box)
     helper = OMover(b.position, b.speed, b.ready_at)
     best = brute_minimum(oracle, lambda pts: push_values(oracle, box_mover, helper, task.goal, 1.0, pts), 41)
+    assert quote.finish_time <= best.value + 1e-6
+    assert quote.finish_time >= best.value - 1e-3
+
+
+@pytest.mark.parametrize("spec", [FREE, WALLED], ids=["free", "walled"])
+def test_a_team_pushes_no_faster_than_its_slower_member_and_alone_no_faster_than_itself(spec: dict) -> None:
+    geo = Geometry(World(**spec))
+    # joint 0.9 is faster than r1 (0.6 m/s): the team pushes at 0.6; a robot of 0.2 m/s pushes
+    # alone at 0.2, not at the box's solo 0.3.
+    task = PushTask(id="b", box=(2.0, 9.0), goal=(18.0, 9.0), solo_speed=0.3, joint_speed=0.9)
+    a, b = robot("r1", 2.0, 7.0, speed=0.6), robot("r2", 10.0, 2.0, speed=1.5, ready=1.0)
+    slow = robot("r3", 2.0, 7.0, speed=0.2)
+    assert solo_push_finish(geo, task, slow) == pytest.approx(
+        geo.distance(slow.position, task.box) / 0.2 + geo.distance(task.box, task.goal) / 0.2
+    )
+    quote = quote_pair(geo, task, a, b, "makespan")
+    assert quote.plan.robots == ("r1", "r2")
+    check_push_quote(quote, task, spec, {"r1": 0.6, "r2": 1.5}, joint=0.6)
+    oracle = Oracle(spec["obstacles"], spec["bounds"], spec["clearance"])
+    at_box = a.ready_at + oracle.distance(a.position, task.box) / a.speed
+    box_mover = OMover(task.box, task.solo_speed, at_box)
+    helper = OMover(b.position, b.speed, b.ready_at)
+    best = brute_minimum(oracle, lambda pts: push_values(oracle, box_mover, helper, task.goal, 0.6, pts), 41)
     assert quote.finish_time <= best.value + 1e-6
     assert quote.finish_time >= best.value - 1e-3
 

@@ -159,7 +159,9 @@ def test_a_consent_nobody_asked_for_yields_no_pair_bid() -> None:
 def test_an_invitation_for_work_one_robot_does_is_refused() -> None:
     bus = make_bus("r1", "r2")
     auction = call(bus, FAR)
-    invite = TeamInvite(swarm="s", sender="r1", msg_id="x1", auction_id=auction, task_id="far", partner="r2")
+    invite = TeamInvite(
+        swarm="s", sender="r1", msg_id="x1", auction_id=auction, task_id="far", partner="r2", speed=1.0
+    )
     bus.send("r2", invite)
     (reply,) = bus.received("team_reply")
     assert reply.consent is False

@@ -90,7 +90,10 @@ def oracle_finishes(
             t += o.distance(here, task.location) / speed + task.service_time
         else:
             assert isinstance(task, PushTask)
-            t += o.distance(here, task.box) / speed + o.distance(task.box, task.goal) / task.solo_speed
+            # a robot pushes alone no faster than itself
+            t += o.distance(here, task.box) / speed + o.distance(task.box, task.goal) / min(
+                task.solo_speed, speed
+            )
         here = end_place(job)
         out.append(t)
     return out
@@ -271,19 +274,16 @@ def test_a_pair_leg_is_an_anchor_and_keeps_its_meeting_when_earlier_work_is_canc
 
 
 def test_a_pair_leg_that_cannot_make_its_meeting_after_retiming_is_reported_missed() -> None:
-    # A fast solo push (5 m/s, faster than walking) carried the robot near the meeting point;
-    # without it, walking there takes too long.
-    sched = free_schedule(speed=1.0)
-    push = single_job(
-        PushTask(id="fast", box=(0.0, 0.0), goal=(20.0, 0.0), solo_speed=5.0, joint_speed=5.0),
-        "r1",
-        0.0,
-    )
-    assert push is not None
-    sched.commit(sched.insertion_at(push, 0, 0.0))  # at (20, 0) at t=4
+    # Planned at 5 m/s, the robot would reach the meeting from its visit at (20, 0); once it is
+    # down to 1 m/s (a slowed robot), walking there from the start takes too long.  (At one
+    # constant speed removing work never makes a robot later: shortest paths obey the triangle
+    # inequality.)
+    sched = free_schedule(speed=5.0)
+    sched.commit(sched.insertion_at(visit("fast", 20.0), 0, 0.0))  # at (20, 0) at t=4
     sched.append_pair(meet_job("m", (21.0, 0.0), 6.0))
     with pytest.raises(MissedMeeting):
-        sched.plan_pair_leg(meet_job("m2", (40.0, 0.0), 7.0))
+        sched.plan_pair_leg(meet_job("m2", (40.0, 0.0), 6.5))
+    sched.speed = 1.0
     removal = sched.remove("fast", 0.0)
     assert removal is not None
     assert [leg.task_id for leg, _ in removal.missed] == ["m"]

@@ -32,7 +32,7 @@ PINNED: dict[str, bytes] = {
     ),
     "team_invite": (
         b'{"v":1,"swarm":"s1","sender":"r1","msg_id":"m7","kind":"team_invite",'
-        b'"auction_id":"a1","task_id":"b1","partner":"r2"}'
+        b'"auction_id":"a1","task_id":"b1","partner":"r2","speed":1.0}'
     ),
     "team_reply": (
         b'{"v":1,"swarm":"s1","sender":"r2","msg_id":"m7","kind":"team_reply",'

@@ -108,7 +108,7 @@ def messages(
             robots=st.lists(rid, max_size=3).map(tuple),
         ),
         "bid": st.builds(Bid, **env, auction_id=aid, task_id=tid, price=NONNEG, plan=plans(robots)),
-        "team_invite": st.builds(TeamInvite, **env, auction_id=aid, task_id=tid, partner=rid),
+        "team_invite": st.builds(TeamInvite, **env, auction_id=aid, task_id=tid, partner=rid, speed=POSITIVE),
         "team_reply": st.builds(
             TeamReply,
             **env,
@@ -165,7 +165,7 @@ EXAMPLES: dict[str, Message] = {
         robots=("r1", "r2"),
     ),
     "bid": Bid(**_ENV, sender="r1", auction_id="a1", task_id="b1", price=9.25, plan=_PAIR_PLAN),
-    "team_invite": TeamInvite(**_ENV, sender="r1", auction_id="a1", task_id="b1", partner="r2"),
+    "team_invite": TeamInvite(**_ENV, sender="r1", auction_id="a1", task_id="b1", partner="r2", speed=1.0),
     "team_reply": TeamReply(
         **_ENV,
         sender="r2",
