@@ -6,6 +6,7 @@ import dataclasses
 import math
 import random
 
+from launch_scripts.scenario import limits
 from launch_scripts.scenario.schema import RobotSpec, Scenario
 
 
@@ -19,6 +20,8 @@ def scenario_with_robot_count(scenario: Scenario, count: int) -> Scenario:
     """
     if count < 1:
         raise ValueError(f"--robots must be at least 1, got {count}")
+    if count > limits.MAX_ROBOTS:
+        raise ValueError(f"--robots must be at most {limits.MAX_ROBOTS}, got {count}")
     robots = list(scenario.robots[:count])
     if len(robots) == len(scenario.robots) and count == len(robots):
         return scenario

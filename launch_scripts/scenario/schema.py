@@ -34,13 +34,13 @@ Keys added here (all optional): ``[[tasks]] cancel_at`` (market seconds: the tas
 the discrete-event simulator (``bid_window`` and ``ack_timeout`` in market seconds, ``horizon``).
 
 Every problem is reported as one :class:`ScenarioError` whose message names the file, the field
-path (``tasks[2].solo_speed``) and the offending value.
+path (``tasks[2].solo_speed``) and the offending value.  The accepted ranges (coordinates, sizes,
+speeds, times, counts, file size and nesting) are listed in :mod:`launch_scripts.scenario.limits`.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import math
 import tomllib
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
@@ -49,8 +49,10 @@ from importlib import resources
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
+import shapely
 from pydantic import BaseModel, ConfigDict, Field, Strict, ValidationError, field_validator
 
+from launch_scripts.scenario import limits
 from meetpoint import GeometryError, Mover, World, rendezvous
 from protocol.messages import AUCTIONEER_ID, PushTask, RendezvousTask, VisitTask
 
@@ -84,16 +86,24 @@ def _short_repr(value: Any, limit: int = 80) -> str:
 # ----------------------------------------------------------------------------- field types
 
 # Strict: TOML has real types, so "1.0" (a string) for a speed is a mistake worth reporting.
-Number = Annotated[float, Strict(), Field(allow_inf_nan=False)]
-NonNegative = Annotated[float, Strict(), Field(ge=0.0, allow_inf_nan=False)]
-Positive = Annotated[float, Strict(), Field(gt=0.0, allow_inf_nan=False)]
+# Ranges: launch_scripts/scenario/limits.py.
+Number = Annotated[
+    float, Strict(), Field(ge=-limits.MAX_COORDINATE, le=limits.MAX_COORDINATE, allow_inf_nan=False)
+]
+"""A coordinate (m)."""
+Time = Annotated[float, Strict(), Field(ge=0.0, le=limits.MAX_TIME, allow_inf_nan=False)]
+"""A market time or a duration (s)."""
+Speed = Annotated[float, Strict(), Field(ge=limits.MIN_SPEED, le=limits.MAX_SPEED, allow_inf_nan=False)]
+"""A speed (m/s)."""
+Window = Annotated[float, Strict(), Field(ge=0.0, le=limits.MAX_WINDOW, allow_inf_nan=False)]
+"""A market setting in seconds."""
 Flag = Annotated[bool, Strict()]
 Text = Annotated[str, Strict()]
 # Same rule as protocol.messages.Identifier, so every id can go on the wire.
 Identifier = Annotated[str, Strict(), Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.\-]+$")]
 Point = tuple[Number, Number]
 """A point (x, y) in metres."""
-Polygon = Annotated[list[Point], Field(min_length=3)]
+Polygon = Annotated[list[Point], Field(min_length=3, max_length=limits.MAX_POLYGON_VERTICES)]
 
 
 class _Spec(BaseModel):
@@ -104,7 +114,7 @@ class WorldSpec(_Spec):
     """The workspace: ``bounds`` (xmin, ymin, xmax, ymax), robot radius ``clearance`` (m)."""
 
     bounds: tuple[Number, Number, Number, Number]
-    clearance: NonNegative = 0.0
+    clearance: Annotated[float, Strict(), Field(ge=0.0, le=limits.MAX_CLEARANCE, allow_inf_nan=False)] = 0.0
     obstacles: list[Polygon] = Field(default_factory=list)
 
     @field_validator("bounds")
@@ -115,6 +125,12 @@ class WorldSpec(_Spec):
         xmin, ymin, xmax, ymax = bounds
         if not (xmin < xmax and ymin < ymax):
             raise ValueError("must be [xmin, ymin, xmax, ymax] with xmin < xmax and ymin < ymax")
+        for side in (xmax - xmin, ymax - ymin):
+            if not limits.MIN_WORLD_SIDE <= side <= limits.MAX_WORLD_SIDE:
+                raise ValueError(
+                    f"the world's width and height must be {limits.MIN_WORLD_SIDE:g} .. "
+                    f"{limits.MAX_WORLD_SIDE:g} m, one is {side:g} m"
+                )
         return bounds
 
 
@@ -123,16 +139,16 @@ class RobotSpec(_Spec):
 
     id: Identifier
     position: Point
-    speed: Positive
-    fail_at: NonNegative | None = None
+    speed: Speed
+    fail_at: Time | None = None
     """Market time (s) at which the robot dies (simulated failure); ``None``: never."""
 
 
 class _TaskSpec(_Spec):
     id: Identifier
-    release_at: NonNegative = 0.0
+    release_at: Time = 0.0
     """Market time (s) at which the task enters the market."""
-    cancel_at: NonNegative | None = None
+    cancel_at: Time | None = None
     """Market time (s) at which the task is withdrawn; ``None``: never."""
 
 
@@ -141,7 +157,7 @@ class VisitSpec(_TaskSpec):
 
     kind: Literal["visit"]
     location: Point
-    service_time: NonNegative = 0.0
+    service_time: Time = 0.0
 
     def to_task(self) -> VisitTask:
         return VisitTask(
@@ -159,8 +175,15 @@ class PushSpec(_TaskSpec):
     kind: Literal["push"]
     box: Point
     goal: Point
-    solo_speed: NonNegative
-    joint_speed: Positive
+    solo_speed: Annotated[float, Strict(), Field(ge=0.0, le=limits.MAX_SPEED, allow_inf_nan=False)]
+    joint_speed: Speed
+
+    @field_validator("solo_speed")
+    @classmethod
+    def _zero_or_a_speed(cls, value: float) -> float:
+        if 0.0 < value < limits.MIN_SPEED:
+            raise ValueError(f"must be 0 (needs two robots) or at least {limits.MIN_SPEED:g} m/s")
+        return value
 
     def to_task(self) -> PushTask:
         return PushTask(
@@ -194,8 +217,8 @@ class MarketSpec(_Spec):
     objective: Literal["makespan", "total-time"] = "makespan"
     clearing: Literal["sequential", "combinatorial"] = "sequential"
     team_bids: Flag = True
-    bid_window: Positive = 0.2
-    ack_timeout: Positive = 1.0
+    bid_window: Annotated[Window, Field(gt=0.0)] = 0.2
+    ack_timeout: Annotated[Window, Field(gt=0.0)] = 1.0
 
 
 class SimSpec(_Spec):
@@ -206,9 +229,12 @@ class SimSpec(_Spec):
     ``horizon`` stops a run that never finishes.
     """
 
-    bid_window: NonNegative = 0.0
-    ack_timeout: Positive = 1.0
-    horizon: Positive = 1.0e6
+    bid_window: Window = 0.0
+    ack_timeout: Annotated[Window, Field(gt=0.0)] = 1.0
+    horizon: Annotated[float, Strict(), Field(gt=0.0, le=limits.MAX_HORIZON, allow_inf_nan=False)] = (
+        limits.MAX_HORIZON
+    )
+    """Market seconds after which a run is stopped; by default the longest plan the market accepts."""
 
 
 class _ScenarioFile(_Spec):
@@ -216,8 +242,8 @@ class _ScenarioFile(_Spec):
     seed: Annotated[int, Strict(), Field(ge=0)] = 0
     description: Text = ""
     world: WorldSpec
-    robots: list[RobotSpec] = Field(min_length=1)
-    tasks: list[TaskSpec] = Field(default_factory=list)
+    robots: list[RobotSpec] = Field(min_length=1, max_length=limits.MAX_ROBOTS)
+    tasks: list[TaskSpec] = Field(default_factory=list, max_length=limits.MAX_TASKS)
     market: MarketSpec = Field(default_factory=MarketSpec)
     sim: SimSpec = Field(default_factory=SimSpec)
 
@@ -329,23 +355,71 @@ def resolve_scenario_path(name_or_path: str | Path | None) -> Path:
 
 
 def load_scenario(path: str | Path) -> Scenario:
-    """Read and validate the TOML scenario at ``path``; any problem is a :class:`ScenarioError`."""
+    """Read and validate the TOML scenario at ``path``; any problem is a :class:`ScenarioError`.
+
+    Size and nesting are checked before the file is parsed, counts before it is validated, so
+    an oversized or pathological file is refused at once (:mod:`launch_scripts.scenario.limits`).
+    """
     path = Path(path)
     try:
-        raw = path.read_bytes()
+        with path.open("rb") as fh:
+            raw = fh.read(limits.MAX_FILE_BYTES + 1)
     except OSError as exc:
         raise ScenarioError(path, "", f"cannot read the file: {exc.strerror or exc}") from None
+    if len(raw) > limits.MAX_FILE_BYTES:
+        size = max(len(raw), _file_size(path))
+        raise ScenarioError(
+            path, "", f"the file is too large: at most {limits.MAX_FILE_BYTES} bytes are accepted", size
+        )
     try:
-        data = tomllib.loads(raw.decode("utf-8"))
+        text = raw.decode("utf-8")
     except UnicodeDecodeError as exc:
         raise ScenarioError(path, "", f"not UTF-8 text (byte {exc.start})") from None
+    depth = limits.nesting_depth(text)
+    if depth > limits.MAX_NESTING:
+        raise ScenarioError(
+            path, "", f"arrays or tables nested too deeply: at most {limits.MAX_NESTING} levels", depth
+        )
+    try:
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError(path, "", f"invalid TOML: {exc}") from None
+    except RecursionError:  # pragma: no cover - the nesting scan refuses such files first
+        raise ScenarioError(path, "", "arrays or tables nested too deeply") from None
     return scenario_from_dict(data, source=str(path))
+
+
+def _file_size(path: Path) -> int:
+    try:
+        return path.stat().st_size
+    except OSError:
+        return 0
+
+
+def _check_counts(data: Mapping[str, Any], source: str) -> None:
+    """Refuse too many robots, tasks or obstacle vertices before validating any of them."""
+    for key, most in (("robots", limits.MAX_ROBOTS), ("tasks", limits.MAX_TASKS)):
+        items = data.get(key)
+        if isinstance(items, list) and len(items) > most:
+            raise ScenarioError(source, key, f"too many {key}: at most {most} are accepted", len(items))
+    world = data.get("world")
+    obstacles = world.get("obstacles") if isinstance(world, Mapping) else None
+    if isinstance(obstacles, list):
+        count = sum(len(o) for o in obstacles if isinstance(o, list))
+        if count > limits.MAX_VERTICES:
+            raise ScenarioError(
+                source,
+                "world.obstacles",
+                f"too many obstacle vertices: at most {limits.MAX_VERTICES} in all are accepted",
+                count,
+            )
 
 
 def scenario_from_dict(data: Mapping[str, Any], source: str = "<scenario>") -> Scenario:
     """Validate an already parsed scenario (the TOML document as a dict)."""
+    if not isinstance(data, Mapping):
+        raise ScenarioError(source, "", "a scenario must be a table of keys", type(data).__name__)
+    _check_counts(data, source)
     try:
         spec = _ScenarioFile.model_validate(data)
     except ValidationError as exc:
@@ -363,6 +437,7 @@ def scenario_from_dict(data: Mapping[str, Any], source: str = "<scenario>") -> S
     )
     _check_ids(scenario)
     _check_geometry(scenario)
+    _check_horizon(scenario)
     return scenario
 
 
@@ -521,30 +596,66 @@ def _check_free(world: World, scenario: Scenario, field: str, label: str, point:
     raise ScenarioError(scenario.source, field, reason, list(point))
 
 
+def _check_horizon(scenario: Scenario) -> None:
+    """Refuse a scenario whose work could outlast the auctioneer's limit on plan times."""
+    spec = scenario.world_spec
+    xmin, ymin, xmax, ymax = spec.bounds
+    crossing = limits.crossing_length(xmax - xmin, ymax - ymin, float(scenario.world.blocked_region.length))
+    speeds = [(r.speed, f"robots[{i}].speed") for i, r in enumerate(scenario.robots)]
+    for i, task in enumerate(scenario.tasks):
+        if isinstance(task, PushSpec):
+            speeds.append((task.joint_speed, f"tasks[{i}].joint_speed"))
+            if task.solo_speed > 0.0:
+                speeds.append((task.solo_speed, f"tasks[{i}].solo_speed"))
+    slowest, field = min(speeds)
+    times = [0.0]
+    times += [r.fail_at for r in scenario.robots if r.fail_at is not None]
+    times += [t.release_at for t in scenario.tasks]
+    times += [t.cancel_at for t in scenario.tasks if t.cancel_at is not None]
+    services = [t.service_time if isinstance(t, VisitSpec) else 0.0 for t in scenario.tasks]
+    horizon = limits.plan_horizon(crossing, slowest, services, max(times))
+    if horizon > limits.MAX_PLAN_SECONDS:
+        raise ScenarioError(
+            scenario.source,
+            field,
+            f"too slow for this world and {len(scenario.tasks)} tasks: the work could take up to "
+            f"{horizon:.3g} s (paths up to {crossing:.3g} m), beyond the market's limit of "
+            f"{limits.MAX_PLAN_SECONDS:g} s on plan times; use faster robots or pushes, a smaller "
+            "world or fewer tasks",
+            slowest,
+        )
+
+
 class _Reachability:
-    """Which robots can reach which points (free space may fall apart into pieces)."""
+    """Which robots can reach which points: free space may fall apart into pieces, and two points
+    connect when they lie in the same piece (the parts of ``world.free_region``).  One shapely
+    distance per point and piece, so a scenario of the largest accepted size is checked in a
+    fraction of a second (a shortest-path query per point would take seconds)."""
 
     def __init__(self, world: World, robots: Iterable[RobotSpec]) -> None:
         self.world = world
-        self.robots = list(robots)
+        free = world.free_region
+        self.parts: list[Any] = [] if free is None else list(getattr(free, "geoms", [free]))
+        self.groups: dict[int | None, list[RobotSpec]] = {}
+        for robot in robots:
+            self.groups.setdefault(self.piece(robot.position), []).append(robot)
+
+    def piece(self, point: tuple[float, float]) -> int | None:
+        """Index of the piece of free space holding ``point`` (the nearest: it is free)."""
+        if not self.parts:
+            return None  # the unbounded plane is one piece
+        distances = shapely.distance(self.parts, shapely.Point(point))
+        return int(distances.argmin())
 
     def connected(self, a: tuple[float, float], b: tuple[float, float]) -> bool:
-        try:
-            return math.isfinite(self.world.distance(a, b))
-        except GeometryError:
-            return False
+        return self.piece(a) == self.piece(b)
 
     def robots_reaching(self, point: tuple[float, float]) -> list[RobotSpec]:
-        return [r for r in self.robots if self.connected(r.position, point)]
+        return self.groups.get(self.piece(point), [])
 
-    def pairs(self) -> list[tuple[RobotSpec, RobotSpec]]:
-        """Robot pairs that can reach each other (so can meet)."""
-        out = []
-        for i, a in enumerate(self.robots):
-            for b in self.robots[i + 1 :]:
-                if self.connected(a.position, b.position):
-                    out.append((a, b))
-        return out
+    def first_pair(self) -> tuple[RobotSpec, RobotSpec] | None:
+        """Two robots that can reach each other (so can meet), or ``None``."""
+        return next(((g[0], g[1]) for g in self.groups.values() if len(g) > 1), None)
 
 
 def _check_reachable(
@@ -589,15 +700,15 @@ def _check_reachable(
                 task.solo_speed,
             )
     else:
-        pairs = reach.pairs()
-        if not pairs:
+        pair = reach.first_pair()
+        if pair is None:
             raise ScenarioError(
                 source,
                 f"tasks[{i}]",
                 f"{label} needs two robots that can reach each other; this scenario has none",
             )
         if task.region is not None:
-            a, b = pairs[0]
+            a, b = pair
             try:
                 rendezvous(
                     reach.world,

@@ -226,7 +226,7 @@ def test_a_string_number_is_a_wrong_type_not_converted(tmp_path: Path) -> None:
 def test_negative_robot_speed(tmp_path: Path) -> None:
     text = _base().replace("position = [9, 9]\nspeed = 1.0", "position = [9, 9]\nspeed = -1.5")
     err = _error(tmp_path, text)
-    _assert_names(err, "robots[1].speed", "greater than 0", "-1.5")
+    _assert_names(err, "robots[1].speed", "greater than or equal to 0.001", "-1.5")
 
 
 def test_negative_solo_speed(tmp_path: Path) -> None:

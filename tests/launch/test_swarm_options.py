@@ -46,7 +46,7 @@ def test_an_impossible_count_is_refused_clearly() -> None:
     with pytest.raises(ValueError, match="at least 1"):
         scenario_with_robot_count(scenario, 0)
     with pytest.raises(ValueError, match="too crowded"):
-        scenario_with_robot_count(scenario, 500)
+        scenario_with_robot_count(scenario, 200)
 
 
 def test_kill_specs_parse_times_and_mid_task() -> None:

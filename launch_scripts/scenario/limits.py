@@ -1,0 +1,152 @@
+"""The accepted ranges of a scenario file, and the checks that run before and after parsing.
+
+Everything outside these ranges is refused at load time with one line naming the file, the field
+and the value (:class:`launch_scripts.scenario.schema.ScenarioError`).  They keep the numbers
+where the geometry is exact and the market's clock resolves microseconds, and keep loading fast
+(a scenario of the largest accepted size loads in a few seconds):
+
+==========================================  ==========================================
+what                                        accepted
+==========================================  ==========================================
+file                                        at most 2 MiB, arrays/tables nested at most 8 deep
+coordinates (bounds, positions, vertices)   within [-1e6, 1e6] m
+world size (bounds width and height)        1e-3 m .. 2e6 m
+clearance                                   0 .. 1e5 m (and less than half the world)
+speeds (robot, ``joint_speed``,             1e-3 .. 1e3 m/s (``solo_speed`` may also be 0:
+``solo_speed``)                             the box needs two robots)
+times (``release_at``, ``cancel_at``,       0 .. 1e6 s
+``fail_at``, ``service_time``)
+robots                                      1 .. 200
+tasks                                       0 .. 1000
+obstacle vertices                           at most 1000 in all, 500 per polygon (and region)
+``[market] bid_window``, ``ack_timeout``    at most 3600 s
+``[sim] horizon``                           at most 1e9 s (the default)
+==========================================  ==========================================
+
+One more limit ties them together: the auctioneer refuses bids whose price or finish time exceeds
+:data:`auctioneer.auctioneer.MAX_PLAN_SECONDS` (1e9 s; beyond it the market's microsecond
+tolerances drown in float rounding).  A scenario whose work could take longer than that, done by
+its slowest mover one task after another (:func:`plan_horizon`), is refused at load time, so a
+valid scenario never ends with every bid refused as ``price_out_of_range``.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Iterable
+
+from auctioneer.auctioneer import MAX_PLAN_SECONDS
+
+MAX_FILE_BYTES = 2 * 1024 * 1024
+"""Largest scenario file (bytes); the largest accepted scenario is a few hundred kB."""
+
+MAX_NESTING = 8
+"""Deepest nesting of arrays and inline tables (an obstacle list is 3 deep)."""
+
+MAX_COORDINATE = 1e6
+"""Largest absolute coordinate (m)."""
+
+MIN_WORLD_SIDE = 1e-3
+"""Smallest width and height of the world's bounds (m)."""
+
+MAX_WORLD_SIDE = 2e6
+"""Largest width and height of the world's bounds (m)."""
+
+MAX_CLEARANCE = 1e5
+"""Largest robot clearance (m)."""
+
+MIN_SPEED = 1e-3
+"""Slowest robot or push speed (m/s) other than a ``solo_speed`` of 0."""
+
+MAX_SPEED = 1e3
+"""Fastest robot or push speed (m/s)."""
+
+MAX_TIME = 1e6
+"""Latest ``release_at``, ``cancel_at``, ``fail_at`` and longest ``service_time`` (s)."""
+
+MAX_WINDOW = 3600.0
+"""Longest ``[market] bid_window`` / ``ack_timeout`` and ``[sim] bid_window`` / ``ack_timeout`` (s)."""
+
+MAX_HORIZON = MAX_PLAN_SECONDS
+"""Longest (and default) ``[sim] horizon`` (s): no plan the market accepts ends later."""
+
+MAX_ROBOTS = 200
+MAX_TASKS = 1000
+MAX_VERTICES = 1000
+"""Obstacle vertices in all: every robot process builds the visibility graph, whose cost grows
+with the square of this (about 0.5 s at 1000 on an idle core)."""
+
+MAX_POLYGON_VERTICES = 500
+"""Vertices of one obstacle or rendezvous region."""
+
+# Strings and comments hold no structure: drop them before counting brackets.
+_NOT_STRUCTURE = re.compile(
+    r'"""(?:[^\\]|\\.)*?"""'  # multi-line basic string
+    r"|'''.*?'''"  # multi-line literal string
+    r'|"(?:[^"\\\n]|\\.)*"'  # basic string
+    r"|'[^'\n]*'"  # literal string
+    r"|#[^\n]*",  # comment
+    re.DOTALL,
+)
+_BRACKETS = re.compile(r"[\[\]{}]")
+
+
+def nesting_depth(text: str) -> int:
+    """How deep arrays and inline tables nest in the TOML ``text`` (``[[tasks]]`` headers count 2).
+
+    A scan of the raw text, so a file nested thousands deep is refused before the recursive TOML
+    parser sees it.  Unbalanced brackets only make the count approximate; the parser reports them.
+    """
+    depth = deepest = 0
+    for bracket in _BRACKETS.findall(_NOT_STRUCTURE.sub("", text)):
+        if bracket in "[{":
+            depth += 1
+            deepest = max(deepest, depth)
+        else:
+            depth = max(0, depth - 1)
+    return deepest
+
+
+def crossing_length(width: float, height: float, blocked_perimeter: float) -> float:
+    """An upper bound (m) on the length of any shortest path in a world of ``width`` x ``height``
+    metres whose obstacles (grown by the clearance) have ``blocked_perimeter`` metres of boundary.
+
+    Walk the straight segment and go around every obstacle (or along the bounds) it meets: at most
+    the diagonal plus every boundary once.
+    """
+    return math.hypot(width, height) + blocked_perimeter + 2.0 * (width + height)
+
+
+def plan_horizon(
+    crossing: float, slowest_speed: float, service_times: Iterable[float], latest: float
+) -> float:
+    """An upper bound (s) on when the scenario's work can end: from ``latest`` (the last release,
+    cancellation or failure time), every task one after another by the slowest mover
+    (``slowest_speed`` m/s), each at most three crossings (to the task, the box to the meeting,
+    the meeting to the goal) plus its service time; doubled for tasks re-done after a failure."""
+    work = math.fsum(3.0 * crossing / slowest_speed + s for s in service_times)
+    return latest + 2.0 * work
+
+
+__all__ = [
+    "MAX_CLEARANCE",
+    "MAX_COORDINATE",
+    "MAX_FILE_BYTES",
+    "MAX_HORIZON",
+    "MAX_NESTING",
+    "MAX_PLAN_SECONDS",
+    "MAX_POLYGON_VERTICES",
+    "MAX_ROBOTS",
+    "MAX_SPEED",
+    "MAX_TASKS",
+    "MAX_TIME",
+    "MAX_VERTICES",
+    "MAX_WINDOW",
+    "MAX_WORLD_SIDE",
+    "MIN_SPEED",
+    "MIN_WORLD_SIDE",
+    "crossing_length",
+    "nesting_depth",
+    "plan_horizon",
+]
