@@ -6,7 +6,8 @@ progress.  It exits on SIGINT/SIGTERM, or when the auctioneer's token disappears
 (``--stay`` keeps it running for the next one).  Logs are JSON lines on stderr.
 
 Alone on a machine it connects to ``tcp/127.0.0.1:7447`` (where ``meetmarket auctioneer``
-listens); give ``--connect tcp/HOST:PORT`` to join a swarm elsewhere.
+listens); give ``--connect tcp/HOST:PORT`` to join a swarm elsewhere (a client of that hub).
+While no clock has come it logs ``no_clock_yet`` with what to check.
 """
 
 from __future__ import annotations

@@ -6,8 +6,9 @@ writes the results JSON (``--out``, the same format as ``meetmarket simulate``, 
 section) or prints it on stdout.  Logs are JSON lines on stderr.
 
 Alone on a machine it listens on ``tcp/127.0.0.1:7447`` so robots started with
-``meetmarket agent --id r1 --scenario F`` find it; across machines give ``--listen`` (and the
-robots ``--connect``), or point everything at a zenoh router.
+``meetmarket agent --id r1 --scenario F`` find it; across machines run ``meetmarket hub --listen
+tcp/0.0.0.0:PORT`` and give every piece ``--connect tcp/HUB:PORT`` (they become clients of the
+hub).  While robots are missing it logs ``robots_not_heard`` with what to check.
 """
 
 from __future__ import annotations

@@ -2,8 +2,9 @@
 
 ``meetmarket run`` starts one on a private unix socket; run it yourself to let a swarm span
 machines without installing ``zenohd``: ``meetmarket hub --listen tcp/0.0.0.0:7447`` here, then
-``meetmarket auctioneer --mode client --connect tcp/HOST:7447 ...`` and
-``meetmarket agent --mode client --connect tcp/HOST:7447 ...`` anywhere.  Exits on SIGINT/SIGTERM
+``meetmarket auctioneer --connect tcp/HOST:7447 ...`` and
+``meetmarket agent --connect tcp/HOST:7447 ...`` anywhere (``--connect`` alone makes them clients
+of the hub).  Exits on SIGINT/SIGTERM
 (or when ``--parent-pid`` dies).
 """
 

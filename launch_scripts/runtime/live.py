@@ -43,6 +43,7 @@ from typing import Any, Protocol
 
 import zenoh
 
+from launch_scripts.runtime.silence import SilenceHint, no_clock_detail, robots_missing_detail
 from protocol import codec, keys
 from protocol.actions import (
     Action,
@@ -686,8 +687,15 @@ def run_robot_node(
         log_event(logger, "info", "robot_up", robot=robot_id, swarm=swarm)
 
         last_query = [0.0]
+        waiting_since = time.monotonic()
+        hint = SilenceHint(
+            logger,
+            "no_clock_yet",
+            no_clock_detail(session, swarm, auctioneer_seen.is_set, lambda: time.monotonic() - waiting_since),
+        )
 
         def ask_for_clock() -> None:
+            hint()
             # A robot that joins after the clock was put asks the auctioneer's queryable.
             if time.monotonic() - last_query[0] < 0.25:
                 return
@@ -799,15 +807,27 @@ def run_auctioneer_node(
             with lock:
                 return expected <= alive_robots
 
-        all_here = _wait_in_main_thread(everyone_here, wait_robots, driver_stopping(driver), alive)
+        def missing() -> list[str]:
+            with lock:
+                return sorted(expected - alive_robots)
+
+        waiting_since = time.monotonic()
+        hint = SilenceHint(
+            logger,
+            "robots_not_heard",
+            robots_missing_detail(
+                session, swarm, missing, lambda: time.monotonic() - waiting_since, wait_robots
+            ),
+        )
+        all_here = _wait_in_main_thread(
+            everyone_here, wait_robots, driver_stopping(driver), alive, every=hint
+        )
         if driver.stopping or not alive():
             return NodeReport(
                 exit_code=0, reason=interrupted.value or "parent_gone", stats=driver.stats.as_dict()
             )
         if not all_here:
-            with lock:
-                missing = sorted(expected - alive_robots)
-            log_event(logger, "warning", "robots_missing", robots=missing, waited=wait_robots)
+            log_event(logger, "warning", "robots_missing", robots=missing(), waited=wait_robots)
         clock = MarketClock(epoch=time.time(), time_scale=time_scale)
         clock_latch.set(clock)
         session.put(

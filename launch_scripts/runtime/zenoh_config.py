@@ -8,7 +8,11 @@ things that matter for the market (each measured with zenoh 1.x):
 - ``transport/link/tx/lease`` is 1000 ms with 4 keep-alives per lease, on *every* process: a hung
   robot's liveliness token disappears about one second after it stops answering;
 - peers and routers listen on loopback only, unless told otherwise;
-- a client waits ``connect_timeout`` seconds for its router instead of failing at once.
+- a client waits ``connect_timeout`` seconds for its router instead of failing at once;
+- ``--connect`` without ``--mode`` or ``--listen`` makes a peer-by-default process (auctioneer,
+  robot) a *client* of that endpoint: every message goes through the hub, so pieces on different
+  hosts never need each other's addresses (a peer would pass its own, often loopback, addresses
+  around, and other hosts cannot reach them).
 
 A user's own JSON5 file (``--zenoh-config FILE``, loaded with ``zenoh.Config.from_file``) is the
 base: our defaults fill in only the keys the file leaves at zenoh's built-in default, and explicit
@@ -245,14 +249,17 @@ def settings_from_args(args: argparse.Namespace, **overrides: Any) -> ZenohSetti
     if not connect and args.zenoh_config is None:
         connect = tuple(getattr(args, "_zenoh_default_connect", ()))
     listen = tuple(args.listen) if args.listen else None
-    mode = args.mode or getattr(args, "_zenoh_default_mode", "peer")
+    default_mode = getattr(args, "_zenoh_default_mode", "peer")
+    if args.connect and args.mode is None and listen is None and default_mode == "peer":
+        default_mode = "client"  # module docstring: --connect alone means "through that hub"
+    mode = args.mode or default_mode
     if listen is None and args.zenoh_config is None and mode != "client":
         listen = tuple(getattr(args, "_zenoh_default_listen", ())) or None
     if args.lease_ms <= 0:
         raise ZenohConfigError(f"--lease-ms must be a positive number of ms, got {args.lease_ms}")
     values: dict[str, Any] = {
         "mode": args.mode,
-        "default_mode": getattr(args, "_zenoh_default_mode", "peer"),
+        "default_mode": default_mode,
         "connect": connect,
         "listen": listen,
         "config_file": args.zenoh_config,

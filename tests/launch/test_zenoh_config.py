@@ -155,3 +155,34 @@ def test_a_default_listen_endpoint_applies_to_peers_not_to_clients() -> None:
 def test_the_lease_must_be_positive() -> None:
     with pytest.raises(ZenohConfigError, match="--lease-ms"):
         settings_from_args(parse(["--lease-ms", "0"]))
+
+
+def test_connect_alone_makes_a_peer_by_default_process_a_client_of_that_hub() -> None:
+    # The multi-host commands: `auctioneer --connect tcp/HUB:P`, `agent --connect tcp/HUB:P`.
+    args = parse(["--connect", "tcp/10.0.0.5:7447"], default_listen=["tcp/127.0.0.1:7447"])
+    config = config_from_args(args)
+    assert value(config, "mode") == "client"
+    assert value(config, "connect/endpoints") == ["tcp/10.0.0.5:7447"]
+    assert settings_from_args(args).listen is None, "a client listens on nothing"
+
+
+@pytest.mark.parametrize(
+    ("argv", "kwargs", "mode"),
+    [
+        (["--connect", "tcp/10.0.0.5:7447", "--mode", "peer"], {}, "peer"),  # asked for
+        (["--connect", "tcp/10.0.0.5:7447", "--listen", "tcp/0.0.0.0:7448"], {}, "peer"),  # listens
+        (["--connect", "tcp/10.0.0.5:7447"], {"default_mode": "router"}, "router"),  # a hub stays one
+        ([], {"default_connect": ["tcp/127.0.0.1:7447"]}, "peer"),  # one machine, the defaults
+    ],
+)
+def test_connect_means_client_only_when_nothing_else_is_asked_for(
+    argv: list[str], kwargs: dict[str, Any], mode: str
+) -> None:
+    assert value(config_from_args(parse(argv, **kwargs)), "mode") == mode
+
+
+def test_a_config_files_mode_wins_over_the_connect_rule(tmp_path: Path) -> None:
+    path = tmp_path / "z.json5"
+    path.write_text("{ mode: 'peer' }")
+    args = parse(["--zenoh-config", str(path), "--connect", "tcp/10.0.0.5:7447"])
+    assert value(config_from_args(args), "mode") == "peer"
