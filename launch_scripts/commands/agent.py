@@ -98,8 +98,10 @@ def run_loaded(scenario: Any, args: argparse.Namespace) -> int:
         return _fail(str(error))
 
     from agents.robot import RobotAgent
+    from launch_scripts.commands.titles import set_process_title
 
     swarm = args.swarm or scenario.name
+    set_process_title("agent", args.id, swarm)  # also in a robot forked by the robot host
     spec = scenario.robot(args.id)
     robot = RobotAgent(spec.id, swarm, scenario.world, spec.position, spec.speed)
     warm_up(robot, scenario)

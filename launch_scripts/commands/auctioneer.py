@@ -131,7 +131,10 @@ def run(args: argparse.Namespace) -> int:
         return _fail(str(error))
     except ValueError as error:  # --robots out of range
         return _fail(str(error))
+    from launch_scripts.commands.titles import set_process_title
+
     swarm = args.swarm or scenario.name
+    set_process_title("auctioneer", swarm=swarm)
     try:
         config = config_from_args(args)
     except ZenohConfigError as error:

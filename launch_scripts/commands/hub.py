@@ -23,9 +23,11 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from launch_scripts.commands.titles import set_process_title
     from launch_scripts.runtime.live import parent_watch, stop_on_signals
     from launch_scripts.runtime.zenoh_config import ZenohConfigError, config_from_args, open_session
 
+    set_process_title("hub")
     alive = parent_watch(args.parent_pid)
     stop = threading.Event()
     try:

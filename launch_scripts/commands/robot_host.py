@@ -94,6 +94,9 @@ def run(args: argparse.Namespace) -> int:
     if unknown:
         print(f"robot host: error: no robots {unknown} in {scenario.source}", file=sys.stderr)
         return 2
+    from launch_scripts.commands.titles import set_process_title
+
+    set_process_title("robot-host", swarm=args.swarm or scenario.name)
     _ = scenario.world  # the visibility graph, built once and shared by every child
     import agents.robot  # noqa: F401 - preloaded for the children
 

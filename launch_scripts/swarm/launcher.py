@@ -182,6 +182,19 @@ class Supervisor:
         self.log_dir = log_dir
         self.children: dict[str, Child] = {}
         self._readers: list[threading.Thread] = []
+        self._pids_lock = threading.Lock()
+
+    def write_pids(self) -> None:
+        """``pids.json`` in the log folder: ``{"launcher": pid, "hub": pid, "r1": pid, ...}`` for
+        every child whose pid is known (rewritten as forked robots report theirs)."""
+        with self._pids_lock:
+            pids = {"launcher": os.getpid()}
+            for name, child in list(self.children.items()):
+                if child.process is not None or child.forked_pid is not None:
+                    pids[name] = child.pid
+            partial = self.log_dir / ".pids.json.partial"
+            partial.write_text(json.dumps(pids, indent=1) + "\n", encoding="utf-8")
+            os.replace(partial, self.log_dir / "pids.json")
 
     def start(self, name: str, argv: list[str]) -> Child:
         log_path = self.log_dir / f"{name}.log"
@@ -199,6 +212,7 @@ class Supervisor:
                 env=_child_env(),
             )
         self.children[name] = child
+        self.write_pids()
         return child
 
     def start_host(self, name: str, argv: list[str], robots: Sequence[str]) -> Child:
@@ -216,6 +230,7 @@ class Supervisor:
                 env=_child_env(),
             )
         self.children[name] = host
+        self.write_pids()
         forked = {r: Child(r, argv, self.log_dir / f"{r}.log", host=host) for r in robots}
         self.children.update(forked)
 
@@ -227,6 +242,7 @@ class Supervisor:
                     child = forked[report["robot"]]
                     if "pid" in report:
                         child.forked_pid = int(report["pid"])
+                        self.write_pids()
                     if "exit" in report:
                         child.forked_exit = int(report["exit"])
 
