@@ -16,8 +16,9 @@ Each market method runs once per objective (``makespan`` and/or ``total-time``);
 computed for each objective.  The table gives, per method, how many instances it finished
 completely, the median makespan and total time (s) and the median (and worst) ratio to the
 optimum over the instances it finished.  Results go to ``--out``: ``experiment.json`` (every
-run), ``experiment.png`` (ratios to the optimum, and team bids against single-only) and the
-generated scenarios as TOML, so any instance can be re-run with ``meetmarket simulate``.
+run), ``experiment.png`` (ratios to the optimum, or without one the methods' makespans and total
+times per instance, and team bids against single-only; never an empty chart) and the generated
+scenarios as TOML, so any instance can be re-run with ``meetmarket simulate``.
 """
 
 from __future__ import annotations
@@ -157,8 +158,13 @@ def run(args: argparse.Namespace) -> int:
         + "\n",
         encoding="utf-8",
     )
-    plot_summary(runs, title, out / "experiment.png")
-    console.print(f"wrote {out / 'experiment.json'}, {out / 'experiment.png'} and the scenarios")
+    figure = plot_summary(runs, title, out / "experiment.png")
+    wrote = (
+        f"{out / 'experiment.json'}, {figure} and the scenarios"
+        if figure
+        else (f"{out / 'experiment.json'} and the scenarios (no figure: no method finished an instance)")
+    )
+    console.print(f"wrote {wrote}")
     return 0
 
 
@@ -371,72 +377,160 @@ def print_summary(runs: Sequence[Run], title: str, console: Any = None) -> None:
         )
 
 
-def plot_summary(runs: Sequence[Run], title: str, path: Path) -> Path:
-    """Box plots of the makespan ratio to the optimum per method and objective, and of team bids
-    against single-only."""
+def plot_summary(runs: Sequence[Run], title: str, path: Path) -> Path | None:
+    """Write the experiment figure (:func:`summary_figure`) to ``path``; ``None`` (and no file)
+    when no method finished any instance: there would be nothing to draw."""
+    import matplotlib.pyplot as plt
+
+    fig = summary_figure(runs, title)
+    if fig is None:
+        return None
+    try:
+        fig.savefig(path, dpi=110)
+    finally:
+        plt.close(fig)
+    return path
+
+
+def summary_figure(runs: Sequence[Run], title: str) -> Any:
+    """The experiment figure as a matplotlib ``Figure``, or ``None`` when it would be empty.
+
+    Per objective: box plots of each method's ratio to the optimum when an optimum was computed;
+    otherwise (``--no-optimum``, or no exact optimum) the methods' makespans and total times side
+    by side for every instance (grouped bars; a cross at 0 marks a run that did not finish).
+    Last, team bids against single-only, when both finished an instance.  Only panels with data
+    are drawn.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     objectives = sorted({r.objective for r in runs}, key=OBJECTIVES.index)
-    fig, axes = plt.subplots(1, len(objectives) + 1, figsize=(5.2 * (len(objectives) + 1), 4.4))
-    try:
-        axes = list(axes) if len(objectives) + 1 > 1 else [axes]
-        for ax, objective in zip(axes, objectives, strict=False):
-            metric = "makespan" if objective == "makespan" else "total_time"
-            opt = {
-                r.seed: getattr(r, metric)
-                for r in runs
-                if r.method == "optimum" and r.objective == objective and r.exact and r.complete
-            }
-            labels, data = [], []
-            for method in METHODS[:-1]:
-                ratios = [
-                    getattr(r, metric) / opt[r.seed]
-                    for r in runs
-                    if r.method == method and r.objective == objective and r.complete and opt.get(r.seed)
-                ]
-                if ratios:
-                    labels.append(method)
-                    data.append(ratios)
-            if data:
-                ax.boxplot(data, showmeans=True)
-                ax.set_xticks(range(1, len(labels) + 1), labels, rotation=20)
-                ax.axhline(1.0, color="green", lw=1, ls="--")
-                ax.axhline(1.1, color="orange", lw=1, ls=":")
-            else:
-                ax.text(0.5, 0.5, "no optimum computed", ha="center", transform=ax.transAxes)
-            ax.set_title(f"{metric.replace('_', ' ')} / optimum ({objective})")
-        ax = axes[-1]
-        labels, data = [], []
-        for objective in objectives:
-            metric = "makespan" if objective == "makespan" else "total_time"
-            team = {
-                r.seed: getattr(r, metric)
-                for r in runs
-                if r.method == "market-seq" and r.objective == objective and r.complete
-            }
-            single = {
-                r.seed: getattr(r, metric)
-                for r in runs
-                if r.method == "single-only" and r.objective == objective and r.complete
-            }
-            ratios = [team[s] / single[s] for s in team.keys() & single.keys() if single[s] > 0]
-            if ratios:
-                labels.append(objective)
-                data.append(ratios)
-        if data:
-            ax.boxplot(data, showmeans=True)
-            ax.set_xticks(range(1, len(labels) + 1), labels)
-            ax.axhline(1.0, color="black", lw=1, ls="--")
-            ax.axhline(0.75, color="orange", lw=1, ls=":")
-        else:
-            ax.text(0.5, 0.5, "no instance both finished", ha="center", transform=ax.transAxes)
-        ax.set_title("team bids / single-only")
-        fig.suptitle(title, fontsize=10)
-        fig.tight_layout()
-        fig.savefig(path, dpi=110)
-    finally:
-        plt.close(fig)
-    return path
+    panels: list[tuple[str, Callable[[Any], None]]] = []
+    for objective in objectives:
+        ratio_panel = _ratio_panel(runs, objective)
+        if ratio_panel is not None:
+            panels.append(ratio_panel)
+            continue
+        for metric in ("makespan", "total_time"):
+            instance_panel = _instance_panel(runs, objective, metric)
+            if instance_panel is not None:
+                panels.append(instance_panel)
+    team_panel = _team_panel(runs, objectives)
+    if team_panel is not None:
+        panels.append(team_panel)
+    if not panels:
+        return None
+    columns = min(3, len(panels))
+    rows = math.ceil(len(panels) / columns)
+    fig, grid = plt.subplots(rows, columns, figsize=(5.2 * columns, 4.4 * rows), squeeze=False)
+    axes = [ax for row in grid for ax in row]
+    for ax, (panel_title, draw) in zip(axes, panels, strict=False):
+        draw(ax)
+        ax.set_title(panel_title)
+    for ax in axes[len(panels) :]:
+        fig.delaxes(ax)
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+def _metric(objective: str) -> str:
+    return "makespan" if objective == "makespan" else "total_time"
+
+
+def _ratio_panel(runs: Sequence[Run], objective: str) -> tuple[str, Callable[[Any], None]] | None:
+    metric = _metric(objective)
+    opt = {
+        r.seed: getattr(r, metric)
+        for r in runs
+        if r.method == "optimum" and r.objective == objective and r.exact and r.complete
+    }
+    labels, data = [], []
+    for method in METHODS[:-1]:
+        ratios = [
+            getattr(r, metric) / opt[r.seed]
+            for r in runs
+            if r.method == method and r.objective == objective and r.complete and opt.get(r.seed)
+        ]
+        if ratios:
+            labels.append(method)
+            data.append(ratios)
+    if not data:
+        return None
+
+    def draw(ax: Any) -> None:
+        ax.boxplot(data, showmeans=True)
+        ax.set_xticks(range(1, len(labels) + 1), labels, rotation=20)
+        ax.axhline(1.0, color="green", lw=1, ls="--")
+        ax.axhline(1.1, color="orange", lw=1, ls=":")
+
+    return f"{metric.replace('_', ' ')} / optimum ({objective})", draw
+
+
+def _instance_panel(
+    runs: Sequence[Run], objective: str, metric: str
+) -> tuple[str, Callable[[Any], None]] | None:
+    mine = [r for r in runs if r.objective == objective and r.method != "optimum"]
+    if not any(r.complete for r in mine):
+        return None
+    seeds = sorted({r.seed for r in mine})
+    methods = [m for m in METHODS if any(r.method == m for r in mine)]
+    width = 0.8 / len(methods)
+
+    def draw(ax: Any) -> None:
+        for k, method in enumerate(methods):
+            offset = (k - (len(methods) - 1) / 2) * width
+            done = [r for r in mine if r.method == method and r.complete]
+            failed = [r for r in mine if r.method == method and not r.complete]
+            ax.bar(
+                [seeds.index(r.seed) + offset for r in done],
+                [getattr(r, metric) for r in done],
+                width=width,
+                label=method,
+                color=f"C{k}",
+            )
+            if failed:
+                ax.scatter(
+                    [seeds.index(r.seed) + offset for r in failed],
+                    [0.0] * len(failed),
+                    marker="x",
+                    color=f"C{k}",
+                    label=f"{method}: not finished",
+                )
+        ax.set_xticks(range(len(seeds)), [f"seed {s}" for s in seeds], rotation=20)
+        ax.set_ylabel(f"{metric.replace('_', ' ')} (s)")
+        ax.legend(fontsize=7)
+
+    return f"{metric.replace('_', ' ')} per instance ({objective})", draw
+
+
+def _team_panel(runs: Sequence[Run], objectives: Sequence[str]) -> tuple[str, Callable[[Any], None]] | None:
+    labels, data = [], []
+    for objective in objectives:
+        metric = _metric(objective)
+        team = {
+            r.seed: getattr(r, metric)
+            for r in runs
+            if r.method == "market-seq" and r.objective == objective and r.complete
+        }
+        single = {
+            r.seed: getattr(r, metric)
+            for r in runs
+            if r.method == "single-only" and r.objective == objective and r.complete
+        }
+        ratios = [team[s] / single[s] for s in sorted(team.keys() & single.keys()) if single[s] > 0]
+        if ratios:
+            labels.append(objective)
+            data.append(ratios)
+    if not data:
+        return None
+
+    def draw(ax: Any) -> None:
+        ax.boxplot(data, showmeans=True)
+        ax.set_xticks(range(1, len(labels) + 1), labels)
+        ax.axhline(1.0, color="black", lw=1, ls="--")
+        ax.axhline(0.75, color="orange", lw=1, ls=":")
+
+    return "team bids / single-only", draw

@@ -200,3 +200,97 @@ def test_experiment_cli_rejects_bad_counts(tmp_path: Path) -> None:
     from launch_scripts.cli import main
 
     assert main(["experiment", "--seeds", "0", "--out", str(tmp_path)]) == 2
+
+
+def _runs(with_optimum: bool) -> list[Any]:
+    from launch_scripts.evaluation.experiments import run_instance
+
+    runs = []
+    for seed in (0, 1):
+        runs += run_instance(
+            seed,
+            2,
+            3,
+            push_heavy=False,
+            objectives=("makespan",),
+            with_optimum=with_optimum,
+            node_limit=100_000,
+        )
+    return runs
+
+
+def _panels(fig: Any) -> dict[str, Any]:
+    return {ax.get_title(): ax for ax in fig.axes}
+
+
+def test_without_an_optimum_the_figure_shows_each_methods_makespan_and_total_time_per_instance() -> None:
+    import matplotlib.pyplot as plt
+
+    from launch_scripts.evaluation.experiments import summary_figure
+
+    runs = _runs(with_optimum=False)
+    fig = summary_figure(runs, "t")
+    try:
+        panels = _panels(fig)
+        finished = {(r.method, r.seed) for r in runs if r.complete}
+        both = any(("market-seq", s) in finished and ("single-only", s) in finished for s in (0, 1))
+        assert set(panels) == {
+            "makespan per instance (makespan)",
+            "total time per instance (makespan)",
+            *(["team bids / single-only"] if both else []),
+        }
+        for ax in fig.axes:  # no empty chart, no placeholder text
+            assert ax.patches or ax.lines or ax.collections, ax.get_title()
+            assert not ax.texts, ax.get_title()
+        for metric in ("makespan", "total_time"):
+            ax = panels[f"{metric.replace('_', ' ')} per instance (makespan)"]
+            heights = sorted(round(p.get_height(), 9) for p in ax.patches)
+            expected = sorted(round(getattr(r, metric), 9) for r in runs if r.complete)
+            assert heights == expected and heights
+            labels = {t.get_text() for t in ax.get_legend().get_texts()}
+            assert {"market-seq", "market-comb", "single-only", "greedy"} <= labels
+            assert [t.get_text() for t in ax.get_xticklabels()] == ["seed 0", "seed 1"]
+    finally:
+        plt.close(fig)
+
+
+def test_with_an_optimum_the_figure_shows_ratios_to_it() -> None:
+    import matplotlib.pyplot as plt
+
+    from launch_scripts.evaluation.experiments import summary_figure
+
+    fig = summary_figure(_runs(with_optimum=True), "t")
+    try:
+        assert "makespan / optimum (makespan)" in _panels(fig)
+        assert not any(ax.texts for ax in fig.axes)
+    finally:
+        plt.close(fig)
+
+
+def test_no_figure_is_written_when_nothing_finished(tmp_path: Path) -> None:
+    import dataclasses
+
+    from launch_scripts.evaluation.experiments import plot_summary
+
+    unfinished = [dataclasses.replace(r, done=0) for r in _runs(with_optimum=False)]
+    assert plot_summary(unfinished, "t", tmp_path / "x.png") is None
+    assert not (tmp_path / "x.png").exists()
+
+
+def test_experiment_cli_without_optimum_writes_a_figure_with_data(tmp_path: Path) -> None:
+    from launch_scripts.cli import main
+
+    args = [
+        "experiment",
+        "--seeds",
+        "2",
+        "--robots",
+        "2",
+        "--tasks",
+        "3",
+        "--no-optimum",
+        "--out",
+        str(tmp_path),
+    ]
+    assert main(args) == 0
+    assert (tmp_path / "experiment.png").read_bytes()[:4] == b"\x89PNG"
