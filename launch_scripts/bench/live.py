@@ -1,4 +1,4 @@
-"""Benchmark of the live swarm: ``python -m launch_scripts.bench.live [--robots 5 10 20 50]``.
+"""Benchmark of the live swarm: ``python -m launch_scripts.bench.live [--robots 10 20 50]``.
 
 For each robot count N it runs a generated market (N robots, N visit tasks in a 40 × 30 m
 warehouse, sequential clearing, one award per round) with the real processes of
@@ -14,8 +14,10 @@ as soon as it is mid-task (started, not done), and prints one table row:
   clearing, the award's trip);
 - tasks allocated per second (awards / wall seconds from the first call to the last award);
 - messages per task (every message put in the swarm, seen at the hub, / tasks);
-- memory of each robot process (psutil, sampled while the market runs): RSS, and also PSS/USS,
-  since RSS counts the shared library pages every process maps;
+- memory of each robot process (psutil, sampled about once a second while the market runs, the
+  largest sample per process): the median over the robot processes of RSS (and the largest RSS),
+  PSS and USS, since RSS counts the shared library pages (and, for robots forked from the robot
+  host, the host's pages) every process maps; PSS shares them out, USS is the process's own;
 - from stopping another robot with SIGSTOP (hung, socket open) to the hub seeing its token
   vanish: the zenoh lease (1 s) at work;
 - from the ``kill -9`` to the hub seeing the token vanish, to the first call for bids that
@@ -355,7 +357,7 @@ def print_table(rows: list[Row]) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--robots", type=int, nargs="+", default=[5, 10, 20])
+    parser.add_argument("--robots", type=int, nargs="+", default=[10, 20, 50])
     parser.add_argument("--tasks-per-robot", type=float, default=1.0)
     parser.add_argument("--window", type=float, default=0.2, help="bid window (wall s)")
     parser.add_argument("--time-scale", type=float, default=20.0)

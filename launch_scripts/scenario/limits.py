@@ -36,7 +36,10 @@ import math
 import re
 from collections.abc import Iterable
 
-from auctioneer.auctioneer import MAX_PLAN_SECONDS
+MAX_PLAN_SECONDS = 1e9
+"""The auctioneer's limit on a bid's price and finish time (s), ``auctioneer.auctioneer.
+MAX_PLAN_SECONDS`` (a test keeps the two equal).  Not imported from there: that module brings in
+the MILP clearing (scipy), which a robot process loading its scenario never uses."""
 
 MAX_FILE_BYTES = 2 * 1024 * 1024
 """Largest scenario file (bytes); the largest accepted scenario is a few hundred kB."""

@@ -147,6 +147,12 @@ def test_a_slow_scenario_inside_the_limits_never_has_a_bid_refused_for_its_price
     assert all(t["status"] == "done" for t in outcome.results["tasks"])
 
 
+def test_the_load_time_limit_is_the_auctioneers() -> None:
+    from auctioneer.auctioneer import MAX_PLAN_SECONDS
+
+    assert limits.MAX_PLAN_SECONDS == MAX_PLAN_SECONDS
+
+
 def test_more_robots_than_accepted_are_refused_by_robots_n() -> None:
     scenario = load_scenario(bundled_scenario_path("small"))
     with pytest.raises(ValueError, match="at most 200"):
