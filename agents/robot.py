@@ -227,19 +227,26 @@ class RobotAgent:
 
     def _on_call_for_bids(self, out: _Outbox, cfb: CallForBids, now: float) -> None:
         earliest = max(now, cfb.deadline + self.start_margin)
+        # Every round repeats the open tasks and the swarm's ids: keep one copy of each (the
+        # remembered auctions would otherwise hold _KEEP_AUCTIONS copies, megabytes per robot).
+        tasks = [self._known(task) for task in cfb.tasks]
+        robots = frozenset(cfb.robots)
+        last = next(reversed(self._auctions.values()), None)
+        if last is not None and last.robots == robots:
+            robots = last.robots
         auction = _Auction(
             auction_id=cfb.auction_id,
-            tasks={t.id: t for t in cfb.tasks},
+            tasks={t.id: t for t in tasks},
             deadline=cfb.deadline,
             objective=cfb.objective,
             earliest_start=earliest,
-            robots=frozenset(cfb.robots),
+            robots=robots,
         )
         self._remember(auction)
         for robot in cfb.robots:
             if robot != self.robot_id:
                 self._peers.setdefault(robot, None)
-        for task in cfb.tasks:
+        for task in tasks:
             self._tasks[task.id] = task
         early = [i for i in self._early_invites if i.auction_id == cfb.auction_id]
         self._early_invites = [i for i in self._early_invites if i.auction_id != cfb.auction_id]
@@ -248,7 +255,7 @@ class RobotAgent:
         if now > cfb.deadline:
             out.log("warning", "call_for_bids_expired", auction=cfb.auction_id, deadline=cfb.deadline)
             return
-        for task in cfb.tasks:
+        for task in tasks:
             if self.schedule.leg(task.id) is not None:
                 out.log("info", "already_committed", auction=cfb.auction_id, task=task.id)
                 continue
@@ -256,6 +263,11 @@ class RobotAgent:
                 self._bid_single(out, auction, task)
             if cfb.team_bids and is_pair_task(task):
                 self._invite(out, auction, task)
+
+    def _known(self, task: Task) -> Task:
+        """The copy of ``task`` already on record if it is the same task, else ``task``."""
+        known = self._tasks.get(task.id)
+        return known if known is not None and known == task else task
 
     def _bid_single(self, out: _Outbox, auction: _Auction, task: Task) -> None:
         try:

@@ -8,6 +8,9 @@ things that matter for the market (each measured with zenoh 1.x):
 - ``transport/link/tx/lease`` is 1000 ms with 4 keep-alives per lease, on *every* process: a hung
   robot's liveliness token disappears about one second after it stops answering;
 - peers and routers listen on loopback only, unless told otherwise;
+- zenoh's shared-memory transport is off: with it on, every message above 3 KB (a call for bids
+  to 50 robots) goes through the sender's 16 MB shared segment, which every receiver then maps,
+  16 MB more RSS per robot process, for messages the socket carries in microseconds;
 - a client waits ``connect_timeout`` seconds for its router instead of failing at once;
 - ``--connect`` without ``--mode`` or ``--listen`` makes a peer-by-default process (auctioneer,
   robot) a *client* of that endpoint: every message goes through the hub, so pieces on different
@@ -145,6 +148,7 @@ def build_config(settings: ZenohSettings) -> zenoh.Config:
     default("scouting/delay", 0)
     default("transport/link/tx/lease", settings.lease_ms)
     default("transport/link/tx/keep_alive", DEFAULT_KEEP_ALIVE)
+    default("transport/shared_memory/enabled", False)
 
     if settings.connect:
         _insert(config, "connect/endpoints", list(settings.connect), "--connect")

@@ -41,6 +41,7 @@ def test_defaults_are_loopback_peer_no_multicast_fast_open_short_lease() -> None
     assert value(config, "scouting/delay") == 0
     assert value(config, "transport/link/tx/lease") == 1000
     assert value(config, "transport/link/tx/keep_alive") == 4
+    assert value(config, "transport/shared_memory/enabled") is False  # no 16 MB segment per robot
 
 
 def test_a_client_connects_does_not_listen_and_waits_for_its_router() -> None:
