@@ -9,6 +9,7 @@ one-order-per-plan generation.
 
 from __future__ import annotations
 
+import functools
 import itertools
 import json
 import math
@@ -202,7 +203,9 @@ def test_experiment_cli_rejects_bad_counts(tmp_path: Path) -> None:
     assert main(["experiment", "--seeds", "0", "--out", str(tmp_path)]) == 2
 
 
+@functools.cache
 def _runs(with_optimum: bool) -> list[Any]:
+    """Two small instances, run once per test module (the figure tests only read them)."""
     from launch_scripts.evaluation.experiments import run_instance
 
     runs = []
