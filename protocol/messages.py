@@ -100,12 +100,17 @@ class Bid(_Envelope):
 
 
 class TeamInvite(_Envelope):
-    """The sender asks ``partner`` to bid with it on ``task_id``."""
+    """The sender asks ``partner`` to bid with it on ``task_id``.
+
+    ``speed`` is the sender's top speed (m/s): a pushing team is no faster than its slower
+    member, so the partner needs it to time its own leg of the plan.
+    """
 
     kind: Literal["team_invite"] = "team_invite"
     auction_id: Identifier
     task_id: Identifier
     partner: Identifier
+    speed: Positive
 
 
 class TeamReply(_Envelope):

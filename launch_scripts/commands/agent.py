@@ -6,7 +6,8 @@ progress.  It exits on SIGINT/SIGTERM, or when the auctioneer's token disappears
 (``--stay`` keeps it running for the next one).  Logs are JSON lines on stderr.
 
 Alone on a machine it connects to ``tcp/127.0.0.1:7447`` (where ``meetmarket auctioneer``
-listens); give ``--connect tcp/HOST:PORT`` to join a swarm elsewhere.
+listens); give ``--connect tcp/HOST:PORT`` to join a swarm elsewhere (a client of that hub).
+While no clock has come it logs ``no_clock_yet`` with what to check.
 """
 
 from __future__ import annotations
@@ -94,9 +95,11 @@ def run_loaded(scenario: Any, args: argparse.Namespace) -> int:
 
     from agents.robot import RobotAgent
     from agents.routes import Geometry
+    from launch_scripts.commands.titles import set_process_title
     from launch_scripts.drive.build import build_robot
 
     swarm = args.swarm or scenario.name
+    set_process_title("agent", args.id, swarm)  # also in a robot forked by the robot host
     geometry = Geometry(scenario.world)
     x, y = scenario.robot(args.id).position
     warm_up(geometry, (float(x), float(y)), scenario)

@@ -2,25 +2,20 @@
 
 from __future__ import annotations
 
-from typing import ClassVar, Literal
+from typing import Annotated, ClassVar, Literal
 
-from protocol.fields import Identifier, NonNegative, Point, Positive
-from protocol.tasks.kind import (
-    Place,
-    StrictNonNegative,
-    StrictPoint,
-    StrictPositive,
-    TaskEntry,
-    TaskKind,
-    WireTask,
-)
+from pydantic import Field, Strict, field_validator
+
+from protocol.fields import ENTRY_MAX_SPEED, ENTRY_MIN_SPEED, Identifier, NonNegative, Point, Positive
+from protocol.tasks.kind import Place, StrictPoint, StrictSpeed, TaskEntry, TaskKind, WireTask
 
 
 class PushTask(WireTask):
     """A box at ``box`` must reach ``goal``.
 
     One robot pushes at ``solo_speed`` (0: the box needs two robots), two together at
-    ``joint_speed`` (m/s).
+    ``joint_speed`` (m/s); no robot moves faster than its own speed, so the speeds used are
+    ``min(solo_speed, robot)`` and ``min(joint_speed, robot 1, robot 2)``.
     """
 
     ROLES: ClassVar[tuple[str, ...]] = ("solo-push", "pusher", "helper")
@@ -42,13 +37,20 @@ class PushTask(WireTask):
 
 class PushSpec(TaskEntry):
     """A box at ``box`` must reach ``goal``; one robot pushes at ``solo_speed`` (0: needs two),
-    two together at ``joint_speed`` (m/s)."""
+    two together at ``joint_speed`` (m/s), each capped by the pushing robots' own speeds."""
 
     kind: Literal["push"]
     box: StrictPoint
     goal: StrictPoint
-    solo_speed: StrictNonNegative
-    joint_speed: StrictPositive
+    solo_speed: Annotated[float, Strict(), Field(ge=0.0, le=ENTRY_MAX_SPEED, allow_inf_nan=False)]
+    joint_speed: StrictSpeed
+
+    @field_validator("solo_speed")
+    @classmethod
+    def _zero_or_a_speed(cls, value: float) -> float:
+        if 0.0 < value < ENTRY_MIN_SPEED:
+            raise ValueError(f"must be 0 (needs two robots) or at least {ENTRY_MIN_SPEED:g} m/s")
+        return value
 
     def to_task(self) -> PushTask:
         return PushTask(
