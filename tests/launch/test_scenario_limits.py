@@ -153,6 +153,28 @@ def test_the_load_time_limit_is_the_auctioneers() -> None:
     assert limits.MAX_PLAN_SECONDS == MAX_PLAN_SECONDS
 
 
+def test_the_scenario_ranges_lie_inside_the_meet_point_solvers() -> None:
+    # Every valid scenario hands the solver numbers it accepts: a coordinate range equal to its
+    # own, speeds and times strictly inside (the market's clock needs the narrower ones).
+    from meetpoint import limits as solver
+
+    assert limits.MAX_COORDINATE == solver.COORDINATE_MAX
+    assert solver.SPEED_MIN <= limits.MIN_SPEED < limits.MAX_SPEED <= solver.SPEED_MAX
+    assert limits.MAX_TIME <= limits.MAX_HORIZON <= solver.TIME_MAX
+    assert limits.MAX_WORLD_SIDE <= 2 * solver.COORDINATE_MAX
+
+
+def test_the_market_windows_are_limited_by_the_market_config() -> None:
+    from pydantic import ValidationError
+
+    from auctioneer.config import MarketConfig
+
+    assert MarketConfig(bid_window=limits.MAX_WINDOW).bid_window == limits.MAX_WINDOW
+    for key in ("bid_window", "ack_timeout"):
+        with pytest.raises(ValidationError, match=key):
+            MarketConfig.model_validate({key: limits.MAX_WINDOW * 1.01})
+
+
 def test_more_robots_than_accepted_are_refused_by_robots_n() -> None:
     scenario = load_scenario(bundled_scenario_path("small"))
     with pytest.raises(ValueError, match="at most 200"):
