@@ -26,6 +26,7 @@ from protocol.messages import (
     VisitTask,
 )
 from tests.support.agents import SPEC, SPEEDS, STARTS, WORLD, Bus, Phase, position_on, route_problems
+from tests.support.oracle import Oracle
 
 PUSH = PushTask(id="b", box=(2.0, 9.0), goal=(18.0, 9.0), solo_speed=0.2, joint_speed=1.0)
 FAR = VisitTask(id="far", location=(17.0, 17.0))
@@ -256,6 +257,31 @@ def test_an_awarded_pair_push_and_visit_run_to_done_with_valid_routes() -> None:
         visit.route, [Phase(-math.inf, SPEEDS[who])], SPEC["obstacles"], SPEC["clearance"]
     )
     assert not any(bus.timers_of(r) for r in bus.robots)
+
+
+def test_a_pair_pushes_no_faster_than_its_slower_robot_and_both_time_it_alike() -> None:
+    # r1 (0.5 m/s) is slower than the box's joint speed (1.0): the pair pushes at 0.5.  The helper
+    # (1.5 m/s) learns r1's speed from the invitation; both finish at the plan's time.
+    speeds = {"r1": 0.5, "r2": 1.5}
+    bus = Bus(robots={n: RobotAgent(n, "s", WORLD, STARTS[n], k) for n, k in speeds.items()})
+    bus.start()
+    auction = call(bus, PUSH)
+    bus.run_until(0.2)
+    (invite,) = [m for _, _, m in bus.sent if isinstance(m, TeamInvite)]
+    assert invite.speed == 0.5
+    (pair,) = bids(bus, auction, "b", team_size=2)
+    assert all(a.accepted for a in award(bus, pair).values())
+    bus.run_until(1000.0)
+    assert pair.plan.meet_point is not None and pair.plan.meet_time is not None
+    oracle = Oracle(SPEC["obstacles"], SPEC["bounds"], SPEC["clearance"])
+    together = oracle.distance(pair.plan.meet_point, PUSH.goal) / 0.5
+    assert pair.plan.finish_time == pytest.approx(pair.plan.meet_time + together, rel=1e-6)
+    for robot in speeds:
+        done = done_route(bus, "b", robot)
+        assert done.time == pytest.approx(pair.plan.finish_time)
+        legs = zip(done.route, done.route[1:], strict=False)
+        fastest = max(math.dist(p[1:], q[1:]) / (q[0] - p[0]) for p, q in legs if q[0] > p[0])
+        assert fastest <= speeds[robot] * (1 + 1e-9)
 
 
 def test_a_rendezvous_is_done_when_both_are_at_the_meeting_point() -> None:
