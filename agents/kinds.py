@@ -75,6 +75,12 @@ class KindPricing:
         """The role of ``robot`` in a team plan for ``task`` (``team`` in plan order)."""
         raise NotPriced(f"task {task.id!r} ({task.kind}) has no pair roles")
 
+    def team_speed(self, task: WireTask, robot_speeds: tuple[float, ...]) -> float | None:
+        """The speed (m/s) a team of robots moving at ``robot_speeds`` works at together after
+        meeting, carried in each member's :class:`~agents.schedule.Job`; ``None`` (the default)
+        for kinds whose teams do not move together."""
+        return None
+
     def partner_estimate(self, task: WireTask, me: Availability, peer: Availability) -> float:
         """A cheap guess of the team's finish (s), to rank partners before the solver runs."""
         return math.inf

@@ -20,6 +20,22 @@ TimedPoint = tuple[NonNegative, Finite, Finite]
 """A timed waypoint (t, x, y): seconds, metres, metres."""
 
 
+# The ranges a scenario file's entries accept (``launch_scripts/scenario/limits.py`` lists all of
+# a scenario's ranges): inside the meet-point solver's (``meetpoint/limits.py``: coordinates
+# +-1e6 m, speeds 1e-9 .. 1e9 m/s, times up to 1e12 s), narrower where the market clock's
+# microsecond tolerances need it.  Wire messages are not bound by them.
+ENTRY_MAX_COORDINATE = 1e6
+"""Largest absolute coordinate (m) of a scenario entry: meetpoint's ``COORDINATE_MAX``."""
+ENTRY_MIN_SPEED = 1e-3
+"""Slowest speed (m/s) of a scenario entry (other than a push's ``solo_speed`` of 0)."""
+ENTRY_MAX_SPEED = 1e3
+"""Fastest speed (m/s) of a scenario entry."""
+ENTRY_MAX_TIME = 1e6
+"""Latest market time and longest duration (s) of a scenario entry."""
+ENTRY_MAX_POLYGON_VERTICES = 500
+"""Most vertices of one polygon (an obstacle, a rendezvous region) of a scenario entry."""
+
+
 class Frozen(BaseModel):
     """The base of every wire model: immutable, no unknown fields, finite numbers only."""
 

@@ -4,6 +4,11 @@ The robot that reaches the box first pushes it alone towards the meeting point t
 solver picks (:func:`meetpoint.box_push`), the helper walks there, both push on at the joint
 speed; both orders are tried.  A pair push is only offered when the team beats either robot
 pushing alone (paper, end of Sec. III; ERRATA "Figures").
+
+Speeds are physical: a robot pushing a box alone moves it at ``min(solo_speed, its speed)``, a
+team pushes at ``min(joint_speed, both robots' speeds)`` (a team moves no faster than its slowest
+member; :func:`solo_push_speed`, :func:`team_push_speed`), in the legs and in the solver's input,
+so no timed route is ever faster than the robot that drives it.
 """
 
 from __future__ import annotations
@@ -36,12 +41,18 @@ class PushPricing(KindPricing):
         assert isinstance(task, PushTask)
         if job.role == "solo-push" and task.solo_speed <= 0.0:
             raise ValueError(f"task {task.id!r}: solo_speed is 0, one robot cannot push it")
+        if job.role in self.team_roles and not (job.team_speed is not None and job.team_speed > 0.0):
+            raise ValueError(f"role {job.role!r} needs team_speed > 0 m/s, got {job.team_speed!r}")
+
+    def team_speed(self, task: WireTask, robot_speeds: tuple[float, ...]) -> float | None:
+        assert isinstance(task, PushTask)
+        return team_push_speed(task, *robot_speeds)
 
     def solo_duration(self, geo: Geometry, job: Job, speed: float, start: Point) -> tuple[float, Point]:
         task = job.task
         assert isinstance(task, PushTask) and job.role == "solo-push"
         walk = geo.distance(start, task.box) / speed
-        return walk + geo.distance(task.box, task.goal) / task.solo_speed, task.goal
+        return walk + geo.distance(task.box, task.goal) / solo_push_speed(task, speed), task.goal
 
     def solo_end(self, job: Job) -> Point:
         task = job.task
@@ -56,13 +67,13 @@ class PushPricing(KindPricing):
             route.move_along(geo.path(route.position, meet), speed)
             check_on_time(task.id, job.role, route.time, meet_time)
             route.wait_until(meet_time)
-            route.move_along(geo.path(meet, task.goal), task.joint_speed)
+            route.move_along(geo.path(meet, task.goal), _job_team_speed(job, speed))
             return ()
         route.move_along(geo.path(route.position, task.box), speed)
         box = Route(route.time, task.box)
         if job.role == "solo-push":
             for mover in (route, box):
-                mover.move_along(geo.path(task.box, task.goal), task.solo_speed)
+                mover.move_along(geo.path(task.box, task.goal), solo_push_speed(task, speed))
             return box.result()
         meet, meet_time = job_meeting(job)  # the pusher
         to_meet = geo.path(task.box, meet)
@@ -73,11 +84,12 @@ class PushPricing(KindPricing):
                     f"point {meet} is away from the box {task.box}"
                 )
             for mover in (route, box):
-                mover.move_along(to_meet, task.solo_speed)
+                mover.move_along(to_meet, solo_push_speed(task, speed))
         check_on_time(task.id, job.role, route.time, meet_time)
+        together = _job_team_speed(job, speed)
         for mover in (route, box):
             mover.wait_until(meet_time)
-            mover.move_along(geo.path(meet, task.goal), task.joint_speed)
+            mover.move_along(geo.path(meet, task.goal), together)
         return box.result()
 
     def team_legs(
@@ -93,7 +105,7 @@ class PushPricing(KindPricing):
         # The pair's finish when meeting at the box, in straight lines.
         assert isinstance(task, PushTask)
         arrive = max(r.ready_at + math.dist(r.position, task.box) / r.speed for r in (me, peer))
-        return arrive + math.dist(task.box, task.goal) / task.joint_speed
+        return arrive + math.dist(task.box, task.goal) / team_push_speed(task, me.speed, peer.speed)
 
     def invite_refusal(self, geo: Geometry, task: WireTask, position: Point) -> str:
         assert isinstance(task, PushTask)
@@ -104,12 +116,35 @@ class PushPricing(KindPricing):
         return ""
 
 
+def solo_push_speed(task: PushTask, robot_speed: float) -> float:
+    """How fast (m/s) a robot moving at ``robot_speed`` pushes ``task``'s box alone: at the task's
+    ``solo_speed``, but no faster than the robot itself (0: one robot cannot move it)."""
+    return min(task.solo_speed, robot_speed)
+
+
+def team_push_speed(task: PushTask, *robot_speeds: float) -> float:
+    """How fast (m/s) robots moving at ``robot_speeds`` push ``task``'s box together: at the
+    task's ``joint_speed``, but no faster than the slowest of them."""
+    return min(task.joint_speed, *robot_speeds)
+
+
+def _job_team_speed(job: Job, speed: float) -> float:
+    """The team speed (m/s) ``job`` carries, refused if faster than this robot (``speed``)."""
+    assert job.team_speed is not None  # checked in check_job
+    if job.team_speed > speed * (1.0 + 1e-12):
+        raise ValueError(
+            f"task {job.task_id!r}: team speed {job.team_speed} m/s is faster than this robot ({speed} m/s)"
+        )
+    return job.team_speed
+
+
 def solo_push_finish(geo: Geometry, task: PushTask, robot: Availability) -> float:
     """When ``robot`` alone gets the box to the goal from its availability (inf if it cannot)."""
-    if task.solo_speed <= 0.0:
+    pushing = solo_push_speed(task, robot.speed)
+    if pushing <= 0.0:
         return math.inf
     walk = geo.distance(robot.position, task.box) / robot.speed
-    return robot.ready_at + walk + geo.distance(task.box, task.goal) / task.solo_speed
+    return robot.ready_at + walk + geo.distance(task.box, task.goal) / pushing
 
 
 def best_push_order(
@@ -121,8 +156,8 @@ def best_push_order(
         alone = min(solo_push_finish(geo, task, first), solo_push_finish(geo, task, second))
     except GeometryError as exc:
         raise NoBid(f"task {task.id!r}: the box is unreachable: {exc}") from None
-    fastest = max(task.solo_speed, task.joint_speed)
     for pusher, helper in ((first, second), (second, first)):
+        fastest = max(solo_push_speed(task, pusher.speed), team_push_speed(task, pusher.speed, helper.speed))
         try:
             # A cheap bound first: the box leaves when the pusher gets there and can go no
             # faster than the faster of the two push speeds; no solver call if that loses.
@@ -158,19 +193,21 @@ def push_legs(
     geo: Geometry, task: PushTask, pusher: Availability, helper: Availability
 ) -> tuple[tuple[str, Leg], tuple[str, Leg]]:
     at_box = pusher.ready_at + geo.distance(pusher.position, task.box) / pusher.speed
-    box = Mover(task.box, task.solo_speed, at_box)
-    meet = geo.push_meeting(box, helper.mover(), task.goal, task.joint_speed)
+    alone = solo_push_speed(task, pusher.speed)
+    together = team_push_speed(task, pusher.speed, helper.speed)
+    box = Mover(task.box, alone, at_box)
+    meet = geo.push_meeting(box, helper.mover(), task.goal, together)
     if meet is None:
         raise NoBid("the solver found no team plan")
     to_meet = geo.distance(task.box, meet)
-    if to_meet > 1e-9 and task.solo_speed <= 0.0:
+    if to_meet > 1e-9 and alone <= 0.0:
         raise NoBid(f"the box cannot move alone, yet the meeting point {meet} is away from it")
     # Meet as soon as both can be there along shortest paths: never later than the solver's time.
-    box_there = at_box + (to_meet / task.solo_speed if to_meet > 1e-9 else 0.0)
+    box_there = at_box + (to_meet / alone if to_meet > 1e-9 else 0.0)
     helper_there = helper.ready_at + geo.distance(helper.position, meet) / helper.speed
     meet_time = max(box_there, helper_there)
     team = (pusher.robot, helper.robot)
     return (
-        (pusher.robot, team_leg(geo, task, "pusher", team, pusher, meet, meet_time)),
-        (helper.robot, team_leg(geo, task, "helper", team, helper, meet, meet_time)),
+        (pusher.robot, team_leg(geo, task, "pusher", team, pusher, meet, meet_time, together)),
+        (helper.robot, team_leg(geo, task, "helper", team, helper, meet, meet_time, together)),
     )

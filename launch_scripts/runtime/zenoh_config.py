@@ -8,7 +8,14 @@ things that matter for the market (each measured with zenoh 1.x):
 - ``transport/link/tx/lease`` is 1000 ms with 4 keep-alives per lease, on *every* process: a hung
   robot's liveliness token disappears about one second after it stops answering;
 - peers and routers listen on loopback only, unless told otherwise;
-- a client waits ``connect_timeout`` seconds for its router instead of failing at once.
+- zenoh's shared-memory transport is off: with it on, every message above 3 KB (a call for bids
+  to 50 robots) goes through the sender's 16 MB shared segment, which every receiver then maps,
+  16 MB more RSS per robot process, for messages the socket carries in microseconds;
+- a client waits ``connect_timeout`` seconds for its router instead of failing at once;
+- ``--connect`` without ``--mode`` or ``--listen`` makes a peer-by-default process (auctioneer,
+  robot) a *client* of that endpoint: every message goes through the hub, so pieces on different
+  hosts never need each other's addresses (a peer would pass its own, often loopback, addresses
+  around, and other hosts cannot reach them).
 
 A user's own JSON5 file (``--zenoh-config FILE``, loaded with ``zenoh.Config.from_file``) is the
 base: our defaults fill in only the keys the file leaves at zenoh's built-in default, and explicit
@@ -141,6 +148,7 @@ def build_config(settings: ZenohSettings) -> zenoh.Config:
     default("scouting/delay", 0)
     default("transport/link/tx/lease", settings.lease_ms)
     default("transport/link/tx/keep_alive", DEFAULT_KEEP_ALIVE)
+    default("transport/shared_memory/enabled", False)
 
     if settings.connect:
         _insert(config, "connect/endpoints", list(settings.connect), "--connect")
@@ -245,14 +253,17 @@ def settings_from_args(args: argparse.Namespace, **overrides: Any) -> ZenohSetti
     if not connect and args.zenoh_config is None:
         connect = tuple(getattr(args, "_zenoh_default_connect", ()))
     listen = tuple(args.listen) if args.listen else None
-    mode = args.mode or getattr(args, "_zenoh_default_mode", "peer")
+    default_mode = getattr(args, "_zenoh_default_mode", "peer")
+    if args.connect and args.mode is None and listen is None and default_mode == "peer":
+        default_mode = "client"  # module docstring: --connect alone means "through that hub"
+    mode = args.mode or default_mode
     if listen is None and args.zenoh_config is None and mode != "client":
         listen = tuple(getattr(args, "_zenoh_default_listen", ())) or None
     if args.lease_ms <= 0:
         raise ZenohConfigError(f"--lease-ms must be a positive number of ms, got {args.lease_ms}")
     values: dict[str, Any] = {
         "mode": args.mode,
-        "default_mode": getattr(args, "_zenoh_default_mode", "peer"),
+        "default_mode": default_mode,
         "connect": connect,
         "listen": listen,
         "config_file": args.zenoh_config,

@@ -22,7 +22,14 @@ from typing import TYPE_CHECKING, Annotated, ClassVar
 
 from pydantic import Field, Strict
 
-from protocol.fields import Frozen
+from protocol.fields import (
+    ENTRY_MAX_COORDINATE,
+    ENTRY_MAX_POLYGON_VERTICES,
+    ENTRY_MAX_SPEED,
+    ENTRY_MAX_TIME,
+    ENTRY_MIN_SPEED,
+    Frozen,
+)
 
 
 class WireTask(Frozen):
@@ -50,14 +57,22 @@ class WireTask(Frozen):
 
 
 # Strict: TOML has real types, so "1.0" (a string) for a speed is a mistake worth reporting.
-StrictNumber = Annotated[float, Strict(), Field(allow_inf_nan=False)]
+# Ranges: protocol/fields.py (ENTRY_*).
+StrictNumber = Annotated[
+    float, Strict(), Field(ge=-ENTRY_MAX_COORDINATE, le=ENTRY_MAX_COORDINATE, allow_inf_nan=False)
+]
+"""A coordinate (m)."""
 StrictNonNegative = Annotated[float, Strict(), Field(ge=0.0, allow_inf_nan=False)]
 StrictPositive = Annotated[float, Strict(), Field(gt=0.0, allow_inf_nan=False)]
+StrictTime = Annotated[float, Strict(), Field(ge=0.0, le=ENTRY_MAX_TIME, allow_inf_nan=False)]
+"""A market time or a duration (s)."""
+StrictSpeed = Annotated[float, Strict(), Field(ge=ENTRY_MIN_SPEED, le=ENTRY_MAX_SPEED, allow_inf_nan=False)]
+"""A speed (m/s)."""
 # Same rule as protocol.fields.Identifier, so every id can go on the wire.
 StrictIdentifier = Annotated[str, Strict(), Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.\-]+$")]
 StrictPoint = tuple[StrictNumber, StrictNumber]
 """A point (x, y) in metres."""
-Polygon = Annotated[list[StrictPoint], Field(min_length=3)]
+Polygon = Annotated[list[StrictPoint], Field(min_length=3, max_length=ENTRY_MAX_POLYGON_VERTICES)]
 
 
 @dataclass(frozen=True, slots=True)
@@ -83,9 +98,9 @@ class TaskEntry(Frozen):
         kind: str
 
     id: StrictIdentifier
-    release_at: StrictNonNegative = 0.0
+    release_at: StrictTime = 0.0
     """Market time (s) at which the task enters the market."""
-    cancel_at: StrictNonNegative | None = None
+    cancel_at: StrictTime | None = None
     """Market time (s) at which the task is withdrawn; ``None``: never."""
 
     def to_task(self) -> WireTask:

@@ -5,7 +5,7 @@ from __future__ import annotations
 from typing import ClassVar, Literal
 
 from protocol.fields import Identifier, NonNegative, Point
-from protocol.tasks.kind import Place, StrictNonNegative, StrictPoint, TaskEntry, TaskKind, WireTask
+from protocol.tasks.kind import Place, StrictPoint, StrictTime, TaskEntry, TaskKind, WireTask
 
 
 class VisitTask(WireTask):
@@ -28,7 +28,7 @@ class VisitSpec(TaskEntry):
 
     kind: Literal["visit"]
     location: StrictPoint
-    service_time: StrictNonNegative = 0.0
+    service_time: StrictTime = 0.0
 
     def to_task(self) -> VisitTask:
         return VisitTask(
