@@ -24,6 +24,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "agent": ("launch_scripts.commands.agent", "run one robot agent process"),
     "hub": ("launch_scripts.commands.hub", "run a zenoh router (hub) a swarm's processes connect to"),
     "meet": ("launch_scripts.commands.meet", "compute a rendezvous or a box push and print it"),
+    "protocol": ("launch_scripts.commands.protocol", "write the wire spec: JSON Schemas, the spec's tables"),
     "figures": ("launch_scripts.plots.figures", "draw the paper's figures with the corrected numbers"),
 }
 

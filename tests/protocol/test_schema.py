@@ -1,0 +1,178 @@
+"""The published JSON Schemas agree with the codec: every frame of a real simulated run validates,
+and a frame mutated from a valid one is refused by the schema exactly when the codec refuses it."""
+
+from __future__ import annotations
+
+import json
+from functools import cache
+from pathlib import Path
+from typing import Any
+
+import jsonschema
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from launch_scripts.cli import main
+from launch_scripts.drive.sim import simulate
+from launch_scripts.scenario.schema import load_scenario
+from protocol.codec import ProtocolError, decode, encode
+from protocol.messages import PROTOCOL_VERSION
+from protocol.schema import message_models, message_schemas, schema_id
+from tests.support.strategies import EXAMPLES, messages
+
+BUNDLED = Path(__file__).resolve().parents[2] / "launch_scripts" / "scenario" / "bundled"
+
+
+@cache
+def validators() -> dict[str, jsonschema.protocols.Validator]:
+    out = {}
+    for kind, schema in message_schemas().items():
+        cls = jsonschema.validators.validator_for(schema)
+        cls.check_schema(schema)
+        out[kind] = cls(schema)
+    return out
+
+
+def schema_accepts(obj: Any) -> bool:
+    """What the published spec says: a JSON object valid against the schema of its ``kind``."""
+    if not isinstance(obj, dict) or not isinstance(obj.get("kind"), str):
+        return False
+    validator = validators().get(obj["kind"])
+    return validator is not None and validator.is_valid(obj)
+
+
+def codec_accepts(obj: Any) -> bool:
+    try:
+        decode(json.dumps(obj, allow_nan=False).encode())
+    except ProtocolError:
+        return False
+    return True
+
+
+@cache
+def simulated_frames() -> list[dict[str, Any]]:
+    """Every frame delivered in the bundled scenarios' simulated runs."""
+    frames = []
+    for path in sorted(BUNDLED.glob("*.toml")):
+        for line in simulate(load_scenario(path)).log:
+            entry = json.loads(line)
+            if entry["type"] == "msg":
+                frames.append(entry["msg"])
+    return frames
+
+
+def test_every_kind_has_a_schema_with_the_protocol_version() -> None:
+    schemas = message_schemas()
+    assert set(schemas) == set(message_models()) == set(EXAMPLES)
+    for kind, schema in schemas.items():
+        assert schema["x-protocol-version"] == PROTOCOL_VERSION
+        assert schema["$id"] == schema_id(kind)
+        assert {"v", "kind"} <= set(schema["required"])
+        assert schema["properties"]["kind"] == {"title": "Kind", "const": kind}
+
+
+def test_every_frame_of_simulated_runs_validates() -> None:
+    frames = simulated_frames()
+    kinds = {frame["kind"] for frame in frames}
+    assert kinds == set(message_models()), f"the runs never sent {set(message_models()) - kinds}"
+    for frame in frames:
+        errors = list(validators()[frame["kind"]].iter_errors(frame))
+        assert not errors, (frame, [e.message for e in errors])
+        assert codec_accepts(frame)
+
+
+def test_the_examples_validate() -> None:
+    for message in EXAMPLES.values():
+        assert schema_accepts(json.loads(encode(message)))
+
+
+# ----------------------------------------------------------------------------- mutations
+
+_WRONG_VALUES = (None, True, 0, -1, 1.5, 1e300, "", "3", "a/b", "x" * 65, "x" * 501, [], [1.0], {}, {"a": 1})
+
+
+def _paths(obj: Any, prefix: tuple[Any, ...] = ()) -> list[tuple[Any, ...]]:
+    out = [prefix] if prefix else []
+    if isinstance(obj, dict):
+        for key, value in obj.items():
+            out += _paths(value, (*prefix, key))
+    elif isinstance(obj, list):
+        for i, value in enumerate(obj):
+            out += _paths(value, (*prefix, i))
+    return out
+
+
+def _replace(obj: Any, path: tuple[Any, ...], value: Any) -> Any:
+    if not path:
+        return value
+    head, rest = path[0], path[1:]
+    if isinstance(obj, dict):
+        return {**obj, head: _replace(obj[head], rest, value)}
+    return [_replace(v, rest, value) if i == head else v for i, v in enumerate(obj)]
+
+
+def _drop(obj: Any, path: tuple[Any, ...]) -> Any:
+    head, rest = path[0], path[1:]
+    if not rest:
+        if isinstance(obj, dict):
+            return {k: v for k, v in obj.items() if k != head}
+        return [v for i, v in enumerate(obj) if i != head]
+    if isinstance(obj, dict):
+        return {**obj, head: _drop(obj[head], rest)}
+    return [_drop(v, rest) if i == head else v for i, v in enumerate(obj)]
+
+
+@st.composite
+def mutated_frames(draw: st.DrawFn) -> Any:
+    """A valid frame with one thing changed: a value replaced, a field dropped or one added."""
+    frame = json.loads(encode(draw(messages())))
+    paths = _paths(frame)
+    how = draw(st.sampled_from(["replace", "drop", "add", "kind"]))
+    if how == "kind":
+        return {**frame, "kind": draw(st.sampled_from([*message_models(), "bogus", "Bid"]))}
+    if how == "add":
+        return {**frame, draw(st.sampled_from(["extra", "V", "kind2"])): 1}
+    path = draw(st.sampled_from(paths))
+    if how == "drop":
+        return _drop(frame, path)
+    return _replace(frame, path, draw(st.sampled_from(_WRONG_VALUES)))
+
+
+@settings(max_examples=400, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(mutated_frames())
+def test_the_schema_refuses_exactly_what_the_codec_refuses(frame: Any) -> None:
+    assert schema_accepts(frame) == codec_accepts(frame), frame
+
+
+@pytest.mark.parametrize(
+    "frame",
+    [
+        {"kind": "bid"},  # no version
+        {"v": 2, "kind": "award_ack"},  # unknown version
+        {"v": "1", "kind": "award_ack"},
+        [1, 2],
+        "bid",
+        None,
+    ],
+)
+def test_frames_the_codec_refuses_are_refused_by_the_schema(frame: Any) -> None:
+    assert not codec_accepts(frame)
+    assert not schema_accepts(frame)
+
+
+def test_the_command_writes_one_schema_per_kind(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["protocol", "schema", "--out", str(tmp_path / "spec")]) == 0
+    written = {p.name: json.loads(p.read_text()) for p in (tmp_path / "spec").iterdir()}
+    assert written == {schema_id(kind): schema for kind, schema in message_schemas().items()}
+    assert capsys.readouterr().out.count("\n") == len(written)
+
+
+def test_the_command_names_an_unwritable_directory(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    assert main(["protocol", "schema", "--out", str(blocker / "spec")]) == 2
+    err = capsys.readouterr().err
+    assert "--out" in err and str(blocker / "spec") in err and "Traceback" not in err
