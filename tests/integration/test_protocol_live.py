@@ -1,7 +1,7 @@
-"""A scripted fake robot speaking raw protocol bytes against a real auctioneer process.
+"""Scripted fake robots speaking raw protocol bytes against a real auctioneer process.
 
-The fake (:class:`RawPeer`, a separate process with its own zenoh session) impersonates robots
-``r1`` and ``r2`` of a two-visit market (single-robot bids, time scale 1) and misbehaves in every
+The fakes (the plugin's ``robot_client``: separate processes with their own zenoh sessions) are
+robots ``r1`` and ``r2`` of a two-visit market (single-robot bids, time scale 1) and misbehaves in every
 way the issue lists — malformed bytes, bids for unknown tasks, a bid from a robot that is not alive
 in the swarm, duplicate bids, a bid put on another robot's key, an award ack from the wrong robot,
 a late bid — between the honest messages that let the auction complete.  Each misdeed must be
@@ -13,26 +13,22 @@ from __future__ import annotations
 
 import itertools
 import json
-from collections.abc import Callable
-from pathlib import Path
 from typing import Any
 
 import pytest
 
-from launch_scripts.runtime.live import MarketClock
+from launch_scripts.testing.handles import AuctioneerHandle
+from launch_scripts.testing.raw_client import RobotClient
 from protocol import keys
-from protocol.codec import decode, encode
 from protocol.messages import (
     Award,
     AwardAck,
     Bid,
     CallForBids,
-    Message,
     PlanSummary,
     RobotState,
     TaskProgress,
 )
-from tests.support.processes import Proc, RawPeer, meetmarket
 
 pytestmark = pytest.mark.integration
 
@@ -77,106 +73,50 @@ def bid(sender: str, auction: str, task: str, price: float, start: float) -> Bid
     return Bid(**envelope(sender), auction_id=auction, task_id=task, price=start + price, plan=plan)
 
 
-def is_kind(kind: type[Any], **fields: Any) -> Callable[[str, bytes], bool]:
-    def match(key: str, data: bytes) -> bool:
-        try:
-            message = decode(data)
-        except ValueError:
-            return False
-        return isinstance(message, kind) and all(getattr(message, k) == v for k, v in fields.items())
-
-    return match
-
-
-def received(peer: RawPeer, kind: type[Any], **fields: Any) -> Any:
-    _, data = peer.wait_for_sample(is_kind(kind, **fields), timeout=30)
-    return decode(data)
-
-
-def send(peer: RawPeer, message: Message, key: str | None = None) -> None:
-    if key is None:
-        if isinstance(message, Bid):
-            key = keys.bid_key(SWARM, message.auction_id, message.sender)
-        else:
-            key = keys.auctioneer_inbox_key(SWARM)
-    peer.put(key, encode(message))
-
-
-def refusals(proc: Proc) -> list[dict[str, Any]]:
-    return [line for line in proc.log_lines() if line.get("event") == "refused"]
-
-
 @pytest.mark.timeout(120)
 def test_every_misbehaviour_is_refused_with_a_reason_and_the_auction_completes(
-    hub: str, raw_peer: RawPeer, procs: Callable[..., Proc], run_dir: Path
+    robot_client: Any, start_auctioneer: Any
 ) -> None:
-    scenario = run_dir / "protocol.toml"
-    scenario.write_text(SCENARIO)
-    for robot in ("r1", "r2"):
-        raw_peer.subscribe(keys.robot_inbox_key(SWARM, robot))
-    raw_peer.subscribe(keys.broadcast_key(SWARM))
-    raw_peer.subscribe(keys.clock_key(SWARM))
-    raw_peer.token(keys.robot_alive_key(SWARM, "r1"))
-    raw_peer.token(keys.robot_alive_key(SWARM, "r2"))
-    out = run_dir / "results.json"
-    auctioneer = procs(
-        "auctioneer",
-        meetmarket(
-            "auctioneer",
-            "--scenario",
-            str(scenario),
-            "--time-scale",
-            "1",
-            "--out",
-            str(out),
-            "--mode",
-            "client",
-            "--connect",
-            hub,
-            "--wait-robots",
-            "30",
-            "--log-level",
-            "debug",
-        ),
-    )
+    # r1's client sends every message (r2's too, and the strangers'), so they arrive in order.
+    r1: RobotClient = robot_client("r1", SCENARIO)
+    r2: RobotClient = robot_client("r2", SCENARIO)
+    auctioneer: AuctioneerHandle = start_auctioneer(SCENARIO, time_scale=1, wait_robots=30)
 
-    _, clock_bytes = raw_peer.wait_for_sample(lambda k, d: k == keys.clock_key(SWARM), timeout=30)
-    clock = MarketClock.from_bytes(clock_bytes, SWARM)
+    clock = r1.clock()
     for robot, position in POSITIONS.items():
-        send(raw_peer, RobotState(**envelope(robot), robot=robot, position=position, speed=1.0, ready_at=0.0))
+        r1.send(RobotState(**envelope(robot), robot=robot, position=position, speed=1.0, ready_at=0.0))
 
     # Round 1: both tasks on offer.
-    call = received(raw_peer, CallForBids)
+    call = r1.expect(CallForBids)
     assert {t.id for t in call.tasks} == {"v1", "v2"}
     a1, start = call.auction_id, call.deadline + 1.0
-    raw_peer.put(keys.auctioneer_inbox_key(SWARM), b"\x00 this is not a frame")
-    raw_peer.put(keys.bid_key(SWARM, a1, "r1"), b'{"v": 1, "kind": "bid", "swarm": ')
-    send(raw_peer, bid("r1", a1, "no-such-task", 3.0, start))
-    send(raw_peer, bid("ghost", a1, "v1", 0.5, start))  # never joined, no liveliness token
+    r1.put(keys.auctioneer_inbox_key(SWARM), b"\x00 this is not a frame")
+    r1.put(keys.bid_key(SWARM, a1, "r1"), b'{"v": 1, "kind": "bid", "swarm": ')
+    r1.send(bid("r1", a1, "no-such-task", 3.0, start))
+    r1.send(bid("ghost", a1, "v1", 0.5, start))  # never joined, no liveliness token
     # A robot that announces itself but holds no liveliness token is not alive either.
-    send(
-        raw_peer,
+    r1.send(
         RobotState(**envelope("phantom"), robot="phantom", position=(5.0, 5.0), speed=1.0, ready_at=0.0),
     )
-    send(raw_peer, bid("phantom", a1, "v1", 0.4, start))
-    send(raw_peer, bid("r1", a1, "v1", 1.0, start))  # the honest, winning bid
-    send(raw_peer, bid("r1", a1, "v1", 0.9, start))  # duplicate
-    send(raw_peer, bid("r2", a1, "v2", 1.0, start + 5), key=keys.bid_key(SWARM, a1, "r1"))  # on r1's key
-    send(raw_peer, bid("r2", a1, "v2", 1.0, start + 5))
+    r1.send(bid("phantom", a1, "v1", 0.4, start))
+    r1.send(bid("r1", a1, "v1", 1.0, start))  # the honest, winning bid
+    r1.send(bid("r1", a1, "v1", 0.9, start))  # duplicate
+    r1.send(bid("r2", a1, "v2", 1.0, start + 5), key=keys.bid_key(SWARM, a1, "r1"))  # on r1's key
+    r1.send(bid("r2", a1, "v2", 1.0, start + 5))
 
-    award = received(raw_peer, Award, task_id="v1")
+    award = r1.expect(Award, task_id="v1")
     assert award.plan.robots == ("r1",)
-    send(raw_peer, AwardAck(**envelope("r2"), auction_id=a1, task_id="v1", accepted=True))
-    send(raw_peer, AwardAck(**envelope("r1"), auction_id=a1, task_id="v1", accepted=True))
-    send(raw_peer, bid("r2", a1, "v2", 0.5, start))  # round 1 is closed: late
+    r1.send(AwardAck(**envelope("r2"), auction_id=a1, task_id="v1", accepted=True))
+    r1.send(AwardAck(**envelope("r1"), auction_id=a1, task_id="v1", accepted=True))
+    r1.send(bid("r2", a1, "v2", 0.5, start))  # round 1 is closed: late
 
     # Round 2: only v2 is left.
-    call2 = received(raw_peer, CallForBids, tasks=(call.tasks[1],))
+    call2 = r1.expect(CallForBids, tasks=(call.tasks[1],))
     a2, start2 = call2.auction_id, call2.deadline + 1.0
-    send(raw_peer, bid("r2", a2, "v2", 1.0, start2))
-    award2 = received(raw_peer, Award, task_id="v2")
+    r1.send(bid("r2", a2, "v2", 1.0, start2))
+    award2 = r2.expect(Award, task_id="v2")
     assert award2.plan.robots == ("r2",)
-    send(raw_peer, AwardAck(**envelope("r2"), auction_id=a2, task_id="v2", accepted=True))
+    r1.send(AwardAck(**envelope("r2"), auction_id=a2, task_id="v2", accepted=True))
 
     now = clock.now()
     for robot, auction, task, (x, y), goal in (
@@ -185,18 +125,17 @@ def test_every_misbehaviour_is_refused_with_a_reason_and_the_auction_completes(
     ):
         route = ((now, x, y), (now + 1.0, goal[0], goal[1]))
         progress = {"auction_id": auction, "task_id": task}
-        send(raw_peer, TaskProgress(**envelope(robot), **progress, status="started", time=now, route=()))
-        send(
-            raw_peer,
+        r1.send(TaskProgress(**envelope(robot), **progress, status="started", time=now, route=()))
+        r1.send(
             TaskProgress(**envelope(robot), **progress, status="done", time=now + 1.0, route=route),
         )
 
     assert auctioneer.wait(timeout=30) == 0, auctioneer.log()
-    results = json.loads(out.read_text())
+    results = auctioneer.results()
     status = {t["id"]: (t["status"], t["team"]) for t in results["tasks"]}
     assert status == {"v1": ("done", ["r1"]), "v2": ("done", ["r2"])}
 
-    logged = refusals(auctioneer)
+    logged = auctioneer.refusals()
     reasons = [line["reason"] for line in logged]
     assert all(line["detail"] for line in logged), "every refusal explains itself"
     assert reasons.count("malformed_frame") >= 3  # two bad frames + the bid on r1's key

@@ -1,7 +1,8 @@
 """``meetmarket run`` end to end: hub, auctioneer and one OS process per robot over real zenoh.
 
-Each test runs the real command in a child process (the pytest process never opens a zenoh
-session), with its own hub on a private unix socket, so tests run in parallel and repeatedly.
+Each test runs the real command in a child process through the plugin's ``start_swarm`` (the
+pytest process never opens a zenoh session), with its own hub on a private unix socket, so tests
+run in parallel and repeatedly.
 """
 
 from __future__ import annotations
@@ -9,15 +10,15 @@ from __future__ import annotations
 import json
 import os
 import signal
-import subprocess
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import psutil
 import pytest
 
-from tests.support.processes import ROOT, child_env, meetmarket
+from launch_scripts.testing.handles import SwarmHandle
 
 pytestmark = pytest.mark.integration
 
@@ -113,28 +114,7 @@ ack_timeout = 1.0
 """
 
 
-def run_meetmarket(
-    scenario: Path, out: Path, log_dir: Path, *extra: str, timeout: float = 120
-) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        meetmarket(
-            "run",
-            str(scenario),
-            "--out",
-            str(out),
-            "--no-progress",
-            "--log-dir",
-            str(log_dir),
-            "--time-scale",
-            str(TIME_SCALE),
-            *extra,
-        ),
-        capture_output=True,
-        text=True,
-        timeout=timeout,
-        env=child_env(),
-        cwd=ROOT,
-    )
+StartSwarm = Callable[..., SwarmHandle]
 
 
 def tasks_by_id(results: dict[str, Any]) -> dict[str, dict[str, Any]]:
@@ -142,7 +122,7 @@ def tasks_by_id(results: dict[str, Any]) -> dict[str, dict[str, Any]]:
 
 
 @pytest.mark.timeout(180)
-def test_run_allocates_like_the_simulator(run_dir: Path) -> None:
+def test_run_allocates_like_the_simulator(meetmarket_dir: Path, start_swarm: StartSwarm) -> None:
     """The live run and the simulator give every task to the same team.
 
     Both see the same market: ``[sim] bid_window`` is the live window times the time scale, so
@@ -163,14 +143,12 @@ def test_run_allocates_like_the_simulator(run_dir: Path) -> None:
     from launch_scripts.drive.sim import simulate
     from launch_scripts.scenario.schema import load_scenario
 
-    scenario = run_dir / "small.toml"
+    scenario = meetmarket_dir / "small.toml"
     scenario.write_text(SMALL)
-    out = run_dir / "live.json"
     # One `meetmarket agent` subprocess per robot here (the other tests use the robot host).
-    done = run_meetmarket(scenario, out, run_dir / "logs", "--robot-processes", "spawn")
-    assert done.returncode == 0, done.stderr + done.stdout
-    assert "makespan" in done.stdout  # the results table was printed
-    live = json.loads(out.read_text())
+    swarm = start_swarm(scenario, time_scale=TIME_SCALE, robot_processes="spawn")
+    live = swarm.results(timeout=120)
+    assert "makespan" in swarm.log()  # the results table was printed
     sim = simulate(load_scenario(scenario)).results
 
     live_tasks, sim_tasks = tasks_by_id(live), tasks_by_id(sim)
@@ -189,15 +167,11 @@ def test_run_allocates_like_the_simulator(run_dir: Path) -> None:
 
 
 @pytest.mark.timeout(180)
-def test_kill_9_of_a_robot_mid_task_reawards_its_tasks_and_completes(run_dir: Path) -> None:
-    scenario = run_dir / "kill.toml"
-    scenario.write_text(KILL)
-    out = run_dir / "kill.json"
-    done = run_meetmarket(scenario, out, run_dir / "logs", "--kill", "r2@start")
-    assert done.returncode == 0, done.stderr + done.stdout
-    results = json.loads(out.read_text())
+def test_kill_9_of_a_robot_mid_task_reawards_its_tasks_and_completes(start_swarm: StartSwarm) -> None:
+    swarm = start_swarm(KILL, time_scale=TIME_SCALE, kill="r2@start")
+    results = swarm.results(timeout=120)
     tasks = tasks_by_id(results)
-    log = (run_dir / "logs" / "auctioneer.log").read_text()
+    log = swarm.process_log("auctioneer")
     assert {t["status"] for t in tasks.values()} == {"done"}, (tasks, log[-6000:])
     assert sorted(tasks["b1"]["team"]) == ["r1", "r3"]  # the partner r3 stayed, r1 stepped in
     assert all("r2" not in t["team"] for t in tasks.values())
@@ -208,99 +182,62 @@ def test_kill_9_of_a_robot_mid_task_reawards_its_tasks_and_completes(run_dir: Pa
     assert any(r.get("task") == "b1" for r in results["reauctions"])
     assert live["exit_codes"]["r2"] == -signal.SIGKILL
     # The report says so, too.
-    assert "killed (kill -9): r2" in done.stdout
-    assert "re-awarded: b1" in done.stdout
+    assert "killed (kill -9): r2" in swarm.log()
+    assert "re-awarded: b1" in swarm.log()
 
 
 @pytest.mark.timeout(180)
-def test_a_hung_robot_is_lost_when_its_lease_expires_and_its_tasks_move(run_dir: Path) -> None:
+def test_a_hung_robot_is_lost_when_its_lease_expires_and_its_tasks_move(start_swarm: StartSwarm) -> None:
     """SIGSTOP keeps the socket open: only the 1 s zenoh lease reveals the robot is gone."""
-    scenario = run_dir / "kill.toml"
-    scenario.write_text(KILL)
-    out = run_dir / "hang.json"
-    done = run_meetmarket(scenario, out, run_dir / "logs", "--hang", "r2@start")
-    assert done.returncode == 0, done.stderr + done.stdout
-    results = json.loads(out.read_text())
+    swarm = start_swarm(KILL, time_scale=TIME_SCALE, hang="r2@start")
+    results = swarm.results(timeout=120)
     tasks = tasks_by_id(results)
     assert {t["status"] for t in tasks.values()} == {"done"}, tasks
     assert sorted(tasks["b1"]["team"]) == ["r1", "r3"]
     assert results["live"]["hung"] == ["r2"] and "r2" in results["live"]["lost"]
-    assert "hung (SIGSTOP): r2" in done.stdout
+    assert "hung (SIGSTOP): r2" in swarm.log()
 
 
 @pytest.mark.timeout(120)
-def test_ctrl_c_stops_every_process(run_dir: Path) -> None:
-    scenario = run_dir / "small.toml"
-    scenario.write_text(SMALL.replace(f"bid_window = {BID_WINDOW}\n", "bid_window = 1.0\n", 1))
-    launcher = subprocess.Popen(
-        meetmarket(
-            "run", str(scenario), "--no-progress", "--time-scale", "1", "--log-dir", str(run_dir / "logs")
-        ),
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        env=child_env(),
-        cwd=ROOT,
-    )
-    try:
-        me = psutil.Process(launcher.pid)
-        deadline = time.monotonic() + 60
-        children: list[psutil.Process] = []
-        # hub + auctioneer + robot host + 3 robots, the market clock running
-        while time.monotonic() < deadline:
-            children = me.children(recursive=True)
-            log = run_dir / "logs" / "auctioneer.log"
-            if len(children) >= 6 and log.exists() and '"clock"' in log.read_text():
-                break
-            time.sleep(0.1)
-        assert len(children) == 6, children
-        os.kill(launcher.pid, signal.SIGINT)
-        _, stderr = launcher.communicate(timeout=30)
-        assert launcher.returncode == 130, stderr
-        assert b"interrupted" in stderr
-        _gone, alive = psutil.wait_procs(children, timeout=5)
-        assert not alive, alive
-        # ... and they went cleanly, on their signal, not by SIGKILL after the grace period.
-        for name in ("r1", "r2", "r3", "auctioneer"):
-            lines = (run_dir / "logs" / f"{name}.log").read_text().splitlines()
-            last = json.loads(lines[-1])
-            assert last["event"] in ("robot_down", "auctioneer_down"), (name, last)
-            assert last["reason"] in ("signal", "auctioneer_left"), (name, last)
-    finally:
-        if launcher.poll() is None:
-            launcher.kill()
-            launcher.wait()
+def test_ctrl_c_stops_every_process(start_swarm: StartSwarm) -> None:
+    swarm = start_swarm(SMALL.replace(f"bid_window = {BID_WINDOW}\n", "bid_window = 1.0\n", 1), time_scale=1)
+    me = psutil.Process(swarm.proc.process.pid)
+    deadline = time.monotonic() + 60
+    children: list[psutil.Process] = []
+    # hub + auctioneer + robot host + 3 robots, the market clock running
+    log = swarm.log_dir / "auctioneer.log"
+    while time.monotonic() < deadline:
+        children = me.children(recursive=True)
+        if len(children) >= 6 and log.exists() and '"clock"' in log.read_text():
+            break
+        time.sleep(0.1)
+    assert len(children) == 6, children
+    os.kill(swarm.proc.process.pid, signal.SIGINT)
+    assert swarm.wait(timeout=30) == 130, swarm.log()
+    assert "interrupted" in swarm.log()
+    _gone, alive = psutil.wait_procs(children, timeout=5)
+    assert not alive, alive
+    # ... and they went cleanly, on their signal, not by SIGKILL after the grace period.
+    for name in ("r1", "r2", "r3", "auctioneer"):
+        last = json.loads(swarm.process_log(name).splitlines()[-1])
+        assert last["event"] in ("robot_down", "auctioneer_down"), (name, last)
+        assert last["reason"] in ("signal", "auctioneer_left"), (name, last)
 
 
 @pytest.mark.timeout(60)
-def test_a_bad_scenario_is_one_clear_line_and_exit_2(run_dir: Path) -> None:
-    bad = run_dir / "bad.toml"
+def test_a_bad_scenario_is_one_clear_line_and_exit_2(meetmarket_dir: Path, start_swarm: StartSwarm) -> None:
+    bad = meetmarket_dir / "bad.toml"
     bad.write_text(SMALL.replace("speed = 0.8", "speed = -1.0"))
-    done = subprocess.run(
-        meetmarket("run", str(bad), "--no-progress"),
-        capture_output=True,
-        text=True,
-        timeout=60,
-        env=child_env(),
-        cwd=ROOT,
-    )
-    assert done.returncode == 2
-    assert "bad.toml" in done.stderr and "robots[2].speed" in done.stderr
-    assert "Traceback" not in done.stderr
+    swarm = start_swarm(bad)
+    assert swarm.wait(timeout=60) == 2
+    assert "bad.toml" in swarm.log() and "robots[2].speed" in swarm.log()
+    assert "Traceback" not in swarm.log()
 
 
 @pytest.mark.timeout(180)
-def test_run_without_a_scenario_runs_the_bundled_default_with_an_extra_robot(run_dir: Path) -> None:
-    out = run_dir / "default.json"
-    done = subprocess.run(
-        meetmarket("run", "--out", str(out), "--no-progress", "--time-scale", "20", "--robots", "6"),
-        capture_output=True,
-        text=True,
-        timeout=170,
-        env=child_env(),
-        cwd=run_dir,
-    )
-    assert done.returncode == 0, done.stderr + done.stdout
-    results = json.loads(out.read_text())
+def test_run_without_a_scenario_runs_the_bundled_default_with_an_extra_robot(start_swarm: StartSwarm) -> None:
+    swarm = start_swarm(time_scale=20, robots=6)
+    results = swarm.results(timeout=170)
     assert results["scenario"] == "warehouse"
     statuses = {t["id"]: t["status"] for t in results["tasks"]}
     assert len(statuses) == 11

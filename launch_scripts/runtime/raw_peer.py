@@ -1,4 +1,5 @@
-"""A zenoh peer remote-controlled through stdin/stdout, for protocol tests.
+"""A zenoh peer remote-controlled through stdin/stdout, for protocol tests (the pytest plugin's
+raw robot client, :mod:`launch_scripts.testing.raw_client`, drives it).
 
 The test process never opens a zenoh session itself (a process that did must never fork, and
 other tests in the same worker might); it drives this process instead, one JSON command per line
@@ -11,7 +12,7 @@ on stdin, and reads one JSON event per line on stdout:
     {"op": "quit"}
 
 Each command is answered with {"event": "ok", "n": <command number>}.
-Usage: python raw_peer.py ENDPOINT
+Usage: python -m launch_scripts.runtime.raw_peer ENDPOINT
 """
 
 from __future__ import annotations

@@ -1,0 +1,126 @@
+"""Child processes for loopback tests: :class:`Proc` (a child with its output in a file), the
+``meetmarket`` argv, scenario arguments and a hub on a private unix socket."""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import launch_scripts
+
+PACKAGE_ROOT = Path(launch_scripts.__file__).resolve().parents[1]
+"""The directory holding the ``launch_scripts`` package (put on the children's ``PYTHONPATH``)."""
+
+Scenario = str | Path | None
+"""A scenario for a fixture: a TOML file, TOML text, a bundled name, or ``None`` (the default)."""
+
+
+def child_env() -> dict[str, str]:
+    """The environment of every child: this package importable, output unbuffered."""
+    env = dict(os.environ)
+    path = env.get("PYTHONPATH")
+    env["PYTHONPATH"] = str(PACKAGE_ROOT) + (os.pathsep + path if path else "")
+    env["PYTHONUNBUFFERED"] = "1"
+    return env
+
+
+def meetmarket_argv(*args: str) -> list[str]:
+    """The argv of ``meetmarket ARGS...`` run by this interpreter."""
+    return [sys.executable, "-m", "launch_scripts.cli", *args]
+
+
+def options_argv(options: dict[str, Any]) -> list[str]:
+    """Command-line flags from keyword options: ``time_scale=1`` -> ``--time-scale 1``,
+    ``no_progress=True`` -> ``--no-progress`` (``False``/``None`` leave the flag out), a list
+    repeats the flag."""
+    argv: list[str] = []
+    for name, value in options.items():
+        flag = "--" + name.replace("_", "-")
+        if value is None or value is False:
+            continue
+        if value is True:
+            argv.append(flag)
+        elif isinstance(value, list | tuple):
+            for item in value:
+                argv += [flag, str(item)]
+        else:
+            argv += [flag, str(value)]
+    return argv
+
+
+def scenario_argument(scenario: Scenario, directory: Path) -> str | None:
+    """What to pass as the scenario on a command line: TOML text (it has a newline) is written to
+    ``directory/scenario.toml`` first; a file or bundled name is passed as it is."""
+    if scenario is None:
+        return None
+    if isinstance(scenario, str) and "\n" in scenario:
+        path = directory / "scenario.toml"
+        path.write_text(scenario, encoding="utf-8")
+        return str(path)
+    return str(scenario)
+
+
+class Proc:
+    """A child process with its output (stdout and stderr) in ``log_dir/<name>.log``; stopped
+    (TERM, then KILL after ``grace`` seconds) by :meth:`stop`."""
+
+    def __init__(self, name: str, argv: list[str], log_dir: Path, **popen: Any) -> None:
+        self.name = name
+        self.log_path = log_dir / f"{name}.log"
+        self._log = open(self.log_path, "wb")  # noqa: SIM115 - closed in stop()
+        popen.setdefault("stdout", self._log)
+        popen.setdefault("cwd", log_dir)
+        self.process = subprocess.Popen(
+            argv, stderr=self._log, env=child_env(), start_new_session=True, **popen
+        )
+
+    def log(self) -> str:
+        """Everything the process wrote so far."""
+        return self.log_path.read_text(encoding="utf-8", errors="replace")
+
+    def log_lines(self) -> list[dict[str, Any]]:
+        """The JSON objects among its output lines (the structured log)."""
+        out = []
+        for line in self.log().splitlines():
+            with contextlib.suppress(ValueError):
+                item = json.loads(line)
+                if isinstance(item, dict):
+                    out.append(item)
+        return out
+
+    def wait(self, timeout: float) -> int:
+        """Its exit code, waiting at most ``timeout`` seconds (else ``subprocess.TimeoutExpired``)."""
+        return self.process.wait(timeout=timeout)
+
+    def stop(self, grace: float = 3.0) -> None:
+        if self.process.poll() is None:
+            self.process.terminate()
+            try:
+                self.process.wait(timeout=grace)
+            except subprocess.TimeoutExpired:
+                with contextlib.suppress(ProcessLookupError):
+                    os.killpg(self.process.pid, signal.SIGKILL)
+                self.process.wait(timeout=5)
+        self._log.close()
+
+
+def start_hub(directory: Path, start: Any, timeout: float = 20.0) -> str:
+    """Start ``meetmarket hub`` on ``directory/hub.sock`` with ``start(name, argv)``; its endpoint."""
+    socket = directory / "hub.sock"
+    endpoint = f"unixsock-stream/{socket}"
+    proc: Proc = start("hub", meetmarket_argv("hub", "--listen", endpoint))
+    deadline = time.monotonic() + timeout
+    while not socket.exists():
+        if proc.process.poll() is not None:
+            raise RuntimeError(f"the hub exited with {proc.process.returncode}:\n{proc.log()}")
+        if time.monotonic() > deadline:
+            raise RuntimeError(f"the hub did not come up in {timeout:g} s:\n{proc.log()}")
+        time.sleep(0.02)
+    return endpoint
