@@ -4,6 +4,8 @@ and a frame mutated from a valid one is refused by the schema exactly when the c
 from __future__ import annotations
 
 import json
+import re
+from collections.abc import Iterator
 from functools import cache
 from pathlib import Path
 from typing import Any
@@ -12,6 +14,7 @@ import jsonschema
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from jsonschema.exceptions import ValidationError
 
 from launch_scripts.cli import main
 from launch_scripts.drive.sim import simulate
@@ -24,13 +27,23 @@ from tests.support.strategies import EXAMPLES, messages
 BUNDLED = Path(__file__).resolve().parents[2] / "launch_scripts" / "scenario" / "bundled"
 
 
+def _ecma_pattern(validator: Any, pattern: str, instance: Any, schema: Any) -> Iterator[ValidationError]:
+    """``pattern`` as JSON Schema means it (ECMA-262: ``$`` is the end of the string), where
+    Python's ``re.search`` would let ``$`` match before a final newline."""
+    if not validator.is_type(instance, "string"):
+        return
+    match = re.search(pattern, instance)
+    if match is None or (pattern.endswith("$") and match.end() != len(instance)):
+        yield ValidationError(f"{instance!r} does not match {pattern!r}")
+
+
 @cache
 def validators() -> dict[str, jsonschema.protocols.Validator]:
     out = {}
     for kind, schema in message_schemas().items():
-        cls = jsonschema.validators.validator_for(schema)
-        cls.check_schema(schema)
-        out[kind] = cls(schema)
+        base = jsonschema.validators.validator_for(schema)
+        base.check_schema(schema)
+        out[kind] = jsonschema.validators.extend(base, {"pattern": _ecma_pattern})(schema)
     return out
 
 
@@ -82,6 +95,11 @@ def test_every_frame_of_simulated_runs_validates() -> None:
         assert codec_accepts(frame)
 
 
+def test_an_id_with_a_final_newline_is_refused_by_both() -> None:
+    frame = {**json.loads(encode(EXAMPLES["award_ack"])), "sender": "r2\n"}
+    assert not codec_accepts(frame) and not schema_accepts(frame)
+
+
 def test_the_examples_validate() -> None:
     for message in EXAMPLES.values():
         assert schema_accepts(json.loads(encode(message)))
@@ -89,7 +107,10 @@ def test_the_examples_validate() -> None:
 
 # ----------------------------------------------------------------------------- mutations
 
-_WRONG_VALUES = (None, True, 0, -1, 1.5, 1e300, "", "3", "a/b", "x" * 65, "x" * 501, [], [1.0], {}, {"a": 1})
+_WRONG_VALUES = (
+    *(None, True, 0, -1, 1.5, 1e300, "", "3", "a/b", "r1\n", "x" * 65, "x" * 501),
+    *([], [1.0], {}, {"a": 1}),
+)
 
 
 def _paths(obj: Any, prefix: tuple[Any, ...] = ()) -> list[tuple[Any, ...]]:
