@@ -22,7 +22,7 @@ def readme_example() -> str:
 
 def test_the_readme_example_is_ten_lines_of_test() -> None:
     body = [line for line in readme_example().splitlines() if line.strip()]
-    assert len(body) <= 13 and body[0].startswith("from ") and any(" def test_" in f" {b}" for b in body)
+    assert len(body) <= 12 and body[0].startswith("from ") and any(" def test_" in f" {b}" for b in body)
 
 
 @pytest.mark.timeout(180)
