@@ -26,7 +26,8 @@ from pathlib import Path
 import pytest
 
 from launch_scripts.scenario.schema import bundled_scenario_path, load_scenario
-from tests.support.processes import Proc, meetmarket
+from launch_scripts.testing.processes import Proc
+from launch_scripts.testing.processes import meetmarket_argv as meetmarket
 
 pytestmark = pytest.mark.integration
 
@@ -98,11 +99,11 @@ def hosts() -> Iterator[Hosts]:
 
 
 @pytest.fixture
-def start(run_dir: Path) -> Iterator[Callable[[str, list[str]], Proc]]:
+def start(meetmarket_dir: Path) -> Iterator[Callable[[str, list[str]], Proc]]:
     started: list[Proc] = []
 
     def launch(name: str, argv: list[str]) -> Proc:
-        proc = Proc(name, argv, run_dir)
+        proc = Proc(name, argv, meetmarket_dir)
         started.append(proc)
         return proc
 
@@ -127,7 +128,7 @@ def free_port() -> int:
 
 def run_market(
     start: Callable[[str, list[str]], Proc],
-    run_dir: Path,
+    meetmarket_dir: Path,
     *,
     hub_argv: list[str],
     market_argv: Callable[[list[str]], list[str]],
@@ -139,7 +140,7 @@ def run_market(
     robots = load_scenario(bundled_scenario_path(SCENARIO)).robot_ids
     hub = start("hub", hub_argv)
     wait_for_line(hub, "hub ready")
-    out = run_dir / "results.json"
+    out = meetmarket_dir / "results.json"
     market = start(
         "auctioneer",
         market_argv(
@@ -164,11 +165,11 @@ def run_market(
 
 
 def test_the_readme_commands_work_across_three_hosts(
-    hosts: Hosts, start: Callable[[str, list[str]], Proc], run_dir: Path
+    hosts: Hosts, start: Callable[[str, list[str]], Proc], meetmarket_dir: Path
 ) -> None:
     run_market(
         start,
-        run_dir,
+        meetmarket_dir,
         hub_argv=hosts.run(hosts.hub, meetmarket("hub", "--listen", f"tcp/0.0.0.0:{PORT}")),
         market_argv=lambda argv: hosts.run(hosts.market, argv),
         robot_argv=lambda argv: hosts.run(hosts.robots, argv),
@@ -178,12 +179,12 @@ def test_the_readme_commands_work_across_three_hosts(
 
 
 def test_the_readme_commands_work_over_loopback(
-    start: Callable[[str, list[str]], Proc], run_dir: Path
+    start: Callable[[str, list[str]], Proc], meetmarket_dir: Path
 ) -> None:
     port = free_port()
     run_market(
         start,
-        run_dir,
+        meetmarket_dir,
         hub_argv=meetmarket("hub", "--listen", f"tcp/127.0.0.1:{port}"),
         market_argv=lambda argv: argv,
         robot_argv=lambda argv: argv,

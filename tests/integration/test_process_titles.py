@@ -12,7 +12,9 @@ import psutil
 import pytest
 
 from launch_scripts.commands.titles import process_title
-from tests.support.processes import ROOT, child_env, meetmarket
+from launch_scripts.testing.processes import PACKAGE_ROOT as ROOT
+from launch_scripts.testing.processes import child_env
+from launch_scripts.testing.processes import meetmarket_argv as meetmarket
 
 pytestmark = pytest.mark.integration
 
@@ -23,8 +25,8 @@ def cmdline(pid: int) -> str:
 
 
 @pytest.mark.parametrize("mode", ["zygote", "spawn"])
-def test_each_process_is_titled_and_listed_in_pids_json(run_dir: Path, mode: str) -> None:
-    logs = run_dir / "logs"
+def test_each_process_is_titled_and_listed_in_pids_json(meetmarket_dir: Path, mode: str) -> None:
+    logs = meetmarket_dir / "logs"
     # A slow market clock (1 market s per wall s), so the swarm is still up while we look.
     run = subprocess.Popen(
         meetmarket(

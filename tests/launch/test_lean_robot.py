@@ -13,7 +13,8 @@ import subprocess
 import sys
 from pathlib import Path
 
-from tests.support.processes import ROOT, child_env
+from launch_scripts.testing.processes import PACKAGE_ROOT as ROOT
+from launch_scripts.testing.processes import child_env
 
 NOT_IN_A_ROBOT = ("matplotlib", "rich", "numba", "llvmlite", "scipy", "highspy", "networkx", "psutil", "tqdm")
 
