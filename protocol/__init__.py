@@ -64,6 +64,11 @@ from protocol.messages import (
     TaskProgress,
     TeamInvite,
     TeamReply,
+    TradeCall,
+    TradePrice,
+    TradeQuote,
+    Release,
+    ReleaseAck,
     VisitTask,
 )
 
@@ -106,6 +111,11 @@ __all__ = [
     "TeamInvite",
     "TeamReply",
     "TimerFired",
+    "TradeCall",
+    "TradePrice",
+    "TradeQuote",
+    "Release",
+    "ReleaseAck",
     "UnsupportedVersionError",
     "VisitTask",
     "alive_pattern",

@@ -16,8 +16,10 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, TypeAdapter
 
-PROTOCOL_VERSION = 1
-KNOWN_PROTOCOL_VERSIONS: frozenset[int] = frozenset({1})
+PROTOCOL_VERSION = 2
+"""2: standing bids (``CallForBids.repricing``, ``Award.bid_auction``) and trading
+(``TradeCall``, ``TradeQuote``, ``Release``, ``ReleaseAck``).  Version 1 peers are refused."""
+KNOWN_PROTOCOL_VERSIONS: frozenset[int] = frozenset({2})
 
 AUCTIONEER_ID = "auctioneer"
 """The sender id of the auctioneer; robots may not use it."""
@@ -128,6 +130,10 @@ class CallForBids(_Envelope):
     team_bids: bool = True
     robots: tuple[Identifier, ...] = ()
     """The robot ids in the swarm, so robots know whom they may invite (empty: unknown)."""
+    repricing: tuple[Identifier, ...] = ()
+    """Standing bids: only these robots price (their schedules changed since they last bid); the
+    others' bids from earlier auctions still stand.  Empty: every robot prices every task.  A pair
+    is priced by the robot of the pair that is repricing (by the smaller id if both are)."""
 
 
 class Bid(_Envelope):
@@ -172,6 +178,8 @@ class Award(_Envelope):
     task_id: Identifier
     plan: PlanSummary
     ack_deadline: NonNegative
+    bid_auction: Identifier | None = None
+    """The auction (or trade) whose bid won, when it is not ``auction_id`` (a standing bid)."""
 
 
 class AwardAck(_Envelope):
@@ -211,6 +219,68 @@ class CancelTask(_Envelope):
     reason: str = Field(default="", max_length=500)
 
 
+class TradeCall(_Envelope):
+    """The auctioneer asks robots to quote trades of the tasks held but not started.
+
+    ``tasks`` are the tradable tasks (single-robot, held, not started) with their ``holders``
+    (same order).  Each robot in ``repricing`` (empty: every robot) answers one ``TradeQuote`` by
+    ``deadline``; the others' quotes from earlier trade rounds still stand.  With
+    ``improve_routes`` a robot first re-orders the unstarted, flexible part of its schedule.
+    """
+
+    kind: Literal["trade_call"] = "trade_call"
+    trade_id: Identifier
+    tasks: tuple[Task, ...]
+    holders: tuple[Identifier, ...]
+    deadline: NonNegative
+    objective: Objective = "makespan"
+    repricing: tuple[Identifier, ...] = ()
+    improve_routes: bool = True
+
+
+class TradePrice(_Frozen):
+    """A robot's objective ``value`` (s) if it gave up (or took on) ``task_id``; for a task taken
+    on, when its leg would start and finish (s)."""
+
+    task_id: Identifier
+    value: NonNegative
+    start_time: NonNegative
+    finish_time: NonNegative
+
+
+class TradeQuote(_Envelope):
+    """A robot's answer to a ``TradeCall``.  ``value`` is its objective now (``makespan``: its
+    schedule end; ``total-time``: the sum of its unfinished tasks' finish times, s); ``release``:
+    its value without each task it holds and could give up; ``insert``: its value with each task
+    it could take on (inserted at the best place)."""
+
+    kind: Literal["trade_quote"] = "trade_quote"
+    trade_id: Identifier
+    value: NonNegative
+    release: tuple[TradePrice, ...] = ()
+    insert: tuple[TradePrice, ...] = ()
+
+
+class Release(_Envelope):
+    """The auctioneer takes ``task_id`` from its holder (traded to ``to``); it must answer
+    ``ReleaseAck``.  A task that has started is never released."""
+
+    kind: Literal["release"] = "release"
+    trade_id: Identifier
+    task_id: Identifier
+    to: Identifier
+
+
+class ReleaseAck(_Envelope):
+    """The holder gave up the task (``accepted``), or kept it, with ``reason``."""
+
+    kind: Literal["release_ack"] = "release_ack"
+    trade_id: Identifier
+    task_id: Identifier
+    accepted: bool
+    reason: str = Field(default="", max_length=500)
+
+
 Message = Annotated[
     RobotState
     | CallForBids
@@ -220,7 +290,11 @@ Message = Annotated[
     | Award
     | AwardAck
     | TaskProgress
-    | CancelTask,
+    | CancelTask
+    | TradeCall
+    | TradeQuote
+    | Release
+    | ReleaseAck,
     Field(discriminator="kind"),
 ]
 MESSAGE_ADAPTER: TypeAdapter[
@@ -233,4 +307,8 @@ MESSAGE_ADAPTER: TypeAdapter[
     | AwardAck
     | TaskProgress
     | CancelTask
+    | TradeCall
+    | TradeQuote
+    | Release
+    | ReleaseAck
 ] = TypeAdapter(Message)

@@ -24,6 +24,11 @@ from protocol.messages import (
     TaskProgress,
     TeamInvite,
     TeamReply,
+    TradeCall,
+    TradePrice,
+    TradeQuote,
+    Release,
+    ReleaseAck,
     VisitTask,
 )
 
@@ -75,6 +80,10 @@ def plans(robot_ids: Sequence[str] | None = None) -> st.SearchStrategy[PlanSumma
     )
 
 
+def _trade_prices(tid: st.SearchStrategy[str]) -> st.SearchStrategy[TradePrice]:
+    return st.builds(TradePrice, task_id=tid, value=NONNEG, start_time=NONNEG, finish_time=NONNEG)
+
+
 def messages(
     *,
     swarm: Sequence[str] | None = None,
@@ -106,6 +115,7 @@ def messages(
             objective=st.sampled_from(["makespan", "total-time"]),
             team_bids=st.booleans(),
             robots=st.lists(rid, max_size=3).map(tuple),
+            repricing=st.lists(rid, max_size=3).map(tuple),
         ),
         "bid": st.builds(Bid, **env, auction_id=aid, task_id=tid, price=NONNEG, plan=plans(robots)),
         "team_invite": st.builds(TeamInvite, **env, auction_id=aid, task_id=tid, partner=rid),
@@ -121,7 +131,13 @@ def messages(
             ready_at=NONNEG,
         ),
         "award": st.builds(
-            Award, **env, auction_id=aid, task_id=tid, plan=plans(robots), ack_deadline=NONNEG
+            Award,
+            **env,
+            auction_id=aid,
+            task_id=tid,
+            plan=plans(robots),
+            ack_deadline=NONNEG,
+            bid_auction=st.one_of(st.none(), aid),
         ),
         "award_ack": st.builds(
             AwardAck, **env, auction_id=aid, task_id=tid, accepted=st.booleans(), reason=REASON
@@ -139,6 +155,29 @@ def messages(
             auction_id=st.one_of(st.none(), aid),
         ),
         "cancel": st.builds(CancelTask, **env, task_id=tid, reason=REASON),
+        "trade_call": st.builds(
+            TradeCall,
+            **env,
+            trade_id=aid,
+            tasks=st.lists(tasks(task_ids), max_size=3).map(tuple),
+            holders=st.lists(rid, max_size=3).map(tuple),
+            deadline=NONNEG,
+            objective=st.sampled_from(["makespan", "total-time"]),
+            repricing=st.lists(rid, max_size=3).map(tuple),
+            improve_routes=st.booleans(),
+        ),
+        "trade_quote": st.builds(
+            TradeQuote,
+            **env,
+            trade_id=aid,
+            value=NONNEG,
+            release=st.lists(_trade_prices(tid), max_size=3).map(tuple),
+            insert=st.lists(_trade_prices(tid), max_size=3).map(tuple),
+        ),
+        "release": st.builds(Release, **env, trade_id=aid, task_id=tid, to=rid),
+        "release_ack": st.builds(
+            ReleaseAck, **env, trade_id=aid, task_id=tid, accepted=st.booleans(), reason=REASON
+        ),
     }
     chosen = list(by_kind) if kinds is None else list(kinds)
     return st.one_of(*(by_kind[k] for k in chosen))
@@ -165,6 +204,7 @@ EXAMPLES: dict[str, Message] = {
         ),
         deadline=0.2,
         robots=("r1", "r2"),
+        repricing=("r2",),
     ),
     "bid": Bid(**_ENV, sender="r1", auction_id="a1", task_id="b1", price=9.25, plan=_PAIR_PLAN),
     "team_invite": TeamInvite(**_ENV, sender="r1", auction_id="a1", task_id="b1", partner="r2"),
@@ -186,6 +226,7 @@ EXAMPLES: dict[str, Message] = {
         task_id="b1",
         plan=_PAIR_PLAN,
         ack_deadline=1.2,
+        bid_auction="a0",
     ),
     "award_ack": AwardAck(**_ENV, sender="r2", auction_id="a1", task_id="b1", accepted=True),
     "task_progress": TaskProgress(
@@ -200,4 +241,21 @@ EXAMPLES: dict[str, Message] = {
         auction_id="a1",
     ),
     "cancel": CancelTask(**_ENV, sender="auctioneer", task_id="b1", reason="cancelled"),
+    "trade_call": TradeCall(
+        **_ENV,
+        sender="auctioneer",
+        trade_id="t1",
+        tasks=(VisitTask(id="v1", location=(12.0, 3.0), service_time=1.0),),
+        holders=("r1",),
+        deadline=0.2,
+    ),
+    "trade_quote": TradeQuote(
+        **_ENV,
+        sender="r2",
+        trade_id="t1",
+        value=20.5,
+        insert=(TradePrice(task_id="v1", value=31.0, start_time=20.5, finish_time=31.0),),
+    ),
+    "release": Release(**_ENV, sender="auctioneer", trade_id="t1", task_id="v1", to="r2"),
+    "release_ack": ReleaseAck(**_ENV, sender="r1", trade_id="t1", task_id="v1", accepted=True),
 }

@@ -227,7 +227,7 @@ def test_timers_fire_in_time_order_replaced_and_cancelled_ones_do_not() -> None:
 
 def test_undecodable_bytes_reach_the_recipient_as_rejected_with_a_reason() -> None:
     def corrupt_bids(msg: Message) -> bytes:
-        return b'{"kind": "bid", "v": 1' if isinstance(msg, Bid) else encode(msg)
+        return b'{"kind": "bid", "v": 2' if isinstance(msg, Bid) else encode(msg)
 
     auct, robots = _swarm(robots=2)
     loop = _loop(auct, robots, encode=corrupt_bids)

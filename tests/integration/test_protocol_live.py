@@ -150,7 +150,7 @@ def test_every_misbehaviour_is_refused_with_a_reason_and_the_auction_completes(
     assert {t.id for t in call.tasks} == {"v1", "v2"}
     a1, start = call.auction_id, call.deadline + 1.0
     raw_peer.put(keys.auctioneer_inbox_key(SWARM), b"\x00 this is not a frame")
-    raw_peer.put(keys.bid_key(SWARM, a1, "r1"), b'{"v": 1, "kind": "bid", "swarm": ')
+    raw_peer.put(keys.bid_key(SWARM, a1, "r1"), b'{"v": 2, "kind": "bid", "swarm": ')
     send(raw_peer, bid("r1", a1, "no-such-task", 3.0, start))
     send(raw_peer, bid("ghost", a1, "v1", 0.5, start))  # never joined, no liveliness token
     # A robot that announces itself but holds no liveliness token is not alive either.
