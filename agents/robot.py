@@ -42,8 +42,10 @@ from agents.pricing import (
     quote_single,
     rank_partners,
 )
+from agents.route_improvement import improve_route
 from agents.routes import TIME_TOLERANCE, Geometry, Point
 from agents.schedule import Job, Leg, MissedMeeting, Schedule, Task, single_job
+from agents.trading import releasable, schedule_value, value_with, value_without
 from meetpoint import GeometryError, World
 from protocol.actions import (
     BROADCAST,
@@ -67,10 +69,15 @@ from protocol.messages import (
     CancelTask,
     Objective,
     PushTask,
+    Release,
+    ReleaseAck,
     RobotState,
     TaskProgress,
     TeamInvite,
     TeamReply,
+    TradeCall,
+    TradePrice,
+    TradeQuote,
 )
 
 _KEEP_AUCTIONS = 256
@@ -200,7 +207,10 @@ class RobotAgent:
             out.log("warning", "foreign_swarm", swarm=event.swarm, sender=event.sender)
         elif event.sender == self.robot_id:
             pass  # our own broadcast coming back
-        elif isinstance(event, CallForBids | Award | CancelTask) and event.sender != AUCTIONEER_ID:
+        elif (
+            isinstance(event, CallForBids | Award | CancelTask | TradeCall | Release)
+            and event.sender != AUCTIONEER_ID
+        ):
             out.log("warning", "not_from_auctioneer", kind=event.kind, sender=event.sender)
         elif isinstance(event, CallForBids):
             self._on_call_for_bids(out, event, now)
@@ -212,6 +222,10 @@ class RobotAgent:
             self._on_award(out, event, now)
         elif isinstance(event, CancelTask):
             self._on_cancel(out, event, now)
+        elif isinstance(event, TradeCall):
+            self._on_trade_call(out, event, now)
+        elif isinstance(event, Release):
+            self._on_release(out, event, now)
         elif isinstance(event, RobotState):
             self._on_peer_state(event)
         else:
@@ -245,6 +259,11 @@ class RobotAgent:
         if now > cfb.deadline:
             out.log("warning", "call_for_bids_expired", auction=cfb.auction_id, deadline=cfb.deadline)
             return
+        repricing = frozenset(cfb.repricing)
+        if repricing and self.robot_id not in repricing:
+            return  # my bids stand; I only answer invitations in this auction
+        # every bid I made before this call is superseded (the auctioneer dropped them)
+        self._offers = {k: v for k, v in self._offers.items() if k[0] == cfb.auction_id}
         for task in cfb.tasks:
             if self.schedule.leg(task.id) is not None:
                 out.log("info", "already_committed", auction=cfb.auction_id, task=task.id)
@@ -252,7 +271,7 @@ class RobotAgent:
             if single_job(task, self.robot_id, earliest) is not None:
                 self._bid_single(out, auction, task)
             if cfb.team_bids and is_pair_task(task):
-                self._invite(out, auction, task)
+                self._invite(out, auction, task, repricing)
 
     def _bid_single(self, out: _Outbox, auction: _Auction, task: Task) -> None:
         try:
@@ -295,11 +314,13 @@ class RobotAgent:
         position, ready = self.schedule.availability(auction.earliest_start)
         return Availability(robot=self.robot_id, position=position, speed=self.speed, ready_at=ready)
 
-    def _invite(self, out: _Outbox, auction: _Auction, task: Task) -> None:
+    def _invite(self, out: _Outbox, auction: _Auction, task: Task, repricing: frozenset[str]) -> None:
+        # A pair is priced once: by its smaller id, unless only the larger one is repricing.
         candidates = {
             r: a
             for r, a in self._peers.items()
-            if r > self.robot_id and (not auction.robots or r in auction.robots)
+            if (r > self.robot_id or (repricing and r not in repricing))
+            and (not auction.robots or r in auction.robots)
         }
         if not candidates or self.max_partners == 0:
             return
@@ -429,10 +450,12 @@ class RobotAgent:
 
     def _commit_single(self, award: Award, task: Task, now: float) -> str:
         """Insert an awarded single task; returns a refusal reason, or "" when committed."""
-        offer = self._offers.get((award.auction_id, award.task_id, _unordered(*award.plan.robots)))
+        offer = self._offers.get((_bid_auction(award), award.task_id, _unordered(*award.plan.robots)))
         if offer is None:
             return "no bid on record for this award"
         job = single_job(task, self.robot_id, max(now, offer.earliest_start))
+        # A standing bid may win after its auction's award time: the work shifts by the delay.
+        slip = max(0.0, now - offer.earliest_start)
         if job is None:
             return f"task {task.id!r} needs two robots"
         try:
@@ -440,7 +463,7 @@ class RobotAgent:
         except GeometryError as exc:
             return f"task is unreachable: {exc}"
         finish = insertion.leg.finish_time
-        if finish > award.plan.finish_time + TIME_TOLERANCE:
+        if finish > award.plan.finish_time + slip + TIME_TOLERANCE:
             return (
                 f"schedule changed since the bid: would finish at {finish:.3f} s, "
                 f"promised {award.plan.finish_time:.3f} s"
@@ -452,7 +475,7 @@ class RobotAgent:
         """Append an awarded pair task; returns a refusal reason, or "" when committed."""
         plan = award.plan
         other = next(r for r in plan.robots if r != self.robot_id)
-        offer = self._offers.get((award.auction_id, award.task_id, _unordered(self.robot_id, other)))
+        offer = self._offers.get((_bid_auction(award), award.task_id, _unordered(self.robot_id, other)))
         if offer is None:
             return f"no consent or bid on record for a pair with {other!r}"
         if not is_pair_task(task):
@@ -493,6 +516,90 @@ class RobotAgent:
     def _forget_offers(self, task_id: str) -> None:
         self._offers = {k: v for k, v in self._offers.items() if k[1] != task_id}
         self._invited = {k for k in self._invited if k[1] != task_id}
+
+    # ------------------------------------------------------------------ trading
+
+    def _on_trade_call(self, out: _Outbox, call: TradeCall, now: float) -> None:
+        """Quote every tradable task: my value without each task I may give up, with each task I
+        could take on (see :mod:`agents.trading`)."""
+        for task in call.tasks:
+            self._tasks[task.id] = task
+        if now > call.deadline:
+            out.log("warning", "trade_call_expired", trade=call.trade_id, deadline=call.deadline)
+            return
+        if call.repricing and self.robot_id not in call.repricing:
+            return  # my quote from an earlier trade round stands
+        if call.improve_routes and improve_route(self.schedule, call.objective, now):
+            out.log("info", "route_improved", trade=call.trade_id, end=self.schedule.end_time)
+        # every quote I made before is superseded
+        self._offers = {k: v for k, v in self._offers.items() if k[0] == call.trade_id}
+        objective = call.objective
+        release: list[TradePrice] = []
+        insert: list[TradePrice] = []
+        for task in call.tasks:
+            leg = self.schedule.leg(task.id)
+            if leg is not None:
+                if releasable(self.schedule, task.id, now):
+                    value = value_without(self.schedule, task.id, objective)
+                    release.append(
+                        TradePrice(
+                            task_id=task.id,
+                            value=max(0.0, value),
+                            start_time=leg.start_time,
+                            finish_time=leg.finish_time,
+                        )
+                    )
+                continue
+            job = single_job(task, self.robot_id, now)
+            if job is None:
+                continue
+            try:
+                insertion = self.schedule.best_insertion(job, objective, now)
+            except GeometryError:
+                continue
+            self._offers[(call.trade_id, task.id, (self.robot_id,))] = _Offer(now, objective)
+            insert.append(
+                TradePrice(
+                    task_id=task.id,
+                    value=max(0.0, value_with(self.schedule, insertion, objective)),
+                    start_time=insertion.leg.start_time,
+                    finish_time=insertion.leg.finish_time,
+                )
+            )
+        quote = TradeQuote(
+            **self._envelope(),
+            trade_id=call.trade_id,
+            value=max(0.0, schedule_value(self.schedule, objective)),
+            release=tuple(release),
+            insert=tuple(insert),
+        )
+        out.actions.append(Send(to=AUCTIONEER_ID, message=quote))
+
+    def _on_release(self, out: _Outbox, release: Release, now: float) -> None:
+        """Give up a traded task, unless it has started (then it stays mine)."""
+        refusal = ""
+        if self.schedule.leg(release.task_id) is None:
+            refusal = "not in my schedule"
+        elif not releasable(self.schedule, release.task_id, now):
+            refusal = "already started (or a pair task)"
+        if not refusal:
+            removal = self.schedule.remove(release.task_id, now)
+            assert removal is not None and not removal.was_started
+            self._forget_offers(release.task_id)
+            self._awarded_in.pop(release.task_id, None)
+            out.log("info", "task_traded_away", task=release.task_id, to=release.buyer)
+            for leg, reason in removal.missed:  # never expected: removal only makes legs earlier
+                self._progress(out, leg, "failed", now, reason=reason, with_route=False)
+        ack = ReleaseAck(
+            **self._envelope(),
+            trade_id=release.trade_id,
+            task_id=release.task_id,
+            accepted=not refusal,
+            reason=refusal,
+        )
+        out.actions.append(Send(to=AUCTIONEER_ID, message=ack))
+        if refusal:
+            out.log("info", "release_refused", task=release.task_id, reason=refusal)
 
     # ------------------------------------------------------------------ cancellation
 
@@ -634,12 +741,18 @@ class RobotAgent:
         self._auctions.move_to_end(auction.auction_id)
         while len(self._auctions) > _KEEP_AUCTIONS:
             old, _ = self._auctions.popitem(last=False)
-            self._offers = {k: v for k, v in self._offers.items() if k[0] != old}
+            # offers are kept: a standing bid may win long after its auction (they are dropped
+            # when superseded, awarded or cancelled)
             self._invited = {k for k in self._invited if k[0] != old}
 
     def _envelope(self) -> dict[str, Any]:
         self._seq += 1
         return {"swarm": self.swarm, "sender": self.robot_id, "msg_id": f"m{self._seq}"}
+
+
+def _bid_auction(award: Award) -> str:
+    """The auction whose bid an award took (a standing bid's auction may be an earlier one)."""
+    return award.bid_auction or award.auction_id
 
 
 def _unordered(*robots: str) -> tuple[str, ...]:

@@ -37,7 +37,8 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from auctioneer.clearing import Candidate, clear
+from auctioneer.bid_book import standing_awards
+from auctioneer.clearing import Candidate, clear, clear_sequential
 from auctioneer.config import MarketConfig
 from auctioneer.lifecycle import (
     HELD_TASK_STATES,
@@ -50,6 +51,7 @@ from auctioneer.lifecycle import (
     next_round_state,
     next_task_state,
 )
+from auctioneer.trading import Move, choose_moves
 from protocol.actions import (
     BROADCAST,
     Action,
@@ -74,10 +76,14 @@ from protocol.messages import (
     CancelTask,
     PlanSummary,
     PushTask,
+    Release,
+    ReleaseAck,
     RendezvousTask,
     RobotState,
     TaskProgress,
     TeamReply,
+    TradeCall,
+    TradeQuote,
     VisitTask,
 )
 
@@ -98,6 +104,14 @@ def _deadline_timer(auction_id: str) -> str:
 
 def _ack_timer(auction_id: str) -> str:
     return f"acks:{auction_id}"
+
+
+def _trade_timer(trade_id: str) -> str:
+    return f"trade:{trade_id}"
+
+
+def _trade_ack_timer(trade_id: str) -> str:
+    return f"tacks:{trade_id}"
 
 
 def _release_timer(task_id: str) -> str:
@@ -199,12 +213,47 @@ class _Round:
     opened_at: float
     deadline: float
     task_ids: tuple[str, ...]
+    repricing: tuple[str, ...] = ()
+    """Standing bids: the robots asked to price in this round (empty: every robot)."""
     state: RoundState = RoundState.ANNOUNCED
     bids: dict[tuple[str, tuple[str, ...]], Bid] = field(default_factory=dict)
     consents: dict[tuple[str, str], set[str]] = field(default_factory=dict)
     """(task, inviter) -> partners whose TeamReply(consent=True) the auctioneer saw."""
     declined: dict[tuple[str, str], set[str]] = field(default_factory=dict)
     awards: dict[str, _Award] = field(default_factory=dict)
+
+
+@dataclass(slots=True)
+class _TradeMove:
+    """One move of a trade round: release by the seller, then the award to the buyer."""
+
+    move: Move
+    seller_award: _Award
+    bid_trade: str
+    """The trade round whose quote of the buyer the move uses (a standing quote's may be older)."""
+    stage: str = "release"
+    """``release`` (asked the seller) -> ``award`` (awarded the buyer) -> ``done`` | ``aborted``."""
+    award: _Award | None = None
+
+    @property
+    def resolved(self) -> bool:
+        if self.stage in ("done", "aborted"):
+            return True
+        if self.stage == "award":
+            return self.award is not None and self.award.withdrawn
+        return self.seller_award.withdrawn
+
+
+@dataclass(slots=True)
+class _Trade:
+    trade_id: str
+    deadline: float
+    tasks: tuple[str, ...]
+    asked: tuple[str, ...]
+    answered: set[str] = field(default_factory=set)
+    moves: dict[str, _TradeMove] = field(default_factory=dict)
+    state: str = "quoting"
+    """``quoting`` -> ``moving`` -> ``closed``."""
 
 
 class Auctioneer:
@@ -256,6 +305,23 @@ class Auctioneer:
         self._reauctions: list[dict[str, Any]] = []
         self._segments: dict[str, list[tuple[TimedPoint, ...]]] = {}
         self._finish_logged = False
+        # standing bids (see auctioneer.bid_book)
+        self._book: dict[tuple[str, tuple[str, ...]], tuple[Bid, str]] = {}
+        """(task, sorted robots) -> (bid, the auction it answered)."""
+        self._book_tasks: set[str] = set()
+        """Tasks every robot was asked to price in the last full call."""
+        self._stale: set[str] = set()
+        """Robots whose schedules changed since they last priced (their bids are dropped)."""
+        self._need_full_call = True
+        # trading (see auctioneer.trading)
+        self._trades: dict[str, _Trade] = {}
+        self._trade: _Trade | None = None
+        self._quotes: dict[str, tuple[TradeQuote, frozenset[str]]] = {}
+        """robot -> (its standing quote, the tasks of the call it answered)."""
+        self._quote_stale: set[str] = set()
+        self._trade_dirty = False
+        self._quiet_trade_rounds = 0
+        self._traded: list[dict[str, Any]] = []
 
     # ------------------------------------------------------------------ public view
 
@@ -362,7 +428,14 @@ class Auctioneer:
             elif isinstance(event, TeamReply):
                 self._on_team_reply(event, now, out)
             elif isinstance(event, AwardAck):
-                self._on_ack(event, now, out)
+                if event.auction_id in self._trades:
+                    self._on_trade_ack(event, now, out)
+                else:
+                    self._on_ack(event, now, out)
+            elif isinstance(event, TradeQuote):
+                self._on_trade_quote(event, now, out)
+            elif isinstance(event, ReleaseAck):
+                self._on_release_ack(event, now, out)
             elif isinstance(event, TaskProgress):
                 self._on_progress(event, now, out)
             else:
@@ -388,6 +461,7 @@ class Auctioneer:
         if first:
             robot.joined_at = now
             robot.start_position = msg.position
+            self._need_full_call = True  # a newcomer has no bids in the book
             out.append(
                 Log(
                     level="info",
@@ -413,6 +487,7 @@ class Auctioneer:
     def _rejoin(self, robot: _Robot, now: float, out: list[Action]) -> None:
         """A lost robot is back: it may still hold tasks that were re-auctioned; drop them."""
         robot.lost_at = None
+        self._need_full_call = True  # its bids were dropped while it was lost
         for task_id in sorted(robot.orphaned):
             out.append(
                 self._send(robot.id, CancelTask, task_id=task_id, reason="re-auctioned after you were lost")
@@ -488,6 +563,13 @@ class Auctioneer:
                 out.append(Log(level="info", event="task_released", detail={"task": arg}))
         elif kind == "cancel" and arg in self._tasks:
             self._cancel(self._tasks[arg], now, out)
+        elif kind == "trade" and self._trade is not None and self._trade.trade_id == arg:
+            if self._trade.state == "quoting":
+                self._clear_trade(self._trade, now, out)
+        elif kind == "tacks" and self._trade is not None and self._trade.trade_id == arg:
+            self._trade_ack_timeout(self._trade, now, out)
+        elif kind in ("trade", "tacks"):
+            pass  # a stale timer of an earlier trade round
         elif kind in ("deadline", "acks"):
             pass  # a stale timer of an earlier round
         else:
@@ -503,12 +585,19 @@ class Auctioneer:
         ):
             out.append(CancelTimer(name=_ack_timer(rnd.auction_id)))
             self._move_round(rnd, RoundEvent.SETTLED, out)
+        trade = self._trade
+        if trade is not None and trade.state == "moving" and all(m.resolved for m in trade.moves.values()):
+            self._close_trade(trade, out)
         if self._market_open:
             self._give_up_impossible(out)
-            if (rnd is None or rnd.state is RoundState.CLOSED) and any(
-                r.state is TaskState.OPEN for r in self._tasks.values()
-            ):
+            idle = (rnd is None or rnd.state is RoundState.CLOSED) and (
+                trade is None or trade.state == "closed"
+            )
+            if idle and any(r.state is TaskState.OPEN for r in self._tasks.values()):
+                self._quiet_trade_rounds = 0
                 self._start_round(now, out)
+            elif idle and self._trade_dirty and self.market.trading:
+                self._start_trade(now, out)
         if self.finished and not self._finish_logged:
             self._finish_logged = True
             out.append(
@@ -541,6 +630,7 @@ class Auctioneer:
 
     def _start_round(self, now: float, out: list[Action]) -> None:
         task_ids = tuple(tid for tid, rec in self._tasks.items() if rec.state is TaskState.OPEN)
+        repricing = self._repricing(task_ids)
         number = len(self._rounds) + 1
         rnd = _Round(
             auction_id=f"a{number}",
@@ -548,6 +638,7 @@ class Auctioneer:
             opened_at=now,
             deadline=now + self.market.bid_window,
             task_ids=task_ids,
+            repricing=repricing,
         )
         self._round = self._rounds[rnd.auction_id] = rnd
         for tid in task_ids:
@@ -563,6 +654,7 @@ class Auctioneer:
                 objective=self.market.objective,
                 team_bids=self.market.team_bids,
                 robots=self.alive_robots,
+                repricing=repricing,
             )
         )
         out.append(StartTimer(name=_deadline_timer(rnd.auction_id), at=rnd.deadline))
@@ -570,9 +662,35 @@ class Auctioneer:
             Log(
                 level="info",
                 event="round_open",
-                detail={"auction": rnd.auction_id, "tasks": list(task_ids), "deadline": rnd.deadline},
+                detail={
+                    "auction": rnd.auction_id,
+                    "tasks": list(task_ids),
+                    "deadline": rnd.deadline,
+                    "repricing": list(repricing),
+                },
             )
         )
+
+    def _repricing(self, task_ids: tuple[str, ...]) -> tuple[str, ...]:
+        """Who prices in the next round: ``()`` (everybody, the book starts afresh) unless bids
+        stand, every open task was in the last full call and some robots' schedules changed;
+        then just those robots (their standing bids are dropped)."""
+        stale = tuple(sorted(r for r in self._stale if self._robots[r].alive))
+        full = (
+            not self.market.standing_bids
+            or self._need_full_call
+            or not stale
+            or not set(task_ids) <= self._book_tasks
+        )
+        self._stale.clear()
+        if full:
+            self._need_full_call = False
+            self._book.clear()
+            self._book_tasks = set(task_ids)
+            return ()
+        changed = set(stale)
+        self._book = {k: v for k, v in self._book.items() if not changed.intersection(k[1])}
+        return stale
 
     # ------------------------------------------------------------------ bids
 
@@ -651,7 +769,7 @@ class Auctioneer:
         if max(bid.price, plan.finish_time) > MAX_PLAN_SECONDS:
             raise _Refuse("price_out_of_range", f"price {bid.price} s / finish {plan.finish_time} s")
         key = (rec.task.id, tuple(sorted(plan.robots)))
-        if key in rnd.bids:
+        if key in rnd.bids or key in self._book:
             raise _Refuse(
                 "duplicate_bid",
                 f"{list(key[1])} already bid for {rec.task.id!r} in auction {rnd.auction_id!r}",
@@ -717,9 +835,14 @@ class Auctioneer:
                         out,
                     )
                     continue
-            candidates.append(Candidate(task_id=bid.task_id, robots=robots, price=bid.price))
-            bids[key] = bid
-        winners = clear(candidates, self.market.objective, self.market.clearing, self._current_objective())
+            self._book[key] = (bid, rnd.auction_id)
+        for key, (bid, auction_id) in list(self._book.items()):
+            if self._stands(bid, now, fresh=auction_id == rnd.auction_id):
+                candidates.append(Candidate(task_id=bid.task_id, robots=bid.plan.robots, price=bid.price))
+                bids[key] = bid
+            else:
+                del self._book[key]
+        winners = self._winners(candidates)
         with_bids = {c.task_id for c in candidates}
         for tid in rnd.task_ids:
             rec = self._tasks[tid]
@@ -748,7 +871,7 @@ class Auctioneer:
             return
         ack_deadline = now + self.market.ack_timeout
         for winner in winners:
-            bid = bids[(winner.task_id, winner.team)]
+            bid, bid_auction = self._book.pop((winner.task_id, winner.team))
             rec = self._tasks[winner.task_id]
             award = _Award(
                 auction_id=rnd.auction_id,
@@ -771,10 +894,31 @@ class Auctioneer:
                         task_id=rec.task.id,
                         plan=bid.plan,
                         ack_deadline=ack_deadline,
+                        bid_auction=None if bid_auction == rnd.auction_id else bid_auction,
                     )
                 )
         self._move_round(rnd, RoundEvent.AWARDS_SENT, out)
         out.append(StartTimer(name=_ack_timer(rnd.auction_id), at=ack_deadline))
+
+    def _stands(self, bid: Bid, now: float, *, fresh: bool) -> bool:
+        """Whether a bid in the book may still win: its task is open, its robots are alive and
+        take work, and (a pair's fixed meeting) a standing pair plan does not start in the
+        past (``fresh``: the bid answered this round)."""
+        rec = self._tasks[bid.task_id]
+        if rec.state is not TaskState.OPEN:
+            return False
+        robots = [self._robots[r] for r in bid.plan.robots]
+        if not all(r.alive and r.available for r in robots):
+            return False
+        return fresh or len(robots) == 1 or bid.plan.start_time >= now - 1e-6
+
+    def _winners(self, candidates: list[Candidate]) -> list[Candidate]:
+        current = self._current_objective()
+        if self.market.clearing == "combinatorial":
+            return clear(candidates, self.market.objective, "combinatorial", current)
+        if self.market.multi_award:
+            return standing_awards(candidates, self.market.objective, current)
+        return clear_sequential(candidates, self.market.objective, current)
 
     def _current_objective(self) -> float:
         """The team objective (s) of the work awarded so far, as clearing weighs new awards."""
@@ -792,6 +936,288 @@ class Auctioneer:
                     values.append(rec.finish_time)
             return max(values)
         return sum(rec.award.price for rec in awarded if rec.award is not None)
+
+    # ------------------------------------------------------------------ trading
+
+    def _tradable(self) -> list[_Task]:
+        """Held, committed, not started tasks that one robot does (they may move)."""
+        return [
+            rec
+            for rec in self._tasks.values()
+            if rec.state is TaskState.COMMITTED
+            and rec.award is not None
+            and rec.award.committed
+            and len(rec.award.plan.robots) == 1
+            and 1 in team_sizes(rec.task, self.market.team_bids)
+            and not rec.started
+        ]
+
+    def _start_trade(self, now: float, out: list[Action]) -> None:
+        """Open a trade round: ask the robots whose quotes do not stand for a ``TradeQuote``."""
+        self._trade_dirty = False
+        tradable = self._tradable()
+        alive = [r.id for r in self._robots.values() if r.alive and r.available]
+        if not tradable or len(alive) < 2 or self._quiet_trade_rounds >= self.market.max_trade_rounds:
+            return
+        task_ids = frozenset(rec.task.id for rec in tradable)
+        stale = self._quote_stale
+        self._quotes = {r: q for r, q in self._quotes.items() if r in alive and r not in stale}
+        self._quote_stale = set()
+        asked = tuple(r for r in alive if r not in self._quotes or not task_ids <= self._quotes[r][1])
+        if not asked:
+            return  # every quote stands: the last trade round's answer would not change
+        self._quiet_trade_rounds += 1
+        trade = _Trade(
+            trade_id=f"t{len(self._trades) + 1}",
+            deadline=now + self.market.bid_window,
+            tasks=tuple(rec.task.id for rec in tradable),
+            asked=asked,
+        )
+        self._trade = self._trades[trade.trade_id] = trade
+        repricing = () if len(asked) == len(alive) else asked
+        for robot_id in asked:
+            out.append(
+                self._send(
+                    robot_id,
+                    TradeCall,
+                    trade_id=trade.trade_id,
+                    tasks=tuple(rec.task for rec in tradable),
+                    holders=tuple(rec.award.plan.robots[0] for rec in tradable if rec.award is not None),
+                    deadline=trade.deadline,
+                    objective=self.market.objective,
+                    repricing=repricing,
+                    improve_routes=self.market.improve_routes,
+                )
+            )
+        out.append(StartTimer(name=_trade_timer(trade.trade_id), at=trade.deadline))
+        out.append(
+            Log(
+                level="info",
+                event="trade_open",
+                detail={"trade": trade.trade_id, "tasks": list(trade.tasks), "asked": list(asked)},
+            )
+        )
+
+    def _trade_for(self, trade_id: str) -> _Trade:
+        trade = self._trades.get(trade_id)
+        if trade is None:
+            raise _Refuse("unknown_trade", f"no trade round {trade_id!r}")
+        return trade
+
+    def _on_trade_quote(self, msg: TradeQuote, now: float, out: list[Action]) -> None:
+        self._alive_sender(msg.sender)
+        trade = self._trade_for(msg.trade_id)
+        if trade is not self._trade or trade.state != "quoting" or now > trade.deadline:
+            raise _Refuse("late_quote", f"trade round {msg.trade_id!r} no longer takes quotes")
+        if msg.sender not in trade.asked:
+            raise _Refuse("quote_not_asked", f"{msg.sender!r} was not asked to quote in {msg.trade_id!r}")
+        if msg.sender in trade.answered:
+            raise _Refuse("duplicate_quote", f"{msg.sender!r} already quoted in {msg.trade_id!r}")
+        if max([msg.value, *(p.value for p in (*msg.release, *msg.insert))]) > MAX_PLAN_SECONDS:
+            raise _Refuse("price_out_of_range", f"a value in {msg.sender!r}'s quote is out of range")
+        trade.answered.add(msg.sender)
+        self._quotes[msg.sender] = (msg, frozenset(trade.tasks))
+        if trade.answered >= set(trade.asked):
+            self._clear_trade(trade, now, out)  # everyone asked has answered: no need to wait
+
+    def _clear_trade(self, trade: _Trade, now: float, out: list[Action]) -> None:
+        """Choose the round's moves from the standing quotes and ask the sellers to release."""
+        trade.state = "moving"
+        out.append(CancelTimer(name=_trade_timer(trade.trade_id)))
+        alive = [r.id for r in self._robots.values() if r.alive and r.available]
+        moves: list[Move] = []
+        if all(r in self._quotes for r in alive):  # a robot without a quote could be critical
+            holders = {
+                rec.task.id: rec.award.plan.robots[0] for rec in self._tradable() if rec.award is not None
+            }
+            values = {r: self._quotes[r][0].value for r in alive}
+            release = {
+                (r, p.task_id): p.value
+                for r in alive
+                for p in self._quotes[r][0].release
+                if holders.get(p.task_id) == r
+            }
+            insert = {
+                (r, p.task_id): p
+                for r in alive
+                for p in self._quotes[r][0].insert
+                if p.task_id in holders and holders[p.task_id] != r
+            }
+            baseline = self._makespan() if self.market.objective == "makespan" else 0.0
+            moves = choose_moves(
+                values,
+                release,
+                insert,
+                holders,
+                self.market.objective,
+                baseline,
+                self.market.trade_threshold,
+            )
+        out.append(
+            Log(
+                level="info",
+                event="trade_cleared",
+                detail={
+                    "trade": trade.trade_id,
+                    "moves": [[m.task_id, m.seller, m.buyer, m.quote.value] for m in moves],
+                },
+            )
+        )
+        for move in moves:
+            rec = self._tasks[move.task_id]
+            assert rec.award is not None
+            trade.moves[move.task_id] = _TradeMove(
+                move=move, seller_award=rec.award, bid_trade=self._quotes[move.buyer][0].trade_id
+            )
+            out.append(
+                self._send(
+                    move.seller, Release, trade_id=trade.trade_id, task_id=move.task_id, buyer=move.buyer
+                )
+            )
+        if moves:
+            out.append(StartTimer(name=_trade_ack_timer(trade.trade_id), at=now + self.market.ack_timeout))
+        else:
+            trade.state = "closed"
+
+    def _close_trade(self, trade: _Trade, out: list[Action]) -> None:
+        trade.state = "closed"
+        out.append(CancelTimer(name=_trade_ack_timer(trade.trade_id)))
+        done = [t for t, m in trade.moves.items() if m.stage == "done"]
+        out.append(Log(level="info", event="trade_closed", detail={"trade": trade.trade_id, "moved": done}))
+
+    def _move_of(self, trade_id: str, task_id: str, sender: str, stage: str) -> _TradeMove:
+        move = self._trade_for(trade_id).moves.get(task_id)
+        who = "seller" if stage == "release" else "buyer"
+        if move is None or getattr(move.move, who) != sender:
+            raise _Refuse("not_in_trade", f"{sender!r} is not the {who} of {task_id!r} in {trade_id!r}")
+        return move
+
+    def _on_release_ack(self, msg: ReleaseAck, now: float, out: list[Action]) -> None:
+        self._alive_sender(msg.sender)
+        move = self._move_of(msg.trade_id, msg.task_id, msg.sender, "release")
+        rec = self._tasks[msg.task_id]
+        still_held = rec.award is move.seller_award and rec.state is TaskState.COMMITTED
+        if move.stage != "release" or not still_held:
+            if msg.accepted and rec.award is move.seller_award and rec.state in HELD_TASK_STATES:
+                # released after the move was given up (its ack came too late): nobody holds it
+                self._withdraw(
+                    rec,
+                    TaskEvent.REPORTED_FAILED,
+                    cause="released_late",
+                    detail=f"{msg.sender} released it after the trade gave up",
+                    now=now,
+                    out=out,
+                    counts_as_attempt=False,
+                )
+            if move.stage == "release":
+                move.stage = "aborted"
+                return
+            raise _Refuse("late_release_ack", f"the move of {msg.task_id!r} is {move.stage}")
+        if not msg.accepted:
+            move.stage = "aborted"
+            out.append(
+                Log(
+                    level="info",
+                    event="trade_kept",
+                    detail={"task": rec.task.id, "robot": msg.sender, "reason": msg.reason},
+                )
+            )
+            return
+        buyer = move.move.buyer
+        if not self._robots[buyer].alive:
+            move.stage = "aborted"
+            self._withdraw(
+                rec,
+                TaskEvent.REPORTED_FAILED,
+                cause="robot_lost",
+                detail=f"{buyer} lost during a trade",
+                now=now,
+                out=out,
+                counts_as_attempt=False,
+            )
+            return
+        move.seller_award.withdrawn_by = "traded"
+        rec.former_holders.add(msg.sender)
+        quote = move.move.quote
+        plan = PlanSummary(robots=(buyer,), start_time=quote.start_time, finish_time=quote.finish_time)
+        award = _Award(
+            auction_id=msg.trade_id,
+            task_id=rec.task.id,
+            plan=plan,
+            price=quote.value,
+            awarded_at=now,
+        )
+        rec.award = move.award = award
+        rec.awards += 1
+        rec.auction_id = msg.trade_id
+        rec.started.clear()
+        rec.done.clear()
+        move.stage = "award"
+        self._move(rec, TaskEvent.TRADE, out)
+        out.append(
+            self._send(
+                buyer,
+                Award,
+                auction_id=msg.trade_id,
+                task_id=rec.task.id,
+                plan=plan,
+                ack_deadline=now + self.market.ack_timeout,
+                bid_auction=None if move.bid_trade == msg.trade_id else move.bid_trade,
+            )
+        )
+
+    def _on_trade_ack(self, ack: AwardAck, now: float, out: list[Action]) -> None:
+        self._alive_sender(ack.sender)
+        move = self._move_of(ack.auction_id, ack.task_id, ack.sender, "award")
+        award = move.award
+        if move.stage != "award" or award is None or award.withdrawn:
+            raise _Refuse("award_withdrawn", f"the trade award of {ack.task_id!r} is {move.stage}")
+        rec = self._tasks[ack.task_id]
+        if not ack.accepted:
+            move.stage = "aborted"
+            self._withdraw(
+                rec,
+                TaskEvent.REFUSAL,
+                cause="refused",
+                detail=f"{ack.sender} refused a traded task: {ack.reason}",
+                now=now,
+                out=out,
+                counts_as_attempt=False,
+            )
+            return
+        award.acks.add(ack.sender)
+        award.committed = True
+        move.stage = "done"
+        self._move(rec, TaskEvent.ALL_ACKED, out)
+        if rec.started or rec.done:
+            self._move(rec, TaskEvent.STARTED, out)
+        entry = {
+            "task": rec.task.id,
+            "from": move.move.seller,
+            "to": ack.sender,
+            "trade": ack.auction_id,
+            "time": now,
+        }
+        self._traded.append(entry)
+        out.append(Log(level="info", event="traded", detail=dict(entry)))
+
+    def _trade_ack_timeout(self, trade: _Trade, now: float, out: list[Action]) -> None:
+        for task_id, move in trade.moves.items():
+            if move.resolved:
+                continue
+            if move.stage == "release":
+                move.stage = "aborted"  # a late release is taken care of when its ack comes
+                continue
+            self._withdraw(
+                self._tasks[task_id],
+                TaskEvent.ACK_TIMEOUT,
+                cause="ack_timeout",
+                detail=f"no ack from {move.move.buyer} for a traded task by {now:.6g} s",
+                now=now,
+                out=out,
+                counts_as_attempt=False,
+            )
+            move.stage = "aborted"
 
     # ------------------------------------------------------------------ awards
 
@@ -1059,6 +1485,11 @@ class Auctioneer:
             )
 
     def _send(self, to: str, kind: type[Any], **fields: Any) -> Send:
+        if kind is Award or kind is CancelTask or kind is Release:
+            # its schedule changes: its standing bids and trade quotes no longer hold
+            self._stale.add(to)
+            self._quote_stale.add(to)
+            self._trade_dirty = True
         self._msg_count += 1
         message = kind(swarm=self.swarm, sender=AUCTIONEER_ID, msg_id=f"m{self._msg_count}", **fields)
         return Send(to=to, message=message)
@@ -1150,6 +1581,8 @@ class Auctioneer:
             "robots": robots,
             "box_routes": box_routes,
             "rounds": len(self._rounds),
+            "trade_rounds": len(self._trades),
+            "trades": [dict(t) for t in self._traded],
             "refusals": self.refusals,
             "reauctions": [dict(r) for r in self._reauctions],
         }

@@ -32,6 +32,16 @@ class MarketConfig(BaseModel):
       reported failed.
     - ``max_award_attempts``: awards of one task that may fall through (refused, not acknowledged,
       reported failed) before it is reported failed; a robot's loss does not count.
+    - ``standing_bids``: a bid stands until a robot of its team is sent an award, a cancellation
+      or a release; later rounds ask only those robots to price (``CallForBids.repricing``).
+      Without it every round asks every robot to price every open task.
+    - ``multi_award``: sequential clearing awards, in one round, every bid SSI would pick next
+      before it reaches a bid of a robot already awarded in the round
+      (:func:`auctioneer.bid_book.standing_awards`).
+    - ``trading``: once no task is open, trade rounds move held, unstarted single-robot tasks
+      between robots while that improves the team objective by more than ``trade_threshold``
+      (s); ``improve_routes`` lets each robot re-order the unstarted, flexible part of its
+      schedule first; ``max_trade_rounds`` bounds the trade rounds of one quiet spell.
     """
 
     model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
@@ -44,3 +54,9 @@ class MarketConfig(BaseModel):
     join_timeout: float = Field(default=5.0, gt=0.0)
     max_idle_rounds: int = Field(default=3, ge=1)
     max_award_attempts: int = Field(default=5, ge=1)
+    standing_bids: bool = True
+    multi_award: bool = True
+    trading: bool = True
+    improve_routes: bool = True
+    trade_threshold: float = Field(default=1e-3, ge=0.0, allow_inf_nan=False)
+    max_trade_rounds: int = Field(default=1000, ge=0)

@@ -80,6 +80,8 @@ class TaskEvent(StrEnum):
     REPORTED_FAILED = "reported_failed"
     ROBOT_LOST = "robot_lost"
     CANCEL = "cancel"
+    TRADE = "trade"
+    """Its holder released it in a trade; the buyer has been sent the award."""
 
 
 TERMINAL_TASK_STATES: frozenset[TaskState] = frozenset(
@@ -148,6 +150,7 @@ TASK_TRANSITIONS: Mapping[TaskState, Mapping[TaskEvent, TaskState]] = _frozen(
             **_HOLDER_EVENTS,
         },
         _T.COMMITTED: {
+            _TE.TRADE: _T.AWARDED,
             _TE.STARTED: _T.IN_PROGRESS,
             _TE.DONE: _T.IN_PROGRESS,
             _TE.ALL_DONE: _T.DONE,

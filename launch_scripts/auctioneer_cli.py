@@ -95,9 +95,7 @@ def live_market_config(scenario: Any, time_scale: float) -> Any:
     from auctioneer.config import MarketConfig
 
     return MarketConfig(
-        objective=scenario.market.objective,
-        clearing=scenario.market.clearing,
-        team_bids=scenario.market.team_bids,
+        **scenario.market.engine_options(),
         bid_window=scenario.market.bid_window * time_scale,
         ack_timeout=scenario.market.ack_timeout * time_scale,
         join_timeout=JOIN_TIMEOUT * time_scale,

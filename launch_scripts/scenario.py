@@ -25,7 +25,9 @@ settings.  The shape is fixed by issue 4 (keys may be added, never renamed)::
 
 Keys added here (all optional): ``[[tasks]] cancel_at`` (market seconds: the task is withdrawn),
 ``[[robots]] fail_at`` (market seconds: the robot dies, so its work is re-auctioned),
-``[market] ack_timeout`` (seconds to acknowledge an award in live runs), and a ``[sim]`` table for
+``[market] ack_timeout`` (seconds to acknowledge an award in live runs), ``[market]
+standing_bids / multi_award / trading / improve_routes / trade_threshold`` (the market engine:
+see :class:`auctioneer.config.MarketConfig`), and a ``[sim]`` table for
 the discrete-event simulator (``bid_window`` and ``ack_timeout`` in market seconds, ``horizon``).
 
 Every problem is reported as one :class:`ScenarioError` whose message names the file, the field
@@ -85,9 +87,7 @@ Positive = Annotated[float, Strict(), Field(gt=0.0, allow_inf_nan=False)]
 Flag = Annotated[bool, Strict()]
 Text = Annotated[str, Strict()]
 # Same rule as protocol.messages.Identifier, so every id can go on the wire.
-Identifier = Annotated[
-    str, Strict(), Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.\-]+$")
-]
+Identifier = Annotated[str, Strict(), Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.\-]+$")]
 Point = tuple[Number, Number]
 """A point (x, y) in metres."""
 Polygon = Annotated[list[Point], Field(min_length=3)]
@@ -193,6 +193,24 @@ class MarketSpec(_Spec):
     team_bids: Flag = True
     bid_window: Positive = 0.2
     ack_timeout: Positive = 1.0
+    standing_bids: Flag = True
+    multi_award: Flag = True
+    trading: Flag = True
+    improve_routes: Flag = True
+    trade_threshold: NonNegative = 1e-3
+
+    def engine_options(self) -> dict[str, Any]:
+        """The market-engine keys, as :class:`auctioneer.config.MarketConfig` takes them."""
+        return {
+            "objective": self.objective,
+            "clearing": self.clearing,
+            "team_bids": self.team_bids,
+            "standing_bids": self.standing_bids,
+            "multi_award": self.multi_award,
+            "trading": self.trading,
+            "improve_routes": self.improve_routes,
+            "trade_threshold": self.trade_threshold,
+        }
 
 
 class SimSpec(_Spec):
@@ -487,9 +505,7 @@ def _polygon_problem(points: list[tuple[float, float]]) -> str:
     return ""
 
 
-def _check_free(
-    world: World, scenario: Scenario, field: str, label: str, point: tuple[float, float]
-) -> None:
+def _check_free(world: World, scenario: Scenario, field: str, label: str, point: tuple[float, float]) -> None:
     xmin, ymin, xmax, ymax = scenario.world_spec.bounds
     x, y = point
     if not (xmin <= x <= xmax and ymin <= y <= ymax):
@@ -605,9 +621,7 @@ def _check_reachable(
                     region=[tuple(p) for p in task.region],
                 )
             except GeometryError as exc:
-                raise ScenarioError(
-                    source, f"tasks[{i}].region", f"{label}: {exc}", task.region
-                ) from None
+                raise ScenarioError(source, f"tasks[{i}].region", f"{label}: {exc}", task.region) from None
 
 
 # ----------------------------------------------------------------------------- TOML output

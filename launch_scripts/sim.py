@@ -194,8 +194,7 @@ class EventLoop:
         self.stats.events += 1
         if self.stats.events > self._max_events:
             raise SimulationError(
-                f"more than {self._max_events} events by t={self.now:.6g} s: "
-                "the machines never settle"
+                f"more than {self._max_events} events by t={self.now:.6g} s: the machines never settle"
             )
         payload = entry.payload
         if isinstance(payload, _Delivery):
@@ -237,9 +236,7 @@ class EventLoop:
         except self._decode_error as exc:
             self.stats.rejected += 1
             reason = str(exc)
-            self._record(
-                {"type": "rejected", "from": d.sender, "to": d.recipient, "reason": reason}
-            )
+            self._record({"type": "rejected", "from": d.sender, "to": d.recipient, "reason": reason})
             self._dispatch(d.recipient, Rejected(sender_hint=d.sender, reason=reason))
             return
         kind = str(getattr(message, "kind", type(message).__name__))
@@ -287,9 +284,7 @@ class EventLoop:
         try:
             return fn(self.machines[name])
         except Exception as exc:
-            raise SimulationError(
-                f"{name} raised {type(exc).__name__} at t={self.now!r} s: {exc}"
-            ) from exc
+            raise SimulationError(f"{name} raised {type(exc).__name__} at t={self.now!r} s: {exc}") from exc
 
     def _dispatch(self, name: str, event: Event) -> None:
         self._perform(name, self._call(name, lambda m: m.handle(event, self.now)))
@@ -387,9 +382,7 @@ def build_machines(scenario: Scenario) -> tuple[Auctioneer, dict[str, RobotAgent
     from auctioneer.config import MarketConfig
 
     market = MarketConfig(
-        objective=scenario.market.objective,
-        clearing=scenario.market.clearing,
-        team_bids=scenario.market.team_bids,
+        **scenario.market.engine_options(),
         bid_window=scenario.sim.bid_window,
         ack_timeout=scenario.sim.ack_timeout,
     )
@@ -403,8 +396,7 @@ def build_machines(scenario: Scenario) -> tuple[Auctioneer, dict[str, RobotAgent
     )
     world = scenario.world
     robots = {
-        robot.id: RobotAgent(robot.id, swarm, world, robot.position, robot.speed)
-        for robot in scenario.robots
+        robot.id: RobotAgent(robot.id, swarm, world, robot.position, robot.speed) for robot in scenario.robots
     }
     return auctioneer, robots
 

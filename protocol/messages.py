@@ -262,13 +262,13 @@ class TradeQuote(_Envelope):
 
 
 class Release(_Envelope):
-    """The auctioneer takes ``task_id`` from its holder (traded to ``to``); it must answer
+    """The auctioneer takes ``task_id`` from its holder (traded to ``buyer``); it must answer
     ``ReleaseAck``.  A task that has started is never released."""
 
     kind: Literal["release"] = "release"
     trade_id: Identifier
     task_id: Identifier
-    to: Identifier
+    buyer: Identifier
 
 
 class ReleaseAck(_Envelope):

@@ -53,7 +53,11 @@ class Market:
         cancellations: dict[str, float] | None = None,
         **market: Any,
     ) -> None:
-        self.auctioneer = Auctioneer(SWARM, tasks, MarketConfig(**market), robots, cancellations)
+        # The one-award-per-round, re-price-everything market these tests pin down; the standing
+        # book, multi-award and trading have their own tests.
+        engine = {"standing_bids": False, "multi_award": False, "trading": False}
+        config = MarketConfig(**{**engine, **market})
+        self.auctioneer = Auctioneer(SWARM, tasks, config, robots, cancellations)
         self.now = 0.0
         self.timers: dict[str, float] = {}
         self.history: list[Action] = []

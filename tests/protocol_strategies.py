@@ -19,6 +19,8 @@ from protocol.messages import (
     Message,
     PlanSummary,
     PushTask,
+    Release,
+    ReleaseAck,
     RendezvousTask,
     RobotState,
     TaskProgress,
@@ -27,8 +29,6 @@ from protocol.messages import (
     TradeCall,
     TradePrice,
     TradeQuote,
-    Release,
-    ReleaseAck,
     VisitTask,
 )
 
@@ -174,7 +174,7 @@ def messages(
             release=st.lists(_trade_prices(tid), max_size=3).map(tuple),
             insert=st.lists(_trade_prices(tid), max_size=3).map(tuple),
         ),
-        "release": st.builds(Release, **env, trade_id=aid, task_id=tid, to=rid),
+        "release": st.builds(Release, **env, trade_id=aid, task_id=tid, buyer=rid),
         "release_ack": st.builds(
             ReleaseAck, **env, trade_id=aid, task_id=tid, accepted=st.booleans(), reason=REASON
         ),
@@ -189,9 +189,7 @@ _PAIR_PLAN = PlanSummary(
 )
 
 EXAMPLES: dict[str, Message] = {
-    "robot_state": RobotState(
-        **_ENV, sender="r1", robot="r1", position=(1.0, 2.0), speed=0.5, ready_at=0.0
-    ),
+    "robot_state": RobotState(**_ENV, sender="r1", robot="r1", position=(1.0, 2.0), speed=0.5, ready_at=0.0),
     "call_for_bids": CallForBids(
         **_ENV,
         sender="auctioneer",
@@ -256,6 +254,6 @@ EXAMPLES: dict[str, Message] = {
         value=20.5,
         insert=(TradePrice(task_id="v1", value=31.0, start_time=20.5, finish_time=31.0),),
     ),
-    "release": Release(**_ENV, sender="auctioneer", trade_id="t1", task_id="v1", to="r2"),
+    "release": Release(**_ENV, sender="auctioneer", trade_id="t1", task_id="v1", buyer="r2"),
     "release_ack": ReleaseAck(**_ENV, sender="r1", trade_id="t1", task_id="v1", accepted=True),
 }

@@ -72,7 +72,7 @@ PINNED: dict[str, bytes] = {
     ),
     "release": (
         b'{"v":2,"swarm":"s1","sender":"auctioneer","msg_id":"m7","kind":"release",'
-        b'"trade_id":"t1","task_id":"v1","to":"r2"}'
+        b'"trade_id":"t1","task_id":"v1","buyer":"r2"}'
     ),
     "release_ack": (
         b'{"v":2,"swarm":"s1","sender":"r1","msg_id":"m7","kind":"release_ack",'

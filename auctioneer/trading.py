@@ -1,0 +1,106 @@
+"""Which trades to make: moving held, unstarted single-robot tasks between robots.
+
+After the allocation, SSI's myopia leaves tasks with robots that are no longer the best place
+for them.  In a trade round (TraderBots-style) every robot quotes its *value* (s) — its schedule
+end under ``makespan``, the sum of its unfinished tasks' finish times under ``total-time`` — its
+value without each task it may give up, and its value with each task it could take on
+(``TradeQuote``).  A move gives task ``t`` from its holder ``S`` to another robot ``B``: ``S``'s
+value becomes its release value for ``t``, ``B``'s its insert value.
+
+The team objective of a set of robot values (and ``baseline``, the part that no trade changes:
+the latest finish of finished work under ``makespan``, nothing under ``total-time``) is compared
+lexicographically:
+
+- ``makespan``: (max(baseline, values), sum of values) — a move that does not lower the makespan
+  may still free a robot's time, which later moves of the critical robot's tasks need;
+- ``total-time``: (sum of values, 0).
+
+A move is made only if it improves that pair by more than ``threshold`` seconds in the first
+component, or leaves the first unchanged-or-better and improves the second by more than
+``threshold``.  So no trade ever makes the team objective worse, and trading stops: every trade
+lowers a bounded-below pair by a fixed step.  :func:`choose_moves` picks moves greedily, the
+best first, each robot in at most one move per round (quotes hold only for the schedule they
+were made on), each move judged after the ones before it.
+
+Reference: Dias, "TraderBots: a new paradigm for robust and efficient multirobot coordination
+in dynamic environments", PhD thesis, CMU 2004 (repeated single-task trades between robots).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+from protocol.messages import Objective, TradePrice
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Move:
+    """Give ``task_id`` from ``seller`` to ``buyer`` (whose insert quote is ``quote``)."""
+
+    task_id: str
+    seller: str
+    buyer: str
+    quote: TradePrice
+
+
+def team_objective(values: Mapping[str, float], objective: Objective, baseline: float) -> tuple[float, float]:
+    """The lexicographic team objective (s) of the robots' ``values`` (module docstring)."""
+    if objective == "makespan":
+        return (max([baseline, *values.values()]), sum(values.values()))
+    return (baseline + sum(values.values()), 0.0)
+
+
+def improves(new: tuple[float, float], old: tuple[float, float], threshold: float) -> bool:
+    """Whether ``new`` beats ``old`` by more than ``threshold`` (s), first component first."""
+    if new[0] < old[0] - threshold:
+        return True
+    return new[0] <= old[0] and new[1] < old[1] - threshold
+
+
+def choose_moves(
+    values: Mapping[str, float],
+    release: Mapping[tuple[str, str], float],
+    insert: Mapping[tuple[str, str], TradePrice],
+    holders: Mapping[str, str],
+    objective: Objective,
+    baseline: float,
+    threshold: float,
+) -> list[Move]:
+    """The moves of one trade round.
+
+    ``values``: robot -> value (s); ``release``: (robot, task) -> the robot's value without the
+    task; ``insert``: (robot, task) -> its quote with the task; ``holders``: task -> robot.
+    Deterministic: ties go to the smaller task id, then buyer id.
+    """
+    current = dict(values)
+    busy: set[str] = set()
+    moves: list[Move] = []
+    by_task: dict[str, list[tuple[str, TradePrice]]] = {}
+    for (robot, task_id), quote in sorted(insert.items()):
+        by_task.setdefault(task_id, []).append((robot, quote))
+    while True:
+        before = team_objective(current, objective, baseline)
+        best: tuple[tuple[float, float], str, str, TradePrice] | None = None
+        for task_id, seller in sorted(holders.items()):
+            if seller in busy or seller not in current or (seller, task_id) not in release:
+                continue
+            for buyer, quote in by_task.get(task_id, ()):
+                if buyer == seller or buyer in busy or buyer not in current:
+                    continue
+                trial = dict(current)
+                trial[seller] = release[(seller, task_id)]
+                trial[buyer] = quote.value
+                after = team_objective(trial, objective, baseline)
+                if not improves(after, before, threshold):
+                    continue
+                if best is None or (after, task_id, buyer) < (best[0], best[1], best[2]):
+                    best = (after, task_id, buyer, quote)
+        if best is None:
+            return moves
+        _, task_id, buyer, quote = best
+        seller = holders[task_id]
+        moves.append(Move(task_id=task_id, seller=seller, buyer=buyer, quote=quote))
+        current[seller] = release[(seller, task_id)]
+        current[buyer] = quote.value
+        busy.update((seller, buyer))

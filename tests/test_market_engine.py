@@ -1,0 +1,278 @@
+"""The market engine: standing bids, many awards per round, trading, route improvement.
+
+- :func:`auctioneer.bid_book.standing_awards` gives the awards of one-at-a-time SSI whenever
+  prices are monotone (a property test against a plain SSI loop written here);
+- in the simulator, standing bids and multi-award give exactly the allocation of the
+  one-award-per-round, re-price-everything market, whatever order same-time messages arrive in;
+- trading never makes the team objective worse, never loses or doubles a task, never moves a
+  started task, and keeps every route physically valid; logs stay byte-identical.
+"""
+
+from __future__ import annotations
+
+import heapq
+import random
+from typing import Any
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from auctioneer.bid_book import standing_awards
+from auctioneer.clearing import Candidate, clear_sequential
+from launch_scripts.generate import generate_scenario
+from launch_scripts.scenario import Scenario, scenario_from_dict
+from launch_scripts.sim import AUCTIONEER_ID, DELIVER, EventLoop, SimResult, _Entry, build_machines
+from tests.test_sim import route_problems
+
+# --------------------------------------------------------------------------- the bid book
+
+
+@st.composite
+def monotone_markets(draw: st.DrawFn) -> tuple[dict[tuple[str, str], float], dict[Any, float]]:
+    robots = [f"r{i}" for i in range(draw(st.integers(1, 4)))]
+    tasks = [f"t{i}" for i in range(draw(st.integers(1, 7)))]
+    price = st.floats(0.0, 50.0, allow_nan=False).map(lambda x: round(x, 1))  # ties happen
+    bids = {(t, r): draw(price) for t in tasks for r in robots if draw(st.booleans())}
+    # how much a robot's price for a task rises when it gains its k-th task (never falls)
+    rises = {(r, k, t): draw(price) for r in robots for k in range(len(tasks)) for t in tasks}
+    return bids, rises
+
+
+def _one_at_a_time(bids: dict[tuple[str, str], float], rises: dict[Any, float], objective: str) -> list[Any]:
+    """Plain SSI: award the best bid, re-price its robot, repeat."""
+    bids, gained, awards = dict(bids), dict.fromkeys({r for _, r in bids}, 0), []
+    while bids:
+        pool = [Candidate(task_id=t, robots=(r,), price=p) for (t, r), p in bids.items()]
+        (best,) = clear_sequential(pool, objective, 0.0)  # type: ignore[arg-type]
+        robot = best.robots[0]
+        awards.append((best.task_id, robot))
+        bids = {k: v for k, v in bids.items() if k[0] != best.task_id}
+        for key in [k for k in bids if k[1] == robot]:
+            bids[key] += rises[(robot, gained[robot], key[0])]
+        gained[robot] += 1
+    return awards
+
+
+def _multi_award(bids: dict[tuple[str, str], float], rises: dict[Any, float], objective: str) -> list[Any]:
+    """Rounds of :func:`standing_awards`; only the winners re-price between rounds."""
+    bids, gained, awards = dict(bids), dict.fromkeys({r for _, r in bids}, 0), []
+    while bids:
+        pool = [Candidate(task_id=t, robots=(r,), price=p) for (t, r), p in bids.items()]
+        winners = standing_awards(pool, objective, 0.0)  # type: ignore[arg-type]
+        assert winners, "a round with bids always awards"
+        assert len({w.robots[0] for w in winners}) == len(winners), "one award per robot per round"
+        for w in winners:
+            robot = w.robots[0]
+            awards.append((w.task_id, robot))
+            bids = {k: v for k, v in bids.items() if k[0] != w.task_id}
+            for key in [k for k in bids if k[1] == robot]:
+                bids[key] += rises[(robot, gained[robot], key[0])]
+            gained[robot] += 1
+    return awards
+
+
+@settings(max_examples=300, deadline=None)
+@given(monotone_markets(), st.sampled_from(["makespan", "total-time"]))
+def test_multi_award_is_one_at_a_time_ssi_when_prices_are_monotone(market: Any, objective: str) -> None:
+    bids, rises = market
+    assert _multi_award(bids, rises, objective) == _one_at_a_time(bids, rises, objective)
+
+
+def test_multi_award_stops_at_a_bid_of_a_robot_awarded_in_the_round() -> None:
+    pool = [
+        Candidate(task_id="a", robots=("r1",), price=1.0),
+        Candidate(task_id="b", robots=("r2",), price=2.0),
+        Candidate(task_id="c", robots=("r1",), price=3.0),  # stale once r1 has "a"
+        Candidate(task_id="d", robots=("r3",), price=4.0),  # after a stale bid: not known yet
+    ]
+    got = [(c.task_id, c.robots) for c in standing_awards(pool, "makespan", 0.0)]
+    assert got == [("a", ("r1",)), ("b", ("r2",))]
+    # a pair shares robots with both singles: it stops the walk as soon as one of them won
+    pair = [
+        Candidate(task_id="a", robots=("r1",), price=1.0),
+        Candidate(task_id="b", robots=("r1", "r2"), price=1.5),
+    ]
+    assert [c.task_id for c in standing_awards(pair, "makespan", 0.0)] == ["a"]
+    assert standing_awards([], "makespan", 0.0) == []
+
+
+# --------------------------------------------------------------------------- in the simulator
+
+
+def _visit_only(seed: int, robots: int, tasks: int, **market: Any) -> Scenario:
+    """A generated world with every task turned into a visit at a box or goal."""
+    base = generate_scenario(seed, robots, tasks)
+    points = []
+    for t in base.tasks:
+        points += [t.location] if t.kind == "visit" else ([t.box, t.goal] if t.kind == "push" else [])
+    spec = {
+        "name": f"visits-s{seed}",
+        "seed": seed,
+        "world": base.world_spec.model_dump(),
+        "robots": [r.model_dump(exclude_none=True) for r in base.robots],
+        "tasks": [
+            {"id": f"v{i}", "kind": "visit", "location": list(p), "service_time": 0.5 * (i % 3)}
+            for i, p in enumerate(points[:tasks])
+        ],
+        "market": {**base.market.model_dump(), **market},
+    }
+    return scenario_from_dict(spec, source="<test>")
+
+
+def _run(scenario: Scenario, shuffle: int | None = None) -> SimResult:
+    """:func:`launch_scripts.sim.simulate`, optionally delivering same-time messages in a seeded
+    random order (timers still come after every message due at their time)."""
+    from launch_scripts.sim import SimResult as Result
+
+    auctioneer, robots = build_machines(scenario)
+    loop = EventLoop({AUCTIONEER_ID: auctioneer, **robots})
+    if shuffle is not None:
+        rng = random.Random(shuffle)
+        original = loop._push
+
+        def push(time: float, priority: int, payload: Any) -> int:
+            if priority != DELIVER:
+                return original(time, priority, payload)
+            loop._seq += 1
+            heapq.heappush(loop._queue, _Entry(time, priority, rng.randrange(1 << 30), payload))
+            return loop._seq
+
+        loop._push = push  # type: ignore[method-assign]
+    loop.start(order=[AUCTIONEER_ID, *scenario.robot_ids])
+    finished = loop.run(until=lambda: bool(auctioneer.finished), horizon=scenario.sim.horizon)
+    return Result(
+        results=auctioneer.results(),
+        log=tuple(loop.log),
+        finished=finished,
+        end_time=loop.now,
+        stats=loop.stats,
+    )
+
+
+def _allocation(result: SimResult) -> list[tuple[Any, ...]]:
+    return sorted((t["id"], t["status"], tuple(t["team"]), t["finish_time"]) for t in result.results["tasks"])
+
+
+ONE_AT_A_TIME = {"standing_bids": False, "multi_award": False, "trading": False}
+NO_TRADING = {"trading": False}
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3, 4])
+@pytest.mark.parametrize("objective", ["makespan", "total-time"])
+def test_standing_bids_and_multi_award_give_the_one_at_a_time_allocation(seed: int, objective: str) -> None:
+    scenarios = [
+        _visit_only(seed, 3, 8, objective=objective),
+        generate_scenario(seed, 3, 5, objective=objective),  # mixed: pushes, rendezvous
+    ]
+    for scenario in scenarios:
+        reference = _run(scenario.with_market(**ONE_AT_A_TIME))
+        assert reference.finished
+        for options, order in [
+            ({"trading": False, "multi_award": False}, None),
+            (NO_TRADING, None),
+            (NO_TRADING, seed),  # another order of same-time messages
+        ]:
+            got = _run(scenario.with_market(**options), shuffle=order)
+            assert _allocation(got) == _allocation(reference), (scenario.name, options, order)
+            assert got.results["rounds"] <= reference.results["rounds"]
+
+
+def test_standing_bids_cost_fewer_messages_and_rounds() -> None:
+    scenario = _visit_only(5, 4, 12)
+    reference = _run(scenario.with_market(**ONE_AT_A_TIME))
+    got = _run(scenario.with_market(**NO_TRADING))
+    assert _allocation(got) == _allocation(reference)
+    assert got.stats.by_kind["bid"] < reference.stats.by_kind["bid"]
+    assert got.results["rounds"] < reference.results["rounds"]
+
+
+# --------------------------------------------------------------------------- trading
+
+
+def _objective(result: SimResult, objective: str) -> float:
+    return float(result.results["makespan" if objective == "makespan" else "total_time"])
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3, 6, 7])
+@pytest.mark.parametrize("objective", ["makespan", "total-time"])
+def test_trading_never_worsens_loses_or_doubles_and_routes_stay_valid(seed: int, objective: str) -> None:
+    for scenario in (
+        _visit_only(seed, 3, 9, objective=objective),
+        generate_scenario(seed, 3, 6, push_heavy=True, objective=objective),
+    ):
+        without = _run(scenario.with_market(**NO_TRADING))
+        traded = _run(scenario)
+        assert traded.finished
+        tasks = traded.results["tasks"]
+        assert sorted(t["id"] for t in tasks) == sorted(
+            t.id for t in scenario.tasks
+        )  # none lost, none doubled
+        assert all(t["status"] == "done" and t["team"] for t in tasks)
+        assert _objective(traded, objective) <= _objective(without, objective) + 1e-6
+        assert route_problems(scenario, traded.results) == []
+        # a traded task had not started when it moved, and the one who did it is its last buyer
+        start = {t["id"]: t["start_time"] for t in tasks}
+        team = {t["id"]: t["team"] for t in tasks}
+        last_buyer: dict[str, str] = {}
+        for trade in traded.results["trades"]:
+            assert start[trade["task"]] >= trade["time"] - 1e-9
+            last_buyer[trade["task"]] = trade["to"]
+        for task_id, buyer in last_buyer.items():
+            assert team[task_id] == [buyer]
+
+
+def test_trading_improves_a_myopic_allocation() -> None:
+    gains = []
+    for seed in range(1, 7):
+        scenario = _visit_only(seed, 3, 8)
+        gains.append(
+            _objective(_run(scenario.with_market(**NO_TRADING)), "makespan")
+            - _objective(_run(scenario), "makespan")
+        )
+    assert min(gains) >= -1e-9 and max(gains) > 0.1
+
+
+def test_logs_are_byte_identical_with_trading_on() -> None:
+    scenario = _visit_only(1, 3, 8)
+    first, second = _run(scenario), _run(scenario)
+    assert first.results["trades"], "the scenario should trade"
+    assert "\n".join(first.log) == "\n".join(second.log)
+    mixed = generate_scenario(2, 3, 6, push_heavy=True)
+    assert "\n".join(_run(mixed).log) == "\n".join(_run(mixed).log)
+
+
+def test_every_trade_is_a_logged_message_exchange() -> None:
+    result = _run(_visit_only(1, 3, 8))
+    kinds = result.stats.by_kind
+    moved = len(result.results["trades"])
+    assert moved > 0
+    assert kinds["release"] >= moved and kinds["release_ack"] >= moved
+    assert kinds["trade_call"] >= 1 and kinds["trade_quote"] >= 1
+    lines = [line for line in result.log if '"kind":"release"' in line]
+    assert len(lines) == kinds["release"]
+
+
+@pytest.mark.parametrize("seed", [1, 4])
+def test_trading_with_a_robot_dying_leaves_every_task_done_once(seed: int) -> None:
+    scenario = _visit_only(seed, 3, 9)
+    data_robots = list(scenario.robots)
+    # r2 dies a little after the start: its unfinished work is re-auctioned and traded again
+    robots = tuple(r.model_copy(update={"fail_at": 1.0}) if r.id == "r2" else r for r in data_robots)
+    import dataclasses
+
+    dying = dataclasses.replace(scenario, robots=robots)
+    result = _run(dying)
+    assert result.finished
+    tasks = result.results["tasks"]
+    assert all(t["status"] == "done" for t in tasks)
+    assert all("r2" not in t["team"] or (t["finish_time"] or 0) <= 1.0 + 1e-9 for t in tasks)
+    assert route_problems(dying, result.results) == []
+
+
+def test_pairs_of_tasks_are_never_traded() -> None:
+    scenario = generate_scenario(2, 3, 5)
+    result = _run(scenario)
+    pair_tasks = {t["id"] for t in result.results["tasks"] if len(t["team"]) == 2}
+    assert pair_tasks
+    assert not pair_tasks & {t["task"] for t in result.results["trades"]}
