@@ -1,0 +1,179 @@
+"""Trade rounds at the auctioneer, message by message: a move is release -> award -> ack, and an
+interrupted one (refused release, lost robot, refused or missing ack) never leaves a task with
+two holders; the auctioneer's record of who holds what stays single."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from auctioneer.lifecycle import TaskState
+from protocol.actions import PeerLost
+from protocol.messages import ReleaseAck, TradePrice, TradeQuote
+from tests.auctioneer_harness import SWARM, Market, logs, refusals, sends, visit
+
+TRADING = {"standing_bids": True, "multi_award": True, "trading": True, "bid_window": 0.0}
+
+
+def market_with_a_bad_allocation() -> Market:
+    """r1 holds v1 and v2 (ends at 10 s), r2 holds nothing: moving v2 to r2 halves the makespan."""
+    m = Market([visit("v1"), visit("v2")], **TRADING)
+    m.join("r1", "r2")
+    for task, price in (("v1", 4.0), ("v2", 10.0)):
+        m.bid("r1", task, price)
+        if task == "v1":
+            m.bid("r1", "v2", 8.0)  # r2 does not bid: r1 gets both
+        auction = m.auction
+        m.fire("deadline")
+        m.ack("r1", task, auction=auction)
+    assert m.auctioneer.task_team("v1") == ("r1",) and m.auctioneer.task_team("v2") == ("r1",)
+    return m
+
+
+def quote(m: Market, robot: str, trade: str, value: float, **prices: Any) -> list[Any]:
+    def entries(kind: str) -> tuple[TradePrice, ...]:
+        return tuple(
+            TradePrice(task_id=t, value=v, start_time=0.0, finish_time=v)
+            for t, v in prices.get(kind, {}).items()
+        )
+
+    return m.deliver(
+        TradeQuote(
+            swarm=SWARM,
+            sender=robot,
+            msg_id=m.msg_id(),
+            trade_id=trade,
+            value=value,
+            release=entries("release"),
+            insert=entries("insert"),
+        )
+    )
+
+
+def release_ack(m: Market, robot: str, trade: str, task: str, accepted: bool = True) -> list[Any]:
+    return m.deliver(
+        ReleaseAck(
+            swarm=SWARM,
+            sender=robot,
+            msg_id=m.msg_id(),
+            trade_id=trade,
+            task_id=task,
+            accepted=accepted,
+            reason="" if accepted else "already started",
+        )
+    )
+
+
+def quoted(m: Market) -> list[Any]:
+    """Both robots quote trade t1: r1 without v2 ends at 4 s, r2 with it at 6 s."""
+    out = quote(m, "r1", "t1", 10.0, release={"v1": 6.0, "v2": 4.0})
+    return out + quote(m, "r2", "t1", 0.0, insert={"v1": 5.0, "v2": 6.0})
+
+
+def test_a_trade_round_follows_the_allocation_and_asks_everyone() -> None:
+    m = market_with_a_bad_allocation()
+    calls = sends(m.history, "trade_call")
+    assert sorted(c.to for c in calls) == ["r1", "r2"]
+    assert [t.id for t in calls[0].message.tasks] == ["v1", "v2"]
+    assert calls[0].message.holders == ("r1", "r1")
+
+
+def test_a_successful_move_is_release_then_award_then_ack() -> None:
+    m = market_with_a_bad_allocation()
+    out = quoted(m)
+    (release,) = sends(out, "release")
+    assert release.to == "r1" and release.message.task_id == "v2" and release.message.buyer == "r2"
+    assert m.auctioneer.task_team("v2") == ("r1",)  # held by the seller until it lets go
+    out = release_ack(m, "r1", "t1", "v2")
+    (award,) = sends(out, "award")
+    assert award.to == "r2" and award.message.auction_id == "t1"
+    assert m.auctioneer.task_state("v2") is TaskState.AWARDED and m.auctioneer.task_team("v2") == ("r2",)
+    out = m.ack("r2", "v2", auction="t1")
+    assert m.auctioneer.task_state("v2") is TaskState.COMMITTED and m.auctioneer.task_team("v2") == ("r2",)
+    assert [e["task"] for e in m.auctioneer.results()["trades"]] == ["v2"]
+    assert logs(out, "traded")
+
+
+def test_a_refused_release_keeps_the_task_with_its_holder() -> None:
+    m = market_with_a_bad_allocation()
+    quoted(m)
+    out = release_ack(m, "r1", "t1", "v2", accepted=False)
+    assert sends(out, "award") == []
+    assert m.auctioneer.task_team("v2") == ("r1",) and m.auctioneer.task_state("v2") is TaskState.COMMITTED
+    assert m.auctioneer.results()["trades"] == []
+
+
+def test_a_buyer_lost_after_the_release_puts_the_task_back_on_the_market() -> None:
+    m = market_with_a_bad_allocation()
+    quoted(m)
+    release_ack(m, "r1", "t1", "v2")
+    out = m.event(PeerLost(robot="r2"))
+    assert m.auctioneer.task_state("v2") is TaskState.OPEN
+    # re-auctioned at once: the only robot left bids again and gets it back
+    (call,) = sends(out, "call_for_bids")
+    assert [t.id for t in call.message.tasks] == ["v2"]
+    assert m.auctioneer.task_team("v2") == ()
+    m.bid("r1", "v2", 10.0)
+    m.fire("deadline")
+    assert m.auctioneer.task_team("v2") == ("r1",)
+
+
+def test_a_buyer_lost_before_the_release_ack_never_gets_the_task() -> None:
+    m = market_with_a_bad_allocation()
+    quoted(m)
+    m.event(PeerLost(robot="r2"))
+    out = release_ack(m, "r1", "t1", "v2")
+    assert sends(out, "award") == []
+    assert m.auctioneer.task_state("v2") is TaskState.OPEN  # the seller let go: re-auctioned
+    assert m.auctioneer.task_team("v2") == ()
+
+
+def test_a_seller_lost_during_the_trade_leaves_its_tasks_to_the_market() -> None:
+    m = market_with_a_bad_allocation()
+    quoted(m)
+    m.event(PeerLost(robot="r1"))
+    assert m.auctioneer.task_state("v2") is TaskState.OPEN and m.auctioneer.task_team("v2") == ()
+    assert refusals(release_ack(m, "r1", "t1", "v2")) == ["sender_not_alive"]
+
+
+def test_a_refused_trade_award_is_re_auctioned_without_counting_as_a_failed_attempt() -> None:
+    m = market_with_a_bad_allocation()
+    quoted(m)
+    release_ack(m, "r1", "t1", "v2")
+    out = m.ack("r2", "v2", accepted=False, auction="t1", reason="changed my mind")
+    assert m.auctioneer.task_state("v2") is TaskState.OPEN
+    assert sends(out, "call_for_bids")
+    (entry,) = m.auctioneer.results()["reauctions"]
+    assert entry["cause"] == "refused" and entry["task"] == "v2"
+
+
+def test_a_missing_trade_ack_is_withdrawn_at_the_timeout() -> None:
+    m = market_with_a_bad_allocation()
+    quoted(m)
+    release_ack(m, "r1", "t1", "v2")
+    m.fire("tacks")
+    assert m.auctioneer.task_state("v2") is TaskState.OPEN
+    assert refusals(m.ack("r2", "v2", auction="t1")) == ["award_withdrawn"]
+
+
+def test_a_release_ack_after_the_timeout_puts_a_released_task_back_on_the_market() -> None:
+    m = market_with_a_bad_allocation()
+    quoted(m)
+    m.fire("tacks")  # the seller did not answer in time: the move is given up
+    assert m.auctioneer.task_team("v2") == ("r1",)
+    release_ack(m, "r1", "t1", "v2")  # ... but it had let go: nobody holds v2 now
+    assert m.auctioneer.task_state("v2") is TaskState.OPEN and m.auctioneer.task_team("v2") == ()
+
+
+def test_quotes_are_checked() -> None:
+    m = market_with_a_bad_allocation()
+    assert refusals(quote(m, "r1", "t9", 1.0)) == ["unknown_trade"]
+    quote(m, "r1", "t1", 10.0)
+    assert refusals(quote(m, "r1", "t1", 10.0)) == ["duplicate_quote"]
+
+
+def test_no_trade_when_nothing_improves() -> None:
+    m = market_with_a_bad_allocation()
+    out = quote(m, "r1", "t1", 10.0, release={"v2": 9.5})
+    out += quote(m, "r2", "t1", 0.0, insert={"v2": 12.0})
+    assert sends(out, "release") == []
+    assert logs(out, "trade_cleared")[0].detail["moves"] == []
