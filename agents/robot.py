@@ -45,7 +45,7 @@ from agents.pricing import (
 from agents.route_improvement import improve_route
 from agents.routes import TIME_TOLERANCE, Geometry, Point
 from agents.schedule import Job, Leg, MissedMeeting, Schedule, Task, single_job
-from agents.trading import releasable, schedule_value, value_with, value_without
+from agents.trading import releasable, schedule_value, value_with, value_with_swap, value_without
 from meetpoint import GeometryError, World
 from protocol.actions import (
     BROADCAST,
@@ -65,6 +65,7 @@ from protocol.messages import (
     Award,
     AwardAck,
     Bid,
+    BidsDone,
     CallForBids,
     CancelTask,
     Objective,
@@ -72,6 +73,7 @@ from protocol.messages import (
     Release,
     ReleaseAck,
     RobotState,
+    SwapPrice,
     TaskProgress,
     TeamInvite,
     TeamReply,
@@ -109,6 +111,9 @@ class _Offer:
     earliest_start: float
     objective: Objective
     availability: Availability | None = None
+    traded: bool = False
+    """A trade quote: legs due to leave at the very instant are not yet under way (see
+    :func:`_trade_time`)."""
 
 
 @dataclass(slots=True)
@@ -165,6 +170,8 @@ class RobotAgent:
         self._tasks: dict[str, Task] = {}
         self._offers: dict[tuple[str, str, tuple[str, ...]], _Offer] = {}
         self._invited: set[tuple[str, str, str]] = set()
+        self._pricing: dict[str, int] = {}
+        """Auctions I price in and have not yet sent ``BidsDone`` for -> bids sent in them."""
         self._early_invites: list[TeamInvite] = []
         self._timers: dict[str, float] = {}
         self._awarded_in: dict[str, str] = {}  # task id -> auction of its committed award
@@ -201,6 +208,8 @@ class RobotAgent:
         elif isinstance(event, PeerLost):
             self._peers.pop(event.robot, None)
             self._invited = {k for k in self._invited if k[2] != event.robot}
+            for auction_id in sorted(self._pricing):
+                self._maybe_done(out, auction_id)
         elif isinstance(event, Rejected):
             out.log("warning", "rejected_input", sender=event.sender_hint, reason=event.reason)
         elif event.swarm != self.swarm:
@@ -218,6 +227,7 @@ class RobotAgent:
             self._on_invite(out, event, now)
         elif isinstance(event, TeamReply):
             self._on_reply(out, event, now)
+            self._maybe_done(out, event.auction_id)
         elif isinstance(event, Award):
             self._on_award(out, event, now)
         elif isinstance(event, CancelTask):
@@ -262,6 +272,7 @@ class RobotAgent:
         repricing = frozenset(cfb.repricing)
         if repricing and self.robot_id not in repricing:
             return  # my bids stand; I only answer invitations in this auction
+        self._pricing[cfb.auction_id] = 0
         # every bid I made before this call is superseded (the auctioneer dropped them)
         self._offers = {k: v for k, v in self._offers.items() if k[0] == cfb.auction_id}
         for task in cfb.tasks:
@@ -272,6 +283,14 @@ class RobotAgent:
                 self._bid_single(out, auction, task)
             if cfb.team_bids and is_pair_task(task):
                 self._invite(out, auction, task, repricing)
+        self._maybe_done(out, cfb.auction_id)
+
+    def _maybe_done(self, out: _Outbox, auction_id: str) -> None:
+        """Tell the auctioneer I sent all my bids once every partner I invited answered."""
+        if auction_id not in self._pricing or any(k[0] == auction_id for k in self._invited):
+            return
+        done = BidsDone(**self._envelope(), auction_id=auction_id, bids=self._pricing.pop(auction_id))
+        out.actions.append(Send(to=AUCTIONEER_ID, message=done))
 
     def _bid_single(self, out: _Outbox, auction: _Auction, task: Task) -> None:
         try:
@@ -293,6 +312,8 @@ class RobotAgent:
     ) -> None:
         key = (auction.auction_id, quote.task_id, _unordered(*quote.plan.robots))
         self._offers[key] = _Offer(auction.earliest_start, auction.objective, availability)
+        if auction.auction_id in self._pricing:
+            self._pricing[auction.auction_id] += 1
         bid = Bid(
             **self._envelope(),
             auction_id=auction.auction_id,
@@ -459,7 +480,8 @@ class RobotAgent:
         if job is None:
             return f"task {task.id!r} needs two robots"
         try:
-            insertion = self.schedule.best_insertion(job, offer.objective, now)
+            when = _trade_time(now) if offer.traded else now
+            insertion = self.schedule.best_insertion(job, offer.objective, when)
         except GeometryError as exc:
             return f"task is unreachable: {exc}"
         finish = insertion.leg.finish_time
@@ -529,6 +551,7 @@ class RobotAgent:
             return
         if call.repricing and self.robot_id not in call.repricing:
             return  # my quote from an earlier trade round stands
+        now = _trade_time(now)
         if call.improve_routes and improve_route(self.schedule, call.objective, now):
             out.log("info", "route_improved", trade=call.trade_id, end=self.schedule.end_time)
         # every quote I made before is superseded
@@ -557,7 +580,7 @@ class RobotAgent:
                 insertion = self.schedule.best_insertion(job, objective, now)
             except GeometryError:
                 continue
-            self._offers[(call.trade_id, task.id, (self.robot_id,))] = _Offer(now, objective)
+            self._offers[(call.trade_id, task.id, (self.robot_id,))] = _Offer(now, objective, traded=True)
             insert.append(
                 TradePrice(
                     task_id=task.id,
@@ -566,21 +589,50 @@ class RobotAgent:
                     finish_time=insertion.leg.finish_time,
                 )
             )
+        swap = self._swap_prices(call, now) if call.swaps else []
         quote = TradeQuote(
             **self._envelope(),
             trade_id=call.trade_id,
             value=max(0.0, schedule_value(self.schedule, objective)),
             release=tuple(release),
             insert=tuple(insert),
+            swap=tuple(swap),
         )
         out.actions.append(Send(to=AUCTIONEER_ID, message=quote))
+
+    def _swap_prices(self, call: TradeCall, now: float) -> list[SwapPrice]:
+        """My value after exchanging each task I may give up for each task another robot holds."""
+        prices: list[SwapPrice] = []
+        mine = [t.id for t in call.tasks if releasable(self.schedule, t.id, now)]
+        for task, holder in zip(call.tasks, call.holders, strict=False):
+            job = single_job(task, self.robot_id, now)
+            if holder == self.robot_id or job is None or self.schedule.leg(task.id) is not None:
+                continue
+            for give in mine:
+                try:
+                    value, insertion = value_with_swap(self.schedule, give, job, call.objective, now)
+                except GeometryError:
+                    continue
+                self._offers[(call.trade_id, task.id, (self.robot_id,))] = _Offer(
+                    now, call.objective, traded=True
+                )
+                prices.append(
+                    SwapPrice(
+                        give=give,
+                        take=task.id,
+                        value=max(0.0, value),
+                        start_time=insertion.leg.start_time,
+                        finish_time=insertion.leg.finish_time,
+                    )
+                )
+        return prices
 
     def _on_release(self, out: _Outbox, release: Release, now: float) -> None:
         """Give up a traded task, unless it has started (then it stays mine)."""
         refusal = ""
         if self.schedule.leg(release.task_id) is None:
             refusal = "not in my schedule"
-        elif not releasable(self.schedule, release.task_id, now):
+        elif not releasable(self.schedule, release.task_id, _trade_time(now)):
             refusal = "already started (or a pair task)"
         if not refusal:
             removal = self.schedule.remove(release.task_id, now)
@@ -741,6 +793,7 @@ class RobotAgent:
         self._auctions.move_to_end(auction.auction_id)
         while len(self._auctions) > _KEEP_AUCTIONS:
             old, _ = self._auctions.popitem(last=False)
+            self._pricing.pop(old, None)
             # offers are kept: a standing bid may win long after its auction (they are dropped
             # when superseded, awarded or cancelled)
             self._invited = {k for k in self._invited if k[0] != old}
@@ -748,6 +801,15 @@ class RobotAgent:
     def _envelope(self) -> dict[str, Any]:
         self._seq += 1
         return {"swarm": self.swarm, "sender": self.robot_id, "msg_id": f"m{self._seq}"}
+
+
+def _trade_time(now: float) -> float:
+    """The instant trades see: a hair before ``now``, so a leg due to leave exactly at ``now``
+    whose start timer has not fired yet (it would be in ``schedule.started``) may still move.
+    Bids use ``now`` itself (:meth:`agents.schedule.Schedule.anchor`): an award arriving at the
+    instant a leg leaves must not overtake it; a trade is settled before any timer of its
+    instant, as messages are handled before timers at equal times."""
+    return now - 2 * TIME_TOLERANCE
 
 
 def _bid_auction(award: Award) -> str:

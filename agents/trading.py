@@ -11,7 +11,9 @@ time, so its finish does not change (the robot waits longer).
 
 from __future__ import annotations
 
-from agents.schedule import Insertion, Schedule, job_duration
+import copy
+
+from agents.schedule import Insertion, Job, Schedule, job_duration
 from protocol.messages import Objective
 
 
@@ -58,3 +60,18 @@ def value_with(schedule: Schedule, insertion: Insertion, objective: Objective) -
     if objective == "makespan":
         return insertion.makespan
     return schedule_value(schedule, objective) + insertion.added_finish_time
+
+
+def value_with_swap(
+    schedule: Schedule, give: str, take: Job, objective: Objective, now: float
+) -> tuple[float, Insertion]:
+    """The robot's value (s) if it gave up the flexible leg of ``give`` and then took on
+    ``take`` at its best place, with that insertion (computed on a copy of the schedule, in the
+    order the trade would run: release first, then the award)."""
+    trial = copy.copy(schedule)
+    trial.legs = list(schedule.legs)
+    trial.started = set(schedule.started)
+    if trial.remove(give, now) is None:
+        raise KeyError(f"task {give!r} is not in the schedule")
+    insertion = trial.best_insertion(take, objective, now)
+    return value_with(trial, insertion, objective), insertion

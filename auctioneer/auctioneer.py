@@ -72,6 +72,7 @@ from protocol.messages import (
     Award,
     AwardAck,
     Bid,
+    BidsDone,
     CallForBids,
     CancelTask,
     PlanSummary,
@@ -215,6 +216,12 @@ class _Round:
     task_ids: tuple[str, ...]
     repricing: tuple[str, ...] = ()
     """Standing bids: the robots asked to price in this round (empty: every robot)."""
+    asked: frozenset[str] = frozenset()
+    """Robots whose ``BidsDone`` lets the round clear before its deadline."""
+    done: dict[str, int] = field(default_factory=dict)
+    """robot -> the number of bids its ``BidsDone`` says it sent."""
+    received: Counter[str] = field(default_factory=Counter)
+    """robot -> bids that arrived from it in time (refused ones too)."""
     state: RoundState = RoundState.ANNOUNCED
     bids: dict[tuple[str, tuple[str, ...]], Bid] = field(default_factory=dict)
     consents: dict[tuple[str, str], set[str]] = field(default_factory=dict)
@@ -232,7 +239,8 @@ class _TradeMove:
     bid_trade: str
     """The trade round whose quote of the buyer the move uses (a standing quote's may be older)."""
     stage: str = "release"
-    """``release`` (asked the seller) -> ``award`` (awarded the buyer) -> ``done`` | ``aborted``."""
+    """``release`` (asked the seller) -> [``released``: half of a swap whose other half has not
+    been released yet] -> ``award`` (awarded the buyer) -> ``done`` | ``aborted``."""
     award: _Award | None = None
 
     @property
@@ -427,6 +435,9 @@ class Auctioneer:
                 self._on_bid(event, now, out)
             elif isinstance(event, TeamReply):
                 self._on_team_reply(event, now, out)
+                self._maybe_clear_early(now, out)
+            elif isinstance(event, BidsDone):
+                self._on_bids_done(event, now, out)
             elif isinstance(event, AwardAck):
                 if event.auction_id in self._trades:
                     self._on_trade_ack(event, now, out)
@@ -534,6 +545,7 @@ class Auctioneer:
                 out=out,
                 counts_as_attempt=False,
             )
+        self._maybe_clear_early(now, out)  # a lost robot's bids are not awaited
 
     # ------------------------------------------------------------------ the market
 
@@ -585,6 +597,7 @@ class Auctioneer:
         ):
             out.append(CancelTimer(name=_ack_timer(rnd.auction_id)))
             self._move_round(rnd, RoundEvent.SETTLED, out)
+        self._maybe_clear_early(now, out)
         trade = self._trade
         if trade is not None and trade.state == "moving" and all(m.resolved for m in trade.moves.values()):
             self._close_trade(trade, out)
@@ -639,6 +652,7 @@ class Auctioneer:
             deadline=now + self.market.bid_window,
             task_ids=task_ids,
             repricing=repricing,
+            asked=frozenset(repricing or self.alive_robots),
         )
         self._round = self._rounds[rnd.auction_id] = rnd
         for tid in task_ids:
@@ -740,6 +754,7 @@ class Auctioneer:
     def _on_bid(self, bid: Bid, now: float, out: list[Action]) -> None:
         sender = self._alive_sender(bid.sender)
         rnd = self._round_for(bid.auction_id, RoundEvent.BID, now)
+        rnd.received[bid.sender] += 1
         rec = self._task_in_round(bid.task_id, rnd, TaskEvent.BID)
         plan = bid.plan
         if bid.sender not in plan.robots:
@@ -795,6 +810,30 @@ class Auctioneer:
                 },
             )
         )
+
+    def _on_bids_done(self, msg: BidsDone, now: float, out: list[Action]) -> None:
+        self._alive_sender(msg.sender)
+        rnd = self._round_for(msg.auction_id, RoundEvent.BID, now)
+        rnd.done[msg.sender] = msg.bids
+        self._maybe_clear_early(now, out)
+
+    def _maybe_clear_early(self, now: float, out: list[Action]) -> None:
+        """Clear before the deadline once every robot asked has sent all its bids and every pair
+        bid's consent has arrived (a live partner's reply may come after the inviter's bid)."""
+        rnd = self._round
+        if rnd is None or rnd.state is not RoundState.ANNOUNCED:
+            return
+        alive = [r for r in rnd.asked if self._robots[r].alive]
+        if any(r not in rnd.done or rnd.received[r] < rnd.done[r] for r in alive):
+            return
+        for bid in rnd.bids.values():
+            robots = bid.plan.robots
+            if len(robots) == 2:
+                partner = next(r for r in robots if r != bid.sender)
+                if partner not in rnd.consents.get((bid.task_id, bid.sender), set()):
+                    return
+        out.append(CancelTimer(name=_deadline_timer(rnd.auction_id)))
+        self._clear_round(rnd, now, out)
 
     def _on_team_reply(self, msg: TeamReply, now: float, out: list[Action]) -> None:
         self._alive_sender(msg.sender)
@@ -987,6 +1026,7 @@ class Auctioneer:
                     objective=self.market.objective,
                     repricing=repricing,
                     improve_routes=self.market.improve_routes,
+                    swaps=len(tradable) <= self.market.swap_limit,
                 )
             )
         out.append(StartTimer(name=_trade_timer(trade.trade_id), at=trade.deadline))
@@ -1043,6 +1083,12 @@ class Auctioneer:
                 for p in self._quotes[r][0].insert
                 if p.task_id in holders and holders[p.task_id] != r
             }
+            swap = {
+                (r, p.give, p.take): p
+                for r in alive
+                for p in self._quotes[r][0].swap
+                if holders.get(p.give) == r and p.take in holders and holders[p.take] != r
+            }
             baseline = self._makespan() if self.market.objective == "makespan" else 0.0
             moves = choose_moves(
                 values,
@@ -1052,6 +1098,7 @@ class Auctioneer:
                 self.market.objective,
                 baseline,
                 self.market.trade_threshold,
+                swap,
             )
         out.append(
             Log(
@@ -1113,6 +1160,8 @@ class Auctioneer:
                 move.stage = "aborted"
                 return
             raise _Refuse("late_release_ack", f"the move of {msg.task_id!r} is {move.stage}")
+        trade = self._trades[msg.trade_id]
+        partner = None if move.move.swap_with is None else trade.moves[move.move.swap_with]
         if not msg.accepted:
             move.stage = "aborted"
             out.append(
@@ -1122,7 +1171,42 @@ class Auctioneer:
                     detail={"task": rec.task.id, "robot": msg.sender, "reason": msg.reason},
                 )
             )
+            if partner is not None and partner.stage == "released":
+                self._break_swap(partner, now, out)
             return
+        if partner is None:
+            self._award_move(move, msg.trade_id, now, out)
+            return
+        move.stage = "released"
+        if partner.stage == "aborted":
+            self._break_swap(move, now, out)
+        elif partner.stage == "released":
+            for half in sorted((move, partner), key=lambda m: m.move.task_id):
+                if half.seller_award.withdrawn_by not in ("", "traded"):
+                    self._break_swap(half, now, out)
+                else:
+                    self._award_move(half, msg.trade_id, now, out)
+
+    def _break_swap(self, move: _TradeMove, now: float, out: list[Action]) -> None:
+        """Half of a swap was released but the other half was not: the released task goes back
+        on the market (held by nobody, so by no two)."""
+        move.stage = "aborted"
+        rec = self._tasks[move.move.task_id]
+        if rec.award is move.seller_award and rec.state in HELD_TASK_STATES:
+            self._withdraw(
+                rec,
+                TaskEvent.REPORTED_FAILED,
+                cause="swap_broken",
+                detail=f"{move.move.seller} released it, the other half of the swap fell through",
+                now=now,
+                out=out,
+                counts_as_attempt=False,
+            )
+
+    def _award_move(self, move: _TradeMove, trade_id: str, now: float, out: list[Action]) -> None:
+        """The seller let go: award the task to the buyer (or re-auction it if the buyer is lost)."""
+        rec = self._tasks[move.move.task_id]
+        seller = move.move.seller
         buyer = move.move.buyer
         if not self._robots[buyer].alive:
             move.stage = "aborted"
@@ -1137,11 +1221,11 @@ class Auctioneer:
             )
             return
         move.seller_award.withdrawn_by = "traded"
-        rec.former_holders.add(msg.sender)
+        rec.former_holders.add(seller)
         quote = move.move.quote
         plan = PlanSummary(robots=(buyer,), start_time=quote.start_time, finish_time=quote.finish_time)
         award = _Award(
-            auction_id=msg.trade_id,
+            auction_id=trade_id,
             task_id=rec.task.id,
             plan=plan,
             price=quote.value,
@@ -1149,7 +1233,7 @@ class Auctioneer:
         )
         rec.award = move.award = award
         rec.awards += 1
-        rec.auction_id = msg.trade_id
+        rec.auction_id = trade_id
         rec.started.clear()
         rec.done.clear()
         move.stage = "award"
@@ -1158,11 +1242,11 @@ class Auctioneer:
             self._send(
                 buyer,
                 Award,
-                auction_id=msg.trade_id,
+                auction_id=trade_id,
                 task_id=rec.task.id,
                 plan=plan,
                 ack_deadline=now + self.market.ack_timeout,
-                bid_auction=None if move.bid_trade == msg.trade_id else move.bid_trade,
+                bid_auction=None if move.bid_trade == trade_id else move.bid_trade,
             )
         )
 
@@ -1202,11 +1286,14 @@ class Auctioneer:
         out.append(Log(level="info", event="traded", detail=dict(entry)))
 
     def _trade_ack_timeout(self, trade: _Trade, now: float, out: list[Action]) -> None:
+        for move in trade.moves.values():
+            if not move.resolved and move.stage == "release":
+                move.stage = "aborted"  # a late release is taken care of when its ack comes
         for task_id, move in trade.moves.items():
             if move.resolved:
                 continue
-            if move.stage == "release":
-                move.stage = "aborted"  # a late release is taken care of when its ack comes
+            if move.stage == "released":
+                self._break_swap(move, now, out)
                 continue
             self._withdraw(
                 self._tasks[task_id],

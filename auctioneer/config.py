@@ -41,7 +41,9 @@ class MarketConfig(BaseModel):
     - ``trading``: once no task is open, trade rounds move held, unstarted single-robot tasks
       between robots while that improves the team objective by more than ``trade_threshold``
       (s); ``improve_routes`` lets each robot re-order the unstarted, flexible part of its
-      schedule first; ``max_trade_rounds`` bounds the trade rounds of one quiet spell.
+      schedule first; ``max_trade_rounds`` bounds the trade rounds of one quiet spell; with at
+      most ``swap_limit`` tradable tasks robots also quote swaps (two tasks exchanged), whose
+      quotes grow with the square of the tasks.
     """
 
     model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
@@ -60,3 +62,4 @@ class MarketConfig(BaseModel):
     improve_routes: bool = True
     trade_threshold: float = Field(default=1e-3, ge=0.0, allow_inf_nan=False)
     max_trade_rounds: int = Field(default=1000, ge=0)
+    swap_limit: int = Field(default=40, ge=0)

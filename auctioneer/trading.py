@@ -31,7 +31,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass
 
-from protocol.messages import Objective, TradePrice
+from protocol.messages import Objective, SwapPrice, TradePrice
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -42,6 +42,8 @@ class Move:
     seller: str
     buyer: str
     quote: TradePrice
+    swap_with: str | None = None
+    """The task that goes the other way when the move is half of a swap."""
 
 
 def team_objective(values: Mapping[str, float], objective: Objective, baseline: float) -> tuple[float, float]:
@@ -66,13 +68,17 @@ def choose_moves(
     objective: Objective,
     baseline: float,
     threshold: float,
+    swap: Mapping[tuple[str, str, str], SwapPrice] | None = None,
 ) -> list[Move]:
     """The moves of one trade round.
 
     ``values``: robot -> value (s); ``release``: (robot, task) -> the robot's value without the
-    task; ``insert``: (robot, task) -> its quote with the task; ``holders``: task -> robot.
+    task; ``insert``: (robot, task) -> its quote with the task; ``holders``: task -> robot;
+    ``swap``: (robot, give, take) -> its quote for exchanging ``give`` for ``take`` (a swap of
+    ``a`` held by S and ``b`` held by B needs both robots' quotes and gives two moves).
     Deterministic: ties go to the smaller task id, then buyer id.
     """
+    swaps = dict(swap or {})
     current = dict(values)
     busy: set[str] = set()
     moves: list[Move] = []
@@ -96,6 +102,14 @@ def choose_moves(
                     continue
                 if best is None or (after, task_id, buyer) < (best[0], best[1], best[2]):
                     best = (after, task_id, buyer, quote)
+        best_swap = _best_swap(current, swaps, holders, busy, objective, baseline, threshold, before)
+        if best_swap is not None and (best is None or best_swap[0] < (best[0], best[1], best[2])):
+            _, there, back = best_swap
+            moves += [there, back]
+            current[there.seller] = back.quote.value
+            current[there.buyer] = there.quote.value
+            busy.update((there.seller, there.buyer))
+            continue
         if best is None:
             return moves
         _, task_id, buyer, quote = best
@@ -104,3 +118,45 @@ def choose_moves(
         current[seller] = release[(seller, task_id)]
         current[buyer] = quote.value
         busy.update((seller, buyer))
+
+
+def _best_swap(
+    current: Mapping[str, float],
+    swaps: Mapping[tuple[str, str, str], SwapPrice],
+    holders: Mapping[str, str],
+    busy: set[str],
+    objective: Objective,
+    baseline: float,
+    threshold: float,
+    before: tuple[float, float],
+) -> tuple[tuple[tuple[float, float], str, str], Move, Move] | None:
+    """The best improving exchange of two tasks between two free robots, as two moves."""
+    best: tuple[tuple[tuple[float, float], str, str], Move, Move] | None = None
+    for (seller, give, take), mine in sorted(swaps.items()):
+        buyer = holders.get(take)
+        if holders.get(give) != seller or buyer is None or buyer == seller:
+            continue
+        if seller in busy or buyer in busy or seller not in current or buyer not in current:
+            continue
+        theirs = swaps.get((buyer, take, give))
+        if theirs is None:
+            continue
+        trial = dict(current)
+        trial[seller], trial[buyer] = mine.value, theirs.value
+        after = team_objective(trial, objective, baseline)
+        if not improves(after, before, threshold):
+            continue
+        key = (after, give, buyer)
+        if best is not None and key >= best[0]:
+            continue
+        there = Move(task_id=give, seller=seller, buyer=buyer, quote=_as_price(give, theirs), swap_with=take)
+        back = Move(task_id=take, seller=buyer, buyer=seller, quote=_as_price(take, mine), swap_with=give)
+        best = (key, there, back)
+    return best
+
+
+def _as_price(task_id: str, swap: SwapPrice) -> TradePrice:
+    """A swap quote as the award of its ``take`` task needs it."""
+    return TradePrice(
+        task_id=task_id, value=swap.value, start_time=swap.start_time, finish_time=swap.finish_time
+    )

@@ -104,8 +104,7 @@ def encode(msg: Message) -> bytes:
     if len(data) > MAX_FRAME_BYTES:
         raise LocalProtocolError(
             "oversize_frame",
-            f"{msg.kind} message encodes to {len(data)} bytes, over the {MAX_FRAME_BYTES}-byte "
-            "frame limit",
+            f"{msg.kind} message encodes to {len(data)} bytes, over the {MAX_FRAME_BYTES}-byte frame limit",
         )
     return data
 
@@ -189,17 +188,13 @@ def _parse_json(data: bytes) -> Any:
     except _DuplicateKey as err:
         raise RemoteProtocolError("duplicate_key", f"key {str(err)!r} appears twice") from None
     except UnicodeDecodeError as err:
-        raise RemoteProtocolError(
-            "bad_json", f"frame is not UTF-8 text (byte {err.start})"
-        ) from None
+        raise RemoteProtocolError("bad_json", f"frame is not UTF-8 text (byte {err.start})") from None
     except json.JSONDecodeError as err:
         raise RemoteProtocolError(
             "bad_json", f"not JSON: {err.msg} at line {err.lineno} column {err.colno}"
         ) from None
     except (ValueError, RecursionError) as err:  # e.g. an integer of 5000 digits, deep nesting
-        raise RemoteProtocolError(
-            "bad_json", f"not acceptable JSON: {type(err).__name__}"
-        ) from None
+        raise RemoteProtocolError("bad_json", f"not acceptable JSON: {type(err).__name__}") from None
 
 
 def _check_version(obj: dict[str, Any]) -> None:
@@ -219,9 +214,7 @@ def _check_kind(obj: dict[str, Any]) -> None:
         raise RemoteProtocolError("missing_kind", "missing message field 'kind'")
     kind = obj["kind"]
     if not isinstance(kind, str):
-        raise RemoteProtocolError(
-            "unknown_kind", f"message 'kind' must be a string, got {_short(kind)}"
-        )
+        raise RemoteProtocolError("unknown_kind", f"message 'kind' must be a string, got {_short(kind)}")
     if kind not in MESSAGE_KINDS:
         raise RemoteProtocolError(
             "unknown_kind",

@@ -61,10 +61,7 @@ def auctioneer_inbox_key(swarm: str) -> str:
 
 def bid_key(swarm: str, auction_id: str, robot: str) -> str:
     """``meetmarket/<swarm>/auction/<auction_id>/bid/<robot>``: ``robot``'s bids in one auction."""
-    return (
-        f"{swarm_prefix(swarm)}/auction/{check_id('auction', auction_id)}"
-        f"/bid/{check_id('robot', robot)}"
-    )
+    return f"{swarm_prefix(swarm)}/auction/{check_id('auction', auction_id)}/bid/{check_id('robot', robot)}"
 
 
 def bid_pattern(swarm: str) -> str:
@@ -102,9 +99,7 @@ def robot_from_alive_key(swarm: str, key: str) -> str:
     key = str(key)
     robot = key[len(head) : -len(tail)] if key.startswith(head) and key.endswith(tail) else ""
     if not _ID.fullmatch(robot):
-        raise RemoteProtocolError(
-            "foreign_key", f"{key!r} is not a liveliness key of swarm {swarm!r}"
-        )
+        raise RemoteProtocolError("foreign_key", f"{key!r} is not a liveliness key of swarm {swarm!r}")
     return robot
 
 

@@ -17,7 +17,7 @@ from typing import Annotated, Literal
 from pydantic import BaseModel, ConfigDict, Field, TypeAdapter
 
 PROTOCOL_VERSION = 2
-"""2: standing bids (``CallForBids.repricing``, ``Award.bid_auction``) and trading
+"""2: standing bids (``CallForBids.repricing``, ``Award.bid_auction``, ``BidsDone``) and trading
 (``TradeCall``, ``TradeQuote``, ``Release``, ``ReleaseAck``).  Version 1 peers are refused."""
 KNOWN_PROTOCOL_VERSIONS: frozenset[int] = frozenset({2})
 
@@ -147,6 +147,17 @@ class Bid(_Envelope):
     plan: PlanSummary
 
 
+class BidsDone(_Envelope):
+    """The sender has sent every bid it will send in auction ``auction_id`` (its pair bids
+    included: every partner it invited answered).  When every robot asked to price has said so,
+    the auctioneer may clear before the deadline."""
+
+    kind: Literal["bids_done"] = "bids_done"
+    auction_id: Identifier
+    bids: int = Field(ge=0)
+    """How many bids it sent in the auction (bids travel on other keys and may arrive later)."""
+
+
 class TeamInvite(_Envelope):
     """The sender asks ``partner`` to bid with it on ``task_id``."""
 
@@ -236,6 +247,8 @@ class TradeCall(_Envelope):
     objective: Objective = "makespan"
     repricing: tuple[Identifier, ...] = ()
     improve_routes: bool = True
+    swaps: bool = False
+    """Also quote swaps: giving up each task held for each task held by another robot."""
 
 
 class TradePrice(_Frozen):
@@ -248,17 +261,30 @@ class TradePrice(_Frozen):
     finish_time: NonNegative
 
 
+class SwapPrice(_Frozen):
+    """A robot's objective ``value`` (s) if it gave up ``give`` and took on ``take`` (inserted at
+    the best place once ``give`` is gone), and when ``take``'s leg would start and finish (s)."""
+
+    give: Identifier
+    take: Identifier
+    value: NonNegative
+    start_time: NonNegative
+    finish_time: NonNegative
+
+
 class TradeQuote(_Envelope):
     """A robot's answer to a ``TradeCall``.  ``value`` is its objective now (``makespan``: its
     schedule end; ``total-time``: the sum of its unfinished tasks' finish times, s); ``release``:
     its value without each task it holds and could give up; ``insert``: its value with each task
-    it could take on (inserted at the best place)."""
+    it could take on (inserted at the best place); ``swap``: its value after each exchange of a
+    task it holds for one another robot holds (when the call asked for swaps)."""
 
     kind: Literal["trade_quote"] = "trade_quote"
     trade_id: Identifier
     value: NonNegative
     release: tuple[TradePrice, ...] = ()
     insert: tuple[TradePrice, ...] = ()
+    swap: tuple[SwapPrice, ...] = ()
 
 
 class Release(_Envelope):
@@ -285,6 +311,7 @@ Message = Annotated[
     RobotState
     | CallForBids
     | Bid
+    | BidsDone
     | TeamInvite
     | TeamReply
     | Award
@@ -301,6 +328,7 @@ MESSAGE_ADAPTER: TypeAdapter[
     RobotState
     | CallForBids
     | Bid
+    | BidsDone
     | TeamInvite
     | TeamReply
     | Award

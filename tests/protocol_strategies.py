@@ -14,6 +14,7 @@ from protocol.messages import (
     Award,
     AwardAck,
     Bid,
+    BidsDone,
     CallForBids,
     CancelTask,
     Message,
@@ -23,6 +24,7 @@ from protocol.messages import (
     ReleaseAck,
     RendezvousTask,
     RobotState,
+    SwapPrice,
     TaskProgress,
     TeamInvite,
     TeamReply,
@@ -118,6 +120,7 @@ def messages(
             repricing=st.lists(rid, max_size=3).map(tuple),
         ),
         "bid": st.builds(Bid, **env, auction_id=aid, task_id=tid, price=NONNEG, plan=plans(robots)),
+        "bids_done": st.builds(BidsDone, **env, auction_id=aid, bids=st.integers(0, 1000)),
         "team_invite": st.builds(TeamInvite, **env, auction_id=aid, task_id=tid, partner=rid),
         "team_reply": st.builds(
             TeamReply,
@@ -165,6 +168,7 @@ def messages(
             objective=st.sampled_from(["makespan", "total-time"]),
             repricing=st.lists(rid, max_size=3).map(tuple),
             improve_routes=st.booleans(),
+            swaps=st.booleans(),
         ),
         "trade_quote": st.builds(
             TradeQuote,
@@ -173,6 +177,10 @@ def messages(
             value=NONNEG,
             release=st.lists(_trade_prices(tid), max_size=3).map(tuple),
             insert=st.lists(_trade_prices(tid), max_size=3).map(tuple),
+            swap=st.lists(
+                st.builds(SwapPrice, give=tid, take=tid, value=NONNEG, start_time=NONNEG, finish_time=NONNEG),
+                max_size=2,
+            ).map(tuple),
         ),
         "release": st.builds(Release, **env, trade_id=aid, task_id=tid, buyer=rid),
         "release_ack": st.builds(
@@ -205,6 +213,7 @@ EXAMPLES: dict[str, Message] = {
         repricing=("r2",),
     ),
     "bid": Bid(**_ENV, sender="r1", auction_id="a1", task_id="b1", price=9.25, plan=_PAIR_PLAN),
+    "bids_done": BidsDone(**_ENV, sender="r1", auction_id="a1", bids=3),
     "team_invite": TeamInvite(**_ENV, sender="r1", auction_id="a1", task_id="b1", partner="r2"),
     "team_reply": TeamReply(
         **_ENV,
@@ -253,6 +262,7 @@ EXAMPLES: dict[str, Message] = {
         trade_id="t1",
         value=20.5,
         insert=(TradePrice(task_id="v1", value=31.0, start_time=20.5, finish_time=31.0),),
+        swap=(SwapPrice(give="v2", take="v1", value=25.0, start_time=20.5, finish_time=25.0),),
     ),
     "release": Release(**_ENV, sender="auctioneer", trade_id="t1", task_id="v1", buyer="r2"),
     "release_ack": ReleaseAck(**_ENV, sender="r1", trade_id="t1", task_id="v1", accepted=True),

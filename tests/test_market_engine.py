@@ -139,6 +139,9 @@ def _run(scenario: Scenario, shuffle: int | None = None) -> SimResult:
             return loop._seq
 
         loop._push = push  # type: ignore[method-assign]
+    for robot in scenario.robots:
+        if robot.fail_at is not None:
+            loop.schedule_peer(robot.id, robot.fail_at, lost=True)
     loop.start(order=[AUCTIONEER_ID, *scenario.robot_ids])
     finished = loop.run(until=lambda: bool(auctioneer.finished), horizon=scenario.sim.horizon)
     return Result(

@@ -30,6 +30,9 @@ PINNED: dict[str, bytes] = {
         b'"task_id":"b1","price":9.25,"plan":{"robots":["r1","r2"],"start_time":1.5,'
         b'"finish_time":9.25,"meet_point":[4.0,2.5],"meet_time":3.0}}'
     ),
+    "bids_done": (
+        b'{"v":2,"swarm":"s1","sender":"r1","msg_id":"m7","kind":"bids_done","auction_id":"a1","bids":3}'
+    ),
     "team_invite": (
         b'{"v":2,"swarm":"s1","sender":"r1","msg_id":"m7","kind":"team_invite",'
         b'"auction_id":"a1","task_id":"b1","partner":"r2"}'
@@ -63,12 +66,13 @@ PINNED: dict[str, bytes] = {
         b'{"v":2,"swarm":"s1","sender":"auctioneer","msg_id":"m7","kind":"trade_call",'
         b'"trade_id":"t1","tasks":[{"kind":"visit","id":"v1","location":[12.0,3.0],'
         b'"service_time":1.0,"release_at":0.0}],"holders":["r1"],"deadline":0.2,'
-        b'"objective":"makespan","repricing":[],"improve_routes":true}'
+        b'"objective":"makespan","repricing":[],"improve_routes":true,"swaps":false}'
     ),
     "trade_quote": (
         b'{"v":2,"swarm":"s1","sender":"r2","msg_id":"m7","kind":"trade_quote","trade_id":"t1",'
         b'"value":20.5,"release":[],"insert":[{"task_id":"v1","value":31.0,"start_time":20.5,'
-        b'"finish_time":31.0}]}'
+        b'"finish_time":31.0}],"swap":[{"give":"v2","take":"v1","value":25.0,"start_time":20.5,'
+        b'"finish_time":25.0}]}'
     ),
     "release": (
         b'{"v":2,"swarm":"s1","sender":"auctioneer","msg_id":"m7","kind":"release",'

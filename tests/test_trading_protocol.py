@@ -8,8 +8,8 @@ from typing import Any
 
 from auctioneer.lifecycle import TaskState
 from protocol.actions import PeerLost
-from protocol.messages import ReleaseAck, TradePrice, TradeQuote
-from tests.auctioneer_harness import SWARM, Market, logs, refusals, sends, visit
+from protocol.messages import BidsDone, ReleaseAck, TradePrice, TradeQuote
+from tests.auctioneer_harness import SWARM, Market, logs, refusals, rendezvous, sends, visit
 
 TRADING = {"standing_bids": True, "multi_award": True, "trading": True, "bid_window": 0.0}
 
@@ -177,3 +177,51 @@ def test_no_trade_when_nothing_improves() -> None:
     out += quote(m, "r2", "t1", 0.0, insert={"v2": 12.0})
     assert sends(out, "release") == []
     assert logs(out, "trade_cleared")[0].detail["moves"] == []
+
+
+# --------------------------------------------------------------------------- early clearing
+
+
+def bids_done(m: Market, robot: str, bids: int = 1) -> list[Any]:
+    return m.deliver(BidsDone(swarm=SWARM, sender=robot, msg_id=m.msg_id(), auction_id=m.auction, bids=bids))
+
+
+def test_a_round_clears_once_every_robot_asked_sent_its_bids() -> None:
+    m = Market([visit("v1")], bid_window=5.0)
+    m.join("r1", "r2")
+    m.bid("r1", "v1", 4.0)
+    assert sends(bids_done(m, "r1"), "award") == []  # r2 may still bid
+    m.bid("r2", "v1", 3.0)
+    out = bids_done(m, "r2")
+    (award,) = sends(out, "award")
+    assert award.to == "r2" and m.now == 0.0  # long before the 5 s deadline
+    assert "deadline" not in " ".join(m.timers)
+
+
+def test_no_early_clearing_while_a_pair_bid_waits_for_its_consent() -> None:
+    m = Market([rendezvous("m1")], bid_window=5.0)
+    m.join("r1", "r2")
+    m.bid("r1", "m1", 4.0, team=("r1", "r2"))
+    bids_done(m, "r1")
+    assert sends(bids_done(m, "r2", bids=0), "award") == []  # r2's consent has not arrived
+    out = m.reply("r2", "r1", "m1")
+    assert sorted(s.to for s in sends(out, "award")) == ["r1", "r2"]
+
+
+def test_a_done_that_overtook_its_bids_waits_for_them() -> None:
+    m = Market([visit("v1")], bid_window=5.0)
+    m.join("r1", "r2")
+    bids_done(m, "r2", bids=0)
+    assert sends(bids_done(m, "r1", bids=2), "award") == []  # r1's two bids are still on the way
+    m.bid("r1", "v1", 4.0)
+    (award,) = sends(m.bid("r1", "v1", 5.0), "award")  # the second (a refused duplicate) counts too
+    assert award.to == "r1"
+
+
+def test_a_lost_robot_does_not_hold_up_early_clearing() -> None:
+    m = Market([visit("v1")], bid_window=5.0)
+    m.join("r1", "r2")
+    m.bid("r1", "v1", 4.0)
+    bids_done(m, "r1")
+    out = m.event(PeerLost(robot="r2"))
+    assert [s.to for s in sends(out, "award")] == ["r1"]
