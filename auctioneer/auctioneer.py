@@ -643,7 +643,7 @@ class Auctioneer:
 
     def _start_round(self, now: float, out: list[Action]) -> None:
         task_ids = tuple(tid for tid, rec in self._tasks.items() if rec.state is TaskState.OPEN)
-        repricing = self._repricing(task_ids)
+        repricing = self._repricing(task_ids, now + self.market.bid_window)
         number = len(self._rounds) + 1
         rnd = _Round(
             auction_id=f"a{number}",
@@ -685,10 +685,15 @@ class Auctioneer:
             )
         )
 
-    def _repricing(self, task_ids: tuple[str, ...]) -> tuple[str, ...]:
+    def _repricing(self, task_ids: tuple[str, ...], clears_at: float) -> tuple[str, ...]:
         """Who prices in the next round: ``()`` (everybody, the book starts afresh) unless bids
         stand, every open task was in the last full call and some robots' schedules changed;
-        then just those robots (their standing bids are dropped)."""
+        then just those robots (their standing bids are dropped).  A pair's plan has a fixed
+        meeting: a standing pair bid that would start before the round clears (at
+        ``clears_at``, s) is stale too (live rounds take market time)."""
+        for (_, team), (bid, _) in self._book.items():
+            if len(team) == 2 and bid.plan.start_time < clears_at - 1e-6:
+                self._stale.update(team)
         stale = tuple(sorted(r for r in self._stale if self._robots[r].alive))
         full = (
             not self.market.standing_bids
@@ -953,8 +958,8 @@ class Auctioneer:
 
     def _winners(self, candidates: list[Candidate]) -> list[Candidate]:
         current = self._current_objective()
-        if self.market.clearing == "combinatorial":
-            return clear(candidates, self.market.objective, "combinatorial", current)
+        if self.market.clearing != "sequential":
+            return clear(candidates, self.market.objective, self.market.clearing, current)
         if self.market.multi_award:
             return standing_awards(candidates, self.market.objective, current)
         return clear_sequential(candidates, self.market.objective, current)

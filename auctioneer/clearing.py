@@ -114,12 +114,35 @@ def clear_combinatorial(
     return [pool[i] for i in np.flatnonzero(chosen)]
 
 
+def clear_regret(candidates: Iterable[Candidate], objective: Objective, current: float) -> list[Candidate]:
+    """Regret clearing: award the task that would lose most by waiting — the largest gap (s)
+    between the team objective after its best and after its second-best bid (infinite with one
+    bid) — to its best bid; ties by the best bid's SSI order.  ``[]`` when there is no candidate.
+
+    The gap is what the team risks if another task is awarded first and takes this task's best
+    robot (Zheng, Koenig, Tovey, "Improving sequential single-item auctions", IROS 2006)."""
+    by_task: dict[str, list[tuple[tuple[float, float, str, tuple[str, ...]], Candidate]]] = {}
+    for c in candidates:
+        by_task.setdefault(c.task_id, []).append((ranking_key(c, objective, current), c))
+    best: tuple[float, tuple[float, float, str, tuple[str, ...]], Candidate] | None = None
+    for ranked in by_task.values():
+        ranked.sort(key=lambda item: item[0])
+        first_key, first = ranked[0]
+        regret = ranked[1][0][0] - first_key[0] if len(ranked) > 1 else float("inf")
+        # the largest regret first; among equal regrets SSI's order
+        if best is None or (-regret, first_key) < (-best[0], best[1]):
+            best = (regret, first_key, first)
+    return [] if best is None else [best[2]]
+
+
 def clear(
     candidates: Iterable[Candidate], objective: Objective, clearing: Clearing, current: float
 ) -> list[Candidate]:
-    """Dispatch to :func:`clear_sequential` or :func:`clear_combinatorial`."""
+    """Dispatch to :func:`clear_sequential`, :func:`clear_combinatorial` or :func:`clear_regret`."""
     if clearing == "sequential":
         return clear_sequential(candidates, objective, current)
+    if clearing == "regret":
+        return clear_regret(candidates, objective, current)
     return clear_combinatorial(candidates, objective, current)
 
 

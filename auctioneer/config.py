@@ -8,7 +8,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from protocol.messages import Objective
 
-Clearing = Literal["sequential", "combinatorial"]
+Clearing = Literal["sequential", "combinatorial", "regret"]
 
 
 class MarketConfig(BaseModel):
@@ -18,8 +18,9 @@ class MarketConfig(BaseModel):
 
     - ``objective``: ``makespan`` (MiniMax: the latest finish) or ``total-time`` (MiniSum: the sum
       of the tasks' finish times).
-    - ``clearing``: ``sequential`` (SSI: one award per round) or ``combinatorial`` (a set of
-      awards per round, chosen exactly by a set-packing MILP).
+    - ``clearing``: ``sequential`` (SSI: one award per round, or several with ``multi_award``),
+      ``combinatorial`` (a set of awards per round, chosen exactly by a set-packing MILP) or
+      ``regret`` (one award per round: the task whose best bid beats its second best by most).
     - ``team_bids``: whether pair bids are allowed (without them push tasks with
       ``solo_speed = 0`` and rendezvous tasks cannot be done and fail at once).
     - ``bid_window``: how long a call for bids stays open (0 suits the simulator, where messages

@@ -19,7 +19,7 @@ settings.  The shape is fixed by issue 4 (keys may be added, never renamed)::
     location = [12, 3]
     [market]
     objective = "makespan"           # makespan | total-time
-    clearing = "sequential"          # sequential | combinatorial
+    clearing = "sequential"          # sequential | combinatorial | regret
     team_bids = true
     bid_window = 0.2                 # seconds of wall time per round in live runs
 
@@ -189,7 +189,7 @@ class MarketSpec(_Spec):
     """How the market runs.  ``bid_window``/``ack_timeout`` are wall seconds in live runs."""
 
     objective: Literal["makespan", "total-time"] = "makespan"
-    clearing: Literal["sequential", "combinatorial"] = "sequential"
+    clearing: Literal["sequential", "combinatorial", "regret"] = "sequential"
     team_bids: Flag = True
     bid_window: Positive = 0.2
     ack_timeout: Positive = 1.0

@@ -29,11 +29,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--plot", metavar="FILE", help="draw routes and meet points to this PNG")
     parser.add_argument("--log", metavar="FILE", help="write the event log (JSON lines) here")
     parser.add_argument(
-        "--clearing", choices=("sequential", "combinatorial"), help="override [market] clearing"
+        "--clearing", choices=("sequential", "combinatorial", "regret"), help="override [market] clearing"
     )
-    parser.add_argument(
-        "--objective", choices=("makespan", "total-time"), help="override [market] objective"
-    )
+    parser.add_argument("--objective", choices=("makespan", "total-time"), help="override [market] objective")
     parser.add_argument(
         "--team-bids",
         action=argparse.BooleanOptionalAction,

@@ -19,7 +19,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from auctioneer.bid_book import standing_awards
-from auctioneer.clearing import Candidate, clear_sequential
+from auctioneer.clearing import Candidate, clear_regret, clear_sequential
 from launch_scripts.generate import generate_scenario
 from launch_scripts.scenario import Scenario, scenario_from_dict
 from launch_scripts.sim import AUCTIONEER_ID, DELIVER, EventLoop, SimResult, _Entry, build_machines
@@ -279,3 +279,31 @@ def test_pairs_of_tasks_are_never_traded() -> None:
     pair_tasks = {t["id"] for t in result.results["tasks"] if len(t["team"]) == 2}
     assert pair_tasks
     assert not pair_tasks & {t["task"] for t in result.results["trades"]}
+
+
+# --------------------------------------------------------------------------- regret clearing
+
+
+def test_regret_clearing_awards_the_task_with_the_largest_gap_first() -> None:
+    pool = [
+        Candidate(task_id="a", robots=("r1",), price=1.0),
+        Candidate(task_id="a", robots=("r2",), price=1.5),  # gap 0.5
+        Candidate(task_id="b", robots=("r1",), price=2.0),
+        Candidate(task_id="b", robots=("r2",), price=9.0),  # gap 7: b goes first, to r1
+    ]
+    assert [(c.task_id, c.robots) for c in clear_regret(pool, "total-time", 0.0)] == [("b", ("r1",))]
+    assert clear_sequential(pool, "total-time", 0.0)[0].task_id == "a"  # SSI would take a
+    only = [*pool, Candidate(task_id="c", robots=("r3",), price=30.0)]  # one bid: infinite regret
+    assert [c.task_id for c in clear_regret(only, "total-time", 0.0)] == ["c"]
+    assert clear_regret([], "makespan", 0.0) == []
+
+
+@pytest.mark.parametrize("objective", ["makespan", "total-time"])
+def test_regret_clearing_finishes_every_task(objective: str) -> None:
+    for scenario in (
+        _visit_only(2, 3, 8, objective=objective),
+        generate_scenario(3, 3, 5, objective=objective),
+    ):
+        result = _run(scenario.with_market(clearing="regret"))
+        assert result.finished and all(t["status"] == "done" for t in result.results["tasks"])
+        assert route_problems(scenario, result.results) == []

@@ -225,3 +225,18 @@ def test_a_lost_robot_does_not_hold_up_early_clearing() -> None:
     bids_done(m, "r1")
     out = m.event(PeerLost(robot="r2"))
     assert [s.to for s in sends(out, "award")] == ["r1"]
+
+
+def test_a_standing_pair_bid_whose_meeting_would_be_past_is_priced_again() -> None:
+    tasks = [visit("v1"), visit("v2"), rendezvous("m1")]
+    m = Market(tasks, robots=("r1", "r2", "r3"), **{**TRADING, "bid_window": 1.0})
+    m.join("r1", "r2", "r3")
+    m.bid("r1", "v1", 1.0)
+    m.bid("r1", "v2", 2.0)  # stale once r1 has v1: the round stops there
+    m.bid("r2", "m1", 5.0, team=("r2", "r3"), start=1.5)  # its meeting plan starts at 1.5 s
+    m.reply("r3", "r2", "m1")
+    auction = m.auction
+    m.fire("deadline")  # at 1 s: v1 to r1; the pair bid of r2 and r3 stands
+    (call,) = sends(m.ack("r1", "v1", auction=auction), "call_for_bids")
+    # the next round clears at 2 s, after the pair's plan would have started: r2 and r3 re-price
+    assert call.message.repricing == ("r1", "r2", "r3")

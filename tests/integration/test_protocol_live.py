@@ -62,6 +62,10 @@ location = [9, 8]
 team_bids = false
 bid_window = 1.0
 ack_timeout = 3.0
+# the scripted peer below plays one award per round and re-bids every round
+standing_bids = false
+multi_award = false
+trading = false
 """
 POSITIONS = {"r1": (1.0, 1.0), "r2": (9.0, 9.0)}
 
