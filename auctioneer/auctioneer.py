@@ -1398,6 +1398,7 @@ class Auctioneer:
         award = rec.award
         assert award is not None
         award.withdrawn_by = cause
+        self._need_full_call = True  # the book dropped its bids for the task when it was awarded
         robots = award.plan.robots
         rec.former_holders.update(robots)
         self._move(rec, event, out)

@@ -240,3 +240,16 @@ def test_a_standing_pair_bid_whose_meeting_would_be_past_is_priced_again() -> No
     (call,) = sends(m.ack("r1", "v1", auction=auction), "call_for_bids")
     # the next round clears at 2 s, after the pair's plan would have started: r2 and r3 re-price
     assert call.message.repricing == ("r1", "r2", "r3")
+
+
+def test_a_task_back_on_the_market_is_priced_by_everyone_again() -> None:
+    m = Market([visit("v1"), visit("v2")], **TRADING)
+    m.join("r1", "r2")
+    m.bid("r1", "v1", 1.0)
+    m.bid("r1", "v2", 2.0)
+    m.bid("r2", "v1", 3.0)  # dropped from the book once v1 is awarded
+    auction = m.auction
+    m.fire("deadline")
+    (call,) = sends(m.ack("r1", "v1", accepted=False, auction=auction, reason="no"), "call_for_bids")
+    assert call.message.repricing == ()  # a full call: r2's bid for v1 is gone
+    assert {t.id for t in call.message.tasks} == {"v1", "v2"}
