@@ -98,6 +98,9 @@ they would only upset the MILP's numerics."""
 
 JOIN_TIMER = "join"
 
+_MISSED_BIDS = frozenset({"late_bid", "closed_auction", "late_team_reply", "pair_without_consent"})
+"""Refusals after which the sender's (and its partner's) standing bids are incomplete."""
+
 
 def _deadline_timer(auction_id: str) -> str:
     return f"deadline:{auction_id}"
@@ -896,6 +899,7 @@ class Auctioneer:
                 rec.idle_rounds = 0
                 continue
             rec.idle_rounds += 1
+            self._need_full_call = True  # whoever could bid for it prices again
             self._move(rec, TaskEvent.IDLE_ROUND, out)
             if rec.idle_rounds >= self.market.max_idle_rounds:
                 self._fail(rec, f"no valid bid in {rec.idle_rounds} consecutive auction rounds", out)
@@ -1589,6 +1593,12 @@ class Auctioneer:
 
     def _refuse(self, event: Event, reason: str, detail: str, out: list[Action]) -> None:
         self._refusals[reason] += 1
+        if reason in _MISSED_BIDS and isinstance(event, Bid | TeamReply):
+            # its bids (or its consent to a pair's) did not make it into the book: it prices again
+            team = event.plan.robots if isinstance(event, Bid) else (event.inviter,)
+            for robot_id in (event.sender, *team):
+                if robot_id in self._robots:
+                    self._stale.add(robot_id)
         if isinstance(event, Rejected):
             kind, sender, msg_id = "frame", event.sender_hint, ""
         elif isinstance(event, TimerFired | PeerJoined | PeerLost):

@@ -253,3 +253,25 @@ def test_a_task_back_on_the_market_is_priced_by_everyone_again() -> None:
     (call,) = sends(m.ack("r1", "v1", accepted=False, auction=auction, reason="no"), "call_for_bids")
     assert call.message.repricing == ()  # a full call: r2's bid for v1 is gone
     assert {t.id for t in call.message.tasks} == {"v1", "v2"}
+
+
+def test_a_late_bidder_prices_again_in_the_next_round() -> None:
+    m = Market([visit("v1"), visit("v2")], **{**TRADING, "bid_window": 1.0})
+    m.join("r1", "r2")
+    m.bid("r1", "v1", 1.0)
+    m.bid("r1", "v2", 2.0)
+    auction = m.auction
+    m.fire("deadline")
+    assert refusals(m.bid("r2", "v2", 1.5, auction=auction, at=1.5)) == ["late_bid"]
+    (call,) = sends(m.ack("r1", "v1", auction=auction), "call_for_bids")
+    assert call.message.repricing == ("r1", "r2")  # r2's bid never made it into the book
+
+
+def test_a_task_without_a_valid_bid_gets_a_full_call() -> None:
+    m = Market([visit("v1"), visit("v2")], **{**TRADING, "bid_window": 1.0})
+    m.join("r1", "r2")
+    m.bid("r1", "v1", 1.0)  # nobody bids for v2
+    auction = m.auction
+    m.fire("deadline")
+    (call,) = sends(m.ack("r1", "v1", auction=auction), "call_for_bids")
+    assert call.message.repricing == ()
