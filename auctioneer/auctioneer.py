@@ -37,7 +37,8 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from auctioneer.clearing import Candidate, clear
+from auctioneer.bid_book import standing_awards
+from auctioneer.clearing import Candidate, clear, clear_sequential
 from auctioneer.config import MarketConfig
 from auctioneer.lifecycle import (
     HELD_TASK_STATES,
@@ -51,6 +52,7 @@ from auctioneer.lifecycle import (
     next_task_state,
 )
 from auctioneer.results import MarketResults
+from auctioneer.trading import Move, choose_moves
 from protocol.actions import (
     BROADCAST,
     Action,
@@ -71,12 +73,17 @@ from protocol.messages import (
     Award,
     AwardAck,
     Bid,
+    BidsDone,
     CallForBids,
     CancelTask,
     PlanSummary,
+    Release,
+    ReleaseAck,
     RobotState,
     TaskProgress,
     TeamReply,
+    TradeCall,
+    TradeQuote,
 )
 from protocol.tasks import WireTask
 
@@ -90,6 +97,9 @@ they would only upset the MILP's numerics."""
 
 JOIN_TIMER = "join"
 
+_MISSED_BIDS = frozenset({"late_bid", "closed_auction", "late_team_reply", "pair_without_consent"})
+"""Refusals after which the sender's (and its partner's) standing bids are incomplete."""
+
 
 def _deadline_timer(auction_id: str) -> str:
     return f"deadline:{auction_id}"
@@ -97,6 +107,14 @@ def _deadline_timer(auction_id: str) -> str:
 
 def _ack_timer(auction_id: str) -> str:
     return f"acks:{auction_id}"
+
+
+def _trade_timer(trade_id: str) -> str:
+    return f"trade:{trade_id}"
+
+
+def _trade_ack_timer(trade_id: str) -> str:
+    return f"tacks:{trade_id}"
 
 
 def _release_timer(task_id: str) -> str:
@@ -190,12 +208,54 @@ class _Round:
     number: int
     deadline: float
     task_ids: tuple[str, ...]
+    repricing: tuple[str, ...] = ()
+    """Standing bids: the robots asked to price in this round (empty: every robot)."""
+    asked: frozenset[str] = frozenset()
+    """Robots whose ``BidsDone`` lets the round clear before its deadline."""
+    done: dict[str, int] = field(default_factory=dict)
+    """robot -> the number of bids its ``BidsDone`` says it sent."""
+    received: Counter[str] = field(default_factory=Counter)
+    """robot -> bids that arrived from it in time (refused ones too)."""
     state: RoundState = RoundState.ANNOUNCED
     bids: dict[tuple[str, tuple[str, ...]], Bid] = field(default_factory=dict)
     consents: dict[tuple[str, str], set[str]] = field(default_factory=dict)
     """(task, inviter) -> partners whose TeamReply(consent=True) the auctioneer saw."""
     declined: dict[tuple[str, str], set[str]] = field(default_factory=dict)
     awards: dict[str, _Award] = field(default_factory=dict)
+
+
+@dataclass(slots=True)
+class _TradeMove:
+    """One move of a trade round: release by the seller, then the award to the buyer."""
+
+    move: Move
+    seller_award: _Award
+    bid_trade: str
+    """The trade round whose quote of the buyer the move uses (a standing quote's may be older)."""
+    stage: str = "release"
+    """``release`` (asked the seller) -> [``released``: half of a swap whose other half has not
+    been released yet] -> ``award`` (awarded the buyer) -> ``done`` | ``aborted``."""
+    award: _Award | None = None
+
+    @property
+    def resolved(self) -> bool:
+        if self.stage in ("done", "aborted"):
+            return True
+        if self.stage == "award":
+            return self.award is not None and self.award.withdrawn
+        return self.seller_award.withdrawn
+
+
+@dataclass(slots=True)
+class _Trade:
+    trade_id: str
+    deadline: float
+    tasks: tuple[str, ...]
+    asked: tuple[str, ...]
+    answered: set[str] = field(default_factory=set)
+    moves: dict[str, _TradeMove] = field(default_factory=dict)
+    state: str = "quoting"
+    """``quoting`` -> ``moving`` -> ``closed``."""
 
 
 class Auctioneer:
@@ -247,6 +307,23 @@ class Auctioneer:
         self._reauctions: list[dict[str, Any]] = []
         self._segments: dict[str, list[tuple[TimedPoint, ...]]] = {}
         self._finish_logged = False
+        # standing bids (see auctioneer.bid_book)
+        self._book: dict[tuple[str, tuple[str, ...]], tuple[Bid, str]] = {}
+        """(task, sorted robots) -> (bid, the auction it answered)."""
+        self._book_tasks: set[str] = set()
+        """Tasks every robot was asked to price in the last full call."""
+        self._stale: set[str] = set()
+        """Robots whose schedules changed since they last priced (their bids are dropped)."""
+        self._need_full_call = True
+        # trading (see auctioneer.trading)
+        self._trades: dict[str, _Trade] = {}
+        self._trade: _Trade | None = None
+        self._quotes: dict[str, tuple[TradeQuote, frozenset[str]]] = {}
+        """robot -> (its standing quote, the tasks of the call it answered)."""
+        self._quote_stale: set[str] = set()
+        self._trade_dirty = False
+        self._quiet_trade_rounds = 0
+        self._traded: list[dict[str, Any]] = []
 
     # ------------------------------------------------------------------ public view
 
@@ -352,8 +429,18 @@ class Auctioneer:
                 self._on_bid(event, now, out)
             elif isinstance(event, TeamReply):
                 self._on_team_reply(event, now, out)
+                self._maybe_clear_early(now, out)
+            elif isinstance(event, BidsDone):
+                self._on_bids_done(event, now, out)
             elif isinstance(event, AwardAck):
-                self._on_ack(event, now, out)
+                if event.auction_id in self._trades:
+                    self._on_trade_ack(event, now, out)
+                else:
+                    self._on_ack(event, now, out)
+            elif isinstance(event, TradeQuote):
+                self._on_trade_quote(event, now, out)
+            elif isinstance(event, ReleaseAck):
+                self._on_release_ack(event, now, out)
             elif isinstance(event, TaskProgress):
                 self._on_progress(event, now, out)
             else:
@@ -379,6 +466,7 @@ class Auctioneer:
         if first:
             robot.joined_at = now
             robot.start_position = msg.position
+            self._need_full_call = True  # a newcomer has no bids in the book
             out.append(
                 Log(
                     level="info",
@@ -404,6 +492,7 @@ class Auctioneer:
     def _rejoin(self, robot: _Robot, now: float, out: list[Action]) -> None:
         """A lost robot is back: it may still hold tasks that were re-auctioned; drop them."""
         robot.lost_at = None
+        self._need_full_call = True  # its bids were dropped while it was lost
         for task_id in sorted(robot.orphaned):
             out.append(
                 self._send(robot.id, CancelTask, task_id=task_id, reason="re-auctioned after you were lost")
@@ -450,6 +539,7 @@ class Auctioneer:
                 out=out,
                 counts_as_attempt=False,
             )
+        self._maybe_clear_early(now, out)  # a lost robot's bids are not awaited
 
     # ------------------------------------------------------------------ the market
 
@@ -479,6 +569,13 @@ class Auctioneer:
                 out.append(Log(level="info", event="task_released", detail={"task": arg}))
         elif kind == "cancel" and arg in self._tasks:
             self._cancel(self._tasks[arg], now, out)
+        elif kind == "trade" and self._trade is not None and self._trade.trade_id == arg:
+            if self._trade.state == "quoting":
+                self._clear_trade(self._trade, now, out)
+        elif kind == "tacks" and self._trade is not None and self._trade.trade_id == arg:
+            self._trade_ack_timeout(self._trade, now, out)
+        elif kind in ("trade", "tacks"):
+            pass  # a stale timer of an earlier trade round
         elif kind in ("deadline", "acks"):
             pass  # a stale timer of an earlier round
         else:
@@ -494,12 +591,20 @@ class Auctioneer:
         ):
             out.append(CancelTimer(name=_ack_timer(rnd.auction_id)))
             self._move_round(rnd, RoundEvent.SETTLED, out)
+        self._maybe_clear_early(now, out)
+        trade = self._trade
+        if trade is not None and trade.state == "moving" and all(m.resolved for m in trade.moves.values()):
+            self._close_trade(trade, out)
         if self._market_open:
             self._give_up_impossible(out)
-            if (rnd is None or rnd.state is RoundState.CLOSED) and any(
-                r.state is TaskState.OPEN for r in self._tasks.values()
-            ):
+            idle = (rnd is None or rnd.state is RoundState.CLOSED) and (
+                trade is None or trade.state == "closed"
+            )
+            if idle and any(r.state is TaskState.OPEN for r in self._tasks.values()):
+                self._quiet_trade_rounds = 0
                 self._start_round(now, out)
+            elif idle and self._trade_dirty and self.market.trading:
+                self._start_trade(now, out)
         if self.finished and not self._finish_logged:
             self._finish_logged = True
             out.append(
@@ -532,12 +637,15 @@ class Auctioneer:
 
     def _start_round(self, now: float, out: list[Action]) -> None:
         task_ids = tuple(tid for tid, rec in self._tasks.items() if rec.state is TaskState.OPEN)
+        repricing = self._repricing(task_ids, now + self.market.bid_window)
         number = len(self._rounds) + 1
         rnd = _Round(
             auction_id=f"a{number}",
             number=number,
             deadline=now + self.market.bid_window,
             task_ids=task_ids,
+            repricing=repricing,
+            asked=frozenset(repricing or self.alive_robots),
         )
         self._round = self._rounds[rnd.auction_id] = rnd
         for tid in task_ids:
@@ -553,6 +661,7 @@ class Auctioneer:
                 objective=self.market.objective,
                 team_bids=self.market.team_bids,
                 robots=self.alive_robots,
+                repricing=repricing,
             )
         )
         out.append(StartTimer(name=_deadline_timer(rnd.auction_id), at=rnd.deadline))
@@ -560,9 +669,40 @@ class Auctioneer:
             Log(
                 level="info",
                 event="round_open",
-                detail={"auction": rnd.auction_id, "tasks": list(task_ids), "deadline": rnd.deadline},
+                detail={
+                    "auction": rnd.auction_id,
+                    "tasks": list(task_ids),
+                    "deadline": rnd.deadline,
+                    "repricing": list(repricing),
+                },
             )
         )
+
+    def _repricing(self, task_ids: tuple[str, ...], clears_at: float) -> tuple[str, ...]:
+        """Who prices in the next round: ``()`` (everybody, the book starts afresh) unless bids
+        stand, every open task was in the last full call and some robots' schedules changed;
+        then just those robots (their standing bids are dropped).  A pair's plan has a fixed
+        meeting: a standing pair bid that would start before the round clears (at
+        ``clears_at``, s) is stale too (live rounds take market time)."""
+        for (_, team), (bid, _) in self._book.items():
+            if len(team) > 1 and bid.plan.start_time < clears_at - 1e-6:
+                self._stale.update(team)
+        stale = tuple(sorted(r for r in self._stale if self._robots[r].alive))
+        full = (
+            not self.market.standing_bids
+            or self._need_full_call
+            or not stale
+            or not set(task_ids) <= self._book_tasks
+        )
+        self._stale.clear()
+        if full:
+            self._need_full_call = False
+            self._book.clear()
+            self._book_tasks = set(task_ids)
+            return ()
+        changed = set(stale)
+        self._book = {k: v for k, v in self._book.items() if not changed.intersection(k[1])}
+        return stale
 
     # ------------------------------------------------------------------ bids
 
@@ -612,6 +752,7 @@ class Auctioneer:
     def _on_bid(self, bid: Bid, now: float, out: list[Action]) -> None:
         sender = self._alive_sender(bid.sender)
         rnd = self._round_for(bid.auction_id, RoundEvent.BID, now)
+        rnd.received[bid.sender] += 1
         rec = self._task_in_round(bid.task_id, rnd, TaskEvent.BID)
         plan = bid.plan
         if bid.sender not in plan.robots:
@@ -641,7 +782,7 @@ class Auctioneer:
         if max(bid.price, plan.finish_time) > MAX_PLAN_SECONDS:
             raise _Refuse("price_out_of_range", f"price {bid.price} s / finish {plan.finish_time} s")
         key = (rec.task.id, tuple(sorted(plan.robots)))
-        if key in rnd.bids:
+        if key in rnd.bids or key in self._book:
             raise _Refuse(
                 "duplicate_bid",
                 f"{list(key[1])} already bid for {rec.task.id!r} in auction {rnd.auction_id!r}",
@@ -667,6 +808,28 @@ class Auctioneer:
                 },
             )
         )
+
+    def _on_bids_done(self, msg: BidsDone, now: float, out: list[Action]) -> None:
+        self._alive_sender(msg.sender)
+        rnd = self._round_for(msg.auction_id, RoundEvent.BID, now)
+        rnd.done[msg.sender] = msg.bids
+        self._maybe_clear_early(now, out)
+
+    def _maybe_clear_early(self, now: float, out: list[Action]) -> None:
+        """Clear before the deadline once every robot asked has sent all its bids and every pair
+        bid's consent has arrived (a live partner's reply may come after the inviter's bid)."""
+        rnd = self._round
+        if rnd is None or rnd.state is not RoundState.ANNOUNCED:
+            return
+        alive = [r for r in rnd.asked if self._robots[r].alive]
+        if any(r not in rnd.done or rnd.received[r] < rnd.done[r] for r in alive):
+            return
+        for bid in rnd.bids.values():
+            consents = rnd.consents.get((bid.task_id, bid.sender), set())
+            if any(r != bid.sender and r not in consents for r in bid.plan.robots):
+                return  # a partner's consent is still on its way
+        out.append(CancelTimer(name=_deadline_timer(rnd.auction_id)))
+        self._clear_round(rnd, now, out)
 
     def _on_team_reply(self, msg: TeamReply, now: float, out: list[Action]) -> None:
         self._alive_sender(msg.sender)
@@ -707,9 +870,14 @@ class Auctioneer:
                     out,
                 )
                 continue
-            candidates.append(Candidate(task_id=bid.task_id, robots=robots, price=bid.price))
-            bids[key] = bid
-        winners = clear(candidates, self.market.objective, self.market.clearing, self._current_objective())
+            self._book[key] = (bid, rnd.auction_id)
+        for key, (bid, auction_id) in list(self._book.items()):
+            if self._stands(bid, now, fresh=auction_id == rnd.auction_id):
+                candidates.append(Candidate(task_id=bid.task_id, robots=bid.plan.robots, price=bid.price))
+                bids[key] = bid
+            else:
+                del self._book[key]
+        winners = self._winners(candidates)
         with_bids = {c.task_id for c in candidates}
         for tid in rnd.task_ids:
             rec = self._tasks[tid]
@@ -719,6 +887,7 @@ class Auctioneer:
                 rec.idle_rounds = 0
                 continue
             rec.idle_rounds += 1
+            self._need_full_call = True  # whoever could bid for it prices again
             self._move(rec, TaskEvent.IDLE_ROUND, out)
             if rec.idle_rounds >= self.market.max_idle_rounds:
                 self._fail(rec, f"no valid bid in {rec.idle_rounds} consecutive auction rounds", out)
@@ -738,7 +907,7 @@ class Auctioneer:
             return
         ack_deadline = now + self.market.ack_timeout
         for winner in winners:
-            bid = bids[(winner.task_id, winner.team)]
+            bid, bid_auction = self._book.pop((winner.task_id, winner.team))
             rec = self._tasks[winner.task_id]
             award = _Award(
                 auction_id=rnd.auction_id,
@@ -760,10 +929,31 @@ class Auctioneer:
                         task_id=rec.task.id,
                         plan=bid.plan,
                         ack_deadline=ack_deadline,
+                        bid_auction=None if bid_auction == rnd.auction_id else bid_auction,
                     )
                 )
         self._move_round(rnd, RoundEvent.AWARDS_SENT, out)
         out.append(StartTimer(name=_ack_timer(rnd.auction_id), at=ack_deadline))
+
+    def _stands(self, bid: Bid, now: float, *, fresh: bool) -> bool:
+        """Whether a bid in the book may still win: its task is open, its robots are alive and
+        take work, and (a pair's fixed meeting) a standing pair plan does not start in the
+        past (``fresh``: the bid answered this round)."""
+        rec = self._tasks[bid.task_id]
+        if rec.state is not TaskState.OPEN:
+            return False
+        robots = [self._robots[r] for r in bid.plan.robots]
+        if not all(r.alive and r.available for r in robots):
+            return False
+        return fresh or len(robots) == 1 or bid.plan.start_time >= now - 1e-6
+
+    def _winners(self, candidates: list[Candidate]) -> list[Candidate]:
+        current = self._current_objective()
+        if self.market.clearing != "sequential":
+            return clear(candidates, self.market.objective, self.market.clearing, current)
+        if self.market.multi_award:
+            return standing_awards(candidates, self.market.objective, current)
+        return clear_sequential(candidates, self.market.objective, current)
 
     def _current_objective(self) -> float:
         """The team objective (s) of the work awarded so far, as clearing weighs new awards."""
@@ -781,6 +971,335 @@ class Auctioneer:
                     values.append(rec.finish_time)
             return max(values)
         return sum(rec.award.price for rec in awarded if rec.award is not None)
+
+    # ------------------------------------------------------------------ trading
+
+    def _tradable(self) -> list[_Task]:
+        """Held, committed, not started tasks that one robot does (they may move)."""
+        return [
+            rec
+            for rec in self._tasks.values()
+            if rec.state is TaskState.COMMITTED
+            and rec.award is not None
+            and rec.award.committed
+            and len(rec.award.plan.robots) == 1
+            and 1 in team_sizes(rec.task, self.market.team_bids)
+            and not rec.started
+        ]
+
+    def _start_trade(self, now: float, out: list[Action]) -> None:
+        """Open a trade round: ask the robots whose quotes do not stand for a ``TradeQuote``."""
+        self._trade_dirty = False
+        tradable = self._tradable()
+        alive = [r.id for r in self._robots.values() if r.alive and r.available]
+        if not tradable or len(alive) < 2 or self._quiet_trade_rounds >= self.market.max_trade_rounds:
+            return
+        task_ids = frozenset(rec.task.id for rec in tradable)
+        stale = self._quote_stale
+        self._quotes = {r: q for r, q in self._quotes.items() if r in alive and r not in stale}
+        self._quote_stale = set()
+        asked = tuple(r for r in alive if r not in self._quotes or not task_ids <= self._quotes[r][1])
+        if not asked:
+            return  # every quote stands: the last trade round's answer would not change
+        self._quiet_trade_rounds += 1
+        trade = _Trade(
+            trade_id=f"t{len(self._trades) + 1}",
+            deadline=now + self.market.bid_window,
+            tasks=tuple(rec.task.id for rec in tradable),
+            asked=asked,
+        )
+        self._trade = self._trades[trade.trade_id] = trade
+        repricing = () if len(asked) == len(alive) else asked
+        for robot_id in asked:
+            out.append(
+                self._send(
+                    robot_id,
+                    TradeCall,
+                    trade_id=trade.trade_id,
+                    tasks=tuple(rec.task for rec in tradable),
+                    holders=tuple(rec.award.plan.robots[0] for rec in tradable if rec.award is not None),
+                    deadline=trade.deadline,
+                    objective=self.market.objective,
+                    repricing=repricing,
+                    improve_routes=self.market.improve_routes,
+                    swaps=len(tradable) <= self.market.swap_limit,
+                )
+            )
+        out.append(StartTimer(name=_trade_timer(trade.trade_id), at=trade.deadline))
+        out.append(
+            Log(
+                level="info",
+                event="trade_open",
+                detail={"trade": trade.trade_id, "tasks": list(trade.tasks), "asked": list(asked)},
+            )
+        )
+
+    def _trade_for(self, trade_id: str) -> _Trade:
+        trade = self._trades.get(trade_id)
+        if trade is None:
+            raise _Refuse("unknown_trade", f"no trade round {trade_id!r}")
+        return trade
+
+    def _on_trade_quote(self, msg: TradeQuote, now: float, out: list[Action]) -> None:
+        self._alive_sender(msg.sender)
+        trade = self._trade_for(msg.trade_id)
+        if trade is not self._trade or trade.state != "quoting" or now > trade.deadline:
+            raise _Refuse("late_quote", f"trade round {msg.trade_id!r} no longer takes quotes")
+        if msg.sender not in trade.asked:
+            raise _Refuse("quote_not_asked", f"{msg.sender!r} was not asked to quote in {msg.trade_id!r}")
+        if msg.sender in trade.answered:
+            raise _Refuse("duplicate_quote", f"{msg.sender!r} already quoted in {msg.trade_id!r}")
+        if max([msg.value, *(p.value for p in (*msg.release, *msg.insert))]) > MAX_PLAN_SECONDS:
+            raise _Refuse("price_out_of_range", f"a value in {msg.sender!r}'s quote is out of range")
+        trade.answered.add(msg.sender)
+        self._quotes[msg.sender] = (msg, frozenset(trade.tasks))
+        if trade.answered >= set(trade.asked):
+            self._clear_trade(trade, now, out)  # everyone asked has answered: no need to wait
+
+    def _clear_trade(self, trade: _Trade, now: float, out: list[Action]) -> None:
+        """Choose the round's moves from the standing quotes and ask the sellers to release."""
+        trade.state = "moving"
+        out.append(CancelTimer(name=_trade_timer(trade.trade_id)))
+        alive = [r.id for r in self._robots.values() if r.alive and r.available]
+        moves: list[Move] = []
+        if all(r in self._quotes for r in alive):  # a robot without a quote could be critical
+            holders = {
+                rec.task.id: rec.award.plan.robots[0] for rec in self._tradable() if rec.award is not None
+            }
+            values = {r: self._quotes[r][0].value for r in alive}
+            release = {
+                (r, p.task_id): p.value
+                for r in alive
+                for p in self._quotes[r][0].release
+                if holders.get(p.task_id) == r
+            }
+            insert = {
+                (r, p.task_id): p
+                for r in alive
+                for p in self._quotes[r][0].insert
+                if p.task_id in holders and holders[p.task_id] != r
+            }
+            swap = {
+                (r, p.give, p.take): p
+                for r in alive
+                for p in self._quotes[r][0].swap
+                if holders.get(p.give) == r and p.take in holders and holders[p.take] != r
+            }
+            baseline = self._makespan() if self.market.objective == "makespan" else 0.0
+            moves = choose_moves(
+                values,
+                release,
+                insert,
+                holders,
+                self.market.objective,
+                baseline,
+                self.market.trade_threshold,
+                swap,
+            )
+        out.append(
+            Log(
+                level="info",
+                event="trade_cleared",
+                detail={
+                    "trade": trade.trade_id,
+                    "moves": [[m.task_id, m.seller, m.buyer, m.quote.value] for m in moves],
+                },
+            )
+        )
+        for move in moves:
+            rec = self._tasks[move.task_id]
+            assert rec.award is not None
+            trade.moves[move.task_id] = _TradeMove(
+                move=move, seller_award=rec.award, bid_trade=self._quotes[move.buyer][0].trade_id
+            )
+            out.append(
+                self._send(
+                    move.seller, Release, trade_id=trade.trade_id, task_id=move.task_id, buyer=move.buyer
+                )
+            )
+        if moves:
+            out.append(StartTimer(name=_trade_ack_timer(trade.trade_id), at=now + self.market.ack_timeout))
+        else:
+            trade.state = "closed"
+
+    def _close_trade(self, trade: _Trade, out: list[Action]) -> None:
+        trade.state = "closed"
+        out.append(CancelTimer(name=_trade_ack_timer(trade.trade_id)))
+        done = [t for t, m in trade.moves.items() if m.stage == "done"]
+        out.append(Log(level="info", event="trade_closed", detail={"trade": trade.trade_id, "moved": done}))
+
+    def _move_of(self, trade_id: str, task_id: str, sender: str, stage: str) -> _TradeMove:
+        move = self._trade_for(trade_id).moves.get(task_id)
+        who = "seller" if stage == "release" else "buyer"
+        if move is None or getattr(move.move, who) != sender:
+            raise _Refuse("not_in_trade", f"{sender!r} is not the {who} of {task_id!r} in {trade_id!r}")
+        return move
+
+    def _on_release_ack(self, msg: ReleaseAck, now: float, out: list[Action]) -> None:
+        self._alive_sender(msg.sender)
+        move = self._move_of(msg.trade_id, msg.task_id, msg.sender, "release")
+        rec = self._tasks[msg.task_id]
+        still_held = rec.award is move.seller_award and rec.state is TaskState.COMMITTED
+        if move.stage != "release" or not still_held:
+            if msg.accepted and rec.award is move.seller_award and rec.state in HELD_TASK_STATES:
+                # released after the move was given up (its ack came too late): nobody holds it
+                self._withdraw(
+                    rec,
+                    TaskEvent.REPORTED_FAILED,
+                    cause="released_late",
+                    detail=f"{msg.sender} released it after the trade gave up",
+                    now=now,
+                    out=out,
+                    counts_as_attempt=False,
+                )
+            if move.stage == "release":
+                move.stage = "aborted"
+                return
+            raise _Refuse("late_release_ack", f"the move of {msg.task_id!r} is {move.stage}")
+        trade = self._trades[msg.trade_id]
+        partner = None if move.move.swap_with is None else trade.moves[move.move.swap_with]
+        if not msg.accepted:
+            move.stage = "aborted"
+            out.append(
+                Log(
+                    level="info",
+                    event="trade_kept",
+                    detail={"task": rec.task.id, "robot": msg.sender, "reason": msg.reason},
+                )
+            )
+            if partner is not None and partner.stage == "released":
+                self._break_swap(partner, now, out)
+            return
+        if partner is None:
+            self._award_move(move, msg.trade_id, now, out)
+            return
+        move.stage = "released"
+        if partner.stage == "aborted":
+            self._break_swap(move, now, out)
+        elif partner.stage == "released":
+            for half in sorted((move, partner), key=lambda m: m.move.task_id):
+                if half.seller_award.withdrawn_by not in ("", "traded"):
+                    self._break_swap(half, now, out)
+                else:
+                    self._award_move(half, msg.trade_id, now, out)
+
+    def _break_swap(self, move: _TradeMove, now: float, out: list[Action]) -> None:
+        """Half of a swap was released but the other half was not: the released task goes back
+        on the market (held by nobody, so by no two)."""
+        move.stage = "aborted"
+        rec = self._tasks[move.move.task_id]
+        if rec.award is move.seller_award and rec.state in HELD_TASK_STATES:
+            self._withdraw(
+                rec,
+                TaskEvent.REPORTED_FAILED,
+                cause="swap_broken",
+                detail=f"{move.move.seller} released it, the other half of the swap fell through",
+                now=now,
+                out=out,
+                counts_as_attempt=False,
+            )
+
+    def _award_move(self, move: _TradeMove, trade_id: str, now: float, out: list[Action]) -> None:
+        """The seller let go: award the task to the buyer (or re-auction it if the buyer is lost)."""
+        rec = self._tasks[move.move.task_id]
+        seller = move.move.seller
+        buyer = move.move.buyer
+        if not self._robots[buyer].alive:
+            move.stage = "aborted"
+            self._withdraw(
+                rec,
+                TaskEvent.REPORTED_FAILED,
+                cause="robot_lost",
+                detail=f"{buyer} lost during a trade",
+                now=now,
+                out=out,
+                counts_as_attempt=False,
+            )
+            return
+        move.seller_award.withdrawn_by = "traded"
+        rec.former_holders.add(seller)
+        quote = move.move.quote
+        plan = PlanSummary(robots=(buyer,), start_time=quote.start_time, finish_time=quote.finish_time)
+        award = _Award(
+            auction_id=trade_id,
+            task_id=rec.task.id,
+            plan=plan,
+            price=quote.value,
+        )
+        rec.award = move.award = award
+        rec.awards += 1
+        rec.auction_id = trade_id
+        rec.started.clear()
+        rec.done.clear()
+        move.stage = "award"
+        self._move(rec, TaskEvent.TRADE, out)
+        out.append(
+            self._send(
+                buyer,
+                Award,
+                auction_id=trade_id,
+                task_id=rec.task.id,
+                plan=plan,
+                ack_deadline=now + self.market.ack_timeout,
+                bid_auction=None if move.bid_trade == trade_id else move.bid_trade,
+            )
+        )
+
+    def _on_trade_ack(self, ack: AwardAck, now: float, out: list[Action]) -> None:
+        self._alive_sender(ack.sender)
+        move = self._move_of(ack.auction_id, ack.task_id, ack.sender, "award")
+        award = move.award
+        if move.stage != "award" or award is None or award.withdrawn:
+            raise _Refuse("award_withdrawn", f"the trade award of {ack.task_id!r} is {move.stage}")
+        rec = self._tasks[ack.task_id]
+        if not ack.accepted:
+            move.stage = "aborted"
+            self._withdraw(
+                rec,
+                TaskEvent.REFUSAL,
+                cause="refused",
+                detail=f"{ack.sender} refused a traded task: {ack.reason}",
+                now=now,
+                out=out,
+                counts_as_attempt=False,
+            )
+            return
+        award.acks.add(ack.sender)
+        award.committed = True
+        move.stage = "done"
+        self._move(rec, TaskEvent.ALL_ACKED, out)
+        if rec.started or rec.done:
+            self._move(rec, TaskEvent.STARTED, out)
+        entry = {
+            "task": rec.task.id,
+            "from": move.move.seller,
+            "to": ack.sender,
+            "trade": ack.auction_id,
+            "time": now,
+        }
+        self._traded.append(entry)
+        out.append(Log(level="info", event="traded", detail=dict(entry)))
+
+    def _trade_ack_timeout(self, trade: _Trade, now: float, out: list[Action]) -> None:
+        for move in trade.moves.values():
+            if not move.resolved and move.stage == "release":
+                move.stage = "aborted"  # a late release is taken care of when its ack comes
+        for task_id, move in trade.moves.items():
+            if move.resolved:
+                continue
+            if move.stage == "released":
+                self._break_swap(move, now, out)
+                continue
+            self._withdraw(
+                self._tasks[task_id],
+                TaskEvent.ACK_TIMEOUT,
+                cause="ack_timeout",
+                detail=f"no ack from {move.move.buyer} for a traded task by {now:.6g} s",
+                now=now,
+                out=out,
+                counts_as_attempt=False,
+            )
+            move.stage = "aborted"
 
     # ------------------------------------------------------------------ awards
 
@@ -869,6 +1388,7 @@ class Auctioneer:
         award = rec.award
         assert award is not None
         award.withdrawn_by = cause
+        self._need_full_call = True  # the book dropped its bids for the task when it was awarded
         robots = award.plan.robots
         rec.former_holders.update(robots)
         self._move(rec, event, out)
@@ -1048,12 +1568,23 @@ class Auctioneer:
             )
 
     def _send(self, to: str, kind: type[Any], **fields: Any) -> Send:
+        if kind is Award or kind is CancelTask or kind is Release:
+            # its schedule changes: its standing bids and trade quotes no longer hold
+            self._stale.add(to)
+            self._quote_stale.add(to)
+            self._trade_dirty = True
         self._msg_count += 1
         message = kind(swarm=self.swarm, sender=AUCTIONEER_ID, msg_id=f"m{self._msg_count}", **fields)
         return Send(to=to, message=message)
 
     def _refuse(self, event: Event, reason: str, detail: str, out: list[Action]) -> None:
         self._refusals[reason] += 1
+        if reason in _MISSED_BIDS and isinstance(event, Bid | TeamReply):
+            # its bids (or its consent to a pair's) did not make it into the book: it prices again
+            team = event.plan.robots if isinstance(event, Bid) else (event.inviter,)
+            for robot_id in (event.sender, *team):
+                if robot_id in self._robots:
+                    self._stale.add(robot_id)
         if isinstance(event, Rejected):
             kind, sender, msg_id = "frame", event.sender_hint, ""
         elif isinstance(event, TimerFired | PeerJoined | PeerLost):
@@ -1141,6 +1672,8 @@ class Auctioneer:
                 "robots": robots,
                 "box_routes": box_routes,
                 "rounds": len(self._rounds),
+                "trade_rounds": len(self._trades),
+                "trades": self._traded,
                 "refusals": self.refusals,
                 "reauctions": self._reauctions,
             }

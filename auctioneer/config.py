@@ -8,7 +8,7 @@ from pydantic import BaseModel, ConfigDict, Field, StrictBool, StrictFloat, Stri
 
 from protocol.messages import Objective
 
-Clearing = Literal["sequential", "combinatorial"]
+Clearing = Literal["sequential", "combinatorial", "regret"]
 
 
 class MarketConfig(BaseModel):
@@ -21,8 +21,9 @@ class MarketConfig(BaseModel):
 
     - ``objective``: ``makespan`` (MiniMax: the latest finish) or ``total-time`` (MiniSum: the sum
       of the tasks' finish times).
-    - ``clearing``: ``sequential`` (SSI: one award per round) or ``combinatorial`` (a set of
-      awards per round, chosen exactly by a set-packing MILP).
+    - ``clearing``: ``sequential`` (SSI: one award per round, or several with ``multi_award``),
+      ``combinatorial`` (a set of awards per round, chosen exactly by a set-packing MILP) or
+      ``regret`` (one award per round: the task whose best bid beats its second best by most).
     - ``team_bids``: whether pair bids are allowed (without them push tasks with
       ``solo_speed = 0`` and rendezvous tasks cannot be done and fail at once).
     - ``bid_window``: how long a call for bids stays open (0 suits the simulator, where messages
@@ -35,6 +36,18 @@ class MarketConfig(BaseModel):
       reported failed.
     - ``max_award_attempts``: awards of one task that may fall through (refused, not acknowledged,
       reported failed) before it is reported failed; a robot's loss does not count.
+    - ``standing_bids``: a bid stands until a robot of its team is sent an award, a cancellation
+      or a release; later rounds ask only those robots to price (``CallForBids.repricing``).
+      Without it every round asks every robot to price every open task.
+    - ``multi_award``: sequential clearing awards, in one round, every bid SSI would pick next
+      before it reaches a bid of a robot already awarded in the round
+      (:func:`auctioneer.bid_book.standing_awards`).
+    - ``trading``: once no task is open, trade rounds move held, unstarted single-robot tasks
+      between robots while that improves the team objective by more than ``trade_threshold``
+      (s); ``improve_routes`` lets each robot re-order the unstarted, flexible part of its
+      schedule first; ``max_trade_rounds`` bounds the trade rounds of one quiet spell; with at
+      most ``swap_limit`` tradable tasks robots also quote swaps (two tasks exchanged), whose
+      quotes grow with the square of the tasks.
     """
 
     model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
@@ -47,3 +60,10 @@ class MarketConfig(BaseModel):
     join_timeout: StrictFloat = Field(default=5.0, gt=0.0)
     max_idle_rounds: StrictInt = Field(default=3, ge=1)
     max_award_attempts: StrictInt = Field(default=5, ge=1)
+    standing_bids: StrictBool = True
+    multi_award: StrictBool = True
+    trading: StrictBool = True
+    improve_routes: StrictBool = True
+    trade_threshold: StrictFloat = Field(default=1e-3, ge=0.0)
+    max_trade_rounds: StrictInt = Field(default=1000, ge=0)
+    swap_limit: StrictInt = Field(default=40, ge=0)

@@ -28,7 +28,11 @@ TimedPoint = tuple[Finite, Finite, Finite]
 TOLERANCE = 1e-6
 """Seconds: how far ``makespan``/``total_time`` may differ from the task times they summarise."""
 
-ReauctionCause = Literal["ack_timeout", "refused", "reported_failed", "robot_lost"]
+ReauctionCause = Literal[
+    "ack_timeout", "refused", "reported_failed", "robot_lost", "swap_broken", "released_late"
+]
+"""Why a task went back to auction; the last two only in trade rounds (half a swap fell
+through; a release acknowledged after the ack timeout)."""
 
 
 class _Model(BaseModel):
@@ -68,6 +72,17 @@ class Reauction(_Model):
     detail: str
 
 
+class Trade(_Model):
+    """A task moved between robots by a trade round: from its holder to its buyer, at ``time``
+    (market seconds), in trade round ``trade``."""
+
+    task: str
+    from_: str = Field(alias="from")
+    to: str
+    trade: str
+    time: Finite
+
+
 class MarketResults(_Model):
     """What the auctioneer reports: objective values (``makespan``, the latest finish of a done
     task; ``total_time``, the sum of the done tasks' finish times), tasks, robots, box routes and
@@ -81,12 +96,14 @@ class MarketResults(_Model):
     robots: list[RobotResult]
     box_routes: dict[str, list[TimedPoint]] = Field(default_factory=dict)
     rounds: int = Field(default=0, ge=0)
+    trade_rounds: int = Field(default=0, ge=0)
+    trades: list[Trade] = Field(default_factory=list)
     refusals: dict[str, int] = Field(default_factory=dict)
     reauctions: list[Reauction] = Field(default_factory=list)
 
     def to_json(self) -> dict[str, Any]:
         """The JSON document (plain dicts and lists, keys in the documented order)."""
-        return self.model_dump(mode="json")
+        return self.model_dump(mode="json", by_alias=True)
 
 
 class Results(MarketResults):
@@ -98,7 +115,7 @@ class Results(MarketResults):
     live: dict[str, Any] | None = None
 
     def to_json(self) -> dict[str, Any]:
-        return self.model_dump(mode="json", exclude={"live"} if self.live is None else None)
+        return self.model_dump(mode="json", by_alias=True, exclude={"live"} if self.live is None else None)
 
 
 class ResultsError(ValueError):
@@ -114,7 +131,7 @@ def results_document(
 ) -> Results:
     """The document a driver writes: ``market`` (the auctioneer's results) with the scenario's
     name and seed, and the live section of a live run."""
-    fields = market.model_dump() if isinstance(market, MarketResults) else dict(market)
+    fields = market.model_dump(by_alias=True) if isinstance(market, MarketResults) else dict(market)
     extra: dict[str, Any] = {"scenario": scenario, "seed": seed}
     if live is not None:
         extra["live"] = dict(live)

@@ -19,13 +19,15 @@ settings.  The shape is stable: keys may be added, never renamed::
     location = [12, 3]
     [market]
     objective = "makespan"           # makespan | total-time
-    clearing = "sequential"          # sequential | combinatorial
+    clearing = "sequential"          # sequential | combinatorial | regret
     team_bids = true
     bid_window = 0.2                 # seconds of wall time per round in live runs
 
 Keys added here (all optional): ``[[tasks]] cancel_at`` (market seconds: the task is withdrawn),
 ``[[robots]] fail_at`` (market seconds: the robot dies, so its work is re-auctioned),
-``[market] ack_timeout`` (seconds to acknowledge an award in live runs), and a ``[sim]`` table for
+``[market] ack_timeout`` (seconds to acknowledge an award in live runs), ``[market]
+standing_bids / multi_award / trading / improve_routes / trade_threshold`` (the market engine:
+see :class:`auctioneer.config.MarketConfig`), and a ``[sim]`` table for
 the discrete-event simulator (``bid_window`` and ``ack_timeout`` in market seconds, ``horizon``).
 
 Every problem is reported as one :class:`ScenarioError` whose message names the file, the field

@@ -1,7 +1,8 @@
 """The pricing caches change no price: each cached answer equals the one computed from scratch.
 
 - a schedule's memo of tail durations (:meth:`Schedule._follow`): after any sequence of
-  commits, removals and completions, every insertion cost equals that of a schedule built fresh
+  commits, removals and completions, and after route improvement re-orders the legs (or a swap
+  quote is priced on a trial copy), every insertion cost equals that of a schedule built fresh
   from the same legs (and the legs themselves are checked against the oracle in
   test_agents_schedule.py);
 - the per-world path table of :class:`agents.routes.Geometry`: shared by every view of a world,
@@ -21,8 +22,10 @@ from hypothesis import strategies as st
 
 from agents.pair_quotes import PairQuotes
 from agents.pricing import Availability, NoBid, quote_pair
+from agents.route_improvement import improve_route
 from agents.routes import Geometry
 from agents.schedule import Schedule, single_job
+from agents.trading import value_with_swap
 from meetpoint import World
 from protocol.messages import PushTask, RendezvousTask, VisitTask
 from tests.support.oracle import rect
@@ -77,6 +80,30 @@ def test_cached_insertion_costs_equal_a_fresh_schedules(seed: int, steps: int) -
             first = sched.legs[0]
             now = max(now, first.finish_time)
             sched.complete(first.task_id)
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 10_000), legs=st.integers(3, 9))
+def test_cached_insertion_costs_survive_route_improvement_and_swap_trials(seed: int, legs: int) -> None:
+    rng = random.Random(seed)
+    world = World(**WALLED)
+    sched = Schedule(geometry=Geometry(world), speed=1.1, origin_position=_free_point(rng, world))
+    for i in range(legs):  # insertion order, not the best order: improvement has work to do
+        job = single_job(_task(rng, world, f"t{i}"), "r1", 0.0)
+        assert job is not None
+        at = rng.choice(list(sched.insertion_positions(0.0)))
+        sched.commit(sched.insertion_at(job, at, 0.0))
+    probe = single_job(_task(rng, world, "p"), "r1", 0.0)
+    assert probe is not None
+    sched.best_insertion(probe, "makespan", 0.0)  # fill the memo for the old order
+    # A swap quote is priced on a trial copy: the real schedule and its prices stay as they were.
+    before = [sched._cheap_costs(probe, k) for k in sched.insertion_positions(0.0)]
+    value_with_swap(sched, rng.choice(sched.legs).task_id, probe, "makespan", 0.0)
+    assert [sched._cheap_costs(probe, k) for k in sched.insertion_positions(0.0)] == before
+    improve_route(sched, rng.choice(["makespan", "total-time"]), 0.0)
+    fresh = dataclasses.replace(sched, legs=list(sched.legs), started=set(sched.started), _tail=[])
+    for index in sched.insertion_positions(0.0):
+        assert sched._cheap_costs(probe, index) == fresh._cheap_costs(probe, index)
 
 
 def test_views_of_one_world_share_paths_and_two_worlds_do_not() -> None:
