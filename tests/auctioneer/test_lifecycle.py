@@ -51,6 +51,7 @@ EXPECTED_TASK = _table(
     awarded reported_failed open
     awarded robot_lost open
     awarded cancel cancelled
+    committed trade awarded
     committed started in_progress
     committed done in_progress
     committed all_done done
@@ -104,7 +105,7 @@ def _expected_task_refusal(state: str, event: str) -> str:
 
 
 def test_the_tables_allow_exactly_the_documented_pairs() -> None:
-    assert len(EXPECTED_TASK) == 29 and len(EXPECTED_ROUND) == 8
+    assert len(EXPECTED_TASK) == 30 and len(EXPECTED_ROUND) == 8
     task_allowed = {(s.value, e.value) for s, row in TASK_TRANSITIONS.items() for e in row}
     round_allowed = {(s.value, e.value) for s, row in ROUND_TRANSITIONS.items() for e in row}
     assert task_allowed == set(EXPECTED_TASK)
