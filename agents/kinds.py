@@ -2,7 +2,8 @@
 
 The protocol layer says what a kind *is* (``protocol/tasks``); this says how a robot *does* it:
 the role one robot plays alone (if any), how long that takes, how a leg moves the robot (and the
-box it pushes), and how a team plans it (the meet-point solver for a pair).  The schedule and
+box it pushes), and how a team plans it (the meet-point solver for a pair, the gathering
+solver for a team of three or more).  The schedule and
 the pricing dispatch through :func:`pricing_for`; the hooks of the built-in kinds live in
 ``agents/tasks/`` (one module each) and register there.
 
@@ -16,6 +17,7 @@ Units: metres, seconds (market clock), metres per second.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from typing import TYPE_CHECKING, ClassVar
 
 if TYPE_CHECKING:  # the hooks build on these, which dispatch through this module
@@ -78,6 +80,20 @@ class KindPricing:
     def partner_estimate(self, task: WireTask, me: Availability, peer: Availability) -> float:
         """A cheap guess of the team's finish (s), to rank partners before the solver runs."""
         return math.inf
+
+    def coalition_legs(
+        self, geo: Geometry, task: WireTask, members: Sequence[Availability]
+    ) -> tuple[tuple[str, Leg], ...]:
+        """Each robot of a team of three or more (``members``, plan order) with the leg it would
+        commit; every leg shares one meeting point and time.  Raises ``agents.pricing.NoBid``."""
+        from agents.pricing import NoBid
+
+        raise NoBid(f"task {task.id!r} ({task.kind}): robots cannot price a team of {len(members)}")
+
+    def meeting_place(self, task: WireTask) -> Point | None:
+        """The team's meeting point if it does not depend on who comes (a heavy box), so the
+        earliest arrivals make the best team (``agents.coalition``); ``None`` otherwise."""
+        return None
 
     def invite_refusal(self, geo: Geometry, task: WireTask, position: Point) -> str:
         """Why a robot ending its work at ``position`` declines to team up ("" if it accepts)."""

@@ -20,6 +20,12 @@ Pair flow (one pair bid per pair and task):
    current committed work, and refuses (``AwardAck(accepted=False)``, with the reason) if it can
    no longer make the meeting: a robot is never double-booked.
 
+Teams of three or more (``agents.coalition``): the inviter invites at least ``k - 1`` peers;
+each consent adds a partner, and once ``k - 1`` have consented every new consent may make a better
+team, which the inviter bids for too (a new team, so a new bid); the auctioneer takes a team's
+bid only with every member's consent.  A member that cannot make the meeting refuses its award,
+and the loss of any member re-auctions the task and releases the others.
+
 Timing: a bid assumes work starts no earlier than ``deadline + start_margin`` (the award cannot
 arrive sooner).  Live drivers, whose awards arrive some milliseconds after the deadline, set
 ``start_margin`` to cover that delay.
@@ -32,6 +38,7 @@ from collections import OrderedDict
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
+from agents.coalition import best_team, coalition_sizes
 from agents.kinds import pricing_for
 from agents.pair_quotes import PairQuotes
 from agents.pricing import (
@@ -161,6 +168,7 @@ class RobotAgent:
         self._tasks: dict[str, Task] = {}
         self._offers: dict[tuple[str, str, tuple[str, ...]], _Offer] = {}
         self._invited: set[tuple[str, str, str]] = set()
+        self._consented: dict[tuple[str, str], dict[str, Availability]] = {}  # (auction, task) -> partners
         self._early_invites: list[TeamInvite] = []
         self._timers: dict[str, float] = {}
         self._awarded_in: dict[str, str] = {}  # task id -> auction of its committed award
@@ -307,7 +315,8 @@ class RobotAgent:
         if not candidates or self.max_partners == 0:
             return
         me = self._my_availability(auction)
-        for partner in rank_partners(task, me, candidates, self.max_partners):
+        limit = max(self.max_partners, max(task.team_sizes()) - 1)  # enough for the largest team
+        for partner in rank_partners(task, me, candidates, limit):
             self._invited.add((auction.auction_id, task.id, partner))
             invite = TeamInvite(
                 **self._envelope(), auction_id=auction.auction_id, task_id=task.id, partner=partner
@@ -386,12 +395,33 @@ class RobotAgent:
         if self.schedule.leg(task.id) is not None:
             return
         me = self._my_availability(auction)
-        try:
-            quote = self.pair_quotes.quote(task, me, partner, auction.objective)
-        except NoBid as exc:
-            out.log("info", "no_pair_bid", task=task.id, partner=reply.sender, reason=str(exc))
-            return
-        self._send_bid(out, auction, quote, availability=me)
+        if 2 in task.team_sizes():
+            try:
+                quote = self.pair_quotes.quote(task, me, partner, auction.objective)
+            except NoBid as exc:
+                out.log("info", "no_pair_bid", task=task.id, partner=reply.sender, reason=str(exc))
+            else:
+                self._send_bid(out, auction, quote, availability=me)
+        if coalition_sizes(task):
+            self._bid_coalitions(out, auction, task, me, partner)
+
+    def _bid_coalitions(
+        self, out: _Outbox, auction: _Auction, task: Task, me: Availability, partner: Availability
+    ) -> None:
+        """Bid the best team of each size of three or more from the partners consenting so far."""
+        partners = self._consented.setdefault((auction.auction_id, task.id), {})
+        partners[partner.robot] = partner
+        for size in coalition_sizes(task):
+            if len(partners) < size - 1:
+                continue
+            try:
+                quote = best_team(self.geometry, task, me, partners, size)
+            except NoBid as exc:
+                out.log("info", "no_team_bid", task=task.id, size=size, reason=str(exc))
+                continue
+            if (auction.auction_id, task.id, _unordered(*quote.plan.robots)) in self._offers:
+                continue  # this team's bid is already in
+            self._send_bid(out, auction, quote, availability=me)
 
     # ------------------------------------------------------------------ awards
 
@@ -451,10 +481,14 @@ class RobotAgent:
     def _commit_pair(self, award: Award, task: Task, now: float) -> str:
         """Append an awarded pair task; returns a refusal reason, or "" when committed."""
         plan = award.plan
-        other = next(r for r in plan.robots if r != self.robot_id)
-        offer = self._offers.get((award.auction_id, award.task_id, _unordered(self.robot_id, other)))
+        # The bidder keeps its offer under the whole team; a partner under (itself, inviter).
+        keys = [_unordered(*plan.robots)] + [
+            _unordered(self.robot_id, r) for r in plan.robots if r != self.robot_id
+        ]
+        offer = next((o for k in keys if (o := self._offers.get((award.auction_id, award.task_id, k)))), None)
         if offer is None:
-            return f"no consent or bid on record for a pair with {other!r}"
+            others = [r for r in plan.robots if r != self.robot_id]
+            return f"no consent or bid on record for a team with {others!r}"
         if not is_pair_task(task):
             return f"a {task.kind} task is done by one robot"
         if plan.meet_point is None or plan.meet_time is None:
@@ -493,6 +527,7 @@ class RobotAgent:
     def _forget_offers(self, task_id: str) -> None:
         self._offers = {k: v for k, v in self._offers.items() if k[1] != task_id}
         self._invited = {k for k in self._invited if k[1] != task_id}
+        self._consented = {k: v for k, v in self._consented.items() if k[1] != task_id}
 
     # ------------------------------------------------------------------ cancellation
 
@@ -636,6 +671,7 @@ class RobotAgent:
             old, _ = self._auctions.popitem(last=False)
             self._offers = {k: v for k, v in self._offers.items() if k[0] != old}
             self._invited = {k for k in self._invited if k[0] != old}
+            self._consented = {k: v for k, v in self._consented.items() if k[0] != old}
 
     def _envelope(self) -> dict[str, Any]:
         self._seq += 1

@@ -4,11 +4,17 @@ The robot that reaches the box first pushes it alone towards the meeting point t
 solver picks (:func:`meetpoint.box_push`), the helper walks there, both push on at the joint
 speed; both orders are tried.  A pair push is only offered when the team beats either robot
 pushing alone (paper, end of Sec. III; ERRATA "Figures").
+
+A team of three or more (a box with a ``team_speeds`` table) gathers at the box: each member
+walks there, the team waits for the last, then pushes along the shortest path to the goal at the
+speed of its size (the gathered-at-box plan of :mod:`meetpoint.teampush`); the members all
+report the box's route.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 from agents.kinds import KindPricing
@@ -25,7 +31,7 @@ if TYPE_CHECKING:
 
 class PushPricing(KindPricing):
     kind = "push"
-    team_roles = frozenset({"pusher", "helper"})
+    team_roles = frozenset({"pusher", "helper", "team-push"})
 
     def solo_role(self, task: WireTask) -> str | None:
         assert isinstance(task, PushTask)
@@ -51,6 +57,8 @@ class PushPricing(KindPricing):
     def walk(self, geo: Geometry, job: Job, speed: float, route: Route) -> tuple[TimedPoint, ...]:
         task = job.task
         assert isinstance(task, PushTask)
+        if job.role == "team-push":
+            return _walk_team_push(geo, job, task, speed, route)
         if job.role == "helper":
             meet, meet_time = job_meeting(job)
             route.move_along(geo.path(route.position, meet), speed)
@@ -86,14 +94,36 @@ class PushPricing(KindPricing):
         assert isinstance(task, PushTask)
         return best_push_order(geo, task, first, second)
 
+    def coalition_legs(
+        self, geo: Geometry, task: WireTask, members: Sequence[Availability]
+    ) -> tuple[tuple[str, Leg], ...]:
+        assert isinstance(task, PushTask)
+        if task.speed_for(len(members)) <= 0.0:
+            raise NoBid(f"task {task.id!r}: a team of {len(members)} cannot move the box")
+        try:
+            meet_time = max(m.ready_at + geo.distance(m.position, task.box) / m.speed for m in members)
+            team = tuple(m.robot for m in members)
+            return tuple(
+                (m.robot, team_leg(geo, task, "team-push", team, m, task.box, meet_time)) for m in members
+            )
+        except (GeometryError, MissedMeeting) as exc:
+            raise NoBid(f"task {task.id!r}: the team cannot reach the box: {exc}") from None
+
+    def meeting_place(self, task: WireTask) -> Point | None:
+        assert isinstance(task, PushTask)
+        return task.box  # a team of three or more gathers at the box
+
     def team_role(self, task: WireTask, team: tuple[str, ...], robot: str) -> str:
+        if len(team) >= 3:
+            return "team-push"
         return "pusher" if team[0] == robot else "helper"
 
     def partner_estimate(self, task: WireTask, me: Availability, peer: Availability) -> float:
-        # The pair's finish when meeting at the box, in straight lines.
+        # The pair's finish when meeting at the box, in straight lines, at the fastest team speed.
         assert isinstance(task, PushTask)
         arrive = max(r.ready_at + math.dist(r.position, task.box) / r.speed for r in (me, peer))
-        return arrive + math.dist(task.box, task.goal) / task.joint_speed
+        fastest = max(task.speed_for(k) for k in task.team_sizes())
+        return arrive + math.dist(task.box, task.goal) / fastest
 
     def invite_refusal(self, geo: Geometry, task: WireTask, position: Point) -> str:
         assert isinstance(task, PushTask)
@@ -102,6 +132,21 @@ class PushPricing(KindPricing):
         except GeometryError as exc:
             return f"cannot reach the box: {exc}"
         return ""
+
+
+def _walk_team_push(
+    geo: Geometry, job: Job, task: PushTask, speed: float, route: Route
+) -> tuple[TimedPoint, ...]:
+    """A member of a team of three or more: to the box, wait for the team, push to the goal."""
+    meet, meet_time = job_meeting(job)
+    route.move_along(geo.path(route.position, meet), speed)
+    check_on_time(task.id, job.role, route.time, meet_time)
+    route.wait_until(meet_time)
+    box = Route(meet_time, meet)
+    push_speed = task.speed_for(len(job.team))
+    for mover in (route, box):
+        mover.move_along(geo.path(meet, task.goal), push_speed)
+    return box.result()  # every member walks with the box: each reports the same route
 
 
 def solo_push_finish(geo: Geometry, task: PushTask, robot: Availability) -> float:

@@ -50,6 +50,7 @@ from auctioneer.config import MarketConfig
 from meetpoint import GeometryError, Mover, World, rendezvous
 from protocol.messages import AUCTIONEER_ID
 from protocol.tasks import TASK_KINDS, TaskEntry, WireTask, rebuild_models
+from protocol.tasks.gather import GatherSpec
 from protocol.tasks.kind import Polygon as Polygon
 from protocol.tasks.push import PushSpec
 from protocol.tasks.rendezvous import RendezvousSpec
@@ -533,13 +534,22 @@ def _check_push(scenario: Scenario, reach: _Reachability, i: int, task: TaskEntr
             f"{label}: no robot can reach the box: {_POCKET}",
             list(task.box),
         )
-    if task.solo_speed == 0.0 and len(pushers) < 2:
-        have = "only one robot" if pushers else "no robot"
+    table = task.speed_table()
+    smallest = min(k for k, v in table.items() if v > 0.0)
+    if len(pushers) < smallest:
+        have = "only one robot" if len(pushers) == 1 else f"only {len(pushers)} robots"
+        if task.speeds is None:
+            raise ScenarioError(
+                source,
+                f"tasks[{i}].solo_speed",
+                f"{label} needs two robots (solo_speed 0) but {have} can reach its box",
+                task.solo_speed,
+            )
         raise ScenarioError(
             source,
-            f"tasks[{i}].solo_speed",
-            f"{label} needs two robots (solo_speed 0) but {have} can reach its box",
-            task.solo_speed,
+            f"tasks[{i}].speeds",
+            f"{label} needs {smallest} robots to move its box but {have} can reach it",
+            task.speeds,
         )
 
 
@@ -571,9 +581,26 @@ def _check_rendezvous(scenario: Scenario, reach: _Reachability, i: int, task: Ta
             raise ScenarioError(source, f"tasks[{i}].region", f"{label}: {exc}", task.region) from None
 
 
+def _check_gather(scenario: Scenario, reach: _Reachability, i: int, task: TaskEntry) -> None:
+    assert isinstance(task, GatherSpec)
+    label = f"{task.kind} task {task.id!r}"
+    if task.region is not None:
+        problem = _polygon_problem(task.region)
+        if problem:
+            raise ScenarioError(scenario.source, f"tasks[{i}].region", problem, task.region)
+    if len(scenario.robots) < task.team_size:
+        raise ScenarioError(
+            scenario.source,
+            f"tasks[{i}].team_size",
+            f"{label} needs {task.team_size} robots; this scenario has {len(scenario.robots)}",
+            task.team_size,
+        )
+
+
 _KIND_CHECKS: dict[str, Callable[[Scenario, _Reachability, int, TaskEntry], None]] = {
     "push": _check_push,
     "rendezvous": _check_rendezvous,
+    "gather": _check_gather,
 }
 """Kinds whose reachability needs more than "a robot reaches each place" (by ``kind`` tag)."""
 
@@ -592,6 +619,8 @@ def _toml_value(value: Any) -> str:
         return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
     if isinstance(value, (list, tuple)):
         return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    if isinstance(value, Mapping):  # an inline table, e.g. a push's speeds (keys are digits)
+        return "{" + ", ".join(f"{k} = {_toml_value(v)}" for k, v in value.items()) + "}"
     raise TypeError(f"cannot write {value!r} as TOML")
 
 

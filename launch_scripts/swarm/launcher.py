@@ -44,6 +44,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from launch_scripts.drive.signals import stop_on_signals
+from protocol.tasks.push import PushSpec
 
 if TYPE_CHECKING:
     from launch_scripts.scenario.schema import Scenario
@@ -503,7 +504,8 @@ def _default_timeout(scenario: Scenario, time_scale: float) -> float:
     """Wall seconds a run may take before it is abandoned: very generous."""
     xmin, ymin, xmax, ymax = scenario.world_spec.bounds
     span = math.hypot(xmax - xmin, ymax - ymin) / min(r.speed for r in scenario.robots)
-    slowest_push = min([getattr(t, "joint_speed", 1.0) for t in scenario.tasks] + [1.0])
+    push_speeds = [max(t.speed_table().values()) for t in scenario.tasks if isinstance(t, PushSpec)]
+    slowest_push = min([*push_speeds, 1.0])
     market = (len(scenario.tasks) + 1) * span * (1.0 / slowest_push + 1.0)
     rounds = (len(scenario.tasks) + 1) * 6 * scenario.market.bid_window
     return 60.0 + market / time_scale + rounds

@@ -8,7 +8,7 @@ how to add a kind.
 
 from __future__ import annotations
 
-from protocol.tasks import push, rendezvous, visit
+from protocol.tasks import gather, push, rendezvous, visit
 from protocol.tasks.kind import Place, TaskEntry, TaskKind, WireTask
 from protocol.tasks.registry import TaskKinds, UnknownTaskKind, rebuild_models
 
@@ -18,6 +18,7 @@ TASK_KINDS = TaskKinds()
 TASK_KINDS.register(visit.KIND)
 TASK_KINDS.register(push.KIND)
 TASK_KINDS.register(rendezvous.KIND)
+TASK_KINDS.register(gather.KIND)
 
 __all__ = [
     "TASK_KINDS",

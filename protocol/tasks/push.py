@@ -1,30 +1,41 @@
-"""The ``push`` task: a box goes to a goal, pushed by one robot or by two together."""
+"""The ``push`` task: a box goes to a goal, pushed by one robot, two, or a larger team.
+
+The box's speed depends on how many robots push it: ``solo_speed`` for one, ``joint_speed`` for
+two, ``team_speeds[k - 3]`` for a team of ``k >= 3``; a speed of 0 means that team cannot move
+it.  A scenario file gives either ``solo_speed`` and ``joint_speed`` or one ``speeds`` table,
+e.g. ``speeds = {1 = 0.0, 2 = 0.0, 3 = 0.9}`` (a box only three robots can move).
+"""
 
 from __future__ import annotations
 
-from typing import ClassVar, Literal
+from typing import Any, ClassVar, Literal
 
-from protocol.fields import Identifier, NonNegative, Point, Positive
+from pydantic import Field, SerializerFunctionWrapHandler, model_serializer, model_validator
+
+from protocol.fields import Identifier, NonNegative, Point
 from protocol.tasks.kind import (
     Place,
     StrictNonNegative,
     StrictPoint,
-    StrictPositive,
     TaskEntry,
     TaskKind,
     WireTask,
 )
 
+MAX_PUSH_TEAM = 8
+"""The largest team a push may name (its ``speeds`` table has at most this many sizes)."""
+
 
 class PushTask(WireTask):
     """A box at ``box`` must reach ``goal``.
 
-    One robot pushes at ``solo_speed`` (0: the box needs two robots), two together at
-    ``joint_speed`` (m/s).
+    One robot pushes at ``solo_speed``, two together at ``joint_speed``, ``k >= 3`` at
+    ``team_speeds[k - 3]`` (m/s; 0: a team of that size cannot move it).  ``team_speeds`` is left
+    out of the frame when empty, so a one-or-two-robot push travels as it always did.
     """
 
-    ROLES: ClassVar[tuple[str, ...]] = ("solo-push", "pusher", "helper")
-    MAX_TEAM_SIZE: ClassVar[int] = 2
+    ROLES: ClassVar[tuple[str, ...]] = ("solo-push", "pusher", "helper", "team-push")
+    MAX_TEAM_SIZE: ClassVar[int] = MAX_PUSH_TEAM
     HAS_BOX_ROUTE: ClassVar[bool] = True
 
     kind: Literal["push"] = "push"
@@ -32,31 +43,88 @@ class PushTask(WireTask):
     box: Point
     goal: Point
     solo_speed: NonNegative
-    joint_speed: Positive
+    joint_speed: NonNegative
+    team_speeds: tuple[NonNegative, ...] = Field(default=(), max_length=MAX_PUSH_TEAM - 2)
     release_at: NonNegative = 0.0
 
+    @model_validator(mode="after")
+    def _some_team_moves_it(self) -> PushTask:
+        if max(self.solo_speed, self.joint_speed, *self.team_speeds) <= 0.0:
+            raise ValueError("no team size moves the box: every push speed is 0")
+        return self
+
+    @model_serializer(mode="wrap")
+    def _without_empty_team_speeds(self, handler: SerializerFunctionWrapHandler) -> dict[str, Any]:
+        data: dict[str, Any] = handler(self)
+        if not self.team_speeds:
+            data.pop("team_speeds", None)
+        return data
+
+    def speed_for(self, size: int) -> float:
+        """The box's speed (m/s) pushed by ``size`` robots (0: they cannot move it)."""
+        if size == 1:
+            return self.solo_speed
+        if size == 2:
+            return self.joint_speed
+        if 3 <= size < len(self.team_speeds) + 3:
+            return self.team_speeds[size - 3]
+        return 0.0
+
     def team_sizes(self) -> frozenset[int]:
-        """One or two robots; two only when ``solo_speed`` is 0."""
-        return frozenset({1, 2}) if self.solo_speed > 0 else frozenset({2})
+        """Every team size whose speed is positive (a pair also when one robot cannot move it
+        but two can)."""
+        return frozenset(k for k in range(1, len(self.team_speeds) + 3) if self.speed_for(k) > 0.0)
 
 
 class PushSpec(TaskEntry):
-    """A box at ``box`` must reach ``goal``; one robot pushes at ``solo_speed`` (0: needs two),
-    two together at ``joint_speed`` (m/s)."""
+    """A box at ``box`` must reach ``goal``: either ``solo_speed`` (0: needs a team) and
+    ``joint_speed`` (two robots), or ``speeds``, a table from team size (``"1"`` .. ``"8"``) to
+    the box's speed (m/s); sizes left out cannot move it."""
 
     kind: Literal["push"]
     box: StrictPoint
     goal: StrictPoint
-    solo_speed: StrictNonNegative
-    joint_speed: StrictPositive
+    solo_speed: StrictNonNegative | None = None
+    joint_speed: StrictNonNegative | None = None
+    speeds: dict[str, StrictNonNegative] | None = None
+
+    @model_validator(mode="after")
+    def _one_way_of_giving_speeds(self) -> PushSpec:
+        if self.speeds is None:
+            if self.solo_speed is None or self.joint_speed is None:
+                raise ValueError("give solo_speed and joint_speed, or a speeds table")
+            if self.joint_speed <= 0.0:
+                raise ValueError(f"joint_speed must be > 0 m/s, got {self.joint_speed}")
+            return self
+        if self.solo_speed is not None or self.joint_speed is not None:
+            raise ValueError("give either a speeds table or solo_speed/joint_speed, not both")
+        for key in self.speeds:
+            if not (key.isdigit() and 1 <= int(key) <= MAX_PUSH_TEAM):
+                raise ValueError(f"speeds: team size {key!r} must be an integer 1..{MAX_PUSH_TEAM}")
+        if max(self.speeds.values(), default=0.0) <= 0.0:
+            raise ValueError("speeds: no team size moves the box (every speed is 0)")
+        return self
+
+    def speed_table(self) -> dict[int, float]:
+        """Team size -> the box's speed (m/s), sizes 1 .. the largest given."""
+        if self.speeds is None:
+            assert self.solo_speed is not None and self.joint_speed is not None  # validated
+            return {1: self.solo_speed, 2: self.joint_speed}
+        given = {int(k): v for k, v in self.speeds.items()}
+        return {k: given.get(k, 0.0) for k in range(1, max(max(given), 2) + 1)}
 
     def to_task(self) -> PushTask:
+        table = self.speed_table()
+        largest = max(table)
+        while largest > 2 and table[largest] <= 0.0:
+            largest -= 1  # trailing sizes that cannot move it say nothing
         return PushTask(
             id=self.id,
             box=self.box,
             goal=self.goal,
-            solo_speed=self.solo_speed,
-            joint_speed=self.joint_speed,
+            solo_speed=table[1],
+            joint_speed=table[2],
+            team_speeds=tuple(table[k] for k in range(3, largest + 1)),
             release_at=self.release_at,
         )
 

@@ -231,9 +231,9 @@ def test_team_size_is_the_kinds_not_the_wire_formats(toy_kinds: None) -> None:
 
 
 def test_the_wire_bound_follows_the_registered_kinds() -> None:
-    # Without the lift kind no task takes three robots, so a three-robot plan is refused.
-    with pytest.raises(ValidationError, match="at most 2 items"):
-        PlanSummary(robots=("r1", "r2", "r3"), start_time=0.0, finish_time=3.0)
+    # The built-in kinds take teams of up to 8 (a gathering, a heavy push): nine are refused.
+    with pytest.raises(ValidationError, match="at most 8 items"):
+        PlanSummary(robots=tuple(f"r{i}" for i in range(9)), start_time=0.0, finish_time=3.0)
 
 
 def test_a_kind_no_robot_can_price_fails_cleanly(toy_kinds: None, tmp_path: Path) -> None:
@@ -255,7 +255,7 @@ def test_a_kind_registers_once_and_under_its_own_tag() -> None:
         TASK_KINDS.register(VISIT)
     with pytest.raises(ValueError, match=r"SurveyTask\.kind must be Literal\['lift'\]"):
         TASK_KINDS.register(TaskKind("lift", SurveyTask, LiftSpec))
-    assert TASK_KINDS.names() == ("visit", "push", "rendezvous")
+    assert TASK_KINDS.names() == ("visit", "push", "rendezvous", "gather")
 
 
 def test_the_auctioneer_takes_the_team_size_the_kind_declares(toy_kinds: None) -> None:

@@ -186,16 +186,16 @@ def test_negative_price() -> None:
 
 def test_nested_field_is_located() -> None:
     plan = json.loads(encode(EXAMPLES["bid"]))["plan"]
-    plan["robots"] = ["r1", "r2", "r3"]
+    plan["robots"] = [f"r{i}" for i in range(1, 10)]  # the largest team any kind takes is 8
     err = refusal(frame("bid", plan=plan))
-    assert "bid.plan.robots: Tuple should have at most 2 items" in str(err)
+    assert "bid.plan.robots: Tuple should have at most 8 items" in str(err)
 
 
 def test_task_inside_a_call_for_bids_is_located() -> None:
     tasks = json.loads(encode(EXAMPLES["call_for_bids"]))["tasks"]
     tasks[1]["joint_speed"] = -1
     err = refusal(frame("call_for_bids", tasks=tasks))
-    assert "call_for_bids.tasks.1.push.joint_speed: Input should be greater than 0" in str(err)
+    assert "call_for_bids.tasks.1.push.joint_speed: Input should be greater than or equal to 0" in str(err)
 
 
 def test_missing_field() -> None:
