@@ -12,14 +12,18 @@ Both see every task up front and plan in the same physical model as the robots' 
 - a push by a pair: the *pusher* walks to the box and pushes it alone towards the meeting point,
   the *helper* walks there; both then push at ``joint_speed`` to the goal
   (:func:`meetpoint.box_push`, both orders tried);
-- a rendezvous: the earliest meeting of the two (:func:`meetpoint.rendezvous`).
+- a rendezvous: the earliest meeting of the two (:func:`meetpoint.rendezvous`);
+- a team of three or more (:mod:`agents.coalition`, the robots' own team pricing): a gathering at
+  the exact earliest point (:func:`meetpoint.gather`); a heavy box: the team gathers at the box
+  and pushes at its size's speed.
 
 A plan is a sequence of steps (a task, its team, its times); every step starts as soon as its team
 is free (waiting never helps: every finish time is non-decreasing in the team's ready times).
 Times are seconds, distances metres.
 
-The exhaustive search enumerates every assignment of tasks to single robots or pairs and every
-order, generated in non-decreasing finish time (each plan once, up to ties), with a branch and
+The exhaustive search enumerates every assignment of tasks to single robots, pairs or larger
+teams (every subset of the robots of an allowed size) and every order, generated in
+non-decreasing finish time (each plan once, up to ties), with a branch and
 bound whose bound is valid because robots never move faster than their own speed.
 """
 
@@ -31,7 +35,8 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
-from agents.pricing import Availability, NoBid, is_pair_task, quote_pair
+from agents.coalition import coalition_sizes, quote_team
+from agents.pricing import Availability, NoBid, quote_pair
 from agents.routes import Geometry
 from agents.schedule import job_duration, single_job
 from launch_scripts.evaluation.tasks.hook import OfflineHook, Start, hook_for
@@ -152,7 +157,7 @@ class TaskTimer:
             return self._cache[key]
         task = self.tasks[task_id]
         step: Step | None = None
-        if is_pair_task(task):
+        if 2 in task.team_sizes():
             first, second = (
                 Availability(
                     robot=rid,
@@ -180,6 +185,52 @@ class TaskTimer:
         self._cache[key] = step
         return step
 
+    def team(self, task_id: str, members: tuple[str, ...], avails: tuple[Avail, ...]) -> Step | None:
+        """``members`` (three or more) do ``task_id`` together (:func:`agents.coalition.quote_team`);
+        ``None`` if they cannot.  The plan does not depend on the members' order."""
+        key = (task_id, members, avails)
+        if key in self._cache:
+            return self._cache[key]
+        task = self.tasks[task_id]
+        step: Step | None = None
+        if len(members) in task.team_sizes():
+            team = tuple(
+                Availability(
+                    robot=rid,
+                    position=av.position,
+                    speed=self.speeds[rid],
+                    ready_at=max(av.time, task.release_at),
+                )
+                for rid, av in zip(members, avails, strict=True)
+            )
+            try:
+                quote = quote_team(self.geometry, task, team)
+            except (NoBid, GeometryError):
+                quote = None
+            if quote is not None:
+                ends = tuple(Avail(leg.end_position, leg.finish_time) for _, leg in quote.legs)
+                step = Step(
+                    task_id,
+                    tuple(rid for rid, _ in quote.legs),
+                    quote.plan.start_time,
+                    quote.finish_time,
+                    ends,
+                    quote.plan.meet_point,
+                )
+        self.calls += 1
+        self._cache[key] = step
+        return step
+
+    def teams(self, task_id: str, robots: Sequence[str], avails: Sequence[Avail]) -> list[Step]:
+        """Every team of three or more that can do ``task_id`` next (each subset of ``robots``)."""
+        out: list[Step] = []
+        for size in coalition_sizes(self.tasks[task_id]):
+            for chosen in itertools.combinations(range(len(robots)), size):
+                step = self.team(task_id, tuple(robots[i] for i in chosen), tuple(avails[i] for i in chosen))
+                if step is not None:
+                    out.append(step)
+        return out
+
     def pair_lower_bound(self, task_id: str, a: str, b: str, avail_a: Avail, avail_b: Avail) -> float:
         """A cheap lower bound (s) on :meth:`pair`'s finish time (``inf``: no pair plan).
 
@@ -201,11 +252,12 @@ class TaskTimer:
             step = self.single(task_id, r, avails[i])
             if step is not None:
                 out.append(step)
-        if is_pair_task(self.tasks[task_id]):
+        if 2 in self.tasks[task_id].team_sizes():
             for i, j in itertools.combinations(range(len(robots)), 2):
                 step = self.pair(task_id, robots[i], robots[j], avails[i], avails[j])
                 if step is not None:
                     out.append(step)
+        out += self.teams(task_id, robots, avails)
         return out
 
 
@@ -300,8 +352,8 @@ def exhaustive_optimum(
     upper_bound: float = math.inf,
     node_limit: int = 2_000_000,
 ) -> OfflinePlan:
-    """The plan minimising ``objective`` over every assignment of tasks to single robots or
-    pairs and every order (branch and bound; exact unless ``node_limit`` is hit).
+    """The plan minimising ``objective`` over every assignment of tasks to single robots, pairs or
+    larger teams and every order (branch and bound; exact unless ``node_limit`` is hit).
 
     ``upper_bound`` (s) may be the value of a known plan, to prune from the start.
     """
@@ -311,7 +363,7 @@ def exhaustive_optimum(
     start = initial_avails(scenario)
     tasks, failed = _feasible_tasks(timer, robots, start)
     tight_bound = timer.speed_consistent()
-    pair_tasks = {t: is_pair_task(timer.tasks[t]) for t in tasks}
+    pair_tasks = {t: 2 in timer.tasks[t].team_sizes() for t in tasks}
     work = _WorkBound(timer, robots)
     clock = time.perf_counter()
 
@@ -366,6 +418,9 @@ def exhaustive_optimum(
                     if min(alone[i], alone[j]) < last - _EPS:
                         continue
                     children.append((low, k, (a, b), None))
+            for step in timer.teams(task_id, robots, avails):  # teams of three or more: exact
+                earliest = min(earliest, step.finish_time)
+                children.append((step.finish_time, k, step.team, step))
             if not math.isfinite(earliest):
                 return  # cannot happen for feasible tasks; keeps the search honest
             bounds.append(max(last, earliest) if tight_bound else last)
@@ -429,7 +484,9 @@ def greedy_nearest(
 ) -> OfflinePlan:
     """Each task in release order goes to the nearest robot (geodesic distance from where it will
     be free), or to the nearest two for tasks that need a pair (a box one robot cannot move, a
-    rendezvous: the two robots closest to each other).  Ignores time and the objective."""
+    rendezvous: the two robots closest to each other), or the nearest ``k`` for a task that
+    needs a team of ``k >= 3`` (the ``k`` robots closest to each other for a gathering).
+    Ignores time and the objective."""
     timer = timer or TaskTimer(scenario)
     robots = list(scenario.robot_ids)
     index = {r: i for i, r in enumerate(robots)}
@@ -453,6 +510,26 @@ def greedy_nearest(
             ranked = sorted(robots, key=lambda r: (distance(avails[index[r]].position, target), r))
             for r in ranked:
                 step = timer.single(task.id, r, avails[index[r]])
+                if step is not None:
+                    break
+        elif coalition_sizes(task) and 2 not in task.team_sizes():
+            size = coalition_sizes(task)[0]
+            if target is not None:  # the nearest robots to the target
+                ranked = sorted(robots, key=lambda r: (distance(avails[index[r]].position, target), r))
+                teams = [tuple(ranked[:size])]
+            else:  # the robots closest to each other
+                teams = sorted(
+                    itertools.combinations(robots, size),
+                    key=lambda c: (
+                        sum(
+                            distance(avails[index[a]].position, avails[index[b]].position)
+                            for a, b in itertools.combinations(c, 2)
+                        ),
+                        c,
+                    ),
+                )
+            for members in teams:
+                step = timer.team(task.id, members, tuple(avails[index[r]] for r in members))
                 if step is not None:
                     break
         else:

@@ -11,6 +11,8 @@ Two task mixes:
   alone, 0.7-0.9 m/s with a helper), plus a few visits.  No task needs two robots, so the market
   without team bids can finish every task and the two are compared on the same work;
 - ``visit_only``: visits only (a routing problem, what offline vehicle-routing solvers know).
+
+With ``coalition`` the last task of the mix becomes one that needs three robots.
 """
 
 from __future__ import annotations
@@ -41,18 +43,25 @@ def generate_scenario(
     clearing: str = "sequential",
     team_bids: bool = True,
     visit_only: bool = False,
+    coalition: bool = False,
 ) -> Scenario:
     """A random scenario with ``robots`` robots and ``tasks`` tasks, validated like a file.
 
     ``obstacles`` is the number of obstacles; the world's side grows with its square root.
+    ``coalition``: the last task needs three robots (a three-robot gathering for an even seed, a
+    box only three can move for an odd one); the other tasks are drawn as without it.
     """
+    if coalition and robots < 3:
+        raise ValueError(f"a three-robot task needs at least 3 robots, got {robots=}")
     if robots < 1 or tasks < 1:
         raise ValueError(f"need at least one robot and one task, got {robots=}, {tasks=}")
     if push_heavy and visit_only:
         raise ValueError("push_heavy and visit_only are two different task mixes: pick one")
     mix = "visit" if visit_only else "push" if push_heavy else "mixed"
     for attempt in range(20):
-        data = _scenario_data(seed, attempt, robots, tasks, mix, obstacles, objective, clearing, team_bids)
+        data = _scenario_data(
+            seed, attempt, robots, tasks, mix, obstacles, objective, clearing, team_bids, coalition
+        )
         try:
             return scenario_from_dict(data, source=f"<generated seed={seed}>")
         except ScenarioError:  # pragma: no cover - a point that meetpoint finds blocked
@@ -70,6 +79,7 @@ def _scenario_data(
     objective: str,
     clearing: str,
     team_bids: bool,
+    coalition: bool = False,
 ) -> dict[str, object]:
     push_heavy = mix == "push"
     # The visit-only mix gets its own stream; the other two keep the seeds they always had.
@@ -113,8 +123,18 @@ def _scenario_data(
             )
         else:
             tasks.append({"id": f"m{i + 1}", "kind": "rendezvous"})
+    if coalition:  # drawn after the others, so they stay what they are without it
+        n = len(tasks)
+        if seed % 2 == 0:
+            tasks[-1] = {"id": f"g{n}", "kind": "gather", "team_size": 3}
+        else:
+            box, goal = points(2)
+            while math.dist(box, goal) < _MIN_PUSH:
+                box, goal = points(2)
+            speed = round(float(rng.uniform(0.6, 0.8)), 3)
+            tasks[-1] = {"id": f"h{n}", "kind": "push", "box": box, "goal": goal, "speeds": {"3": speed}}
     return {
-        "name": f"gen-{mix}-s{seed}",
+        "name": f"gen-{mix}{'-team' if coalition else ''}-s{seed}",
         "seed": seed,
         "world": {
             "bounds": list(spec.bounds),

@@ -25,6 +25,7 @@ from shapely.geometry import LineString, Point, Polygon, box
 from launch_scripts.drive.sim import SimResult, simulate
 from launch_scripts.evaluation.results import validate_results
 from launch_scripts.scenario.schema import (
+    GatherSpec,
     PushSpec,
     RendezvousSpec,
     Scenario,
@@ -110,7 +111,7 @@ def route_problems(scenario: Scenario, results: Mapping[str, Any]) -> list[str]:
             for task, rep in pushes:
                 if rep["start_time"] - TOL <= a[0] and b[0] <= rep["finish_time"] + TOL:
                     assert isinstance(task, PushSpec)
-                    speeds |= {task.solo_speed, task.joint_speed}
+                    speeds |= set(task.speed_table().values())
             check_leg(f"robot {rid}", a, b, max(speeds))
             dist, dt = math.dist(a[1:], b[1:]), b[0] - a[0]
             if dist > TOL and dt > TOL:
@@ -153,7 +154,11 @@ def route_problems(scenario: Scenario, results: Mapping[str, Any]) -> list[str]:
             if not with_box:
                 problems.append(f"box {task_id}: leg {a} -> {b} moves with no robot pushing it")
                 continue
-            top = task.joint_speed if len(with_box) >= 2 else task.solo_speed
+            table = task.speed_table()  # the fastest any team of at most len(with_box) pushes it
+            top = max(v for k, v in table.items() if k <= len(with_box))
+            if top <= 0.0:
+                problems.append(f"box {task_id}: leg {a} -> {b} moves with {len(with_box)} robot(s) on it")
+                continue
             check_leg(f"box {task_id}", a, b, top)
 
     # Tasks: each one reported once, finished, with a reason when not done; done ones really done.
@@ -189,9 +194,21 @@ def route_problems(scenario: Scenario, results: Mapping[str, Any]) -> list[str]:
                     problems.append(f"task {task_id}: {r} is at {p}, not at {meet} at {finish}")
             if task.region is not None and not Polygon(task.region).buffer(1e-6).covers(Point(meet)):
                 problems.append(f"task {task_id}: meets at {meet}, outside its region")
+        elif isinstance(task, GatherSpec):
+            meet = rep["meet_point"]
+            if len(team) != task.team_size or len(set(team)) != len(team) or meet is None:
+                problems.append(f"task {task_id}: a gathering of {task.team_size} done by {team} at {meet}")
+                continue
+            for r in team:
+                p = _position_at(routes[r], finish)
+                if p is None or not _close(p, meet, 1e-4):
+                    problems.append(f"task {task_id}: {r} is at {p}, not at {meet} at {finish}")
+            if task.region is not None and not Polygon(task.region).buffer(1e-6).covers(Point(meet)):
+                problems.append(f"task {task_id}: gathers at {meet}, outside its region")
         elif isinstance(task, PushSpec):
-            if task.solo_speed == 0 and len(team) < 2:
-                problems.append(f"task {task_id}: a box that needs two robots pushed by {team}")
+            smallest = min(k for k, v in task.speed_table().items() if v > 0)
+            if len(team) < smallest:
+                problems.append(f"task {task_id}: a box that needs {smallest} robots pushed by {team}")
             for r in team:
                 p = _position_at(routes[r], finish)
                 if p is None or not _close(p, task.goal, 1e-4):
@@ -243,7 +260,7 @@ def _run(name: str) -> SimResult:
     return simulate(load_scenario(bundled_scenario_path(name)))
 
 
-@pytest.mark.parametrize("name", ["small", "corridor", "warehouse"])
+@pytest.mark.parametrize("name", ["small", "corridor", "warehouse", "coalition"])
 def test_bundled_scenario_runs_to_the_end_with_physically_valid_routes(name: str) -> None:
     scenario = load_scenario(bundled_scenario_path(name))
     outcome = _run(name)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 from agents.routes import Geometry
 from launch_scripts.evaluation.tasks.hook import OfflineHook, Point, Start
 from meetpoint import GeometryError
@@ -15,16 +17,14 @@ class PushOffline(OfflineHook):
     kind = "push"
 
     def work(self, geo: Geometry, task: WireTask) -> tuple[float, Point | None, Point | None]:
-        """Moving the box ``carry`` metres costs at least ``carry * min(1 / solo, 2 / joint)``
-        robot-seconds (alone, or two robots at once)."""
+        """Moving the box ``carry`` metres costs at least ``carry * min_k(k / speed_k)``
+        robot-seconds (``k`` robots at once at the speed of that team size)."""
         assert isinstance(task, PushTask)
         try:
             carry = geo.distance(task.box, task.goal)
         except GeometryError:
             carry = 0.0
-        per_metre = 2.0 / task.joint_speed
-        if task.solo_speed > 0.0:
-            per_metre = min(per_metre, 1.0 / task.solo_speed)
+        per_metre = min(k / task.speed_for(k) for k in task.team_sizes())
         return carry * per_metre, task.box, task.goal
 
     def pair_lower_bound(self, geo: Geometry, task: WireTask, a: Start, b: Start) -> float:
@@ -32,6 +32,8 @@ class PushOffline(OfflineHook):
         joint)``; the helper cannot reach the goal faster than ``max(its speed, joint)``
         (triangle inequality).  Both push orders; the smaller bound."""
         assert isinstance(task, PushTask)
+        if 2 not in task.team_sizes():
+            return math.inf  # two robots cannot move this box
         carry = geo.distance(task.box, task.goal)
         bounds = []
         for pusher, helper in ((a, b), (b, a)):
@@ -52,7 +54,7 @@ class PushOffline(OfflineHook):
 
     def fastest_object_speed(self, task: WireTask) -> float:
         assert isinstance(task, PushTask)
-        return max(task.solo_speed, task.joint_speed)
+        return max(task.speed_for(k) for k in task.team_sizes())
 
     def greedy_target(self, task: WireTask) -> Point | None:
         assert isinstance(task, PushTask)
