@@ -12,6 +12,11 @@ helper joins, together they push at ``--k-joint``)::
     meetmarket meet --box 0,0 --k-solo 2 --helper 1,0 --k-helper 1 --helper-ready 0.2 \\
         --goal 0.6,1.2 --k-joint 3 --plot push.png
 
+Gathering (the earliest time N robots can all be at one point, waiting allowed; each robot is
+``X,Y,K`` or ``X,Y,K,READY``, semicolons between robots; ``--region`` works here too)::
+
+    meetmarket meet --movers "0,0,1;5,0,2;2,4,1"
+
 Without ``--world`` the robots are in a free plane.  A world file is TOML with the scenario
 files' ``[world]`` table (``bounds``, ``clearance``, ``obstacles``; a whole scenario file works
 too, its other tables are ignored, e.g. ``--world launch_scripts/scenario/bundled/warehouse.toml``).
@@ -99,6 +104,26 @@ def region_arg(text: str) -> list[Point]:
     return out
 
 
+def movers_arg(text: str) -> list[tuple[float, float, float, float]]:
+    """``"X,Y,K[,READY];X,Y,K[,READY];..."`` -> (x, y, speed, ready_at) per robot (m, m/s, s)."""
+    robots = [r for r in (part.strip() for part in text.split(";")) if r]
+    if len(robots) < 2:
+        raise argparse.ArgumentTypeError(f"expected at least 2 robots 'X,Y,K;X,Y,K', got {text!r}")
+    out = []
+    for i, robot in enumerate(robots):
+        parts = [p.strip() for p in robot.split(",")]
+        if len(parts) not in (3, 4):
+            raise argparse.ArgumentTypeError(f"robot {i + 1} {robot!r} is not X,Y,K or X,Y,K,READY")
+        x, y = _finite(parts[0], "X,Y,K numbers"), _finite(parts[1], "X,Y,K numbers")
+        try:
+            k = speed_arg(parts[2])
+        except argparse.ArgumentTypeError as exc:
+            raise argparse.ArgumentTypeError(f"robot {i + 1} {robot!r}: {exc}") from None
+        ready = time_arg(parts[3]) if len(parts) == 4 else 0.0
+        out.append((x, y, k, ready))
+    return out
+
+
 def configure(parser: argparse.ArgumentParser) -> None:
     parser.description = (
         "Compute the earliest rendezvous of two robots (--a/--b) or the best box push "
@@ -140,6 +165,14 @@ def configure(parser: argparse.ArgumentParser) -> None:
     )
     meet.add_argument(
         "--region", type=region_arg, metavar="'X,Y X,Y X,Y ...'", help="meet inside this polygon"
+    )
+
+    group = parser.add_argument_group("gathering")
+    group.add_argument(
+        "--movers",
+        type=movers_arg,
+        metavar="'X,Y,K[,READY];...'",
+        help="N robots to gather (position m, speed m/s, ready time s); --region confines the point",
     )
 
     push = parser.add_argument_group("box push")
@@ -188,6 +221,13 @@ def _mode(args: argparse.Namespace) -> str:
     meet = [d for d in RENDEZVOUS_FLAGS if getattr(args, d) is not None]
     push = [d for d in PUSH_FLAGS if getattr(args, d) is not None]
     push_extras = args.search is not None or args.box_ready != 0.0 or args.helper_ready != 0.0
+    if args.movers is not None:
+        if meet or push or push_extras or args.sa or args.sb:
+            others = [_flag(d) for d in meet + push] or ["box-push or --sa/--sb flags"]
+            raise InputError(
+                f"give either --movers (gathering) or two-robot flags, not both (got {', '.join(others)})"
+            )
+        return "gather"
     if (meet or args.region is not None) and (push or push_extras):
         raise InputError(
             f"give either rendezvous flags or box-push flags, not both "
@@ -204,7 +244,7 @@ def _mode(args: argparse.Namespace) -> str:
             raise InputError(f"rendezvous needs {', '.join(missing)}")
         return "meet"
     raise InputError(
-        "nothing to compute: give --a/--ka/--b/--kb (rendezvous) or "
+        "nothing to compute: give --a/--ka/--b/--kb (rendezvous), --movers (gathering) or "
         "--box/--k-solo/--helper/--k-helper/--goal/--k-joint (box push)"
     )
 
@@ -364,6 +404,35 @@ def compute_rendezvous(args: argparse.Namespace, world: Any, spec: WorldInput) -
     }
 
 
+def compute_gather(args: argparse.Namespace, world: Any, spec: WorldInput) -> dict[str, Any]:
+    from meetpoint import Mover, gather
+
+    movers = [Mover((x, y), k, ready) for x, y, k, ready in args.movers]
+    g = gather(world, movers, region=args.region)
+    robots = []
+    for (x, y, k, ready), path, wait in zip(args.movers, g.paths, g.waits, strict=True):
+        robots.append(
+            {
+                "start": [x, y],
+                "speed": k,
+                "ready_at": ready,
+                "path": [list(p) for p in path],
+                "length": _length(path),
+                "arrives": g.time - wait,
+                "wait": wait,
+            }
+        )
+    return {
+        "kind": "gather",
+        "world": _where(spec),
+        "point": list(g.point),
+        "time": g.time,
+        "robots": robots,
+        "region": [list(p) for p in args.region] if args.region else None,
+        "stats": dict(g.stats),
+    }
+
+
 def compute_push(args: argparse.Namespace, world: Any, spec: WorldInput) -> dict[str, Any]:
     from meetpoint import Mover, box_push
 
@@ -438,6 +507,21 @@ def format_result(r: dict[str, Any]) -> str:
             lines.append(f"    path        {_fmt_path(s['path'])}")
         return "\n".join(lines)
 
+    if r["kind"] == "gather":
+        where = f"a {r['world']}" if r["world"] == "free plane" else r["world"]
+        lines.append(f"gathering of {len(r['robots'])} robots in {where}")
+        if r["region"]:
+            lines.append(f"  region        {' '.join(_fmt_pt(p) for p in r['region'])}")
+        lines.append(f"  point         {_fmt_pt(r['point'])} m")
+        lines.append(f"  time          {r['time']:.4f} s")
+        for i, s in enumerate(r["robots"], start=1):
+            lines.append(
+                f"  robot {i:<7} from {_fmt_pt(s['start'])} at {s['ready_at']:g} s, {s['speed']:g} m/s: "
+                f"{s['length']:.4f} m, arrives {s['arrives']:.4f} s, waits {s['wait']:.4f} s"
+            )
+            lines.append(f"    path        {_fmt_path(s['path'])}")
+        return "\n".join(lines)
+
     lines.append(f"box push in a {r['world']}" if r["world"] == "free plane" else f"box push in {r['world']}")
     solo_note = "" if r["box"]["solo_speed"] > 0 else " (k_solo = 0: one robot cannot move it)"
     lines.append(f"  solo finish   {_fmt_time(r['solo_finish_time'])}{solo_note}")
@@ -471,7 +555,7 @@ def plot_result(r: dict[str, Any], spec: WorldInput, path: Path) -> None:
     if spec.bounds is not None:
         drawing.draw_bounds(ax, spec.bounds)
     drawing.draw_obstacles(ax, spec.obstacles, spec.clearance)
-    if r["kind"] == "rendezvous":
+    if r["kind"] in ("rendezvous", "gather"):
         if r["region"]:
             from matplotlib.patches import Polygon as PolygonPatch
 
@@ -486,15 +570,20 @@ def plot_result(r: dict[str, Any], spec: WorldInput, path: Path) -> None:
                     label="region",
                 )
             )
-        for name, colour in (("a", drawing.ROBOT_A), ("b", drawing.ROBOT_B)):
-            s = r[name]
+        if r["kind"] == "gather":
+            who = [(str(i), s) for i, s in enumerate(r["robots"], start=1)]
+        else:
+            who = [(name.upper(), r[name]) for name in ("a", "b")]
+        colours = [drawing.ROBOT_A, drawing.ROBOT_B, drawing.GOAL, "#8c564b", "#e377c2", "#7f7f7f"]
+        for n, (name, s) in enumerate(who):
+            colour = colours[n % len(colours)]
             drawing.draw_path(
                 ax,
                 s["path"],
                 color=colour,
                 lw=2.2,
                 zorder=4,
-                label=f"{name.upper()}: {s['length']:.3f} m, waits {s['wait']:.3f} s",
+                label=f"{name}: {s['length']:.3f} m, waits {s['wait']:.3f} s",
             )
             ax.scatter(
                 *s["start"],
@@ -502,7 +591,7 @@ def plot_result(r: dict[str, Any], spec: WorldInput, path: Path) -> None:
                 color=colour,
                 edgecolor="black",
                 zorder=6,
-                label=f"{name.upper()} start, {s['speed']:g} m/s from {s['ready_at']:g} s",
+                label=f"{name} start, {s['speed']:g} m/s from {s['ready_at']:g} s",
             )
         ax.scatter(
             *r["point"],
@@ -512,7 +601,7 @@ def plot_result(r: dict[str, Any], spec: WorldInput, path: Path) -> None:
             zorder=7,
             label=f"meet {_fmt_pt(r['point'])} at {r['time']:.3f} s",
         )
-        title = "rendezvous"
+        title = "rendezvous" if r["kind"] == "rendezvous" else f"gathering of {len(who)}"
     else:
         m = r["meet"]
         if m is not None:
@@ -585,6 +674,8 @@ def run(args: argparse.Namespace) -> int:
                 raise InputError(f"--plot {args.plot}: is a directory, expected a PNG file name")
         if mode == "meet":
             points = {"--a": args.a, "--b": args.b}
+        elif mode == "gather":
+            points = {f"--movers (robot {i})": (x, y) for i, (x, y, _, _) in enumerate(args.movers, start=1)}
         else:
             points = {"--box": args.box, "--helper": args.helper, "--goal": args.goal}
         spec = load_world_file(args.world) if args.world is not None else FREE_PLANE
@@ -592,7 +683,8 @@ def run(args: argparse.Namespace) -> int:
         for flag, p in points.items():
             check_free(world, spec, flag, p)
         try:
-            result = (compute_rendezvous if mode == "meet" else compute_push)(args, world, spec)
+            compute = {"meet": compute_rendezvous, "gather": compute_gather, "push": compute_push}[mode]
+            result = compute(args, world, spec)
         except InvalidRegionError as exc:
             raise InputError(f"--region: {exc}") from None
         except GeometryError as exc:

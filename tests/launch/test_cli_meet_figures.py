@@ -207,6 +207,29 @@ def test_meet_box_push_json_k_solo_zero_is_null(capsys: pytest.CaptureFixture[st
         assert key in r["stats"]
 
 
+def test_meet_gathering_of_three_is_where_all_arrive_together(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # (1, 2) is sqrt(5) m from (0, 0) and (2, 4), 2 sqrt(5) m from (5, 0) at twice the speed: all
+    # three arrive at sqrt(5) s.  No point is earlier: robots 1 and 3 alone need sqrt(5) s (half
+    # of their 2 sqrt(5) m gap at 1 m/s each), and (1, 2) is their midpoint.
+    plot = tmp_path / "gather.png"
+    args = ["meet", "--movers", "0,0,1;5,0,2;2,4,1", "--json", "--plot", str(plot)]
+    code, out, err = run_cli(args, capsys)
+    assert code == 0, err
+    r = json.loads(out)
+    assert r["kind"] == "gather" and len(r["robots"]) == 3
+    assert r["time"] == pytest.approx(math.sqrt(5.0), abs=1e-9)
+    assert r["point"] == pytest.approx([1.0, 2.0], abs=1e-9)
+    assert [s["wait"] for s in r["robots"]] == pytest.approx([0.0, 0.0, 0.0], abs=1e-9)
+    assert_png(plot)
+    # A ready time delays one robot: the others wait for it.
+    code, out, err = run_cli(["meet", "--movers", "0,0,1;4,0,1,3", "--json"], capsys)
+    assert code == 0, err
+    r = json.loads(out)
+    assert r["time"] == pytest.approx(3.5, abs=1e-9)  # max(s, (L + k1 s1 + k2 s2)/(k1 + k2)) = 7/2
+
+
 # --- meet: bad input --------------------------------------------------------------------------
 
 
@@ -224,6 +247,10 @@ def test_meet_box_push_json_k_solo_zero_is_null(capsys: pytest.CaptureFixture[st
             ["--a", "0,0", "--ka", "1", "--b", "1,0", "--kb", "1", "--region", "0,0 1,1"],
             ["--region"],
         ),
+        (["--movers", "0,0,1"], ["--movers", "at least 2 robots"]),
+        (["--movers", "0,0,1;5,0"], ["--movers", "robot 2", "X,Y,K"]),
+        (["--movers", "0,0,1;5,0,-2"], ["--movers", "robot 2", "speed must be > 0"]),
+        (["--movers", "0,0,1;5,0,1", "--a", "1,1"], ["not both", "--a"]),
     ],
 )
 def test_meet_bad_flags_are_one_line_errors(
