@@ -9,6 +9,10 @@ a three-robot gathering on even seeds, a box only three robots can move on odd o
 - the exact optimum (:func:`launch_scripts.evaluation.offline.exhaustive_optimum`: every
   assignment to single robots, pairs and teams of three or more, every order) is the reference.
 
+With ``--compare`` the same seeds are also run without the three-robot task (the generator's
+plain mix, the last task as drawn), so the market's own gap to the optimum is measured next to
+the gap with a coalition task, on the same machine in the same run.
+
 The table gives, per size, the market's makespan over the optimum's (median and worst over
 seeds), how many instances the market finished, and the optimum's wall seconds (median).  An
 instance whose optimum hit its node limit is left out of the ratios and counted.  Nothing here
@@ -23,13 +27,15 @@ import time
 from collections.abc import Sequence
 
 
-def measure(robots: int, tasks: int, seed: int, node_limit: int) -> dict[str, float | bool | str]:
+def measure(
+    robots: int, tasks: int, seed: int, node_limit: int, coalition: bool = True
+) -> dict[str, float | bool | str]:
     """One instance: the market's makespans (both clearings) and the exact optimum's."""
     from launch_scripts.drive.sim import simulate
     from launch_scripts.evaluation.offline import exhaustive_optimum
     from launch_scripts.scenario.generate import generate_scenario
 
-    scenario = generate_scenario(seed, robots, tasks, coalition=True)
+    scenario = generate_scenario(seed, robots, tasks, coalition=coalition)
     row: dict[str, float | bool | str] = {"team_task": scenario.tasks[-1].kind}
     for clearing in ("sequential", "combinatorial"):
         result = simulate(scenario.with_market(objective="makespan", clearing=clearing))
@@ -67,6 +73,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         "--sizes", default="3x3,3x4,3x5,4x3,4x4", help="robots x tasks, comma separated (default %(default)s)"
     )
     parser.add_argument(
+        "--compare", action="store_true", help="also run the seeds without the three-robot task"
+    )
+    parser.add_argument(
         "--node-limit", type=int, default=400_000, help="exhaustive search nodes per instance"
     )
     args = parser.parse_args(argv)
@@ -85,8 +94,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         "opt s",
         "inexact",
     ]
+    if args.compare:
+        header += ["without the team task: seq / opt", "comb / opt"]
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     everything: list[dict[str, float | bool | str]] = []
+    baseline: list[dict[str, float | bool | str]] = []
     for robots, tasks in sizes:
         rows = [measure(robots, tasks, seed, args.node_limit) for seed in range(args.seeds)]
         everything += rows
@@ -100,10 +112,19 @@ def main(argv: Sequence[str] | None = None) -> int:
             f"{statistics.median(float(r['optimum_seconds']) for r in rows):.2f}",
             str(sum(not r["exact"] for r in rows)),
         ]
+        if args.compare:
+            plain = [
+                measure(robots, tasks, seed, args.node_limit, coalition=False) for seed in range(args.seeds)
+            ]
+            baseline += plain
+            cells += [_fmt(_ratios(plain, "sequential")), _fmt(_ratios(plain, "combinatorial"))]
         lines.append("| " + " | ".join(cells) + " |")
         print(lines[-1], flush=True)
     all_seq, all_comb = _ratios(everything, "sequential"), _ratios(everything, "combinatorial")
-    lines.append(f"| all | {_fmt(all_seq)} | {_fmt(all_comb)} | | | | |")
+    last = f"| all | {_fmt(all_seq)} | {_fmt(all_comb)} | | | | |"
+    if args.compare:
+        last += f" {_fmt(_ratios(baseline, 'sequential'))} | {_fmt(_ratios(baseline, 'combinatorial'))} |"
+    lines.append(last)
     print()
     print("\n".join(lines))
     return 0
