@@ -212,3 +212,13 @@ def test_a_bad_speeds_table_is_refused_in_one_line(entry: dict[str, Any], messag
 def test_a_gathering_larger_than_the_swarm_is_refused() -> None:
     with pytest.raises(ScenarioError, match=r"tasks\[0\]\.team_size: gather task 'g' needs 5 robots"):
         scenario_from_dict(_open_scenario([{"id": "g", "kind": "gather", "team_size": 5}], FOUR))
+
+
+def test_a_coalition_scenario_written_as_toml_loads_back_the_same(tmp_path: Any) -> None:
+    scenario = load_scenario(bundled_scenario_path("coalition"))
+    path = tmp_path / "again.toml"
+    path.write_text(scenario.to_toml(), encoding="utf-8")
+    again = load_scenario(path)
+    assert [t.to_task() for t in again.tasks] == [t.to_task() for t in scenario.tasks]
+    heavy = again.task("heavy").to_task()
+    assert isinstance(heavy, PushTask) and heavy.team_sizes() == {3} and heavy.speed_for(3) == 0.6
