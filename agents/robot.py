@@ -479,7 +479,7 @@ class RobotAgent:
         return ""
 
     def _commit_pair(self, award: Award, task: Task, now: float) -> str:
-        """Append an awarded pair task; returns a refusal reason, or "" when committed."""
+        """Append an awarded team task (a pair or more); returns a refusal reason, or "" when committed."""
         plan = award.plan
         # The bidder keeps its offer under the whole team; a partner under (itself, inviter).
         keys = [_unordered(*plan.robots)] + [

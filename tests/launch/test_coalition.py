@@ -1,6 +1,6 @@
 """Teams of three: a gathering of three robots and a box only three can move, end to end.
 
-The routes are checked by the independent physical checker of ``test_sim`` (shapely only); the
+The routes are checked by the independent physical checker (``tests/support/sim_check``); the
 gathering's time against the brute-force oracle (``tests/support/oracle.py``, no meetpoint).
 """
 
@@ -28,8 +28,8 @@ from protocol.codec import decode, encode
 from protocol.messages import CallForBids
 from protocol.tasks.gather import GatherTask
 from protocol.tasks.push import PushTask
-from tests.launch.test_sim import route_problems
 from tests.support.oracle import OMover, Oracle, brute_minimum, gather_values
+from tests.support.sim_check import route_problems
 
 
 def _open_scenario(tasks: list[dict[str, Any]], robots: list[dict[str, Any]]) -> dict[str, Any]:
