@@ -24,6 +24,7 @@ if TYPE_CHECKING:  # the hooks build on these, which dispatch through this modul
     from agents.pricing import Availability
     from agents.routes import Geometry, Point, Route, TimedPoint
     from agents.schedule import Job, Leg
+    from protocol.messages import PlanSummary
     from protocol.tasks import WireTask
 
 
@@ -77,6 +78,12 @@ class KindPricing:
         """The role of ``robot`` in a team plan for ``task`` (``team`` in plan order)."""
         raise NotPriced(f"task {task.id!r} ({task.kind}) has no pair roles")
 
+    def team_speed(self, task: WireTask, robot_speeds: tuple[float, ...]) -> float | None:
+        """The speed (m/s) a team of robots moving at ``robot_speeds`` works at together after
+        meeting, carried in each member's :class:`~agents.schedule.Job`; ``None`` (the default)
+        for kinds whose teams do not move together."""
+        return None
+
     def partner_estimate(self, task: WireTask, me: Availability, peer: Availability) -> float:
         """A cheap guess of the team's finish (s), to rank partners before the solver runs."""
         return math.inf
@@ -89,6 +96,13 @@ class KindPricing:
         from agents.pricing import NoBid
 
         raise NoBid(f"task {task.id!r} ({task.kind}): robots cannot price a team of {len(members)}")
+
+    def awarded_team_speed(self, geo: Geometry, task: WireTask, plan: PlanSummary) -> float | None:
+        """The speed (m/s) an awarded team of three or more moves at after meeting, read from the
+        plan (a member knows only the inviter's speed, so it cannot work it out from the speeds);
+        ``None`` for kinds whose teams do not move together.  Raises ``ValueError`` if the plan's
+        speed is not one the task allows."""
+        return None
 
     def meeting_place(self, task: WireTask) -> Point | None:
         """The team's meeting point if it does not depend on who comes (a heavy box), so the

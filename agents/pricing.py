@@ -15,6 +15,9 @@ Pair plans come from the meet-point solver: :func:`meetpoint.box_push` (the robo
 the box first pushes it alone towards the meeting point, the helper walks there, both push on at
 the joint speed; both orders are tried) and :func:`meetpoint.rendezvous`.  A pair push is only
 offered when the team beats either robot pushing alone (paper, end of Sec. III; ERRATA "Figures").
+Speeds are capped where they are used, in the legs and in the solver's input: a robot pushes
+alone no faster than itself, a team no faster than its slower member
+(:func:`agents.tasks.push.solo_push_speed`, :func:`agents.tasks.push.team_push_speed`).
 
 Only the meeting *point* is taken from the solver.  Each robot builds its own leg from the point
 along the world's shortest paths (the partner sees nothing but the bid's ``PlanSummary``, so this
@@ -162,9 +165,11 @@ def team_leg(
     robot: Availability,
     meet: Point,
     meet_time: float,
+    team_speed: float | None = None,
 ) -> Leg:
     """The leg ``robot`` commits in ``role`` of a team plan meeting at ``meet`` at ``meet_time``
-    (m, s), from its availability."""
+    (m, s), from its availability; ``team_speed`` (m/s) for a team that moves together after
+    meeting."""
     job = Job(
         task=task,
         role=role,
@@ -172,6 +177,7 @@ def team_leg(
         not_before=robot.ready_at,
         meet_point=meet,
         meet_time=meet_time,
+        team_speed=team_speed,
     )
     return build_leg(geo, job, robot.speed, robot.ready_at, robot.position)
 

@@ -104,11 +104,14 @@ class _Auction:
 
 @dataclass(frozen=True, slots=True)
 class _Offer:
-    """What the robot promised for an (auction, task, team): its start-time floor and objective."""
+    """What the robot promised for an (auction, task, team): its start-time floor and objective,
+    and for a pair the partner's top speed (m/s; a pushing team is no faster than its slower
+    member)."""
 
     earliest_start: float
     objective: Objective
     availability: Availability | None = None
+    partner_speed: float | None = None
 
 
 @dataclass(slots=True)
@@ -235,19 +238,26 @@ class RobotAgent:
 
     def _on_call_for_bids(self, out: _Outbox, cfb: CallForBids, now: float) -> None:
         earliest = max(now, cfb.deadline + self.start_margin)
+        # Every round repeats the open tasks and the swarm's ids: keep one copy of each (the
+        # remembered auctions would otherwise hold _KEEP_AUCTIONS copies, megabytes per robot).
+        tasks = [self._known(task) for task in cfb.tasks]
+        robots = frozenset(cfb.robots)
+        last = next(reversed(self._auctions.values()), None)
+        if last is not None and last.robots == robots:
+            robots = last.robots
         auction = _Auction(
             auction_id=cfb.auction_id,
-            tasks={t.id: t for t in cfb.tasks},
+            tasks={t.id: t for t in tasks},
             deadline=cfb.deadline,
             objective=cfb.objective,
             earliest_start=earliest,
-            robots=frozenset(cfb.robots),
+            robots=robots,
         )
         self._remember(auction)
         for robot in cfb.robots:
             if robot != self.robot_id:
                 self._peers.setdefault(robot, None)
-        for task in cfb.tasks:
+        for task in tasks:
             self._tasks[task.id] = task
         early = [i for i in self._early_invites if i.auction_id == cfb.auction_id]
         self._early_invites = [i for i in self._early_invites if i.auction_id != cfb.auction_id]
@@ -256,7 +266,7 @@ class RobotAgent:
         if now > cfb.deadline:
             out.log("warning", "call_for_bids_expired", auction=cfb.auction_id, deadline=cfb.deadline)
             return
-        for task in cfb.tasks:
+        for task in tasks:
             if self.schedule.leg(task.id) is not None:
                 out.log("info", "already_committed", auction=cfb.auction_id, task=task.id)
                 continue
@@ -264,6 +274,11 @@ class RobotAgent:
                 self._bid_single(out, auction, task)
             if cfb.team_bids and is_pair_task(task):
                 self._invite(out, auction, task)
+
+    def _known(self, task: Task) -> Task:
+        """The copy of ``task`` already on record if it is the same task, else ``task``."""
+        known = self._tasks.get(task.id)
+        return known if known is not None and known == task else task
 
     def _bid_single(self, out: _Outbox, auction: _Auction, task: Task) -> None:
         try:
@@ -281,10 +296,15 @@ class RobotAgent:
         self._send_bid(out, auction, quote, availability=None)
 
     def _send_bid(
-        self, out: _Outbox, auction: _Auction, quote: Quote, availability: Availability | None
+        self,
+        out: _Outbox,
+        auction: _Auction,
+        quote: Quote,
+        availability: Availability | None,
+        partner_speed: float | None = None,
     ) -> None:
         key = (auction.auction_id, quote.task_id, _unordered(*quote.plan.robots))
-        self._offers[key] = _Offer(auction.earliest_start, auction.objective, availability)
+        self._offers[key] = _Offer(auction.earliest_start, auction.objective, availability, partner_speed)
         bid = Bid(
             **self._envelope(),
             auction_id=auction.auction_id,
@@ -319,7 +339,11 @@ class RobotAgent:
         for partner in rank_partners(task, me, candidates, limit):
             self._invited.add((auction.auction_id, task.id, partner))
             invite = TeamInvite(
-                **self._envelope(), auction_id=auction.auction_id, task_id=task.id, partner=partner
+                **self._envelope(),
+                auction_id=auction.auction_id,
+                task_id=task.id,
+                partner=partner,
+                speed=self.speed,
             )
             out.actions.append(Send(to=partner, message=invite))
             out.log("debug", "invite", auction=auction.auction_id, task=task.id, partner=partner)
@@ -369,7 +393,7 @@ class RobotAgent:
             return
         assert auction is not None
         team_key = (invite.auction_id, invite.task_id, _unordered(self.robot_id, invite.sender))
-        self._offers[team_key] = _Offer(auction.earliest_start, auction.objective, me)
+        self._offers[team_key] = _Offer(auction.earliest_start, auction.objective, me, invite.speed)
 
     def _on_reply(self, out: _Outbox, reply: TeamReply, now: float) -> None:
         key = (reply.auction_id, reply.task_id, reply.sender)
@@ -401,7 +425,7 @@ class RobotAgent:
             except NoBid as exc:
                 out.log("info", "no_pair_bid", task=task.id, partner=reply.sender, reason=str(exc))
             else:
-                self._send_bid(out, auction, quote, availability=me)
+                self._send_bid(out, auction, quote, availability=me, partner_speed=partner.speed)
         if coalition_sizes(task):
             self._bid_coalitions(out, auction, task, me, partner)
 
@@ -493,6 +517,17 @@ class RobotAgent:
             return f"a {task.kind} task is done by one robot"
         if plan.meet_point is None or plan.meet_time is None:
             return "a pair plan must give meet_point and meet_time"
+        hook = pricing_for(task.kind)
+        if len(plan.robots) >= 3:  # a member knows the inviter's speed only: the plan says it
+            try:
+                team_speed = hook.awarded_team_speed(self.geometry, task, plan)
+            except (ValueError, GeometryError) as exc:
+                return f"the team plan is not one this task allows: {exc}"
+        elif offer.partner_speed is None:
+            others = [r for r in plan.robots if r != self.robot_id]
+            return f"the top speed of partner {others[0]!r} is unknown"
+        else:
+            team_speed = hook.team_speed(task, (self.speed, offer.partner_speed))
         job = Job(
             task=task,
             role=pair_role(task, plan.robots, self.robot_id),
@@ -500,6 +535,7 @@ class RobotAgent:
             not_before=max(now, offer.earliest_start),
             meet_point=(plan.meet_point[0], plan.meet_point[1]),
             meet_time=plan.meet_time,
+            team_speed=team_speed,
         )
         try:
             leg = self.schedule.plan_pair_leg(job)

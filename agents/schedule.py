@@ -14,7 +14,9 @@ delays them.  Two kinds of leg are *anchors* that nothing may be inserted before
   availability it promised) and its meeting time never moves; only the approach to the meeting is
   re-planned when an earlier task is cancelled (the robot then waits longer at the meeting).
 
-Times are seconds on the market clock, distances metres, speeds m/s.
+Times are seconds on the market clock, distances metres, speeds m/s.  Speeds are physical: no
+timed route is faster than the robot that drives it (a pushed box moves no faster than its
+pusher, a team no faster than its slowest member; ``agents/tasks/push.py``).
 
 Marginal cost of a new task at insertion position ``i`` (the price of a single bid):
 
@@ -54,7 +56,10 @@ class Job:
 
     ``not_before`` (s) is the earliest departure (a task cannot start before it was awarded).
     Pair roles carry the shared ``meet_point`` (m) and ``meet_time`` (s); ``team`` lists the
-    robots in plan order (the pusher first).
+    robots in plan order (the pusher first).  A team that moves together after meeting (a pair
+    push) also carries ``team_speed`` (m/s), the speed it moves at (its kind's
+    :meth:`~agents.kinds.KindPricing.team_speed` of the members' speeds): every member times its
+    leg with the same number.
     """
 
     task: Task
@@ -63,6 +68,7 @@ class Job:
     not_before: float = 0.0
     meet_point: Point | None = None
     meet_time: float | None = None
+    team_speed: float | None = None
 
     def __post_init__(self) -> None:
         if self.role not in type(self.task).ROLES:

@@ -10,6 +10,10 @@ from protocol.messages import Objective
 
 Clearing = Literal["sequential", "combinatorial"]
 
+MAX_WINDOW = 3600.0
+"""Longest ``bid_window`` / ``ack_timeout`` (s) a market is configured with (a scenario's
+``[market]`` table: wall seconds; scaled copies for a live run are not re-validated)."""
+
 
 class MarketConfig(BaseModel):
     """The market's settings, validated (frozen; unknown keys and mistyped values are refused).
@@ -42,8 +46,8 @@ class MarketConfig(BaseModel):
     objective: Objective = "makespan"
     clearing: Clearing = "sequential"
     team_bids: StrictBool = True
-    bid_window: StrictFloat = Field(default=0.2, ge=0.0)
-    ack_timeout: StrictFloat = Field(default=1.0, gt=0.0)
+    bid_window: StrictFloat = Field(default=0.2, ge=0.0, le=MAX_WINDOW)
+    ack_timeout: StrictFloat = Field(default=1.0, gt=0.0, le=MAX_WINDOW)
     join_timeout: StrictFloat = Field(default=5.0, gt=0.0)
     max_idle_rounds: StrictInt = Field(default=3, ge=1)
     max_award_attempts: StrictInt = Field(default=5, ge=1)

@@ -9,6 +9,11 @@ A team of three or more (a box with a ``team_speeds`` table) gathers at the box:
 walks there, the team waits for the last, then pushes along the shortest path to the goal at the
 speed of its size (the gathered-at-box plan of :mod:`meetpoint.teampush`); the members all
 report the box's route.
+
+Speeds are physical: a robot pushing a box alone moves it at ``min(solo_speed, its speed)``, a
+team pushes at ``min(its size's speed, every member's speed)`` (a team moves no faster than its slowest
+member; :func:`solo_push_speed`, :func:`team_push_speed`), in the legs and in the solver's input,
+so no timed route is ever faster than the robot that drives it.
 """
 
 from __future__ import annotations
@@ -26,6 +31,7 @@ from protocol.tasks.push import PushTask
 
 if TYPE_CHECKING:
     from agents.schedule import Job, Leg
+    from protocol.messages import PlanSummary
     from protocol.tasks import WireTask
 
 
@@ -42,12 +48,18 @@ class PushPricing(KindPricing):
         assert isinstance(task, PushTask)
         if job.role == "solo-push" and task.solo_speed <= 0.0:
             raise ValueError(f"task {task.id!r}: solo_speed is 0, one robot cannot push it")
+        if job.role in self.team_roles and not (job.team_speed is not None and job.team_speed > 0.0):
+            raise ValueError(f"role {job.role!r} needs team_speed > 0 m/s, got {job.team_speed!r}")
+
+    def team_speed(self, task: WireTask, robot_speeds: tuple[float, ...]) -> float | None:
+        assert isinstance(task, PushTask)
+        return team_push_speed(task, *robot_speeds)
 
     def solo_duration(self, geo: Geometry, job: Job, speed: float, start: Point) -> tuple[float, Point]:
         task = job.task
         assert isinstance(task, PushTask) and job.role == "solo-push"
         walk = geo.distance(start, task.box) / speed
-        return walk + geo.distance(task.box, task.goal) / task.solo_speed, task.goal
+        return walk + geo.distance(task.box, task.goal) / solo_push_speed(task, speed), task.goal
 
     def solo_end(self, job: Job) -> Point:
         task = job.task
@@ -64,13 +76,13 @@ class PushPricing(KindPricing):
             route.move_along(geo.path(route.position, meet), speed)
             check_on_time(task.id, job.role, route.time, meet_time)
             route.wait_until(meet_time)
-            route.move_along(geo.path(meet, task.goal), task.joint_speed)
+            route.move_along(geo.path(meet, task.goal), _job_team_speed(job, speed))
             return ()
         route.move_along(geo.path(route.position, task.box), speed)
         box = Route(route.time, task.box)
         if job.role == "solo-push":
             for mover in (route, box):
-                mover.move_along(geo.path(task.box, task.goal), task.solo_speed)
+                mover.move_along(geo.path(task.box, task.goal), solo_push_speed(task, speed))
             return box.result()
         meet, meet_time = job_meeting(job)  # the pusher
         to_meet = geo.path(task.box, meet)
@@ -81,11 +93,12 @@ class PushPricing(KindPricing):
                     f"point {meet} is away from the box {task.box}"
                 )
             for mover in (route, box):
-                mover.move_along(to_meet, task.solo_speed)
+                mover.move_along(to_meet, solo_push_speed(task, speed))
         check_on_time(task.id, job.role, route.time, meet_time)
+        together = _job_team_speed(job, speed)
         for mover in (route, box):
             mover.wait_until(meet_time)
-            mover.move_along(geo.path(meet, task.goal), task.joint_speed)
+            mover.move_along(geo.path(meet, task.goal), together)
         return box.result()
 
     def team_legs(
@@ -100,14 +113,30 @@ class PushPricing(KindPricing):
         assert isinstance(task, PushTask)
         if task.speed_for(len(members)) <= 0.0:
             raise NoBid(f"task {task.id!r}: a team of {len(members)} cannot move the box")
+        together = team_push_speed(task, *(m.speed for m in members))
         try:
             meet_time = max(m.ready_at + geo.distance(m.position, task.box) / m.speed for m in members)
             team = tuple(m.robot for m in members)
             return tuple(
-                (m.robot, team_leg(geo, task, "team-push", team, m, task.box, meet_time)) for m in members
+                (m.robot, team_leg(geo, task, "team-push", team, m, task.box, meet_time, together))
+                for m in members
             )
         except (GeometryError, MissedMeeting) as exc:
             raise NoBid(f"task {task.id!r}: the team cannot reach the box: {exc}") from None
+
+    def awarded_team_speed(self, geo: Geometry, task: WireTask, plan: PlanSummary) -> float | None:
+        # The team gathers at the box at meet_time and finishes at the goal: the plan says how
+        # fast it pushes, which must not beat the speed of its size.
+        assert isinstance(task, PushTask)
+        if plan.meet_time is None or plan.finish_time <= plan.meet_time:
+            raise ValueError("a team push plan must finish after its meeting")
+        speed = geo.distance(task.box, task.goal) / (plan.finish_time - plan.meet_time)
+        allowed = task.speed_for(len(plan.robots))
+        if speed > allowed * (1.0 + 1e-9):
+            raise ValueError(
+                f"the plan pushes at {speed:.6g} m/s, a team of {len(plan.robots)} at most {allowed:g} m/s"
+            )
+        return min(speed, allowed)
 
     def meeting_place(self, task: WireTask) -> Point | None:
         assert isinstance(task, PushTask)
@@ -119,10 +148,11 @@ class PushPricing(KindPricing):
         return "pusher" if team[0] == robot else "helper"
 
     def partner_estimate(self, task: WireTask, me: Availability, peer: Availability) -> float:
-        # The pair's finish when meeting at the box, in straight lines, at the fastest team speed.
+        # The pair's finish when meeting at the box, in straight lines.
         assert isinstance(task, PushTask)
         arrive = max(r.ready_at + math.dist(r.position, task.box) / r.speed for r in (me, peer))
-        fastest = max(task.speed_for(k) for k in task.team_sizes())
+        # At the fastest team of the box's sizes (a pair, or larger teams).
+        fastest = max(min(task.speed_for(k), me.speed, peer.speed) for k in task.team_sizes())
         return arrive + math.dist(task.box, task.goal) / fastest
 
     def invite_refusal(self, geo: Geometry, task: WireTask, position: Point) -> str:
@@ -134,6 +164,18 @@ class PushPricing(KindPricing):
         return ""
 
 
+def solo_push_speed(task: PushTask, robot_speed: float) -> float:
+    """How fast (m/s) a robot moving at ``robot_speed`` pushes ``task``'s box alone: at the task's
+    ``solo_speed``, but no faster than the robot itself (0: one robot cannot move it)."""
+    return min(task.solo_speed, robot_speed)
+
+
+def team_push_speed(task: PushTask, *robot_speeds: float) -> float:
+    """How fast (m/s) robots moving at ``robot_speeds`` push ``task``'s box together: at the
+    task's speed for that team size (``joint_speed`` for two), but no faster than the slowest."""
+    return min(task.speed_for(len(robot_speeds)), *robot_speeds)
+
+
 def _walk_team_push(
     geo: Geometry, job: Job, task: PushTask, speed: float, route: Route
 ) -> tuple[TimedPoint, ...]:
@@ -143,18 +185,29 @@ def _walk_team_push(
     check_on_time(task.id, job.role, route.time, meet_time)
     route.wait_until(meet_time)
     box = Route(meet_time, meet)
-    push_speed = task.speed_for(len(job.team))
+    together = _job_team_speed(job, speed)
     for mover in (route, box):
-        mover.move_along(geo.path(meet, task.goal), push_speed)
+        mover.move_along(geo.path(meet, task.goal), together)
     return box.result()  # every member walks with the box: each reports the same route
+
+
+def _job_team_speed(job: Job, speed: float) -> float:
+    """The team speed (m/s) ``job`` carries, refused if faster than this robot (``speed``)."""
+    assert job.team_speed is not None  # checked in check_job
+    if job.team_speed > speed * (1.0 + 1e-12):
+        raise ValueError(
+            f"task {job.task_id!r}: team speed {job.team_speed} m/s is faster than this robot ({speed} m/s)"
+        )
+    return job.team_speed
 
 
 def solo_push_finish(geo: Geometry, task: PushTask, robot: Availability) -> float:
     """When ``robot`` alone gets the box to the goal from its availability (inf if it cannot)."""
-    if task.solo_speed <= 0.0:
+    pushing = solo_push_speed(task, robot.speed)
+    if pushing <= 0.0:
         return math.inf
     walk = geo.distance(robot.position, task.box) / robot.speed
-    return robot.ready_at + walk + geo.distance(task.box, task.goal) / task.solo_speed
+    return robot.ready_at + walk + geo.distance(task.box, task.goal) / pushing
 
 
 def best_push_order(
@@ -166,8 +219,8 @@ def best_push_order(
         alone = min(solo_push_finish(geo, task, first), solo_push_finish(geo, task, second))
     except GeometryError as exc:
         raise NoBid(f"task {task.id!r}: the box is unreachable: {exc}") from None
-    fastest = max(task.solo_speed, task.joint_speed)
     for pusher, helper in ((first, second), (second, first)):
+        fastest = max(solo_push_speed(task, pusher.speed), team_push_speed(task, pusher.speed, helper.speed))
         try:
             # A cheap bound first: the box leaves when the pusher gets there and can go no
             # faster than the faster of the two push speeds; no solver call if that loses.
@@ -203,19 +256,21 @@ def push_legs(
     geo: Geometry, task: PushTask, pusher: Availability, helper: Availability
 ) -> tuple[tuple[str, Leg], tuple[str, Leg]]:
     at_box = pusher.ready_at + geo.distance(pusher.position, task.box) / pusher.speed
-    box = Mover(task.box, task.solo_speed, at_box)
-    meet = geo.push_meeting(box, helper.mover(), task.goal, task.joint_speed)
+    alone = solo_push_speed(task, pusher.speed)
+    together = team_push_speed(task, pusher.speed, helper.speed)
+    box = Mover(task.box, alone, at_box)
+    meet = geo.push_meeting(box, helper.mover(), task.goal, together)
     if meet is None:
         raise NoBid("the solver found no team plan")
     to_meet = geo.distance(task.box, meet)
-    if to_meet > 1e-9 and task.solo_speed <= 0.0:
+    if to_meet > 1e-9 and alone <= 0.0:
         raise NoBid(f"the box cannot move alone, yet the meeting point {meet} is away from it")
     # Meet as soon as both can be there along shortest paths: never later than the solver's time.
-    box_there = at_box + (to_meet / task.solo_speed if to_meet > 1e-9 else 0.0)
+    box_there = at_box + (to_meet / alone if to_meet > 1e-9 else 0.0)
     helper_there = helper.ready_at + geo.distance(helper.position, meet) / helper.speed
     meet_time = max(box_there, helper_there)
     team = (pusher.robot, helper.robot)
     return (
-        (pusher.robot, team_leg(geo, task, "pusher", team, pusher, meet, meet_time)),
-        (helper.robot, team_leg(geo, task, "helper", team, helper, meet, meet_time)),
+        (pusher.robot, team_leg(geo, task, "pusher", team, pusher, meet, meet_time, together)),
+        (helper.robot, team_leg(geo, task, "helper", team, helper, meet, meet_time, together)),
     )

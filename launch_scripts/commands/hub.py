@@ -2,8 +2,9 @@
 
 ``meetmarket run`` starts one on a private unix socket; run it yourself to let a swarm span
 machines without installing ``zenohd``: ``meetmarket hub --listen tcp/0.0.0.0:7447`` here, then
-``meetmarket auctioneer --mode client --connect tcp/HOST:7447 ...`` and
-``meetmarket agent --mode client --connect tcp/HOST:7447 ...`` anywhere.  Exits on SIGINT/SIGTERM
+``meetmarket auctioneer --connect tcp/HOST:7447 ...`` and
+``meetmarket agent --connect tcp/HOST:7447 ...`` anywhere (``--connect`` alone makes them clients
+of the hub).  Exits on SIGINT/SIGTERM
 (or when ``--parent-pid`` dies).
 """
 
@@ -22,10 +23,12 @@ def configure(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from launch_scripts.commands.titles import set_process_title
     from launch_scripts.drive.signals import stop_on_signals
     from launch_scripts.runtime.live import parent_watch
     from launch_scripts.runtime.zenoh_config import ZenohConfigError, config_from_args, open_session
 
+    set_process_title("hub")
     alive = parent_watch(args.parent_pid)
     stop = threading.Event()
     try:

@@ -8,19 +8,22 @@ e.g. ``speeds = {1 = 0.0, 2 = 0.0, 3 = 0.9}`` (a box only three robots can move)
 
 from __future__ import annotations
 
-from typing import Any, ClassVar, Literal
+from typing import Annotated, Any, ClassVar, Literal
 
-from pydantic import Field, SerializerFunctionWrapHandler, model_serializer, model_validator
-
-from protocol.fields import Identifier, NonNegative, Point
-from protocol.tasks.kind import (
-    Place,
-    StrictNonNegative,
-    StrictPoint,
-    TaskEntry,
-    TaskKind,
-    WireTask,
+from pydantic import (
+    Field,
+    SerializerFunctionWrapHandler,
+    Strict,
+    field_validator,
+    model_serializer,
+    model_validator,
 )
+
+from protocol.fields import ENTRY_MAX_SPEED, ENTRY_MIN_SPEED, Identifier, NonNegative, Point
+from protocol.tasks.kind import Place, StrictPoint, StrictSpeed, TaskEntry, TaskKind, WireTask
+
+_EntrySpeed = Annotated[float, Strict(), Field(ge=0.0, le=ENTRY_MAX_SPEED, allow_inf_nan=False)]
+"""A scenario's push speed (m/s): 0 (that team cannot move the box) or a speed in range."""
 
 MAX_PUSH_TEAM = 8
 """The largest team a push may name (its ``speeds`` table has at most this many sizes)."""
@@ -31,7 +34,8 @@ class PushTask(WireTask):
 
     One robot pushes at ``solo_speed``, two together at ``joint_speed``, ``k >= 3`` at
     ``team_speeds[k - 3]`` (m/s; 0: a team of that size cannot move it).  ``team_speeds`` is left
-    out of the frame when empty, so a one-or-two-robot push travels as it always did.
+    out of the frame when empty, so a one-or-two-robot push travels as it always did.  No robot
+    moves faster than its own speed, so a team pushes at ``min(its size's speed, every member)``.
     """
 
     ROLES: ClassVar[tuple[str, ...]] = ("solo-push", "pusher", "helper", "team-push")
@@ -79,14 +83,30 @@ class PushTask(WireTask):
 class PushSpec(TaskEntry):
     """A box at ``box`` must reach ``goal``: either ``solo_speed`` (0: needs a team) and
     ``joint_speed`` (two robots), or ``speeds``, a table from team size (``"1"`` .. ``"8"``) to
-    the box's speed (m/s); sizes left out cannot move it."""
+    the box's speed (m/s); sizes left out cannot move it.  Each speed is capped by the pushing
+    robots' own speeds."""
 
     kind: Literal["push"]
     box: StrictPoint
     goal: StrictPoint
-    solo_speed: StrictNonNegative | None = None
-    joint_speed: StrictNonNegative | None = None
-    speeds: dict[str, StrictNonNegative] | None = None
+    solo_speed: _EntrySpeed | None = None
+    joint_speed: StrictSpeed | None = None
+    speeds: dict[str, _EntrySpeed] | None = None
+
+    @field_validator("solo_speed")
+    @classmethod
+    def _zero_or_a_speed(cls, value: float | None) -> float | None:
+        if value is not None and 0.0 < value < ENTRY_MIN_SPEED:
+            raise ValueError(f"must be 0 (needs a team) or at least {ENTRY_MIN_SPEED:g} m/s")
+        return value
+
+    @field_validator("speeds")
+    @classmethod
+    def _zero_or_speeds(cls, value: dict[str, float] | None) -> dict[str, float] | None:
+        for size, speed in (value or {}).items():
+            if 0.0 < speed < ENTRY_MIN_SPEED:
+                raise ValueError(f"team size {size}: must be 0 or at least {ENTRY_MIN_SPEED:g} m/s")
+        return value
 
     @model_validator(mode="after")
     def _one_way_of_giving_speeds(self) -> PushSpec:
