@@ -17,6 +17,7 @@ from agents.pricing import Availability, NoBid
 from agents.routes import Geometry
 from launch_scripts.drive.sim import simulate
 from launch_scripts.evaluation.offline import exhaustive_optimum
+from launch_scripts.evaluation.route_check import route_violations
 from launch_scripts.scenario.schema import (
     ScenarioError,
     bundled_scenario_path,
@@ -57,6 +58,7 @@ def test_the_bundled_coalition_scenario_does_every_task_with_teams_of_three() ->
     assert outcome.finished
     results = outcome.results
     assert route_problems(scenario, results) == []
+    assert route_violations(results, scenario) == []  # the package's own checker agrees
     tasks = {t["id"]: t for t in results["tasks"]}
     assert {t["status"] for t in tasks.values()} == {"done"}
     assert len(tasks["g1"]["team"]) == 3 and len(tasks["heavy"]["team"]) == 3
