@@ -20,6 +20,12 @@ Pair flow (one pair bid per pair and task):
    current committed work, and refuses (``AwardAck(accepted=False)``, with the reason) if it can
    no longer make the meeting: a robot is never double-booked.
 
+Teams of three or more (``agents.coalition``): the inviter invites at least ``k - 1`` peers;
+each consent adds a partner, and once ``k - 1`` have consented every new consent may make a better
+team, which the inviter bids for too (a new team, so a new bid); the auctioneer takes a team's
+bid only with every member's consent.  A member that cannot make the meeting refuses its award,
+and the loss of any member re-auctions the task and releases the others.
+
 Timing: a bid assumes work starts no earlier than ``deadline + start_margin`` (the award cannot
 arrive sooner).  Live drivers, whose awards arrive some milliseconds after the deadline, set
 ``start_margin`` to cover that delay.
@@ -32,6 +38,7 @@ from collections import OrderedDict
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
+from agents.coalition import best_team, coalition_sizes
 from agents.kinds import pricing_for
 from agents.pair_quotes import PairQuotes
 from agents.pricing import (
@@ -178,6 +185,7 @@ class RobotAgent:
         self._invited: set[tuple[str, str, str]] = set()
         self._pricing: dict[str, int] = {}
         """Auctions I price in and have not yet sent ``BidsDone`` for -> bids sent in them."""
+        self._consented: dict[tuple[str, str], dict[str, Availability]] = {}  # (auction, task) -> partners
         self._early_invites: list[TeamInvite] = []
         self._timers: dict[str, float] = {}
         self._awarded_in: dict[str, str] = {}  # task id -> auction of its committed award
@@ -369,7 +377,8 @@ class RobotAgent:
         if not candidates or self.max_partners == 0:
             return
         me = self._my_availability(auction)
-        for partner in rank_partners(task, me, candidates, self.max_partners):
+        limit = max(self.max_partners, max(task.team_sizes()) - 1)  # enough for the largest team
+        for partner in rank_partners(task, me, candidates, limit):
             self._invited.add((auction.auction_id, task.id, partner))
             invite = TeamInvite(
                 **self._envelope(),
@@ -452,12 +461,33 @@ class RobotAgent:
         if self.schedule.leg(task.id) is not None:
             return
         me = self._my_availability(auction)
-        try:
-            quote = self.pair_quotes.quote(task, me, partner, auction.objective)
-        except NoBid as exc:
-            out.log("info", "no_pair_bid", task=task.id, partner=reply.sender, reason=str(exc))
-            return
-        self._send_bid(out, auction, quote, availability=me, partner_speed=partner.speed)
+        if 2 in task.team_sizes():
+            try:
+                quote = self.pair_quotes.quote(task, me, partner, auction.objective)
+            except NoBid as exc:
+                out.log("info", "no_pair_bid", task=task.id, partner=reply.sender, reason=str(exc))
+            else:
+                self._send_bid(out, auction, quote, availability=me, partner_speed=partner.speed)
+        if coalition_sizes(task):
+            self._bid_coalitions(out, auction, task, me, partner)
+
+    def _bid_coalitions(
+        self, out: _Outbox, auction: _Auction, task: Task, me: Availability, partner: Availability
+    ) -> None:
+        """Bid the best team of each size of three or more from the partners consenting so far."""
+        partners = self._consented.setdefault((auction.auction_id, task.id), {})
+        partners[partner.robot] = partner
+        for size in coalition_sizes(task):
+            if len(partners) < size - 1:
+                continue
+            try:
+                quote = best_team(self.geometry, task, me, partners, size)
+            except NoBid as exc:
+                out.log("info", "no_team_bid", task=task.id, size=size, reason=str(exc))
+                continue
+            if (auction.auction_id, task.id, _unordered(*quote.plan.robots)) in self._offers:
+                continue  # this team's bid is already in
+            self._send_bid(out, auction, quote, availability=me)
 
     # ------------------------------------------------------------------ awards
 
@@ -518,19 +548,32 @@ class RobotAgent:
         return ""
 
     def _commit_pair(self, award: Award, task: Task, now: float) -> str:
-        """Append an awarded pair task; returns a refusal reason, or "" when committed."""
+        """Append an awarded team task (a pair or more); returns a refusal reason, or "" when committed."""
         plan = award.plan
-        other = next(r for r in plan.robots if r != self.robot_id)
-        offer = self._offers.get((_bid_auction(award), award.task_id, _unordered(self.robot_id, other)))
+        # The bidder keeps its offer under the whole team; a partner under (itself, inviter).
+        keys = [_unordered(*plan.robots)] + [
+            _unordered(self.robot_id, r) for r in plan.robots if r != self.robot_id
+        ]
+        auction = _bid_auction(award)
+        offer = next((o for k in keys if (o := self._offers.get((auction, award.task_id, k)))), None)
         if offer is None:
-            return f"no consent or bid on record for a pair with {other!r}"
+            others = [r for r in plan.robots if r != self.robot_id]
+            return f"no consent or bid on record for a team with {others!r}"
         if not is_pair_task(task):
             return f"a {task.kind} task is done by one robot"
         if plan.meet_point is None or plan.meet_time is None:
             return "a pair plan must give meet_point and meet_time"
-        if offer.partner_speed is None:
-            return f"the top speed of partner {other!r} is unknown"
-        team_speed = pricing_for(task.kind).team_speed(task, (self.speed, offer.partner_speed))
+        hook = pricing_for(task.kind)
+        if len(plan.robots) >= 3:  # a member knows the inviter's speed only: the plan says it
+            try:
+                team_speed = hook.awarded_team_speed(self.geometry, task, plan)
+            except (ValueError, GeometryError) as exc:
+                return f"the team plan is not one this task allows: {exc}"
+        elif offer.partner_speed is None:
+            others = [r for r in plan.robots if r != self.robot_id]
+            return f"the top speed of partner {others[0]!r} is unknown"
+        else:
+            team_speed = hook.team_speed(task, (self.speed, offer.partner_speed))
         job = Job(
             task=task,
             role=pair_role(task, plan.robots, self.robot_id),
@@ -566,6 +609,7 @@ class RobotAgent:
     def _forget_offers(self, task_id: str) -> None:
         self._offers = {k: v for k, v in self._offers.items() if k[1] != task_id}
         self._invited = {k for k in self._invited if k[1] != task_id}
+        self._consented = {k: v for k, v in self._consented.items() if k[1] != task_id}
 
     # ------------------------------------------------------------------ trading
 
@@ -825,6 +869,7 @@ class RobotAgent:
             # offers are kept: a standing bid may win long after its auction (they are dropped
             # when superseded, awarded or cancelled)
             self._invited = {k for k in self._invited if k[0] != old}
+            self._consented = {k: v for k, v in self._consented.items() if k[0] != old}
 
     def _envelope(self) -> dict[str, Any]:
         self._seq += 1

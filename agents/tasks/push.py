@@ -5,8 +5,13 @@ solver picks (:func:`meetpoint.box_push`), the helper walks there, both push on 
 speed; both orders are tried.  A pair push is only offered when the team beats either robot
 pushing alone (paper, end of Sec. III; ERRATA "Figures").
 
+A team of three or more (a box with a ``team_speeds`` table) gathers at the box: each member
+walks there, the team waits for the last, then pushes along the shortest path to the goal at the
+speed of its size (the gathered-at-box plan of :mod:`meetpoint.teampush`); the members all
+report the box's route.
+
 Speeds are physical: a robot pushing a box alone moves it at ``min(solo_speed, its speed)``, a
-team pushes at ``min(joint_speed, both robots' speeds)`` (a team moves no faster than its slowest
+team pushes at ``min(its size's speed, every member's speed)`` (a team moves no faster than its slowest
 member; :func:`solo_push_speed`, :func:`team_push_speed`), in the legs and in the solver's input,
 so no timed route is ever faster than the robot that drives it.
 """
@@ -14,6 +19,7 @@ so no timed route is ever faster than the robot that drives it.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 from agents.kinds import KindPricing
@@ -25,12 +31,13 @@ from protocol.tasks.push import PushTask
 
 if TYPE_CHECKING:
     from agents.schedule import Job, Leg
+    from protocol.messages import PlanSummary
     from protocol.tasks import WireTask
 
 
 class PushPricing(KindPricing):
     kind = "push"
-    team_roles = frozenset({"pusher", "helper"})
+    team_roles = frozenset({"pusher", "helper", "team-push"})
 
     def solo_role(self, task: WireTask) -> str | None:
         assert isinstance(task, PushTask)
@@ -62,6 +69,8 @@ class PushPricing(KindPricing):
     def walk(self, geo: Geometry, job: Job, speed: float, route: Route) -> tuple[TimedPoint, ...]:
         task = job.task
         assert isinstance(task, PushTask)
+        if job.role == "team-push":
+            return _walk_team_push(geo, job, task, speed, route)
         if job.role == "helper":
             meet, meet_time = job_meeting(job)
             route.move_along(geo.path(route.position, meet), speed)
@@ -98,14 +107,53 @@ class PushPricing(KindPricing):
         assert isinstance(task, PushTask)
         return best_push_order(geo, task, first, second)
 
+    def coalition_legs(
+        self, geo: Geometry, task: WireTask, members: Sequence[Availability]
+    ) -> tuple[tuple[str, Leg], ...]:
+        assert isinstance(task, PushTask)
+        if task.speed_for(len(members)) <= 0.0:
+            raise NoBid(f"task {task.id!r}: a team of {len(members)} cannot move the box")
+        together = team_push_speed(task, *(m.speed for m in members))
+        try:
+            meet_time = max(m.ready_at + geo.distance(m.position, task.box) / m.speed for m in members)
+            team = tuple(m.robot for m in members)
+            return tuple(
+                (m.robot, team_leg(geo, task, "team-push", team, m, task.box, meet_time, together))
+                for m in members
+            )
+        except (GeometryError, MissedMeeting) as exc:
+            raise NoBid(f"task {task.id!r}: the team cannot reach the box: {exc}") from None
+
+    def awarded_team_speed(self, geo: Geometry, task: WireTask, plan: PlanSummary) -> float | None:
+        # The team gathers at the box at meet_time and finishes at the goal: the plan says how
+        # fast it pushes, which must not beat the speed of its size.
+        assert isinstance(task, PushTask)
+        if plan.meet_time is None or plan.finish_time <= plan.meet_time:
+            raise ValueError("a team push plan must finish after its meeting")
+        speed = geo.distance(task.box, task.goal) / (plan.finish_time - plan.meet_time)
+        allowed = task.speed_for(len(plan.robots))
+        if speed > allowed * (1.0 + 1e-9):
+            raise ValueError(
+                f"the plan pushes at {speed:.6g} m/s, a team of {len(plan.robots)} at most {allowed:g} m/s"
+            )
+        return min(speed, allowed)
+
+    def meeting_place(self, task: WireTask) -> Point | None:
+        assert isinstance(task, PushTask)
+        return task.box  # a team of three or more gathers at the box
+
     def team_role(self, task: WireTask, team: tuple[str, ...], robot: str) -> str:
+        if len(team) >= 3:
+            return "team-push"
         return "pusher" if team[0] == robot else "helper"
 
     def partner_estimate(self, task: WireTask, me: Availability, peer: Availability) -> float:
         # The pair's finish when meeting at the box, in straight lines.
         assert isinstance(task, PushTask)
         arrive = max(r.ready_at + math.dist(r.position, task.box) / r.speed for r in (me, peer))
-        return arrive + math.dist(task.box, task.goal) / team_push_speed(task, me.speed, peer.speed)
+        # At the fastest team of the box's sizes (a pair, or larger teams).
+        fastest = max(min(task.speed_for(k), me.speed, peer.speed) for k in task.team_sizes())
+        return arrive + math.dist(task.box, task.goal) / fastest
 
     def invite_refusal(self, geo: Geometry, task: WireTask, position: Point) -> str:
         assert isinstance(task, PushTask)
@@ -124,8 +172,23 @@ def solo_push_speed(task: PushTask, robot_speed: float) -> float:
 
 def team_push_speed(task: PushTask, *robot_speeds: float) -> float:
     """How fast (m/s) robots moving at ``robot_speeds`` push ``task``'s box together: at the
-    task's ``joint_speed``, but no faster than the slowest of them."""
-    return min(task.joint_speed, *robot_speeds)
+    task's speed for that team size (``joint_speed`` for two), but no faster than the slowest."""
+    return min(task.speed_for(len(robot_speeds)), *robot_speeds)
+
+
+def _walk_team_push(
+    geo: Geometry, job: Job, task: PushTask, speed: float, route: Route
+) -> tuple[TimedPoint, ...]:
+    """A member of a team of three or more: to the box, wait for the team, push to the goal."""
+    meet, meet_time = job_meeting(job)
+    route.move_along(geo.path(route.position, meet), speed)
+    check_on_time(task.id, job.role, route.time, meet_time)
+    route.wait_until(meet_time)
+    box = Route(meet_time, meet)
+    together = _job_team_speed(job, speed)
+    for mover in (route, box):
+        mover.move_along(geo.path(meet, task.goal), together)
+    return box.result()  # every member walks with the box: each reports the same route
 
 
 def _job_team_speed(job: Job, speed: float) -> float:

@@ -83,7 +83,8 @@ def _box_limit(
     scenario: Scenario, task_id: str, teams: Mapping[str, Sequence[str]], speeds: Mapping[str, float]
 ) -> float:
     """The fastest a box may move (m/s): pushed alone by the team's first robot (the pusher) at
-    ``min(solo_speed, its speed)``, or by the pair at ``min(joint_speed, both speeds)``."""
+    ``min(solo_speed, its speed)``, or by the whole team at ``min(its size's speed, every
+    member's speed)`` (``joint_speed`` for a pair)."""
     try:
         task = scenario.task(task_id)
     except KeyError:
@@ -91,8 +92,9 @@ def _box_limit(
     if not isinstance(task, PushSpec):
         return 0.0
     team = [speeds[r] for r in teams.get(task_id, []) if r in speeds] or list(speeds.values())
-    alone = min(task.solo_speed, team[0])
-    together = min(task.joint_speed, *team) if len(team) > 1 else 0.0
+    table = task.speed_table()
+    alone = min(table[1], team[0])
+    together = min(table.get(len(team), 0.0), *team) if len(team) > 1 else 0.0
     return max(alone, together)
 
 

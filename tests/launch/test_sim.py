@@ -1,7 +1,9 @@
 """The simulator with the real auctioneer and robot agents.
 
-Every run's results are checked by an independent physical checker
-(:func:`tests.support.sim_check.route_problems`: shapely only, nothing from meetpoint or agents).
+Every run's results are checked by an independent physical checker (``tests/support/sim_check``:
+shapely only, nothing from meetpoint or agents): no leg faster than the mover may go, no leg through an
+obstacle or closer to it than the clearance, waits as repeated points, boxes moving only when
+pushed, and every task accounted for.
 """
 
 from __future__ import annotations
@@ -27,9 +29,6 @@ from launch_scripts.scenario.schema import (
 from tests.support.sim_check import route_problems
 
 REPO = Path(__file__).resolve().parents[2]
-
-
-# ----------------------------------------------------------------------------- the checker
 
 
 def test_the_checker_catches_what_it_should() -> None:
@@ -73,7 +72,7 @@ def _run(name: str) -> SimResult:
     return simulate(load_scenario(bundled_scenario_path(name)))
 
 
-@pytest.mark.parametrize("name", ["small", "corridor", "warehouse"])
+@pytest.mark.parametrize("name", ["small", "corridor", "warehouse", "coalition"])
 def test_bundled_scenario_runs_to_the_end_with_physically_valid_routes(name: str) -> None:
     scenario = load_scenario(bundled_scenario_path(name))
     outcome = _run(name)
