@@ -48,16 +48,19 @@ def test_numpy_and_compiled_kernels_agree_and_match_shapely(
     # shapely's exact predicates on the integer lattice: a proper crossing (interiors meet in one
     # point, no end on the other) is BLOCKED; otherwise an end of one strictly inside the other
     # (touching, overlapping) is DEGENERATE; anything else (apart, sharing only ends) is FREE
-    walls = [w for w in shapely.linestrings(base_edg.reshape(-1, 2, 2)) if shapely.length(w) > 0]
+    all_walls = list(shapely.linestrings(base_edg.reshape(-1, 2, 2)))
+    walls = [w for w in all_walls if shapely.length(w) > 0]
     for i, line in enumerate(shapely.linestrings(base_seg)):
         if shapely.length(line) == 0:
             continue
         crossing = any(shapely.relate_pattern(line, w, "0F*F*****") for w in walls)
-        touching = any(
-            shapely.relate_pattern(p, other, "0********")
-            for w in walls
-            for p, other in [(q, line) for q in shapely.points(shapely.get_coordinates(w))]
-            + [(q, w) for q in shapely.points(shapely.get_coordinates(line))]
+        line_ends = shapely.points(shapely.get_coordinates(line))
+        touching = any(  # an end of an edge (a zero-length edge is one point) inside the segment
+            shapely.relate_pattern(q, line, "0********")
+            for w in all_walls
+            for q in shapely.points(shapely.get_coordinates(w))
+        ) or any(  # an end of the segment inside an edge
+            shapely.relate_pattern(q, w, "0********") for w in walls for q in line_ends
         )
         expected = BLOCKED if crossing else DEGENERATE if touching else FREE
         assert fast[i] == expected, (i, segments[i], fast[i], expected)
