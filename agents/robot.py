@@ -163,6 +163,9 @@ class RobotAgent:
         self._awarded_in: dict[str, str] = {}  # task id -> auction of its committed award
         self._reported_state: tuple[Point, float] | None = None
         self._seq = 0
+        self.msg_prefix = "m"
+        """What goes before the sequence number in our message ids (a live driver sets an
+        incarnation here, see :mod:`protocol.authority`)."""
         self._running = False
 
     # ------------------------------------------------------------------ public API
@@ -195,7 +198,14 @@ class RobotAgent:
             self._peers.pop(event.robot, None)
             self._invited = {k for k in self._invited if k[2] != event.robot}
         elif isinstance(event, Rejected):
-            out.log("warning", "rejected_input", sender=event.sender_hint, reason=event.reason)
+            out.log(
+                "warning",
+                "refused",
+                reason=event.code,
+                sender=event.sender_hint,
+                detail=event.reason,
+                count=event.count,
+            )
         elif event.swarm != self.swarm:
             out.log("warning", "foreign_swarm", swarm=event.swarm, sender=event.sender)
         elif event.sender == self.robot_id:
@@ -639,7 +649,7 @@ class RobotAgent:
 
     def _envelope(self) -> dict[str, Any]:
         self._seq += 1
-        return {"swarm": self.swarm, "sender": self.robot_id, "msg_id": f"m{self._seq}"}
+        return {"swarm": self.swarm, "sender": self.robot_id, "msg_id": f"{self.msg_prefix}{self._seq}"}
 
 
 def _unordered(*robots: str) -> tuple[str, ...]:

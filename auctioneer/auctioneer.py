@@ -9,7 +9,8 @@ How a market runs:
 
 1. **Join.**  Robots announce themselves with ``RobotState`` (position, speed).  The first round
    starts when every expected robot has joined, or ``join_timeout`` after the start with whoever
-   joined.  Robots not in the expected list may join too (a live swarm can grow).
+   joined.  Robots not in the expected list may join only when ``market.open_joining`` is set
+   (else their state and liveliness are refused, ``not_in_roster``).
 2. **Rounds.**  One auction round at a time: a ``CallForBids`` broadcast with every open released
    task, bids until ``deadline = now + bid_window``, then clearing (:mod:`auctioneer.clearing`),
    an ``Award`` to every robot of each winning plan, acks until ``now + ack_timeout``.  When every
@@ -205,6 +206,8 @@ class _Round:
     """(task, inviter) -> partners whose TeamReply(consent=True) the auctioneer saw."""
     declined: dict[tuple[str, str], set[str]] = field(default_factory=dict)
     awards: dict[str, _Award] = field(default_factory=dict)
+    bids_by: Counter[str] = field(default_factory=Counter)
+    """Bids each robot sent in this round, refused ones included (bounded work per robot)."""
 
 
 class Auctioneer:
@@ -256,6 +259,9 @@ class Auctioneer:
         self._reauctions: list[dict[str, Any]] = []
         self._segments: dict[str, list[tuple[TimedPoint, ...]]] = {}
         self._finish_logged = False
+        self.msg_prefix = "m"
+        """What goes before the sequence number in our message ids (a live driver sets an
+        incarnation here, see :mod:`protocol.authority`)."""
 
     # ------------------------------------------------------------------ public view
 
@@ -351,7 +357,7 @@ class Auctioneer:
         elif isinstance(event, PeerLost):
             self._on_peer_lost(event.robot, now, out)
         elif isinstance(event, Rejected):
-            raise _Refuse("malformed_frame", event.reason)
+            raise _Refuse(event.code, event.reason)
         else:
             if event.swarm != self.swarm:
                 raise _Refuse("wrong_swarm", f"message for swarm {event.swarm!r}, this is {self.swarm!r}")
@@ -381,6 +387,7 @@ class Auctioneer:
                 "sender_not_alive", f"{msg.sender!r} sent its state but its liveliness token is gone"
             )
         if robot is None:
+            self._check_open(msg.sender)
             robot = self._robots[msg.sender] = _Robot(id=msg.sender, expected=False)
         first = robot.joined_at is None
         robot.position, robot.speed = msg.position, msg.speed
@@ -403,12 +410,19 @@ class Auctioneer:
     def _on_peer_joined(self, robot_id: str, now: float, out: list[Action]) -> None:
         robot = self._robots.get(robot_id)
         if robot is None:
+            self._check_open(robot_id)
             robot = self._robots[robot_id] = _Robot(id=robot_id, expected=False)
         robot.token = True
         if robot.lost_at is not None and robot.joined_at is not None:
             self._rejoin(robot, now, out)
         elif robot.lost_at is not None:
             robot.lost_at = None
+
+    def _check_open(self, robot_id: str) -> None:
+        if not self.market.open_joining:
+            raise _Refuse(
+                "not_in_roster", f"{robot_id!r} is not a robot of this market (open_joining is off)"
+            )
 
     def _rejoin(self, robot: _Robot, now: float, out: list[Action]) -> None:
         """A lost robot is back: it may still hold tasks that were re-auctioned; drop them."""
@@ -622,6 +636,13 @@ class Auctioneer:
     def _on_bid(self, bid: Bid, now: float, out: list[Action]) -> None:
         sender = self._alive_sender(bid.sender)
         rnd = self._round_for(bid.auction_id, RoundEvent.BID, now)
+        rnd.bids_by[bid.sender] += 1
+        allowed = len(rnd.task_ids) * self.market.max_bids_per_task
+        if rnd.bids_by[bid.sender] > allowed:
+            raise _Refuse(
+                "too_many_bids",
+                f"{bid.sender!r} sent more than {allowed} bids in auction {rnd.auction_id!r}",
+            )
         rec = self._task_in_round(bid.task_id, rnd, TaskEvent.BID)
         plan = bid.plan
         if bid.sender not in plan.robots:
@@ -1060,11 +1081,13 @@ class Auctioneer:
 
     def _send(self, to: str, kind: type[Any], **fields: Any) -> Send:
         self._msg_count += 1
-        message = kind(swarm=self.swarm, sender=AUCTIONEER_ID, msg_id=f"m{self._msg_count}", **fields)
+        message = kind(
+            swarm=self.swarm, sender=AUCTIONEER_ID, msg_id=f"{self.msg_prefix}{self._msg_count}", **fields
+        )
         return Send(to=to, message=message)
 
     def _refuse(self, event: Event, reason: str, detail: str, out: list[Action]) -> None:
-        self._refusals[reason] += 1
+        self._refusals[reason] += event.count if isinstance(event, Rejected) else 1
         if isinstance(event, Rejected):
             kind, sender, msg_id = "frame", event.sender_hint, ""
         elif isinstance(event, TimerFired | PeerJoined | PeerLost):

@@ -32,6 +32,9 @@ class MarketConfig(BaseModel):
       reported failed.
     - ``max_award_attempts``: awards of one task that may fall through (refused, not acknowledged,
       reported failed) before it is reported failed; a robot's loss does not count.
+    - ``open_joining``: robots outside the expected roster may join (else they are refused).
+    - ``max_bids_per_task``: bids one robot may send per task of a round (alone, and one per
+      partner); the rest are refused (``too_many_bids``), bounding what one robot costs a round.
     """
 
     model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
@@ -44,3 +47,5 @@ class MarketConfig(BaseModel):
     join_timeout: float = Field(default=5.0, gt=0.0)
     max_idle_rounds: int = Field(default=3, ge=1)
     max_award_attempts: int = Field(default=5, ge=1)
+    open_joining: bool = False
+    max_bids_per_task: int = Field(default=4, ge=1)

@@ -23,6 +23,7 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "auctioneer": ("launch_scripts.commands.auctioneer", "run one auctioneer process"),
     "agent": ("launch_scripts.commands.agent", "run one robot agent process"),
     "hub": ("launch_scripts.commands.hub", "run a zenoh router (hub) a swarm's processes connect to"),
+    "keys": ("launch_scripts.commands.keys", "make credentials (certificates, zenoh configs) for a swarm"),
     "meet": ("launch_scripts.commands.meet", "compute a rendezvous or a box push and print it"),
     "figures": ("launch_scripts.plots.figures", "draw the paper's figures with the corrected numbers"),
 }

@@ -78,10 +78,15 @@ class PeerLost:
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class Rejected:
-    """Bytes that failed to decode, fed to the state machine so it can log and count them."""
+    """Frames the driver refused (undecodable, or refused by :class:`protocol.authority.Gate`),
+    fed to the state machine so it can log and count them: ``code`` is the stable reason
+    (``sender_mismatch``...), ``reason`` the human detail, ``count`` how many frames (a driver
+    reports a flood of refusals in one event)."""
 
     sender_hint: str
     reason: str
+    code: str = "malformed_frame"
+    count: int = 1
 
 
 LocalEvent = TimerFired | PeerJoined | PeerLost | Rejected

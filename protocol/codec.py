@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from collections.abc import Iterator
 from typing import Any, get_args
 
@@ -24,6 +25,10 @@ from protocol.messages import KNOWN_PROTOCOL_VERSIONS, MESSAGE_ADAPTER, PROTOCOL
 MAX_FRAME_BYTES = 1 << 20
 """Largest frame either side accepts (1 MiB): a call for bids with hundreds of tasks or a task
 report with thousands of waypoints fits; a runaway or hostile payload does not."""
+
+MAX_JSON_DEPTH = 32
+"""Deepest nesting of arrays and objects a frame may have (ours reach 5): deeper frames are refused
+before the JSON parser sees them, so no parser recursion depends on what a peer sends."""
 
 _MAX_ERRORS_SHOWN = 3
 _MAX_VALUE_CHARS = 40
@@ -129,7 +134,7 @@ def decode(data: bytes) -> Message:
         )
     if not data.strip():
         raise RemoteProtocolError("empty_frame", "empty frame")
-    obj = _parse_json(data)
+    obj = loads_strict(data)
     if not isinstance(obj, dict):
         raise RemoteProtocolError(
             "not_an_object", f"frame must be a JSON object, got a JSON {_json_type(obj)}"
@@ -143,6 +148,40 @@ def decode(data: bytes) -> Message:
         raise RemoteProtocolError(
             "invalid_message", f"invalid {obj['kind']} message: {summarise_validation(err)}"
         ) from None
+
+
+_STRING = re.compile(rb'"(?:[^"\\]|\\.)*"', re.DOTALL)
+_NOT_BRACKETS = bytes(b for b in range(256) if b not in b"[]{}")
+
+
+def nesting_depth_exceeds(data: bytes, limit: int = MAX_JSON_DEPTH) -> bool:
+    """Whether the arrays and objects of JSON text ``data`` nest deeper than ``limit``.
+
+    Linear-time and non-recursive: string literals are blanked, everything but brackets is
+    dropped, then innermost pairs are removed ``limit`` times; brackets left over nest deeper (or
+    do not balance, which the parser refuses anyway).
+    """
+    if data.count(b"[") + data.count(b"{") <= limit:
+        return False
+    brackets = _STRING.sub(b"", data).translate(None, _NOT_BRACKETS)
+    if re.search(rb"[\[{]{%d}" % (limit + 1), brackets):
+        return True  # the common hostile shape: a long run of openers
+    for _ in range(limit):
+        if not brackets:
+            return False
+        brackets = brackets.replace(b"[]", b"").replace(b"{}", b"")
+    return bool(brackets)
+
+
+def loads_strict(data: bytes) -> Any:
+    """JSON text -> Python value with the frame rules: finite numbers only, no duplicate keys,
+    at most :data:`MAX_JSON_DEPTH` levels; every failure a :class:`RemoteProtocolError`.
+
+    For every payload that comes off the network, messages and the market clock alike.
+    """
+    if nesting_depth_exceeds(data):
+        raise RemoteProtocolError("too_deep", f"JSON nests deeper than {MAX_JSON_DEPTH} levels")
+    return _parse_json(data)
 
 
 class _NonFinite(ValueError):

@@ -1,13 +1,16 @@
 """Every zenoh key expression of a swarm, one function each (no key string is written twice).
 
-Layout under ``meetmarket/<swarm>/``::
+Layout under ``meetmarket/<swarm>/``; every key a message travels on names its sender (the last
+chunk, or the fixed owner of the key), so a receiver can tell who sent a frame from the key alone
+(:func:`route_of`) and the hub's access control can let each identity put only on its own keys::
 
-    auctioneer/inbox                  robots -> auctioneer (state, team replies, acks, progress)
-    auction/<auction_id>/bid/<robot>  bids, one key per bidder so no reply is ever consolidated
-    robot/<robot>/inbox               auctioneer or a partner -> one robot
-    robot/<robot>/alive               the robot's liveliness token
+    auctioneer/inbox/<robot>          robot -> auctioneer (state, team replies, acks, progress)
+    auction/<auction_id>/bid/<robot>  robot -> auctioneer, bids (one key per bidder: never consolidated)
+    robot/<to>/inbox/<from>           auctioneer or partner <from> -> robot <to>
+    robot/<robot>/broadcast           robot -> every robot (its shared state)
     broadcast                         auctioneer -> every robot (calls for bids)
-    clock                             the market clock (epoch, time scale), published by the live runtime
+    clock                             auctioneer -> everyone: the market clock (epoch, time scale)
+    robot/<robot>/alive               the robot's liveliness token
     auctioneer/alive                  the auctioneer's liveliness token (robots exit when it goes)
 
 Ids are checked before they become part of a key: a ``/`` would add a chunk and ``*``, ``$``,
@@ -18,6 +21,8 @@ the wire's ``Identifier`` (letters, digits, ``_``, ``.``, ``-``; at most 64 char
 from __future__ import annotations
 
 import re
+from dataclasses import dataclass
+from typing import Literal
 
 from protocol.actions import BROADCAST, Send
 from protocol.codec import LocalProtocolError, RemoteProtocolError
@@ -61,9 +66,14 @@ def swarm_pattern(swarm: str) -> str:
     return f"{swarm_prefix(swarm)}/**"
 
 
-def auctioneer_inbox_key(swarm: str) -> str:
-    """``meetmarket/<swarm>/auctioneer/inbox``: everything robots send the auctioneer but bids."""
-    return f"{swarm_prefix(swarm)}/auctioneer/inbox"
+def auctioneer_inbox_key(swarm: str, robot: str) -> str:
+    """``meetmarket/<swarm>/auctioneer/inbox/<robot>``: what ``robot`` sends the auctioneer, bids aside."""
+    return f"{swarm_prefix(swarm)}/auctioneer/inbox/{check_id('robot', robot)}"
+
+
+def auctioneer_inbox_pattern(swarm: str) -> str:
+    """``meetmarket/<swarm>/auctioneer/inbox/*``: every robot's messages to the auctioneer."""
+    return f"{swarm_prefix(swarm)}/auctioneer/inbox/*"
 
 
 def bid_key(swarm: str, auction_id: str, robot: str) -> str:
@@ -76,9 +86,25 @@ def bid_pattern(swarm: str) -> str:
     return f"{swarm_prefix(swarm)}/auction/*/bid/*"
 
 
-def robot_inbox_key(swarm: str, robot: str) -> str:
-    """``meetmarket/<swarm>/robot/<robot>/inbox``: messages for one robot."""
-    return f"{swarm_prefix(swarm)}/robot/{check_id('robot', robot)}/inbox"
+def robot_inbox_key(swarm: str, robot: str, sender: str) -> str:
+    """``meetmarket/<swarm>/robot/<robot>/inbox/<sender>``: what ``sender`` (the auctioneer or a
+    partner) sends one robot."""
+    return f"{swarm_prefix(swarm)}/robot/{check_id('robot', robot)}/inbox/{check_id('sender', sender)}"
+
+
+def robot_inbox_pattern(swarm: str, robot: str) -> str:
+    """``meetmarket/<swarm>/robot/<robot>/inbox/*``: everything sent to one robot."""
+    return f"{swarm_prefix(swarm)}/robot/{check_id('robot', robot)}/inbox/*"
+
+
+def robot_broadcast_key(swarm: str, robot: str) -> str:
+    """``meetmarket/<swarm>/robot/<robot>/broadcast``: ``robot`` to every other robot."""
+    return f"{swarm_prefix(swarm)}/robot/{check_id('robot', robot)}/broadcast"
+
+
+def robot_broadcast_pattern(swarm: str) -> str:
+    """``meetmarket/<swarm>/robot/*/broadcast``: every robot's broadcasts."""
+    return f"{swarm_prefix(swarm)}/robot/*/broadcast"
 
 
 def robot_alive_key(swarm: str, robot: str) -> str:
@@ -120,26 +146,78 @@ def robot_from_alive_key(swarm: str, key: str) -> str:
     return robot
 
 
-def key_for_send(swarm: str, send: Send) -> str:
-    """The key a :class:`~protocol.actions.Send` is put on.
+def key_for_send(swarm: str, send: Send, sender: str | None = None) -> str:
+    """The key a :class:`~protocol.actions.Send` by ``sender`` is put on.
 
-    A bid goes on its bidder's bid key of its auction; anything else for the auctioneer on its
-    inbox; ``BROADCAST`` on the broadcast key; anything for a robot on that robot's inbox.
+    ``sender`` is the identity the driver speaks as (default: the message's ``sender`` field);
+    the key names it, whatever the message says, so a receiver compares the two.  A bid goes on
+    its sender's bid key of its auction; anything else for the auctioneer on the sender's chunk
+    of its inbox; ``BROADCAST`` on the auctioneer's broadcast key, or a robot's own broadcast
+    key; anything for a robot on that robot's inbox, in the sender's chunk.
     """
+    who = send.message.sender if sender is None else sender
     if send.to == BROADCAST:
-        return broadcast_key(swarm)
+        return broadcast_key(swarm) if who == AUCTIONEER_ID else robot_broadcast_key(swarm, who)
     if send.to == AUCTIONEER_ID:
         if isinstance(send.message, Bid):
-            return bid_key(swarm, send.message.auction_id, send.message.sender)
-        return auctioneer_inbox_key(swarm)
-    return robot_inbox_key(swarm, send.to)
+            return bid_key(swarm, send.message.auction_id, who)
+        return auctioneer_inbox_key(swarm, who)
+    return robot_inbox_key(swarm, send.to, who)
 
 
 def auctioneer_subscriptions(swarm: str) -> tuple[str, ...]:
     """Key expressions the auctioneer subscribes to (liveliness: :func:`alive_pattern`)."""
-    return (auctioneer_inbox_key(swarm), bid_pattern(swarm))
+    return (auctioneer_inbox_pattern(swarm), bid_pattern(swarm))
 
 
 def robot_subscriptions(swarm: str, robot: str) -> tuple[str, ...]:
-    """Key expressions robot ``robot`` subscribes to: its inbox and the broadcast."""
-    return (robot_inbox_key(swarm, robot), broadcast_key(swarm))
+    """Key expressions robot ``robot`` subscribes to: its inbox, the auctioneer's and the other
+    robots' broadcasts (its own comes back too; the driver drops it)."""
+    return (robot_inbox_pattern(swarm, robot), broadcast_key(swarm), robot_broadcast_pattern(swarm))
+
+
+# --------------------------------------------------------------------------- who sent a frame
+
+Channel = Literal["bid", "auctioneer_inbox", "robot_inbox", "robot_broadcast", "broadcast", "clock"]
+
+
+@dataclass(frozen=True, slots=True)
+class Route:
+    """What a key says about a frame on it: its channel, who put it, for whom.
+
+    ``recipient`` is a robot id, :data:`~protocol.messages.AUCTIONEER_ID` or
+    :data:`~protocol.actions.BROADCAST`; ``auction_id`` is set on bid keys.
+    """
+
+    channel: Channel
+    sender: str
+    recipient: str
+    auction_id: str | None = None
+
+
+def route_of(swarm: str, key: str) -> Route:
+    """The :class:`Route` of a message key of ``swarm``.
+
+    Raises :class:`RemoteProtocolError` (reason ``foreign_key``) for a key that is not one of the
+    swarm's message keys (it came off the network).
+    """
+    key = str(key)
+    head = swarm_prefix(swarm) + "/"
+    chunks = key[len(head) :].split("/") if key.startswith(head) else []
+    route: Route | None = None
+    match chunks:
+        case ["broadcast"]:
+            route = Route("broadcast", AUCTIONEER_ID, BROADCAST)
+        case ["clock"]:
+            route = Route("clock", AUCTIONEER_ID, BROADCAST)
+        case ["auctioneer", "inbox", robot] if _ID.fullmatch(robot):
+            route = Route("auctioneer_inbox", robot, AUCTIONEER_ID)
+        case ["auction", auction, "bid", robot] if _ID.fullmatch(auction) and _ID.fullmatch(robot):
+            route = Route("bid", robot, AUCTIONEER_ID, auction)
+        case ["robot", to, "inbox", sender] if _ID.fullmatch(to) and _ID.fullmatch(sender):
+            route = Route("robot_inbox", sender, to)
+        case ["robot", robot, "broadcast"] if _ID.fullmatch(robot):
+            route = Route("robot_broadcast", robot, BROADCAST)
+    if route is None:
+        raise RemoteProtocolError("foreign_key", f"{key[:120]!r} is not a message key of swarm {swarm!r}")
+    return route

@@ -5,8 +5,10 @@ auctioneer's market clock, bids, executes its awards on the scaled wall clock an
 progress.  It exits on SIGINT/SIGTERM, or when the auctioneer's token disappears after the market
 (``--stay`` keeps it running for the next one).  Logs are JSON lines on stderr.
 
-Alone on a machine it connects to ``tcp/127.0.0.1:7447`` (where ``meetmarket auctioneer``
-listens); give ``--connect tcp/HOST:PORT`` to join a swarm elsewhere.
+With ``--keys DIR`` it speaks as identity ``--id`` through the hub those keys name; with
+``--insecure`` and alone on a machine it connects to ``tcp/127.0.0.1:7447`` (where an insecure
+``meetmarket auctioneer`` listens); give ``--connect tcp/HOST:PORT`` to join a swarm elsewhere.
+Every frame it receives passes :class:`protocol.authority.Gate` first.
 """
 
 from __future__ import annotations
@@ -83,6 +85,8 @@ def run(args: argparse.Namespace) -> int:
 
 def run_loaded(scenario: Any, args: argparse.Namespace) -> int:
     """Run robot ``args.id`` of an already loaded ``scenario`` (also used by the robot host)."""
+    from launch_scripts.commands.auctioneer import make_gate, secure
+    from launch_scripts.runtime.credentials import CredentialsError
     from launch_scripts.runtime.live import MarketClock, configure_logging, run_robot_node
     from launch_scripts.runtime.zenoh_config import ZenohConfigError, config_from_args
 
@@ -91,14 +95,15 @@ def run_loaded(scenario: Any, args: argparse.Namespace) -> int:
             f"--id {args.id!r} is not a robot of {scenario.source}; its robots are "
             f"{', '.join(scenario.robot_ids)}"
         )
+    swarm = args.swarm or scenario.name
     try:
+        secure(args, args.id, swarm, "agent")
         config = config_from_args(args)
-    except ZenohConfigError as error:
+    except (ZenohConfigError, CredentialsError) as error:
         return _fail(str(error))
 
     from agents.robot import RobotAgent
 
-    swarm = args.swarm or scenario.name
     spec = scenario.robot(args.id)
     robot = RobotAgent(spec.id, swarm, scenario.world, spec.position, spec.speed)
     warm_up(robot, scenario)
@@ -121,6 +126,7 @@ def run_loaded(scenario: Any, args: argparse.Namespace) -> int:
             parent_pid=args.parent_pid,
             clock_timeout=args.clock_timeout,
             stay_after_market=args.stay,
+            gate=make_gate(scenario, args.id, swarm),
         )
     except ZenohConfigError as error:
         return _fail(str(error))

@@ -5,9 +5,11 @@ the market clock, runs the market over zenoh until every task is done, failed or
 writes the results JSON (``--out``, the same format as ``meetmarket simulate``, plus a ``live``
 section) or prints it on stdout.  Logs are JSON lines on stderr.
 
-Alone on a machine it listens on ``tcp/127.0.0.1:7447`` so robots started with
-``meetmarket agent --id r1 --scenario F`` find it; across machines give ``--listen`` (and the
-robots ``--connect``), or point everything at a zenoh router.
+It needs credentials (``--keys DIR`` from ``meetmarket keys``: it then connects to the hub those
+keys name, as the ``auctioneer`` identity), or ``--insecure``: then, alone on a machine, it listens
+on ``tcp/127.0.0.1:7447`` so robots started with ``meetmarket agent --insecure --id r1
+--scenario F`` find it; across machines give ``--listen`` (and the robots ``--connect``), or point
+everything at a hub.  Every frame it receives passes :class:`protocol.authority.Gate` first.
 """
 
 from __future__ import annotations
@@ -50,6 +52,26 @@ def add_common_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--swarm", default=None, metavar="ID", help="swarm id (default: the scenario's name)")
     parser.add_argument("--log-level", default="info", choices=("debug", "info", "warning"))
     parser.add_argument("--parent-pid", type=int, default=None, help=argparse.SUPPRESS)
+    from launch_scripts.runtime.security import add_security_arguments
+
+    add_security_arguments(parser)
+
+
+def make_gate(scenario: Any, me: str, swarm: str) -> Any:
+    """The :class:`~protocol.authority.Gate` of identity ``me``: the scenario's robots are the
+    roster, ``[market] open_joining`` lets others in."""
+    from protocol.authority import Gate
+
+    return Gate(swarm, me, roster=scenario.robot_ids, open_joining=scenario.market.open_joining)
+
+
+def secure(args: argparse.Namespace, identity: str, swarm: str, command: str) -> None:
+    """Apply ``--keys``/``--insecure`` (see :mod:`launch_scripts.runtime.security`); warn once
+    when insecure.  Raises ``CredentialsError``."""
+    from launch_scripts.runtime.security import INSECURE_WARNING, apply_credentials
+
+    if apply_credentials(args, identity, swarm) is None:
+        print(f"meetmarket {command}: {INSECURE_WARNING}", file=sys.stderr, flush=True)
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -101,6 +123,7 @@ def live_market_config(scenario: Any, time_scale: float) -> Any:
         bid_window=scenario.market.bid_window * time_scale,
         ack_timeout=scenario.market.ack_timeout * time_scale,
         join_timeout=JOIN_TIMEOUT * time_scale,
+        open_joining=scenario.market.open_joining,
     )
 
 
@@ -118,6 +141,7 @@ def write_atomically(path: Path, text: str) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from launch_scripts.runtime.credentials import CredentialsError
     from launch_scripts.runtime.live import configure_logging, run_auctioneer_node
     from launch_scripts.runtime.zenoh_config import ZenohConfigError, config_from_args
     from launch_scripts.scenario.schema import ScenarioError
@@ -132,8 +156,9 @@ def run(args: argparse.Namespace) -> int:
         return _fail(str(error))
     swarm = args.swarm or scenario.name
     try:
+        secure(args, "auctioneer", swarm, "auctioneer")
         config = config_from_args(args)
-    except ZenohConfigError as error:
+    except (ZenohConfigError, CredentialsError) as error:
         return _fail(str(error))
 
     from auctioneer.auctioneer import Auctioneer
@@ -146,6 +171,7 @@ def run(args: argparse.Namespace) -> int:
         cancellations=scenario.cancellations,
     )
     logger = configure_logging("auctioneer", args.log_level)
+    gate = make_gate(scenario, "auctioneer", swarm)
     started = time.time()
     try:
         report = run_auctioneer_node(
@@ -158,6 +184,7 @@ def run(args: argparse.Namespace) -> int:
             finished=lambda: bool(machine.finished),
             wait_robots=args.wait_robots,
             parent_pid=args.parent_pid,
+            gate=gate,
         )
     except ZenohConfigError as error:
         return _fail(str(error))

@@ -5,8 +5,15 @@ One hub, one auctioneer process and one process per robot on this machine (see
 report (kills, robots lost, tasks re-awarded, message counts, latencies) and, with ``--out``, the
 results JSON in the same format as ``meetmarket simulate`` (plus a ``live`` section).
 
-Exit codes: 0 the market finished; 1 the run failed (the logs are kept and named); 2 bad input;
-130 interrupted (every process is stopped first).
+Every run has credentials: a fresh set (``meetmarket keys``) in the run's private folder, unless
+``--keys DIR`` names one; the hub listens with TLS on a free loopback port and applies the swarm's
+access control.  ``--insecure`` runs without any (plain unix socket, for debugging with plain
+zenoh tools), with a warning.
+
+Exit codes (:mod:`launch_scripts.evaluation.results`): 0 every task done or cancelled; 3 the
+market finished but some tasks failed (the table, report and ``--out`` are still written); 1 the
+run failed (the logs are kept and named); 2 bad input; 130 interrupted (every process is stopped
+first).
 """
 
 from __future__ import annotations
@@ -107,6 +114,18 @@ def configure(parser: argparse.ArgumentParser) -> None:
         "process per robot before any zenoh session exists; spawn: a `meetmarket agent` "
         "subprocess per robot (slower start, more memory)",
     )
+    parser.add_argument(
+        "--keys",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="use these credentials (`meetmarket keys`; the hub listens where they say), not a fresh set",
+    )
+    parser.add_argument(
+        "--insecure",
+        action="store_true",
+        help="no credentials: plain links, no access control on the hub (debugging only)",
+    )
     parser.add_argument("--no-progress", action="store_true", help="no live progress display")
     parser.add_argument("--quiet", action="store_true", help="do not print the results table")
 
@@ -127,6 +146,15 @@ def _options(args: argparse.Namespace) -> Any:
         raise ValueError(f"--robots must be at least 1, got {args.robots}")
     if args.lease_ms <= 0:
         raise ValueError(f"--lease-ms must be positive, got {args.lease_ms}")
+    if args.keys is not None and args.insecure:
+        raise ValueError("give either --keys DIR or --insecure, not both")
+    if args.zenoh_config is not None and not args.insecure:
+        raise ValueError(
+            "--zenoh-config applies only with --insecure (credentials make each process's config)"
+        )
+    for endpoint in args.listen or ():
+        if not args.insecure and not endpoint.startswith("tls/"):
+            raise ValueError(f"--listen {endpoint!r}: with credentials the hub listens on tls/HOST:PORT")
     if args.zenoh_config is not None:
         load_config_file(args.zenoh_config)  # a bad file is reported here, once
     return SwarmOptions(
@@ -142,6 +170,8 @@ def _options(args: argparse.Namespace) -> Any:
         timeout=args.timeout,
         progress=not args.no_progress,
         robot_processes=args.robot_processes,
+        keys=args.keys,
+        insecure=args.insecure,
     )
 
 
@@ -219,7 +249,13 @@ def print_run_report(results: dict[str, Any], console: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     from rich.console import Console
 
-    from launch_scripts.evaluation.results import ResultsError, print_results_table, write_results
+    from launch_scripts.evaluation.results import (
+        ResultsError,
+        exit_code_for,
+        print_results_table,
+        write_results,
+    )
+    from launch_scripts.runtime.security import INSECURE_WARNING
     from launch_scripts.runtime.zenoh_config import ZenohConfigError
     from launch_scripts.scenario.schema import ScenarioError
     from launch_scripts.swarm.launcher import Interrupted, SwarmError, run_swarm
@@ -230,6 +266,8 @@ def run(args: argparse.Namespace) -> int:
         return _fail(str(error), 2)
     console = Console()
     err_console = Console(stderr=True)
+    if options.insecure:
+        print(f"meetmarket run: {INSECURE_WARNING}", file=sys.stderr)
     try:
         with _Progress(err_console, options.progress and err_console.is_terminal) as progress:
             outcome = run_swarm(options, on_update=progress.update, on_event=progress.event)
@@ -251,4 +289,4 @@ def run(args: argparse.Namespace) -> int:
             return _fail(f"cannot write {error.filename}: {error.strerror}", 2)
         except ResultsError as error:
             return _fail(f"the auctioneer produced invalid results: {error}", 1)
-    return 0
+    return exit_code_for(outcome.results)

@@ -3,6 +3,10 @@
 Prints a results table, and on request writes the results JSON (``--out``), the event log
 (``--log``, one JSON object per line) and a picture of the routes (``--plot``).  A bad scenario is
 one line on stderr and exit code 2.
+
+Exit codes (:mod:`launch_scripts.evaluation.results`): 0 every task done or cancelled; 3 some
+tasks failed (the table and files are still written); 1 the simulation could not finish; 2 bad
+input.
 """
 
 from __future__ import annotations
@@ -48,7 +52,11 @@ def _fail(message: str, code: int) -> int:
 
 def run(args: argparse.Namespace) -> int:
     from launch_scripts.drive.sim import SimulationError, simulate
-    from launch_scripts.evaluation.results import ResultsError, print_results_table, write_results
+    from launch_scripts.evaluation.results import (
+        ResultsError,
+        print_results_table,
+        write_results,
+    )
 
     try:
         scenario = load_scenario(resolve_scenario_path(args.scenario))

@@ -9,6 +9,11 @@ events (a robot joins or dies), then timers, so an auction round whose deadline 
 only after every bid already sent has arrived.  ``sequence`` is a global counter, so the order never
 depends on dict or hash order: the same scenario always gives the same, byte-identical event log.
 
+With ``gates`` (what :func:`simulate` uses) each recipient admits every frame through its own
+:class:`protocol.authority.Gate`, on the key the sender's identity puts it on (the key names
+the sending machine, whatever the message claims), exactly as a live process does; a refusal
+reaches the recipient as ``Rejected(code=reason)`` and is logged as ``rejected``.
+
 Times are market seconds.  The log is one JSON object per line: every delivered message (``msg``),
 every fired timer (``timer``), every peer event (``peer``) and every ``Log`` action (``log``).
 """
@@ -35,6 +40,8 @@ from protocol.actions import (
     StartTimer,
     TimerFired,
 )
+from protocol.authority import Gate, Refusal
+from protocol.keys import key_for_send
 from protocol.messages import AUCTIONEER_ID, Message
 
 if TYPE_CHECKING:
@@ -76,6 +83,7 @@ class _Delivery:
     sender: str
     recipient: str
     data: bytes
+    key: str = ""
 
 
 @dataclass
@@ -127,6 +135,8 @@ class EventLoop:
         decode: Decoder | None = None,
         decode_error: type[Exception] | None = None,
         max_events: int = MAX_EVENTS,
+        gates: Mapping[str, Gate] | None = None,
+        swarm: str = "",
     ) -> None:
         if encode is None or decode is None or decode_error is None:
             default_encode, default_decode, default_error = _default_codec()
@@ -146,6 +156,8 @@ class EventLoop:
         self._seq = 0
         self._timers: dict[tuple[str, str], int] = {}
         self._max_events = max_events
+        self.gates = dict(gates or {})
+        self.swarm = swarm
 
     # ----------------------------------------------------------------- scheduling
 
@@ -231,14 +243,29 @@ class EventLoop:
             self.stats.dropped += 1
             self._record({"type": "dropped", "from": d.sender, "to": d.recipient})
             return
-        try:
-            message: Event = self._decode(d.data)
-        except self._decode_error as exc:
-            self.stats.rejected += 1
-            reason = str(exc)
-            self._record({"type": "rejected", "from": d.sender, "to": d.recipient, "reason": reason})
-            self._dispatch(d.recipient, Rejected(sender_hint=d.sender, reason=reason))
-            return
+        gate = self.gates.get(d.recipient)
+        if gate is not None:
+            verdict = gate.admit(d.key, d.data, self.now)
+            if verdict is None:
+                return
+            if isinstance(verdict, Refusal):
+                self.stats.rejected += 1
+                self._record(
+                    {"type": "rejected", "from": d.sender, "to": d.recipient, "reason": verdict.reason}
+                )
+                rejected = Rejected(sender_hint=verdict.sender, reason=verdict.detail, code=verdict.reason)
+                self._dispatch(d.recipient, rejected)
+                return
+            message: Event = verdict
+        else:
+            try:
+                message = self._decode(d.data)
+            except self._decode_error as exc:
+                self.stats.rejected += 1
+                reason = str(exc)
+                self._record({"type": "rejected", "from": d.sender, "to": d.recipient, "reason": reason})
+                self._dispatch(d.recipient, Rejected(sender_hint=d.sender, reason=reason))
+                return
         kind = str(getattr(message, "kind", type(message).__name__))
         self.stats.messages += 1
         self.stats.bytes += len(d.data)
@@ -316,6 +343,9 @@ class EventLoop:
         if sender in self.dead:
             return
         data = self._encode(action.message)
+        key = ""
+        if self.gates:
+            key = key_for_send(self.swarm, action, sender=sender)
         if action.to == BROADCAST:
             recipients = [r for r in self.robots if r != sender]
         elif action.to in self.machines:
@@ -325,7 +355,7 @@ class EventLoop:
             self._record({"type": "undeliverable", "from": sender, "to": action.to})
             return
         for recipient in recipients:
-            self._push(self.now, DELIVER, _Delivery(sender, recipient, data))
+            self._push(self.now, DELIVER, _Delivery(sender, recipient, data, key))
 
     def _record(self, entry: dict[str, Any]) -> None:
         line = {"t": self.now, **entry}
@@ -387,6 +417,7 @@ def build_machines(scenario: Scenario) -> tuple[Auctioneer, dict[str, RobotAgent
         team_bids=scenario.market.team_bids,
         bid_window=scenario.sim.bid_window,
         ack_timeout=scenario.sim.ack_timeout,
+        open_joining=scenario.market.open_joining,
     )
     swarm = scenario.name
     auctioneer = Auctioneer(
@@ -410,7 +441,12 @@ def simulate(scenario: Scenario) -> SimResult:
     """
     auctioneer, robots = build_machines(scenario)
     machines: dict[str, Machine] = {AUCTIONEER_ID: auctioneer, **robots}
-    loop = EventLoop(machines)
+    open_joining = scenario.market.open_joining
+    gates = {
+        name: Gate(scenario.name, name, roster=scenario.robot_ids, open_joining=open_joining)
+        for name in machines
+    }
+    loop = EventLoop(machines, gates=gates, swarm=scenario.name)
     for robot in scenario.robots:
         if robot.fail_at is not None:
             loop.schedule_peer(robot.id, robot.fail_at, lost=True)

@@ -34,6 +34,22 @@ TOLERANCE = 1e-6
 FINAL_STATUSES = ("done", "failed", "cancelled")
 
 
+EXIT_OK = 0
+"""``run``/``simulate``: every task is done or cancelled."""
+EXIT_ERROR = 1
+"""The run could not complete (a process died, a timeout, tasks left open)."""
+EXIT_USAGE = 2
+"""Bad input: a scenario, a flag, missing credentials."""
+EXIT_TASKS_FAILED = 3
+"""The market finished but some tasks failed (the table and the results JSON are still written)."""
+
+
+def exit_code_for(results: Mapping[str, Any]) -> int:
+    """:data:`EXIT_TASKS_FAILED` if any task of ``results`` failed, else :data:`EXIT_OK`."""
+    failed = any(task.get("status") == "failed" for task in results.get("tasks", ()))
+    return EXIT_TASKS_FAILED if failed else EXIT_OK
+
+
 class ResultsError(ValueError):
     """A results document does not have the shape of docs/CONTRACTS.md, or contradicts itself."""
 

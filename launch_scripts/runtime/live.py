@@ -5,9 +5,12 @@ is the thin layer that moves their bytes over zenoh and gives them a clock:
 
 - zenoh callbacks only enqueue ``(arrival wall time, key, raw bytes)`` (or a liveliness change) on
   one queue: a slow handler must never stall zenoh's callback threads (they also deliver other samples);
-- one worker thread decodes (``protocol.codec``; a decode failure becomes a ``Rejected`` event,
-  logged, never a crash), calls ``handle(event, now)`` and performs the actions:
-  ``Send`` -> ``put`` on ``protocol.keys.key_for_send`` with ``CongestionControl.BLOCK`` (bids,
+- one worker thread admits each frame through the receiving side's authority
+  (:class:`protocol.authority.Gate`: sender from the key, roster, rate, strict decoding, kinds,
+  replay; a refusal is logged and becomes a ``Rejected`` event, never a crash), calls
+  ``handle(event, now)`` and performs the actions:
+  ``Send`` -> ``put`` on ``protocol.keys.key_for_send`` (in this process's identity's chunk of
+  the key) with ``CongestionControl.BLOCK`` (bids,
   awards and acks must arrive), ``StartTimer``/``CancelTimer`` -> a timer heap in the worker,
   ``Log`` -> one JSON line on the process log;
 - messages and due timers are handled in order of time; a message that arrived before a timer's
@@ -57,6 +60,8 @@ from protocol.actions import (
     StartTimer,
     TimerFired,
 )
+from protocol.authority import Gate, Refusal, id_prefix
+from protocol.clock import decode_clock, encode_clock
 from protocol.messages import AUCTIONEER_ID
 
 LOGGER_NAME = "meetmarket.live"
@@ -102,18 +107,14 @@ class MarketClock:
         return self.market_time(time.time())
 
     def to_bytes(self, swarm: str) -> bytes:
-        return json.dumps({"swarm": swarm, "epoch": self.epoch, "time_scale": self.time_scale}).encode()
+        return encode_clock(swarm, self.epoch, self.time_scale)
 
     @classmethod
     def from_bytes(cls, data: bytes, swarm: str) -> MarketClock:
-        """The clock announced in ``data``; ``ValueError`` with a reason if it is not one."""
-        try:
-            fields = json.loads(data)
-            if fields["swarm"] != swarm:
-                raise ValueError(f"clock is for swarm {fields['swarm']!r}, not {swarm!r}")
-            return cls(epoch=float(fields["epoch"]), time_scale=float(fields["time_scale"]))
-        except (KeyError, TypeError, json.JSONDecodeError) as error:
-            raise ValueError(f"malformed clock announcement: {error}") from None
+        """The clock announced in ``data`` (:func:`protocol.clock.decode_clock`: the strict
+        decoder); a ``ValueError`` (a ``RemoteProtocolError``) with a reason if it is not one."""
+        clock = decode_clock(data, swarm)
+        return cls(epoch=clock.epoch, time_scale=clock.time_scale)
 
 
 # --------------------------------------------------------------------------- timers
@@ -243,6 +244,8 @@ class DriverStats:
     received: Counter[str] = field(default_factory=Counter)
     sent: Counter[str] = field(default_factory=Counter)
     rejected: int = 0
+    refusals: Counter[str] = field(default_factory=Counter)
+    """Frames the gate refused, by reason."""
     handler_errors: int = 0
     timers_fired: int = 0
 
@@ -251,6 +254,7 @@ class DriverStats:
             "received": dict(self.received),
             "sent": dict(self.sent),
             "rejected": self.rejected,
+            "refusals": dict(sorted(self.refusals.items())),
             "handler_errors": self.handler_errors,
             "timers_fired": self.timers_fired,
         }
@@ -266,6 +270,11 @@ class LiveDriver:
     With ``alive_senders_only`` a message whose sender holds no liveliness token (as of the
     ``PeerJoined``/``PeerLost`` events handled so far) is refused the same way: on the live bus
     liveliness, not a self-declared ``RobotState``, says who is in the swarm.
+
+    With a ``gate`` (:class:`protocol.authority.Gate`, what the nodes use) every frame is admitted
+    by it instead of ``decode``: a refusal is logged (``refused_on_arrival``) and handed to the
+    machine as ``Rejected(code=reason)``; refusals for a sender over its frame rate are reported
+    at most once a second each, as one ``Rejected`` with their count.
     """
 
     def __init__(
@@ -283,12 +292,19 @@ class LiveDriver:
         decode_errors: tuple[type[BaseException], ...] = (codec.ProtocolError,),
         key_check: Callable[[str, Any], str | None] | None = None,
         alive_senders_only: bool = False,
+        gate: Gate | None = None,
     ) -> None:
         self.machine = machine
         self.node_id = node_id
         self.swarm = swarm
         self._publish = publish
+        if key_for_send is keys.key_for_send:
+            # The key names this process's identity, whatever a message claims.
+            key_for_send = lambda swarm, send: keys.key_for_send(swarm, send, sender=node_id)  # noqa: E731
         self._key_for_send = key_for_send
+        self.gate = gate
+        self._floods: Counter[str] = Counter()
+        self._floods_reported = 0.0
         self._decode = decode
         self._encode = encode
         self._decode_errors = decode_errors
@@ -345,6 +361,7 @@ class LiveDriver:
                 if not alive():
                     log_event(self.logger, "warning", "parent_gone")
                     break
+            self.report_floods(self._last_now, force=True)
         except BaseException as error:  # a crash of the worker must still end the process
             self.failure = error
             self.logger.error(
@@ -427,6 +444,9 @@ class LiveDriver:
             return
         if item.payload is None:
             return  # a wake-up from stop()
+        if self.gate is not None:
+            self._admit(item, now)
+            return
         try:
             message = self._decode(item.payload)
         except self._decode_errors as error:
@@ -466,6 +486,74 @@ class LiveDriver:
             return
         self.stats.received[message.kind] += 1
         self._dispatch(message, now)
+
+    def _admit(self, item: _Inbound, now: float) -> None:
+        assert self.gate is not None and item.payload is not None
+        verdict = self.gate.admit(item.key, item.payload, item.arrival)
+        if verdict is None:
+            return  # our own frame coming back
+        if isinstance(verdict, Refusal):
+            self.stats.rejected += 1
+            self.stats.refusals[verdict.reason] += 1
+            if verdict.reason == "rate_limited":
+                self._floods[verdict.sender] += 1
+                self.report_floods(now)
+                return
+            log_event(
+                self.logger,
+                "warning",
+                "refused_on_arrival",
+                key=item.key[:200],
+                reason=verdict.reason,
+                why=verdict.detail,
+                sender=verdict.sender,
+                size=len(item.payload),
+            )
+            self._dispatch(
+                Rejected(sender_hint=verdict.sender, reason=verdict.detail, code=verdict.reason), now
+            )
+            return
+        message = verdict
+        if self._alive_senders_only and message.sender not in self.alive_peers:
+            refusal = f"sender {message.sender!r} holds no liveliness token in swarm {self.swarm!r}"
+            self.stats.rejected += 1
+            self.stats.refusals["sender_not_alive"] += 1
+            log_event(
+                self.logger,
+                "warning",
+                "refused_on_arrival",
+                key=item.key,
+                reason="sender_not_alive",
+                why=refusal,
+                sender=message.sender,
+                kind=message.kind,
+            )
+            self._dispatch(Rejected(sender_hint=message.sender, reason=refusal, code="sender_not_alive"), now)
+            return
+        self.stats.received[message.kind] += 1
+        self._dispatch(message, now)
+
+    def report_floods(self, now: float, *, force: bool = False) -> None:
+        """Hand the machine the rate-limited refusals counted since the last report (at most
+        once a wall second, or now with ``force``)."""
+        if not self._floods or (not force and time.time() < self._floods_reported + 1.0):
+            return
+        self._floods_reported = time.time()
+        floods, self._floods = self._floods, Counter()
+        for sender, count in sorted(floods.items()):
+            detail = f"{count} frames from {sender!r} over the rate limit"
+            log_event(
+                self.logger,
+                "warning",
+                "refused_on_arrival",
+                reason="rate_limited",
+                sender=sender,
+                count=count,
+            )
+            if self.machine is not None:
+                self._dispatch(
+                    Rejected(sender_hint=sender, reason=detail, code="rate_limited", count=count), now
+                )
 
     def _dispatch(self, event: Event, now: float) -> None:
         assert self.machine is not None
@@ -631,6 +719,7 @@ def run_robot_node(
     parent_pid: int | None = None,
     clock_timeout: float | None = None,
     stay_after_market: bool = False,
+    gate: Gate | None = None,
 ) -> NodeReport:
     """Run one robot until stopped (signal, parent gone) or the auctioneer leaves.
 
@@ -640,6 +729,9 @@ def run_robot_node(
     auctioneer's token disappears after it was seen (the market closed, or the auctioneer died)
     the robot exits, unless ``stay_after_market``.  The state machine is made by
     ``make_machine(clock)`` once the clock is known (its timing margins depend on the time scale).
+    Frames are admitted by ``gate`` (see :class:`LiveDriver`); once the clock is known it refuses
+    frames from before the clock's epoch, and the machine's message ids carry this process's
+    incarnation (:func:`stamp_incarnation`).
     """
     from launch_scripts.runtime.zenoh_config import open_session
 
@@ -651,6 +743,7 @@ def run_robot_node(
             swarm=swarm,
             publish=blocking_publisher(session),
             logger=logger,
+            gate=gate,
         )
         clock_latch = _Latch()
         auctioneer_seen = threading.Event()
@@ -709,12 +802,25 @@ def run_robot_node(
         clock = clock_latch.value
         log_event(logger, "info", "clock", epoch=clock.epoch, time_scale=clock.time_scale)
         driver.machine = make_machine(clock)
+        stamp_incarnation(driver.machine, gate, clock)
         _run_worker_in_thread(driver, clock, alive)
         reason = ended.value or ("parent_gone" if not alive() else "stopped")
         if driver.failure is not None:
             reason = "worker_crashed"
         log_event(logger, "info", "robot_down", reason=reason, **summary_fields(driver))
         return NodeReport(exit_code=1 if driver.failure else 0, reason=reason, stats=driver.stats.as_dict())
+
+
+def stamp_incarnation(machine: StateMachine, gate: Gate | None, clock: MarketClock) -> int:
+    """Give ``machine`` message ids of a new incarnation (this instant, in Unix ms: after the
+    clock's epoch, and later than any earlier life of this identity), and make ``gate`` refuse
+    frames older than the epoch.  Returns the incarnation."""
+    incarnation = max(int(time.time() * 1000), int(clock.epoch * 1000))
+    if hasattr(machine, "msg_prefix"):
+        machine.msg_prefix = id_prefix(incarnation)
+    if gate is not None:
+        gate.require_fresh(clock.epoch)
+    return incarnation
 
 
 def driver_stopping(driver: LiveDriver) -> Callable[[], bool]:
@@ -733,6 +839,7 @@ def run_auctioneer_node(
     wait_robots: float = 30.0,
     parent_pid: int | None = None,
     on_clock: Callable[[MarketClock], None] = lambda clock: None,
+    gate: Gate | None = None,
 ) -> NodeReport:
     """Run the auctioneer until ``finished()``, a signal, or the parent's death.
 
@@ -752,8 +859,9 @@ def run_auctioneer_node(
             publish=blocking_publisher(session),
             logger=logger,
             finished=finished,
-            key_check=bid_on_own_key(swarm),
+            key_check=None if gate is not None else bid_on_own_key(swarm),
             alive_senders_only=True,
+            gate=gate,
         )
         alive_robots: set[str] = set()
         lock = threading.Lock()
@@ -817,6 +925,7 @@ def run_auctioneer_node(
         )
         log_event(logger, "info", "clock", epoch=clock.epoch, time_scale=time_scale)
         on_clock(clock)
+        stamp_incarnation(machine, gate, clock)
         _run_worker_in_thread(driver, clock, alive)
         if driver.failure is not None:
             reason, code = "worker_crashed", 1

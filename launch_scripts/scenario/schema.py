@@ -25,7 +25,8 @@ settings.  The shape is stable: keys may be added, never renamed::
 
 Keys added here (all optional): ``[[tasks]] cancel_at`` (market seconds: the task is withdrawn),
 ``[[robots]] fail_at`` (market seconds: the robot dies, so its work is re-auctioned),
-``[market] ack_timeout`` (seconds to acknowledge an award in live runs), and a ``[sim]`` table for
+``[market] ack_timeout`` (seconds to acknowledge an award in live runs), ``[market] open_joining``
+(robots outside ``[[robots]]`` may join; default false), and a ``[sim]`` table for
 the discrete-event simulator (``bid_window`` and ``ack_timeout`` in market seconds, ``horizon``).
 
 Every problem is reported as one :class:`ScenarioError` whose message names the file, the field
@@ -191,6 +192,8 @@ class MarketSpec(_Spec):
     team_bids: Flag = True
     bid_window: Positive = 0.2
     ack_timeout: Positive = 1.0
+    open_joining: Flag = False
+    """Robots outside ``[[robots]]`` may join the market (refused ``not_in_roster`` otherwise)."""
 
 
 class SimSpec(_Spec):

@@ -3,8 +3,10 @@
 What :func:`run_swarm` does, in order:
 
 1. writes the effective scenario (``--robots N`` applied) into a private run directory;
-2. starts the hub: ``meetmarket hub``, a zenoh router in its own Python process, listening on a
-   unix socket in the run directory (no port to clash with a parallel run) or on ``hub_listen``;
+2. makes the run's credentials (a fresh set in the run directory, unless ``keys`` names one) and
+   starts the hub: ``meetmarket hub --keys``, a zenoh router in its own Python process, listening
+   with TLS on a free loopback port (or ``hub_listen``) and applying the swarm's access control;
+   with ``insecure``, no credentials and a unix socket in the run directory instead;
 3. connects its own client session to the hub to watch the swarm (every message, every
    liveliness token, the market clock): the live progress, the kill schedule and the run report
    come from what it sees;
@@ -110,6 +112,10 @@ class SwarmOptions:
     """``zygote`` or ``spawn`` (see :data:`ROBOT_PROCESSES`)."""
     progress: bool = True
     log_level: str = "info"
+    keys: Path | None = None
+    """The swarm's credentials (``meetmarket keys``); default: a fresh set in the run directory."""
+    insecure: bool = False
+    """No credentials at all: plain links on a unix socket, no access control on the hub."""
 
 
 # --------------------------------------------------------------------------- child processes
@@ -490,8 +496,51 @@ def _short_run_dir() -> Path:
     return Path(tempfile.mkdtemp(prefix="mm-", dir="/tmp" if os.path.isdir("/tmp") else None))
 
 
+def _run_keys(options: SwarmOptions, run_dir: Path, swarm: str, scenario: Scenario) -> Path:
+    """The key folder of this run: ``options.keys`` (checked against the swarm), or a fresh set
+    in the run directory for a hub on ``options.hub_listen`` or a free loopback port."""
+    from launch_scripts.runtime.credentials import CredentialsError, read_key_set, write_swarm_keys
+
+    try:
+        if options.keys is not None:
+            key_set = read_key_set(options.keys)
+            if key_set.swarm != swarm:
+                raise SwarmError(
+                    f"--keys {str(options.keys)!r} holds keys for swarm {key_set.swarm!r}, not {swarm!r}"
+                )
+            missing = [r for r in scenario.robot_ids if r not in key_set.robots]
+            if missing:
+                raise SwarmError(f"--keys {str(options.keys)!r} has no credentials for {', '.join(missing)}")
+            return options.keys
+        listen = list(options.hub_listen)
+        if len(listen) > 1:
+            raise SwarmError(
+                "with credentials the hub listens on one endpoint; give one --listen tls/HOST:PORT"
+            )
+        endpoint = listen[0] if listen else f"tls/127.0.0.1:{_free_port()}"
+        key_dir = run_dir / "keys"
+        write_swarm_keys(key_dir, swarm, scenario.robot_ids, endpoint, lease_ms=options.lease_ms)
+        return key_dir
+    except CredentialsError as error:
+        raise SwarmError(str(error)) from None
+
+
+def _key_set_hub(key_dir: Path) -> str:
+    from launch_scripts.runtime.credentials import read_key_set
+
+    return read_key_set(key_dir).hub
+
+
+def _free_port() -> int:
+    import socket
+
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return int(probe.getsockname()[1])
+
+
 def _zenoh_flags(options: SwarmOptions, endpoints: Sequence[str]) -> list[str]:
-    flags = ["--mode", "client", "--lease-ms", str(options.lease_ms)]
+    flags = ["--insecure", "--mode", "client", "--lease-ms", str(options.lease_ms)]
     for endpoint in endpoints:
         flags += ["--connect", endpoint]
     if options.zenoh_config is not None:
@@ -573,7 +622,11 @@ def run_swarm(
     scenario_file = run_dir / "scenario.toml"
     scenario_file.write_text(scenario.to_toml(), encoding="utf-8")
     results_file = run_dir / "results.json"
-    hub_endpoints = list(options.hub_listen) or [_hub_endpoint(run_dir)]
+    key_dir = None if options.insecure else _run_keys(options, run_dir, swarm, scenario)
+    if key_dir is not None:
+        hub_endpoints = [_key_set_hub(key_dir)]
+    else:
+        hub_endpoints = list(options.hub_listen) or [_hub_endpoint(run_dir)]
     connect = [_connectable(e) for e in hub_endpoints]
     timeout = options.timeout or _default_timeout(scenario, options.time_scale)
     me = str(os.getpid())
@@ -584,10 +637,14 @@ def run_swarm(
     try:
         with _interruptible() as interrupted:
             hub_args = ["--parent-pid", me, "--lease-ms", str(options.lease_ms)]
-            for endpoint in hub_endpoints:
-                hub_args += ["--listen", endpoint]
-            if options.zenoh_config is not None:
-                hub_args += ["--zenoh-config", str(options.zenoh_config)]
+            if key_dir is not None:
+                hub_args += ["--keys", str(key_dir)]
+            else:
+                hub_args.append("--insecure")
+                for endpoint in hub_endpoints:
+                    hub_args += ["--listen", endpoint]
+                if options.zenoh_config is not None:
+                    hub_args += ["--zenoh-config", str(options.zenoh_config)]
             hub = supervisor.start("hub", meetmarket_argv("hub", *hub_args))
             # Every child is started before this process opens a zenoh session (fork + exec
             # is safe either way; this keeps the question from arising).  They import for a
@@ -601,7 +658,7 @@ def run_swarm(
                 me,
                 "--log-level",
                 options.log_level,
-                *_zenoh_flags(options, connect),
+                *(["--keys", str(key_dir)] if key_dir is not None else _zenoh_flags(options, connect)),
             ]
             if options.robot_processes == "zygote":
                 supervisor.start_host(
@@ -638,13 +695,18 @@ def run_swarm(
                 f"started hub, auctioneer and {len(scenario.robot_ids)} robot processes (logs: {log_dir})"
             )
             _wait_for_hub(hub, connect, interrupted)
-            settings = ZenohSettings(
-                mode="client",
-                connect=tuple(connect),
-                config_file=options.zenoh_config,
-                lease_ms=options.lease_ms,
-                connect_timeout=10.0,
-            )
+            if key_dir is not None:  # the read-only watch identity: hears all, may say nothing
+                from launch_scripts.runtime.credentials import WATCH_ID
+
+                settings = ZenohSettings(config_file=key_dir / f"{WATCH_ID}.json5")
+            else:
+                settings = ZenohSettings(
+                    mode="client",
+                    connect=tuple(connect),
+                    config_file=options.zenoh_config,
+                    lease_ms=options.lease_ms,
+                    connect_timeout=10.0,
+                )
             with open_session(build_config(settings)) as session, contextlib.ExitStack() as subs:
                 on_message = message_callback(watch.on_message)
                 on_token = token_callback(watch.on_token)
@@ -702,7 +764,7 @@ def _endpoint_reachable(endpoint: str) -> bool | None:
     address = address.split("#", 1)[0]
     if kind.startswith("unixsock"):
         return os.path.exists(address)
-    if kind == "tcp":
+    if kind in ("tcp", "tls"):
         host, _, port = address.rpartition(":")
         try:
             with socket.create_connection((host.strip("[]"), int(port)), timeout=0.2):

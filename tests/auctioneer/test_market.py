@@ -96,8 +96,18 @@ def test_join_timeout_with_nobody_fails_the_tasks() -> None:
     }
 
 
-def test_a_robot_that_was_not_expected_may_join() -> None:
+def test_a_robot_outside_the_roster_is_refused_unless_joining_is_open() -> None:
     m = Market([visit("v1")], robots=("r1",))
+    m.join("r1")
+    assert refusals(m.join("evil")) == ["not_in_roster"]
+    assert refusals(m.event(PeerJoined(robot="evil"))) == ["not_in_roster"]
+    assert "evil" not in m.auctioneer.alive_robots
+    assert refusals(m.bid("evil", "v1", 0.0)) == ["sender_not_alive"]
+    assert m.auctioneer.refusals["not_in_roster"] == 2
+
+
+def test_a_robot_that_was_not_expected_may_join_an_open_market() -> None:
+    m = Market([visit("v1")], robots=("r1",), open_joining=True)
     m.join("r1")
     m.join("r9")
     assert logs(m.history, "robot_joined")[-1].detail == {
@@ -106,6 +116,17 @@ def test_a_robot_that_was_not_expected_may_join() -> None:
         "position": [0.0, 0.0],
     }
     assert refusals(m.bid("r9", "v1", 2.0)) == []
+
+
+def test_bids_beyond_the_per_round_bound_are_refused_not_weighed() -> None:
+    m = Market([visit("v1"), visit("v2")], robots=("r1",), max_bids_per_task=2, bid_window=1.0)
+    m.join("r1")
+    # 2 tasks x 2 bids per task: the fifth bid of the round is over the bound, whatever it says
+    assert refusals(m.bid("r1", "v1", 3.0)) == []
+    assert refusals(m.bid("r1", "v2", 3.0)) == []
+    assert refusals(m.bid("r1", "v1", 2.0)) == ["duplicate_bid"]
+    assert refusals(m.bid("r1", "v2", 2.0)) == ["duplicate_bid"]
+    assert refusals(m.bid("r1", "v1", 0.0)) == ["too_many_bids"]
 
 
 def test_sequential_round_awards_one_task_and_reopens_the_rest() -> None:

@@ -48,7 +48,7 @@ def procs(run_dir: Path) -> Iterator[Callable[..., Proc]]:
 def hub(run_dir: Path, procs: Callable[..., Proc]) -> str:
     """A hub (``meetmarket hub``) on a private unix socket; returns its endpoint."""
     endpoint = f"unixsock-stream/{run_dir / 'hub.sock'}"
-    proc = procs("hub", meetmarket("hub", "--listen", endpoint))
+    proc = procs("hub", meetmarket("hub", "--insecure", "--listen", endpoint))
     deadline = time.monotonic() + 20
     while not (run_dir / "hub.sock").exists():
         assert proc.process.poll() is None, proc.log()

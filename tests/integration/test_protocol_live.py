@@ -2,9 +2,10 @@
 
 The fake (:class:`RawPeer`, a separate process with its own zenoh session) impersonates robots
 ``r1`` and ``r2`` of a two-visit market (single-robot bids, time scale 1) and misbehaves in every
-way the issue lists — malformed bytes, bids for unknown tasks, a bid from a robot that is not alive
-in the swarm, duplicate bids, a bid put on another robot's key, an award ack from the wrong robot,
-a late bid — between the honest messages that let the auction complete.  Each misdeed must be
+way it can — malformed bytes, bids for unknown tasks, a bid from a robot outside the roster,
+duplicate bids, a bid put on another robot's key, a replayed frame, an award ack from the wrong
+robot, a late bid — between the honest messages that let the auction complete.  The swarm runs
+``--insecure`` (the fake has no credentials): only the application's own checks stand.  Each misdeed must be
 refused with its reason (the auctioneer's ``refused`` log lines and ``results["refusals"]``), the
 auctioneer must not crash, and both tasks must end ``done`` by the robot they were awarded to.
 """
@@ -13,6 +14,7 @@ from __future__ import annotations
 
 import itertools
 import json
+import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -21,6 +23,7 @@ import pytest
 
 from launch_scripts.runtime.live import MarketClock
 from protocol import keys
+from protocol.authority import message_id
 from protocol.codec import decode, encode
 from protocol.messages import (
     Award,
@@ -65,11 +68,13 @@ ack_timeout = 3.0
 """
 POSITIONS = {"r1": (1.0, 1.0), "r2": (9.0, 9.0)}
 
-_ids = itertools.count()
+_ids = itertools.count(1)
+INCARNATION = [0]
+"""Set once the market clock is known: our frames must be of this run (the gate's freshness)."""
 
 
 def envelope(sender: str) -> dict[str, Any]:
-    return {"swarm": SWARM, "sender": sender, "msg_id": f"{sender}-{next(_ids)}"}
+    return {"swarm": SWARM, "sender": sender, "msg_id": message_id(INCARNATION[0], next(_ids))}
 
 
 def bid(sender: str, auction: str, task: str, price: float, start: float) -> Bid:
@@ -98,7 +103,7 @@ def send(peer: RawPeer, message: Message, key: str | None = None) -> None:
         if isinstance(message, Bid):
             key = keys.bid_key(SWARM, message.auction_id, message.sender)
         else:
-            key = keys.auctioneer_inbox_key(SWARM)
+            key = keys.auctioneer_inbox_key(SWARM, message.sender)
     peer.put(key, encode(message))
 
 
@@ -113,7 +118,7 @@ def test_every_misbehaviour_is_refused_with_a_reason_and_the_auction_completes(
     scenario = run_dir / "protocol.toml"
     scenario.write_text(SCENARIO)
     for robot in ("r1", "r2"):
-        raw_peer.subscribe(keys.robot_inbox_key(SWARM, robot))
+        raw_peer.subscribe(keys.robot_inbox_pattern(SWARM, robot))
     raw_peer.subscribe(keys.broadcast_key(SWARM))
     raw_peer.subscribe(keys.clock_key(SWARM))
     raw_peer.token(keys.robot_alive_key(SWARM, "r1"))
@@ -137,11 +142,13 @@ def test_every_misbehaviour_is_refused_with_a_reason_and_the_auction_completes(
             "30",
             "--log-level",
             "debug",
+            "--insecure",
         ),
     )
 
     _, clock_bytes = raw_peer.wait_for_sample(lambda k, d: k == keys.clock_key(SWARM), timeout=30)
     clock = MarketClock.from_bytes(clock_bytes, SWARM)
+    INCARNATION[0] = int(time.time() * 1000)
     for robot, position in POSITIONS.items():
         send(raw_peer, RobotState(**envelope(robot), robot=robot, position=position, speed=1.0, ready_at=0.0))
 
@@ -149,17 +156,19 @@ def test_every_misbehaviour_is_refused_with_a_reason_and_the_auction_completes(
     call = received(raw_peer, CallForBids)
     assert {t.id for t in call.tasks} == {"v1", "v2"}
     a1, start = call.auction_id, call.deadline + 1.0
-    raw_peer.put(keys.auctioneer_inbox_key(SWARM), b"\x00 this is not a frame")
+    raw_peer.put(keys.auctioneer_inbox_key(SWARM, "r1"), b"\x00 this is not a frame")
     raw_peer.put(keys.bid_key(SWARM, a1, "r1"), b'{"v": 1, "kind": "bid", "swarm": ')
     send(raw_peer, bid("r1", a1, "no-such-task", 3.0, start))
-    send(raw_peer, bid("ghost", a1, "v1", 0.5, start))  # never joined, no liveliness token
-    # A robot that announces itself but holds no liveliness token is not alive either.
+    send(raw_peer, bid("ghost", a1, "v1", 0.5, start))  # not in the roster
+    # A robot outside the roster that announces itself is refused all the same.
     send(
         raw_peer,
         RobotState(**envelope("phantom"), robot="phantom", position=(5.0, 5.0), speed=1.0, ready_at=0.0),
     )
     send(raw_peer, bid("phantom", a1, "v1", 0.4, start))
-    send(raw_peer, bid("r1", a1, "v1", 1.0, start))  # the honest, winning bid
+    honest = bid("r1", a1, "v1", 1.0, start)
+    send(raw_peer, honest)  # the honest, winning bid
+    send(raw_peer, honest)  # the same frame again: replayed
     send(raw_peer, bid("r1", a1, "v1", 0.9, start))  # duplicate
     send(raw_peer, bid("r2", a1, "v2", 1.0, start + 5), key=keys.bid_key(SWARM, a1, "r1"))  # on r1's key
     send(raw_peer, bid("r2", a1, "v2", 1.0, start + 5))
@@ -198,22 +207,23 @@ def test_every_misbehaviour_is_refused_with_a_reason_and_the_auction_completes(
     logged = refusals(auctioneer)
     reasons = [line["reason"] for line in logged]
     assert all(line["detail"] for line in logged), "every refusal explains itself"
-    assert reasons.count("malformed_frame") >= 3  # two bad frames + the bid on r1's key
+    assert reasons.count("bad_json") == 2  # the two bad frames
     assert "unknown_task" in reasons or "task_not_in_auction" in reasons
     assert "duplicate_bid" in reasons
+    assert reasons.count("replayed") == 1
     assert "ack_not_awarded" in reasons
     assert "late_bid" in reasons or "closed_auction" in reasons
     assert results["refusals"] == _count(reasons)  # counted as logged
-    # The driver refuses what arrives from outside the swarm (no liveliness token: the ghost's
-    # bid, the phantom's state and bid) or on the wrong key, and hands the state machine a
-    # Rejected event, which it logs and counts as a malformed frame.
+    # The driver's gate refuses on arrival what comes from outside the roster (the ghost's
+    # bid, the phantom's state and bid) or disagrees with its key, and hands the state machine
+    # a Rejected event with the reason, which it logs and counts.
     on_arrival = [line for line in auctioneer.log_lines() if line.get("event") == "refused_on_arrival"]
-    no_token = [line for line in on_arrival if "no liveliness token" in line["reason"]]
-    assert sorted(line["sender"] for line in no_token) == ["ghost", "phantom", "phantom"]
-    wrong_key = [line for line in on_arrival if "own bid key" in line["reason"]]
-    assert len(wrong_key) == 1 and wrong_key[0]["sender"] == "r2"
+    outsiders = [line for line in on_arrival if line["reason"] == "not_in_roster"]
+    assert sorted(line["sender"] for line in outsiders) == ["ghost", "phantom", "phantom"]
+    wrong_key = [line for line in on_arrival if line["reason"] == "sender_mismatch"]
+    assert len(wrong_key) == 1 and wrong_key[0]["sender"] == "r1"  # the key's sender
     assert wrong_key[0]["key"] == keys.bid_key(SWARM, a1, "r1")
-    assert reasons.count("malformed_frame") == 2 + len(on_arrival)
+    assert len(on_arrival) == 2 + 3 + 1 + 1  # bad bytes, outsiders, the mismatch, the replay
     print("refusals:", json.dumps([(r["reason"], r["detail"]) for r in logged], indent=1))
     assert not [
         line for line in auctioneer.log_lines() if line.get("event") in ("handler_error", "worker_crashed")

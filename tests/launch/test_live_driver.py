@@ -24,6 +24,7 @@ from protocol.actions import (
     StartTimer,
     TimerFired,
 )
+from protocol.codec import RemoteProtocolError
 from protocol.messages import MESSAGE_ADAPTER, CancelTask
 
 SWARM = "s1"
@@ -268,8 +269,31 @@ def test_market_clock_maps_wall_to_market_time_and_back() -> None:
     assert MarketClock.from_bytes(clock.to_bytes("s1"), "s1") == clock
     with pytest.raises(ValueError, match="swarm"):
         MarketClock.from_bytes(clock.to_bytes("s1"), "s2")
-    with pytest.raises(ValueError, match="malformed"):
+    with pytest.raises(ValueError, match="epoch: Field required"):
         MarketClock.from_bytes(b"{}", "s1")
+
+
+@pytest.mark.parametrize(
+    ("frame", "reason"),
+    [
+        (b'{"swarm":"s1","epoch":NaN,"time_scale":1}', "non_finite_number"),
+        (b'{"swarm":"s1","epoch":1e999,"time_scale":1}', "non_finite_number"),
+        (b'{"swarm":"s1","epoch":-1,"time_scale":1}', "invalid_clock"),
+        (b'{"swarm":"s1","epoch":"5","time_scale":1}', "invalid_clock"),
+        (b'{"swarm":"s1","epoch":5,"time_scale":1,"extra":0}', "invalid_clock"),
+        (b'{"swarm":"s1","epoch":5,"epoch":6,"time_scale":1}', "duplicate_key"),
+        (b"[" * 2000 + b"]" * 2000, "too_deep"),
+        (b"[" * 200_000, "oversize_frame"),
+        (b"\xff\xfe", "bad_json"),
+        (b"[]", "not_an_object"),
+    ],
+)
+def test_a_hostile_clock_frame_is_a_protocol_error_never_a_crash(frame: bytes, reason: str) -> None:
+    """The clock key goes through the same strict decoder as messages (a NaN epoch failed every
+    task, deep JSON raised RecursionError in every robot's callback)."""
+    with pytest.raises(RemoteProtocolError) as caught:
+        MarketClock.from_bytes(frame, "s1")
+    assert caught.value.reason == reason
     with pytest.raises(ValueError, match="time_scale"):
         MarketClock(epoch=0.0, time_scale=0.0)
 

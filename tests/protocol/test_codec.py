@@ -244,7 +244,29 @@ def test_absurd_integer() -> None:
 
 
 def test_deep_nesting() -> None:
-    assert refusal(b"[" * 100_000 + b"]" * 100_000).reason == "bad_json"
+    assert refusal(b"[" * 100_000 + b"]" * 100_000).reason == "too_deep"
+
+
+@pytest.mark.parametrize(
+    "frame",
+    [
+        b'{"v":1,"kind":"bid","x":' + b"[" * 33 + b"]" * 33 + b"}",
+        b'{"v":1,"kind":"bid","x":' + b"[[]," * 40 + b"[]" + b"]" * 40 + b"}",
+        b'{"v":1,"kind":"bid","x":' + b'{"a":' * 40 + b"0" + b"}" * 40 + b"}",
+    ],
+)
+def test_nesting_beyond_the_limit_is_refused_before_parsing(frame: bytes) -> None:
+    assert refusal(frame).reason == "too_deep"
+
+
+def test_brackets_inside_strings_do_not_count_as_nesting() -> None:
+    reason = EXAMPLES["award_ack"].model_copy(update={"reason": "[" * 400 + '\\"{' * 10})
+    assert decode(encode(reason)) == reason
+
+
+def test_nesting_at_the_limit_reaches_the_model() -> None:
+    frame = b'{"v":1,"kind":"bid","x":' + b"[" * 31 + b"]" * 31 + b"}"
+    assert refusal(frame).reason == "invalid_message"
 
 
 def test_decode_of_a_str_is_our_bug() -> None:

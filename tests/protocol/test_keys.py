@@ -14,10 +14,14 @@ from tests.support.strategies import EXAMPLES, IDS, messages
 
 
 def test_the_key_layout() -> None:
-    assert keys.auctioneer_inbox_key("s1") == "meetmarket/s1/auctioneer/inbox"
+    assert keys.auctioneer_inbox_key("s1", "r2") == "meetmarket/s1/auctioneer/inbox/r2"
+    assert keys.auctioneer_inbox_pattern("s1") == "meetmarket/s1/auctioneer/inbox/*"
     assert keys.bid_key("s1", "a3", "r2") == "meetmarket/s1/auction/a3/bid/r2"
     assert keys.bid_pattern("s1") == "meetmarket/s1/auction/*/bid/*"
-    assert keys.robot_inbox_key("s1", "r2") == "meetmarket/s1/robot/r2/inbox"
+    assert keys.robot_inbox_key("s1", "r2", "r1") == "meetmarket/s1/robot/r2/inbox/r1"
+    assert keys.robot_inbox_pattern("s1", "r2") == "meetmarket/s1/robot/r2/inbox/*"
+    assert keys.robot_broadcast_key("s1", "r2") == "meetmarket/s1/robot/r2/broadcast"
+    assert keys.robot_broadcast_pattern("s1") == "meetmarket/s1/robot/*/broadcast"
     assert keys.robot_alive_key("s1", "r2") == "meetmarket/s1/robot/r2/alive"
     assert keys.alive_pattern("s1") == "meetmarket/s1/robot/*/alive"
     assert keys.broadcast_key("s1") == "meetmarket/s1/broadcast"
@@ -42,7 +46,10 @@ def test_bids_for_the_auctioneer_go_on_the_bidders_bid_key() -> None:
 @pytest.mark.parametrize("kind", ["robot_state", "team_reply", "award_ack", "task_progress"])
 def test_other_messages_for_the_auctioneer_go_to_its_inbox(kind: str) -> None:
     send = Send(to=AUCTIONEER_ID, message=EXAMPLES[kind])
-    assert keys.key_for_send("s1", send) == "meetmarket/s1/auctioneer/inbox"
+    sender = EXAMPLES[kind].sender
+    assert keys.key_for_send("s1", send) == f"meetmarket/s1/auctioneer/inbox/{sender}"
+    # the driver's identity, not the message's claim, picks the chunk
+    assert keys.key_for_send("s1", send, sender="r9") == "meetmarket/s1/auctioneer/inbox/r9"
 
 
 def test_broadcast_goes_on_the_broadcast_key() -> None:
@@ -50,10 +57,17 @@ def test_broadcast_goes_on_the_broadcast_key() -> None:
     assert keys.key_for_send("s1", send) == "meetmarket/s1/broadcast"
 
 
+def test_a_robots_broadcast_goes_on_its_own_broadcast_key() -> None:
+    send = Send(to=BROADCAST, message=EXAMPLES["robot_state"])
+    sender = EXAMPLES["robot_state"].sender
+    assert keys.key_for_send("s1", send) == f"meetmarket/s1/robot/{sender}/broadcast"
+
+
 @pytest.mark.parametrize("kind", ["award", "team_invite", "team_reply", "cancel"])
 def test_messages_for_a_robot_go_to_its_inbox(kind: str) -> None:
     send = Send(to="r2", message=EXAMPLES[kind])
-    assert keys.key_for_send("s1", send) == "meetmarket/s1/robot/r2/inbox"
+    sender = EXAMPLES[kind].sender
+    assert keys.key_for_send("s1", send) == f"meetmarket/s1/robot/r2/inbox/{sender}"
 
 
 def _matches(pattern: str, key: str) -> bool:
@@ -85,13 +99,45 @@ def test_every_send_reaches_a_subscriber(swarm: str, robot: str, msg: Message, t
 
 def test_subscriptions() -> None:
     assert keys.auctioneer_subscriptions("s1") == (
-        "meetmarket/s1/auctioneer/inbox",
+        "meetmarket/s1/auctioneer/inbox/*",
         "meetmarket/s1/auction/*/bid/*",
     )
     assert keys.robot_subscriptions("s1", "r2") == (
-        "meetmarket/s1/robot/r2/inbox",
+        "meetmarket/s1/robot/r2/inbox/*",
         "meetmarket/s1/broadcast",
+        "meetmarket/s1/robot/*/broadcast",
     )
+
+
+@settings(max_examples=60, deadline=None)
+@given(swarm=IDS, msg=messages(), to=st.one_of(st.just(AUCTIONEER_ID), st.just(BROADCAST), IDS), who=IDS)
+def test_route_of_names_the_sender_the_key_was_built_for(swarm: str, msg: Message, to: str, who: str) -> None:
+    """Whatever the message claims, the key's route names the identity that sent it."""
+    key = keys.key_for_send(swarm, Send(to=to, message=msg), sender=who)
+    route = keys.route_of(swarm, key)
+    if to == BROADCAST and who == AUCTIONEER_ID:
+        assert (route.channel, route.sender) == ("broadcast", AUCTIONEER_ID)
+    else:
+        assert route.sender == who
+    assert route.recipient == to
+
+
+@pytest.mark.parametrize(
+    "key",
+    [
+        "meetmarket/s1/auctioneer/inbox",
+        "meetmarket/s1/robot/r2/inbox",
+        "meetmarket/s2/broadcast",
+        "meetmarket/s1/robot/r2/alive",
+        "meetmarket/s1/auction/a1/bid/r1/x",
+        "meetmarket/s1/robot/r 2/broadcast",
+        "other/s1/broadcast",
+    ],
+)
+def test_route_of_refuses_keys_that_are_not_message_keys(key: str) -> None:
+    with pytest.raises(RemoteProtocolError) as caught:
+        keys.route_of("s1", key)
+    assert caught.value.reason == "foreign_key"
 
 
 @settings(max_examples=50, deadline=None)
@@ -134,7 +180,7 @@ def test_robot_from_alive_key_refuses_foreign_keys(key: str) -> None:
 )
 def test_invalid_ids_are_refused_by_name(value: str, why: str) -> None:
     for build in (
-        lambda: keys.robot_inbox_key("s1", value),
+        lambda: keys.robot_inbox_key("s1", value, "auctioneer"),
         lambda: keys.robot_alive_key("s1", value),
         lambda: keys.bid_key("s1", "a1", value),
     ):

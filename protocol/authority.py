@@ -1,0 +1,254 @@
+"""Who may say what: every frame that comes off the network passes :meth:`Gate.admit` first.
+
+A zenoh subscriber is not told who published a sample, so the sender is derived from the key
+(:func:`protocol.keys.route_of`: every message key names its sender), and on a swarm with
+credentials the hub's access control lets each identity put only on its own keys.  The gate is
+the application's half of that bargain, and the only half without credentials or in the
+simulator.  In order, cheapest first, a frame is refused when:
+
+1. its key is not a message key of the swarm, or is addressed to someone else (``foreign_key``,
+   ``not_for_me``);
+2. the key's sender is outside the roster and the market is not open to newcomers
+   (``not_in_roster``), or is a robot using the auctioneer's id (``reserved_id``);
+3. its sender is over its frame rate (``rate_limited``; a token bucket per sender, so a flood
+   costs one counter increment per frame and is never decoded);
+4. it does not decode (the codec's reasons: ``bad_json``, ``too_deep``, ``oversize_frame``...);
+5. its ``sender`` field disagrees with the key (``sender_mismatch``), or its swarm is another
+   (``wrong_swarm``);
+6. its kind is not its sender's to send: only the auctioneer announces, awards and cancels
+   (``auctioneer_only``), the auctioneer sends no robot message (``robots_only``), a bid travels
+   on its own bid key of its own auction and nothing else does (``wrong_channel``), a robot
+   states only its own state (``speaks_for_other``);
+7. it is over a bound: more tasks in a call for bids than :attr:`Limits.max_tasks_per_call`
+   (``too_many_tasks``);
+8. it was seen before or is not fresh (``replayed``, ``stale``, ``bad_msg_id``, see below).
+
+Message ids.  ``msg_id`` is ``[i<incarnation>.]m<seq>``: ``seq`` counts the sender's messages
+from 1, ``incarnation`` (ms, Unix time) names the sender's process life.  The gate keeps, per
+sender, its newest incarnation and a window of the last :attr:`Limits.replay_window` sequence
+numbers: a repeated ``seq`` is ``replayed``, one below the window or from an older incarnation is
+``stale`` (a restarted sender starts a newer incarnation).  Live drivers also call
+:meth:`Gate.require_fresh` with the market clock's epoch: a frame whose incarnation began before
+this run's epoch (less :attr:`Limits.clock_skew`), or in the future, is ``stale`` -- recorded
+frames of an earlier run are refused.  The simulator's senders use incarnation 0.
+
+Sans-I/O like the state machines: ``now`` (seconds, for the rate buckets) is given by the driver.
+"""
+
+from __future__ import annotations
+
+import re
+from collections import Counter
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+
+from protocol import keys
+from protocol.actions import BROADCAST
+from protocol.codec import ProtocolError, decode
+from protocol.messages import AUCTIONEER_ID, CallForBids, Message, RobotState
+
+AUCTIONEER_KINDS = frozenset({"call_for_bids", "award", "cancel"})
+"""Message kinds only the auctioneer may send."""
+
+_MSG_ID = re.compile(r"(?:i(?P<inc>[0-9]{1,16})\.)?m(?P<seq>[0-9]{1,18})")
+
+
+@dataclass(frozen=True, slots=True)
+class Limits:
+    """Bounds on what one sender may make a receiver do.
+
+    - ``max_tasks_per_call``: tasks in one call for bids (each costs every robot a pricing).
+    - ``max_bids_per_task``: bids one robot may send per task of a round (one alone, one per
+      partner); the auctioneer refuses the rest (``too_many_bids``).
+    - ``rate`` / ``burst``: frames per second per sender, sustained / at once (token bucket).
+    - ``replay_window``: sequence numbers remembered per sender.
+    - ``clock_skew``: seconds the processes' clocks may disagree by (live runs only).
+    """
+
+    max_tasks_per_call: int = 256
+    max_bids_per_task: int = 4
+    rate: float = 500.0
+    burst: float = 2000.0
+    replay_window: int = 4096
+    clock_skew: float = 2.0
+
+
+DEFAULT_LIMITS = Limits()
+
+
+@dataclass(frozen=True, slots=True)
+class Refusal:
+    """Why a frame was not admitted: a stable snake_case ``reason`` and a human ``detail``."""
+
+    reason: str
+    detail: str
+    sender: str
+    """The sender named by the key ("" when the key names none)."""
+    key: str
+
+
+def message_id(incarnation: int, seq: int) -> str:
+    """The ``msg_id`` of a sender's ``seq``-th message in process life ``incarnation`` (ms)."""
+    return f"i{incarnation}.m{seq}" if incarnation else f"m{seq}"
+
+
+def id_prefix(incarnation: int) -> str:
+    """What a state machine puts before its sequence number: ``msg_id = prefix + str(seq)``."""
+    return f"i{incarnation}.m" if incarnation else "m"
+
+
+@dataclass
+class _Bucket:
+    tokens: float
+    at: float
+
+
+@dataclass
+class _Seen:
+    incarnation: int
+    high: int = 0
+    window: set[int] = field(default_factory=set)
+
+
+class Gate:
+    """The receiving side's authority check for identity ``me`` (a robot id or the auctioneer).
+
+    ``roster`` are the robot ids of the swarm; with ``open_joining`` other robot ids are let in
+    too.  ``observer`` gates for a process that listens to every key (the launcher): frames for
+    anyone are admitted, and nothing is its own.
+    """
+
+    def __init__(
+        self,
+        swarm: str,
+        me: str,
+        *,
+        roster: Iterable[str],
+        open_joining: bool = False,
+        limits: Limits = DEFAULT_LIMITS,
+        observer: bool = False,
+    ) -> None:
+        self.swarm = keys.check_id("swarm", swarm)
+        self.me = me
+        self.roster = frozenset(roster)
+        self.open_joining = open_joining
+        self.limits = limits
+        self.observer = observer
+        self.refusals: Counter[str] = Counter()
+        """Every refusal so far, by reason."""
+        self.admitted = 0
+        self._buckets: dict[str, _Bucket] = {}
+        self._seen: dict[tuple[str, str], _Seen] = {}
+        self._fresh_from: int | None = None
+
+    def require_fresh(self, epoch: float) -> None:
+        """From now on refuse frames whose incarnation predates ``epoch`` (Unix s), or lies ahead
+        of ``now``, by more than the clock skew (``now`` is then Unix seconds)."""
+        self._fresh_from = int((epoch - self.limits.clock_skew) * 1000)
+
+    def admit(self, key: str, data: bytes, now: float) -> Message | Refusal | None:
+        """The message on ``key``, a :class:`Refusal`, or ``None`` for our own frame coming back."""
+        try:
+            route = keys.route_of(self.swarm, key)
+        except ProtocolError as error:
+            return self._refuse(error.reason, str(error), "", key)
+        sender = route.sender
+        if sender == self.me and not self.observer:
+            return None
+        if route.channel == "clock":
+            return self._refuse("wrong_channel", "the clock is not a message key", sender, key)
+        if not self.observer and route.recipient not in (self.me, BROADCAST):
+            return self._refuse("not_for_me", f"addressed to {route.recipient!r}", sender, key)
+        if sender != AUCTIONEER_ID and sender not in self.roster and not self.open_joining:
+            return self._refuse("not_in_roster", f"{sender!r} is not a robot of this swarm", sender, key)
+        if not self._take_token(sender, now):
+            return self._refuse(
+                "rate_limited", f"{sender!r} is over {self.limits.rate:g} frames/s", sender, key
+            )
+        try:
+            message = decode(data)
+        except ProtocolError as error:
+            return self._refuse(error.reason, str(error), sender, key)
+        refusal = self._check(route, message)
+        if refusal is not None:
+            return self._refuse(refusal[0], refusal[1], sender, key)
+        refusal = self._check_fresh(route, message, now)
+        if refusal is not None:
+            return self._refuse(refusal[0], refusal[1], sender, key)
+        self.admitted += 1
+        return message
+
+    # ------------------------------------------------------------------ the checks
+
+    def _check(self, route: keys.Route, message: Message) -> tuple[str, str] | None:
+        sender = route.sender
+        if message.sender != sender:
+            return "sender_mismatch", f"frame says sender {message.sender!r} on {sender!r}'s key"
+        if message.swarm != self.swarm:
+            return "wrong_swarm", f"message for swarm {message.swarm!r} on a {self.swarm!r} key"
+        kind = message.kind
+        if kind in AUCTIONEER_KINDS and sender != AUCTIONEER_ID:
+            return "auctioneer_only", f"{sender!r} may not send {kind!r}"
+        if kind not in AUCTIONEER_KINDS and sender == AUCTIONEER_ID:
+            return "robots_only", f"the auctioneer does not send {kind!r}"
+        if (route.channel == "bid") != (kind == "bid"):
+            return "wrong_channel", f"a {kind!r} message on a {route.channel} key"
+        if kind == "bid" and getattr(message, "auction_id", None) != route.auction_id:
+            return (
+                "wrong_channel",
+                f"a bid for auction {getattr(message, 'auction_id', None)!r} on {route.auction_id!r}'s key",
+            )
+        if isinstance(message, RobotState) and message.robot != sender:
+            return "speaks_for_other", f"{sender!r} sent the state of {message.robot!r}"
+        if isinstance(message, CallForBids) and len(message.tasks) > self.limits.max_tasks_per_call:
+            return (
+                "too_many_tasks",
+                f"{len(message.tasks)} tasks in one call for bids (at most {self.limits.max_tasks_per_call})",
+            )
+        return None
+
+    def _check_fresh(self, route: keys.Route, message: Message, now: float) -> tuple[str, str] | None:
+        parsed = _MSG_ID.fullmatch(message.msg_id)
+        if parsed is None:
+            return "bad_msg_id", f"msg_id {message.msg_id!r} is not [i<incarnation>.]m<seq>"
+        incarnation, seq = int(parsed["inc"] or 0), int(parsed["seq"])
+        if self._fresh_from is not None:
+            if incarnation < self._fresh_from:
+                return "stale", f"incarnation {incarnation} predates this run ({self._fresh_from})"
+            if incarnation > (now + self.limits.clock_skew) * 1000:
+                return "stale", f"incarnation {incarnation} lies in the future"
+        # An observer hears one message on two keys (a team reply to the inviter and to the
+        # auctioneer): it remembers per (sender, recipient); a receiver has one recipient.
+        slot = (route.sender, route.recipient if self.observer else "")
+        seen = self._seen.get(slot)
+        if seen is None or incarnation > seen.incarnation:
+            seen = self._seen[slot] = _Seen(incarnation)
+        elif incarnation < seen.incarnation:
+            return "stale", f"incarnation {incarnation} is older than {route.sender!r}'s {seen.incarnation}"
+        window = self.limits.replay_window
+        if seq in seen.window:
+            return "replayed", f"{route.sender!r} already sent {message.msg_id!r}"
+        if seq <= seen.high - window:
+            return "stale", f"{message.msg_id!r} is {seen.high - seq} messages behind {route.sender!r}'s last"
+        seen.window.add(seq)
+        if seq > seen.high:
+            seen.high = seq
+            if len(seen.window) > 2 * window:
+                seen.window = {s for s in seen.window if s > seen.high - window}
+        return None
+
+    def _take_token(self, sender: str, now: float) -> bool:
+        bucket = self._buckets.get(sender)
+        if bucket is None:
+            bucket = self._buckets[sender] = _Bucket(self.limits.burst, now)
+        elapsed = max(0.0, now - bucket.at)
+        bucket.tokens = min(self.limits.burst, bucket.tokens + elapsed * self.limits.rate)
+        bucket.at = max(bucket.at, now)
+        if bucket.tokens < 1.0:
+            return False
+        bucket.tokens -= 1.0
+        return True
+
+    def _refuse(self, reason: str, detail: str, sender: str, key: str) -> Refusal:
+        self.refusals[reason] += 1
+        return Refusal(reason=reason, detail=detail, sender=sender, key=key)
