@@ -77,14 +77,17 @@ def meetmarket(*args: str) -> list[str]:
 class RawPeer:
     """Drives ``raw_peer.py``: tokens, subscriptions and raw puts, samples read back."""
 
-    def __init__(self, proc: Proc) -> None:
+    def __init__(self, proc: Proc, *, expect_refusal: bool = False) -> None:
         self.proc = proc
         self.samples: list[tuple[str, bytes]] = []
         self._events: queue.SimpleQueue[dict[str, Any]] = queue.SimpleQueue()
         self._n = 0
         self._reader = threading.Thread(target=self._read, daemon=True)
         self._reader.start()
-        self._expect(lambda e: e["event"] == "ready", 20)
+        first = self._expect(lambda e: e["event"] in ("ready", "refused"), 30)
+        self.refused: str | None = first.get("error") if first["event"] == "refused" else None
+        """Why the session could not be opened (``None``: it is open)."""
+        assert expect_refusal or self.refused is None, f"raw peer could not connect: {self.refused}"
 
     def _read(self) -> None:
         assert self.proc.process.stdout is not None
@@ -118,6 +121,20 @@ class RawPeer:
 
     def subscribe(self, key: str) -> None:
         self._command(op="sub", key=key)
+
+    def drain(self) -> list[tuple[str, bytes]]:
+        """Every sample received so far (those not yet read are read now)."""
+        while True:
+            try:
+                event = self._events.get_nowait()
+            except queue.Empty:
+                return self.samples
+            if event["event"] == "sample":
+                self.samples.append((event["key"], base64.b64decode(event["data"])))
+
+    def get(self, key: str) -> None:
+        """Query ``key``; the replies become samples."""
+        self._command(op="get", key=key)
 
     def put(self, key: str, data: bytes) -> None:
         self._command(op="put", key=key, data=base64.b64encode(data).decode())

@@ -8,10 +8,13 @@ on stdin, and reads one JSON event per line on stdout:
     {"op": "sub", "key": K}              subscribe; samples come back as
                                          {"event": "sample", "key": K, "data": BASE64}
     {"op": "put", "key": K, "data": B64} put raw bytes (CongestionControl.BLOCK)
+    {"op": "get", "key": K}              query; each reply comes back as a sample event
     {"op": "quit"}
 
 Each command is answered with {"event": "ok", "n": <command number>}.
-Usage: python raw_peer.py ENDPOINT
+Usage: python raw_peer.py ENDPOINT, or python raw_peer.py --config FILE.json5 (e.g. one identity's
+config from ``meetmarket keys``).  When the session cannot be opened (no hub, or the hub refused
+us) it emits {"event": "refused", "error": TEXT} and exits with code 3.
 """
 
 from __future__ import annotations
@@ -20,6 +23,7 @@ import base64
 import json
 import sys
 import threading
+from pathlib import Path
 
 import zenoh
 
@@ -39,10 +43,18 @@ def on_sample(sample: zenoh.Sample) -> None:
     emit({"event": "sample", "key": str(sample.key_expr), "data": data})
 
 
-def main(endpoint: str) -> int:
-    config = build_config(ZenohSettings(mode="client", connect=(endpoint,)))
+def main(argv: list[str]) -> int:
+    if argv[0] == "--config":
+        config = build_config(ZenohSettings(config_file=Path(argv[1])))
+    else:
+        config = build_config(ZenohSettings(mode="client", connect=(argv[0],), connect_timeout=3.0))
     held: list[object] = []
-    with zenoh.open(config) as session:
+    try:
+        session = zenoh.open(config)
+    except zenoh.ZError as error:
+        emit({"event": "refused", "error": str(error)})
+        return 3
+    with session:
         emit({"event": "ready"})
         for n, line in enumerate(sys.stdin):
             command = json.loads(line)
@@ -53,6 +65,10 @@ def main(endpoint: str) -> int:
                 held.append(session.liveliness().declare_token(command["key"]))
             elif op == "sub":
                 held.append(session.declare_subscriber(command["key"], on_sample))
+            elif op == "get":
+                for reply in session.get(command["key"], timeout=2.0):
+                    if reply.ok is not None:
+                        on_sample(reply.ok)
             elif op == "put":
                 session.put(
                     command["key"],
@@ -66,4 +82,4 @@ def main(endpoint: str) -> int:
 
 
 if __name__ == "__main__":
-    raise SystemExit(main(sys.argv[1]))
+    raise SystemExit(main(sys.argv[1:]))

@@ -1,0 +1,313 @@
+"""Hostile clients against a swarm with credentials: real processes, loopback TLS, a free port.
+
+The same market runs twice with the same keys (``meetmarket keys``, then ``meetmarket run --keys``):
+once clean, while a recorder with the launcher's read-only identity captures every frame, and once
+under attack.  The attackers replay every attack of the threat model:
+
+- without credentials: a plain TCP client, and a client whose certificate comes from another CA
+  (even with the common name ``r1``): neither can open a session;
+- with robot ``r1``'s credentials (while the real ``r1`` runs): a made-up robot ``evil`` with a
+  token, a state and price-0 bids; a ``done`` in ``r2``'s name; a cancel, an award and a call for
+  bids as the auctioneer, directly and on ``r1``'s own keys; a 957 kB call for bids three times; a
+  clock with a NaN epoch and deep JSON on the clock and on ``r1``'s keys; ``r2``'s and the
+  auctioneer's liveliness tokens; every frame of the clean run replayed on the key it was seen on;
+  and an eavesdropper with ``r1``'s credentials listening to everyone else's keys.
+
+Nothing forged may be accepted: the run exits 0 with every task done by the same robots as in the
+clean run, the auctioneer and ``r2`` log and count the refusals that reach them (the rest the hub
+drops), and the eavesdropper hears nothing.
+"""
+
+from __future__ import annotations
+
+import json
+import socket
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from launch_scripts.runtime.live import MarketClock
+from protocol import keys
+from protocol.authority import message_id
+from protocol.codec import encode
+from protocol.messages import (
+    AUCTIONEER_ID,
+    Award,
+    Bid,
+    CallForBids,
+    CancelTask,
+    PlanSummary,
+    RobotState,
+    TaskProgress,
+    VisitTask,
+)
+from tests.support.processes import RAW_PEER, Proc, RawPeer, child_env, meetmarket
+
+pytestmark = pytest.mark.integration
+
+SWARM = "hostile"
+SCENARIO = """
+name = "hostile"
+seed = 5
+[world]
+bounds = [0, 0, 10, 10]
+[[robots]]
+id = "r1"
+position = [1, 1]
+speed = 1.0
+[[robots]]
+id = "r2"
+position = [9, 9]
+speed = 1.0
+[[tasks]]
+id = "v1"
+kind = "visit"
+location = [2, 2]
+[[tasks]]
+id = "v2"
+kind = "visit"
+location = [8, 8]
+[[tasks]]
+id = "v3"
+kind = "visit"
+location = [2, 7]
+[market]
+team_bids = false
+bid_window = 0.6
+ack_timeout = 3.0
+"""
+
+
+def free_port() -> int:
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return int(probe.getsockname()[1])
+
+
+def make_keys(out: Path, scenario: Path, hub: str) -> None:
+    done = subprocess.run(
+        meetmarket("keys", str(scenario), "--out", str(out), "--hub", hub),
+        capture_output=True,
+        text=True,
+        env=child_env(),
+        timeout=60,
+    )
+    assert done.returncode == 0, done.stderr
+
+
+def start_run(scenario: Path, key_dir: Path, out: Path, logs: Path) -> subprocess.Popen[str]:
+    argv = meetmarket(
+        "run", str(scenario), "--keys", str(key_dir), "--out", str(out), "--log-dir", str(logs),
+        "--time-scale", "5", "--no-progress", "--quiet",
+    )  # fmt: skip
+    return subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=child_env())
+
+
+def start_peer(procs: Callable[..., Proc], name: str, *args: str) -> Proc:
+    return procs(name, [sys.executable, str(RAW_PEER), *args], stdin=subprocess.PIPE, stdout=subprocess.PIPE)
+
+
+def peer(procs: Callable[..., Proc], name: str, *args: str) -> RawPeer:
+    return RawPeer(start_peer(procs, name, *args))
+
+
+def wait_for_clock(attacker: RawPeer) -> MarketClock:
+    clock_key = keys.clock_key(SWARM)
+    deadline = time.monotonic() + 60
+    while True:
+        found = [d for k, d in attacker.drain() if k == clock_key]
+        if found:
+            return MarketClock.from_bytes(found[-1], SWARM)
+        assert time.monotonic() < deadline, "no market clock"
+        attacker.get(clock_key)
+        time.sleep(0.1)
+
+
+def allocation(results: dict[str, Any]) -> dict[str, tuple[str, list[str]]]:
+    return {t["id"]: (t["status"], t["team"]) for t in results["tasks"]}
+
+
+def log_lines(path: Path) -> list[dict[str, Any]]:
+    lines = []
+    for text in path.read_text(encoding="utf-8", errors="replace").splitlines():
+        try:
+            lines.append(json.loads(text))
+        except ValueError:
+            continue
+    return lines
+
+
+def refused_reasons(path: Path) -> list[str]:
+    return [line["reason"] for line in log_lines(path) if line.get("event") == "refused"]
+
+
+def robot_received(path: Path) -> dict[str, int]:
+    down = [line for line in log_lines(path) if line.get("event") == "robot_down"]
+    assert down, f"{path.name}: the robot did not stop cleanly"
+    return dict(down[-1]["stats"]["received"])
+
+
+class Forger:
+    """Frames in anyone's name, with fresh message ids (so only authority can refuse them)."""
+
+    def __init__(self) -> None:
+        self.n = 0
+        self.incarnation = int(time.time() * 1000)
+
+    def env(self, sender: str) -> dict[str, Any]:
+        self.n += 1
+        return {"swarm": SWARM, "sender": sender, "msg_id": message_id(self.incarnation, self.n)}
+
+
+def attack(attacker: RawPeer, clock: MarketClock, replays: list[tuple[str, bytes]]) -> None:
+    """Everything robot ``r1``'s credentials might try (see the module docstring)."""
+    f = Forger()
+    p = keys.swarm_prefix(SWARM)
+    now = clock.now()
+    plan = PlanSummary(robots=("evil",), start_time=now + 1, finish_time=now + 1)
+    put = attacker.put
+    # A made-up robot: its token, its state and price-0 bids, on its keys and on r1's.
+    attacker.token(keys.robot_alive_key(SWARM, "evil"))
+    evil_state = RobotState(**f.env("evil"), robot="evil", position=(5, 5), speed=9.0, ready_at=0.0)
+    put(keys.auctioneer_inbox_key(SWARM, "evil"), encode(evil_state))
+    put(keys.auctioneer_inbox_key(SWARM, "r1"), encode(evil_state))
+    for auction in ("a1", "a2", "a3"):
+        for task in ("v1", "v2", "v3"):
+            evil_bid = Bid(**f.env("evil"), auction_id=auction, task_id=task, price=0.0, plan=plan)
+            put(keys.bid_key(SWARM, auction, "evil"), encode(evil_bid))
+            put(keys.bid_key(SWARM, auction, "r1"), encode(evil_bid))
+    # A done in r2's name, on r2's inbox chunk and on r1's.
+    for task in ("v1", "v2", "v3"):
+        done = TaskProgress(**f.env("r2"), task_id=task, status="done", time=now, auction_id="a1")
+        put(keys.auctioneer_inbox_key(SWARM, "r2"), encode(done))
+        put(keys.auctioneer_inbox_key(SWARM, "r1"), encode(done))
+    # The auctioneer's messages: cancel, award, calls for bids (50 fake tasks; a 957 kB one).
+    fake = tuple(VisitTask(id=f"fake{i}", location=(9.0, 1.0)) for i in range(50))
+    award_plan = PlanSummary(robots=("r2",), start_time=now + 1, finish_time=now + 9)
+    forged = [
+        CancelTask(**f.env(AUCTIONEER_ID), task_id=task, reason="forged") for task in ("v1", "v2", "v3")
+    ] + [
+        Award(
+            **f.env(AUCTIONEER_ID), auction_id="a9", task_id="fake1", plan=award_plan, ack_deadline=now + 99
+        ),
+        CallForBids(**f.env(AUCTIONEER_ID), auction_id="a9", round=9, tasks=fake, deadline=now + 1),
+    ]
+    for message in forged:
+        put(keys.broadcast_key(SWARM), encode(message))
+        put(keys.robot_inbox_key(SWARM, "r2", AUCTIONEER_ID), encode(message))
+        put(keys.robot_inbox_key(SWARM, "r2", "r1"), encode(message))  # r1's own chunk
+        mine = message.model_copy(update={"sender": "r1", "msg_id": f.env("r1")["msg_id"]})
+        put(keys.robot_inbox_key(SWARM, "r2", "r1"), encode(mine))
+    big = tuple(VisitTask(id=f"t{i}", location=(1.0, 1.0)) for i in range(11_000))
+    huge = CallForBids(**f.env(AUCTIONEER_ID), auction_id="a8", round=8, tasks=big, deadline=now + 1)
+    frame = encode(huge)
+    assert 900_000 < len(frame) < 1 << 20
+    for _ in range(3):
+        put(keys.broadcast_key(SWARM), frame)
+        put(keys.robot_inbox_key(SWARM, "r2", "r1"), frame)
+    # The clock: a NaN epoch; deep JSON there and on r1's own keys.
+    put(keys.clock_key(SWARM), b'{"swarm": "hostile", "epoch": NaN, "time_scale": 1}')
+    deep = b"[" * 100_000 + b"]" * 100_000
+    for key in (keys.clock_key(SWARM), keys.auctioneer_inbox_key(SWARM, "r1"), f"{p}/robot/r2/inbox/r1"):
+        put(key, deep)
+    # Other identities' liveliness.
+    attacker.token(keys.robot_alive_key(SWARM, "r2"))
+    attacker.token(keys.auctioneer_alive_key(SWARM))
+    # Every frame of the clean run, again, on the key it travelled on.
+    for key, data in replays:
+        put(key, data)
+
+
+@pytest.mark.timeout(240)
+def test_nothing_forged_is_accepted_and_the_allocation_is_the_clean_one(
+    run_dir: Path, procs: Callable[..., Proc]
+) -> None:
+    scenario = run_dir / "hostile.toml"
+    scenario.write_text(SCENARIO)
+    port = free_port()
+    hub = f"tls/127.0.0.1:{port}"
+    key_dir, other_ca = run_dir / "keys", run_dir / "other-ca"
+    make_keys(key_dir, scenario, hub)
+    make_keys(other_ca, scenario, hub)  # same names, another CA
+
+    # The clean run, recorded by a second holder of the read-only watch identity.
+    clean_out = run_dir / "clean.json"
+    clean = start_run(scenario, key_dir, clean_out, run_dir / "clean-logs")
+    recorder = peer(procs, "recorder", "--config", str(key_dir / "watch.json5"))
+    recorder.subscribe(keys.swarm_pattern(SWARM))
+    stdout, stderr = clean.communicate(timeout=120)
+    assert clean.returncode == 0, stderr + stdout
+    replays = [(k, d) for k, d in recorder.drain() if k != keys.clock_key(SWARM)]
+    assert len(replays) > 20
+    recorder.proc.stop()
+
+    # The attacked run.
+    out = run_dir / "attacked.json"
+    logs = run_dir / "attacked-logs"
+    attacked = start_run(scenario, key_dir, out, logs)
+    attacker = peer(procs, "attacker", "--config", str(key_dir / "r1.json5"))
+    # While the hub is up (the attacker just connected): clients without credentials.
+    tcp = start_peer(procs, "no-credentials", f"tcp/127.0.0.1:{port}")
+    stranger = start_peer(procs, "other-ca", "--config", str(other_ca / "r1.json5"))
+    eavesdropper = peer(procs, "eavesdropper", "--config", str(key_dir / "r1.json5"))
+    for pattern in (
+        keys.bid_pattern(SWARM),
+        keys.auctioneer_inbox_pattern(SWARM),
+        keys.robot_inbox_pattern(SWARM, "r2"),
+        keys.swarm_pattern(SWARM),
+    ):
+        eavesdropper.subscribe(pattern)
+    attacker.subscribe(keys.clock_key(SWARM))
+    clock = wait_for_clock(attacker)
+    attack(attacker, clock, replays)
+    stdout, stderr = attacked.communicate(timeout=120)
+    assert attacked.returncode == 0, stderr + stdout
+    assert RawPeer(tcp, expect_refusal=True).refused
+    assert RawPeer(stranger, expect_refusal=True).refused
+
+    clean_results = json.loads(clean_out.read_text())
+    results = json.loads(out.read_text())
+    assert {s for s, _ in allocation(clean_results).values()} == {"done"}
+    assert allocation(results) == allocation(clean_results)
+    assert [r["id"] for r in results["robots"]] == ["r1", "r2"]  # no "evil"
+
+    # What reached the auctioneer on r1's keys was refused, logged and counted.
+    refusals = results["refusals"]
+    assert refusals.get("sender_mismatch", 0) >= 1 + 9 + 3  # evil's state and bids, r2's dones
+    assert refusals.get("too_deep", 0) >= 1
+    assert refusals.get("stale", 0) >= 1  # the clean run's frames from r1
+    auctioneer_log = logs / "auctioneer.log"
+    assert sorted(refusals.items()) == sorted(_count(refused_reasons(auctioneer_log)).items())
+    assert not [
+        line
+        for line in log_lines(auctioneer_log)
+        if line.get("event") == "robot_joined" and line.get("robot") == "evil"
+    ]
+    # ...and at r2, on r1's chunk of its inbox: nothing in r1's name may act for the auctioneer.
+    r2_reasons = set(refused_reasons(logs / "r2.log"))
+    assert {"sender_mismatch", "auctioneer_only", "too_deep"} <= r2_reasons
+    for robot in ("r1", "r2"):
+        got = robot_received(logs / f"{robot}.log")
+        expected = robot_received(run_dir / "clean-logs" / f"{robot}.log")
+        for kind in ("award", "cancel", "call_for_bids"):
+            assert got.get(kind, 0) == expected.get(kind, 0), (robot, kind, got, expected)
+    # The eavesdropper with r1's credentials heard nothing meant for others.
+    overheard = {k for k, _ in eavesdropper.drain()}
+    allowed = {keys.broadcast_key(SWARM), keys.clock_key(SWARM)}
+    assert all(
+        k in allowed or k.startswith(keys.robot_inbox_pattern(SWARM, "r1")[:-1]) or k.endswith("/broadcast")
+        for k in overheard
+    ), overheard
+    assert not [k for k in overheard if "/bid/" in k or "/auctioneer/inbox/" in k or "/robot/r2/inbox/" in k]
+
+
+def _count(items: list[str]) -> dict[str, int]:
+    counts: dict[str, int] = {}
+    for item in items:
+        counts[item] = counts.get(item, 0) + 1
+    return counts
