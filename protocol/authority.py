@@ -10,11 +10,14 @@ simulator.  In order, cheapest first, a frame is refused when:
    ``not_for_me``);
 2. the key's sender is outside the roster and the market is not open to newcomers
    (``not_in_roster``), or is a robot using the auctioneer's id (``reserved_id``);
-3. its sender is over its frame rate (``rate_limited``; a token bucket per sender, so a flood
-   costs one counter increment per frame and is never decoded);
-4. it does not decode (the codec's reasons: ``bad_json``, ``too_deep``, ``oversize_frame``...);
+3. its sender is over its frame rate or byte rate (``rate_limited``; token buckets per sender,
+   so a flood costs a counter update per frame and is never parsed);
+4. it is not a strict JSON object of a known version and kind (the codec's reasons:
+   ``bad_json``, ``too_deep``, ``oversize_frame``...);
 5. its ``sender`` field disagrees with the key (``sender_mismatch``), or its swarm is another
-   (``wrong_swarm``);
+   (``wrong_swarm``) -- steps 5 to 7 are checked on the parsed envelope first, so a frame refused
+   for who sent it or what kind it is costs no model validation, then on the validated message;
+   a frame that fails validation is ``invalid_message``;
 6. its kind is not its sender's to send: only the auctioneer announces, awards and cancels
    (``auctioneer_only``), the auctioneer sends no robot message (``robots_only``), a bid travels
    on its own bid key of its own auction and nothing else does (``wrong_channel``), a robot
@@ -44,8 +47,8 @@ from dataclasses import dataclass, field
 
 from protocol import keys
 from protocol.actions import BROADCAST
-from protocol.codec import ProtocolError, decode
-from protocol.messages import AUCTIONEER_ID, CallForBids, Message, RobotState
+from protocol.codec import ProtocolError, parse_envelope, validate
+from protocol.messages import AUCTIONEER_ID, Message
 
 AUCTIONEER_KINDS = frozenset({"call_for_bids", "award", "cancel"})
 """Message kinds only the auctioneer may send."""
@@ -61,6 +64,7 @@ class Limits:
     - ``max_bids_per_task``: bids one robot may send per task of a round (one alone, one per
       partner); the auctioneer refuses the rest (``too_many_bids``).
     - ``rate`` / ``burst``: frames per second per sender, sustained / at once (token bucket).
+    - ``byte_rate`` / ``byte_burst``: the same in bytes.
     - ``replay_window``: sequence numbers remembered per sender.
     - ``clock_skew``: seconds the processes' clocks may disagree by (live runs only).
     """
@@ -69,11 +73,27 @@ class Limits:
     max_bids_per_task: int = 4
     rate: float = 500.0
     burst: float = 2000.0
+    byte_rate: float = 2.0 * (1 << 20)
+    byte_burst: float = 4.0 * (1 << 20)
     replay_window: int = 4096
     clock_skew: float = 2.0
 
 
 DEFAULT_LIMITS = Limits()
+
+
+class _Envelope:
+    """A parsed, not yet validated frame, seen through the attributes :meth:`Gate._check` reads
+    (a wrong type just fails a comparison: nothing here raises)."""
+
+    def __init__(self, fields: dict[str, object]) -> None:
+        self.sender = fields.get("sender")
+        self.swarm = fields.get("swarm")
+        self.kind = fields.get("kind")
+        self.auction_id = fields.get("auction_id")
+        self.robot = fields.get("robot")
+        tasks = fields.get("tasks")
+        self.tasks = tasks if isinstance(tasks, list) else []
 
 
 @dataclass(frozen=True, slots=True)
@@ -100,6 +120,7 @@ def id_prefix(incarnation: int) -> str:
 @dataclass
 class _Bucket:
     tokens: float
+    bytes: float
     at: float
 
 
@@ -161,12 +182,14 @@ class Gate:
             return self._refuse("not_for_me", f"addressed to {route.recipient!r}", sender, key)
         if sender != AUCTIONEER_ID and sender not in self.roster and not self.open_joining:
             return self._refuse("not_in_roster", f"{sender!r} is not a robot of this swarm", sender, key)
-        if not self._take_token(sender, now):
-            return self._refuse(
-                "rate_limited", f"{sender!r} is over {self.limits.rate:g} frames/s", sender, key
-            )
+        if not self._take_token(sender, len(data), now):
+            return self._refuse("rate_limited", f"{sender!r} is over its frame or byte rate", sender, key)
         try:
-            message = decode(data)
+            envelope = parse_envelope(data)
+            refusal = self._check(route, _Envelope(envelope))
+            if refusal is not None:
+                return self._refuse(refusal[0], refusal[1], sender, key)
+            message = validate(envelope, data)
         except ProtocolError as error:
             return self._refuse(error.reason, str(error), sender, key)
         refusal = self._check(route, message)
@@ -180,7 +203,7 @@ class Gate:
 
     # ------------------------------------------------------------------ the checks
 
-    def _check(self, route: keys.Route, message: Message) -> tuple[str, str] | None:
+    def _check(self, route: keys.Route, message: Message | _Envelope) -> tuple[str, str] | None:
         sender = route.sender
         if message.sender != sender:
             return "sender_mismatch", f"frame says sender {message.sender!r} on {sender!r}'s key"
@@ -198,12 +221,13 @@ class Gate:
                 "wrong_channel",
                 f"a bid for auction {getattr(message, 'auction_id', None)!r} on {route.auction_id!r}'s key",
             )
-        if isinstance(message, RobotState) and message.robot != sender:
-            return "speaks_for_other", f"{sender!r} sent the state of {message.robot!r}"
-        if isinstance(message, CallForBids) and len(message.tasks) > self.limits.max_tasks_per_call:
+        if kind == "robot_state" and getattr(message, "robot", None) != sender:
+            return "speaks_for_other", f"{sender!r} sent the state of {getattr(message, 'robot', None)!r}"
+        tasks = getattr(message, "tasks", ())
+        if kind == "call_for_bids" and len(tasks) > self.limits.max_tasks_per_call:
             return (
                 "too_many_tasks",
-                f"{len(message.tasks)} tasks in one call for bids (at most {self.limits.max_tasks_per_call})",
+                f"{len(tasks)} tasks in one call for bids (at most {self.limits.max_tasks_per_call})",
             )
         return None
 
@@ -237,16 +261,19 @@ class Gate:
                 seen.window = {s for s in seen.window if s > seen.high - window}
         return None
 
-    def _take_token(self, sender: str, now: float) -> bool:
+    def _take_token(self, sender: str, size: int, now: float) -> bool:
+        limits = self.limits
         bucket = self._buckets.get(sender)
         if bucket is None:
-            bucket = self._buckets[sender] = _Bucket(self.limits.burst, now)
+            bucket = self._buckets[sender] = _Bucket(limits.burst, limits.byte_burst, now)
         elapsed = max(0.0, now - bucket.at)
-        bucket.tokens = min(self.limits.burst, bucket.tokens + elapsed * self.limits.rate)
+        bucket.tokens = min(limits.burst, bucket.tokens + elapsed * limits.rate)
+        bucket.bytes = min(limits.byte_burst, bucket.bytes + elapsed * limits.byte_rate)
         bucket.at = max(bucket.at, now)
-        if bucket.tokens < 1.0:
+        if bucket.tokens < 1.0 or bucket.bytes < size:
             return False
         bucket.tokens -= 1.0
+        bucket.bytes -= size
         return True
 
     def _refuse(self, reason: str, detail: str, sender: str, key: str) -> Refusal:

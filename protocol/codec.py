@@ -123,10 +123,15 @@ def decode(data: bytes) -> Message:
     Raises :class:`RemoteProtocolError` (or its subclass :class:`UnsupportedVersionError`) naming
     what was wrong; :class:`LocalProtocolError` if ``data`` is not bytes at all.
     """
-    if isinstance(data, bytearray | memoryview):
-        data = bytes(data)
-    if not isinstance(data, bytes):
-        raise LocalProtocolError("not_bytes", f"decode() needs bytes, got {type(data).__name__}")
+    data = _as_bytes(data)
+    return validate(parse_envelope(data), data)
+
+
+def parse_envelope(data: bytes) -> dict[str, Any]:
+    """The first, cheap half of :func:`decode`: size, strict JSON, an object, a known version
+    and kind.  The fields are not validated yet: a receiver may refuse the frame on its envelope
+    (who sent it, what kind) before paying for :func:`validate`."""
+    data = _as_bytes(data)
     if len(data) > MAX_FRAME_BYTES:
         raise RemoteProtocolError(
             "oversize_frame",
@@ -141,13 +146,27 @@ def decode(data: bytes) -> Message:
         )
     _check_version(obj)
     _check_kind(obj)
+    return obj
+
+
+def validate(envelope: dict[str, Any], data: bytes) -> Message:
+    """The second half of :func:`decode`: the full model of frame ``data`` whose
+    :func:`parse_envelope` is ``envelope``."""
     try:
         # strict: no "3" for a number or 1 for a boolean; JSON arrays still fill tuples
         return MESSAGE_ADAPTER.validate_json(data, strict=True)
     except ValidationError as err:
         raise RemoteProtocolError(
-            "invalid_message", f"invalid {obj['kind']} message: {summarise_validation(err)}"
+            "invalid_message", f"invalid {envelope['kind']} message: {summarise_validation(err)}"
         ) from None
+
+
+def _as_bytes(data: bytes) -> bytes:
+    if isinstance(data, bytearray | memoryview):
+        data = bytes(data)
+    if not isinstance(data, bytes):
+        raise LocalProtocolError("not_bytes", f"decode() needs bytes, got {type(data).__name__}")
+    return data
 
 
 _STRING = re.compile(rb'"(?:[^"\\]|\\.)*"', re.DOTALL)

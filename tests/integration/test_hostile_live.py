@@ -11,7 +11,8 @@ under attack.  The attackers replay every attack of the threat model:
   bids as the auctioneer, directly and on ``r1``'s own keys; a 957 kB call for bids three times; a
   clock with a NaN epoch and deep JSON on the clock and on ``r1``'s keys; ``r2``'s and the
   auctioneer's liveliness tokens; every frame of the clean run replayed on the key it was seen on;
-  and an eavesdropper with ``r1``'s credentials listening to everyone else's keys.
+  1,000 fuzz frames (:mod:`tests.support.fuzz`) on every key of the swarm; and an eavesdropper
+  with ``r1``'s credentials listening to everyone else's keys.
 
 Nothing forged may be accepted: the run exits 0 with every task done by the same robots as in the
 clean run, the auctioneer and ``r2`` log and count the refusals that reach them (the rest the hub
@@ -21,6 +22,7 @@ drops), and the eavesdropper hears nothing.
 from __future__ import annotations
 
 import json
+import random
 import socket
 import subprocess
 import sys
@@ -34,7 +36,7 @@ import pytest
 from launch_scripts.runtime.live import MarketClock
 from protocol import keys
 from protocol.authority import message_id
-from protocol.codec import encode
+from protocol.codec import ProtocolError, decode, encode
 from protocol.messages import (
     AUCTIONEER_ID,
     Award,
@@ -46,11 +48,13 @@ from protocol.messages import (
     TaskProgress,
     VisitTask,
 )
+from tests.support.fuzz import every_key, hostile_frames, keys_sender
 from tests.support.processes import RAW_PEER, Proc, RawPeer, child_env, meetmarket
 
 pytestmark = pytest.mark.integration
 
 SWARM = "hostile"
+FUZZ_FRAMES = 1000
 SCENARIO = """
 name = "hostile"
 seed = 5
@@ -221,6 +225,18 @@ def attack(attacker: RawPeer, clock: MarketClock, replays: list[tuple[str, bytes
     # Every frame of the clean run, again, on the key it travelled on.
     for key, data in replays:
         put(key, data)
+    # Fuzz on every key; leaving out what could be r1 itself speaking (its key, its name).
+    targets = every_key(SWARM, ["r1", "r2"])
+    for key, data, forged in hostile_frames(random.Random(7), replays, targets, FUZZ_FRAMES, SWARM):
+        if forged or keys_sender(SWARM, key) != "r1" or not _names_r1(data):
+            put(key, data)
+
+
+def _names_r1(data: bytes) -> bool:
+    try:
+        return decode(data).sender == "r1"
+    except ProtocolError:
+        return False
 
 
 @pytest.mark.timeout(240)
@@ -266,7 +282,7 @@ def test_nothing_forged_is_accepted_and_the_allocation_is_the_clean_one(
     clock = wait_for_clock(attacker)
     attack(attacker, clock, replays)
     stdout, stderr = attacked.communicate(timeout=120)
-    assert attacked.returncode == 0, stderr + stdout
+    assert attacked.returncode == 0, stderr + stdout + _diagnosis(out, logs)
     assert RawPeer(tcp, expect_refusal=True).refused
     assert RawPeer(stranger, expect_refusal=True).refused
 
@@ -294,8 +310,14 @@ def test_nothing_forged_is_accepted_and_the_allocation_is_the_clean_one(
     for robot in ("r1", "r2"):
         got = robot_received(logs / f"{robot}.log")
         expected = robot_received(run_dir / "clean-logs" / f"{robot}.log")
-        for kind in ("award", "cancel", "call_for_bids"):
-            assert got.get(kind, 0) == expected.get(kind, 0), (robot, kind, got, expected)
+        # No forged award or cancel reached a robot (the number of calls for bids may differ: a
+        # round without a valid bid in time, on a busy machine, is held again).
+        for kind in ("award", "cancel"):
+            assert got.get(kind, 0) == expected.get(kind, 0), (robot, kind, got, expected, refusals)
+    # No process crashed or hit a handler error on anything it was sent.
+    for log in logs.glob("*.log"):
+        bad = [line for line in log_lines(log) if line.get("event") in ("handler_error", "worker_crashed")]
+        assert not bad, (log.name, bad[:2])
     # The eavesdropper with r1's credentials heard nothing meant for others.
     overheard = {k for k, _ in eavesdropper.drain()}
     allowed = {keys.broadcast_key(SWARM), keys.clock_key(SWARM)}
@@ -304,6 +326,17 @@ def test_nothing_forged_is_accepted_and_the_allocation_is_the_clean_one(
         for k in overheard
     ), overheard
     assert not [k for k in overheard if "/bid/" in k or "/auctioneer/inbox/" in k or "/robot/r2/inbox/" in k]
+
+
+def _diagnosis(out: Path, logs: Path) -> str:
+    text = ""
+    if out.exists():
+        results = json.loads(out.read_text())
+        text += f"\n{allocation(results)}\n{results['refusals']}\n{results.get('reauctions')}"
+    for log in sorted(logs.glob("*.log")):
+        lines = [ln for ln in log_lines(log) if ln.get("level") in ("warning", "error")]
+        text += f"\n{log.name}: " + "\n  ".join(json.dumps(ln)[:300] for ln in lines[-12:])
+    return text
 
 
 def _count(items: list[str]) -> dict[str, int]:

@@ -1,0 +1,226 @@
+"""The receiving side's authority (protocol.authority.Gate): every rule, one refusal each."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import pytest
+
+from protocol import keys
+from protocol.actions import BROADCAST, Send
+from protocol.authority import Gate, Limits, Refusal, message_id
+from protocol.codec import encode
+from protocol.messages import (
+    AUCTIONEER_ID,
+    Award,
+    Bid,
+    CallForBids,
+    CancelTask,
+    Message,
+    PlanSummary,
+    RobotState,
+    TaskProgress,
+    TeamInvite,
+    VisitTask,
+)
+
+SWARM = "s1"
+ROSTER = ("r1", "r2")
+_seq = iter(range(1, 10**9))
+
+
+def env(sender: str, msg_id: str | None = None) -> dict[str, Any]:
+    return {"swarm": SWARM, "sender": sender, "msg_id": msg_id or message_id(0, next(_seq))}
+
+
+def state(sender: str, robot: str | None = None, **kw: Any) -> RobotState:
+    return RobotState(
+        **env(sender, **kw), robot=robot or sender, position=(1.0, 1.0), speed=1.0, ready_at=0.0
+    )
+
+
+def bid(sender: str, auction: str = "a1", **kw: Any) -> Bid:
+    plan = PlanSummary(robots=(sender,), start_time=1.0, finish_time=2.0)
+    return Bid(**env(sender, **kw), auction_id=auction, task_id="v1", price=2.0, plan=plan)
+
+
+def cancel(sender: str = AUCTIONEER_ID) -> CancelTask:
+    return CancelTask(**env(sender), task_id="v1")
+
+
+def cfb(sender: str = AUCTIONEER_ID, tasks: int = 1) -> CallForBids:
+    tasks_ = tuple(VisitTask(id=f"v{i}", location=(1.0, 1.0)) for i in range(tasks))
+    return CallForBids(**env(sender), auction_id="a1", round=1, tasks=tasks_, deadline=1.0)
+
+
+def key_of(message: Message, to: str, sender: str | None = None) -> str:
+    return keys.key_for_send(SWARM, Send(to=to, message=message), sender=sender)
+
+
+def verdict(gate: Gate, key: str, message: Message | bytes, now: float = 0.0) -> Message | Refusal | None:
+    data = message if isinstance(message, bytes) else encode(message)
+    return gate.admit(key, data, now)
+
+
+def reason(result: Message | Refusal | None) -> str:
+    assert isinstance(result, Refusal), f"admitted: {result!r}"
+    return result.reason
+
+
+@pytest.fixture
+def auctioneer() -> Gate:
+    return Gate(SWARM, AUCTIONEER_ID, roster=ROSTER)
+
+
+@pytest.fixture
+def r2() -> Gate:
+    return Gate(SWARM, "r2", roster=ROSTER)
+
+
+def test_honest_frames_are_admitted_on_their_keys(auctioneer: Gate, r2: Gate) -> None:
+    for message in (
+        state("r1"),
+        bid("r1"),
+        TaskProgress(**env("r1"), task_id="v1", status="started", time=1.0),
+    ):
+        assert verdict(auctioneer, key_of(message, AUCTIONEER_ID), message) == message
+    invite = TeamInvite(**env("r1"), auction_id="a1", task_id="b1", partner="r2")
+    award = Award(**env(AUCTIONEER_ID), auction_id="a1", task_id="v1", plan=bid("r2").plan, ack_deadline=3.0)
+    for message, to in (
+        (cfb(), BROADCAST),
+        (award, "r2"),
+        (cancel(), "r2"),
+        (invite, "r2"),
+        (state("r1"), BROADCAST),
+    ):
+        assert verdict(r2, key_of(message, to), message) == message
+    assert auctioneer.refusals == r2.refusals == {}
+
+
+def test_our_own_frames_coming_back_are_neither_admitted_nor_refused(r2: Gate) -> None:
+    assert verdict(r2, keys.robot_broadcast_key(SWARM, "r2"), state("r2")) is None
+    assert r2.refusals == {}
+
+
+@pytest.mark.parametrize(
+    ("key", "expected"),
+    [
+        ("meetmarket/s1/auctioneer/inbox", "foreign_key"),  # the old shared inbox: no sender
+        ("meetmarket/s2/auctioneer/inbox/r1", "foreign_key"),
+        ("meetmarket/s1/robot/r1/inbox/r2", "not_for_me"),
+        ("meetmarket/s1/auctioneer/inbox/evil", "not_in_roster"),
+    ],
+)
+def test_the_key_alone_can_refuse(auctioneer: Gate, key: str, expected: str) -> None:
+    assert reason(verdict(auctioneer, key, state("evil"))) == expected
+
+
+def test_the_clock_is_not_a_message_key(r2: Gate) -> None:
+    assert reason(verdict(r2, keys.clock_key(SWARM), cfb())) == "wrong_channel"
+
+
+def test_a_newcomer_is_admitted_only_when_joining_is_open() -> None:
+    closed = Gate(SWARM, AUCTIONEER_ID, roster=ROSTER)
+    opened = Gate(SWARM, AUCTIONEER_ID, roster=ROSTER, open_joining=True)
+    key = keys.auctioneer_inbox_key(SWARM, "r9")
+    assert reason(verdict(closed, key, state("r9"))) == "not_in_roster"
+    assert isinstance(verdict(opened, key, state("r9")), RobotState)
+
+
+def test_a_frame_whose_sender_disagrees_with_its_key_is_refused(auctioneer: Gate, r2: Gate) -> None:
+    # r1's chunk, r2's (or the auctioneer's) name: the attacks "a done in a holder's name" and
+    # "a robot speaking as the auctioneer"
+    done = TaskProgress(**env("r2"), task_id="v1", status="done", time=1.0)
+    assert reason(verdict(auctioneer, keys.auctioneer_inbox_key(SWARM, "r1"), done)) == "sender_mismatch"
+    assert reason(verdict(r2, keys.robot_inbox_key(SWARM, "r2", "r1"), cancel())) == "sender_mismatch"
+    assert reason(verdict(r2, keys.broadcast_key(SWARM), state("r1"))) == "sender_mismatch"
+
+
+def test_only_the_auctioneer_announces_awards_and_cancels(auctioneer: Gate, r2: Gate) -> None:
+    assert reason(verdict(r2, keys.robot_inbox_key(SWARM, "r2", "r1"), cancel("r1"))) == "auctioneer_only"
+    assert reason(verdict(r2, keys.robot_inbox_key(SWARM, "r2", "r1"), cfb("r1"))) == "auctioneer_only"
+    key = keys.robot_inbox_key(SWARM, "r2", AUCTIONEER_ID)
+    assert reason(verdict(r2, key, state(AUCTIONEER_ID, robot="r1"))) == "robots_only"
+
+
+def test_bids_travel_on_their_own_bid_key_and_nothing_else_does(auctioneer: Gate) -> None:
+    assert reason(verdict(auctioneer, keys.auctioneer_inbox_key(SWARM, "r1"), bid("r1"))) == "wrong_channel"
+    assert reason(verdict(auctioneer, keys.bid_key(SWARM, "a1", "r1"), state("r1"))) == "wrong_channel"
+    assert reason(verdict(auctioneer, keys.bid_key(SWARM, "a2", "r1"), bid("r1", "a1"))) == "wrong_channel"
+
+
+def test_a_robot_states_only_its_own_state(auctioneer: Gate) -> None:
+    key = keys.auctioneer_inbox_key(SWARM, "r1")
+    assert reason(verdict(auctioneer, key, state("r1", robot="r2"))) == "speaks_for_other"
+
+
+def test_calls_for_bids_over_the_task_bound_are_refused() -> None:
+    gate = Gate(SWARM, "r2", roster=ROSTER, limits=Limits(max_tasks_per_call=10))
+    assert isinstance(verdict(gate, keys.broadcast_key(SWARM), cfb(tasks=10)), CallForBids)
+    assert reason(verdict(gate, keys.broadcast_key(SWARM), cfb(tasks=11))) == "too_many_tasks"
+
+
+def test_undecodable_frames_are_refused_with_the_codecs_reason(auctioneer: Gate) -> None:
+    key = keys.auctioneer_inbox_key(SWARM, "r1")
+    assert reason(verdict(auctioneer, key, b"\x00junk")) == "bad_json"
+    assert reason(verdict(auctioneer, key, b"[" * 5000 + b"]" * 5000)) == "too_deep"
+    assert reason(verdict(auctioneer, key, b"")) == "empty_frame"
+
+
+def test_a_replayed_frame_is_refused(auctioneer: Gate) -> None:
+    message = state("r1")
+    key = key_of(message, AUCTIONEER_ID)
+    assert verdict(auctioneer, key, message) == message
+    assert reason(verdict(auctioneer, key, message)) == "replayed"
+
+
+def test_message_ids_must_follow_the_format(auctioneer: Gate) -> None:
+    message = state("r1", msg_id="r1-7")
+    assert reason(verdict(auctioneer, key_of(message, AUCTIONEER_ID), message)) == "bad_msg_id"
+
+
+def test_an_older_incarnation_is_stale_a_newer_one_replaces_it(auctioneer: Gate) -> None:
+    key = keys.auctioneer_inbox_key(SWARM, "r1")
+    assert isinstance(verdict(auctioneer, key, state("r1", msg_id=message_id(2000, 1))), RobotState)
+    assert reason(verdict(auctioneer, key, state("r1", msg_id=message_id(1000, 9)))) == "stale"
+    # the sender restarted: its sequence numbers start again
+    assert isinstance(verdict(auctioneer, key, state("r1", msg_id=message_id(3000, 1))), RobotState)
+    assert reason(verdict(auctioneer, key, state("r1", msg_id=message_id(2000, 2)))) == "stale"
+
+
+def test_ids_far_behind_the_window_are_stale() -> None:
+    gate = Gate(SWARM, AUCTIONEER_ID, roster=ROSTER, limits=Limits(replay_window=4))
+    key = keys.auctioneer_inbox_key(SWARM, "r1")
+    for seq in (1, 2, 10, 8):  # out of order within the window is fine
+        assert isinstance(verdict(gate, key, state("r1", msg_id=message_id(0, seq))), RobotState)
+    assert reason(verdict(gate, key, state("r1", msg_id=message_id(0, 5)))) == "stale"
+
+
+def test_after_the_clock_frames_from_before_this_run_or_from_the_future_are_stale() -> None:
+    gate = Gate(SWARM, AUCTIONEER_ID, roster=ROSTER, limits=Limits(clock_skew=2.0))
+    gate.require_fresh(epoch=1000.0)
+    key = keys.auctioneer_inbox_key(SWARM, "r1")
+    now = 1010.0
+    assert reason(verdict(gate, key, state("r1", msg_id=message_id(997_000, 1)), now)) == "stale"
+    assert reason(verdict(gate, key, state("r1", msg_id=message_id(1_013_000, 1)), now)) == "stale"
+    assert isinstance(verdict(gate, key, state("r1", msg_id=message_id(1_009_000, 1)), now), RobotState)
+    assert reason(verdict(gate, key, state("r1", msg_id="m5"), now)) == "stale"  # no incarnation
+
+
+def test_a_sender_over_its_rate_is_refused_before_decoding_and_recovers() -> None:
+    gate = Gate(SWARM, AUCTIONEER_ID, roster=ROSTER, limits=Limits(rate=10.0, burst=5.0))
+    key = keys.auctioneer_inbox_key(SWARM, "r1")
+    results = [verdict(gate, key, b"not even json", now=0.0) for _ in range(8)]
+    assert [reason(r) for r in results] == ["bad_json"] * 5 + ["rate_limited"] * 3
+    # r2 has its own bucket; r1's refills at 10 frames/s
+    assert isinstance(verdict(gate, keys.auctioneer_inbox_key(SWARM, "r2"), state("r2"), now=0.0), RobotState)
+    assert isinstance(verdict(gate, key, state("r1"), now=0.1), RobotState)
+    assert gate.refusals == {"bad_json": 5, "rate_limited": 3}
+
+
+def test_an_observer_hears_everyone_and_one_message_on_two_keys() -> None:
+    gate = Gate(SWARM, "watch", roster=ROSTER, observer=True)
+    reply_to_auctioneer = state("r1")
+    assert isinstance(verdict(gate, keys.auctioneer_inbox_key(SWARM, "r1"), reply_to_auctioneer), RobotState)
+    assert isinstance(verdict(gate, keys.robot_broadcast_key(SWARM, "r1"), reply_to_auctioneer), RobotState)
+    assert reason(verdict(gate, keys.robot_broadcast_key(SWARM, "r1"), reply_to_auctioneer)) == "replayed"
