@@ -23,6 +23,11 @@ as soon as it is mid-task (started, not done), and prints one table row:
   sequential clearing that may take several rounds: one award per round);
 - start-up: wall seconds from launch to the market clock.
 
+Every run has credentials (``meetmarket run``'s default: mTLS to the hub, its access control,
+the application's checks).  ``--compare-insecure`` runs each robot count twice in a row, with
+and without credentials (``--insecure``: plain unix socket, no access control; the application's
+checks still run), and prints the cost of authentication as the ratio of the two.
+
 Goals: median latency <= window + 20 ms at 20 robots; 50 robot processes at <= 60 MB
 RSS each.  Nothing here asserts; it measures and prints.
 """
@@ -149,6 +154,7 @@ class Row:
     wall_s: float
     done: int
     late_bids: int
+    security: str = "mTLS+ACL"
 
 
 def run_one(
@@ -159,6 +165,7 @@ def run_one(
     seed: int,
     keep_logs: Path | None = None,
     processes: str = "zygote",
+    insecure: bool = False,
 ) -> Row:
     from launch_scripts.swarm.launcher import Kill, SwarmOptions, percentile, run_swarm
 
@@ -189,7 +196,10 @@ def run_one(
             wait_robots=300.0,
             robot_processes=processes,
             timeout=900.0,
-            log_dir=(keep_logs / f"n{robots}") if keep_logs else folder / "logs",
+            log_dir=(keep_logs / f"n{robots}{'-insecure' if insecure else ''}")
+            if keep_logs
+            else folder / "logs",
+            insecure=insecure,
         )
 
         outcome = run_swarm(options, on_update=on_update)
@@ -254,6 +264,7 @@ def run_one(
             wall_s=wall,
             done=statuses.count("done"),
             late_bids=sum(n for r, n in results.get("refusals", {}).items() if "late" in r),
+            security="insecure" if insecure else "mTLS+ACL",
         )
 
 
@@ -283,6 +294,7 @@ def _fmt(value: float | None, digits: int = 0) -> str:
 
 
 COLUMNS = (
+    "security",
     "processes",
     "robots",
     "tasks",
@@ -314,6 +326,7 @@ def table_rows(rows: list[Row]) -> list[list[str]]:
         ratio = None if r.median_ms is None else r.median_ms / r.window_ms
         out.append(
             [
+                r.security,
                 r.processes,
                 str(r.robots),
                 str(r.tasks),
@@ -376,15 +389,53 @@ def main(argv: list[str] | None = None) -> int:
         metavar="DIR",
         help="keep every process's log under DIR/n<robots>/",
     )
+    parser.add_argument(
+        "--compare-insecure",
+        action="store_true",
+        help="run every robot count also without credentials, right after, and print the ratio",
+    )
     args = parser.parse_args(argv)
     rows = []
-    runs = [(n, "zygote") for n in args.robots] + [(n, "spawn") for n in args.baseline_spawn]
-    for n, processes in runs:
+    runs = [(n, "zygote", False) for n in args.robots]
+    if args.compare_insecure:
+        runs = [(n, "zygote", insecure) for n in args.robots for insecure in (True, False)]
+    runs += [(n, "spawn", False) for n in args.baseline_spawn]
+    for n, processes, insecure in runs:
         tasks = max(1, round(n * args.tasks_per_robot))
-        print(f"running {n} robots ({processes}), {tasks} tasks ...", file=sys.stderr, flush=True)
-        rows.append(run_one(n, tasks, args.window, args.time_scale, args.seed, args.keep_logs, processes))
+        how = "without credentials" if insecure else "with credentials"
+        print(f"running {n} robots ({processes}, {how}), {tasks} tasks ...", file=sys.stderr, flush=True)
+        rows.append(
+            run_one(n, tasks, args.window, args.time_scale, args.seed, args.keep_logs, processes, insecure)
+        )
         print_table(rows)
+    if args.compare_insecure:
+        print_auth_cost(rows)
     return 0
+
+
+def print_auth_cost(rows: list[Row]) -> None:
+    """Announce -> award and start-up with credentials over without, per robot count."""
+    print()
+    print(
+        "| robots | insecure median ms | mTLS+ACL median ms | ratio | insecure startup s "
+        "| mTLS+ACL startup s |"
+    )
+    print("|---:|---:|---:|---:|---:|---:|")
+    for n in sorted({r.robots for r in rows}):
+        plain = next((r for r in rows if r.robots == n and r.security == "insecure"), None)
+        secure = next(
+            (r for r in rows if r.robots == n and r.security != "insecure" and r.processes == "zygote"), None
+        )
+        if plain is None or secure is None:
+            continue
+        ratio = None
+        if plain.median_ms and secure.median_ms is not None:
+            ratio = secure.median_ms / plain.median_ms
+        print(
+            f"| {n} | {_fmt(plain.median_ms, 1)} | {_fmt(secure.median_ms, 1)} | {_fmt(ratio, 3)} "
+            f"| {_fmt(plain.startup_s, 1)} | {_fmt(secure.startup_s, 1)} |"
+        )
+    sys.stdout.flush()
 
 
 if __name__ == "__main__":

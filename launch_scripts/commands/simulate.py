@@ -54,6 +54,7 @@ def run(args: argparse.Namespace) -> int:
     from launch_scripts.drive.sim import SimulationError, simulate
     from launch_scripts.evaluation.results import (
         ResultsError,
+        exit_code_for,
         print_results_table,
         write_results,
     )
@@ -102,4 +103,4 @@ def run(args: argparse.Namespace) -> int:
             f"([sim] horizon = {scenario.sim.horizon:g} s, or no event left)",
             1,
         )
-    return 0
+    return exit_code_for(outcome.results)

@@ -27,17 +27,19 @@ import os
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
-
-from cryptography import x509
-from cryptography.hazmat.primitives import hashes, serialization
-from cryptography.hazmat.primitives.asymmetric import ec
-from cryptography.x509.oid import ExtendedKeyUsageOID, NameOID
+from typing import TYPE_CHECKING, Any
 
 from launch_scripts.runtime.access_control import access_control
 from launch_scripts.runtime.zenoh_config import DEFAULT_CONNECT_TIMEOUT, DEFAULT_KEEP_ALIVE, DEFAULT_LEASE_MS
 from protocol.keys import check_id
 from protocol.messages import AUCTIONEER_ID
+
+if TYPE_CHECKING:
+    from cryptography import x509
+    from cryptography.hazmat.primitives.asymmetric import ec
+
+# cryptography is imported where keys are made, not where they are read: every robot process
+# reads its key folder, and the library costs each of them a few MB.
 
 HUB_ID = "hub"
 WATCH_ID = "watch"
@@ -63,21 +65,32 @@ class Issued:
 
     @property
     def cert_pem(self) -> bytes:
+        from cryptography.hazmat.primitives import serialization
+
         return self.cert.public_bytes(serialization.Encoding.PEM)
 
     @property
     def key_pem(self) -> bytes:
+        from cryptography.hazmat.primitives import serialization
+
         return self.key.private_bytes(
             serialization.Encoding.PEM, serialization.PrivateFormat.PKCS8, serialization.NoEncryption()
         )
 
 
 def _name(common_name: str) -> x509.Name:
+    from cryptography import x509
+    from cryptography.x509.oid import NameOID
+
     return x509.Name([x509.NameAttribute(NameOID.COMMON_NAME, common_name)])
 
 
 def make_ca(name: str = "meetmarket swarm CA", validity: dt.timedelta = DEFAULT_VALIDITY) -> Issued:
     """A fresh self-signed certificate authority."""
+    from cryptography import x509
+    from cryptography.hazmat.primitives import hashes
+    from cryptography.hazmat.primitives.asymmetric import ec
+
     key = ec.generate_private_key(ec.SECP256R1())
     now = dt.datetime.now(dt.UTC)
     usage = x509.KeyUsage(
@@ -111,6 +124,11 @@ def issue(
     ca: Issued, identity: str, hosts: Iterable[str] = DEFAULT_HOSTS, validity: dt.timedelta = DEFAULT_VALIDITY
 ) -> Issued:
     """A certificate for ``identity`` (its common name) signed by ``ca``, valid for ``hosts``."""
+    from cryptography import x509
+    from cryptography.hazmat.primitives import hashes
+    from cryptography.hazmat.primitives.asymmetric import ec
+    from cryptography.x509.oid import ExtendedKeyUsageOID
+
     key = ec.generate_private_key(ec.SECP256R1())
     now = dt.datetime.now(dt.UTC)
     sans: list[x509.GeneralName] = []

@@ -323,6 +323,10 @@ class SwarmWatch:
     messages: Counter[str] = field(default_factory=Counter)
     bytes_seen: int = 0
     undecodable: int = 0
+    """Frames refused by :attr:`gate` (or undecodable)."""
+    gate: Any = None
+    """An observer :class:`protocol.authority.Gate`: the report counts only frames that pass it
+    (without credentials anyone may put anything on any key)."""
     announced: dict[str, float] = field(default_factory=dict)
     """auction id -> Unix time the call for bids was seen."""
     deadlines: dict[str, float] = field(default_factory=dict)
@@ -396,13 +400,23 @@ class SwarmWatch:
 
         if key == keys.clock_key(self.swarm):
             with contextlib.suppress(ValueError):
-                self.clock = MarketClock.from_bytes(data, self.swarm)
+                clock = MarketClock.from_bytes(data, self.swarm)
+                if self.clock is None and self.gate is not None:
+                    self.gate.require_fresh(clock.epoch)
+                self.clock = self.clock or clock  # the first clock is the market's
             return
-        try:
-            message = decode(data)
-        except ProtocolError:
-            self.undecodable += 1
-            return
+        if self.gate is not None:
+            verdict = self.gate.admit(key, data, wall)
+            if verdict is None or not hasattr(verdict, "kind"):
+                self.undecodable += 1
+                return
+            message = verdict
+        else:
+            try:
+                message = decode(data)
+            except ProtocolError:
+                self.undecodable += 1
+                return
         self.messages[message.kind] += 1
         self.bytes_seen += len(data)
         if isinstance(message, CallForBids):
@@ -631,7 +645,11 @@ def run_swarm(
     timeout = options.timeout or _default_timeout(scenario, options.time_scale)
     me = str(os.getpid())
     supervisor = Supervisor(log_dir)
+    from protocol.authority import Gate
+
     watch = SwarmWatch(swarm=swarm, tasks=tuple(t.id for t in scenario.tasks))
+    roster, open_joining = scenario.robot_ids, scenario.market.open_joining
+    watch.gate = Gate(swarm, "watch", roster=roster, open_joining=open_joining, observer=True)
     watch.children = supervisor.children
     ok = False
     try:
@@ -914,10 +932,31 @@ def _collect_results(
             "bytes_total": watch.bytes_seen,
             "announce_to_award_s": _percentiles(latencies),
             "exit_codes": {n: c.returncode() for n, c in supervisor.children.items()},
+            "robot_refusals": _robot_refusals(supervisor, scenario.robot_ids),
+            "watch_refusals": dict(sorted(watch.gate.refusals.items())) if watch.gate is not None else {},
         }
     )
     results["live"] = live
     return results
+
+
+def _robot_refusals(supervisor: Supervisor, robots: Sequence[str]) -> dict[str, dict[str, int]]:
+    """``{robot: {reason: n}}``: what each robot's gate refused (its ``robot_down`` log line)."""
+    out: dict[str, dict[str, int]] = {}
+    for robot in robots:
+        child = supervisor.children.get(robot)
+        if child is None:
+            continue
+        with contextlib.suppress(OSError):
+            for line in reversed(child.log_path.read_text(encoding="utf-8", errors="replace").splitlines()):
+                if '"robot_down"' not in line:
+                    continue
+                with contextlib.suppress(ValueError, KeyError, TypeError, AttributeError):
+                    refusals = json.loads(line)["stats"]["refusals"]
+                    if refusals:
+                        out[robot] = {str(k): int(v) for k, v in refusals.items()}
+                break
+    return out
 
 
 def _percentiles(values: Sequence[float]) -> dict[str, float | int | None]:

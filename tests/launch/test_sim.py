@@ -418,3 +418,25 @@ def test_simulate_cli_bad_scenario_is_one_line_and_exit_code_2(tmp_path: Path) -
     assert len(lines) == 1, proc.stderr
     assert str(bad) in lines[0] and "robots[0].speed" in lines[0] and "-2" in lines[0]
     assert "Traceback" not in proc.stderr
+
+
+def test_simulate_exits_3_when_a_task_failed_and_still_writes_results(tmp_path: Path, capsys: Any) -> None:
+    from launch_scripts.cli import main
+    from launch_scripts.evaluation.results import EXIT_TASKS_FAILED
+
+    scenario = tmp_path / "fails.toml"
+    scenario.write_text(
+        'name = "fails"\n[world]\nbounds = [0, 0, 10, 10]\n'
+        '[[robots]]\nid = "r1"\nposition = [1, 1]\nspeed = 1.0\n'
+        '[[robots]]\nid = "r2"\nposition = [9, 1]\nspeed = 1.0\n'
+        '[[tasks]]\nid = "v1"\nkind = "visit"\nlocation = [2, 2]\n'
+        # a box only two robots can move, in a market without pair bids: it fails
+        '[[tasks]]\nid = "b1"\nkind = "push"\nbox = [5, 5]\ngoal = [8, 8]\n'
+        "solo_speed = 0.0\njoint_speed = 0.5\n"
+        "[market]\nteam_bids = false\n"
+    )
+    out = tmp_path / "r.json"
+    assert main(["simulate", str(scenario), "--out", str(out)]) == EXIT_TASKS_FAILED == 3
+    statuses = {t["id"]: t["status"] for t in json.loads(out.read_text())["tasks"]}
+    assert statuses == {"v1": "done", "b1": "failed"}
+    assert "b1" in capsys.readouterr().out  # the table is printed all the same
