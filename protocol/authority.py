@@ -43,7 +43,7 @@ from __future__ import annotations
 import re
 from collections import Counter
 from collections.abc import Iterable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 from protocol import keys
 from protocol.actions import BROADCAST
@@ -80,6 +80,11 @@ class Limits:
 
 
 DEFAULT_LIMITS = Limits()
+
+
+def limits_for(task_count: int, base: Limits = DEFAULT_LIMITS) -> Limits:
+    """``base``, with room for a call for bids of every one of a market's ``task_count`` tasks."""
+    return replace(base, max_tasks_per_call=max(base.max_tasks_per_call, task_count))
 
 
 class _Envelope:

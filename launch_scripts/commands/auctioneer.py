@@ -60,9 +60,15 @@ def add_common_arguments(parser: argparse.ArgumentParser) -> None:
 def make_gate(scenario: Any, me: str, swarm: str) -> Any:
     """The :class:`~protocol.authority.Gate` of identity ``me``: the scenario's robots are the
     roster, ``[market] open_joining`` lets others in."""
-    from protocol.authority import Gate
+    from protocol.authority import Gate, limits_for
 
-    return Gate(swarm, me, roster=scenario.robot_ids, open_joining=scenario.market.open_joining)
+    return Gate(
+        swarm,
+        me,
+        roster=scenario.robot_ids,
+        open_joining=scenario.market.open_joining,
+        limits=limits_for(len(scenario.tasks)),
+    )
 
 
 def secure(args: argparse.Namespace, identity: str, swarm: str, command: str) -> None:

@@ -40,7 +40,7 @@ from protocol.actions import (
     StartTimer,
     TimerFired,
 )
-from protocol.authority import Gate, Refusal
+from protocol.authority import Gate, Refusal, limits_for
 from protocol.keys import key_for_send
 from protocol.messages import AUCTIONEER_ID, Message
 
@@ -443,7 +443,13 @@ def simulate(scenario: Scenario) -> SimResult:
     machines: dict[str, Machine] = {AUCTIONEER_ID: auctioneer, **robots}
     open_joining = scenario.market.open_joining
     gates = {
-        name: Gate(scenario.name, name, roster=scenario.robot_ids, open_joining=open_joining)
+        name: Gate(
+            scenario.name,
+            name,
+            roster=scenario.robot_ids,
+            open_joining=open_joining,
+            limits=limits_for(len(scenario.tasks)),
+        )
         for name in machines
     }
     loop = EventLoop(machines, gates=gates, swarm=scenario.name)

@@ -271,6 +271,58 @@ def test_ctrl_c_stops_every_process(run_dir: Path) -> None:
             launcher.wait()
 
 
+FAILING = """
+name = "failing"
+[world]
+bounds = [0, 0, 10, 10]
+[[robots]]
+id = "r1"
+position = [1, 1]
+speed = 1.0
+[[robots]]
+id = "r2"
+position = [9, 1]
+speed = 1.0
+[[tasks]]
+id = "v1"
+kind = "visit"
+location = [2, 2]
+[[tasks]]
+id = "b1"
+kind = "push"
+box = [5, 5]
+goal = [8, 8]
+solo_speed = 0.0
+joint_speed = 0.5
+[market]
+team_bids = false
+"""
+
+
+@pytest.mark.timeout(120)
+@pytest.mark.parametrize("security", [[], ["--insecure"]])
+def test_a_run_with_a_failed_task_exits_3_and_still_prints_and_writes(
+    run_dir: Path, security: list[str]
+) -> None:
+    scenario = run_dir / "failing.toml"
+    scenario.write_text(FAILING)
+    out = run_dir / "failing.json"
+    done = subprocess.run(
+        meetmarket("run", str(scenario), "--no-progress", "--out", str(out), *security),
+        capture_output=True,
+        text=True,
+        timeout=110,
+        env=child_env(),
+        cwd=ROOT,
+    )
+    assert done.returncode == 3, done.stderr + done.stdout
+    assert "b1 (failed): needs two robots, but team bids are disabled" in done.stdout
+    statuses = {t["id"]: t["status"] for t in json.loads(out.read_text())["tasks"]}
+    assert statuses == {"v1": "done", "b1": "failed"}
+    warned = "running without credentials (--insecure)" in done.stderr
+    assert warned == bool(security)
+
+
 @pytest.mark.timeout(60)
 def test_a_bad_scenario_is_one_clear_line_and_exit_2(run_dir: Path) -> None:
     bad = run_dir / "bad.toml"
