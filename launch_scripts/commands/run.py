@@ -152,6 +152,8 @@ def _options(args: argparse.Namespace) -> Any:
         raise ValueError(
             "--zenoh-config applies only with --insecure (credentials make each process's config)"
         )
+    if args.keys is not None and args.listen:
+        raise ValueError("--listen cannot be combined with --keys: the hub listens where the keys say")
     for endpoint in args.listen or ():
         if not args.insecure and not endpoint.startswith("tls/"):
             raise ValueError(f"--listen {endpoint!r}: with credentials the hub listens on tls/HOST:PORT")

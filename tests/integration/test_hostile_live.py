@@ -307,13 +307,22 @@ def test_nothing_forged_is_accepted_and_the_allocation_is_the_clean_one(
     # ...and at r2, on r1's chunk of its inbox: nothing in r1's name may act for the auctioneer.
     r2_reasons = set(refused_reasons(logs / "r2.log"))
     assert {"sender_mismatch", "auctioneer_only", "too_deep"} <= r2_reasons
+    # Every award and cancel a robot admitted is one the auctioneer sent it (a busy machine may
+    # make an award time out and go round again: the auctioneer's own log says so).
+    auctioneer_lines = log_lines(auctioneer_log)
     for robot in ("r1", "r2"):
         got = robot_received(logs / f"{robot}.log")
-        expected = robot_received(run_dir / "clean-logs" / f"{robot}.log")
-        # No forged award or cancel reached a robot (the number of calls for bids may differ: a
-        # round without a valid bid in time, on a busy machine, is held again).
-        for kind in ("award", "cancel"):
-            assert got.get(kind, 0) == expected.get(kind, 0), (robot, kind, got, expected, refusals)
+        awarded = sum(
+            robot in team
+            for line in auctioneer_lines
+            if line.get("event") == "round_cleared"
+            for _, team, _ in line["awards"]
+        )
+        withdrawn = sum(
+            robot in line["robots"] for line in auctioneer_lines if line.get("event") == "reauction"
+        )
+        assert got.get("award", 0) == awarded, (robot, got, refusals)
+        assert got.get("cancel", 0) == withdrawn, (robot, got, refusals)
     # No process crashed or hit a handler error on anything it was sent.
     for log in logs.glob("*.log"):
         bad = [line for line in log_lines(log) if line.get("event") in ("handler_error", "worker_crashed")]
