@@ -227,7 +227,8 @@ def attack(attacker: RawPeer, clock: MarketClock, replays: list[tuple[str, bytes
         put(key, data)
     # Fuzz on every key; leaving out what could be r1 itself speaking (its key, its name).
     targets = every_key(SWARM, ["r1", "r2"])
-    for key, data, forged in hostile_frames(random.Random(7), replays, targets, FUZZ_FRAMES, SWARM):
+    fuzz = hostile_frames(random.Random(7), replays, targets, FUZZ_FRAMES, SWARM) if replays else ()
+    for key, data, forged in fuzz:
         if forged or keys_sender(SWARM, key) != "r1" or not _names_r1(data):
             put(key, data)
 
@@ -353,3 +354,34 @@ def _count(items: list[str]) -> dict[str, int]:
     for item in items:
         counts[item] = counts.get(item, 0) + 1
     return counts
+
+
+@pytest.mark.timeout(240)
+def test_control_without_the_hubs_access_control_the_same_attack_gets_through(
+    run_dir: Path, procs: Callable[..., Proc]
+) -> None:
+    """The check above can fail: with mTLS but the hub's access control removed, r1's forged
+    frames in the auctioneer's name on the auctioneer's own keys are consistent with their keys,
+    so the application alone cannot refuse them, and r2 acts on forged cancels or awards."""
+    scenario = run_dir / "hostile.toml"
+    scenario.write_text(SCENARIO)
+    key_dir = run_dir / "keys"
+    make_keys(key_dir, scenario, f"tls/127.0.0.1:{free_port()}")
+    hub_config = key_dir / "hub.json5"
+    config = json.loads(hub_config.read_text())
+    del config["access_control"]
+    hub_config.write_text(json.dumps(config))
+    out, logs = run_dir / "control.json", run_dir / "control-logs"
+    run = start_run(scenario, key_dir, out, logs)
+    attacker = peer(procs, "attacker", "--config", str(key_dir / "r1.json5"))
+    attacker.subscribe(keys.clock_key(SWARM))
+    attack(attacker, wait_for_clock(attacker), replays=[])
+    run.communicate(timeout=120)
+    got = robot_received(logs / "r2.log")
+    withdrawn = sum(
+        "r2" in line["robots"]
+        for line in log_lines(logs / "auctioneer.log")
+        if line.get("event") == "reauction"
+    )
+    # r2 admitted the forged cancels (three, for v1..v3) beyond any the auctioneer sent
+    assert got.get("cancel", 0) >= withdrawn + 3, (got, withdrawn)
