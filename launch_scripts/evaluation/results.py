@@ -17,8 +17,13 @@ from typing import Any
 from auctioneer.results import Results, ResultsError, validate_results
 
 __all__ = [
+    "EXIT_ERROR",
+    "EXIT_OK",
+    "EXIT_TASKS_FAILED",
+    "EXIT_USAGE",
     "Results",
     "ResultsError",
+    "exit_code_for",
     "print_results_table",
     "results_text",
     "route_length",
@@ -26,6 +31,25 @@ __all__ = [
     "validate_results",
     "write_results",
 ]
+
+
+EXIT_OK = 0
+"""``run``/``simulate``: every task is done or cancelled."""
+EXIT_ERROR = 1
+"""The run could not complete (a process died, a timeout, tasks left open)."""
+EXIT_USAGE = 2
+"""Bad input: a scenario, a flag, missing credentials."""
+EXIT_TASKS_FAILED = 3
+"""The market finished but some tasks failed (the table and the results JSON are still written)."""
+
+
+def exit_code_for(results: Mapping[str, Any] | Results) -> int:
+    """:data:`EXIT_TASKS_FAILED` if any task of ``results`` failed, else :data:`EXIT_OK`."""
+    if isinstance(results, Results):
+        failed = any(task.status == "failed" for task in results.tasks)
+    else:
+        failed = any(task.get("status") == "failed" for task in results.get("tasks", ()))
+    return EXIT_TASKS_FAILED if failed else EXIT_OK
 
 
 def results_text(results: Mapping[str, Any] | Results) -> str:

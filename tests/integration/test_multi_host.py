@@ -1,8 +1,8 @@
-"""The README's multi-host commands, run as a user would:
+"""The multi-host commands without credentials (``meetmarket hub`` docs), run as a user would:
 
-    meetmarket hub --listen tcp/0.0.0.0:P
-    meetmarket auctioneer --scenario F --connect tcp/HUB:P
-    meetmarket agent --id rN --scenario F --connect tcp/HUB:P
+    meetmarket hub --insecure --listen tcp/0.0.0.0:P
+    meetmarket auctioneer --insecure --scenario F --connect tcp/HUB:P
+    meetmarket agent --insecure --id rN --scenario F --connect tcp/HUB:P
 
 once with the three pieces in three network namespaces ("hosts" that reach each other only
 through the hub's veth links: the auctioneer's and the robots' hosts cannot reach each other),
@@ -143,13 +143,19 @@ def run_market(
     market = start(
         "auctioneer",
         market_argv(
-            meetmarket("auctioneer", "--scenario", SCENARIO, "--connect", market_hub, "--out", str(out))
+            meetmarket(
+                "auctioneer", "--insecure", "--scenario", SCENARIO, "--connect", market_hub, "--out", str(out)
+            )
         ),
     )
     agents = [
         start(
             robot,
-            robot_argv(meetmarket("agent", "--id", robot, "--scenario", SCENARIO, "--connect", robots_hub)),
+            robot_argv(
+                meetmarket(
+                    "agent", "--insecure", "--id", robot, "--scenario", SCENARIO, "--connect", robots_hub
+                )
+            ),
         )
         for robot in robots
     ]
@@ -169,7 +175,7 @@ def test_the_readme_commands_work_across_three_hosts(
     run_market(
         start,
         run_dir,
-        hub_argv=hosts.run(hosts.hub, meetmarket("hub", "--listen", f"tcp/0.0.0.0:{PORT}")),
+        hub_argv=hosts.run(hosts.hub, meetmarket("hub", "--insecure", "--listen", f"tcp/0.0.0.0:{PORT}")),
         market_argv=lambda argv: hosts.run(hosts.market, argv),
         robot_argv=lambda argv: hosts.run(hosts.robots, argv),
         market_hub=f"tcp/{hosts.hub_for_market}:{PORT}",
@@ -184,7 +190,7 @@ def test_the_readme_commands_work_over_loopback(
     run_market(
         start,
         run_dir,
-        hub_argv=meetmarket("hub", "--listen", f"tcp/127.0.0.1:{port}"),
+        hub_argv=meetmarket("hub", "--insecure", "--listen", f"tcp/127.0.0.1:{port}"),
         market_argv=lambda argv: argv,
         robot_argv=lambda argv: argv,
         market_hub=f"tcp/127.0.0.1:{port}",
@@ -202,12 +208,13 @@ def test_a_robot_that_hears_no_auctioneer_says_so_and_what_to_check(
     start: Callable[[str, list[str]], Proc],
 ) -> None:
     port = free_port()
-    hub = start("hub", meetmarket("hub", "--listen", f"tcp/127.0.0.1:{port}"))
+    hub = start("hub", meetmarket("hub", "--insecure", "--listen", f"tcp/127.0.0.1:{port}"))
     wait_for_line(hub, "hub ready")
     robot = start(
         "r1",
         meetmarket(
             "agent",
+            "--insecure",
             "--id",
             "r1",
             "--scenario",
@@ -229,12 +236,19 @@ def test_an_auctioneer_that_hears_no_robots_names_them_and_what_to_check(
     start: Callable[[str, list[str]], Proc],
 ) -> None:
     port = free_port()
-    hub = start("hub", meetmarket("hub", "--listen", f"tcp/127.0.0.1:{port}"))
+    hub = start("hub", meetmarket("hub", "--insecure", "--listen", f"tcp/127.0.0.1:{port}"))
     wait_for_line(hub, "hub ready")
     market = start(
         "auctioneer",
         meetmarket(
-            "auctioneer", "--scenario", SCENARIO, "--connect", f"tcp/127.0.0.1:{port}", "--wait-robots", "30"
+            "auctioneer",
+            "--insecure",
+            "--scenario",
+            SCENARIO,
+            "--connect",
+            f"tcp/127.0.0.1:{port}",
+            "--wait-robots",
+            "30",
         ),
     )
     deadline = time.monotonic() + 25
