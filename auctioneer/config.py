@@ -52,6 +52,9 @@ class MarketConfig(BaseModel):
       schedule first; ``max_trade_rounds`` bounds the trade rounds of one quiet spell; with at
       most ``swap_limit`` tradable tasks robots also quote swaps (two tasks exchanged), whose
       quotes grow with the square of the tasks.
+    - ``open_joining``: robots outside the expected roster may join (else they are refused).
+    - ``max_bids_per_task``: bids one robot may send per task of a round (alone, and one per
+      partner); the rest are refused (``too_many_bids``), bounding what one robot costs a round.
     """
 
     model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
@@ -71,3 +74,6 @@ class MarketConfig(BaseModel):
     trade_threshold: StrictFloat = Field(default=1e-3, ge=0.0)
     max_trade_rounds: StrictInt = Field(default=1000, ge=0)
     swap_limit: StrictInt = Field(default=40, ge=0)
+    open_joining: StrictBool = False
+    """Robots outside the roster may join (refused ``not_in_roster`` otherwise)."""
+    max_bids_per_task: StrictInt = Field(default=4, ge=1)

@@ -3,8 +3,10 @@
 What :func:`run_swarm` does, in order:
 
 1. writes the effective scenario (``--robots N`` applied) into a private run directory;
-2. starts the hub: ``meetmarket hub``, a zenoh router in its own Python process, listening on a
-   unix socket in the run directory (no port to clash with a parallel run) or on ``hub_listen``;
+2. makes the run's credentials (a fresh set in the run directory, unless ``keys`` names one) and
+   starts the hub: ``meetmarket hub --keys``, a zenoh router in its own Python process, listening
+   with TLS on a free loopback port (or ``hub_listen``) and applying the swarm's access control;
+   with ``insecure``, no credentials and a unix socket in the run directory instead;
 3. connects its own client session to the hub to watch the swarm (every message, every
    liveliness token, the market clock): the live progress, the kill schedule and the run report
    come from what it sees;
@@ -113,6 +115,10 @@ class SwarmOptions:
     """``zygote`` or ``spawn`` (see :data:`ROBOT_PROCESSES`)."""
     progress: bool = True
     log_level: str = "info"
+    keys: Path | None = None
+    """The swarm's credentials (``meetmarket keys``); default: a fresh set in the run directory."""
+    insecure: bool = False
+    """No credentials at all: plain links on a unix socket, no access control on the hub."""
 
 
 # --------------------------------------------------------------------------- child processes
@@ -335,6 +341,9 @@ class SwarmWatch:
     clock: Any = None
     messages: Counter[str] = field(default_factory=Counter)
     bytes_seen: int = 0
+    gate: Any = None
+    """An observer :class:`protocol.authority.Gate`: the report counts only frames that pass it
+    (without credentials anyone may put anything on any key)."""
     announced: dict[str, float] = field(default_factory=dict)
     """auction id -> Unix time the call for bids was seen."""
     deadlines: dict[str, float] = field(default_factory=dict)
@@ -408,12 +417,21 @@ class SwarmWatch:
 
         if key == keys.clock_key(self.swarm):
             with contextlib.suppress(ValueError):
-                self.clock = MarketClock.from_bytes(data, self.swarm)
+                clock = MarketClock.from_bytes(data, self.swarm)
+                if self.clock is None and self.gate is not None:
+                    self.gate.require_fresh(clock.epoch)
+                self.clock = self.clock or clock  # the first clock is the market's
             return
-        try:
-            message = decode(data)
-        except ProtocolError:
-            return  # not a market frame: nothing to count
+        if self.gate is not None:
+            verdict = self.gate.admit(key, data, wall)
+            if verdict is None or not hasattr(verdict, "kind"):
+                return  # refused (counted by the gate) or a duplicate
+            message = verdict
+        else:
+            try:
+                message = decode(data)
+            except ProtocolError:
+                return  # not a market frame: nothing to count
         self.messages[message.kind] += 1
         self.bytes_seen += len(data)
         if isinstance(message, CallForBids):
@@ -507,8 +525,51 @@ def _short_run_dir() -> Path:
     return Path(tempfile.mkdtemp(prefix="mm-", dir="/tmp" if os.path.isdir("/tmp") else None))
 
 
+def _run_keys(options: SwarmOptions, run_dir: Path, swarm: str, scenario: Scenario) -> Path:
+    """The key folder of this run: ``options.keys`` (checked against the swarm), or a fresh set
+    in the run directory for a hub on ``options.hub_listen`` or a free loopback port."""
+    from launch_scripts.runtime.credentials import CredentialsError, read_key_set, write_swarm_keys
+
+    try:
+        if options.keys is not None:
+            key_set = read_key_set(options.keys)
+            if key_set.swarm != swarm:
+                raise SwarmError(
+                    f"--keys {str(options.keys)!r} holds keys for swarm {key_set.swarm!r}, not {swarm!r}"
+                )
+            missing = [r for r in scenario.robot_ids if r not in key_set.robots]
+            if missing:
+                raise SwarmError(f"--keys {str(options.keys)!r} has no credentials for {', '.join(missing)}")
+            return options.keys
+        listen = list(options.hub_listen)
+        if len(listen) > 1:
+            raise SwarmError(
+                "with credentials the hub listens on one endpoint; give one --listen tls/HOST:PORT"
+            )
+        endpoint = listen[0] if listen else f"tls/127.0.0.1:{_free_port()}"
+        key_dir = run_dir / "keys"
+        write_swarm_keys(key_dir, swarm, scenario.robot_ids, endpoint, lease_ms=options.lease_ms)
+        return key_dir
+    except CredentialsError as error:
+        raise SwarmError(str(error)) from None
+
+
+def _key_set_hub(key_dir: Path) -> str:
+    from launch_scripts.runtime.credentials import read_key_set
+
+    return read_key_set(key_dir).hub
+
+
+def _free_port() -> int:
+    import socket
+
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return int(probe.getsockname()[1])
+
+
 def _zenoh_flags(options: SwarmOptions, endpoints: Sequence[str]) -> list[str]:
-    flags = ["--mode", "client", "--lease-ms", str(options.lease_ms)]
+    flags = ["--insecure", "--mode", "client", "--lease-ms", str(options.lease_ms)]
     for endpoint in endpoints:
         flags += ["--connect", endpoint]
     if options.zenoh_config is not None:
@@ -580,21 +641,33 @@ def run_swarm(
     scenario_file = run_dir / "scenario.toml"
     scenario_file.write_text(scenario.to_toml(), encoding="utf-8")
     results_file = run_dir / "results.json"
-    hub_endpoints = list(options.hub_listen) or [_hub_endpoint(run_dir)]
+    key_dir = None if options.insecure else _run_keys(options, run_dir, swarm, scenario)
+    if key_dir is not None:
+        hub_endpoints = [_key_set_hub(key_dir)]
+    else:
+        hub_endpoints = list(options.hub_listen) or [_hub_endpoint(run_dir)]
     connect = [_connectable(e) for e in hub_endpoints]
     timeout = options.timeout or _default_timeout(scenario, options.time_scale)
     me = str(os.getpid())
     supervisor = Supervisor(log_dir)
+    from protocol.authority import Gate
+
     watch = SwarmWatch(swarm=swarm, tasks=tuple(t.id for t in scenario.tasks))
+    roster, open_joining = scenario.robot_ids, scenario.market.open_joining
+    watch.gate = Gate(swarm, "watch", roster=roster, open_joining=open_joining, observer=True)
     watch.children = supervisor.children
     ok = False
     try:
         with _interruptible() as interrupted:
             hub_args = ["--parent-pid", me, "--lease-ms", str(options.lease_ms)]
-            for endpoint in hub_endpoints:
-                hub_args += ["--listen", endpoint]
-            if options.zenoh_config is not None:
-                hub_args += ["--zenoh-config", str(options.zenoh_config)]
+            if key_dir is not None:
+                hub_args += ["--keys", str(key_dir)]
+            else:
+                hub_args.append("--insecure")
+                for endpoint in hub_endpoints:
+                    hub_args += ["--listen", endpoint]
+                if options.zenoh_config is not None:
+                    hub_args += ["--zenoh-config", str(options.zenoh_config)]
             hub = supervisor.start("hub", meetmarket_argv("hub", *hub_args))
             # Every child is started before this process opens a zenoh session (fork + exec
             # is safe either way; this keeps the question from arising).  They import for a
@@ -608,7 +681,7 @@ def run_swarm(
                 me,
                 "--log-level",
                 options.log_level,
-                *_zenoh_flags(options, connect),
+                *(["--keys", str(key_dir)] if key_dir is not None else _zenoh_flags(options, connect)),
             ]
             if options.robot_processes == "zygote":
                 supervisor.start_host(
@@ -645,13 +718,18 @@ def run_swarm(
                 f"started hub, auctioneer and {len(scenario.robot_ids)} robot processes (logs: {log_dir})"
             )
             _wait_for_hub(hub, connect, interrupted)
-            settings = ZenohSettings(
-                mode="client",
-                connect=tuple(connect),
-                config_file=options.zenoh_config,
-                lease_ms=options.lease_ms,
-                connect_timeout=10.0,
-            )
+            if key_dir is not None:  # the read-only watch identity: hears all, may say nothing
+                from launch_scripts.runtime.credentials import WATCH_ID
+
+                settings = ZenohSettings(config_file=key_dir / f"{WATCH_ID}.json5")
+            else:
+                settings = ZenohSettings(
+                    mode="client",
+                    connect=tuple(connect),
+                    config_file=options.zenoh_config,
+                    lease_ms=options.lease_ms,
+                    connect_timeout=10.0,
+                )
             with open_session(build_config(settings)) as session, contextlib.ExitStack() as subs:
                 on_message = message_callback(watch.on_message)
                 on_token = token_callback(watch.on_token)
@@ -709,7 +787,7 @@ def _endpoint_reachable(endpoint: str) -> bool | None:
     address = address.split("#", 1)[0]
     if kind.startswith("unixsock"):
         return os.path.exists(address)
-    if kind == "tcp":
+    if kind in ("tcp", "tls"):
         host, _, port = address.rpartition(":")
         try:
             with socket.create_connection((host.strip("[]"), int(port)), timeout=0.2):
@@ -864,10 +942,31 @@ def _collect_results(
             "bytes_total": watch.bytes_seen,
             "announce_to_award_s": _percentiles(latencies),
             "exit_codes": {n: c.returncode() for n, c in supervisor.children.items()},
+            "robot_refusals": _robot_refusals(supervisor, scenario.robot_ids),
+            "watch_refusals": dict(sorted(watch.gate.refusals.items())) if watch.gate is not None else {},
         }
     )
     results["live"] = live
     return results
+
+
+def _robot_refusals(supervisor: Supervisor, robots: Sequence[str]) -> dict[str, dict[str, int]]:
+    """``{robot: {reason: n}}``: what each robot's gate refused (its ``robot_down`` log line)."""
+    out: dict[str, dict[str, int]] = {}
+    for robot in robots:
+        child = supervisor.children.get(robot)
+        if child is None:
+            continue
+        with contextlib.suppress(OSError):
+            for line in reversed(child.log_path.read_text(encoding="utf-8", errors="replace").splitlines()):
+                if '"robot_down"' not in line:
+                    continue
+                with contextlib.suppress(ValueError, KeyError, TypeError, AttributeError):
+                    refusals = json.loads(line)["stats"]["refusals"]
+                    if refusals:
+                        out[robot] = {str(k): int(v) for k, v in refusals.items()}
+                break
+    return out
 
 
 def _percentiles(values: Sequence[float]) -> dict[str, float | int | None]:

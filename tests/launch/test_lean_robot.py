@@ -16,14 +16,25 @@ from pathlib import Path
 from launch_scripts.testing.processes import PACKAGE_ROOT as ROOT
 from launch_scripts.testing.processes import child_env
 
-NOT_IN_A_ROBOT = ("matplotlib", "rich", "numba", "llvmlite", "scipy", "highspy", "networkx", "psutil", "tqdm")
+NOT_IN_A_ROBOT = (
+    "matplotlib",
+    "rich",
+    "numba",
+    "llvmlite",
+    "scipy",
+    "highspy",
+    "networkx",
+    "psutil",
+    "tqdm",
+    "cryptography",
+)
 
 ROBOT = """
 import json, sys
 from launch_scripts.cli import main
 
 code = main(["agent", "--id", "r1", "--scenario", "warehouse", "--clock-timeout", "0.5",
-             "--connect", "unixsock-stream/{sock}", "--mode", "peer"])
+             "--connect", "unixsock-stream/{sock}", "--mode", "peer", "--insecure"])
 assert code == 1, code  # no clock: the auctioneer was never there
 
 from agents.pricing import Availability, quote_pair, quote_single
