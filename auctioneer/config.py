@@ -53,8 +53,11 @@ class MarketConfig(BaseModel):
       most ``swap_limit`` tradable tasks robots also quote swaps (two tasks exchanged), whose
       quotes grow with the square of the tasks.
     - ``open_joining``: robots outside the expected roster may join (else they are refused).
-    - ``max_bids_per_task``: bids one robot may send per task of a round (alone, and one per
-      partner); the rest are refused (``too_many_bids``), bounding what one robot costs a round.
+    - ``max_bids_per_task``: bids one robot may send per task of a round; the rest are refused
+      (``too_many_bids``), bounding what one robot costs a round.  The default, 32, covers an
+      honest leader of teams of up to eight: one bid alone, one per consenting partner (7), and
+      for each consent a new best team of every size 3..8 it can now fill (1 + 2 + ... + 6 =
+      21), 29 in all.
     """
 
     model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
@@ -76,4 +79,4 @@ class MarketConfig(BaseModel):
     swap_limit: StrictInt = Field(default=40, ge=0)
     open_joining: StrictBool = False
     """Robots outside the roster may join (refused ``not_in_roster`` otherwise)."""
-    max_bids_per_task: StrictInt = Field(default=4, ge=1)
+    max_bids_per_task: StrictInt = Field(default=32, ge=1)

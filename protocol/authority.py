@@ -18,8 +18,10 @@ simulator.  In order, cheapest first, a frame is refused when:
    (``wrong_swarm``) -- steps 5 to 7 are checked on the parsed envelope first, so a frame refused
    for who sent it or what kind it is costs no model validation, then on the validated message;
    a frame that fails validation is ``invalid_message``;
-6. its kind is not its sender's to send: only the auctioneer announces, awards and cancels
-   (``auctioneer_only``), the auctioneer sends no robot message (``robots_only``), a bid travels
+6. its kind is not its sender's to send: only the auctioneer announces, awards, cancels, calls
+   for trade quotes and releases (``auctioneer_only``), the auctioneer sends no robot message
+   (``robots_only``: states, bids, ``bids_done``, team messages, acks, progress, trade quotes,
+   release acks), a bid travels
    on its own bid key of its own auction and nothing else does (``wrong_channel``), a robot
    states only its own state (``speaks_for_other``);
 7. it is over a bound: more tasks in a call for bids than :attr:`Limits.max_tasks_per_call`
@@ -50,8 +52,24 @@ from protocol.actions import BROADCAST
 from protocol.codec import ProtocolError, parse_envelope, validate
 from protocol.messages import AUCTIONEER_ID, Message
 
-AUCTIONEER_KINDS = frozenset({"call_for_bids", "award", "cancel"})
-"""Message kinds only the auctioneer may send."""
+AUCTIONEER_KINDS = frozenset({"call_for_bids", "award", "cancel", "trade_call", "release"})
+"""Message kinds only the auctioneer may send (it announces, awards, cancels, calls for trade
+quotes and takes traded tasks back)."""
+
+ROBOT_KINDS = frozenset(
+    {
+        "robot_state",
+        "bid",
+        "bids_done",
+        "team_invite",
+        "team_reply",
+        "award_ack",
+        "task_progress",
+        "trade_quote",
+        "release_ack",
+    }
+)
+"""Message kinds only a robot sends, each in its own name (the key names the sender)."""
 
 _MSG_ID = re.compile(r"(?:i(?P<inc>[0-9]{1,16})\.)?m(?P<seq>[0-9]{1,18})")
 
@@ -61,8 +79,9 @@ class Limits:
     """Bounds on what one sender may make a receiver do.
 
     - ``max_tasks_per_call``: tasks in one call for bids (each costs every robot a pricing).
-    - ``max_bids_per_task``: bids one robot may send per task of a round (one alone, one per
-      partner); the auctioneer refuses the rest (``too_many_bids``).
+    - ``max_bids_per_task``: bids one robot may send per task of a round; the auctioneer
+      refuses the rest (``too_many_bids``).  32 covers a leader of teams of up to eight (one
+      alone, one per partner, a new team of each size 3..8 per consent: 29).
     - ``rate`` / ``burst``: frames per second per sender, sustained / at once (token bucket).
     - ``byte_rate`` / ``byte_burst``: the same in bytes.
     - ``replay_window``: sequence numbers remembered per sender.
@@ -70,7 +89,7 @@ class Limits:
     """
 
     max_tasks_per_call: int = 256
-    max_bids_per_task: int = 4
+    max_bids_per_task: int = 32
     rate: float = 500.0
     burst: float = 2000.0
     byte_rate: float = 2.0 * (1 << 20)
@@ -177,32 +196,32 @@ class Gate:
         try:
             route = keys.route_of(self.swarm, key)
         except ProtocolError as error:
-            return self._refuse(error.reason, str(error), "", key)
+            return self._refusal(error.reason, str(error), "", key)
         sender = route.sender
         if sender == self.me and not self.observer:
             return None
         if route.channel == "clock":
-            return self._refuse("wrong_channel", "the clock is not a message key", sender, key)
+            return self._refusal("wrong_channel", "the clock is not a message key", sender, key)
         if not self.observer and route.recipient not in (self.me, BROADCAST):
-            return self._refuse("not_for_me", f"addressed to {route.recipient!r}", sender, key)
+            return self._refusal("not_for_me", f"addressed to {route.recipient!r}", sender, key)
         if sender != AUCTIONEER_ID and sender not in self.roster and not self.open_joining:
-            return self._refuse("not_in_roster", f"{sender!r} is not a robot of this swarm", sender, key)
+            return self._refusal("not_in_roster", f"{sender!r} is not a robot of this swarm", sender, key)
         if not self._take_token(sender, len(data), now):
-            return self._refuse("rate_limited", f"{sender!r} is over its frame or byte rate", sender, key)
+            return self._refusal("rate_limited", f"{sender!r} is over its frame or byte rate", sender, key)
         try:
             envelope = parse_envelope(data)
             refusal = self._check(route, _Envelope(envelope))
             if refusal is not None:
-                return self._refuse(refusal[0], refusal[1], sender, key)
+                return self._refusal(refusal[0], refusal[1], sender, key)
             message = validate(envelope, data)
         except ProtocolError as error:
-            return self._refuse(error.reason, str(error), sender, key)
+            return self._refusal(error.reason, str(error), sender, key)
         refusal = self._check(route, message)
         if refusal is not None:
-            return self._refuse(refusal[0], refusal[1], sender, key)
-        refusal = self._check_fresh(route, message, now)
-        if refusal is not None:
-            return self._refuse(refusal[0], refusal[1], sender, key)
+            return self._refusal(refusal[0], refusal[1], sender, key)
+        unfresh = self._check_fresh(route, message, now)
+        if unfresh is not None:
+            return self._refusal(unfresh[0], unfresh[1], sender, key)
         self.admitted += 1
         return message
 
@@ -217,7 +236,7 @@ class Gate:
         kind = message.kind
         if kind in AUCTIONEER_KINDS and sender != AUCTIONEER_ID:
             return "auctioneer_only", f"{sender!r} may not send {kind!r}"
-        if kind not in AUCTIONEER_KINDS and sender == AUCTIONEER_ID:
+        if kind in ROBOT_KINDS and sender == AUCTIONEER_ID:
             return "robots_only", f"the auctioneer does not send {kind!r}"
         if (route.channel == "bid") != (kind == "bid"):
             return "wrong_channel", f"a {kind!r} message on a {route.channel} key"
@@ -281,6 +300,6 @@ class Gate:
         bucket.bytes -= size
         return True
 
-    def _refuse(self, reason: str, detail: str, sender: str, key: str) -> Refusal:
+    def _refusal(self, reason: str, detail: str, sender: str, key: str) -> Refusal:
         self.refusals[reason] += 1
         return Refusal(reason=reason, detail=detail, sender=sender, key=key)

@@ -17,6 +17,7 @@ prose alone.
 from __future__ import annotations
 
 import ast
+import dataclasses
 import importlib
 import inspect
 import re
@@ -25,14 +26,24 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from protocol import keys
+from protocol.actions import Rejected
 from protocol.messages import PROTOCOL_VERSION
 from protocol.schema import message_models, schema_id
 
 SCANNED_PACKAGES = ("protocol", "auctioneer")
 """Where refusal reasons are read from (robots answer with free-text reasons instead)."""
 REFUSAL_CALLS = frozenset(
-    {"_Refuse", "ProtocolError", "RemoteProtocolError", "LocalProtocolError", "TransitionRefused"}
+    {
+        "_Refuse",
+        "_refusal",  # the authority gate's: its checks return (reason, detail) pairs
+        "ProtocolError",
+        "RemoteProtocolError",
+        "LocalProtocolError",
+        "TransitionRefused",
+    }
 )
+_REJECTED_DEFAULT = str(next(f.default for f in dataclasses.fields(Rejected) if f.name == "code"))
+"""The reason a driver gives a frame it could not decode (``Rejected.code``'s default)."""
 _KEY_FUNCTION = re.compile(r"(?!.*_from_).*_(key|pattern|prefix|subscriptions)")  # not parsers
 _BLOCK = re.compile(
     r"(<!-- generated: (?P<name>[a-z_]+) -->\n)(?P<body>.*?)(<!-- end generated: (?P=name) -->)", re.S
@@ -155,8 +166,18 @@ class _ModuleReader:
             return [expr.value]
         if isinstance(expr, ast.IfExp):
             return self._all(expr.body, expr.orelse, at=at)
+        if isinstance(expr, ast.Constant) and expr.value is None:
+            return []  # a check that found nothing to refuse
         if isinstance(expr, ast.Attribute) and expr.attr == "reason":
             return []  # re-raising a reason refused (and collected) elsewhere
+        if isinstance(expr, ast.Attribute) and expr.attr == "code":
+            # a driver's Rejected event: the gate's or codec's reason (collected there), or the
+            # default for a frame a driver could not decode
+            return [_REJECTED_DEFAULT]
+        if isinstance(expr, ast.Tuple) and expr.elts:
+            return self.strings(expr.elts[0], at)  # a (reason, detail) pair
+        if isinstance(expr, ast.Subscript) and isinstance(expr.slice, ast.Constant) and expr.slice.value == 0:
+            return self.strings(expr.value, at)  # the reason of a (reason, detail) pair
         if isinstance(expr, ast.Dict):
             values = [v for v in expr.values if v is not None]
             spreads = [v for k, v in zip(expr.keys, expr.values, strict=True) if k is None]

@@ -813,6 +813,7 @@ def run_auctioneer_node(
         )
         alive_robots: set[str] = set()
         lock = threading.Lock()
+        down = threading.Event()
         clock_latch = _Latch()
         interrupted = _Latch()
 
@@ -825,8 +826,10 @@ def run_auctioneer_node(
                 return
             joined = sample.kind == zenoh.SampleKind.PUT
             with lock:
+                if down.is_set():
+                    return  # robots leaving as we stop: "auctioneer_down" stays the last line
                 (alive_robots.add if joined else alive_robots.discard)(robot)
-            log_event(logger, "info", "peer_joined" if joined else "peer_lost", robot=robot)
+                log_event(logger, "info", "peer_joined" if joined else "peer_lost", robot=robot)
             event: LocalEvent = PeerJoined(robot=robot) if joined else PeerLost(robot=robot)
             driver.on_local(event, key)
 
@@ -893,7 +896,9 @@ def run_auctioneer_node(
             reason, code = "finished", 0
         else:
             reason, code = interrupted.value or ("parent_gone" if not alive() else "stopped"), 1
-        log_event(logger, "info", "auctioneer_down", reason=reason, **summary_fields(driver))
+        with lock:
+            down.set()
+            log_event(logger, "info", "auctioneer_down", reason=reason, **summary_fields(driver))
         return NodeReport(exit_code=code, reason=reason, stats=driver.stats.as_dict())
 
 

@@ -13,9 +13,9 @@ on stdin, and reads one JSON event per line on stdout:
     {"op": "quit"}
 
 Each command is answered with {"event": "ok", "n": <command number>}.
-Usage: python -m launch_scripts.runtime.raw_peer ENDPOINT, or python -m launch_scripts.runtime.raw_peer --config FILE.json5 (e.g. one identity's
-config from ``meetmarket keys``).  When the session cannot be opened (no hub, or the hub refused
-us) it emits {"event": "refused", "error": TEXT} and exits with code 3.
+Usage: ``python -m launch_scripts.runtime.raw_peer ENDPOINT``, or ``... --config FILE.json5`` (e.g.
+one identity's config from ``meetmarket keys``).  When the session cannot be opened (no hub, or
+the hub refused us) it emits {"event": "refused", "error": TEXT} and exits with code 3.
 """
 
 from __future__ import annotations

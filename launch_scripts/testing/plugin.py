@@ -2,16 +2,20 @@
 
 Installed with the package (the ``pytest11`` entry point), so any test suite can use:
 
-- ``hub``: a ``meetmarket hub`` on a private unix socket; the fixture's value is its endpoint.
-- ``start_auctioneer(scenario, **options)``: a ``meetmarket auctioneer`` connected to the hub, as
-  an :class:`~launch_scripts.testing.handles.AuctioneerHandle` (``results()``, ``log_lines()``,
-  ``refusals()``, ``wait()``).  ``options`` are its command-line flags (``time_scale=1`` ->
-  ``--time-scale 1``); by default it logs at debug level and writes its results to a private file.
+- ``hub``: a ``meetmarket hub --insecure`` on a private unix socket (raw clients have no
+  credentials); the fixture's value is its endpoint.
+- ``start_auctioneer(scenario, keys=None, **options)``: a ``meetmarket auctioneer --insecure``
+  connected to the hub, or with ``keys=DIR`` (from ``meetmarket keys``) one that connects where
+  those keys say, as an :class:`~launch_scripts.testing.handles.AuctioneerHandle` (``results()``,
+  ``log_lines()``, ``refusals()``, ``wait()``).  ``options`` are its command-line flags
+  (``time_scale=1`` -> ``--time-scale 1``); by default it logs at debug level and writes its
+  results to a private file.
 - ``robot_client(robot_id, scenario, alive=True)``: a raw
   :class:`~launch_scripts.testing.raw_client.RobotClient` on the hub (``send(message)``,
   ``expect(kind, timeout=...)``, ``frames``).
 - ``start_swarm(scenario=None, **options)``: the whole thing, ``meetmarket run`` (its own hub,
-  auctioneer and robots), as a :class:`~launch_scripts.testing.handles.SwarmHandle`.
+  auctioneer and robots, with a fresh key set unless ``keys=DIR`` or ``insecure=True``), as a
+  :class:`~launch_scripts.testing.handles.SwarmHandle`.
 - ``meetmarket_dir`` (a short private directory for sockets, scenarios and logs) and
   ``meetmarket_procs`` (``start(name, argv)``: any child process, stopped after the test).
 
@@ -91,12 +95,16 @@ def start_auctioneer(
 ) -> Callable[..., AuctioneerHandle]:
     counter = itertools.count(1)
 
-    def start(scenario: Scenario, **options: Any) -> AuctioneerHandle:
+    def start(scenario: Scenario, keys: str | Path | None = None, **options: Any) -> AuctioneerHandle:
         n = next(counter)
         name = "auctioneer" if n == 1 else f"auctioneer-{n}"
         scenario_arg = scenario_argument(scenario, meetmarket_dir)
         out = meetmarket_dir / f"{name}.json"
-        flags = {"mode": "client", "connect": hub, "out": out, "log_level": "debug", **options}
+        # Credentials name their own hub; without them, the fixture's insecure hub.
+        where: dict[str, Any] = (
+            {"keys": keys} if keys is not None else {"mode": "client", "connect": hub, "insecure": True}
+        )
+        flags = {**where, "out": out, "log_level": "debug", **options}
         argv = meetmarket_argv("auctioneer", "--scenario", str(scenario_arg), *options_argv(flags))
         swarm = _swarm_of(scenario_arg, flags)
         return AuctioneerHandle(meetmarket_procs(name, argv), Path(flags["out"]), swarm)

@@ -112,10 +112,12 @@ class Proc:
 
 
 def start_hub(directory: Path, start: Any, timeout: float = 20.0) -> str:
-    """Start ``meetmarket hub`` on ``directory/hub.sock`` with ``start(name, argv)``; its endpoint."""
+    """Start ``meetmarket hub --insecure`` on ``directory/hub.sock`` with ``start(name, argv)``;
+    its endpoint.  Insecure on purpose: a raw client has no credentials, and a private unix socket
+    is reachable only by this user."""
     socket = directory / "hub.sock"
     endpoint = f"unixsock-stream/{socket}"
-    proc: Proc = start("hub", meetmarket_argv("hub", "--listen", endpoint))
+    proc: Proc = start("hub", meetmarket_argv("hub", "--insecure", "--listen", endpoint))
     deadline = time.monotonic() + timeout
     while not socket.exists():
         if proc.process.poll() is not None:

@@ -22,6 +22,7 @@ from typing import TYPE_CHECKING, Any
 from launch_scripts.testing.processes import Proc
 from protocol import keys
 from protocol.actions import Send
+from protocol.authority import message_id
 from protocol.codec import ProtocolError, decode, encode
 from protocol.messages import AUCTIONEER_ID, Message
 
@@ -33,16 +34,26 @@ COMMAND_TIMEOUT = 20.0
 
 
 class RawPeer:
-    """Drives a ``raw_peer`` process: tokens, subscriptions and raw puts; samples read back."""
+    """Drives a ``raw_peer`` process: tokens, subscriptions, queries and raw puts; samples read
+    back.
 
-    def __init__(self, proc: Proc) -> None:
+    If its session could not be opened (the hub refused its credentials, or it has none),
+    :attr:`refused` says why; that is an error unless ``expect_refusal``.
+    """
+
+    def __init__(self, proc: Proc, *, expect_refusal: bool = False) -> None:
         self.proc = proc
         self.samples: list[tuple[str, bytes]] = []
         self._events: queue.SimpleQueue[dict[str, Any]] = queue.SimpleQueue()
         self._n = 0
         self._reader = threading.Thread(target=self._read, daemon=True)
         self._reader.start()
-        self._expect(lambda e: e["event"] == "ready", COMMAND_TIMEOUT)
+        # Opening a session that the hub refuses takes the connect timeout, hence the longer wait.
+        first = self._expect(lambda e: e["event"] in ("ready", "refused"), 30.0)
+        self.refused: str | None = str(first.get("error")) if first["event"] == "refused" else None
+        """Why the session could not be opened (``None``: it is open)."""
+        if self.refused is not None and not expect_refusal:
+            raise RuntimeError(f"raw peer could not connect: {self.refused}\n{self.proc.log()}")
 
     def _read(self) -> None:
         assert self.proc.process.stdout is not None
@@ -58,7 +69,9 @@ class RawPeer:
             try:
                 event = self._events.get(timeout=min(remaining, 0.5))
             except queue.Empty:
-                if self.proc.process.poll() is not None:
+                # Exited, and its last words (a "refused" event, say) are all read.
+                if not self._reader.is_alive() and self._events.empty():
+                    self.proc.process.wait(timeout=5)
                     raise RuntimeError(
                         f"raw peer exited ({self.proc.process.returncode})\n{self.proc.log()}"
                     ) from None
@@ -82,6 +95,15 @@ class RawPeer:
 
     def subscribe(self, key: str) -> None:
         self._command(op="sub", key=key)
+
+    def get(self, key: str) -> None:
+        """Query ``key``; the replies become samples."""
+        self._command(op="get", key=key)
+
+    def drain(self) -> list[tuple[str, bytes]]:
+        """Every sample received so far (those not yet read are read now)."""
+        self.poll()
+        return self.samples
 
     def put(self, key: str, data: bytes) -> None:
         """Put ``data``, exactly these bytes, on ``key``."""
@@ -139,6 +161,8 @@ class RobotClient:
         self.swarm = swarm
         self.robot_id = robot_id
         self._taken: set[int] = set()
+        self._incarnation: int | None = None
+        self._seq = 0
         for key in (*keys.robot_subscriptions(swarm, robot_id), keys.clock_key(swarm)):
             peer.subscribe(key)
         if alive:
@@ -158,7 +182,26 @@ class RobotClient:
 
         key = keys.clock_key(self.swarm)
         _, data = self.peer.wait_for_sample(lambda k, _d: k == key, timeout=timeout)
-        return MarketClock.from_bytes(data, self.swarm)
+        clock = MarketClock.from_bytes(data, self.swarm)
+        if self._incarnation is None:  # this run's: ids from before its epoch are stale
+            self._incarnation = max(int(time.time() * 1000), int(clock.epoch * 1000))
+        return clock
+
+    def envelope(self) -> dict[str, Any]:
+        """``swarm``, ``sender`` and a fresh ``msg_id`` for this robot's next message.
+
+        The ids are of one incarnation (Unix ms, stamped when :meth:`clock` first returned, or
+        now): the auctioneer refuses ids from before the run's epoch (``stale``) and repeats
+        (``replayed``).
+        """
+        if self._incarnation is None:
+            self._incarnation = int(time.time() * 1000)
+        self._seq += 1
+        return {
+            "swarm": self.swarm,
+            "sender": self.robot_id,
+            "msg_id": message_id(self._incarnation, self._seq),
+        }
 
     def send(self, message: Message, to: str = AUCTIONEER_ID, *, key: str | None = None) -> None:
         """Encode ``message`` and put it where a robot sends it to ``to`` (the auctioneer, a robot

@@ -771,3 +771,26 @@ def test_results_match_the_shared_results_checker() -> None:
     model = validate_results(results)
     assert model.makespan == 9.0 and model.total_time == 11.0
     assert [t.status for t in model.tasks] == ["done", "done", "cancelled"]
+
+
+def test_every_bid_a_robot_leading_teams_of_up_to_eight_may_send_is_within_the_default_bound() -> None:
+    """One task movable by every team size 1..8, one robot inviting the seven others: alone, one
+    pair per consent, and for each consent a new best team of each size 3..8 it can now fill
+    (1 + 7 + 21 = 29 bids; the agent's worst case).  None is refused ``too_many_bids``."""
+    robots = tuple(f"r{i}" for i in range(1, 9))
+    box = push("b1", solo_speed=0.2, team_speeds=(0.3, 0.4, 0.5, 0.6, 0.7, 0.8))
+    assert box.team_sizes() == frozenset(range(1, 9))
+    m = Market([box], robots=robots, bid_window=5.0)
+    m.join(*robots)
+    got: list[str] = []
+    got += refusals(m.bid("r1", "b1", 9.0))
+    consenting: list[str] = []
+    for partner in robots[1:]:
+        got += refusals(m.reply(partner, "r1", "b1"))
+        consenting.append(partner)
+        got += refusals(m.bid("r1", "b1", 8.0, team=("r1", partner)))
+        for size in range(3, len(consenting) + 2):
+            # the newest consent joins each size's team, a new team for the book
+            team = ("r1", *consenting[-(size - 1) :])
+            got += refusals(m.bid("r1", "b1", 8.0 - 0.1 * size, team=team))
+    assert got == []

@@ -34,6 +34,9 @@ from typing import Any
 import pytest
 
 from launch_scripts.runtime.live import MarketClock
+from launch_scripts.testing.processes import Proc, child_env
+from launch_scripts.testing.processes import meetmarket_argv as meetmarket
+from launch_scripts.testing.raw_client import RawPeer
 from protocol import keys
 from protocol.authority import message_id
 from protocol.codec import ProtocolError, decode, encode
@@ -49,7 +52,6 @@ from protocol.messages import (
     VisitTask,
 )
 from tests.support.fuzz import every_key, hostile_frames, keys_sender
-from tests.support.processes import RAW_PEER, Proc, RawPeer, child_env, meetmarket
 
 pytestmark = pytest.mark.integration
 
@@ -113,7 +115,8 @@ def start_run(scenario: Path, key_dir: Path, out: Path, logs: Path) -> subproces
 
 
 def start_peer(procs: Callable[..., Proc], name: str, *args: str) -> Proc:
-    return procs(name, [sys.executable, str(RAW_PEER), *args], stdin=subprocess.PIPE, stdout=subprocess.PIPE)
+    argv = [sys.executable, "-m", "launch_scripts.runtime.raw_peer", *args]
+    return procs(name, argv, stdin=subprocess.PIPE, stdout=subprocess.PIPE)
 
 
 def peer(procs: Callable[..., Proc], name: str, *args: str) -> RawPeer:
@@ -242,20 +245,20 @@ def _names_r1(data: bytes) -> bool:
 
 @pytest.mark.timeout(240)
 def test_nothing_forged_is_accepted_and_the_allocation_is_the_clean_one(
-    run_dir: Path, procs: Callable[..., Proc]
+    meetmarket_dir: Path, meetmarket_procs: Callable[..., Proc]
 ) -> None:
-    scenario = run_dir / "hostile.toml"
+    scenario = meetmarket_dir / "hostile.toml"
     scenario.write_text(SCENARIO)
     port = free_port()
     hub = f"tls/127.0.0.1:{port}"
-    key_dir, other_ca = run_dir / "keys", run_dir / "other-ca"
+    key_dir, other_ca = meetmarket_dir / "keys", meetmarket_dir / "other-ca"
     make_keys(key_dir, scenario, hub)
     make_keys(other_ca, scenario, hub)  # same names, another CA
 
     # The clean run, recorded by a second holder of the read-only watch identity.
-    clean_out = run_dir / "clean.json"
-    clean = start_run(scenario, key_dir, clean_out, run_dir / "clean-logs")
-    recorder = peer(procs, "recorder", "--config", str(key_dir / "watch.json5"))
+    clean_out = meetmarket_dir / "clean.json"
+    clean = start_run(scenario, key_dir, clean_out, meetmarket_dir / "clean-logs")
+    recorder = peer(meetmarket_procs, "recorder", "--config", str(key_dir / "watch.json5"))
     recorder.subscribe(keys.swarm_pattern(SWARM))
     stdout, stderr = clean.communicate(timeout=120)
     assert clean.returncode == 0, stderr + stdout
@@ -264,14 +267,14 @@ def test_nothing_forged_is_accepted_and_the_allocation_is_the_clean_one(
     recorder.proc.stop()
 
     # The attacked run.
-    out = run_dir / "attacked.json"
-    logs = run_dir / "attacked-logs"
+    out = meetmarket_dir / "attacked.json"
+    logs = meetmarket_dir / "attacked-logs"
     attacked = start_run(scenario, key_dir, out, logs)
-    attacker = peer(procs, "attacker", "--config", str(key_dir / "r1.json5"))
+    attacker = peer(meetmarket_procs, "attacker", "--config", str(key_dir / "r1.json5"))
     # While the hub is up (the attacker just connected): clients without credentials.
-    tcp = start_peer(procs, "no-credentials", f"tcp/127.0.0.1:{port}")
-    stranger = start_peer(procs, "other-ca", "--config", str(other_ca / "r1.json5"))
-    eavesdropper = peer(procs, "eavesdropper", "--config", str(key_dir / "r1.json5"))
+    tcp = start_peer(meetmarket_procs, "no-credentials", f"tcp/127.0.0.1:{port}")
+    stranger = start_peer(meetmarket_procs, "other-ca", "--config", str(other_ca / "r1.json5"))
+    eavesdropper = peer(meetmarket_procs, "eavesdropper", "--config", str(key_dir / "r1.json5"))
     for pattern in (
         keys.bid_pattern(SWARM),
         keys.auctioneer_inbox_pattern(SWARM),
@@ -358,22 +361,22 @@ def _count(items: list[str]) -> dict[str, int]:
 
 @pytest.mark.timeout(240)
 def test_control_without_the_hubs_access_control_the_same_attack_gets_through(
-    run_dir: Path, procs: Callable[..., Proc]
+    meetmarket_dir: Path, meetmarket_procs: Callable[..., Proc]
 ) -> None:
     """The check above can fail: with mTLS but the hub's access control removed, r1's forged
     frames in the auctioneer's name on the auctioneer's own keys are consistent with their keys,
     so the application alone cannot refuse them, and r2 acts on forged cancels or awards."""
-    scenario = run_dir / "hostile.toml"
+    scenario = meetmarket_dir / "hostile.toml"
     scenario.write_text(SCENARIO)
-    key_dir = run_dir / "keys"
+    key_dir = meetmarket_dir / "keys"
     make_keys(key_dir, scenario, f"tls/127.0.0.1:{free_port()}")
     hub_config = key_dir / "hub.json5"
     config = json.loads(hub_config.read_text())
     del config["access_control"]
     hub_config.write_text(json.dumps(config))
-    out, logs = run_dir / "control.json", run_dir / "control-logs"
+    out, logs = meetmarket_dir / "control.json", meetmarket_dir / "control-logs"
     run = start_run(scenario, key_dir, out, logs)
-    attacker = peer(procs, "attacker", "--config", str(key_dir / "r1.json5"))
+    attacker = peer(meetmarket_procs, "attacker", "--config", str(key_dir / "r1.json5"))
     attacker.subscribe(keys.clock_key(SWARM))
     attack(attacker, wait_for_clock(attacker), replays=[])
     run.communicate(timeout=120)

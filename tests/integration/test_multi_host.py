@@ -175,13 +175,8 @@ def test_the_readme_commands_work_across_three_hosts(
 ) -> None:
     run_market(
         start,
-<<<<<<< HEAD
         meetmarket_dir,
-        hub_argv=hosts.run(hosts.hub, meetmarket("hub", "--listen", f"tcp/0.0.0.0:{PORT}")),
-=======
-        run_dir,
         hub_argv=hosts.run(hosts.hub, meetmarket("hub", "--insecure", "--listen", f"tcp/0.0.0.0:{PORT}")),
->>>>>>> c22ebff
         market_argv=lambda argv: hosts.run(hosts.market, argv),
         robot_argv=lambda argv: hosts.run(hosts.robots, argv),
         market_hub=f"tcp/{hosts.hub_for_market}:{PORT}",
@@ -195,13 +190,8 @@ def test_the_readme_commands_work_over_loopback(
     port = free_port()
     run_market(
         start,
-<<<<<<< HEAD
         meetmarket_dir,
-        hub_argv=meetmarket("hub", "--listen", f"tcp/127.0.0.1:{port}"),
-=======
-        run_dir,
         hub_argv=meetmarket("hub", "--insecure", "--listen", f"tcp/127.0.0.1:{port}"),
->>>>>>> c22ebff
         market_argv=lambda argv: argv,
         robot_argv=lambda argv: argv,
         market_hub=f"tcp/127.0.0.1:{port}",

@@ -1,19 +1,12 @@
 """Scripted fake robots speaking raw protocol bytes against a real auctioneer process.
 
-<<<<<<< HEAD
 The fakes (the plugin's ``robot_client``: separate processes with their own zenoh sessions) are
-robots ``r1`` and ``r2`` of a two-visit market (single-robot bids, time scale 1) and misbehaves in every
-way the issue lists — malformed bytes, bids for unknown tasks, a bid from a robot that is not alive
-in the swarm, duplicate bids, a bid put on another robot's key, an award ack from the wrong robot,
-a late bid — between the honest messages that let the auction complete.  Each misdeed must be
-=======
-The fake (:class:`RawPeer`, a separate process with its own zenoh session) impersonates robots
-``r1`` and ``r2`` of a two-visit market (single-robot bids, time scale 1) and misbehaves in every
-way it can — malformed bytes, bids for unknown tasks, a bid from a robot outside the roster,
-duplicate bids, a bid put on another robot's key, a replayed frame, an award ack from the wrong
-robot, a late bid — between the honest messages that let the auction complete.  The swarm runs
-``--insecure`` (the fake has no credentials): only the application's own checks stand.  Each misdeed must be
->>>>>>> c22ebff
+robots ``r1`` and ``r2`` of a two-visit market (single-robot bids, time scale 1) and misbehave in
+every way they can — malformed bytes, bids for unknown tasks, a bid from a robot outside the
+roster, duplicate bids, a bid put on another robot's key, a replayed frame, an award ack from the
+wrong robot, a late bid — between the honest messages that let the auction complete.  The market
+runs ``--insecure`` (the fakes have no credentials): only the application's own checks stand.
+Each misdeed must be
 refused with its reason (the auctioneer's ``refused`` log lines and ``results["refusals"]``), the
 auctioneer must not crash, and both tasks must end ``done`` by the robot they were awarded to.
 """
@@ -23,8 +16,6 @@ from __future__ import annotations
 import itertools
 import json
 import time
-from collections.abc import Callable
-from pathlib import Path
 from typing import Any
 
 import pytest
@@ -33,7 +24,6 @@ from launch_scripts.testing.handles import AuctioneerHandle
 from launch_scripts.testing.raw_client import RobotClient
 from protocol import keys
 from protocol.authority import message_id
-from protocol.codec import decode, encode
 from protocol.messages import (
     Award,
     AwardAck,
@@ -93,82 +83,17 @@ def bid(sender: str, auction: str, task: str, price: float, start: float) -> Bid
     return Bid(**envelope(sender), auction_id=auction, task_id=task, price=start + price, plan=plan)
 
 
-def is_kind(kind: type[Any], **fields: Any) -> Callable[[str, bytes], bool]:
-    def match(key: str, data: bytes) -> bool:
-        try:
-            message = decode(data)
-        except ValueError:
-            return False
-        return isinstance(message, kind) and all(getattr(message, k) == v for k, v in fields.items())
-
-    return match
-
-
-def received(peer: RawPeer, kind: type[Any], **fields: Any) -> Any:
-    _, data = peer.wait_for_sample(is_kind(kind, **fields), timeout=30)
-    return decode(data)
-
-
-def send(peer: RawPeer, message: Message, key: str | None = None) -> None:
-    if key is None:
-        if isinstance(message, Bid):
-            key = keys.bid_key(SWARM, message.auction_id, message.sender)
-        else:
-            key = keys.auctioneer_inbox_key(SWARM, message.sender)
-    peer.put(key, encode(message))
-
-
-def refusals(proc: Proc) -> list[dict[str, Any]]:
-    return [line for line in proc.log_lines() if line.get("event") == "refused"]
-
-
 @pytest.mark.timeout(120)
 def test_every_misbehaviour_is_refused_with_a_reason_and_the_auction_completes(
     robot_client: Any, start_auctioneer: Any
 ) -> None:
-<<<<<<< HEAD
     # r1's client sends every message (r2's too, and the strangers'), so they arrive in order.
     r1: RobotClient = robot_client("r1", SCENARIO)
     r2: RobotClient = robot_client("r2", SCENARIO)
     auctioneer: AuctioneerHandle = start_auctioneer(SCENARIO, time_scale=1, wait_robots=30)
 
     clock = r1.clock()
-=======
-    scenario = run_dir / "protocol.toml"
-    scenario.write_text(SCENARIO)
-    for robot in ("r1", "r2"):
-        raw_peer.subscribe(keys.robot_inbox_pattern(SWARM, robot))
-    raw_peer.subscribe(keys.broadcast_key(SWARM))
-    raw_peer.subscribe(keys.clock_key(SWARM))
-    raw_peer.token(keys.robot_alive_key(SWARM, "r1"))
-    raw_peer.token(keys.robot_alive_key(SWARM, "r2"))
-    out = run_dir / "results.json"
-    auctioneer = procs(
-        "auctioneer",
-        meetmarket(
-            "auctioneer",
-            "--scenario",
-            str(scenario),
-            "--time-scale",
-            "1",
-            "--out",
-            str(out),
-            "--mode",
-            "client",
-            "--connect",
-            hub,
-            "--wait-robots",
-            "30",
-            "--log-level",
-            "debug",
-            "--insecure",
-        ),
-    )
-
-    _, clock_bytes = raw_peer.wait_for_sample(lambda k, d: k == keys.clock_key(SWARM), timeout=30)
-    clock = MarketClock.from_bytes(clock_bytes, SWARM)
     INCARNATION[0] = int(time.time() * 1000)
->>>>>>> c22ebff
     for robot, position in POSITIONS.items():
         r1.send(RobotState(**envelope(robot), robot=robot, position=position, speed=1.0, ready_at=0.0))
 
@@ -176,38 +101,21 @@ def test_every_misbehaviour_is_refused_with_a_reason_and_the_auction_completes(
     call = r1.expect(CallForBids)
     assert {t.id for t in call.tasks} == {"v1", "v2"}
     a1, start = call.auction_id, call.deadline + 1.0
-<<<<<<< HEAD
-    r1.put(keys.auctioneer_inbox_key(SWARM), b"\x00 this is not a frame")
+    r1.put(keys.auctioneer_inbox_key(SWARM, "r1"), b"\x00 this is not a frame")
     r1.put(keys.bid_key(SWARM, a1, "r1"), b'{"v": 2, "kind": "bid", "swarm": ')
     r1.send(bid("r1", a1, "no-such-task", 3.0, start))
-    r1.send(bid("ghost", a1, "v1", 0.5, start))  # never joined, no liveliness token
-    # A robot that announces itself but holds no liveliness token is not alive either.
+    r1.send(bid("ghost", a1, "v1", 0.5, start))  # not in the roster
+    # A robot outside the roster that announces itself is refused all the same.
     r1.send(
         RobotState(**envelope("phantom"), robot="phantom", position=(5.0, 5.0), speed=1.0, ready_at=0.0),
     )
     r1.send(bid("phantom", a1, "v1", 0.4, start))
-    r1.send(bid("r1", a1, "v1", 1.0, start))  # the honest, winning bid
+    honest = bid("r1", a1, "v1", 1.0, start)
+    r1.send(honest)  # the honest, winning bid
+    r1.send(honest)  # the same frame again: replayed
     r1.send(bid("r1", a1, "v1", 0.9, start))  # duplicate
     r1.send(bid("r2", a1, "v2", 1.0, start + 5), key=keys.bid_key(SWARM, a1, "r1"))  # on r1's key
     r1.send(bid("r2", a1, "v2", 1.0, start + 5))
-=======
-    raw_peer.put(keys.auctioneer_inbox_key(SWARM, "r1"), b"\x00 this is not a frame")
-    raw_peer.put(keys.bid_key(SWARM, a1, "r1"), b'{"v": 1, "kind": "bid", "swarm": ')
-    send(raw_peer, bid("r1", a1, "no-such-task", 3.0, start))
-    send(raw_peer, bid("ghost", a1, "v1", 0.5, start))  # not in the roster
-    # A robot outside the roster that announces itself is refused all the same.
-    send(
-        raw_peer,
-        RobotState(**envelope("phantom"), robot="phantom", position=(5.0, 5.0), speed=1.0, ready_at=0.0),
-    )
-    send(raw_peer, bid("phantom", a1, "v1", 0.4, start))
-    honest = bid("r1", a1, "v1", 1.0, start)
-    send(raw_peer, honest)  # the honest, winning bid
-    send(raw_peer, honest)  # the same frame again: replayed
-    send(raw_peer, bid("r1", a1, "v1", 0.9, start))  # duplicate
-    send(raw_peer, bid("r2", a1, "v2", 1.0, start + 5), key=keys.bid_key(SWARM, a1, "r1"))  # on r1's key
-    send(raw_peer, bid("r2", a1, "v2", 1.0, start + 5))
->>>>>>> c22ebff
 
     award = r1.expect(Award, task_id="v1")
     assert award.plan.robots == ("r1",)

@@ -253,27 +253,17 @@ team_bids = false
 
 
 @pytest.mark.timeout(120)
-@pytest.mark.parametrize("security", [[], ["--insecure"]])
+@pytest.mark.parametrize("insecure", [False, True])
 def test_a_run_with_a_failed_task_exits_3_and_still_prints_and_writes(
-    run_dir: Path, security: list[str]
+    start_swarm: StartSwarm, insecure: bool
 ) -> None:
-    scenario = run_dir / "failing.toml"
-    scenario.write_text(FAILING)
-    out = run_dir / "failing.json"
-    done = subprocess.run(
-        meetmarket("run", str(scenario), "--no-progress", "--out", str(out), *security),
-        capture_output=True,
-        text=True,
-        timeout=110,
-        env=child_env(),
-        cwd=ROOT,
-    )
-    assert done.returncode == 3, done.stderr + done.stdout
-    assert "b1 (failed): needs two robots, but team bids are disabled" in done.stdout
-    statuses = {t["id"]: t["status"] for t in json.loads(out.read_text())["tasks"]}
+    swarm = start_swarm(FAILING, insecure=insecure)
+    assert swarm.wait(timeout=110) == 3, swarm.log()
+    assert "b1 (failed): needs two robots, but team bids are disabled" in swarm.log()
+    statuses = {t["id"]: t["status"] for t in json.loads(swarm.out.read_text())["tasks"]}
     assert statuses == {"v1": "done", "b1": "failed"}
-    warned = "running without credentials (--insecure)" in done.stderr
-    assert warned == bool(security)
+    warned = "running without credentials (--insecure)" in swarm.log()
+    assert warned == insecure
 
 
 @pytest.mark.timeout(60)

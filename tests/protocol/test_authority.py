@@ -2,25 +2,31 @@
 
 from __future__ import annotations
 
+import typing
 from typing import Any
 
 import pytest
 
 from protocol import keys
 from protocol.actions import BROADCAST, Send
-from protocol.authority import Gate, Limits, Refusal, message_id
+from protocol.authority import AUCTIONEER_KINDS, ROBOT_KINDS, Gate, Limits, Refusal, message_id
 from protocol.codec import encode
 from protocol.messages import (
     AUCTIONEER_ID,
     Award,
     Bid,
+    BidsDone,
     CallForBids,
     CancelTask,
     Message,
     PlanSummary,
+    Release,
+    ReleaseAck,
     RobotState,
     TaskProgress,
     TeamInvite,
+    TradeCall,
+    TradeQuote,
     VisitTask,
 )
 
@@ -141,6 +147,59 @@ def test_only_the_auctioneer_announces_awards_and_cancels(auctioneer: Gate, r2: 
     assert reason(verdict(r2, keys.robot_inbox_key(SWARM, "r2", "r1"), cfb("r1"))) == "auctioneer_only"
     key = keys.robot_inbox_key(SWARM, "r2", AUCTIONEER_ID)
     assert reason(verdict(r2, key, state(AUCTIONEER_ID, robot="r1"))) == "robots_only"
+
+
+def trade_call(sender: str = AUCTIONEER_ID) -> TradeCall:
+    task = VisitTask(id="v1", location=(1.0, 1.0))
+    return TradeCall(**env(sender), trade_id="t1", tasks=(task,), holders=("r1",), deadline=1.0)
+
+
+def release(sender: str = AUCTIONEER_ID) -> Release:
+    return Release(**env(sender), trade_id="t1", task_id="v1", buyer="r1")
+
+
+def robot_market_messages(sender: str) -> list[Message]:
+    """The market's robot-only kinds: ``bids_done``, ``trade_quote``, ``release_ack``."""
+    return [
+        BidsDone(**env(sender), auction_id="a1", bids=2),
+        TradeQuote(**env(sender), trade_id="t1", value=3.0),
+        ReleaseAck(**env(sender), trade_id="t1", task_id="v1", accepted=True),
+    ]
+
+
+def test_every_message_kind_has_one_side() -> None:
+    union = typing.get_args(Message)[0]  # Annotated[Union[...], Field(discriminator=...)]
+    kinds = {variant.model_fields["kind"].default for variant in typing.get_args(union)}
+    assert len(kinds) == 14
+    assert kinds == AUCTIONEER_KINDS | ROBOT_KINDS
+    assert not AUCTIONEER_KINDS & ROBOT_KINDS
+
+
+def test_the_market_kinds_are_admitted_from_their_side(auctioneer: Gate, r2: Gate) -> None:
+    for message in robot_market_messages("r1"):
+        assert verdict(auctioneer, key_of(message, AUCTIONEER_ID), message) == message
+    for message, to in ((trade_call(), BROADCAST), (release(), "r2")):
+        assert verdict(r2, key_of(message, to), message) == message
+    assert auctioneer.refusals == r2.refusals == {}
+
+
+def test_only_the_auctioneer_calls_for_trades_and_releases(r2: Gate) -> None:
+    key = keys.robot_inbox_key(SWARM, "r2", "r1")
+    assert reason(verdict(r2, key, trade_call("r1"))) == "auctioneer_only"
+    assert reason(verdict(r2, key, release("r1"))) == "auctioneer_only"
+
+
+def test_the_auctioneer_sends_no_robot_market_message(r2: Gate) -> None:
+    key = keys.robot_inbox_key(SWARM, "r2", AUCTIONEER_ID)
+    assert [reason(verdict(r2, key, m)) for m in robot_market_messages(AUCTIONEER_ID)] == ["robots_only"] * 3
+
+
+def test_a_robot_market_message_in_another_robots_name_is_refused(auctioneer: Gate) -> None:
+    # On r1's chunk of the inbox, each in r2's name: quotes and acks speak for their sender only.
+    key = keys.auctioneer_inbox_key(SWARM, "r1")
+    assert [reason(verdict(auctioneer, key, m)) for m in robot_market_messages("r2")] == [
+        "sender_mismatch"
+    ] * 3
 
 
 def test_bids_travel_on_their_own_bid_key_and_nothing_else_does(auctioneer: Gate) -> None:

@@ -18,7 +18,7 @@ from protocol.codec import (
     decode,
     encode,
 )
-from protocol.messages import Message, RobotState, TaskProgress
+from protocol.messages import PROTOCOL_VERSION, Message, RobotState, TaskProgress
 from tests.support.strategies import EXAMPLES, messages
 
 
@@ -265,7 +265,7 @@ def test_brackets_inside_strings_do_not_count_as_nesting() -> None:
 
 
 def test_nesting_at_the_limit_reaches_the_model() -> None:
-    frame = b'{"v":1,"kind":"bid","x":' + b"[" * 31 + b"]" * 31 + b"}"
+    frame = b'{"v":%d,"kind":"bid","x":' % PROTOCOL_VERSION + b"[" * 31 + b"]" * 31 + b"}"
     assert refusal(frame).reason == "invalid_message"
 
 
