@@ -255,16 +255,23 @@ def test_nothing_forged_is_accepted_and_the_allocation_is_the_clean_one(
     make_keys(key_dir, scenario, hub)
     make_keys(other_ca, scenario, hub)  # same names, another CA
 
-    # The clean run, recorded by a second holder of the read-only watch identity.
+    # The clean run, recorded by a second holder of the read-only watch identity.  The recorder
+    # can join only once the run's hub is up; on a loaded machine the run may be nearly over by
+    # then, so a recording too short to replay is made again (it is the attack's material, not
+    # what is under test).
     clean_out = meetmarket_dir / "clean.json"
-    clean = start_run(scenario, key_dir, clean_out, meetmarket_dir / "clean-logs")
-    recorder = peer(meetmarket_procs, "recorder", "--config", str(key_dir / "watch.json5"))
-    recorder.subscribe(keys.swarm_pattern(SWARM))
-    stdout, stderr = clean.communicate(timeout=120)
-    assert clean.returncode == 0, stderr + stdout
-    replays = [(k, d) for k, d in recorder.drain() if k != keys.clock_key(SWARM)]
+    replays: list[tuple[str, bytes]] = []
+    for attempt in range(3):
+        clean = start_run(scenario, key_dir, clean_out, meetmarket_dir / f"clean-logs-{attempt}")
+        recorder = peer(meetmarket_procs, f"recorder-{attempt}", "--config", str(key_dir / "watch.json5"))
+        recorder.subscribe(keys.swarm_pattern(SWARM))
+        stdout, stderr = clean.communicate(timeout=120)
+        assert clean.returncode == 0, stderr + stdout
+        replays = [(k, d) for k, d in recorder.drain() if k != keys.clock_key(SWARM)]
+        recorder.proc.stop()
+        if len(replays) > 20:
+            break
     assert len(replays) > 20
-    recorder.proc.stop()
 
     # The attacked run.
     out = meetmarket_dir / "attacked.json"
