@@ -48,16 +48,18 @@ def test_numpy_and_compiled_kernels_agree_and_match_shapely(
     # shapely's exact predicates on the integer lattice: a proper crossing (interiors meet in one
     # point, no end on the other) is BLOCKED; otherwise an end of one strictly inside the other
     # (touching, overlapping) is DEGENERATE; anything else (apart, sharing only ends) is FREE
-    walls = [w for w in shapely.linestrings(base_edg.reshape(-1, 2, 2)) if shapely.length(w) > 0]
+    # a zero-length wall is a point: it crosses nothing, but may lie inside a segment (touching)
+    every_wall = list(shapely.linestrings(base_edg.reshape(-1, 2, 2)))
+    walls = [w for w in every_wall if shapely.length(w) > 0]
     for i, line in enumerate(shapely.linestrings(base_seg)):
         if shapely.length(line) == 0:
             continue
         crossing = any(shapely.relate_pattern(line, w, "0F*F*****") for w in walls)
         touching = any(
             shapely.relate_pattern(p, other, "0********")
-            for w in walls
+            for w in every_wall
             for p, other in [(q, line) for q in shapely.points(shapely.get_coordinates(w))]
-            + [(q, w) for q in shapely.points(shapely.get_coordinates(line))]
+            + ([(q, w) for q in shapely.points(shapely.get_coordinates(line))] if w in walls else [])
         )
         expected = BLOCKED if crossing else DEGENERATE if touching else FREE
         assert fast[i] == expected, (i, segments[i], fast[i], expected)
