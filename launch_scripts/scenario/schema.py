@@ -32,7 +32,8 @@ Keys added here (all optional): ``[[tasks]] cancel_at`` (market seconds: the tas
 ``[[robots]] fail_at`` (market seconds: the robot dies, so its work is re-auctioned),
 ``[market] ack_timeout`` (seconds to acknowledge an award in live runs), ``[market]
 standing_bids / multi_award / trading / improve_routes / trade_threshold`` (the market engine:
-see :class:`auctioneer.config.MarketConfig`), and a ``[sim]`` table for
+see :class:`auctioneer.config.MarketConfig`), ``[market] open_joining``
+(robots outside ``[[robots]]`` may join; default false), and a ``[sim]`` table for
 the discrete-event simulator (``bid_window`` and ``ack_timeout`` in market seconds, ``horizon``).
 
 Every problem is reported as one :class:`ScenarioError` whose message names the file, the field
