@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 
 from launch_scripts.bench.child import stream_child
+from launch_scripts.bench.tables import markdown_table, print_table
 from launch_scripts.scenario.worldgen import GeneratedWorld, Point, random_free_points, random_world
 
 TOLERANCE = 1e-9
@@ -217,24 +218,6 @@ def table_rows(cells: list[Cell]) -> list[list[str]]:
     return rows
 
 
-def print_table(rows: list[list[str]], title: str) -> None:
-    from rich.console import Console
-    from rich.table import Table
-
-    table = Table(title=title)
-    for i, h in enumerate(HEADERS):
-        table.add_column(h, justify="left" if i == len(HEADERS) - 1 else "right")
-    for r in rows:
-        table.add_row(*r)
-    Console(width=240).print(table)
-
-
-def markdown_table(rows: list[list[str]]) -> str:
-    lines = ["| " + " | ".join(HEADERS) + " |", "|" + "---|" * len(HEADERS)]
-    lines += ["| " + " | ".join(r) + " |" for r in rows]
-    return "\n".join(lines)
-
-
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="python -m launch_scripts.bench.gather", description=__doc__.split("\n\n")[0]
@@ -273,12 +256,15 @@ def main(argv: Sequence[str] | None = None) -> int:
             cells.append(run_cell(spec, n, queries, args.budget))
     rows = table_rows(cells)
     print_table(
+        HEADERS,
         rows,
         f"gather: bounded vs exhaustive candidate search ({args.queries} queries per cell, "
         f"seed {args.seed}, same run; medians)",
+        left={len(HEADERS) - 1},
+        width=240,
     )
     if args.markdown:
-        print(markdown_table(rows))
+        print(markdown_table(HEADERS, rows))
     worst = max((summarise(c).get("max_diff", 0.0) for c in cells), default=0.0)
     largest = [c for c in cells if c.spec.vertex_count == max(x.spec.vertex_count for x in cells)]
     fracs = [summarise(c)["fraction"] for c in largest if summarise(c)["n"]]

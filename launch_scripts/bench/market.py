@@ -37,6 +37,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
+from launch_scripts.bench.tables import markdown_table, print_table
+
 
 @dataclass(frozen=True)
 class Size:
@@ -283,24 +285,6 @@ def table_row(size: Size, outcomes: Sequence[Outcome]) -> list[str]:
     ]
 
 
-def print_table(rows: list[list[str]], title: str) -> None:
-    from rich.console import Console
-    from rich.table import Table
-
-    table = Table(title=title, title_justify="left")
-    for i, h in enumerate(HEADERS):
-        table.add_column(h, justify="left" if i < 2 else "right")
-    for r in rows:
-        table.add_row(*r)
-    Console(width=200).print(table)
-
-
-def markdown_table(rows: list[list[str]]) -> str:
-    lines = ["| " + " | ".join(HEADERS) + " |", "|" + "---|" * len(HEADERS)]
-    lines += ["| " + " | ".join(r) + " |" for r in rows]
-    return "\n".join(lines)
-
-
 def _size_arg(text: str) -> str:
     if text not in SIZES and text not in QUICK_SIZES:
         raise argparse.ArgumentTypeError(
@@ -377,14 +361,18 @@ def main(argv: Sequence[str] | None = None) -> int:
             outcomes.append(outcome)
         rows.append(table_row(size, outcomes))
     print_table(
+        HEADERS,
         rows,
         "Market (simulate, sequential clearing, team bids) against the reference, same instances, "
         f"same run; OR-Tools {ortools_seconds:g} s; wall times on a shared machine are noisy",
+        left=(0, 1),
+        width=200,
+        title_justify="left",
     )
     for note in notes:
         print(f"note: {note}")
     if args.markdown:
-        print(markdown_table(rows))
+        print(markdown_table(HEADERS, rows))
     return 0
 
 

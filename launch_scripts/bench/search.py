@@ -29,6 +29,7 @@ from typing import Any
 import numpy as np
 
 from launch_scripts.bench.child import stream_child
+from launch_scripts.bench.tables import markdown_table, print_table
 from launch_scripts.scenario.worldgen import GeneratedWorld, Point, random_free_points, random_world
 
 TOLERANCE = 1e-9
@@ -249,24 +250,6 @@ def table_rows(sizes: list[SizeResult]) -> list[list[str]]:
     return rows
 
 
-def print_table(rows: list[list[str]], title: str) -> None:
-    from rich.console import Console
-    from rich.table import Table
-
-    table = Table(title=title)
-    for i, h in enumerate(HEADERS):
-        table.add_column(h, justify="left" if i == len(HEADERS) - 1 else "right")
-    for r in rows:
-        table.add_row(*r)
-    Console(width=220).print(table)
-
-
-def markdown_table(rows: list[list[str]]) -> str:
-    lines = ["| " + " | ".join(HEADERS) + " |", "|" + "---|" * len(HEADERS)]
-    lines += ["| " + " | ".join(r) + " |" for r in rows]
-    return "\n".join(lines)
-
-
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="python -m launch_scripts.bench.search", description=__doc__.split("\n\n")[0]
@@ -313,13 +296,16 @@ def main(argv: Sequence[str] | None = None) -> int:
                 )
     rows = table_rows(sizes)
     print_table(
+        HEADERS,
         rows,
         f"Box push: bounded vs exhaustive node-pair search "
         f"({args.queries} queries per world, seed {args.seed}, measured in the same run; "
         f"counts and times are medians over the queries)",
+        left={len(HEADERS) - 1},
+        width=220,
     )
     if args.markdown:
-        print(markdown_table(rows))
+        print(markdown_table(HEADERS, rows))
 
     worst = max((summarise(s).get("max_diff", 0.0) for s in sizes), default=0.0)
     largest = max(sizes, key=lambda s: s.spec.vertex_count)

@@ -1,0 +1,36 @@
+"""The two ways every benchmark prints its table: a rich table on the terminal, and Markdown for
+docs/BENCHMARKS.md."""
+
+from __future__ import annotations
+
+from collections.abc import Collection, Sequence
+from typing import Literal
+
+
+def print_table(
+    headers: Sequence[str],
+    rows: Sequence[Sequence[str]],
+    title: str,
+    *,
+    left: Collection[int] = (),
+    width: int = 200,
+    title_justify: Literal["left", "center", "right"] = "center",
+) -> None:
+    """Print ``rows`` under ``headers`` as a rich table; columns whose index is in ``left`` are
+    left-aligned (names, notes), the rest right-aligned (numbers)."""
+    from rich.console import Console
+    from rich.table import Table
+
+    table = Table(title=title, title_justify=title_justify)
+    for i, header in enumerate(headers):
+        table.add_column(header, justify="left" if i in left else "right")
+    for row in rows:
+        table.add_row(*row)
+    Console(width=width).print(table)
+
+
+def markdown_table(headers: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
+    """``rows`` under ``headers`` as a Markdown table."""
+    lines = ["| " + " | ".join(headers) + " |", "|" + "---|" * len(headers)]
+    lines += ["| " + " | ".join(row) + " |" for row in rows]
+    return "\n".join(lines)
