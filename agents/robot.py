@@ -222,6 +222,8 @@ class RobotAgent:
         elif isinstance(event, PeerJoined):
             if event.robot not in (self.robot_id, AUCTIONEER_ID):
                 self._peers.setdefault(event.robot, None)
+        elif isinstance(event, PeerLost) and event.robot == self.robot_id:
+            self._on_lost_myself(out, now)
         elif isinstance(event, PeerLost):
             self._peers.pop(event.robot, None)
             self._invited = {k for k in self._invited if k[2] != event.robot}
@@ -750,6 +752,28 @@ class RobotAgent:
             out.log("info", "task_dropped", task=cancel.task_id, reason=why)
         for leg, reason in removal.missed:
             self._progress(out, leg, "failed", now, reason=reason, with_route=False)
+
+    def _on_lost_myself(self, out: _Outbox, now: float) -> None:
+        """The swarm lost this robot (its driver saw the hub drop it): the auctioneer takes back
+        every unfinished task of a lost robot, so none of them is this robot's any more.  Each
+        is reported ``failed`` (a started one with its route cut at ``now``): to the auctioneer
+        of a lost robot that only adds the route; to one that did not notice, it puts the task
+        back on the market.  Either way no task is done twice."""
+        dropped = []
+        while self.schedule.legs:
+            task_id = self.schedule.legs[0].task_id
+            self._forget_offers(task_id)
+            removal = self.schedule.remove(task_id, now)
+            if removal is None:
+                break
+            reason = "dropped: this robot was lost to the swarm (stopped past its lease)"
+            self._progress(out, removal.removed, "failed", now, reason=reason, with_route=removal.was_started)
+            dropped.append(task_id)
+            for leg, missed in removal.missed:
+                self._progress(out, leg, "failed", now, reason=missed, with_route=False)
+                dropped.append(leg.task_id)
+        self._offers.clear()  # a lost robot's bids were dropped with it
+        out.log("warning", "lost_to_swarm", dropped=dropped)
 
     # ------------------------------------------------------------------ progress on timers
 

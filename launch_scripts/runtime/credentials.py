@@ -30,7 +30,12 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from launch_scripts.runtime.access_control import access_control
-from launch_scripts.runtime.zenoh_config import DEFAULT_CONNECT_TIMEOUT, DEFAULT_KEEP_ALIVE, DEFAULT_LEASE_MS
+from launch_scripts.runtime.zenoh_config import (
+    CONNECT_RETRY,
+    DEFAULT_CONNECT_TIMEOUT,
+    DEFAULT_KEEP_ALIVE,
+    DEFAULT_LEASE_MS,
+)
 from protocol.keys import check_id
 from protocol.messages import AUCTIONEER_ID
 
@@ -207,12 +212,13 @@ def session_config(
             config["access_control"] = dict(acl)
     else:
         # A finite wait at open (a refused certificate looks exactly like an absent hub); once
-        # open, a client keeps reconnecting to a restarted hub by itself.
+        # open, a client keeps reconnecting to a restarted hub by itself, whatever
+        # exit_on_failure says (it applies to the first connection only).
         config["connect"] = {
             "endpoints": [hub_endpoint],
             "timeout_ms": int(DEFAULT_CONNECT_TIMEOUT * 1000),
             "exit_on_failure": True,
-            "retry": {"period_init_ms": 100, "period_max_ms": 1000, "period_increase_factor": 2},
+            "retry": dict(CONNECT_RETRY),
         }
     return config
 

@@ -45,6 +45,9 @@ import zenoh
 
 from launch_scripts.drive.kernel import MESSAGE, PEER, Machine, TimerHeap, handled_before_timer, perform
 from launch_scripts.drive.signals import stop_on_signals
+from launch_scripts.runtime.hub_link import HubLink, watch_hub_link
+from launch_scripts.runtime.outbox import Outbox
+from launch_scripts.runtime.presence import Change, Presence
 from launch_scripts.runtime.silence import SilenceHint, no_clock_detail, robots_missing_detail
 from protocol import codec, keys
 from protocol.actions import (
@@ -65,6 +68,8 @@ from protocol.messages import AUCTIONEER_ID
 LOGGER_NAME = "meetmarket.live"
 POLL_INTERVAL = 0.1
 """Seconds the worker sleeps at most between checks of its stop flag and parent process."""
+STALL_CONFIRM = 0.5
+"""Seconds a worker that was stopped waits for zenoh to report the hub link closed."""
 
 
 # --------------------------------------------------------------------------- the market clock
@@ -226,6 +231,16 @@ class LiveDriver:
     by it instead of ``decode``: a refusal is logged (``refused_on_arrival``) and handed to the
     machine as ``Rejected(code=reason)``; refusals for a sender over its frame rate are reported
     at most once a second each, as one ``Rejected`` with their count.
+
+    Hub outages (:mod:`launch_scripts.runtime.hub_link`): with an ``outbox`` every ``Send`` goes
+    through it (held while the hub is away, the last lease's frames sent again on its return).
+    While ``hold()`` is true no timer fires (the auctioneer's, from the hub's loss until the
+    robots are back: a round must not close on bids the outage swallowed); messages handled
+    meanwhile are handled no later than the next timer's time, as if they had arrived before
+    it.  With ``stall_after`` (s) and a ``link``, a worker that did not run for that long (the
+    process was stopped: SIGSTOP) and whose hub link then closed was dropped by the hub, and so
+    declared lost by the auctioneer, which re-auctions all its unfinished work: the machine gets
+    ``PeerLost(robot=<itself>)`` at the market time it stopped, before any late timer.
     """
 
     def __init__(
@@ -245,9 +260,18 @@ class LiveDriver:
         alive_senders_only: bool = False,
         wall: Callable[[], float] = time.time,
         gate: Gate | None = None,
+        outbox: Outbox | None = None,
+        hold: Callable[[], bool] = lambda: False,
+        stall_after: float | None = None,
+        link: HubLink | None = None,
     ) -> None:
         self.machine = machine
         self._wall = wall
+        self.outbox = outbox
+        self._hold = hold
+        self._stall_after = stall_after
+        self._link = link
+        self._beat: float | None = None
         self.node_id = node_id
         self.swarm = swarm
         self._publish = publish
@@ -307,6 +331,9 @@ class LiveDriver:
             self.begin(clock)
             while not self._stop.is_set() and not self._finished():
                 self._wait_for_work()
+                self.check_stall()
+                if self.outbox is not None:
+                    self.outbox.flush()
                 self.handle_due()
                 if not alive():
                     log_event(self.logger, "warning", "parent_gone")
@@ -354,7 +381,7 @@ class LiveDriver:
         if not self._pending:
             next_at = self.timers.next_at()
             timeout = POLL_INTERVAL
-            if next_at is not None:
+            if next_at is not None and not self._hold():
                 timeout = min(timeout, max(0.0, self.clock.wall_time(next_at) - self._wall()))
             try:
                 item = self._inbox.get(timeout=timeout) if timeout > 0 else self._inbox.get_nowait()
@@ -384,7 +411,7 @@ class LiveDriver:
                 or handled_before_timer(first.arrival, MESSAGE if first.local is None else PEER, timer_wall)
             ):
                 self._handle_inbound(self._pending.popleft())
-            elif timer_wall is not None and timer_wall <= self._wall():
+            elif timer_wall is not None and timer_wall <= self._wall() and not self._hold():
                 at, _, name = self.timers.pop()
                 self.stats.timers_fired += 1
                 # Never before its time; when the worker is late, the present.
@@ -394,6 +421,36 @@ class LiveDriver:
                 return
             if self._finished():
                 return
+
+    def check_stall(self) -> None:
+        """Notice that this process did not run for ``stall_after`` seconds (see the class
+        docstring); called by the worker before it handles anything due."""
+        now = self._wall()
+        before, self._beat = self._beat, now
+        if self._stall_after is None or self._link is None or before is None:
+            return
+        if now - before <= self._stall_after:
+            return
+        # The hub noticed our silence when our lease expired; we notice its closing the link as
+        # soon as zenoh's threads run again.  Wait a moment for it before acting on late timers.
+        deadline = time.monotonic() + STALL_CONFIRM
+        while not self._link.lost_since(before) and time.monotonic() < deadline:
+            time.sleep(0.01)
+        dropped = self._link.lost_since(before)
+        assert self.clock is not None
+        stopped_at = max(self._last_now, self.clock.market_time(before))
+        log_event(
+            self.logger,
+            "warning",
+            "stalled",
+            seconds=round(now - before, 3),
+            dropped_by_hub=dropped,
+            market_time=round(stopped_at, 4),
+        )
+        if dropped:
+            self._last_now = stopped_at
+            self._dispatch(PeerLost(robot=self.node_id), stopped_at)
+        self._beat = self._wall()
 
     def _handle_inbound(self, item: _Inbound) -> None:
         now = self._now_for_message()
@@ -544,7 +601,8 @@ class LiveDriver:
 
     def send(self, owner: str, action: Send) -> None:
         """Publish ``action``'s message on its key (kernel ``Effects``)."""
-        self._publish(self._key_for_send(self.swarm, action), self._encode(action.message))
+        publish = self._publish if self.outbox is None else self.outbox.publish
+        publish(self._key_for_send(self.swarm, action), self._encode(action.message))
         self.stats.sent[action.message.kind] += 1
 
     def log_action(self, owner: str, action: Log) -> None:
@@ -628,7 +686,12 @@ def _wait_in_main_thread(
     return True
 
 
-def _run_worker_in_thread(driver: LiveDriver, clock: MarketClock, alive: Callable[[], bool]) -> None:
+def _run_worker_in_thread(
+    driver: LiveDriver,
+    clock: MarketClock,
+    alive: Callable[[], bool],
+    every: Callable[[], None] = lambda: None,
+) -> None:
     thread = threading.Thread(
         target=driver.run_worker,
         args=(clock,),
@@ -636,9 +699,47 @@ def _run_worker_in_thread(driver: LiveDriver, clock: MarketClock, alive: Callabl
         name=f"meetmarket-worker-{driver.node_id}",
     )
     thread.start()
-    # The main thread only waits, so SIGINT/SIGTERM handlers run promptly.
+    # The main thread only waits (and calls ``every``), so SIGINT/SIGTERM handlers run promptly.
     while thread.is_alive():
-        thread.join(timeout=POLL_INTERVAL)
+        thread.join(timeout=POLL_INTERVAL / 2)
+        every()
+
+
+@dataclass
+class HubWatch:
+    """One process's view of its hub: the link, who is present, what to send again; and the
+    ``hub_lost`` / ``hub_back`` log lines (see :mod:`launch_scripts.runtime.hub_link`)."""
+
+    link: HubLink
+    presence: Presence
+    outbox: Outbox
+    logger: logging.Logger
+    _reported_outages: int = 0
+    _lost_logged: bool = False
+
+    @classmethod
+    def open(cls, session: zenoh.Session, config: zenoh.Config, logger: logging.Logger) -> HubWatch:
+        from launch_scripts.runtime.zenoh_config import lease_seconds
+
+        link = HubLink()
+        return cls(
+            link,
+            Presence(link),
+            Outbox(blocking_publisher(session), link, resend_window=lease_seconds(config)),
+            logger,
+        )
+
+    def report(self) -> None:
+        """Log the hub's loss and return (called from the main thread's wait loops)."""
+        if not self.link.connected and not self._lost_logged:
+            self._lost_logged = True
+            log_event(self.logger, "warning", "hub_lost", hint="waiting for the hub to come back")
+        elif self.link.connected and self.link.outages > self._reported_outages:
+            self._reported_outages = self.link.outages
+            self._lost_logged = False
+            back, lost = self.link.restored_at, self.link.lost_at
+            away = None if back is None or lost is None else round(back - lost, 3)
+            log_event(self.logger, "info", "hub_back", away_s=away, outbox=self.outbox.stats.as_dict())
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -678,6 +779,8 @@ def run_robot_node(
 
     alive = parent_watch(parent_pid)
     with open_session(config) as session, ExitStack() as stack:
+        hub = HubWatch.open(session, config, logger)
+        stack.enter_context(watch_hub_link(session, hub.link))
         driver = LiveDriver(
             machine=None,  # made once the clock is known
             node_id=robot_id,
@@ -685,6 +788,9 @@ def run_robot_node(
             publish=blocking_publisher(session),
             logger=logger,
             gate=gate,
+            outbox=hub.outbox,
+            stall_after=hub.outbox.resend_window,
+            link=hub.link,
         )
         clock_latch = _Latch()
         auctioneer_seen = threading.Event()
@@ -697,11 +803,19 @@ def run_robot_node(
                 log_event(logger, "warning", "bad_clock", reason=str(error))
 
         def on_auctioneer(sample: zenoh.Sample) -> None:
-            if sample.kind == zenoh.SampleKind.PUT:
+            up = sample.kind == zenoh.SampleKind.PUT
+            if up:
                 auctioneer_seen.set()
-            elif auctioneer_seen.is_set() and not stay_after_market:
-                ended.set("auctioneer_left")
-                driver.stop()
+            hub.presence.token(AUCTIONEER_ID, up, time.time())
+
+        def watch_auctioneer() -> None:
+            # The auctioneer is gone only if its token vanished while the hub stayed, or did not
+            # come back with the hub (a hub outage alone must not end the robot).
+            hub.report()
+            for change in hub.presence.due(time.time()):
+                if not change.present and not stay_after_market:
+                    ended.set("auctioneer_left")
+                    driver.stop()
 
         def stop() -> None:
             ended.set("signal")
@@ -728,6 +842,7 @@ def run_robot_node(
         )
 
         def ask_for_clock() -> None:
+            watch_auctioneer()
             hint()
             # A robot that joins after the clock was put asks the auctioneer's queryable.
             if time.monotonic() - last_query[0] < 0.25:
@@ -751,7 +866,7 @@ def run_robot_node(
         log_event(logger, "info", "clock", epoch=clock.epoch, time_scale=clock.time_scale)
         driver.machine = make_machine(clock)
         stamp_incarnation(driver.machine, gate, clock)
-        _run_worker_in_thread(driver, clock, alive)
+        _run_worker_in_thread(driver, clock, alive, every=watch_auctioneer)
         reason = ended.value or ("parent_gone" if not alive() else "stopped")
         if driver.failure is not None:
             reason = "worker_crashed"
@@ -800,6 +915,8 @@ def run_auctioneer_node(
 
     alive = parent_watch(parent_pid)
     with open_session(config) as session, ExitStack() as stack:
+        hub = HubWatch.open(session, config, logger)
+        stack.enter_context(watch_hub_link(session, hub.link))
         driver = LiveDriver(
             machine=machine,
             node_id=AUCTIONEER_ID,
@@ -810,6 +927,9 @@ def run_auctioneer_node(
             key_check=None if gate is not None else bid_on_own_key(swarm),
             alive_senders_only=True,
             gate=gate,
+            outbox=hub.outbox,
+            # No round may close, no award time out, while the robots cannot be heard.
+            hold=lambda: hub.presence.settling(time.time()),
         )
         alive_robots: set[str] = set()
         lock = threading.Lock()
@@ -824,14 +944,24 @@ def run_auctioneer_node(
             except codec.ProtocolError as error:
                 log_event(logger, "warning", "foreign_token", key=key, reason=str(error))
                 return
-            joined = sample.kind == zenoh.SampleKind.PUT
-            with lock:
-                if down.is_set():
-                    return  # robots leaving as we stop: "auctioneer_down" stays the last line
-                (alive_robots.add if joined else alive_robots.discard)(robot)
-                log_event(logger, "info", "peer_joined" if joined else "peer_lost", robot=robot)
-            event: LocalEvent = PeerJoined(robot=robot) if joined else PeerLost(robot=robot)
-            driver.on_local(event, key)
+            apply(hub.presence.token(robot, sample.kind == zenoh.SampleKind.PUT, time.time()))
+
+        def apply(changes: list[Change]) -> None:
+            for change in changes:
+                robot, joined = change.name, change.present
+                with lock:
+                    if down.is_set():
+                        return  # robots leaving as we stop: "auctioneer_down" stays the last line
+                    (alive_robots.add if joined else alive_robots.discard)(robot)
+                    log_event(logger, "info", "peer_joined" if joined else "peer_lost", robot=robot)
+                event: LocalEvent = PeerJoined(robot=robot) if joined else PeerLost(robot=robot)
+                driver.on_local(event, keys.robot_alive_key(swarm, robot))
+
+        def watch_robots() -> None:
+            # A robot is lost when its token vanished while the hub stayed, or did not come back
+            # with the hub; a hub outage alone loses nobody.
+            hub.report()
+            apply(hub.presence.due(time.time()))
 
         def on_clock_query(query: zenoh.Query) -> None:
             with query:
@@ -870,8 +1000,13 @@ def run_auctioneer_node(
                 session, swarm, missing, lambda: time.monotonic() - waiting_since, wait_robots
             ),
         )
+
+        def wait_hint() -> None:
+            watch_robots()
+            hint()
+
         all_here = _wait_in_main_thread(
-            everyone_here, wait_robots, driver_stopping(driver), alive, every=hint
+            everyone_here, wait_robots, driver_stopping(driver), alive, every=wait_hint
         )
         if driver.stopping or not alive():
             return NodeReport(
@@ -889,7 +1024,7 @@ def run_auctioneer_node(
         log_event(logger, "info", "clock", epoch=clock.epoch, time_scale=time_scale)
         on_clock(clock)
         stamp_incarnation(machine, gate, clock)
-        _run_worker_in_thread(driver, clock, alive)
+        _run_worker_in_thread(driver, clock, alive, every=watch_robots)
         if driver.failure is not None:
             reason, code = "worker_crashed", 1
         elif finished():
@@ -903,4 +1038,7 @@ def run_auctioneer_node(
 
 
 def summary_fields(driver: LiveDriver) -> dict[str, Any]:
-    return {"stats": driver.stats.as_dict(), "pending_timers": len(driver.timers)}
+    fields: dict[str, Any] = {"stats": driver.stats.as_dict(), "pending_timers": len(driver.timers)}
+    if driver.outbox is not None:
+        fields["outbox"] = driver.outbox.stats.as_dict()
+    return fields

@@ -11,7 +11,11 @@ things that matter for the market (each measured with zenoh 1.x):
 - zenoh's shared-memory transport is off: with it on, every message above 3 KB (a call for bids
   to 50 robots) goes through the sender's 16 MB shared segment, which every receiver then maps,
   16 MB more RSS per robot process, for messages the socket carries in microseconds;
-- a client waits ``connect_timeout`` seconds for its router instead of failing at once;
+- a client waits ``connect_timeout`` seconds for its router instead of failing at once, and once
+  open retries a lost router every 100 ms, doubling up to 1 s (:data:`CONNECT_RETRY`; zenoh's
+  default starts at 1 s and backs off to 4 s): a restarted hub has its clients back within about
+  a second.  The retry never gives up once the session is open (``connect/exit_on_failure``
+  applies to the first connection only; measured with zenoh 1.10 after a 14 s outage);
 - ``--connect`` without ``--mode`` or ``--listen`` makes a peer-by-default process (auctioneer,
   robot) a *client* of that endpoint: every message goes through the hub, so pieces on different
   hosts never need each other's addresses (a peer would pass its own, often loopback, addresses
@@ -49,6 +53,8 @@ LOOPBACK_LISTEN = "tcp/127.0.0.1:0"
 """Default listen endpoint for peers and routers: loopback, any free port."""
 DEFAULT_CONNECT_TIMEOUT = 10.0
 """Seconds a client waits for its router at open."""
+CONNECT_RETRY = {"period_init_ms": 100, "period_max_ms": 1000, "period_increase_factor": 2}
+"""How a client retries a lost router (``connect/retry``): 100 ms, doubling up to 1 s."""
 
 
 class ZenohConfigError(ValueError):
@@ -158,6 +164,7 @@ def build_config(settings: ZenohSettings) -> zenoh.Config:
         default("listen/endpoints", [LOOPBACK_LISTEN])
     if mode == "client":
         default("connect/timeout_ms", int(settings.connect_timeout * 1000))
+        default("connect/retry", dict(CONNECT_RETRY))
         if not _get(config, "connect/endpoints") and not _get(config, "scouting/multicast/enabled"):
             raise ZenohConfigError(
                 "zenoh client mode needs a router to connect to: give --connect ENDPOINT "
@@ -166,6 +173,14 @@ def build_config(settings: ZenohSettings) -> zenoh.Config:
     for key, value in settings.extra.items():
         _insert(config, key, value, "meetmarket setting")
     return config
+
+
+def lease_seconds(config: zenoh.Config) -> float:
+    """The link lease ``config`` announces (s): how long a silent link stays open."""
+    lease = _get(config, "transport/link/tx/lease")
+    return (
+        float(lease) / 1000.0 if isinstance(lease, int | float) and lease > 0 else DEFAULT_LEASE_MS / 1000.0
+    )
 
 
 def open_session(config: zenoh.Config) -> zenoh.Session:

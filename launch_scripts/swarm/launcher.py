@@ -56,6 +56,8 @@ GRACE_SECONDS = 3.0
 ROBOT_HOST = "robot-host"
 ANY_ROBOT = "*"
 """In a kill spec: whichever robot is mid-task first (``--kill '*@start'``)."""
+MAX_RESTARTS = 5
+"""Restarts of one piece in one run before ``meetmarket run`` gives up on it."""
 ROBOT_PROCESSES = ("zygote", "spawn")
 """How robot processes start: forked by the robot host after it loaded everything once
 (``zygote``), or each its own ``meetmarket agent`` subprocess (``spawn``)."""
@@ -141,6 +143,8 @@ class Child:
     """For a forked robot: the robot host that forked it."""
     forked_pid: int | None = None
     forked_exit: int | None = None
+    restarts: int = 0
+    """How many times :meth:`Supervisor.restart` started it again."""
 
     @property
     def pid(self) -> int:
@@ -205,10 +209,10 @@ class Supervisor:
             partial.write_text(json.dumps(pids, indent=1) + "\n", encoding="utf-8")
             os.replace(partial, self.log_dir / "pids.json")
 
-    def start(self, name: str, argv: list[str]) -> Child:
+    def start(self, name: str, argv: list[str], *, append: bool = False) -> Child:
         log_path = self.log_dir / f"{name}.log"
         child = Child(name, argv, log_path)
-        with open(log_path, "wb") as log:
+        with open(log_path, "ab" if append else "wb") as log:
             # start_new_session: the terminal's Ctrl-C reaches only us; we stop the children in
             # order.  fork + exec (subprocess), never a bare fork: zenoh forbids it.
             child.process = subprocess.Popen(
@@ -222,6 +226,18 @@ class Supervisor:
             )
         self.children[name] = child
         self.write_pids()
+        return child
+
+    def restart(self, name: str) -> Child:
+        """Start the dead child ``name`` again with the same command line (same address, same
+        credentials, its log continued); the new :class:`Child` replaces it."""
+        old = self.children[name]
+        if old.running() or old.process is None:
+            raise RuntimeError(f"{name} is running, or not a child of ours: it cannot be restarted")
+        with contextlib.suppress(subprocess.TimeoutExpired):
+            old.process.wait(timeout=1)
+        child = self.start(name, old.argv, append=True)
+        child.restarts = old.restarts + 1
         return child
 
     def start_host(self, name: str, argv: list[str], robots: Sequence[str]) -> Child:
@@ -367,6 +383,9 @@ class SwarmWatch:
     """The processes of the run, by name (robot ids, ``auctioneer``, ``hub``...)."""
     market_closed: float | None = None
     """Unix time the auctioneer's token went away (the market is over, or it died)."""
+    presence: Any = None
+    """A :class:`launch_scripts.runtime.presence.Presence` on the launcher session's hub link:
+    a hub outage takes every token away at once, and that loses nobody."""
     _inbox: queue.SimpleQueue[tuple[str, float, str, Any]] = field(default_factory=queue.SimpleQueue)
 
     # called on zenoh's threads (through runtime.callbacks): enqueue only
@@ -382,25 +401,42 @@ class SwarmWatch:
             try:
                 what, wall, key, data = self._inbox.get_nowait()
             except queue.Empty:
-                return
+                break
             if what == "token":
                 self._token(wall, key, bool(data))
             else:
                 self._message(wall, key, data)
+        if self.presence is not None:
+            for change in self.presence.due(time.time()):
+                self._presence(change.at, change.name, change.present)
 
     def _token(self, wall: float, key: str, up: bool) -> None:
         from protocol import keys
         from protocol.codec import ProtocolError
+        from protocol.messages import AUCTIONEER_ID
 
         if key == keys.auctioneer_alive_key(self.swarm):
+            name = AUCTIONEER_ID
+        else:
+            try:
+                name = keys.robot_from_alive_key(self.swarm, key)
+            except ProtocolError:
+                return
+        if self.presence is None:
+            self._presence(wall, name, up)
+            return
+        for change in self.presence.token(name, up, wall):
+            self._presence(change.at, change.name, change.present)
+
+    def _presence(self, wall: float, name: str, up: bool) -> None:
+        from protocol.messages import AUCTIONEER_ID
+
+        if name == AUCTIONEER_ID:
             self.auctioneer_alive = up
             if not up and self.market_closed is None:
                 self.market_closed = wall
             return
-        try:
-            robot = keys.robot_from_alive_key(self.swarm, key)
-        except ProtocolError:
-            return
+        robot = name
         if up:
             self.alive.add(robot)
             self.joined.setdefault(robot, wall)
@@ -614,6 +650,8 @@ def run_swarm(
     processes are gone either way.
     """
     from launch_scripts.runtime.callbacks import message_callback, token_callback
+    from launch_scripts.runtime.hub_link import HubLink, watch_hub_link
+    from launch_scripts.runtime.presence import Presence
     from launch_scripts.runtime.zenoh_config import ZenohSettings, build_config, open_session
     from launch_scripts.scenario.robot_count import scenario_with_robot_count
     from launch_scripts.scenario.schema import load_scenario
@@ -731,6 +769,9 @@ def run_swarm(
                     connect_timeout=10.0,
                 )
             with open_session(build_config(settings)) as session, contextlib.ExitStack() as subs:
+                link = HubLink()
+                subs.enter_context(watch_hub_link(session, link))
+                watch.presence = Presence(link)
                 on_message = message_callback(watch.on_message)
                 on_token = token_callback(watch.on_token)
                 subs.enter_context(session.declare_subscriber(keys.swarm_pattern(swarm), on_message))
@@ -745,8 +786,21 @@ def run_swarm(
                         if reply.ok is not None:
                             on_message(reply.ok)
 
+                # A dead hub comes back where it was, with the same credentials: every client
+                # retries that address and reconnects by itself.
+                credentials = "the same credentials" if key_dir is not None else "no credentials"
+                where = f" on {', '.join(hub_endpoints)} with {credentials}"
                 _supervise(
-                    supervisor, watch, scenario, kills, timeout, interrupted, on_update, on_event, fetch_clock
+                    supervisor,
+                    watch,
+                    scenario,
+                    kills,
+                    timeout,
+                    interrupted,
+                    on_update,
+                    on_event,
+                    fetch_clock,
+                    restartable={"hub": where},
                 )
                 # The market is over: robots exit by themselves once the auctioneer's token
                 # is gone; give them a moment, then make sure.
@@ -829,11 +883,13 @@ def _supervise(
     on_update: Callable[[SwarmWatch, Scenario], None],
     on_event: Callable[[str], None],
     fetch_clock: Callable[[], None] = lambda: None,
+    restartable: dict[str, str] | None = None,
 ) -> None:
-    """Watch until the auctioneer exits; perform kills; raise on trouble."""
+    """Watch until the auctioneer exits; perform kills; restart the ``restartable`` pieces that
+    die (name -> what to say about where it came back); raise on trouble."""
     deadline = time.monotonic() + timeout
     auctioneer = supervisor.children["auctioneer"]
-    hub = supervisor.children["hub"]
+    restartable = {"hub": ""} if restartable is None else restartable
     pending = list(kills)
     reported_lost: set[str] = set()
     reported_reawards = 0
@@ -889,13 +945,29 @@ def _supervise(
             raise Interrupted("interrupted: stopping every process")
         if not auctioneer.running():
             return
-        if not hub.running():
-            raise SwarmError(f"the hub died (exit {hub.returncode()}):\n{hub.log_tail()}")
+        for name, where in restartable.items():
+            if not supervisor.children[name].running():
+                revive(supervisor, name, on_event, where)
         if time.monotonic() > deadline:
             raise SwarmError(
                 f"the market did not finish within {timeout:.0f} s of wall time (logs: {supervisor.log_dir})"
             )
         time.sleep(0.05)
+
+
+def revive(supervisor: Supervisor, name: str, on_event: Callable[[str], None], where: str = "") -> Child:
+    """Restart the dead piece ``name`` (same command line) and say so in the progress output;
+    :class:`SwarmError` once it died :data:`MAX_RESTARTS` times after restarts."""
+    child = supervisor.children[name]
+    code = child.returncode()
+    if child.restarts >= MAX_RESTARTS:
+        raise SwarmError(
+            f"the {name} died (exit {code}) again after {child.restarts} restarts:\n{child.log_tail()}"
+        )
+    new = supervisor.restart(name)
+    how = "killed" if code == -signal.SIGKILL else f"exit {code}"
+    on_event(f"{name} died ({how}); restarted it{where} (pid {new.pid}, restart {new.restarts})")
+    return new
 
 
 def _collect_results(
@@ -942,6 +1014,7 @@ def _collect_results(
             "bytes_total": watch.bytes_seen,
             "announce_to_award_s": _percentiles(latencies),
             "exit_codes": {n: c.returncode() for n, c in supervisor.children.items()},
+            "restarts": {n: c.restarts for n, c in sorted(supervisor.children.items()) if c.restarts},
             "robot_refusals": _robot_refusals(supervisor, scenario.robot_ids),
             "watch_refusals": dict(sorted(watch.gate.refusals.items())) if watch.gate is not None else {},
         }
