@@ -30,6 +30,13 @@ the application's checks).  ``--compare-insecure`` runs each robot count twice i
 and without credentials (``--insecure``: plain unix socket, no access control; the application's
 checks still run), and prints the cost of authentication as the ratio of the two.
 
+``--hub-restart`` runs each robot count twice more in a row, neither with robot kills: a clean
+run, and one whose hub gets ``kill -9`` once a third of the tasks are awarded (``meetmarket
+run`` restarts it on the same address with the same credentials; every client reconnects by
+itself).  It prints, from the hub's kill to its restart by the launcher and from the restart
+to the first award after it (the run resumed), and the restarted run's throughput (tasks
+awarded per second, first call to last award) and wall time over the clean run's.
+
 Goals: median latency <= window + 20 ms at 20 robots; 50 robot processes at <= 60 MB
 RSS each.  Nothing here asserts; it measures and prints.
 """
@@ -41,6 +48,7 @@ import contextlib
 import json
 import math
 import random
+import signal
 import statistics
 import sys
 import tempfile
@@ -157,6 +165,11 @@ class Row:
     done: int
     late_bids: int
     security: str = "mTLS+ACL"
+    hub_killed: bool = False
+    hub_kill_to_restart_ms: float | None = None
+    """From the hub's ``kill -9`` to the launcher's restart of it."""
+    hub_restart_to_award_ms: float | None = None
+    """From the hub's restart to the first award seen after it: the run resumed."""
 
 
 def run_one(
@@ -168,7 +181,11 @@ def run_one(
     keep_logs: Path | None = None,
     processes: str = "zygote",
     insecure: bool = False,
+    kill_robots: bool = True,
+    kill_hub_after: float | None = None,
 ) -> Row:
+    """One run; ``kill_hub_after`` (a fraction of the tasks): ``kill -9`` the hub once that many
+    tasks were awarded."""
     from launch_scripts.swarm.launcher import Kill, SwarmOptions, percentile, run_swarm
 
     with tempfile.TemporaryDirectory(prefix="mmb-") as tmp:
@@ -177,10 +194,17 @@ def run_one(
         memory = MemorySampler()
         started = time.time()
         clock_seen: list[float] = []
+        hub_kill: list[float] = []
+        hub_restart: list[float] = []
 
         def on_update(watch: Any, scenario: Any) -> None:
             if watch.clock is not None and not clock_seen:
                 clock_seen.append(time.time())
+            awarded = len({a.task_id for a in watch.awards})
+            if kill_hub_after is not None and not hub_kill and awarded >= kill_hub_after * tasks:
+                hub = watch.children["hub"]
+                hub_kill.append(time.time())
+                hub.signal(signal.SIGKILL)
             robot_pids = []
             for robot_id in scenario.robot_ids:
                 child = watch.children.get(robot_id)
@@ -194,17 +218,23 @@ def run_one(
             time_scale=time_scale,
             # the first robot mid-task is killed, the next one hung (SIGSTOP: only its lease
             # gives it away)
-            kills=(Kill("*", None), Kill("*", None, hang=True)),
+            kills=(Kill("*", None), Kill("*", None, hang=True)) if kill_robots else (),
             wait_robots=300.0,
             robot_processes=processes,
             timeout=900.0,
-            log_dir=(keep_logs / f"n{robots}{'-insecure' if insecure else ''}")
+            log_dir=(
+                keep_logs / f"n{robots}{'-insecure' if insecure else ''}{'-hub' if kill_hub_after else ''}"
+            )
             if keep_logs
             else folder / "logs",
             insecure=insecure,
         )
 
-        outcome = run_swarm(options, on_update=on_update)
+        def on_event(text: str) -> None:
+            if text.startswith("hub died") and not hub_restart:
+                hub_restart.append(time.time())
+
+        outcome = run_swarm(options, on_update=on_update, on_event=on_event)
         wall = time.time() - started
         watch = outcome.watch
         hub_latencies = sorted(watch.latencies())
@@ -240,6 +270,7 @@ def run_one(
         rss = [memory.rss[p] for p in alive_pids]
         results = outcome.results
         statuses = [t["status"] for t in results["tasks"]]
+        after_restart = [a.wall for a in awards if hub_restart and a.wall > hub_restart[0]]
         return Row(
             processes=processes,
             robots=robots,
@@ -267,6 +298,11 @@ def run_one(
             done=statuses.count("done"),
             late_bids=sum(n for r, n in results.get("refusals", {}).items() if "late" in r),
             security="insecure" if insecure else "mTLS+ACL",
+            hub_killed=bool(hub_kill),
+            hub_kill_to_restart_ms=_delay_ms(hub_kill[0], hub_restart[0])
+            if hub_kill and hub_restart
+            else None,
+            hub_restart_to_award_ms=_delay_ms(hub_restart[0], min(after_restart)) if after_restart else None,
         )
 
 
@@ -392,6 +428,12 @@ def main(argv: list[str] | None = None) -> int:
         help="keep every process's log under DIR/n<robots>/",
     )
     parser.add_argument(
+        "--hub-restart",
+        action="store_true",
+        help="also run every robot count clean and with the hub killed and restarted mid-run "
+        "(no robot kills in either), and print the restart's cost as ratios",
+    )
+    parser.add_argument(
         "--compare-insecure",
         action="store_true",
         help="run every robot count also without credentials, right after, and print the ratio",
@@ -412,7 +454,54 @@ def main(argv: list[str] | None = None) -> int:
         print_table(rows)
     if args.compare_insecure:
         print_auth_cost(rows)
+    if args.hub_restart:
+        pairs = []
+        for n in args.robots:
+            tasks = max(1, round(n * args.tasks_per_robot))
+            pair = []
+            for kill_hub in (None, HUB_KILL_AFTER):
+                what = "the hub killed and restarted" if kill_hub else "a clean run"
+                print(f"running {n} robots, {tasks} tasks: {what} ...", file=sys.stderr, flush=True)
+                pair.append(
+                    run_one(
+                        n,
+                        tasks,
+                        args.window,
+                        args.time_scale,
+                        args.seed,
+                        args.keep_logs,
+                        kill_robots=False,
+                        kill_hub_after=kill_hub,
+                    )
+                )
+            pairs.append((pair[0], pair[1]))
+        print_hub_restart(pairs)
     return 0
+
+
+HUB_KILL_AFTER = 1 / 3
+"""The hub is killed once this fraction of the tasks was awarded."""
+
+
+def print_hub_restart(pairs: list[tuple[Row, Row]]) -> None:
+    """The hub restart's cost per robot count: its delays, and the run against a clean one."""
+    print()
+    print(
+        "| robots | hub kill->restart ms | restart->first award ms | clean tasks/s | restarted tasks/s "
+        "| throughput ratio | clean wall s | restarted wall s | wall ratio | done (clean, restarted) |"
+    )
+    print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+    for clean, hit in pairs:
+        rate = None
+        if clean.tasks_per_s and hit.tasks_per_s is not None:
+            rate = hit.tasks_per_s / clean.tasks_per_s
+        print(
+            f"| {clean.robots} | {_fmt(hit.hub_kill_to_restart_ms)} | {_fmt(hit.hub_restart_to_award_ms)} "
+            f"| {_fmt(clean.tasks_per_s, 2)} | {_fmt(hit.tasks_per_s, 2)} | {_fmt(rate, 3)} "
+            f"| {_fmt(clean.wall_s, 1)} | {_fmt(hit.wall_s, 1)} | {_fmt(hit.wall_s / clean.wall_s, 3)} "
+            f"| {clean.done}/{clean.tasks}, {hit.done}/{hit.tasks} |"
+        )
+    sys.stdout.flush()
 
 
 def print_auth_cost(rows: list[Row]) -> None:

@@ -67,7 +67,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
         default=[],
         metavar="ROBOT@T",
         help="like --kill, but stop the process (SIGSTOP): it keeps its socket open, so only its "
-        "zenoh lease (--lease-ms) tells the swarm it is gone",
+        "zenoh lease (--lease-ms) tells the swarm it is gone; ROBOT@T+W resumes it (SIGCONT) W wall "
+        "seconds later: it rejoins under its id, the tasks re-auctioned meanwhile cancelled on it",
     )
     parser.add_argument("--swarm", default=None, metavar="ID", help="swarm id (default: the scenario's name)")
     parser.add_argument(

@@ -722,12 +722,14 @@ class HubWatch:
         from launch_scripts.runtime.zenoh_config import lease_seconds
 
         link = HubLink()
-        return cls(
+        presence = Presence(link)
+        outbox = Outbox(
+            blocking_publisher(session),
             link,
-            Presence(link),
-            Outbox(blocking_publisher(session), link, resend_window=lease_seconds(config)),
-            logger,
+            resend_window=lease_seconds(config),
+            ready=lambda: presence.ready_to_flush(time.time()),
         )
+        return cls(link, presence, outbox, logger)
 
     def report(self) -> None:
         """Log the hub's loss and return (called from the main thread's wait loops)."""

@@ -8,8 +8,10 @@ was already gone).  :class:`Outbox` wraps the ``put``:
   order, up to :data:`MAX_HELD` (the oldest are dropped beyond it, and counted);
 - every frame sent is remembered for ``resend_window`` seconds (the link lease: a hung hub is
   noticed only when it expires);
-- once the hub is back, :meth:`Outbox.flush` sends the remembered frames of the last
-  ``resend_window`` seconds before the loss again, then the held ones.
+- once the hub is back *and* ``ready()`` (the receivers are back too: a put reaches only the
+  subscribers present at that moment, and the clients reconnect one by one), :meth:`Outbox.flush`
+  sends the remembered frames of the last ``resend_window`` seconds before the loss again, then
+  the held ones; until then every new frame is held behind them, in order.
 
 A frame that had arrived before is refused by its receiver's gate as ``replayed`` (message ids
 are per sender): re-sending costs a refusal, losing a ``done`` report would cost the task.
@@ -53,10 +55,12 @@ class Outbox:
         link: HubLink,
         *,
         resend_window: float = 1.0,
+        ready: Callable[[], bool] = lambda: True,
         wall: Callable[[], float] = time.time,
     ) -> None:
         self._put = put
         self.link = link
+        self._ready = ready
         self.resend_window = resend_window
         self._wall = wall
         self._recent: deque[tuple[float, str, bytes]] = deque()
@@ -67,7 +71,7 @@ class Outbox:
     def publish(self, key: str, payload: bytes) -> None:
         self.flush()
         now = self._wall()
-        if not self.link.connected:
+        if not self.link.connected or self.link.outages != self._flushed_outages:
             if len(self._held) >= MAX_HELD:
                 self._held.popleft()
                 self.stats.dropped += 1
@@ -83,7 +87,7 @@ class Outbox:
         """If the hub came back since the last flush: send the frames that may have died with it,
         then the held ones.  Returns how many frames were sent."""
         outages = self.link.outages
-        if outages == self._flushed_outages or not self.link.connected:
+        if outages == self._flushed_outages or not self.link.connected or not self._ready():
             return 0
         self._flushed_outages = outages
         self.stats.outages += 1

@@ -11,9 +11,11 @@ dies every token vanishes at once, and when it is back (on the same address) the
 - an away peer whose token returns never left (no change at all); one that has not returned
   :data:`REJOIN_GRACE` seconds after the hub came back is gone then.
 
-:meth:`Presence.settling` is true from the hub's loss until every away peer is back (or given
-up) and :data:`FLUSH_SETTLE` more seconds have passed, for what the peers held back while the
-hub was away (:class:`~launch_scripts.runtime.outbox.Outbox`) to arrive.
+After an outage, what a process held back (:class:`~launch_scripts.runtime.outbox.Outbox`) may
+go out only once its receivers are back: a zenoh put reaches the subscribers present *now*, and
+the clients reconnect one by one.  :meth:`Presence.ready_to_flush` is true :data:`FLUSH_DELAY`
+seconds after every away peer is back (or given up); :meth:`Presence.settling`, until
+:data:`SETTLE` seconds after that, long enough for the peers' own flushes to arrive.
 
 Thread-safe: token events come from zenoh's threads, :meth:`Presence.due` is polled by whoever
 acts on the changes.  Times are Unix seconds.
@@ -31,8 +33,11 @@ LOSS_GRACE = 0.2
 REJOIN_GRACE = 3.0
 """Seconds after the hub's return for away peers to come back: each client retries the hub at
 most a second apart (``connect/retry``), then re-declares its token."""
-FLUSH_SETTLE = 0.5
-"""Seconds after the last away peer returned for the frames it held back to arrive."""
+FLUSH_DELAY = 0.2
+"""Seconds after the last away peer returned before held frames go out (its subscriptions
+travel with its token, and may trail it)."""
+SETTLE = 1.0
+"""Seconds after the last away peer returned for every peer's held frames to arrive."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -54,12 +59,14 @@ class Presence:
         *,
         loss_grace: float = LOSS_GRACE,
         rejoin_grace: float = REJOIN_GRACE,
-        flush_settle: float = FLUSH_SETTLE,
+        flush_delay: float = FLUSH_DELAY,
+        settle: float = SETTLE,
     ) -> None:
         self.link = link
         self.loss_grace = loss_grace
         self.rejoin_grace = rejoin_grace
-        self.flush_settle = flush_settle
+        self.flush_delay = flush_delay
+        self.settle = settle
         self._lock = threading.Lock()
         self.present: set[str] = set()
         """Peers decided present."""
@@ -78,6 +85,7 @@ class Presence:
                     self._returned_at = wall
                     return []  # it never left, as far as anyone acts on it
                 if self._leaving.pop(name, None) is not None:
+                    self._returned_at = wall
                     return []  # back within the grace: it never left either
                 if name in self.present:
                     return []
@@ -114,15 +122,23 @@ class Presence:
                 self._returned_at = wall
             return out
 
-    def settling(self, wall: float) -> bool:
-        """True while the hub is away, while away peers have not returned, and for
-        :data:`FLUSH_SETTLE` seconds after the last of them did."""
+    def _quiet_since(self) -> float | None:
+        """Since when the hub is back and no peer is away or leaving (``None``: not yet)."""
+        if not self.link.connected or self.away or self._leaving:
+            return None
+        return max(self.link.restored_at or 0.0, self._returned_at or 0.0)
+
+    def ready_to_flush(self, wall: float) -> bool:
+        """Whether frames held during an outage may go out at Unix time ``wall``."""
         with self._lock:
-            if not self.link.connected:
-                return True
-            if self.away:
-                return True
-            if self.link.restored_at is None:
+            quiet = self._quiet_since()
+            return quiet is not None and wall >= quiet + self.flush_delay
+
+    def settling(self, wall: float) -> bool:
+        """True after a hub outage began, until :data:`SETTLE` seconds after the hub and every
+        away peer are back (always false before any outage)."""
+        with self._lock:
+            if self.link.outages == 0:
                 return False
-            settled_from = max(self.link.restored_at, self._returned_at or 0.0)
-            return wall < settled_from + self.flush_settle
+            quiet = self._quiet_since()
+            return quiet is None or wall < quiet + self.settle

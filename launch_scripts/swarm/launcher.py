@@ -76,23 +76,35 @@ class Kill:
     robot: str
     at: float | None
     hang: bool = False
+    resume_after: float | None = None
+    """For a hang: wall seconds after which the robot gets SIGCONT (``None``: never)."""
 
     @classmethod
     def parse(cls, text: str, *, hang: bool = False) -> Kill:
-        """``"r2@12.5"`` (market seconds) or ``"r2@start"``; ``ValueError`` naming the text."""
+        """``"r2@12.5"`` (market seconds) or ``"r2@start"``, for a hang optionally ``+W``
+        (resume after W wall seconds: ``"r2@12.5+3"``); ``ValueError`` naming the text."""
         flag = "--hang" if hang else "--kill"
         robot, sep, when = text.partition("@")
         if not sep or not robot:
             raise ValueError(f"{flag} {text!r}: expected ROBOT@SECONDS or ROBOT@start")
+        resume_after = None
+        if hang and "+" in when:
+            when, _, wait = when.partition("+")
+            try:
+                resume_after = float(wait)
+            except ValueError:
+                raise ValueError(f"{flag} {text!r}: {wait!r} is not a number of seconds") from None
+            if not (resume_after > 0 and math.isfinite(resume_after)):
+                raise ValueError(f"{flag} {text!r}: the time before resuming must be > 0 s")
         if when == "start":
-            return cls(robot, None, hang)
+            return cls(robot, None, hang, resume_after)
         try:
             at = float(when)
         except ValueError:
             raise ValueError(f"{flag} {text!r}: {when!r} is not a number of seconds") from None
         if not (at >= 0 and math.isfinite(at)):
             raise ValueError(f"{flag} {text!r}: the time must be >= 0 s")
-        return cls(robot, at, hang)
+        return cls(robot, at, hang, resume_after)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -891,6 +903,8 @@ def _supervise(
     auctioneer = supervisor.children["auctioneer"]
     restartable = {"hub": ""} if restartable is None else restartable
     pending = list(kills)
+    resumes: list[tuple[float, str]] = []
+    """(monotonic time, robot) of the hung robots to resume."""
     reported_lost: set[str] = set()
     reported_reawards = 0
     exited: set[str] = set()
@@ -923,6 +937,14 @@ def _supervise(
                     how = "kill -STOP (hung)" if kill.hang else "kill -9"
                     pid = supervisor.children[robot].pid
                     on_event(f"{how} {robot} (pid {pid}) at {when}")
+                    if kill.resume_after is not None:
+                        resumes.append((time.monotonic() + kill.resume_after, robot))
+        for resume_at, robot_id in list(resumes):
+            if time.monotonic() >= resume_at:
+                resumes.remove((resume_at, robot_id))
+                supervisor.children[robot_id].signal(signal.SIGCONT)
+                when = "" if now is None else f" at t={now:.2f} s"
+                on_event(f"kill -CONT {robot_id} (resumed){when}")
         for robot, wall in watch.lost.items():
             if robot not in reported_lost and watch.clock is not None and auctioneer.running():
                 reported_lost.add(robot)

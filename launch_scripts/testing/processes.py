@@ -111,6 +111,15 @@ class Proc:
         self._log.close()
 
 
+def free_tcp_port() -> int:
+    """A TCP port free on loopback right now (for a hub that must come back on the same one)."""
+    import socket
+
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return int(probe.getsockname()[1])
+
+
 def start_hub(directory: Path, start: Any, timeout: float = 20.0) -> str:
     """Start ``meetmarket hub --insecure`` on ``directory/hub.sock`` with ``start(name, argv)``;
     its endpoint.  Insecure on purpose: a raw client has no credentials, and a private unix socket
