@@ -31,6 +31,7 @@ def measure(
     robots: int, tasks: int, seed: int, node_limit: int, coalition: bool = True
 ) -> dict[str, float | bool | str]:
     """One instance: the market's makespans (both clearings) and the exact optimum's."""
+    from auctioneer.lifecycle import TaskState
     from launch_scripts.drive.sim import simulate
     from launch_scripts.evaluation.offline import exhaustive_optimum
     from launch_scripts.scenario.generate import generate_scenario
@@ -39,10 +40,10 @@ def measure(
     row: dict[str, float | bool | str] = {"team_task": scenario.tasks[-1].kind}
     for clearing in ("sequential", "combinatorial"):
         result = simulate(scenario.with_market(objective="makespan", clearing=clearing))
-        done = [t for t in result.results["tasks"] if t["status"] == "done"]
+        done = [t for t in result.document.tasks if t.status is TaskState.DONE]
         row[f"{clearing}_all_done"] = len(done) == len(scenario.tasks)
-        row[clearing] = max((t["finish_time"] for t in done), default=0.0)
-        team = next(t["team"] for t in result.results["tasks"] if t["id"] == scenario.tasks[-1].id)
+        row[clearing] = max((t.finish_time or 0.0 for t in done), default=0.0)
+        team = next(t.team for t in result.document.tasks if t.id == scenario.tasks[-1].id)
         row[f"{clearing}_team_size"] = float(len(team))
     clock = time.perf_counter()
     plan = exhaustive_optimum(scenario, "makespan", node_limit=node_limit)

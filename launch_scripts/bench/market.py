@@ -111,30 +111,26 @@ def make_scenario(size: Size, seed: int, **market: Any) -> Any:
     )
 
 
-def _count_trades(results: dict[str, Any]) -> int:
-    trades = results.get("trades", 0)
-    return len(trades) if isinstance(trades, list | tuple | dict) else int(trades)
-
-
 def run_market(size: Size, seed: int, objective: str, team_bids: bool) -> MarketRun:
     """Simulate the market on the instance (wall and CPU time cover ``simulate`` only)."""
+    from auctioneer.lifecycle import TaskState
     from launch_scripts.drive.sim import simulate
 
     scenario = make_scenario(size, seed, objective=objective, team_bids=team_bids)
     clock, cpu = time.perf_counter(), time.process_time()
     outcome = simulate(scenario)
     wall, cpu = time.perf_counter() - clock, time.process_time() - cpu
-    results = outcome.results
-    done = sum(1 for t in results["tasks"] if t["status"] == "done")
+    results = outcome.document
+    done = sum(1 for t in results.tasks if t.status is TaskState.DONE)
     return MarketRun(
-        makespan=float(results["makespan"]),
-        total_time=float(results["total_time"]),
+        makespan=results.makespan,
+        total_time=results.total_time,
         wall=wall,
         cpu=cpu,
         messages=outcome.stats.messages,
-        trades=_count_trades(results),
+        trades=len(results.trades),
         done=done,
-        tasks=len(results["tasks"]),
+        tasks=len(results.tasks),
     )
 
 

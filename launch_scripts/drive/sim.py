@@ -24,10 +24,11 @@ import heapq
 import json
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from auctioneer.results import results_document
+from auctioneer.results import Results, results_document
 from launch_scripts.drive.build import build_machines
 from launch_scripts.drive.kernel import (
     MESSAGE,
@@ -50,6 +51,7 @@ from protocol.actions import (
     TimerFired,
 )
 from protocol.authority import Gate, Refusal, limits_for
+from protocol.json_types import JsonObject
 from protocol.keys import key_for_send
 from protocol.messages import AUCTIONEER_ID, Message
 
@@ -365,11 +367,16 @@ def _jsonable(value: Any) -> Any:
 class SimResult:
     """The outcome of :func:`simulate`: the results JSON (docs/CONTRACTS.md) and the event log."""
 
-    results: dict[str, Any]
+    results: JsonObject
     log: tuple[str, ...]
     finished: bool
     end_time: float
     stats: Stats
+
+    @cached_property
+    def document(self) -> Results:
+        """``results`` as the typed :class:`~auctioneer.results.Results` model."""
+        return Results.model_validate(self.results)
 
     @property
     def log_text(self) -> str:

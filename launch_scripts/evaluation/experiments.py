@@ -184,6 +184,7 @@ def run_instance(
     methods: Iterable[str] = METHODS,
 ) -> list[Run]:
     """Every method of ``methods`` on the scenario generated for ``seed``, per objective."""
+    from auctioneer.lifecycle import TaskState
     from launch_scripts.drive.sim import simulate
     from launch_scripts.evaluation.offline import TaskTimer, exhaustive_optimum, greedy_nearest
     from launch_scripts.scenario.generate import generate_scenario
@@ -226,9 +227,9 @@ def run_instance(
             def market_run(
                 market: dict[str, Any] = market, objective: str = objective
             ) -> tuple[float, float, int, bool]:
-                result = simulate(scenario.with_market(objective=objective, **market)).results
-                done = sum(1 for t in result["tasks"] if t["status"] == "done")
-                return result["makespan"], result["total_time"], done, True
+                result = simulate(scenario.with_market(objective=objective, **market)).document
+                done = sum(1 for t in result.tasks if t.status is TaskState.DONE)
+                return result.makespan, result.total_time, done, True
 
             record(objective, method, market_run)
         if "greedy" in wanted:

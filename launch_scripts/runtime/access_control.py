@@ -22,9 +22,10 @@ The key expressions come from :mod:`protocol.keys`, so the rules follow the key 
 from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
-from typing import Any, Literal
+from typing import Literal
 
 from protocol import keys
+from protocol.json_types import JsonObject
 from protocol.messages import AUCTIONEER_ID
 
 Flow = Literal["ingress", "egress"]
@@ -33,7 +34,7 @@ WATCH_TOKENS = ("declare_liveliness_subscriber", "liveliness_query")
 DECLARATIONS = ("declare_subscriber", "declare_queryable")
 
 
-def _rule(rule_id: str, flow: Flow, messages: Sequence[str], key_exprs: Sequence[str]) -> dict[str, Any]:
+def _rule(rule_id: str, flow: Flow, messages: Sequence[str], key_exprs: Sequence[str]) -> JsonObject:
     return {
         "id": rule_id,
         "permission": "allow",
@@ -43,7 +44,7 @@ def _rule(rule_id: str, flow: Flow, messages: Sequence[str], key_exprs: Sequence
     }
 
 
-def robot_rules(swarm: str, robot: str) -> list[dict[str, Any]]:
+def robot_rules(swarm: str, robot: str) -> list[JsonObject]:
     """What robot ``robot`` may send (ingress) and receive (egress)."""
     everything = keys.swarm_pattern(swarm)
     tokens = [keys.alive_pattern(swarm), keys.auctioneer_alive_key(swarm)]
@@ -72,7 +73,7 @@ def robot_rules(swarm: str, robot: str) -> list[dict[str, Any]]:
     ]
 
 
-def auctioneer_rules(swarm: str) -> list[dict[str, Any]]:
+def auctioneer_rules(swarm: str) -> list[JsonObject]:
     """What the auctioneer may send (ingress) and receive (egress)."""
     a = AUCTIONEER_ID
     hears = [keys.bid_pattern(swarm), keys.auctioneer_inbox_pattern(swarm)]
@@ -90,7 +91,7 @@ def auctioneer_rules(swarm: str) -> list[dict[str, Any]]:
     ]
 
 
-def observer_rules(swarm: str, observer: str) -> list[dict[str, Any]]:
+def observer_rules(swarm: str, observer: str) -> list[JsonObject]:
     """A read-only identity (the ``meetmarket run`` launcher): hears everything, says nothing."""
     everything = keys.swarm_pattern(swarm)
     return [
@@ -101,10 +102,10 @@ def observer_rules(swarm: str, observer: str) -> list[dict[str, Any]]:
     ]
 
 
-def access_control(swarm: str, robots: Iterable[str], observers: Iterable[str] = ()) -> dict[str, Any]:
+def access_control(swarm: str, robots: Iterable[str], observers: Iterable[str] = ()) -> JsonObject:
     """The hub's ``access_control`` config: the auctioneer, ``robots`` and read-only ``observers``
     (deny by default; subjects by certificate common name)."""
-    groups: list[tuple[str, list[dict[str, Any]]]] = [(AUCTIONEER_ID, auctioneer_rules(swarm))]
+    groups: list[tuple[str, list[JsonObject]]] = [(AUCTIONEER_ID, auctioneer_rules(swarm))]
     groups += [(keys.check_id("robot", r), robot_rules(swarm, r)) for r in robots]
     groups += [(keys.check_id("observer", o), observer_rules(swarm, o)) for o in observers]
     ids = [identity for identity, _ in groups]

@@ -27,10 +27,11 @@ import os
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 from launch_scripts.runtime.access_control import access_control
 from launch_scripts.runtime.zenoh_config import DEFAULT_CONNECT_TIMEOUT, DEFAULT_KEEP_ALIVE, DEFAULT_LEASE_MS
+from protocol.json_types import JsonObject, JsonValue
 from protocol.keys import check_id
 from protocol.messages import AUCTIONEER_ID
 
@@ -165,8 +166,8 @@ def write_secret(path: Path, data: bytes) -> None:
         out.write(data)
 
 
-def _tls(key_dir: Path, identity: str, *, listen: bool) -> dict[str, Any]:
-    tls: dict[str, Any] = {
+def _tls(key_dir: Path, identity: str, *, listen: bool) -> JsonObject:
+    tls: JsonObject = {
         "root_ca_certificate": str(key_dir / CA_FILE),
         "enable_mtls": True,
         "connect_certificate": str(key_dir / f"{identity}.pem"),
@@ -185,12 +186,12 @@ def session_config(
     identity: str,
     hub_endpoint: str,
     *,
-    acl: Mapping[str, Any] | None = None,
+    acl: Mapping[str, JsonValue] | None = None,
     lease_ms: int = DEFAULT_LEASE_MS,
-) -> dict[str, Any]:
+) -> JsonObject:
     """The zenoh config (a dict) that opens a session as ``identity`` (see the module docstring)."""
     is_hub = identity == HUB_ID
-    config: dict[str, Any] = {
+    config: JsonObject = {
         "mode": "router" if is_hub else "client",
         "scouting": {"multicast": {"enabled": False}, "delay": 0},
         "transport": {

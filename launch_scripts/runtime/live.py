@@ -36,10 +36,10 @@ import threading
 import time
 import traceback
 from collections import Counter, deque
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from contextlib import ExitStack
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, TextIO
 
 import zenoh
 
@@ -60,7 +60,8 @@ from protocol.actions import (
 )
 from protocol.authority import Gate, Refusal, id_prefix
 from protocol.clock import decode_clock, encode_clock
-from protocol.messages import AUCTIONEER_ID
+from protocol.json_types import JsonObject
+from protocol.messages import AUCTIONEER_ID, Message
 
 LOGGER_NAME = "meetmarket.live"
 POLL_INTERVAL = 0.1
@@ -134,7 +135,7 @@ class JsonLineFormatter(logging.Formatter):
         return json.dumps(line, default=str)
 
 
-def configure_logging(node: str, level: str = "info", stream: Any = None) -> logging.Logger:
+def configure_logging(node: str, level: str = "info", stream: TextIO | None = None) -> logging.Logger:
     """The process's JSON-lines logger (to stderr unless ``stream`` is given)."""
     logger = logging.getLogger(LOGGER_NAME)
     logger.handlers.clear()
@@ -161,12 +162,14 @@ def log_event(
     logger: logging.Logger,
     level: str,
     event: str,
-    detail: dict[str, Any] | None = None,
-    **more: Any,
+    detail: Mapping[str, object] | None = None,
+    /,
+    **more: object,
 ) -> None:
-    """One JSON log line; ``detail`` keys that clash with the line's own get a ``detail_``
-    prefix (a state machine's ``Log.detail`` may well contain ``"event"``)."""
-    fields: dict[str, Any] = {"event": event}
+    """One JSON log line (a value JSON cannot hold is logged as its ``str``); ``detail`` keys
+    that clash with the line's own get a ``detail_`` prefix (a state machine's ``Log.detail`` may
+    well contain ``"event"``)."""
+    fields: dict[str, object] = {"event": event}
     for key, value in itertools.chain((detail or {}).items(), more.items()):
         fields[f"detail_{key}" if key in _RESERVED_FIELDS and key in fields else key] = value
     logger.log(_LEVELS.get(level, logging.INFO), event, extra={"fields": fields})
@@ -184,7 +187,7 @@ class _Inbound:
     local: LocalEvent | None = None
 
 
-Decoder = Callable[[bytes], Any]
+Decoder = Callable[[bytes], Message]
 KeyForSend = Callable[[str, Send], str]
 
 
@@ -200,7 +203,7 @@ class DriverStats:
     handler_errors: int = 0
     timers_fired: int = 0
 
-    def as_dict(self) -> dict[str, Any]:
+    def as_dict(self) -> JsonObject:
         return {
             "received": dict(self.received),
             "sent": dict(self.sent),
@@ -239,9 +242,9 @@ class LiveDriver:
         finished: Callable[[], bool] = lambda: False,
         key_for_send: KeyForSend = keys.key_for_send,
         decode: Decoder = codec.decode,
-        encode: Callable[[Any], bytes] = codec.encode,
+        encode: Callable[[Message], bytes] = codec.encode,
         decode_errors: tuple[type[BaseException], ...] = (codec.ProtocolError,),
-        key_check: Callable[[str, Any], str | None] | None = None,
+        key_check: Callable[[str, Message], str | None] | None = None,
         alive_senders_only: bool = False,
         wall: Callable[[], float] = time.time,
         gate: Gate | None = None,
@@ -553,10 +556,10 @@ class LiveDriver:
         log_event(self.logger, action.level, action.event, fields)
 
 
-def bid_on_own_key(swarm: str) -> Callable[[str, Any], str | None]:
+def bid_on_own_key(swarm: str) -> Callable[[str, Message], str | None]:
     """A ``key_check``: a bid must arrive on its sender's bid key of its auction."""
 
-    def check(key: str, message: Any) -> str | None:
+    def check(key: str, message: Message) -> str | None:
         if message.kind != "bid":
             return None
         try:
@@ -647,7 +650,7 @@ class NodeReport:
 
     exit_code: int
     reason: str
-    stats: dict[str, Any]
+    stats: JsonObject
 
 
 def run_robot_node(
@@ -902,5 +905,5 @@ def run_auctioneer_node(
         return NodeReport(exit_code=code, reason=reason, stats=driver.stats.as_dict())
 
 
-def summary_fields(driver: LiveDriver) -> dict[str, Any]:
+def summary_fields(driver: LiveDriver) -> JsonObject:
     return {"stats": driver.stats.as_dict(), "pending_timers": len(driver.timers)}

@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import logging
 import time
-from collections.abc import Callable
-from typing import TYPE_CHECKING, Any
+from collections.abc import Callable, Mapping
+from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
     import zenoh
@@ -45,7 +45,7 @@ class SilenceHint:
         self,
         logger: logging.Logger,
         event: str,
-        detail: Callable[[], dict[str, Any] | None],
+        detail: Callable[[], Mapping[str, object] | None],
         *,
         after: float = HINT_AFTER,
         every: float = HINT_EVERY,
@@ -75,10 +75,10 @@ class SilenceHint:
 
 def no_clock_detail(
     session: zenoh.Session, swarm: str, auctioneer_seen: Callable[[], bool], waited: Callable[[], float]
-) -> Callable[[], dict[str, Any]]:
+) -> Callable[[], Mapping[str, object]]:
     """What a robot still waiting for the market clock should tell its user."""
 
-    def detail() -> dict[str, Any]:
+    def detail() -> Mapping[str, object]:
         links = zenoh_links(session)
         if auctioneer_seen():
             hint = (
@@ -100,10 +100,10 @@ def robots_missing_detail(
     missing: Callable[[], list[str]],
     waited: Callable[[], float],
     wait_robots: float,
-) -> Callable[[], dict[str, Any] | None]:
+) -> Callable[[], Mapping[str, object] | None]:
     """What an auctioneer still waiting for robots should tell its user (``None``: none missing)."""
 
-    def detail() -> dict[str, Any] | None:
+    def detail() -> Mapping[str, object] | None:
         robots = missing()
         if not robots:
             return None

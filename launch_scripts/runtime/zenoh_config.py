@@ -33,6 +33,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from protocol.json_types import JsonObject
+
 if TYPE_CHECKING:
     import zenoh
 
@@ -73,7 +75,7 @@ class ZenohSettings:
     multicast_scouting: bool = False
     lease_ms: int = DEFAULT_LEASE_MS
     connect_timeout: float = DEFAULT_CONNECT_TIMEOUT
-    extra: dict[str, Any] = field(default_factory=dict)
+    extra: JsonObject = field(default_factory=dict)
     """More ``key: value`` pairs inserted last (values are JSON-able Python objects)."""
 
 
@@ -247,7 +249,7 @@ def add_zenoh_arguments(
     )
 
 
-def settings_from_args(args: argparse.Namespace, **overrides: Any) -> ZenohSettings:
+def settings_from_args(args: argparse.Namespace) -> ZenohSettings:
     """The :class:`ZenohSettings` described by flags added with :func:`add_zenoh_arguments`."""
     connect = tuple(args.connect) if args.connect else ()
     if not connect and args.zenoh_config is None:
@@ -261,22 +263,20 @@ def settings_from_args(args: argparse.Namespace, **overrides: Any) -> ZenohSetti
         listen = tuple(getattr(args, "_zenoh_default_listen", ())) or None
     if args.lease_ms <= 0:
         raise ZenohConfigError(f"--lease-ms must be a positive number of ms, got {args.lease_ms}")
-    values: dict[str, Any] = {
-        "mode": args.mode,
-        "default_mode": default_mode,
-        "connect": connect,
-        "listen": listen,
-        "config_file": args.zenoh_config,
-        "multicast_scouting": bool(args.multicast_scouting),
-        "lease_ms": int(args.lease_ms),
-    }
-    values.update(overrides)
-    return ZenohSettings(**values)
+    return ZenohSettings(
+        mode=args.mode,
+        default_mode=default_mode,
+        connect=connect,
+        listen=listen,
+        config_file=args.zenoh_config,
+        multicast_scouting=bool(args.multicast_scouting),
+        lease_ms=int(args.lease_ms),
+    )
 
 
-def config_from_args(args: argparse.Namespace, **overrides: Any) -> zenoh.Config:
+def config_from_args(args: argparse.Namespace) -> zenoh.Config:
     """The ``zenoh.Config`` described by the shared flags (see :func:`add_zenoh_arguments`)."""
-    return build_config(settings_from_args(args, **overrides))
+    return build_config(settings_from_args(args))
 
 
 def settings_to_argv(settings: ZenohSettings) -> list[str]:
