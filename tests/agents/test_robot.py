@@ -413,6 +413,25 @@ def test_cancelling_a_pair_task_releases_the_partner() -> None:
     assert "r1" not in bus.robots["r2"].peers
 
 
+def test_a_robot_told_it_was_lost_gives_up_all_its_work_and_never_reports_it_done() -> None:
+    bus = make_bus("r1")
+    two_visits(bus)
+    bus.run_until(3.2)  # on its way to v1 since 0.2: 3 m done; v2 not started
+    bus._perform("r1", bus.robots["r1"].handle(PeerLost(robot="r1"), bus.now))
+    assert bus.robots["r1"].schedule.legs == [] and not bus.timers_of("r1")
+    (v1,) = [p for p in progress(bus, "v1", "r1") if p.status == "failed"]
+    assert v1.time == pytest.approx(3.2) and v1.route[-1] == pytest.approx((3.2, 2.0, 10.0))
+    (v2,) = progress(bus, "v2", "r1")
+    assert v2.status == "failed" and v2.route == ()
+    assert "lost" in v1.reason and "lost" in v2.reason
+    state = bus.received("robot_state", robot="r1")[-1]
+    assert state.position == pytest.approx((2.0, 10.0)) and state.ready_at == pytest.approx(3.2)
+    bus.run_until(100.0)
+    assert all(p.status != "done" for p in progress(bus, "v1", "r1") + progress(bus, "v2", "r1"))
+    cancel(bus, "v2")  # the auctioneer's cancel of the re-auctioned work finds nothing to drop
+    assert not [p for p in progress(bus, "v2", "r1") if p.status != "failed"]
+
+
 # --------------------------------------------------------------------------- odds and ends
 
 
