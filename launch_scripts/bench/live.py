@@ -30,8 +30,9 @@ the application's checks).  ``--compare-insecure`` runs each robot count twice i
 and without credentials (``--insecure``: plain unix socket, no access control; the application's
 checks still run), and prints the cost of authentication as the ratio of the two.
 
-``--hub-restart`` runs each robot count twice more in a row, neither with robot kills: a clean
-run, and one whose hub gets ``kill -9`` once a third of the tasks are awarded (``meetmarket
+``--hub-restart`` instead runs each robot count twice in a row, neither with robot kills, the
+tasks released one every two bid windows (so awards go on all run long): a clean run, and one
+whose hub gets ``kill -9`` once a third of the tasks are awarded (``meetmarket
 run`` restarts it on the same address with the same credentials; every client reconnects by
 itself).  It prints, from the hub's kill to its restart by the launcher and from the restart
 to the first award after it (the run resumed), and the restarted run's throughput (tasks
@@ -84,8 +85,11 @@ ack_timeout = 2.0
 """
 
 
-def bench_scenario(robots: int, tasks: int, window: float, seed: int, folder: Path) -> Path:
-    """A generated scenario file: ``robots`` robots, ``tasks`` visits at free seeded spots."""
+def bench_scenario(
+    robots: int, tasks: int, window: float, seed: int, folder: Path, release_every: float = 0.0
+) -> Path:
+    """A generated scenario file: ``robots`` robots, ``tasks`` visits at free seeded spots, the
+    ``i``-th released at ``i * release_every`` market seconds."""
     from launch_scripts.scenario.robot_count import scenario_with_robot_count
     from launch_scripts.scenario.schema import load_scenario, scenario_from_dict
 
@@ -102,6 +106,8 @@ def bench_scenario(robots: int, tasks: int, window: float, seed: int, folder: Pa
     text = scenario.to_toml()
     for i, (x, y) in enumerate(spots, 1):
         text += f'\n[[tasks]]\nid = "v{i}"\nkind = "visit"\nlocation = [{x}, {y}]\n'
+        if release_every > 0:
+            text += f"release_at = {round((i - 1) * release_every, 3)}\n"
     path = folder / f"bench-{robots}.toml"
     path.write_text(text)
     import tomllib
@@ -183,14 +189,15 @@ def run_one(
     insecure: bool = False,
     kill_robots: bool = True,
     kill_hub_after: float | None = None,
+    release_every: float = 0.0,
 ) -> Row:
     """One run; ``kill_hub_after`` (a fraction of the tasks): ``kill -9`` the hub once that many
-    tasks were awarded."""
+    tasks were awarded; ``release_every`` (market s) spreads the tasks' releases."""
     from launch_scripts.swarm.launcher import Kill, SwarmOptions, percentile, run_swarm
 
     with tempfile.TemporaryDirectory(prefix="mmb-") as tmp:
         folder = Path(tmp)
-        path = bench_scenario(robots, tasks, window, seed, folder)
+        path = bench_scenario(robots, tasks, window, seed, folder, release_every)
         memory = MemorySampler()
         started = time.time()
         clock_seen: list[float] = []
@@ -430,7 +437,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--hub-restart",
         action="store_true",
-        help="also run every robot count clean and with the hub killed and restarted mid-run "
+        help="instead, run every robot count clean and with the hub killed and restarted mid-run "
         "(no robot kills in either), and print the restart's cost as ratios",
     )
     parser.add_argument(
@@ -444,6 +451,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.compare_insecure:
         runs = [(n, "zygote", insecure) for n in args.robots for insecure in (True, False)]
     runs += [(n, "spawn", False) for n in args.baseline_spawn]
+    if args.hub_restart:
+        runs = []  # its own pair of runs per robot count instead
     for n, processes, insecure in runs:
         tasks = max(1, round(n * args.tasks_per_robot))
         how = "without credentials" if insecure else "with credentials"
@@ -472,6 +481,9 @@ def main(argv: list[str] | None = None) -> int:
                         args.keep_logs,
                         kill_robots=False,
                         kill_hub_after=kill_hub,
+                        # one task every two rounds: awards go on all run long, so there is
+                        # one to wait for after the restart
+                        release_every=2 * args.window * args.time_scale,
                     )
                 )
             pairs.append((pair[0], pair[1]))
@@ -483,24 +495,45 @@ HUB_KILL_AFTER = 1 / 3
 """The hub is killed once this fraction of the tasks was awarded."""
 
 
+HUB_RESTART_COLUMNS = (
+    "robots",
+    "hub kill->restart ms",
+    "restart->first award ms",
+    "clean tasks/s",
+    "restarted tasks/s",
+    "throughput ratio",
+    "clean wall s",
+    "restarted wall s",
+    "wall ratio",
+    "done (clean, restarted)",
+)
+
+
 def print_hub_restart(pairs: list[tuple[Row, Row]]) -> None:
     """The hub restart's cost per robot count: its delays, and the run against a clean one."""
-    print()
-    print(
-        "| robots | hub kill->restart ms | restart->first award ms | clean tasks/s | restarted tasks/s "
-        "| throughput ratio | clean wall s | restarted wall s | wall ratio | done (clean, restarted) |"
-    )
-    print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+    from launch_scripts.bench.tables import markdown_table
+
+    rows = []
     for clean, hit in pairs:
         rate = None
         if clean.tasks_per_s and hit.tasks_per_s is not None:
             rate = hit.tasks_per_s / clean.tasks_per_s
-        print(
-            f"| {clean.robots} | {_fmt(hit.hub_kill_to_restart_ms)} | {_fmt(hit.hub_restart_to_award_ms)} "
-            f"| {_fmt(clean.tasks_per_s, 2)} | {_fmt(hit.tasks_per_s, 2)} | {_fmt(rate, 3)} "
-            f"| {_fmt(clean.wall_s, 1)} | {_fmt(hit.wall_s, 1)} | {_fmt(hit.wall_s / clean.wall_s, 3)} "
-            f"| {clean.done}/{clean.tasks}, {hit.done}/{hit.tasks} |"
+        rows.append(
+            [
+                str(clean.robots),
+                _fmt(hit.hub_kill_to_restart_ms),
+                _fmt(hit.hub_restart_to_award_ms),
+                _fmt(clean.tasks_per_s, 2),
+                _fmt(hit.tasks_per_s, 2),
+                _fmt(rate, 3),
+                _fmt(clean.wall_s, 1),
+                _fmt(hit.wall_s, 1),
+                _fmt(hit.wall_s / clean.wall_s, 3),
+                f"{clean.done}/{clean.tasks}, {hit.done}/{hit.tasks}",
+            ]
         )
+    print()
+    print(markdown_table(HUB_RESTART_COLUMNS, rows))
     sys.stdout.flush()
 
 

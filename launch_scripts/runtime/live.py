@@ -274,7 +274,8 @@ class LiveDriver:
         self._hold = hold
         self._stall_after = stall_after
         self._link = link
-        self._beat: float | None = None
+        self._beat: tuple[float, float] | None = None
+        """(wall, worker thread CPU) seconds at the worker's last check."""
         self.node_id = node_id
         self.swarm = swarm
         self._publish = publish
@@ -428,32 +429,34 @@ class LiveDriver:
     def check_stall(self) -> None:
         """Notice that this process did not run for ``stall_after`` seconds (see the class
         docstring); called by the worker before it handles anything due."""
-        now = self._wall()
-        before, self._beat = self._beat, now
+        now, cpu = self._wall(), time.thread_time()
+        before, self._beat = self._beat, (now, cpu)
         if self._stall_after is None or self._link is None or before is None:
             return
-        if now - before <= self._stall_after:
+        # Off-CPU time only: a long computation in the worker is not a stall.
+        if (now - before[0]) - (cpu - before[1]) <= self._stall_after:
             return
+        before_wall = before[0]
         # The hub noticed our silence when our lease expired; we notice its closing the link as
         # soon as zenoh's threads run again.  Wait a moment for it before acting on late timers.
         deadline = time.monotonic() + STALL_CONFIRM
-        while not self._link.lost_since(before) and time.monotonic() < deadline:
+        while not self._link.lost_since(before_wall) and time.monotonic() < deadline:
             time.sleep(0.01)
-        dropped = self._link.lost_since(before)
+        dropped = self._link.lost_since(before_wall)
         assert self.clock is not None
-        stopped_at = max(self._last_now, self.clock.market_time(before))
+        stopped_at = max(self._last_now, self.clock.market_time(before_wall))
         log_event(
             self.logger,
             "warning",
             "stalled",
-            seconds=round(now - before, 3),
+            seconds=round(now - before_wall, 3),
             dropped_by_hub=dropped,
             market_time=round(stopped_at, 4),
         )
         if dropped:
             self._last_now = stopped_at
             self._dispatch(PeerLost(robot=self.node_id), stopped_at)
-        self._beat = self._wall()
+        self._beat = (self._wall(), time.thread_time())
 
     def _handle_inbound(self, item: _Inbound) -> None:
         now = self._now_for_message()
