@@ -36,7 +36,8 @@ whose hub gets ``kill -9`` once a third of the tasks are awarded (``meetmarket
 run`` restarts it on the same address with the same credentials; every client reconnects by
 itself).  It prints, from the hub's kill to its restart by the launcher and from the restart
 to the first award after it (the run resumed), and the restarted run's throughput (tasks
-awarded per second, first call to last award) and wall time over the clean run's.
+awarded per second, first call to last award), wall time and makespan (market s to the last
+task done) over the clean run's.
 
 Goals: median latency <= window + 20 ms at 20 robots; 50 robot processes at <= 60 MB
 RSS each.  Nothing here asserts; it measures and prints.
@@ -171,6 +172,8 @@ class Row:
     done: int
     late_bids: int
     security: str = "mTLS+ACL"
+    makespan: float | None = None
+    """Market seconds to the last task done (the results' ``makespan``)."""
     hub_killed: bool = False
     hub_kill_to_restart_ms: float | None = None
     """From the hub's ``kill -9`` to the launcher's restart of it."""
@@ -305,6 +308,7 @@ def run_one(
             done=statuses.count("done"),
             late_bids=sum(n for r, n in results.get("refusals", {}).items() if "late" in r),
             security="insecure" if insecure else "mTLS+ACL",
+            makespan=results.get("makespan"),
             hub_killed=bool(hub_kill),
             hub_kill_to_restart_ms=_delay_ms(hub_kill[0], hub_restart[0])
             if hub_kill and hub_restart
@@ -505,6 +509,9 @@ HUB_RESTART_COLUMNS = (
     "clean wall s",
     "restarted wall s",
     "wall ratio",
+    "clean makespan s",
+    "restarted makespan s",
+    "makespan ratio",
     "done (clean, restarted)",
 )
 
@@ -529,6 +536,11 @@ def print_hub_restart(pairs: list[tuple[Row, Row]]) -> None:
                 _fmt(clean.wall_s, 1),
                 _fmt(hit.wall_s, 1),
                 _fmt(hit.wall_s / clean.wall_s, 3),
+                _fmt(clean.makespan, 1),
+                _fmt(hit.makespan, 1),
+                _fmt(
+                    None if not clean.makespan or hit.makespan is None else hit.makespan / clean.makespan, 3
+                ),
                 f"{clean.done}/{clean.tasks}, {hit.done}/{hit.tasks}",
             ]
         )
