@@ -747,7 +747,9 @@ class HubWatch:
             self._lost_logged = False
             back, lost = self.link.restored_at, self.link.lost_at
             away = None if back is None or lost is None else round(back - lost, 3)
-            log_event(self.logger, "info", "hub_back", away_s=away, outbox=self.outbox.stats.as_dict())
+            # What the outbox held and sent again is in the final line (``outbox``): it flushes
+            # only once the receivers are back too.
+            log_event(self.logger, "info", "hub_back", away_s=away)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
