@@ -113,9 +113,12 @@ class Results(MarketResults):
     scenario: str
     seed: int
     live: dict[str, Any] | None = None
+    delivery: dict[str, Any] | None = None
+    """With fault injection: the faults injected and receipted delivery's counters."""
 
     def to_json(self) -> dict[str, Any]:
-        return self.model_dump(mode="json", by_alias=True, exclude={"live"} if self.live is None else None)
+        absent = {name for name in ("live", "delivery") if getattr(self, name) is None}
+        return self.model_dump(mode="json", by_alias=True, exclude=absent or None)
 
 
 class ResultsError(ValueError):
@@ -128,13 +131,17 @@ def results_document(
     scenario: str,
     seed: int,
     live: Mapping[str, Any] | None = None,
+    delivery: Mapping[str, Any] | None = None,
 ) -> Results:
     """The document a driver writes: ``market`` (the auctioneer's results) with the scenario's
-    name and seed, and the live section of a live run."""
+    name and seed, the live section of a live run and, with fault injection, the delivery
+    section."""
     fields = market.model_dump(by_alias=True) if isinstance(market, MarketResults) else dict(market)
     extra: dict[str, Any] = {"scenario": scenario, "seed": seed}
     if live is not None:
         extra["live"] = dict(live)
+    if delivery is not None:
+        extra["delivery"] = dict(delivery)
     return Results.model_validate({**fields, **extra})
 
 

@@ -87,6 +87,10 @@ class Rejected:
     reason: str
     code: str = "malformed_frame"
     count: int = 1
+    msg_id: str = ""
+    """For a ``duplicate`` (a second copy of a frame already handled): its message id and kind,
+    so receipted delivery can confirm it again (:mod:`launch_scripts.drive.reliable`)."""
+    kind: str = ""
 
 
 LocalEvent = TimerFired | PeerJoined | PeerLost | Rejected

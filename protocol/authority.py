@@ -26,29 +26,35 @@ simulator.  In order, cheapest first, a frame is refused when:
    states only its own state (``speaks_for_other``);
 7. it is over a bound: more tasks in a call for bids than :attr:`Limits.max_tasks_per_call`
    (``too_many_tasks``);
-8. it was seen before or is not fresh (``replayed``, ``stale``, ``bad_msg_id``, see below).
+8. it was seen before or is not fresh (``duplicate``, ``replayed``, ``stale``, ``bad_msg_id``,
+   see below).
 
-Message ids.  ``msg_id`` is ``[i<incarnation>.]m<seq>``: ``seq`` counts the sender's messages
-from 1, ``incarnation`` (ms, Unix time) names the sender's process life.  The gate keeps, per
-sender, its newest incarnation and a window of the last :attr:`Limits.replay_window` sequence
-numbers: a repeated ``seq`` is ``replayed``, one below the window or from an older incarnation is
-``stale`` (a restarted sender starts a newer incarnation).  Live drivers also call
-:meth:`Gate.require_fresh` with the market clock's epoch: a frame whose incarnation began before
-this run's epoch (less :attr:`Limits.clock_skew`), or in the future, is ``stale`` -- recorded
-frames of an earlier run are refused.  The simulator's senders use incarnation 0.
+Message ids.  ``msg_id`` is ``[i<incarnation>.]m<seq>`` (a receipt's ``[i<incarnation>.]r<seq>``,
+a sequence of its own): ``seq`` counts the sender's messages from 1, ``incarnation`` (ms, Unix
+time) names the sender's process life.  The gate keeps, per sender, its newest incarnation and a
+window of the last :attr:`Limits.replay_window` sequence numbers with a digest of each frame: a
+repeated ``seq`` whose frame is byte-identical to the first is a ``duplicate`` (the network, or
+the sender's re-sending, delivered it twice: the first copy was admitted, so nothing is lost, and
+:class:`Refusal` names its ``msg_id`` and ``kind`` so the receiver can confirm it again); a
+repeated ``seq`` with other bytes is ``replayed`` (someone reuses an id); one below the window or
+from an older incarnation is ``stale`` (a restarted sender starts a newer incarnation).  Live
+drivers also call :meth:`Gate.require_fresh` with the market clock's epoch: a frame whose
+incarnation began before this run's epoch (less :attr:`Limits.clock_skew`), or in the future, is
+``stale`` -- recorded frames of an earlier run are refused.  The simulator's senders use incarnation 0.
 
 Sans-I/O like the state machines: ``now`` (seconds, for the rate buckets) is given by the driver.
 """
 
 from __future__ import annotations
 
+import hashlib
 import re
 from collections import Counter
 from collections.abc import Iterable
 from dataclasses import dataclass, field, replace
 
 from protocol import keys
-from protocol.actions import BROADCAST
+from protocol.actions import BROADCAST, Rejected
 from protocol.codec import ProtocolError, parse_envelope, validate
 from protocol.messages import AUCTIONEER_ID, Message
 
@@ -71,7 +77,15 @@ ROBOT_KINDS = frozenset(
 )
 """Message kinds only a robot sends, each in its own name (the key names the sender)."""
 
-_MSG_ID = re.compile(r"(?:i(?P<inc>[0-9]{1,16})\.)?m(?P<seq>[0-9]{1,18})")
+ANYONE_KINDS = frozenset({"receipt"})
+"""Message kinds the auctioneer and the robots both send, only on inbox keys (to one peer)."""
+
+_INBOX_CHANNELS = frozenset({"auctioneer_inbox", "robot_inbox"})
+
+_MSG_ID = re.compile(r"(?:i(?P<inc>[0-9]{1,16})\.)?(?P<space>[mr])(?P<seq>[0-9]{1,18})")
+
+DUPLICATE = "duplicate"
+"""The refusal reason of a byte-identical second copy of an admitted frame (not an attack)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -129,6 +143,15 @@ class Refusal:
     sender: str
     """The sender named by the key ("" when the key names none)."""
     key: str
+    msg_id: str = ""
+    """For a :data:`DUPLICATE`: the message id of the frame seen again (and its ``kind``)."""
+    kind: str = ""
+
+    def rejected(self) -> Rejected:
+        """The local event a driver hands its machine for this refusal."""
+        return Rejected(
+            sender_hint=self.sender, reason=self.detail, code=self.reason, msg_id=self.msg_id, kind=self.kind
+        )
 
 
 def message_id(incarnation: int, seq: int) -> str:
@@ -152,7 +175,12 @@ class _Bucket:
 class _Seen:
     incarnation: int
     high: int = 0
-    window: set[int] = field(default_factory=set)
+    window: dict[int, bytes] = field(default_factory=dict)
+    """seq -> digest of the frame admitted with it."""
+
+
+def _digest(data: bytes) -> bytes:
+    return hashlib.blake2b(data, digest_size=16).digest()
 
 
 class Gate:
@@ -183,7 +211,7 @@ class Gate:
         """Every refusal so far, by reason."""
         self.admitted = 0
         self._buckets: dict[str, _Bucket] = {}
-        self._seen: dict[tuple[str, str], _Seen] = {}
+        self._seen: dict[tuple[str, str, str], _Seen] = {}
         self._fresh_from: int | None = None
 
     def require_fresh(self, epoch: float) -> None:
@@ -219,8 +247,11 @@ class Gate:
         refusal = self._check(route, message)
         if refusal is not None:
             return self._refusal(refusal[0], refusal[1], sender, key)
-        unfresh = self._check_fresh(route, message, now)
+        unfresh = self._check_fresh(route, message, data, now)
         if unfresh is not None:
+            if unfresh[0] == DUPLICATE:
+                self.refusals[DUPLICATE] += 1
+                return Refusal(DUPLICATE, unfresh[1], sender, key, msg_id=message.msg_id, kind=message.kind)
             return self._refusal(unfresh[0], unfresh[1], sender, key)
         self.admitted += 1
         return message
@@ -238,6 +269,8 @@ class Gate:
             return "auctioneer_only", f"{sender!r} may not send {kind!r}"
         if kind in ROBOT_KINDS and sender == AUCTIONEER_ID:
             return "robots_only", f"the auctioneer does not send {kind!r}"
+        if kind in ANYONE_KINDS and route.channel not in _INBOX_CHANNELS:
+            return "wrong_channel", f"a {kind!r} goes to one peer's inbox, not on a {route.channel} key"
         if (route.channel == "bid") != (kind == "bid"):
             return "wrong_channel", f"a {kind!r} message on a {route.channel} key"
         if kind == "bid" and getattr(message, "auction_id", None) != route.auction_id:
@@ -255,10 +288,13 @@ class Gate:
             )
         return None
 
-    def _check_fresh(self, route: keys.Route, message: Message, now: float) -> tuple[str, str] | None:
+    def _check_fresh(
+        self, route: keys.Route, message: Message, data: bytes, now: float
+    ) -> tuple[str, str] | None:
         parsed = _MSG_ID.fullmatch(message.msg_id)
-        if parsed is None:
-            return "bad_msg_id", f"msg_id {message.msg_id!r} is not [i<incarnation>.]m<seq>"
+        space = "r" if message.kind in ANYONE_KINDS else "m"
+        if parsed is None or parsed["space"] != space:
+            return "bad_msg_id", f"msg_id {message.msg_id!r} is not [i<incarnation>.]{space}<seq>"
         incarnation, seq = int(parsed["inc"] or 0), int(parsed["seq"])
         if self._fresh_from is not None:
             if incarnation < self._fresh_from:
@@ -267,22 +303,26 @@ class Gate:
                 return "stale", f"incarnation {incarnation} lies in the future"
         # An observer hears one message on two keys (a team reply to the inviter and to the
         # auctioneer): it remembers per (sender, recipient); a receiver has one recipient.
-        slot = (route.sender, route.recipient if self.observer else "")
+        slot = (route.sender, route.recipient if self.observer else "", space)
         seen = self._seen.get(slot)
         if seen is None or incarnation > seen.incarnation:
             seen = self._seen[slot] = _Seen(incarnation)
         elif incarnation < seen.incarnation:
             return "stale", f"incarnation {incarnation} is older than {route.sender!r}'s {seen.incarnation}"
         window = self.limits.replay_window
-        if seq in seen.window:
-            return "replayed", f"{route.sender!r} already sent {message.msg_id!r}"
+        digest = _digest(data)
+        first = seen.window.get(seq)
+        if first is not None:
+            if first == digest:
+                return DUPLICATE, f"a second copy of {route.sender!r}'s {message.msg_id!r}"
+            return "replayed", f"{route.sender!r} already sent {message.msg_id!r}, with other content"
         if seq <= seen.high - window:
             return "stale", f"{message.msg_id!r} is {seen.high - seq} messages behind {route.sender!r}'s last"
-        seen.window.add(seq)
+        seen.window[seq] = digest
         if seq > seen.high:
             seen.high = seq
             if len(seen.window) > 2 * window:
-                seen.window = {s for s in seen.window if s > seen.high - window}
+                seen.window = {s: d for s, d in seen.window.items() if s > seen.high - window}
         return None
 
     def _take_token(self, sender: str, size: int, now: float) -> bool:

@@ -24,8 +24,9 @@ from protocol.tasks.rendezvous import RendezvousTask as RendezvousTask
 from protocol.tasks.visit import VisitTask as VisitTask
 
 PROTOCOL_VERSION = 2
-"""2: standing bids (``CallForBids.repricing``, ``Award.bid_auction``, ``BidsDone``) and trading
-(``TradeCall``, ``TradeQuote``, ``Release``, ``ReleaseAck``).  Version 1 peers are refused."""
+"""2: standing bids (``CallForBids.repricing``, ``Award.bid_auction``, ``BidsDone``), trading
+(``TradeCall``, ``TradeQuote``, ``Release``, ``ReleaseAck``) and receipted delivery
+(``Receipt``).  Version 1 peers are refused."""
 KNOWN_PROTOCOL_VERSIONS: frozenset[int] = frozenset({2})
 
 AUCTIONEER_ID = "auctioneer"
@@ -270,6 +271,20 @@ class ReleaseAck(_Envelope):
     reason: str = Field(default="", max_length=500)
 
 
+MAX_RECEIPT_IDS = 256
+"""Message ids one :class:`Receipt` confirms at most."""
+
+
+class Receipt(_Envelope):
+    """The sender got (and handed to its state machine, or had already) the frames ``msg_ids``
+    of the robot or auctioneer it is addressed to, which stops their re-sending.  Receipts are
+    never receipted: a lost one means the frame comes again, and gets another receipt.  Their
+    own ``msg_id`` is ``[i<incarnation>.]r<seq>``, a sequence of their own."""
+
+    kind: Literal["receipt"] = "receipt"
+    msg_ids: tuple[Identifier, ...] = Field(min_length=1, max_length=MAX_RECEIPT_IDS)
+
+
 Message = Annotated[
     RobotState
     | CallForBids
@@ -284,7 +299,8 @@ Message = Annotated[
     | TradeCall
     | TradeQuote
     | Release
-    | ReleaseAck,
+    | ReleaseAck
+    | Receipt,
     Field(discriminator="kind"),
 ]
 MESSAGE_ADAPTER: TypeAdapter[
@@ -302,6 +318,7 @@ MESSAGE_ADAPTER: TypeAdapter[
     | TradeQuote
     | Release
     | ReleaseAck
+    | Receipt
 ] = TypeAdapter(Message)
 
 

@@ -82,11 +82,15 @@ def run(args: argparse.Namespace) -> int:
 
 def run_loaded(scenario: Any, args: argparse.Namespace) -> int:
     """Run robot ``args.id`` of an already loaded ``scenario`` (also used by the robot host)."""
-    from launch_scripts.commands.auctioneer import make_gate, secure
+    from launch_scripts.commands.auctioneer import faults_from_args, make_gate, secure
     from launch_scripts.runtime.credentials import CredentialsError
     from launch_scripts.runtime.live import MarketClock, configure_logging, run_robot_node
     from launch_scripts.runtime.zenoh_config import ZenohConfigError, config_from_args
 
+    try:
+        faults = faults_from_args(args)
+    except ValueError as error:
+        return _fail(str(error))
     if args.id not in scenario.robot_ids:
         return _fail(
             f"--id {args.id!r} is not a robot of {scenario.source}; its robots are "
@@ -126,6 +130,7 @@ def run_loaded(scenario: Any, args: argparse.Namespace) -> int:
             clock_timeout=args.clock_timeout,
             stay_after_market=args.stay,
             gate=make_gate(scenario, args.id, swarm),
+            faults=faults,
         )
     except ZenohConfigError as error:
         return _fail(str(error))

@@ -51,6 +51,33 @@ def add_common_arguments(parser: argparse.ArgumentParser) -> None:
     from launch_scripts.runtime.security import add_security_arguments
 
     add_security_arguments(parser)
+    add_faults_argument(parser)
+
+
+def add_faults_argument(parser: argparse.ArgumentParser) -> None:
+    """``--faults SPEC`` (``simulate``, ``run``, ``auctioneer``, ``agent``)."""
+    parser.add_argument(
+        "--faults",
+        metavar="SPEC",
+        default=None,
+        help="drop, duplicate and delay a seeded fraction of the frames this sends, e.g. "
+        "drop=0.1,duplicate=0.1,delay=0.05:200ms,seed=7 (delays in ms or s: market s in the "
+        "simulator, wall s live); the market then confirms and re-sends every frame whose loss "
+        "matters (receipted delivery: give every piece of a swarm the option)",
+    )
+
+
+def faults_from_args(args: argparse.Namespace) -> Any:
+    """The :class:`~launch_scripts.drive.faults.FaultPlan` of ``--faults``, or ``None``; a
+    ``ValueError`` naming the option and its value if it is not one."""
+    from launch_scripts.drive.faults import FaultSpecError, parse_faults
+
+    if getattr(args, "faults", None) is None:
+        return None
+    try:
+        return parse_faults(args.faults)
+    except FaultSpecError as error:
+        raise ValueError(f"--faults {args.faults!r}: {error}") from None
 
 
 def make_gate(scenario: Any, me: str, swarm: str) -> Any:
@@ -132,6 +159,10 @@ def run(args: argparse.Namespace) -> int:
     if not (args.time_scale > 0 and args.time_scale < float("inf")):
         return _fail(f"--time-scale must be a positive number, got {args.time_scale}")
     try:
+        faults = faults_from_args(args)
+    except ValueError as error:
+        return _fail(str(error))
+    try:
         scenario = load_live_scenario(args)
     except ScenarioError as error:
         return _fail(str(error))
@@ -165,6 +196,7 @@ def run(args: argparse.Namespace) -> int:
             wait_robots=args.wait_robots,
             parent_pid=args.parent_pid,
             gate=gate,
+            faults=faults,
         )
     except ZenohConfigError as error:
         return _fail(str(error))
@@ -181,9 +213,14 @@ def run(args: argparse.Namespace) -> int:
         "auctioneer": report.stats,
     }
     try:
-        text = results_text(
-            results_document(machine.results(), scenario=scenario.name, seed=scenario.seed, live=live)
+        document = results_document(
+            machine.results(),
+            scenario=scenario.name,
+            seed=scenario.seed,
+            live=live,
+            delivery=report.stats.get("delivery"),
         )
+        text = results_text(document)
     except (ResultsError, ValueError) as error:
         return _fail(f"the market produced invalid results: {error}", 1)
     if args.out:

@@ -126,6 +126,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
         action="store_true",
         help="no credentials: plain links, no access control on the hub (debugging only)",
     )
+    from launch_scripts.commands.auctioneer import add_faults_argument
+
+    add_faults_argument(parser)
     parser.add_argument("--no-progress", action="store_true", help="no live progress display")
     parser.add_argument("--quiet", action="store_true", help="do not print the results table")
 
@@ -159,6 +162,9 @@ def _options(args: argparse.Namespace) -> Any:
             raise ValueError(f"--listen {endpoint!r}: with credentials the hub listens on tls/HOST:PORT")
     if args.zenoh_config is not None:
         load_config_file(args.zenoh_config)  # a bad file is reported here, once
+    from launch_scripts.commands.auctioneer import faults_from_args
+
+    faults_from_args(args)  # a bad value is reported here, once; every piece gets the text
     return SwarmOptions(
         scenario_path=resolve_scenario_path(args.scenario),
         robots=args.robots,
@@ -174,6 +180,7 @@ def _options(args: argparse.Namespace) -> Any:
         robot_processes=args.robot_processes,
         keys=args.keys,
         insecure=args.insecure,
+        faults=args.faults,
     )
 
 

@@ -43,6 +43,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
         help="override [market] team_bids",
     )
     parser.add_argument("--quiet", action="store_true", help="do not print the results table")
+    from launch_scripts.commands.auctioneer import add_faults_argument
+
+    add_faults_argument(parser)
 
 
 def _fail(message: str, code: int) -> int:
@@ -51,6 +54,7 @@ def _fail(message: str, code: int) -> int:
 
 
 def run(args: argparse.Namespace) -> int:
+    from launch_scripts.commands.auctioneer import faults_from_args
     from launch_scripts.drive.sim import SimulationError, simulate
     from launch_scripts.evaluation.results import (
         ResultsError,
@@ -59,6 +63,10 @@ def run(args: argparse.Namespace) -> int:
         write_results,
     )
 
+    try:
+        faults = faults_from_args(args)
+    except ValueError as exc:
+        return _fail(str(exc), 2)
     try:
         scenario = load_scenario(resolve_scenario_path(args.scenario))
     except ScenarioError as exc:
@@ -76,7 +84,7 @@ def run(args: argparse.Namespace) -> int:
         scenario = scenario.with_market(**overrides)
 
     try:
-        outcome = simulate(scenario)
+        outcome = simulate(scenario, faults)
     except SimulationError as exc:
         return _fail(f"simulation of {scenario.source} failed: {exc}", 1)
 

@@ -48,23 +48,32 @@ def handled_before_timer(at: float, priority: int, timer_at: float) -> bool:
 # --------------------------------------------------------------------------- timers
 
 
+PROMPT_TIMER_PREFIX = "prompt:"
+"""Timers named so fire before every other timer due at the same instant (still after its
+messages and peer events).  Receipted delivery re-sends on them: in the simulator, where messages
+take no time, a lost frame is re-sent within the instant it was lost, before a deadline due at
+that instant closes a round on it."""
+
+
 class TimerHeap:
     """Named one-shot timers of several owners, by due time (market s).
 
     ``(owner, name)`` names a timer; starting a running name replaces it, cancelling removes it
     (lazy deletion: a replaced or cancelled entry is dropped when it reaches the top).  Timers due
-    at the same time fire in the order they were started.
+    at the same time fire in the order they were started, the :data:`PROMPT_TIMER_PREFIX` ones
+    first.
     """
 
     def __init__(self) -> None:
-        self._heap: list[tuple[float, int, str, str]] = []
+        self._heap: list[tuple[float, int, int, str, str]] = []
         self._live: dict[tuple[str, str], int] = {}
         self._seq = itertools.count()
 
     def start(self, owner: str, name: str, at: float) -> None:
         seq = next(self._seq)
         self._live[(owner, name)] = seq
-        heapq.heappush(self._heap, (at, seq, owner, name))
+        rank = 0 if name.startswith(PROMPT_TIMER_PREFIX) else 1
+        heapq.heappush(self._heap, (at, rank, seq, owner, name))
 
     def cancel(self, owner: str, name: str) -> None:
         self._live.pop((owner, name), None)
@@ -75,7 +84,7 @@ class TimerHeap:
             del self._live[key]
 
     def _drop_stale(self) -> None:
-        while self._heap and self._live.get((self._heap[0][2], self._heap[0][3])) != self._heap[0][1]:
+        while self._heap and self._live.get((self._heap[0][3], self._heap[0][4])) != self._heap[0][2]:
             heapq.heappop(self._heap)
 
     def next_at(self) -> float | None:
@@ -86,13 +95,13 @@ class TimerHeap:
     def pop(self) -> tuple[float, str, str]:
         """Remove and return ``(at, owner, name)`` of the earliest live timer."""
         self._drop_stale()
-        at, _, owner, name = heapq.heappop(self._heap)
+        at, _, _, owner, name = heapq.heappop(self._heap)
         del self._live[(owner, name)]
         return at, owner, name
 
     def armed(self, owner: str) -> dict[str, float]:
         """``owner``'s live timers: name -> due time (market s)."""
-        due = {(o, n): at for at, seq, o, n in self._heap if self._live.get((o, n)) == seq}
+        due = {(o, n): at for at, _, seq, o, n in self._heap if self._live.get((o, n)) == seq}
         return {name: due[(o, name)] for o, name in self._live if o == owner}
 
     def __len__(self) -> int:

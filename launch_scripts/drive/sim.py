@@ -15,7 +15,8 @@ the sending machine, whatever the message claims), exactly as a live process doe
 reaches the recipient as ``Rejected(code=reason)`` and is logged as ``rejected``.
 
 Times are market seconds.  The log is one JSON object per line: every delivered message (``msg``),
-every fired timer (``timer``), every peer event (``peer``) and every ``Log`` action (``log``).
+every fired timer (``timer``), every peer event (``peer``), every ``Log`` action (``log``) and,
+with fault injection, every frame dropped, duplicated or delayed (``fault``).
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ from typing import TYPE_CHECKING, Any
 
 from auctioneer.results import results_document
 from launch_scripts.drive.build import build_machines
+from launch_scripts.drive.faults import DELIVERED, Fate, FaultInjector, FaultPlan
 from launch_scripts.drive.kernel import (
     MESSAGE,
     PEER,
@@ -38,6 +40,7 @@ from launch_scripts.drive.kernel import (
     handled_before_timer,
     perform,
 )
+from launch_scripts.drive.reliable import ReceiptedDelivery, merged
 from protocol.actions import (
     BROADCAST,
     Action,
@@ -129,6 +132,7 @@ class EventLoop:
         max_events: int = MAX_EVENTS,
         gates: Mapping[str, Gate] | None = None,
         swarm: str = "",
+        faults: FaultInjector | None = None,
     ) -> None:
         if encode is None or decode is None or decode_error is None:
             default_encode, default_decode, default_error = _default_codec()
@@ -150,6 +154,7 @@ class EventLoop:
         self._max_events = max_events
         self.gates = dict(gates or {})
         self.swarm = swarm
+        self.faults = faults
 
     # ----------------------------------------------------------------- scheduling
 
@@ -238,8 +243,7 @@ class EventLoop:
                 self._record(
                     {"type": "rejected", "from": d.sender, "to": d.recipient, "reason": verdict.reason}
                 )
-                rejected = Rejected(sender_hint=verdict.sender, reason=verdict.detail, code=verdict.reason)
-                self._dispatch(d.recipient, rejected)
+                self._dispatch(d.recipient, verdict.rejected())
                 return
             message: Event = verdict
         else:
@@ -333,7 +337,19 @@ class EventLoop:
             self._record({"type": "undeliverable", "from": sender, "to": action.to})
             return
         for recipient in recipients:
-            self._push(self.now, MESSAGE, _Delivery(sender, recipient, data, key))
+            fate = DELIVERED if self.faults is None else self.faults.fate()
+            if fate != DELIVERED:
+                self._record_fault(sender, recipient, action.message, fate)
+            for delay in fate:
+                self._push(self.now + delay, MESSAGE, _Delivery(sender, recipient, data, key))
+
+    def _record_fault(self, sender: str, recipient: str, message: Message, fate: Fate) -> None:
+        what = "dropped" if not fate else "duplicated" if len(fate) > 1 else "delayed"
+        entry: dict[str, Any] = {"type": "fault", "fault": what, "from": sender, "to": recipient}
+        entry |= {"kind": message.kind, "msg_id": message.msg_id}
+        if what == "delayed":
+            entry["delay"] = fate[0]
+        self._record(entry)
 
     def _record(self, entry: dict[str, Any]) -> None:
         line = {"t": self.now, **entry}
@@ -370,6 +386,8 @@ class SimResult:
     finished: bool
     end_time: float
     stats: Stats
+    delivery: dict[str, Any] | None = None
+    """With faults: the injected faults and receipted delivery's counters (also in ``results``)."""
 
     @property
     def log_text(self) -> str:
@@ -379,14 +397,23 @@ class SimResult:
         Path(path).write_text(self.log_text, encoding="utf-8")
 
 
-def simulate(scenario: Scenario) -> SimResult:
+def simulate(scenario: Scenario, faults: FaultPlan | None = None) -> SimResult:
     """Run ``scenario`` to the end (every task done, failed or cancelled) or to ``[sim] horizon``.
 
-    Deterministic: the same scenario gives the same results and a byte-identical log.
+    With ``faults`` (:mod:`launch_scripts.drive.faults`) every delivery draws its fate from the
+    plan's seed, and every machine runs with receipted delivery
+    (:mod:`launch_scripts.drive.reliable`, re-sending at the same instant: the bus takes no time).
+    Deterministic: the same scenario (and faults) give the same results and a byte-identical log.
     """
     built = build_machines(scenario)
     auctioneer = built.auctioneer
     machines: dict[str, Machine] = {AUCTIONEER_ID: auctioneer, **built.robots}
+    wrapped: list[ReceiptedDelivery] = []
+    if faults is not None:
+        wrapped = [
+            ReceiptedDelivery(m, name, scenario.name, resend_after=0.0) for name, m in machines.items()
+        ]
+        machines = {w.me: w for w in wrapped}
     open_joining = scenario.market.open_joining
     gates = {
         name: Gate(
@@ -398,17 +425,25 @@ def simulate(scenario: Scenario) -> SimResult:
         )
         for name in machines
     }
-    loop = EventLoop(machines, gates=gates, swarm=scenario.name)
+    injector = None if faults is None else FaultInjector(faults, "sim")
+    loop = EventLoop(machines, gates=gates, swarm=scenario.name, faults=injector)
     for robot in scenario.robots:
         if robot.fail_at is not None:
             loop.schedule_peer(robot.id, robot.fail_at, lost=True)
     loop.start(order=[AUCTIONEER_ID, *scenario.robot_ids])
     finished = loop.run(until=lambda: bool(auctioneer.finished), horizon=scenario.sim.horizon)
-    results = results_document(auctioneer.results(), scenario=scenario.name, seed=scenario.seed).to_json()
+    delivery = None
+    if injector is not None and faults is not None:
+        delivery = {"faults": faults.describe(), **dict(sorted(injector.counts.items()))}
+        delivery |= merged(w.stats for w in wrapped)
+    document = results_document(
+        auctioneer.results(), scenario=scenario.name, seed=scenario.seed, delivery=delivery
+    )
     return SimResult(
-        results=results,
+        results=document.to_json(),
         log=tuple(loop.log),
         finished=finished,
         end_time=loop.now,
         stats=loop.stats,
+        delivery=delivery,
     )

@@ -26,6 +26,7 @@ robots that join later), and only then starts; a robot starts when it learns the
 
 from __future__ import annotations
 
+import contextlib
 import itertools
 import json
 import logging
@@ -43,7 +44,9 @@ from typing import Any
 
 import zenoh
 
+from launch_scripts.drive.faults import FaultInjector, FaultPlan, Put, faulty_sender
 from launch_scripts.drive.kernel import MESSAGE, PEER, Machine, TimerHeap, handled_before_timer, perform
+from launch_scripts.drive.reliable import ReceiptedDelivery
 from launch_scripts.drive.signals import stop_on_signals
 from launch_scripts.runtime.silence import SilenceHint, no_clock_detail, robots_missing_detail
 from protocol import codec, keys
@@ -65,6 +68,14 @@ from protocol.messages import AUCTIONEER_ID
 LOGGER_NAME = "meetmarket.live"
 POLL_INTERVAL = 0.1
 """Seconds the worker sleeps at most between checks of its stop flag and parent process."""
+RESEND_AFTER = 0.1
+"""Wall seconds before receipted delivery re-sends an unconfirmed frame on a link whose round
+trip it has not measured yet (a re-send too soon only costs a duplicate)."""
+MIN_RESEND_AFTER = 0.015
+"""Wall seconds a measured re-send wait is at least (a round trip through the hub is ~1 ms; a
+peer's worker busy pricing makes it longer, and the estimate follows)."""
+MAX_RESEND_AFTER = 2.0
+"""Wall seconds the doubling wait between re-sends grows to at most."""
 
 
 # --------------------------------------------------------------------------- the market clock
@@ -471,9 +482,7 @@ class LiveDriver:
                 sender=verdict.sender,
                 size=len(item.payload),
             )
-            self._dispatch(
-                Rejected(sender_hint=verdict.sender, reason=verdict.detail, code=verdict.reason), now
-            )
+            self._dispatch(verdict.rejected(), now)
             return
         message = verdict
         if self._alive_senders_only and message.sender not in self.alive_peers:
@@ -583,6 +592,58 @@ def blocking_publisher(session: zenoh.Session) -> Callable[[str, bytes], None]:
     return publish
 
 
+def _put_later(delay: float, action: Callable[[], None]) -> None:
+    """Run ``action`` after ``delay`` wall seconds on a daemon timer (an injected delay); a put on
+    a session that closed meanwhile is a frame lost at exit."""
+
+    def run() -> None:
+        with contextlib.suppress(Exception):
+            action()
+
+    timer = threading.Timer(delay, run)
+    timer.daemon = True
+    timer.start()
+
+
+@dataclass
+class Delivery:
+    """Fault injection and receipted delivery for one node (``meetmarket ... --faults``)."""
+
+    plan: FaultPlan
+    node_id: str
+    injector: FaultInjector = field(init=False)
+    machine: ReceiptedDelivery | None = None
+
+    def __post_init__(self) -> None:
+        self.injector = FaultInjector(self.plan, self.node_id)
+
+    def publisher(self, put: Put) -> Put:
+        return faulty_sender(put, self.injector, _put_later)
+
+    def wrap(self, machine: Machine, swarm: str, time_scale: float) -> ReceiptedDelivery:
+        """``machine`` with receipted delivery (re-send waits: :data:`RESEND_AFTER`,
+        :data:`MIN_RESEND_AFTER`, :data:`MAX_RESEND_AFTER` wall s, in market s)."""
+        self.machine = ReceiptedDelivery(
+            machine,
+            self.node_id,
+            swarm,
+            resend_after=RESEND_AFTER * time_scale,
+            min_resend_after=MIN_RESEND_AFTER * time_scale,
+            max_resend_after=MAX_RESEND_AFTER * time_scale,
+        )
+        return self.machine
+
+    def as_dict(self) -> dict[str, Any]:
+        """The injected faults (counts by fate) and receipted delivery's counters."""
+        report: dict[str, Any] = {
+            "faults": self.plan.describe(),
+            **dict(sorted(self.injector.counts.items())),
+        }
+        if self.machine is not None:
+            report |= self.machine.stats.as_dict()
+        return report
+
+
 def parent_watch(parent_pid: int | None) -> Callable[[], bool]:
     """``alive()`` that turns false once ``parent_pid`` is no longer our parent (it died)."""
     if parent_pid is None:
@@ -661,6 +722,7 @@ def run_robot_node(
     clock_timeout: float | None = None,
     stay_after_market: bool = False,
     gate: Gate | None = None,
+    faults: FaultPlan | None = None,
 ) -> NodeReport:
     """Run one robot until stopped (signal, parent gone) or the auctioneer leaves.
 
@@ -672,17 +734,20 @@ def run_robot_node(
     ``make_machine(clock)`` once the clock is known (its timing margins depend on the time scale).
     Frames are admitted by ``gate`` (see :class:`LiveDriver`); once the clock is known it refuses
     frames from before the clock's epoch, and the machine's message ids carry this process's
-    incarnation (:func:`stamp_incarnation`).
+    incarnation (:func:`stamp_incarnation`).  With ``faults`` the frames it puts go through the
+    fault injector and the machine runs with receipted delivery (:class:`Delivery`).
     """
     from launch_scripts.runtime.zenoh_config import open_session
 
     alive = parent_watch(parent_pid)
+    delivery = None if faults is None else Delivery(faults, robot_id)
     with open_session(config) as session, ExitStack() as stack:
+        publish = blocking_publisher(session)
         driver = LiveDriver(
             machine=None,  # made once the clock is known
             node_id=robot_id,
             swarm=swarm,
-            publish=blocking_publisher(session),
+            publish=publish if delivery is None else delivery.publisher(publish),
             logger=logger,
             gate=gate,
         )
@@ -749,14 +814,17 @@ def run_robot_node(
             )
         clock = clock_latch.value
         log_event(logger, "info", "clock", epoch=clock.epoch, time_scale=clock.time_scale)
-        driver.machine = make_machine(clock)
+        robot = make_machine(clock)
+        driver.machine = robot if delivery is None else delivery.wrap(robot, swarm, clock.time_scale)
         stamp_incarnation(driver.machine, gate, clock)
         _run_worker_in_thread(driver, clock, alive)
         reason = ended.value or ("parent_gone" if not alive() else "stopped")
         if driver.failure is not None:
             reason = "worker_crashed"
-        log_event(logger, "info", "robot_down", reason=reason, **summary_fields(driver))
-        return NodeReport(exit_code=1 if driver.failure else 0, reason=reason, stats=driver.stats.as_dict())
+        log_event(logger, "info", "robot_down", reason=reason, **summary_fields(driver, delivery))
+        return NodeReport(
+            exit_code=1 if driver.failure else 0, reason=reason, stats=node_stats(driver, delivery)
+        )
 
 
 def stamp_incarnation(machine: Machine, gate: Gate | None, clock: MarketClock) -> int:
@@ -788,23 +856,30 @@ def run_auctioneer_node(
     parent_pid: int | None = None,
     on_clock: Callable[[MarketClock], None] = lambda clock: None,
     gate: Gate | None = None,
+    faults: FaultPlan | None = None,
 ) -> NodeReport:
     """Run the auctioneer until ``finished()``, a signal, or the parent's death.
 
     Watches every robot's liveliness token (history=True, so tokens that existed before are seen)
     and feeds ``PeerJoined``/``PeerLost``.  Waits up to ``wait_robots`` seconds for every
     expected robot's token, then fixes the market clock's epoch, publishes it (and answers
-    queries for it) and starts the market.
+    queries for it) and starts the market.  With ``faults``: fault injection and receipted
+    delivery, as :func:`run_robot_node` (the clock is never touched); the report's stats then
+    have a ``delivery`` section.
     """
     from launch_scripts.runtime.zenoh_config import open_session
 
     alive = parent_watch(parent_pid)
+    delivery = None if faults is None else Delivery(faults, AUCTIONEER_ID)
+    if delivery is not None:
+        machine = delivery.wrap(machine, swarm, time_scale)
     with open_session(config) as session, ExitStack() as stack:
+        publish = blocking_publisher(session)
         driver = LiveDriver(
             machine=machine,
             node_id=AUCTIONEER_ID,
             swarm=swarm,
-            publish=blocking_publisher(session),
+            publish=publish if delivery is None else delivery.publisher(publish),
             logger=logger,
             finished=finished,
             key_check=None if gate is not None else bid_on_own_key(swarm),
@@ -898,9 +973,17 @@ def run_auctioneer_node(
             reason, code = interrupted.value or ("parent_gone" if not alive() else "stopped"), 1
         with lock:
             down.set()
-            log_event(logger, "info", "auctioneer_down", reason=reason, **summary_fields(driver))
-        return NodeReport(exit_code=code, reason=reason, stats=driver.stats.as_dict())
+            log_event(logger, "info", "auctioneer_down", reason=reason, **summary_fields(driver, delivery))
+        return NodeReport(exit_code=code, reason=reason, stats=node_stats(driver, delivery))
 
 
-def summary_fields(driver: LiveDriver) -> dict[str, Any]:
-    return {"stats": driver.stats.as_dict(), "pending_timers": len(driver.timers)}
+def node_stats(driver: LiveDriver, delivery: Delivery | None = None) -> dict[str, Any]:
+    """The driver's counters, with the ``delivery`` section when faults were injected."""
+    stats = driver.stats.as_dict()
+    if delivery is not None:
+        stats["delivery"] = delivery.as_dict()
+    return stats
+
+
+def summary_fields(driver: LiveDriver, delivery: Delivery | None = None) -> dict[str, Any]:
+    return {"stats": node_stats(driver, delivery), "pending_timers": len(driver.timers)}

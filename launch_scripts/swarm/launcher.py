@@ -119,6 +119,9 @@ class SwarmOptions:
     """The swarm's credentials (``meetmarket keys``); default: a fresh set in the run directory."""
     insecure: bool = False
     """No credentials at all: plain links on a unix socket, no access control on the hub."""
+    faults: str | None = None
+    """``--faults`` for every piece (:mod:`launch_scripts.drive.faults`): each injects them into
+    what it sends, and all run receipted delivery."""
 
 
 # --------------------------------------------------------------------------- child processes
@@ -682,6 +685,7 @@ def run_swarm(
                 "--log-level",
                 options.log_level,
                 *(["--keys", str(key_dir)] if key_dir is not None else _zenoh_flags(options, connect)),
+                *(["--faults", options.faults] if options.faults is not None else []),
             ]
             if options.robot_processes == "zygote":
                 supervisor.start_host(

@@ -112,7 +112,7 @@ def test_every_misbehaviour_is_refused_with_a_reason_and_the_auction_completes(
     r1.send(bid("phantom", a1, "v1", 0.4, start))
     honest = bid("r1", a1, "v1", 1.0, start)
     r1.send(honest)  # the honest, winning bid
-    r1.send(honest)  # the same frame again: replayed
+    r1.send(honest)  # the same frame again: a duplicate, not an attack
     r1.send(bid("r1", a1, "v1", 0.9, start))  # duplicate
     r1.send(bid("r2", a1, "v2", 1.0, start + 5), key=keys.bid_key(SWARM, a1, "r1"))  # on r1's key
     r1.send(bid("r2", a1, "v2", 1.0, start + 5))
@@ -154,7 +154,7 @@ def test_every_misbehaviour_is_refused_with_a_reason_and_the_auction_completes(
     assert reasons.count("bad_json") == 2  # the two bad frames
     assert "unknown_task" in reasons or "task_not_in_auction" in reasons
     assert "duplicate_bid" in reasons
-    assert reasons.count("replayed") == 1
+    assert reasons.count("duplicate") == 1
     assert "ack_not_awarded" in reasons
     assert "late_bid" in reasons or "closed_auction" in reasons
     assert results["refusals"] == _count(reasons)  # counted as logged

@@ -9,7 +9,7 @@ import pytest
 
 from protocol import keys
 from protocol.actions import BROADCAST, Send
-from protocol.authority import AUCTIONEER_KINDS, ROBOT_KINDS, Gate, Limits, Refusal, message_id
+from protocol.authority import ANYONE_KINDS, AUCTIONEER_KINDS, ROBOT_KINDS, Gate, Limits, Refusal, message_id
 from protocol.codec import encode
 from protocol.messages import (
     AUCTIONEER_ID,
@@ -20,6 +20,7 @@ from protocol.messages import (
     CancelTask,
     Message,
     PlanSummary,
+    Receipt,
     Release,
     ReleaseAck,
     RobotState,
@@ -170,9 +171,9 @@ def robot_market_messages(sender: str) -> list[Message]:
 def test_every_message_kind_has_one_side() -> None:
     union = typing.get_args(Message)[0]  # Annotated[Union[...], Field(discriminator=...)]
     kinds = {variant.model_fields["kind"].default for variant in typing.get_args(union)}
-    assert len(kinds) == 14
-    assert kinds == AUCTIONEER_KINDS | ROBOT_KINDS
-    assert not AUCTIONEER_KINDS & ROBOT_KINDS
+    assert len(kinds) == 15
+    assert kinds == AUCTIONEER_KINDS | ROBOT_KINDS | ANYONE_KINDS
+    assert not AUCTIONEER_KINDS & ROBOT_KINDS and not ANYONE_KINDS & (AUCTIONEER_KINDS | ROBOT_KINDS)
 
 
 def test_the_market_kinds_are_admitted_from_their_side(auctioneer: Gate, r2: Gate) -> None:
@@ -226,11 +227,53 @@ def test_undecodable_frames_are_refused_with_the_codecs_reason(auctioneer: Gate)
     assert reason(verdict(auctioneer, key, b"")) == "empty_frame"
 
 
-def test_a_replayed_frame_is_refused(auctioneer: Gate) -> None:
+def test_a_second_copy_of_a_frame_is_a_duplicate_naming_its_id(auctioneer: Gate) -> None:
     message = state("r1")
     key = key_of(message, AUCTIONEER_ID)
     assert verdict(auctioneer, key, message) == message
-    assert reason(verdict(auctioneer, key, message)) == "replayed"
+    again = verdict(auctioneer, key, message)
+    assert isinstance(again, Refusal)
+    assert (again.reason, again.msg_id, again.kind) == ("duplicate", message.msg_id, "robot_state")
+    assert auctioneer.refusals == {"duplicate": 1}
+
+
+def test_a_reused_message_id_with_other_content_is_replayed(auctioneer: Gate) -> None:
+    message = state("r1")
+    key = key_of(message, AUCTIONEER_ID)
+    assert verdict(auctioneer, key, message) == message
+    forged = message.model_copy(update={"position": (9.0, 9.0)})
+    assert reason(verdict(auctioneer, key, forged)) == "replayed"
+
+
+def receipt(sender: str, msg_id: str | None = None) -> Receipt:
+    return Receipt(swarm=SWARM, sender=sender, msg_id=msg_id or f"r{next(_seq)}", msg_ids=("m1",))
+
+
+def test_receipts_go_both_ways_on_inbox_keys_with_their_own_ids(auctioneer: Gate, r2: Gate) -> None:
+    to_auctioneer = receipt("r1")
+    assert verdict(auctioneer, keys.auctioneer_inbox_key(SWARM, "r1"), to_auctioneer) == to_auctioneer
+    from_auctioneer = receipt(AUCTIONEER_ID)
+    assert verdict(r2, keys.robot_inbox_key(SWARM, "r2", AUCTIONEER_ID), from_auctioneer) == from_auctioneer
+    from_peer = receipt("r1")
+    assert verdict(r2, keys.robot_inbox_key(SWARM, "r2", "r1"), from_peer) == from_peer
+    # the same sequence number in the message space is another frame, not a duplicate
+    assert isinstance(
+        verdict(r2, keys.robot_inbox_key(SWARM, "r2", "r1"), state("r1", msg_id="m1")), RobotState
+    )
+    assert isinstance(verdict(r2, keys.robot_inbox_key(SWARM, "r2", "r1"), receipt("r1", "r1")), Receipt)
+
+
+def test_a_receipt_is_refused_off_inbox_keys_or_with_a_message_id(auctioneer: Gate, r2: Gate) -> None:
+    assert reason(verdict(r2, keys.broadcast_key(SWARM), receipt(AUCTIONEER_ID))) == "wrong_channel"
+    assert reason(verdict(r2, keys.robot_broadcast_key(SWARM, "r1"), receipt("r1"))) == "wrong_channel"
+    assert reason(verdict(auctioneer, keys.bid_key(SWARM, "a1", "r1"), receipt("r1"))) == "wrong_channel"
+    assert (
+        reason(verdict(auctioneer, keys.auctioneer_inbox_key(SWARM, "r1"), receipt("r1", "m5")))
+        == "bad_msg_id"
+    )
+    assert reason(verdict(auctioneer, keys.auctioneer_inbox_key(SWARM, "r1"), state("r1", msg_id="r6"))) == (
+        "bad_msg_id"
+    )
 
 
 def test_message_ids_must_follow_the_format(auctioneer: Gate) -> None:
@@ -282,4 +325,4 @@ def test_an_observer_hears_everyone_and_one_message_on_two_keys() -> None:
     reply_to_auctioneer = state("r1")
     assert isinstance(verdict(gate, keys.auctioneer_inbox_key(SWARM, "r1"), reply_to_auctioneer), RobotState)
     assert isinstance(verdict(gate, keys.robot_broadcast_key(SWARM, "r1"), reply_to_auctioneer), RobotState)
-    assert reason(verdict(gate, keys.robot_broadcast_key(SWARM, "r1"), reply_to_auctioneer)) == "replayed"
+    assert reason(verdict(gate, keys.robot_broadcast_key(SWARM, "r1"), reply_to_auctioneer)) == "duplicate"

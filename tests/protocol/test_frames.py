@@ -82,6 +82,7 @@ PINNED: dict[str, bytes] = {
         b'{"v":2,"swarm":"s1","sender":"r1","msg_id":"m7","kind":"release_ack",'
         b'"trade_id":"t1","task_id":"v1","accepted":true,"reason":""}'
     ),
+    "receipt": b'{"v":2,"swarm":"s1","sender":"r1","msg_id":"r3","kind":"receipt","msg_ids":["m7","m9"]}',
 }
 
 

@@ -17,6 +17,7 @@ from hypothesis import strategies as st
 from jsonschema.exceptions import ValidationError
 
 from launch_scripts.cli import main
+from launch_scripts.drive.faults import parse_faults
 from launch_scripts.drive.sim import simulate
 from launch_scripts.scenario.schema import load_scenario
 from protocol.codec import ProtocolError, decode, encode
@@ -65,10 +66,13 @@ def codec_accepts(obj: Any) -> bool:
 
 @cache
 def simulated_frames() -> list[dict[str, Any]]:
-    """Every frame delivered in the bundled scenarios' simulated runs."""
+    """Every frame delivered in the bundled scenarios' simulated runs (and one run with faults
+    injected, which has receipts)."""
     frames = []
-    for path in sorted(BUNDLED.glob("*.toml")):
-        for line in simulate(load_scenario(path)).log:
+    runs = [simulate(load_scenario(path)) for path in sorted(BUNDLED.glob("*.toml"))]
+    runs.append(simulate(load_scenario(BUNDLED / "small.toml"), parse_faults("drop=0.2,seed=1")))
+    for run in runs:
+        for line in run.log:
             entry = json.loads(line)
             if entry["type"] == "msg":
                 frames.append(entry["msg"])

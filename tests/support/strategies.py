@@ -20,6 +20,7 @@ from protocol.messages import (
     Message,
     PlanSummary,
     PushTask,
+    Receipt,
     Release,
     ReleaseAck,
     RendezvousTask,
@@ -186,6 +187,7 @@ def messages(
         "release_ack": st.builds(
             ReleaseAck, **env, trade_id=aid, task_id=tid, accepted=st.booleans(), reason=REASON
         ),
+        "receipt": st.builds(Receipt, **env, msg_ids=st.lists(IDS, min_size=1, max_size=4).map(tuple)),
     }
     chosen = list(by_kind) if kinds is None else list(kinds)
     return st.one_of(*(by_kind[k] for k in chosen))
@@ -266,4 +268,5 @@ EXAMPLES: dict[str, Message] = {
     ),
     "release": Release(**_ENV, sender="auctioneer", trade_id="t1", task_id="v1", buyer="r2"),
     "release_ack": ReleaseAck(**_ENV, sender="r1", trade_id="t1", task_id="v1", accepted=True),
+    "receipt": Receipt(swarm="s1", msg_id="r3", sender="r1", msg_ids=("m7", "m9")),
 }
