@@ -166,7 +166,8 @@ class _Link:
     queue: deque[_Outgoing] = field(default_factory=deque)
     backoff: int = 0
     """Re-send rounds since the last receipt (the wait doubles with each)."""
-    armed: bool = False
+    armed: float | None = None
+    """When its re-send timer is due (market s), ``None`` when it is not running."""
     srtt: float | None = None
     """Smoothed round trip (s) of frames confirmed at their first send; ``rttvar`` its variation."""
     rttvar: float = 0.0
@@ -356,18 +357,19 @@ class ReceiptedDelivery:
             base = self.resend_after
             if link.srtt is not None:
                 base = max(self.min_resend_after, link.srtt + 4.0 * link.rttvar)
-            wait = min(base * 2**link.backoff, self.max_resend_after)
-            out.append(StartTimer(name=_resend_timer(link.peer), at=now + wait))
-            link.armed = True
-        elif link.armed:
+            at = now + min(base * 2**link.backoff, self.max_resend_after)
+            if at != link.armed:
+                out.append(StartTimer(name=_resend_timer(link.peer), at=at))
+                link.armed = at
+        elif link.armed is not None:
             out.append(CancelTimer(name=_resend_timer(link.peer)))
-            link.armed = False
+            link.armed = None
 
     def _on_resend_timer(self, peer: str, now: float, out: list[Action]) -> None:
         link = self._links.get(peer)
         if link is None:
             return
-        link.armed = False
+        link.armed = None
         keep: deque[_Outgoing] = deque()
         for item in link.queue:
             if item.attempts == 0:
@@ -399,5 +401,5 @@ class ReceiptedDelivery:
 
     def _forget(self, peer: str, out: list[Action]) -> None:
         link = self._links.pop(peer, None)
-        if link is not None and link.armed:
+        if link is not None and link.armed is not None:
             out.append(CancelTimer(name=_resend_timer(peer)))
