@@ -102,6 +102,9 @@ ROBOT_BROADCAST_KINDS = frozenset({"robot_state"})
 
 TIMER_PREFIX = f"{PROMPT_TIMER_PREFIX}delivery:"
 DEFAULT_MAX_ATTEMPTS = 30
+DEFAULT_WINDOW = 8
+"""Frames of one link on the wire unconfirmed at most: a burst (a robot's bids) goes out as
+its first frames are confirmed, so a busy receiver is not sent the whole burst again."""
 
 
 def receipted(kind: str) -> bool:
@@ -158,14 +161,14 @@ class _Outgoing:
     attempts: int = 0
     """Times put on the wire (0: waiting behind an earlier frame of the link)."""
     sent_at: float = 0.0
+    """When it was last put on the wire (market s); it is re-sent at ``due`` unless confirmed."""
+    due: float = 0.0
 
 
 @dataclass(slots=True)
 class _Link:
     peer: str
     queue: deque[_Outgoing] = field(default_factory=deque)
-    backoff: int = 0
-    """Re-send rounds since the last receipt (the wait doubles with each)."""
     armed: float | None = None
     """When its re-send timer is due (market s), ``None`` when it is not running."""
     srtt: float | None = None
@@ -200,6 +203,7 @@ class ReceiptedDelivery:
         min_resend_after: float = 0.0,
         max_resend_after: float | None = None,
         max_attempts: int = DEFAULT_MAX_ATTEMPTS,
+        window: int = DEFAULT_WINDOW,
     ) -> None:
         missing = sorted(set(MESSAGE_KINDS) - set(DELIVERY))
         if missing:
@@ -216,6 +220,7 @@ class ReceiptedDelivery:
         self.min_resend_after = min_resend_after
         self.max_resend_after = max(resend_after, min_resend_after, max_resend_after or 0.0)
         self.max_attempts = max_attempts
+        self.window = max(1, window)
         self.stats = DeliveryStats()
         self._links: dict[str, _Link] = {}
         self._receipts = 0
@@ -292,7 +297,6 @@ class ReceiptedDelivery:
         if len(kept) == len(link.queue):
             return  # a receipt for a frame confirmed already (its duplicate's)
         link.queue = kept
-        link.backoff = 0
         self._pump(link, now, out)
         self._rearm(link, now, out)
 
@@ -325,7 +329,8 @@ class ReceiptedDelivery:
         if all(not link.queue for link in links):
             out.append(action)
             for link in links:
-                link.queue.append(_Outgoing(action.message, ordered, attempts=1, sent_at=now))
+                due = now + self._wait(link, 1)
+                link.queue.append(_Outgoing(action.message, ordered, attempts=1, sent_at=now, due=due))
                 self.stats.sent += 1
                 self._rearm(link, now, out)
             return
@@ -343,21 +348,30 @@ class ReceiptedDelivery:
     def _pump(self, link: _Link, now: float, out: list[Action]) -> None:
         """Put on the wire what may go: nothing passes an ordered frame that is not confirmed
         yet; unordered frames hold nothing up."""
+        in_flight = sum(1 for item in link.queue if item.attempts)
         for item in link.queue:
             if item.attempts == 0:
-                item.attempts, item.sent_at = 1, now
+                if in_flight >= self.window:
+                    return
+                item.attempts, item.sent_at, item.due = 1, now, now + self._wait(link, 1)
+                in_flight += 1
                 self.stats.sent += 1
                 out.append(Send(to=link.peer, message=item.message))
             if item.ordered:
                 return
 
+    def _wait(self, link: _Link, attempts: int) -> float:
+        """How long a frame sent ``attempts`` times waits for its receipt before it goes again:
+        the link's estimate (``resend_after`` before any), doubled for each earlier send."""
+        base = self.resend_after
+        if link.srtt is not None:
+            base = max(self.min_resend_after, link.srtt + 4.0 * link.rttvar)
+        return float(min(base * 2 ** (attempts - 1), self.max_resend_after))
+
     def _rearm(self, link: _Link, now: float, out: list[Action]) -> None:
-        in_flight = any(item.attempts for item in link.queue)
-        if in_flight:
-            base = self.resend_after
-            if link.srtt is not None:
-                base = max(self.min_resend_after, link.srtt + 4.0 * link.rttvar)
-            at = now + min(base * 2**link.backoff, self.max_resend_after)
+        dues = [item.due for item in link.queue if item.attempts]
+        if dues:
+            at = max(now, min(dues))
             if at != link.armed:
                 out.append(StartTimer(name=_resend_timer(link.peer), at=at))
                 link.armed = at
@@ -366,13 +380,15 @@ class ReceiptedDelivery:
             link.armed = None
 
     def _on_resend_timer(self, peer: str, now: float, out: list[Action]) -> None:
+        """Re-send every frame of the link whose receipt is overdue (each on its own clock, so a
+        burst confirmed one by one is not sent again whole), or give it up."""
         link = self._links.get(peer)
         if link is None:
             return
         link.armed = None
         keep: deque[_Outgoing] = deque()
         for item in link.queue:
-            if item.attempts == 0:
+            if item.attempts == 0 or item.due > now:
                 keep.append(item)
             elif item.attempts >= self.max_attempts:
                 self.stats.abandoned += 1
@@ -390,12 +406,12 @@ class ReceiptedDelivery:
                 )
             else:
                 item.attempts += 1
+                item.sent_at, item.due = now, now + self._wait(link, item.attempts)
                 self.stats.resent += 1
                 self.stats.by_kind[item.message.kind] += 1
                 out.append(Send(to=peer, message=item.message))
                 keep.append(item)
         link.queue = keep
-        link.backoff += 1
         self._pump(link, now, out)
         self._rearm(link, now, out)
 
