@@ -33,6 +33,7 @@ and their transitions are the tables of :mod:`auctioneer.lifecycle`.
 
 from __future__ import annotations
 
+import math
 from collections import Counter
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
@@ -283,6 +284,12 @@ class Auctioneer:
             if task.id in self._tasks:
                 raise ValueError(f"task id {task.id!r} appears twice")
             self._tasks[task.id] = _Task(task=task)
+        # The fewest robots any task needs (inf: a task no team may do) is static: while at least
+        # that many are alive, the check after every event (_give_up_impossible) has nothing to do.
+        self._most_needed: float = max(
+            (min(team_sizes(rec.task, market.team_bids), default=math.inf) for rec in self._tasks.values()),
+            default=0,
+        )
         self._robots: dict[str, _Robot] = {}
         for robot in robots:
             check_id("robot", robot)
@@ -635,6 +642,8 @@ class Auctioneer:
 
     def _give_up_impossible(self, out: list[Action]) -> None:
         alive = len(self.alive_robots)
+        if alive >= self._most_needed:
+            return  # every task has a team size the swarm can field
         for rec in self._tasks.values():
             if rec.state is not TaskState.OPEN:
                 continue
