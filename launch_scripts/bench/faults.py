@@ -58,12 +58,11 @@ def run_sim(path: Path, plan: str) -> Outcome:
     result = simulate(scenario, faults)
     cpu = time.process_time() - started
     # every frame put on the bus: admitted, refused (copies), and lost to injected drops
-    frames = result.stats.messages + result.stats.rejected + int((result.delivery or {}).get("dropped", 0))
+    dropped = (result.delivery or {}).get("dropped", 0)
+    frames = result.stats.messages + result.stats.rejected + (dropped if isinstance(dropped, int) else 0)
     tasks = len(scenario.tasks)
-    statuses = [t["status"] for t in result.results["tasks"]]
-    return Outcome(
-        plan, statuses.count("done"), tasks, frames / tasks, cpu, makespan=result.results["makespan"]
-    )
+    done = sum(1 for t in result.document.tasks if t.status == "done")
+    return Outcome(plan, done, tasks, frames / tasks, cpu, makespan=result.document.makespan)
 
 
 def run_live(path: Path, plan: str, time_scale: float, logs: Path) -> Outcome:
@@ -87,9 +86,9 @@ def run_live(path: Path, plan: str, time_scale: float, logs: Path) -> Outcome:
     if watch.awards and watch.announced:
         span = max(a.wall for a in watch.awards) - min(watch.announced.values())
         rate = len({a.task_id for a in watch.awards}) / span if span > 0 else None
-    statuses = [t["status"] for t in outcome.results["tasks"]]
+    done = [t["status"] for t in outcome.results["tasks"]].count("done")
     frames = sum(watch.messages.values())
-    return Outcome(plan, statuses.count("done"), tasks, frames / tasks, wall, tasks_per_s=rate)
+    return Outcome(plan, done, tasks, frames / tasks, wall, tasks_per_s=rate)
 
 
 def _fmt(value: float | None, digits: int = 2) -> str:

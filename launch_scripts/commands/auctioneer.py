@@ -218,7 +218,7 @@ def run(args: argparse.Namespace) -> int:
             scenario=scenario.name,
             seed=scenario.seed,
             live=live,
-            delivery=report.stats.get("delivery"),
+            delivery=delivery if isinstance(delivery := report.stats.get("delivery"), dict) else None,
         )
         text = results_text(document)
     except (ResultsError, ValueError) as error:

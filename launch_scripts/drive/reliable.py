@@ -48,7 +48,6 @@ from collections import Counter, deque
 from collections.abc import Iterable
 from dataclasses import dataclass, field, fields
 from enum import Enum
-from typing import Any
 
 from launch_scripts.drive.kernel import PROMPT_TIMER_PREFIX, Machine
 from protocol.actions import (
@@ -66,6 +65,7 @@ from protocol.actions import (
 )
 from protocol.authority import DUPLICATE
 from protocol.codec import MESSAGE_KINDS
+from protocol.json_types import JsonObject
 from protocol.messages import AUCTIONEER_ID, MAX_RECEIPT_IDS, Message, Receipt
 
 
@@ -131,7 +131,7 @@ class DeliveryStats:
     by_kind: Counter[str] = field(default_factory=Counter)
     """Re-sends by kind."""
 
-    def as_dict(self) -> dict[str, Any]:
+    def as_dict(self) -> JsonObject:
         return {
             "sent": self.sent,
             "resent": self.resent,
@@ -143,7 +143,7 @@ class DeliveryStats:
         }
 
 
-def merged(stats: Iterable[DeliveryStats]) -> dict[str, Any]:
+def merged(stats: Iterable[DeliveryStats]) -> JsonObject:
     """The sum of several sides' stats, as :meth:`DeliveryStats.as_dict` shapes it."""
     total = DeliveryStats()
     counters = [f.name for f in fields(DeliveryStats) if f.name != "by_kind"]

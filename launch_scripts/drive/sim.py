@@ -25,10 +25,11 @@ import heapq
 import json
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from auctioneer.results import results_document
+from auctioneer.results import Results, results_document
 from launch_scripts.drive.build import build_machines
 from launch_scripts.drive.faults import DELIVERED, Fate, FaultInjector, FaultPlan
 from launch_scripts.drive.kernel import (
@@ -53,6 +54,7 @@ from protocol.actions import (
     TimerFired,
 )
 from protocol.authority import Gate, Refusal, limits_for
+from protocol.json_types import JsonObject
 from protocol.keys import key_for_send
 from protocol.messages import AUCTIONEER_ID, Message
 
@@ -381,13 +383,18 @@ def _jsonable(value: Any) -> Any:
 class SimResult:
     """The outcome of :func:`simulate`: the results JSON (docs/CONTRACTS.md) and the event log."""
 
-    results: dict[str, Any]
+    results: JsonObject
     log: tuple[str, ...]
     finished: bool
     end_time: float
     stats: Stats
-    delivery: dict[str, Any] | None = None
+    delivery: JsonObject | None = None
     """With faults: the injected faults and receipted delivery's counters (also in ``results``)."""
+
+    @cached_property
+    def document(self) -> Results:
+        """``results`` as the typed :class:`~auctioneer.results.Results` model."""
+        return Results.model_validate(self.results)
 
     @property
     def log_text(self) -> str:
@@ -432,7 +439,7 @@ def simulate(scenario: Scenario, faults: FaultPlan | None = None) -> SimResult:
             loop.schedule_peer(robot.id, robot.fail_at, lost=True)
     loop.start(order=[AUCTIONEER_ID, *scenario.robot_ids])
     finished = loop.run(until=lambda: bool(auctioneer.finished), horizon=scenario.sim.horizon)
-    delivery = None
+    delivery: JsonObject | None = None
     if injector is not None and faults is not None:
         delivery = {"faults": faults.describe(), **dict(sorted(injector.counts.items()))}
         delivery |= merged(w.stats for w in wrapped)
