@@ -15,6 +15,7 @@ import weakref
 from collections.abc import Iterable, Sequence
 
 from meetpoint import GeometryError, Mover, World, box_push, rendezvous
+from meetpoint.sites import SiteTable
 from meetpoint.types import polyline_length
 
 Point = tuple[float, float]
@@ -118,6 +119,11 @@ function of the world and its two ends, and the robots of one process (the simul
 all) keep asking for the same ones, from task site to task site."""
 
 
+_WORLD_SITES: weakref.WeakKeyDictionary[World, SiteTable] = weakref.WeakKeyDictionary()
+"""Distances between the places the robots of a world ask about (task sites, robots' starts),
+one table per world for the same reason: computed a row (one place to every other) at a time."""
+
+
 def _paths_of(world: World) -> PathTable:
     table = _WORLD_PATHS.get(world)
     if table is None:
@@ -126,13 +132,24 @@ def _paths_of(world: World) -> PathTable:
     return table
 
 
+def _sites_of(world: World) -> SiteTable:
+    table = _WORLD_SITES.get(world)
+    if table is None:
+        table = SiteTable(world)
+        _WORLD_SITES[world] = table
+    return table
+
+
 class Geometry:
     """A robot's view of a :class:`meetpoint.World`: shortest paths and distances, memoised.
 
     Pricing asks the same few distances many times (every insertion position re-times the tail of
-    the schedule), so each ordered pair of points is planned once per world (the table is shared
-    with the other robots of the world in this process).  Distances are the lengths of the
-    returned paths, so a leg's timing and its route always agree to the last bit.
+    the schedule), so each ordered pair of points is planned once per world (the tables are shared
+    with the other robots of the world in this process): distances come from a
+    :class:`meetpoint.sites.SiteTable`, which computes them from one place to every other place
+    asked about at once, and paths (only needed for the legs a robot builds) one at a time from
+    the same table's sights.  Distances are the lengths of the returned paths, to the last bit, so
+    a leg's timing and its route always agree.
     """
 
     _MAX_ENTRIES = 200_000
@@ -141,6 +158,7 @@ class Geometry:
     def __init__(self, world: World) -> None:
         self.world = world
         self._paths = _paths_of(world)
+        self._sites = _sites_of(world)
         self._meetings: dict[tuple[object, ...], Point | GeometryError | None] = {}
 
     def _lookup(self, a: Point, b: Point) -> tuple[tuple[Point, ...], float]:
@@ -150,12 +168,19 @@ class Geometry:
             if same_place(a, b):
                 path: tuple[Point, ...] = (a, b)
             else:
-                path = tuple((float(x), float(y)) for x, y in self.world.path(a, b))
+                path = tuple((float(x), float(y)) for x, y in self._world_path(a, b))
             cached = (path, polyline_length(path))
             if len(self._paths) >= self._MAX_ENTRIES:
                 self._paths.clear()
             self._paths[key] = cached
         return cached
+
+    def _world_path(self, a: Point, b: Point) -> list[Point]:
+        """``world.path(a, b)``, from the sights the site table keeps (the same computation)."""
+        ra, rb = self._sites.sight(a), self._sites.sight(b)
+        if ra is None or rb is None:
+            return self.world.path(a, b)  # raises the world's own error for the blocked end
+        return self.world.connect(ra, rb)[1]
 
     def path(self, a: Point, b: Point) -> tuple[Point, ...]:
         """Shortest obstacle-free polyline ``a`` -> ``b`` (raises ``meetpoint.GeometryError``)."""
@@ -163,7 +188,11 @@ class Geometry:
 
     def distance(self, a: Point, b: Point) -> float:
         """Geodesic distance (m) from ``a`` to ``b``: the length of :meth:`path`."""
-        return self._lookup(a, b)[1]
+        if not same_place(a, b):
+            found = self._sites.length(a, b)
+            if found is not None:
+                return found
+        return self._lookup(a, b)[1]  # the same point twice, or no path: the path says why
 
     _MAX_MEETINGS = 50_000
     """Forget every meeting point past this many (they are this robot's own questions)."""

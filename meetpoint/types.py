@@ -15,8 +15,15 @@ Point = tuple[float, float]
 
 
 def polyline_length(points: Sequence[Sequence[float]]) -> float:
-    """Length (m) of the polyline through ``points``; 0 for fewer than two points."""
-    return float(sum(math.dist(p, q) for p, q in itertools.pairwise(points)))
+    """Length (m) of the polyline through ``points``; 0 for fewer than two points.
+
+    Summed left to right in plain double arithmetic (``sum()`` compensates since Python 3.12),
+    so a vectorised sum in the same order (:mod:`meetpoint.sites`) gives the same bits.
+    """
+    total = 0.0
+    for p, q in itertools.pairwise(points):
+        total += math.dist(p, q)
+    return total
 
 
 def as_point(value: Any, name: str) -> Point:

@@ -58,6 +58,7 @@ class Reach:
     #                      the node (no need to wrap it); empty for World.sight()
     visible: npt.NDArray[np.intp]  # indices of nodes visible from point (and tangent there)
     direct: FloatArray  # (len(visible),) Euclidean distance point -> those nodes
+    on_boundary: bool = False  # the point lies on the free region's boundary (within tolerance)
 
 
 class World:
@@ -201,7 +202,25 @@ class World:
         ends = np.ascontiguousarray(ends, dtype=np.float64)
         # far query points (unbounded plane) carry more rounding than the world's own scale
         far = max(float(np.abs(starts).max()), float(np.abs(ends).max()))
-        status = segment_status(starts, ends, self._edges, max(self._tol, ROUNDING_TOL * far))
+        return self._segments_free_within(starts, ends, max(self._tol, ROUNDING_TOL * far))
+
+    def _segments_free_each(self, starts: FloatArray, ends: FloatArray) -> npt.NDArray[np.bool_]:
+        """:meth:`_segments_free` of each segment on its own (its own rounding tolerance), for a
+        batch of unrelated segments: the answer for a segment does not depend on the others."""
+        starts = np.ascontiguousarray(starts, dtype=np.float64)
+        ends = np.ascontiguousarray(ends, dtype=np.float64)
+        ok = np.zeros(len(starts), dtype=bool)
+        far = np.maximum(np.abs(starts).max(axis=1, initial=0.0), np.abs(ends).max(axis=1, initial=0.0))
+        tols = np.maximum(self._tol, ROUNDING_TOL * far)
+        for tol in np.unique(tols):  # almost always one value: the world's own tolerance
+            group = np.flatnonzero(tols == tol)
+            ok[group] = self._segments_free_within(starts[group], ends[group], float(tol))
+        return ok
+
+    def _segments_free_within(
+        self, starts: FloatArray, ends: FloatArray, tol: float
+    ) -> npt.NDArray[np.bool_]:
+        status = segment_status(starts, ends, self._edges, tol)
         ok: npt.NDArray[np.bool_] = status != BLOCKED
         unsure = np.flatnonzero(status == DEGENERATE)
         if len(unsure):
@@ -277,9 +296,12 @@ class World:
             return False
         return self._visible_pair(pa, pb)
 
-    def _visible_pair(self, pa: Point, pb: Point) -> bool:
+    def _visible_pair(self, pa: Point, pb: Point, a_on: bool | None = None, b_on: bool | None = None) -> bool:
+        """Whether free ``pa`` sees free ``pb``; ``a_on``/``b_on``: whether each is on the
+        boundary, if known (a :class:`Reach` says)."""
         s, e = np.array([pa]), np.array([pb])
-        if self._on_boundary(pa) or self._on_boundary(pb):
+        a_on = self._on_boundary(pa) if a_on is None else a_on
+        if a_on or (self._on_boundary(pb) if b_on is None else b_on):
             return bool(self._segments_free_exact(s, e)[0])
         return bool(self._segments_free(s, e)[0])
 
@@ -350,28 +372,30 @@ class World:
         point); ``to_node`` is left empty."""
         pp = self.require_free(p, name)
         n = len(self.nodes)
+        on = self._on_boundary(pp)
         if n == 0:
-            return Reach(pp, np.zeros(0), np.zeros(0, dtype=np.intp), np.zeros(0))
+            return Reach(pp, np.zeros(0), np.zeros(0, dtype=np.intp), np.zeros(0), on)
         target = np.array(pp)
         cand = np.flatnonzero(self._tangent(np.arange(n), np.repeat(target[None], n, axis=0)))
         starts = np.repeat(target[None], len(cand), axis=0)
-        if self._on_boundary(pp):
+        if on:
             ok = self._segments_free_exact(starts, self.nodes[cand])
         else:
             ok = self._segments_free(starts, self.nodes[cand])
         vis = cand[ok]
         direct = np.hypot(*(self.nodes[vis] - target).T) if len(vis) else np.zeros(0)
-        return Reach(pp, np.zeros(0), vis, direct)
+        return Reach(pp, np.zeros(0), vis, direct, on)
 
     def reach(self, p: Sequence[float], name: str = "point") -> Reach:
         """Geodesic distances from free point ``p`` to every graph node (and its :meth:`sight`)."""
         pp = self.require_free(p, name)
         n = len(self.nodes)
+        on = self._on_boundary(pp)
         if n == 0:
-            return Reach(pp, np.zeros(0), np.zeros(0, dtype=np.intp), np.zeros(0))
+            return Reach(pp, np.zeros(0), np.zeros(0, dtype=np.intp), np.zeros(0), on)
         target = np.array(pp)
         starts = np.repeat(target[None], n, axis=0)
-        if self._on_boundary(pp):
+        if on:
             seen = self._segments_free_exact(starts, self.nodes)
         else:
             seen = self._segments_free(starts, self.nodes)
@@ -386,7 +410,7 @@ class World:
             to_node = np.minimum(np.minimum(through, last), straight)
         else:
             to_node = straight
-        return Reach(pp, to_node, vis, direct)
+        return Reach(pp, to_node, vis, direct, on)
 
     def distance(self, a: Sequence[float], b: Sequence[float]) -> float:
         """Obstacle-avoiding shortest distance from ``a`` to ``b`` (m).
@@ -412,7 +436,7 @@ class World:
         """Shortest distance and path between two already reached points (reuses their reach)."""
         if ra.point == rb.point:
             return 0.0, [ra.point, rb.point]
-        if self._visible_pair(ra.point, rb.point):
+        if self._visible_pair(ra.point, rb.point, ra.on_boundary, rb.on_boundary):
             return math.dist(ra.point, rb.point), [ra.point, rb.point]
         return self.join(ra, rb)
 

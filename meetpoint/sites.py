@@ -1,0 +1,232 @@
+"""Geodesic lengths between the places of one world that are asked about again and again.
+
+A market prices every open task at every position of every robot's schedule, so it asks for the
+shortest-path length between the same few hundred places (task sites, robots' starts) hundreds of
+thousands of times.  :class:`SiteTable` answers each ordered pair once, and computes the answers
+one *row* at a time: from one place to every other place known so far, in a few vectorised
+passes instead of one :meth:`~meetpoint.world.World.path` per pair.
+
+Every length is bit for bit ``polyline_length(world.path(a, b))``: the same visibility test of
+each segment, the same sums ``direct + graph + direct`` in the same order, the same tie-break (the
+first minimum in row-major order of :meth:`~meetpoint.world.World.join`'s matrix), the same node
+chain and the same left-to-right sum of :func:`math.dist` over the path's segments
+(:func:`meetpoint.types.polyline_length`).  A caller can therefore mix lengths from the table with
+paths from the world and the two always agree.
+
+Units: metres.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+import numpy.typing as npt
+
+from meetpoint.errors import GeometryError
+from meetpoint.types import Point
+from meetpoint.world import FloatArray, Reach, World
+
+_CHUNK = 1_000_000
+"""Entries of the (targets x visible nodes) matrices per pass (bounds temporary memory)."""
+
+
+class SiteTable:
+    """Shortest-path lengths (m) between the free places of ``world`` it has been asked about.
+
+    A place becomes a *site* the first time it is asked about; the table keeps its
+    :meth:`~meetpoint.world.World.sight` and, per site, the row of lengths to the sites known when
+    the row was last extended.  Past ``max_sites`` sites everything is forgotten (and recomputed
+    on demand, to the same values).  Not thread-safe: one table per thread.
+    """
+
+    def __init__(self, world: World, max_sites: int = 4096) -> None:
+        self.world = world
+        self.max_sites = max_sites
+        self._index: dict[Point, int] = {}
+        self._sights: list[Reach] = []
+        self._legs: list[FloatArray] = []
+        """Per site: :func:`math.dist` from it to each node it sees (the first and last legs)."""
+        self._rows: list[list[float]] = []
+        self._not_free: set[Point] = set()
+        self._edges: FloatArray | None = None
+
+    def __len__(self) -> int:
+        return len(self._sights)
+
+    def sight(self, p: Point) -> Reach | None:
+        """``world.sight(p)``, kept; ``None`` if ``p`` is not a free point."""
+        if len(self._sights) >= self.max_sites:
+            self._forget()
+        i = self._site(p)
+        return None if i is None else self._sights[i]
+
+    def length(self, a: Point, b: Point) -> float | None:
+        """``polyline_length(world.path(a, b))`` (m); ``None`` where ``world.path`` raises (ask
+        it for the error)."""
+        if len(self._sights) >= self.max_sites - 1:
+            self._forget()  # now, so registering b cannot drop a's row
+        i, j = self._site(a), self._site(b)
+        if i is None or j is None:
+            return None
+        row = self._rows[i]
+        if j >= len(row):
+            row.extend(self._lengths_from(i, range(len(row), len(self._sights))))
+        value = row[j]
+        return None if value == math.inf else value
+
+    # ------------------------------------------------------------------ building
+
+    def _site(self, p: Point) -> int | None:
+        i = self._index.get(p)
+        if i is not None:
+            return i
+        if p in self._not_free:
+            return None
+        try:
+            reach = self.world.sight(p)
+        except GeometryError:
+            self._not_free.add(p)
+            return None
+        nodes = self.world.nodes
+        legs = np.array(
+            [math.dist(reach.point, (float(nodes[v, 0]), float(nodes[v, 1]))) for v in reach.visible]
+        )
+        i = len(self._sights)
+        self._index[p] = i
+        self._sights.append(reach)
+        self._legs.append(legs.reshape(-1))
+        self._rows.append([])
+        return i
+
+    def _forget(self) -> None:
+        self._index.clear()
+        self._sights.clear()
+        self._legs.clear()
+        self._rows.clear()
+        self._not_free.clear()
+
+    def _edge_lengths(self) -> FloatArray:
+        """:func:`math.dist` between the two ends of every graph edge (nan off the graph)."""
+        if self._edges is None:
+            world = self.world
+            n = len(world.nodes)
+            edges = np.full((n, n), np.nan)
+            bi, bj, _ = world._bitangent
+            for i, j in zip(bi.tolist(), bj.tolist(), strict=True):
+                edges[i, j] = edges[j, i] = math.dist(world.node_point(i), world.node_point(j))
+            self._edges = edges
+        return self._edges
+
+    def _lengths_from(self, i: int, targets: Sequence[int]) -> list[float]:
+        """Lengths from site ``i`` to each site of ``targets`` (inf where there is no path)."""
+        world = self.world
+        ra = self._sights[i]
+        k = len(targets)
+        out = np.full(k, math.inf)
+        if k == 0:
+            return []
+        reaches = [self._sights[t] for t in targets]
+        same = np.array([rb.point == ra.point for rb in reaches], dtype=bool)
+        out[same] = 0.0  # polyline_length([p, p])
+        other = np.flatnonzero(~same)
+        if len(other):
+            ends = np.array([reaches[t].point for t in other], dtype=np.float64).reshape(-1, 2)
+            starts = np.repeat(np.array([ra.point]), len(other), axis=0)
+            on_edge = np.array([ra.on_boundary or reaches[t].on_boundary for t in other], dtype=bool)
+            seen = np.zeros(len(other), dtype=bool)
+            if on_edge.any():
+                seen[on_edge] = world._segments_free_exact(starts[on_edge], ends[on_edge])
+            if (~on_edge).any():
+                seen[~on_edge] = world._segments_free_each(starts[~on_edge], ends[~on_edge])
+            for t in other[seen].tolist():
+                out[t] = math.dist(ra.point, reaches[t].point)
+            hidden = [t for t in other[~seen].tolist() if len(reaches[t].visible)]
+            if hidden and len(ra.visible):
+                out[hidden] = self._joined(i, [targets[t] for t in hidden])
+        return [float(v) for v in out.tolist()]
+
+    def _joined(self, i: int, targets: list[int]) -> FloatArray:
+        """Lengths of :meth:`World.join` paths from site ``i`` to each of ``targets`` (sites that
+        do not see it directly and see at least one node).
+
+        ``join`` takes the first minimum, in row-major order, of ``T[u, w] = (direct_a[u] +
+        dist[u, w]) + direct_b[w]`` over the nodes ``u`` site ``i`` sees and ``w`` the target
+        sees.  Rounding is monotone, so ``min_u T[u, w] = (min_u (direct_a[u] + dist[u, w])) +
+        direct_b[w]``: one minimum over the nodes serves every target, and only the columns that
+        reach the overall minimum (usually one) are searched for the first ``u``.
+        """
+        world = self.world
+        ra, first = self._sights[i], self._legs[i]
+        from_a = ra.direct[:, None] + world._dist[ra.visible]  # (seen by a, every node)
+        through = from_a.min(axis=0)
+        out = np.full(len(targets), math.inf)
+        width = max(len(self._sights[t].visible) for t in targets)
+        step = max(1, _CHUNK // width)
+        for lo in range(0, len(targets), step):
+            chunk = targets[lo : lo + step]
+            c = len(chunk)
+            seen = np.zeros((c, width), dtype=np.intp)
+            direct = np.full((c, width), math.inf)  # padding never wins: inf
+            last = np.zeros((c, width))
+            for row, t in enumerate(chunk):
+                rb = self._sights[t]
+                m = len(rb.visible)
+                seen[row, :m] = rb.visible
+                direct[row, :m] = rb.direct
+                last[row, :m] = self._legs[t]
+            column_min = through[seen] + direct  # min over u of T[u, w], per target and w
+            best = column_min.min(axis=1)
+            ok = np.isfinite(best)
+            tb, tw = np.nonzero((column_min == best[:, None]) & ok[:, None])  # sorted by target
+            if len(tb) == 0:
+                continue
+            t_col = from_a[:, seen[tb, tw]] + direct[tb, tw][None, :]  # T[:, w] of those columns
+            u_first = np.argmax(t_col == best[tb][None, :], axis=0)
+            key = u_first * width + tw  # row-major rank of each column's first minimum
+            starts = np.flatnonzero(np.r_[True, tb[1:] != tb[:-1]])
+            rows = tb[starts]
+            u_pos, w_pos = np.divmod(np.minimum.reduceat(key, starts), width)
+            lengths = self._chain_lengths(
+                ra.visible[u_pos],
+                seen[rows, w_pos],
+                first[u_pos],
+                last[rows, w_pos],
+            )
+            out[lo + rows] = lengths
+        return out
+
+    def _chain_lengths(
+        self,
+        u: npt.NDArray[np.intp],
+        w: npt.NDArray[np.intp],
+        first: FloatArray,
+        last: FloatArray,
+    ) -> FloatArray:
+        """``first + (edges along the graph path u -> w, in order) + last`` for each pair, summed
+        left to right (:func:`meetpoint.types.polyline_length` of ``a, u, ..., w, b``)."""
+        pred = self.world._pred
+        edges = self._edge_lengths()
+        # walk back from w to u (World.node_chain), one step for every pair at a time
+        back = [w.copy()]
+        cur = w.copy()
+        active = cur != u
+        while active.any():
+            step = pred[u[active], cur[active]]
+            if (step < 0).any():  # pragma: no cover - finite distances have a chain
+                raise AssertionError("a finite graph distance without a node chain")
+            cur = cur.copy()
+            cur[active] = step
+            back.append(cur)
+            active = cur != u
+        chain = np.stack(back)  # chain[s] = the node s steps back from w (u once reached)
+        nodes = np.argmax(chain == u[None, :], axis=0) + 1  # nodes on each chain, u and w included
+        total = first.copy()
+        cols = np.arange(len(u))
+        for f in range(int(nodes.max()) - 1):  # the f-th edge from u
+            on = np.flatnonzero(f < nodes - 1)
+            here = chain[nodes[on] - 1 - f, cols[on]]
+            there = chain[nodes[on] - 2 - f, cols[on]]
+            total[on] = total[on] + edges[here, there]
+        return total + last

@@ -1,0 +1,81 @@
+"""``SiteTable``: every length is bit for bit the length of ``World.path`` (or ``None`` where
+``World.path`` raises), whatever order the places are asked in.
+
+Worlds: seeded random ones with and without clearance, hand-made ones with an unreachable room,
+touching obstacles and a slot, and the unbounded plane with far points (whose rounding tolerance
+differs from the world's own).  Places: random free points, obstacle vertices, points exactly on
+edges, graph nodes, blocked points, and the same point twice.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from meetpoint import GeometryError, World
+from meetpoint.sites import SiteTable
+from meetpoint.types import polyline_length
+from tests.support.oracle import WorldSpec, random_world, rect
+
+WORLDS = [
+    *(random_world(seed, size=("small", "medium", "large")[seed % 3]) for seed in range(6)),
+    *(random_world(200 + seed, clearance=0.15) for seed in range(3)),
+    WorldSpec(
+        "enclosed room",
+        [rect(3, 3, 7, 3.5), rect(3, 6.5, 7, 7), rect(3, 3, 3.5, 7), rect(6.5, 3, 7, 7)],
+    ),
+    WorldSpec("touching squares", [rect(2, 2, 4, 4), rect(4, 3, 6, 5)]),
+    WorldSpec("slot", [rect(2, 2, 4.85, 8), rect(5.15, 2, 8, 8)], clearance=0.1),
+]
+
+
+def _places(world: World, spec: WorldSpec, seed: int) -> list[tuple[float, float]]:
+    rng = np.random.default_rng(seed)
+    xmin, ymin, xmax, ymax = spec.bounds
+    points = [(float(x), float(y)) for x, y in rng.uniform((xmin, ymin), (xmax, ymax), size=(8, 2))]
+    points += [world.node_point(i) for i in range(0, len(world.nodes), max(1, len(world.nodes) // 4))]
+    for poly in spec.obstacles[:3]:
+        (x0, y0), (x1, y1) = poly[0], poly[1]
+        points += [(float(x0), float(y0)), ((x0 + x1) / 2, (y0 + y1) / 2)]  # a vertex, an edge
+    points += [(5.0, 5.0), (5.0, 1.0), (5.0, 9.0)]  # inside the room; either end of the slot
+    return list(dict.fromkeys(points))
+
+
+def _path_length(world: World, a: tuple[float, float], b: tuple[float, float]) -> float | None:
+    try:
+        return polyline_length(world.path(a, b))
+    except GeometryError:
+        return None
+
+
+@pytest.mark.parametrize("spec", WORLDS, ids=[f"{i}-{w.kind}" for i, w in enumerate(WORLDS)])
+def test_lengths_are_the_paths_lengths_bit_for_bit(spec: WorldSpec) -> None:
+    world = World(**spec.kwargs())
+    places = _places(world, spec, seed=len(spec.obstacles))
+    table = SiteTable(world)
+    # interleaved: rows are extended as new places come in, one by one and then in bulk
+    asked = [(a, b) for i, a in enumerate(places) for b in places[: i + 1]]
+    asked += [(a, b) for a in places for b in places]
+    expected = {(a, b): _path_length(world, a, b) for a in places for b in places}
+    for a, b in asked:
+        assert table.length(a, b) == expected[a, b], (a, b)
+
+
+def test_far_points_on_the_unbounded_plane_keep_their_own_tolerance() -> None:
+    world = World(obstacles=[rect(-1, -1, 1, 1), rect(3, -2, 4, 2)], bounds=None)
+    places = [(-5.0, 0.0), (10.0, 0.0), (2.0, 5.0), (-2e5, 3.0), (4e5, -7.0), (2.0, 0.0), (0.0, 0.0)]
+    table = SiteTable(world)
+    for a in places:
+        for b in places:
+            assert table.length(a, b) == _path_length(world, a, b), (a, b)
+
+
+def test_a_full_table_forgets_and_answers_the_same() -> None:
+    spec = random_world(7, size="medium")
+    world = World(**spec.kwargs())
+    places = _places(world, spec, seed=7)
+    small = SiteTable(world, max_sites=5)
+    for a in places:
+        for b in reversed(places):
+            assert small.length(a, b) == _path_length(world, a, b), (a, b)
+    assert len(small) <= 5
