@@ -13,8 +13,9 @@ was already gone).  :class:`Outbox` wraps the ``put``:
   sends the remembered frames of the last ``resend_window`` seconds before the loss again, then
   the held ones; until then every new frame is held behind them, in order.
 
-A frame that had arrived before is refused by its receiver's gate as ``duplicate`` (message ids
-are per sender): re-sending costs a refusal, losing a ``done`` report would cost the task.
+A frame that had arrived before is a ``duplicate`` to its receiver's gate (same message id, same
+bytes; counted apart from refusals): re-sending costs a copy, losing a ``done`` report would
+cost the task.
 Only the driver's worker thread calls :meth:`publish` and :meth:`flush`.
 """
 
