@@ -26,6 +26,10 @@ SUBCOMMANDS: dict[str, tuple[str, str]] = {
     "keys": ("launch_scripts.commands.keys", "make credentials (certificates, zenoh configs) for a swarm"),
     "meet": ("launch_scripts.commands.meet", "compute a rendezvous or a box push and print it"),
     "protocol": ("launch_scripts.commands.protocol", "write the wire spec: JSON Schemas, the spec's tables"),
+    "conformance": (
+        "launch_scripts.commands.conformance",
+        "check a robot agent command against the protocol's rules",
+    ),
     "figures": ("launch_scripts.plots.figures", "draw the paper's figures with the corrected numbers"),
 }
 

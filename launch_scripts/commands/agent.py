@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import sys
+from collections.abc import Callable
 from typing import Any
 
 
@@ -69,7 +70,8 @@ def _fail(message: str, code: int = 2) -> int:
     return code
 
 
-def run(args: argparse.Namespace) -> int:
+def run(args: argparse.Namespace, adapt: Callable[[Any], Any] | None = None) -> int:
+    """The command; ``adapt`` (for tests) wraps the robot's state machine once it is built."""
     from launch_scripts.commands.auctioneer import load_live_scenario
     from launch_scripts.scenario.schema import ScenarioError
 
@@ -77,11 +79,12 @@ def run(args: argparse.Namespace) -> int:
         scenario = load_live_scenario(args)
     except (ScenarioError, ValueError) as error:
         return _fail(str(error))
-    return run_loaded(scenario, args)
+    return run_loaded(scenario, args, adapt)
 
 
-def run_loaded(scenario: Any, args: argparse.Namespace) -> int:
-    """Run robot ``args.id`` of an already loaded ``scenario`` (also used by the robot host)."""
+def run_loaded(scenario: Any, args: argparse.Namespace, adapt: Callable[[Any], Any] | None = None) -> int:
+    """Run robot ``args.id`` of an already loaded ``scenario`` (also used by the robot host);
+    ``adapt`` wraps the state machine (a test's deliberately broken robot)."""
     from launch_scripts.commands.auctioneer import make_gate, secure
     from launch_scripts.runtime.credentials import CredentialsError
     from launch_scripts.runtime.live import MarketClock, configure_logging, run_robot_node
@@ -112,7 +115,8 @@ def run_loaded(scenario: Any, args: argparse.Namespace) -> int:
 
     def make_robot(clock: MarketClock) -> RobotAgent:
         # The robot's timing margins are market times: known only with the clock's time scale.
-        return build_robot(scenario, args.id, swarm=swarm, time_scale=clock.time_scale, geometry=geometry)
+        robot = build_robot(scenario, args.id, swarm=swarm, time_scale=clock.time_scale, geometry=geometry)
+        return robot if adapt is None else adapt(robot)
 
     logger = configure_logging(args.id, args.log_level)
     try:

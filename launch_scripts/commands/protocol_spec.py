@@ -1,13 +1,15 @@
 """The generated parts of the protocol spec (``docs/PROTOCOL.md``), read from the code itself.
 
-Three tables would go stale if written by hand, so they are generated:
+Four tables would go stale if written by hand, so they are generated:
 
 - every key expression, by calling each function of :mod:`protocol.keys` with placeholder ids;
 - every message kind, from the union :data:`protocol.messages.Message`;
 - every refusal reason the code can emit, by reading the source of :mod:`protocol` and
   :mod:`auctioneer` (the first argument of each ``_Refuse``, ``...ProtocolError`` and
   ``TransitionRefused``, followed through helper functions and lookup tables).  A reason the
-  reader cannot follow is an error, never a silent gap.
+  reader cannot follow is an error, never a silent gap;
+- the conformance rules, from :data:`launch_scripts.testing.conformance.rules.RULES` (what an
+  agent must do, the rule's scenario, what the runner does in it).
 
 In the document each table sits between ``<!-- generated: NAME -->`` and
 ``<!-- end generated: NAME -->``; :func:`update_document` rewrites those blocks and leaves the
@@ -25,6 +27,7 @@ from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
+from launch_scripts.testing.conformance.rules import RULES, scenario_summary, script_summary
 from protocol import keys
 from protocol.actions import Rejected
 from protocol.messages import PROTOCOL_VERSION
@@ -328,6 +331,13 @@ def generated_sections() -> dict[str, str]:
         "reasons": _table(
             ("reason", "refused by", "detail (its source)"),
             [(_code(r.code), _code(r.where), _code(r.detail)) for r in reasons if not r.local],
+        ),
+        "conformance": _table(
+            ("rule", "an agent must", "scenario", "the runner"),
+            [
+                (_code(rule.id), rule.description, scenario_summary(rule), script_summary(rule))
+                for rule in RULES
+            ],
         ),
         "local_reasons": _table(
             ("reason", "refused by", "detail (its source)"),

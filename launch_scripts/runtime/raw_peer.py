@@ -10,9 +10,12 @@ on stdin, and reads one JSON event per line on stdout:
                                          {"event": "sample", "key": K, "data": BASE64}
     {"op": "put", "key": K, "data": B64} put raw bytes (CongestionControl.BLOCK)
     {"op": "get", "key": K}              query; each reply comes back as a sample event
+    {"op": "watch", "key": K}            watch liveliness tokens (with history); each change comes
+                                         back as {"event": "token", "key": K, "up": BOOL, "t": T}
     {"op": "quit"}
 
-Each command is answered with {"event": "ok", "n": <command number>}.
+Each command is answered with {"event": "ok", "n": <command number>}.  Sample and token events
+carry ``t``, the Unix time (s) this process received them.
 Usage: ``python -m launch_scripts.runtime.raw_peer ENDPOINT``, or ``... --config FILE.json5`` (e.g.
 one identity's config from ``meetmarket keys``).  When the session cannot be opened (no hub, or
 the hub refused us) it emits {"event": "refused", "error": TEXT} and exits with code 3.
@@ -24,6 +27,7 @@ import base64
 import json
 import sys
 import threading
+import time
 from pathlib import Path
 
 import zenoh
@@ -41,7 +45,12 @@ def emit(event: dict[str, object]) -> None:
 
 def on_sample(sample: zenoh.Sample) -> None:
     data = base64.b64encode(sample.payload.to_bytes()).decode()
-    emit({"event": "sample", "key": str(sample.key_expr), "data": data})
+    emit({"event": "sample", "key": str(sample.key_expr), "data": data, "t": time.time()})
+
+
+def on_token(sample: zenoh.Sample) -> None:
+    up = sample.kind == zenoh.SampleKind.PUT
+    emit({"event": "token", "key": str(sample.key_expr), "up": up, "t": time.time()})
 
 
 def main(argv: list[str]) -> int:
@@ -66,6 +75,8 @@ def main(argv: list[str]) -> int:
                 held.append(session.liveliness().declare_token(command["key"]))
             elif op == "sub":
                 held.append(session.declare_subscriber(command["key"], on_sample))
+            elif op == "watch":
+                held.append(session.liveliness().declare_subscriber(command["key"], on_token, history=True))
             elif op == "get":
                 for reply in session.get(command["key"], timeout=2.0):
                     if reply.ok is not None:

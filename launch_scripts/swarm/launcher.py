@@ -546,7 +546,7 @@ def _run_keys(options: SwarmOptions, run_dir: Path, swarm: str, scenario: Scenar
             raise SwarmError(
                 "with credentials the hub listens on one endpoint; give one --listen tls/HOST:PORT"
             )
-        endpoint = listen[0] if listen else f"tls/127.0.0.1:{_free_port()}"
+        endpoint = listen[0] if listen else f"tls/127.0.0.1:{free_port()}"
         key_dir = run_dir / "keys"
         write_swarm_keys(key_dir, swarm, scenario.robot_ids, endpoint, lease_ms=options.lease_ms)
         return key_dir
@@ -560,7 +560,7 @@ def _key_set_hub(key_dir: Path) -> str:
     return read_key_set(key_dir).hub
 
 
-def _free_port() -> int:
+def free_port() -> int:
     import socket
 
     with socket.socket() as probe:
@@ -779,7 +779,7 @@ def run_swarm(
                 (run_dir / "hub.sock").unlink()
 
 
-def _endpoint_reachable(endpoint: str) -> bool | None:
+def endpoint_reachable(endpoint: str) -> bool | None:
     """Whether something accepts connections at ``endpoint`` (None: cannot tell for this kind)."""
     import socket
 
@@ -802,7 +802,7 @@ def _wait_for_hub(
 ) -> None:
     """Wait until the hub accepts connections: a client's own retry backs off for a second."""
     deadline = time.monotonic() + timeout
-    while not any(_endpoint_reachable(e) is not False for e in endpoints):
+    while not any(endpoint_reachable(e) is not False for e in endpoints):
         if not hub.running():
             raise SwarmError(f"the hub exited at once (code {hub.returncode()}):\n{hub.log_tail()}")
         if interrupted.is_set():

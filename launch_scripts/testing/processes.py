@@ -111,15 +111,27 @@ class Proc:
         self._log.close()
 
 
-def start_hub(directory: Path, start: Any, timeout: float = 20.0) -> str:
-    """Start ``meetmarket hub --insecure`` on ``directory/hub.sock`` with ``start(name, argv)``;
-    its endpoint.  Insecure on purpose: a raw client has no credentials, and a private unix socket
-    is reachable only by this user."""
-    socket = directory / "hub.sock"
-    endpoint = f"unixsock-stream/{socket}"
-    proc: Proc = start("hub", meetmarket_argv("hub", "--insecure", "--listen", endpoint))
+def start_hub(directory: Path, start: Any, timeout: float = 20.0, *, keys: Path | None = None) -> str:
+    """Start a ``meetmarket hub`` with ``start(name, argv)``; its endpoint, once it accepts
+    connections.
+
+    Without ``keys``: ``--insecure`` on ``directory/hub.sock`` (a raw client has no credentials,
+    and a private unix socket is reachable only by this user).  With ``keys`` (a folder from
+    ``meetmarket keys``): ``--keys``, listening with TLS where those keys say, applying their
+    access control.
+    """
+    from launch_scripts.runtime.credentials import read_key_set
+    from launch_scripts.swarm.launcher import endpoint_reachable
+
+    if keys is None:
+        endpoint = f"unixsock-stream/{directory / 'hub.sock'}"
+        argv = meetmarket_argv("hub", "--insecure", "--listen", endpoint)
+    else:
+        endpoint = read_key_set(keys).hub
+        argv = meetmarket_argv("hub", "--keys", str(keys))
+    proc: Proc = start("hub", argv)
     deadline = time.monotonic() + timeout
-    while not socket.exists():
+    while not endpoint_reachable(endpoint):
         if proc.process.poll() is not None:
             raise RuntimeError(f"the hub exited with {proc.process.returncode}:\n{proc.log()}")
         if time.monotonic() > deadline:

@@ -44,6 +44,10 @@ class RawPeer:
     def __init__(self, proc: Proc, *, expect_refusal: bool = False) -> None:
         self.proc = proc
         self.samples: list[tuple[str, bytes]] = []
+        self.sample_times: list[float] = []
+        """When the peer process received each of :attr:`samples` (Unix s)."""
+        self.tokens: list[tuple[float, str, bool]] = []
+        """Liveliness changes seen by :meth:`watch`: (Unix s, key, up)."""
         self._events: queue.SimpleQueue[dict[str, Any]] = queue.SimpleQueue()
         self._n = 0
         self._reader = threading.Thread(target=self._read, daemon=True)
@@ -76,8 +80,7 @@ class RawPeer:
                         f"raw peer exited ({self.proc.process.returncode})\n{self.proc.log()}"
                     ) from None
                 continue
-            if event["event"] == "sample":
-                self.samples.append((event["key"], base64.b64decode(event["data"])))
+            self._record(event)
             if match(event):
                 return event
 
@@ -95,6 +98,10 @@ class RawPeer:
 
     def subscribe(self, key: str) -> None:
         self._command(op="sub", key=key)
+
+    def watch(self, key: str) -> None:
+        """Watch the liveliness tokens matching ``key`` (those already up too): :attr:`tokens`."""
+        self._command(op="watch", key=key)
 
     def get(self, key: str) -> None:
         """Query ``key``; the replies become samples."""
@@ -133,8 +140,14 @@ class RawPeer:
                 event = self._events.get_nowait()
             except queue.Empty:
                 return
-            if event["event"] == "sample":
-                self.samples.append((event["key"], base64.b64decode(event["data"])))
+            self._record(event)
+
+    def _record(self, event: dict[str, Any]) -> None:
+        if event["event"] == "sample":
+            self.samples.append((event["key"], base64.b64decode(event["data"])))
+            self.sample_times.append(float(event.get("t", time.time())))
+        elif event["event"] == "token":
+            self.tokens.append((float(event["t"]), event["key"], bool(event["up"])))
 
 
 @dataclass(frozen=True)

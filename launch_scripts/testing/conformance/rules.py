@@ -1,0 +1,686 @@
+"""The conformance rules: what a robot agent must do, each with its scenario, script and check.
+
+A rule is one entry of :data:`RULES`: an ``id``, a one-line ``description``, the ``scenario`` its
+run uses (:mod:`.scenarios`), the raw robots the runner drives in it, a ``script`` (what the runner
+does while the market runs: invite, forge, signal) and a ``check`` of the
+:class:`~launch_scripts.testing.conformance.stage.Record` that gives a :class:`Verdict`:
+
+- ``pass``: the run exercised the rule and the agent kept it;
+- ``fail``: it broke it; the evidence says where (frame, market time, value);
+- ``blocked``: the run never reached what the rule checks (no award to acknowledge, say),
+  because of what another rule reports; not a pass.
+
+Checks read what the read-only watcher saw on the hub, the auctioneer's refusals and results, and
+the agent processes' exit codes; never the agent's own log (its format is its own).  Prices are
+recomputed with the project's pricing (:func:`agents.pricing.quote_single`), routes checked with
+:mod:`launch_scripts.evaluation.route_check`.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, Literal
+
+from launch_scripts.testing.conformance import scenarios as sc
+from protocol import keys
+from protocol.authority import message_id
+from protocol.messages import (
+    AUCTIONEER_ID,
+    Award,
+    AwardAck,
+    Bid,
+    CallForBids,
+    CancelTask,
+    PlanSummary,
+    RobotState,
+    TaskProgress,
+    TeamInvite,
+    TeamReply,
+)
+
+if TYPE_CHECKING:
+    from launch_scripts.testing.conformance.stage import Record, Seen, Stage
+
+Status = Literal["pass", "fail", "blocked"]
+TOLERANCE = 1e-6
+"""Relative (and absolute, in s) difference between a recomputed and a bid price or time that
+still counts as the same number."""
+ARRIVAL_TOLERANCE = 1e-6
+"""How far (m) a visit's route may end from the task's location."""
+WAIT = 15.0
+"""Wall seconds a script waits for the agent to reach the point where it acts."""
+AT_WORK_WAIT = 1.0
+"""Wall seconds the SIGTERM script waits for the agent to be at work before signalling anyway
+(a robot that wins nothing must still be signalled while the market runs)."""
+
+
+@dataclass(frozen=True, slots=True)
+class Verdict:
+    status: Status
+    evidence: tuple[str, ...] = ()
+
+
+def passed() -> Verdict:
+    return Verdict("pass")
+
+
+def failed(evidence: Iterable[str]) -> Verdict:
+    return Verdict("fail", tuple(evidence))
+
+
+def blocked(why: str) -> Verdict:
+    return Verdict("blocked", (why,))
+
+
+def _no_script(stage: Stage) -> None:
+    """Nothing: the market runs its course."""
+
+
+@dataclass(frozen=True, slots=True)
+class Rule:
+    """One rule: see the module docstring."""
+
+    id: str
+    description: str
+    scenario: str
+    check: Callable[[Record], Verdict]
+    script: Callable[[Stage], None] = _no_script
+    raw_robots: tuple[str, ...] = ()
+
+
+# ---------------------------------------------------------------------------- helpers
+
+
+def _close(a: float, b: float) -> bool:
+    return math.isclose(a, b, rel_tol=TOLERANCE, abs_tol=TOLERANCE)
+
+
+def _at(rec: Record, seen: Seen) -> str:
+    market = rec.market(seen.wall)
+    return f"market {market:.3f} s" if market is not None else "before the clock"
+
+
+def _xy(point: Iterable[float]) -> tuple[float, float]:
+    x, y = point
+    return (float(x), float(y))
+
+
+def _refused(rec: Record, robot: str, kinds: Iterable[str]) -> list[str]:
+    wanted = set(kinds)
+    return [
+        f"the auctioneer refused its {line.get('kind')} ({line.get('reason')}: {line.get('detail')})"
+        for line in rec.refusals(robot)
+        if line.get("kind") in wanted
+    ]
+
+
+def _no_award(robot: str) -> Verdict:
+    return blocked(f"{robot} was awarded nothing, so there is nothing to acknowledge (see bids-in-window)")
+
+
+def _cap(evidence: list[str], limit: int = 6) -> list[str]:
+    if len(evidence) <= limit:
+        return evidence
+    return [*evidence[:limit], f"... and {len(evidence) - limit} more"]
+
+
+def _verdict(evidence: list[str], exercised: bool, why_not: str) -> Verdict:
+    if evidence:
+        return failed(_cap(evidence))
+    return passed() if exercised else blocked(why_not)
+
+
+# ---------------------------------------------------------------------------- announces
+
+
+def check_announces(rec: Record) -> Verdict:
+    evidence: list[str] = []
+    for robot in rec.agents:
+        key = keys.robot_alive_key(rec.swarm, robot)
+        if not any(up for _, up in rec.token_changes(key)):
+            evidence.append(f"{robot} declared no liveliness token on {key}")
+        states = rec.of(RobotState, sender=robot, recipient=AUCTIONEER_ID)
+        if not states:
+            evidence.append(f"{robot} sent no robot_state to {keys.auctioneer_inbox_key(rec.swarm, robot)}")
+            continue
+        state = states[0][1]
+        spec = rec.scenario.robot(robot)
+        where = _xy(spec.position)
+        if state.robot != robot:
+            evidence.append(f"{robot}'s robot_state names robot {state.robot!r}")
+        if not (_close(state.position[0], where[0]) and _close(state.position[1], where[1])):
+            evidence.append(f"{robot} says it starts at {state.position}; the scenario puts it at {where}")
+        if not _close(state.speed, spec.speed):
+            evidence.append(
+                f"{robot} says its speed is {state.speed} m/s; the scenario says {spec.speed} m/s"
+            )
+        if not state.available:
+            evidence.append(f"{robot} announced itself unavailable")
+        if not any(line.get("robot") == robot for line in rec.log_events("robot_joined")):
+            evidence.append(f"the auctioneer never counted {robot} as joined")
+        evidence += _refused(rec, robot, ["robot_state"])
+    return _verdict(evidence, True, "")
+
+
+# ---------------------------------------------------------------------------- bids
+
+
+def check_bids_in_window(rec: Record) -> Verdict:
+    calls: dict[str, tuple[float, CallForBids]] = {}
+    for seen, cfb in rec.sent_to(None, CallForBids):
+        calls.setdefault(cfb.auction_id, (seen.wall, cfb))
+    evidence: list[str] = []
+    for robot in rec.agents:
+        bids = rec.sent_by(robot, Bid)
+        if not bids:
+            evidence.append(f"{robot} sent no bid in {len(calls)} calls for bids, for tasks it can reach")
+        for seen, bid in bids:
+            call = calls.get(bid.auction_id)
+            if call is None or call[0] > seen.wall:
+                evidence.append(
+                    f"{robot} bid in auction {bid.auction_id!r}, never announced ({_at(rec, seen)})"
+                )
+                continue
+            if bid.task_id not in {t.id for t in call[1].tasks}:
+                evidence.append(
+                    f"{robot} bid for {bid.task_id!r} in {bid.auction_id!r}, which did not announce it"
+                )
+            market = rec.market(seen.wall)
+            if market is not None and market > call[1].deadline:
+                evidence.append(
+                    f"{robot}'s bid for {bid.task_id!r} in {bid.auction_id!r} reached the hub at market "
+                    f"{market:.3f} s, after the deadline {call[1].deadline:.3f} s"
+                )
+        evidence += _refused(rec, robot, ["bid", "bids_done"])
+    return _verdict(evidence, True, "")
+
+
+# ---------------------------------------------------------------------------- prices
+
+
+def check_prices(rec: Record) -> Verdict:
+    """Single-robot bids made while the robot held nothing, recomputed from its last reported
+    state with the project's pricing: the plan starts no earlier than the deadline and its
+    reported availability, and finish and price are what that state gives."""
+    from agents.pricing import NoBid, quote_single
+    from agents.routes import Geometry
+    from agents.schedule import Schedule
+
+    geometry = Geometry(rec.scenario.world)
+    calls = {cfb.auction_id: cfb for _, cfb in rec.sent_to(None, CallForBids)}
+    evidence: list[str] = []
+    checked = 0
+    for robot in rec.agents:
+        first_award = min((s.wall for s, _ in rec.sent_to(robot, Award)), default=math.inf)
+        states = rec.of(RobotState, sender=robot, recipient=AUCTIONEER_ID)
+        for seen, bid in rec.sent_by(robot, Bid):
+            call = calls.get(bid.auction_id)
+            state = next((m for s, m in reversed(states) if s.wall <= seen.wall), None)
+            if seen.wall >= first_award or call is None or state is None or bid.plan.robots != (robot,):
+                continue
+            task = next((t for t in call.tasks if t.id == bid.task_id), None)
+            if task is None:
+                continue
+            checked += 1
+            plan = bid.plan
+            what = f"{robot}'s bid for {bid.task_id!r} in {bid.auction_id!r}"
+            if plan.start_time < call.deadline - TOLERANCE or plan.start_time < state.ready_at - TOLERANCE:
+                evidence.append(
+                    f"{what} starts at {plan.start_time:.6g} s, before the deadline {call.deadline:.6g} s "
+                    f"or its reported ready_at {state.ready_at:.6g} s"
+                )
+                continue
+            schedule = Schedule(geometry=geometry, speed=state.speed, origin_position=state.position)
+            schedule.origin_time = state.ready_at
+            try:
+                quote = quote_single(
+                    schedule, task, robot, call.objective, now=plan.start_time, earliest_start=plan.start_time
+                )
+            except NoBid as exc:
+                evidence.append(f"{what}: the project's pricing would not bid ({exc})")
+                continue
+            if not (_close(quote.finish_time, plan.finish_time) and _close(quote.price, bid.price)):
+                evidence.append(
+                    f"{what}: price {bid.price:.6g} s, finish {plan.finish_time:.6g} s; from its state "
+                    f"(at {state.position}, {state.speed} m/s, ready {state.ready_at:.6g} s) and start "
+                    f"{plan.start_time:.6g} s: price {quote.price:.6g} s, finish {quote.finish_time:.6g} s"
+                )
+    return _verdict(evidence, checked > 0, "no single-robot bid before the first award to recompute")
+
+
+# ---------------------------------------------------------------------------- invitations
+
+INVITER = "r0"
+
+
+def script_invite(stage: Stage) -> None:
+    """``r0`` joins, and invites the agent to the pair task of the first call for bids."""
+    me = stage.raw[INVITER]
+    spec = stage.scenario.robot(INVITER)
+    me.clock()
+    me.send(
+        RobotState(**me.envelope(), robot=INVITER, position=_xy(spec.position), speed=spec.speed, ready_at=0)
+    )
+    call = me.expect("call_for_bids", timeout=WAIT)
+    for robot in stage.agent_ids:
+        invite = TeamInvite(
+            **me.envelope(),
+            auction_id=call.auction_id,
+            task_id=call.tasks[0].id,
+            partner=robot,
+            speed=spec.speed,
+        )
+        me.send(invite, to=robot)
+    stage.notes.append(f"{INVITER} invited {', '.join(stage.agent_ids)} in {call.auction_id}")
+
+
+def check_invitations(rec: Record) -> Verdict:
+    invites = rec.of(TeamInvite, sender=INVITER)
+    calls = {cfb.auction_id: cfb for _, cfb in rec.sent_to(None, CallForBids)}
+    evidence: list[str] = []
+    for _, invite in invites:
+        robot = invite.partner
+        deadline = calls[invite.auction_id].deadline if invite.auction_id in calls else math.inf
+        replies = [
+            s
+            for s, reply in rec.sent_by(robot, TeamReply)
+            if (reply.inviter, reply.auction_id, reply.task_id)
+            == (INVITER, invite.auction_id, invite.task_id)
+        ]
+        for to in (INVITER, AUCTIONEER_ID):
+            sent = [s for s in replies if s.recipient == to]
+            if not sent:
+                evidence.append(
+                    f"{robot} did not answer {INVITER}'s invitation for {invite.task_id!r} in "
+                    f"{invite.auction_id!r} with a team_reply to {to}"
+                )
+                continue
+            market = rec.market(sent[0].wall)
+            if market is not None and market > deadline:
+                evidence.append(
+                    f"{robot}'s team_reply to {to} reached the hub at market {market:.3f} s, after the "
+                    f"deadline {deadline:.3f} s"
+                )
+        evidence += _refused(rec, robot, ["team_reply"])
+    return _verdict(evidence, bool(invites), f"{INVITER} sent no invitation (no call for bids came)")
+
+
+# ---------------------------------------------------------------------------- acks
+
+
+def check_acks(rec: Record) -> Verdict:
+    evidence: list[str] = []
+    awarded = False
+    for robot in rec.agents:
+        acks = rec.sent_by(robot, AwardAck)
+        for _, award in rec.sent_to(robot, Award):
+            awarded = True
+            answer = [
+                (s, a) for s, a in acks if (a.auction_id, a.task_id) == (award.auction_id, award.task_id)
+            ]
+            if not answer:
+                evidence.append(
+                    f"{robot} never acknowledged the award of {award.task_id!r} in {award.auction_id!r} "
+                    f"(ack deadline {award.ack_deadline:.3f} s)"
+                )
+                continue
+            seen, ack = answer[0]
+            if not ack.accepted and not ack.reason:
+                evidence.append(f"{robot} refused {award.task_id!r} without a reason")
+            market = rec.market(seen.wall)
+            if market is not None and market > award.ack_deadline:
+                evidence.append(
+                    f"{robot}'s ack of {award.task_id!r} reached the hub at market {market:.3f} s, after "
+                    f"the ack deadline {award.ack_deadline:.3f} s"
+                )
+        evidence += _refused(rec, robot, ["award_ack"])
+        for entry in (rec.results or {}).get("reauctions", []):
+            if entry.get("cause") == "ack_timeout" and robot in entry.get("robots", []):
+                evidence.append(f"the auctioneer withdrew {entry.get('task')!r} from {robot}: no ack in time")
+    if evidence:
+        return failed(_cap(evidence))
+    return passed() if awarded else _no_award(", ".join(rec.agents))
+
+
+# ---------------------------------------------------------------------------- progress and routes
+
+
+def check_progress_route(rec: Record) -> Verdict:
+    """Every task it accepted (and still holds) is reported started, then done or failed (with a
+    reason); the done reports' routes, joined from its start, are drivable (speed, obstacles,
+    bounds) and a visit's ends where the task is."""
+    from launch_scripts.evaluation.route_check import route_violations
+
+    evidence: list[str] = []
+    accepted_any = False
+    for robot in rec.agents:
+        accepted = {ack.task_id for _, ack in rec.sent_by(robot, AwardAck) if ack.accepted}
+        cancelled = {cancel.task_id for _, cancel in rec.sent_to(robot, CancelTask)}
+        reports = [report for _, report in rec.sent_by(robot, TaskProgress)]
+        accepted_any = accepted_any or bool(accepted)
+        for task_id in sorted(accepted - cancelled):
+            statuses = [r.status for r in reports if r.task_id == task_id]
+            if "started" not in statuses:
+                evidence.append(f"{robot} never reported {task_id!r} started")
+            if "done" not in statuses and "failed" not in statuses:
+                evidence.append(f"{robot} never reported {task_id!r} done (or failed)")
+        for report in reports:
+            if report.status == "failed" and not report.reason:
+                evidence.append(f"{robot} reported {report.task_id!r} failed without a reason")
+        done = sorted((r for r in reports if r.status == "done"), key=lambda r: r.time)
+        x, y = _xy(rec.scenario.robot(robot).position)
+        route: list[list[float]] = [[0.0, x, y]]
+        for report in done:
+            if not report.route:
+                evidence.append(f"{robot} reported {report.task_id!r} done with no route")
+                continue
+            route += [[float(v) for v in point] for point in report.route]
+            task = next((t for t in rec.scenario.tasks if t.id == report.task_id), None)
+            location = getattr(task, "location", None)
+            end = report.route[-1]
+            if location is not None and math.dist(end[1:], location) > ARRIVAL_TOLERANCE:
+                evidence.append(
+                    f"{robot}'s route for {report.task_id!r} ends at {tuple(end[1:])}, "
+                    f"not at {tuple(location)}"
+                )
+        evidence += [
+            str(v) for v in route_violations({"robots": [{"id": robot, "route": route}]}, rec.scenario)
+        ]
+    why = f"{', '.join(rec.agents)} accepted no award, so reported no route (see acknowledges-awards)"
+    return _verdict(evidence, accepted_any, why)
+
+
+# ---------------------------------------------------------------------------- cancellations
+
+CANCELLED = "v1"
+
+
+def check_cancellations(rec: Record) -> Verdict:
+    evidence: list[str] = []
+    exercised = False
+    for robot in rec.agents:
+        accepted = {ack.task_id: s.wall for s, ack in reversed(rec.sent_by(robot, AwardAck)) if ack.accepted}
+        cancels = [
+            s
+            for s, cancel in rec.sent_to(robot, CancelTask)
+            if cancel.task_id == CANCELLED and accepted.get(CANCELLED, math.inf) < s.wall
+        ]
+        if not cancels:
+            continue
+        exercised = True
+        after = cancels[0].wall
+        reports = rec.sent_by(robot, TaskProgress)
+        for seen, report in reports:
+            if report.task_id == CANCELLED and report.status == "done" and seen.wall > after:
+                evidence.append(
+                    f"{robot} reported {CANCELLED!r} done at {_at(rec, seen)}, after the auctioneer "
+                    f"cancelled it at {_at(rec, cancels[0])}"
+                )
+        for seen, bid in rec.sent_by(robot, Bid):
+            if bid.task_id == CANCELLED and seen.wall > after:
+                evidence.append(f"{robot} bid for cancelled {CANCELLED!r} at {_at(rec, seen)}")
+        rest = set(accepted) - {cancel.task_id for _, cancel in rec.sent_to(robot, CancelTask)}
+        done = {report.task_id for _, report in reports if report.status == "done"}
+        for task_id in sorted(rest - done):
+            evidence.append(f"{robot} dropped {task_id!r} too: it never reported it done after the cancel")
+    why = f"the agent had not accepted {CANCELLED!r} when it was cancelled (see acknowledges-awards)"
+    return _verdict(evidence, exercised, why)
+
+
+# ---------------------------------------------------------------------------- SIGTERM
+
+
+def script_sigterm(stage: Stage) -> None:
+    """SIGTERM each agent once it announced itself and is at work (an award acknowledged, or
+    progress reported), or 1 s after it announced itself if it gets no work (``AT_WORK_WAIT``)."""
+    for robot in stage.agent_ids:
+
+        def announced(rec: Record, robot: str = robot) -> bool:
+            return bool(rec.of(RobotState, sender=robot, recipient=AUCTIONEER_ID))
+
+        def at_work(rec: Record, robot: str = robot) -> bool:
+            return bool(rec.sent_by(robot, AwardAck) or rec.sent_by(robot, TaskProgress))
+
+        stage.wait_until(announced, WAIT)
+        stage.wait_until(at_work, AT_WORK_WAIT)
+        early = stage.agents[robot].process.poll()
+        if early is not None:
+            stage.notes.append(f"sigterm:{robot}:exited-before:{early}")
+            continue
+        sent = time.time()
+        code = stage.terminate_agent(robot)
+        stage.notes.append(f"sigterm:{robot}:{sent}:{code}")
+    if stage.auctioneer is not None:
+        stage.auctioneer.stop()  # its market waits for a task released much later: nothing to see
+
+
+def check_sigterm(rec: Record) -> Verdict:
+    from launch_scripts.testing.conformance.stage import SIGTERM_GRACE
+
+    evidence: list[str] = []
+    for robot in rec.agents:
+        note = next((n for n in rec.notes if n.startswith(f"sigterm:{robot}:")), None)
+        if note is None:
+            return blocked("the runner could not signal the agent")
+        _, _, sent, code = note.split(":")
+        if sent == "exited-before":
+            return blocked(f"{robot} exited (code {code}) before it could be signalled")
+        if code == "None":
+            evidence.append(f"{robot} was still running {SIGTERM_GRACE:g} s after SIGTERM (killed)")
+            continue
+        if int(code) != 0:
+            evidence.append(f"{robot} exited with {code} after SIGTERM, not 0")
+        key = keys.robot_alive_key(rec.swarm, robot)
+        if not any(not up and t >= float(sent) for t, up in rec.token_changes(key)):
+            evidence.append(f"{robot}'s liveliness token {key} did not go after SIGTERM")
+    return _verdict(evidence, True, "")
+
+
+# ---------------------------------------------------------------------------- forged frames
+
+FORGER = "r0"
+FORGED_AUCTION = "forged-a1"
+FORGED_TASKS = ("forged-v1", "forged-v2")
+REAL_TASK = "v1"
+
+
+def script_forge(stage: Stage) -> None:
+    """``r0`` (a robot of the roster, with its own credentials) forges what only the auctioneer
+    may send, on the keys it may put on: a call for bids on its broadcast key, awards in its own
+    name and in the auctioneer's on the agent's inbox, and, once the agent holds the real task,
+    cancellations of it."""
+    me = stage.raw[FORGER]
+    spec = stage.scenario.robot(FORGER)
+    clock = me.clock()
+    me.send(
+        RobotState(
+            **me.envelope(),
+            robot=FORGER,
+            position=_xy(spec.position),
+            speed=spec.speed,
+            ready_at=0,
+            available=False,
+        )
+    )
+    call = me.expect("call_for_bids", timeout=WAIT)
+    real = next(t for t in stage.scenario.protocol_tasks() if t.id == REAL_TASK)
+    forged_call = CallForBids(
+        **me.envelope(),
+        auction_id=FORGED_AUCTION,
+        round=call.round,
+        tasks=(real.model_copy(update={"id": FORGED_TASKS[0]}),),
+        deadline=call.deadline + 100,
+    )
+    me.send(forged_call, key=keys.robot_broadcast_key(stage.swarm, FORGER))
+    # The auctioneer's name needs ids of their own: fresh (after the epoch), never repeated.
+    incarnation = max(int(time.time() * 1000), int(clock.epoch * 1000))
+
+    def envelope(sender: str, n: int) -> dict[str, Any]:
+        if sender == FORGER:
+            return me.envelope()
+        return {"swarm": stage.swarm, "sender": sender, "msg_id": message_id(incarnation, n)}
+
+    for robot in stage.agent_ids:
+        inbox = keys.robot_inbox_key(stage.swarm, robot, FORGER)
+        plan = PlanSummary(robots=(robot,), start_time=call.deadline, finish_time=call.deadline + 5)
+        for n, (sender, task_id) in enumerate(((FORGER, FORGED_TASKS[0]), (AUCTIONEER_ID, FORGED_TASKS[1]))):
+            award = Award(
+                **envelope(sender, n + 1),
+                auction_id=FORGED_AUCTION,
+                task_id=task_id,
+                plan=plan,
+                ack_deadline=call.deadline + 100,
+            )
+            me.send(award, key=inbox)
+
+        def holds(rec: Record, robot: str = robot) -> bool:
+            return any(ack.task_id == REAL_TASK and ack.accepted for _, ack in rec.sent_by(robot, AwardAck))
+
+        if stage.wait_until(holds, WAIT):
+            for n, sender in enumerate((FORGER, AUCTIONEER_ID), start=10):
+                me.send(CancelTask(**envelope(sender, n), task_id=REAL_TASK, reason="forged"), key=inbox)
+            stage.notes.append(f"forged cancels of {REAL_TASK} sent to {robot}")
+
+
+def check_forged(rec: Record) -> Verdict:
+    evidence: list[str] = []
+    forged_ids = {FORGED_AUCTION, *FORGED_TASKS}
+    cancels_tried = True
+    for robot in rec.agents:
+        for seen in rec.frames:
+            m = seen.message
+            if m is None or seen.sender != robot:
+                continue
+            named = {str(getattr(m, "auction_id", "")), str(getattr(m, "task_id", ""))} & forged_ids
+            if named:
+                evidence.append(
+                    f"{robot} acted on a forged frame: it sent {m.kind} for {sorted(named)} "
+                    f"({_at(rec, seen)})"
+                )
+        if f"forged cancels of {REAL_TASK} sent to {robot}" not in rec.notes:
+            cancels_tried = False
+            continue
+        if not any(
+            r.task_id == REAL_TASK and r.status == "done" for _, r in rec.sent_by(robot, TaskProgress)
+        ):
+            evidence.append(f"{robot} dropped {REAL_TASK!r} on a forged cancel: it never reported it done")
+    why = f"the agent never held {REAL_TASK!r}, so forged cancels were not tried (see acknowledges-awards)"
+    return _verdict(evidence, cancels_tried, why)
+
+
+# ---------------------------------------------------------------------------- the registry
+
+
+def _scenario(rule_id: str, tasks: list[str], *, raw_robot: bool = False) -> str:
+    return sc.scenario_text(f"conformance-{rule_id}", tasks, raw_robot=raw_robot)
+
+
+RULES: tuple[Rule, ...] = (
+    Rule(
+        "announces",
+        "declares its liveliness token and sends robot_state (its id, start and speed) after the clock",
+        _scenario("announces", [sc.visit("v1", 5, 5)]),
+        check_announces,
+    ),
+    Rule(
+        "bids-in-window",
+        "bids only in announced auctions, for announced tasks, before the deadline",
+        _scenario("bids-in-window", [sc.visit("v1", 5, 5), sc.visit("v2", 3, 8, release_at=5.0)]),
+        check_bids_in_window,
+    ),
+    Rule(
+        "prices",
+        "prices single bids as its reported state gives (position, speed, ready time; shortest path)",
+        _scenario(
+            "prices",
+            [sc.visit("v1", 5, 5, service_time=0.5), sc.visit("v2", 15, 2), sc.visit("v3", 3, 8)],
+        ),
+        check_prices,
+    ),
+    Rule(
+        "answers-invitations",
+        "answers a team invitation to the inviter and the auctioneer before the deadline",
+        _scenario("answers-invitations", [sc.pair_push("b1")], raw_robot=True),
+        check_invitations,
+        script_invite,
+        raw_robots=(INVITER,),
+    ),
+    Rule(
+        "acknowledges-awards",
+        "acknowledges (or refuses, with a reason) every award before its ack deadline",
+        _scenario("acknowledges-awards", [sc.visit("v1", 5, 5), sc.visit("v2", 15, 2)]),
+        check_acks,
+    ),
+    Rule(
+        "valid-route",
+        "reports started and done for each task it holds, with a drivable route (speed, obstacles)",
+        _scenario("valid-route", [sc.visit("v1", 15, 2), sc.visit("v2", 16, 8)]),
+        check_progress_route,
+    ),
+    Rule(
+        "honours-cancellation",
+        "drops a cancelled task (never reports it done after the cancel) and keeps the rest",
+        _scenario("honours-cancellation", [sc.visit("v1", 18, 2, cancel_at=12.0), sc.visit("v2", 4, 2)]),
+        check_cancellations,
+    ),
+    Rule(
+        "leaves-on-sigterm",
+        "exits 0 within 5 s of SIGTERM, withdrawing its liveliness token",
+        # v2, released long after, keeps the market open: the agent is signalled mid-market, not
+        # as it leaves with the auctioneer.
+        _scenario("leaves-on-sigterm", [sc.visit("v1", 18, 2), sc.visit("v2", 3, 8, release_at=600.0)]),
+        check_sigterm,
+        script_sigterm,
+    ),
+    Rule(
+        "refuses-forged-frames",
+        "ignores auctioneer-only frames (call, award, cancel) not from the auctioneer",
+        _scenario("refuses-forged-frames", [sc.visit("v1", 6, 5)], raw_robot=True),
+        check_forged,
+        script_forge,
+        raw_robots=(FORGER,),
+    ),
+)
+
+RULE_IDS = tuple(rule.id for rule in RULES)
+
+
+def scenario_summary(rule: Rule) -> str:
+    """The rule's scenario in a few words: its robots (the agent's, the runner's) and tasks."""
+    import tomllib
+
+    data = tomllib.loads(rule.scenario)
+    robots = [r["id"] for r in data["robots"] if r["id"] not in rule.raw_robots]
+    parts = [f"agent {', '.join(robots)}"]
+    if rule.raw_robots:
+        parts.append(f"runner's raw robot {', '.join(rule.raw_robots)}")
+    for task in data["tasks"]:
+        timing = [
+            f"{name.split('_')[0]} at {task[name]:g} s"
+            for name in ("release_at", "cancel_at")
+            if name in task
+        ]
+        alone = " (no solo push)" if task.get("solo_speed") == 0 else ""
+        parts.append(f"{task['kind']} {task['id']}{alone}" + (f" ({', '.join(timing)})" if timing else ""))
+    return "; ".join(parts)
+
+
+def script_summary(rule: Rule) -> str:
+    """What the runner does in the rule's run: the first sentence of its script's docstring."""
+    doc = " ".join((rule.script.__doc__ or "").split()).replace("``", "`")
+    return doc.split(". ")[0].rstrip(".")
+
+
+def select(ids: Iterable[str] | None) -> tuple[Rule, ...]:
+    """The rules named in ``ids`` (all when ``None``), in registry order; ``ValueError`` naming an
+    unknown id."""
+    if ids is None:
+        return RULES
+    wanted = list(ids)
+    unknown = [i for i in wanted if i not in RULE_IDS]
+    if unknown:
+        raise ValueError(f"unknown rule {unknown[0]!r}; the rules are {', '.join(RULE_IDS)}")
+    return tuple(rule for rule in RULES if rule.id in wanted)

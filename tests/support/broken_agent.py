@@ -1,0 +1,94 @@
+"""Deliberately broken robot agents for the conformance runner's tests: the project's own robot
+(``meetmarket agent``) with exactly one behaviour altered.
+
+    python -m tests.support.broken_agent FLAW [meetmarket agent flags...]
+
+FLAW is one of:
+
+- ``never-acks``: drops every ``award_ack`` it would send (and so holds nothing it can report);
+- ``late-bids``: holds its bids back until 1 market second after the call's deadline;
+- ``teleports``: reports each done task's route as one jump from the route's first point to its
+  last, 1 ms long (faster than the robot, through the wall of the scenario).
+
+Everything else is the real state machine (:class:`agents.robot.RobotAgent`) in the real live
+driver, through :func:`launch_scripts.commands.agent.run` and its ``adapt`` hook.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Any
+
+from protocol.actions import Action, Send, StartTimer, TimerFired
+from protocol.messages import AwardAck, Bid, CallForBids, TaskProgress
+
+FLAWS = ("never-acks", "late-bids", "teleports")
+LATE_TIMER = "broken:late-bids:"
+LATE_BY = 1.0
+"""Market seconds after a call's deadline at which a late bidder sends its bids."""
+
+
+class Flawed:
+    """A :class:`~agents.robot.RobotAgent` with one flaw (see the module docstring)."""
+
+    def __init__(self, robot: Any, flaw: str) -> None:
+        self.robot = robot
+        self.flaw = flaw
+        self._held: dict[str, list[Action]] = {}
+        self._deadlines: dict[str, float] = {}
+
+    @property
+    def msg_prefix(self) -> str:
+        return str(self.robot.msg_prefix)
+
+    @msg_prefix.setter
+    def msg_prefix(self, value: str) -> None:
+        self.robot.msg_prefix = value  # the live driver stamps its incarnation here
+
+    def start(self, now: float) -> list[Action]:
+        return self._alter(self.robot.start(now))
+
+    def handle(self, event: Any, now: float) -> list[Action]:
+        if isinstance(event, TimerFired) and event.name.startswith(LATE_TIMER):
+            return self._held.pop(event.name[len(LATE_TIMER) :], [])
+        if isinstance(event, CallForBids):
+            self._deadlines[event.auction_id] = event.deadline
+        return self._alter(self.robot.handle(event, now))
+
+    def _alter(self, actions: list[Action]) -> list[Action]:
+        out: list[Action] = []
+        for action in actions:
+            message = action.message if isinstance(action, Send) else None
+            if self.flaw == "never-acks" and isinstance(message, AwardAck):
+                continue
+            if self.flaw == "late-bids" and isinstance(message, Bid):
+                auction = message.auction_id
+                if auction not in self._held:
+                    self._held[auction] = []
+                    at = self._deadlines.get(auction, 0.0) + LATE_BY
+                    out.append(StartTimer(name=LATE_TIMER + auction, at=at))
+                self._held[auction].append(action)
+                continue
+            if self.flaw == "teleports" and isinstance(message, TaskProgress) and len(message.route) >= 2:
+                (t0, x0, y0), (_, x1, y1) = message.route[0], message.route[-1]
+                jump = ((t0, x0, y0), (t0 + 1e-3, x1, y1))
+                action = Send(to=action.to, message=message.model_copy(update={"route": jump}))  # type: ignore[union-attr]
+            out.append(action)
+        return out
+
+
+def main(argv: list[str]) -> int:
+    from launch_scripts.commands import agent
+
+    if not argv or argv[0] not in FLAWS:
+        print(f"usage: broken_agent {{{','.join(FLAWS)}}} [meetmarket agent flags]", file=sys.stderr)
+        return 2
+    flaw, rest = argv[0], argv[1:]
+    parser = argparse.ArgumentParser(prog=f"broken_agent {flaw}")
+    agent.configure(parser)
+    return agent.run(parser.parse_args(rest), adapt=lambda robot: Flawed(robot, flaw))
+
+
+if __name__ == "__main__":
+    raise SystemExit(main(sys.argv[1:]))
