@@ -1,0 +1,199 @@
+"""The conformance rules' checks on hand-made records: each one fails on the breach it names and
+passes on the conforming frames (prices worked out by hand, not by the pricing it checks)."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import pytest
+
+from launch_scripts.runtime.live import MarketClock
+from launch_scripts.scenario.schema import load_scenario
+from launch_scripts.testing.conformance import rules
+from launch_scripts.testing.conformance.stage import Record, Seen
+from protocol import keys
+from protocol.messages import (
+    AUCTIONEER_ID,
+    AwardAck,
+    Bid,
+    CallForBids,
+    Message,
+    PlanSummary,
+    RobotState,
+    TeamInvite,
+    TeamReply,
+)
+
+EPOCH = 1000.0
+SCALE = 10.0
+
+
+def record(tmp_path: Path, rule_id: str) -> Record:
+    rule = next(r for r in rules.RULES if r.id == rule_id)
+    path = tmp_path / "scenario.toml"
+    path.write_text(rule.scenario, encoding="utf-8")
+    scenario = load_scenario(path)
+    agents = tuple(r for r in scenario.robot_ids if r not in rule.raw_robots)
+    rec = Record(scenario.name, scenario, agents, clock=MarketClock(epoch=EPOCH, time_scale=SCALE))
+    rec.tokens.append((EPOCH, keys.robot_alive_key(scenario.name, "r1"), True))
+    rec.auctioneer_log.append({"event": "robot_joined", "robot": "r1"})
+    return rec
+
+
+_ids = iter(range(1, 10**6))
+
+
+def env(rec: Record, sender: str) -> dict[str, str]:
+    return {"swarm": rec.swarm, "sender": sender, "msg_id": f"m{next(_ids)}"}
+
+
+def seen(rec: Record, market: float, key: str, message: Message) -> None:
+    route = keys.route_of(rec.swarm, key)
+    rec.frames.append(Seen(EPOCH + market / SCALE, key, route.sender, route.recipient, message))
+
+
+def state(rec: Record, position: tuple[float, float] = (2.0, 2.0), speed: float = 1.0) -> None:
+    msg = RobotState(**env(rec, "r1"), robot="r1", position=position, speed=speed, ready_at=0.0)
+    seen(rec, 0.1, keys.auctioneer_inbox_key(rec.swarm, "r1"), msg)
+
+
+def call(rec: Record, deadline: float = 5.0) -> CallForBids:
+    msg = CallForBids(
+        **env(rec, AUCTIONEER_ID),
+        auction_id="a1",
+        round=0,
+        tasks=rec.scenario.protocol_tasks(),
+        deadline=deadline,
+        robots=rec.scenario.robot_ids,
+    )
+    seen(rec, 0.5, keys.broadcast_key(rec.swarm), msg)
+    return msg
+
+
+def bid(
+    rec: Record, task: str, price: float, start: float, finish: float, at: float = 1.0, auction: str = "a1"
+) -> None:
+    plan = PlanSummary(robots=("r1",), start_time=start, finish_time=finish)
+    msg = Bid(**env(rec, "r1"), auction_id=auction, task_id=task, price=price, plan=plan)
+    seen(rec, at, keys.bid_key(rec.swarm, auction, "r1"), msg)
+
+
+def test_announces_passes_a_robot_that_says_where_the_scenario_puts_it(tmp_path: Path) -> None:
+    rec = record(tmp_path, "announces")
+    state(rec)
+    assert rules.check_announces(rec).status == "pass"
+
+
+@pytest.mark.parametrize(
+    ("position", "speed", "says"),
+    [((3.0, 2.0), 1.0, "says it starts at (3.0, 2.0)"), ((2.0, 2.0), 2.0, "its speed is 2.0 m/s")],
+)
+def test_announces_fails_a_robot_that_misreports_itself(
+    tmp_path: Path, position: tuple[float, float], speed: float, says: str
+) -> None:
+    rec = record(tmp_path, "announces")
+    state(rec, position, speed)
+    verdict = rules.check_announces(rec)
+    assert verdict.status == "fail" and any(says in e for e in verdict.evidence), verdict
+
+
+def test_announces_fails_a_robot_without_a_token_or_state(tmp_path: Path) -> None:
+    rec = record(tmp_path, "announces")
+    rec.tokens.clear()
+    verdict = rules.check_announces(rec)
+    assert verdict.status == "fail"
+    assert any("no liveliness token" in e for e in verdict.evidence)
+    assert any("sent no robot_state" in e for e in verdict.evidence)
+
+
+def test_prices_passes_the_price_worked_out_by_hand(tmp_path: Path) -> None:
+    rec = record(tmp_path, "prices")
+    state(rec)
+    call(rec, deadline=5.0)
+    # v3 at (3, 8) from (2, 2): a straight line clear of the wall, at 1 m/s, starting at 6 s.
+    finish = 6.0 + math.hypot(1.0, 6.0)
+    bid(rec, "v3", finish, 6.0, finish)
+    assert rules.check_prices(rec) == rules.Verdict("pass")
+
+
+@pytest.mark.parametrize(
+    ("price", "start", "says"),
+    [(6.0 + math.hypot(1.0, 6.0) + 1.0, 6.0, "price 13.0828 s"), (7.0, 4.0, "before the deadline")],
+)
+def test_prices_fails_a_price_its_state_does_not_give(
+    tmp_path: Path, price: float, start: float, says: str
+) -> None:
+    rec = record(tmp_path, "prices")
+    state(rec)
+    call(rec, deadline=5.0)
+    bid(rec, "v3", price, start, start + math.hypot(1.0, 6.0))
+    verdict = rules.check_prices(rec)
+    assert verdict.status == "fail" and says in verdict.evidence[0], verdict
+
+
+def test_prices_is_blocked_without_a_bid(tmp_path: Path) -> None:
+    rec = record(tmp_path, "prices")
+    state(rec)
+    call(rec)
+    assert rules.check_prices(rec).status == "blocked"
+
+
+@pytest.mark.parametrize(
+    ("task", "auction", "at", "says"),
+    [
+        ("nope", "a1", 1.0, "which did not announce it"),
+        ("v1", "a9", 1.0, "never announced"),
+        ("v1", "a1", 6.0, "after the deadline 5.000 s"),
+    ],
+)
+def test_bids_in_window_fails_a_bid_outside_an_announced_auction(
+    tmp_path: Path, task: str, auction: str, at: float, says: str
+) -> None:
+    rec = record(tmp_path, "bids-in-window")
+    call(rec, deadline=5.0)
+    bid(rec, task, 10.0, 6.0, 10.0, at=at, auction=auction)
+    verdict = rules.check_bids_in_window(rec)
+    assert verdict.status == "fail" and any(says in e for e in verdict.evidence), verdict
+
+
+def test_invitations_want_a_reply_to_the_auctioneer_too(tmp_path: Path) -> None:
+    rec = record(tmp_path, "answers-invitations")
+    call(rec, deadline=5.0)
+    invite = TeamInvite(**env(rec, "r0"), auction_id="a1", task_id="b1", partner="r1", speed=1.0)
+    seen(rec, 1.0, keys.robot_inbox_key(rec.swarm, "r1", "r0"), invite)
+    reply = dict(
+        auction_id="a1", task_id="b1", inviter="r0", consent=True, position=(2, 2), speed=1, ready_at=0
+    )
+    seen(rec, 1.1, keys.robot_inbox_key(rec.swarm, "r0", "r1"), TeamReply(**env(rec, "r1"), **reply))
+    verdict = rules.check_invitations(rec)
+    assert verdict.status == "fail" and "team_reply to auctioneer" in verdict.evidence[0], verdict
+    seen(rec, 1.1, keys.auctioneer_inbox_key(rec.swarm, "r1"), TeamReply(**env(rec, "r1"), **reply))
+    assert rules.check_invitations(rec).status == "pass"
+
+
+@pytest.mark.parametrize(
+    ("code", "token_goes", "status"),
+    [("0", True, "pass"), ("1", True, "fail"), ("None", False, "fail"), ("0", False, "fail")],
+)
+def test_sigterm_wants_exit_zero_and_the_token_gone(
+    tmp_path: Path, code: str, token_goes: bool, status: str
+) -> None:
+    rec = record(tmp_path, "leaves-on-sigterm")
+    rec.notes.append(f"sigterm:r1:{EPOCH + 1}:{code}")
+    if token_goes:
+        rec.tokens.append((EPOCH + 1.2, keys.robot_alive_key(rec.swarm, "r1"), False))
+    assert rules.check_sigterm(rec).status == status
+
+
+def test_forged_frames_fail_an_agent_that_acknowledges_a_forged_award(tmp_path: Path) -> None:
+    rec = record(tmp_path, "refuses-forged-frames")
+    rec.notes.append(f"forged cancels of {rules.REAL_TASK} sent to r1")
+    ack = AwardAck(
+        **env(rec, "r1"), auction_id=rules.FORGED_AUCTION, task_id=rules.FORGED_TASKS[0], accepted=True
+    )
+    seen(rec, 2.0, keys.auctioneer_inbox_key(rec.swarm, "r1"), ack)
+    verdict = rules.check_forged(rec)
+    assert verdict.status == "fail"
+    assert any("acted on a forged frame" in e for e in verdict.evidence)
+    assert any("dropped 'v1' on a forged cancel" in e for e in verdict.evidence)
