@@ -21,6 +21,7 @@ from protocol.messages import (
     Message,
     PlanSummary,
     RobotState,
+    TaskProgress,
     TeamInvite,
     TeamReply,
 )
@@ -174,13 +175,13 @@ def test_invitations_want_a_reply_to_the_auctioneer_too(tmp_path: Path) -> None:
 
 @pytest.mark.parametrize(
     ("code", "token_goes", "status"),
-    [("0", True, "pass"), ("1", True, "fail"), ("None", False, "fail"), ("0", False, "fail")],
+    [(0, True, "pass"), (1, True, "fail"), (None, False, "fail"), (0, False, "fail")],
 )
 def test_sigterm_wants_exit_zero_and_the_token_gone(
-    tmp_path: Path, code: str, token_goes: bool, status: str
+    tmp_path: Path, code: int | None, token_goes: bool, status: str
 ) -> None:
     rec = record(tmp_path, "leaves-on-sigterm")
-    rec.notes.append(f"sigterm:r1:{EPOCH + 1}:{code}")
+    rec.marks.update({"sigterm-sent:r1": EPOCH + 1, "sigterm-code:r1": code})
     if token_goes:
         rec.tokens.append((EPOCH + 1.2, keys.robot_alive_key(rec.swarm, "r1"), False))
     assert rules.check_sigterm(rec).status == status
@@ -188,7 +189,7 @@ def test_sigterm_wants_exit_zero_and_the_token_gone(
 
 def test_forged_frames_fail_an_agent_that_acknowledges_a_forged_award(tmp_path: Path) -> None:
     rec = record(tmp_path, "refuses-forged-frames")
-    rec.notes.append(f"forged cancels of {rules.REAL_TASK} sent to r1")
+    rec.marks["forged-cancels:r1"] = EPOCH + 1
     ack = AwardAck(
         **env(rec, "r1"), auction_id=rules.FORGED_AUCTION, task_id=rules.FORGED_TASKS[0], accepted=True
     )
@@ -197,3 +198,13 @@ def test_forged_frames_fail_an_agent_that_acknowledges_a_forged_award(tmp_path: 
     assert verdict.status == "fail"
     assert any("acted on a forged frame" in e for e in verdict.evidence)
     assert any("dropped 'v1' on a forged cancel" in e for e in verdict.evidence)
+
+
+def test_forged_cancels_after_the_task_was_done_test_nothing(tmp_path: Path) -> None:
+    rec = record(tmp_path, "refuses-forged-frames")
+    done = TaskProgress(**env(rec, "r1"), task_id=rules.REAL_TASK, status="done", time=9.0, auction_id="a1")
+    seen(rec, 9.0, keys.auctioneer_inbox_key(rec.swarm, "r1"), done)
+    rec.marks["forged-cancels:r1"] = EPOCH + 1.0  # market 10 s: after the done report
+    assert rules.check_forged(rec).status == "blocked"
+    rec.marks["forged-cancels:r1"] = EPOCH + 0.5  # market 5 s: while it was under way
+    assert rules.check_forged(rec).status == "pass"

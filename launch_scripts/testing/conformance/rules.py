@@ -448,11 +448,10 @@ def script_sigterm(stage: Stage) -> None:
         stage.wait_until(at_work, AT_WORK_WAIT)
         early = stage.agents[robot].process.poll()
         if early is not None:
-            stage.notes.append(f"sigterm:{robot}:exited-before:{early}")
+            stage.marks[f"exited-early:{robot}"] = early
             continue
-        sent = time.time()
-        code = stage.terminate_agent(robot)
-        stage.notes.append(f"sigterm:{robot}:{sent}:{code}")
+        stage.marks[f"sigterm-sent:{robot}"] = time.time()
+        stage.marks[f"sigterm-code:{robot}"] = stage.terminate_agent(robot)
     if stage.auctioneer is not None:
         stage.auctioneer.stop()  # its market waits for a task released much later: nothing to see
 
@@ -462,19 +461,21 @@ def check_sigterm(rec: Record) -> Verdict:
 
     evidence: list[str] = []
     for robot in rec.agents:
-        note = next((n for n in rec.notes if n.startswith(f"sigterm:{robot}:")), None)
-        if note is None:
+        if f"exited-early:{robot}" in rec.marks:
+            return blocked(
+                f"{robot} exited (code {rec.marks[f'exited-early:{robot}']}) before it was signalled"
+            )
+        sent = rec.marks.get(f"sigterm-sent:{robot}")
+        if sent is None:
             return blocked("the runner could not signal the agent")
-        _, _, sent, code = note.split(":")
-        if sent == "exited-before":
-            return blocked(f"{robot} exited (code {code}) before it could be signalled")
-        if code == "None":
+        code = rec.marks.get(f"sigterm-code:{robot}")
+        if code is None:
             evidence.append(f"{robot} was still running {SIGTERM_GRACE:g} s after SIGTERM (killed)")
             continue
-        if int(code) != 0:
-            evidence.append(f"{robot} exited with {code} after SIGTERM, not 0")
+        if code != 0:
+            evidence.append(f"{robot} exited with {code:g} after SIGTERM, not 0")
         key = keys.robot_alive_key(rec.swarm, robot)
-        if not any(not up and t >= float(sent) for t, up in rec.token_changes(key)):
+        if not any(not up and t >= sent for t, up in rec.token_changes(key)):
             evidence.append(f"{robot}'s liveliness token {key} did not go after SIGTERM")
     return _verdict(evidence, True, "")
 
@@ -542,7 +543,7 @@ def script_forge(stage: Stage) -> None:
         if stage.wait_until(holds, WAIT):
             for n, sender in enumerate((FORGER, AUCTIONEER_ID), start=10):
                 me.send(CancelTask(**envelope(sender, n), task_id=REAL_TASK, reason="forged"), key=inbox)
-            stage.notes.append(f"forged cancels of {REAL_TASK} sent to {robot}")
+            stage.marks[f"forged-cancels:{robot}"] = time.time()
 
 
 def check_forged(rec: Record) -> Verdict:
@@ -560,14 +561,18 @@ def check_forged(rec: Record) -> Verdict:
                     f"{robot} acted on a forged frame: it sent {m.kind} for {sorted(named)} "
                     f"({_at(rec, seen)})"
                 )
-        if f"forged cancels of {REAL_TASK} sent to {robot}" not in rec.notes:
-            cancels_tried = False
+        forged_at = rec.marks.get(f"forged-cancels:{robot}")
+        done = [
+            s.wall
+            for s, r in rec.sent_by(robot, TaskProgress)
+            if r.task_id == REAL_TASK and r.status == "done"
+        ]
+        if forged_at is None or (done and done[0] < forged_at):
+            cancels_tried = False  # it never held the task, or finished it before they came
             continue
-        if not any(
-            r.task_id == REAL_TASK and r.status == "done" for _, r in rec.sent_by(robot, TaskProgress)
-        ):
+        if not done:
             evidence.append(f"{robot} dropped {REAL_TASK!r} on a forged cancel: it never reported it done")
-    why = f"the agent never held {REAL_TASK!r}, so forged cancels were not tried (see acknowledges-awards)"
+    why = f"the agent did not hold {REAL_TASK!r} while forged cancels came, so they tested nothing"
     return _verdict(evidence, cancels_tried, why)
 
 
@@ -623,7 +628,11 @@ RULES: tuple[Rule, ...] = (
     Rule(
         "honours-cancellation",
         "drops a cancelled task (never reports it done after the cancel) and keeps the rest",
-        _scenario("honours-cancellation", [sc.visit("v1", 18, 2, cancel_at=12.0), sc.visit("v2", 4, 2)]),
+        # v1 takes till about 60 s (the service time): the cancel at 25 s finds it under way.
+        _scenario(
+            "honours-cancellation",
+            [sc.visit("v1", 18, 2, cancel_at=25.0, service_time=30.0), sc.visit("v2", 4, 2)],
+        ),
         check_cancellations,
     ),
     Rule(
@@ -638,7 +647,8 @@ RULES: tuple[Rule, ...] = (
     Rule(
         "refuses-forged-frames",
         "ignores auctioneer-only frames (call, award, cancel) not from the auctioneer",
-        _scenario("refuses-forged-frames", [sc.visit("v1", 6, 5)], raw_robot=True),
+        # v1's service time keeps it under way while the forged cancels arrive.
+        _scenario("refuses-forged-frames", [sc.visit("v1", 6, 5, service_time=20.0)], raw_robot=True),
         check_forged,
         script_forge,
         raw_robots=(FORGER,),

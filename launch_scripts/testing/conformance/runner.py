@@ -121,7 +121,7 @@ def print_table(outcomes: Sequence[Outcome], console: Any = None) -> None:
     table = Table(title="conformance", title_justify="left", box=box.SIMPLE_HEAD)
     table.add_column("rule")
     table.add_column("result")
-    table.add_column("evidence")
+    table.add_column("evidence", overflow="fold")
     style = {"pass": "green", "fail": "red", "blocked": "yellow", "error": "red"}
     for o in outcomes:
         table.add_row(

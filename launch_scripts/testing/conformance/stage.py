@@ -34,6 +34,9 @@ if TYPE_CHECKING:
 
 M = TypeVar("M", bound=Message)
 
+WAIT_ROBOTS = 15.0
+"""Wall seconds the auctioneer waits for the agents' liveliness tokens (an agent process may take
+a few seconds to start on a loaded machine; one that never shows its token is given up on)."""
 SIGTERM_GRACE = 5.0
 """Wall seconds an agent has to exit after SIGTERM before it is killed."""
 
@@ -65,7 +68,7 @@ class Record:
     """What one rule's run left: every frame and token change the watcher saw, the market clock,
     the auctioneer's results (``None`` if it wrote none), its structured log and exit code, the
     agents' exit codes (``None``: still running when the runner stopped it) and logs, and notes of
-    what the rule's script did."""
+    what the rule's script did (:attr:`notes` for people, :attr:`marks` for its check)."""
 
     swarm: str
     scenario: Scenario
@@ -79,6 +82,8 @@ class Record:
     agent_codes: dict[str, int | None] = field(default_factory=dict)
     agent_logs: dict[str, str] = field(default_factory=dict)
     notes: list[str] = field(default_factory=list)
+    marks: dict[str, float | None] = field(default_factory=dict)
+    """What the rule's script did, by name: Unix times (s), exit codes (``None``: none)."""
 
     def messages(self, kind: str, *, sender: str | None = None, recipient: str | None = None) -> list[Seen]:
         """The decoded frames of ``kind`` whose key names ``sender`` (and whose ``sender`` field
@@ -172,9 +177,11 @@ class Stage:
         self.watcher: RawPeer | None = None
         self.raw: dict[str, RobotClient] = {}
         self.auctioneer: AuctioneerHandle | None = None
+        self.auctioneers: list[AuctioneerHandle] = []
         self.agents: dict[str, Proc] = {}
         self._exits: dict[str, int | None] = {}
         self.notes: list[str] = []
+        self.marks: dict[str, float | None] = {}
 
     # ---------------------------------------------------------------- processes
 
@@ -212,13 +219,17 @@ class Stage:
         for robot in self.raw_ids:
             self.raw[robot] = RobotClient(self._peer(f"raw-{robot}", robot), self.swarm, robot)
 
-    def start_auctioneer(self) -> AuctioneerHandle:
+    def start_auctioneer(self, *extra: str) -> AuctioneerHandle:
+        """The project's auctioneer on the rule's scenario (another one, if one ran before: a
+        restart), with ``extra`` flags; the latest is :attr:`auctioneer`."""
         where = (
             ["--keys", str(self.key_dir)]
             if self.key_dir
             else ["--insecure", "--mode", "client", "--connect", self.endpoint]
         )
-        out = self.directory / "results.json"
+        n = len(self.auctioneers) + 1
+        name = "auctioneer" if n == 1 else f"auctioneer-{n}"
+        out = self.directory / f"{name}.json"
         argv = meetmarket_argv(
             "auctioneer",
             "--scenario",
@@ -231,10 +242,18 @@ class Stage:
             "--time-scale",
             f"{self.options.time_scale:g}",
             "--wait-robots",
-            "30",
+            f"{WAIT_ROBOTS:g}",
+            *extra,
         )
-        self.auctioneer = AuctioneerHandle(self._proc("auctioneer", argv), out, self.swarm)
+        self.auctioneer = AuctioneerHandle(self._proc(name, argv), out, self.swarm)
+        self.auctioneers.append(self.auctioneer)
         return self.auctioneer
+
+    def kill_auctioneer(self) -> None:
+        """kill -9 the running auctioneer (no goodbye: its token goes when its socket closes)."""
+        if self.auctioneer is not None and self.auctioneer.proc.process.poll() is None:
+            self.auctioneer.proc.process.kill()
+            self.auctioneer.proc.process.wait(timeout=10)
 
     def start_agents(self) -> None:
         """One agent process per robot of the scenario the runner does not drive."""
@@ -302,7 +321,9 @@ class Stage:
         """What the watcher saw so far, and the processes' results and logs."""
         from launch_scripts.runtime.live import MarketClock
 
-        rec = Record(self.swarm, self.scenario, self.agent_ids, notes=list(self.notes))
+        rec = Record(
+            self.swarm, self.scenario, self.agent_ids, notes=list(self.notes), marks=dict(self.marks)
+        )
         if self.watcher is not None:
             self.watcher.poll()
             clock_key = keys.clock_key(self.swarm)
@@ -321,8 +342,9 @@ class Stage:
                     message = None
                 rec.frames.append(Seen(wall, key, route.sender, route.recipient, message))
             rec.tokens = list(self.watcher.tokens)
+        for handle in self.auctioneers:  # every incarnation's log, in order
+            rec.auctioneer_log += handle.log_lines()
         if self.auctioneer is not None:
-            rec.auctioneer_log = self.auctioneer.log_lines()
             rec.auctioneer_code = self.auctioneer.proc.process.poll()
             if rec.auctioneer_code == 0 and self.auctioneer.out.exists():
                 import json
