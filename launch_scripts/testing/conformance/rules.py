@@ -89,6 +89,8 @@ class Rule:
     check: Callable[[Record], Verdict]
     script: Callable[[Stage], None] = _no_script
     raw_robots: tuple[str, ...] = ()
+    keeps_state: bool = False
+    """The auctioneer keeps its market in a state file (one it can be restarted from)."""
 
 
 # ---------------------------------------------------------------------------- helpers
@@ -108,12 +110,16 @@ def _xy(point: Iterable[float]) -> tuple[float, float]:
     return (float(x), float(y))
 
 
-def _refused(rec: Record, robot: str, kinds: Iterable[str]) -> list[str]:
-    wanted = set(kinds)
+def _refused(
+    rec: Record, robot: str, kinds: Iterable[str] | None = None, since: float = -math.inf
+) -> list[str]:
+    """The auctioneer's refusals of ``robot``'s frames (of ``kinds``; logged at or after Unix time
+    ``since``), as evidence."""
+    wanted = None if kinds is None else set(kinds)
     return [
         f"the auctioneer refused its {line.get('kind')} ({line.get('reason')}: {line.get('detail')})"
         for line in rec.refusals(robot)
-        if line.get("kind") in wanted
+        if (wanted is None or line.get("kind") in wanted) and float(line.get("wall", 0.0)) >= since
     ]
 
 
@@ -574,6 +580,66 @@ def check_forged(rec: Record) -> Verdict:
             evidence.append(f"{robot} dropped {REAL_TASK!r} on a forged cancel: it never reported it done")
     why = f"the agent did not hold {REAL_TASK!r} while forged cancels came, so they tested nothing"
     return _verdict(evidence, cancels_tried, why)
+
+
+# ---------------------------------------------------------------------------- auctioneer restart
+
+RESTART_TASK = "v1"
+AWAY = 1.0
+"""Wall seconds the auctioneer stays dead before it is restarted."""
+
+
+def script_restart(stage: Stage) -> None:
+    """Once the agent reports `v1` started, kill -9 the auctioneer, and restart it 1 s later on
+    the same state file."""
+
+    def under_way(rec: Record) -> bool:
+        return any(
+            r.task_id == RESTART_TASK and r.status == "started"
+            for robot in stage.agent_ids
+            for _, r in rec.sent_by(robot, TaskProgress)
+        )
+
+    if not stage.wait_until(under_way, WAIT):
+        return
+    stage.kill_auctioneer()
+    stage.marks["killed"] = time.time()
+    time.sleep(AWAY)
+    for robot in stage.agent_ids:
+        stage.marks[f"exited-while-away:{robot}"] = stage.agents[robot].process.poll()
+    stage.start_auctioneer(*stage.auctioneer_state_flags())
+    stage.marks["restarted"] = time.time()
+
+
+def check_restart(rec: Record) -> Verdict:
+    killed = rec.marks.get("killed")
+    if killed is None:
+        return blocked(
+            f"the agent never reported {RESTART_TASK!r} started, so the auctioneer was not restarted"
+        )
+    evidence: list[str] = []
+    for robot in rec.agents:
+        code = rec.marks.get(f"exited-while-away:{robot}")
+        if code is not None:
+            evidence.append(f"{robot} exited (code {code:g}) while the auctioneer was away")
+            continue
+        done = [
+            s for s, r in rec.sent_by(robot, TaskProgress) if r.task_id == RESTART_TASK and r.status == "done"
+        ]
+        if not done:
+            evidence.append(
+                f"{robot} never reported {RESTART_TASK!r} done after the auctioneer was restarted"
+            )
+        evidence += [f"after the restart, {why}" for why in _refused(rec, robot, since=killed)]
+    if rec.results is None:
+        evidence.append(f"the restarted auctioneer did not finish its market (exit {rec.auctioneer_code})")
+    else:
+        for task in rec.results.get("tasks", []):
+            if task.get("status") != "done":
+                evidence.append(
+                    f"task {task.get('id')!r} ended {task.get('status')} ({task.get('reason', '')})"
+                )
+    return _verdict(evidence, True, "")
 
 
 # ---------------------------------------------------------------------------- the registry

@@ -47,7 +47,7 @@ def run_rule(
         with stage(
             directory, rule.scenario, template, options, raw_robots=rule.raw_robots, agent_flags=agent_flags
         ) as s:
-            s.start_auctioneer()
+            s.start_auctioneer(*(s.auctioneer_state_flags() if rule.keeps_state else ()))
             s.start_agents()
             rule.script(s)
             s.finish()

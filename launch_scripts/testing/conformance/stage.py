@@ -249,6 +249,11 @@ class Stage:
         self.auctioneers.append(self.auctioneer)
         return self.auctioneer
 
+    def auctioneer_state_flags(self) -> tuple[str, ...]:
+        """The flags that make an auctioneer keep its market in this stage's state file (what a
+        restarted one resumes from)."""
+        return ("--state", str(self.directory / "auctioneer-state.sqlite"))
+
     def kill_auctioneer(self) -> None:
         """kill -9 the running auctioneer (no goodbye: its token goes when its socket closes)."""
         if self.auctioneer is not None and self.auctioneer.proc.process.poll() is None:
