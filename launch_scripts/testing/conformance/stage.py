@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING, Any, TypeVar
 
 from launch_scripts.testing.conformance.template import AgentTemplate
 from launch_scripts.testing.handles import AuctioneerHandle
-from launch_scripts.testing.processes import Proc, meetmarket_argv, start_hub
+from launch_scripts.testing.processes import Proc, free_tcp_port, meetmarket_argv, start_hub
 from launch_scripts.testing.raw_client import RawPeer, RobotClient
 from protocol import keys
 from protocol.codec import ProtocolError, decode
@@ -204,11 +204,10 @@ class Stage:
         """Credentials (unless insecure), the hub, the watcher and the raw robots."""
         if not self.options.insecure:
             from launch_scripts.runtime.credentials import write_swarm_keys
-            from launch_scripts.swarm.launcher import free_port
 
             self.key_dir = self.directory / "keys"
             write_swarm_keys(
-                self.key_dir, self.swarm, self.scenario.robot_ids, f"tls/127.0.0.1:{free_port()}"
+                self.key_dir, self.swarm, self.scenario.robot_ids, f"tls/127.0.0.1:{free_tcp_port()}"
             )
         self.endpoint = start_hub(self.directory, self._proc, keys=self.key_dir)
         from launch_scripts.runtime.credentials import WATCH_ID
