@@ -849,7 +849,7 @@ def run_swarm(
                 (run_dir / "hub.sock").unlink()
 
 
-def _endpoint_reachable(endpoint: str) -> bool | None:
+def endpoint_reachable(endpoint: str) -> bool | None:
     """Whether something accepts connections at ``endpoint`` (None: cannot tell for this kind)."""
     import socket
 
@@ -872,7 +872,7 @@ def _wait_for_hub(
 ) -> None:
     """Wait until the hub accepts connections: a client's own retry backs off for a second."""
     deadline = time.monotonic() + timeout
-    while not any(_endpoint_reachable(e) is not False for e in endpoints):
+    while not any(endpoint_reachable(e) is not False for e in endpoints):
         if not hub.running():
             raise SwarmError(f"the hub exited at once (code {hub.returncode()}):\n{hub.log_tail()}")
         if interrupted.is_set():
