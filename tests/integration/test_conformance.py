@@ -18,7 +18,8 @@ from launch_scripts.testing.processes import child_env, meetmarket_argv
 pytestmark = pytest.mark.integration
 
 PYTHON = shlex.quote(sys.executable)
-AGENT = f"{PYTHON} -m launch_scripts.cli agent --keys {{keys}} --id {{id}} --scenario {{scenario}}"
+# --stay: the agent waits for an auctioneer that went away (the restart rule) instead of leaving.
+AGENT = f"{PYTHON} -m launch_scripts.cli agent --keys {{keys}} --id {{id}} --scenario {{scenario}} --stay"
 INSECURE_AGENT = (
     f"{PYTHON} -m launch_scripts.cli agent --insecure --connect {{connect}} "
     "--id {id} --scenario {scenario}"
@@ -27,7 +28,8 @@ INSECURE_AGENT = (
 
 def broken(flaw: str) -> str:
     return (
-        f"{PYTHON} -m tests.support.broken_agent {flaw} --keys {{keys}} --id {{id}} --scenario {{scenario}}"
+        f"{PYTHON} -m tests.support.broken_agent {flaw} --keys {{keys}} --id {{id}} "
+        "--scenario {scenario} --stay"
     )
 
 

@@ -208,3 +208,31 @@ def test_forged_cancels_after_the_task_was_done_test_nothing(tmp_path: Path) -> 
     assert rules.check_forged(rec).status == "blocked"
     rec.marks["forged-cancels:r1"] = EPOCH + 0.5  # market 5 s: while it was under way
     assert rules.check_forged(rec).status == "pass"
+
+
+def test_restart_wants_the_agent_alive_its_task_done_and_the_market_finished(tmp_path: Path) -> None:
+    rec = record(tmp_path, "survives-auctioneer-restart")
+    assert rules.check_restart(rec).status == "blocked"  # never killed: v1 never started
+    rec.marks.update({"killed": EPOCH + 1.0, "exited-while-away:r1": 0, "resumable": 1.0})
+    verdict = rules.check_restart(rec)
+    assert verdict.status == "fail" and "exited (code 0) while the auctioneer was away" in verdict.evidence[0]
+    rec.marks["exited-while-away:r1"] = None
+    done = TaskProgress(**env(rec, "r1"), task_id="v1", status="done", time=30.0, auction_id="a1")
+    seen(rec, 30.0, keys.auctioneer_inbox_key(rec.swarm, "r1"), done)
+    rec.results = {"tasks": [{"id": "v1", "status": "done"}, {"id": "v2", "status": "failed", "reason": "x"}]}
+    verdict = rules.check_restart(rec)
+    assert verdict.evidence == ("task 'v2' ended failed (x)",)
+    rec.results["tasks"][1]["status"] = "done"
+    assert rules.check_restart(rec).status == "pass"
+
+
+def test_restart_without_a_state_file_wants_the_agent_seen_by_the_fresh_auctioneer(tmp_path: Path) -> None:
+    rec = record(tmp_path, "survives-auctioneer-restart")
+    rec.marks.update({"killed": EPOCH + 1.0, "restarted": EPOCH + 2.0, "resumable": 0.0})
+    rec.marks["exited-while-away:r1"] = None
+    done = TaskProgress(**env(rec, "r1"), task_id="v1", status="done", time=30.0, auction_id="a1")
+    seen(rec, 30.0, keys.auctioneer_inbox_key(rec.swarm, "r1"), done)
+    verdict = rules.check_restart(rec)
+    assert verdict.evidence == ("the restarted auctioneer never saw r1's liveliness token",)
+    rec.auctioneer_log.append({"event": "peer_joined", "robot": "r1", "wall": EPOCH + 2.5})
+    assert rules.check_restart(rec).status == "pass"

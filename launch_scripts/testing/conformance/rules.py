@@ -590,8 +590,8 @@ AWAY = 1.0
 
 
 def script_restart(stage: Stage) -> None:
-    """Once the agent reports `v1` started, kill -9 the auctioneer, and restart it 1 s later on
-    the same state file."""
+    """Once the agent reports `v1` started, kill -9 the auctioneer, and restart it 1 s later (on
+    the same `--state` file, if the auctioneer keeps one)."""
 
     def under_way(rec: Record) -> bool:
         return any(
@@ -607,8 +607,10 @@ def script_restart(stage: Stage) -> None:
     time.sleep(AWAY)
     for robot in stage.agent_ids:
         stage.marks[f"exited-while-away:{robot}"] = stage.agents[robot].process.poll()
-    stage.start_auctioneer(*stage.auctioneer_state_flags())
+    flags = stage.auctioneer_state_flags()
+    stage.marks["resumable"] = 1.0 if flags else 0.0
     stage.marks["restarted"] = time.time()
+    stage.start_auctioneer(*flags)
 
 
 def check_restart(rec: Record) -> Verdict:
@@ -631,6 +633,17 @@ def check_restart(rec: Record) -> Verdict:
                 f"{robot} never reported {RESTART_TASK!r} done after the auctioneer was restarted"
             )
         evidence += [f"after the restart, {why}" for why in _refused(rec, robot, since=killed)]
+        if not rec.marks.get("resumable"):
+            # A fresh market (no --state): all an agent can do is stay, and be there for it.
+            restarted = rec.marks.get("restarted") or killed
+            seen_again = any(
+                line.get("robot") == robot and float(line.get("wall", 0.0)) >= restarted
+                for line in rec.log_events("peer_joined")
+            )
+            if not seen_again:
+                evidence.append(f"the restarted auctioneer never saw {robot}'s liveliness token")
+    if not rec.marks.get("resumable"):
+        return _verdict(evidence, True, "")
     if rec.results is None:
         evidence.append(f"the restarted auctioneer did not finish its market (exit {rec.auctioneer_code})")
     else:
@@ -709,6 +722,20 @@ RULES: tuple[Rule, ...] = (
         _scenario("leaves-on-sigterm", [sc.visit("v1", 18, 2), sc.visit("v2", 3, 8, release_at=600.0)]),
         check_sigterm,
         script_sigterm,
+    ),
+    Rule(
+        "survives-auctioneer-restart",
+        "keeps executing while the auctioneer is away (kill -9) and reconnects to the restarted one "
+        "(one with --state resumes the market: the agent must finish it with it)",
+        # v1 (long service) is under way when the auctioneer dies; v2 is released after the
+        # restart, so the agent must bid for it, and do it, with the restarted auctioneer.
+        _scenario(
+            "survives-auctioneer-restart",
+            [sc.visit("v1", 15, 2, service_time=20.0), sc.visit("v2", 16, 8, release_at=50.0)],
+        ),
+        check_restart,
+        script_restart,
+        keeps_state=True,
     ),
     Rule(
         "refuses-forged-frames",

@@ -11,6 +11,7 @@ its access control, the watcher is the read-only ``watch`` identity and the raw 
 from __future__ import annotations
 
 import contextlib
+import functools
 import signal
 import subprocess
 import sys
@@ -22,7 +23,7 @@ from typing import TYPE_CHECKING, Any, TypeVar
 
 from launch_scripts.testing.conformance.template import AgentTemplate
 from launch_scripts.testing.handles import AuctioneerHandle
-from launch_scripts.testing.processes import Proc, free_tcp_port, meetmarket_argv, start_hub
+from launch_scripts.testing.processes import Proc, child_env, free_tcp_port, meetmarket_argv, start_hub
 from launch_scripts.testing.raw_client import RawPeer, RobotClient
 from protocol import keys
 from protocol.codec import ProtocolError, decode
@@ -250,7 +251,9 @@ class Stage:
 
     def auctioneer_state_flags(self) -> tuple[str, ...]:
         """The flags that make an auctioneer keep its market in this stage's state file (what a
-        restarted one resumes from)."""
+        restarted one resumes from); none if this auctioneer has no ``--state``."""
+        if not auctioneer_keeps_state():
+            return ()
         return ("--state", str(self.directory / "auctioneer-state.sqlite"))
 
     def kill_auctioneer(self) -> None:
@@ -369,6 +372,19 @@ class Stage:
         for proc in reversed(self._procs):
             with contextlib.suppress(Exception):
                 proc.stop(grace=2.0)
+
+
+@functools.cache
+def auctioneer_keeps_state() -> bool:
+    """Whether ``meetmarket auctioneer`` takes ``--state FILE`` (a durable ledger it resumes from)."""
+    done = subprocess.run(
+        [*meetmarket_argv("auctioneer", "--help")],
+        capture_output=True,
+        text=True,
+        env=child_env(),
+        check=False,
+    )
+    return "--state" in done.stdout
 
 
 class StageError(RuntimeError):
