@@ -70,7 +70,7 @@ def _child(spec: GeneratedWorld, queries: list[GatherQuery], conn: Any) -> None:
     try:
         from meetpoint import World
 
-        # imports and numba's kernel: once-per-process costs, outside the timing
+        # imports and first calls: once-per-process costs, outside the timing
         warm = random_world(30, seed=4321)
         ww = World(**warm.as_kwargs())  # type: ignore[arg-type]
         for q in random_queries(warm, 3, 1, np.random.default_rng(0)):

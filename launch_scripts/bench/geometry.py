@@ -13,9 +13,14 @@ engines must agree to 1e-9 relative: the script exits 1 if any pair differs more
 World's query is ``world.path(a, b)`` (the polyline, like the baselines return), and the length
 compared is ``world.distance(a, b)``; the script also checks that the two agree.
 
+``world-numba`` is World with its compiled (numba) segment kernel loaded
+(``meetpoint.load_compiled_kernel()``, which a process has to ask for); ``world`` is World as
+every process runs it, on the numpy kernel.
+
 A second table gives each engine's *first* build in a fresh process, before anything is
 warmed: once with an empty numba cache (``NUMBA_CACHE_DIR`` pointed at a new directory: the first
-run after installation) and once with that cache filled, next to the warm build of the main table.
+run after installation) and once with that cache filled, next to the warm build of the main table,
+with the ratios cold / warm and cached / warm.
 
 ``--profile`` additionally runs World's build and queries on the largest world under cProfile and
 prints the hotspots.  Not a test: nothing here asserts on time.
@@ -44,7 +49,7 @@ from launch_scripts.bench.child import stream_child
 from launch_scripts.scenario.worldgen import GeneratedWorld, Point, random_free_points, random_world
 from meetpoint.types import polyline_length
 
-ENGINES = ("world", "extremitypathfinder", "pyvisgraph")
+ENGINES = ("world", "world-numba", "extremitypathfinder", "pyvisgraph")
 WARM_VERTICES = 200
 TOLERANCE = 1e-9
 Query = Callable[[Point, Point], tuple[float, list[Point]]]
@@ -70,6 +75,13 @@ def build_world(spec: GeneratedWorld) -> Query:
 
     query.timed = timed_query  # type: ignore[attr-defined]
     return query
+
+
+def build_world_numba(spec: GeneratedWorld) -> Query:
+    from meetpoint import load_compiled_kernel
+
+    load_compiled_kernel()  # imports numba and compiles the kernel, or loads it from the cache
+    return build_world(spec)
 
 
 def build_extremitypathfinder(spec: GeneratedWorld) -> Query:
@@ -113,6 +125,7 @@ def build_pyvisgraph(spec: GeneratedWorld) -> Query:
 
 BUILDERS: dict[str, Callable[[GeneratedWorld], Query]] = {
     "world": build_world,
+    "world-numba": build_world_numba,
     "extremitypathfinder": build_extremitypathfinder,
     "pyvisgraph": build_pyvisgraph,
 }
@@ -123,6 +136,8 @@ def engine_version(engine: str) -> str:
 
     if engine == "world":
         return "meetmarket " + metadata.version("meetmarket")
+    if engine == "world-numba":
+        return "world-numba: numba " + metadata.version("numba")
     note = ""
     if engine == "extremitypathfinder":
         try:
@@ -147,10 +162,6 @@ def _child(
     try:
         builder = BUILDERS[engine]
         if warm_up:
-            if engine == "world":  # steady state: a busy process has loaded the compiled kernel
-                from meetpoint import load_compiled_kernel
-
-                load_compiled_kernel()
             warm = random_world(WARM_VERTICES, seed=12345)
             warm_q = builder(warm)
             for a, b in itertools.pairwise(random_free_points(warm, 3, np.random.default_rng(1))):

@@ -92,8 +92,8 @@ def _child(spec: GeneratedWorld, queries: list[PushQuery], conn: Any) -> None:
     try:
         from meetpoint import World, load_compiled_kernel
 
-        # Imports, numba compilation/cache loading: once-per-process costs, outside the timing
-        # (a long-running process has loaded the compiled kernel by the time worlds are large).
+        # Imports and the compiled kernel's load: once-per-process costs, outside the timing (both
+        # searches run on the compiled kernel, as in a process that asked for it).
         load_compiled_kernel()
         warm = random_world(200, seed=4321)
         ww = World(**warm.as_kwargs())  # type: ignore[arg-type]

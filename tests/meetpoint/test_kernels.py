@@ -1,9 +1,9 @@
 """The numpy and compiled segment-visibility kernels agree bit for bit, and match shapely.
 
-World starts every process on the numpy kernel and switches to the compiled one once the work
-pays for loading it, so the two must give identical answers, touching cases included.  Segments
-and edges are drawn on a small lattice (shared endpoints, collinear overlaps, a vertex on an edge
-are then common) and scaled to 1e-6 .. 1e6 m.
+Every process runs the numpy kernel (its grid search for crossings on large jobs), and one that
+loaded the compiled kernel runs that, so they must give identical answers, touching cases
+included.  Segments and edges are drawn on a small lattice (shared endpoints, collinear overlaps,
+a vertex on an edge are then common) and scaled to 1e-6 .. 1e6 m.
 """
 
 from __future__ import annotations
@@ -16,7 +16,16 @@ import shapely
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from meetpoint._kernels import BLOCKED, DEGENERATE, FREE, _status_numpy, load_compiled_kernel
+from meetpoint._kernels import (
+    BLOCKED,
+    DEGENERATE,
+    FREE,
+    _crossing_found,
+    _status_dense,
+    _status_numpy,
+    _status_searched,
+    load_compiled_kernel,
+)
 
 lattice = st.tuples(st.integers(0, 6), st.integers(0, 6))
 
@@ -40,6 +49,8 @@ def test_numpy_and_compiled_kernels_agree_and_match_shapely(
     fast = _status_numpy(starts, ends, edg, 1e-10 * 6 * s)
     compiled = load_compiled_kernel()(starts, ends, edg, 1e-10 * 6 * s)
     assert np.array_equal(fast, compiled), (fast, compiled)
+    searched = _status_searched(starts, ends, edg, 1e-10 * 6 * s)  # the grid of large jobs
+    assert np.array_equal(searched, compiled), (searched, compiled)
     # scaled coordinates are rounded, but far less than the tolerance: same answers as unscaled
     unscaled = _status_numpy(
         np.ascontiguousarray(base_seg[:, 0]), np.ascontiguousarray(base_seg[:, 1]), base_edg, 6e-10
@@ -64,6 +75,33 @@ def test_numpy_and_compiled_kernels_agree_and_match_shapely(
         )
         expected = BLOCKED if crossing else DEGENERATE if touching else FREE
         assert fast[i] == expected, (i, segments[i], fast[i], expected)
+
+
+def test_the_grid_finds_the_crossings_of_a_crowded_world_and_changes_no_answer() -> None:
+    """Corner-to-corner segments among 60 rotated rectangles (a visibility graph's candidates,
+    most of them blocked): the grid search finds a crossing for nearly every blocked segment, and
+    the numpy kernel answers exactly as the dense and the compiled kernels do."""
+    rng = np.random.default_rng(7)
+    centres = rng.uniform(0, 100, (60, 2))
+    half = rng.uniform(1, 6, (60, 2))
+    angle = rng.uniform(0, np.pi, 60)
+    unit = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]], dtype=np.float64)
+    rot = np.stack([np.cos(angle), -np.sin(angle), np.sin(angle), np.cos(angle)], 1).reshape(-1, 2, 2)
+    corners = centres[:, None, :] + np.einsum("oij,okj->oki", rot, unit[None] * half[:, None, :])
+    edges = np.concatenate([corners, np.roll(corners, -1, axis=1)], axis=2).reshape(-1, 4)
+    points = corners.reshape(-1, 2)
+    i, j = np.triu_indices(len(points), 1)
+    starts, ends = np.ascontiguousarray(points[i]), np.ascontiguousarray(points[j])
+    tol = 1e-10 * 100
+    dense = _status_dense(starts, ends, edges, tol)
+    blocked = dense == BLOCKED
+    found = _crossing_found(starts, ends, edges, tol)
+    assert blocked.mean() > 0.5, "the world is crowded: most corner pairs are blocked"
+    assert not (found & ~blocked).any(), "a crossing found is a crossing"
+    assert found.sum() >= 0.95 * blocked.sum(), (found.sum(), blocked.sum())
+    assert len(starts) * len(edges) > 10**6, "a job large enough for the grid"
+    assert np.array_equal(_status_numpy(starts, ends, edges, tol), dense)
+    assert np.array_equal(load_compiled_kernel()(starts, ends, edges, tol), dense)
 
 
 def test_a_small_world_never_loads_numba() -> None:
