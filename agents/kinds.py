@@ -109,6 +109,12 @@ class KindPricing:
         earliest arrivals make the best team (``agents.coalition``); ``None`` otherwise."""
         return None
 
+    def team_end(self, task: WireTask) -> Point | None:
+        """Where every member's team leg ends if that is known before the plan is made (a
+        push: the goal), so a partner can price the legs it would delay
+        (:mod:`agents.pair_insertion`); ``None`` (the default) when it depends on the plan."""
+        return None
+
     def invite_refusal(self, geo: Geometry, task: WireTask, position: Point) -> str:
         """Why a robot ending its work at ``position`` declines to team up ("" if it accepts)."""
         return ""

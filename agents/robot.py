@@ -33,6 +33,7 @@ arrive sooner).  Live drivers, whose awards arrive some milliseconds after the d
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections import OrderedDict
 from dataclasses import dataclass, field
@@ -40,6 +41,7 @@ from typing import Any, Literal
 
 from agents.coalition import best_team, coalition_sizes
 from agents.kinds import pricing_for
+from agents.pair_insertion import Slot, best_team_insertion, slots, team_price, with_tail
 from agents.pair_quotes import PairQuotes
 from agents.pricing import (
     Availability,
@@ -84,6 +86,7 @@ from protocol.messages import (
     TaskProgress,
     TeamInvite,
     TeamReply,
+    TeamSlot,
     TradeCall,
     TradePrice,
     TradeQuote,
@@ -143,6 +146,10 @@ class RobotAgent:
     added to an auction's deadline to get the earliest start of awarded work.  ``share_state``:
     also broadcast its ``RobotState`` to peers (they use it to pick partners).  ``geometry``: the
     memoised paths to use (default: new ones for ``world``), e.g. ones planned before it starts.
+    ``pair_slots``: places a new team leg may take in its schedule, the end of its work included
+    (1: team tasks only ever go after all committed work; see :mod:`agents.pair_insertion`).
+    ``before_meetings``: a new task may go before a committed pair leg whose meeting the robot
+    still makes (:meth:`agents.schedule.Schedule.insertion_anchor`).
     """
 
     def __init__(
@@ -157,11 +164,15 @@ class RobotAgent:
         start_margin: float = 0.0,
         share_state: bool = True,
         geometry: Geometry | None = None,
+        pair_slots: int = 1,
+        before_meetings: bool = False,
     ) -> None:
         if robot_id in (AUCTIONEER_ID, BROADCAST) or not robot_id:
             raise ValueError(f"robot_id {robot_id!r} is reserved or empty")
         if not (math.isfinite(speed) and speed > 0.0):
             raise ValueError(f"robot {robot_id!r}: speed must be finite and > 0 m/s, got {speed!r}")
+        if pair_slots < 1:
+            raise ValueError(f"robot {robot_id!r}: pair_slots must be >= 1, got {pair_slots}")
         if max_partners < 0:
             raise ValueError(f"robot {robot_id!r}: max_partners must be >= 0, got {max_partners}")
         if not (math.isfinite(start_margin) and start_margin >= 0.0):
@@ -175,8 +186,11 @@ class RobotAgent:
         self.max_partners = max_partners
         self.start_margin = float(start_margin)
         self.share_state = share_state
+        self.pair_slots = pair_slots
         self.geometry = geometry if geometry is not None else Geometry(world)
-        self.schedule = Schedule(geometry=self.geometry, speed=self.speed, origin_position=pos)
+        self.schedule = Schedule(
+            geometry=self.geometry, speed=self.speed, origin_position=pos, before_meetings=before_meetings
+        )
         self.pair_quotes = PairQuotes(self.geometry)
         self._peers: dict[str, Availability | None] = {}
         self._auctions: OrderedDict[str, _Auction] = OrderedDict()
@@ -423,8 +437,11 @@ class RobotAgent:
             refusal = "already committed to this task"
         else:
             refusal = pricing_for(task.kind).invite_refusal(self.geometry, task, self.schedule.end_position)
+        offered: tuple[TeamSlot, ...] = ()
         if auction is not None:
             me = self._my_availability(auction)
+            if not refusal and task is not None and self.pair_slots > 1:
+                offered = self._partner_slots(auction, task)
         else:
             position, ready = self.schedule.availability(now)
             me = Availability(robot=self.robot_id, position=position, speed=self.speed, ready_at=ready)
@@ -437,6 +454,7 @@ class RobotAgent:
             position=me.position,
             speed=me.speed,
             ready_at=me.ready_at,
+            slots=offered,
         )
         out.actions.append(Send(to=invite.sender, message=reply))
         out.actions.append(Send(to=AUCTIONEER_ID, message=reply))
@@ -473,13 +491,77 @@ class RobotAgent:
         me = self._my_availability(auction)
         if 2 in task.team_sizes():
             try:
-                quote = self.pair_quotes.quote(task, me, partner, auction.objective)
+                quote = self._best_pair_quote(auction, task, partner, reply.slots)
             except NoBid as exc:
                 out.log("info", "no_pair_bid", task=task.id, partner=reply.sender, reason=str(exc))
             else:
                 self._send_bid(out, auction, quote, availability=me, partner_speed=partner.speed)
         if coalition_sizes(task):
             self._bid_coalitions(out, auction, task, me, partner)
+
+    def _partner_slots(self, auction: _Auction, task: Task) -> tuple[TeamSlot, ...]:
+        """The earlier places I offer a partner for ``task`` (the end of my work is the reply's
+        availability itself)."""
+        at = auction.earliest_start
+        found = slots(self.schedule, task, not_before=at, now=at, limit=self.pair_slots, known_end=True)
+        return tuple(
+            TeamSlot(
+                position=slot.position,
+                ready_at=slot.ready_at,
+                tail=slot.tail,
+                tail_legs=slot.tail_legs,
+                tail_offset=slot.tail_offset,
+            )
+            for slot in found
+            if slot.tail_legs
+        )
+
+    def _best_pair_quote(
+        self, auction: _Auction, task: Task, partner: Availability, offered: tuple[TeamSlot, ...]
+    ) -> Quote:
+        """The cheapest pair bid over my slots and the partner's (the ends of both robots' work
+        first); raises :class:`NoBid` with the reason of the plain pair when nothing prices."""
+        at = auction.earliest_start
+        mine = slots(self.schedule, task, not_before=at, now=at, limit=self.pair_slots, known_end=False)
+        mine.sort(key=lambda slot: -slot.index)  # the end of my work first
+        theirs = [Slot(index=-1, position=partner.position, ready_at=partner.ready_at)]
+        theirs += [
+            Slot(
+                index=j,
+                position=s.position,
+                ready_at=s.ready_at,
+                tail=s.tail,
+                tail_legs=s.tail_legs,
+                tail_offset=s.tail_offset,
+            )
+            for j, s in enumerate(offered)
+        ]
+        best: tuple[tuple[float, float, int], Quote] | None = None
+        first_error: NoBid | None = None
+        for order, (my_slot, their_slot) in enumerate((a, b) for a in mine for b in theirs):
+            me = Availability(
+                robot=self.robot_id, position=my_slot.position, speed=self.speed, ready_at=my_slot.ready_at
+            )
+            other = Availability(
+                robot=partner.robot,
+                position=their_slot.position,
+                speed=partner.speed,
+                ready_at=their_slot.ready_at,
+            )
+            try:
+                quote = self.pair_quotes.quote(task, me, other, auction.objective)
+                mine_priced = with_tail(self.schedule, my_slot, quote.leg_of(self.robot_id).end_position)
+            except (NoBid, GeometryError) as exc:
+                if first_error is None:
+                    first_error = exc if isinstance(exc, NoBid) else NoBid(str(exc))
+                continue
+            price = team_price(quote.finish_time, [mine_priced, their_slot], auction.objective)
+            key = (price, quote.finish_time, order)
+            if best is None or key < best[0]:
+                best = (key, dataclasses.replace(quote, price=max(0.0, price)))
+        if best is None:
+            raise first_error or NoBid(f"task {task.id!r}: no pair plan")
+        return best[1]
 
     def _bid_coalitions(
         self, out: _Outbox, auction: _Auction, task: Task, me: Availability, partner: Availability
@@ -594,14 +676,17 @@ class RobotAgent:
             team_speed=team_speed,
         )
         try:
-            leg = self.schedule.plan_pair_leg(job)
+            insertion = best_team_insertion(
+                self.schedule,
+                job,
+                now=now,
+                objective=offer.objective,
+                limit=self.pair_slots,
+                finish_by=plan.finish_time,
+            )
         except MissedMeeting as exc:
             return f"the plan no longer fits my schedule: {exc}"
-        except GeometryError as exc:
-            return f"cannot reach the meeting: {exc}"
-        if leg.finish_time > plan.finish_time + TIME_TOLERANCE:
-            return f"would finish at {leg.finish_time:.3f} s, plan says {plan.finish_time:.3f} s"
-        self.schedule.append_pair(job)
+        self.schedule.commit(insertion)
         return ""
 
     def _ack(self, out: _Outbox, award: Award, *, accepted: bool, reason: str = "") -> None:

@@ -10,9 +10,10 @@ delays them.  Two kinds of leg are *anchors* that nothing may be inserted before
 - a leg already started (the robot is on its way), and
 - a pair leg (pushing with a helper, a rendezvous).  Its meeting point and meeting time are shared
   with the partner, who planned its own day around them; moving them would break the partner's
-  plan.  A pair leg is therefore always appended after the robot's committed work (the
-  availability it promised) and its meeting time never moves; only the approach to the meeting is
-  re-planned when an earlier task is cancelled (the robot then waits longer at the meeting).
+  plan.  So its meeting time never moves; only the approach to the meeting is re-planned when an
+  earlier task is cancelled (the robot then waits longer at the meeting).  A new pair leg goes
+  after the anchor: at the end of the committed work, or between flexible legs, which it then
+  delays (:meth:`Schedule.insertion_at`, :mod:`agents.pair_insertion`).
 
 Times are seconds on the market clock, distances metres, speeds m/s.  Speeds are physical: no
 timed route is faster than the robot that drives it (a pushed box moves no faster than its
@@ -27,10 +28,12 @@ Marginal cost of a new task at insertion position ``i`` (the price of a single b
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 from agents.kinds import pricing_for
 from agents.routes import TIME_TOLERANCE, Geometry, Point, Route, TimedPoint, route_until
+from meetpoint import GeometryError
 from protocol.messages import Objective
 from protocol.tasks import WireTask
 
@@ -214,6 +217,10 @@ class Schedule:
     legs: list[Leg] = field(default_factory=list)
     version: int = 0
     started: set[str] = field(default_factory=set)
+    before_meetings: bool = False
+    """Whether a new job may go before a pair leg whose meeting it still lets the robot make
+    (the meeting, and so everything after the pair leg, does not move): see
+    :meth:`insertion_anchor`."""
     _tail: list[tuple[Job, Job, float, Point] | None] = field(default_factory=list, repr=False, compare=False)
     """Memo of :meth:`_follow`: entry ``k`` is the duration (s) and end of ``legs[k]`` after
     ``legs[k - 1]``, with both jobs, so a changed leg is never read from a stale entry."""
@@ -258,9 +265,21 @@ class Schedule:
                 return i
         return -1
 
+    def insertion_anchor(self, now: float) -> int:
+        """Index of the last leg a new job may not go before: :meth:`anchor`, or with
+        ``before_meetings`` only a leg that has departed by ``now`` (a pair leg's meeting time is
+        then a deadline the legs before it must keep; a position that breaks it is infeasible)."""
+        if not self.before_meetings:
+            return self.anchor(now)
+        for i in range(len(self.legs) - 1, -1, -1):
+            leg = self.legs[i]
+            if leg.task_id in self.started or leg.start_time <= now + TIME_TOLERANCE:
+                return i
+        return -1
+
     def insertion_positions(self, now: float) -> range:
-        """Where a flexible job may go at time ``now``: after the anchor, up to the end."""
-        return range(self.anchor(now) + 1, len(self.legs) + 1)
+        """Where a new job may go at time ``now``: after the insertion anchor, up to the end."""
+        return range(self.insertion_anchor(now) + 1, len(self.legs) + 1)
 
     def _previous_end(self, index: int) -> tuple[float, Point]:
         if index == 0:
@@ -286,13 +305,22 @@ class Schedule:
         return entry[2], entry[3]
 
     def _cheap_costs(self, job: Job, index: int) -> tuple[float, float]:
-        """(makespan, added finish time) of inserting ``job`` at ``index`` from durations alone."""
+        """(makespan, added finish time) of inserting ``job`` at ``index`` from durations alone;
+        ``inf`` when it would make the robot miss a later pair leg's meeting."""
         t, here = self._previous_end(index)
         duration, here = job_duration(self.geometry, job, self.speed, here)
         t = max(t, job.not_before) + duration
         added = t
         for k in range(index, len(self.legs)):
             leg = self.legs[k]
+            if leg.job.is_pair:
+                # Its meeting does not move: if the robot still makes it, nothing from here on
+                # changes (same finish, same place); if not, this position is out.
+                try:
+                    build_leg(self.geometry, leg.job, self.speed, t, here)
+                except (MissedMeeting, GeometryError):
+                    return math.inf, math.inf
+                return self.legs[-1].finish_time, added
             if k == index:  # departs where the new job ends
                 duration, here = job_duration(self.geometry, leg.job, self.speed, here)
             else:
@@ -302,9 +330,9 @@ class Schedule:
         return t, added
 
     def insertion_at(self, job: Job, index: int, now: float) -> Insertion:
-        """Insert the flexible ``job`` at position ``index`` (must be after the anchor)."""
-        if job.is_pair:
-            raise ValueError(f"pair job {job.task_id!r} is appended with append_pair, not inserted")
+        """Insert ``job`` at position ``index`` (must be after the anchor), re-timing the flexible
+        legs after it.  A pair job keeps its meeting: raises :class:`MissedMeeting` if it cannot
+        make it from the end of the leg before ``index``."""
         if self.index_of(job.task_id) is not None:
             raise ValueError(f"task {job.task_id!r} is already in the schedule")
         allowed = self.insertion_positions(now)
@@ -335,14 +363,25 @@ class Schedule:
         if self.index_of(job.task_id) is not None:
             raise ValueError(f"task {job.task_id!r} is already in the schedule")
         best: tuple[float, float, int] | None = None
+        keys: list[tuple[float, float, int]] = []
         for index in self.insertion_positions(now):
             makespan, added = self._cheap_costs(job, index)
             key = (makespan, added, index) if objective == "makespan" else (added, makespan, index)
+            keys.append(key)
             # Costs within float noise count as ties, so the earlier position wins them.
             if best is None or key[0] < best[0] - 1e-9 or (key[0] <= best[0] + 1e-9 and key[1:] < best[1:]):
                 best = key
         assert best is not None  # the end of the schedule is always a position
-        return self.insertion_at(job, best[2], now)
+        try:
+            return self.insertion_at(job, best[2], now)
+        except MissedMeeting:
+            # float noise at a meeting's deadline: the next best place that keeps every meeting
+            for key in sorted(k for k in keys if k != best and math.isfinite(k[0])):
+                try:
+                    return self.insertion_at(job, key[2], now)
+                except MissedMeeting:
+                    continue
+            raise
 
     # ------------------------------------------------------------------ changes
 

@@ -4,9 +4,10 @@ Pure functions over a :class:`~agents.schedule.Schedule`; nothing here sends a m
 robot's *value* (s) is what it contributes to the team objective: ``makespan`` -> its schedule
 end time; ``total-time`` -> the sum of the finish times of its unfinished tasks.
 
-Only legs that may move are offered: flexible legs after the schedule's anchor (not departed,
-not a pair leg).  Removing one re-times the flexible legs after it; a pair leg keeps its meeting
-time, so its finish does not change (the robot waits longer).
+Only legs that may move are offered: flexible legs after the schedule's insertion anchor (not
+departed, not a pair leg; before a pair leg only when the schedule inserts before meetings).
+Removing one re-times the flexible legs after it; a pair leg keeps its meeting time, so its
+finish does not change (the robot waits longer).
 """
 
 from __future__ import annotations
@@ -27,7 +28,7 @@ def schedule_value(schedule: Schedule, objective: Objective) -> float:
 def releasable(schedule: Schedule, task_id: str, now: float) -> bool:
     """Whether ``task_id`` is a flexible leg not departed by ``now`` (s): one that may move."""
     index = schedule.index_of(task_id)
-    if index is None or index <= schedule.anchor(now):
+    if index is None or index <= schedule.insertion_anchor(now):
         return False
     return not schedule.legs[index].job.is_pair
 

@@ -39,7 +39,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from auctioneer.bid_book import standing_awards
-from auctioneer.clearing import Candidate, clear, clear_sequential
+from auctioneer.clearing import Candidate, clear, clear_sequential, teams_first
 from auctioneer.config import MarketConfig
 from auctioneer.lifecycle import (
     HELD_TASK_STATES,
@@ -968,7 +968,14 @@ class Auctioneer:
             return False
         return fresh or len(robots) == 1 or bid.plan.start_time >= now - 1e-6
 
+    def _team_task(self, task_id: str) -> bool:
+        """Whether a team may bid for ``task_id`` (see ``MarketConfig.team_first``)."""
+        return max(team_sizes(self._tasks[task_id].task, self.market.team_bids), default=1) > 1
+
     def _winners(self, candidates: list[Candidate]) -> list[Candidate]:
+        if self.market.team_first:
+            largest = self.market.team_order == "largest" and self.market.objective == "makespan"
+            candidates = teams_first(candidates, self._team_task, largest=largest)
         current = self._current_objective()
         if self.market.clearing != "sequential":
             return clear(candidates, self.market.objective, self.market.clearing, current)

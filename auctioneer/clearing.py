@@ -26,6 +26,14 @@ Two rules:
   Candidates are put in canonical order before the model is built and HiGHS is deterministic, so
   the same candidates always give the same awards, whatever order the bids arrived in.
 
+With ``team_first`` (:func:`teams_first`) a round considers only the bids for tasks a team may
+do while any of them has one, so team tasks are placed before the single-robot work that would
+otherwise fill the robots' schedules first (the single tasks then go around them, in the waiting
+time before a meeting, see ``MarketConfig.insert_before_meetings``).  With ``team_order =
+"largest"`` (``makespan`` only) the team task whose best bid is the largest goes first, the
+Max-Min rule of list scheduling (Ibarra & Kim, "Heuristic algorithms for scheduling independent
+tasks on nonidentical processors", J. ACM 1977): long team tasks first, short work around them.
+
 References: Koenig, Keskinocak, Tovey, "Progress on agent coordination with cooperative auctions",
 AAAI 2010 (SSI with MiniMax / MiniSum team objectives); de Vries & Vohra, "Combinatorial auctions:
 a survey", INFORMS J. Computing 2003 (winner determination as set packing).
@@ -33,7 +41,7 @@ a survey", INFORMS J. Computing 2003 (winner determination as set packing).
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -65,6 +73,25 @@ class Candidate:
 
 class ClearingError(RuntimeError):
     """The MILP solver did not return an optimum (never expected: ``x = 0`` is feasible)."""
+
+
+def teams_first(
+    candidates: Sequence[Candidate], team_task: Callable[[str], bool], *, largest: bool = False
+) -> list[Candidate]:
+    """The candidates of team tasks (``team_task(task_id)``) if there are any, else all.
+
+    ``largest``: only the candidates of the team task whose best bid is the largest (Max-Min:
+    the task that would finish latest even at its best goes first; ties by task id)."""
+    teams = [c for c in candidates if team_task(c.task_id)]
+    if not teams:
+        return list(candidates)
+    if not largest:
+        return teams
+    best: dict[str, float] = {}
+    for c in teams:
+        best[c.task_id] = min(best.get(c.task_id, c.price), c.price)
+    pick = max(best, key=lambda task_id: (best[task_id], task_id))
+    return [c for c in teams if c.task_id == pick]
 
 
 def objective_after(objective: Objective, current: float, prices: Iterable[float]) -> float:

@@ -52,6 +52,18 @@ class MarketConfig(BaseModel):
       schedule first; ``max_trade_rounds`` bounds the trade rounds of one quiet spell; with at
       most ``swap_limit`` tradable tasks robots also quote swaps (two tasks exchanged), whose
       quotes grow with the square of the tasks.
+    - ``pair_slots``: places a robot considers for a new team leg in its schedule, the end of
+      its committed work included: 1 appends every team task after all committed work; more
+      also try the earliest places between the flexible legs after its last anchor, which the
+      team leg then delays (:mod:`agents.pair_insertion`).  Robots read it from the scenario.
+    - ``team_first``: while a task a team may do (a push, a rendezvous, a gathering) has a bid,
+      a round awards only such tasks (:func:`auctioneer.clearing.teams_first`): team tasks are
+      placed before the single-robot work that would otherwise fill the schedules they must fit
+      after; ``team_order`` says which of them first: ``ssi`` (the clearing rule's choice) or
+      ``largest`` (under ``makespan``: the one whose best bid is the largest, Max-Min).
+    - ``insert_before_meetings``: a robot may insert a new task (or a traded one) before a
+      committed pair leg whose meeting it still makes: the meeting does not move, so neither
+      the partner nor anything after the pair leg changes.  Robots read it from the scenario.
     - ``open_joining``: robots outside the expected roster may join (else they are refused).
     - ``max_bids_per_task``: bids one robot may send per task of a round; the rest are refused
       (``too_many_bids``), bounding what one robot costs a round.  The default, 32, covers an
@@ -80,3 +92,8 @@ class MarketConfig(BaseModel):
     open_joining: StrictBool = False
     """Robots outside the roster may join (refused ``not_in_roster`` otherwise)."""
     max_bids_per_task: StrictInt = Field(default=32, ge=1)
+    team_first: StrictBool = True
+    team_order: Literal["ssi", "largest"] = "largest"
+    insert_before_meetings: StrictBool = True
+    pair_slots: StrictInt = Field(default=4, ge=1, le=9)
+    """At most ``MAX_TEAM_SLOTS + 1`` (a partner offers its earlier places in a ``TeamReply``)."""

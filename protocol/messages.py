@@ -130,8 +130,27 @@ class TeamInvite(_Envelope):
     speed: Positive
 
 
+MAX_TEAM_SLOTS = 8
+"""Most earlier places a partner offers in one ``TeamReply`` (``TeamReply.slots``)."""
+
+
+class TeamSlot(Frozen):
+    """An earlier place for a team leg in the partner's schedule: between two of its flexible
+    legs, which the team leg would then delay.  The partner is free at ``position`` (m) from
+    ``ready_at`` (s) there; if the team finishes at ``f`` (s) at the task's fixed end place (a
+    push's goal), the partner's schedule ends at ``f + tail`` and the sum of the finish times of
+    its delayed legs (``tail_legs`` of them) grows by ``tail_legs * f + tail_offset`` (s)."""
+
+    position: Point
+    ready_at: NonNegative
+    tail: NonNegative
+    tail_legs: int = Field(ge=1)
+    tail_offset: Finite
+
+
 class TeamReply(_Envelope):
-    """The partner's answer to an invitation, with its availability after its committed work."""
+    """The partner's answer to an invitation, with its availability after its committed work
+    and, optionally, earlier ``slots`` where the team leg could go between its flexible legs."""
 
     kind: Literal["team_reply"] = "team_reply"
     auction_id: Identifier
@@ -141,6 +160,7 @@ class TeamReply(_Envelope):
     position: Point
     speed: Positive
     ready_at: NonNegative
+    slots: tuple[TeamSlot, ...] = Field(default=(), max_length=MAX_TEAM_SLOTS)
 
 
 class Award(_Envelope):

@@ -142,6 +142,10 @@ class PushPricing(KindPricing):
         assert isinstance(task, PushTask)
         return task.box  # a team of three or more gathers at the box
 
+    def team_end(self, task: WireTask) -> Point | None:
+        assert isinstance(task, PushTask)
+        return task.goal
+
     def team_role(self, task: WireTask, team: tuple[str, ...], robot: str) -> str:
         if len(team) >= 3:
             return "team-push"

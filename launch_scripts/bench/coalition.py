@@ -28,22 +28,28 @@ from collections.abc import Sequence
 
 
 def measure(
-    robots: int, tasks: int, seed: int, node_limit: int, coalition: bool = True
+    robots: int, tasks: int, seed: int, node_limit: int, coalition: bool = True, before: bool = False
 ) -> dict[str, float | bool | str]:
-    """One instance: the market's makespans (both clearings) and the exact optimum's."""
+    """One instance: the market's makespans (both clearings; with ``before`` also without its
+    team ordering and insertion options, ``launch_scripts.bench.market.BEFORE``) and the exact
+    optimum's."""
+    from launch_scripts.bench.market import BEFORE
     from launch_scripts.drive.sim import simulate
     from launch_scripts.evaluation.offline import exhaustive_optimum
     from launch_scripts.scenario.generate import generate_scenario
 
     scenario = generate_scenario(seed, robots, tasks, coalition=coalition)
     row: dict[str, float | bool | str] = {"team_task": scenario.tasks[-1].kind}
-    for clearing in ("sequential", "combinatorial"):
-        result = simulate(scenario.with_market(objective="makespan", clearing=clearing))
+    runs = [(c, c, {}) for c in ("sequential", "combinatorial")]
+    if before:
+        runs += [(f"before_{c}", c, BEFORE) for c in ("sequential", "combinatorial")]
+    for name, clearing, options in runs:
+        result = simulate(scenario.with_market(objective="makespan", clearing=clearing, **options))
         done = [t for t in result.results["tasks"] if t["status"] == "done"]
-        row[f"{clearing}_all_done"] = len(done) == len(scenario.tasks)
-        row[clearing] = max((t["finish_time"] for t in done), default=0.0)
+        row[f"{name}_all_done"] = len(done) == len(scenario.tasks)
+        row[name] = max((t["finish_time"] for t in done), default=0.0)
         team = next(t["team"] for t in result.results["tasks"] if t["id"] == scenario.tasks[-1].id)
-        row[f"{clearing}_team_size"] = float(len(team))
+        row[f"{name}_team_size"] = float(len(team))
     clock = time.perf_counter()
     plan = exhaustive_optimum(scenario, "makespan", node_limit=node_limit)
     row["optimum_seconds"] = time.perf_counter() - clock
@@ -69,11 +75,17 @@ def _fmt(ratios: list[float]) -> str:
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=10, help="instances per size (default 10)")
+    parser.add_argument("--first-seed", type=int, default=0, help="the first instance's seed (default 0)")
     parser.add_argument(
         "--sizes", default="3x3,3x4,3x5,4x3,4x4", help="robots x tasks, comma separated (default %(default)s)"
     )
     parser.add_argument(
         "--compare", action="store_true", help="also run the seeds without the three-robot task"
+    )
+    parser.add_argument(
+        "--before",
+        action="store_true",
+        help="also run the market without its team ordering and insertion options, same instances",
     )
     parser.add_argument(
         "--node-limit", type=int, default=400_000, help="exhaustive search nodes per instance"
@@ -96,11 +108,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     ]
     if args.compare:
         header += ["without the team task: seq / opt", "comb / opt"]
+    if args.before:
+        header += ["before: seq / opt", "before: comb / opt"]
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     everything: list[dict[str, float | bool | str]] = []
     baseline: list[dict[str, float | bool | str]] = []
     for robots, tasks in sizes:
-        rows = [measure(robots, tasks, seed, args.node_limit) for seed in range(args.seeds)]
+        seeds = range(args.first_seed, args.first_seed + args.seeds)
+        rows = [measure(robots, tasks, seed, args.node_limit, before=args.before) for seed in seeds]
         everything += rows
         seq, comb = _ratios(rows, "sequential"), _ratios(rows, "combinatorial")
         cells = [
@@ -113,17 +128,22 @@ def main(argv: Sequence[str] | None = None) -> int:
             str(sum(not r["exact"] for r in rows)),
         ]
         if args.compare:
-            plain = [
-                measure(robots, tasks, seed, args.node_limit, coalition=False) for seed in range(args.seeds)
-            ]
+            plain = [measure(robots, tasks, seed, args.node_limit, coalition=False) for seed in seeds]
             baseline += plain
             cells += [_fmt(_ratios(plain, "sequential")), _fmt(_ratios(plain, "combinatorial"))]
+        if args.before:
+            cells += [_fmt(_ratios(rows, "before_sequential")), _fmt(_ratios(rows, "before_combinatorial"))]
         lines.append("| " + " | ".join(cells) + " |")
         print(lines[-1], flush=True)
     all_seq, all_comb = _ratios(everything, "sequential"), _ratios(everything, "combinatorial")
     last = f"| all | {_fmt(all_seq)} | {_fmt(all_comb)} | | | | |"
     if args.compare:
         last += f" {_fmt(_ratios(baseline, 'sequential'))} | {_fmt(_ratios(baseline, 'combinatorial'))} |"
+    if args.before:
+        last += (
+            f" {_fmt(_ratios(everything, 'before_sequential'))} |"
+            f" {_fmt(_ratios(everything, 'before_combinatorial'))} |"
+        )
     lines.append(last)
     print()
     print("\n".join(lines))

@@ -11,6 +11,9 @@ size (robots x tasks, a task mix) and seed, a scenario is generated
 - the single-robot-only market (team bids off, the Open-RMF way) as the baseline, where the
   instance has tasks a pair can bid for (on visit-only instances no robot ever invites a partner,
   so the two markets are the same run);
+- with ``--before``, the market as it was before its team-ordering and insertion options
+  (:data:`BEFORE`: plain SSI order, new work never before a meeting, team tasks only appended),
+  on the same instance in the same run;
 - the reference: the exact optimum (:func:`launch_scripts.evaluation.offline.exhaustive_optimum`) on the
   tiny sizes; OR-Tools' min-max routing (:mod:`launch_scripts.evaluation.ortools_reference`, guided local
   search for ``--ortools-seconds``) on visit-only sizes; on larger mixed sizes, where no offline
@@ -70,6 +73,10 @@ QUICK_SIZES: dict[str, Size] = {
 }
 
 
+BEFORE: dict[str, Any] = {"team_first": False, "insert_before_meetings": False, "pair_slots": 1}
+"""The market options that give the allocation of the market before team ordering and insertion."""
+
+
 @dataclass(frozen=True)
 class MarketRun:
     """One simulated market run (times in seconds)."""
@@ -91,6 +98,7 @@ class Outcome:
     market: MarketRun | None = None
     market_total: MarketRun | None = None
     single: MarketRun | None = None
+    before: MarketRun | None = None
     ref_makespan: float | None = None
     ref_total: float | None = None
     ref_wall: float | None = None
@@ -116,11 +124,16 @@ def _count_trades(results: dict[str, Any]) -> int:
     return len(trades) if isinstance(trades, list | tuple | dict) else int(trades)
 
 
-def run_market(size: Size, seed: int, objective: str, team_bids: bool) -> MarketRun:
-    """Simulate the market on the instance (wall and CPU time cover ``simulate`` only)."""
+def run_market(
+    size: Size, seed: int, objective: str, team_bids: bool, options: dict[str, Any] | None = None
+) -> MarketRun:
+    """Simulate the market on the instance (wall and CPU time cover ``simulate`` only), with
+    market ``options`` on top of the generated scenario's."""
     from launch_scripts.drive.sim import simulate
 
     scenario = make_scenario(size, seed, objective=objective, team_bids=team_bids)
+    if options:
+        scenario = scenario.with_market(**options)
     clock, cpu = time.perf_counter(), time.process_time()
     outcome = simulate(scenario)
     wall, cpu = time.perf_counter() - clock, time.process_time() - cpu
@@ -138,19 +151,26 @@ def run_market(size: Size, seed: int, objective: str, team_bids: bool) -> Market
     )
 
 
-def _market_child(size: Size, seed: int, objective: str, team_bids: bool, conn: Any) -> None:
+def _market_child(
+    size: Size, seed: int, objective: str, team_bids: bool, options: dict[str, Any] | None, conn: Any
+) -> None:
     try:
-        conn.send(("done", run_market(size, seed, objective, team_bids)))
+        conn.send(("done", run_market(size, seed, objective, team_bids, options)))
     except Exception as exc:  # reported in the table, not raised in a child nobody watches
         conn.send(("error", f"{type(exc).__name__}: {exc}"))
 
 
 def market_within(
-    size: Size, seed: int, objective: str, team_bids: bool, budget: float | None
+    size: Size,
+    seed: int,
+    objective: str,
+    team_bids: bool,
+    budget: float | None,
+    options: dict[str, Any] | None = None,
 ) -> tuple[MarketRun | None, str]:
     """:func:`run_market` in a child process under ``budget`` s (in this process if ``None``)."""
     if budget is None:
-        return run_market(size, seed, objective, team_bids), ""
+        return run_market(size, seed, objective, team_bids, options), ""
     from launch_scripts.bench.child import stream_child
 
     got: list[MarketRun] = []
@@ -161,7 +181,7 @@ def market_within(
 
     note = stream_child(
         _market_child,
-        (size, seed, objective, team_bids),
+        (size, seed, objective, team_bids, options),
         budget,
         on_message,
         lambda: f"market ({objective}{'' if team_bids else ', single-only'}) over {budget:g} s",
@@ -198,7 +218,13 @@ def ortools_available() -> bool:
 
 
 def measure(
-    size: Size, seed: int, *, ortools_seconds: float, budget: float | None, have_ortools: bool
+    size: Size,
+    seed: int,
+    *,
+    ortools_seconds: float,
+    budget: float | None,
+    have_ortools: bool,
+    before: bool = False,
 ) -> Outcome:
     out = Outcome()
     if size.reference == "ortools" and not have_ortools:
@@ -221,6 +247,10 @@ def measure(
         out.single, note = market_within(size, seed, "makespan", False, budget)
         if note:
             out.notes.append(note)
+    if before:
+        out.before, note = market_within(size, seed, "makespan", True, budget, BEFORE)
+        if note:
+            out.notes.append(note)
     return out
 
 
@@ -233,6 +263,7 @@ HEADERS = (
     "makespan / ref (median, worst)",
     "total time / ref (median, worst)",
     "single-only makespan / ref",
+    "before / ref",
     "done",
     "sim s (CPU s)",
     "msgs / task",
@@ -260,6 +291,7 @@ def table_row(size: Size, outcomes: Sequence[Outcome]) -> list[str]:
     makespan = _ratios([(o.market.makespan if o.market else None, o.ref_makespan) for o in outcomes])
     total = _ratios([(o.market_total.total_time if o.market_total else None, o.ref_total) for o in outcomes])
     single = _ratios([(o.single.makespan if o.single else None, o.ref_makespan) for o in outcomes])
+    before = _ratios([(o.before.makespan if o.before else None, o.ref_makespan) for o in outcomes])
     if size.mix == "visit":
         single_text = "= market (no pair tasks)"
     else:
@@ -277,6 +309,7 @@ def table_row(size: Size, outcomes: Sequence[Outcome]) -> list[str]:
         _fmt_ratios(makespan),
         _fmt_ratios(total),
         single_text,
+        _fmt_ratios(before),
         done,
         f"{_median([m.wall for m in markets], '.2f')} ({_median([m.cpu for m in markets], '.2f')})",
         _median([m.messages / m.tasks for m in markets], ".1f"),
@@ -306,6 +339,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     )
     parser.add_argument("--seeds", type=int, default=3, help="instances per size (default 3)")
     parser.add_argument(
+        "--first-seed",
+        type=int,
+        default=0,
+        metavar="N",
+        help="the first instance's seed (default 0): held-out instances start past the tuned ones",
+    )
+    parser.add_argument(
         "--large-seeds",
         type=int,
         default=1,
@@ -329,8 +369,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         action="store_true",
         help="a smoke run: tiny sizes, one seed, 1 s of OR-Tools, everything in this process",
     )
+    parser.add_argument(
+        "--before",
+        action="store_true",
+        help="also run the market without team ordering and insertion (BEFORE), same instances",
+    )
     parser.add_argument("--markdown", action="store_true", help="also print a Markdown table")
     args = parser.parse_args(argv)
+    if args.first_seed < 0:
+        parser.error(f"--first-seed must be >= 0, got {args.first_seed}")
     if args.seeds < 1 or args.large_seeds < 1:
         parser.error(f"--seeds and --large-seeds must be >= 1, got {args.seeds}, {args.large_seeds}")
     if not (args.ortools_seconds > 0 and math.isfinite(args.ortools_seconds)):
@@ -352,10 +399,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         size = every[name]
         count = large_seeds if size.tasks > 200 else seeds
         outcomes = []
-        for seed in range(count):
+        for seed in range(args.first_seed, args.first_seed + count):
             print(f"{size.label}, seed {seed} ...", file=sys.stderr, flush=True)
             outcome = measure(
-                size, seed, ortools_seconds=ortools_seconds, budget=budget, have_ortools=have_ortools
+                size,
+                seed,
+                ortools_seconds=ortools_seconds,
+                budget=budget,
+                have_ortools=have_ortools,
+                before=args.before,
             )
             notes += [f"{size.label} seed {seed}: {n}" for n in outcome.notes]
             outcomes.append(outcome)

@@ -84,6 +84,8 @@ def build_robot(
         spec.speed,
         start_margin=start_margin(time_scale),
         geometry=geometry,
+        pair_slots=scenario.market.pair_slots,
+        before_meetings=scenario.market.insert_before_meetings,
     )
 
 

@@ -794,3 +794,28 @@ def test_every_bid_a_robot_leading_teams_of_up_to_eight_may_send_is_within_the_d
             team = ("r1", *consenting[-(size - 1) :])
             got += refusals(m.bid("r1", "b1", 8.0 - 0.1 * size, team=team))
     assert got == []
+
+
+def test_team_first_awards_a_team_task_before_cheaper_single_work() -> None:
+    m = Market([visit("v1"), push("b1", solo_speed=0.5)], robots=("r1", "r2", "r3"), team_first=True)
+    m.join("r1", "r2", "r3")
+    m.bid("r1", "v1", 4.0)
+    m.bid("r3", "b1", 12.0)  # alone
+    m.reply("r3", "r2", "b1")
+    m.bid("r2", "b1", 9.0, team=("r2", "r3"))
+    out = m.fire("deadline")
+    awarded = sorted((s.message.task_id, s.to) for s in sends(out, "award"))  # type: ignore[union-attr]
+    assert awarded == [("b1", "r2"), ("b1", "r3")]
+
+
+def test_team_order_largest_awards_the_team_task_whose_best_bid_is_largest() -> None:
+    tasks = [push("b1"), push("b2"), visit("v1")]
+    for order, first in (("ssi", "b1"), ("largest", "b2")):
+        m = Market(tasks, robots=("r1", "r2"), team_first=True, team_order=order)
+        m.join("r1", "r2")
+        m.bid("r1", "v1", 1.0)
+        for task_id, price in (("b1", 5.0), ("b2", 8.0)):
+            m.reply("r2", "r1", task_id)
+            m.bid("r1", task_id, price, team=("r1", "r2"))
+        out = m.fire("deadline")
+        assert {s.message.task_id for s in sends(out, "award")} == {first}  # type: ignore[union-attr]

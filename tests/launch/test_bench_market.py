@@ -125,4 +125,4 @@ def test_market_ratio_against_the_optimum_is_at_least_one() -> None:
     assert outcome.market_total.total_time >= outcome.ref_total - 1e-9
     assert outcome.market.messages > 0
     row = bench_market.table_row(size, [outcome])
-    assert row[0] == "2x3 mixed" and row[6] == f"{outcome.market.done}/3"
+    assert row[0] == "2x3 mixed" and row[7] == f"{outcome.market.done}/3"

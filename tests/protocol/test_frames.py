@@ -40,7 +40,7 @@ PINNED: dict[str, bytes] = {
     "team_reply": (
         b'{"v":2,"swarm":"s1","sender":"r2","msg_id":"m7","kind":"team_reply",'
         b'"auction_id":"a1","task_id":"b1","inviter":"r1","consent":true,"position":[3.0,4.0],'
-        b'"speed":1.0,"ready_at":2.0}'
+        b'"speed":1.0,"ready_at":2.0,"slots":[]}'
     ),
     "award": (
         b'{"v":2,"swarm":"s1","sender":"auctioneer","msg_id":"m7","kind":"award",'

@@ -58,8 +58,8 @@ class Market:
         **market: Any,
     ) -> None:
         # The one-award-per-round, re-price-everything market these tests pin down; the standing
-        # book, multi-award and trading have their own tests.
-        engine = {"standing_bids": False, "multi_award": False, "trading": False}
+        # book, multi-award, trading and team ordering have their own tests.
+        engine = {"standing_bids": False, "multi_award": False, "trading": False, "team_first": False}
         config = MarketConfig(**{**engine, **market})
         self.auctioneer = Auctioneer(SWARM, tasks, config, robots, cancellations)
         self.now = 0.0
