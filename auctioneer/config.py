@@ -93,7 +93,7 @@ class MarketConfig(BaseModel):
     """Robots outside the roster may join (refused ``not_in_roster`` otherwise)."""
     max_bids_per_task: StrictInt = Field(default=32, ge=1)
     team_first: StrictBool = True
-    team_order: Literal["ssi", "largest"] = "largest"
+    team_order: Literal["ssi", "largest"] = "ssi"
     insert_before_meetings: StrictBool = True
     pair_slots: StrictInt = Field(default=4, ge=1, le=9)
     """At most ``MAX_TEAM_SLOTS + 1`` (a partner offers its earlier places in a ``TeamReply``)."""

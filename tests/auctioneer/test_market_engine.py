@@ -309,3 +309,59 @@ def test_regret_clearing_finishes_every_task(objective: str) -> None:
         result = _run(scenario.with_market(clearing="regret"))
         assert result.finished and all(t["status"] == "done" for t in result.results["tasks"])
         assert route_problems(scenario, result.results) == []
+
+
+# --------------------------------------------------------------------------- team order, insertion
+
+BEFORE_OPTIONS = {"team_first": False, "insert_before_meetings": False, "pair_slots": 1}
+
+
+@pytest.mark.parametrize("seed", [11, 12, 13, 14, 15, 16])
+@pytest.mark.parametrize("mix", ["mixed", "push", "coalition"])
+def test_team_order_and_insertion_keep_every_task_once_and_routes_valid(seed: int, mix: str) -> None:
+    scenario = generate_scenario(
+        seed, 3 if mix != "coalition" else 4, 6, push_heavy=mix == "push", coalition=mix == "coalition"
+    )
+    for options in ({}, {"team_order": "largest"}, {"clearing": "combinatorial"}):
+        result = _run(scenario.with_market(**options))
+        assert result.finished, options
+        tasks = result.results["tasks"]
+        assert sorted(t["id"] for t in tasks) == sorted(t.id for t in scenario.tasks)
+        assert all(t["status"] == "done" and t["team"] for t in tasks), options
+        assert route_problems(scenario, result.results) == [], options
+        # a traded task had not started when it moved
+        start = {t["id"]: t["start_time"] for t in tasks}
+        assert all(start[tr["task"]] >= tr["time"] - 1e-9 for tr in result.results["trades"])
+
+
+def test_logs_are_byte_identical_with_team_order_and_insertion() -> None:
+    for scenario in (generate_scenario(3, 3, 6, push_heavy=True), generate_scenario(4, 4, 5, coalition=True)):
+        first, second = _run(scenario), _run(scenario)
+        assert "\n".join(first.log) == "\n".join(second.log)
+        assert '"slots":[{' in "\n".join(first.log) or '"team_first"' not in "\n".join(first.log)
+
+
+def test_team_order_and_insertion_shorten_mixed_days_on_average() -> None:
+    gains = []
+    for seed in range(1, 7):
+        scenario = generate_scenario(seed, 3, 5)
+        gains.append(
+            _objective(_run(scenario.with_market(**BEFORE_OPTIONS)), "makespan")
+            - _objective(_run(scenario), "makespan")
+        )
+    assert sum(gains) > 0.0, gains
+
+
+def test_a_robot_dying_with_team_work_inserted_leaves_every_task_done_once() -> None:
+    import dataclasses
+
+    for seed in (2, 5):
+        scenario = generate_scenario(seed, 3, 6, push_heavy=True)
+        robots = tuple(r.model_copy(update={"fail_at": 2.0}) if r.id == "r2" else r for r in scenario.robots)
+        dying = dataclasses.replace(scenario, robots=robots)
+        result = _run(dying)
+        assert result.finished
+        tasks = result.results["tasks"]
+        assert sorted(t["id"] for t in tasks) == sorted(t.id for t in scenario.tasks)
+        assert all("r2" not in t["team"] or (t["finish_time"] or 0) <= 2.0 + 1e-9 for t in tasks)
+        assert route_problems(dying, result.results) == []
