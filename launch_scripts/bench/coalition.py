@@ -25,6 +25,7 @@ import argparse
 import statistics
 import time
 from collections.abc import Sequence
+from typing import Any
 
 
 def measure(
@@ -33,6 +34,7 @@ def measure(
     """One instance: the market's makespans (both clearings; with ``before`` also without its
     team ordering and insertion options, ``launch_scripts.bench.market.BEFORE``) and the exact
     optimum's."""
+    from auctioneer.lifecycle import TaskState
     from launch_scripts.bench.market import BEFORE
     from launch_scripts.drive.sim import simulate
     from launch_scripts.evaluation.offline import exhaustive_optimum
@@ -40,15 +42,15 @@ def measure(
 
     scenario = generate_scenario(seed, robots, tasks, coalition=coalition)
     row: dict[str, float | bool | str] = {"team_task": scenario.tasks[-1].kind}
-    runs = [(c, c, {}) for c in ("sequential", "combinatorial")]
+    runs: list[tuple[str, str, dict[str, Any]]] = [(c, c, {}) for c in ("sequential", "combinatorial")]
     if before:
         runs += [(f"before_{c}", c, BEFORE) for c in ("sequential", "combinatorial")]
     for name, clearing, options in runs:
         result = simulate(scenario.with_market(objective="makespan", clearing=clearing, **options))
-        done = [t for t in result.results["tasks"] if t["status"] == "done"]
+        done = [t for t in result.document.tasks if t.status is TaskState.DONE]
         row[f"{name}_all_done"] = len(done) == len(scenario.tasks)
-        row[name] = max((t["finish_time"] for t in done), default=0.0)
-        team = next(t["team"] for t in result.results["tasks"] if t["id"] == scenario.tasks[-1].id)
+        row[name] = max((t.finish_time or 0.0 for t in done), default=0.0)
+        team = next(t.team for t in result.document.tasks if t.id == scenario.tasks[-1].id)
         row[f"{name}_team_size"] = float(len(team))
     clock = time.perf_counter()
     plan = exhaustive_optimum(scenario, "makespan", node_limit=node_limit)
