@@ -26,7 +26,7 @@ Two rules:
   Candidates are put in canonical order before the model is built and HiGHS is deterministic, so
   the same candidates always give the same awards, whatever order the bids arrived in.
 
-With ``team_first`` (:func:`teams_first`) a round considers only the bids for tasks a team may
+With ``team_first`` (:func:`teams_first`; sequential and regret clearing) a round considers only the bids for tasks a team may
 do while any of them has one, so team tasks are placed before the single-robot work that would
 otherwise fill the robots' schedules first (the single tasks then go around them, in the waiting
 time before a meeting, see ``MarketConfig.insert_before_meetings``).  With ``team_order =

@@ -60,7 +60,9 @@ class MarketConfig(BaseModel):
       a round awards only such tasks (:func:`auctioneer.clearing.teams_first`): team tasks are
       placed before the single-robot work that would otherwise fill the schedules they must fit
       after; ``team_order`` says which of them first: ``ssi`` (the clearing rule's choice) or
-      ``largest`` (under ``makespan``: the one whose best bid is the largest, Max-Min).
+      ``largest`` (under ``makespan``: the one whose best bid is the largest, Max-Min).  Not
+      with ``combinatorial`` clearing, whose packing weighs every task of a round at once (held
+      to team tasks it did worse on held-out instances).
     - ``insert_before_meetings``: a robot may insert a new task (or a traded one) before a
       committed pair leg whose meeting it still makes: the meeting does not move, so neither
       the partner nor anything after the pair leg changes.  Robots read it from the scenario.
