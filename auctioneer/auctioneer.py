@@ -982,8 +982,9 @@ class Auctioneer:
         return max(team_sizes(self._tasks[task_id].task, self.market.team_bids), default=1) > 1
 
     def _winners(self, candidates: list[Candidate]) -> list[Candidate]:
-        if self.market.team_first and self.market.clearing != "combinatorial":
-            largest = self.market.team_order == "largest" and self.market.objective == "makespan"
+        makespan = self.market.objective == "makespan"
+        if self.market.team_first and makespan and self.market.clearing != "combinatorial":
+            largest = self.market.team_order == "largest"
             candidates = teams_first(candidates, self._team_task, largest=largest)
         current = self._current_objective()
         if self.market.clearing != "sequential":

@@ -26,13 +26,14 @@ Two rules:
   Candidates are put in canonical order before the model is built and HiGHS is deterministic, so
   the same candidates always give the same awards, whatever order the bids arrived in.
 
-With ``team_first`` (:func:`teams_first`; sequential and regret clearing) a round considers only the bids for tasks a team may
-do while any of them has one, so team tasks are placed before the single-robot work that would
-otherwise fill the robots' schedules first (the single tasks then go around them, in the waiting
-time before a meeting, see ``MarketConfig.insert_before_meetings``).  With ``team_order =
-"largest"`` (``makespan`` only) the team task whose best bid is the largest goes first, the
-Max-Min rule of list scheduling (Ibarra & Kim, "Heuristic algorithms for scheduling independent
-tasks on nonidentical processors", J. ACM 1977): long team tasks first, short work around them.
+With ``team_first`` (:func:`teams_first`; ``makespan``, sequential and regret clearing) a round
+considers only the bids for tasks a team may do while any of them has one, so team tasks are
+placed before the single-robot work that would otherwise fill the robots' schedules first (the
+single tasks then go around them, in the waiting time before a meeting, see
+``MarketConfig.insert_before_meetings``).  With ``team_order = "largest"`` the team task whose
+best bid is the largest goes first, the Max-Min rule of list scheduling (Ibarra & Kim,
+"Heuristic algorithms for scheduling independent tasks on nonidentical processors", J. ACM
+1977): long team tasks first, short work around them.
 
 References: Koenig, Keskinocak, Tovey, "Progress on agent coordination with cooperative auctions",
 AAAI 2010 (SSI with MiniMax / MiniSum team objectives); de Vries & Vohra, "Combinatorial auctions:

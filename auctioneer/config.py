@@ -56,13 +56,15 @@ class MarketConfig(BaseModel):
       its committed work included: 1 appends every team task after all committed work; more
       also try the earliest places between the flexible legs after its last anchor, which the
       team leg then delays (:mod:`agents.pair_insertion`).  Robots read it from the scenario.
-    - ``team_first``: while a task a team may do (a push, a rendezvous, a gathering) has a bid,
-      a round awards only such tasks (:func:`auctioneer.clearing.teams_first`): team tasks are
-      placed before the single-robot work that would otherwise fill the schedules they must fit
-      after; ``team_order`` says which of them first: ``ssi`` (the clearing rule's choice) or
-      ``largest`` (under ``makespan``: the one whose best bid is the largest, Max-Min).  Not
+    - ``team_first``: under ``makespan``, while a task a team may do (a push, a rendezvous, a
+      gathering) has a bid, a round awards only such tasks
+      (:func:`auctioneer.clearing.teams_first`): team tasks are placed before the single-robot
+      work that would otherwise fill the schedules they must fit after; ``team_order`` says
+      which of them first: ``ssi`` (the clearing rule's choice) or
+      ``largest`` (the one whose best bid is the largest, Max-Min).  Not under ``total-time``,
+      where SSI's cheapest-first order is the one that keeps the sum of finish times small, nor
       with ``combinatorial`` clearing, whose packing weighs every task of a round at once (held
-      to team tasks it did worse on held-out instances).
+      to team tasks, both did worse on held-out instances).
     - ``insert_before_meetings``: a robot may insert a new task (or a traded one) before a
       committed pair leg whose meeting it still makes: the meeting does not move, so neither
       the partner nor anything after the pair leg changes.  Robots read it from the scenario.
