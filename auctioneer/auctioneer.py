@@ -353,6 +353,22 @@ class Auctioneer:
         return None if self._round is None else self._round.auction_id
 
     @property
+    def deliberation(self) -> str | None:
+        """What the market is busy with: ``"joining"`` until the market opens (robots are
+        announcing themselves), then the auction round or trade round under way (its id) until
+        it is settled (every award acknowledged or withdrawn, every trade move done); ``None``
+        while the market waits for nothing but time.  (A live driver may stop the market clock
+        meanwhile, so that this takes no market time, as in the simulator.)"""
+        if not self._market_open:
+            return "joining"
+        rnd, trade = self._round, self._trade
+        if rnd is not None and rnd.state is not RoundState.CLOSED:
+            return rnd.auction_id
+        if trade is not None and trade.state != "closed":
+            return trade.trade_id
+        return None
+
+    @property
     def alive_robots(self) -> tuple[str, ...]:
         return tuple(r.id for r in self._robots.values() if r.alive)
 

@@ -1,6 +1,8 @@
 """The market clock's wire format: what the auctioneer puts on (and answers for) the clock key.
 
-``{"swarm": ..., "epoch": <Unix s>, "time_scale": <market s per wall s>}`` as JSON.  It goes
+``{"swarm": ..., "epoch": <Unix s>, "time_scale": <market s per wall s>}`` as JSON, plus, from an
+auctioneer that holds the clock while it deliberates, ``"holds": true`` and, while the clock
+stands, ``"held_at": <market s>``.  It goes
 through the same strict decoder as every message (:func:`protocol.codec.loads_strict`: size,
 depth, finite numbers, no duplicate keys), then a frozen model that refuses unknown fields, a
 non-positive epoch or time scale, and another swarm's clock, so a hostile clock frame is a
@@ -21,6 +23,7 @@ MAX_CLOCK_BYTES = 4096
 """A clock announcement is about 80 bytes; anything much larger is not one."""
 
 _Positive = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
+_NonNegative = Annotated[float, Field(ge=0.0, allow_inf_nan=False)]
 
 
 class ClockAnnouncement(BaseModel):
@@ -31,12 +34,24 @@ class ClockAnnouncement(BaseModel):
     swarm: Identifier
     epoch: _Positive
     time_scale: _Positive
+    holds: bool = False
+    """The auctioneer stops this clock while it deliberates (a later frame says when)."""
+    held_at: _NonNegative | None = None
+    """The market time (s) the clock stands at until the next frame; ``None``: it runs."""
 
 
-def encode_clock(swarm: str, epoch: float, time_scale: float) -> bytes:
-    """The clock frame (validated first: we never put a clock we would refuse)."""
-    ClockAnnouncement(swarm=swarm, epoch=epoch, time_scale=time_scale)
-    return json.dumps({"swarm": swarm, "epoch": epoch, "time_scale": time_scale}).encode()
+def encode_clock(
+    swarm: str, epoch: float, time_scale: float, *, holds: bool = False, held_at: float | None = None
+) -> bytes:
+    """The clock frame (validated first: we never put a clock we would refuse).  ``holds`` and
+    ``held_at`` appear only when set, so a running clock without holds is the original frame."""
+    ClockAnnouncement(swarm=swarm, epoch=epoch, time_scale=time_scale, holds=holds, held_at=held_at)
+    frame: dict[str, object] = {"swarm": swarm, "epoch": epoch, "time_scale": time_scale}
+    if holds:
+        frame["holds"] = True
+    if held_at is not None:
+        frame["held_at"] = held_at
+    return json.dumps(frame).encode()
 
 
 def decode_clock(data: bytes, swarm: str) -> ClockAnnouncement:

@@ -111,8 +111,11 @@ def run_loaded(scenario: Any, args: argparse.Namespace) -> int:
     warm_up(geometry, (float(x), float(y)), scenario)
 
     def make_robot(clock: MarketClock) -> RobotAgent:
-        # The robot's timing margins are market times: known only with the clock's time scale.
-        return build_robot(scenario, args.id, swarm=swarm, time_scale=clock.time_scale, geometry=geometry)
+        # The robot's timing margins are market times: known only with the clock's time scale
+        # (and none when the clock holds for the awards).
+        return build_robot(
+            scenario, args.id, swarm=swarm, time_scale=clock.time_scale, geometry=geometry, hold=clock.holds
+        )
 
     logger = configure_logging(args.id, args.log_level)
     try:

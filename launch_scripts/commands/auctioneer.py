@@ -29,6 +29,35 @@ DEFAULT_TIME_SCALE = 10.0
 """Market seconds per wall second (robots move ten times faster than real time)."""
 
 
+def add_clock_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--free-clock`` and ``--hold-limit`` (``auctioneer`` and ``run``)."""
+    from launch_scripts.runtime.clock_hold import DEFAULT_LIMIT as DEFAULT_HOLD_LIMIT
+
+    parser.add_argument(
+        "--free-clock",
+        action="store_true",
+        help="let the market clock run while the market deliberates (default: it stands still "
+        "from a call for bids until its awards are acknowledged, so bidding takes no market "
+        "time, as in `meetmarket simulate`; bids close at the bid window)",
+    )
+    parser.add_argument(
+        "--hold-limit",
+        type=float,
+        default=DEFAULT_HOLD_LIMIT,
+        metavar="S",
+        help=f"wall seconds a round may hold the clock without a message from any robot "
+        f"(default {DEFAULT_HOLD_LIMIT:g}; 12 times that in all); a round still waiting then "
+        "lets it run and clears with the bids it has",
+    )
+
+
+def check_clock_arguments(args: argparse.Namespace) -> str | None:
+    """Why the clock flags are unusable, or ``None``."""
+    if not (args.hold_limit > 0 and args.hold_limit < float("inf")):
+        return f"--hold-limit must be a positive number of seconds, got {args.hold_limit}"
+    return None
+
+
 def add_common_arguments(parser: argparse.ArgumentParser) -> None:
     """Flags shared by ``auctioneer`` and ``agent``: the scenario, the swarm, logging."""
     parser.add_argument(
@@ -96,6 +125,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
         metavar="S",
         help="seconds to wait for every robot's liveliness token before starting (default 60)",
     )
+    add_clock_arguments(parser)
     add_zenoh_arguments(parser, default_listen=[DEFAULT_ENDPOINT])
 
 
@@ -131,6 +161,9 @@ def run(args: argparse.Namespace) -> int:
 
     if not (args.time_scale > 0 and args.time_scale < float("inf")):
         return _fail(f"--time-scale must be a positive number, got {args.time_scale}")
+    problem = check_clock_arguments(args)
+    if problem is not None:
+        return _fail(problem)
     try:
         scenario = load_live_scenario(args)
     except ScenarioError as error:
@@ -149,7 +182,8 @@ def run(args: argparse.Namespace) -> int:
 
     from launch_scripts.drive.build import build_auctioneer
 
-    machine = build_auctioneer(scenario, swarm=swarm, time_scale=args.time_scale)
+    hold = not args.free_clock
+    machine = build_auctioneer(scenario, swarm=swarm, time_scale=args.time_scale, hold=hold)
     logger = configure_logging("auctioneer", args.log_level)
     gate = make_gate(scenario, "auctioneer", swarm)
     started = time.time()
@@ -165,6 +199,8 @@ def run(args: argparse.Namespace) -> int:
             wait_robots=args.wait_robots,
             parent_pid=args.parent_pid,
             gate=gate,
+            deliberation=(lambda: machine.deliberation) if hold else None,
+            hold_limit=args.hold_limit,
         )
     except ZenohConfigError as error:
         return _fail(str(error))
@@ -177,6 +213,7 @@ def run(args: argparse.Namespace) -> int:
         "swarm": swarm,
         "time_scale": args.time_scale,
         "bid_window_wall": scenario.market.bid_window,
+        "clock": "free" if args.free_clock else "hold",
         "wall_seconds": round(time.time() - started, 3),
         "auctioneer": report.stats,
     }

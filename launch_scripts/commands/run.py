@@ -126,6 +126,9 @@ def configure(parser: argparse.ArgumentParser) -> None:
         action="store_true",
         help="no credentials: plain links, no access control on the hub (debugging only)",
     )
+    from launch_scripts.commands.auctioneer import add_clock_arguments
+
+    add_clock_arguments(parser)
     parser.add_argument("--no-progress", action="store_true", help="no live progress display")
     parser.add_argument("--quiet", action="store_true", help="do not print the results table")
 
@@ -157,6 +160,11 @@ def _options(args: argparse.Namespace) -> Any:
     for endpoint in args.listen or ():
         if not args.insecure and not endpoint.startswith("tls/"):
             raise ValueError(f"--listen {endpoint!r}: with credentials the hub listens on tls/HOST:PORT")
+    from launch_scripts.commands.auctioneer import check_clock_arguments
+
+    problem = check_clock_arguments(args)
+    if problem is not None:
+        raise ValueError(problem)
     if args.zenoh_config is not None:
         load_config_file(args.zenoh_config)  # a bad file is reported here, once
     return SwarmOptions(
@@ -174,6 +182,8 @@ def _options(args: argparse.Namespace) -> Any:
         robot_processes=args.robot_processes,
         keys=args.keys,
         insecure=args.insecure,
+        free_clock=args.free_clock,
+        hold_limit=args.hold_limit,
     )
 
 

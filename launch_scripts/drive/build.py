@@ -9,7 +9,11 @@ robot host) all build their machines here, so a simulated and a live market diff
 - live (``time_scale`` market seconds per wall second): the ``[market]`` bid window, ack timeout
   and join timeout are wall seconds, scaled to market seconds; robots plan awarded
   work to start :data:`AWARD_MARGIN` wall seconds after the deadline (an award reaches a live
-  robot some milliseconds late).
+  robot some milliseconds late);
+- live with a held clock (``hold=True``: the auctioneer stops the market clock while it
+  deliberates, :mod:`launch_scripts.runtime.clock_hold`): as the simulator, a round's deadline is
+  its opening instant and robots start awarded work right then (the clock waits for the bids and
+  the awards); the ``[market]`` bid window is the wall time a round may hold the clock.
 """
 
 from __future__ import annotations
@@ -28,8 +32,9 @@ AWARD_MARGIN = 0.1
 """Wall seconds between an auction's deadline and the earliest start of the work it awards (live)."""
 
 
-def market_config(scenario: Scenario, time_scale: float | None = None) -> MarketConfig:
-    """The auctioneer's settings for ``scenario``: simulated (``None``) or live at ``time_scale``."""
+def market_config(scenario: Scenario, time_scale: float | None = None, *, hold: bool = False) -> MarketConfig:
+    """The auctioneer's settings for ``scenario``: simulated (``None``) or live at ``time_scale``
+    (``hold``: on a clock that stops while the market deliberates)."""
     market = scenario.market
     if time_scale is None:  # the [sim] values are market seconds already
         return market.model_copy(
@@ -37,28 +42,30 @@ def market_config(scenario: Scenario, time_scale: float | None = None) -> Market
         )
     return market.model_copy(
         update={
-            "bid_window": market.bid_window * time_scale,
+            "bid_window": 0.0 if hold else market.bid_window * time_scale,
             "ack_timeout": market.ack_timeout * time_scale,
             "join_timeout": market.join_timeout * time_scale,
         }
     )
 
 
-def start_margin(time_scale: float | None) -> float:
-    """Market seconds a robot adds to an auction's deadline for the earliest start of its award."""
-    return 0.0 if time_scale is None else AWARD_MARGIN * time_scale
+def start_margin(time_scale: float | None, *, hold: bool = False) -> float:
+    """Market seconds a robot adds to an auction's deadline for the earliest start of its award
+    (none when simulated, or when the clock waits for the award: ``hold``)."""
+    return 0.0 if time_scale is None or hold else AWARD_MARGIN * time_scale
 
 
 def build_auctioneer(
-    scenario: Scenario, *, swarm: str | None = None, time_scale: float | None = None
+    scenario: Scenario, *, swarm: str | None = None, time_scale: float | None = None, hold: bool = False
 ) -> Auctioneer:
-    """The auctioneer of ``scenario`` (swarm id: ``swarm``, default the scenario's name)."""
+    """The auctioneer of ``scenario`` (swarm id: ``swarm``, default the scenario's name; ``hold``:
+    live on a clock that stops while it deliberates)."""
     from auctioneer.auctioneer import Auctioneer
 
     return Auctioneer(
         swarm or scenario.name,
         scenario.protocol_tasks(),
-        market_config(scenario, time_scale),
+        market_config(scenario, time_scale, hold=hold),
         scenario.robot_ids,
         cancellations=scenario.cancellations,
     )
@@ -71,8 +78,10 @@ def build_robot(
     swarm: str | None = None,
     time_scale: float | None = None,
     geometry: Geometry | None = None,
+    hold: bool = False,
 ) -> RobotAgent:
-    """Robot ``robot_id`` of ``scenario``; ``geometry``: paths already planned in its world."""
+    """Robot ``robot_id`` of ``scenario``; ``geometry``: paths already planned in its world;
+    ``hold``: live on a clock that stops while the market deliberates."""
     from agents.robot import RobotAgent
 
     spec = scenario.robot(robot_id)
@@ -82,7 +91,7 @@ def build_robot(
         scenario.world,
         spec.position,
         spec.speed,
-        start_margin=start_margin(time_scale),
+        start_margin=start_margin(time_scale, hold=hold),
         geometry=geometry,
     )
 

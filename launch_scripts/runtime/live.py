@@ -72,14 +72,18 @@ POLL_INTERVAL = 0.1
 
 @dataclass(frozen=True, slots=True)
 class MarketClock:
-    """Market time = (wall seconds since ``epoch``) × ``time_scale``.
+    """Market time = (wall seconds since ``epoch``) × ``time_scale``, or ``held_at`` while held.
 
     ``epoch`` is Unix time (s) shared by every process of a swarm; ``time_scale`` is market
-    seconds per wall second (10: robots move ten times faster than real time).
+    seconds per wall second (10: robots move ten times faster than real time).  ``holds``: the
+    auctioneer stops the clock while it deliberates, so that bidding takes no market time, as in
+    the simulator; while it stands, ``held_at`` is the market time (s) and nothing later is due.
     """
 
     epoch: float
     time_scale: float
+    holds: bool = False
+    held_at: float | None = None
 
     def __post_init__(self) -> None:
         if not (self.time_scale > 0 and self.time_scale < float("inf")):
@@ -87,24 +91,40 @@ class MarketClock:
 
     def market_time(self, wall: float) -> float:
         """Market seconds at Unix time ``wall`` (never negative)."""
+        if self.held_at is not None:
+            return self.held_at
         return max(0.0, (wall - self.epoch) * self.time_scale)
 
     def wall_time(self, market: float) -> float:
-        """Unix time at which the market clock reads ``market`` seconds."""
+        """Unix time at which the market clock reads ``market`` seconds (``inf``: not while the
+        clock stands still)."""
+        if self.held_at is not None and market >= self.held_at:
+            return float("inf")
         return self.epoch + market / self.time_scale
 
     def now(self) -> float:
         return self.market_time(time.time())
 
+    def held(self, market: float) -> MarketClock:
+        """This clock stopped at ``market`` seconds."""
+        return MarketClock(epoch=self.epoch, time_scale=self.time_scale, holds=self.holds, held_at=market)
+
+    def resumed(self, wall: float) -> MarketClock:
+        """This clock running again from where it stands, as of Unix time ``wall``."""
+        if self.held_at is None:
+            return self
+        epoch = wall - self.held_at / self.time_scale
+        return MarketClock(epoch=epoch, time_scale=self.time_scale, holds=self.holds)
+
     def to_bytes(self, swarm: str) -> bytes:
-        return encode_clock(swarm, self.epoch, self.time_scale)
+        return encode_clock(swarm, self.epoch, self.time_scale, holds=self.holds, held_at=self.held_at)
 
     @classmethod
     def from_bytes(cls, data: bytes, swarm: str) -> MarketClock:
         """The clock announced in ``data`` (:func:`protocol.clock.decode_clock`: the strict
         decoder); a ``ValueError`` (a ``RemoteProtocolError``) with a reason if it is not one."""
         clock = decode_clock(data, swarm)
-        return cls(epoch=clock.epoch, time_scale=clock.time_scale)
+        return cls(epoch=clock.epoch, time_scale=clock.time_scale, holds=clock.holds, held_at=clock.held_at)
 
 
 # --------------------------------------------------------------------------- structured logging
@@ -182,6 +202,8 @@ class _Inbound:
     key: str
     payload: bytes | None = None
     local: LocalEvent | None = None
+    clock: MarketClock | None = None
+    """A new announcement of the market clock (it stopped or runs again)."""
 
 
 Decoder = Callable[[bytes], Any]
@@ -245,8 +267,10 @@ class LiveDriver:
         alive_senders_only: bool = False,
         wall: Callable[[], float] = time.time,
         gate: Gate | None = None,
+        after_step: Callable[[LiveDriver], None] | None = None,
     ) -> None:
         self.machine = machine
+        self._after_step = after_step
         self._wall = wall
         self.node_id = node_id
         self.swarm = swarm
@@ -273,6 +297,8 @@ class LiveDriver:
         self._stop = threading.Event()
         self._last_now = 0.0
         self.clock: MarketClock | None = None
+        self._running_since = -1.0
+        """Market time (s) the clock last started running again after a hold."""
         self.stats = DriverStats()
         self.done = threading.Event()
         """Set when the worker has stopped (finished, asked to stop, or crashed)."""
@@ -287,6 +313,10 @@ class LiveDriver:
 
     def on_local(self, event: LocalEvent, key: str = "") -> None:
         self._inbox.put(_Inbound(self._wall(), key, local=event))
+
+    def on_clock(self, clock: MarketClock) -> None:
+        """A later announcement of the market clock, applied in order with the messages."""
+        self._inbox.put(_Inbound(self._wall(), "", clock=clock))
 
     def stop(self) -> None:
         self._stop.set()
@@ -329,6 +359,44 @@ class LiveDriver:
             raise RuntimeError("LiveDriver: no state machine to drive")
         self._last_now = max(self._last_now, clock.market_time(self._wall()))
         self._perform(self.machine.start(self._last_now))
+
+    @property
+    def last_now(self) -> float:
+        """The market time (s) of the last event handled."""
+        return self._last_now
+
+    def set_clock(self, clock: MarketClock) -> None:
+        """Follow ``clock`` from now on.  A clock that stands at a market time this driver has
+        already passed (the announcement took its trip while our clock ran on) sets the driver
+        back to it: while the auctioneer deliberates, every process is at the instant it held."""
+        before = self.clock
+        self.clock = clock
+        if clock.held_at is not None:
+            self._last_now = min(self._last_now, clock.held_at)
+        elif before is not None and before.held_at is not None:
+            self._running_since = before.held_at
+
+    def _stop_at_call(self, message: Any, now: float) -> float:
+        """The market time to handle ``message`` at, stopping a holding clock at a call.
+
+        A holding auctioneer stops its clock when a round opens, at the call's deadline, and
+        says so on the clock key; that frame reaches this process on another zenoh callback
+        thread, possibly after the call.  So a (trade) call that is newer than the clock's last
+        restart stops the clock here at its deadline, and the call is handled at that instant.
+        """
+        clock = self.clock
+        if (
+            clock is None
+            or not clock.holds
+            or clock.held_at is not None
+            or message.kind not in ("call_for_bids", "trade_call")
+            or message.sender != AUCTIONEER_ID
+            or not message.deadline > self._running_since
+        ):
+            return now
+        self.set_clock(clock.held(message.deadline))
+        self._last_now = float(message.deadline)
+        return self._last_now
 
     def _market_now(self) -> float:
         assert self.clock is not None
@@ -375,6 +443,8 @@ class LiveDriver:
         peer events that arrived by a timer's due time before it)."""
         assert self.clock is not None
         while not self._stop.is_set():
+            if self._after_step is not None:
+                self._after_step(self)  # e.g. hold or release the market clock
             self._drain_inbox()  # what arrived while we were busy may precede a timer
             next_at = self.timers.next_at()
             timer_wall = None if next_at is None else self.clock.wall_time(next_at)
@@ -387,8 +457,13 @@ class LiveDriver:
             elif timer_wall is not None and timer_wall <= self._wall():
                 at, _, name = self.timers.pop()
                 self.stats.timers_fired += 1
-                # Never before its time; when the worker is late, the present.
-                self._last_now = max(self._last_now, at, self._market_now())
+                # Never before its time; when the worker is late, the present, unless the clock
+                # holds: then what the timer starts can stop the clock at the timer's own instant
+                # (a round opened by a release at 5 s opens at 5 s, as in the simulator).
+                late = self.clock.holds
+                self._last_now = (
+                    max(self._last_now, at) if late else max(self._last_now, at, self._market_now())
+                )
                 self._dispatch(TimerFired(name=name), self._last_now)
             else:
                 return
@@ -396,6 +471,9 @@ class LiveDriver:
                 return
 
     def _handle_inbound(self, item: _Inbound) -> None:
+        if item.clock is not None:
+            self.set_clock(item.clock)
+            return
         now = self._now_for_message()
         if item.local is not None:
             if isinstance(item.local, PeerJoined):
@@ -447,7 +525,7 @@ class LiveDriver:
             self._dispatch(Rejected(sender_hint=message.sender, reason=refusal), now)
             return
         self.stats.received[message.kind] += 1
-        self._dispatch(message, now)
+        self._dispatch(message, self._stop_at_call(message, now))
 
     def _admit(self, item: _Inbound, now: float) -> None:
         assert self.gate is not None and item.payload is not None
@@ -493,7 +571,7 @@ class LiveDriver:
             self._dispatch(Rejected(sender_hint=message.sender, reason=refusal, code="sender_not_alive"), now)
             return
         self.stats.received[message.kind] += 1
-        self._dispatch(message, now)
+        self._dispatch(message, self._stop_at_call(message, now))
 
     def report_floods(self, now: float, *, force: bool = False) -> None:
         """Hand the machine the rate-limited refusals counted since the last report (at most
@@ -537,6 +615,8 @@ class LiveDriver:
                 },
             )
             return
+        if self._after_step is not None:
+            self._after_step(self)  # before the sends: a clock that stops must precede the call
         self._perform(actions)
 
     def _perform(self, actions: Iterable[Action]) -> None:
@@ -692,9 +772,14 @@ def run_robot_node(
 
         def on_clock(sample: zenoh.Sample) -> None:
             try:
-                clock_latch.set(MarketClock.from_bytes(sample.payload.to_bytes(), swarm))
+                clock = MarketClock.from_bytes(sample.payload.to_bytes(), swarm)
             except ValueError as error:
                 log_event(logger, "warning", "bad_clock", reason=str(error))
+                return
+            if clock_latch.is_set():
+                driver.on_clock(clock)  # the clock stopped or runs again
+            else:
+                clock_latch.set(clock)
 
         def on_auctioneer(sample: zenoh.Sample) -> None:
             if sample.kind == zenoh.SampleKind.PUT:
@@ -788,18 +873,36 @@ def run_auctioneer_node(
     parent_pid: int | None = None,
     on_clock: Callable[[MarketClock], None] = lambda clock: None,
     gate: Gate | None = None,
+    deliberation: Callable[[], str | None] | None = None,
+    hold_limit: float = 1.0,
 ) -> NodeReport:
     """Run the auctioneer until ``finished()``, a signal, or the parent's death.
 
     Watches every robot's liveliness token (history=True, so tokens that existed before are seen)
     and feeds ``PeerJoined``/``PeerLost``.  Waits up to ``wait_robots`` seconds for every
     expected robot's token, then fixes the market clock's epoch, publishes it (and answers
-    queries for it) and starts the market.
+    queries for it) and starts the market.  With ``deliberation`` (the machine's
+    :attr:`~auctioneer.auctioneer.Auctioneer.deliberation`) the clock holds: it stands still
+    while the market deliberates, at most ``hold_limit`` wall seconds per round
+    (:class:`~launch_scripts.runtime.clock_hold.ClockHold`).
     """
+    from launch_scripts.runtime.clock_hold import ClockHold
     from launch_scripts.runtime.zenoh_config import open_session
 
     alive = parent_watch(parent_pid)
     with open_session(config) as session, ExitStack() as stack:
+        current_clock: list[MarketClock] = []
+
+        def announce(clock: MarketClock) -> None:
+            current_clock[:] = [clock]
+            session.put(
+                keys.clock_key(swarm), clock.to_bytes(swarm), congestion_control=zenoh.CongestionControl.BLOCK
+            )
+            held = clock.held_at is not None
+            event = "clock_held" if held else "clock_running"
+            log_event(logger, "info", event, market_time=round(clock.market_time(time.time()), 4))
+
+        hold = None if deliberation is None else ClockHold(deliberation, announce, hold_limit)
         driver = LiveDriver(
             machine=machine,
             node_id=AUCTIONEER_ID,
@@ -810,11 +913,11 @@ def run_auctioneer_node(
             key_check=None if gate is not None else bid_on_own_key(swarm),
             alive_senders_only=True,
             gate=gate,
+            after_step=hold,
         )
         alive_robots: set[str] = set()
         lock = threading.Lock()
         down = threading.Event()
-        clock_latch = _Latch()
         interrupted = _Latch()
 
         def on_robot_token(sample: zenoh.Sample) -> None:
@@ -835,8 +938,8 @@ def run_auctioneer_node(
 
         def on_clock_query(query: zenoh.Query) -> None:
             with query:
-                if clock_latch.is_set():
-                    query.reply(keys.clock_key(swarm), clock_latch.value.to_bytes(swarm))
+                if current_clock:
+                    query.reply(keys.clock_key(swarm), current_clock[0].to_bytes(swarm))
 
         def stop() -> None:
             interrupted.set("signal")
@@ -879,14 +982,11 @@ def run_auctioneer_node(
             )
         if not all_here:
             log_event(logger, "warning", "robots_missing", robots=missing(), waited=wait_robots)
-        clock = MarketClock(epoch=time.time(), time_scale=time_scale)
-        clock_latch.set(clock)
-        session.put(
-            keys.clock_key(swarm),
-            clock.to_bytes(swarm),
-            congestion_control=zenoh.CongestionControl.BLOCK,
-        )
-        log_event(logger, "info", "clock", epoch=clock.epoch, time_scale=time_scale)
+        clock = MarketClock(epoch=time.time(), time_scale=time_scale, holds=hold is not None)
+        if hold is not None:
+            clock = hold.start(clock)
+        announce(clock)
+        log_event(logger, "info", "clock", epoch=clock.epoch, time_scale=time_scale, holds=clock.holds)
         on_clock(clock)
         stamp_incarnation(machine, gate, clock)
         _run_worker_in_thread(driver, clock, alive)
@@ -896,10 +996,13 @@ def run_auctioneer_node(
             reason, code = "finished", 0
         else:
             reason, code = interrupted.value or ("parent_gone" if not alive() else "stopped"), 1
+        stats = driver.stats.as_dict()
+        if hold is not None:
+            stats["clock_hold"] = hold.summary()
         with lock:
             down.set()
             log_event(logger, "info", "auctioneer_down", reason=reason, **summary_fields(driver))
-        return NodeReport(exit_code=code, reason=reason, stats=driver.stats.as_dict())
+        return NodeReport(exit_code=code, reason=reason, stats=stats)
 
 
 def summary_fields(driver: LiveDriver) -> dict[str, Any]:

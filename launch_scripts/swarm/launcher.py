@@ -46,6 +46,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from launch_scripts.drive.signals import stop_on_signals
+from launch_scripts.runtime.clock_hold import DEFAULT_LIMIT as DEFAULT_HOLD_LIMIT
 from protocol.tasks.push import PushSpec
 
 if TYPE_CHECKING:
@@ -119,6 +120,10 @@ class SwarmOptions:
     """The swarm's credentials (``meetmarket keys``); default: a fresh set in the run directory."""
     insecure: bool = False
     """No credentials at all: plain links on a unix socket, no access control on the hub."""
+    free_clock: bool = False
+    """Let the market clock run while the market deliberates (default: it holds)."""
+    hold_limit: float = DEFAULT_HOLD_LIMIT
+    """Wall seconds a round may hold the market clock without hearing from any robot."""
 
 
 # --------------------------------------------------------------------------- child processes
@@ -332,6 +337,10 @@ class AwardRecord:
     """When the hub saw the call for bids of this auction (for the latency)."""
 
 
+def _rounded(value: float | None) -> float | None:
+    return None if value is None else round(value, 3)
+
+
 @dataclass
 class SwarmWatch:
     """What the launcher's session sees of the swarm; updated only by :meth:`drain`."""
@@ -339,6 +348,8 @@ class SwarmWatch:
     swarm: str
     tasks: tuple[str, ...]
     clock: Any = None
+    clocks: list[tuple[float, Any]] = field(default_factory=list)
+    """Every clock announcement seen, with the wall time it arrived (a held clock changes)."""
     messages: Counter[str] = field(default_factory=Counter)
     bytes_seen: int = 0
     gate: Any = None
@@ -420,7 +431,8 @@ class SwarmWatch:
                 clock = MarketClock.from_bytes(data, self.swarm)
                 if self.clock is None and self.gate is not None:
                     self.gate.require_fresh(clock.epoch)
-                self.clock = self.clock or clock  # the first clock is the market's
+                self.clock = clock  # the latest: a market clock that holds stops and runs again
+                self.clocks.append((wall, clock))
             return
         if self.gate is not None:
             verdict = self.gate.admit(key, data, wall)
@@ -462,6 +474,11 @@ class SwarmWatch:
     def market_now(self) -> float | None:
         return None if self.clock is None else self.clock.now()
 
+    def market_at(self, wall: float) -> float | None:
+        """The market time (s) at Unix time ``wall``, by the clock announced by then."""
+        in_effect = [clock for seen, clock in self.clocks if seen <= wall] or [c for _, c in self.clocks[:1]]
+        return None if not in_effect else float(in_effect[-1].market_time(wall))
+
     def reawards(self) -> list[dict[str, Any]]:
         """Awards of a task that had been awarded before to a team with a lost robot."""
         out = []
@@ -477,9 +494,7 @@ class SwarmWatch:
                         "to": list(award.team),
                         "lost": lost,
                         "wall": award.wall,
-                        "market_time": None
-                        if self.clock is None
-                        else round(self.clock.market_time(award.wall), 3),
+                        "market_time": _rounded(self.market_at(award.wall)),
                     }
                 )
             previous[award.task_id] = award.team
@@ -712,6 +727,9 @@ def run_swarm(
                     str(results_file),
                     "--wait-robots",
                     repr(options.wait_robots),
+                    "--hold-limit",
+                    repr(options.hold_limit),
+                    *(["--free-clock"] if options.free_clock else []),
                 ),
             )
             on_event(
@@ -870,7 +888,7 @@ def _supervise(
         for robot, wall in watch.lost.items():
             if robot not in reported_lost and watch.clock is not None and auctioneer.running():
                 reported_lost.add(robot)
-                on_event(f"robot {robot} lost at t={watch.clock.market_time(wall):.2f} s")
+                on_event(f"robot {robot} lost at t={watch.market_at(wall) or 0.0:.2f} s")
         reawards = watch.reawards()
         for item in reawards[reported_reawards:]:
             on_event(
@@ -931,7 +949,7 @@ def _collect_results(
             ),
             "hung": sorted(n for n, c in supervisor.children.items() if c.hung),
             "lost": {
-                r: None if watch.clock is None else round(watch.clock.market_time(w), 3)
+                r: _rounded(watch.market_at(w))
                 for r, w in sorted(watch.lost.items())
                 if w < market_end  # robots leave by themselves once the market is over
             },

@@ -109,7 +109,8 @@ def make_keys(out: Path, scenario: Path, hub: str) -> None:
 def start_run(scenario: Path, key_dir: Path, out: Path, logs: Path) -> subprocess.Popen[str]:
     argv = meetmarket(
         "run", str(scenario), "--keys", str(key_dir), "--out", str(out), "--log-dir", str(logs),
-        "--time-scale", "5", "--no-progress", "--quiet",
+        # Time scale 1: the market (about 8 market s) outlasts the attack, even on a loaded machine.
+        "--time-scale", "1", "--no-progress", "--quiet",
     )  # fmt: skip
     return subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=child_env())
 

@@ -121,14 +121,53 @@ def tasks_by_id(results: dict[str, Any]) -> dict[str, dict[str, Any]]:
     return {t["id"]: t for t in results["tasks"]}
 
 
+@pytest.mark.timeout(240)
+@pytest.mark.parametrize("scenario_name", ["small", "warehouse"])
+def test_a_run_on_the_held_clock_is_the_simulated_market(
+    meetmarket_dir: Path, start_swarm: StartSwarm, scenario_name: str
+) -> None:
+    """On the default clock (it stands still while the market deliberates) the live run makes
+    the simulator's market: the same team for every task, the same times.
+
+    The clock waits for every bid and acknowledgement, however loaded the machine; the hold
+    limit is raised far above any pricing time here so that no round clears without its bids.
+    """
+    from launch_scripts.drive.sim import simulate
+    from launch_scripts.scenario.schema import load_scenario, resolve_scenario_path
+
+    path = meetmarket_dir / "small.toml"
+    path.write_text(SMALL.split("[sim]")[0])  # the simulator's own bid window: 0
+    if scenario_name != "small":
+        path = resolve_scenario_path(scenario_name)
+    swarm = start_swarm(path, hold_limit=120)
+    live = swarm.results(timeout=200)
+    sim = simulate(load_scenario(path)).results
+
+    live_tasks, sim_tasks = tasks_by_id(live), tasks_by_id(sim)
+    assert {t: (v["status"], v["team"]) for t, v in live_tasks.items()} == {
+        t: (v["status"], v["team"]) for t, v in sim_tasks.items()
+    }
+    for task_id, sim_task in sim_tasks.items():
+        if sim_task["status"] == "done":
+            assert live_tasks[task_id]["finish_time"] == pytest.approx(sim_task["finish_time"], abs=1e-6)
+    assert live["makespan"] == pytest.approx(sim["makespan"], abs=1e-6)
+    assert live["live"]["clock"] == "hold" and live["live"]["auctioneer"]["clock_hold"]["overruns"] == 0
+    assert live["refusals"] == {}
+
+
 @pytest.mark.timeout(180)
-def test_run_allocates_like_the_simulator(meetmarket_dir: Path, start_swarm: StartSwarm) -> None:
-    """The live run and the simulator give every task to the same team.
+def test_a_run_on_the_free_clock_allocates_like_the_simulator(
+    meetmarket_dir: Path, start_swarm: StartSwarm
+) -> None:
+    """With ``--free-clock`` (bidding takes market time) the live run and the simulator still
+    give every task to the same team.
 
     Both see the same market: ``[sim] bid_window`` is the live window times the time scale, so
-    rounds last as long in market time.  What differs, so times are compared loosely:
+    rounds last as long in market time.  The window is long (2 wall s) so that every bid arrives
+    in time on a loaded machine (at 0.25 s, bids came late and the teams differed).  What
+    differs, so times are compared loosely:
 
-    - live robots plan work to start ``AWARD_MARGIN`` (0.1 s wall = 1 s market here) after a
+    - live robots plan work to start ``AWARD_MARGIN`` (0.1 s wall = 0.2 s market here) after a
       round's deadline, because the award needs a few milliseconds to arrive; the simulator's
       robots start at the deadline;
     - a live round opens when the previous round's acks have arrived (milliseconds later, i.e.
@@ -143,10 +182,14 @@ def test_run_allocates_like_the_simulator(meetmarket_dir: Path, start_swarm: Sta
     from launch_scripts.drive.sim import simulate
     from launch_scripts.scenario.schema import load_scenario
 
+    scale, window = 2.0, 2.0
     scenario = meetmarket_dir / "small.toml"
-    scenario.write_text(SMALL)
+    text = SMALL.replace(f"bid_window = {BID_WINDOW}\n", f"bid_window = {window}\n", 1)
+    scenario.write_text(
+        text.replace(f"bid_window = {BID_WINDOW * TIME_SCALE}\n", f"bid_window = {window * scale}\n")
+    )
     # One `meetmarket agent` subprocess per robot here (the other tests use the robot host).
-    swarm = start_swarm(scenario, time_scale=TIME_SCALE, robot_processes="spawn")
+    swarm = start_swarm(scenario, time_scale=scale, robot_processes="spawn", free_clock=True)
     live = swarm.results(timeout=120)
     assert "makespan" in swarm.log()  # the results table was printed
     sim = simulate(load_scenario(scenario)).results
@@ -156,7 +199,7 @@ def test_run_allocates_like_the_simulator(meetmarket_dir: Path, start_swarm: Sta
         t: (v["status"], v["team"]) for t, v in sim_tasks.items()
     }
     rounds = live["rounds"]
-    slack = rounds * (0.1 * TIME_SCALE + 0.5) + 1.0
+    slack = rounds * (0.1 * scale + 0.5) + 1.0
     for task_id, sim_task in sim_tasks.items():
         if sim_task["status"] == "done":
             lag = live_tasks[task_id]["finish_time"] - sim_task["finish_time"]
