@@ -26,6 +26,7 @@ from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
     from launch_scripts.runtime.live import LiveDriver, MarketClock
+    from protocol.json_types import JsonObject
 
 DEFAULT_LIMIT = 5.0
 """Wall seconds a deliberation may hold the market clock without hearing from any robot."""
@@ -108,6 +109,6 @@ class ClockHold:
         driver.set_clock(changed)
         self._announce(changed)
 
-    def summary(self) -> dict[str, float | int]:
+    def summary(self) -> JsonObject:
         """What the hold did, for the run's report."""
         return {"holds": self.holds, "held_wall_s": round(self.held_wall, 3), "overruns": self.overruns}
