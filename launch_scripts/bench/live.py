@@ -40,6 +40,7 @@ import argparse
 import contextlib
 import json
 import math
+import os
 import random
 import statistics
 import sys
@@ -157,6 +158,9 @@ class Row:
     done: int
     late_bids: int
     security: str = "mTLS+ACL"
+    clock: str = "hold"
+    rounds: int = 0
+    failed: int = 0
 
 
 def run_one(
@@ -168,6 +172,7 @@ def run_one(
     keep_logs: Path | None = None,
     processes: str = "zygote",
     insecure: bool = False,
+    free_clock: bool = False,
 ) -> Row:
     from launch_scripts.swarm.launcher import Kill, SwarmOptions, percentile, run_swarm
 
@@ -202,6 +207,7 @@ def run_one(
             if keep_logs
             else folder / "logs",
             insecure=insecure,
+            free_clock=free_clock,
         )
 
         outcome = run_swarm(options, on_update=on_update)
@@ -211,10 +217,11 @@ def run_one(
         sent = announce_times(outcome.log_dir / "auctioneer.log")
         latencies = sorted(a.wall - sent[a.auction_id] for a in watch.awards if a.auction_id in sent)
         clock = watch.clock
+        # On a held clock a round's deadline is its opening instant, when the clock stopped.
         closing = sorted(
             a.wall - clock.wall_time(watch.deadlines[a.auction_id])
             for a in watch.awards
-            if clock is not None and a.auction_id in watch.deadlines
+            if clock is not None and free_clock and a.auction_id in watch.deadlines
         )
         awards = watch.awards
         first_call = min(watch.announced.values()) if watch.announced else None
@@ -265,9 +272,20 @@ def run_one(
             startup_s=clock_seen[0] - started if clock_seen else None,
             wall_s=wall,
             done=statuses.count("done"),
-            late_bids=sum(n for r, n in results.get("refusals", {}).items() if "late" in r),
+            late_bids=late_bids(results),
             security="insecure" if insecure else "mTLS+ACL",
+            clock="free" if free_clock else "hold",
+            rounds=int(results.get("rounds", 0)),
+            failed=statuses.count("failed"),
         )
+
+
+LATE = ("late_bid", "late_team_reply", "closed_auction")
+"""Refusals of bids and team replies that came after their round had cleared."""
+
+
+def late_bids(results: dict[str, Any]) -> int:
+    return sum(n for reason, n in results.get("refusals", {}).items() if reason in LATE)
 
 
 def announce_times(log: Path) -> dict[str, float]:
@@ -297,6 +315,7 @@ def _fmt(value: float | None, digits: int = 0) -> str:
 
 COLUMNS = (
     "security",
+    "clock",
     "processes",
     "robots",
     "tasks",
@@ -317,7 +336,9 @@ COLUMNS = (
     "kill->re-award ms",
     "startup s",
     "wall s",
+    "rounds",
     "done",
+    "failed",
     "late bids",
 )
 
@@ -329,6 +350,7 @@ def table_rows(rows: list[Row]) -> list[list[str]]:
         out.append(
             [
                 r.security,
+                r.clock,
                 r.processes,
                 str(r.robots),
                 str(r.tasks),
@@ -349,7 +371,9 @@ def table_rows(rows: list[Row]) -> list[list[str]]:
                 _fmt(r.kill_to_reaward_ms),
                 _fmt(r.startup_s, 1),
                 _fmt(r.wall_s, 1),
+                str(r.rounds),
                 f"{r.done}/{r.tasks}",
+                str(r.failed),
                 str(r.late_bids),
             ]
         )
@@ -370,7 +394,17 @@ def print_table(rows: list[Row]) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--robots", type=int, nargs="+", default=[10, 20, 50])
+    parser.add_argument("--robots", type=int, nargs="*", default=[10, 20, 50])
+    parser.add_argument("--free-clock", action="store_true", help="run the swarms on the free clock")
+    parser.add_argument(
+        "--warehouse",
+        type=int,
+        nargs="*",
+        default=[],
+        metavar="N",
+        help="also run `meetmarket run warehouse --robots N` for these N, on the held and the free "
+        "clock, against `simulate` (rounds, late bids, failures)",
+    )
     parser.add_argument("--tasks-per-robot", type=float, default=1.0)
     parser.add_argument("--window", type=float, default=0.2, help="bid window (wall s)")
     parser.add_argument("--time-scale", type=float, default=20.0)
@@ -407,12 +441,112 @@ def main(argv: list[str] | None = None) -> int:
         how = "without credentials" if insecure else "with credentials"
         print(f"running {n} robots ({processes}, {how}), {tasks} tasks ...", file=sys.stderr, flush=True)
         rows.append(
-            run_one(n, tasks, args.window, args.time_scale, args.seed, args.keep_logs, processes, insecure)
+            run_one(
+                n,
+                tasks,
+                args.window,
+                args.time_scale,
+                args.seed,
+                args.keep_logs,
+                processes,
+                insecure,
+                args.free_clock,
+            )
         )
         print_table(rows)
     if args.compare_insecure:
         print_auth_cost(rows)
+    if args.warehouse:
+        warehouse_rows(args.warehouse, ["hold", "free"], 10.0)
     return 0
+
+
+WAREHOUSE_COLUMNS = (
+    "robots",
+    "clock",
+    "rounds",
+    "late bids",
+    "failed",
+    "done",
+    "makespan s",
+    "simulate s",
+    "live / sim",
+    "teams differing",
+    "wall s",
+    "held wall s",
+    "hold overruns",
+    "load",
+)
+
+
+def warehouse_rows(counts: list[int], clocks: list[str], time_scale: float) -> list[list[str]]:
+    """``meetmarket run warehouse --robots N`` for each N and clock, against ``simulate`` of the
+    same scenario in the same run: rounds, late bids, failed tasks, makespans."""
+    from launch_scripts.bench.tables import print_table as rich_table
+    from launch_scripts.drive.sim import simulate
+    from launch_scripts.scenario.robot_count import scenario_with_robot_count
+    from launch_scripts.scenario.schema import load_scenario, resolve_scenario_path
+    from launch_scripts.swarm.launcher import SwarmError, SwarmOptions, run_swarm
+
+    path = resolve_scenario_path("warehouse")
+    rows: list[list[str]] = []
+    for n in counts:
+        sim: dict[str, Any] = dict(simulate(scenario_with_robot_count(load_scenario(path), n)).results)
+        sim_teams = {t["id"]: (t["status"], t["team"]) for t in sim["tasks"]}
+        for clock in clocks:
+            print(f"running warehouse with {n} robots ({clock} clock) ...", file=sys.stderr, flush=True)
+            load = os.getloadavg()[0]
+            started = time.time()
+            with tempfile.TemporaryDirectory(prefix="mmwh-") as tmp:
+                options = SwarmOptions(
+                    scenario_path=path,
+                    robots=n,
+                    time_scale=time_scale,
+                    free_clock=clock == "free",
+                    wait_robots=300.0,
+                    timeout=1800.0,
+                    progress=False,
+                    log_dir=Path(tmp) / "logs",
+                )
+                try:
+                    results: dict[str, Any] | None = dict(run_swarm(options).results)
+                except SwarmError as error:
+                    print(f"  failed: {error}", file=sys.stderr)
+                    results = None
+            wall = time.time() - started
+            if results is None:
+                rows.append([str(n), clock, "-", "-", "-", "-", "-", f"{sim['makespan']:.2f}"] + ["-"] * 3)
+                rows[-1] += [f"{wall:.1f}", "-", "-", f"{load:.1f}"]
+                continue
+            statuses = [t["status"] for t in results["tasks"]]
+            differ = sum(1 for t in results["tasks"] if sim_teams.get(t["id"]) != (t["status"], t["team"]))
+            hold = results.get("live", {}).get("auctioneer", {}).get("clock_hold")
+            rows.append(
+                [
+                    str(n),
+                    clock,
+                    str(results.get("rounds", "-")),
+                    str(late_bids(results)),
+                    str(statuses.count("failed")),
+                    f"{statuses.count('done')}/{len(statuses)}",
+                    f"{results['makespan']:.2f}",
+                    f"{sim['makespan']:.2f}",
+                    _fmt(results["makespan"] / sim["makespan"] if sim["makespan"] else None, 4),
+                    f"{differ}/{len(statuses)}",
+                    f"{wall:.1f}",
+                    "-" if hold is None else f"{hold['held_wall_s']:.1f}",
+                    "-" if hold is None else str(hold["overruns"]),
+                    f"{load:.1f}",
+                ]
+            )
+            rich_table(
+                WAREHOUSE_COLUMNS,
+                rows,
+                f"meetmarket run warehouse --robots N (time scale {time_scale:g}) vs simulate, "
+                f"{os.cpu_count()} cores",
+                left=(1,),
+            )
+    return rows
 
 
 def print_auth_cost(rows: list[Row]) -> None:

@@ -22,7 +22,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-LATE = ("late_bid", "late_team_reply", "closed_auction")
+from launch_scripts.bench.live import late_bids
 
 
 def teams(results: dict[str, Any]) -> dict[str, tuple[str, tuple[str, ...]]]:
@@ -50,7 +50,7 @@ def row(name: str, clock: str, sim: dict[str, Any], live: dict[str, Any] | None,
         return [name, clock, f"{sim['makespan']:.2f}", "-", "-", "failed", "-", "-", f"{wall:.1f}", "-", "-"]
     base, got = teams(sim), teams(live)
     differ = sum(1 for task, team in base.items() if got.get(task) != team)
-    late = sum(n for reason, n in live.get("refusals", {}).items() if reason in LATE)
+    late = late_bids(live)
     hold = live.get("live", {}).get("auctioneer", {}).get("clock_hold")
     return [
         name,
@@ -97,7 +97,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     load = os.getloadavg()
     with tempfile.TemporaryDirectory(prefix="mmlivesim-") as tmp:
         for name in args.scenarios:
-            sim = simulate(load_scenario(resolve_scenario_path(name))).results
+            sim: dict[str, Any] = dict(simulate(load_scenario(resolve_scenario_path(name))).results)
             for free in (False, True) if not args.no_free else (False,):
                 started = time.time()
                 try:
