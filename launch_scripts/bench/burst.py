@@ -3,16 +3,18 @@
 Every task is released at once (``release_at = 0``, all known to the auctioneer at start) on
 ``--robots`` robot processes (the real processes of ``meetmarket run``: a hub, the auctioneer,
 one OS process per robot; visits in the 40 x 30 m warehouse of :mod:`launch_scripts.bench.live`),
-and the table gives the wall time from the first call for bids, as seen at the hub, to the last
-award of the burst, against its baseline in the same run: the bid window times the number of
-awards, what a market that spends one whole window per award cannot beat.  Also the rounds, the
-awards per round, the late bids and the messages per task.  Nothing here asserts; it measures and
-prints (wall times on a shared machine are noisy).
+and the table gives the wall time from the first call for bids, as seen at the hub, to the moment
+every task has had its first award (trade moves after that do not count), against its baseline in
+the same run: the bid window times the number of awards, what a market that spends one whole
+window per award cannot beat.  Also the rounds, the awards per round, the late bids and the
+messages per task; one row per market clock (``--clock hold free``: both, in the same run).
+Nothing here asserts; it measures and prints (wall times on a shared machine are noisy).
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import tempfile
 import time
@@ -20,9 +22,11 @@ from collections.abc import Sequence
 from pathlib import Path
 
 
-def run_burst(robots: int, tasks: int, window: float, time_scale: float, seed: int) -> list[str]:
+def run_burst(
+    robots: int, tasks: int, window: float, time_scale: float, seed: int, *, free_clock: bool = False
+) -> list[str]:
     """One burst; the table row (strings)."""
-    from launch_scripts.bench.live import bench_scenario
+    from launch_scripts.bench.live import bench_scenario, late_bids
     from launch_scripts.swarm.launcher import SwarmOptions, run_swarm
 
     with tempfile.TemporaryDirectory(prefix="mmburst-") as tmp:
@@ -36,20 +40,26 @@ def run_burst(robots: int, tasks: int, window: float, time_scale: float, seed: i
             timeout=1800.0,
             progress=False,
             log_dir=folder / "logs",
+            free_clock=free_clock,
         )
         outcome = run_swarm(options)
         wall = time.time() - started
         watch = outcome.watch
-        awards = watch.awards
+        # A task's first award (auction rounds "a<n>"; trade rounds "t<n>" move tasks later).
+        firsts: dict[str, float] = {}
+        for award in watch.awards:
+            if award.auction_id.startswith("a"):
+                firsts.setdefault(award.task_id, award.wall)
         first_call = min(watch.announced.values()) if watch.announced else None
-        last_award = max((a.wall for a in awards), default=None)
+        last_award = max(firsts.values(), default=None)
         burst = None if first_call is None or last_award is None else last_award - first_call
-        awarded = len({a.task_id for a in awards})
-        rounds = len({a.auction_id for a in awards})
+        awarded = len(firsts)
+        rounds = len({a.auction_id for a in watch.awards if a.auction_id.startswith("a")})
         baseline = window * awarded
         statuses = [t["status"] for t in outcome.results["tasks"]]
-        late = sum(n for r, n in outcome.results.get("refusals", {}).items() if "late" in r)
+        late = late_bids(outcome.results)
         return [
+            "free" if free_clock else "hold",
             str(robots),
             str(tasks),
             f"{window * 1000:.0f}",
@@ -66,10 +76,11 @@ def run_burst(robots: int, tasks: int, window: float, time_scale: float, seed: i
 
 
 HEADERS = (
+    "clock",
     "robots",
     "tasks",
     "window ms",
-    "first call -> last award s",
+    "first call -> every task awarded s",
     "window x awards s",
     "ratio",
     "rounds",
@@ -90,16 +101,26 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--window", type=float, default=0.2, help="bid window, wall s (default 0.2)")
     parser.add_argument("--time-scale", type=float, default=10.0, help="market s per wall s (default 10)")
     parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument(
+        "--clock", nargs="+", choices=("hold", "free"), default=["hold", "free"], help="market clocks to run"
+    )
     args = parser.parse_args(argv)
     if args.robots < 1 or args.tasks < 1:
         parser.error(f"--robots and --tasks must be >= 1, got {args.robots} and {args.tasks}")
     if not (args.window > 0 and args.time_scale > 0):
         parser.error(f"--window and --time-scale must be > 0, got {args.window}, {args.time_scale}")
     print(f"burst of {args.tasks} tasks on {args.robots} robots ...", file=sys.stderr, flush=True)
-    row = run_burst(args.robots, args.tasks, args.window, args.time_scale, args.seed)
+    rows = [
+        run_burst(
+            args.robots, args.tasks, args.window, args.time_scale, args.seed, free_clock=clock == "free"
+        )
+        for clock in args.clock
+    ]
+    print(f"load {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
     print("| " + " | ".join(HEADERS) + " |")
     print("|" + "---:|" * len(HEADERS))
-    print("| " + " | ".join(row) + " |")
+    for row in rows:
+        print("| " + " | ".join(row) + " |")
     return 0
 
 
