@@ -30,6 +30,15 @@ the application's checks).  ``--compare-insecure`` runs each robot count twice i
 and without credentials (``--insecure``: plain unix socket, no access control; the application's
 checks still run), and prints the cost of authentication as the ratio of the two.
 
+``--hub-restart`` instead runs each robot count twice in a row, neither with robot kills, the
+tasks released one every two bid windows (so awards go on all run long): a clean run, and one
+whose hub gets ``kill -9`` once a third of the tasks are awarded (``meetmarket
+run`` restarts it on the same address with the same credentials; every client reconnects by
+itself).  It prints, from the hub's kill to its restart by the launcher and from the restart
+to the first award after it (the run resumed), and the restarted run's throughput (tasks
+awarded per second, first call to last award), wall time and makespan (market s to the last
+task done) over the clean run's.
+
 Goals: median latency <= window + 20 ms at 20 robots; 50 robot processes at <= 60 MB
 RSS each.  Nothing here asserts; it measures and prints.
 """
@@ -42,6 +51,7 @@ import json
 import math
 import os
 import random
+import signal
 import statistics
 import sys
 import tempfile
@@ -77,8 +87,11 @@ ack_timeout = 2.0
 """
 
 
-def bench_scenario(robots: int, tasks: int, window: float, seed: int, folder: Path) -> Path:
-    """A generated scenario file: ``robots`` robots, ``tasks`` visits at free seeded spots."""
+def bench_scenario(
+    robots: int, tasks: int, window: float, seed: int, folder: Path, release_every: float = 0.0
+) -> Path:
+    """A generated scenario file: ``robots`` robots, ``tasks`` visits at free seeded spots, the
+    ``i``-th released at ``i * release_every`` market seconds."""
     from launch_scripts.scenario.robot_count import scenario_with_robot_count
     from launch_scripts.scenario.schema import load_scenario, scenario_from_dict
 
@@ -95,6 +108,8 @@ def bench_scenario(robots: int, tasks: int, window: float, seed: int, folder: Pa
     text = scenario.to_toml()
     for i, (x, y) in enumerate(spots, 1):
         text += f'\n[[tasks]]\nid = "v{i}"\nkind = "visit"\nlocation = [{x}, {y}]\n'
+        if release_every > 0:
+            text += f"release_at = {round((i - 1) * release_every, 3)}\n"
     path = folder / f"bench-{robots}.toml"
     path.write_text(text)
     import tomllib
@@ -161,6 +176,13 @@ class Row:
     clock: str = "hold"
     rounds: int = 0
     failed: int = 0
+    makespan: float | None = None
+    """Market seconds to the last task done (the results' ``makespan``)."""
+    hub_killed: bool = False
+    hub_kill_to_restart_ms: float | None = None
+    """From the hub's ``kill -9`` to the launcher's restart of it."""
+    hub_restart_to_award_ms: float | None = None
+    """From the hub's restart to the first award seen after it: the run resumed."""
 
 
 def run_one(
@@ -173,19 +195,31 @@ def run_one(
     processes: str = "zygote",
     insecure: bool = False,
     free_clock: bool = False,
+    kill_robots: bool = True,
+    kill_hub_after: float | None = None,
+    release_every: float = 0.0,
 ) -> Row:
+    """One run; ``kill_hub_after`` (a fraction of the tasks): ``kill -9`` the hub once that many
+    tasks were awarded; ``release_every`` (market s) spreads the tasks' releases."""
     from launch_scripts.swarm.launcher import Kill, SwarmOptions, percentile, run_swarm
 
     with tempfile.TemporaryDirectory(prefix="mmb-") as tmp:
         folder = Path(tmp)
-        path = bench_scenario(robots, tasks, window, seed, folder)
+        path = bench_scenario(robots, tasks, window, seed, folder, release_every)
         memory = MemorySampler()
         started = time.time()
         clock_seen: list[float] = []
+        hub_kill: list[float] = []
+        hub_restart: list[float] = []
 
         def on_update(watch: Any, scenario: Any) -> None:
             if watch.clock is not None and not clock_seen:
                 clock_seen.append(time.time())
+            awarded = len({a.task_id for a in watch.awards})
+            if kill_hub_after is not None and not hub_kill and awarded >= kill_hub_after * tasks:
+                hub = watch.children["hub"]
+                hub_kill.append(time.time())
+                hub.signal(signal.SIGKILL)
             robot_pids = []
             for robot_id in scenario.robot_ids:
                 child = watch.children.get(robot_id)
@@ -199,18 +233,24 @@ def run_one(
             time_scale=time_scale,
             # the first robot mid-task is killed, the next one hung (SIGSTOP: only its lease
             # gives it away)
-            kills=(Kill("*", None), Kill("*", None, hang=True)),
+            kills=(Kill("*", None), Kill("*", None, hang=True)) if kill_robots else (),
             wait_robots=300.0,
             robot_processes=processes,
             timeout=900.0,
-            log_dir=(keep_logs / f"n{robots}{'-insecure' if insecure else ''}")
+            log_dir=(
+                keep_logs / f"n{robots}{'-insecure' if insecure else ''}{'-hub' if kill_hub_after else ''}"
+            )
             if keep_logs
             else folder / "logs",
             insecure=insecure,
             free_clock=free_clock,
         )
 
-        outcome = run_swarm(options, on_update=on_update)
+        def on_event(text: str) -> None:
+            if text.startswith("hub died") and not hub_restart:
+                hub_restart.append(time.time())
+
+        outcome = run_swarm(options, on_update=on_update, on_event=on_event)
         wall = time.time() - started
         watch = outcome.watch
         hub_latencies = sorted(watch.latencies())
@@ -247,6 +287,7 @@ def run_one(
         rss = [memory.rss[p] for p in alive_pids]
         results = outcome.results
         statuses = [t["status"] for t in results["tasks"]]
+        after_restart = [a.wall for a in awards if hub_restart and a.wall > hub_restart[0]]
         return Row(
             processes=processes,
             robots=robots,
@@ -277,6 +318,12 @@ def run_one(
             clock="free" if free_clock else "hold",
             rounds=int(results.get("rounds", 0)),
             failed=statuses.count("failed"),
+            makespan=results.get("makespan"),
+            hub_killed=bool(hub_kill),
+            hub_kill_to_restart_ms=_delay_ms(hub_kill[0], hub_restart[0])
+            if hub_kill and hub_restart
+            else None,
+            hub_restart_to_award_ms=_delay_ms(hub_restart[0], min(after_restart)) if after_restart else None,
         )
 
 
@@ -426,6 +473,12 @@ def main(argv: list[str] | None = None) -> int:
         help="keep every process's log under DIR/n<robots>/",
     )
     parser.add_argument(
+        "--hub-restart",
+        action="store_true",
+        help="instead, run every robot count clean and with the hub killed and restarted mid-run "
+        "(no robot kills in either), and print the restart's cost as ratios",
+    )
+    parser.add_argument(
         "--compare-insecure",
         action="store_true",
         help="run every robot count also without credentials, right after, and print the ratio",
@@ -436,6 +489,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.compare_insecure:
         runs = [(n, "zygote", insecure) for n in args.robots for insecure in (True, False)]
     runs += [(n, "spawn", False) for n in args.baseline_spawn]
+    if args.hub_restart:
+        runs = []  # its own pair of runs per robot count instead
     for n, processes, insecure in runs:
         tasks = max(1, round(n * args.tasks_per_robot))
         how = "without credentials" if insecure else "with credentials"
@@ -450,12 +505,37 @@ def main(argv: list[str] | None = None) -> int:
                 args.keep_logs,
                 processes,
                 insecure,
-                args.free_clock,
+                free_clock=args.free_clock,
             )
         )
         print_table(rows)
     if args.compare_insecure:
         print_auth_cost(rows)
+    if args.hub_restart:
+        pairs = []
+        for n in args.robots:
+            tasks = max(1, round(n * args.tasks_per_robot))
+            pair = []
+            for kill_hub in (None, HUB_KILL_AFTER):
+                what = "the hub killed and restarted" if kill_hub else "a clean run"
+                print(f"running {n} robots, {tasks} tasks: {what} ...", file=sys.stderr, flush=True)
+                pair.append(
+                    run_one(
+                        n,
+                        tasks,
+                        args.window,
+                        args.time_scale,
+                        args.seed,
+                        args.keep_logs,
+                        kill_robots=False,
+                        kill_hub_after=kill_hub,
+                        # one task every two rounds: awards go on all run long, so there is
+                        # one to wait for after the restart
+                        release_every=2 * args.window * args.time_scale,
+                    )
+                )
+            pairs.append((pair[0], pair[1]))
+        print_hub_restart(pairs)
     if args.warehouse:
         warehouse_rows(args.warehouse, ["hold", "free"], 10.0)
     return 0
@@ -547,6 +627,60 @@ def warehouse_rows(counts: list[int], clocks: list[str], time_scale: float) -> l
                 left=(1,),
             )
     return rows
+
+
+HUB_KILL_AFTER = 1 / 3
+"""The hub is killed once this fraction of the tasks was awarded."""
+
+
+HUB_RESTART_COLUMNS = (
+    "robots",
+    "hub kill->restart ms",
+    "restart->first award ms",
+    "clean tasks/s",
+    "restarted tasks/s",
+    "throughput ratio",
+    "clean wall s",
+    "restarted wall s",
+    "wall ratio",
+    "clean makespan s",
+    "restarted makespan s",
+    "makespan ratio",
+    "done (clean, restarted)",
+)
+
+
+def print_hub_restart(pairs: list[tuple[Row, Row]]) -> None:
+    """The hub restart's cost per robot count: its delays, and the run against a clean one."""
+    from launch_scripts.bench.tables import markdown_table
+
+    rows = []
+    for clean, hit in pairs:
+        rate = None
+        if clean.tasks_per_s and hit.tasks_per_s is not None:
+            rate = hit.tasks_per_s / clean.tasks_per_s
+        rows.append(
+            [
+                str(clean.robots),
+                _fmt(hit.hub_kill_to_restart_ms),
+                _fmt(hit.hub_restart_to_award_ms),
+                _fmt(clean.tasks_per_s, 2),
+                _fmt(hit.tasks_per_s, 2),
+                _fmt(rate, 3),
+                _fmt(clean.wall_s, 1),
+                _fmt(hit.wall_s, 1),
+                _fmt(hit.wall_s / clean.wall_s, 3),
+                _fmt(clean.makespan, 1),
+                _fmt(hit.makespan, 1),
+                _fmt(
+                    None if not clean.makespan or hit.makespan is None else hit.makespan / clean.makespan, 3
+                ),
+                f"{clean.done}/{clean.tasks}, {hit.done}/{hit.tasks}",
+            ]
+        )
+    print()
+    print(markdown_table(HUB_RESTART_COLUMNS, rows))
+    sys.stdout.flush()
 
 
 def print_auth_cost(rows: list[Row]) -> None:
