@@ -30,6 +30,9 @@ if TYPE_CHECKING:
 
 DEFAULT_LIMIT = 5.0
 """Wall seconds a deliberation may hold the market clock without hearing from any robot."""
+REANNOUNCE = 1.0
+"""Wall seconds between repeats of an unchanged clock (a frame lost in a hub outage is not the
+last word: a robot must not stand still, or run, because it missed one)."""
 TOTAL_LIMITS = 12
 """A deliberation holds the clock for at most this many ``limit`` s in all, however chatty."""
 
@@ -67,14 +70,16 @@ class ClockHold:
         self.overruns = 0
         """Deliberations that reached ``limit`` and let the clock run."""
         self._stopped_at = 0.0
+        self._announced_at = wall()
 
     def start(self, clock: MarketClock) -> MarketClock:
         """The swarm's first clock: held at 0 if the machine is busy from the start (robots
         join at market time 0, as in the simulator)."""
         self._current = self._deliberation()
+        self._announced_at = self._wall()
         if self._current is None:
             return clock
-        self._since = self._stopped_at = self._heard_at = self._wall()
+        self._since = self._stopped_at = self._heard_at = self._announced_at = self._wall()
         self.holds += 1
         return clock.held(0.0)
 
@@ -105,8 +110,12 @@ class ClockHold:
             if current is not None:
                 self.overruns += 1
         else:
+            if now - self._announced_at >= REANNOUNCE:
+                self._announced_at = now
+                self._announce(clock)
             return
         driver.set_clock(changed)
+        self._announced_at = now
         self._announce(changed)
 
     def summary(self) -> JsonObject:

@@ -191,15 +191,29 @@ def test_the_clock_stops_before_the_sends_of_the_event_that_opens_a_round_and_ru
     rig.machine.replies["open"] = [Send(to="r1", message=cancel("x", msg_id="m5"))]
     rig.driver.begin(rig.clock)
     rig.message(cancel("open", sender="r1"))
-    rig.at(EPOCH + 1.0)  # market 10
-    assert rig.out == [("clock", 10.0), ("send", "cancel")]
+    rig.at(EPOCH + 0.5)  # market 5
+    assert rig.out == [("clock", 5.0), ("send", "cancel")]
     rig.at(EPOCH + 3.0)
     rig.message(cancel("settled", sender="r1", msg_id="m2"))
     rig.at(EPOCH + 3.5)
-    assert rig.machine.seen == [("open", 10.0), ("settled", 10.0)]
-    assert rig.out[-1] == ("clock", None)  # running again, from 10 s
-    assert rig.driver.clock is not None and rig.driver.clock.market_time(EPOCH + 4.5) == pytest.approx(20.0)
-    assert rig.hold is not None and rig.hold.summary() == {"holds": 1, "held_wall_s": 2.5, "overruns": 0}
+    assert rig.machine.seen == [("open", 5.0), ("settled", 5.0)]
+    assert rig.out[-1] == ("clock", None)  # running again, from 5 s
+    assert rig.driver.clock is not None and rig.driver.clock.market_time(EPOCH + 4.5) == pytest.approx(15.0)
+    assert rig.hold is not None and rig.hold.summary() == {"holds": 1, "held_wall_s": 3.0, "overruns": 0}
+
+
+def test_an_unchanged_clock_is_announced_again_every_second() -> None:
+    """A frame lost in a hub outage must not leave a robot standing still (or running)."""
+    rig = Rig(node=AUCTIONEER_ID, hold_limit=5.0)
+    rig.machine.busy_after = {"open": "a1"}
+    rig.driver.begin(rig.clock)
+    for tenth in range(1, 26):
+        rig.at(EPOCH + tenth / 10)
+    assert rig.out == [("clock", None), ("clock", None)]  # at 1.0 and 2.0 s
+    rig.message(cancel("open", sender="r1"))
+    rig.at(EPOCH + 2.6)
+    rig.at(EPOCH + 3.7)
+    assert rig.out[2:] == [("clock", pytest.approx(26.0))] * 2
 
 
 def test_a_round_that_holds_the_clock_past_the_limit_lets_it_run() -> None:
