@@ -552,6 +552,7 @@ WAREHOUSE_COLUMNS = (
     "simulate s",
     "live / sim",
     "teams differing",
+    "re-auctions (robots lost)",
     "wall s",
     "held wall s",
     "hold overruns",
@@ -595,7 +596,7 @@ def warehouse_rows(counts: list[int], clocks: list[str], time_scale: float) -> l
                     results = None
             wall = time.time() - started
             if results is None:
-                rows.append([str(n), clock, "-", "-", "-", "-", "-", f"{sim['makespan']:.2f}"] + ["-"] * 3)
+                rows.append([str(n), clock, "-", "-", "-", "-", "-", f"{sim['makespan']:.2f}"] + ["-"] * 4)
                 rows[-1] += [f"{wall:.1f}", "-", "-", f"{load:.1f}"]
                 continue
             statuses = [t["status"] for t in results["tasks"]]
@@ -613,6 +614,7 @@ def warehouse_rows(counts: list[int], clocks: list[str], time_scale: float) -> l
                     f"{sim['makespan']:.2f}",
                     _fmt(results["makespan"] / sim["makespan"] if sim["makespan"] else None, 4),
                     f"{differ}/{len(statuses)}",
+                    f"{len(results.get('reauctions', []))} ({len(results.get('live', {}).get('lost', {}))})",
                     f"{wall:.1f}",
                     "-" if hold is None else f"{hold['held_wall_s']:.1f}",
                     "-" if hold is None else str(hold["overruns"]),
