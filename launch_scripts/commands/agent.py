@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import sys
+from collections.abc import Callable
 from typing import Any
 
 
@@ -69,7 +70,8 @@ def _fail(message: str, code: int = 2) -> int:
     return code
 
 
-def run(args: argparse.Namespace) -> int:
+def run(args: argparse.Namespace, adapt: Callable[[Any], Any] | None = None) -> int:
+    """The command; ``adapt`` (for tests) wraps the robot's state machine once it is built."""
     from launch_scripts.commands.auctioneer import load_live_scenario
     from launch_scripts.scenario.schema import ScenarioError
 
@@ -77,16 +79,21 @@ def run(args: argparse.Namespace) -> int:
         scenario = load_live_scenario(args)
     except (ScenarioError, ValueError) as error:
         return _fail(str(error))
-    return run_loaded(scenario, args)
+    return run_loaded(scenario, args, adapt)
 
 
-def run_loaded(scenario: Any, args: argparse.Namespace) -> int:
-    """Run robot ``args.id`` of an already loaded ``scenario`` (also used by the robot host)."""
-    from launch_scripts.commands.auctioneer import make_gate, secure
+def run_loaded(scenario: Any, args: argparse.Namespace, adapt: Callable[[Any], Any] | None = None) -> int:
+    """Run robot ``args.id`` of an already loaded ``scenario`` (also used by the robot host);
+    ``adapt`` wraps the state machine (a test's deliberately broken robot)."""
+    from launch_scripts.commands.auctioneer import faults_from_args, make_gate, secure
     from launch_scripts.runtime.credentials import CredentialsError
     from launch_scripts.runtime.live import MarketClock, configure_logging, run_robot_node
     from launch_scripts.runtime.zenoh_config import ZenohConfigError, config_from_args
 
+    try:
+        faults = faults_from_args(args)
+    except ValueError as error:
+        return _fail(str(error))
     if args.id not in scenario.robot_ids:
         return _fail(
             f"--id {args.id!r} is not a robot of {scenario.source}; its robots are "
@@ -113,9 +120,10 @@ def run_loaded(scenario: Any, args: argparse.Namespace) -> int:
     def make_robot(clock: MarketClock) -> RobotAgent:
         # The robot's timing margins are market times: known only with the clock's time scale
         # (and none when the clock holds for the awards).
-        return build_robot(
+        robot = build_robot(
             scenario, args.id, swarm=swarm, time_scale=clock.time_scale, geometry=geometry, hold=clock.holds
         )
+        return robot if adapt is None else adapt(robot)
 
     logger = configure_logging(args.id, args.log_level)
     try:
@@ -129,6 +137,7 @@ def run_loaded(scenario: Any, args: argparse.Namespace) -> int:
             clock_timeout=args.clock_timeout,
             stay_after_market=args.stay,
             gate=make_gate(scenario, args.id, swarm),
+            faults=faults,
         )
     except ZenohConfigError as error:
         return _fail(str(error))

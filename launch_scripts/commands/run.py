@@ -127,9 +127,10 @@ def configure(parser: argparse.ArgumentParser) -> None:
         action="store_true",
         help="no credentials: plain links, no access control on the hub (debugging only)",
     )
-    from launch_scripts.commands.auctioneer import add_clock_arguments
+    from launch_scripts.commands.auctioneer import add_clock_arguments, add_faults_argument
 
     add_clock_arguments(parser)
+    add_faults_argument(parser)
     parser.add_argument("--no-progress", action="store_true", help="no live progress display")
     parser.add_argument("--quiet", action="store_true", help="do not print the results table")
 
@@ -168,6 +169,9 @@ def _options(args: argparse.Namespace) -> Any:
         raise ValueError(problem)
     if args.zenoh_config is not None:
         load_config_file(args.zenoh_config)  # a bad file is reported here, once
+    from launch_scripts.commands.auctioneer import faults_from_args
+
+    faults_from_args(args)  # a bad value is reported here, once; every piece gets the text
     return SwarmOptions(
         scenario_path=resolve_scenario_path(args.scenario),
         robots=args.robots,
@@ -185,6 +189,7 @@ def _options(args: argparse.Namespace) -> Any:
         insecure=args.insecure,
         free_clock=args.free_clock,
         hold_limit=args.hold_limit,
+        faults=args.faults,
     )
 
 

@@ -138,6 +138,9 @@ class SwarmOptions:
     """Let the market clock run while the market deliberates (default: it holds)."""
     hold_limit: float = DEFAULT_HOLD_LIMIT
     """Wall seconds a round may hold the market clock without hearing from any robot."""
+    faults: str | None = None
+    """``--faults`` for every piece (:mod:`launch_scripts.drive.faults`): each injects them into
+    what it sends, and all run receipted delivery."""
 
 
 # --------------------------------------------------------------------------- child processes
@@ -747,6 +750,7 @@ def run_swarm(
                 "--log-level",
                 options.log_level,
                 *(["--keys", str(key_dir)] if key_dir is not None else _zenoh_flags(options, connect)),
+                *(["--faults", options.faults] if options.faults is not None else []),
             ]
             if options.robot_processes == "zygote":
                 supervisor.start_host(
@@ -863,7 +867,7 @@ def run_swarm(
                 (run_dir / "hub.sock").unlink()
 
 
-def _endpoint_reachable(endpoint: str) -> bool | None:
+def endpoint_reachable(endpoint: str) -> bool | None:
     """Whether something accepts connections at ``endpoint`` (None: cannot tell for this kind)."""
     import socket
 
@@ -886,7 +890,7 @@ def _wait_for_hub(
 ) -> None:
     """Wait until the hub accepts connections: a client's own retry backs off for a second."""
     deadline = time.monotonic() + timeout
-    while not any(_endpoint_reachable(e) is not False for e in endpoints):
+    while not any(endpoint_reachable(e) is not False for e in endpoints):
         if not hub.running():
             raise SwarmError(f"the hub exited at once (code {hub.returncode()}):\n{hub.log_tail()}")
         if interrupted.is_set():
