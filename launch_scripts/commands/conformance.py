@@ -24,7 +24,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
         required=True,
         metavar="CMD",
         help="the command that starts one robot, with {id}, {connect}, {scenario}, {keys}; e.g. "
-        "'meetmarket agent --keys {keys} --id {id} --scenario {scenario}'",
+        "'meetmarket agent --keys {keys} --id {id} --scenario {scenario} --stay'",
     )
     parser.add_argument(
         "--rules",

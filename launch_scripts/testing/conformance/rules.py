@@ -376,25 +376,36 @@ def check_progress_route(rec: Record) -> Verdict:
         for report in reports:
             if report.status == "failed" and not report.reason:
                 evidence.append(f"{robot} reported {report.task_id!r} failed without a reason")
-        done = sorted((r for r in reports if r.status == "done"), key=lambda r: r.time)
+        # The routes of the tasks it accepted, joined from its start; a task taken from it on the
+        # way (cancelled) ends the chain: where it stopped is not reported.
+        moved = sorted(
+            (r for r in reports if r.task_id in accepted and r.route and r.status in ("done", "failed")),
+            key=lambda r: r.route[0][0],
+        )
         x, y = _xy(rec.scenario.robot(robot).position)
-        route: list[list[float]] = [[0.0, x, y]]
-        for report in done:
-            if not report.route:
-                evidence.append(f"{robot} reported {report.task_id!r} done with no route")
-                continue
-            route += [[float(v) for v in point] for point in report.route]
+        chains: list[list[list[float]]] = [[[0.0, x, y]]]
+        for report in (r for r in reports if r.status == "done" and not r.route):
+            evidence.append(f"{robot} reported {report.task_id!r} done with no route")
+        for report in moved:
+            chains[-1] += [[float(v) for v in point] for point in report.route]
+            if report.task_id in cancelled:
+                chains.append([])
             task = next((t for t in rec.scenario.tasks if t.id == report.task_id), None)
             location = getattr(task, "location", None)
             end = report.route[-1]
-            if location is not None and math.dist(end[1:], location) > ARRIVAL_TOLERANCE:
+            if (
+                report.status == "done"
+                and location is not None
+                and math.dist(end[1:], location) > ARRIVAL_TOLERANCE
+            ):
                 evidence.append(
                     f"{robot}'s route for {report.task_id!r} ends at {tuple(end[1:])}, "
                     f"not at {tuple(location)}"
                 )
-        evidence += [
-            str(v) for v in route_violations({"robots": [{"id": robot, "route": route}]}, rec.scenario)
-        ]
+        for chain in chains:
+            evidence += [
+                str(v) for v in route_violations({"robots": [{"id": robot, "route": chain}]}, rec.scenario)
+            ]
     why = f"{', '.join(rec.agents)} accepted no award, so reported no route (see acknowledges-awards)"
     return _verdict(evidence, accepted_any, why)
 
@@ -593,11 +604,14 @@ def script_restart(stage: Stage) -> None:
     """Once the agent reports `v1` started, kill -9 the auctioneer, and restart it 1 s later (on
     the same `--state` file, if the auctioneer keeps one)."""
 
-    def under_way(rec: Record) -> bool:
-        return any(
-            r.task_id == RESTART_TASK and r.status == "started"
+    def under_way(rec: Record) -> bool:  # accepted (it holds it) and started
+        return all(
+            any(a.task_id == RESTART_TASK and a.accepted for _, a in rec.sent_by(robot, AwardAck))
+            and any(
+                r.task_id == RESTART_TASK and r.status == "started"
+                for _, r in rec.sent_by(robot, TaskProgress)
+            )
             for robot in stage.agent_ids
-            for _, r in rec.sent_by(robot, TaskProgress)
         )
 
     if not stage.wait_until(under_way, WAIT):
@@ -617,7 +631,7 @@ def check_restart(rec: Record) -> Verdict:
     killed = rec.marks.get("killed")
     if killed is None:
         return blocked(
-            f"the agent never reported {RESTART_TASK!r} started, so the auctioneer was not restarted"
+            f"the agent never held {RESTART_TASK!r} under way, so the auctioneer was not restarted"
         )
     evidence: list[str] = []
     for robot in rec.agents:
@@ -632,8 +646,9 @@ def check_restart(rec: Record) -> Verdict:
             evidence.append(
                 f"{robot} never reported {RESTART_TASK!r} done after the auctioneer was restarted"
             )
-        evidence += [f"after the restart, {why}" for why in _refused(rec, robot, since=killed)]
-        if not rec.marks.get("resumable"):
+        if rec.marks.get("resumable"):
+            evidence += [f"after the restart, {why}" for why in _refused(rec, robot, since=killed)]
+        else:
             # A fresh market (no --state): all an agent can do is stay, and be there for it.
             restarted = rec.marks.get("restarted") or killed
             seen_again = any(

@@ -47,7 +47,7 @@ class AgentTemplate:
         if not words:
             raise TemplateError(
                 "--agent is empty: give the command that starts one robot, e.g. "
-                "'meetmarket agent --keys {keys} --id {id} --scenario {scenario}'"
+                "'meetmarket agent --keys {keys} --id {id} --scenario {scenario} --stay'"
             )
         used: set[str] = set()
         for word in words:
