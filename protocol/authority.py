@@ -49,7 +49,7 @@ from dataclasses import dataclass, field, replace
 
 from protocol import keys
 from protocol.actions import BROADCAST
-from protocol.codec import ProtocolError, parse_envelope, validate
+from protocol.codec import ProtocolError, SharedDecoding, parse_envelope, validate
 from protocol.messages import AUCTIONEER_ID, Message
 
 AUCTIONEER_KINDS = frozenset({"call_for_bids", "award", "cancel", "trade_call", "release"})
@@ -160,7 +160,9 @@ class Gate:
 
     ``roster`` are the robot ids of the swarm; with ``open_joining`` other robot ids are let in
     too.  ``observer`` gates for a process that listens to every key (the launcher): frames for
-    anyone are admitted, and nothing is its own.
+    anyone are admitted, and nothing is its own.  ``decoding``: a
+    :class:`~protocol.codec.SharedDecoding` shared with other gates of the process that are
+    handed the same frames (each frame is then parsed and validated once).
     """
 
     def __init__(
@@ -172,8 +174,10 @@ class Gate:
         open_joining: bool = False,
         limits: Limits = DEFAULT_LIMITS,
         observer: bool = False,
+        decoding: SharedDecoding | None = None,
     ) -> None:
         self.swarm = keys.check_id("swarm", swarm)
+        self._decoding = decoding
         self.me = me
         self.roster = frozenset(roster)
         self.open_joining = open_joining
@@ -208,12 +212,13 @@ class Gate:
             return self._refusal("not_in_roster", f"{sender!r} is not a robot of this swarm", sender, key)
         if not self._take_token(sender, len(data), now):
             return self._refusal("rate_limited", f"{sender!r} is over its frame or byte rate", sender, key)
+        shared = self._decoding
         try:
-            envelope = parse_envelope(data)
+            envelope = parse_envelope(data) if shared is None else shared.parse_envelope(data)
             refusal = self._check(route, _Envelope(envelope))
             if refusal is not None:
                 return self._refusal(refusal[0], refusal[1], sender, key)
-            message = validate(envelope, data)
+            message = validate(envelope, data) if shared is None else shared.validate(envelope, data)
         except ProtocolError as error:
             return self._refusal(error.reason, str(error), sender, key)
         refusal = self._check(route, message)

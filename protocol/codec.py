@@ -161,6 +161,41 @@ def validate(envelope: dict[str, Any], data: bytes) -> Message:
         ) from None
 
 
+class SharedDecoding:
+    """:func:`parse_envelope` and :func:`validate` of the last few frames, for receivers in one
+    process that are handed the very same frame (the simulator delivers a broadcast to every
+    robot): each frame is parsed and validated once, not once per receiver.
+
+    Both are pure functions of the bytes, and messages are frozen, so every receiver gets an
+    equal (the same) message; a frame that fails is not kept (each receiver gets the error).
+    Only the envelope's receiver-independent checks are shared: every receiver still runs its
+    own authority checks in its own order.
+    """
+
+    def __init__(self, frames: int = 256) -> None:
+        self.frames = frames
+        self._envelopes: dict[bytes, dict[str, Any]] = {}
+        self._messages: dict[bytes, Message] = {}
+
+    def parse_envelope(self, data: bytes) -> dict[str, Any]:
+        found = self._envelopes.get(data)
+        if found is None:
+            found = parse_envelope(data)
+            if len(self._envelopes) >= self.frames:
+                self._envelopes.clear()
+            self._envelopes[data] = found
+        return found
+
+    def validate(self, envelope: dict[str, Any], data: bytes) -> Message:
+        found = self._messages.get(data)
+        if found is None:
+            found = validate(envelope, data)
+            if len(self._messages) >= self.frames:
+                self._messages.clear()
+            self._messages[data] = found
+        return found
+
+
 def _as_bytes(data: bytes) -> bytes:
     if isinstance(data, bytearray | memoryview):
         data = bytes(data)

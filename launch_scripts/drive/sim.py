@@ -16,13 +16,16 @@ reaches the recipient as ``Rejected(code=reason)`` and is logged as ``rejected``
 
 Times are market seconds.  The log is one JSON object per line: every delivered message (``msg``),
 every fired timer (``timer``), every peer event (``peer``) and every ``Log`` action (``log``).
+A delivered message's line is written when the log is read (:class:`EventLog`), from the frame's
+bytes, which the deliveries of one broadcast share: a run keeps one copy of each frame, not one
+rendered line per recipient, and renders each frame once however many robots it reached.
 """
 
 from __future__ import annotations
 
 import heapq
 import json
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -50,6 +53,7 @@ from protocol.actions import (
     TimerFired,
 )
 from protocol.authority import Gate, Refusal, limits_for
+from protocol.codec import SharedDecoding
 from protocol.keys import key_for_send
 from protocol.messages import AUCTIONEER_ID, Message
 
@@ -94,6 +98,56 @@ class _Entry:
     priority: int
     seq: int
     payload: _Delivery | _PeerEvent = field(compare=False)
+
+
+_Delivered = tuple[float, str, str, str, bytes]
+"""A delivered message as the log keeps it: (time s, from, to, kind, frame)."""
+
+
+class EventLog(Sequence[str]):
+    """The event log: one JSON line per entry (sorted keys, compact), rendered when read.
+
+    Entries are kept as lines, except delivered messages, kept as their frame (shared by every
+    delivery of it) until a line is asked for; each frame's JSON is rendered once per read.
+    """
+
+    def __init__(self) -> None:
+        self._entries: list[str | _Delivered] = []
+        self._frame_text: tuple[bytes, str] | None = None
+
+    def append(self, line: str) -> None:
+        self._entries.append(line)
+
+    def append_delivery(self, t: float, sender: str, recipient: str, kind: str, data: bytes) -> None:
+        self._entries.append((t, sender, recipient, kind, data))
+
+    def __len__(self) -> int:
+        return len(self._entries)
+
+    def __getitem__(self, index: Any) -> Any:
+        if isinstance(index, slice):
+            return [self._line(e) for e in self._entries[index]]
+        return self._line(self._entries[index])
+
+    def __iter__(self) -> Iterator[str]:
+        return (self._line(e) for e in self._entries)
+
+    def _line(self, entry: str | _Delivered) -> str:
+        if isinstance(entry, str):
+            return entry
+        t, sender, recipient, kind, data = entry
+        # json.dumps of {"t", "type": "msg", "from", "to", "kind", "msg"} with sorted keys, put
+        # together from its parts so the frame's JSON is rendered once for all its deliveries
+        remembered = self._frame_text
+        if remembered is not None and remembered[0] is data:
+            text = remembered[1]
+        else:
+            text = _dumps(_frame_as_json(data))
+            self._frame_text = (data, text)
+        return (
+            f'{{"from":{_dumps(sender)},"kind":{_dumps(kind)},"msg":{text},'
+            f'"t":{_dumps(t)},"to":{_dumps(recipient)},"type":"msg"}}'
+        )
 
 
 @dataclass
@@ -141,7 +195,7 @@ class EventLoop:
         self.machines = dict(machines)
         self.robots = [name for name in self.machines if name != AUCTIONEER_ID]
         self.now = 0.0
-        self.log: list[str] = []
+        self.log = EventLog()
         self.stats = Stats()
         self.dead: set[str] = set()
         self._queue: list[_Entry] = []
@@ -255,15 +309,7 @@ class EventLoop:
         self.stats.messages += 1
         self.stats.bytes += len(d.data)
         self.stats.by_kind[kind] = self.stats.by_kind.get(kind, 0) + 1
-        self._record(
-            {
-                "type": "msg",
-                "from": d.sender,
-                "to": d.recipient,
-                "kind": kind,
-                "msg": _frame_as_json(d.data),
-            }
-        )
+        self.log.append_delivery(self.now, d.sender, d.recipient, kind, d.data)
         self._dispatch(d.recipient, message)
 
     def _fire(self, owner: str, name: str) -> None:
@@ -336,8 +382,11 @@ class EventLoop:
             self._push(self.now, MESSAGE, _Delivery(sender, recipient, data, key))
 
     def _record(self, entry: dict[str, Any]) -> None:
-        line = {"t": self.now, **entry}
-        self.log.append(json.dumps(line, sort_keys=True, separators=(",", ":"), default=_jsonable))
+        self.log.append(_dumps({"t": self.now, **entry}))
+
+
+def _dumps(value: Any) -> str:
+    return json.dumps(value, sort_keys=True, separators=(",", ":"), default=_jsonable)
 
 
 def _frame_as_json(data: bytes) -> Any:
@@ -366,7 +415,7 @@ class SimResult:
     """The outcome of :func:`simulate`: the results JSON (docs/CONTRACTS.md) and the event log."""
 
     results: dict[str, Any]
-    log: tuple[str, ...]
+    log: Sequence[str]
     finished: bool
     end_time: float
     stats: Stats
@@ -388,6 +437,7 @@ def simulate(scenario: Scenario) -> SimResult:
     auctioneer = built.auctioneer
     machines: dict[str, Machine] = {AUCTIONEER_ID: auctioneer, **built.robots}
     open_joining = scenario.market.open_joining
+    decoding = SharedDecoding()  # a broadcast is parsed and validated once for every robot
     gates = {
         name: Gate(
             scenario.name,
@@ -395,6 +445,7 @@ def simulate(scenario: Scenario) -> SimResult:
             roster=scenario.robot_ids,
             open_joining=open_joining,
             limits=limits_for(len(scenario.tasks)),
+            decoding=decoding,
         )
         for name in machines
     }
@@ -407,7 +458,7 @@ def simulate(scenario: Scenario) -> SimResult:
     results = results_document(auctioneer.results(), scenario=scenario.name, seed=scenario.seed).to_json()
     return SimResult(
         results=results,
-        log=tuple(loop.log),
+        log=loop.log,
         finished=finished,
         end_time=loop.now,
         stats=loop.stats,
