@@ -42,6 +42,10 @@ the meeting, both then push together; ``meet`` is one side of a rendezvous.  A k
 (``agents/kinds``) are the pair roles."""
 
 
+_MAX_DURATIONS = 50_000
+"""Remembered job durations per schedule (tasks x places); past this many, all are forgotten."""
+
+
 class MissedMeeting(ValueError):
     """A pair leg cannot reach its meeting by the agreed time from where the robot would start."""
 
@@ -217,6 +221,15 @@ class Schedule:
     _tail: list[tuple[Job, Job, float, Point] | None] = field(default_factory=list, repr=False, compare=False)
     """Memo of :meth:`_follow`: entry ``k`` is the duration (s) and end of ``legs[k]`` after
     ``legs[k - 1]``, with both jobs, so a changed leg is never read from a stale entry."""
+    _durations: dict[tuple[str, str, Point], tuple[Task, float, Point]] = field(
+        default_factory=dict, repr=False, compare=False
+    )
+    """Memo of :meth:`_duration`: (task id, role, departure place) -> (task, s, end place)."""
+    _timed: tuple[tuple[Leg, ...], list[float], list[float], list[float | None]] | None = field(
+        default=None, repr=False, compare=False
+    )
+    """Memo of :meth:`_timing`: the legs it was computed for, then per leg its departure floor,
+    finish time and duration after its predecessor (s; ``None`` until asked for)."""
 
     # ------------------------------------------------------------------ queries
 
@@ -285,20 +298,60 @@ class Schedule:
             self._tail[k] = entry
         return entry[2], entry[3]
 
+    def _duration(self, job: Job, start: Point) -> tuple[float, Point]:
+        """:func:`job_duration` of the flexible ``job`` departing ``start``, memoised: it depends
+        on the task, the role and the place only (``KindPricing.solo_duration``), and every round
+        prices the same open tasks from the same few places of this schedule."""
+        key = (job.task.id, job.role, start)
+        entry = self._durations.get(key)
+        if entry is None or entry[0] is not job.task:
+            duration, end = job_duration(self.geometry, job, self.speed, start)
+            if len(self._durations) >= _MAX_DURATIONS:
+                self._durations.clear()
+            entry = (job.task, duration, end)
+            self._durations[key] = entry
+        return entry[1], entry[2]
+
+    def _timing(self) -> tuple[list[float], list[float], list[float | None]]:
+        """Per leg: its departure floor, its finish time, and a slot for its duration after the
+        leg before it (:meth:`_follow`, filled on first use: only flexible legs have one), for
+        the legs as they are now: made once per change of the schedule, read by every insertion
+        position of every task priced."""
+        legs = tuple(self.legs)
+        timed = self._timed
+        if timed is None or timed[0] != legs:
+            follow: list[float | None] = [None] * len(legs)
+            timed = (legs, [leg.job.not_before for leg in legs], [leg.finish_time for leg in legs], follow)
+            self._timed = timed
+        return timed[1], timed[2], timed[3]
+
     def _cheap_costs(self, job: Job, index: int) -> tuple[float, float]:
-        """(makespan, added finish time) of inserting ``job`` at ``index`` from durations alone."""
+        """(makespan, added finish time) of inserting ``job`` at ``index`` from durations alone.
+
+        The same arithmetic, in the same order, as re-timing each later leg with
+        ``max(t, not_before) + duration``: ``max`` keeps ``t`` unless the floor is later.
+        """
+        not_before, finish, follow = self._timing()
         t, here = self._previous_end(index)
-        duration, here = job_duration(self.geometry, job, self.speed, here)
+        duration, here = self._duration(job, here)
         t = max(t, job.not_before) + duration
         added = t
-        for k in range(index, len(self.legs)):
-            leg = self.legs[k]
-            if k == index:  # departs where the new job ends
-                duration, here = job_duration(self.geometry, leg.job, self.speed, here)
-            else:
-                duration, here = self._follow(k)
-            t = max(t, leg.job.not_before) + duration
-            added += t - leg.finish_time
+        if index < len(self.legs):  # the next leg departs where the new job ends
+            duration, _ = self._duration(self.legs[index].job, here)
+            floor = not_before[index]
+            if floor > t:
+                t = floor
+            t += duration
+            added += t - finish[index]
+            for k in range(index + 1, len(self.legs)):
+                floor = not_before[k]
+                if floor > t:
+                    t = floor
+                step = follow[k]
+                if step is None:
+                    step = follow[k] = self._follow(k)[0]
+                t += step
+                added += t - finish[k]
         return t, added
 
     def insertion_at(self, job: Job, index: int, now: float) -> Insertion:
