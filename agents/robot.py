@@ -626,7 +626,9 @@ class RobotAgent:
     def _on_trade_call(self, out: _Outbox, call: TradeCall, now: float) -> None:
         """Quote every tradable task: my value without each task I may give up, with each task I
         could take on (see :mod:`agents.trading`)."""
-        for task in call.tasks:
+        # the copies already on record, so what was computed for a task (schedule memos) is found
+        tasks = [self._known(task) for task in call.tasks]
+        for task in tasks:
             self._tasks[task.id] = task
         if now > call.deadline:
             out.log("warning", "trade_call_expired", trade=call.trade_id, deadline=call.deadline)
@@ -641,7 +643,7 @@ class RobotAgent:
         objective = call.objective
         release: list[TradePrice] = []
         insert: list[TradePrice] = []
-        for task in call.tasks:
+        for task in tasks:
             leg = self.schedule.leg(task.id)
             if leg is not None:
                 if releasable(self.schedule, task.id, now):

@@ -35,12 +35,13 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 import numpy.typing as npt
-from scipy.optimize import Bounds, LinearConstraint, milp
-from scipy.sparse import csr_array
-from scipy.sparse.csgraph import maximum_bipartite_matching
+
+if TYPE_CHECKING:
+    from scipy.optimize import LinearConstraint
 
 from auctioneer.config import Clearing
 from protocol.messages import Objective
@@ -165,9 +166,15 @@ def _undominated(pool: list[Candidate]) -> list[Candidate]:
 
 
 class _Packing:
-    """The set-packing model of one round: candidates x (tasks, robots)."""
+    """The set-packing model of one round: candidates x (tasks, robots).
+
+    scipy (sparse matrices, the MILP) is imported here, on first use: sequential and regret
+    clearing never need it, and the import is most of a second of a fresh process's start.
+    """
 
     def __init__(self, pool: Sequence[Candidate]) -> None:
+        from scipy.sparse import csr_array
+
         self.n = len(pool)
         self.prices: _Floats = np.array([c.price for c in pool], dtype=float)
         tasks = sorted({c.task_id for c in pool})
@@ -204,11 +211,16 @@ class _Packing:
         robots = len({r for j in np.flatnonzero(allowed) for r in self._robots_of[j]})
         if matched >= min(tasks, robots) or not (allowed & ~self.single).any():
             return matched
+        from scipy.optimize import LinearConstraint
+
         columns = np.flatnonzero(allowed)
         sub = LinearConstraint(self.matrix[:, columns], -np.inf, 1.0)
         return int(_solve(-np.ones(len(columns)), [sub]).sum())
 
     def _matching_size(self, singles: _Mask) -> int:
+        from scipy.sparse import csr_array
+        from scipy.sparse.csgraph import maximum_bipartite_matching
+
         graph = csr_array(
             (np.ones(int(singles.sum())), (self._task_of[singles], self._robot_of[singles])),
             shape=self._shape,
@@ -237,6 +249,8 @@ class _Packing:
 
     def min_price_sum(self, count: int, allowed: _Mask) -> _Mask:
         """Among packings of ``count`` allowed candidates, the one with the smallest price sum."""
+        from scipy.optimize import LinearConstraint
+
         columns = np.flatnonzero(allowed)
         packing = LinearConstraint(self.matrix[:, columns], -np.inf, 1.0)
         exactly = LinearConstraint(np.ones((1, len(columns))), count, count)
@@ -247,6 +261,8 @@ class _Packing:
 
 def _solve(cost: _Floats, constraints: list[LinearConstraint]) -> _Mask:
     """Binary x minimising ``cost @ x`` (exactly: no MIP gap); returns x as a boolean mask."""
+    from scipy.optimize import Bounds, milp
+
     result = milp(
         cost,
         constraints=constraints,
