@@ -26,6 +26,7 @@ robots that join later), and only then starts; a robot starts when it learns the
 
 from __future__ import annotations
 
+import contextlib
 import itertools
 import json
 import logging
@@ -36,15 +37,20 @@ import threading
 import time
 import traceback
 from collections import Counter, deque
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from contextlib import ExitStack
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, TextIO
 
 import zenoh
 
+from launch_scripts.drive.faults import FaultInjector, FaultPlan, Put, faulty_sender
 from launch_scripts.drive.kernel import MESSAGE, PEER, Machine, TimerHeap, handled_before_timer, perform
+from launch_scripts.drive.reliable import ReceiptedDelivery
 from launch_scripts.drive.signals import stop_on_signals
+from launch_scripts.runtime.hub_link import HubLink, watch_hub_link
+from launch_scripts.runtime.outbox import Outbox
+from launch_scripts.runtime.presence import Change, Presence
 from launch_scripts.runtime.silence import SilenceHint, no_clock_detail, robots_missing_detail
 from protocol import codec, keys
 from protocol.actions import (
@@ -60,11 +66,22 @@ from protocol.actions import (
 )
 from protocol.authority import Gate, Refusal, id_prefix
 from protocol.clock import decode_clock, encode_clock
-from protocol.messages import AUCTIONEER_ID
+from protocol.json_types import JsonObject
+from protocol.messages import AUCTIONEER_ID, Message
 
 LOGGER_NAME = "meetmarket.live"
 POLL_INTERVAL = 0.1
 """Seconds the worker sleeps at most between checks of its stop flag and parent process."""
+STALL_CONFIRM = 0.5
+"""Seconds a worker that was stopped waits for zenoh to report the hub link closed."""
+RESEND_AFTER = 0.1
+"""Wall seconds before receipted delivery re-sends an unconfirmed frame on a link whose round
+trip it has not measured yet (a re-send too soon only costs a duplicate)."""
+MIN_RESEND_AFTER = 0.015
+"""Wall seconds a measured re-send wait is at least (a round trip through the hub is ~1 ms; a
+peer's worker busy pricing makes it longer, and the estimate follows)."""
+MAX_RESEND_AFTER = 2.0
+"""Wall seconds the doubling wait between re-sends grows to at most."""
 
 
 # --------------------------------------------------------------------------- the market clock
@@ -134,7 +151,7 @@ class JsonLineFormatter(logging.Formatter):
         return json.dumps(line, default=str)
 
 
-def configure_logging(node: str, level: str = "info", stream: Any = None) -> logging.Logger:
+def configure_logging(node: str, level: str = "info", stream: TextIO | None = None) -> logging.Logger:
     """The process's JSON-lines logger (to stderr unless ``stream`` is given)."""
     logger = logging.getLogger(LOGGER_NAME)
     logger.handlers.clear()
@@ -161,12 +178,14 @@ def log_event(
     logger: logging.Logger,
     level: str,
     event: str,
-    detail: dict[str, Any] | None = None,
-    **more: Any,
+    detail: Mapping[str, object] | None = None,
+    /,
+    **more: object,
 ) -> None:
-    """One JSON log line; ``detail`` keys that clash with the line's own get a ``detail_``
-    prefix (a state machine's ``Log.detail`` may well contain ``"event"``)."""
-    fields: dict[str, Any] = {"event": event}
+    """One JSON log line (a value JSON cannot hold is logged as its ``str``); ``detail`` keys
+    that clash with the line's own get a ``detail_`` prefix (a state machine's ``Log.detail`` may
+    well contain ``"event"``)."""
+    fields: dict[str, object] = {"event": event}
     for key, value in itertools.chain((detail or {}).items(), more.items()):
         fields[f"detail_{key}" if key in _RESERVED_FIELDS and key in fields else key] = value
     logger.log(_LEVELS.get(level, logging.INFO), event, extra={"fields": fields})
@@ -184,7 +203,7 @@ class _Inbound:
     local: LocalEvent | None = None
 
 
-Decoder = Callable[[bytes], Any]
+Decoder = Callable[[bytes], Message]
 KeyForSend = Callable[[str, Send], str]
 
 
@@ -200,7 +219,7 @@ class DriverStats:
     handler_errors: int = 0
     timers_fired: int = 0
 
-    def as_dict(self) -> dict[str, Any]:
+    def as_dict(self) -> JsonObject:
         return {
             "received": dict(self.received),
             "sent": dict(self.sent),
@@ -226,6 +245,16 @@ class LiveDriver:
     by it instead of ``decode``: a refusal is logged (``refused_on_arrival``) and handed to the
     machine as ``Rejected(code=reason)``; refusals for a sender over its frame rate are reported
     at most once a second each, as one ``Rejected`` with their count.
+
+    Hub outages (:mod:`launch_scripts.runtime.hub_link`): with an ``outbox`` every ``Send`` goes
+    through it (held while the hub is away, the last lease's frames sent again on its return).
+    While ``hold()`` is true no timer fires (the auctioneer's, from the hub's loss until the
+    robots are back: a round must not close on bids the outage swallowed); messages handled
+    meanwhile are handled no later than the next timer's time, as if they had arrived before
+    it.  With ``stall_after`` (s) and a ``link``, a worker that did not run for that long (the
+    process was stopped: SIGSTOP) and whose hub link then closed was dropped by the hub, and so
+    declared lost by the auctioneer, which re-auctions all its unfinished work: the machine gets
+    ``PeerLost(robot=<itself>)`` at the market time it stopped, before any late timer.
     """
 
     def __init__(
@@ -239,15 +268,25 @@ class LiveDriver:
         finished: Callable[[], bool] = lambda: False,
         key_for_send: KeyForSend = keys.key_for_send,
         decode: Decoder = codec.decode,
-        encode: Callable[[Any], bytes] = codec.encode,
+        encode: Callable[[Message], bytes] = codec.encode,
         decode_errors: tuple[type[BaseException], ...] = (codec.ProtocolError,),
-        key_check: Callable[[str, Any], str | None] | None = None,
+        key_check: Callable[[str, Message], str | None] | None = None,
         alive_senders_only: bool = False,
         wall: Callable[[], float] = time.time,
         gate: Gate | None = None,
+        outbox: Outbox | None = None,
+        hold: Callable[[], bool] = lambda: False,
+        stall_after: float | None = None,
+        link: HubLink | None = None,
     ) -> None:
         self.machine = machine
         self._wall = wall
+        self.outbox = outbox
+        self._hold = hold
+        self._stall_after = stall_after
+        self._link = link
+        self._beat: tuple[float, float] | None = None
+        """(wall, worker thread CPU) seconds at the worker's last check."""
         self.node_id = node_id
         self.swarm = swarm
         self._publish = publish
@@ -307,6 +346,9 @@ class LiveDriver:
             self.begin(clock)
             while not self._stop.is_set() and not self._finished():
                 self._wait_for_work()
+                self.check_stall()
+                if self.outbox is not None:
+                    self.outbox.flush()
                 self.handle_due()
                 if not alive():
                     log_event(self.logger, "warning", "parent_gone")
@@ -354,7 +396,7 @@ class LiveDriver:
         if not self._pending:
             next_at = self.timers.next_at()
             timeout = POLL_INTERVAL
-            if next_at is not None:
+            if next_at is not None and not self._hold():
                 timeout = min(timeout, max(0.0, self.clock.wall_time(next_at) - self._wall()))
             try:
                 item = self._inbox.get(timeout=timeout) if timeout > 0 else self._inbox.get_nowait()
@@ -384,7 +426,7 @@ class LiveDriver:
                 or handled_before_timer(first.arrival, MESSAGE if first.local is None else PEER, timer_wall)
             ):
                 self._handle_inbound(self._pending.popleft())
-            elif timer_wall is not None and timer_wall <= self._wall():
+            elif timer_wall is not None and timer_wall <= self._wall() and not self._hold():
                 at, _, name = self.timers.pop()
                 self.stats.timers_fired += 1
                 # Never before its time; when the worker is late, the present.
@@ -394,6 +436,38 @@ class LiveDriver:
                 return
             if self._finished():
                 return
+
+    def check_stall(self) -> None:
+        """Notice that this process did not run for ``stall_after`` seconds (see the class
+        docstring); called by the worker before it handles anything due."""
+        now, cpu = self._wall(), time.thread_time()
+        before, self._beat = self._beat, (now, cpu)
+        if self._stall_after is None or self._link is None or before is None:
+            return
+        # Off-CPU time only: a long computation in the worker is not a stall.
+        if (now - before[0]) - (cpu - before[1]) <= self._stall_after:
+            return
+        before_wall = before[0]
+        # The hub noticed our silence when our lease expired; we notice its closing the link as
+        # soon as zenoh's threads run again.  Wait a moment for it before acting on late timers.
+        deadline = time.monotonic() + STALL_CONFIRM
+        while not self._link.lost_since(before_wall) and time.monotonic() < deadline:
+            time.sleep(0.01)
+        dropped = self._link.lost_since(before_wall)
+        assert self.clock is not None
+        stopped_at = max(self._last_now, self.clock.market_time(before_wall))
+        log_event(
+            self.logger,
+            "warning",
+            "stalled",
+            seconds=round(now - before_wall, 3),
+            dropped_by_hub=dropped,
+            market_time=round(stopped_at, 4),
+        )
+        if dropped:
+            self._last_now = stopped_at
+            self._dispatch(PeerLost(robot=self.node_id), stopped_at)
+        self._beat = (self._wall(), time.thread_time())
 
     def _handle_inbound(self, item: _Inbound) -> None:
         now = self._now_for_message()
@@ -471,9 +545,7 @@ class LiveDriver:
                 sender=verdict.sender,
                 size=len(item.payload),
             )
-            self._dispatch(
-                Rejected(sender_hint=verdict.sender, reason=verdict.detail, code=verdict.reason), now
-            )
+            self._dispatch(verdict.rejected(), now)
             return
         message = verdict
         if self._alive_senders_only and message.sender not in self.alive_peers:
@@ -544,7 +616,8 @@ class LiveDriver:
 
     def send(self, owner: str, action: Send) -> None:
         """Publish ``action``'s message on its key (kernel ``Effects``)."""
-        self._publish(self._key_for_send(self.swarm, action), self._encode(action.message))
+        publish = self._publish if self.outbox is None else self.outbox.publish
+        publish(self._key_for_send(self.swarm, action), self._encode(action.message))
         self.stats.sent[action.message.kind] += 1
 
     def log_action(self, owner: str, action: Log) -> None:
@@ -553,10 +626,10 @@ class LiveDriver:
         log_event(self.logger, action.level, action.event, fields)
 
 
-def bid_on_own_key(swarm: str) -> Callable[[str, Any], str | None]:
+def bid_on_own_key(swarm: str) -> Callable[[str, Message], str | None]:
     """A ``key_check``: a bid must arrive on its sender's bid key of its auction."""
 
-    def check(key: str, message: Any) -> str | None:
+    def check(key: str, message: Message) -> str | None:
         if message.kind != "bid":
             return None
         try:
@@ -581,6 +654,58 @@ def blocking_publisher(session: zenoh.Session) -> Callable[[str, bytes], None]:
         session.put(key, payload, congestion_control=block)
 
     return publish
+
+
+def _put_later(delay: float, action: Callable[[], None]) -> None:
+    """Run ``action`` after ``delay`` wall seconds on a daemon timer (an injected delay); a put on
+    a session that closed meanwhile is a frame lost at exit."""
+
+    def run() -> None:
+        with contextlib.suppress(Exception):
+            action()
+
+    timer = threading.Timer(delay, run)
+    timer.daemon = True
+    timer.start()
+
+
+@dataclass
+class Delivery:
+    """Fault injection and receipted delivery for one node (``meetmarket ... --faults``)."""
+
+    plan: FaultPlan
+    node_id: str
+    injector: FaultInjector = field(init=False)
+    machine: ReceiptedDelivery | None = None
+
+    def __post_init__(self) -> None:
+        self.injector = FaultInjector(self.plan, self.node_id)
+
+    def publisher(self, put: Put) -> Put:
+        return faulty_sender(put, self.injector, _put_later)
+
+    def wrap(self, machine: Machine, swarm: str, time_scale: float) -> ReceiptedDelivery:
+        """``machine`` with receipted delivery (re-send waits: :data:`RESEND_AFTER`,
+        :data:`MIN_RESEND_AFTER`, :data:`MAX_RESEND_AFTER` wall s, in market s)."""
+        self.machine = ReceiptedDelivery(
+            machine,
+            self.node_id,
+            swarm,
+            resend_after=RESEND_AFTER * time_scale,
+            min_resend_after=MIN_RESEND_AFTER * time_scale,
+            max_resend_after=MAX_RESEND_AFTER * time_scale,
+        )
+        return self.machine
+
+    def as_dict(self) -> JsonObject:
+        """The injected faults (counts by fate) and receipted delivery's counters."""
+        report: JsonObject = {
+            "faults": self.plan.describe(),
+            **dict(sorted(self.injector.counts.items())),
+        }
+        if self.machine is not None:
+            report |= self.machine.stats.as_dict()
+        return report
 
 
 def parent_watch(parent_pid: int | None) -> Callable[[], bool]:
@@ -628,7 +753,12 @@ def _wait_in_main_thread(
     return True
 
 
-def _run_worker_in_thread(driver: LiveDriver, clock: MarketClock, alive: Callable[[], bool]) -> None:
+def _run_worker_in_thread(
+    driver: LiveDriver,
+    clock: MarketClock,
+    alive: Callable[[], bool],
+    every: Callable[[], None] = lambda: None,
+) -> None:
     thread = threading.Thread(
         target=driver.run_worker,
         args=(clock,),
@@ -636,9 +766,59 @@ def _run_worker_in_thread(driver: LiveDriver, clock: MarketClock, alive: Callabl
         name=f"meetmarket-worker-{driver.node_id}",
     )
     thread.start()
-    # The main thread only waits, so SIGINT/SIGTERM handlers run promptly.
+    # The main thread only waits (and calls ``every``), so SIGINT/SIGTERM handlers run promptly.
     while thread.is_alive():
-        thread.join(timeout=POLL_INTERVAL)
+        thread.join(timeout=POLL_INTERVAL / 2)
+        every()
+
+
+@dataclass
+class HubWatch:
+    """One process's view of its hub: the link, who is present, what to send again; and the
+    ``hub_lost`` / ``hub_back`` log lines (see :mod:`launch_scripts.runtime.hub_link`)."""
+
+    link: HubLink
+    presence: Presence
+    outbox: Outbox
+    logger: logging.Logger
+    _reported_outages: int = 0
+    _lost_logged: bool = False
+
+    @classmethod
+    def open(
+        cls,
+        session: zenoh.Session,
+        config: zenoh.Config,
+        logger: logging.Logger,
+        put: Callable[[str, bytes], None] | None = None,
+    ) -> HubWatch:
+        """The watch of ``session``'s hub; its outbox sends through ``put`` (default: a
+        :func:`blocking_publisher`; with faults, the injector in front of one)."""
+        from launch_scripts.runtime.zenoh_config import lease_seconds
+
+        link = HubLink()
+        presence = Presence(link)
+        outbox = Outbox(
+            put or blocking_publisher(session),
+            link,
+            resend_window=lease_seconds(config),
+            ready=lambda: presence.ready_to_flush(time.time()),
+        )
+        return cls(link, presence, outbox, logger)
+
+    def report(self) -> None:
+        """Log the hub's loss and return (called from the main thread's wait loops)."""
+        if not self.link.connected and not self._lost_logged:
+            self._lost_logged = True
+            log_event(self.logger, "warning", "hub_lost", hint="waiting for the hub to come back")
+        elif self.link.connected and self.link.outages > self._reported_outages:
+            self._reported_outages = self.link.outages
+            self._lost_logged = False
+            back, lost = self.link.restored_at, self.link.lost_at
+            away = None if back is None or lost is None else round(back - lost, 3)
+            # What the outbox held and sent again is in the final line (``outbox``): it flushes
+            # only once the receivers are back too.
+            log_event(self.logger, "info", "hub_back", away_s=away)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -647,7 +827,7 @@ class NodeReport:
 
     exit_code: int
     reason: str
-    stats: dict[str, Any]
+    stats: JsonObject
 
 
 def run_robot_node(
@@ -661,6 +841,7 @@ def run_robot_node(
     clock_timeout: float | None = None,
     stay_after_market: bool = False,
     gate: Gate | None = None,
+    faults: FaultPlan | None = None,
 ) -> NodeReport:
     """Run one robot until stopped (signal, parent gone) or the auctioneer leaves.
 
@@ -672,19 +853,29 @@ def run_robot_node(
     ``make_machine(clock)`` once the clock is known (its timing margins depend on the time scale).
     Frames are admitted by ``gate`` (see :class:`LiveDriver`); once the clock is known it refuses
     frames from before the clock's epoch, and the machine's message ids carry this process's
-    incarnation (:func:`stamp_incarnation`).
+    incarnation (:func:`stamp_incarnation`).  With ``faults`` the frames it puts go through the
+    fault injector and the machine runs with receipted delivery (:class:`Delivery`).
     """
     from launch_scripts.runtime.zenoh_config import open_session
 
     alive = parent_watch(parent_pid)
+    delivery = None if faults is None else Delivery(faults, robot_id)
     with open_session(config) as session, ExitStack() as stack:
+        publish = blocking_publisher(session)
+        if delivery is not None:
+            publish = delivery.publisher(publish)  # what the network loses, after the outbox
+        hub = HubWatch.open(session, config, logger, put=publish)
+        stack.enter_context(watch_hub_link(session, hub.link))
         driver = LiveDriver(
             machine=None,  # made once the clock is known
             node_id=robot_id,
             swarm=swarm,
-            publish=blocking_publisher(session),
+            publish=publish,
             logger=logger,
             gate=gate,
+            outbox=hub.outbox,
+            stall_after=hub.outbox.resend_window,
+            link=hub.link,
         )
         clock_latch = _Latch()
         auctioneer_seen = threading.Event()
@@ -697,11 +888,19 @@ def run_robot_node(
                 log_event(logger, "warning", "bad_clock", reason=str(error))
 
         def on_auctioneer(sample: zenoh.Sample) -> None:
-            if sample.kind == zenoh.SampleKind.PUT:
+            up = sample.kind == zenoh.SampleKind.PUT
+            if up:
                 auctioneer_seen.set()
-            elif auctioneer_seen.is_set() and not stay_after_market:
-                ended.set("auctioneer_left")
-                driver.stop()
+            hub.presence.token(AUCTIONEER_ID, up, time.time())
+
+        def watch_auctioneer() -> None:
+            # The auctioneer is gone only if its token vanished while the hub stayed, or did not
+            # come back with the hub (a hub outage alone must not end the robot).
+            hub.report()
+            for change in hub.presence.due(time.time()):
+                if not change.present and not stay_after_market:
+                    ended.set("auctioneer_left")
+                    driver.stop()
 
         def stop() -> None:
             ended.set("signal")
@@ -728,6 +927,7 @@ def run_robot_node(
         )
 
         def ask_for_clock() -> None:
+            watch_auctioneer()
             hint()
             # A robot that joins after the clock was put asks the auctioneer's queryable.
             if time.monotonic() - last_query[0] < 0.25:
@@ -749,14 +949,17 @@ def run_robot_node(
             )
         clock = clock_latch.value
         log_event(logger, "info", "clock", epoch=clock.epoch, time_scale=clock.time_scale)
-        driver.machine = make_machine(clock)
+        robot = make_machine(clock)
+        driver.machine = robot if delivery is None else delivery.wrap(robot, swarm, clock.time_scale)
         stamp_incarnation(driver.machine, gate, clock)
-        _run_worker_in_thread(driver, clock, alive)
+        _run_worker_in_thread(driver, clock, alive, every=watch_auctioneer)
         reason = ended.value or ("parent_gone" if not alive() else "stopped")
         if driver.failure is not None:
             reason = "worker_crashed"
-        log_event(logger, "info", "robot_down", reason=reason, **summary_fields(driver))
-        return NodeReport(exit_code=1 if driver.failure else 0, reason=reason, stats=driver.stats.as_dict())
+        log_event(logger, "info", "robot_down", reason=reason, **summary_fields(driver, delivery))
+        return NodeReport(
+            exit_code=1 if driver.failure else 0, reason=reason, stats=node_stats(driver, delivery)
+        )
 
 
 def stamp_incarnation(machine: Machine, gate: Gate | None, clock: MarketClock) -> int:
@@ -788,28 +991,42 @@ def run_auctioneer_node(
     parent_pid: int | None = None,
     on_clock: Callable[[MarketClock], None] = lambda clock: None,
     gate: Gate | None = None,
+    faults: FaultPlan | None = None,
 ) -> NodeReport:
     """Run the auctioneer until ``finished()``, a signal, or the parent's death.
 
     Watches every robot's liveliness token (history=True, so tokens that existed before are seen)
     and feeds ``PeerJoined``/``PeerLost``.  Waits up to ``wait_robots`` seconds for every
     expected robot's token, then fixes the market clock's epoch, publishes it (and answers
-    queries for it) and starts the market.
+    queries for it) and starts the market.  With ``faults``: fault injection and receipted
+    delivery, as :func:`run_robot_node` (the clock is never touched); the report's stats then
+    have a ``delivery`` section.
     """
     from launch_scripts.runtime.zenoh_config import open_session
 
     alive = parent_watch(parent_pid)
+    delivery = None if faults is None else Delivery(faults, AUCTIONEER_ID)
+    if delivery is not None:
+        machine = delivery.wrap(machine, swarm, time_scale)
     with open_session(config) as session, ExitStack() as stack:
+        publish = blocking_publisher(session)
+        if delivery is not None:
+            publish = delivery.publisher(publish)  # what the network loses, after the outbox
+        hub = HubWatch.open(session, config, logger, put=publish)
+        stack.enter_context(watch_hub_link(session, hub.link))
         driver = LiveDriver(
             machine=machine,
             node_id=AUCTIONEER_ID,
             swarm=swarm,
-            publish=blocking_publisher(session),
+            publish=publish,
             logger=logger,
             finished=finished,
             key_check=None if gate is not None else bid_on_own_key(swarm),
             alive_senders_only=True,
             gate=gate,
+            outbox=hub.outbox,
+            # No round may close, no award time out, while the robots cannot be heard.
+            hold=lambda: hub.presence.settling(time.time()),
         )
         alive_robots: set[str] = set()
         lock = threading.Lock()
@@ -824,14 +1041,24 @@ def run_auctioneer_node(
             except codec.ProtocolError as error:
                 log_event(logger, "warning", "foreign_token", key=key, reason=str(error))
                 return
-            joined = sample.kind == zenoh.SampleKind.PUT
-            with lock:
-                if down.is_set():
-                    return  # robots leaving as we stop: "auctioneer_down" stays the last line
-                (alive_robots.add if joined else alive_robots.discard)(robot)
-                log_event(logger, "info", "peer_joined" if joined else "peer_lost", robot=robot)
-            event: LocalEvent = PeerJoined(robot=robot) if joined else PeerLost(robot=robot)
-            driver.on_local(event, key)
+            apply(hub.presence.token(robot, sample.kind == zenoh.SampleKind.PUT, time.time()))
+
+        def apply(changes: list[Change]) -> None:
+            for change in changes:
+                robot, joined = change.name, change.present
+                with lock:
+                    if down.is_set():
+                        return  # robots leaving as we stop: "auctioneer_down" stays the last line
+                    (alive_robots.add if joined else alive_robots.discard)(robot)
+                    log_event(logger, "info", "peer_joined" if joined else "peer_lost", robot=robot)
+                event: LocalEvent = PeerJoined(robot=robot) if joined else PeerLost(robot=robot)
+                driver.on_local(event, keys.robot_alive_key(swarm, robot))
+
+        def watch_robots() -> None:
+            # A robot is lost when its token vanished while the hub stayed, or did not come back
+            # with the hub; a hub outage alone loses nobody.
+            hub.report()
+            apply(hub.presence.due(time.time()))
 
         def on_clock_query(query: zenoh.Query) -> None:
             with query:
@@ -870,8 +1097,13 @@ def run_auctioneer_node(
                 session, swarm, missing, lambda: time.monotonic() - waiting_since, wait_robots
             ),
         )
+
+        def wait_hint() -> None:
+            watch_robots()
+            hint()
+
         all_here = _wait_in_main_thread(
-            everyone_here, wait_robots, driver_stopping(driver), alive, every=hint
+            everyone_here, wait_robots, driver_stopping(driver), alive, every=wait_hint
         )
         if driver.stopping or not alive():
             return NodeReport(
@@ -889,7 +1121,7 @@ def run_auctioneer_node(
         log_event(logger, "info", "clock", epoch=clock.epoch, time_scale=time_scale)
         on_clock(clock)
         stamp_incarnation(machine, gate, clock)
-        _run_worker_in_thread(driver, clock, alive)
+        _run_worker_in_thread(driver, clock, alive, every=watch_robots)
         if driver.failure is not None:
             reason, code = "worker_crashed", 1
         elif finished():
@@ -898,9 +1130,20 @@ def run_auctioneer_node(
             reason, code = interrupted.value or ("parent_gone" if not alive() else "stopped"), 1
         with lock:
             down.set()
-            log_event(logger, "info", "auctioneer_down", reason=reason, **summary_fields(driver))
-        return NodeReport(exit_code=code, reason=reason, stats=driver.stats.as_dict())
+            log_event(logger, "info", "auctioneer_down", reason=reason, **summary_fields(driver, delivery))
+        return NodeReport(exit_code=code, reason=reason, stats=node_stats(driver, delivery))
 
 
-def summary_fields(driver: LiveDriver) -> dict[str, Any]:
-    return {"stats": driver.stats.as_dict(), "pending_timers": len(driver.timers)}
+def node_stats(driver: LiveDriver, delivery: Delivery | None = None) -> JsonObject:
+    """The driver's counters, with the ``delivery`` section when faults were injected."""
+    stats: JsonObject = dict(driver.stats.as_dict())
+    if delivery is not None:
+        stats["delivery"] = delivery.as_dict()
+    return stats
+
+
+def summary_fields(driver: LiveDriver, delivery: Delivery | None = None) -> JsonObject:
+    fields: JsonObject = {"stats": node_stats(driver, delivery), "pending_timers": len(driver.timers)}
+    if driver.outbox is not None:
+        fields["outbox"] = dict(driver.outbox.stats.as_dict())
+    return fields
