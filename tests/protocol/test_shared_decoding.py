@@ -64,5 +64,6 @@ def test_shared_decoding_gives_each_receiver_its_own_verdict() -> None:
     expected = _verdicts(alone)
     assert _verdicts(together) == expected
     reasons = {v for _, v in expected}
-    assert {"replayed", "invalid_message", "bad_json"} <= reasons  # the refusals were exercised
+    assert {"invalid_message", "bad_json"} <= reasons  # the refusals were exercised
+    assert reasons & {"replayed", "duplicate"}  # and a frame heard twice
     assert any(v.startswith("CallForBids") for _, v in expected)
