@@ -176,8 +176,11 @@ def test_a_run_on_the_free_clock_allocates_like_the_simulator(
       ``RobotState`` reaches the auctioneer a few milliseconds later.
 
     So each finish time may lag by about one margin per round plus the messaging delays; the
-    allocation (who does what, in which order for a push) is the same unless two bids were
-    within that slack of each other, which this scenario avoids.
+    allocation (who does what) is the same unless two bids were within that slack of each other,
+    which this scenario avoids.  Which robot of the box's pair pushes first is not compared: the
+    two orders are within the start margin of each other here, and the live pair bid picked the
+    other one (also on main before the held clock, at load 11); the held clock's test compares
+    the exact teams.
     """
     from launch_scripts.drive.sim import simulate
     from launch_scripts.scenario.schema import load_scenario
@@ -195,8 +198,8 @@ def test_a_run_on_the_free_clock_allocates_like_the_simulator(
     sim = simulate(load_scenario(scenario)).results
 
     live_tasks, sim_tasks = tasks_by_id(live), tasks_by_id(sim)
-    assert {t: (v["status"], v["team"]) for t, v in live_tasks.items()} == {
-        t: (v["status"], v["team"]) for t, v in sim_tasks.items()
+    assert {t: (v["status"], sorted(v["team"])) for t, v in live_tasks.items()} == {
+        t: (v["status"], sorted(v["team"])) for t, v in sim_tasks.items()
     }
     rounds = live["rounds"]
     slack = rounds * (0.1 * scale + 0.5) + 1.0
