@@ -70,6 +70,8 @@ from protocol.json_types import JsonObject
 from protocol.messages import AUCTIONEER_ID, Message
 
 LOGGER_NAME = "meetmarket.live"
+CALL_AHEAD = 0.5
+"""Wall seconds a call's deadline may lie ahead of this process's clock and still stop it."""
 POLL_INTERVAL = 0.1
 """Seconds the worker sleeps at most between checks of its stop flag and parent process."""
 STALL_CONFIRM = 0.5
@@ -434,6 +436,8 @@ class LiveDriver:
             or message.kind not in ("call_for_bids", "trade_call")
             or message.sender != AUCTIONEER_ID
             or not message.deadline > self._running_since
+            # a call from the future is no hold of ours (a forged frame on an insecure swarm)
+            or message.deadline > self._market_now() + CALL_AHEAD * clock.time_scale
         ):
             return now
         self.set_clock(clock.held(message.deadline))

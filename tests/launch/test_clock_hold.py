@@ -279,3 +279,15 @@ def test_a_round_that_keeps_hearing_from_robots_holds_the_clock_past_the_limit()
     assert rig.driver.clock is not None and rig.driver.clock.held_at == 10.0
     rig.at(EPOCH + 15.0 + 2.1)  # then silence
     assert rig.driver.clock.held_at is None
+
+
+def test_a_call_from_the_future_does_not_stop_a_robots_clock() -> None:
+    """Without the hub's access control anyone can put a call in the auctioneer's name; one
+    whose deadline lies ahead of our clock is not a hold (it would stop us in the future)."""
+    rig = Rig()
+    rig.driver.begin(rig.clock)
+    rig.at(EPOCH + 2.0)  # market 20
+    rig.message(call(deadline=30.0))
+    rig.at(EPOCH + 2.01)
+    assert rig.driver.clock is not None and rig.driver.clock.held_at is None
+    assert rig.machine.seen == [("call_for_bids", pytest.approx(20.1))]
