@@ -93,6 +93,8 @@ def build_robot(
         spec.speed,
         start_margin=start_margin(time_scale, hold=hold),
         geometry=geometry,
+        pair_slots=scenario.market.pair_slots,
+        before_meetings=scenario.market.insert_before_meetings,
     )
 
 
