@@ -152,6 +152,7 @@ def main(argv: list[str] | None = None) -> int:
             f"{args.robots} robots, {args.tasks} visits, bid window {args.window} s; load {os.getloadavg()}"
         )
         print("\nsimulator\n")
+        run_sim(path, "none")  # warm-up: the first run of a process pays for path caches and kernels
         print(sim_table([run_sim(path, plan) for plan in args.plans]), flush=True)
         if not args.no_live:
             print(f"\nlive (time scale {args.time_scale:g}, credentials on)\n")
