@@ -61,6 +61,11 @@ from protocol.messages import AUCTIONEER_ID, Message
 if TYPE_CHECKING:
     from launch_scripts.scenario.schema import Scenario
 
+SIM_MAX_ATTEMPTS = 200
+"""Sends of one frame before receipted delivery gives it up in the simulator: its re-sends all
+happen within the instant of the loss, while a delayed copy may still be on its way, so it needs
+more of them than a live link (30 at 30 % drops and 25 % delays gave up about one frame a run)."""
+
 MAX_EVENTS = 2_000_000
 """A run that needs more events than this is live-locked (machines answering each other forever)."""
 
@@ -418,7 +423,8 @@ def simulate(scenario: Scenario, faults: FaultPlan | None = None) -> SimResult:
     wrapped: list[ReceiptedDelivery] = []
     if faults is not None:
         wrapped = [
-            ReceiptedDelivery(m, name, scenario.name, resend_after=0.0) for name, m in machines.items()
+            ReceiptedDelivery(m, name, scenario.name, resend_after=0.0, max_attempts=SIM_MAX_ATTEMPTS)
+            for name, m in machines.items()
         ]
         machines = {w.me: w for w in wrapped}
     open_joining = scenario.market.open_joining
