@@ -213,7 +213,9 @@ def run(args: argparse.Namespace) -> int:
 
     from launch_scripts.drive.build import build_auctioneer
 
-    hold = not args.free_clock
+    # Receipted delivery re-sends on market-time timers, which a held clock stops while the
+    # market waits for the very frames to re-send: with faults the clock runs free.
+    hold = not args.free_clock and faults is None
     machine = build_auctioneer(scenario, swarm=swarm, time_scale=args.time_scale, hold=hold)
     logger = configure_logging("auctioneer", args.log_level)
     gate = make_gate(scenario, "auctioneer", swarm)
@@ -245,7 +247,7 @@ def run(args: argparse.Namespace) -> int:
         "swarm": swarm,
         "time_scale": args.time_scale,
         "bid_window_wall": scenario.market.bid_window,
-        "clock": "free" if args.free_clock else "hold",
+        "clock": "hold" if hold else "free",
         "wall_seconds": round(time.time() - started, 3),
         "auctioneer": report.stats,
     }

@@ -42,6 +42,7 @@ def test_ten_percent_drops_and_duplicates_live_every_task_done_exactly_once(star
     swarm = start_swarm(scenario_text(), time_scale=10, faults=FAULTS, free_clock=True)
     results = swarm.results(timeout=180)
     assert {t["id"]: t["status"] for t in results["tasks"]} == {"v1": "done", "b1": "done", "m1": "done"}
+    assert results["live"]["clock"] == "free"  # re-sends wait on market time: it must run
     robots = results["live"]["robots"]
     logs = {robot: swarm.process_log(robot) for robot in robots}
     assert robot_log_problems(logs, results) == []

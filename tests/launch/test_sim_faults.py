@@ -70,10 +70,10 @@ def test_every_bundled_scenario_survives_ten_percent_drops_and_duplicates(name: 
     assert "duplicate" not in faulty.results["refusals"] and "replayed" not in faulty.results["refusals"]
 
 
-def test_without_delays_the_allocation_is_the_clean_one() -> None:
-    """Re-sends happen within the instant the frame was lost (the bus takes no time), before any
-    deadline due then: the market sees the clean run's frames, just more of them on the wire."""
-    faulty = check("warehouse", parse_faults("drop=0.3,duplicate=0.3,seed=5"))
+def test_copies_alone_change_nothing_the_market_sees() -> None:
+    """Duplicated frames are refused by the gates and only confirmed again: the machines are
+    handed the clean run's frames in the clean run's order, so the allocation is the clean one."""
+    faulty = check("warehouse", parse_faults("duplicate=0.3,seed=5"))
     for field in ("tasks", "robots", "makespan", "total_time"):
         assert faulty.results[field] == clean("warehouse").results[field]
 
