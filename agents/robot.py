@@ -64,6 +64,7 @@ from protocol.actions import (
     PeerJoined,
     PeerLost,
     Rejected,
+    Resumed,
     Send,
     StartTimer,
     TimerFired,
@@ -76,11 +77,14 @@ from protocol.messages import (
     BidsDone,
     CallForBids,
     CancelTask,
+    Holding,
     Objective,
     Release,
     ReleaseAck,
+    Resync,
     RobotState,
     SwapPrice,
+    SyncReport,
     TaskProgress,
     TeamInvite,
     TeamReply,
@@ -189,6 +193,10 @@ class RobotAgent:
         self._early_invites: list[TeamInvite] = []
         self._timers: dict[str, float] = {}
         self._awarded_in: dict[str, str] = {}  # task id -> auction of its committed award
+        self._finished: dict[str, str] = {}
+        """Task id -> the auction of the award under which it reported the task done."""
+        self._reports: list[TaskProgress] = []
+        """Every task report sent, to send again when a restarted auctioneer asks (``Resync``)."""
         self._reported_state: tuple[Point, float] | None = None
         self._seq = 0
         self.msg_prefix = "m"
@@ -227,6 +235,8 @@ class RobotAgent:
             self._invited = {k for k in self._invited if k[2] != event.robot}
             for auction_id in sorted(self._pricing):
                 self._maybe_done(out, auction_id)
+        elif isinstance(event, Resumed):
+            out.log("warning", "ignored", kind="resumed")  # a driver's event for auctioneers
         elif isinstance(event, Rejected):
             out.log(
                 "warning",
@@ -241,7 +251,7 @@ class RobotAgent:
         elif event.sender == self.robot_id:
             pass  # our own broadcast coming back
         elif (
-            isinstance(event, CallForBids | Award | CancelTask | TradeCall | Release)
+            isinstance(event, CallForBids | Award | CancelTask | TradeCall | Release | Resync)
             and event.sender != AUCTIONEER_ID
         ):
             out.log("warning", "not_from_auctioneer", kind=event.kind, sender=event.sender)
@@ -260,6 +270,8 @@ class RobotAgent:
             self._on_trade_call(out, event, now)
         elif isinstance(event, Release):
             self._on_release(out, event, now)
+        elif isinstance(event, Resync):
+            self._on_resync(out, event)
         elif isinstance(event, RobotState):
             self._on_peer_state(event)
         else:
@@ -751,6 +763,28 @@ class RobotAgent:
         for leg, reason in removal.missed:
             self._progress(out, leg, "failed", now, reason=reason, with_route=False)
 
+    # ------------------------------------------------------------------ a restarted auctioneer
+
+    def _on_resync(self, out: _Outbox, resync: Resync) -> None:
+        """Tell a restarted auctioneer what this robot holds and finished, then send every task
+        report again (it may have lost them in its restart; it drops the copies it has)."""
+        held = [
+            Holding(
+                task_id=leg.task_id,
+                auction_id=self._awarded_in[leg.task_id],
+                status="started" if leg.task_id in self.schedule.started else "committed",
+            )
+            for leg in self.schedule.legs
+        ]
+        held += [Holding(task_id=t, auction_id=a, status="done") for t, a in self._finished.items()]
+        report = SyncReport(**self._envelope(), resync_term=resync.term, held=tuple(held))
+        out.actions.append(Send(to=AUCTIONEER_ID, message=report))
+        for sent in self._reports:
+            again = sent.model_copy(update={"msg_id": self._envelope()["msg_id"], "resent": True})
+            out.actions.append(Send(to=AUCTIONEER_ID, message=again))
+        self._report_state(out, force=True)
+        out.log("info", "resynced", term=resync.term, held=len(held), reports=len(self._reports))
+
     # ------------------------------------------------------------------ progress on timers
 
     def _on_timer(self, out: _Outbox, timer: TimerFired, now: float) -> None:
@@ -824,6 +858,9 @@ class RobotAgent:
             auction_id=self._awarded_in[leg.task_id],  # every leg comes from a committed award
         )
         out.actions.append(Send(to=AUCTIONEER_ID, message=msg))
+        self._reports.append(msg)
+        if status == "done":
+            self._finished[leg.task_id] = msg.auction_id
 
     def _sync_timers(self, out: _Outbox) -> None:
         wanted: dict[str, float] = {}

@@ -1,4 +1,4 @@
-"""The market as a sans-I/O state machine: messages and local events in, actions out.
+r"""The market as a sans-I/O state machine: messages and local events in, actions out.
 
 ``Auctioneer.start(now)`` then ``Auctioneer.handle(event, now)`` for every decoded message and
 local event (timers, robots' liveliness, undecodable frames); both return the actions for the
@@ -25,6 +25,15 @@ How a market runs:
    ``max_award_attempts`` times, fails with its reason.  Tasks with ``release_at`` enter the market
    at that time; cancellations withdraw a task at their time.
 
+5. **Restart.**  With :attr:`Auctioneer.journal` set, every list of actions starts with a
+   :class:`~protocol.actions.Persist` of the event that caused it (:mod:`auctioneer.journal`).  A
+   new auctioneer built the same way :meth:`~Auctioneer.replay`\ s a ledger's records and, on
+   ``Resumed``, takes up its next ``term``: it ends the round that was collecting bids (the bids
+   sent while it was away are lost), gives pending acks a new ``ack_timeout``, broadcasts a
+   ``Resync`` and starts nothing new until every robot alive answered with a ``SyncReport`` (or
+   ``ack_timeout`` passed): a report counts as the acks of the awards it holds; what a robot holds
+   that is no longer its own is cancelled on it, what it should hold and does not is re-auctioned.
+
 Every message the rules do not allow is refused: a ``Log(event="refused")`` with a stable reason
 code (``late_bid``, ``duplicate_bid``, ``pair_without_consent``...) and a human detail; refusals
 are counted by reason (:attr:`Auctioneer.refusals`, and ``results()["refusals"]``).  The states
@@ -41,6 +50,7 @@ from typing import Any
 from auctioneer.bid_book import standing_awards
 from auctioneer.clearing import Candidate, clear, clear_sequential
 from auctioneer.config import MarketConfig
+from auctioneer.journal import entry_of, record_of
 from auctioneer.lifecycle import (
     HELD_TASK_STATES,
     TERMINAL_TASK_STATES,
@@ -62,7 +72,9 @@ from protocol.actions import (
     Log,
     PeerJoined,
     PeerLost,
+    Persist,
     Rejected,
+    Resumed,
     Send,
     StartTimer,
     TimerFired,
@@ -80,7 +92,9 @@ from protocol.messages import (
     PlanSummary,
     Release,
     ReleaseAck,
+    Resync,
     RobotState,
+    SyncReport,
     TaskProgress,
     TeamReply,
     TradeCall,
@@ -97,6 +111,7 @@ MAX_PLAN_SECONDS = 1e9
 they would only upset the MILP's numerics."""
 
 JOIN_TIMER = "join"
+RESYNC_TIMER = "resync"
 
 _MISSED_BIDS = frozenset({"late_bid", "closed_auction", "late_team_reply", "pair_without_consent"})
 """Refusals after which the sender's (and its partner's) standing bids are incomplete."""
@@ -330,6 +345,12 @@ class Auctioneer:
         self.msg_prefix = "m"
         """What goes before the sequence number in our message ids (a live driver sets an
         incarnation here, see :mod:`protocol.authority`)."""
+        self.journal = False
+        """Put a :class:`~protocol.actions.Persist` of each event first in its actions."""
+        self.term = 1
+        """The fencing term on our messages: this life of the ledger (``Resumed`` sets it)."""
+        self._resync_pending: set[str] = set()
+        """Robots whose ``SyncReport`` the market waits for before it starts anything new."""
 
     # ------------------------------------------------------------------ public view
 
@@ -397,7 +418,40 @@ class Auctioneer:
         if not self.finished:
             out.append(StartTimer(name=JOIN_TIMER, at=now + self.market.join_timeout))
         self._after(now, out)
-        return out
+        return self._journaled(None, now, out, durable=True)
+
+    def _journaled(self, event: Event | None, now: float, out: list[Action], durable: bool) -> list[Action]:
+        if not self.journal:
+            return out
+        return [Persist(record=record_of(event, now), durable=durable), *out]
+
+    def replay(self, records: Iterable[str]) -> list[Action]:
+        """Rebuild the state of an earlier life from its journal ``records`` (in order; the first
+        is its start).  Nothing is sent: the earlier life did that.  Returns the timers that
+        life left armed (``StartTimer`` at their due times, some maybe past) for the driver to
+        arm again.  A record that cannot be read raises :class:`~auctioneer.journal.JournalError`.
+        """
+        journal, self.journal = self.journal, False
+        armed: dict[str, float] = {}
+        try:
+            for index, record in enumerate(records):
+                entry = entry_of(record)
+                if entry.event is None:
+                    actions = self.start(entry.at)
+                elif index == 0:
+                    raise LocalProtocolError("replay_without_start", "the first journal record is no start")
+                else:
+                    if isinstance(entry.event, TimerFired):
+                        armed.pop(entry.event.name, None)
+                    actions = self.handle(entry.event, entry.at)
+                for action in actions:
+                    if isinstance(action, StartTimer):
+                        armed[action.name] = action.at
+                    elif isinstance(action, CancelTimer):
+                        armed.pop(action.name, None)
+        finally:
+            self.journal = journal
+        return [StartTimer(name=name, at=at) for name, at in armed.items()]
 
     def handle(self, event: Event, now: float) -> list[Action]:
         """React to one decoded message or local event at market time ``now`` (s).
@@ -413,9 +467,19 @@ class Auctioneer:
         try:
             self._dispatch(event, now, out)
         except _Refuse as refusal:
-            self._refuse(event, refusal.reason, refusal.detail, out)
+            if isinstance(event, TaskProgress) and event.resent:
+                # a report sent again after our restart: we had it, or it no longer matters
+                out.append(
+                    Log(
+                        level="debug",
+                        event="resent_report_dropped",
+                        detail={"task": event.task_id, "robot": event.sender, "reason": refusal.reason},
+                    )
+                )
+            else:
+                self._refuse(event, refusal.reason, refusal.detail, out)
         self._after(now, out)
-        return out
+        return self._journaled(event, now, out, durable=any(isinstance(a, Send) for a in out))
 
     def _dispatch(self, event: Event, now: float, out: list[Action]) -> None:
         if isinstance(event, TimerFired):
@@ -426,6 +490,8 @@ class Auctioneer:
             self._on_peer_lost(event.robot, now, out)
         elif isinstance(event, Rejected):
             raise _Refuse(event.code, event.reason)
+        elif isinstance(event, Resumed):
+            self._on_resumed(event, now, out)
         else:
             if event.swarm != self.swarm:
                 raise _Refuse("wrong_swarm", f"message for swarm {event.swarm!r}, this is {self.swarm!r}")
@@ -449,8 +515,141 @@ class Auctioneer:
                 self._on_release_ack(event, now, out)
             elif isinstance(event, TaskProgress):
                 self._on_progress(event, now, out)
+            elif isinstance(event, SyncReport):
+                self._on_sync_report(event, now, out)
             else:
                 raise _Refuse("unexpected_kind", f"the auctioneer does not accept {event.kind!r} messages")
+
+    # ------------------------------------------------------------------ restart
+
+    def _on_resumed(self, event: Resumed, now: float, out: list[Action]) -> None:
+        """Take up a new life (see the module docstring, 5.)."""
+        if event.term <= self.term:
+            raise _Refuse("stale_term", f"resumed at term {event.term}, already at term {self.term}")
+        self.term = event.term
+        up = set(event.alive)
+        for robot in [r for r in self.alive_robots if r not in up]:
+            self._on_peer_lost(robot, now, out)  # its token went while we were away
+        rnd = self._round
+        interrupted = None
+        if rnd is not None and rnd.state is RoundState.ANNOUNCED:
+            # the bids sent while we were away are lost: end the round, idle for nobody
+            interrupted = rnd.auction_id
+            out.append(CancelTimer(name=_deadline_timer(rnd.auction_id)))
+            self._move_round(rnd, RoundEvent.DEADLINE, out)
+            self._move_round(rnd, RoundEvent.NOTHING_TO_AWARD, out)
+            self._need_full_call = True
+        elif rnd is not None and rnd.state is RoundState.AWARDING:
+            out.append(StartTimer(name=_ack_timer(rnd.auction_id), at=now + self.market.ack_timeout))
+        trade = self._trade
+        if trade is not None and trade.state == "quoting":
+            trade.state = "closed"
+            out.append(CancelTimer(name=_trade_timer(trade.trade_id)))
+        elif trade is not None and trade.state == "moving":
+            out.append(StartTimer(name=_trade_ack_timer(trade.trade_id), at=now + self.market.ack_timeout))
+        self._resync_pending = set(self.alive_robots)
+        if self._resync_pending:
+            out.append(self._send(BROADCAST, Resync))
+            out.append(StartTimer(name=RESYNC_TIMER, at=now + self.market.ack_timeout))
+        out.append(
+            Log(
+                level="info",
+                event="market_resumed",
+                detail={
+                    "term": self.term,
+                    "robots": sorted(self._resync_pending),
+                    "interrupted_auction": interrupted,
+                    "statuses": dict(Counter(r.state.value for r in self._tasks.values())),
+                },
+            )
+        )
+
+    def _on_sync_report(self, msg: SyncReport, now: float, out: list[Action]) -> None:
+        """Reconcile what robot ``msg.sender`` holds with what the market gives it."""
+        self._alive_sender(msg.sender)
+        if msg.resync_term != self.term:
+            raise _Refuse("stale_sync", f"a report for term {msg.resync_term}, this is term {self.term}")
+        sender = msg.sender
+        reported = {h.task_id: h for h in msg.held}
+        cancelled: list[str] = []
+        for holding in msg.held:
+            rec = self._tasks.get(holding.task_id)
+            award = None if rec is None else rec.award
+            current = (
+                rec is not None
+                and award is not None
+                and rec.state in HELD_TASK_STATES
+                and not award.withdrawn
+                and sender in award.plan.robots
+                and award.auction_id == holding.auction_id
+            )
+            if not current:
+                if holding.status != "done":  # it works on a task that is not (or no longer) its own
+                    cancelled.append(holding.task_id)
+                    out.append(
+                        self._send(
+                            sender,
+                            CancelTask,
+                            task_id=holding.task_id,
+                            reason="not yours: the auctioneer restarted and took it back",
+                        )
+                    )
+                continue
+            assert award is not None
+            if sender not in award.acks:  # its ack was lost while we were away
+                ack = AwardAck(
+                    swarm=self.swarm,
+                    sender=sender,
+                    msg_id=msg.msg_id,
+                    auction_id=award.auction_id,
+                    task_id=holding.task_id,
+                    accepted=True,
+                )
+                try:
+                    if award.auction_id in self._trades:
+                        self._on_trade_ack(ack, now, out)
+                    else:
+                        self._on_ack(ack, now, out)
+                except _Refuse as refusal:
+                    out.append(
+                        Log(
+                            level="debug",
+                            event="sync_ack_dropped",
+                            detail={"task": holding.task_id, "robot": sender, "reason": refusal.reason},
+                        )
+                    )
+        missing = [
+            rec
+            for rec in self._tasks.values()
+            if rec.state in HELD_TASK_STATES
+            and rec.award is not None
+            and sender in rec.award.plan.robots
+            and rec.task.id not in reported
+            and sender not in rec.done
+        ]
+        for rec in missing:  # the award never reached it, or it refused and the answer was lost
+            self._withdraw(
+                rec,
+                TaskEvent.REPORTED_FAILED,
+                cause="lost_in_restart",
+                detail=f"{sender} does not hold it after the auctioneer restarted",
+                now=now,
+                out=out,
+                counts_as_attempt=False,
+            )
+        self._resync_pending.discard(sender)
+        out.append(
+            Log(
+                level="info",
+                event="robot_resynced",
+                detail={
+                    "robot": sender,
+                    "held": sorted(reported),
+                    "cancelled": cancelled,
+                    "reauctioned": [rec.task.id for rec in missing],
+                },
+            )
+        )
 
     # ------------------------------------------------------------------ robots
 
@@ -570,6 +769,16 @@ class Auctioneer:
         if name == JOIN_TIMER:
             if not self._market_open:
                 self._open_market(now, out)
+        elif name == RESYNC_TIMER:
+            if self._resync_pending:
+                out.append(
+                    Log(
+                        level="warning",
+                        event="resync_unanswered",
+                        detail={"robots": sorted(self._resync_pending)},
+                    )
+                )
+                self._resync_pending.clear()
         elif kind == "deadline" and rnd is not None and rnd.auction_id == arg:
             if rnd.state is RoundState.ANNOUNCED:
                 self._clear_round(rnd, now, out)
@@ -609,7 +818,12 @@ class Auctioneer:
         trade = self._trade
         if trade is not None and trade.state == "moving" and all(m.resolved for m in trade.moves.values()):
             self._close_trade(trade, out)
-        if self._market_open:
+        if self._resync_pending:
+            self._resync_pending &= set(self.alive_robots)
+            if not self._resync_pending:
+                out.append(CancelTimer(name=RESYNC_TIMER))
+                out.append(Log(level="info", event="resynced", detail={"term": self.term}))
+        if self._market_open and not self._resync_pending:
             self._give_up_impossible(out)
             idle = (rnd is None or rnd.state is RoundState.CLOSED) and (
                 trade is None or trade.state == "closed"
@@ -1499,8 +1713,9 @@ class Auctioneer:
             self._complete(rec, award, out)
 
     def _segments_add(self, msg: TaskProgress) -> None:
-        if msg.route:
-            self._segments.setdefault(msg.sender, []).append(msg.route)
+        segments = self._segments.setdefault(msg.sender, [])
+        if msg.route and msg.route not in segments:  # a report sent again adds no second copy
+            segments.append(msg.route)
 
     def _complete(self, rec: _Task, award: _Award, out: list[Action]) -> None:
         reports = [rec.done[r] for r in award.plan.robots]
@@ -1596,7 +1811,11 @@ class Auctioneer:
             self._trade_dirty = True
         self._msg_count += 1
         message = kind(
-            swarm=self.swarm, sender=AUCTIONEER_ID, msg_id=f"{self.msg_prefix}{self._msg_count}", **fields
+            swarm=self.swarm,
+            sender=AUCTIONEER_ID,
+            msg_id=f"{self.msg_prefix}{self._msg_count}",
+            term=self.term,
+            **fields,
         )
         return Send(to=to, message=message)
 
@@ -1610,7 +1829,7 @@ class Auctioneer:
                     self._stale.add(robot_id)
         if isinstance(event, Rejected):
             kind, sender, msg_id = "frame", event.sender_hint, ""
-        elif isinstance(event, TimerFired | PeerJoined | PeerLost):
+        elif isinstance(event, TimerFired | PeerJoined | PeerLost | Resumed):
             kind, sender, msg_id = type(event).__name__, "", ""
         else:
             kind, sender, msg_id = event.kind, event.sender, event.msg_id

@@ -53,6 +53,10 @@ class MarketConfig(BaseModel):
       most ``swap_limit`` tradable tasks robots also quote swaps (two tasks exchanged), whose
       quotes grow with the square of the tasks.
     - ``open_joining``: robots outside the expected roster may join (else they are refused).
+    - ``patience``: wall seconds a robot keeps working on its committed tasks and waits for an
+      auctioneer that vanished without closing the market (it crashed, and ``meetmarket run`` or
+      an operator restarts it from its ledger) before it gives up and exits
+      (``meetmarket agent --patience`` overrides it).
     - ``max_bids_per_task``: bids one robot may send per task of a round; the rest are refused
       (``too_many_bids``), bounding what one robot costs a round.  The default, 32, covers an
       honest leader of teams of up to eight: one bid alone, one per consenting partner (7), and
@@ -80,3 +84,4 @@ class MarketConfig(BaseModel):
     open_joining: StrictBool = False
     """Robots outside the roster may join (refused ``not_in_roster`` otherwise)."""
     max_bids_per_task: StrictInt = Field(default=32, ge=1)
+    patience: StrictFloat = Field(default=30.0, gt=0.0, le=24 * 3600.0)

@@ -29,10 +29,18 @@ TOLERANCE = 1e-6
 """Seconds: how far ``makespan``/``total_time`` may differ from the task times they summarise."""
 
 ReauctionCause = Literal[
-    "ack_timeout", "refused", "reported_failed", "robot_lost", "swap_broken", "released_late"
+    "ack_timeout",
+    "refused",
+    "reported_failed",
+    "robot_lost",
+    "swap_broken",
+    "released_late",
+    "lost_in_restart",
 ]
-"""Why a task went back to auction; the last two only in trade rounds (half a swap fell
-through; a release acknowledged after the ack timeout)."""
+"""Why a task went back to auction; ``swap_broken`` and ``released_late`` only in trade rounds
+(half a swap fell through; a release acknowledged after the ack timeout); ``lost_in_restart``
+after the auctioneer restarted from its ledger (the robot's ``SyncReport`` did not hold a task
+awarded to it: the award never reached it, or its refusal was lost)."""
 
 
 class _Model(BaseModel):

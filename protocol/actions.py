@@ -51,7 +51,22 @@ class Log:
     detail: dict[str, Any] = field(default_factory=dict)
 
 
-Action = Send | StartTimer | CancelTimer | Log
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Persist:
+    """Append ``record`` (one line of text: the event just handled, see
+    :mod:`auctioneer.journal`) to the machine's ledger before performing the actions after it.
+
+    A journaling machine puts it first in every list it returns, so the driver writes ahead:
+    nothing the event caused leaves the process before the event is on disk.  ``durable``: the
+    actions that follow are seen outside (a message is sent), so the record (and every record
+    before it) must be committed first; otherwise it may wait for the next durable one (losing
+    it in a crash is losing a message that changed nothing anybody saw)."""
+
+    record: str
+    durable: bool
+
+
+Action = Send | StartTimer | CancelTimer | Log | Persist
 
 
 # ---------------------------------------------------------------- local events (never on the wire)
@@ -89,5 +104,14 @@ class Rejected:
     count: int = 1
 
 
-LocalEvent = TimerFired | PeerJoined | PeerLost | Rejected
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Resumed:
+    """The driver restarted the machine from its ledger: it is now in its ``term``-th life, and
+    the robots in ``alive`` hold a liveliness token (the others were lost while it was away)."""
+
+    term: int
+    alive: tuple[str, ...] = ()
+
+
+LocalEvent = TimerFired | PeerJoined | PeerLost | Rejected | Resumed
 Event = Message | LocalEvent

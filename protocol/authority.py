@@ -26,7 +26,8 @@ simulator.  In order, cheapest first, a frame is refused when:
    states only its own state (``speaks_for_other``);
 7. it is over a bound: more tasks in a call for bids than :attr:`Limits.max_tasks_per_call`
    (``too_many_tasks``);
-8. it was seen before or is not fresh (``replayed``, ``stale``, ``bad_msg_id``, see below).
+8. it was seen before or is not fresh (``replayed``, ``stale``, ``bad_msg_id``, see below);
+9. it is an auctioneer's frame from a life that has lost its place (``fenced``, see below).
 
 Message ids.  ``msg_id`` is ``[i<incarnation>.]m<seq>``: ``seq`` counts the sender's messages
 from 1, ``incarnation`` (ms, Unix time) names the sender's process life.  The gate keeps, per
@@ -36,6 +37,14 @@ numbers: a repeated ``seq`` is ``replayed``, one below the window or from an old
 :meth:`Gate.require_fresh` with the market clock's epoch: a frame whose incarnation began before
 this run's epoch (less :attr:`Limits.clock_skew`), or in the future, is ``stale`` -- recorded
 frames of an earlier run are refused.  The simulator's senders use incarnation 0.
+
+Fencing.  Every auctioneer message carries its ``term`` (the life of the market's ledger: 1, then
+one more per restart from it) and its ``msg_id`` its incarnation (a restarted auctioneer keeps its
+first life's, see :mod:`auctioneer.journal`).  A robot's gate follows one auctioneer life, the
+highest ``(term, -incarnation)`` it has admitted: a newer term wins (a restart), at one term the
+older incarnation wins (the incumbent, not a rival that started later); frames of any other life
+are refused (``fenced``).  So robots never act on two auctioneers, and every robot that has heard
+both follows the same one.
 
 Sans-I/O like the state machines: ``now`` (seconds, for the rate buckets) is given by the driver.
 """
@@ -52,9 +61,9 @@ from protocol.actions import BROADCAST
 from protocol.codec import ProtocolError, parse_envelope, validate
 from protocol.messages import AUCTIONEER_ID, Message
 
-AUCTIONEER_KINDS = frozenset({"call_for_bids", "award", "cancel", "trade_call", "release"})
+AUCTIONEER_KINDS = frozenset({"call_for_bids", "award", "cancel", "trade_call", "release", "resync"})
 """Message kinds only the auctioneer may send (it announces, awards, cancels, calls for trade
-quotes and takes traded tasks back)."""
+quotes, takes traded tasks back and asks the robots to re-sync after a restart)."""
 
 ROBOT_KINDS = frozenset(
     {
@@ -67,6 +76,7 @@ ROBOT_KINDS = frozenset(
         "task_progress",
         "trade_quote",
         "release_ack",
+        "sync_report",
     }
 )
 """Message kinds only a robot sends, each in its own name (the key names the sender)."""
@@ -118,6 +128,8 @@ class _Envelope:
         self.robot = fields.get("robot")
         tasks = fields.get("tasks")
         self.tasks = tasks if isinstance(tasks, list) else []
+        held = fields.get("held")
+        self.held = held if isinstance(held, list) else []
 
 
 @dataclass(frozen=True, slots=True)
@@ -185,6 +197,8 @@ class Gate:
         self._buckets: dict[str, _Bucket] = {}
         self._seen: dict[tuple[str, str], _Seen] = {}
         self._fresh_from: int | None = None
+        self.leader: tuple[int, int] | None = None
+        """The auctioneer life followed: ``(term, incarnation)`` (None: none heard yet)."""
 
     def require_fresh(self, epoch: float) -> None:
         """From now on refuse frames whose incarnation predates ``epoch`` (Unix s), or lies ahead
@@ -222,6 +236,9 @@ class Gate:
         unfresh = self._check_fresh(route, message, now)
         if unfresh is not None:
             return self._refusal(unfresh[0], unfresh[1], sender, key)
+        fenced = self._check_fence(route, message)
+        if fenced is not None:
+            return self._refusal(fenced[0], fenced[1], sender, key)
         self.admitted += 1
         return message
 
@@ -253,6 +270,12 @@ class Gate:
                 "too_many_tasks",
                 f"{len(tasks)} tasks in one call for bids (at most {self.limits.max_tasks_per_call})",
             )
+        held = getattr(message, "held", ())
+        if kind == "sync_report" and len(held) > self.limits.max_tasks_per_call:
+            return (
+                "too_many_tasks",
+                f"{len(held)} tasks in one sync report (at most {self.limits.max_tasks_per_call})",
+            )
         return None
 
     def _check_fresh(self, route: keys.Route, message: Message, now: float) -> tuple[str, str] | None:
@@ -266,8 +289,11 @@ class Gate:
             if incarnation > (now + self.limits.clock_skew) * 1000:
                 return "stale", f"incarnation {incarnation} lies in the future"
         # An observer hears one message on two keys (a team reply to the inviter and to the
-        # auctioneer): it remembers per (sender, recipient); a receiver has one recipient.
+        # auctioneer): it remembers per (sender, recipient); a receiver has one recipient.  Each
+        # auctioneer life (incarnation) has its own window: the fence, not age, chooses between them.
         slot = (route.sender, route.recipient if self.observer else "")
+        if route.sender == AUCTIONEER_ID:
+            slot = (route.sender, f"{slot[1]}#{incarnation}")
         seen = self._seen.get(slot)
         if seen is None or incarnation > seen.incarnation:
             seen = self._seen[slot] = _Seen(incarnation)
@@ -283,6 +309,24 @@ class Gate:
             seen.high = seq
             if len(seen.window) > 2 * window:
                 seen.window = {s for s in seen.window if s > seen.high - window}
+        return None
+
+    def _check_fence(self, route: keys.Route, message: Message) -> tuple[str, str] | None:
+        """Follow the highest auctioneer life (see the module docstring); refuse the others."""
+        parsed = _MSG_ID.fullmatch(message.msg_id)
+        if route.sender != AUCTIONEER_ID or self.observer or parsed is None:
+            return None
+        incarnation = int(parsed["inc"] or 0)
+        term = getattr(message, "term", 1)
+        if self.leader is not None and self.leader != (term, incarnation):
+            leader_term, leader_life = self.leader
+            if (term, -incarnation) < (leader_term, -leader_life):
+                return (
+                    "fenced",
+                    f"auctioneer term {term} (life {incarnation}) is behind the followed term "
+                    f"{leader_term} (life {leader_life})",
+                )
+        self.leader = (term, incarnation)
         return None
 
     def _take_token(self, sender: str, size: int, now: float) -> bool:

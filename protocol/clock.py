@@ -1,6 +1,9 @@
 """The market clock's wire format: what the auctioneer puts on (and answers for) the clock key.
 
-``{"swarm": ..., "epoch": <Unix s>, "time_scale": <market s per wall s>}`` as JSON.  It goes
+``{"swarm": ..., "epoch": <Unix s>, "time_scale": <market s per wall s>, "term": <n>, "life": <ms>}``
+as JSON: ``term`` and ``life`` name the auctioneer life that put it (its fencing term and
+incarnation, see :mod:`protocol.authority`), so a second auctioneer hearing it knows whether it
+must stand down.  It goes
 through the same strict decoder as every message (:func:`protocol.codec.loads_strict`: size,
 depth, finite numbers, no duplicate keys), then a frozen model that refuses unknown fields, a
 non-positive epoch or time scale, and another swarm's clock, so a hostile clock frame is a
@@ -31,12 +34,17 @@ class ClockAnnouncement(BaseModel):
     swarm: Identifier
     epoch: _Positive
     time_scale: _Positive
+    term: int = Field(default=0, ge=0)
+    """The fencing term of the auctioneer life that put it (0: not said)."""
+    life: int = Field(default=0, ge=0)
+    """That life's incarnation (Unix ms; 0: not said)."""
 
 
-def encode_clock(swarm: str, epoch: float, time_scale: float) -> bytes:
+def encode_clock(swarm: str, epoch: float, time_scale: float, term: int = 0, life: int = 0) -> bytes:
     """The clock frame (validated first: we never put a clock we would refuse)."""
-    ClockAnnouncement(swarm=swarm, epoch=epoch, time_scale=time_scale)
-    return json.dumps({"swarm": swarm, "epoch": epoch, "time_scale": time_scale}).encode()
+    ClockAnnouncement(swarm=swarm, epoch=epoch, time_scale=time_scale, term=term, life=life)
+    fields = {"swarm": swarm, "epoch": epoch, "time_scale": time_scale, "term": term, "life": life}
+    return json.dumps(fields).encode()
 
 
 def decode_clock(data: bytes, swarm: str) -> ClockAnnouncement:

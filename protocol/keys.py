@@ -10,8 +10,10 @@ chunk, or the fixed owner of the key), so a receiver can tell who sent a frame f
     robot/<robot>/broadcast           robot -> every robot (its shared state)
     broadcast                         auctioneer -> every robot (calls for bids)
     clock                             auctioneer -> everyone: the market clock (epoch, time scale)
+    closed                            auctioneer -> everyone: the market is over (robots leave)
     robot/<robot>/alive               the robot's liveliness token
-    auctioneer/alive                  the auctioneer's liveliness token (robots exit when it goes)
+    auctioneer/alive                  the auctioneer's liveliness token (robots wait for it while it
+                                      is gone, and leave when the market is closed)
 
 Ids are checked before they become part of a key: a ``/`` would add a chunk and ``*``, ``$``,
 ``?``, ``#`` are wildcard or reserved characters in zenoh key expressions.  Valid ids are exactly
@@ -127,6 +129,12 @@ def clock_key(swarm: str) -> str:
     return f"{swarm_prefix(swarm)}/clock"
 
 
+def market_closed_key(swarm: str) -> str:
+    """``meetmarket/<swarm>/closed``: the auctioneer's last word, its clock again (JSON): the
+    market of that clock is over, robots may leave (its token going away alone may be a crash)."""
+    return f"{swarm_prefix(swarm)}/closed"
+
+
 def auctioneer_alive_key(swarm: str) -> str:
     """``meetmarket/<swarm>/auctioneer/alive``: the auctioneer's liveliness token."""
     return f"{swarm_prefix(swarm)}/auctioneer/alive"
@@ -208,7 +216,7 @@ def route_of(swarm: str, key: str) -> Route:
     match chunks:
         case ["broadcast"]:
             route = Route("broadcast", AUCTIONEER_ID, BROADCAST)
-        case ["clock"]:
+        case ["clock"] | ["closed"]:
             route = Route("clock", AUCTIONEER_ID, BROADCAST)
         case ["auctioneer", "inbox", robot] if _ID.fullmatch(robot):
             route = Route("auctioneer_inbox", robot, AUCTIONEER_ID)

@@ -23,10 +23,15 @@ from protocol.tasks.push import PushTask as PushTask
 from protocol.tasks.rendezvous import RendezvousTask as RendezvousTask
 from protocol.tasks.visit import VisitTask as VisitTask
 
-PROTOCOL_VERSION = 2
+PROTOCOL_VERSION = 3
 """2: standing bids (``CallForBids.repricing``, ``Award.bid_auction``, ``BidsDone``) and trading
-(``TradeCall``, ``TradeQuote``, ``Release``, ``ReleaseAck``).  Version 1 peers are refused."""
-KNOWN_PROTOCOL_VERSIONS: frozenset[int] = frozenset({2})
+(``TradeCall``, ``TradeQuote``, ``Release``, ``ReleaseAck``).  3: the auctioneer survives a
+restart: a fencing ``term`` on every auctioneer message, the resync exchange (``Resync``,
+``SyncReport``) and ``TaskProgress.resent``.  Older peers are refused."""
+KNOWN_PROTOCOL_VERSIONS: frozenset[int] = frozenset({3})
+
+MAX_TERM = 1 << 31
+"""The largest fencing term (a ledger restarted every second would take 68 years to reach it)."""
 
 AUCTIONEER_ID = "auctioneer"
 """The sender id of the auctioneer; robots may not use it."""
@@ -65,6 +70,16 @@ class _Envelope(Frozen):
     msg_id: Identifier
 
 
+class _AuctioneerEnvelope(_Envelope):
+    """The envelope of what only the auctioneer sends: with its fencing ``term``.
+
+    ``term`` counts the lives of one market's ledger (1 for the first, one more for each restart
+    from it); robots follow the highest term they have accepted and refuse older ones, so an
+    auctioneer that lost its place can never award (:mod:`protocol.authority`)."""
+
+    term: int = Field(default=1, ge=1, le=MAX_TERM)
+
+
 class RobotState(_Envelope):
     """A robot's availability: where and when it is free after its committed work."""
 
@@ -76,7 +91,7 @@ class RobotState(_Envelope):
     available: bool = True
 
 
-class CallForBids(_Envelope):
+class CallForBids(_AuctioneerEnvelope):
     """The auctioneer opens auction ``auction_id`` for ``tasks``; bids close at ``deadline``."""
 
     kind: Literal["call_for_bids"] = "call_for_bids"
@@ -143,7 +158,7 @@ class TeamReply(_Envelope):
     ready_at: NonNegative
 
 
-class Award(_Envelope):
+class Award(_AuctioneerEnvelope):
     """The auctioneer gives ``task_id`` to ``plan.robots``; each must acknowledge by
     ``ack_deadline``."""
 
@@ -183,9 +198,12 @@ class TaskProgress(_Envelope):
     box_route: tuple[TimedPoint, ...] = ()
     meet_point: Point | None = None
     auction_id: Identifier
+    resent: bool = False
+    """A copy sent again in answer to a ``Resync`` (the auctioneer may have lost the first in its
+    restart): a copy of a report it already has is dropped quietly."""
 
 
-class CancelTask(_Envelope):
+class CancelTask(_AuctioneerEnvelope):
     """The auctioneer withdraws ``task_id`` (robots drop it from their schedules)."""
 
     kind: Literal["cancel"] = "cancel"
@@ -193,7 +211,7 @@ class CancelTask(_Envelope):
     reason: str = Field(default="", max_length=500)
 
 
-class TradeCall(_Envelope):
+class TradeCall(_AuctioneerEnvelope):
     """The auctioneer asks robots to quote trades of the tasks held but not started.
 
     ``tasks`` are the tradable tasks (single-robot, held, not started) with their ``holders``
@@ -250,7 +268,7 @@ class TradeQuote(_Envelope):
     swap: tuple[SwapPrice, ...] = ()
 
 
-class Release(_Envelope):
+class Release(_AuctioneerEnvelope):
     """The auctioneer takes ``task_id`` from its holder (traded to ``buyer``); it must answer
     ``ReleaseAck``.  A task that has started is never released."""
 
@@ -270,6 +288,32 @@ class ReleaseAck(_Envelope):
     reason: str = Field(default="", max_length=500)
 
 
+class Resync(_AuctioneerEnvelope):
+    """The auctioneer restarted from its ledger (at ``term``): every robot answers one
+    ``SyncReport`` and sends its task reports again, before the market goes on."""
+
+    kind: Literal["resync"] = "resync"
+
+
+class Holding(Frozen):
+    """One task a robot holds or finished, under the award of ``auction_id`` (an auction or a
+    trade round)."""
+
+    task_id: Identifier
+    auction_id: Identifier
+    status: Literal["committed", "started", "done"]
+
+
+class SyncReport(_Envelope):
+    """A robot's answer to the ``Resync`` of term ``resync_term``: every task it holds or finished
+    (the auctioneer cancels what it no longer gives the robot and re-auctions what the robot
+    does not hold)."""
+
+    kind: Literal["sync_report"] = "sync_report"
+    resync_term: int = Field(ge=1, le=MAX_TERM)
+    held: tuple[Holding, ...] = ()
+
+
 Message = Annotated[
     RobotState
     | CallForBids
@@ -284,7 +328,9 @@ Message = Annotated[
     | TradeCall
     | TradeQuote
     | Release
-    | ReleaseAck,
+    | ReleaseAck
+    | Resync
+    | SyncReport,
     Field(discriminator="kind"),
 ]
 MESSAGE_ADAPTER: TypeAdapter[
@@ -302,6 +348,8 @@ MESSAGE_ADAPTER: TypeAdapter[
     | TradeQuote
     | Release
     | ReleaseAck
+    | Resync
+    | SyncReport
 ] = TypeAdapter(Message)
 
 

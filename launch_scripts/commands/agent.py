@@ -2,8 +2,10 @@
 
 The robot holds its liveliness token (``meetmarket/<swarm>/robot/<id>/alive``), waits for the
 auctioneer's market clock, bids, executes its awards on the scaled wall clock and reports
-progress.  It exits on SIGINT/SIGTERM, or when the auctioneer's token disappears after the market
-(``--stay`` keeps it running for the next one).  Logs are JSON lines on stderr.
+progress.  It exits on SIGINT/SIGTERM, or when the auctioneer closes the market (``--stay`` keeps
+it running for the next one).  When the auctioneer vanishes without closing the market (it
+crashed) the robot goes on with its committed work and waits ``--patience`` seconds for it to come
+back (restarted from its ledger) before it gives up (exit 1).  Logs are JSON lines on stderr.
 
 With ``--keys DIR`` it speaks as identity ``--id`` through the hub those keys name (a client of
 that hub); with ``--insecure`` and alone on a machine it connects to ``tcp/127.0.0.1:7447`` (where
@@ -32,6 +34,14 @@ def configure(parser: argparse.ArgumentParser) -> None:
         default=None,
         metavar="S",
         help="give up if no auctioneer has published the market clock after S seconds (default: wait)",
+    )
+    parser.add_argument(
+        "--patience",
+        type=float,
+        default=None,
+        metavar="S",
+        help="wall seconds to keep working and wait for a vanished auctioneer before giving up "
+        "(default: the scenario's [market] patience, 30)",
     )
     parser.add_argument(
         "--stay",
@@ -87,6 +97,9 @@ def run_loaded(scenario: Any, args: argparse.Namespace) -> int:
     from launch_scripts.runtime.live import MarketClock, configure_logging, run_robot_node
     from launch_scripts.runtime.zenoh_config import ZenohConfigError, config_from_args
 
+    patience = scenario.market.patience if args.patience is None else args.patience
+    if not (patience > 0 and patience < float("inf")):
+        return _fail(f"--patience must be a positive number of seconds, got {patience}")
     if args.id not in scenario.robot_ids:
         return _fail(
             f"--id {args.id!r} is not a robot of {scenario.source}; its robots are "
@@ -125,6 +138,7 @@ def run_loaded(scenario: Any, args: argparse.Namespace) -> int:
             parent_pid=args.parent_pid,
             clock_timeout=args.clock_timeout,
             stay_after_market=args.stay,
+            patience=patience,
             gate=make_gate(scenario, args.id, swarm),
         )
     except ZenohConfigError as error:

@@ -12,6 +12,13 @@ a machine, it listens on ``tcp/127.0.0.1:7447`` so robots started with ``meetmar
 tcp/0.0.0.0:PORT`` and give every piece ``--connect tcp/HUB:PORT`` (they become clients of the
 hub).  While robots are missing it logs ``robots_not_heard`` with what to check.  Every frame it
 receives passes :class:`protocol.authority.Gate` first.
+
+With ``--state FILE`` it keeps a durable ledger of the market (:mod:`launch_scripts.drive.ledger`,
+SQLite in WAL mode), written before anything the market decides is sent.  Started again on the
+same file (after ``kill -9``, say) it resumes the same run: the same clock, auction and message
+ids continuing, the robots re-synced, and the results cover the whole run.  It refuses to start
+(exit 4) while another auctioneer is live on the swarm or holds the ledger, and stands down
+(exit 4) when it hears an auctioneer life that outranks its own.
 """
 
 from __future__ import annotations
@@ -90,6 +97,18 @@ def configure(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--out", metavar="FILE", help="write the results JSON here (else stdout)")
     parser.add_argument(
+        "--state",
+        metavar="FILE",
+        help="keep the market's durable ledger in FILE (SQLite); if FILE holds a run, resume it",
+    )
+    parser.add_argument(
+        "--state-sync",
+        choices=("normal", "full"),
+        default="normal",
+        help="normal: the ledger survives this process dying (kill -9); full: also the machine "
+        "(power cut), for an fsync per commit (default normal)",
+    )
+    parser.add_argument(
         "--wait-robots",
         type=float,
         default=60.0,
@@ -148,8 +167,27 @@ def run(args: argparse.Namespace) -> int:
         return _fail(str(error))
 
     from launch_scripts.drive.build import build_auctioneer
+    from launch_scripts.drive.ledger import Ledger, LedgerBusy, LedgerError, scenario_digest
+    from launch_scripts.runtime.live import EXIT_FENCED
 
-    machine = build_auctioneer(scenario, swarm=swarm, time_scale=args.time_scale)
+    ledger = None
+    time_scale = args.time_scale
+    if args.state:
+        try:
+            digest = scenario_digest(scenario.to_toml())
+            ledger = Ledger(args.state, swarm=swarm, digest=digest, sync=args.state_sync)
+        except LedgerBusy as error:
+            return _fail(str(error), EXIT_FENCED)
+        except LedgerError as error:
+            return _fail(str(error))
+        kept = ledger.life().time_scale
+        if kept is not None and kept != time_scale:
+            print(
+                f"meetmarket auctioneer: resuming at the ledger's time scale {kept:g} (not {time_scale:g})",
+                file=sys.stderr,
+            )
+            time_scale = kept
+    machine = build_auctioneer(scenario, swarm=swarm, time_scale=time_scale)
     logger = configure_logging("auctioneer", args.log_level)
     gate = make_gate(scenario, "auctioneer", swarm)
     started = time.time()
@@ -159,15 +197,21 @@ def run(args: argparse.Namespace) -> int:
             swarm=swarm,
             config=config,
             expected_robots=scenario.robot_ids,
-            time_scale=args.time_scale,
+            time_scale=time_scale,
             logger=logger,
             finished=lambda: bool(machine.finished),
             wait_robots=args.wait_robots,
             parent_pid=args.parent_pid,
             gate=gate,
+            ledger=ledger,
         )
     except ZenohConfigError as error:
         return _fail(str(error))
+    finally:
+        if ledger is not None:
+            ledger.close()
+    if report.reason == "fenced":
+        return _fail("another auctioneer is live on this swarm; this one stands down", EXIT_FENCED)
     if report.reason != "finished":
         return report.exit_code or 1
     from auctioneer.results import results_document
@@ -175,7 +219,7 @@ def run(args: argparse.Namespace) -> int:
 
     live = {
         "swarm": swarm,
-        "time_scale": args.time_scale,
+        "time_scale": time_scale,
         "bid_window_wall": scenario.market.bid_window,
         "wall_seconds": round(time.time() - started, 3),
         "auctioneer": report.stats,

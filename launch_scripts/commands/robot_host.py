@@ -47,6 +47,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
     add_common_arguments(parser)
     parser.add_argument("--clock-timeout", type=float, default=None)
     parser.add_argument("--stay", action="store_true")
+    parser.add_argument("--patience", type=float, default=None)
     add_zenoh_arguments(parser)
 
 

@@ -59,7 +59,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
         metavar="ROBOT@T",
         help="kill -9 a robot process at market time T seconds, or as soon as it is mid-task "
         "(ROBOT@start: it reported a task started and not yet done); repeatable.  The "
-        "scenario's [[robots]] fail_at does the same",
+        "scenario's [[robots]] fail_at does the same.  auctioneer@T kills the auctioneer: it is "
+        "restarted from its ledger and resumes the run",
     )
     parser.add_argument(
         "--hang",
@@ -237,6 +238,12 @@ def print_run_report(results: dict[str, Any], console: Any) -> None:
     for robot in live.get("killed", []):
         lost = live.get("lost", {}).get(robot)
         console.print(f"  killed (kill -9): {robot}, lost at t={lost} s", highlight=False)
+    for item in live.get("auctioneer_restarts", []):
+        console.print(
+            f"  auctioneer died at t={item['market_time']} s (exit {item['exit']}): restarted from "
+            f"its ledger, resumed the run",
+            highlight=False,
+        )
     for robot in live.get("hung", []):
         lost = live.get("lost", {}).get(robot)
         console.print(f"  hung (SIGSTOP): {robot}, lost at t={lost} s (lease expired)", highlight=False)

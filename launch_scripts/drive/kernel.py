@@ -10,7 +10,8 @@ The simulator (:mod:`launch_scripts.drive.sim`), the zenoh driver
   round whose deadline is "now" closes only after every bid already sent has arrived;
 - :class:`TimerHeap`, named one-shot timers per owner, where restarting a name replaces it;
 - :func:`perform`, the one action interpreter: ``Send`` and ``Log`` go to the driver's
-  :class:`Effects`, ``StartTimer``/``CancelTimer`` to its :class:`TimerHeap`.
+  :class:`Effects`, ``StartTimer``/``CancelTimer`` to its :class:`TimerHeap`, ``Persist`` (a
+  journaling auctioneer's record, first in its list) to its :class:`Journal`.
 
 Times are market seconds.
 """
@@ -22,7 +23,7 @@ import itertools
 from collections.abc import Iterable
 from typing import Protocol
 
-from protocol.actions import Action, CancelTimer, Event, Log, Send, StartTimer
+from protocol.actions import Action, CancelTimer, Event, Log, Persist, Send, StartTimer
 
 
 class Machine(Protocol):
@@ -110,18 +111,40 @@ class Effects(Protocol):
     def log_action(self, owner: str, action: Log) -> None: ...
 
 
+class Journal(Protocol):
+    """Where a journaling machine's records go (:class:`launch_scripts.drive.ledger.Ledger`, or a
+    list in a test)."""
+
+    def append(self, record: str, *, durable: bool) -> None: ...
+
+
 class UnknownActionError(TypeError):
     """A machine returned something that is not an action of :mod:`protocol.actions`."""
 
 
-def perform(owner: str, actions: Iterable[Action], now: float, timers: TimerHeap, effects: Effects) -> None:
-    """Carry out ``owner``'s ``actions`` at market time ``now``, in order.
+def perform(
+    owner: str,
+    actions: Iterable[Action],
+    now: float,
+    timers: TimerHeap,
+    effects: Effects,
+    journal: Journal | None = None,
+) -> None:
+    """Carry out ``owner``'s ``actions`` at market time ``now``, in order (so a ``Persist``, which
+    comes first, is written before anything else is done).
 
     A timer is never due before the instant it was started at (``StartTimer.at`` in the past means
-    "now").
+    "now").  A ``Persist`` without a ``journal`` is an error: the machine was told to journal by
+    a driver that keeps none.
     """
     for action in actions:
-        if isinstance(action, Send):
+        if isinstance(action, Persist):
+            if journal is None:
+                raise UnknownActionError(
+                    f"{owner} asked to persist a record, but this driver keeps no journal"
+                )
+            journal.append(action.record, durable=action.durable)
+        elif isinstance(action, Send):
             effects.send(owner, action)
         elif isinstance(action, StartTimer):
             timers.start(owner, action.name, max(float(action.at), now))

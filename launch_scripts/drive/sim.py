@@ -14,6 +14,10 @@ With ``gates`` (what :func:`simulate` uses) each recipient admits every frame th
 the sending machine, whatever the message claims), exactly as a live process does; a refusal
 reaches the recipient as ``Rejected(code=reason)`` and is logged as ``rejected``.
 
+A journaling auctioneer's records go to a :class:`MemoryJournal`; :meth:`EventLoop.crash` and
+:meth:`EventLoop.restart_auctioneer` kill it and bring a new one back from what a ``kill -9``
+would have left of its ledger (the durable records), as ``meetmarket auctioneer --state`` does.
+
 Times are market seconds.  The log is one JSON object per line: every delivered message (``msg``),
 every fired timer (``timer``), every peer event (``peer``) and every ``Log`` action (``log``).
 """
@@ -28,7 +32,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from auctioneer.results import results_document
-from launch_scripts.drive.build import build_machines
+from launch_scripts.drive.build import build_auctioneer, build_machines
 from launch_scripts.drive.kernel import (
     MESSAGE,
     PEER,
@@ -46,6 +50,7 @@ from protocol.actions import (
     PeerJoined,
     PeerLost,
     Rejected,
+    Resumed,
     Send,
     TimerFired,
 )
@@ -72,6 +77,23 @@ def _default_codec() -> tuple[Encoder, Decoder, type[Exception]]:
     from protocol.codec import ProtocolError, decode, encode
 
     return encode, decode, ProtocolError
+
+
+@dataclass
+class MemoryJournal:
+    """A ledger in memory: every record appended, and how many of them are durable (committed)."""
+
+    records: list[str] = field(default_factory=list)
+    durable: int = 0
+
+    def append(self, record: str, *, durable: bool) -> None:
+        self.records.append(record)
+        if durable:
+            self.durable = len(self.records)
+
+    def after_crash(self) -> list[str]:
+        """What a crash leaves: the records up to the last durable one."""
+        return self.records[: self.durable]
 
 
 @dataclass
@@ -129,6 +151,7 @@ class EventLoop:
         max_events: int = MAX_EVENTS,
         gates: Mapping[str, Gate] | None = None,
         swarm: str = "",
+        journal: MemoryJournal | None = None,
     ) -> None:
         if encode is None or decode is None or decode_error is None:
             default_encode, default_decode, default_error = _default_codec()
@@ -150,6 +173,7 @@ class EventLoop:
         self._max_events = max_events
         self.gates = dict(gates or {})
         self.swarm = swarm
+        self.journal = journal
 
     # ----------------------------------------------------------------- scheduling
 
@@ -220,6 +244,33 @@ class EventLoop:
                 return until()
             self.step()
         return True
+
+    def crash(self, name: str) -> None:
+        """Machine ``name`` dies now (``kill -9``): its timers go, messages to it are dropped.  The
+        others are told nothing (a dead auctioneer's robots only see it gone)."""
+        self.dead.add(name)
+        self.timers.cancel_all(name)
+        self._record({"type": "crash", "who": name})
+
+    def restart_auctioneer(self, machine: Machine, *, term: int, gate: Gate | None = None) -> None:
+        """Bring a new auctioneer ``machine`` (built like the dead one, journaling) back from the
+        durable part of the journal, in life ``term``; the robots alive now are its ``alive``."""
+        if self.journal is None:
+            raise SimulationError("restart_auctioneer needs an EventLoop with a journal")
+        records = self.journal.after_crash()
+        self.journal = MemoryJournal(list(records), len(records))
+        replay = getattr(machine, "replay", None)
+        if replay is None:
+            raise SimulationError("the auctioneer machine cannot replay a journal")
+        armed = replay(records)
+        self.machines[AUCTIONEER_ID] = machine
+        self.dead.discard(AUCTIONEER_ID)
+        if gate is not None:
+            self.gates[AUCTIONEER_ID] = gate
+        self._record({"type": "restart", "who": AUCTIONEER_ID, "records": len(records), "term": term})
+        self._perform(AUCTIONEER_ID, armed)
+        alive = tuple(r for r in self.robots if r not in self.dead)
+        self._dispatch(AUCTIONEER_ID, Resumed(term=term, alive=alive))
 
     # ----------------------------------------------------------------- events
 
@@ -301,7 +352,7 @@ class EventLoop:
 
     def _perform(self, owner: str, actions: list[Action]) -> None:
         try:
-            perform(owner, actions, self.now, self.timers, self)
+            perform(owner, actions, self.now, self.timers, self, self.journal)
         except UnknownActionError as exc:
             raise SimulationError(str(exc)) from None
 
@@ -379,30 +430,45 @@ class SimResult:
         Path(path).write_text(self.log_text, encoding="utf-8")
 
 
-def simulate(scenario: Scenario) -> SimResult:
+def simulate(scenario: Scenario, *, auctioneer_crash: tuple[float, float] | None = None) -> SimResult:
     """Run ``scenario`` to the end (every task done, failed or cancelled) or to ``[sim] horizon``.
 
-    Deterministic: the same scenario gives the same results and a byte-identical log.
+    With ``auctioneer_crash = (at, down)`` the auctioneer journals, dies at market time ``at`` (s)
+    and a new one resumes from the journal ``down`` seconds later (if the market is not over by
+    then), as a ``kill -9`` and a restart with ``--state`` would.  Deterministic: the same
+    scenario gives the same results and a byte-identical log.
     """
     built = build_machines(scenario)
     auctioneer = built.auctioneer
     machines: dict[str, Machine] = {AUCTIONEER_ID: auctioneer, **built.robots}
-    open_joining = scenario.market.open_joining
-    gates = {
-        name: Gate(
+
+    def gate(name: str) -> Gate:
+        return Gate(
             scenario.name,
             name,
             roster=scenario.robot_ids,
-            open_joining=open_joining,
+            open_joining=scenario.market.open_joining,
             limits=limits_for(len(scenario.tasks)),
         )
-        for name in machines
-    }
-    loop = EventLoop(machines, gates=gates, swarm=scenario.name)
+
+    gates = {name: gate(name) for name in machines}
+    journal = None
+    if auctioneer_crash is not None:
+        auctioneer.journal = True
+        journal = MemoryJournal()
+    loop = EventLoop(machines, gates=gates, swarm=scenario.name, journal=journal)
     for robot in scenario.robots:
         if robot.fail_at is not None:
             loop.schedule_peer(robot.id, robot.fail_at, lost=True)
     loop.start(order=[AUCTIONEER_ID, *scenario.robot_ids])
+    if auctioneer_crash is not None:
+        at, down = auctioneer_crash
+        if not loop.run(until=lambda: bool(auctioneer.finished), horizon=at):
+            loop.crash(AUCTIONEER_ID)
+            loop.run(until=lambda: False, horizon=at + down)
+            auctioneer = build_auctioneer(scenario)
+            auctioneer.journal = True
+            loop.restart_auctioneer(auctioneer, term=2, gate=gate(AUCTIONEER_ID))
     finished = loop.run(until=lambda: bool(auctioneer.finished), horizon=scenario.sim.horizon)
     results = results_document(auctioneer.results(), scenario=scenario.name, seed=scenario.seed).to_json()
     return SimResult(

@@ -52,6 +52,7 @@ def robot_rules(swarm: str, robot: str) -> list[dict[str, Any]]:
         keys.broadcast_key(swarm),
         keys.robot_broadcast_pattern(swarm),
         keys.clock_key(swarm),
+        keys.market_closed_key(swarm),
     ]
     own = [
         f"{keys.swarm_prefix(swarm)}/auction/*/bid/{keys.check_id('robot', robot)}",
@@ -73,19 +74,29 @@ def robot_rules(swarm: str, robot: str) -> list[dict[str, Any]]:
 
 
 def auctioneer_rules(swarm: str) -> list[dict[str, Any]]:
-    """What the auctioneer may send (ingress) and receive (egress)."""
+    """What the auctioneer may send (ingress) and receive (egress).
+
+    Besides the market it hears the clock key (another auctioneer's clock makes the lower life
+    stand down), puts the market-closed key (robots leave on it) and looks for another
+    auctioneer's token before it starts (one auctioneer per swarm)."""
     a = AUCTIONEER_ID
-    hears = [keys.bid_pattern(swarm), keys.auctioneer_inbox_pattern(swarm)]
-    says = [keys.broadcast_key(swarm), keys.clock_key(swarm), f"{keys.swarm_prefix(swarm)}/robot/*/inbox/{a}"]
+    hears = [keys.bid_pattern(swarm), keys.auctioneer_inbox_pattern(swarm), keys.clock_key(swarm)]
+    says = [
+        keys.broadcast_key(swarm),
+        keys.clock_key(swarm),
+        keys.market_closed_key(swarm),
+        f"{keys.swarm_prefix(swarm)}/robot/*/inbox/{a}",
+    ]
+    tokens = [keys.alive_pattern(swarm), keys.auctioneer_alive_key(swarm)]
     return [
         _rule(f"{a}:say", "ingress", PUB, says),
         _rule(f"{a}:listen", "ingress", ["declare_subscriber"], hears),
         _rule(f"{a}:serve-clock", "ingress", ["declare_queryable", "reply"], [keys.clock_key(swarm)]),
         _rule(f"{a}:token", "ingress", ["liveliness_token"], [keys.auctioneer_alive_key(swarm)]),
-        _rule(f"{a}:watch", "ingress", WATCH_TOKENS, [keys.alive_pattern(swarm)]),
+        _rule(f"{a}:watch", "ingress", WATCH_TOKENS, tokens),
         _rule(f"{a}:hear", "egress", PUB, hears),
         _rule(f"{a}:clock-queries", "egress", ["query"], [keys.clock_key(swarm)]),
-        _rule(f"{a}:see-tokens", "egress", ["liveliness_token"], [keys.alive_pattern(swarm)]),
+        _rule(f"{a}:see-tokens", "egress", ["liveliness_token"], tokens),
         _rule(f"{a}:see-declarations", "egress", DECLARATIONS, [keys.swarm_pattern(swarm)]),
     ]
 

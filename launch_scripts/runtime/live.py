@@ -22,6 +22,14 @@ Market time is ``(wall seconds since the shared epoch) * time_scale`` (:class:`M
 processes of a swarm share one epoch: the auctioneer chooses it once every expected robot's
 liveliness token is up, publishes it on the swarm's clock key (and answers queries for it, for
 robots that join later), and only then starts; a robot starts when it learns the clock.
+
+The auctioneer may keep a ledger (:mod:`launch_scripts.drive.ledger`): its records are written
+ahead of every action (the machine's ``Persist``), and an auctioneer started on a ledger that
+holds a run resumes it: the ledger's clock and message ids, one fencing term more, the robots
+re-synced.  There is one auctioneer per swarm: one that finds another's token refuses to start,
+one that hears a clock of a life that outranks its own stands down (:data:`EXIT_FENCED`).  When the
+market is over it puts its clock on the ``closed`` key; robots leave then, and only wait
+(``patience``) when its token goes without it.
 """
 
 from __future__ import annotations
@@ -39,11 +47,19 @@ from collections import Counter, deque
 from collections.abc import Callable, Iterable, Sequence
 from contextlib import ExitStack
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import zenoh
 
-from launch_scripts.drive.kernel import MESSAGE, PEER, Machine, TimerHeap, handled_before_timer, perform
+from launch_scripts.drive.kernel import (
+    MESSAGE,
+    PEER,
+    Journal,
+    Machine,
+    TimerHeap,
+    handled_before_timer,
+    perform,
+)
 from launch_scripts.drive.signals import stop_on_signals
 from launch_scripts.runtime.silence import SilenceHint, no_clock_detail, robots_missing_detail
 from protocol import codec, keys
@@ -55,12 +71,24 @@ from protocol.actions import (
     PeerJoined,
     PeerLost,
     Rejected,
+    Resumed,
     Send,
     TimerFired,
 )
 from protocol.authority import Gate, Refusal, id_prefix
-from protocol.clock import decode_clock, encode_clock
+from protocol.clock import ClockAnnouncement, decode_clock, encode_clock
 from protocol.messages import AUCTIONEER_ID
+
+if TYPE_CHECKING:
+    from auctioneer.auctioneer import Auctioneer
+    from launch_scripts.drive.ledger import Ledger, LedgerLife
+
+EXIT_FENCED = 4
+"""Exit code of an auctioneer that found another live auctioneer on its swarm (or whose ledger is
+in use), or stood down when it heard a life of higher rank: it never awards beside another."""
+RIVAL_PROBE_SECONDS = 3.0
+"""How long an auctioneer waits for another auctioneer's token to go before it refuses to start
+(a killed one's token lingers until the hub notices its session is gone)."""
 
 LOGGER_NAME = "meetmarket.live"
 POLL_INTERVAL = 0.1
@@ -96,8 +124,9 @@ class MarketClock:
     def now(self) -> float:
         return self.market_time(time.time())
 
-    def to_bytes(self, swarm: str) -> bytes:
-        return encode_clock(swarm, self.epoch, self.time_scale)
+    def to_bytes(self, swarm: str, term: int = 0, life: int = 0) -> bytes:
+        """The clock frame, naming the auctioneer life (``term``, incarnation ``life``) that puts it."""
+        return encode_clock(swarm, self.epoch, self.time_scale, term, life)
 
     @classmethod
     def from_bytes(cls, data: bytes, swarm: str) -> MarketClock:
@@ -277,6 +306,10 @@ class LiveDriver:
         self.done = threading.Event()
         """Set when the worker has stopped (finished, asked to stop, or crashed)."""
         self.failure: BaseException | None = None
+        self.journal: Journal | None = None
+        """Where a journaling machine's ``Persist`` records go (the auctioneer's ledger)."""
+        self.starter: Callable[[float], list[Action]] | None = None
+        """What :meth:`begin` calls instead of ``machine.start`` (a resume from a ledger)."""
 
     # ---- called from zenoh callback threads: enqueue only
     def on_sample(self, sample: zenoh.Sample) -> None:
@@ -328,7 +361,8 @@ class LiveDriver:
         if self.machine is None:
             raise RuntimeError("LiveDriver: no state machine to drive")
         self._last_now = max(self._last_now, clock.market_time(self._wall()))
-        self._perform(self.machine.start(self._last_now))
+        start = self.machine.start if self.starter is None else self.starter
+        self._perform(start(self._last_now))
 
     def _market_now(self) -> float:
         assert self.clock is not None
@@ -540,7 +574,7 @@ class LiveDriver:
         self._perform(actions)
 
     def _perform(self, actions: Iterable[Action]) -> None:
-        perform(self.node_id, actions, self._last_now, self.timers, self)
+        perform(self.node_id, actions, self._last_now, self.timers, self, self.journal)
 
     def send(self, owner: str, action: Send) -> None:
         """Publish ``action``'s message on its key (kernel ``Effects``)."""
@@ -661,18 +695,22 @@ def run_robot_node(
     clock_timeout: float | None = None,
     stay_after_market: bool = False,
     gate: Gate | None = None,
+    patience: float = 30.0,
 ) -> NodeReport:
-    """Run one robot until stopped (signal, parent gone) or the auctioneer leaves.
+    """Run one robot until stopped (signal, parent gone), the market closes or the auctioneer
+    stays away longer than ``patience``.
 
     Opens the session, subscribes to the robot's keys (``protocol.keys.robot_subscriptions``),
     holds its liveliness token, waits for the market clock (published by the auctioneer, or
     fetched with a query when the robot joins late) and then runs the worker.  When the
-    auctioneer's token disappears after it was seen (the market closed, or the auctioneer died)
-    the robot exits, unless ``stay_after_market``.  The state machine is made by
-    ``make_machine(clock)`` once the clock is known (its timing margins depend on the time scale).
-    Frames are admitted by ``gate`` (see :class:`LiveDriver`); once the clock is known it refuses
-    frames from before the clock's epoch, and the machine's message ids carry this process's
-    incarnation (:func:`stamp_incarnation`).
+    auctioneer closes the market (its clock on the ``closed`` key) the robot exits (exit 0).  When
+    the auctioneer's token disappears without that (it died) the robot goes on with its committed
+    work and waits ``patience`` wall seconds for a token again (a restart from its ledger) before
+    it exits (``auctioneer_lost``, exit 1).  With ``stay_after_market`` it does neither.  The
+    state machine is made by ``make_machine(clock)`` once the clock is known (its timing margins
+    depend on the time scale).  Frames are admitted by ``gate`` (see :class:`LiveDriver`); once
+    the clock is known it refuses frames from before the clock's epoch, and the machine's message
+    ids carry this process's incarnation (:func:`stamp_incarnation`).
     """
     from launch_scripts.runtime.zenoh_config import open_session
 
@@ -696,12 +734,34 @@ def run_robot_node(
             except ValueError as error:
                 log_event(logger, "warning", "bad_clock", reason=str(error))
 
+        def give_up() -> None:
+            log_event(logger, "warning", "auctioneer_lost", waited=patience)
+            ended.set("auctioneer_lost")
+            driver.stop()
+
+        away = _Countdown(patience, give_up)
+
         def on_auctioneer(sample: zenoh.Sample) -> None:
             if sample.kind == zenoh.SampleKind.PUT:
+                if away.cancel():
+                    log_event(logger, "info", "auctioneer_back")
                 auctioneer_seen.set()
             elif auctioneer_seen.is_set() and not stay_after_market:
-                ended.set("auctioneer_left")
-                driver.stop()
+                log_event(logger, "warning", "auctioneer_away", patience=patience)
+                away.start()
+
+        def on_closed(sample: zenoh.Sample) -> None:
+            try:
+                closed = decode_clock(sample.payload.to_bytes(), swarm)
+            except ValueError as error:
+                log_event(logger, "warning", "bad_closed", reason=str(error))
+                return
+            clock = clock_latch.value if clock_latch.is_set() else None
+            if stay_after_market or clock is None or closed.epoch != clock.epoch:
+                return  # another run's market, or we stay for the next one
+            away.cancel()
+            ended.set("market_closed")
+            driver.stop()
 
         def stop() -> None:
             ended.set("signal")
@@ -710,6 +770,8 @@ def run_robot_node(
         for key in keys.robot_subscriptions(swarm, robot_id):
             stack.enter_context(session.declare_subscriber(key, driver.on_sample))
         stack.enter_context(session.declare_subscriber(keys.clock_key(swarm), on_clock))
+        stack.enter_context(session.declare_subscriber(keys.market_closed_key(swarm), on_closed))
+        stack.callback(away.cancel)
         stack.enter_context(
             session.liveliness().declare_subscriber(
                 keys.auctioneer_alive_key(swarm), on_auctioneer, history=True
@@ -756,7 +818,35 @@ def run_robot_node(
         if driver.failure is not None:
             reason = "worker_crashed"
         log_event(logger, "info", "robot_down", reason=reason, **summary_fields(driver))
-        return NodeReport(exit_code=1 if driver.failure else 0, reason=reason, stats=driver.stats.as_dict())
+        code = 1 if driver.failure or reason == "auctioneer_lost" else 0
+        return NodeReport(exit_code=code, reason=reason, stats=driver.stats.as_dict())
+
+
+class _Countdown:
+    r"""Call ``expire()`` (from a timer thread) ``seconds`` after :meth:`start`, unless
+    :meth:`cancel`\ led first; starting a running countdown keeps its first deadline."""
+
+    def __init__(self, seconds: float, expire: Callable[[], None]) -> None:
+        self.seconds = seconds
+        self._expire = expire
+        self._timer: threading.Timer | None = None
+        self._lock = threading.Lock()
+
+    def start(self) -> None:
+        with self._lock:
+            if self._timer is None:
+                self._timer = threading.Timer(self.seconds, self._expire)
+                self._timer.daemon = True
+                self._timer.start()
+
+    def cancel(self) -> bool:
+        """Stop the countdown; whether one was running."""
+        with self._lock:
+            timer, self._timer = self._timer, None
+        if timer is None:
+            return False
+        timer.cancel()
+        return True
 
 
 def stamp_incarnation(machine: Machine, gate: Gate | None, clock: MarketClock) -> int:
@@ -776,7 +866,7 @@ def driver_stopping(driver: LiveDriver) -> Callable[[], bool]:
 
 
 def run_auctioneer_node(
-    machine: Machine,
+    machine: Auctioneer,
     *,
     swarm: str,
     config: zenoh.Config,
@@ -788,13 +878,17 @@ def run_auctioneer_node(
     parent_pid: int | None = None,
     on_clock: Callable[[MarketClock], None] = lambda clock: None,
     gate: Gate | None = None,
+    ledger: Ledger | None = None,
 ) -> NodeReport:
-    """Run the auctioneer until ``finished()``, a signal, or the parent's death.
+    """Run the auctioneer until ``finished()``, a signal, the parent's death or a rival's rank.
 
-    Watches every robot's liveliness token (history=True, so tokens that existed before are seen)
-    and feeds ``PeerJoined``/``PeerLost``.  Waits up to ``wait_robots`` seconds for every
-    expected robot's token, then fixes the market clock's epoch, publishes it (and answers
-    queries for it) and starts the market.
+    Refuses to start (:data:`EXIT_FENCED`) while another auctioneer's token is up.  Watches every
+    robot's liveliness token (history=True, so tokens that existed before are seen) and feeds
+    ``PeerJoined``/``PeerLost``.  Waits up to ``wait_robots`` seconds for every expected robot's
+    token (after a restart: the robots' grace to come back before they count as lost), then
+    fixes the market clock's epoch, publishes it (and answers queries for it) and starts the
+    market.  With a ``ledger`` every record is written ahead, and a ledger that holds a run is
+    resumed: its epoch and message ids, one term more, the journal replayed, ``Resumed`` handled.
     """
     from launch_scripts.runtime.zenoh_config import open_session
 
@@ -816,6 +910,12 @@ def run_auctioneer_node(
         down = threading.Event()
         clock_latch = _Latch()
         interrupted = _Latch()
+        life = _Latch()  # (term, incarnation) of this auctioneer once it has a clock
+
+        rival = _rival_auctioneer(session, swarm, RIVAL_PROBE_SECONDS)
+        if rival:
+            log_event(logger, "error", "rival_auctioneer", swarm=swarm, why=rival)
+            return NodeReport(exit_code=EXIT_FENCED, reason="fenced", stats=driver.stats.as_dict())
 
         def on_robot_token(sample: zenoh.Sample) -> None:
             key = str(sample.key_expr)
@@ -833,10 +933,32 @@ def run_auctioneer_node(
             event: LocalEvent = PeerJoined(robot=robot) if joined else PeerLost(robot=robot)
             driver.on_local(event, key)
 
+        def clock_frame() -> bytes:
+            term, incarnation = life.value
+            return bytes(clock_latch.value.to_bytes(swarm, term, incarnation))
+
         def on_clock_query(query: zenoh.Query) -> None:
             with query:
-                if clock_latch.is_set():
-                    query.reply(keys.clock_key(swarm), clock_latch.value.to_bytes(swarm))
+                if clock_latch.is_set() and life.is_set():
+                    query.reply(keys.clock_key(swarm), clock_frame())
+
+        def on_clock_put(sample: zenoh.Sample) -> None:
+            # Another auctioneer's clock: the lower life stands down (robots follow the higher).
+            if not life.is_set():
+                return
+            try:
+                other = decode_clock(sample.payload.to_bytes(), swarm)
+            except ValueError:
+                return
+            verdict = _rank_against(life.value, other)
+            if verdict == "outranked":
+                log_event(logger, "error", "fenced", mine=list(life.value), other=[other.term, other.life])
+                interrupted.set("fenced")
+                driver.stop()
+            elif verdict == "outranks":  # make sure the other one hears us
+                session.put(
+                    keys.clock_key(swarm), clock_frame(), congestion_control=zenoh.CongestionControl.BLOCK
+                )
 
         def stop() -> None:
             interrupted.set("signal")
@@ -845,6 +967,7 @@ def run_auctioneer_node(
         for key in keys.auctioneer_subscriptions(swarm):
             stack.enter_context(session.declare_subscriber(key, driver.on_sample))
         stack.enter_context(session.declare_queryable(keys.clock_key(swarm), on_clock_query))
+        stack.enter_context(session.declare_subscriber(keys.clock_key(swarm), on_clock_put))
         stack.enter_context(
             session.liveliness().declare_subscriber(keys.alive_pattern(swarm), on_robot_token, history=True)
         )
@@ -879,27 +1002,102 @@ def run_auctioneer_node(
             )
         if not all_here:
             log_event(logger, "warning", "robots_missing", robots=missing(), waited=wait_robots)
-        clock = MarketClock(epoch=time.time(), time_scale=time_scale)
+        begun = None if ledger is None else ledger.life()
+        if ledger is not None and begun is not None and begun.epoch is not None:
+            clock, term, incarnation = _resume_from(ledger, begun, machine, driver, gate, alive_robots, lock)
+            log_event(logger, "info", "resumed", term=term, records=begun.records, ledger=str(ledger.path))
+        else:
+            clock = MarketClock(epoch=time.time(), time_scale=time_scale)
+            incarnation = stamp_incarnation(machine, gate, clock)
+            term = 1
+            if ledger is not None:
+                term = ledger.begin_run(
+                    epoch=clock.epoch, time_scale=time_scale, msg_prefix=machine.msg_prefix
+                )
+        if ledger is not None:
+            driver.journal = ledger
+            machine.journal = True
         clock_latch.set(clock)
-        session.put(
-            keys.clock_key(swarm),
-            clock.to_bytes(swarm),
-            congestion_control=zenoh.CongestionControl.BLOCK,
-        )
-        log_event(logger, "info", "clock", epoch=clock.epoch, time_scale=time_scale)
+        life.set((term, incarnation))
+        session.put(keys.clock_key(swarm), clock_frame(), congestion_control=zenoh.CongestionControl.BLOCK)
+        log_event(logger, "info", "clock", epoch=clock.epoch, time_scale=clock.time_scale, term=term)
         on_clock(clock)
-        stamp_incarnation(machine, gate, clock)
         _run_worker_in_thread(driver, clock, alive)
+        if ledger is not None:
+            ledger.commit()
         if driver.failure is not None:
             reason, code = "worker_crashed", 1
+        elif interrupted.value == "fenced":
+            reason, code = "fenced", EXIT_FENCED
         elif finished():
             reason, code = "finished", 0
+            # the market is over: robots may leave (its token going alone may be a crash)
+            session.put(
+                keys.market_closed_key(swarm), clock_frame(), congestion_control=zenoh.CongestionControl.BLOCK
+            )
         else:
             reason, code = interrupted.value or ("parent_gone" if not alive() else "stopped"), 1
         with lock:
             down.set()
             log_event(logger, "info", "auctioneer_down", reason=reason, **summary_fields(driver))
         return NodeReport(exit_code=code, reason=reason, stats=driver.stats.as_dict())
+
+
+def _resume_from(
+    ledger: Ledger,
+    begun: LedgerLife,
+    machine: Auctioneer,
+    driver: LiveDriver,
+    gate: Gate | None,
+    alive_robots: set[str],
+    lock: threading.Lock,
+) -> tuple[MarketClock, int, int]:
+    """Set ``driver`` up to resume the run ``ledger`` holds: the same clock and message ids, one
+    term more.  Returns the clock, the new term and the (first life's) incarnation."""
+    assert begun.epoch is not None and begun.time_scale is not None and begun.msg_prefix is not None
+    clock = MarketClock(epoch=begun.epoch, time_scale=begun.time_scale)
+    machine.msg_prefix = begun.msg_prefix  # ids continue the first life's
+    if gate is not None:
+        gate.require_fresh(clock.epoch)
+    term = ledger.next_life()
+    records = ledger.records()
+
+    def resume(now: float) -> list[Action]:
+        with lock:
+            up = tuple(sorted(alive_robots))
+        return [*machine.replay(records), *machine.handle(Resumed(term=term, alive=up), now)]
+
+    driver.starter = resume
+    return clock, term, _incarnation_of(begun.msg_prefix)
+
+
+def _incarnation_of(prefix: str) -> int:
+    """The incarnation (Unix ms) in a message-id prefix ``i<incarnation>.m`` (0 for ``m``)."""
+    head = prefix.removeprefix("i").removesuffix(".m")
+    return int(head) if head.isdigit() and prefix.startswith("i") else 0
+
+
+def _rank_against(mine: tuple[int, int], other: ClockAnnouncement) -> str:
+    """``outranked`` when the auctioneer life ``other`` announced outranks ours (a higher term, or
+    the same term and an older incarnation: see :mod:`protocol.authority`), ``outranks`` when ours
+    does, ``same`` for our own clock."""
+    theirs = (other.term, other.life)
+    if theirs == mine:
+        return "same"
+    return "outranked" if (theirs[0], -theirs[1]) > (mine[0], -mine[1]) else "outranks"
+
+
+def _rival_auctioneer(session: zenoh.Session, swarm: str, wait: float) -> str:
+    """What tells of another live auctioneer on ``swarm`` (its liveliness token still up after
+    ``wait`` seconds), or "" when there is none."""
+    deadline = time.monotonic() + wait
+    while True:
+        replies = list(session.liveliness().get(keys.auctioneer_alive_key(swarm), timeout=0.5))
+        if not any(reply.ok is not None for reply in replies):
+            return ""
+        if time.monotonic() >= deadline:
+            return f"another auctioneer holds {keys.auctioneer_alive_key(swarm)}: one auctioneer per swarm"
+        time.sleep(0.2)
 
 
 def summary_fields(driver: LiveDriver) -> dict[str, Any]:

@@ -14,11 +14,15 @@ What :func:`run_swarm` does, in order:
    all zenoh clients of the hub, in their own process group, each told our pid so it exits if we
    vanish (``kill -9`` of the launcher included);
 5. kills robots with ``kill -9`` as scheduled (``[[robots]] fail_at`` in the scenario, or
-   ``--kill ROBOT@T``), like the simulator's simulated deaths;
-6. waits for the auctioneer to finish (every task done, failed or cancelled) and reads the
+   ``--kill ROBOT@T``), like the simulator's simulated deaths, and the auctioneer
+   (``--kill auctioneer@T``);
+6. gives the auctioneer a ledger in its private folder (``--state``), and restarts it from that
+   ledger when it dies before the market is over (it resumes the same run; at most
+   :data:`AUCTIONEER_RESTARTS` times), saying so in the progress output;
+7. waits for the auctioneer to finish (every task done, failed or cancelled) and reads the
    results JSON it wrote, adds a ``live`` section (kills, losses, re-awards, message counts,
    announce-to-award latencies) and returns it;
-7. always, also on Ctrl-C or an error: SIGTERM to every child still running, SIGKILL after a
+8. always, also on Ctrl-C or an error: SIGTERM to every child still running, SIGKILL after a
    grace period, sessions closed, nothing left behind.
 
 Processes are started with ``subprocess`` (fork + exec), never a bare fork: a process that ever
@@ -54,6 +58,11 @@ if TYPE_CHECKING:
 GRACE_SECONDS = 3.0
 """How long a child has to exit after SIGTERM before it gets SIGKILL."""
 ROBOT_HOST = "robot-host"
+AUCTIONEER = "auctioneer"
+AUCTIONEER_RESTARTS = 3
+"""How many times a dead auctioneer is restarted from its ledger before the run is given up."""
+EXIT_FENCED = 4
+"""An auctioneer's exit code when it refused or stood down for another (runtime.live)."""
 ANY_ROBOT = "*"
 """In a kill spec: whichever robot is mid-task first (``--kill '*@start'``)."""
 ROBOT_PROCESSES = ("zygote", "spawn")
@@ -205,8 +214,8 @@ class Supervisor:
             partial.write_text(json.dumps(pids, indent=1) + "\n", encoding="utf-8")
             os.replace(partial, self.log_dir / "pids.json")
 
-    def start(self, name: str, argv: list[str]) -> Child:
-        log_path = self.log_dir / f"{name}.log"
+    def start(self, name: str, argv: list[str], log_name: str | None = None) -> Child:
+        log_path = self.log_dir / f"{log_name or name}.log"
         child = Child(name, argv, log_path)
         with open(log_path, "wb") as log:
             # start_new_session: the terminal's Ctrl-C reaches only us; we stop the children in
@@ -365,8 +374,11 @@ class SwarmWatch:
     auctioneer_alive: bool = False
     children: dict[str, Child] = field(default_factory=dict)
     """The processes of the run, by name (robot ids, ``auctioneer``, ``hub``...)."""
+    auctioneer_restarts: list[dict[str, Any]] = field(default_factory=list)
+    """One entry per restart of a dead auctioneer: the market time, its exit code, the new pid."""
     market_closed: float | None = None
-    """Unix time the auctioneer's token went away (the market is over, or it died)."""
+    """Unix time the auctioneer's token went away (the market is over, or it died and has not
+    come back yet)."""
     _inbox: queue.SimpleQueue[tuple[str, float, str, Any]] = field(default_factory=queue.SimpleQueue)
 
     # called on zenoh's threads (through runtime.callbacks): enqueue only
@@ -394,8 +406,9 @@ class SwarmWatch:
 
         if key == keys.auctioneer_alive_key(self.swarm):
             self.auctioneer_alive = up
-            if not up and self.market_closed is None:
-                self.market_closed = wall
+            # gone: the market is over, or it died (then it comes back, restarted from its
+            # ledger); robots that leave meanwhile are the auctioneer's to count as lost
+            self.market_closed = None if up else wall
             return
         try:
             robot = keys.robot_from_alive_key(self.swarm, key)
@@ -415,6 +428,8 @@ class SwarmWatch:
         from protocol.codec import ProtocolError, decode
         from protocol.messages import Award, CallForBids, CancelTask, TaskProgress
 
+        if key == keys.market_closed_key(self.swarm):
+            return  # the auctioneer's last word: its token goes next
         if key == keys.clock_key(self.swarm):
             with contextlib.suppress(ValueError):
                 clock = MarketClock.from_bytes(data, self.swarm)
@@ -630,7 +645,9 @@ def run_swarm(
         if robot.fail_at is not None:
             kills.append(Kill(robot.id, robot.fail_at))
     for kill in kills:
-        if kill.robot not in known and kill.robot != ANY_ROBOT:
+        if kill.robot == AUCTIONEER and kill.at is None:
+            raise SwarmError("--kill auctioneer@start: give the auctioneer a time (auctioneer@SECONDS)")
+        if kill.robot not in known and kill.robot not in (ANY_ROBOT, AUCTIONEER):
             raise SwarmError(
                 f"--kill {kill.robot!r}: no such robot; robots are {', '.join(scenario.robot_ids)}"
             )
@@ -641,6 +658,9 @@ def run_swarm(
     scenario_file = run_dir / "scenario.toml"
     scenario_file.write_text(scenario.to_toml(), encoding="utf-8")
     results_file = run_dir / "results.json"
+    auctioneer_dir = run_dir / AUCTIONEER  # its private folder: the ledger it resumes from
+    auctioneer_dir.mkdir(mode=0o700)
+    ledger_file = auctioneer_dir / "ledger.sqlite"
     key_dir = None if options.insecure else _run_keys(options, run_dir, swarm, scenario)
     if key_dir is not None:
         hub_endpoints = [_key_set_hub(key_dir)]
@@ -712,6 +732,8 @@ def run_swarm(
                     str(results_file),
                     "--wait-robots",
                     repr(options.wait_robots),
+                    "--state",
+                    str(ledger_file),
                 ),
             )
             on_event(
@@ -830,9 +852,11 @@ def _supervise(
     on_event: Callable[[str], None],
     fetch_clock: Callable[[], None] = lambda: None,
 ) -> None:
-    """Watch until the auctioneer exits; perform kills; raise on trouble."""
+    """Watch until the auctioneer exits for good (restarting it from its ledger when it dies
+    before the market is over); perform kills; raise on trouble."""
     deadline = time.monotonic() + timeout
-    auctioneer = supervisor.children["auctioneer"]
+    auctioneer = supervisor.children[AUCTIONEER]
+    restarts = 0
     hub = supervisor.children["hub"]
     pending = list(kills)
     reported_lost: set[str] = set()
@@ -888,7 +912,23 @@ def _supervise(
         if interrupted.is_set():
             raise Interrupted("interrupted: stopping every process")
         if not auctioneer.running():
-            return
+            code = auctioneer.returncode()
+            if code in (0, EXIT_FENCED) or restarts >= AUCTIONEER_RESTARTS:
+                return
+            restarts += 1
+            when = f" at t={now:.2f} s" if now is not None else ""
+            old = auctioneer.pid
+            auctioneer = supervisor.start(
+                AUCTIONEER, auctioneer.argv, log_name=f"{AUCTIONEER}-{restarts + 1}"
+            )
+            watch.auctioneer_restarts.append(
+                {"market_time": None if now is None else round(now, 3), "exit": code, "pid": auctioneer.pid}
+            )
+            on_event(
+                f"auctioneer (pid {old}) died{when} (exit {code}): restarted from its ledger "
+                f"(pid {auctioneer.pid}, restart {restarts} of {AUCTIONEER_RESTARTS})"
+            )
+            continue
         if not hub.running():
             raise SwarmError(f"the hub died (exit {hub.returncode()}):\n{hub.log_tail()}")
         if time.monotonic() > deadline:
@@ -942,6 +982,7 @@ def _collect_results(
             "bytes_total": watch.bytes_seen,
             "announce_to_award_s": _percentiles(latencies),
             "exit_codes": {n: c.returncode() for n, c in supervisor.children.items()},
+            "auctioneer_restarts": list(watch.auctioneer_restarts),
             "robot_refusals": _robot_refusals(supervisor, scenario.robot_ids),
             "watch_refusals": dict(sorted(watch.gate.refusals.items())) if watch.gate is not None else {},
         }

@@ -170,7 +170,7 @@ def robot_market_messages(sender: str) -> list[Message]:
 def test_every_message_kind_has_one_side() -> None:
     union = typing.get_args(Message)[0]  # Annotated[Union[...], Field(discriminator=...)]
     kinds = {variant.model_fields["kind"].default for variant in typing.get_args(union)}
-    assert len(kinds) == 14
+    assert len(kinds) == 16
     assert kinds == AUCTIONEER_KINDS | ROBOT_KINDS
     assert not AUCTIONEER_KINDS & ROBOT_KINDS
 
@@ -283,3 +283,41 @@ def test_an_observer_hears_everyone_and_one_message_on_two_keys() -> None:
     assert isinstance(verdict(gate, keys.auctioneer_inbox_key(SWARM, "r1"), reply_to_auctioneer), RobotState)
     assert isinstance(verdict(gate, keys.robot_broadcast_key(SWARM, "r1"), reply_to_auctioneer), RobotState)
     assert reason(verdict(gate, keys.robot_broadcast_key(SWARM, "r1"), reply_to_auctioneer)) == "replayed"
+
+
+def _from_life(term: int, incarnation: int, seq: int) -> CancelTask:
+    return CancelTask(
+        swarm=SWARM, sender=AUCTIONEER_ID, msg_id=message_id(incarnation, seq), term=term, task_id="v1"
+    )
+
+
+def _admit(gate: Gate, message: CancelTask) -> Message | Refusal | None:
+    return verdict(gate, key_of(message, "r2"), message)
+
+
+def test_a_robot_follows_a_restarted_auctioneer_and_refuses_its_earlier_life(r2: Gate) -> None:
+    first = _from_life(term=1, incarnation=1000, seq=1)
+    assert _admit(r2, first) == first
+    resumed = _from_life(term=2, incarnation=1000, seq=7)  # the same ids, one term more
+    assert _admit(r2, resumed) == resumed
+    assert reason(_admit(r2, _from_life(term=1, incarnation=1000, seq=8))) == "fenced"
+    assert r2.leader == (2, 1000)
+
+
+def test_at_one_term_the_incumbent_wins_over_a_rival_that_started_later(r2: Gate) -> None:
+    incumbent = _from_life(term=1, incarnation=1000, seq=1)
+    rival = _from_life(term=1, incarnation=2000, seq=1)
+    assert _admit(r2, incumbent) == incumbent
+    assert reason(_admit(r2, rival)) == "fenced"
+    assert _admit(r2, _from_life(term=1, incarnation=1000, seq=2)) is not None
+    late = Gate(SWARM, "r2", roster=ROSTER)  # heard the rival first: turns to the incumbent
+    assert _admit(late, _from_life(term=1, incarnation=2000, seq=2)) is not None
+    assert not isinstance(_admit(late, _from_life(term=1, incarnation=1000, seq=3)), Refusal)
+    assert reason(_admit(late, _from_life(term=1, incarnation=2000, seq=3))) == "fenced"
+    assert late.leader == r2.leader == (1, 1000)
+
+
+def test_robots_frames_are_not_fenced(auctioneer: Gate) -> None:
+    message = state("r1")
+    assert verdict(auctioneer, key_of(message, AUCTIONEER_ID), message) == message
+    assert auctioneer.leader is None

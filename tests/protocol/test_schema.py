@@ -67,8 +67,11 @@ def codec_accepts(obj: Any) -> bool:
 def simulated_frames() -> list[dict[str, Any]]:
     """Every frame delivered in the bundled scenarios' simulated runs."""
     frames = []
-    for path in sorted(BUNDLED.glob("*.toml")):
-        for line in simulate(load_scenario(path)).log:
+    runs = [simulate(load_scenario(path)) for path in sorted(BUNDLED.glob("*.toml"))]
+    # and one whose auctioneer dies and resumes from its journal (the resync exchange)
+    runs.append(simulate(load_scenario(BUNDLED / "small.toml"), auctioneer_crash=(1.0, 2.0)))
+    for run in runs:
+        for line in run.log:
             entry = json.loads(line)
             if entry["type"] == "msg":
                 frames.append(entry["msg"])

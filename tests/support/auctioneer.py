@@ -14,7 +14,7 @@ from typing import Any
 from auctioneer.auctioneer import Auctioneer
 from auctioneer.config import MarketConfig
 from launch_scripts.drive.kernel import TimerHeap, perform
-from protocol.actions import Action, Event, Log, Send, TimerFired
+from protocol.actions import Action, Event, Log, Resumed, Send, TimerFired
 from protocol.codec import decode, encode
 from protocol.messages import (
     AUCTIONEER_ID,
@@ -55,6 +55,7 @@ class Market:
         tasks: Sequence[Task],
         robots: Sequence[str] = ("r1", "r2"),
         cancellations: dict[str, float] | None = None,
+        journal: bool = False,
         **market: Any,
     ) -> None:
         # The one-award-per-round, re-price-everything market these tests pin down; the standing
@@ -62,10 +63,14 @@ class Market:
         engine = {"standing_bids": False, "multi_award": False, "trading": False}
         config = MarketConfig(**{**engine, **market})
         self.auctioneer = Auctioneer(SWARM, tasks, config, robots, cancellations)
+        self.auctioneer.journal = journal
         self.now = 0.0
         self.timer_heap = TimerHeap()
         self.history: list[Action] = []
+        self.records: list[tuple[str, bool]] = []
+        """What a journaling auctioneer persisted: (record, durable)."""
         self._ids = 0
+        self.tasks, self.robots, self.config, self.cancellations = tasks, robots, config, cancellations
         self.started = self._record(self.auctioneer.start(0.0))
 
     # ----------------------------------------------------------------- plumbing
@@ -82,8 +87,30 @@ class Market:
     def log_action(self, owner: str, action: Log) -> None:
         pass  # in ``history`` with every other action
 
+    def append(self, record: str, *, durable: bool) -> None:
+        self.records.append((record, durable))  # the kernel's ``Journal``
+
+    def after_crash(self) -> list[str]:
+        """The records a ``kill -9`` now would leave: up to the last durable one."""
+        last = max((i for i, (_, durable) in enumerate(self.records) if durable), default=-1)
+        return [record for record, _ in self.records[: last + 1]]
+
+    def restart(
+        self, term: int = 2, alive: Sequence[str] | None = None, at: float | None = None
+    ) -> list[Action]:
+        """Kill the auctioneer now and resume a new one from what its journal kept."""
+        records = self.after_crash()
+        self.records = [(r, True) for r in records]
+        fresh = Auctioneer(SWARM, self.tasks, self.config, self.robots, self.cancellations)
+        fresh.journal = True
+        self.auctioneer = fresh
+        self.timer_heap = TimerHeap()
+        self._record(fresh.replay(records))
+        alive = tuple(self.robots if alive is None else alive)
+        return self.event(Resumed(term=term, alive=alive), at)
+
     def _record(self, actions: list[Action]) -> list[Action]:
-        perform(AUCTIONEER_ID, actions, self.now, self.timer_heap, self)
+        perform(AUCTIONEER_ID, actions, self.now, self.timer_heap, self, self)
         self.history.extend(actions)
         return actions
 

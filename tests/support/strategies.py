@@ -17,14 +17,17 @@ from protocol.messages import (
     BidsDone,
     CallForBids,
     CancelTask,
+    Holding,
     Message,
     PlanSummary,
     PushTask,
     Release,
     ReleaseAck,
     RendezvousTask,
+    Resync,
     RobotState,
     SwapPrice,
+    SyncReport,
     TaskProgress,
     TeamInvite,
     TeamReply,
@@ -186,6 +189,21 @@ def messages(
         "release_ack": st.builds(
             ReleaseAck, **env, trade_id=aid, task_id=tid, accepted=st.booleans(), reason=REASON
         ),
+        "resync": st.builds(Resync, **env, term=st.integers(1, 1000)),
+        "sync_report": st.builds(
+            SyncReport,
+            **env,
+            resync_term=st.integers(1, 1000),
+            held=st.lists(
+                st.builds(
+                    Holding,
+                    task_id=tid,
+                    auction_id=aid,
+                    status=st.sampled_from(["committed", "started", "done"]),
+                ),
+                max_size=3,
+            ).map(tuple),
+        ),
     }
     chosen = list(by_kind) if kinds is None else list(kinds)
     return st.one_of(*(by_kind[k] for k in chosen))
@@ -266,4 +284,14 @@ EXAMPLES: dict[str, Message] = {
     ),
     "release": Release(**_ENV, sender="auctioneer", trade_id="t1", task_id="v1", buyer="r2"),
     "release_ack": ReleaseAck(**_ENV, sender="r1", trade_id="t1", task_id="v1", accepted=True),
+    "resync": Resync(**_ENV, sender="auctioneer", term=2),
+    "sync_report": SyncReport(
+        **_ENV,
+        sender="r1",
+        resync_term=2,
+        held=(
+            Holding(task_id="v1", auction_id="a3", status="started"),
+            Holding(task_id="b1", auction_id="t1", status="done"),
+        ),
+    ),
 }
