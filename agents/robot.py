@@ -861,6 +861,7 @@ class RobotAgent:
         self._reports.append(msg)
         if status == "done":
             self._finished[leg.task_id] = msg.auction_id
+            out.log("info", "task_done", task=leg.task_id, auction=msg.auction_id, time=now)
 
     def _sync_timers(self, out: _Outbox) -> None:
         wanted: dict[str, float] = {}

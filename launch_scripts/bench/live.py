@@ -25,6 +25,12 @@ as soon as it is mid-task (started, not done), and prints one table row:
   sequential clearing that may take several rounds: one award per round);
 - start-up: wall seconds from launch to the market clock.
 
+``--auctioneer-restart`` runs each robot count twice more in a row, with no robot killed: a
+clean run, and one whose auctioneer is killed with ``kill -9`` at ``--restart-at`` market seconds
+(``meetmarket run`` restarts it from its ledger), and prints the restart's cost: from the kill
+to the new auctioneer process, from that restart to the first award of the resumed run (seen at
+the hub), and the throughput (tasks allocated per second) of the restarted run over the clean.
+
 Every run has credentials (``meetmarket run``'s default: mTLS to the hub, its access control,
 the application's checks).  ``--compare-insecure`` runs each robot count twice in a row, with
 and without credentials (``--insecure``: plain unix socket, no access control; the application's
@@ -157,6 +163,11 @@ class Row:
     done: int
     late_bids: int
     security: str = "mTLS+ACL"
+    kill_to_restart_ms: float | None = None
+    """From the auctioneer's ``kill -9`` to the launcher starting it again on its ledger."""
+    restart_to_award_ms: float | None = None
+    """From that restart to the first award of the resumed run seen at the hub."""
+    kind: str = "robot kills"
 
 
 def run_one(
@@ -168,8 +179,12 @@ def run_one(
     keep_logs: Path | None = None,
     processes: str = "zygote",
     insecure: bool = False,
+    kind: str = "robot kills",
+    restart_at: float = 20.0,
 ) -> Row:
-    from launch_scripts.swarm.launcher import Kill, SwarmOptions, percentile, run_swarm
+    """One run; ``kind``: ``robot kills`` (one robot killed, one hung), ``clean`` (nothing
+    killed) or ``auctioneer restart`` (the auctioneer killed at ``restart_at`` market s)."""
+    from launch_scripts.swarm.launcher import AUCTIONEER, Kill, SwarmOptions, percentile, run_swarm
 
     with tempfile.TemporaryDirectory(prefix="mmb-") as tmp:
         folder = Path(tmp)
@@ -193,8 +208,12 @@ def run_one(
             scenario_path=path,
             time_scale=time_scale,
             # the first robot mid-task is killed, the next one hung (SIGSTOP: only its lease
-            # gives it away)
-            kills=(Kill("*", None), Kill("*", None, hang=True)),
+            # gives it away); or the auctioneer, or nothing
+            kills={
+                "robot kills": (Kill("*", None), Kill("*", None, hang=True)),
+                "clean": (),
+                "auctioneer restart": (Kill(AUCTIONEER, restart_at),),
+            }[kind],
             wait_robots=300.0,
             robot_processes=processes,
             timeout=900.0,
@@ -240,6 +259,12 @@ def run_one(
         rss = [memory.rss[p] for p in alive_pids]
         results = outcome.results
         statuses = [t["status"] for t in results["tasks"]]
+        kill_to_restart = restart_to_award = None
+        if watch.auctioneer_restarts:
+            restart = watch.auctioneer_restarts[0]
+            kill_to_restart = _delay_ms(restart.get("killed_at"), restart["wall"])
+            after = [a.wall for a in awards if a.wall > restart["wall"]]
+            restart_to_award = _delay_ms(restart["wall"], min(after)) if after else None
         return Row(
             processes=processes,
             robots=robots,
@@ -267,6 +292,9 @@ def run_one(
             done=statuses.count("done"),
             late_bids=sum(n for r, n in results.get("refusals", {}).items() if "late" in r),
             security="insecure" if insecure else "mTLS+ACL",
+            kill_to_restart_ms=kill_to_restart,
+            restart_to_award_ms=restart_to_award,
+            kind=kind,
         )
 
 
@@ -392,27 +420,79 @@ def main(argv: list[str] | None = None) -> int:
         help="keep every process's log under DIR/n<robots>/",
     )
     parser.add_argument(
+        "--auctioneer-restart",
+        action="store_true",
+        help="run every robot count also clean and with the auctioneer killed and restarted, and "
+        "print the restart's cost",
+    )
+    parser.add_argument(
+        "--restart-at", type=float, default=20.0, metavar="T", help="market s of the auctioneer's kill"
+    )
+    parser.add_argument(
         "--compare-insecure",
         action="store_true",
         help="run every robot count also without credentials, right after, and print the ratio",
     )
     args = parser.parse_args(argv)
     rows = []
-    runs = [(n, "zygote", False) for n in args.robots]
+    kills = "robot kills"
+    runs = [(n, "zygote", False, kills) for n in args.robots]
     if args.compare_insecure:
-        runs = [(n, "zygote", insecure) for n in args.robots for insecure in (True, False)]
-    runs += [(n, "spawn", False) for n in args.baseline_spawn]
-    for n, processes, insecure in runs:
+        runs = [(n, "zygote", insecure, kills) for n in args.robots for insecure in (True, False)]
+    if args.auctioneer_restart:
+        runs += [(n, "zygote", False, kind) for n in args.robots for kind in ("clean", "auctioneer restart")]
+    runs += [(n, "spawn", False, kills) for n in args.baseline_spawn]
+    for n, processes, insecure, kind in runs:
         tasks = max(1, round(n * args.tasks_per_robot))
         how = "without credentials" if insecure else "with credentials"
-        print(f"running {n} robots ({processes}, {how}), {tasks} tasks ...", file=sys.stderr, flush=True)
-        rows.append(
-            run_one(n, tasks, args.window, args.time_scale, args.seed, args.keep_logs, processes, insecure)
+        print(
+            f"running {n} robots ({processes}, {how}, {kind}), {tasks} tasks ...", file=sys.stderr, flush=True
         )
-        print_table(rows)
+        rows.append(
+            run_one(
+                n,
+                tasks,
+                args.window,
+                args.time_scale,
+                args.seed,
+                args.keep_logs,
+                processes,
+                insecure,
+                kind=kind,
+                restart_at=args.restart_at,
+            )
+        )
+        print_table([r for r in rows if r.kind == "robot kills"] or rows)
     if args.compare_insecure:
         print_auth_cost(rows)
+    if args.auctioneer_restart:
+        print_restart_cost(rows)
     return 0
+
+
+def print_restart_cost(rows: list[Row]) -> None:
+    """The auctioneer's restart against a clean run of the same market, per robot count."""
+    print()
+    print(
+        "| robots | clean tasks/s | restarted tasks/s | throughput ratio | kill->restart ms "
+        "| restart->first new award ms | clean wall s | restarted wall s | done |"
+    )
+    print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
+    for n in sorted({r.robots for r in rows}):
+        clean = next((r for r in rows if r.robots == n and r.kind == "clean"), None)
+        restarted = next((r for r in rows if r.robots == n and r.kind == "auctioneer restart"), None)
+        if clean is None or restarted is None:
+            continue
+        ratio = None
+        if clean.tasks_per_s and restarted.tasks_per_s is not None:
+            ratio = restarted.tasks_per_s / clean.tasks_per_s
+        print(
+            f"| {n} | {_fmt(clean.tasks_per_s, 2)} | {_fmt(restarted.tasks_per_s, 2)} | {_fmt(ratio, 3)} "
+            f"| {_fmt(restarted.kill_to_restart_ms)} | {_fmt(restarted.restart_to_award_ms)} "
+            f"| {_fmt(clean.wall_s, 1)} | {_fmt(restarted.wall_s, 1)} "
+            f"| {restarted.done}/{restarted.tasks} |"
+        )
+    sys.stdout.flush()
 
 
 def print_auth_cost(rows: list[Row]) -> None:

@@ -917,12 +917,18 @@ def _supervise(
                 return
             restarts += 1
             when = f" at t={now:.2f} s" if now is not None else ""
-            old = auctioneer.pid
+            old, old_killed = auctioneer.pid, auctioneer.killed_at
             auctioneer = supervisor.start(
                 AUCTIONEER, auctioneer.argv, log_name=f"{AUCTIONEER}-{restarts + 1}"
             )
             watch.auctioneer_restarts.append(
-                {"market_time": None if now is None else round(now, 3), "exit": code, "pid": auctioneer.pid}
+                {
+                    "market_time": None if now is None else round(now, 3),
+                    "exit": code,
+                    "pid": auctioneer.pid,
+                    "wall": round(time.time(), 4),
+                    "killed_at": old_killed,
+                }
             )
             on_event(
                 f"auctioneer (pid {old}) died{when} (exit {code}): restarted from its ledger "

@@ -10,6 +10,8 @@ Installed with the package (the ``pytest11`` entry point), so any test suite can
   ``log_lines()``, ``refusals()``, ``wait()``).  ``options`` are its command-line flags
   (``time_scale=1`` -> ``--time-scale 1``); by default it logs at debug level and writes its
   results to a private file.
+- ``start_agent(robot_id, scenario, **options)``: a real robot, ``meetmarket agent --insecure``
+  connected to the hub, as a :class:`~launch_scripts.testing.processes.Proc`.
 - ``robot_client(robot_id, scenario, alive=True)``: a raw
   :class:`~launch_scripts.testing.raw_client.RobotClient` on the hub (``send(message)``,
   ``expect(kind, timeout=...)``, ``frames``).
@@ -108,6 +110,19 @@ def start_auctioneer(
         argv = meetmarket_argv("auctioneer", "--scenario", str(scenario_arg), *options_argv(flags))
         swarm = _swarm_of(scenario_arg, flags)
         return AuctioneerHandle(meetmarket_procs(name, argv), Path(flags["out"]), swarm)
+
+    return start
+
+
+@pytest.fixture
+def start_agent(hub: str, meetmarket_dir: Path, meetmarket_procs: StartProc) -> Callable[..., Proc]:
+    def start(robot_id: str, scenario: Scenario, **options: Any) -> Proc:
+        scenario_arg = scenario_argument(scenario, meetmarket_dir)
+        flags = {"mode": "client", "connect": hub, "insecure": True, **options}
+        argv = meetmarket_argv(
+            "agent", "--id", robot_id, "--scenario", str(scenario_arg), *options_argv(flags)
+        )
+        return meetmarket_procs(robot_id, argv)
 
     return start
 

@@ -95,6 +95,12 @@ class Proc:
                     out.append(item)
         return out
 
+    def kill(self) -> None:
+        """``kill -9`` it (no chance to clean up: what a crash leaves is what a restart finds)."""
+        with contextlib.suppress(ProcessLookupError):
+            os.kill(self.process.pid, signal.SIGKILL)
+        self.process.wait(timeout=10)
+
     def wait(self, timeout: float) -> int:
         """Its exit code, waiting at most ``timeout`` seconds (else ``subprocess.TimeoutExpired``)."""
         return self.process.wait(timeout=timeout)

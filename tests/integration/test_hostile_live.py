@@ -159,6 +159,11 @@ def robot_received(path: Path) -> dict[str, int]:
     return dict(down[-1]["stats"]["received"])
 
 
+FORGED_TERM = 1 << 20
+"""The fencing term on forged auctioneer frames: an attacker who knows the rule (robots follow the
+highest term) claims a later one, so only authority (the hub's access control) can stop them."""
+
+
 class Forger:
     """Frames in anyone's name, with fresh message ids (so only authority can refuse them)."""
 
@@ -197,12 +202,20 @@ def attack(attacker: RawPeer, clock: MarketClock, replays: list[tuple[str, bytes
     fake = tuple(VisitTask(id=f"fake{i}", location=(9.0, 1.0)) for i in range(50))
     award_plan = PlanSummary(robots=("r2",), start_time=now + 1, finish_time=now + 9)
     forged = [
-        CancelTask(**f.env(AUCTIONEER_ID), task_id=task, reason="forged") for task in ("v1", "v2", "v3")
+        CancelTask(**f.env(AUCTIONEER_ID), term=FORGED_TERM, task_id=task, reason="forged")
+        for task in ("v1", "v2", "v3")
     ] + [
         Award(
-            **f.env(AUCTIONEER_ID), auction_id="a9", task_id="fake1", plan=award_plan, ack_deadline=now + 99
+            **f.env(AUCTIONEER_ID),
+            term=FORGED_TERM,
+            auction_id="a9",
+            task_id="fake1",
+            plan=award_plan,
+            ack_deadline=now + 99,
         ),
-        CallForBids(**f.env(AUCTIONEER_ID), auction_id="a9", round=9, tasks=fake, deadline=now + 1),
+        CallForBids(
+            **f.env(AUCTIONEER_ID), term=FORGED_TERM, auction_id="a9", round=9, tasks=fake, deadline=now + 1
+        ),
     ]
     for message in forged:
         put(keys.broadcast_key(SWARM), encode(message))
@@ -211,7 +224,9 @@ def attack(attacker: RawPeer, clock: MarketClock, replays: list[tuple[str, bytes
         mine = message.model_copy(update={"sender": "r1", "msg_id": f.env("r1")["msg_id"]})
         put(keys.robot_inbox_key(SWARM, "r2", "r1"), encode(mine))
     big = tuple(VisitTask(id=f"t{i}", location=(1.0, 1.0)) for i in range(11_000))
-    huge = CallForBids(**f.env(AUCTIONEER_ID), auction_id="a8", round=8, tasks=big, deadline=now + 1)
+    huge = CallForBids(
+        **f.env(AUCTIONEER_ID), term=FORGED_TERM, auction_id="a8", round=8, tasks=big, deadline=now + 1
+    )
     frame = encode(huge)
     assert 900_000 < len(frame) < 1 << 20
     for _ in range(3):
@@ -372,7 +387,8 @@ def test_control_without_the_hubs_access_control_the_same_attack_gets_through(
 ) -> None:
     """The check above can fail: with mTLS but the hub's access control removed, r1's forged
     frames in the auctioneer's name on the auctioneer's own keys are consistent with their keys,
-    so the application alone cannot refuse them, and r2 acts on forged cancels or awards."""
+    so the application alone cannot refuse them (the fencing term follows the highest term, and
+    a forger claims a high one), and r2 acts on forged cancels or awards."""
     scenario = meetmarket_dir / "hostile.toml"
     scenario.write_text(SCENARIO)
     key_dir = meetmarket_dir / "keys"
