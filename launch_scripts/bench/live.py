@@ -180,7 +180,7 @@ def run_one(
     processes: str = "zygote",
     insecure: bool = False,
     kind: str = "robot kills",
-    restart_at: float = 20.0,
+    restart_at: float = 3.0,
 ) -> Row:
     """One run; ``kind``: ``robot kills`` (one robot killed, one hung), ``clean`` (nothing
     killed) or ``auctioneer restart`` (the auctioneer killed at ``restart_at`` market s)."""
@@ -426,7 +426,12 @@ def main(argv: list[str] | None = None) -> int:
         "print the restart's cost",
     )
     parser.add_argument(
-        "--restart-at", type=float, default=20.0, metavar="T", help="market s of the auctioneer's kill"
+        "--restart-at", type=float, default=3.0, metavar="T", help="market s of the auctioneer's kill"
+    )
+    parser.add_argument(
+        "--restart-only",
+        action="store_true",
+        help="with --auctioneer-restart: only the clean and the restarted runs",
     )
     parser.add_argument(
         "--compare-insecure",
@@ -436,7 +441,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     rows = []
     kills = "robot kills"
-    runs = [(n, "zygote", False, kills) for n in args.robots]
+    runs = [] if args.restart_only else [(n, "zygote", False, kills) for n in args.robots]
     if args.compare_insecure:
         runs = [(n, "zygote", insecure, kills) for n in args.robots for insecure in (True, False)]
     if args.auctioneer_restart:
@@ -462,7 +467,8 @@ def main(argv: list[str] | None = None) -> int:
                 restart_at=args.restart_at,
             )
         )
-        print_table([r for r in rows if r.kind == "robot kills"] or rows)
+        if kind == kills:
+            print_table([r for r in rows if r.kind == kills])
     if args.compare_insecure:
         print_auth_cost(rows)
     if args.auctioneer_restart:
