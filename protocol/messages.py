@@ -24,10 +24,11 @@ from protocol.tasks.rendezvous import RendezvousTask as RendezvousTask
 from protocol.tasks.visit import VisitTask as VisitTask
 
 PROTOCOL_VERSION = 3
-"""2: standing bids (``CallForBids.repricing``, ``Award.bid_auction``, ``BidsDone``) and trading
-(``TradeCall``, ``TradeQuote``, ``Release``, ``ReleaseAck``).  3: the auctioneer survives a
-restart: a fencing ``term`` on every auctioneer message, the resync exchange (``Resync``,
-``SyncReport``) and ``TaskProgress.resent``.  Older peers are refused."""
+"""2: standing bids (``CallForBids.repricing``, ``Award.bid_auction``, ``BidsDone``), trading
+(``TradeCall``, ``TradeQuote``, ``Release``, ``ReleaseAck``) and receipted delivery
+(``Receipt``).  3: the auctioneer survives a restart: a fencing ``term`` on every auctioneer
+market message, the resync exchange (``Resync``, ``SyncReport``) and ``TaskProgress.resent``.
+Older peers are refused."""
 KNOWN_PROTOCOL_VERSIONS: frozenset[int] = frozenset({3})
 
 MAX_TERM = 1 << 31
@@ -314,6 +315,20 @@ class SyncReport(_Envelope):
     held: tuple[Holding, ...] = ()
 
 
+MAX_RECEIPT_IDS = 256
+"""Message ids one :class:`Receipt` confirms at most."""
+
+
+class Receipt(_Envelope):
+    """The sender got (and handed to its state machine, or had already) the frames ``msg_ids``
+    of the robot or auctioneer it is addressed to, which stops their re-sending.  Receipts are
+    never receipted: a lost one means the frame comes again, and gets another receipt.  Their
+    own ``msg_id`` is ``[i<incarnation>.]r<seq>``, a sequence of their own."""
+
+    kind: Literal["receipt"] = "receipt"
+    msg_ids: tuple[Identifier, ...] = Field(min_length=1, max_length=MAX_RECEIPT_IDS)
+
+
 Message = Annotated[
     RobotState
     | CallForBids
@@ -330,7 +345,8 @@ Message = Annotated[
     | Release
     | ReleaseAck
     | Resync
-    | SyncReport,
+    | SyncReport
+    | Receipt,
     Field(discriminator="kind"),
 ]
 MESSAGE_ADAPTER: TypeAdapter[
@@ -350,6 +366,7 @@ MESSAGE_ADAPTER: TypeAdapter[
     | ReleaseAck
     | Resync
     | SyncReport
+    | Receipt
 ] = TypeAdapter(Message)
 
 

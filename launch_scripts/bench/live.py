@@ -25,16 +25,26 @@ as soon as it is mid-task (started, not done), and prints one table row:
   sequential clearing that may take several rounds: one award per round);
 - start-up: wall seconds from launch to the market clock.
 
-``--auctioneer-restart`` runs each robot count twice more in a row, with no robot killed: a
-clean run, and one whose auctioneer is killed with ``kill -9`` at ``--restart-at`` market seconds
-(``meetmarket run`` restarts it from its ledger), and prints the restart's cost: from the kill
-to the new auctioneer process, from that restart to the first award of the resumed run (seen at
-the hub), and the throughput (tasks allocated per second) of the restarted run over the clean.
-
 Every run has credentials (``meetmarket run``'s default: mTLS to the hub, its access control,
 the application's checks).  ``--compare-insecure`` runs each robot count twice in a row, with
 and without credentials (``--insecure``: plain unix socket, no access control; the application's
 checks still run), and prints the cost of authentication as the ratio of the two.
+
+``--auctioneer-restart`` does for the auctioneer what ``--hub-restart`` (below) does for the hub: a clean
+run, and one whose auctioneer
+is killed with ``kill -9`` once a third of the tasks were awarded (``meetmarket run`` restarts it
+from its ledger, and it resumes the run); it prints from the kill to the new auctioneer process,
+from that restart to the first award of the resumed run (seen at the hub), and the throughput
+(tasks allocated per second), wall time and makespan of the restarted run over the clean one.
+
+``--hub-restart`` instead runs each robot count twice in a row, neither with robot kills, the
+tasks released one every two bid windows (so awards go on all run long): a clean run, and one
+whose hub gets ``kill -9`` once a third of the tasks are awarded (``meetmarket
+run`` restarts it on the same address with the same credentials; every client reconnects by
+itself).  It prints, from the hub's kill to its restart by the launcher and from the restart
+to the first award after it (the run resumed), and the restarted run's throughput (tasks
+awarded per second, first call to last award), wall time and makespan (market s to the last
+task done) over the clean run's.
 
 Goals: median latency <= window + 20 ms at 20 robots; 50 robot processes at <= 60 MB
 RSS each.  Nothing here asserts; it measures and prints.
@@ -47,6 +57,7 @@ import contextlib
 import json
 import math
 import random
+import signal
 import statistics
 import sys
 import tempfile
@@ -82,8 +93,11 @@ ack_timeout = 2.0
 """
 
 
-def bench_scenario(robots: int, tasks: int, window: float, seed: int, folder: Path) -> Path:
-    """A generated scenario file: ``robots`` robots, ``tasks`` visits at free seeded spots."""
+def bench_scenario(
+    robots: int, tasks: int, window: float, seed: int, folder: Path, release_every: float = 0.0
+) -> Path:
+    """A generated scenario file: ``robots`` robots, ``tasks`` visits at free seeded spots, the
+    ``i``-th released at ``i * release_every`` market seconds."""
     from launch_scripts.scenario.robot_count import scenario_with_robot_count
     from launch_scripts.scenario.schema import load_scenario, scenario_from_dict
 
@@ -100,6 +114,8 @@ def bench_scenario(robots: int, tasks: int, window: float, seed: int, folder: Pa
     text = scenario.to_toml()
     for i, (x, y) in enumerate(spots, 1):
         text += f'\n[[tasks]]\nid = "v{i}"\nkind = "visit"\nlocation = [{x}, {y}]\n'
+        if release_every > 0:
+            text += f"release_at = {round((i - 1) * release_every, 3)}\n"
     path = folder / f"bench-{robots}.toml"
     path.write_text(text)
     import tomllib
@@ -163,11 +179,17 @@ class Row:
     done: int
     late_bids: int
     security: str = "mTLS+ACL"
-    kill_to_restart_ms: float | None = None
+    makespan: float | None = None
+    """Market seconds to the last task done (the results' ``makespan``)."""
+    hub_killed: bool = False
+    hub_kill_to_restart_ms: float | None = None
+    """From the hub's ``kill -9`` to the launcher's restart of it."""
+    hub_restart_to_award_ms: float | None = None
+    """From the hub's restart to the first award seen after it: the run resumed."""
+    auctioneer_kill_to_restart_ms: float | None = None
     """From the auctioneer's ``kill -9`` to the launcher starting it again on its ledger."""
-    restart_to_award_ms: float | None = None
+    auctioneer_restart_to_award_ms: float | None = None
     """From that restart to the first award of the resumed run seen at the hub."""
-    kind: str = "robot kills"
 
 
 def run_one(
@@ -179,23 +201,41 @@ def run_one(
     keep_logs: Path | None = None,
     processes: str = "zygote",
     insecure: bool = False,
-    kind: str = "robot kills",
-    restart_at: float = 3.0,
+    kill_robots: bool = True,
+    kill_hub_after: float | None = None,
+    release_every: float = 0.0,
+    kill_auctioneer_after: float | None = None,
 ) -> Row:
-    """One run; ``kind``: ``robot kills`` (one robot killed, one hung), ``clean`` (nothing
-    killed) or ``auctioneer restart`` (the auctioneer killed at ``restart_at`` market s)."""
-    from launch_scripts.swarm.launcher import AUCTIONEER, Kill, SwarmOptions, percentile, run_swarm
+    """One run; ``kill_hub_after`` (a fraction of the tasks): ``kill -9`` the hub once that many
+    tasks were awarded, ``kill_auctioneer_after`` the same for the auctioneer; ``release_every``
+    (market s) spreads the tasks' releases."""
+    from launch_scripts.swarm.launcher import Kill, SwarmOptions, percentile, run_swarm
 
     with tempfile.TemporaryDirectory(prefix="mmb-") as tmp:
         folder = Path(tmp)
-        path = bench_scenario(robots, tasks, window, seed, folder)
+        path = bench_scenario(robots, tasks, window, seed, folder, release_every)
         memory = MemorySampler()
         started = time.time()
         clock_seen: list[float] = []
+        hub_kill: list[float] = []
+        hub_restart: list[float] = []
+        auctioneer_kill: list[float] = []
 
         def on_update(watch: Any, scenario: Any) -> None:
             if watch.clock is not None and not clock_seen:
                 clock_seen.append(time.time())
+            awarded = len({a.task_id for a in watch.awards})
+            if kill_hub_after is not None and not hub_kill and awarded >= kill_hub_after * tasks:
+                hub = watch.children["hub"]
+                hub_kill.append(time.time())
+                hub.signal(signal.SIGKILL)
+            if (
+                kill_auctioneer_after is not None
+                and not auctioneer_kill
+                and awarded >= kill_auctioneer_after * tasks
+            ):
+                auctioneer_kill.append(time.time())
+                watch.children["auctioneer"].signal(signal.SIGKILL)
             robot_pids = []
             for robot_id in scenario.robot_ids:
                 child = watch.children.get(robot_id)
@@ -208,22 +248,24 @@ def run_one(
             scenario_path=path,
             time_scale=time_scale,
             # the first robot mid-task is killed, the next one hung (SIGSTOP: only its lease
-            # gives it away); or the auctioneer, or nothing
-            kills={
-                "robot kills": (Kill("*", None), Kill("*", None, hang=True)),
-                "clean": (),
-                "auctioneer restart": (Kill(AUCTIONEER, restart_at),),
-            }[kind],
+            # gives it away)
+            kills=(Kill("*", None), Kill("*", None, hang=True)) if kill_robots else (),
             wait_robots=300.0,
             robot_processes=processes,
             timeout=900.0,
-            log_dir=(keep_logs / f"n{robots}{'-insecure' if insecure else ''}")
+            log_dir=(
+                keep_logs / f"n{robots}{'-insecure' if insecure else ''}{'-hub' if kill_hub_after else ''}"
+            )
             if keep_logs
             else folder / "logs",
             insecure=insecure,
         )
 
-        outcome = run_swarm(options, on_update=on_update)
+        def on_event(text: str) -> None:
+            if text.startswith("hub died") and not hub_restart:
+                hub_restart.append(time.time())
+
+        outcome = run_swarm(options, on_update=on_update, on_event=on_event)
         wall = time.time() - started
         watch = outcome.watch
         hub_latencies = sorted(watch.latencies())
@@ -259,12 +301,9 @@ def run_one(
         rss = [memory.rss[p] for p in alive_pids]
         results = outcome.results
         statuses = [t["status"] for t in results["tasks"]]
-        kill_to_restart = restart_to_award = None
-        if watch.auctioneer_restarts:
-            restart = watch.auctioneer_restarts[0]
-            kill_to_restart = _delay_ms(restart.get("killed_at"), restart["wall"])
-            after = [a.wall for a in awards if a.wall > restart["wall"]]
-            restart_to_award = _delay_ms(restart["wall"], min(after)) if after else None
+        after_restart = [a.wall for a in awards if hub_restart and a.wall > hub_restart[0]]
+        restarted = [float(r["wall"]) for r in watch.auctioneer_restarts]
+        after_resume = [a.wall for a in awards if restarted and a.wall > restarted[0]]
         return Row(
             processes=processes,
             robots=robots,
@@ -292,9 +331,18 @@ def run_one(
             done=statuses.count("done"),
             late_bids=sum(n for r, n in results.get("refusals", {}).items() if "late" in r),
             security="insecure" if insecure else "mTLS+ACL",
-            kill_to_restart_ms=kill_to_restart,
-            restart_to_award_ms=restart_to_award,
-            kind=kind,
+            makespan=results.get("makespan"),
+            hub_killed=bool(hub_kill),
+            hub_kill_to_restart_ms=_delay_ms(hub_kill[0], hub_restart[0])
+            if hub_kill and hub_restart
+            else None,
+            hub_restart_to_award_ms=_delay_ms(hub_restart[0], min(after_restart)) if after_restart else None,
+            auctioneer_kill_to_restart_ms=_delay_ms(auctioneer_kill[0], restarted[0])
+            if auctioneer_kill and restarted
+            else None,
+            auctioneer_restart_to_award_ms=_delay_ms(restarted[0], min(after_resume))
+            if after_resume
+            else None,
         )
 
 
@@ -420,18 +468,16 @@ def main(argv: list[str] | None = None) -> int:
         help="keep every process's log under DIR/n<robots>/",
     )
     parser.add_argument(
+        "--hub-restart",
+        action="store_true",
+        help="instead, run every robot count clean and with the hub killed and restarted mid-run "
+        "(no robot kills in either), and print the restart's cost as ratios",
+    )
+    parser.add_argument(
         "--auctioneer-restart",
         action="store_true",
-        help="run every robot count also clean and with the auctioneer killed and restarted, and "
-        "print the restart's cost",
-    )
-    parser.add_argument(
-        "--restart-at", type=float, default=3.0, metavar="T", help="market s of the auctioneer's kill"
-    )
-    parser.add_argument(
-        "--restart-only",
-        action="store_true",
-        help="with --auctioneer-restart: only the clean and the restarted runs",
+        help="instead, run every robot count clean and with the auctioneer killed and restarted "
+        "from its ledger mid-run (no robot kills in either), and print the restart's cost",
     )
     parser.add_argument(
         "--compare-insecure",
@@ -440,64 +486,106 @@ def main(argv: list[str] | None = None) -> int:
     )
     args = parser.parse_args(argv)
     rows = []
-    kills = "robot kills"
-    runs = [] if args.restart_only else [(n, "zygote", False, kills) for n in args.robots]
+    runs = [(n, "zygote", False) for n in args.robots]
     if args.compare_insecure:
-        runs = [(n, "zygote", insecure, kills) for n in args.robots for insecure in (True, False)]
-    if args.auctioneer_restart:
-        runs += [(n, "zygote", False, kind) for n in args.robots for kind in ("clean", "auctioneer restart")]
-    runs += [(n, "spawn", False, kills) for n in args.baseline_spawn]
-    for n, processes, insecure, kind in runs:
+        runs = [(n, "zygote", insecure) for n in args.robots for insecure in (True, False)]
+    runs += [(n, "spawn", False) for n in args.baseline_spawn]
+    if args.hub_restart or args.auctioneer_restart:
+        runs = []  # its own pair of runs per robot count instead
+    for n, processes, insecure in runs:
         tasks = max(1, round(n * args.tasks_per_robot))
         how = "without credentials" if insecure else "with credentials"
-        print(
-            f"running {n} robots ({processes}, {how}, {kind}), {tasks} tasks ...", file=sys.stderr, flush=True
-        )
+        print(f"running {n} robots ({processes}, {how}), {tasks} tasks ...", file=sys.stderr, flush=True)
         rows.append(
-            run_one(
-                n,
-                tasks,
-                args.window,
-                args.time_scale,
-                args.seed,
-                args.keep_logs,
-                processes,
-                insecure,
-                kind=kind,
-                restart_at=args.restart_at,
-            )
+            run_one(n, tasks, args.window, args.time_scale, args.seed, args.keep_logs, processes, insecure)
         )
-        if kind == kills:
-            print_table([r for r in rows if r.kind == kills])
+        print_table(rows)
     if args.compare_insecure:
         print_auth_cost(rows)
-    if args.auctioneer_restart:
-        print_restart_cost(rows)
+    for piece, wanted in (("hub", args.hub_restart), ("auctioneer", args.auctioneer_restart)):
+        if not wanted:
+            continue
+        pairs = []
+        for n in args.robots:
+            tasks = max(1, round(n * args.tasks_per_robot))
+            pair = []
+            for kill in (None, HUB_KILL_AFTER):
+                what = f"the {piece} killed and restarted" if kill else "a clean run"
+                print(f"running {n} robots, {tasks} tasks: {what} ...", file=sys.stderr, flush=True)
+                pair.append(
+                    run_one(
+                        n,
+                        tasks,
+                        args.window,
+                        args.time_scale,
+                        args.seed,
+                        args.keep_logs,
+                        kill_robots=False,
+                        kill_hub_after=kill if piece == "hub" else None,
+                        kill_auctioneer_after=kill if piece == "auctioneer" else None,
+                        # one task every two rounds: awards go on all run long, so there is
+                        # one to wait for after the restart
+                        release_every=2 * args.window * args.time_scale,
+                    )
+                )
+            pairs.append((pair[0], pair[1]))
+        print_restart(pairs, piece)
     return 0
 
 
-def print_restart_cost(rows: list[Row]) -> None:
-    """The auctioneer's restart against a clean run of the same market, per robot count."""
-    print()
-    print(
-        "| robots | clean tasks/s | restarted tasks/s | throughput ratio | kill->restart ms "
-        "| restart->first new award ms | clean wall s | restarted wall s | done |"
-    )
-    print("|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
-    for n in sorted({r.robots for r in rows}):
-        clean = next((r for r in rows if r.robots == n and r.kind == "clean"), None)
-        restarted = next((r for r in rows if r.robots == n and r.kind == "auctioneer restart"), None)
-        if clean is None or restarted is None:
-            continue
-        ratio = None
-        if clean.tasks_per_s and restarted.tasks_per_s is not None:
-            ratio = restarted.tasks_per_s / clean.tasks_per_s
-        print(
-            f"| {n} | {_fmt(clean.tasks_per_s, 2)} | {_fmt(restarted.tasks_per_s, 2)} | {_fmt(ratio, 3)} "
-            f"| {_fmt(restarted.kill_to_restart_ms)} | {_fmt(restarted.restart_to_award_ms)} "
-            f"| {_fmt(clean.wall_s, 1)} | {_fmt(restarted.wall_s, 1)} "
-            f"| {restarted.done}/{restarted.tasks} |"
+HUB_KILL_AFTER = 1 / 3
+"""The hub (or the auctioneer) is killed once this fraction of the tasks was awarded."""
+
+
+RESTART_COLUMNS = (
+    "robots",
+    "kill->restart ms",
+    "restart->first award ms",
+    "clean tasks/s",
+    "restarted tasks/s",
+    "throughput ratio",
+    "clean wall s",
+    "restarted wall s",
+    "wall ratio",
+    "clean makespan s",
+    "restarted makespan s",
+    "makespan ratio",
+    "done (clean, restarted)",
+)
+
+
+def print_restart(pairs: list[tuple[Row, Row]], piece: str) -> None:
+    """The restart's cost of the ``piece`` (``hub`` or ``auctioneer``) per robot count: its
+    delays, and the run against a clean one."""
+    from launch_scripts.bench.tables import markdown_table
+
+    rows = []
+    for clean, hit in pairs:
+        rate = None
+        if clean.tasks_per_s and hit.tasks_per_s is not None:
+            rate = hit.tasks_per_s / clean.tasks_per_s
+        rows.append(
+            [
+                str(clean.robots),
+                _fmt(hit.hub_kill_to_restart_ms if piece == "hub" else hit.auctioneer_kill_to_restart_ms),
+                _fmt(hit.hub_restart_to_award_ms if piece == "hub" else hit.auctioneer_restart_to_award_ms),
+                _fmt(clean.tasks_per_s, 2),
+                _fmt(hit.tasks_per_s, 2),
+                _fmt(rate, 3),
+                _fmt(clean.wall_s, 1),
+                _fmt(hit.wall_s, 1),
+                _fmt(hit.wall_s / clean.wall_s, 3),
+                _fmt(clean.makespan, 1),
+                _fmt(hit.makespan, 1),
+                _fmt(
+                    None if not clean.makespan or hit.makespan is None else hit.makespan / clean.makespan, 3
+                ),
+                f"{clean.done}/{clean.tasks}, {hit.done}/{hit.tasks}",
+            ]
         )
+    print()
+    print(f"{piece} restart:")
+    print(markdown_table(RESTART_COLUMNS, rows))
     sys.stdout.flush()
 
 

@@ -92,7 +92,7 @@ def run(args: argparse.Namespace) -> int:
 
 def run_loaded(scenario: Any, args: argparse.Namespace) -> int:
     """Run robot ``args.id`` of an already loaded ``scenario`` (also used by the robot host)."""
-    from launch_scripts.commands.auctioneer import make_gate, secure
+    from launch_scripts.commands.auctioneer import faults_from_args, make_gate, secure
     from launch_scripts.runtime.credentials import CredentialsError
     from launch_scripts.runtime.live import MarketClock, configure_logging, run_robot_node
     from launch_scripts.runtime.zenoh_config import ZenohConfigError, config_from_args
@@ -100,6 +100,10 @@ def run_loaded(scenario: Any, args: argparse.Namespace) -> int:
     patience = scenario.market.patience if args.patience is None else args.patience
     if not (patience > 0 and patience < float("inf")):
         return _fail(f"--patience must be a positive number of seconds, got {patience}")
+    try:
+        faults = faults_from_args(args)
+    except ValueError as error:
+        return _fail(str(error))
     if args.id not in scenario.robot_ids:
         return _fail(
             f"--id {args.id!r} is not a robot of {scenario.source}; its robots are "
@@ -140,6 +144,7 @@ def run_loaded(scenario: Any, args: argparse.Namespace) -> int:
             stay_after_market=args.stay,
             patience=patience,
             gate=make_gate(scenario, args.id, swarm),
+            faults=faults,
         )
     except ZenohConfigError as error:
         return _fail(str(error))

@@ -144,7 +144,7 @@ def test_run_restarts_a_killed_auctioneer_from_its_ledger(meetmarket_dir: Path, 
     (restart,) = results["live"]["auctioneer_restarts"]
     assert restart["exit"] == -9
     assert "restarted from its ledger" in swarm.log()
-    assert "auctioneer-2" in {p.stem for p in swarm.log_dir.glob("*.log")}
+    assert results["live"]["restarts"] == {"auctioneer": 1}
     done_by: dict[str, list[str]] = defaultdict(list)
     for robot in ROBOTS:
         for line in swarm.process_log(robot).splitlines():

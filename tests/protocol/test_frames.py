@@ -88,6 +88,7 @@ PINNED: dict[str, bytes] = {
         b'"held":[{"task_id":"v1","auction_id":"a3","status":"started"},{"task_id":"b1",'
         b'"auction_id":"t1","status":"done"}]}'
     ),
+    "receipt": (b'{"v":3,"swarm":"s1","sender":"r1","msg_id":"r3","kind":"receipt","msg_ids":["m7","m9"]}'),
 }
 
 

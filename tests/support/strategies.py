@@ -21,6 +21,7 @@ from protocol.messages import (
     Message,
     PlanSummary,
     PushTask,
+    Receipt,
     Release,
     ReleaseAck,
     RendezvousTask,
@@ -204,6 +205,7 @@ def messages(
                 max_size=3,
             ).map(tuple),
         ),
+        "receipt": st.builds(Receipt, **env, msg_ids=st.lists(IDS, min_size=1, max_size=4).map(tuple)),
     }
     chosen = list(by_kind) if kinds is None else list(kinds)
     return st.one_of(*(by_kind[k] for k in chosen))
@@ -294,4 +296,5 @@ EXAMPLES: dict[str, Message] = {
             Holding(task_id="b1", auction_id="t1", status="done"),
         ),
     ),
+    "receipt": Receipt(swarm="s1", msg_id="r3", sender="r1", msg_ids=("m7", "m9")),
 }
