@@ -127,9 +127,23 @@ def test_a_robot_may_put_only_on_keys_that_name_it(kind: str, to: str) -> None:
         keys.broadcast_key("s1"),
         keys.clock_key("s1"),
         keys.robot_inbox_key("s1", "r2", "auctioneer"),
+        keys.market_closed_key("s1"),
     ):
         assert not any(_covers(k, auctioneers) for k in says)
     assert _allowed(acl, "watch", "ingress", "put") == []
+
+
+def test_only_the_auctioneer_closes_the_market_and_every_robot_hears_it() -> None:
+    acl = access_control("s1", ["r1", "r2"], observers=["watch"])
+    closed, clock = keys.market_closed_key("s1"), keys.clock_key("s1")
+    assert any(_covers(k, closed) for k in _allowed(acl, "auctioneer", "ingress", "put"))
+    for robot in ("r1", "r2"):
+        assert any(_covers(k, closed) for k in _allowed(acl, robot, "egress", "put"))
+        assert any(_covers(k, closed) for k in _allowed(acl, robot, "ingress", "declare_subscriber"))
+    # the auctioneer hears other auctioneers' clocks (the lower life stands down) and tokens
+    assert any(_covers(k, clock) for k in _allowed(acl, "auctioneer", "egress", "put"))
+    token = keys.auctioneer_alive_key("s1")
+    assert any(_covers(k, token) for k in _allowed(acl, "auctioneer", "ingress", "liveliness_query"))
 
 
 def test_identities_must_be_unique() -> None:

@@ -358,3 +358,19 @@ def test_timer_heap_replaces_and_cancels_by_owner_and_name() -> None:
     heap.cancel_all("you")
     assert heap.pop() == (1.0, "me", "b")
     assert heap.next_at() is None
+
+
+def test_a_clock_names_the_auctioneer_life_that_put_it_and_the_higher_life_wins() -> None:
+    from launch_scripts.runtime.live import _incarnation_of, _rank_against
+    from protocol.clock import decode_clock
+
+    clock = MarketClock(epoch=1700000000.25, time_scale=10.0)
+    mine = (1, 1700000000300)
+    heard = decode_clock(clock.to_bytes("s1", *mine), "s1")
+    assert (heard.term, heard.life, heard.epoch) == (1, 1700000000300, 1700000000.25)
+    assert _rank_against(mine, heard) == "same"
+    restarted = decode_clock(clock.to_bytes("s1", 2, 1700000000300), "s1")
+    assert _rank_against(mine, restarted) == "outranked"  # a newer term: we stand down
+    rival = decode_clock(clock.to_bytes("s1", 1, 1700000009999), "s1")
+    assert _rank_against(mine, rival) == "outranks"  # same term, started later: it stands down
+    assert _incarnation_of("i1700000000300.m") == 1700000000300 and _incarnation_of("m") == 0
