@@ -49,7 +49,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from auctioneer.bid_book import standing_awards
-from auctioneer.clearing import Candidate, clear, clear_sequential
+from auctioneer.clearing import Candidate, clear, clear_sequential, teams_first
 from auctioneer.config import MarketConfig
 from auctioneer.journal import entry_of, record_of
 from auctioneer.lifecycle import (
@@ -379,6 +379,22 @@ class Auctioneer:
     @property
     def current_auction(self) -> str | None:
         return None if self._round is None else self._round.auction_id
+
+    @property
+    def deliberation(self) -> str | None:
+        """What the market is busy with: ``"joining"`` until the market opens (robots are
+        announcing themselves), then the auction round or trade round under way (its id) until
+        it is settled (every award acknowledged or withdrawn, every trade move done); ``None``
+        while the market waits for nothing but time.  (A live driver may stop the market clock
+        meanwhile, so that this takes no market time, as in the simulator.)"""
+        if not self._market_open:
+            return "joining"
+        rnd, trade = self._round, self._trade
+        if rnd is not None and rnd.state is not RoundState.CLOSED:
+            return rnd.auction_id
+        if trade is not None and trade.state != "closed":
+            return trade.trade_id
+        return None
 
     @property
     def alive_robots(self) -> tuple[str, ...]:
@@ -1191,7 +1207,15 @@ class Auctioneer:
             return False
         return fresh or len(robots) == 1 or bid.plan.start_time >= now - 1e-6
 
+    def _team_task(self, task_id: str) -> bool:
+        """Whether a team may bid for ``task_id`` (see ``MarketConfig.team_first``)."""
+        return max(team_sizes(self._tasks[task_id].task, self.market.team_bids), default=1) > 1
+
     def _winners(self, candidates: list[Candidate]) -> list[Candidate]:
+        makespan = self.market.objective == "makespan"
+        if self.market.team_first and makespan and self.market.clearing != "combinatorial":
+            largest = self.market.team_order == "largest"
+            candidates = teams_first(candidates, self._team_task, largest=largest)
         current = self._current_objective()
         if self.market.clearing != "sequential":
             return clear(candidates, self.market.objective, self.market.clearing, current)

@@ -1,9 +1,10 @@
 """The market clock's wire format: what the auctioneer puts on (and answers for) the clock key.
 
-``{"swarm": ..., "epoch": <Unix s>, "time_scale": <market s per wall s>, "term": <n>, "life": <ms>}``
-as JSON: ``term`` and ``life`` name the auctioneer life that put it (its fencing term and
-incarnation, see :mod:`protocol.authority`), so a second auctioneer hearing it knows whether it
-must stand down.  It goes
+``{"swarm": ..., "epoch": <Unix s>, "time_scale": <market s per wall s>}`` as JSON, plus, from an
+auctioneer that holds the clock while it deliberates, ``"holds": true`` and, while the clock
+stands, ``"held_at": <market s>``, and ``"term"`` and ``"life"``: the auctioneer life that put it
+(its fencing term and incarnation, see :mod:`protocol.authority`), so a second auctioneer hearing
+it knows whether it must stand down.  It goes
 through the same strict decoder as every message (:func:`protocol.codec.loads_strict`: size,
 depth, finite numbers, no duplicate keys), then a frozen model that refuses unknown fields, a
 non-positive epoch or time scale, and another swarm's clock, so a hostile clock frame is a
@@ -24,6 +25,7 @@ MAX_CLOCK_BYTES = 4096
 """A clock announcement is about 80 bytes; anything much larger is not one."""
 
 _Positive = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
+_NonNegative = Annotated[float, Field(ge=0.0, allow_inf_nan=False)]
 
 
 class ClockAnnouncement(BaseModel):
@@ -34,17 +36,42 @@ class ClockAnnouncement(BaseModel):
     swarm: Identifier
     epoch: _Positive
     time_scale: _Positive
+    holds: bool = False
+    """The auctioneer stops this clock while it deliberates (a later frame says when)."""
+    held_at: _NonNegative | None = None
+    """The market time (s) the clock stands at until the next frame; ``None``: it runs."""
     term: int = Field(default=0, ge=0)
     """The fencing term of the auctioneer life that put it (0: not said)."""
     life: int = Field(default=0, ge=0)
     """That life's incarnation (Unix ms; 0: not said)."""
 
 
-def encode_clock(swarm: str, epoch: float, time_scale: float, term: int = 0, life: int = 0) -> bytes:
-    """The clock frame (validated first: we never put a clock we would refuse)."""
-    ClockAnnouncement(swarm=swarm, epoch=epoch, time_scale=time_scale, term=term, life=life)
-    fields = {"swarm": swarm, "epoch": epoch, "time_scale": time_scale, "term": term, "life": life}
-    return json.dumps(fields).encode()
+def encode_clock(
+    swarm: str,
+    epoch: float,
+    time_scale: float,
+    *,
+    holds: bool = False,
+    held_at: float | None = None,
+    term: int = 0,
+    life: int = 0,
+) -> bytes:
+    """The clock frame (validated first: we never put a clock we would refuse).  ``holds``,
+    ``held_at``, ``term`` and ``life`` appear only when set, so a running clock without holds is
+    the original frame."""
+    ClockAnnouncement(
+        swarm=swarm, epoch=epoch, time_scale=time_scale, holds=holds, held_at=held_at, term=term, life=life
+    )
+    frame: dict[str, object] = {"swarm": swarm, "epoch": epoch, "time_scale": time_scale}
+    if holds:
+        frame["holds"] = True
+    if held_at is not None:
+        frame["held_at"] = held_at
+    if term:
+        frame["term"] = term
+    if life:
+        frame["life"] = life
+    return json.dumps(frame).encode()
 
 
 def decode_clock(data: bytes, swarm: str) -> ClockAnnouncement:

@@ -64,6 +64,10 @@ class LedgerLife:
     term: int
     """The latest life's fencing term (0: no life yet)."""
     records: int
+    clock_epoch: float | None = None
+    """The epoch of the clock last announced (a held clock moves it on), if it was recorded."""
+    held_at: float | None = None
+    """The market time (s) that clock stood at, ``None`` if it ran."""
 
 
 def scenario_digest(text: str) -> str:
@@ -85,6 +89,7 @@ class Ledger:
         self.path = Path(path)
         self.sync = sync
         self._pending = 0
+        self._clock: tuple[float, float | None] | None = None
         self._lock = self._take_lock()
         try:
             self._db = self._connect()
@@ -161,12 +166,15 @@ class Ledger:
         meta = self._meta()
         (count,) = self._db.execute("SELECT COUNT(*) FROM events").fetchone()
         epoch, scale, prefix, term = (meta.get(k) for k in ("epoch", "time_scale", "msg_prefix", "term"))
+        clock_epoch, held_at = meta.get("clock_epoch"), meta.get("held_at")
         return LedgerLife(
             epoch=float(epoch) if isinstance(epoch, int | float) else None,
             time_scale=float(scale) if isinstance(scale, int | float) else None,
             msg_prefix=prefix if isinstance(prefix, str) else None,
             term=term if isinstance(term, int) else 0,
             records=int(count),
+            clock_epoch=float(clock_epoch) if isinstance(clock_epoch, int | float) else None,
+            held_at=float(held_at) if isinstance(held_at, int | float) else None,
         )
 
     def records(self) -> list[str]:
@@ -206,6 +214,16 @@ class Ledger:
         with self._transaction():
             self._set_meta(term=term)
         return term
+
+    def set_clock(self, epoch: float, held_at: float | None) -> None:
+        """Record the market clock as announced (epoch, and the market time it stands at, or
+        ``None``): a held clock moves its epoch on, and a restart must go on from there.  Only a
+        change is written (it commits the records waiting before it)."""
+        if self._clock == (epoch, held_at):
+            return
+        self._clock = (epoch, held_at)
+        with self._transaction():
+            self._set_meta(clock_epoch=epoch, held_at=held_at)
 
     def append(self, record: str, *, durable: bool) -> None:
         """Add ``record`` after the others; with ``durable``, commit it and every record before."""

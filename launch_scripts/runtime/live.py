@@ -117,14 +117,18 @@ MAX_RESEND_AFTER = 2.0
 
 @dataclass(frozen=True, slots=True)
 class MarketClock:
-    """Market time = (wall seconds since ``epoch``) × ``time_scale``.
+    """Market time = (wall seconds since ``epoch``) × ``time_scale``, or ``held_at`` while held.
 
     ``epoch`` is Unix time (s) shared by every process of a swarm; ``time_scale`` is market
-    seconds per wall second (10: robots move ten times faster than real time).
+    seconds per wall second (10: robots move ten times faster than real time).  ``holds``: the
+    auctioneer stops the clock while it deliberates, so that bidding takes no market time, as in
+    the simulator; while it stands, ``held_at`` is the market time (s) and nothing later is due.
     """
 
     epoch: float
     time_scale: float
+    holds: bool = False
+    held_at: float | None = None
 
     def __post_init__(self) -> None:
         if not (self.time_scale > 0 and self.time_scale < float("inf")):
@@ -132,25 +136,43 @@ class MarketClock:
 
     def market_time(self, wall: float) -> float:
         """Market seconds at Unix time ``wall`` (never negative)."""
+        if self.held_at is not None:
+            return self.held_at
         return max(0.0, (wall - self.epoch) * self.time_scale)
 
     def wall_time(self, market: float) -> float:
-        """Unix time at which the market clock reads ``market`` seconds."""
+        """Unix time at which the market clock reads ``market`` seconds (``inf``: not while the
+        clock stands still)."""
+        if self.held_at is not None and market >= self.held_at:
+            return float("inf")
         return self.epoch + market / self.time_scale
 
     def now(self) -> float:
         return self.market_time(time.time())
 
+    def held(self, market: float) -> MarketClock:
+        """This clock stopped at ``market`` seconds."""
+        return MarketClock(epoch=self.epoch, time_scale=self.time_scale, holds=self.holds, held_at=market)
+
+    def resumed(self, wall: float) -> MarketClock:
+        """This clock running again from where it stands, as of Unix time ``wall``."""
+        if self.held_at is None:
+            return self
+        epoch = wall - self.held_at / self.time_scale
+        return MarketClock(epoch=epoch, time_scale=self.time_scale, holds=self.holds)
+
     def to_bytes(self, swarm: str, term: int = 0, life: int = 0) -> bytes:
         """The clock frame, naming the auctioneer life (``term``, incarnation ``life``) that puts it."""
-        return encode_clock(swarm, self.epoch, self.time_scale, term, life)
+        return encode_clock(
+            swarm, self.epoch, self.time_scale, holds=self.holds, held_at=self.held_at, term=term, life=life
+        )
 
     @classmethod
     def from_bytes(cls, data: bytes, swarm: str) -> MarketClock:
         """The clock announced in ``data`` (:func:`protocol.clock.decode_clock`: the strict
         decoder); a ``ValueError`` (a ``RemoteProtocolError``) with a reason if it is not one."""
         clock = decode_clock(data, swarm)
-        return cls(epoch=clock.epoch, time_scale=clock.time_scale)
+        return cls(epoch=clock.epoch, time_scale=clock.time_scale, holds=clock.holds, held_at=clock.held_at)
 
 
 # --------------------------------------------------------------------------- structured logging
@@ -230,6 +252,8 @@ class _Inbound:
     key: str
     payload: bytes | None = None
     local: LocalEvent | None = None
+    clock: MarketClock | None = None
+    """A new announcement of the market clock (it stopped or runs again)."""
 
 
 Decoder = Callable[[bytes], Message]
@@ -307,8 +331,10 @@ class LiveDriver:
         hold: Callable[[], bool] = lambda: False,
         stall_after: float | None = None,
         link: HubLink | None = None,
+        after_step: Callable[[LiveDriver], None] | None = None,
     ) -> None:
         self.machine = machine
+        self._after_step = after_step
         self._wall = wall
         self.outbox = outbox
         self._hold = hold
@@ -341,6 +367,8 @@ class LiveDriver:
         self._stop = threading.Event()
         self._last_now = 0.0
         self.clock: MarketClock | None = None
+        self._running_since = -1.0
+        """Market time (s) the clock last started running again after a hold."""
         self.stats = DriverStats()
         self.done = threading.Event()
         """Set when the worker has stopped (finished, asked to stop, or crashed)."""
@@ -359,6 +387,10 @@ class LiveDriver:
 
     def on_local(self, event: LocalEvent, key: str = "") -> None:
         self._inbox.put(_Inbound(self._wall(), key, local=event))
+
+    def on_clock(self, clock: MarketClock) -> None:
+        """A later announcement of the market clock, applied in order with the messages."""
+        self._inbox.put(_Inbound(self._wall(), "", clock=clock))
 
     def stop(self) -> None:
         self._stop.set()
@@ -406,6 +438,44 @@ class LiveDriver:
         start = self.machine.start if self.starter is None else self.starter
         self._perform(start(self._last_now))
 
+    @property
+    def last_now(self) -> float:
+        """The market time (s) of the last event handled."""
+        return self._last_now
+
+    def set_clock(self, clock: MarketClock) -> None:
+        """Follow ``clock`` from now on.  A clock that stands at a market time this driver has
+        already passed (the announcement took its trip while our clock ran on) sets the driver
+        back to it: while the auctioneer deliberates, every process is at the instant it held."""
+        before = self.clock
+        self.clock = clock
+        if clock.held_at is not None:
+            self._last_now = min(self._last_now, clock.held_at)
+        elif before is not None and before.held_at is not None:
+            self._running_since = before.held_at
+
+    def _stop_at_call(self, message: Any, now: float) -> float:
+        """The market time to handle ``message`` at, stopping a holding clock at a call.
+
+        A holding auctioneer stops its clock when a round opens, at the call's deadline, and
+        says so on the clock key; that frame reaches this process on another zenoh callback
+        thread, possibly after the call.  So a (trade) call that is newer than the clock's last
+        restart stops the clock here at its deadline, and the call is handled at that instant.
+        """
+        clock = self.clock
+        if (
+            clock is None
+            or not clock.holds
+            or clock.held_at is not None
+            or message.kind not in ("call_for_bids", "trade_call")
+            or message.sender != AUCTIONEER_ID
+            or not message.deadline > self._running_since
+        ):
+            return now
+        self.set_clock(clock.held(message.deadline))
+        self._last_now = float(message.deadline)
+        return self._last_now
+
     def _market_now(self) -> float:
         assert self.clock is not None
         return self.clock.market_time(self._wall())
@@ -451,6 +521,8 @@ class LiveDriver:
         peer events that arrived by a timer's due time before it)."""
         assert self.clock is not None
         while not self._stop.is_set():
+            if self._after_step is not None:
+                self._after_step(self)  # e.g. hold or release the market clock
             self._drain_inbox()  # what arrived while we were busy may precede a timer
             next_at = self.timers.next_at()
             timer_wall = None if next_at is None else self.clock.wall_time(next_at)
@@ -463,8 +535,13 @@ class LiveDriver:
             elif timer_wall is not None and timer_wall <= self._wall() and not self._hold():
                 at, _, name = self.timers.pop()
                 self.stats.timers_fired += 1
-                # Never before its time; when the worker is late, the present.
-                self._last_now = max(self._last_now, at, self._market_now())
+                # Never before its time; when the worker is late, the present, unless the clock
+                # holds: then what the timer starts can stop the clock at the timer's own instant
+                # (a round opened by a release at 5 s opens at 5 s, as in the simulator).
+                if self.clock.holds:
+                    self._last_now = max(self._last_now, at)
+                else:
+                    self._last_now = max(self._last_now, at, self._market_now())
                 self._dispatch(TimerFired(name=name), self._last_now)
             else:
                 return
@@ -504,6 +581,9 @@ class LiveDriver:
         self._beat = (self._wall(), time.thread_time())
 
     def _handle_inbound(self, item: _Inbound) -> None:
+        if item.clock is not None:
+            self.set_clock(item.clock)
+            return
         now = self._now_for_message()
         if item.local is not None:
             if isinstance(item.local, PeerJoined):
@@ -555,7 +635,7 @@ class LiveDriver:
             self._dispatch(Rejected(sender_hint=message.sender, reason=refusal), now)
             return
         self.stats.received[message.kind] += 1
-        self._dispatch(message, now)
+        self._dispatch(message, self._stop_at_call(message, now))
 
     def _admit(self, item: _Inbound, now: float) -> None:
         assert self.gate is not None and item.payload is not None
@@ -599,7 +679,7 @@ class LiveDriver:
             self._dispatch(Rejected(sender_hint=message.sender, reason=refusal, code="sender_not_alive"), now)
             return
         self.stats.received[message.kind] += 1
-        self._dispatch(message, now)
+        self._dispatch(message, self._stop_at_call(message, now))
 
     def report_floods(self, now: float, *, force: bool = False) -> None:
         """Hand the machine the rate-limited refusals counted since the last report (at most
@@ -643,6 +723,8 @@ class LiveDriver:
                 },
             )
             return
+        if self._after_step is not None:
+            self._after_step(self)  # before the sends: a clock that stops must precede the call
         self._perform(actions)
 
     def _perform(self, actions: Iterable[Action]) -> None:
@@ -850,7 +932,9 @@ class HubWatch:
             self._lost_logged = False
             back, lost = self.link.restored_at, self.link.lost_at
             away = None if back is None or lost is None else round(back - lost, 3)
-            log_event(self.logger, "info", "hub_back", away_s=away, outbox=self.outbox.stats.as_dict())
+            # What the outbox held and sent again is in the final line (``outbox``): it flushes
+            # only once the receivers are back too.
+            log_event(self.logger, "info", "hub_back", away_s=away)
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -920,9 +1004,14 @@ def run_robot_node(
 
         def on_clock(sample: zenoh.Sample) -> None:
             try:
-                clock_latch.set(MarketClock.from_bytes(sample.payload.to_bytes(), swarm))
+                clock = MarketClock.from_bytes(sample.payload.to_bytes(), swarm)
             except ValueError as error:
                 log_event(logger, "warning", "bad_clock", reason=str(error))
+                return
+            if clock_latch.is_set():
+                driver.on_clock(clock)  # the clock stopped or runs again
+            else:
+                clock_latch.set(clock)
 
         def on_auctioneer(sample: zenoh.Sample) -> None:
             up = sample.kind == zenoh.SampleKind.PUT
@@ -958,7 +1047,8 @@ def run_robot_node(
                 log_event(logger, "warning", "bad_closed", reason=str(error))
                 return
             clock = clock_latch.value if clock_latch.is_set() else None
-            if stay_after_market or clock is None or closed.epoch != clock.epoch:
+            # a held clock moves its epoch on: an epoch before our first clock's is another run's
+            if stay_after_market or clock is None or closed.epoch < clock.epoch - 1e-6:
                 return  # another run's market, or we stay for the next one
             away.cancel()
             ended.set("market_closed")
@@ -1081,6 +1171,8 @@ def run_auctioneer_node(
     parent_pid: int | None = None,
     on_clock: Callable[[MarketClock], None] = lambda clock: None,
     gate: Gate | None = None,
+    deliberation: Callable[[], str | None] | None = None,
+    hold_limit: float = 1.0,
     faults: FaultPlan | None = None,
     ledger: Ledger | None = None,
 ) -> NodeReport:
@@ -1095,8 +1187,14 @@ def run_auctioneer_node(
     (the clock is never touched); the report's stats then have a ``delivery`` section.  With a
     ``ledger`` every record is written ahead of the actions, and a ledger that holds a run is
     resumed: its epoch and message ids, one term more, the journal replayed, ``Resumed`` handled
-    (with ``faults``, its receipts get a new incarnation: their ids are not in the ledger).
+    (with ``faults``, its receipts get a new incarnation: their ids are not in the ledger).  With
+    ``deliberation`` (the machine's :attr:`~auctioneer.auctioneer.Auctioneer.deliberation`) the
+    clock holds: it stands still while the market deliberates, until it hears nothing for
+    ``hold_limit`` wall seconds (:class:`~launch_scripts.runtime.clock_hold.ClockHold`); the
+    ledger keeps the clock as it was last announced, and a resumed life lets a held clock run
+    again from where it stood.
     """
+    from launch_scripts.runtime.clock_hold import ClockHold
     from launch_scripts.runtime.zenoh_config import open_session
 
     alive = parent_watch(parent_pid)
@@ -1109,6 +1207,20 @@ def run_auctioneer_node(
             publish = delivery.publisher(publish)  # what the network loses, after the outbox
         hub = HubWatch.open(session, config, logger, put=publish)
         stack.enter_context(watch_hub_link(session, hub.link))
+        current_clock: list[MarketClock] = []
+
+        def announce(clock: MarketClock) -> None:
+            current_clock[:] = [clock]
+            if ledger is not None:  # a restart resumes the clock as the robots last heard it
+                ledger.set_clock(clock.epoch, clock.held_at)
+            session.put(
+                keys.clock_key(swarm), clock_frame(), congestion_control=zenoh.CongestionControl.BLOCK
+            )
+            held = clock.held_at is not None
+            event = "clock_held" if held else "clock_running"
+            log_event(logger, "info", event, market_time=round(clock.market_time(time.time()), 4))
+
+        clock_hold = None if deliberation is None else ClockHold(deliberation, announce, hold_limit)
         driver = LiveDriver(
             machine=driven,
             node_id=AUCTIONEER_ID,
@@ -1122,11 +1234,11 @@ def run_auctioneer_node(
             outbox=hub.outbox,
             # No round may close, no award time out, while the robots cannot be heard.
             hold=lambda: hub.presence.settling(time.time()),
+            after_step=clock_hold,
         )
         alive_robots: set[str] = set()
         lock = threading.Lock()
         down = threading.Event()
-        clock_latch = _Latch()
         interrupted = _Latch()
         life = _Latch()  # (term, incarnation) of this auctioneer once it has a clock
 
@@ -1163,11 +1275,11 @@ def run_auctioneer_node(
 
         def clock_frame() -> bytes:
             term, incarnation = life.value
-            return bytes(clock_latch.value.to_bytes(swarm, term, incarnation))
+            return bytes(current_clock[0].to_bytes(swarm, term, incarnation))
 
         def on_clock_query(query: zenoh.Query) -> None:
             with query:
-                if clock_latch.is_set() and life.is_set():
+                if current_clock and life.is_set():
                     query.reply(keys.clock_key(swarm), clock_frame())
 
         def on_clock_put(sample: zenoh.Sample) -> None:
@@ -1236,27 +1348,39 @@ def run_auctioneer_node(
         if not all_here:
             log_event(logger, "warning", "robots_missing", robots=missing(), waited=wait_robots)
         begun = None if ledger is None else ledger.life()
+        holds = clock_hold is not None
         if ledger is not None and begun is not None and begun.epoch is not None:
-            clock, term, incarnation = _resume_from(ledger, begun, auction, driver, gate, alive_robots, lock)
+            clock, term, incarnation = _resume_from(
+                ledger, begun, auction, driver, gate, alive_robots, lock, holds=holds
+            )
             if driven is not auction:  # receipted delivery: receipts of a new incarnation
                 driven.msg_prefix = id_prefix(max(int(time.time() * 1000), incarnation + 1))  # type: ignore[attr-defined]
                 auction.msg_prefix = str(begun.msg_prefix)
             log_event(logger, "info", "resumed", term=term, records=begun.records, ledger=str(ledger.path))
         else:
-            clock = MarketClock(epoch=time.time(), time_scale=time_scale)
+            clock = MarketClock(epoch=time.time(), time_scale=time_scale, holds=holds)
             incarnation = stamp_incarnation(driven, gate, clock)
             term = 1
             if ledger is not None:
                 term = ledger.begin_run(
                     epoch=clock.epoch, time_scale=time_scale, msg_prefix=auction.msg_prefix
                 )
+            if clock_hold is not None:
+                clock = clock_hold.start(clock)
         if ledger is not None:
             driver.journal = ledger
             auction.journal = True
-        clock_latch.set(clock)
         life.set((term, incarnation))
-        session.put(keys.clock_key(swarm), clock_frame(), congestion_control=zenoh.CongestionControl.BLOCK)
-        log_event(logger, "info", "clock", epoch=clock.epoch, time_scale=clock.time_scale, term=term)
+        announce(clock)
+        log_event(
+            logger,
+            "info",
+            "clock",
+            epoch=clock.epoch,
+            time_scale=clock.time_scale,
+            holds=clock.holds,
+            term=term,
+        )
         on_clock(clock)
         _run_worker_in_thread(driver, clock, alive, every=watch_robots)
         if ledger is not None:
@@ -1273,10 +1397,13 @@ def run_auctioneer_node(
             )
         else:
             reason, code = interrupted.value or ("parent_gone" if not alive() else "stopped"), 1
+        stats = node_stats(driver, delivery)
+        if clock_hold is not None:
+            stats["clock_hold"] = clock_hold.summary()
         with lock:
             down.set()
             log_event(logger, "info", "auctioneer_down", reason=reason, **summary_fields(driver, delivery))
-        return NodeReport(exit_code=code, reason=reason, stats=node_stats(driver, delivery))
+        return NodeReport(exit_code=code, reason=reason, stats=stats)
 
 
 def _resume_from(
@@ -1287,14 +1414,20 @@ def _resume_from(
     gate: Gate | None,
     alive_robots: set[str],
     lock: threading.Lock,
+    *,
+    holds: bool = False,
 ) -> tuple[MarketClock, int, int]:
     """Set ``driver`` up to resume the run ``ledger`` holds: the same clock and message ids, one
     term more.  Returns the clock, the new term and the (first life's) incarnation."""
     assert begun.epoch is not None and begun.time_scale is not None and begun.msg_prefix is not None
-    clock = MarketClock(epoch=begun.epoch, time_scale=begun.time_scale)
+    # the clock as the robots last heard it; one that stood still runs again from where it stood
+    epoch = begun.epoch if begun.clock_epoch is None else begun.clock_epoch
+    clock = MarketClock(epoch=epoch, time_scale=begun.time_scale, holds=holds)
+    if begun.held_at is not None:
+        clock = clock.held(begun.held_at).resumed(time.time())
     machine.msg_prefix = begun.msg_prefix  # ids continue the first life's
     if gate is not None:
-        gate.require_fresh(clock.epoch)
+        gate.require_fresh(begun.epoch)  # the first life's epoch: the robots' ids began after it
     term = ledger.next_life()
     records = ledger.records()
 

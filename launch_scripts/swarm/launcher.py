@@ -50,6 +50,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from launch_scripts.drive.signals import stop_on_signals
+from launch_scripts.runtime.clock_hold import DEFAULT_LIMIT as DEFAULT_HOLD_LIMIT
 from protocol.tasks.push import PushSpec
 
 if TYPE_CHECKING:
@@ -142,6 +143,10 @@ class SwarmOptions:
     """The swarm's credentials (``meetmarket keys``); default: a fresh set in the run directory."""
     insecure: bool = False
     """No credentials at all: plain links on a unix socket, no access control on the hub."""
+    free_clock: bool = False
+    """Let the market clock run while the market deliberates (default: it holds)."""
+    hold_limit: float = DEFAULT_HOLD_LIMIT
+    """Wall seconds a round may hold the market clock without hearing from any robot."""
     faults: str | None = None
     """``--faults`` for every piece (:mod:`launch_scripts.drive.faults`): each injects them into
     what it sends, and all run receipted delivery."""
@@ -372,6 +377,10 @@ class AwardRecord:
     """When the hub saw the call for bids of this auction (for the latency)."""
 
 
+def _rounded(value: float | None) -> float | None:
+    return None if value is None else round(value, 3)
+
+
 @dataclass
 class SwarmWatch:
     """What the launcher's session sees of the swarm; updated only by :meth:`drain`."""
@@ -379,6 +388,8 @@ class SwarmWatch:
     swarm: str
     tasks: tuple[str, ...]
     clock: Any = None
+    clocks: list[tuple[float, Any]] = field(default_factory=list)
+    """Every clock announcement seen, with the wall time it arrived (a held clock changes)."""
     messages: Counter[str] = field(default_factory=Counter)
     bytes_seen: int = 0
     gate: Any = None
@@ -486,7 +497,8 @@ class SwarmWatch:
                 clock = MarketClock.from_bytes(data, self.swarm)
                 if self.clock is None and self.gate is not None:
                     self.gate.require_fresh(clock.epoch)
-                self.clock = self.clock or clock  # the first clock is the market's
+                self.clock = clock  # the latest: a market clock that holds stops and runs again
+                self.clocks.append((wall, clock))
             return
         if self.gate is not None:
             verdict = self.gate.admit(key, data, wall)
@@ -528,6 +540,11 @@ class SwarmWatch:
     def market_now(self) -> float | None:
         return None if self.clock is None else self.clock.now()
 
+    def market_at(self, wall: float) -> float | None:
+        """The market time (s) at Unix time ``wall``, by the clock announced by then."""
+        in_effect = [clock for seen, clock in self.clocks if seen <= wall] or [c for _, c in self.clocks[:1]]
+        return None if not in_effect else float(in_effect[-1].market_time(wall))
+
     def reawards(self) -> list[dict[str, Any]]:
         """Awards of a task that had been awarded before to a team with a lost robot."""
         out = []
@@ -543,9 +560,7 @@ class SwarmWatch:
                         "to": list(award.team),
                         "lost": lost,
                         "wall": award.wall,
-                        "market_time": None
-                        if self.clock is None
-                        else round(self.clock.market_time(award.wall), 3),
+                        "market_time": _rounded(self.market_at(award.wall)),
                     }
                 )
             previous[award.task_id] = award.team
@@ -788,6 +803,9 @@ def run_swarm(
                     repr(options.wait_robots),
                     "--state",
                     str(ledger_file),
+                    "--hold-limit",
+                    repr(options.hold_limit),
+                    *(["--free-clock"] if options.free_clock else []),
                 ),
             )
             on_event(
@@ -871,7 +889,7 @@ def run_swarm(
                 (run_dir / "hub.sock").unlink()
 
 
-def _endpoint_reachable(endpoint: str) -> bool | None:
+def endpoint_reachable(endpoint: str) -> bool | None:
     """Whether something accepts connections at ``endpoint`` (None: cannot tell for this kind)."""
     import socket
 
@@ -894,7 +912,7 @@ def _wait_for_hub(
 ) -> None:
     """Wait until the hub accepts connections: a client's own retry backs off for a second."""
     deadline = time.monotonic() + timeout
-    while not any(_endpoint_reachable(e) is not False for e in endpoints):
+    while not any(endpoint_reachable(e) is not False for e in endpoints):
         if not hub.running():
             raise SwarmError(f"the hub exited at once (code {hub.returncode()}):\n{hub.log_tail()}")
         if interrupted.is_set():
@@ -975,7 +993,7 @@ def _supervise(
         for robot, wall in watch.lost.items():
             if robot not in reported_lost and watch.clock is not None and auctioneer.running():
                 reported_lost.add(robot)
-                on_event(f"robot {robot} lost at t={watch.clock.market_time(wall):.2f} s")
+                on_event(f"robot {robot} lost at t={watch.market_at(wall) or 0.0:.2f} s")
         reawards = watch.reawards()
         for item in reawards[reported_reawards:]:
             on_event(
@@ -1071,7 +1089,7 @@ def _collect_results(
             ),
             "hung": sorted(n for n, c in supervisor.children.items() if c.hung),
             "lost": {
-                r: None if watch.clock is None else round(watch.clock.market_time(w), 3)
+                r: _rounded(watch.market_at(w))
                 for r, w in sorted(watch.lost.items())
                 if w < market_end  # robots leave by themselves once the market is over
             },

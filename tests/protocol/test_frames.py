@@ -40,7 +40,7 @@ PINNED: dict[str, bytes] = {
     "team_reply": (
         b'{"v":3,"swarm":"s1","sender":"r2","msg_id":"m7","kind":"team_reply","auction_id":"a1",'
         b'"task_id":"b1","inviter":"r1","consent":true,"position":[3.0,4.0],"speed":1.0,'
-        b'"ready_at":2.0}'
+        b'"ready_at":2.0,"slots":[]}'
     ),
     "award": (
         b'{"v":3,"swarm":"s1","sender":"auctioneer","msg_id":"m7","term":1,"kind":"award",'
