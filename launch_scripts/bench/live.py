@@ -30,6 +30,13 @@ the application's checks).  ``--compare-insecure`` runs each robot count twice i
 and without credentials (``--insecure``: plain unix socket, no access control; the application's
 checks still run), and prints the cost of authentication as the ratio of the two.
 
+``--auctioneer-restart`` does for the auctioneer what ``--hub-restart`` (below) does for the hub: a clean
+run, and one whose auctioneer
+is killed with ``kill -9`` once a third of the tasks were awarded (``meetmarket run`` restarts it
+from its ledger, and it resumes the run); it prints from the kill to the new auctioneer process,
+from that restart to the first award of the resumed run (seen at the hub), and the throughput
+(tasks allocated per second), wall time and makespan of the restarted run over the clean one.
+
 ``--hub-restart`` instead runs each robot count twice in a row, neither with robot kills, the
 tasks released one every two bid windows (so awards go on all run long): a clean run, and one
 whose hub gets ``kill -9`` once a third of the tasks are awarded (``meetmarket
@@ -183,6 +190,10 @@ class Row:
     """From the hub's ``kill -9`` to the launcher's restart of it."""
     hub_restart_to_award_ms: float | None = None
     """From the hub's restart to the first award seen after it: the run resumed."""
+    auctioneer_kill_to_restart_ms: float | None = None
+    """From the auctioneer's ``kill -9`` to the launcher starting it again on its ledger."""
+    auctioneer_restart_to_award_ms: float | None = None
+    """From that restart to the first award of the resumed run seen at the hub."""
 
 
 def run_one(
@@ -198,9 +209,11 @@ def run_one(
     kill_robots: bool = True,
     kill_hub_after: float | None = None,
     release_every: float = 0.0,
+    kill_auctioneer_after: float | None = None,
 ) -> Row:
     """One run; ``kill_hub_after`` (a fraction of the tasks): ``kill -9`` the hub once that many
-    tasks were awarded; ``release_every`` (market s) spreads the tasks' releases."""
+    tasks were awarded, ``kill_auctioneer_after`` the same for the auctioneer; ``release_every``
+    (market s) spreads the tasks' releases."""
     from launch_scripts.swarm.launcher import Kill, SwarmOptions, percentile, run_swarm
 
     with tempfile.TemporaryDirectory(prefix="mmb-") as tmp:
@@ -211,6 +224,7 @@ def run_one(
         clock_seen: list[float] = []
         hub_kill: list[float] = []
         hub_restart: list[float] = []
+        auctioneer_kill: list[float] = []
 
         def on_update(watch: Any, scenario: Any) -> None:
             if watch.clock is not None and not clock_seen:
@@ -220,6 +234,13 @@ def run_one(
                 hub = watch.children["hub"]
                 hub_kill.append(time.time())
                 hub.signal(signal.SIGKILL)
+            if (
+                kill_auctioneer_after is not None
+                and not auctioneer_kill
+                and awarded >= kill_auctioneer_after * tasks
+            ):
+                auctioneer_kill.append(time.time())
+                watch.children["auctioneer"].signal(signal.SIGKILL)
             robot_pids = []
             for robot_id in scenario.robot_ids:
                 child = watch.children.get(robot_id)
@@ -288,6 +309,8 @@ def run_one(
         results = outcome.results
         statuses = [t["status"] for t in results["tasks"]]
         after_restart = [a.wall for a in awards if hub_restart and a.wall > hub_restart[0]]
+        restarted = [float(r["wall"]) for r in watch.auctioneer_restarts]
+        after_resume = [a.wall for a in awards if restarted and a.wall > restarted[0]]
         return Row(
             processes=processes,
             robots=robots,
@@ -324,6 +347,12 @@ def run_one(
             if hub_kill and hub_restart
             else None,
             hub_restart_to_award_ms=_delay_ms(hub_restart[0], min(after_restart)) if after_restart else None,
+            auctioneer_kill_to_restart_ms=_delay_ms(auctioneer_kill[0], restarted[0])
+            if auctioneer_kill and restarted
+            else None,
+            auctioneer_restart_to_award_ms=_delay_ms(restarted[0], min(after_resume))
+            if after_resume
+            else None,
         )
 
 
@@ -479,6 +508,12 @@ def main(argv: list[str] | None = None) -> int:
         "(no robot kills in either), and print the restart's cost as ratios",
     )
     parser.add_argument(
+        "--auctioneer-restart",
+        action="store_true",
+        help="instead, run every robot count clean and with the auctioneer killed and restarted "
+        "from its ledger mid-run (no robot kills in either), and print the restart's cost",
+    )
+    parser.add_argument(
         "--compare-insecure",
         action="store_true",
         help="run every robot count also without credentials, right after, and print the ratio",
@@ -489,7 +524,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.compare_insecure:
         runs = [(n, "zygote", insecure) for n in args.robots for insecure in (True, False)]
     runs += [(n, "spawn", False) for n in args.baseline_spawn]
-    if args.hub_restart:
+    if args.hub_restart or args.auctioneer_restart:
         runs = []  # its own pair of runs per robot count instead
     for n, processes, insecure in runs:
         tasks = max(1, round(n * args.tasks_per_robot))
@@ -511,13 +546,15 @@ def main(argv: list[str] | None = None) -> int:
         print_table(rows)
     if args.compare_insecure:
         print_auth_cost(rows)
-    if args.hub_restart:
+    for piece, wanted in (("hub", args.hub_restart), ("auctioneer", args.auctioneer_restart)):
+        if not wanted:
+            continue
         pairs = []
         for n in args.robots:
             tasks = max(1, round(n * args.tasks_per_robot))
             pair = []
-            for kill_hub in (None, HUB_KILL_AFTER):
-                what = "the hub killed and restarted" if kill_hub else "a clean run"
+            for kill in (None, HUB_KILL_AFTER):
+                what = f"the {piece} killed and restarted" if kill else "a clean run"
                 print(f"running {n} robots, {tasks} tasks: {what} ...", file=sys.stderr, flush=True)
                 pair.append(
                     run_one(
@@ -528,14 +565,15 @@ def main(argv: list[str] | None = None) -> int:
                         args.seed,
                         args.keep_logs,
                         kill_robots=False,
-                        kill_hub_after=kill_hub,
+                        kill_hub_after=kill if piece == "hub" else None,
+                        kill_auctioneer_after=kill if piece == "auctioneer" else None,
                         # one task every two rounds: awards go on all run long, so there is
                         # one to wait for after the restart
                         release_every=2 * args.window * args.time_scale,
                     )
                 )
             pairs.append((pair[0], pair[1]))
-        print_hub_restart(pairs)
+        print_restart(pairs, piece)
     if args.warehouse:
         warehouse_rows(args.warehouse, ["hold", "free"], 10.0)
     return 0
@@ -632,12 +670,12 @@ def warehouse_rows(counts: list[int], clocks: list[str], time_scale: float) -> l
 
 
 HUB_KILL_AFTER = 1 / 3
-"""The hub is killed once this fraction of the tasks was awarded."""
+"""The hub (or the auctioneer) is killed once this fraction of the tasks was awarded."""
 
 
-HUB_RESTART_COLUMNS = (
+RESTART_COLUMNS = (
     "robots",
-    "hub kill->restart ms",
+    "kill->restart ms",
     "restart->first award ms",
     "clean tasks/s",
     "restarted tasks/s",
@@ -652,8 +690,9 @@ HUB_RESTART_COLUMNS = (
 )
 
 
-def print_hub_restart(pairs: list[tuple[Row, Row]]) -> None:
-    """The hub restart's cost per robot count: its delays, and the run against a clean one."""
+def print_restart(pairs: list[tuple[Row, Row]], piece: str) -> None:
+    """The restart's cost of the ``piece`` (``hub`` or ``auctioneer``) per robot count: its
+    delays, and the run against a clean one."""
     from launch_scripts.bench.tables import markdown_table
 
     rows = []
@@ -664,8 +703,8 @@ def print_hub_restart(pairs: list[tuple[Row, Row]]) -> None:
         rows.append(
             [
                 str(clean.robots),
-                _fmt(hit.hub_kill_to_restart_ms),
-                _fmt(hit.hub_restart_to_award_ms),
+                _fmt(hit.hub_kill_to_restart_ms if piece == "hub" else hit.auctioneer_kill_to_restart_ms),
+                _fmt(hit.hub_restart_to_award_ms if piece == "hub" else hit.auctioneer_restart_to_award_ms),
                 _fmt(clean.tasks_per_s, 2),
                 _fmt(hit.tasks_per_s, 2),
                 _fmt(rate, 3),
@@ -681,7 +720,8 @@ def print_hub_restart(pairs: list[tuple[Row, Row]]) -> None:
             ]
         )
     print()
-    print(markdown_table(HUB_RESTART_COLUMNS, rows))
+    print(f"{piece} restart:")
+    print(markdown_table(RESTART_COLUMNS, rows))
     sys.stdout.flush()
 
 

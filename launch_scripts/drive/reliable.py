@@ -59,6 +59,7 @@ from protocol.actions import (
     PeerJoined,
     PeerLost,
     Rejected,
+    Resumed,
     Send,
     StartTimer,
     TimerFired,
@@ -93,6 +94,8 @@ DELIVERY: dict[str, Delivery] = {
     "trade_quote": Delivery.UNORDERED,
     "release": Delivery.ORDERED,
     "release_ack": Delivery.ORDERED,
+    "resync": Delivery.UNORDERED,  # a broadcast that names no robots: one put, best effort
+    "sync_report": Delivery.ORDERED,  # before the reports it sends again
     "receipt": Delivery.RECEIPT,
 }
 """Every message kind and how it travels (a kind missing here is a bug: see the module test)."""
@@ -259,7 +262,7 @@ class ReceiptedDelivery:
             self._forget(event.robot, out)
         elif isinstance(event, PeerJoined):
             self._forget(event.robot, out)  # a robot back from the dead starts a fresh link
-        elif not isinstance(event, TimerFired | Rejected) and self._confirms(event.kind):
+        elif not isinstance(event, TimerFired | Rejected | Resumed) and self._confirms(event.kind):
             out.append(self._receipt(event.sender, event.msg_id))
         out.extend(self._outbound(self.machine.handle(event, now), now))
         return out

@@ -14,6 +14,10 @@ With ``gates`` (what :func:`simulate` uses) each recipient admits every frame th
 the sending machine, whatever the message claims), exactly as a live process does; a refusal
 reaches the recipient as ``Rejected(code=reason)`` and is logged as ``rejected``.
 
+A journaling auctioneer's records go to a :class:`MemoryJournal`; :meth:`EventLoop.crash` and
+:meth:`EventLoop.restart_auctioneer` kill it and bring a new one back from what a ``kill -9``
+would have left of its ledger (the durable records), as ``meetmarket auctioneer --state`` does.
+
 Times are market seconds.  The log is one JSON object per line: every delivered message (``msg``),
 every fired timer (``timer``), every peer event (``peer``), every ``Log`` action (``log``) and,
 with fault injection, every frame dropped, duplicated or delayed (``fault``).
@@ -33,7 +37,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from auctioneer.results import Results, results_document
-from launch_scripts.drive.build import build_machines
+from launch_scripts.drive.build import build_auctioneer, build_machines
 from launch_scripts.drive.faults import DELIVERED, Fate, FaultInjector, FaultPlan
 from launch_scripts.drive.kernel import (
     MESSAGE,
@@ -53,6 +57,7 @@ from protocol.actions import (
     PeerJoined,
     PeerLost,
     Rejected,
+    Resumed,
     Send,
     TimerFired,
 )
@@ -86,6 +91,23 @@ def _default_codec() -> tuple[Encoder, Decoder, type[Exception]]:
     from protocol.codec import ProtocolError, decode, encode
 
     return encode, decode, ProtocolError
+
+
+@dataclass
+class MemoryJournal:
+    """A ledger in memory: every record appended, and how many of them are durable (committed)."""
+
+    records: list[str] = field(default_factory=list)
+    durable: int = 0
+
+    def append(self, record: str, *, durable: bool) -> None:
+        self.records.append(record)
+        if durable:
+            self.durable = len(self.records)
+
+    def after_crash(self) -> list[str]:
+        """What a crash leaves: the records up to the last durable one."""
+        return self.records[: self.durable]
 
 
 @dataclass
@@ -194,6 +216,7 @@ class EventLoop:
         gates: Mapping[str, Gate] | None = None,
         swarm: str = "",
         faults: FaultInjector | None = None,
+        journal: MemoryJournal | None = None,
     ) -> None:
         if encode is None or decode is None or decode_error is None:
             default_encode, default_decode, default_error = _default_codec()
@@ -216,6 +239,7 @@ class EventLoop:
         self.gates = dict(gates or {})
         self.swarm = swarm
         self.faults = faults
+        self.journal = journal
 
     # ----------------------------------------------------------------- scheduling
 
@@ -286,6 +310,33 @@ class EventLoop:
                 return until()
             self.step()
         return True
+
+    def crash(self, name: str) -> None:
+        """Machine ``name`` dies now (``kill -9``): its timers go, messages to it are dropped.  The
+        others are told nothing (a dead auctioneer's robots only see it gone)."""
+        self.dead.add(name)
+        self.timers.cancel_all(name)
+        self._record({"type": "crash", "who": name})
+
+    def restart_auctioneer(self, machine: Machine, *, term: int, gate: Gate | None = None) -> None:
+        """Bring a new auctioneer ``machine`` (built like the dead one, journaling) back from the
+        durable part of the journal, in life ``term``; the robots alive now are its ``alive``."""
+        if self.journal is None:
+            raise SimulationError("restart_auctioneer needs an EventLoop with a journal")
+        records = self.journal.after_crash()
+        self.journal = MemoryJournal(list(records), len(records))
+        replay = getattr(machine, "replay", None)
+        if replay is None:
+            raise SimulationError("the auctioneer machine cannot replay a journal")
+        armed = replay(records)
+        self.machines[AUCTIONEER_ID] = machine
+        self.dead.discard(AUCTIONEER_ID)
+        if gate is not None:
+            self.gates[AUCTIONEER_ID] = gate
+        self._record({"type": "restart", "who": AUCTIONEER_ID, "records": len(records), "term": term})
+        self._perform(AUCTIONEER_ID, armed)
+        alive = tuple(r for r in self.robots if r not in self.dead)
+        self._dispatch(AUCTIONEER_ID, Resumed(term=term, alive=alive))
 
     # ----------------------------------------------------------------- events
 
@@ -358,7 +409,7 @@ class EventLoop:
 
     def _perform(self, owner: str, actions: list[Action]) -> None:
         try:
-            perform(owner, actions, self.now, self.timers, self)
+            perform(owner, actions, self.now, self.timers, self, self.journal)
         except UnknownActionError as exc:
             raise SimulationError(str(exc)) from None
 
@@ -458,14 +509,24 @@ class SimResult:
         Path(path).write_text(self.log_text, encoding="utf-8")
 
 
-def simulate(scenario: Scenario, faults: FaultPlan | None = None) -> SimResult:
+def simulate(
+    scenario: Scenario,
+    faults: FaultPlan | None = None,
+    *,
+    auctioneer_crash: tuple[float, float] | None = None,
+) -> SimResult:
     """Run ``scenario`` to the end (every task done, failed or cancelled) or to ``[sim] horizon``.
 
     With ``faults`` (:mod:`launch_scripts.drive.faults`) every delivery draws its fate from the
     plan's seed, and every machine runs with receipted delivery
     (:mod:`launch_scripts.drive.reliable`, re-sending at the same instant: the bus takes no time).
+    With ``auctioneer_crash = (at, down)`` the auctioneer journals, dies at market time ``at`` (s)
+    and a new one resumes from the journal ``down`` seconds later (if the market is not over by
+    then), as a ``kill -9`` and a restart with ``--state`` would (not with ``faults``).
     Deterministic: the same scenario (and faults) give the same results and a byte-identical log.
     """
+    if faults is not None and auctioneer_crash is not None:
+        raise ValueError("simulate: an auctioneer crash with faults injected is not supported")
     built = build_machines(scenario)
     auctioneer = built.auctioneer
     machines: dict[str, Machine] = {AUCTIONEER_ID: auctioneer, **built.robots}
@@ -476,25 +537,37 @@ def simulate(scenario: Scenario, faults: FaultPlan | None = None) -> SimResult:
             for name, m in machines.items()
         ]
         machines = {w.me: w for w in wrapped}
-    open_joining = scenario.market.open_joining
     decoding = SharedDecoding()  # a broadcast is parsed and validated once for every robot
-    gates = {
-        name: Gate(
+
+    def gate(name: str) -> Gate:
+        return Gate(
             scenario.name,
             name,
             roster=scenario.robot_ids,
-            open_joining=open_joining,
+            open_joining=scenario.market.open_joining,
             limits=limits_for(len(scenario.tasks)),
             decoding=decoding,
         )
-        for name in machines
-    }
+
+    gates = {name: gate(name) for name in machines}
     injector = None if faults is None else FaultInjector(faults, "sim")
-    loop = EventLoop(machines, gates=gates, swarm=scenario.name, faults=injector)
+    journal = None
+    if auctioneer_crash is not None:
+        auctioneer.journal = True
+        journal = MemoryJournal()
+    loop = EventLoop(machines, gates=gates, swarm=scenario.name, faults=injector, journal=journal)
     for robot in scenario.robots:
         if robot.fail_at is not None:
             loop.schedule_peer(robot.id, robot.fail_at, lost=True)
     loop.start(order=[AUCTIONEER_ID, *scenario.robot_ids])
+    if auctioneer_crash is not None:
+        at, down = auctioneer_crash
+        if not loop.run(until=lambda: bool(auctioneer.finished), horizon=at):
+            loop.crash(AUCTIONEER_ID)
+            loop.run(until=lambda: False, horizon=at + down)
+            auctioneer = build_auctioneer(scenario)
+            auctioneer.journal = True
+            loop.restart_auctioneer(auctioneer, term=2, gate=gate(AUCTIONEER_ID))
     finished = loop.run(until=lambda: bool(auctioneer.finished), horizon=scenario.sim.horizon)
     delivery: JsonObject | None = None
     if injector is not None and faults is not None:

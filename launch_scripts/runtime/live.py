@@ -22,6 +22,14 @@ Market time is ``(wall seconds since the shared epoch) * time_scale`` (:class:`M
 processes of a swarm share one epoch: the auctioneer chooses it once every expected robot's
 liveliness token is up, publishes it on the swarm's clock key (and answers queries for it, for
 robots that join later), and only then starts; a robot starts when it learns the clock.
+
+The auctioneer may keep a ledger (:mod:`launch_scripts.drive.ledger`): its records are written
+ahead of every action (the machine's ``Persist``), and an auctioneer started on a ledger that
+holds a run resumes it: the ledger's clock and message ids, one fencing term more, the robots
+re-synced.  There is one auctioneer per swarm: one that finds another's token refuses to start,
+one that hears a clock of a life that outranks its own stands down (:data:`EXIT_FENCED`).  When the
+market is over it puts its clock on the ``closed`` key; robots leave then, and only wait
+(``patience``) when its token goes without it.
 """
 
 from __future__ import annotations
@@ -40,12 +48,20 @@ from collections import Counter, deque
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from contextlib import ExitStack
 from dataclasses import dataclass, field
-from typing import Any, TextIO
+from typing import TYPE_CHECKING, Any, TextIO
 
 import zenoh
 
 from launch_scripts.drive.faults import FaultInjector, FaultPlan, Put, faulty_sender
-from launch_scripts.drive.kernel import MESSAGE, PEER, Machine, TimerHeap, handled_before_timer, perform
+from launch_scripts.drive.kernel import (
+    MESSAGE,
+    PEER,
+    Journal,
+    Machine,
+    TimerHeap,
+    handled_before_timer,
+    perform,
+)
 from launch_scripts.drive.reliable import ReceiptedDelivery
 from launch_scripts.drive.signals import stop_on_signals
 from launch_scripts.runtime.hub_link import HubLink, watch_hub_link
@@ -61,13 +77,25 @@ from protocol.actions import (
     PeerJoined,
     PeerLost,
     Rejected,
+    Resumed,
     Send,
     TimerFired,
 )
 from protocol.authority import Gate, Refusal, id_prefix
-from protocol.clock import decode_clock, encode_clock
+from protocol.clock import ClockAnnouncement, decode_clock, encode_clock
 from protocol.json_types import JsonObject
 from protocol.messages import AUCTIONEER_ID, Message
+
+if TYPE_CHECKING:
+    from auctioneer.auctioneer import Auctioneer
+    from launch_scripts.drive.ledger import Ledger, LedgerLife
+
+EXIT_FENCED = 4
+"""Exit code of an auctioneer that found another live auctioneer on its swarm (or whose ledger is
+in use), or stood down when it heard a life of higher rank: it never awards beside another."""
+RIVAL_PROBE_SECONDS = 3.0
+"""How long an auctioneer waits for another auctioneer's token to go before it refuses to start
+(a killed one's token lingers until the hub notices its session is gone)."""
 
 LOGGER_NAME = "meetmarket.live"
 CALL_AHEAD = 0.5
@@ -135,8 +163,11 @@ class MarketClock:
         epoch = wall - self.held_at / self.time_scale
         return MarketClock(epoch=epoch, time_scale=self.time_scale, holds=self.holds)
 
-    def to_bytes(self, swarm: str) -> bytes:
-        return encode_clock(swarm, self.epoch, self.time_scale, holds=self.holds, held_at=self.held_at)
+    def to_bytes(self, swarm: str, term: int = 0, life: int = 0) -> bytes:
+        """The clock frame, naming the auctioneer life (``term``, incarnation ``life``) that puts it."""
+        return encode_clock(
+            swarm, self.epoch, self.time_scale, holds=self.holds, held_at=self.held_at, term=term, life=life
+        )
 
     @classmethod
     def from_bytes(cls, data: bytes, swarm: str) -> MarketClock:
@@ -344,6 +375,10 @@ class LiveDriver:
         self.done = threading.Event()
         """Set when the worker has stopped (finished, asked to stop, or crashed)."""
         self.failure: BaseException | None = None
+        self.journal: Journal | None = None
+        """Where a journaling machine's ``Persist`` records go (the auctioneer's ledger)."""
+        self.starter: Callable[[float], list[Action]] | None = None
+        """What :meth:`begin` calls instead of ``machine.start`` (a resume from a ledger)."""
 
     # ---- called from zenoh callback threads: enqueue only
     def on_sample(self, sample: zenoh.Sample) -> None:
@@ -402,7 +437,8 @@ class LiveDriver:
         if self.machine is None:
             raise RuntimeError("LiveDriver: no state machine to drive")
         self._last_now = max(self._last_now, clock.market_time(self._wall()))
-        self._perform(self.machine.start(self._last_now))
+        start = self.machine.start if self.starter is None else self.starter
+        self._perform(start(self._last_now))
 
     @property
     def last_now(self) -> float:
@@ -696,7 +732,7 @@ class LiveDriver:
         self._perform(actions)
 
     def _perform(self, actions: Iterable[Action]) -> None:
-        perform(self.node_id, actions, self._last_now, self.timers, self)
+        perform(self.node_id, actions, self._last_now, self.timers, self, self.journal)
 
     def send(self, owner: str, action: Send) -> None:
         """Publish ``action``'s message on its key (kernel ``Effects``)."""
@@ -926,14 +962,19 @@ def run_robot_node(
     stay_after_market: bool = False,
     gate: Gate | None = None,
     faults: FaultPlan | None = None,
+    patience: float = 30.0,
 ) -> NodeReport:
-    """Run one robot until stopped (signal, parent gone) or the auctioneer leaves.
+    """Run one robot until stopped (signal, parent gone), the market closes or the auctioneer
+    stays away longer than ``patience``.
 
     Opens the session, subscribes to the robot's keys (``protocol.keys.robot_subscriptions``),
     holds its liveliness token, waits for the market clock (published by the auctioneer, or
     fetched with a query when the robot joins late) and then runs the worker.  When the
-    auctioneer's token disappears after it was seen (the market closed, or the auctioneer died)
-    the robot exits, unless ``stay_after_market``.  The state machine is made by
+    auctioneer closes the market (its clock on the ``closed`` key) the robot exits (exit 0).  When
+    the auctioneer's token disappears without that while the hub stays (it died; presence's loss
+    grace decides), the robot goes on with its committed work and waits ``patience`` wall seconds
+    for a token again (a restart from its ledger) before it exits (``auctioneer_lost``, exit 1).
+    With ``stay_after_market`` it does neither.  The state machine is made by
     ``make_machine(clock)`` once the clock is known (its timing margins depend on the time scale).
     Frames are admitted by ``gate`` (see :class:`LiveDriver`); once the clock is known it refuses
     frames from before the clock's epoch, and the machine's message ids carry this process's
@@ -982,14 +1023,40 @@ def run_robot_node(
                 auctioneer_seen.set()
             hub.presence.token(AUCTIONEER_ID, up, time.time())
 
+        def give_up() -> None:
+            log_event(logger, "warning", "auctioneer_lost", waited=patience)
+            ended.set("auctioneer_lost")
+            driver.stop()
+
+        away = _Countdown(patience, give_up)
+
         def watch_auctioneer() -> None:
             # The auctioneer is gone only if its token vanished while the hub stayed, or did not
-            # come back with the hub (a hub outage alone must not end the robot).
+            # come back with the hub (a hub outage alone must not end the robot).  Gone without
+            # closing the market, it crashed: wait for it to come back (restarted from its ledger).
             hub.report()
             for change in hub.presence.due(time.time()):
-                if not change.present and not stay_after_market:
-                    ended.set("auctioneer_left")
-                    driver.stop()
+                if change.name != AUCTIONEER_ID or stay_after_market:
+                    continue
+                if not change.present:
+                    log_event(logger, "warning", "auctioneer_away", patience=patience)
+                    away.start()
+                elif away.cancel():
+                    log_event(logger, "info", "auctioneer_back")
+
+        def on_closed(sample: zenoh.Sample) -> None:
+            try:
+                closed = decode_clock(sample.payload.to_bytes(), swarm)
+            except ValueError as error:
+                log_event(logger, "warning", "bad_closed", reason=str(error))
+                return
+            clock = clock_latch.value if clock_latch.is_set() else None
+            # a held clock moves its epoch on: an epoch before our first clock's is another run's
+            if stay_after_market or clock is None or closed.epoch < clock.epoch - 1e-6:
+                return  # another run's market, or we stay for the next one
+            away.cancel()
+            ended.set("market_closed")
+            driver.stop()
 
         def stop() -> None:
             ended.set("signal")
@@ -998,6 +1065,8 @@ def run_robot_node(
         for key in keys.robot_subscriptions(swarm, robot_id):
             stack.enter_context(session.declare_subscriber(key, driver.on_sample))
         stack.enter_context(session.declare_subscriber(keys.clock_key(swarm), on_clock))
+        stack.enter_context(session.declare_subscriber(keys.market_closed_key(swarm), on_closed))
+        stack.callback(away.cancel)
         stack.enter_context(
             session.liveliness().declare_subscriber(
                 keys.auctioneer_alive_key(swarm), on_auctioneer, history=True
@@ -1046,9 +1115,35 @@ def run_robot_node(
         if driver.failure is not None:
             reason = "worker_crashed"
         log_event(logger, "info", "robot_down", reason=reason, **summary_fields(driver, delivery))
-        return NodeReport(
-            exit_code=1 if driver.failure else 0, reason=reason, stats=node_stats(driver, delivery)
-        )
+        code = 1 if driver.failure or reason == "auctioneer_lost" else 0
+        return NodeReport(exit_code=code, reason=reason, stats=node_stats(driver, delivery))
+
+
+class _Countdown:
+    """Call ``expire()`` (from a timer thread) ``seconds`` after :meth:`start`, unless
+    :meth:`cancel`\\ led first; starting a running countdown keeps its first deadline."""
+
+    def __init__(self, seconds: float, expire: Callable[[], None]) -> None:
+        self.seconds = seconds
+        self._expire = expire
+        self._timer: threading.Timer | None = None
+        self._lock = threading.Lock()
+
+    def start(self) -> None:
+        with self._lock:
+            if self._timer is None:
+                self._timer = threading.Timer(self.seconds, self._expire)
+                self._timer.daemon = True
+                self._timer.start()
+
+    def cancel(self) -> bool:
+        """Stop the countdown; whether one was running."""
+        with self._lock:
+            timer, self._timer = self._timer, None
+        if timer is None:
+            return False
+        timer.cancel()
+        return True
 
 
 def stamp_incarnation(machine: Machine, gate: Gate | None, clock: MarketClock) -> int:
@@ -1068,7 +1163,7 @@ def driver_stopping(driver: LiveDriver) -> Callable[[], bool]:
 
 
 def run_auctioneer_node(
-    machine: Machine,
+    machine: Auctioneer,
     *,
     swarm: str,
     config: zenoh.Config,
@@ -1083,26 +1178,33 @@ def run_auctioneer_node(
     deliberation: Callable[[], str | None] | None = None,
     hold_limit: float = 1.0,
     faults: FaultPlan | None = None,
+    ledger: Ledger | None = None,
 ) -> NodeReport:
-    """Run the auctioneer until ``finished()``, a signal, or the parent's death.
+    """Run the auctioneer until ``finished()``, a signal, the parent's death or a rival's rank.
 
-    Watches every robot's liveliness token (history=True, so tokens that existed before are seen)
-    and feeds ``PeerJoined``/``PeerLost``.  Waits up to ``wait_robots`` seconds for every
-    expected robot's token, then fixes the market clock's epoch, publishes it (and answers
-    queries for it) and starts the market.  With ``deliberation`` (the machine's
-    :attr:`~auctioneer.auctioneer.Auctioneer.deliberation`) the clock holds: it stands still
-    while the market deliberates, until it hears nothing for ``hold_limit`` wall seconds
-    (:class:`~launch_scripts.runtime.clock_hold.ClockHold`).
-    With ``faults``: fault injection and receipted delivery, as :func:`run_robot_node`; the
-    report's stats then have a ``delivery`` section.
+    Refuses to start (:data:`EXIT_FENCED`) while another auctioneer's token is up.  Watches every
+    robot's liveliness token (history=True, so tokens that existed before are seen) and feeds
+    ``PeerJoined``/``PeerLost``.  Waits up to ``wait_robots`` seconds for every expected robot's
+    token (after a restart: the robots' grace to come back before they count as lost), then
+    fixes the market clock's epoch, publishes it (and answers queries for it) and starts the
+    market.  With ``faults``: fault injection and receipted delivery, as :func:`run_robot_node`
+    (the clock is never touched); the report's stats then have a ``delivery`` section.  With a
+    ``ledger`` every record is written ahead of the actions, and a ledger that holds a run is
+    resumed: its epoch and message ids, one term more, the journal replayed, ``Resumed`` handled
+    (with ``faults``, its receipts get a new incarnation: their ids are not in the ledger).  With
+    ``deliberation`` (the machine's :attr:`~auctioneer.auctioneer.Auctioneer.deliberation`) the
+    clock holds: it stands still while the market deliberates, until it hears nothing for
+    ``hold_limit`` wall seconds (:class:`~launch_scripts.runtime.clock_hold.ClockHold`); the
+    ledger keeps the clock as it was last announced, and a resumed life lets a held clock run
+    again from where it stood.
     """
     from launch_scripts.runtime.clock_hold import ClockHold
     from launch_scripts.runtime.zenoh_config import open_session
 
     alive = parent_watch(parent_pid)
+    auction = machine
     delivery = None if faults is None else Delivery(faults, AUCTIONEER_ID)
-    if delivery is not None:
-        machine = delivery.wrap(machine, swarm, time_scale)
+    driven: Machine = machine if delivery is None else delivery.wrap(machine, swarm, time_scale)
     with open_session(config) as session, ExitStack() as stack:
         publish = blocking_publisher(session)
         if delivery is not None:
@@ -1113,8 +1215,10 @@ def run_auctioneer_node(
 
         def announce(clock: MarketClock) -> None:
             current_clock[:] = [clock]
+            if ledger is not None:  # a restart resumes the clock as the robots last heard it
+                ledger.set_clock(clock.epoch, clock.held_at)
             session.put(
-                keys.clock_key(swarm), clock.to_bytes(swarm), congestion_control=zenoh.CongestionControl.BLOCK
+                keys.clock_key(swarm), clock_frame(), congestion_control=zenoh.CongestionControl.BLOCK
             )
             held = clock.held_at is not None
             event = "clock_held" if held else "clock_running"
@@ -1122,7 +1226,7 @@ def run_auctioneer_node(
 
         clock_hold = None if deliberation is None else ClockHold(deliberation, announce, hold_limit)
         driver = LiveDriver(
-            machine=machine,
+            machine=driven,
             node_id=AUCTIONEER_ID,
             swarm=swarm,
             publish=publish,
@@ -1140,6 +1244,12 @@ def run_auctioneer_node(
         lock = threading.Lock()
         down = threading.Event()
         interrupted = _Latch()
+        life = _Latch()  # (term, incarnation) of this auctioneer once it has a clock
+
+        rival = _rival_auctioneer(session, swarm, RIVAL_PROBE_SECONDS)
+        if rival:
+            log_event(logger, "error", "rival_auctioneer", swarm=swarm, why=rival)
+            return NodeReport(exit_code=EXIT_FENCED, reason="fenced", stats=driver.stats.as_dict())
 
         def on_robot_token(sample: zenoh.Sample) -> None:
             key = str(sample.key_expr)
@@ -1167,10 +1277,32 @@ def run_auctioneer_node(
             hub.report()
             apply(hub.presence.due(time.time()))
 
+        def clock_frame() -> bytes:
+            term, incarnation = life.value
+            return bytes(current_clock[0].to_bytes(swarm, term, incarnation))
+
         def on_clock_query(query: zenoh.Query) -> None:
             with query:
-                if current_clock:
-                    query.reply(keys.clock_key(swarm), current_clock[0].to_bytes(swarm))
+                if current_clock and life.is_set():
+                    query.reply(keys.clock_key(swarm), clock_frame())
+
+        def on_clock_put(sample: zenoh.Sample) -> None:
+            # Another auctioneer's clock: the lower life stands down (robots follow the higher).
+            if not life.is_set():
+                return
+            try:
+                other = decode_clock(sample.payload.to_bytes(), swarm)
+            except ValueError:
+                return
+            verdict = _rank_against(life.value, other)
+            if verdict == "outranked":
+                log_event(logger, "error", "fenced", mine=list(life.value), other=[other.term, other.life])
+                interrupted.set("fenced")
+                driver.stop()
+            elif verdict == "outranks":  # make sure the other one hears us
+                session.put(
+                    keys.clock_key(swarm), clock_frame(), congestion_control=zenoh.CongestionControl.BLOCK
+                )
 
         def stop() -> None:
             interrupted.set("signal")
@@ -1179,6 +1311,7 @@ def run_auctioneer_node(
         for key in keys.auctioneer_subscriptions(swarm):
             stack.enter_context(session.declare_subscriber(key, driver.on_sample))
         stack.enter_context(session.declare_queryable(keys.clock_key(swarm), on_clock_query))
+        stack.enter_context(session.declare_subscriber(keys.clock_key(swarm), on_clock_put))
         stack.enter_context(
             session.liveliness().declare_subscriber(keys.alive_pattern(swarm), on_robot_token, history=True)
         )
@@ -1218,18 +1351,54 @@ def run_auctioneer_node(
             )
         if not all_here:
             log_event(logger, "warning", "robots_missing", robots=missing(), waited=wait_robots)
-        clock = MarketClock(epoch=time.time(), time_scale=time_scale, holds=clock_hold is not None)
-        if clock_hold is not None:
-            clock = clock_hold.start(clock)
+        begun = None if ledger is None else ledger.life()
+        holds = clock_hold is not None
+        if ledger is not None and begun is not None and begun.epoch is not None:
+            clock, term, incarnation = _resume_from(
+                ledger, begun, auction, driver, gate, alive_robots, lock, holds=holds
+            )
+            if driven is not auction:  # receipted delivery: receipts of a new incarnation
+                driven.msg_prefix = id_prefix(max(int(time.time() * 1000), incarnation + 1))  # type: ignore[attr-defined]
+                auction.msg_prefix = str(begun.msg_prefix)
+            log_event(logger, "info", "resumed", term=term, records=begun.records, ledger=str(ledger.path))
+        else:
+            clock = MarketClock(epoch=time.time(), time_scale=time_scale, holds=holds)
+            incarnation = stamp_incarnation(driven, gate, clock)
+            term = 1
+            if ledger is not None:
+                term = ledger.begin_run(
+                    epoch=clock.epoch, time_scale=time_scale, msg_prefix=auction.msg_prefix
+                )
+            if clock_hold is not None:
+                clock = clock_hold.start(clock)
+        if ledger is not None:
+            driver.journal = ledger
+            auction.journal = True
+        life.set((term, incarnation))
         announce(clock)
-        log_event(logger, "info", "clock", epoch=clock.epoch, time_scale=time_scale, holds=clock.holds)
+        log_event(
+            logger,
+            "info",
+            "clock",
+            epoch=clock.epoch,
+            time_scale=clock.time_scale,
+            holds=clock.holds,
+            term=term,
+        )
         on_clock(clock)
-        stamp_incarnation(machine, gate, clock)
         _run_worker_in_thread(driver, clock, alive, every=watch_robots)
+        if ledger is not None:
+            ledger.commit()
         if driver.failure is not None:
             reason, code = "worker_crashed", 1
+        elif interrupted.value == "fenced":
+            reason, code = "fenced", EXIT_FENCED
         elif finished():
             reason, code = "finished", 0
+            # the market is over: robots may leave (its token going alone may be a crash)
+            session.put(
+                keys.market_closed_key(swarm), clock_frame(), congestion_control=zenoh.CongestionControl.BLOCK
+            )
         else:
             reason, code = interrupted.value or ("parent_gone" if not alive() else "stopped"), 1
         stats = node_stats(driver, delivery)
@@ -1239,6 +1408,69 @@ def run_auctioneer_node(
             down.set()
             log_event(logger, "info", "auctioneer_down", reason=reason, **summary_fields(driver, delivery))
         return NodeReport(exit_code=code, reason=reason, stats=stats)
+
+
+def _resume_from(
+    ledger: Ledger,
+    begun: LedgerLife,
+    machine: Auctioneer,
+    driver: LiveDriver,
+    gate: Gate | None,
+    alive_robots: set[str],
+    lock: threading.Lock,
+    *,
+    holds: bool = False,
+) -> tuple[MarketClock, int, int]:
+    """Set ``driver`` up to resume the run ``ledger`` holds: the same clock and message ids, one
+    term more.  Returns the clock, the new term and the (first life's) incarnation."""
+    assert begun.epoch is not None and begun.time_scale is not None and begun.msg_prefix is not None
+    # the clock as the robots last heard it; one that stood still runs again from where it stood
+    epoch = begun.epoch if begun.clock_epoch is None else begun.clock_epoch
+    clock = MarketClock(epoch=epoch, time_scale=begun.time_scale, holds=holds)
+    if begun.held_at is not None:
+        clock = clock.held(begun.held_at).resumed(time.time())
+    machine.msg_prefix = begun.msg_prefix  # ids continue the first life's
+    if gate is not None:
+        gate.require_fresh(begun.epoch)  # the first life's epoch: the robots' ids began after it
+    term = ledger.next_life()
+    records = ledger.records()
+
+    def resume(now: float) -> list[Action]:
+        with lock:
+            up = tuple(sorted(alive_robots))
+        return [*machine.replay(records), *machine.handle(Resumed(term=term, alive=up), now)]
+
+    driver.starter = resume
+    return clock, term, _incarnation_of(begun.msg_prefix)
+
+
+def _incarnation_of(prefix: str) -> int:
+    """The incarnation (Unix ms) in a message-id prefix ``i<incarnation>.m`` (0 for ``m``)."""
+    head = prefix.removeprefix("i").removesuffix(".m")
+    return int(head) if head.isdigit() and prefix.startswith("i") else 0
+
+
+def _rank_against(mine: tuple[int, int], other: ClockAnnouncement) -> str:
+    """``outranked`` when the auctioneer life ``other`` announced outranks ours (a higher term, or
+    the same term and an older incarnation: see :mod:`protocol.authority`), ``outranks`` when ours
+    does, ``same`` for our own clock."""
+    theirs = (other.term, other.life)
+    if theirs == mine:
+        return "same"
+    return "outranked" if (theirs[0], -theirs[1]) > (mine[0], -mine[1]) else "outranks"
+
+
+def _rival_auctioneer(session: zenoh.Session, swarm: str, wait: float) -> str:
+    """What tells of another live auctioneer on ``swarm`` (its liveliness token still up after
+    ``wait`` seconds), or "" when there is none."""
+    deadline = time.monotonic() + wait
+    while True:
+        replies = list(session.liveliness().get(keys.auctioneer_alive_key(swarm), timeout=0.5))
+        if not any(reply.ok is not None for reply in replies):
+            return ""
+        if time.monotonic() >= deadline:
+            return f"another auctioneer holds {keys.auctioneer_alive_key(swarm)}: one auctioneer per swarm"
+        time.sleep(0.2)
 
 
 def node_stats(driver: LiveDriver, delivery: Delivery | None = None) -> JsonObject:

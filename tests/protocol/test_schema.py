@@ -70,6 +70,8 @@ def simulated_frames() -> list[dict[str, Any]]:
     injected, which has receipts)."""
     frames = []
     runs = [simulate(load_scenario(path)) for path in sorted(BUNDLED.glob("*.toml"))]
+    # and one whose auctioneer dies and resumes from its journal (the resync exchange)
+    runs.append(simulate(load_scenario(BUNDLED / "small.toml"), auctioneer_crash=(1.0, 2.0)))
     runs.append(simulate(load_scenario(BUNDLED / "small.toml"), parse_faults("drop=0.2,seed=1")))
     for run in runs:
         for line in run.log:
