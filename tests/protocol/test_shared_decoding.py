@@ -7,7 +7,7 @@ from protocol import keys
 from protocol.actions import BROADCAST, Send
 from protocol.authority import Gate, Refusal, message_id
 from protocol.codec import SharedDecoding, encode
-from protocol.messages import AUCTIONEER_ID, CallForBids, Message, RobotState, VisitTask
+from protocol.messages import AUCTIONEER_ID, PROTOCOL_VERSION, CallForBids, Message, RobotState, VisitTask
 
 SWARM = "s1"
 ROSTER = ("r1", "r2", "r3")
@@ -42,7 +42,11 @@ def _frames() -> list[tuple[str, bytes]]:
     frames.append((key, encode(state)))  # a replay: refused by every receiver on its own
     frames.append((frames[0][0], frames[0][1]))  # the first call again: replayed
     frames.append(
-        (frames[1][0], b'{"v":2,"kind":"call_for_bids","swarm":"s1","sender":"auctioneer","msg_id":"m99"}')
+        (
+            frames[1][0],
+            b'{"v":%d,"kind":"call_for_bids","swarm":"s1","sender":"auctioneer","msg_id":"m99"}'
+            % PROTOCOL_VERSION,
+        )
     )  # invalid
     frames.append((frames[1][0], b"not json"))
     return frames
