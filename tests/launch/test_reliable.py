@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 
 from launch_scripts.drive.faults import FaultInjector, FaultPlan
 from launch_scripts.drive.reliable import DELIVERY, Delivery, ReceiptedDelivery
-from launch_scripts.drive.sim import EventLoop
+from launch_scripts.drive.sim import SIM_MAX_ATTEMPTS, EventLoop
 from protocol.actions import Action, Event, Log, Rejected, Send
 from protocol.authority import Gate
 from protocol.codec import MESSAGE_KINDS
@@ -59,8 +59,13 @@ class Recorder:
 
 def run(plan: FaultPlan | None, count: int = 20) -> tuple[Recorder, ReceiptedDelivery, EventLoop]:
     recorder = Recorder()
-    sender = ReceiptedDelivery(Sender(count), "r1", SWARM, resend_after=0.0)
-    receiver = ReceiptedDelivery(recorder, AUCTIONEER_ID, SWARM, resend_after=0.0)
+    # As the simulator wraps its machines: re-sends within the instant of a loss, so a frame
+    # whose copies are all delayed is sent many times at once (30, the live default, gives up
+    # about once in a hundred frames at 40 % loss plus 25 % delay).
+    sender = ReceiptedDelivery(Sender(count), "r1", SWARM, resend_after=0.0, max_attempts=SIM_MAX_ATTEMPTS)
+    receiver = ReceiptedDelivery(
+        recorder, AUCTIONEER_ID, SWARM, resend_after=0.0, max_attempts=SIM_MAX_ATTEMPTS
+    )
     gates = {name: Gate(SWARM, name, roster=["r1"]) for name in ("r1", AUCTIONEER_ID)}
     faults = None if plan is None else FaultInjector(plan, "test")
     loop = EventLoop({AUCTIONEER_ID: receiver, "r1": sender}, gates=gates, swarm=SWARM, faults=faults)
