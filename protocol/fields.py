@@ -14,6 +14,13 @@ Finite = Annotated[float, Field(allow_inf_nan=False)]
 NonNegative = Annotated[float, Field(ge=0.0, allow_inf_nan=False)]
 Positive = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
 Identifier = Annotated[str, Field(min_length=1, max_length=64, pattern=r"^[A-Za-z0-9_.\-]+$")]
+# Integers interoperable as JSON numbers (RFC 7493, I-JSON: exact in an IEEE double).  The bound
+# also lets a JSON Schema validator refuse 1e300 for a count: it reads an integral float as an
+# "integer", where the codec refuses any number written with a fraction or exponent.
+MAX_WIRE_INTEGER = 2**53 - 1
+"""Largest integer a wire field holds."""
+Count = Annotated[int, Field(ge=0, le=MAX_WIRE_INTEGER)]
+"""A count or a round number, at most :data:`MAX_WIRE_INTEGER`."""
 Point = tuple[Finite, Finite]
 """A point (x, y) in metres."""
 TimedPoint = tuple[NonNegative, Finite, Finite]

@@ -16,8 +16,17 @@ from typing import Annotated, Literal
 
 from pydantic import Field, TypeAdapter
 
+from protocol.fields import (
+    MAX_WIRE_INTEGER,
+    Count,
+    Frozen,
+    Identifier,
+    NonNegative,
+    Point,
+    Positive,
+    TimedPoint,
+)
 from protocol.fields import Finite as Finite
-from protocol.fields import Frozen, Identifier, NonNegative, Point, Positive, TimedPoint
 from protocol.tasks import TASK_KINDS, WireTask, rebuild_models
 from protocol.tasks.push import PushTask as PushTask
 from protocol.tasks.rendezvous import RendezvousTask as RendezvousTask
@@ -82,7 +91,7 @@ class CallForBids(_Envelope):
 
     kind: Literal["call_for_bids"] = "call_for_bids"
     auction_id: Identifier
-    round: int = Field(ge=0)
+    round: Count
     tasks: tuple[Task, ...] = Field(min_length=1)
     deadline: NonNegative
     objective: Objective = "makespan"
@@ -113,7 +122,7 @@ class BidsDone(_Envelope):
 
     kind: Literal["bids_done"] = "bids_done"
     auction_id: Identifier
-    bids: int = Field(ge=0)
+    bids: Count
     """How many bids it sent in the auction (bids travel on other keys and may arrive later)."""
 
 
@@ -145,7 +154,7 @@ class TeamSlot(Frozen):
     position: Point
     ready_at: NonNegative
     tail: NonNegative
-    tail_legs: int = Field(ge=1)
+    tail_legs: int = Field(ge=1, le=MAX_WIRE_INTEGER)
     tail_offset: Finite
 
 

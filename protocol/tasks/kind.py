@@ -18,9 +18,11 @@ Units: metres, seconds, metres per second.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Annotated, ClassVar
+from typing import TYPE_CHECKING, Annotated, Any, ClassVar
 
-from pydantic import Field, Strict
+from pydantic import Field, GetJsonSchemaHandler, Strict
+from pydantic.json_schema import JsonSchemaValue
+from pydantic_core import CoreSchema
 
 from protocol.fields import (
     ENTRY_MAX_COORDINATE,
@@ -54,6 +56,17 @@ class WireTask(Frozen):
     def team_sizes(self) -> frozenset[int]:
         """How many robots may do this task together (every allowed team size)."""
         raise NotImplementedError(f"task kind {self.kind!r} does not say its team sizes")
+
+    @classmethod
+    def __get_pydantic_json_schema__(
+        cls, core_schema: CoreSchema, handler: GetJsonSchemaHandler
+    ) -> JsonSchemaValue:
+        """``kind`` is required in the schema: the model defaults it, but the wire's tagged union
+        refuses a task without it."""
+        schema = handler(core_schema)
+        model: dict[str, Any] = handler.resolve_ref_schema(schema)
+        model["required"] = ["kind", *[f for f in model.get("required", []) if f != "kind"]]
+        return schema
 
 
 # Strict: TOML has real types, so "1.0" (a string) for a speed is a mistake worth reporting.

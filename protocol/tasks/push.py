@@ -11,6 +11,7 @@ from __future__ import annotations
 from typing import Annotated, Any, ClassVar, Literal
 
 from pydantic import (
+    ConfigDict,
     Field,
     SerializerFunctionWrapHandler,
     Strict,
@@ -50,6 +51,20 @@ class PushTask(WireTask):
     joint_speed: NonNegative
     team_speeds: tuple[NonNegative, ...] = Field(default=(), max_length=MAX_PUSH_TEAM - 2)
     release_at: NonNegative = 0.0
+
+    # _some_team_moves_it, for a JSON Schema validator: some speed is positive.
+    model_config = ConfigDict(
+        json_schema_extra={
+            "anyOf": [
+                {"properties": {"solo_speed": {"exclusiveMinimum": 0}}},
+                {"properties": {"joint_speed": {"exclusiveMinimum": 0}}},
+                {
+                    "properties": {"team_speeds": {"contains": {"exclusiveMinimum": 0}}},
+                    "required": ["team_speeds"],
+                },
+            ]
+        }
+    )
 
     @model_validator(mode="after")
     def _some_team_moves_it(self) -> PushTask:

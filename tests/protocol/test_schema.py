@@ -170,6 +170,24 @@ def test_the_schema_refuses_exactly_what_the_codec_refuses(frame: Any) -> None:
     assert schema_accepts(frame) == codec_accepts(frame), frame
 
 
+def _single_mutations(frame: dict[str, Any]) -> Iterator[Any]:
+    """Every frame one mutation away from ``frame``: each value replaced by each wrong value, each
+    field or item dropped, the ``kind`` changed to each other kind."""
+    for path in _paths(frame):
+        for value in _WRONG_VALUES:
+            yield _replace(frame, path, value)
+        yield _drop(frame, path)
+    for kind in message_models():
+        yield {**frame, "kind": kind}
+
+
+@pytest.mark.parametrize("kind", sorted(EXAMPLES))
+def test_every_single_mutation_of_the_example_is_judged_alike(kind: str) -> None:
+    frame = json.loads(encode(EXAMPLES[kind]))
+    disagreements = [m for m in _single_mutations(frame) if schema_accepts(m) != codec_accepts(m)]
+    assert not disagreements, disagreements
+
+
 @pytest.mark.parametrize(
     "frame",
     [
