@@ -1,9 +1,12 @@
 """The wire format as JSON Schema: one schema per message kind, generated from the pydantic models.
 
 What :func:`protocol.codec.decode` accepts is exactly a JSON text (RFC 8259: no NaN, no duplicate
-keys, at most ``MAX_FRAME_BYTES``) that validates against the schema of its ``kind``.  The schemas
-are generated, never written by hand: a new kind or field appears here as soon as it is in
-:mod:`protocol.messages`.
+keys, at most ``MAX_FRAME_BYTES``) that validates against the schema of its ``kind``, but for one
+rule a schema cannot state: an integer must be written as a JSON integer (``3``, not ``3.0``,
+which JSON Schema's ``integer`` matches).  Integers are bounded
+(:data:`protocol.fields.MAX_WIRE_INTEGER`), so ``1e300`` for a count is refused by both.  The
+schemas are generated, never written by hand: a new kind or field appears here as soon as it is
+in :mod:`protocol.messages`.
 """
 
 from __future__ import annotations

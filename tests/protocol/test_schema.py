@@ -21,8 +21,10 @@ from launch_scripts.drive.faults import parse_faults
 from launch_scripts.drive.sim import simulate
 from launch_scripts.scenario.schema import load_scenario
 from protocol.codec import ProtocolError, decode, encode
-from protocol.messages import PROTOCOL_VERSION
+from protocol.messages import PROTOCOL_VERSION, TeamSlot
 from protocol.schema import message_models, message_schemas, schema_id
+from protocol.tasks.gather import GatherTask
+from protocol.tasks.push import PushTask
 from tests.support.strategies import EXAMPLES, messages
 
 BUNDLED = Path(__file__).resolve().parents[2] / "launch_scripts" / "scenario" / "bundled"
@@ -181,11 +183,47 @@ def _single_mutations(frame: dict[str, Any]) -> Iterator[Any]:
         yield {**frame, "kind": kind}
 
 
-@pytest.mark.parametrize("kind", sorted(EXAMPLES))
-def test_every_single_mutation_of_the_example_is_judged_alike(kind: str) -> None:
-    frame = json.loads(encode(EXAMPLES[kind]))
+# Beside the examples: the task kinds and fields they leave out (a gathering, a push only a team
+# of three moves, a partner's slot).
+_MORE_FRAMES = {
+    "call_for_bids (gather, team push)": EXAMPLES["call_for_bids"].model_copy(
+        update={
+            "tasks": (
+                GatherTask(id="g1", team_size=3, region=((0.0, 0.0), (4.0, 0.0), (4.0, 4.0))),
+                PushTask(
+                    id="b2",
+                    box=(1.0, 1.0),
+                    goal=(5.0, 1.0),
+                    solo_speed=0.0,
+                    joint_speed=0.0,
+                    team_speeds=(0.9,),
+                ),
+            )
+        }
+    ),
+    "team_reply (a slot)": EXAMPLES["team_reply"].model_copy(
+        update={
+            "slots": (TeamSlot(position=(1.0, 2.0), ready_at=1.0, tail=2.0, tail_legs=2, tail_offset=0.5),)
+        }
+    ),
+}
+
+
+@pytest.mark.parametrize("name", [*sorted(EXAMPLES), *_MORE_FRAMES])
+def test_every_single_mutation_of_the_example_is_judged_alike(name: str) -> None:
+    message = EXAMPLES[name] if name in EXAMPLES else _MORE_FRAMES[name]
+    frame = json.loads(encode(message))
+    assert codec_accepts(frame)
     disagreements = [m for m in _single_mutations(frame) if schema_accepts(m) != codec_accepts(m)]
     assert not disagreements, disagreements
+
+
+@pytest.mark.parametrize("value", [1.0, 3e0, -0.0])
+def test_an_integer_written_as_a_float_is_the_rule_only_the_codec_states(value: float) -> None:
+    """JSON Schema's "integer" matches an integral float; the decoder wants a JSON integer
+    (the documented exception to the schemas' agreement with the codec)."""
+    frame = {**json.loads(encode(EXAMPLES["bids_done"])), "bids": value}
+    assert schema_accepts(frame) and not codec_accepts(frame)
 
 
 @pytest.mark.parametrize(
