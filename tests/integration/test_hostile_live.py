@@ -283,7 +283,9 @@ def test_nothing_forged_is_accepted_and_the_allocation_is_the_clean_one(
         recorder.subscribe(keys.swarm_pattern(SWARM))
         stdout, stderr = clean.communicate(timeout=120)
         assert clean.returncode == 0, stderr + stdout
-        replays = [(k, d) for k, d in recorder.drain() if k != keys.clock_key(SWARM)]
+        # market frames only: the clock and market-closed keys carry clock frames (no sender)
+        clock_keys = {keys.clock_key(SWARM), keys.market_closed_key(SWARM)}
+        replays = [(k, d) for k, d in recorder.drain() if k not in clock_keys]
         recorder.proc.stop()
         if len(replays) > 20:
             break

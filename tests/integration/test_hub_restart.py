@@ -206,5 +206,5 @@ def test_a_robot_stopped_past_its_lease_rejoins_and_what_was_reauctioned_is_done
     assert set(dropped["dropped"]) == taken_back
     # It stayed in the swarm to the end instead of exiting when it woke up.
     (down,) = events(r2_log, "robot_down")
-    assert down["reason"] == "auctioneer_left"
+    assert down["reason"] == "market_closed"  # the auctioneer closed the market: a normal end
     assert results["live"]["exit_codes"]["r2"] == 0

@@ -159,8 +159,8 @@ def test_a_run_on_the_held_clock_is_the_simulated_market(
 def test_a_run_on_the_free_clock_allocates_like_the_simulator(
     meetmarket_dir: Path, start_swarm: StartSwarm
 ) -> None:
-    """With ``--free-clock`` (bidding takes market time) the live run and the simulator still
-    give every task to the same team.
+    """With ``--free-clock`` (bidding takes market time) the live run and the simulator give
+    every task the same outcome and team size, and the same timing where the team is the same.
 
     Both see the same market: ``[sim] bid_window`` is the live window times the time scale, so
     rounds last as long in market time.  The window is long (2 wall s) so that every bid arrives
@@ -198,15 +198,20 @@ def test_a_run_on_the_free_clock_allocates_like_the_simulator(
     sim = simulate(load_scenario(scenario)).results
 
     live_tasks, sim_tasks = tasks_by_id(live), tasks_by_id(sim)
-    assert {t: (v["status"], sorted(v["team"])) for t, v in live_tasks.items()} == {
-        t: (v["status"], sorted(v["team"])) for t, v in sim_tasks.items()
+    # Same outcome and team size for every task.  Which robot takes a task can differ: on the
+    # free clock bidding takes market time, so robots are free a margin later than in the
+    # simulator, and with team tasks cleared first a single visit is then a near-tie between
+    # two busy robots (v2 here, seen both ways).  The held clock's test compares exact teams.
+    assert {t: (v["status"], len(v["team"])) for t, v in live_tasks.items()} == {
+        t: (v["status"], len(v["team"])) for t, v in sim_tasks.items()
     }
     rounds = live["rounds"]
     slack = rounds * (0.1 * scale + 0.5) + 1.0
     for task_id, sim_task in sim_tasks.items():
-        if sim_task["status"] == "done":
+        if sim_task["status"] == "done" and sorted(live_tasks[task_id]["team"]) == sorted(sim_task["team"]):
             lag = live_tasks[task_id]["finish_time"] - sim_task["finish_time"]
             assert -0.5 <= lag <= slack, (task_id, lag, slack)
+    assert live["makespan"] <= sim["makespan"] * 1.25 + slack  # latency, not a worse plan
     assert live["live"]["robots"] == ["r1", "r2", "r3"]
     assert live["live"]["killed"] == [] and live["live"]["lost"] == {}
     assert set(live["live"]["exit_codes"].values()) == {0}  # everyone exited by themselves
