@@ -627,7 +627,7 @@ def _run_keys(options: SwarmOptions, run_dir: Path, swarm: str, scenario: Scenar
             raise SwarmError(
                 "with credentials the hub listens on one endpoint; give one --listen tls/HOST:PORT"
             )
-        endpoint = listen[0] if listen else f"tls/127.0.0.1:{_free_port()}"
+        endpoint = listen[0] if listen else f"tls/127.0.0.1:{free_tcp_port()}"
         key_dir = run_dir / "keys"
         write_swarm_keys(key_dir, swarm, scenario.robot_ids, endpoint, lease_ms=options.lease_ms)
         return key_dir
@@ -641,7 +641,8 @@ def _key_set_hub(key_dir: Path) -> str:
     return read_key_set(key_dir).hub
 
 
-def _free_port() -> int:
+def free_tcp_port() -> int:
+    """A TCP port free on loopback right now (for a hub that must come back on the same one)."""
     import socket
 
     with socket.socket() as probe:

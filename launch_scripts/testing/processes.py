@@ -15,6 +15,9 @@ from typing import Any
 
 import launch_scripts
 
+# re-exported: the plugin's users and the conformance stage take it from here
+from launch_scripts.swarm.launcher import free_tcp_port as free_tcp_port
+
 PACKAGE_ROOT = Path(launch_scripts.__file__).resolve().parents[1]
 """The directory holding the ``launch_scripts`` package (put on the children's ``PYTHONPATH``)."""
 
@@ -115,15 +118,6 @@ class Proc:
                     os.killpg(self.process.pid, signal.SIGKILL)
                 self.process.wait(timeout=5)
         self._log.close()
-
-
-def free_tcp_port() -> int:
-    """A TCP port free on loopback right now (for a hub that must come back on the same one)."""
-    import socket
-
-    with socket.socket() as probe:
-        probe.bind(("127.0.0.1", 0))
-        return int(probe.getsockname()[1])
 
 
 def start_hub(directory: Path, start: Any, timeout: float = 20.0, *, keys: Path | None = None) -> str:

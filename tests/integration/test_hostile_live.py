@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import json
 import random
-import socket
 import subprocess
 import sys
 import time
@@ -34,7 +33,7 @@ from typing import Any
 import pytest
 
 from launch_scripts.runtime.live import MarketClock
-from launch_scripts.testing.processes import Proc, child_env
+from launch_scripts.testing.processes import Proc, child_env, free_tcp_port
 from launch_scripts.testing.processes import meetmarket_argv as meetmarket
 from launch_scripts.testing.raw_client import RawPeer
 from protocol import keys
@@ -87,12 +86,6 @@ team_bids = false
 bid_window = 0.6
 ack_timeout = 3.0
 """
-
-
-def free_port() -> int:
-    with socket.socket() as probe:
-        probe.bind(("127.0.0.1", 0))
-        return int(probe.getsockname()[1])
 
 
 def make_keys(out: Path, scenario: Path, hub: str) -> None:
@@ -265,7 +258,7 @@ def test_nothing_forged_is_accepted_and_the_allocation_is_the_clean_one(
 ) -> None:
     scenario = meetmarket_dir / "hostile.toml"
     scenario.write_text(SCENARIO)
-    port = free_port()
+    port = free_tcp_port()
     hub = f"tls/127.0.0.1:{port}"
     key_dir, other_ca = meetmarket_dir / "keys", meetmarket_dir / "other-ca"
     make_keys(key_dir, scenario, hub)
@@ -395,7 +388,7 @@ def test_control_without_the_hubs_access_control_the_same_attack_gets_through(
     scenario = meetmarket_dir / "hostile.toml"
     scenario.write_text(SCENARIO)
     key_dir = meetmarket_dir / "keys"
-    make_keys(key_dir, scenario, f"tls/127.0.0.1:{free_port()}")
+    make_keys(key_dir, scenario, f"tls/127.0.0.1:{free_tcp_port()}")
     hub_config = key_dir / "hub.json5"
     config = json.loads(hub_config.read_text())
     del config["access_control"]

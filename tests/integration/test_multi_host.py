@@ -12,11 +12,9 @@ a piece that hears nothing says so, and what to check.
 
 from __future__ import annotations
 
-import contextlib
 import json
 import os
 import shutil
-import socket
 import subprocess
 import time
 from collections.abc import Callable, Iterator
@@ -26,7 +24,7 @@ from pathlib import Path
 import pytest
 
 from launch_scripts.scenario.schema import bundled_scenario_path, load_scenario
-from launch_scripts.testing.processes import Proc
+from launch_scripts.testing.processes import Proc, free_tcp_port
 from launch_scripts.testing.processes import meetmarket_argv as meetmarket
 
 pytestmark = pytest.mark.integration
@@ -120,12 +118,6 @@ def wait_for_line(proc: Proc, text: str, timeout: float = 30.0) -> None:
         time.sleep(0.05)
 
 
-def free_port() -> int:
-    with contextlib.closing(socket.socket()) as sock:
-        sock.bind(("127.0.0.1", 0))
-        return int(sock.getsockname()[1])
-
-
 def run_market(
     start: Callable[[str, list[str]], Proc],
     meetmarket_dir: Path,
@@ -187,7 +179,7 @@ def test_the_readme_commands_work_across_three_hosts(
 def test_the_readme_commands_work_over_loopback(
     start: Callable[[str, list[str]], Proc], meetmarket_dir: Path
 ) -> None:
-    port = free_port()
+    port = free_tcp_port()
     run_market(
         start,
         meetmarket_dir,
@@ -208,7 +200,7 @@ def warnings_named(proc: Proc, event: str) -> list[dict[str, object]]:
 def test_a_robot_that_hears_no_auctioneer_says_so_and_what_to_check(
     start: Callable[[str, list[str]], Proc],
 ) -> None:
-    port = free_port()
+    port = free_tcp_port()
     hub = start("hub", meetmarket("hub", "--insecure", "--listen", f"tcp/127.0.0.1:{port}"))
     wait_for_line(hub, "hub ready")
     robot = start(
@@ -236,7 +228,7 @@ def test_a_robot_that_hears_no_auctioneer_says_so_and_what_to_check(
 def test_an_auctioneer_that_hears_no_robots_names_them_and_what_to_check(
     start: Callable[[str, list[str]], Proc],
 ) -> None:
-    port = free_port()
+    port = free_tcp_port()
     hub = start("hub", meetmarket("hub", "--insecure", "--listen", f"tcp/127.0.0.1:{port}"))
     wait_for_line(hub, "hub ready")
     market = start(
