@@ -99,13 +99,16 @@ def make_keys(out: Path, scenario: Path, hub: str) -> None:
     assert done.returncode == 0, done.stderr
 
 
-def start_run(scenario: Path, key_dir: Path, out: Path, logs: Path) -> subprocess.Popen[str]:
+def start_run(
+    procs: Callable[..., Proc], name: str, scenario: Path, key_dir: Path, out: Path, logs: Path
+) -> Proc:
+    """``meetmarket run`` as a child of the test (stopped, with its swarm, when the test ends)."""
     argv = meetmarket(
         "run", str(scenario), "--keys", str(key_dir), "--out", str(out), "--log-dir", str(logs),
         # Time scale 1: the market (about 8 market s) outlasts the attack, even on a loaded machine.
         "--time-scale", "1", "--no-progress", "--quiet",
     )  # fmt: skip
-    return subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=child_env())
+    return procs(name, argv)
 
 
 def start_peer(procs: Callable[..., Proc], name: str, *args: str) -> Proc:
@@ -271,11 +274,11 @@ def test_nothing_forged_is_accepted_and_the_allocation_is_the_clean_one(
     clean_out = meetmarket_dir / "clean.json"
     replays: list[tuple[str, bytes]] = []
     for attempt in range(3):
-        clean = start_run(scenario, key_dir, clean_out, meetmarket_dir / f"clean-logs-{attempt}")
+        logs = meetmarket_dir / f"clean-logs-{attempt}"
+        clean = start_run(meetmarket_procs, f"clean-{attempt}", scenario, key_dir, clean_out, logs)
         recorder = peer(meetmarket_procs, f"recorder-{attempt}", "--config", str(key_dir / "watch.json5"))
         recorder.subscribe(keys.swarm_pattern(SWARM))
-        stdout, stderr = clean.communicate(timeout=120)
-        assert clean.returncode == 0, stderr + stdout
+        assert clean.wait(timeout=120) == 0, clean.log()
         # market frames only: the clock and market-closed keys carry clock frames (no sender)
         clock_keys = {keys.clock_key(SWARM), keys.market_closed_key(SWARM)}
         replays = [(k, d) for k, d in recorder.drain() if k not in clock_keys]
@@ -287,7 +290,7 @@ def test_nothing_forged_is_accepted_and_the_allocation_is_the_clean_one(
     # The attacked run.
     out = meetmarket_dir / "attacked.json"
     logs = meetmarket_dir / "attacked-logs"
-    attacked = start_run(scenario, key_dir, out, logs)
+    attacked = start_run(meetmarket_procs, "attacked", scenario, key_dir, out, logs)
     attacker = peer(meetmarket_procs, "attacker", "--config", str(key_dir / "r1.json5"))
     # While the hub is up (the attacker just connected): clients without credentials.
     tcp = start_peer(meetmarket_procs, "no-credentials", f"tcp/127.0.0.1:{port}")
@@ -303,8 +306,7 @@ def test_nothing_forged_is_accepted_and_the_allocation_is_the_clean_one(
     attacker.subscribe(keys.clock_key(SWARM))
     clock = wait_for_clock(attacker)
     attack(attacker, clock, replays)
-    stdout, stderr = attacked.communicate(timeout=120)
-    assert attacked.returncode == 0, stderr + stdout + _diagnosis(out, logs)
+    assert attacked.wait(timeout=120) == 0, attacked.log() + _diagnosis(out, logs)
     assert RawPeer(tcp, expect_refusal=True).refused
     assert RawPeer(stranger, expect_refusal=True).refused
 
@@ -377,12 +379,27 @@ def _count(items: list[str]) -> dict[str, int]:
     return counts
 
 
-@pytest.mark.xfail(
-    reason="known open defect: the control swarm (mTLS hub without access control, time scale 1) "
-    "sometimes never finishes within 120 s, even alone on an idle machine; cause not found yet",
-    raises=subprocess.TimeoutExpired,
-    strict=False,
-)
+ATTACK_END = "attack-end"
+"""The sender named by the frame that marks the end of an attack (see :func:`mark_end_of_attack`)."""
+
+
+def mark_end_of_attack(attacker: RawPeer) -> None:
+    """Put a last frame on r1's own chunk of r2's inbox, where the hub lets r1's identity put
+    with or without its access control, naming a sender that r2 refuses and logs
+    (``sender_mismatch``).  One session's frames reach r2 in the order they were put, and r2
+    handles them in that order, so once r2 has logged this refusal it has handled the attack."""
+    marker = TaskProgress(**Forger().env(ATTACK_END), task_id="v1", status="done", time=0.0, auction_id="a1")
+    attacker.put(keys.robot_inbox_key(SWARM, "r2", "r1"), encode(marker))
+
+
+def attack_handled(log: Path) -> bool:
+    """Whether the robot writing ``log`` has refused the end-of-attack marker."""
+    return log.exists() and any(
+        line.get("event") == "refused_on_arrival" and f"{ATTACK_END!r}" in str(line.get("why"))
+        for line in log_lines(log)
+    )
+
+
 @pytest.mark.timeout(240)
 def test_control_without_the_hubs_access_control_the_same_attack_gets_through(
     meetmarket_dir: Path, meetmarket_procs: Callable[..., Proc]
@@ -390,7 +407,14 @@ def test_control_without_the_hubs_access_control_the_same_attack_gets_through(
     """The check above can fail: with mTLS but the hub's access control removed, r1's forged
     frames in the auctioneer's name on the auctioneer's own keys are consistent with their keys,
     so the application alone cannot refuse them (the fencing term follows the highest term, and
-    a forger claims a high one), and r2 acts on forged cancels or awards."""
+    a forger claims a high one), and r2 acts on forged cancels or awards.
+
+    The attacked market need not end: a forged cancel that reaches a robot before it starts a
+    committed task makes it drop the task without a report (a cancel is the auctioneer taking
+    the task back), while the real auctioneer, which cancelled nothing, waits for that task for
+    as long as the robot is alive; and the robots, following the forger's higher term, refuse
+    the real auctioneer's frames as ``fenced``.  So the test waits until r2 has handled the
+    whole attack, then stops the run (the robots log what they admitted as they stop)."""
     scenario = meetmarket_dir / "hostile.toml"
     scenario.write_text(SCENARIO)
     key_dir = meetmarket_dir / "keys"
@@ -400,11 +424,18 @@ def test_control_without_the_hubs_access_control_the_same_attack_gets_through(
     del config["access_control"]
     hub_config.write_text(json.dumps(config))
     out, logs = meetmarket_dir / "control.json", meetmarket_dir / "control-logs"
-    run = start_run(scenario, key_dir, out, logs)
+    run = start_run(meetmarket_procs, "control", scenario, key_dir, out, logs)
     attacker = peer(meetmarket_procs, "attacker", "--config", str(key_dir / "r1.json5"))
     attacker.subscribe(keys.clock_key(SWARM))
     attack(attacker, wait_for_clock(attacker), replays=[])
-    run.communicate(timeout=120)
+    mark_end_of_attack(attacker)
+    deadline = time.monotonic() + 120
+    while run.process.poll() is None and not attack_handled(logs / "r2.log"):
+        assert time.monotonic() < deadline, "r2 did not handle the attack:" + _diagnosis(out, logs)
+        time.sleep(0.1)
+    run.stop(grace=30)
+    # 130: stopped here (SIGTERM); 3: the market ended by itself, with the forged-away tasks failed
+    assert run.process.returncode in (3, 130), run.log()
     got = robot_received(logs / "r2.log")
     withdrawn = sum(
         "r2" in line["robots"]
