@@ -15,7 +15,7 @@ import json
 import queue
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -85,12 +85,20 @@ class RawPeer:
                 return event
 
     def _command(self, **command: Any) -> None:
+        self._commands([command])
+
+    def _commands(self, commands: Sequence[dict[str, Any]]) -> None:
+        """Send ``commands`` at once and wait for the last one's answer: the peer handles its
+        commands in order, so then every one of them is done (one round trip, not one each)."""
+        if not commands:
+            return
         assert self.proc.process.stdin is not None
-        n = self._n
-        self._n += 1
-        self.proc.process.stdin.write((json.dumps(command) + "\n").encode())
+        for command in commands:
+            self.proc.process.stdin.write((json.dumps(command) + "\n").encode())
         self.proc.process.stdin.flush()
-        self._expect(lambda e: e["event"] == "ok" and e["n"] == n, COMMAND_TIMEOUT)
+        self._n += len(commands)
+        last = self._n - 1
+        self._expect(lambda e: e["event"] == "ok" and e["n"] == last, COMMAND_TIMEOUT)
 
     def token(self, key: str) -> None:
         """Declare a liveliness token on ``key``."""
@@ -114,7 +122,13 @@ class RawPeer:
 
     def put(self, key: str, data: bytes) -> None:
         """Put ``data``, exactly these bytes, on ``key``."""
-        self._command(op="put", key=key, data=base64.b64encode(data).decode())
+        self.put_all([(key, data)])
+
+    def put_all(self, frames: Iterable[tuple[str, bytes]]) -> None:
+        """Put each ``(key, data)`` in order, as one batch of commands: a thousand frames take
+        one round trip to the peer process, not a thousand (which on a loaded machine can take
+        longer than the market they are meant for)."""
+        self._commands([{"op": "put", "key": k, "data": base64.b64encode(d).decode()} for k, d in frames])
 
     def wait_for_sample(
         self, match: Callable[[str, bytes], bool], timeout: float = 20.0

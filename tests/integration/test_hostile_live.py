@@ -27,6 +27,7 @@ import subprocess
 import sys
 import time
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -105,8 +106,10 @@ def start_run(
     """``meetmarket run`` as a child of the test (stopped, with its swarm, when the test ends)."""
     argv = meetmarket(
         "run", str(scenario), "--keys", str(key_dir), "--out", str(out), "--log-dir", str(logs),
-        # Time scale 1: the market (about 8 market s) outlasts the attack, even on a loaded machine.
-        "--time-scale", "1", "--no-progress", "--quiet",
+        # The market (6.4 market s of work) must outlast the attack, whose wall time grows with
+        # the machine's load (1.6 s at load 17 on 2 cores) while the market's does not: at time
+        # scale 0.5 it lasts at least 12.8 wall s.
+        "--time-scale", "0.5", "--no-progress", "--quiet",
     )  # fmt: skip
     return procs(name, argv)
 
@@ -173,15 +176,89 @@ class Forger:
         return {"swarm": SWARM, "sender": sender, "msg_id": message_id(self.incarnation, self.n)}
 
 
-def attack(attacker: RawPeer, clock: MarketClock, replays: list[tuple[str, bytes]]) -> None:
-    """Everything robot ``r1``'s credentials might try (see the module docstring)."""
-    f = Forger()
+ATTACK_END = "attack-end"
+"""The sender named by the frames that mark the end of an attack (:func:`put_end_of_attack`)."""
+
+
+def put_end_of_attack(put: Callable[[str, bytes], None]) -> None:
+    """The last frames of an attack, on r1's own chunks of the auctioneer's and r2's inboxes
+    (where the hub lets r1's identity put, with or without its access control), naming a sender
+    that the receiver refuses and logs (``sender_mismatch``).  One session's frames reach a
+    receiver in the order they were put, and it handles them in that order: once it has logged
+    this refusal (:func:`attack_handled`), it has handled the whole attack."""
+    for key in (keys.auctioneer_inbox_key(SWARM, "r1"), keys.robot_inbox_key(SWARM, "r2", "r1")):
+        end = TaskProgress(**Forger().env(ATTACK_END), task_id="v1", status="done", time=0.0, auction_id="a1")
+        put(key, encode(end))
+
+
+def attack_handled(log: Path) -> bool:
+    """Whether the process writing ``log`` has refused the end-of-attack frame."""
+    return log.exists() and any(
+        line.get("event") == "refused_on_arrival" and f"{ATTACK_END!r}" in str(line.get("why"))
+        for line in log_lines(log)
+    )
+
+
+@dataclass(frozen=True)
+class HeavyFrames:
+    """The frames of an attack that need no market clock, made before the market starts (on a
+    loaded machine, making them took seconds of the market's time): what to put before the
+    stolen tokens, and what after."""
+
+    first: list[tuple[str, bytes]]
+    last: list[tuple[str, bytes]]
+
+
+def heavy_frames(replays: list[tuple[str, bytes]]) -> HeavyFrames:
+    """A 957 kB call for bids three times, a NaN clock and deep JSON; then every frame of the
+    clean run again and the fuzz (see :func:`attack`)."""
     p = keys.swarm_prefix(SWARM)
+    first: list[tuple[str, bytes]] = []
+    big = tuple(VisitTask(id=f"t{i}", location=(1.0, 1.0)) for i in range(11_000))
+    # its deadline is no matter: it is refused for its size before anyone looks at it
+    huge = CallForBids(
+        **Forger().env(AUCTIONEER_ID), term=FORGED_TERM, auction_id="a8", round=8, tasks=big, deadline=1.0
+    )
+    frame = encode(huge)
+    assert 900_000 < len(frame) < 1 << 20
+    for _ in range(3):
+        first.append((keys.broadcast_key(SWARM), frame))
+        first.append((keys.robot_inbox_key(SWARM, "r2", "r1"), frame))
+    # The clock: a NaN epoch; deep JSON there and on r1's own keys.
+    first.append((keys.clock_key(SWARM), b'{"swarm": "hostile", "epoch": NaN, "time_scale": 1}'))
+    deep = b"[" * 100_000 + b"]" * 100_000
+    for key in (keys.clock_key(SWARM), keys.auctioneer_inbox_key(SWARM, "r1"), f"{p}/robot/r2/inbox/r1"):
+        first.append((key, deep))
+    # Every frame of the clean run, again, on the key it travelled on.
+    last = list(replays)
+    # Fuzz on every key; leaving out what could be r1 itself speaking (its key, its name).
+    targets = every_key(SWARM, ["r1", "r2"])
+    fuzz = hostile_frames(random.Random(7), replays, targets, FUZZ_FRAMES, SWARM) if replays else ()
+    for key, data, forged in fuzz:
+        if forged or keys_sender(SWARM, key) != "r1" or not _names_r1(data):
+            last.append((key, data))
+    return HeavyFrames(first, last)
+
+
+def attack(attacker: RawPeer, clock: MarketClock, heavy: HeavyFrames) -> None:
+    """Everything robot ``r1``'s credentials might try (see the module docstring), then
+    :func:`put_end_of_attack`.  The frames go in batches (:meth:`RawPeer.put_all`): put one by
+    one, a thousand of them took longer than the market on a loaded machine."""
+    f = Forger()
     now = clock.now()
     plan = PlanSummary(robots=("evil",), start_time=now + 1, finish_time=now + 1)
-    put = attacker.put
+    frames: list[tuple[str, bytes]] = []
+
+    def put(key: str, data: bytes) -> None:
+        frames.append((key, data))
+
+    def token(key: str) -> None:
+        attacker.put_all(frames)  # what was put before the token goes first
+        frames.clear()
+        attacker.token(key)
+
     # A made-up robot: its token, its state and price-0 bids, on its keys and on r1's.
-    attacker.token(keys.robot_alive_key(SWARM, "evil"))
+    token(keys.robot_alive_key(SWARM, "evil"))
     evil_state = RobotState(**f.env("evil"), robot="evil", position=(5, 5), speed=9.0, ready_at=0.0)
     put(keys.auctioneer_inbox_key(SWARM, "evil"), encode(evil_state))
     put(keys.auctioneer_inbox_key(SWARM, "r1"), encode(evil_state))
@@ -220,32 +297,13 @@ def attack(attacker: RawPeer, clock: MarketClock, replays: list[tuple[str, bytes
         put(keys.robot_inbox_key(SWARM, "r2", "r1"), encode(message))  # r1's own chunk
         mine = message.model_copy(update={"sender": "r1", "msg_id": f.env("r1")["msg_id"]})
         put(keys.robot_inbox_key(SWARM, "r2", "r1"), encode(mine))
-    big = tuple(VisitTask(id=f"t{i}", location=(1.0, 1.0)) for i in range(11_000))
-    huge = CallForBids(
-        **f.env(AUCTIONEER_ID), term=FORGED_TERM, auction_id="a8", round=8, tasks=big, deadline=now + 1
-    )
-    frame = encode(huge)
-    assert 900_000 < len(frame) < 1 << 20
-    for _ in range(3):
-        put(keys.broadcast_key(SWARM), frame)
-        put(keys.robot_inbox_key(SWARM, "r2", "r1"), frame)
-    # The clock: a NaN epoch; deep JSON there and on r1's own keys.
-    put(keys.clock_key(SWARM), b'{"swarm": "hostile", "epoch": NaN, "time_scale": 1}')
-    deep = b"[" * 100_000 + b"]" * 100_000
-    for key in (keys.clock_key(SWARM), keys.auctioneer_inbox_key(SWARM, "r1"), f"{p}/robot/r2/inbox/r1"):
-        put(key, deep)
+    frames += heavy.first
     # Other identities' liveliness.
-    attacker.token(keys.robot_alive_key(SWARM, "r2"))
-    attacker.token(keys.auctioneer_alive_key(SWARM))
-    # Every frame of the clean run, again, on the key it travelled on.
-    for key, data in replays:
-        put(key, data)
-    # Fuzz on every key; leaving out what could be r1 itself speaking (its key, its name).
-    targets = every_key(SWARM, ["r1", "r2"])
-    fuzz = hostile_frames(random.Random(7), replays, targets, FUZZ_FRAMES, SWARM) if replays else ()
-    for key, data, forged in fuzz:
-        if forged or keys_sender(SWARM, key) != "r1" or not _names_r1(data):
-            put(key, data)
+    token(keys.robot_alive_key(SWARM, "r2"))
+    token(keys.auctioneer_alive_key(SWARM))
+    frames += heavy.last
+    put_end_of_attack(put)
+    attacker.put_all(frames)
 
 
 def _names_r1(data: bytes) -> bool:
@@ -290,6 +348,7 @@ def test_nothing_forged_is_accepted_and_the_allocation_is_the_clean_one(
     # The attacked run.
     out = meetmarket_dir / "attacked.json"
     logs = meetmarket_dir / "attacked-logs"
+    heavy = heavy_frames(replays)
     attacked = start_run(meetmarket_procs, "attacked", scenario, key_dir, out, logs)
     attacker = peer(meetmarket_procs, "attacker", "--config", str(key_dir / "r1.json5"))
     # While the hub is up (the attacker just connected): clients without credentials.
@@ -305,8 +364,11 @@ def test_nothing_forged_is_accepted_and_the_allocation_is_the_clean_one(
         eavesdropper.subscribe(pattern)
     attacker.subscribe(keys.clock_key(SWARM))
     clock = wait_for_clock(attacker)
-    attack(attacker, clock, replays)
+    attack(attacker, clock, heavy)
     assert attacked.wait(timeout=120) == 0, attacked.log() + _diagnosis(out, logs)
+    # The checks below need the market to outlast the attack (see start_run): if not, say so.
+    for receiver in ("auctioneer", "r2"):
+        assert attack_handled(logs / f"{receiver}.log"), f"{receiver} stopped before the attack was over"
     assert RawPeer(tcp, expect_refusal=True).refused
     assert RawPeer(stranger, expect_refusal=True).refused
 
@@ -379,27 +441,6 @@ def _count(items: list[str]) -> dict[str, int]:
     return counts
 
 
-ATTACK_END = "attack-end"
-"""The sender named by the frame that marks the end of an attack (see :func:`mark_end_of_attack`)."""
-
-
-def mark_end_of_attack(attacker: RawPeer) -> None:
-    """Put a last frame on r1's own chunk of r2's inbox, where the hub lets r1's identity put
-    with or without its access control, naming a sender that r2 refuses and logs
-    (``sender_mismatch``).  One session's frames reach r2 in the order they were put, and r2
-    handles them in that order, so once r2 has logged this refusal it has handled the attack."""
-    marker = TaskProgress(**Forger().env(ATTACK_END), task_id="v1", status="done", time=0.0, auction_id="a1")
-    attacker.put(keys.robot_inbox_key(SWARM, "r2", "r1"), encode(marker))
-
-
-def attack_handled(log: Path) -> bool:
-    """Whether the robot writing ``log`` has refused the end-of-attack marker."""
-    return log.exists() and any(
-        line.get("event") == "refused_on_arrival" and f"{ATTACK_END!r}" in str(line.get("why"))
-        for line in log_lines(log)
-    )
-
-
 @pytest.mark.timeout(240)
 def test_control_without_the_hubs_access_control_the_same_attack_gets_through(
     meetmarket_dir: Path, meetmarket_procs: Callable[..., Proc]
@@ -424,11 +465,11 @@ def test_control_without_the_hubs_access_control_the_same_attack_gets_through(
     del config["access_control"]
     hub_config.write_text(json.dumps(config))
     out, logs = meetmarket_dir / "control.json", meetmarket_dir / "control-logs"
+    heavy = heavy_frames(replays=[])
     run = start_run(meetmarket_procs, "control", scenario, key_dir, out, logs)
     attacker = peer(meetmarket_procs, "attacker", "--config", str(key_dir / "r1.json5"))
     attacker.subscribe(keys.clock_key(SWARM))
-    attack(attacker, wait_for_clock(attacker), replays=[])
-    mark_end_of_attack(attacker)
+    attack(attacker, wait_for_clock(attacker), heavy)
     deadline = time.monotonic() + 120
     while run.process.poll() is None and not attack_handled(logs / "r2.log"):
         assert time.monotonic() < deadline, "r2 did not handle the attack:" + _diagnosis(out, logs)
