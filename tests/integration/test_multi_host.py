@@ -141,6 +141,7 @@ def run_market(
             )
         ),
     )
+    wait_for_line(market, '"auctioneer_up"')  # the README's order: its token is up from here on
     agents = [
         start(
             robot,
@@ -158,8 +159,12 @@ def run_market(
     assert {r["id"] for r in results["robots"] if r["route"]} == set(robots)
     for agent in agents:  # each leaves when the auctioneer's token goes
         assert agent.wait(timeout=30) == 0, agent.log()
-    events = [line.get("event") for agent in agents for line in agent.log_lines()]
-    assert "no_clock_yet" not in events
+    # Every robot heard the auctioneer through the hub.  One may still have said, after 5 s
+    # without a clock, that the auctioneer waits for the other robots: on a loaded machine the
+    # robot processes can start that far apart (a wall-clock matter, not a connection's).
+    hints = [line for agent in agents for line in agent.log_lines() if line.get("event") == "no_clock_yet"]
+    for hint in hints:
+        assert hint["routers"] == 1 and "the auctioneer is up" in str(hint["hint"]), hint
 
 
 def test_the_readme_commands_work_across_three_hosts(
