@@ -483,5 +483,11 @@ def test_control_without_the_hubs_access_control_the_same_attack_gets_through(
         for line in log_lines(logs / "auctioneer.log")
         if line.get("event") == "reauction"
     )
-    # r2 admitted the forged cancels (three, for v1..v3) beyond any the auctioneer sent
-    assert got.get("cancel", 0) >= withdrawn + 3, (got, withdrawn)
+    # r2 admitted the forged cancels (three, for v1..v3): more cancels than the auctioneer sent it
+    # (one per withdrawal; those sent after the attack r2 refuses as fenced, following the
+    # forger's higher term, so they need not add to its count: a task r2 had started when the
+    # forged cancel came is reported failed and withdrawn, and its real cancel is refused).
+    assert got.get("cancel", 0) >= 3 and got["cancel"] > withdrawn, (got, withdrawn)
+    # ...and acted on the forged award: it answered the forger about a task of no market of ours
+    answered = [line for line in log_lines(logs / "r2.log") if line.get("event") == "award_refused"]
+    assert "fake1" in [line["task"] for line in answered], answered
