@@ -55,7 +55,15 @@ from agents.pricing import (
 from agents.route_improvement import improve_route
 from agents.routes import TIME_TOLERANCE, Geometry, Point
 from agents.schedule import Job, Leg, MissedMeeting, Schedule, Task, single_job
-from agents.trading import releasable, schedule_value, value_with, value_with_swap, value_without
+from agents.trading import (
+    releasable,
+    schedule_value,
+    schedule_without,
+    team_releasable,
+    value_with,
+    value_with_swap,
+    value_without,
+)
 from meetpoint import GeometryError, World
 from protocol.actions import (
     BROADCAST,
@@ -116,6 +124,11 @@ class _Auction:
     earliest_start: float
     robots: frozenset[str] = frozenset()
     """The swarm's robots as the call listed them (empty: the call did not say)."""
+    held: dict[str, tuple[str, ...]] = field(default_factory=dict)
+    """A re-auction (``CallForBids.held_by``): task id -> the team holding it."""
+    trials: dict[str, Schedule | None] = field(default_factory=dict)
+    """In a re-auction, task id -> my schedule without that task, for each task my team holds
+    (``None``: my leg of it may not move any more)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -315,6 +328,10 @@ class RobotAgent:
             earliest_start=earliest,
             robots=robots,
         )
+        if cfb.held_by and len(cfb.held_by) == len(tasks):
+            self._open_reauction(out, auction, cfb, now)
+        elif cfb.held_by:
+            out.log("warning", "held_by_mismatch", auction=cfb.auction_id, tasks=len(tasks))
         self._remember(auction)
         for robot in cfb.robots:
             if robot != self.robot_id:
@@ -332,10 +349,15 @@ class RobotAgent:
         if repricing and self.robot_id not in repricing:
             return  # my bids stand; I only answer invitations in this auction
         self._pricing[cfb.auction_id] = 0
-        # every bid I made before this call is superseded (the auctioneer dropped them)
-        self._offers = {k: v for k, v in self._offers.items() if k[0] == cfb.auction_id}
+        if not auction.held:  # a re-auction leaves the standing bids alone
+            # every bid I made before this call is superseded (the auctioneer dropped them)
+            self._offers = {k: v for k, v in self._offers.items() if k[0] == cfb.auction_id}
         for task in tasks:
-            if self.schedule.leg(task.id) is not None:
+            schedule = self._schedule_for(auction, task.id)
+            if schedule is None:
+                out.log("info", "leg_not_releasable", auction=cfb.auction_id, task=task.id)
+                continue
+            if schedule.leg(task.id) is not None:
                 out.log("info", "already_committed", auction=cfb.auction_id, task=task.id)
                 continue
             if single_job(task, self.robot_id, earliest) is not None:
@@ -343,6 +365,52 @@ class RobotAgent:
             if cfb.team_bids and is_pair_task(task):
                 self._invite(out, auction, task, repricing)
         self._maybe_done(out, cfb.auction_id)
+
+    def _open_reauction(self, out: _Outbox, auction: _Auction, cfb: CallForBids, now: float) -> None:
+        """A re-auction of held team tasks: keep a copy of my schedule without each task my team
+        holds (to price on), and quote my value now and without each of them (``TradeQuote``)."""
+        when = _trade_time(now)
+        release: list[TradePrice] = []
+        for task, team in zip(cfb.tasks, cfb.held_by, strict=True):
+            auction.held[task.id] = team
+            if self.robot_id not in team:
+                continue
+            leg = self.schedule.leg(task.id)
+            if leg is None or not team_releasable(self.schedule, task.id, when):
+                auction.trials[task.id] = None
+                continue
+            trial = schedule_without(self.schedule, task.id, when)
+            auction.trials[task.id] = trial
+            release.append(
+                TradePrice(
+                    task_id=task.id,
+                    value=max(0.0, schedule_value(trial, cfb.objective)),
+                    start_time=leg.start_time,
+                    finish_time=leg.finish_time,
+                )
+            )
+        if now > cfb.deadline:
+            return
+        quote = TradeQuote(
+            **self._envelope(),
+            trade_id=cfb.auction_id,
+            value=max(0.0, schedule_value(self.schedule, cfb.objective)),
+            release=tuple(release),
+        )
+        out.actions.append(Send(to=AUCTIONEER_ID, message=quote))
+
+    def _schedule_for(self, auction: _Auction, task_id: str) -> Schedule | None:
+        """The schedule I price ``task_id`` on: mine, or in a re-auction of a task my team holds,
+        mine without it (``None`` when my leg of it may not move)."""
+        if task_id in auction.trials:
+            return auction.trials[task_id]
+        return self.schedule
+
+    def _value_after(self, auction: _Auction, quote: Quote, schedule: Schedule) -> tuple[float, ...]:
+        """In a re-auction, my objective value (s) after a single-robot ``quote``; else ()."""
+        if not auction.held or quote.insertion is None:
+            return ()
+        return (max(0.0, value_with(schedule, quote.insertion, auction.objective)),)
 
     def _maybe_done(self, out: _Outbox, auction_id: str) -> None:
         """Tell the auctioneer I sent all my bids once every partner I invited answered."""
@@ -357,9 +425,11 @@ class RobotAgent:
         return known if known is not None and known == task else task
 
     def _bid_single(self, out: _Outbox, auction: _Auction, task: Task) -> None:
+        schedule = self._schedule_for(auction, task.id)
+        assert schedule is not None  # the caller skips a task whose leg may not move
         try:
             quote = quote_single(
-                self.schedule,
+                schedule,
                 task,
                 self.robot_id,
                 auction.objective,
@@ -369,7 +439,9 @@ class RobotAgent:
         except NoBid as exc:
             out.log("info", "no_bid", auction=auction.auction_id, task=task.id, reason=str(exc))
             return
-        self._send_bid(out, auction, quote, availability=None)
+        self._send_bid(
+            out, auction, quote, availability=None, values=self._value_after(auction, quote, schedule)
+        )
 
     def _send_bid(
         self,
@@ -378,6 +450,7 @@ class RobotAgent:
         quote: Quote,
         availability: Availability | None,
         partner_speed: float | None = None,
+        values: tuple[float, ...] = (),
     ) -> None:
         key = (auction.auction_id, quote.task_id, _unordered(*quote.plan.robots))
         self._offers[key] = _Offer(auction.earliest_start, auction.objective, availability, partner_speed)
@@ -389,6 +462,7 @@ class RobotAgent:
             task_id=quote.task_id,
             price=quote.price,
             plan=quote.plan,
+            values=values,
         )
         out.actions.append(Send(to=AUCTIONEER_ID, message=bid))
         out.log(
@@ -400,8 +474,8 @@ class RobotAgent:
             price=quote.price,
         )
 
-    def _my_availability(self, auction: _Auction) -> Availability:
-        position, ready = self.schedule.availability(auction.earliest_start)
+    def _my_availability(self, auction: _Auction, schedule: Schedule | None = None) -> Availability:
+        position, ready = (schedule or self.schedule).availability(auction.earliest_start)
         return Availability(robot=self.robot_id, position=position, speed=self.speed, ready_at=ready)
 
     def _invite(self, out: _Outbox, auction: _Auction, task: Task, repricing: frozenset[str]) -> None:
@@ -414,7 +488,7 @@ class RobotAgent:
         }
         if not candidates or self.max_partners == 0:
             return
-        me = self._my_availability(auction)
+        me = self._my_availability(auction, self._schedule_for(auction, task.id))
         limit = max(self.max_partners, max(task.team_sizes()) - 1)  # enough for the largest team
         for partner in rank_partners(task, me, candidates, limit):
             self._invited.add((auction.auction_id, task.id, partner))
@@ -440,6 +514,7 @@ class RobotAgent:
             self._early_invites.append(invite)
             return
         task = auction.tasks.get(invite.task_id) if auction is not None else None
+        schedule = self._schedule_for(auction, task.id) if auction is not None and task is not None else None
         refusal = ""
         if auction is None or task is None:
             refusal = "unknown auction or task"
@@ -447,15 +522,20 @@ class RobotAgent:
             refusal = "the auction's bidding has closed"
         elif not is_pair_task(task):
             refusal = f"a {task.kind} task is done by one robot"
-        elif self.schedule.leg(task.id) is not None:
+        elif schedule is None:
+            refusal = "my leg of this task may not move any more"
+        elif schedule.leg(task.id) is not None:
             refusal = "already committed to this task"
         else:
-            refusal = pricing_for(task.kind).invite_refusal(self.geometry, task, self.schedule.end_position)
+            refusal = pricing_for(task.kind).invite_refusal(self.geometry, task, schedule.end_position)
         offered: tuple[TeamSlot, ...] = ()
+        value: float | None = None
         if auction is not None:
-            me = self._my_availability(auction)
+            me = self._my_availability(auction, schedule)
             if not refusal and task is not None and self.pair_slots > 1:
                 offered = self._partner_slots(auction, task)
+            if auction.held and schedule is not None:
+                value = max(0.0, schedule_value(schedule, auction.objective))
         else:
             position, ready = self.schedule.availability(now)
             me = Availability(robot=self.robot_id, position=position, speed=self.speed, ready_at=ready)
@@ -469,6 +549,7 @@ class RobotAgent:
             speed=me.speed,
             ready_at=me.ready_at,
             slots=offered,
+            value=value,
         )
         out.actions.append(Send(to=invite.sender, message=reply))
         out.actions.append(Send(to=AUCTIONEER_ID, message=reply))
@@ -500,24 +581,28 @@ class RobotAgent:
         if now > auction.deadline:
             out.log("info", "team_reply_too_late", task=reply.task_id, partner=reply.sender)
             return
-        if self.schedule.leg(task.id) is not None:
+        schedule = self._schedule_for(auction, task.id)
+        if schedule is None or schedule.leg(task.id) is not None:
             return
-        me = self._my_availability(auction)
+        me = self._my_availability(auction, schedule)
         if 2 in task.team_sizes():
             try:
-                quote = self._best_pair_quote(auction, task, partner, reply.slots)
+                quote, values = self._best_pair_quote(auction, task, partner, reply.slots, reply.value)
             except NoBid as exc:
                 out.log("info", "no_pair_bid", task=task.id, partner=reply.sender, reason=str(exc))
             else:
-                self._send_bid(out, auction, quote, availability=me, partner_speed=partner.speed)
-        if coalition_sizes(task):
+                self._send_bid(
+                    out, auction, quote, availability=me, partner_speed=partner.speed, values=values
+                )
+        if coalition_sizes(task) and not auction.held:  # a re-auction moves a task to a pair at most
             self._bid_coalitions(out, auction, task, me, partner)
 
     def _partner_slots(self, auction: _Auction, task: Task) -> tuple[TeamSlot, ...]:
         """The earlier places I offer a partner for ``task`` (the end of my work is the reply's
         availability itself)."""
         at = auction.earliest_start
-        found = slots(self.schedule, task, not_before=at, now=at, limit=self.pair_slots, known_end=True)
+        schedule = self._schedule_for(auction, task.id) or self.schedule
+        found = slots(schedule, task, not_before=at, now=at, limit=self.pair_slots, known_end=True)
         return tuple(
             TeamSlot(
                 position=slot.position,
@@ -531,12 +616,19 @@ class RobotAgent:
         )
 
     def _best_pair_quote(
-        self, auction: _Auction, task: Task, partner: Availability, offered: tuple[TeamSlot, ...]
-    ) -> Quote:
+        self,
+        auction: _Auction,
+        task: Task,
+        partner: Availability,
+        offered: tuple[TeamSlot, ...],
+        partner_value: float | None = None,
+    ) -> tuple[Quote, tuple[float, ...]]:
         """The cheapest pair bid over my slots and the partner's (the ends of both robots' work
-        first); raises :class:`NoBid` with the reason of the plain pair when nothing prices."""
+        first), with (in a re-auction) both robots' objective values after it in the plan's
+        order; raises :class:`NoBid` with the reason of the plain pair when nothing prices."""
         at = auction.earliest_start
-        mine = slots(self.schedule, task, not_before=at, now=at, limit=self.pair_slots, known_end=False)
+        schedule = self._schedule_for(auction, task.id) or self.schedule
+        mine = slots(schedule, task, not_before=at, now=at, limit=self.pair_slots, known_end=False)
         mine.sort(key=lambda slot: -slot.index)  # the end of my work first
         theirs = [Slot(index=-1, position=partner.position, ready_at=partner.ready_at)]
         theirs += [
@@ -550,7 +642,7 @@ class RobotAgent:
             )
             for j, s in enumerate(offered)
         ]
-        best: tuple[tuple[float, float, int], Quote] | None = None
+        best: tuple[tuple[float, float, int], Quote, Slot, Slot] | None = None
         first_error: NoBid | None = None
         for order, (my_slot, their_slot) in enumerate((a, b) for a in mine for b in theirs):
             me = Availability(
@@ -564,7 +656,7 @@ class RobotAgent:
             )
             try:
                 quote = self.pair_quotes.quote(task, me, other, auction.objective)
-                mine_priced = with_tail(self.schedule, my_slot, quote.leg_of(self.robot_id).end_position)
+                mine_priced = with_tail(schedule, my_slot, quote.leg_of(self.robot_id).end_position)
             except (NoBid, GeometryError) as exc:
                 if first_error is None:
                     first_error = exc if isinstance(exc, NoBid) else NoBid(str(exc))
@@ -572,10 +664,21 @@ class RobotAgent:
             price = team_price(quote.finish_time, [mine_priced, their_slot], auction.objective)
             key = (price, quote.finish_time, order)
             if best is None or key < best[0]:
-                best = (key, dataclasses.replace(quote, price=max(0.0, price)))
+                best = (key, dataclasses.replace(quote, price=max(0.0, price)), mine_priced, their_slot)
         if best is None:
             raise first_error or NoBid(f"task {task.id!r}: no pair plan")
-        return best[1]
+        _, quote, my_slot, their_slot = best
+        if not auction.held:
+            return quote, ()
+        after = {
+            self.robot_id: _member_value(
+                schedule_value(schedule, auction.objective), my_slot, quote, self.robot_id, auction.objective
+            ),
+            partner.robot: _member_value(partner_value, their_slot, quote, partner.robot, auction.objective),
+        }
+        if any(v is None for v in after.values()):
+            return quote, ()
+        return quote, tuple(max(0.0, after[r] or 0.0) for r in quote.plan.robots)
 
     def _bid_coalitions(
         self, out: _Outbox, auction: _Auction, task: Task, me: Availability, partner: Availability
@@ -715,8 +818,9 @@ class RobotAgent:
         if not accepted:
             out.log("warning", "award_refused", task=award.task_id, reason=reason)
 
-    def _forget_offers(self, task_id: str) -> None:
-        self._offers = {k: v for k, v in self._offers.items() if k[1] != task_id}
+    def _forget_offers(self, task_id: str, keep: str = "") -> None:
+        """Drop every offer and invitation for ``task_id`` (but the offers of auction ``keep``)."""
+        self._offers = {k: v for k, v in self._offers.items() if k[1] != task_id or k[0] == keep}
         self._invited = {k for k in self._invited if k[1] != task_id}
         self._consented = {k: v for k, v in self._consented.items() if k[1] != task_id}
 
@@ -813,14 +917,19 @@ class RobotAgent:
     def _on_release(self, out: _Outbox, release: Release, now: float) -> None:
         """Give up a traded task, unless it has started (then it stays mine)."""
         refusal = ""
+        when = _trade_time(now)
         if self.schedule.leg(release.task_id) is None:
             refusal = "not in my schedule"
-        elif not releasable(self.schedule, release.task_id, _trade_time(now)):
-            refusal = "already started (or a pair task)"
+        elif not (
+            releasable(self.schedule, release.task_id, when)
+            or team_releasable(self.schedule, release.task_id, when)
+        ):
+            refusal = "already started"
         if not refusal:
             removal = self.schedule.remove(release.task_id, now)
             assert removal is not None and not removal.was_started
-            self._forget_offers(release.task_id)
+            # a re-auction's own bids stay: one of them (mine, or my new team's) may win the task
+            self._forget_offers(release.task_id, keep=release.trade_id)
             self._awarded_in.pop(release.task_id, None)
             out.log("info", "task_traded_away", task=release.task_id, to=release.buyer)
             for leg, reason in removal.missed:  # never expected: removal only makes legs earlier
@@ -1042,6 +1151,21 @@ def _trade_time(now: float) -> float:
     instant a leg leaves must not overtake it; a trade is settled before any timer of its
     instant, as messages are handled before timers at equal times."""
     return now - 2 * TIME_TOLERANCE
+
+
+def _member_value(
+    before: float | None, slot: Slot, quote: Quote, robot: str, objective: Objective
+) -> float | None:
+    """A team member's objective value (s) after its team leg of ``quote`` goes in ``slot``:
+    ``makespan`` its schedule end; ``total-time`` its value ``before`` (``None``: unknown) plus
+    its share of the leg's finish (:func:`agents.trading.share`) and the delays of its tail
+    (:mod:`agents.pair_insertion`)."""
+    finish = quote.leg_of(robot).finish_time
+    if objective == "makespan":
+        return slot.schedule_end(finish)
+    if before is None:
+        return None
+    return before + finish / len(quote.plan.robots) + slot.added_finish_time(finish)
 
 
 def _bid_auction(award: Award) -> str:

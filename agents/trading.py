@@ -2,18 +2,26 @@
 
 Pure functions over a :class:`~agents.schedule.Schedule`; nothing here sends a message.  A
 robot's *value* (s) is what it contributes to the team objective: ``makespan`` -> its schedule
-end time; ``total-time`` -> the sum of the finish times of its unfinished tasks.
+end time; ``total-time`` -> the sum of the finish times of its unfinished tasks, a team task's
+shared among its team (each member counts ``finish / team size``), so the robots' values add
+up to the market's total time and a team task moved to one robot is not counted as saved.
 
 Only legs that may move are offered: flexible legs after the schedule's insertion anchor (not
 departed, not a pair leg; before a pair leg only when the schedule inserts before meetings).
 Removing one re-times the flexible legs after it; a pair leg keeps its meeting time, so its
 finish does not change (the robot waits longer).
+
+A team task moves by a re-auction (a team trade, ``CallForBids.held_by``): each member of the
+holding team prices on :func:`schedule_without` its leg, which it may give up while it has not
+left for it (:func:`team_releasable`); the others of the team leave for their own legs no
+earlier, so a team leg none of whose robots has left is one no robot has started.
 """
 
 from __future__ import annotations
 
 import dataclasses
 
+from agents.routes import TIME_TOLERANCE
 from agents.schedule import Insertion, Job, Schedule, job_duration
 from protocol.messages import Objective
 
@@ -22,7 +30,12 @@ def schedule_value(schedule: Schedule, objective: Objective) -> float:
     """The robot's value (s): its schedule end, or the sum of its legs' finish times."""
     if objective == "makespan":
         return schedule.end_time
-    return sum(leg.finish_time for leg in schedule.legs)
+    return sum(leg.finish_time * share(leg.job) for leg in schedule.legs)
+
+
+def share(job: Job) -> float:
+    """The part of a leg's finish time its robot counts under ``total-time``: 1 / team size."""
+    return 1.0 / len(job.team) if job.is_pair and job.team else 1.0
 
 
 def releasable(schedule: Schedule, task_id: str, now: float) -> bool:
@@ -31,6 +44,31 @@ def releasable(schedule: Schedule, task_id: str, now: float) -> bool:
     if index is None or index <= schedule.insertion_anchor(now):
         return False
     return not schedule.legs[index].job.is_pair
+
+
+def team_releasable(schedule: Schedule, task_id: str, now: float) -> bool:
+    """Whether ``task_id`` is a team leg the robot has not left for by ``now`` (s)."""
+    leg = schedule.leg(task_id)
+    if leg is None or not leg.job.is_pair:
+        return False
+    return not schedule.is_started(leg, now) and leg.start_time > now + TIME_TOLERANCE
+
+
+def trial_copy(schedule: Schedule) -> Schedule:
+    """A copy of ``schedule`` to try changes on: its own legs and memo, so the trial's changed
+    legs do not churn the real schedule's memo."""
+    return dataclasses.replace(
+        schedule, legs=list(schedule.legs), started=set(schedule.started), _tail=list(schedule._tail)
+    )
+
+
+def schedule_without(schedule: Schedule, task_id: str, now: float) -> Schedule:
+    """A copy of ``schedule`` without the leg of ``task_id`` (removed at ``now``, s), the legs after
+    it re-timed as a real release would (raises ``KeyError`` if the task is not in it)."""
+    trial = trial_copy(schedule)
+    if trial.remove(task_id, now) is None:
+        raise KeyError(f"task {task_id!r} is not in the schedule")
+    return trial
 
 
 def value_without(schedule: Schedule, task_id: str, objective: Objective) -> float:
@@ -44,6 +82,7 @@ def value_without(schedule: Schedule, task_id: str, objective: Objective) -> flo
         prev = schedule.legs[index - 1]
         t, here = prev.finish_time, prev.end_position
     finishes = [leg.finish_time for leg in schedule.legs[:index]]
+    shares = [share(leg.job) for leg in schedule.legs[:index]]
     for leg in schedule.legs[index + 1 :]:
         if leg.job.is_pair:
             t, here = leg.finish_time, leg.end_position  # the meeting time does not move
@@ -51,9 +90,10 @@ def value_without(schedule: Schedule, task_id: str, objective: Objective) -> flo
             duration, here = job_duration(schedule.geometry, leg.job, schedule.speed, here)
             t = max(t, leg.job.not_before) + duration
         finishes.append(t)
+        shares.append(share(leg.job))
     if objective == "makespan":
         return finishes[-1] if finishes else schedule.origin_time
-    return sum(finishes)
+    return sum(f * w for f, w in zip(finishes, shares, strict=True))
 
 
 def value_with(schedule: Schedule, insertion: Insertion, objective: Objective) -> float:
@@ -69,11 +109,6 @@ def value_with_swap(
     """The robot's value (s) if it gave up the flexible leg of ``give`` and then took on
     ``take`` at its best place, with that insertion (computed on a copy of the schedule, in the
     order the trade would run: release first, then the award)."""
-    # its own legs and memo: the trial's changed legs must not churn the real schedule's memo
-    trial = dataclasses.replace(
-        schedule, legs=list(schedule.legs), started=set(schedule.started), _tail=list(schedule._tail)
-    )
-    if trial.remove(give, now) is None:
-        raise KeyError(f"task {give!r} is not in the schedule")
+    trial = schedule_without(schedule, give, now)
     insertion = trial.best_insertion(take, objective, now)
     return value_with(trial, insertion, objective), insertion

@@ -64,7 +64,7 @@ from auctioneer.lifecycle import (
     next_task_state,
 )
 from auctioneer.results import MarketResults
-from auctioneer.trading import Move, choose_moves
+from auctioneer.trading import Move, TeamMove, choose_moves, choose_team_move
 from protocol.actions import (
     BROADCAST,
     Action,
@@ -132,6 +132,14 @@ def _trade_timer(trade_id: str) -> str:
 
 def _trade_ack_timer(trade_id: str) -> str:
     return f"tacks:{trade_id}"
+
+
+def _team_trade_timer(trade_id: str) -> str:
+    return f"pairs:{trade_id}"
+
+
+def _team_ack_timer(trade_id: str) -> str:
+    return f"packs:{trade_id}"
 
 
 def _release_timer(task_id: str) -> str:
@@ -277,6 +285,31 @@ class _Trade:
     """``quoting`` -> ``moving`` -> ``closed``."""
 
 
+@dataclass(slots=True)
+class _TeamTrade:
+    """A re-auction of held team tasks (``CallForBids.held_by``): quotes and bids, then at most
+    one move: release by every holder, then the award to the new team."""
+
+    trade_id: str
+    deadline: float
+    held: dict[str, tuple[str, ...]]
+    """Task -> the team holding it when the re-auction opened."""
+    seller_awards: dict[str, _Award]
+    asked: tuple[str, ...]
+    quotes: dict[str, TradeQuote] = field(default_factory=dict)
+    done: dict[str, int] = field(default_factory=dict)
+    received: Counter[str] = field(default_factory=Counter)
+    bids: dict[tuple[str, tuple[str, ...]], Bid] = field(default_factory=dict)
+    consents: dict[tuple[str, str], set[str]] = field(default_factory=dict)
+    declined: dict[tuple[str, str], set[str]] = field(default_factory=dict)
+    state: str = "quoting"
+    """``quoting`` -> ``releasing`` (asked the holders) -> ``awarding`` (awarded the new team)
+    -> ``closed``."""
+    move: TeamMove | None = None
+    released: set[str] = field(default_factory=set)
+    award: _Award | None = None
+
+
 class Auctioneer:
     """The market for one swarm; see the module docstring.
 
@@ -349,6 +382,9 @@ class Auctioneer:
         self._trade_dirty = False
         self._quiet_trade_rounds = 0
         self._traded: list[dict[str, Any]] = []
+        self._team_trades: dict[str, _TeamTrade] = {}
+        self._team_trade: _TeamTrade | None = None
+        self._team_dirty = False
         self.msg_prefix = "m"
         """What goes before the sequence number in our message ids (a live driver sets an
         incarnation here, see :mod:`protocol.authority`)."""
@@ -394,6 +430,9 @@ class Auctioneer:
             return rnd.auction_id
         if trade is not None and trade.state != "closed":
             return trade.trade_id
+        team = self._team_trade
+        if team is not None and team.state != "closed":
+            return team.trade_id
         return None
 
     @property
@@ -520,6 +559,10 @@ class Auctioneer:
                 raise _Refuse("wrong_swarm", f"message for swarm {event.swarm!r}, this is {self.swarm!r}")
             if isinstance(event, RobotState):
                 self._on_robot_state(event, now, out)
+            elif isinstance(event, Bid | TeamReply | BidsDone | TradeQuote | ReleaseAck | AwardAck) and (
+                self._team_trade_of(event)
+            ):
+                self._on_team_trade_message(event, now, out)
             elif isinstance(event, Bid):
                 self._on_bid(event, now, out)
             elif isinstance(event, TeamReply):
@@ -822,6 +865,10 @@ class Auctioneer:
             self._trade_ack_timeout(self._trade, now, out)
         elif kind in ("trade", "tacks"):
             pass  # a stale timer of an earlier trade round
+        elif kind in ("pairs", "packs"):
+            team = self._team_trade
+            if team is not None and team.trade_id == arg:
+                self._on_team_trade_timer(team, kind, now, out)
         elif kind in ("deadline", "acks"):
             pass  # a stale timer of an earlier round
         else:
@@ -841,6 +888,8 @@ class Auctioneer:
         trade = self._trade
         if trade is not None and trade.state == "moving" and all(m.resolved for m in trade.moves.values()):
             self._close_trade(trade, out)
+        team = self._team_trade
+        self._settle_team_trade(now, out)
         if self._resync_pending:
             self._resync_pending &= set(self.alive_robots)
             if not self._resync_pending:
@@ -848,14 +897,18 @@ class Auctioneer:
                 out.append(Log(level="info", event="resynced", detail={"term": self.term}))
         if self._market_open and not self._resync_pending:
             self._give_up_impossible(out)
-            idle = (rnd is None or rnd.state is RoundState.CLOSED) and (
-                trade is None or trade.state == "closed"
+            idle = (
+                (rnd is None or rnd.state is RoundState.CLOSED)
+                and (trade is None or trade.state == "closed")
+                and (team is None or team.state == "closed")
             )
             if idle and any(r.state is TaskState.OPEN for r in self._tasks.values()):
                 self._quiet_trade_rounds = 0
                 self._start_round(now, out)
             elif idle and self._trade_dirty and self.market.trading:
                 self._start_trade(now, out)
+            elif idle and self._team_dirty and self.market.trading and self.market.team_trading:
+                self._start_team_trade(now, out)
         if self.finished and not self._finish_logged:
             self._finish_logged = True
             out.append(
@@ -1569,6 +1622,358 @@ class Auctioneer:
             )
             move.stage = "aborted"
 
+    # ------------------------------------------------------------------ team trades (re-auctions)
+
+    def _team_tradable(self) -> list[_Task]:
+        """Held, committed, not started tasks that a team does, every member alive (they may move)."""
+        return [
+            rec
+            for rec in self._tasks.values()
+            if rec.state is TaskState.COMMITTED
+            and rec.award is not None
+            and rec.award.committed
+            and len(rec.award.plan.robots) > 1
+            and not rec.started
+            and all(self._robots[r].alive for r in rec.award.plan.robots)
+        ]
+
+    def _start_team_trade(self, now: float, out: list[Action]) -> None:
+        """Open a re-auction of every held, unstarted team task (``CallForBids.held_by``)."""
+        self._team_dirty = False
+        tradable = self._team_tradable()
+        alive = tuple(r.id for r in self._robots.values() if r.alive and r.available)
+        if not tradable or len(alive) < 2 or self._quiet_trade_rounds >= self.market.max_trade_rounds:
+            return
+        self._quiet_trade_rounds += 1
+        number = len(self._team_trades) + 1
+        held = {rec.task.id: rec.award.plan.robots for rec in tradable if rec.award is not None}
+        trade = _TeamTrade(
+            trade_id=f"p{number}",
+            deadline=now + self.market.bid_window,
+            held=held,
+            seller_awards={rec.task.id: rec.award for rec in tradable if rec.award is not None},
+            asked=alive,
+        )
+        self._team_trade = self._team_trades[trade.trade_id] = trade
+        out.append(
+            self._send(
+                BROADCAST,
+                CallForBids,
+                auction_id=trade.trade_id,
+                round=number,
+                tasks=tuple(rec.task for rec in tradable),
+                deadline=trade.deadline,
+                objective=self.market.objective,
+                team_bids=self.market.team_bids,
+                robots=self.alive_robots,
+                held_by=tuple(held.values()),
+            )
+        )
+        out.append(StartTimer(name=_team_trade_timer(trade.trade_id), at=trade.deadline))
+        out.append(
+            Log(
+                level="info",
+                event="team_trade_open",
+                detail={"trade": trade.trade_id, "tasks": {t: list(team) for t, team in held.items()}},
+            )
+        )
+
+    def _team_trade_of(self, msg: Bid | TeamReply | BidsDone | TradeQuote | ReleaseAck | AwardAck) -> bool:
+        """Whether ``msg`` answers a re-auction (rather than a trade round or an auction)."""
+        key = msg.trade_id if isinstance(msg, TradeQuote | ReleaseAck) else msg.auction_id
+        return key in self._team_trades
+
+    def _on_team_trade_message(
+        self,
+        msg: Bid | TeamReply | BidsDone | TradeQuote | ReleaseAck | AwardAck,
+        now: float,
+        out: list[Action],
+    ) -> None:
+        self._alive_sender(msg.sender)
+        trade_id = msg.trade_id if isinstance(msg, TradeQuote | ReleaseAck) else msg.auction_id
+        trade = self._team_trades[trade_id]
+        if isinstance(msg, ReleaseAck):
+            self._on_team_release_ack(trade, msg, now, out)
+            return
+        if isinstance(msg, AwardAck):
+            self._on_team_award_ack(trade, msg, now, out)
+            return
+        if trade is not self._team_trade or trade.state != "quoting" or now > trade.deadline:
+            raise _Refuse("late_bid", f"re-auction {trade_id!r} no longer takes bids or quotes")
+        if msg.sender not in trade.asked:
+            raise _Refuse("quote_not_asked", f"{msg.sender!r} was not asked to price in {trade_id!r}")
+        if isinstance(msg, TradeQuote):
+            if msg.sender in trade.quotes:
+                raise _Refuse("duplicate_quote", f"{msg.sender!r} already quoted in {trade_id!r}")
+            if max([msg.value, *(p.value for p in msg.release)]) > MAX_PLAN_SECONDS:
+                raise _Refuse("price_out_of_range", f"a value in {msg.sender!r}'s quote is out of range")
+            trade.quotes[msg.sender] = msg
+        elif isinstance(msg, BidsDone):
+            trade.done[msg.sender] = msg.bids
+        elif isinstance(msg, TeamReply):
+            if msg.task_id not in trade.held:
+                raise _Refuse("task_not_in_auction", f"task {msg.task_id!r} is not in {trade_id!r}")
+            key = (msg.task_id, msg.inviter)
+            agreed = trade.consents.setdefault(key, set())
+            declined = trade.declined.setdefault(key, set())
+            (agreed if msg.consent else declined).add(msg.sender)
+            (declined if msg.consent else agreed).discard(msg.sender)
+        else:
+            self._on_team_bid(trade, msg)
+        self._maybe_clear_team_trade(trade, now, out)
+
+    def _on_team_bid(self, trade: _TeamTrade, bid: Bid) -> None:
+        trade.received[bid.sender] += 1
+        if trade.received[bid.sender] > len(trade.held) * self.market.max_bids_per_task:
+            raise _Refuse("too_many_bids", f"{bid.sender!r} sent too many bids in {trade.trade_id!r}")
+        rec = self._tasks.get(bid.task_id)
+        if rec is None or bid.task_id not in trade.held:
+            raise _Refuse("task_not_in_auction", f"task {bid.task_id!r} is not in {trade.trade_id!r}")
+        robots = bid.plan.robots
+        if bid.sender not in robots or len(set(robots)) != len(robots):
+            raise _Refuse("sender_not_bidder", f"{bid.sender!r} bid for {list(robots)}")
+        if len(robots) not in team_sizes(rec.task, self.market.team_bids):
+            raise _Refuse("wrong_team_size", f"{rec.task.id!r} takes no team of {len(robots)}")
+        if len(bid.values) != len(robots):
+            raise _Refuse("missing_values", f"a re-auction bid gives each member's value ({list(robots)})")
+        if not all(r in self._robots and self._robots[r].alive for r in robots):
+            raise _Refuse("bidder_not_alive", f"plan names a robot that is not alive: {list(robots)}")
+        if bid.plan.finish_time < bid.plan.start_time:
+            raise _Refuse("inconsistent_plan", f"plan finishes at {bid.plan.finish_time} s, before its start")
+        if max(bid.price, bid.plan.finish_time, *bid.values) > MAX_PLAN_SECONDS:
+            raise _Refuse("price_out_of_range", f"price {bid.price} s / finish {bid.plan.finish_time} s")
+        key = (rec.task.id, tuple(sorted(robots)))
+        if key in trade.bids:
+            raise _Refuse("duplicate_bid", f"{list(key[1])} already bid for {rec.task.id!r}")
+        trade.bids[key] = bid
+
+    def _maybe_clear_team_trade(self, trade: _TeamTrade, now: float, out: list[Action]) -> None:
+        """Clear once every robot asked quoted and sent all its bids, with every consent in."""
+        if trade.state != "quoting":
+            return
+        alive = [r for r in trade.asked if self._robots[r].alive]
+        if any(
+            r not in trade.quotes or r not in trade.done or trade.received[r] < trade.done[r] for r in alive
+        ):
+            return
+        for bid in trade.bids.values():
+            consents = trade.consents.get((bid.task_id, bid.sender), set())
+            if any(r != bid.sender and r not in consents for r in bid.plan.robots):
+                return
+        self._clear_team_trade(trade, now, out)
+
+    def _clear_team_trade(self, trade: _TeamTrade, now: float, out: list[Action]) -> None:
+        """Choose the re-auction's move (if any improves) and ask every holder to release."""
+        out.append(CancelTimer(name=_team_trade_timer(trade.trade_id)))
+        alive = [r.id for r in self._robots.values() if r.alive and r.available]
+        move: TeamMove | None = None
+        if all(r in trade.quotes for r in alive):  # a robot without a value could be critical
+            values = {r: trade.quotes[r].value for r in alive}
+            holders = {
+                t: team
+                for t, team in trade.held.items()
+                if self._tasks[t].award is trade.seller_awards[t]
+                and self._tasks[t].state is TaskState.COMMITTED
+            }
+            release = {
+                (r, p.task_id): p.value
+                for r in alive
+                for p in trade.quotes[r].release
+                if r in holders.get(p.task_id, ())
+            }
+            bids: dict[tuple[str, tuple[str, ...]], tuple[float, ...]] = {}
+            for bid in trade.bids.values():
+                consents = trade.consents.get((bid.task_id, bid.sender), set())
+                robots = bid.plan.robots
+                if any(r != bid.sender and r not in consents for r in robots):
+                    continue  # every partner of a team must have said yes
+                if all(r in values for r in robots):
+                    bids[(bid.task_id, robots)] = bid.values
+            baseline = self._makespan() if self.market.objective == "makespan" else 0.0
+            move = choose_team_move(
+                values, release, bids, holders, self.market.objective, baseline, self.market.trade_threshold
+            )
+        out.append(
+            Log(
+                level="info",
+                event="team_trade_cleared",
+                detail={
+                    "trade": trade.trade_id,
+                    "bids": len(trade.bids),
+                    "move": None
+                    if move is None
+                    else [move.task_id, list(move.holders), list(move.team), list(move.values)],
+                },
+            )
+        )
+        if move is None:
+            trade.state = "closed"
+            return
+        trade.move = move
+        trade.state = "releasing"
+        for robot_id in move.holders:
+            out.append(
+                self._send(
+                    robot_id, Release, trade_id=trade.trade_id, task_id=move.task_id, buyer=move.team[0]
+                )
+            )
+        out.append(StartTimer(name=_team_ack_timer(trade.trade_id), at=now + self.market.ack_timeout))
+
+    def _on_team_release_ack(self, trade: _TeamTrade, msg: ReleaseAck, now: float, out: list[Action]) -> None:
+        move = trade.move
+        if move is None or msg.task_id != move.task_id or msg.sender not in move.holders:
+            raise _Refuse("not_in_trade", f"{msg.sender!r} holds no task released in {trade.trade_id!r}")
+        rec = self._tasks[msg.task_id]
+        seller = trade.seller_awards[msg.task_id]
+        if trade.state != "releasing" or rec.award is not seller or msg.sender in trade.released:
+            raise _Refuse("late_release_ack", f"the move of {msg.task_id!r} is {trade.state}")
+        if not msg.accepted:
+            # the other holders may have let go already: nobody holds the whole task, it goes
+            # back on the market (held by nobody, so by no two teams)
+            self._withdraw(
+                rec,
+                TaskEvent.REPORTED_FAILED,
+                cause="team_release_refused",
+                detail=f"{msg.sender} kept it: {msg.reason}",
+                now=now,
+                out=out,
+                counts_as_attempt=False,
+            )
+            trade.state = "closed"
+            out.append(CancelTimer(name=_team_ack_timer(trade.trade_id)))
+            return
+        trade.released.add(msg.sender)
+        if trade.released < set(move.holders):
+            return
+        if not all(self._robots[r].alive for r in move.team):
+            self._withdraw(
+                rec,
+                TaskEvent.REPORTED_FAILED,
+                cause="robot_lost",
+                detail=f"a robot of {list(move.team)} was lost during a team trade",
+                now=now,
+                out=out,
+                counts_as_attempt=False,
+            )
+            trade.state = "closed"
+            return
+        bid = trade.bids[(move.task_id, tuple(sorted(move.team)))]
+        seller.withdrawn_by = "traded"
+        rec.former_holders.update(move.holders)
+        award = _Award(auction_id=trade.trade_id, task_id=rec.task.id, plan=bid.plan, price=bid.price)
+        rec.award = trade.award = award
+        rec.awards += 1
+        rec.auction_id = trade.trade_id
+        rec.started.clear()
+        rec.done.clear()
+        trade.state = "awarding"
+        self._move(rec, TaskEvent.TRADE, out)
+        for robot_id in bid.plan.robots:
+            out.append(
+                self._send(
+                    robot_id,
+                    Award,
+                    auction_id=trade.trade_id,
+                    task_id=rec.task.id,
+                    plan=bid.plan,
+                    ack_deadline=now + self.market.ack_timeout,
+                )
+            )
+
+    def _on_team_award_ack(self, trade: _TeamTrade, ack: AwardAck, now: float, out: list[Action]) -> None:
+        award = trade.award
+        if award is None or ack.task_id != award.task_id or ack.sender not in award.plan.robots:
+            raise _Refuse(
+                "ack_not_awarded", f"{ack.sender!r} was not awarded {ack.task_id!r} in {trade.trade_id!r}"
+            )
+        if award.withdrawn or trade.state != "awarding":
+            raise _Refuse("award_withdrawn", f"the trade award of {ack.task_id!r} was withdrawn")
+        if ack.sender in award.acks:
+            raise _Refuse("duplicate_ack", f"{ack.sender!r} already acknowledged {ack.task_id!r}")
+        rec = self._tasks[ack.task_id]
+        if not ack.accepted:
+            self._withdraw(
+                rec,
+                TaskEvent.REFUSAL,
+                cause="refused",
+                detail=f"{ack.sender} refused a traded team task: {ack.reason}",
+                now=now,
+                out=out,
+                counts_as_attempt=False,
+            )
+            return
+        award.acks.add(ack.sender)
+        if award.acks < set(award.plan.robots):
+            self._move(rec, TaskEvent.ACK, out)
+            return
+        award.committed = True
+        self._move(rec, TaskEvent.ALL_ACKED, out)
+        if rec.started or rec.done:
+            self._move(rec, TaskEvent.STARTED, out)
+        assert trade.move is not None
+        entry = {
+            "task": rec.task.id,
+            "from": "+".join(trade.move.holders),  # a team trade names teams: "r1+r2"
+            "to": "+".join(award.plan.robots),
+            "trade": trade.trade_id,
+            "time": now,
+        }
+        self._traded.append(entry)
+        out.append(Log(level="info", event="traded", detail=dict(entry)))
+
+    def _on_team_trade_timer(self, trade: _TeamTrade, kind: str, now: float, out: list[Action]) -> None:
+        if kind == "pairs" and trade.state == "quoting":
+            self._clear_team_trade(trade, now, out)
+            return
+        if kind != "packs" or trade.move is None or trade.state not in ("releasing", "awarding"):
+            return
+        rec = self._tasks[trade.move.task_id]
+        if trade.state == "releasing" and rec.award is trade.seller_awards[rec.task.id]:
+            # some holder did not answer: whoever let go did, so the task goes back on the market
+            self._withdraw(
+                rec,
+                TaskEvent.REPORTED_FAILED,
+                cause="ack_timeout",
+                detail=f"a holder did not release it in team trade {trade.trade_id} by {now:.6g} s",
+                now=now,
+                out=out,
+                counts_as_attempt=False,
+            )
+        elif trade.state == "awarding" and trade.award is not None and not trade.award.resolved:
+            missing = sorted(set(trade.award.plan.robots) - trade.award.acks)
+            self._withdraw(
+                rec,
+                TaskEvent.ACK_TIMEOUT,
+                cause="ack_timeout",
+                detail=f"no ack from {', '.join(missing)} for a traded team task by {now:.6g} s",
+                now=now,
+                out=out,
+                counts_as_attempt=False,
+            )
+        trade.state = "closed"
+
+    def _settle_team_trade(self, now: float, out: list[Action]) -> None:
+        """Close the re-auction under way once its move is done or fell through."""
+        trade = self._team_trade
+        if trade is None or trade.move is None or trade.state not in ("releasing", "awarding"):
+            return
+        rec = self._tasks[trade.move.task_id]
+        if trade.state == "releasing":
+            settled = rec.award is not trade.seller_awards[rec.task.id]  # withdrawn (a robot lost)
+        else:
+            settled = trade.award is None or trade.award.resolved
+        if settled:
+            trade.state = "closed"
+            out.append(CancelTimer(name=_team_ack_timer(trade.trade_id)))
+            moved = trade.award is not None and trade.award.committed
+            out.append(
+                Log(
+                    level="info",
+                    event="team_trade_closed",
+                    detail={"trade": trade.trade_id, "moved": [rec.task.id] if moved else []},
+                )
+            )
+
     # ------------------------------------------------------------------ awards
 
     def _on_ack(self, ack: AwardAck, now: float, out: list[Action]) -> None:
@@ -1842,6 +2247,7 @@ class Auctioneer:
             self._stale.add(to)
             self._quote_stale.add(to)
             self._trade_dirty = True
+            self._team_dirty = True
         self._msg_count += 1
         message = kind(
             swarm=self.swarm,

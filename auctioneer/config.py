@@ -51,7 +51,12 @@ class MarketConfig(BaseModel):
       (s); ``improve_routes`` lets each robot re-order the unstarted, flexible part of its
       schedule first; ``max_trade_rounds`` bounds the trade rounds of one quiet spell; with at
       most ``swap_limit`` tradable tasks robots also quote swaps (two tasks exchanged), whose
-      quotes grow with the square of the tasks.
+      quotes grow with the square of the tasks.  With ``team_trading`` too, held, unstarted team
+      tasks (pushes, rendezvous) are re-auctioned once no single-task trade helps
+      (``CallForBids.held_by``): the holders price as if they had released the task, every
+      robot and pair bids, and the task moves (to another pair, a pair with one of its members,
+      the same pair at a better place, or one robot) only when that improves the team objective
+      by more than ``trade_threshold``; both holders release first, then the new team is awarded.
     - ``pair_slots``: places a robot considers for a new team leg in its schedule, the end of
       its committed work included: 1 appends every team task after all committed work; more
       also try the earliest places between the flexible legs after its last anchor, which the
@@ -95,6 +100,7 @@ class MarketConfig(BaseModel):
     trading: StrictBool = True
     improve_routes: StrictBool = True
     trade_threshold: StrictFloat = Field(default=1e-3, ge=0.0)
+    team_trading: StrictBool = True
     max_trade_rounds: StrictInt = Field(default=1000, ge=0)
     swap_limit: StrictInt = Field(default=40, ge=0)
     open_joining: StrictBool = False

@@ -82,7 +82,8 @@ class Reauction(_Model):
 
 class Trade(_Model):
     """A task moved between robots by a trade round: from its holder to its buyer, at ``time``
-    (market seconds), in trade round ``trade``."""
+    (market seconds), in trade round ``trade``; a team task moved by a re-auction names both
+    teams, their ids joined by ``+`` (``"r1+r2"``; ids never contain ``+``)."""
 
     task: str
     from_: str = Field(alias="from")

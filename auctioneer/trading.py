@@ -22,6 +22,12 @@ lowers a bounded-below pair by a fixed step.  :func:`choose_moves` picks moves g
 best first, each robot in at most one move per round (quotes hold only for the schedule they
 were made on), each move judged after the ones before it.
 
+Team tasks (pushes, rendezvous) move by re-auction instead (:func:`choose_team_move`): every
+robot quotes its value now, each holder its value without the task, and every robot or pair
+that could take the task on bids with its members' values after it (the holders on their
+schedules without it, so a pair with one member of the holding team re-pairs the task).  The
+same objective, the same threshold.
+
 Reference: Dias, "TraderBots: a new paradigm for robust and efficient multirobot coordination
 in dynamic environments", PhD thesis, CMU 2004 (repeated single-task trades between robots).
 """
@@ -160,3 +166,58 @@ def _as_price(task_id: str, swap: SwapPrice) -> TradePrice:
     return TradePrice(
         task_id=task_id, value=swap.value, start_time=swap.start_time, finish_time=swap.finish_time
     )
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class TeamMove:
+    """Give held team task ``task_id`` from ``holders`` to ``team`` (a re-auction's winner,
+    whose members' values after it are ``values``, in ``team`` order)."""
+
+    task_id: str
+    holders: tuple[str, ...]
+    team: tuple[str, ...]
+    values: tuple[float, ...]
+    after: tuple[float, float]
+    """The team objective (s) once the move is made."""
+
+
+def choose_team_move(
+    values: Mapping[str, float],
+    release: Mapping[tuple[str, str], float],
+    bids: Mapping[tuple[str, tuple[str, ...]], tuple[float, ...]],
+    holders: Mapping[str, tuple[str, ...]],
+    objective: Objective,
+    baseline: float,
+    threshold: float,
+) -> TeamMove | None:
+    """The best move of one re-auction of held team tasks, or ``None`` if none improves.
+
+    ``values``: robot -> value now (s); ``release``: (robot, task) -> a holder's value without the
+    task; ``bids``: (task, team in plan order) -> each member's value after taking it on (a member
+    of the holding team priced on its schedule without the task); ``holders``: task -> its team.
+    A move sets each holder's value to its release value, then each new member's to its bid
+    value; it is made only if the team objective improves by more than ``threshold`` (module
+    docstring), so no move makes it worse.  A move needs every holder's release quote and every
+    robot's value.  Deterministic: ties go to the smaller task id, then the sorted team.
+    """
+    before = team_objective(values, objective, baseline)
+    best: tuple[tuple[tuple[float, float], str, tuple[str, ...]], TeamMove] | None = None
+    for (task_id, team), after_values in sorted(bids.items()):
+        held = holders.get(task_id)
+        if held is None or len(after_values) != len(team):
+            continue
+        if any((r, task_id) not in release for r in held) or any(r not in values for r in team):
+            continue
+        trial = dict(values)
+        for robot in held:
+            trial[robot] = release[(robot, task_id)]
+        for robot, value in zip(team, after_values, strict=True):
+            trial[robot] = value
+        after = team_objective(trial, objective, baseline)
+        if not improves(after, before, threshold):
+            continue
+        key = (after, task_id, tuple(sorted(team)))
+        if best is None or key < best[0]:
+            move = TeamMove(task_id=task_id, holders=held, team=team, values=after_values, after=after)
+            best = (key, move)
+    return None if best is None else best[1]

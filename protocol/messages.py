@@ -32,13 +32,14 @@ from protocol.tasks.push import PushTask as PushTask
 from protocol.tasks.rendezvous import RendezvousTask as RendezvousTask
 from protocol.tasks.visit import VisitTask as VisitTask
 
-PROTOCOL_VERSION = 3
+PROTOCOL_VERSION = 4
 """2: standing bids (``CallForBids.repricing``, ``Award.bid_auction``, ``BidsDone``), trading
 (``TradeCall``, ``TradeQuote``, ``Release``, ``ReleaseAck``) and receipted delivery
 (``Receipt``).  3: the auctioneer survives a restart: a fencing ``term`` on every auctioneer
 market message, the resync exchange (``Resync``, ``SyncReport``) and ``TaskProgress.resent``.
-Older peers are refused."""
-KNOWN_PROTOCOL_VERSIONS: frozenset[int] = frozenset({3})
+4: team trades, the re-auction of held team tasks (``CallForBids.held_by``, ``Bid.values``,
+``TeamReply.value``).  Older peers are refused."""
+KNOWN_PROTOCOL_VERSIONS: frozenset[int] = frozenset({4})
 
 MAX_TERM = 1 << 31
 """The largest fencing term (a ledger restarted every second would take 68 years to reach it)."""
@@ -117,6 +118,13 @@ class CallForBids(_AuctioneerEnvelope):
     """Standing bids: only these robots price (their schedules changed since they last bid); the
     others' bids from earlier auctions still stand.  Empty: every robot prices every task.  A pair
     is priced by the robot of the pair that is repricing (by the smaller id if both are)."""
+    held_by: tuple[Annotated[tuple[Identifier, ...], Field(min_length=1), TASK_KINDS.team_bound()], ...] = ()
+    """Non-empty: a re-auction of held team tasks (a team trade), the team holding each task of
+    ``tasks`` (same order).  Every robot prices as if that team had released the task (its members
+    on their schedules without it), puts its objective value after each award in ``Bid.values``,
+    and answers one ``TradeQuote`` (``trade_id`` = ``auction_id``): its value now and, for each
+    task it holds, its value without it in ``release``.  The auctioneer moves a task only when
+    the team objective improves (``Release`` to the holders first, then ``Award``)."""
 
 
 class Bid(_Envelope):
@@ -128,6 +136,10 @@ class Bid(_Envelope):
     task_id: Identifier
     price: NonNegative
     plan: PlanSummary
+    values: Annotated[tuple[NonNegative, ...], TASK_KINDS.team_bound()] = ()
+    """In a re-auction (``CallForBids.held_by``): each member's objective value (s) after taking
+    on the task, in ``plan.robots`` order (``makespan``: its schedule end; ``total-time``: the
+    sum of its unfinished tasks' finish times).  Empty in an ordinary auction."""
 
 
 class BidsDone(_Envelope):
@@ -186,6 +198,9 @@ class TeamReply(_Envelope):
     speed: Positive
     ready_at: NonNegative
     slots: tuple[TeamSlot, ...] = Field(default=(), max_length=MAX_TEAM_SLOTS)
+    value: NonNegative | None = None
+    """In a re-auction: the partner's objective value (s) on the schedule it offers (without the
+    task, if it holds it), which the inviter adds to for ``Bid.values``; ``None`` otherwise."""
 
 
 class Award(_AuctioneerEnvelope):

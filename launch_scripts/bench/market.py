@@ -13,7 +13,8 @@ size (robots x tasks, a task mix) and seed, a scenario is generated
   so the two markets are the same run);
 - with ``--before``, the market as it was before its team-ordering and insertion options
   (:data:`BEFORE`: plain SSI order, new work never before a meeting, team tasks only appended),
-  on the same instance in the same run;
+  on the same instance in the same run; with ``--before-what team-trades`` instead the market
+  without team trades (:data:`BEFORE_TEAM_TRADES`);
 - the reference: the exact optimum (:func:`launch_scripts.evaluation.offline.exhaustive_optimum`) on the
   tiny sizes; OR-Tools' min-max routing (:mod:`launch_scripts.evaluation.ortools_reference`, guided local
   search for ``--ortools-seconds``) on visit-only sizes; on larger mixed sizes, where no offline
@@ -75,6 +76,12 @@ QUICK_SIZES: dict[str, Size] = {
 
 BEFORE: dict[str, Any] = {"team_first": False, "insert_before_meetings": False, "pair_slots": 1}
 """The market options that give the allocation of the market before team ordering and insertion."""
+
+BEFORE_TEAM_TRADES: dict[str, Any] = {"team_trading": False}
+"""The market without team trades (held team tasks are never re-auctioned), all else as now."""
+
+BASELINES: dict[str, dict[str, Any]] = {"ordering": BEFORE, "team-trades": BEFORE_TEAM_TRADES}
+"""What ``--before`` compares with (``--before-what``)."""
 
 
 @dataclass(frozen=True)
@@ -221,6 +228,7 @@ def measure(
     budget: float | None,
     have_ortools: bool,
     before: bool = False,
+    before_options: dict[str, Any] | None = None,
 ) -> Outcome:
     out = Outcome()
     if size.reference == "ortools" and not have_ortools:
@@ -244,7 +252,7 @@ def measure(
         if note:
             out.notes.append(note)
     if before:
-        out.before, note = market_within(size, seed, "makespan", True, budget, BEFORE)
+        out.before, note = market_within(size, seed, "makespan", True, budget, before_options or BEFORE)
         if note:
             out.notes.append(note)
     return out
@@ -370,6 +378,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         action="store_true",
         help="also run the market without team ordering and insertion (BEFORE), same instances",
     )
+    parser.add_argument(
+        "--before-what",
+        choices=sorted(BASELINES),
+        default="ordering",
+        help="what --before runs: the market before team ordering and insertion (default) "
+        "or the market without team trades",
+    )
     parser.add_argument("--markdown", action="store_true", help="also print a Markdown table")
     args = parser.parse_args(argv)
     if args.first_seed < 0:
@@ -404,6 +419,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 budget=budget,
                 have_ortools=have_ortools,
                 before=args.before,
+                before_options=BASELINES[args.before_what],
             )
             notes += [f"{size.label} seed {seed}: {n}" for n in outcome.notes]
             outcomes.append(outcome)

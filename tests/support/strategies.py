@@ -122,8 +122,17 @@ def messages(
             team_bids=st.booleans(),
             robots=st.lists(rid, max_size=3).map(tuple),
             repricing=st.lists(rid, max_size=3).map(tuple),
+            held_by=st.lists(st.lists(rid, min_size=1, max_size=2).map(tuple), max_size=3).map(tuple),
         ),
-        "bid": st.builds(Bid, **env, auction_id=aid, task_id=tid, price=NONNEG, plan=plans(robots)),
+        "bid": st.builds(
+            Bid,
+            **env,
+            auction_id=aid,
+            task_id=tid,
+            price=NONNEG,
+            plan=plans(robots),
+            values=st.lists(NONNEG, max_size=2).map(tuple),
+        ),
         "bids_done": st.builds(BidsDone, **env, auction_id=aid, bids=st.integers(0, 1000)),
         "team_invite": st.builds(TeamInvite, **env, auction_id=aid, task_id=tid, partner=rid, speed=POSITIVE),
         "team_reply": st.builds(
@@ -136,6 +145,7 @@ def messages(
             position=POINT,
             speed=POSITIVE,
             ready_at=NONNEG,
+            value=st.none() | NONNEG,
         ),
         "award": st.builds(
             Award,
@@ -232,7 +242,9 @@ EXAMPLES: dict[str, Message] = {
         robots=("r1", "r2"),
         repricing=("r2",),
     ),
-    "bid": Bid(**_ENV, sender="r1", auction_id="a1", task_id="b1", price=9.25, plan=_PAIR_PLAN),
+    "bid": Bid(
+        **_ENV, sender="r1", auction_id="a1", task_id="b1", price=9.25, plan=_PAIR_PLAN, values=(9.25, 9.25)
+    ),
     "bids_done": BidsDone(**_ENV, sender="r1", auction_id="a1", bids=3),
     "team_invite": TeamInvite(**_ENV, sender="r1", auction_id="a1", task_id="b1", partner="r2", speed=1.0),
     "team_reply": TeamReply(
@@ -245,6 +257,7 @@ EXAMPLES: dict[str, Message] = {
         position=(3.0, 4.0),
         speed=1.0,
         ready_at=2.0,
+        value=2.0,
     ),
     "award": Award(
         **_ENV,
