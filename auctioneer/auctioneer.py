@@ -905,10 +905,13 @@ class Auctioneer:
             if idle and any(r.state is TaskState.OPEN for r in self._tasks.values()):
                 self._quiet_trade_rounds = 0
                 self._start_round(now, out)
-            elif idle and self._trade_dirty and self.market.trading:
-                self._start_trade(now, out)
-            elif idle and self._team_dirty and self.market.trading and self.market.team_trading:
-                self._start_team_trade(now, out)
+            elif idle and self.market.trading:
+                if self._trade_dirty:
+                    self._start_trade(now, out)
+                quiet = self._trade is None or self._trade.state == "closed"
+                if quiet and self._team_dirty and self.market.team_trading:
+                    # no single-task trade under way: re-auction the held team tasks
+                    self._start_team_trade(now, out)
         if self.finished and not self._finish_logged:
             self._finish_logged = True
             out.append(
