@@ -351,7 +351,7 @@ class RobotAgent:
         self._pricing[cfb.auction_id] = 0
         if not auction.held:  # a re-auction leaves the standing bids alone
             # every bid I made before this call is superseded (the auctioneer dropped them)
-            self._offers = {k: v for k, v in self._offers.items() if k[0] == cfb.auction_id}
+            self._supersede_offers(cfb.auction_id)
         for task in tasks:
             schedule = self._schedule_for(auction, task.id)
             if schedule is None:
@@ -389,8 +389,8 @@ class RobotAgent:
                     finish_time=leg.finish_time,
                 )
             )
-        if now > cfb.deadline:
-            return
+        if now > cfb.deadline or (cfb.repricing and self.robot_id not in cfb.repricing):
+            return  # my quote from an earlier re-auction stands
         quote = TradeQuote(
             **self._envelope(),
             trade_id=cfb.auction_id,
@@ -398,6 +398,16 @@ class RobotAgent:
             release=tuple(release),
         )
         out.actions.append(Send(to=AUCTIONEER_ID, message=quote))
+
+    def _supersede_offers(self, auction_id: str) -> None:
+        """Drop my offers of earlier auctions and trade rounds: the auctioneer dropped those bids
+        and quotes.  A re-auction's offers stay: its bids stand until my schedule changes (then
+        the auctioneer drops them, and an award, cancel or release here drops the task's)."""
+        self._offers = {
+            k: v
+            for k, v in self._offers.items()
+            if k[0] == auction_id or ((a := self._auctions.get(k[0])) is not None and bool(a.held))
+        }
 
     def _schedule_for(self, auction: _Auction, task_id: str) -> Schedule | None:
         """The schedule I price ``task_id`` on: mine, or in a re-auction of a task my team holds,
@@ -842,7 +852,7 @@ class RobotAgent:
         if call.improve_routes and improve_route(self.schedule, call.objective, now):
             out.log("info", "route_improved", trade=call.trade_id, end=self.schedule.end_time)
         # every quote I made before is superseded
-        self._offers = {k: v for k, v in self._offers.items() if k[0] == call.trade_id}
+        self._supersede_offers(call.trade_id)
         objective = call.objective
         release: list[TradePrice] = []
         insert: list[TradePrice] = []

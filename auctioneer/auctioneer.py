@@ -385,6 +385,11 @@ class Auctioneer:
         self._team_trades: dict[str, _TeamTrade] = {}
         self._team_trade: _TeamTrade | None = None
         self._team_dirty = False
+        # standing answers of the last re-auction: they hold until a robot's schedule changes
+        self._team_quotes: dict[str, TradeQuote] = {}
+        self._team_book: dict[tuple[str, tuple[str, ...]], Bid] = {}
+        self._team_held: dict[str, tuple[str, ...]] = {}
+        self._team_stale: set[str] = set()
         self.msg_prefix = "m"
         """What goes before the sequence number in our message ids (a live driver sets an
         incarnation here, see :mod:`protocol.authority`)."""
@@ -613,6 +618,13 @@ class Auctioneer:
             out.append(CancelTimer(name=_trade_timer(trade.trade_id)))
         elif trade is not None and trade.state == "moving":
             out.append(StartTimer(name=_trade_ack_timer(trade.trade_id), at=now + self.market.ack_timeout))
+        team = self._team_trade
+        if team is not None and team.state == "quoting":
+            team.state = "closed"  # its quotes and bids came from the last life: ask again later
+            self._team_dirty = True
+            out.append(CancelTimer(name=_team_trade_timer(team.trade_id)))
+        elif team is not None and team.state in ("releasing", "awarding"):
+            out.append(StartTimer(name=_team_ack_timer(team.trade_id), at=now + self.market.ack_timeout))
         self._resync_pending = set(self.alive_robots)
         if self._resync_pending:
             out.append(self._send(BROADCAST, Resync))
@@ -1647,15 +1659,18 @@ class Auctioneer:
         alive = tuple(r.id for r in self._robots.values() if r.alive and r.available)
         if not tradable or len(alive) < 2 or self._quiet_trade_rounds >= self.market.max_trade_rounds:
             return
+        held = {rec.task.id: rec.award.plan.robots for rec in tradable if rec.award is not None}
+        asked = self._team_repricing(held, alive, now)
+        if not asked:
+            return  # nobody's schedule changed since the last re-auction: its answer stands
         self._quiet_trade_rounds += 1
         number = len(self._team_trades) + 1
-        held = {rec.task.id: rec.award.plan.robots for rec in tradable if rec.award is not None}
         trade = _TeamTrade(
             trade_id=f"p{number}",
             deadline=now + self.market.bid_window,
             held=held,
             seller_awards={rec.task.id: rec.award for rec in tradable if rec.award is not None},
-            asked=alive,
+            asked=asked,
         )
         self._team_trade = self._team_trades[trade.trade_id] = trade
         out.append(
@@ -1670,6 +1685,7 @@ class Auctioneer:
                 team_bids=self.market.team_bids,
                 robots=self.alive_robots,
                 held_by=tuple(held.values()),
+                repricing=() if len(asked) == len(alive) else asked,
             )
         )
         out.append(StartTimer(name=_team_trade_timer(trade.trade_id), at=trade.deadline))
@@ -1680,6 +1696,31 @@ class Auctioneer:
                 detail={"trade": trade.trade_id, "tasks": {t: list(team) for t, team in held.items()}},
             )
         )
+
+    def _team_repricing(
+        self, held: dict[str, tuple[str, ...]], alive: tuple[str, ...], now: float
+    ) -> tuple[str, ...]:
+        """Who prices in the next re-auction: everybody when the held tasks are not the last
+        re-auction's (with the same teams), else the robots whose schedules changed since (their
+        standing quotes and bids are dropped).  A quote or bid about a leg that would have left by
+        ``now`` (s) no longer stands either."""
+        stale, self._team_stale = self._team_stale, set()
+        same = all(self._team_held.get(t) == team for t, team in held.items())
+        if not same:
+            self._team_quotes, self._team_book = {}, {}
+            return alive
+        soon = now + 1e-6
+        for robot, quote in list(self._team_quotes.items()):
+            if robot in stale or robot not in alive or any(p.start_time <= soon for p in quote.release):
+                del self._team_quotes[robot]
+        self._team_book = {
+            key: bid
+            for key, bid in self._team_book.items()
+            if key[0] in held
+            and all(r in self._team_quotes for r in bid.plan.robots)
+            and bid.plan.start_time > soon
+        }
+        return tuple(r for r in alive if r not in self._team_quotes)
 
     def _team_trade_of(self, msg: Bid | TeamReply | BidsDone | TradeQuote | ReleaseAck | AwardAck) -> bool:
         """Whether ``msg`` answers a re-auction (rather than a trade round or an auction)."""
@@ -1703,7 +1744,7 @@ class Auctioneer:
             return
         if trade is not self._team_trade or trade.state != "quoting" or now > trade.deadline:
             raise _Refuse("late_bid", f"re-auction {trade_id!r} no longer takes bids or quotes")
-        if msg.sender not in trade.asked:
+        if isinstance(msg, TradeQuote | BidsDone) and msg.sender not in trade.asked:
             raise _Refuse("quote_not_asked", f"{msg.sender!r} was not asked to price in {trade_id!r}")
         if isinstance(msg, TradeQuote):
             if msg.sender in trade.quotes:
@@ -1769,9 +1810,16 @@ class Auctioneer:
         """Choose the re-auction's move (if any improves) and ask every holder to release."""
         out.append(CancelTimer(name=_team_trade_timer(trade.trade_id)))
         alive = [r.id for r in self._robots.values() if r.alive and r.available]
+        for bid in trade.bids.values():
+            consents = trade.consents.get((bid.task_id, bid.sender), set())
+            if all(r == bid.sender or r in consents for r in bid.plan.robots):
+                self._team_book[(bid.task_id, tuple(sorted(bid.plan.robots)))] = bid
+        self._team_quotes.update(trade.quotes)
+        self._team_held = dict(trade.held)
+        quotes = self._team_quotes
         move: TeamMove | None = None
-        if all(r in trade.quotes for r in alive):  # a robot without a value could be critical
-            values = {r: trade.quotes[r].value for r in alive}
+        if all(r in quotes for r in alive):  # a robot without a value could be critical
+            values = {r: quotes[r].value for r in alive}
             holders = {
                 t: team
                 for t, team in trade.held.items()
@@ -1781,17 +1829,15 @@ class Auctioneer:
             release = {
                 (r, p.task_id): p.value
                 for r in alive
-                for p in trade.quotes[r].release
+                for p in quotes[r].release
                 if r in holders.get(p.task_id, ())
             }
-            bids: dict[tuple[str, tuple[str, ...]], tuple[float, ...]] = {}
-            for bid in trade.bids.values():
-                consents = trade.consents.get((bid.task_id, bid.sender), set())
-                robots = bid.plan.robots
-                if any(r != bid.sender and r not in consents for r in robots):
-                    continue  # every partner of a team must have said yes
-                if all(r in values for r in robots):
-                    bids[(bid.task_id, robots)] = bid.values
+            # only bids with every partner's consent are in the book
+            bids = {
+                (bid.task_id, bid.plan.robots): bid.values
+                for bid in self._team_book.values()
+                if all(r in values for r in bid.plan.robots)
+            }
             baseline = self._makespan() if self.market.objective == "makespan" else 0.0
             move = choose_team_move(
                 values, release, bids, holders, self.market.objective, baseline, self.market.trade_threshold
@@ -1860,7 +1906,7 @@ class Auctioneer:
             )
             trade.state = "closed"
             return
-        bid = trade.bids[(move.task_id, tuple(sorted(move.team)))]
+        bid = self._team_book[(move.task_id, tuple(sorted(move.team)))]
         seller.withdrawn_by = "traded"
         rec.former_holders.update(move.holders)
         award = _Award(auction_id=trade.trade_id, task_id=rec.task.id, plan=bid.plan, price=bid.price)
@@ -1880,6 +1926,7 @@ class Auctioneer:
                     task_id=rec.task.id,
                     plan=bid.plan,
                     ack_deadline=now + self.market.ack_timeout,
+                    bid_auction=None if bid.auction_id == trade.trade_id else bid.auction_id,
                 )
             )
 
@@ -2251,6 +2298,7 @@ class Auctioneer:
             self._quote_stale.add(to)
             self._trade_dirty = True
             self._team_dirty = True
+            self._team_stale.add(to)
         self._msg_count += 1
         message = kind(
             swarm=self.swarm,
