@@ -147,8 +147,8 @@ class Geometry:
     the schedule), so each ordered pair of points is planned once per world (the tables are shared
     with the other robots of the world in this process): distances come from a
     :class:`meetpoint.sites.SiteTable`, which computes them from one place to every other place
-    asked about at once, and paths (only needed for the legs a robot builds) one at a time from
-    the same table's sights.  Distances are the lengths of the returned paths, to the last bit, so
+    asked about at once, and paths (only needed for the legs a robot builds) from the graph nodes
+    the same table's rows keep.  Distances are the lengths of the returned paths, to the last bit, so
     a leg's timing and its route always agree.
     """
 
@@ -176,11 +176,11 @@ class Geometry:
         return cached
 
     def _world_path(self, a: Point, b: Point) -> list[Point]:
-        """``world.path(a, b)``, from the sights the site table keeps (the same computation)."""
-        ra, rb = self._sites.sight(a), self._sites.sight(b)
-        if ra is None or rb is None:
-            return self.world.path(a, b)  # raises the world's own error for the blocked end
-        return self.world.connect(ra, rb)[1]
+        """``world.path(a, b)``, from the site table's row (the same path, point for point)."""
+        found = self._sites.path(a, b)
+        if found is None:
+            return self.world.path(a, b)  # raises the world's own error
+        return found
 
     def path(self, a: Point, b: Point) -> tuple[Point, ...]:
         """Shortest obstacle-free polyline ``a`` -> ``b`` (raises ``meetpoint.GeometryError``)."""

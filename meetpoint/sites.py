@@ -11,7 +11,9 @@ each segment, the same sums ``direct + graph + direct`` in the same order, the s
 first minimum in row-major order of :meth:`~meetpoint.world.World.join`'s matrix), the same node
 chain and the same left-to-right sum of :func:`math.dist` over the path's segments
 (:func:`meetpoint.types.polyline_length`).  A caller can therefore mix lengths from the table with
-paths from the world and the two always agree.
+paths from the world and the two always agree.  For the same reason the table can hand out the
+path itself (:meth:`SiteTable.path`): it keeps the two graph nodes where each row's path leaves
+its first site and reaches its second, and the path is the world's node chain between them.
 
 Units: metres.
 """
@@ -49,6 +51,9 @@ class SiteTable:
         self._legs: list[FloatArray] = []
         """Per site: :func:`math.dist` from it to each node it sees (the first and last legs)."""
         self._rows: list[list[float]] = []
+        self._via: list[dict[int, tuple[int, int]]] = []
+        """Per site: target site -> the graph nodes (first, last) its path bends at; a target
+        missing here with a finite length is seen directly."""
         self._not_free: set[Point] = set()
         self._edges: FloatArray | None = None
 
@@ -70,11 +75,33 @@ class SiteTable:
         i, j = self._site(a), self._site(b)
         if i is None or j is None:
             return None
+        value = self._row(i, j)[j]
+        return None if value == math.inf else value
+
+    def path(self, a: Point, b: Point) -> list[Point] | None:
+        """``world.path(a, b)``, point for point, from the row that gave :meth:`length`; ``None``
+        where ``world.path`` raises (ask it for the error)."""
+        if len(self._sights) >= self.max_sites - 1:
+            self._forget()
+        i, j = self._site(a), self._site(b)
+        if i is None or j is None or self._row(i, j)[j] == math.inf:
+            return None
+        pa, pb = self._sights[i].point, self._sights[j].point
+        via = self._via[i].get(j)
+        if via is None:  # the same place, or in sight
+            return [pa, pb]
+        world = self.world
+        return [pa, *[world.node_point(c) for c in world.node_chain(*via)], pb]
+
+    def _row(self, i: int, j: int) -> list[float]:
+        """Site ``i``'s row of lengths, extended to at least site ``j``."""
         row = self._rows[i]
         if j >= len(row):
-            row.extend(self._lengths_from(i, range(len(row), len(self._sights))))
-        value = row[j]
-        return None if value == math.inf else value
+            start = len(row)
+            lengths, via = self._lengths_from(i, range(start, len(self._sights)))
+            row.extend(lengths)
+            self._via[i].update((start + t, nodes) for t, nodes in via.items())
+        return row
 
     # ------------------------------------------------------------------ building
 
@@ -98,6 +125,7 @@ class SiteTable:
         self._sights.append(reach)
         self._legs.append(legs.reshape(-1))
         self._rows.append([])
+        self._via.append({})
         return i
 
     def _forget(self) -> None:
@@ -105,6 +133,7 @@ class SiteTable:
         self._sights.clear()
         self._legs.clear()
         self._rows.clear()
+        self._via.clear()
         self._not_free.clear()
 
     def _edge_lengths(self) -> FloatArray:
@@ -119,14 +148,16 @@ class SiteTable:
             self._edges = edges
         return self._edges
 
-    def _lengths_from(self, i: int, targets: Sequence[int]) -> list[float]:
-        """Lengths from site ``i`` to each site of ``targets`` (inf where there is no path)."""
+    def _lengths_from(self, i: int, targets: Sequence[int]) -> tuple[list[float], dict[int, tuple[int, int]]]:
+        """Lengths from site ``i`` to each site of ``targets`` (inf where there is no path), and
+        for the paths that bend, position in ``targets`` -> (first, last) graph node."""
         world = self.world
         ra = self._sights[i]
         k = len(targets)
         out = np.full(k, math.inf)
+        via: dict[int, tuple[int, int]] = {}
         if k == 0:
-            return []
+            return [], via
         reaches = [self._sights[t] for t in targets]
         same = np.array([rb.point == ra.point for rb in reaches], dtype=bool)
         out[same] = 0.0  # polyline_length([p, p])
@@ -144,12 +175,15 @@ class SiteTable:
                 out[t] = math.dist(ra.point, reaches[t].point)
             hidden = [t for t in other[~seen].tolist() if len(reaches[t].visible)]
             if hidden and len(ra.visible):
-                out[hidden] = self._joined(i, [targets[t] for t in hidden])
-        return [float(v) for v in out.tolist()]
+                lengths, nodes = self._joined(i, [targets[t] for t in hidden])
+                out[hidden] = lengths
+                via = {hidden[h]: uw for h, uw in nodes.items()}
+        return [float(v) for v in out.tolist()], via
 
-    def _joined(self, i: int, targets: list[int]) -> FloatArray:
+    def _joined(self, i: int, targets: list[int]) -> tuple[FloatArray, dict[int, tuple[int, int]]]:
         """Lengths of :meth:`World.join` paths from site ``i`` to each of ``targets`` (sites that
-        do not see it directly and see at least one node).
+        do not see it directly and see at least one node), and for each joined one (position in
+        ``targets``) the graph nodes its path leaves ``i`` at and reaches the target from.
 
         ``join`` takes the first minimum, in row-major order, of ``T[u, w] = (direct_a[u] +
         dist[u, w]) + direct_b[w]`` over the nodes ``u`` site ``i`` sees and ``w`` the target
@@ -162,6 +196,7 @@ class SiteTable:
         from_a = ra.direct[:, None] + world._dist[ra.visible]  # (seen by a, every node)
         through = from_a.min(axis=0)
         out = np.full(len(targets), math.inf)
+        via: dict[int, tuple[int, int]] = {}
         width = max(len(self._sights[t].visible) for t in targets)
         step = max(1, _CHUNK // width)
         for lo in range(0, len(targets), step):
@@ -188,14 +223,12 @@ class SiteTable:
             starts = np.flatnonzero(np.r_[True, tb[1:] != tb[:-1]])
             rows = tb[starts]
             u_pos, w_pos = np.divmod(np.minimum.reduceat(key, starts), width)
-            lengths = self._chain_lengths(
-                ra.visible[u_pos],
-                seen[rows, w_pos],
-                first[u_pos],
-                last[rows, w_pos],
-            )
+            u_node, w_node = ra.visible[u_pos], seen[rows, w_pos]
+            lengths = self._chain_lengths(u_node, w_node, first[u_pos], last[rows, w_pos])
             out[lo + rows] = lengths
-        return out
+            for r, u, w in zip((lo + rows).tolist(), u_node.tolist(), w_node.tolist(), strict=True):
+                via[r] = (u, w)
+        return out, via
 
     def _chain_lengths(
         self,

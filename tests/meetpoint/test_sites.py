@@ -79,3 +79,40 @@ def test_a_full_table_forgets_and_answers_the_same() -> None:
         for b in reversed(places):
             assert small.length(a, b) == _path_length(world, a, b), (a, b)
     assert len(small) <= 5
+
+
+def _world_path(
+    world: World, a: tuple[float, float], b: tuple[float, float]
+) -> list[tuple[float, float]] | None:
+    try:
+        return world.path(a, b)
+    except GeometryError:
+        return None
+
+
+@pytest.mark.parametrize("spec", WORLDS, ids=[f"{i}-{w.kind}" for i, w in enumerate(WORLDS)])
+def test_paths_are_the_worlds_paths_point_for_point(spec: WorldSpec) -> None:
+    world = World(**spec.kwargs())
+    places = _places(world, spec, seed=len(spec.obstacles) + 1)
+    table = SiteTable(world)
+    # rows extended in pieces (lengths asked first for some pairs), then paths in both orders
+    for i, a in enumerate(places):
+        for b in places[: i + 1]:
+            table.length(a, b)
+    bent = 0
+    for a in places:
+        for b in reversed(places):
+            expected = _world_path(world, a, b)
+            assert table.path(a, b) == expected, (a, b)
+            bent += expected is not None and len(expected) > 2
+    assert bent > 0 or len(spec.obstacles) < 2  # the worlds with obstacles have paths that bend
+
+
+def test_a_full_table_forgets_and_gives_the_same_paths() -> None:
+    spec = random_world(8, size="medium")
+    world = World(**spec.kwargs())
+    places = _places(world, spec, seed=8)
+    small = SiteTable(world, max_sites=5)
+    for a in places:
+        for b in reversed(places):
+            assert small.path(a, b) == _world_path(world, a, b), (a, b)
