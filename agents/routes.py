@@ -72,6 +72,46 @@ class Route:
         return tuple(self._points)
 
 
+class RouteClock(Route):
+    """A :class:`Route` that keeps only its end (time and place): the same arithmetic, in the
+    same order, so its :attr:`time` is bit for bit the time the full route would reach.
+
+    For timing a leg whose waypoints nobody reads (pricing re-times every later leg of a
+    schedule for each insertion it tries); :meth:`result` is the end alone.
+    """
+
+    def __init__(self, t: float, position: Point) -> None:
+        self._t = t
+        self._at = position
+
+    @property
+    def time(self) -> float:
+        return self._t
+
+    @property
+    def position(self) -> Point:
+        return self._at
+
+    def wait_until(self, t: float) -> None:
+        if t > self._t + 1e-12:
+            self._t = t
+
+    def move_along(self, path: Sequence[Point], speed: float) -> None:
+        if speed <= 0.0:
+            raise ValueError(f"speed must be > 0 m/s to move, got {speed!r}")
+        t, here = self._t, self._at
+        for point in path:
+            step = math.dist(here, point)
+            if step <= _SAME_PLACE:
+                continue
+            t += step / speed
+            here = (float(point[0]), float(point[1]))
+        self._t, self._at = t, here
+
+    def result(self) -> tuple[TimedPoint, ...]:
+        return ((self._t, self._at[0], self._at[1]),)
+
+
 def position_at(route: Sequence[TimedPoint], t: float) -> Point:
     """Where a mover following ``route`` is at time ``t`` (clamped to the route's ends)."""
     if not route:

@@ -29,10 +29,11 @@ Marginal cost of a new task at insertion position ``i`` (the price of a single b
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 from agents.kinds import pricing_for
-from agents.routes import TIME_TOLERANCE, Geometry, Point, Route, TimedPoint, route_until
+from agents.routes import TIME_TOLERANCE, Geometry, Point, Route, RouteClock, TimedPoint, route_until
 from meetpoint import GeometryError
 from protocol.messages import Objective
 from protocol.tasks import WireTask
@@ -153,6 +154,17 @@ def build_leg(geo: Geometry, job: Job, speed: float, prev_time: float, prev_pos:
     return Leg(job=job, start_time=start, finish_time=route.time, route=route.result(), box_route=box_route)
 
 
+def leg_timing(
+    geo: Geometry, job: Job, speed: float, prev_time: float, prev_pos: Point
+) -> tuple[float, Point]:
+    """``(finish_time, end_position)`` of :func:`build_leg` for a flexible ``job``, bit for bit,
+    without building its route (a :class:`~agents.routes.RouteClock` follows the same moves)."""
+    route = RouteClock(prev_time, prev_pos)
+    route.wait_until(max(prev_time, job.not_before))
+    pricing_for(job.task.kind).walk(geo, job, speed, route)
+    return route.time, route.position
+
+
 def job_meeting(job: Job) -> tuple[Point, float]:
     """A team job's meeting point (m) and time (s)."""
     assert job.meet_point is not None and job.meet_time is not None  # checked in Job
@@ -172,21 +184,18 @@ def check_on_time(task_id: str, role: str, arrival: float, meet_time: float) -> 
 class Insertion:
     """The outcome of inserting ``job`` at position ``index`` of a schedule (not yet committed).
 
-    ``legs`` are the new leg followed by the re-timed legs after it; ``makespan`` is the robot's
-    schedule end after insertion (s); ``added_finish_time`` the increase of the sum of its tasks'
-    finish times (s).
+    ``leg`` is the new leg; ``makespan`` is the robot's schedule end after insertion (s);
+    ``added_finish_time`` the increase of the sum of its tasks' finish times (s).  The legs after
+    it are only timed here (most insertions priced are never committed);
+    :meth:`Schedule.commit` builds them, to the same times.
     """
 
     job: Job
     index: int
-    legs: tuple[Leg, ...]
+    leg: Leg
     version: int
     makespan: float
     added_finish_time: float
-
-    @property
-    def leg(self) -> Leg:
-        return self.legs[0]
 
     def cost(self, objective: Objective) -> float:
         """The marginal cost under ``objective`` (the price of a single bid), s."""
@@ -203,6 +212,18 @@ class Removal:
     was_started: bool
     retimed: tuple[Leg, ...]
     missed: tuple[tuple[Leg, str], ...] = ()
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class _LegTimes:
+    """What pricing reads of each leg of one version of a schedule (:meth:`Schedule._timing`)."""
+
+    legs: tuple[Leg, ...]
+    not_before: list[float]
+    finish: list[float]
+    pair: list[bool]
+    follow: list[tuple[float, Point] | None]
+    """:meth:`Schedule._follow` of each leg once asked (``None`` until then)."""
 
 
 @dataclass(slots=True)
@@ -232,11 +253,8 @@ class Schedule:
         default_factory=dict, repr=False, compare=False
     )
     """Memo of :meth:`_duration`: (task id, role, departure place) -> (task, s, end place)."""
-    _timed: tuple[tuple[Leg, ...], list[float], list[float]] | None = field(
-        default=None, repr=False, compare=False
-    )
-    """Memo of :meth:`_timing`: the legs it was computed for, then per leg its departure floor
-    and finish time (s)."""
+    _timed: _LegTimes | None = field(default=None, repr=False, compare=False)
+    """Memo of :meth:`_timing`, for the legs it names."""
 
     # ------------------------------------------------------------------ queries
 
@@ -331,49 +349,70 @@ class Schedule:
             self._durations[key] = entry
         return entry[1], entry[2]
 
-    def _timing(self) -> tuple[list[float], list[float]]:
-        """Per leg: its departure floor and its finish time (s), for the legs as they are now:
-        made once per change of the schedule, read by every insertion position of every task
-        priced."""
+    def _timing(self) -> _LegTimes:
+        """Per leg: its departure floor, finish time (s), whether it is a pair leg, and (filled
+        on demand) its :meth:`_follow`, for the legs as they are now: made once per change of
+        the schedule, read by every insertion position of every task priced."""
         legs = tuple(self.legs)
         timed = self._timed
-        if timed is None or timed[0] != legs:
-            timed = (legs, [leg.job.not_before for leg in legs], [leg.finish_time for leg in legs])
+        if timed is None or timed.legs != legs:
+            timed = _LegTimes(
+                legs=legs,
+                not_before=[leg.job.not_before for leg in legs],
+                finish=[leg.finish_time for leg in legs],
+                pair=[leg.job.is_pair for leg in legs],
+                follow=[None] * len(legs),
+            )
             self._timed = timed
-        return timed[1], timed[2]
+        return timed
 
     def _cheap_costs(self, job: Job, index: int) -> tuple[float, float]:
         """(makespan, added finish time) of inserting ``job`` at ``index`` from durations alone;
-        ``inf`` when it would make the robot miss a later pair leg's meeting.
+        ``inf`` when it would make the robot miss a later pair leg's meeting."""
+        return self._position_costs(job, (index,))[0]
+
+    def _position_costs(self, job: Job, indices: Sequence[int]) -> list[tuple[float, float]]:
+        """:meth:`_cheap_costs` at each of ``indices`` (one pass over the memos for them all).
 
         The same arithmetic, in the same order, as re-timing each later leg with
         ``max(t, not_before) + duration``: ``max`` keeps ``t`` unless the floor is later.
         """
-        not_before, finish = self._timing()
-        t, here = self._previous_end(index)
-        duration, here = self._duration(job, here)
-        t = max(t, job.not_before) + duration
-        added = t
-        for k in range(index, len(self.legs)):
-            leg = self.legs[k]
-            if leg.job.is_pair:
-                # Its meeting does not move: if the robot still makes it, nothing from here on
-                # changes (same finish, same place); if not, this position is out.
-                try:
-                    build_leg(self.geometry, leg.job, self.speed, t, here)
-                except (MissedMeeting, GeometryError):
-                    return math.inf, math.inf
-                return self.legs[-1].finish_time, added
-            if k == index:  # departs where the new job ends
-                duration, here = self._duration(leg.job, here)
-            else:
-                duration, here = self._follow(k)
-            floor = not_before[k]
-            if floor > t:
-                t = floor
-            t += duration
-            added += t - finish[k]
-        return t, added
+        timed = self._timing()
+        not_before, finish, pair, follow = timed.not_before, timed.finish, timed.pair, timed.follow
+        legs = self.legs
+        n = len(legs)
+        out: list[tuple[float, float]] = []
+        for index in indices:
+            t, here = self._previous_end(index)
+            duration, here = self._duration(job, here)
+            t = max(t, job.not_before) + duration
+            added = t
+            cost: tuple[float, float] | None = None
+            for k in range(index, n):
+                if pair[k]:
+                    # Its meeting does not move: if the robot still makes it, nothing from here
+                    # on changes (same finish, same place); if not, this position is out.
+                    try:
+                        build_leg(self.geometry, legs[k].job, self.speed, t, here)
+                    except (MissedMeeting, GeometryError):
+                        cost = (math.inf, math.inf)
+                    else:
+                        cost = (finish[-1], added)
+                    break
+                if k == index:  # departs where the new job ends
+                    duration, here = self._duration(legs[k].job, here)
+                else:
+                    after = follow[k]
+                    if after is None:
+                        after = follow[k] = self._follow(k)
+                    duration, here = after
+                floor = not_before[k]
+                if floor > t:
+                    t = floor
+                t += duration
+                added += t - finish[k]
+            out.append((t, added) if cost is None else cost)
+        return out
 
     def insertion_at(self, job: Job, index: int, now: float) -> Insertion:
         """Insert ``job`` at position ``index`` (must be after the anchor), re-timing the flexible
@@ -384,19 +423,28 @@ class Schedule:
         allowed = self.insertion_positions(now)
         if index not in allowed:
             raise ValueError(f"cannot insert {job.task_id!r} at position {index}: allowed {list(allowed)}")
+        return self._insertion(job, index)
+
+    def _insertion(self, job: Job, index: int) -> Insertion:
+        """:meth:`insertion_at` without its checks: the new leg built, the later legs timed."""
         t, here = self._previous_end(index)
-        legs: list[Leg] = []
-        for j in (job, *(leg.job for leg in self.legs[index:])):
-            leg = build_leg(self.geometry, j, self.speed, t, here)
-            legs.append(leg)
-            t, here = leg.finish_time, leg.end_position
-        added = sum(leg.finish_time for leg in legs) - sum(leg.finish_time for leg in self.legs[index:])
+        first = build_leg(self.geometry, job, self.speed, t, here)
+        t, here = first.finish_time, first.end_position
+        finishes = [t]
+        for later in self.legs[index:]:
+            if later.job.is_pair:  # keeps its meeting, or raises MissedMeeting
+                leg = build_leg(self.geometry, later.job, self.speed, t, here)
+                t, here = leg.finish_time, leg.end_position
+            else:
+                t, here = leg_timing(self.geometry, later.job, self.speed, t, here)
+            finishes.append(t)
+        added = sum(finishes) - sum(leg.finish_time for leg in self.legs[index:])
         return Insertion(
             job=job,
             index=index,
-            legs=tuple(legs),
+            leg=first,
             version=self.version,
-            makespan=legs[-1].finish_time,
+            makespan=finishes[-1],
             added_finish_time=added,
         )
 
@@ -410,8 +458,8 @@ class Schedule:
             raise ValueError(f"task {job.task_id!r} is already in the schedule")
         best: tuple[float, float, int] | None = None
         keys: list[tuple[float, float, int]] = []
-        for index in self.insertion_positions(now):
-            makespan, added = self._cheap_costs(job, index)
+        positions = self.insertion_positions(now)
+        for index, (makespan, added) in zip(positions, self._position_costs(job, positions), strict=True):
             key = (makespan, added, index) if objective == "makespan" else (added, makespan, index)
             keys.append(key)
             # Costs within float noise count as ties, so the earlier position wins them.
@@ -419,12 +467,12 @@ class Schedule:
                 best = key
         assert best is not None  # the end of the schedule is always a position
         try:
-            return self.insertion_at(job, best[2], now)
+            return self._insertion(job, best[2])
         except MissedMeeting:
             # float noise at a meeting's deadline: the next best place that keeps every meeting
             for key in sorted(k for k in keys if k != best and math.isfinite(k[0])):
                 try:
-                    return self.insertion_at(job, key[2], now)
+                    return self._insertion(job, key[2])
                 except MissedMeeting:
                     continue
             raise
@@ -438,7 +486,12 @@ class Schedule:
                 f"insertion of {insertion.job.task_id!r} was computed for schedule version "
                 f"{insertion.version}, the schedule is at version {self.version}"
             )
-        self.legs[insertion.index :] = insertion.legs
+        leg = insertion.leg
+        legs = [leg]
+        for later in self.legs[insertion.index :]:
+            leg = build_leg(self.geometry, later.job, self.speed, leg.finish_time, leg.end_position)
+            legs.append(leg)
+        self.legs[insertion.index :] = legs
         self.version += 1
 
     def plan_pair_leg(self, job: Job) -> Leg:

@@ -1,5 +1,7 @@
 """The pricing caches change no price: each cached answer equals the one computed from scratch.
 
+- an insertion only times the legs after it (:func:`agents.schedule.leg_timing`); the legs
+  :meth:`Schedule.commit` then builds end at exactly the times it priced;
 - a schedule's memo of tail durations (:meth:`Schedule._follow`): after any sequence of
   commits, removals and completions, and after route improvement re-orders the legs (or a swap
   quote is priced on a trial copy), every insertion cost equals that of a schedule built fresh
@@ -14,6 +16,7 @@
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import random
 
 import pytest
@@ -24,7 +27,7 @@ from agents.pair_quotes import PairQuotes
 from agents.pricing import Availability, NoBid, quote_pair
 from agents.route_improvement import improve_route
 from agents.routes import Geometry
-from agents.schedule import Schedule, single_job
+from agents.schedule import Job, MissedMeeting, Schedule, single_job
 from agents.trading import value_with_swap
 from meetpoint import World
 from protocol.messages import PushTask, RendezvousTask, VisitTask
@@ -62,7 +65,9 @@ def test_cached_insertion_costs_equal_a_fresh_schedules(seed: int, steps: int) -
     for i in range(steps):
         probe = single_job(_task(rng, world, f"p{i}"), "r1", now)
         assert probe is not None
-        fresh = dataclasses.replace(sched, legs=list(sched.legs), started=set(sched.started), _tail=[])
+        fresh = dataclasses.replace(
+            sched, legs=list(sched.legs), started=set(sched.started), _tail=[], _timed=None
+        )
         for index in sched.insertion_positions(now):
             # Bit for bit: the memo must not change a price even in the last digit.
             assert sched._cheap_costs(probe, index) == fresh._cheap_costs(probe, index)
@@ -80,6 +85,43 @@ def test_cached_insertion_costs_equal_a_fresh_schedules(seed: int, steps: int) -
             first = sched.legs[0]
             now = max(now, first.finish_time)
             sched.complete(first.task_id)
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 10_000), legs=st.integers(2, 8), pair_at=st.integers(-1, 8))
+def test_an_insertion_prices_exactly_the_legs_its_commit_builds(seed: int, legs: int, pair_at: int) -> None:
+    rng = random.Random(seed)
+    world = World(**WALLED)
+    sched = Schedule(
+        geometry=Geometry(world), speed=1.1, origin_position=_free_point(rng, world), before_meetings=True
+    )
+    for i in range(legs):
+        if i == pair_at:  # a meeting far enough ahead that flexible legs may go before it
+            meet = _free_point(rng, world)
+            task = RendezvousTask(id=f"m{i}", region=None)
+            job = Job(task=task, role="meet", team=("r1", "r2"), meet_point=meet, meet_time=500.0 + i)
+            sched.append_pair(job)
+            continue
+        job = single_job(_task(rng, world, f"t{i}"), "r1", rng.choice([0.0, 40.0]))
+        assert job is not None
+        sched.commit(sched.insertion_at(job, rng.choice(list(sched.insertion_positions(0.0))), 0.0))
+    probe = single_job(_task(rng, world, "p"), "r1", 0.0)
+    assert probe is not None
+    for index in sched.insertion_positions(0.0):
+        trial = dataclasses.replace(sched, legs=list(sched.legs), started=set(sched.started))
+        try:
+            insertion = trial.insertion_at(probe, index, 0.0)
+        except MissedMeeting:
+            continue
+        before = [leg.finish_time for leg in trial.legs[index:]]
+        trial.commit(insertion)
+        after = trial.legs[index:]
+        assert after[0] == insertion.leg
+        # built legs: each starts where the one before ends, and they end at the priced times
+        for prev, leg in itertools.pairwise([*trial.legs[: index + 1], *after[1:]]):
+            assert leg.route[0][1:] == prev.route[-1][1:] and leg.route[0][0] == prev.finish_time
+        assert trial.legs[-1].finish_time == insertion.makespan
+        assert sum(leg.finish_time for leg in after) - sum(before) == insertion.added_finish_time
 
 
 @settings(max_examples=25, deadline=None)
@@ -101,7 +143,9 @@ def test_cached_insertion_costs_survive_route_improvement_and_swap_trials(seed: 
     value_with_swap(sched, rng.choice(sched.legs).task_id, probe, "makespan", 0.0)
     assert [sched._cheap_costs(probe, k) for k in sched.insertion_positions(0.0)] == before
     improve_route(sched, rng.choice(["makespan", "total-time"]), 0.0)
-    fresh = dataclasses.replace(sched, legs=list(sched.legs), started=set(sched.started), _tail=[])
+    fresh = dataclasses.replace(
+        sched, legs=list(sched.legs), started=set(sched.started), _tail=[], _timed=None
+    )
     for index in sched.insertion_positions(0.0):
         assert sched._cheap_costs(probe, index) == fresh._cheap_costs(probe, index)
 

@@ -48,6 +48,15 @@ def _path_length(world: World, a: tuple[float, float], b: tuple[float, float]) -
         return None
 
 
+def _world_path(
+    world: World, a: tuple[float, float], b: tuple[float, float]
+) -> list[tuple[float, float]] | None:
+    try:
+        return world.path(a, b)
+    except GeometryError:
+        return None
+
+
 @pytest.mark.parametrize("spec", WORLDS, ids=[f"{i}-{w.kind}" for i, w in enumerate(WORLDS)])
 def test_lengths_are_the_paths_lengths_bit_for_bit(spec: WorldSpec) -> None:
     world = World(**spec.kwargs())
@@ -70,7 +79,7 @@ def test_far_points_on_the_unbounded_plane_keep_their_own_tolerance() -> None:
             assert table.length(a, b) == _path_length(world, a, b), (a, b)
 
 
-def test_a_full_table_forgets_and_answers_the_same() -> None:
+def test_a_full_table_forgets_and_answers_the_same_lengths_and_paths() -> None:
     spec = random_world(7, size="medium")
     world = World(**spec.kwargs())
     places = _places(world, spec, seed=7)
@@ -78,16 +87,8 @@ def test_a_full_table_forgets_and_answers_the_same() -> None:
     for a in places:
         for b in reversed(places):
             assert small.length(a, b) == _path_length(world, a, b), (a, b)
+            assert small.path(a, b) == _world_path(world, a, b), (a, b)
     assert len(small) <= 5
-
-
-def _world_path(
-    world: World, a: tuple[float, float], b: tuple[float, float]
-) -> list[tuple[float, float]] | None:
-    try:
-        return world.path(a, b)
-    except GeometryError:
-        return None
 
 
 @pytest.mark.parametrize("spec", WORLDS, ids=[f"{i}-{w.kind}" for i, w in enumerate(WORLDS)])
@@ -106,13 +107,3 @@ def test_paths_are_the_worlds_paths_point_for_point(spec: WorldSpec) -> None:
             assert table.path(a, b) == expected, (a, b)
             bent += expected is not None and len(expected) > 2
     assert bent > 0 or len(spec.obstacles) < 2  # the worlds with obstacles have paths that bend
-
-
-def test_a_full_table_forgets_and_gives_the_same_paths() -> None:
-    spec = random_world(8, size="medium")
-    world = World(**spec.kwargs())
-    places = _places(world, spec, seed=8)
-    small = SiteTable(world, max_sites=5)
-    for a in places:
-        for b in reversed(places):
-            assert small.path(a, b) == _world_path(world, a, b), (a, b)
