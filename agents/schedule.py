@@ -221,6 +221,7 @@ class _LegTimes:
     legs: tuple[Leg, ...]
     not_before: list[float]
     finish: list[float]
+    end: list[Point]
     pair: list[bool]
     follow: list[tuple[float, Point] | None]
     """:meth:`Schedule._follow` of each leg once asked (``None`` until then)."""
@@ -360,6 +361,7 @@ class Schedule:
                 legs=legs,
                 not_before=[leg.job.not_before for leg in legs],
                 finish=[leg.finish_time for leg in legs],
+                end=[leg.end_position for leg in legs],
                 pair=[leg.job.is_pair for leg in legs],
                 follow=[None] * len(legs),
             )
@@ -381,11 +383,22 @@ class Schedule:
         not_before, finish, pair, follow = timed.not_before, timed.finish, timed.pair, timed.follow
         legs = self.legs
         n = len(legs)
+        durations = self._durations
+        task, role, floor0 = job.task, job.role, job.not_before
         out: list[tuple[float, float]] = []
         for index in indices:
-            t, here = self._previous_end(index)
-            duration, here = self._duration(job, here)
-            t = max(t, job.not_before) + duration
+            if index == 0:
+                t, here = self.origin_time, self.origin_position
+            else:
+                t, here = finish[index - 1], timed.end[index - 1]
+            entry = durations.get((task.id, role, here))  # _duration, inlined: the hot path
+            if entry is None or entry[0] is not task:
+                duration, here = self._duration(job, here)
+            else:
+                duration, here = entry[1], entry[2]
+            if floor0 > t:
+                t = floor0
+            t += duration
             added = t
             cost: tuple[float, float] | None = None
             for k in range(index, n):

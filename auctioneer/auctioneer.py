@@ -1081,9 +1081,10 @@ class Auctioneer:
         rnd = self._round
         if rnd is None or rnd.state is not RoundState.ANNOUNCED:
             return
-        alive = [r for r in rnd.asked if self._robots[r].alive]
-        if any(r not in rnd.done or rnd.received[r] < rnd.done[r] for r in alive):
-            return
+        robots, done, received = self._robots, rnd.done, rnd.received
+        for r in rnd.asked:  # runs on every bid: no list, stop at the first robot still pricing
+            if robots[r].alive and (r not in done or received[r] < done[r]):
+                return
         for bid in rnd.bids.values():
             consents = rnd.consents.get((bid.task_id, bid.sender), set())
             if any(r != bid.sender and r not in consents for r in bid.plan.robots):

@@ -70,6 +70,11 @@ class SiteTable:
     def length(self, a: Point, b: Point) -> float | None:
         """``polyline_length(world.path(a, b))`` (m); ``None`` where ``world.path`` raises (ask
         it for the error)."""
+        i, j = self._index.get(a), self._index.get(b)
+        if i is not None and j is not None:  # both known: the common case, one list look-up
+            row = self._rows[i]
+            value = row[j] if j < len(row) else self._row(i, j)[j]
+            return None if value == math.inf else value
         if len(self._sights) >= self.max_sites - 1:
             self._forget()  # now, so registering b cannot drop a's row
         i, j = self._site(a), self._site(b)
