@@ -11,8 +11,11 @@ from __future__ import annotations
 
 import math
 import time
+import weakref
 from collections.abc import Sequence
 from typing import Literal
+
+import numpy as np
 
 from meetpoint.errors import GeometryError, InvalidSpeedError, UnreachableError
 from meetpoint.search import PushSearch, SearchResult, Side, make_side, trace_pairs_of
@@ -72,9 +75,9 @@ def _solve(
     ka = box.speed
     if ka < 0:
         raise InvalidSpeedError(f"box.speed must be >= 0 m/s, got {ka}")
-    reach_box = world.reach(box.position, "box.position")
-    reach_help = world.reach(helper.position, "helper.position")
-    reach_goal = world.reach(as_point(goal, "goal"), "goal")
+    reach_box = _reach(world, box.position, "box.position")
+    reach_help = _reach(world, helper.position, "helper.position")
+    reach_goal = _reach(world, goal, "goal")
     pbox, phelp, pgoal = reach_box.point, reach_help.point, reach_goal.point
     try:
         box_goal, solo_path = world.connect(reach_box, reach_goal)
@@ -134,16 +137,46 @@ def _solve(
     return PushPlan(solo, team, meet, route, stats), traced
 
 
+_REACHES: weakref.WeakKeyDictionary[World, dict[tuple[float, ...], Reach]] = weakref.WeakKeyDictionary()
+"""Reaches (distances to every graph node) per world and point: a market asks about the same
+task sites and the same robot positions over and over, and a reach only depends on the two."""
+_MAX_REACHES = 4096
+"""Forget a world's reaches past this many points (about 4 MB at 100 nodes)."""
+
+
+def _reach(world: World, p: Sequence[float], name: str) -> Reach:
+    """``world.reach(p, name)``, remembered per world (the same object for the same point)."""
+    pp = as_point(p, name)
+    # the signs of zero count: -0.0 == 0.0, but a point handed back must be the one asked about
+    key = (*pp, math.copysign(1.0, pp[0]), math.copysign(1.0, pp[1]))
+    table = _REACHES.get(world)
+    if table is None:
+        table = _REACHES.setdefault(world, {})
+    found = table.get(key)
+    if found is None:
+        found = world.reach(pp, name)
+        if len(table) >= _MAX_REACHES:
+            table.clear()
+        table[key] = found
+    return found
+
+
 def _node_values(A: Side, B: Side, G: Side, kj: float) -> list[tuple[float, Point]]:
-    """Exact finish times for meeting at each graph node (both sides know their times there)."""
-    ta = {int(lbl): float(t) for lbl, t in zip(A.labels, A.times, strict=True) if lbl >= 0}
-    tb = {int(lbl): float(t) for lbl, t in zip(B.labels, B.times, strict=True) if lbl >= 0}
-    out: list[tuple[float, Point]] = []
-    for lbl, gamma, p in zip(G.labels, G.times, G.points, strict=True):
-        k = int(lbl)
-        if k >= 0 and k in ta and k in tb:
-            out.append((max(ta[k], tb[k]) + float(gamma) / kj, (float(p[0]), float(p[1]))))
-    return out
+    """The best exact finish time for meeting at a graph node (both sides know their times
+    there), as a one-element list (empty when no node is reachable by all three): the first
+    node of least value in the goal side's order."""
+    n = int(max(A.labels.max(), B.labels.max(), G.labels.max())) + 2  # the last slot: label -1
+    ta, tb = np.full(n, np.nan), np.full(n, np.nan)
+    ta[A.labels], tb[B.labels] = A.times, B.times
+    at = G.labels[G.labels >= 0]
+    both = ~(np.isnan(ta[at]) | np.isnan(tb[at]))
+    if not both.any():
+        return []
+    rows = np.flatnonzero(G.labels >= 0)[both]
+    values = np.maximum(ta[at[both]], tb[at[both]]) + G.times[rows] / kj
+    k = int(np.argmin(values))
+    p = G.points[rows[k]]
+    return [(float(values[k]), (float(p[0]), float(p[1])))]
 
 
 def _meeting(

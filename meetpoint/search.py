@@ -39,7 +39,9 @@ return the same optimum.
 from __future__ import annotations
 
 import math
+import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -121,40 +123,10 @@ def _triple_candidates(
     generic = ok & (d > 1e-12 * np.maximum(np.abs(a).max(axis=1), np.abs(b).max(axis=1)))
     idx = np.flatnonzero(generic)
     if len(idx):
-        # axes: (triple, branch, sample); branch 0 is the upper side of n_a -> n_b, 1 the lower
-        side = np.array([1.0, -1.0])[None, :, None]
-        ai, bi, gi = (x[idx][:, None, None, :] for x in (a, b, g))
-        al, ga, dti = (x[idx][:, None, None] for x in (alpha, gamma, dt))
-        lo_i, h = lo[idx][:, None, None], hi[idx][:, None, None]
-
-        def phi(ss: FloatArray) -> FloatArray:
-            m = locus_points(ai, bi, ka, kb, dti, ss, side)
-            return np.asarray(al + ss + (ga + np.hypot(*np.moveaxis(m - gi, -1, 0))) / kj)
-
-        steps = np.linspace(0.0, 1.0, SAMPLES)[None, None, :]
-        samples = lo_i + (h - lo_i) * steps  # (T, 1, S): the same times on both branches
-        vals = phi(np.broadcast_to(samples, (len(idx), 2, SAMPLES)))
-        best = np.argmin(vals, axis=2)[..., None]
-        centre = np.take_along_axis(np.broadcast_to(samples, vals.shape), best, axis=2)
-        width = (h - lo_i) / (SAMPLES - 1)
-        x0 = np.maximum(lo_i, centre - width)
-        x1 = np.minimum(h, centre + width)
-        # golden-section search on [x0, x1], both probes of both branches in one evaluation
-        for _ in range(GOLDEN_STEPS):
-            c = x1 - GOLDEN * (x1 - x0)
-            e = x0 + GOLDEN * (x1 - x0)
-            fc, fe = np.split(phi(np.concatenate([c, e], axis=2)), 2, axis=2)
-            left = fc < fe
-            x1 = np.where(left, e, x1)
-            x0 = np.where(left, x0, c)
-        # the sampled best, the refined point and both window ends compete
-        ends = np.broadcast_to(np.concatenate([lo_i, h], axis=2), (len(idx), 2, 2))
-        cand_s = np.concatenate([centre, (x0 + x1) / 2.0, ends], axis=2)
-        cand_v = phi(cand_s)
-        pick = np.argmin(cand_v, axis=2)[..., None]
-        s_best = np.take_along_axis(cand_s, pick, axis=2)
-        values[idx] = np.take_along_axis(cand_v, pick, axis=2)[..., 0]
-        points[idx] = locus_points(ai, bi, ka, kb, dti, s_best, side)[:, :, 0, :]
+        minima = _locus_minima_kernel(len(idx))
+        values[idx], points[idx] = minima(
+            a[idx], alpha[idx], b[idx], g[idx], gamma[idx], dt[idx], lo[idx], hi[idx], ka, kb, kj
+        )
     # coincident nodes: the circles are concentric and meet on the radius where both arrive
     same = np.flatnonzero(ok & ~generic & (abs(1 / ka - 1 / kb) > 0))
     if len(same):
@@ -169,6 +141,107 @@ def _triple_candidates(
         values[same, 0] = np.where(good, v, np.inf)
         points[same, 0] = m
     return values, points
+
+
+def _generic_minima(
+    a: FloatArray,
+    alpha: FloatArray,
+    b: FloatArray,
+    g: FloatArray,
+    gamma: FloatArray,
+    dt: FloatArray,
+    lo: FloatArray,
+    hi: FloatArray,
+    ka: float,
+    kb: float,
+    kj: float,
+) -> tuple[FloatArray, FloatArray]:
+    """The locus minima of f on both branches of triples with a usable window ``[lo, hi]`` (s,
+    in the box's clock from its node) and distinct nodes: values (T, 2), points (T, 2, 2).
+
+    Sampled at :data:`SAMPLES` times, then refined by golden-section search around the best
+    sample; the sampled best, the refined time and both window ends compete.  The numpy version;
+    :mod:`meetpoint._compiled_locus` computes the same bits one triple at a time.
+    """
+    n = len(a)
+    # axes: (triple, branch, sample); branch 0 is the upper side of n_a -> n_b, 1 the lower
+    side = np.array([1.0, -1.0])[None, :, None]
+    ai, bi, gi = (x[:, None, None, :] for x in (a, b, g))
+    al, ga, dti = (x[:, None, None] for x in (alpha, gamma, dt))
+    lo_i, h = lo[:, None, None], hi[:, None, None]
+
+    def phi(ss: FloatArray) -> FloatArray:
+        m = locus_points(ai, bi, ka, kb, dti, ss, side)
+        return np.asarray(al + ss + (ga + np.hypot(*np.moveaxis(m - gi, -1, 0))) / kj)
+
+    steps = np.linspace(0.0, 1.0, SAMPLES)[None, None, :]
+    samples = lo_i + (h - lo_i) * steps  # (T, 1, S): the same times on both branches
+    vals = phi(np.broadcast_to(samples, (n, 2, SAMPLES)))
+    best = np.argmin(vals, axis=2)[..., None]
+    centre = np.take_along_axis(np.broadcast_to(samples, vals.shape), best, axis=2)
+    width = (h - lo_i) / (SAMPLES - 1)
+    x0 = np.maximum(lo_i, centre - width)
+    x1 = np.minimum(h, centre + width)
+    # golden-section search on [x0, x1], both probes of both branches in one evaluation
+    for _ in range(GOLDEN_STEPS):
+        c = x1 - GOLDEN * (x1 - x0)
+        e = x0 + GOLDEN * (x1 - x0)
+        fc, fe = np.split(phi(np.concatenate([c, e], axis=2)), 2, axis=2)
+        left = fc < fe
+        x1 = np.where(left, e, x1)
+        x0 = np.where(left, x0, c)
+    # the sampled best, the refined point and both window ends compete
+    ends = np.broadcast_to(np.concatenate([lo_i, h], axis=2), (n, 2, 2))
+    cand_s = np.concatenate([centre, (x0 + x1) / 2.0, ends], axis=2)
+    cand_v = phi(cand_s)
+    pick = np.argmin(cand_v, axis=2)[..., None]
+    s_best = np.take_along_axis(cand_s, pick, axis=2)
+    values = np.take_along_axis(cand_v, pick, axis=2)[..., 0]
+    points = locus_points(ai, bi, ka, kb, dti, s_best, side)[:, :, 0, :]
+    return values, points
+
+
+COMPILED_ABOVE = 0.6
+"""Estimated seconds of numpy locus-kernel work in one process after which the compiled kernel
+is loaded (rent-or-buy, as :data:`meetpoint._kernels.COMPILED_ABOVE`: loading numba costs about
+as much).  A process answering a few box pushes never loads it; one pricing box pushes all day
+does after about a second of this work."""
+_NUMPY_CALL_S = 3e-3
+"""Measured cost of one numpy kernel call (~150 array passes of Python overhead), s."""
+_NUMPY_TRIPLE_S = 3e-5
+"""Measured cost of one triple (both branches, ~300 locus evaluations) in the numpy kernel, s."""
+_numpy_seconds = 0.0  # estimated numpy kernel work so far in this process (racy: an estimate)
+
+
+def _locus_minima_kernel(triples: int) -> Callable[..., tuple[FloatArray, FloatArray]]:
+    """The kernel for a job of ``triples``: the compiled one once this process has paid for it."""
+    global _numpy_seconds
+    if "meetpoint._compiled_locus" in sys.modules or _numpy_seconds > COMPILED_ABOVE:
+        return _compiled_minima
+    _numpy_seconds += _NUMPY_CALL_S + _NUMPY_TRIPLE_S * triples
+    return _generic_minima
+
+
+def _compiled_minima(*triples_and_speeds: FloatArray | float) -> tuple[FloatArray, FloatArray]:
+    """:func:`_generic_minima` (the same arguments) through :mod:`meetpoint._compiled_locus`:
+    the same bits."""
+    from meetpoint._compiled_locus import locus_minima_compiled
+
+    kernel: Callable[..., tuple[FloatArray, FloatArray]] = locus_minima_compiled
+    *arrays, ka, kb, kj = triples_and_speeds
+    values, points = kernel(
+        *(np.ascontiguousarray(x, dtype=np.float64) for x in arrays),
+        float(ka),
+        float(kb),
+        float(kj),
+        _STEPS,
+        float(GOLDEN),
+        GOLDEN_STEPS,
+    )
+    return values, points
+
+
+_STEPS = np.linspace(0.0, 1.0, SAMPLES)
 
 
 def joint_bound(
@@ -233,6 +306,14 @@ def joint_bound(
     return np.asarray(best - 1e-12 * (np.abs(best) + np.abs(ta) + np.abs(tb)))
 
 
+def _gamma_of(goal: Side, labels: IntArray, nodes: int) -> FloatArray:
+    """``goal.times`` (the distance to the goal) of each label's node: inf for nodes the goal
+    side does not list, the goal start's own entry for label -1."""
+    by_node = np.full(nodes + 1, np.inf)  # the last entry stands for label -1
+    by_node[goal.labels] = goal.times
+    return np.asarray(by_node[labels], dtype=np.float64)
+
+
 class PushSearch:
     """The node-pair search for one box-push query (Section IV), exhaustive or bounded."""
 
@@ -241,10 +322,10 @@ class PushSearch:
     ) -> None:
         self.world, self.A, self.B, self.G = world, box, helper, goal
         self.ka, self.kb, self.kj = ka, kb, kj
+        self.prune_triples = True  # the exhaustive search refines every hopeful triple
         # geodesic to the goal from every A-side and B-side point (for bounds 2 and 3)
-        gamma_by_label = {int(lbl): float(v) for lbl, v in zip(goal.labels, goal.times, strict=True)}
-        self.gamma_a = np.array([gamma_by_label.get(int(x), np.inf) for x in box.labels])
-        self.gamma_b = np.array([gamma_by_label.get(int(x), np.inf) for x in helper.labels])
+        self.gamma_a = _gamma_of(goal, box.labels, len(world.nodes))
+        self.gamma_b = _gamma_of(goal, helper.labels, len(world.nodes))
 
     def set_start_goal_distances(self, box_to_goal: float, helper_to_goal: float) -> None:
         self.gamma_a[0] = box_to_goal
@@ -288,6 +369,7 @@ class PushSearch:
 
     def run(self, incumbent: float, bounded: bool, trace: bool = False) -> SearchResult:
         started = time.perf_counter()
+        self.prune_triples = bounded
         lb = self.lower_bounds(incumbent if bounded else math.inf)
         na, nb = lb.shape
         order = np.argsort(lb, axis=None, kind="stable") if bounded else np.arange(na * nb)
@@ -310,7 +392,7 @@ class PushSearch:
             evaluated += len(batch)
             if trace:
                 pairs_seen += [(int(k // nb), int(k % nb)) for k in batch]
-            value, point = self._evaluate(batch // nb, batch % nb, best_value)
+            value, point = self._evaluate(batch // nb, batch % nb, best_value, flat_lb[batch])
             if point is not None and value < best_value:
                 best_value, best_point = value, point
         return SearchResult(
@@ -322,8 +404,11 @@ class PushSearch:
             evaluated=pairs_seen,
         )
 
-    def _evaluate(self, ia: IntArray, ib: IntArray, cap: float) -> tuple[float, Point | None]:
-        """Best feasible locus candidate of these pairs below ``cap``."""
+    def _evaluate(
+        self, ia: IntArray, ib: IntArray, cap: float, pair_lb: FloatArray
+    ) -> tuple[float, Point | None]:
+        """Best feasible locus candidate of these pairs below ``cap``; ``pair_lb``: the pairs'
+        lower bounds (s), which bound each of their triples too."""
         A, B, G = self.A, self.B, self.G
         ng = len(G.points)
         ta = np.repeat(ia, ng)
@@ -341,7 +426,49 @@ class PushSearch:
             ),
         )
         hopeful = np.flatnonzero(lb < cap)
-        ta, tb, tg = ta[hopeful], tb[hopeful], tg[hopeful]
+        if not self.prune_triples:
+            return self._best_feasible(ta[hopeful], tb[hopeful], tg[hopeful], cap)
+        # Triples in increasing bound, a growing chunk at a time; once a feasible candidate is
+        # found, triples whose bound exceeds it cannot give the batch's answer (the feasible
+        # candidate of least value, first in triple order on a tie), so they are never refined.
+        # Every candidate is computed exactly as in one whole-batch call (same cap, elementwise).
+        lb = np.maximum(lb, np.repeat(pair_lb, ng))
+        order = hopeful[np.argsort(lb[hopeful], kind="stable")]
+        best: tuple[float, int, Point] | None = None  # (value, flat index in the batch, point)
+        pos, size = 0, _FIRST_TRIPLES
+        while pos < len(order):
+            if best is not None and _beyond(float(lb[order[pos]]), best[0]):
+                break
+            chunk = order[pos : pos + size]
+            if best is not None:
+                chunk = chunk[~_beyond_all(lb[chunk], best[0])]
+            pos, size = pos + size, size * 2
+            found = self._candidates_feasible(ta[chunk], tb[chunk], tg[chunk], cap, chunk, best)
+            if found is not None:
+                best = found
+        if best is None:
+            return cap, None
+        return best[0], best[2]
+
+    def _best_feasible(
+        self, ta: IntArray, tb: IntArray, tg: IntArray, cap: float
+    ) -> tuple[float, Point | None]:
+        """The feasible candidate of least value below ``cap`` of these triples (all refined)."""
+        found = self._candidates_feasible(ta, tb, tg, cap, np.arange(len(ta)), None)
+        return (cap, None) if found is None else (found[0], found[2])
+
+    def _candidates_feasible(
+        self,
+        ta: IntArray,
+        tb: IntArray,
+        tg: IntArray,
+        cap: float,
+        rank: IntArray,
+        best: tuple[float, int, Point] | None,
+    ) -> tuple[float, int, Point] | None:
+        """The least (value, flat index) feasible candidate of these triples below ``cap`` that
+        beats ``best``; ``rank`` orders the triples as the batch does (flat index 2 rank + branch)."""
+        A, B, G = self.A, self.B, self.G
         values, points = _triple_candidates(
             A.points[ta],
             A.times[ta],
@@ -349,18 +476,22 @@ class PushSearch:
             B.times[tb],
             G.points[tg],
             G.times[tg],
-            ka,
-            kb,
-            kj,
+            self.ka,
+            self.kb,
+            self.kj,
             cap,
         )
         flat_v = values.ravel()
         flat_p = points.reshape(-1, 2)
+        flat_i = (2 * rank[:, None] + np.arange(2)[None, :]).ravel()
         owner = np.repeat(np.arange(len(ta)), 2)
-        live = np.flatnonzero(flat_v < cap)
+        keep = flat_v < cap
+        if best is not None:
+            keep &= (flat_v < best[0]) | ((flat_v == best[0]) & (flat_i < best[1]))
+        live = np.flatnonzero(keep)
         if len(live) == 0:
-            return cap, None
-        live = live[np.lexsort((live, flat_v[live]))]
+            return None
+        live = live[np.lexsort((flat_i[live], flat_v[live]))]
         for chunk_start in range(0, len(live), 64):
             chunk = live[chunk_start : chunk_start + 64]
             m = flat_p[chunk]
@@ -375,8 +506,26 @@ class PushSearch:
             hit = np.flatnonzero(ok)
             if len(hit):
                 k = chunk[hit[0]]
-                return float(flat_v[k]), (float(flat_p[k, 0]), float(flat_p[k, 1]))
-        return cap, None
+                return float(flat_v[k]), int(flat_i[k]), (float(flat_p[k, 0]), float(flat_p[k, 1]))
+        return None
+
+
+_FIRST_TRIPLES = 32
+"""Triples refined in the first chunk of a batch (the chunks double from there)."""
+_ROUNDING = 1e-9
+"""Relative slack (of the times compared) by which a triple's bound must exceed a found value
+before the triple is skipped: a candidate's computed value can sit a few rounding steps below
+the exact finish time its bound is a bound of (window ends inside the windows' own slack)."""
+
+
+def _beyond(bound: float, value: float) -> bool:
+    """Whether a triple with lower bound ``bound`` (s) cannot give a value <= ``value`` (s)."""
+    return bound > value + _ROUNDING * (abs(value) + abs(bound))
+
+
+def _beyond_all(bounds: FloatArray, value: float) -> npt.NDArray[np.bool_]:
+    """:func:`_beyond` for an array of bounds."""
+    return np.asarray(bounds > value + _ROUNDING * (abs(value) + np.abs(bounds)))
 
 
 def trace_pairs_of(
