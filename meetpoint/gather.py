@@ -82,6 +82,11 @@ minimum over their choices.  With the free-plane earliest meeting of two cones,
   obstacle's edge (any direction when several predecessors tie; none when the shortest path
   reaches a without a leg tangent there).  A family is dropped when some member's wedge misses
   the directions towards where its optimum must lie (the segment, triangle or edge piece).
+  Triples are the most numerous families, so their test reads the per-pair quantities (is the
+  direction from one apex to another in the wedge; its cross and dot products with the wedge's
+  sides) from tables built once per three movers, over every triple below the incumbent before
+  the sorted enumeration; the pair bounds' refinement by third movers stops for a pair as soon
+  as it reaches the incumbent (it stays pruned: the incumbent only falls).
 
 A family whose bound is >= the incumbent cannot hold a better optimum and is skipped.  A computed
 candidate point p is scored only while ``max(g_B(p), max_j s_j + |p - p_j|/k_j)`` is below the
@@ -126,6 +131,8 @@ _EXACT_CHUNK = 16
 _BISECT_STEPS = 80
 """Bisection halvings for E2 crossings: 2^-80 of an edge, below double precision."""
 _NEWTON_STEPS = 3
+_WEDGE_EPS = 1e-9
+"""Tolerance of the arrival-wedge tests on unit directions (keeps borderline families)."""
 
 _Compute = Callable[[IntArray], tuple[FloatArray, FloatArray, FloatArray | None]]
 """Candidate points, their family values g_B(p) and anchor points of a batch of families."""
@@ -397,8 +404,13 @@ class _GatherSearch:
             for m3 in range(self.n_movers):
                 if m3 in (i, j):
                     continue
-                third = np.maximum(self.pair_matrix(i, m3)[aa], self.pair_matrix(j, m3)[bb]).min(axis=1)
-                lb = np.maximum(lb, third)
+                # a pair already at the incumbent stays pruned (the incumbent only falls), so
+                # its partial bound is final: refine only the rest
+                live = np.flatnonzero(lb < self.best_value)
+                if len(live) == 0:
+                    break
+                third = np.maximum(self.pair_matrix(i, m3)[aa[live]], self.pair_matrix(j, m3)[bb[live]])
+                lb[live] = np.maximum(lb[live], third.min(axis=1))
             plb[aa, bb] = lb
             done[aa, bb] = True
         return plb[a, b]
@@ -745,15 +757,18 @@ class _GatherSearch:
                 self.refine_pairs(i, j, a, b)
                 keep = pij[a, b] < self.best_value
                 a, b = a[keep], b[keep]
-                live = (pil[a] < self.best_value) & (pjl[b] < self.best_value)  # (K, m_l)
+                # an anchor no shortest path bends at is never the apex of an interior optimum
+                keep = (self.wedges[i][3][a] != _EMPTY) & (self.wedges[j][3][b] != _EMPTY)
+                a, b = a[keep], b[keep]
+                third_ok = self.wedges[k3][3] != _EMPTY
+                live = (pil[a] < self.best_value) & (pjl[b] < self.best_value) & third_ok[None, :]
                 k, c = np.nonzero(live)
                 fa, fb, fc = a[k], b[k], c
+                # every triple's wedge test from per-pair tables, before the sorted enumeration
+                keep = self._triangle_wedges(i, fa, j, fb, k3, fc)
+                fa, fb, fc = fa[keep], fb[keep], fc[keep]
                 lb = np.maximum(np.maximum(pij[fa, fb], pil[fa, fc]), pjl[fb, fc])
-                self._process(
-                    lb,
-                    partial(self._triple_candidates, i, fa, j, fb, k3, fc),
-                    rays=partial(self._triangle_rays, i, fa, j, fb, k3, fc),
-                )
+                self._process(lb, partial(self._triple_candidates, i, fa, j, fb, k3, fc))
             else:
                 nb, nc = pij.shape[1], pil.shape[1]
                 for a0 in range(pij.shape[0]):
@@ -765,13 +780,48 @@ class _GatherSearch:
                         partial(self._triple_candidates, i, fa, j, fb, k3, fc),
                     )
 
-    def _triangle_rays(
-        self, i: int, fa: IntArray, j: int, fb: IntArray, k3: int, fc: IntArray, sel: IntArray
-    ) -> list[tuple[int | IntArray, IntArray, FloatArray, FloatArray]]:
-        """The optimum of a triple lies inside the triangle of its apexes."""
-        a, b, c = fa[sel], fb[sel], fc[sel]
-        pa, pb, pc = self.sides[i].points[a], self.sides[j].points[b], self.sides[k3].points[c]
-        return [(i, a, pb - pa, pc - pa), (j, b, pa - pb, pc - pb), (k3, c, pa - pc, pb - pc)]
+    def _triangle_wedges(
+        self, i: int, fa: IntArray, j: int, fb: IntArray, k3: int, fc: IntArray
+    ) -> BoolArray:
+        """Whether every member's arrival wedge meets the directions into the triangle of the
+        triple's apexes (where its optimum lies): ``wedges_meet`` on the rays to the other two
+        apexes, with every per-pair quantity looked up in tables built once per mover triple."""
+        members = ((i, fa), (j, fb), (k3, fc))
+        tables = {
+            (x, y): _direction_table(self.wedges[mx], self.sides[mx].points, self.sides[my].points)
+            for x, (mx, _) in enumerate(members)
+            for y, (my, _) in enumerate(members)
+            if x != y
+        }
+        ok = np.zeros(len(fa), dtype=bool)
+        step = 1 << 18
+        for lo in range(0, len(fa), step):
+            rows = np.arange(lo, min(lo + step, len(fa)))
+            for x, (y, z) in ((0, (1, 2)), (1, (0, 2)), (2, (0, 1))):
+                # each member's test only on the triples every earlier member passed
+                idx = [anchor[rows] for _, anchor in members]
+                pts = [self.sides[members[q][0]].points[idx[q]] for q in (x, y, z)]
+                mode = self.wedges[members[x][0]][3][idx[x]]
+                turn = _cross(pts[1] - pts[0], pts[2] - pts[0])
+                s = np.where(turn >= 0, 1.0, -1.0)
+                ty, tz = tables[(x, y)], tables[(x, z)]
+                ay, az = (idx[x], idx[y]), (idx[x], idx[z])
+                meet = ty.inside[ay] | tz.inside[az]
+                # or a wedge boundary (w, then f) lies between the rays to y and to z
+                for cy, dy, cz, dz in (
+                    (ty.cross_w, ty.dot_w, tz.cross_w, tz.dot_w),
+                    (ty.cross_f, ty.dot_f, tz.cross_f, tz.dot_f),
+                ):
+                    meet |= (
+                        (-s * cy[ay] >= -_WEDGE_EPS)
+                        & (s * cz[az] >= -_WEDGE_EPS)
+                        & (dy[ay] + dz[az] >= -_WEDGE_EPS)
+                    )
+                rows = rows[(mode == _ALL) | ((mode == _WEDGE) & meet)]
+                if len(rows) == 0:
+                    break
+            ok[rows] = True
+        return ok
 
     def _triple_candidates(
         self, i: int, fa: IntArray, j: int, fb: IntArray, k3: int, fc: IntArray, sel: IntArray
@@ -838,6 +888,39 @@ def _arrival_wedges(
     kinds = np.where((kinds == _WEDGE) & degenerate, _ALL, kinds)
     w[1:], f[1:], sigma[1:], mode[1:] = wu, first, np.where(side_of >= 0, 1.0, -1.0), kinds
     return w, f, sigma, mode
+
+
+@dataclass(frozen=True, slots=True)
+class _DirectionTable:
+    """For anchors a of one mover (rows) and apexes b of another (columns), with u the unit
+    direction from a to b: whether u lies in a's arrival wedge, and the cross and dot products
+    of the wedge's two boundary directions w and f with u (what ``_cones_meet`` tests)."""
+
+    inside: BoolArray
+    cross_w: FloatArray
+    dot_w: FloatArray
+    cross_f: FloatArray
+    dot_f: FloatArray
+
+
+def _direction_table(
+    wedges: tuple[FloatArray, FloatArray, FloatArray, IntArray], rows: FloatArray, cols: FloatArray
+) -> _DirectionTable:
+    w, f, sigma, _ = wedges
+    d = cols[None, :, :] - rows[:, None, :]
+    norm = np.hypot(d[..., 0], d[..., 1])
+    u = d / np.maximum(norm, 1e-300)[..., None]
+    wx, wy, fx, fy = (x[:, None] for x in (w[:, 0], w[:, 1], f[:, 0], f[:, 1]))
+    cross_w = wx * u[..., 1] - wy * u[..., 0]
+    cross_f = fx * u[..., 1] - fy * u[..., 0]
+    dot_w = wx * u[..., 0] + wy * u[..., 1]
+    dot_f = fx * u[..., 0] + fy * u[..., 1]
+    sg = sigma[:, None]
+    # _in_cone(u, w, f, sigma): cross(d, f) = -cross(f, d)
+    inside = (
+        (sg * cross_w >= -_WEDGE_EPS) & (-sg * cross_f >= -_WEDGE_EPS) & (dot_w + dot_f >= -_WEDGE_EPS)
+    ) | (norm == 0)
+    return _DirectionTable(inside, cross_w, dot_w, cross_f, dot_f)
 
 
 def _in_cone(d: FloatArray, w: FloatArray, f: FloatArray, sigma: FloatArray) -> BoolArray:
