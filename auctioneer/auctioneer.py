@@ -49,7 +49,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from auctioneer.bid_book import standing_awards
-from auctioneer.clearing import Candidate, clear, clear_sequential, teams_first
+from auctioneer.clearing import Candidate, clear, clear_sequential, meetings_last, teams_first
 from auctioneer.config import MarketConfig
 from auctioneer.journal import entry_of, record_of
 from auctioneer.lifecycle import (
@@ -1211,8 +1211,14 @@ class Auctioneer:
         """Whether a team may bid for ``task_id`` (see ``MarketConfig.team_first``)."""
         return max(team_sizes(self._tasks[task_id].task, self.market.team_bids), default=1) > 1
 
+    def _meeting_task(self, task_id: str) -> bool:
+        """Whether ``task_id`` is only a meeting (see ``MarketConfig.meetings_last``)."""
+        return self._tasks[task_id].task.MEETING_ONLY
+
     def _winners(self, candidates: list[Candidate]) -> list[Candidate]:
         makespan = self.market.objective == "makespan"
+        if self.market.meetings_last and makespan and self.market.clearing != "combinatorial":
+            candidates = meetings_last(candidates, self._meeting_task)
         if self.market.team_first and makespan and self.market.clearing != "combinatorial":
             largest = self.market.team_order == "largest"
             candidates = teams_first(candidates, self._team_task, largest=largest)

@@ -96,6 +96,18 @@ def teams_first(
     return [c for c in teams if c.task_id == pick]
 
 
+def meetings_last(candidates: Sequence[Candidate], meeting_task: Callable[[str], bool]) -> list[Candidate]:
+    """The candidates of tasks that are not only meetings (``meeting_task(task_id)``: a
+    gathering, a rendezvous) if there are any, else all.
+
+    Why: under ``makespan`` a meeting awarded early is cheap (the robots are still near each
+    other) and so wins SSI's round, but it pulls its whole team to one place, and every later
+    task of every member starts from there.  Awarded after the other work it is appended where
+    the members end up and delays nothing else."""
+    others = [c for c in candidates if not meeting_task(c.task_id)]
+    return others or list(candidates)
+
+
 def objective_after(objective: Objective, current: float, prices: Iterable[float]) -> float:
     """The team objective after awarding candidates with ``prices`` (seconds)."""
     values = list(prices)

@@ -65,6 +65,10 @@ class MarketConfig(BaseModel):
       where SSI's cheapest-first order is the one that keeps the sum of finish times small, nor
       with ``combinatorial`` clearing, whose packing weighs every task of a round at once (held
       to team tasks, both did worse on held-out instances).
+    - ``meetings_last``: under ``makespan`` with sequential or regret clearing, a task that is
+      only a meeting (a gathering, a rendezvous: ``WireTask.MEETING_ONLY``) is awarded only
+      when no other task has a bid (:func:`auctioneer.clearing.meetings_last`), so it is
+      appended where its team ends up instead of pulling the team together before its work.
     - ``insert_before_meetings``: a robot may insert a new task (or a traded one) before a
       committed pair leg whose meeting it still makes: the meeting does not move, so neither
       the partner nor anything after the pair leg changes.  Robots read it from the scenario.
@@ -104,5 +108,6 @@ class MarketConfig(BaseModel):
     team_first: StrictBool = True
     team_order: Literal["ssi", "largest"] = "ssi"
     insert_before_meetings: StrictBool = True
+    meetings_last: StrictBool = True
     pair_slots: StrictInt = Field(default=4, ge=1, le=9)
     """At most ``MAX_TEAM_SLOTS + 1`` (a partner offers its earlier places in a ``TeamReply``)."""

@@ -73,7 +73,12 @@ QUICK_SIZES: dict[str, Size] = {
 }
 
 
-BEFORE: dict[str, Any] = {"team_first": False, "insert_before_meetings": False, "pair_slots": 1}
+BEFORE: dict[str, Any] = {
+    "team_first": False,
+    "meetings_last": False,
+    "insert_before_meetings": False,
+    "pair_slots": 1,
+}
 """The market options that give the allocation of the market before team ordering and insertion."""
 
 

@@ -19,6 +19,7 @@ class GatherTask(WireTask):
 
     ROLES: ClassVar[tuple[str, ...]] = ("gather",)
     MAX_TEAM_SIZE: ClassVar[int] = MAX_GATHER_TEAM
+    MEETING_ONLY: ClassVar[bool] = True
 
     kind: Literal["gather"] = "gather"
     id: Identifier

@@ -52,6 +52,10 @@ class WireTask(Frozen):
     """The largest team :meth:`team_sizes` ever allows (bounds the wire's ``plan.robots``)."""
     HAS_BOX_ROUTE: ClassVar[bool] = False
     """Whether the work moves an object whose timed route the results keep (``box_routes``)."""
+    MEETING_ONLY: ClassVar[bool] = False
+    """Whether the task is only a meeting: no place of its own and no work once the team is
+    together (done when the last member arrives), so it ties its team's schedules together and
+    nothing else (``MarketConfig.meetings_last``)."""
 
     def team_sizes(self) -> frozenset[int]:
         """How many robots may do this task together (every allowed team size)."""

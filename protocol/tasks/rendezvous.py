@@ -14,6 +14,7 @@ class RendezvousTask(WireTask):
     """Two robots must meet (optionally inside ``region``, a polygon); done when both are there."""
 
     ROLES: ClassVar[tuple[str, ...]] = ("meet",)
+    MEETING_ONLY: ClassVar[bool] = True
     MAX_TEAM_SIZE: ClassVar[int] = 2
 
     kind: Literal["rendezvous"] = "rendezvous"

@@ -808,6 +808,40 @@ def test_team_first_awards_a_team_task_before_cheaper_single_work() -> None:
     assert awarded == [("b1", "r2"), ("b1", "r3")]
 
 
+@pytest.mark.parametrize("clearing", ["sequential", "regret"])
+def test_meetings_last_awards_a_cheap_meeting_only_after_the_other_work(clearing: str) -> None:
+    tasks = [visit("v1"), rendezvous("m1"), push("b1", solo_speed=0.5)]
+    for meetings_last, first in ((True, {"v1"}), (False, {"m1"})):
+        m = Market(tasks, robots=("r1", "r2", "r3"), meetings_last=meetings_last, clearing=clearing)
+        m.join("r1", "r2", "r3")
+        m.bid("r3", "v1", 4.0)
+        m.bid("r3", "b1", 12.0)
+        m.reply("r2", "r1", "m1")
+        m.bid("r1", "m1", 1.5, team=("r1", "r2"))
+        out = m.fire("deadline")
+        assert {s.message.task_id for s in sends(out, "award")} == first  # type: ignore[union-attr]
+
+
+def test_meetings_last_still_awards_a_meeting_when_nothing_else_has_a_bid() -> None:
+    m = Market([visit("v1"), rendezvous("m1")], robots=("r1", "r2"), meetings_last=True)
+    m.join("r1", "r2")
+    m.reply("r2", "r1", "m1")
+    m.bid("r1", "m1", 6.0, team=("r1", "r2"))  # v1 has no bid this round
+    out = m.fire("deadline")
+    assert {s.message.task_id for s in sends(out, "award")} == {"m1"}  # type: ignore[union-attr]
+
+
+def test_meetings_last_applies_neither_to_total_time_nor_to_combinatorial_clearing() -> None:
+    for options in ({"objective": "total-time"}, {"clearing": "combinatorial"}):
+        m = Market([visit("v1"), rendezvous("m1")], robots=("r1", "r2", "r3"), meetings_last=True, **options)
+        m.join("r1", "r2", "r3")
+        m.bid("r3", "v1", 4.0)
+        m.reply("r2", "r1", "m1")
+        m.bid("r1", "m1", 1.5, team=("r1", "r2"))
+        out = m.fire("deadline")
+        assert "m1" in {s.message.task_id for s in sends(out, "award")}  # type: ignore[union-attr]
+
+
 def test_team_order_largest_awards_the_team_task_whose_best_bid_is_largest() -> None:
     tasks = [push("b1"), push("b2"), visit("v1")]
     for order, first in (("ssi", "b1"), ("largest", "b2")):

@@ -313,7 +313,12 @@ def test_regret_clearing_finishes_every_task(objective: str) -> None:
 
 # --------------------------------------------------------------------------- team order, insertion
 
-BEFORE_OPTIONS = {"team_first": False, "insert_before_meetings": False, "pair_slots": 1}
+BEFORE_OPTIONS = {
+    "team_first": False,
+    "meetings_last": False,
+    "insert_before_meetings": False,
+    "pair_slots": 1,
+}
 
 
 @pytest.mark.parametrize("seed", [11, 12, 13, 14, 15, 16])
@@ -347,6 +352,17 @@ def test_team_order_and_insertion_shorten_mixed_days_on_average() -> None:
         scenario = generate_scenario(seed, 3, 5)
         gains.append(
             _objective(_run(scenario.with_market(**BEFORE_OPTIONS)), "makespan")
+            - _objective(_run(scenario), "makespan")
+        )
+    assert sum(gains) > 0.0, gains
+
+
+def test_meetings_last_shortens_coalition_days_on_average() -> None:
+    gains = []
+    for seed in range(1, 7):
+        scenario = generate_scenario(seed, 4, 4, coalition=True)
+        gains.append(
+            _objective(_run(scenario.with_market(meetings_last=False)), "makespan")
             - _objective(_run(scenario), "makespan")
         )
     assert sum(gains) > 0.0, gains

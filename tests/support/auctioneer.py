@@ -60,7 +60,13 @@ class Market:
     ) -> None:
         # The one-award-per-round, re-price-everything market these tests pin down; the standing
         # book, multi-award, trading and team ordering have their own tests.
-        engine = {"standing_bids": False, "multi_award": False, "trading": False, "team_first": False}
+        engine = {
+            "standing_bids": False,
+            "multi_award": False,
+            "trading": False,
+            "team_first": False,
+            "meetings_last": False,
+        }
         config = MarketConfig(**{**engine, **market})
         self.auctioneer = Auctioneer(SWARM, tasks, config, robots, cancellations)
         self.auctioneer.journal = journal
