@@ -72,6 +72,46 @@ class Route:
         return tuple(self._points)
 
 
+class RouteClock(Route):
+    """A :class:`Route` that keeps only its end (time and place): the same arithmetic, in the
+    same order, so its :attr:`time` is bit for bit the time the full route would reach.
+
+    For timing a leg whose waypoints nobody reads (pricing re-times every later leg of a
+    schedule for each insertion it tries); :meth:`result` is the end alone.
+    """
+
+    def __init__(self, t: float, position: Point) -> None:
+        self._t = t
+        self._at = position
+
+    @property
+    def time(self) -> float:
+        return self._t
+
+    @property
+    def position(self) -> Point:
+        return self._at
+
+    def wait_until(self, t: float) -> None:
+        if t > self._t + 1e-12:
+            self._t = t
+
+    def move_along(self, path: Sequence[Point], speed: float) -> None:
+        if speed <= 0.0:
+            raise ValueError(f"speed must be > 0 m/s to move, got {speed!r}")
+        t, here = self._t, self._at
+        for point in path:
+            step = math.dist(here, point)
+            if step <= _SAME_PLACE:
+                continue
+            t += step / speed
+            here = (float(point[0]), float(point[1]))
+        self._t, self._at = t, here
+
+    def result(self) -> tuple[TimedPoint, ...]:
+        return ((self._t, self._at[0], self._at[1]),)
+
+
 def position_at(route: Sequence[TimedPoint], t: float) -> Point:
     """Where a mover following ``route`` is at time ``t`` (clamped to the route's ends)."""
     if not route:
@@ -147,8 +187,8 @@ class Geometry:
     the schedule), so each ordered pair of points is planned once per world (the tables are shared
     with the other robots of the world in this process): distances come from a
     :class:`meetpoint.sites.SiteTable`, which computes them from one place to every other place
-    asked about at once, and paths (only needed for the legs a robot builds) one at a time from
-    the same table's sights.  Distances are the lengths of the returned paths, to the last bit, so
+    asked about at once, and paths (only needed for the legs a robot builds) from the graph nodes
+    the same table's rows keep.  Distances are the lengths of the returned paths, to the last bit, so
     a leg's timing and its route always agree.
     """
 
@@ -176,11 +216,11 @@ class Geometry:
         return cached
 
     def _world_path(self, a: Point, b: Point) -> list[Point]:
-        """``world.path(a, b)``, from the sights the site table keeps (the same computation)."""
-        ra, rb = self._sites.sight(a), self._sites.sight(b)
-        if ra is None or rb is None:
-            return self.world.path(a, b)  # raises the world's own error for the blocked end
-        return self.world.connect(ra, rb)[1]
+        """``world.path(a, b)``, from the site table's row (the same path, point for point)."""
+        found = self._sites.path(a, b)
+        if found is None:
+            return self.world.path(a, b)  # raises the world's own error
+        return found
 
     def path(self, a: Point, b: Point) -> tuple[Point, ...]:
         """Shortest obstacle-free polyline ``a`` -> ``b`` (raises ``meetpoint.GeometryError``)."""

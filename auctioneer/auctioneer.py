@@ -49,7 +49,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from auctioneer.bid_book import standing_awards
-from auctioneer.clearing import Candidate, clear, clear_sequential, teams_first
+from auctioneer.clearing import Candidate, clear, clear_sequential, meetings_last, teams_first
 from auctioneer.config import MarketConfig
 from auctioneer.journal import entry_of, record_of
 from auctioneer.lifecycle import (
@@ -1149,9 +1149,10 @@ class Auctioneer:
         rnd = self._round
         if rnd is None or rnd.state is not RoundState.ANNOUNCED:
             return
-        alive = [r for r in rnd.asked if self._robots[r].alive]
-        if any(r not in rnd.done or rnd.received[r] < rnd.done[r] for r in alive):
-            return
+        robots, done, received = self._robots, rnd.done, rnd.received
+        for r in rnd.asked:  # runs on every bid: no list, stop at the first robot still pricing
+            if robots[r].alive and (r not in done or received[r] < done[r]):
+                return
         for bid in rnd.bids.values():
             consents = rnd.consents.get((bid.task_id, bid.sender), set())
             if any(r != bid.sender and r not in consents for r in bid.plan.robots):
@@ -1279,8 +1280,14 @@ class Auctioneer:
         """Whether a team may bid for ``task_id`` (see ``MarketConfig.team_first``)."""
         return max(team_sizes(self._tasks[task_id].task, self.market.team_bids), default=1) > 1
 
+    def _meeting_task(self, task_id: str) -> bool:
+        """Whether ``task_id`` is only a meeting (see ``MarketConfig.meetings_last``)."""
+        return self._tasks[task_id].task.MEETING_ONLY
+
     def _winners(self, candidates: list[Candidate]) -> list[Candidate]:
         makespan = self.market.objective == "makespan"
+        if self.market.meetings_last and makespan and self.market.clearing != "combinatorial":
+            candidates = meetings_last(candidates, self._meeting_task)
         if self.market.team_first and makespan and self.market.clearing != "combinatorial":
             largest = self.market.team_order == "largest"
             candidates = teams_first(candidates, self._team_task, largest=largest)
