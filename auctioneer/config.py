@@ -51,7 +51,9 @@ class MarketConfig(BaseModel):
       (s); ``improve_routes`` lets each robot re-order the unstarted, flexible part of its
       schedule first; ``max_trade_rounds`` bounds the trade rounds of one quiet spell; with at
       most ``swap_limit`` tradable tasks robots also quote swaps (two tasks exchanged), whose
-      quotes grow with the square of the tasks.  With ``team_trading`` too, held, unstarted team
+      quotes grow with the square of the tasks.  With ``team_trading`` (off by default: every
+      re-auction re-prices each held team task by every robot and pair, which costs several
+      times the simulate time of the rest of the market on mixed instances), held, unstarted team
       tasks (pushes, rendezvous) are re-auctioned once no single-task trade helps
       (``CallForBids.held_by``): the holders price as if they had released the task, every
       robot and pair bids, and the task moves (to another pair, a pair with one of its members,
@@ -104,7 +106,7 @@ class MarketConfig(BaseModel):
     trading: StrictBool = True
     improve_routes: StrictBool = True
     trade_threshold: StrictFloat = Field(default=1e-3, ge=0.0)
-    team_trading: StrictBool = True
+    team_trading: StrictBool = False
     max_trade_rounds: StrictInt = Field(default=1000, ge=0)
     swap_limit: StrictInt = Field(default=40, ge=0)
     open_joining: StrictBool = False

@@ -13,8 +13,8 @@ size (robots x tasks, a task mix) and seed, a scenario is generated
   so the two markets are the same run);
 - with ``--before``, the market as it was before its team-ordering and insertion options
   (:data:`BEFORE`: plain SSI order, new work never before a meeting, team tasks only appended),
-  on the same instance in the same run; with ``--before-what team-trades`` instead the market
-  without team trades (:data:`BEFORE_TEAM_TRADES`);
+  on the same instance in the same run; with ``--before-what team-trades`` that column is
+  instead the market with team trades on (:data:`TEAM_TRADES`), against the default without;
 - the reference: the exact optimum (:func:`launch_scripts.evaluation.offline.exhaustive_optimum`) on the
   tiny sizes; OR-Tools' min-max routing (:mod:`launch_scripts.evaluation.ortools_reference`, guided local
   search for ``--ortools-seconds``) on visit-only sizes; on larger mixed sizes, where no offline
@@ -82,10 +82,10 @@ BEFORE: dict[str, Any] = {
 }
 """The market options that give the allocation of the market before team ordering and insertion."""
 
-BEFORE_TEAM_TRADES: dict[str, Any] = {"team_trading": False}
-"""The market without team trades (held team tasks are never re-auctioned), all else as now."""
+TEAM_TRADES: dict[str, Any] = {"team_trading": True}
+"""The market with team trades (held team tasks re-auctioned; an option, off by default)."""
 
-BASELINES: dict[str, dict[str, Any]] = {"ordering": BEFORE, "team-trades": BEFORE_TEAM_TRADES}
+BASELINES: dict[str, dict[str, Any]] = {"ordering": BEFORE, "team-trades": TEAM_TRADES}
 """What ``--before`` compares with (``--before-what``)."""
 
 
@@ -388,7 +388,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         choices=sorted(BASELINES),
         default="ordering",
         help="what --before runs: the market before team ordering and insertion (default) "
-        "or the market without team trades",
+        "or the market with team trades on (the before column then shows it)",
     )
     parser.add_argument("--markdown", action="store_true", help="also print a Markdown table")
     args = parser.parse_args(argv)

@@ -12,7 +12,13 @@ from protocol.actions import PeerLost
 from protocol.messages import Bid, BidsDone, PlanSummary, ReleaseAck, TeamReply, TradePrice, TradeQuote
 from tests.support.auctioneer import SWARM, Market, logs, refusals, rendezvous, sends
 
-TEAM_TRADING = {"standing_bids": True, "multi_award": True, "trading": True, "bid_window": 0.0}
+TEAM_TRADING = {
+    "standing_bids": True,
+    "multi_award": True,
+    "trading": True,
+    "team_trading": True,
+    "bid_window": 0.0,
+}
 
 
 def market_with_a_held_pair_task() -> tuple[Market, list[Any]]:

@@ -54,6 +54,7 @@ id = "m1"
 kind = "rendezvous"
 release_at = 0.5
 [market]
+team_trading = true
 bid_window = 0.25
 ack_timeout = 1.0
 """

@@ -53,7 +53,7 @@ def re_pairing(
                 },
                 {"id": "m1", "kind": "rendezvous", "release_at": 0.5},
             ],
-            "market": {"objective": "makespan", **market},
+            "market": {"objective": "makespan", "team_trading": True, **market},
         }
     )
 
@@ -145,8 +145,8 @@ def test_team_trades_on_random_re_pairing_instances_never_make_things_worse(
 @pytest.mark.parametrize("objective", ["makespan", "total-time"])
 def test_team_trades_on_generated_instances_never_make_things_worse(seed: int, objective: str) -> None:
     for scenario in (
-        generate_scenario(seed, 3, 5, objective=objective),
-        generate_scenario(seed, 3, 6, push_heavy=True, objective=objective),
+        generate_scenario(seed, 3, 5, objective=objective).with_market(team_trading=True),
+        generate_scenario(seed, 3, 6, push_heavy=True, objective=objective).with_market(team_trading=True),
     ):
         without = simulate(scenario.with_market(team_trading=False))
         traded = simulate(scenario)
