@@ -1,4 +1,4 @@
-"""The compiled (numba) locus-minimum kernel of the box-push search; see :mod:`meetpoint.search`.
+"""The compiled (numba) kernels of the box-push search; see :mod:`meetpoint.search`.
 
 :func:`locus_minima_compiled` is :func:`meetpoint.search._generic_minima` (the numpy version)
 one (triple, branch) at a time: the same floating-point operations on the same operands in the
@@ -7,8 +7,10 @@ numpy version's temporary arrays and its ~150 Python-level array passes per batc
 contracts nothing into fused multiply-adds unless asked (no ``fastmath``), and its ``sqrt`` and
 ``hypot`` are the C library's, which numpy calls too.
 
-Imported only once a process has done enough box-push searching to pay for loading numba (see
-:data:`meetpoint.search.COMPILED_ABOVE`).
+:func:`joint_bound_compiled` is :func:`meetpoint.search.joint_bound` the same way.  Imported
+only once a process has done enough box-push searching to pay for loading numba (see
+:data:`meetpoint.search.COMPILED_ABOVE`); from then on the search uses both kernels, and
+:func:`meetpoint._kernels.segment_status` the compiled visibility kernel.
 """
 
 from __future__ import annotations
@@ -131,3 +133,57 @@ def locus_minima_compiled(  # pragma: no cover - compiled
             points[i, branch, 0] = m0
             points[i, branch, 1] = m1
     return values, points
+
+
+@njit(cache=True, nogil=True, error_model="numpy", boundscheck=False)
+def joint_bound_compiled(  # pragma: no cover - compiled
+    ta: npt.NDArray[np.float64],
+    tb: npt.NDArray[np.float64],
+    ga: npt.NDArray[np.float64],
+    gb: npt.NDArray[np.float64],
+    d: npt.NDArray[np.float64],
+    ka: float,
+    kb: float,
+    kj: float,
+) -> npt.NDArray[np.float64]:
+    """:func:`meetpoint.search.joint_bound` one pair at a time, the same operations in order."""
+    n = ta.shape[0]
+    out = np.empty(n)
+    la = np.empty(9)
+    lb = np.empty(9)
+    lc = np.empty(9)
+    kab = max(ka, kb)
+    for i in range(n):
+        tai, tbi, gai, gbi, di = ta[i], tb[i], ga[i], gb[i], d[i]
+        # lines a*ra + b*rb = c, as listed in joint_bound
+        la[0], lb[0], lc[0] = 1.0, 0.0, 0.0
+        la[1], lb[1], lc[1] = 0.0, 1.0, 0.0
+        la[2], lb[2], lc[2] = 1.0, 1.0, di
+        la[3], lb[3], lc[3] = 1.0, -1.0, di
+        la[4], lb[4], lc[4] = -1.0, 1.0, di
+        la[5], lb[5], lc[5] = 1.0 / ka, -1.0 / kb, tbi - tai
+        la[6], lb[6], lc[6] = 1.0, -1.0, gai - gbi
+        la[7], lb[7], lc[7] = 1.0, 0.0, gai
+        la[8], lb[8], lc[8] = 0.0, 1.0, gbi
+        fa = abs(gai) if math.isfinite(gai) else 0.0
+        fb = abs(gbi) if math.isfinite(gbi) else 0.0
+        slack = 1e-9 * _np_max(_np_max(di, _np_max(fa, fb)), abs(tbi - tai) * kab)
+        best = np.inf
+        for p in range(9):
+            a1, b1, c1 = la[p], lb[p], lc[p]
+            for q in range(p + 1, 9):
+                a2, b2, c2 = la[q], lb[q], lc[q]
+                det = a1 * b2 - a2 * b1
+                ok = abs(det) > 1e-12 * (abs(a1 * b2) + abs(a2 * b1))
+                safe = det if ok else 1.0
+                ra = (c1 * b2 - c2 * b1) / safe
+                rb = (a1 * c2 - a2 * c1) / safe
+                ok = ok and ra >= -slack and rb >= -slack and ra + rb >= di - slack
+                ok = ok and abs(ra - rb) <= di + slack
+                if not ok:
+                    continue
+                ra, rb = _np_max(ra, 0.0), _np_max(rb, 0.0)
+                value = _np_max(tai + ra / ka, tbi + rb / kb) + _np_max(0.0, _np_max(gai - ra, gbi - rb)) / kj
+                best = _np_min(best, value)
+        out[i] = best - 1e-12 * (abs(best) + abs(tai) + abs(tbi))
+    return out

@@ -64,8 +64,9 @@ def segment_status(
     ``tol`` is an absolute length (m): orientations within ``tol * length`` count as collinear.
     """
     global _numpy_work
-    # once numba is loaded in this process it is the kernel for every job
-    if "meetpoint._compiled" in sys.modules or _numpy_work > COMPILED_ABOVE:
+    # once numba is loaded in this process (by this kernel or another, e.g. the box-push
+    # search's) the compiled kernel is the one for every job: what is left of its load is small
+    if "numba" in sys.modules or _numpy_work > COMPILED_ABOVE:
         status: npt.NDArray[np.int8] = load_compiled_kernel()(starts, ends, edges, tol)
         return status
     work = len(starts) * len(edges)

@@ -206,9 +206,9 @@ COMPILED_ABOVE = 0.6
 is loaded (rent-or-buy, as :data:`meetpoint._kernels.COMPILED_ABOVE`: loading numba costs about
 as much).  A process answering a few box pushes never loads it; one pricing box pushes all day
 does after about a second of this work."""
-_NUMPY_CALL_S = 3e-3
+_NUMPY_CALL_S = 5e-3
 """Measured cost of one numpy kernel call (~150 array passes of Python overhead), s."""
-_NUMPY_TRIPLE_S = 3e-5
+_NUMPY_TRIPLE_S = 2.7e-5
 """Measured cost of one triple (both branches, ~300 locus evaluations) in the numpy kernel, s."""
 _numpy_seconds = 0.0  # estimated numpy kernel work so far in this process (racy: an estimate)
 
@@ -264,6 +264,25 @@ def joint_bound(
     pair; it sits at a vertex of the arrangement of the lines bounding its pieces, so we evaluate
     every pairwise intersection (a 2-variable LP solved by enumeration, vectorised over pairs).
     """
+    if "meetpoint._compiled_locus" in sys.modules:  # loaded by the locus kernel: the same bits
+        from meetpoint._compiled_locus import joint_bound_compiled
+
+        kernel: Callable[..., FloatArray] = joint_bound_compiled
+        return kernel(*(np.ascontiguousarray(x, dtype=np.float64) for x in (ta, tb, ga, gb, d)), ka, kb, kj)
+    return _joint_bound_numpy(ta, tb, ga, gb, d, ka, kb, kj)
+
+
+def _joint_bound_numpy(
+    ta: FloatArray,
+    tb: FloatArray,
+    ga: FloatArray,
+    gb: FloatArray,
+    d: FloatArray,
+    ka: float,
+    kb: float,
+    kj: float,
+) -> FloatArray:
+    """:func:`joint_bound` in numpy (:mod:`meetpoint._compiled_locus` has the same bits)."""
     n = len(ta)
     ones, zeros = np.ones(n), np.zeros(n)
     # lines a*ra + b*rb = c
@@ -433,6 +452,8 @@ class PushSearch:
         # candidate of least value, first in triple order on a tie), so they are never refined.
         # Every candidate is computed exactly as in one whole-batch call (same cap, elementwise).
         lb = np.maximum(lb, np.repeat(pair_lb, ng))
+        lb[hopeful] = np.maximum(lb[hopeful], self._triple_joint_bound(ta[hopeful], tb[hopeful], tg[hopeful]))
+        hopeful = hopeful[~_beyond_all(lb[hopeful], cap)]
         order = hopeful[np.argsort(lb[hopeful], kind="stable")]
         best: tuple[float, int, Point] | None = None  # (value, flat index in the batch, point)
         pos, size = 0, _FIRST_TRIPLES
@@ -449,6 +470,23 @@ class PushSearch:
         if best is None:
             return cap, None
         return best[0], best[2]
+
+    def _triple_joint_bound(self, ta: IntArray, tb: IntArray, tg: IntArray) -> FloatArray:
+        """:func:`joint_bound` of each triple (s): the push from a meeting point m covers at least
+        ``gamma_g + |m - n_g| >= gamma_g + |n_x - n_g| - |m - n_x|`` for either node n_x, so
+        ``gamma_g + |n_x - n_g|`` plays the part of the pair's geodesic to the goal."""
+        A, B, G = self.A, self.B, self.G
+        gam = G.times[tg]
+        return joint_bound(
+            A.times[ta],
+            B.times[tb],
+            gam + np.hypot(*(A.points[ta] - G.points[tg]).T),
+            gam + np.hypot(*(B.points[tb] - G.points[tg]).T),
+            np.hypot(*(A.points[ta] - B.points[tb]).T),
+            self.ka,
+            self.kb,
+            self.kj,
+        )
 
     def _best_feasible(
         self, ta: IntArray, tb: IntArray, tg: IntArray, cap: float

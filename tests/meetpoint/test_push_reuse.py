@@ -132,3 +132,23 @@ def test_remembered_reaches_keep_the_sign_of_zero_and_the_errors() -> None:
     for _ in range(2):  # a blocked point is never remembered: the error names the field each time
         with pytest.raises(PointBlockedError, match=r"helper\.position"):
             box_push(world, Mover((0.0, 0.0), 1.0), Mover((2.5, 2.5), 1.0), (4.0, 4.0), 2.0)
+
+
+def test_compiled_joint_bound_is_the_numpy_bound_bit_for_bit() -> None:
+    from meetpoint._compiled_locus import joint_bound_compiled
+
+    rng = np.random.default_rng(7)
+    for trial in range(60):
+        n = int(rng.integers(1, 300))
+        ka, kb, kj = (float(x) for x in rng.choice([0.5, 0.7, 1.0, 1.3, 2.0], 3))
+        ta, tb = rng.uniform(0, 30, n), rng.uniform(0, 30, n)
+        if trial % 4 == 0:
+            tb = ta.copy()  # the "arrive together" line through the origin
+        ga, gb = rng.uniform(0, 30, n), rng.uniform(0, 30, n)
+        ga[rng.random(n) < 0.1] = np.inf  # unreachable goals
+        gb[rng.random(n) < 0.1] = np.inf
+        d = rng.uniform(0, 20, n)
+        d[rng.random(n) < 0.1] = 0.0
+        with np.errstate(invalid="ignore"):
+            expected = search._joint_bound_numpy(ta, tb, ga, gb, d, ka, kb, kj)
+        assert expected.tobytes() == joint_bound_compiled(ta, tb, ga, gb, d, ka, kb, kj).tobytes()
