@@ -51,7 +51,14 @@ class MarketConfig(BaseModel):
       (s); ``improve_routes`` lets each robot re-order the unstarted, flexible part of its
       schedule first; ``max_trade_rounds`` bounds the trade rounds of one quiet spell; with at
       most ``swap_limit`` tradable tasks robots also quote swaps (two tasks exchanged), whose
-      quotes grow with the square of the tasks.
+      quotes grow with the square of the tasks.  With ``team_trading`` (off by default: every
+      re-auction re-prices each held team task by every robot and pair, which costs several
+      times the simulate time of the rest of the market on mixed instances), held, unstarted team
+      tasks (pushes, rendezvous) are re-auctioned once no single-task trade helps
+      (``CallForBids.held_by``): the holders price as if they had released the task, every
+      robot and pair bids, and the task moves (to another pair, a pair with one of its members,
+      the same pair at a better place, or one robot) only when that improves the team objective
+      by more than ``trade_threshold``; both holders release first, then the new team is awarded.
     - ``pair_slots``: places a robot considers for a new team leg in its schedule, the end of
       its committed work included: 1 appends every team task after all committed work; more
       also try the earliest places between the flexible legs after its last anchor, which the
@@ -65,6 +72,10 @@ class MarketConfig(BaseModel):
       where SSI's cheapest-first order is the one that keeps the sum of finish times small, nor
       with ``combinatorial`` clearing, whose packing weighs every task of a round at once (held
       to team tasks, both did worse on held-out instances).
+    - ``meetings_last``: under ``makespan`` with sequential or regret clearing, a task that is
+      only a meeting (a gathering, a rendezvous: ``WireTask.MEETING_ONLY``) is awarded only
+      when no other task has a bid (:func:`auctioneer.clearing.meetings_last`), so it is
+      appended where its team ends up instead of pulling the team together before its work.
     - ``insert_before_meetings``: a robot may insert a new task (or a traded one) before a
       committed pair leg whose meeting it still makes: the meeting does not move, so neither
       the partner nor anything after the pair leg changes.  Robots read it from the scenario.
@@ -95,6 +106,7 @@ class MarketConfig(BaseModel):
     trading: StrictBool = True
     improve_routes: StrictBool = True
     trade_threshold: StrictFloat = Field(default=1e-3, ge=0.0)
+    team_trading: StrictBool = False
     max_trade_rounds: StrictInt = Field(default=1000, ge=0)
     swap_limit: StrictInt = Field(default=40, ge=0)
     open_joining: StrictBool = False
@@ -104,5 +116,6 @@ class MarketConfig(BaseModel):
     team_first: StrictBool = True
     team_order: Literal["ssi", "largest"] = "ssi"
     insert_before_meetings: StrictBool = True
+    meetings_last: StrictBool = True
     pair_slots: StrictInt = Field(default=4, ge=1, le=9)
     """At most ``MAX_TEAM_SLOTS + 1`` (a partner offers its earlier places in a ``TeamReply``)."""
