@@ -12,6 +12,7 @@
 from __future__ import annotations
 
 from collections import Counter
+from functools import cache
 
 import pytest
 from hypothesis import HealthCheck, event, given, settings
@@ -132,6 +133,7 @@ def refused(actions: list[Action]) -> list[Log]:
     return [a for a in actions if isinstance(a, Log) and a.event == "refused"]
 
 
+@cache  # one strategy per kind: building (and validating) it anew for every draw was most of the cost
 def any_message(kind: str) -> st.SearchStrategy[Message]:
     return messages(
         swarm=SWARM_POOL, robots=ROBOT_POOL, task_ids=TASK_POOL, auctions=AUCTION_POOL, kinds=[kind]

@@ -152,10 +152,15 @@ def _drop(obj: Any, path: tuple[Any, ...]) -> Any:
     return [_drop(v, rest) if i == head else v for i, v in enumerate(obj)]
 
 
+# Built once: a fresh ``messages()`` per example made Hypothesis build and validate the whole
+# strategy tree again for each one (most of this test's time), for the same distribution.
+_ANY_MESSAGE = messages()
+
+
 @st.composite
 def mutated_frames(draw: st.DrawFn) -> Any:
     """A valid frame with one thing changed: a value replaced, a field dropped or one added."""
-    frame = json.loads(encode(draw(messages())))
+    frame = json.loads(encode(draw(_ANY_MESSAGE)))
     paths = _paths(frame)
     how = draw(st.sampled_from(["replace", "drop", "add", "kind"]))
     if how == "kind":
