@@ -216,7 +216,9 @@ _numpy_seconds = 0.0  # estimated numpy kernel work so far in this process (racy
 def _locus_minima_kernel(triples: int) -> Callable[..., tuple[FloatArray, FloatArray]]:
     """The kernel for a job of ``triples``: the compiled one once this process has paid for it."""
     global _numpy_seconds
-    if "meetpoint._compiled_locus" in sys.modules or _numpy_seconds > COMPILED_ABOVE:
+    # numba already loaded (by this kernel, or the visibility kernel's own rent-or-buy): what is
+    # left of the load is small
+    if "numba" in sys.modules or _numpy_seconds > COMPILED_ABOVE:
         return _compiled_minima
     _numpy_seconds += _NUMPY_CALL_S + _NUMPY_TRIPLE_S * triples
     return _generic_minima
