@@ -34,6 +34,7 @@ from typing import Any
 import pytest
 
 from launch_scripts.runtime.live import MarketClock
+from launch_scripts.swarm.launcher import endpoint_reachable
 from launch_scripts.testing.processes import Proc, child_env, free_tcp_port
 from launch_scripts.testing.processes import meetmarket_argv as meetmarket
 from launch_scripts.testing.raw_client import RawPeer
@@ -112,6 +113,16 @@ def start_run(
         "--time-scale", "0.5", "--no-progress", "--quiet",
     )  # fmt: skip
     return procs(name, argv)
+
+
+def wait_for_hub(run: Proc, endpoint: str) -> None:
+    """Until the run's hub accepts connections: a client started before gives up after its
+    connect timeout (10 s), and on a loaded machine the hub can take longer to come up."""
+    deadline = time.monotonic() + 120
+    while not endpoint_reachable(endpoint):
+        assert run.process.poll() is None, run.log()
+        assert time.monotonic() < deadline, f"the run's hub did not listen on {endpoint}"
+        time.sleep(0.05)
 
 
 def start_peer(procs: Callable[..., Proc], name: str, *args: str) -> Proc:
@@ -334,6 +345,7 @@ def test_nothing_forged_is_accepted_and_the_allocation_is_the_clean_one(
     for attempt in range(3):
         logs = meetmarket_dir / f"clean-logs-{attempt}"
         clean = start_run(meetmarket_procs, f"clean-{attempt}", scenario, key_dir, clean_out, logs)
+        wait_for_hub(clean, hub)
         recorder = peer(meetmarket_procs, f"recorder-{attempt}", "--config", str(key_dir / "watch.json5"))
         recorder.subscribe(keys.swarm_pattern(SWARM))
         assert clean.wait(timeout=120) == 0, clean.log()
@@ -350,6 +362,7 @@ def test_nothing_forged_is_accepted_and_the_allocation_is_the_clean_one(
     logs = meetmarket_dir / "attacked-logs"
     heavy = heavy_frames(replays)
     attacked = start_run(meetmarket_procs, "attacked", scenario, key_dir, out, logs)
+    wait_for_hub(attacked, hub)
     attacker = peer(meetmarket_procs, "attacker", "--config", str(key_dir / "r1.json5"))
     # While the hub is up (the attacker just connected): clients without credentials.
     tcp = start_peer(meetmarket_procs, "no-credentials", f"tcp/127.0.0.1:{port}")
@@ -459,7 +472,8 @@ def test_control_without_the_hubs_access_control_the_same_attack_gets_through(
     scenario = meetmarket_dir / "hostile.toml"
     scenario.write_text(SCENARIO)
     key_dir = meetmarket_dir / "keys"
-    make_keys(key_dir, scenario, f"tls/127.0.0.1:{free_tcp_port()}")
+    hub = f"tls/127.0.0.1:{free_tcp_port()}"
+    make_keys(key_dir, scenario, hub)
     hub_config = key_dir / "hub.json5"
     config = json.loads(hub_config.read_text())
     del config["access_control"]
@@ -467,6 +481,7 @@ def test_control_without_the_hubs_access_control_the_same_attack_gets_through(
     out, logs = meetmarket_dir / "control.json", meetmarket_dir / "control-logs"
     heavy = heavy_frames(replays=[])
     run = start_run(meetmarket_procs, "control", scenario, key_dir, out, logs)
+    wait_for_hub(run, hub)
     attacker = peer(meetmarket_procs, "attacker", "--config", str(key_dir / "r1.json5"))
     attacker.subscribe(keys.clock_key(SWARM))
     attack(attacker, wait_for_clock(attacker), heavy)
