@@ -120,9 +120,9 @@ def table_rows(this: list[dict[str, Any]], base: list[dict[str, Any]] | None) ->
     names = list(dict.fromkeys(p for p, *_ in PHASES))
     rows: list[list[str]] = []
     for label, phase in [*((n, n) for n in names), ("rest", ""), ("simulate", None)]:
-        if phase == "":
-            now = _median(this, None) - sum(_median(this, n) for n in names)
-            before = None if base is None else _median(base, None) - sum(_median(base, n) for n in names)
+        if phase == "":  # per run, then the median (a difference of medians can be < 0)
+            now = _median_rest(this, names)
+            before = None if base is None else _median_rest(base, names)
         else:
             now = _median(this, phase)
             before = None if base is None else _median(base, phase)
@@ -137,6 +137,10 @@ def table_rows(this: list[dict[str, Any]], base: list[dict[str, Any]] | None) ->
         logs = [f"{_median_of(base, 'log'):.2f}", *logs, ""]
     rows.append(["log rendered afterwards", *logs])
     return rows
+
+
+def _median_rest(runs: list[dict[str, Any]], names: list[str]) -> float:
+    return float(statistics.median(r["total"] - sum(r["phases"].get(n, 0.0) for n in names) for r in runs))
 
 
 def _median_of(runs: list[dict[str, Any]], key: str) -> float:
