@@ -63,11 +63,15 @@ def test_the_bundled_coalition_scenario_does_every_task_with_teams_of_three() ->
     assert {t["status"] for t in tasks.values()} == {"done"}
     assert len(tasks["g1"]["team"]) == 3 and len(tasks["heavy"]["team"]) == 3
     assert tasks["heavy"]["meet_point"] == [5.0, 7.0]  # a team of three gathers at the box
-    # The gathering started at once, from the robots' start positions: its time is the oracle's
-    # earliest gathering of those three (brute force over free space, an upper bound on the
-    # optimum), and every member can be at the reported point by then.
-    g1 = tasks["g1"]
-    assert g1["start_time"] == 0.0
+    # The gathering is only a meeting: it goes after the other work (meetings_last).
+    assert tasks["g1"]["start_time"] > 0.0
+    # Awarded first instead, it starts at once from the robots' start positions: its time is the
+    # oracle's earliest gathering of those three (brute force over free space, an upper bound on
+    # the optimum), and every member can be at the reported point by then.
+    early = simulate(scenario.with_market(meetings_last=False))
+    assert route_problems(scenario, early.results) == []
+    g1 = {t["id"]: t for t in early.results["tasks"]}["g1"]
+    assert g1["start_time"] == 0.0 and len(g1["team"]) == 3
     spec = scenario.world_spec
     oracle = Oracle(spec.obstacles, spec.bounds, spec.clearance)
     movers = [OMover(tuple(scenario.robot(r).position), scenario.robot(r).speed, 0.0) for r in g1["team"]]
