@@ -334,7 +334,9 @@ def test_run_without_a_scenario_runs_the_bundled_default_with_an_extra_robot(sta
     assert results["scenario"] == "warehouse"
     statuses = {t["id"]: t["status"] for t in results["tasks"]}
     assert len(statuses) == 11
-    assert statuses["v5"] == "cancelled"  # withdrawn at 6 s by the scenario
+    # v5 is withdrawn at 6 s by the scenario: cancelled, unless the extra robot's plan finished
+    # it first (the five-robot plan does not; six robots may).  Every other task is done.
+    assert statuses["v5"] in {"cancelled", "done"}
     assert {s for t, s in statuses.items() if t != "v5"} == {"done"}
     assert results["live"]["robots"] == ["r1", "r2", "r3", "r4", "r5", "r6"]  # one generated
     assert len(results["robots"]) == 6
