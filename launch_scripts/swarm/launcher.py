@@ -419,8 +419,8 @@ class SwarmWatch:
     auctioneer_restarts: list[dict[str, Any]] = field(default_factory=list)
     """One entry per restart of a dead auctioneer: the market time, its exit code, the new pid."""
     market_closed: float | None = None
-    """Unix time the auctioneer's token went away (the market is over, or it died and has not
-    come back yet)."""
+    """Unix time the auctioneer said the market is closed, or its token went away (the market
+    is over, or it died and has not come back yet)."""
     presence: Any = None
     """A :class:`launch_scripts.runtime.presence.Presence` on the launcher session's hub link:
     a hub outage takes every token away at once, and that loses nobody."""
@@ -491,7 +491,11 @@ class SwarmWatch:
         from protocol.messages import Award, CallForBids, CancelTask, TaskProgress
 
         if key == keys.market_closed_key(self.swarm):
-            return  # the auctioneer's last word: its token goes next
+            # the auctioneer's last word: robots leave on it, and their tokens can go before
+            # the auctioneer's does, so from here on a robot leaving is not a robot lost
+            if self.market_closed is None:
+                self.market_closed = wall
+            return
         if key == keys.clock_key(self.swarm):
             with contextlib.suppress(ValueError):
                 clock = MarketClock.from_bytes(data, self.swarm)
