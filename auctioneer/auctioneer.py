@@ -1238,29 +1238,9 @@ class Auctioneer:
         for winner in winners:
             bid, bid_auction = self._book.pop((winner.task_id, winner.team))
             rec = self._tasks[winner.task_id]
-            award = _Award(
-                auction_id=rnd.auction_id,
-                task_id=rec.task.id,
-                plan=bid.plan,
-                price=bid.price,
+            rnd.awards[rec.task.id] = self._grant(
+                rec, rnd.auction_id, bid.plan, bid.price, TaskEvent.AWARD, ack_deadline, bid_auction, out
             )
-            rec.award = rnd.awards[rec.task.id] = award
-            rec.awards += 1
-            rec.started.clear()
-            rec.done.clear()
-            self._move(rec, TaskEvent.AWARD, out)
-            for robot_id in bid.plan.robots:
-                out.append(
-                    self._send(
-                        robot_id,
-                        Award,
-                        auction_id=rnd.auction_id,
-                        task_id=rec.task.id,
-                        plan=bid.plan,
-                        ack_deadline=ack_deadline,
-                        bid_auction=None if bid_auction == rnd.auction_id else bid_auction,
-                    )
-                )
         self._move_round(rnd, RoundEvent.AWARDS_SENT, out)
         out.append(StartTimer(name=_ack_timer(rnd.auction_id), at=ack_deadline))
 
@@ -1563,29 +1543,17 @@ class Auctioneer:
         rec.former_holders.add(seller)
         quote = move.move.quote
         plan = PlanSummary(robots=(buyer,), start_time=quote.start_time, finish_time=quote.finish_time)
-        award = _Award(
-            auction_id=trade_id,
-            task_id=rec.task.id,
-            plan=plan,
-            price=quote.value,
-        )
-        rec.award = move.award = award
-        rec.awards += 1
         rec.auction_id = trade_id
-        rec.started.clear()
-        rec.done.clear()
         move.stage = "award"
-        self._move(rec, TaskEvent.TRADE, out)
-        out.append(
-            self._send(
-                buyer,
-                Award,
-                auction_id=trade_id,
-                task_id=rec.task.id,
-                plan=plan,
-                ack_deadline=now + self.market.ack_timeout,
-                bid_auction=None if move.bid_trade == trade_id else move.bid_trade,
-            )
+        move.award = self._grant(
+            rec,
+            trade_id,
+            plan,
+            quote.value,
+            TaskEvent.TRADE,
+            now + self.market.ack_timeout,
+            move.bid_trade,
+            out,
         )
 
     def _on_trade_ack(self, ack: AwardAck, now: float, out: list[Action]) -> None:
@@ -1916,26 +1884,18 @@ class Auctioneer:
         bid = self._team_book[(move.task_id, tuple(sorted(move.team)))]
         seller.withdrawn_by = "traded"
         rec.former_holders.update(move.holders)
-        award = _Award(auction_id=trade.trade_id, task_id=rec.task.id, plan=bid.plan, price=bid.price)
-        rec.award = trade.award = award
-        rec.awards += 1
         rec.auction_id = trade.trade_id
-        rec.started.clear()
-        rec.done.clear()
         trade.state = "awarding"
-        self._move(rec, TaskEvent.TRADE, out)
-        for robot_id in bid.plan.robots:
-            out.append(
-                self._send(
-                    robot_id,
-                    Award,
-                    auction_id=trade.trade_id,
-                    task_id=rec.task.id,
-                    plan=bid.plan,
-                    ack_deadline=now + self.market.ack_timeout,
-                    bid_auction=None if bid.auction_id == trade.trade_id else bid.auction_id,
-                )
-            )
+        trade.award = self._grant(
+            rec,
+            trade.trade_id,
+            bid.plan,
+            bid.price,
+            TaskEvent.TRADE,
+            now + self.market.ack_timeout,
+            bid.auction_id,
+            out,
+        )
 
     def _on_team_award_ack(self, trade: _TeamTrade, ack: AwardAck, now: float, out: list[Action]) -> None:
         award = trade.award
@@ -2263,6 +2223,40 @@ class Auctioneer:
         out.append(Log(level="warning", event="task_failed", detail={"task": rec.task.id, "reason": reason}))
 
     # ------------------------------------------------------------------ plumbing
+
+    def _grant(
+        self,
+        rec: _Task,
+        auction_id: str,
+        plan: PlanSummary,
+        price: float,
+        event: TaskEvent,
+        ack_deadline: float,
+        bid_auction: str | None,
+        out: list[Action],
+    ) -> _Award:
+        """Give ``rec`` to ``plan``'s team in ``auction_id`` (an auction round, a trade or a
+        re-auction): the award on record, the task's state, and an ``Award`` to every member,
+        naming the call its bid answered (``bid_auction``) when that was another one."""
+        award = _Award(auction_id=auction_id, task_id=rec.task.id, plan=plan, price=price)
+        rec.award = award
+        rec.awards += 1
+        rec.started.clear()
+        rec.done.clear()
+        self._move(rec, event, out)
+        for robot_id in plan.robots:
+            out.append(
+                self._send(
+                    robot_id,
+                    Award,
+                    auction_id=auction_id,
+                    task_id=rec.task.id,
+                    plan=plan,
+                    ack_deadline=ack_deadline,
+                    bid_auction=None if bid_auction == auction_id else bid_auction,
+                )
+            )
+        return award
 
     def _move(self, rec: _Task, event: TaskEvent, out: list[Action]) -> None:
         before = rec.state
