@@ -1297,17 +1297,23 @@ class Auctioneer:
 
     # ------------------------------------------------------------------ trading
 
-    def _tradable(self) -> list[_Task]:
-        """Held, committed, not started tasks that one robot does (they may move)."""
+    def _held_unstarted(self) -> list[tuple[_Task, _Award]]:
+        """Held, committed tasks that have not started, with their awards: what a trade may move."""
         return [
-            rec
+            (rec, rec.award)
             for rec in self._tasks.values()
             if rec.state is TaskState.COMMITTED
             and rec.award is not None
             and rec.award.committed
-            and len(rec.award.plan.robots) == 1
-            and 1 in team_sizes(rec.task, self.market.team_bids)
             and not rec.started
+        ]
+
+    def _tradable(self) -> list[_Task]:
+        """Held, committed, not started tasks that one robot does (they may move)."""
+        return [
+            rec
+            for rec, award in self._held_unstarted()
+            if len(award.plan.robots) == 1 and 1 in team_sizes(rec.task, self.market.team_bids)
         ]
 
     def _start_trade(self, now: float, out: list[Action]) -> None:
@@ -1618,13 +1624,8 @@ class Auctioneer:
         """Held, committed, not started tasks that a team does, every member alive (they may move)."""
         return [
             rec
-            for rec in self._tasks.values()
-            if rec.state is TaskState.COMMITTED
-            and rec.award is not None
-            and rec.award.committed
-            and len(rec.award.plan.robots) > 1
-            and not rec.started
-            and all(self._robots[r].alive for r in rec.award.plan.robots)
+            for rec, award in self._held_unstarted()
+            if len(award.plan.robots) > 1 and all(self._robots[r].alive for r in award.plan.robots)
         ]
 
     def _start_team_trade(self, now: float, out: list[Action]) -> None:
