@@ -13,9 +13,9 @@ Pair flow (one pair bid per pair and task):
    straight-line estimate are invited first.
 2. The invited robot answers ``TeamReply`` to the inviter **and** to the auctioneer, with consent
    and its availability after its committed work (never earlier than the auction's award time).
-3. The inviter prices the pair with the meet-point solver and sends one ``Bid`` whose
-   ``plan.robots`` lists the pusher first.  A refusal, or a team no faster than pushing alone,
-   yields no pair bid.
+3. The inviter prices the pair with the meet-point solver and bids for it (a ``Bid`` whose
+   ``plan.robots`` lists the pusher first, in the ``Bids`` frame of that reply).  A refusal, or
+   a team no faster than pushing alone, yields no pair bid.
 4. On ``Award`` each robot re-builds its own leg from the plan's meeting point and time and its
    current committed work, and refuses (``AwardAck(accepted=False)``, with the reason) if it can
    no longer make the meeting: a robot is never double-booked.
@@ -25,6 +25,11 @@ each consent adds a partner, and once ``k - 1`` have consented every new consent
 team, which the inviter bids for too (a new team, so a new bid); the auctioneer takes a team's
 bid only with every member's consent.  A member that cannot make the meeting refuses its award,
 and the loss of any member re-auctions the task and releases the others.
+
+Bids travel in frames: everything one event prices goes out in one ``Bids`` frame per auction
+(the call itself: every single-robot bid; a partner's reply: the team bids it made possible),
+and the frame after which no invitation is outstanding says so (``more=False``, with the count
+of the auction's bids).  A robot without team tasks answers a call with exactly one frame.
 
 Timing: a bid assumes work starts no earlier than ``deadline + start_margin`` (the award cannot
 arrive sooner).  Live drivers, whose awards arrive some milliseconds after the deadline, set
@@ -84,7 +89,7 @@ from protocol.messages import (
     Award,
     AwardAck,
     Bid,
-    BidsDone,
+    Bids,
     CallForBids,
     CancelTask,
     Holding,
@@ -151,6 +156,10 @@ class _Outbox:
     """Actions produced while handling one event, in order."""
 
     actions: list[Action] = field(default_factory=list)
+    bids: dict[str, list[Bid]] = field(default_factory=dict)
+    """Auction -> bids priced while handling the event, sent together in one ``Bids`` frame."""
+    done: dict[str, int] = field(default_factory=dict)
+    """Auction -> all the bids sent in it, once the event finished my bidding there."""
 
     def log(self, level: Literal["debug", "info", "warning", "error"], event: str, **detail: Any) -> None:
         self.actions.append(Log(level=level, event=event, detail=detail))
@@ -215,7 +224,7 @@ class RobotAgent:
         self._offers: dict[tuple[str, str, tuple[str, ...]], _Offer] = {}
         self._invited: set[tuple[str, str, str]] = set()
         self._pricing: dict[str, int] = {}
-        """Auctions I price in and have not yet sent ``BidsDone`` for -> bids sent in them."""
+        """Auctions I price in and have not yet sent my last ``Bids`` frame for -> bids sent in them."""
         self._consented: dict[tuple[str, str], dict[str, Availability]] = {}  # (auction, task) -> partners
         self._early_invites: list[TeamInvite] = []
         self._timers: dict[str, float] = {}
@@ -305,6 +314,7 @@ class RobotAgent:
             self._on_peer_state(event)
         else:
             out.log("debug", "ignored", kind=event.kind, sender=event.sender)
+        self._send_bids(out)
         self._sync_timers(out)
         self._report_state(out)
         return out.actions
@@ -423,11 +433,24 @@ class RobotAgent:
         return (max(0.0, value_with(schedule, quote.insertion, auction.objective)),)
 
     def _maybe_done(self, out: _Outbox, auction_id: str) -> None:
-        """Tell the auctioneer I sent all my bids once every partner I invited answered."""
+        """My bidding in ``auction_id`` is over once every partner I invited answered: the frame
+        of this event says so."""
         if auction_id not in self._pricing or any(k[0] == auction_id for k in self._invited):
             return
-        done = BidsDone(**self._envelope(), auction_id=auction_id, bids=self._pricing.pop(auction_id))
-        out.actions.append(Send(to=AUCTIONEER_ID, message=done))
+        out.done[auction_id] = self._pricing.pop(auction_id)
+
+    def _send_bids(self, out: _Outbox) -> None:
+        """One ``Bids`` frame per auction the event priced in or finished my bidding in."""
+        for auction_id in dict.fromkeys([*out.bids, *out.done]):
+            total = out.done.get(auction_id)
+            frame = Bids(
+                **self._envelope(),
+                auction_id=auction_id,
+                bids=tuple(out.bids.get(auction_id, ())),
+                more=total is None,
+                total=total or 0,
+            )
+            out.actions.append(Send(to=AUCTIONEER_ID, message=frame))
 
     def _known(self, task: Task) -> Task:
         """The copy of ``task`` already on record if it is the same task, else ``task``."""
@@ -466,15 +489,8 @@ class RobotAgent:
         self._offers[key] = _Offer(auction.earliest_start, auction.objective, availability, partner_speed)
         if auction.auction_id in self._pricing:
             self._pricing[auction.auction_id] += 1
-        bid = Bid(
-            **self._envelope(),
-            auction_id=auction.auction_id,
-            task_id=quote.task_id,
-            price=quote.price,
-            plan=quote.plan,
-            values=values,
-        )
-        out.actions.append(Send(to=AUCTIONEER_ID, message=bid))
+        bid = Bid(task_id=quote.task_id, price=quote.price, plan=quote.plan, values=values)
+        out.bids.setdefault(auction.auction_id, []).append(bid)
         out.log(
             "debug",
             "bid",

@@ -48,7 +48,7 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from auctioneer.bid_book import standing_awards
+from auctioneer.bid_book import BookedBid, standing_awards
 from auctioneer.clearing import Candidate, clear, clear_sequential, meetings_last, teams_first
 from auctioneer.config import MarketConfig
 from auctioneer.journal import entry_of, record_of
@@ -86,8 +86,7 @@ from protocol.messages import (
     AUCTIONEER_ID,
     Award,
     AwardAck,
-    Bid,
-    BidsDone,
+    Bids,
     CallForBids,
     CancelTask,
     PlanSummary,
@@ -236,13 +235,13 @@ class _Round:
     repricing: tuple[str, ...] = ()
     """Standing bids: the robots asked to price in this round (empty: every robot)."""
     asked: frozenset[str] = frozenset()
-    """Robots whose ``BidsDone`` lets the round clear before its deadline."""
+    """Robots whose last ``Bids`` frame lets the round clear before its deadline."""
     done: dict[str, int] = field(default_factory=dict)
-    """robot -> the number of bids its ``BidsDone`` says it sent."""
+    """robot -> the number of bids its last ``Bids`` frame (``more=False``) says it sent."""
     received: Counter[str] = field(default_factory=Counter)
     """robot -> bids that arrived from it in time (refused ones too)."""
     state: RoundState = RoundState.ANNOUNCED
-    bids: dict[tuple[str, tuple[str, ...]], Bid] = field(default_factory=dict)
+    bids: dict[tuple[str, tuple[str, ...]], BookedBid] = field(default_factory=dict)
     consents: dict[tuple[str, str], set[str]] = field(default_factory=dict)
     """(task, inviter) -> partners whose TeamReply(consent=True) the auctioneer saw."""
     declined: dict[tuple[str, str], set[str]] = field(default_factory=dict)
@@ -299,7 +298,7 @@ class _TeamTrade:
     quotes: dict[str, TradeQuote] = field(default_factory=dict)
     done: dict[str, int] = field(default_factory=dict)
     received: Counter[str] = field(default_factory=Counter)
-    bids: dict[tuple[str, tuple[str, ...]], Bid] = field(default_factory=dict)
+    bids: dict[tuple[str, tuple[str, ...]], BookedBid] = field(default_factory=dict)
     consents: dict[tuple[str, str], set[str]] = field(default_factory=dict)
     declined: dict[tuple[str, str], set[str]] = field(default_factory=dict)
     state: str = "quoting"
@@ -366,7 +365,7 @@ class Auctioneer:
         self._segments: dict[str, list[tuple[TimedPoint, ...]]] = {}
         self._finish_logged = False
         # standing bids (see auctioneer.bid_book)
-        self._book: dict[tuple[str, tuple[str, ...]], tuple[Bid, str]] = {}
+        self._book: dict[tuple[str, tuple[str, ...]], tuple[BookedBid, str]] = {}
         """(task, sorted robots) -> (bid, the auction it answered)."""
         self._book_tasks: set[str] = set()
         """Tasks every robot was asked to price in the last full call."""
@@ -387,7 +386,7 @@ class Auctioneer:
         self._team_dirty = False
         # standing answers of the last re-auction: they hold until a robot's schedule changes
         self._team_quotes: dict[str, TradeQuote] = {}
-        self._team_book: dict[tuple[str, tuple[str, ...]], Bid] = {}
+        self._team_book: dict[tuple[str, tuple[str, ...]], BookedBid] = {}
         self._team_held: dict[str, tuple[str, ...]] = {}
         self._team_stale: set[str] = set()
         self.msg_prefix = "m"
@@ -564,17 +563,15 @@ class Auctioneer:
                 raise _Refuse("wrong_swarm", f"message for swarm {event.swarm!r}, this is {self.swarm!r}")
             if isinstance(event, RobotState):
                 self._on_robot_state(event, now, out)
-            elif isinstance(event, Bid | TeamReply | BidsDone | TradeQuote | ReleaseAck | AwardAck) and (
+            elif isinstance(event, Bids | TeamReply | TradeQuote | ReleaseAck | AwardAck) and (
                 self._team_trade_of(event)
             ):
                 self._on_team_trade_message(event, now, out)
-            elif isinstance(event, Bid):
-                self._on_bid(event, now, out)
+            elif isinstance(event, Bids):
+                self._on_bids(event, now, out)
             elif isinstance(event, TeamReply):
                 self._on_team_reply(event, now, out)
                 self._maybe_clear_early(now, out)
-            elif isinstance(event, BidsDone):
-                self._on_bids_done(event, now, out)
             elif isinstance(event, AwardAck):
                 if event.auction_id in self._trades:
                     self._on_trade_ack(event, now, out)
@@ -1070,7 +1067,21 @@ class Auctioneer:
             raise _Refuse("sender_not_alive", f"{sender!r} {why}")
         return robot
 
-    def _on_bid(self, bid: Bid, now: float, out: list[Action]) -> None:
+    def _on_bids(self, frame: Bids, now: float, out: list[Action]) -> None:
+        """Each bid of ``frame`` on its own (a refusal refuses that bid alone), then, in its last
+        frame (``more=False``), the end of the sender's bidding in the round."""
+        for item in frame.bids:
+            bid = BookedBid.of(frame, item)
+            try:
+                self._on_bid(bid, now, out)
+            except _Refuse as refusal:
+                self._refuse(bid, refusal.reason, refusal.detail, out)
+        if not frame.more:
+            self._alive_sender(frame.sender)
+            rnd = self._round_for(frame.auction_id, RoundEvent.BID, now)
+            rnd.done[frame.sender] = frame.total
+
+    def _on_bid(self, bid: BookedBid, now: float, out: list[Action]) -> None:
         sender = self._alive_sender(bid.sender)
         rnd = self._round_for(bid.auction_id, RoundEvent.BID, now)
         rnd.received[bid.sender] += 1
@@ -1137,12 +1148,6 @@ class Auctioneer:
             )
         )
 
-    def _on_bids_done(self, msg: BidsDone, now: float, out: list[Action]) -> None:
-        self._alive_sender(msg.sender)
-        rnd = self._round_for(msg.auction_id, RoundEvent.BID, now)
-        rnd.done[msg.sender] = msg.bids
-        self._maybe_clear_early(now, out)
-
     def _maybe_clear_early(self, now: float, out: list[Action]) -> None:
         """Clear before the deadline once every robot asked has sent all its bids and every pair
         bid's consent has arrived (a live partner's reply may come after the inviter's bid)."""
@@ -1180,7 +1185,7 @@ class Auctioneer:
     def _clear_round(self, rnd: _Round, now: float, out: list[Action]) -> None:
         self._move_round(rnd, RoundEvent.DEADLINE, out)
         candidates: list[Candidate] = []
-        bids: dict[tuple[str, tuple[str, ...]], Bid] = {}
+        bids: dict[tuple[str, tuple[str, ...]], BookedBid] = {}
         for key, bid in rnd.bids.items():
             rec = self._tasks[bid.task_id]
             robots = bid.plan.robots
@@ -1244,7 +1249,7 @@ class Auctioneer:
         self._move_round(rnd, RoundEvent.AWARDS_SENT, out)
         out.append(StartTimer(name=_ack_timer(rnd.auction_id), at=ack_deadline))
 
-    def _stands(self, bid: Bid, now: float, *, fresh: bool) -> bool:
+    def _stands(self, bid: BookedBid, now: float, *, fresh: bool) -> bool:
         """Whether a bid in the book may still win: its task is open, its robots are alive and
         take work, and (a pair's fixed meeting) a standing pair plan does not start in the
         past (``fresh``: the bid answered this round)."""
@@ -1698,14 +1703,14 @@ class Auctioneer:
         }
         return tuple(r for r in alive if r not in self._team_quotes)
 
-    def _team_trade_of(self, msg: Bid | TeamReply | BidsDone | TradeQuote | ReleaseAck | AwardAck) -> bool:
+    def _team_trade_of(self, msg: Bids | TeamReply | TradeQuote | ReleaseAck | AwardAck) -> bool:
         """Whether ``msg`` answers a re-auction (rather than a trade round or an auction)."""
         key = msg.trade_id if isinstance(msg, TradeQuote | ReleaseAck) else msg.auction_id
         return key in self._team_trades
 
     def _on_team_trade_message(
         self,
-        msg: Bid | TeamReply | BidsDone | TradeQuote | ReleaseAck | AwardAck,
+        msg: Bids | TeamReply | TradeQuote | ReleaseAck | AwardAck,
         now: float,
         out: list[Action],
     ) -> None:
@@ -1720,7 +1725,20 @@ class Auctioneer:
             return
         if trade is not self._team_trade or trade.state != "quoting" or now > trade.deadline:
             raise _Refuse("late_bid", f"re-auction {trade_id!r} no longer takes bids or quotes")
-        if isinstance(msg, TradeQuote | BidsDone) and msg.sender not in trade.asked:
+        if isinstance(msg, Bids):
+            for item in msg.bids:
+                bid = BookedBid.of(msg, item)
+                try:
+                    self._on_team_bid(trade, bid)
+                except _Refuse as refusal:
+                    self._refuse(bid, refusal.reason, refusal.detail, out)
+            if not msg.more and msg.sender not in trade.asked:
+                raise _Refuse("quote_not_asked", f"{msg.sender!r} was not asked to price in {trade_id!r}")
+            if not msg.more:
+                trade.done[msg.sender] = msg.total
+            self._maybe_clear_team_trade(trade, now, out)
+            return
+        if isinstance(msg, TradeQuote) and msg.sender not in trade.asked:
             raise _Refuse("quote_not_asked", f"{msg.sender!r} was not asked to price in {trade_id!r}")
         if isinstance(msg, TradeQuote):
             if msg.sender in trade.quotes:
@@ -1728,9 +1746,7 @@ class Auctioneer:
             if max([msg.value, *(p.value for p in msg.release)]) > MAX_PLAN_SECONDS:
                 raise _Refuse("price_out_of_range", f"a value in {msg.sender!r}'s quote is out of range")
             trade.quotes[msg.sender] = msg
-        elif isinstance(msg, BidsDone):
-            trade.done[msg.sender] = msg.bids
-        elif isinstance(msg, TeamReply):
+        else:
             if msg.task_id not in trade.held:
                 raise _Refuse("task_not_in_auction", f"task {msg.task_id!r} is not in {trade_id!r}")
             key = (msg.task_id, msg.inviter)
@@ -1738,11 +1754,9 @@ class Auctioneer:
             declined = trade.declined.setdefault(key, set())
             (agreed if msg.consent else declined).add(msg.sender)
             (declined if msg.consent else agreed).discard(msg.sender)
-        else:
-            self._on_team_bid(trade, msg)
         self._maybe_clear_team_trade(trade, now, out)
 
-    def _on_team_bid(self, trade: _TeamTrade, bid: Bid) -> None:
+    def _on_team_bid(self, trade: _TeamTrade, bid: BookedBid) -> None:
         trade.received[bid.sender] += 1
         if trade.received[bid.sender] > len(trade.held) * self.market.max_bids_per_task:
             raise _Refuse("too_many_bids", f"{bid.sender!r} sent too many bids in {trade.trade_id!r}")
@@ -2311,33 +2325,29 @@ class Auctioneer:
         )
         return Send(to=to, message=message)
 
-    def _refuse(self, event: Event, reason: str, detail: str, out: list[Action]) -> None:
+    def _refuse(self, event: Event | BookedBid, reason: str, detail: str, out: list[Action]) -> None:
+        """Log and count a refusal of ``event`` (or of one bid of a ``Bids`` frame)."""
+        bid = event if isinstance(event, BookedBid) else None
         self._refusals[reason] += event.count if isinstance(event, Rejected) else 1
-        if reason in _MISSED_BIDS and isinstance(event, Bid | TeamReply):
-            # its bids (or its consent to a pair's) did not make it into the book: it prices again
-            team = event.plan.robots if isinstance(event, Bid) else (event.inviter,)
-            for robot_id in (event.sender, *team):
-                if robot_id in self._robots:
-                    self._stale.add(robot_id)
+        missed: tuple[str, ...] = ()
+        if reason in _MISSED_BIDS and bid is not None:
+            missed = (bid.sender, *bid.plan.robots)
+        elif reason in _MISSED_BIDS and isinstance(event, TeamReply):
+            missed = (event.sender, event.inviter)
+        for robot_id in missed:  # its bid (or its consent to a team's) is not in the book: it prices again
+            if robot_id in self._robots:
+                self._stale.add(robot_id)
         if isinstance(event, Rejected):
             kind, sender, msg_id = "frame", event.sender_hint, ""
         elif isinstance(event, TimerFired | PeerJoined | PeerLost | Resumed):
             kind, sender, msg_id = type(event).__name__, "", ""
         else:
             kind, sender, msg_id = event.kind, event.sender, event.msg_id
-        out.append(
-            Log(
-                level="warning",
-                event="refused",
-                detail={
-                    "reason": reason,
-                    "kind": kind,
-                    "sender": sender,
-                    "msg_id": msg_id,
-                    "detail": detail,
-                },
-            )
-        )
+        detail_of: dict[str, Any] = {"reason": reason, "kind": kind, "sender": sender, "msg_id": msg_id}
+        if bid is not None:
+            detail_of["task"] = bid.task_id
+        detail_of["detail"] = detail
+        out.append(Log(level="warning", event="refused", detail=detail_of))
 
     # ------------------------------------------------------------------ results
 

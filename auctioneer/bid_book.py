@@ -39,9 +39,31 @@ Proc. IEEE 2006 (bids that persist between auctions).
 from __future__ import annotations
 
 from collections.abc import Iterable
+from dataclasses import dataclass
+from typing import ClassVar, Literal
 
 from auctioneer.clearing import Candidate, ranking_key
-from protocol.messages import Objective
+from protocol.messages import Bid, Bids, Objective, PlanSummary
+
+
+@dataclass(frozen=True, slots=True)
+class BookedBid:
+    """One bid as the market keeps it: a ``Bid`` of a ``Bids`` frame, with the frame's sender,
+    message id and auction (``price`` and ``values`` in seconds, as on the wire)."""
+
+    kind: ClassVar[Literal["bids"]] = "bids"
+    sender: str
+    msg_id: str
+    auction_id: str
+    task_id: str
+    price: float
+    plan: PlanSummary
+    values: tuple[float, ...]
+
+    @classmethod
+    def of(cls, frame: Bids, bid: Bid) -> BookedBid:
+        """The bid ``bid`` of ``frame``."""
+        return cls(frame.sender, frame.msg_id, frame.auction_id, bid.task_id, bid.price, bid.plan, bid.values)
 
 
 def standing_awards(candidates: Iterable[Candidate], objective: Objective, current: float) -> list[Candidate]:

@@ -20,12 +20,12 @@ simulator.  In order, cheapest first, a frame is refused when:
    a frame that fails validation is ``invalid_message``;
 6. its kind is not its sender's to send: only the auctioneer announces, awards, cancels, calls
    for trade quotes and releases (``auctioneer_only``), the auctioneer sends no robot message
-   (``robots_only``: states, bids, ``bids_done``, team messages, acks, progress, trade quotes,
-   release acks), a bid travels
-   on its own bid key of its own auction and nothing else does (``wrong_channel``), a robot
-   states only its own state (``speaks_for_other``);
+   (``robots_only``: states, bids, team messages, acks, progress, trade quotes, release acks),
+   a ``bids`` frame travels on its own bid key of its own auction and nothing else does
+   (``wrong_channel``), a robot states only its own state (``speaks_for_other``);
 7. it is over a bound: more tasks in a call for bids than :attr:`Limits.max_tasks_per_call`
-   (``too_many_tasks``);
+   (``too_many_tasks``), more bids in one ``bids`` frame than a round of that many tasks takes
+   from one robot (``too_many_bids``);
 8. it was seen before or is not fresh (``duplicate``, ``replayed``, ``stale``, ``bad_msg_id``,
    see below);
 9. it is an auctioneer's market message from a life that has lost its place (``fenced``, see
@@ -75,8 +75,7 @@ quotes, takes traded tasks back and asks the robots to re-sync after a restart).
 ROBOT_KINDS = frozenset(
     {
         "robot_state",
-        "bid",
-        "bids_done",
+        "bids",
         "team_invite",
         "team_reply",
         "award_ack",
@@ -145,6 +144,8 @@ class _Envelope:
         self.tasks = tasks if isinstance(tasks, list) else []
         held = fields.get("held")
         self.held = held if isinstance(held, list) else []
+        bids = fields.get("bids")
+        self.bids = bids if isinstance(bids, list) else []
 
 
 @dataclass(frozen=True, slots=True)
@@ -294,12 +295,12 @@ class Gate:
             return "robots_only", f"the auctioneer does not send {kind!r}"
         if kind in ANYONE_KINDS and route.channel not in _INBOX_CHANNELS:
             return "wrong_channel", f"a {kind!r} goes to one peer's inbox, not on a {route.channel} key"
-        if (route.channel == "bid") != (kind == "bid"):
+        if (route.channel == "bid") != (kind == "bids"):
             return "wrong_channel", f"a {kind!r} message on a {route.channel} key"
-        if kind == "bid" and getattr(message, "auction_id", None) != route.auction_id:
+        if kind == "bids" and getattr(message, "auction_id", None) != route.auction_id:
             return (
                 "wrong_channel",
-                f"a bid for auction {getattr(message, 'auction_id', None)!r} on {route.auction_id!r}'s key",
+                f"bids for auction {getattr(message, 'auction_id', None)!r} on {route.auction_id!r}'s key",
             )
         if kind == "robot_state" and getattr(message, "robot", None) != sender:
             return "speaks_for_other", f"{sender!r} sent the state of {getattr(message, 'robot', None)!r}"
@@ -309,6 +310,10 @@ class Gate:
                 "too_many_tasks",
                 f"{len(tasks)} tasks in one call for bids (at most {self.limits.max_tasks_per_call})",
             )
+        bids = getattr(message, "bids", ())
+        most = self.limits.max_tasks_per_call * self.limits.max_bids_per_task
+        if kind == "bids" and len(bids) > most:
+            return "too_many_bids", f"{len(bids)} bids in one frame (at most {most})"
         held = getattr(message, "held", ())
         if kind == "sync_report" and len(held) > self.limits.max_tasks_per_call:
             return (

@@ -28,7 +28,7 @@ from typing import Literal
 
 from protocol.actions import BROADCAST, Send
 from protocol.codec import LocalProtocolError, RemoteProtocolError
-from protocol.messages import AUCTIONEER_ID, Bid
+from protocol.messages import AUCTIONEER_ID, Bids
 
 ROOT = "meetmarket"
 _ID = re.compile(r"[A-Za-z0-9_.\-]{1,64}")
@@ -158,16 +158,16 @@ def key_for_send(swarm: str, send: Send, sender: str | None = None) -> str:
     """The key a :class:`~protocol.actions.Send` by ``sender`` is put on.
 
     ``sender`` is the identity the driver speaks as (default: the message's ``sender`` field);
-    the key names it, whatever the message says, so a receiver compares the two.  A bid goes on
-    its sender's bid key of its auction; anything else for the auctioneer on the sender's chunk
-    of its inbox; ``BROADCAST`` on the auctioneer's broadcast key, or a robot's own broadcast
+    the key names it, whatever the message says, so a receiver compares the two.  A ``bids``
+    frame goes on its sender's bid key of its auction; anything else for the auctioneer on the
+    sender's chunk of its inbox; ``BROADCAST`` on the auctioneer's broadcast key, or a robot's own broadcast
     key; anything for a robot on that robot's inbox, in the sender's chunk.
     """
     who = send.message.sender if sender is None else sender
     if send.to == BROADCAST:
         return broadcast_key(swarm) if who == AUCTIONEER_ID else robot_broadcast_key(swarm, who)
     if send.to == AUCTIONEER_ID:
-        if isinstance(send.message, Bid):
+        if isinstance(send.message, Bids):
             return bid_key(swarm, send.message.auction_id, who)
         return auctioneer_inbox_key(swarm, who)
     return robot_inbox_key(swarm, send.to, who)

@@ -32,14 +32,16 @@ from protocol.tasks.push import PushTask as PushTask
 from protocol.tasks.rendezvous import RendezvousTask as RendezvousTask
 from protocol.tasks.visit import VisitTask as VisitTask
 
-PROTOCOL_VERSION = 4
+PROTOCOL_VERSION = 5
 """2: standing bids (``CallForBids.repricing``, ``Award.bid_auction``, ``BidsDone``), trading
 (``TradeCall``, ``TradeQuote``, ``Release``, ``ReleaseAck``) and receipted delivery
 (``Receipt``).  3: the auctioneer survives a restart: a fencing ``term`` on every auctioneer
 market message, the resync exchange (``Resync``, ``SyncReport``) and ``TaskProgress.resent``.
 4: team trades, the re-auction of held team tasks (``CallForBids.held_by``, ``Bid.values``,
-``TeamReply.value``).  Older peers are refused."""
-KNOWN_PROTOCOL_VERSIONS: frozenset[int] = frozenset({4})
+``TeamReply.value``).  5: a robot's bids of one call travel together: one ``Bids`` frame carries
+them and says whether more follow (it replaces the frames ``Bid`` and ``BidsDone``).  Older
+peers are refused."""
+KNOWN_PROTOCOL_VERSIONS: frozenset[int] = frozenset({5})
 
 MAX_TERM = 1 << 31
 """The largest fencing term (a ledger restarted every second would take 68 years to reach it)."""
@@ -127,12 +129,11 @@ class CallForBids(_AuctioneerEnvelope):
     the team objective improves (``Release`` to the holders first, then ``Award``)."""
 
 
-class Bid(_Envelope):
-    """A price for one task, by one robot or a pair (``plan.robots``); sent by ``plan.robots[0]``
-    or by the inviter of a pair.  ``price`` is the marginal cost under the objective (seconds)."""
+class Bid(Frozen):
+    """A price for one task, by one robot or a team (``plan.robots``), inside a :class:`Bids`
+    frame; sent by ``plan.robots[0]`` or by the inviter of a team.  ``price`` is the marginal
+    cost under the objective (seconds)."""
 
-    kind: Literal["bid"] = "bid"
-    auction_id: Identifier
     task_id: Identifier
     price: NonNegative
     plan: PlanSummary
@@ -142,15 +143,23 @@ class Bid(_Envelope):
     sum of its unfinished tasks' finish times).  Empty in an ordinary auction."""
 
 
-class BidsDone(_Envelope):
-    """The sender has sent every bid it will send in auction ``auction_id`` (its pair bids
-    included: every partner it invited answered).  When every robot asked to price has said so,
-    the auctioneer may clear before the deadline."""
+class Bids(_Envelope):
+    """The sender's bids in auction ``auction_id``, all those it has priced so far.
 
-    kind: Literal["bids_done"] = "bids_done"
+    A robot answers a call with one frame; only bids that wait for a partner's ``TeamReply``
+    come in later frames, one per reply that priced a team.  ``more`` says whether more
+    follow: ``false`` once every partner it invited answered (possibly with no bids, then).
+    When every robot asked to price has sent its last frame, the auctioneer may clear before
+    the deadline."""
+
+    kind: Literal["bids"] = "bids"
     auction_id: Identifier
-    bids: Count
-    """How many bids it sent in the auction (bids travel on other keys and may arrive later)."""
+    bids: tuple[Bid, ...] = ()
+    more: bool = False
+    total: Count = 0
+    """With ``more`` false: how many bids the sender sent in the auction, over all its frames,
+    this one's included (a frame sent again may arrive after a later one); the auctioneer
+    clears early only once that many arrived."""
 
 
 class TeamInvite(_Envelope):
@@ -376,8 +385,7 @@ class Receipt(_Envelope):
 Message = Annotated[
     RobotState
     | CallForBids
-    | Bid
-    | BidsDone
+    | Bids
     | TeamInvite
     | TeamReply
     | Award
@@ -396,8 +404,7 @@ Message = Annotated[
 MESSAGE_ADAPTER: TypeAdapter[
     RobotState
     | CallForBids
-    | Bid
-    | BidsDone
+    | Bids
     | TeamInvite
     | TeamReply
     | Award
@@ -416,7 +423,7 @@ MESSAGE_ADAPTER: TypeAdapter[
 
 def _rebuild() -> None:
     """A task kind was registered: rebuild every model holding the task union or a team."""
-    rebuild_models(PlanSummary, CallForBids, Bid, Award, TradeCall)()
+    rebuild_models(PlanSummary, CallForBids, Bid, Bids, Award, TradeCall)()
     for adapter in (TASK_ADAPTER, MESSAGE_ADAPTER):
         adapter.rebuild(force=True)
 

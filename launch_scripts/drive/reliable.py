@@ -29,7 +29,7 @@ Every message kind is in :data:`DELIVERY`.  What changes who holds a task is ord
 their acks, progress reports, cancels, releases and their acks, and a robot's state to the
 auctioneer (an ``award`` overtaken by its ``cancel``, a ``started`` report by its ``done``, or a
 state by an older one would be misread).  What a round is made of is unordered: calls for bids
-and for trade quotes, bids, ``bids_done``, team invitations and replies, trade quotes -- each
+and for trade quotes, ``bids`` frames, team invitations and replies, trade quotes -- each
 names its auction (or trade round), the machines take them in any order already (bids travel on
 other keys than a robot's inbox), and a lost one must not stall the next round's frames behind
 it.  A robot's broadcast (its shared state) is best effort: its state is superseded by the next
@@ -82,8 +82,7 @@ class Delivery(Enum):
 DELIVERY: dict[str, Delivery] = {
     "robot_state": Delivery.ORDERED,  # to the auctioneer; a robot's broadcast copy is best effort
     "call_for_bids": Delivery.UNORDERED,
-    "bid": Delivery.UNORDERED,
-    "bids_done": Delivery.UNORDERED,
+    "bids": Delivery.UNORDERED,
     "team_invite": Delivery.UNORDERED,
     "team_reply": Delivery.UNORDERED,
     "award": Delivery.ORDERED,

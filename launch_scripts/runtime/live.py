@@ -747,17 +747,17 @@ class LiveDriver:
 
 
 def bid_on_own_key(swarm: str) -> Callable[[str, Message], str | None]:
-    """A ``key_check``: a bid must arrive on its sender's bid key of its auction."""
+    """A ``key_check``: a ``bids`` frame must arrive on its sender's bid key of its auction."""
 
     def check(key: str, message: Message) -> str | None:
-        if message.kind != "bid":
+        if message.kind != "bids":
             return None
         try:
             expected = keys.bid_key(swarm, message.auction_id, message.sender)
         except codec.ProtocolError as error:
             return str(error)
         if key != expected:
-            return f"bid from {message.sender!r} arrived on {key!r}, not on its own bid key"
+            return f"bids from {message.sender!r} arrived on {key!r}, not on its own bid key"
         return None
 
     return check

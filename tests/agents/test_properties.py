@@ -79,7 +79,7 @@ def check_schedule(robot: RobotAgent) -> None:
 
 
 def award_bid(bus: Bus, auction: str, pick: int) -> None:
-    offers = bus.received("bid", auction_id=auction)
+    offers = bus.bids(auction_id=auction)
     if offers:
         bid = offers[pick % len(offers)]
         award = Award(

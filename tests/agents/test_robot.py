@@ -4,18 +4,19 @@ auctioneer.  Routes reported in ``TaskProgress`` are checked by an independent c
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import Any
 
 import pytest
 
 from agents.robot import RobotAgent, timer_name
+from auctioneer.bid_book import BookedBid
 from protocol.actions import BROADCAST, PeerLost, TimerFired
 from protocol.messages import (
     AUCTIONEER_ID,
     Award,
     AwardAck,
-    Bid,
     CallForBids,
     CancelTask,
     PushTask,
@@ -56,12 +57,12 @@ def call(bus: Bus, *tasks: Any, to: str = BROADCAST, window: float = 0.2, **kw: 
     return auction
 
 
-def bids(bus: Bus, auction: str, task_id: str, team_size: int | None = None) -> list[Bid]:
-    found = bus.received("bid", auction_id=auction, task_id=task_id)
+def bids(bus: Bus, auction: str, task_id: str, team_size: int | None = None) -> list[BookedBid]:
+    found = bus.bids(auction_id=auction, task_id=task_id)
     return [b for b in found if team_size is None or len(b.plan.robots) == team_size]
 
 
-def award(bus: Bus, bid: Bid, ack_within: float = 1.0) -> dict[str, AwardAck]:
+def award(bus: Bus, bid: BookedBid, ack_within: float = 1.0) -> dict[str, AwardAck]:
     """Award ``bid`` to its robots at the current time; returns each robot's acknowledgement."""
     msg = Award(
         swarm="s",
@@ -100,11 +101,11 @@ def test_a_pair_bid_is_sent_only_after_the_partner_consents() -> None:
     auction = call(bus, PUSH)
     invites = [m for _, to, m in bus.sent if isinstance(m, TeamInvite)]
     assert [(m.sender, m.partner) for m in invites] == [("r1", "r2")], "only the smaller id invites"
-    kinds = [(m.kind, m.sender) for m in bus.to_auctioneer if m.kind in ("team_reply", "bid")]
+    kinds = [(m.kind, m.sender) for m in bus.to_auctioneer if m.kind in ("team_reply", "bids")]
     (pair,) = bids(bus, auction, "b", team_size=2)
     replies = bus.received("team_reply", auction_id=auction, task_id="b", consent=True)
     assert len(replies) == 1 and replies[0].sender == "r2" and replies[0].inviter == "r1"
-    assert bus.to_auctioneer.index(replies[0]) < bus.to_auctioneer.index(pair), kinds
+    assert bus.to_auctioneer.index(replies[0]) < bus.frame_of(pair), kinds
     assert pair.sender == "r1" and pair.plan.robots == ("r1", "r2")
     assert pair.plan.meet_point is not None and pair.plan.meet_time is not None
     # The reply carries r2's availability: where it is, and no earlier than the award time.
@@ -323,13 +324,12 @@ def test_an_award_without_a_bid_or_after_its_ack_deadline_is_refused() -> None:
     (r1_far,) = [b for b in bids(bus, auction, "far") if b.sender == "r1"]
     late = award(bus, r1_far, ack_within=-0.1)
     assert late["r1"].accepted is False and "deadline" in late["r1"].reason
-    forged = r1_far.model_copy(
-        update={
-            "task_id": "m",
-            "plan": r1_far.plan.model_copy(
-                update={"robots": ("r1", "r2"), "meet_point": (4.0, 4.0), "meet_time": 9.0}
-            ),
-        }
+    forged = dataclasses.replace(
+        r1_far,
+        task_id="m",
+        plan=r1_far.plan.model_copy(
+            update={"robots": ("r1", "r2"), "meet_point": (4.0, 4.0), "meet_time": 9.0}
+        ),
     )
     acks = award(bus, forged)
     assert acks["r1"].accepted is False and "no consent or bid" in acks["r1"].reason
@@ -350,7 +350,7 @@ def test_a_repeated_award_is_acknowledged_again_without_committing_twice() -> No
 # --------------------------------------------------------------------------- cancellation
 
 
-def two_visits(bus: Bus) -> tuple[Bid, Bid]:
+def two_visits(bus: Bus) -> tuple[BookedBid, BookedBid]:
     first = call(bus, VisitTask(id="v1", location=(2.0, 17.0)))
     bus.run_until(0.2)
     (b1,) = bids(bus, first, "v1")

@@ -483,7 +483,8 @@ def test_refusals_are_counted_by_reason_in_the_results() -> None:
     assert m.auctioneer.results()["refusals"] == {"sender_not_alive": 2, "unknown_task": 1}
     refused = logs(m.history, "refused")
     assert all(r.level == "warning" and r.detail["detail"] for r in refused)
-    assert refused[0].detail["sender"] == "r7" and refused[0].detail["kind"] == "bid"
+    assert refused[0].detail["sender"] == "r7" and refused[0].detail["kind"] == "bids"
+    assert refused[0].detail["task"] == "v1"  # a bid of a frame is refused alone, by its task
 
 
 # --------------------------------------------------------------------------- awards that fall through

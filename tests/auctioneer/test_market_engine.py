@@ -188,7 +188,7 @@ def test_standing_bids_cost_fewer_messages_and_rounds() -> None:
     reference = _run(scenario.with_market(**ONE_AT_A_TIME))
     got = _run(scenario.with_market(**NO_TRADING))
     assert _allocation(got) == _allocation(reference)
-    assert got.stats.by_kind["bid"] < reference.stats.by_kind["bid"]
+    assert got.stats.by_kind["bids"] < reference.stats.by_kind["bids"]
     assert got.results["rounds"] < reference.results["rounds"]
 
 

@@ -9,8 +9,8 @@ from typing import Any
 
 from auctioneer.lifecycle import TaskState
 from protocol.actions import PeerLost
-from protocol.messages import Bid, BidsDone, PlanSummary, ReleaseAck, TeamReply, TradePrice, TradeQuote
-from tests.support.auctioneer import SWARM, Market, logs, refusals, rendezvous, sends
+from protocol.messages import ReleaseAck, TeamReply, TradePrice, TradeQuote
+from tests.support.auctioneer import SWARM, Market, logs, one_bid, refusals, rendezvous, sends
 
 TEAM_TRADING = {
     "standing_bids": True,
@@ -30,9 +30,7 @@ def market_with_a_held_pair_task() -> tuple[Market, list[Any]]:
     m.reply("r2", "r1", "m1")
     m.bid("r1", "m1", 10.0, team=("r1", "r2"))
     for robot in ("r1", "r2", "r3"):
-        m.deliver(
-            BidsDone(swarm=SWARM, sender=robot, msg_id=m.msg_id(), auction_id=auction, bids=robot == "r1")
-        )
+        m.bids_done(robot, int(robot == "r1"), auction=auction)
     m.ack("r1", "m1", auction=auction)
     out = m.ack("r2", "m1", auction=auction)
     assert m.auctioneer.task_team("m1") == ("r1", "r2")
@@ -52,20 +50,8 @@ def quote(m: Market, robot: str, value: float, release: float | None = None) -> 
 
 
 def team_bid(m: Market, sender: str, team: tuple[str, ...], values: tuple[float, ...]) -> list[Any]:
-    plan = PlanSummary(
-        robots=team, start_time=0.0, finish_time=max(values), meet_point=(3.0, 3.0), meet_time=1.0
-    )
-    bid = Bid(
-        swarm=SWARM,
-        sender=sender,
-        msg_id=m.msg_id(),
-        auction_id="p1",
-        task_id="m1",
-        price=max(values),
-        plan=plan,
-        values=values,
-    )
-    return m.deliver(bid)
+    bid = one_bid(sender, "m1", max(values), team=team, values=values)
+    return m.deliver(m.bids_frame(sender, [bid], auction="p1"))
 
 
 def consent(m: Market, partner: str, inviter: str) -> list[Any]:
@@ -87,7 +73,7 @@ def consent(m: Market, partner: str, inviter: str) -> list[Any]:
 
 
 def done(m: Market, robot: str, bids: int) -> list[Any]:
-    return m.deliver(BidsDone(swarm=SWARM, sender=robot, msg_id=m.msg_id(), auction_id="p1", bids=bids))
+    return m.bids_done(robot, bids, auction="p1")
 
 
 def priced(m: Market, values: tuple[float, float] = (4.0, 4.0)) -> list[Any]:
@@ -160,13 +146,8 @@ def test_a_team_bid_without_every_members_consent_does_not_move_the_task() -> No
 
 def test_a_team_bid_without_member_values_is_refused() -> None:
     m, _ = market_with_a_held_pair_task()
-    plan = PlanSummary(
-        robots=("r2", "r3"), start_time=0.0, finish_time=4.0, meet_point=(3.0, 3.0), meet_time=1.0
-    )
-    bid = Bid(
-        swarm=SWARM, sender="r2", msg_id=m.msg_id(), auction_id="p1", task_id="m1", price=4.0, plan=plan
-    )
-    assert refusals(m.deliver(bid)) == ["missing_values"]
+    bid = one_bid("r2", "m1", 4.0, team=("r2", "r3"))
+    assert refusals(m.deliver(m.bids_frame("r2", [bid], auction="p1"))) == ["missing_values"]
 
 
 def test_a_refused_release_puts_the_task_back_on_the_market_held_by_no_team() -> None:

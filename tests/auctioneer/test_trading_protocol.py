@@ -8,7 +8,7 @@ from typing import Any
 
 from auctioneer.lifecycle import TaskState
 from protocol.actions import PeerLost
-from protocol.messages import BidsDone, ReleaseAck, TradePrice, TradeQuote
+from protocol.messages import ReleaseAck, TradePrice, TradeQuote
 from tests.support.auctioneer import SWARM, Market, logs, refusals, rendezvous, sends, visit
 
 TRADING = {"standing_bids": True, "multi_award": True, "trading": True, "bid_window": 0.0}
@@ -183,7 +183,7 @@ def test_no_trade_when_nothing_improves() -> None:
 
 
 def bids_done(m: Market, robot: str, bids: int = 1) -> list[Any]:
-    return m.deliver(BidsDone(swarm=SWARM, sender=robot, msg_id=m.msg_id(), auction_id=m.auction, bids=bids))
+    return m.bids_done(robot, bids)
 
 
 def test_a_round_clears_once_every_robot_asked_sent_its_bids() -> None:

@@ -45,6 +45,7 @@ from protocol.messages import (
     AUCTIONEER_ID,
     Award,
     Bid,
+    Bids,
     CallForBids,
     CancelTask,
     PlanSummary,
@@ -275,7 +276,12 @@ def attack(attacker: RawPeer, clock: MarketClock, heavy: HeavyFrames) -> None:
     put(keys.auctioneer_inbox_key(SWARM, "r1"), encode(evil_state))
     for auction in ("a1", "a2", "a3"):
         for task in ("v1", "v2", "v3"):
-            evil_bid = Bid(**f.env("evil"), auction_id=auction, task_id=task, price=0.0, plan=plan)
+            evil_bid = Bids(
+                **f.env("evil"),
+                auction_id=auction,
+                bids=(Bid(task_id=task, price=0.0, plan=plan),),
+                total=1,
+            )
             put(keys.bid_key(SWARM, auction, "evil"), encode(evil_bid))
             put(keys.bid_key(SWARM, auction, "r1"), encode(evil_bid))
     # A done in r2's name, on r2's inbox chunk and on r1's.

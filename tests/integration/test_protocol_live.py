@@ -24,10 +24,12 @@ from launch_scripts.testing.handles import AuctioneerHandle
 from launch_scripts.testing.raw_client import RobotClient
 from protocol import keys
 from protocol.authority import message_id
+from protocol.codec import encode
 from protocol.messages import (
     Award,
     AwardAck,
     Bid,
+    Bids,
     CallForBids,
     PlanSummary,
     RobotState,
@@ -78,9 +80,11 @@ def envelope(sender: str) -> dict[str, Any]:
     return {"swarm": SWARM, "sender": sender, "msg_id": message_id(INCARNATION[0], next(_ids))}
 
 
-def bid(sender: str, auction: str, task: str, price: float, start: float) -> Bid:
+def bid(sender: str, auction: str, task: str, price: float, start: float) -> Bids:
+    """A ``Bids`` frame of ``sender`` with one bid, more to come (so it ends nothing)."""
     plan = PlanSummary(robots=(sender,), start_time=start, finish_time=start + price)
-    return Bid(**envelope(sender), auction_id=auction, task_id=task, price=start + price, plan=plan)
+    one = Bid(task_id=task, price=start + price, plan=plan)
+    return Bids(**envelope(sender), auction_id=auction, bids=(one,), more=True)
 
 
 @pytest.mark.timeout(120)
@@ -103,6 +107,11 @@ def test_every_misbehaviour_is_refused_with_a_reason_and_the_auction_completes(
     a1, start = call.auction_id, call.deadline + 1.0
     r1.put(keys.auctioneer_inbox_key(SWARM, "r1"), b"\x00 this is not a frame")
     r1.put(keys.bid_key(SWARM, a1, "r1"), b'{"v": 2, "kind": "bid", "swarm": ')
+    # a v4 robot's single bid: refused by its version, naming both
+    v4 = dict(json.loads(encode(bid("r1", a1, "v1", 0.1, start))), v=4, kind="bid")
+    v4.update(v4.pop("bids")[0])
+    del v4["more"], v4["total"]
+    r1.put(keys.bid_key(SWARM, a1, "r1"), json.dumps(v4).encode())
     r1.send(bid("r1", a1, "no-such-task", 3.0, start))
     r1.send(bid("ghost", a1, "v1", 0.5, start))  # not in the roster
     # A robot outside the roster that announces itself is refused all the same.
@@ -155,6 +164,8 @@ def test_every_misbehaviour_is_refused_with_a_reason_and_the_auction_completes(
     assert "unknown_task" in reasons or "task_not_in_auction" in reasons
     assert "duplicate_bid" in reasons
     assert reasons.count("duplicate") == 1
+    (old,) = [line for line in logged if line["reason"] == "unsupported_version"]
+    assert "v=4" in old["detail"] and "v=5" in old["detail"]
     assert "ack_not_awarded" in reasons
     assert "late_bid" in reasons or "closed_auction" in reasons
     assert results["refusals"] == _count(reasons)  # counted as logged
@@ -167,7 +178,7 @@ def test_every_misbehaviour_is_refused_with_a_reason_and_the_auction_completes(
     wrong_key = [line for line in on_arrival if line["reason"] == "sender_mismatch"]
     assert len(wrong_key) == 1 and wrong_key[0]["sender"] == "r1"  # the key's sender
     assert wrong_key[0]["key"] == keys.bid_key(SWARM, a1, "r1")
-    assert len(on_arrival) == 2 + 3 + 1 + 1  # bad bytes, outsiders, the mismatch, the replay
+    assert len(on_arrival) == 2 + 1 + 3 + 1 + 1  # bad bytes, the v4 bid, outsiders, mismatch, replay
     print("refusals:", json.dumps([(r["reason"], r["detail"]) for r in logged], indent=1))
     assert not [
         line for line in auctioneer.log_lines() if line.get("event") in ("handler_error", "worker_crashed")

@@ -17,6 +17,7 @@ from protocol.messages import (
     AUCTIONEER_ID,
     AwardAck,
     Bid,
+    Bids,
     CallForBids,
     Message,
     PlanSummary,
@@ -76,7 +77,9 @@ def bid(
     rec: Record, task: str, price: float, start: float, finish: float, at: float = 1.0, auction: str = "a1"
 ) -> None:
     plan = PlanSummary(robots=("r1",), start_time=start, finish_time=finish)
-    msg = Bid(**env(rec, "r1"), auction_id=auction, task_id=task, price=price, plan=plan)
+    msg = Bids(
+        **env(rec, "r1"), auction_id=auction, bids=(Bid(task_id=task, price=price, plan=plan),), total=1
+    )
     seen(rec, at, keys.bid_key(rec.swarm, auction, "r1"), msg)
 
 

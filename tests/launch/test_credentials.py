@@ -112,7 +112,7 @@ def _covers(pattern: str, key: str) -> bool:
 
 
 @pytest.mark.parametrize(
-    "kind", ["robot_state", "bid", "team_invite", "team_reply", "award_ack", "task_progress"]
+    "kind", ["robot_state", "bids", "team_invite", "team_reply", "award_ack", "task_progress"]
 )
 @pytest.mark.parametrize("to", ["auctioneer", "r2", BROADCAST])
 def test_a_robot_may_put_only_on_keys_that_name_it(kind: str, to: str) -> None:

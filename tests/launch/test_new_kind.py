@@ -34,7 +34,7 @@ from launch_scripts.scenario.schema import ScenarioError, load_scenario
 from protocol.codec import decode, encode
 from protocol.fields import Identifier, NonNegative, Positive
 from protocol.fields import Point as WirePoint
-from protocol.messages import Bid, PlanSummary
+from protocol.messages import Bid, Bids, PlanSummary
 from protocol.tasks import TASK_KINDS, Place, TaskEntry, TaskKind, WireTask
 from protocol.tasks.kind import StrictNonNegative, StrictPoint, StrictPositive
 
@@ -219,15 +219,10 @@ def test_the_offline_optimum_refuses_a_kind_without_its_hook(toy_kinds: None, tm
 
 def test_team_size_is_the_kinds_not_the_wire_formats(toy_kinds: None) -> None:
     bid = Bid(
-        swarm="s",
-        sender="r1",
-        msg_id="m1",
-        auction_id="a1",
-        task_id="l1",
-        price=3.0,
-        plan=PlanSummary(robots=("r1", "r2", "r3"), start_time=0.0, finish_time=3.0),
+        task_id="l1", price=3.0, plan=PlanSummary(robots=("r1", "r2", "r3"), start_time=0.0, finish_time=3.0)
     )
-    assert decode(encode(bid)) == bid
+    frame = Bids(swarm="s", sender="r1", msg_id="m1", auction_id="a1", bids=(bid,), total=1)
+    assert decode(encode(frame)) == frame
 
 
 def test_the_wire_bound_follows_the_registered_kinds() -> None:

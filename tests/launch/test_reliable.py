@@ -14,13 +14,14 @@ from launch_scripts.drive.sim import SIM_MAX_ATTEMPTS, EventLoop
 from protocol.actions import Action, Event, Log, Rejected, Send
 from protocol.authority import Gate
 from protocol.codec import MESSAGE_KINDS
-from protocol.messages import AUCTIONEER_ID, BidsDone, Receipt, TaskProgress
+from protocol.messages import AUCTIONEER_ID, Bids, Receipt, TaskProgress
 
 SWARM = "s1"
 
 
 class Sender:
-    """Robot r1: at start, ``count`` progress reports (ordered) and ``bids_done`` (unordered)."""
+    """Robot r1: at start, ``count`` progress reports (ordered) and empty last ``bids`` frames
+    (unordered)."""
 
     def __init__(self, count: int) -> None:
         self.count = count
@@ -36,7 +37,7 @@ class Sender:
         for i in range(self.count):
             report = TaskProgress(**self._env(), task_id=f"t{i}", status="started", time=0.0, auction_id="a1")
             out.append(Send(to=AUCTIONEER_ID, message=report))
-            out.append(Send(to=AUCTIONEER_ID, message=BidsDone(**self._env(), auction_id=f"a{i}", bids=0)))
+            out.append(Send(to=AUCTIONEER_ID, message=Bids(**self._env(), auction_id=f"a{i}")))
         return out
 
     def handle(self, event: Event, now: float) -> list[Action]:
@@ -95,7 +96,7 @@ def test_every_frame_arrives_once_and_the_ordered_ones_in_order(
     recorder, sender, _ = run(plan)
     reports = [e.task_id for e in recorder.seen if isinstance(e, TaskProgress)]
     assert reports == [f"t{i}" for i in range(20)]  # every one, once, in the order sent
-    dones = sorted(e.auction_id for e in recorder.seen if isinstance(e, BidsDone))
+    dones = sorted(e.auction_id for e in recorder.seen if isinstance(e, Bids))
     assert dones == sorted(f"a{i}" for i in range(20))  # every one, once, in any order
     assert not [e for e in recorder.seen if isinstance(e, Rejected | Receipt)]  # copies stay below
     assert sender.stats.abandoned == 0
@@ -103,7 +104,7 @@ def test_every_frame_arrives_once_and_the_ordered_ones_in_order(
 
 def test_without_faults_nothing_is_sent_twice() -> None:
     recorder, sender, loop = run(None)
-    assert len([e for e in recorder.seen if isinstance(e, TaskProgress | BidsDone)]) == 40
+    assert len([e for e in recorder.seen if isinstance(e, TaskProgress | Bids)]) == 40
     assert sender.stats.resent == 0
     assert loop.stats.by_kind["receipt"] == 40 and loop.stats.rejected == 0
 
@@ -129,7 +130,7 @@ def test_a_frame_nobody_confirms_is_given_up_with_a_log_line() -> None:
     sender = ReceiptedDelivery(Sender(1), "r1", SWARM, resend_after=1.0, max_attempts=3)
     actions = sender.start(0.0)
     sends = [a for a in actions if isinstance(a, Send)]
-    assert [s.message.kind for s in sends] == ["task_progress"]  # bids_done waits behind it
+    assert [s.message.kind for s in sends] == ["task_progress"]  # the bids frame waits behind it
     logs: list[Log] = []
     for t in range(1, 10):
         out = sender.handle(next_timer(actions), float(t))
@@ -139,7 +140,7 @@ def test_a_frame_nobody_confirms_is_given_up_with_a_log_line() -> None:
             break
     assert logs and logs[0].event == "delivery_abandoned" and logs[0].detail["attempts"] == 3
     # the frame behind it goes out once the stuck one is given up
-    assert any(isinstance(a, Send) and a.message.kind == "bids_done" for a in actions)
+    assert any(isinstance(a, Send) and a.message.kind == "bids" for a in actions)
 
 
 def next_timer(actions: list[Action]) -> Any:

@@ -26,6 +26,7 @@ from protocol.codec import decode, encode
 from protocol.messages import (
     AUCTIONEER_ID,
     Bid,
+    Bids,
     CallForBids,
     Message,
     PlanSummary,
@@ -66,7 +67,7 @@ class FakeAuctioneer:
 
     def handle(self, event: object, now: float) -> list[object]:
         self.events.append(event)
-        if isinstance(event, Bid):
+        if isinstance(event, Bids):
             self.seen.append((now, event.sender))
         elif isinstance(event, TimerFired) and event.name == "close":
             self.cleared_at = now
@@ -102,15 +103,19 @@ class FakeRobot:
         self.received.append(event)
         if isinstance(event, CallForBids):
             bid = Bid(
-                swarm=SWARM,
-                sender=self.rid,
-                msg_id=f"{self.rid}-bid",
-                auction_id=event.auction_id,
                 task_id="v1",
                 price=1.0,
                 plan=PlanSummary(robots=(self.rid,), start_time=now, finish_time=now + 1.0),
             )
-            return [Send(to=AUCTIONEER_ID, message=bid)]
+            frame = Bids(
+                swarm=SWARM,
+                sender=self.rid,
+                msg_id=f"{self.rid}-bid",
+                auction_id=event.auction_id,
+                bids=(bid,),
+                total=1,
+            )
+            return [Send(to=AUCTIONEER_ID, message=frame)]
         return []
 
 
@@ -227,7 +232,7 @@ def test_timers_fire_in_time_order_replaced_and_cancelled_ones_do_not() -> None:
 
 def test_undecodable_bytes_reach_the_recipient_as_rejected_with_a_reason() -> None:
     def corrupt_bids(msg: Message) -> bytes:
-        return b'{"kind": "bid", "v": 2' if isinstance(msg, Bid) else encode(msg)
+        return b'{"kind": "bids", "v": 5' if isinstance(msg, Bids) else encode(msg)
 
     auct, robots = _swarm(robots=2)
     loop = _loop(auct, robots, encode=corrupt_bids)
@@ -271,5 +276,5 @@ def test_the_event_log_is_the_same_on_every_run_and_is_json_lines() -> None:
     types = {e["type"] for e in entries}
     assert {"msg", "timer", "peer", "log"} <= types
     assert [e["t"] for e in entries] == sorted(e["t"] for e in entries)
-    bid = next(e for e in entries if e["type"] == "msg" and e["kind"] == "bid")
+    bid = next(e for e in entries if e["type"] == "msg" and e["kind"] == "bids")
     assert bid["msg"]["sender"] == bid["from"]

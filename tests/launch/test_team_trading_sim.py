@@ -100,7 +100,7 @@ def test_a_held_rendezvous_is_re_paired_once_a_closer_robot_is_free() -> None:
     check_trades_are_sound(scenario, traded)
     # every trade is a message exchange the log keeps: the re-auction, the releases, the awards
     kinds = [line for line in traded.log if '"auction_id":"p1"' in line or '"trade_id":"p1"' in line]
-    for kind in ("call_for_bids", "trade_quote", "bid", "team_reply", "release", "release_ack", "award"):
+    for kind in ("call_for_bids", "trade_quote", "bids", "team_reply", "release", "release_ack", "award"):
         assert any(f'"kind":"{kind}"' in line for line in kinds), kind
     assert any('"event":"task_traded_away"' in line and '"who":"r2"' in line for line in traded.log)
 

@@ -15,7 +15,7 @@ from protocol.messages import (
     AUCTIONEER_ID,
     Award,
     Bid,
-    BidsDone,
+    Bids,
     CallForBids,
     CancelTask,
     Message,
@@ -46,9 +46,11 @@ def state(sender: str, robot: str | None = None, **kw: Any) -> RobotState:
     )
 
 
-def bid(sender: str, auction: str = "a1", **kw: Any) -> Bid:
+def bid(sender: str, auction: str = "a1", count: int = 1, **kw: Any) -> Bids:
+    """``sender``'s last ``Bids`` frame in ``auction``: ``count`` bids for ``v0``, ``v1``..."""
     plan = PlanSummary(robots=(sender,), start_time=1.0, finish_time=2.0)
-    return Bid(**env(sender, **kw), auction_id=auction, task_id="v1", price=2.0, plan=plan)
+    bids = tuple(Bid(task_id=f"v{i}", price=2.0, plan=plan) for i in range(count))
+    return Bids(**env(sender, **kw), auction_id=auction, bids=bids, total=count)
 
 
 def cancel(sender: str = AUCTIONEER_ID) -> CancelTask:
@@ -92,7 +94,9 @@ def test_honest_frames_are_admitted_on_their_keys(auctioneer: Gate, r2: Gate) ->
     ):
         assert verdict(auctioneer, key_of(message, AUCTIONEER_ID), message) == message
     invite = TeamInvite(**env("r1"), auction_id="a1", task_id="b1", partner="r2", speed=1.0)
-    award = Award(**env(AUCTIONEER_ID), auction_id="a1", task_id="v1", plan=bid("r2").plan, ack_deadline=3.0)
+    award = Award(
+        **env(AUCTIONEER_ID), auction_id="a1", task_id="v1", plan=bid("r2").bids[0].plan, ack_deadline=3.0
+    )
     for message, to in (
         (cfb(), BROADCAST),
         (award, "r2"),
@@ -160,9 +164,10 @@ def release(sender: str = AUCTIONEER_ID) -> Release:
 
 
 def robot_market_messages(sender: str) -> list[Message]:
-    """The market's robot-only kinds: ``bids_done``, ``trade_quote``, ``release_ack``."""
+    """The market's robot-only kinds: ``trade_quote``, ``release_ack``, and a ``bids`` frame
+    with no bids (``bids_done`` before v5)."""
     return [
-        BidsDone(**env(sender), auction_id="a1", bids=2),
+        Bids(**env(sender), auction_id="a1", total=2),
         TradeQuote(**env(sender), trade_id="t1", value=3.0),
         ReleaseAck(**env(sender), trade_id="t1", task_id="v1", accepted=True),
     ]
@@ -171,7 +176,7 @@ def robot_market_messages(sender: str) -> list[Message]:
 def test_every_message_kind_has_one_side() -> None:
     union = typing.get_args(Message)[0]  # Annotated[Union[...], Field(discriminator=...)]
     kinds = {variant.model_fields["kind"].default for variant in typing.get_args(union)}
-    assert len(kinds) == 17
+    assert len(kinds) == 16
     assert kinds == AUCTIONEER_KINDS | ROBOT_KINDS | ANYONE_KINDS
     assert not AUCTIONEER_KINDS & ROBOT_KINDS and not ANYONE_KINDS & (AUCTIONEER_KINDS | ROBOT_KINDS)
 
@@ -212,6 +217,29 @@ def test_bids_travel_on_their_own_bid_key_and_nothing_else_does(auctioneer: Gate
 def test_a_robot_states_only_its_own_state(auctioneer: Gate) -> None:
     key = keys.auctioneer_inbox_key(SWARM, "r1")
     assert reason(verdict(auctioneer, key, state("r1", robot="r2"))) == "speaks_for_other"
+
+
+def test_a_bids_frame_in_another_robots_name_is_refused(auctioneer: Gate) -> None:
+    assert reason(verdict(auctioneer, keys.bid_key(SWARM, "a1", "r1"), bid("r2"))) == "sender_mismatch"
+
+
+def test_a_bids_frame_over_the_bid_bound_is_refused_before_validation() -> None:
+    gate = Gate(SWARM, AUCTIONEER_ID, roster=ROSTER, limits=Limits(max_tasks_per_call=2, max_bids_per_task=3))
+    key = keys.bid_key(SWARM, "a1", "r1")
+    assert isinstance(verdict(gate, key, bid("r1", count=6)), Bids)
+    refused = verdict(gate, key, bid("r1", count=7))
+    assert reason(refused) == "too_many_bids"
+    assert isinstance(refused, Refusal) and "7 bids in one frame (at most 6)" in refused.detail
+
+
+def test_a_v4_bid_frame_is_refused_by_its_version(auctioneer: Gate) -> None:
+    v4 = (
+        b'{"v":4,"swarm":"%s","sender":"r1","msg_id":"m900","kind":"bid","auction_id":"a1",'
+        b'"task_id":"v1","price":2.0,"plan":{"robots":["r1"],"start_time":1.0,"finish_time":2.0}}'
+    ) % SWARM.encode()
+    refused = verdict(auctioneer, keys.bid_key(SWARM, "a1", "r1"), v4)
+    assert reason(refused) == "unsupported_version"
+    assert isinstance(refused, Refusal) and "v=4" in refused.detail and "v=5" in refused.detail
 
 
 def test_calls_for_bids_over_the_task_bound_are_refused() -> None:

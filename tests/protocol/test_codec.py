@@ -62,9 +62,9 @@ def test_each_kind_round_trips(kind: str) -> None:
 
 
 def test_frames_are_compact_json() -> None:
-    data = encode(EXAMPLES["bid"])
+    data = encode(EXAMPLES["bids"])
     assert b" " not in data and b"\n" not in data
-    assert data.startswith(b'{"v":4,"swarm":"s1","sender":"r1","msg_id":"m7","kind":"bid"')
+    assert data.startswith(b'{"v":5,"swarm":"s1","sender":"r1","msg_id":"m7","kind":"bids"')
 
 
 def test_decode_accepts_bytearray_and_memoryview() -> None:
@@ -123,18 +123,18 @@ def test_unknown_kind_lists_the_known_ones() -> None:
     assert "call_for_bids" in str(refusal(frame(kind="hello")))
 
 
-@pytest.mark.parametrize("version", [0, 1, 2, 3, 99])
+@pytest.mark.parametrize("version", [0, 1, 2, 3, 4, 99])
 def test_unknown_version_is_refused_politely(version: int) -> None:
     with pytest.raises(UnsupportedVersionError) as info:
         decode(frame(v=version))
     assert info.value.version == version and info.value.reason == "unsupported_version"
-    assert f"v={version}" in str(info.value) and "speaks v=4" in str(info.value)
+    assert f"v={version}" in str(info.value) and "speaks v=5" in str(info.value)
 
 
 def test_version_is_checked_before_the_fields() -> None:
     # a newer peer's message with fields we do not know: refused by version, not by field
     data = json.dumps(
-        {"v": PROTOCOL_VERSION + 1, "kind": "bid", "future_field": [1, 2], "price": "soon"}
+        {"v": PROTOCOL_VERSION + 1, "kind": "bids", "future_field": [1, 2], "price": "soon"}
     ).encode()
     with pytest.raises(UnsupportedVersionError):
         decode(data)
@@ -182,15 +182,24 @@ def test_zero_speed() -> None:
 
 
 def test_negative_price() -> None:
-    err = refusal(frame("bid", price=-1.0))
-    assert "bid.price: Input should be greater than or equal to 0 (got -1.0)" in str(err)
+    bids = json.loads(encode(EXAMPLES["bids"]))["bids"]
+    bids[1]["price"] = -1.0
+    err = refusal(frame("bids", bids=bids))
+    assert "bids.bids.1.price: Input should be greater than or equal to 0 (got -1.0)" in str(err)
 
 
 def test_nested_field_is_located() -> None:
-    plan = json.loads(encode(EXAMPLES["bid"]))["plan"]
-    plan["robots"] = [f"r{i}" for i in range(1, 10)]  # the largest team any kind takes is 8
-    err = refusal(frame("bid", plan=plan))
-    assert "bid.plan.robots: Tuple should have at most 8 items" in str(err)
+    bids = json.loads(encode(EXAMPLES["bids"]))["bids"]
+    bids[0]["plan"]["robots"] = [f"r{i}" for i in range(1, 10)]  # the largest team any kind takes is 8
+    err = refusal(frame("bids", bids=bids))
+    assert "bids.bids.0.plan.robots: Tuple should have at most 8 items" in str(err)
+
+
+def test_a_bid_of_a_frame_missing_its_plan_is_located() -> None:
+    bids = json.loads(encode(EXAMPLES["bids"]))["bids"]
+    del bids[1]["plan"]
+    err = refusal(frame("bids", bids=bids))
+    assert err.reason == "invalid_message" and "bids.bids.1.plan: Field required" in str(err)
 
 
 def test_task_inside_a_call_for_bids_is_located() -> None:
@@ -211,7 +220,7 @@ def test_unknown_field() -> None:
 
 
 def test_many_errors_are_summarised() -> None:
-    err = refusal(b'{"v":4,"kind":"bid"}')
+    err = refusal(b'{"v":5,"kind":"award"}')
     assert str(err).endswith("; and 4 more")  # 7 missing fields: 3 shown
 
 
@@ -224,7 +233,7 @@ def test_non_finite_numbers(literal: str) -> None:
 
 
 def test_duplicate_keys() -> None:
-    data = frame().replace(b'"v": 4', b'"v": 4, "v": 4')
+    data = frame().replace(b'"v": 5', b'"v": 5, "v": 5')
     err = refusal(data)
     assert err.reason == "duplicate_key" and "'v'" in str(err)
 
@@ -267,13 +276,13 @@ def test_brackets_inside_strings_do_not_count_as_nesting() -> None:
 
 
 def test_nesting_at_the_limit_reaches_the_model() -> None:
-    frame = b'{"v":%d,"kind":"bid","x":' % PROTOCOL_VERSION + b"[" * 31 + b"]" * 31 + b"}"
+    frame = b'{"v":%d,"kind":"bids","x":' % PROTOCOL_VERSION + b"[" * 31 + b"]" * 31 + b"}"
     assert refusal(frame).reason == "invalid_message"
 
 
 def test_decode_of_a_str_is_our_bug() -> None:
     with pytest.raises(LocalProtocolError) as info:
-        decode(encode(EXAMPLES["bid"]).decode())  # type: ignore[arg-type]
+        decode(encode(EXAMPLES["bids"]).decode())  # type: ignore[arg-type]
     assert info.value.reason == "not_bytes"
 
 

@@ -39,7 +39,7 @@ def test_the_auctioneers_token_is_not_mistaken_for_a_robots() -> None:
 
 
 def test_bids_for_the_auctioneer_go_on_the_bidders_bid_key() -> None:
-    bid = EXAMPLES["bid"]  # sender r1, auction a1
+    bid = EXAMPLES["bids"]  # sender r1, auction a1
     assert keys.key_for_send("s1", Send(to=AUCTIONEER_ID, message=bid)) == ("meetmarket/s1/auction/a1/bid/r1")
 
 

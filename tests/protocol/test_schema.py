@@ -164,7 +164,10 @@ def mutated_frames(draw: st.DrawFn) -> Any:
     paths = _paths(frame)
     how = draw(st.sampled_from(["replace", "drop", "add", "kind"]))
     if how == "kind":
-        return {**frame, "kind": draw(st.sampled_from([*message_models(), "bogus", "Bid"]))}
+        return {
+            **frame,
+            "kind": draw(st.sampled_from([*message_models(), "bogus", "Bids", "bid", "bids_done"])),
+        }
     if how == "add":
         return {**frame, draw(st.sampled_from(["extra", "V", "kind2"])): 1}
     path = draw(st.sampled_from(paths))
@@ -229,18 +232,18 @@ def test_every_single_mutation_of_the_example_is_judged_alike(name: str) -> None
 def test_an_integer_written_as_a_float_is_the_rule_only_the_codec_states(value: float) -> None:
     """JSON Schema's "integer" matches an integral float; the decoder wants a JSON integer
     (the documented exception to the schemas' agreement with the codec)."""
-    frame = {**json.loads(encode(EXAMPLES["bids_done"])), "bids": value}
+    frame = {**json.loads(encode(EXAMPLES["bids"])), "total": value}
     assert schema_accepts(frame) and not codec_accepts(frame)
 
 
 @pytest.mark.parametrize(
     "frame",
     [
-        {"kind": "bid"},  # no version
+        {"kind": "bids"},  # no version
         {"v": 2, "kind": "award_ack"},  # unknown version
         {"v": "1", "kind": "award_ack"},
         [1, 2],
-        "bid",
+        "bids",
         None,
     ],
 )

@@ -25,11 +25,12 @@ from typing import Any
 from shapely.geometry import LineString, Polygon
 
 from agents.robot import RobotAgent
+from auctioneer.bid_book import BookedBid
 from launch_scripts.drive.kernel import TimerHeap, perform
 from meetpoint import World
 from protocol.actions import BROADCAST, Action, Log, Send, TimerFired
 from protocol.codec import decode, encode
-from protocol.messages import AUCTIONEER_ID, Message
+from protocol.messages import AUCTIONEER_ID, Bids, Message
 from tests.support.oracle import rect
 
 TimedPoint = tuple[float, float, float]
@@ -97,6 +98,23 @@ class Bus:
             for m in self.to_auctioneer
             if m.kind == kind and all(getattr(m, k) == v for k, v in where.items())
         ]
+
+    def bids(self, **where: Any) -> list[BookedBid]:
+        """Every bid in the ``Bids`` frames sent to the auctioneer whose fields (of the bid, or
+        of its frame: ``auction_id``, ``sender``) equal ``where``, in the order sent."""
+        found = [
+            BookedBid.of(frame, bid)
+            for frame in self.to_auctioneer
+            if isinstance(frame, Bids)
+            for bid in frame.bids
+        ]
+        return [b for b in found if all(getattr(b, k) == v for k, v in where.items())]
+
+    def frame_of(self, bid: BookedBid) -> int:
+        """The position in ``to_auctioneer`` of the frame that carried ``bid``."""
+        return next(
+            i for i, m in enumerate(self.to_auctioneer) if isinstance(m, Bids) and m.msg_id == bid.msg_id
+        )
 
 
 @dataclass

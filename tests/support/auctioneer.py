@@ -20,6 +20,7 @@ from protocol.messages import (
     AUCTIONEER_ID,
     AwardAck,
     Bid,
+    Bids,
     Message,
     PlanSummary,
     PushTask,
@@ -187,28 +188,32 @@ class Market:
         auction: str | None = None,
         start: float = 0.0,
         finish: float | None = None,
-    ) -> Bid:
-        robots = tuple(team) if team is not None else (sender,)
-        plan = PlanSummary(
-            robots=robots,
-            start_time=start,
-            finish_time=price if finish is None else finish,
-            meet_point=(3.0, 3.0) if len(robots) == 2 else None,
-            meet_time=1.0 if len(robots) == 2 else None,
-        )
-        return Bid(
+    ) -> Bids:
+        """A ``Bids`` frame of ``sender`` carrying one bid, with more to come (as a v4 ``Bid``
+        alone: it says nothing of the end of the sender's bidding)."""
+        return self.bids_frame(sender, [one_bid(sender, task, price, team, start, finish)], auction)
+
+    def bids_frame(
+        self, sender: str, bids: Iterable[Bid], auction: str | None = None, total: int | None = None
+    ) -> Bids:
+        """``sender``'s frame of ``bids``; with ``total`` its last one (``more=False``)."""
+        return Bids(
             swarm=SWARM,
             sender=sender,
             msg_id=self.msg_id(),
             auction_id=auction or self.auction,
-            task_id=task,
-            price=price,
-            plan=plan,
+            bids=tuple(bids),
+            more=total is None,
+            total=total or 0,
         )
 
     def bid(self, sender: str, task: str, price: float, **kw: Any) -> list[Action]:
         at = kw.pop("at", None)
         return self.deliver(self.bid_message(sender, task, price, **kw), at)
+
+    def bids_done(self, sender: str, total: int, auction: str | None = None) -> list[Action]:
+        """``sender``'s last frame of the auction, with no bids: it sent ``total`` in all."""
+        return self.deliver(self.bids_frame(sender, [], auction, total=total))
 
     def reply(
         self, partner: str, inviter: str, task: str, consent: bool = True, auction: str | None = None
@@ -275,6 +280,27 @@ class Market:
         auction = self.auction
         self.fire("deadline")
         self.ack(robot, task, auction=auction)
+
+
+def one_bid(
+    sender: str,
+    task: str,
+    price: float,
+    team: Iterable[str] | None = None,
+    start: float = 0.0,
+    finish: float | None = None,
+    values: tuple[float, ...] = (),
+) -> Bid:
+    """A bid of ``sender`` (alone, or for ``team``) for ``task``; a pair meets at (3, 3) at 1 s."""
+    robots = tuple(team) if team is not None else (sender,)
+    plan = PlanSummary(
+        robots=robots,
+        start_time=start,
+        finish_time=price if finish is None else finish,
+        meet_point=(3.0, 3.0) if len(robots) == 2 else None,
+        meet_time=1.0 if len(robots) == 2 else None,
+    )
+    return Bid(task_id=task, price=price, plan=plan, values=values)
 
 
 # --------------------------------------------------------------------------- reading actions

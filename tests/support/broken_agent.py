@@ -21,7 +21,7 @@ import sys
 from typing import Any
 
 from protocol.actions import Action, Send, StartTimer, TimerFired
-from protocol.messages import AwardAck, Bid, CallForBids, TaskProgress
+from protocol.messages import AwardAck, Bids, CallForBids, TaskProgress
 
 FLAWS = ("never-acks", "late-bids", "teleports")
 LATE_TIMER = "broken:late-bids:"
@@ -62,7 +62,7 @@ class Flawed:
             message = action.message if isinstance(action, Send) else None
             if self.flaw == "never-acks" and isinstance(message, AwardAck):
                 continue
-            if self.flaw == "late-bids" and isinstance(message, Bid):
+            if self.flaw == "late-bids" and isinstance(message, Bids):
                 auction = message.auction_id
                 if auction not in self._held:
                     self._held[auction] = []

@@ -14,7 +14,7 @@ from protocol.messages import (
     Award,
     AwardAck,
     Bid,
-    BidsDone,
+    Bids,
     CallForBids,
     CancelTask,
     Holding,
@@ -124,16 +124,25 @@ def messages(
             repricing=st.lists(rid, max_size=3).map(tuple),
             held_by=st.lists(st.lists(rid, min_size=1, max_size=2).map(tuple), max_size=3).map(tuple),
         ),
-        "bid": st.builds(
-            Bid,
-            **env,
-            auction_id=aid,
-            task_id=tid,
-            price=NONNEG,
-            plan=plans(robots),
-            values=st.lists(NONNEG, max_size=2).map(tuple),
+        "bids": st.lists(
+            st.builds(
+                Bid,
+                task_id=tid,
+                price=NONNEG,
+                plan=plans(robots),
+                values=st.lists(NONNEG, max_size=2).map(tuple),
+            ),
+            max_size=3,
+        ).flatmap(
+            lambda bids: st.builds(
+                Bids,
+                **env,
+                auction_id=aid,
+                bids=st.just(tuple(bids)),
+                more=st.booleans(),
+                total=st.integers(len(bids), 1000),
+            )
         ),
-        "bids_done": st.builds(BidsDone, **env, auction_id=aid, bids=st.integers(0, 1000)),
         "team_invite": st.builds(TeamInvite, **env, auction_id=aid, task_id=tid, partner=rid, speed=POSITIVE),
         "team_reply": st.builds(
             TeamReply,
@@ -242,10 +251,17 @@ EXAMPLES: dict[str, Message] = {
         robots=("r1", "r2"),
         repricing=("r2",),
     ),
-    "bid": Bid(
-        **_ENV, sender="r1", auction_id="a1", task_id="b1", price=9.25, plan=_PAIR_PLAN, values=(9.25, 9.25)
+    "bids": Bids(
+        **_ENV,
+        sender="r1",
+        auction_id="a1",
+        bids=(
+            Bid(task_id="b1", price=9.25, plan=_PAIR_PLAN, values=(9.25, 9.25)),
+            Bid(task_id="v1", price=4.5, plan=PlanSummary(robots=("r1",), start_time=0.2, finish_time=4.5)),
+        ),
+        more=False,
+        total=3,
     ),
-    "bids_done": BidsDone(**_ENV, sender="r1", auction_id="a1", bids=3),
     "team_invite": TeamInvite(**_ENV, sender="r1", auction_id="a1", task_id="b1", partner="r2", speed=1.0),
     "team_reply": TeamReply(
         **_ENV,

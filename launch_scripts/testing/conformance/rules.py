@@ -31,7 +31,6 @@ from protocol.messages import (
     AUCTIONEER_ID,
     Award,
     AwardAck,
-    Bid,
     CallForBids,
     CancelTask,
     PlanSummary,
@@ -180,27 +179,27 @@ def check_bids_in_window(rec: Record) -> Verdict:
         calls.setdefault(cfb.auction_id, (seen.wall, cfb))
     evidence: list[str] = []
     for robot in rec.agents:
-        bids = rec.sent_by(robot, Bid)
+        bids = rec.bids_by(robot)
         if not bids:
             evidence.append(f"{robot} sent no bid in {len(calls)} calls for bids, for tasks it can reach")
-        for seen, bid in bids:
-            call = calls.get(bid.auction_id)
+        for seen, frame, bid in bids:
+            call = calls.get(frame.auction_id)
             if call is None or call[0] > seen.wall:
                 evidence.append(
-                    f"{robot} bid in auction {bid.auction_id!r}, never announced ({_at(rec, seen)})"
+                    f"{robot} bid in auction {frame.auction_id!r}, never announced ({_at(rec, seen)})"
                 )
                 continue
             if bid.task_id not in {t.id for t in call[1].tasks}:
                 evidence.append(
-                    f"{robot} bid for {bid.task_id!r} in {bid.auction_id!r}, which did not announce it"
+                    f"{robot} bid for {bid.task_id!r} in {frame.auction_id!r}, which did not announce it"
                 )
             market = rec.market(seen.wall)
             if market is not None and market > call[1].deadline:
                 evidence.append(
-                    f"{robot}'s bid for {bid.task_id!r} in {bid.auction_id!r} reached the hub at market "
+                    f"{robot}'s bid for {bid.task_id!r} in {frame.auction_id!r} reached the hub at market "
                     f"{market:.3f} s, after the deadline {call[1].deadline:.3f} s"
                 )
-        evidence += _refused(rec, robot, ["bid", "bids_done"])
+        evidence += _refused(rec, robot, ["bids"])
     return _verdict(evidence, True, "")
 
 
@@ -222,8 +221,8 @@ def check_prices(rec: Record) -> Verdict:
     for robot in rec.agents:
         first_award = min((s.wall for s, _ in rec.sent_to(robot, Award)), default=math.inf)
         states = rec.of(RobotState, sender=robot, recipient=AUCTIONEER_ID)
-        for seen, bid in rec.sent_by(robot, Bid):
-            call = calls.get(bid.auction_id)
+        for seen, frame, bid in rec.bids_by(robot):
+            call = calls.get(frame.auction_id)
             state = next((m for s, m in reversed(states) if s.wall <= seen.wall), None)
             if seen.wall >= first_award or call is None or state is None or bid.plan.robots != (robot,):
                 continue
@@ -232,7 +231,7 @@ def check_prices(rec: Record) -> Verdict:
                 continue
             checked += 1
             plan = bid.plan
-            what = f"{robot}'s bid for {bid.task_id!r} in {bid.auction_id!r}"
+            what = f"{robot}'s bid for {bid.task_id!r} in {frame.auction_id!r}"
             if plan.start_time < call.deadline - TOLERANCE or plan.start_time < state.ready_at - TOLERANCE:
                 evidence.append(
                     f"{what} starts at {plan.start_time:.6g} s, before the deadline {call.deadline:.6g} s "
@@ -436,7 +435,7 @@ def check_cancellations(rec: Record) -> Verdict:
                     f"{robot} reported {CANCELLED!r} done at {_at(rec, seen)}, after the auctioneer "
                     f"cancelled it at {_at(rec, cancels[0])}"
                 )
-        for seen, bid in rec.sent_by(robot, Bid):
+        for seen, _, bid in rec.bids_by(robot):
             if bid.task_id == CANCELLED and seen.wall > after:
                 evidence.append(f"{robot} bid for cancelled {CANCELLED!r} at {_at(rec, seen)}")
         rest = set(accepted) - {cancel.task_id for _, cancel in rec.sent_to(robot, CancelTask)}

@@ -27,7 +27,7 @@ from launch_scripts.testing.processes import Proc, child_env, free_tcp_port, mee
 from launch_scripts.testing.raw_client import RawPeer, RobotClient
 from protocol import keys
 from protocol.codec import ProtocolError, decode
-from protocol.messages import AUCTIONEER_ID, Message
+from protocol.messages import AUCTIONEER_ID, Bid, Bids, Message
 
 if TYPE_CHECKING:
     from launch_scripts.runtime.live import MarketClock
@@ -109,6 +109,10 @@ class Record:
     def sent_by(self, robot: str, cls: type[M]) -> list[tuple[Seen, M]]:
         """What robot ``robot`` sent of class ``cls`` (on its own keys, in its own name)."""
         return self.of(cls, sender=robot)
+
+    def bids_by(self, robot: str) -> list[tuple[Seen, Bids, Bid]]:
+        """Every bid robot ``robot`` sent, with the ``Bids`` frame that carried it."""
+        return [(seen, frame, bid) for seen, frame in self.sent_by(robot, Bids) for bid in frame.bids]
 
     def sent_to(self, robot: str | None, cls: type[M]) -> list[tuple[Seen, M]]:
         """What the auctioneer sent of class ``cls`` to ``robot``'s inbox (``None``: anywhere)."""
