@@ -15,9 +15,11 @@ simulator.  In order, cheapest first, a frame is refused when:
 4. it is not a strict JSON object of a known version and kind (the codec's reasons:
    ``bad_json``, ``too_deep``, ``oversize_frame``...);
 5. its ``sender`` field disagrees with the key (``sender_mismatch``), or its swarm is another
-   (``wrong_swarm``) -- steps 5 to 7 are checked on the parsed envelope first, so a frame refused
-   for who sent it or what kind it is costs no model validation, then on the validated message;
-   a frame that fails validation is ``invalid_message``;
+   (``wrong_swarm``) -- steps 5 to 7 are checked on the parsed fields, before model validation,
+   so a frame refused for who sent it or what kind it is costs no validation (and a frame that
+   passes them and validates is the same message: validation is strict, it never changes a
+   value, and the parser refused duplicate keys); a frame that fails validation is
+   ``invalid_message``;
 6. its kind is not its sender's to send: only the auctioneer announces, awards, cancels, calls
    for trade quotes and releases (``auctioneer_only``), the auctioneer sends no robot message
    (``robots_only``: states, bids, team messages, acks, progress, trade quotes, release acks),
@@ -130,7 +132,7 @@ def limits_for(task_count: int, base: Limits = DEFAULT_LIMITS) -> Limits:
     return replace(base, max_tasks_per_call=max(base.max_tasks_per_call, task_count))
 
 
-class _Envelope:
+class ParsedEnvelope:
     """A parsed, not yet validated frame, seen through the attributes :meth:`Gate._check` reads
     (a wrong type just fails a comparison: nothing here raises)."""
 
@@ -259,15 +261,12 @@ class Gate:
         shared = self._decoding
         try:
             envelope = parse_envelope(data) if shared is None else shared.parse_envelope(data)
-            refusal = self._check(route, _Envelope(envelope))
+            refusal = self._check(route, ParsedEnvelope(envelope))
             if refusal is not None:
                 return self._refusal(refusal[0], refusal[1], sender, key)
             message = validate(envelope, data) if shared is None else shared.validate(envelope, data)
         except ProtocolError as error:
             return self._refusal(error.reason, str(error), sender, key)
-        refusal = self._check(route, message)
-        if refusal is not None:
-            return self._refusal(refusal[0], refusal[1], sender, key)
         unfresh = self._check_fresh(route, message, data, now)
         if unfresh is not None:
             if unfresh[0] == DUPLICATE:
@@ -282,7 +281,7 @@ class Gate:
 
     # ------------------------------------------------------------------ the checks
 
-    def _check(self, route: keys.Route, message: Message | _Envelope) -> tuple[str, str] | None:
+    def _check(self, route: keys.Route, message: ParsedEnvelope) -> tuple[str, str] | None:
         sender = route.sender
         if message.sender != sender:
             return "sender_mismatch", f"frame says sender {message.sender!r} on {sender!r}'s key"
@@ -297,24 +296,24 @@ class Gate:
             return "wrong_channel", f"a {kind!r} goes to one peer's inbox, not on a {route.channel} key"
         if (route.channel == "bid") != (kind == "bids"):
             return "wrong_channel", f"a {kind!r} message on a {route.channel} key"
-        if kind == "bids" and getattr(message, "auction_id", None) != route.auction_id:
+        if kind == "bids" and message.auction_id != route.auction_id:
             return (
                 "wrong_channel",
-                f"bids for auction {getattr(message, 'auction_id', None)!r} on {route.auction_id!r}'s key",
+                f"bids for auction {message.auction_id!r} on {route.auction_id!r}'s key",
             )
-        if kind == "robot_state" and getattr(message, "robot", None) != sender:
-            return "speaks_for_other", f"{sender!r} sent the state of {getattr(message, 'robot', None)!r}"
-        tasks = getattr(message, "tasks", ())
+        if kind == "robot_state" and message.robot != sender:
+            return "speaks_for_other", f"{sender!r} sent the state of {message.robot!r}"
+        tasks = message.tasks
         if kind == "call_for_bids" and len(tasks) > self.limits.max_tasks_per_call:
             return (
                 "too_many_tasks",
                 f"{len(tasks)} tasks in one call for bids (at most {self.limits.max_tasks_per_call})",
             )
-        bids = getattr(message, "bids", ())
+        bids = message.bids
         most = self.limits.max_tasks_per_call * self.limits.max_bids_per_task
         if kind == "bids" and len(bids) > most:
             return "too_many_bids", f"{len(bids)} bids in one frame (at most {most})"
-        held = getattr(message, "held", ())
+        held = message.held
         if kind == "sync_report" and len(held) > self.limits.max_tasks_per_call:
             return (
                 "too_many_tasks",

@@ -6,11 +6,21 @@ import typing
 from typing import Any
 
 import pytest
+from hypothesis import given, settings
 
 from protocol import keys
 from protocol.actions import BROADCAST, Send
-from protocol.authority import ANYONE_KINDS, AUCTIONEER_KINDS, ROBOT_KINDS, Gate, Limits, Refusal, message_id
-from protocol.codec import encode
+from protocol.authority import (
+    ANYONE_KINDS,
+    AUCTIONEER_KINDS,
+    ROBOT_KINDS,
+    Gate,
+    Limits,
+    ParsedEnvelope,
+    Refusal,
+    message_id,
+)
+from protocol.codec import encode, parse_envelope
 from protocol.messages import (
     AUCTIONEER_ID,
     Award,
@@ -30,6 +40,7 @@ from protocol.messages import (
     TradeQuote,
     VisitTask,
 )
+from tests.support.strategies import messages
 
 SWARM = "s1"
 ROSTER = ("r1", "r2")
@@ -392,3 +403,17 @@ def test_robots_frames_are_not_fenced(auctioneer: Gate) -> None:
     message = state("r1")
     assert verdict(auctioneer, key_of(message, AUCTIONEER_ID), message) == message
     assert auctioneer.leader is None
+
+
+@settings(max_examples=300)
+@given(messages())
+def test_the_fields_checked_before_validation_are_the_validated_messages(message: Message) -> None:
+    """The gate checks who sent a frame and its kind on the parsed fields only: each of them
+    is exactly the validated message's (so checking again after validation refuses nothing)."""
+    data = encode(message)
+    parsed = ParsedEnvelope(parse_envelope(data))
+    assert (parsed.sender, parsed.swarm, parsed.kind) == (message.sender, message.swarm, message.kind)
+    assert parsed.auction_id == getattr(message, "auction_id", None)
+    assert parsed.robot == getattr(message, "robot", None)
+    for name in ("tasks", "held", "bids"):
+        assert len(getattr(parsed, name)) == len(getattr(message, name, ()))

@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import json
+import re
 
 import pytest
 from hypothesis import given, settings
+from hypothesis import strategies as st
 from pydantic import ValidationError
 
 from protocol.codec import (
@@ -15,6 +17,7 @@ from protocol.codec import (
     ProtocolError,
     RemoteProtocolError,
     UnsupportedVersionError,
+    brackets_outside_strings,
     decode,
     encode,
 )
@@ -224,12 +227,31 @@ def test_many_errors_are_summarised() -> None:
     assert str(err).endswith("; and 4 more")  # 7 missing fields: 3 shown
 
 
-@pytest.mark.parametrize("literal", ["NaN", "Infinity", "-Infinity", "1e999", "-1e400"])
+@pytest.mark.parametrize(
+    "literal", ["NaN", "Infinity", "-Infinity", "1e999", "-1e400", "2E+400", "1" + "0" * 400 + ".5"]
+)
 def test_non_finite_numbers(literal: str) -> None:
     data = frame(speed=1.0).replace(b'"speed": 1.0', b'"speed": ' + literal.encode())
     assert literal.encode() in data
     err = refusal(data)
-    assert err.reason == "non_finite_number" and literal in str(err)
+    assert err.reason == "non_finite_number" and literal[:30] in str(err)
+
+
+def test_a_large_finite_number_is_a_number() -> None:
+    assert decode(frame(speed=1e300)) == EXAMPLES["robot_state"].model_copy(update={"speed": 1e300})
+    assert decode(frame(ready_at=12345678901234567890.0)).ready_at == 12345678901234567890.0
+
+
+_ORACLE_STRING = re.compile(rb'"(?:[^"\\]|\\.)*"', re.DOTALL)
+
+
+@settings(max_examples=400)
+@given(st.lists(st.sampled_from([b'"', b"\\", b"[", b"]", b"{", b"}", b"a", b":", b","]), max_size=40))
+def test_brackets_outside_strings_are_those_the_string_pattern_leaves(pieces: list[bytes]) -> None:
+    # the oracle: blank every string literal with the JSON string pattern, keep the brackets
+    text = b"".join(pieces)
+    expected = bytes(b for b in _ORACLE_STRING.sub(b"", text) if b in b"[]{}")
+    assert brackets_outside_strings(text) == expected
 
 
 def test_duplicate_keys() -> None:
