@@ -64,6 +64,7 @@ from launch_scripts.drive.kernel import (
 )
 from launch_scripts.drive.reliable import ReceiptedDelivery
 from launch_scripts.drive.signals import stop_on_signals
+from launch_scripts.runtime.callbacks import in_link_order
 from launch_scripts.runtime.hub_link import HubLink, watch_hub_link
 from launch_scripts.runtime.outbox import Outbox
 from launch_scripts.runtime.presence import Change, Presence
@@ -460,8 +461,9 @@ class LiveDriver:
         """The market time to handle ``message`` at, stopping a holding clock at a call.
 
         A holding auctioneer stops its clock when a round opens, at the call's deadline, and
-        says so on the clock key; that frame reaches this process on another zenoh callback
-        thread, possibly after the call.  So a (trade) call that is newer than the clock's last
+        says so on the clock key; that frame comes before the call over one link (subscribers
+        run in link order), but not with a zenoh-python that runs each callback on its own
+        thread, nor when the two take different routes.  So a (trade) call that is newer than the clock's last
         restart stops the clock here at its deadline, and the call is handled at that instant.
         """
         clock = self.clock
@@ -1062,9 +1064,11 @@ def run_robot_node(
             ended.set("signal")
             driver.stop()
 
+        # One thread for every frame, in link order: a call must not overtake the cancel or
+        # award sent before it (other keys), nor the clock frame that stopped the clock for it.
         for key in keys.robot_subscriptions(swarm, robot_id):
-            stack.enter_context(session.declare_subscriber(key, driver.on_sample))
-        stack.enter_context(session.declare_subscriber(keys.clock_key(swarm), on_clock))
+            stack.enter_context(session.declare_subscriber(key, in_link_order(driver.on_sample)))
+        stack.enter_context(session.declare_subscriber(keys.clock_key(swarm), in_link_order(on_clock)))
         stack.enter_context(session.declare_subscriber(keys.market_closed_key(swarm), on_closed))
         stack.callback(away.cancel)
         stack.enter_context(
@@ -1309,7 +1313,7 @@ def run_auctioneer_node(
             driver.stop()
 
         for key in keys.auctioneer_subscriptions(swarm):
-            stack.enter_context(session.declare_subscriber(key, driver.on_sample))
+            stack.enter_context(session.declare_subscriber(key, in_link_order(driver.on_sample)))
         stack.enter_context(session.declare_queryable(keys.clock_key(swarm), on_clock_query))
         stack.enter_context(session.declare_subscriber(keys.clock_key(swarm), on_clock_put))
         stack.enter_context(

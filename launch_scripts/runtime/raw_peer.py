@@ -8,6 +8,8 @@ on stdin, and reads one JSON event per line on stdout:
     {"op": "token", "key": K}            declare a liveliness token
     {"op": "sub", "key": K}              subscribe; samples come back as
                                          {"event": "sample", "key": K, "data": BASE64}
+                                         (``"in_link_order": true``: on the thread that received
+                                         them, as the market's processes subscribe)
     {"op": "put", "key": K, "data": B64} put raw bytes (CongestionControl.BLOCK)
     {"op": "get", "key": K}              query; each reply comes back as a sample event
     {"op": "watch", "key": K}            watch liveliness tokens (with history); each change comes
@@ -32,6 +34,7 @@ from pathlib import Path
 
 import zenoh
 
+from launch_scripts.runtime.callbacks import in_link_order
 from launch_scripts.runtime.zenoh_config import ZenohSettings, build_config
 
 _lock = threading.Lock()
@@ -74,7 +77,8 @@ def main(argv: list[str]) -> int:
             if op == "token":
                 held.append(session.liveliness().declare_token(command["key"]))
             elif op == "sub":
-                held.append(session.declare_subscriber(command["key"], on_sample))
+                handler = in_link_order(on_sample) if command.get("in_link_order") else on_sample
+                held.append(session.declare_subscriber(command["key"], handler))
             elif op == "watch":
                 held.append(session.liveliness().declare_subscriber(command["key"], on_token, history=True))
             elif op == "get":

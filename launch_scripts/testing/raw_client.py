@@ -104,8 +104,10 @@ class RawPeer:
         """Declare a liveliness token on ``key``."""
         self._command(op="token", key=key)
 
-    def subscribe(self, key: str) -> None:
-        self._command(op="sub", key=key)
+    def subscribe(self, key: str, *, in_link_order: bool = False) -> None:
+        """Subscribe to ``key``: :attr:`samples`.  ``in_link_order``: as the market's processes
+        do (:func:`~launch_scripts.runtime.callbacks.in_link_order`)."""
+        self._command(op="sub", key=key, **({"in_link_order": True} if in_link_order else {}))
 
     def watch(self, key: str) -> None:
         """Watch the liveliness tokens matching ``key`` (those already up too): :attr:`tokens`."""

@@ -14,7 +14,8 @@ pytestmark = pytest.mark.integration
 
 # r1 and r2 each do a long visit; r3, next to r1, holds a longer one that is cancelled at 1 s.
 # The rendezvous m1 (released at 0.5 s, while r3 is busy) goes to r1 + r2, who must cross the
-# world; once r3 is free, the re-auction moves it to r1 + r3.
+# world; the re-auction moves it to r1 + r3 after v1, and once the cancel frees r3, to r3 + r1
+# at once.
 RE_PAIRING = """
 name = "live-re-pairing"
 seed = 1
@@ -79,16 +80,13 @@ def test_a_held_rendezvous_is_re_paired_between_processes(
         "v1": "cancelled",
         "m1": "done",
     }
-    assert sorted(tasks["m1"]["team"]) == ["r1", "r3"]
+    assert tasks["m1"]["team"] == ["r3", "r1"]
     moves = [(t["task"], t["from"], t["to"]) for t in live["trades"] if "+" in t["from"]]
-    assert moves and moves[0] == ("m1", "r1+r2", "r1+r3")
     sim_moves = [(t["task"], t["from"], t["to"]) for t in sim["trades"] if "+" in t["from"]]
-    if moves != sim_moves and moves == sim_moves[:1]:
-        # Known open defect (team trades are off by default): at 1 s the cancel of v1 frees r3
-        # and the re-auction that follows re-plans the meeting (r3 leading) in the simulator;
-        # live, about one run in three, r3's re-auction offer does not improve and the meeting
-        # stays at 34 s.  The cause (r3's view of whether its meeting leg has begun at the
-        # instant of the cancel, or the order it handles the cancel and the call) is not found.
-        pytest.xfail(f"live re-auction after the cancel made no move: {moves} against {sim_moves}")
+    # At 1 s the cancel of v1 frees r3, and the re-auction that follows moves the meeting
+    # again, r3 leading it at once: r3 must have handled the cancel (sent to its inbox) before
+    # the call for bids (broadcast after it), as in the simulator.
+    assert sim_moves == [("m1", "r1+r2", "r1+r3"), ("m1", "r1+r3", "r3+r1")]
     assert moves == sim_moves
     assert live["makespan"] == pytest.approx(sim["makespan"], abs=1e-6)
+    assert live["makespan"] == pytest.approx(13.0, abs=1e-6)
