@@ -81,7 +81,8 @@ def build_robot(
     hold: bool = False,
 ) -> RobotAgent:
     """Robot ``robot_id`` of ``scenario``; ``geometry``: paths already planned in its world;
-    ``hold``: live on a clock that stops while the market deliberates."""
+    ``hold``: live on a clock that stops while the market deliberates.  It shares its state with
+    its peers only when the market has team tasks (peers read it only to choose partners)."""
     from agents.robot import RobotAgent
 
     spec = scenario.robot(robot_id)
@@ -92,10 +93,17 @@ def build_robot(
         spec.position,
         spec.speed,
         start_margin=start_margin(time_scale, hold=hold),
+        share_state=has_team_tasks(scenario),
         geometry=geometry,
         pair_slots=scenario.market.pair_slots,
         before_meetings=scenario.market.insert_before_meetings,
     )
+
+
+def has_team_tasks(scenario: Scenario) -> bool:
+    """Whether a team may bid for some task of ``scenario`` (``team_bids`` on, and a task whose
+    kind takes two robots or more)."""
+    return scenario.market.team_bids and any(max(t.team_sizes()) > 1 for t in scenario.protocol_tasks())
 
 
 @dataclass(frozen=True)
