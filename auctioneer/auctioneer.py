@@ -921,7 +921,7 @@ class Auctioneer:
                 if self._trade_dirty:
                     self._start_trade(now, out)
                 quiet = self._trade is None or self._trade.state == "closed"
-                if quiet and self._team_dirty and self.market.team_trading:
+                if quiet and self._team_dirty and self.market.team_trading and not self._release_pending():
                     # no single-task trade under way: re-auction the held team tasks
                     self._start_team_trade(now, out)
         if self.finished and not self._finish_logged:
@@ -1627,6 +1627,13 @@ class Auctioneer:
             for rec, award in self._held_unstarted()
             if len(award.plan.robots) > 1 and all(self._robots[r].alive for r in award.plan.robots)
         ]
+
+    def _release_pending(self) -> bool:
+        """Whether a task of the market is still to be released.  Re-auctions of team tasks wait
+        for the last release: a move that improves the plan now can be the worse start for a
+        task released later (each move is greedy in time), while once every task is out, the
+        moves of the last quiet spell only ever improve on the plan the market would keep."""
+        return any(rec.state is TaskState.PENDING for rec in self._tasks.values())
 
     def _start_team_trade(self, now: float, out: list[Action]) -> None:
         """Open a re-auction of every held, unstarted team task (``CallForBids.held_by``)."""

@@ -54,8 +54,8 @@ class MarketConfig(BaseModel):
       quotes grow with the square of the tasks.  With ``team_trading`` (off by default: every
       re-auction re-prices each held team task by every robot and pair, which costs several
       times the simulate time of the rest of the market on mixed instances), held, unstarted team
-      tasks (pushes, rendezvous) are re-auctioned once no single-task trade helps
-      (``CallForBids.held_by``): the holders price as if they had released the task, every
+      tasks (pushes, rendezvous) are re-auctioned once no single-task trade helps and every
+      task has been released (``CallForBids.held_by``): the holders price as if they had released the task, every
       robot and pair bids, and the task moves (to another pair, a pair with one of its members,
       the same pair at a better place, or one robot) only when that improves the team objective
       by more than ``trade_threshold``; both holders release first, then the new team is awarded.

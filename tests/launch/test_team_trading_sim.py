@@ -5,6 +5,9 @@ leaves every task with exactly one team; the same scenario gives byte-identical 
 
 from __future__ import annotations
 
+import dataclasses
+import json
+import random
 from typing import Any
 
 import pytest
@@ -13,7 +16,7 @@ from hypothesis import strategies as st
 
 from launch_scripts.drive.sim import SimResult, simulate
 from launch_scripts.scenario.generate import generate_scenario
-from launch_scripts.scenario.schema import Scenario, scenario_from_dict
+from launch_scripts.scenario.schema import Scenario, bundled_scenario_path, load_scenario, scenario_from_dict
 from tests.support.sim_check import route_problems
 
 
@@ -152,3 +155,41 @@ def test_team_trades_on_generated_instances_never_make_things_worse(seed: int, o
         traded = simulate(scenario)
         check_trades_are_sound(scenario, traded)
         assert _value(traded, objective) <= _value(without, objective) + 1e-6
+
+
+def released_over_time(scenario: Scenario, seed: int) -> Scenario:
+    """``scenario`` with about a third of its tasks released at a seeded time in 2-20 s."""
+    rng = random.Random(1000 + seed)
+    tasks = tuple(
+        t.model_copy(update={"release_at": round(rng.uniform(2.0, 20.0), 1)}) if rng.random() < 0.35 else t
+        for t in scenario.tasks
+    )
+    return dataclasses.replace(scenario, tasks=tasks)
+
+
+def re_auction_times(result: SimResult) -> list[float]:
+    """When each re-auction of held team tasks opened (market s)."""
+    events = (json.loads(line) for line in result.log)
+    return [e["t"] for e in events if e["type"] == "log" and e["event"] == "team_trade_open"]
+
+
+def test_team_re_auctions_wait_for_the_last_release() -> None:
+    # push_heavy releases b6 at 10 s.  A re-auction at 0 s moved b4 for a gain of 0.007 s that
+    # left r3 busy 4.6 s longer, and once b6 came the plan ended 4.6 s later than without trades.
+    scenario = load_scenario(bundled_scenario_path("push_heavy")).with_market(team_trading=True)
+    assert max(t.release_at for t in scenario.tasks) == 10.0
+    traded = simulate(scenario)
+    without = simulate(scenario.with_market(team_trading=False))
+    assert re_auction_times(traded) and min(re_auction_times(traded)) >= 10.0
+    check_trades_are_sound(scenario, traded)
+    assert traded.results["makespan"] <= without.results["makespan"] + 1e-6
+
+
+@pytest.mark.parametrize("seed", [28, 39])
+def test_team_trades_with_tasks_released_over_time_never_make_things_worse(seed: int) -> None:
+    # Seeds where re-auctions before the last release ended 8 % and 13 % later than without.
+    scenario = released_over_time(generate_scenario(seed, 4, 8, push_heavy=True), seed)
+    traded = simulate(scenario.with_market(team_trading=True))
+    without = simulate(scenario.with_market(team_trading=False))
+    check_trades_are_sound(scenario, traded)
+    assert traded.results["makespan"] <= without.results["makespan"] + 1e-6
