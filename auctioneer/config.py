@@ -55,10 +55,11 @@ class MarketConfig(BaseModel):
       re-auction re-prices each held team task by every robot and pair, which costs several
       times the simulate time of the rest of the market on mixed instances), held, unstarted team
       tasks (pushes, rendezvous) are re-auctioned once no single-task trade helps and every
-      task has been released (``CallForBids.held_by``): the holders price as if they had released the task, every
-      robot and pair bids, and the task moves (to another pair, a pair with one of its members,
-      the same pair at a better place, or one robot) only when that improves the team objective
-      by more than ``trade_threshold``; both holders release first, then the new team is awarded.
+      task has been released (``CallForBids.held_by``): the holders price as if they had
+      released the task, every robot and pair bids, and the task moves (to another pair, a pair
+      with one of its members, the same pair at a better place, or one robot) only when that
+      improves the team objective by more than ``trade_threshold``; both holders release first,
+      then the new team is awarded.
     - ``pair_slots``: places a robot considers for a new team leg in its schedule, the end of
       its committed work included: 1 appends every team task after all committed work; more
       also try the earliest places between the flexible legs after its last anchor, which the
