@@ -47,23 +47,43 @@ def _size(text: str) -> tuple[int, int, str, int]:
     return int(r), int(t), mix, obstacles
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    from launch_scripts.scenario.generate import generate_scenario
-
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def add_instance_arguments(parser: argparse.ArgumentParser, sizes: str, seeds: int, first_seed: int) -> None:
+    """``--sizes``, ``--seeds``, ``--first-seed`` and ``--per-seed``, with these defaults."""
     parser.add_argument(
         "--sizes",
-        default="6x20:mixed:13,10x40:mixed:20",
+        default=sizes,
         help="ROBOTSxTASKS[:mixed|push|coalition[:OBSTACLES]], comma separated (default %(default)s)",
     )
-    parser.add_argument("--seeds", type=int, default=3, help="instances per size (default 3)")
-    parser.add_argument("--first-seed", type=int, default=0, help="the first instance's seed (default 0)")
+    parser.add_argument("--seeds", type=int, default=seeds, help="instances per size (default %(default)s)")
+    parser.add_argument(
+        "--first-seed", type=int, default=first_seed, help="the first instance's seed (default %(default)s)"
+    )
     parser.add_argument("--per-seed", action="store_true", help="also print every instance's makespans")
-    args = parser.parse_args(argv)
+
+
+def parsed_sizes(parser: argparse.ArgumentParser, text: str) -> list[tuple[int, int, str, int]]:
+    """``--sizes`` as (robots, tasks, mix, obstacles); a bad one ends the program with its usage."""
     try:
-        sizes = [_size(text) for text in args.sizes.split(",")]
+        return [_size(part) for part in text.split(",")]
     except ValueError as exc:
         parser.error(str(exc))
+
+
+def generated_instance(seed: int, size: tuple[int, int, str, int]) -> Any:
+    """The generated scenario of one ``--sizes`` entry (robots, tasks, mix, obstacles)."""
+    from launch_scripts.scenario.generate import generate_scenario
+
+    robots, tasks, mix, obstacles = size
+    return generate_scenario(
+        seed, robots, tasks, push_heavy=mix == "push", coalition=mix == "coalition", obstacles=obstacles
+    )
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    add_instance_arguments(parser, "6x20:mixed:13,10x40:mixed:20", seeds=3, first_seed=0)
+    args = parser.parse_args(argv)
+    sizes = parsed_sizes(parser, args.sizes)
     others = [name for name in VARIANTS if name != "default"]
     header = ["size", "seeds", "default finished", *[f"default / {name}" for name in others]]
     header += [f"{name} finished" for name in others]
@@ -71,14 +91,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     for robots, tasks, mix, obstacles in sizes:
         runs: dict[str, list[tuple[float, bool, float]]] = {name: [] for name in VARIANTS}
         for seed in range(args.first_seed, args.first_seed + args.seeds):
-            scenario = generate_scenario(
-                seed,
-                robots,
-                tasks,
-                push_heavy=mix == "push",
-                coalition=mix == "coalition",
-                obstacles=obstacles,
-            )
+            scenario = generated_instance(seed, (robots, tasks, mix, obstacles))
             for name, options in VARIANTS.items():
                 runs[name].append(makespan(scenario, options))
             if args.per_seed:

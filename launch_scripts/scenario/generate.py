@@ -13,11 +13,14 @@ Two task mixes:
 - ``visit_only``: visits only (a routing problem, what offline vehicle-routing solvers know).
 
 With ``coalition`` the last task of the mix becomes one that needs three robots.
+:func:`released_over_time` releases some tasks of a scenario later (the dynamic case).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
+import random
 
 import numpy as np
 
@@ -159,3 +162,19 @@ def _task_kinds(rng: np.random.Generator, n_tasks: int, n_robots: int, mix: str)
     names = [k for k, w in weights.items() if w > 0]
     probs = np.array([weights[k] for k in names])
     return [str(k) for k in rng.choice(names, size=n_tasks, p=probs / probs.sum())]
+
+
+def released_over_time(
+    scenario: Scenario, seed: int, share: float = 0.35, window: tuple[float, float] = (2.0, 20.0)
+) -> Scenario:
+    """``scenario`` with about ``share`` of its tasks released at a seeded time (market s,
+    uniform in ``window``, rounded to 0.1 s) instead of at the start: the dynamic case, where a
+    plan improved now can be the worse start for a task released later."""
+    rng = random.Random(1000 + seed)
+    tasks = tuple(
+        task.model_copy(update={"release_at": round(rng.uniform(*window), 1)})
+        if rng.random() < share
+        else task
+        for task in scenario.tasks
+    )
+    return dataclasses.replace(scenario, tasks=tasks)

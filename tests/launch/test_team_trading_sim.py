@@ -5,9 +5,7 @@ leaves every task with exactly one team; the same scenario gives byte-identical 
 
 from __future__ import annotations
 
-import dataclasses
 import json
-import random
 from typing import Any
 
 import pytest
@@ -15,7 +13,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from launch_scripts.drive.sim import SimResult, simulate
-from launch_scripts.scenario.generate import generate_scenario
+from launch_scripts.scenario.generate import generate_scenario, released_over_time
 from launch_scripts.scenario.schema import Scenario, bundled_scenario_path, load_scenario, scenario_from_dict
 from tests.support.sim_check import route_problems
 
@@ -155,16 +153,6 @@ def test_team_trades_on_generated_instances_never_make_things_worse(seed: int, o
         traded = simulate(scenario)
         check_trades_are_sound(scenario, traded)
         assert _value(traded, objective) <= _value(without, objective) + 1e-6
-
-
-def released_over_time(scenario: Scenario, seed: int) -> Scenario:
-    """``scenario`` with about a third of its tasks released at a seeded time in 2-20 s."""
-    rng = random.Random(1000 + seed)
-    tasks = tuple(
-        t.model_copy(update={"release_at": round(rng.uniform(2.0, 20.0), 1)}) if rng.random() < 0.35 else t
-        for t in scenario.tasks
-    )
-    return dataclasses.replace(scenario, tasks=tasks)
 
 
 def re_auction_times(result: SimResult) -> list[float]:
