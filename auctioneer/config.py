@@ -52,8 +52,8 @@ class MarketConfig(BaseModel):
       schedule first; ``max_trade_rounds`` bounds the trade rounds of one quiet spell; with at
       most ``swap_limit`` tradable tasks robots also quote swaps (two tasks exchanged), whose
       quotes grow with the square of the tasks.  With ``team_trading`` (off by default: every
-      re-auction re-prices each held team task by every robot and pair, which costs several
-      times the simulate time of the rest of the market on mixed instances), held, unstarted team
+      re-auction re-prices each held team task by every robot and pair, up to about 1.5 times
+      the CPU of the rest of the market on team-heavy instances), held, unstarted team
       tasks (pushes, rendezvous) are re-auctioned once no single-task trade helps and every
       task has been released (``CallForBids.held_by``): the holders price as if they had
       released the task, every robot and pair bids, and the task moves (to another pair, a pair
