@@ -36,6 +36,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections import OrderedDict
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
@@ -61,7 +62,7 @@ from agents.trading import (
     schedule_without,
     team_releasable,
     value_with,
-    value_with_swap,
+    value_with_insertion,
     value_without,
 )
 from meetpoint import GeometryError, World
@@ -166,7 +167,9 @@ class RobotAgent:
     ``pair_slots``: places a new team leg may take in its schedule, the end of its work included
     (1: team tasks only ever go after all committed work; see :mod:`agents.pair_insertion`).
     ``before_meetings``: a new task may go before a committed pair leg whose meeting the robot
-    still makes (:meth:`agents.schedule.Schedule.insertion_anchor`).
+    still makes (:meth:`agents.schedule.Schedule.insertion_anchor`).  ``swap_candidates``: in a
+    trade round that asks for swaps, the tasks of other robots it quotes exchanges for, at most:
+    the ones it would insert most cheaply (``None``: every one).
     """
 
     def __init__(
@@ -183,6 +186,7 @@ class RobotAgent:
         geometry: Geometry | None = None,
         pair_slots: int = 1,
         before_meetings: bool = False,
+        swap_candidates: int | None = None,
     ) -> None:
         if robot_id in (AUCTIONEER_ID, BROADCAST) or not robot_id:
             raise ValueError(f"robot_id {robot_id!r} is reserved or empty")
@@ -190,6 +194,8 @@ class RobotAgent:
             raise ValueError(f"robot {robot_id!r}: speed must be finite and > 0 m/s, got {speed!r}")
         if pair_slots < 1:
             raise ValueError(f"robot {robot_id!r}: pair_slots must be >= 1, got {pair_slots}")
+        if swap_candidates is not None and swap_candidates < 0:
+            raise ValueError(f"robot {robot_id!r}: swap_candidates must be >= 0, got {swap_candidates}")
         if max_partners < 0:
             raise ValueError(f"robot {robot_id!r}: max_partners must be >= 0, got {max_partners}")
         if not (math.isfinite(start_margin) and start_margin >= 0.0):
@@ -204,6 +210,7 @@ class RobotAgent:
         self.start_margin = float(start_margin)
         self.share_state = share_state
         self.pair_slots = pair_slots
+        self.swap_candidates = swap_candidates
         self.geometry = geometry if geometry is not None else Geometry(world)
         self.schedule = Schedule(
             geometry=self.geometry, speed=self.speed, origin_position=pos, before_meetings=before_meetings
@@ -886,7 +893,7 @@ class RobotAgent:
                     finish_time=insertion.leg.finish_time,
                 )
             )
-        swap = self._swap_prices(call, now) if call.swaps else []
+        swap = self._swap_prices(call, now, {p.task_id: p.value for p in insert}) if call.swaps else []
         quote = TradeQuote(
             **self._envelope(),
             trade_id=call.trade_id,
@@ -897,31 +904,50 @@ class RobotAgent:
         )
         out.actions.append(Send(to=AUCTIONEER_ID, message=quote))
 
-    def _swap_prices(self, call: TradeCall, now: float) -> list[SwapPrice]:
-        """My value after exchanging each task I may give up for each task another robot holds."""
-        prices: list[SwapPrice] = []
+    def _swap_prices(self, call: TradeCall, now: float, inserted: Mapping[str, float]) -> list[SwapPrice]:
+        """My value after exchanging each task I may give up for each task another robot holds.
+
+        ``inserted``: my value (s) with each task I could take on, from my insert quotes.  With
+        ``swap_candidates`` only that many tasks to take: the ones with the least value (ties by
+        id), since a far task is rarely worth an exchange and every candidate costs an insertion
+        per task I give.  One copy of my schedule without each task I may give up, shared by
+        every task I could take for it (the same values as :func:`value_with_swap` per pair);
+        listed per task taken, then per task given, in the call's order."""
         mine = [t.id for t in call.tasks if releasable(self.schedule, t.id, now)]
+        takes: list[tuple[Task, Job]] = []
         for task, holder in zip(call.tasks, call.holders, strict=False):
             job = single_job(task, self.robot_id, now)
             if holder == self.robot_id or job is None or self.schedule.leg(task.id) is not None:
                 continue
-            for give in mine:
+            takes.append((task, job))
+        limit = self.swap_candidates
+        if limit is not None and len(takes) > limit:
+            ranked = sorted(takes, key=lambda tj: (inserted.get(tj[0].id, math.inf), tj[0].id))
+            keep = {task.id for task, _ in ranked[:limit]}
+            takes = [tj for tj in takes if tj[0].id in keep]
+        found: dict[tuple[str, str], SwapPrice] = {}
+        for give in mine:
+            without = schedule_without(self.schedule, give, now)
+            for task, job in takes:
                 try:
-                    value, insertion = value_with_swap(self.schedule, give, job, call.objective, now)
+                    value, insertion = value_with_insertion(without, job, call.objective, now)
                 except GeometryError:
                     continue
+                found[(task.id, give)] = SwapPrice(
+                    give=give,
+                    take=task.id,
+                    value=max(0.0, value),
+                    start_time=insertion.leg.start_time,
+                    finish_time=insertion.leg.finish_time,
+                )
+        prices: list[SwapPrice] = []
+        for task, _ in takes:
+            quoted = [found[(task.id, give)] for give in mine if (task.id, give) in found]
+            if quoted:
                 self._offers[(call.trade_id, task.id, (self.robot_id,))] = _Offer(
                     now, call.objective, traded=True
                 )
-                prices.append(
-                    SwapPrice(
-                        give=give,
-                        take=task.id,
-                        value=max(0.0, value),
-                        start_time=insertion.leg.start_time,
-                        finish_time=insertion.leg.finish_time,
-                    )
-                )
+            prices += quoted
         return prices
 
     def _on_release(self, out: _Outbox, release: Release, now: float) -> None:

@@ -109,6 +109,13 @@ def value_with_swap(
     """The robot's value (s) if it gave up the flexible leg of ``give`` and then took on
     ``take`` at its best place, with that insertion (computed on a copy of the schedule, in the
     order the trade would run: release first, then the award)."""
-    trial = schedule_without(schedule, give, now)
-    insertion = trial.best_insertion(take, objective, now)
-    return value_with(trial, insertion, objective), insertion
+    return value_with_insertion(schedule_without(schedule, give, now), take, objective, now)
+
+
+def value_with_insertion(
+    schedule: Schedule, take: Job, objective: Objective, now: float
+) -> tuple[float, Insertion]:
+    """The robot's value (s) after taking on ``take`` at its best place in ``schedule``, with
+    that insertion (raises ``meetpoint.GeometryError`` if it cannot reach the task)."""
+    insertion = schedule.best_insertion(take, objective, now)
+    return value_with(schedule, insertion, objective), insertion

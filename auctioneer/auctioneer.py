@@ -281,6 +281,8 @@ class _Trade:
     asked: tuple[str, ...]
     answered: set[str] = field(default_factory=set)
     moves: dict[str, _TradeMove] = field(default_factory=dict)
+    swaps: bool = False
+    """Whether the robots were asked to quote swaps."""
     state: str = "quoting"
     """``quoting`` -> ``moving`` -> ``closed``."""
 
@@ -381,6 +383,8 @@ class Auctioneer:
         self._quote_stale: set[str] = set()
         self._trade_dirty = False
         self._quiet_trade_rounds = 0
+        self._swap_phase = False
+        """Trade rounds quote swaps beyond ``swap_limit``: single moves stalled (``swaps_after_stall``)."""
         self._traded: list[dict[str, Any]] = []
         self._team_trades: dict[str, _TeamTrade] = {}
         self._team_trade: _TeamTrade | None = None
@@ -916,6 +920,7 @@ class Auctioneer:
             )
             if idle and any(r.state is TaskState.OPEN for r in self._tasks.values()):
                 self._quiet_trade_rounds = 0
+                self._swap_phase = False  # new work: single moves first again
                 self._start_round(now, out)
             elif idle and self.market.trading:
                 if self._trade_dirty:
@@ -1336,6 +1341,7 @@ class Auctioneer:
             deadline=now + self.market.bid_window,
             tasks=tuple(rec.task.id for rec in tradable),
             asked=asked,
+            swaps=len(tradable) <= self.market.swap_limit or self._swap_phase,
         )
         self._trade = self._trades[trade.trade_id] = trade
         repricing = () if len(asked) == len(alive) else asked
@@ -1351,7 +1357,7 @@ class Auctioneer:
                     objective=self.market.objective,
                     repricing=repricing,
                     improve_routes=self.market.improve_routes,
-                    swaps=len(tradable) <= self.market.swap_limit,
+                    swaps=trade.swaps,
                 )
             )
         out.append(StartTimer(name=_trade_timer(trade.trade_id), at=trade.deadline))
@@ -1450,6 +1456,12 @@ class Auctioneer:
             out.append(StartTimer(name=_trade_ack_timer(trade.trade_id), at=now + self.market.ack_timeout))
         else:
             trade.state = "closed"
+            if not trade.swaps and self.market.swaps_after_stall:
+                # no single move helps any more: ask everybody again, for swaps too
+                self._swap_phase = True
+                self._quote_stale = set(alive)
+                self._trade_dirty = True
+                out.append(Log(level="info", event="trade_swaps_on", detail={"trade": trade.trade_id}))
 
     def _close_trade(self, trade: _Trade, out: list[Action]) -> None:
         trade.state = "closed"

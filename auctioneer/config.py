@@ -51,7 +51,13 @@ class MarketConfig(BaseModel):
       (s); ``improve_routes`` lets each robot re-order the unstarted, flexible part of its
       schedule first; ``max_trade_rounds`` bounds the trade rounds of one quiet spell; with at
       most ``swap_limit`` tradable tasks robots also quote swaps (two tasks exchanged), whose
-      quotes grow with the square of the tasks.  With ``team_trading`` (off by default: every
+      quotes grow with the square of the tasks; with ``swaps_after_stall``, above that limit, once
+      a trade round finds no move the following trade rounds quote swaps too (until new tasks
+      open): single moves first, while they are cheap and help, swaps from the local optimum they
+      stop in.  ``swap_candidates`` (robots read it from the scenario): in a round with swaps, a
+      robot quotes exchanges for at most that many tasks of other robots, the ones it would take
+      on most cheaply (its insert quotes), so swap quotes grow with the tasks
+      a robot holds, not with all of them.  With ``team_trading`` (off by default: every
       re-auction re-prices each held team task by every robot and pair, which costs several
       times the simulate time of the rest of the market on mixed instances), held, unstarted team
       tasks (pushes, rendezvous) are re-auctioned once no single-task trade helps
@@ -109,6 +115,8 @@ class MarketConfig(BaseModel):
     team_trading: StrictBool = False
     max_trade_rounds: StrictInt = Field(default=1000, ge=0)
     swap_limit: StrictInt = Field(default=40, ge=0)
+    swaps_after_stall: StrictBool = True
+    swap_candidates: StrictInt = Field(default=20, ge=1)
     open_joining: StrictBool = False
     """Robots outside the roster may join (refused ``not_in_roster`` otherwise)."""
     max_bids_per_task: StrictInt = Field(default=32, ge=1)

@@ -95,6 +95,7 @@ def build_robot(
         geometry=geometry,
         pair_slots=scenario.market.pair_slots,
         before_meetings=scenario.market.insert_before_meetings,
+        swap_candidates=scenario.market.swap_candidates,
     )
 
 

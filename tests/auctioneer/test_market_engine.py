@@ -227,6 +227,39 @@ def test_trading_never_worsens_loses_or_doubles_and_routes_stay_valid(seed: int,
             assert team[task_id] == [buyer]
 
 
+STALLED_SWAPS = {"swap_limit": 0, "swap_candidates": 3}
+"""Swaps only once single moves stall (as above the swap limit on large instances), few candidates."""
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3, 4, 5, 6])
+@pytest.mark.parametrize("objective", ["makespan", "total-time"])
+def test_swaps_after_a_stall_never_worsen_lose_or_double_and_routes_stay_valid(
+    seed: int, objective: str
+) -> None:
+    scenario = _visit_only(seed, 3, 9, objective=objective).with_market(**STALLED_SWAPS)
+    singles = _run(scenario.with_market(swaps_after_stall=False))
+    swapped = _run(scenario)
+    assert swapped.finished
+    tasks = swapped.results["tasks"]
+    assert sorted(t["id"] for t in tasks) == sorted(t.id for t in scenario.tasks)
+    assert all(t["status"] == "done" and t["team"] for t in tasks)
+    # the same trades up to the stall, then only moves that improve: never worse
+    assert _objective(swapped, objective) <= _objective(singles, objective) + 1e-6
+    assert route_problems(scenario, swapped.results) == []
+    start = {t["id"]: t["start_time"] for t in tasks}
+    assert all(start[trade["task"]] >= trade["time"] - 1e-9 for trade in swapped.results["trades"])
+    assert "\n".join(swapped.log) == "\n".join(_run(scenario).log)
+
+
+def test_swaps_after_a_stall_improve_some_allocations() -> None:
+    gains = []
+    for seed in range(1, 9):
+        scenario = _visit_only(seed, 3, 9).with_market(**STALLED_SWAPS)
+        singles = _run(scenario.with_market(swaps_after_stall=False))
+        gains.append(_objective(singles, "makespan") - _objective(_run(scenario), "makespan"))
+    assert min(gains) >= -1e-9 and max(gains) > 0.01
+
+
 def test_trading_improves_a_myopic_allocation() -> None:
     gains = []
     for seed in range(1, 7):

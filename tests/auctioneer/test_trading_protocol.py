@@ -14,9 +14,9 @@ from tests.support.auctioneer import SWARM, Market, logs, refusals, rendezvous, 
 TRADING = {"standing_bids": True, "multi_award": True, "trading": True, "bid_window": 0.0}
 
 
-def market_with_a_bad_allocation() -> Market:
+def market_with_a_bad_allocation(**market: Any) -> Market:
     """r1 holds v1 and v2 (ends at 10 s), r2 holds nothing: moving v2 to r2 halves the makespan."""
-    m = Market([visit("v1"), visit("v2")], **TRADING)
+    m = Market([visit("v1"), visit("v2")], **{**TRADING, **market})
     m.join("r1", "r2")
     for task, price in (("v1", 4.0), ("v2", 10.0)):
         m.bid("r1", task, price)
@@ -177,6 +177,39 @@ def test_no_trade_when_nothing_improves() -> None:
     out += quote(m, "r2", "t1", 0.0, insert={"v2": 12.0})
     assert sends(out, "release") == []
     assert logs(out, "trade_cleared")[0].detail["moves"] == []
+
+
+def stalled(m: Market, trade: str) -> list[Any]:
+    """Both robots quote ``trade`` with nothing that improves."""
+    out = quote(m, "r1", trade, 10.0, release={"v2": 9.5})
+    return out + quote(m, "r2", trade, 0.0, insert={"v2": 12.0})
+
+
+def test_above_the_swap_limit_a_stalled_trade_round_asks_everybody_again_for_swaps() -> None:
+    m = market_with_a_bad_allocation(swap_limit=1)  # two tradable tasks: no swaps at first
+    (first, _) = sends(m.history, "trade_call")
+    assert not first.message.swaps
+    out = stalled(m, "t1")
+    calls = sends(out, "trade_call")
+    assert sorted(c.to for c in calls) == ["r1", "r2"]  # every quote is asked again
+    assert all(c.message.trade_id == "t2" and c.message.swaps for c in calls)
+    assert all(c.message.repricing == () for c in calls)
+    assert logs(out, "trade_swaps_on")[0].detail == {"trade": "t1"}
+    # the swap round finds nothing either: trading stops, nobody is asked a third time
+    assert sends(stalled(m, "t2"), "trade_call") == []
+
+
+def test_without_swaps_after_stall_trading_stops_at_the_first_stalled_round() -> None:
+    m = market_with_a_bad_allocation(swap_limit=1, swaps_after_stall=False)
+    out = stalled(m, "t1")
+    assert sends(out, "trade_call") == [] and logs(out, "trade_swaps_on") == []
+
+
+def test_within_the_swap_limit_the_first_round_already_has_swaps() -> None:
+    m = market_with_a_bad_allocation()
+    assert all(c.message.swaps for c in sends(m.history, "trade_call"))
+    out = stalled(m, "t1")
+    assert sends(out, "trade_call") == [] and logs(out, "trade_swaps_on") == []
 
 
 # --------------------------------------------------------------------------- early clearing
