@@ -15,6 +15,8 @@ size (robots x tasks, a task mix) and seed, a scenario is generated
   (:data:`BEFORE`: plain SSI order, new work never before a meeting, team tasks only appended),
   on the same instance in the same run; with ``--before-what team-trades`` that column is
   instead the market with team trades on (:data:`TEAM_TRADES`), against the default without;
+  with ``--before-what swaps``, the market without swaps after a stall
+  (:data:`NO_STALLED_SWAPS`: above ``swap_limit`` tradable tasks, single moves only);
 - the reference: the exact optimum (:func:`launch_scripts.evaluation.offline.exhaustive_optimum`) on the
   tiny sizes; OR-Tools' min-max routing (:mod:`launch_scripts.evaluation.ortools_reference`, guided local
   search for ``--ortools-seconds``) on visit-only sizes; on larger mixed sizes, where no offline
@@ -85,7 +87,14 @@ BEFORE: dict[str, Any] = {
 TEAM_TRADES: dict[str, Any] = {"team_trading": True}
 """The market with team trades (held team tasks re-auctioned; an option, off by default)."""
 
-BASELINES: dict[str, dict[str, Any]] = {"ordering": BEFORE, "team-trades": TEAM_TRADES}
+NO_STALLED_SWAPS: dict[str, Any] = {"swaps_after_stall": False}
+"""The market before swaps after a stall: above ``swap_limit`` tradable tasks, single moves only."""
+
+BASELINES: dict[str, dict[str, Any]] = {
+    "ordering": BEFORE,
+    "team-trades": TEAM_TRADES,
+    "swaps": NO_STALLED_SWAPS,
+}
 """What ``--before`` compares with (``--before-what``)."""
 
 
@@ -295,6 +304,12 @@ def _median(values: Sequence[float], fmt: str) -> str:
     return format(statistics.median(values), fmt) if values else "-"
 
 
+def _before_cpu(outcomes: Sequence[Outcome]) -> str:
+    """The before runs' median CPU s of ``simulate``, to set against the market's."""
+    cpus = [o.before.cpu for o in outcomes if o.before is not None]
+    return f" ({_median(cpus, '.2f')} CPU s)" if cpus else ""
+
+
 def table_row(size: Size, outcomes: Sequence[Outcome]) -> list[str]:
     markets = [o.market for o in outcomes if o.market is not None]
     makespan = _ratios([(o.market.makespan if o.market else None, o.ref_makespan) for o in outcomes])
@@ -318,7 +333,7 @@ def table_row(size: Size, outcomes: Sequence[Outcome]) -> list[str]:
         _fmt_ratios(makespan),
         _fmt_ratios(total),
         single_text,
-        _fmt_ratios(before),
+        _fmt_ratios(before) + _before_cpu(outcomes),
         done,
         f"{_median([m.wall for m in markets], '.2f')} ({_median([m.cpu for m in markets], '.2f')})",
         _median([m.messages / m.tasks for m in markets], ".1f"),
@@ -387,8 +402,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         "--before-what",
         choices=sorted(BASELINES),
         default="ordering",
-        help="what --before runs: the market before team ordering and insertion (default) "
-        "or the market with team trades on (the before column then shows it)",
+        help="what --before runs: the market before team ordering and insertion (default), "
+        "the market with team trades on, or without swaps after a stall (swaps)",
     )
     parser.add_argument("--markdown", action="store_true", help="also print a Markdown table")
     args = parser.parse_args(argv)
