@@ -218,6 +218,10 @@ class RobotAgent:
         """Auctions I price in and have not yet sent ``BidsDone`` for -> bids sent in them."""
         self._consented: dict[tuple[str, str], dict[str, Availability]] = {}  # (auction, task) -> partners
         self._early_invites: list[TeamInvite] = []
+        self._calls_after_award: dict[str, CallForBids] = {}
+        """Calls that name me in ``after_awards`` whose award has not arrived: handled with it."""
+        self._awards_before_call: set[str] = set()
+        """Calls named by an award's ``reprice_in`` that have not arrived yet."""
         self._timers: dict[str, float] = {}
         self._awarded_in: dict[str, str] = {}  # task id -> auction of its committed award
         self._finished: dict[str, str] = {}
@@ -285,7 +289,7 @@ class RobotAgent:
         ):
             out.log("warning", "not_from_auctioneer", kind=event.kind, sender=event.sender)
         elif isinstance(event, CallForBids):
-            self._on_call_for_bids(out, event, now)
+            self._on_call(out, event, now)
         elif isinstance(event, TeamInvite):
             self._on_invite(out, event, now)
         elif isinstance(event, TeamReply):
@@ -293,6 +297,7 @@ class RobotAgent:
             self._maybe_done(out, event.auction_id)
         elif isinstance(event, Award):
             self._on_award(out, event, now)
+            self._after_award(out, event, now)
         elif isinstance(event, CancelTask):
             self._on_cancel(out, event, now)
         elif isinstance(event, TradeCall):
@@ -310,6 +315,27 @@ class RobotAgent:
         return out.actions
 
     # ------------------------------------------------------------------ auctions and bids
+
+    def _on_call(self, out: _Outbox, cfb: CallForBids, now: float) -> None:
+        """A call that went out with an award of mine (``after_awards``) waits for that award:
+        I price, and answer its invitations, on my schedule with the task (the two travel on
+        different keys, so the call may come first)."""
+        waits = self.robot_id in cfb.after_awards and cfb.auction_id not in self._awards_before_call
+        if waits and len(self._calls_after_award) < _KEEP_AUCTIONS:
+            self._calls_after_award[cfb.auction_id] = cfb
+            return
+        self._awards_before_call.discard(cfb.auction_id)
+        self._on_call_for_bids(out, cfb, now)
+
+    def _after_award(self, out: _Outbox, award: Award, now: float) -> None:
+        """Handle the call this award was sent with, if it is here and waited for the award."""
+        if award.reprice_in is None:
+            return
+        waiting = self._calls_after_award.pop(award.reprice_in, None)
+        if waiting is not None:
+            self._on_call_for_bids(out, waiting, now)
+        elif award.reprice_in not in self._auctions and len(self._awards_before_call) < _KEEP_AUCTIONS:
+            self._awards_before_call.add(award.reprice_in)
 
     def _on_call_for_bids(self, out: _Outbox, cfb: CallForBids, now: float) -> None:
         earliest = max(now, cfb.deadline + self.start_margin)

@@ -235,6 +235,10 @@ class _Round:
     task_ids: tuple[str, ...]
     repricing: tuple[str, ...] = ()
     """Standing bids: the robots asked to price in this round (empty: every robot)."""
+    after_awards: tuple[str, ...] = ()
+    """Pipelined rounds: robots that price here once they hold an award of the round before."""
+    overdue: bool = False
+    """Its deadline passed while the round before was still settling: it clears once that is."""
     asked: frozenset[str] = frozenset()
     """Robots whose ``BidsDone`` lets the round clear before its deadline."""
     done: dict[str, int] = field(default_factory=dict)
@@ -360,6 +364,9 @@ class Auctioneer:
         self._now = 0.0
         self._msg_count = 0
         self._round: _Round | None = None
+        self._settling: _Round | None = None
+        """The round before ``_round`` while its awards await acks (``pipeline_rounds``: the next
+        call went out with the awards)."""
         self._rounds: dict[str, _Round] = {}
         self._refusals: Counter[str] = Counter()
         self._reauctions: list[dict[str, Any]] = []
@@ -433,6 +440,8 @@ class Auctioneer:
         rnd, trade = self._round, self._trade
         if rnd is not None and rnd.state is not RoundState.CLOSED:
             return rnd.auction_id
+        if self._settling is not None:
+            return self._settling.auction_id
         if trade is not None and trade.state != "closed":
             return trade.trade_id
         team = self._team_trade
@@ -612,6 +621,10 @@ class Auctioneer:
             self._need_full_call = True
         elif rnd is not None and rnd.state is RoundState.AWARDING:
             out.append(StartTimer(name=_ack_timer(rnd.auction_id), at=now + self.market.ack_timeout))
+        if self._settling is not None:  # the awards the interrupted round was priced after
+            out.append(
+                StartTimer(name=_ack_timer(self._settling.auction_id), at=now + self.market.ack_timeout)
+            )
         trade = self._trade
         if trade is not None and trade.state == "quoting":
             trade.state = "closed"
@@ -858,8 +871,12 @@ class Auctioneer:
                 )
                 self._resync_pending.clear()
         elif kind == "deadline" and rnd is not None and rnd.auction_id == arg:
-            if rnd.state is RoundState.ANNOUNCED:
+            if rnd.state is RoundState.ANNOUNCED and self._settling is not None:
+                rnd.overdue = True  # the awards it was priced after are not all settled yet
+            elif rnd.state is RoundState.ANNOUNCED:
                 self._clear_round(rnd, now, out)
+        elif kind == "acks" and self._settling is not None and self._settling.auction_id == arg:
+            self._ack_timeout(self._settling, now, out)
         elif kind == "acks" and rnd is not None and rnd.auction_id == arg:
             if rnd.state is RoundState.AWARDING:
                 self._ack_timeout(rnd, now, out)
@@ -888,14 +905,22 @@ class Auctioneer:
 
     def _after(self, now: float, out: list[Action]) -> None:
         """What follows any event: settle the round, give up the impossible, start a round."""
+        settling = self._settling
+        if settling is not None and (
+            settling.state is not RoundState.AWARDING or all(a.resolved for a in settling.awards.values())
+        ):
+            self._settle(settling, out)
+            self._settling = None
+            overdue = self._round
+            if overdue is not None and overdue.overdue and overdue.state is RoundState.ANNOUNCED:
+                self._clear_round(overdue, now, out)
         rnd = self._round
         if (
             rnd is not None
             and rnd.state is RoundState.AWARDING
             and all(a.resolved for a in rnd.awards.values())
         ):
-            out.append(CancelTimer(name=_ack_timer(rnd.auction_id)))
-            self._move_round(rnd, RoundEvent.SETTLED, out)
+            self._settle(rnd, out)
         self._maybe_clear_early(now, out)
         trade = self._trade
         if trade is not None and trade.state == "moving" and all(m.resolved for m in trade.moves.values()):
@@ -911,6 +936,7 @@ class Auctioneer:
             self._give_up_impossible(out)
             idle = (
                 (rnd is None or rnd.state is RoundState.CLOSED)
+                and self._settling is None
                 and (trade is None or trade.state == "closed")
                 and (team is None or team.state == "closed")
             )
@@ -938,6 +964,12 @@ class Auctioneer:
                 )
             )
 
+    def _settle(self, rnd: _Round, out: list[Action]) -> None:
+        """Every award of ``rnd`` was acknowledged or withdrawn (or its ack timeout closed it)."""
+        if rnd.state is RoundState.AWARDING:
+            out.append(CancelTimer(name=_ack_timer(rnd.auction_id)))
+            self._move_round(rnd, RoundEvent.SETTLED, out)
+
     def _give_up_impossible(self, out: list[Action]) -> None:
         alive = len(self.alive_robots)
         if alive >= self._most_needed:
@@ -956,17 +988,22 @@ class Auctioneer:
                     out,
                 )
 
-    def _start_round(self, now: float, out: list[Action]) -> None:
+    def _next_auction_id(self) -> str:
+        return f"a{len(self._rounds) + 1}"
+
+    def _start_round(self, now: float, out: list[Action], after_awards: tuple[str, ...] = ()) -> None:
+        """Open the next round for every open task (``after_awards``: see ``CallForBids``)."""
         task_ids = tuple(tid for tid, rec in self._tasks.items() if rec.state is TaskState.OPEN)
         repricing = self._repricing(task_ids, now + self.market.bid_window)
         number = len(self._rounds) + 1
         rnd = _Round(
-            auction_id=f"a{number}",
+            auction_id=self._next_auction_id(),
             number=number,
             deadline=now + self.market.bid_window,
             task_ids=task_ids,
             repricing=repricing,
             asked=frozenset(repricing or self.alive_robots),
+            after_awards=after_awards,
         )
         self._round = self._rounds[rnd.auction_id] = rnd
         for tid in task_ids:
@@ -983,6 +1020,7 @@ class Auctioneer:
                 team_bids=self.market.team_bids,
                 robots=self.alive_robots,
                 repricing=repricing,
+                after_awards=after_awards,
             )
         )
         out.append(StartTimer(name=_deadline_timer(rnd.auction_id), at=rnd.deadline))
@@ -995,6 +1033,7 @@ class Auctioneer:
                     "tasks": list(task_ids),
                     "deadline": rnd.deadline,
                     "repricing": list(repricing),
+                    "after_awards": list(after_awards),
                 },
             )
         )
@@ -1147,8 +1186,8 @@ class Auctioneer:
         """Clear before the deadline once every robot asked has sent all its bids and every pair
         bid's consent has arrived (a live partner's reply may come after the inviter's bid)."""
         rnd = self._round
-        if rnd is None or rnd.state is not RoundState.ANNOUNCED:
-            return
+        if rnd is None or rnd.state is not RoundState.ANNOUNCED or self._settling is not None:
+            return  # (a pipelined round clears only once the awards it was priced after settled)
         robots, done, received = self._robots, rnd.done, rnd.received
         for r in rnd.asked:  # runs on every bid: no list, stop at the first robot still pricing
             if robots[r].alive and (r not in done or received[r] < done[r]):
@@ -1235,14 +1274,46 @@ class Auctioneer:
             self._move_round(rnd, RoundEvent.NOTHING_TO_AWARD, out)
             return
         ack_deadline = now + self.market.ack_timeout
+        after_awards = self._pipelined(winners)
+        reprice_in = self._next_auction_id() if after_awards else None
         for winner in winners:
             bid, bid_auction = self._book.pop((winner.task_id, winner.team))
             rec = self._tasks[winner.task_id]
             rnd.awards[rec.task.id] = self._grant(
-                rec, rnd.auction_id, bid.plan, bid.price, TaskEvent.AWARD, ack_deadline, bid_auction, out
+                rec,
+                rnd.auction_id,
+                bid.plan,
+                bid.price,
+                TaskEvent.AWARD,
+                ack_deadline,
+                bid_auction,
+                out,
+                reprice_in=reprice_in,
             )
         self._move_round(rnd, RoundEvent.AWARDS_SENT, out)
         out.append(StartTimer(name=_ack_timer(rnd.auction_id), at=ack_deadline))
+        if after_awards:
+            # one round trip per SSI step: the next call goes out with the awards; its winners
+            # price once they hold their award, and it clears once these awards are settled
+            self._settling = rnd
+            self._start_round(now, out, after_awards=after_awards)
+
+    def _pipelined(self, winners: list[Candidate]) -> tuple[str, ...]:
+        """The robots that price in the next round once they hold their award of this one, if
+        that round goes out with the awards (``pipeline_rounds``); ``()`` if it waits for the
+        acks: no task stays open, or a team may bid for an open task (partners are picked by the
+        robots' states, and the winners' new states would come after the call).  Every clearing
+        rule gives a robot at most one award per round (its winners' teams are disjoint), so a
+        winner knows it holds all it won here once its one award with ``reprice_in`` came."""
+        if not self.market.pipeline_rounds or self._resync_pending:
+            return ()
+        awarded = {w.task_id for w in winners}
+        still_open = [
+            tid for tid, r in self._tasks.items() if r.state is TaskState.OPEN and tid not in awarded
+        ]
+        if not still_open or any(self._team_task(tid) for tid in still_open):
+            return ()
+        return tuple(sorted(r for w in winners for r in w.robots))
 
     def _stands(self, bid: Bid, now: float, *, fresh: bool) -> bool:
         """Whether a bid in the book may still win: its task is open, its robots are alive and
@@ -2235,6 +2306,7 @@ class Auctioneer:
         ack_deadline: float,
         bid_auction: str | None,
         out: list[Action],
+        reprice_in: str | None = None,
     ) -> _Award:
         """Give ``rec`` to ``plan``'s team in ``auction_id`` (an auction round, a trade or a
         re-auction): the award on record, the task's state, and an ``Award`` to every member,
@@ -2255,6 +2327,7 @@ class Auctioneer:
                     plan=plan,
                     ack_deadline=ack_deadline,
                     bid_auction=None if bid_auction == auction_id else bid_auction,
+                    reprice_in=reprice_in,
                 )
             )
         return award

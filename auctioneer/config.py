@@ -46,6 +46,12 @@ class MarketConfig(BaseModel):
     - ``multi_award``: sequential clearing awards, in one round, every bid SSI would pick next
       before it reaches a bid of a robot already awarded in the round
       (:func:`auctioneer.bid_book.standing_awards`).
+    - ``pipeline_rounds``: a round that awarded tasks sends the next call for bids with its
+      awards, not after their acks: the winners price again as soon as they hold their award
+      (``Award.reprice_in``, ``CallForBids.after_awards``), so an SSI step costs one round trip
+      to the winners, not two; the next round still clears only once every award of this one
+      was acknowledged or withdrawn.  Same calls, bids and awards as without it, whenever no
+      award is refused or withdrawn (a task taken back meanwhile waits one more round).
     - ``trading``: once no task is open, trade rounds move held, unstarted single-robot tasks
       between robots while that improves the team objective by more than ``trade_threshold``
       (s); ``improve_routes`` lets each robot re-order the unstarted, flexible part of its
@@ -103,6 +109,7 @@ class MarketConfig(BaseModel):
     max_award_attempts: StrictInt = Field(default=5, ge=1)
     standing_bids: StrictBool = True
     multi_award: StrictBool = True
+    pipeline_rounds: StrictBool = True
     trading: StrictBool = True
     improve_routes: StrictBool = True
     trade_threshold: StrictFloat = Field(default=1e-3, ge=0.0)

@@ -32,14 +32,15 @@ from protocol.tasks.push import PushTask as PushTask
 from protocol.tasks.rendezvous import RendezvousTask as RendezvousTask
 from protocol.tasks.visit import VisitTask as VisitTask
 
-PROTOCOL_VERSION = 4
+PROTOCOL_VERSION = 5
 """2: standing bids (``CallForBids.repricing``, ``Award.bid_auction``, ``BidsDone``), trading
 (``TradeCall``, ``TradeQuote``, ``Release``, ``ReleaseAck``) and receipted delivery
 (``Receipt``).  3: the auctioneer survives a restart: a fencing ``term`` on every auctioneer
 market message, the resync exchange (``Resync``, ``SyncReport``) and ``TaskProgress.resent``.
 4: team trades, the re-auction of held team tasks (``CallForBids.held_by``, ``Bid.values``,
-``TeamReply.value``).  Older peers are refused."""
-KNOWN_PROTOCOL_VERSIONS: frozenset[int] = frozenset({4})
+``TeamReply.value``).  5: one round trip per SSI step: the next call goes out with the
+awards (``Award.reprice_in``, ``CallForBids.after_awards``).  Older peers are refused."""
+KNOWN_PROTOCOL_VERSIONS: frozenset[int] = frozenset({5})
 
 MAX_TERM = 1 << 31
 """The largest fencing term (a ledger restarted every second would take 68 years to reach it)."""
@@ -118,6 +119,11 @@ class CallForBids(_AuctioneerEnvelope):
     """Standing bids: only these robots price (their schedules changed since they last bid); the
     others' bids from earlier auctions still stand.  Empty: every robot prices every task.  A pair
     is priced by the robot of the pair that is repricing (by the smaller id if both are)."""
+    after_awards: tuple[Identifier, ...] = ()
+    """Robots (of ``repricing``, or every robot when that is empty) that were just sent an
+    ``Award`` whose ``reprice_in`` names this call: each prices here, and answers invitations
+    of this call, only once it has handled that award (the call may arrive first: it travels
+    on another key).  The call went out with the awards, before their acks."""
     held_by: tuple[Annotated[tuple[Identifier, ...], Field(min_length=1), TASK_KINDS.team_bound()], ...] = ()
     """Non-empty: a re-auction of held team tasks (a team trade), the team holding each task of
     ``tasks`` (same order).  Every robot prices as if that team had released the task (its members
@@ -214,6 +220,9 @@ class Award(_AuctioneerEnvelope):
     ack_deadline: NonNegative
     bid_auction: Identifier | None = None
     """The auction (or trade) whose bid won, when it is not ``auction_id`` (a standing bid)."""
+    reprice_in: Identifier | None = None
+    """The call for bids, sent with this award, in which the robot prices again once it has
+    handled this award (it is in that call's ``after_awards``); ``None``: no such call."""
 
 
 class AwardAck(_Envelope):

@@ -8,7 +8,13 @@ every task has had its first award (trade moves after that do not count), agains
 the same run: the bid window times the number of awards, what a market that spends one whole
 window per award cannot beat.  Also the rounds, the awards per round, the late bids and the
 messages per task; one row per market clock (``--clock hold free``: both, in the same run).
-Nothing here asserts; it measures and prints (wall times on a shared machine are noisy).
+``--pipeline on off`` runs each clock with and without ``pipeline_rounds`` (the next call sent
+with the awards, or after their acks), one after the other; a second table splits each run's
+rounds, as seen at the hub, into the robots' pricing (call -> last bid or ``bids_done``), the
+clearing (-> first award: the auctioneer takes in the bids, clears, the award's trip) and the
+step to the next call (-> next call: the acks' round trip without pipelining, about nothing
+with it).  Nothing here asserts; it measures and prints (wall times on a shared machine are
+noisy; the rounds and messages do not depend on the load).
 """
 
 from __future__ import annotations
@@ -22,16 +28,55 @@ from collections.abc import Sequence
 from pathlib import Path
 
 
+def round_phases(rounds: Sequence[tuple[float, str, str, str]]) -> dict[str, float]:
+    """Wall seconds of the auction rounds (``a<n>``) seen at the hub, summed over the rounds:
+    ``pricing`` (call -> its last bid or ``bids_done``), ``clearing`` (-> its first award),
+    ``to next call`` (-> the next round's call; for the last round, 0) and ``total``."""
+    calls: dict[str, float] = {}
+    priced: dict[str, float] = {}
+    awarded: dict[str, float] = {}
+    for wall, kind, _, auction in rounds:
+        if not auction.startswith("a"):
+            continue  # trade rounds and re-auctions
+        if kind == "call_for_bids":
+            calls.setdefault(auction, wall)
+        elif kind in ("bid", "bids_done"):
+            priced[auction] = max(wall, priced.get(auction, wall))
+        elif kind == "award":
+            awarded.setdefault(auction, wall)
+    order = sorted(calls, key=lambda a: calls[a])
+    phases = {"pricing": 0.0, "clearing": 0.0, "to next call": 0.0, "total": 0.0}
+    for i, auction in enumerate(order):
+        start = calls[auction]
+        done = priced.get(auction, start)
+        award = awarded.get(auction, done)
+        end = calls[order[i + 1]] if i + 1 < len(order) else award
+        phases["pricing"] += done - start
+        phases["clearing"] += award - done
+        phases["to next call"] += end - award
+        phases["total"] += end - start
+    return phases
+
+
 def run_burst(
-    robots: int, tasks: int, window: float, time_scale: float, seed: int, *, free_clock: bool = False
-) -> list[str]:
-    """One burst; the table row (strings)."""
+    robots: int,
+    tasks: int,
+    window: float,
+    time_scale: float,
+    seed: int,
+    *,
+    free_clock: bool = False,
+    pipeline: bool = True,
+) -> tuple[list[str], list[str]]:
+    """One burst; the two table rows (strings)."""
     from launch_scripts.bench.live import bench_scenario, late_bids
     from launch_scripts.swarm.launcher import SwarmOptions, run_swarm
 
     with tempfile.TemporaryDirectory(prefix="mmburst-") as tmp:
         folder = Path(tmp)
         path = bench_scenario(robots, tasks, window, seed, folder)
+        if not pipeline:
+            path.write_text(path.read_text().replace("[market]\n", "[market]\npipeline_rounds = false\n", 1))
         started = time.time()
         options = SwarmOptions(
             scenario_path=path,
@@ -58,8 +103,20 @@ def run_burst(
         baseline = window * awarded
         statuses = [t["status"] for t in outcome.results["tasks"]]
         late = late_bids(outcome.results)
+        label = ("free" if free_clock else "hold") + ("" if pipeline else ", acks first")
+        phases = round_phases(watch.rounds)
+        kinds = [kind for _, kind, _, auction in watch.rounds if auction.startswith("a")]
+        breakdown = [
+            label,
+            str(rounds),
+            *(f"{phases[k]:.2f}" for k in ("total", "pricing", "clearing", "to next call")),
+            f"{phases['total'] / max(1, rounds) * 1000:.0f}",
+            str(kinds.count("bid")),
+            str(len(kinds)),
+            f"{os.getloadavg()[0]:.1f}",
+        ]
         return [
-            "free" if free_clock else "hold",
+            label,
             str(robots),
             str(tasks),
             f"{window * 1000:.0f}",
@@ -72,7 +129,7 @@ def run_burst(
             str(late),
             f"{statuses.count('done')}/{tasks}",
             f"{wall:.1f}",
-        ]
+        ], breakdown
 
 
 HEADERS = (
@@ -90,6 +147,18 @@ HEADERS = (
     "done",
     "run wall s",
 )
+PHASE_HEADERS = (
+    "clock",
+    "rounds",
+    "rounds s",
+    "pricing s",
+    "clearing s",
+    "to next call s",
+    "ms / round",
+    "bids",
+    "round msgs",
+    "load",
+)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -104,23 +173,39 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument(
         "--clock", nargs="+", choices=("hold", "free"), default=["hold", "free"], help="market clocks to run"
     )
+    parser.add_argument(
+        "--pipeline",
+        nargs="+",
+        choices=("on", "off"),
+        default=["on"],
+        help="pipeline_rounds: the next call with the awards (on) or after their acks (off)",
+    )
     args = parser.parse_args(argv)
     if args.robots < 1 or args.tasks < 1:
         parser.error(f"--robots and --tasks must be >= 1, got {args.robots} and {args.tasks}")
     if not (args.window > 0 and args.time_scale > 0):
         parser.error(f"--window and --time-scale must be > 0, got {args.window}, {args.time_scale}")
     print(f"burst of {args.tasks} tasks on {args.robots} robots ...", file=sys.stderr, flush=True)
-    rows = [
+    runs = [
         run_burst(
-            args.robots, args.tasks, args.window, args.time_scale, args.seed, free_clock=clock == "free"
+            args.robots,
+            args.tasks,
+            args.window,
+            args.time_scale,
+            args.seed,
+            free_clock=clock == "free",
+            pipeline=pipeline == "on",
         )
         for clock in args.clock
+        for pipeline in args.pipeline
     ]
     print(f"load {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
-    print("| " + " | ".join(HEADERS) + " |")
-    print("|" + "---:|" * len(HEADERS))
-    for row in rows:
-        print("| " + " | ".join(row) + " |")
+    for headers, rows in ((HEADERS, [r[0] for r in runs]), (PHASE_HEADERS, [r[1] for r in runs])):
+        print("| " + " | ".join(headers) + " |")
+        print("|" + "---:|" * len(headers))
+        for row in rows:
+            print("| " + " | ".join(row) + " |")
+        print()
     return 0
 
 

@@ -401,6 +401,9 @@ class SwarmWatch:
     calls: list[tuple[float, str, tuple[str, ...]]] = field(default_factory=list)
     """(Unix time seen, auction id, task ids) of every call for bids."""
     awards: list[AwardRecord] = field(default_factory=list)
+    rounds: list[tuple[float, str, str, str]] = field(default_factory=list)
+    """(Unix time seen, kind, sender, auction id) of every call, bid, ``bids_done``, award and
+    ack of an auction round: where a round's wall time goes (``bench.burst``)."""
     team: dict[str, tuple[str, ...]] = field(default_factory=dict)
     """task id -> the team of its latest award."""
     done_by: dict[str, set[str]] = field(default_factory=dict)
@@ -488,7 +491,7 @@ class SwarmWatch:
         from launch_scripts.runtime.live import MarketClock
         from protocol import keys
         from protocol.codec import ProtocolError, decode
-        from protocol.messages import Award, CallForBids, CancelTask, TaskProgress
+        from protocol.messages import Award, AwardAck, Bid, BidsDone, CallForBids, CancelTask, TaskProgress
 
         if key == keys.market_closed_key(self.swarm):
             # the auctioneer's last word: robots leave on it, and their tokens can go before
@@ -516,6 +519,8 @@ class SwarmWatch:
                 return  # not a market frame: nothing to count
         self.messages[message.kind] += 1
         self.bytes_seen += len(data)
+        if isinstance(message, CallForBids | Bid | BidsDone | Award | AwardAck):
+            self.rounds.append((wall, message.kind, message.sender, message.auction_id))
         if isinstance(message, CallForBids):
             self.calls.append((wall, message.auction_id, tuple(t.id for t in message.tasks)))
             self.announced.setdefault(message.auction_id, wall)

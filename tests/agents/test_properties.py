@@ -28,7 +28,7 @@ from protocol.messages import (
     TaskProgress,
     VisitTask,
 )
-from tests.support.agents import SPEC, SPEEDS, STARTS, WORLD, Bus, Phase, route_problems
+from tests.support.agents import SPEC, SPEEDS, STARTS, WORLD, Bus, Phase, award_of, route_problems
 
 POOL = {
     "v1": VisitTask(id="v1", location=(3.0, 17.0), service_time=1.0),
@@ -82,15 +82,7 @@ def award_bid(bus: Bus, auction: str, pick: int) -> None:
     offers = bus.received("bid", auction_id=auction)
     if offers:
         bid = offers[pick % len(offers)]
-        award = Award(
-            swarm="s",
-            sender=AUCTIONEER_ID,
-            msg_id=bus.next_id(),
-            auction_id=bid.auction_id,
-            task_id=bid.task_id,
-            plan=bid.plan,
-            ack_deadline=bus.now + 1.0,
-        )
+        award = award_of(bus, bid)
         for r in bid.plan.robots:
             bus.send(r, award)
 

@@ -13,7 +13,6 @@ from agents.robot import RobotAgent, timer_name
 from protocol.actions import BROADCAST, PeerLost, TimerFired
 from protocol.messages import (
     AUCTIONEER_ID,
-    Award,
     AwardAck,
     Bid,
     CallForBids,
@@ -25,7 +24,18 @@ from protocol.messages import (
     TeamReply,
     VisitTask,
 )
-from tests.support.agents import SPEC, SPEEDS, STARTS, WORLD, Bus, Phase, position_on, route_problems
+from tests.support.agents import (
+    SPEC,
+    SPEEDS,
+    STARTS,
+    WORLD,
+    Bus,
+    Phase,
+    award_of,
+    call_for_bids,
+    position_on,
+    route_problems,
+)
 from tests.support.oracle import Oracle
 
 PUSH = PushTask(id="b", box=(2.0, 9.0), goal=(18.0, 9.0), solo_speed=0.2, joint_speed=1.0)
@@ -41,18 +51,7 @@ def make_bus(*names: str, **kwargs: Any) -> Bus:
 
 def call(bus: Bus, *tasks: Any, to: str = BROADCAST, window: float = 0.2, **kw: Any) -> str:
     auction = bus.next_id()
-    kw.setdefault("robots", tuple(sorted(bus.robots)))
-    cfb = CallForBids(
-        swarm="s",
-        sender=AUCTIONEER_ID,
-        msg_id=bus.next_id(),
-        auction_id=auction,
-        round=0,
-        tasks=tasks,
-        deadline=bus.now + window,
-        **kw,
-    )
-    bus.send(to, cfb)
+    bus.send(to, call_for_bids(bus, auction, tasks, window, **kw))
     return auction
 
 
@@ -63,15 +62,7 @@ def bids(bus: Bus, auction: str, task_id: str, team_size: int | None = None) -> 
 
 def award(bus: Bus, bid: Bid, ack_within: float = 1.0) -> dict[str, AwardAck]:
     """Award ``bid`` to its robots at the current time; returns each robot's acknowledgement."""
-    msg = Award(
-        swarm="s",
-        sender=AUCTIONEER_ID,
-        msg_id=bus.next_id(),
-        auction_id=bid.auction_id,
-        task_id=bid.task_id,
-        plan=bid.plan,
-        ack_deadline=bus.now + ack_within,
-    )
+    msg = award_of(bus, bid, ack_within)
     before = len(bus.to_auctioneer)
     for robot in bid.plan.robots:
         bus.send(robot, msg)

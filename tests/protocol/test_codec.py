@@ -64,7 +64,7 @@ def test_each_kind_round_trips(kind: str) -> None:
 def test_frames_are_compact_json() -> None:
     data = encode(EXAMPLES["bid"])
     assert b" " not in data and b"\n" not in data
-    assert data.startswith(b'{"v":4,"swarm":"s1","sender":"r1","msg_id":"m7","kind":"bid"')
+    assert data.startswith(b'{"v":5,"swarm":"s1","sender":"r1","msg_id":"m7","kind":"bid"')
 
 
 def test_decode_accepts_bytearray_and_memoryview() -> None:
@@ -123,12 +123,12 @@ def test_unknown_kind_lists_the_known_ones() -> None:
     assert "call_for_bids" in str(refusal(frame(kind="hello")))
 
 
-@pytest.mark.parametrize("version", [0, 1, 2, 3, 99])
+@pytest.mark.parametrize("version", [0, 1, 2, 3, 4, 99])
 def test_unknown_version_is_refused_politely(version: int) -> None:
     with pytest.raises(UnsupportedVersionError) as info:
         decode(frame(v=version))
     assert info.value.version == version and info.value.reason == "unsupported_version"
-    assert f"v={version}" in str(info.value) and "speaks v=4" in str(info.value)
+    assert f"v={version}" in str(info.value) and "speaks v=5" in str(info.value)
 
 
 def test_version_is_checked_before_the_fields() -> None:
@@ -211,7 +211,7 @@ def test_unknown_field() -> None:
 
 
 def test_many_errors_are_summarised() -> None:
-    err = refusal(b'{"v":4,"kind":"bid"}')
+    err = refusal(b'{"v":5,"kind":"bid"}')
     assert str(err).endswith("; and 4 more")  # 7 missing fields: 3 shown
 
 
@@ -224,7 +224,7 @@ def test_non_finite_numbers(literal: str) -> None:
 
 
 def test_duplicate_keys() -> None:
-    data = frame().replace(b'"v": 4', b'"v": 4, "v": 4')
+    data = frame().replace(b'"v": 5', b'"v": 5, "v": 5')
     err = refusal(data)
     assert err.reason == "duplicate_key" and "'v'" in str(err)
 

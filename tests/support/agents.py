@@ -29,7 +29,7 @@ from launch_scripts.drive.kernel import TimerHeap, perform
 from meetpoint import World
 from protocol.actions import BROADCAST, Action, Log, Send, TimerFired
 from protocol.codec import decode, encode
-from protocol.messages import AUCTIONEER_ID, Message
+from protocol.messages import AUCTIONEER_ID, Award, Bid, CallForBids, Message
 from tests.support.oracle import rect
 
 TimedPoint = tuple[float, float, float]
@@ -97,6 +97,38 @@ class Bus:
             for m in self.to_auctioneer
             if m.kind == kind and all(getattr(m, k) == v for k, v in where.items())
         ]
+
+
+def call_for_bids(
+    bus: Bus, auction: str, tasks: Sequence[Any], window: float = 0.2, **kw: Any
+) -> CallForBids:
+    """The auctioneer's call ``auction`` for ``tasks`` at the bus's time (every robot of the bus
+    listed unless ``robots=`` says otherwise); ``kw``: more fields of the call."""
+    kw.setdefault("robots", tuple(sorted(bus.robots)))
+    return CallForBids(
+        swarm="s",
+        sender=AUCTIONEER_ID,
+        msg_id=bus.next_id(),
+        auction_id=auction,
+        round=0,
+        tasks=tuple(tasks),
+        deadline=bus.now + window,
+        **kw,
+    )
+
+
+def award_of(bus: Bus, bid: Bid, ack_within: float = 1.0, **kw: Any) -> Award:
+    """The auctioneer's award of ``bid`` at the bus's time; ``kw``: more fields of the award."""
+    return Award(
+        swarm="s",
+        sender=AUCTIONEER_ID,
+        msg_id=bus.next_id(),
+        auction_id=bid.auction_id,
+        task_id=bid.task_id,
+        plan=bid.plan,
+        ack_deadline=bus.now + ack_within,
+        **kw,
+    )
 
 
 @dataclass

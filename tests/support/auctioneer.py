@@ -20,6 +20,7 @@ from protocol.messages import (
     AUCTIONEER_ID,
     AwardAck,
     Bid,
+    BidsDone,
     Message,
     PlanSummary,
     PushTask,
@@ -59,10 +60,11 @@ class Market:
         **market: Any,
     ) -> None:
         # The one-award-per-round, re-price-everything market these tests pin down; the standing
-        # book, multi-award, trading and team ordering have their own tests.
+        # book, multi-award, pipelined rounds, trading and team ordering have their own tests.
         engine = {
             "standing_bids": False,
             "multi_award": False,
+            "pipeline_rounds": False,
             "trading": False,
             "team_first": False,
             "meetings_last": False,
@@ -209,6 +211,14 @@ class Market:
     def bid(self, sender: str, task: str, price: float, **kw: Any) -> list[Action]:
         at = kw.pop("at", None)
         return self.deliver(self.bid_message(sender, task, price, **kw), at)
+
+    def done(self, robot: str, bids: int, auction: str | None = None) -> list[Action]:
+        """``robot`` says it sent ``bids`` bids in the current auction (or ``auction``)."""
+        return self.deliver(
+            BidsDone(
+                swarm=SWARM, sender=robot, msg_id=self.msg_id(), auction_id=auction or self.auction, bids=bids
+            )
+        )
 
     def reply(
         self, partner: str, inviter: str, task: str, consent: bool = True, auction: str | None = None

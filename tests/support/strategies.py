@@ -123,6 +123,7 @@ def messages(
             robots=st.lists(rid, max_size=3).map(tuple),
             repricing=st.lists(rid, max_size=3).map(tuple),
             held_by=st.lists(st.lists(rid, min_size=1, max_size=2).map(tuple), max_size=3).map(tuple),
+            after_awards=st.lists(rid, max_size=3).map(tuple),
         ),
         "bid": st.builds(
             Bid,
@@ -155,6 +156,7 @@ def messages(
             plan=plans(robots),
             ack_deadline=NONNEG,
             bid_auction=st.one_of(st.none(), aid),
+            reprice_in=st.one_of(st.none(), aid),
         ),
         "award_ack": st.builds(
             AwardAck, **env, auction_id=aid, task_id=tid, accepted=st.booleans(), reason=REASON
@@ -241,6 +243,7 @@ EXAMPLES: dict[str, Message] = {
         deadline=0.2,
         robots=("r1", "r2"),
         repricing=("r2",),
+        after_awards=("r2",),
     ),
     "bid": Bid(
         **_ENV, sender="r1", auction_id="a1", task_id="b1", price=9.25, plan=_PAIR_PLAN, values=(9.25, 9.25)
@@ -267,6 +270,7 @@ EXAMPLES: dict[str, Message] = {
         plan=_PAIR_PLAN,
         ack_deadline=1.2,
         bid_auction="a0",
+        reprice_in="a2",
     ),
     "award_ack": AwardAck(**_ENV, sender="r2", auction_id="a1", task_id="b1", accepted=True),
     "task_progress": TaskProgress(

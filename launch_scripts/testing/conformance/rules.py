@@ -32,6 +32,7 @@ from protocol.messages import (
     Award,
     AwardAck,
     Bid,
+    BidsDone,
     CallForBids,
     CancelTask,
     PlanSummary,
@@ -349,6 +350,44 @@ def check_acks(rec: Record) -> Verdict:
     if evidence:
         return failed(_cap(evidence))
     return passed() if awarded else _no_award(", ".join(rec.agents))
+
+
+def check_prices_after_award(rec: Record) -> Verdict:
+    """In a call that names the agent in ``after_awards``, the agent bids (and says
+    ``bids_done``) only after it acknowledged its award whose ``reprice_in`` names that call:
+    it prices on its schedule with the task it just won, never on the one before."""
+    calls = {cfb.auction_id: cfb for _, cfb in rec.sent_to(None, CallForBids)}
+    evidence: list[str] = []
+    exercised = False
+    for robot in rec.agents:
+        acks = rec.sent_by(robot, AwardAck)
+        for _, award in rec.sent_to(robot, Award):
+            call = calls.get(award.reprice_in or "")
+            if call is None or robot not in call.after_awards:
+                continue
+            answered = [
+                s.wall for s, a in acks if (a.auction_id, a.task_id) == (award.auction_id, award.task_id)
+            ]
+            priced: list[tuple[float, str]] = [
+                (s.wall, m.kind) for s, m in rec.sent_by(robot, Bid) if m.auction_id == call.auction_id
+            ]
+            priced += [
+                (s.wall, m.kind) for s, m in rec.sent_by(robot, BidsDone) if m.auction_id == call.auction_id
+            ]
+            if not answered or not priced:
+                continue
+            exercised = True
+            wall, kind = min(priced)
+            if wall < answered[0]:
+                market = rec.market(wall)
+                when = "" if market is None else f", market {market:.3f} s"
+                evidence.append(
+                    f"{robot} answered {call.auction_id!r} ({kind}{when}) before it acknowledged "
+                    f"{award.task_id!r}, the award that call went out with"
+                )
+    return _verdict(
+        evidence, exercised, "no call went out with an award of the agent's that it then priced in"
+    )
 
 
 # ---------------------------------------------------------------------------- progress and routes
@@ -712,6 +751,13 @@ RULES: tuple[Rule, ...] = (
         "acknowledges (or refuses, with a reason) every award before its ack deadline",
         _scenario("acknowledges-awards", [sc.visit("v1", 5, 5), sc.visit("v2", 15, 2)]),
         check_acks,
+    ),
+    Rule(
+        "prices-after-award",
+        "prices in a call sent with its award (after_awards) only once it holds that award",
+        # v1 is nearest: the agent wins it in a1, and a2 for v2 and v3 goes out with that award.
+        _scenario("prices-after-award", [sc.visit("v1", 4, 3), sc.visit("v2", 6, 2), sc.visit("v3", 3, 8)]),
+        check_prices_after_award,
     ),
     Rule(
         "valid-route",
