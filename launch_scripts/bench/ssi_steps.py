@@ -105,13 +105,13 @@ def conditional(market: Market, depth: int) -> Outcome:
     chains = {robot: levels(robot) for robot in market.schedules}
     while open_ids:
         market.outcome.rounds += 1
-        heap = [(p, t, r, 0) for r, chain in chains.items() for t, p in chain[0][1].items()]
+        heap = [(p, t, r, 0) for r, chain in chains.items() for t, p in chain[0][1].items() if t in open_ids]
         heapq.heapify(heap)
         wins: dict[str, list[str]] = {r: [] for r in chains}
         awarded: set[str] = set()
         while heap:
             _, task, robot, level = heapq.heappop(heap)
-            if task in awarded:
+            if task in awarded or task not in open_ids:
                 continue
             known = len(chains[robot]) > len(wins[robot]) and chains[robot][len(wins[robot])][0] == tuple(
                 wins[robot]
