@@ -183,6 +183,23 @@ def test_standing_bids_and_multi_award_give_the_one_at_a_time_allocation(seed: i
             assert got.results["rounds"] <= reference.results["rounds"]
 
 
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_pipelined_rounds_give_the_results_of_rounds_that_wait_for_their_acks(seed: int) -> None:
+    # the next call goes out with the awards: whatever order a robot gets the two in (shuffled
+    # same-time messages), it prices on its schedule with its award, so nothing else changes
+    scenario = _visit_only(seed, 4, 12)
+    reference = _run(scenario.with_market(pipeline_rounds=False))
+    assert reference.finished
+    for order in (None, seed, seed + 10):
+        got = _run(scenario.with_market(pipeline_rounds=True), shuffle=order)
+        if order is None:
+            assert got.results == reference.results
+        # (shuffled, the trade log lists a round's moves in another order, pipelined or not)
+        assert _allocation(got) == _allocation(reference), order
+        assert got.results["rounds"] == reference.results["rounds"], order
+        assert any('"after_awards":["' in line for line in got.log), "no call went out with its awards"
+
+
 def test_standing_bids_cost_fewer_messages_and_rounds() -> None:
     scenario = _visit_only(5, 4, 12)
     reference = _run(scenario.with_market(**ONE_AT_A_TIME))
