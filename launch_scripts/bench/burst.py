@@ -10,7 +10,7 @@ window per award cannot beat.  Also the rounds, the awards per round, the late b
 messages per task; one row per market clock (``--clock hold free``: both, in the same run).
 ``--pipeline on off`` runs each clock with and without ``pipeline_rounds`` (the next call sent
 with the awards, or after their acks), one after the other; a second table splits each run's
-rounds, as seen at the hub, into the robots' pricing (call -> last bid or ``bids_done``), the
+rounds, as seen at the hub, into the robots' pricing (call -> last ``bids`` frame), the
 clearing (-> first award: the auctioneer takes in the bids, clears, the award's trip) and the
 step to the next call (-> next call: the acks' round trip without pipelining, about nothing
 with it).  Nothing here asserts; it measures and prints (wall times on a shared machine are
@@ -30,7 +30,7 @@ from pathlib import Path
 
 def round_phases(rounds: Sequence[tuple[float, str, str, str]]) -> dict[str, float]:
     """Wall seconds of the auction rounds (``a<n>``) seen at the hub, summed over the rounds:
-    ``pricing`` (call -> its last bid or ``bids_done``), ``clearing`` (-> its first award),
+    ``pricing`` (call -> its last ``bids`` frame), ``clearing`` (-> its first award),
     ``to next call`` (-> the next round's call; for the last round, 0) and ``total``."""
     calls: dict[str, float] = {}
     priced: dict[str, float] = {}
@@ -40,7 +40,7 @@ def round_phases(rounds: Sequence[tuple[float, str, str, str]]) -> dict[str, flo
             continue  # trade rounds and re-auctions
         if kind == "call_for_bids":
             calls.setdefault(auction, wall)
-        elif kind in ("bid", "bids_done"):
+        elif kind == "bids":
             priced[auction] = max(wall, priced.get(auction, wall))
         elif kind == "award":
             awarded.setdefault(auction, wall)
@@ -111,7 +111,7 @@ def run_burst(
             str(rounds),
             *(f"{phases[k]:.2f}" for k in ("total", "pricing", "clearing", "to next call")),
             f"{phases['total'] / max(1, rounds) * 1000:.0f}",
-            str(kinds.count("bid")),
+            str(kinds.count("bids")),
             str(len(kinds)),
             f"{os.getloadavg()[0]:.1f}",
         ]
@@ -155,7 +155,7 @@ PHASE_HEADERS = (
     "clearing s",
     "to next call s",
     "ms / round",
-    "bids",
+    "bids frames",
     "round msgs",
     "load",
 )

@@ -6,8 +6,9 @@ from __future__ import annotations
 from typing import Any
 
 from agents.robot import RobotAgent
+from auctioneer.bid_book import BookedBid
 from protocol.actions import BROADCAST
-from protocol.messages import Award, Bid, CallForBids, PushTask, TeamInvite, VisitTask
+from protocol.messages import Award, CallForBids, PushTask, TeamInvite, VisitTask
 from tests.support.agents import SPEEDS, STARTS, WORLD, Bus, award_of, call_for_bids
 
 NEAR = VisitTask(id="near", location=(4.0, 4.0))
@@ -25,14 +26,14 @@ def _call(bus: Bus, auction: str, tasks: tuple[Any, ...], **kw: Any) -> CallForB
     return call_for_bids(bus, auction, tasks, window=0.0, **kw)
 
 
-def _award_of(bus: Bus, bid: Bid, reprice_in: str | None) -> Award:
+def _award_of(bus: Bus, bid: BookedBid, reprice_in: str | None) -> Award:
     return award_of(bus, bid, reprice_in=reprice_in)
 
 
 def _won_near(bus: Bus) -> Award:
     """a1 for every task; r1's bid for ``near`` is awarded with the next call named."""
     bus.send(BROADCAST, _call(bus, "a1", (NEAR, MID, FAR)))
-    (bid,) = bus.received("bid", auction_id="a1", task_id="near")
+    (bid,) = bus.bids(auction_id="a1", task_id="near")
     return _award_of(bus, bid, "a2")
 
 
@@ -47,7 +48,7 @@ def _reference_prices() -> dict[str, float]:
     award = _won_near(bus)
     bus.send("r1", award.model_copy(update={"reprice_in": None}))
     bus.send(BROADCAST, _call(bus, "a2", (MID, FAR), repricing=("r1",)))
-    return {b.task_id: b.price for b in bus.received("bid", auction_id="a2")}
+    return {b.task_id: b.price for b in bus.bids(auction_id="a2")}
 
 
 def test_a_call_that_comes_before_the_award_waits_for_it() -> None:
@@ -57,8 +58,8 @@ def test_a_call_that_comes_before_the_award_waits_for_it() -> None:
     bus.send(BROADCAST, _call(bus, "a2", (MID, FAR), repricing=("r1",), after_awards=("r1",)))
     assert _kinds_since(bus, start) == []  # no price on the schedule without its new task
     bus.send("r1", award)
-    assert _kinds_since(bus, start) == ["award_ack", "bid", "bid", "bids_done"]
-    prices = {b.task_id: b.price for b in bus.received("bid", auction_id="a2")}
+    assert _kinds_since(bus, start) == ["award_ack", "bids"]
+    prices = {b.task_id: b.price for b in bus.bids(auction_id="a2")}
     assert prices == _reference_prices()
 
 
@@ -69,8 +70,8 @@ def test_a_call_that_comes_after_the_award_is_priced_at_once() -> None:
     bus.send("r1", award)
     assert _kinds_since(bus, start) == ["award_ack"]
     bus.send(BROADCAST, _call(bus, "a2", (MID, FAR), repricing=("r1",), after_awards=("r1",)))
-    assert _kinds_since(bus, start) == ["award_ack", "bid", "bid", "bids_done"]
-    assert {b.task_id: b.price for b in bus.received("bid", auction_id="a2")} == _reference_prices()
+    assert _kinds_since(bus, start) == ["award_ack", "bids"]
+    assert {b.task_id: b.price for b in bus.bids(auction_id="a2")} == _reference_prices()
 
 
 def test_a_robot_not_named_in_after_awards_prices_at_once() -> None:
@@ -78,14 +79,14 @@ def test_a_robot_not_named_in_after_awards_prices_at_once() -> None:
     bus.send(BROADCAST, _call(bus, "a1", (NEAR, MID)))
     start = len(bus.to_auctioneer)
     bus.send(BROADCAST, _call(bus, "a2", (MID,), repricing=("r1", "r2"), after_awards=("r1",)))
-    senders = [m.sender for m in bus.to_auctioneer[start:] if m.kind == "bids_done"]
+    senders = [m.sender for m in bus.to_auctioneer[start:] if m.kind == "bids"]
     assert senders == ["r2"]  # r1 waits for its award, r2 has none to wait for
 
 
 def test_an_invitation_for_a_call_that_waits_is_answered_once_the_award_is_in() -> None:
     bus = _bus("r1", "r2")
     bus.send(BROADCAST, _call(bus, "a1", (NEAR, MID, FAR)))
-    (bid,) = [b for b in bus.received("bid", auction_id="a1", task_id="near") if b.sender == "r2"]
+    (bid,) = bus.bids(auction_id="a1", task_id="near", sender="r2")
     task = PushTask(id="b1", box=(3.0, 9.0), goal=(6.0, 9.0), solo_speed=0.0, joint_speed=1.0)
     bus.send(BROADCAST, _call(bus, "a2", (task,), repricing=("r2",), after_awards=("r2",)))
     invite = TeamInvite(

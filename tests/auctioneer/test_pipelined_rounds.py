@@ -29,8 +29,8 @@ def _first_round(m: Market) -> list[Any]:
     for robot, prices in (("r1", (1.0, 5.0, 6.0)), ("r2", (2.0, 3.0, 7.0))):
         for task, price in zip(("v1", "v2", "v3"), prices, strict=True):
             m.bid(robot, task, price)
-    m.done("r1", 3)
-    return m.done("r2", 3)
+    m.bids_done("r1", 3)
+    return m.bids_done("r2", 3)
 
 
 def _cleared(actions: list[Any], auction: str) -> list[Any]:
@@ -70,8 +70,8 @@ def test_a_pipelined_round_clears_only_once_the_awards_before_it_are_settled() -
     _first_round(m)
     m.bid("r1", "v3", 9.0)
     m.bid("r2", "v3", 8.0)
-    m.done("r1", 1)
-    assert sends(m.done("r2", 1), "award") == []  # every bid is in, but a1's acks are not
+    m.bids_done("r1", 1)
+    assert sends(m.bids_done("r2", 1), "award") == []  # every bid is in, but a1's acks are not
     assert sends(m.ack("r1", "v1", auction="a1"), "award") == []
     out = m.ack("r2", "v2", auction="a1")  # a1 settles: a2 clears at once
     assert [(s.message.task_id, s.to) for s in sends(out, "award")] == [("v3", "r2")]
@@ -99,8 +99,8 @@ def test_a_refused_ack_puts_the_task_back_in_the_round_after_the_pipelined_one()
     # r2 priced a2 on its schedule without v2 (it refused), r1 with v1: both bids stand
     m.bid("r1", "v3", 9.0)
     m.bid("r2", "v3", 4.0)
-    m.done("r1", 1)
-    out = m.done("r2", 1)
+    m.bids_done("r1", 1)
+    out = m.bids_done("r2", 1)
     assert _cleared(out, "a2") == [[["v3", ["r2"], 4.0]]]
     # v2 was not in a2's call: it comes back in a3, a full call (the book lost its bids)
     calls = [s.message for s in sends(out, "call_for_bids")]
@@ -116,7 +116,7 @@ def test_a_robot_lost_between_its_award_and_its_new_prices() -> None:
     assert [log.detail["cause"] for log in logs(out, "reauction")] == ["robot_lost"]
     assert any(isinstance(a, CancelTimer) and a.name == "acks:a1" for a in out)  # a1 settled
     m.bid("r1", "v3", 9.0)
-    out = m.done("r1", 1)  # a2 does not wait for the lost robot
+    out = m.bids_done("r1", 1)  # a2 does not wait for the lost robot
     assert [(s.message.task_id, s.to) for s in sends(out, "award")] == [("v3", "r1")]
     calls = [s.message for s in sends(out, "call_for_bids")]
     assert [(c.auction_id, [t.id for t in c.tasks], c.robots) for c in calls] == [("a3", ["v2"], ("r1",))]
@@ -127,9 +127,9 @@ def test_an_ack_timeout_settles_the_round_before_and_lets_the_pipelined_one_clea
     _first_round(m)
     m.ack("r1", "v1", auction="a1")
     m.bid("r1", "v3", 9.0)
-    m.done("r1", 1)
+    m.bids_done("r1", 1)
     m.bid("r2", "v3", 8.0)
-    assert sends(m.done("r2", 1), "award") == []
+    assert sends(m.bids_done("r2", 1), "award") == []
     out = m.fire("acks")  # r2 never acknowledged v2
     assert [log.detail["cause"] for log in logs(out, "reauction")] == ["ack_timeout"]
     assert [(s.message.task_id, s.to) for s in sends(out, "award")] == [("v3", "r2")]
@@ -152,7 +152,7 @@ def test_no_call_goes_out_with_the_awards_while_a_team_may_bid_for_an_open_task(
     m.bid("r1", "v1", 1.0)
     m.bid("r1", "v2", 2.0)  # stale once r1 has v1: b1 stays open
     m.bid("r2", "b1", 9.0)
-    m.done("r1", 2)
-    out = m.done("r2", 1)
+    m.bids_done("r1", 2)
+    out = m.bids_done("r2", 1)
     assert [(s.message.task_id, s.message.reprice_in) for s in sends(out, "award")] == [("v1", None)]
     assert sends(out, "call_for_bids") == []

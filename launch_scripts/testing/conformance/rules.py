@@ -31,8 +31,7 @@ from protocol.messages import (
     AUCTIONEER_ID,
     Award,
     AwardAck,
-    Bid,
-    BidsDone,
+    Bids,
     CallForBids,
     CancelTask,
     PlanSummary,
@@ -181,27 +180,27 @@ def check_bids_in_window(rec: Record) -> Verdict:
         calls.setdefault(cfb.auction_id, (seen.wall, cfb))
     evidence: list[str] = []
     for robot in rec.agents:
-        bids = rec.sent_by(robot, Bid)
+        bids = rec.bids_by(robot)
         if not bids:
             evidence.append(f"{robot} sent no bid in {len(calls)} calls for bids, for tasks it can reach")
-        for seen, bid in bids:
-            call = calls.get(bid.auction_id)
+        for seen, frame, bid in bids:
+            call = calls.get(frame.auction_id)
             if call is None or call[0] > seen.wall:
                 evidence.append(
-                    f"{robot} bid in auction {bid.auction_id!r}, never announced ({_at(rec, seen)})"
+                    f"{robot} bid in auction {frame.auction_id!r}, never announced ({_at(rec, seen)})"
                 )
                 continue
             if bid.task_id not in {t.id for t in call[1].tasks}:
                 evidence.append(
-                    f"{robot} bid for {bid.task_id!r} in {bid.auction_id!r}, which did not announce it"
+                    f"{robot} bid for {bid.task_id!r} in {frame.auction_id!r}, which did not announce it"
                 )
             market = rec.market(seen.wall)
             if market is not None and market > call[1].deadline:
                 evidence.append(
-                    f"{robot}'s bid for {bid.task_id!r} in {bid.auction_id!r} reached the hub at market "
+                    f"{robot}'s bid for {bid.task_id!r} in {frame.auction_id!r} reached the hub at market "
                     f"{market:.3f} s, after the deadline {call[1].deadline:.3f} s"
                 )
-        evidence += _refused(rec, robot, ["bid", "bids_done"])
+        evidence += _refused(rec, robot, ["bids"])
     return _verdict(evidence, True, "")
 
 
@@ -223,8 +222,8 @@ def check_prices(rec: Record) -> Verdict:
     for robot in rec.agents:
         first_award = min((s.wall for s, _ in rec.sent_to(robot, Award)), default=math.inf)
         states = rec.of(RobotState, sender=robot, recipient=AUCTIONEER_ID)
-        for seen, bid in rec.sent_by(robot, Bid):
-            call = calls.get(bid.auction_id)
+        for seen, frame, bid in rec.bids_by(robot):
+            call = calls.get(frame.auction_id)
             state = next((m for s, m in reversed(states) if s.wall <= seen.wall), None)
             if seen.wall >= first_award or call is None or state is None or bid.plan.robots != (robot,):
                 continue
@@ -233,7 +232,7 @@ def check_prices(rec: Record) -> Verdict:
                 continue
             checked += 1
             plan = bid.plan
-            what = f"{robot}'s bid for {bid.task_id!r} in {bid.auction_id!r}"
+            what = f"{robot}'s bid for {bid.task_id!r} in {frame.auction_id!r}"
             if plan.start_time < call.deadline - TOLERANCE or plan.start_time < state.ready_at - TOLERANCE:
                 evidence.append(
                     f"{what} starts at {plan.start_time:.6g} s, before the deadline {call.deadline:.6g} s "
@@ -353,8 +352,8 @@ def check_acks(rec: Record) -> Verdict:
 
 
 def check_prices_after_award(rec: Record) -> Verdict:
-    """In a call that names the agent in ``after_awards``, the agent bids (and says
-    ``bids_done``) only after it acknowledged its award whose ``reprice_in`` names that call:
+    """In a call that names the agent in ``after_awards``, the agent sends its ``bids`` frames
+    only after it acknowledged its award whose ``reprice_in`` names that call:
     it prices on its schedule with the task it just won, never on the one before."""
     calls = {cfb.auction_id: cfb for _, cfb in rec.sent_to(None, CallForBids)}
     evidence: list[str] = []
@@ -368,21 +367,16 @@ def check_prices_after_award(rec: Record) -> Verdict:
             answered = [
                 s.wall for s, a in acks if (a.auction_id, a.task_id) == (award.auction_id, award.task_id)
             ]
-            priced: list[tuple[float, str]] = [
-                (s.wall, m.kind) for s, m in rec.sent_by(robot, Bid) if m.auction_id == call.auction_id
-            ]
-            priced += [
-                (s.wall, m.kind) for s, m in rec.sent_by(robot, BidsDone) if m.auction_id == call.auction_id
-            ]
+            priced = [s.wall for s, frame in rec.sent_by(robot, Bids) if frame.auction_id == call.auction_id]
             if not answered or not priced:
                 continue
             exercised = True
-            wall, kind = min(priced)
+            wall = min(priced)
             if wall < answered[0]:
                 market = rec.market(wall)
-                when = "" if market is None else f", market {market:.3f} s"
+                when = "" if market is None else f" (market {market:.3f} s)"
                 evidence.append(
-                    f"{robot} answered {call.auction_id!r} ({kind}{when}) before it acknowledged "
+                    f"{robot} sent bids in {call.auction_id!r}{when} before it acknowledged "
                     f"{award.task_id!r}, the award that call went out with"
                 )
     return _verdict(
@@ -475,7 +469,7 @@ def check_cancellations(rec: Record) -> Verdict:
                     f"{robot} reported {CANCELLED!r} done at {_at(rec, seen)}, after the auctioneer "
                     f"cancelled it at {_at(rec, cancels[0])}"
                 )
-        for seen, bid in rec.sent_by(robot, Bid):
+        for seen, _, bid in rec.bids_by(robot):
             if bid.task_id == CANCELLED and seen.wall > after:
                 evidence.append(f"{robot} bid for cancelled {CANCELLED!r} at {_at(rec, seen)}")
         rest = set(accepted) - {cancel.task_id for _, cancel in rec.sent_to(robot, CancelTask)}
