@@ -13,14 +13,16 @@ with the awards, or after their acks), one after the other; a second table split
 rounds, as seen at the hub, into the robots' pricing (call -> last ``bids`` frame), the
 clearing (-> first award: the auctioneer takes in the bids, clears, the award's trip) and the
 step to the next call (-> next call: the acks' round trip without pipelining, about nothing
-with it).  Nothing here asserts; it measures and prints (wall times on a shared machine are
-noisy; the rounds and messages do not depend on the load).
+with it), and the CPU seconds of every process of the run (hub, auctioneer, robots: the whole
+run, start-up and trades included; they do not depend on the load, wall times do).  Nothing
+here asserts; it measures and prints.
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import resource
 import sys
 import tempfile
 import time
@@ -78,6 +80,7 @@ def run_burst(
         if not pipeline:
             path.write_text(path.read_text().replace("[market]\n", "[market]\npipeline_rounds = false\n", 1))
         started = time.time()
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
         options = SwarmOptions(
             scenario_path=path,
             time_scale=time_scale,
@@ -89,6 +92,8 @@ def run_burst(
         )
         outcome = run_swarm(options)
         wall = time.time() - started
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
         watch = outcome.watch
         # A task's first award (auction rounds "a<n>"; trade rounds "t<n>" move tasks later).
         firsts: dict[str, float] = {}
@@ -113,6 +118,7 @@ def run_burst(
             f"{phases['total'] / max(1, rounds) * 1000:.0f}",
             str(kinds.count("bids")),
             str(len(kinds)),
+            f"{cpu:.1f}",
             f"{os.getloadavg()[0]:.1f}",
         ]
         return [
@@ -157,6 +163,7 @@ PHASE_HEADERS = (
     "ms / round",
     "bids frames",
     "round msgs",
+    "run CPU s",
     "load",
 )
 
