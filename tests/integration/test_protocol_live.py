@@ -26,6 +26,7 @@ from protocol import keys
 from protocol.authority import message_id
 from protocol.codec import encode
 from protocol.messages import (
+    PROTOCOL_VERSION,
     Award,
     AwardAck,
     Bid,
@@ -165,7 +166,7 @@ def test_every_misbehaviour_is_refused_with_a_reason_and_the_auction_completes(
     assert "duplicate_bid" in reasons
     assert reasons.count("duplicate") == 1
     (old,) = [line for line in logged if line["reason"] == "unsupported_version"]
-    assert "v=4" in old["detail"] and "v=5" in old["detail"]
+    assert "v=4" in old["detail"] and f"v={PROTOCOL_VERSION}" in old["detail"]
     assert "ack_not_awarded" in reasons
     assert "late_bid" in reasons or "closed_auction" in reasons
     assert results["refusals"] == _count(reasons)  # counted as logged

@@ -23,6 +23,7 @@ from protocol.authority import (
 from protocol.codec import encode, parse_envelope
 from protocol.messages import (
     AUCTIONEER_ID,
+    PROTOCOL_VERSION,
     Award,
     Bid,
     Bids,
@@ -250,7 +251,9 @@ def test_a_v4_bid_frame_is_refused_by_its_version(auctioneer: Gate) -> None:
     ) % SWARM.encode()
     refused = verdict(auctioneer, keys.bid_key(SWARM, "a1", "r1"), v4)
     assert reason(refused) == "unsupported_version"
-    assert isinstance(refused, Refusal) and "v=4" in refused.detail and "v=5" in refused.detail
+    assert (
+        isinstance(refused, Refusal) and "v=4" in refused.detail and f"v={PROTOCOL_VERSION}" in refused.detail
+    )
 
 
 def test_calls_for_bids_over_the_task_bound_are_refused() -> None:
