@@ -135,11 +135,30 @@ def test_a_robot_dying_around_a_team_trade_leaves_every_task_with_one_team(fail_
 def test_team_trades_on_random_re_pairing_instances_never_make_things_worse(
     r2_x: float, service: float, busy: float, cancel_at: float, objective: str
 ) -> None:
+    """A move is judged on what the market knows when it is made: one made before v1's cancel
+    (which nobody foresees) may end worse once r3 is freed early, so the end result is compared
+    only when every team trade came at or after the cancel (the moves before it are still sound)."""
     scenario = re_pairing(r2_x, service, busy, cancel_at, objective=objective)
     without = simulate(scenario.with_market(team_trading=False))
     traded = simulate(scenario)
     check_trades_are_sound(scenario, traded)
-    assert _value(traded, objective) <= _value(without, objective) + 1e-6
+    if all(t["time"] >= cancel_at - 1e-9 for t in team_trades(traded)):
+        assert _value(traded, objective) <= _value(without, objective) + 1e-6
+
+
+def test_a_move_made_before_an_unforeseen_cancel_is_judged_on_what_was_known() -> None:
+    """At 0.5 s r3 is busy until 7.0 s with v1, the makespan: moving m1 from r1+r2 (done at
+    6.5 s) to r1+r3 (7.0 s) keeps the makespan and frees r2 at 4.0 s (robot finishes 6.5 + 6.5
+    + 7.0 -> 7.0 + 4.0 + 7.0), an improvement of the lexicographic objective.  v1's cancel at
+    5.0 s then frees r3 early, and the makespan ends at 7.0 s against 6.5 s without the move."""
+    scenario = re_pairing(6.0, 1.0, 3.0, 5.0, objective="makespan")
+    without = simulate(scenario.with_market(team_trading=False))
+    traded = simulate(scenario)
+    moves = team_trades(traded)
+    assert [(m["from"], m["to"], m["time"]) for m in moves] == [("r1+r2", "r1+r3", 0.5)]
+    assert without.results["makespan"] == pytest.approx(6.5)
+    assert traded.results["makespan"] == pytest.approx(7.0)
+    check_trades_are_sound(scenario, traded)
 
 
 @pytest.mark.parametrize("seed", [3, 4])
