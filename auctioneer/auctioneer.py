@@ -1008,6 +1008,9 @@ class Auctioneer:
             after_awards=after_awards,
         )
         self._round = self._rounds[rnd.auction_id] = rnd
+        # a robot that prices a call drops every earlier offer, its trade quotes' too: they no
+        # longer stand (a trade on one would be refused, "no bid on record", and re-auctioned)
+        self._quote_stale.update(rnd.asked)
         for tid in task_ids:
             self._tasks[tid].auction_id = rnd.auction_id
         out.append(
