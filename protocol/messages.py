@@ -144,7 +144,7 @@ class Bid(Frozen):
 
 
 class Bids(_Envelope):
-    """The sender's bids in auction ``auction_id``, all those it has priced so far.
+    """Bids of the sender in auction ``auction_id``: all it priced on one call, or on a reply.
 
     A robot answers a call with one frame; only bids that wait for a partner's ``TeamReply``
     come in later frames, one per reply that priced a team.  ``more`` says whether more

@@ -11,7 +11,7 @@ from auctioneer.lifecycle import RoundState, TaskState
 from protocol.actions import BROADCAST, PeerJoined, PeerLost, Rejected, StartTimer
 from protocol.codec import LocalProtocolError
 from protocol.messages import Award, CallForBids, CancelTask, RobotState
-from tests.support.auctioneer import SWARM, Market, logs, push, refusals, rendezvous, sends, visit
+from tests.support.auctioneer import SWARM, Market, logs, one_bid, push, refusals, rendezvous, sends, visit
 
 # --------------------------------------------------------------------------- config
 
@@ -285,6 +285,37 @@ def market_in_round(**kw: object) -> Market:
 def test_late_bid_after_the_deadline_passed() -> None:
     m = market_in_round()
     assert refusals(m.bid("r1", "v1", 2.0, at=0.25)) == ["late_bid"]  # timer not yet fired
+
+
+def test_each_bid_of_a_frame_is_judged_on_its_own() -> None:
+    m = market_in_round()
+    frame = m.bids_frame(
+        "r1",
+        [one_bid("r1", "v1", 2.0), one_bid("r1", "nope", 1.0), one_bid("r1", "v1", 1.5)],
+        total=3,
+    )
+    out = m.deliver(frame)
+    assert refusals(out) == ["unknown_task", "duplicate_bid"]
+    refused = [log.detail for log in logs(out, "refused")]
+    assert [(r["kind"], r["msg_id"], r["task"]) for r in refused] == [
+        ("bids", frame.msg_id, "nope"),
+        ("bids", frame.msg_id, "v1"),
+    ]
+    m.bids_done("r2", 0)
+    (award,) = sends(m.bids_done("r3", 0), "award")  # every robot done: cleared early
+    assert award.to == "r1" and award.message.task_id == "v1" and award.message.plan.finish_time == 2.0
+
+
+def test_a_late_frame_refuses_each_of_its_bids_and_its_end() -> None:
+    m = market_in_round()
+    frame = m.bids_frame("r1", [one_bid("r1", "v1", 2.0), one_bid("r1", "b1", 3.0)], total=2)
+    assert refusals(m.deliver(frame, at=0.25)) == ["late_bid"] * 3
+
+
+def test_a_frame_from_a_robot_not_in_the_swarm_refuses_each_bid() -> None:
+    m = market_in_round()
+    frame = m.bids_frame("r7", [one_bid("r7", "v1", 2.0), one_bid("r7", "b1", 3.0)])
+    assert refusals(m.deliver(frame)) == ["sender_not_alive"] * 2  # more=True: no end to refuse
 
 
 def test_late_bid_while_awarding() -> None:
