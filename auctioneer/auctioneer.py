@@ -234,6 +234,10 @@ class _Round:
     task_ids: tuple[str, ...]
     repricing: tuple[str, ...] = ()
     """Standing bids: the robots asked to price in this round (empty: every robot)."""
+    after_awards: tuple[str, ...] = ()
+    """Pipelined rounds: robots that price here once they hold an award of the round before."""
+    overdue: bool = False
+    """Its deadline passed while the round before was still settling: it clears once that is."""
     asked: frozenset[str] = frozenset()
     """Robots whose last ``Bids`` frame lets the round clear before its deadline."""
     done: dict[str, int] = field(default_factory=dict)
@@ -280,6 +284,8 @@ class _Trade:
     asked: tuple[str, ...]
     answered: set[str] = field(default_factory=set)
     moves: dict[str, _TradeMove] = field(default_factory=dict)
+    swaps: bool = False
+    """Whether the robots were asked to quote swaps."""
     state: str = "quoting"
     """``quoting`` -> ``moving`` -> ``closed``."""
 
@@ -359,6 +365,9 @@ class Auctioneer:
         self._now = 0.0
         self._msg_count = 0
         self._round: _Round | None = None
+        self._settling: _Round | None = None
+        """The round before ``_round`` while its awards await acks (``pipeline_rounds``: the next
+        call went out with the awards)."""
         self._rounds: dict[str, _Round] = {}
         self._refusals: Counter[str] = Counter()
         self._reauctions: list[dict[str, Any]] = []
@@ -380,6 +389,8 @@ class Auctioneer:
         self._quote_stale: set[str] = set()
         self._trade_dirty = False
         self._quiet_trade_rounds = 0
+        self._swap_phase = False
+        """Trade rounds quote swaps beyond ``swap_limit``: single moves stalled (``swaps_after_stall``)."""
         self._traded: list[dict[str, Any]] = []
         self._team_trades: dict[str, _TeamTrade] = {}
         self._team_trade: _TeamTrade | None = None
@@ -432,6 +443,8 @@ class Auctioneer:
         rnd, trade = self._round, self._trade
         if rnd is not None and rnd.state is not RoundState.CLOSED:
             return rnd.auction_id
+        if self._settling is not None:
+            return self._settling.auction_id
         if trade is not None and trade.state != "closed":
             return trade.trade_id
         team = self._team_trade
@@ -609,6 +622,10 @@ class Auctioneer:
             self._need_full_call = True
         elif rnd is not None and rnd.state is RoundState.AWARDING:
             out.append(StartTimer(name=_ack_timer(rnd.auction_id), at=now + self.market.ack_timeout))
+        if self._settling is not None:  # the awards the interrupted round was priced after
+            out.append(
+                StartTimer(name=_ack_timer(self._settling.auction_id), at=now + self.market.ack_timeout)
+            )
         trade = self._trade
         if trade is not None and trade.state == "quoting":
             trade.state = "closed"
@@ -855,8 +872,12 @@ class Auctioneer:
                 )
                 self._resync_pending.clear()
         elif kind == "deadline" and rnd is not None and rnd.auction_id == arg:
-            if rnd.state is RoundState.ANNOUNCED:
+            if rnd.state is RoundState.ANNOUNCED and self._settling is not None:
+                rnd.overdue = True  # the awards it was priced after are not all settled yet
+            elif rnd.state is RoundState.ANNOUNCED:
                 self._clear_round(rnd, now, out)
+        elif kind == "acks" and self._settling is not None and self._settling.auction_id == arg:
+            self._ack_timeout(self._settling, now, out)
         elif kind == "acks" and rnd is not None and rnd.auction_id == arg:
             if rnd.state is RoundState.AWARDING:
                 self._ack_timeout(rnd, now, out)
@@ -885,14 +906,22 @@ class Auctioneer:
 
     def _after(self, now: float, out: list[Action]) -> None:
         """What follows any event: settle the round, give up the impossible, start a round."""
+        settling = self._settling
+        if settling is not None and (
+            settling.state is not RoundState.AWARDING or all(a.resolved for a in settling.awards.values())
+        ):
+            self._settle(settling, out)
+            self._settling = None
+            overdue = self._round
+            if overdue is not None and overdue.overdue and overdue.state is RoundState.ANNOUNCED:
+                self._clear_round(overdue, now, out)
         rnd = self._round
         if (
             rnd is not None
             and rnd.state is RoundState.AWARDING
             and all(a.resolved for a in rnd.awards.values())
         ):
-            out.append(CancelTimer(name=_ack_timer(rnd.auction_id)))
-            self._move_round(rnd, RoundEvent.SETTLED, out)
+            self._settle(rnd, out)
         self._maybe_clear_early(now, out)
         trade = self._trade
         if trade is not None and trade.state == "moving" and all(m.resolved for m in trade.moves.values()):
@@ -908,17 +937,19 @@ class Auctioneer:
             self._give_up_impossible(out)
             idle = (
                 (rnd is None or rnd.state is RoundState.CLOSED)
+                and self._settling is None
                 and (trade is None or trade.state == "closed")
                 and (team is None or team.state == "closed")
             )
             if idle and any(r.state is TaskState.OPEN for r in self._tasks.values()):
                 self._quiet_trade_rounds = 0
+                self._swap_phase = False  # new work: single moves first again
                 self._start_round(now, out)
             elif idle and self.market.trading:
                 if self._trade_dirty:
                     self._start_trade(now, out)
                 quiet = self._trade is None or self._trade.state == "closed"
-                if quiet and self._team_dirty and self.market.team_trading:
+                if quiet and self._team_dirty and self.market.team_trading and not self._release_pending():
                     # no single-task trade under way: re-auction the held team tasks
                     self._start_team_trade(now, out)
         if self.finished and not self._finish_logged:
@@ -934,6 +965,12 @@ class Auctioneer:
                     },
                 )
             )
+
+    def _settle(self, rnd: _Round, out: list[Action]) -> None:
+        """Every award of ``rnd`` was acknowledged or withdrawn (or its ack timeout closed it)."""
+        if rnd.state is RoundState.AWARDING:
+            out.append(CancelTimer(name=_ack_timer(rnd.auction_id)))
+            self._move_round(rnd, RoundEvent.SETTLED, out)
 
     def _give_up_impossible(self, out: list[Action]) -> None:
         alive = len(self.alive_robots)
@@ -953,17 +990,22 @@ class Auctioneer:
                     out,
                 )
 
-    def _start_round(self, now: float, out: list[Action]) -> None:
+    def _next_auction_id(self) -> str:
+        return f"a{len(self._rounds) + 1}"
+
+    def _start_round(self, now: float, out: list[Action], after_awards: tuple[str, ...] = ()) -> None:
+        """Open the next round for every open task (``after_awards``: see ``CallForBids``)."""
         task_ids = tuple(tid for tid, rec in self._tasks.items() if rec.state is TaskState.OPEN)
         repricing = self._repricing(task_ids, now + self.market.bid_window)
         number = len(self._rounds) + 1
         rnd = _Round(
-            auction_id=f"a{number}",
+            auction_id=self._next_auction_id(),
             number=number,
             deadline=now + self.market.bid_window,
             task_ids=task_ids,
             repricing=repricing,
             asked=frozenset(repricing or self.alive_robots),
+            after_awards=after_awards,
         )
         self._round = self._rounds[rnd.auction_id] = rnd
         for tid in task_ids:
@@ -980,6 +1022,7 @@ class Auctioneer:
                 team_bids=self.market.team_bids,
                 robots=self.alive_robots,
                 repricing=repricing,
+                after_awards=after_awards,
             )
         )
         out.append(StartTimer(name=_deadline_timer(rnd.auction_id), at=rnd.deadline))
@@ -992,6 +1035,7 @@ class Auctioneer:
                     "tasks": list(task_ids),
                     "deadline": rnd.deadline,
                     "repricing": list(repricing),
+                    "after_awards": list(after_awards),
                 },
             )
         )
@@ -1152,8 +1196,8 @@ class Auctioneer:
         """Clear before the deadline once every robot asked has sent all its bids and every pair
         bid's consent has arrived (a live partner's reply may come after the inviter's bid)."""
         rnd = self._round
-        if rnd is None or rnd.state is not RoundState.ANNOUNCED:
-            return
+        if rnd is None or rnd.state is not RoundState.ANNOUNCED or self._settling is not None:
+            return  # (a pipelined round clears only once the awards it was priced after settled)
         robots, done, received = self._robots, rnd.done, rnd.received
         for r in rnd.asked:  # runs on every bid: no list, stop at the first robot still pricing
             if robots[r].alive and (r not in done or received[r] < done[r]):
@@ -1240,14 +1284,46 @@ class Auctioneer:
             self._move_round(rnd, RoundEvent.NOTHING_TO_AWARD, out)
             return
         ack_deadline = now + self.market.ack_timeout
+        after_awards = self._pipelined(winners)
+        reprice_in = self._next_auction_id() if after_awards else None
         for winner in winners:
             bid, bid_auction = self._book.pop((winner.task_id, winner.team))
             rec = self._tasks[winner.task_id]
             rnd.awards[rec.task.id] = self._grant(
-                rec, rnd.auction_id, bid.plan, bid.price, TaskEvent.AWARD, ack_deadline, bid_auction, out
+                rec,
+                rnd.auction_id,
+                bid.plan,
+                bid.price,
+                TaskEvent.AWARD,
+                ack_deadline,
+                bid_auction,
+                out,
+                reprice_in=reprice_in,
             )
         self._move_round(rnd, RoundEvent.AWARDS_SENT, out)
         out.append(StartTimer(name=_ack_timer(rnd.auction_id), at=ack_deadline))
+        if after_awards:
+            # one round trip per SSI step: the next call goes out with the awards; its winners
+            # price once they hold their award, and it clears once these awards are settled
+            self._settling = rnd
+            self._start_round(now, out, after_awards=after_awards)
+
+    def _pipelined(self, winners: list[Candidate]) -> tuple[str, ...]:
+        """The robots that price in the next round once they hold their award of this one, if
+        that round goes out with the awards (``pipeline_rounds``); ``()`` if it waits for the
+        acks: no task stays open, or a team may bid for an open task (partners are picked by the
+        robots' states, and the winners' new states would come after the call).  Every clearing
+        rule gives a robot at most one award per round (its winners' teams are disjoint), so a
+        winner knows it holds all it won here once its one award with ``reprice_in`` came."""
+        if not self.market.pipeline_rounds or self._resync_pending:
+            return ()
+        awarded = {w.task_id for w in winners}
+        still_open = [
+            tid for tid, r in self._tasks.items() if r.state is TaskState.OPEN and tid not in awarded
+        ]
+        if not still_open or any(self._team_task(tid) for tid in still_open):
+            return ()
+        return tuple(sorted(r for w in winners for r in w.robots))
 
     def _stands(self, bid: BookedBid, now: float, *, fresh: bool) -> bool:
         """Whether a bid in the book may still win: its task is open, its robots are alive and
@@ -1341,6 +1417,7 @@ class Auctioneer:
             deadline=now + self.market.bid_window,
             tasks=tuple(rec.task.id for rec in tradable),
             asked=asked,
+            swaps=len(tradable) <= self.market.swap_limit or self._swap_phase,
         )
         self._trade = self._trades[trade.trade_id] = trade
         repricing = () if len(asked) == len(alive) else asked
@@ -1356,7 +1433,7 @@ class Auctioneer:
                     objective=self.market.objective,
                     repricing=repricing,
                     improve_routes=self.market.improve_routes,
-                    swaps=len(tradable) <= self.market.swap_limit,
+                    swaps=trade.swaps,
                 )
             )
         out.append(StartTimer(name=_trade_timer(trade.trade_id), at=trade.deadline))
@@ -1455,6 +1532,12 @@ class Auctioneer:
             out.append(StartTimer(name=_trade_ack_timer(trade.trade_id), at=now + self.market.ack_timeout))
         else:
             trade.state = "closed"
+            if not trade.swaps and self.market.swaps_after_stall:
+                # no single move helps any more: ask everybody again, for swaps too
+                self._swap_phase = True
+                self._quote_stale = set(alive)
+                self._trade_dirty = True
+                out.append(Log(level="info", event="trade_swaps_on", detail={"trade": trade.trade_id}))
 
     def _close_trade(self, trade: _Trade, out: list[Action]) -> None:
         trade.state = "closed"
@@ -1632,6 +1715,13 @@ class Auctioneer:
             for rec, award in self._held_unstarted()
             if len(award.plan.robots) > 1 and all(self._robots[r].alive for r in award.plan.robots)
         ]
+
+    def _release_pending(self) -> bool:
+        """Whether a task of the market is still to be released.  Re-auctions of team tasks wait
+        for the last release: a move that improves the plan now can be the worse start for a
+        task released later (each move is greedy in time), while once every task is out, the
+        moves of the last quiet spell only ever improve on the plan the market would keep."""
+        return any(rec.state is TaskState.PENDING for rec in self._tasks.values())
 
     def _start_team_trade(self, now: float, out: list[Action]) -> None:
         """Open a re-auction of every held, unstarted team task (``CallForBids.held_by``)."""
@@ -2249,6 +2339,7 @@ class Auctioneer:
         ack_deadline: float,
         bid_auction: str | None,
         out: list[Action],
+        reprice_in: str | None = None,
     ) -> _Award:
         """Give ``rec`` to ``plan``'s team in ``auction_id`` (an auction round, a trade or a
         re-auction): the award on record, the task's state, and an ``Award`` to every member,
@@ -2269,6 +2360,7 @@ class Auctioneer:
                     plan=plan,
                     ack_deadline=ack_deadline,
                     bid_auction=None if bid_auction == auction_id else bid_auction,
+                    reprice_in=reprice_in,
                 )
             )
         return award

@@ -46,19 +46,32 @@ class MarketConfig(BaseModel):
     - ``multi_award``: sequential clearing awards, in one round, every bid SSI would pick next
       before it reaches a bid of a robot already awarded in the round
       (:func:`auctioneer.bid_book.standing_awards`).
+    - ``pipeline_rounds``: a round that awarded tasks sends the next call for bids with its
+      awards, not after their acks: the winners price again as soon as they hold their award
+      (``Award.reprice_in``, ``CallForBids.after_awards``), so an SSI step costs one round trip
+      to the winners, not two; the next round still clears only once every award of this one
+      was acknowledged or withdrawn.  Same calls, bids and awards as without it, whenever no
+      award is refused or withdrawn (a task taken back meanwhile waits one more round).
     - ``trading``: once no task is open, trade rounds move held, unstarted single-robot tasks
       between robots while that improves the team objective by more than ``trade_threshold``
       (s); ``improve_routes`` lets each robot re-order the unstarted, flexible part of its
       schedule first; ``max_trade_rounds`` bounds the trade rounds of one quiet spell; with at
       most ``swap_limit`` tradable tasks robots also quote swaps (two tasks exchanged), whose
-      quotes grow with the square of the tasks.  With ``team_trading`` (off by default: every
-      re-auction re-prices each held team task by every robot and pair, which costs several
-      times the simulate time of the rest of the market on mixed instances), held, unstarted team
-      tasks (pushes, rendezvous) are re-auctioned once no single-task trade helps
-      (``CallForBids.held_by``): the holders price as if they had released the task, every
-      robot and pair bids, and the task moves (to another pair, a pair with one of its members,
-      the same pair at a better place, or one robot) only when that improves the team objective
-      by more than ``trade_threshold``; both holders release first, then the new team is awarded.
+      quotes grow with the square of the tasks; with ``swaps_after_stall``, above that limit, once
+      a trade round finds no move the following trade rounds quote swaps too (until new tasks
+      open): single moves first, while they are cheap and help, swaps from the local optimum they
+      stop in.  ``swap_candidates`` (robots read it from the scenario): in a round with swaps, a
+      robot quotes exchanges for at most that many tasks of other robots, the ones it would take
+      on most cheaply (its insert quotes), so swap quotes grow with the tasks
+      a robot holds, not with all of them.  With ``team_trading`` (off by default: every
+      re-auction re-prices each held team task by every robot and pair, up to about 1.5 times
+      the CPU of the rest of the market on team-heavy instances), held, unstarted team
+      tasks (pushes, rendezvous) are re-auctioned once no single-task trade helps and every
+      task has been released (``CallForBids.held_by``): the holders price as if they had
+      released the task, every robot and pair bids, and the task moves (to another pair, a pair
+      with one of its members, the same pair at a better place, or one robot) only when that
+      improves the team objective by more than ``trade_threshold``; both holders release first,
+      then the new team is awarded.
     - ``pair_slots``: places a robot considers for a new team leg in its schedule, the end of
       its committed work included: 1 appends every team task after all committed work; more
       also try the earliest places between the flexible legs after its last anchor, which the
@@ -103,12 +116,15 @@ class MarketConfig(BaseModel):
     max_award_attempts: StrictInt = Field(default=5, ge=1)
     standing_bids: StrictBool = True
     multi_award: StrictBool = True
+    pipeline_rounds: StrictBool = True
     trading: StrictBool = True
     improve_routes: StrictBool = True
     trade_threshold: StrictFloat = Field(default=1e-3, ge=0.0)
     team_trading: StrictBool = False
     max_trade_rounds: StrictInt = Field(default=1000, ge=0)
     swap_limit: StrictInt = Field(default=40, ge=0)
+    swaps_after_stall: StrictBool = True
+    swap_candidates: StrictInt = Field(default=20, ge=1)
     open_joining: StrictBool = False
     """Robots outside the roster may join (refused ``not_in_roster`` otherwise)."""
     max_bids_per_task: StrictInt = Field(default=32, ge=1)

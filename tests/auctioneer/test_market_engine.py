@@ -183,6 +183,23 @@ def test_standing_bids_and_multi_award_give_the_one_at_a_time_allocation(seed: i
             assert got.results["rounds"] <= reference.results["rounds"]
 
 
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_pipelined_rounds_give_the_results_of_rounds_that_wait_for_their_acks(seed: int) -> None:
+    # the next call goes out with the awards: whatever order a robot gets the two in (shuffled
+    # same-time messages), it prices on its schedule with its award, so nothing else changes
+    scenario = _visit_only(seed, 4, 12)
+    reference = _run(scenario.with_market(pipeline_rounds=False))
+    assert reference.finished
+    for order in (None, seed, seed + 10):
+        got = _run(scenario.with_market(pipeline_rounds=True), shuffle=order)
+        if order is None:
+            assert got.results == reference.results
+        # (shuffled, the trade log lists a round's moves in another order, pipelined or not)
+        assert _allocation(got) == _allocation(reference), order
+        assert got.results["rounds"] == reference.results["rounds"], order
+        assert any('"after_awards":["' in line for line in got.log), "no call went out with its awards"
+
+
 def test_standing_bids_cost_fewer_messages_and_rounds() -> None:
     scenario = _visit_only(5, 4, 12)
     reference = _run(scenario.with_market(**ONE_AT_A_TIME))
@@ -225,6 +242,39 @@ def test_trading_never_worsens_loses_or_doubles_and_routes_stay_valid(seed: int,
             last_buyer[trade["task"]] = trade["to"]
         for task_id, buyer in last_buyer.items():
             assert team[task_id] == [buyer]
+
+
+STALLED_SWAPS = {"swap_limit": 0, "swap_candidates": 3}
+"""Swaps only once single moves stall (as above the swap limit on large instances), few candidates."""
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3, 4, 5, 6])
+@pytest.mark.parametrize("objective", ["makespan", "total-time"])
+def test_swaps_after_a_stall_never_worsen_lose_or_double_and_routes_stay_valid(
+    seed: int, objective: str
+) -> None:
+    scenario = _visit_only(seed, 3, 9, objective=objective).with_market(**STALLED_SWAPS)
+    singles = _run(scenario.with_market(swaps_after_stall=False))
+    swapped = _run(scenario)
+    assert swapped.finished
+    tasks = swapped.results["tasks"]
+    assert sorted(t["id"] for t in tasks) == sorted(t.id for t in scenario.tasks)
+    assert all(t["status"] == "done" and t["team"] for t in tasks)
+    # the same trades up to the stall, then only moves that improve: never worse
+    assert _objective(swapped, objective) <= _objective(singles, objective) + 1e-6
+    assert route_problems(scenario, swapped.results) == []
+    start = {t["id"]: t["start_time"] for t in tasks}
+    assert all(start[trade["task"]] >= trade["time"] - 1e-9 for trade in swapped.results["trades"])
+    assert "\n".join(swapped.log) == "\n".join(_run(scenario).log)
+
+
+def test_swaps_after_a_stall_improve_some_allocations() -> None:
+    gains = []
+    for seed in range(1, 9):
+        scenario = _visit_only(seed, 3, 9).with_market(**STALLED_SWAPS)
+        singles = _run(scenario.with_market(swaps_after_stall=False))
+        gains.append(_objective(singles, "makespan") - _objective(_run(scenario), "makespan"))
+    assert min(gains) >= -1e-9 and max(gains) > 0.01
 
 
 def test_trading_improves_a_myopic_allocation() -> None:

@@ -60,10 +60,11 @@ class Market:
         **market: Any,
     ) -> None:
         # The one-award-per-round, re-price-everything market these tests pin down; the standing
-        # book, multi-award, trading and team ordering have their own tests.
+        # book, multi-award, pipelined rounds, trading and team ordering have their own tests.
         engine = {
             "standing_bids": False,
             "multi_award": False,
+            "pipeline_rounds": False,
             "trading": False,
             "team_first": False,
             "meetings_last": False,
