@@ -4,9 +4,15 @@ Obstacles are inflated by ``clearance`` (the robot radius) with a mitred buffer,
 corners; the bounds shrink by the same amount.  Free space is closed: touching an obstacle's edge
 is allowed, entering its interior is not.
 
-The visibility graph is built once per :class:`World` and never mutated afterwards, so one world
-can answer queries from several threads.  Only corners that can lie on a shortest path are nodes:
-vertices of the free region where the free angle exceeds 180 degrees (convex obstacle corners).
+The visibility graph is built once per :class:`World` and never mutated afterwards.  The shapely
+geometries it queries are *prepared* (GEOS builds spatial indexes into them), and GEOS's prepared
+geometries are not thread-safe: their indexes are built lazily and change during queries
+(libgeos/geos issue 825), and two threads querying one at once can crash the process.  So a thread
+other than the one that built a world queries its own :meth:`World.replica`, which shares the graph
+and distance tables and prepares copies of the geometries.
+
+Only corners that can lie on a shortest path are nodes: vertices of the free region where the
+free angle exceeds 180 degrees (convex obstacle corners).
 Only *bitangent* edges are kept (the line through both ends has each end's obstacle wedge on one
 side): a shortest path can bend at a corner only by wrapping around it, so no other edge can be on
 one (de Berg et al., "Visibility graphs", and the paper's Section II).  All-pairs shortest distances
@@ -17,6 +23,7 @@ that is tangent only where it bends: a path may end at a corner without wrapping
 
 from __future__ import annotations
 
+import copy
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
@@ -141,6 +148,23 @@ class World:
                 shapely.prepare(geom)
         self.nodes, self._prev, self._next = _reflex_corners(rings)
         self._dist, self._pred = self._all_pairs()
+
+    def replica(self) -> World:
+        """A world that answers every query exactly as this one, for use by another thread.
+
+        The node set, visibility graph and distance tables (numpy arrays never written after
+        construction) are shared; the shapely geometries are copied through WKB (the same
+        coordinates to the bit) and prepared anew, since GEOS's prepared geometries may not be
+        queried by two threads at once (see the module docstring).
+        """
+        twin = copy.copy(self)
+        for name, value in vars(self).items():
+            if isinstance(value, BaseGeometry):
+                setattr(twin, name, _prepared_copy(value))
+        twin._cache = {
+            k: _prepared_copy(v) if isinstance(v, BaseGeometry) else v for k, v in self._cache.items()
+        }
+        return twin
 
     # ------------------------------------------------------------------ construction helpers
 
@@ -714,3 +738,12 @@ def _floyd_warshall(
             dist = np.where(better, via, dist)
             pred = np.where(better, pred[k][None, :], pred)
     return dist, pred
+
+
+def _prepared_copy(geom: BaseGeometry) -> BaseGeometry:
+    """A new geometry with ``geom``'s coordinates to the bit (WKB keeps doubles), prepared when
+    ``geom`` was."""
+    twin: BaseGeometry = shapely.from_wkb(shapely.to_wkb(geom))
+    if shapely.is_prepared(geom) and not twin.is_empty:
+        shapely.prepare(twin)
+    return twin

@@ -190,14 +190,15 @@ def test_unbounded_plane_is_straight_lines() -> None:
 
 
 def test_concurrent_queries_give_the_sequential_answers() -> None:
-    """One World shared by threads (as robots' planners do): same answers as one at a time."""
+    """Threads querying replicas of one World (its graph shared, its prepared geometries each
+    thread's own): the same answers, to the bit, as one thread asking one at a time."""
     spec = PLAIN[4]
     oracle = spec.oracle()
     world = World(**spec.kwargs())
     pts = [tuple(p) for p in oracle.random_free_points(np.random.default_rng(9), 16)]
     pairs = [(pts[i], pts[(i * 7 + 3) % 16]) for i in range(16)]
 
-    def query(k: int) -> tuple[float, float, float]:
+    def query(k: int, world: World = world) -> tuple[float, float, float]:
         a, b = pairs[k]
         walker, helper = Mover(a, 1.0, 0.5), Mover(b, 1.5)
         return (
@@ -212,8 +213,9 @@ def test_concurrent_queries_give_the_sequential_answers() -> None:
     results: dict[int, list[tuple[float, float, float]]] = {}
 
     def worker(k: int) -> None:
+        own = world.replica()
         order = list(range(k, 16)) + list(range(k))
-        results[k] = [query(j) for j in order]
+        results[k] = [query(j, own) for j in order]
 
     threads = [threading.Thread(target=worker, args=(k,)) for k in range(4)]
     for th in threads:
