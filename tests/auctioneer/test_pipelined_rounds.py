@@ -12,8 +12,8 @@ from __future__ import annotations
 from typing import Any
 
 from protocol.actions import CancelTimer, PeerLost
-from protocol.messages import Award, CallForBids
-from tests.support.auctioneer import Market, logs, push, sends, visit
+from protocol.messages import Award, CallForBids, Holding, SyncReport
+from tests.support.auctioneer import SWARM, Market, logs, push, sends, visit
 
 PIPELINED = {"standing_bids": True, "multi_award": True, "pipeline_rounds": True}
 
@@ -156,3 +156,34 @@ def test_no_call_goes_out_with_the_awards_while_a_team_may_bid_for_an_open_task(
     out = m.bids_done("r2", 1)
     assert [(s.message.task_id, s.message.reprice_in) for s in sends(out, "award")] == [("v1", None)]
     assert sends(out, "call_for_bids") == []
+
+
+def test_a_restart_between_the_awards_and_the_next_clearing_settles_the_awards_and_calls_afresh() -> None:
+    """The auctioneer dies with a1's awards out (r1's acked, r2's not) and a2 collecting bids.
+    The new life closes a2 (its bids are lost), waits for a1's acks again, takes the robots'
+    reports of v1 and v2 as their acks (r1's ack changed nothing sent, so the journal need not
+    have kept it), and once every robot has reported calls every robot for v3 afresh."""
+    m = _market(journal=True)
+    _first_round(m)
+    m.ack("r1", "v1", auction="a1")
+    out = m.restart(term=2)
+    auctioneer = m.auctioneer
+    assert auctioneer.round_state is not None and auctioneer.round_state.value == "closed"
+    assert "acks:a1" in m.timers and "deadline:a2" not in m.timers
+    assert not sends(out, "call_for_bids")
+    for robot, task in (("r1", "v1"), ("r2", "v2")):
+        out = m.deliver(
+            SyncReport(
+                swarm=SWARM,
+                sender=robot,
+                msg_id=m.msg_id(),
+                resync_term=2,
+                held=(Holding(task_id=task, auction_id="a1", status="committed"),),
+            )
+        )
+    assert auctioneer.task_state("v1").value == "committed"
+    assert auctioneer.task_state("v2").value == "committed"
+    (call,) = sends(out, "call_for_bids")
+    assert call.message.auction_id not in ("a1", "a2") and [t.id for t in call.message.tasks] == ["v3"]
+    assert call.message.repricing == () and call.message.after_awards == ()
+    assert call.message.term == 2
