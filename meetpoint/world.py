@@ -7,9 +7,10 @@ is allowed, entering its interior is not.
 The visibility graph is built once per :class:`World` and never mutated afterwards.  The shapely
 geometries it queries are *prepared* (GEOS builds spatial indexes into them), and GEOS's prepared
 geometries are not thread-safe: their indexes are built lazily and change during queries
-(libgeos/geos issue 825), and two threads querying one at once can crash the process.  So a thread
-other than the one that built a world queries its own :meth:`World.replica`, which shares the graph
-and distance tables and prepares copies of the geometries.
+(https://github.com/libgeos/geos/issues/825), and two threads querying one at once can crash the
+process.  So a thread other than the one that built a world queries its own
+:meth:`World.replica`, which shares the graph and distance tables and prepares copies of the
+geometries.
 
 Only corners that can lie on a shortest path are nodes: vertices of the free region where the
 free angle exceeds 180 degrees (convex obstacle corners).
