@@ -44,7 +44,7 @@ from __future__ import annotations
 
 import math
 from collections import Counter
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -1117,16 +1117,20 @@ class Auctioneer:
     def _on_bids(self, frame: Bids, now: float, out: list[Action]) -> None:
         """Each bid of ``frame`` on its own (a refusal refuses that bid alone), then, in its last
         frame (``more=False``), the end of the sender's bidding in the round."""
-        for item in frame.bids:
-            bid = BookedBid.of(frame, item)
-            try:
-                self._on_bid(bid, now, out)
-            except _Refuse as refusal:
-                self._refuse(bid, refusal.reason, refusal.detail, out)
+        self._each_bid(frame, lambda bid: self._on_bid(bid, now, out), out)
         if not frame.more:
             self._alive_sender(frame.sender)
             rnd = self._round_for(frame.auction_id, RoundEvent.BID, now)
             rnd.done[frame.sender] = frame.total
+
+    def _each_bid(self, frame: Bids, handle: Callable[[BookedBid], None], out: list[Action]) -> None:
+        """``handle`` every bid of ``frame`` on its own: a refusal refuses that bid alone."""
+        for item in frame.bids:
+            bid = BookedBid.of(frame, item)
+            try:
+                handle(bid)
+            except _Refuse as refusal:
+                self._refuse(bid, refusal.reason, refusal.detail, out)
 
     def _on_bid(self, bid: BookedBid, now: float, out: list[Action]) -> None:
         sender = self._alive_sender(bid.sender)
@@ -1819,12 +1823,7 @@ class Auctioneer:
         if trade is not self._team_trade or trade.state != "quoting" or now > trade.deadline:
             raise _Refuse("late_bid", f"re-auction {trade_id!r} no longer takes bids or quotes")
         if isinstance(msg, Bids):
-            for item in msg.bids:
-                bid = BookedBid.of(msg, item)
-                try:
-                    self._on_team_bid(trade, bid)
-                except _Refuse as refusal:
-                    self._refuse(bid, refusal.reason, refusal.detail, out)
+            self._each_bid(msg, lambda bid: self._on_team_bid(trade, bid), out)
             if not msg.more and msg.sender not in trade.asked:
                 raise _Refuse("quote_not_asked", f"{msg.sender!r} was not asked to price in {trade_id!r}")
             if not msg.more:
