@@ -66,6 +66,7 @@ from agents.trading import (
     schedule_value,
     schedule_without,
     team_releasable,
+    trial_copy,
     value_with,
     value_with_insertion,
     value_without,
@@ -95,6 +96,7 @@ from protocol.messages import (
     CancelTask,
     Holding,
     Objective,
+    PlanSummary,
     Release,
     ReleaseAck,
     Resync,
@@ -132,6 +134,8 @@ class _Auction:
     """The swarm's robots as the call listed them (empty: the call did not say)."""
     held: dict[str, tuple[str, ...]] = field(default_factory=dict)
     """A re-auction (``CallForBids.held_by``): task id -> the team holding it."""
+    recreate: bool = False
+    """A recreate step (``CallForBids.placed``, or a joint re-auction that could be one)."""
     trials: dict[str, Schedule | None] = field(default_factory=dict)
     """In a re-auction, task id -> my schedule without that task, for each task my team holds
     (``None``: my leg of it may not move any more)."""
@@ -372,6 +376,7 @@ class RobotAgent:
             robots=robots,
         )
         if cfb.held_by and len(cfb.held_by) == len(tasks):
+            auction.recreate = cfb.held_jointly
             self._open_reauction(out, auction, cfb, now)
         elif cfb.held_by:
             out.log("warning", "held_by_mismatch", auction=cfb.auction_id, tasks=len(tasks))
@@ -395,7 +400,10 @@ class RobotAgent:
         if not auction.held:  # a re-auction leaves the standing bids alone
             # every bid I made before this call is superseded (the auctioneer dropped them)
             self._supersede_offers(cfb.auction_id)
+        placed = {p.task_id for p in cfb.placed}
         for task in tasks:
+            if task.id in placed:
+                continue  # a recreate step: placed, not priced
             schedule = self._schedule_for(auction, task.id)
             if schedule is None:
                 out.log("info", "leg_not_releasable", auction=cfb.auction_id, task=task.id)
@@ -416,7 +424,7 @@ class RobotAgent:
         release: list[TradePrice] = []
         for task, team in zip(cfb.tasks, cfb.held_by, strict=True):
             auction.held[task.id] = team
-            if self.robot_id not in team:
+            if self.robot_id not in team or cfb.held_jointly:
                 continue
             leg = self.schedule.leg(task.id)
             if leg is None or not team_releasable(self.schedule, task.id, when):
@@ -432,6 +440,8 @@ class RobotAgent:
                     finish_time=leg.finish_time,
                 )
             )
+        if cfb.held_jointly:
+            release = self._open_joint_reauction(auction, cfb, now)
         if now > cfb.deadline or (cfb.repricing and self.robot_id not in cfb.repricing):
             return  # my quote from an earlier re-auction stands
         quote = TradeQuote(
@@ -441,6 +451,48 @@ class RobotAgent:
             release=tuple(release),
         )
         out.actions.append(Send(to=AUCTIONEER_ID, message=quote))
+
+    def _open_joint_reauction(self, auction: _Auction, cfb: CallForBids, now: float) -> list[TradePrice]:
+        """A joint re-auction: one copy of my schedule without every listed task my team holds
+        (removed in the call's order, as the releases will come), then with the call's placed
+        tasks committed in order as their awards would commit them; on it I price every task of
+        the call not placed, and my release quote gives its value once per task I hold.  If my
+        leg of one of them may not move (or a placed task does not fit), I price nothing and
+        quote no release: the market then moves none of them."""
+        when = _trade_time(now)
+        mine = [task.id for task, team in zip(cfb.tasks, cfb.held_by, strict=True) if self.robot_id in team]
+        placed = {p.task_id for p in cfb.placed}
+        legs = [self.schedule.leg(task_id) for task_id in mine]
+        movable = all(
+            leg is not None
+            and (team_releasable(self.schedule, t, when) or releasable(self.schedule, t, when))
+            for t, leg in zip(mine, legs, strict=True)
+        )
+        trial: Schedule | None = self.schedule
+        if mine and movable:
+            trial = trial_copy(self.schedule)
+            for task_id in mine:
+                trial.remove(task_id, when)
+        elif mine:
+            trial = None
+        for place in cfb.placed:
+            task = auction.tasks.get(place.task_id)
+            if trial is None or task is None or self.robot_id not in place.plan.robots:
+                continue
+            if trial is self.schedule:
+                trial = trial_copy(self.schedule)
+            commit = self._commit_single if len(place.plan.robots) == 1 else self._commit_pair
+            if commit(trial, place.plan, task, place.bid_auction, now):
+                trial = None  # the placed task does not fit: this recreation is not mine to price
+        auction.trials = {t: None if t in placed else trial for t in auction.tasks}
+        if trial is None or not mine:
+            return []
+        value = max(0.0, schedule_value(trial, cfb.objective))
+        return [
+            TradePrice(task_id=t, value=value, start_time=leg.start_time, finish_time=leg.finish_time)
+            for t, leg in zip(mine, legs, strict=True)
+            if leg is not None
+        ]
 
     def _supersede_offers(self, auction_id: str) -> None:
         """Drop my offers of earlier auctions and trade rounds: the auctioneer dropped those bids
@@ -782,18 +834,21 @@ class RobotAgent:
             self._ack(out, award, accepted=False, reason="award arrived after its ack deadline")
             return
         if len(team) == 1:
-            reason = self._commit_single(award, task, now)
+            reason = self._commit_single(self.schedule, award.plan, task, _bid_auction(award), now)
         else:
-            reason = self._commit_pair(award, task, now)
+            reason = self._commit_pair(self.schedule, award.plan, task, _bid_auction(award), now)
         self._ack(out, award, accepted=not reason, reason=reason)
         self._forget_offers(award.task_id)
         if not reason:
             self._awarded_in[award.task_id] = award.auction_id
             out.log("info", "committed", task=award.task_id, team=list(team))
 
-    def _commit_single(self, award: Award, task: Task, now: float) -> str:
-        """Insert an awarded single task; returns a refusal reason, or "" when committed."""
-        offer = self._offers.get((_bid_auction(award), award.task_id, _unordered(*award.plan.robots)))
+    def _commit_single(
+        self, schedule: Schedule, plan: PlanSummary, task: Task, bid_auction: str, now: float
+    ) -> str:
+        """Insert an awarded single task (``plan``, won by a bid in ``bid_auction``) into
+        ``schedule``; returns a refusal reason, or "" when committed."""
+        offer = self._offers.get((bid_auction, task.id, _unordered(*plan.robots)))
         if offer is None:
             return "no bid on record for this award"
         job = single_job(task, self.robot_id, max(now, offer.earliest_start))
@@ -803,27 +858,28 @@ class RobotAgent:
             return f"task {task.id!r} needs two robots"
         try:
             when = _trade_time(now) if offer.traded else now
-            insertion = self.schedule.best_insertion(job, offer.objective, when)
+            insertion = schedule.best_insertion(job, offer.objective, when)
         except GeometryError as exc:
             return f"task is unreachable: {exc}"
         finish = insertion.leg.finish_time
-        if finish > award.plan.finish_time + slip + TIME_TOLERANCE:
+        if finish > plan.finish_time + slip + TIME_TOLERANCE:
             return (
                 f"schedule changed since the bid: would finish at {finish:.3f} s, "
-                f"promised {award.plan.finish_time:.3f} s"
+                f"promised {plan.finish_time:.3f} s"
             )
-        self.schedule.commit(insertion)
+        schedule.commit(insertion)
         return ""
 
-    def _commit_pair(self, award: Award, task: Task, now: float) -> str:
-        """Append an awarded team task (a pair or more); returns a refusal reason, or "" when committed."""
-        plan = award.plan
+    def _commit_pair(
+        self, schedule: Schedule, plan: PlanSummary, task: Task, bid_auction: str, now: float
+    ) -> str:
+        """Put an awarded team task (a pair or more; ``plan``, won by a bid in ``bid_auction``)
+        into ``schedule``; returns a refusal reason, or "" when committed."""
         # The bidder keeps its offer under the whole team; a partner under (itself, inviter).
         keys = [_unordered(*plan.robots)] + [
             _unordered(self.robot_id, r) for r in plan.robots if r != self.robot_id
         ]
-        auction = _bid_auction(award)
-        offer = next((o for k in keys if (o := self._offers.get((auction, award.task_id, k)))), None)
+        offer = next((o for k in keys if (o := self._offers.get((bid_auction, task.id, k)))), None)
         if offer is None:
             others = [r for r in plan.robots if r != self.robot_id]
             return f"no consent or bid on record for a team with {others!r}"
@@ -853,7 +909,7 @@ class RobotAgent:
         )
         try:
             insertion = best_team_insertion(
-                self.schedule,
+                schedule,
                 job,
                 now=now,
                 objective=offer.objective,
@@ -862,7 +918,7 @@ class RobotAgent:
             )
         except MissedMeeting as exc:
             return f"the plan no longer fits my schedule: {exc}"
-        self.schedule.commit(insertion)
+        schedule.commit(insertion)
         return ""
 
     def _ack(self, out: _Outbox, award: Award, *, accepted: bool, reason: str = "") -> None:
@@ -877,9 +933,16 @@ class RobotAgent:
         if not accepted:
             out.log("warning", "award_refused", task=award.task_id, reason=reason)
 
-    def _forget_offers(self, task_id: str, keep: str = "") -> None:
-        """Drop every offer and invitation for ``task_id`` (but the offers of auction ``keep``)."""
-        self._offers = {k: v for k, v in self._offers.items() if k[1] != task_id or k[0] == keep}
+    def _forget_offers(self, task_id: str, keep: str = "", reauctions: bool = False) -> None:
+        """Drop every offer and invitation for ``task_id`` (but the offers of auction ``keep``,
+        and with ``reauctions`` those of every re-auction I remember)."""
+        self._offers = {
+            k: v
+            for k, v in self._offers.items()
+            if k[1] != task_id
+            or k[0] == keep
+            or (reauctions and (a := self._auctions.get(k[0])) is not None and bool(a.held))
+        }
         self._invited = {k for k in self._invited if k[1] != task_id}
         self._consented = {k: v for k, v in self._consented.items() if k[1] != task_id}
 
@@ -1007,7 +1070,9 @@ class RobotAgent:
             removal = self.schedule.remove(release.task_id, now)
             assert removal is not None and not removal.was_started
             # a re-auction's own bids stay: one of them (mine, or my new team's) may win the task
-            self._forget_offers(release.task_id, keep=release.trade_id)
+            # (a recreation's bids are those of its steps, every one a re-auction)
+            recreating = (a := self._auctions.get(release.trade_id)) is not None and a.recreate
+            self._forget_offers(release.task_id, keep=release.trade_id, reauctions=recreating)
             self._awarded_in.pop(release.task_id, None)
             out.log("info", "task_traded_away", task=release.task_id, to=release.buyer)
             for leg, reason in removal.missed:  # never expected: removal only makes legs earlier

@@ -63,8 +63,16 @@ from auctioneer.lifecycle import (
     next_round_state,
     next_task_state,
 )
+from auctioneer.recreate import Recreation
 from auctioneer.results import MarketResults
-from auctioneer.trading import Move, TeamMove, choose_moves, choose_team_move
+from auctioneer.trading import (
+    Move,
+    TeamMove,
+    choose_joint_move,
+    choose_moves,
+    choose_team_move,
+    team_objective,
+)
 from protocol.actions import (
     BROADCAST,
     Action,
@@ -89,6 +97,7 @@ from protocol.messages import (
     Bids,
     CallForBids,
     CancelTask,
+    Placed,
     PlanSummary,
     Release,
     ReleaseAck,
@@ -131,6 +140,13 @@ def _trade_timer(trade_id: str) -> str:
 
 def _trade_ack_timer(trade_id: str) -> str:
     return f"tacks:{trade_id}"
+
+
+def joint_groups(held: Mapping[str, tuple[str, ...]]) -> list[tuple[str, ...]]:
+    """The groups a joint re-auction offers: every two held team tasks whose teams share a
+    robot (taking that robot off one task can move the other's meeting earlier), in task order."""
+    ids = sorted(held)
+    return [(a, b) for i, a in enumerate(ids) for b in ids[i + 1 :] if set(held[a]) & set(held[b])]
 
 
 def _team_trade_timer(trade_id: str) -> str:
@@ -308,11 +324,20 @@ class _TeamTrade:
     consents: dict[tuple[str, str], set[str]] = field(default_factory=dict)
     declined: dict[tuple[str, str], set[str]] = field(default_factory=dict)
     state: str = "quoting"
-    """``quoting`` -> ``releasing`` (asked the holders) -> ``awarding`` (awarded the new team)
+    """``quoting`` -> ``releasing`` (asked the holders) -> ``awarding`` (awarded the new teams)
     -> ``closed``."""
-    move: TeamMove | None = None
-    released: set[str] = field(default_factory=set)
-    award: _Award | None = None
+    joint: bool = False
+    """A joint re-auction (``CallForBids.held_jointly``): every task of ``held`` moves at once."""
+    moves: tuple[TeamMove, ...] = ()
+    """The move chosen (one task; in a joint re-auction, every task of it, each to its team)."""
+    released: set[tuple[str, str]] = field(default_factory=set)
+    """(robot, task) pairs whose release was acknowledged."""
+    awards: dict[str, _Award] = field(default_factory=dict)
+    """Task -> its award to the new team, once every release of the move is in."""
+    recreation: Recreation | None = None
+    """A recreate step: the recreation it prices for (``CallForBids.placed``)."""
+    won: dict[str, BookedBid] = field(default_factory=dict)
+    """A recreation's move: task -> the bid that placed it."""
 
 
 class Auctioneer:
@@ -400,6 +425,14 @@ class Auctioneer:
         self._team_book: dict[tuple[str, tuple[str, ...]], BookedBid] = {}
         self._team_held: dict[str, tuple[str, ...]] = {}
         self._team_stale: set[str] = set()
+        self._joint_todo: list[tuple[str, ...]] = []
+        self._recreate_dirty = False
+        """A schedule changed since the last recreation (``recreate``)."""
+        self._recreated: tuple[tuple[str, ...], int] | None = None
+        """The tasks of the last recreation and how many tasks had started then: the same again
+        would recreate the same plan (every one of them is released, the rest is unchanged)."""
+        """Groups of held team tasks (two whose teams share a robot) still to re-auction jointly
+        since the last plain re-auction opened (``joint_team_trades``)."""
         self.msg_prefix = "m"
         """What goes before the sequence number in our message ids (a live driver sets an
         incarnation here, see :mod:`protocol.authority`)."""
@@ -636,6 +669,7 @@ class Auctioneer:
         if team is not None and team.state == "quoting":
             team.state = "closed"  # its quotes and bids came from the last life: ask again later
             self._team_dirty = True
+            self._recreate_dirty = True
             out.append(CancelTimer(name=_team_trade_timer(team.trade_id)))
         elif team is not None and team.state in ("releasing", "awarding"):
             out.append(StartTimer(name=_team_ack_timer(team.trade_id), at=now + self.market.ack_timeout))
@@ -949,9 +983,15 @@ class Auctioneer:
                 if self._trade_dirty:
                     self._start_trade(now, out)
                 quiet = self._trade is None or self._trade.state == "closed"
-                if quiet and self._team_dirty and self.market.team_trading and not self._release_pending():
-                    # no single-task trade under way: re-auction the held team tasks
-                    self._start_team_trade(now, out)
+                if quiet and not self._release_pending():
+                    # no single-task trade under way: re-auction the held team tasks, then
+                    # (once that moves nothing) pairs of them jointly, then recreate them all
+                    if self.market.team_trading and self._team_dirty:
+                        self._start_team_trade(now, out)
+                    elif self.market.team_trading and self._joint_todo:
+                        self._start_joint_trade(now, out)
+                    elif self.market.recreate and self._recreate_dirty:
+                        self._start_recreation(now, out)
         if self.finished and not self._finish_logged:
             self._finish_logged = True
             out.append(
@@ -1742,31 +1782,20 @@ class Auctioneer:
         if not asked:
             return  # nobody's schedule changed since the last re-auction: its answer stands
         self._quiet_trade_rounds += 1
-        number = len(self._team_trades) + 1
         trade = _TeamTrade(
-            trade_id=f"p{number}",
+            trade_id=f"p{len(self._team_trades) + 1}",
             deadline=now + self.market.bid_window,
             held=held,
             seller_awards={rec.task.id: rec.award for rec in tradable if rec.award is not None},
             asked=asked,
         )
-        self._team_trade = self._team_trades[trade.trade_id] = trade
-        out.append(
-            self._send(
-                BROADCAST,
-                CallForBids,
-                auction_id=trade.trade_id,
-                round=number,
-                tasks=tuple(rec.task for rec in tradable),
-                deadline=trade.deadline,
-                objective=self.market.objective,
-                team_bids=self.market.team_bids,
-                robots=self.alive_robots,
-                held_by=tuple(held.values()),
-                repricing=() if len(asked) == len(alive) else asked,
-            )
+        self._joint_todo = joint_groups(held) if self.market.joint_team_trades else []
+        self._open_team_call(
+            trade,
+            tuple(rec.task for rec in tradable),
+            out,
+            repricing=() if len(asked) == len(alive) else asked,
         )
-        out.append(StartTimer(name=_team_trade_timer(trade.trade_id), at=trade.deadline))
         out.append(
             Log(
                 level="info",
@@ -1774,6 +1803,66 @@ class Auctioneer:
                 detail={"trade": trade.trade_id, "tasks": {t: list(team) for t, team in held.items()}},
             )
         )
+
+    def _open_team_call(
+        self, trade: _TeamTrade, tasks: tuple[Task, ...], out: list[Action], **call: Any
+    ) -> None:
+        """Make ``trade`` the re-auction under way and send its call for bids (``held_by``: its
+        teams, in the order of ``tasks``; ``call``: the call's other fields)."""
+        self._team_trade = self._team_trades[trade.trade_id] = trade
+        out.append(
+            self._send(
+                BROADCAST,
+                CallForBids,
+                auction_id=trade.trade_id,
+                round=len(self._team_trades),
+                tasks=tasks,
+                deadline=trade.deadline,
+                objective=self.market.objective,
+                team_bids=self.market.team_bids,
+                robots=self.alive_robots,
+                held_by=tuple(trade.held[task.id] for task in tasks),
+                **call,
+            )
+        )
+        out.append(StartTimer(name=_team_trade_timer(trade.trade_id), at=trade.deadline))
+
+    def _start_joint_trade(self, now: float, out: list[Action]) -> None:
+        """Open a joint re-auction of the next group of ``_joint_todo`` still held as it was
+        (``CallForBids.held_jointly``): every robot prices afresh, nothing stands."""
+        alive = tuple(r.id for r in self._robots.values() if r.alive and r.available)
+        while self._joint_todo:
+            group = self._joint_todo.pop(0)
+            tradable = {rec.task.id: rec for rec in self._team_tradable()}
+            if len(alive) < 2 or self._quiet_trade_rounds >= self.market.max_trade_rounds:
+                self._joint_todo = []
+                return
+            if not all(t in tradable for t in group):
+                continue
+            recs = [tradable[t] for t in group]
+            held = {rec.task.id: rec.award.plan.robots for rec in recs if rec.award is not None}
+            self._quiet_trade_rounds += 1
+            trade = _TeamTrade(
+                trade_id=f"p{len(self._team_trades) + 1}",
+                deadline=now + self.market.bid_window,
+                held=held,
+                seller_awards={rec.task.id: rec.award for rec in recs if rec.award is not None},
+                asked=alive,
+                joint=True,
+            )
+            self._open_team_call(trade, tuple(rec.task for rec in recs), out, held_jointly=True)
+            out.append(
+                Log(
+                    level="info",
+                    event="team_trade_open",
+                    detail={
+                        "trade": trade.trade_id,
+                        "tasks": {t: list(team) for t, team in held.items()},
+                        "joint": True,
+                    },
+                )
+            )
+            return
 
     def _team_repricing(
         self, held: dict[str, tuple[str, ...]], alive: tuple[str, ...], now: float
@@ -1891,6 +1980,12 @@ class Auctioneer:
     def _clear_team_trade(self, trade: _TeamTrade, now: float, out: list[Action]) -> None:
         """Choose the re-auction's move (if any improves) and ask every holder to release."""
         out.append(CancelTimer(name=_team_trade_timer(trade.trade_id)))
+        if trade.recreation is not None:
+            self._recreate_step(trade, now, out)
+            return
+        if trade.joint:
+            self._release_team_moves(trade, self._joint_move(trade), now, out)
+            return
         alive = [r.id for r in self._robots.values() if r.alive and r.available]
         for bid in trade.bids.values():
             consents = trade.consents.get((bid.task_id, bid.sender), set())
@@ -1937,76 +2032,294 @@ class Auctioneer:
                 },
             )
         )
-        if move is None:
-            trade.state = "closed"
-            return
-        trade.move = move
-        trade.state = "releasing"
-        for robot_id in move.holders:
+        self._release_team_moves(trade, () if move is None else (move,), now, out, logged=True)
+
+    def _joint_move(self, trade: _TeamTrade) -> tuple[TeamMove, ...]:
+        """The compound move of a joint re-auction from its own quotes and bids (none stand)."""
+        alive = [r.id for r in self._robots.values() if r.alive and r.available]
+        quotes = trade.quotes
+        if not all(r in quotes for r in alive):  # a robot without a value could be critical
+            return ()
+        values = {r: quotes[r].value for r in alive}
+        holders = {
+            t: team
+            for t, team in trade.held.items()
+            if self._tasks[t].award is trade.seller_awards[t] and self._tasks[t].state is TaskState.COMMITTED
+        }
+        if len(holders) < len(trade.held):
+            return ()
+        release: dict[str, float] = {}
+        for task_id, team in holders.items():
+            for robot in team:
+                price = (
+                    next((p for p in quotes[robot].release if p.task_id == task_id), None)
+                    if robot in quotes
+                    else None
+                )
+                if price is None:
+                    return ()  # that holder may not let go of its leg
+                release.setdefault(robot, price.value)
+        bids = {
+            (bid.task_id, bid.plan.robots): bid.values
+            for bid in trade.bids.values()
+            if all(
+                r == bid.sender or r in trade.consents.get((bid.task_id, bid.sender), set())
+                for r in bid.plan.robots
+            )
+        }
+        baseline = self._makespan() if self.market.objective == "makespan" else 0.0
+        return choose_joint_move(
+            values, release, bids, holders, self.market.objective, baseline, self.market.trade_threshold
+        )
+
+    def _release_team_moves(
+        self,
+        trade: _TeamTrade,
+        moves: tuple[TeamMove, ...],
+        now: float,
+        out: list[Action],
+        logged: bool = False,
+    ) -> None:
+        """Ask every holder of every task of ``moves`` to release it (or close: no move)."""
+        if not logged:
             out.append(
-                self._send(
-                    robot_id, Release, trade_id=trade.trade_id, task_id=move.task_id, buyer=move.team[0]
+                Log(
+                    level="info",
+                    event="team_trade_cleared",
+                    detail={
+                        "trade": trade.trade_id,
+                        "bids": len(trade.bids),
+                        "joint": True,
+                        "moves": [[m.task_id, list(m.holders), list(m.team), list(m.values)] for m in moves],
+                    },
                 )
             )
+        if not moves:
+            trade.state = "closed"
+            return
+        trade.moves = moves
+        trade.state = "releasing"
+        for move in sorted(moves, key=lambda m: m.task_id):  # as the robots priced the releases
+            for robot_id in move.holders:
+                out.append(
+                    self._send(
+                        robot_id, Release, trade_id=trade.trade_id, task_id=move.task_id, buyer=move.team[0]
+                    )
+                )
         out.append(StartTimer(name=_team_ack_timer(trade.trade_id), at=now + self.market.ack_timeout))
 
+    def _team_bid(self, trade: _TeamTrade, move: TeamMove) -> BookedBid:
+        """The bid that won ``move``: a joint re-auction's own, else the book's standing one."""
+        if move.task_id in trade.won:
+            return trade.won[move.task_id]
+        key = (move.task_id, tuple(sorted(move.team)))
+        return trade.bids[key] if trade.joint else self._team_book[key]
+
+    # ------------------------------------------------------------------ recreations
+
+    def _start_recreation(self, now: float, out: list[Action]) -> None:
+        """Recreate every held, unstarted task through the market (:mod:`auctioneer.recreate`):
+        the first step's call; nothing moves unless the best recreation beats the plan."""
+        self._recreate_dirty = False
+        recs = [
+            rec
+            for rec, award in self._held_unstarted()
+            if all(self._robots[r].alive for r in award.plan.robots)
+        ]
+        alive = tuple(r.id for r in self._robots.values() if r.alive and r.available)
+        if not 2 <= len(recs) <= self.market.recreate_limit or len(alive) < 2:
+            return
+        recs.sort(key=lambda rec: rec.task.id)
+        held = {rec.task.id: rec.award.plan.robots for rec in recs if rec.award is not None}
+        started = sum(
+            1 for rec in self._tasks.values() if rec.started or rec.state is not TaskState.COMMITTED
+        )
+        if self._recreated == (tuple(held), started):
+            return
+        self._recreated = (tuple(held), started)
+        recreation = Recreation(
+            tasks=tuple(held),
+            held=held,
+            objective=self.market.objective,
+            baseline=self._makespan() if self.market.objective == "makespan" else 0.0,
+            threshold=self.market.trade_threshold,
+            width=self.market.recreate_width,
+            team_tasks=frozenset(t for t in held if self._team_task(t) and not self._meeting_task(t)),
+            meetings=frozenset(t for t in held if self._meeting_task(t)),
+        )
+        out.append(Log(level="info", event="recreation_open", detail={"tasks": list(held)}))
+        self._recreate_call(recreation, {rec.task.id: rec for rec in recs}, now, out)
+
+    def _recreate_call(
+        self, recreation: Recreation, recs: Mapping[str, _Task], now: float, out: list[Action]
+    ) -> None:
+        """The call of the next step of ``recreation``, priced after its placements."""
+        if self._quiet_trade_rounds >= self.market.max_trade_rounds:
+            out.append(Log(level="info", event="recreation_closed", detail={"moved": [], "cut": True}))
+            return
+        self._quiet_trade_rounds += 1
+        alive = tuple(r.id for r in self._robots.values() if r.alive and r.available)
+        repricing = recreation.repricing()
+        trade = _TeamTrade(
+            trade_id=f"p{len(self._team_trades) + 1}",
+            deadline=now + self.market.bid_window,
+            held=dict(recreation.held),
+            seller_awards={t: rec.award for t, rec in recs.items() if rec.award is not None},
+            asked=tuple(r for r in alive if r in repricing) if repricing else alive,
+            joint=True,
+            recreation=recreation,
+        )
+        self._open_team_call(
+            trade,
+            tuple(recs[t].task for t in recreation.tasks),
+            out,
+            held_jointly=True,
+            repricing=repricing,
+            placed=tuple(
+                Placed(task_id=p.task_id, plan=p.bid.plan, bid_auction=p.bid.auction_id)
+                for p in recreation.prefix
+            ),
+        )
+
+    def _recreate_step(self, trade: _TeamTrade, now: float, out: list[Action]) -> None:
+        """One step of a recreation priced: place a task, start the next step, or, once every
+        rollout is done, make the best recreation if it improves the plan."""
+        recreation = trade.recreation
+        assert recreation is not None
+        trade.state = "closed"
+        alive = [r.id for r in self._robots.values() if r.alive and r.available]
+        recs = {t: self._tasks[t] for t in recreation.tasks}
+        intact = all(
+            rec.award is trade.seller_awards[t] and rec.state is TaskState.COMMITTED
+            for t, rec in recs.items()
+        )
+        if not intact or not all(r in trade.quotes for r in alive if r in trade.asked):
+            out.append(Log(level="info", event="recreation_closed", detail={"moved": [], "broken": True}))
+            return  # a task moved, started or was withdrawn, or a robot gave no value: try again later
+        if not recreation.prefix:
+            if not all(r in trade.quotes for r in alive):
+                out.append(Log(level="info", event="recreation_closed", detail={"moved": [], "broken": True}))
+                return
+            release: dict[str, float] = {}
+            for t, team in recreation.held.items():
+                for robot in team:
+                    price = next((p for p in trade.quotes[robot].release if p.task_id == t), None)
+                    if price is not None:
+                        release.setdefault(robot, price.value)
+            if not recreation.start({r: trade.quotes[r].value for r in alive}, release):
+                out.append(Log(level="info", event="recreation_closed", detail={"moved": [], "fixed": True}))
+                return
+        bids = {
+            key: bid
+            for key, bid in trade.bids.items()
+            if all(
+                r == bid.sender or r in trade.consents.get((bid.task_id, bid.sender), set())
+                for r in bid.plan.robots
+            )
+        }
+        nxt = recreation.step(bids)
+        if nxt is not None:
+            self._recreate_call(recreation, recs, now, out)
+            return
+        best = recreation.result()
+        out.append(
+            Log(
+                level="info",
+                event="recreation_closed",
+                detail={
+                    "before": list(recreation.before),
+                    "best": None if recreation.best is None else list(recreation.best[0]),
+                    "moved": [[p.task_id, list(p.team)] for p in best],
+                },
+            )
+        )
+        if not best:
+            return
+        trade.won = {p.task_id: p.bid for p in best}
+        after = team_objective(recreation.values_after(best), self.market.objective, recreation.baseline)
+        moves = tuple(
+            TeamMove(
+                task_id=p.task_id,
+                holders=recreation.held[p.task_id],
+                team=p.team,
+                values=p.values,
+                after=after,
+            )
+            for p in best
+        )
+        self._release_team_moves(trade, moves, now, out, logged=True)
+
     def _on_team_release_ack(self, trade: _TeamTrade, msg: ReleaseAck, now: float, out: list[Action]) -> None:
-        move = trade.move
-        if move is None or msg.task_id != move.task_id or msg.sender not in move.holders:
+        move = next((m for m in trade.moves if m.task_id == msg.task_id), None)
+        if move is None or msg.sender not in move.holders:
             raise _Refuse("not_in_trade", f"{msg.sender!r} holds no task released in {trade.trade_id!r}")
         rec = self._tasks[msg.task_id]
         seller = trade.seller_awards[msg.task_id]
-        if trade.state != "releasing" or rec.award is not seller or msg.sender in trade.released:
+        if (
+            trade.state != "releasing"
+            or rec.award is not seller
+            or (msg.sender, msg.task_id) in trade.released
+        ):
             raise _Refuse("late_release_ack", f"the move of {msg.task_id!r} is {trade.state}")
         if not msg.accepted:
             # the other holders may have let go already: nobody holds the whole task, it goes
-            # back on the market (held by nobody, so by no two teams)
-            self._withdraw(
-                rec,
-                TaskEvent.REPORTED_FAILED,
-                cause="team_release_refused",
-                detail=f"{msg.sender} kept it: {msg.reason}",
-                now=now,
-                out=out,
-                counts_as_attempt=False,
-            )
+            # back on the market (held by nobody, so by no two teams); so does every other task
+            # of a compound move, whose new teams were priced on schedules without this one
+            for other in trade.moves:
+                held = self._tasks[other.task_id]
+                if held.award is trade.seller_awards[other.task_id]:
+                    self._withdraw(
+                        held,
+                        TaskEvent.REPORTED_FAILED,
+                        cause="team_release_refused",
+                        detail=f"{msg.sender} kept {'it' if held is rec else msg.task_id}: {msg.reason}",
+                        now=now,
+                        out=out,
+                        counts_as_attempt=False,
+                    )
             trade.state = "closed"
             out.append(CancelTimer(name=_team_ack_timer(trade.trade_id)))
             return
-        trade.released.add(msg.sender)
-        if trade.released < set(move.holders):
+        trade.released.add((msg.sender, msg.task_id))
+        if any((r, m.task_id) not in trade.released for m in trade.moves for r in m.holders):
             return
-        if not all(self._robots[r].alive for r in move.team):
-            self._withdraw(
-                rec,
-                TaskEvent.REPORTED_FAILED,
-                cause="robot_lost",
-                detail=f"a robot of {list(move.team)} was lost during a team trade",
-                now=now,
-                out=out,
-                counts_as_attempt=False,
-            )
-            trade.state = "closed"
-            return
-        bid = self._team_book[(move.task_id, tuple(sorted(move.team)))]
-        seller.withdrawn_by = "traded"
-        rec.former_holders.update(move.holders)
-        rec.auction_id = trade.trade_id
         trade.state = "awarding"
-        trade.award = self._grant(
-            rec,
-            trade.trade_id,
-            bid.plan,
-            bid.price,
-            TaskEvent.TRADE,
-            now + self.market.ack_timeout,
-            bid.auction_id,
-            out,
-        )
+        for move in trade.moves:
+            rec = self._tasks[move.task_id]
+            seller = trade.seller_awards[move.task_id]
+            if rec.award is not seller:
+                continue  # withdrawn meanwhile (a holder was lost): back on the market
+            if not all(self._robots[r].alive for r in move.team):
+                self._withdraw(
+                    rec,
+                    TaskEvent.REPORTED_FAILED,
+                    cause="robot_lost",
+                    detail=f"a robot of {list(move.team)} was lost during a team trade",
+                    now=now,
+                    out=out,
+                    counts_as_attempt=False,
+                )
+                continue
+            bid = self._team_bid(trade, move)
+            seller.withdrawn_by = "traded"
+            rec.former_holders.update(move.holders)
+            rec.auction_id = trade.trade_id
+            trade.awards[move.task_id] = self._grant(
+                rec,
+                trade.trade_id,
+                bid.plan,
+                bid.price,
+                TaskEvent.TRADE,
+                now + self.market.ack_timeout,
+                bid.auction_id,
+                out,
+            )
+        if not trade.awards:
+            trade.state = "closed"
 
     def _on_team_award_ack(self, trade: _TeamTrade, ack: AwardAck, now: float, out: list[Action]) -> None:
-        award = trade.award
-        if award is None or ack.task_id != award.task_id or ack.sender not in award.plan.robots:
+        award = trade.awards.get(ack.task_id)
+        if award is None or ack.sender not in award.plan.robots:
             raise _Refuse(
                 "ack_not_awarded", f"{ack.sender!r} was not awarded {ack.task_id!r} in {trade.trade_id!r}"
             )
@@ -2034,10 +2347,10 @@ class Auctioneer:
         self._move(rec, TaskEvent.ALL_ACKED, out)
         if rec.started or rec.done:
             self._move(rec, TaskEvent.STARTED, out)
-        assert trade.move is not None
+        move = next(m for m in trade.moves if m.task_id == ack.task_id)
         entry = {
             "task": rec.task.id,
-            "from": "+".join(trade.move.holders),  # a team trade names teams: "r1+r2"
+            "from": "+".join(move.holders),  # a team trade names teams: "r1+r2"
             "to": "+".join(award.plan.robots),
             "trade": trade.trade_id,
             "time": now,
@@ -2049,52 +2362,56 @@ class Auctioneer:
         if kind == "pairs" and trade.state == "quoting":
             self._clear_team_trade(trade, now, out)
             return
-        if kind != "packs" or trade.move is None or trade.state not in ("releasing", "awarding"):
+        if kind != "packs" or not trade.moves or trade.state not in ("releasing", "awarding"):
             return
-        rec = self._tasks[trade.move.task_id]
-        if trade.state == "releasing" and rec.award is trade.seller_awards[rec.task.id]:
-            # some holder did not answer: whoever let go did, so the task goes back on the market
-            self._withdraw(
-                rec,
-                TaskEvent.REPORTED_FAILED,
-                cause="ack_timeout",
-                detail=f"a holder did not release it in team trade {trade.trade_id} by {now:.6g} s",
-                now=now,
-                out=out,
-                counts_as_attempt=False,
-            )
-        elif trade.state == "awarding" and trade.award is not None and not trade.award.resolved:
-            missing = sorted(set(trade.award.plan.robots) - trade.award.acks)
-            self._withdraw(
-                rec,
-                TaskEvent.ACK_TIMEOUT,
-                cause="ack_timeout",
-                detail=f"no ack from {', '.join(missing)} for a traded team task by {now:.6g} s",
-                now=now,
-                out=out,
-                counts_as_attempt=False,
-            )
+        for move in trade.moves:
+            rec = self._tasks[move.task_id]
+            award = trade.awards.get(move.task_id)
+            if trade.state == "releasing" and rec.award is trade.seller_awards[rec.task.id]:
+                # some holder did not answer: whoever let go did, so the task goes back on the market
+                self._withdraw(
+                    rec,
+                    TaskEvent.REPORTED_FAILED,
+                    cause="ack_timeout",
+                    detail=f"a holder did not release it in team trade {trade.trade_id} by {now:.6g} s",
+                    now=now,
+                    out=out,
+                    counts_as_attempt=False,
+                )
+            elif trade.state == "awarding" and award is not None and not award.resolved:
+                missing = sorted(set(award.plan.robots) - award.acks)
+                self._withdraw(
+                    rec,
+                    TaskEvent.ACK_TIMEOUT,
+                    cause="ack_timeout",
+                    detail=f"no ack from {', '.join(missing)} for a traded team task by {now:.6g} s",
+                    now=now,
+                    out=out,
+                    counts_as_attempt=False,
+                )
         trade.state = "closed"
 
     def _settle_team_trade(self, now: float, out: list[Action]) -> None:
         """Close the re-auction under way once its move is done or fell through."""
         trade = self._team_trade
-        if trade is None or trade.move is None or trade.state not in ("releasing", "awarding"):
+        if trade is None or not trade.moves or trade.state not in ("releasing", "awarding"):
             return
-        rec = self._tasks[trade.move.task_id]
         if trade.state == "releasing":
-            settled = rec.award is not trade.seller_awards[rec.task.id]  # withdrawn (a robot lost)
+            # every task withdrawn (a robot lost); one still releasing is awarded when it is out
+            settled = all(
+                self._tasks[m.task_id].award is not trade.seller_awards[m.task_id] for m in trade.moves
+            )
         else:
-            settled = trade.award is None or trade.award.resolved
+            settled = all(award.resolved for award in trade.awards.values())
         if settled:
             trade.state = "closed"
             out.append(CancelTimer(name=_team_ack_timer(trade.trade_id)))
-            moved = trade.award is not None and trade.award.committed
+            moved = [task_id for task_id, award in trade.awards.items() if award.committed]
             out.append(
                 Log(
                     level="info",
                     event="team_trade_closed",
-                    detail={"trade": trade.trade_id, "moved": [rec.task.id] if moved else []},
+                    detail={"trade": trade.trade_id, "moved": moved},
                 )
             )
 
@@ -2409,6 +2726,7 @@ class Auctioneer:
             self._trade_dirty = True
             self._team_dirty = True
             self._team_stale.add(to)
+            self._recreate_dirty = True
         self._msg_count += 1
         message = kind(
             swarm=self.swarm,

@@ -71,7 +71,21 @@ class MarketConfig(BaseModel):
       released the task, every robot and pair bids, and the task moves (to another pair, a pair
       with one of its members, the same pair at a better place, or one robot) only when that
       improves the team objective by more than ``trade_threshold``; both holders release first,
-      then the new team is awarded.
+      then the new team is awarded.  With ``joint_team_trades`` as well (off by default), once
+      such a re-auction moves nothing, every two held team tasks whose teams share a robot are
+      re-auctioned together (``CallForBids.held_jointly``): the holders price as if both were
+      released, and both move at once, each to a team of its own, only when that improves the
+      team objective by more than ``trade_threshold`` — the compound move no single re-auction
+      makes (taking the shared robot off one task moves the other's meeting earlier).
+    - ``recreate`` (off by default: it re-prices every held task once per step of every
+      recreation): once no trade or re-auction helps and every task has been released, if at
+      most ``recreate_limit`` tasks are held and unstarted, the market recreates all of them
+      (:mod:`auctioneer.recreate`): step by step, through calls whose robots price on their
+      schedules without those tasks and with the ones placed so far (``CallForBids.placed``),
+      SSI places them again, once from each of the first step's ``recreate_width`` best bids;
+      the best recreation is made (release, then the awards in order) only if it improves the
+      team objective by more than ``trade_threshold``.  Compound moves — several tasks and
+      meetings moving at once, none of which helps alone — come from this.
     - ``pair_slots``: places a robot considers for a new team leg in its schedule, the end of
       its committed work included: 1 appends every team task after all committed work; more
       also try the earliest places between the flexible legs after its last anchor, which the
@@ -121,6 +135,10 @@ class MarketConfig(BaseModel):
     improve_routes: StrictBool = True
     trade_threshold: StrictFloat = Field(default=1e-3, ge=0.0)
     team_trading: StrictBool = False
+    joint_team_trades: StrictBool = False
+    recreate: StrictBool = False
+    recreate_limit: StrictInt = Field(default=8, ge=2)
+    recreate_width: StrictInt = Field(default=8, ge=1)
     max_trade_rounds: StrictInt = Field(default=1000, ge=0)
     swap_limit: StrictInt = Field(default=40, ge=0)
     swaps_after_stall: StrictBool = True

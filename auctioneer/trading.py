@@ -34,6 +34,7 @@ in dynamic environments", PhD thesis, CMU 2004 (repeated single-task trades betw
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Mapping
 from dataclasses import dataclass
 
@@ -221,3 +222,62 @@ def choose_team_move(
             move = TeamMove(task_id=task_id, holders=held, team=team, values=after_values, after=after)
             best = (key, move)
     return None if best is None else best[1]
+
+
+def choose_joint_move(
+    values: Mapping[str, float],
+    release: Mapping[str, float],
+    bids: Mapping[tuple[str, tuple[str, ...]], tuple[float, ...]],
+    holders: Mapping[str, tuple[str, ...]],
+    objective: Objective,
+    baseline: float,
+    threshold: float,
+) -> tuple[TeamMove, ...]:
+    """The best compound move of one joint re-auction (``CallForBids.held_jointly``), or ``()``.
+
+    Every task of ``holders`` (task -> its team) is released at once and each goes to a team of
+    its own: ``release`` maps each robot of those teams to its value without all the tasks it
+    holds, ``bids`` (task, team in plan order) -> each member's value after taking the task on,
+    priced on that schedule (so the bids of two tasks add up only for teams that share no
+    robot).  A robot of no new team keeps its release value.  The move is made only if the team
+    objective improves by more than ``threshold``, so no move makes it worse; one task moving
+    alone is a plain re-auction's move, so every task must be in the move.  Deterministic: ties
+    go to the sorted (task, team) choices.
+    """
+    tasks = sorted(holders)
+    freed = {r for team in holders.values() for r in team}
+    if not tasks or any(r not in release or r not in values for r in freed):
+        return ()
+    options: list[list[tuple[tuple[str, ...], tuple[float, ...]]]] = []
+    for task_id in tasks:
+        found = [
+            (team, after)
+            for (t, team), after in sorted(bids.items())
+            if t == task_id and len(after) == len(team) and all(r in values for r in team)
+        ]
+        if not found:
+            return ()
+        options.append(found)
+    before = team_objective(values, objective, baseline)
+    base = dict(values)
+    for robot in freed:
+        base[robot] = release[robot]
+    best: tuple[tuple[tuple[float, float], tuple[tuple[str, ...], ...]], tuple[TeamMove, ...]] | None = None
+    for choice in itertools.product(*options):
+        members = [r for team, _ in choice for r in team]
+        if len(set(members)) != len(members):
+            continue  # a robot in two new teams: its bids were priced on the same schedule
+        trial = dict(base)
+        for team, after_values in choice:
+            trial.update(zip(team, after_values, strict=True))
+        after = team_objective(trial, objective, baseline)
+        if not improves(after, before, threshold):
+            continue
+        key = (after, tuple(tuple(sorted(team)) for team, _ in choice))
+        if best is None or key < best[0]:
+            moves = tuple(
+                TeamMove(task_id=t, holders=holders[t], team=team, values=after_values, after=after)
+                for t, (team, after_values) in zip(tasks, choice, strict=True)
+            )
+            best = (key, moves)
+    return () if best is None else best[1]

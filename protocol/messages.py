@@ -32,7 +32,7 @@ from protocol.tasks.push import PushTask as PushTask
 from protocol.tasks.rendezvous import RendezvousTask as RendezvousTask
 from protocol.tasks.visit import VisitTask as VisitTask
 
-PROTOCOL_VERSION = 6
+PROTOCOL_VERSION = 7
 """2: standing bids (``CallForBids.repricing``, ``Award.bid_auction``, ``BidsDone``), trading
 (``TradeCall``, ``TradeQuote``, ``Release``, ``ReleaseAck``) and receipted delivery
 (``Receipt``).  3: the auctioneer survives a restart: a fencing ``term`` on every auctioneer
@@ -41,8 +41,9 @@ market message, the resync exchange (``Resync``, ``SyncReport``) and ``TaskProgr
 ``TeamReply.value``).  5: a robot's bids of one call travel together: one ``Bids`` frame carries
 them and says whether more follow (it replaces the frames ``Bid`` and ``BidsDone``).  6: one
 round trip per SSI step: the next call goes out with the awards (``Award.reprice_in``,
-``CallForBids.after_awards``).  Older peers are refused."""
-KNOWN_PROTOCOL_VERSIONS: frozenset[int] = frozenset({6})
+``CallForBids.after_awards``).  7: compound team trades, several held team tasks re-auctioned
+together (``CallForBids.held_jointly``, ``CallForBids.placed``).  Older peers are refused."""
+KNOWN_PROTOCOL_VERSIONS: frozenset[int] = frozenset({7})
 
 MAX_TERM = 1 << 31
 """The largest fencing term (a ledger restarted every second would take 68 years to reach it)."""
@@ -72,6 +73,16 @@ class PlanSummary(Frozen):
     finish_time: NonNegative
     meet_point: Point | None = None
     meet_time: NonNegative | None = None
+
+
+class Placed(Frozen):
+    """In a recreate step of a joint re-auction (``CallForBids.placed``): a task the market has
+    placed for this step only, as its award would place it: ``plan`` of the bid that won it in
+    the call ``bid_auction`` (whose offers the team's robots keep)."""
+
+    task_id: Identifier
+    plan: PlanSummary
+    bid_auction: Identifier
 
 
 # --------------------------------------------------------------------------- envelope
@@ -133,6 +144,20 @@ class CallForBids(_AuctioneerEnvelope):
     and answers one ``TradeQuote`` (``trade_id`` = ``auction_id``): its value now and, for each
     task it holds, its value without it in ``release``.  The auctioneer moves a task only when
     the team objective improves (``Release`` to the holders first, then ``Award``)."""
+    held_jointly: bool = False
+    """With ``held_by``: a joint re-auction (a compound team trade).  Every robot prices every
+    task of ``tasks`` as if all of them had been released together: a robot whose team holds
+    any of them prices each on its schedule without all the ones it holds, and each entry of its
+    ``TradeQuote.release`` gives that one value (its value without all of them).  The auctioneer
+    moves all the tasks at once, each to its own team, no robot in two (``Release`` of every task
+    by its holders first, then the ``Award`` of each), only when the team objective improves."""
+    placed: tuple[Placed, ...] = ()
+    """With ``held_jointly``: a recreate step.  Every robot prices as if the tasks of ``tasks``
+    had all been released and then these (each one of ``tasks``) awarded, in this order, each as
+    its award would commit it; it prices the tasks of ``tasks`` not placed, and its release
+    quote and ``Bid.values`` are its values on that schedule.  Nothing is committed: the market
+    tries several recreations of the tasks, then makes the best one (``Release``, then the
+    ``Award`` of every task in the order placed) only if it improves the team objective."""
 
 
 class Bid(Frozen):

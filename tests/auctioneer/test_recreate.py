@@ -1,0 +1,166 @@
+"""The auctioneer's choice of compound moves, pure: a recreation (:mod:`auctioneer.recreate`)
+and a joint re-auction (:func:`auctioneer.trading.choose_joint_move`) never make the team
+objective worse, place every task exactly once, and a joint move gives no robot two tasks."""
+
+from __future__ import annotations
+
+import itertools
+
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from auctioneer.bid_book import BookedBid
+from auctioneer.recreate import Recreation
+from auctioneer.trading import choose_joint_move, improves, team_objective
+from protocol.messages import PlanSummary
+
+ROBOTS = ("r1", "r2", "r3")
+TEAMS = [(r,) for r in ROBOTS] + list(itertools.combinations(ROBOTS, 2))
+
+
+def booked(task_id: str, team: tuple[str, ...], values: tuple[float, ...], auction: str = "p1") -> BookedBid:
+    plan = PlanSummary(robots=team, start_time=0.0, finish_time=max(values))
+    return BookedBid(
+        sender=team[0],
+        msg_id="m1",
+        auction_id=auction,
+        task_id=task_id,
+        price=max(values),
+        plan=plan,
+        values=values,
+    )
+
+
+def run(recreation: Recreation, price: dict[tuple[str, tuple[str, ...]], float]) -> int:
+    """Drive ``recreation`` to its end: each step, every team bids for every task not placed its
+    members' values after it: the largest of their current values plus ``price`` (a robot works
+    its tasks one after the other).  Returns the steps priced."""
+    steps = 0
+    while True:
+        current = recreation.values_after(recreation.prefix)
+        placed = {p.task_id for p in recreation.prefix}
+        repricing = set(recreation.repricing()) or set(ROBOTS)
+        bids = {
+            (task, tuple(sorted(team))): booked(
+                task, team, tuple(max(current[r] for r in team) + cost for _ in team), f"p{steps + 1}"
+            )
+            for (task, team), cost in price.items()
+            if task not in placed and set(team) & repricing
+        }
+        steps += 1
+        if recreation.step(bids) is None:
+            return steps
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    tasks=st.integers(2, 4),
+    costs=st.lists(st.floats(0.5, 30.0), min_size=4 * len(TEAMS), max_size=4 * len(TEAMS)),
+    held=st.lists(st.sampled_from(TEAMS), min_size=4, max_size=4),
+    now=st.lists(st.floats(0.0, 80.0), min_size=3, max_size=3),
+    width=st.integers(1, 8),
+)
+def test_a_recreation_never_makes_the_objective_worse_and_places_every_task_once(
+    tasks: int,
+    costs: list[float],
+    held: list[tuple[str, ...]],
+    now: list[float],
+    width: int,
+) -> None:
+    ids = tuple(f"t{i}" for i in range(tasks))
+    price = {(t, team): costs[i * len(TEAMS) + j] for i, t in enumerate(ids) for j, team in enumerate(TEAMS)}
+    values = dict(zip(ROBOTS, now, strict=True))
+    recreation = Recreation(
+        tasks=ids,
+        held={t: held[i] for i, t in enumerate(ids)},
+        objective="makespan",
+        baseline=0.0,
+        threshold=1e-3,
+        width=width,
+    )
+    assert recreation.start(values, dict.fromkeys(ROBOTS, 0.0))
+    steps = run(recreation, price)
+    assert steps <= 1 + 2 * width * (tasks - 1)
+    best = recreation.result()
+    if best:
+        assert sorted(p.task_id for p in best) == list(ids)  # every task once, none twice
+        after = team_objective(recreation.values_after(best), "makespan", 0.0)
+        assert improves(after, team_objective(values, "makespan", 0.0), 1e-3)
+    else:
+        assert recreation.best is None or not improves(
+            recreation.best[0], team_objective(values, "makespan", 0.0), 1e-3
+        )
+
+
+def test_a_recreation_needs_every_holder_to_let_go() -> None:
+    recreation = Recreation(
+        tasks=("a", "b"),
+        held={"a": ("r1", "r2"), "b": ("r2",)},
+        objective="makespan",
+        baseline=0.0,
+        threshold=1e-3,
+        width=4,
+    )
+    assert not recreation.start({"r1": 5.0, "r2": 9.0, "r3": 0.0}, {"r1": 0.0})
+
+
+def test_the_rollout_finds_the_compound_move_plain_ssi_misses() -> None:
+    """Two pushes: ``a`` by r2 + r3 is the cheapest first award (SSI takes it), and then ``b``
+    by r1 + r3 must wait for r3; the optimum gives ``a`` to r2 alone and ``b`` to r1 + r3 at
+    once.  The recreation finds it from its rollout that starts with ``a`` by r2 alone."""
+    price = {
+        ("a", ("r2", "r3")): 15.0,
+        ("a", ("r2",)): 16.5,
+        ("b", ("r1", "r3")): 24.0,
+        ("b", ("r1",)): 60.0,
+    }
+    recreation = Recreation(
+        tasks=("a", "b"),
+        held={"a": ("r2", "r3"), "b": ("r1", "r3")},
+        objective="makespan",
+        baseline=0.0,
+        threshold=1e-3,
+        width=8,
+    )
+    assert recreation.start({"r1": 39.0, "r2": 15.0, "r3": 39.0}, dict.fromkeys(ROBOTS, 0.0))
+    run(recreation, price)
+    best = recreation.result()
+    assert [(p.task_id, p.team) for p in best] == [("a", ("r2",)), ("b", ("r1", "r3"))]
+
+
+@settings(max_examples=80, deadline=None)
+@given(
+    values=st.lists(st.floats(0.0, 60.0), min_size=3, max_size=3),
+    release=st.lists(st.floats(0.0, 60.0), min_size=3, max_size=3),
+    after=st.lists(st.floats(0.0, 90.0), min_size=2 * len(TEAMS), max_size=2 * len(TEAMS)),
+    held=st.sampled_from([(TEAMS[3], TEAMS[4]), (TEAMS[3], TEAMS[5]), (TEAMS[4], TEAMS[5])]),
+)
+def test_a_joint_move_never_makes_things_worse_and_gives_no_robot_two_tasks(
+    values: list[float], release: list[float], after: list[float], held: tuple[tuple[str, ...], ...]
+) -> None:
+    now = dict(zip(ROBOTS, values, strict=True))
+    bids = {
+        (task, team): tuple(after[i * len(TEAMS) + j] for _ in team)
+        for i, task in enumerate(("a", "b"))
+        for j, team in enumerate(TEAMS)
+    }
+    moves = choose_joint_move(
+        now,
+        dict(zip(ROBOTS, release, strict=True)),
+        bids,
+        {"a": held[0], "b": held[1]},
+        "makespan",
+        0.0,
+        1e-3,
+    )
+    if not moves:
+        return
+    assert sorted(m.task_id for m in moves) == ["a", "b"]
+    members = [r for m in moves for r in m.team]
+    assert len(members) == len(set(members))
+    trial = dict(now)
+    for robot in {r for team in held for r in team}:
+        trial[robot] = release[ROBOTS.index(robot)]
+    for move in moves:
+        trial.update(zip(move.team, move.values, strict=True))
+    assert improves(team_objective(trial, "makespan", 0.0), team_objective(now, "makespan", 0.0), 1e-3)

@@ -1,0 +1,184 @@
+"""Recreations at the auctioneer, message by message: held tasks are recreated through calls
+with ``held_jointly`` and ``placed``, only the team of the last placement prices each later
+step, the best recreation is made as every release then every award in the order placed, and
+an interrupted move (a refused release, a lost holder) leaves every task with one team or none
+(back on the market), never with two."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from auctioneer.lifecycle import TaskState
+from protocol.actions import PeerLost
+from protocol.messages import CallForBids, ReleaseAck, TradePrice, TradeQuote
+from tests.support.auctioneer import SWARM, Market, logs, one_bid, rendezvous, sends
+
+RECREATE = {"standing_bids": True, "multi_award": True, "trading": True, "recreate": True, "bid_window": 0.0}
+HELD = {"m1": ("r1", "r2"), "m2": ("r2", "r3")}
+NOW = {"r1": 10.0, "r2": 20.0, "r3": 20.0}
+"""The plan: m1 by r1 + r2 (both end at 10 s), then m2 by r2 + r3 (both end at 20 s)."""
+AFTER = {("m1", ("r1", "r3")): 5.0, ("m2", ("r2", "r3")): 8.0}
+"""What the robots' bids say, on schedules without both: m1 by r1 + r3 ends at 5 s, m2 by r2 +
+r3 at 8 s, or 9 s once r3 did m1 first."""
+
+
+def market_with_two_held_meetings() -> tuple[Market, list[Any]]:
+    m = Market([rendezvous("m1"), rendezvous("m2")], robots=("r1", "r2", "r3"), **RECREATE)
+    m.join("r1", "r2", "r3")
+    out: list[Any] = []
+    for task, (a, b) in HELD.items():
+        auction = m.auction
+        m.reply(b, a, task)
+        m.bid(a, task, NOW[b], team=(a, b))
+        m.fire("deadline")
+        m.ack(a, task, auction=auction)
+        out = m.ack(b, task, auction=auction)
+    assert {t: m.auctioneer.task_team(t) for t in HELD} == HELD
+    return m, out
+
+
+def answer(m: Market, call: CallForBids) -> list[Any]:
+    """Every robot asked answers ``call`` as the robots would: its quote, then its bids with each
+    partner's consent (the smaller robot of a pair of two repricing robots prices it)."""
+    placed = [p.task_id for p in call.placed]
+    ended = {"r1": 0.0, "r2": 0.0, "r3": 0.0}
+    for p in call.placed:
+        for robot in p.plan.robots:
+            ended[robot] = p.plan.finish_time
+    asked = call.repricing or ("r1", "r2", "r3")
+    out: list[Any] = []
+    for robot in asked:
+        release = tuple(
+            TradePrice(task_id=t, value=0.0, start_time=1.0, finish_time=NOW[robot])
+            for t, team in HELD.items()
+            if robot in team
+        )
+        value = NOW[robot]
+        out += m.deliver(
+            TradeQuote(
+                swarm=SWARM,
+                sender=robot,
+                msg_id=m.msg_id(),
+                trade_id=call.auction_id,
+                value=value,
+                release=release,
+            )
+        )
+    sent = {r: 0 for r in asked}
+    for (task, team), finish in AFTER.items():
+        if task in placed or not set(team) & set(asked):
+            continue
+        sender = next(r for r in team if r in asked)
+        partner = next(r for r in team if r != sender)
+        end = max(ended[r] for r in team) + finish - (4.0 if ended["r3"] else 0.0)
+        out += m.reply(partner, sender, task, auction=call.auction_id)
+        bid = one_bid(sender, task, end, team=team, values=(end, end))
+        out += m.deliver(m.bids_frame(sender, [bid], auction=call.auction_id))
+        sent[sender] += 1
+    for robot in asked:
+        out += m.bids_done(robot, sent[robot], auction=call.auction_id)
+    return out
+
+
+def recreate(m: Market, out: list[Any]) -> list[Any]:
+    """Answer every step of the recreation; the actions after the last."""
+    calls = 0
+    while call := [s.message for s in sends(out, "call_for_bids") if s.message.held_jointly]:
+        assert call[0].held_by == (HELD["m1"], HELD["m2"])
+        out = answer(m, call[0])
+        calls += 1
+    assert calls == 5  # the first step, then from each first award a rollout under each order
+    return out
+
+
+def release_ack(m: Market, robot: str, task: str, accepted: bool = True) -> list[Any]:
+    trade = sends(m.history, "release")[-1].message.trade_id
+    return m.deliver(
+        ReleaseAck(
+            swarm=SWARM,
+            sender=robot,
+            msg_id=m.msg_id(),
+            trade_id=trade,
+            task_id=task,
+            accepted=accepted,
+            reason="" if accepted else "already started",
+        )
+    )
+
+
+def test_later_steps_are_priced_by_the_team_of_the_last_placement_only() -> None:
+    m, out = market_with_two_held_meetings()
+    (first,) = sends(out, "call_for_bids")
+    assert first.message.held_jointly and first.message.placed == () and first.message.repricing == ()
+    second = sends(answer(m, first.message), "call_for_bids")[0].message
+    assert [p.task_id for p in second.placed] == ["m1"] and second.repricing == ("r1", "r3")
+
+
+def test_the_best_recreation_is_every_release_then_every_award_in_order() -> None:
+    m, out = market_with_two_held_meetings()
+    out = recreate(m, out)
+    releases = sends(out, "release")
+    assert sorted((r.to, r.message.task_id) for r in releases) == [
+        ("r1", "m1"),
+        ("r2", "m1"),
+        ("r2", "m2"),
+        ("r3", "m2"),
+    ]
+    (closed,) = logs(out, "recreation_closed")
+    assert closed.detail["moved"] == [["m1", ["r1", "r3"]], ["m2", ["r2", "r3"]]]
+    for robot, task in (("r1", "m1"), ("r2", "m1"), ("r2", "m2")):
+        assert sends(release_ack(m, robot, task), "award") == []  # every release first
+        assert {t: m.auctioneer.task_team(t) for t in HELD} == HELD
+    awards = sends(release_ack(m, "r3", "m2"), "award")
+    assert [(a.to, a.message.task_id) for a in awards] == [
+        ("r1", "m1"),
+        ("r3", "m1"),
+        ("r2", "m2"),
+        ("r3", "m2"),
+    ]
+    trade = awards[0].message.auction_id
+    for robot, task in (("r1", "m1"), ("r3", "m1"), ("r2", "m2"), ("r3", "m2")):
+        m.ack(robot, task, auction=trade)
+    assert m.auctioneer.task_team("m1") == ("r1", "r3") and m.auctioneer.task_team("m2") == ("r2", "r3")
+    assert all(m.auctioneer.task_state(t) is TaskState.COMMITTED for t in HELD)
+    assert [(t["task"], t["from"], t["to"]) for t in m.auctioneer.results()["trades"]] == [
+        ("m1", "r1+r2", "r1+r3"),
+        ("m2", "r2+r3", "r2+r3"),
+    ]
+
+
+def test_a_refused_release_puts_every_task_of_the_move_back_on_the_market() -> None:
+    m, out = market_with_two_held_meetings()
+    recreate(m, out)
+    release_ack(m, "r1", "m1")
+    out = release_ack(m, "r2", "m2", accepted=False)
+    assert sends(out, "award") == []
+    for task in HELD:
+        assert m.auctioneer.task_state(task) is TaskState.OPEN and m.auctioneer.task_team(task) == ()
+    assert sorted((c.to, c.message.task_id) for c in sends(out, "cancel")) == [
+        ("r1", "m1"),
+        ("r2", "m1"),
+        ("r2", "m2"),
+        ("r3", "m2"),
+    ]
+
+
+def test_a_holder_lost_during_the_releases_leaves_its_tasks_to_the_market() -> None:
+    m, out = market_with_two_held_meetings()
+    recreate(m, out)
+    release_ack(m, "r1", "m1")
+    out = m.event(PeerLost(robot="r2"))
+    assert sends(out, "award") == []
+    for task in HELD:
+        assert m.auctioneer.task_team(task) == ()  # r2 held both: both back on the market
+
+
+def test_a_recreation_that_does_not_improve_moves_nothing() -> None:
+    m, out = market_with_two_held_meetings()
+    AFTER[("m1", ("r1", "r3"))] = 30.0
+    try:
+        out = recreate(m, out)
+    finally:
+        AFTER[("m1", ("r1", "r3"))] = 5.0
+    assert sends(out, "release") == []
+    assert {t: m.auctioneer.task_team(t) for t in HELD} == HELD

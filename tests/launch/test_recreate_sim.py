@@ -1,0 +1,107 @@
+"""Recreations in the simulator (``recreate``): the market recreates every held, unstarted task
+through hypothetical re-auctions and makes the best recreation only if it improves the team
+objective — the compound move (a push given to one robot so that another pair meets earlier)
+that no single trade or re-auction makes.  No task is lost, doubled or moved once started;
+routes stay physically valid; the end is never worse than without; logs are byte-identical."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from launch_scripts.drive.sim import SimResult, simulate
+from launch_scripts.evaluation.offline import exhaustive_optimum
+from launch_scripts.scenario.generate import generate_scenario
+from launch_scripts.scenario.schema import Scenario
+from tests.support.sim_check import route_problems
+
+
+def mixed(seed: int, robots: int = 3, tasks: int = 5) -> Scenario:
+    """The instances of ``bench.market --sizes 3x5-mixed`` (13 obstacles)."""
+    return generate_scenario(seed, robots, tasks, obstacles=13)
+
+
+def check_sound(scenario: Scenario, result: SimResult) -> None:
+    """Every task done by exactly one team, none moved after it started, every route valid."""
+    assert result.finished
+    tasks = result.results["tasks"]
+    assert sorted(t["id"] for t in tasks) == sorted(t.id for t in scenario.tasks)
+    assert all(t["status"] == "done" and t["team"] for t in tasks), tasks
+    start = {t["id"]: t["start_time"] for t in tasks}
+    last: dict[str, str] = {}
+    for trade in result.results["trades"]:
+        assert start[trade["task"]] >= trade["time"] - 1e-9
+        last[trade["task"]] = trade["to"]
+    team = {t["id"]: sorted(t["team"]) for t in tasks}
+    for task_id, to in last.items():
+        assert sorted(to.split("+")) == team[task_id]
+    assert route_problems(scenario, result.results) == []
+
+
+def recreations(result: SimResult) -> list[dict[str, object]]:
+    events = (json.loads(line) for line in result.log)
+    return [e["detail"] for e in events if e["type"] == "log" and e["event"] == "recreation_closed"]
+
+
+def test_the_compound_move_of_3x5_mixed_seed_103() -> None:
+    """The market pairs both pushes around r3 (b4 by r2 + r3, then b3 by r1 + r3, done at
+    34.95 s); the optimum pushes b4 with r2 alone so that r1 + r3 start b3 at once (24.35 s)."""
+    scenario = mixed(103)
+    plain = simulate(scenario)
+    redone = simulate(scenario.with_market(recreate=True))
+    assert plain.results["makespan"] == pytest.approx(34.95, abs=0.01)
+    assert redone.results["makespan"] < 26.0
+    teams = {t["id"]: sorted(t["team"]) for t in redone.results["tasks"]}
+    assert teams["b4"] == ["r2"] and teams["b3"] == ["r1", "r3"]
+    moved = [d for d in recreations(redone) if d["moved"]]
+    assert len(moved) == 1
+    check_sound(scenario, redone)
+    # the move is a message exchange in the log: the steps' calls with placed tasks, the
+    # releases, the awards
+    assert any('"kind":"call_for_bids"' in line and '"placed":[{' in line for line in redone.log)
+    assert any('"kind":"release"' in line for line in redone.log)
+    assert any('"event":"task_traded_away"' in line and '"who":"r3"' in line for line in redone.log)
+
+
+def test_recreations_give_byte_identical_logs() -> None:
+    scenario = mixed(103).with_market(recreate=True)
+    first, second = simulate(scenario), simulate(scenario)
+    assert list(first.log) == list(second.log)
+
+
+def test_a_recreation_that_finds_nothing_better_moves_nothing() -> None:
+    scenario = mixed(101)  # the market's plan is the optimum already
+    plain = simulate(scenario)
+    redone = simulate(scenario.with_market(recreate=True))
+    assert recreations(redone) and not any(d["moved"] for d in recreations(redone))
+    assert redone.results["makespan"] == plain.results["makespan"]
+    assert redone.results["tasks"] == plain.results["tasks"]
+
+
+def test_more_held_tasks_than_the_limit_are_not_recreated() -> None:
+    scenario = mixed(103).with_market(recreate=True, recreate_limit=4)
+    assert not recreations(simulate(scenario))
+
+
+@settings(max_examples=10, deadline=None)
+@given(seed=st.integers(1000, 100_000), robots=st.integers(2, 3), tasks=st.integers(3, 4))
+def test_recreations_never_make_things_worse_nor_beat_the_optimum(seed: int, robots: int, tasks: int) -> None:
+    scenario = mixed(seed, robots, tasks)
+    plain = simulate(scenario)
+    redone = simulate(scenario.with_market(recreate=True))
+    check_sound(scenario, redone)
+    assert redone.results["makespan"] <= plain.results["makespan"] + 1e-6
+    assert redone.results["makespan"] >= exhaustive_optimum(scenario, "makespan").makespan - 1e-6
+
+
+@pytest.mark.parametrize("objective", ["makespan", "total-time"])
+def test_recreations_with_team_trades_and_joint_re_auctions(objective: str) -> None:
+    scenario = mixed(108).with_market(objective=objective)
+    every = scenario.with_market(recreate=True, team_trading=True, joint_team_trades=True)
+    plain, redone = simulate(scenario), simulate(every)
+    check_sound(scenario, redone)
+    key = "makespan" if objective == "makespan" else "total_time"
+    assert redone.results[key] <= plain.results[key] + 1e-6
