@@ -149,6 +149,22 @@ class ParsedEnvelope:
         bids = fields.get("bids")
         self.bids = bids if isinstance(bids, list) else []
 
+    @classmethod
+    def of_message(cls, message: Message) -> ParsedEnvelope:
+        """What parsing ``encode(message)`` gives, read off the message itself (the fields
+        :meth:`Gate._check` reads are the message's fields: same names, same values; only the
+        lengths of the lists are read)."""
+        view = cls.__new__(cls)
+        view.sender = message.sender
+        view.swarm = message.swarm
+        view.kind = message.kind
+        view.auction_id = getattr(message, "auction_id", None)
+        view.robot = getattr(message, "robot", None)
+        view.tasks = list(getattr(message, "tasks", ()))
+        view.held = list(getattr(message, "held", ()))
+        view.bids = list(getattr(message, "bids", ()))
+        return view
+
 
 @dataclass(frozen=True, slots=True)
 class Refusal:
@@ -241,8 +257,19 @@ class Gate:
         of ``now``, by more than the clock skew (``now`` is then Unix seconds)."""
         self._fresh_from = int((epoch - self.limits.clock_skew) * 1000)
 
-    def admit(self, key: str, data: bytes, now: float) -> Message | Refusal | None:
-        """The message on ``key``, a :class:`Refusal`, or ``None`` for our own frame coming back."""
+    def admit(
+        self, key: str, data: bytes, now: float, *, encoded_from: Message | None = None
+    ) -> Message | Refusal | None:
+        """The message on ``key``, a :class:`Refusal`, or ``None`` for our own frame coming back.
+
+        ``encoded_from``: the message ``data`` is the :func:`~protocol.codec.encode` of, when the
+        caller made the frame itself in this process (the simulator's bus).  Every check runs as
+        for any frame, in the same order, on the same bytes (key, rate, size, sender, kind,
+        freshness, fence); only parsing and validating ``data`` are skipped, because their
+        answer is known: ``decode(encode(m)) == m`` for every message (the codec's round trip:
+        encoding checks the version and the size, frames are the model's own JSON, validation
+        is strict and changes no value).  A frame encode refuses never reaches a gate.
+        """
         try:
             route = keys.route_of(self.swarm, key)
         except ProtocolError as error:
@@ -259,14 +286,20 @@ class Gate:
         if not self._take_token(sender, len(data), now):
             return self._refusal("rate_limited", f"{sender!r} is over its frame or byte rate", sender, key)
         shared = self._decoding
-        try:
-            envelope = parse_envelope(data) if shared is None else shared.parse_envelope(data)
-            refusal = self._check(route, ParsedEnvelope(envelope))
+        if encoded_from is not None:
+            refusal = self._check(route, ParsedEnvelope.of_message(encoded_from))
             if refusal is not None:
                 return self._refusal(refusal[0], refusal[1], sender, key)
-            message = validate(envelope, data) if shared is None else shared.validate(envelope, data)
-        except ProtocolError as error:
-            return self._refusal(error.reason, str(error), sender, key)
+            message: Message = encoded_from
+        else:
+            try:
+                envelope = parse_envelope(data) if shared is None else shared.parse_envelope(data)
+                refusal = self._check(route, ParsedEnvelope(envelope))
+                if refusal is not None:
+                    return self._refusal(refusal[0], refusal[1], sender, key)
+                message = validate(envelope, data) if shared is None else shared.validate(envelope, data)
+            except ProtocolError as error:
+                return self._refusal(error.reason, str(error), sender, key)
         unfresh = self._check_fresh(route, message, data, now)
         if unfresh is not None:
             if unfresh[0] == DUPLICATE:

@@ -12,7 +12,12 @@ depends on dict or hash order: the same scenario always gives the same, byte-ide
 With ``gates`` (what :func:`simulate` uses) each recipient admits every frame through its own
 :class:`protocol.authority.Gate`, on the key the sender's identity puts it on (the key names
 the sending machine, whatever the message claims), exactly as a live process does; a refusal
-reaches the recipient as ``Rejected(code=reason)`` and is logged as ``rejected``.
+reaches the recipient as ``Rejected(code=reason)`` and is logged as ``rejected``.  The bus made
+each frame itself, with the codec's ``encode``, from a message it holds: the gate is handed that
+message with the bytes (``Gate.admit(encoded_from=...)``) and runs every check on them, skipping
+only the parse and validation whose answer is that message (``decode(encode(m)) == m``);
+``decode_own_frames=True`` decodes every frame again, as before (the receivers then get equal
+copies, not the sender's object).  The live runtime always decodes the bytes it receives.
 
 A journaling auctioneer's records go to a :class:`MemoryJournal`; :meth:`EventLoop.crash` and
 :meth:`EventLoop.restart_auctioneer` kill it and bring a new one back from what a ``kill -9``
@@ -116,6 +121,8 @@ class _Delivery:
     recipient: str
     data: bytes
     key: str = ""
+    message: Message | None = None
+    """What ``data`` is the default codec's encoding of (``None``: decode ``data``)."""
 
 
 @dataclass
@@ -217,7 +224,10 @@ class EventLoop:
         swarm: str = "",
         faults: FaultInjector | None = None,
         journal: MemoryJournal | None = None,
+        decode_own_frames: bool = False,
     ) -> None:
+        # frames are handed to the gates with their message only if the codec's encode made them
+        self._own_frames = encode is None and not decode_own_frames
         if encode is None or decode is None or decode_error is None:
             default_encode, default_decode, default_error = _default_codec()
             encode = encode or default_encode
@@ -347,7 +357,7 @@ class EventLoop:
             return
         gate = self.gates.get(d.recipient)
         if gate is not None:
-            verdict = gate.admit(d.key, d.data, self.now)
+            verdict = gate.admit(d.key, d.data, self.now, encoded_from=d.message)
             if verdict is None:
                 return
             if isinstance(verdict, Refusal):
@@ -429,6 +439,7 @@ class EventLoop:
         if sender in self.dead:
             return
         data = self._encode(action.message)
+        made_from = action.message if self._own_frames else None
         key = ""
         if self.gates:
             key = key_for_send(self.swarm, action, sender=sender)
@@ -445,7 +456,7 @@ class EventLoop:
             if fate != DELIVERED:
                 self._record_fault(sender, recipient, action.message, fate)
             for delay in fate:
-                self._push(self.now + delay, MESSAGE, _Delivery(sender, recipient, data, key))
+                self._push(self.now + delay, MESSAGE, _Delivery(sender, recipient, data, key, made_from))
 
     def _record_fault(self, sender: str, recipient: str, message: Message, fate: Fate) -> None:
         what = "dropped" if not fate else "duplicated" if len(fate) > 1 else "delayed"
@@ -514,6 +525,7 @@ def simulate(
     faults: FaultPlan | None = None,
     *,
     auctioneer_crash: tuple[float, float] | None = None,
+    decode_own_frames: bool = False,
 ) -> SimResult:
     """Run ``scenario`` to the end (every task done, failed or cancelled) or to ``[sim] horizon``.
 
@@ -524,6 +536,8 @@ def simulate(
     and a new one resumes from the journal ``down`` seconds later (if the market is not over by
     then), as a ``kill -9`` and a restart with ``--state`` would (not with ``faults``).
     Deterministic: the same scenario (and faults) give the same results and a byte-identical log.
+    ``decode_own_frames``: every gate parses and validates every frame (see the module docstring;
+    the same results and log, slower).
     """
     if faults is not None and auctioneer_crash is not None:
         raise ValueError("simulate: an auctioneer crash with faults injected is not supported")
@@ -555,7 +569,14 @@ def simulate(
     if auctioneer_crash is not None:
         auctioneer.journal = True
         journal = MemoryJournal()
-    loop = EventLoop(machines, gates=gates, swarm=scenario.name, faults=injector, journal=journal)
+    loop = EventLoop(
+        machines,
+        gates=gates,
+        swarm=scenario.name,
+        faults=injector,
+        journal=journal,
+        decode_own_frames=decode_own_frames,
+    )
     for robot in scenario.robots:
         if robot.fail_at is not None:
             loop.schedule_peer(robot.id, robot.fail_at, lost=True)
