@@ -488,7 +488,7 @@ class RobotAgent:
     def _known(self, task: Task) -> Task:
         """The copy of ``task`` already on record if it is the same task, else ``task``."""
         known = self._tasks.get(task.id)
-        return known if known is not None and known == task else task
+        return known if known is not None and (known is task or known == task) else task
 
     def _bid_single(self, out: _Outbox, auction: _Auction, task: Task) -> None:
         schedule = self._schedule_for(auction, task.id)
@@ -806,7 +806,7 @@ class RobotAgent:
             insertion = self.schedule.best_insertion(job, offer.objective, when)
         except GeometryError as exc:
             return f"task is unreachable: {exc}"
-        finish = insertion.leg.finish_time
+        finish = insertion.finish_time
         if finish > award.plan.finish_time + slip + TIME_TOLERANCE:
             return (
                 f"schedule changed since the bid: would finish at {finish:.3f} s, "
@@ -931,8 +931,8 @@ class RobotAgent:
                 TradePrice(
                     task_id=task.id,
                     value=max(0.0, value_with(self.schedule, insertion, objective)),
-                    start_time=insertion.leg.start_time,
-                    finish_time=insertion.leg.finish_time,
+                    start_time=insertion.start_time,
+                    finish_time=insertion.finish_time,
                 )
             )
         swap = self._swap_prices(call, now, {p.task_id: p.value for p in insert}) if call.swaps else []
@@ -979,8 +979,8 @@ class RobotAgent:
                     give=give,
                     take=task.id,
                     value=max(0.0, value),
-                    start_time=insertion.leg.start_time,
-                    finish_time=insertion.leg.finish_time,
+                    start_time=insertion.start_time,
+                    finish_time=insertion.finish_time,
                 )
         prices: list[SwapPrice] = []
         for task, _ in takes:

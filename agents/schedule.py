@@ -184,18 +184,33 @@ def check_on_time(task_id: str, role: str, arrival: float, meet_time: float) -> 
 class Insertion:
     """The outcome of inserting ``job`` at position ``index`` of a schedule (not yet committed).
 
-    ``leg`` is the new leg; ``makespan`` is the robot's schedule end after insertion (s);
-    ``added_finish_time`` the increase of the sum of its tasks' finish times (s).  The legs after
-    it are only timed here (most insertions priced are never committed);
-    :meth:`Schedule.commit` builds them, to the same times.
+    ``start_time``/``finish_time`` (s) are the new leg's; ``makespan`` is the robot's schedule end
+    after insertion (s); ``added_finish_time`` the increase of the sum of its tasks' finish times
+    (s).  Most insertions priced are never committed, so a flexible job's leg is only timed here
+    (:func:`leg_timing`) and :attr:`leg` builds it when first asked, to the same times; the legs
+    after it are only timed too, and :meth:`Schedule.commit` builds them.
     """
 
     job: Job
     index: int
-    leg: Leg
     version: int
     makespan: float
     added_finish_time: float
+    start_time: float
+    finish_time: float
+    departure: tuple[Geometry, float, float, Point]
+    """What :func:`build_leg` takes besides the job: geometry, speed (m/s), and the end of the
+    previous leg (s, m)."""
+    built: Leg | None = field(default=None, repr=False, compare=False)
+
+    @property
+    def leg(self) -> Leg:
+        """The new leg, built on first use (:func:`build_leg`, the times above to the bit)."""
+        if self.built is None:
+            geo, speed, t, here = self.departure
+            object.__setattr__(self, "built", build_leg(geo, self.job, speed, t, here))
+        assert self.built is not None
+        return self.built
 
     def cost(self, objective: Objective) -> float:
         """The marginal cost under ``objective`` (the price of a single bid), s."""
@@ -225,6 +240,11 @@ class _LegTimes:
     pair: list[bool]
     follow: list[tuple[float, Point] | None]
     """:meth:`Schedule._follow` of each leg once asked (``None`` until then)."""
+    index: dict[str, int]
+    """Task id -> the position of its first leg (:meth:`Schedule.index_of`)."""
+    next_pair: list[int]
+    """Per position ``k`` (and ``len(legs)``): the first pair leg at or after it (``len(legs)``
+    if none), where re-timing the legs after an insertion stops."""
 
 
 @dataclass(slots=True)
@@ -274,10 +294,7 @@ class Schedule:
         return self.end_position, max(self.end_time, not_before)
 
     def index_of(self, task_id: str) -> int | None:
-        for i, leg in enumerate(self.legs):
-            if leg.task_id == task_id:
-                return i
-        return None
+        return self._timing().index.get(task_id)
 
     def leg(self, task_id: str) -> Leg | None:
         i = self.index_of(task_id)
@@ -291,9 +308,11 @@ class Schedule:
         has departed by ``now`` (``start_time <= now``; inclusive, so a leg due to leave at the
         very instant an award arrives is not overtaken whichever of the two a driver runs first).
         """
-        for i in range(len(self.legs) - 1, -1, -1):
-            leg = self.legs[i]
-            if leg.job.is_pair or leg.task_id in self.started or leg.start_time <= now + TIME_TOLERANCE:
+        timed = self._timing()
+        legs, pair, started = timed.legs, timed.pair, self.started
+        for i in range(len(legs) - 1, -1, -1):
+            leg = legs[i]
+            if pair[i] or leg.job.task.id in started or leg.start_time <= now + TIME_TOLERANCE:
                 return i
         return -1
 
@@ -303,9 +322,10 @@ class Schedule:
         then a deadline the legs before it must keep; a position that breaks it is infeasible)."""
         if not self.before_meetings:
             return self.anchor(now)
-        for i in range(len(self.legs) - 1, -1, -1):
-            leg = self.legs[i]
-            if leg.task_id in self.started or leg.start_time <= now + TIME_TOLERANCE:
+        legs, started = self.legs, self.started
+        for i in range(len(legs) - 1, -1, -1):
+            leg = legs[i]
+            if leg.job.task.id in started or leg.start_time <= now + TIME_TOLERANCE:
                 return i
         return -1
 
@@ -364,7 +384,12 @@ class Schedule:
                 end=[leg.end_position for leg in legs],
                 pair=[leg.job.is_pair for leg in legs],
                 follow=[None] * len(legs),
+                index={},
+                next_pair=[len(legs)] * (len(legs) + 1),
             )
+            for i in range(len(legs) - 1, -1, -1):  # the first leg of a task id wins
+                timed.index[legs[i].job.task.id] = i
+                timed.next_pair[i] = i if timed.pair[i] else timed.next_pair[i + 1]
             self._timed = timed
         return timed
 
@@ -380,7 +405,7 @@ class Schedule:
         ``max(t, not_before) + duration``: ``max`` keeps ``t`` unless the floor is later.
         """
         timed = self._timing()
-        not_before, finish, pair, follow = timed.not_before, timed.finish, timed.pair, timed.follow
+        not_before, finish, follow, next_pair = timed.not_before, timed.finish, timed.follow, timed.next_pair
         legs = self.legs
         n = len(legs)
         durations = self._durations
@@ -400,31 +425,40 @@ class Schedule:
                 t = floor0
             t += duration
             added = t
-            cost: tuple[float, float] | None = None
-            for k in range(index, n):
-                if pair[k]:
-                    # Its meeting does not move: if the robot still makes it, nothing from here
-                    # on changes (same finish, same place); if not, this position is out.
-                    try:
-                        build_leg(self.geometry, legs[k].job, self.speed, t, here)
-                    except (MissedMeeting, GeometryError):
-                        cost = (math.inf, math.inf)
-                    else:
-                        cost = (finish[-1], added)
-                    break
-                if k == index:  # departs where the new job ends
-                    duration, here = self._duration(legs[k].job, here)
+            stop = next_pair[index]  # the flexible legs index .. stop - 1 are re-timed
+            if index < stop:  # the first departs where the new job ends
+                after_job = legs[index].job
+                entry = durations.get((after_job.task.id, after_job.role, here))  # _duration, inlined
+                if entry is None or entry[0] is not after_job.task:
+                    duration, here = self._duration(after_job, here)
                 else:
+                    duration, here = entry[1], entry[2]
+                floor = not_before[index]
+                if floor > t:
+                    t = floor
+                t += duration
+                added += t - finish[index]
+                for k in range(index + 1, stop):
                     after = follow[k]
                     if after is None:
                         after = follow[k] = self._follow(k)
                     duration, here = after
-                floor = not_before[k]
-                if floor > t:
-                    t = floor
-                t += duration
-                added += t - finish[k]
-            out.append((t, added) if cost is None else cost)
+                    floor = not_before[k]
+                    if floor > t:
+                        t = floor
+                    t += duration
+                    added += t - finish[k]
+            if stop == n:
+                out.append((t, added))
+                continue
+            # A pair leg's meeting does not move: if the robot still makes it, nothing from
+            # there on changes (same finish, same place); if not, this position is out.
+            try:
+                build_leg(self.geometry, legs[stop].job, self.speed, t, here)
+            except (MissedMeeting, GeometryError):
+                out.append((math.inf, math.inf))
+            else:
+                out.append((finish[-1], added))
         return out
 
     def insertion_at(self, job: Job, index: int, now: float) -> Insertion:
@@ -440,12 +474,19 @@ class Schedule:
 
     def _insertion(self, job: Job, index: int) -> Insertion:
         """:meth:`insertion_at` without its checks: the new leg built, the later legs timed."""
-        t, here = self._previous_end(index)
-        first = build_leg(self.geometry, job, self.speed, t, here)
-        t, here = first.finish_time, first.end_position
+        t0, here0 = self._previous_end(index)
+        first: Leg | None = None
+        if job.is_pair:  # built now: it raises MissedMeeting if it cannot make its meeting
+            first = build_leg(self.geometry, job, self.speed, t0, here0)
+            t, here = first.finish_time, first.end_position
+        else:
+            t, here = leg_timing(self.geometry, job, self.speed, t0, here0)
+        start, finish = max(t0, job.not_before), t
         finishes = [t]
-        for later in self.legs[index:]:
-            if later.job.is_pair:  # keeps its meeting, or raises MissedMeeting
+        pair = self._timing().pair
+        for k in range(index, len(self.legs)):
+            later = self.legs[k]
+            if pair[k]:  # keeps its meeting, or raises MissedMeeting
                 leg = build_leg(self.geometry, later.job, self.speed, t, here)
                 t, here = leg.finish_time, leg.end_position
             else:
@@ -455,10 +496,13 @@ class Schedule:
         return Insertion(
             job=job,
             index=index,
-            leg=first,
             version=self.version,
             makespan=finishes[-1],
             added_finish_time=added,
+            start_time=start if first is None else first.start_time,
+            finish_time=finish,
+            departure=(self.geometry, self.speed, t0, here0),
+            built=first,
         )
 
     def best_insertion(self, job: Job, objective: Objective, now: float) -> Insertion:

@@ -1,7 +1,8 @@
 """The pricing caches change no price: each cached answer equals the one computed from scratch.
 
-- an insertion only times the legs after it (:func:`agents.schedule.leg_timing`); the legs
-  :meth:`Schedule.commit` then builds end at exactly the times it priced;
+- an insertion only times its own leg and the legs after it (:func:`agents.schedule.leg_timing`);
+  the legs :meth:`Schedule.commit` then builds (its own built on first use) end at exactly the
+  times it priced; the cheap cost of every position is the plain re-timing of the legs after it;
 - a schedule's memo of tail durations (:meth:`Schedule._follow`): after any sequence of
   commits, removals and completions, and after route improvement re-orders the legs (or a swap
   quote is priced on a trial copy), every insertion cost equals that of a schedule built fresh
@@ -17,6 +18,7 @@ from __future__ import annotations
 
 import dataclasses
 import itertools
+import math
 import random
 
 import pytest
@@ -27,11 +29,36 @@ from agents.pair_quotes import PairQuotes
 from agents.pricing import Availability, NoBid, quote_pair
 from agents.route_improvement import improve_route
 from agents.routes import Geometry
-from agents.schedule import Job, MissedMeeting, Schedule, single_job
+from agents.schedule import Job, MissedMeeting, Schedule, build_leg, job_duration, single_job
 from agents.trading import value_with_swap
 from meetpoint import World
 from protocol.messages import PushTask, RendezvousTask, VisitTask
 from tests.support.oracle import rect
+
+
+def _retimed(sched: Schedule, job: Job, index: int) -> tuple[float, float]:
+    """(makespan, added finish time) of ``job`` at ``index``: each later leg re-timed as
+    ``max(t, not_before) + duration`` up to the first pair leg, which keeps its meeting."""
+    t, here = (
+        (sched.origin_time, sched.origin_position)
+        if index == 0
+        else (sched.legs[index - 1].finish_time, sched.legs[index - 1].end_position)
+    )
+    duration, here = job_duration(sched.geometry, job, sched.speed, here)
+    t = max(t, job.not_before) + duration
+    added = t
+    for leg in sched.legs[index:]:
+        if leg.job.is_pair:
+            try:
+                build_leg(sched.geometry, leg.job, sched.speed, t, here)
+            except MissedMeeting:
+                return (math.inf, math.inf)
+            return (sched.legs[-1].finish_time, added)
+        duration, here = job_duration(sched.geometry, leg.job, sched.speed, here)
+        t = max(t, leg.job.not_before) + duration
+        added += t - leg.finish_time
+    return (t, added)
+
 
 WALLED = {"obstacles": [rect(6.0, 6.0, 14.0, 12.0)], "bounds": (0.0, 0.0, 20.0, 20.0), "clearance": 0.25}
 
@@ -108,6 +135,7 @@ def test_an_insertion_prices_exactly_the_legs_its_commit_builds(seed: int, legs:
     probe = single_job(_task(rng, world, "p"), "r1", 0.0)
     assert probe is not None
     for index in sched.insertion_positions(0.0):
+        assert sched._cheap_costs(probe, index) == _retimed(sched, probe, index)
         trial = dataclasses.replace(sched, legs=list(sched.legs), started=set(sched.started))
         try:
             insertion = trial.insertion_at(probe, index, 0.0)
@@ -117,6 +145,7 @@ def test_an_insertion_prices_exactly_the_legs_its_commit_builds(seed: int, legs:
         trial.commit(insertion)
         after = trial.legs[index:]
         assert after[0] == insertion.leg
+        assert (insertion.start_time, insertion.finish_time) == (after[0].start_time, after[0].finish_time)
         # built legs: each starts where the one before ends, and they end at the priced times
         for prev, leg in itertools.pairwise([*trial.legs[: index + 1], *after[1:]]):
             assert leg.route[0][1:] == prev.route[-1][1:] and leg.route[0][0] == prev.finish_time
