@@ -57,6 +57,7 @@ RUNS: dict[str, tuple[str, ...]] = {
     "never-acks": ("--agent", broken("never-acks"), "--jobs", "5"),
     "late-bids": ("--agent", broken("late-bids"), "--jobs", "3"),
     "teleports": ("--agent", broken("teleports"), "--jobs", "2"),
+    "prices-early": ("--agent", broken("prices-early"), "--jobs", "2"),
     "own": ("--agent", AGENT, "--jobs", "2"),
     "insecure": ("--agent", INSECURE_AGENT, "--insecure", "--rules", INSECURE_RULES, "--jobs", "1"),
 }
@@ -132,6 +133,7 @@ def test_the_projects_agent_keeps_every_rule(runs: Runs) -> None:
         ("never-acks", {"acknowledges-awards"}),
         ("late-bids", {"bids-in-window"}),
         ("teleports", {"valid-route"}),
+        ("prices-early", {"prices-after-award"}),
     ],
 )
 def test_a_broken_agent_fails_exactly_the_rules_it_breaks(runs: Runs, flaw: str, breaks: set[str]) -> None:

@@ -8,7 +8,10 @@ FLAW is one of:
 - ``never-acks``: drops every ``award_ack`` it would send (and so holds nothing it can report);
 - ``late-bids``: holds its bids back until 1 market second after the call's deadline;
 - ``teleports``: reports each done task's route as one jump from the route's first point to its
-  last, 1 ms long (faster than the robot, through the wall of the scenario).
+  last, 1 ms long (faster than the robot, through the wall of the scenario);
+- ``prices-early``: holds back each award that names a call (``reprice_in``) until it has priced
+  that call, reading the call as if it did not name the robot in ``after_awards``: it prices on
+  its schedule from before the award the call went out with.
 
 Everything else is the real state machine (:class:`agents.robot.RobotAgent`) in the real live
 driver, through :func:`launch_scripts.commands.agent.run` and its ``adapt`` hook.
@@ -21,12 +24,15 @@ import sys
 from typing import Any
 
 from protocol.actions import Action, Send, StartTimer, TimerFired
-from protocol.messages import AwardAck, Bids, CallForBids, TaskProgress
+from protocol.messages import Award, AwardAck, Bids, CallForBids, TaskProgress
 
-FLAWS = ("never-acks", "late-bids", "teleports")
+FLAWS = ("never-acks", "late-bids", "teleports", "prices-early")
 LATE_TIMER = "broken:late-bids:"
 LATE_BY = 1.0
 """Market seconds after a call's deadline at which a late bidder sends its bids."""
+HELD_AWARD_TIMER = "broken:held-award:"
+HELD_AWARD_FOR = 0.5
+"""Market seconds an early pricer holds an award whose call has not come (then it handles it)."""
 
 
 class Flawed:
@@ -37,6 +43,7 @@ class Flawed:
         self.flaw = flaw
         self._held: dict[str, list[Action]] = {}
         self._deadlines: dict[str, float] = {}
+        self._held_awards: dict[str, Award] = {}  # the call it names -> the award held back
 
     @property
     def msg_prefix(self) -> str:
@@ -52,8 +59,18 @@ class Flawed:
     def handle(self, event: Any, now: float) -> list[Action]:
         if isinstance(event, TimerFired) and event.name.startswith(LATE_TIMER):
             return self._held.pop(event.name[len(LATE_TIMER) :], [])
+        if isinstance(event, TimerFired) and event.name.startswith(HELD_AWARD_TIMER):
+            held = self._held_awards.pop(event.name[len(HELD_AWARD_TIMER) :], None)
+            return [] if held is None else self._alter(self.robot.handle(held, now))
+        if self.flaw == "prices-early" and isinstance(event, Award) and event.reprice_in is not None:
+            self._held_awards[event.reprice_in] = event
+            return [StartTimer(name=HELD_AWARD_TIMER + event.reprice_in, at=now + HELD_AWARD_FOR)]
         if isinstance(event, CallForBids):
             self._deadlines[event.auction_id] = event.deadline
+            held = self._held_awards.pop(event.auction_id, None) if self.flaw == "prices-early" else None
+            if held is not None:
+                call = event.model_copy(update={"after_awards": ()})
+                return self._alter(self.robot.handle(call, now) + self.robot.handle(held, now))
         return self._alter(self.robot.handle(event, now))
 
     def _alter(self, actions: list[Action]) -> list[Action]:
