@@ -19,7 +19,11 @@ size (robots x tasks, a task mix) and seed, a scenario is generated
   (:data:`NO_STALLED_SWAPS`: above ``swap_limit`` tradable tasks, single moves only);
 - the reference: the exact optimum (:func:`launch_scripts.evaluation.offline.exhaustive_optimum`) on the
   tiny sizes; OR-Tools' min-max routing (:mod:`launch_scripts.evaluation.ortools_reference`, guided local
-  search for ``--ortools-seconds``) on visit-only sizes; on larger mixed sizes, where no offline
+  search for ``--ortools-seconds``) on visit-only sizes, the better of two searches: one from its own
+  first solution ("cold"), one started from the market's plan ("warm", so the reference is never
+  worse than the market and the ratio says how much the offline tool still improves on the
+  market's answer); the ``cold / ref`` column shows how far the cold search alone got, which on
+  a loaded machine or a large instance can be far behind the market; on larger mixed sizes, where no offline
   solver knows two-robot tasks, the greedy nearest-robot plan
   (:func:`launch_scripts.evaluation.offline.greedy_nearest`), marked as such.
 
@@ -110,6 +114,8 @@ class MarketRun:
     trades: int
     done: int
     tasks: int
+    routes: dict[str, tuple[str, ...]] = field(default_factory=dict)
+    """Robot id -> the single-robot tasks it did, in the order it started them."""
 
 
 @dataclass
@@ -124,6 +130,9 @@ class Outcome:
     ref_total: float | None = None
     ref_wall: float | None = None
     ref_name: str = ""
+    ref_cold: float | None = None
+    """OR-Tools' makespan from its own first solution (``ref_makespan`` is the better of it and
+    the search warm-started from the market's plan)."""
     notes: list[str] = field(default_factory=list)
 
 
@@ -156,6 +165,10 @@ def run_market(
     wall, cpu = time.perf_counter() - clock, time.process_time() - cpu
     results = outcome.document
     done = sum(1 for t in results.tasks if t.status is TaskState.DONE)
+    routes: dict[str, list[str]] = {}
+    singles = (t for t in results.tasks if len(t.team) == 1 and t.start_time is not None)
+    for task in sorted(singles, key=lambda t: (t.start_time, t.id)):
+        routes.setdefault(task.team[0], []).append(task.id)
     return MarketRun(
         makespan=results.makespan,
         total_time=results.total_time,
@@ -165,6 +178,7 @@ def run_market(
         trades=len(results.trades),
         done=done,
         tasks=len(results.tasks),
+        routes={robot: tuple(order) for robot, order in routes.items()},
     )
 
 
@@ -226,6 +240,15 @@ def run_reference(size: Size, seed: int, ortools_seconds: float) -> tuple[float,
     return best.makespan, best_total.total_time, time.perf_counter() - clock, name
 
 
+def warm_reference(size: Size, seed: int, ortools_seconds: float, market: MarketRun) -> tuple[float, float]:
+    """(makespan, wall s) of OR-Tools' search started from the market's plan on the instance."""
+    from launch_scripts.evaluation.ortools_reference import plan_visits
+
+    clock = time.perf_counter()
+    plan = plan_visits(make_scenario(size, seed), time_limit=ortools_seconds, start_from=market.routes)
+    return plan.makespan, time.perf_counter() - clock
+
+
 def ortools_available() -> bool:
     try:
         import ortools.constraint_solver.pywrapcp  # noqa: F401
@@ -261,6 +284,14 @@ def measure(
         out.market_total, note = market_within(size, seed, "total-time", True, budget)
         if note:
             out.notes.append(note)
+    if out.ref_name == "OR-Tools" and out.market is not None and out.market.done == out.market.tasks:
+        try:
+            warm, wall = warm_reference(size, seed, ortools_seconds, out.market)
+            out.ref_cold = out.ref_makespan
+            out.ref_makespan = min(warm, out.ref_makespan or math.inf)
+            out.ref_wall = (out.ref_wall or 0.0) + wall
+        except Exception as exc:
+            out.notes.append(f"warm-started reference failed: {type(exc).__name__}: {exc}")
     if size.mix != "visit":
         out.single, note = market_within(size, seed, "makespan", False, budget)
         if note:
@@ -282,6 +313,7 @@ HEADERS = (
     "total time / ref (median, worst)",
     "single-only makespan / ref",
     "before / ref",
+    "cold / ref",
     "done",
     "sim s (CPU s)",
     "msgs / task",
@@ -334,6 +366,7 @@ def table_row(size: Size, outcomes: Sequence[Outcome]) -> list[str]:
         _fmt_ratios(total),
         single_text,
         _fmt_ratios(before) + _before_cpu(outcomes),
+        _fmt_ratios(_ratios([(o.ref_cold, o.ref_makespan) for o in outcomes])),
         done,
         f"{_median([m.wall for m in markets], '.2f')} ({_median([m.cpu for m in markets], '.2f')})",
         _median([m.messages / m.tasks for m in markets], ".1f"),

@@ -134,15 +134,43 @@ def route_times(
     return makespan, math.fsum(finishes)
 
 
-def plan_visits(scenario: Scenario, *, time_limit: float = 30.0) -> RoutingPlan:
+def _start_nodes(
+    scenario: Scenario, routes: Mapping[str, Sequence[str]], index_of: Mapping[str, int]
+) -> list[list[int]]:
+    """``routes`` as the solver's node lists, one per robot in scenario order (checked: every
+    visit exactly once, only the scenario's robots and visits)."""
+    robots = {r.id for r in scenario.robots}
+    unknown = sorted(set(routes) - robots)
+    if unknown:
+        raise ReferenceError(f"scenario {scenario.name!r}: the starting plan names robot {unknown[0]!r}")
+    order = [task for robot in scenario.robots for task in routes.get(robot.id, ())]
+    if sorted(order) != sorted(index_of):
+        missing = sorted(set(index_of) - set(order)) or sorted(t for t in order if order.count(t) > 1)
+        extra = sorted(set(order) - set(index_of))
+        what = f"names unknown visit {extra[0]!r}" if extra else f"does not hold {missing[0]!r} exactly once"
+        raise ReferenceError(f"scenario {scenario.name!r}: the starting plan {what}")
+    return [[index_of[t] for t in routes.get(robot.id, ())] for robot in scenario.robots]
+
+
+def plan_visits(
+    scenario: Scenario,
+    *,
+    time_limit: float = 30.0,
+    start_from: Mapping[str, Sequence[str]] | None = None,
+) -> RoutingPlan:
     """OR-Tools' min-max routing plan for the visit-only ``scenario`` (module docstring).
 
-    ``time_limit`` (s of wall time) bounds the guided local search.  Raises
-    :class:`ReferenceError` for a scenario with other tasks, or a place no robot can reach.
+    ``time_limit`` (s of wall time) bounds the guided local search.  ``start_from`` (robot id ->
+    visit ids in order, every visit once) replaces the first-solution heuristic: the search starts
+    from that plan (e.g. the market's), so the result is never worse than it and says how much the
+    offline tool can still improve it.  Raises :class:`ReferenceError` for a scenario with other
+    tasks, a place no robot can reach, or a ``start_from`` that is not a plan of its visits.
     """
     if not (math.isfinite(time_limit) and time_limit > 0.0):
         raise ReferenceError(f"time_limit must be a positive number of seconds, got {time_limit!r}")
     visits = _visits(scenario)
+    index_of = {v.id: i for i, v in enumerate(visits)}
+    start_nodes = None if start_from is None else _start_nodes(scenario, start_from, index_of)
     from ortools.constraint_solver import pywrapcp, routing_enums_pb2
 
     robots = scenario.robots
@@ -184,7 +212,16 @@ def plan_visits(scenario: Scenario, *, time_limit: float = 30.0) -> RoutingPlan:
     params.local_search_metaheuristic = routing_enums_pb2.LocalSearchMetaheuristic.GUIDED_LOCAL_SEARCH
     params.time_limit.FromMilliseconds(int(time_limit * 1000))
     clock = time.perf_counter()
-    solution = routing.SolveWithParameters(params)
+    if start_nodes is None:
+        solution = routing.SolveWithParameters(params)
+    else:
+        # the solver's routes are of variable indices, not node numbers
+        initial = routing.ReadAssignmentFromRoutes(
+            [[manager.NodeToIndex(n) for n in route] for route in start_nodes], True
+        )
+        if initial is None:
+            raise ReferenceError(f"scenario {scenario.name!r}: OR-Tools refused the starting plan")
+        solution = routing.SolveFromAssignmentWithParameters(initial, params)
     seconds = time.perf_counter() - clock
     status_name = routing_enums_pb2.RoutingSearchStatus.Value.Name(routing.status())
     if solution is None:

@@ -88,6 +88,41 @@ def test_reference_refuses_what_it_cannot_plan() -> None:
         plan_visits(_line_scenario(), time_limit=0.0)  # type: ignore[arg-type]
 
 
+def test_a_starting_plan_must_hold_every_visit_once() -> None:
+    scenario = _line_scenario()
+    for plan, what in [
+        ({"r1": ["a", "b"], "r3": ["c"]}, "robot 'r3'"),
+        ({"r1": ["a", "b"]}, "does not hold 'c' exactly once"),
+        ({"r1": ["a", "b", "a"], "r2": ["c"]}, "does not hold 'a' exactly once"),
+        ({"r1": ["a", "b", "x"], "r2": ["c"]}, "unknown visit 'x'"),
+    ]:
+        with pytest.raises(ReferenceError, match=what):
+            plan_visits(scenario, time_limit=0.1, start_from=plan)  # type: ignore[arg-type]
+
+
+def test_a_visit_only_market_run_keeps_its_routes_in_the_order_it_did_them() -> None:
+    # timed independently of the market (walk, then serve), the routes give its makespan
+    size = bench_market.QUICK_SIZES["2x4-visit"]
+    run = bench_market.run_market(size, 3, "makespan", True)
+    assert sorted(t for route in run.routes.values() for t in route) == sorted(
+        t.id for t in bench_market.make_scenario(size, 3).tasks
+    )
+    makespan, _ = route_times(bench_market.make_scenario(size, 3), run.routes)
+    assert makespan == pytest.approx(run.makespan, abs=1e-9)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_ortools_started_from_a_plan_is_never_worse_than_it(seed: int) -> None:
+    pytest.importorskip("ortools", reason="the routing reference needs the bench extra")
+    scenario = generate_scenario(seed, 3, 6, visit_only=True, obstacles=8)
+    ids = [t.id for t in scenario.tasks]
+    poor = {scenario.robots[0].id: ids}  # one robot does everything
+    plan = plan_visits(scenario, time_limit=0.5, start_from=poor)
+    assert sorted(t for route in plan.routes.values() for t in route) == sorted(ids)
+    assert plan.makespan <= route_times(scenario, poor)[0] + 5e-3  # millisecond rounding
+    assert plan.makespan >= exhaustive_optimum(scenario, "makespan").makespan - 1e-9
+
+
 @pytest.mark.parametrize("seed", [0, 1, 2, 3])
 def test_ortools_reference_finds_the_exact_optimum_on_tiny_instances(seed: int) -> None:
     pytest.importorskip("ortools", reason="the routing reference needs the bench extra")
@@ -125,4 +160,4 @@ def test_market_ratio_against_the_optimum_is_at_least_one() -> None:
     assert outcome.market_total.total_time >= outcome.ref_total - 1e-9
     assert outcome.market.messages > 0
     row = bench_market.table_row(size, [outcome])
-    assert row[0] == "2x3 mixed" and row[7] == f"{outcome.market.done}/3"
+    assert row[0] == "2x3 mixed" and row[bench_market.HEADERS.index("done")] == f"{outcome.market.done}/3"
