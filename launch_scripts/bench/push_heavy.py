@@ -1,0 +1,123 @@
+"""Team bids against single-only on push-heavy instances: ``python -m launch_scripts.bench.push_heavy``.
+
+The instances and settings of ``meetmarket experiment --robots 4 --tasks 8 --push-heavy
+--objective makespan --no-optimum`` (:func:`launch_scripts.scenario.generate.generate_scenario`
+with ``push_heavy``: mostly slow box pushes that one robot can move and two move faster;
+sequential clearing, objective ``makespan``).  Every market runs in the simulator on the same
+instances in the same run; per market the makespan over the single-only market's (team bids
+off, the default options otherwise) on each instance, median and mean over the seeds, how much
+lower that is at the median, and the CPU seconds of all its runs with their ratio to the default
+team market's.  A market with an option for team tasks only (team trades, joint re-auctions) is
+also given against single-only with the same options where they move single tasks too
+(``recreate``), so an option is not credited with what it does for single-robot work alone.
+Nothing here asserts; it measures and prints.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+from collections.abc import Sequence
+from typing import Any
+
+from launch_scripts.bench.tables import markdown_table, print_table
+
+MARKETS: dict[str, dict[str, Any]] = {
+    "single-only": {"team_bids": False},
+    "single-only, recreate": {"team_bids": False, "recreate": True},
+    "team bids (default)": {},
+    "team bids, team trades": {"team_trading": True},
+    "team bids, team trades + joint": {"team_trading": True, "joint_team_trades": True},
+    "team bids, recreate": {"recreate": True},
+    "team bids, all three": {"team_trading": True, "joint_team_trades": True, "recreate": True},
+}
+"""The markets compared (options on top of the scenario's market)."""
+
+HEADERS = [
+    "market",
+    "makespan / single-only (median, mean)",
+    "lower than single-only (median)",
+    "makespan (median) s",
+    "CPU s",
+    "CPU / team default",
+]
+
+
+def run(scenario: Any, options: dict[str, Any]) -> tuple[float, float]:
+    """The makespan (s) and CPU seconds of one simulated market."""
+    from launch_scripts.drive.sim import simulate
+
+    clock = time.process_time()
+    results = simulate(scenario.with_market(objective="makespan", clearing="sequential", **options)).document
+    return results.makespan, time.process_time() - clock
+
+
+def measure(
+    seeds: Sequence[int], robots: int, tasks: int, names: Sequence[str], per_seed: bool
+) -> list[list[str]]:
+    """One row per market of ``names`` (single-only first: the reference)."""
+    from launch_scripts.scenario.generate import generate_scenario
+
+    makespans: dict[str, list[float]] = {name: [] for name in names}
+    cpu: dict[str, float] = dict.fromkeys(names, 0.0)
+    for seed in seeds:
+        scenario = generate_scenario(seed, robots, tasks, push_heavy=True)
+        for name in names:
+            makespan, seconds = run(scenario, MARKETS[name])
+            makespans[name].append(makespan)
+            cpu[name] += seconds
+        if per_seed:
+            print(f"seed {seed}: " + ", ".join(f"{n} {makespans[n][-1]:.2f}" for n in names), flush=True)
+    single = makespans["single-only"]
+    rows = []
+    for name in names:
+        ratios = [m / s for m, s in zip(makespans[name], single, strict=True)]
+        median = statistics.median(ratios)
+        base = cpu.get("team bids (default)")
+        rows.append(
+            [
+                name,
+                f"{median:.3f}, {statistics.mean(ratios):.3f}",
+                f"{100 * (1 - median):.1f} %",
+                f"{statistics.median(makespans[name]):.2f}",
+                f"{cpu[name]:.1f}",
+                "-" if not base else f"{cpu[name] / base:.1f}x",
+            ]
+        )
+    return rows
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m launch_scripts.bench.push_heavy", description=__doc__)
+    parser.add_argument("--seeds", type=int, default=10, help="instances (default 10)")
+    parser.add_argument("--first-seed", type=int, default=0, metavar="N", help="the first seed (default 0)")
+    parser.add_argument("--robots", type=int, default=4)
+    parser.add_argument("--tasks", type=int, default=8)
+    parser.add_argument(
+        "--markets",
+        nargs="+",
+        choices=list(MARKETS),
+        default=list(MARKETS),
+        metavar="MARKET",
+        help=f"markets to run, single-only always (default all: {'; '.join(MARKETS)})",
+    )
+    parser.add_argument("--per-seed", action="store_true", help="print each seed's makespans")
+    parser.add_argument("--markdown", action="store_true", help="also print a Markdown table")
+    args = parser.parse_args(argv)
+    names = ["single-only", *(n for n in args.markets if n != "single-only")]
+    seeds = range(args.first_seed, args.first_seed + args.seeds)
+    rows = measure(seeds, args.robots, args.tasks, names, args.per_seed)
+    print_table(
+        HEADERS,
+        rows,
+        f"push-heavy {args.robots}x{args.tasks}, seeds {args.first_seed}-{args.first_seed + args.seeds - 1}",
+    )
+    if args.markdown:
+        print()
+        print(markdown_table(HEADERS, rows))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
