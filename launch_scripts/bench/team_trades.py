@@ -8,7 +8,9 @@ about a third of their tasks released at seeded times in 2-20 s (``--released``;
 :func:`~launch_scripts.scenario.generate.released_over_time`), the case in which a move made now
 can be the worse start for a task released later.  Per row: the makespan with team trades over
 the one without (mean, best, worst), on how many instances it is worse or better, the team trades
-made, and the CPU seconds of both markets with their ratio.  Nothing here asserts; it measures.
+made, and the CPU seconds of both markets with their ratio.  With ``--compound`` the market "on"
+also makes the compound moves (joint re-auctions, recreations; :data:`COMPOUND`).  Nothing here
+asserts; it measures.
 """
 
 from __future__ import annotations
@@ -21,26 +23,31 @@ from typing import Any
 
 from launch_scripts.bench.team_order import add_instance_arguments, generated_instance, parsed_sizes
 
+COMPOUND: dict[str, Any] = {"joint_team_trades": True, "recreate": True}
+"""What ``--compound`` adds to the market with team trades: joint re-auctions and recreations."""
 
-def run(scenario: Any, team_trading: bool) -> tuple[float, int, float]:
-    """The makespan (s), the team trades made and the CPU seconds of one simulated market."""
+
+def run(scenario: Any, team_trading: bool, compound: bool = False) -> tuple[float, int, float]:
+    """The makespan (s), the team trades made and the CPU seconds of one simulated market
+    (with ``compound``: the compound moves too, :data:`COMPOUND`)."""
     from launch_scripts.drive.sim import simulate
 
     clock = time.process_time()
-    results = simulate(scenario.with_market(team_trading=team_trading)).document
+    extra = COMPOUND if compound and team_trading else {}
+    results = simulate(scenario.with_market(team_trading=team_trading, **extra)).document
     cpu = time.process_time() - clock
     team_moves = sum(1 for t in results.trades if t.trade.startswith("p"))  # re-auctions are p<n>
     return results.makespan, team_moves, cpu
 
 
-def row(label: str, scenarios: Sequence[Any], per_seed: bool) -> list[str]:
+def row(label: str, scenarios: Sequence[Any], per_seed: bool, compound: bool = False) -> list[str]:
     """One table row: team trades on against off over ``scenarios``."""
     ratios: list[float] = []
     worse = better = moves = 0
     cpu_off = cpu_on = 0.0
     for scenario in scenarios:
         off, _, c_off = run(scenario, False)
-        on, made, c_on = run(scenario, True)
+        on, made, c_on = run(scenario, True, compound)
         ratios.append(on / off)
         worse += on > off + 1e-6
         better += on < off - 1e-6
@@ -72,6 +79,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument(
         "--released", action="store_true", help="also each size with tasks released over time"
     )
+    parser.add_argument(
+        "--compound",
+        action="store_true",
+        help="'on' is team trades with joint re-auctions and recreations (the compound moves)",
+    )
     args = parser.parse_args(argv)
     sizes = parsed_sizes(parser, args.sizes)
     header = [
@@ -93,15 +105,15 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     if args.bundled:
         scenarios = [load_scenario(bundled_scenario_path(name)) for name in bundled_scenarios()]
-        add(row("bundled", scenarios, args.per_seed))
+        add(row("bundled", scenarios, args.per_seed, args.compound))
     seeds = range(args.first_seed, args.first_seed + args.seeds)
     for size in sizes:
         generated = [generated_instance(seed, size) for seed in seeds]
         label = f"{size[0]}x{size[1]} {size[2]}"
-        add(row(label, generated, args.per_seed))
+        add(row(label, generated, args.per_seed, args.compound))
         if args.released:
             dynamic = [released_over_time(s, seed) for s, seed in zip(generated, seeds, strict=True)]
-            add(row(f"{label}, released over time", dynamic, args.per_seed))
+            add(row(f"{label}, released over time", dynamic, args.per_seed, args.compound))
     print()
     print("\n".join(lines))
     return 0
