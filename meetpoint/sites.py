@@ -15,6 +15,14 @@ paths from the world and the two always agree.  For the same reason the table ca
 path itself (:meth:`SiteTable.path`): it keeps the two graph nodes where each row's path leaves
 its first site and reaches its second, and the path is the world's node chain between them.
 
+Rows are filled lazily, not whole.  Most places a market asks about once or twice (a meeting
+point: the path there from each robot and on to the goal), a few hundred times (task sites,
+schedule ends).  A length is computed when first asked for, together with the missing lengths
+from the same place to every *hub* (a place that has missed often, :data:`HUB_MISSES`) if the
+place is a hub itself: places asked about again and again get their rows in a few vectorised
+passes, a one-off place costs the one entry asked for.  Each length is computed on its own
+(elementwise), so which lengths share a pass never changes a bit of any of them.
+
 Units: metres.
 """
 
@@ -33,14 +41,19 @@ from meetpoint.world import FloatArray, Reach, World
 _CHUNK = 1_000_000
 """Entries of the (targets x visible nodes) matrices per pass (bounds temporary memory)."""
 
+HUB_MISSES = 4
+"""Computed lengths a place takes part in before it becomes a hub (a meeting point takes part
+in about three: from each robot, and on to the goal; a task site in hundreds)."""
+
 
 class SiteTable:
     """Shortest-path lengths (m) between the free places of ``world`` it has been asked about.
 
     A place becomes a *site* the first time it is asked about; the table keeps its
-    :meth:`~meetpoint.world.World.sight` and, per site, the row of lengths to the sites known when
-    the row was last extended.  Past ``max_sites`` sites everything is forgotten (and recomputed
-    on demand, to the same values).  Not thread-safe: one table per thread.
+    :meth:`~meetpoint.world.World.sight` and, per site, the lengths computed from it so far (the
+    ones asked for, and from a hub those to every hub).  Past ``max_sites`` sites everything is
+    forgotten (and recomputed on demand, to the same values).  Not thread-safe: one table per
+    thread.
     """
 
     def __init__(self, world: World, max_sites: int = 4096) -> None:
@@ -50,10 +63,15 @@ class SiteTable:
         self._sights: list[Reach] = []
         self._legs: list[FloatArray] = []
         """Per site: :func:`math.dist` from it to each node it sees (the first and last legs)."""
-        self._rows: list[list[float]] = []
+        self._rows: list[dict[int, float]] = []
+        """Per site: target site -> length (m; inf: no path), for the targets computed so far."""
         self._via: list[dict[int, tuple[int, int]]] = []
         """Per site: target site -> the graph nodes (first, last) its path bends at; a target
         missing here with a finite length is seen directly."""
+        self._misses: list[int] = []
+        """Per site: computed lengths it took part in (as source or target) when asked for."""
+        self._hubs: list[int] = []
+        """Sites with :data:`HUB_MISSES` misses, in the order they became hubs."""
         self._not_free: set[Point] = set()
         self._edges: FloatArray | None = None
 
@@ -71,16 +89,17 @@ class SiteTable:
         """``polyline_length(world.path(a, b))`` (m); ``None`` where ``world.path`` raises (ask
         it for the error)."""
         i, j = self._index.get(a), self._index.get(b)
-        if i is not None and j is not None:  # both known: the common case, one list look-up
-            row = self._rows[i]
-            value = row[j] if j < len(row) else self._row(i, j)[j]
+        if i is not None and j is not None:  # both known: the common case, one dict look-up
+            value = self._rows[i].get(j)
+            if value is None:
+                value = self._entry(i, j)
             return None if value == math.inf else value
         if len(self._sights) >= self.max_sites - 1:
             self._forget()  # now, so registering b cannot drop a's row
         i, j = self._site(a), self._site(b)
         if i is None or j is None:
             return None
-        value = self._row(i, j)[j]
+        value = self._entry(i, j)
         return None if value == math.inf else value
 
     def path(self, a: Point, b: Point) -> list[Point] | None:
@@ -89,7 +108,7 @@ class SiteTable:
         if len(self._sights) >= self.max_sites - 1:
             self._forget()
         i, j = self._site(a), self._site(b)
-        if i is None or j is None or self._row(i, j)[j] == math.inf:
+        if i is None or j is None or self._entry(i, j) == math.inf:
             return None
         pa, pb = self._sights[i].point, self._sights[j].point
         via = self._via[i].get(j)
@@ -98,15 +117,28 @@ class SiteTable:
         world = self.world
         return [pa, *[world.node_point(c) for c in world.node_chain(*via)], pb]
 
-    def _row(self, i: int, j: int) -> list[float]:
-        """Site ``i``'s row of lengths, extended to at least site ``j``."""
+    def _entry(self, i: int, j: int) -> float:
+        """The length (m; inf: no path) from site ``i`` to site ``j``, computed if missing (from a
+        hub, with the missing lengths to every hub)."""
         row = self._rows[i]
-        if j >= len(row):
-            start = len(row)
-            lengths, via = self._lengths_from(i, range(start, len(self._sights)))
-            row.extend(lengths)
-            self._via[i].update((start + t, nodes) for t, nodes in via.items())
-        return row
+        value = row.get(j)
+        if value is not None:
+            return value
+        self._missed(i)
+        if i != j:
+            self._missed(j)
+        targets = [j]
+        if self._misses[i] >= HUB_MISSES:
+            targets += [t for t in self._hubs if t != j and t not in row]
+        lengths, via = self._lengths_from(i, targets)
+        row.update(zip(targets, lengths, strict=True))
+        self._via[i].update((targets[t], nodes) for t, nodes in via.items())
+        return row[j]
+
+    def _missed(self, i: int) -> None:
+        self._misses[i] += 1
+        if self._misses[i] == HUB_MISSES:
+            self._hubs.append(i)
 
     # ------------------------------------------------------------------ building
 
@@ -129,8 +161,9 @@ class SiteTable:
         self._index[p] = i
         self._sights.append(reach)
         self._legs.append(legs.reshape(-1))
-        self._rows.append([])
+        self._rows.append({})
         self._via.append({})
+        self._misses.append(0)
         return i
 
     def _forget(self) -> None:
@@ -139,6 +172,8 @@ class SiteTable:
         self._legs.clear()
         self._rows.clear()
         self._via.clear()
+        self._misses.clear()
+        self._hubs.clear()
         self._not_free.clear()
 
     def _edge_lengths(self) -> FloatArray:

@@ -107,3 +107,38 @@ def test_paths_are_the_worlds_paths_point_for_point(spec: WorldSpec) -> None:
             assert table.path(a, b) == expected, (a, b)
             bent += expected is not None and len(expected) > 2
     assert bent > 0 or len(spec.obstacles) < 2  # the worlds with obstacles have paths that bend
+
+
+@pytest.mark.parametrize("hub_misses", [1, 2, 4, 10**9])
+def test_lengths_and_paths_do_not_depend_on_which_lengths_share_a_pass(
+    hub_misses: int, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # every place a hub at once, some later, none: the same bits whatever is batched together
+    monkeypatch.setattr("meetpoint.sites.HUB_MISSES", hub_misses)
+    spec = random_world(11, size="medium")
+    world = World(**spec.kwargs())
+    places = _places(world, spec, seed=11)
+    table = SiteTable(world)
+    for i, a in enumerate(places):
+        for b in places[: i + 1]:
+            assert table.length(b, a) == _path_length(world, b, a), (b, a)
+    for a in places:
+        for b in reversed(places):
+            assert table.path(a, b) == _world_path(world, a, b), (a, b)
+
+
+def test_a_one_off_place_costs_the_lengths_asked_for_and_hubs_get_whole_rows() -> None:
+    spec = random_world(3, size="medium")
+    world = World(**spec.kwargs())
+    hubs = [p for p in _places(world, spec, seed=3) if world.is_free(p)][:6]
+    table = SiteTable(world)
+    for _ in range(2):
+        for a in hubs:
+            for b in hubs:
+                table.length(a, b)
+    one_off = next(p for p in _places(world, spec, seed=4) if world.is_free(p) and p not in hubs)
+    assert table.length(hubs[0], one_off) == _path_length(world, hubs[0], one_off)
+    assert table.length(one_off, hubs[1]) == _path_length(world, one_off, hubs[1])
+    computed = table._rows  # per site: the lengths computed from it
+    assert len(computed[table._index[one_off]]) == 1
+    assert all(set(computed[table._index[a]]) >= {table._index[b] for b in hubs} for a in hubs)
