@@ -33,9 +33,9 @@ def _recorded_run(monkeypatch: pytest.MonkeyPatch) -> tuple[Any, list[tuple[str,
     recorded: list[tuple[str, bytes]] = []
     admit = Gate.admit
 
-    def recording(self: Gate, key: str, data: bytes, now: float) -> Any:
+    def recording(self: Gate, key: str, data: bytes, now: float, **how: Any) -> Any:
         recorded.append((key, data))
-        return admit(self, key, data, now)
+        return admit(self, key, data, now, **how)
 
     gates: dict[str, Gate] = {}
     original_init = Gate.__init__
