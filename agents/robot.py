@@ -46,6 +46,7 @@ from dataclasses import dataclass, field
 from typing import Any, Literal
 
 from agents.coalition import best_team, coalition_sizes
+from agents.floors import FloorBidding
 from agents.kinds import pricing_for
 from agents.pair_insertion import Slot, best_team_insertion, slots, team_price, with_tail
 from agents.pair_quotes import PairQuotes
@@ -161,6 +162,8 @@ class _Outbox:
     """Auction -> bids priced while handling the event, sent together in one ``Bids`` frame."""
     done: dict[str, int] = field(default_factory=dict)
     """Auction -> all the bids sent in it, once the event finished my bidding there."""
+    floors: dict[str, float] = field(default_factory=dict)
+    """Auction -> my floor there (``Bids.floor``), when I priced it with floors and stopped."""
 
     def log(self, level: Literal["debug", "info", "warning", "error"], event: str, **detail: Any) -> None:
         self.actions.append(Log(level=level, event=event, detail=detail))
@@ -225,6 +228,7 @@ class RobotAgent:
             geometry=self.geometry, speed=self.speed, origin_position=pos, before_meetings=before_meetings
         )
         self.pair_quotes = PairQuotes(self.geometry)
+        self.floor_bidding = FloorBidding()
         self._peers: dict[str, Availability | None] = {}
         self._auctions: OrderedDict[str, _Auction] = OrderedDict()
         self._tasks: dict[str, Task] = {}
@@ -392,9 +396,12 @@ class RobotAgent:
         if repricing and self.robot_id not in repricing:
             return  # my bids stand; I only answer invitations in this auction
         self._pricing[cfb.auction_id] = 0
-        if not auction.held:  # a re-auction leaves the standing bids alone
+        floors = self._floors_in(cfb, auction)
+        deepen = floors > 0 and self.robot_id in cfb.deepen
+        if not auction.held and not deepen:  # a re-auction leaves the standing bids alone
             # every bid I made before this call is superseded (the auctioneer dropped them)
             self._supersede_offers(cfb.auction_id)
+        singles: list[Task] = []
         for task in tasks:
             schedule = self._schedule_for(auction, task.id)
             if schedule is None:
@@ -404,10 +411,52 @@ class RobotAgent:
                 out.log("info", "already_committed", auction=cfb.auction_id, task=task.id)
                 continue
             if single_job(task, self.robot_id, earliest) is not None:
-                self._bid_single(out, auction, task)
+                if floors:
+                    singles.append(task)
+                else:
+                    self._bid_single(out, auction, task)
             if cfb.team_bids and is_pair_task(task):
                 self._invite(out, auction, task, repricing)
+        if floors:
+            self._bid_with_floors(out, auction, singles, floors, deepen)
         self._maybe_done(out, cfb.auction_id)
+
+    def _floors_in(self, cfb: CallForBids, auction: _Auction) -> int:
+        """``CallForBids.floors`` where I may bid with floors (0: price every task): an ordinary
+        call whose tasks are all single-robot ones (:mod:`agents.floors`)."""
+        if cfb.floors <= 0 or auction.held or any(is_pair_task(t) for t in auction.tasks.values()):
+            return 0
+        return cfb.floors
+
+    def _bid_with_floors(
+        self, out: _Outbox, auction: _Auction, tasks: list[Task], k: int, deepen: bool
+    ) -> None:
+        """Bid for the ``tasks`` my bounds rank cheapest, and state a floor for the rest."""
+        quotes: dict[str, Quote] = {}
+
+        def price(task_id: str) -> float | None:
+            quote = self._quote_single(out, auction, auction.tasks[task_id])
+            if quote is None:
+                return None
+            quotes[task_id] = quote
+            return quote.price
+
+        priced = self.floor_bidding.price(
+            (t.id for t in tasks),
+            price,
+            k=k,
+            deepen=deepen,
+            schedule=self.schedule,
+            finished=self._finished,
+            earliest=auction.earliest_start,
+            objective=auction.objective,
+        )
+        for task in tasks:  # the call's order, whatever order they were priced in
+            quote = quotes.get(task.id)
+            if quote is not None:
+                self._send_bid(out, auction, quote, availability=None)
+        if priced.floor is not None:
+            out.floors[auction.auction_id] = priced.floor
 
     def _open_reauction(self, out: _Outbox, auction: _Auction, cfb: CallForBids, now: float) -> None:
         """A re-auction of held team tasks: keep a copy of my schedule without each task my team
@@ -482,6 +531,7 @@ class RobotAgent:
                 bids=tuple(out.bids.get(auction_id, ())),
                 more=total is None,
                 total=total or 0,
+                floor=out.floors.get(auction_id) if total is not None else None,
             )
             out.actions.append(Send(to=AUCTIONEER_ID, message=frame))
 
@@ -491,6 +541,16 @@ class RobotAgent:
         return known if known is not None and known == task else task
 
     def _bid_single(self, out: _Outbox, auction: _Auction, task: Task) -> None:
+        schedule = self._schedule_for(auction, task.id)
+        assert schedule is not None  # the caller skips a task whose leg may not move
+        quote = self._quote_single(out, auction, task)
+        if quote is not None:
+            self._send_bid(
+                out, auction, quote, availability=None, values=self._value_after(auction, quote, schedule)
+            )
+
+    def _quote_single(self, out: _Outbox, auction: _Auction, task: Task) -> Quote | None:
+        """My single-robot quote for ``task`` in ``auction`` (``None``, logged, if I cannot)."""
         schedule = self._schedule_for(auction, task.id)
         assert schedule is not None  # the caller skips a task whose leg may not move
         try:
@@ -504,10 +564,8 @@ class RobotAgent:
             )
         except NoBid as exc:
             out.log("info", "no_bid", auction=auction.auction_id, task=task.id, reason=str(exc))
-            return
-        self._send_bid(
-            out, auction, quote, availability=None, values=self._value_after(auction, quote, schedule)
-        )
+            return None
+        return quote
 
     def _send_bid(
         self,

@@ -51,6 +51,7 @@ from typing import Any
 from auctioneer.bid_book import BookedBid, standing_awards
 from auctioneer.clearing import Candidate, clear, clear_sequential, meetings_last, teams_first
 from auctioneer.config import MarketConfig
+from auctioneer.floors import floor_cut
 from auctioneer.journal import entry_of, record_of
 from auctioneer.lifecycle import (
     HELD_TASK_STATES,
@@ -234,6 +235,10 @@ class _Round:
     task_ids: tuple[str, ...]
     repricing: tuple[str, ...] = ()
     """Standing bids: the robots asked to price in this round (empty: every robot)."""
+    floors: int = 0
+    """``CallForBids.floors`` of its call (0: every robot asked prices every task)."""
+    floor_of: dict[str, float | None] = field(default_factory=dict)
+    """robot -> the floor its last ``Bids`` frame stated (``None``: it priced every task)."""
     after_awards: tuple[str, ...] = ()
     """Pipelined rounds: robots that price here once they hold an award of the round before."""
     overdue: bool = False
@@ -381,6 +386,10 @@ class Auctioneer:
         self._stale: set[str] = set()
         """Robots whose schedules changed since they last priced (their bids are dropped)."""
         self._need_full_call = True
+        self._floors: dict[str, float] = {}
+        """robot -> its floor in the book (auctioneer.floors): what its unpriced tasks cost at least."""
+        self._deepen: set[str] = set()
+        """Robots whose floor stopped the last clearing: they price more in the next call."""
         # trading (see auctioneer.trading)
         self._trades: dict[str, _Trade] = {}
         self._trade: _Trade | None = None
@@ -996,7 +1005,8 @@ class Auctioneer:
     def _start_round(self, now: float, out: list[Action], after_awards: tuple[str, ...] = ()) -> None:
         """Open the next round for every open task (``after_awards``: see ``CallForBids``)."""
         task_ids = tuple(tid for tid, rec in self._tasks.items() if rec.state is TaskState.OPEN)
-        repricing = self._repricing(task_ids, now + self.market.bid_window)
+        floors = self._floors_for(task_ids)
+        repricing, deepen = self._repricing(task_ids, now + self.market.bid_window, floors > 0)
         number = len(self._rounds) + 1
         rnd = _Round(
             auction_id=self._next_auction_id(),
@@ -1004,6 +1014,7 @@ class Auctioneer:
             deadline=now + self.market.bid_window,
             task_ids=task_ids,
             repricing=repricing,
+            floors=floors,
             asked=frozenset(repricing or self.alive_robots),
             after_awards=after_awards,
         )
@@ -1026,6 +1037,8 @@ class Auctioneer:
                 robots=self.alive_robots,
                 repricing=repricing,
                 after_awards=after_awards,
+                floors=floors,
+                deepen=deepen,
             )
         )
         out.append(StartTimer(name=_deadline_timer(rnd.auction_id), at=rnd.deadline))
@@ -1039,35 +1052,53 @@ class Auctioneer:
                     "deadline": rnd.deadline,
                     "repricing": list(repricing),
                     "after_awards": list(after_awards),
+                    **({"floors": floors, "deepen": list(deepen)} if floors else {}),
                 },
             )
         )
 
-    def _repricing(self, task_ids: tuple[str, ...], clears_at: float) -> tuple[str, ...]:
-        """Who prices in the next round: ``()`` (everybody, the book starts afresh) unless bids
-        stand, every open task was in the last full call and some robots' schedules changed;
-        then just those robots (their standing bids are dropped).  A pair's plan has a fixed
-        meeting: a standing pair bid that would start before the round clears (at
+    def _repricing(
+        self, task_ids: tuple[str, ...], clears_at: float, floors: bool
+    ) -> tuple[tuple[str, ...], tuple[str, ...]]:
+        """Who prices in the next round, and who of them deepens (``CallForBids.deepen``):
+        ``()`` (everybody, the book starts afresh) unless bids stand, every open task was in the
+        last full call and some robots' schedules changed or floors stopped the last clearing;
+        then just those robots (the standing bids and floors of the changed ones are dropped).
+        A call without ``floors`` after one with them starts afresh too.  A pair's plan has a
+        fixed meeting: a standing pair bid that would start before the round clears (at
         ``clears_at``, s) is stale too (live rounds take market time)."""
         for (_, team), (bid, _) in self._book.items():
             if len(team) > 1 and bid.plan.start_time < clears_at - 1e-6:
                 self._stale.update(team)
         stale = tuple(sorted(r for r in self._stale if self._robots[r].alive))
+        deepen = tuple(sorted(r for r in self._deepen if self._robots[r].alive and r not in self._stale))
         full = (
             not self.market.standing_bids
             or self._need_full_call
-            or not stale
+            or not (stale or deepen)
             or not set(task_ids) <= self._book_tasks
+            or (bool(self._floors) and not floors)
         )
         self._stale.clear()
+        self._deepen.clear()
         if full:
             self._need_full_call = False
             self._book.clear()
+            self._floors.clear()
             self._book_tasks = set(task_ids)
-            return ()
+            return (), ()
         changed = set(stale)
         self._book = {k: v for k, v in self._book.items() if not changed.intersection(k[1])}
-        return stale
+        for robot in stale:
+            self._floors.pop(robot, None)
+        return tuple(sorted(changed.union(deepen))), deepen
+
+    def _floors_for(self, task_ids: tuple[str, ...]) -> int:
+        """``CallForBids.floors`` of a call for ``task_ids``: ``MarketConfig.floors``, but 0 while
+        a team may bid for one of them (floors are for single-robot tasks only)."""
+        if not self.market.floors or any(self._team_task(tid) for tid in task_ids):
+            return 0
+        return self.market.floors
 
     # ------------------------------------------------------------------ bids
 
@@ -1122,6 +1153,12 @@ class Auctioneer:
             self._alive_sender(frame.sender)
             rnd = self._round_for(frame.auction_id, RoundEvent.BID, now)
             rnd.done[frame.sender] = frame.total
+            if rnd.floors:
+                rnd.floor_of[frame.sender] = frame.floor
+            elif frame.floor is not None:
+                raise _Refuse(
+                    "floor_not_asked", f"a floor in auction {rnd.auction_id!r}, which asked for none"
+                )
 
     def _each_bid(self, frame: Bids, handle: Callable[[BookedBid], None], out: list[Action]) -> None:
         """``handle`` every bid of ``frame`` on its own: a refusal refuses that bid alone."""
@@ -1256,6 +1293,11 @@ class Auctioneer:
                 )
                 continue
             self._book[key] = (bid, rnd.auction_id)
+        for robot, floor in rnd.floor_of.items():
+            if floor is None:
+                self._floors.pop(robot, None)
+            else:
+                self._floors[robot] = floor
         for key, (bid, auction_id) in list(self._book.items()):
             if self._stands(bid, now, fresh=auction_id == rnd.auction_id):
                 candidates.append(Candidate(task_id=bid.task_id, robots=bid.plan.robots, price=bid.price))
@@ -1263,12 +1305,16 @@ class Auctioneer:
             else:
                 del self._book[key]
         winners = self._winners(candidates)
+        floors = self._standing_floors()
+        if floors:
+            winners, deepen = floor_cut(winners, floors)
+            self._deepen.update(deepen)
         with_bids = {c.task_id for c in candidates}
         for tid in rnd.task_ids:
             rec = self._tasks[tid]
             if rec.state is not TaskState.OPEN:
                 continue
-            if tid in with_bids:
+            if tid in with_bids or floors:  # (a floor may hide its bid: that robot prices more)
                 rec.idle_rounds = 0
                 continue
             rec.idle_rounds += 1
@@ -1284,6 +1330,7 @@ class Auctioneer:
                     "auction": rnd.auction_id,
                     "bids": len(candidates),
                     "awards": [[c.task_id, list(c.robots), c.price] for c in winners],
+                    **({"deepen": sorted(self._deepen)} if rnd.floors else {}),
                 },
             )
         )
@@ -1331,6 +1378,10 @@ class Auctioneer:
         if not still_open or any(self._team_task(tid) for tid in still_open):
             return ()
         return tuple(sorted(r for w in winners for r in w.robots))
+
+    def _standing_floors(self) -> dict[str, float]:
+        """The floors in the book of robots that may still win (alive, taking work)."""
+        return {r: f for r, f in self._floors.items() if self._robots[r].alive and self._robots[r].available}
 
     def _stands(self, bid: BookedBid, now: float, *, fresh: bool) -> bool:
         """Whether a bid in the book may still win: its task is open, its robots are alive and

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, StrictBool, StrictFloat, StrictInt
+from pydantic import BaseModel, ConfigDict, Field, StrictBool, StrictFloat, StrictInt, model_validator
 
 from protocol.messages import Objective
 
@@ -102,6 +102,13 @@ class MarketConfig(BaseModel):
       honest leader of teams of up to eight: one bid alone, one per consenting partner (7), and
       for each consent a new best team of every size 3..8 it can now fill (1 + 2 + ... + 6 =
       21), 29 in all.
+    - ``floors``: bidding with floors (0: off).  A robot asked to price prices only its ``floors``
+      cheapest single-robot tasks by a lower bound (its last prices) and states one floor for
+      all the rest; the auctioneer awards a bid only when no floor could beat it, and otherwise
+      asks the robots whose floor stopped it to price more (``CallForBids.deepen``): the same
+      awards as without floors (:mod:`auctioneer.floors`), for less pricing and sometimes one
+      more round trip.  Needs ``standing_bids`` and ``sequential`` clearing; calls with a team
+      task in them go without floors.
     """
 
     model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
@@ -133,5 +140,16 @@ class MarketConfig(BaseModel):
     team_order: Literal["ssi", "largest"] = "ssi"
     insert_before_meetings: StrictBool = True
     meetings_last: StrictBool = True
+    floors: StrictInt = Field(default=0, ge=0, le=1 << 20)
     pair_slots: StrictInt = Field(default=4, ge=1, le=9)
     """At most ``MAX_TEAM_SLOTS + 1`` (a partner offers its earlier places in a ``TeamReply``)."""
+
+    @model_validator(mode="after")
+    def _floors_need_standing_sequential(self) -> MarketConfig:
+        if self.floors and not self.standing_bids:
+            raise ValueError(
+                f"floors = {self.floors} needs standing_bids = true (floors cut a book of standing bids)"
+            )
+        if self.floors and self.clearing != "sequential":
+            raise ValueError(f"floors = {self.floors} needs clearing = 'sequential', not {self.clearing!r}")
+        return self

@@ -32,7 +32,7 @@ from protocol.tasks.push import PushTask as PushTask
 from protocol.tasks.rendezvous import RendezvousTask as RendezvousTask
 from protocol.tasks.visit import VisitTask as VisitTask
 
-PROTOCOL_VERSION = 6
+PROTOCOL_VERSION = 7
 """2: standing bids (``CallForBids.repricing``, ``Award.bid_auction``, ``BidsDone``), trading
 (``TradeCall``, ``TradeQuote``, ``Release``, ``ReleaseAck``) and receipted delivery
 (``Receipt``).  3: the auctioneer survives a restart: a fencing ``term`` on every auctioneer
@@ -41,8 +41,10 @@ market message, the resync exchange (``Resync``, ``SyncReport``) and ``TaskProgr
 ``TeamReply.value``).  5: a robot's bids of one call travel together: one ``Bids`` frame carries
 them and says whether more follow (it replaces the frames ``Bid`` and ``BidsDone``).  6: one
 round trip per SSI step: the next call goes out with the awards (``Award.reprice_in``,
-``CallForBids.after_awards``).  Older peers are refused."""
-KNOWN_PROTOCOL_VERSIONS: frozenset[int] = frozenset({6})
+``CallForBids.after_awards``).  7: bidding with floors: a robot may price only its cheapest
+single-robot tasks and bound the rest (``CallForBids.floors``, ``CallForBids.deepen``,
+``Bids.floor``).  Older peers are refused."""
+KNOWN_PROTOCOL_VERSIONS: frozenset[int] = frozenset({7})
 
 MAX_TERM = 1 << 31
 """The largest fencing term (a ledger restarted every second would take 68 years to reach it)."""
@@ -133,6 +135,16 @@ class CallForBids(_AuctioneerEnvelope):
     and answers one ``TradeQuote`` (``trade_id`` = ``auction_id``): its value now and, for each
     task it holds, its value without it in ``release``.  The auctioneer moves a task only when
     the team objective improves (``Release`` to the holders first, then ``Award``)."""
+    floors: Count = 0
+    """Bidding with floors (0: off): a robot that prices here may price only the single-robot
+    tasks of this call that its own lower bounds rank cheapest, at least this many below the
+    bound of the rest, and state in ``Bids.floor`` a price that none of the rest beats.  Only
+    in calls without team tasks and without ``held_by``."""
+    deepen: tuple[Identifier, ...] = ()
+    """Robots (of ``repricing``) whose floor stopped the last clearing: their standing bids and
+    floor still stand (their schedules did not change); each prices at least twice as many of
+    the tasks it has no standing bid for as it last did, sends bids only for those, and states
+    its new floor, which replaces the old."""
 
 
 class Bid(Frozen):
@@ -166,6 +178,10 @@ class Bids(_Envelope):
     """With ``more`` false: how many bids the sender sent in the auction, over all its frames,
     this one's included (a frame sent again may arrive after a later one); the auctioneer
     clears early only once that many arrived."""
+    floor: NonNegative | None = None
+    """With ``more`` false, in a call with ``floors``: the sender's price (s) for every
+    single-robot task of the call it has no bid for in the book (this frame's and its standing
+    ones) is at least this, or it cannot do that task.  ``None``: it priced every such task."""
 
 
 class TeamInvite(_Envelope):

@@ -253,6 +253,8 @@ EXAMPLES: dict[str, Message] = {
         robots=("r1", "r2"),
         repricing=("r2",),
         after_awards=("r2",),
+        floors=8,
+        deepen=("r2",),
     ),
     "bids": Bids(
         **_ENV,
@@ -264,6 +266,7 @@ EXAMPLES: dict[str, Message] = {
         ),
         more=False,
         total=3,
+        floor=6.5,
     ),
     "team_invite": TeamInvite(**_ENV, sender="r1", auction_id="a1", task_id="b1", partner="r2", speed=1.0),
     "team_reply": TeamReply(

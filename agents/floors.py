@@ -1,0 +1,142 @@
+"""Bidding with floors: price only the cheapest tasks, bound the rest.
+
+A call with ``CallForBids.floors = k`` lets a robot price its single-robot tasks in the order of
+a lower bound of each task's price and stop once ``k`` of the prices it found lie below the
+bound of the next task: every task it did not price costs it at least that bound, its *floor*
+(``Bids.floor``).  The auctioneer awards a bid only when no floor could beat it
+(:mod:`auctioneer.floors`), so the allocation is SSI's on the full prices.
+
+The lower bounds are the robot's own last prices.  A price never falls while the robot's
+schedule only gains legs and the award time only moves on: inserting a task into a schedule with
+more stops, or later, is never cheaper over shortest-path (triangle-inequality) distances — the
+same monotonicity the standing bids rest on (:mod:`auctioneer.bid_book`).  So :class:`PriceBounds`
+keeps its prices only while that holds: while the legs it last saw (those not finished since) are
+still there, in the same order, the award time has not gone back and the objective is the same;
+anything else (a release, a cancellation, a re-ordered route, a trade) forgets them all.  A task
+never priced has bound 0, so it is priced before any task with a bound.
+"""
+
+from __future__ import annotations
+
+import bisect
+import math
+from collections.abc import Callable, Collection, Iterable
+from dataclasses import dataclass, field
+
+from agents.schedule import Schedule
+from protocol.messages import Objective
+
+Price = Callable[[str], float | None]
+"""Prices one task by id (s), ``None`` when the robot cannot bid for it."""
+
+
+def is_subsequence(short: Iterable[str], long: Iterable[str]) -> bool:
+    """Whether ``short`` appears in ``long`` in order (not necessarily contiguously)."""
+    rest = iter(long)
+    return all(any(item == other for other in rest) for item in short)
+
+
+@dataclass(slots=True)
+class PriceBounds:
+    """Lower bounds (s) of a robot's prices, valid while its prices can only rise."""
+
+    bounds: dict[str, float] = field(default_factory=dict)
+    legs: tuple[str, ...] = ()
+    """The task ids of the schedule's legs when the bounds were last checked, in order."""
+    earliest: float = -math.inf
+    """The award time (s) the bounds were last priced for."""
+    objective: Objective | None = None
+
+    def check(
+        self, schedule: Schedule, finished: Collection[str], earliest: float, objective: Objective
+    ) -> None:
+        """Forget every bound unless prices can only have risen since the last check: the legs
+        then (less those ``finished`` since) are still in ``schedule`` in the same order, the
+        award time ``earliest`` (s) is no earlier and ``objective`` is the same."""
+        legs = tuple(leg.task_id for leg in schedule.legs)
+        kept = (t for t in self.legs if t not in finished)
+        if objective != self.objective or earliest < self.earliest or not is_subsequence(kept, legs):
+            self.bounds.clear()
+        self.legs, self.earliest, self.objective = legs, earliest, objective
+
+    def bound(self, task_id: str) -> float:
+        """A lower bound (s) of the price of ``task_id`` (0 if it was never priced)."""
+        return self.bounds.get(task_id, 0.0)
+
+    def record(self, task_id: str, price: float) -> None:
+        self.bounds[task_id] = price
+
+
+@dataclass(frozen=True, slots=True)
+class Priced:
+    """What :func:`price_cheapest` found: ``prices`` (task id -> s) of the tasks it priced and
+    could bid for, ``tried`` every task it priced (bids or not), and ``floor`` (s): a lower bound
+    of the price of every task it did not price (``None``: it priced them all)."""
+
+    prices: dict[str, float]
+    tried: frozenset[str]
+    floor: float | None
+
+
+def price_cheapest(task_ids: Iterable[str], bounds: PriceBounds, price: Price, k: int | None) -> Priced:
+    """Price ``task_ids`` in the order of their bounds (then id) until ``k`` prices lie below the
+    bound of the next task (``None``: price them all); records every price as its new bound.
+
+    The floor is the next task's bound: the order makes it the least bound of every task not
+    priced, and a bound is never above the price.
+    """
+    order = sorted(task_ids, key=lambda t: (bounds.bound(t), t))
+    prices: dict[str, float] = {}
+    found_sorted: list[float] = []
+    for i, task_id in enumerate(order):
+        next_bound = bounds.bound(task_id)
+        if k is not None and bisect.bisect_left(found_sorted, next_bound) >= k:
+            return Priced(prices, frozenset(order[:i]), next_bound)
+        found = price(task_id)
+        if found is not None:
+            prices[task_id] = found
+            bisect.insort(found_sorted, found)
+            bounds.record(task_id, found)
+    return Priced(prices, frozenset(order), None)
+
+
+@dataclass(slots=True)
+class FloorBidding:
+    """A robot's side of bidding with floors: its bounds, and what its standing bids cover.
+
+    ``tried`` are the tasks its standing bids (or its finding that it cannot bid) cover since it
+    last priced afresh, ``k`` how many prices below its floor it last asked of itself, and
+    ``version`` the schedule version those bids were priced on.
+    """
+
+    bounds: PriceBounds = field(default_factory=PriceBounds)
+    tried: set[str] = field(default_factory=set)
+    k: int = 0
+    version: int = -1
+
+    def price(
+        self,
+        task_ids: Iterable[str],
+        price: Price,
+        *,
+        k: int,
+        deepen: bool,
+        schedule: Schedule,
+        finished: Collection[str],
+        earliest: float,
+        objective: Objective,
+    ) -> Priced:
+        """Price the single-robot ``task_ids`` of a call with ``CallForBids.floors = k``
+        (``deepen``: named in ``CallForBids.deepen``; my standing bids stand, so I price only
+        tasks they do not cover, twice as many below the floor as last time)."""
+        self.bounds.check(schedule, finished, earliest, objective)
+        ids = list(task_ids)
+        if deepen and self.version == schedule.version:
+            self.k = 2 * max(1, self.k)
+            ids = [t for t in ids if t not in self.tried]
+        else:
+            self.k, self.tried = k, set()
+        self.version = schedule.version
+        out = price_cheapest(ids, self.bounds, price, None if self.k >= len(ids) else self.k)
+        self.tried |= out.tried
+        return out
