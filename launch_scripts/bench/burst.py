@@ -8,8 +8,10 @@ every task has had its first award (trade moves after that do not count), agains
 the same run: the bid window times the number of awards, what a market that spends one whole
 window per award cannot beat.  Also the rounds, the awards per round, the late bids and the
 messages per task; one row per market clock (``--clock hold free``: both, in the same run).
-``--pipeline on off`` runs each clock with and without ``pipeline_rounds`` (the next call sent
-with the awards, or after their acks), one after the other; a second table splits each run's
+``--floors 0 8`` runs each with bidding with floors off (0) and at ``k = 8`` (``[market]
+floors``), one after the other.  ``--pipeline on off`` runs each clock with and without
+``pipeline_rounds`` (the next call sent with the awards, or after their acks), one after the
+other; a second table splits each run's
 rounds, as seen at the hub, into the robots' pricing (call -> last ``bids`` frame), the
 clearing (-> first award: the auctioneer takes in the bids, clears, the award's trip) and the
 step to the next call (-> next call: the acks' round trip without pipelining, about nothing
@@ -69,6 +71,7 @@ def run_burst(
     *,
     free_clock: bool = False,
     pipeline: bool = True,
+    floors: int = 0,
 ) -> tuple[list[str], list[str]]:
     """One burst; the two table rows (strings)."""
     from launch_scripts.bench.live import bench_scenario, late_bids
@@ -79,6 +82,8 @@ def run_burst(
         path = bench_scenario(robots, tasks, window, seed, folder)
         if not pipeline:
             path.write_text(path.read_text().replace("[market]\n", "[market]\npipeline_rounds = false\n", 1))
+        if floors:
+            path.write_text(path.read_text().replace("[market]\n", f"[market]\nfloors = {floors}\n", 1))
         started = time.time()
         before = resource.getrusage(resource.RUSAGE_CHILDREN)
         options = SwarmOptions(
@@ -109,6 +114,7 @@ def run_burst(
         statuses = [t["status"] for t in outcome.results["tasks"]]
         late = late_bids(outcome.results)
         label = ("free" if free_clock else "hold") + ("" if pipeline else ", acks first")
+        label += f", floors {floors}" if floors else ""
         phases = round_phases(watch.rounds)
         kinds = [kind for _, kind, _, auction in watch.rounds if auction.startswith("a")]
         breakdown = [
@@ -187,7 +193,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         default=["on"],
         help="pipeline_rounds: the next call with the awards (on) or after their acks (off)",
     )
+    parser.add_argument(
+        "--floors",
+        nargs="+",
+        type=int,
+        default=[0],
+        metavar="K",
+        help="[market] floors: 0 (off) or k, each in turn (default 0)",
+    )
     args = parser.parse_args(argv)
+    if min(args.floors) < 0:
+        parser.error(f"--floors must be >= 0, got {args.floors}")
     if args.robots < 1 or args.tasks < 1:
         parser.error(f"--robots and --tasks must be >= 1, got {args.robots} and {args.tasks}")
     if not (args.window > 0 and args.time_scale > 0):
@@ -202,9 +218,11 @@ def main(argv: Sequence[str] | None = None) -> int:
             args.seed,
             free_clock=clock == "free",
             pipeline=pipeline == "on",
+            floors=floors,
         )
         for clock in args.clock
         for pipeline in args.pipeline
+        for floors in args.floors
     ]
     print(f"load {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
     for headers, rows in ((HEADERS, [r[0] for r in runs]), (PHASE_HEADERS, [r[1] for r in runs])):

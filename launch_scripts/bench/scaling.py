@@ -10,7 +10,10 @@ market benchmark).  Columns:
 - ``log s``: CPU seconds to render the event log afterwards (``SimResult.log_text``; the
   simulator keeps delivered frames and renders their lines when the log is read, so a run that
   never reads its log does not pay for it);
-- ``CPU ms / task``, ``messages / task``;
+- ``CPU ms / task``, ``messages / task``; ``bids priced``: the single-robot bids the robots
+  priced and sent in auction rounds (their ``bid`` log lines; trade quotes not counted);
+- ``--floors 0 8``: each size with bidding with floors off (0) and at ``k = 8``, one after the
+  other (``[market] floors``), the ``floors`` column says which;
 - ``x first``: CPU seconds against the first size of the run (the baseline measured in the same
   run), and ``x per x tasks``: that ratio over the growth in tasks (1.0: linear in tasks).
 
@@ -65,34 +68,40 @@ class Timing:
     messages: int
     done: int
     tasks: int
+    bids: int = 0
 
 
-def run_once(size: Size, seed: int) -> Timing:
+def run_once(size: Size, seed: int, floors: int = 0) -> Timing:
     from auctioneer.lifecycle import TaskState
     from launch_scripts.drive.sim import simulate
 
     scenario = make_scenario(size, seed)
+    if floors:
+        scenario = scenario.with_market(floors=floors)
     clock, cpu = time.perf_counter(), time.process_time()
     outcome = simulate(scenario)
     wall, cpu = time.perf_counter() - clock, time.process_time() - cpu
     log_start = time.process_time()
-    _ = outcome.log_text
+    text = outcome.log_text
     log_cpu = time.process_time() - log_start
+    bids = sum(
+        1 for line in text.splitlines() if '"event":"bid"' in line and '"who":"auctioneer"' not in line
+    )
     tasks = outcome.document.tasks
     done = sum(1 for t in tasks if t.status is TaskState.DONE)
-    return Timing(wall, cpu, log_cpu, outcome.stats.messages, done, len(tasks))
+    return Timing(wall, cpu, log_cpu, outcome.stats.messages, done, len(tasks), bids)
 
 
-def _child(size: Size, seed: int, conn: Any) -> None:
+def _child(size: Size, seed: int, floors: int, conn: Any) -> None:
     import launch_scripts.drive.sim  # noqa: F401  (imports before the clock, as in the market bench)
 
     try:
-        conn.send(("done", run_once(size, seed)))
+        conn.send(("done", run_once(size, seed, floors)))
     except Exception as exc:  # reported in the table
         conn.send(("error", f"{type(exc).__name__}: {exc}"))
 
 
-def timed(size: Size, seed: int, budget: float) -> tuple[Timing | None, str]:
+def timed(size: Size, seed: int, budget: float, floors: int = 0) -> tuple[Timing | None, str]:
     from launch_scripts.bench.child import stream_child
 
     got: list[Timing] = []
@@ -101,7 +110,9 @@ def timed(size: Size, seed: int, budget: float) -> tuple[Timing | None, str]:
         got.append(msg[1])
         return False
 
-    note = stream_child(_child, (size, seed), budget, on_message, lambda: f"cut off after {budget:g} s")
+    note = stream_child(
+        _child, (size, seed, floors), budget, on_message, lambda: f"cut off after {budget:g} s"
+    )
     return (got[0] if got else None), note or ""
 
 
@@ -109,11 +120,13 @@ HEADERS = (
     "robots",
     "tasks",
     "mix",
+    "floors",
     "sim s",
     "CPU s",
     "log s",
     "CPU ms / task",
     "messages / task",
+    "bids priced",
     "done",
     "x first",
     "x per x tasks",
@@ -136,19 +149,29 @@ def main(argv: Sequence[str] | None = None) -> int:
         "--budget", type=float, default=900.0, help="wall seconds one run may take (default 900)"
     )
     parser.add_argument("--markdown", action="store_true", help="also print a Markdown table")
+    parser.add_argument(
+        "--floors",
+        nargs="+",
+        type=int,
+        default=[0],
+        metavar="K",
+        help="[market] floors: 0 (off) or k (default 0)",
+    )
     args = parser.parse_args(argv)
+    if min(args.floors) < 0:
+        parser.error(f"--floors must be >= 0, got {args.floors}")
     if not args.budget > 0:
         parser.error(f"--budget must be > 0 s, got {args.budget}")
     sizes = args.sizes or [parse_size(s) for s in DEFAULT_SIZES]
     rows: list[list[str]] = []
     notes: list[str] = []
     first: tuple[float, int] | None = None
-    for size in sizes:
-        print(f"{size.robots}x{size.tasks} {size.mix} ...", file=sys.stderr, flush=True)
-        run, note = timed(size, args.seed, args.budget)
+    for size, floors in ((size, k) for size in sizes for k in args.floors):
+        print(f"{size.robots}x{size.tasks} {size.mix} floors {floors} ...", file=sys.stderr, flush=True)
+        run, note = timed(size, args.seed, args.budget, floors)
         if run is None:
-            notes.append(f"{size.robots}x{size.tasks} {size.mix}: {note}")
-            rows.append([str(size.robots), str(size.tasks), size.mix, *["-"] * 8])
+            notes.append(f"{size.robots}x{size.tasks} {size.mix} floors {floors}: {note}")
+            rows.append([str(size.robots), str(size.tasks), size.mix, str(floors), *["-"] * 9])
             continue
         if first is None:
             first = (run.cpu, size.tasks)
@@ -159,11 +182,13 @@ def main(argv: Sequence[str] | None = None) -> int:
                 str(size.robots),
                 str(size.tasks),
                 size.mix,
+                str(floors),
                 f"{run.wall:.2f}",
                 f"{run.cpu:.2f}",
                 f"{run.log_cpu:.2f}",
                 f"{1000 * run.cpu / run.tasks:.1f}",
                 f"{run.messages / run.tasks:.1f}",
+                str(run.bids),
                 f"{run.done}/{run.tasks}",
                 f"{growth:.2f}x",
                 f"{per_task:.2f}",

@@ -48,6 +48,7 @@ def statuses(rules: dict[str, Any], status: str) -> set[str]:
 
 
 INSECURE_RULES = "announces,refuses-forged-frames,leaves-on-sigterm"
+FLOOR_RULES = "honest-floor,prices,acknowledges-awards"
 # Each run below is a real ``meetmarket conformance`` process.  They are independent and spend
 # most of their wall time waiting on market timers (a broken agent makes the auctioneer hold its
 # clock for the whole hold limit, again and again), so the module starts them all at once and
@@ -57,6 +58,7 @@ RUNS: dict[str, tuple[str, ...]] = {
     "never-acks": ("--agent", broken("never-acks"), "--jobs", "5"),
     "late-bids": ("--agent", broken("late-bids"), "--jobs", "3"),
     "teleports": ("--agent", broken("teleports"), "--jobs", "2"),
+    "dishonest-floor": ("--agent", broken("dishonest-floor"), "--rules", FLOOR_RULES, "--jobs", "1"),
     "own": ("--agent", AGENT, "--jobs", "2"),
     "insecure": ("--agent", INSECURE_AGENT, "--insecure", "--rules", INSECURE_RULES, "--jobs", "1"),
 }
@@ -141,6 +143,18 @@ def test_a_broken_agent_fails_exactly_the_rules_it_breaks(runs: Runs, flaw: str,
     assert not statuses(rules, "error"), json.dumps(rules, indent=1)
     for rule_id in breaks:
         assert rules[rule_id]["evidence"], rules[rule_id]
+    assert code == 1
+
+
+@pytest.mark.timeout(300)
+def test_an_agent_with_a_dishonest_floor_fails_the_floor_rule_alone(runs: Runs) -> None:
+    code, rules = runs.result("dishonest-floor")
+    assert set(rules) == set(FLOOR_RULES.split(","))
+    assert statuses(rules, "fail") == {"honest-floor"}, json.dumps(rules, indent=1)
+    assert statuses(rules, "pass") == set(FLOOR_RULES.split(",")) - {"honest-floor"}, json.dumps(
+        rules, indent=1
+    )
+    assert rules["honest-floor"]["evidence"]
     assert code == 1
 
 

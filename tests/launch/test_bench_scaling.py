@@ -21,4 +21,4 @@ def test_sizes_parse_and_get_the_market_benchmarks_world_for_their_task_count() 
 def test_one_run_reports_every_task_and_its_messages() -> None:
     run = run_once(parse_size("2x3-visit"), seed=0)
     assert run.tasks == 3 and run.done == 3
-    assert run.messages > 3 and run.cpu > 0.0 and run.log_cpu >= 0.0
+    assert run.messages > 3 and run.cpu > 0.0 and run.log_cpu >= 0.0 and run.bids >= 3

@@ -8,7 +8,9 @@ FLAW is one of:
 - ``never-acks``: drops every ``award_ack`` it would send (and so holds nothing it can report);
 - ``late-bids``: holds its bids back until 1 market second after the call's deadline;
 - ``teleports``: reports each done task's route as one jump from the route's first point to its
-  last, 1 ms long (faster than the robot, through the wall of the scenario).
+  last, 1 ms long (faster than the robot, through the wall of the scenario);
+- ``dishonest-floor``: in a call with ``floors``, sends only its cheapest bid and states a floor
+  above every price it priced (its other tasks cost less than that floor).
 
 Everything else is the real state machine (:class:`agents.robot.RobotAgent`) in the real live
 driver, through :func:`launch_scripts.commands.agent.run` and its ``adapt`` hook.
@@ -23,7 +25,7 @@ from typing import Any
 from protocol.actions import Action, Send, StartTimer, TimerFired
 from protocol.messages import AwardAck, Bids, CallForBids, TaskProgress
 
-FLAWS = ("never-acks", "late-bids", "teleports")
+FLAWS = ("never-acks", "late-bids", "teleports", "dishonest-floor")
 LATE_TIMER = "broken:late-bids:"
 LATE_BY = 1.0
 """Market seconds after a call's deadline at which a late bidder sends its bids."""
@@ -37,6 +39,7 @@ class Flawed:
         self.flaw = flaw
         self._held: dict[str, list[Action]] = {}
         self._deadlines: dict[str, float] = {}
+        self._floors: set[str] = set()
 
     @property
     def msg_prefix(self) -> str:
@@ -54,6 +57,8 @@ class Flawed:
             return self._held.pop(event.name[len(LATE_TIMER) :], [])
         if isinstance(event, CallForBids):
             self._deadlines[event.auction_id] = event.deadline
+            if event.floors:
+                self._floors.add(event.auction_id)
         return self._alter(self.robot.handle(event, now))
 
     def _alter(self, actions: list[Action]) -> list[Action]:
@@ -70,6 +75,17 @@ class Flawed:
                     out.append(StartTimer(name=LATE_TIMER + auction, at=at))
                 self._held[auction].append(action)
                 continue
+            floors = isinstance(message, Bids) and message.auction_id in self._floors
+            if (
+                self.flaw == "dishonest-floor"
+                and isinstance(message, Bids)
+                and floors
+                and len(message.bids) > 1
+            ):
+                cheapest = min(message.bids, key=lambda b: b.price)
+                floor = 2.0 * max(b.price for b in message.bids) + 10.0
+                message = message.model_copy(update={"bids": (cheapest,), "total": 1, "floor": floor})
+                action = Send(to=action.to, message=message)
             if self.flaw == "teleports" and isinstance(message, TaskProgress) and len(message.route) >= 2:
                 (t0, x0, y0), (_, x1, y1) = message.route[0], message.route[-1]
                 jump = ((t0, x0, y0), (t0 + 1e-3, x1, y1))

@@ -384,6 +384,61 @@ def check_prices_after_award(rec: Record) -> Verdict:
     )
 
 
+# ---------------------------------------------------------------------------- floors
+
+
+def check_honest_floor(rec: Record) -> Verdict:
+    """Every floor the agent states (``Bids.floor``, in a call with ``floors``) is at most its
+    price of each single-robot task of the call it has no bid for (in that frame, or standing:
+    sent since its last award).  The price is bounded from above by appending the task after its
+    committed work, from the state it reported for that work (the project's pricing, shortest
+    paths): a floor above that bound is certainly not honest."""
+    from agents.pricing import NoBid, quote_single
+    from agents.routes import Geometry
+    from agents.schedule import Schedule
+
+    geometry = Geometry(rec.scenario.world)
+    calls = {cfb.auction_id: cfb for _, cfb in rec.sent_to(None, CallForBids)}
+    evidence: list[str] = []
+    checked = 0
+    for robot in rec.agents:
+        awards = sorted(s.wall for s, _ in rec.sent_to(robot, Award))
+        states = rec.of(RobotState, sender=robot, recipient=AUCTIONEER_ID)
+        frames = rec.sent_by(robot, Bids)
+        for seen, frame in frames:
+            call = calls.get(frame.auction_id)
+            if frame.floor is None or call is None or not call.floors:
+                continue
+            # its schedule then is the one after the awards before the frame: the state it
+            # reported last before its next award (a state comes after the bids of its event)
+            since = max((w for w in awards if w <= seen.wall), default=-math.inf)
+            until = min((w for w in awards if w > seen.wall), default=math.inf)
+            state = next((m for s, m in reversed(states) if s.wall < until), None)
+            if state is None:
+                continue
+            standing = {b.task_id for s, f in frames if since <= s.wall <= seen.wall for b in f.bids}
+            for task in call.tasks:
+                if task.id in standing or max(task.team_sizes()) > 1:
+                    continue
+                schedule = Schedule(geometry=geometry, speed=state.speed, origin_position=state.position)
+                schedule.origin_time = state.ready_at
+                try:
+                    start = call.deadline
+                    bound = quote_single(
+                        schedule, task, robot, call.objective, now=start, earliest_start=start
+                    )
+                except NoBid:
+                    continue
+                checked += 1
+                if frame.floor > bound.price and not _close(frame.floor, bound.price):
+                    evidence.append(
+                        f"{robot}'s floor {frame.floor:.6g} s in {frame.auction_id!r} ({_at(rec, seen)}) is "
+                        f"above its price of {task.id!r}, with no bid from it: at most {bound.price:.6g} s "
+                        f"(appended after its work, from {state.position} ready at {state.ready_at:.6g} s)"
+                    )
+    return _verdict(evidence, checked > 0, "the agent stated no floor over a task it did not bid for")
+
+
 # ---------------------------------------------------------------------------- progress and routes
 
 
@@ -706,8 +761,8 @@ def check_restart(rec: Record) -> Verdict:
 # ---------------------------------------------------------------------------- the registry
 
 
-def _scenario(rule_id: str, tasks: list[str], *, raw_robot: bool = False) -> str:
-    return sc.scenario_text(f"conformance-{rule_id}", tasks, raw_robot=raw_robot)
+def _scenario(rule_id: str, tasks: list[str], *, raw_robot: bool = False, market: str = "") -> str:
+    return sc.scenario_text(f"conformance-{rule_id}", tasks, raw_robot=raw_robot, market=market)
 
 
 RULES: tuple[Rule, ...] = (
@@ -752,6 +807,18 @@ RULES: tuple[Rule, ...] = (
         # v1 is nearest: the agent wins it in a1, and a2 for v2 and v3 goes out with that award.
         _scenario("prices-after-award", [sc.visit("v1", 4, 3), sc.visit("v2", 6, 2), sc.visit("v3", 3, 8)]),
         check_prices_after_award,
+    ),
+    Rule(
+        "honest-floor",
+        "states a floor (bidding with floors) no higher than its price of any task it sent no bid for",
+        # one price below the floor is enough (floors = 1): from the second call on, the agent
+        # prices only its cheapest tasks by its last prices and bounds the rest
+        _scenario(
+            "honest-floor",
+            [sc.visit("v1", 4, 3), sc.visit("v2", 6, 2), sc.visit("v3", 3, 8), sc.visit("v4", 15, 2)],
+            market="floors = 1\n",
+        ),
+        check_honest_floor,
     ),
     Rule(
         "valid-route",

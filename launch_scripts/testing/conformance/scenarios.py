@@ -49,12 +49,13 @@ def pair_push(task_id: str) -> str:
     )
 
 
-def scenario_text(name: str, tasks: Sequence[str], *, raw_robot: bool = False) -> str:
-    """The TOML text of scenario ``name`` (also the swarm id) with these ``[[tasks]]``."""
+def scenario_text(name: str, tasks: Sequence[str], *, raw_robot: bool = False, market: str = "") -> str:
+    """The TOML text of scenario ``name`` (also the swarm id) with these ``[[tasks]]`` (``market``:
+    more ``[market]`` lines, e.g. ``"floors = 1\n"``)."""
     robots = [RAW_ROBOT] if raw_robot else []
     robots.append(AGENT_ROBOT)
     parts = [f'name = "{name}"\nseed = 1\n', WORLD]
     parts += [f"\n[[robots]]\n{robot}" for robot in robots]
     parts += [f"\n[[tasks]]\n{task}" for task in tasks]
-    parts.append(MARKET)
+    parts.append(MARKET + market)
     return "".join(parts)
