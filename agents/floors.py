@@ -12,8 +12,11 @@ more stops, or later, is never cheaper over shortest-path (triangle-inequality) 
 same monotonicity the standing bids rest on (:mod:`auctioneer.bid_book`).  So :class:`PriceBounds`
 keeps its prices only while that holds: while the legs it last saw (those not finished since) are
 still there, in the same order, the award time has not gone back and the objective is the same;
-anything else (a release, a cancellation, a re-ordered route, a trade) forgets them all.  A task
-never priced has bound 0, so it is priced before any task with a bound.
+anything else (a release, a cancellation, a re-ordered route, a trade) forgets them all.
+
+A task never priced (or priced before its bound was forgotten) has a bound from geometry
+(:func:`reach_bound`; a visit: the straight line from where the robot's unmovable work ends, at
+its top speed, plus the service time; 0 for other kinds): the larger of the two counts.
 """
 
 from __future__ import annotations
@@ -23,8 +26,13 @@ import math
 from collections.abc import Callable, Collection, Iterable
 from dataclasses import dataclass, field
 
-from agents.schedule import Schedule
+from agents.schedule import Schedule, Task
 from protocol.messages import Objective
+from protocol.tasks.visit import VisitTask
+
+_ROUNDING = 1e-9
+"""Relative (and absolute, s) slack taken off a geometric bound: the shortest path's length,
+summed segment by segment, may round below the straight line's."""
 
 Price = Callable[[str], float | None]
 """Prices one task by id (s), ``None`` when the robot cannot bid for it."""
@@ -67,6 +75,33 @@ class PriceBounds:
         self.bounds[task_id] = price
 
 
+def reach_bound(schedule: Schedule, task: Task, earliest: float, objective: Objective) -> float:
+    """A lower bound (s) of the single-robot price of ``task`` in ``schedule`` from geometry alone.
+
+    A new leg goes after the robot's unmovable work (:meth:`Schedule.insertion_anchor` at the
+    award time ``earliest``), which ends at time ``t`` at point ``p``: whatever legs it follows,
+    the robot reaches a visit's location no sooner than ``t + |p - location| / speed`` (it never
+    moves faster than its speed, and a path is never shorter than the straight line), nor before
+    the job may start; it finishes ``service_time`` later.  ``makespan``: the schedule's end
+    after insertion is at least that finish and at least its end now (an insertion delays no leg
+    less than 0 over triangle-inequality distances); ``total-time``: the sum of finish times
+    grows by at least the task's own finish.  0 for kinds other than visits.
+    """
+    if not isinstance(task, VisitTask):
+        return 0.0
+    anchor = schedule.insertion_anchor(earliest)
+    if anchor < 0:
+        t, (x, y) = schedule.origin_time, schedule.origin_position
+    else:
+        leg = schedule.legs[anchor]
+        t, (x, y) = leg.finish_time, leg.end_position
+    lx, ly = task.location
+    reach = max(t + math.hypot(lx - x, ly - y) / schedule.speed, earliest, task.release_at)
+    finish = reach + task.service_time
+    bound = max(finish, schedule.end_time) if objective == "makespan" else finish
+    return max(0.0, bound * (1.0 - _ROUNDING) - _ROUNDING)
+
+
 @dataclass(frozen=True, slots=True)
 class Priced:
     """What :func:`price_cheapest` found: ``prices`` (task id -> s) of the tasks it priced and
@@ -78,18 +113,28 @@ class Priced:
     floor: float | None
 
 
-def price_cheapest(task_ids: Iterable[str], bounds: PriceBounds, price: Price, k: int | None) -> Priced:
+def price_cheapest(
+    task_ids: Iterable[str],
+    bounds: PriceBounds,
+    price: Price,
+    k: int | None,
+    lower: Callable[[str], float] | None = None,
+) -> Priced:
     """Price ``task_ids`` in the order of their bounds (then id) until ``k`` prices lie below the
     bound of the next task (``None``: price them all); records every price as its new bound.
+    ``lower``: another lower bound (s) of each task's price; a task's bound is the larger.
 
     The floor is the next task's bound: the order makes it the least bound of every task not
     priced, and a bound is never above the price.
     """
-    order = sorted(task_ids, key=lambda t: (bounds.bound(t), t))
+    least = dict.fromkeys(task_ids, 0.0)
+    for task_id in least:
+        least[task_id] = max(bounds.bound(task_id), lower(task_id) if lower is not None else 0.0)
+    order = sorted(least, key=lambda t: (least[t], t))
     prices: dict[str, float] = {}
     found_sorted: list[float] = []
     for i, task_id in enumerate(order):
-        next_bound = bounds.bound(task_id)
+        next_bound = least[task_id]
         if k is not None and bisect.bisect_left(found_sorted, next_bound) >= k:
             return Priced(prices, frozenset(order[:i]), next_bound)
         found = price(task_id)
@@ -116,7 +161,7 @@ class FloorBidding:
 
     def price(
         self,
-        task_ids: Iterable[str],
+        tasks: Iterable[Task],
         price: Price,
         *,
         k: int,
@@ -130,13 +175,20 @@ class FloorBidding:
         (``deepen``: named in ``CallForBids.deepen``; my standing bids stand, so I price only
         tasks they do not cover, twice as many below the floor as last time)."""
         self.bounds.check(schedule, finished, earliest, objective)
-        ids = list(task_ids)
+        by_id = {t.id: t for t in tasks}
+        ids = list(by_id)
         if deepen and self.version == schedule.version:
             self.k = 2 * max(1, self.k)
             ids = [t for t in ids if t not in self.tried]
         else:
             self.k, self.tried = k, set()
         self.version = schedule.version
-        out = price_cheapest(ids, self.bounds, price, None if self.k >= len(ids) else self.k)
+        out = price_cheapest(
+            ids,
+            self.bounds,
+            price,
+            None if self.k >= len(ids) else self.k,
+            lambda t: reach_bound(schedule, by_id[t], earliest, objective),
+        )
         self.tried |= out.tried
         return out

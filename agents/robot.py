@@ -442,7 +442,7 @@ class RobotAgent:
             return quote.price
 
         priced = self.floor_bidding.price(
-            (t.id for t in tasks),
+            tasks,
             price,
             k=k,
             deepen=deepen,

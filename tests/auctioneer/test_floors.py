@@ -18,7 +18,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from agents.floors import PriceBounds, is_subsequence, price_cheapest
+from agents.floors import PriceBounds, is_subsequence, price_cheapest, reach_bound
+from agents.pricing import quote_single
+from agents.routes import Geometry
+from agents.schedule import Schedule
 from auctioneer.clearing import Candidate
 from auctioneer.config import MarketConfig
 from auctioneer.floors import floor_cut
@@ -68,6 +71,31 @@ def test_bounds_are_forgotten_unless_the_schedule_only_gained_legs() -> None:
     assert is_subsequence(["a", "c"], ["a", "b", "c"])
     assert not is_subsequence(["c", "a"], ["a", "b", "c"])
     assert not is_subsequence(["a", "d"], ["a", "b", "c"])
+
+
+@pytest.mark.parametrize("objective", ["makespan", "total-time"])
+def test_the_geometric_bound_is_below_every_price(objective: str) -> None:
+    scenario = visit_only(3, 3, 18)
+    geometry = Geometry(scenario.world)
+    tasks = [t.to_task() for t in scenario.tasks]
+    checked = 0
+    for robot in scenario.robots:
+        schedule = Schedule(geometry=geometry, speed=robot.speed, origin_position=tuple(robot.position))
+        for step, task in enumerate(tasks):
+            earliest = 0.5 * step
+            for other in tasks[step:]:
+                quote = quote_single(
+                    schedule, other, robot.id, objective, now=earliest, earliest_start=earliest
+                )  # type: ignore[arg-type]
+                assert reach_bound(schedule, other, earliest, objective) <= quote.price  # type: ignore[arg-type]
+                checked += 1
+            if step % 3 == 0:  # the robot gains every third task
+                first = quote_single(
+                    schedule, task, robot.id, objective, now=earliest, earliest_start=earliest
+                )  # type: ignore[arg-type]
+                assert first.insertion is not None
+                schedule.commit(first.insertion)
+    assert checked > 100
 
 
 # --------------------------------------------------------------------------- the cut
