@@ -150,14 +150,14 @@ class FloorBidding:
     """A robot's side of bidding with floors: its bounds, and what its standing bids cover.
 
     ``tried`` are the tasks its standing bids (or its finding that it cannot bid) cover since it
-    last priced afresh, ``k`` how many prices below its floor it last asked of itself, and
-    ``version`` the schedule version those bids were priced on.
+    last priced afresh (the auctioneer keeps those bids until it sends the robot an award, a
+    cancellation or a release, and then asks it to price afresh), and ``k`` how many prices
+    below its floor it last asked of itself.
     """
 
     bounds: PriceBounds = field(default_factory=PriceBounds)
     tried: set[str] = field(default_factory=set)
     k: int = 0
-    version: int = -1
 
     def price(
         self,
@@ -177,12 +177,11 @@ class FloorBidding:
         self.bounds.check(schedule, finished, earliest, objective)
         by_id = {t.id: t for t in tasks}
         ids = list(by_id)
-        if deepen and self.version == schedule.version:
+        if deepen:
             self.k = 2 * max(1, self.k)
             ids = [t for t in ids if t not in self.tried]
         else:
             self.k, self.tried = k, set()
-        self.version = schedule.version
         out = price_cheapest(
             ids,
             self.bounds,
