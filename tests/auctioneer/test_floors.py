@@ -11,6 +11,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from typing import Any
 
@@ -25,8 +26,10 @@ from agents.schedule import Schedule
 from auctioneer.clearing import Candidate
 from auctioneer.config import MarketConfig
 from auctioneer.floors import floor_cut
-from launch_scripts.drive.sim import SimResult
+from launch_scripts.drive.build import build_auctioneer, build_machines
+from launch_scripts.drive.sim import AUCTIONEER_ID, EventLoop, MemoryJournal, SimResult
 from launch_scripts.scenario.generate import generate_scenario
+from launch_scripts.scenario.schema import Scenario
 from tests.support.market_runs import run_shuffled, visit_only
 
 # --------------------------------------------------------------------------- the robot's floor
@@ -209,3 +212,42 @@ def test_floors_price_fewer_insertions() -> None:
     assert _awards(got) == _awards(reference)
     assert _quotes(got) < _quotes(reference)
     assert any('"deepen":["' in line for line in got.log), "no floor ever stopped a clearing"
+
+
+def _staged(seed: int, *, fail_at: float | None) -> Scenario:
+    """A visit-only market in three waves (tasks released at 0, 15 and 30 s), one robot lost at
+    ``fail_at`` (its work goes back on the market), with floors of ``k = 2``."""
+    base = visit_only(seed, 4, 15)
+    tasks = tuple(t.model_copy(update={"release_at": 15.0 * (i % 3)}) for i, t in enumerate(base.tasks))
+    robots = base.robots
+    if fail_at is not None:
+        robots = (robots[0].model_copy(update={"fail_at": fail_at}), *robots[1:])
+    return dataclasses.replace(base, tasks=tasks, robots=robots)
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+@pytest.mark.parametrize("fail_at", [None, 20.0])
+def test_floors_give_the_same_market_over_releases_and_a_lost_robot(seed: int, fail_at: float | None) -> None:
+    scenario = _staged(seed, fail_at=fail_at)
+    reference = run_shuffled(scenario)
+    assert reference.finished
+    got = run_shuffled(scenario.with_market(floors=2))
+    assert _awards(got) == _awards(reference)
+    assert _but_rounds(got) == _but_rounds(reference)
+    assert any('"floors":2' in line for line in got.log if '"round_open"' in line)
+
+
+def test_a_journal_replayed_with_floors_rebuilds_the_same_market() -> None:
+    # a restarted auctioneer replays its journal (the calls, bids and floors it took in)
+    scenario = _staged(3, fail_at=None).with_market(floors=2)
+    built = build_machines(scenario)
+    built.auctioneer.journal = True
+    loop = EventLoop({AUCTIONEER_ID: built.auctioneer, **built.robots}, journal=MemoryJournal())
+    loop.start(order=[AUCTIONEER_ID, *scenario.robot_ids])
+    assert loop.run(until=lambda: built.auctioneer.finished, horizon=scenario.sim.horizon)
+    assert loop.journal is not None
+    copy = build_auctioneer(scenario)
+    copy.replay(loop.journal.records)
+    assert copy.results() == built.auctioneer.results()
+    assert copy._msg_count == built.auctioneer._msg_count
+    assert any('"floors":2' in line for line in loop.log if '"round_open"' in line)
