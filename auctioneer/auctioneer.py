@@ -239,6 +239,8 @@ class _Round:
     """``CallForBids.floors`` of its call (0: every robot asked prices every task)."""
     floor_of: dict[str, float | None] = field(default_factory=dict)
     """robot -> the floor its last ``Bids`` frame stated (``None``: it priced every task)."""
+    deepen: tuple[str, ...] = ()
+    """``CallForBids.deepen`` of its call."""
     after_awards: tuple[str, ...] = ()
     """Pipelined rounds: robots that price here once they hold an award of the round before."""
     overdue: bool = False
@@ -1015,6 +1017,7 @@ class Auctioneer:
             task_ids=task_ids,
             repricing=repricing,
             floors=floors,
+            deepen=deepen,
             asked=frozenset(repricing or self.alive_robots),
             after_awards=after_awards,
         )
@@ -1293,6 +1296,14 @@ class Auctioneer:
                 )
                 continue
             self._book[key] = (bid, rnd.auction_id)
+        for robot in rnd.deepen:
+            if robot not in rnd.done:
+                # its frame did not come in time: the tasks it priced there (and left out of its
+                # standing bids from now on) have no bid in the book, so its floor no longer
+                # holds; it prices afresh in the next call
+                self._book = {k: v for k, v in self._book.items() if robot not in k[1]}
+                self._floors.pop(robot, None)
+                self._stale.add(robot)
         for robot, floor in rnd.floor_of.items():
             if floor is None:
                 self._floors.pop(robot, None)
