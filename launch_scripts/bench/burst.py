@@ -31,6 +31,8 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
+from launch_scripts.bench.floors_flag import add_floors_flag, check_floors_flag
+
 
 def round_phases(rounds: Sequence[tuple[float, str, str, str]]) -> dict[str, float]:
     """Wall seconds of the auction rounds (``a<n>``) seen at the hub, summed over the rounds:
@@ -193,17 +195,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         default=["on"],
         help="pipeline_rounds: the next call with the awards (on) or after their acks (off)",
     )
-    parser.add_argument(
-        "--floors",
-        nargs="+",
-        type=int,
-        default=[0],
-        metavar="K",
-        help="[market] floors: 0 (off) or k, each in turn (default 0)",
-    )
+    add_floors_flag(parser)
     args = parser.parse_args(argv)
-    if min(args.floors) < 0:
-        parser.error(f"--floors must be >= 0, got {args.floors}")
+    check_floors_flag(parser, args)
     if args.robots < 1 or args.tasks < 1:
         parser.error(f"--robots and --tasks must be >= 1, got {args.robots} and {args.tasks}")
     if not (args.window > 0 and args.time_scale > 0):

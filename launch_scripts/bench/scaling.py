@@ -29,6 +29,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
+from launch_scripts.bench.floors_flag import add_floors_flag, check_floors_flag
 from launch_scripts.bench.market import Size, make_scenario
 from launch_scripts.bench.tables import markdown_table, print_table
 
@@ -149,17 +150,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         "--budget", type=float, default=900.0, help="wall seconds one run may take (default 900)"
     )
     parser.add_argument("--markdown", action="store_true", help="also print a Markdown table")
-    parser.add_argument(
-        "--floors",
-        nargs="+",
-        type=int,
-        default=[0],
-        metavar="K",
-        help="[market] floors: 0 (off) or k (default 0)",
-    )
+    add_floors_flag(parser)
     args = parser.parse_args(argv)
-    if min(args.floors) < 0:
-        parser.error(f"--floors must be >= 0, got {args.floors}")
+    check_floors_flag(parser, args)
     if not args.budget > 0:
         parser.error(f"--budget must be > 0 s, got {args.budget}")
     sizes = args.sizes or [parse_size(s) for s in DEFAULT_SIZES]
