@@ -811,11 +811,12 @@ RULES: tuple[Rule, ...] = (
     Rule(
         "honest-floor",
         "states a floor (bidding with floors) no higher than its price of any task it sent no bid for",
-        # one price below the floor is enough (floors = 1): from the second call on, the agent
-        # prices only its cheapest tasks by its last prices and bounds the rest
+        # one price below the floor is enough (floors = 1).  v1 is nearest in a straight line
+        # but behind the wall, so the agent's project robot prices it and v2 in the first call,
+        # then stops with a floor for v3; an agent that drops a bid it priced is caught on v1
         _scenario(
             "honest-floor",
-            [sc.visit("v1", 4, 3), sc.visit("v2", 6, 2), sc.visit("v3", 3, 8), sc.visit("v4", 15, 2)],
+            [sc.visit("v1", 12, 2), sc.visit("v2", 12, 9), sc.visit("v3", 18, 8)],
             market="floors = 1\n",
         ),
         check_honest_floor,
