@@ -217,43 +217,69 @@ def solo_push_finish(geo: Geometry, task: PushTask, robot: Availability) -> floa
 def best_push_order(
     geo: Geometry, task: PushTask, first: Availability, second: Availability
 ) -> tuple[tuple[str, Leg], tuple[str, Leg]]:
-    reasons: list[str] = []
-    best: tuple[tuple[float, float], tuple[tuple[str, Leg], tuple[str, Leg]]] | None = None
+    """The better of the two pair pushes (``first`` pushing with ``second`` helping, and the
+    other way round), each robot with the leg it would commit; raises :class:`NoBid` (with the
+    reasons of both orders) when neither beats the faster robot pushing alone.
+
+    Each order has a cheap lower bound on its finish (the box leaves when its pusher gets there
+    and goes no faster than the faster of its two push speeds): an order whose bound loses to
+    pushing alone is not solved, and neither is one whose bound loses to the other order's
+    finish, so the more promising order is solved first.  The answer is the one of solving both
+    and comparing them in the order ``first``, ``second``.
+    """
+    orders = ((first, second), (second, first))
+    reasons = ["", ""]  # per order, so the refusal lists them in that order whatever ran first
     try:
         alone = min(solo_push_finish(geo, task, first), solo_push_finish(geo, task, second))
     except GeometryError as exc:
         raise NoBid(f"task {task.id!r}: the box is unreachable: {exc}") from None
-    for pusher, helper in ((first, second), (second, first)):
+    hopeful: list[tuple[float, int]] = []  # (bound, order)
+    for k, (pusher, helper) in enumerate(orders):
         fastest = max(solo_push_speed(task, pusher.speed), team_push_speed(task, pusher.speed, helper.speed))
         try:
-            # A cheap bound first: the box leaves when the pusher gets there and can go no
-            # faster than the faster of the two push speeds; no solver call if that loses.
             walk = geo.distance(pusher.position, task.box) / pusher.speed
             bound = pusher.ready_at + walk + geo.distance(task.box, task.goal) / fastest
-            if bound >= alone - 1e-9:
-                reasons.append(f"{pusher.robot} first: cannot beat pushing alone ({alone:.3f} s)")
-                continue
+        except GeometryError as exc:
+            reasons[k] = f"{pusher.robot} first: {exc}"
+            continue
+        if bound >= alone - 1e-9:
+            reasons[k] = f"{pusher.robot} first: cannot beat pushing alone ({alone:.3f} s)"
+            continue
+        hopeful.append((bound, k))
+    found: dict[int, tuple[float, float, tuple[tuple[str, Leg], tuple[str, Leg]]]] = {}
+    for bound, k in sorted(hopeful):
+        if found and _loses(bound, min(f for f, _, _ in found.values())):
+            continue  # the order solved already wins whatever this one finds: no solver call
+        pusher, helper = orders[k]
+        try:
             legs = push_legs(geo, task, pusher, helper)
         except (GeometryError, MissedMeeting, NoBid) as exc:
-            reasons.append(f"{pusher.robot} first: {exc}")
+            reasons[k] = f"{pusher.robot} first: {exc}"
             continue
         finish = max(legs[0][1].finish_time, legs[1][1].finish_time)
         if finish >= alone - 1e-9:
-            reasons.append(
+            reasons[k] = (
                 f"{pusher.robot} first: team finishes at {finish:.3f} s, pushing alone at {alone:.3f} s"
             )
             continue
+        found[k] = (finish, legs[0][1].box_route[0][0], legs)
+    best: tuple[float, float, tuple[tuple[str, Leg], tuple[str, Leg]]] | None = None
+    for k in sorted(found):
+        finish, at_box, legs = found[k]
         # Equal finishes (e.g. a box that cannot move alone): the robot at the box first leads.
-        at_box = legs[0][1].box_route[0][0]
-        if best is None:
-            best = ((finish, at_box), legs)
-            continue
-        best_finish, best_at_box = best[0]
-        if finish < best_finish - 1e-9 or (finish <= best_finish + 1e-9 and at_box < best_at_box):
-            best = ((finish, at_box), legs)
+        if best is None or finish < best[0] - 1e-9 or (finish <= best[0] + 1e-9 and at_box < best[1]):
+            best = found[k]
     if best is None:
+        reasons = [r for r in reasons if r]
         raise NoBid(f"task {task.id!r}: no pair push worth bidding ({'; '.join(reasons)})")
-    return best[1]
+    return best[2]
+
+
+def _loses(bound: float, finish: float) -> bool:
+    """Whether an order whose finish is at least ``bound`` (s) can be neither faster than
+    ``finish`` (s) nor tie with it: more than the 1e-9 s a tie allows, with room for rounding
+    (a computed finish sits a few rounding steps off the exact one its bound bounds)."""
+    return bound > finish + 2e-9 + 1e-9 * abs(finish)
 
 
 def push_legs(

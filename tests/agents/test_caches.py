@@ -10,7 +10,9 @@
 - the per-world path table of :class:`agents.routes.Geometry`: shared by every view of a world,
   never by two worlds, and equal to the world's own shortest path;
 - :class:`agents.pair_quotes.PairQuotes`: the same quote (or the same refusal) as
-  :func:`agents.pricing.quote_pair`, recomputed when an availability changes.
+  :func:`agents.pricing.quote_pair`, recomputed when an availability changes;
+- a pair push solves only the order that can win (:func:`agents.tasks.push.best_push_order`):
+  the same legs, or the same refusal, as solving both orders.
 """
 
 from __future__ import annotations
@@ -28,8 +30,9 @@ from agents.pricing import Availability, NoBid, quote_pair
 from agents.route_improvement import improve_route
 from agents.routes import Geometry
 from agents.schedule import Job, MissedMeeting, Schedule, single_job
+from agents.tasks.push import best_push_order, push_legs, solo_push_finish, solo_push_speed, team_push_speed
 from agents.trading import value_with_swap
-from meetpoint import World
+from meetpoint import GeometryError, World
 from protocol.messages import PushTask, RendezvousTask, VisitTask
 from tests.support.oracle import rect
 
@@ -193,3 +196,68 @@ def test_pair_quotes_repeat_a_refusal_with_its_reason() -> None:
         quotes.quote(easy, a, b, "makespan")
     assert str(again.value) == str(first.value) and "no pair push" in str(first.value)
     assert (quotes.hits, quotes.misses) == (1, 1)
+
+
+def _both_orders_solved(
+    geo: Geometry, task: PushTask, first: Availability, second: Availability
+) -> tuple[object, ...] | str:
+    """The oracle of :func:`agents.tasks.push.best_push_order`: both orders solved, compared in
+    the order (first, second); the legs, or the refusal's text."""
+    try:
+        alone = min(solo_push_finish(geo, task, first), solo_push_finish(geo, task, second))
+    except GeometryError as exc:
+        return f"task {task.id!r}: the box is unreachable: {exc}"
+    reasons: list[str] = []
+    best: tuple[float, float, tuple[object, ...]] | None = None
+    for pusher, helper in ((first, second), (second, first)):
+        fastest = max(solo_push_speed(task, pusher.speed), team_push_speed(task, pusher.speed, helper.speed))
+        try:
+            walk = geo.distance(pusher.position, task.box) / pusher.speed
+            bound = pusher.ready_at + walk + geo.distance(task.box, task.goal) / fastest
+            if bound >= alone - 1e-9:
+                reasons.append(f"{pusher.robot} first: cannot beat pushing alone ({alone:.3f} s)")
+                continue
+            legs = push_legs(geo, task, pusher, helper)
+        except (GeometryError, MissedMeeting, NoBid) as exc:
+            reasons.append(f"{pusher.robot} first: {exc}")
+            continue
+        finish = max(legs[0][1].finish_time, legs[1][1].finish_time)
+        if finish >= alone - 1e-9:
+            reasons.append(
+                f"{pusher.robot} first: team finishes at {finish:.3f} s, pushing alone at {alone:.3f} s"
+            )
+            continue
+        at_box = legs[0][1].box_route[0][0]
+        if best is None or finish < best[0] - 1e-9 or (finish <= best[0] + 1e-9 and at_box < best[1]):
+            best = (finish, at_box, legs)
+    if best is None:
+        return f"task {task.id!r}: no pair push worth bidding ({'; '.join(reasons)})"
+    return best[2]
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 100_000))
+def test_a_pair_push_solves_only_the_order_that_can_win_and_gets_the_answer_of_both(seed: int) -> None:
+    rng = random.Random(seed)
+    world = World(**WALLED)
+    geo = Geometry(world)
+    task = PushTask(
+        id="b",
+        box=_free_point(rng, world),
+        goal=_free_point(rng, world),
+        # mostly boxes a pair pushes faster (both orders worth solving), some it does not
+        solo_speed=rng.choice([0.0, round(rng.uniform(0.05, 0.4), 3), round(rng.uniform(0.4, 1.2), 3)]),
+        joint_speed=round(rng.uniform(0.6, 1.2), 3),
+    )
+    pair = [
+        _robot(name, *_free_point(rng, world), speed=rng.choice([1.0, 1.4]), ready=rng.choice([0.0, 3.0]))
+        for name in ("r1", "r2")
+    ]
+    if rng.random() < 0.3:  # the same place and time: both orders tie
+        pair[1] = dataclasses.replace(pair[0], robot="r2")
+    expected = _both_orders_solved(Geometry(world), task, *pair)
+    try:
+        got: tuple[object, ...] | str = best_push_order(geo, task, *pair)
+    except NoBid as exc:
+        got = str(exc)
+    assert got == expected
