@@ -393,8 +393,14 @@ class PushSearch:
         self.prune_triples = bounded
         lb = self.lower_bounds(incumbent if bounded else math.inf)
         na, nb = lb.shape
-        order = np.argsort(lb, axis=None, kind="stable") if bounded else np.arange(na * nb)
         flat_lb = lb.ravel()
+        if bounded:
+            # Only pairs below the incumbent are ever evaluated (it only falls), and they come
+            # first in the stable order of every bound, in the same order: sort just those.
+            hopeful = np.flatnonzero(flat_lb < incumbent)
+            order = hopeful[np.argsort(flat_lb[hopeful], kind="stable")]
+        else:
+            order = np.arange(na * nb)
         ng = len(self.G.points)
         per_batch = max(1, _BATCH_POINTS // (ng * 2 * SAMPLES))
         best_value, best_point = incumbent, None
