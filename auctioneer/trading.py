@@ -34,6 +34,8 @@ in dynamic environments", PhD thesis, CMU 2004 (repeated single-task trades betw
 
 from __future__ import annotations
 
+import heapq
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 
@@ -66,6 +68,56 @@ def improves(new: tuple[float, float], old: tuple[float, float], threshold: floa
     return new[0] <= old[0] and new[1] < old[1] - threshold
 
 
+class _MoveScreen:
+    """Rules out, in a few float operations, a move that :func:`improves` would refuse, so
+    :func:`choose_moves` does not build its trial (a copy of every robot's value and their sum:
+    robots x tasks of them per step).  Only a verdict that holds whatever the rounding is used:
+
+    - ``makespan``: the trial's first component is the maximum of the two new values and the
+      others' (exact: a maximum does not round); above the current one, the move cannot improve;
+    - the sum in the other component (both under ``total-time``) is estimated from the current
+      sum, and the move is ruled out only when the estimate misses an improvement by more than
+      a bound on the rounding of both sums (``1e-12 (n + 4)`` times their magnitude, thousands
+      of times the worst case ``2 (n + 4) 2**-53``).
+    Everything else is decided by building the trial, as before.
+    """
+
+    def __init__(
+        self,
+        current: Mapping[str, float],
+        objective: Objective,
+        baseline: float,
+        threshold: float,
+        before: tuple[float, float],
+    ) -> None:
+        self.current, self.objective, self.baseline = current, objective, baseline
+        self.before = before
+        self.first_bar, self.second_bar = before[0] - threshold, before[1] - threshold
+        self.on = threshold >= 0.0 and all(math.isfinite(v) for v in (*before, baseline))
+        self.scale = sum(abs(v) for v in current.values()) + abs(baseline) + 1.0
+        self.slack = 1e-12 * (len(current) + 4)
+        self.top = heapq.nlargest(3, current.items(), key=lambda item: item[1])
+
+    def rules_out(self, seller: str, released: float, buyer: str, taken: float) -> bool:
+        """Whether moving a task from ``seller`` (its value then ``released``) to ``buyer``
+        (then ``taken``) certainly does not improve the team objective (s)."""
+        if not (self.on and math.isfinite(released) and math.isfinite(taken)):
+            return False
+        current = self.current
+        old_seller, old_buyer = current[seller], current[buyer]
+        margin = self.slack * (self.scale + abs(released) + abs(taken))
+        change = released + taken - old_seller - old_buyer
+        if self.objective == "makespan":
+            others = next((v for r, v in self.top if r != seller and r != buyer), self.baseline)
+            first = max(self.baseline, others, released, taken)
+            if first > self.before[0]:
+                return True
+            if first < self.first_bar:
+                return False  # improves on the first component: the trial decides the rest
+            return self.before[1] + change - margin >= self.second_bar
+        return self.before[0] + change - margin >= self.first_bar
+
+
 def choose_moves(
     values: Mapping[str, float],
     release: Mapping[tuple[str, str], float],
@@ -93,12 +145,15 @@ def choose_moves(
         by_task.setdefault(task_id, []).append((robot, quote))
     while True:
         before = team_objective(current, objective, baseline)
+        screen = _MoveScreen(current, objective, baseline, threshold, before)
         best: tuple[tuple[float, float], str, str, TradePrice] | None = None
         for task_id, seller in sorted(holders.items()):
             if seller in busy or seller not in current or (seller, task_id) not in release:
                 continue
             for buyer, quote in by_task.get(task_id, ()):
                 if buyer == seller or buyer in busy or buyer not in current:
+                    continue
+                if screen.rules_out(seller, release[(seller, task_id)], buyer, quote.value):
                     continue
                 trial = dict(current)
                 trial[seller] = release[(seller, task_id)]
