@@ -79,8 +79,13 @@ class _MoveScreen:
       sum, and the move is ruled out only when the estimate misses an improvement by more than
       a bound on the rounding of both sums (``1e-12 (n + 4)`` times their magnitude, thousands
       of times the worst case ``2 (n + 4) 2**-53``).
-    Everything else is decided by building the trial, as before.
+    Everything else is decided by building the trial, as before.  Below :attr:`min_robots` the
+    trial costs no more than the screen, which is then off.
     """
+
+    min_robots = 16
+    """Robots from which the screen is on (a trial copies every robot's value; measured: about
+    the screen's cost at 10 robots, a third of a trial's at 50)."""
 
     def __init__(
         self,
@@ -93,7 +98,11 @@ class _MoveScreen:
         self.current, self.objective, self.baseline = current, objective, baseline
         self.before = before
         self.first_bar, self.second_bar = before[0] - threshold, before[1] - threshold
-        self.on = threshold >= 0.0 and all(math.isfinite(v) for v in (*before, baseline))
+        self.on = (
+            len(current) >= self.min_robots
+            and threshold >= 0.0
+            and all(math.isfinite(v) for v in (*before, baseline))
+        )
         self.scale = sum(abs(v) for v in current.values()) + abs(baseline) + 1.0
         self.slack = 1e-12 * (len(current) + 4)
         self.top = heapq.nlargest(3, current.items(), key=lambda item: item[1])

@@ -41,12 +41,20 @@ def rounds(draw: st.DrawFn) -> tuple[object, ...]:
 @settings(max_examples=400)
 @given(rounds())
 def test_the_screen_changes_no_move(case: tuple[object, ...]) -> None:
-    screened = trading.choose_moves(*case)  # type: ignore[arg-type]
+    with mock.patch.object(trading._MoveScreen, "min_robots", 0):  # on for these five robots
+        screened = trading.choose_moves(*case)  # type: ignore[arg-type]
     with mock.patch.object(trading._MoveScreen, "rules_out", return_value=False):
         built = trading.choose_moves(*case)  # type: ignore[arg-type]
     assert screened == built
 
 
+def test_the_screen_is_off_for_a_small_swarm() -> None:
+    current = {"r1": 30.0, "r2": 10.0, "r3": 10.0}
+    before = trading.team_objective(current, "makespan", 0.0)
+    assert not trading._MoveScreen(current, "makespan", 0.0, 1e-3, before).rules_out("r2", 5.0, "r3", 31.0)
+
+
+@mock.patch.object(trading._MoveScreen, "min_robots", 0)
 def test_the_screen_rules_out_what_cannot_improve_and_keeps_what_may() -> None:
     current = {"r1": 30.0, "r2": 10.0, "r3": 10.0}
     before = trading.team_objective(current, "makespan", 0.0)
@@ -57,6 +65,7 @@ def test_the_screen_rules_out_what_cannot_improve_and_keeps_what_may() -> None:
     assert not screen.rules_out("r2", 5.0, "r3", 12.0)  # same makespan, less total time
 
 
+@mock.patch.object(trading._MoveScreen, "min_robots", 0)
 def test_an_improvement_of_a_rounding_is_still_built_and_judged() -> None:
     # r2 gives its task to r3, whose value grows by a hair less than r2's falls (r1 keeps the
     # makespan): the sum falls by 1e-12, an improvement at threshold 0 under both objectives
