@@ -207,7 +207,9 @@ class EventLoop:
 
     ``machines`` maps an address to its machine: :data:`~protocol.messages.AUCTIONEER_ID` for the
     auctioneer, the robot ids for the robots (``Send(to=BROADCAST)`` reaches every robot but the
-    sender).  ``encode``/``decode``/``decode_error`` default to :mod:`protocol.codec`.
+    sender).  ``encode``/``decode``/``decode_error`` default to :mod:`protocol.codec`; with the
+    default ``encode`` the gates are handed each frame's message (module docstring) unless
+    ``decode_own_frames``.
     Messages and peer events wait on one queue, timers in a :class:`~launch_scripts.drive.kernel.TimerHeap`;
     the next event is the earlier of the two by the kernel's ordering rule.
     """
