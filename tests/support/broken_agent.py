@@ -11,7 +11,9 @@ FLAW is one of:
   last, 1 ms long (faster than the robot, through the wall of the scenario);
 - ``prices-early``: holds back each award that names a call (``reprice_in``) until it has priced
   that call, reading the call as if it did not name the robot in ``after_awards``: it prices on
-  its schedule from before the award the call went out with.
+  its schedule from before the award the call went out with;
+- ``dishonest-floor``: in a call with ``floors``, sends only its cheapest bid and states a floor
+  above every price it priced (its other tasks cost less than that floor).
 
 Everything else is the real state machine (:class:`agents.robot.RobotAgent`) in the real live
 driver, through :func:`launch_scripts.commands.agent.run` and its ``adapt`` hook.
@@ -26,7 +28,7 @@ from typing import Any
 from protocol.actions import Action, Send, StartTimer, TimerFired
 from protocol.messages import Award, AwardAck, Bids, CallForBids, TaskProgress
 
-FLAWS = ("never-acks", "late-bids", "teleports", "prices-early")
+FLAWS = ("never-acks", "late-bids", "teleports", "prices-early", "dishonest-floor")
 LATE_TIMER = "broken:late-bids:"
 LATE_BY = 1.0
 """Market seconds after a call's deadline at which a late bidder sends its bids."""
@@ -44,6 +46,7 @@ class Flawed:
         self._held: dict[str, list[Action]] = {}
         self._deadlines: dict[str, float] = {}
         self._held_awards: dict[str, Award] = {}  # the call it names -> the award held back
+        self._floors: set[str] = set()
 
     @property
     def msg_prefix(self) -> str:
@@ -67,6 +70,8 @@ class Flawed:
             return [StartTimer(name=HELD_AWARD_TIMER + event.reprice_in, at=now + HELD_AWARD_FOR)]
         if isinstance(event, CallForBids):
             self._deadlines[event.auction_id] = event.deadline
+            if event.floors:
+                self._floors.add(event.auction_id)
             held = self._held_awards.pop(event.auction_id, None) if self.flaw == "prices-early" else None
             if held is not None:
                 call = event.model_copy(update={"after_awards": ()})
@@ -87,6 +92,17 @@ class Flawed:
                     out.append(StartTimer(name=LATE_TIMER + auction, at=at))
                 self._held[auction].append(action)
                 continue
+            floors = isinstance(message, Bids) and message.auction_id in self._floors
+            if (
+                self.flaw == "dishonest-floor"
+                and isinstance(message, Bids)
+                and floors
+                and len(message.bids) > 1
+            ):
+                cheapest = min(message.bids, key=lambda b: b.price)
+                floor = 2.0 * max(b.price for b in message.bids) + 10.0
+                message = message.model_copy(update={"bids": (cheapest,), "total": 1, "floor": floor})
+                action = Send(to=action.to, message=message)
             if self.flaw == "teleports" and isinstance(message, TaskProgress) and len(message.route) >= 2:
                 (t0, x0, y0), (_, x1, y1) = message.route[0], message.route[-1]
                 jump = ((t0, x0, y0), (t0 + 1e-3, x1, y1))
