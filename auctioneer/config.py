@@ -170,4 +170,7 @@ class MarketConfig(BaseModel):
             )
         if self.floors and self.clearing != "sequential":
             raise ValueError(f"floors = {self.floors} needs clearing = 'sequential', not {self.clearing!r}")
+        if self.joint_team_trades and not self.team_trading:
+            # joint re-auctions run inside team re-auctions: without them the switch would do nothing
+            raise ValueError("joint_team_trades = true needs team_trading = true")
         return self

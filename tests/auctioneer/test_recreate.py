@@ -6,10 +6,12 @@ from __future__ import annotations
 
 import itertools
 
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from auctioneer.bid_book import BookedBid
+from auctioneer.config import MarketConfig
 from auctioneer.recreate import Recreation
 from auctioneer.trading import choose_joint_move, improves, team_objective
 from protocol.messages import PlanSummary
@@ -164,3 +166,9 @@ def test_a_joint_move_never_makes_things_worse_and_gives_no_robot_two_tasks(
     for move in moves:
         trial.update(zip(move.team, move.values, strict=True))
     assert improves(team_objective(trial, "makespan", 0.0), team_objective(now, "makespan", 0.0), 1e-3)
+
+
+def test_joint_team_trades_need_team_trading() -> None:
+    with pytest.raises(ValueError, match="joint_team_trades = true needs team_trading = true"):
+        MarketConfig(joint_team_trades=True)
+    assert MarketConfig(joint_team_trades=True, team_trading=True).joint_team_trades
