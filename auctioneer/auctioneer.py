@@ -1137,11 +1137,11 @@ class Auctioneer:
         return tuple(sorted(changed.union(deepen))), deepen
 
     def _floors_for(self, task_ids: tuple[str, ...]) -> int:
-        """``CallForBids.floors`` of a call for ``task_ids``: ``MarketConfig.floors``, but 0 while
+        """``CallForBids.floors`` of a call for ``task_ids``: ``MarketConfig.floors_in_use``, but 0 while
         a team may bid for one of them (floors are for single-robot tasks only)."""
-        if not self.market.floors or any(self._team_task(tid) for tid in task_ids):
+        if not self.market.floors_in_use or any(self._team_task(tid) for tid in task_ids):
             return 0
-        return self.market.floors
+        return self.market.floors_in_use
 
     # ------------------------------------------------------------------ bids
 

@@ -15,6 +15,11 @@ MAX_WINDOW = 3600.0
 ``[market]`` table: wall seconds; scaled copies for a live run are not re-validated)."""
 
 
+DEFAULT_FLOORS = 8
+"""``floors`` of a market that does not set it, where floors apply: on the live 100-task burst
+on 20 robots, k = 8 cut the time to the last award by a fifth at the same awards."""
+
+
 class MarketConfig(BaseModel):
     """The market's settings, validated (frozen; unknown keys and mistyped values are refused).
 
@@ -116,13 +121,16 @@ class MarketConfig(BaseModel):
       honest leader of teams of up to eight: one bid alone, one per consenting partner (7), and
       for each consent a new best team of every size 3..8 it can now fill (1 + 2 + ... + 6 =
       21), 29 in all.
-    - ``floors``: bidding with floors (0: off).  A robot asked to price prices only its ``floors``
+    - ``floors``: bidding with floors.  Unset (``None``), it is on at ``DEFAULT_FLOORS`` where it
+      applies (``sequential`` clearing with ``standing_bids``) and off elsewhere; ``0`` turns it
+      off; ``k > 0`` asks for it, and with another clearing or without standing bids is refused.
+      A robot asked to price prices only its ``k``
       cheapest single-robot tasks by a lower bound (its last prices) and states one floor for
       all the rest; the auctioneer awards a bid only when no floor could beat it, and otherwise
       asks the robots whose floor stopped it to price more (``CallForBids.deepen``): the same
       awards as without floors (:mod:`auctioneer.floors`), for less pricing and sometimes one
-      more round trip.  Needs ``standing_bids`` and ``sequential`` clearing; calls with a team
-      task in them go without floors.
+      more round trip.  Calls with a team task in them go without floors.  ``floors_in_use``
+      is the ``k`` the market's calls carry.
     """
 
     model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
@@ -158,9 +166,18 @@ class MarketConfig(BaseModel):
     team_order: Literal["ssi", "largest"] = "ssi"
     insert_before_meetings: StrictBool = True
     meetings_last: StrictBool = True
-    floors: StrictInt = Field(default=0, ge=0, le=1 << 20)
+    floors: StrictInt | None = Field(default=None, ge=0, le=1 << 20)
+    """``None``: ``DEFAULT_FLOORS`` where floors apply, else off (see ``floors_in_use``)."""
     pair_slots: StrictInt = Field(default=4, ge=1, le=9)
     """At most ``MAX_TEAM_SLOTS + 1`` (a partner offers its earlier places in a ``TeamReply``)."""
+
+    @property
+    def floors_in_use(self) -> int:
+        """The ``k`` of ``CallForBids.floors`` (0: off): ``floors`` when set, else
+        ``DEFAULT_FLOORS`` with sequential clearing and standing bids (the floor cut needs both)."""
+        if self.floors is not None:
+            return self.floors
+        return DEFAULT_FLOORS if self.clearing == "sequential" and self.standing_bids else 0
 
     @model_validator(mode="after")
     def _floors_need_standing_sequential(self) -> MarketConfig:

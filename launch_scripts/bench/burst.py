@@ -9,7 +9,7 @@ the same run: the bid window times the number of awards, what a market that spen
 window per award cannot beat.  Also the rounds, the awards per round, the late bids and the
 messages per task; one row per market clock (``--clock hold free``: both, in the same run).
 ``--floors 0 8`` runs each with bidding with floors off (0) and at ``k = 8`` (``[market]
-floors``), one after the other.  ``--pipeline on off`` runs each clock with and without
+floors``, the default), one after the other.  ``--pipeline on off`` runs each clock with and without
 ``pipeline_rounds`` (the next call sent with the awards, or after their acks), one after the
 other; a second table splits each run's
 rounds, as seen at the hub, into the robots' pricing (call -> last ``bids`` frame), the
@@ -31,6 +31,7 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
+from auctioneer.config import DEFAULT_FLOORS
 from launch_scripts.bench.floors_flag import add_floors_flag, check_floors_flag
 
 
@@ -73,7 +74,7 @@ def run_burst(
     *,
     free_clock: bool = False,
     pipeline: bool = True,
-    floors: int = 0,
+    floors: int = DEFAULT_FLOORS,
 ) -> tuple[list[str], list[str]]:
     """One burst; the two table rows (strings)."""
     from launch_scripts.bench.live import bench_scenario, late_bids
@@ -84,8 +85,7 @@ def run_burst(
         path = bench_scenario(robots, tasks, window, seed, folder)
         if not pipeline:
             path.write_text(path.read_text().replace("[market]\n", "[market]\npipeline_rounds = false\n", 1))
-        if floors:
-            path.write_text(path.read_text().replace("[market]\n", f"[market]\nfloors = {floors}\n", 1))
+        path.write_text(path.read_text().replace("[market]\n", f"[market]\nfloors = {floors}\n", 1))
         started = time.time()
         before = resource.getrusage(resource.RUSAGE_CHILDREN)
         options = SwarmOptions(
@@ -116,7 +116,7 @@ def run_burst(
         statuses = [t["status"] for t in outcome.results["tasks"]]
         late = late_bids(outcome.results)
         label = ("free" if free_clock else "hold") + ("" if pipeline else ", acks first")
-        label += f", floors {floors}" if floors else ""
+        label += f", floors {floors}"
         phases = round_phases(watch.rounds)
         kinds = [kind for _, kind, _, auction in watch.rounds if auction.startswith("a")]
         breakdown = [

@@ -1,9 +1,12 @@
 """The ``--floors K [K ...]`` flag of the benchmarks that run a market with bidding with floors
-off (0) and on (``[market] floors = k``), one after the other."""
+off (0) and on (``[market] floors = k``), one after the other; every run writes its ``floors``
+explicitly, and the flag's default is the market's (``DEFAULT_FLOORS``: on where it applies)."""
 
 from __future__ import annotations
 
 import argparse
+
+from auctioneer.config import DEFAULT_FLOORS
 
 
 def add_floors_flag(parser: argparse.ArgumentParser) -> None:
@@ -11,9 +14,9 @@ def add_floors_flag(parser: argparse.ArgumentParser) -> None:
         "--floors",
         nargs="+",
         type=int,
-        default=[0],
+        default=[DEFAULT_FLOORS],
         metavar="K",
-        help="[market] floors: 0 (off) or k, each in turn (default 0)",
+        help=f"[market] floors: 0 (off) or k, each in turn (default {DEFAULT_FLOORS}, the market's default)",
     )
 
 

@@ -12,8 +12,8 @@ market benchmark).  Columns:
   never reads its log does not pay for it);
 - ``CPU ms / task``, ``messages / task``; ``bids priced``: the single-robot bids the robots
   priced and sent in auction rounds (their ``bid`` log lines; trade quotes not counted);
-- ``--floors 0 8``: each size with bidding with floors off (0) and at ``k = 8``, one after the
-  other (``[market] floors``), the ``floors`` column says which;
+- ``--floors 0 8``: each size with bidding with floors off (0) and at ``k = 8`` (the default),
+  one after the other (``[market] floors``), the ``floors`` column says which;
 - ``x first``: CPU seconds against the first size of the run (the baseline measured in the same
   run), and ``x per x tasks``: that ratio over the growth in tasks (1.0: linear in tasks).
 
@@ -29,6 +29,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
+from auctioneer.config import DEFAULT_FLOORS
 from launch_scripts.bench.floors_flag import add_floors_flag, check_floors_flag
 from launch_scripts.bench.market import Size, make_scenario
 from launch_scripts.bench.tables import markdown_table, print_table
@@ -72,13 +73,11 @@ class Timing:
     bids: int = 0
 
 
-def run_once(size: Size, seed: int, floors: int = 0) -> Timing:
+def run_once(size: Size, seed: int, floors: int = DEFAULT_FLOORS) -> Timing:
     from auctioneer.lifecycle import TaskState
     from launch_scripts.drive.sim import simulate
 
-    scenario = make_scenario(size, seed)
-    if floors:
-        scenario = scenario.with_market(floors=floors)
+    scenario = make_scenario(size, seed).with_market(floors=floors)
     clock, cpu = time.perf_counter(), time.process_time()
     outcome = simulate(scenario)
     wall, cpu = time.perf_counter() - clock, time.process_time() - cpu
@@ -102,7 +101,7 @@ def _child(size: Size, seed: int, floors: int, conn: Any) -> None:
         conn.send(("error", f"{type(exc).__name__}: {exc}"))
 
 
-def timed(size: Size, seed: int, budget: float, floors: int = 0) -> tuple[Timing | None, str]:
+def timed(size: Size, seed: int, budget: float, floors: int = DEFAULT_FLOORS) -> tuple[Timing | None, str]:
     from launch_scripts.bench.child import stream_child
 
     got: list[Timing] = []

@@ -24,7 +24,7 @@ from agents.pricing import quote_single
 from agents.routes import Geometry
 from agents.schedule import Schedule
 from auctioneer.clearing import Candidate
-from auctioneer.config import MarketConfig
+from auctioneer.config import DEFAULT_FLOORS, MarketConfig
 from auctioneer.floors import floor_cut
 from launch_scripts.drive.build import build_auctioneer, build_machines
 from launch_scripts.drive.sim import AUCTIONEER_ID, EventLoop, MemoryJournal, SimResult
@@ -139,6 +139,16 @@ def test_floors_need_standing_bids_and_sequential_clearing() -> None:
         MarketConfig(floors=8, clearing="regret")
     with pytest.raises(ValueError, match="greater than or equal to 0"):
         MarketConfig(floors=-1)
+
+
+def test_floors_are_on_by_default_only_where_they_apply() -> None:
+    assert MarketConfig().floors is None and MarketConfig().floors_in_use == DEFAULT_FLOORS > 0
+    # unset, another clearing or no standing bids is valid and simply goes without floors
+    assert MarketConfig(clearing="combinatorial").floors_in_use == 0
+    assert MarketConfig(clearing="regret").floors_in_use == 0
+    assert MarketConfig(standing_bids=False).floors_in_use == 0
+    assert MarketConfig(floors=0).floors_in_use == 0
+    assert MarketConfig(floors=3).floors_in_use == 3
 
 
 # --------------------------------------------------------------------------- in the simulator
