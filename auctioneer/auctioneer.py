@@ -154,6 +154,17 @@ def _team_trade_timer(trade_id: str) -> str:
     return f"pairs:{trade_id}"
 
 
+def _team_trade_open(trade: _TeamTrade) -> Log:
+    """The log line of a re-auction of held team tasks opening (``joint``: all moved at once)."""
+    detail: dict[str, Any] = {
+        "trade": trade.trade_id,
+        "tasks": {t: list(team) for t, team in trade.held.items()},
+    }
+    if trade.joint:
+        detail["joint"] = True
+    return Log(level="info", event="team_trade_open", detail=detail)
+
+
 def _team_ack_timer(trade_id: str) -> str:
     return f"packs:{trade_id}"
 
@@ -499,6 +510,10 @@ class Auctioneer:
     @property
     def alive_robots(self) -> tuple[str, ...]:
         return tuple(r.id for r in self._robots.values() if r.alive)
+
+    def _working_robots(self) -> tuple[str, ...]:
+        """Robots alive and taking work: the ones a trade or re-auction asks, in roster order."""
+        return tuple(r.id for r in self._robots.values() if r.alive and r.available)
 
     def task_state(self, task_id: str) -> TaskState:
         return self._tasks[task_id].state
@@ -1510,7 +1525,7 @@ class Auctioneer:
         """Open a trade round: ask the robots whose quotes do not stand for a ``TradeQuote``."""
         self._trade_dirty = False
         tradable = self._tradable()
-        alive = [r.id for r in self._robots.values() if r.alive and r.available]
+        alive = self._working_robots()
         if not tradable or len(alive) < 2 or self._quiet_trade_rounds >= self.market.max_trade_rounds:
             return
         task_ids = frozenset(rec.task.id for rec in tradable)
@@ -1580,7 +1595,7 @@ class Auctioneer:
         """Choose the round's moves from the standing quotes and ask the sellers to release."""
         trade.state = "moving"
         out.append(CancelTimer(name=_trade_timer(trade.trade_id)))
-        alive = [r.id for r in self._robots.values() if r.alive and r.available]
+        alive = self._working_robots()
         moves: list[Move] = []
         if all(r in self._quotes for r in alive):  # a robot without a quote could be critical
             holders = {
@@ -1836,7 +1851,7 @@ class Auctioneer:
         """Open a re-auction of every held, unstarted team task (``CallForBids.held_by``)."""
         self._team_dirty = False
         tradable = self._team_tradable()
-        alive = tuple(r.id for r in self._robots.values() if r.alive and r.available)
+        alive = self._working_robots()
         if not tradable or len(alive) < 2 or self._quiet_trade_rounds >= self.market.max_trade_rounds:
             return
         held = {rec.task.id: rec.award.plan.robots for rec in tradable if rec.award is not None}
@@ -1844,13 +1859,7 @@ class Auctioneer:
         if not asked:
             return  # nobody's schedule changed since the last re-auction: its answer stands
         self._quiet_trade_rounds += 1
-        trade = _TeamTrade(
-            trade_id=f"p{len(self._team_trades) + 1}",
-            deadline=now + self.market.bid_window,
-            held=held,
-            seller_awards={rec.task.id: rec.award for rec in tradable if rec.award is not None},
-            asked=asked,
-        )
+        trade = self._new_team_trade(held, tradable, asked, now)
         self._joint_todo = joint_groups(held) if self.market.joint_team_trades else []
         self._open_team_call(
             trade,
@@ -1858,12 +1867,28 @@ class Auctioneer:
             out,
             repricing=() if len(asked) == len(alive) else asked,
         )
-        out.append(
-            Log(
-                level="info",
-                event="team_trade_open",
-                detail={"trade": trade.trade_id, "tasks": {t: list(team) for t, team in held.items()}},
-            )
+        out.append(_team_trade_open(trade))
+
+    def _new_team_trade(
+        self,
+        held: dict[str, tuple[str, ...]],
+        recs: Iterable[_Task],
+        asked: tuple[str, ...],
+        now: float,
+        *,
+        joint: bool = False,
+        recreation: Recreation | None = None,
+    ) -> _TeamTrade:
+        """The next re-auction of the held tasks ``recs`` (``held``: their teams), open for one
+        bid window from ``now`` (s), asking ``asked``; their current awards are what it may move."""
+        return _TeamTrade(
+            trade_id=f"p{len(self._team_trades) + 1}",
+            deadline=now + self.market.bid_window,
+            held=held,
+            seller_awards={rec.task.id: rec.award for rec in recs if rec.award is not None},
+            asked=asked,
+            joint=joint,
+            recreation=recreation,
         )
 
     def _open_team_call(
@@ -1892,7 +1917,7 @@ class Auctioneer:
     def _start_joint_trade(self, now: float, out: list[Action]) -> None:
         """Open a joint re-auction of the next group of ``_joint_todo`` still held as it was
         (``CallForBids.held_jointly``): every robot prices afresh, nothing stands."""
-        alive = tuple(r.id for r in self._robots.values() if r.alive and r.available)
+        alive = self._working_robots()
         while self._joint_todo:
             group = self._joint_todo.pop(0)
             tradable = {rec.task.id: rec for rec in self._team_tradable()}
@@ -1904,26 +1929,9 @@ class Auctioneer:
             recs = [tradable[t] for t in group]
             held = {rec.task.id: rec.award.plan.robots for rec in recs if rec.award is not None}
             self._quiet_trade_rounds += 1
-            trade = _TeamTrade(
-                trade_id=f"p{len(self._team_trades) + 1}",
-                deadline=now + self.market.bid_window,
-                held=held,
-                seller_awards={rec.task.id: rec.award for rec in recs if rec.award is not None},
-                asked=alive,
-                joint=True,
-            )
+            trade = self._new_team_trade(held, recs, alive, now, joint=True)
             self._open_team_call(trade, tuple(rec.task for rec in recs), out, held_jointly=True)
-            out.append(
-                Log(
-                    level="info",
-                    event="team_trade_open",
-                    detail={
-                        "trade": trade.trade_id,
-                        "tasks": {t: list(team) for t, team in held.items()},
-                        "joint": True,
-                    },
-                )
-            )
+            out.append(_team_trade_open(trade))
             return
 
     def _team_repricing(
@@ -2048,7 +2056,7 @@ class Auctioneer:
         if trade.joint:
             self._release_team_moves(trade, self._joint_move(trade), now, out)
             return
-        alive = [r.id for r in self._robots.values() if r.alive and r.available]
+        alive = self._working_robots()
         for bid in trade.bids.values():
             consents = trade.consents.get((bid.task_id, bid.sender), set())
             if all(r == bid.sender or r in consents for r in bid.plan.robots):
@@ -2098,7 +2106,7 @@ class Auctioneer:
 
     def _joint_move(self, trade: _TeamTrade) -> tuple[TeamMove, ...]:
         """The compound move of a joint re-auction from its own quotes and bids (none stand)."""
-        alive = [r.id for r in self._robots.values() if r.alive and r.available]
+        alive = self._working_robots()
         quotes = trade.quotes
         if not all(r in quotes for r in alive):  # a robot without a value could be critical
             return ()
@@ -2188,7 +2196,7 @@ class Auctioneer:
             for rec, award in self._held_unstarted()
             if all(self._robots[r].alive for r in award.plan.robots)
         ]
-        alive = tuple(r.id for r in self._robots.values() if r.alive and r.available)
+        alive = self._working_robots()
         if not 2 <= len(recs) <= self.market.recreate_limit or len(alive) < 2:
             return
         recs.sort(key=lambda rec: rec.task.id)
@@ -2220,14 +2228,13 @@ class Auctioneer:
             out.append(Log(level="info", event="recreation_closed", detail={"moved": [], "cut": True}))
             return
         self._quiet_trade_rounds += 1
-        alive = tuple(r.id for r in self._robots.values() if r.alive and r.available)
+        alive = self._working_robots()
         repricing = recreation.repricing()
-        trade = _TeamTrade(
-            trade_id=f"p{len(self._team_trades) + 1}",
-            deadline=now + self.market.bid_window,
-            held=dict(recreation.held),
-            seller_awards={t: rec.award for t, rec in recs.items() if rec.award is not None},
-            asked=tuple(r for r in alive if r in repricing) if repricing else alive,
+        trade = self._new_team_trade(
+            dict(recreation.held),
+            [recs[t] for t in recreation.tasks],
+            tuple(r for r in alive if r in repricing) if repricing else alive,
+            now,
             joint=True,
             recreation=recreation,
         )
@@ -2249,7 +2256,7 @@ class Auctioneer:
         recreation = trade.recreation
         assert recreation is not None
         trade.state = "closed"
-        alive = [r.id for r in self._robots.values() if r.alive and r.available]
+        alive = self._working_robots()
         recs = {t: self._tasks[t] for t in recreation.tasks}
         intact = all(
             rec.award is trade.seller_awards[t] and rec.state is TaskState.COMMITTED
