@@ -10,7 +10,7 @@ from typing import Any
 
 from auctioneer.lifecycle import TaskState
 from protocol.actions import PeerLost
-from protocol.messages import CallForBids, ReleaseAck, TradePrice, TradeQuote
+from protocol.messages import CallForBids, TradePrice, TradeQuote
 from tests.support.auctioneer import SWARM, Market, logs, one_bid, rendezvous, sends
 
 RECREATE = {"standing_bids": True, "multi_award": True, "trading": True, "recreate": True, "bid_window": 0.0}
@@ -93,17 +93,7 @@ def recreate(m: Market, out: list[Any]) -> list[Any]:
 
 def release_ack(m: Market, robot: str, task: str, accepted: bool = True) -> list[Any]:
     trade = sends(m.history, "release")[-1].message.trade_id
-    return m.deliver(
-        ReleaseAck(
-            swarm=SWARM,
-            sender=robot,
-            msg_id=m.msg_id(),
-            trade_id=trade,
-            task_id=task,
-            accepted=accepted,
-            reason="" if accepted else "already started",
-        )
-    )
+    return m.release_ack(robot, trade, task, accepted)
 
 
 def test_later_steps_are_priced_by_the_team_of_the_last_placement_only() -> None:

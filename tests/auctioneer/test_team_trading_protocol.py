@@ -9,7 +9,7 @@ from typing import Any
 
 from auctioneer.lifecycle import TaskState
 from protocol.actions import PeerLost
-from protocol.messages import ReleaseAck, TeamReply, TradePrice, TradeQuote
+from protocol.messages import TeamReply, TradePrice, TradeQuote
 from tests.support.auctioneer import SWARM, Market, logs, one_bid, refusals, rendezvous, sends
 
 TEAM_TRADING = {
@@ -85,17 +85,7 @@ def priced(m: Market, values: tuple[float, float] = (4.0, 4.0)) -> list[Any]:
 
 
 def release_ack(m: Market, robot: str, accepted: bool = True) -> list[Any]:
-    return m.deliver(
-        ReleaseAck(
-            swarm=SWARM,
-            sender=robot,
-            msg_id=m.msg_id(),
-            trade_id="p1",
-            task_id="m1",
-            accepted=accepted,
-            reason="" if accepted else "already started",
-        )
-    )
+    return m.release_ack(robot, "p1", "m1", accepted)
 
 
 def test_a_held_team_task_is_re_auctioned_with_its_team() -> None:

@@ -8,7 +8,7 @@ from typing import Any
 
 from auctioneer.lifecycle import TaskState
 from protocol.actions import PeerLost
-from protocol.messages import ReleaseAck, TradePrice, TradeQuote
+from protocol.messages import TradePrice, TradeQuote
 from tests.support.auctioneer import SWARM, Market, logs, refusals, rendezvous, sends, visit
 
 TRADING = {"standing_bids": True, "multi_award": True, "trading": True, "bid_window": 0.0}
@@ -50,17 +50,7 @@ def quote(m: Market, robot: str, trade: str, value: float, **prices: Any) -> lis
 
 
 def release_ack(m: Market, robot: str, trade: str, task: str, accepted: bool = True) -> list[Any]:
-    return m.deliver(
-        ReleaseAck(
-            swarm=SWARM,
-            sender=robot,
-            msg_id=m.msg_id(),
-            trade_id=trade,
-            task_id=task,
-            accepted=accepted,
-            reason="" if accepted else "already started",
-        )
-    )
+    return m.release_ack(robot, trade, task, accepted)
 
 
 def quoted(m: Market) -> list[Any]:

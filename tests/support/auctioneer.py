@@ -24,6 +24,7 @@ from protocol.messages import (
     Message,
     PlanSummary,
     PushTask,
+    ReleaseAck,
     RendezvousTask,
     RobotState,
     TaskProgress,
@@ -246,6 +247,20 @@ class Market:
                 task_id=task,
                 accepted=accepted,
                 reason=reason,
+            )
+        )
+
+    def release_ack(self, robot: str, trade: str, task: str, accepted: bool = True) -> list[Action]:
+        """``robot`` answers the release of ``task`` in trade ``trade`` (refused: "already started")."""
+        return self.deliver(
+            ReleaseAck(
+                swarm=SWARM,
+                sender=robot,
+                msg_id=self.msg_id(),
+                trade_id=trade,
+                task_id=task,
+                accepted=accepted,
+                reason="" if accepted else "already started",
             )
         )
 
