@@ -77,6 +77,7 @@ from protocol.actions import (
     Log,
     PeerJoined,
     PeerLost,
+    Persist,
     Rejected,
     Resumed,
     Send,
@@ -734,7 +735,7 @@ class LiveDriver:
         self._perform(actions)
 
     def _perform(self, actions: Iterable[Action]) -> None:
-        perform(self.node_id, actions, self._last_now, self.timers, self, self.journal)
+        perform(self.node_id, peer_frames_first(actions), self._last_now, self.timers, self, self.journal)
 
     def send(self, owner: str, action: Send) -> None:
         """Publish ``action``'s message on its key (kernel ``Effects``)."""
@@ -746,6 +747,34 @@ class LiveDriver:
         """A machine's ``Log`` as a JSON line, with the market time (kernel ``Effects``)."""
         fields = {"market_time": round(self._last_now, 4), **action.detail}
         log_event(self.logger, action.level, action.event, fields)
+
+
+def peer_frames_first(actions: Iterable[Action]) -> list[Action]:
+    """``actions`` with the frames for robots (peers, or every robot) put before the frames for
+    the auctioneer; each group keeps its order, and so does everything that is no ``Send``.
+
+    The simulator delivers every frame of a step before anything sent in answer to one of them.
+    On the bus the auctioneer's answer travels auctioneer -> hub -> peer and can overtake a frame
+    its sender put *after* the frame answered: a robot acks an award, then broadcasts its new
+    ``RobotState``; the last ack opens the next round, and a peer that gets that call first ranks
+    its pair partners on the winner's old state (it invites others than in the simulator, and
+    the market goes another way).  The same holds for the first call, which the last robot's
+    state for the auctioneer opens.  Put before the frame the auctioneer answers, a frame for a
+    peer is routed by the hub first, and one link delivers in order, so it reaches the peer ahead
+    of the answer.  A list without frames for both is returned as it is.
+    """
+    actions = list(actions)
+    sends = [a for a in actions if isinstance(a, Send)]
+    if all(a.to != AUCTIONEER_ID for a in sends) or all(a.to == AUCTIONEER_ID for a in sends):
+        return actions  # nothing to overtake (every auctioneer's list: it sends to robots only)
+
+    def for_peer(action: Action) -> bool:
+        return isinstance(action, Send) and action.to != AUCTIONEER_ID
+
+    # a Persist (a journaling machine's record) leads its list and stays first
+    lead = [a for a in actions[:1] if isinstance(a, Persist)]
+    rest = actions[len(lead) :]
+    return [*lead, *(a for a in rest if for_peer(a)), *(a for a in rest if not for_peer(a))]
 
 
 def bid_on_own_key(swarm: str) -> Callable[[str, Message], str | None]:

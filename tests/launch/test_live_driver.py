@@ -374,3 +374,61 @@ def test_a_clock_names_the_auctioneer_life_that_put_it_and_the_higher_life_wins(
     rival = decode_clock(clock.to_bytes("s1", 1, 1700000009999), "s1")
     assert _rank_against(mine, rival) == "outranks"  # same term, started later: it stands down
     assert _incarnation_of("i1700000000300.m") == 1700000000300 and _incarnation_of("m") == 0
+
+
+def test_a_steps_frames_for_robots_are_put_before_its_frames_for_the_auctioneer() -> None:
+    """Each group keeps its order; what is no ``Send`` keeps its place in the rest."""
+    from protocol.actions import BROADCAST
+    from protocol.messages import AUCTIONEER_ID
+
+    step: list[Action] = [
+        Send(to=AUCTIONEER_ID, message=cancel("me", "ack", "m1")),
+        Log(level="info", event="committed"),
+        Send(to=AUCTIONEER_ID, message=cancel("me", "state", "m2")),
+        Send(to=BROADCAST, message=cancel("me", "state", "m3")),
+        Send(to="r2", message=cancel("me", "reply", "m4")),
+    ]
+    h = Harness(Recorder(on_start=step)).begin()
+    assert [(key, decode(payload).msg_id) for key, payload in h.published] == [
+        ("test/s1/*", "m3"),
+        ("test/s1/r2", "m4"),
+        ("test/s1/auctioneer", "m1"),
+        ("test/s1/auctioneer", "m2"),
+    ]
+    assert [line["event"] for line in h.log_lines()] == ["committed"]
+
+
+def test_frames_for_robots_alone_are_put_in_the_order_the_machine_gave() -> None:
+    """An auctioneer's step (an award to one robot, then a call to all) keeps its order."""
+    from protocol.actions import BROADCAST
+
+    step: list[Action] = [
+        Send(to="r1", message=cancel("me", "award", "m1")),
+        Send(to=BROADCAST, message=cancel("me", "call", "m2")),
+        Send(to="r2", message=cancel("me", "award", "m3")),
+    ]
+    h = Harness(Recorder(on_start=step)).begin()
+    assert [decode(payload).msg_id for _key, payload in h.published] == ["m1", "m2", "m3"]
+
+
+def test_a_winner_puts_its_new_state_for_its_peers_before_the_ack_that_opens_the_next_round() -> None:
+    """A real robot's award step: the machine acks first and broadcasts its new state after (the
+    simulator delivers both before the next call); live, the ack opens the next round at once,
+    so the state must be on the wire first, or a peer prices that call on the old state."""
+    from agents.robot import RobotAgent
+    from protocol.actions import BROADCAST
+    from protocol.messages import AUCTIONEER_ID, VisitTask
+    from tests.support.agents import SPEEDS, STARTS, WORLD, Bus, award_of, call_for_bids
+
+    bus = Bus(robots={n: RobotAgent(n, "s", WORLD, STARTS[n], SPEEDS[n]) for n in ("r1", "r2")})
+    bus.start()
+    auction = bus.next_id()
+    bus.send(BROADCAST, call_for_bids(bus, auction, [VisitTask(id="v", location=(5.0, 5.0))]))
+    (bid,) = bus.bids(auction_id=auction, sender="r1")
+    step = bus.robots["r1"].handle(award_of(bus, bid), bus.now)
+    given = [(a.to, a.message.kind) for a in step if isinstance(a, Send)]
+    assert given.index((AUCTIONEER_ID, "award_ack")) < given.index((BROADCAST, "robot_state"))
+
+    h = Harness(Recorder(on_start=step)).begin()
+    put = [(key, decode(payload).kind) for key, payload in h.published]
+    assert put.index(("test/s1/*", "robot_state")) < put.index(("test/s1/auctioneer", "award_ack"))
