@@ -5,8 +5,15 @@ from __future__ import annotations
 from collections.abc import Iterator
 
 import pytest
+from hypothesis import HealthCheck, settings
 
 from tests.support.conformance_runs import Runs
+
+# No test asserts on wall-clock time, Hypothesis's own checks included: its per-example deadline
+# and its "input generation is slow" health check failed property tests on a loaded machine
+# (load 25 on 2 cores: 6 inputs in 1.1 s) that pass in any number of examples.
+settings.register_profile("meetmarket", deadline=None, suppress_health_check=[HealthCheck.too_slow])
+settings.load_profile("meetmarket")
 
 
 @pytest.fixture(scope="session", autouse=True)
