@@ -47,6 +47,7 @@ from typing import Any, Literal
 
 from agents.coalition import best_team, coalition_sizes
 from agents.floors import FloorBidding
+from agents.insertion_bound import MakespanBound
 from agents.kinds import pricing_for
 from agents.pair_insertion import Slot, best_team_insertion, slots, team_price, with_tail
 from agents.pair_quotes import PairQuotes
@@ -1008,7 +1009,9 @@ class RobotAgent:
 
     def _on_trade_call(self, out: _Outbox, call: TradeCall, now: float) -> None:
         """Quote every tradable task: my value without each task I may give up, with each task I
-        could take on (see :mod:`agents.trading`)."""
+        could take on (see :mod:`agents.trading`); with ``insert_cap`` only the tasks whose
+        straight-line bound (:mod:`agents.insertion_bound`) is at most the cap, the least bound
+        of the others in ``TradeQuote.floor``."""
         # the copies already on record, so what was computed for a task (schedule memos) is found
         tasks = [self._known(task) for task in call.tasks]
         for task in tasks:
@@ -1026,6 +1029,11 @@ class RobotAgent:
         objective = call.objective
         release: list[TradePrice] = []
         insert: list[TradePrice] = []
+        # a cap: tasks whose schedule end with them is certainly above it are bounded, not priced
+        # (in a round with swaps every insert quote is priced: they rank the tasks to swap for)
+        cap = call.insert_cap if objective == "makespan" else None
+        bound = None if cap is None or call.swaps else MakespanBound(self.schedule, now)
+        floor: float | None = None
         for task in tasks:
             leg = self.schedule.leg(task.id)
             if leg is not None:
@@ -1043,6 +1051,9 @@ class RobotAgent:
             job = single_job(task, self.robot_id, now)
             if job is None:
                 continue
+            if bound is not None and cap is not None and (least := bound.of(job)) > cap:
+                floor = _least(floor, least)
+                continue
             try:
                 insertion = self.schedule.best_insertion(job, objective, now)
             except GeometryError:
@@ -1056,7 +1067,10 @@ class RobotAgent:
                     finish_time=insertion.finish_time,
                 )
             )
-        swap = self._swap_prices(call, now, {p.task_id: p.value for p in insert}) if call.swaps else []
+        swap: list[SwapPrice] = []
+        if call.swaps:
+            swap, swap_floor = self._swap_prices(call, now, {p.task_id: p.value for p in insert}, cap)
+            floor = floor if swap_floor is None else _least(floor, swap_floor)
         quote = TradeQuote(
             **self._envelope(),
             trade_id=call.trade_id,
@@ -1064,11 +1078,16 @@ class RobotAgent:
             release=tuple(release),
             insert=tuple(insert),
             swap=tuple(swap),
+            floor=None if floor is None else max(0.0, floor),
         )
         out.actions.append(Send(to=AUCTIONEER_ID, message=quote))
 
-    def _swap_prices(self, call: TradeCall, now: float, inserted: Mapping[str, float]) -> list[SwapPrice]:
-        """My value after exchanging each task I may give up for each task another robot holds.
+    def _swap_prices(
+        self, call: TradeCall, now: float, inserted: Mapping[str, float], cap: float | None
+    ) -> tuple[list[SwapPrice], float | None]:
+        """My value after exchanging each task I may give up for each task another robot holds,
+        and the least bound (s) of the exchanges left out because they are certainly above
+        ``cap`` (``None``: none left out; :mod:`agents.insertion_bound`).
 
         ``inserted``: my value (s) with each task I could take on, from my insert quotes.  With
         ``swap_candidates`` only that many tasks to take: the ones with the least value (ties by
@@ -1089,9 +1108,14 @@ class RobotAgent:
             keep = {task.id for task, _ in ranked[:limit]}
             takes = [tj for tj in takes if tj[0].id in keep]
         found: dict[tuple[str, str], SwapPrice] = {}
+        floor: float | None = None
         for give in mine:
             without = schedule_without(self.schedule, give, now)
+            bound = None if cap is None else MakespanBound(without, now)
             for task, job in takes:
+                if bound is not None and cap is not None and (least := bound.of(job)) > cap:
+                    floor = _least(floor, least)
+                    continue
                 try:
                     value, insertion = value_with_insertion(without, job, call.objective, now)
                 except GeometryError:
@@ -1111,7 +1135,7 @@ class RobotAgent:
                     now, call.objective, traded=True
                 )
             prices += quoted
-        return prices
+        return prices, floor
 
     def _on_release(self, out: _Outbox, release: Release, now: float) -> None:
         """Give up a traded task, unless it has started (then it stays mine)."""
@@ -1343,6 +1367,11 @@ class RobotAgent:
     def _envelope(self) -> dict[str, Any]:
         self._seq += 1
         return {"swarm": self.swarm, "sender": self.robot_id, "msg_id": f"{self.msg_prefix}{self._seq}"}
+
+
+def _least(floor: float | None, bound: float) -> float:
+    """The floor (s) once a quote bounded by ``bound`` is left out too."""
+    return bound if floor is None else min(floor, bound)
 
 
 def _trade_time(now: float) -> float:

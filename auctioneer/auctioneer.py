@@ -66,6 +66,7 @@ from auctioneer.lifecycle import (
 )
 from auctioneer.recreate import Recreation
 from auctioneer.results import MarketResults
+from auctioneer.trade_caps import insert_cap, short_floors, values_after
 from auctioneer.trading import (
     Move,
     TeamMove,
@@ -320,6 +321,8 @@ class _Trade:
     moves: dict[str, _TradeMove] = field(default_factory=dict)
     swaps: bool = False
     """Whether the robots were asked to quote swaps."""
+    insert_cap: float | None = None
+    """The call's ``TradeCall.insert_cap`` (:mod:`auctioneer.trade_caps`)."""
     state: str = "quoting"
     """``quoting`` -> ``moving`` -> ``closed``."""
 
@@ -434,6 +437,12 @@ class Auctioneer:
         self._quotes: dict[str, tuple[TradeQuote, frozenset[str]]] = {}
         """robot -> (its standing quote, the tasks of the call it answered)."""
         self._quote_stale: set[str] = set()
+        self._trade_caps = True
+        """Trade calls carry ``insert_cap``; off for good once a cap was short."""
+        self._ends: dict[str, float] = {}
+        """Per robot, what its value (s, under ``makespan``) is expected to be at most: its
+        value after the last trade round's moves, raised by every award since (its price and
+        plan finish); what the next trade call's cap is made of (:mod:`auctioneer.trade_caps`)."""
         self._trade_dirty = False
         self._quiet_trade_rounds = 0
         self._swap_phase = False
@@ -1543,6 +1552,9 @@ class Auctioneer:
             asked=asked,
             swaps=len(tradable) <= self.market.swap_limit or self._swap_phase,
         )
+        if self._trade_caps and all(r in self._ends for r in alive):
+            known = (self._makespan(), *(self._ends[r] for r in alive))
+            trade.insert_cap = insert_cap(self.market.objective, known)
         self._trade = self._trades[trade.trade_id] = trade
         repricing = () if len(asked) == len(alive) else asked
         for robot_id in asked:
@@ -1558,6 +1570,7 @@ class Auctioneer:
                     repricing=repricing,
                     improve_routes=self.market.improve_routes,
                     swaps=trade.swaps,
+                    insert_cap=trade.insert_cap,
                 )
             )
         out.append(StartTimer(name=_trade_timer(trade.trade_id), at=trade.deadline))
@@ -1586,6 +1599,8 @@ class Auctioneer:
             raise _Refuse("duplicate_quote", f"{msg.sender!r} already quoted in {msg.trade_id!r}")
         if max([msg.value, *(p.value for p in (*msg.release, *msg.insert))]) > MAX_PLAN_SECONDS:
             raise _Refuse("price_out_of_range", f"a value in {msg.sender!r}'s quote is out of range")
+        if msg.floor is not None and (trade.insert_cap is None or not msg.floor > trade.insert_cap):
+            raise _Refuse("floor_not_above_cap", f"{msg.sender!r}'s floor is not above the call's insert_cap")
         trade.answered.add(msg.sender)
         self._quotes[msg.sender] = (msg, frozenset(trade.tasks))
         if trade.answered >= set(trade.asked):
@@ -1621,6 +1636,11 @@ class Auctioneer:
                 if holders.get(p.give) == r and p.take in holders and holders[p.take] != r
             }
             baseline = self._makespan() if self.market.objective == "makespan" else 0.0
+            floors = {r: f for r in alive if (f := self._quotes[r][0].floor) is not None}
+            short = short_floors(values, floors, self.market.objective, baseline)
+            if short:
+                self._cap_short(trade, short, out)
+                return
             moves = choose_moves(
                 values,
                 release,
@@ -1631,6 +1651,7 @@ class Auctioneer:
                 self.market.trade_threshold,
                 swap,
             )
+            self._ends.update(values_after(values, release, moves))
         out.append(
             Log(
                 level="info",
@@ -1662,6 +1683,17 @@ class Auctioneer:
                 self._quote_stale = set(alive)
                 self._trade_dirty = True
                 out.append(Log(level="info", event="trade_swaps_on", detail={"trade": trade.trade_id}))
+
+    def _cap_short(self, trade: _Trade, short: list[str], out: list[Action]) -> None:
+        """A round whose cap was short (:mod:`auctioneer.trade_caps`): no move, and the robots
+        whose floor does not clear the makespan quote again, every later call uncapped."""
+        trade.state = "closed"
+        self._trade_caps = False
+        self._quote_stale.update(short)
+        self._trade_dirty = True
+        out.append(
+            Log(level="warning", event="trade_cap_short", detail={"trade": trade.trade_id, "robots": short})
+        )
 
     def _close_trade(self, trade: _Trade, out: list[Action]) -> None:
         trade.state = "closed"
@@ -2733,6 +2765,8 @@ class Auctioneer:
         re-auction): the award on record, the task's state, and an ``Award`` to every member,
         naming the call its bid answered (``bid_auction``) when that was another one."""
         award = _Award(auction_id=auction_id, task_id=rec.task.id, plan=plan, price=price)
+        for robot_id in plan.robots:
+            self._ends[robot_id] = max(self._ends.get(robot_id, 0.0), price, plan.finish_time)
         rec.award = award
         rec.awards += 1
         rec.started.clear()

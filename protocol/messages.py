@@ -32,7 +32,7 @@ from protocol.tasks.push import PushTask as PushTask
 from protocol.tasks.rendezvous import RendezvousTask as RendezvousTask
 from protocol.tasks.visit import VisitTask as VisitTask
 
-PROTOCOL_VERSION = 8
+PROTOCOL_VERSION = 9
 """2: standing bids (``CallForBids.repricing``, ``Award.bid_auction``, ``BidsDone``), trading
 (``TradeCall``, ``TradeQuote``, ``Release``, ``ReleaseAck``) and receipted delivery
 (``Receipt``).  3: the auctioneer survives a restart: a fencing ``term`` on every auctioneer
@@ -44,8 +44,10 @@ round trip per SSI step: the next call goes out with the awards (``Award.reprice
 ``CallForBids.after_awards``).  7: bidding with floors: a robot may price only its cheapest
 single-robot tasks and bound the rest (``CallForBids.floors``, ``CallForBids.deepen``,
 ``Bids.floor``).  8: compound team trades, several held tasks re-auctioned together
-(``CallForBids.held_jointly``, ``CallForBids.placed``).  Older peers are refused."""
-KNOWN_PROTOCOL_VERSIONS: frozenset[int] = frozenset({8})
+(``CallForBids.held_jointly``, ``CallForBids.placed``).  9: capped trade quotes: a trade call
+may say which values cannot make a move, and a robot bounds those tasks instead of pricing them
+(``TradeCall.insert_cap``, ``TradeQuote.floor``).  Older peers are refused."""
+KNOWN_PROTOCOL_VERSIONS: frozenset[int] = frozenset({9})
 
 MAX_TERM = 1 << 31
 """The largest fencing term (a ledger restarted every second would take 68 years to reach it)."""
@@ -334,6 +336,13 @@ class TradeCall(_AuctioneerEnvelope):
     improve_routes: bool = True
     swaps: bool = False
     """Also quote swaps: giving up each task held for each task held by another robot."""
+    insert_cap: NonNegative | None = None
+    """Under ``makespan``: the auctioneer's estimate (s) of the team makespan at clearing, above
+    which no insert or swap quote can be in a move.  A robot may leave out every such quote
+    whose value is certainly above the cap (with ``swaps``: swap quotes only; insert quotes
+    rank the swap candidates) and states the least bound of those in ``TradeQuote.floor``.  If
+    a floor is not above the makespan at clearing, the round makes no move and that robot is
+    asked again.  ``None``: quote everything."""
 
 
 class TradePrice(Frozen):
@@ -370,6 +379,10 @@ class TradeQuote(_Envelope):
     release: tuple[TradePrice, ...] = ()
     insert: tuple[TradePrice, ...] = ()
     swap: tuple[SwapPrice, ...] = ()
+    floor: NonNegative | None = None
+    """In answer to a call with ``insert_cap``: each insert or swap quote the sender left out
+    for the cap would have had a value (s) of at least this, which is above the cap.  ``None``:
+    it left nothing out."""
 
 
 class Release(_AuctioneerEnvelope):

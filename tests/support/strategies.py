@@ -194,6 +194,7 @@ def messages(
             repricing=st.lists(rid, max_size=3).map(tuple),
             improve_routes=st.booleans(),
             swaps=st.booleans(),
+            insert_cap=st.one_of(st.none(), NONNEG),
         ),
         "trade_quote": st.builds(
             TradeQuote,
@@ -206,6 +207,7 @@ def messages(
                 st.builds(SwapPrice, give=tid, take=tid, value=NONNEG, start_time=NONNEG, finish_time=NONNEG),
                 max_size=2,
             ).map(tuple),
+            floor=st.one_of(st.none(), NONNEG),
         ),
         "release": st.builds(Release, **env, trade_id=aid, task_id=tid, buyer=rid),
         "release_ack": st.builds(
@@ -311,6 +313,7 @@ EXAMPLES: dict[str, Message] = {
         tasks=(VisitTask(id="v1", location=(12.0, 3.0), service_time=1.0),),
         holders=("r1",),
         deadline=0.2,
+        insert_cap=30.0,
     ),
     "trade_quote": TradeQuote(
         **_ENV,
@@ -319,6 +322,7 @@ EXAMPLES: dict[str, Message] = {
         value=20.5,
         insert=(TradePrice(task_id="v1", value=31.0, start_time=20.5, finish_time=31.0),),
         swap=(SwapPrice(give="v2", take="v1", value=25.0, start_time=20.5, finish_time=25.0),),
+        floor=32.5,
     ),
     "release": Release(**_ENV, sender="auctioneer", trade_id="t1", task_id="v1", buyer="r2"),
     "release_ack": ReleaseAck(**_ENV, sender="r1", trade_id="t1", task_id="v1", accepted=True),

@@ -1,0 +1,106 @@
+"""A cheap lower bound of a robot's schedule end after taking on a visit, for trade quotes.
+
+A trade call under ``makespan`` may carry ``TradeCall.insert_cap``: no quote of a value above it
+can make a move (:mod:`auctioneer.trading`).  A robot then prices only the tasks whose bound
+from :class:`MakespanBound` is at most the cap, and states the least bound of the rest as its
+``TradeQuote.floor``.
+
+Why it is a lower bound of :meth:`Schedule.best_insertion`'s makespan, at every position ``i``
+it may choose (after the insertion anchor), over triangle-inequality (shortest-path) distances,
+for a robot that never moves faster than ``speed``:
+
+- the legs before ``i`` do not change; the previous one ends at ``t0`` at ``p`` (or the
+  schedule's origin);
+- the visit departs no earlier than ``max(t0, not_before)`` and takes at least the straight line
+  to its location ``L`` at ``speed``, plus its service time: it ends at ``T >= max(t0,
+  not_before) + |p L| / speed + service``;
+- the leg ``i`` after it (if any) now departs from ``L``, no earlier than ``T``: if it is a
+  visit, it takes at least ``|L l_i| / speed + its service``; any leg takes at least 0 s;
+- every later leg ``k`` departs where leg ``k - 1`` ends, as before, so it takes the same
+  ``d_k`` seconds as now (``finish_k - max(finish_{k - 1}, not_before_k)``), and departs no
+  earlier than leg ``k - 1`` finishes: the end is at least the finish of leg ``i`` plus the sum
+  of those ``d_k``;
+- if a pair leg is at or after ``i``, its meeting does not move and the end stays where it is
+  (the position may also be infeasible): the bound there is the end now;
+- and the end never comes earlier than now (an insertion delays no leg over such distances).
+
+The bound is the least over the positions, less a relative and absolute ``1e-9`` for the
+rounding of path lengths and of the sums.  Tasks of other kinds have no bound (``-inf``).
+"""
+
+from __future__ import annotations
+
+import math
+
+from agents.schedule import Job, Schedule
+from protocol.tasks.visit import VisitTask
+
+_ROUNDING = 1e-9
+"""Relative (and absolute, s) slack taken off the bound: a path's length, summed segment by
+segment, may round below the straight line, and the re-timing adds in another order."""
+
+
+class MakespanBound:
+    """Lower bounds (s) of the schedule end after inserting one visit, for one schedule at ``now``.
+
+    What every task shares (the positions, their departures, the tail durations) is read once
+    from the schedule; :meth:`of` then costs two straight lines per position.
+    """
+
+    def __init__(self, schedule: Schedule, now: float) -> None:
+        legs = schedule.legs
+        n = len(legs)
+        self.speed = schedule.speed
+        self.end = schedule.end_time
+        finish = [leg.finish_time for leg in legs]
+        # tail[k]: the seconds legs k+1 .. n-1 take after leg k finishes, at least (None: a pair
+        # leg at or after k, where nothing from there on moves)
+        tail: list[float | None] = [None] * (n + 1)
+        tail[n - 1 if n else 0] = 0.0 if n and not legs[-1].job.is_pair else None
+        for k in range(n - 2, -1, -1):
+            after = tail[k + 1]
+            nxt = legs[k + 1]
+            if after is None or legs[k].job.is_pair or nxt.job.is_pair:
+                tail[k] = None
+            else:
+                tail[k] = after + (finish[k + 1] - max(finish[k], nxt.job.not_before))
+        self.positions: list[tuple[float, float, float, float, tuple[float, float, float] | None]] = []
+        """Per position: the previous leg's end (s, x, y), the tail after the leg the new one
+        goes before, and that leg's place and service if it is a visit (None otherwise)."""
+        self.pinned = False
+        """A position with a pair leg at or after it: the bound is the end now."""
+        for i in schedule.insertion_positions(now):
+            if i == 0:
+                t0, (x, y) = schedule.origin_time, schedule.origin_position
+            else:
+                t0, (x, y) = finish[i - 1], legs[i - 1].end_position
+            if i == n:
+                self.positions.append((t0, x, y, 0.0, None))
+                continue
+            leg, tail_i = legs[i], tail[i]
+            if leg.job.is_pair or tail_i is None:
+                self.pinned = True
+                continue
+            task = leg.job.task
+            visit = (*task.location, task.service_time) if isinstance(task, VisitTask) else None
+            self.positions.append((t0, x, y, tail_i, visit))
+
+    def of(self, job: Job) -> float:
+        """A lower bound (s) of the schedule end after the best insertion of ``job`` (``-inf``
+        if it is not a flexible visit)."""
+        task = job.task
+        if self.pinned or job.is_pair or not isinstance(task, VisitTask):
+            return -math.inf
+        lx, ly = task.location
+        service, speed, floor = task.service_time, self.speed, job.not_before
+        least = math.inf
+        for t0, x, y, tail, nxt in self.positions:
+            t = max(t0, floor) + math.hypot(lx - x, ly - y) / speed + service
+            if nxt is not None:
+                nx, ny, next_service = nxt
+                t += math.hypot(nx - lx, ny - ly) / speed + next_service
+            t += tail
+            if t < least:
+                least = t
+        bound = max(least, self.end)
+        return bound * (1.0 - _ROUNDING) - _ROUNDING
