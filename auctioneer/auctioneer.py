@@ -437,8 +437,9 @@ class Auctioneer:
         self._quotes: dict[str, tuple[TradeQuote, frozenset[str]]] = {}
         """robot -> (its standing quote, the tasks of the call it answered)."""
         self._quote_stale: set[str] = set()
-        self._trade_caps = True
-        """Trade calls carry ``insert_cap``; off for good once a cap was short."""
+        self._trade_caps = market.trade_caps
+        """Trade calls carry ``insert_cap`` (``MarketConfig.trade_caps``); off for good once a
+        cap was short."""
         self._ends: dict[str, float] = {}
         """Per robot, what its value (s, under ``makespan``) is expected to be at most: its
         value after the last trade round's moves, raised by every award since (its price and
@@ -1552,8 +1553,8 @@ class Auctioneer:
             asked=asked,
             swaps=len(tradable) <= self.market.swap_limit or self._swap_phase,
         )
-        if self._trade_caps and all(r in self._ends for r in alive):
-            known = (self._makespan(), *(self._ends[r] for r in alive))
+        if self._trade_caps:  # a robot never awarded anything is where its state said
+            known = (self._makespan(), *(self._ends.get(r, self._robots[r].ready_at) for r in alive))
             trade.insert_cap = insert_cap(self.market.objective, known)
         self._trade = self._trades[trade.trade_id] = trade
         repricing = () if len(asked) == len(alive) else asked

@@ -68,7 +68,10 @@ class MarketConfig(BaseModel):
       stop in.  ``swap_candidates`` (robots read it from the scenario): in a round with swaps, a
       robot quotes exchanges for at most that many tasks of other robots, the ones it would take
       on most cheaply (its insert quotes), so swap quotes grow with the tasks
-      a robot holds, not with all of them.  With ``team_trading`` (off by default: every
+      a robot holds, not with all of them.  ``trade_caps`` (on by default; it changes no move):
+      under ``makespan`` each trade call says above which value no quote can be in a move, and
+      robots bound those quotes instead of pricing them (:mod:`auctioneer.trade_caps`).
+      With ``team_trading`` (off by default: every
       re-auction re-prices each held team task by every robot and pair, up to about 1.5 times
       the CPU of the rest of the market on team-heavy instances), held, unstarted team
       tasks (pushes, rendezvous) are re-auctioned once no single-task trade helps and every
@@ -158,6 +161,7 @@ class MarketConfig(BaseModel):
     swap_limit: StrictInt = Field(default=40, ge=0)
     swaps_after_stall: StrictBool = True
     swap_candidates: StrictInt = Field(default=20, ge=1)
+    trade_caps: StrictBool = True
     open_joining: StrictBool = False
     """Robots outside the roster may join (refused ``not_in_roster`` otherwise)."""
     max_bids_per_task: StrictInt = Field(default=32, ge=1)

@@ -10,28 +10,12 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from auctioneer import trading
-from protocol.messages import TradePrice
-
-ROBOTS = ("r1", "r2", "r3", "r4", "r5")
-TASKS = ("t1", "t2", "t3", "t4", "t5", "t6")
-# few distinct values, and values a rounding apart: ties and near-ties are the hard cases
-VALUES = st.one_of(
-    st.sampled_from([0.0, 10.0, 10.0 + 1e-13, 10.001, 20.0, 30.0, 30.0 - 1e-12, 0.1 + 0.2]),
-    st.floats(0.0, 40.0, allow_nan=False),
-)
+from tests.support.strategies import trade_quotes
 
 
 @st.composite
 def rounds(draw: st.DrawFn) -> tuple[object, ...]:
-    values = {r: draw(VALUES) for r in ROBOTS}
-    holders = {t: draw(st.sampled_from(ROBOTS)) for t in draw(st.sets(st.sampled_from(TASKS), min_size=1))}
-    release = {(h, t): draw(VALUES) for t, h in holders.items() if draw(st.booleans())}
-    insert = {
-        (r, t): TradePrice(task_id=t, value=draw(VALUES), start_time=0.0, finish_time=1.0)
-        for t in holders
-        for r in ROBOTS
-        if draw(st.integers(0, 3)) > 0
-    }
+    values, release, insert, holders = draw(trade_quotes())
     objective = draw(st.sampled_from(["makespan", "total-time"]))
     baseline = draw(st.sampled_from([0.0, 5.0, 30.0]))
     threshold = draw(st.sampled_from([0.0, 1e-3, 1e-12]))

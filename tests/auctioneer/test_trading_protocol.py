@@ -8,45 +8,8 @@ from typing import Any
 
 from auctioneer.lifecycle import TaskState
 from protocol.actions import PeerLost
-from protocol.messages import TradePrice, TradeQuote
-from tests.support.auctioneer import SWARM, Market, logs, refusals, rendezvous, sends, visit
-
-TRADING = {"standing_bids": True, "multi_award": True, "trading": True, "bid_window": 0.0}
-
-
-def market_with_a_bad_allocation(**market: Any) -> Market:
-    """r1 holds v1 and v2 (ends at 10 s), r2 holds nothing: moving v2 to r2 halves the makespan."""
-    m = Market([visit("v1"), visit("v2")], **{**TRADING, **market})
-    m.join("r1", "r2")
-    for task, price in (("v1", 4.0), ("v2", 10.0)):
-        m.bid("r1", task, price)
-        if task == "v1":
-            m.bid("r1", "v2", 8.0)  # r2 does not bid: r1 gets both
-        auction = m.auction
-        m.fire("deadline")
-        m.ack("r1", task, auction=auction)
-    assert m.auctioneer.task_team("v1") == ("r1",) and m.auctioneer.task_team("v2") == ("r1",)
-    return m
-
-
-def quote(m: Market, robot: str, trade: str, value: float, **prices: Any) -> list[Any]:
-    def entries(kind: str) -> tuple[TradePrice, ...]:
-        return tuple(
-            TradePrice(task_id=t, value=v, start_time=0.0, finish_time=v)
-            for t, v in prices.get(kind, {}).items()
-        )
-
-    return m.deliver(
-        TradeQuote(
-            swarm=SWARM,
-            sender=robot,
-            msg_id=m.msg_id(),
-            trade_id=trade,
-            value=value,
-            release=entries("release"),
-            insert=entries("insert"),
-        )
-    )
+from tests.support.auctioneer import Market, logs, refusals, rendezvous, sends, visit
+from tests.support.trading import TRADING, market_with_a_bad_allocation, quote
 
 
 def release_ack(m: Market, robot: str, trade: str, task: str, accepted: bool = True) -> list[Any]:

@@ -338,3 +338,34 @@ EXAMPLES: dict[str, Message] = {
     ),
     "receipt": Receipt(swarm="s1", msg_id="r3", sender="r1", msg_ids=("m7", "m9")),
 }
+
+
+# a trade round's quotes, for choose_moves: few distinct values, and values a rounding apart (ties
+# and near-ties are the hard cases)
+TRADE_ROBOTS = ("r1", "r2", "r3", "r4", "r5")
+TRADE_TASKS = ("t1", "t2", "t3", "t4", "t5", "t6")
+TRADE_VALUES = st.one_of(
+    st.sampled_from([0.0, 10.0, 10.0 + 1e-13, 10.001, 20.0, 30.0, 30.0 - 1e-12, 0.1 + 0.2]),
+    st.floats(0.0, 40.0, allow_nan=False),
+)
+
+
+@st.composite
+def trade_quotes(
+    draw: st.DrawFn,
+) -> tuple[dict[str, float], dict[tuple[str, str], float], dict[tuple[str, str], TradePrice], dict[str, str]]:
+    """A round's ``values``, ``release`` and ``insert`` quotes and ``holders`` (a robot may
+    quote a task it holds: :func:`choose_moves` ignores those)."""
+    values = {r: draw(TRADE_VALUES) for r in TRADE_ROBOTS}
+    holders = {
+        t: draw(st.sampled_from(TRADE_ROBOTS))
+        for t in draw(st.sets(st.sampled_from(TRADE_TASKS), min_size=1))
+    }
+    release = {(h, t): draw(TRADE_VALUES) for t, h in holders.items() if draw(st.booleans())}
+    insert = {
+        (r, t): TradePrice(task_id=t, value=draw(TRADE_VALUES), start_time=0.0, finish_time=1.0)
+        for t in holders
+        for r in TRADE_ROBOTS
+        if draw(st.integers(0, 3)) > 0
+    }
+    return values, release, insert, holders
