@@ -49,6 +49,7 @@ def statuses(rules: dict[str, Any], status: str) -> set[str]:
 
 INSECURE_RULES = "announces,refuses-forged-frames,leaves-on-sigterm"
 FLOOR_RULES = "honest-floor,prices,acknowledges-awards"
+TRADE_FLOOR_RULES = "honest-trade-floor,prices,acknowledges-awards"
 # Each run below is a real ``meetmarket conformance`` process.  They are independent and spend
 # most of their wall time waiting on market timers (a broken agent makes the auctioneer hold its
 # clock for the whole hold limit, again and again), so the module starts them all at once and
@@ -60,6 +61,14 @@ RUNS: dict[str, tuple[str, ...]] = {
     "teleports": ("--agent", broken("teleports"), "--jobs", "2"),
     "prices-early": ("--agent", broken("prices-early"), "--jobs", "2"),
     "dishonest-floor": ("--agent", broken("dishonest-floor"), "--rules", FLOOR_RULES, "--jobs", "1"),
+    "dishonest-trade-floor": (
+        "--agent",
+        broken("dishonest-trade-floor"),
+        "--rules",
+        TRADE_FLOOR_RULES,
+        "--jobs",
+        "1",
+    ),
     "own": ("--agent", AGENT, "--jobs", "2"),
     "insecure": ("--agent", INSECURE_AGENT, "--insecure", "--rules", INSECURE_RULES, "--jobs", "1"),
 }
@@ -149,14 +158,21 @@ def test_a_broken_agent_fails_exactly_the_rules_it_breaks(runs: Runs, flaw: str,
 
 
 @pytest.mark.timeout(300)
-def test_an_agent_with_a_dishonest_floor_fails_the_floor_rule_alone(runs: Runs) -> None:
-    code, rules = runs.result("dishonest-floor")
-    assert set(rules) == set(FLOOR_RULES.split(","))
-    assert statuses(rules, "fail") == {"honest-floor"}, json.dumps(rules, indent=1)
-    assert statuses(rules, "pass") == set(FLOOR_RULES.split(",")) - {"honest-floor"}, json.dumps(
-        rules, indent=1
-    )
-    assert rules["honest-floor"]["evidence"]
+@pytest.mark.parametrize(
+    ("flaw", "rule", "selected"),
+    [
+        ("dishonest-floor", "honest-floor", FLOOR_RULES),
+        ("dishonest-trade-floor", "honest-trade-floor", TRADE_FLOOR_RULES),
+    ],
+)
+def test_an_agent_with_a_dishonest_floor_fails_the_floor_rule_alone(
+    runs: Runs, flaw: str, rule: str, selected: str
+) -> None:
+    code, rules = runs.result(flaw)
+    assert set(rules) == set(selected.split(","))
+    assert statuses(rules, "fail") == {rule}, json.dumps(rules, indent=1)
+    assert statuses(rules, "pass") == set(selected.split(",")) - {rule}, json.dumps(rules, indent=1)
+    assert rules[rule]["evidence"]
     assert code == 1
 
 

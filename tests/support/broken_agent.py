@@ -13,7 +13,9 @@ FLAW is one of:
   that call, reading the call as if it did not name the robot in ``after_awards``: it prices on
   its schedule from before the award the call went out with;
 - ``dishonest-floor``: in a call with ``floors``, sends only its cheapest bid and states a floor
-  above every price it priced (its other tasks cost less than that floor).
+  above every price it priced (its other tasks cost less than that floor);
+- ``dishonest-trade-floor``: in answer to a trade call with ``insert_cap``, sends no insert
+  quote and states a trade floor far above its value with any task (twice its value plus 200 s).
 
 Everything else is the real state machine (:class:`agents.robot.RobotAgent`) in the real live
 driver, through :func:`launch_scripts.commands.agent.run` and its ``adapt`` hook.
@@ -26,9 +28,9 @@ import sys
 from typing import Any
 
 from protocol.actions import Action, Send, StartTimer, TimerFired
-from protocol.messages import Award, AwardAck, Bids, CallForBids, TaskProgress
+from protocol.messages import Award, AwardAck, Bids, CallForBids, TaskProgress, TradeCall, TradeQuote
 
-FLAWS = ("never-acks", "late-bids", "teleports", "prices-early", "dishonest-floor")
+FLAWS = ("never-acks", "late-bids", "teleports", "prices-early", "dishonest-floor", "dishonest-trade-floor")
 LATE_TIMER = "broken:late-bids:"
 LATE_BY = 1.0
 """Market seconds after a call's deadline at which a late bidder sends its bids."""
@@ -47,6 +49,7 @@ class Flawed:
         self._deadlines: dict[str, float] = {}
         self._held_awards: dict[str, Award] = {}  # the call it names -> the award held back
         self._floors: set[str] = set()
+        self._capped: set[str] = set()  # trade calls with insert_cap
 
     @property
     def msg_prefix(self) -> str:
@@ -68,6 +71,8 @@ class Flawed:
         if self.flaw == "prices-early" and isinstance(event, Award) and event.reprice_in is not None:
             self._held_awards[event.reprice_in] = event
             return [StartTimer(name=HELD_AWARD_TIMER + event.reprice_in, at=now + HELD_AWARD_FOR)]
+        if isinstance(event, TradeCall) and event.insert_cap is not None:
+            self._capped.add(event.trade_id)
         if isinstance(event, CallForBids):
             self._deadlines[event.auction_id] = event.deadline
             if event.floors:
@@ -102,6 +107,14 @@ class Flawed:
                 cheapest = min(message.bids, key=lambda b: b.price)
                 floor = 2.0 * max(b.price for b in message.bids) + 10.0
                 message = message.model_copy(update={"bids": (cheapest,), "total": 1, "floor": floor})
+                action = Send(to=action.to, message=message)
+            if (
+                self.flaw == "dishonest-trade-floor"
+                and isinstance(message, TradeQuote)
+                and message.trade_id in self._capped
+            ):
+                floor = 2.0 * (message.value + 100.0)
+                message = message.model_copy(update={"insert": (), "floor": floor})
                 action = Send(to=action.to, message=message)
             if self.flaw == "teleports" and isinstance(message, TaskProgress) and len(message.route) >= 2:
                 (t0, x0, y0), (_, x1, y1) = message.route[0], message.route[-1]

@@ -39,6 +39,8 @@ from protocol.messages import (
     TaskProgress,
     TeamInvite,
     TeamReply,
+    TradeCall,
+    TradeQuote,
 )
 
 if TYPE_CHECKING:
@@ -758,11 +760,60 @@ def check_restart(rec: Record) -> Verdict:
     return _verdict(evidence, True, "")
 
 
+# ---------------------------------------------------------------------------- trade floors
+
+
+def check_honest_trade_floor(rec: Record) -> Verdict:
+    """Every floor the agent states in a trade quote (``TradeQuote.floor``, in answer to a call
+    with ``insert_cap``) is at most its value with each single-robot task of the call that it
+    does not hold and sent no insert quote for.  That value is bounded from above by appending
+    the task after its work: from its quoted value (or the call's deadline, or the task's
+    release, whichever is later), along the shortest path from the farthest place its work may
+    end at (its start or any task's place), at the speed it reported: a floor above that bound
+    is certainly not honest."""
+    from agents.routes import Geometry
+    from protocol.tasks.visit import VisitTask
+
+    geometry = Geometry(rec.scenario.world)
+    places = [_xy(r.position) for r in rec.scenario.robots]
+    places += [_xy(t.location) for t in (e.to_task() for e in rec.scenario.tasks) if isinstance(t, VisitTask)]
+    evidence: list[str] = []
+    checked = 0
+    for robot in rec.agents:
+        calls = {call.trade_id: call for _, call in rec.sent_to(robot, TradeCall)}
+        speeds = [m.speed for _, m in rec.of(RobotState, sender=robot, recipient=AUCTIONEER_ID)]
+        if not speeds:
+            continue
+        for seen, quote in rec.sent_by(robot, TradeQuote):
+            call = calls.get(quote.trade_id)
+            if quote.floor is None or call is None or call.insert_cap is None:
+                continue
+            quoted = {p.task_id for p in quote.insert}
+            for task, holder in zip(call.tasks, call.holders, strict=False):
+                if holder == robot or task.id in quoted or not isinstance(task, VisitTask):
+                    continue
+                start = max(quote.value, call.deadline, task.release_at)
+                farthest = max(geometry.distance(p, _xy(task.location)) for p in places)
+                bound = start + farthest / speeds[-1] + task.service_time
+                checked += 1
+                if quote.floor > bound and not _close(quote.floor, bound):
+                    evidence.append(
+                        f"{robot}'s floor {quote.floor:.6g} s in trade {quote.trade_id!r} ({_at(rec, seen)}) "
+                        f"is above its value with {task.id!r}, which it did not quote: at most "
+                        f"{bound:.6g} s (appended after its work, which ends by {quote.value:.6g} s)"
+                    )
+    return _verdict(evidence, checked > 0, "the agent stated no trade floor over a task it did not quote")
+
+
 # ---------------------------------------------------------------------------- the registry
 
 
-def _scenario(rule_id: str, tasks: list[str], *, raw_robot: bool = False, market: str = "") -> str:
-    return sc.scenario_text(f"conformance-{rule_id}", tasks, raw_robot=raw_robot, market=market)
+def _scenario(
+    rule_id: str, tasks: list[str], *, raw_robot: bool = False, market: str = "", traders: bool = False
+) -> str:
+    return sc.scenario_text(
+        f"conformance-{rule_id}", tasks, raw_robot=raw_robot, market=market, traders=traders
+    )
 
 
 RULES: tuple[Rule, ...] = (
@@ -820,6 +871,27 @@ RULES: tuple[Rule, ...] = (
             market="floors = 1\n",
         ),
         check_honest_floor,
+    ),
+    Rule(
+        "honest-trade-floor",
+        "states a trade floor (capped trade quotes) no higher than its value with any task it did not quote",
+        # the agent plays r1 and r2, one on each side of the wall with the tasks of its side:
+        # the first trade round is capped at the makespan, and each robot's bound for the far
+        # side's tasks is above it, so it states a floor; single moves only (no swaps)
+        _scenario(
+            "honest-trade-floor",
+            [
+                sc.visit("v1", 3, 8),
+                sc.visit("v2", 6, 4),
+                sc.visit("v3", 15, 2),
+                sc.visit("v4", 16, 5),
+                sc.visit("v5", 14, 9),
+                sc.visit("v6", 5, 9),
+            ],
+            market="swap_limit = 0\nswaps_after_stall = false\n",
+            traders=True,
+        ),
+        check_honest_trade_floor,
     ),
     Rule(
         "valid-route",

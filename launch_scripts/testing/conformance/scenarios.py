@@ -19,6 +19,7 @@ obstacles = [[[9, 0], [11, 0], [11, 7], [9, 7]]]
 """
 
 AGENT_ROBOT = 'id = "r1"\nposition = [2, 2]\nspeed = 1.0\n'
+SECOND_AGENT_ROBOT = 'id = "r2"\nposition = [18, 8]\nspeed = 1.0\n'
 RAW_ROBOT = 'id = "r0"\nposition = [18, 8]\nspeed = 1.0\n'
 
 MARKET = """
@@ -31,7 +32,6 @@ ack_timeout = 0.5
 join_timeout = 3.0
 max_idle_rounds = 2
 max_award_attempts = 2
-trading = false
 """
 
 
@@ -49,11 +49,17 @@ def pair_push(task_id: str) -> str:
     )
 
 
-def scenario_text(name: str, tasks: Sequence[str], *, raw_robot: bool = False, market: str = "") -> str:
+def scenario_text(
+    name: str, tasks: Sequence[str], *, raw_robot: bool = False, market: str = "", traders: bool = False
+) -> str:
     """The TOML text of scenario ``name`` (also the swarm id) with these ``[[tasks]]`` (``market``:
-    more ``[market]`` lines, e.g. ``"floors = 1\n"``)."""
+    more ``[market]`` lines, e.g. ``"floors = 1\n"``).  ``traders``: a second robot the agent
+    command plays, ``r2`` on the far side, and trade rounds on (off otherwise)."""
     robots = [RAW_ROBOT] if raw_robot else []
     robots.append(AGENT_ROBOT)
+    if traders:
+        robots.append(SECOND_AGENT_ROBOT)
+    market = f"trading = {'true' if traders else 'false'}\n" + market
     parts = [f'name = "{name}"\nseed = 1\n', WORLD]
     parts += [f"\n[[robots]]\n{robot}" for robot in robots]
     parts += [f"\n[[tasks]]\n{task}" for task in tasks]
