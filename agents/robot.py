@@ -38,6 +38,7 @@ arrive sooner).  Live drivers, whose awards arrive some milliseconds after the d
 
 from __future__ import annotations
 
+import bisect
 import dataclasses
 import math
 from collections import OrderedDict
@@ -1010,8 +1011,9 @@ class RobotAgent:
     def _on_trade_call(self, out: _Outbox, call: TradeCall, now: float) -> None:
         """Quote every tradable task: my value without each task I may give up, with each task I
         could take on (see :mod:`agents.trading`); with ``insert_cap`` only the tasks whose
-        straight-line bound (:mod:`agents.insertion_bound`) is at most the cap, the least bound
-        of the others in ``TradeQuote.floor``."""
+        straight-line bound (:mod:`agents.insertion_bound`) is at most the cap, and those the
+        ranking of swap candidates needs, the least bound of the others in ``TradeQuote.floor``
+        (:mod:`auctioneer.trade_caps`)."""
         # the copies already on record, so what was computed for a task (schedule memos) is found
         tasks = [self._known(task) for task in call.tasks]
         for task in tasks:
@@ -1028,12 +1030,11 @@ class RobotAgent:
         self._supersede_offers(call.trade_id)
         objective = call.objective
         release: list[TradePrice] = []
-        insert: list[TradePrice] = []
+        priced: dict[str, TradePrice] = {}
         # a cap: tasks whose schedule end with them is certainly above it are bounded, not priced
-        # (in a round with swaps every insert quote is priced: they rank the tasks to swap for)
         cap = call.insert_cap if objective == "makespan" else None
-        bound = None if cap is None or call.swaps else MakespanBound(self.schedule, now)
-        floor: float | None = None
+        bound = None if cap is None else MakespanBound(self.schedule, now)
+        above: list[tuple[float, str, Job]] = []  # (bound, task id, job) of the tasks left out
         for task in tasks:
             leg = self.schedule.leg(task.id)
             if leg is not None:
@@ -1052,21 +1053,13 @@ class RobotAgent:
             if job is None:
                 continue
             if bound is not None and cap is not None and (least := bound.of(job)) > cap:
-                floor = _least(floor, least)
+                above.append((least, task.id, job))
                 continue
-            try:
-                insertion = self.schedule.best_insertion(job, objective, now)
-            except GeometryError:
-                continue
-            self._offers[(call.trade_id, task.id, (self.robot_id,))] = _Offer(now, objective, traded=True)
-            insert.append(
-                TradePrice(
-                    task_id=task.id,
-                    value=max(0.0, value_with(self.schedule, insertion, objective)),
-                    start_time=insertion.start_time,
-                    finish_time=insertion.finish_time,
-                )
-            )
+            self._price_insert(call.trade_id, job, objective, now, priced)
+        if call.swaps and above:
+            above = self._price_swap_ranking(call, now, priced, above)
+        floor = min((least for least, _, _ in above), default=None)
+        insert = [priced[t.id] for t in tasks if t.id in priced]  # in the call's order
         swap: list[SwapPrice] = []
         if call.swaps:
             swap, swap_floor = self._swap_prices(call, now, {p.task_id: p.value for p in insert}, cap)
@@ -1081,6 +1074,54 @@ class RobotAgent:
             floor=None if floor is None else max(0.0, floor),
         )
         out.actions.append(Send(to=AUCTIONEER_ID, message=quote))
+
+    def _price_insert(
+        self, trade_id: str, job: Job, objective: Objective, now: float, priced: dict[str, TradePrice]
+    ) -> TradePrice | None:
+        """Price taking on ``job`` in trade ``trade_id`` into ``priced`` (``None``: unreachable)."""
+        try:
+            insertion = self.schedule.best_insertion(job, objective, now)
+        except GeometryError:
+            return None
+        self._offers[(trade_id, job.task_id, (self.robot_id,))] = _Offer(now, objective, traded=True)
+        price = priced[job.task_id] = TradePrice(
+            task_id=job.task_id,
+            value=max(0.0, value_with(self.schedule, insertion, objective)),
+            start_time=insertion.start_time,
+            finish_time=insertion.finish_time,
+        )
+        return price
+
+    def _price_swap_ranking(
+        self,
+        call: TradeCall,
+        now: float,
+        priced: dict[str, TradePrice],
+        above: list[tuple[float, str, Job]],
+    ) -> list[tuple[float, str, Job]]:
+        """Price, least bound first, the tasks left out above the cap that the ranking of the
+        tasks to swap for (:meth:`_swap_prices`, the ``swap_candidates`` least insert values)
+        needs: until that many of the values found lie below the next bound, since no task left
+        out can then rank among them.  Returns the tasks still left out."""
+        mine = self.robot_id
+        takes = {
+            task.id
+            for task, holder in zip(call.tasks, call.holders, strict=False)
+            if holder != mine
+            and self.schedule.leg(task.id) is None
+            and single_job(task, mine, now) is not None
+        }
+        limit = self.swap_candidates
+        if limit is None or len(takes) <= limit:
+            return above  # every task is a swap candidate: no ranking
+        rest = sorted((entry for entry in above if entry[1] in takes), key=lambda e: (e[0], e[1]))
+        found = sorted(p.value for t, p in priced.items() if t in takes)
+        while rest and bisect.bisect_left(found, rest[0][0]) < limit:
+            _, _, job = rest.pop(0)
+            price = self._price_insert(call.trade_id, job, call.objective, now, priced)
+            if price is not None:
+                bisect.insort(found, price.value)
+        return [entry for entry in above if entry[1] not in takes] + rest
 
     def _swap_prices(
         self, call: TradeCall, now: float, inserted: Mapping[str, float], cap: float | None

@@ -12,13 +12,14 @@ quote is never part of an improving trial, and only improving trials compete for
 So the call carries a cap (``TradeCall.insert_cap``, :func:`insert_cap`): the auctioneer's
 estimate of ``M`` when it opens the round.  A robot leaves out each insert and swap quote whose
 value is certainly above the cap (:mod:`agents.insertion_bound`) and states the least of those
-bounds, its *floor* (``TradeQuote.floor``).  In a round with swaps it still prices every insert
-quote: they rank the tasks it quotes swaps for (``swap_candidates``); only swap quotes are left
-out there.  At clearing the auctioneer has ``M`` exactly: if every floor is above it
-(:func:`short_floors` finds none), every quote left out is above ``M`` too, could not have been
-in a move, and :func:`choose_moves` on the cut quotes makes the moves it makes on the full
-ones: the same moves, in the same order, with the same quotes.  A standing quote keeps its
-floor and ``M`` is the clearing's, so the test covers standing quotes too.
+bounds, its *floor* (``TradeQuote.floor``).  In a round with swaps its insert quotes also rank
+the tasks it quotes swaps for (the ``swap_candidates`` least): it prices, least bound first, the
+tasks above the cap that ranking needs, until that many values lie below the next bound, so the
+ranking is the one of the full quotes.  At clearing the auctioneer has ``M`` exactly: if every
+floor is above it (:func:`short_floors` finds none), every quote left out is above ``M`` too,
+could not have been in a move, and :func:`choose_moves` on the cut quotes makes the moves it
+makes on the full ones: the same moves, in the same order, with the same quotes.  A standing
+quote keeps its floor and ``M`` is the clearing's, so the test covers standing quotes too.
 
 The estimate is each robot's value after the last round's moves, by their quotes, raised by
 every award since (its price and plan finish), and the finished work's latest finish.  It can be

@@ -339,8 +339,8 @@ class TradeCall(_AuctioneerEnvelope):
     insert_cap: NonNegative | None = None
     """Under ``makespan``: the auctioneer's estimate (s) of the team makespan at clearing, above
     which no insert or swap quote can be in a move.  A robot may leave out every such quote
-    whose value is certainly above the cap (with ``swaps``: swap quotes only; insert quotes
-    rank the swap candidates) and states the least bound of those in ``TradeQuote.floor``.  If
+    whose value is certainly above the cap (with ``swaps``, not the insert quotes that rank its
+    swap candidates) and states the least bound of those in ``TradeQuote.floor``.  If
     a floor is not above the makespan at clearing, the round makes no move and that robot is
     asked again.  ``None``: quote everything."""
 
