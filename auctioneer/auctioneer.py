@@ -380,6 +380,11 @@ class Auctioneer:
             if task.id in self._tasks:
                 raise ValueError(f"task id {task.id!r} appears twice")
             self._tasks[task.id] = _Task(task=task)
+        self._in_state: Counter[TaskState] = Counter(rec.state for rec in self._tasks.values())
+        """How many tasks are in each state (kept by :meth:`_move`): the checks after every event
+        read it instead of walking every task."""
+        self._team_tasks: dict[str, bool] = {}
+        """task -> whether a team may bid for it (:meth:`_team_task`)."""
         # The fewest robots any task needs (inf: a task no team may do) is static: while at least
         # that many are alive, the check after every event (_give_up_impossible) has nothing to do.
         self._most_needed: float = max(
@@ -470,7 +475,7 @@ class Auctioneer:
     @property
     def finished(self) -> bool:
         """Every task is done, failed or cancelled."""
-        return all(rec.state in TERMINAL_TASK_STATES for rec in self._tasks.values())
+        return all(state in TERMINAL_TASK_STATES for state, count in self._in_state.items() if count)
 
     @property
     def refusals(self) -> dict[str, int]:
@@ -1001,7 +1006,7 @@ class Auctioneer:
                 and (trade is None or trade.state == "closed")
                 and (team is None or team.state == "closed")
             )
-            if idle and any(r.state is TaskState.OPEN for r in self._tasks.values()):
+            if idle and self._in_state[TaskState.OPEN]:
                 self._quiet_trade_rounds = 0
                 self._swap_phase = False  # new work: single moves first again
                 self._start_round(now, out)
@@ -1463,7 +1468,12 @@ class Auctioneer:
 
     def _team_task(self, task_id: str) -> bool:
         """Whether a team may bid for ``task_id`` (see ``MarketConfig.team_first``)."""
-        return max(team_sizes(self._tasks[task_id].task, self.market.team_bids), default=1) > 1
+        known = self._team_tasks.get(task_id)
+        if known is None:  # static (the task and the market's team_bids): once per task
+            known = self._team_tasks[task_id] = (
+                max(team_sizes(self._tasks[task_id].task, self.market.team_bids), default=1) > 1
+            )
+        return known
 
     def _meeting_task(self, task_id: str) -> bool:
         """Whether ``task_id`` is only a meeting (see ``MarketConfig.meetings_last``)."""
@@ -1845,7 +1855,7 @@ class Auctioneer:
         for the last release: a move that improves the plan now can be the worse start for a
         task released later (each move is greedy in time), while once every task is out, the
         moves of the last quiet spell only ever improve on the plan the market would keep."""
-        return any(rec.state is TaskState.PENDING for rec in self._tasks.values())
+        return self._in_state[TaskState.PENDING] > 0
 
     def _start_team_trade(self, now: float, out: list[Action]) -> None:
         """Open a re-auction of every held, unstarted team task (``CallForBids.held_by``)."""
@@ -2757,6 +2767,8 @@ class Auctioneer:
         before = rec.state
         rec.state = next_task_state(before, event)
         if rec.state is not before:
+            self._in_state[before] -= 1
+            self._in_state[rec.state] += 1
             out.append(
                 Log(
                     level="debug",

@@ -42,7 +42,7 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import ClassVar, Literal
 
-from auctioneer.clearing import Candidate, ranking_key
+from auctioneer.clearing import Candidate
 from protocol.messages import Bid, Bids, Objective, PlanSummary
 
 
@@ -72,7 +72,9 @@ def standing_awards(candidates: Iterable[Candidate], objective: Objective, curre
     ``current`` is the team objective (s) before the round.  The first award is always SSI's
     (:func:`auctioneer.clearing.clear_sequential`); ``[]`` when there is no candidate.
     """
-    order = sorted(candidates, key=lambda c: ranking_key(c, objective, current))
+    # the order of ``ranking_key``: its first component is non-decreasing in the price, so
+    # (price, task, robots) compares every two candidates alike, without the objective's sums
+    order = sorted(candidates, key=lambda c: (c.price, c.task_id, c.team))
     awarded: set[str] = set()
     busy: set[str] = set()
     winners: list[Candidate] = []

@@ -40,6 +40,7 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 
+from auctioneer.move_index import MoveIndex
 from protocol.messages import Objective, SwapPrice, TradePrice
 
 
@@ -137,6 +138,8 @@ def choose_moves(
     baseline: float,
     threshold: float,
     swap: Mapping[tuple[str, str, str], SwapPrice] | None = None,
+    *,
+    indexed: bool = True,
 ) -> list[Move]:
     """The moves of one trade round.
 
@@ -144,7 +147,9 @@ def choose_moves(
     task; ``insert``: (robot, task) -> its quote with the task; ``holders``: task -> robot;
     ``swap``: (robot, give, take) -> its quote for exchanging ``give`` for ``take`` (a swap of
     ``a`` held by S and ``b`` held by B needs both robots' quotes and gives two moves).
-    Deterministic: ties go to the smaller task id, then buyer id.
+    Deterministic: ties go to the smaller task id, then buyer id.  ``indexed``: find each step's
+    best move with :class:`auctioneer.move_index.MoveIndex` (the same moves; ``False``: judge
+    every candidate in every step).
     """
     swaps = dict(swap or {})
     current = dict(values)
@@ -153,8 +158,20 @@ def choose_moves(
     by_task: dict[str, list[tuple[str, TradePrice]]] = {}
     for (robot, task_id), quote in sorted(insert.items()):
         by_task.setdefault(task_id, []).append((robot, quote))
+    index = _IndexedSearch(current, release, by_task, holders, swaps, objective, baseline, threshold)
     while True:
         before = team_objective(current, objective, baseline)
+        if indexed and index.usable:
+            found = index.best(current, before, busy)
+            if found is None:
+                return moves
+            moves += found
+            for move in found:
+                current[move.buyer] = move.quote.value
+                if move.swap_with is None:
+                    current[move.seller] = release[(move.seller, move.task_id)]
+            busy.update(r for move in found for r in (move.seller, move.buyer))
+            continue
         screen = _MoveScreen(current, objective, baseline, threshold, before)
         best: tuple[tuple[float, float], str, str, TradePrice] | None = None
         for task_id, seller in sorted(holders.items()):
@@ -231,6 +248,70 @@ def _as_price(task_id: str, swap: SwapPrice) -> TradePrice:
     return TradePrice(
         task_id=task_id, value=swap.value, start_time=swap.start_time, finish_time=swap.finish_time
     )
+
+
+class _IndexedSearch:
+    """The steps of :func:`choose_moves` through two :class:`MoveIndex`: single moves and swaps,
+    each candidate judged, when it must be, by the same trial as the plain scan."""
+
+    def __init__(
+        self,
+        current: Mapping[str, float],
+        release: Mapping[tuple[str, str], float],
+        by_task: Mapping[str, list[tuple[str, TradePrice]]],
+        holders: Mapping[str, str],
+        swaps: Mapping[tuple[str, str, str], SwapPrice],
+        objective: Objective,
+        baseline: float,
+        threshold: float,
+    ) -> None:
+        self.holders, self.objective, self.baseline, self.threshold = holders, objective, baseline, threshold
+        singles = [
+            (seller, release[(seller, task_id)], buyer, quote.value, (task_id, buyer), quote)
+            for task_id, seller in sorted(holders.items())
+            if seller in current and (seller, task_id) in release
+            for buyer, quote in by_task.get(task_id, ())
+            if buyer != seller and buyer in current
+        ]
+        pairs: list[tuple[str, float, str, float, tuple[str, ...], tuple[SwapPrice, SwapPrice]]] = []
+        for (seller, give, take), mine in sorted(swaps.items()):
+            buyer = holders.get(take)
+            if holders.get(give) != seller or buyer is None or buyer == seller:
+                continue
+            theirs = swaps.get((buyer, take, give))
+            if theirs is None or seller not in current or buyer not in current:
+                continue
+            pairs.append((seller, mine.value, buyer, theirs.value, (give, buyer, take), (mine, theirs)))
+        self.singles = MoveIndex(singles, current, objective, baseline, threshold)
+        self.swaps = MoveIndex(pairs, current, objective, baseline, threshold)
+        self.usable = self.singles.usable and self.swaps.usable
+
+    def best(
+        self, current: Mapping[str, float], before: tuple[float, float], busy: set[str]
+    ) -> list[Move] | None:
+        """The step's moves (one, or the two of a swap); ``None`` when nothing improves."""
+
+        def judge(a: str, value_a: float, b: str, value_b: float) -> tuple[float, float] | None:
+            trial = dict(current)
+            trial[a] = value_a
+            trial[b] = value_b
+            after = team_objective(trial, self.objective, self.baseline)
+            return after if improves(after, before, self.threshold) else None
+
+        single = self.singles.best(current, before, busy, judge)
+        pair = self.swaps.best(current, before, busy, judge)
+        if pair is not None and (single is None or (pair[0], *pair[1][:2]) < (single[0], *single[1])):
+            (give, buyer, take), (mine, theirs) = pair[1], pair[2]
+            seller = self.holders[give]
+            there = Move(
+                task_id=give, seller=seller, buyer=buyer, quote=_as_price(give, theirs), swap_with=take
+            )
+            back = Move(task_id=take, seller=buyer, buyer=seller, quote=_as_price(take, mine), swap_with=give)
+            return [there, back]
+        if single is None:
+            return None
+        task_id, buyer = single[1]
+        return [Move(task_id=task_id, seller=self.holders[task_id], buyer=buyer, quote=single[2])]
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

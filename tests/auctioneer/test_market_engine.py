@@ -17,7 +17,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from auctioneer.bid_book import standing_awards
-from auctioneer.clearing import Candidate, clear_regret, clear_sequential
+from auctioneer.clearing import Candidate, clear_regret, clear_sequential, ranking_key
 from launch_scripts.drive.sim import SimResult
 from launch_scripts.scenario.generate import generate_scenario
 from tests.support.market_runs import run_shuffled as _run
@@ -94,6 +94,35 @@ def test_multi_award_stops_at_a_bid_of_a_robot_awarded_in_the_round() -> None:
     ]
     assert [c.task_id for c in standing_awards(pair, "makespan", 0.0)] == ["a"]
     assert standing_awards([], "makespan", 0.0) == []
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    st.lists(
+        st.tuples(
+            st.sampled_from(["t1", "t2", "t3", "t4"]),
+            st.sampled_from([("r1",), ("r2",), ("r3",), ("r1", "r2"), ("r2", "r3")]),
+            st.sampled_from([0.0, -0.0, 1.0, 1.0 + 2**-52, 3.0, 1e16, 1e16 + 2.0, 0.1 + 0.2, 0.3]),
+        ),
+        unique_by=lambda c: (c[0], tuple(sorted(c[1]))),
+    ),
+    st.sampled_from(["makespan", "total-time"]),
+    st.sampled_from([0.0, 1.0, 3.0, 1e16, 0.1]),
+)
+def test_multi_award_walks_the_book_in_ssi_ranking_order(
+    bids: list[tuple[str, tuple[str, ...], float]], objective: str, current: float
+) -> None:
+    # the walk of ranking_key's order (team objective after award first), written out here
+    pool = [Candidate(task_id=t, robots=robots, price=p) for t, robots, p in bids]
+    order = sorted(pool, key=lambda c: ranking_key(c, objective, current))  # type: ignore[arg-type]
+    expected: list[Candidate] = []
+    for c in order:
+        if any(c.task_id == w.task_id for w in expected):
+            continue
+        if any(set(c.robots) & set(w.robots) for w in expected):
+            break
+        expected.append(c)
+    assert standing_awards(pool, objective, current) == expected  # type: ignore[arg-type]
 
 
 # --------------------------------------------------------------------------- in the simulator

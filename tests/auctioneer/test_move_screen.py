@@ -42,9 +42,9 @@ def rounds(draw: st.DrawFn) -> tuple[object, ...]:
 @given(rounds())
 def test_the_screen_changes_no_move(case: tuple[object, ...]) -> None:
     with mock.patch.object(trading._MoveScreen, "min_robots", 0):  # on for these five robots
-        screened = trading.choose_moves(*case)  # type: ignore[arg-type]
+        screened = trading.choose_moves(*case, indexed=False)  # type: ignore[arg-type]
     with mock.patch.object(trading._MoveScreen, "rules_out", return_value=False):
-        built = trading.choose_moves(*case)  # type: ignore[arg-type]
+        built = trading.choose_moves(*case, indexed=False)  # type: ignore[arg-type]
     assert screened == built
 
 
