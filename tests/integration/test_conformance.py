@@ -12,7 +12,14 @@ import pytest
 
 from launch_scripts.testing.conformance.rules import RULE_IDS
 from launch_scripts.testing.processes import child_env, meetmarket_argv
-from tests.support.conformance_runs import AGENT, FLOOR_RULES, INSECURE_RULES, PYTHON, Runs
+from tests.support.conformance_runs import (
+    AGENT,
+    FLOOR_RULES,
+    INSECURE_RULES,
+    PYTHON,
+    TRADE_FLOOR_RULES,
+    Runs,
+)
 
 pytestmark = pytest.mark.integration
 
@@ -58,14 +65,21 @@ def test_a_broken_agent_fails_exactly_the_rules_it_breaks(runs: Runs, flaw: str,
 
 
 @pytest.mark.timeout(300)
-def test_an_agent_with_a_dishonest_floor_fails_the_floor_rule_alone(runs: Runs) -> None:
-    code, rules = runs.result("dishonest-floor")
-    assert set(rules) == set(FLOOR_RULES.split(","))
-    assert statuses(rules, "fail") == {"honest-floor"}, json.dumps(rules, indent=1)
-    assert statuses(rules, "pass") == set(FLOOR_RULES.split(",")) - {"honest-floor"}, json.dumps(
-        rules, indent=1
-    )
-    assert rules["honest-floor"]["evidence"]
+@pytest.mark.parametrize(
+    ("flaw", "rule", "selected"),
+    [
+        ("dishonest-floor", "honest-floor", FLOOR_RULES),
+        ("dishonest-trade-floor", "honest-trade-floor", TRADE_FLOOR_RULES),
+    ],
+)
+def test_an_agent_with_a_dishonest_floor_fails_the_floor_rule_alone(
+    runs: Runs, flaw: str, rule: str, selected: str
+) -> None:
+    code, rules = runs.result(flaw)
+    assert set(rules) == set(selected.split(","))
+    assert statuses(rules, "fail") == {rule}, json.dumps(rules, indent=1)
+    assert statuses(rules, "pass") == set(selected.split(",")) - {rule}, json.dumps(rules, indent=1)
+    assert rules[rule]["evidence"]
     assert code == 1
 
 

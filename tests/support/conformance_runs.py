@@ -43,6 +43,7 @@ def report(code: int, stdout: str, stderr: str) -> tuple[int, dict[str, Any]]:
 
 INSECURE_RULES = "announces,refuses-forged-frames,leaves-on-sigterm"
 FLOOR_RULES = "honest-floor,prices,acknowledges-awards"
+TRADE_FLOOR_RULES = "honest-trade-floor,prices,acknowledges-awards"
 # The runs are independent and spend most of their wall time waiting on market timers (a broken
 # agent makes the auctioneer hold its clock for the whole hold limit, again and again), so they
 # are all started at once, at the session's start.  ``--jobs`` per run keeps about a dozen rules
@@ -53,6 +54,14 @@ RUNS: dict[str, tuple[str, ...]] = {
     "teleports": ("--agent", broken("teleports"), "--jobs", "2"),
     "prices-early": ("--agent", broken("prices-early"), "--jobs", "2"),
     "dishonest-floor": ("--agent", broken("dishonest-floor"), "--rules", FLOOR_RULES, "--jobs", "1"),
+    "dishonest-trade-floor": (
+        "--agent",
+        broken("dishonest-trade-floor"),
+        "--rules",
+        TRADE_FLOOR_RULES,
+        "--jobs",
+        "1",
+    ),
     "own": ("--agent", AGENT, "--jobs", "2"),
     "insecure": ("--agent", INSECURE_AGENT, "--insecure", "--rules", INSECURE_RULES, "--jobs", "1"),
 }
