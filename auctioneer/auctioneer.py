@@ -1369,8 +1369,9 @@ class Auctioneer:
                 self._floors.pop(robot, None)
             else:
                 self._floors[robot] = floor
+        working = frozenset(self._working_robots())  # once per round, not per booked bid
         for key, (bid, auction_id) in list(self._book.items()):
-            if self._stands(bid, now, fresh=auction_id == rnd.auction_id):
+            if self._stands(bid, now, working, fresh=auction_id == rnd.auction_id):
                 candidates.append(Candidate(task_id=bid.task_id, robots=bid.plan.robots, price=bid.price))
                 bids[key] = bid
             else:
@@ -1454,15 +1455,14 @@ class Auctioneer:
         """The floors in the book of robots that may still win (alive, taking work)."""
         return {r: f for r, f in self._floors.items() if self._robots[r].alive and self._robots[r].available}
 
-    def _stands(self, bid: BookedBid, now: float, *, fresh: bool) -> bool:
+    def _stands(self, bid: BookedBid, now: float, working: frozenset[str], *, fresh: bool) -> bool:
         """Whether a bid in the book may still win: its task is open, its robots are alive and
-        take work, and (a pair's fixed meeting) a standing pair plan does not start in the
-        past (``fresh``: the bid answered this round)."""
-        rec = self._tasks[bid.task_id]
-        if rec.state is not TaskState.OPEN:
+        take work (in ``working``), and (a pair's fixed meeting) a standing pair plan does not
+        start in the past (``fresh``: the bid answered this round)."""
+        if self._tasks[bid.task_id].state is not TaskState.OPEN:
             return False
-        robots = [self._robots[r] for r in bid.plan.robots]
-        if not all(r.alive and r.available for r in robots):
+        robots = bid.plan.robots
+        if not working.issuperset(robots):
             return False
         return fresh or len(robots) == 1 or bid.plan.start_time >= now - 1e-6
 

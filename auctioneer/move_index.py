@@ -53,9 +53,10 @@ Judge = Callable[[str, float, str, float], "After | None"]
 class MoveIndex(Generic[P]):
     """The candidates of one ``choose_moves`` call, for the best one of each step.
 
-    ``candidates``: ``(a, va, b, vb, tie_key, payload)`` with ``a != b``, both robots in
-    ``values`` (robot -> value, s, at the start of the call); ``tie_key`` orders candidates of
-    equal team objective (smallest first) and is unique per candidate.
+    The candidates come as columns, candidate ``i`` being ``a[i]`` to ``va[i]`` and ``b[i]`` to
+    ``vb[i]`` (s), with ``a[i] != b[i]``, both robots in ``values`` (robot -> value, s, at the
+    start of the call); ``labels[i]``: its ``(tie_key, payload)``, the tie key ordering
+    candidates of equal team objective (smallest first), unique per candidate.
     """
 
     rounding = 1e-12
@@ -63,18 +64,15 @@ class MoveIndex(Generic[P]):
 
     def __init__(
         self,
-        candidates: Sequence[tuple[str, float, str, float, TieKey, P]],
+        columns: tuple[list[str], list[float], list[str], list[float]],
+        labels: Sequence[tuple[TieKey, P]],
         values: Mapping[str, float],
         objective: Objective,
         baseline: float,
         threshold: float,
     ) -> None:
-        self._a = [c[0] for c in candidates]
-        self._va = [c[1] for c in candidates]
-        self._b = [c[2] for c in candidates]
-        self._vb = [c[3] for c in candidates]
-        self._key = [c[4] for c in candidates]
-        self._payload = [c[5] for c in candidates]
+        self._a, self._va, self._b, self._vb = columns
+        self._labels = labels
         self._objective = objective
         self._baseline = baseline
         self._threshold = threshold
@@ -85,18 +83,43 @@ class MoveIndex(Generic[P]):
         """Whether :meth:`best` may be used (else the caller scans every candidate)."""
         if not self.usable:
             return
+        number = {robot: k for k, robot in enumerate(values)}
+        self._number = number
+        self._ai = np.array([number[a] for a in self._a], dtype=np.int64)
+        self._bi = np.array([number[b] for b in self._b], dtype=np.int64)
         # the screen's estimate, ``va + vb - value[a] - value[b]``: elementwise, each operation
         # rounded once in the same order, so the same floats as the scalar expression
-        value_a = np.array([values[a] for a in self._a], dtype=float)
-        value_b = np.array([values[b] for b in self._b], dtype=float)
-        change = va + vb - value_a - value_b
+        start = np.array(list(values.values()), dtype=float)
+        change = va + vb - start[self._ai] - start[self._bi]
         self._change: list[float] = change.tolist()
         self._order: list[int] = np.argsort(change, kind="stable").tolist()
         self._of_robot: dict[str, list[int]] = {}
-        for i in self._order:
-            self._of_robot.setdefault(self._a[i], []).append(i)
-            self._of_robot.setdefault(self._b[i], []).append(i)
         self._largest = float(max(np.abs(va).max(initial=0.0), np.abs(vb).max(initial=0.0)))
+
+    @classmethod
+    def of(
+        cls,
+        rows: Sequence[tuple[str, float, str, float, TieKey, P]],
+        values: Mapping[str, float],
+        objective: Objective,
+        baseline: float,
+        threshold: float,
+    ) -> MoveIndex[P]:
+        """The index of candidates given as rows ``(a, va, b, vb, tie_key, payload)``."""
+        a, va, b, vb, keys, payloads = (
+            (list(column) for column in zip(*rows, strict=True)) if rows else ([],) * 6
+        )
+        return cls(
+            (a, va, b, vb), list(zip(keys, payloads, strict=True)), values, objective, baseline, threshold
+        )
+
+    def _candidates_of(self, robot: str) -> list[int]:
+        """The candidates that involve ``robot`` (found once per robot and call)."""
+        found = self._of_robot.get(robot)
+        if found is None:
+            k = self._number[robot]
+            found = self._of_robot[robot] = np.flatnonzero((self._ai == k) | (self._bi == k)).tolist()
+        return found
 
     def best(
         self, current: Mapping[str, float], before: After, busy: Collection[str], judge: Judge
@@ -128,7 +151,7 @@ class MoveIndex(Generic[P]):
         largest, total = before
         first_bar, bar = largest - self._threshold, total - self._threshold
         bounded: list[tuple[float, float, int]] = []
-        for i in self._of_robot.get(top[0][0], ()):
+        for i in self._candidates_of(top[0][0]):
             a, b, va, vb = self._a[i], self._b[i], self._va[i], self._vb[i]
             if a in busy or b in busy or va > largest or vb > largest:
                 continue
@@ -144,8 +167,8 @@ class MoveIndex(Generic[P]):
             if best is not None and (first, low) > best[0]:
                 break  # this and every later one rank after the best
             after = judge(self._a[i], self._va[i], self._b[i], self._vb[i])
-            if after is not None and (best is None or (after, self._key[i]) < (best[0], best[1])):
-                best = (after, self._key[i], self._payload[i])
+            if after is not None and (best is None or (after, self._labels[i][0]) < (best[0], best[1])):
+                best = (after, *self._labels[i])
         return best
 
     def _walk(
@@ -181,7 +204,7 @@ class MoveIndex(Generic[P]):
             if best is not None and ((largest, low) if makespan else (low, 0.0)) > best[0]:
                 break
             after = judge(a, self._va[i], b, self._vb[i])
-            if after is not None and (best is None or (after, self._key[i]) < (best[0], best[1])):
-                best = (after, self._key[i], self._payload[i])
+            if after is not None and (best is None or (after, self._labels[i][0]) < (best[0], best[1])):
+                best = (after, *self._labels[i])
         order[:walked] = kept
         return best

@@ -155,10 +155,11 @@ def choose_moves(
     current = dict(values)
     busy: set[str] = set()
     moves: list[Move] = []
+    index = _IndexedSearch(current, release, insert, holders, swaps, objective, baseline, threshold)
     by_task: dict[str, list[tuple[str, TradePrice]]] = {}
-    for (robot, task_id), quote in sorted(insert.items()):
-        by_task.setdefault(task_id, []).append((robot, quote))
-    index = _IndexedSearch(current, release, by_task, holders, swaps, objective, baseline, threshold)
+    if not (indexed and index.usable):  # the plain scan: by task, then buyer
+        for (robot, task_id), quote in sorted(insert.items()):
+            by_task.setdefault(task_id, []).append((robot, quote))
     while True:
         before = team_objective(current, objective, baseline)
         if indexed and index.usable:
@@ -258,7 +259,7 @@ class _IndexedSearch:
         self,
         current: Mapping[str, float],
         release: Mapping[tuple[str, str], float],
-        by_task: Mapping[str, list[tuple[str, TradePrice]]],
+        insert: Mapping[tuple[str, str], TradePrice],
         holders: Mapping[str, str],
         swaps: Mapping[tuple[str, str, str], SwapPrice],
         objective: Objective,
@@ -266,15 +267,18 @@ class _IndexedSearch:
         threshold: float,
     ) -> None:
         self.holders, self.objective, self.baseline, self.threshold = holders, objective, baseline, threshold
+        # in any order: the index's choice does not depend on it
         singles = [
             (seller, release[(seller, task_id)], buyer, quote.value, (task_id, buyer), quote)
-            for task_id, seller in sorted(holders.items())
-            if seller in current and (seller, task_id) in release
-            for buyer, quote in by_task.get(task_id, ())
-            if buyer != seller and buyer in current
+            for (buyer, task_id), quote in insert.items()
+            if (seller := holders.get(task_id)) is not None
+            and buyer != seller
+            and buyer in current
+            and seller in current
+            and (seller, task_id) in release
         ]
         pairs: list[tuple[str, float, str, float, tuple[str, ...], tuple[SwapPrice, SwapPrice]]] = []
-        for (seller, give, take), mine in sorted(swaps.items()):
+        for (seller, give, take), mine in swaps.items():
             buyer = holders.get(take)
             if holders.get(give) != seller or buyer is None or buyer == seller:
                 continue
@@ -282,8 +286,8 @@ class _IndexedSearch:
             if theirs is None or seller not in current or buyer not in current:
                 continue
             pairs.append((seller, mine.value, buyer, theirs.value, (give, buyer, take), (mine, theirs)))
-        self.singles = MoveIndex(singles, current, objective, baseline, threshold)
-        self.swaps = MoveIndex(pairs, current, objective, baseline, threshold)
+        self.singles = MoveIndex.of(singles, current, objective, baseline, threshold)
+        self.swaps = MoveIndex.of(pairs, current, objective, baseline, threshold)
         self.usable = self.singles.usable and self.swaps.usable
 
     def best(

@@ -92,9 +92,9 @@ def test_the_index_is_used_on_finite_values_and_makes_a_trade() -> None:
 
 def test_infinite_values_fall_back_to_the_scan() -> None:
     values = {"r1": 30.0, "r2": float("inf")}
-    index: move_index.MoveIndex[None] = move_index.MoveIndex([], values, "makespan", 0.0, 0.0)
+    index: move_index.MoveIndex[None] = move_index.MoveIndex.of([], values, "makespan", 0.0, 0.0)
     assert not index.usable
-    negative: move_index.MoveIndex[None] = move_index.MoveIndex([], {"r1": 1.0}, "makespan", 0.0, -1.0)
+    negative: move_index.MoveIndex[None] = move_index.MoveIndex.of([], {"r1": 1.0}, "makespan", 0.0, -1.0)
     assert not negative.usable
 
 
