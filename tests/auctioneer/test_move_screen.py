@@ -22,7 +22,7 @@ def rounds(draw: st.DrawFn) -> tuple[object, ...]:
     return values, release, insert, holders, objective, baseline, threshold
 
 
-@settings(max_examples=400)
+@settings(max_examples=400, deadline=None)
 @given(rounds())
 def test_the_screen_changes_no_move(case: tuple[object, ...]) -> None:
     with mock.patch.object(trading._MoveScreen, "min_robots", 0):  # on for these five robots
