@@ -2,14 +2,21 @@
 
 :func:`locus_minima_compiled` is :func:`meetpoint.search._generic_minima` (the numpy version)
 one (triple, branch) at a time: the same floating-point operations on the same operands in the
-same order, so the same bits (``tests/meetpoint/test_locus_kernel.py`` checks it), without the
+same order, so the same bits (``tests/meetpoint/test_push_reuse.py`` checks it and the other kernels), without the
 numpy version's temporary arrays and its ~150 Python-level array passes per batch.  numba
 contracts nothing into fused multiply-adds unless asked (no ``fastmath``), and its ``sqrt`` and
 ``hypot`` are the C library's, which numpy calls too.
 
-:func:`joint_bound_compiled` is :func:`meetpoint.search.joint_bound` the same way.  Imported
-only once a process has done enough box-push searching to pay for loading numba (see
-:data:`meetpoint.search.COMPILED_ABOVE`); from then on the search uses both kernels, and
+:func:`joint_bound_compiled` is :func:`meetpoint.search.joint_bound` the same way, and the rest
+of the bounded search's arithmetic follows it: :func:`pair_bounds_compiled` (the pair bounds of
+:meth:`~meetpoint.search.PushSearch.lower_bounds`), :func:`triple_bounds_compiled` (the triples of
+a batch worth refining, in order), :func:`triple_candidates_compiled` (windows, locus minima and
+the concentric case of :func:`~meetpoint.search._triple_candidates`) and
+:func:`live_candidates_compiled` (the candidates to test for feasibility, in order).  Each is the
+numpy code beside its call one element at a time, in the same operations and order; what stays
+in Python is the search's loop and the feasibility tests (shapely and the visibility kernel).
+Imported only once a process has done enough box-push searching to pay for loading numba (see
+:data:`meetpoint.search.COMPILED_ABOVE`); from then on the search uses these kernels, and
 :func:`meetpoint._kernels.segment_status` the compiled visibility kernel.
 """
 
@@ -63,6 +70,75 @@ def _phi(  # pragma: no cover - compiled
     return al + s + (ga + math.hypot(m0 - g0, m1 - g1)) / kj, m0, m1
 
 
+@njit(cache=True, nogil=True, error_model="numpy", boundscheck=False, inline="always")
+def _locus_one(  # pragma: no cover - compiled
+    a0: float,
+    a1: float,
+    b0: float,
+    b1: float,
+    g0: float,
+    g1: float,
+    al: float,
+    ga: float,
+    dti: float,
+    lo_i: float,
+    h: float,
+    ka: float,
+    kb: float,
+    kj: float,
+    steps: npt.NDArray[np.float64],
+    golden: float,
+    golden_steps: int,
+    samples: npt.NDArray[np.float64],
+    values: npt.NDArray[np.float64],
+    points: npt.NDArray[np.float64],
+    row: int,
+) -> None:
+    """The locus minima of one triple's two branches into ``values[row]``, ``points[row]``."""
+    ns = steps.shape[0]
+    diff0, diff1 = b0 - a0, b1 - a1
+    d = math.hypot(diff0, diff1)
+    safe = d if d > 0 else 1.0
+    c, sn = diff0 / safe, diff1 / safe
+    for k in range(ns):
+        samples[k] = lo_i + (h - lo_i) * steps[k]
+    width = (h - lo_i) / (ns - 1)
+    for branch in range(2):
+        side = 1.0 if branch == 0 else -1.0
+        best_k = 0
+        best_v = 0.0
+        for k in range(ns):
+            v = _phi(samples[k], a0, a1, d, safe, c, sn, ka, kb, dti, side, al, ga, g0, g1, kj)[0]
+            # np.argmin: the first minimum, a NaN counting as the minimum
+            if k == 0 or (best_v == best_v and (v < best_v or v != v)):
+                best_k, best_v = k, v
+        centre = samples[best_k]
+        x0 = _np_max(lo_i, centre - width)
+        x1 = _np_min(h, centre + width)
+        for _ in range(golden_steps):
+            cc = x1 - golden * (x1 - x0)
+            e = x0 + golden * (x1 - x0)
+            fc = _phi(cc, a0, a1, d, safe, c, sn, ka, kb, dti, side, al, ga, g0, g1, kj)[0]
+            fe = _phi(e, a0, a1, d, safe, c, sn, ka, kb, dti, side, al, ga, g0, g1, kj)[0]
+            if fc < fe:
+                x1 = e
+            else:
+                x0 = cc
+        # the sampled best, the refined point and both window ends compete
+        cands = (centre, (x0 + x1) / 2.0, lo_i, h)
+        pick_s = centre
+        pick_v = 0.0
+        for k in range(4):
+            s = cands[k]
+            v = _phi(s, a0, a1, d, safe, c, sn, ka, kb, dti, side, al, ga, g0, g1, kj)[0]
+            if k == 0 or (pick_v == pick_v and (v < pick_v or v != v)):
+                pick_s, pick_v = s, v
+        _, m0, m1 = _phi(pick_s, a0, a1, d, safe, c, sn, ka, kb, dti, side, al, ga, g0, g1, kj)
+        values[row, branch] = pick_v
+        points[row, branch, 0] = m0
+        points[row, branch, 1] = m1
+
+
 @njit(cache=True, nogil=True, error_model="numpy", boundscheck=False)
 def locus_minima_compiled(  # pragma: no cover - compiled
     a: npt.NDArray[np.float64],
@@ -82,57 +158,169 @@ def locus_minima_compiled(  # pragma: no cover - compiled
 ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
     """Values (T, 2) and points (T, 2, 2) of the locus minima of each triple's two branches."""
     n = a.shape[0]
-    ns = steps.shape[0]
     values = np.empty((n, 2))
     points = np.empty((n, 2, 2))
-    samples = np.empty(ns)
+    samples = np.empty(steps.shape[0])
     for i in range(n):
-        a0, a1 = a[i, 0], a[i, 1]
-        diff0, diff1 = b[i, 0] - a0, b[i, 1] - a1
-        d = math.hypot(diff0, diff1)
-        safe = d if d > 0 else 1.0
-        c, sn = diff0 / safe, diff1 / safe
-        al, ga, dti = alpha[i], gamma[i], dt[i]
-        g0, g1 = g[i, 0], g[i, 1]
-        lo_i, h = lo[i], hi[i]
-        for k in range(ns):
-            samples[k] = lo_i + (h - lo_i) * steps[k]
-        width = (h - lo_i) / (ns - 1)
-        for branch in range(2):
-            side = 1.0 if branch == 0 else -1.0
-            best_k = 0
-            best_v = 0.0
-            for k in range(ns):
-                v = _phi(samples[k], a0, a1, d, safe, c, sn, ka, kb, dti, side, al, ga, g0, g1, kj)[0]
-                # np.argmin: the first minimum, a NaN counting as the minimum
-                if k == 0 or (best_v == best_v and (v < best_v or v != v)):
-                    best_k, best_v = k, v
-            centre = samples[best_k]
-            x0 = _np_max(lo_i, centre - width)
-            x1 = _np_min(h, centre + width)
-            for _ in range(golden_steps):
-                cc = x1 - golden * (x1 - x0)
-                e = x0 + golden * (x1 - x0)
-                fc = _phi(cc, a0, a1, d, safe, c, sn, ka, kb, dti, side, al, ga, g0, g1, kj)[0]
-                fe = _phi(e, a0, a1, d, safe, c, sn, ka, kb, dti, side, al, ga, g0, g1, kj)[0]
-                if fc < fe:
-                    x1 = e
-                else:
-                    x0 = cc
-            # the sampled best, the refined point and both window ends compete
-            cands = (centre, (x0 + x1) / 2.0, lo_i, h)
-            pick_s = centre
-            pick_v = 0.0
-            for k in range(4):
-                s = cands[k]
-                v = _phi(s, a0, a1, d, safe, c, sn, ka, kb, dti, side, al, ga, g0, g1, kj)[0]
-                if k == 0 or (pick_v == pick_v and (v < pick_v or v != v)):
-                    pick_s, pick_v = s, v
-            _, m0, m1 = _phi(pick_s, a0, a1, d, safe, c, sn, ka, kb, dti, side, al, ga, g0, g1, kj)
-            values[i, branch] = pick_v
-            points[i, branch, 0] = m0
-            points[i, branch, 1] = m1
+        _locus_one(
+            a[i, 0], a[i, 1], b[i, 0], b[i, 1], g[i, 0], g[i, 1], alpha[i], gamma[i], dt[i], lo[i], hi[i],
+            ka, kb, kj, steps, golden, golden_steps, samples, values, points, i,
+        )  # fmt: skip
     return values, points
+
+
+@njit(cache=True, nogil=True, error_model="numpy", boundscheck=False, inline="always")
+def _windows_one(d: float, k1: float, k2: float, dt: float) -> tuple[float, float, bool]:  # pragma: no cover
+    """:func:`meetpoint._numeric.windows` of one triple: (lo, hi, nonempty)."""
+    eps = 1e-12
+    t_l = (d + k2 * dt) / (k1 + k2)
+    lo = _np_max(_np_max(0.0, dt), t_l)
+    if k1 > k2:
+        hi = (d - k2 * dt) / (k1 - k2)
+        lo = _np_max(lo, -(d + k2 * dt) / (k1 - k2))
+        ok = lo <= hi + eps * (abs(lo) + abs(hi) + abs(dt))
+    elif k2 > k1:
+        hi = (d + k2 * dt) / (k2 - k1)
+        lo = _np_max(lo, (k2 * dt - d) / (k2 - k1))
+        ok = lo <= hi + eps * (abs(lo) + abs(hi) + abs(dt))
+    else:
+        hi = np.inf
+        ok = abs(k1 * dt) <= d + eps * (d + abs(k1 * dt))
+    return lo, _np_max(lo, hi), ok
+
+
+@njit(cache=True, nogil=True, error_model="numpy", boundscheck=False)
+def triple_candidates_compiled(  # pragma: no cover - compiled
+    a: npt.NDArray[np.float64],
+    alpha: npt.NDArray[np.float64],
+    b: npt.NDArray[np.float64],
+    beta: npt.NDArray[np.float64],
+    g: npt.NDArray[np.float64],
+    gamma: npt.NDArray[np.float64],
+    ka: float,
+    kb: float,
+    kj: float,
+    cap: float,
+    steps: npt.NDArray[np.float64],
+    golden: float,
+    golden_steps: int,
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+    """:func:`meetpoint.search._triple_candidates` one triple at a time, the same operations in
+    order: values (T, 2) and points (T, 2, 2)."""
+    n = a.shape[0]
+    values = np.full((n, 2), np.inf)
+    points = np.zeros((n, 2, 2))
+    samples = np.empty(steps.shape[0])
+    inv = 1 / ka - 1 / kb
+    for i in range(n):
+        a0, a1, b0, b1 = a[i, 0], a[i, 1], b[i, 0], b[i, 1]
+        d = math.hypot(b0 - a0, b1 - a1)
+        dt = beta[i] - alpha[i]
+        lo, hi, ok = _windows_one(d, ka, kb, dt)
+        hi = _np_min(hi, cap - alpha[i])
+        ok = ok and lo <= hi
+        if not ok:
+            continue
+        # coincident nodes (up to rounding of their coordinates) take the concentric branch
+        if d > 1e-12 * _np_max(_np_max(abs(a0), abs(a1)), _np_max(abs(b0), abs(b1))):
+            _locus_one(
+                a0, a1, b0, b1, g[i, 0], g[i, 1], alpha[i], gamma[i], dt, lo, hi,
+                ka, kb, kj, steps, golden, golden_steps, samples, values, points, i,
+            )  # fmt: skip
+        elif abs(inv) > 0:
+            r = (beta[i] - alpha[i]) / inv
+            t = alpha[i] + _np_max(r, 0.0) / ka
+            t0, t1 = g[i, 0] - a0, g[i, 1] - a1
+            dist = math.hypot(t0, t1)
+            u0, u1 = (t0 / dist, t1 / dist) if dist > 0 else (1.0, 0.0)
+            m0 = a0 + u0 * _np_max(r, 0.0)
+            m1 = a1 + u1 * _np_max(r, 0.0)
+            v = t + (gamma[i] + math.hypot(m0 - g[i, 0], m1 - g[i, 1])) / kj
+            values[i, 0] = v if r >= 0 else np.inf
+            points[i, 0, 0] = m0
+            points[i, 0, 1] = m1
+    return values, points
+
+
+@njit(cache=True, nogil=True, error_model="numpy", boundscheck=False)
+def live_candidates_compiled(  # pragma: no cover - compiled
+    values: npt.NDArray[np.float64],
+    rank: npt.NDArray[np.int64],
+    cap: float,
+    best_v: float,
+    best_i: int,
+    has_best: bool,
+) -> npt.NDArray[np.int64]:
+    """Flat indices (2 triple + branch) of the candidates below ``cap`` that beat (``best_v``,
+    ``best_i``) if ``has_best``, by increasing (value, 2 rank + branch) (np.lexsort's order)."""
+    n = values.shape[0]
+    keep = np.empty(2 * n, dtype=np.int64)
+    key_v = np.empty(2 * n)
+    key_i = np.empty(2 * n, dtype=np.int64)
+    count = 0
+    for t in range(n):
+        for branch in range(2):
+            v = values[t, branch]
+            fi = 2 * rank[t] + branch
+            if v < cap and (not has_best or v < best_v or (v == best_v and fi < best_i)):
+                keep[count] = 2 * t + branch
+                key_v[count] = v
+                key_i[count] = fi
+                count += 1
+    keep, key_v, key_i = keep[:count], key_v[:count], key_i[:count]
+    by_i = np.argsort(key_i, kind="mergesort")
+    by_v = np.argsort(key_v[by_i], kind="mergesort")
+    live: npt.NDArray[np.int64] = keep[by_i[by_v]]
+    return live
+
+
+@njit(cache=True, nogil=True, error_model="numpy", boundscheck=False, inline="always")
+def _joint_one(  # pragma: no cover - compiled
+    tai: float,
+    tbi: float,
+    gai: float,
+    gbi: float,
+    di: float,
+    ka: float,
+    kb: float,
+    kj: float,
+    la: npt.NDArray[np.float64],
+    lb: npt.NDArray[np.float64],
+    lc: npt.NDArray[np.float64],
+) -> float:
+    """:func:`meetpoint.search.joint_bound` of one pair (``la``, ``lb``, ``lc``: scratch of 9)."""
+    kab = max(ka, kb)
+    # lines a*ra + b*rb = c, as listed in joint_bound
+    la[0], lb[0], lc[0] = 1.0, 0.0, 0.0
+    la[1], lb[1], lc[1] = 0.0, 1.0, 0.0
+    la[2], lb[2], lc[2] = 1.0, 1.0, di
+    la[3], lb[3], lc[3] = 1.0, -1.0, di
+    la[4], lb[4], lc[4] = -1.0, 1.0, di
+    la[5], lb[5], lc[5] = 1.0 / ka, -1.0 / kb, tbi - tai
+    la[6], lb[6], lc[6] = 1.0, -1.0, gai - gbi
+    la[7], lb[7], lc[7] = 1.0, 0.0, gai
+    la[8], lb[8], lc[8] = 0.0, 1.0, gbi
+    fa = abs(gai) if math.isfinite(gai) else 0.0
+    fb = abs(gbi) if math.isfinite(gbi) else 0.0
+    slack = 1e-9 * _np_max(_np_max(di, _np_max(fa, fb)), abs(tbi - tai) * kab)
+    best = np.inf
+    for p in range(9):
+        a1, b1, c1 = la[p], lb[p], lc[p]
+        for q in range(p + 1, 9):
+            a2, b2, c2 = la[q], lb[q], lc[q]
+            det = a1 * b2 - a2 * b1
+            ok = abs(det) > 1e-12 * (abs(a1 * b2) + abs(a2 * b1))
+            safe = det if ok else 1.0
+            ra = (c1 * b2 - c2 * b1) / safe
+            rb = (a1 * c2 - a2 * c1) / safe
+            ok = ok and ra >= -slack and rb >= -slack and ra + rb >= di - slack
+            ok = ok and abs(ra - rb) <= di + slack
+            if not ok:
+                continue
+            ra, rb = _np_max(ra, 0.0), _np_max(rb, 0.0)
+            value = _np_max(tai + ra / ka, tbi + rb / kb) + _np_max(0.0, _np_max(gai - ra, gbi - rb)) / kj
+            best = _np_min(best, value)
+    return best - 1e-12 * (abs(best) + abs(tai) + abs(tbi))
 
 
 @njit(cache=True, nogil=True, error_model="numpy", boundscheck=False)
@@ -149,41 +337,106 @@ def joint_bound_compiled(  # pragma: no cover - compiled
     """:func:`meetpoint.search.joint_bound` one pair at a time, the same operations in order."""
     n = ta.shape[0]
     out = np.empty(n)
-    la = np.empty(9)
-    lb = np.empty(9)
-    lc = np.empty(9)
-    kab = max(ka, kb)
+    la, lb, lc = np.empty(9), np.empty(9), np.empty(9)
     for i in range(n):
-        tai, tbi, gai, gbi, di = ta[i], tb[i], ga[i], gb[i], d[i]
-        # lines a*ra + b*rb = c, as listed in joint_bound
-        la[0], lb[0], lc[0] = 1.0, 0.0, 0.0
-        la[1], lb[1], lc[1] = 0.0, 1.0, 0.0
-        la[2], lb[2], lc[2] = 1.0, 1.0, di
-        la[3], lb[3], lc[3] = 1.0, -1.0, di
-        la[4], lb[4], lc[4] = -1.0, 1.0, di
-        la[5], lb[5], lc[5] = 1.0 / ka, -1.0 / kb, tbi - tai
-        la[6], lb[6], lc[6] = 1.0, -1.0, gai - gbi
-        la[7], lb[7], lc[7] = 1.0, 0.0, gai
-        la[8], lb[8], lc[8] = 0.0, 1.0, gbi
-        fa = abs(gai) if math.isfinite(gai) else 0.0
-        fb = abs(gbi) if math.isfinite(gbi) else 0.0
-        slack = 1e-9 * _np_max(_np_max(di, _np_max(fa, fb)), abs(tbi - tai) * kab)
-        best = np.inf
-        for p in range(9):
-            a1, b1, c1 = la[p], lb[p], lc[p]
-            for q in range(p + 1, 9):
-                a2, b2, c2 = la[q], lb[q], lc[q]
-                det = a1 * b2 - a2 * b1
-                ok = abs(det) > 1e-12 * (abs(a1 * b2) + abs(a2 * b1))
-                safe = det if ok else 1.0
-                ra = (c1 * b2 - c2 * b1) / safe
-                rb = (a1 * c2 - a2 * c1) / safe
-                ok = ok and ra >= -slack and rb >= -slack and ra + rb >= di - slack
-                ok = ok and abs(ra - rb) <= di + slack
-                if not ok:
-                    continue
-                ra, rb = _np_max(ra, 0.0), _np_max(rb, 0.0)
-                value = _np_max(tai + ra / ka, tbi + rb / kb) + _np_max(0.0, _np_max(gai - ra, gbi - rb)) / kj
-                best = _np_min(best, value)
-        out[i] = best - 1e-12 * (abs(best) + abs(tai) + abs(tbi))
+        out[i] = _joint_one(ta[i], tb[i], ga[i], gb[i], d[i], ka, kb, kj, la, lb, lc)
     return out
+
+
+@njit(cache=True, nogil=True, error_model="numpy", boundscheck=False)
+def pair_bounds_compiled(  # pragma: no cover - compiled
+    ap: npt.NDArray[np.float64],
+    at: npt.NDArray[np.float64],
+    bp: npt.NDArray[np.float64],
+    bt: npt.NDArray[np.float64],
+    gamma_a: npt.NDArray[np.float64],
+    gamma_b: npt.NDArray[np.float64],
+    ka: float,
+    kb: float,
+    kj: float,
+    cap: float,
+) -> npt.NDArray[np.float64]:
+    """:meth:`meetpoint.search.PushSearch.lower_bounds` one pair at a time, the same operations
+    in order: (A, B) lower bounds (s), the joint bound only where bounds 1-3 are below ``cap``.
+
+    Where bound 2 or 3 alone is at or above ``cap`` (or NaN), the entry is that bound: the pair
+    is never evaluated, whatever its exact bound (at least as high), and the distance between
+    the nodes is never computed.  Every entry below ``cap`` has the numpy version's bits."""
+    na, nb = ap.shape[0], bp.shape[0]
+    out = np.empty((na, nb))
+    la, lb, lc = np.empty(9), np.empty(9), np.empty(9)
+    kaj, kbj, kab = max(ka, kj), max(kb, kj), ka + kb
+    lb_b = np.empty(nb)
+    for j in range(nb):
+        lb_b[j] = bt[j] + gamma_b[j] / kbj
+    for i in range(na):
+        ta, lb_a = at[i], at[i] + gamma_a[i] / kaj
+        for j in range(nb):
+            tb = bt[j]
+            partial = _np_max(lb_a, lb_b[j])
+            if not partial < cap:
+                out[i, j] = partial  # max(meet, partial) >= partial >= cap: never evaluated
+                continue
+            d = math.hypot(ap[i, 0] - bp[j, 0], ap[i, 1] - bp[j, 1])
+            meet = _np_max(_np_max(ta, tb), (d + ka * ta + kb * tb) / kab)
+            v = _np_max(meet, partial)
+            if v < cap:
+                v = _np_max(v, _joint_one(ta, tb, gamma_a[i], gamma_b[j], d, ka, kb, kj, la, lb, lc))
+            out[i, j] = v
+    return out
+
+
+@njit(cache=True, nogil=True, error_model="numpy", boundscheck=False)
+def triple_bounds_compiled(  # pragma: no cover - compiled
+    ia: npt.NDArray[np.int64],
+    ib: npt.NDArray[np.int64],
+    pair_lb: npt.NDArray[np.float64],
+    ap: npt.NDArray[np.float64],
+    at: npt.NDArray[np.float64],
+    bp: npt.NDArray[np.float64],
+    bt: npt.NDArray[np.float64],
+    gp: npt.NDArray[np.float64],
+    gt: npt.NDArray[np.float64],
+    ka: float,
+    kb: float,
+    kj: float,
+    cap: float,
+    rounding: float,
+) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.float64]]:
+    """The bounded part of :meth:`meetpoint.search.PushSearch._evaluate` before any triple is
+    refined, one triple at a time in the same operations: the triples (flat index ``pair * ng +
+    goal node``) whose bound is below ``cap`` and not beyond it, by increasing bound (stable),
+    and those bounds (s)."""
+    ng = gp.shape[0]
+    n = ia.shape[0] * ng
+    found = np.empty(n, dtype=np.int64)
+    bound = np.empty(n)
+    la, lb, lc = np.empty(9), np.empty(9), np.empty(9)
+    kaj, kbj, kab = max(ka, kj), max(kb, kj), ka + kb
+    count = 0
+    for p in range(ia.shape[0]):
+        i, j = ia[p], ib[p]
+        ta, tb = at[i], bt[j]
+        a0, a1, b0, b1 = ap[i, 0], ap[i, 1], bp[j, 0], bp[j, 1]
+        d = math.hypot(a0 - b0, a1 - b1)
+        meet = _np_max(_np_max(ta, tb), (d + ka * ta + kb * tb) / kab)
+        for k in range(ng):
+            gam = gt[k]
+            # lb0 below is at least each of these (a max of sums of them and lengths >= 0)
+            if not (meet + gam / kj < cap and ta + gam / kj < cap and tb + gam / kj < cap):
+                continue
+            ha = math.hypot(a0 - gp[k, 0], a1 - gp[k, 1])
+            hb = math.hypot(b0 - gp[k, 0], b1 - gp[k, 1])
+            lb0 = _np_max(meet + gam / kj, _np_max(ta + gam / kj + ha / kaj, tb + gam / kj + hb / kbj))
+            if not lb0 < cap:
+                continue
+            v = _np_max(lb0, pair_lb[p])
+            v = _np_max(v, _joint_one(ta, tb, gam + ha, gam + hb, d, ka, kb, kj, la, lb, lc))
+            if v > cap + rounding * (abs(cap) + abs(v)):
+                continue
+            found[count] = p * ng + k
+            bound[count] = v
+            count += 1
+    found, bound = found[:count], bound[:count]
+    order = np.argsort(bound, kind="mergesort")
+    return found[order], bound[order]

@@ -43,6 +43,7 @@ import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from types import ModuleType
 
 import numpy as np
 import numpy.typing as npt
@@ -107,12 +108,21 @@ def _triple_candidates(
     """For each triple, the locus minima of f on both branches: values (T, 2), points (T, 2, 2).
 
     Unusable branches get value inf.  Only meeting times below ``cap`` matter (f >= meet time).
+    Once this process uses the compiled locus kernel, the whole job is compiled
+    (:func:`meetpoint._compiled_locus.triple_candidates_compiled`, the same bits).
     """
     n = len(a)
+    if n == 0:
+        return np.full((n, 2), np.inf), np.zeros((n, 2, 2))
+    minima = _locus_minima_kernel(n)
+    if minima is _compiled_minima:
+        from meetpoint._compiled_locus import triple_candidates_compiled
+
+        kernel: Callable[..., tuple[FloatArray, FloatArray]] = triple_candidates_compiled
+        arrays = (np.ascontiguousarray(x, dtype=np.float64) for x in (a, alpha, b, beta, g, gamma))
+        return kernel(*arrays, ka, kb, kj, float(cap), _STEPS, float(GOLDEN), GOLDEN_STEPS)
     values = np.full((n, 2), np.inf)
     points = np.zeros((n, 2, 2))
-    if n == 0:
-        return values, points
     diff = b - a
     d = np.hypot(diff[:, 0], diff[:, 1])
     dt = beta - alpha
@@ -123,7 +133,6 @@ def _triple_candidates(
     generic = ok & (d > 1e-12 * np.maximum(np.abs(a).max(axis=1), np.abs(b).max(axis=1)))
     idx = np.flatnonzero(generic)
     if len(idx):
-        minima = _locus_minima_kernel(len(idx))
         values[idx], points[idx] = minima(
             a[idx], alpha[idx], b[idx], g[idx], gamma[idx], dt[idx], lo[idx], hi[idx], ka, kb, kj
         )
@@ -266,10 +275,9 @@ def joint_bound(
     pair; it sits at a vertex of the arrangement of the lines bounding its pieces, so we evaluate
     every pairwise intersection (a 2-variable LP solved by enumeration, vectorised over pairs).
     """
-    if "meetpoint._compiled_locus" in sys.modules:  # loaded by the locus kernel: the same bits
-        from meetpoint._compiled_locus import joint_bound_compiled
-
-        kernel: Callable[..., FloatArray] = joint_bound_compiled
+    compiled = _compiled_kernels()
+    if compiled is not None:  # loaded by the locus kernel: the same bits
+        kernel: Callable[..., FloatArray] = compiled.joint_bound_compiled
         return kernel(*(np.ascontiguousarray(x, dtype=np.float64) for x in (ta, tb, ga, gb, d)), ka, kb, kj)
     return _joint_bound_numpy(ta, tb, ga, gb, d, ka, kb, kj)
 
@@ -366,6 +374,12 @@ class PushSearch:
         the tighter :func:`joint_bound`, which charges meeting and remaining push together.
         """
         A, B, ka, kb, kj = self.A, self.B, self.ka, self.kb, self.kj
+        compiled = _compiled_kernels()
+        if compiled is not None:
+            bounds: FloatArray = compiled.pair_bounds_compiled(
+                A.points, A.times, B.points, B.times, self.gamma_a, self.gamma_b, ka, kb, kj, float(cap)
+            )
+            return bounds
         diff = A.points[:, None, :] - B.points[None, :, :]
         d = np.hypot(diff[..., 0], diff[..., 1])
         ta, tb = A.times[:, None], B.times[None, :]
@@ -436,13 +450,42 @@ class PushSearch:
     ) -> tuple[float, Point | None]:
         """Best feasible locus candidate of these pairs below ``cap``; ``pair_lb``: the pairs'
         lower bounds (s), which bound each of their triples too."""
+        ng = len(self.G.points)
+        if not self.prune_triples:
+            ta, tb, tg, lb = self._triple_bounds(ia, ib)
+            hopeful = np.flatnonzero(lb < cap)
+            return self._best_feasible(ta[hopeful], tb[hopeful], tg[hopeful], cap)
+        # Triples in increasing bound, a growing chunk at a time; once a feasible candidate is
+        # found, triples whose bound exceeds it cannot give the batch's answer (the feasible
+        # candidate of least value, first in triple order on a tie), so they are never refined.
+        # Every candidate is computed exactly as in one whole-batch call (same cap, elementwise).
+        order, bounds = self._hopeful_triples(ia, ib, cap, pair_lb)
+        best: tuple[float, int, Point] | None = None  # (value, flat index in the batch, point)
+        pos, size = 0, _FIRST_TRIPLES
+        while pos < len(order):
+            if best is not None and _beyond(float(bounds[pos]), best[0]):
+                break
+            chunk = order[pos : pos + size]
+            if best is not None:
+                chunk = chunk[~_beyond_all(bounds[pos : pos + size], best[0])]
+            pos, size = pos + size, size * 2
+            pair, tg = np.divmod(chunk, ng)  # flat triple index: pair * ng + goal-side point
+            found = self._candidates_feasible(ia[pair], ib[pair], tg, cap, chunk, best)
+            if found is not None:
+                best = found
+        if best is None:
+            return cap, None
+        return best[0], best[2]
+
+    def _triple_bounds(self, ia: IntArray, ib: IntArray) -> tuple[IntArray, IntArray, IntArray, FloatArray]:
+        """Every triple of these pairs (flat index ``pair * ng + goal-side point``) and its bound
+        (s): f(m) >= meeting time, and each mover still has to get from its node to the goal
+        through n_g (weighted triangle inequality)."""
         A, B, G = self.A, self.B, self.G
         ng = len(G.points)
         ta = np.repeat(ia, ng)
         tb = np.repeat(ib, ng)
         tg = np.tile(np.arange(ng), len(ia))
-        # triple bound: f(m) >= meeting time, and each mover still has to get from its node to
-        # the goal through n_g (weighted triangle inequality), so hopeless triples are skipped
         ka, kb, kj = self.ka, self.kb, self.kj
         gam = G.times[tg]
         lb = np.maximum(
@@ -452,32 +495,30 @@ class PushSearch:
                 B.times[tb] + gam / kj + np.hypot(*(B.points[tb] - G.points[tg]).T) / max(kb, kj),
             ),
         )
+        return ta, tb, tg, lb
+
+    def _hopeful_triples(
+        self, ia: IntArray, ib: IntArray, cap: float, pair_lb: FloatArray
+    ) -> tuple[IntArray, FloatArray]:
+        """The triples of these pairs worth refining below ``cap`` (flat indices, as
+        :meth:`_triple_bounds`), by increasing bound (stable), and their bounds (s): the
+        triple bound, the pair's and the triple's :func:`joint_bound`."""
+        compiled = _compiled_kernels()
+        if compiled is not None:
+            A, B, G = self.A, self.B, self.G
+            found: tuple[IntArray, FloatArray] = compiled.triple_bounds_compiled(
+                ia, ib, pair_lb, A.points, A.times, B.points, B.times, G.points, G.times,
+                self.ka, self.kb, self.kj, float(cap), _ROUNDING,
+            )  # fmt: skip
+            return found
+        ng = len(self.G.points)
+        ta, tb, tg, lb = self._triple_bounds(ia, ib)
         hopeful = np.flatnonzero(lb < cap)
-        if not self.prune_triples:
-            return self._best_feasible(ta[hopeful], tb[hopeful], tg[hopeful], cap)
-        # Triples in increasing bound, a growing chunk at a time; once a feasible candidate is
-        # found, triples whose bound exceeds it cannot give the batch's answer (the feasible
-        # candidate of least value, first in triple order on a tie), so they are never refined.
-        # Every candidate is computed exactly as in one whole-batch call (same cap, elementwise).
         lb = np.maximum(lb, np.repeat(pair_lb, ng))
         lb[hopeful] = np.maximum(lb[hopeful], self._triple_joint_bound(ta[hopeful], tb[hopeful], tg[hopeful]))
         hopeful = hopeful[~_beyond_all(lb[hopeful], cap)]
         order = hopeful[np.argsort(lb[hopeful], kind="stable")]
-        best: tuple[float, int, Point] | None = None  # (value, flat index in the batch, point)
-        pos, size = 0, _FIRST_TRIPLES
-        while pos < len(order):
-            if best is not None and _beyond(float(lb[order[pos]]), best[0]):
-                break
-            chunk = order[pos : pos + size]
-            if best is not None:
-                chunk = chunk[~_beyond_all(lb[chunk], best[0])]
-            pos, size = pos + size, size * 2
-            found = self._candidates_feasible(ta[chunk], tb[chunk], tg[chunk], cap, chunk, best)
-            if found is not None:
-                best = found
-        if best is None:
-            return cap, None
-        return best[0], best[2]
+        return order, lb[order]
 
     def _triple_joint_bound(self, ta: IntArray, tb: IntArray, tg: IntArray) -> FloatArray:
         """:func:`joint_bound` of each triple (s): the push from a meeting point m covers at least
@@ -529,19 +570,15 @@ class PushSearch:
         )
         flat_v = values.ravel()
         flat_p = points.reshape(-1, 2)
-        flat_i = (2 * rank[:, None] + np.arange(2)[None, :]).ravel()
-        owner = np.repeat(np.arange(len(ta)), 2)
-        keep = flat_v < cap
-        if best is not None:
-            keep &= (flat_v < best[0]) | ((flat_v == best[0]) & (flat_i < best[1]))
-        live = np.flatnonzero(keep)
+        live = _live_candidates(values, rank, cap, best)
         if len(live) == 0:
             return None
-        live = live[np.lexsort((flat_i[live], flat_v[live]))]
+        owner = live // 2
+        flat_i = 2 * rank[owner] + live % 2
         for chunk_start in range(0, len(live), 64):
             chunk = live[chunk_start : chunk_start + 64]
             m = flat_p[chunk]
-            t = owner[chunk]
+            t = owner[chunk_start : chunk_start + 64]
             ok = self.world._free_mask(m)
             sel = np.flatnonzero(ok)
             if len(sel):
@@ -552,8 +589,39 @@ class PushSearch:
             hit = np.flatnonzero(ok)
             if len(hit):
                 k = chunk[hit[0]]
-                return float(flat_v[k]), int(flat_i[k]), (float(flat_p[k, 0]), float(flat_p[k, 1]))
+                i = int(flat_i[chunk_start + hit[0]])
+                return float(flat_v[k]), i, (float(flat_p[k, 0]), float(flat_p[k, 1]))
         return None
+
+
+def _live_candidates(
+    values: FloatArray, rank: IntArray, cap: float, best: tuple[float, int, Point] | None
+) -> IntArray:
+    """Flat indices (2 triple + branch) of the candidates below ``cap`` that beat ``best``, by
+    increasing (value, 2 rank + branch)."""
+    compiled = _compiled_kernels()
+    if compiled is not None:
+        has_best = best is not None
+        best_v, best_i = (best[0], best[1]) if best is not None else (0.0, 0)
+        live: IntArray = compiled.live_candidates_compiled(
+            values, np.ascontiguousarray(rank, dtype=np.int64), float(cap), best_v, best_i, has_best
+        )
+        return live
+    flat_v = values.ravel()
+    flat_i = (2 * rank[:, None] + np.arange(2)[None, :]).ravel()
+    keep = flat_v < cap
+    if best is not None:
+        keep &= (flat_v < best[0]) | ((flat_v == best[0]) & (flat_i < best[1]))
+    found = np.flatnonzero(keep)
+    live_order: IntArray = found[np.lexsort((flat_i[found], flat_v[found]))]
+    return live_order
+
+
+def _compiled_kernels() -> ModuleType | None:
+    """:mod:`meetpoint._compiled_locus` once this process uses the compiled locus kernel (see
+    :func:`_locus_minima_kernel`): from then on the bounds and the candidates' order are compiled
+    too, the same bits as the numpy code beside each call."""
+    return sys.modules.get("meetpoint._compiled_locus")
 
 
 _FIRST_TRIPLES = 32

@@ -23,6 +23,7 @@ from meetpoint import Mover, PointBlockedError, PushPlan, World, box_push, searc
 from meetpoint import boxpush as boxpush_module
 from meetpoint._numeric import windows
 from tests.support.oracle import OMover, push_values, random_push, random_world, rel_close
+from tests.support.search_kernels import KERNELS, use_search_kernels
 
 
 def _mover(m: OMover) -> Mover:
@@ -152,3 +153,110 @@ def test_compiled_joint_bound_is_the_numpy_bound_bit_for_bit() -> None:
         with np.errstate(invalid="ignore"):
             expected = search._joint_bound_numpy(ta, tb, ga, gb, d, ka, kb, kj)
         assert expected.tobytes() == joint_bound_compiled(ta, tb, ga, gb, d, ka, kb, kj).tobytes()
+
+
+def test_compiled_search_is_the_numpy_search_bit_for_bit(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The whole bounded search on its compiled kernels (pair and triple bounds, candidates and
+    their order) against its numpy code: every bit of the plan, and the same node pairs
+    evaluated; the compiled answer also checked against the oracle at its own point."""
+    from meetpoint.boxpush import trace_pairs
+
+    compared = 0
+    for world, oracle, (box, helper, goal, joint) in _cases(15):
+        args = (world, _mover(box), _mover(helper), goal, joint)
+        answers = {}
+        for kernels in KERNELS:
+            use_search_kernels(monkeypatch, kernels)
+            answers[kernels] = (_plan_bits(box_push(*args)), trace_pairs(*args))
+        assert answers["compiled"] == answers["numpy"], (box, helper, goal, joint)
+        monkeypatch.undo()
+        plan = box_push(*args)
+        if plan.meet is not None and math.isfinite(plan.team_finish_time):
+            own = push_values(oracle, box, helper, goal, joint, [plan.meet.point], tolerant=True)
+            assert rel_close(float(own[0]), plan.team_finish_time)
+            compared += 1
+    assert compared > 5  # team plans were compared, not only refusals
+
+
+def _search_of(world: World, box: OMover, helper: OMover, goal: tuple[float, float], joint: float) -> object:
+    """The PushSearch box_push builds for this question (the box moving alone: ka > 0)."""
+    from meetpoint.boxpush import _reach
+    from meetpoint.search import PushSearch, make_side
+
+    ra, rb, rg = (_reach(world, p, "p") for p in (box.position, helper.position, goal))
+    a = make_side(ra.point, box.ready_at, ra.to_node, box.speed, world.nodes)
+    b = make_side(rb.point, helper.ready_at, rb.to_node, helper.speed, world.nodes)
+    g = make_side(rg.point, 0.0, rg.to_node, 1.0, world.nodes)
+    found = PushSearch(world, a, b, g, box.speed, helper.speed, joint)
+    found.set_start_goal_distances(world.distance(box.position, goal), world.distance(helper.position, goal))
+    return found
+
+
+def test_compiled_bounds_are_the_numpy_bounds(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Pair bounds below the cap bit for bit (the compiled ones skip the rest, which stay at or
+    above it), and the hopeful triples of random batches in the same order with the same bounds."""
+    import meetpoint._compiled_locus as compiled
+
+    rng = np.random.default_rng(11)
+    checked = 0
+    for world, _, (box, helper, goal, joint) in _cases(18):
+        if box.speed == 0:
+            continue
+        found = _search_of(world, box, helper, goal, joint)
+        for cap in (np.inf, *rng.uniform(0, 40, 3)):
+            use_search_kernels(monkeypatch, "numpy")
+            numpy_lb = found.lower_bounds(cap)  # type: ignore[attr-defined]
+            use_search_kernels(monkeypatch, "compiled")
+            compiled_lb = found.lower_bounds(cap)  # type: ignore[attr-defined]
+            below = numpy_lb < cap
+            assert (compiled_lb < cap).tolist() == below.tolist()
+            assert numpy_lb[below].tobytes() == compiled_lb[below].tobytes()
+            assert bool(np.all(compiled_lb[~below] >= cap)) and bool(np.all(numpy_lb[~below] >= cap))
+            flat = numpy_lb.ravel()
+            for _ in range(3):
+                batch = rng.choice(flat.size, size=min(flat.size, int(rng.integers(1, 60))), replace=False)
+                ia, ib = batch // numpy_lb.shape[1], batch % numpy_lb.shape[1]
+                results = []
+                for kernels in KERNELS:
+                    use_search_kernels(monkeypatch, kernels)
+                    results.append(found._hopeful_triples(ia, ib, cap, flat[batch]))  # type: ignore[attr-defined]
+                (o1, b1), (o2, b2) = results
+                assert o1.tolist() == o2.tolist() and b1.tobytes() == b2.tobytes()
+                checked += len(o1)
+            monkeypatch.undo()
+    assert checked > 1000
+    assert compiled is not None
+
+
+@pytest.mark.parametrize("speeds", [(1.0, 1.0, 2.0), (1.3, 0.7, 1.0), (0.5, 2.0, 0.8)])
+def test_compiled_candidates_are_the_numpy_candidates(
+    monkeypatch: pytest.MonkeyPatch, speeds: tuple[float, float, float]
+) -> None:
+    """Every triple's candidates (both branches, the concentric case of coincident nodes, empty
+    windows) and the order of the live ones, bit for bit."""
+    ka, kb, kj = speeds
+    rng = np.random.default_rng(int(ka * 100 + kb * 10 + kj) + 1)
+    concentric = 0
+    for _ in range(30):
+        n = int(rng.integers(1, 150))
+        a, b, g = rng.uniform(-20, 20, (3, n, 2))
+        b[: n // 3] = a[: n // 3]  # coincident nodes: the concentric branch
+        b[n // 3 : n // 2] = a[n // 3 : n // 2] + rng.normal(0, 1e-3, (n // 2 - n // 3, 2))
+        alpha, beta, gamma = rng.uniform(0, 30, (3, n))
+        cap = float(rng.uniform(10, 80))
+        rank = rng.permutation(4 * n)[:n]
+        out = []
+        for kernels in KERNELS:
+            use_search_kernels(monkeypatch, kernels)
+            values, points = search._triple_candidates(a, alpha, b, beta, g, gamma, ka, kb, kj, cap)
+            lives = [search._live_candidates(values, rank, cap, None).tolist()]
+            for v in np.sort(values.ravel())[:: max(1, n // 4)]:  # found values to beat, ties too
+                for i in (0, 2 * n, 8 * n):
+                    lives.append(
+                        search._live_candidates(values, rank, cap, (float(v), i, (0.0, 0.0))).tolist()
+                    )
+            out.append((values.tobytes(), points.tobytes(), lives))
+        assert out[0] == out[1]
+        concentric += int(np.isfinite(np.frombuffer(out[0][0]).reshape(n, 2)[: n // 3, 0]).sum())
+    monkeypatch.undo()
+    assert concentric > 0 or ka == kb  # equal speeds: coincident nodes give no candidate
