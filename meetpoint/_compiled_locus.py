@@ -2,8 +2,9 @@
 
 :func:`locus_minima_compiled` is :func:`meetpoint.search._generic_minima` (the numpy version)
 one (triple, branch) at a time: the same floating-point operations on the same operands in the
-same order, so the same bits (``tests/meetpoint/test_push_reuse.py`` checks it and the other kernels), without the
-numpy version's temporary arrays and its ~150 Python-level array passes per batch.  numba
+same order, so the same bits (``tests/meetpoint/test_push_reuse.py`` checks it, and the other
+kernels), without the numpy version's temporary arrays and its ~150 Python-level array passes
+per batch.  numba
 contracts nothing into fused multiply-adds unless asked (no ``fastmath``), and its ``sqrt`` and
 ``hypot`` are the C library's, which numpy calls too.
 
@@ -70,7 +71,7 @@ def _phi(  # pragma: no cover - compiled
     return al + s + (ga + math.hypot(m0 - g0, m1 - g1)) / kj, m0, m1
 
 
-@njit(cache=True, nogil=True, error_model="numpy", boundscheck=False, inline="always")
+@njit(cache=True, nogil=True, error_model="numpy", boundscheck=False)
 def _locus_one(  # pragma: no cover - compiled
     a0: float,
     a1: float,
@@ -250,9 +251,10 @@ def live_candidates_compiled(  # pragma: no cover - compiled
     best_v: float,
     best_i: int,
     has_best: bool,
-) -> npt.NDArray[np.int64]:
+) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.float64], npt.NDArray[np.int64]]:
     """Flat indices (2 triple + branch) of the candidates below ``cap`` that beat (``best_v``,
-    ``best_i``) if ``has_best``, by increasing (value, 2 rank + branch) (np.lexsort's order)."""
+    ``best_i``) if ``has_best``, in flat order, with their values and ``2 rank + branch`` (the
+    caller sorts: numba's stable sorts take seconds to compile)."""
     n = values.shape[0]
     keep = np.empty(2 * n, dtype=np.int64)
     key_v = np.empty(2 * n)
@@ -267,14 +269,10 @@ def live_candidates_compiled(  # pragma: no cover - compiled
                 key_v[count] = v
                 key_i[count] = fi
                 count += 1
-    keep, key_v, key_i = keep[:count], key_v[:count], key_i[:count]
-    by_i = np.argsort(key_i, kind="mergesort")
-    by_v = np.argsort(key_v[by_i], kind="mergesort")
-    live: npt.NDArray[np.int64] = keep[by_i[by_v]]
-    return live
+    return keep[:count], key_v[:count], key_i[:count]
 
 
-@njit(cache=True, nogil=True, error_model="numpy", boundscheck=False, inline="always")
+@njit(cache=True, nogil=True, error_model="numpy", boundscheck=False)
 def _joint_one(  # pragma: no cover - compiled
     tai: float,
     tbi: float,
@@ -405,8 +403,8 @@ def triple_bounds_compiled(  # pragma: no cover - compiled
 ) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.float64]]:
     """The bounded part of :meth:`meetpoint.search.PushSearch._evaluate` before any triple is
     refined, one triple at a time in the same operations: the triples (flat index ``pair * ng +
-    goal node``) whose bound is below ``cap`` and not beyond it, by increasing bound (stable),
-    and those bounds (s)."""
+    goal node``) whose bound is below ``cap`` and not beyond it, in flat order, and those bounds
+    (s).  The caller sorts them (stable): numba's stable sorts take seconds to compile."""
     ng = gp.shape[0]
     n = ia.shape[0] * ng
     found = np.empty(n, dtype=np.int64)
@@ -437,6 +435,4 @@ def triple_bounds_compiled(  # pragma: no cover - compiled
             found[count] = p * ng + k
             bound[count] = v
             count += 1
-    found, bound = found[:count], bound[:count]
-    order = np.argsort(bound, kind="mergesort")
-    return found[order], bound[order]
+    return found[:count], bound[:count]

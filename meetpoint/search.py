@@ -506,11 +506,12 @@ class PushSearch:
         compiled = _compiled_kernels()
         if compiled is not None:
             A, B, G = self.A, self.B, self.G
-            found: tuple[IntArray, FloatArray] = compiled.triple_bounds_compiled(
+            hopeful, bounds = compiled.triple_bounds_compiled(
                 ia, ib, pair_lb, A.points, A.times, B.points, B.times, G.points, G.times,
                 self.ka, self.kb, self.kj, float(cap), _ROUNDING,
             )  # fmt: skip
-            return found
+            by_bound = np.argsort(bounds, kind="stable")
+            return hopeful[by_bound], bounds[by_bound]
         ng = len(self.G.points)
         ta, tb, tg, lb = self._triple_bounds(ia, ib)
         hopeful = np.flatnonzero(lb < cap)
@@ -603,10 +604,11 @@ def _live_candidates(
     if compiled is not None:
         has_best = best is not None
         best_v, best_i = (best[0], best[1]) if best is not None else (0.0, 0)
-        live: IntArray = compiled.live_candidates_compiled(
+        live, live_v, live_i = compiled.live_candidates_compiled(
             values, np.ascontiguousarray(rank, dtype=np.int64), float(cap), best_v, best_i, has_best
         )
-        return live
+        ordered: IntArray = live[np.lexsort((live_i, live_v))]
+        return ordered
     flat_v = values.ravel()
     flat_i = (2 * rank[:, None] + np.arange(2)[None, :]).ravel()
     keep = flat_v < cap
