@@ -16,9 +16,7 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import statistics
-import subprocess
 import sys
 import time
 from collections.abc import Callable, Sequence
@@ -92,22 +90,10 @@ def measure(size_text: str, seed: int) -> dict[str, Any]:
 
 def run_child(code_dir: str | None, size_text: str, seed: int) -> dict[str, Any]:
     """:func:`measure` in a fresh process, on the code in ``code_dir`` (``None``: this code)."""
-    env = dict(os.environ)
-    cwd = None
-    if code_dir is not None:
-        env["PYTHONPATH"] = os.path.abspath(code_dir)
-        cwd = code_dir
+    from launch_scripts.bench.checkouts import run_child as run_file
+
     # this file, run on the other code (which may not have it): it imports the phases from there
-    argv = ["phases", "--child", size_text, str(seed)]
-    here = os.path.abspath(__file__)
-    code = f"import runpy, sys; sys.argv = {argv!r}; runpy.run_path({here!r}, run_name='__main__')"
-    args = [sys.executable, "-c", code]
-    done = subprocess.run(args, env=env, cwd=cwd, capture_output=True, text=True, check=False)
-    if done.returncode != 0:
-        tail = (done.stderr.strip().splitlines() or ["no output"])[-1]
-        raise SystemExit(f"phases: the run on {code_dir or 'this code'} failed: {tail}")
-    result: dict[str, Any] = json.loads(done.stdout.strip().splitlines()[-1])
-    return result
+    return run_file(__file__, ["phases", "--child", size_text, str(seed)], code_dir)
 
 
 def _median(runs: list[dict[str, Any]], phase: str | None) -> float:
@@ -155,22 +141,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="python -m launch_scripts.bench.phases", description=__doc__.split("\n\n")[0]
     )
-    parser.add_argument("--size", default="10x100-visit", help="ROBOTSxTASKS-visit or -mixed")
-    parser.add_argument("--seed", type=int, default=0, help="the generator's seed (default 0)")
-    parser.add_argument("--baseline", metavar="DIR", help="another checkout to measure first")
-    parser.add_argument("--repeat", type=int, default=1, help="runs of each code (default 1)")
-    parser.add_argument("--markdown", action="store_true", help="also print a Markdown table")
-    args = parser.parse_args(args_in)
-    from launch_scripts.bench.scaling import parse_size
+    from launch_scripts.bench.checkouts import add_arguments, check_arguments
 
-    try:
-        parse_size(args.size)
-    except argparse.ArgumentTypeError as exc:
-        parser.error(str(exc))
-    if args.repeat < 1:
-        parser.error(f"--repeat must be >= 1, got {args.repeat}")
-    if args.baseline is not None and not os.path.isdir(os.path.join(args.baseline, "launch_scripts")):
-        parser.error(f"--baseline {args.baseline!r} is not a checkout of this repository")
+    add_arguments(parser, "10x100-visit")
+    args = parser.parse_args(args_in)
+    check_arguments(parser, args)
     this: list[dict[str, Any]] = []
     base: list[dict[str, Any]] | None = None if args.baseline is None else []
     for _ in range(args.repeat):

@@ -1,0 +1,60 @@
+"""What the benches that compare this code with another checkout share: their arguments, and a
+measurement run in a fresh process on either code.
+
+Imported by the parent process only: a child runs a bench's own file on the other checkout's
+package, which may predate this module.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+from typing import Any
+
+
+def add_arguments(parser: argparse.ArgumentParser, default_size: str) -> None:
+    """``--size``, ``--seed``, ``--baseline``, ``--repeat`` and ``--markdown``."""
+    parser.add_argument(
+        "--size", default=default_size, help=f"ROBOTSxTASKS-visit or -mixed (default {default_size})"
+    )
+    parser.add_argument("--seed", type=int, default=0, help="the generator's seed (default 0)")
+    parser.add_argument("--baseline", metavar="DIR", help="another checkout to measure first")
+    parser.add_argument("--repeat", type=int, default=1, help="runs of each code (default 1)")
+    parser.add_argument("--markdown", action="store_true", help="also print a Markdown table")
+
+
+def check_arguments(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
+    """One clear line (``parser.error``) for a bad size, repeat count or baseline directory."""
+    from launch_scripts.bench.scaling import parse_size
+
+    try:
+        parse_size(args.size)
+    except argparse.ArgumentTypeError as exc:
+        parser.error(str(exc))
+    if args.repeat < 1:
+        parser.error(f"--repeat must be >= 1, got {args.repeat}")
+    if args.baseline is not None and not os.path.isdir(os.path.join(args.baseline, "launch_scripts")):
+        parser.error(f"--baseline {args.baseline!r} is not a checkout of this repository")
+
+
+def run_child(script: str, argv: list[str], code_dir: str | None) -> dict[str, Any]:
+    """Run the bench file ``script`` with ``argv`` in a fresh process on the code in ``code_dir``
+    (``None``: this code); the last line it prints, as JSON."""
+    env = dict(os.environ)
+    cwd = None
+    if code_dir is not None:
+        env["PYTHONPATH"] = os.path.abspath(code_dir)
+        cwd = code_dir
+    here = os.path.abspath(script)
+    code = f"import runpy, sys; sys.argv = {argv!r}; runpy.run_path({here!r}, run_name='__main__')"
+    done = subprocess.run(
+        [sys.executable, "-c", code], env=env, cwd=cwd, capture_output=True, text=True, check=False
+    )
+    if done.returncode != 0:
+        tail = (done.stderr.strip().splitlines() or ["no output"])[-1]
+        raise SystemExit(f"{argv[0]}: the run on {code_dir or 'this code'} failed: {tail}")
+    result: dict[str, Any] = json.loads(done.stdout.strip().splitlines()[-1])
+    return result
