@@ -371,7 +371,9 @@ class PushSearch:
         """Admissible lower bound (s) for every pair (i over A-side, j over B-side).
 
         Bounds 1-3 of the module docstring first; pairs they cannot rule out against ``cap`` get
-        the tighter :func:`joint_bound`, which charges meeting and remaining push together.
+        the tighter :func:`joint_bound`, which charges meeting and remaining push together.  The
+        compiled version gives the same bits below ``cap``; a pair whose bound 2 or 3 alone
+        reaches ``cap`` keeps that (lower, still admissible) bound, which is never evaluated.
         """
         A, B, ka, kb, kj = self.A, self.B, self.ka, self.kb, self.kj
         compiled = _compiled_kernels()
