@@ -38,6 +38,7 @@ arrive sooner).  Live drivers, whose awards arrive some milliseconds after the d
 
 from __future__ import annotations
 
+import bisect
 import dataclasses
 import math
 from collections import OrderedDict
@@ -47,6 +48,7 @@ from typing import Any, Literal
 
 from agents.coalition import best_team, coalition_sizes
 from agents.floors import FloorBidding
+from agents.insertion_bound import MakespanBound
 from agents.kinds import pricing_for
 from agents.pair_insertion import Slot, best_team_insertion, slots, team_price, with_tail
 from agents.pair_quotes import PairQuotes
@@ -1008,7 +1010,10 @@ class RobotAgent:
 
     def _on_trade_call(self, out: _Outbox, call: TradeCall, now: float) -> None:
         """Quote every tradable task: my value without each task I may give up, with each task I
-        could take on (see :mod:`agents.trading`)."""
+        could take on (see :mod:`agents.trading`); with ``insert_cap`` only the tasks whose
+        straight-line bound (:mod:`agents.insertion_bound`) is at most the cap, and those the
+        ranking of swap candidates needs, the least bound of the others in ``TradeQuote.floor``
+        (:mod:`auctioneer.trade_caps`)."""
         # the copies already on record, so what was computed for a task (schedule memos) is found
         tasks = [self._known(task) for task in call.tasks]
         for task in tasks:
@@ -1025,7 +1030,11 @@ class RobotAgent:
         self._supersede_offers(call.trade_id)
         objective = call.objective
         release: list[TradePrice] = []
-        insert: list[TradePrice] = []
+        priced: dict[str, TradePrice] = {}
+        # a cap: tasks whose schedule end with them is certainly above it are bounded, not priced
+        cap = call.insert_cap if objective == "makespan" else None
+        bound = None if cap is None else MakespanBound(self.schedule, now)
+        above: list[tuple[float, str, Job]] = []  # (bound, task id, job) of the tasks left out
         for task in tasks:
             leg = self.schedule.leg(task.id)
             if leg is not None:
@@ -1043,20 +1052,18 @@ class RobotAgent:
             job = single_job(task, self.robot_id, now)
             if job is None:
                 continue
-            try:
-                insertion = self.schedule.best_insertion(job, objective, now)
-            except GeometryError:
+            if bound is not None and cap is not None and (least := bound.of(job)) > cap:
+                above.append((least, task.id, job))
                 continue
-            self._offers[(call.trade_id, task.id, (self.robot_id,))] = _Offer(now, objective, traded=True)
-            insert.append(
-                TradePrice(
-                    task_id=task.id,
-                    value=max(0.0, value_with(self.schedule, insertion, objective)),
-                    start_time=insertion.start_time,
-                    finish_time=insertion.finish_time,
-                )
-            )
-        swap = self._swap_prices(call, now, {p.task_id: p.value for p in insert}) if call.swaps else []
+            self._price_insert(call.trade_id, job, objective, now, priced)
+        if call.swaps and above:
+            above = self._price_swap_ranking(call, now, priced, above)
+        floor = min((least for least, _, _ in above), default=None)
+        insert = [priced[t.id] for t in tasks if t.id in priced]  # in the call's order
+        swap: list[SwapPrice] = []
+        if call.swaps:
+            swap, swap_floor = self._swap_prices(call, now, {p.task_id: p.value for p in insert}, cap)
+            floor = floor if swap_floor is None else _least(floor, swap_floor)
         quote = TradeQuote(
             **self._envelope(),
             trade_id=call.trade_id,
@@ -1064,11 +1071,64 @@ class RobotAgent:
             release=tuple(release),
             insert=tuple(insert),
             swap=tuple(swap),
+            floor=None if floor is None else max(0.0, floor),
         )
         out.actions.append(Send(to=AUCTIONEER_ID, message=quote))
 
-    def _swap_prices(self, call: TradeCall, now: float, inserted: Mapping[str, float]) -> list[SwapPrice]:
-        """My value after exchanging each task I may give up for each task another robot holds.
+    def _price_insert(
+        self, trade_id: str, job: Job, objective: Objective, now: float, priced: dict[str, TradePrice]
+    ) -> TradePrice | None:
+        """Price taking on ``job`` in trade ``trade_id`` into ``priced`` (``None``: unreachable)."""
+        try:
+            insertion = self.schedule.best_insertion(job, objective, now)
+        except GeometryError:
+            return None
+        self._offers[(trade_id, job.task_id, (self.robot_id,))] = _Offer(now, objective, traded=True)
+        price = priced[job.task_id] = TradePrice(
+            task_id=job.task_id,
+            value=max(0.0, value_with(self.schedule, insertion, objective)),
+            start_time=insertion.start_time,
+            finish_time=insertion.finish_time,
+        )
+        return price
+
+    def _price_swap_ranking(
+        self,
+        call: TradeCall,
+        now: float,
+        priced: dict[str, TradePrice],
+        above: list[tuple[float, str, Job]],
+    ) -> list[tuple[float, str, Job]]:
+        """Price, least bound first, the tasks left out above the cap that the ranking of the
+        tasks to swap for (:meth:`_swap_prices`, the ``swap_candidates`` least insert values)
+        needs: until that many of the values found lie below the next bound, since no task left
+        out can then rank among them.  Returns the tasks still left out."""
+        mine = self.robot_id
+        takes = {
+            task.id
+            for task, holder in zip(call.tasks, call.holders, strict=False)
+            if holder != mine
+            and self.schedule.leg(task.id) is None
+            and single_job(task, mine, now) is not None
+        }
+        limit = self.swap_candidates
+        if limit is None or len(takes) <= limit:
+            return above  # every task is a swap candidate: no ranking
+        rest = sorted((entry for entry in above if entry[1] in takes), key=lambda e: (e[0], e[1]))
+        found = sorted(p.value for t, p in priced.items() if t in takes)
+        while rest and bisect.bisect_left(found, rest[0][0]) < limit:
+            _, _, job = rest.pop(0)
+            price = self._price_insert(call.trade_id, job, call.objective, now, priced)
+            if price is not None:
+                bisect.insort(found, price.value)
+        return [entry for entry in above if entry[1] not in takes] + rest
+
+    def _swap_prices(
+        self, call: TradeCall, now: float, inserted: Mapping[str, float], cap: float | None
+    ) -> tuple[list[SwapPrice], float | None]:
+        """My value after exchanging each task I may give up for each task another robot holds,
+        and the least bound (s) of the exchanges left out because they are certainly above
+        ``cap`` (``None``: none left out; :mod:`agents.insertion_bound`).
 
         ``inserted``: my value (s) with each task I could take on, from my insert quotes.  With
         ``swap_candidates`` only that many tasks to take: the ones with the least value (ties by
@@ -1089,9 +1149,14 @@ class RobotAgent:
             keep = {task.id for task, _ in ranked[:limit]}
             takes = [tj for tj in takes if tj[0].id in keep]
         found: dict[tuple[str, str], SwapPrice] = {}
+        floor: float | None = None
         for give in mine:
             without = schedule_without(self.schedule, give, now)
+            bound = None if cap is None else MakespanBound(without, now)
             for task, job in takes:
+                if bound is not None and cap is not None and (least := bound.of(job)) > cap:
+                    floor = _least(floor, least)
+                    continue
                 try:
                     value, insertion = value_with_insertion(without, job, call.objective, now)
                 except GeometryError:
@@ -1111,7 +1176,7 @@ class RobotAgent:
                     now, call.objective, traded=True
                 )
             prices += quoted
-        return prices
+        return prices, floor
 
     def _on_release(self, out: _Outbox, release: Release, now: float) -> None:
         """Give up a traded task, unless it has started (then it stays mine)."""
@@ -1343,6 +1408,11 @@ class RobotAgent:
     def _envelope(self) -> dict[str, Any]:
         self._seq += 1
         return {"swarm": self.swarm, "sender": self.robot_id, "msg_id": f"{self.msg_prefix}{self._seq}"}
+
+
+def _least(floor: float | None, bound: float) -> float:
+    """The floor (s) once a quote bounded by ``bound`` is left out too."""
+    return bound if floor is None else min(floor, bound)
 
 
 def _trade_time(now: float) -> float:

@@ -194,6 +194,7 @@ def messages(
             repricing=st.lists(rid, max_size=3).map(tuple),
             improve_routes=st.booleans(),
             swaps=st.booleans(),
+            insert_cap=st.one_of(st.none(), NONNEG),
         ),
         "trade_quote": st.builds(
             TradeQuote,
@@ -206,6 +207,7 @@ def messages(
                 st.builds(SwapPrice, give=tid, take=tid, value=NONNEG, start_time=NONNEG, finish_time=NONNEG),
                 max_size=2,
             ).map(tuple),
+            floor=st.one_of(st.none(), NONNEG),
         ),
         "release": st.builds(Release, **env, trade_id=aid, task_id=tid, buyer=rid),
         "release_ack": st.builds(
@@ -311,6 +313,7 @@ EXAMPLES: dict[str, Message] = {
         tasks=(VisitTask(id="v1", location=(12.0, 3.0), service_time=1.0),),
         holders=("r1",),
         deadline=0.2,
+        insert_cap=30.0,
     ),
     "trade_quote": TradeQuote(
         **_ENV,
@@ -319,6 +322,7 @@ EXAMPLES: dict[str, Message] = {
         value=20.5,
         insert=(TradePrice(task_id="v1", value=31.0, start_time=20.5, finish_time=31.0),),
         swap=(SwapPrice(give="v2", take="v1", value=25.0, start_time=20.5, finish_time=25.0),),
+        floor=32.5,
     ),
     "release": Release(**_ENV, sender="auctioneer", trade_id="t1", task_id="v1", buyer="r2"),
     "release_ack": ReleaseAck(**_ENV, sender="r1", trade_id="t1", task_id="v1", accepted=True),
@@ -334,3 +338,34 @@ EXAMPLES: dict[str, Message] = {
     ),
     "receipt": Receipt(swarm="s1", msg_id="r3", sender="r1", msg_ids=("m7", "m9")),
 }
+
+
+# a trade round's quotes, for choose_moves: few distinct values, and values a rounding apart (ties
+# and near-ties are the hard cases)
+TRADE_ROBOTS = ("r1", "r2", "r3", "r4", "r5")
+TRADE_TASKS = ("t1", "t2", "t3", "t4", "t5", "t6")
+TRADE_VALUES = st.one_of(
+    st.sampled_from([0.0, 10.0, 10.0 + 1e-13, 10.001, 20.0, 30.0, 30.0 - 1e-12, 0.1 + 0.2]),
+    st.floats(0.0, 40.0, allow_nan=False),
+)
+
+
+@st.composite
+def trade_quotes(
+    draw: st.DrawFn,
+) -> tuple[dict[str, float], dict[tuple[str, str], float], dict[tuple[str, str], TradePrice], dict[str, str]]:
+    """A round's ``values``, ``release`` and ``insert`` quotes and ``holders`` (a robot may
+    quote a task it holds: :func:`choose_moves` ignores those)."""
+    values = {r: draw(TRADE_VALUES) for r in TRADE_ROBOTS}
+    holders = {
+        t: draw(st.sampled_from(TRADE_ROBOTS))
+        for t in draw(st.sets(st.sampled_from(TRADE_TASKS), min_size=1))
+    }
+    release = {(h, t): draw(TRADE_VALUES) for t, h in holders.items() if draw(st.booleans())}
+    insert = {
+        (r, t): TradePrice(task_id=t, value=draw(TRADE_VALUES), start_time=0.0, finish_time=1.0)
+        for t in holders
+        for r in TRADE_ROBOTS
+        if draw(st.integers(0, 3)) > 0
+    }
+    return values, release, insert, holders
