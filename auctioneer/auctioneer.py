@@ -1016,7 +1016,7 @@ class Auctioneer:
                         self._start_team_trade(now, out)
                     elif self.market.team_trading and self._joint_todo:
                         self._start_joint_trade(now, out)
-                    elif self.market.recreate and self._recreate_dirty:
+                    elif self.market.recreate_in_use and self._recreate_dirty:
                         self._start_recreation(now, out)
         if self.finished and not self._finish_logged:
             self._finish_logged = True

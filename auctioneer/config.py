@@ -82,15 +82,20 @@ class MarketConfig(BaseModel):
       released, and both move at once, each to a team of its own, only when that improves the
       team objective by more than ``trade_threshold`` — the compound move no single re-auction
       makes (taking the shared robot off one task moves the other's meeting earlier).
-    - ``recreate`` (off by default: it re-prices every held task once per step of every
-      recreation): once no trade or re-auction helps and every task has been released, if at
+    - ``recreate``: unset (``None``), on wherever trading is (``recreate_in_use``); ``false``
+      turns it off; ``true`` asks for it, and without trading is refused.  Once no trade or
+      re-auction helps and every task has been released, if at
       most ``recreate_limit`` tasks are held and unstarted, the market recreates all of them
       (:mod:`auctioneer.recreate`): step by step, through calls whose robots price on their
       schedules without those tasks and with the ones placed so far (``CallForBids.placed``),
       SSI places them again, once from each of the first step's ``recreate_width`` best bids;
       the best recreation is made (release, then the awards in order) only if it improves the
       team objective by more than ``trade_threshold``.  Compound moves — several tasks and
-      meetings moving at once, none of which helps alone — come from this.
+      meetings moving at once, none of which helps alone — come from this.  Its cost is one
+      call per step priced, re-pricing only the robots of the last placement; a step reached
+      again is not priced again, and a rollout whose placements already bound it above the best
+      recreation found is dropped (:mod:`auctioneer.recreate`).  The limit keeps it to small
+      markets: a step re-prices every task still to place with every partner.
     - ``pair_slots``: places a robot considers for a new team leg in its schedule, the end of
       its committed work included: 1 appends every team task after all committed work; more
       also try the earliest places between the flexible legs after its last anchor, which the
@@ -151,7 +156,9 @@ class MarketConfig(BaseModel):
     trade_threshold: StrictFloat = Field(default=1e-3, ge=0.0)
     team_trading: StrictBool = False
     joint_team_trades: StrictBool = False
-    recreate: StrictBool = False
+    recreate: StrictBool | None = None
+    """``None``: on wherever trades run (``recreate_in_use``); recreations start only where at
+    most ``recreate_limit`` tasks are held and unstarted, so only small markets pay for them."""
     recreate_limit: StrictInt = Field(default=8, ge=2)
     recreate_width: StrictInt = Field(default=8, ge=1)
     max_trade_rounds: StrictInt = Field(default=1000, ge=0)
@@ -179,6 +186,12 @@ class MarketConfig(BaseModel):
             return self.floors
         return DEFAULT_FLOORS if self.clearing == "sequential" and self.standing_bids else 0
 
+    @property
+    def recreate_in_use(self) -> bool:
+        """Whether the market recreates held tasks: ``recreate`` when set, else on with trading
+        (recreations run once trades stop)."""
+        return self.trading if self.recreate is None else self.recreate
+
     @model_validator(mode="after")
     def _floors_need_standing_sequential(self) -> MarketConfig:
         if self.floors and not self.standing_bids:
@@ -190,4 +203,7 @@ class MarketConfig(BaseModel):
         if self.joint_team_trades and not self.team_trading:
             # joint re-auctions run inside team re-auctions: without them the switch would do nothing
             raise ValueError("joint_team_trades = true needs team_trading = true")
+        if self.recreate and not self.trading:
+            # recreations start once no trade helps: without trade rounds there is no such moment
+            raise ValueError("recreate = true needs trading = true")
         return self

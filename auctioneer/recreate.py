@@ -17,7 +17,9 @@ first awards (the best bid of each task and team size) starts two recreations of
 under each order, and the best finished recreation is made for real (release, then the awards
 in the order placed) only if it improves the team objective by more than the threshold.
 Nothing is committed until then, so a recreation that finds nothing better leaves the plan as
-it was.  Bids stand from step to step: only the robots of the last placement price again.
+it was.  Bids stand from step to step: only the robots of the last placement price again; a
+step that leaves every schedule as one already priced is not priced again, and a rollout that
+cannot beat the best recreation found (a lower bound from its placements and bids) is dropped.
 
 This module is the auctioneer's bookkeeping, pure: which task to place next and which
 recreation won.  The auctioneer sends the calls and makes the move.
@@ -35,6 +37,9 @@ from dataclasses import dataclass, field
 from auctioneer.bid_book import BookedBid
 from auctioneer.trading import improves, team_objective
 from protocol.messages import Objective
+
+_Signature = frozenset[tuple[str, tuple[BookedBid, ...]]]
+"""For each robot, the bids placed with it in order (:func:`_signature`)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -74,12 +79,20 @@ class Recreation:
     """The placements the step under way was priced after."""
     order: str = "ssi"
     """How the recreation under way places its next task: ``ssi`` or ``market``."""
-    todo: list[tuple[str, tuple[Placement, ...]]] = field(default_factory=list)
+    todo: list[tuple[str, tuple[Placement, ...], tuple[float, float]]] = field(default_factory=list)
+    """Rollouts to extend: (order, placements, the team objective after them)."""
     best: tuple[tuple[float, float], tuple[Placement, ...]] | None = None
+    cut: int = 0
+    """Rollouts dropped by the bound (:meth:`step`)."""
     _parent: Mapping[tuple[str, tuple[str, ...]], BookedBid] = field(default_factory=dict)
     """The bids of the step the one under way extends (standing, see :meth:`step`)."""
     _book: Mapping[tuple[str, tuple[str, ...]], BookedBid] = field(default_factory=dict)
     _root: Mapping[tuple[str, tuple[str, ...]], BookedBid] = field(default_factory=dict)
+    _priced: dict[_Signature, Mapping[tuple[str, tuple[str, ...]], BookedBid]] = field(default_factory=dict)
+    """The book of every step priced so far, by what it was priced after (:func:`_signature`)."""
+    _seen: set[tuple[str, _Signature]] = field(default_factory=set)
+    """(order, signature) of every step a rollout reached: a rollout reaching one again would
+    go on as the first did, to the same end."""
 
     def start(self, values: Mapping[str, float], release: Mapping[str, float]) -> bool:
         """The plan's values (robot -> s) and each holder's value without every task it holds;
@@ -104,17 +117,45 @@ class Recreation:
 
         Bids stand from one step to the next: a robot's schedule changes only when a task is
         placed with it, so only the team of the last placement prices again (:meth:`repricing`);
-        the others' bids, and the pairs of two others, stay as priced for the parent step."""
-        book = {
+        the others' bids, and the pairs of two others, stay as priced for the parent step.
+
+        Two cuts make a recreation cheaper without changing which one wins:
+
+        - a step that leaves every schedule as a step already priced did (the same bids placed
+          with each robot in the same order, :func:`_signature`: the two orders of one first
+          award until they part, two tasks of disjoint teams placed one way round and the
+          other) is not priced again, its book is remembered; a rollout that reaches it again
+          under the same order is dropped, since it would go on as the first did;
+        - a robot's value never falls when a task is placed with it, so the team objective after
+          the placements so far, under ``makespan`` raised to what the bids of the tasks still
+          to place allow (:meth:`_floor`), bounds from below every recreation that extends
+          them: a rollout whose bound is already no better than the best finished recreation,
+          or than the plan by the threshold, is dropped.  The rollouts run depth first, so the
+          first one finished bounds the others early."""
+        merged = {
             key: bid
             for key, bid in self._parent.items()
             if key[0] not in {p.task_id for p in self.prefix}
             and not (self.prefix and set(key[1]) & set(self.prefix[-1].team))
         }
-        book.update(bids)
-        if not self.prefix:
-            self._root = book
-        self._book = book
+        merged.update(bids)
+        book: Mapping[tuple[str, tuple[str, ...]], BookedBid] = merged
+        while True:
+            self._priced[_signature(self.prefix)] = book
+            if not self.prefix:
+                self._root = book
+            self._book = book
+            self._extend(book)
+            nxt = self._next()
+            if nxt is None:
+                return None
+            known = self._priced.get(_signature(nxt))
+            if known is None:
+                return nxt
+            book = known
+
+    def _extend(self, book: Mapping[tuple[str, tuple[str, ...]], BookedBid]) -> None:
+        """Queue the rollouts that extend :attr:`prefix` by one placement from ``book``."""
         placed = {p.task_id for p in self.prefix}
         current = self.values_after(self.prefix)
         found: list[tuple[tuple[float, float], str, tuple[str, ...], Placement]] = []
@@ -129,22 +170,52 @@ class Recreation:
             after = team_objective(trial, self.objective, self.baseline)
             found.append((after, task_id, tuple(sorted(team)), Placement(task_id, team, bid.values, bid)))
         found.sort(key=lambda f: f[:3])
+        floor = self._floor(found)
         if not self.prefix:
             # the first award of each rollout: the best bid of each task and team size, so a
             # task done alone competes with the same task done by a pair
-            firsts: dict[tuple[str, int], Placement] = {}
+            firsts: dict[tuple[str, int], tuple[tuple[float, float], Placement]] = {}
             for f in found:
-                firsts.setdefault((f[1], len(f[2])), f[3])
+                firsts.setdefault((f[1], len(f[2])), (f[0], f[3]))
             ranked = list(firsts.values())[: self.width]
-            self.todo = [(order, (first,)) for first in ranked for order in ("ssi", "market")]
+            self.todo = [
+                (order, (first,), (max(floor, after[0]), after[1]))
+                for after, first in ranked
+                for order in ("ssi", "market")
+            ]
         elif found:
             if self.order == "market":
                 found = [f for f in found if f[1] not in self.meetings] or found
                 found = [f for f in found if f[1] in self.team_tasks] or found
-            self.todo.insert(0, (self.order, (*self.prefix, found[0][3])))
+            after = found[0][0]
+            self.todo.insert(0, (self.order, (*self.prefix, found[0][3]), (max(floor, after[0]), after[1])))
         # (a recreation in which some task found no bid is dropped)
+
+    def _floor(self, found: list[tuple[tuple[float, float], str, tuple[str, ...], Placement]]) -> float:
+        """Under ``makespan``, a lower bound (s) of the latest finish of every recreation that
+        extends the step's placements: each task still to place ends up with some team, whose
+        values then are no lower than its bid's now, so the latest finish is at least, for every
+        such task, the least its bids leave it at.  (0 under ``total-time``: a robot's cost of
+        one more task may fall as its route fills.)"""
+        if self.objective != "makespan":
+            return 0.0
+        least: dict[str, float] = {}
+        for after, task_id, _, _ in found:
+            least[task_id] = min(least.get(task_id, after[0]), after[0])
+        return max(least.values(), default=0.0)
+
+    def _next(self) -> tuple[Placement, ...] | None:
+        """Make the next queued rollout the one under way and return its placements (``None``:
+        every rollout is done); finished ones are scored, hopeless ones dropped."""
         while self.todo:
-            order, nxt = self.todo.pop(0)
+            order, nxt, bound = self.todo.pop(0)
+            if not self._promising(bound):
+                self.cut += 1
+                continue
+            reached = (order, _signature(nxt))
+            if reached in self._seen:
+                continue
+            self._seen.add(reached)
             if len(nxt) < len(self.tasks):
                 self._parent = self._book if len(nxt) > 1 else self._root
                 self.prefix, self.order = nxt, order
@@ -153,6 +224,13 @@ class Recreation:
             if self.best is None or final < self.best[0]:
                 self.best = (final, nxt)
         return None
+
+    def _promising(self, bound: tuple[float, float]) -> bool:
+        """Whether a rollout whose placements so far leave the team objective at ``bound`` (a
+        lower bound of its end) can still beat the best finished recreation and the plan."""
+        if self.best is not None and not bound < self.best[0]:
+            return False
+        return improves(bound, self.before, self.threshold)
 
     def repricing(self) -> tuple[str, ...]:
         """The robots that price the next step: the team of the last placement (every robot at
@@ -164,3 +242,15 @@ class Recreation:
         if self.best is None or not improves(self.best[0], self.before, self.threshold):
             return ()
         return self.best[1]
+
+
+def _signature(placements: tuple[Placement, ...]) -> frozenset[tuple[str, tuple[BookedBid, ...]]]:
+    """What a step is priced after: for each robot, the bids placed with it, in order.  Two
+    rollouts that place the same bids with each robot in the same order (two tasks of disjoint
+    teams, placed one way round and the other) leave every schedule the same: a robot commits a
+    placed task from its bid's plan, on its schedule as the earlier placements left it."""
+    mine: dict[str, list[BookedBid]] = {}
+    for place in placements:
+        for robot in place.team:
+            mine.setdefault(robot, []).append(place.bid)
+    return frozenset((robot, tuple(bids)) for robot, bids in mine.items())

@@ -15,7 +15,8 @@ size (robots x tasks, a task mix) and seed, a scenario is generated
   (:data:`BEFORE`: plain SSI order, new work never before a meeting, team tasks only appended),
   on the same instance in the same run; with ``--before-what team-trades`` that column is
   instead the market with team trades on (:data:`TEAM_TRADES`), against the default without,
-  and with ``--before-what recreate`` the market with recreations on (:data:`RECREATE`);
+  and with ``--before-what recreate`` the market without recreations (:data:`NO_RECREATE`), against
+  the default with them;
   with ``--before-what swaps``, the market without swaps after a stall
   (:data:`NO_STALLED_SWAPS`: above ``swap_limit`` tradable tasks, single moves only);
 - the reference: the exact optimum (:func:`launch_scripts.evaluation.offline.exhaustive_optimum`) on the
@@ -92,8 +93,9 @@ BEFORE: dict[str, Any] = {
 TEAM_TRADES: dict[str, Any] = {"team_trading": True}
 """The market with team trades (held team tasks re-auctioned; an option, off by default)."""
 
-RECREATE: dict[str, Any] = {"recreate": True}
-"""The market with recreations of held tasks (compound moves; an option, off by default)."""
+NO_RECREATE: dict[str, Any] = {"recreate": False}
+"""The market without recreations of held tasks (compound moves; on by default where at most
+``recreate_limit`` tasks are held)."""
 
 NO_STALLED_SWAPS: dict[str, Any] = {"swaps_after_stall": False}
 """The market before swaps after a stall: above ``swap_limit`` tradable tasks, single moves only."""
@@ -101,7 +103,7 @@ NO_STALLED_SWAPS: dict[str, Any] = {"swaps_after_stall": False}
 BASELINES: dict[str, dict[str, Any]] = {
     "ordering": BEFORE,
     "team-trades": TEAM_TRADES,
-    "recreate": RECREATE,
+    "recreate": NO_RECREATE,
     "swaps": NO_STALLED_SWAPS,
 }
 """What ``--before`` compares with (``--before-what``)."""
@@ -441,7 +443,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         choices=sorted(BASELINES),
         default="ordering",
         help="what --before runs: the market before team ordering and insertion (default), "
-        "the market with team trades on (team-trades), with recreations on (recreate), or without swaps "
+        "the market with team trades on (team-trades), without recreations (recreate), or without swaps "
         "after a stall (swaps)",
     )
     parser.add_argument("--markdown", action="store_true", help="also print a Markdown table")

@@ -9,7 +9,9 @@ off, the default options otherwise) on each instance, median and mean over the s
 lower that is at the median, and the CPU seconds of all its runs with their ratio to the default
 team market's.  A market with an option for team tasks only (team trades, joint re-auctions) is
 also given against single-only with the same options where they move single tasks too
-(``recreate``), so an option is not credited with what it does for single-robot work alone.
+(``recreate``, on by default where at most ``recreate_limit`` tasks are held: "no recreate"
+turns it off for both), so an option is not credited with what it does for single-robot work
+alone.
 Nothing here asserts; it measures and prints.
 """
 
@@ -25,11 +27,11 @@ from launch_scripts.bench.tables import markdown_table, print_table
 
 MARKETS: dict[str, dict[str, Any]] = {
     "single-only": {"team_bids": False},
-    "single-only, recreate": {"team_bids": False, "recreate": True},
+    "single-only, no recreate": {"team_bids": False, "recreate": False},
+    "team bids, no recreate": {"recreate": False},
     "team bids (default)": {},
     "team bids, team trades": {"team_trading": True},
     "team bids, team trades + joint": {"team_trading": True, "joint_team_trades": True},
-    "team bids, recreate": {"recreate": True},
     "team bids, all three": {"team_trading": True, "joint_team_trades": True, "recreate": True},
 }
 """The markets compared (options on top of the scenario's market)."""

@@ -9,8 +9,9 @@ about a third of their tasks released at seeded times in 2-20 s (``--released``;
 can be the worse start for a task released later.  Per row: the makespan with team trades over
 the one without (mean, best, worst), on how many instances it is worse or better, the team trades
 made, and the CPU seconds of both markets with their ratio.  With ``--compound`` the market "on"
-also makes the compound moves (joint re-auctions, recreations; :data:`COMPOUND`).  Nothing here
-asserts; it measures.
+also makes the compound moves (joint re-auctions, recreations; :data:`COMPOUND`), and "off"
+makes none (:data:`NO_COMPOUND`: recreations are on by default).  Nothing here asserts; it
+measures.
 """
 
 from __future__ import annotations
@@ -26,14 +27,19 @@ from launch_scripts.bench.team_order import add_instance_arguments, generated_in
 COMPOUND: dict[str, Any] = {"joint_team_trades": True, "recreate": True}
 """What ``--compound`` adds to the market with team trades: joint re-auctions and recreations."""
 
+NO_COMPOUND: dict[str, Any] = {"recreate": False}
+"""The market "off" with ``--compound``: without recreations (on by default in small markets),
+so the compound moves are measured against a market that makes none."""
+
 
 def run(scenario: Any, team_trading: bool, compound: bool = False) -> tuple[float, int, float]:
     """The makespan (s), the team trades made and the CPU seconds of one simulated market
-    (with ``compound``: the compound moves too, :data:`COMPOUND`)."""
+    (with ``compound``: the compound moves too, :data:`COMPOUND`, or without team trades none of
+    them, :data:`NO_COMPOUND`)."""
     from launch_scripts.drive.sim import simulate
 
     clock = time.process_time()
-    extra = COMPOUND if compound and team_trading else {}
+    extra = (COMPOUND if team_trading else NO_COMPOUND) if compound else {}
     results = simulate(scenario.with_market(team_trading=team_trading, **extra)).document
     cpu = time.process_time() - clock
     team_moves = sum(1 for t in results.trades if t.trade.startswith("p"))  # re-auctions are p<n>
@@ -46,7 +52,7 @@ def row(label: str, scenarios: Sequence[Any], per_seed: bool, compound: bool = F
     worse = better = moves = 0
     cpu_off = cpu_on = 0.0
     for scenario in scenarios:
-        off, _, c_off = run(scenario, False)
+        off, _, c_off = run(scenario, False, compound)
         on, made, c_on = run(scenario, True, compound)
         ratios.append(on / off)
         worse += on > off + 1e-6

@@ -177,15 +177,16 @@ def test_trading_never_worsens_loses_or_doubles_and_routes_stay_valid(seed: int,
         assert all(t["status"] == "done" and t["team"] for t in tasks)
         assert _objective(traded, objective) <= _objective(without, objective) + 1e-6
         assert route_problems(scenario, traded.results) == []
-        # a traded task had not started when it moved, and the one who did it is its last buyer
+        # a traded task had not started when it moved, and the team that did it is its last
+        # buyer (one robot, or a team of a recreation: "r1+r3")
         start = {t["id"]: t["start_time"] for t in tasks}
-        team = {t["id"]: t["team"] for t in tasks}
+        team = {t["id"]: sorted(t["team"]) for t in tasks}
         last_buyer: dict[str, str] = {}
         for trade in traded.results["trades"]:
             assert start[trade["task"]] >= trade["time"] - 1e-9
             last_buyer[trade["task"]] = trade["to"]
         for task_id, buyer in last_buyer.items():
-            assert team[task_id] == [buyer]
+            assert team[task_id] == sorted(buyer.split("+"))
 
 
 STALLED_SWAPS = {"swap_limit": 0, "swap_candidates": 3}
@@ -270,11 +271,13 @@ def test_trading_with_a_robot_dying_leaves_every_task_done_once(seed: int) -> No
 
 
 def test_pairs_of_tasks_are_never_traded() -> None:
+    """Trade rounds (``t<n>``) move single-robot tasks only; team tasks move in re-auctions and
+    recreations (``p<n>``), which this instance makes too."""
     scenario = generate_scenario(2, 3, 5)
     result = _run(scenario)
     pair_tasks = {t["id"] for t in result.results["tasks"] if len(t["team"]) == 2}
     assert pair_tasks
-    assert not pair_tasks & {t["task"] for t in result.results["trades"]}
+    assert not pair_tasks & {t["task"] for t in result.results["trades"] if t["trade"].startswith("t")}
 
 
 # --------------------------------------------------------------------------- regret clearing

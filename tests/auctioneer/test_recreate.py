@@ -172,3 +172,12 @@ def test_joint_team_trades_need_team_trading() -> None:
     with pytest.raises(ValueError, match="joint_team_trades = true needs team_trading = true"):
         MarketConfig(joint_team_trades=True)
     assert MarketConfig(joint_team_trades=True, team_trading=True).joint_team_trades
+
+
+def test_recreations_are_on_wherever_trades_run_unless_set() -> None:
+    assert MarketConfig().recreate_in_use
+    assert not MarketConfig(trading=False).recreate_in_use
+    assert not MarketConfig(recreate=False).recreate_in_use
+    assert MarketConfig(recreate=True).recreate_in_use
+    with pytest.raises(ValueError, match="recreate = true needs trading = true"):
+        MarketConfig(recreate=True, trading=False)

@@ -80,14 +80,16 @@ def answer(m: Market, call: CallForBids) -> list[Any]:
     return out
 
 
-def recreate(m: Market, out: list[Any]) -> list[Any]:
-    """Answer every step of the recreation; the actions after the last."""
+def recreate(m: Market, out: list[Any], steps: int = 3) -> list[Any]:
+    """Answer every step of the recreation (``steps`` calls); the actions after the last."""
     calls = 0
     while call := [s.message for s in sends(out, "call_for_bids") if s.message.held_jointly]:
         assert call[0].held_by == (HELD["m1"], HELD["m2"])
         out = answer(m, call[0])
         calls += 1
-    assert calls == 5  # the first step, then from each first award a rollout under each order
+    # by default the first step, then one step per first award: both orders start from it, and
+    # the step both reach is priced once
+    assert calls == steps
     return out
 
 
@@ -167,7 +169,8 @@ def test_a_recreation_that_does_not_improve_moves_nothing() -> None:
     m, out = market_with_two_held_meetings()
     AFTER[("m1", ("r1", "r3"))] = 30.0
     try:
-        out = recreate(m, out)
+        # m1 alone already ends past the plan's makespan: no rollout can beat it, none is priced
+        out = recreate(m, out, steps=1)
     finally:
         AFTER[("m1", ("r1", "r3"))] = 5.0
     assert sends(out, "release") == []

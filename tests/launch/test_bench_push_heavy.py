@@ -9,7 +9,7 @@ from launch_scripts.bench.team_trades import main as team_trades
 
 
 def test_every_market_is_a_row_against_single_only(capsys: pytest.CaptureFixture[str]) -> None:
-    markets = ["team bids (default)", "team bids, recreate"]
+    markets = ["team bids, no recreate", "team bids (default)"]
     assert main(["--seeds", "1", "--robots", "2", "--tasks", "3", "--markets", *markets, "--markdown"]) == 0
     rows = [line for line in capsys.readouterr().out.splitlines() if line.startswith("| ") and "%" in line]
     assert [r.split("|")[1].strip() for r in rows] == ["single-only", *markets]

@@ -1,8 +1,9 @@
-"""Recreations in the simulator (``recreate``): the market recreates every held, unstarted task
-through hypothetical re-auctions and makes the best recreation only if it improves the team
-objective — the compound move (a push given to one robot so that another pair meets earlier)
-that no single trade or re-auction makes.  No task is lost, doubled or moved once started;
-routes stay physically valid; the end is never worse than without; logs are byte-identical."""
+"""Recreations in the simulator (``recreate``, on by default in small markets): the market
+recreates every held, unstarted task through hypothetical re-auctions and makes the best
+recreation only if it improves the team objective — the compound move (a push given to one
+robot so that another pair meets earlier) that no single trade or re-auction makes.  No task
+is lost, doubled or moved once started; routes stay physically valid; the end is never worse
+than without; logs are byte-identical."""
 
 from __future__ import annotations
 
@@ -50,7 +51,7 @@ def test_the_compound_move_of_3x5_mixed_seed_103() -> None:
     """The market pairs both pushes around r3 (b4 by r2 + r3, then b3 by r1 + r3, done at
     34.95 s); the optimum pushes b4 with r2 alone so that r1 + r3 start b3 at once (24.35 s)."""
     scenario = mixed(103)
-    plain = simulate(scenario)
+    plain = simulate(scenario.with_market(recreate=False))
     redone = simulate(scenario.with_market(recreate=True))
     assert plain.results["makespan"] == pytest.approx(34.95, abs=0.01)
     assert redone.results["makespan"] < 26.0
@@ -74,7 +75,7 @@ def test_recreations_give_byte_identical_logs() -> None:
 
 def test_a_recreation_that_finds_nothing_better_moves_nothing() -> None:
     scenario = mixed(101)  # the market's plan is the optimum already
-    plain = simulate(scenario)
+    plain = simulate(scenario.with_market(recreate=False))
     redone = simulate(scenario.with_market(recreate=True))
     assert recreations(redone) and not any(d["moved"] for d in recreations(redone))
     assert redone.results["makespan"] == plain.results["makespan"]
@@ -86,11 +87,18 @@ def test_more_held_tasks_than_the_limit_are_not_recreated() -> None:
     assert not recreations(simulate(scenario))
 
 
+def test_recreations_are_on_by_default_in_small_markets() -> None:
+    """Unset, ``recreate`` is on: the default market makes the compound move of seed 103."""
+    scenario = mixed(103)
+    assert scenario.market.recreate is None
+    assert simulate(scenario).results["makespan"] < 26.0
+
+
 @settings(max_examples=10, deadline=None)
 @given(seed=st.integers(1000, 100_000), robots=st.integers(2, 3), tasks=st.integers(3, 4))
 def test_recreations_never_make_things_worse_nor_beat_the_optimum(seed: int, robots: int, tasks: int) -> None:
     scenario = mixed(seed, robots, tasks)
-    plain = simulate(scenario)
+    plain = simulate(scenario.with_market(recreate=False))
     redone = simulate(scenario.with_market(recreate=True))
     check_sound(scenario, redone)
     assert redone.results["makespan"] <= plain.results["makespan"] + 1e-6
@@ -101,7 +109,7 @@ def test_recreations_never_make_things_worse_nor_beat_the_optimum(seed: int, rob
 def test_recreations_with_team_trades_and_joint_re_auctions(objective: str) -> None:
     scenario = mixed(108).with_market(objective=objective)
     every = scenario.with_market(recreate=True, team_trading=True, joint_team_trades=True)
-    plain, redone = simulate(scenario), simulate(every)
+    plain, redone = simulate(scenario.with_market(recreate=False)), simulate(every)
     check_sound(scenario, redone)
     key = "makespan" if objective == "makespan" else "total_time"
     assert redone.results[key] <= plain.results[key] + 1e-6
