@@ -188,6 +188,10 @@ def test_a_run_on_the_free_clock_allocates_like_the_simulator(
     scale, window = 2.0, 2.0
     scenario = meetmarket_dir / "small.toml"
     text = SMALL.replace(f"bid_window = {BID_WINDOW}\n", f"bid_window = {window}\n", 1)
+    # No recreations: on the free clock each of their steps takes a bid window of market time,
+    # so the live one starts later than the simulated one, from other times, and can find a move
+    # the simulator's does not (b1's other push order: a plan 1 s shorter, not latency).
+    text = text.replace("[market]\n", "[market]\nrecreate = false\n", 1)
     scenario.write_text(
         text.replace(f"bid_window = {BID_WINDOW * TIME_SCALE}\n", f"bid_window = {window * scale}\n")
     )
