@@ -188,7 +188,10 @@ def test_a_robot_stopped_past_its_lease_rejoins_and_what_was_reauctioned_is_done
     start_swarm: Callable[..., Any],
 ) -> None:
     # r2 is stopped as soon as it is mid-task and resumed 3 wall s later (its lease is 1 s).
-    swarm = start_swarm(VISITS, time_scale=TIME_SCALE, hang="r2@start+3")
+    # No recreations: once r2 is back, one may award it a task taken from it (a new award, which
+    # the market may make); what was re-auctioned while it was away is what this test follows.
+    visits = VISITS.replace("[market]\n", "[market]\nrecreate = false\n", 1)
+    swarm = start_swarm(visits, time_scale=TIME_SCALE, hang="r2@start+3")
     results = swarm_results(swarm)
     auctioneer_log, r2_log = swarm.log_dir / "auctioneer.log", swarm.log_dir / "r2.log"
     assert_every_task_done_once(results, auctioneer_log)
