@@ -21,6 +21,7 @@ from meetpoint.errors import (
 from meetpoint.gather import Gathering, gather
 from meetpoint.locus import meet_points, meet_window
 from meetpoint.rendezvous import rendezvous
+from meetpoint.search import load_compiled_search
 from meetpoint.teampush import TeamPushPlan, team_push
 from meetpoint.types import Meeting, Mover, PushPlan
 from meetpoint.world import World
@@ -44,6 +45,7 @@ __all__ = [
     "box_push",
     "gather",
     "load_compiled_kernel",
+    "load_compiled_search",
     "meet_points",
     "meet_window",
     "rendezvous",

@@ -43,6 +43,7 @@ import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from functools import cache
 from types import ModuleType
 
 import numpy as np
@@ -231,6 +232,21 @@ def _locus_minima_kernel(triples: int) -> Callable[..., tuple[FloatArray, FloatA
         return _compiled_minima
     _numpy_seconds += _NUMPY_CALL_S + _NUMPY_TRIPLE_S * triples
     return _generic_minima
+
+
+@cache
+def load_compiled_search() -> None:
+    """Switch this process's box-push search to the compiled kernels now (buy, not rent).
+
+    Imports numba and :mod:`meetpoint._compiled_locus`: from the next box push on, every bound,
+    candidate and locus minimum is computed by the compiled kernels (the same bits as numpy),
+    without the ~0.6 s of numpy work :data:`COMPILED_ABOVE` first lets a process spend.  Costs
+    ~0.4 s of CPU here and ~0.3 s more at the first box push (the kernels loaded from numba's
+    cache), or 6-7 s once after installation, when numba compiles them.  For a caller that
+    knows it will ask many box-push questions (the decision is the caller's); everyone else is
+    served by the rent-or-buy rule.
+    """
+    import meetpoint._compiled_locus  # noqa: F401 - the import is the switch
 
 
 def _compiled_minima(*triples_and_speeds: FloatArray | float) -> tuple[FloatArray, FloatArray]:

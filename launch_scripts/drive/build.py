@@ -101,6 +101,43 @@ def build_robot(
     )
 
 
+BUY_COMPILED_SEARCH_AT = 120
+"""Expected box-push questions in one process (:func:`expected_push_questions`) from which the
+process loads the compiled box-push search at start (:func:`meetpoint.load_compiled_search`)
+instead of leaving it to the rent-or-buy rule (``meetpoint.search.COMPILED_ABOVE``).
+
+From the measured costs (docs/BENCHMARKS.md, "The box-push search compiled"): in the benchmark
+worlds a numpy question costs ~11.5 ms and a compiled one ~1.5 ms, and loading numba ~0.7 s of
+CPU.  Renting, a process switches after ~0.6 s of numpy work, ~60 questions, and then pays the
+load too: buying up front saves those ~0.6 s when the process gets that far, and wastes the load
+(~0.7 s; 6-7 s on the first run after installing, when numba compiles) when it does not.  The
+threshold is twice the ~60 questions, so a process buys only when it would reach the switch even
+if its questions cost half the benchmark's; small worlds' questions are cheaper still (the
+bundled warehouse asks ~200 and never switches), and the bundled scenarios expect 2-80."""
+
+
+def expected_push_questions(scenario: Scenario, robots_here: int) -> int:
+    """Box-push questions a process running ``robots_here`` of ``scenario``'s robots can expect:
+    push tasks x partners (each of its robots prices each push task with each other robot).
+
+    A count, not a forecast: the 10 x 40 mixed benchmark expects 1,350 in the simulator and asks
+    ~1,000; a bundled scenario's world is small, its questions cheap."""
+    pushes = sum(1 for task in scenario.tasks if task.kind == "push")
+    return pushes * robots_here * (len(scenario.robots) - 1)
+
+
+def buy_compiled_search(scenario: Scenario, robots_here: int) -> bool:
+    """Load the compiled box-push search now if :func:`expected_push_questions` reaches
+    :data:`BUY_COMPILED_SEARCH_AT`; whether it did.  Same results either way (the compiled kernels
+    give the numpy bits), only the CPU time differs."""
+    if expected_push_questions(scenario, robots_here) < BUY_COMPILED_SEARCH_AT:
+        return False
+    from meetpoint import load_compiled_search
+
+    load_compiled_search()
+    return True
+
+
 def has_team_tasks(scenario: Scenario) -> bool:
     """Whether a team may bid for some task of ``scenario`` (``team_bids`` on, and a task whose
     kind takes two robots or more)."""

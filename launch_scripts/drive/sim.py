@@ -42,7 +42,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from auctioneer.results import Results, results_document
-from launch_scripts.drive.build import build_auctioneer, build_machines
+from launch_scripts.drive.build import build_auctioneer, build_machines, buy_compiled_search
 from launch_scripts.drive.faults import DELIVERED, Fate, FaultInjector, FaultPlan
 from launch_scripts.drive.kernel import (
     MESSAGE,
@@ -543,6 +543,7 @@ def simulate(
     """
     if faults is not None and auctioneer_crash is not None:
         raise ValueError("simulate: an auctioneer crash with faults injected is not supported")
+    buy_compiled_search(scenario, len(scenario.robots))  # every robot prices in this process
     built = build_machines(scenario)
     auctioneer = built.auctioneer
     machines: dict[str, Machine] = {AUCTIONEER_ID: auctioneer, **built.robots}

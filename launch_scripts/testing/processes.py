@@ -34,6 +34,21 @@ def child_env() -> dict[str, str]:
     return env
 
 
+def python_json(code: str, timeout: float = 300.0) -> Any:
+    """Run ``code`` in a fresh interpreter (this package importable) and parse the last line it
+    prints as JSON; a failed child fails with its stderr."""
+    done = subprocess.run(
+        [sys.executable, "-c", code],
+        cwd=PACKAGE_ROOT,
+        env=child_env(),
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
+    assert done.returncode == 0, done.stderr
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
 def meetmarket_argv(*args: str) -> list[str]:
     """The argv of ``meetmarket ARGS...`` run by this interpreter."""
     return [sys.executable, "-m", "launch_scripts.cli", *args]

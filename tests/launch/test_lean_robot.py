@@ -8,13 +8,9 @@ bid for the scenario's tasks, so the pricing path's imports are counted too.
 
 from __future__ import annotations
 
-import json
-import subprocess
-import sys
 from pathlib import Path
 
-from launch_scripts.testing.processes import PACKAGE_ROOT as ROOT
-from launch_scripts.testing.processes import child_env
+from launch_scripts.testing.processes import python_json
 
 NOT_IN_A_ROBOT = (
     "matplotlib",
@@ -59,15 +55,6 @@ print(json.dumps(sorted({{m.split(".")[0] for m in sys.modules}})))
 
 
 def test_a_robot_process_imports_no_plotting_ui_solver_or_compiler(tmp_path: Path) -> None:
-    done = subprocess.run(
-        [sys.executable, "-c", ROBOT.format(sock=tmp_path / "nobody.sock")],
-        cwd=ROOT,
-        env=child_env(),
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
-    assert done.returncode == 0, done.stderr
-    loaded = set(json.loads(done.stdout.strip().splitlines()[-1]))
+    loaded = set(python_json(ROBOT.format(sock=tmp_path / "nobody.sock"), timeout=120))
     assert {"zenoh", "agents", "meetpoint", "setproctitle"} <= loaded, "the robot really ran"
     assert sorted(loaded & set(NOT_IN_A_ROBOT)) == []

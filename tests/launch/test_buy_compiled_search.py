@@ -1,0 +1,94 @@
+"""A process that knows its box-push workload loads the compiled search at start; a small one
+does not (``launch_scripts.drive.build.buy_compiled_search``).
+
+Each case runs in a fresh interpreter (a test worker may have loaded numba before) and records,
+at every box-push question, whether the compiled search was already loaded: a simulation of a
+push-heavy generated market asks its first question on it, the bundled scenarios (all five in
+one process, as the README's commands run them) never load numba at all, and a robot process
+(``meetmarket agent``) of the generated market loads it before it opens its zenoh session's
+market, one of the small scenario does not.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from launch_scripts.bench.market import make_scenario
+from launch_scripts.bench.scaling import parse_size
+from launch_scripts.drive.build import BUY_COMPILED_SEARCH_AT, expected_push_questions
+from launch_scripts.scenario.schema import bundled_scenario_path, bundled_scenarios, load_scenario
+from launch_scripts.testing.processes import python_json
+
+COMPILED = "meetpoint._compiled_locus"
+
+SIMULATE = """
+import json, sys
+import agents.routes as routes
+from launch_scripts.bench.market import make_scenario
+from launch_scripts.bench.scaling import parse_size
+from launch_scripts.drive.sim import simulate
+from launch_scripts.scenario.schema import bundled_scenario_path, load_scenario
+
+asked = []  # per question: was the compiled search loaded?
+plain = routes.box_push
+
+
+def box_push(*args, **kwargs):
+    asked.append("{compiled}" in sys.modules)
+    return plain(*args, **kwargs)
+
+
+routes.box_push = box_push
+names = {names!r}
+for name in names:
+    if "x" in name:
+        scenario = make_scenario(parse_size(name), 0)
+    else:
+        scenario = load_scenario(bundled_scenario_path(name))
+    assert simulate(scenario).finished, name
+print(json.dumps({{"asked": asked, "numba": "numba" in sys.modules}}))
+"""
+
+AGENT = """
+import json, sys
+from launch_scripts.cli import main
+
+code = main(["agent", "--id", "r1", "--scenario", {scenario!r}, "--clock-timeout", "0.5",
+             "--connect", "unixsock-stream/{sock}", "--mode", "peer", "--insecure"])
+assert code == 1, code  # no clock: the auctioneer was never there
+print(json.dumps({{"compiled": "{compiled}" in sys.modules, "numba": "numba" in sys.modules}}))
+"""
+
+
+def test_a_push_heavy_simulation_asks_its_first_question_on_the_compiled_search() -> None:
+    size = "6x20-mixed"
+    scenario = make_scenario(parse_size(size), 0)
+    assert expected_push_questions(scenario, len(scenario.robots)) >= BUY_COMPILED_SEARCH_AT
+    seen = python_json(SIMULATE.format(compiled=COMPILED, names=[size]))
+    asked = seen["asked"]
+    assert isinstance(asked, list) and len(asked) > 0, "the market asked box-push questions"
+    assert all(asked), "every question, the first too, on the compiled search"
+
+
+def test_the_bundled_scenarios_never_load_numba() -> None:
+    names = bundled_scenarios()
+    for name in names:
+        scenario = load_scenario(bundled_scenario_path(name))
+        assert expected_push_questions(scenario, len(scenario.robots)) < BUY_COMPILED_SEARCH_AT, name
+    seen = python_json(SIMULATE.format(compiled=COMPILED, names=names))
+    asked = seen["asked"]
+    assert isinstance(asked, list) and len(asked) > 0, "the bundled markets ask box-push questions"
+    assert not any(asked)
+    assert seen["numba"] is False
+
+
+def test_a_robot_process_buys_only_for_a_push_heavy_market(tmp_path: Path) -> None:
+    heavy = make_scenario(parse_size("10x40-mixed"), 0)
+    assert expected_push_questions(heavy, 1) >= BUY_COMPILED_SEARCH_AT
+    path = tmp_path / "heavy.toml"
+    path.write_text(heavy.to_toml(), encoding="utf-8")
+    sock = tmp_path / "nobody.sock"
+    bought = python_json(AGENT.format(scenario=str(path), sock=sock, compiled=COMPILED))
+    assert bought["compiled"] is True
+    small = python_json(AGENT.format(scenario="warehouse", sock=sock, compiled=COMPILED))
+    assert small == {"compiled": False, "numba": False}
