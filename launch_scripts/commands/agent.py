@@ -122,14 +122,13 @@ def run_loaded(scenario: Any, args: argparse.Namespace, adapt: Callable[[Any], A
     from agents.robot import RobotAgent
     from agents.routes import Geometry
     from launch_scripts.commands.titles import set_process_title
-    from launch_scripts.drive.build import build_robot, buy_compiled_search
+    from launch_scripts.drive.build import build_robot
 
     swarm = args.swarm or scenario.name
     set_process_title("agent", args.id, swarm)  # also in a robot forked by the robot host
     geometry = Geometry(scenario.world)
     x, y = scenario.robot(args.id).position
     warm_up(geometry, (float(x), float(y)), scenario)
-    buy_compiled_search(scenario, 1)  # before the token too: the load is ~0.7 s of CPU
 
     def make_robot(clock: MarketClock) -> RobotAgent:
         # The robot's timing margins are market times: known only with the clock's time scale

@@ -4,14 +4,12 @@ does not (``launch_scripts.drive.build.buy_compiled_search``).
 Each case runs in a fresh interpreter (a test worker may have loaded numba before) and records,
 at every box-push question, whether the compiled search was already loaded: a simulation of a
 push-heavy generated market asks its first question on it, the bundled scenarios (all five in
-one process, as the README's commands run them) never load numba at all, and a robot process
-(``meetmarket agent``) of the generated market loads it before it opens its zenoh session's
-market, one of the small scenario does not.
+one process, as the README's commands run them) never load numba at all.  A robot process
+(``meetmarket agent``) does not buy: a swarm starts one per robot, and on a fresh install each
+would compile the kernels at once; it keeps the rent-or-buy rule.
 """
 
 from __future__ import annotations
-
-from pathlib import Path
 
 from launch_scripts.bench.market import make_scenario
 from launch_scripts.bench.scaling import parse_size
@@ -49,16 +47,6 @@ for name in names:
 print(json.dumps({{"asked": asked, "numba": "numba" in sys.modules}}))
 """
 
-AGENT = """
-import json, sys
-from launch_scripts.cli import main
-
-code = main(["agent", "--id", "r1", "--scenario", {scenario!r}, "--clock-timeout", "0.5",
-             "--connect", "unixsock-stream/{sock}", "--mode", "peer", "--insecure"])
-assert code == 1, code  # no clock: the auctioneer was never there
-print(json.dumps({{"compiled": "{compiled}" in sys.modules, "numba": "numba" in sys.modules}}))
-"""
-
 
 def test_a_push_heavy_simulation_asks_its_first_question_on_the_compiled_search() -> None:
     size = "6x20-mixed"
@@ -80,15 +68,3 @@ def test_the_bundled_scenarios_never_load_numba() -> None:
     assert isinstance(asked, list) and len(asked) > 0, "the bundled markets ask box-push questions"
     assert not any(asked)
     assert seen["numba"] is False
-
-
-def test_a_robot_process_buys_only_for_a_push_heavy_market(tmp_path: Path) -> None:
-    heavy = make_scenario(parse_size("10x40-mixed"), 0)
-    assert expected_push_questions(heavy, 1) >= BUY_COMPILED_SEARCH_AT
-    path = tmp_path / "heavy.toml"
-    path.write_text(heavy.to_toml(), encoding="utf-8")
-    sock = tmp_path / "nobody.sock"
-    bought = python_json(AGENT.format(scenario=str(path), sock=sock, compiled=COMPILED))
-    assert bought["compiled"] is True
-    small = python_json(AGENT.format(scenario="warehouse", sock=sock, compiled=COMPILED))
-    assert small == {"compiled": False, "numba": False}
