@@ -102,8 +102,8 @@ def build_robot(
 
 
 BUY_COMPILED_SEARCH_AT = 120
-"""Expected box-push questions in one process (:func:`expected_push_questions`) from which the
-process loads the compiled box-push search at start (:func:`meetpoint.load_compiled_search`)
+"""Expected box-push questions of a simulation (:func:`expected_push_questions`) from which the
+simulator loads the compiled box-push search at start (:func:`meetpoint.load_compiled_search`)
 instead of leaving it to the rent-or-buy rule (``meetpoint.search.COMPILED_ABOVE``).
 
 From the measured costs (docs/BENCHMARKS.md, "The box-push search compiled"): in the benchmark
@@ -116,21 +116,23 @@ if its questions cost half the benchmark's; small worlds' questions are cheaper 
 bundled warehouse asks ~200 and never switches), and the bundled scenarios expect 2-80."""
 
 
-def expected_push_questions(scenario: Scenario, robots_here: int) -> int:
-    """Box-push questions a process running ``robots_here`` of ``scenario``'s robots can expect:
-    push tasks x partners (each of its robots prices each push task with each other robot).
+def expected_push_questions(scenario: Scenario) -> int:
+    """Box-push questions a simulation of ``scenario`` (every robot in one process) can expect:
+    push tasks x robots x partners (each robot prices each push task with each other robot).
+    Robot processes do not buy: a swarm starts one per robot, and each would compile at once.
 
     A count, not a forecast: the 10 x 40 mixed benchmark expects 1,350 in the simulator and asks
     ~1,000; a bundled scenario's world is small, its questions cheap."""
     pushes = sum(1 for task in scenario.tasks if task.kind == "push")
-    return pushes * robots_here * (len(scenario.robots) - 1)
+    robots = len(scenario.robots)
+    return pushes * robots * (robots - 1)
 
 
-def buy_compiled_search(scenario: Scenario, robots_here: int) -> bool:
+def buy_compiled_search(scenario: Scenario) -> bool:
     """Load the compiled box-push search now if :func:`expected_push_questions` reaches
     :data:`BUY_COMPILED_SEARCH_AT`; whether it did.  Same results either way (the compiled kernels
     give the numpy bits), only the CPU time differs."""
-    if expected_push_questions(scenario, robots_here) < BUY_COMPILED_SEARCH_AT:
+    if expected_push_questions(scenario) < BUY_COMPILED_SEARCH_AT:
         return False
     from meetpoint import load_compiled_search
 

@@ -543,7 +543,7 @@ def simulate(
     """
     if faults is not None and auctioneer_crash is not None:
         raise ValueError("simulate: an auctioneer crash with faults injected is not supported")
-    buy_compiled_search(scenario, len(scenario.robots))  # every robot prices in this process
+    buy_compiled_search(scenario)  # every robot prices in this process
     built = build_machines(scenario)
     auctioneer = built.auctioneer
     machines: dict[str, Machine] = {AUCTIONEER_ID: auctioneer, **built.robots}

@@ -51,7 +51,7 @@ print(json.dumps({{"asked": asked, "numba": "numba" in sys.modules}}))
 def test_a_push_heavy_simulation_asks_its_first_question_on_the_compiled_search() -> None:
     size = "6x20-mixed"
     scenario = make_scenario(parse_size(size), 0)
-    assert expected_push_questions(scenario, len(scenario.robots)) >= BUY_COMPILED_SEARCH_AT
+    assert expected_push_questions(scenario) >= BUY_COMPILED_SEARCH_AT
     seen = python_json(SIMULATE.format(compiled=COMPILED, names=[size]))
     asked = seen["asked"]
     assert isinstance(asked, list) and len(asked) > 0, "the market asked box-push questions"
@@ -62,7 +62,7 @@ def test_the_bundled_scenarios_never_load_numba() -> None:
     names = bundled_scenarios()
     for name in names:
         scenario = load_scenario(bundled_scenario_path(name))
-        assert expected_push_questions(scenario, len(scenario.robots)) < BUY_COMPILED_SEARCH_AT, name
+        assert expected_push_questions(scenario) < BUY_COMPILED_SEARCH_AT, name
     seen = python_json(SIMULATE.format(compiled=COMPILED, names=names))
     asked = seen["asked"]
     assert isinstance(asked, list) and len(asked) > 0, "the bundled markets ask box-push questions"
