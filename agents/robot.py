@@ -114,6 +114,7 @@ from protocol.messages import (
     TradePrice,
     TradeQuote,
 )
+from protocol.tasks.visit import VisitTask
 
 _KEEP_AUCTIONS = 256
 """Auctions remembered (to answer late invitations and awards); older ones are forgotten."""
@@ -390,6 +391,7 @@ class RobotAgent:
         for robot in cfb.robots:
             if robot != self.robot_id:
                 self._peers.setdefault(robot, None)
+        self._expect_sites(tasks)
         for task in tasks:
             self._tasks[task.id] = task
         early = [i for i in self._early_invites if i.auction_id == cfb.auction_id]
@@ -588,6 +590,14 @@ class RobotAgent:
                 floor=out.floors.get(auction_id) if total is not None else None,
             )
             out.actions.append(Send(to=AUCTIONEER_ID, message=frame))
+
+    def _expect_sites(self, tasks: list[Task]) -> None:
+        """Tell my geometry the places of the visits I hear of for the first time (and where my
+        schedule starts): pricing asks their distances again and again, and they are cheaper to
+        compute together."""
+        fresh = [t.location for t in tasks if isinstance(t, VisitTask) and t.id not in self._tasks]
+        if fresh:
+            self.geometry.expect([self.schedule.origin_position, *fresh])
 
     def _known(self, task: Task) -> Task:
         """The copy of ``task`` already on record if it is the same task, else ``task``."""

@@ -222,6 +222,12 @@ class Geometry:
             return self.world.path(a, b)  # raises the world's own error
         return found
 
+    def expect(self, places: Sequence[Point]) -> None:
+        """Say that ``places`` (task sites, a schedule's origin) will be asked about again and
+        again: their distances to one another are then computed together, in a few vectorised
+        passes (:meth:`meetpoint.sites.SiteTable.expect`), to the same values."""
+        self._sites.expect(places)
+
     def path(self, a: Point, b: Point) -> tuple[Point, ...]:
         """Shortest obstacle-free polyline ``a`` -> ``b`` (raises ``meetpoint.GeometryError``)."""
         return self._lookup(a, b)[0]

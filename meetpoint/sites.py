@@ -20,8 +20,12 @@ point: the path there from each robot and on to the goal), a few hundred times (
 schedule ends).  A length is computed when first asked for, together with the missing lengths
 from the same place to every *hub* (a place that has missed often, :data:`HUB_MISSES`) if the
 place is a hub itself: places asked about again and again get their rows in a few vectorised
-passes, a one-off place costs the one entry asked for.  Each length is computed on its own
-(elementwise), so which lengths share a pass never changes a bit of any of them.
+passes, a one-off place costs the one entry asked for.  A caller that knows which places it will
+ask about again and again (a market's task sites) says so with :meth:`SiteTable.expect`: they are
+hubs at once.  Whenever a hub misses, every length missing between two hubs is computed in the
+same pass (new hubs' rows and the old hubs' lengths to them): a market whose places are expected
+fills its table in a handful of passes.  Each length is computed on its own (elementwise), so
+which lengths share a pass never changes a bit of any of them.
 
 Units: metres.
 """
@@ -71,7 +75,12 @@ class SiteTable:
         self._misses: list[int] = []
         """Per site: computed lengths it took part in (as source or target) when asked for."""
         self._hubs: list[int] = []
-        """Sites with :data:`HUB_MISSES` misses, in the order they became hubs."""
+        """Sites with :data:`HUB_MISSES` misses (or expected), in the order they became hubs."""
+        self._filled = 0
+        """Hubs (a prefix of ``_hubs``) between every two of which every length is computed."""
+        self._through: list[FloatArray | None] = []
+        """Per site, once needed: the least ``direct + graph`` length from it to each graph node
+        through a node it sees (inf where it sees none)."""
         self._not_free: set[Point] = set()
         self._edges: FloatArray | None = None
 
@@ -84,6 +93,18 @@ class SiteTable:
             self._forget()
         i = self._site(p)
         return None if i is None else self._sights[i]
+
+    def expect(self, places: Sequence[Point]) -> None:
+        """Make ``places`` hubs now (free ones; others are ignored, as is any past ``max_sites``):
+        the caller will ask about them again and again, so their lengths to every other hub are
+        computed together, at the next miss of a hub, instead of one by one as they come."""
+        for p in places:
+            if len(self._sights) >= self.max_sites - 1 and p not in self._index:
+                return  # a hint only: a full table takes no new places
+            i = self._site(p)
+            if i is not None and self._misses[i] < HUB_MISSES:
+                self._misses[i] = HUB_MISSES
+                self._hubs.append(i)
 
     def length(self, a: Point, b: Point) -> float | None:
         """``polyline_length(world.path(a, b))`` (m); ``None`` where ``world.path`` raises (ask
@@ -119,7 +140,7 @@ class SiteTable:
 
     def _entry(self, i: int, j: int) -> float:
         """The length (m; inf: no path) from site ``i`` to site ``j``, computed if missing (from a
-        hub, with the missing lengths to every hub)."""
+        hub, with every length missing between two hubs)."""
         row = self._rows[i]
         value = row.get(j)
         if value is not None:
@@ -127,13 +148,26 @@ class SiteTable:
         self._missed(i)
         if i != j:
             self._missed(j)
-        targets = [j]
+        pairs = [(i, j)]
         if self._misses[i] >= HUB_MISSES:
-            targets += [t for t in self._hubs if t != j and t not in row]
-        lengths, via = self._lengths_from(i, targets)
-        row.update(zip(targets, lengths, strict=True))
-        self._via[i].update((targets[t], nodes) for t, nodes in via.items())
+            pairs += [pq for pq in self._missing_between_hubs() if pq != (i, j)]
+        sources, targets = [p for p, _ in pairs], [q for _, q in pairs]
+        lengths, via = self._lengths(sources, targets)
+        for (p, q), value in zip(pairs, lengths, strict=True):
+            self._rows[p][q] = value
+        for k, nodes in via.items():
+            self._via[sources[k]][targets[k]] = nodes
         return row[j]
+
+    def _missing_between_hubs(self) -> list[tuple[int, int]]:
+        """Every (hub, hub) pair whose length is not computed yet: the rows of the hubs added
+        since the last fill, and the older hubs' lengths to them."""
+        hubs, filled = self._hubs, self._filled
+        self._filled = len(hubs)
+        rows = self._rows
+        missing = [(n, h) for n in hubs[filled:] for h in hubs if h not in rows[n]]
+        missing += [(h, n) for h in hubs[:filled] for n in hubs[filled:] if n not in rows[h]]
+        return missing
 
     def _missed(self, i: int) -> None:
         self._misses[i] += 1
@@ -164,6 +198,7 @@ class SiteTable:
         self._rows.append({})
         self._via.append({})
         self._misses.append(0)
+        self._through.append(None)
         return i
 
     def _forget(self) -> None:
@@ -174,6 +209,8 @@ class SiteTable:
         self._via.clear()
         self._misses.clear()
         self._hubs.clear()
+        self._filled = 0
+        self._through.clear()
         self._not_free.clear()
 
     def _edge_lengths(self) -> FloatArray:
@@ -188,83 +225,119 @@ class SiteTable:
             self._edges = edges
         return self._edges
 
-    def _lengths_from(self, i: int, targets: Sequence[int]) -> tuple[list[float], dict[int, tuple[int, int]]]:
-        """Lengths from site ``i`` to each site of ``targets`` (inf where there is no path), and
-        for the paths that bend, position in ``targets`` -> (first, last) graph node."""
+    def _lengths(
+        self, sources: Sequence[int], targets: Sequence[int]
+    ) -> tuple[list[float], dict[int, tuple[int, int]]]:
+        """Lengths from each site of ``sources`` to the site of ``targets`` at the same position
+        (inf where there is no path), and for the paths that bend, position -> (first, last)
+        graph node.  Each pair on its own: the same operations as one ``world.path`` each."""
         world = self.world
-        ra = self._sights[i]
-        k = len(targets)
+        k = len(sources)
         out = np.full(k, math.inf)
         via: dict[int, tuple[int, int]] = {}
         if k == 0:
             return [], via
-        reaches = [self._sights[t] for t in targets]
-        same = np.array([rb.point == ra.point for rb in reaches], dtype=bool)
+        sights = self._sights
+        a_points = [sights[i].point for i in sources]
+        b_points = [sights[t].point for t in targets]
+        same = np.array([pa == pb for pa, pb in zip(a_points, b_points, strict=True)], dtype=bool)
         out[same] = 0.0  # polyline_length([p, p])
         other = np.flatnonzero(~same)
         if len(other):
-            ends = np.array([reaches[t].point for t in other], dtype=np.float64).reshape(-1, 2)
-            starts = np.repeat(np.array([ra.point]), len(other), axis=0)
-            on_edge = np.array([ra.on_boundary or reaches[t].on_boundary for t in other], dtype=bool)
-            seen = np.zeros(len(other), dtype=bool)
+            pick = other.tolist()
+            starts = np.array([a_points[p] for p in pick], dtype=np.float64).reshape(-1, 2)
+            ends = np.array([b_points[p] for p in pick], dtype=np.float64).reshape(-1, 2)
+            on_edge = np.array(
+                [sights[sources[p]].on_boundary or sights[targets[p]].on_boundary for p in pick], dtype=bool
+            )
+            seen = np.zeros(len(pick), dtype=bool)
             if on_edge.any():
                 seen[on_edge] = world._segments_free_exact(starts[on_edge], ends[on_edge])
             if (~on_edge).any():
                 seen[~on_edge] = world._segments_free_each(starts[~on_edge], ends[~on_edge])
-            for t in other[seen].tolist():
-                out[t] = math.dist(ra.point, reaches[t].point)
-            hidden = [t for t in other[~seen].tolist() if len(reaches[t].visible)]
-            if hidden and len(ra.visible):
-                lengths, nodes = self._joined(i, [targets[t] for t in hidden])
+            for p in other[seen].tolist():
+                out[p] = math.dist(a_points[p], b_points[p])
+            hidden = [
+                p
+                for p in other[~seen].tolist()
+                if len(sights[sources[p]].visible) and len(sights[targets[p]].visible)
+            ]
+            if hidden:
+                lengths, nodes = self._joined([sources[p] for p in hidden], [targets[p] for p in hidden])
                 out[hidden] = lengths
                 via = {hidden[h]: uw for h, uw in nodes.items()}
         return [float(v) for v in out.tolist()], via
 
-    def _joined(self, i: int, targets: list[int]) -> tuple[FloatArray, dict[int, tuple[int, int]]]:
-        """Lengths of :meth:`World.join` paths from site ``i`` to each of ``targets`` (sites that
-        do not see it directly and see at least one node), and for each joined one (position in
-        ``targets``) the graph nodes its path leaves ``i`` at and reaches the target from.
+    def _through_of(self, i: int) -> FloatArray:
+        """``min_u (direct[u] + dist[u, w])`` over the nodes ``u`` site ``i`` sees, per node ``w``."""
+        through = self._through[i]
+        if through is None:
+            reach = self._sights[i]
+            if len(reach.visible):
+                through = (reach.direct[:, None] + self.world._dist[reach.visible]).min(axis=0)
+            else:
+                through = np.full(len(self.world.nodes), math.inf)
+            self._through[i] = through
+        return through
+
+    def _joined(
+        self, sources: list[int], targets: list[int]
+    ) -> tuple[FloatArray, dict[int, tuple[int, int]]]:
+        """Lengths of :meth:`World.join` paths from each site of ``sources`` to the site of
+        ``targets`` at the same position (pairs that do not see each other directly, both seeing
+        at least one node), and for each joined pair (position) the graph nodes its path leaves
+        the source at and reaches the target from.
 
         ``join`` takes the first minimum, in row-major order, of ``T[u, w] = (direct_a[u] +
-        dist[u, w]) + direct_b[w]`` over the nodes ``u`` site ``i`` sees and ``w`` the target
+        dist[u, w]) + direct_b[w]`` over the nodes ``u`` the source sees and ``w`` the target
         sees.  Rounding is monotone, so ``min_u T[u, w] = (min_u (direct_a[u] + dist[u, w])) +
-        direct_b[w]``: one minimum over the nodes serves every target, and only the columns that
-        reach the overall minimum (usually one) are searched for the first ``u``.
+        direct_b[w]``: one minimum over the nodes per source serves every target, and only the
+        columns that reach the pair's minimum (usually one) are searched for the first ``u``.
         """
         world = self.world
-        ra, first = self._sights[i], self._legs[i]
-        from_a = ra.direct[:, None] + world._dist[ra.visible]  # (seen by a, every node)
-        through = from_a.min(axis=0)
+        sites = sorted(set(sources) | set(targets))
+        local = {s: r for r, s in enumerate(sites)}
+        width = max(len(self._sights[s].visible) for s in sites)
+        # per site involved, padded to ``width``: nodes seen, straight lengths to them (inf:
+        # padding, never a minimum), math.dist legs; and its least lengths through them
+        seen_by = np.zeros((len(sites), width), dtype=np.intp)
+        direct_of = np.full((len(sites), width), math.inf)
+        legs_of = np.zeros((len(sites), width))
+        through = np.full((len(sites), len(world.nodes)), math.inf)
+        from_sites = set(sources)
+        for r, s in enumerate(sites):
+            reach = self._sights[s]
+            m = len(reach.visible)
+            seen_by[r, :m] = reach.visible
+            direct_of[r, :m] = reach.direct
+            legs_of[r, :m] = self._legs[s]
+            if s in from_sites:
+                through[r] = self._through_of(s)
+        src = np.array([local[s] for s in sources], dtype=np.intp)
+        dst = np.array([local[t] for t in targets], dtype=np.intp)
         out = np.full(len(targets), math.inf)
         via: dict[int, tuple[int, int]] = {}
-        width = max(len(self._sights[t].visible) for t in targets)
         step = max(1, _CHUNK // width)
         for lo in range(0, len(targets), step):
-            chunk = targets[lo : lo + step]
-            c = len(chunk)
-            seen = np.zeros((c, width), dtype=np.intp)
-            direct = np.full((c, width), math.inf)  # padding never wins: inf
-            last = np.zeros((c, width))
-            for row, t in enumerate(chunk):
-                rb = self._sights[t]
-                m = len(rb.visible)
-                seen[row, :m] = rb.visible
-                direct[row, :m] = rb.direct
-                last[row, :m] = self._legs[t]
-            column_min = through[seen] + direct  # min over u of T[u, w], per target and w
+            a, b = src[lo : lo + step], dst[lo : lo + step]
+            seen, direct = seen_by[b], direct_of[b]
+            column_min = through[a[:, None], seen] + direct  # min over u of T[u, w], per pair and w
             best = column_min.min(axis=1)
             ok = np.isfinite(best)
-            tb, tw = np.nonzero((column_min == best[:, None]) & ok[:, None])  # sorted by target
+            tb, tw = np.nonzero((column_min == best[:, None]) & ok[:, None])  # sorted by pair
             if len(tb) == 0:
                 continue
-            t_col = from_a[:, seen[tb, tw]] + direct[tb, tw][None, :]  # T[:, w] of those columns
-            u_first = np.argmax(t_col == best[tb][None, :], axis=0)
+            at = a[tb]  # T[:, w] of those columns, u along the rows of the source's nodes
+            t_col = (direct_of[at] + world._dist[seen_by[at], seen[tb, tw][:, None]]) + direct[tb, tw][
+                :, None
+            ]
+            u_first = np.argmax(t_col == best[tb][:, None], axis=1)
             key = u_first * width + tw  # row-major rank of each column's first minimum
             starts = np.flatnonzero(np.r_[True, tb[1:] != tb[:-1]])
             rows = tb[starts]
             u_pos, w_pos = np.divmod(np.minimum.reduceat(key, starts), width)
-            u_node, w_node = ra.visible[u_pos], seen[rows, w_pos]
-            lengths = self._chain_lengths(u_node, w_node, first[u_pos], last[rows, w_pos])
+            u_node, w_node = seen_by[a[rows], u_pos], seen[rows, w_pos]
+            lengths = self._chain_lengths(u_node, w_node, legs_of[a[rows], u_pos], legs_of[b[rows], w_pos])
             out[lo + rows] = lengths
             for r, u, w in zip((lo + rows).tolist(), u_node.tolist(), w_node.tolist(), strict=True):
                 via[r] = (u, w)

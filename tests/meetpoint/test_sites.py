@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from meetpoint import GeometryError, World
 from meetpoint.sites import SiteTable
@@ -142,3 +144,59 @@ def test_a_one_off_place_costs_the_lengths_asked_for_and_hubs_get_whole_rows() -
     computed = table._rows  # per site: the lengths computed from it
     assert len(computed[table._index[one_off]]) == 1
     assert all(set(computed[table._index[a]]) >= {table._index[b] for b in hubs} for a in hubs)
+
+
+_EXPECT_WORLDS = [random_world(seed, size=("small", "medium")[seed % 2]) for seed in range(20, 24)]
+_EXPECT_BUILT = [World(**spec.kwargs()) for spec in _EXPECT_WORLDS]
+
+
+@settings(max_examples=40)
+@given(
+    world_index=st.integers(0, len(_EXPECT_WORLDS) - 1),
+    seed=st.integers(0, 2**16),
+    expected_at=st.lists(st.integers(0, 60), max_size=3),
+    cut=st.integers(0, 20),
+)
+def test_expected_places_give_the_lengths_and_paths_a_plain_table_gives(
+    world_index: int, seed: int, expected_at: list[int], cut: int
+) -> None:
+    # the table a process shares between its robots, told at random moments which places to
+    # expect, answers every question with the bits of a plain table of one robot's own (and of
+    # World.path): which lengths it computes together never shows
+    spec, world = _EXPECT_WORLDS[world_index], _EXPECT_BUILT[world_index]
+    places = _places(world, spec, seed=seed)
+    rng = np.random.default_rng(seed)
+    asked = [(places[i], places[j]) for i, j in rng.integers(0, len(places), size=(60, 2))]
+    shared, own = SiteTable(world), SiteTable(world)
+    for step, (a, b) in enumerate(asked):
+        if step in expected_at:
+            shared.expect(places[cut % len(places) :] if step % 2 else places[: cut + 1])
+        assert shared.length(a, b) == own.length(a, b) == _path_length(world, a, b), (a, b)
+    for a, b in asked[:15]:
+        assert shared.path(a, b) == own.path(a, b) == _world_path(world, a, b), (a, b)
+
+
+def test_expected_places_fill_the_table_in_one_pass_and_new_hubs_in_one_more() -> None:
+    spec = random_world(5, size="medium")
+    world = World(**spec.kwargs())
+    places = [p for p in _places(world, spec, seed=5) if world.is_free(p)]
+    first, later = places[:-2], places[-2:]
+    table = SiteTable(world)
+    passes: list[int] = []
+    compute = table._lengths
+
+    def counted(sources: list[int], targets: list[int]) -> tuple[list[float], dict[int, tuple[int, int]]]:
+        passes.append(len(sources))
+        return compute(sources, targets)
+
+    table._lengths = counted  # type: ignore[method-assign]
+    table.expect(first)
+    for a in first:
+        for b in first:
+            assert table.length(a, b) == _path_length(world, a, b), (a, b)
+    assert passes == [len(first) ** 2]
+    table.expect(later)
+    for a in places:
+        for b in places:
+            assert table.length(a, b) == _path_length(world, a, b), (a, b)
+    assert passes == [len(first) ** 2, len(places) ** 2 - len(first) ** 2]
