@@ -50,8 +50,9 @@ class _Tail:
         self.jobs = jobs
         self.t0 = t0
         geo, speed = schedule.geometry, schedule.speed
-        ends = [job_duration(geo, job, speed, p0)[1] for job in jobs]
-        self.first = [job_duration(geo, job, speed, p0)[0] for job in jobs]
+        from_start = [job_duration(geo, job, speed, p0) for job in jobs]
+        ends = [end for _, end in from_start]
+        self.first = [seconds for seconds, _ in from_start]
         # after[i][j]: seconds job j takes when it departs from where job i ends
         self.after = [[job_duration(geo, job, speed, end)[0] for job in jobs] for end in ends]
         self.not_before = [job.not_before for job in jobs]
@@ -67,6 +68,24 @@ class _Tail:
             prev = j
         return (t, total) if objective == "makespan" else (total, t)
 
+    def cost_within(self, order: Sequence[int], objective: Objective, limit: float) -> Cost | None:
+        """:meth:`cost` of ``order``, or ``None`` once its first component is certain to come out
+        above ``limit`` (s): the same sums in the same order, stopped early.  Every job takes
+        >= 0 s, so the clock never goes back, and the sum of finish times never falls once the
+        clock is >= 0."""
+        t = self.t0
+        total = 0.0
+        prev = -1
+        first, after, not_before = self.first, self.after, self.not_before
+        makespan = objective == "makespan"
+        for j in order:
+            t = max(t, not_before[j]) + (first[j] if prev < 0 else after[prev][j])
+            total += t
+            prev = j
+            if (t > limit) if makespan else (total > limit and t >= 0.0):
+                return None
+        return (t, total) if makespan else (total, t)
+
 
 def improve_route(schedule: Schedule, objective: Objective, now: float) -> bool:
     """Re-order the flexible tail of ``schedule`` (legs not departed by ``now``, s) for
@@ -79,8 +98,7 @@ def improve_route(schedule: Schedule, objective: Objective, now: float) -> bool:
     identity = list(range(n))
     current = tail.cost(identity, objective)
     if n <= EXACT_LEGS:
-        best = min(itertools.permutations(identity), key=lambda o: tail.cost(o, objective))
-        order = list(best)
+        order = _best_permutation(tail, identity, objective)
     else:
         order = _local_search(tail, identity, objective)
     if not _better(tail.cost(order, objective), current):
@@ -91,6 +109,19 @@ def improve_route(schedule: Schedule, objective: Objective, now: float) -> bool:
 
 def _better(a: Cost, b: Cost) -> bool:
     return a[0] < b[0] - _NOISE or (a[0] <= b[0] + _NOISE and a[1] < b[1] - _NOISE)
+
+
+def _best_permutation(tail: _Tail, identity: list[int], objective: Objective) -> list[int]:
+    """The first order of least cost in :func:`itertools.permutations` order (what ``min``
+    by cost gives): an order whose cost is certain to exceed the best so far is not summed out."""
+    orders = itertools.permutations(identity)
+    best = next(orders)
+    least = tail.cost(best, objective)
+    for order in orders:
+        cost = tail.cost_within(order, objective, least[0])
+        if cost is not None and cost < least:
+            best, least = order, cost
+    return list(best)
 
 
 def _local_search(tail: _Tail, order: list[int], objective: Objective) -> list[int]:
@@ -107,8 +138,8 @@ def _local_search(tail: _Tail, order: list[int], objective: Objective) -> list[i
                     if k == i:
                         continue
                     candidate = rest[:k] + run + rest[k:]
-                    cost = tail.cost(candidate, objective)
-                    if _better(cost, best):
+                    cost = tail.cost_within(candidate, objective, best[0] + _NOISE)
+                    if cost is not None and _better(cost, best):
                         order, best, improved = candidate, cost, True
                         break
                 if improved:
@@ -121,8 +152,8 @@ def _local_search(tail: _Tail, order: list[int], objective: Objective) -> list[i
         for i in range(n - 1):
             for k in range(i + 2, n + 1):
                 candidate = order[:i] + order[i:k][::-1] + order[k:]
-                cost = tail.cost(candidate, objective)
-                if _better(cost, best):
+                cost = tail.cost_within(candidate, objective, best[0] + _NOISE)
+                if cost is not None and _better(cost, best):
                     order, best, improved = candidate, cost, True
                     break
             if improved:
