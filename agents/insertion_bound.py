@@ -26,11 +26,20 @@ for a robot that never moves faster than ``speed``:
 
 The bound is the least over the positions, less a relative and absolute ``1e-9`` for the
 rounding of path lengths and of the sums.  Tasks of other kinds have no bound (``-inf``).
+
+A trade call bounds every task it does not hold, and only a few bounds are needed to the bit:
+:meth:`MakespanBound.screen` estimates all of them at once (numpy, whose ``hypot`` may differ from
+:func:`math.hypot` in the last bit) and computes :meth:`MakespanBound.of` only where the estimate
+is too close to the cap to decide, or may be the least of those above it (the floor).
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
+
+import numpy as np
+import numpy.typing as npt
 
 from agents.schedule import Job, Schedule
 from protocol.tasks.visit import VisitTask
@@ -38,6 +47,10 @@ from protocol.tasks.visit import VisitTask
 _ROUNDING = 1e-9
 """Relative (and absolute, s) slack taken off the bound: a path's length, summed segment by
 segment, may round below the straight line, and the re-timing adds in another order."""
+
+_ESTIMATE_SLACK = 1e-9
+"""Relative (and absolute, s) distance between an estimate of :meth:`MakespanBound.screen` and the
+bound beyond which the estimate decides: the two differ by a few units in the last place."""
 
 
 class MakespanBound:
@@ -69,6 +82,7 @@ class MakespanBound:
         goes before, and that leg's place and service if it is a visit (None otherwise)."""
         self.pinned = False
         """A position with a pair leg at or after it: the bound is the end now."""
+        self._arrays: tuple[npt.NDArray[np.float64], ...] | None = None
         for i in schedule.insertion_positions(now):
             if i == 0:
                 t0, (x, y) = schedule.origin_time, schedule.origin_position
@@ -104,3 +118,68 @@ class MakespanBound:
                 least = t
         bound = max(least, self.end)
         return bound * (1.0 - _ROUNDING) - _ROUNDING
+
+    def screen(self, jobs: Sequence[Job], cap: float, exact: bool = False) -> list[float | None]:
+        """Per job: ``None`` if :meth:`of` is at most ``cap``, else a number above ``cap`` that is
+        :meth:`of` itself where it may be the least of them (every one with ``exact``) and
+        otherwise larger than that least: the least of the numbers is the least bound above the
+        cap, to the bit."""
+        visits = [k for k, job in enumerate(jobs) if not job.is_pair and isinstance(job.task, VisitTask)]
+        if exact or self.pinned or not self.positions or len(visits) < len(jobs) or not jobs:
+            bounds = [self.of(job) for job in jobs]
+            return [None if bound <= cap else bound for bound in bounds]
+        estimate = self._estimates(jobs)
+        slack = _ESTIMATE_SLACK * (float(np.abs(estimate).max()) + abs(cap) + 1.0)
+        out: list[float | None] = [None] * len(jobs)
+        guessed: list[int] = []
+        for k, guess in enumerate(estimate.tolist()):
+            if guess <= cap - slack:
+                continue  # certainly at most the cap
+            if guess > cap + slack:
+                out[k] = guess
+                guessed.append(k)
+                continue
+            bound = self.of(jobs[k])
+            out[k] = None if bound <= cap else bound
+        if guessed:
+            # the least bound is within 2 slack of the least estimate: those get their bound
+            least = min(estimate[k] for k in guessed) + 2.0 * slack
+            for k in guessed:
+                if estimate[k] <= least:
+                    out[k] = self.of(jobs[k])
+        return out
+
+    def _estimates(self, jobs: Sequence[Job]) -> npt.NDArray[np.float64]:
+        """:meth:`of` of each visit job, but with numpy's ``hypot``: within a few units in the last
+        place of the bound (the same sums, in the same order)."""
+        t0, x, y, tail, nx, ny, nservice, has_next = self._position_arrays()
+        tasks = [job.task for job in jobs]
+        lx = np.array([task.location[0] for task in tasks])  # type: ignore[attr-defined]
+        ly = np.array([task.location[1] for task in tasks])  # type: ignore[attr-defined]
+        service = np.array([task.service_time for task in tasks])  # type: ignore[attr-defined]
+        floor = np.array([job.not_before for job in jobs])
+        speed = self.speed
+        t = np.maximum(t0[:, None], floor[None, :]) + np.hypot(lx - x[:, None], ly - y[:, None]) / speed
+        t = t + service[None, :]
+        onward = np.hypot(nx[:, None] - lx, ny[:, None] - ly) / speed + nservice[:, None]
+        t = np.where(has_next[:, None], t + onward, t) + tail[:, None]
+        least = np.maximum(t.min(axis=0), self.end)
+        estimate: npt.NDArray[np.float64] = least * (1.0 - _ROUNDING) - _ROUNDING
+        return estimate
+
+    def _position_arrays(self) -> tuple[npt.NDArray[np.float64], ...]:
+        arrays = self._arrays
+        if arrays is None:
+            positions = self.positions
+            nxt = [p[4] or (0.0, 0.0, 0.0) for p in positions]
+            arrays = self._arrays = (
+                np.array([p[0] for p in positions]),
+                np.array([p[1] for p in positions]),
+                np.array([p[2] for p in positions]),
+                np.array([p[3] for p in positions]),
+                np.array([n[0] for n in nxt]),
+                np.array([n[1] for n in nxt]),
+                np.array([n[2] for n in nxt]),
+                np.array([p[4] is not None for p in positions]),
+            )
+        return arrays

@@ -1045,6 +1045,17 @@ class RobotAgent:
         cap = call.insert_cap if objective == "makespan" else None
         bound = None if cap is None else MakespanBound(self.schedule, now)
         above: list[tuple[float, str, Job]] = []  # (bound, task id, job) of the tasks left out
+        takes = {
+            task.id: job
+            for task in tasks
+            if self.schedule.leg(task.id) is None
+            and (job := single_job(task, self.robot_id, now)) is not None
+        }
+        screened: dict[str, float | None] = {}
+        if bound is not None and cap is not None:
+            screened = dict(
+                zip(takes, bound.screen(list(takes.values()), cap, exact=call.swaps), strict=True)
+            )
         for task in tasks:
             leg = self.schedule.leg(task.id)
             if leg is not None:
@@ -1059,10 +1070,10 @@ class RobotAgent:
                         )
                     )
                 continue
-            job = single_job(task, self.robot_id, now)
+            job = takes.get(task.id)
             if job is None:
                 continue
-            if bound is not None and cap is not None and (least := bound.of(job)) > cap:
+            if (least := screened.get(task.id)) is not None:
                 above.append((least, task.id, job))
                 continue
             self._price_insert(call.trade_id, job, objective, now, priced)
@@ -1163,8 +1174,13 @@ class RobotAgent:
         for give in mine:
             without = schedule_without(self.schedule, give, now)
             bound = None if cap is None else MakespanBound(without, now)
-            for task, job in takes:
-                if bound is not None and cap is not None and (least := bound.of(job)) > cap:
+            screened = (
+                [None] * len(takes)
+                if bound is None or cap is None
+                else bound.screen([j for _, j in takes], cap)
+            )
+            for (task, job), least in zip(takes, screened, strict=True):
+                if least is not None:
                     floor = _least(floor, least)
                     continue
                 try:

@@ -278,12 +278,18 @@ def test_capped_quotes_price_fewer_quotes_and_no_cap_is_short() -> None:
 
 @contextmanager
 def _bound_raised_by(seconds: float) -> Iterator[None]:
-    honest = insertion_bound.MakespanBound.of
+    honest, honest_estimates = insertion_bound.MakespanBound.of, insertion_bound.MakespanBound._estimates
 
     def of(self: MakespanBound, job: Any) -> float:
         return honest(self, job) + seconds
 
-    with mock.patch.object(insertion_bound.MakespanBound, "of", of):
+    def estimates(self: MakespanBound, jobs: Any) -> Any:  # the screen's estimates of ``of``
+        return honest_estimates(self, jobs) + seconds
+
+    with (
+        mock.patch.object(insertion_bound.MakespanBound, "of", of),
+        mock.patch.object(insertion_bound.MakespanBound, "_estimates", estimates),
+    ):
         yield
 
 
