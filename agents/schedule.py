@@ -50,6 +50,16 @@ _MAX_DURATIONS = 50_000
 """Remembered job durations per schedule (tasks x places); past this many, all are forgotten."""
 
 
+_TIE = 1e-9
+"""Seconds within which two insertion costs count as a tie (float noise): the earlier position
+wins it."""
+
+
+def _improves(key: tuple[float, float, int], best: tuple[float, float, int]) -> bool:
+    """Whether the insertion cost ``key`` (main cost, other cost, position) beats ``best``."""
+    return key[0] < best[0] - _TIE or (key[0] <= best[0] + _TIE and key[1:] < best[1:])
+
+
 class MissedMeeting(ValueError):
     """A pair leg cannot reach its meeting by the agreed time from where the robot would start."""
 
@@ -398,11 +408,19 @@ class Schedule:
         ``inf`` when it would make the robot miss a later pair leg's meeting."""
         return self._position_costs(job, (index,))[0]
 
-    def _position_costs(self, job: Job, indices: Sequence[int]) -> list[tuple[float, float]]:
+    def _position_costs(
+        self, job: Job, indices: Sequence[int], choosing_makespan: bool = False
+    ) -> list[tuple[float, float]]:
         """:meth:`_cheap_costs` at each of ``indices`` (one pass over the memos for them all).
 
         The same arithmetic, in the same order, as re-timing each later leg with
         ``max(t, not_before) + duration``: ``max`` keeps ``t`` unless the floor is later.
+
+        ``choosing_makespan``: for :meth:`best_insertion` under ``makespan``, which chooses among
+        ``indices`` in order (:func:`_improves`).  Where no pair leg is at or after the first
+        index (nothing can be missed), a position stops being re-timed once its clock is above
+        the makespan of the position chosen so far by more than the tie margin: the clock never
+        goes back, so it could not be chosen; it costs ``(inf, inf)``.
         """
         timed = self._timing()
         not_before, finish, follow, next_pair = timed.not_before, timed.finish, timed.follow, timed.next_pair
@@ -411,6 +429,9 @@ class Schedule:
         durations = self._durations
         task, role, floor0 = job.task, job.role, job.not_before
         out: list[tuple[float, float]] = []
+        prune = choosing_makespan and bool(indices) and not job.is_pair and next_pair[indices[0]] == n
+        best: tuple[float, float, int] | None = None
+        limit = math.inf
         for index in indices:
             if index == 0:
                 t, here = self.origin_time, self.origin_position
@@ -439,6 +460,8 @@ class Schedule:
                 t += duration
                 added += t - finish[index]
                 for k in range(index + 1, stop):
+                    if t > limit:
+                        break
                     after = follow[k]
                     if after is None:
                         after = follow[k] = self._follow(k)
@@ -448,6 +471,13 @@ class Schedule:
                         t = floor
                     t += duration
                     added += t - finish[k]
+            if prune:
+                if t > limit:
+                    out.append((math.inf, math.inf))
+                    continue
+                key = (t, added, index)
+                if best is None or _improves(key, best):
+                    best, limit = key, key[0] + _TIE
             if stop == n:
                 out.append((t, added))
                 continue
@@ -516,11 +546,11 @@ class Schedule:
         best: tuple[float, float, int] | None = None
         keys: list[tuple[float, float, int]] = []
         positions = self.insertion_positions(now)
-        for index, (makespan, added) in zip(positions, self._position_costs(job, positions), strict=True):
+        costs = self._position_costs(job, positions, choosing_makespan=objective == "makespan")
+        for index, (makespan, added) in zip(positions, costs, strict=True):
             key = (makespan, added, index) if objective == "makespan" else (added, makespan, index)
             keys.append(key)
-            # Costs within float noise count as ties, so the earlier position wins them.
-            if best is None or key[0] < best[0] - 1e-9 or (key[0] <= best[0] + 1e-9 and key[1:] < best[1:]):
+            if best is None or _improves(key, best):
                 best = key
         assert best is not None  # the end of the schedule is always a position
         try:
