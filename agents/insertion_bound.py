@@ -41,7 +41,7 @@ from collections.abc import Sequence
 import numpy as np
 import numpy.typing as npt
 
-from agents.schedule import Job, Schedule
+from agents.schedule import Job, Schedule, Task
 from protocol.tasks.visit import VisitTask
 
 _ROUNDING = 1e-9
@@ -102,11 +102,15 @@ class MakespanBound:
     def of(self, job: Job) -> float:
         """A lower bound (s) of the schedule end after the best insertion of ``job`` (``-inf``
         if it is not a flexible visit)."""
-        task = job.task
-        if self.pinned or job.is_pair or not isinstance(task, VisitTask):
+        return -math.inf if job.is_pair else self.of_task(job.task, job.not_before)
+
+    def of_task(self, task: Task, not_before: float) -> float:
+        """:meth:`of` the job of doing ``task`` alone, departing no earlier than ``not_before``
+        (s; :func:`agents.schedule.single_job`'s ``not_before``)."""
+        if self.pinned or not isinstance(task, VisitTask):
             return -math.inf
         lx, ly = task.location
-        service, speed, floor = task.service_time, self.speed, job.not_before
+        service, speed, floor = task.service_time, self.speed, not_before
         least = math.inf
         for t0, x, y, tail, nxt in self.positions:
             t = max(t0, floor) + math.hypot(lx - x, ly - y) / speed + service
@@ -124,11 +128,27 @@ class MakespanBound:
         :meth:`of` itself where it may be the least of them (every one with ``exact``) and
         otherwise larger than that least: the least of the numbers is the least bound above the
         cap, to the bit."""
-        visits = [k for k, job in enumerate(jobs) if not job.is_pair and isinstance(job.task, VisitTask)]
-        if exact or self.pinned or not self.positions or len(visits) < len(jobs) or not jobs:
+        if any(job.is_pair for job in jobs):
             bounds = [self.of(job) for job in jobs]
             return [None if bound <= cap else bound for bound in bounds]
-        estimate = self._estimates(jobs)
+        return self.screen_tasks([job.task for job in jobs], [job.not_before for job in jobs], cap, exact)
+
+    def screen_tasks(
+        self, tasks: Sequence[Task], not_before: Sequence[float], cap: float, exact: bool = False
+    ) -> list[float | None]:
+        """:meth:`screen` of doing each of ``tasks`` alone, departing no earlier than the
+        ``not_before`` (s) at the same position (no job needs to be made for a task left out)."""
+        jobs = list(zip(tasks, not_before, strict=True))
+        if (
+            exact
+            or self.pinned
+            or not self.positions
+            or not jobs
+            or not all(isinstance(t, VisitTask) for t in tasks)
+        ):
+            bounds = [self.of_task(task, floor) for task, floor in jobs]
+            return [None if bound <= cap else bound for bound in bounds]
+        estimate = self._estimates(tasks, not_before)
         slack = _ESTIMATE_SLACK * (float(np.abs(estimate).max()) + abs(cap) + 1.0)
         out: list[float | None] = [None] * len(jobs)
         guessed: list[int] = []
@@ -139,25 +159,24 @@ class MakespanBound:
                 out[k] = guess
                 guessed.append(k)
                 continue
-            bound = self.of(jobs[k])
+            bound = self.of_task(*jobs[k])
             out[k] = None if bound <= cap else bound
         if guessed:
             # the least bound is within 2 slack of the least estimate: those get their bound
             least = min(estimate[k] for k in guessed) + 2.0 * slack
             for k in guessed:
                 if estimate[k] <= least:
-                    out[k] = self.of(jobs[k])
+                    out[k] = self.of_task(*jobs[k])
         return out
 
-    def _estimates(self, jobs: Sequence[Job]) -> npt.NDArray[np.float64]:
-        """:meth:`of` of each visit job, but with numpy's ``hypot``: within a few units in the last
-        place of the bound (the same sums, in the same order)."""
+    def _estimates(self, tasks: Sequence[Task], not_before: Sequence[float]) -> npt.NDArray[np.float64]:
+        """:meth:`of_task` of each visit, but with numpy's ``hypot``: within a few units in the
+        last place of the bound (the same sums, in the same order)."""
         t0, x, y, tail, nx, ny, nservice, has_next = self._position_arrays()
-        tasks = [job.task for job in jobs]
         lx = np.array([task.location[0] for task in tasks])  # type: ignore[attr-defined]
         ly = np.array([task.location[1] for task in tasks])  # type: ignore[attr-defined]
         service = np.array([task.service_time for task in tasks])  # type: ignore[attr-defined]
-        floor = np.array([job.not_before for job in jobs])
+        floor = np.array(not_before, dtype=np.float64)
         speed = self.speed
         t = np.maximum(t0[:, None], floor[None, :]) + np.hypot(lx - x[:, None], ly - y[:, None]) / speed
         t = t + service[None, :]

@@ -63,7 +63,7 @@ from agents.pricing import (
 )
 from agents.route_improvement import improve_route
 from agents.routes import TIME_TOLERANCE, Geometry, Point
-from agents.schedule import Job, Leg, MissedMeeting, Schedule, Task, single_job
+from agents.schedule import Job, Leg, MissedMeeting, Schedule, Task, can_do_alone, single_job, solo_not_before
 from agents.trading import (
     releasable,
     schedule_value,
@@ -422,7 +422,7 @@ class RobotAgent:
             if schedule.leg(task.id) is not None:
                 out.log("info", "already_committed", auction=cfb.auction_id, task=task.id)
                 continue
-            if single_job(task, self.robot_id, earliest) is not None:
+            if can_do_alone(task):
                 if floors:
                     singles.append(task)
                 else:
@@ -1044,17 +1044,17 @@ class RobotAgent:
         # a cap: tasks whose schedule end with them is certainly above it are bounded, not priced
         cap = call.insert_cap if objective == "makespan" else None
         bound = None if cap is None else MakespanBound(self.schedule, now)
-        above: list[tuple[float, str, Job]] = []  # (bound, task id, job) of the tasks left out
-        takes = {
-            task.id: job
-            for task in tasks
-            if self.schedule.leg(task.id) is None
-            and (job := single_job(task, self.robot_id, now)) is not None
-        }
+        above: list[tuple[float, str, Task]] = []  # (bound, task id, task) of the tasks left out
         screened: dict[str, float | None] = {}
         if bound is not None and cap is not None:
+            takes = [task for task in tasks if self.schedule.leg(task.id) is None and can_do_alone(task)]
+            floors = [solo_not_before(task, now) for task in takes]
             screened = dict(
-                zip(takes, bound.screen(list(takes.values()), cap, exact=call.swaps), strict=True)
+                zip(
+                    (t.id for t in takes),
+                    bound.screen_tasks(takes, floors, cap, exact=call.swaps),
+                    strict=True,
+                )
             )
         for task in tasks:
             leg = self.schedule.leg(task.id)
@@ -1070,11 +1070,11 @@ class RobotAgent:
                         )
                     )
                 continue
-            job = takes.get(task.id)
-            if job is None:
-                continue
             if (least := screened.get(task.id)) is not None:
-                above.append((least, task.id, job))
+                above.append((least, task.id, task))
+                continue
+            job = single_job(task, self.robot_id, now)
+            if job is None:
                 continue
             self._price_insert(call.trade_id, job, objective, now, priced)
         if call.swaps and above:
@@ -1118,8 +1118,8 @@ class RobotAgent:
         call: TradeCall,
         now: float,
         priced: dict[str, TradePrice],
-        above: list[tuple[float, str, Job]],
-    ) -> list[tuple[float, str, Job]]:
+        above: list[tuple[float, str, Task]],
+    ) -> list[tuple[float, str, Task]]:
         """Price, least bound first, the tasks left out above the cap that the ranking of the
         tasks to swap for (:meth:`_swap_prices`, the ``swap_candidates`` least insert values)
         needs: until that many of the values found lie below the next bound, since no task left
@@ -1128,9 +1128,7 @@ class RobotAgent:
         takes = {
             task.id
             for task, holder in zip(call.tasks, call.holders, strict=False)
-            if holder != mine
-            and self.schedule.leg(task.id) is None
-            and single_job(task, mine, now) is not None
+            if holder != mine and self.schedule.leg(task.id) is None and can_do_alone(task)
         }
         limit = self.swap_candidates
         if limit is None or len(takes) <= limit:
@@ -1138,7 +1136,9 @@ class RobotAgent:
         rest = sorted((entry for entry in above if entry[1] in takes), key=lambda e: (e[0], e[1]))
         found = sorted(p.value for t, p in priced.items() if t in takes)
         while rest and bisect.bisect_left(found, rest[0][0]) < limit:
-            _, _, job = rest.pop(0)
+            _, _, task = rest.pop(0)
+            job = single_job(task, mine, now)
+            assert job is not None  # it was bounded: one robot can do it
             price = self._price_insert(call.trade_id, job, call.objective, now, priced)
             if price is not None:
                 bisect.insort(found, price.value)

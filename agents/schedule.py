@@ -111,11 +111,20 @@ def single_job(task: Task, robot: str, not_before: float) -> Job | None:
 
     It leaves no earlier than ``not_before`` (s), nor before the task's ``release_at``.
     """
-    not_before = max(not_before, task.release_at)
     role = pricing_for(task.kind).solo_role(task)
     if role is None:
         return None
-    return Job(task=task, role=role, team=(robot,), not_before=not_before)
+    return Job(task=task, role=role, team=(robot,), not_before=solo_not_before(task, not_before))
+
+
+def solo_not_before(task: Task, not_before: float) -> float:
+    """The departure floor (s) of :func:`single_job`: ``not_before``, or the task's release."""
+    return max(not_before, task.release_at)
+
+
+def can_do_alone(task: Task) -> bool:
+    """Whether :func:`single_job` makes a job of ``task`` (one robot can do it)."""
+    return pricing_for(task.kind).solo_role(task) is not None
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

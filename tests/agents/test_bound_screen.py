@@ -10,6 +10,7 @@ exact bound are made often.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 import numpy.typing as npt
@@ -18,7 +19,7 @@ from hypothesis import strategies as st
 
 from agents.insertion_bound import MakespanBound
 from agents.routes import Geometry
-from agents.schedule import Job, Schedule, single_job
+from agents.schedule import Schedule, Task, single_job
 from tests.support.market_runs import visit_only
 
 
@@ -28,9 +29,9 @@ class _Wobbly(MakespanBound):
 
     wobble = 0
 
-    def _estimates(self, jobs: list[Job]) -> npt.NDArray[np.float64]:  # type: ignore[override]
-        estimate = super()._estimates(jobs)
-        signs = np.array([(-1.0) ** (k + self.wobble) for k in range(len(jobs))])
+    def _estimates(self, tasks: Sequence[Task], not_before: Sequence[float]) -> npt.NDArray[np.float64]:
+        estimate = super()._estimates(tasks, not_before)
+        signs = np.array([(-1.0) ** (k + self.wobble) for k in range(len(tasks))])
         return estimate * (1.0 + signs * 4e-16 * (self.wobble % 3))
 
 

@@ -278,16 +278,16 @@ def test_capped_quotes_price_fewer_quotes_and_no_cap_is_short() -> None:
 
 @contextmanager
 def _bound_raised_by(seconds: float) -> Iterator[None]:
-    honest, honest_estimates = insertion_bound.MakespanBound.of, insertion_bound.MakespanBound._estimates
+    honest, honest_estimates = insertion_bound.MakespanBound.of_task, insertion_bound.MakespanBound._estimates
 
-    def of(self: MakespanBound, job: Any) -> float:
-        return honest(self, job) + seconds
+    def of_task(self: MakespanBound, task: Any, not_before: float) -> float:
+        return honest(self, task, not_before) + seconds
 
-    def estimates(self: MakespanBound, jobs: Any) -> Any:  # the screen's estimates of ``of``
-        return honest_estimates(self, jobs) + seconds
+    def estimates(self: MakespanBound, tasks: Any, not_before: Any) -> Any:  # the screen's, of ``of_task``
+        return honest_estimates(self, tasks, not_before) + seconds
 
     with (
-        mock.patch.object(insertion_bound.MakespanBound, "of", of),
+        mock.patch.object(insertion_bound.MakespanBound, "of_task", of_task),
         mock.patch.object(insertion_bound.MakespanBound, "_estimates", estimates),
     ):
         yield
