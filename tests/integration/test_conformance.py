@@ -16,7 +16,10 @@ from typing import Any
 
 import pytest
 
+from launch_scripts.testing.conformance import rules
 from launch_scripts.testing.conformance.rules import RULE_IDS
+from launch_scripts.testing.conformance.stage import StageOptions, stage
+from launch_scripts.testing.conformance.template import AgentTemplate
 from launch_scripts.testing.processes import child_env, meetmarket_argv
 
 pytestmark = pytest.mark.integration
@@ -181,6 +184,22 @@ def test_without_credentials_the_projects_agent_passes_too(runs: Runs) -> None:
     code, rules = runs.result("insecure")
     assert statuses(rules, "pass") == set(INSECURE_RULES.split(",")), json.dumps(rules, indent=1)
     assert code == 0
+
+
+def test_an_agent_that_has_not_announced_itself_is_not_signalled(tmp_path: Path) -> None:
+    """The SIGTERM rule's script on a real stage (hub, watcher) whose agent process is still
+    starting, as one on a loaded machine may be for longer than the script's waits: it must not
+    be signalled (it has no handler yet and would die of the signal, exit -15, which once failed
+    the project's own agent) and the rule is blocked, not failed."""
+    rule = next(r for r in rules.RULES if r.id == "leaves-on-sigterm")
+    starting = AgentTemplate.parse(f"{PYTHON} -c 'import time; time.sleep(60)' {{id}}", insecure=True)
+    with stage(tmp_path, rule.scenario, starting, StageOptions(insecure=True, timeout=1.0)) as s:
+        s.start_agents()
+        rule.script(s)
+        verdict = rule.check(s.record())
+        assert s.agents["r1"].process.poll() is None, "the starting agent was signalled"
+    assert verdict.status == "blocked", verdict
+    assert "did not announce itself" in verdict.evidence[0], verdict
 
 
 @pytest.mark.parametrize(

@@ -239,3 +239,10 @@ def test_restart_without_a_state_file_wants_the_agent_seen_by_the_fresh_auctione
     assert verdict.evidence == ("the restarted auctioneer never saw r1's liveliness token",)
     rec.auctioneer_log.append({"event": "peer_joined", "robot": "r1", "wall": EPOCH + 2.5})
     assert rules.check_restart(rec).status == "pass"
+
+
+def test_sigterm_is_blocked_for_an_agent_that_never_announced_itself(tmp_path: Path) -> None:
+    rec = record(tmp_path, "leaves-on-sigterm")
+    rec.marks["unannounced:r1"] = 60.0
+    verdict = rules.check_sigterm(rec)
+    assert verdict.status == "blocked" and "did not announce itself in 60 s" in verdict.evidence[0]

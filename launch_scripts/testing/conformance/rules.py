@@ -551,7 +551,12 @@ def script_sigterm(stage: Stage) -> None:
         def at_work(rec: Record, robot: str = robot) -> bool:
             return bool(rec.sent_by(robot, AwardAck) or rec.sent_by(robot, TaskProgress))
 
-        stage.wait_until(announced, WAIT)
+        # Until it announced itself an agent may still be starting (importing, opening its
+        # session) with no handler for SIGTERM yet: a signal then tests its start-up, not how it
+        # leaves (a loaded machine took more than WAIT to get there).  Never signal it before.
+        if not stage.wait_until(announced, stage.options.timeout):
+            stage.marks[f"unannounced:{robot}"] = stage.options.timeout
+            continue
         stage.wait_until(at_work, AT_WORK_WAIT)
         early = stage.agents[robot].process.poll()
         if early is not None:
@@ -568,6 +573,11 @@ def check_sigterm(rec: Record) -> Verdict:
 
     evidence: list[str] = []
     for robot in rec.agents:
+        waited = rec.marks.get(f"unannounced:{robot}")
+        if waited is not None:
+            return blocked(
+                f"{robot} did not announce itself in {waited:g} s, so it was not signalled (see announces)"
+            )
         if f"exited-early:{robot}" in rec.marks:
             return blocked(
                 f"{robot} exited (code {rec.marks[f'exited-early:{robot}']}) before it was signalled"
