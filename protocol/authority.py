@@ -62,7 +62,7 @@ from __future__ import annotations
 import hashlib
 import re
 from collections import Counter
-from collections.abc import Iterable
+from collections.abc import Iterable, Sized
 from dataclasses import dataclass, field, replace
 
 from protocol import keys
@@ -95,6 +95,9 @@ ANYONE_KINDS = frozenset({"receipt"})
 _INBOX_CHANNELS = frozenset({"auctioneer_inbox", "robot_inbox"})
 
 _MSG_ID = re.compile(r"(?:i(?P<inc>[0-9]{1,16})\.)?(?P<space>[mr])(?P<seq>[0-9]{1,18})")
+
+ROUTES_KEPT = 4096
+"""Keys whose route a gate remembers (a swarm's keys: a few per robot and auction)."""
 
 DUPLICATE = "duplicate"
 """The refusal reason of a byte-identical second copy of an admitted frame (not an attack)."""
@@ -136,6 +139,15 @@ class ParsedEnvelope:
     """A parsed, not yet validated frame, seen through the attributes :meth:`Gate._check` reads
     (a wrong type just fails a comparison: nothing here raises)."""
 
+    sender: object
+    swarm: object
+    kind: object
+    auction_id: object
+    robot: object
+    tasks: Sized
+    held: Sized
+    bids: Sized
+
     def __init__(self, fields: dict[str, object]) -> None:
         self.sender = fields.get("sender")
         self.swarm = fields.get("swarm")
@@ -154,15 +166,18 @@ class ParsedEnvelope:
         """What parsing ``encode(message)`` gives, read off the message itself (the fields
         :meth:`Gate._check` reads are the message's fields: same names, same values; only the
         lengths of the lists are read)."""
+        # the model's fields are its __dict__: reading a field a model lacks from there, not
+        # with getattr, costs no AttributeError inside pydantic (a third of the gate's time)
+        fields = message.__dict__
         view = cls.__new__(cls)
-        view.sender = message.sender
-        view.swarm = message.swarm
-        view.kind = message.kind
-        view.auction_id = getattr(message, "auction_id", None)
-        view.robot = getattr(message, "robot", None)
-        view.tasks = list(getattr(message, "tasks", ()))
-        view.held = list(getattr(message, "held", ()))
-        view.bids = list(getattr(message, "bids", ()))
+        view.sender = fields["sender"]
+        view.swarm = fields["swarm"]
+        view.kind = fields["kind"]
+        view.auction_id = fields.get("auction_id")
+        view.robot = fields.get("robot")
+        view.tasks = fields.get("tasks", ())
+        view.held = fields.get("held", ())
+        view.bids = fields.get("bids", ())
         return view
 
 
@@ -247,6 +262,8 @@ class Gate:
         """Every refusal so far, by reason."""
         self.admitted = 0
         self._buckets: dict[str, _Bucket] = {}
+        self._routes: dict[str, keys.Route] = {}
+        """``route_of`` of the keys seen (a pure function of the key; never a refused key)."""
         self._seen: dict[tuple[str, str, str], _Seen] = {}
         self._fresh_from: int | None = None
         self.leader: tuple[int, int] | None = None
@@ -270,10 +287,15 @@ class Gate:
         encoding checks the version and the size, frames are the model's own JSON, validation
         is strict and changes no value).  A frame encode refuses never reaches a gate.
         """
-        try:
-            route = keys.route_of(self.swarm, key)
-        except ProtocolError as error:
-            return self._refusal(error.reason, str(error), "", key)
+        route = self._routes.get(key) if type(key) is str else None
+        if route is None:
+            try:
+                route = keys.route_of(self.swarm, key)
+            except ProtocolError as error:
+                return self._refusal(error.reason, str(error), "", key)
+            if len(self._routes) >= ROUTES_KEPT:  # keys are few; a flood of new ones starts over
+                self._routes.clear()
+            self._routes[str(key)] = route
         sender = route.sender
         if sender == self.me and not self.observer:
             return None
@@ -397,8 +419,10 @@ class Gate:
     def _check_fence(self, route: keys.Route, message: Message) -> tuple[str, str] | None:
         """Follow the highest auctioneer life (see the module docstring); refuse the others.  Only
         market messages carry a term: a receipt only stops a re-sending, whoever sends it."""
+        if route.sender != AUCTIONEER_ID or self.observer:
+            return None
         parsed = _MSG_ID.fullmatch(message.msg_id)
-        if route.sender != AUCTIONEER_ID or self.observer or parsed is None or not hasattr(message, "term"):
+        if parsed is None or not hasattr(message, "term"):
             return None
         incarnation = int(parsed["inc"] or 0)
         term = getattr(message, "term", 1)

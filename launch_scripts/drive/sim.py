@@ -33,13 +33,15 @@ rendered line per recipient, and renders each frame once however many robots it 
 
 from __future__ import annotations
 
+import functools
 import heapq
 import json
+import math
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 from auctioneer.results import Results, results_document
 from launch_scripts.drive.build import build_auctioneer, build_machines, buy_compiled_search
@@ -131,12 +133,14 @@ class _PeerEvent:
     lost: bool
 
 
-@dataclass(order=True)
-class _Entry:
+class _Entry(NamedTuple):
+    """A queued event, ordered by ``(time, priority, seq)``: a tuple, so the heap compares it in
+    C (``seq`` is unique, so ``payload`` is never compared)."""
+
     time: float
     priority: int
     seq: int
-    payload: _Delivery | _PeerEvent = field(compare=False)
+    payload: _Delivery | _PeerEvent
 
 
 _Delivered = tuple[float, str, str, str, bytes]
@@ -184,8 +188,8 @@ class EventLog(Sequence[str]):
             text = _dumps(_frame_as_json(data))
             self._frame_text = (data, text)
         return (
-            f'{{"from":{_dumps(sender)},"kind":{_dumps(kind)},"msg":{text},'
-            f'"t":{_dumps(t)},"to":{_dumps(recipient)},"type":"msg"}}'
+            f'{{"from":{_json_text(sender)},"kind":{_json_text(kind)},"msg":{text},'
+            f'"t":{_json_number(t)},"to":{_json_text(recipient)},"type":"msg"}}'
         )
 
 
@@ -426,14 +430,13 @@ class EventLoop:
             raise SimulationError(str(exc)) from None
 
     def log_action(self, owner: str, action: Log) -> None:
-        self._record(
-            {
-                "type": "log",
-                "who": owner,
-                "level": action.level,
-                "event": action.event,
-                "detail": action.detail,
-            }
+        # _record({"type": "log", "who", "level", "event", "detail"}), its sorted keys written
+        # out: json.dumps renders a value nested as it renders it alone, so only the detail
+        # (the one part that differs line to line) is rendered here
+        self.log.append(
+            f'{{"detail":{_dumps(action.detail)},"event":{_json_text(action.event)},'
+            f'"level":{_json_text(action.level)},"t":{_json_number(self.now)},'
+            f'"type":"log","who":{_json_text(owner)}}}'
         )
 
     def send(self, sender: str, action: Send) -> None:
@@ -473,7 +476,23 @@ class EventLoop:
 
 
 def _dumps(value: Any) -> str:
-    return json.dumps(value, sort_keys=True, separators=(",", ":"), default=_jsonable)
+    """``json.dumps(value, sort_keys=True, separators=(",", ":"), default=_jsonable)``, with one
+    encoder for every line (``json.dumps`` with options builds a new one per call)."""
+    return _ENCODER.encode(value)
+
+
+@functools.lru_cache(maxsize=4096)
+def _json_text(text: str) -> str:
+    """``_dumps(text)`` of a string (ids, kinds, log events: few distinct ones, each rendered
+    once)."""
+    return _dumps(text)
+
+
+def _json_number(value: float) -> str:
+    """``_dumps(value)``: a finite float is its ``repr``, as json renders it."""
+    if type(value) is float and math.isfinite(value):
+        return repr(value)
+    return _dumps(value)
 
 
 def _frame_as_json(data: bytes) -> Any:
@@ -492,6 +511,9 @@ def _jsonable(value: Any) -> Any:
     if hasattr(value, "model_dump"):
         return value.model_dump(mode="json")
     return repr(value)
+
+
+_ENCODER = json.JSONEncoder(sort_keys=True, separators=(",", ":"), default=_jsonable)
 
 
 # ----------------------------------------------------------------------------- scenarios

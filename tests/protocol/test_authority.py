@@ -8,7 +8,7 @@ from typing import Any
 import pytest
 from hypothesis import given, settings
 
-from protocol import keys
+from protocol import authority, keys
 from protocol.actions import BROADCAST, Send
 from protocol.authority import (
     ANYONE_KINDS,
@@ -420,3 +420,71 @@ def test_the_fields_checked_before_validation_are_the_validated_messages(message
     assert parsed.robot == getattr(message, "robot", None)
     for name in ("tasks", "held", "bids"):
         assert len(getattr(parsed, name)) == len(getattr(message, name, ()))
+
+
+# ---------------------------------------------------------------- fast paths refuse as the plain one
+
+
+def test_a_key_once_admitted_still_refuses_a_frame_whose_sender_disagrees(auctioneer: Gate) -> None:
+    key = keys.auctioneer_inbox_key(SWARM, "r1")
+    honest = state("r1")
+    assert verdict(auctioneer, key, honest) == honest
+    for _ in range(2):  # the key's route is remembered now: the frame's fields are still read
+        refused = verdict(auctioneer, key, state("r2"))
+        assert reason(refused) == "sender_mismatch"
+        assert isinstance(refused, Refusal) and refused.sender == "r1"
+
+
+def test_a_refused_key_is_refused_every_time(auctioneer: Gate) -> None:
+    for key, expected in (
+        ("meetmarket/s1/auctioneer/inbox", "foreign_key"),
+        ("meetmarket/s2/auctioneer/inbox/r1", "foreign_key"),
+        ("meetmarket/s1/robot/r1/inbox/r2", "not_for_me"),
+        ("meetmarket/s1/auctioneer/inbox/evil", "not_in_roster"),
+    ):
+        for _ in range(3):
+            assert reason(verdict(auctioneer, key, state("r1"))) == expected, key
+    assert auctioneer.refusals == {"foreign_key": 6, "not_for_me": 3, "not_in_roster": 3}
+
+
+def test_routes_stay_right_when_the_remembered_keys_overflow(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(authority, "ROUTES_KEPT", 2)
+    gate = Gate(SWARM, "r99", roster=(), open_joining=True)
+    senders = [f"r{i}" for i in range(12)]
+    for round_ in range(2):
+        for sender in senders:
+            key = keys.robot_broadcast_key(SWARM, sender)
+            honest = state(sender)
+            assert verdict(gate, key, honest) == honest, (round_, sender)
+            assert reason(verdict(gate, key, state("r98"))) == "sender_mismatch"
+            elsewhere = keys.robot_inbox_key(SWARM, "r98", sender)
+            assert reason(verdict(gate, elsewhere, state(sender))) == "not_for_me"
+    assert gate.admitted == 2 * len(senders)
+
+
+@pytest.mark.parametrize(
+    ("message", "to", "sender", "expected"),
+    [
+        (state("r2"), AUCTIONEER_ID, "r1", "sender_mismatch"),
+        (state("r1").model_copy(update={"swarm": "s2"}), AUCTIONEER_ID, "r1", "wrong_swarm"),
+        (state("r1", robot="r2"), AUCTIONEER_ID, "r1", "speaks_for_other"),
+        (cfb(), "r1", "r2", "sender_mismatch"),
+        (cfb(), BROADCAST, "r1", "sender_mismatch"),
+        (cfb(tasks=3), BROADCAST, AUCTIONEER_ID, "too_many_tasks"),
+        (bid("r1", count=2 * 32 + 1), AUCTIONEER_ID, "r1", "too_many_bids"),
+        (bid("r2"), AUCTIONEER_ID, "r1", "sender_mismatch"),
+        (bid("r1"), "r2", "r1", "wrong_channel"),
+        (cancel("r1"), "r2", "r1", "auctioneer_only"),
+    ],
+)
+def test_a_forged_frame_handed_with_its_message_is_refused_as_decoded(
+    message: Message, to: str, sender: str, expected: str
+) -> None:
+    """The simulator's bus hands the gate the message a frame was encoded from: a frame that
+    lies about its sender, swarm, kind or size is refused for the same reason as decoded."""
+    me = AUCTIONEER_ID if to == AUCTIONEER_ID else "r2" if to in (BROADCAST, "r2") else to
+    limits = Limits(max_tasks_per_call=2, max_bids_per_task=32)
+    key = key_of(message, to, sender=sender)
+    decoding, handed = (Gate(SWARM, me, roster=ROSTER, limits=limits) for _ in range(2))
+    assert reason(decoding.admit(key, encode(message), 0.0)) == expected
+    assert reason(handed.admit(key, encode(message), 0.0, encoded_from=message)) == expected

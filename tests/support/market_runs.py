@@ -50,7 +50,9 @@ def run_shuffled(scenario: Scenario, shuffle: int | None = None) -> SimResult:
                 original(time, priority, payload)
                 return
             loop._seq += 1
-            heapq.heappush(loop._queue, _Entry(time, priority, rng.randrange(1 << 30), payload))
+            # a random rank, then the push order: the queue's ``seq`` must stay unique
+            rank = (rng.randrange(1 << 30) << 32) | loop._seq
+            heapq.heappush(loop._queue, _Entry(time, priority, rank, payload))
 
         loop._push = push  # type: ignore[method-assign]
     for robot in scenario.robots:
