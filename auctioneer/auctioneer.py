@@ -48,7 +48,7 @@ from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from auctioneer.bid_book import BookedBid, standing_awards
+from auctioneer.bid_book import BookedBid, StandingBook, standing_awards, standing_walk
 from auctioneer.clearing import Candidate, clear, clear_sequential, meetings_last, teams_first
 from auctioneer.config import MarketConfig
 from auctioneer.floors import floor_cut
@@ -67,6 +67,7 @@ from auctioneer.lifecycle import (
 from auctioneer.recreate import Recreation
 from auctioneer.results import MarketResults
 from auctioneer.trade_caps import insert_cap, short_floors, values_after
+from auctioneer.trade_columns import Lazy, QuoteColumns
 from auctioneer.trading import (
     Move,
     TeamMove,
@@ -425,7 +426,7 @@ class Auctioneer:
         self._segments: dict[str, list[tuple[TimedPoint, ...]]] = {}
         self._finish_logged = False
         # standing bids (see auctioneer.bid_book)
-        self._book: dict[tuple[str, tuple[str, ...]], tuple[BookedBid, str]] = {}
+        self._book = StandingBook()
         """(task, sorted robots) -> (bid, the auction it answered)."""
         self._book_tasks: set[str] = set()
         """Tasks every robot was asked to price in the last full call."""
@@ -442,6 +443,10 @@ class Auctioneer:
         self._quotes: dict[str, tuple[TradeQuote, frozenset[str]]] = {}
         """robot -> (its standing quote, the tasks of the call it answered)."""
         self._quote_stale: set[str] = set()
+        self._quote_columns = QuoteColumns()
+        """The standing quotes' insert and swap prices as columns (auctioneer.trade_columns)."""
+        self._single_tasks: dict[str, bool] = {}
+        """task -> whether one robot may do it (static)."""
         self._trade_caps = market.trade_caps
         """Trade calls carry ``insert_cap`` (``MarketConfig.trade_caps``); off for good once a
         cap was short."""
@@ -1140,9 +1145,9 @@ class Auctioneer:
         A call without ``floors`` after one with them starts afresh too.  A pair's plan has a
         fixed meeting: a standing pair bid that would start before the round clears (at
         ``clears_at``, s) is stale too (live rounds take market time)."""
-        for (_, team), (bid, _) in self._book.items():
-            if len(team) > 1 and bid.plan.start_time < clears_at - 1e-6:
-                self._stale.update(team)
+        for bid in self._book.pairs():
+            if bid.plan.start_time < clears_at - 1e-6:
+                self._stale.update(bid.plan.robots)
         stale = tuple(sorted(r for r in self._stale if self._robots[r].alive))
         deepen = tuple(sorted(r for r in self._deepen if self._robots[r].alive and r not in self._stale))
         full = (
@@ -1161,7 +1166,7 @@ class Auctioneer:
             self._book_tasks = set(task_ids)
             return (), ()
         changed = set(stale)
-        self._book = {k: v for k, v in self._book.items() if not changed.intersection(k[1])}
+        self._book.drop_robots(changed)
         for robot in stale:
             self._floors.pop(robot, None)
         return tuple(sorted(changed.union(deepen))), deepen
@@ -1345,8 +1350,6 @@ class Auctioneer:
 
     def _clear_round(self, rnd: _Round, now: float, out: list[Action]) -> None:
         self._move_round(rnd, RoundEvent.DEADLINE, out)
-        candidates: list[Candidate] = []
-        bids: dict[tuple[str, tuple[str, ...]], BookedBid] = {}
         for key, bid in rnd.bids.items():
             rec = self._tasks[bid.task_id]
             robots = bid.plan.robots
@@ -1365,13 +1368,19 @@ class Auctioneer:
                     out,
                 )
                 continue
-            self._book[key] = (bid, rnd.auction_id)
+            self._book.add(
+                key,
+                bid,
+                rnd.auction_id,
+                team=self._team_task(bid.task_id),
+                meeting=self._meeting_task(bid.task_id),
+            )
         for robot in rnd.deepen:
             if robot not in rnd.done:
                 # its frame did not come in time: the tasks it priced there (and left out of its
                 # standing bids from now on) have no bid in the book, so its floor no longer
                 # holds; it prices afresh in the next call
-                self._book = {k: v for k, v in self._book.items() if robot not in k[1]}
+                self._book.drop_robots((robot,))
                 self._floors.pop(robot, None)
                 self._stale.add(robot)
         for robot, floor in rnd.floor_of.items():
@@ -1379,19 +1388,14 @@ class Auctioneer:
                 self._floors.pop(robot, None)
             else:
                 self._floors[robot] = floor
-        working = frozenset(self._working_robots())  # once per round, not per booked bid
-        for key, (bid, auction_id) in list(self._book.items()):
-            if self._stands(bid, now, working, fresh=auction_id == rnd.auction_id):
-                candidates.append(Candidate(task_id=bid.task_id, robots=bid.plan.robots, price=bid.price))
-                bids[key] = bid
-            else:
-                del self._book[key]
-        winners = self._winners(candidates)
+        # the bids that may no longer win leave the book (only what changed is checked)
+        self._book.settle(now, rnd.auction_id, frozenset(self._working_robots()), self._is_open)
+        winners = self._winners()
         floors = self._standing_floors()
         if floors:
             winners, deepen = floor_cut(winners, floors)
             self._deepen.update(deepen)
-        with_bids = {c.task_id for c in candidates}
+        with_bids = self._book.tasks
         for tid in rnd.task_ids:
             rec = self._tasks[tid]
             if rec.state is not TaskState.OPEN:
@@ -1410,7 +1414,7 @@ class Auctioneer:
                 event="round_cleared",
                 detail={
                     "auction": rnd.auction_id,
-                    "bids": len(candidates),
+                    "bids": len(self._book),
                     "awards": [[c.task_id, list(c.robots), c.price] for c in winners],
                     **({"deepen": sorted(self._deepen)} if rnd.floors else {}),
                 },
@@ -1465,16 +1469,9 @@ class Auctioneer:
         """The floors in the book of robots that may still win (alive, taking work)."""
         return {r: f for r, f in self._floors.items() if self._robots[r].alive and self._robots[r].available}
 
-    def _stands(self, bid: BookedBid, now: float, working: frozenset[str], *, fresh: bool) -> bool:
-        """Whether a bid in the book may still win: its task is open, its robots are alive and
-        take work (in ``working``), and (a pair's fixed meeting) a standing pair plan does not
-        start in the past (``fresh``: the bid answered this round)."""
-        if self._tasks[bid.task_id].state is not TaskState.OPEN:
-            return False
-        robots = bid.plan.robots
-        if not working.issuperset(robots):
-            return False
-        return fresh or len(robots) == 1 or bid.plan.start_time >= now - 1e-6
+    def _is_open(self, task_id: str) -> bool:
+        """Whether ``task_id`` is open (a bid for it in the book may still win)."""
+        return self._tasks[task_id].state is TaskState.OPEN
 
     def _team_task(self, task_id: str) -> bool:
         """Whether a team may bid for ``task_id`` (see ``MarketConfig.team_first``)."""
@@ -1489,19 +1486,42 @@ class Auctioneer:
         """Whether ``task_id`` is only a meeting (see ``MarketConfig.meetings_last``)."""
         return self._tasks[task_id].task.MEETING_ONLY
 
-    def _winners(self, candidates: list[Candidate]) -> list[Candidate]:
+    def _winners(self) -> list[Candidate]:
+        """The awards of the round from the bids in the book (``MarketConfig.clearing``,
+        ``multi_award``, ``meetings_last``, ``team_first``)."""
         makespan = self.market.objective == "makespan"
-        if self.market.meetings_last and makespan and self.market.clearing != "combinatorial":
-            candidates = meetings_last(candidates, self._meeting_task)
-        if self.market.team_first and makespan and self.market.clearing != "combinatorial":
-            largest = self.market.team_order == "largest"
-            candidates = teams_first(candidates, self._team_task, largest=largest)
+        filters = makespan and self.market.clearing != "combinatorial"
+        meetings = filters and self.market.meetings_last
+        teams = filters and self.market.team_first
+        largest = self.market.team_order == "largest"
+        walked = self.market.clearing == "sequential" and self.market.multi_award
+        if walked and not (
+            (meetings and self._filters_meetings()) or (teams and self._filters_teams(largest))
+        ):
+            # every bid in the book is a candidate: the walk reads the book's order
+            return standing_walk(self._book.walk())
         current = self._current_objective()
+        candidates = self._book.candidates()
+        if meetings:
+            candidates = meetings_last(candidates, self._meeting_task)
+        if teams:
+            candidates = teams_first(candidates, self._team_task, largest=largest)
         if self.market.clearing != "sequential":
             return clear(candidates, self.market.objective, self.market.clearing, current)
         if self.market.multi_award:
             return standing_awards(candidates, self.market.objective, current)
         return clear_sequential(candidates, self.market.objective, current)
+
+    def _filters_meetings(self) -> bool:
+        """Whether ``meetings_last`` leaves out some bid of the book (there are bids for
+        meetings and for other tasks)."""
+        return 0 < self._book.count(meeting=True) < len(self._book)
+
+    def _filters_teams(self, largest: bool) -> bool:
+        """Whether ``teams_first`` leaves out some bid of the book (there are bids for team tasks
+        and for others, or, ``largest``, for team tasks at all)."""
+        team_bids = self._book.count(team=True)
+        return team_bids > 0 and (largest or team_bids < len(self._book))
 
     def _current_objective(self) -> float:
         """The team objective (s) of the work awarded so far, as clearing weighs new awards."""
@@ -1538,8 +1558,17 @@ class Auctioneer:
         return [
             rec
             for rec, award in self._held_unstarted()
-            if len(award.plan.robots) == 1 and 1 in team_sizes(rec.task, self.market.team_bids)
+            if len(award.plan.robots) == 1 and self._single_task(rec.task.id)
         ]
+
+    def _single_task(self, task_id: str) -> bool:
+        """Whether one robot may do ``task_id`` (static: found once per task)."""
+        known = self._single_tasks.get(task_id)
+        if known is None:
+            known = self._single_tasks[task_id] = 1 in team_sizes(
+                self._tasks[task_id].task, self.market.team_bids
+            )
+        return known
 
     def _start_trade(self, now: float, out: list[Action]) -> None:
         """Open a trade round: ask the robots whose quotes do not stand for a ``TradeQuote``."""
@@ -1568,22 +1597,19 @@ class Auctioneer:
             trade.insert_cap = insert_cap(self.market.objective, known)
         self._trade = self._trades[trade.trade_id] = trade
         repricing = () if len(asked) == len(alive) else asked
-        for robot_id in asked:
-            out.append(
-                self._send(
-                    robot_id,
-                    TradeCall,
-                    trade_id=trade.trade_id,
-                    tasks=tuple(rec.task for rec in tradable),
-                    holders=tuple(rec.award.plan.robots[0] for rec in tradable if rec.award is not None),
-                    deadline=trade.deadline,
-                    objective=self.market.objective,
-                    repricing=repricing,
-                    improve_routes=self.market.improve_routes,
-                    swaps=trade.swaps,
-                    insert_cap=trade.insert_cap,
-                )
-            )
+        out += self._send_each(
+            asked,
+            TradeCall,
+            trade_id=trade.trade_id,
+            tasks=tuple(rec.task for rec in tradable),
+            holders=tuple(rec.award.plan.robots[0] for rec in tradable if rec.award is not None),
+            deadline=trade.deadline,
+            objective=self.market.objective,
+            repricing=repricing,
+            improve_routes=self.market.improve_routes,
+            swaps=trade.swaps,
+            insert_cap=trade.insert_cap,
+        )
         out.append(StartTimer(name=_trade_timer(trade.trade_id), at=trade.deadline))
         out.append(
             Log(
@@ -1634,18 +1660,23 @@ class Auctioneer:
                 for p in self._quotes[r][0].release
                 if holders.get(p.task_id) == r
             }
-            insert = {
-                (r, p.task_id): p
-                for r in alive
-                for p in self._quotes[r][0].insert
-                if p.task_id in holders and holders[p.task_id] != r
-            }
-            swap = {
-                (r, p.give, p.take): p
-                for r in alive
-                for p in self._quotes[r][0].swap
-                if holders.get(p.give) == r and p.take in holders and holders[p.take] != r
-            }
+            quotes = {r: self._quotes[r][0] for r in alive}
+            insert = Lazy(
+                lambda: {
+                    (r, p.task_id): p
+                    for r in alive
+                    for p in quotes[r].insert
+                    if p.task_id in holders and holders[p.task_id] != r
+                }
+            )
+            swap = Lazy(
+                lambda: {
+                    (r, p.give, p.take): p
+                    for r in alive
+                    for p in quotes[r].swap
+                    if holders.get(p.give) == r and p.take in holders and holders[p.take] != r
+                }
+            )
             baseline = self._makespan() if self.market.objective == "makespan" else 0.0
             floors = {r: f for r in alive if (f := self._quotes[r][0].floor) is not None}
             short = short_floors(values, floors, self.market.objective, baseline)
@@ -1661,6 +1692,8 @@ class Auctioneer:
                 baseline,
                 self.market.trade_threshold,
                 swap,
+                singles=self._quote_columns.columns(quotes, holders, release),
+                swap_columns=self._quote_columns.swaps(quotes, holders),
             )
             self._ends.update(values_after(values, release, moves))
         out.append(
@@ -2802,6 +2835,7 @@ class Auctioneer:
         before = rec.state
         rec.state = next_task_state(before, event)
         if rec.state is not before:
+            self._book.touch(rec.task.id)
             self._in_state[before] -= 1
             self._in_state[rec.state] += 1
             out.append(
@@ -2833,6 +2867,20 @@ class Auctioneer:
                     },
                 )
             )
+
+    def _send_each(self, robots: Iterable[str], kind: type[Any], **fields: Any) -> list[Send]:
+        """The same message to each of ``robots``, one message id each: validated once, the
+        others copies with their own id (a call of hundreds of tasks costs its validation)."""
+        assert kind is not Award and kind is not CancelTask and kind is not Release  # see _send
+        sends: list[Send] = []
+        for robot_id in robots:
+            if not sends:
+                sends.append(self._send(robot_id, kind, **fields))
+                continue
+            self._msg_count += 1
+            copy = sends[0].message.model_copy(update={"msg_id": f"{self.msg_prefix}{self._msg_count}"})
+            sends.append(Send(to=robot_id, message=copy))
+        return sends
 
     def _send(self, to: str, kind: type[Any], **fields: Any) -> Send:
         if kind is Award or kind is CancelTask or kind is Release:

@@ -36,15 +36,29 @@ from __future__ import annotations
 
 import heapq
 from collections.abc import Callable, Collection, Mapping, Sequence
-from typing import Generic, TypeVar
+from typing import Generic, Protocol, TypeVar
 
 import numpy as np
+import numpy.typing as npt
 
 from protocol.messages import Objective
 
 P = TypeVar("P")
+P_co = TypeVar("P_co", covariant=True)
 After = tuple[float, float]
 TieKey = tuple[str, ...]
+Ints = npt.NDArray[np.int64]
+Floats = npt.NDArray[np.float64]
+Numbers = tuple[Ints, Floats, Ints, Floats]
+"""Candidates as numbers: ``a`` (robot numbers, the order of ``values``), ``va``, ``b``, ``vb``."""
+
+
+class Labels(Protocol[P_co]):
+    """Candidate ``i``'s ``(tie_key, payload)`` (a list, or computed on demand)."""
+
+    def __getitem__(self, i: int, /) -> tuple[TieKey, P_co]: ...
+
+
 Judge = Callable[[str, float, str, float], "After | None"]
 """The caller's trial: the team objective after setting ``a`` to ``va`` and ``b`` to ``vb``, or
 ``None`` when that does not improve on the current one."""
@@ -53,10 +67,11 @@ Judge = Callable[[str, float, str, float], "After | None"]
 class MoveIndex(Generic[P]):
     """The candidates of one ``choose_moves`` call, for the best one of each step.
 
-    The candidates come as columns, candidate ``i`` being ``a[i]`` to ``va[i]`` and ``b[i]`` to
-    ``vb[i]`` (s), with ``a[i] != b[i]``, both robots in ``values`` (robot -> value, s, at the
-    start of the call); ``labels[i]``: its ``(tie_key, payload)``, the tie key ordering
-    candidates of equal team objective (smallest first), unique per candidate.
+    The candidates come as columns, candidate ``i`` being robot number ``a[i]`` to ``va[i]``
+    and number ``b[i]`` to ``vb[i]`` (s), with ``a[i] != b[i]``, robots numbered in the order of
+    ``values`` (robot -> value, s, at the start of the call); ``labels[i]``: its
+    ``(tie_key, payload)``, the tie key ordering candidates of equal team objective (smallest
+    first), unique per candidate.  :meth:`of` takes them as rows of robot ids.
     """
 
     rounding = 1e-12
@@ -64,29 +79,30 @@ class MoveIndex(Generic[P]):
 
     def __init__(
         self,
-        columns: tuple[list[str], list[float], list[str], list[float]],
-        labels: Sequence[tuple[TieKey, P]],
+        numbers: Numbers,
+        labels: Labels[P],
         values: Mapping[str, float],
         objective: Objective,
         baseline: float,
         threshold: float,
     ) -> None:
-        self._a, self._va, self._b, self._vb = columns
+        self._ai, va, self._bi, vb = numbers
         self._labels = labels
         self._objective = objective
         self._baseline = baseline
         self._threshold = threshold
-        va, vb = np.array(self._va, dtype=float), np.array(self._vb, dtype=float)
         robots = np.array([*values.values(), baseline, threshold], dtype=float)
         self.usable = threshold >= 0.0 and bool(np.isfinite(va).all() and np.isfinite(vb).all())
         self.usable = self.usable and bool(np.isfinite(robots).all())
         """Whether :meth:`best` may be used (else the caller scans every candidate)."""
         if not self.usable:
             return
-        number = {robot: k for k, robot in enumerate(values)}
-        self._number = number
-        self._ai = np.array([number[a] for a in self._a], dtype=np.int64)
-        self._bi = np.array([number[b] for b in self._b], dtype=np.int64)
+        self._number = {robot: k for k, robot in enumerate(values)}
+        names = np.array(list(values), dtype=object)
+        self._a: list[str] = names[self._ai].tolist()
+        self._b: list[str] = names[self._bi].tolist()
+        self._va: list[float] = va.tolist()
+        self._vb: list[float] = vb.tolist()
         # the screen's estimate, ``va + vb - value[a] - value[b]``: elementwise, each operation
         # rounded once in the same order, so the same floats as the scalar expression
         start = np.array(list(values.values()), dtype=float)
@@ -106,12 +122,15 @@ class MoveIndex(Generic[P]):
         threshold: float,
     ) -> MoveIndex[P]:
         """The index of candidates given as rows ``(a, va, b, vb, tie_key, payload)``."""
-        a, va, b, vb, keys, payloads = (
-            (list(column) for column in zip(*rows, strict=True)) if rows else ([],) * 6
+        number = {robot: k for k, robot in enumerate(values)}
+        numbers = (
+            np.array([number[row[0]] for row in rows], dtype=np.int64),
+            np.array([row[1] for row in rows], dtype=float),
+            np.array([number[row[2]] for row in rows], dtype=np.int64),
+            np.array([row[3] for row in rows], dtype=float),
         )
-        return cls(
-            (a, va, b, vb), list(zip(keys, payloads, strict=True)), values, objective, baseline, threshold
-        )
+        labels = [(row[4], row[5]) for row in rows]
+        return cls(numbers, labels, values, objective, baseline, threshold)
 
     def _candidates_of(self, robot: str) -> list[int]:
         """The candidates that involve ``robot`` (found once per robot and call)."""

@@ -41,6 +41,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 
 from auctioneer.move_index import MoveIndex
+from auctioneer.trade_columns import SingleColumns, SwapColumns
 from protocol.messages import Objective, SwapPrice, TradePrice
 
 
@@ -140,6 +141,8 @@ def choose_moves(
     swap: Mapping[tuple[str, str, str], SwapPrice] | None = None,
     *,
     indexed: bool = True,
+    singles: SingleColumns | None = None,
+    swap_columns: SwapColumns | None = None,
 ) -> list[Move]:
     """The moves of one trade round.
 
@@ -149,13 +152,18 @@ def choose_moves(
     ``a`` held by S and ``b`` held by B needs both robots' quotes and gives two moves).
     Deterministic: ties go to the smaller task id, then buyer id.  ``indexed``: find each step's
     best move with :class:`auctioneer.move_index.MoveIndex` (the same moves; ``False``: judge
-    every candidate in every step).
+    every candidate in every step).  ``singles``: the single-move candidates as columns
+    (:meth:`auctioneer.trade_columns.QuoteColumns.columns` of the same quotes), so the index
+    does not build them from ``insert`` (which the plain scan still reads); ``swap_columns``
+    likewise, the swap candidates from ``swap``.
     """
-    swaps = dict(swap or {})
+    swaps: Mapping[tuple[str, str, str], SwapPrice] = {} if swap is None else swap
     current = dict(values)
     busy: set[str] = set()
     moves: list[Move] = []
-    index = _IndexedSearch(current, release, insert, holders, swaps, objective, baseline, threshold)
+    index = _IndexedSearch(
+        current, release, insert, holders, swaps, objective, baseline, threshold, singles, swap_columns
+    )
     by_task: dict[str, list[tuple[str, TradePrice]]] = {}
     if not (indexed and index.usable):  # the plain scan: by task, then buyer
         for (robot, task_id), quote in sorted(insert.items()):
@@ -265,18 +273,27 @@ class _IndexedSearch:
         objective: Objective,
         baseline: float,
         threshold: float,
+        columns: SingleColumns | None = None,
+        swap_columns: SwapColumns | None = None,
     ) -> None:
         self.holders, self.objective, self.baseline, self.threshold = holders, objective, baseline, threshold
-        # in any order: the index's choice does not depend on it
-        singles = [
-            (seller, release[(seller, task_id)], buyer, quote.value, (task_id, buyer), quote)
-            for (buyer, task_id), quote in insert.items()
-            if (seller := holders.get(task_id)) is not None
-            and buyer != seller
-            and buyer in current
-            and seller in current
-            and (seller, task_id) in release
-        ]
+        self.singles: MoveIndex[TradePrice] = (
+            self._singles(current, release, insert)
+            if columns is None
+            else MoveIndex(columns.numbers, columns.labels, current, objective, baseline, threshold)
+        )
+        self.swaps: MoveIndex[tuple[SwapPrice, SwapPrice]] = (
+            self._swaps(current, swaps)
+            if swap_columns is None
+            else MoveIndex(swap_columns.numbers, swap_columns.labels, current, objective, baseline, threshold)
+        )
+        self.usable = self.singles.usable and self.swaps.usable
+
+    def _swaps(
+        self, current: Mapping[str, float], swaps: Mapping[tuple[str, str, str], SwapPrice]
+    ) -> MoveIndex[tuple[SwapPrice, SwapPrice]]:
+        """The swap index from the ``swaps`` quotes: each with the quote the other way."""
+        holders = self.holders
         pairs: list[tuple[str, float, str, float, tuple[str, ...], tuple[SwapPrice, SwapPrice]]] = []
         for (seller, give, take), mine in swaps.items():
             buyer = holders.get(take)
@@ -286,9 +303,26 @@ class _IndexedSearch:
             if theirs is None or seller not in current or buyer not in current:
                 continue
             pairs.append((seller, mine.value, buyer, theirs.value, (give, buyer, take), (mine, theirs)))
-        self.singles = MoveIndex.of(singles, current, objective, baseline, threshold)
-        self.swaps = MoveIndex.of(pairs, current, objective, baseline, threshold)
-        self.usable = self.singles.usable and self.swaps.usable
+        return MoveIndex.of(pairs, current, self.objective, self.baseline, self.threshold)
+
+    def _singles(
+        self,
+        current: Mapping[str, float],
+        release: Mapping[tuple[str, str], float],
+        insert: Mapping[tuple[str, str], TradePrice],
+    ) -> MoveIndex[TradePrice]:
+        """The single-move index from the ``insert`` quotes (in any order: the index's choice
+        does not depend on it)."""
+        rows = [
+            (seller, release[(seller, task_id)], buyer, quote.value, (task_id, buyer), quote)
+            for (buyer, task_id), quote in insert.items()
+            if (seller := self.holders.get(task_id)) is not None
+            and buyer != seller
+            and buyer in current
+            and seller in current
+            and (seller, task_id) in release
+        ]
+        return MoveIndex.of(rows, current, self.objective, self.baseline, self.threshold)
 
     def best(
         self, current: Mapping[str, float], before: tuple[float, float], busy: set[str]
