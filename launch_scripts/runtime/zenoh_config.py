@@ -37,10 +37,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from protocol.json_types import JsonObject
-
 if TYPE_CHECKING:
     import zenoh
+
+    # a type only: importing :mod:`protocol` (its pydantic messages) would cost every process that
+    # only opens a session, like the raw peer, a third of its start-up
+    from protocol.json_types import JsonObject
 
 # zenoh itself is imported inside the functions that need it: the robot host
 # (launch_scripts.commands.robot_host) parses these flags but must not import zenoh before it forks.
