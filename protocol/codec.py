@@ -47,6 +47,7 @@ def _message_kinds() -> tuple[str, ...]:
 MESSAGE_KINDS: tuple[str, ...] = _message_kinds()
 """Every ``kind`` tag of :data:`~protocol.messages.Message`, in union order."""
 _MESSAGE_TYPES: tuple[type[BaseModel], ...] = get_args(get_args(Message)[0])
+_MESSAGE_TYPE_SET = frozenset(_MESSAGE_TYPES)  # one look-up, not one isinstance per kind
 
 
 # --------------------------------------------------------------------------- errors
@@ -93,7 +94,7 @@ def encode(msg: Message) -> bytes:
     Raises :class:`LocalProtocolError` when ``msg`` is not a protocol message, carries a protocol
     version we do not speak, cannot be serialised, or exceeds :data:`MAX_FRAME_BYTES`.
     """
-    if not isinstance(msg, _MESSAGE_TYPES):
+    if type(msg) not in _MESSAGE_TYPE_SET and not isinstance(msg, _MESSAGE_TYPES):
         raise LocalProtocolError(
             "not_a_message", f"encode() needs a protocol message, got {type(msg).__name__}"
         )

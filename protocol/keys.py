@@ -22,6 +22,7 @@ the wire's ``Identifier`` (letters, digits, ``_``, ``.``, ``-``; at most 64 char
 
 from __future__ import annotations
 
+import functools
 import re
 from dataclasses import dataclass
 from typing import Literal
@@ -164,13 +165,22 @@ def key_for_send(swarm: str, send: Send, sender: str | None = None) -> str:
     key; anything for a robot on that robot's inbox, in the sender's chunk.
     """
     who = send.message.sender if sender is None else sender
-    if send.to == BROADCAST:
+    auction = send.message.auction_id if send.to == AUCTIONEER_ID and isinstance(send.message, Bids) else None
+    return _send_key(swarm, send.to, who, auction)
+
+
+@functools.lru_cache(maxsize=4096)
+def _send_key(swarm: str, to: str, who: str, bid_auction: str | None) -> str:
+    """:func:`key_for_send`'s key, from what it depends on (``bid_auction``: a ``bids`` frame's
+    auction); a driver sends on a few keys many times, each built and its ids checked once (an
+    invalid id raises, and nothing is kept)."""
+    if to == BROADCAST:
         return broadcast_key(swarm) if who == AUCTIONEER_ID else robot_broadcast_key(swarm, who)
-    if send.to == AUCTIONEER_ID:
-        if isinstance(send.message, Bids):
-            return bid_key(swarm, send.message.auction_id, who)
+    if to == AUCTIONEER_ID:
+        if bid_auction is not None:
+            return bid_key(swarm, bid_auction, who)
         return auctioneer_inbox_key(swarm, who)
-    return robot_inbox_key(swarm, send.to, who)
+    return robot_inbox_key(swarm, to, who)
 
 
 def auctioneer_subscriptions(swarm: str) -> tuple[str, ...]:

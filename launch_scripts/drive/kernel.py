@@ -146,20 +146,20 @@ def perform(
     "now").  A ``Persist`` without a ``journal`` is an error: the machine was told to journal by
     a driver that keeps none.
     """
-    for action in actions:
-        if isinstance(action, Persist):
+    for action in actions:  # the commonest kinds first (the kinds are disjoint)
+        if isinstance(action, Send):
+            effects.send(owner, action)
+        elif isinstance(action, Log):
+            effects.log_action(owner, action)
+        elif isinstance(action, StartTimer):
+            timers.start(owner, action.name, max(float(action.at), now))
+        elif isinstance(action, CancelTimer):
+            timers.cancel(owner, action.name)
+        elif isinstance(action, Persist):
             if journal is None:
                 raise UnknownActionError(
                     f"{owner} asked to persist a record, but this driver keeps no journal"
                 )
             journal.append(action.record, durable=action.durable)
-        elif isinstance(action, Send):
-            effects.send(owner, action)
-        elif isinstance(action, StartTimer):
-            timers.start(owner, action.name, max(float(action.at), now))
-        elif isinstance(action, CancelTimer):
-            timers.cancel(owner, action.name)
-        elif isinstance(action, Log):
-            effects.log_action(owner, action)
         else:
             raise UnknownActionError(f"{owner} returned an unknown action {action!r}")

@@ -267,12 +267,6 @@ class EventLoop:
         """At market time ``at`` robot ``robot`` dies (``lost``) or joins."""
         self._push(at, PEER, _PeerEvent(robot, lost))
 
-    def _next_time(self) -> float | None:
-        timer_at = self.timers.next_at()
-        if not self._queue:
-            return timer_at
-        return self._queue[0].time if timer_at is None else min(self._queue[0].time, timer_at)
-
     # ----------------------------------------------------------------- running
 
     def start(self, order: Iterable[str] | None = None) -> None:
@@ -289,19 +283,24 @@ class EventLoop:
             if name != AUCTIONEER_ID and AUCTIONEER_ID in self.machines:
                 self._record({"type": "peer", "event": "joined", "robot": name})
                 self._dispatch(AUCTIONEER_ID, PeerJoined(robot=name))
-            self._perform(name, self._call(name, lambda m: m.start(self.now)))
+            self._perform(name, self._call(name, "start", self.now))
 
     def step(self) -> bool:
         """Process the next event; ``False`` when there is none."""
+        return self._step(float("inf"))
+
+    def _step(self, horizon: float) -> bool:
+        """Process the next event if it is due by ``horizon``; ``False`` when there is none."""
         timer_at = self.timers.next_at()
-        if not self._queue and timer_at is None:
-            return False
+        queue = self._queue
         entry: _Entry | None = None
-        if self._queue and (
-            timer_at is None or handled_before_timer(self._queue[0].time, self._queue[0].priority, timer_at)
-        ):
-            entry = heapq.heappop(self._queue)
+        if queue and (timer_at is None or handled_before_timer(queue[0].time, queue[0].priority, timer_at)):
+            if queue[0].time > horizon:
+                return False
+            entry = heapq.heappop(queue)
             self.now = max(self.now, entry.time)
+        elif timer_at is None or timer_at > horizon:
+            return False
         else:
             at, owner, name = self.timers.pop()
             self.now = max(self.now, at)
@@ -321,10 +320,8 @@ class EventLoop:
     def run(self, *, until: Callable[[], bool], horizon: float = float("inf")) -> bool:
         """Step until ``until()`` holds (``True``), or no event is left before ``horizon``."""
         while not until():
-            next_time = self._next_time()
-            if next_time is None or next_time > horizon:
+            if not self._step(horizon):  # the next event (the earliest) is after the horizon
                 return until()
-            self.step()
         return True
 
     def crash(self, name: str) -> None:
@@ -414,14 +411,17 @@ class EventLoop:
 
     # ----------------------------------------------------------------- actions
 
-    def _call(self, name: str, fn: Callable[[Machine], list[Action]]) -> list[Action]:
+    def _call(self, name: str, method: str, *args: Any) -> list[Action]:
+        """Machine ``name``'s ``method(*args)`` (``start`` or ``handle``); what it raises is a
+        :class:`SimulationError` naming the machine and the time."""
         try:
-            return fn(self.machines[name])
+            actions: list[Action] = getattr(self.machines[name], method)(*args)
         except Exception as exc:
             raise SimulationError(f"{name} raised {type(exc).__name__} at t={self.now!r} s: {exc}") from exc
+        return actions
 
     def _dispatch(self, name: str, event: Event) -> None:
-        self._perform(name, self._call(name, lambda m: m.handle(event, self.now)))
+        self._perform(name, self._call(name, "handle", event, self.now))
 
     def _perform(self, owner: str, actions: list[Action]) -> None:
         try:
