@@ -88,6 +88,15 @@ class KindPricing:
         """A cheap guess of the team's finish (s), to rank partners before the solver runs."""
         return math.inf
 
+    def pair_finish_floor(
+        self, geo: Geometry, task: WireTask, first: Availability, second: Availability
+    ) -> float:
+        """A cheap lower bound (s) on the finish of :meth:`team_legs` for ``first`` and
+        ``second``, up to rounding (a computed finish may sit a few rounding steps below it):
+        the inviter skips a pair of slots whose price cannot beat the best one so far.
+        ``-inf`` (the default): no bound, every pair is priced."""
+        return -math.inf
+
     def coalition_legs(
         self, geo: Geometry, task: WireTask, members: Sequence[Availability]
     ) -> tuple[tuple[str, Leg], ...]:

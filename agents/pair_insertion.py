@@ -33,7 +33,7 @@ from dataclasses import dataclass
 
 from agents.kinds import pricing_for
 from agents.routes import TIME_TOLERANCE, Point
-from agents.schedule import Insertion, Job, MissedMeeting, Schedule, Task, job_duration
+from agents.schedule import Insertion, Job, MissedMeeting, Schedule, Task, job_duration, job_end
 from meetpoint import GeometryError
 from protocol.messages import Objective
 
@@ -138,6 +138,34 @@ def with_tail(schedule: Schedule, slot: Slot, end: Point) -> Slot:
         tail=seconds,
         tail_legs=count,
         tail_offset=offset,
+    )
+
+
+def least_tail(schedule: Schedule, slot: Slot, end: Point | None) -> Slot:
+    """``slot`` with a tail no costlier than the one :func:`with_tail` gives it wherever the team
+    leg ends: run from ``end`` (m) when every team leg ends there (:meth:`KindPricing.team_end`),
+    else with its first leg taking no time (the legs after it run from where it ends wherever
+    it starts, :func:`agents.schedule.job_end`).  Each sum only drops terms, so it is no larger
+    than :func:`tail_from`'s to the bit."""
+    if not slot.tail_legs:
+        return slot
+    if end is not None:
+        return with_tail(schedule, slot, end)
+    legs = schedule.legs[slot.index :]
+    here = job_end(legs[0].job)
+    cum = 0.0
+    cums = 0.0
+    for leg in legs[1:]:
+        duration, here = job_duration(schedule.geometry, leg.job, schedule.speed, here)
+        cum += duration
+        cums += cum
+    return Slot(
+        index=slot.index,
+        position=slot.position,
+        ready_at=slot.ready_at,
+        tail=cum,
+        tail_legs=len(legs),
+        tail_offset=cums - sum(leg.finish_time for leg in legs),
     )
 
 

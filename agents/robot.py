@@ -11,8 +11,12 @@ Pair flow (one pair bid per pair and task):
    inviter tries both orders of a push itself).  Peers come from ``CallForBids.robots``,
    ``RobotState`` broadcasts, ``PeerJoined`` and invitations; the most promising by a
    straight-line estimate are invited first.
-2. The invited robot answers ``TeamReply`` to the inviter **and** to the auctioneer, with consent
-   and its availability after its committed work (never earlier than the auction's award time).
+   All the tasks one call invites a partner to go in one ``TeamInvite`` (a task that teams of
+   three or more may do in one of its own, so its coalition bids see the answers in the order
+   of the invitations).
+2. The invited robot answers ``TeamReply`` to the inviter **and** to the auctioneer, one answer
+   per task of the invitation, with consent and its availability after its committed work
+   (never earlier than the auction's award time).
 3. The inviter prices the pair with the meet-point solver and bids for it (a ``Bid`` whose
    ``plan.robots`` lists the pusher first, in the ``Bids`` frame of that reply).  A refusal, or
    a team no faster than pushing alone, yields no pair bid.
@@ -49,8 +53,8 @@ from typing import Any, Literal
 from agents.coalition import best_team, coalition_sizes
 from agents.floors import FloorBidding
 from agents.insertion_bound import MakespanBound
-from agents.kinds import pricing_for
-from agents.pair_insertion import Slot, best_team_insertion, slots, team_price, with_tail
+from agents.kinds import KindPricing, pricing_for
+from agents.pair_insertion import Slot, best_team_insertion, least_tail, slots, team_price, with_tail
 from agents.pair_quotes import PairQuotes
 from agents.pricing import (
     Availability,
@@ -107,6 +111,7 @@ from protocol.messages import (
     SwapPrice,
     SyncReport,
     TaskProgress,
+    TeamAnswer,
     TeamInvite,
     TeamReply,
     TeamSlot,
@@ -170,6 +175,21 @@ class _Outbox:
     """Auction -> all the bids sent in it, once the event finished my bidding there."""
     floors: dict[str, float] = field(default_factory=dict)
     """Auction -> my floor there (``Bids.floor``), when I priced it with floors and stopped."""
+    invites: list[tuple[str, str, list[str]]] = field(default_factory=list)
+    """(auction, partner, tasks) of the ``TeamInvite`` frames to send, in order."""
+    open_invites: dict[tuple[str, str], list[str]] = field(default_factory=dict)
+    """(auction, partner) -> the tasks of its frame in :attr:`invites` that more may join."""
+
+    def invite(self, auction_id: str, partner: str, task_id: str, *, alone: bool) -> None:
+        """Invite ``partner`` to ``task_id``: in the frame of that partner and auction, or
+        (``alone``) in a frame of its own."""
+        tasks = None if alone else self.open_invites.get((auction_id, partner))
+        if tasks is None:
+            tasks = []
+            self.invites.append((auction_id, partner, tasks))
+            if not alone:
+                self.open_invites[(auction_id, partner)] = tasks
+        tasks.append(task_id)
 
     def log(self, level: Literal["debug", "info", "warning", "error"], event: str, **detail: Any) -> None:
         self.actions.append(Log(level=level, event=event, detail=detail))
@@ -336,6 +356,7 @@ class RobotAgent:
             self._on_peer_state(event)
         else:
             out.log("debug", "ignored", kind=event.kind, sender=event.sender)
+        self._send_invites(out)
         self._send_bids(out)
         self._sync_timers(out)
         self._report_state(out)
@@ -661,17 +682,26 @@ class RobotAgent:
             return
         me = self._my_availability(auction, self._schedule_for(auction, task.id))
         limit = max(self.max_partners, max(task.team_sizes()) - 1)  # enough for the largest team
+        # A task for teams of three or more is invited to alone: its coalition bids follow its
+        # partners' answers in the order they come, which must be the order I invited them in.
+        alone = bool(coalition_sizes(task))
         for partner in rank_partners(task, me, candidates, limit):
             self._invited.add((auction.auction_id, task.id, partner))
+            out.invite(auction.auction_id, partner, task.id, alone=alone)
+            out.log("debug", "invite", auction=auction.auction_id, task=task.id, partner=partner)
+
+    def _send_invites(self, out: _Outbox) -> None:
+        """One ``TeamInvite`` frame per partner and auction the event invited to (a coalition
+        task in one of its own), in the order of their first task."""
+        for auction_id, partner, tasks in out.invites:
             invite = TeamInvite(
                 **self._envelope(),
-                auction_id=auction.auction_id,
-                task_id=task.id,
+                auction_id=auction_id,
+                tasks=tuple(tasks),
                 partner=partner,
                 speed=self.speed,
             )
             out.actions.append(Send(to=partner, message=invite))
-            out.log("debug", "invite", auction=auction.auction_id, task=task.id, partner=partner)
 
     def _on_invite(self, out: _Outbox, invite: TeamInvite, now: float) -> None:
         if invite.partner != self.robot_id:
@@ -684,7 +714,22 @@ class RobotAgent:
             # overtake the call for bids it refers to.  Answer it when the call arrives.
             self._early_invites.append(invite)
             return
-        task = auction.tasks.get(invite.task_id) if auction is not None else None
+        answers = tuple(self._answer(out, invite, task_id, auction, now) for task_id in invite.tasks)
+        reply = TeamReply(
+            **self._envelope(),
+            auction_id=invite.auction_id,
+            inviter=invite.sender,
+            speed=self.speed,
+            answers=answers,
+        )
+        out.actions.append(Send(to=invite.sender, message=reply))
+        out.actions.append(Send(to=AUCTIONEER_ID, message=reply))
+
+    def _answer(
+        self, out: _Outbox, invite: TeamInvite, task_id: str, auction: _Auction | None, now: float
+    ) -> TeamAnswer:
+        """My answer to ``invite`` for ``task_id`` (consent records my offer for the team)."""
+        task = auction.tasks.get(task_id) if auction is not None else None
         schedule = self._schedule_for(auction, task.id) if auction is not None and task is not None else None
         refusal = ""
         if auction is None or task is None:
@@ -710,47 +755,46 @@ class RobotAgent:
         else:
             position, ready = self.schedule.availability(now)
             me = Availability(robot=self.robot_id, position=position, speed=self.speed, ready_at=ready)
-        reply = TeamReply(
-            **self._envelope(),
-            auction_id=invite.auction_id,
-            task_id=invite.task_id,
-            inviter=invite.sender,
+        answer = TeamAnswer(
+            task_id=task_id,
             consent=not refusal,
             position=me.position,
-            speed=me.speed,
             ready_at=me.ready_at,
             slots=offered,
             value=value,
         )
-        out.actions.append(Send(to=invite.sender, message=reply))
-        out.actions.append(Send(to=AUCTIONEER_ID, message=reply))
         if refusal:
-            out.log("info", "invite_refused", task=invite.task_id, inviter=invite.sender, reason=refusal)
-            return
+            out.log("info", "invite_refused", task=task_id, inviter=invite.sender, reason=refusal)
+            return answer
         assert auction is not None
-        team_key = (invite.auction_id, invite.task_id, _unordered(self.robot_id, invite.sender))
+        team_key = (invite.auction_id, task_id, _unordered(self.robot_id, invite.sender))
         self._offers[team_key] = _Offer(auction.earliest_start, auction.objective, me, invite.speed)
+        return answer
 
     def _on_reply(self, out: _Outbox, reply: TeamReply, now: float) -> None:
-        key = (reply.auction_id, reply.task_id, reply.sender)
+        for answer in reply.answers:  # in the invitation's order, as if each came on its own
+            self._on_answer(out, reply, answer, now)
+
+    def _on_answer(self, out: _Outbox, reply: TeamReply, answer: TeamAnswer, now: float) -> None:
+        key = (reply.auction_id, answer.task_id, reply.sender)
         if reply.inviter != self.robot_id or key not in self._invited:
-            out.log("warning", "unexpected_team_reply", task=reply.task_id, sender=reply.sender)
+            out.log("warning", "unexpected_team_reply", task=answer.task_id, sender=reply.sender)
             return
         self._invited.discard(key)
         partner = Availability(
-            robot=reply.sender, position=reply.position, speed=reply.speed, ready_at=reply.ready_at
+            robot=reply.sender, position=answer.position, speed=reply.speed, ready_at=answer.ready_at
         )
         self._peers[reply.sender] = partner
-        if not reply.consent:
-            out.log("info", "partner_declined", task=reply.task_id, partner=reply.sender)
+        if not answer.consent:
+            out.log("info", "partner_declined", task=answer.task_id, partner=reply.sender)
             return
         auction = self._auctions.get(reply.auction_id)
-        task = auction.tasks.get(reply.task_id) if auction is not None else None
+        task = auction.tasks.get(answer.task_id) if auction is not None else None
         if auction is None or task is None:
             out.log("warning", "reply_for_forgotten_auction", auction=reply.auction_id)
             return
         if now > auction.deadline:
-            out.log("info", "team_reply_too_late", task=reply.task_id, partner=reply.sender)
+            out.log("info", "team_reply_too_late", task=answer.task_id, partner=reply.sender)
             return
         schedule = self._schedule_for(auction, task.id)
         if schedule is None or schedule.leg(task.id) is not None:
@@ -758,7 +802,7 @@ class RobotAgent:
         me = self._my_availability(auction, schedule)
         if 2 in task.team_sizes():
             try:
-                quote, values = self._best_pair_quote(auction, task, partner, reply.slots, reply.value)
+                quote, values = self._best_pair_quote(auction, task, partner, answer.slots, answer.value)
             except NoBid as exc:
                 out.log("info", "no_pair_bid", task=task.id, partner=reply.sender, reason=str(exc))
             else:
@@ -815,6 +859,7 @@ class RobotAgent:
         ]
         best: tuple[tuple[float, float, int], Quote, Slot, Slot] | None = None
         first_error: NoBid | None = None
+        hook = pricing_for(task.kind)
         for order, (my_slot, their_slot) in enumerate((a, b) for a in mine for b in theirs):
             me = Availability(
                 robot=self.robot_id, position=my_slot.position, speed=self.speed, ready_at=my_slot.ready_at
@@ -825,6 +870,10 @@ class RobotAgent:
                 speed=partner.speed,
                 ready_at=their_slot.ready_at,
             )
+            if best is not None and self._pair_loses(
+                schedule, task, hook, me, other, (my_slot, their_slot), best[0][0], auction.objective
+            ):
+                continue  # its price cannot beat the best so far: the answer is the same unpriced
             try:
                 quote = self.pair_quotes.quote(task, me, other, auction.objective)
                 mine_priced = with_tail(schedule, my_slot, quote.leg_of(self.robot_id).end_position)
@@ -850,6 +899,31 @@ class RobotAgent:
         if any(v is None for v in after.values()):
             return quote, ()
         return quote, tuple(max(0.0, after[r] or 0.0) for r in quote.plan.robots)
+
+    def _pair_loses(
+        self,
+        schedule: Schedule,
+        task: Task,
+        hook: KindPricing,
+        me: Availability,
+        other: Availability,
+        pair: tuple[Slot, Slot],
+        best: float,
+        objective: Objective,
+    ) -> bool:
+        """Whether the pair quote of ``me`` and ``other`` in ``pair`` (my slot, theirs) is priced
+        above ``best`` (s) whatever it is: its price at the finish's lower bound, less rounding
+        room, with my tail at its least, already is by more than rounding room (a price grows
+        with the finish)."""
+        try:
+            floor = hook.pair_finish_floor(self.geometry, task, me, other)
+            mine = least_tail(schedule, pair[0], hook.team_end(task))
+        except GeometryError:
+            return False
+        if floor == -math.inf:
+            return False
+        floor -= 2e-9 + 1e-9 * abs(floor)  # a computed finish sits a few rounding steps off its bound
+        return team_price(floor, [mine, pair[1]], objective) > best + 2e-9 + 1e-9 * abs(best)
 
     def _bid_coalitions(
         self, out: _Outbox, auction: _Auction, task: Task, me: Availability, partner: Availability

@@ -107,6 +107,7 @@ from protocol.messages import (
     RobotState,
     SyncReport,
     TaskProgress,
+    TeamAnswer,
     TeamReply,
     TradeCall,
     TradeQuote,
@@ -657,8 +658,8 @@ class Auctioneer:
             elif isinstance(event, Bids):
                 self._on_bids(event, now, out)
             elif isinstance(event, TeamReply):
-                self._on_team_reply(event, now, out)
-                self._maybe_clear_early(now, out)
+                if self._each_answer(event, lambda answer: self._on_team_reply(event, answer, now, out), out):
+                    self._maybe_clear_early(now, out)
             elif isinstance(event, AwardAck):
                 if event.auction_id in self._trades:
                     self._on_trade_ack(event, now, out)
@@ -1326,16 +1327,29 @@ class Auctioneer:
         out.append(CancelTimer(name=_deadline_timer(rnd.auction_id)))
         self._clear_round(rnd, now, out)
 
-    def _on_team_reply(self, msg: TeamReply, now: float, out: list[Action]) -> None:
+    def _each_answer(self, frame: TeamReply, handle: Callable[[TeamAnswer], None], out: list[Action]) -> bool:
+        """``handle`` every answer of ``frame`` on its own: a refusal refuses (and counts) that
+        answer alone.  Whether any answer was taken."""
+        taken = False
+        for answer in frame.answers:
+            try:
+                handle(answer)
+            except _Refuse as refusal:
+                self._refuse(frame, refusal.reason, refusal.detail, out)
+            else:
+                taken = True
+        return taken
+
+    def _on_team_reply(self, msg: TeamReply, answer: TeamAnswer, now: float, out: list[Action]) -> None:
         self._alive_sender(msg.sender)
         rnd = self._round_for(msg.auction_id, RoundEvent.TEAM_REPLY, now)
-        rec = self._task_in_round(msg.task_id, rnd, TaskEvent.TEAM_REPLY)
+        rec = self._task_in_round(answer.task_id, rnd, TaskEvent.TEAM_REPLY)
         if msg.inviter == msg.sender:
             raise _Refuse("team_reply_to_self", f"{msg.sender!r} answered its own invitation")
         key = (rec.task.id, msg.inviter)
         agreed = rnd.consents.setdefault(key, set())
         declined = rnd.declined.setdefault(key, set())
-        if msg.consent:
+        if answer.consent:
             agreed.add(msg.sender)
             declined.discard(msg.sender)
         else:
@@ -2013,6 +2027,11 @@ class Auctioneer:
         now: float,
         out: list[Action],
     ) -> None:
+        if isinstance(msg, TeamReply):  # each answer checked (and refused, and counted) alone
+            reply = msg
+            if self._each_answer(reply, lambda answer: self._on_team_trade_answer(reply, answer, now), out):
+                self._maybe_clear_team_trade(self._team_trades[reply.auction_id], now, out)
+            return
         self._alive_sender(msg.sender)
         trade_id = msg.trade_id if isinstance(msg, TradeQuote | ReleaseAck) else msg.auction_id
         trade = self._team_trades[trade_id]
@@ -2040,15 +2059,21 @@ class Auctioneer:
             if max([msg.value, *(p.value for p in msg.release)]) > MAX_PLAN_SECONDS:
                 raise _Refuse("price_out_of_range", f"a value in {msg.sender!r}'s quote is out of range")
             trade.quotes[msg.sender] = msg
-        else:
-            if msg.task_id not in trade.held:
-                raise _Refuse("task_not_in_auction", f"task {msg.task_id!r} is not in {trade_id!r}")
-            key = (msg.task_id, msg.inviter)
-            agreed = trade.consents.setdefault(key, set())
-            declined = trade.declined.setdefault(key, set())
-            (agreed if msg.consent else declined).add(msg.sender)
-            (declined if msg.consent else agreed).discard(msg.sender)
         self._maybe_clear_team_trade(trade, now, out)
+
+    def _on_team_trade_answer(self, msg: TeamReply, answer: TeamAnswer, now: float) -> None:
+        """One answer of a partner in a re-auction (each answer is checked, and refused, alone)."""
+        self._alive_sender(msg.sender)
+        trade = self._team_trades[msg.auction_id]
+        if trade is not self._team_trade or trade.state != "quoting" or now > trade.deadline:
+            raise _Refuse("late_bid", f"re-auction {msg.auction_id!r} no longer takes bids or quotes")
+        if answer.task_id not in trade.held:
+            raise _Refuse("task_not_in_auction", f"task {answer.task_id!r} is not in {trade.trade_id!r}")
+        key = (answer.task_id, msg.inviter)
+        agreed = trade.consents.setdefault(key, set())
+        declined = trade.declined.setdefault(key, set())
+        (agreed if answer.consent else declined).add(msg.sender)
+        (declined if answer.consent else agreed).discard(msg.sender)
 
     def _on_team_bid(self, trade: _TeamTrade, bid: BookedBid) -> None:
         trade.received[bid.sender] += 1

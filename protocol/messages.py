@@ -32,7 +32,7 @@ from protocol.tasks.push import PushTask as PushTask
 from protocol.tasks.rendezvous import RendezvousTask as RendezvousTask
 from protocol.tasks.visit import VisitTask as VisitTask
 
-PROTOCOL_VERSION = 9
+PROTOCOL_VERSION = 10
 """2: standing bids (``CallForBids.repricing``, ``Award.bid_auction``, ``BidsDone``), trading
 (``TradeCall``, ``TradeQuote``, ``Release``, ``ReleaseAck``) and receipted delivery
 (``Receipt``).  3: the auctioneer survives a restart: a fencing ``term`` on every auctioneer
@@ -46,8 +46,11 @@ single-robot tasks and bound the rest (``CallForBids.floors``, ``CallForBids.dee
 ``Bids.floor``).  8: compound team trades, several held tasks re-auctioned together
 (``CallForBids.held_jointly``, ``CallForBids.placed``).  9: capped trade quotes: a trade call
 may say which values cannot make a move, and a robot bounds those tasks instead of pricing them
-(``TradeCall.insert_cap``, ``TradeQuote.floor``).  Older peers are refused."""
-KNOWN_PROTOCOL_VERSIONS: frozenset[int] = frozenset({9})
+(``TradeCall.insert_cap``, ``TradeQuote.floor``).  10: a robot's invitations of one call
+travel together: one ``TeamInvite`` per partner lists its tasks (``TeamInvite.tasks``), and one
+``TeamReply`` answers them all (``TeamReply.answers``, :class:`TeamAnswer`).  Older peers are
+refused."""
+KNOWN_PROTOCOL_VERSIONS: frozenset[int] = frozenset({10})
 
 MAX_TERM = 1 << 31
 """The largest fencing term (a ledger restarted every second would take 68 years to reach it)."""
@@ -212,15 +215,18 @@ class Bids(_Envelope):
 
 
 class TeamInvite(_Envelope):
-    """The sender asks ``partner`` to bid with it on ``task_id``.
+    """The sender asks ``partner`` to bid with it on each task of ``tasks`` (of one auction).
 
+    A robot invites a partner once per call: every task it wants that partner for goes in one
+    frame, in the order it priced them (a task that teams of three or more may do goes in a
+    frame of its own, so the answers of its partners keep the order of its invitations).
     ``speed`` is the sender's top speed (m/s): a pushing team is no faster than its slower
     member, so the partner needs it to time its own leg of the plan.
     """
 
     kind: Literal["team_invite"] = "team_invite"
     auction_id: Identifier
-    task_id: Identifier
+    tasks: tuple[Identifier, ...] = Field(min_length=1)
     partner: Identifier
     speed: Positive
 
@@ -243,22 +249,30 @@ class TeamSlot(Frozen):
     tail_offset: Finite
 
 
-class TeamReply(_Envelope):
-    """The partner's answer to an invitation, with its availability after its committed work
-    and, optionally, earlier ``slots`` where the team leg could go between its flexible legs."""
+class TeamAnswer(Frozen):
+    """The answer to one task of a :class:`TeamInvite`: consent, and the partner's availability
+    for that task after its committed work (``position`` m, ``ready_at`` s), optionally with
+    earlier ``slots`` where the team leg could go between its flexible legs."""
 
-    kind: Literal["team_reply"] = "team_reply"
-    auction_id: Identifier
     task_id: Identifier
-    inviter: Identifier
     consent: bool
     position: Point
-    speed: Positive
     ready_at: NonNegative
     slots: tuple[TeamSlot, ...] = Field(default=(), max_length=MAX_TEAM_SLOTS)
     value: NonNegative | None = None
     """In a re-auction: the partner's objective value (s) on the schedule it offers (without the
     task, if it holds it), which the inviter adds to for ``Bid.values``; ``None`` otherwise."""
+
+
+class TeamReply(_Envelope):
+    """The partner's answers to one invitation, one per task of it in the invitation's order,
+    sent to the inviter and to the auctioneer; ``speed`` is the partner's top speed (m/s)."""
+
+    kind: Literal["team_reply"] = "team_reply"
+    auction_id: Identifier
+    inviter: Identifier
+    speed: Positive
+    answers: tuple[TeamAnswer, ...] = Field(min_length=1)
 
 
 class Award(_AuctioneerEnvelope):

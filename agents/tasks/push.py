@@ -159,6 +159,22 @@ class PushPricing(KindPricing):
         fastest = max(min(task.speed_for(k), me.speed, peer.speed) for k in task.team_sizes())
         return arrive + math.dist(task.box, task.goal) / fastest
 
+    def pair_finish_floor(
+        self, geo: Geometry, task: WireTask, first: Availability, second: Availability
+    ) -> float:
+        # Either order finishes no sooner than its bound (best_push_order), whichever it picks;
+        # and each robot ends at the goal, along paths no shorter than the shortest, no faster
+        # than itself.
+        assert isinstance(task, PushTask)
+        try:
+            order = min(
+                push_order_bound(geo, task, first, second), push_order_bound(geo, task, second, first)
+            )
+            arrive = max(r.ready_at + geo.distance(r.position, task.goal) / r.speed for r in (first, second))
+        except GeometryError:
+            return -math.inf
+        return max(order, arrive)
+
     def invite_refusal(self, geo: Geometry, task: WireTask, position: Point) -> str:
         assert isinstance(task, PushTask)
         try:
@@ -235,10 +251,8 @@ def best_push_order(
         raise NoBid(f"task {task.id!r}: the box is unreachable: {exc}") from None
     hopeful: list[tuple[float, int]] = []  # (bound, order)
     for k, (pusher, helper) in enumerate(orders):
-        fastest = max(solo_push_speed(task, pusher.speed), team_push_speed(task, pusher.speed, helper.speed))
         try:
-            walk = geo.distance(pusher.position, task.box) / pusher.speed
-            bound = pusher.ready_at + walk + geo.distance(task.box, task.goal) / fastest
+            bound = push_order_bound(geo, task, pusher, helper)
         except GeometryError as exc:
             reasons[k] = f"{pusher.robot} first: {exc}"
             continue
@@ -273,6 +287,15 @@ def best_push_order(
         reasons = [r for r in reasons if r]
         raise NoBid(f"task {task.id!r}: no pair push worth bidding ({'; '.join(reasons)})")
     return best[2]
+
+
+def push_order_bound(geo: Geometry, task: PushTask, pusher: Availability, helper: Availability) -> float:
+    """A lower bound (s) on the finish of the pair push with ``pusher`` first, up to rounding:
+    the box leaves when its pusher gets there and goes no faster than the faster of its two push
+    speeds.  Raises :class:`GeometryError` when the pusher cannot reach the box."""
+    fastest = max(solo_push_speed(task, pusher.speed), team_push_speed(task, pusher.speed, helper.speed))
+    walk = geo.distance(pusher.position, task.box) / pusher.speed
+    return pusher.ready_at + walk + geo.distance(task.box, task.goal) / fastest
 
 
 def _loses(bound: float, finish: float) -> bool:

@@ -52,3 +52,10 @@ class RendezvousPricing(KindPricing):
         gap = math.dist(me.position, peer.position)
         k1, k2, s1, s2 = me.speed, peer.speed, me.ready_at, peer.ready_at
         return max(s1, s2, (gap + k1 * s1 + k2 * s2) / (k1 + k2))
+
+    def pair_finish_floor(
+        self, geo: Geometry, task: WireTask, first: Availability, second: Availability
+    ) -> float:
+        # Paths are no shorter than straight lines and a region only narrows where they may
+        # meet, so the obstacle-free time bounds the meeting, which the team finishes at.
+        return self.partner_estimate(task, first, second)

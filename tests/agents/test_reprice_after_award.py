@@ -90,11 +90,13 @@ def test_an_invitation_for_a_call_that_waits_is_answered_once_the_award_is_in() 
     task = PushTask(id="b1", box=(3.0, 9.0), goal=(6.0, 9.0), solo_speed=0.0, joint_speed=1.0)
     bus.send(BROADCAST, _call(bus, "a2", (task,), repricing=("r2",), after_awards=("r2",)))
     invite = TeamInvite(
-        swarm="s", sender="r1", msg_id=bus.next_id(), auction_id="a2", task_id="b1", partner="r2", speed=1.0
+        swarm="s", sender="r1", msg_id=bus.next_id(), auction_id="a2", tasks=("b1",), partner="r2", speed=1.0
     )
     before = len(bus.sent)
     bus.send("r2", invite)
     assert [m.kind for _, _, m in bus.sent[before:]] == []  # r2 does not know its schedule yet
     bus.send("r2", _award_of(bus, bid, "a2"))
     replies = [m for _, to, m in bus.sent[before:] if m.kind == "team_reply" and to == "r1"]
-    assert len(replies) == 1 and replies[0].ready_at > 0.0  # after its new task, not from its start
+    assert (
+        len(replies) == 1 and replies[0].answers[0].ready_at > 0.0
+    )  # after its new task, not from its start

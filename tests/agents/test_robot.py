@@ -21,6 +21,7 @@ from protocol.messages import (
     PushTask,
     RendezvousTask,
     TaskProgress,
+    TeamAnswer,
     TeamInvite,
     TeamReply,
     VisitTask,
@@ -94,16 +95,44 @@ def test_a_pair_bid_is_sent_only_after_the_partner_consents() -> None:
     assert [(m.sender, m.partner) for m in invites] == [("r1", "r2")], "only the smaller id invites"
     kinds = [(m.kind, m.sender) for m in bus.to_auctioneer if m.kind in ("team_reply", "bids")]
     (pair,) = bids(bus, auction, "b", team_size=2)
-    replies = bus.received("team_reply", auction_id=auction, task_id="b", consent=True)
-    assert len(replies) == 1 and replies[0].sender == "r2" and replies[0].inviter == "r1"
-    assert bus.to_auctioneer.index(replies[0]) < bus.frame_of(pair), kinds
+    replies = bus.answers(auction_id=auction, task_id="b", consent=True)
+    assert len(replies) == 1 and replies[0][0].sender == "r2" and replies[0][0].inviter == "r1"
+    assert bus.to_auctioneer.index(replies[0][0]) < bus.frame_of(pair), kinds
     assert pair.sender == "r1" and pair.plan.robots == ("r1", "r2")
     assert pair.plan.meet_point is not None and pair.plan.meet_time is not None
     # The reply carries r2's availability: where it is, and no earlier than the award time.
-    assert (replies[0].position, replies[0].ready_at) == (STARTS["r2"], pytest.approx(0.2))
+    assert (replies[0][1].position, replies[0][1].ready_at) == (STARTS["r2"], pytest.approx(0.2))
     singles = bids(bus, auction, "b", team_size=1)
     assert {b.sender for b in singles} == {"r1", "r2"}
     assert pair.price < min(b.price for b in singles), "the team beats pushing alone"
+
+
+def test_a_partner_gets_one_invitation_and_answers_once_per_call() -> None:
+    bus = make_bus("r1", "r2")
+    meet = RendezvousTask(id="m")
+    auction = call(bus, PUSH, FAR, meet)
+    (invite,) = [m for _, _, m in bus.sent if isinstance(m, TeamInvite)]
+    assert (invite.sender, invite.partner, invite.tasks) == ("r1", "r2", ("b", "m")), "the call's order"
+    replies = [m for _, to, m in bus.sent if isinstance(m, TeamReply) and to == "r1"]
+    assert len(replies) == 1 and [a.task_id for a in replies[0].answers] == ["b", "m"]
+    assert all(a.consent for a in replies[0].answers)
+    assert bus.received("team_reply") == replies, "the auctioneer gets the same frame"
+    (push,) = bids(bus, auction, "b", team_size=2)
+    (rendezvous,) = bids(bus, auction, "m", team_size=2)
+    assert bus.frame_of(push) == bus.frame_of(rendezvous), "one frame of bids for the one reply"
+
+
+def test_a_task_for_three_or_more_is_invited_to_in_a_frame_of_its_own() -> None:
+    bus = make_bus("r1", "r2", "r3")
+    crowd = PushTask(
+        id="c", box=(2.0, 9.0), goal=(18.0, 9.0), solo_speed=0.0, joint_speed=0.5, team_speeds=(0.8,)
+    )
+    meet = RendezvousTask(id="m")
+    call(bus, meet, crowd, PUSH)
+    frames = [(m.partner, m.tasks) for _, _, m in bus.sent if isinstance(m, TeamInvite) and m.sender == "r1"]
+    assert sorted(frames) == [("r2", ("c",)), ("r2", ("m", "b")), ("r3", ("c",)), ("r3", ("m", "b"))]
+    alone = [p for p, tasks in frames if tasks == ("c",)]
+    assert len(alone) == 2, frames
 
 
 def test_a_refused_invitation_yields_no_pair_bid() -> None:
@@ -122,8 +151,8 @@ def test_a_refused_invitation_yields_no_pair_bid() -> None:
         robots=("r1", "r2"),
     )
     bus.send("r2", cfb)
-    (reply,) = bus.received("team_reply")
-    assert reply.consent is False and reply.inviter == "r1"
+    ((reply, answer),) = bus.answers()
+    assert answer.consent is False and reply.inviter == "r1"
     assert not bids(bus, auction, "b", team_size=2)
     assert any(log.event == "partner_declined" for rid, log in bus.logs if rid == "r1")
 
@@ -137,12 +166,9 @@ def test_a_consent_nobody_asked_for_yields_no_pair_bid() -> None:
         sender="r2",
         msg_id="x1",
         auction_id=auction,
-        task_id="b",
         inviter="r1",
-        consent=True,
-        position=STARTS["r2"],
         speed=1.5,
-        ready_at=0.2,
+        answers=(TeamAnswer(task_id="b", consent=True, position=STARTS["r2"], ready_at=0.2),),
     )
     bus.send("r1", forged)
     assert not bids(bus, auction, "b", team_size=2)
@@ -153,11 +179,11 @@ def test_an_invitation_for_work_one_robot_does_is_refused() -> None:
     bus = make_bus("r1", "r2")
     auction = call(bus, FAR)
     invite = TeamInvite(
-        swarm="s", sender="r1", msg_id="x1", auction_id=auction, task_id="far", partner="r2", speed=1.0
+        swarm="s", sender="r1", msg_id="x1", auction_id=auction, tasks=("far",), partner="r2", speed=1.0
     )
     bus.send("r2", invite)
-    (reply,) = bus.received("team_reply")
-    assert reply.consent is False
+    ((_, answer),) = bus.answers()
+    assert answer.consent is False
     assert not bids(bus, auction, "far", team_size=2)
 
 

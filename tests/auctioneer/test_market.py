@@ -372,6 +372,29 @@ def test_pair_bid_with_consent_for_another_inviter_is_refused() -> None:
     assert refusals(m.fire("deadline")) == ["pair_without_consent"]
 
 
+def test_each_answer_of_a_team_reply_is_taken_or_refused_alone() -> None:
+    m = market_in_round()
+    assert refusals(m.reply("r2", "r1", ("b1", "late", "nope", "m1"))) == [
+        "task_not_in_auction",
+        "unknown_task",
+    ]
+    assert m.auctioneer.refusals == {"task_not_in_auction": 1, "unknown_task": 1}
+    m.bid("r1", "b1", 5.0, team=("r1", "r2"))
+    m.bid("r1", "m1", 4.0, team=("r1", "r2"))
+    out = m.fire("deadline")
+    assert refusals(out) == [], "both consents stand"
+    assert {a.message.task_id for a in sends(out, "award")} == {"m1"}, "the cheaper team wins"
+
+
+def test_a_team_reply_to_a_closed_auction_is_refused_once_per_answer() -> None:
+    m = market_in_round()
+    closed = m.auction
+    m.fire("deadline")
+    assert m.auction != closed
+    assert refusals(m.reply("r2", "r1", ("b1", "m1"), auction=closed)) == ["closed_auction"] * 2
+    assert m.auctioneer.refusals == {"closed_auction": 2}
+
+
 def test_pair_bid_after_the_partner_declined_is_refused_at_once() -> None:
     m = market_in_round()
     m.reply("r2", "r1", "b1", consent=False)

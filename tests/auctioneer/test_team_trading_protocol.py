@@ -9,7 +9,7 @@ from typing import Any
 
 from auctioneer.lifecycle import TaskState
 from protocol.actions import PeerLost
-from protocol.messages import TeamReply, TradePrice, TradeQuote
+from protocol.messages import TeamAnswer, TeamReply, TradePrice, TradeQuote
 from tests.support.auctioneer import SWARM, Market, logs, one_bid, refusals, rendezvous, sends
 
 TEAM_TRADING = {
@@ -61,13 +61,9 @@ def consent(m: Market, partner: str, inviter: str) -> list[Any]:
             sender=partner,
             msg_id=m.msg_id(),
             auction_id="p1",
-            task_id="m1",
             inviter=inviter,
-            consent=True,
-            position=(1.0, 1.0),
             speed=1.0,
-            ready_at=0.0,
-            value=0.0,
+            answers=(TeamAnswer(task_id="m1", consent=True, position=(1.0, 1.0), ready_at=0.0, value=0.0),),
         )
     )
 

@@ -23,6 +23,7 @@ from protocol.messages import (
     PlanSummary,
     RobotState,
     TaskProgress,
+    TeamAnswer,
     TeamInvite,
     TeamReply,
 )
@@ -164,11 +165,10 @@ def test_bids_in_window_fails_a_bid_outside_an_announced_auction(
 def test_invitations_want_a_reply_to_the_auctioneer_too(tmp_path: Path) -> None:
     rec = record(tmp_path, "answers-invitations")
     call(rec, deadline=5.0)
-    invite = TeamInvite(**env(rec, "r0"), auction_id="a1", task_id="b1", partner="r1", speed=1.0)
+    invite = TeamInvite(**env(rec, "r0"), auction_id="a1", tasks=("b1",), partner="r1", speed=1.0)
     seen(rec, 1.0, keys.robot_inbox_key(rec.swarm, "r1", "r0"), invite)
-    reply = dict(
-        auction_id="a1", task_id="b1", inviter="r0", consent=True, position=(2, 2), speed=1, ready_at=0
-    )
+    answer = TeamAnswer(task_id="b1", consent=True, position=(2, 2), ready_at=0)
+    reply = dict(auction_id="a1", inviter="r0", speed=1, answers=(answer,))
     seen(rec, 1.1, keys.robot_inbox_key(rec.swarm, "r0", "r1"), TeamReply(**env(rec, "r1"), **reply))
     verdict = rules.check_invitations(rec)
     assert verdict.status == "fail" and "team_reply to auctioneer" in verdict.evidence[0], verdict

@@ -105,7 +105,7 @@ def test_honest_frames_are_admitted_on_their_keys(auctioneer: Gate, r2: Gate) ->
         TaskProgress(**env("r1"), task_id="v1", status="started", time=1.0, auction_id="a1"),
     ):
         assert verdict(auctioneer, key_of(message, AUCTIONEER_ID), message) == message
-    invite = TeamInvite(**env("r1"), auction_id="a1", task_id="b1", partner="r2", speed=1.0)
+    invite = TeamInvite(**env("r1"), auction_id="a1", tasks=("b1",), partner="r2", speed=1.0)
     award = Award(
         **env(AUCTIONEER_ID), auction_id="a1", task_id="v1", plan=bid("r2").bids[0].plan, ack_deadline=3.0
     )

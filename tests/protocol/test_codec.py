@@ -67,7 +67,7 @@ def test_each_kind_round_trips(kind: str) -> None:
 def test_frames_are_compact_json() -> None:
     data = encode(EXAMPLES["bids"])
     assert b" " not in data and b"\n" not in data
-    assert data.startswith(b'{"v":9,"swarm":"s1","sender":"r1","msg_id":"m7","kind":"bids"')
+    assert data.startswith(b'{"v":10,"swarm":"s1","sender":"r1","msg_id":"m7","kind":"bids"')
 
 
 def test_decode_accepts_bytearray_and_memoryview() -> None:
@@ -126,12 +126,12 @@ def test_unknown_kind_lists_the_known_ones() -> None:
     assert "call_for_bids" in str(refusal(frame(kind="hello")))
 
 
-@pytest.mark.parametrize("version", [0, 1, 2, 3, 4, 5, 99])
+@pytest.mark.parametrize("version", [0, 1, 2, 3, 4, 5, 9, 99])
 def test_unknown_version_is_refused_politely(version: int) -> None:
     with pytest.raises(UnsupportedVersionError) as info:
         decode(frame(v=version))
     assert info.value.version == version and info.value.reason == "unsupported_version"
-    assert f"v={version}" in str(info.value) and "speaks v=9" in str(info.value)
+    assert f"v={version}" in str(info.value) and f"speaks v={PROTOCOL_VERSION}" in str(info.value)
 
 
 def test_version_is_checked_before_the_fields() -> None:
@@ -145,7 +145,7 @@ def test_version_is_checked_before_the_fields() -> None:
 
 def test_version_is_checked_before_the_kind() -> None:
     with pytest.raises(UnsupportedVersionError):
-        decode(b'{"v":10,"kind":"a_kind_from_the_future"}')
+        decode(b'{"v":%d,"kind":"a_kind_from_the_future"}' % (PROTOCOL_VERSION + 1))
 
 
 def test_missing_version() -> None:
@@ -223,7 +223,7 @@ def test_unknown_field() -> None:
 
 
 def test_many_errors_are_summarised() -> None:
-    err = refusal(b'{"v":9,"kind":"award"}')
+    err = refusal(b'{"v":10,"kind":"award"}')
     assert str(err).endswith("; and 4 more")  # 7 missing fields: 3 shown
 
 
@@ -255,7 +255,7 @@ def test_brackets_outside_strings_are_those_the_string_pattern_leaves(pieces: li
 
 
 def test_duplicate_keys() -> None:
-    data = frame().replace(b'"v": 9', b'"v": 9, "v": 9')
+    data = frame().replace(b'"v": 10', b'"v": 10, "v": 10')
     err = refusal(data)
     assert err.reason == "duplicate_key" and "'v'" in str(err)
 

@@ -213,7 +213,18 @@ _MORE_FRAMES = {
     ),
     "team_reply (a slot)": EXAMPLES["team_reply"].model_copy(
         update={
-            "slots": (TeamSlot(position=(1.0, 2.0), ready_at=1.0, tail=2.0, tail_legs=2, tail_offset=0.5),)
+            "answers": tuple(
+                answer.model_copy(
+                    update={
+                        "slots": (
+                            TeamSlot(
+                                position=(1.0, 2.0), ready_at=1.0, tail=2.0, tail_legs=2, tail_offset=0.5
+                            ),
+                        )
+                    }
+                )
+                for answer in EXAMPLES["team_reply"].answers  # type: ignore[attr-defined]
+            )
         }
     ),
 }

@@ -30,7 +30,7 @@ from launch_scripts.drive.kernel import TimerHeap, perform
 from meetpoint import World
 from protocol.actions import BROADCAST, Action, Log, Send, TimerFired
 from protocol.codec import decode, encode
-from protocol.messages import AUCTIONEER_ID, Award, Bids, CallForBids, Message
+from protocol.messages import AUCTIONEER_ID, Award, Bids, CallForBids, Message, TeamAnswer, TeamReply
 from tests.support.oracle import rect
 
 TimedPoint = tuple[float, float, float]
@@ -97,6 +97,17 @@ class Bus:
             m
             for m in self.to_auctioneer
             if m.kind == kind and all(getattr(m, k) == v for k, v in where.items())
+        ]
+
+    def answers(self, **where: Any) -> list[tuple[TeamReply, TeamAnswer]]:
+        """Every (frame, answer) of the ``TeamReply`` frames sent to the auctioneer whose fields
+        (of the answer, or of its frame: ``auction_id``, ``sender``, ``inviter``) equal ``where``."""
+        return [
+            (frame, answer)
+            for frame in self.to_auctioneer
+            if isinstance(frame, TeamReply)
+            for answer in frame.answers
+            if all(getattr(answer if hasattr(answer, k) else frame, k) == v for k, v in where.items())
         ]
 
     def bids(self, **where: Any) -> list[BookedBid]:

@@ -28,6 +28,7 @@ from protocol.messages import (
     RendezvousTask,
     RobotState,
     TaskProgress,
+    TeamAnswer,
     TeamReply,
     VisitTask,
 )
@@ -218,20 +219,27 @@ class Market:
         return self.deliver(self.bids_frame(sender, [], auction, total=total))
 
     def reply(
-        self, partner: str, inviter: str, task: str, consent: bool = True, auction: str | None = None
+        self,
+        partner: str,
+        inviter: str,
+        task: str | tuple[str, ...],
+        consent: bool = True,
+        auction: str | None = None,
     ) -> list[Action]:
+        """``partner``'s answers to ``inviter`` for ``task`` (several tasks: one frame, one answer
+        each, all with ``consent``)."""
+        tasks = (task,) if isinstance(task, str) else task
         return self.deliver(
             TeamReply(
                 swarm=SWARM,
                 sender=partner,
                 msg_id=self.msg_id(),
                 auction_id=auction or self.auction,
-                task_id=task,
                 inviter=inviter,
-                consent=consent,
-                position=(1.0, 1.0),
                 speed=1.0,
-                ready_at=0.0,
+                answers=tuple(
+                    TeamAnswer(task_id=t, consent=consent, position=(1.0, 1.0), ready_at=0.0) for t in tasks
+                ),
             )
         )
 

@@ -30,6 +30,7 @@ from protocol.messages import (
     SwapPrice,
     SyncReport,
     TaskProgress,
+    TeamAnswer,
     TeamInvite,
     TeamReply,
     TradeCall,
@@ -144,18 +145,32 @@ def messages(
                 total=st.integers(len(bids), 1000),
             )
         ),
-        "team_invite": st.builds(TeamInvite, **env, auction_id=aid, task_id=tid, partner=rid, speed=POSITIVE),
+        "team_invite": st.builds(
+            TeamInvite,
+            **env,
+            auction_id=aid,
+            tasks=st.lists(tid, min_size=1, max_size=3).map(tuple),
+            partner=rid,
+            speed=POSITIVE,
+        ),
         "team_reply": st.builds(
             TeamReply,
             **env,
             auction_id=aid,
-            task_id=tid,
             inviter=rid,
-            consent=st.booleans(),
-            position=POINT,
             speed=POSITIVE,
-            ready_at=NONNEG,
-            value=st.none() | NONNEG,
+            answers=st.lists(
+                st.builds(
+                    TeamAnswer,
+                    task_id=tid,
+                    consent=st.booleans(),
+                    position=POINT,
+                    ready_at=NONNEG,
+                    value=st.none() | NONNEG,
+                ),
+                min_size=1,
+                max_size=3,
+            ).map(tuple),
         ),
         "award": st.builds(
             Award,
@@ -270,18 +285,19 @@ EXAMPLES: dict[str, Message] = {
         total=3,
         floor=6.5,
     ),
-    "team_invite": TeamInvite(**_ENV, sender="r1", auction_id="a1", task_id="b1", partner="r2", speed=1.0),
+    "team_invite": TeamInvite(
+        **_ENV, sender="r1", auction_id="a1", tasks=("b1", "m2"), partner="r2", speed=1.0
+    ),
     "team_reply": TeamReply(
         **_ENV,
         sender="r2",
         auction_id="a1",
-        task_id="b1",
         inviter="r1",
-        consent=True,
-        position=(3.0, 4.0),
         speed=1.0,
-        ready_at=2.0,
-        value=2.0,
+        answers=(
+            TeamAnswer(task_id="b1", consent=True, position=(3.0, 4.0), ready_at=2.0, value=2.0),
+            TeamAnswer(task_id="m2", consent=False, position=(3.0, 4.0), ready_at=2.0),
+        ),
     ),
     "award": Award(
         **_ENV,

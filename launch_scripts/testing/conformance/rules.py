@@ -277,7 +277,7 @@ def script_invite(stage: Stage) -> None:
         invite = TeamInvite(
             **me.envelope(),
             auction_id=call.auction_id,
-            task_id=call.tasks[0].id,
+            tasks=(call.tasks[0].id,),
             partner=robot,
             speed=spec.speed,
         )
@@ -295,14 +295,14 @@ def check_invitations(rec: Record) -> Verdict:
         replies = [
             s
             for s, reply in rec.sent_by(robot, TeamReply)
-            if (reply.inviter, reply.auction_id, reply.task_id)
-            == (INVITER, invite.auction_id, invite.task_id)
+            if (reply.inviter, reply.auction_id) == (INVITER, invite.auction_id)
+            and tuple(a.task_id for a in reply.answers) == invite.tasks
         ]
         for to in (INVITER, AUCTIONEER_ID):
             sent = [s for s in replies if s.recipient == to]
             if not sent:
                 evidence.append(
-                    f"{robot} did not answer {INVITER}'s invitation for {invite.task_id!r} in "
+                    f"{robot} did not answer {INVITER}'s invitation for {list(invite.tasks)!r} in "
                     f"{invite.auction_id!r} with a team_reply to {to}"
                 )
                 continue
