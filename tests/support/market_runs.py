@@ -37,13 +37,19 @@ def visit_only(seed: int, robots: int, tasks: int, **market: Any) -> Scenario:
 
 def run_shuffled(scenario: Scenario, shuffle: int | None = None) -> SimResult:
     """:func:`launch_scripts.drive.sim.simulate`, optionally delivering same-time messages in a
-    seeded random order (timers still come after every message due at their time)."""
+    seeded random order (timers still come after every message due at their time).
+
+    The order is any the transport can produce: frames of different senders, or of one sender to
+    different recipients, interleave at random, but each recipient still gets one sender's
+    frames in the order they were put (docs/PROTOCOL.md, "Delivery order"; the market relies on
+    it, e.g. a recreation's awards to one robot are its new schedule in order)."""
     built = build_machines(scenario)
     auctioneer = built.auctioneer
     loop = EventLoop({AUCTIONEER_ID: auctioneer, **built.robots})
     if shuffle is not None:
         rng = random.Random(shuffle)
         original = loop._push
+        last_on_link: dict[tuple[str, str], tuple[float, int]] = {}
 
         def push(time: float, priority: int, payload: Any) -> None:
             if priority != MESSAGE:
@@ -52,6 +58,11 @@ def run_shuffled(scenario: Scenario, shuffle: int | None = None) -> SimResult:
             loop._seq += 1
             # a random rank, then the push order: the queue's ``seq`` must stay unique
             rank = (rng.randrange(1 << 30) << 32) | loop._seq
+            link = (payload.sender, payload.recipient)
+            last = last_on_link.get(link)
+            if last is not None and last[0] == time and rank < last[1]:
+                rank = (last[1] >> 32 << 32) | loop._seq  # after the link's last frame: FIFO
+            last_on_link[link] = (time, rank)
             heapq.heappush(loop._queue, _Entry(time, priority, rank, payload))
 
         loop._push = push  # type: ignore[method-assign]
