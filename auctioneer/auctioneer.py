@@ -2257,6 +2257,8 @@ class Auctioneer:
             baseline=self._makespan() if self.market.objective == "makespan" else 0.0,
             threshold=self.market.trade_threshold,
             width=self.market.recreate_width,
+            detours=self.market.recreate_detours,
+            detour_depth=self.market.recreate_detour_depth,
             team_tasks=frozenset(t for t in held if self._team_task(t) and not self._meeting_task(t)),
             meetings=frozenset(t for t in held if self._meeting_task(t)),
         )

@@ -98,7 +98,13 @@ class MarketConfig(BaseModel):
       call per step priced, re-pricing only the robots of the last placement; a step reached
       again is not priced again, and a rollout whose placements already bound it above the best
       recreation found is dropped (:mod:`auctioneer.recreate`).  The limit keeps it to small
-      markets: a step re-prices every task still to place with every partner.
+      markets: a step re-prices every task still to place with every partner.  Once every
+      rollout is done, detours around the best recreation found: at each of its last
+      ``recreate_detour_depth`` steps, the ``recreate_detours`` best other placements that step
+      was priced with (another team for the task, or another task) start a rollout of their own
+      (under the best one's order), the last step first; again around each better one found, so
+      a push moved from one pair's chain to the other's, or two pairs re-formed, at the end of
+      the plan is found for a few more steps.  ``recreate_detours = 0``: none.
     - ``pair_slots``: places a robot considers for a new team leg in its schedule, the end of
       its committed work included: 1 appends every team task after all committed work; more
       also try the earliest places between the flexible legs after its last anchor, which the
@@ -164,6 +170,8 @@ class MarketConfig(BaseModel):
     most ``recreate_limit`` tasks are held and unstarted, so only small markets pay for them."""
     recreate_limit: StrictInt = Field(default=8, ge=2)
     recreate_width: StrictInt = Field(default=8, ge=1)
+    recreate_detours: StrictInt = Field(default=0, ge=0)
+    recreate_detour_depth: StrictInt = Field(default=8, ge=1)
     max_trade_rounds: StrictInt = Field(default=1000, ge=0)
     swap_limit: StrictInt = Field(default=40, ge=0)
     swaps_after_stall: StrictBool = True

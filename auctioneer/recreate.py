@@ -21,12 +21,20 @@ it was.  Bids stand from step to step: only the robots of the last placement pri
 step that leaves every schedule as one already priced is not priced again, and a rollout that
 cannot beat the best recreation found (a lower bound from its placements and bids) is dropped.
 
+Once every rollout is done, detours (limited discrepancy search, Harvey and Ginsberg): at each of
+the best recreation's last steps, another placement that step's bids offer starts a rollout of
+its own, and again around each better recreation found.  SSI's MiniMax step is myopic: with
+two pairs' chains, the cheapest next push often goes to the pair that must then also take the
+one after, where giving it to the other pair (or re-forming the pairs for it) ends both chains
+earlier; such a plan is one placement away from the best rollout, a few steps deep.
+
 This module is the auctioneer's bookkeeping, pure: which task to place next and which
 recreation won.  The auctioneer sends the calls and makes the move.
 
 Reference: Schrimpf, Schneider, Stamm-Wilbrandt and Dueck, "Record breaking optimization results
 using the ruin and recreate principle", J. Comput. Phys. 159 (2000); Zheng, Koenig and Tovey,
-"Improving sequential single-item auctions", IROS 2006 (rollouts).
+"Improving sequential single-item auctions", IROS 2006 (rollouts); Harvey and Ginsberg,
+"Limited discrepancy search", IJCAI 1995 (detours).
 """
 
 from __future__ import annotations
@@ -72,6 +80,11 @@ class Recreation:
     """Tasks a team may do that are not only meetings: the market's order places them first."""
     meetings: frozenset[str] = frozenset()
     """Tasks that are only meetings: the market's order places them last."""
+    detours: int = 0
+    """Once every rollout is done, how many other placements per step of the best recreation
+    start a rollout of their own (:meth:`_detour`); 0: none."""
+    detour_depth: int = 8
+    """At how many of the best recreation's last steps detours start."""
     before: tuple[float, float] = (0.0, 0.0)
     base: dict[str, float] = field(default_factory=dict)
     """Robot -> its value (s) with every task of the recreation released."""
@@ -82,8 +95,12 @@ class Recreation:
     todo: list[tuple[str, tuple[Placement, ...], tuple[float, float]]] = field(default_factory=list)
     """Rollouts to extend: (order, placements, the team objective after them)."""
     best: tuple[tuple[float, float], tuple[Placement, ...]] | None = None
+    best_order: str = "ssi"
+    """The order of the rollout that found :attr:`best`."""
     cut: int = 0
     """Rollouts dropped by the bound (:meth:`step`)."""
+    _detoured: tuple[float, float] | None = None
+    """The team objective of the last best recreation detoured from (:meth:`_detour`)."""
     _parent: Mapping[tuple[str, tuple[str, ...]], BookedBid] = field(default_factory=dict)
     """The bids of the step the one under way extends (standing, see :meth:`step`)."""
     _book: Mapping[tuple[str, tuple[str, ...]], BookedBid] = field(default_factory=dict)
@@ -156,20 +173,7 @@ class Recreation:
 
     def _extend(self, book: Mapping[tuple[str, tuple[str, ...]], BookedBid]) -> None:
         """Queue the rollouts that extend :attr:`prefix` by one placement from ``book``."""
-        placed = {p.task_id for p in self.prefix}
-        current = self.values_after(self.prefix)
-        found: list[tuple[tuple[float, float], str, tuple[str, ...], Placement]] = []
-        for (task_id, _), bid in sorted(book.items()):
-            team = bid.plan.robots
-            if task_id in placed or task_id not in self.held or len(bid.values) != len(team):
-                continue
-            if any(r not in current for r in team):
-                continue
-            trial = dict(current)
-            trial.update(zip(team, bid.values, strict=True))
-            after = team_objective(trial, self.objective, self.baseline)
-            found.append((after, task_id, tuple(sorted(team)), Placement(task_id, team, bid.values, bid)))
-        found.sort(key=lambda f: f[:3])
+        found = self._candidates(self.prefix, book)
         floor = self._floor(found)
         if not self.prefix:
             # the first award of each rollout: the best bid of each task and team size, so a
@@ -191,6 +195,64 @@ class Recreation:
             self.todo.insert(0, (self.order, (*self.prefix, found[0][3]), (max(floor, after[0]), after[1])))
         # (a recreation in which some task found no bid is dropped)
 
+    def _candidates(
+        self, prefix: tuple[Placement, ...], book: Mapping[tuple[str, tuple[str, ...]], BookedBid]
+    ) -> list[tuple[tuple[float, float], str, tuple[str, ...], Placement]]:
+        """Every placement ``book`` (priced after ``prefix``) offers, best first: (the team
+        objective after it, task, sorted team, the placement)."""
+        placed = {p.task_id for p in prefix}
+        current = self.values_after(prefix)
+        found: list[tuple[tuple[float, float], str, tuple[str, ...], Placement]] = []
+        for (task_id, _), bid in sorted(book.items()):
+            team = bid.plan.robots
+            if task_id in placed or task_id not in self.held or len(bid.values) != len(team):
+                continue
+            if any(r not in current for r in team):
+                continue
+            trial = dict(current)
+            trial.update(zip(team, bid.values, strict=True))
+            after = team_objective(trial, self.objective, self.baseline)
+            found.append((after, task_id, tuple(sorted(team)), Placement(task_id, team, bid.values, bid)))
+        found.sort(key=lambda f: f[:3])
+        return found
+
+    def _detour(self) -> bool:
+        """Queue rollouts around the best recreation (limited discrepancy search): at each of
+        its last :attr:`detour_depth` steps, the :attr:`detours` best other placements that
+        step's book offers (another team for a task, or another task), each continued under the
+        best one's order; the books are the ones the rollouts priced, so a detour at the last
+        step costs no call, one at the step before it one.  A move
+        the rollouts from the first award do not make — a push taken from one pair's chain and
+        put in another's, two pairs re-formed — is one placement away from the best plan.  Run
+        again around each recreation found that beats the last one detoured from by more than
+        the threshold; ``False`` if nothing was queued."""
+        if not self.detours or self.best is None:
+            return False
+        if self._detoured is not None and not improves(self.best[0], self._detoured, self.threshold):
+            return False
+        best = self.best[1]
+        self._detoured = self.best[0]
+        # the last steps first: a detour there costs fewest steps (none at the last one)
+        for depth in range(len(best) - 1, max(-1, len(best) - 1 - self.detour_depth), -1):
+            prefix = best[:depth]
+            book = self._priced.get(_signature(prefix))
+            if book is None:
+                continue
+            found = self._candidates(prefix, book)
+            floor = self._floor(found)
+            taken = 0
+            for after, task_id, team, place in found:
+                if taken >= self.detours:
+                    break
+                if (task_id, team) == (best[depth].task_id, tuple(sorted(best[depth].team))):
+                    continue
+                nxt = (*prefix, place)
+                if (self.best_order, _signature(nxt)) in self._seen:
+                    continue
+                taken += 1
+                self.todo.append((self.best_order, nxt, (max(floor, after[0]), after[1])))
+        return bool(self.todo)
+
     def _floor(self, found: list[tuple[tuple[float, float], str, tuple[str, ...], Placement]]) -> float:
         """Under ``makespan``, a lower bound (s) of the latest finish of every recreation that
         extends the step's placements: each task still to place ends up with some team, whose
@@ -207,7 +269,7 @@ class Recreation:
     def _next(self) -> tuple[Placement, ...] | None:
         """Make the next queued rollout the one under way and return its placements (``None``:
         every rollout is done); finished ones are scored, hopeless ones dropped."""
-        while self.todo:
+        while self.todo or self._detour():
             order, nxt, bound = self.todo.pop(0)
             if not self._promising(bound):
                 self.cut += 1
@@ -217,12 +279,13 @@ class Recreation:
                 continue
             self._seen.add(reached)
             if len(nxt) < len(self.tasks):
-                self._parent = self._book if len(nxt) > 1 else self._root
+                # the book nxt's last placement came from (the one just priced, but for a detour)
+                self._parent = self._priced[_signature(nxt[:-1])]
                 self.prefix, self.order = nxt, order
                 return nxt
             final = team_objective(self.values_after(nxt), self.objective, self.baseline)
             if self.best is None or final < self.best[0]:
-                self.best = (final, nxt)
+                self.best, self.best_order = (final, nxt), order
         return None
 
     def _promising(self, bound: tuple[float, float]) -> bool:

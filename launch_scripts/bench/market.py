@@ -16,7 +16,8 @@ size (robots x tasks, a task mix) and seed, a scenario is generated
   on the same instance in the same run; with ``--before-what team-trades`` that column is
   instead the market with team trades on (:data:`TEAM_TRADES`), against the default without,
   and with ``--before-what recreate`` the market without recreations (:data:`NO_RECREATE`), against
-  the default with them;
+  the default with them; with ``--before-what detours`` the market whose recreations make no
+  detours around their best plan (:data:`NO_DETOURS`);
   with ``--before-what swaps``, the market without swaps after a stall
   (:data:`NO_STALLED_SWAPS`: above ``swap_limit`` tradable tasks, single moves only);
 - the reference: the exact optimum (:func:`launch_scripts.evaluation.offline.exhaustive_optimum`) on the
@@ -97,6 +98,9 @@ NO_RECREATE: dict[str, Any] = {"recreate": False}
 """The market without recreations of held tasks (compound moves; on by default where at most
 ``recreate_limit`` tasks are held)."""
 
+NO_DETOURS: dict[str, Any] = {"recreate_detours": 0}
+"""The market whose recreations make no detours around their best plan (``recreate_detours``)."""
+
 NO_STALLED_SWAPS: dict[str, Any] = {"swaps_after_stall": False}
 """The market before swaps after a stall: above ``swap_limit`` tradable tasks, single moves only."""
 
@@ -104,6 +108,7 @@ BASELINES: dict[str, dict[str, Any]] = {
     "ordering": BEFORE,
     "team-trades": TEAM_TRADES,
     "recreate": NO_RECREATE,
+    "detours": NO_DETOURS,
     "swaps": NO_STALLED_SWAPS,
 }
 """What ``--before`` compares with (``--before-what``)."""
@@ -443,8 +448,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         choices=sorted(BASELINES),
         default="ordering",
         help="what --before runs: the market before team ordering and insertion (default), "
-        "the market with team trades on (team-trades), without recreations (recreate), or without swaps "
-        "after a stall (swaps)",
+        "the market with team trades on (team-trades), without recreations (recreate), with recreations "
+        "but no detours (detours), or without swaps after a stall (swaps)",
     )
     parser.add_argument("--markdown", action="store_true", help="also print a Markdown table")
     args = parser.parse_args(argv)

@@ -29,6 +29,7 @@ MARKETS: dict[str, dict[str, Any]] = {
     "single-only": {"team_bids": False},
     "single-only, no recreate": {"team_bids": False, "recreate": False},
     "team bids, no recreate": {"recreate": False},
+    "team bids, no detours": {"recreate_detours": 0},
     "team bids (default)": {},
     "team bids, team trades": {"team_trading": True},
     "team bids, team trades + joint": {"team_trading": True, "joint_team_trades": True},

@@ -61,6 +61,8 @@ def run(recreation: Recreation, price: dict[tuple[str, tuple[str, ...]], float])
     held=st.lists(st.sampled_from(TEAMS), min_size=4, max_size=4),
     now=st.lists(st.floats(0.0, 80.0), min_size=3, max_size=3),
     width=st.integers(1, 8),
+    detours=st.integers(0, 2),
+    depth=st.integers(1, 4),
 )
 def test_a_recreation_never_makes_the_objective_worse_and_places_every_task_once(
     tasks: int,
@@ -68,6 +70,8 @@ def test_a_recreation_never_makes_the_objective_worse_and_places_every_task_once
     held: list[tuple[str, ...]],
     now: list[float],
     width: int,
+    detours: int,
+    depth: int,
 ) -> None:
     ids = tuple(f"t{i}" for i in range(tasks))
     price = {(t, team): costs[i * len(TEAMS) + j] for i, t in enumerate(ids) for j, team in enumerate(TEAMS)}
@@ -79,10 +83,27 @@ def test_a_recreation_never_makes_the_objective_worse_and_places_every_task_once
         baseline=0.0,
         threshold=1e-3,
         width=width,
+        detours=detours,
+        detour_depth=depth,
     )
     assert recreation.start(values, dict.fromkeys(ROBOTS, 0.0))
     steps = run(recreation, price)
-    assert steps <= 1 + 2 * width * (tasks - 1)
+    if not detours:
+        assert steps <= 1 + 2 * width * (tasks - 1)
+    else:
+        # detours only add rollouts: the best is never worse than the rollouts' alone
+        plain = Recreation(
+            tasks=ids,
+            held={t: held[i] for i, t in enumerate(ids)},
+            objective="makespan",
+            baseline=0.0,
+            threshold=1e-3,
+            width=width,
+        )
+        assert plain.start(values, dict.fromkeys(ROBOTS, 0.0))
+        run(plain, price)
+        if plain.best is not None:
+            assert recreation.best is not None and recreation.best[0] <= plain.best[0]
     best = recreation.result()
     if best:
         assert sorted(p.task_id for p in best) == list(ids)  # every task once, none twice
@@ -128,6 +149,40 @@ def test_the_rollout_finds_the_compound_move_plain_ssi_misses() -> None:
     run(recreation, price)
     best = recreation.result()
     assert [(p.task_id, p.team) for p in best] == [("a", ("r2",)), ("b", ("r1", "r3"))]
+
+
+def test_a_detour_frees_a_robot_the_rollouts_keep_busy() -> None:
+    """Every rollout that starts with ``a`` by r1 + r3 then gives ``c`` to r1 (done at 5 s, the
+    cheapest step), so ``b`` by r1 ends at 9 s; a detour at that step gives ``c`` to r2 instead
+    (done at 6 s) and leaves r1 free for ``b`` (done at 7 s)."""
+    price = {
+        ("a", ("r1", "r2")): 17.0,
+        ("a", ("r1", "r3")): 3.0,
+        ("a", ("r1",)): 26.0,
+        ("b", ("r1",)): 4.0,
+        ("b", ("r2",)): 25.0,
+        ("b", ("r1", "r3")): 17.0,
+        ("c", ("r2",)): 6.0,
+        ("c", ("r1",)): 2.0,
+        ("c", ("r1", "r2")): 28.0,
+    }
+    found = {}
+    for detours in (0, 1):
+        recreation = Recreation(
+            tasks=("a", "b", "c"),
+            held=dict.fromkeys(("a", "b", "c"), ("r1", "r2")),
+            objective="makespan",
+            baseline=0.0,
+            threshold=1e-3,
+            width=8,
+            detours=detours,
+            detour_depth=3,
+        )
+        assert recreation.start({"r1": 3.0, "r2": 10.0, "r3": 10.0}, dict.fromkeys(ROBOTS, 0.0))
+        run(recreation, price)
+        found[detours] = recreation.result()
+    assert team_objective(Recreation.values_after(recreation, found[0]), "makespan", 0.0)[0] == 9.0
+    assert [(p.task_id, p.team) for p in found[1]] == [("a", ("r1", "r3")), ("c", ("r2",)), ("b", ("r1",))]
 
 
 @settings(max_examples=80, deadline=None)
