@@ -170,8 +170,8 @@ class MarketConfig(BaseModel):
     most ``recreate_limit`` tasks are held and unstarted, so only small markets pay for them."""
     recreate_limit: StrictInt = Field(default=8, ge=2)
     recreate_width: StrictInt = Field(default=8, ge=1)
-    recreate_detours: StrictInt = Field(default=0, ge=0)
-    recreate_detour_depth: StrictInt = Field(default=8, ge=1)
+    recreate_detours: StrictInt = Field(default=1, ge=0)
+    recreate_detour_depth: StrictInt = Field(default=3, ge=1)
     max_trade_rounds: StrictInt = Field(default=1000, ge=0)
     swap_limit: StrictInt = Field(default=40, ge=0)
     swaps_after_stall: StrictBool = True

@@ -83,7 +83,7 @@ class Recreation:
     detours: int = 0
     """Once every rollout is done, how many other placements per step of the best recreation
     start a rollout of their own (:meth:`_detour`); 0: none."""
-    detour_depth: int = 8
+    detour_depth: int = 3
     """At how many of the best recreation's last steps detours start."""
     before: tuple[float, float] = (0.0, 0.0)
     base: dict[str, float] = field(default_factory=dict)
