@@ -76,31 +76,28 @@ def test_a_recreation_never_makes_the_objective_worse_and_places_every_task_once
     ids = tuple(f"t{i}" for i in range(tasks))
     price = {(t, team): costs[i * len(TEAMS) + j] for i, t in enumerate(ids) for j, team in enumerate(TEAMS)}
     values = dict(zip(ROBOTS, now, strict=True))
-    recreation = Recreation(
-        tasks=ids,
-        held={t: held[i] for i, t in enumerate(ids)},
-        objective="makespan",
-        baseline=0.0,
-        threshold=1e-3,
-        width=width,
-        detours=detours,
-        detour_depth=depth,
-    )
-    assert recreation.start(values, dict.fromkeys(ROBOTS, 0.0))
-    steps = run(recreation, price)
-    if not detours:
-        assert steps <= 1 + 2 * width * (tasks - 1)
-    else:
-        # detours only add rollouts: the best is never worse than the rollouts' alone
-        plain = Recreation(
+
+    def recreation_of(detours: int) -> Recreation:
+        made = Recreation(
             tasks=ids,
             held={t: held[i] for i, t in enumerate(ids)},
             objective="makespan",
             baseline=0.0,
             threshold=1e-3,
             width=width,
+            detours=detours,
+            detour_depth=depth,
         )
-        assert plain.start(values, dict.fromkeys(ROBOTS, 0.0))
+        assert made.start(values, dict.fromkeys(ROBOTS, 0.0))
+        return made
+
+    recreation = recreation_of(detours)
+    steps = run(recreation, price)
+    if not detours:
+        assert steps <= 1 + 2 * width * (tasks - 1)
+    else:
+        # detours only add rollouts: the best is never worse than the rollouts' alone
+        plain = recreation_of(0)
         run(plain, price)
         if plain.best is not None:
             assert recreation.best is not None and recreation.best[0] <= plain.best[0]
