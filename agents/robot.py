@@ -114,6 +114,7 @@ from protocol.messages import (
     TradePrice,
     TradeQuote,
 )
+from protocol.tasks.visit import VisitTask
 
 _KEEP_AUCTIONS = 256
 """Auctions remembered (to answer late invitations and awards); older ones are forgotten."""
@@ -390,6 +391,7 @@ class RobotAgent:
         for robot in cfb.robots:
             if robot != self.robot_id:
                 self._peers.setdefault(robot, None)
+        self._expect_sites(tasks)
         for task in tasks:
             self._tasks[task.id] = task
         early = [i for i in self._early_invites if i.auction_id == cfb.auction_id]
@@ -588,6 +590,14 @@ class RobotAgent:
                 floor=out.floors.get(auction_id) if total is not None else None,
             )
             out.actions.append(Send(to=AUCTIONEER_ID, message=frame))
+
+    def _expect_sites(self, tasks: list[Task]) -> None:
+        """Tell my geometry the places of the visits I hear of for the first time (and where my
+        schedule starts): pricing asks their distances again and again, and they are cheaper to
+        compute together."""
+        fresh = [t.location for t in tasks if isinstance(t, VisitTask) and t.id not in self._tasks]
+        if fresh:
+            self.geometry.expect([self.schedule.origin_position, *fresh])
 
     def _known(self, task: Task) -> Task:
         """The copy of ``task`` already on record if it is the same task, else ``task``."""
@@ -1035,6 +1045,17 @@ class RobotAgent:
         cap = call.insert_cap if objective == "makespan" else None
         bound = None if cap is None else MakespanBound(self.schedule, now)
         above: list[tuple[float, str, Job]] = []  # (bound, task id, job) of the tasks left out
+        takes = {
+            task.id: job
+            for task in tasks
+            if self.schedule.leg(task.id) is None
+            and (job := single_job(task, self.robot_id, now)) is not None
+        }
+        screened: dict[str, float | None] = {}
+        if bound is not None and cap is not None:
+            screened = dict(
+                zip(takes, bound.screen(list(takes.values()), cap, exact=call.swaps), strict=True)
+            )
         for task in tasks:
             leg = self.schedule.leg(task.id)
             if leg is not None:
@@ -1049,10 +1070,10 @@ class RobotAgent:
                         )
                     )
                 continue
-            job = single_job(task, self.robot_id, now)
+            job = takes.get(task.id)
             if job is None:
                 continue
-            if bound is not None and cap is not None and (least := bound.of(job)) > cap:
+            if (least := screened.get(task.id)) is not None:
                 above.append((least, task.id, job))
                 continue
             self._price_insert(call.trade_id, job, objective, now, priced)
@@ -1153,8 +1174,13 @@ class RobotAgent:
         for give in mine:
             without = schedule_without(self.schedule, give, now)
             bound = None if cap is None else MakespanBound(without, now)
-            for task, job in takes:
-                if bound is not None and cap is not None and (least := bound.of(job)) > cap:
+            screened = (
+                [None] * len(takes)
+                if bound is None or cap is None
+                else bound.screen([j for _, j in takes], cap)
+            )
+            for (task, job), least in zip(takes, screened, strict=True):
+                if least is not None:
                     floor = _least(floor, least)
                     continue
                 try:
