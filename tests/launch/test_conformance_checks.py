@@ -15,6 +15,7 @@ from launch_scripts.testing.conformance.stage import Record, Seen
 from protocol import keys
 from protocol.messages import (
     AUCTIONEER_ID,
+    Award,
     AwardAck,
     Bid,
     Bids,
@@ -246,3 +247,46 @@ def test_sigterm_is_blocked_for_an_agent_that_never_announced_itself(tmp_path: P
     rec.marks["unannounced:r1"] = 60.0
     verdict = rules.check_sigterm(rec)
     assert verdict.status == "blocked" and "did not announce itself in 60 s" in verdict.evidence[0]
+
+
+def floor_record(tmp_path: Path, floor: float) -> Record:
+    """r1 (never acknowledging) wins v2 in a1, reports the work (at (12, 9), ready at 20 s),
+    prices a2 (deadline 5 s) with a bid for v1 and ``floor`` for v3, then, after the award was
+    withdrawn, reports itself idle at (17, 8) ready at 5 s; no award comes after that."""
+    rec = record(tmp_path, "honest-floor")
+    state(rec)
+    first = call(rec)
+    plan = PlanSummary(robots=("r1",), start_time=5.0, finish_time=20.0)
+    award = Award(**env(rec, AUCTIONEER_ID), auction_id="a1", task_id="v2", plan=plan, ack_deadline=6.0)
+    seen(rec, 1.5, keys.robot_inbox_key(rec.swarm, "r1", AUCTIONEER_ID), award)
+    inbox = keys.auctioneer_inbox_key(rec.swarm, "r1")
+    worked = RobotState(**env(rec, "r1"), robot="r1", position=(12.0, 9.0), speed=1.0, ready_at=20.0)
+    seen(rec, 1.6, inbox, worked)
+    second = first.model_copy(update={"auction_id": "a2", "floors": 1, "tasks": first.tasks[::2]})
+    seen(rec, 2.0, keys.broadcast_key(rec.swarm), second)
+    v1 = PlanSummary(robots=("r1",), start_time=20.0, finish_time=30.0)
+    bids = Bids(
+        **env(rec, "r1"),
+        auction_id="a2",
+        bids=(Bid(task_id="v1", price=30.0, plan=v1),),
+        total=2,
+        floor=floor,
+    )
+    seen(rec, 2.5, keys.bid_key(rec.swarm, "a2", "r1"), bids)
+    idle = RobotState(**env(rec, "r1"), robot="r1", position=(17.0, 8.0), speed=1.0, ready_at=5.0)
+    seen(rec, 50.0, inbox, idle)
+    return rec
+
+
+def test_honest_floor_prices_on_the_state_of_the_bids_not_a_later_one(tmp_path: Path) -> None:
+    # v3 at (18, 8) after the work: 20 s + sqrt(37) m at 1 m/s = 26.08 s; from where it idled
+    # later it would be 5 s + 1 m = 6 s, which a 25 s floor is above
+    rec = floor_record(tmp_path, floor=25.0)
+    assert [t.id for t in next(m for _, m in rec.of(CallForBids) if m.floors).tasks] == ["v1", "v3"]
+    assert rules.check_honest_floor(rec) == rules.Verdict("pass")
+
+
+def test_honest_floor_fails_a_floor_above_the_price_from_the_state_of_the_bids(tmp_path: Path) -> None:
+    rec = floor_record(tmp_path, floor=20.0 + math.hypot(6.0, 1.0) + 1.0)
+    verdict = rules.check_honest_floor(rec)
+    assert verdict.status == "fail" and "at most 26.0828 s" in verdict.evidence[0], verdict

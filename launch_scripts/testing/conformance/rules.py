@@ -44,7 +44,9 @@ from protocol.messages import (
 )
 
 if TYPE_CHECKING:
+    from agents.routes import Geometry
     from launch_scripts.testing.conformance.stage import Record, Seen, Stage
+    from protocol.messages import Task
 
 Status = Literal["pass", "fail", "blocked"]
 TOLERANCE = 1e-6
@@ -389,15 +391,61 @@ def check_prices_after_award(rec: Record) -> Verdict:
 # ---------------------------------------------------------------------------- floors
 
 
+def _priced_states(rec: Record, robot: str) -> list[tuple[RobotState, ...]]:
+    """For each ``bids`` frame of ``robot`` (in :meth:`Record.sent_by` order), the states it may
+    have priced it on, by its own frame order (one sender's frames reach the watcher in the order
+    it put them, over one link; arrival order across senders says nothing here).
+
+    A robot reports its state after the bids of the event that changed it, so the schedule a
+    frame was priced on is the one of the state it put next, if only ``bids`` frames come
+    between, or else the one of the state it put last before.  The frames do not show where one
+    event ends, and a next event may put a state first (an award it does not acknowledge), so
+    both are candidates; an honest floor is below the price from at least the true one."""
+    own = [
+        s
+        for s in rec.frames
+        if s.message is not None
+        and s.sender == robot
+        and s.message.sender == robot
+        and (s.recipient == AUCTIONEER_ID or not isinstance(s.message, RobotState))
+    ]
+    out: list[tuple[RobotState, ...]] = []
+    last: RobotState | None = None
+    for i, seen in enumerate(own):
+        message = seen.message
+        if isinstance(message, RobotState):
+            last = message
+        if not isinstance(message, Bids):
+            continue
+        after = next((s.message for s in own[i + 1 :] if not isinstance(s.message, Bids)), None)
+        candidates = [state for state in (last, after) if isinstance(state, RobotState)]
+        out.append(tuple(candidates))
+    return out
+
+
+def _appended_price(
+    geometry: Geometry, state: RobotState, task: Task, robot: str, call: CallForBids
+) -> float:
+    """``robot``'s price (s) of ``task`` in ``call`` appended after the work ``state`` reports
+    (raises :class:`agents.pricing.NoBid`)."""
+    from agents.pricing import quote_single
+    from agents.schedule import Schedule
+
+    schedule = Schedule(geometry=geometry, speed=state.speed, origin_position=state.position)
+    schedule.origin_time = state.ready_at
+    start = call.deadline
+    return quote_single(schedule, task, robot, call.objective, now=start, earliest_start=start).price
+
+
 def check_honest_floor(rec: Record) -> Verdict:
     """Every floor the agent states (``Bids.floor``, in a call with ``floors``) is at most its
     price of each single-robot task of the call it has no bid for (in that frame, or standing:
     sent since its last award).  The price is bounded from above by appending the task after its
     committed work, from the state it reported for that work (the project's pricing, shortest
-    paths): a floor above that bound is certainly not honest."""
-    from agents.pricing import NoBid, quote_single
+    paths; of the two states it may have priced on, by its own frame order, the higher price:
+    :func:`_priced_states`): a floor above that bound is certainly not honest."""
+    from agents.pricing import NoBid
     from agents.routes import Geometry
-    from agents.schedule import Schedule
 
     geometry = Geometry(rec.scenario.world)
     calls = {cfb.auction_id: cfb for _, cfb in rec.sent_to(None, CallForBids)}
@@ -405,37 +453,30 @@ def check_honest_floor(rec: Record) -> Verdict:
     checked = 0
     for robot in rec.agents:
         awards = sorted(s.wall for s, _ in rec.sent_to(robot, Award))
-        states = rec.of(RobotState, sender=robot, recipient=AUCTIONEER_ID)
         frames = rec.sent_by(robot, Bids)
-        for seen, frame in frames:
+        priced_on = _priced_states(rec, robot)
+        for index, (seen, frame) in enumerate(frames):
             call = calls.get(frame.auction_id)
-            if frame.floor is None or call is None or not call.floors:
+            states = priced_on[index]
+            if frame.floor is None or call is None or not call.floors or not states:
                 continue
-            # its schedule then is the one after the awards before the frame: the state it
-            # reported last before its next award (a state comes after the bids of its event)
             since = max((w for w in awards if w <= seen.wall), default=-math.inf)
-            until = min((w for w in awards if w > seen.wall), default=math.inf)
-            state = next((m for s, m in reversed(states) if s.wall < until), None)
-            if state is None:
-                continue
             standing = {b.task_id for s, f in frames if since <= s.wall <= seen.wall for b in f.bids}
             for task in call.tasks:
                 if task.id in standing or max(task.team_sizes()) > 1:
                     continue
-                schedule = Schedule(geometry=geometry, speed=state.speed, origin_position=state.position)
-                schedule.origin_time = state.ready_at
                 try:
-                    start = call.deadline
-                    bound = quote_single(
-                        schedule, task, robot, call.objective, now=start, earliest_start=start
+                    price, state = max(
+                        ((_appended_price(geometry, state, task, robot, call), state) for state in states),
+                        key=lambda b: b[0],
                     )
                 except NoBid:
-                    continue
+                    continue  # from one of its states it may have no price at all: nothing to bound
                 checked += 1
-                if frame.floor > bound.price and not _close(frame.floor, bound.price):
+                if frame.floor > price and not _close(frame.floor, price):
                     evidence.append(
                         f"{robot}'s floor {frame.floor:.6g} s in {frame.auction_id!r} ({_at(rec, seen)}) is "
-                        f"above its price of {task.id!r}, with no bid from it: at most {bound.price:.6g} s "
+                        f"above its price of {task.id!r}, with no bid from it: at most {price:.6g} s "
                         f"(appended after its work, from {state.position} ready at {state.ready_at:.6g} s)"
                     )
     return _verdict(evidence, checked > 0, "the agent stated no floor over a task it did not bid for")
