@@ -256,6 +256,11 @@ def test_capped_quotes_give_the_market_of_full_ones_on_visits(
     assert _quotes(got) <= _quotes(reference)
 
 
+def _capped(result: SimResult) -> bool:
+    """Whether a trade call carried a cap."""
+    return any('"insert_cap":' in line and '"insert_cap":null' not in line for line in result.log)
+
+
 @settings(max_examples=6, deadline=None)
 @given(
     seed=st.integers(0, 10_000),
@@ -265,14 +270,38 @@ def test_capped_quotes_give_the_market_of_full_ones_on_visits(
 def test_capped_quotes_give_the_market_of_full_ones_with_team_tasks(
     seed: int, objective: str, team_trading: bool
 ) -> None:
-    scenario = generate_scenario(seed, 4, 8).with_market(objective=objective, team_trading=team_trading)
+    scenario = generate_scenario(seed, 3, 5).with_market(objective=objective, team_trading=team_trading)
     _same_market(scenario)
+
+
+@pytest.mark.parametrize(
+    ("seed", "tasks", "objective", "team_trading"),
+    [
+        (0, 10, "makespan", True),
+        (0, 10, "makespan", False),
+        (1, 5, "total-time", True),
+        (1, 5, "total-time", False),
+    ],
+)
+def test_capped_quotes_leave_quotes_out_with_team_tasks_and_keep_the_market(
+    seed: int, tasks: int, objective: str, team_trading: bool
+) -> None:
+    # the random instances above need not cut anything; these do (makespan: 45 of 72 quotes
+    # sent), so the comparison is not vacuous.  A bound raised by 10 s changes this market.
+    scenario = generate_scenario(seed, 3, tasks).with_market(objective=objective, team_trading=team_trading)
+    assert any(max(t.to_task().team_sizes()) > 1 for t in scenario.tasks)
+    got, reference = _same_market(scenario)
+    assert any('"team_trade_open"' in line for line in got.log) == team_trading
+    if objective == "makespan":
+        assert _capped(got) and _quotes(got) < _quotes(reference)
+    else:
+        assert not _capped(got) and _quotes(got) == _quotes(reference)  # no cap under total-time
 
 
 def test_capped_quotes_price_fewer_quotes_and_no_cap_is_short() -> None:
     got, reference = _same_market(visit_only(5, 5, 30))
     assert _quotes(got) < 0.7 * _quotes(reference)
-    assert any('"insert_cap":' in line and '"insert_cap":null' not in line for line in got.log)
+    assert _capped(got)
     assert not any('"trade_cap_short"' in line for line in got.log)
 
 
