@@ -43,6 +43,14 @@ def _np_min(a: float, b: float) -> float:  # pragma: no cover - compiled
 
 
 @njit(cache=True, nogil=True, error_model="numpy", boundscheck=False, inline="always")
+def _free_meet_one(
+    ta: float, tb: float, d: float, ka: float, kb: float, kab: float
+) -> float:  # pragma: no cover
+    """:func:`meetpoint.search.free_meet` for one pair (``kab = ka + kb``), the same operations."""
+    return _np_max(_np_max(ta, tb), (d + ka * ta + kb * tb) / kab)
+
+
+@njit(cache=True, nogil=True, error_model="numpy", boundscheck=False, inline="always")
 def _phi(  # pragma: no cover - compiled
     s: float,
     a0: float,
@@ -376,7 +384,7 @@ def pair_bounds_compiled(  # pragma: no cover - compiled
                 out[i, j] = partial  # max(meet, partial) >= partial >= cap: never evaluated
                 continue
             d = math.hypot(ap[i, 0] - bp[j, 0], ap[i, 1] - bp[j, 1])
-            meet = _np_max(_np_max(ta, tb), (d + ka * ta + kb * tb) / kab)
+            meet = _free_meet_one(ta, tb, d, ka, kb, kab)
             v = _np_max(meet, partial)
             if v < cap:
                 v = _np_max(v, _joint_one(ta, tb, gamma_a[i], gamma_b[j], d, ka, kb, kj, la, lb, lc))
@@ -417,7 +425,7 @@ def triple_bounds_compiled(  # pragma: no cover - compiled
         ta, tb = at[i], bt[j]
         a0, a1, b0, b1 = ap[i, 0], ap[i, 1], bp[j, 0], bp[j, 1]
         d = math.hypot(a0 - b0, a1 - b1)
-        meet = _np_max(_np_max(ta, tb), (d + ka * ta + kb * tb) / kab)
+        meet = _free_meet_one(ta, tb, d, ka, kb, kab)
         for k in range(ng):
             gam = gt[k]
             # lb0 below is at least each of these (a max of sums of them and lengths >= 0)

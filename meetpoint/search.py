@@ -271,6 +271,14 @@ def _compiled_minima(*triples_and_speeds: FloatArray | float) -> tuple[FloatArra
 _STEPS = np.linspace(0.0, 1.0, SAMPLES)
 
 
+def free_meet(ta: FloatArray, tb: FloatArray, d: FloatArray, ka: float, kb: float) -> FloatArray:
+    """ERRATA's free-plane earliest meeting (s) of robots free at ``ta`` and ``tb`` (s), ``d``
+    (m) apart, at top speeds ``ka`` and ``kb`` (m/s): neither meets before it is free, and
+    together they close ``d`` no sooner than at the combined speed.  Broadcasts; the compiled
+    kernels' ``_free_meet_one`` does the same operations in order."""
+    return np.asarray(np.maximum(np.maximum(ta, tb), (d + ka * ta + kb * tb) / (ka + kb)))
+
+
 def joint_bound(
     ta: FloatArray,
     tb: FloatArray,
@@ -381,7 +389,7 @@ class PushSearch:
         ka, kb = self.ka, self.kb
         d = np.hypot(*(self.A.points[ia] - self.B.points[ib]).T)
         ta, tb = self.A.times[ia], self.B.times[ib]
-        return np.asarray(np.maximum(np.maximum(ta, tb), (d + ka * ta + kb * tb) / (ka + kb)))
+        return free_meet(ta, tb, d, ka, kb)
 
     def lower_bounds(self, cap: float = math.inf) -> FloatArray:
         """Admissible lower bound (s) for every pair (i over A-side, j over B-side).
@@ -401,7 +409,7 @@ class PushSearch:
         diff = A.points[:, None, :] - B.points[None, :, :]
         d = np.hypot(diff[..., 0], diff[..., 1])
         ta, tb = A.times[:, None], B.times[None, :]
-        meet = np.maximum(np.maximum(ta, tb), (d + ka * ta + kb * tb) / (ka + kb))
+        meet = free_meet(ta, tb, d, ka, kb)
         lb_a = (A.times + self.gamma_a / max(ka, kj))[:, None]
         lb_b = (B.times + self.gamma_b / max(kb, kj))[None, :]
         lb = np.asarray(np.maximum(meet, np.maximum(lb_a, lb_b)))
