@@ -22,10 +22,9 @@ References: Lin, "Computer solutions of the traveling salesman problem", 1965 (2
 
 from __future__ import annotations
 
-import itertools
 from collections.abc import Sequence
 
-from agents.schedule import Job, Schedule, build_leg, job_duration
+from agents.schedule import Job, Schedule, build_leg
 from protocol.messages import Objective
 
 EXACT_LEGS = 6
@@ -35,6 +34,8 @@ _MAX_PASSES = 50
 _NOISE = 1e-9
 
 Cost = tuple[float, float]
+State = tuple[float, float, int]
+"""A partly summed order: the clock (s), the sum of finish times (s), the last job (-1: none)."""
 
 
 class _Tail:
@@ -49,12 +50,13 @@ class _Tail:
             t0, p0 = prev.finish_time, prev.end_position
         self.jobs = jobs
         self.t0 = t0
-        geo, speed = schedule.geometry, schedule.speed
-        from_start = [job_duration(geo, job, speed, p0) for job in jobs]
+        # the schedule's memo of job_duration: the same values, shared with its insertions
+        duration = schedule._duration
+        from_start = [duration(job, p0) for job in jobs]
         ends = [end for _, end in from_start]
         self.first = [seconds for seconds, _ in from_start]
         # after[i][j]: seconds job j takes when it departs from where job i ends
-        self.after = [[job_duration(geo, job, speed, end)[0] for job in jobs] for end in ends]
+        self.after = [[duration(job, end)[0] for job in jobs] for end in ends]
         self.not_before = [job.not_before for job in jobs]
 
     def cost(self, order: Sequence[int], objective: Objective) -> Cost:
@@ -67,6 +69,25 @@ class _Tail:
             total += t
             prev = j
         return (t, total) if objective == "makespan" else (total, t)
+
+    def extend(self, state: State, order: Sequence[int], makespan: bool, limit: float) -> State | None:
+        """The clock, the sum of finish times and the last job after ``order`` follows the
+        jobs summed into ``state`` (``(t0, 0.0, -1)``: none yet), or ``None`` once the first
+        component of the cost is certainly above ``limit`` (s), as :meth:`cost_within` tells.
+        Summing a prefix once for every order that shares it adds the same numbers in the same
+        order: the same bits."""
+        t, total, prev = state
+        first, after, not_before = self.first, self.after, self.not_before
+        for j in order:
+            floor = not_before[j]
+            if floor > t:  # max(t, floor), without the call: t unless the floor is later
+                t = floor
+            t += first[j] if prev < 0 else after[prev][j]
+            total += t
+            prev = j
+            if (t > limit) if makespan else (total > limit and t >= 0.0):
+                return None
+        return t, total, prev
 
     def cost_within(self, order: Sequence[int], objective: Objective, limit: float) -> Cost | None:
         """:meth:`cost` of ``order``, or ``None`` once its first component is certain to come out
@@ -113,54 +134,115 @@ def _better(a: Cost, b: Cost) -> bool:
 
 def _best_permutation(tail: _Tail, identity: list[int], objective: Objective) -> list[int]:
     """The first order of least cost in :func:`itertools.permutations` order (what ``min``
-    by cost gives): an order whose cost is certain to exceed the best so far is not summed out."""
-    orders = itertools.permutations(identity)
-    best = next(orders)
+    by cost gives), found depth first in that order: each prefix is summed once for every order
+    that starts with it (the same sums in the same order), and a prefix whose cost is certain to
+    exceed the best so far is not extended (every order that starts with it would be stopped)."""
+    makespan = objective == "makespan"
+    first, after, not_before = tail.first, tail.after, tail.not_before
+    n = len(identity)
+    best = list(identity)
     least = tail.cost(best, objective)
-    for order in orders:
-        cost = tail.cost_within(order, objective, least[0])
-        if cost is not None and cost < least:
-            best, least = order, cost
-    return list(best)
+    order = list(identity)
+    used = [False] * n
+
+    def down(depth: int, t0: float, total0: float, prev: int) -> None:
+        nonlocal best, least
+        for j in range(n):
+            if used[j]:
+                continue
+            floor = not_before[j]
+            t = floor if floor > t0 else t0
+            t += first[j] if prev < 0 else after[prev][j]
+            total = total0 + t
+            limit = least[0]
+            if (t > limit) if makespan else (total > limit and t >= 0.0):
+                continue  # stopped: so is every order that starts this way
+            order[depth] = j
+            if depth == n - 1:
+                cost = (t, total) if makespan else (total, t)
+                if cost < least:
+                    best, least = order.copy(), cost
+            else:
+                used[j] = True
+                down(depth + 1, t, total, j)
+                used[j] = False
+
+    down(0, tail.t0, 0.0, -1)
+    return best
 
 
 def _local_search(tail: _Tail, order: list[int], objective: Objective) -> list[int]:
+    """Or-opt and 2-opt moves, the first improving one of each pass taken, to a local optimum
+    (or :data:`_MAX_PASSES`).  Each candidate's cost is :meth:`_Tail.cost_within`'s, but the
+    prefix candidates share (what stays in place before the moved or reversed run) is summed once
+    (:meth:`_Tail.extend`: the same bits), and once that prefix alone is stopped so is every
+    later candidate that extends it."""
     best = tail.cost(order, objective)
-    n = len(order)
+    makespan = objective == "makespan"
     for _ in range(_MAX_PASSES):
-        improved = False
-        # or-opt: move a run of 1-3 legs to another place
-        for length in (1, 2, 3):
-            for i in range(n - length + 1):
-                run = order[i : i + length]
-                rest = order[:i] + order[i + length :]
-                for k in range(len(rest) + 1):
-                    if k == i:
-                        continue
-                    candidate = rest[:k] + run + rest[k:]
-                    cost = tail.cost_within(candidate, objective, best[0] + _NOISE)
-                    if cost is not None and _better(cost, best):
-                        order, best, improved = candidate, cost, True
-                        break
-                if improved:
-                    break
-            if improved:
-                break
-        if improved:
-            continue
-        # 2-opt: reverse a run
-        for i in range(n - 1):
-            for k in range(i + 2, n + 1):
-                candidate = order[:i] + order[i:k][::-1] + order[k:]
-                cost = tail.cost_within(candidate, objective, best[0] + _NOISE)
-                if cost is not None and _better(cost, best):
-                    order, best, improved = candidate, cost, True
-                    break
-            if improved:
-                break
-        if not improved:
+        limit = best[0] + _NOISE
+        moved = _or_opt(tail, order, best, makespan, limit)
+        if moved is None:
+            moved = _two_opt(tail, order, best, makespan, limit)
+        if moved is None:
             return order
+        order, best = moved
     return order
+
+
+def _finished(state: State | None, makespan: bool) -> Cost | None:
+    if state is None:
+        return None
+    t, total, _ = state
+    return (t, total) if makespan else (total, t)
+
+
+def _or_opt(
+    tail: _Tail, order: list[int], best: Cost, makespan: bool, limit: float
+) -> tuple[list[int], Cost] | None:
+    """The first improving move of a run of 1-3 legs to another place, or ``None``."""
+    n = len(order)
+    start: State = (tail.t0, 0.0, -1)
+    for length in (1, 2, 3):
+        for i in range(n - length + 1):
+            run = order[i : i + length]
+            rest = order[:i] + order[i + length :]
+            prefix = start  # rest[:k] summed
+            for k in range(len(rest) + 1):
+                if k:
+                    grown = tail.extend(prefix, rest[k - 1 : k], makespan, limit)
+                    if grown is None:
+                        break
+                    prefix = grown
+                if k == i:
+                    continue
+                moved = tail.extend(prefix, run, makespan, limit)
+                cost = _finished(
+                    None if moved is None else tail.extend(moved, rest[k:], makespan, limit), makespan
+                )
+                if cost is not None and _better(cost, best):
+                    return rest[:k] + run + rest[k:], cost
+    return None
+
+
+def _two_opt(
+    tail: _Tail, order: list[int], best: Cost, makespan: bool, limit: float
+) -> tuple[list[int], Cost] | None:
+    """The first improving reversal of a run of legs, or ``None``."""
+    n = len(order)
+    prefix: State = (tail.t0, 0.0, -1)  # order[:i] summed
+    for i in range(n - 1):
+        if i:
+            grown = tail.extend(prefix, order[i - 1 : i], makespan, limit)
+            if grown is None:
+                return None
+            prefix = grown
+        for k in range(i + 2, n + 1):
+            changed = order[i:k][::-1] + order[k:]
+            cost = _finished(tail.extend(prefix, changed, makespan, limit), makespan)
+            if cost is not None and _better(cost, best):
+                return order[:i] + changed, cost
+    return None
 
 
 def _adopt(schedule: Schedule, start: int, jobs: list[Job]) -> None:

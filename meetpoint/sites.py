@@ -83,6 +83,7 @@ class SiteTable:
         through a node it sees (inf where it sees none)."""
         self._not_free: set[Point] = set()
         self._edges: FloatArray | None = None
+        self._nodes: list[Point] | None = None
 
     def __len__(self) -> int:
         return len(self._sights)
@@ -98,10 +99,11 @@ class SiteTable:
         """Make ``places`` hubs now (free ones; others are ignored, as is any past ``max_sites``):
         the caller will ask about them again and again, so their lengths to every other hub are
         computed together, at the next miss of a hub, instead of one by one as they come."""
+        sighted = self._sight_new(places)
         for p in places:
             if len(self._sights) >= self.max_sites - 1 and p not in self._index:
                 return  # a hint only: a full table takes no new places
-            i = self._site(p)
+            i = self._site(p, sighted)
             if i is not None and self._misses[i] < HUB_MISSES:
                 self._misses[i] = HUB_MISSES
                 self._hubs.append(i)
@@ -176,21 +178,38 @@ class SiteTable:
 
     # ------------------------------------------------------------------ building
 
-    def _site(self, p: Point) -> int | None:
+    def _sight_new(self, places: Sequence[Point]) -> dict[Point, Reach | None]:
+        """:meth:`~meetpoint.world.World.sight` of the places not known yet (``None``: not free),
+        asked of the world in one batch (:meth:`~meetpoint.world.World.sights`: the same answers),
+        at most as many as the table has room for."""
+        room = self.max_sites - 1 - len(self._sights)
+        new = list(dict.fromkeys(p for p in places if p not in self._index and p not in self._not_free))
+        new = new[: max(room, 0)]
+        if len(new) < 2:
+            return {}  # one place: the plain path costs the same
+        return dict(zip(new, self.world.sights(new), strict=True))
+
+    def _site(self, p: Point, sighted: dict[Point, Reach | None] | None = None) -> int | None:
+        """The index of site ``p``, registered now if new (its sight from ``sighted`` if there,
+        else asked of the world); ``None`` if ``p`` is not a free point."""
         i = self._index.get(p)
         if i is not None:
             return i
         if p in self._not_free:
             return None
-        try:
-            reach = self.world.sight(p)
-        except GeometryError:
+        if sighted is not None and p in sighted:
+            found = sighted[p]
+        else:
+            try:
+                found = self.world.sight(p)
+            except GeometryError:
+                found = None
+        if found is None:
             self._not_free.add(p)
             return None
-        nodes = self.world.nodes
-        legs = np.array(
-            [math.dist(reach.point, (float(nodes[v, 0]), float(nodes[v, 1]))) for v in reach.visible]
-        )
+        reach = found
+        nodes = self._node_points()
+        legs = np.array([math.dist(reach.point, nodes[v]) for v in reach.visible.tolist()])
         i = len(self._sights)
         self._index[p] = i
         self._sights.append(reach)
@@ -200,6 +219,12 @@ class SiteTable:
         self._misses.append(0)
         self._through.append(None)
         return i
+
+    def _node_points(self) -> list[Point]:
+        """The world's graph nodes as float pairs (what ``float(nodes[v, 0])`` gives)."""
+        if self._nodes is None:
+            self._nodes = [(float(x), float(y)) for x, y in self.world.nodes.tolist()]
+        return self._nodes
 
     def _forget(self) -> None:
         self._index.clear()

@@ -38,6 +38,7 @@ from shapely.geometry.base import BaseGeometry
 
 from meetpoint._kernels import BLOCKED, DEGENERATE, segment_status
 from meetpoint.errors import (
+    GeometryError,
     InvalidObstacleError,
     InvalidPointError,
     InvalidWorldError,
@@ -410,6 +411,73 @@ class World:
         vis = cand[ok]
         direct = np.hypot(*(self.nodes[vis] - target).T) if len(vis) else np.zeros(0)
         return Reach(pp, np.zeros(0), vis, direct, on)
+
+    def sights(self, points: Sequence[Sequence[float]]) -> list[Reach | None]:
+        """:meth:`sight` of each of ``points`` (``None`` where it would raise a
+        :class:`GeometryError`), computed together: every test is elementwise and each point's
+        segments are judged against its own rounding tolerance (the one :meth:`sight` takes from
+        its farthest coordinate), so each answer is :meth:`sight`'s, bit for bit, at a fraction
+        of the per-call set-up of asking one point at a time."""
+        out: list[Reach | None] = [None] * len(points)
+        kept: list[int] = []
+        coords: list[Point] = []
+        for k, p in enumerate(points):
+            try:
+                coords.append(as_point(p, "point"))
+            except GeometryError:
+                continue
+            kept.append(k)
+        if not kept:
+            return out
+        free = self._free_mask(np.array(coords))
+        kept = [k for k, f in zip(kept, free.tolist(), strict=True) if f]
+        coords = [c for c, f in zip(coords, free.tolist(), strict=True) if f]
+        if not kept:
+            return out
+        targets = np.array(coords)
+        m, n = len(coords), len(self.nodes)
+        if self._boundary.is_empty:
+            on = [False] * m
+        else:
+            on = np.asarray(shapely.dwithin(self._boundary, shapely.points(targets), self._tol)).tolist()
+        if n == 0:
+            for k, pp, o in zip(kept, coords, on, strict=True):
+                out[k] = Reach(pp, np.zeros(0), np.zeros(0, dtype=np.intp), np.zeros(0), bool(o))
+            return out
+        tangent = self._tangent(np.tile(np.arange(n), m), np.repeat(targets, n, axis=0)).reshape(m, n)
+        cands = [np.flatnonzero(row) for row in tangent]
+        oks = self._sights_free(targets, cands, on)
+        for k, pp, target, cand, ok, o in zip(kept, coords, targets, cands, oks, on, strict=True):
+            vis = cand[ok]
+            direct = np.hypot(*(self.nodes[vis] - target).T) if len(vis) else np.zeros(0)
+            out[k] = Reach(pp, np.zeros(0), vis, direct, bool(o))
+        return out
+
+    def _sights_free(
+        self, targets: FloatArray, cands: list[npt.NDArray[np.intp]], on: list[bool]
+    ) -> list[npt.NDArray[np.bool_]]:
+        """Per target, :meth:`sight`'s visibility test of its segments to the nodes ``cands``:
+        exact for a target on the boundary, else the kernel with the target's own tolerance
+        (segments of targets with the same tolerance share one kernel call)."""
+        oks = [np.zeros(len(c), dtype=bool) for c in cands]
+        groups: dict[float, list[int]] = {}
+        for k, cand in enumerate(cands):
+            if len(cand) == 0:
+                continue
+            starts = np.repeat(targets[k][None], len(cand), axis=0)
+            if on[k]:
+                oks[k] = self._segments_free_exact(starts, self.nodes[cand])
+                continue
+            far = max(float(np.abs(starts).max()), float(np.abs(self.nodes[cand]).max()))
+            groups.setdefault(max(self._tol, ROUNDING_TOL * far), []).append(k)
+        for tol, members in groups.items():
+            starts = np.repeat(targets[members], [len(cands[k]) for k in members], axis=0)
+            ends = self.nodes[np.concatenate([cands[k] for k in members])]
+            ok = self._segments_free_within(starts, ends, tol)
+            bounds = np.cumsum([len(cands[k]) for k in members])[:-1]
+            for k, part in zip(members, np.split(ok, bounds), strict=True):
+                oks[k] = part
+        return oks
 
     def reach(self, p: Sequence[float], name: str = "point") -> Reach:
         """Geodesic distances from free point ``p`` to every graph node (and its :meth:`sight`)."""

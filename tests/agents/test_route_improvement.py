@@ -9,8 +9,8 @@ values), since the first order of least cost must win as it did.
 from __future__ import annotations
 
 import itertools
+from collections.abc import Iterator
 
-import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -67,16 +67,66 @@ def test_the_exact_order_is_the_first_least_of_every_permutation(tail: _Tail, ob
     assert _best_permutation(tail, identity, objective) == list(plain)
 
 
-@settings(max_examples=150)
+def _moves(order: list[int]) -> Iterator[list[int]]:
+    """Every candidate of one pass, in the search's order: or-opt moves, then 2-opt reversals."""
+    n = len(order)
+    for length in (1, 2, 3):
+        for i in range(n - length + 1):
+            run = order[i : i + length]
+            rest = order[:i] + order[i + length :]
+            yield from (rest[:k] + run + rest[k:] for k in range(len(rest) + 1) if k != i)
+    for i in range(n - 1):
+        yield from (order[:i] + order[i:k][::-1] + order[k:] for k in range(i + 2, n + 1))
+
+
+def _plain_local_search(tail: _Tail, order: list[int], objective: Objective) -> list[int]:
+    """The local search as first written: every candidate built and summed out in full, the
+    first better one of each pass taken."""
+    best = tail.cost(order, objective)
+    for _ in range(route_improvement._MAX_PASSES):
+        for candidate in _moves(order):
+            cost = tail.cost(candidate, objective)
+            if route_improvement._better(cost, best):
+                order, best = candidate, cost
+                break
+        else:
+            return order
+    return order
+
+
+@settings(max_examples=300)
 @given(tail=tails(max_legs=10), objective=st.sampled_from(OBJECTIVES))
 def test_the_local_search_moves_as_it_does_summing_every_order_out(tail: _Tail, objective: Objective) -> None:
     identity = list(range(len(tail.first)))
-    stopped = _local_search(tail, identity, objective)
-    with pytest.MonkeyPatch.context() as patch:
-        patch.setattr(
-            route_improvement._Tail,
-            "cost_within",
-            lambda self, order, objective, limit: self.cost(order, objective),
-        )
-        plain = _local_search(tail, identity, objective)
-    assert stopped == plain
+    assert _local_search(tail, identity, objective) == _plain_local_search(tail, identity, objective)
+
+
+@settings(max_examples=300)
+@given(
+    tail=tails(),
+    objective=st.sampled_from(OBJECTIVES),
+    limit=st.sampled_from([-2.0, 0.0, 4.0, 9.0, 20.0, 1e9]),
+    cut=st.integers(0, 8),
+)
+def test_a_prefix_summed_once_and_extended_is_the_order_summed_whole(
+    tail: _Tail, objective: Objective, limit: float, cut: int
+) -> None:
+    makespan = objective == "makespan"
+    for order in itertools.islice(itertools.permutations(range(len(tail.first))), 50):
+        whole = tail.cost_within(order, objective, limit)
+        head = tail.extend((tail.t0, 0.0, -1), order[:cut], makespan, limit)
+        state = None if head is None else tail.extend(head, order[cut:], makespan, limit)
+        if state is None:
+            assert whole is None, (order, cut, limit)
+        else:
+            t, total, last = state
+            assert last == order[-1]
+            assert whole == ((t, total) if makespan else (total, t))
+
+
+def test_a_sum_that_falls_while_the_clock_is_before_zero_is_not_stopped() -> None:
+    # total time: [1, 0] is summed -2.5 after its first job, above identity's -3, but its clock
+    # is still before 0 s, so the sum may fall: it ends at -5 and is the better order
+    tail = _tail(-5.0, [0.0, 0.5], [[0.0, 3.0], [0.0, 0.0]], [-3.0, -3.0])
+    assert tail.cost([1, 0], "total-time") < tail.cost([0, 1], "total-time")
+    assert _best_permutation(tail, [0, 1], "total-time") == [1, 0]

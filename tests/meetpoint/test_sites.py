@@ -17,6 +17,7 @@ from hypothesis import strategies as st
 from meetpoint import GeometryError, World
 from meetpoint.sites import SiteTable
 from meetpoint.types import polyline_length
+from meetpoint.world import Reach
 from tests.support.oracle import WorldSpec, random_world, rect
 
 WORLDS = [
@@ -200,3 +201,97 @@ def test_expected_places_fill_the_table_in_one_pass_and_new_hubs_in_one_more() -
         for b in places:
             assert table.length(a, b) == _path_length(world, a, b), (a, b)
     assert passes == [len(first) ** 2, len(places) ** 2 - len(first) ** 2]
+
+
+def _sight_or_none(world: World, p: tuple[float, float]) -> Reach | None:
+    try:
+        return world.sight(p)
+    except GeometryError:
+        return None
+
+
+_FAR_PLANE = WorldSpec("far points", [rect(-1, -1, 1, 1), rect(3, -2, 4, 2)], bounds=None)  # type: ignore[arg-type]
+_FAR_PLACES = [
+    (-5.0, 0.0),
+    (10.0, 0.0),
+    (2.0, 5.0),
+    (-2e5, 3.0),
+    (4e5, -7.0),
+    (2.0, 0.0),
+    (1.0, 0.5),
+    (0.0, 0.0),
+]
+
+
+@pytest.mark.parametrize(
+    "spec", [*WORLDS, _FAR_PLANE], ids=[f"{i}-{w.kind}" for i, w in enumerate([*WORLDS, _FAR_PLANE])]
+)
+def test_sights_asked_together_are_each_places_sight_bit_for_bit(spec: WorldSpec) -> None:
+    # blocked places, places on an edge, graph nodes and far points (each with its own rounding
+    # tolerance) in one batch: each answer is what sight() of that place alone gives
+    world = World(**spec.kwargs())
+    mine = _places(world, spec, seed=len(spec.obstacles) + 2) if spec.bounds is not None else []
+    places = [*mine, *_FAR_PLACES, (5.0, 5.0), (5.0, 5.0)]
+    together = world.sights(places)
+    assert len(together) == len(places)
+    for p, got in zip(places, together, strict=True):
+        alone = _sight_or_none(world, p)
+        if alone is None or got is None:
+            assert got is alone is None, p
+            continue
+        assert got.point == alone.point and got.on_boundary == alone.on_boundary, p
+        assert got.visible.dtype == alone.visible.dtype and got.visible.tolist() == alone.visible.tolist(), p
+        assert got.direct.tobytes() == alone.direct.tobytes() and len(got.to_node) == 0, p
+    assert any(r is None for r in together) and any(r is not None and r.on_boundary for r in together)
+
+
+def test_expected_places_are_sighted_in_one_batch_with_the_same_rows() -> None:
+    spec = random_world(9, size="medium")
+    world = World(**spec.kwargs())
+    places = _places(world, spec, seed=9)
+    batches: list[int] = []
+    sights = world.sights
+
+    def counted(points: list[tuple[float, float]]) -> list[Reach | None]:
+        batches.append(len(points))
+        return sights(points)
+
+    world.sights = counted  # type: ignore[method-assign]
+    batched, plain = SiteTable(world), SiteTable(World(**spec.kwargs()))
+    batched.expect(places)
+    assert batches == [len(places)]
+    for a in places:
+        for b in places:
+            assert batched.length(a, b) == plain.length(a, b) == _path_length(world, a, b), (a, b)
+
+
+@pytest.mark.parametrize("spec", [WORLDS[0], WORLDS[6], _FAR_PLANE], ids=["random", "clearance", "far"])
+def test_sights_asked_together_judge_each_segment_by_the_test_and_tolerance_of_sight(
+    spec: WorldSpec, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # answers rarely show a tolerance (only segments within rounding of an edge), so the tests
+    # themselves are compared: every segment goes to the exact test, or to the kernel with the
+    # tolerance sight() of its place alone takes (from that place's farthest coordinate)
+    world = World(**spec.kwargs())
+    mine = _places(world, spec, seed=5) if spec.bounds is not None else []
+    places = [*mine, *_FAR_PLACES]
+    judged: list[tuple[str, float, tuple[float, ...]]] = []
+    within, exact = world._segments_free_within, world._segments_free_exact
+
+    def kernel(starts: np.ndarray, ends: np.ndarray, tol: float) -> np.ndarray:
+        judged.extend(("kernel", tol, (*s, *e)) for s, e in zip(starts.tolist(), ends.tolist(), strict=True))
+        return within(starts, ends, tol)
+
+    def shapely_test(starts: np.ndarray, ends: np.ndarray) -> np.ndarray:
+        judged.extend(("exact", 0.0, (*s, *e)) for s, e in zip(starts.tolist(), ends.tolist(), strict=True))
+        return exact(starts, ends)
+
+    monkeypatch.setattr(world, "_segments_free_within", kernel)
+    monkeypatch.setattr(world, "_segments_free_exact", shapely_test)
+    for p in places:
+        _sight_or_none(world, p)
+    alone, judged[:] = sorted(judged), []
+    world.sights(places)
+    assert sorted(judged) == alone
+    assert {kind for kind, _, _ in alone} == {"kernel", "exact"} or spec is not _FAR_PLANE
+    assert len({tol for kind, tol, _ in alone if kind == "kernel"}) > 1 or spec is not _FAR_PLANE
