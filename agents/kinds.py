@@ -59,6 +59,20 @@ class KindPricing:
         does not depend on where the robot came from, so schedules memoise the leg after it."""
         raise NotPriced(f"job for {job.task_id!r} with role {job.role!r} has no free timing")
 
+    def solo_clock(
+        self, geo: Geometry, job: Job, speed: float, prev_time: float, prev_pos: Point
+    ) -> tuple[float, Point]:
+        """``(finish time, end)`` of the leg :func:`agents.schedule.build_leg` would build for a
+        solo ``job`` after a leg that ended at ``prev_pos`` at ``prev_time``, bit for bit,
+        without its route: by default :meth:`walk` on a :class:`~agents.routes.RouteClock` (the
+        same moves); a kind may time it more directly, by the same arithmetic in the same order."""
+        from agents.routes import RouteClock  # the routes build on this module's hooks
+
+        route = RouteClock(prev_time, prev_pos)
+        route.wait_until(max(prev_time, job.not_before))
+        self.walk(geo, job, speed, route)
+        return route.time, route.position
+
     def walk(self, geo: Geometry, job: Job, speed: float, route: Route) -> tuple[TimedPoint, ...]:
         """Move ``route`` (the robot, at its departure) through ``job``; the box's timed route
         if the robot moves one, else ``()``.  Raises ``agents.schedule.MissedMeeting`` if a team

@@ -28,8 +28,28 @@ _SAME_PLACE = 1e-9
 """Metres below which two points are the same place."""
 
 
+WAIT_NOISE = 1e-12
+"""Seconds a wait must last to be one: a route told to wait until a time no later than its own
+plus this stays as it is (float noise)."""
+
+
 def same_place(a: Point, b: Point) -> bool:
     return math.dist(a, b) <= _SAME_PLACE
+
+
+def clock_along(t: float, here: Point, path: Sequence[Point], speed: float) -> tuple[float, Point]:
+    """The time (s) and place after following ``path`` at ``speed`` (m/s) from ``here`` at
+    ``t``: :meth:`Route.move_along`'s arithmetic, in its order (one step per segment longer
+    than the same place), for a clock that keeps only its end."""
+    if speed <= 0.0:
+        raise ValueError(f"speed must be > 0 m/s to move, got {speed!r}")
+    for point in path:
+        step = math.dist(here, point)
+        if step <= _SAME_PLACE:
+            continue
+        t += step / speed
+        here = (float(point[0]), float(point[1]))
+    return t, here
 
 
 class Route:
@@ -53,7 +73,7 @@ class Route:
 
     def wait_until(self, t: float) -> None:
         """Stay where the route ends until ``t`` (s); no-op if ``t`` is not later."""
-        if t > self.time + 1e-12:
+        if t > self.time + WAIT_NOISE:
             x, y = self.position
             self._points.append((t, x, y))
 
@@ -93,20 +113,11 @@ class RouteClock(Route):
         return self._at
 
     def wait_until(self, t: float) -> None:
-        if t > self._t + 1e-12:
+        if t > self._t + WAIT_NOISE:
             self._t = t
 
     def move_along(self, path: Sequence[Point], speed: float) -> None:
-        if speed <= 0.0:
-            raise ValueError(f"speed must be > 0 m/s to move, got {speed!r}")
-        t, here = self._t, self._at
-        for point in path:
-            step = math.dist(here, point)
-            if step <= _SAME_PLACE:
-                continue
-            t += step / speed
-            here = (float(point[0]), float(point[1]))
-        self._t, self._at = t, here
+        self._t, self._at = clock_along(self._t, self._at, path, speed)
 
     def result(self) -> tuple[TimedPoint, ...]:
         return ((self._t, self._at[0], self._at[1]),)

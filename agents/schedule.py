@@ -33,7 +33,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 from agents.kinds import pricing_for
-from agents.routes import TIME_TOLERANCE, Geometry, Point, Route, RouteClock, TimedPoint, route_until
+from agents.routes import TIME_TOLERANCE, Geometry, Point, Route, TimedPoint, route_until
 from meetpoint import GeometryError
 from protocol.messages import Objective
 from protocol.tasks import WireTask
@@ -177,11 +177,8 @@ def leg_timing(
     geo: Geometry, job: Job, speed: float, prev_time: float, prev_pos: Point
 ) -> tuple[float, Point]:
     """``(finish_time, end_position)`` of :func:`build_leg` for a flexible ``job``, bit for bit,
-    without building its route (a :class:`~agents.routes.RouteClock` follows the same moves)."""
-    route = RouteClock(prev_time, prev_pos)
-    route.wait_until(max(prev_time, job.not_before))
-    pricing_for(job.task.kind).walk(geo, job, speed, route)
-    return route.time, route.position
+    without building its route (:meth:`~agents.kinds.KindPricing.solo_clock`)."""
+    return pricing_for(job.task.kind).solo_clock(geo, job, speed, prev_time, prev_pos)
 
 
 def job_meeting(job: Job) -> tuple[Point, float]:

@@ -5,7 +5,7 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 from agents.kinds import KindPricing
-from agents.routes import Geometry, Point, Route, TimedPoint
+from agents.routes import WAIT_NOISE, Geometry, Point, Route, TimedPoint, clock_along
 from protocol.tasks.visit import VisitTask
 
 if TYPE_CHECKING:
@@ -28,6 +28,18 @@ class VisitPricing(KindPricing):
         task = job.task
         assert isinstance(task, VisitTask)
         return task.location
+
+    def solo_clock(
+        self, geo: Geometry, job: Job, speed: float, prev_time: float, prev_pos: Point
+    ) -> tuple[float, Point]:
+        # walk()'s moves on a RouteClock, written out: wait for the departure, go, serve
+        task = job.task
+        assert isinstance(task, VisitTask)
+        start = max(prev_time, job.not_before)
+        t = start if start > prev_time + WAIT_NOISE else prev_time
+        t, here = clock_along(t, prev_pos, geo.path(prev_pos, task.location), speed)
+        done = t + task.service_time
+        return (done if done > t + WAIT_NOISE else t), here
 
     def walk(self, geo: Geometry, job: Job, speed: float, route: Route) -> tuple[TimedPoint, ...]:
         task = job.task

@@ -27,6 +27,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from agents.kinds import KindPricing, pricing_for
 from agents.pair_quotes import PairQuotes
 from agents.pricing import Availability, NoBid, quote_pair
 from agents.route_improvement import improve_route
@@ -115,6 +116,34 @@ def test_cached_insertion_costs_equal_a_fresh_schedules(seed: int, steps: int) -
             first = sched.legs[0]
             now = max(now, first.finish_time)
             sched.complete(first.task_id)
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    seed=st.integers(0, 10_000),
+    prev_time=st.sampled_from([0.0, 3.25, 1e6 / 3]),
+    wait=st.sampled_from([-1.0, 0.0, 5e-13, 2e-12, 7.5]),
+    service=st.sampled_from([0.0, 5e-13, 2e-12, 1.5]),
+    same_place=st.booleans(),
+)
+def test_a_visit_timed_directly_ends_where_and_when_its_walk_does(
+    seed: int, prev_time: float, wait: float, service: float, same_place: bool
+) -> None:
+    # the visit's own solo_clock against the default one (its walk on a RouteClock) and the
+    # built leg: waits within float noise of the clock, a visit where the robot already is
+    rng = random.Random(seed)
+    world = World(**WALLED)
+    geo = Geometry(world)
+    start = _free_point(rng, world)
+    task = VisitTask(id="v", location=start if same_place else _free_point(rng, world), service_time=service)
+    job = single_job(task, "r1", prev_time + wait)
+    assert job is not None
+    speed = rng.choice([0.3, 1.1, 2.0])
+    hook = pricing_for("visit")
+    direct = hook.solo_clock(geo, job, speed, prev_time, start)
+    walked = KindPricing.solo_clock(hook, geo, job, speed, prev_time, start)
+    leg = build_leg(geo, job, speed, prev_time, start)
+    assert direct == walked == (leg.finish_time, leg.end_position)
 
 
 @settings(max_examples=25, deadline=None)
