@@ -54,6 +54,22 @@ class KindPricing:
         it ends."""
         raise NotPriced(f"job for {job.task_id!r} with role {job.role!r} has no free timing")
 
+    def solo_durations(
+        self, geo: Geometry, job: Job, speed: float, starts: Sequence[Point]
+    ) -> list[tuple[float, Point] | None]:
+        """:meth:`solo_duration` from each of ``starts`` (``None`` where it raises
+        ``meetpoint.GeometryError``), for a schedule pricing one job at every position; a kind
+        may compute them together, to the same values."""
+        from meetpoint import GeometryError
+
+        out: list[tuple[float, Point] | None] = []
+        for start in starts:
+            try:
+                out.append(self.solo_duration(geo, job, speed, start))
+            except GeometryError:
+                out.append(None)
+        return out
+
     def solo_end(self, job: Job) -> Point:
         """Where a solo ``job`` leaves the robot (the place :meth:`solo_duration` returns); it
         does not depend on where the robot came from, so schedules memoise the leg after it."""

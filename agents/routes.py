@@ -243,6 +243,23 @@ class Geometry:
         """Shortest obstacle-free polyline ``a`` -> ``b`` (raises ``meetpoint.GeometryError``)."""
         return self._lookup(a, b)[0]
 
+    def distances_to(self, starts: Sequence[Point], b: Point) -> list[float | None]:
+        """:meth:`distance` from each of ``starts`` to ``b`` (m), ``None`` where it raises
+        ``meetpoint.GeometryError``: the same values, without a call per distance."""
+        length = self._sites.length
+        out: list[float | None] = []
+        for a in starts:
+            if not math.dist(a, b) <= _SAME_PLACE:  # same_place, inlined
+                found = length(a, b)
+                if found is not None:
+                    out.append(found)
+                    continue
+            try:
+                out.append(self._lookup(a, b)[1])
+            except GeometryError:
+                out.append(None)
+        return out
+
     def distance(self, a: Point, b: Point) -> float:
         """Geodesic distance (m) from ``a`` to ``b``: the length of :meth:`path`."""
         if not same_place(a, b):

@@ -386,6 +386,28 @@ class Schedule:
             self._durations[key] = entry
         return entry[1], entry[2]
 
+    def _prefill(self, job: Job, indices: Sequence[int], timed: _LegTimes) -> None:
+        """Memoise :meth:`_duration` of the flexible ``job`` from where each of ``indices``
+        departs (the first thing each position re-times), asked of the job's kind in one call
+        (:meth:`~agents.kinds.KindPricing.solo_durations`): the same values.  A start where it
+        raises is left to the re-timing, which raises the same error at the same position."""
+        durations, task, role = self._durations, job.task, job.role
+        missing: dict[Point, None] = {}
+        for index in indices:
+            here = self.origin_position if index == 0 else timed.end[index - 1]
+            entry = durations.get((task.id, role, here))
+            if entry is None or entry[0] is not task:
+                missing[here] = None
+        if len(missing) < 2:
+            return  # one start: the re-timing's own look-up costs the same
+        starts = list(missing)
+        found = pricing_for(task.kind).solo_durations(self.geometry, job, self.speed, starts)
+        for here, timing in zip(starts, found, strict=True):
+            if timing is not None:
+                if len(durations) >= _MAX_DURATIONS:
+                    durations.clear()
+                durations[(task.id, role, here)] = (task, timing[0], timing[1])
+
     def _timing(self) -> _LegTimes:
         """Per leg: its departure floor, finish time (s), whether it is a pair leg, and (filled
         on demand) its :meth:`_follow`, for the legs as they are now: made once per change of
@@ -429,6 +451,8 @@ class Schedule:
         goes back, so it could not be chosen; it costs ``(inf, inf)``.
         """
         timed = self._timing()
+        if not job.is_pair:
+            self._prefill(job, indices, timed)
         not_before, finish, follow, next_pair = timed.not_before, timed.finish, timed.follow, timed.next_pair
         legs = self.legs
         n = len(legs)

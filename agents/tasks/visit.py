@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 from agents.kinds import KindPricing
@@ -23,6 +24,14 @@ class VisitPricing(KindPricing):
         task = job.task
         assert isinstance(task, VisitTask)
         return geo.distance(start, task.location) / speed + task.service_time, task.location
+
+    def solo_durations(
+        self, geo: Geometry, job: Job, speed: float, starts: Sequence[Point]
+    ) -> list[tuple[float, Point] | None]:
+        task = job.task
+        assert isinstance(task, VisitTask)
+        place, service = task.location, task.service_time
+        return [None if d is None else (d / speed + service, place) for d in geo.distances_to(starts, place)]
 
     def solo_end(self, job: Job) -> Point:
         task = job.task

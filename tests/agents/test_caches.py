@@ -146,6 +146,39 @@ def test_a_visit_timed_directly_ends_where_and_when_its_walk_does(
     assert direct == walked == (leg.finish_time, leg.end_position)
 
 
+ROOM = {  # a closed room in the middle: no path between inside and outside
+    "obstacles": [rect(7, 7, 13, 7.5), rect(7, 12.5, 13, 13), rect(7, 7, 7.5, 13), rect(12.5, 7, 13, 13)],
+    "bounds": (0.0, 0.0, 20.0, 20.0),
+}
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 10_000), walled=st.booleans())
+def test_a_visits_durations_asked_together_are_each_one_asked_alone(seed: int, walled: bool) -> None:
+    # from free places (some in a closed room, so unreachable), the visit's own place and a
+    # blocked one: the visit's solo_durations against the default (solo_duration one by one)
+    rng = random.Random(seed)
+    world = World(**(WALLED if walled else ROOM))
+    geo, alone = Geometry(world), Geometry(World(**(WALLED if walled else ROOM)))
+    place = _free_point(rng, world)
+    task = VisitTask(id="v", location=place, service_time=rng.choice([0.0, 1.5]))
+    job = single_job(task, "r1", 0.0)
+    assert job is not None
+    starts = [_free_point(rng, world) for _ in range(6)] + [place, (10.0, 7.2), (10.0, 10.0)]
+    rng.shuffle(starts)
+    hook, speed = pricing_for("visit"), rng.choice([0.3, 1.1])
+    together = hook.solo_durations(geo, job, speed, starts)
+    one_by_one = KindPricing.solo_durations(hook, alone, job, speed, starts)
+    assert together == one_by_one
+    for start, found in zip(starts, together, strict=True):
+        try:
+            expected: tuple[float, tuple[float, float]] | None = hook.solo_duration(alone, job, speed, start)
+        except GeometryError:
+            expected = None
+        assert found == expected, start
+    assert any(found is None for found in together) and any(found is not None for found in together)
+
+
 @settings(max_examples=25, deadline=None)
 @given(seed=st.integers(0, 10_000), legs=st.integers(2, 8), pair_at=st.integers(-1, 8))
 def test_an_insertion_prices_exactly_the_legs_its_commit_builds(seed: int, legs: int, pair_at: int) -> None:
@@ -166,7 +199,11 @@ def test_an_insertion_prices_exactly_the_legs_its_commit_builds(seed: int, legs:
         sched.commit(sched.insertion_at(job, rng.choice(list(sched.insertion_positions(0.0))), 0.0))
     probe = single_job(_task(rng, world, "p"), "r1", 0.0)
     assert probe is not None
-    for index in sched.insertion_positions(0.0):
+    positions = list(sched.insertion_positions(0.0))
+    # every position at once (its durations memoised together first), then one at a time
+    together = dataclasses.replace(sched, legs=list(sched.legs), _durations={}, _tail=[], _timed=None)
+    assert together._position_costs(probe, positions) == [_retimed(sched, probe, i) for i in positions]
+    for index in positions:
         assert sched._cheap_costs(probe, index) == _retimed(sched, probe, index)
         trial = dataclasses.replace(sched, legs=list(sched.legs), started=set(sched.started))
         try:
