@@ -70,6 +70,21 @@ class KindPricing:
                 out.append(None)
         return out
 
+    def durations_from(
+        self, geo: Geometry, jobs: Sequence[Job], speed: float, start: Point
+    ) -> list[tuple[float, Point] | None]:
+        """:meth:`solo_duration` of each of the solo ``jobs`` (of this kind) from ``start``, as
+        :meth:`solo_durations` (the legs a new job would delay, from where it ends)."""
+        from meetpoint import GeometryError
+
+        out: list[tuple[float, Point] | None] = []
+        for job in jobs:
+            try:
+                out.append(self.solo_duration(geo, job, speed, start))
+            except GeometryError:
+                out.append(None)
+        return out
+
     def solo_end(self, job: Job) -> Point:
         """Where a solo ``job`` leaves the robot (the place :meth:`solo_duration` returns); it
         does not depend on where the robot came from, so schedules memoise the leg after it."""

@@ -246,9 +246,16 @@ class Geometry:
     def distances_to(self, starts: Sequence[Point], b: Point) -> list[float | None]:
         """:meth:`distance` from each of ``starts`` to ``b`` (m), ``None`` where it raises
         ``meetpoint.GeometryError``: the same values, without a call per distance."""
+        return self._distances([(a, b) for a in starts])
+
+    def distances_from(self, a: Point, ends: Sequence[Point]) -> list[float | None]:
+        """:meth:`distance` from ``a`` to each of ``ends`` (m), as :meth:`distances_to`."""
+        return self._distances([(a, b) for b in ends])
+
+    def _distances(self, pairs: list[tuple[Point, Point]]) -> list[float | None]:
         length = self._sites.length
         out: list[float | None] = []
-        for a in starts:
+        for a, b in pairs:
             if not math.dist(a, b) <= _SAME_PLACE:  # same_place, inlined
                 found = length(a, b)
                 if found is not None:

@@ -29,7 +29,7 @@ Marginal cost of a new task at insertion position ``i`` (the price of a single b
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 
 from agents.kinds import pricing_for
@@ -398,15 +398,34 @@ class Schedule:
             entry = durations.get((task.id, role, here))
             if entry is None or entry[0] is not task:
                 missing[here] = None
-        if len(missing) < 2:
-            return  # one start: the re-timing's own look-up costs the same
-        starts = list(missing)
-        found = pricing_for(task.kind).solo_durations(self.geometry, job, self.speed, starts)
-        for here, timing in zip(starts, found, strict=True):
+        if len(missing) > 1:  # one start: the re-timing's own look-up costs the same
+            starts = list(missing)
+            found = pricing_for(task.kind).solo_durations(self.geometry, job, self.speed, starts)
+            self._remember(zip([job] * len(starts), starts, found, strict=True))
+        # the leg each position delays first departs where the new job ends, the same place for
+        # every position: by kind, in one call each
+        end, legs, next_pair = job_end(job), timed.legs, timed.next_pair
+        delayed: dict[str, list[Job]] = {}
+        for index in indices:
+            if index < next_pair[index]:
+                later = legs[index].job
+                entry = durations.get((later.task.id, later.role, end))
+                if entry is None or entry[0] is not later.task:
+                    delayed.setdefault(later.task.kind, []).append(later)
+        for kind, jobs in delayed.items():
+            if len(jobs) > 1:
+                found = pricing_for(kind).durations_from(self.geometry, jobs, self.speed, end)
+                self._remember(zip(jobs, [end] * len(jobs), found, strict=True))
+
+    def _remember(self, timings: Iterable[tuple[Job, Point, tuple[float, Point] | None]]) -> None:
+        """Memoise each ``(job, start, (seconds, end))`` as :meth:`_duration` would (``None``:
+        left to it)."""
+        durations = self._durations
+        for job, start, timing in timings:
             if timing is not None:
                 if len(durations) >= _MAX_DURATIONS:
                     durations.clear()
-                durations[(task.id, role, here)] = (task, timing[0], timing[1])
+                durations[(job.task.id, job.role, start)] = (job.task, timing[0], timing[1])
 
     def _timing(self) -> _LegTimes:
         """Per leg: its departure floor, finish time (s), whether it is a pair leg, and (filled

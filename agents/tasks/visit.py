@@ -33,6 +33,17 @@ class VisitPricing(KindPricing):
         place, service = task.location, task.service_time
         return [None if d is None else (d / speed + service, place) for d in geo.distances_to(starts, place)]
 
+    def durations_from(
+        self, geo: Geometry, jobs: Sequence[Job], speed: float, start: Point
+    ) -> list[tuple[float, Point] | None]:
+        tasks = [job.task for job in jobs]
+        assert all(isinstance(task, VisitTask) for task in tasks)
+        places = [task.location for task in tasks]  # type: ignore[attr-defined]
+        return [
+            None if d is None else (d / speed + task.service_time, place)  # type: ignore[attr-defined]
+            for d, task, place in zip(geo.distances_from(start, places), tasks, places, strict=True)
+        ]
+
     def solo_end(self, job: Job) -> Point:
         task = job.task
         assert isinstance(task, VisitTask)

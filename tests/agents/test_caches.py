@@ -177,6 +177,16 @@ def test_a_visits_durations_asked_together_are_each_one_asked_alone(seed: int, w
             expected = None
         assert found == expected, start
     assert any(found is None for found in together) and any(found is not None for found in together)
+    # and from one start to several visits (the legs a new job delays)
+    jobs = [
+        single_job(VisitTask(id=f"v{i}", location=p, service_time=1.0), "r1", 0.0)
+        for i, p in enumerate(starts)
+    ]
+    assert all(j is not None for j in jobs)
+    later = [j for j in jobs if j is not None]
+    from_one = hook.durations_from(geo, later, speed, place)
+    assert from_one == KindPricing.durations_from(hook, alone, later, speed, place)
+    assert any(found is None for found in from_one) and any(found is not None for found in from_one)
 
 
 @settings(max_examples=25, deadline=None)
