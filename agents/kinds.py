@@ -17,8 +17,10 @@ Units: metres, seconds (market clock), metres per second.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
-from typing import TYPE_CHECKING, ClassVar
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING, ClassVar, TypeVar
+
+from meetpoint import GeometryError
 
 if TYPE_CHECKING:  # the hooks build on these, which dispatch through this module
     from agents.pricing import Availability
@@ -26,6 +28,10 @@ if TYPE_CHECKING:  # the hooks build on these, which dispatch through this modul
     from agents.schedule import Job, Leg
     from protocol.messages import PlanSummary
     from protocol.tasks import WireTask
+
+
+_Item = TypeVar("_Item")
+_Result = TypeVar("_Result")
 
 
 class NotPriced(ValueError):
@@ -60,30 +66,14 @@ class KindPricing:
         """:meth:`solo_duration` from each of ``starts`` (``None`` where it raises
         ``meetpoint.GeometryError``), for a schedule pricing one job at every position; a kind
         may compute them together, to the same values."""
-        from meetpoint import GeometryError
-
-        out: list[tuple[float, Point] | None] = []
-        for start in starts:
-            try:
-                out.append(self.solo_duration(geo, job, speed, start))
-            except GeometryError:
-                out.append(None)
-        return out
+        return _each_or_none(lambda start: self.solo_duration(geo, job, speed, start), starts)
 
     def durations_from(
         self, geo: Geometry, jobs: Sequence[Job], speed: float, start: Point
     ) -> list[tuple[float, Point] | None]:
         """:meth:`solo_duration` of each of the solo ``jobs`` (of this kind) from ``start``, as
         :meth:`solo_durations` (the legs a new job would delay, from where it ends)."""
-        from meetpoint import GeometryError
-
-        out: list[tuple[float, Point] | None] = []
-        for job in jobs:
-            try:
-                out.append(self.solo_duration(geo, job, speed, start))
-            except GeometryError:
-                out.append(None)
-        return out
+        return _each_or_none(lambda job: self.solo_duration(geo, job, speed, start), jobs)
 
     def solo_end(self, job: Job) -> Point:
         """Where a solo ``job`` leaves the robot (the place :meth:`solo_duration` returns); it
@@ -172,6 +162,17 @@ class KindPricing:
     def invite_refusal(self, geo: Geometry, task: WireTask, position: Point) -> str:
         """Why a robot ending its work at ``position`` declines to team up ("" if it accepts)."""
         return ""
+
+
+def _each_or_none(compute: Callable[[_Item], _Result], items: Sequence[_Item]) -> list[_Result | None]:
+    """``compute`` of each of ``items``, ``None`` where it raises ``meetpoint.GeometryError``."""
+    out: list[_Result | None] = []
+    for item in items:
+        try:
+            out.append(compute(item))
+        except GeometryError:
+            out.append(None)
+    return out
 
 
 _HOOKS: dict[str, KindPricing] = {}
