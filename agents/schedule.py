@@ -50,6 +50,10 @@ _MAX_DURATIONS = 50_000
 """Remembered job durations per schedule (tasks x places); past this many, all are forgotten."""
 
 
+_MAX_ANCHORS = 64
+"""Remembered insertion anchors per version of a schedule (one per call time asked)."""
+
+
 _TIE = 1e-9
 """Seconds within which two insertion costs count as a tie (float noise): the earlier position
 wins it."""
@@ -261,6 +265,9 @@ class _LegTimes:
     next_pair: list[int]
     """Per position ``k`` (and ``len(legs)``): the first pair leg at or after it (``len(legs)``
     if none), where re-timing the legs after an insertion stops."""
+    anchors: dict[tuple[float, bool], tuple[frozenset[str], int]] = field(default_factory=dict)
+    """:meth:`Schedule.insertion_anchor` per (now, before_meetings), with the started legs it
+    was found for."""
 
 
 @dataclass(slots=True)
@@ -335,15 +342,28 @@ class Schedule:
     def insertion_anchor(self, now: float) -> int:
         """Index of the last leg a new job may not go before: :meth:`anchor`, or with
         ``before_meetings`` only a leg that has departed by ``now`` (a pair leg's meeting time is
-        then a deadline the legs before it must keep; a position that breaks it is infeasible)."""
+        then a deadline the legs before it must keep; a position that breaks it is infeasible).
+
+        Remembered per ``now`` for the legs as they are, while the started legs are the same:
+        every task priced in one call asks it again."""
+        timed = self._timing()
+        key = (now, self.before_meetings)
+        known = timed.anchors.get(key)
+        if known is not None and known[0] == self.started:
+            return known[1]
         if not self.before_meetings:
-            return self.anchor(now)
-        legs, started = self.legs, self.started
-        for i in range(len(legs) - 1, -1, -1):
-            leg = legs[i]
-            if leg.job.task.id in started or leg.start_time <= now + TIME_TOLERANCE:
-                return i
-        return -1
+            found = self.anchor(now)
+        else:
+            found = -1
+            legs, started = self.legs, self.started
+            for i in range(len(legs) - 1, -1, -1):
+                leg = legs[i]
+                if leg.job.task.id in started or leg.start_time <= now + TIME_TOLERANCE:
+                    found = i
+                    break
+        if len(timed.anchors) < _MAX_ANCHORS:
+            timed.anchors[key] = (frozenset(self.started), found)
+        return found
 
     def insertion_positions(self, now: float) -> range:
         """Where a new job may go at time ``now``: after the insertion anchor, up to the end."""

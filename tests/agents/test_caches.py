@@ -189,6 +189,42 @@ def test_a_visits_durations_asked_together_are_each_one_asked_alone(seed: int, w
     assert any(found is None for found in from_one) and any(found is not None for found in from_one)
 
 
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 10_000), legs=st.integers(1, 7), before_meetings=st.booleans())
+def test_a_remembered_insertion_anchor_is_the_one_found_afresh(
+    seed: int, legs: int, before_meetings: bool
+) -> None:
+    # asked again and again at a few times, while legs start, finish and are added: each answer
+    # is that of a schedule that never remembered one
+    rng = random.Random(seed)
+    world = World(**WALLED)
+    sched = Schedule(
+        geometry=Geometry(world),
+        speed=1.1,
+        origin_position=_free_point(rng, world),
+        before_meetings=before_meetings,
+    )
+    for i in range(legs):
+        job = single_job(_task(rng, world, f"t{i}"), "r1", 0.0)
+        assert job is not None
+        sched.commit(sched.best_insertion(job, "makespan", 0.0))
+    ends = [leg.start_time for leg in sched.legs]
+    times = [0.0, *ends, *(t + 1e-7 for t in ends)]
+    for step in range(30):
+        now = rng.choice(times)
+        fresh = dataclasses.replace(sched, legs=list(sched.legs), started=set(sched.started), _timed=None)
+        assert sched.insertion_anchor(now) == fresh.insertion_anchor(now), (step, now)
+        action = rng.random()
+        if action < 0.3 and sched.legs:
+            sched.mark_started(rng.choice(sched.legs).task_id)
+        elif action < 0.4 and sched.legs:
+            sched.complete(sched.legs[0].task_id)
+        elif action < 0.5:
+            job = single_job(_task(rng, world, f"n{step}"), "r1", 0.0)
+            assert job is not None
+            sched.commit(sched.best_insertion(job, "makespan", 0.0))
+
+
 @settings(max_examples=25, deadline=None)
 @given(seed=st.integers(0, 10_000), legs=st.integers(2, 8), pair_at=st.integers(-1, 8))
 def test_an_insertion_prices_exactly_the_legs_its_commit_builds(seed: int, legs: int, pair_at: int) -> None:
