@@ -91,23 +91,24 @@ class Job:
     meet_point: Point | None = None
     meet_time: float | None = None
     team_speed: float | None = None
+    is_pair: bool = field(init=False, repr=False, compare=False)
+    """Whether the role is one of its kind's team roles (a pair leg: an anchor); set once, as
+    pricing asks it of every leg at every position."""
 
     def __post_init__(self) -> None:
         if self.role not in type(self.task).ROLES:
             raise ValueError(
                 f"role {self.role!r} does not fit task {self.task.id!r} of kind {self.task.kind!r}"
             )
-        pricing_for(self.task.kind).check_job(self)
+        hook = pricing_for(self.task.kind)
+        object.__setattr__(self, "is_pair", self.role in hook.team_roles)  # frozen: set once here
+        hook.check_job(self)
         if self.is_pair and (self.meet_point is None or self.meet_time is None):
             raise ValueError(f"role {self.role!r} needs meet_point and meet_time")
 
     @property
     def task_id(self) -> str:
         return self.task.id
-
-    @property
-    def is_pair(self) -> bool:
-        return self.role in pricing_for(self.task.kind).team_roles
 
 
 def single_job(task: Task, robot: str, not_before: float) -> Job | None:

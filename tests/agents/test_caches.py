@@ -402,3 +402,32 @@ def test_a_pair_push_solves_only_the_order_that_can_win_and_gets_the_answer_of_b
     except NoBid as exc:
         got = str(exc)
     assert got == expected
+
+
+def test_a_jobs_pair_flag_is_its_kinds_team_roles_and_follows_a_replaced_role() -> None:
+    push = PushTask(id="b", box=(1.0, 1.0), goal=(5.0, 5.0), solo_speed=0.5, joint_speed=1.0)
+    jobs = [
+        Job(task=VisitTask(id="v", location=(1.0, 1.0)), role="visit", team=("r1",)),
+        Job(task=push, role="solo-push", team=("r1",)),
+        Job(
+            task=push, role="pusher", team=("r1", "r2"), meet_point=(2.0, 2.0), meet_time=3.0, team_speed=0.8
+        ),
+        Job(
+            task=RendezvousTask(id="m", region=None),
+            role="meet",
+            team=("r1", "r2"),
+            meet_point=(2.0, 2.0),
+            meet_time=3.0,
+        ),
+    ]
+    for job in jobs:
+        assert job.is_pair == (job.role in pricing_for(job.task.kind).team_roles)
+    assert [job.is_pair for job in jobs] == [False, False, True, True]
+    helper = dataclasses.replace(jobs[2], role="helper")
+    solo = dataclasses.replace(jobs[2], role="solo-push", team=("r1",), meet_point=None, meet_time=None)
+    assert helper.is_pair and not solo.is_pair
+    # not part of what a job is: equal jobs stay equal, with the same hash
+    again = Job(
+        task=push, role="pusher", team=("r1", "r2"), meet_point=(2.0, 2.0), meet_time=3.0, team_speed=0.8
+    )
+    assert again == jobs[2] and hash(again) == hash(jobs[2]) and "is_pair" not in repr(again)
