@@ -266,6 +266,9 @@ class _LegTimes:
     next_pair: list[int]
     """Per position ``k`` (and ``len(legs)``): the first pair leg at or after it (``len(legs)``
     if none), where re-timing the legs after an insertion stops."""
+    prefilled: dict[tuple[str, str], Task] = field(default_factory=dict)
+    """(task id, role) -> the task whose durations :meth:`Schedule._prefill` memoised for these
+    legs (a second call for it finds them in the memo)."""
     anchors: dict[tuple[float, bool], tuple[frozenset[str], int]] = field(default_factory=dict)
     """:meth:`Schedule.insertion_anchor` per (now, before_meetings), with the started legs it
     was found for."""
@@ -413,6 +416,9 @@ class Schedule:
         (:meth:`~agents.kinds.KindPricing.solo_durations`): the same values.  A start where it
         raises is left to the re-timing, which raises the same error at the same position."""
         durations, task, role = self._durations, job.task, job.role
+        if timed.prefilled.get((task.id, role)) is task:
+            return  # done for these legs: what a memo clear dropped since, the re-timing redoes
+        timed.prefilled[(task.id, role)] = task
         missing: dict[Point, None] = {}
         for index in indices:
             here = self.origin_position if index == 0 else timed.end[index - 1]
