@@ -65,7 +65,7 @@ from auctioneer.lifecycle import (
     next_task_state,
 )
 from auctioneer.recreate import Recreation
-from auctioneer.results import MarketResults
+from auctioneer.results import TOLERANCE, MarketResults
 from auctioneer.trade_caps import insert_cap, short_floors, values_after
 from auctioneer.trade_columns import Lazy, QuoteColumns
 from auctioneer.trading import (
@@ -186,6 +186,17 @@ def team_sizes(task: Task, team_bids: bool) -> frozenset[int]:
     ``team_bids``."""
     sizes = task.team_sizes()
     return sizes if team_bids else frozenset(n for n in sizes if n == 1)
+
+
+def _step_back(route: Iterable[tuple[float, float, float]]) -> tuple[float, float] | None:
+    """The first two consecutive times (s) of timed waypoints ``route`` that go back in time by
+    more than the results' tolerance, or ``None`` when they run forward."""
+    last = -math.inf
+    for t, _, _ in route:
+        if t < last - TOLERANCE:
+            return (last, t)
+        last = t
+    return None
 
 
 class _Refuse(Exception):
@@ -2708,6 +2719,14 @@ class Auctioneer:
         rec = self._tasks.get(msg.task_id)
         if rec is None:
             raise _Refuse("unknown_task", f"no task {msg.task_id!r}")
+        for label, route in (("route", msg.route), ("box_route", msg.box_route)):
+            backwards = _step_back(route)
+            if backwards is not None:  # kept, it would make the whole run's results invalid
+                raise _Refuse(
+                    "route_back_in_time",
+                    f"{msg.sender!r}'s {label} for {msg.task_id!r} goes back in time "
+                    f"({backwards[0]} -> {backwards[1]})",
+                )
         award = rec.award
         current = (
             award is not None
@@ -3035,6 +3054,10 @@ class Auctioneer:
         for segment in segments:
             for point in segment:
                 waypoint = [float(point[0]), float(point[1]), float(point[2])]
+                # reports whose times overlap (a robot's word, unchecked) must not make the
+                # route go back in time: the point of the later-starting one is dropped
+                if route and waypoint[0] < route[-1][0] - TOLERANCE:
+                    continue
                 if not route or waypoint != route[-1]:
                     route.append(waypoint)
         return route

@@ -200,6 +200,7 @@ def write_atomically(path: Path, text: str) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from launch_scripts.commands.outputs import output_problem
     from launch_scripts.runtime.credentials import CredentialsError
     from launch_scripts.runtime.live import configure_logging, run_auctioneer_node
     from launch_scripts.runtime.zenoh_config import ZenohConfigError, config_from_args
@@ -220,6 +221,9 @@ def run(args: argparse.Namespace) -> int:
         return _fail(str(error))
     except ValueError as error:  # --robots out of range
         return _fail(str(error))
+    problem = None if args.out is None else output_problem("--out", args.out)
+    if problem is not None:  # found now, not after the whole market
+        return _fail(problem)
     from launch_scripts.commands.titles import set_process_title
 
     swarm = args.swarm or scenario.name
@@ -307,7 +311,13 @@ def run(args: argparse.Namespace) -> int:
     except (ResultsError, ValueError) as error:
         return _fail(f"the market produced invalid results: {error}", 1)
     if args.out:
-        write_atomically(Path(args.out), text)
+        try:
+            write_atomically(Path(args.out), text)
+        except OSError as error:  # it went away during the run: the results go to stdout instead
+            sys.stdout.write(text)
+            return _fail(
+                f"--out {args.out}: cannot write it ({error.strerror}); the results are on stdout", 1
+            )
     else:
         sys.stdout.write(text)
     return 0

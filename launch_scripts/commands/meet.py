@@ -662,6 +662,7 @@ def plot_result(r: dict[str, Any], spec: WorldInput, path: Path) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from launch_scripts.commands.outputs import output_problem
     from meetpoint import GeometryError, InvalidRegionError
 
     try:
@@ -672,6 +673,9 @@ def run(args: argparse.Namespace) -> int:
                 raise InputError(f"--plot {args.plot}: directory {parent} does not exist")
             if args.plot.is_dir():
                 raise InputError(f"--plot {args.plot}: is a directory, expected a PNG file name")
+            problem = output_problem("--plot", args.plot, image=True)
+            if problem is not None:
+                raise InputError(problem)
         if mode == "meet":
             points = {"--a": args.a, "--b": args.b}
         elif mode == "gather":

@@ -274,6 +274,7 @@ def print_run_report(results: dict[str, Any], console: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     from rich.console import Console
 
+    from launch_scripts.commands.outputs import output_problem
     from launch_scripts.evaluation.results import (
         ResultsError,
         exit_code_for,
@@ -289,6 +290,9 @@ def run(args: argparse.Namespace) -> int:
         options = _options(args)
     except (ValueError, ZenohConfigError) as error:
         return _fail(str(error), 2)
+    problem = None if args.out is None else output_problem("--out", args.out)
+    if problem is not None:  # found now, not after the whole run
+        return _fail(problem, 2)
     console = Console()
     err_console = Console(stderr=True)
     if options.insecure:

@@ -1,8 +1,8 @@
 """``meetmarket simulate SCENARIO``: run a scenario in the deterministic simulator.
 
 Prints a results table, and on request writes the results JSON (``--out``), the event log
-(``--log``, one JSON object per line) and a picture of the routes (``--plot``).  A bad scenario is
-one line on stderr and exit code 2.
+(``--log``, one JSON object per line) and a picture of the routes (``--plot``).  A bad scenario, or
+an output path it cannot write (checked before the run), is one line on stderr and exit code 2.
 
 Exit codes (:mod:`launch_scripts.evaluation.results`): 0 every task done or cancelled; 3 some
 tasks failed (the table and files are still written); 1 the simulation could not finish; 2 bad
@@ -55,6 +55,7 @@ def _fail(message: str, code: int) -> int:
 
 def run(args: argparse.Namespace) -> int:
     from launch_scripts.commands.auctioneer import faults_from_args
+    from launch_scripts.commands.outputs import output_problem
     from launch_scripts.drive.sim import SimulationError, simulate
     from launch_scripts.evaluation.results import (
         ResultsError,
@@ -82,6 +83,14 @@ def run(args: argparse.Namespace) -> int:
     }
     if overrides:
         scenario = scenario.with_market(**overrides)
+    for option, path, image in (
+        ("--out", args.out, False),
+        ("--log", args.log, False),
+        ("--plot", args.plot, True),
+    ):
+        problem = None if path is None else output_problem(option, path, image=image)
+        if problem is not None:
+            return _fail(problem, 2)
 
     try:
         outcome = simulate(scenario, faults)

@@ -828,6 +828,40 @@ def test_results_match_the_shared_results_checker() -> None:
     assert [t.status for t in model.tasks] == ["done", "done", "cancelled"]
 
 
+def test_a_report_whose_route_goes_back_in_time_is_refused_and_the_results_stay_valid() -> None:
+    """A robot's report is its word, but a route (or box route) that runs backwards would make
+    the whole run's results invalid, so nothing of the market could be written: it is refused.
+    Two reports whose times overlap cannot make the robot's route go back either."""
+    from launch_scripts.evaluation.results import validate_results
+
+    m = Market([visit("v1"), push("b1"), visit("v2")], robots=("r1", "r2"))
+    m.join("r1", "r2")
+    m.award("v1", "r1", price=4.0)
+    backwards = ((4.0, 3.0, 4.0), (0.5, 0.0, 0.0))
+    out = m.progress("r1", "v1", "done", time=4.0, route=backwards)
+    assert refusals(out) == ["route_back_in_time"]
+    assert m.auctioneer.task_state("v1") is TaskState.COMMITTED
+    m.progress("r1", "v1", "done", time=4.0, route=((0.0, 0.0, 0.0), (4.0, 3.0, 4.0)))
+    m.reply("r2", "r1", "b1")
+    m.bid("r1", "b1", 9.0, team=("r1", "r2"))
+    m.fire("deadline")
+    m.ack("r1", "b1")
+    m.ack("r2", "b1")
+    box = ((9.0, 8.0, 8.0), (3.0, 2.0, 2.0))
+    out = m.progress("r1", "b1", "done", time=9.0, route=((4.0, 3.0, 4.0), (9.0, 8.0, 8.0)), box_route=box)
+    assert refusals(out) == ["route_back_in_time"]
+    # r1's report starts before its v1 report ends (2 s < 4 s): the overlap is not kept
+    overlapping = ((2.0, 3.0, 4.0), (3.0, 2.0, 2.0), (9.0, 8.0, 8.0))
+    m.progress("r1", "b1", "done", time=9.0, route=overlapping, box_route=box[::-1])
+    m.progress("r2", "b1", "done", time=9.0, route=((0.0, 0.0, 0.0), (9.0, 8.0, 8.0)))
+    m.fire("deadline")  # v2: no bid
+    results = {"scenario": "hand", "seed": 0, **m.auctioneer.results()}
+    model = validate_results(results)
+    assert model.robots[0].route == [(0.0, 0.0, 0.0), (4.0, 3.0, 4.0), (9.0, 8.0, 8.0)]
+    assert [t.status for t in model.tasks][:2] == ["done", "done"]
+    assert m.auctioneer.results()["refusals"] == {"route_back_in_time": 2}
+
+
 def test_every_bid_a_robot_leading_teams_of_up_to_eight_may_send_is_within_the_default_bound() -> None:
     """One task movable by every team size 1..8, one robot inviting the seven others: alone, one
     pair per consent, and for each consent a new best team of each size 3..8 it can now fill

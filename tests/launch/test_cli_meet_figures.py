@@ -314,6 +314,15 @@ def test_meet_plot_into_missing_directory(tmp_path: Path, capsys: pytest.Capture
     assert_clean_error(code, err, "--plot", "does not exist")
 
 
+def test_meet_plot_to_a_file_name_that_is_no_image_format(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    plot = tmp_path / "push.txt"
+    code, _, err = run_cli([*PUSH_FIG4, "--plot", str(plot)], capsys)
+    assert_clean_error(code, err, "--plot", str(plot), "'txt' is not an image format")
+    assert not plot.exists()
+
+
 def test_meet_bad_input_from_a_real_process_has_no_traceback(tmp_path: Path) -> None:
     world = tmp_path / "wall.toml"
     world.write_text(WALL_TOML)

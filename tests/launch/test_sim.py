@@ -229,6 +229,35 @@ def test_simulate_cli_writes_results_log_and_plot(tmp_path: Path) -> None:
     assert plot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+@pytest.mark.parametrize(
+    ("option", "name", "needle"),
+    [
+        ("--out", "a-file/r.json", "is a file, not a folder"),
+        ("--log", "a-file/e.jsonl", "is a file, not a folder"),
+        ("--out", ".", "is a directory"),
+        ("--plot", "routes.txt", "'txt' is not an image format"),
+    ],
+)
+def test_simulate_cli_refuses_an_output_it_cannot_write_before_the_run_and_loses_nothing(
+    tmp_path: Path, capsys: Any, option: str, name: str, needle: str
+) -> None:
+    """An output path that cannot be written is one line naming the option and the path, found
+    before the run (not as a traceback, or after it with the other outputs unwritten)."""
+    from launch_scripts.cli import main
+
+    (tmp_path / "a-file").write_text("not a folder")
+    out = tmp_path / "r.json"
+    bad = str(tmp_path / name)
+    args = ["simulate", "small", "--quiet", option, bad]
+    if option != "--out":
+        args += ["--out", str(out)]
+    assert main(args) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and option in err[0] and bad in err[0] and needle in err[0], err
+    assert not out.exists()  # refused before the run: nothing half-written
+    assert main(["simulate", "small", "--quiet", "--out", str(out)]) == 0  # the same run, writable
+
+
 def test_simulate_cli_bad_scenario_is_one_line_and_exit_code_2(tmp_path: Path) -> None:
     bad = tmp_path / "bad.toml"
     bad.write_text(
