@@ -188,6 +188,10 @@ def team_sizes(task: Task, team_bids: bool) -> frozenset[int]:
     return sizes if team_bids else frozenset(n for n in sizes if n == 1)
 
 
+_NUMBERS = {2: "two", 3: "three", 4: "four", 5: "five", 6: "six", 7: "seven", 8: "eight"}
+"""Team sizes in words, for reasons read by people."""
+
+
 def _step_back(route: Iterable[tuple[float, float, float]]) -> tuple[float, float] | None:
     """The first two consecutive times (s) of timed waypoints ``route`` that go back in time by
     more than the results' tolerance, or ``None`` when they run forward."""
@@ -1079,7 +1083,8 @@ class Auctioneer:
                 continue
             sizes = team_sizes(rec.task, self.market.team_bids)
             if not sizes:
-                self._fail(rec, "needs two robots, but team bids are disabled", out)
+                need = min(rec.task.team_sizes())
+                self._fail(rec, f"needs {_NUMBERS.get(need, need)} robots, but team bids are disabled", out)
             elif min(sizes) > alive:
                 need = min(sizes)
                 self._fail(

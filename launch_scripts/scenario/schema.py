@@ -45,7 +45,7 @@ from __future__ import annotations
 
 import dataclasses
 import tomllib
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from functools import cached_property
 from importlib import resources
@@ -602,6 +602,17 @@ class _Reachability:
     def robots_reaching(self, point: tuple[float, float]) -> list[RobotSpec]:
         return self.groups.get(self.piece(point), [])
 
+    def pieces_holding(self, count: int) -> list[int | None]:
+        """The pieces of free space that at least ``count`` robots start in."""
+        return [piece for piece, group in self.groups.items() if len(group) >= count]
+
+    def meets_region(self, piece: int | None, region: Sequence[Sequence[float]]) -> bool:
+        """Whether polygon ``region`` has a free point in ``piece`` (closed sets: touching counts)."""
+        polygon = shapely.Polygon(region)
+        if piece is None:  # no free region computed: the plane less the obstacles
+            return not polygon.difference(self.world.blocked_region).is_empty
+        return bool(shapely.intersects(self.parts[piece], polygon))
+
     def first_pair(self) -> tuple[RobotSpec, RobotSpec] | None:
         """Two robots that can reach each other (so can meet), or ``None``."""
         return next(((g[0], g[1]) for g in self.groups.values() if len(g) > 1), None)
@@ -707,6 +718,22 @@ def _check_gather(scenario: Scenario, reach: _Reachability, i: int, task: TaskEn
             f"tasks[{i}].team_size",
             f"{label} needs {task.team_size} robots; this scenario has {len(scenario.robots)}",
             task.team_size,
+        )
+    pieces = reach.pieces_holding(task.team_size)
+    if not pieces:
+        raise ScenarioError(
+            scenario.source,
+            f"tasks[{i}].team_size",
+            f"{label} needs {task.team_size} robots that can reach each other; no piece of free "
+            "space holds that many",
+            task.team_size,
+        )
+    if task.region is not None and not any(reach.meets_region(piece, task.region) for piece in pieces):
+        raise ScenarioError(
+            scenario.source,
+            f"tasks[{i}].region",
+            f"{label}: no free point of the region can be reached by {task.team_size} robots together",
+            task.region,
         )
 
 

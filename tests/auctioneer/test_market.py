@@ -11,6 +11,7 @@ from auctioneer.lifecycle import RoundState, TaskState
 from protocol.actions import BROADCAST, PeerJoined, PeerLost, Rejected, StartTimer
 from protocol.codec import LocalProtocolError
 from protocol.messages import Award, CallForBids, CancelTask, RobotState
+from protocol.tasks.gather import GatherTask
 from tests.support.auctioneer import SWARM, Market, logs, one_bid, push, refusals, rendezvous, sends, visit
 
 # --------------------------------------------------------------------------- config
@@ -462,11 +463,16 @@ def test_pair_bid_in_a_single_robot_market() -> None:
 
 
 def test_without_team_bids_pair_only_tasks_fail_at_once() -> None:
-    m = Market([push("b1"), rendezvous("m1"), visit("v1")], team_bids=False)
-    m.join("r1", "r2")
+    gathering = GatherTask(id="g1", team_size=3)
+    m = Market(
+        [push("b1"), rendezvous("m1"), visit("v1"), gathering], robots=("r1", "r2", "r3"), team_bids=False
+    )
+    m.join("r1", "r2", "r3")
     assert m.auctioneer.task_state("b1") is TaskState.FAILED
     assert m.auctioneer.task_state("m1") is TaskState.FAILED
-    assert m.auctioneer.results()["tasks"][0]["reason"] == "needs two robots, but team bids are disabled"
+    reasons = {t["id"]: t["reason"] for t in m.auctioneer.results()["tasks"]}
+    assert reasons["b1"] == "needs two robots, but team bids are disabled"
+    assert reasons["g1"] == "needs three robots, but team bids are disabled"  # its own team size
     (cfb,) = sends(m.history, "call_for_bids")
     assert isinstance(cfb.message, CallForBids) and not cfb.message.team_bids
     assert [t.id for t in cfb.message.tasks] == ["v1"]

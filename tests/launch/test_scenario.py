@@ -413,6 +413,36 @@ def test_rendezvous_region_without_a_free_point(tmp_path: Path) -> None:
     _assert_names(err, "tasks[2].region", "rendezvous task 'm1'", "no free point", "4.5")
 
 
+def test_gathering_needs_its_team_in_one_piece_of_free_space(tmp_path: Path) -> None:
+    """Two robots, but one locked inside the ring: a gathering of two can never happen, and is
+    refused at load time as a rendezvous is (it used to fail at run time, exit code 3)."""
+    text = (
+        _ring_base()
+        .replace("position = [9, 1]", "position = [5, 5]")
+        .replace('kind = "rendezvous"', 'kind = "gather"\nteam_size = 2')
+    )
+    err = _error(tmp_path, text)
+    _assert_names(err, "tasks[2].team_size", "gather task 'm1'", "2 robots that can reach each other")
+
+
+@pytest.mark.parametrize(
+    "region",
+    ["[[4.5, 4.5], [5.5, 4.5], [5, 5.5]]", "[[20, 20], [30, 20], [30, 30]]"],
+    ids=["inside-the-obstacle", "outside-the-world"],
+)
+def test_gathering_region_without_a_free_point(tmp_path: Path, region: str) -> None:
+    text = _base().replace('kind = "rendezvous"', f'kind = "gather"\nteam_size = 2\nregion = {region}')
+    err = _error(tmp_path, text)
+    _assert_names(err, "tasks[2].region", "gather task 'm1'", "no free point of the region")
+
+
+def test_gathering_region_in_the_teams_piece_is_accepted(tmp_path: Path) -> None:
+    text = _base().replace(
+        'kind = "rendezvous"', 'kind = "gather"\nteam_size = 2\nregion = [[1, 4], [3, 4], [3, 6]]'
+    )
+    assert load_scenario(_write(tmp_path, text)).tasks[2].kind == "gather"
+
+
 def test_cancel_before_release(tmp_path: Path) -> None:
     err = _error(tmp_path, _base(task_extra="release_at = 5.0\ncancel_at = 2.0"))
     _assert_names(err, "tasks[0].cancel_at", "task 'v1'", "before it is released", "2.0")
