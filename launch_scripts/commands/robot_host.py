@@ -42,7 +42,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
     from launch_scripts.commands.auctioneer import add_common_arguments
     from launch_scripts.runtime.zenoh_config import add_zenoh_arguments
 
-    parser.add_argument("--ids", nargs="+", required=True, metavar="ROBOT")
+    parser.add_argument("--ids", nargs="+", action="extend", required=True, metavar="ROBOT")
     parser.add_argument("--log-dir", type=Path, required=True, metavar="DIR")
     add_common_arguments(parser)
     parser.add_argument("--clock-timeout", type=float, default=None)

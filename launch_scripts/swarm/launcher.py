@@ -770,11 +770,12 @@ def run_swarm(
             # Every child is started before this process opens a zenoh session (fork + exec
             # is safe either way; this keeps the question from arising).  They import for a
             # second before they connect, by which time the hub listens.
+            # ids as ``--flag=ID``: a valid id may start with "-", which argparse would
+            # otherwise take for an option
             common = [
                 "--scenario",
                 str(scenario_file),
-                "--swarm",
-                swarm,
+                f"--swarm={swarm}",
                 "--parent-pid",
                 me,
                 "--log-level",
@@ -789,8 +790,7 @@ def run_swarm(
                         sys.executable,
                         "-m",
                         "launch_scripts.commands.robot_host",
-                        "--ids",
-                        *scenario.robot_ids,
+                        *(f"--ids={robot_id}" for robot_id in scenario.robot_ids),
                         "--log-dir",
                         str(log_dir),
                         *common,
@@ -799,7 +799,7 @@ def run_swarm(
                 )
             else:
                 for robot_id in scenario.robot_ids:
-                    supervisor.start(robot_id, meetmarket_argv("agent", "--id", robot_id, *common))
+                    supervisor.start(robot_id, meetmarket_argv("agent", f"--id={robot_id}", *common))
             supervisor.start(
                 "auctioneer",
                 meetmarket_argv(

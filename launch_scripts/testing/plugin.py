@@ -120,7 +120,7 @@ def start_agent(hub: str, meetmarket_dir: Path, meetmarket_procs: StartProc) -> 
         scenario_arg = scenario_argument(scenario, meetmarket_dir)
         flags = {"mode": "client", "connect": hub, "insecure": True, **options}
         argv = meetmarket_argv(
-            "agent", "--id", robot_id, "--scenario", str(scenario_arg), *options_argv(flags)
+            "agent", f"--id={robot_id}", "--scenario", str(scenario_arg), *options_argv(flags)
         )
         return meetmarket_procs(robot_id, argv)
 

@@ -55,9 +55,10 @@ def meetmarket_argv(*args: str) -> list[str]:
 
 
 def options_argv(options: dict[str, Any]) -> list[str]:
-    """Command-line flags from keyword options: ``time_scale=1`` -> ``--time-scale 1``,
+    """Command-line flags from keyword options: ``time_scale=1`` -> ``--time-scale=1``,
     ``no_progress=True`` -> ``--no-progress`` (``False``/``None`` leave the flag out), a list
-    repeats the flag."""
+    repeats the flag.  A value goes in the same word (``--swarm=-s``), so one that starts with
+    "-" is not taken for an option."""
     argv: list[str] = []
     for name, value in options.items():
         flag = "--" + name.replace("_", "-")
@@ -66,10 +67,9 @@ def options_argv(options: dict[str, Any]) -> list[str]:
         if value is True:
             argv.append(flag)
         elif isinstance(value, list | tuple):
-            for item in value:
-                argv += [flag, str(item)]
+            argv += [f"{flag}={item}" for item in value]
         else:
-            argv += [flag, str(value)]
+            argv.append(f"{flag}={value}")
     return argv
 
 

@@ -321,6 +321,43 @@ def test_a_run_with_a_failed_task_exits_3_and_still_prints_and_writes(
     assert warned == insecure
 
 
+DASHED = """
+name = "-swarm"
+[world]
+bounds = [0, 0, 10, 10]
+[[robots]]
+id = "-r1"
+position = [1, 1]
+speed = 1.0
+[[robots]]
+id = ".."
+position = [9, 1]
+speed = 1.0
+[[tasks]]
+id = "v1"
+kind = "visit"
+location = [2, 2]
+[[tasks]]
+id = "v2"
+kind = "visit"
+location = [8, 2]
+"""
+
+
+@pytest.mark.timeout(120)
+@pytest.mark.parametrize("robot_processes", ["zygote", "spawn"])
+def test_ids_that_look_like_options_reach_every_process_as_ids(
+    start_swarm: StartSwarm, robot_processes: str
+) -> None:
+    """A swarm name and robot ids may start with "-" (valid ids): the launcher hands them to its
+    children as ``--flag=ID``, so no child's argument parser takes one for an option."""
+    swarm = start_swarm(DASHED, time_scale=20, robot_processes=robot_processes)
+    assert swarm.wait(timeout=110) == 0, swarm.log()
+    results = json.loads(swarm.out.read_text())
+    assert {t["id"]: t["status"] for t in results["tasks"]} == {"v1": "done", "v2": "done"}
+    assert {t["team"][0] for t in results["tasks"]} == {"-r1", ".."}
+
+
 @pytest.mark.timeout(60)
 def test_a_bad_scenario_is_one_clear_line_and_exit_2(meetmarket_dir: Path, start_swarm: StartSwarm) -> None:
     bad = meetmarket_dir / "bad.toml"
