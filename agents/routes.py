@@ -232,6 +232,24 @@ class Geometry:
         """Shortest obstacle-free polyline ``a`` -> ``b`` (raises ``meetpoint.GeometryError``)."""
         return self._lookup(a, b)[0]
 
+    def path_length(self, a: Point, b: Point) -> float:
+        """:meth:`distance`, to the bit, read from the path memo (computing the path if it is
+        not there): for places whose paths were handed in (:meth:`push_meeting`'s meeting
+        points), which the site table then never needs to learn."""
+        return self._lookup(a, b)[1]
+
+    def _adopt(self, path: Sequence[Point]) -> None:
+        """Keep ``path`` as the shortest path between its ends (it must be ``world.path``'s,
+        point for point).  Ends with a zero coordinate are left to the site table: a path's end
+        is the first copy of the place it registered, and -0.0 == 0.0."""
+        a, b = path[0], path[-1]
+        if (a, b) in self._paths or same_place(a, b) or 0.0 in (*a, *b):
+            return
+        kept = tuple((float(x), float(y)) for x, y in path)
+        if len(self._paths) >= self._MAX_ENTRIES:
+            self._paths.clear()
+        self._paths[(a, b)] = (kept, polyline_length(kept))
+
     def distance(self, a: Point, b: Point) -> float:
         """Geodesic distance (m) from ``a`` to ``b``: the length of :meth:`path`."""
         if not same_place(a, b):
@@ -274,6 +292,12 @@ class Geometry:
                 )
             except GeometryError as exc:
                 found = exc
+            else:
+                if plan.meet is not None and plan.world_paths:
+                    # the legs walk these (box and helper to the meeting, on to the goal):
+                    # the solver's own paths, so the meeting point never enters the site table
+                    for leg_path in (plan.meet.path_a, plan.meet.path_b, plan.goal_path):
+                        self._adopt(leg_path)
             self._remember_meeting(key, found)
         return self._recall_meeting(key)
 

@@ -18,6 +18,7 @@ from typing import Literal
 import numpy as np
 
 from meetpoint.errors import GeometryError, InvalidSpeedError, UnreachableError
+from meetpoint.limits import ROUNDING_TOL
 from meetpoint.search import PushSearch, SearchResult, Side, make_side, trace_pairs_of
 from meetpoint.types import Meeting, Mover, Point, PushPlan, as_point, check_speed
 from meetpoint.world import Reach, World
@@ -80,7 +81,7 @@ def _solve(
     reach_goal = _reach(world, goal, "goal")
     pbox, phelp, pgoal = reach_box.point, reach_help.point, reach_goal.point
     try:
-        box_goal, solo_path = world.connect(reach_box, reach_goal)
+        box_goal, solo_path = _connect(world, reach_box, reach_goal)
     except UnreachableError:
         raise UnreachableError(
             f"goal {pgoal} cannot be reached from box {pbox} (separate or enclosed free region)"
@@ -93,7 +94,7 @@ def _solve(
     solo_route = tuple(solo_path) if math.isfinite(solo) else (pbox,)
     empty: tuple[list[tuple[Point, Point]], list[tuple[Point, Point]]] = ([], [])
     try:
-        helper_box, _ = world.connect(reach_help, reach_box)
+        helper_box, _ = _connect(world, reach_help, reach_box)
     except UnreachableError:
         return PushPlan(solo, math.inf, None, solo_route, _stats(0, 0, started)), empty
     if ka == 0:
@@ -101,13 +102,15 @@ def _solve(
         meet = _meeting(world, box.ready_at, 0.0, reach_box, helper.ready_at, kb, reach_help, reach_box)
         team = meet.time + box_goal / kj
         route = solo_route if solo <= team else tuple(solo_path)
-        return PushPlan(solo, team, meet, route, _stats(1, 1, started)), empty
+        exact = _world_paths(world, (pbox, phelp, pgoal))
+        plan = PushPlan(solo, team, meet, route, _stats(1, 1, started), tuple(solo_path), exact)
+        return plan, empty
 
     nodes = world.nodes
     A = make_side(pbox, box.ready_at, reach_box.to_node, ka, nodes)
     B = make_side(phelp, helper.ready_at, reach_help.to_node, kb, nodes)
     G = make_side(pgoal, 0.0, reach_goal.to_node, 1.0, nodes)
-    help_goal, _ = world.connect(reach_help, reach_goal)
+    help_goal, _ = _connect(world, reach_help, reach_goal)
 
     # first incumbent: meeting at a node, a start or the goal (one robot waits there).  Pushing
     # alone is compared only at the end: team_finish_time is the team's own optimum.
@@ -133,8 +136,10 @@ def _solve(
     meet = _meeting(world, box.ready_at, ka, reach_box, helper.ready_at, kb, reach_help, reach_meet)
     meet_goal, push_path = world.connect(reach_meet, reach_goal)
     team = meet.time + meet_goal / kj
-    route = solo_route if solo <= team else _concat(meet.path_a, tuple(push_path))
-    return PushPlan(solo, team, meet, route, stats), traced
+    goal_path = tuple(push_path)
+    route = solo_route if solo <= team else _concat(meet.path_a, goal_path)
+    exact = _world_paths(world, (pbox, phelp, pgoal, reach_meet.point))
+    return PushPlan(solo, team, meet, route, stats, goal_path, exact), traced
 
 
 _REACHES: weakref.WeakKeyDictionary[World, dict[tuple[float, ...], Reach]] = weakref.WeakKeyDictionary()
@@ -159,6 +164,54 @@ def _reach(world: World, p: Sequence[float], name: str) -> Reach:
             table.clear()
         table[key] = found
     return found
+
+
+_CONNECTS: weakref.WeakKeyDictionary[
+    World, dict[tuple[float, ...], tuple[float, tuple[Point, ...]] | UnreachableError]
+] = weakref.WeakKeyDictionary()
+"""``world.connect`` between two reached points, per world: the box's path to its goal and the
+helper's to the box and the goal come back with every question about the same task and robot
+position (only the ready times differ)."""
+_MAX_CONNECTS = 16384
+
+
+def _point_key(p: Point) -> tuple[float, ...]:
+    # the signs of zero count: -0.0 == 0.0, but a path handed back must start where asked
+    return (*p, math.copysign(1.0, p[0]), math.copysign(1.0, p[1]))
+
+
+def _connect(world: World, ra: Reach, rb: Reach) -> tuple[float, tuple[Point, ...]]:
+    """``world.connect(ra, rb)`` (the path as a tuple), remembered per world and pair of points:
+    a reach is a function of its point (:func:`_reach`), so the answer is too."""
+    key = (*_point_key(ra.point), *_point_key(rb.point))
+    table = _CONNECTS.get(world)
+    if table is None:
+        table = _CONNECTS.setdefault(world, {})
+    found = table.get(key)
+    if found is None:
+        try:
+            length, path = world.connect(ra, rb)
+            found = (length, tuple(path))
+        except UnreachableError as exc:
+            found = exc
+        if len(table) >= _MAX_CONNECTS:
+            table.clear()
+        table[key] = found
+    if isinstance(found, UnreachableError):
+        raise UnreachableError(str(found))
+    return found
+
+
+def _world_paths(world: World, points: Sequence[Point]) -> bool:
+    """Whether the plan's paths between ``points`` are :meth:`World.path`'s: every segment test
+    among them and the graph's nodes uses the world's own tolerance (coordinates within 100 x
+    its scale), so a point's :meth:`~World.reach` sees the nodes its :meth:`~World.sight` sees,
+    with the same straight lengths, and :meth:`~World.connect` of the two makes the path
+    :meth:`World.path` makes.  Far points of the unbounded plane get a coarser tolerance, which
+    depends on the batch of segments tested together; then the plan promises nothing."""
+    nodes = world.nodes
+    far = max(max(abs(c) for p in points for c in p), float(np.abs(nodes).max()) if len(nodes) else 0.0)
+    return ROUNDING_TOL * far <= world._tol
 
 
 def _node_values(A: Side, B: Side, G: Side, kj: float) -> list[tuple[float, Point]]:

@@ -125,7 +125,10 @@ class PushPlan:
     ``finish_time = min(solo_finish_time, team_finish_time)``; ``meet`` is the team's meeting
     (``None`` only when no team plan exists); ``box_route`` is the box's polyline to the goal
     under the better plan; ``stats`` holds search counters (``pairs_total``, ``pairs_evaluated``,
-    ``pairs_pruned``, ``seconds``).
+    ``pairs_pruned``, ``seconds``).  ``goal_path`` is the team's push from the meeting point to
+    the goal (``()`` without a meeting).  ``world_paths``: ``meet.path_a``, ``meet.path_b`` and
+    ``goal_path`` are, point for point, the paths :meth:`World.path` gives between the same ends
+    (the same visibility tests and tie-breaks), so a caller may keep them as those.
     """
 
     solo_finish_time: float
@@ -133,6 +136,8 @@ class PushPlan:
     meet: Meeting | None
     box_route: tuple[Point, ...]
     stats: dict[str, float] = field(default_factory=dict)
+    goal_path: tuple[Point, ...] = ()
+    world_paths: bool = False
 
     @property
     def finish_time(self) -> float:

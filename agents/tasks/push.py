@@ -86,7 +86,7 @@ class PushPricing(KindPricing):
             return box.result()
         meet, meet_time = job_meeting(job)  # the pusher
         to_meet = geo.path(task.box, meet)
-        if geo.distance(task.box, meet) > 1e-9:
+        if geo.path_length(task.box, meet) > 1e-9:
             if task.solo_speed <= 0.0:
                 raise MissedMeeting(
                     f"task {task.id!r}: the box cannot move alone (solo_speed 0) but the meeting "
@@ -315,12 +315,14 @@ def push_legs(
     meet = geo.push_meeting(box, helper.mover(), task.goal, together)
     if meet is None:
         raise NoBid("the solver found no team plan")
-    to_meet = geo.distance(task.box, meet)
+    # Lengths to the meeting point from the paths the solver handed over (the same bits as
+    # geo.distance, without entering a one-off place into the site table).
+    to_meet = geo.path_length(task.box, meet)
     if to_meet > 1e-9 and alone <= 0.0:
         raise NoBid(f"the box cannot move alone, yet the meeting point {meet} is away from it")
     # Meet as soon as both can be there along shortest paths: never later than the solver's time.
     box_there = at_box + (to_meet / alone if to_meet > 1e-9 else 0.0)
-    helper_there = helper.ready_at + geo.distance(helper.position, meet) / helper.speed
+    helper_there = helper.ready_at + geo.path_length(helper.position, meet) / helper.speed
     meet_time = max(box_there, helper_there)
     team = (pusher.robot, helper.robot)
     return (
