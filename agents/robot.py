@@ -269,6 +269,8 @@ class RobotAgent:
         """Calls that name me in ``after_awards`` whose award has not arrived: handled with it."""
         self._awards_before_call: set[str] = set()
         """Calls named by an award's ``reprice_in`` that have not arrived yet."""
+        self._calls_without_base: dict[str, list[CallForBids]] = {}
+        """Calls of changes only, by the earlier call they name (``since``), which has not arrived."""
         self._timers: dict[str, float] = {}
         self._awarded_in: dict[str, str] = {}  # task id -> auction of its committed award
         self._finished: dict[str, str] = {}
@@ -369,12 +371,29 @@ class RobotAgent:
         """A call that went out with an award of mine (``after_awards``) waits for that award:
         I price, and answer its invitations, on my schedule with the task (the two travel on
         different keys, so the call may come first)."""
+        if cfb.since is not None and self._call_base(cfb) is None:
+            # it carries only the changes since a call I do not have (yet): handled with it
+            if sum(map(len, self._calls_without_base.values())) < _KEEP_AUCTIONS:
+                self._calls_without_base.setdefault(cfb.since, []).append(cfb)
+            out.log("info", "call_base_missing", auction=cfb.auction_id, since=cfb.since)
+            return
         waits = self.robot_id in cfb.after_awards and cfb.auction_id not in self._awards_before_call
         if waits and len(self._calls_after_award) < _KEEP_AUCTIONS:
             self._calls_after_award[cfb.auction_id] = cfb
             return
         self._awards_before_call.discard(cfb.auction_id)
+        self._handle_call(out, cfb, now)
+
+    def _handle_call(self, out: _Outbox, cfb: CallForBids, now: float) -> None:
+        """Handle ``cfb``, then the calls that waited for it (``CallForBids.since``)."""
         self._on_call_for_bids(out, cfb, now)
+        for waiting in self._calls_without_base.pop(cfb.auction_id, ()):
+            self._on_call(out, waiting, now)
+
+    def _call_base(self, cfb: CallForBids) -> _Auction | None:
+        """The earlier ordinary call ``cfb.since`` names, if I have it."""
+        base = self._auctions.get(cfb.since) if cfb.since is not None else None
+        return base if base is not None and not base.held else None
 
     def _after_award(self, out: _Outbox, award: Award, now: float) -> None:
         """Handle the call this award was sent with, if it is here and waited for the award."""
@@ -382,22 +401,29 @@ class RobotAgent:
             return
         waiting = self._calls_after_award.pop(award.reprice_in, None)
         if waiting is not None:
-            self._on_call_for_bids(out, waiting, now)
+            self._handle_call(out, waiting, now)
         elif award.reprice_in not in self._auctions and len(self._awards_before_call) < _KEEP_AUCTIONS:
             self._awards_before_call.add(award.reprice_in)
 
     def _on_call_for_bids(self, out: _Outbox, cfb: CallForBids, now: float) -> None:
         earliest = max(now, cfb.deadline + self.start_margin)
-        # Every round repeats the open tasks and the swarm's ids: keep one copy of each (the
+        # A full call repeats the open tasks and the swarm's ids: keep one copy of each (the
         # remembered auctions would otherwise hold _KEEP_AUCTIONS copies, megabytes per robot).
-        tasks = [self._known(task) for task in cfb.tasks]
+        # A call of changes only (protocol 11) takes the earlier call's copies: no walk.
+        base = self._call_base(cfb)
+        if cfb.since is not None and base is None:  # forgotten while it waited for its award
+            out.log("warning", "call_base_missing", auction=cfb.auction_id, since=cfb.since)
+            return
+        fresh = [self._known(task) for task in cfb.tasks]
+        listed = {t.id: t for t in fresh} if base is None else self._listed_since(base, cfb, fresh)
+        tasks = fresh if base is None else list(listed.values())
         robots = frozenset(cfb.robots)
         last = next(reversed(self._auctions.values()), None)
         if last is not None and last.robots == robots:
             robots = last.robots
         auction = _Auction(
             auction_id=cfb.auction_id,
-            tasks={t.id: t for t in tasks},
+            tasks=listed,
             deadline=cfb.deadline,
             objective=cfb.objective,
             earliest_start=earliest,
@@ -412,8 +438,8 @@ class RobotAgent:
         for robot in cfb.robots:
             if robot != self.robot_id:
                 self._peers.setdefault(robot, None)
-        self._expect_sites(tasks)
-        for task in tasks:
+        self._expect_sites(fresh)
+        for task in fresh:
             self._tasks[task.id] = task
         early = [i for i in self._early_invites if i.auction_id == cfb.auction_id]
         self._early_invites = [i for i in self._early_invites if i.auction_id != cfb.auction_id]
@@ -453,6 +479,18 @@ class RobotAgent:
         if floors:
             self._bid_with_floors(out, auction, singles, floors, deepen)
         self._maybe_done(out, cfb.auction_id)
+
+    @staticmethod
+    def _listed_since(base: _Auction, cfb: CallForBids, fresh: list[Task]) -> dict[str, Task]:
+        """The tasks of ``cfb`` by id, in its order: those of ``base`` (call ``cfb.since``)
+        without ``cfb.dropped`` and the ones listed again, then ``fresh`` (``cfb.tasks``)."""
+        listed = dict(base.tasks)
+        for task_id in cfb.dropped:
+            listed.pop(task_id, None)
+        for task in fresh:
+            listed.pop(task.id, None)
+            listed[task.id] = task
+        return listed
 
     def _floors_in(self, cfb: CallForBids, auction: _Auction) -> int:
         """``CallForBids.floors`` where I may bid with floors (0: price every task): an ordinary

@@ -91,6 +91,7 @@ from protocol.actions import (
     StartTimer,
     TimerFired,
 )
+from protocol.call_tasks import FULL_CALL_EVERY, delta_of
 from protocol.codec import LocalProtocolError
 from protocol.keys import check_id
 from protocol.messages import (
@@ -128,6 +129,17 @@ RESYNC_TIMER = "resync"
 
 _MISSED_BIDS = frozenset({"late_bid", "closed_auction", "late_team_reply", "pair_without_consent"})
 """Refusals after which the sender's (and its partner's) standing bids are incomplete."""
+
+
+@dataclass(frozen=True, slots=True)
+class _CallBase:
+    """An ordinary call for bids, as the base of the next one (``CallForBids.since``):
+    ``chain`` calls in a row before it carried only changes."""
+
+    auction_id: str
+    term: int
+    task_ids: tuple[str, ...]
+    chain: int
 
 
 def _deadline_timer(auction_id: str) -> str:
@@ -434,6 +446,9 @@ class Auctioneer:
         self._stale: set[str] = set()
         """Robots whose schedules changed since they last priced (their bids are dropped)."""
         self._need_full_call = True
+        self._call_base: _CallBase | None = None
+        """The last ordinary call, which the next may carry only the changes since
+        (``CallForBids.since``); ``None``: the next lists every task."""
         self._floors: dict[str, float] = {}
         """robot -> its floor in the book (auctioneer.floors): what its unpriced tasks cost at least."""
         self._deepen: set[str] = set()
@@ -846,6 +861,7 @@ class Auctioneer:
             robot.joined_at = now
             robot.start_position = msg.position
             self._need_full_call = True  # a newcomer has no bids in the book
+            self._call_base = None  # nor the tasks of the earlier calls
             out.append(
                 Log(
                     level="info",
@@ -879,6 +895,7 @@ class Auctioneer:
         """A lost robot is back: it may still hold tasks that were re-auctioned; drop them."""
         robot.lost_at = None
         self._need_full_call = True  # its bids were dropped while it was lost
+        self._call_base = None  # and it may have lost its memory of the calls
         for task_id in sorted(robot.orphaned):
             out.append(
                 self._send(robot.id, CancelTask, task_id=task_id, reason="re-auctioned after you were lost")
@@ -1103,13 +1120,16 @@ class Auctioneer:
         self._quote_stale.update(rnd.asked)
         for tid in task_ids:
             self._tasks[tid].auction_id = rnd.auction_id
+        since, dropped, listed = self._call_changes(rnd.auction_id, task_ids)
         out.append(
             self._send(
                 BROADCAST,
                 CallForBids,
                 auction_id=rnd.auction_id,
                 round=number,
-                tasks=tuple(self._tasks[tid].task for tid in task_ids),
+                tasks=tuple(self._tasks[tid].task for tid in listed),
+                since=since,
+                dropped=dropped,
                 deadline=rnd.deadline,
                 objective=self.market.objective,
                 team_bids=self.market.team_bids,
@@ -1135,6 +1155,24 @@ class Auctioneer:
                 },
             )
         )
+
+    def _call_changes(
+        self, auction_id: str, task_ids: tuple[str, ...]
+    ) -> tuple[str | None, tuple[str, ...], tuple[str, ...]]:
+        """``(since, dropped, listed)`` of the call ``auction_id`` for ``task_ids``: only what
+        changed since the last ordinary call when every robot has that one's tasks (same term,
+        nobody joined since, fewer than ``FULL_CALL_EVERY`` such calls in a row) and the change
+        is smaller than the list; else every task, ``(None, (), task_ids)``."""
+        base = self._call_base
+        changes = None
+        if base is not None and base.term == self.term and base.chain + 1 < FULL_CALL_EVERY:
+            changes = delta_of(base.task_ids, task_ids)
+        if base is None or changes is None:
+            self._call_base = _CallBase(auction_id, self.term, task_ids, 0)
+            return None, (), task_ids
+        self._call_base = _CallBase(auction_id, self.term, task_ids, base.chain + 1)
+        dropped, added = changes
+        return base.auction_id, dropped, added
 
     def _repricing(
         self, task_ids: tuple[str, ...], clears_at: float, floors: bool

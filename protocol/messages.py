@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from pydantic import Field, TypeAdapter
+from pydantic import ConfigDict, Field, TypeAdapter, model_validator
 
 from protocol.fields import (
     MAX_WIRE_INTEGER,
@@ -32,7 +32,7 @@ from protocol.tasks.push import PushTask as PushTask
 from protocol.tasks.rendezvous import RendezvousTask as RendezvousTask
 from protocol.tasks.visit import VisitTask as VisitTask
 
-PROTOCOL_VERSION = 10
+PROTOCOL_VERSION = 11
 """2: standing bids (``CallForBids.repricing``, ``Award.bid_auction``, ``BidsDone``), trading
 (``TradeCall``, ``TradeQuote``, ``Release``, ``ReleaseAck``) and receipted delivery
 (``Receipt``).  3: the auctioneer survives a restart: a fencing ``term`` on every auctioneer
@@ -48,9 +48,10 @@ single-robot tasks and bound the rest (``CallForBids.floors``, ``CallForBids.dee
 may say which values cannot make a move, and a robot bounds those tasks instead of pricing them
 (``TradeCall.insert_cap``, ``TradeQuote.floor``).  10: a robot's invitations of one call
 travel together: one ``TeamInvite`` per partner lists its tasks (``TeamInvite.tasks``), and one
-``TeamReply`` answers them all (``TeamReply.answers``, :class:`TeamAnswer`).  Older peers are
-refused."""
-KNOWN_PROTOCOL_VERSIONS: frozenset[int] = frozenset({10})
+``TeamReply`` answers them all (``TeamReply.answers``, :class:`TeamAnswer`).  11: a call for
+bids may carry only what changed since an earlier call (``CallForBids.since``,
+``CallForBids.dropped``; :mod:`protocol.call_tasks`).  Older peers are refused."""
+KNOWN_PROTOCOL_VERSIONS: frozenset[int] = frozenset({11})
 
 MAX_TERM = 1 << 31
 """The largest fencing term (a ledger restarted every second would take 68 years to reach it)."""
@@ -129,7 +130,8 @@ class CallForBids(_AuctioneerEnvelope):
     kind: Literal["call_for_bids"] = "call_for_bids"
     auction_id: Identifier
     round: Count
-    tasks: tuple[Task, ...] = Field(min_length=1)
+    tasks: tuple[Task, ...] = ()
+    """The call's tasks (at least one), or with ``since`` the ones new since that call."""
     deadline: NonNegative
     objective: Objective = "makespan"
     team_bids: bool = True
@@ -175,6 +177,43 @@ class CallForBids(_AuctioneerEnvelope):
     quote and ``Bid.values`` are its values on that schedule.  Nothing is committed: the market
     tries several recreations of the tasks, then makes the best one (``Release``, then the
     ``Award`` of every task in the order placed) only if it improves the team objective."""
+    since: Identifier | None = None
+    """A call that carries only what changed (``None``: ``tasks`` are all the call's tasks): the
+    ``auction_id`` of an earlier ordinary call (no ``held_by``) of the same auctioneer term.  The
+    call's tasks are that call's, in its order, without the ids of ``dropped`` and of ``tasks``,
+    then ``tasks``; ``tasks`` may then be empty (:mod:`protocol.call_tasks`).  A receiver that
+    does not have call ``since`` keeps this call until it does (under receipted delivery the
+    earlier call is re-sent until confirmed); the auctioneer sends every task again (``since``
+    ``None``) in the first call of its term, after a robot joined, and at least every
+    :data:`protocol.call_tasks.FULL_CALL_EVERY` calls, so a robot that lost a call (or its
+    memory) is back in the market within that many."""
+    dropped: tuple[Identifier, ...] = ()
+    """With ``since``: the ids of that call's tasks that are not in this one (awarded,
+    withdrawn, done)."""
+
+    # the schema states the validator's rule too (a full call lists a task and drops none; a
+    # call of changes is no re-auction), so a JSON Schema validator judges frames alike
+    model_config = ConfigDict(
+        json_schema_extra={
+            "if": {"properties": {"since": {"type": "null"}}},
+            "then": {
+                "required": ["tasks"],
+                "properties": {"tasks": {"minItems": 1}, "dropped": {"maxItems": 0}},
+            },
+            "else": {"properties": {"held_by": {"maxItems": 0}, "placed": {"maxItems": 0}}},
+        }
+    )
+
+    @model_validator(mode="after")
+    def _full_or_since(self) -> CallForBids:
+        if self.since is None:
+            if not self.tasks:
+                raise ValueError("tasks: a call without since lists at least one task")
+            if self.dropped:
+                raise ValueError("dropped: only a call with since drops tasks")
+        elif self.held_by or self.placed:
+            raise ValueError("since: a re-auction (held_by, placed) lists its tasks in full")
+        return self
 
 
 class Bid(Frozen):

@@ -51,6 +51,7 @@ from typing import TYPE_CHECKING, Any
 
 from launch_scripts.drive.signals import stop_on_signals
 from launch_scripts.runtime.clock_hold import DEFAULT_LIMIT as DEFAULT_HOLD_LIMIT
+from protocol.call_tasks import CallTasks
 from protocol.tasks.push import PushSpec
 
 if TYPE_CHECKING:
@@ -400,6 +401,8 @@ class SwarmWatch:
     deadlines: dict[str, float] = field(default_factory=dict)
     calls: list[tuple[float, str, tuple[str, ...]]] = field(default_factory=list)
     """(Unix time seen, auction id, task ids) of every call for bids."""
+    call_tasks: CallTasks = field(default_factory=CallTasks)
+    """The task lists of the calls seen, to resolve a call of changes only (``since``)."""
     awards: list[AwardRecord] = field(default_factory=list)
     rounds: list[tuple[float, str, str, str]] = field(default_factory=list)
     """(Unix time seen, kind, sender, auction id) of every call, ``bids`` frame, award and ack of
@@ -522,7 +525,9 @@ class SwarmWatch:
         if isinstance(message, CallForBids | Bids | Award | AwardAck):
             self.rounds.append((wall, message.kind, message.sender, message.auction_id))
         if isinstance(message, CallForBids):
-            self.calls.append((wall, message.auction_id, tuple(t.id for t in message.tasks)))
+            tasks = self.call_tasks.tasks_of(message)  # None: it names a call not seen here
+            listed = message.tasks if tasks is None else tasks
+            self.calls.append((wall, message.auction_id, tuple(t.id for t in listed)))
             self.announced.setdefault(message.auction_id, wall)
             self.deadlines[message.auction_id] = message.deadline
         elif isinstance(message, Award):

@@ -648,7 +648,7 @@ def test_peer_lost_reauctions_the_robots_unfinished_tasks() -> None:
     assert not sends(out, "cancel")  # nobody else held it
     (cfb,) = sends(out, "call_for_bids")
     assert isinstance(cfb.message, CallForBids) and cfb.message.robots == ("r2",)
-    assert [t.id for t in cfb.message.tasks] == ["v2"]
+    assert m.call_task_ids(cfb) == ["v2"]
     m.award("v2", "r2")
     m.progress("r2", "v2", "done", time=6.0)
     results = m.auctioneer.results()
@@ -734,7 +734,7 @@ def test_a_task_released_during_a_round_waits_for_the_next_round() -> None:
     assert refusals(m.bid("r1", "v2", 1.0)) == ["task_not_in_auction"]
     out = m.fire("deadline")
     (cfb,) = sends(out, "call_for_bids")
-    assert sorted(t.id for t in cfb.message.tasks) == ["v1", "v2"]  # type: ignore[union-attr]
+    assert sorted(m.call_task_ids(cfb)) == ["v1", "v2"]
 
 
 def test_cancelling_an_awarded_task_tells_its_holders() -> None:

@@ -63,7 +63,7 @@ def test_a_buyer_lost_after_the_release_puts_the_task_back_on_the_market() -> No
     assert m.auctioneer.task_state("v2") is TaskState.OPEN
     # re-auctioned at once: the only robot left bids again and gets it back
     (call,) = sends(out, "call_for_bids")
-    assert [t.id for t in call.message.tasks] == ["v2"]
+    assert m.call_task_ids(call) == ["v2"]
     assert m.auctioneer.task_team("v2") == ()
     m.bid("r1", "v2", 10.0)
     m.fire("deadline")
@@ -238,7 +238,7 @@ def test_a_task_back_on_the_market_is_priced_by_everyone_again() -> None:
     m.fire("deadline")
     (call,) = sends(m.ack("r1", "v1", accepted=False, auction=auction, reason="no"), "call_for_bids")
     assert call.message.repricing == ()  # a full call: r2's bid for v1 is gone
-    assert {t.id for t in call.message.tasks} == {"v1", "v2"}
+    assert set(m.call_task_ids(call)) == {"v1", "v2"}
 
 
 def test_a_late_bidder_prices_again_in_the_next_round() -> None:

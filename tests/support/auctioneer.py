@@ -15,12 +15,14 @@ from auctioneer.auctioneer import Auctioneer
 from auctioneer.config import MarketConfig
 from launch_scripts.drive.kernel import TimerHeap, perform
 from protocol.actions import Action, Event, Log, Resumed, Send, TimerFired
+from protocol.call_tasks import CallTasks
 from protocol.codec import decode, encode
 from protocol.messages import (
     AUCTIONEER_ID,
     AwardAck,
     Bid,
     Bids,
+    CallForBids,
     Message,
     PlanSummary,
     PushTask,
@@ -82,6 +84,18 @@ class Market:
         self._ids = 0
         self.tasks, self.robots, self.config, self.cancellations = tasks, robots, config, cancellations
         self.started = self._record(self.auctioneer.start(0.0))
+
+    def call_task_ids(self, call: Send) -> list[str]:
+        """The ids of every task of ``call``, a call for bids in ``history``: one of changes
+        only (``CallForBids.since``) resolved from the calls before it."""
+        memory = CallTasks()
+        for send in sends(self.history, "call_for_bids"):
+            assert isinstance(send.message, CallForBids)
+            tasks = memory.tasks_of(send.message)
+            if send.message is call.message:
+                assert tasks is not None, "a call naming a call not in the history"
+                return [t.id for t in tasks]
+        raise AssertionError("not a call for bids of the history")
 
     # ----------------------------------------------------------------- plumbing
 

@@ -182,6 +182,7 @@ def check_bids_in_window(rec: Record) -> Verdict:
     calls: dict[str, tuple[float, CallForBids]] = {}
     for seen, cfb in rec.sent_to(None, CallForBids):
         calls.setdefault(cfb.auction_id, (seen.wall, cfb))
+    call_tasks = rec.call_tasks()
     evidence: list[str] = []
     for robot in rec.agents:
         bids = rec.bids_by(robot)
@@ -194,7 +195,7 @@ def check_bids_in_window(rec: Record) -> Verdict:
                     f"{robot} bid in auction {frame.auction_id!r}, never announced ({_at(rec, seen)})"
                 )
                 continue
-            if bid.task_id not in {t.id for t in call[1].tasks}:
+            if bid.task_id not in {t.id for t in call_tasks.get(frame.auction_id, ())}:
                 evidence.append(
                     f"{robot} bid for {bid.task_id!r} in {frame.auction_id!r}, which did not announce it"
                 )
@@ -221,6 +222,7 @@ def check_prices(rec: Record) -> Verdict:
 
     geometry = Geometry(rec.scenario.world)
     calls = {cfb.auction_id: cfb for _, cfb in rec.sent_to(None, CallForBids)}
+    call_tasks = rec.call_tasks()
     evidence: list[str] = []
     checked = 0
     for robot in rec.agents:
@@ -231,7 +233,7 @@ def check_prices(rec: Record) -> Verdict:
             state = next((m for s, m in reversed(states) if s.wall <= seen.wall), None)
             if seen.wall >= first_award or call is None or state is None or bid.plan.robots != (robot,):
                 continue
-            task = next((t for t in call.tasks if t.id == bid.task_id), None)
+            task = next((t for t in call_tasks.get(call.auction_id, ()) if t.id == bid.task_id), None)
             if task is None:
                 continue
             checked += 1
@@ -449,6 +451,7 @@ def check_honest_floor(rec: Record) -> Verdict:
 
     geometry = Geometry(rec.scenario.world)
     calls = {cfb.auction_id: cfb for _, cfb in rec.sent_to(None, CallForBids)}
+    call_tasks = rec.call_tasks()
     evidence: list[str] = []
     checked = 0
     for robot in rec.agents:
@@ -462,7 +465,7 @@ def check_honest_floor(rec: Record) -> Verdict:
                 continue
             since = max((w for w in awards if w <= seen.wall), default=-math.inf)
             standing = {b.task_id for s, f in frames if since <= s.wall <= seen.wall for b in f.bids}
-            for task in call.tasks:
+            for task in call_tasks.get(call.auction_id, ()):
                 if task.id in standing or max(task.team_sizes()) > 1:
                     continue
                 try:

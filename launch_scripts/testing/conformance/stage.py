@@ -26,8 +26,9 @@ from launch_scripts.testing.handles import AuctioneerHandle
 from launch_scripts.testing.processes import Proc, child_env, free_tcp_port, meetmarket_argv, start_hub
 from launch_scripts.testing.raw_client import RawPeer, RobotClient
 from protocol import keys
+from protocol.call_tasks import CallTasks
 from protocol.codec import ProtocolError, decode
-from protocol.messages import AUCTIONEER_ID, Bid, Bids, Message
+from protocol.messages import AUCTIONEER_ID, Bid, Bids, CallForBids, Message, Task
 
 if TYPE_CHECKING:
     from launch_scripts.runtime.live import MarketClock
@@ -117,6 +118,18 @@ class Record:
     def sent_to(self, robot: str | None, cls: type[M]) -> list[tuple[Seen, M]]:
         """What the auctioneer sent of class ``cls`` to ``robot``'s inbox (``None``: anywhere)."""
         return self.of(cls, sender=AUCTIONEER_ID, recipient=robot)
+
+    def call_tasks(self) -> dict[str, tuple[Task, ...]]:
+        """Every task of each call for bids the auctioneer sent, by auction id: a call that
+        carries only the changes since an earlier one (``CallForBids.since``) resolved from it
+        (a call whose earlier one was never seen is left out)."""
+        memory = CallTasks()
+        found: dict[str, tuple[Task, ...]] = {}
+        for _, cfb in self.sent_to(None, CallForBids):
+            tasks = memory.tasks_of(cfb)
+            if tasks is not None:
+                found.setdefault(cfb.auction_id, tasks)
+        return found
 
     def from_robot(self, robot: str, kind: str) -> list[Seen]:
         """What robot ``robot`` sent of ``kind`` (on its own keys, in its own name)."""
