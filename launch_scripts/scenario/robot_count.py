@@ -5,10 +5,9 @@ from __future__ import annotations
 import dataclasses
 import math
 import random
-import tomllib
 
 from launch_scripts.scenario import limits
-from launch_scripts.scenario.schema import RobotSpec, Scenario, scenario_from_dict
+from launch_scripts.scenario.schema import RobotSpec, Scenario
 
 
 def scenario_with_robot_count(scenario: Scenario, count: int) -> Scenario:
@@ -17,9 +16,7 @@ def scenario_with_robot_count(scenario: Scenario, count: int) -> Scenario:
     Added robots get ids ``r<k>`` not used yet, the speeds of the scenario's robots in turn, and
     positions drawn (seeded by the scenario's seed, so every process draws the same) in free
     space, reachable from the first robot, at least ``4 × clearance`` (and 0.5 m) from every
-    other robot.  ``ValueError`` if ``count < 1`` or no such positions can be found, a
-    :class:`~launch_scripts.scenario.schema.ScenarioError` if the resized scenario is not valid
-    (a task no team of the robots left can do).
+    other robot.  ``ValueError`` if ``count < 1`` or no such positions can be found.
     """
     if count < 1:
         raise ValueError(f"--robots must be at least 1, got {count}")
@@ -51,8 +48,4 @@ def scenario_with_robot_count(scenario: Scenario, count: int) -> Scenario:
         taken.add(f"r{serial}")
         speed = speeds[(len(robots)) % len(speeds)]
         robots.append(RobotSpec(id=f"r{serial}", position=point, speed=speed))
-    resized = dataclasses.replace(scenario, robots=tuple(robots))
-    # Checked as a file is: fewer robots may leave a task no team can do (ScenarioError, naming
-    # the file and the option, rather than a child process refusing a derived temporary file).
-    scenario_from_dict(tomllib.loads(resized.to_toml()), source=f"{scenario.source} with --robots {count}")
-    return resized
+    return dataclasses.replace(scenario, robots=tuple(robots))

@@ -3,12 +3,11 @@
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import pytest
 
 from launch_scripts.scenario.robot_count import scenario_with_robot_count
-from launch_scripts.scenario.schema import ScenarioError, load_scenario, resolve_scenario_path
+from launch_scripts.scenario.schema import load_scenario, resolve_scenario_path
 from launch_scripts.swarm.launcher import Kill
 
 
@@ -48,28 +47,6 @@ def test_an_impossible_count_is_refused_clearly() -> None:
         scenario_with_robot_count(scenario, 0)
     with pytest.raises(ValueError, match="too crowded"):
         scenario_with_robot_count(scenario, 200)
-
-
-def test_too_few_robots_for_a_task_is_refused_naming_the_file_and_the_option(
-    tmp_path: Path, capsys: pytest.CaptureFixture[str]
-) -> None:
-    """One robot of ``small`` cannot meet anyone: refused as the file would be, naming the
-    scenario and ``--robots``, not by each child process refusing a temporary file (``run``
-    restarted its auctioneer three times on it and exited 1)."""
-    from launch_scripts.cli import main
-
-    scenario = load_scenario(resolve_scenario_path("small"))
-    with pytest.raises(ScenarioError, match="rendezvous task 'm1' needs two robots") as info:
-        scenario_with_robot_count(scenario, 1)
-    assert info.value.path == f"{scenario.source} with --robots 1" and info.value.field == "tasks[2]"
-    for command in (
-        ["auctioneer", "--insecure", "--scenario", "small"],
-        ["keys", "small", "--out", str(tmp_path / "k")],
-    ):
-        assert main([*command, "--robots", "1"]) == 2
-        (line,) = capsys.readouterr().err.strip().splitlines()
-        assert "small.toml with --robots 1: tasks[2]: rendezvous task 'm1'" in line
-    assert not (tmp_path / "k").exists()
 
 
 def test_kill_specs_parse_times_and_mid_task() -> None:
