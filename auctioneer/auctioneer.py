@@ -2317,6 +2317,7 @@ class Auctioneer:
             width=self.market.recreate_width,
             detours=self.market.recreate_detours,
             detour_depth=self.market.recreate_detour_depth,
+            exchanges=self.market.recreate_exchanges,
             team_tasks=frozenset(t for t in held if self._team_task(t) and not self._meeting_task(t)),
             meetings=frozenset(t for t in held if self._meeting_task(t)),
         )

@@ -104,7 +104,14 @@ class MarketConfig(BaseModel):
       was priced with (another team for the task, or another task) start a rollout of their own
       (under the best one's order), the last step first; again around each better one found, so
       a push moved from one pair's chain to the other's, or two pairs re-formed, at the end of
-      the plan is found for a few more steps.  ``recreate_detours = 0``: none.
+      the plan is found for a few more steps.  ``recreate_detours = 0``: none.  Then
+      exchanges (``recreate_exchanges``: how many in all; 0, none): the best recreation
+      replayed with one exchange made and every other placement kept in its order — two tasks'
+      teams swapped, two pairs re-formed, a task given to another team that bid for it, a task
+      placed earlier or later (:mod:`auctioneer.exchanges`); the latest first change first, and
+      again around each better one found.  A recreation prices at most
+      ``auctioneer.recreate.MAX_STEPS`` steps, so the bids it awards are still on record with
+      the robots.
     - ``pair_slots``: places a robot considers for a new team leg in its schedule, the end of
       its committed work included: 1 appends every team task after all committed work; more
       also try the earliest places between the flexible legs after its last anchor, which the
@@ -172,6 +179,7 @@ class MarketConfig(BaseModel):
     recreate_width: StrictInt = Field(default=8, ge=1)
     recreate_detours: StrictInt = Field(default=1, ge=0)
     recreate_detour_depth: StrictInt = Field(default=3, ge=1)
+    recreate_exchanges: StrictInt = Field(default=0, ge=0)
     max_trade_rounds: StrictInt = Field(default=1000, ge=0)
     swap_limit: StrictInt = Field(default=40, ge=0)
     swaps_after_stall: StrictBool = True

@@ -43,8 +43,14 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 from auctioneer.bid_book import BookedBid
+from auctioneer.exchanges import Script, neighbours
 from auctioneer.trading import improves, team_objective
 from protocol.messages import Objective
+
+MAX_STEPS = 192
+"""Steps (calls) a recreation prices at most before it stops starting replays: a robot
+remembers the bids of its last 256 calls, and the winning recreation's bids, the first step's
+among them, must still be on record when it is awarded."""
 
 _Signature = frozenset[tuple[str, tuple[BookedBid, ...]]]
 """For each robot, the bids placed with it in order (:func:`_signature`)."""
@@ -85,6 +91,9 @@ class Recreation:
     start a rollout of their own (:meth:`_detour`); 0: none."""
     detour_depth: int = 3
     """At how many of the best recreation's last steps detours start."""
+    exchanges: int = 0
+    """Once rollouts and detours are done, how many exchanges of the best recreation may be
+    replayed in all (:mod:`auctioneer.exchanges`); 0: none."""
     before: tuple[float, float] = (0.0, 0.0)
     base: dict[str, float] = field(default_factory=dict)
     """Robot -> its value (s) with every task of the recreation released."""
@@ -99,8 +108,14 @@ class Recreation:
     """The order of the rollout that found :attr:`best`."""
     cut: int = 0
     """Rollouts dropped by the bound (:meth:`step`)."""
+    steps: int = 0
+    """Steps priced so far (calls answered, :meth:`step`)."""
     _detoured: tuple[float, float] | None = None
     """The team objective of the last best recreation detoured from (:meth:`_detour`)."""
+    _exchanged: tuple[float, float] | None = None
+    """The team objective of the last best recreation exchanged around (:meth:`_exchange`)."""
+    _scripts: dict[str, Script] = field(default_factory=dict)
+    """Replay order -> the (task, sorted team) it places at each step (:meth:`_exchange`)."""
     _parent: Mapping[tuple[str, tuple[str, ...]], BookedBid] = field(default_factory=dict)
     """The bids of the step the one under way extends (standing, see :meth:`step`)."""
     _book: Mapping[tuple[str, tuple[str, ...]], BookedBid] = field(default_factory=dict)
@@ -149,6 +164,7 @@ class Recreation:
           them: a rollout whose bound is already no better than the best finished recreation,
           or than the plan by the threshold, is dropped.  The rollouts run depth first, so the
           first one finished bounds the others early."""
+        self.steps += 1
         merged = {
             key: bid
             for key, bid in self._parent.items()
@@ -187,6 +203,12 @@ class Recreation:
                 for after, first in ranked
                 for order in ("ssi", "market")
             ]
+        elif found and self.order in self._scripts:
+            # a replay places what its script says, or ends (no bid for it: dropped)
+            want = self._scripts[self.order][len(self.prefix)]
+            hit = next((f for f in found if (f[1], f[2]) == want), None)
+            if hit is not None:
+                self.todo.insert(0, (self.order, (*self.prefix, hit[3]), (max(floor, hit[0][0]), hit[0][1])))
         elif found:
             if self.order == "market":
                 found = [f for f in found if f[1] not in self.meetings] or found
@@ -253,6 +275,40 @@ class Recreation:
                 self.todo.append((self.best_order, nxt, (max(floor, after[0]), after[1])))
         return bool(self.todo)
 
+    def _exchange(self) -> bool:
+        """Queue replays of the best recreation with one exchange made (a local search over its
+        placements, :func:`auctioneer.exchanges.neighbours`): two tasks' teams swapped, two
+        pairs re-formed, a task given to another team, a task placed earlier; every other
+        placement kept, in its order.  A rollout or a detour re-decides everything after its
+        discrepancy by SSI, which puts back the myopic choice the exchange undid; a replay keeps
+        the rest of the plan.  Cheapest first (the latest first change first: the steps before
+        it are priced already), at most :attr:`exchanges` replays in a recreation; run again
+        around each better recreation found, after its detours.  ``False`` if nothing was queued."""
+        if self.exchanges <= len(self._scripts) or self.best is None:
+            return False
+        if self._exchanged is not None and not improves(self.best[0], self._exchanged, self.threshold):
+            return False
+        best = self.best[1]
+        self._exchanged = self.best[0]
+        plan = tuple((p.task_id, tuple(sorted(p.team))) for p in best)
+        teams: dict[str, list[tuple[str, ...]]] = {}
+        for _, task_id, team, _ in sorted(self._candidates((), self._root), key=lambda f: f[1:3]):
+            teams.setdefault(task_id, []).append(team)
+        for first, script in neighbours(plan, teams):
+            if len(self._scripts) >= self.exchanges:
+                break
+            book = self._priced.get(_signature(best[:first]))
+            if book is None:
+                continue
+            found = self._candidates(best[:first], book)
+            hit = next((f for f in found if (f[1], f[2]) == script[first]), None)
+            if hit is None:
+                continue  # nobody bid for the exchanged placement
+            name = f"replay{len(self._scripts)}"
+            self._scripts[name] = script
+            self.todo.append((name, (*best[:first], hit[3]), (max(self._floor(found), hit[0][0]), hit[0][1])))
+        return bool(self.todo)
+
     def _floor(self, found: list[tuple[tuple[float, float], str, tuple[str, ...], Placement]]) -> float:
         """Under ``makespan``, a lower bound (s) of the latest finish of every recreation that
         extends the step's placements: each task still to place ends up with some team, whose
@@ -269,7 +325,7 @@ class Recreation:
     def _next(self) -> tuple[Placement, ...] | None:
         """Make the next queued rollout the one under way and return its placements (``None``:
         every rollout is done); finished ones are scored, hopeless ones dropped."""
-        while self.todo or self._detour():
+        while self.todo or self._detour() or self._exchange():
             order, nxt, bound = self.todo.pop(0)
             if not self._promising(bound):
                 self.cut += 1
@@ -279,13 +335,16 @@ class Recreation:
                 continue
             self._seen.add(reached)
             if len(nxt) < len(self.tasks):
+                if self.steps >= MAX_STEPS:
+                    continue  # out of steps: the bids of the first ones would be forgotten
                 # the book nxt's last placement came from (the one just priced, but for a detour)
                 self._parent = self._priced[_signature(nxt[:-1])]
                 self.prefix, self.order = nxt, order
                 return nxt
             final = team_objective(self.values_after(nxt), self.objective, self.baseline)
             if self.best is None or final < self.best[0]:
-                self.best, self.best_order = (final, nxt), order
+                # detours around a replay's plan go on under SSI (a script ends with its plan)
+                self.best, self.best_order = (final, nxt), ("ssi" if order in self._scripts else order)
         return None
 
     def _promising(self, bound: tuple[float, float]) -> bool:

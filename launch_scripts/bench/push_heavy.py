@@ -31,6 +31,8 @@ MARKETS: dict[str, dict[str, Any]] = {
     "team bids, no recreate": {"recreate": False},
     "team bids, no detours": {"recreate_detours": 0},
     "team bids (default)": {},
+    "team bids, exchanges 64": {"recreate_exchanges": 64},
+    "team bids, exchanges 300": {"recreate_exchanges": 300},
     "team bids, team trades": {"team_trading": True},
     "team bids, team trades + joint": {"team_trading": True, "joint_team_trades": True},
     "team bids, all three": {"team_trading": True, "joint_team_trades": True, "recreate": True},

@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 
 from auctioneer.bid_book import BookedBid
 from auctioneer.config import MarketConfig
-from auctioneer.recreate import Recreation
+from auctioneer.recreate import MAX_STEPS, Recreation
 from auctioneer.trading import choose_joint_move, improves, team_objective
 from protocol.messages import PlanSummary
 
@@ -63,6 +63,7 @@ def run(recreation: Recreation, price: dict[tuple[str, tuple[str, ...]], float])
     width=st.integers(1, 8),
     detours=st.integers(0, 2),
     depth=st.integers(1, 4),
+    exchanges=st.integers(0, 40),
 )
 def test_a_recreation_never_makes_the_objective_worse_and_places_every_task_once(
     tasks: int,
@@ -72,12 +73,13 @@ def test_a_recreation_never_makes_the_objective_worse_and_places_every_task_once
     width: int,
     detours: int,
     depth: int,
+    exchanges: int,
 ) -> None:
     ids = tuple(f"t{i}" for i in range(tasks))
     price = {(t, team): costs[i * len(TEAMS) + j] for i, t in enumerate(ids) for j, team in enumerate(TEAMS)}
     values = dict(zip(ROBOTS, now, strict=True))
 
-    def recreation_of(detours: int) -> Recreation:
+    def recreation_of(detours: int, exchanges: int = 0) -> Recreation:
         made = Recreation(
             tasks=ids,
             held={t: held[i] for i, t in enumerate(ids)},
@@ -87,20 +89,23 @@ def test_a_recreation_never_makes_the_objective_worse_and_places_every_task_once
             width=width,
             detours=detours,
             detour_depth=depth,
+            exchanges=exchanges,
         )
         assert made.start(values, dict.fromkeys(ROBOTS, 0.0))
         return made
 
-    recreation = recreation_of(detours)
+    recreation = recreation_of(detours, exchanges)
     steps = run(recreation, price)
-    if not detours:
+    if not detours and not exchanges:
         assert steps <= 1 + 2 * width * (tasks - 1)
     else:
-        # detours only add rollouts: the best is never worse than the rollouts' alone
-        plain = recreation_of(0)
-        run(plain, price)
-        if plain.best is not None:
-            assert recreation.best is not None and recreation.best[0] <= plain.best[0]
+        # detours and exchanges only add rollouts: the best is never worse than the rollouts'
+        # alone, nor than the detours' alone
+        for plain in (recreation_of(0), recreation_of(detours)):
+            run(plain, price)
+            if plain.best is not None:
+                assert recreation.best is not None and recreation.best[0] <= plain.best[0]
+    assert recreation.steps <= MAX_STEPS  # the first bids stay on record with the robots
     best = recreation.result()
     if best:
         assert sorted(p.task_id for p in best) == list(ids)  # every task once, none twice
@@ -180,6 +185,47 @@ def test_a_detour_frees_a_robot_the_rollouts_keep_busy() -> None:
         found[detours] = recreation.result()
     assert team_objective(Recreation.values_after(recreation, found[0]), "makespan", 0.0)[0] == 9.0
     assert [(p.task_id, p.team) for p in found[1]] == [("a", ("r1", "r3")), ("c", ("r2",)), ("b", ("r1",))]
+
+
+def test_an_exchange_keeps_the_rest_of_the_plan_a_detour_re_decides() -> None:
+    """Every rollout and detour ends at 19 s (``c`` by r2, the cheapest first award, then ``b``
+    by r1 + r3 and ``a`` by r2 after ``c``); giving ``c`` to r1 + r3 instead is worse at that
+    step, and the SSI steps after it then give ``b`` to r2 + r3, so a detour there ends later.
+    The exchange keeps ``b`` with r1 + r3 after ``c`` and ``a`` with r2: 16 s."""
+    price = {
+        ("a", ("r1",)): 20.0,
+        ("a", ("r3",)): 18.0,
+        ("a", ("r2",)): 16.0,
+        ("b", ("r2", "r3")): 6.0,
+        ("b", ("r3",)): 18.0,
+        ("b", ("r1", "r3")): 7.0,
+        ("c", ("r3",)): 12.0,
+        ("c", ("r2",)): 3.0,
+        ("c", ("r1", "r3")): 9.0,
+    }
+    found = {}
+    for exchanges in (0, 30):
+        recreation = Recreation(
+            tasks=("a", "b", "c"),
+            held=dict.fromkeys(("a", "b", "c"), ("r1", "r2")),
+            objective="makespan",
+            baseline=0.0,
+            threshold=1e-3,
+            width=8,
+            detours=1,
+            detour_depth=3,
+            exchanges=exchanges,
+        )
+        assert recreation.start(dict.fromkeys(ROBOTS, 30.0), dict.fromkeys(ROBOTS, 0.0))
+        run(recreation, price)
+        found[exchanges] = recreation.result()
+    assert team_objective(Recreation.values_after(recreation, found[0]), "makespan", 0.0)[0] == 19.0
+    assert [(p.task_id, p.team) for p in found[30]] == [
+        ("c", ("r1", "r3")),
+        ("b", ("r1", "r3")),
+        ("a", ("r2",)),
+    ]
+    assert team_objective(Recreation.values_after(recreation, found[30]), "makespan", 0.0)[0] == 16.0
 
 
 @settings(max_examples=80, deadline=None)

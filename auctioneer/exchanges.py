@@ -1,0 +1,88 @@
+"""Exchanges of a recreation's plan: the neighbours a local search over its placements replays.
+
+A recreation's plan is a sequence of placements, each a task and the team that does it,
+appended in order to its members' schedules.  Its rollouts and detours re-decide every step
+after a discrepancy by SSI's cheapest next bid, which on two pairs' chains puts back the
+choice that made the plan long.  An exchange changes one or two placements and keeps every
+other one as it was, in its order:
+
+- **team swap**: two tasks trade their teams (a push goes to the other pair's chain and the
+  other pair's push comes back);
+- **re-pairing**: two pair tasks with four distinct robots are done by the two other pairings
+  of those robots (r1 + r2 / r3 + r4 -> r1 + r3 / r2 + r4 or r1 + r4 / r2 + r3), either task
+  with either pair;
+- **team change**: one task done by another team that bid for it (a member replaced, a pair
+  broken up, a single task given a partner);
+- **reorder**: one task placed earlier or later in the sequence, so its team does it before or
+  after another task one of its members does.
+
+This module is pure and sees only task ids and robot ids: the bids that price a replayed plan
+come from the robots (:class:`auctioneer.recreate.Recreation`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator, Mapping, Sequence
+
+Step = tuple[str, tuple[str, ...]]
+"""A placement: a task id and its team (sorted robot ids)."""
+Script = tuple[Step, ...]
+"""A whole plan: the placements in order."""
+
+
+def routes(script: Script) -> frozenset[tuple[str, tuple[str, ...]]]:
+    """For each robot, its tasks in the order ``script`` places them: two scripts with the
+    same routes leave every schedule the same (a robot appends its placements in order)."""
+    mine: dict[str, list[str]] = {}
+    for task, team in script:
+        for robot in team:
+            mine.setdefault(robot, []).append(task)
+    return frozenset((robot, tuple(tasks)) for robot, tasks in mine.items())
+
+
+def _moves(plan: Script, teams: Mapping[str, Sequence[tuple[str, ...]]]) -> Iterator[Script]:
+    """Every exchange of ``plan`` (some may leave it as it was, or repeat another)."""
+    n = len(plan)
+    for i in range(n):
+        for j in range(i + 1, n):
+            (a, ta), (b, tb) = plan[i], plan[j]
+            if ta != tb:  # team swap
+                yield _with(plan, {i: (a, tb), j: (b, ta)})
+            if len(ta) == 2 and len(tb) == 2 and not set(ta) & set(tb):  # re-pairing
+                (p, q), (r, s) = ta, tb
+                for one, two in (((p, r), (q, s)), ((p, s), (q, r))):
+                    x, y = tuple(sorted(one)), tuple(sorted(two))
+                    yield _with(plan, {i: (a, x), j: (b, y)})
+                    yield _with(plan, {i: (a, y), j: (b, x)})
+    for i, (task, team) in enumerate(plan):  # team change
+        for other in teams.get(task, ()):
+            if other != team:
+                yield _with(plan, {i: (task, other)})
+    for i in range(n):  # reorder: one placement moved to another position
+        for j in range(n):
+            if i != j:
+                rest = plan[:i] + plan[i + 1 :]
+                yield (*rest[:j], plan[i], *rest[j:])
+
+
+def _with(plan: Script, changes: Mapping[int, Step]) -> Script:
+    return tuple(changes.get(k, step) for k, step in enumerate(plan))
+
+
+def neighbours(plan: Script, teams: Mapping[str, Sequence[tuple[str, ...]]]) -> list[tuple[int, Script]]:
+    """The exchanges of ``plan`` that change some robot's route, each once, with the first
+    position they change; the latest first change first (a replay re-prices only the steps
+    from there on), then in the order of the list in the module docstring.  ``teams``: per
+    task, the teams that may do it (sorted robot ids, in a fixed order)."""
+    own = routes(plan)
+    seen = {own}
+    found: list[tuple[int, int, Script]] = []
+    for rank, script in enumerate(_moves(plan, teams)):
+        key = routes(script)
+        if key in seen:
+            continue
+        seen.add(key)
+        first = next(k for k, (old, new) in enumerate(zip(plan, script, strict=True)) if old != new)
+        found.append((-first, rank, script))
+    found.sort()
+    return [(-neg, script) for neg, _, script in found]
