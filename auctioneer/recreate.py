@@ -47,10 +47,11 @@ from auctioneer.exchanges import Script, neighbours
 from auctioneer.trading import improves, team_objective
 from protocol.messages import Objective
 
-MAX_STEPS = 192
-"""Steps (calls) a recreation prices at most before it stops starting replays: a robot
-remembers the bids of its last 256 calls, and the winning recreation's bids, the first step's
-among them, must still be on record when it is awarded."""
+MAX_STEPS = 240
+"""Steps (calls) a recreation prices at most: a robot remembers the bids and consents of its
+last 256 calls (``agents.robot``), and the winning recreation's bids, the first step's among
+them, must still be on record when it is awarded (else the award is refused and the task goes
+back on the market)."""
 
 _Signature = frozenset[tuple[str, tuple[BookedBid, ...]]]
 """For each robot, the bids placed with it in order (:func:`_signature`)."""
@@ -281,8 +282,9 @@ class Recreation:
         pairs re-formed, a task given to another team, a task placed earlier; every other
         placement kept, in its order.  A rollout or a detour re-decides everything after its
         discrepancy by SSI, which puts back the myopic choice the exchange undid; a replay keeps
-        the rest of the plan.  Cheapest first (the latest first change first: the steps before
-        it are priced already), at most :attr:`exchanges` replays in a recreation; run again
+        the rest of the plan.  The least bound first, then the cheapest (the latest first change:
+        the steps before it are priced already), at most :attr:`exchanges` replays in a
+        recreation and none once it priced :data:`MAX_STEPS` steps; run again
         around each better recreation found, after its detours.  ``False`` if nothing was queued."""
         if self.exchanges <= len(self._scripts) or self.best is None:
             return False
@@ -294,6 +296,9 @@ class Recreation:
         teams: dict[str, list[tuple[str, ...]]] = {}
         for _, task_id, team, _ in sorted(self._candidates((), self._root), key=lambda f: f[1:3]):
             teams.setdefault(task_id, []).append(team)
+        queued: list[
+            tuple[tuple[float, float], int, int, tuple[str, tuple[Placement, ...], tuple[float, float]]]
+        ] = []
         for first, script in neighbours(plan, teams):
             if len(self._scripts) >= self.exchanges:
                 break
@@ -306,7 +311,12 @@ class Recreation:
                 continue  # nobody bid for the exchanged placement
             name = f"replay{len(self._scripts)}"
             self._scripts[name] = script
-            self.todo.append((name, (*best[:first], hit[3]), (max(self._floor(found), hit[0][0]), hit[0][1])))
+            bound = (max(self._floor(found), hit[0][0]), hit[0][1])
+            queued.append((bound, -first, len(queued), (name, (*best[:first], hit[3]), bound)))
+        # the most promising first (the least bound, then the cheapest): the steps run out
+        # before the neighbours do
+        queued.sort(key=lambda q: q[:3])
+        self.todo.extend(q[3] for q in queued)
         return bool(self.todo)
 
     def _floor(self, found: list[tuple[tuple[float, float], str, tuple[str, ...], Placement]]) -> float:

@@ -17,7 +17,8 @@ size (robots x tasks, a task mix) and seed, a scenario is generated
   instead the market with team trades on (:data:`TEAM_TRADES`), against the default without,
   and with ``--before-what recreate`` the market without recreations (:data:`NO_RECREATE`), against
   the default with them; with ``--before-what detours`` the market whose recreations make no
-  detours around their best plan (:data:`NO_DETOURS`);
+  detours around their best plan (:data:`NO_DETOURS`); with ``--before-what exchanges`` the
+  market whose recreations replay no exchanges of their best plan (:data:`NO_EXCHANGES`);
   with ``--before-what swaps``, the market without swaps after a stall
   (:data:`NO_STALLED_SWAPS`: above ``swap_limit`` tradable tasks, single moves only);
 - the reference: the exact optimum (:func:`launch_scripts.evaluation.offline.exhaustive_optimum`) on the
@@ -101,6 +102,9 @@ NO_RECREATE: dict[str, Any] = {"recreate": False}
 NO_DETOURS: dict[str, Any] = {"recreate_detours": 0}
 """The market whose recreations make no detours around their best plan (``recreate_detours``)."""
 
+NO_EXCHANGES: dict[str, Any] = {"recreate_exchanges": 0}
+"""The market whose recreations replay no exchanges of their best plan (``recreate_exchanges``)."""
+
 NO_STALLED_SWAPS: dict[str, Any] = {"swaps_after_stall": False}
 """The market before swaps after a stall: above ``swap_limit`` tradable tasks, single moves only."""
 
@@ -109,6 +113,7 @@ BASELINES: dict[str, dict[str, Any]] = {
     "team-trades": TEAM_TRADES,
     "recreate": NO_RECREATE,
     "detours": NO_DETOURS,
+    "exchanges": NO_EXCHANGES,
     "swaps": NO_STALLED_SWAPS,
 }
 """What ``--before`` compares with (``--before-what``)."""
