@@ -25,3 +25,13 @@ def test_the_team_trades_bench_measures_the_compound_moves(capsys: pytest.Captur
     rows = [line for line in capsys.readouterr().out.splitlines() if line.startswith("| 3x5 mixed")]
     cells = [c.strip() for c in rows[-1].strip("|").split("|")]
     assert cells[4] == "1"  # better on the one instance: the compound move of seed 103
+
+
+def test_the_reference_is_no_worse_than_the_market(capsys: pytest.CaptureFixture[str]) -> None:
+    from launch_scripts.bench.push_reference import main as reference
+
+    assert reference(["--seeds", "1", "--robots", "2", "--tasks", "3", "--nodes", "500", "--markdown"]) == 0
+    rows = [line for line in capsys.readouterr().out.splitlines() if line.startswith("| ") and "%" in line]
+    cells = [[c.strip() for c in r.strip("|").split("|")] for r in rows]
+    assert [c[0].split(" (")[0] for c in cells] == ["single-only", "team bids", "reference"]
+    assert float(cells[2][2].split(",")[0]) <= float(cells[1][2].split(",")[0]) + 1e-9
