@@ -17,8 +17,10 @@ Units: metres, seconds (market clock), metres per second.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
-from typing import TYPE_CHECKING, ClassVar
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING, ClassVar, TypeVar
+
+from meetpoint import GeometryError
 
 if TYPE_CHECKING:  # the hooks build on these, which dispatch through this module
     from agents.pricing import Availability
@@ -26,6 +28,10 @@ if TYPE_CHECKING:  # the hooks build on these, which dispatch through this modul
     from agents.schedule import Job, Leg
     from protocol.messages import PlanSummary
     from protocol.tasks import WireTask
+
+
+_Item = TypeVar("_Item")
+_Result = TypeVar("_Result")
 
 
 class NotPriced(ValueError):
@@ -54,10 +60,39 @@ class KindPricing:
         it ends."""
         raise NotPriced(f"job for {job.task_id!r} with role {job.role!r} has no free timing")
 
+    def solo_durations(
+        self, geo: Geometry, job: Job, speed: float, starts: Sequence[Point]
+    ) -> list[tuple[float, Point] | None]:
+        """:meth:`solo_duration` from each of ``starts`` (``None`` where it raises
+        ``meetpoint.GeometryError``), for a schedule pricing one job at every position; a kind
+        may compute them together, to the same values."""
+        return _each_or_none(lambda start: self.solo_duration(geo, job, speed, start), starts)
+
+    def durations_from(
+        self, geo: Geometry, jobs: Sequence[Job], speed: float, start: Point
+    ) -> list[tuple[float, Point] | None]:
+        """:meth:`solo_duration` of each of the solo ``jobs`` (of this kind) from ``start``, as
+        :meth:`solo_durations` (the legs a new job would delay, from where it ends)."""
+        return _each_or_none(lambda job: self.solo_duration(geo, job, speed, start), jobs)
+
     def solo_end(self, job: Job) -> Point:
         """Where a solo ``job`` leaves the robot (the place :meth:`solo_duration` returns); it
         does not depend on where the robot came from, so schedules memoise the leg after it."""
         raise NotPriced(f"job for {job.task_id!r} with role {job.role!r} has no free timing")
+
+    def solo_clock(
+        self, geo: Geometry, job: Job, speed: float, prev_time: float, prev_pos: Point
+    ) -> tuple[float, Point]:
+        """``(finish time, end)`` of the leg :func:`agents.schedule.build_leg` would build for a
+        solo ``job`` after a leg that ended at ``prev_pos`` at ``prev_time``, bit for bit,
+        without its route: by default :meth:`walk` on a :class:`~agents.routes.RouteClock` (the
+        same moves); a kind may time it more directly, by the same arithmetic in the same order."""
+        from agents.routes import RouteClock  # the routes build on this module's hooks
+
+        route = RouteClock(prev_time, prev_pos)
+        route.wait_until(max(prev_time, job.not_before))
+        self.walk(geo, job, speed, route)
+        return route.time, route.position
 
     def walk(self, geo: Geometry, job: Job, speed: float, route: Route) -> tuple[TimedPoint, ...]:
         """Move ``route`` (the robot, at its departure) through ``job``; the box's timed route
@@ -127,6 +162,17 @@ class KindPricing:
     def invite_refusal(self, geo: Geometry, task: WireTask, position: Point) -> str:
         """Why a robot ending its work at ``position`` declines to team up ("" if it accepts)."""
         return ""
+
+
+def _each_or_none(compute: Callable[[_Item], _Result], items: Sequence[_Item]) -> list[_Result | None]:
+    """``compute`` of each of ``items``, ``None`` where it raises ``meetpoint.GeometryError``."""
+    out: list[_Result | None] = []
+    for item in items:
+        try:
+            out.append(compute(item))
+        except GeometryError:
+            out.append(None)
+    return out
 
 
 _HOOKS: dict[str, KindPricing] = {}

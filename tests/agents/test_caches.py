@@ -27,6 +27,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from agents.kinds import KindPricing, pricing_for
 from agents.pair_quotes import PairQuotes
 from agents.pricing import Availability, NoBid, quote_pair
 from agents.route_improvement import improve_route
@@ -117,6 +118,113 @@ def test_cached_insertion_costs_equal_a_fresh_schedules(seed: int, steps: int) -
             sched.complete(first.task_id)
 
 
+@settings(max_examples=200, deadline=None)
+@given(
+    seed=st.integers(0, 10_000),
+    prev_time=st.sampled_from([0.0, 3.25, 1e6 / 3]),
+    wait=st.sampled_from([-1.0, 0.0, 5e-13, 2e-12, 7.5]),
+    service=st.sampled_from([0.0, 5e-13, 2e-12, 1.5]),
+    same_place=st.booleans(),
+)
+def test_a_visit_timed_directly_ends_where_and_when_its_walk_does(
+    seed: int, prev_time: float, wait: float, service: float, same_place: bool
+) -> None:
+    # the visit's own solo_clock against the default one (its walk on a RouteClock) and the
+    # built leg: waits within float noise of the clock, a visit where the robot already is
+    rng = random.Random(seed)
+    world = World(**WALLED)
+    geo = Geometry(world)
+    start = _free_point(rng, world)
+    task = VisitTask(id="v", location=start if same_place else _free_point(rng, world), service_time=service)
+    job = single_job(task, "r1", prev_time + wait)
+    assert job is not None
+    speed = rng.choice([0.3, 1.1, 2.0])
+    hook = pricing_for("visit")
+    direct = hook.solo_clock(geo, job, speed, prev_time, start)
+    walked = KindPricing.solo_clock(hook, geo, job, speed, prev_time, start)
+    leg = build_leg(geo, job, speed, prev_time, start)
+    assert direct == walked == (leg.finish_time, leg.end_position)
+
+
+ROOM = {  # a closed room in the middle: no path between inside and outside
+    "obstacles": [rect(7, 7, 13, 7.5), rect(7, 12.5, 13, 13), rect(7, 7, 7.5, 13), rect(12.5, 7, 13, 13)],
+    "bounds": (0.0, 0.0, 20.0, 20.0),
+}
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 10_000), walled=st.booleans())
+def test_a_visits_durations_asked_together_are_each_one_asked_alone(seed: int, walled: bool) -> None:
+    # from free places (some in a closed room, so unreachable), the visit's own place and a
+    # blocked one: the visit's solo_durations against the default (solo_duration one by one)
+    rng = random.Random(seed)
+    world = World(**(WALLED if walled else ROOM))
+    geo, alone = Geometry(world), Geometry(World(**(WALLED if walled else ROOM)))
+    place = _free_point(rng, world)
+    task = VisitTask(id="v", location=place, service_time=rng.choice([0.0, 1.5]))
+    job = single_job(task, "r1", 0.0)
+    assert job is not None
+    starts = [_free_point(rng, world) for _ in range(6)] + [place, (10.0, 7.2), (10.0, 10.0)]
+    rng.shuffle(starts)
+    hook, speed = pricing_for("visit"), rng.choice([0.3, 1.1])
+    together = hook.solo_durations(geo, job, speed, starts)
+    one_by_one = KindPricing.solo_durations(hook, alone, job, speed, starts)
+    assert together == one_by_one
+    for start, found in zip(starts, together, strict=True):
+        try:
+            expected: tuple[float, tuple[float, float]] | None = hook.solo_duration(alone, job, speed, start)
+        except GeometryError:
+            expected = None
+        assert found == expected, start
+    assert any(found is None for found in together) and any(found is not None for found in together)
+    # and from one start to several visits (the legs a new job delays)
+    jobs = [
+        single_job(VisitTask(id=f"v{i}", location=p, service_time=1.0), "r1", 0.0)
+        for i, p in enumerate(starts)
+    ]
+    assert all(j is not None for j in jobs)
+    later = [j for j in jobs if j is not None]
+    from_one = hook.durations_from(geo, later, speed, place)
+    assert from_one == KindPricing.durations_from(hook, alone, later, speed, place)
+    assert any(found is None for found in from_one) and any(found is not None for found in from_one)
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 10_000), legs=st.integers(1, 7), before_meetings=st.booleans())
+def test_a_remembered_insertion_anchor_is_the_one_found_afresh(
+    seed: int, legs: int, before_meetings: bool
+) -> None:
+    # asked again and again at a few times, while legs start, finish and are added: each answer
+    # is that of a schedule that never remembered one
+    rng = random.Random(seed)
+    world = World(**WALLED)
+    sched = Schedule(
+        geometry=Geometry(world),
+        speed=1.1,
+        origin_position=_free_point(rng, world),
+        before_meetings=before_meetings,
+    )
+    for i in range(legs):
+        job = single_job(_task(rng, world, f"t{i}"), "r1", 0.0)
+        assert job is not None
+        sched.commit(sched.best_insertion(job, "makespan", 0.0))
+    ends = [leg.start_time for leg in sched.legs]
+    times = [0.0, *ends, *(t + 1e-7 for t in ends)]
+    for step in range(30):
+        now = rng.choice(times)
+        fresh = dataclasses.replace(sched, legs=list(sched.legs), started=set(sched.started), _timed=None)
+        assert sched.insertion_anchor(now) == fresh.insertion_anchor(now), (step, now)
+        action = rng.random()
+        if action < 0.3 and sched.legs:
+            sched.mark_started(rng.choice(sched.legs).task_id)
+        elif action < 0.4 and sched.legs:
+            sched.complete(sched.legs[0].task_id)
+        elif action < 0.5:
+            job = single_job(_task(rng, world, f"n{step}"), "r1", 0.0)
+            assert job is not None
+            sched.commit(sched.best_insertion(job, "makespan", 0.0))
+
+
 @settings(max_examples=25, deadline=None)
 @given(seed=st.integers(0, 10_000), legs=st.integers(2, 8), pair_at=st.integers(-1, 8))
 def test_an_insertion_prices_exactly_the_legs_its_commit_builds(seed: int, legs: int, pair_at: int) -> None:
@@ -137,7 +245,11 @@ def test_an_insertion_prices_exactly_the_legs_its_commit_builds(seed: int, legs:
         sched.commit(sched.insertion_at(job, rng.choice(list(sched.insertion_positions(0.0))), 0.0))
     probe = single_job(_task(rng, world, "p"), "r1", 0.0)
     assert probe is not None
-    for index in sched.insertion_positions(0.0):
+    positions = list(sched.insertion_positions(0.0))
+    # every position at once (its durations memoised together first), then one at a time
+    together = dataclasses.replace(sched, legs=list(sched.legs), _durations={}, _tail=[], _timed=None)
+    assert together._position_costs(probe, positions) == [_retimed(sched, probe, i) for i in positions]
+    for index in positions:
         assert sched._cheap_costs(probe, index) == _retimed(sched, probe, index)
         trial = dataclasses.replace(sched, legs=list(sched.legs), started=set(sched.started))
         try:
@@ -290,3 +402,32 @@ def test_a_pair_push_solves_only_the_order_that_can_win_and_gets_the_answer_of_b
     except NoBid as exc:
         got = str(exc)
     assert got == expected
+
+
+def test_a_jobs_pair_flag_is_its_kinds_team_roles_and_follows_a_replaced_role() -> None:
+    push = PushTask(id="b", box=(1.0, 1.0), goal=(5.0, 5.0), solo_speed=0.5, joint_speed=1.0)
+    jobs = [
+        Job(task=VisitTask(id="v", location=(1.0, 1.0)), role="visit", team=("r1",)),
+        Job(task=push, role="solo-push", team=("r1",)),
+        Job(
+            task=push, role="pusher", team=("r1", "r2"), meet_point=(2.0, 2.0), meet_time=3.0, team_speed=0.8
+        ),
+        Job(
+            task=RendezvousTask(id="m", region=None),
+            role="meet",
+            team=("r1", "r2"),
+            meet_point=(2.0, 2.0),
+            meet_time=3.0,
+        ),
+    ]
+    for job in jobs:
+        assert job.is_pair == (job.role in pricing_for(job.task.kind).team_roles)
+    assert [job.is_pair for job in jobs] == [False, False, True, True]
+    helper = dataclasses.replace(jobs[2], role="helper")
+    solo = dataclasses.replace(jobs[2], role="solo-push", team=("r1",), meet_point=None, meet_time=None)
+    assert helper.is_pair and not solo.is_pair
+    # not part of what a job is: equal jobs stay equal, with the same hash
+    again = Job(
+        task=push, role="pusher", team=("r1", "r2"), meet_point=(2.0, 2.0), meet_time=3.0, team_speed=0.8
+    )
+    assert again == jobs[2] and hash(again) == hash(jobs[2]) and "is_pair" not in repr(again)
