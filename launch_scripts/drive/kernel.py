@@ -127,6 +127,14 @@ class Journal(Protocol):
     def append(self, record: str, *, durable: bool) -> None: ...
 
 
+class Timers(Protocol):
+    """Where a driver's timers go: a :class:`TimerHeap`, or a recorder of what was asked of it."""
+
+    def start(self, owner: str, name: str, at: float) -> None: ...
+
+    def cancel(self, owner: str, name: str) -> None: ...
+
+
 class UnknownActionError(TypeError):
     """A machine returned something that is not an action of :mod:`protocol.actions`."""
 
@@ -135,7 +143,7 @@ def perform(
     owner: str,
     actions: Iterable[Action],
     now: float,
-    timers: TimerHeap,
+    timers: Timers,
     effects: Effects,
     journal: Journal | None = None,
 ) -> None:

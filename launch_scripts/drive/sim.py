@@ -41,10 +41,10 @@ from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, NamedTuple
+from typing import TYPE_CHECKING, Any, Literal, NamedTuple
 
 from auctioneer.results import Results, results_document
-from launch_scripts.drive.build import build_auctioneer, build_machines, buy_compiled_search
+from launch_scripts.drive.build import build_auctioneer, build_robot, buy_compiled_search
 from launch_scripts.drive.faults import DELIVERED, Fate, FaultInjector, FaultPlan
 from launch_scripts.drive.kernel import (
     MESSAGE,
@@ -283,7 +283,11 @@ class EventLoop:
             if name != AUCTIONEER_ID and AUCTIONEER_ID in self.machines:
                 self._record({"type": "peer", "event": "joined", "robot": name})
                 self._dispatch(AUCTIONEER_ID, PeerJoined(robot=name))
-            self._perform(name, self._call(name, "start", self.now))
+            self._start_machine(name)
+
+    def _start_machine(self, name: str) -> None:
+        """Start machine ``name`` now and perform what it returns."""
+        self._perform(name, self._call(name, "start", self.now))
 
     def step(self) -> bool:
         """Process the next event; ``False`` when there is none."""
@@ -323,6 +327,9 @@ class EventLoop:
             if not self._step(horizon):  # the next event (the earliest) is after the horizon
                 return until()
         return True
+
+    def close(self) -> None:
+        """Release what the loop holds (nothing here; the parallel loop stops its workers)."""
 
     def crash(self, name: str) -> None:
         """Machine ``name`` dies now (``kill -9``): its timers go, messages to it are dropped.  The
@@ -364,10 +371,7 @@ class EventLoop:
             if verdict is None:
                 return
             if isinstance(verdict, Refusal):
-                self.stats.rejected += 1
-                self._record(
-                    {"type": "rejected", "from": d.sender, "to": d.recipient, "reason": verdict.reason}
-                )
+                self._count_rejected(d, verdict.reason)
                 self._dispatch(d.recipient, verdict.rejected())
                 return
             message: Event = verdict
@@ -375,17 +379,24 @@ class EventLoop:
             try:
                 message = self._decode(d.data)
             except self._decode_error as exc:
-                self.stats.rejected += 1
                 reason = str(exc)
-                self._record({"type": "rejected", "from": d.sender, "to": d.recipient, "reason": reason})
+                self._count_rejected(d, reason)
                 self._dispatch(d.recipient, Rejected(sender_hint=d.sender, reason=reason))
                 return
-        kind = str(getattr(message, "kind", type(message).__name__))
+        self._count_delivered(d, kind_of(message))
+        self._dispatch(d.recipient, message)
+
+    def _count_rejected(self, d: _Delivery, reason: str) -> None:
+        """Count and log frame ``d`` refused by its recipient's gate (or codec) for ``reason``."""
+        self.stats.rejected += 1
+        self._record({"type": "rejected", "from": d.sender, "to": d.recipient, "reason": reason})
+
+    def _count_delivered(self, d: _Delivery, kind: str) -> None:
+        """Count and log frame ``d``, a message of ``kind``, handed to its recipient."""
         self.stats.messages += 1
         self.stats.bytes += len(d.data)
         self.stats.by_kind[kind] = self.stats.by_kind.get(kind, 0) + 1
         self.log.append_delivery(self.now, d.sender, d.recipient, kind, d.data)
-        self._dispatch(d.recipient, message)
 
     def _fire(self, owner: str, name: str) -> None:
         if owner in self.dead:
@@ -417,7 +428,7 @@ class EventLoop:
         try:
             actions: list[Action] = getattr(self.machines[name], method)(*args)
         except Exception as exc:
-            raise SimulationError(f"{name} raised {type(exc).__name__} at t={self.now!r} s: {exc}") from exc
+            raise SimulationError(machine_failure(name, self.now, exc)) from exc
         return actions
 
     def _dispatch(self, name: str, event: Event) -> None:
@@ -430,49 +441,81 @@ class EventLoop:
             raise SimulationError(str(exc)) from None
 
     def log_action(self, owner: str, action: Log) -> None:
-        # _record({"type": "log", "who", "level", "event", "detail"}), its sorted keys written
-        # out: json.dumps renders a value nested as it renders it alone, so only the detail
-        # (the one part that differs line to line) is rendered here
-        self.log.append(
-            f'{{"detail":{_dumps(action.detail)},"event":{_json_text(action.event)},'
-            f'"level":{_json_text(action.level)},"t":{_json_number(self.now)},'
-            f'"type":"log","who":{_json_text(owner)}}}'
-        )
+        self.log.append(log_line(owner, action, self.now))
 
     def send(self, sender: str, action: Send) -> None:
         """Put ``action``'s message, encoded, on the bus at the present time (kernel ``Effects``)."""
         if sender in self.dead:
             return
-        data = self._encode(action.message)
-        made_from = action.message if self._own_frames else None
-        key = ""
-        if self.gates:
-            key = key_for_send(self.swarm, action, sender=sender)
-        if action.to == BROADCAST:
+        message = action.message
+        data = self._encode(message)
+        key = key_for_send(self.swarm, action, sender=sender) if self.gates else ""
+        made_from = message if self._own_frames else None
+        self.post(sender, action.to, Frame(data, key, message.kind, message.msg_id), made_from)
+
+    def post(self, sender: str, to: str, frame: Frame, made_from: Message | None = None) -> None:
+        """Put ``frame``, encoded by ``sender`` for ``to``, on the bus at the present time
+        (``made_from``: the message it is the default codec's encoding of, for the gates)."""
+        if sender in self.dead:
+            return
+        if to == BROADCAST:
             recipients = [r for r in self.robots if r != sender]
-        elif action.to in self.machines:
-            recipients = [action.to]
+        elif to in self.machines:
+            recipients = [to]
         else:
             self.stats.dropped += 1
-            self._record({"type": "undeliverable", "from": sender, "to": action.to})
+            self._record({"type": "undeliverable", "from": sender, "to": to})
             return
+        data, key = frame.data, frame.key
         for recipient in recipients:
             fate = DELIVERED if self.faults is None else self.faults.fate()
             if fate != DELIVERED:
-                self._record_fault(sender, recipient, action.message, fate)
+                self._record_fault(sender, recipient, frame, fate)
             for delay in fate:
                 self._push(self.now + delay, MESSAGE, _Delivery(sender, recipient, data, key, made_from))
 
-    def _record_fault(self, sender: str, recipient: str, message: Message, fate: Fate) -> None:
+    def _record_fault(self, sender: str, recipient: str, frame: Frame, fate: Fate) -> None:
         what = "dropped" if not fate else "duplicated" if len(fate) > 1 else "delayed"
         entry: dict[str, Any] = {"type": "fault", "fault": what, "from": sender, "to": recipient}
-        entry |= {"kind": message.kind, "msg_id": message.msg_id}
+        entry |= {"kind": frame.kind, "msg_id": frame.msg_id}
         if what == "delayed":
             entry["delay"] = fate[0]
         self._record(entry)
 
     def _record(self, entry: dict[str, Any]) -> None:
         self.log.append(_dumps({"t": self.now, **entry}))
+
+
+class Frame(NamedTuple):
+    """A message as the bus carries it: its encoding ``data``, the ``key`` it is sent on, and
+    its ``kind`` and ``msg_id`` (for the fault log)."""
+
+    data: bytes
+    key: str
+    kind: str
+    msg_id: str
+
+
+def kind_of(event: Event) -> str:
+    """What the log calls a delivered ``event``: a message's kind, else its type's name."""
+    return str(getattr(event, "kind", type(event).__name__))
+
+
+def machine_failure(name: str, now: float, exc: BaseException) -> str:
+    """The :class:`SimulationError` text for machine ``name`` raising ``exc`` at ``now`` (s)."""
+    return f"{name} raised {type(exc).__name__} at t={now!r} s: {exc}"
+
+
+def log_line(owner: str, action: Log, now: float) -> str:
+    """The event log's line for ``owner``'s ``action`` at market time ``now`` (s)."""
+    # _dumps({"t", "type": "log", "who", "level", "event", "detail"}), its sorted keys written
+    # out: json.dumps renders a value nested as it renders it alone, so only the detail
+    # (the one part that differs line to line) is rendered here
+    return (
+        f'{{"detail":{_dumps(action.detail)},"event":{_json_text(action.event)},'
+        f'"level":{_json_text(action.level)},"t":{_json_number(now)},'
+        f'"type":"log","who":{_json_text(owner)}}}'
+    )
 
 
 def _dumps(value: Any) -> str:
@@ -544,12 +587,43 @@ class SimResult:
         Path(path).write_text(self.log_text, encoding="utf-8")
 
 
+def _gate(scenario: Scenario, name: str, decoding: SharedDecoding) -> Gate:
+    """Machine ``name``'s gate in a simulation of ``scenario``."""
+    return Gate(
+        scenario.name,
+        name,
+        roster=scenario.robot_ids,
+        open_joining=scenario.market.open_joining,
+        limits=limits_for(len(scenario.tasks)),
+        decoding=decoding,
+    )
+
+
+def robot_gates(scenario: Scenario, names: Iterable[str]) -> dict[str, Gate]:
+    """The gates of robots ``names`` of ``scenario`` (sharing their parsing: one process)."""
+    decoding = SharedDecoding()
+    return {name: _gate(scenario, name, decoding) for name in names}
+
+
+def _receipted(machine: Machine, name: str, scenario: Scenario) -> ReceiptedDelivery:
+    return ReceiptedDelivery(machine, name, scenario.name, resend_after=0.0, max_attempts=SIM_MAX_ATTEMPTS)
+
+
+def robot_machines(scenario: Scenario, names: Iterable[str], *, receipted: bool) -> dict[str, Machine]:
+    """Robots ``names`` of ``scenario`` as :func:`simulate` runs them (``receipted``: with faults)."""
+    robots: dict[str, Machine] = {name: build_robot(scenario, name) for name in names}
+    if receipted:
+        return {name: _receipted(m, name, scenario) for name, m in robots.items()}
+    return robots
+
+
 def simulate(
     scenario: Scenario,
     faults: FaultPlan | None = None,
     *,
     auctioneer_crash: tuple[float, float] | None = None,
     decode_own_frames: bool = False,
+    workers: int | Literal["auto"] = 1,
 ) -> SimResult:
     """Run ``scenario`` to the end (every task done, failed or cancelled) or to ``[sim] horizon``.
 
@@ -562,63 +636,74 @@ def simulate(
     Deterministic: the same scenario (and faults) give the same results and a byte-identical log.
     ``decode_own_frames``: every gate parses and validates every frame (see the module docstring;
     the same results and log, slower).
+    ``workers``: robots' work in that many worker processes
+    (:mod:`launch_scripts.drive.parallel`; the same results and log to the byte; 1: in this
+    process; ``"auto"``: :func:`~launch_scripts.drive.parallel.auto_workers` decides).
     """
     if faults is not None and auctioneer_crash is not None:
         raise ValueError("simulate: an auctioneer crash with faults injected is not supported")
-    buy_compiled_search(scenario)  # every robot prices in this process
-    built = build_machines(scenario)
-    auctioneer = built.auctioneer
-    machines: dict[str, Machine] = {AUCTIONEER_ID: auctioneer, **built.robots}
+    if workers == "auto":
+        from launch_scripts.drive.parallel import auto_workers
+
+        workers = auto_workers(scenario)
+    if not isinstance(workers, int) or isinstance(workers, bool) or workers < 1:
+        raise ValueError(f"simulate: workers must be an integer >= 1 or 'auto', got {workers!r}")
+    workers = min(workers, len(scenario.robots))  # a worker with no robot would only cost
+    buy_compiled_search(scenario)  # every robot prices in this process (or in a forked copy)
+    auctioneer = build_auctioneer(scenario)
+    machines: dict[str, Machine] = {AUCTIONEER_ID: auctioneer}
     wrapped: list[ReceiptedDelivery] = []
     if faults is not None:
-        wrapped = [
-            ReceiptedDelivery(m, name, scenario.name, resend_after=0.0, max_attempts=SIM_MAX_ATTEMPTS)
-            for name, m in machines.items()
-        ]
-        machines = {w.me: w for w in wrapped}
+        wrapped = [_receipted(auctioneer, AUCTIONEER_ID, scenario)]
+        machines = {AUCTIONEER_ID: wrapped[0]}
+    machines |= robot_machines(scenario, scenario.robot_ids, receipted=faults is not None)
+    wrapped += [m for name, m in machines.items() if name != AUCTIONEER_ID and isinstance(m, ReceiptedDelivery)]
     decoding = SharedDecoding()  # a broadcast is parsed and validated once for every robot
-
-    def gate(name: str) -> Gate:
-        return Gate(
-            scenario.name,
-            name,
-            roster=scenario.robot_ids,
-            open_joining=scenario.market.open_joining,
-            limits=limits_for(len(scenario.tasks)),
-            decoding=decoding,
-        )
-
-    gates = {name: gate(name) for name in machines}
+    gates = {name: _gate(scenario, name, decoding) for name in machines}
     injector = None if faults is None else FaultInjector(faults, "sim")
     journal = None
     if auctioneer_crash is not None:
         auctioneer.journal = True
         journal = MemoryJournal()
-    loop = EventLoop(
-        machines,
-        gates=gates,
-        swarm=scenario.name,
-        faults=injector,
-        journal=journal,
-        decode_own_frames=decode_own_frames,
-    )
-    for robot in scenario.robots:
-        if robot.fail_at is not None:
-            loop.schedule_peer(robot.id, robot.fail_at, lost=True)
-    loop.start(order=[AUCTIONEER_ID, *scenario.robot_ids])
-    if auctioneer_crash is not None:
-        at, down = auctioneer_crash
-        if not loop.run(until=lambda: bool(auctioneer.finished), horizon=at):
-            loop.crash(AUCTIONEER_ID)
-            loop.run(until=lambda: False, horizon=at + down)
-            auctioneer = build_auctioneer(scenario)
-            auctioneer.journal = True
-            loop.restart_auctioneer(auctioneer, term=2, gate=gate(AUCTIONEER_ID))
-    finished = loop.run(until=lambda: bool(auctioneer.finished), horizon=scenario.sim.horizon)
-    delivery: JsonObject | None = None
-    if injector is not None and faults is not None:
-        delivery = {"faults": faults.describe(), **dict(sorted(injector.counts.items()))}
-        delivery |= merged(w.stats for w in wrapped)
+    options: dict[str, Any] = {
+        "swarm": scenario.name,
+        "faults": injector,
+        "journal": journal,
+        "decode_own_frames": decode_own_frames,
+    }
+    loop: EventLoop
+    if workers > 1:
+        from launch_scripts.drive.parallel import ParallelEventLoop
+
+        parallel = ParallelEventLoop(
+            machines, workers=workers, gates=gates, scenario=scenario, receipted=faults is not None, **options
+        )
+        loop = parallel
+    else:
+        loop = EventLoop(machines, gates=gates, **options)
+    try:
+        for robot in scenario.robots:
+            if robot.fail_at is not None:
+                loop.schedule_peer(robot.id, robot.fail_at, lost=True)
+        loop.start(order=[AUCTIONEER_ID, *scenario.robot_ids])
+        if auctioneer_crash is not None:
+            at, down = auctioneer_crash
+            if not loop.run(until=lambda: bool(auctioneer.finished), horizon=at):
+                loop.crash(AUCTIONEER_ID)
+                loop.run(until=lambda: False, horizon=at + down)
+                auctioneer = build_auctioneer(scenario)
+                auctioneer.journal = True
+                loop.restart_auctioneer(auctioneer, term=2, gate=_gate(scenario, AUCTIONEER_ID, decoding))
+        finished = loop.run(until=lambda: bool(auctioneer.finished), horizon=scenario.sim.horizon)
+        delivery: JsonObject | None = None
+        if injector is not None and faults is not None:
+            sides = [w.stats for w in wrapped]
+            if workers > 1:  # the robots' wrappers counted in the workers
+                sides = [wrapped[0].stats, *parallel.fetch("stats").values()]
+            delivery = {"faults": faults.describe(), **dict(sorted(injector.counts.items()))}
+            delivery |= merged(sides)
+    finally:
+        loop.close()
     document = results_document(
         auctioneer.results(), scenario=scenario.name, seed=scenario.seed, delivery=delivery
     )

@@ -1,0 +1,466 @@
+"""The simulator with the robots' work spread over worker processes, the same run to the byte.
+
+Why it can be exact (:mod:`launch_scripts.drive.sim`): messages take zero market time, and events
+are ordered by ``(time, priority, sequence)`` with every message due at an instant before every
+peer event and timer due then.  A new send gets a later sequence number than everything queued.
+So the frames queued for the present instant are delivered, in sequence order, before anything
+else can happen to a robot: no timer fires, no peer joins or dies in between, and what another
+machine does meanwhile reaches a robot only as frames queued *after* these.  A robot is its own
+state machine behind its own gate, and reads nothing global: given the frames it is handed, in
+order, it returns the same actions wherever it runs.
+
+:class:`ParallelEventLoop` therefore, when it is about to deliver a frame to a robot, hands every
+frame queued for a robot at this instant (a *round*) to the worker processes that own those
+robots, each robot's frames in order, and then delivers in the serial order exactly as
+:class:`~launch_scripts.drive.sim.EventLoop` does, performing each robot's returned effects at its
+frame's place: sequence numbers, timers, fault draws and log lines are the serial ones.  The
+auctioneer stays in this process and runs in line (its ``finished`` ends a run between two
+deliveries).  A timer of a robot, and each robot's start, is one round trip to its worker.
+
+A worker owns a fixed subset of the robots (every ``n``-th of the scenario's order), their gates
+and, with faults, their receipted-delivery wrappers.  Frames go to the workers as bytes (a
+broadcast's bytes once per worker) and every robot's gate parses them, as a live robot does: the
+same messages as the serial bus hands over (``decode(encode(m)) == m``).  What comes back is each
+robot's effects, recorded in the worker by the kernel's own :func:`~launch_scripts.drive.kernel.perform`:
+frames already encoded, log lines already rendered, timers with their due time.  The
+auctioneer's gate parses the robots' frames too (the bus here did not make them).
+
+Workers are forked from this process after the machines are built when no zenoh is loaded in it
+(forking after a session was opened hangs the child); else spawned, each rebuilding its robots
+from the scenario (the same robots: building is deterministic).  They always stop with the loop
+(:meth:`ParallelEventLoop.close`), ignore Ctrl-C (the parent stops them) and exit when the parent
+goes; a robot that raises, or a worker that dies, is a :class:`~launch_scripts.drive.sim.SimulationError`
+here, at the frame where the serial run would have raised.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import signal
+import sys
+import traceback
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+from multiprocessing.connection import Connection
+from typing import TYPE_CHECKING, Any, Literal
+
+from launch_scripts.drive.kernel import MESSAGE, Machine, perform
+from launch_scripts.drive.sim import (
+    EventLoop,
+    Frame,
+    SimulationError,
+    _Delivery,
+    kind_of,
+    log_line,
+    machine_failure,
+)
+from protocol.actions import Action, Event, Log, Send
+from protocol.authority import Gate, Refusal
+from protocol.codec import encode
+from protocol.keys import key_for_send
+from protocol.messages import AUCTIONEER_ID
+
+if TYPE_CHECKING:
+    from multiprocessing.context import BaseContext
+
+    from launch_scripts.scenario.schema import Scenario
+
+# --------------------------------------------------------------------------- recorded effects
+
+_SEND, _LOG, _START, _CANCEL = range(4)
+Op = tuple[Any, ...]
+"""One recorded effect: ``(_SEND, to, Frame)``, ``(_LOG, line)``, ``(_START, name, at)`` or
+``(_CANCEL, name)`` (times in market s)."""
+
+_ADMITTED, _REJECTED, _IGNORED, _FAILED = range(4)
+Outcome = tuple[int, str, list[Op]]
+"""What became of one frame in a worker: ``(_ADMITTED, kind, effects)``, ``(_REJECTED, reason,
+effects)``, ``(_IGNORED, "", [])`` (the gate returned nothing) or ``(_FAILED, error text, [])``."""
+
+
+@dataclass
+class _Recorder:
+    """The kernel's effects and timers of one robot in a worker, written down as :data:`Op`."""
+
+    swarm: str
+    now: float
+    ops: list[Op] = field(default_factory=list)
+
+    def send(self, owner: str, action: Send) -> None:
+        message = action.message
+        key = key_for_send(self.swarm, action, sender=owner)
+        self.ops.append((_SEND, action.to, Frame(encode(message), key, message.kind, message.msg_id)))
+
+    def log_action(self, owner: str, action: Log) -> None:
+        self.ops.append((_LOG, log_line(owner, action, self.now)))
+
+    def start(self, owner: str, name: str, at: float) -> None:
+        self.ops.append((_START, name, at))
+
+    def cancel(self, owner: str, name: str) -> None:
+        self.ops.append((_CANCEL, name))
+
+
+def _recorded(swarm: str, owner: str, actions: Iterable[Action], now: float) -> list[Op]:
+    recorder = _Recorder(swarm, now)
+    perform(owner, actions, now, recorder, recorder)  # no journal: a robot persists nothing
+    return recorder.ops
+
+
+# --------------------------------------------------------------------------- the worker side
+
+
+class _Robots:
+    """A worker's robots and their gates, answering the parent's requests."""
+
+    def __init__(self, machines: Mapping[str, Machine], gates: Mapping[str, Gate], swarm: str) -> None:
+        self.machines = dict(machines)
+        self.gates = dict(gates)
+        self.swarm = swarm
+
+    def call(self, name: str, method: str, *args: Any) -> list[Op]:
+        """``name``'s ``start(now)`` or ``handle(event, now)``, its effects recorded."""
+        now = args[-1]
+        return _recorded(self.swarm, name, getattr(self.machines[name], method)(*args), now)
+
+    def start(self, names: Sequence[str], now: float) -> list[Outcome]:
+        out: list[Outcome] = []
+        for name in names:
+            try:
+                out.append((_ADMITTED, "", self.call(name, "start", now)))
+            except Exception as exc:
+                out.append((_FAILED, machine_failure(name, now, exc), []))
+                break
+        return out
+
+    def deliver(self, now: float, frames: Sequence[tuple[str, str, bytes]]) -> list[Outcome]:
+        """Each ``(recipient, key, frame)`` through the recipient's gate to its machine, in order;
+        stops at the first that raises (the parent raises there, before it needs any later one)."""
+        out: list[Outcome] = []
+        for recipient, key, data in frames:
+            try:
+                verdict = self.gates[recipient].admit(key, data, now)
+                if verdict is None:
+                    out.append((_IGNORED, "", []))
+                elif isinstance(verdict, Refusal):
+                    ops = self.call(recipient, "handle", verdict.rejected(), now)
+                    out.append((_REJECTED, verdict.reason, ops))
+                else:
+                    out.append((_ADMITTED, kind_of(verdict), self.call(recipient, "handle", verdict, now)))
+            except Exception as exc:
+                out.append((_FAILED, machine_failure(recipient, now, exc), []))
+                break
+        return out
+
+    def handle(self, name: str, event: Event, now: float) -> Outcome:
+        try:
+            return (_ADMITTED, "", self.call(name, "handle", event, now))
+        except Exception as exc:
+            return (_FAILED, machine_failure(name, now, exc), [])
+
+    def attribute(self, name: str) -> dict[str, Any]:
+        return {robot: getattr(machine, name) for robot, machine in self.machines.items()}
+
+
+def _serve(conn: Connection, robots: _Robots) -> None:
+    """Answer requests on ``conn`` until told to stop or the parent goes away."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C reaches the whole group: the parent decides
+    while True:
+        try:
+            request = conn.recv()
+        except (EOFError, OSError):  # the parent is gone
+            return
+        try:
+            verb, *args = request
+            if verb == "stop":
+                conn.send(("ok", None))
+                return
+            conn.send(("ok", getattr(robots, verb)(*args)))
+        except Exception:
+            conn.send(("fatal", traceback.format_exc()))
+            return
+
+
+def _forked_worker(conn: Connection, robots: _Robots) -> None:
+    _serve(conn, robots)
+
+
+def _spawned_worker(conn: Connection, scenario: Scenario, names: list[str], receipted: bool) -> None:
+    from launch_scripts.drive.build import buy_compiled_search
+    from launch_scripts.drive.sim import robot_gates, robot_machines
+
+    buy_compiled_search(scenario)
+    machines = robot_machines(scenario, names, receipted=receipted)
+    _serve(conn, _Robots(machines, robot_gates(scenario, names), scenario.name))
+
+
+# --------------------------------------------------------------------------- the parent side
+
+StartMethod = Literal["fork", "spawn"]
+
+
+def start_method() -> StartMethod:
+    """``fork`` when it is safe here (the platform has it and no zenoh is loaded), else ``spawn``."""
+    if "zenoh" in sys.modules or "fork" not in multiprocessing.get_all_start_methods():
+        return "spawn"
+    return "fork"
+
+
+class _Worker:
+    def __init__(self, index: int, context: BaseContext, target: Any, args: tuple[Any, ...]) -> None:
+        self.index = index
+        parent, child = context.Pipe()
+        self.conn = parent
+        self.process = context.Process(  # type: ignore[attr-defined]
+            target=target, args=(child, *args), name=f"meetmarket-sim-{index}", daemon=True
+        )
+        self.process.start()
+        child.close()
+
+    def ask(self, *request: Any) -> None:
+        try:
+            self.conn.send(request)
+        except (BrokenPipeError, OSError):
+            raise self._gone() from None
+
+    def answer(self) -> Any:
+        try:
+            status, payload = self.conn.recv()
+        except (EOFError, OSError):
+            raise self._gone() from None
+        if status != "ok":
+            raise SimulationError(f"simulation worker {self.index} failed:\n{payload}")
+        return payload
+
+    def _gone(self) -> SimulationError:
+        self.process.join(timeout=1.0)
+        return SimulationError(
+            f"simulation worker {self.index} (pid {self.process.pid}) died, exit code {self.process.exitcode}"
+        )
+
+    def stop(self) -> None:
+        try:
+            self.conn.send(("stop",))
+            if self.conn.poll(5.0):
+                self.conn.recv()
+        except (BrokenPipeError, EOFError, OSError):
+            pass
+        self.process.join(timeout=5.0)
+        if self.process.is_alive():
+            self.process.terminate()
+            self.process.join(timeout=5.0)
+        self.conn.close()
+
+
+class _Remote:
+    """Stands in this process for a robot that runs in worker ``index``."""
+
+    def __init__(self, robot: str, index: int) -> None:
+        self.robot = robot
+        self.index = index
+
+    def start(self, now: float) -> list[Action]:
+        raise RuntimeError(f"robot {self.robot} runs in simulation worker {self.index}")
+
+    def handle(self, event: Event, now: float) -> list[Action]:
+        raise RuntimeError(f"robot {self.robot} runs in simulation worker {self.index}")
+
+
+class ParallelEventLoop(EventLoop):
+    """An :class:`~launch_scripts.drive.sim.EventLoop` whose robots run in ``workers`` processes
+    (module docstring): the same log, stats and machine states as the serial loop.
+
+    ``machines`` and ``gates`` as for the serial loop (every robot has a gate).  With
+    ``method="spawn"`` each worker rebuilds its robots with :func:`~launch_scripts.drive.sim.robot_machines`
+    from ``scenario`` (``receipted``: wrapped for receipted delivery), so ``machines``' robots must
+    be built that way.  Call :meth:`close` (or use it as a context manager) to stop the workers.
+    """
+
+    def __init__(
+        self,
+        machines: Mapping[str, Machine],
+        *,
+        workers: int,
+        gates: Mapping[str, Gate],
+        method: StartMethod | None = None,
+        scenario: Scenario | None = None,
+        receipted: bool = False,
+        **options: Any,
+    ) -> None:
+        super().__init__(machines, gates=gates, **options)
+        robots = [name for name in self.machines if name != AUCTIONEER_ID]
+        if workers < 1:
+            raise ValueError(f"workers must be >= 1, got {workers}")
+        missing = [name for name in robots if name not in self.gates]
+        if missing:
+            raise ValueError(f"the parallel simulator needs a gate for every robot; none for {missing}")
+        method = method or start_method()
+        if method == "spawn" and scenario is None:
+            raise ValueError("spawned simulation workers rebuild their robots from a scenario: pass one")
+        groups = [robots[i::workers] for i in range(workers)]
+        groups = [group for group in groups if group]
+        self._owner = {name: i for i, group in enumerate(groups) for name in group}
+        self._results: dict[int, tuple[_Delivery, Outcome]] = {}
+        self._starts: dict[str, Outcome] = {}
+        self.rounds = 0
+        """Round trips to the workers so far (rounds of frames, robots' timers, the starts)."""
+        context = multiprocessing.get_context(method)
+        self._workers: list[_Worker] = []
+        try:
+            for i, group in enumerate(groups):
+                if method == "fork":
+                    own = _Robots(
+                        {name: self.machines[name] for name in group},
+                        {name: self.gates[name] for name in group},
+                        self.swarm,
+                    )
+                    self._workers.append(_Worker(i, context, _forked_worker, (own,)))
+                else:
+                    self._workers.append(_Worker(i, context, _spawned_worker, (scenario, group, receipted)))
+        except BaseException:
+            self.close()
+            raise
+        for name, i in self._owner.items():  # the robots live in the workers from now on
+            self.machines[name] = _Remote(name, i)
+            del self.gates[name]
+
+    # ----------------------------------------------------------------- lifetime
+
+    def close(self) -> None:
+        """Stop every worker (idempotent)."""
+        workers, self._workers = self._workers, []
+        for worker in workers:
+            worker.stop()
+
+    def __enter__(self) -> ParallelEventLoop:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def fetch(self, attribute: str) -> dict[str, Any]:
+        """Every robot's ``attribute`` (picklable), by robot id in the loop's order."""
+        for worker in self._workers:
+            worker.ask("attribute", attribute)
+        found: dict[str, Any] = {}
+        for worker in self._workers:
+            found |= worker.answer()
+        return {name: found[name] for name in self.robots if name in found}
+
+    def crash(self, name: str) -> None:
+        if any(d.recipient == name for d, _ in self._results.values()):
+            # its worker already handled frames the serial run would now drop
+            raise SimulationError(f"cannot crash {name} between the frames of one instant in parallel")
+        super().crash(name)
+
+    # ----------------------------------------------------------------- the robots' work
+
+    def _start_machine(self, name: str) -> None:
+        if name not in self._owner:
+            super()._start_machine(name)
+            return
+        if not self._starts:  # a start depends on nothing but the time: every robot's in one round
+            names = [robot for robot in self.robots if robot in self._owner]
+            by_worker = self._split(names, lambda robot: robot)
+            for i, group in by_worker.items():
+                self._workers[i].ask("start", group, self.now)
+            for i, group in by_worker.items():
+                self._starts.update(zip(group, self._workers[i].answer(), strict=False))
+            self.rounds += 1
+        tag, text, ops = self._starts.pop(name, (_FAILED, f"{name} was not started", []))
+        if tag == _FAILED:
+            raise SimulationError(text)
+        self._replay(name, ops)
+
+    def _dispatch(self, name: str, event: Event) -> None:
+        index = self._owner.get(name)
+        if index is None:
+            super()._dispatch(name, event)
+            return
+        worker = self._workers[index]
+        worker.ask("handle", name, event, self.now)
+        tag, text, ops = worker.answer()
+        self.rounds += 1
+        if tag == _FAILED:
+            raise SimulationError(text)
+        self._replay(name, ops)
+
+    def _deliver(self, d: _Delivery) -> None:
+        if d.recipient not in self._owner or d.recipient in self.dead:
+            super()._deliver(d)
+            return
+        found = self._results.pop(id(d), None)
+        if found is None or found[0] is not d:
+            self._round(d)
+            found = self._results.pop(id(d))
+        tag, text, ops = found[1]
+        if tag == _IGNORED:
+            return
+        if tag == _FAILED:
+            raise SimulationError(text)
+        if tag == _REJECTED:
+            self._count_rejected(d, text)
+        else:
+            self._count_delivered(d, text)
+        self._replay(d.recipient, ops)
+
+    def _round(self, first: _Delivery) -> None:
+        """Hand every frame queued for a live robot at this instant (``first`` the earliest) to
+        the robots' workers, and keep what became of each."""
+        queued = sorted(
+            (entry.seq, entry.payload)
+            for entry in self._queue
+            if entry.time == self.now
+            and entry.priority == MESSAGE
+            and isinstance(entry.payload, _Delivery)
+            and entry.payload.recipient in self._owner
+            and entry.payload.recipient not in self.dead
+            and id(entry.payload) not in self._results
+        )
+        frames = [first, *(d for _, d in queued)]
+        by_worker = self._split(frames, lambda d: d.recipient)
+        for i, group in by_worker.items():
+            self._workers[i].ask("deliver", self.now, [(d.recipient, d.key, d.data) for d in group])
+        for i, group in by_worker.items():
+            for d, outcome in zip(group, self._workers[i].answer(), strict=False):
+                self._results[id(d)] = (d, outcome)
+        self.rounds += 1
+
+    def _split(self, items: Iterable[Any], robot_of: Any) -> dict[int, list[Any]]:
+        by_worker: dict[int, list[Any]] = {}
+        for item in items:
+            by_worker.setdefault(self._owner[robot_of(item)], []).append(item)
+        return by_worker
+
+    def _replay(self, owner: str, ops: list[Op]) -> None:
+        """Carry out ``owner``'s recorded effects here, in order, as :func:`perform` would have."""
+        for op in ops:
+            what = op[0]
+            if what == _SEND:
+                self.post(owner, op[1], op[2])
+            elif what == _LOG:
+                self.log.append(op[1])
+            elif what == _START:
+                self.timers.start(owner, op[1], op[2])
+            else:
+                self.timers.cancel(owner, op[1])
+
+
+# --------------------------------------------------------------------------- how many workers
+
+AUTO_MIN_WORK = 0
+"""Placeholder until measured."""
+
+
+def usable_cpus() -> int:
+    """CPUs this process may run on."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
+
+
+def auto_workers(scenario: Scenario) -> int:
+    """How many workers ``--workers auto`` uses for ``scenario``."""
+    return 1
