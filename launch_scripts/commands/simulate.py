@@ -43,9 +43,29 @@ def configure(parser: argparse.ArgumentParser) -> None:
         help="override [market] team_bids",
     )
     parser.add_argument("--quiet", action="store_true", help="do not print the results table")
+    parser.add_argument(
+        "--workers",
+        type=_workers,
+        default="auto",
+        metavar="N",
+        help="run the robots in N worker processes (the same results and log to the byte); "
+        "1: all in this process; auto (default): 2 or more for large instances when CPUs are free",
+    )
     from launch_scripts.commands.auctioneer import add_faults_argument
 
     add_faults_argument(parser)
+
+
+def _workers(text: str) -> int | str:
+    if text == "auto":
+        return text
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"--workers must be an integer >= 1 or auto, got {text!r}")
+    return value
 
 
 def _fail(message: str, code: int) -> int:
@@ -84,7 +104,7 @@ def run(args: argparse.Namespace) -> int:
         scenario = scenario.with_market(**overrides)
 
     try:
-        outcome = simulate(scenario, faults)
+        outcome = simulate(scenario, faults, workers=args.workers)
     except SimulationError as exc:
         return _fail(f"simulation of {scenario.source} failed: {exc}", 1)
 

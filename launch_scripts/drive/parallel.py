@@ -59,7 +59,7 @@ from protocol.actions import Action, Event, Log, Send
 from protocol.authority import Gate, Refusal
 from protocol.codec import encode
 from protocol.keys import key_for_send
-from protocol.messages import AUCTIONEER_ID
+from protocol.messages import AUCTIONEER_ID, MESSAGE_ADAPTER, Message
 
 if TYPE_CHECKING:
     from multiprocessing.context import BaseContext
@@ -108,6 +108,16 @@ def _recorded(swarm: str, owner: str, actions: Iterable[Action], now: float) -> 
     return recorder.ops
 
 
+def bus_message(data: bytes) -> Message:
+    """The message frame ``data`` is the codec's encoding of, for a frame the bus made
+    (:func:`protocol.codec.encode`, here or in a worker): the second half of
+    :func:`~protocol.codec.decode` (its first half only checks what ``encode`` guarantees), so
+    the same message ``decode`` gives, about half its cost.  The gate is handed it as the
+    frame's ``encoded_from`` and runs every check on the bytes, as the serial bus does."""
+    message: Message = MESSAGE_ADAPTER.validate_json(data, strict=True)
+    return message
+
+
 # --------------------------------------------------------------------------- the worker side
 
 
@@ -138,9 +148,13 @@ class _Robots:
         """Each ``(recipient, key, frame)`` through the recipient's gate to its machine, in order;
         stops at the first that raises (the parent raises there, before it needs any later one)."""
         out: list[Outcome] = []
+        made: dict[bytes, Message] = {}  # a broadcast's frame is parsed once for all my robots
         for recipient, key, data in frames:
             try:
-                verdict = self.gates[recipient].admit(key, data, now)
+                message = made.get(data)
+                if message is None:
+                    message = made[data] = bus_message(data)
+                verdict = self.gates[recipient].admit(key, data, now, encoded_from=message)
                 if verdict is None:
                     out.append((_IGNORED, "", []))
                 elif isinstance(verdict, Refusal):
@@ -193,6 +207,26 @@ def _spawned_worker(conn: Connection, scenario: Scenario, names: list[str], rece
     buy_compiled_search(scenario)
     machines = robot_machines(scenario, names, receipted=receipted)
     _serve(conn, _Robots(machines, robot_gates(scenario, names), scenario.name))
+
+
+def share_site_table(scenario: Scenario) -> None:
+    """Fill this process's table of distances between ``scenario``'s places (robots' starts,
+    visit sites) now, for forked workers to inherit.
+
+    The robots of one process share that table (:mod:`agents.routes`): serially the first robot
+    to price fills it for all; each worker would fill its own copy again.  Every length is the
+    same whichever pass computes it (:mod:`meetpoint.sites`), so filling it early changes no bit.
+    """
+    from agents.routes import Geometry
+    from protocol.tasks.visit import VisitTask
+
+    places = [(float(robot.position[0]), float(robot.position[1])) for robot in scenario.robots]
+    places += [task.location for task in scenario.protocol_tasks() if isinstance(task, VisitTask)]
+    if len(places) < 2:
+        return
+    geometry = Geometry(scenario.world)
+    geometry.expect(places)
+    geometry.distance(places[0], places[-1])  # one miss between two of them fills every pair
 
 
 # --------------------------------------------------------------------------- the parent side
@@ -288,6 +322,8 @@ class ParallelEventLoop(EventLoop):
         receipted: bool = False,
         **options: Any,
     ) -> None:
+        if {"encode", "decode", "decode_error"} & set(options):
+            raise ValueError("the parallel simulator runs the default codec only")
         super().__init__(machines, gates=gates, **options)
         robots = [name for name in self.machines if name != AUCTIONEER_ID]
         if workers < 1:
@@ -306,6 +342,8 @@ class ParallelEventLoop(EventLoop):
         self.rounds = 0
         """Round trips to the workers so far (rounds of frames, robots' timers, the starts)."""
         context = multiprocessing.get_context(method)
+        if method == "fork" and scenario is not None:
+            share_site_table(scenario)
         self._workers: list[_Worker] = []
         try:
             for i, group in enumerate(groups):
@@ -438,7 +476,12 @@ class ParallelEventLoop(EventLoop):
         for op in ops:
             what = op[0]
             if what == _SEND:
-                self.post(owner, op[1], op[2])
+                to, frame = op[1], op[2]
+                # the auctioneer's gate is handed the message, as the serial bus hands it over
+                made_from = (
+                    bus_message(frame.data) if to == AUCTIONEER_ID and owner not in self.dead else None
+                )
+                self.post(owner, to, frame, made_from)
             elif what == _LOG:
                 self.log.append(op[1])
             elif what == _START:

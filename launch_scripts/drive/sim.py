@@ -573,6 +573,8 @@ class SimResult:
     stats: Stats
     delivery: JsonObject | None = None
     """With faults: the injected faults and receipted delivery's counters (also in ``results``)."""
+    rounds: int = 0
+    """Round trips to the worker processes (0: the robots ran in this process)."""
 
     @cached_property
     def document(self) -> Results:
@@ -657,7 +659,9 @@ def simulate(
         wrapped = [_receipted(auctioneer, AUCTIONEER_ID, scenario)]
         machines = {AUCTIONEER_ID: wrapped[0]}
     machines |= robot_machines(scenario, scenario.robot_ids, receipted=faults is not None)
-    wrapped += [m for name, m in machines.items() if name != AUCTIONEER_ID and isinstance(m, ReceiptedDelivery)]
+    wrapped += [
+        m for name, m in machines.items() if name != AUCTIONEER_ID and isinstance(m, ReceiptedDelivery)
+    ]
     decoding = SharedDecoding()  # a broadcast is parsed and validated once for every robot
     gates = {name: _gate(scenario, name, decoding) for name in machines}
     injector = None if faults is None else FaultInjector(faults, "sim")
@@ -714,4 +718,5 @@ def simulate(
         end_time=loop.now,
         stats=loop.stats,
         delivery=delivery,
+        rounds=parallel.rounds if workers > 1 else 0,
     )

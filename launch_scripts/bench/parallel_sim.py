@@ -1,0 +1,136 @@
+"""Serial against parallel ``simulate``: ``python -m launch_scripts.bench.parallel_sim``.
+
+For each size, the same generated instance (as :mod:`launch_scripts.bench.scaling` makes it) is
+simulated with ``--workers 1`` (the baseline) and with each of ``--workers N``, each run in a fresh
+process, alternating, ``--repeat`` times.  Per run: the wall time of ``simulate``, its CPU time
+in the parent and in its worker processes (``RUSAGE_CHILDREN`` once they are joined), and the
+round trips to the workers; the table gives medians and the wall-time ratio to the serial run of
+the same repeat.  Every parallel run's results JSON and event log are compared with the serial
+ones (``same``).  The load average is printed before and after: a shared machine slows the
+parallel runs' round trips more than the serial run, so compare the columns of one run only.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import os
+import resource
+import statistics
+import sys
+import time
+from collections.abc import Sequence
+from typing import Any
+
+from launch_scripts.bench.tables import markdown_table, print_table
+
+DEFAULT_SIZES = ("10x100-visit", "10x40-mixed", "20x200-visit", "50x500-visit")
+
+
+def measure(size_text: str, seed: int, workers: int) -> dict[str, Any]:
+    """One ``simulate`` (after a small warm-up run in this process): wall and CPU seconds."""
+    from launch_scripts.bench.market import make_scenario
+    from launch_scripts.bench.scaling import parse_size
+    from launch_scripts.drive.sim import simulate
+
+    simulate(make_scenario(parse_size("3x8-visit"), 1))  # imports and first-call costs
+    scenario = make_scenario(parse_size(size_text), seed)
+    children = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu, wall = time.process_time(), time.perf_counter()
+    outcome = simulate(scenario, workers=workers)
+    wall = time.perf_counter() - wall
+    cpu = time.process_time() - cpu
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    child_cpu = (after.ru_utime + after.ru_stime) - (children.ru_utime + children.ru_stime)
+    digest = hashlib.sha256(json.dumps(outcome.results, sort_keys=True).encode())
+    digest.update(outcome.log_text.encode())
+    return {
+        "wall": wall,
+        "cpu": cpu,
+        "child_cpu": child_cpu,
+        "rounds": outcome.rounds,
+        "digest": digest.hexdigest(),
+    }
+
+
+def run_child(size_text: str, seed: int, workers: int) -> dict[str, Any]:
+    """:func:`measure` in a fresh process."""
+    from launch_scripts.bench.checkouts import run_child as run_file
+
+    return run_file(__file__, ["parallel_sim", "--child", size_text, str(seed), str(workers)], None)
+
+
+def _load() -> str:
+    return "load average " + " ".join(f"{x:.2f}" for x in os.getloadavg())
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv and argv[0] == "--child":
+        size_text, seed, workers = argv[1], int(argv[2]), int(argv[3])
+        print(json.dumps(measure(size_text, seed, workers)))
+        return 0
+    parser = argparse.ArgumentParser(prog="parallel_sim", description=__doc__.splitlines()[0])
+    parser.add_argument(
+        "--sizes", nargs="+", default=list(DEFAULT_SIZES), help="ROBOTSxTASKS-visit or -mixed"
+    )
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument(
+        "--workers", type=int, nargs="+", default=[2], help="parallel worker counts (default 2)"
+    )
+    parser.add_argument("--repeat", type=int, default=1, help="runs of each (default 1)")
+    parser.add_argument("--markdown", action="store_true", help="also print a Markdown table")
+    args = parser.parse_args(argv)
+    from launch_scripts.bench.scaling import parse_size
+
+    for size in args.sizes:
+        try:
+            parse_size(size)
+        except argparse.ArgumentTypeError as exc:
+            parser.error(str(exc))
+    if args.repeat < 1 or any(w < 2 for w in args.workers):
+        parser.error("--repeat must be >= 1 and every --workers >= 2")
+    print(f"before: {_load()}")
+    headers = [
+        "size",
+        "workers",
+        "wall s",
+        "ratio to serial",
+        "parent CPU s",
+        "workers' CPU s",
+        "rounds",
+        "same",
+    ]
+    rows: list[list[str]] = []
+    for size in args.sizes:
+        runs: dict[int, list[dict[str, Any]]] = {1: [], **{w: [] for w in args.workers}}
+        for _ in range(args.repeat):
+            for workers in runs:
+                runs[workers].append(run_child(size, args.seed, workers))
+        serial = runs[1]
+        for workers, done in runs.items():
+            ratios = [run["wall"] / base["wall"] for run, base in zip(done, serial, strict=True)]
+            same = all(run["digest"] == serial[0]["digest"] for run in done)
+            rows.append(
+                [
+                    size,
+                    str(workers),
+                    f"{statistics.median(r['wall'] for r in done):.2f}",
+                    f"{statistics.median(ratios):.2f}",
+                    f"{statistics.median(r['cpu'] for r in done):.2f}",
+                    f"{statistics.median(r['child_cpu'] for r in done):.2f}",
+                    str(done[0]["rounds"]),
+                    "yes" if same else "NO",
+                ]
+            )
+    title = f"simulate serial vs parallel, seed {args.seed} (median of {args.repeat})"
+    print_table(headers, rows, title)
+    print(f"after: {_load()}")
+    if args.markdown:
+        print(markdown_table(headers, rows))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
