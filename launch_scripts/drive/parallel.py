@@ -55,7 +55,7 @@ from launch_scripts.drive.sim import (
     log_line,
     machine_failure,
 )
-from protocol.actions import Action, Event, Log, Send
+from protocol.actions import BROADCAST, Action, Event, Log, Send
 from protocol.authority import Gate, Refusal
 from protocol.codec import encode
 from protocol.keys import key_for_send
@@ -121,6 +121,30 @@ def bus_message(data: bytes) -> Message:
 # --------------------------------------------------------------------------- the worker side
 
 
+def take_frame(
+    machines: Mapping[str, Machine],
+    gates: Mapping[str, Gate],
+    recipient: str,
+    key: str,
+    data: bytes,
+    message: Message | None,
+    now: float,
+) -> tuple[int, str, list[Action]]:
+    """Frame ``data`` on ``key`` through ``recipient``'s gate (``message``: what it encodes) to
+    its machine at ``now`` (s), as :meth:`~launch_scripts.drive.sim.EventLoop._deliver` does it:
+    ``(_ADMITTED, kind, actions)``, ``(_REJECTED, reason, actions)``, ``(_IGNORED, "", [])``,
+    or ``(_FAILED, error text, [])``."""
+    try:
+        verdict = gates[recipient].admit(key, data, now, encoded_from=message)
+        if verdict is None:
+            return (_IGNORED, "", [])
+        if isinstance(verdict, Refusal):
+            return (_REJECTED, verdict.reason, machines[recipient].handle(verdict.rejected(), now))
+        return (_ADMITTED, kind_of(verdict), machines[recipient].handle(verdict, now))
+    except Exception as exc:
+        return (_FAILED, machine_failure(recipient, now, exc), [])
+
+
 class _Robots:
     """A worker's robots and their gates, answering the parent's requests."""
 
@@ -150,21 +174,22 @@ class _Robots:
         out: list[Outcome] = []
         made: dict[bytes, Message] = {}  # a broadcast's frame is parsed once for all my robots
         for recipient, key, data in frames:
-            try:
-                message = made.get(data)
-                if message is None:
+            message = made.get(data)
+            if message is None:
+                try:
                     message = made[data] = bus_message(data)
-                verdict = self.gates[recipient].admit(key, data, now, encoded_from=message)
-                if verdict is None:
-                    out.append((_IGNORED, "", []))
-                elif isinstance(verdict, Refusal):
-                    ops = self.call(recipient, "handle", verdict.rejected(), now)
-                    out.append((_REJECTED, verdict.reason, ops))
-                else:
-                    out.append((_ADMITTED, kind_of(verdict), self.call(recipient, "handle", verdict, now)))
-            except Exception as exc:
-                out.append((_FAILED, machine_failure(recipient, now, exc), []))
-                break
+                except Exception as exc:
+                    out.append((_FAILED, machine_failure(recipient, now, exc), []))
+                    break
+            tag, text, actions = take_frame(self.machines, self.gates, recipient, key, data, message, now)
+            if tag != _FAILED:
+                try:
+                    out.append((tag, text, _recorded(self.swarm, recipient, actions, now)))
+                    continue
+                except Exception as exc:
+                    text = machine_failure(recipient, now, exc)
+            out.append((_FAILED, text, []))
+            break
         return out
 
     def handle(self, name: str, event: Event, now: float) -> Outcome:
@@ -302,13 +327,16 @@ class _Remote:
 
 
 class ParallelEventLoop(EventLoop):
-    """An :class:`~launch_scripts.drive.sim.EventLoop` whose robots run in ``workers`` processes
-    (module docstring): the same log, stats and machine states as the serial loop.
+    """An :class:`~launch_scripts.drive.sim.EventLoop` whose robots' work is shared by this
+    process and ``workers - 1`` worker processes (module docstring): the same log, stats and
+    machine states as the serial loop.
 
-    ``machines`` and ``gates`` as for the serial loop (every robot has a gate).  With
-    ``method="spawn"`` each worker rebuilds its robots with :func:`~launch_scripts.drive.sim.robot_machines`
-    from ``scenario`` (``receipted``: wrapped for receipted delivery), so ``machines``' robots must
-    be built that way.  Call :meth:`close` (or use it as a context manager) to stop the workers.
+    The robots are dealt out in turn, every ``workers``-th of the loop's order: the first share
+    stays here (with the auctioneer), each other share runs in a worker.  ``machines`` and
+    ``gates`` as for the serial loop (every robot has a gate).  With ``method="spawn"`` each
+    worker rebuilds its robots with :func:`~launch_scripts.drive.sim.robot_machines` from
+    ``scenario`` (``receipted``: wrapped for receipted delivery), so ``machines``' robots must be
+    built that way.  Call :meth:`close` (or use it as a context manager) to stop the workers.
     """
 
     def __init__(
@@ -334,15 +362,17 @@ class ParallelEventLoop(EventLoop):
         method = method or start_method()
         if method == "spawn" and scenario is None:
             raise ValueError("spawned simulation workers rebuild their robots from a scenario: pass one")
-        groups = [robots[i::workers] for i in range(workers)]
-        groups = [group for group in groups if group]
+        shares = [robots[i::workers] for i in range(workers)]
+        self._here = set(shares[0])
+        groups = [share for share in shares[1:] if share]
         self._owner = {name: i for i, group in enumerate(groups) for name in group}
-        self._results: dict[int, tuple[_Delivery, Outcome]] = {}
+        """Robot -> the index of the worker it runs in (the robots here are not in it)."""
+        self._results: dict[int, tuple[_Delivery, tuple[int, str, list[Any]]]] = {}
         self._starts: dict[str, Outcome] = {}
         self.rounds = 0
         """Round trips to the workers so far (rounds of frames, robots' timers, the starts)."""
         context = multiprocessing.get_context(method)
-        if method == "fork" and scenario is not None:
+        if method == "fork" and scenario is not None and groups:
             share_site_table(scenario)
         self._workers: list[_Worker] = []
         try:
@@ -359,7 +389,7 @@ class ParallelEventLoop(EventLoop):
         except BaseException:
             self.close()
             raise
-        for name, i in self._owner.items():  # the robots live in the workers from now on
+        for name, i in self._owner.items():  # these robots live in the workers from now on
             self.machines[name] = _Remote(name, i)
             del self.gates[name]
 
@@ -381,14 +411,14 @@ class ParallelEventLoop(EventLoop):
         """Every robot's ``attribute`` (picklable), by robot id in the loop's order."""
         for worker in self._workers:
             worker.ask("attribute", attribute)
-        found: dict[str, Any] = {}
+        found = {name: getattr(self.machines[name], attribute) for name in self._here}
         for worker in self._workers:
             found |= worker.answer()
         return {name: found[name] for name in self.robots if name in found}
 
     def crash(self, name: str) -> None:
         if any(d.recipient == name for d, _ in self._results.values()):
-            # its worker already handled frames the serial run would now drop
+            # it already handled frames the serial run would now drop
             raise SimulationError(f"cannot crash {name} between the frames of one instant in parallel")
         super().crash(name)
 
@@ -399,8 +429,7 @@ class ParallelEventLoop(EventLoop):
             super()._start_machine(name)
             return
         if not self._starts:  # a start depends on nothing but the time: every robot's in one round
-            names = [robot for robot in self.robots if robot in self._owner]
-            by_worker = self._split(names, lambda robot: robot)
+            by_worker = self._split(self._owner, lambda robot: robot)
             for i, group in by_worker.items():
                 self._workers[i].ask("start", group, self.now)
             for i, group in by_worker.items():
@@ -425,14 +454,17 @@ class ParallelEventLoop(EventLoop):
         self._replay(name, ops)
 
     def _deliver(self, d: _Delivery) -> None:
-        if d.recipient not in self._owner or d.recipient in self.dead:
+        robot = d.recipient
+        if (robot not in self._owner and robot not in self._here) or robot in self.dead:
             super()._deliver(d)
             return
         found = self._results.pop(id(d), None)
         if found is None or found[0] is not d:
-            self._round(d)
+            if not self._round(d):  # a robot here, and no worker has a frame now
+                super()._deliver(d)
+                return
             found = self._results.pop(id(d))
-        tag, text, ops = found[1]
+        tag, text, effects = found[1]
         if tag == _IGNORED:
             return
         if tag == _FAILED:
@@ -441,29 +473,43 @@ class ParallelEventLoop(EventLoop):
             self._count_rejected(d, text)
         else:
             self._count_delivered(d, text)
-        self._replay(d.recipient, ops)
+        if robot in self._here:
+            self._perform(robot, effects)
+        else:
+            self._replay(robot, effects)
 
-    def _round(self, first: _Delivery) -> None:
+    def _round(self, first: _Delivery) -> bool:
         """Hand every frame queued for a live robot at this instant (``first`` the earliest) to
-        the robots' workers, and keep what became of each."""
+        the workers of their robots, take the frames of the robots here meanwhile, and keep what
+        became of each; ``False`` (nothing done) when no worker has a frame."""
         queued = sorted(
             (entry.seq, entry.payload)
             for entry in self._queue
             if entry.time == self.now
             and entry.priority == MESSAGE
             and isinstance(entry.payload, _Delivery)
-            and entry.payload.recipient in self._owner
             and entry.payload.recipient not in self.dead
+            and (entry.payload.recipient in self._owner or entry.payload.recipient in self._here)
             and id(entry.payload) not in self._results
         )
         frames = [first, *(d for _, d in queued)]
-        by_worker = self._split(frames, lambda d: d.recipient)
+        remote = [d for d in frames if d.recipient in self._owner]
+        if not remote:
+            return False
+        by_worker = self._split(remote, lambda d: d.recipient)
         for i, group in by_worker.items():
             self._workers[i].ask("deliver", self.now, [(d.recipient, d.key, d.data) for d in group])
+        for d in frames:  # while the workers take theirs
+            if d.recipient in self._here:
+                taken = take_frame(self.machines, self.gates, d.recipient, d.key, d.data, d.message, self.now)
+                self._results[id(d)] = (d, taken)
+                if taken[0] == _FAILED:
+                    break  # the run stops there: the later frames here are never needed
         for i, group in by_worker.items():
             for d, outcome in zip(group, self._workers[i].answer(), strict=False):
                 self._results[id(d)] = (d, outcome)
         self.rounds += 1
+        return True
 
     def _split(self, items: Iterable[Any], robot_of: Any) -> dict[int, list[Any]]:
         by_worker: dict[int, list[Any]] = {}
@@ -477,10 +523,10 @@ class ParallelEventLoop(EventLoop):
             what = op[0]
             if what == _SEND:
                 to, frame = op[1], op[2]
-                # the auctioneer's gate is handed the message, as the serial bus hands it over
-                made_from = (
-                    bus_message(frame.data) if to == AUCTIONEER_ID and owner not in self.dead else None
-                )
+                made_from = None
+                if self._own_frames and owner not in self.dead and self._taken_here(to, owner):
+                    # the gates here are handed the message, as the serial bus hands it over
+                    made_from = bus_message(frame.data)
                 self.post(owner, to, frame, made_from)
             elif what == _LOG:
                 self.log.append(op[1])
@@ -488,6 +534,12 @@ class ParallelEventLoop(EventLoop):
                 self.timers.start(owner, op[1], op[2])
             else:
                 self.timers.cancel(owner, op[1])
+
+    def _taken_here(self, to: str, sender: str) -> bool:
+        """Whether a frame from ``sender`` to ``to`` reaches a machine of this process."""
+        if to == BROADCAST:
+            return bool(self._here - {sender})
+        return to == AUCTIONEER_ID or to in self._here
 
 
 # --------------------------------------------------------------------------- how many workers
