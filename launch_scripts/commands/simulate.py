@@ -49,7 +49,7 @@ def configure(parser: argparse.ArgumentParser) -> None:
         default="auto",
         metavar="N",
         help="run the robots in N worker processes (the same results and log to the byte); "
-        "1: all in this process; auto (default): 2 or more for large instances when CPUs are free",
+        "1: all in this process; auto (default): 2 for a large instance when a CPU is idle, else 1",
     )
     from launch_scripts.commands.auctioneer import add_faults_argument
 

@@ -544,8 +544,15 @@ class ParallelEventLoop(EventLoop):
 
 # --------------------------------------------------------------------------- how many workers
 
-AUTO_MIN_WORK = 0
-"""Placeholder until measured."""
+AUTO_SINGLE_WORK = 400
+"""Robots x tasks from which ``auto`` runs workers (visit-only 8 x 50: ~0.8 CPU s serially)."""
+
+AUTO_TEAM_WORK = 120
+"""Team tasks x robots x partners (pair questions, a few ms each) from which ``auto`` runs
+workers (the bundled warehouse: 6 x 5 x 4, ~4.6 CPU s serially)."""
+
+AUTO_MIN_ROBOTS = 4
+"""Fewer robots than this: ``auto`` stays serial (a worker's share would be one robot)."""
 
 
 def usable_cpus() -> int:
@@ -556,6 +563,30 @@ def usable_cpus() -> int:
         return os.cpu_count() or 1
 
 
+def idle_cpus() -> float:
+    """CPUs not in use by the rest of the machine: usable ones less the 1-minute load average."""
+    try:
+        load = os.getloadavg()[0]
+    except (AttributeError, OSError):  # no load average here: assume an idle machine
+        load = 0.0
+    return usable_cpus() - load
+
+
 def auto_workers(scenario: Scenario) -> int:
-    """How many workers ``--workers auto`` uses for ``scenario``."""
+    """How many processes ``--workers auto`` shares ``scenario``'s robots among: 2 when the
+    instance is large enough to pay for the workers' start and round trips (:data:`AUTO_SINGLE_WORK`,
+    :data:`AUTO_TEAM_WORK`, :data:`AUTO_MIN_ROBOTS`) and a CPU is idle; else 1.
+
+    An idle CPU because on a busy machine each round trip waits for the scheduler: measured
+    on 2 cores at load 8-12 (docs/BENCHMARKS.md), 20 x 200 visit-only took 2.9x the serial wall
+    time in parallel for the same CPU.  Never more than 2: that is what was measured (a 2-core
+    machine); the auctioneer's serial share (~25 % at 50 x 500) caps what more would give.
+    The choice changes no result, only the time.
+    """
+    robots = len(scenario.robots)
+    if robots < AUTO_MIN_ROBOTS or idle_cpus() < 1.0:
+        return 1
+    teams = sum(1 for task in scenario.protocol_tasks() if max(task.team_sizes()) > 1)
+    if robots * len(scenario.tasks) >= AUTO_SINGLE_WORK or teams * robots * (robots - 1) >= AUTO_TEAM_WORK:
+        return 2
     return 1

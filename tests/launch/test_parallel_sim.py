@@ -144,6 +144,16 @@ def test_serial_where_parallel_cannot_help() -> None:
         simulate(small, workers=0)
 
 
+def test_auto_runs_workers_for_large_instances_on_an_idle_machine(monkeypatch: pytest.MonkeyPatch) -> None:
+    large = generate_scenario(0, 8, 50, visit_only=True)
+    teams = load_scenario(bundled_scenario_path("warehouse"))
+    small = generate_scenario(0, 5, 40, visit_only=True)
+    monkeypatch.setattr(parallel, "idle_cpus", lambda: 2.0)
+    assert [parallel.auto_workers(s) for s in (large, teams, small)] == [2, 2, 1]
+    monkeypatch.setattr(parallel, "idle_cpus", lambda: 0.5)  # a busy machine: round trips wait
+    assert [parallel.auto_workers(s) for s in (large, teams, small)] == [1, 1, 1]
+
+
 def _raise_in(robot: str, error: BaseException) -> Any:
     handle = RobotAgent.handle
 
