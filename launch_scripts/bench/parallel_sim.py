@@ -8,6 +8,11 @@ round trips to the workers; the table gives medians and the wall-time ratio to t
 the same repeat.  Every parallel run's results JSON and event log are compared with the serial
 ones (``same``).  The load average is printed before and after: a shared machine slows the
 parallel runs' round trips more than the serial run, so compare the columns of one run only.
+
+``waited CPU s`` is what the parent would wait for its workers if every process had a CPU (per
+round, the workers' CPU beyond the parent's own meanwhile: ``SimResult.waited_cpu``), and
+``idle-machine model`` the wall-time ratio that gives from CPU times alone, (parent CPU +
+waited) / serial CPU: what an idle machine would show, less ~0.1 ms per round trip.
 """
 
 from __future__ import annotations
@@ -50,6 +55,7 @@ def measure(size_text: str, seed: int, workers: int) -> dict[str, Any]:
         "cpu": cpu,
         "child_cpu": child_cpu,
         "rounds": outcome.rounds,
+        "waited": outcome.waited_cpu,
         "digest": digest.hexdigest(),
     }
 
@@ -59,6 +65,13 @@ def run_child(size_text: str, seed: int, workers: int) -> dict[str, Any]:
     from launch_scripts.bench.checkouts import run_child as run_file
 
     return run_file(__file__, ["parallel_sim", "--child", size_text, str(seed), str(workers)], None)
+
+
+def _model(run: dict[str, Any], serial: dict[str, Any]) -> float:
+    """The wall-time ratio to serial on a machine with a CPU per process, from CPU times alone:
+    the parent's CPU plus what it waited for its workers, over the serial run's CPU (round-trip
+    latency left out: ~0.1 ms each on an idle machine, the ``rounds`` column)."""
+    return float(run["cpu"] + run["waited"]) / float(serial["cpu"])
 
 
 def _load() -> str:
@@ -99,6 +112,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         "ratio to serial",
         "parent CPU s",
         "workers' CPU s",
+        "waited CPU s",
+        "idle-machine model",
         "rounds",
         "same",
     ]
@@ -112,6 +127,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         for workers, done in runs.items():
             ratios = [run["wall"] / base["wall"] for run, base in zip(done, serial, strict=True)]
             same = all(run["digest"] == serial[0]["digest"] for run in done)
+            pairs = list(zip(done, serial, strict=True))
             rows.append(
                 [
                     size,
@@ -120,6 +136,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                     f"{statistics.median(ratios):.2f}",
                     f"{statistics.median(r['cpu'] for r in done):.2f}",
                     f"{statistics.median(r['child_cpu'] for r in done):.2f}",
+                    f"{statistics.median(r['waited'] for r in done):.2f}",
+                    f"{statistics.median(_model(run, base) for run, base in pairs):.2f}",
                     str(done[0]["rounds"]),
                     "yes" if same else "NO",
                 ]

@@ -39,6 +39,7 @@ import multiprocessing
 import os
 import signal
 import sys
+import time
 import traceback
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -213,11 +214,13 @@ def _serve(conn: Connection, robots: _Robots) -> None:
         try:
             verb, *args = request
             if verb == "stop":
-                conn.send(("ok", None))
+                conn.send(("ok", None, 0.0))
                 return
-            conn.send(("ok", getattr(robots, verb)(*args)))
+            started = time.process_time()
+            answer = getattr(robots, verb)(*args)
+            conn.send(("ok", answer, time.process_time() - started))
         except Exception:
-            conn.send(("fatal", traceback.format_exc()))
+            conn.send(("fatal", traceback.format_exc(), 0.0))
             return
 
 
@@ -269,6 +272,8 @@ def start_method() -> StartMethod:
 class _Worker:
     def __init__(self, index: int, context: BaseContext, target: Any, args: tuple[Any, ...]) -> None:
         self.index = index
+        self.cpu = 0.0
+        """CPU seconds the worker spent on its last answer."""
         parent, child = context.Pipe()
         self.conn = parent
         self.process = context.Process(  # type: ignore[attr-defined]
@@ -285,7 +290,7 @@ class _Worker:
 
     def answer(self) -> Any:
         try:
-            status, payload = self.conn.recv()
+            status, payload, self.cpu = self.conn.recv()
         except (EOFError, OSError):
             raise self._gone() from None
         if status != "ok":
@@ -371,6 +376,9 @@ class ParallelEventLoop(EventLoop):
         self._starts: dict[str, Outcome] = {}
         self.rounds = 0
         """Round trips to the workers so far (rounds of frames, robots' timers, the starts)."""
+        self.waited_cpu = 0.0
+        """CPU seconds a worker spent in a round beyond what this process spent meanwhile, summed
+        over the rounds: the time this process waits for its workers when each has a CPU."""
         context = multiprocessing.get_context(method)
         if method == "fork" and scenario is not None and groups:
             share_site_table(scenario)
@@ -435,6 +443,7 @@ class ParallelEventLoop(EventLoop):
             for i, group in by_worker.items():
                 self._starts.update(zip(group, self._workers[i].answer(), strict=False))
             self.rounds += 1
+            self.waited_cpu += max(self._workers[i].cpu for i in by_worker)
         tag, text, ops = self._starts.pop(name, (_FAILED, f"{name} was not started", []))
         if tag == _FAILED:
             raise SimulationError(text)
@@ -449,6 +458,7 @@ class ParallelEventLoop(EventLoop):
         worker.ask("handle", name, event, self.now)
         tag, text, ops = worker.answer()
         self.rounds += 1
+        self.waited_cpu += worker.cpu
         if tag == _FAILED:
             raise SimulationError(text)
         self._replay(name, ops)
@@ -499,16 +509,19 @@ class ParallelEventLoop(EventLoop):
         by_worker = self._split(remote, lambda d: d.recipient)
         for i, group in by_worker.items():
             self._workers[i].ask("deliver", self.now, [(d.recipient, d.key, d.data) for d in group])
+        started = time.process_time()
         for d in frames:  # while the workers take theirs
             if d.recipient in self._here:
                 taken = take_frame(self.machines, self.gates, d.recipient, d.key, d.data, d.message, self.now)
                 self._results[id(d)] = (d, taken)
                 if taken[0] == _FAILED:
                     break  # the run stops there: the later frames here are never needed
+        mine = time.process_time() - started
         for i, group in by_worker.items():
             for d, outcome in zip(group, self._workers[i].answer(), strict=False):
                 self._results[id(d)] = (d, outcome)
         self.rounds += 1
+        self.waited_cpu += max(0.0, max(self._workers[i].cpu for i in by_worker) - mine)
         return True
 
     def _split(self, items: Iterable[Any], robot_of: Any) -> dict[int, list[Any]]:

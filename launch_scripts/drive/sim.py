@@ -575,6 +575,9 @@ class SimResult:
     """With faults: the injected faults and receipted delivery's counters (also in ``results``)."""
     rounds: int = 0
     """Round trips to the worker processes (0: the robots ran in this process)."""
+    waited_cpu: float = 0.0
+    """CPU s the workers spent beyond this process in the same rounds: what this process waits
+    for them when every process has a CPU (``ParallelEventLoop.waited_cpu``)."""
 
     @cached_property
     def document(self) -> Results:
@@ -719,4 +722,5 @@ def simulate(
         stats=loop.stats,
         delivery=delivery,
         rounds=parallel.rounds if workers > 1 else 0,
+        waited_cpu=parallel.waited_cpu if workers > 1 else 0.0,
     )
