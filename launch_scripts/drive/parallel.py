@@ -9,21 +9,23 @@ machine does meanwhile reaches a robot only as frames queued *after* these.  A r
 state machine behind its own gate, and reads nothing global: given the frames it is handed, in
 order, it returns the same actions wherever it runs.
 
-:class:`ParallelEventLoop` therefore, when it is about to deliver a frame to a robot, hands every
-frame queued for a robot at this instant (a *round*) to the worker processes that own those
-robots, each robot's frames in order, and then delivers in the serial order exactly as
-:class:`~launch_scripts.drive.sim.EventLoop` does, performing each robot's returned effects at its
-frame's place: sequence numbers, timers, fault draws and log lines are the serial ones.  The
-auctioneer stays in this process and runs in line (its ``finished`` ends a run between two
-deliveries).  A timer of a robot, and each robot's start, is one round trip to its worker.
+The robots are dealt out in turn (every ``n``-th of the scenario's order) to this process and
+``n - 1`` worker processes; a worker holds its robots, their gates and, with faults, their
+receipted-delivery wrappers.  :class:`ParallelEventLoop`, when it is about to deliver a frame to
+a robot and some frame of this instant is for a worker's robot, hands every frame queued for a
+robot at this instant (a *round*) to the workers that own their robots, each robot's frames in
+order, takes the frames of the robots here meanwhile, and then delivers in the serial order
+exactly as :class:`~launch_scripts.drive.sim.EventLoop` does, performing each robot's effects at
+its frame's place: sequence numbers, timers, fault draws and log lines are the serial ones.  The
+auctioneer runs here in line (its ``finished`` ends a run between two deliveries).  A timer of a
+worker's robot, and the workers' robots' starts, are one round trip each.
 
-A worker owns a fixed subset of the robots (every ``n``-th of the scenario's order), their gates
-and, with faults, their receipted-delivery wrappers.  Frames go to the workers as bytes (a
-broadcast's bytes once per worker) and every robot's gate parses them, as a live robot does: the
-same messages as the serial bus hands over (``decode(encode(m)) == m``).  What comes back is each
-robot's effects, recorded in the worker by the kernel's own :func:`~launch_scripts.drive.kernel.perform`:
-frames already encoded, log lines already rendered, timers with their due time.  The
-auctioneer's gate parses the robots' frames too (the bus here did not make them).
+Frames go to the workers as bytes (a broadcast's bytes once per worker); each worker parses a
+frame once (:func:`bus_message`) and hands the message to the gate with the bytes, as the serial
+bus hands over its own; so do the gates here for the workers' frames.  What comes back is each
+robot's effects, recorded in the worker by the kernel's own
+:func:`~launch_scripts.drive.kernel.perform`: frames already encoded, log lines already
+rendered, timers with their due time.
 
 Workers are forked from this process after the machines are built when no zenoh is loaded in it
 (forking after a session was opened hangs the child); else spawned, each rebuilding its robots
@@ -46,10 +48,13 @@ from dataclasses import dataclass, field
 from multiprocessing.connection import Connection
 from typing import TYPE_CHECKING, Any, Literal
 
+from launch_scripts.drive.faults import FaultInjector
 from launch_scripts.drive.kernel import MESSAGE, Machine, perform
 from launch_scripts.drive.sim import (
+    MAX_EVENTS,
     EventLoop,
     Frame,
+    MemoryJournal,
     SimulationError,
     _Delivery,
     kind_of,
@@ -353,11 +358,22 @@ class ParallelEventLoop(EventLoop):
         method: StartMethod | None = None,
         scenario: Scenario | None = None,
         receipted: bool = False,
-        **options: Any,
+        swarm: str = "",
+        faults: FaultInjector | None = None,
+        journal: MemoryJournal | None = None,
+        decode_own_frames: bool = False,
+        max_events: int = MAX_EVENTS,
     ) -> None:
-        if {"encode", "decode", "decode_error"} & set(options):
-            raise ValueError("the parallel simulator runs the default codec only")
-        super().__init__(machines, gates=gates, **options)
+        # the default codec only: the workers encode and parse with it
+        super().__init__(
+            machines,
+            gates=gates,
+            swarm=swarm,
+            faults=faults,
+            journal=journal,
+            decode_own_frames=decode_own_frames,
+            max_events=max_events,
+        )
         robots = [name for name in self.machines if name != AUCTIONEER_ID]
         if workers < 1:
             raise ValueError(f"workers must be >= 1, got {workers}")
@@ -415,7 +431,7 @@ class ParallelEventLoop(EventLoop):
     def __exit__(self, *exc: object) -> None:
         self.close()
 
-    def fetch(self, attribute: str) -> dict[str, Any]:
+    def fetch(self, attribute: str) -> dict[str, object]:
         """Every robot's ``attribute`` (picklable), by robot id in the loop's order."""
         for worker in self._workers:
             worker.ask("attribute", attribute)

@@ -55,7 +55,7 @@ from launch_scripts.drive.kernel import (
     handled_before_timer,
     perform,
 )
-from launch_scripts.drive.reliable import ReceiptedDelivery, merged
+from launch_scripts.drive.reliable import DeliveryStats, ReceiptedDelivery, merged
 from protocol.actions import (
     BROADCAST,
     Action,
@@ -672,22 +672,31 @@ def simulate(
     if auctioneer_crash is not None:
         auctioneer.journal = True
         journal = MemoryJournal()
-    options: dict[str, Any] = {
-        "swarm": scenario.name,
-        "faults": injector,
-        "journal": journal,
-        "decode_own_frames": decode_own_frames,
-    }
     loop: EventLoop
     if workers > 1:
         from launch_scripts.drive.parallel import ParallelEventLoop
 
         parallel = ParallelEventLoop(
-            machines, workers=workers, gates=gates, scenario=scenario, receipted=faults is not None, **options
+            machines,
+            workers=workers,
+            gates=gates,
+            scenario=scenario,
+            receipted=faults is not None,
+            swarm=scenario.name,
+            faults=injector,
+            journal=journal,
+            decode_own_frames=decode_own_frames,
         )
         loop = parallel
     else:
-        loop = EventLoop(machines, gates=gates, **options)
+        loop = EventLoop(
+            machines,
+            gates=gates,
+            swarm=scenario.name,
+            faults=injector,
+            journal=journal,
+            decode_own_frames=decode_own_frames,
+        )
     try:
         for robot in scenario.robots:
             if robot.fail_at is not None:
@@ -706,7 +715,8 @@ def simulate(
         if injector is not None and faults is not None:
             sides = [w.stats for w in wrapped]
             if workers > 1:  # the robots' wrappers counted in the workers
-                sides = [wrapped[0].stats, *parallel.fetch("stats").values()]
+                fetched = parallel.fetch("stats").values()
+                sides = [wrapped[0].stats, *(s for s in fetched if isinstance(s, DeliveryStats))]
             delivery = {"faults": faults.describe(), **dict(sorted(injector.counts.items()))}
             delivery |= merged(sides)
     finally:
