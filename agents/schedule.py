@@ -29,7 +29,7 @@ Marginal cost of a new task at insertion position ``i`` (the price of a single b
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 
 from agents.kinds import pricing_for
@@ -48,6 +48,10 @@ the meeting, both then push together; ``meet`` is one side of a rendezvous.  A k
 
 _MAX_DURATIONS = 50_000
 """Remembered job durations per schedule (tasks x places); past this many, all are forgotten."""
+
+
+_MAX_ANCHORS = 64
+"""Remembered insertion anchors per version of a schedule (one per call time asked)."""
 
 
 _TIE = 1e-9
@@ -87,23 +91,24 @@ class Job:
     meet_point: Point | None = None
     meet_time: float | None = None
     team_speed: float | None = None
+    is_pair: bool = field(init=False, repr=False, compare=False)
+    """Whether the role is one of its kind's team roles (a pair leg: an anchor); set once, as
+    pricing asks it of every leg at every position."""
 
     def __post_init__(self) -> None:
         if self.role not in type(self.task).ROLES:
             raise ValueError(
                 f"role {self.role!r} does not fit task {self.task.id!r} of kind {self.task.kind!r}"
             )
-        pricing_for(self.task.kind).check_job(self)
+        hook = pricing_for(self.task.kind)
+        object.__setattr__(self, "is_pair", self.role in hook.team_roles)  # frozen: set once here
+        hook.check_job(self)
         if self.is_pair and (self.meet_point is None or self.meet_time is None):
             raise ValueError(f"role {self.role!r} needs meet_point and meet_time")
 
     @property
     def task_id(self) -> str:
         return self.task.id
-
-    @property
-    def is_pair(self) -> bool:
-        return self.role in pricing_for(self.task.kind).team_roles
 
 
 def single_job(task: Task, robot: str, not_before: float) -> Job | None:
@@ -261,6 +266,12 @@ class _LegTimes:
     next_pair: list[int]
     """Per position ``k`` (and ``len(legs)``): the first pair leg at or after it (``len(legs)``
     if none), where re-timing the legs after an insertion stops."""
+    prefilled: dict[tuple[str, str], Task] = field(default_factory=dict)
+    """(task id, role) -> the task whose durations :meth:`Schedule._prefill` memoised for these
+    legs (a second call for it finds them in the memo)."""
+    anchors: dict[tuple[float, bool], tuple[frozenset[str], int]] = field(default_factory=dict)
+    """:meth:`Schedule.insertion_anchor` per (now, before_meetings), with the started legs it
+    was found for."""
 
 
 @dataclass(slots=True)
@@ -335,15 +346,28 @@ class Schedule:
     def insertion_anchor(self, now: float) -> int:
         """Index of the last leg a new job may not go before: :meth:`anchor`, or with
         ``before_meetings`` only a leg that has departed by ``now`` (a pair leg's meeting time is
-        then a deadline the legs before it must keep; a position that breaks it is infeasible)."""
+        then a deadline the legs before it must keep; a position that breaks it is infeasible).
+
+        Remembered per ``now`` for the legs as they are, while the started legs are the same:
+        every task priced in one call asks it again."""
+        timed = self._timing()
+        key = (now, self.before_meetings)
+        known = timed.anchors.get(key)
+        if known is not None and known[0] == self.started:
+            return known[1]
         if not self.before_meetings:
-            return self.anchor(now)
-        legs, started = self.legs, self.started
-        for i in range(len(legs) - 1, -1, -1):
-            leg = legs[i]
-            if leg.job.task.id in started or leg.start_time <= now + TIME_TOLERANCE:
-                return i
-        return -1
+            found = self.anchor(now)
+        else:
+            found = -1
+            legs, started = self.legs, self.started
+            for i in range(len(legs) - 1, -1, -1):
+                leg = legs[i]
+                if leg.job.task.id in started or leg.start_time <= now + TIME_TOLERANCE:
+                    found = i
+                    break
+        if len(timed.anchors) < _MAX_ANCHORS:
+            timed.anchors[key] = (frozenset(self.started), found)
+        return found
 
     def insertion_positions(self, now: float) -> range:
         """Where a new job may go at time ``now``: after the insertion anchor, up to the end."""
@@ -392,21 +416,43 @@ class Schedule:
         (:meth:`~agents.kinds.KindPricing.solo_durations`): the same values.  A start where it
         raises is left to the re-timing, which raises the same error at the same position."""
         durations, task, role = self._durations, job.task, job.role
+        if timed.prefilled.get((task.id, role)) is task:
+            return  # done for these legs: what a memo clear dropped since, the re-timing redoes
+        timed.prefilled[(task.id, role)] = task
         missing: dict[Point, None] = {}
         for index in indices:
             here = self.origin_position if index == 0 else timed.end[index - 1]
             entry = durations.get((task.id, role, here))
             if entry is None or entry[0] is not task:
                 missing[here] = None
-        if len(missing) < 2:
-            return  # one start: the re-timing's own look-up costs the same
-        starts = list(missing)
-        found = pricing_for(task.kind).solo_durations(self.geometry, job, self.speed, starts)
-        for here, timing in zip(starts, found, strict=True):
+        if len(missing) > 1:  # one start: the re-timing's own look-up costs the same
+            starts = list(missing)
+            found = pricing_for(task.kind).solo_durations(self.geometry, job, self.speed, starts)
+            self._remember(zip([job] * len(starts), starts, found, strict=True))
+        # the leg each position delays first departs where the new job ends, the same place for
+        # every position: by kind, in one call each
+        end, legs, next_pair = job_end(job), timed.legs, timed.next_pair
+        delayed: dict[str, list[Job]] = {}
+        for index in indices:
+            if index < next_pair[index]:
+                later = legs[index].job
+                entry = durations.get((later.task.id, later.role, end))
+                if entry is None or entry[0] is not later.task:
+                    delayed.setdefault(later.task.kind, []).append(later)
+        for kind, jobs in delayed.items():
+            if len(jobs) > 1:
+                found = pricing_for(kind).durations_from(self.geometry, jobs, self.speed, end)
+                self._remember(zip(jobs, [end] * len(jobs), found, strict=True))
+
+    def _remember(self, timings: Iterable[tuple[Job, Point, tuple[float, Point] | None]]) -> None:
+        """Memoise each ``(job, start, (seconds, end))`` as :meth:`_duration` would (``None``:
+        left to it)."""
+        durations = self._durations
+        for job, start, timing in timings:
             if timing is not None:
                 if len(durations) >= _MAX_DURATIONS:
                     durations.clear()
-                durations[(task.id, role, here)] = (task, timing[0], timing[1])
+                durations[(job.task.id, job.role, start)] = (job.task, timing[0], timing[1])
 
     def _timing(self) -> _LegTimes:
         """Per leg: its departure floor, finish time (s), whether it is a pair leg, and (filled

@@ -177,6 +177,52 @@ def test_a_visits_durations_asked_together_are_each_one_asked_alone(seed: int, w
             expected = None
         assert found == expected, start
     assert any(found is None for found in together) and any(found is not None for found in together)
+    # and from one start to several visits (the legs a new job delays)
+    jobs = [
+        single_job(VisitTask(id=f"v{i}", location=p, service_time=1.0), "r1", 0.0)
+        for i, p in enumerate(starts)
+    ]
+    assert all(j is not None for j in jobs)
+    later = [j for j in jobs if j is not None]
+    from_one = hook.durations_from(geo, later, speed, place)
+    assert from_one == KindPricing.durations_from(hook, alone, later, speed, place)
+    assert any(found is None for found in from_one) and any(found is not None for found in from_one)
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 10_000), legs=st.integers(1, 7), before_meetings=st.booleans())
+def test_a_remembered_insertion_anchor_is_the_one_found_afresh(
+    seed: int, legs: int, before_meetings: bool
+) -> None:
+    # asked again and again at a few times, while legs start, finish and are added: each answer
+    # is that of a schedule that never remembered one
+    rng = random.Random(seed)
+    world = World(**WALLED)
+    sched = Schedule(
+        geometry=Geometry(world),
+        speed=1.1,
+        origin_position=_free_point(rng, world),
+        before_meetings=before_meetings,
+    )
+    for i in range(legs):
+        job = single_job(_task(rng, world, f"t{i}"), "r1", 0.0)
+        assert job is not None
+        sched.commit(sched.best_insertion(job, "makespan", 0.0))
+    ends = [leg.start_time for leg in sched.legs]
+    times = [0.0, *ends, *(t + 1e-7 for t in ends)]
+    for step in range(30):
+        now = rng.choice(times)
+        fresh = dataclasses.replace(sched, legs=list(sched.legs), started=set(sched.started), _timed=None)
+        assert sched.insertion_anchor(now) == fresh.insertion_anchor(now), (step, now)
+        action = rng.random()
+        if action < 0.3 and sched.legs:
+            sched.mark_started(rng.choice(sched.legs).task_id)
+        elif action < 0.4 and sched.legs:
+            sched.complete(sched.legs[0].task_id)
+        elif action < 0.5:
+            job = single_job(_task(rng, world, f"n{step}"), "r1", 0.0)
+            assert job is not None
+            sched.commit(sched.best_insertion(job, "makespan", 0.0))
 
 
 @settings(max_examples=25, deadline=None)
@@ -356,3 +402,32 @@ def test_a_pair_push_solves_only_the_order_that_can_win_and_gets_the_answer_of_b
     except NoBid as exc:
         got = str(exc)
     assert got == expected
+
+
+def test_a_jobs_pair_flag_is_its_kinds_team_roles_and_follows_a_replaced_role() -> None:
+    push = PushTask(id="b", box=(1.0, 1.0), goal=(5.0, 5.0), solo_speed=0.5, joint_speed=1.0)
+    jobs = [
+        Job(task=VisitTask(id="v", location=(1.0, 1.0)), role="visit", team=("r1",)),
+        Job(task=push, role="solo-push", team=("r1",)),
+        Job(
+            task=push, role="pusher", team=("r1", "r2"), meet_point=(2.0, 2.0), meet_time=3.0, team_speed=0.8
+        ),
+        Job(
+            task=RendezvousTask(id="m", region=None),
+            role="meet",
+            team=("r1", "r2"),
+            meet_point=(2.0, 2.0),
+            meet_time=3.0,
+        ),
+    ]
+    for job in jobs:
+        assert job.is_pair == (job.role in pricing_for(job.task.kind).team_roles)
+    assert [job.is_pair for job in jobs] == [False, False, True, True]
+    helper = dataclasses.replace(jobs[2], role="helper")
+    solo = dataclasses.replace(jobs[2], role="solo-push", team=("r1",), meet_point=None, meet_time=None)
+    assert helper.is_pair and not solo.is_pair
+    # not part of what a job is: equal jobs stay equal, with the same hash
+    again = Job(
+        task=push, role="pusher", team=("r1", "r2"), meet_point=(2.0, 2.0), meet_time=3.0, team_speed=0.8
+    )
+    assert again == jobs[2] and hash(again) == hash(jobs[2]) and "is_pair" not in repr(again)
