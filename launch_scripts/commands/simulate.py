@@ -43,9 +43,29 @@ def configure(parser: argparse.ArgumentParser) -> None:
         help="override [market] team_bids",
     )
     parser.add_argument("--quiet", action="store_true", help="do not print the results table")
+    parser.add_argument(
+        "--workers",
+        type=_workers,
+        default="auto",
+        metavar="N",
+        help="run the robots in N worker processes (the same results and log to the byte); "
+        "1: all in this process; auto (default): 2 for a large instance when a CPU is idle, else 1",
+    )
     from launch_scripts.commands.auctioneer import add_faults_argument
 
     add_faults_argument(parser)
+
+
+def _workers(text: str) -> int | str:
+    if text == "auto":
+        return text
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"--workers must be an integer >= 1 or auto, got {text!r}")
+    return value
 
 
 def _fail(message: str, code: int) -> int:
@@ -93,7 +113,7 @@ def run(args: argparse.Namespace) -> int:
             return _fail(problem, 2)
 
     try:
-        outcome = simulate(scenario, faults)
+        outcome = simulate(scenario, faults, workers=args.workers)
     except SimulationError as exc:
         return _fail(f"simulation of {scenario.source} failed: {exc}", 1)
 
