@@ -573,8 +573,10 @@ class ParallelEventLoop(EventLoop):
 
 # --------------------------------------------------------------------------- how many workers
 
-AUTO_SINGLE_WORK = 400
-"""Robots x tasks from which ``auto`` runs workers (visit-only 8 x 50: ~0.8 CPU s serially)."""
+AUTO_SINGLE_WORK = 2000
+"""Robots x tasks from which ``auto`` runs workers.  Measured on an idle 2-core machine
+(docs/BENCHMARKS.md, the lead's run): visit-only 10 x 100 (1,000) took 1.13x the serial wall time
+in parallel, 20 x 200 (4,000) 0.83x."""
 
 AUTO_TEAM_WORK = 120
 """Team tasks x robots x partners (pair questions, a few ms each) from which ``auto`` runs
