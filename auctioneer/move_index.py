@@ -147,6 +147,8 @@ class MoveIndex(Generic[P]):
         tie key), with its team objective; ``None`` when none improves.  ``current``: every
         robot's value now (those of free robots unchanged since the index was built); ``before``:
         its team objective."""
+        if not current:
+            return None  # no robot, no move
         scale = sum(abs(v) for v in current.values()) + abs(self._baseline) + 1.0
         margin = self.rounding * (len(current) + 4) * (scale + 2.0 * self._largest)
         if self._objective != "makespan":

@@ -6,6 +6,7 @@ differently on a round made for it."""
 
 from __future__ import annotations
 
+import typing
 from typing import Any
 from unittest import mock
 
@@ -13,7 +14,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from auctioneer import move_index, trading
-from protocol.messages import SwapPrice, TradePrice
+from protocol.messages import Objective, SwapPrice, TradePrice
 
 ROBOTS = ("r1", "r2", "r3", "r4", "r5", "r6")
 TASKS = ("t1", "t2", "t3", "t4", "t5", "t6", "t7", "t8")
@@ -96,6 +97,12 @@ def test_infinite_values_fall_back_to_the_scan() -> None:
     assert not index.usable
     negative: move_index.MoveIndex[None] = move_index.MoveIndex.of([], {"r1": 1.0}, "makespan", 0.0, -1.0)
     assert not negative.usable
+
+
+def test_no_robots_no_move() -> None:
+    for objective in typing.get_args(Objective):
+        index: move_index.MoveIndex[None] = move_index.MoveIndex.of([], {}, objective, 0.0, 0.0)
+        assert index.best({}, (0.0, 0.0), (), lambda *args: None) is None
 
 
 def _price(task_id: str, value: float) -> TradePrice:
