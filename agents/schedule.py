@@ -32,7 +32,7 @@ import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 
-from agents.kinds import pricing_for
+from agents.kinds import NotPriced, pricing_for
 from agents.routes import TIME_TOLERANCE, Geometry, Point, Route, TimedPoint, route_until
 from meetpoint import GeometryError
 from protocol.messages import Objective
@@ -431,14 +431,19 @@ class Schedule:
             self._remember(zip([job] * len(starts), starts, found, strict=True))
         # the leg each position delays first departs where the new job ends, the same place for
         # every position: by kind, in one call each
-        end, legs, next_pair = job_end(job), timed.legs, timed.next_pair
+        legs, next_pair = timed.legs, timed.next_pair
+        delays = [legs[index].job for index in indices if index < next_pair[index]]
+        if len(delays) < 2:
+            return  # no kind with two legs to time from there
+        try:
+            end = job_end(job)
+        except NotPriced:
+            return  # a kind with no fixed end: the re-timing times each leg as it goes
         delayed: dict[str, list[Job]] = {}
-        for index in indices:
-            if index < next_pair[index]:
-                later = legs[index].job
-                entry = durations.get((later.task.id, later.role, end))
-                if entry is None or entry[0] is not later.task:
-                    delayed.setdefault(later.task.kind, []).append(later)
+        for later in delays:
+            entry = durations.get((later.task.id, later.role, end))
+            if entry is None or entry[0] is not later.task:
+                delayed.setdefault(later.task.kind, []).append(later)
         for kind, jobs in delayed.items():
             if len(jobs) > 1:
                 found = pricing_for(kind).durations_from(self.geometry, jobs, self.speed, end)
