@@ -93,6 +93,7 @@ from protocol.actions import (
 )
 from protocol.call_tasks import FULL_CALL_EVERY, delta_of
 from protocol.codec import LocalProtocolError
+from protocol.fields import ENTRY_MAX_COORDINATE
 from protocol.keys import check_id
 from protocol.messages import (
     AUCTIONEER_ID,
@@ -123,6 +124,10 @@ TimedPoint = tuple[float, float, float]
 MAX_PLAN_SECONDS = 1e9
 """Prices and plan times beyond this (about 31 years) are refused: nobody means them, and
 they would only upset the MILP's numerics."""
+
+MAX_REPORT_COORDINATE = 2 * ENTRY_MAX_COORDINATE
+"""Metres: a reported waypoint or meeting point farther out than this lies outside every world a
+scenario may have (coordinates within +-1e6 m), with a factor 2 for float noise at its edge."""
 
 JOIN_TIMER = "join"
 RESYNC_TIMER = "resync"
@@ -202,6 +207,22 @@ def team_sizes(task: Task, team_bids: bool) -> frozenset[int]:
 
 _NUMBERS = {2: "two", 3: "three", 4: "four", 5: "five", 6: "six", 7: "seven", 8: "eight"}
 """Team sizes in words, for reasons read by people."""
+
+
+def _out_of_range(msg: TaskProgress) -> str | None:
+    """What of ``msg`` no honest report holds, or ``None``: a time beyond
+    :data:`MAX_PLAN_SECONDS`, a coordinate beyond :data:`MAX_REPORT_COORDINATE`.  Finite but huge
+    numbers are well-formed on the wire, and two finish times near the largest double add up to
+    infinity in ``total_time``, which no results document may hold."""
+    if msg.time > MAX_PLAN_SECONDS:
+        return f"time {msg.time:g} s"
+    for label, route in (("route", msg.route), ("box_route", msg.box_route)):
+        for t, x, y in route:
+            if t > MAX_PLAN_SECONDS or max(abs(x), abs(y)) > MAX_REPORT_COORDINATE:
+                return f"{label} waypoint ({t:g}, {x:g}, {y:g})"
+    if msg.meet_point is not None and max(map(abs, msg.meet_point)) > MAX_REPORT_COORDINATE:
+        return f"meet_point {msg.meet_point}"
+    return None
 
 
 def _step_back(route: Iterable[tuple[float, float, float]]) -> tuple[float, float] | None:
@@ -2763,6 +2784,9 @@ class Auctioneer:
         rec = self._tasks.get(msg.task_id)
         if rec is None:
             raise _Refuse("unknown_task", f"no task {msg.task_id!r}")
+        absurd = _out_of_range(msg)
+        if absurd is not None:
+            raise _Refuse("report_out_of_range", f"{msg.sender!r}'s report for {msg.task_id!r}: {absurd}")
         for label, route in (("route", msg.route), ("box_route", msg.box_route)):
             backwards = _step_back(route)
             if backwards is not None:  # kept, it would make the whole run's results invalid
