@@ -23,8 +23,6 @@ from __future__ import annotations
 
 import json
 import random
-import subprocess
-import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -34,9 +32,7 @@ from typing import Any
 import pytest
 
 from launch_scripts.runtime.live import MarketClock
-from launch_scripts.swarm.launcher import endpoint_reachable
-from launch_scripts.testing.processes import Proc, child_env, free_tcp_port
-from launch_scripts.testing.processes import meetmarket_argv as meetmarket
+from launch_scripts.testing.processes import Proc, free_tcp_port
 from launch_scripts.testing.raw_client import RawPeer
 from protocol import keys
 from protocol.authority import message_id
@@ -54,6 +50,18 @@ from protocol.messages import (
     VisitTask,
 )
 from tests.support.fuzz import every_key, hostile_frames, keys_sender
+from tests.support.hostile_swarm import (
+    allocation,
+    log_lines,
+    make_keys,
+    peer,
+    refused_reasons,
+    robot_received,
+    start_peer,
+    start_run,
+    wait_for_clock,
+    wait_for_hub,
+)
 
 pytestmark = pytest.mark.integration
 
@@ -89,86 +97,6 @@ team_bids = false
 bid_window = 0.6
 ack_timeout = 3.0
 """
-
-
-def make_keys(out: Path, scenario: Path, hub: str) -> None:
-    done = subprocess.run(
-        meetmarket("keys", str(scenario), "--out", str(out), "--hub", hub),
-        capture_output=True,
-        text=True,
-        env=child_env(),
-        timeout=60,
-    )
-    assert done.returncode == 0, done.stderr
-
-
-def start_run(
-    procs: Callable[..., Proc], name: str, scenario: Path, key_dir: Path, out: Path, logs: Path
-) -> Proc:
-    """``meetmarket run`` as a child of the test (stopped, with its swarm, when the test ends)."""
-    argv = meetmarket(
-        "run", str(scenario), "--keys", str(key_dir), "--out", str(out), "--log-dir", str(logs),
-        # The market (6.4 market s of work) must outlast the attack, whose wall time grows with
-        # the machine's load (1.6 s at load 17 on 2 cores) while the market's does not: at time
-        # scale 0.5 it lasts at least 12.8 wall s.
-        "--time-scale", "0.5", "--no-progress", "--quiet",
-    )  # fmt: skip
-    return procs(name, argv)
-
-
-def wait_for_hub(run: Proc, endpoint: str) -> None:
-    """Until the run's hub accepts connections: a client started before gives up after its
-    connect timeout (10 s), and on a loaded machine the hub can take longer to come up."""
-    deadline = time.monotonic() + 120
-    while not endpoint_reachable(endpoint):
-        assert run.process.poll() is None, run.log()
-        assert time.monotonic() < deadline, f"the run's hub did not listen on {endpoint}"
-        time.sleep(0.05)
-
-
-def start_peer(procs: Callable[..., Proc], name: str, *args: str) -> Proc:
-    argv = [sys.executable, "-m", "launch_scripts.runtime.raw_peer", *args]
-    return procs(name, argv, stdin=subprocess.PIPE, stdout=subprocess.PIPE)
-
-
-def peer(procs: Callable[..., Proc], name: str, *args: str) -> RawPeer:
-    return RawPeer(start_peer(procs, name, *args))
-
-
-def wait_for_clock(attacker: RawPeer) -> MarketClock:
-    clock_key = keys.clock_key(SWARM)
-    deadline = time.monotonic() + 60
-    while True:
-        found = [d for k, d in attacker.drain() if k == clock_key]
-        if found:
-            return MarketClock.from_bytes(found[-1], SWARM)
-        assert time.monotonic() < deadline, "no market clock"
-        attacker.get(clock_key)
-        time.sleep(0.1)
-
-
-def allocation(results: dict[str, Any]) -> dict[str, tuple[str, list[str]]]:
-    return {t["id"]: (t["status"], t["team"]) for t in results["tasks"]}
-
-
-def log_lines(path: Path) -> list[dict[str, Any]]:
-    lines = []
-    for text in path.read_text(encoding="utf-8", errors="replace").splitlines():
-        try:
-            lines.append(json.loads(text))
-        except ValueError:
-            continue
-    return lines
-
-
-def refused_reasons(path: Path) -> list[str]:
-    return [line["reason"] for line in log_lines(path) if line.get("event") == "refused"]
-
-
-def robot_received(path: Path) -> dict[str, int]:
-    down = [line for line in log_lines(path) if line.get("event") == "robot_down"]
-    assert down, f"{path.name}: the robot did not stop cleanly"
-    return dict(down[-1]["stats"]["received"])
 
 
 FORGED_TERM = 1 << 20
@@ -382,7 +310,7 @@ def test_nothing_forged_is_accepted_and_the_allocation_is_the_clean_one(
     ):
         eavesdropper.subscribe(pattern)
     attacker.subscribe(keys.clock_key(SWARM))
-    clock = wait_for_clock(attacker)
+    clock = wait_for_clock(attacker, SWARM)
     attack(attacker, clock, heavy)
     assert attacked.wait(timeout=120) == 0, attacked.log() + _diagnosis(out, logs)
     # The checks below need the market to outlast the attack (see start_run): if not, say so.
@@ -490,7 +418,7 @@ def test_control_without_the_hubs_access_control_the_same_attack_gets_through(
     wait_for_hub(run, hub)
     attacker = peer(meetmarket_procs, "attacker", "--config", str(key_dir / "r1.json5"))
     attacker.subscribe(keys.clock_key(SWARM))
-    attack(attacker, wait_for_clock(attacker), heavy)
+    attack(attacker, wait_for_clock(attacker, SWARM), heavy)
     deadline = time.monotonic() + 120
     while run.process.poll() is None and not attack_handled(logs / "r2.log"):
         assert time.monotonic() < deadline, "r2 did not handle the attack:" + _diagnosis(out, logs)

@@ -1,0 +1,295 @@
+"""What the hub's access control alone stops: real processes, loopback mTLS, ``meetmarket run``.
+
+While a two-robot market runs, clients put what would end it or take it over, each a single
+well-formed frame that the application could not refuse (it is consistent with its key):
+
+- with robot ``r1``'s credentials: the market-closed frame (the real clock's bytes: every robot
+  would leave at once), a clock of a later auctioneer life (the auctioneer would stand down, exit
+  4), price-0 bids in ``r2``'s name on ``r2``'s bid key, ``r2``'s state on ``r2``'s broadcast key;
+- with the read-only ``watch`` identity (the launcher's): the same, and a cancel of every task
+  in the auctioneer's name on the broadcast and on ``r2``'s inbox;
+- with the hub's own certificate and with a certificate of the swarm's CA for a name on no roster
+  (``evil``): the same frames, and a subscription to every key of the swarm.
+
+And on ``r1``'s own keys, which the hub lets it use: 6,000 frames at once on its chunk of
+``r2``'s inbox (``r2``'s gate admits a burst of 2,000 from one sender, then 500 a second) and a
+frame one byte over the 1 MiB limit on its chunk of the auctioneer's inbox.
+
+The market ends normally with every task done by exactly one robot, none for price 0; the
+identities off the roster heard nothing; ``r2`` refused the flood for its rate and the auctioneer
+the big frame for its size.  The control run, on a hub without access control, shows that the
+test can fail: there the same market-closed and clock frames end the market at once."""
+
+from __future__ import annotations
+
+import json
+import time
+from collections import defaultdict
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from launch_scripts.runtime.credentials import CA_FILE, Issued, issue
+from launch_scripts.runtime.live import MarketClock
+from launch_scripts.testing.processes import Proc, free_tcp_port
+from launch_scripts.testing.raw_client import RawPeer
+from protocol import keys
+from protocol.authority import message_id
+from protocol.clock import encode_clock
+from protocol.codec import MAX_FRAME_BYTES, encode
+from protocol.messages import AUCTIONEER_ID, Bid, Bids, CancelTask, PlanSummary, RobotState
+from tests.support.hostile_swarm import (
+    allocation,
+    log_lines,
+    make_keys,
+    peer,
+    robot_received,
+    start_run,
+    wait_for_clock,
+    wait_for_hub,
+)
+
+pytestmark = pytest.mark.integration
+
+SWARM = "acl"
+TASKS = ("v1", "v2", "v3")
+SCENARIO = """
+name = "acl"
+seed = 5
+[world]
+bounds = [0, 0, 10, 10]
+[[robots]]
+id = "r1"
+position = [1, 1]
+speed = 1.0
+[[robots]]
+id = "r2"
+position = [9, 9]
+speed = 1.0
+[[tasks]]
+id = "v1"
+kind = "visit"
+location = [2, 4]
+[[tasks]]
+id = "v2"
+kind = "visit"
+location = [8, 6]
+[[tasks]]
+id = "v3"
+kind = "visit"
+location = [3, 7]
+[market]
+team_bids = false
+"""
+FLOOD = 6000
+FORGED_TERM = 1 << 20
+
+
+def mint_off_roster(key_dir: Path, ca_key: Path, name: str) -> Path:
+    """A certificate of the swarm's own CA (whose key ``meetmarket keys --ca-key`` kept) for
+    ``name``, and a client config using it, made from ``r1``'s."""
+    from cryptography import x509
+    from cryptography.hazmat.primitives import serialization
+
+    ca_cert = x509.load_pem_x509_certificate((key_dir / CA_FILE).read_bytes())
+    key = serialization.load_pem_private_key(ca_key.read_bytes(), password=None)
+    minted = issue(Issued(key, ca_cert), name)  # type: ignore[arg-type]
+    (key_dir / f"{name}.pem").write_bytes(minted.cert.public_bytes(serialization.Encoding.PEM))
+    (key_dir / f"{name}.key").write_bytes(
+        minted.key.private_bytes(
+            serialization.Encoding.PEM, serialization.PrivateFormat.PKCS8, serialization.NoEncryption()
+        )
+    )
+    return client_config_as(key_dir, name)
+
+
+def client_config_as(key_dir: Path, name: str) -> Path:
+    """``r1``'s client config with ``name``'s certificate and key in their place."""
+    text = (key_dir / "r1.json5").read_text()
+    text = text.replace(str(key_dir / "r1.pem"), str(key_dir / f"{name}.pem"))
+    text = text.replace(str(key_dir / "r1.key"), str(key_dir / f"{name}.key"))
+    path = key_dir / f"{name}-client.json5"
+    path.write_text(text)
+    return path
+
+
+class Forger:
+    """Frames in anyone's name, with fresh message ids (so only authority can refuse them)."""
+
+    def __init__(self) -> None:
+        self.n = 0
+        self.incarnation = int(time.time() * 1000)
+
+    def env(self, sender: str) -> dict[str, Any]:
+        self.n += 1
+        return {"swarm": SWARM, "sender": sender, "msg_id": message_id(self.incarnation, self.n)}
+
+
+def ending_frames(clock: MarketClock, real_clock: bytes) -> list[tuple[str, bytes]]:
+    """The frames that end the market if anyone but the auctioneer may put them."""
+    later_life = encode_clock(
+        SWARM, clock.epoch, clock.time_scale, term=FORGED_TERM, life=int(time.time() * 1000)
+    )
+    return [(keys.market_closed_key(SWARM), real_clock), (keys.clock_key(SWARM), later_life)]
+
+
+def takeover_frames(clock: MarketClock) -> list[tuple[str, bytes]]:
+    """Price-0 bids and a state in r2's name on r2's keys; cancels in the auctioneer's name."""
+    f = Forger()
+    now = clock.now()
+    frames = []
+    plan = PlanSummary(robots=("r2",), start_time=now, finish_time=now)
+    for auction in ("a1", "a2", "a3", "a4"):
+        bids = Bids(
+            **f.env("r2"),
+            auction_id=auction,
+            bids=tuple(Bid(task_id=t, price=0.0, plan=plan) for t in TASKS),
+            more=False,
+            total=len(TASKS),
+        )
+        frames.append((keys.bid_key(SWARM, auction, "r2"), encode(bids)))
+    state = RobotState(**f.env("r2"), robot="r2", position=(5.0, 5.0), speed=50.0, ready_at=0.0)
+    frames.append((keys.robot_broadcast_key(SWARM, "r2"), encode(state)))
+    for task in TASKS:
+        cancel = CancelTask(**f.env(AUCTIONEER_ID), term=FORGED_TERM, task_id=task, reason="forged")
+        frames.append((keys.broadcast_key(SWARM), encode(cancel)))
+        frames.append((keys.robot_inbox_key(SWARM, "r2", AUCTIONEER_ID), encode(cancel)))
+    return frames
+
+
+def start_market(
+    meetmarket_dir: Path, procs: Callable[..., Proc], name: str, *, access_control: bool
+) -> tuple[Proc, Path, Path, Path, str]:
+    """Keys (the CA key kept) and ``meetmarket run`` at time scale 1: (run, keys, ca key, logs, hub)."""
+    scenario = meetmarket_dir / "acl.toml"
+    scenario.write_text(SCENARIO)
+    hub = f"tls/127.0.0.1:{free_tcp_port()}"
+    key_dir, ca_key = meetmarket_dir / f"{name}-keys", meetmarket_dir / f"{name}-ca.key"
+    make_keys(key_dir, scenario, hub, "--ca-key", str(ca_key))
+    if not access_control:
+        hub_config = key_dir / "hub.json5"
+        config = json.loads(hub_config.read_text())
+        del config["access_control"]
+        hub_config.write_text(json.dumps(config))
+    out, logs = meetmarket_dir / f"{name}.json", meetmarket_dir / f"{name}-logs"
+    run = start_run(procs, name, scenario, key_dir, out, logs, time_scale=1.0)
+    wait_for_hub(run, hub)
+    return run, key_dir, ca_key, logs, hub
+
+
+def heard_clock(attacker: RawPeer) -> tuple[MarketClock, bytes]:
+    clock = wait_for_clock(attacker, SWARM)
+    attacker.get(keys.clock_key(SWARM))
+    deadline = time.monotonic() + 30
+    while True:
+        frames = [d for k, d in attacker.samples if k == keys.clock_key(SWARM)]
+        if frames:
+            return clock, frames[-1]
+        assert time.monotonic() < deadline, "no clock frame"
+        attacker.poll()
+        time.sleep(0.05)
+
+
+def done_by(logs: Path) -> dict[str, list[str]]:
+    """task -> every robot that logged doing it."""
+    out: dict[str, list[str]] = defaultdict(list)
+    for robot in ("r1", "r2"):
+        for line in log_lines(logs / f"{robot}.log"):
+            if line.get("event") == "task_done":
+                out[line["task"]].append(robot)
+    return out
+
+
+@pytest.mark.timeout(120)
+def test_frames_outside_an_identitys_keys_never_reach_the_market(
+    meetmarket_dir: Path, meetmarket_procs: Callable[..., Proc]
+) -> None:
+    run, key_dir, ca_key, logs, _ = start_market(
+        meetmarket_dir, meetmarket_procs, "guarded", access_control=True
+    )
+    r1 = peer(meetmarket_procs, "as-r1", "--config", str(key_dir / "r1.json5"))
+    watch = peer(meetmarket_procs, "as-watch", "--config", str(key_dir / "watch.json5"))
+    hub_config, evil_config = client_config_as(key_dir, "hub"), mint_off_roster(key_dir, ca_key, "evil")
+    hub_client = peer(meetmarket_procs, "as-hub", "--config", str(hub_config))
+    evil = peer(meetmarket_procs, "as-evil", "--config", str(evil_config))
+    # listeners of their own: a session hears its own puts without the hub
+    ears = [
+        peer(meetmarket_procs, f"{n}-ear", "--config", str(c))
+        for n, c in (("hub", hub_config), ("evil", evil_config))
+    ]
+    for ear in ears:
+        ear.subscribe(keys.swarm_pattern(SWARM))
+    r1.subscribe(keys.clock_key(SWARM))
+    clock, real_clock = heard_clock(r1)
+    forged = ending_frames(clock, real_clock) + takeover_frames(clock)
+    for attacker in (r1, watch, hub_client, evil):
+        attacker.put_all(forged)
+    # r1's own keys: a flood on its chunk of r2's inbox, a frame over the size limit.  Each
+    # put_all returns once its peer has put every frame, so once r2 logs the flood, every forged
+    # frame had reached the hub while the market ran.
+    r1.put_all([(keys.robot_inbox_key(SWARM, "r2", "r1"), b"{}")] * FLOOD)
+    r1.put(keys.auctioneer_inbox_key(SWARM, "r1"), b" " * (MAX_FRAME_BYTES + 1))
+    assert run.wait(timeout=90) == 0, run.log()
+
+    results = json.loads((meetmarket_dir / "guarded.json").read_text())
+    assert {status for status, _ in allocation(results).values()} == {"done"}
+    did = done_by(logs)
+    for task, (_, team) in allocation(results).items():
+        assert did[task] == team, (task, did)  # by exactly one robot, the one the results name
+    auctioneer_lines = log_lines(logs / "auctioneer.log")
+    prices = [
+        price
+        for line in auctioneer_lines
+        if line.get("event") == "round_cleared"
+        for *_, price in line["awards"]
+    ]
+    assert prices and min(prices) > 0, prices  # no forged price-0 bid won
+    for robot in ("r1", "r2"):
+        got = robot_received(logs / f"{robot}.log")
+        withdrawn = sum(
+            robot in line["robots"] for line in auctioneer_lines if line.get("event") == "reauction"
+        )
+        assert got.get("cancel", 0) == withdrawn, (robot, got)
+    for robot in ("r1", "r2"):  # every robot stayed to the market's real end
+        (down,) = [line for line in log_lines(logs / f"{robot}.log") if line.get("event") == "robot_down"]
+        assert down["reason"] == "market_closed", down
+    # r2 admitted a burst of r1's frames, then refused the rest for the rate, reported as counts
+    limited = [
+        line
+        for line in log_lines(logs / "r2.log")
+        if line.get("event") == "refused_on_arrival" and line.get("reason") == "rate_limited"
+    ]
+    assert sum(int(line.get("count", 1)) for line in limited) >= FLOOD // 2, limited[:3]
+    assert results["refusals"].get("oversize_frame") == 1, results["refusals"]
+    # no process crashed on anything it was sent
+    for log in logs.glob("*.log"):
+        bad = [line for line in log_lines(log) if line.get("event") in ("handler_error", "worker_crashed")]
+        assert not bad, (log.name, bad[:2])
+    # the names off the roster heard nothing, though the market talked all along
+    for ear in ears:
+        ear.poll()
+        assert ear.drain() == [], ear.proc.name
+
+
+@pytest.mark.timeout(120)
+def test_control_without_access_control_one_forged_frame_ends_the_market(
+    meetmarket_dir: Path, meetmarket_procs: Callable[..., Proc]
+) -> None:
+    run, key_dir, _, logs, _ = start_market(meetmarket_dir, meetmarket_procs, "open", access_control=False)
+    r1 = peer(meetmarket_procs, "as-r1", "--config", str(key_dir / "r1.json5"))
+    r1.subscribe(keys.clock_key(SWARM))
+    clock, real_clock = heard_clock(r1)
+    r1.put_all(ending_frames(clock, real_clock))
+    code = run.wait(timeout=90)
+    assert code != 0, run.log()  # the market did not end as it should
+    auctioneer_log = log_lines(logs / "auctioneer.log")
+    downs = {
+        robot: [line for line in log_lines(logs / f"{robot}.log") if line.get("event") == "robot_down"]
+        for robot in ("r1", "r2")
+    }
+    # the robots left on the forged market end, the auctioneer stood down for the forged life
+    assert all(d and d[-1]["reason"] == "market_closed" for d in downs.values()), downs
+    fenced = [line for line in auctioneer_log if line.get("event") == "fenced"]
+    assert fenced and fenced[0]["other"][0] == FORGED_TERM, auctioneer_log[-5:]
