@@ -536,6 +536,8 @@ class Auctioneer:
         """The fencing term on our messages: this life of the ledger (``Resumed`` sets it)."""
         self._resync_pending: set[str] = set()
         """Robots whose ``SyncReport`` the market waits for before it starts anything new."""
+        self._sync_owed: set[str] = set()
+        """Robots the last ``Resync`` asked that have not answered: each reconciles once (late too)."""
 
     # ------------------------------------------------------------------ public view
 
@@ -772,6 +774,7 @@ class Auctioneer:
         elif team is not None and team.state in ("releasing", "awarding"):
             out.append(StartTimer(name=_team_ack_timer(team.trade_id), at=now + self.market.ack_timeout))
         self._resync_pending = set(self.alive_robots)
+        self._sync_owed = set(self._resync_pending)
         if self._resync_pending:
             out.append(self._send(BROADCAST, Resync))
             out.append(StartTimer(name=RESYNC_TIMER, at=now + self.market.ack_timeout))
@@ -794,6 +797,11 @@ class Auctioneer:
         if msg.resync_term != self.term:
             raise _Refuse("stale_sync", f"a report for term {msg.resync_term}, this is term {self.term}")
         sender = msg.sender
+        if sender not in self._sync_owed:
+            # an empty report would withdraw every task awarded to it, not as a failed attempt:
+            # a robot answers one resync once, and a report nobody asked for takes nothing back
+            raise _Refuse("sync_not_asked", f"{sender!r} was not asked to resync, or already did")
+        self._sync_owed.discard(sender)
         reported = {h.task_id: h for h in msg.held}
         cancelled: list[str] = []
         for holding in msg.held:

@@ -9,7 +9,8 @@ from auctioneer.auctioneer import MAX_PLAN_SECONDS
 from auctioneer.lifecycle import TaskState
 from auctioneer.results import validate_results
 from protocol.fields import ENTRY_MAX_COORDINATE
-from tests.support.auctioneer import Market, refusals, visit
+from protocol.messages import Holding, SyncReport
+from tests.support.auctioneer import SWARM, Market, refusals, visit
 
 HUGE = 1.7e308
 """Finite, and so well-formed on the wire; two of them add up to infinity."""
@@ -61,3 +62,39 @@ def test_a_report_at_the_edge_of_the_largest_world_is_taken() -> None:
     route = ((0.2, -edge, -edge), (MAX_PLAN_SECONDS, edge, edge))
     assert refusals(m.progress("r1", "v1", "done", time=MAX_PLAN_SECONDS, route=route)) == []
     assert m.auctioneer.task_state("v1") is TaskState.DONE
+
+
+# --------------------------------------------------------------------------- sync reports
+
+
+def _sync_report(m: Market, robot: str, *held: Holding, term: int) -> list[object]:
+    return m.deliver(  # type: ignore[return-value]
+        SyncReport(swarm=SWARM, sender=robot, msg_id=m.msg_id(), resync_term=term, held=held)
+    )
+
+
+def test_a_sync_report_no_resync_asked_for_takes_nothing_back() -> None:
+    """A robot's empty report would otherwise withdraw every task awarded to it, and not as a
+    failed attempt: bid 0, win, report, and the task comes round again for ever."""
+    m = Market([visit("v1")], robots=("r1", "r2"), journal=True)
+    m.join("r1", "r2")
+    m.award("v1", "r1")
+    assert m.auctioneer.task_state("v1") is TaskState.COMMITTED
+    assert refusals(_sync_report(m, "r1", term=1)) == ["sync_not_asked"]
+    assert m.auctioneer.task_state("v1") is TaskState.COMMITTED
+
+
+def test_after_a_restart_each_robot_reconciles_once() -> None:
+    m = Market([visit("v1"), visit("v2", 7.0, 7.0)], robots=("r1", "r2"), journal=True)
+    m.join("r1", "r2")
+    m.bid("r1", "v1", 3.0)
+    auction = m.auction
+    m.fire("deadline")
+    m.ack("r1", "v1", auction=auction)
+    m.restart(term=2)
+    mine = Holding(task_id="v1", auction_id=auction, status="committed")
+    assert refusals(_sync_report(m, "r1", mine, term=2)) == []
+    m.run_timers_until(m.now + 10.0)  # r2 never answers: the market goes on without it
+    assert refusals(_sync_report(m, "r1", term=2)) == ["sync_not_asked"]  # again, now empty
+    assert m.auctioneer.task_state("v1") is TaskState.COMMITTED
+    assert refusals(_sync_report(m, "r2", term=2)) == []  # late, but asked: it reconciles
