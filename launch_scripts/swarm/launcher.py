@@ -2,7 +2,8 @@
 
 What :func:`run_swarm` does, in order:
 
-1. writes the effective scenario (``--robots N`` applied) into a private run directory;
+1. copies the scenario file into a private run directory (every child reads that copy and is
+   given the same ``--robots N``);
 2. makes the run's credentials (a fresh set in the run directory, unless ``keys`` names one) and
    starts the hub: ``meetmarket hub --keys``, a zenoh router in its own Python process, listening
    with TLS on a free loopback port (or ``hub_listen``) and applying the swarm's access control;
@@ -738,8 +739,11 @@ def run_swarm(
     run_dir = _short_run_dir()
     log_dir = options.log_dir or run_dir / "logs"
     log_dir.mkdir(parents=True, exist_ok=True)
+    # The children read a private copy of the file, each applying the same ``--robots N``, as a
+    # swarm started by hand does: a smaller swarm may leave a task undoable (a rendezvous with one
+    # robot), which the market fails at run time, but as a file of its own it would be refused.
     scenario_file = run_dir / "scenario.toml"
-    scenario_file.write_text(scenario.to_toml(), encoding="utf-8")
+    shutil.copyfile(options.scenario_path, scenario_file)
     results_file = run_dir / "results.json"
     auctioneer_dir = run_dir / AUCTIONEER  # its private folder: the ledger it resumes from
     auctioneer_dir.mkdir(mode=0o700)
@@ -780,6 +784,7 @@ def run_swarm(
             common = [
                 "--scenario",
                 str(scenario_file),
+                *(["--robots", str(options.robots)] if options.robots is not None else []),
                 f"--swarm={swarm}",
                 "--parent-pid",
                 me,

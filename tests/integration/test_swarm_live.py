@@ -321,6 +321,18 @@ def test_a_run_with_a_failed_task_exits_3_and_still_prints_and_writes(
     assert warned == insecure
 
 
+@pytest.mark.timeout(120)
+def test_fewer_robots_than_a_task_needs_is_a_run_whose_task_fails(start_swarm: StartSwarm) -> None:
+    """``--robots 1`` on a scenario with a rendezvous: every process applies ``--robots`` to the
+    same file (as ``start_auctioneer(..., robots=1)`` does), so the market runs and the rendezvous
+    fails in it; no child refuses the smaller scenario as a file."""
+    swarm = start_swarm("small", robots=1, time_scale=20)
+    assert swarm.wait(timeout=110) == 3, swarm.log()
+    results = json.loads(swarm.out.read_text())
+    assert {t["id"]: t["status"] for t in results["tasks"]} == {"v1": "done", "b1": "done", "m1": "failed"}
+    assert results["live"]["robots"] == ["r1"] and "restarted" not in swarm.log()
+
+
 DASHED = """
 name = "-swarm"
 [world]
