@@ -18,6 +18,7 @@ from protocol.messages import PlanSummary
 
 ROBOTS = ("r1", "r2", "r3")
 TEAMS = [(r,) for r in ROBOTS] + list(itertools.combinations(ROBOTS, 2))
+ABC = ("a", "b", "c")
 
 
 def booked(task_id: str, team: tuple[str, ...], values: tuple[float, ...], auction: str = "p1") -> BookedBid:
@@ -31,6 +32,14 @@ def booked(task_id: str, team: tuple[str, ...], values: tuple[float, ...], aucti
         plan=plan,
         values=values,
     )
+
+
+def makespan_recreation(
+    tasks: tuple[str, ...], held: dict[str, tuple[str, ...]], **options: int
+) -> Recreation:
+    """A recreation of ``tasks`` (held by ``held``) on the makespan from 0 s, that must gain
+    1e-3; ``options`` are its search settings (``width``, ``detours``, ...)."""
+    return Recreation(tasks=tasks, held=held, objective="makespan", baseline=0.0, threshold=1e-3, **options)
 
 
 def run(recreation: Recreation, price: dict[tuple[str, tuple[str, ...]], float]) -> int:
@@ -80,12 +89,9 @@ def test_a_recreation_never_makes_the_objective_worse_and_places_every_task_once
     values = dict(zip(ROBOTS, now, strict=True))
 
     def recreation_of(detours: int, exchanges: int = 0) -> Recreation:
-        made = Recreation(
-            tasks=ids,
-            held={t: held[i] for i, t in enumerate(ids)},
-            objective="makespan",
-            baseline=0.0,
-            threshold=1e-3,
+        made = makespan_recreation(
+            ids,
+            {t: held[i] for i, t in enumerate(ids)},
             width=width,
             detours=detours,
             detour_depth=depth,
@@ -118,14 +124,7 @@ def test_a_recreation_never_makes_the_objective_worse_and_places_every_task_once
 
 
 def test_a_recreation_needs_every_holder_to_let_go() -> None:
-    recreation = Recreation(
-        tasks=("a", "b"),
-        held={"a": ("r1", "r2"), "b": ("r2",)},
-        objective="makespan",
-        baseline=0.0,
-        threshold=1e-3,
-        width=4,
-    )
+    recreation = makespan_recreation(("a", "b"), {"a": ("r1", "r2"), "b": ("r2",)}, width=4)
     assert not recreation.start({"r1": 5.0, "r2": 9.0, "r3": 0.0}, {"r1": 0.0})
 
 
@@ -139,14 +138,7 @@ def test_the_rollout_finds_the_compound_move_plain_ssi_misses() -> None:
         ("b", ("r1", "r3")): 24.0,
         ("b", ("r1",)): 60.0,
     }
-    recreation = Recreation(
-        tasks=("a", "b"),
-        held={"a": ("r2", "r3"), "b": ("r1", "r3")},
-        objective="makespan",
-        baseline=0.0,
-        threshold=1e-3,
-        width=8,
-    )
+    recreation = makespan_recreation(("a", "b"), {"a": ("r2", "r3"), "b": ("r1", "r3")}, width=8)
     assert recreation.start({"r1": 39.0, "r2": 15.0, "r3": 39.0}, dict.fromkeys(ROBOTS, 0.0))
     run(recreation, price)
     best = recreation.result()
@@ -170,15 +162,8 @@ def test_a_detour_frees_a_robot_the_rollouts_keep_busy() -> None:
     }
     found = {}
     for detours in (0, 1):
-        recreation = Recreation(
-            tasks=("a", "b", "c"),
-            held=dict.fromkeys(("a", "b", "c"), ("r1", "r2")),
-            objective="makespan",
-            baseline=0.0,
-            threshold=1e-3,
-            width=8,
-            detours=detours,
-            detour_depth=3,
+        recreation = makespan_recreation(
+            ABC, dict.fromkeys(ABC, ("r1", "r2")), width=8, detours=detours, detour_depth=3
         )
         assert recreation.start({"r1": 3.0, "r2": 10.0, "r3": 10.0}, dict.fromkeys(ROBOTS, 0.0))
         run(recreation, price)
@@ -205,16 +190,8 @@ def test_an_exchange_keeps_the_rest_of_the_plan_a_detour_re_decides() -> None:
     }
     found = {}
     for exchanges in (0, 30):
-        recreation = Recreation(
-            tasks=("a", "b", "c"),
-            held=dict.fromkeys(("a", "b", "c"), ("r1", "r2")),
-            objective="makespan",
-            baseline=0.0,
-            threshold=1e-3,
-            width=8,
-            detours=1,
-            detour_depth=3,
-            exchanges=exchanges,
+        recreation = makespan_recreation(
+            ABC, dict.fromkeys(ABC, ("r1", "r2")), width=8, detours=1, detour_depth=3, exchanges=exchanges
         )
         assert recreation.start(dict.fromkeys(ROBOTS, 30.0), dict.fromkeys(ROBOTS, 0.0))
         run(recreation, price)
