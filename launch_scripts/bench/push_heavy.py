@@ -23,7 +23,7 @@ import time
 from collections.abc import Sequence
 from typing import Any
 
-from launch_scripts.bench.tables import markdown_table, print_table
+from launch_scripts.bench.tables import add_markdown_argument, print_tables
 
 MARKETS: dict[str, dict[str, Any]] = {
     "single-only": {"team_bids": False},
@@ -92,12 +92,17 @@ def measure(
     return rows
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m launch_scripts.bench.push_heavy", description=__doc__)
+def add_instance_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--seeds``, ``--first-seed``, ``--robots`` and ``--tasks`` of the push-heavy instances."""
     parser.add_argument("--seeds", type=int, default=10, help="instances (default 10)")
     parser.add_argument("--first-seed", type=int, default=0, metavar="N", help="the first seed (default 0)")
     parser.add_argument("--robots", type=int, default=4)
     parser.add_argument("--tasks", type=int, default=8)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m launch_scripts.bench.push_heavy", description=__doc__)
+    add_instance_arguments(parser)
     parser.add_argument(
         "--markets",
         nargs="+",
@@ -107,19 +112,18 @@ def main(argv: Sequence[str] | None = None) -> int:
         help=f"markets to run, single-only always (default all: {'; '.join(MARKETS)})",
     )
     parser.add_argument("--per-seed", action="store_true", help="print each seed's makespans")
-    parser.add_argument("--markdown", action="store_true", help="also print a Markdown table")
+    add_markdown_argument(parser)
     args = parser.parse_args(argv)
     names = ["single-only", *(n for n in args.markets if n != "single-only")]
     seeds = range(args.first_seed, args.first_seed + args.seeds)
     rows = measure(seeds, args.robots, args.tasks, names, args.per_seed)
-    print_table(
+    last = args.first_seed + args.seeds - 1
+    print_tables(
         HEADERS,
         rows,
-        f"push-heavy {args.robots}x{args.tasks}, seeds {args.first_seed}-{args.first_seed + args.seeds - 1}",
+        f"push-heavy {args.robots}x{args.tasks}, seeds {args.first_seed}-{last}",
+        markdown=args.markdown,
     )
-    if args.markdown:
-        print()
-        print(markdown_table(HEADERS, rows))
     return 0
 
 

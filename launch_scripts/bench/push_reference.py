@@ -26,8 +26,8 @@ import time
 from collections.abc import Sequence
 from typing import Any
 
-from launch_scripts.bench.push_heavy import MARKETS
-from launch_scripts.bench.tables import markdown_table, print_table
+from launch_scripts.bench.push_heavy import MARKETS, add_instance_arguments
+from launch_scripts.bench.tables import add_markdown_argument, print_tables
 
 HEADERS = [
     "plan",
@@ -157,10 +157,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="python -m launch_scripts.bench.push_reference", description=__doc__
     )
-    parser.add_argument("--seeds", type=int, default=10, help="instances (default 10)")
-    parser.add_argument("--first-seed", type=int, default=0, metavar="N", help="the first seed (default 0)")
-    parser.add_argument("--robots", type=int, default=4)
-    parser.add_argument("--tasks", type=int, default=8)
+    add_instance_arguments(parser)
     parser.add_argument(
         "--nodes", type=int, default=10_000, help="node limit of the offline search (default 10000)"
     )
@@ -175,14 +172,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument(
         "--per-seed", action="store_true", help="print each seed's makespans and plan differences"
     )
-    parser.add_argument("--markdown", action="store_true", help="also print a Markdown table")
+    add_markdown_argument(parser)
     args = parser.parse_args(argv)
     seeds = range(args.first_seed, args.first_seed + args.seeds)
     rows = measure(seeds, args.robots, args.tasks, args.markets, args.nodes, args.per_seed)
-    print_table(HEADERS, rows, f"push-heavy {args.robots}x{args.tasks}: markets and the offline reference")
-    if args.markdown:
-        print()
-        print(markdown_table(HEADERS, rows))
+    title = f"push-heavy {args.robots}x{args.tasks}: markets and the offline reference"
+    print_tables(HEADERS, rows, title, markdown=args.markdown)
     return 0
 
 

@@ -3,8 +3,9 @@ docs/BENCHMARKS.md."""
 
 from __future__ import annotations
 
+import argparse
 from collections.abc import Collection, Sequence
-from typing import Literal
+from typing import Any, Literal
 
 
 def print_table(
@@ -34,3 +35,19 @@ def markdown_table(headers: Sequence[str], rows: Sequence[Sequence[str]]) -> str
     lines = ["| " + " | ".join(headers) + " |", "|" + "---|" * len(headers)]
     lines += ["| " + " | ".join(row) + " |" for row in rows]
     return "\n".join(lines)
+
+
+def add_markdown_argument(parser: argparse.ArgumentParser) -> None:
+    """``--markdown``: also print the table as Markdown (:func:`print_tables`)."""
+    parser.add_argument("--markdown", action="store_true", help="also print a Markdown table")
+
+
+def print_tables(
+    headers: Sequence[str], rows: Sequence[Sequence[str]], title: str, *, markdown: bool, **options: Any
+) -> None:
+    """:func:`print_table` (``options`` are its own); with ``markdown``, then a blank line and the
+    same rows as a Markdown table."""
+    print_table(headers, rows, title, **options)
+    if markdown:
+        print()
+        print(markdown_table(headers, rows))
