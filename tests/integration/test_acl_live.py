@@ -11,7 +11,8 @@ well-formed frame that the application could not refuse (it is consistent with i
 - with the hub's own certificate and with a certificate of the swarm's CA for a name on no roster
   (``evil``): the same frames, and a subscription to every key of the swarm.
 
-And on ``r1``'s own keys, which the hub lets it use: 6,000 frames at once on its chunk of
+And on ``r1``'s own keys, which the hub lets it use: ``r1``'s liveliness token, held by the
+attacker too and dropped when it leaves (``r1`` must not look lost); 6,000 frames at once on its chunk of
 ``r2``'s inbox (``r2``'s gate admits a burst of 2,000 from one sender, then 500 a second) and a
 frame one byte over the 1 MiB limit on its chunk of the auctioneer's inbox.
 
@@ -222,6 +223,7 @@ def test_frames_outside_an_identitys_keys_never_reach_the_market(
     for ear in ears:
         ear.subscribe(keys.swarm_pattern(SWARM))
     r1.subscribe(keys.clock_key(SWARM))
+    r1.token(keys.robot_alive_key(SWARM, "r1"))  # a second holder of r1's token
     clock, real_clock = heard_clock(r1)
     forged = ending_frames(clock, real_clock) + takeover_frames(clock)
     for attacker in (r1, watch, hub_client, evil):
@@ -231,6 +233,7 @@ def test_frames_outside_an_identitys_keys_never_reach_the_market(
     # frame had reached the hub while the market ran.
     r1.put_all([(keys.robot_inbox_key(SWARM, "r2", "r1"), b"{}")] * FLOOD)
     r1.put(keys.auctioneer_inbox_key(SWARM, "r1"), b" " * (MAX_FRAME_BYTES + 1))
+    r1.proc.stop()  # its token goes while the real r1's stays: r1 is not lost (zenoh counts holders)
     assert run.wait(timeout=90) == 0, run.log()
 
     results = json.loads((meetmarket_dir / "guarded.json").read_text())
@@ -252,6 +255,7 @@ def test_frames_outside_an_identitys_keys_never_reach_the_market(
             robot in line["robots"] for line in auctioneer_lines if line.get("event") == "reauction"
         )
         assert got.get("cancel", 0) == withdrawn, (robot, got)
+    assert not [line for line in auctioneer_lines if line.get("event") == "robot_lost"]
     for robot in ("r1", "r2"):  # every robot stayed to the market's real end
         (down,) = [line for line in log_lines(logs / f"{robot}.log") if line.get("event") == "robot_down"]
         assert down["reason"] == "market_closed", down
