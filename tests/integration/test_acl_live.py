@@ -28,7 +28,6 @@ import time
 from collections import defaultdict
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
 
 import pytest
 
@@ -37,11 +36,12 @@ from launch_scripts.runtime.live import MarketClock
 from launch_scripts.testing.processes import Proc, free_tcp_port
 from launch_scripts.testing.raw_client import RawPeer
 from protocol import keys
-from protocol.authority import message_id
 from protocol.clock import encode_clock
 from protocol.codec import MAX_FRAME_BYTES, encode
 from protocol.messages import AUCTIONEER_ID, Bid, Bids, CancelTask, PlanSummary, RobotState
 from tests.support.hostile_swarm import (
+    FORGED_TERM,
+    Forger,
     allocation,
     log_lines,
     make_keys,
@@ -85,7 +85,6 @@ location = [3, 7]
 team_bids = false
 """
 FLOOD = 6000
-FORGED_TERM = 1 << 20
 
 
 def mint_off_roster(key_dir: Path, ca_key: Path, name: str) -> Path:
@@ -116,18 +115,6 @@ def client_config_as(key_dir: Path, name: str) -> Path:
     return path
 
 
-class Forger:
-    """Frames in anyone's name, with fresh message ids (so only authority can refuse them)."""
-
-    def __init__(self) -> None:
-        self.n = 0
-        self.incarnation = int(time.time() * 1000)
-
-    def env(self, sender: str) -> dict[str, Any]:
-        self.n += 1
-        return {"swarm": SWARM, "sender": sender, "msg_id": message_id(self.incarnation, self.n)}
-
-
 def ending_frames(clock: MarketClock, real_clock: bytes) -> list[tuple[str, bytes]]:
     """The frames that end the market if anyone but the auctioneer may put them."""
     later_life = encode_clock(
@@ -138,7 +125,7 @@ def ending_frames(clock: MarketClock, real_clock: bytes) -> list[tuple[str, byte
 
 def takeover_frames(clock: MarketClock) -> list[tuple[str, bytes]]:
     """Price-0 bids and a state in r2's name on r2's keys; cancels in the auctioneer's name."""
-    f = Forger()
+    f = Forger(SWARM)
     now = clock.now()
     frames = []
     plan = PlanSummary(robots=("r2",), start_time=now, finish_time=now)

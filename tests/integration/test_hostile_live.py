@@ -27,7 +27,6 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import pytest
 
@@ -35,7 +34,6 @@ from launch_scripts.runtime.live import MarketClock
 from launch_scripts.testing.processes import Proc, free_tcp_port
 from launch_scripts.testing.raw_client import RawPeer
 from protocol import keys
-from protocol.authority import message_id
 from protocol.codec import ProtocolError, decode, encode
 from protocol.messages import (
     AUCTIONEER_ID,
@@ -51,6 +49,8 @@ from protocol.messages import (
 )
 from tests.support.fuzz import every_key, hostile_frames, keys_sender
 from tests.support.hostile_swarm import (
+    FORGED_TERM,
+    Forger,
     allocation,
     log_lines,
     make_keys,
@@ -99,23 +99,6 @@ ack_timeout = 3.0
 """
 
 
-FORGED_TERM = 1 << 20
-"""The fencing term on forged auctioneer frames: an attacker who knows the rule (robots follow the
-highest term) claims a later one, so only authority (the hub's access control) can stop them."""
-
-
-class Forger:
-    """Frames in anyone's name, with fresh message ids (so only authority can refuse them)."""
-
-    def __init__(self) -> None:
-        self.n = 0
-        self.incarnation = int(time.time() * 1000)
-
-    def env(self, sender: str) -> dict[str, Any]:
-        self.n += 1
-        return {"swarm": SWARM, "sender": sender, "msg_id": message_id(self.incarnation, self.n)}
-
-
 ATTACK_END = "attack-end"
 """The sender named by the frames that mark the end of an attack (:func:`put_end_of_attack`)."""
 
@@ -127,7 +110,9 @@ def put_end_of_attack(put: Callable[[str, bytes], None]) -> None:
     receiver in the order they were put, and it handles them in that order: once it has logged
     this refusal (:func:`attack_handled`), it has handled the whole attack."""
     for key in (keys.auctioneer_inbox_key(SWARM, "r1"), keys.robot_inbox_key(SWARM, "r2", "r1")):
-        end = TaskProgress(**Forger().env(ATTACK_END), task_id="v1", status="done", time=0.0, auction_id="a1")
+        end = TaskProgress(
+            **Forger(SWARM).env(ATTACK_END), task_id="v1", status="done", time=0.0, auction_id="a1"
+        )
         put(key, encode(end))
 
 
@@ -157,7 +142,12 @@ def heavy_frames(replays: list[tuple[str, bytes]]) -> HeavyFrames:
     big = tuple(VisitTask(id=f"t{i}", location=(1.0, 1.0)) for i in range(11_000))
     # its deadline is no matter: it is refused for its size before anyone looks at it
     huge = CallForBids(
-        **Forger().env(AUCTIONEER_ID), term=FORGED_TERM, auction_id="a8", round=8, tasks=big, deadline=1.0
+        **Forger(SWARM).env(AUCTIONEER_ID),
+        term=FORGED_TERM,
+        auction_id="a8",
+        round=8,
+        tasks=big,
+        deadline=1.0,
     )
     frame = encode(huge)
     assert 900_000 < len(frame) < 1 << 20
@@ -184,7 +174,7 @@ def attack(attacker: RawPeer, clock: MarketClock, heavy: HeavyFrames) -> None:
     """Everything robot ``r1``'s credentials might try (see the module docstring), then
     :func:`put_end_of_attack`.  The frames go in batches (:meth:`RawPeer.put_all`): put one by
     one, a thousand of them took longer than the market on a loaded machine."""
-    f = Forger()
+    f = Forger(SWARM)
     now = clock.now()
     plan = PlanSummary(robots=("evil",), start_time=now + 1, finish_time=now + 1)
     frames: list[tuple[str, bytes]] = []

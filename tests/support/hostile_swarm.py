@@ -19,6 +19,25 @@ from launch_scripts.testing.processes import Proc, child_env
 from launch_scripts.testing.processes import meetmarket_argv as meetmarket
 from launch_scripts.testing.raw_client import RawPeer
 from protocol import keys
+from protocol.authority import message_id
+
+FORGED_TERM = 1 << 20
+"""The fencing term on forged auctioneer frames: an attacker who knows the rule (robots follow the
+highest term) claims a later one, so only authority (the hub's access control) can stop them."""
+
+
+class Forger:
+    """Envelopes in anyone's name on swarm ``swarm``, with fresh message ids (so only authority
+    can refuse their frames)."""
+
+    def __init__(self, swarm: str) -> None:
+        self.swarm = swarm
+        self.n = 0
+        self.incarnation = int(time.time() * 1000)
+
+    def env(self, sender: str) -> dict[str, Any]:
+        self.n += 1
+        return {"swarm": self.swarm, "sender": sender, "msg_id": message_id(self.incarnation, self.n)}
 
 
 def make_keys(out: Path, scenario: Path, hub: str, *extra: str) -> None:
