@@ -4,9 +4,6 @@ for a while, and a new auctioneer replays the journal and resumes the run."""
 
 from __future__ import annotations
 
-import json
-from collections import defaultdict
-
 import pytest
 
 from auctioneer.auctioneer import Auctioneer
@@ -15,34 +12,18 @@ from launch_scripts.drive.build import build_auctioneer, build_machines
 from launch_scripts.drive.kernel import Machine
 from launch_scripts.drive.sim import EventLoop, MemoryJournal, simulate
 from launch_scripts.scenario.schema import Scenario, bundled_scenario_path, load_scenario
-from protocol.authority import Gate, limits_for
 from protocol.messages import AUCTIONEER_ID
-
-
-def _gate(scenario: Scenario, name: str) -> Gate:
-    return Gate(scenario.name, name, roster=scenario.robot_ids, limits=limits_for(len(scenario.tasks)))
+from tests.support.sim_restart import done_reports, sim_gate
 
 
 def _loop(scenario: Scenario) -> tuple[EventLoop, Auctioneer]:
     built = build_machines(scenario)
     built.auctioneer.journal = True
     machines: dict[str, Machine] = {AUCTIONEER_ID: built.auctioneer, **built.robots}
-    gates = {name: _gate(scenario, name) for name in machines}
+    gates = {name: sim_gate(scenario, name) for name in machines}
     loop = EventLoop(machines, gates=gates, swarm=scenario.name, journal=MemoryJournal())
     loop.start(order=[AUCTIONEER_ID, *scenario.robot_ids])
     return loop, built.auctioneer
-
-
-def _done_reports(loop: EventLoop) -> dict[str, set[str]]:
-    """task -> the robots whose report that they did it reached the auctioneer (a report sent
-    while it was down is dropped; its copy sent on resync arrives)."""
-    out: dict[str, set[str]] = defaultdict(set)
-    for line in loop.log:
-        entry = json.loads(line)
-        msg = entry.get("msg")
-        if entry.get("type") == "msg" and entry.get("kind") == "task_progress" and msg["status"] == "done":
-            out[msg["task_id"]].add(msg["sender"])
-    return out
 
 
 @pytest.mark.parametrize(("name", "crash_after_done", "down"), [("small", 1, 3.0), ("warehouse", 3, 5.0)])
@@ -64,7 +45,7 @@ def test_a_restarted_auctioneer_finishes_the_run_with_every_task_done_once(
 
     second = build_auctioneer(scenario)
     second.journal = True
-    loop.restart_auctioneer(second, term=2, gate=_gate(scenario, AUCTIONEER_ID))
+    loop.restart_auctioneer(second, term=2, gate=sim_gate(scenario, AUCTIONEER_ID))
     assert second.term == 2
     assert loop.run(until=lambda: second.finished, horizon=scenario.sim.horizon)
 
@@ -76,7 +57,7 @@ def test_a_restarted_auctioneer_finishes_the_run_with_every_task_done_once(
     after = {t["id"]: t for t in results["tasks"]}
     for task_id, task in before.items():  # what was done before the crash is in the final results
         assert after[task_id] == task
-    reports = _done_reports(loop)
+    reports = done_reports(loop)
     for task in results["tasks"]:  # done by exactly one team: the one the results name
         if task["status"] == "done":
             assert reports[task["id"]] == set(task["team"]), task["id"]

@@ -11,8 +11,7 @@ and every replayed frame is refused for a stated reason or changes nothing."""
 
 from __future__ import annotations
 
-import json
-from collections import Counter, defaultdict
+from collections import Counter
 
 import pytest
 
@@ -21,10 +20,10 @@ from auctioneer.results import validate_results
 from launch_scripts.drive.build import build_auctioneer, build_machines
 from launch_scripts.drive.kernel import Machine
 from launch_scripts.drive.sim import EventLoop, Frame, MemoryJournal, simulate
-from launch_scripts.scenario.schema import Scenario, bundled_scenario_path, load_scenario
+from launch_scripts.scenario.schema import bundled_scenario_path, load_scenario
 from protocol.actions import BROADCAST
-from protocol.authority import Gate, limits_for
 from protocol.messages import AUCTIONEER_ID, Message
+from tests.support.sim_restart import done_reports, sim_gate
 
 
 class RecordingLoop(EventLoop):
@@ -40,21 +39,6 @@ class RecordingLoop(EventLoop):
         super().post(sender, to, frame, made_from)
 
 
-def _gate(scenario: Scenario, name: str) -> Gate:
-    return Gate(scenario.name, name, roster=scenario.robot_ids, limits=limits_for(len(scenario.tasks)))
-
-
-def _done_reports(loop: EventLoop) -> dict[str, set[str]]:
-    """task -> the robots whose done report the auctioneer admitted (any life)."""
-    out: dict[str, set[str]] = defaultdict(set)
-    for line in loop.log:
-        entry = json.loads(line)
-        msg = entry.get("msg")
-        if entry.get("type") == "msg" and entry.get("kind") == "task_progress" and msg["status"] == "done":
-            out[msg["task_id"]].add(msg["sender"])
-    return out
-
-
 @pytest.mark.parametrize("crash_after_done", [1, 2])
 def test_the_first_lifes_frames_replayed_after_a_restart_change_nothing(crash_after_done: int) -> None:
     # small: a visit, a push and a rendezvous (warehouse takes a minute: the suite's budget)
@@ -63,7 +47,7 @@ def test_the_first_lifes_frames_replayed_after_a_restart_change_nothing(crash_af
     first = built.auctioneer
     first.journal = True
     machines: dict[str, Machine] = {AUCTIONEER_ID: first, **built.robots}
-    gates = {n: _gate(scenario, n) for n in machines}
+    gates = {n: sim_gate(scenario, n) for n in machines}
     loop = RecordingLoop(machines, gates=gates, swarm=scenario.name, journal=MemoryJournal())
     loop.start(order=[AUCTIONEER_ID, *scenario.robot_ids])
     tasks = [t.id for t in scenario.tasks]
@@ -76,7 +60,7 @@ def test_the_first_lifes_frames_replayed_after_a_restart_change_nothing(crash_af
 
     second = build_auctioneer(scenario)
     second.journal = True
-    loop.restart_auctioneer(second, term=2, gate=_gate(scenario, AUCTIONEER_ID))
+    loop.restart_auctioneer(second, term=2, gate=sim_gate(scenario, AUCTIONEER_ID))
     to_auctioneer = [(s, f) for s, to, f in old_life if to == AUCTIONEER_ID]
     to_robots = [(to, f) for s, to, f in old_life if s == AUCTIONEER_ID]
     assert len(to_auctioneer) > 10 and len(to_robots) > 5
@@ -91,7 +75,7 @@ def test_the_first_lifes_frames_replayed_after_a_restart_change_nothing(crash_af
     validate_results({**results, "scenario": scenario.name, "seed": scenario.seed})
     clean = {t["id"]: t["status"] for t in simulate(scenario).results["tasks"]}
     assert {t["id"]: t["status"] for t in results["tasks"]} == clean
-    reports = _done_reports(loop)
+    reports = done_reports(loop)
     for task in results["tasks"]:
         if task["status"] == "done":
             assert reports[task["id"]] == set(task["team"]), task["id"]
