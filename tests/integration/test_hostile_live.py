@@ -54,36 +54,19 @@ from protocol.messages import (
     VisitTask,
 )
 from tests.support.fuzz import every_key, hostile_frames, keys_sender
+from tests.support.scenario_text import robots, visits
 
 pytestmark = pytest.mark.integration
 
 SWARM = "hostile"
 FUZZ_FRAMES = 1000
-SCENARIO = """
+SCENARIO = f"""
 name = "hostile"
 seed = 5
 [world]
 bounds = [0, 0, 10, 10]
-[[robots]]
-id = "r1"
-position = [1, 1]
-speed = 1.0
-[[robots]]
-id = "r2"
-position = [9, 9]
-speed = 1.0
-[[tasks]]
-id = "v1"
-kind = "visit"
-location = [2, 2]
-[[tasks]]
-id = "v2"
-kind = "visit"
-location = [8, 8]
-[[tasks]]
-id = "v3"
-kind = "visit"
-location = [2, 7]
+{robots(("r1", (1, 1), 1.0), ("r2", (9, 9), 1.0))}
+{visits(("v1", (2, 2)), ("v2", (8, 8)), ("v3", (2, 7)))}
 [market]
 team_bids = false
 bid_window = 0.6

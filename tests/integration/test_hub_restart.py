@@ -24,6 +24,7 @@ from typing import Any
 import pytest
 
 from launch_scripts.testing.processes import Proc, free_tcp_port, meetmarket_argv
+from tests.support.scenario_text import robots, visits
 
 pytestmark = pytest.mark.integration
 
@@ -32,49 +33,16 @@ TIME_SCALE = 4.0
 # Visits far apart: the run lasts long enough (about 7 wall s of market) to lose the hub in the
 # middle, and no task needs a team (team tasks fail now and then on a loaded machine, with or
 # without a hub outage).
-VISITS = """
+VISITS = f"""
 name = "hub-restart"
 seed = 3
 [world]
 bounds = [0, 0, 30, 20]
 clearance = 0.2
 obstacles = [[[12, 6], [16, 6], [16, 12], [12, 12]]]
-[[robots]]
-id = "r1"
-position = [1, 1]
-speed = 1.0
-[[robots]]
-id = "r2"
-position = [28, 18]
-speed = 1.0
-[[robots]]
-id = "r3"
-position = [1, 18]
-speed = 1.0
-[[tasks]]
-id = "v1"
-kind = "visit"
-location = [8, 2]
-[[tasks]]
-id = "v2"
-kind = "visit"
-location = [22, 16]
-[[tasks]]
-id = "v3"
-kind = "visit"
-location = [4, 14]
-[[tasks]]
-id = "v4"
-kind = "visit"
-location = [26, 4]
-[[tasks]]
-id = "v5"
-kind = "visit"
-location = [10, 17]
-[[tasks]]
-id = "v6"
-kind = "visit"
-location = [20, 2]
+{robots(("r1", (1, 1), 1.0), ("r2", (28, 18), 1.0), ("r3", (1, 18), 1.0))}
+{visits(("v1", (8, 2)), ("v2", (22, 16)), ("v3", (4, 14)))}
+{visits(("v4", (26, 4)), ("v5", (10, 17)), ("v6", (20, 2)))}
 [market]
 objective = "makespan"
 bid_window = 0.2

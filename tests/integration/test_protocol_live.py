@@ -36,31 +36,18 @@ from protocol.messages import (
     RobotState,
     TaskProgress,
 )
+from tests.support.scenario_text import robots, visits
 
 pytestmark = pytest.mark.integration
 
 SWARM = "protocol-test"
-SCENARIO = """
+SCENARIO = f"""
 name = "protocol-test"
 seed = 3
 [world]
 bounds = [0, 0, 10, 10]
-[[robots]]
-id = "r1"
-position = [1, 1]
-speed = 1.0
-[[robots]]
-id = "r2"
-position = [9, 9]
-speed = 1.0
-[[tasks]]
-id = "v1"
-kind = "visit"
-location = [2, 1]
-[[tasks]]
-id = "v2"
-kind = "visit"
-location = [9, 8]
+{robots(("r1", (1, 1), 1.0), ("r2", (9, 9), 1.0))}
+{visits(("v1", (2, 1)), ("v2", (9, 8)))}
 [market]
 team_bids = false
 bid_window = 1.0

@@ -19,6 +19,7 @@ import psutil
 import pytest
 
 from launch_scripts.testing.handles import SwarmHandle
+from tests.support.scenario_text import robots, visits
 
 pytestmark = pytest.mark.integration
 
@@ -33,27 +34,8 @@ seed = 11
 bounds = [0, 0, 12, 8]
 clearance = 0.2
 obstacles = [[[5, 2], [7, 2], [7, 5], [5, 5]]]
-[[robots]]
-id = "r1"
-position = [1, 1]
-speed = 1.0
-[[robots]]
-id = "r2"
-position = [11, 7]
-speed = 1.0
-[[robots]]
-id = "r3"
-position = [1, 7]
-speed = 0.8
-[[tasks]]
-id = "v1"
-kind = "visit"
-location = [10, 1]
-service_time = 0.5
-[[tasks]]
-id = "v2"
-kind = "visit"
-location = [3, 4]
+{robots(("r1", (1, 1), 1.0), ("r2", (11, 7), 1.0), ("r3", (1, 7), 0.8))}
+{visits(("v1", (10, 1), 0.5), ("v2", (3, 4)))}
 [[tasks]]
 id = "b1"
 kind = "push"
@@ -81,18 +63,7 @@ seed = 5
 [world]
 bounds = [0, 0, 20, 10]
 clearance = 0.2
-[[robots]]
-id = "r1"
-position = [1, 5]
-speed = 1.0
-[[robots]]
-id = "r2"
-position = [15, 3]
-speed = 1.0
-[[robots]]
-id = "r3"
-position = [15, 7]
-speed = 1.0
+{robots(("r1", (1, 5), 1.0), ("r2", (15, 3), 1.0), ("r3", (15, 7), 1.0))}
 [[tasks]]
 id = "b1"
 kind = "push"
@@ -100,14 +71,7 @@ box = [14, 5]
 goal = [6, 5]
 solo_speed = 0.0
 joint_speed = 0.5
-[[tasks]]
-id = "v1"
-kind = "visit"
-location = [2, 2]
-[[tasks]]
-id = "v2"
-kind = "visit"
-location = [2, 8]
+{visits(("v1", (2, 2)), ("v2", (2, 8)))}
 [market]
 bid_window = {BID_WINDOW}
 ack_timeout = 1.0
@@ -279,22 +243,12 @@ def test_ctrl_c_stops_every_process(start_swarm: StartSwarm) -> None:
         assert last["reason"] in ("signal", "auctioneer_left"), (name, last)
 
 
-FAILING = """
+FAILING = f"""
 name = "failing"
 [world]
 bounds = [0, 0, 10, 10]
-[[robots]]
-id = "r1"
-position = [1, 1]
-speed = 1.0
-[[robots]]
-id = "r2"
-position = [9, 1]
-speed = 1.0
-[[tasks]]
-id = "v1"
-kind = "visit"
-location = [2, 2]
+{robots(("r1", (1, 1), 1.0), ("r2", (9, 1), 1.0))}
+{visits(("v1", (2, 2)))}
 [[tasks]]
 id = "b1"
 kind = "push"
@@ -333,26 +287,12 @@ def test_fewer_robots_than_a_task_needs_is_a_run_whose_task_fails(start_swarm: S
     assert results["live"]["robots"] == ["r1"] and "restarted" not in swarm.log()
 
 
-DASHED = """
+DASHED = f"""
 name = "-swarm"
 [world]
 bounds = [0, 0, 10, 10]
-[[robots]]
-id = "-r1"
-position = [1, 1]
-speed = 1.0
-[[robots]]
-id = ".."
-position = [9, 1]
-speed = 1.0
-[[tasks]]
-id = "v1"
-kind = "visit"
-location = [2, 2]
-[[tasks]]
-id = "v2"
-kind = "visit"
-location = [8, 2]
+{robots(("-r1", (1, 1), 1.0), ("..", (9, 1), 1.0))}
+{visits(("v1", (2, 2)), ("v2", (8, 2)))}
 """
 
 
