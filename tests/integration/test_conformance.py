@@ -22,7 +22,12 @@ from launch_scripts.testing.conformance.stage import StageOptions, stage
 from launch_scripts.testing.conformance.template import AgentTemplate
 from launch_scripts.testing.processes import child_env, meetmarket_argv
 
-pytestmark = pytest.mark.integration
+# One worker runs the whole module, and first (xdist's loadgroup deals the largest group out
+# first): its tests mostly wait for the runs, whose processes keep the cores busy, while the
+# other worker goes on with the rest of the suite; split across both workers, both could sit
+# waiting on the runs' market timers at once, and a late start left a worker waiting alone at
+# the end of the suite.
+pytestmark = [pytest.mark.integration, pytest.mark.xdist_group("conformance")]
 
 PYTHON = shlex.quote(sys.executable)
 # --stay: the agent waits for an auctioneer that went away (the restart rule) instead of leaving.
