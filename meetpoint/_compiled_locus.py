@@ -29,6 +29,9 @@ import numpy as np
 import numpy.typing as npt
 from numba import njit
 
+from meetpoint._compiled import segment_status_compiled
+from meetpoint._kernels import BLOCKED, DEGENERATE
+
 
 @njit(cache=True, nogil=True, error_model="numpy", boundscheck=False, inline="always")
 def _np_max(a: float, b: float) -> float:  # pragma: no cover - compiled
@@ -103,7 +106,11 @@ def _locus_one(  # pragma: no cover - compiled
     points: npt.NDArray[np.float64],
     row: int,
 ) -> None:
-    """The locus minima of one triple's two branches into ``values[row]``, ``points[row]``."""
+    """The locus minima of one triple's two branches into ``values[row]``, ``points[row]``.
+
+    Both branches are refined in the same loops, each with exactly its own operations (so the
+    same bits as one branch after the other): their golden-section steps are two independent
+    chains of dependent evaluations, which the processor overlaps."""
     ns = steps.shape[0]
     diff0, diff1 = b0 - a0, b1 - a1
     d = math.hypot(diff0, diff1)
@@ -112,27 +119,41 @@ def _locus_one(  # pragma: no cover - compiled
     for k in range(ns):
         samples[k] = lo_i + (h - lo_i) * steps[k]
     width = (h - lo_i) / (ns - 1)
+    # branch 0 is the upper side of n_a -> n_b (side +1), branch 1 the lower (side -1)
+    best_k0, best_v0, best_k1, best_v1 = 0, 0.0, 0, 0.0
+    for k in range(ns):
+        v0 = _phi(samples[k], a0, a1, d, safe, c, sn, ka, kb, dti, 1.0, al, ga, g0, g1, kj)[0]
+        v1 = _phi(samples[k], a0, a1, d, safe, c, sn, ka, kb, dti, -1.0, al, ga, g0, g1, kj)[0]
+        # np.argmin: the first minimum, a NaN counting as the minimum
+        if k == 0 or (best_v0 == best_v0 and (v0 < best_v0 or v0 != v0)):
+            best_k0, best_v0 = k, v0
+        if k == 0 or (best_v1 == best_v1 and (v1 < best_v1 or v1 != v1)):
+            best_k1, best_v1 = k, v1
+    centre0, centre1 = samples[best_k0], samples[best_k1]
+    x00, x10 = _np_max(lo_i, centre0 - width), _np_min(h, centre0 + width)
+    x01, x11 = _np_max(lo_i, centre1 - width), _np_min(h, centre1 + width)
+    for _ in range(golden_steps):
+        cc0 = x10 - golden * (x10 - x00)
+        e0 = x00 + golden * (x10 - x00)
+        cc1 = x11 - golden * (x11 - x01)
+        e1 = x01 + golden * (x11 - x01)
+        fc0 = _phi(cc0, a0, a1, d, safe, c, sn, ka, kb, dti, 1.0, al, ga, g0, g1, kj)[0]
+        fe0 = _phi(e0, a0, a1, d, safe, c, sn, ka, kb, dti, 1.0, al, ga, g0, g1, kj)[0]
+        fc1 = _phi(cc1, a0, a1, d, safe, c, sn, ka, kb, dti, -1.0, al, ga, g0, g1, kj)[0]
+        fe1 = _phi(e1, a0, a1, d, safe, c, sn, ka, kb, dti, -1.0, al, ga, g0, g1, kj)[0]
+        if fc0 < fe0:
+            x10 = e0
+        else:
+            x00 = cc0
+        if fc1 < fe1:
+            x11 = e1
+        else:
+            x01 = cc1
     for branch in range(2):
         side = 1.0 if branch == 0 else -1.0
-        best_k = 0
-        best_v = 0.0
-        for k in range(ns):
-            v = _phi(samples[k], a0, a1, d, safe, c, sn, ka, kb, dti, side, al, ga, g0, g1, kj)[0]
-            # np.argmin: the first minimum, a NaN counting as the minimum
-            if k == 0 or (best_v == best_v and (v < best_v or v != v)):
-                best_k, best_v = k, v
-        centre = samples[best_k]
-        x0 = _np_max(lo_i, centre - width)
-        x1 = _np_min(h, centre + width)
-        for _ in range(golden_steps):
-            cc = x1 - golden * (x1 - x0)
-            e = x0 + golden * (x1 - x0)
-            fc = _phi(cc, a0, a1, d, safe, c, sn, ka, kb, dti, side, al, ga, g0, g1, kj)[0]
-            fe = _phi(e, a0, a1, d, safe, c, sn, ka, kb, dti, side, al, ga, g0, g1, kj)[0]
-            if fc < fe:
-                x1 = e
-            else:
-                x0 = cc
+        centre = centre0 if branch == 0 else centre1
+        x0 = x00 if branch == 0 else x01
+        x1 = x10 if branch == 0 else x11
         # the sampled best, the refined point and both window ends compete
         cands = (centre, (x0 + x1) / 2.0, lo_i, h)
         pick_s = centre
@@ -392,6 +413,79 @@ def pair_bounds_compiled(  # pragma: no cover - compiled
     return out
 
 
+_LOCUS_LENGTH_SLACK = 1e-7
+"""Relative error allowed for a computed locus point's distances to the pair's nodes (see
+:func:`_locus_bound_one`): a point at a window's end, where a circle shrinks to its centre, can
+sit ~1.5e-8 of the lengths away from the exact circles."""
+_LOCUS_NEAR_COINCIDENT = 1e-4
+"""Nodes closer than this fraction of the lengths involved get the joint bound instead: the
+locus point's coordinates lose ``eps * length**2 / d`` there."""
+
+
+@njit(cache=True, nogil=True, error_model="numpy", boundscheck=False)
+def _locus_bound_one(  # pragma: no cover - compiled
+    ta: float,
+    d: float,
+    dt: float,
+    lo: float,
+    hi: float,
+    gam: float,
+    ha: float,
+    hb: float,
+    geo_a: float,
+    geo_b: float,
+    ka: float,
+    kb: float,
+    kj: float,
+) -> float:
+    """A lower bound (s) on the locus candidate of one triple with a usable window ``[lo, hi]``
+    (the same window, capped, as :func:`triple_candidates_compiled`), or NaN where it promises
+    nothing (the caller then uses the joint bound).
+
+    A candidate is ``ta + s + (gam + |m - n_g|) / kj`` at a locus point m of some s in the
+    window, where both arrive together: ``|m - n_a| = ka s`` and ``|m - n_b| = kb (s - dt)``.
+    The triangle inequality gives ``|m - n_g| >= | |n_a - n_g| - ka s |`` (``ha``) and the same
+    for n_b (``hb``); a feasible m sees n_a and n_g, so ``gam + |m - n_g| >= D(m, goal) >=
+    geo_a - ka s`` (``geo_a``: the geodesic from n_a to the goal), and the same for n_b.  So the
+    candidate is at least the convex piecewise-linear ``ta + s + max(lines) / kj`` at the same s,
+    whose minimum over the window sits at an end or where a rising line meets a falling one.
+    Each length is charged :data:`_LOCUS_LENGTH_SLACK` of the lengths for the computed point's
+    rounding.  Unlike the joint bound this keeps the window and the equal arrival of the
+    locus (neither robot waits on it)."""
+    r_hi = ka * hi + kb * (hi - dt)
+    if not (math.isfinite(r_hi) and math.isfinite(gam + ha + hb)):
+        return np.nan
+    if d < _LOCUS_NEAR_COINCIDENT * (d + r_hi + ha + hb):
+        return np.nan
+    # error of a length at s: e0 + e1 s (s - dt >= 0 inside the window)
+    e1 = _LOCUS_LENGTH_SLACK * (ka + kb)
+    e0 = _LOCUS_LENGTH_SLACK * (d + ha + hb - kb * dt)
+    # lines c + k s bounding gam + |m - n_g| from below (numerator of the push time)
+    c_fall_a = _np_max(gam + ha, geo_a) - e0
+    c_fall_b = _np_max(gam + hb, geo_b) + kb * dt - e0
+    cs = (c_fall_a, gam - ha - e0, c_fall_b, gam - hb - kb * dt - e0, gam)
+    ks = (-ka - e1, ka - e1, -kb - e1, kb - e1, 0.0)
+    best = np.inf
+    # the ends, and every crossing of a line the objective falls along with one it rises along
+    for p in range(27):
+        if p == 0:
+            s = lo
+        elif p == 1:
+            s = hi
+        else:
+            fall, rise = divmod(p - 2, 5)
+            if not (1.0 + ks[fall] / kj < 0.0 <= 1.0 + ks[rise] / kj):
+                continue
+            s = (cs[fall] - cs[rise]) / (ks[rise] - ks[fall])
+            if not lo < s < hi:
+                continue
+        top = cs[0] + ks[0] * s
+        for q in range(1, 5):
+            top = _np_max(top, cs[q] + ks[q] * s)
+        best = _np_min(best, ta + s + top / kj)
+    return best - 1e-12 * (abs(best) + abs(ta) + abs(ta + dt))
+
+
 @njit(cache=True, nogil=True, error_model="numpy", boundscheck=False)
 def triple_bounds_compiled(  # pragma: no cover - compiled
     ia: npt.NDArray[np.int64],
@@ -403,29 +497,49 @@ def triple_bounds_compiled(  # pragma: no cover - compiled
     bt: npt.NDArray[np.float64],
     gp: npt.NDArray[np.float64],
     gt: npt.NDArray[np.float64],
+    gamma_a: npt.NDArray[np.float64],
+    gamma_b: npt.NDArray[np.float64],
     ka: float,
     kb: float,
     kj: float,
     cap: float,
     rounding: float,
 ) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.float64]]:
-    """The bounded part of :meth:`meetpoint.search.PushSearch._evaluate` before any triple is
-    refined, one triple at a time in the same operations: the triples (flat index ``pair * ng +
-    goal node``) whose bound is below ``cap`` and not beyond it, in flat order, and those bounds
-    (s).  The caller sorts them (stable): numba's stable sorts take seconds to compile."""
+    """The triples of a batch worth refining below ``cap`` (flat index ``pair * ng + goal
+    node``), in flat order, and a lower bound (s) on each one's locus candidates; the caller
+    sorts them (stable): numba's stable sorts take seconds to compile.
+
+    Not the numpy version's bounds: the bounded search only needs them admissible (below every
+    feasible candidate of the triple, up to the slack of ``_beyond``), since the batch's answer
+    is its feasible candidate of least (value, flat index) whichever triples are refined first
+    and whichever are skipped for a bound beyond it.  A triple is left out when its window,
+    capped as :func:`triple_candidates_compiled` caps it, is empty (no candidate at all), or
+    when its bound is beyond ``cap``.  The bound is the numpy version's meeting and push bounds,
+    the pair's bound, and :func:`_locus_bound_one` (the joint bound where that promises
+    nothing: near-coincident nodes)."""
     ng = gp.shape[0]
     n = ia.shape[0] * ng
     found = np.empty(n, dtype=np.int64)
     bound = np.empty(n)
     la, lb, lc = np.empty(9), np.empty(9), np.empty(9)
     kaj, kbj, kab = max(ka, kj), max(kb, kj), ka + kb
+    inv = 1 / ka - 1 / kb
     count = 0
     for p in range(ia.shape[0]):
         i, j = ia[p], ib[p]
         ta, tb = at[i], bt[j]
         a0, a1, b0, b1 = ap[i, 0], ap[i, 1], bp[j, 0], bp[j, 1]
-        d = math.hypot(a0 - b0, a1 - b1)
+        d = math.hypot(b0 - a0, b1 - a1)
         meet = _free_meet_one(ta, tb, d, ka, kb, kab)
+        # the window of every triple of the pair, capped as the candidates' kernel caps it
+        dt = tb - ta
+        lo, hi, ok = _windows_one(d, ka, kb, dt)
+        hi = _np_min(hi, cap - ta)
+        if not (ok and lo <= hi):
+            continue  # no candidate on either branch
+        generic = d > 1e-12 * _np_max(_np_max(abs(a0), abs(a1)), _np_max(abs(b0), abs(b1)))
+        if not generic and not abs(inv) > 0:
+            continue  # coincident nodes at equal speeds: no candidate
         for k in range(ng):
             gam = gt[k]
             # lb0 below is at least each of these (a max of sums of them and lengths >= 0)
@@ -437,10 +551,44 @@ def triple_bounds_compiled(  # pragma: no cover - compiled
             if not lb0 < cap:
                 continue
             v = _np_max(lb0, pair_lb[p])
-            v = _np_max(v, _joint_one(ta, tb, gam + ha, gam + hb, d, ka, kb, kj, la, lb, lc))
+            locus = np.nan
+            if generic:
+                locus = _locus_bound_one(ta, d, dt, lo, hi, gam, ha, hb, gamma_a[i], gamma_b[j], ka, kb, kj)
+            if locus == locus:
+                v = _np_max(v, locus)
+            else:
+                v = _np_max(v, _joint_one(ta, tb, gam + ha, gam + hb, d, ka, kb, kj, la, lb, lc))
             if v > cap + rounding * (abs(cap) + abs(v)):
                 continue
             found[count] = p * ng + k
             bound[count] = v
             count += 1
     return found[:count], bound[:count]
+
+
+@njit(cache=True, nogil=True, error_model="numpy", boundscheck=False)
+def first_seeing(  # pragma: no cover - compiled
+    points: npt.NDArray[np.float64],
+    node_a: npt.NDArray[np.float64],
+    node_b: npt.NDArray[np.float64],
+    node_g: npt.NDArray[np.float64],
+    edges: npt.NDArray[np.float64],
+    tol: float,
+    start: int,
+) -> tuple[int, bool]:
+    """The first candidate from ``start`` on whose segments to its three nodes no edge blocks
+    (:func:`meetpoint._compiled.segment_status_compiled` of each, with ``tol``), and whether one
+    of them is DEGENERATE (then the caller decides it exactly); (-1, False) if none."""
+    seg_s = np.empty((3, 2))
+    seg_e = np.empty((3, 2))
+    for i in range(start, points.shape[0]):
+        for r in range(3):
+            seg_s[r, 0], seg_s[r, 1] = points[i, 0], points[i, 1]
+        seg_e[0, 0], seg_e[0, 1] = node_a[i, 0], node_a[i, 1]
+        seg_e[1, 0], seg_e[1, 1] = node_b[i, 0], node_b[i, 1]
+        seg_e[2, 0], seg_e[2, 1] = node_g[i, 0], node_g[i, 1]
+        status = segment_status_compiled(seg_s, seg_e, edges, tol)
+        if status[0] == BLOCKED or status[1] == BLOCKED or status[2] == BLOCKED:
+            continue
+        return i, (status[0] == DEGENERATE or status[1] == DEGENERATE or status[2] == DEGENERATE)
+    return -1, False

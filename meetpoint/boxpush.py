@@ -19,7 +19,15 @@ import numpy as np
 
 from meetpoint.errors import GeometryError, InvalidSpeedError, UnreachableError
 from meetpoint.limits import ROUNDING_TOL
-from meetpoint.search import PushSearch, SearchResult, Side, make_side, trace_pairs_of
+from meetpoint.search import (
+    FloatArray,
+    PushSearch,
+    SearchResult,
+    Side,
+    goal_distances_of,
+    make_side,
+    trace_pairs_of,
+)
 from meetpoint.types import Meeting, Mover, Point, PushPlan, as_point, check_speed
 from meetpoint.world import Reach, World
 
@@ -106,10 +114,9 @@ def _solve(
         plan = PushPlan(solo, team, meet, route, _stats(1, 1, started), tuple(solo_path), exact)
         return plan, empty
 
-    nodes = world.nodes
-    A = make_side(pbox, box.ready_at, reach_box.to_node, ka, nodes)
-    B = make_side(phelp, helper.ready_at, reach_help.to_node, kb, nodes)
-    G = make_side(pgoal, 0.0, reach_goal.to_node, 1.0, nodes)
+    A = _side(world, reach_box, box.ready_at, ka)
+    B = _side(world, reach_help, helper.ready_at, kb)
+    G = _side(world, reach_goal, 0.0, 1.0)
     help_goal, _ = _connect(world, reach_help, reach_goal)
 
     # first incumbent: meeting at a node, a start or the goal (one robot waits there).  Pushing
@@ -124,7 +131,11 @@ def _solve(
         if value < best_value:
             best_value, best_point = value, point
 
-    searcher = PushSearch(world, A, B, G, ka, kb, kj)
+    gammas = (
+        _goal_distances(world, reach_goal, reach_box, A),
+        _goal_distances(world, reach_goal, reach_help, B),
+    )
+    searcher = PushSearch(world, A, B, G, ka, kb, kj, gammas)
     searcher.set_start_goal_distances(box_goal, help_goal)
     result: SearchResult = searcher.run(best_value, bounded=(search == "bounded"), trace=trace)
     if result.point is not None:
@@ -200,6 +211,56 @@ def _connect(world: World, ra: Reach, rb: Reach) -> tuple[float, tuple[Point, ..
     if isinstance(found, UnreachableError):
         raise UnreachableError(str(found))
     return found
+
+
+_SIDES: weakref.WeakKeyDictionary[World, dict[tuple[float, ...], tuple[Side, FloatArray]]] = (
+    weakref.WeakKeyDictionary()
+)
+"""Per world and reached point: the point's :class:`Side` at time 0 and speed 1 (its points and
+labels are the same at every time and speed) and its distances to those nodes (m)."""
+_GOAL_DISTANCES: weakref.WeakKeyDictionary[World, dict[tuple[float, ...], FloatArray]] = (
+    weakref.WeakKeyDictionary()
+)
+"""Per world and pair of reached points (goal, side): :func:`goal_distances_of`."""
+
+
+def _side(world: World, reach: Reach, start_time: float, speed: float) -> Side:
+    """``make_side(reach.point, start_time, reach.to_node, speed, world.nodes)``, to the bit:
+    the points, labels and distances of a reach are kept per world and point, and only the
+    times (``start_time + distance / speed``, the same operations) are computed anew.  The
+    arrays are shared between questions and never written."""
+    key = _point_key(reach.point)
+    table = _SIDES.get(world)
+    if table is None:
+        table = _SIDES.setdefault(world, {})
+    found = table.get(key)
+    if found is None:
+        unit = make_side(reach.point, 0.0, reach.to_node, 1.0, world.nodes)
+        found = (unit, reach.to_node[unit.labels[1:]])
+        if len(table) >= _MAX_REACHES:
+            table.clear()
+        table[key] = found
+    unit, distance = found
+    if start_time == 0.0 and speed == 1.0 and math.copysign(1.0, start_time) > 0:
+        return unit
+    times = np.concatenate([[start_time], start_time + distance / speed]).astype(np.float64)
+    return Side(unit.points, times, unit.labels)
+
+
+def _goal_distances(world: World, goal: Reach, start: Reach, side: Side) -> FloatArray:
+    """A fresh copy of ``goal_distances_of(goal side, side, world)``, kept per world and pair
+    of points (the labels of a side are those of its reach)."""
+    key = (*_point_key(goal.point), *_point_key(start.point))
+    table = _GOAL_DISTANCES.get(world)
+    if table is None:
+        table = _GOAL_DISTANCES.setdefault(world, {})
+    found = table.get(key)
+    if found is None:
+        found = goal_distances_of(_side(world, goal, 0.0, 1.0), side, world)
+        if len(table) >= _MAX_CONNECTS:
+            table.clear()
+        table[key] = found
+    return found.copy()
 
 
 def _world_paths(world: World, points: Sequence[Point]) -> bool:

@@ -50,6 +50,7 @@ import numpy as np
 import numpy.typing as npt
 
 from meetpoint._numeric import GOLDEN, locus_points, windows
+from meetpoint.limits import ROUNDING_TOL
 from meetpoint.types import Point
 from meetpoint.world import World
 
@@ -359,6 +360,13 @@ def _joint_bound_numpy(
     return np.asarray(best - 1e-12 * (np.abs(best) + np.abs(ta) + np.abs(tb)))
 
 
+def goal_distances_of(goal: Side, side: Side, world: World) -> FloatArray:
+    """The distance to the goal (m, from ``goal.times``) of each of ``side``'s points' nodes
+    (inf where the goal side does not list it; the side's own start, label -1, gets the goal
+    start's entry until :meth:`PushSearch.set_start_goal_distances`)."""
+    return _gamma_of(goal, side.labels, len(world.nodes))
+
+
 def _gamma_of(goal: Side, labels: IntArray, nodes: int) -> FloatArray:
     """``goal.times`` (the distance to the goal) of each label's node: inf for nodes the goal
     side does not list, the goal start's own entry for label -1."""
@@ -371,14 +379,24 @@ class PushSearch:
     """The node-pair search for one box-push query (Section IV), exhaustive or bounded."""
 
     def __init__(
-        self, world: World, box: Side, helper: Side, goal: Side, ka: float, kb: float, kj: float
+        self,
+        world: World,
+        box: Side,
+        helper: Side,
+        goal: Side,
+        ka: float,
+        kb: float,
+        kj: float,
+        gammas: tuple[FloatArray, FloatArray] | None = None,
     ) -> None:
         self.world, self.A, self.B, self.G = world, box, helper, goal
         self.ka, self.kb, self.kj = ka, kb, kj
         self.prune_triples = True  # the exhaustive search refines every hopeful triple
-        # geodesic to the goal from every A-side and B-side point (for bounds 2 and 3)
-        self.gamma_a = _gamma_of(goal, box.labels, len(world.nodes))
-        self.gamma_b = _gamma_of(goal, helper.labels, len(world.nodes))
+        # geodesic to the goal from every A-side and B-side point (for bounds 2 and 3); a caller
+        # that keeps them per world hands in copies of goal_distances_of's
+        if gammas is None:
+            gammas = goal_distances_of(goal, box, world), goal_distances_of(goal, helper, world)
+        self.gamma_a, self.gamma_b = gammas
 
     def set_start_goal_distances(self, box_to_goal: float, helper_to_goal: float) -> None:
         self.gamma_a[0] = box_to_goal
@@ -534,7 +552,7 @@ class PushSearch:
             A, B, G = self.A, self.B, self.G
             hopeful, bounds = compiled.triple_bounds_compiled(
                 ia, ib, pair_lb, A.points, A.times, B.points, B.times, G.points, G.times,
-                self.ka, self.kb, self.kj, float(cap), _ROUNDING,
+                self.gamma_a, self.gamma_b, self.ka, self.kb, self.kj, float(cap), _ROUNDING,
             )  # fmt: skip
             by_bound = np.argsort(bounds, kind="stable")
             return hopeful[by_bound], bounds[by_bound]
@@ -602,6 +620,17 @@ class PushSearch:
             return None
         owner = live // 2
         flat_i = 2 * rank[owner] + live % 2
+        compiled = _compiled_kernels()
+        if compiled is not None:
+            m = flat_p[live]
+            k = self._first_feasible(
+                compiled, m, (A.points[ta[owner]], B.points[tb[owner]], G.points[tg[owner]])
+            )
+            if k != _UNDECIDED:
+                if k < 0:
+                    return None
+                j = live[k]
+                return float(flat_v[j]), int(flat_i[k]), (float(flat_p[j, 0]), float(flat_p[j, 1]))
         for chunk_start in range(0, len(live), 64):
             chunk = live[chunk_start : chunk_start + 64]
             m = flat_p[chunk]
@@ -619,6 +648,42 @@ class PushSearch:
                 i = int(flat_i[chunk_start + hit[0]])
                 return float(flat_v[k]), i, (float(flat_p[k, 0]), float(flat_p[k, 1]))
         return None
+
+    def _first_feasible(
+        self, compiled: ModuleType, m: FloatArray, legs: tuple[FloatArray, FloatArray, FloatArray]
+    ) -> int:
+        """The first of the candidate points ``m`` that is free and sees its three nodes
+        ``legs`` (-1: none), tested one at a time in order and stopping at the first: the
+        compiled visibility kernel first, which rejects most, then the free-space test of the
+        few it passes.  Each segment test is the one :meth:`_candidates_feasible`'s batches make
+        (per segment, with the world's own tolerance), so the answer is theirs; where the
+        coordinates are so far out that a batch would take a coarser tolerance, which depends on
+        the batch, :data:`_UNDECIDED` (the caller tests in batches)."""
+        world = self.world
+        far = max(float(np.abs(m).max()), *(float(np.abs(x).max()) for x in legs))
+        if ROUNDING_TOL * far > world._tol:
+            return _UNDECIDED
+        tol = world._tol
+        node_a, node_b, node_g = (np.ascontiguousarray(x, dtype=np.float64) for x in legs)
+        points = np.ascontiguousarray(m, dtype=np.float64)
+        start = 0
+        while True:
+            k, doubt = compiled.first_seeing(points, node_a, node_b, node_g, world._edges, tol, start)
+            if k < 0:
+                return -1
+            ok = bool(world._free_mask(points[k : k + 1])[0])
+            if ok and doubt:  # a segment touches an edge: decided exactly, as the batch does
+                ends = np.stack([node_a[k], node_b[k], node_g[k]])
+                ok = bool(
+                    world._segments_free_within(np.repeat(points[k : k + 1], 3, axis=0), ends, tol).all()
+                )
+            if ok:
+                return int(k)
+            start = int(k) + 1
+
+
+_UNDECIDED = -2
+""":meth:`PushSearch._first_feasible`: the candidates must be tested in batches."""
 
 
 def _live_candidates(

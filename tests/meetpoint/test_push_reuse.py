@@ -23,7 +23,7 @@ from meetpoint import Mover, PointBlockedError, PushPlan, World, box_push, searc
 from meetpoint import boxpush as boxpush_module
 from meetpoint._numeric import windows
 from tests.support.oracle import OMover, push_values, random_push, random_world, rel_close
-from tests.support.search_kernels import KERNELS, use_search_kernels
+from tests.support.search_kernels import KERNELS, candidate_feasible, triple_values, use_search_kernels
 
 
 def _mover(m: OMover) -> Mover:
@@ -194,7 +194,10 @@ def _search_of(world: World, box: OMover, helper: OMover, goal: tuple[float, flo
 
 def test_compiled_bounds_are_the_numpy_bounds(monkeypatch: pytest.MonkeyPatch) -> None:
     """Pair bounds below the cap bit for bit (the compiled ones skip the rest, which stay at or
-    above it), and the hopeful triples of random batches in the same order with the same bounds."""
+    above it: the pairs' order makes the batches, so it must be the same).  The triple bounds
+    only need to be admissible (``tests/meetpoint/test_push_bounds.py``): here, every triple of
+    random batches the numpy code would refine to a finite candidate is hopeful for the compiled
+    code too, with a bound not beyond its value."""
     import meetpoint._compiled_locus as compiled
 
     rng = np.random.default_rng(11)
@@ -220,12 +223,28 @@ def test_compiled_bounds_are_the_numpy_bounds(monkeypatch: pytest.MonkeyPatch) -
                 for kernels in KERNELS:
                     use_search_kernels(monkeypatch, kernels)
                     results.append(found._hopeful_triples(ia, ib, cap, flat[batch]))  # type: ignore[attr-defined]
-                (o1, b1), (o2, b2) = results
-                assert o1.tolist() == o2.tolist() and b1.tobytes() == b2.tobytes()
-                checked += len(o1)
+                (o1, _), (o2, b2) = results
+                compiled_bound = dict(zip(o2.tolist(), b2.tolist(), strict=True))
+                for t, value in _feasible_values(found, ia, ib, o1, cap):
+                    assert t in compiled_bound and not search._beyond(compiled_bound[t], value)
+                    checked += 1
             monkeypatch.undo()
-    assert checked > 1000
+    assert checked > 100
     assert compiled is not None
+
+
+def _feasible_values(
+    found: object, ia: object, ib: object, flat: object, cap: float
+) -> list[tuple[int, float]]:
+    """(flat triple index, value) of every feasible candidate below ``cap`` of these triples."""
+    values, points, nodes = triple_values(found, ia, ib, flat, cap)  # type: ignore[arg-type]
+    out = []
+    for row, t in enumerate(np.asarray(flat).tolist()):
+        for branch in range(2):
+            v = float(values[row, branch])
+            if v < cap and candidate_feasible(found.world, points[row, branch], nodes[row]):  # type: ignore[attr-defined]
+                out.append((t, v))
+    return out
 
 
 @pytest.mark.parametrize("speeds", [(1.0, 1.0, 2.0), (1.3, 0.7, 1.0), (0.5, 2.0, 0.8)])

@@ -8,6 +8,8 @@ against the oracle, pick one here.
 
 from __future__ import annotations
 
+import numpy as np
+import numpy.typing as npt
 import pytest
 
 KERNELS = ("numpy", "compiled")
@@ -28,3 +30,35 @@ def use_search_kernels(monkeypatch: pytest.MonkeyPatch, which: str) -> None:
         monkeypatch.setattr(search, "_locus_minima_kernel", lambda n: search._generic_minima)
     else:
         raise ValueError(f"kernels must be one of {KERNELS}, got {which!r}")
+
+
+def triple_values(
+    found: object, ia: npt.NDArray[np.intp], ib: npt.NDArray[np.intp], flat: npt.NDArray[np.intp], cap: float
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+    """For flat triple indices ``pair * ng + goal point`` of the batch (ia, ib) of a
+    :class:`meetpoint.search.PushSearch`: the candidates' values (T, 2), points (T, 2, 2) and the
+    triples' nodes (T, 3, 2: box side, helper side, goal side), with the search's own kernel."""
+    from meetpoint import search
+
+    s: search.PushSearch = found  # type: ignore[assignment]
+    ng = len(s.G.points)
+    pair, tg = np.divmod(np.asarray(flat, dtype=np.intp), ng)
+    ta, tb = np.asarray(ia)[pair], np.asarray(ib)[pair]
+    values, points = search._triple_candidates(
+        s.A.points[ta], s.A.times[ta], s.B.points[tb], s.B.times[tb], s.G.points[tg], s.G.times[tg],
+        s.ka, s.kb, s.kj, cap,
+    )  # fmt: skip
+    nodes = np.stack([s.A.points[ta], s.B.points[tb], s.G.points[tg]], axis=1)
+    return values, points, nodes
+
+
+def candidate_feasible(world: object, point: npt.NDArray[np.float64], nodes: npt.NDArray[np.float64]) -> bool:
+    """Whether a candidate meeting point is feasible as the search judges it: free, and its
+    segments to its three nodes free (the world's own tests, this candidate alone)."""
+    from meetpoint import World
+
+    w: World = world  # type: ignore[assignment]
+    m = np.asarray(point, dtype=np.float64).reshape(1, 2)
+    if not bool(w._free_mask(m)[0]):
+        return False
+    return bool(w._segments_free(np.repeat(m, 3, axis=0), np.asarray(nodes, dtype=np.float64)).all())
