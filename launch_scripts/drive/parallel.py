@@ -37,6 +37,7 @@ here, at the frame where the serial run would have raised.
 
 from __future__ import annotations
 
+import gc
 import multiprocessing
 import os
 import signal
@@ -76,8 +77,9 @@ if TYPE_CHECKING:
 
 _SEND, _LOG, _START, _CANCEL = range(4)
 Op = tuple[Any, ...]
-"""One recorded effect: ``(_SEND, to, Frame)``, ``(_LOG, line)``, ``(_START, name, at)`` or
-``(_CANCEL, name)`` (times in market s)."""
+"""One recorded effect: ``(_SEND, to, Frame)`` (``(_SEND, to, Frame, message)`` in this
+process, which keeps the message the frame encodes for its own gates), ``(_LOG, line)``,
+``(_START, name, at)`` or ``(_CANCEL, name)`` (times in market s)."""
 
 _ADMITTED, _REJECTED, _IGNORED, _FAILED = range(4)
 Outcome = tuple[int, str, list[Op]]
@@ -91,12 +93,17 @@ class _Recorder:
 
     swarm: str
     now: float
+    keep_messages: bool = False
+    """Record each frame's message with it (for the gates of this process)."""
     ops: list[Op] = field(default_factory=list)
 
     def send(self, owner: str, action: Send) -> None:
         message = action.message
         key = key_for_send(self.swarm, action, sender=owner)
-        self.ops.append((_SEND, action.to, Frame(encode(message), key, message.kind, message.msg_id)))
+        frame = Frame(encode(message), key, message.kind, message.msg_id)
+        self.ops.append(
+            (_SEND, action.to, frame, message) if self.keep_messages else (_SEND, action.to, frame)
+        )
 
     def log_action(self, owner: str, action: Log) -> None:
         self.ops.append((_LOG, log_line(owner, action, self.now)))
@@ -108,8 +115,10 @@ class _Recorder:
         self.ops.append((_CANCEL, name))
 
 
-def _recorded(swarm: str, owner: str, actions: Iterable[Action], now: float) -> list[Op]:
-    recorder = _Recorder(swarm, now)
+def _recorded(
+    swarm: str, owner: str, actions: Iterable[Action], now: float, *, keep_messages: bool = False
+) -> list[Op]:
+    recorder = _Recorder(swarm, now, keep_messages)
     perform(owner, actions, now, recorder, recorder)  # no journal: a robot persists nothing
     return recorder.ops
 
@@ -237,6 +246,7 @@ def _spawned_worker(conn: Connection, scenario: Scenario, names: list[str], rece
     from launch_scripts.drive.build import buy_compiled_search
     from launch_scripts.drive.sim import robot_gates, robot_machines
 
+    gc.disable()  # as in the parent for the run (collector_paused); this process ends with it
     buy_compiled_search(scenario)
     machines = robot_machines(scenario, names, receipted=receipted)
     _serve(conn, _Robots(machines, robot_gates(scenario, names), scenario.name))
@@ -388,7 +398,9 @@ class ParallelEventLoop(EventLoop):
         groups = [share for share in shares[1:] if share]
         self._owner = {name: i for i, group in enumerate(groups) for name in group}
         """Robot -> the index of the worker it runs in (the robots here are not in it)."""
-        self._results: dict[int, tuple[_Delivery, tuple[int, str, list[Any]]]] = {}
+        self._results: dict[int, tuple[_Delivery, tuple[int, str, list[Any]], bool]] = {}
+        """Per frame taken in a round (by ``id``): the frame, what became of it, and whether its
+        effects are recorded :data:`Op` (else a robot here's actions, performed in place)."""
         self._starts: dict[str, Outcome] = {}
         self.rounds = 0
         """Round trips to the workers so far (rounds of frames, robots' timers, the starts)."""
@@ -441,7 +453,7 @@ class ParallelEventLoop(EventLoop):
         return {name: found[name] for name in self.robots if name in found}
 
     def crash(self, name: str) -> None:
-        if any(d.recipient == name for d, _ in self._results.values()):
+        if any(d.recipient == name for d, _, _ in self._results.values()):
             # it already handled frames the serial run would now drop
             raise SimulationError(f"cannot crash {name} between the frames of one instant in parallel")
         super().crash(name)
@@ -490,7 +502,7 @@ class ParallelEventLoop(EventLoop):
                 super()._deliver(d)
                 return
             found = self._results.pop(id(d))
-        tag, text, effects = found[1]
+        _, (tag, text, effects), recorded = found
         if tag == _IGNORED:
             return
         if tag == _FAILED:
@@ -499,10 +511,10 @@ class ParallelEventLoop(EventLoop):
             self._count_rejected(d, text)
         else:
             self._count_delivered(d, text)
-        if robot in self._here:
-            self._perform(robot, effects)
-        else:
+        if recorded:
             self._replay(robot, effects)
+        else:
+            self._perform(robot, effects)
 
     def _round(self, first: _Delivery) -> bool:
         """Hand every frame queued for a live robot at this instant (``first`` the earliest) to
@@ -529,16 +541,31 @@ class ParallelEventLoop(EventLoop):
         for d in frames:  # while the workers take theirs
             if d.recipient in self._here:
                 taken = take_frame(self.machines, self.gates, d.recipient, d.key, d.data, d.message, self.now)
-                self._results[id(d)] = (d, taken)
                 if taken[0] == _FAILED:
+                    self._results[id(d)] = (d, taken, False)
                     break  # the run stops there: the later frames here are never needed
+                self._results[id(d)] = self._recorded_here(d, taken)
         mine = time.process_time() - started
         for i, group in by_worker.items():
             for d, outcome in zip(group, self._workers[i].answer(), strict=False):
-                self._results[id(d)] = (d, outcome)
+                self._results[id(d)] = (d, outcome, True)
         self.rounds += 1
         self.waited_cpu += max(0.0, max(self._workers[i].cpu for i in by_worker) - mine)
         return True
+
+    def _recorded_here(
+        self, d: _Delivery, taken: tuple[int, str, list[Action]]
+    ) -> tuple[_Delivery, tuple[int, str, list[Any]], bool]:
+        """What frame ``d``, taken by a robot here, became, with its effects encoded and rendered
+        now, as the workers do theirs, while they work: only their replay is left for the serial
+        order.  Actions whose recording raises are kept as they are, to be performed in place
+        (where the serial run raises)."""
+        tag, text, actions = taken
+        try:
+            ops = _recorded(self.swarm, d.recipient, actions, self.now, keep_messages=self._own_frames)
+        except Exception:
+            return (d, taken, False)
+        return (d, (tag, text, ops), True)
 
     def _split(self, items: Iterable[Any], robot_of: Any) -> dict[int, list[Any]]:
         by_worker: dict[int, list[Any]] = {}
@@ -552,8 +579,13 @@ class ParallelEventLoop(EventLoop):
             what = op[0]
             if what == _SEND:
                 to, frame = op[1], op[2]
-                made_from = None
-                if self._own_frames and owner not in self.dead and self._taken_here(to, owner):
+                made_from = op[3] if len(op) > 3 else None  # recorded here, with its message
+                if (
+                    made_from is None
+                    and self._own_frames
+                    and owner not in self.dead
+                    and self._taken_here(to, owner)
+                ):
                     # the gates here are handed the message, as the serial bus hands it over
                     made_from = bus_message(frame.data)
                 self.post(owner, to, frame, made_from)

@@ -45,6 +45,7 @@ from typing import TYPE_CHECKING, Any, Literal, NamedTuple
 
 from auctioneer.results import Results, results_document
 from launch_scripts.drive.build import build_auctioneer, build_robot, buy_compiled_search
+from launch_scripts.drive.collector import collector_paused
 from launch_scripts.drive.faults import DELIVERED, Fate, FaultInjector, FaultPlan
 from launch_scripts.drive.kernel import (
     MESSAGE,
@@ -654,6 +655,18 @@ def simulate(
     if not isinstance(workers, int) or isinstance(workers, bool) or workers < 1:
         raise ValueError(f"simulate: workers must be an integer >= 1 or 'auto', got {workers!r}")
     workers = min(workers, len(scenario.robots))  # a worker with no robot would only cost
+    with collector_paused():  # the run's caches make the collector's passes dear (its module)
+        return _simulate(scenario, faults, auctioneer_crash, decode_own_frames, workers)
+
+
+def _simulate(
+    scenario: Scenario,
+    faults: FaultPlan | None,
+    auctioneer_crash: tuple[float, float] | None,
+    decode_own_frames: bool,
+    workers: int,
+) -> SimResult:
+    """:func:`simulate` with its arguments checked (``workers`` a number)."""
     buy_compiled_search(scenario)  # every robot prices in this process (or in a forked copy)
     auctioneer = build_auctioneer(scenario)
     machines: dict[str, Machine] = {AUCTIONEER_ID: auctioneer}

@@ -180,6 +180,31 @@ def test_a_robot_raising_in_a_worker_is_the_serial_error(monkeypatch: pytest.Mon
     _no_workers_left()
 
 
+def _unknown_action_from(robot: str) -> Any:
+    handle = RobotAgent.handle
+
+    def odd(self: RobotAgent, event: Event, now: float) -> Any:
+        actions = handle(self, event, now)
+        if self.robot_id == robot and isinstance(event, CallForBids):
+            return [*actions, "not an action"]  # its sends first: they are performed, then it fails
+        return actions
+
+    return odd
+
+
+@pytest.mark.usefixtures("forked")
+def test_an_unknown_action_of_a_robot_here_is_the_serial_error(monkeypatch: pytest.MonkeyPatch) -> None:
+    scenario = generate_scenario(1, 4, 8)
+    monkeypatch.setattr(RobotAgent, "handle", _unknown_action_from("r1"))
+    with pytest.raises(SimulationError) as serial:
+        simulate(scenario)
+    with pytest.raises(SimulationError) as split:
+        simulate(scenario, workers=2)  # r1 runs in this process, its effects recorded in the round
+    assert str(split.value) == str(serial.value)
+    assert "r1 returned an unknown action 'not an action'" in str(split.value)
+    _no_workers_left()
+
+
 @pytest.mark.usefixtures("forked")
 def test_a_worker_that_dies_is_a_clear_error(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setattr(RobotAgent, "handle", _raise_in("r2", SystemExit(7)))
