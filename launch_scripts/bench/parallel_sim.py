@@ -9,6 +9,11 @@ the same repeat.  Every parallel run's results JSON and event log are compared w
 ones (``same``).  The load average is printed before and after: a shared machine slows the
 parallel runs' round trips more than the serial run, so compare the columns of one run only.
 
+With ``--baseline DIR`` (another checkout of this repository) every run is made on that code
+too, in the same order right before this code's, and each row says which code it is; ``vs
+baseline`` is the baseline's wall time over this code's for the same workers and repeat (the
+median of those ratios), and ``same`` also compares every run with the baseline's serial run.
+
 ``waited CPU s`` is what the parent would wait for its workers if every process had a CPU (per
 round, the workers' CPU beyond the parent's own meanwhile: ``SimResult.waited_cpu``), and
 ``idle-machine model`` the wall-time ratio that gives from CPU times alone, (parent CPU +
@@ -60,11 +65,11 @@ def measure(size_text: str, seed: int, workers: int) -> dict[str, Any]:
     }
 
 
-def run_child(size_text: str, seed: int, workers: int) -> dict[str, Any]:
-    """:func:`measure` in a fresh process."""
+def run_child(size_text: str, seed: int, workers: int, code_dir: str | None = None) -> dict[str, Any]:
+    """:func:`measure` in a fresh process, on the code in ``code_dir`` (``None``: this code)."""
     from launch_scripts.bench.checkouts import run_child as run_file
 
-    return run_file(__file__, ["parallel_sim", "--child", size_text, str(seed), str(workers)], None)
+    return run_file(__file__, ["parallel_sim", "--child", size_text, str(seed), str(workers)], code_dir)
 
 
 def _model(run: dict[str, Any], serial: dict[str, Any]) -> float:
@@ -93,6 +98,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         "--workers", type=int, nargs="+", default=[2], help="parallel worker counts (default 2)"
     )
     parser.add_argument("--repeat", type=int, default=1, help="runs of each (default 1)")
+    parser.add_argument("--baseline", metavar="DIR", help="another checkout to measure too, in the same run")
     parser.add_argument("--markdown", action="store_true", help="also print a Markdown table")
     args = parser.parse_args(argv)
     from launch_scripts.bench.scaling import parse_size
@@ -104,9 +110,15 @@ def main(argv: Sequence[str] | None = None) -> int:
             parser.error(str(exc))
     if args.repeat < 1 or any(w < 2 for w in args.workers):
         parser.error("--repeat must be >= 1 and every --workers >= 2")
+    if args.baseline is not None and not os.path.isdir(os.path.join(args.baseline, "launch_scripts")):
+        parser.error(f"--baseline {args.baseline!r} is not a checkout of this repository")
+    codes: list[tuple[str, str | None]] = [("this", None)]
+    if args.baseline is not None:
+        codes.insert(0, ("baseline", args.baseline))
     print(f"before: {_load()}")
     headers = [
         "size",
+        *(["code"] if args.baseline is not None else []),
         "workers",
         "wall s",
         "ratio to serial",
@@ -116,21 +128,31 @@ def main(argv: Sequence[str] | None = None) -> int:
         "idle-machine model",
         "rounds",
         "same",
+        *(["vs baseline"] if args.baseline is not None else []),
     ]
     rows: list[list[str]] = []
     for size in args.sizes:
-        runs: dict[int, list[dict[str, Any]]] = {1: [], **{w: [] for w in args.workers}}
+        counts = [1, *args.workers]
+        runs: dict[tuple[str, int], list[dict[str, Any]]] = {(c, w): [] for c, _ in codes for w in counts}
         for _ in range(args.repeat):
-            for workers in runs:
-                runs[workers].append(run_child(size, args.seed, workers))
-        serial = runs[1]
-        for workers, done in runs.items():
+            for workers in counts:
+                for code, code_dir in codes:
+                    runs[code, workers].append(run_child(size, args.seed, workers, code_dir))
+        for (code, workers), done in runs.items():
+            serial = runs[code, 1]
             ratios = [run["wall"] / base["wall"] for run, base in zip(done, serial, strict=True)]
             same = all(run["digest"] == serial[0]["digest"] for run in done)
             pairs = list(zip(done, serial, strict=True))
+            against: list[str] = []
+            if args.baseline is not None:
+                before = runs["baseline", workers]
+                speedup = [b["wall"] / r["wall"] for r, b in zip(done, before, strict=True)]
+                against = [f"{statistics.median(speedup):.2f}"]
+                same = same and all(run["digest"] == runs["baseline", 1][0]["digest"] for run in done)
             rows.append(
                 [
                     size,
+                    *([code] if args.baseline is not None else []),
                     str(workers),
                     f"{statistics.median(r['wall'] for r in done):.2f}",
                     f"{statistics.median(ratios):.2f}",
@@ -140,6 +162,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                     f"{statistics.median(_model(run, base) for run, base in pairs):.2f}",
                     str(done[0]["rounds"]),
                     "yes" if same else "NO",
+                    *against,
                 ]
             )
     title = f"simulate serial vs parallel, seed {args.seed} (median of {args.repeat})"
