@@ -225,6 +225,9 @@ def brackets_outside_strings(data: bytes) -> bytes:
     return _STRING.sub(b"", data).translate(None, _NOT_BRACKETS)
 
 
+_INNERMOST_PAIR = re.compile(rb"\[\]|\{\}")
+
+
 def nesting_depth_exceeds(data: bytes, limit: int = MAX_JSON_DEPTH) -> bool:
     """Whether the arrays and objects of JSON text ``data`` nest deeper than ``limit``.
 
@@ -240,7 +243,9 @@ def nesting_depth_exceeds(data: bytes, limit: int = MAX_JSON_DEPTH) -> bool:
     for _ in range(limit):
         if not brackets:
             return False
-        brackets = brackets.replace(b"[]", b"").replace(b"{}", b"")
+        # both kinds at once: removing "[]" first, then "{}", also removed an object that the
+        # array's removal had just emptied, and mixed nesting passed at up to twice the limit
+        brackets = _INNERMOST_PAIR.sub(b"", brackets)
     return bool(brackets)
 
 
