@@ -13,7 +13,7 @@ import math
 import time
 import weakref
 from collections.abc import Sequence
-from typing import Literal
+from typing import Literal, TypeVar
 
 import numpy as np
 
@@ -160,14 +160,25 @@ _MAX_REACHES = 4096
 """Forget a world's reaches past this many points (about 4 MB at 100 nodes)."""
 
 
+_T = TypeVar("_T")
+
+
+def _world_table(
+    registry: weakref.WeakKeyDictionary[World, dict[tuple[float, ...], _T]], world: World
+) -> dict[tuple[float, ...], _T]:
+    """``world``'s table in one of the per-world memos below (made on first use)."""
+    table = registry.get(world)
+    if table is None:
+        table = registry.setdefault(world, {})
+    return table
+
+
 def _reach(world: World, p: Sequence[float], name: str) -> Reach:
     """``world.reach(p, name)``, remembered per world (the same object for the same point)."""
     pp = as_point(p, name)
     # the signs of zero count: -0.0 == 0.0, but a point handed back must be the one asked about
     key = (*pp, math.copysign(1.0, pp[0]), math.copysign(1.0, pp[1]))
-    table = _REACHES.get(world)
-    if table is None:
-        table = _REACHES.setdefault(world, {})
+    table = _world_table(_REACHES, world)
     found = table.get(key)
     if found is None:
         found = world.reach(pp, name)
@@ -195,9 +206,7 @@ def _connect(world: World, ra: Reach, rb: Reach) -> tuple[float, tuple[Point, ..
     """``world.connect(ra, rb)`` (the path as a tuple), remembered per world and pair of points:
     a reach is a function of its point (:func:`_reach`), so the answer is too."""
     key = (*_point_key(ra.point), *_point_key(rb.point))
-    table = _CONNECTS.get(world)
-    if table is None:
-        table = _CONNECTS.setdefault(world, {})
+    table = _world_table(_CONNECTS, world)
     found = table.get(key)
     if found is None:
         try:
@@ -230,9 +239,7 @@ def _side(world: World, reach: Reach, start_time: float, speed: float) -> Side:
     times (``start_time + distance / speed``, the same operations) are computed anew.  The
     arrays are shared between questions and never written."""
     key = _point_key(reach.point)
-    table = _SIDES.get(world)
-    if table is None:
-        table = _SIDES.setdefault(world, {})
+    table = _world_table(_SIDES, world)
     found = table.get(key)
     if found is None:
         unit = make_side(reach.point, 0.0, reach.to_node, 1.0, world.nodes)
@@ -251,9 +258,7 @@ def _goal_distances(world: World, goal: Reach, start: Reach, side: Side) -> Floa
     """A fresh copy of ``goal_distances_of(goal side, side, world)``, kept per world and pair
     of points (the labels of a side are those of its reach)."""
     key = (*_point_key(goal.point), *_point_key(start.point))
-    table = _GOAL_DISTANCES.get(world)
-    if table is None:
-        table = _GOAL_DISTANCES.setdefault(world, {})
+    table = _world_table(_GOAL_DISTANCES, world)
     found = table.get(key)
     if found is None:
         found = goal_distances_of(_side(world, goal, 0.0, 1.0), side, world)

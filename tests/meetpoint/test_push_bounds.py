@@ -23,7 +23,7 @@ import pytest
 from meetpoint import Mover, PushPlan, World, box_push, search
 from meetpoint import boxpush as boxpush_module
 from tests.support.oracle import OMover, push_values, random_push, random_world, rel_close
-from tests.support.search_kernels import candidate_feasible, triple_values, use_search_kernels
+from tests.support.search_kernels import candidate_feasible, push_search_of, triple_values, use_search_kernels
 
 SPEEDS = [
     (0.3, 1.1, 0.8),
@@ -110,19 +110,6 @@ def _cases(
     return out
 
 
-def _search_of(world: World, box: OMover, helper: OMover, goal: tuple[float, float], joint: float) -> object:
-    """The PushSearch box_push builds for this question (the box moving alone: ka > 0)."""
-    from meetpoint.search import PushSearch, make_side
-
-    ra, rb, rg = (world.reach(p) for p in (box.position, helper.position, goal))
-    a = make_side(ra.point, box.ready_at, ra.to_node, box.speed, world.nodes)
-    b = make_side(rb.point, helper.ready_at, rb.to_node, helper.speed, world.nodes)
-    g = make_side(rg.point, 0.0, rg.to_node, 1.0, world.nodes)
-    found = PushSearch(world, a, b, g, box.speed, helper.speed, joint)
-    found.set_start_goal_distances(world.distance(box.position, goal), world.distance(helper.position, goal))
-    return found
-
-
 def test_triple_bounds_hold_for_every_feasible_candidate_in_worlds() -> None:
     """With the pair bounds and the geodesics to the goal, on random worlds: every triple of a
     random batch with a feasible candidate below the cap is listed, its bound not beyond it."""
@@ -133,7 +120,7 @@ def test_triple_bounds_hold_for_every_feasible_candidate_in_worlds() -> None:
     for world, _, (box, helper, goal, joint) in _cases(16, 4100):
         if box.speed == 0:
             continue
-        found = _search_of(world, box, helper, goal, joint)
+        found = push_search_of(world, box, helper, goal, joint)
         s: search.PushSearch = found  # type: ignore[assignment]
         for cap in rng.uniform(5, 60, 3).tolist():
             lb = s.lower_bounds(cap)

@@ -23,7 +23,13 @@ from meetpoint import Mover, PointBlockedError, PushPlan, World, box_push, searc
 from meetpoint import boxpush as boxpush_module
 from meetpoint._numeric import windows
 from tests.support.oracle import OMover, push_values, random_push, random_world, rel_close
-from tests.support.search_kernels import KERNELS, candidate_feasible, triple_values, use_search_kernels
+from tests.support.search_kernels import (
+    KERNELS,
+    candidate_feasible,
+    push_search_of,
+    triple_values,
+    use_search_kernels,
+)
 
 
 def _mover(m: OMover) -> Mover:
@@ -178,20 +184,6 @@ def test_compiled_search_is_the_numpy_search_bit_for_bit(monkeypatch: pytest.Mon
     assert compared > 5  # team plans were compared, not only refusals
 
 
-def _search_of(world: World, box: OMover, helper: OMover, goal: tuple[float, float], joint: float) -> object:
-    """The PushSearch box_push builds for this question (the box moving alone: ka > 0)."""
-    from meetpoint.boxpush import _reach
-    from meetpoint.search import PushSearch, make_side
-
-    ra, rb, rg = (_reach(world, p, "p") for p in (box.position, helper.position, goal))
-    a = make_side(ra.point, box.ready_at, ra.to_node, box.speed, world.nodes)
-    b = make_side(rb.point, helper.ready_at, rb.to_node, helper.speed, world.nodes)
-    g = make_side(rg.point, 0.0, rg.to_node, 1.0, world.nodes)
-    found = PushSearch(world, a, b, g, box.speed, helper.speed, joint)
-    found.set_start_goal_distances(world.distance(box.position, goal), world.distance(helper.position, goal))
-    return found
-
-
 def test_compiled_bounds_are_the_numpy_bounds(monkeypatch: pytest.MonkeyPatch) -> None:
     """Pair bounds below the cap bit for bit (the compiled ones skip the rest, which stay at or
     above it: the pairs' order makes the batches, so it must be the same).  The triple bounds
@@ -205,7 +197,7 @@ def test_compiled_bounds_are_the_numpy_bounds(monkeypatch: pytest.MonkeyPatch) -
     for world, _, (box, helper, goal, joint) in _cases(18):
         if box.speed == 0:
             continue
-        found = _search_of(world, box, helper, goal, joint)
+        found = push_search_of(world, box, helper, goal, joint)
         for cap in (np.inf, *rng.uniform(0, 40, 3)):
             use_search_kernels(monkeypatch, "numpy")
             numpy_lb = found.lower_bounds(cap)  # type: ignore[attr-defined]

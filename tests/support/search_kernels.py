@@ -62,3 +62,22 @@ def candidate_feasible(world: object, point: npt.NDArray[np.float64], nodes: npt
     if not bool(w._free_mask(m)[0]):
         return False
     return bool(w._segments_free(np.repeat(m, 3, axis=0), np.asarray(nodes, dtype=np.float64)).all())
+
+
+def push_search_of(
+    world: object, box: object, helper: object, goal: tuple[float, float], joint: float
+) -> object:
+    """The :class:`meetpoint.search.PushSearch` ``box_push`` builds for this question (movers
+    with ``position``, ``speed`` and ``ready_at``; the box moving alone: speed > 0)."""
+    from meetpoint import World
+    from meetpoint.search import PushSearch, make_side
+
+    w: World = world  # type: ignore[assignment]
+    b, h = box, helper
+    ra, rb, rg = (w.reach(p) for p in (b.position, h.position, goal))  # type: ignore[attr-defined]
+    a_side = make_side(ra.point, b.ready_at, ra.to_node, b.speed, w.nodes)  # type: ignore[attr-defined]
+    b_side = make_side(rb.point, h.ready_at, rb.to_node, h.speed, w.nodes)  # type: ignore[attr-defined]
+    g_side = make_side(rg.point, 0.0, rg.to_node, 1.0, w.nodes)
+    found = PushSearch(w, a_side, b_side, g_side, b.speed, h.speed, joint)  # type: ignore[attr-defined]
+    found.set_start_goal_distances(w.distance(b.position, goal), w.distance(h.position, goal))  # type: ignore[attr-defined]
+    return found
