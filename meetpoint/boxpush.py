@@ -13,10 +13,11 @@ import math
 import time
 import weakref
 from collections.abc import Sequence
-from typing import Literal, TypeVar
+from typing import Literal
 
 import numpy as np
 
+from meetpoint._memo import point_key, world_table
 from meetpoint.errors import GeometryError, InvalidSpeedError, UnreachableError
 from meetpoint.limits import ROUNDING_TOL
 from meetpoint.search import (
@@ -160,25 +161,11 @@ _MAX_REACHES = 4096
 """Forget a world's reaches past this many points (about 4 MB at 100 nodes)."""
 
 
-_T = TypeVar("_T")
-
-
-def _world_table(
-    registry: weakref.WeakKeyDictionary[World, dict[tuple[float, ...], _T]], world: World
-) -> dict[tuple[float, ...], _T]:
-    """``world``'s table in one of the per-world memos below (made on first use)."""
-    table = registry.get(world)
-    if table is None:
-        table = registry.setdefault(world, {})
-    return table
-
-
 def _reach(world: World, p: Sequence[float], name: str) -> Reach:
     """``world.reach(p, name)``, remembered per world (the same object for the same point)."""
     pp = as_point(p, name)
-    # the signs of zero count: -0.0 == 0.0, but a point handed back must be the one asked about
-    key = (*pp, math.copysign(1.0, pp[0]), math.copysign(1.0, pp[1]))
-    table = _world_table(_REACHES, world)
+    key = point_key(pp)
+    table = world_table(_REACHES, world)
     found = table.get(key)
     if found is None:
         found = world.reach(pp, name)
@@ -197,16 +184,11 @@ position (only the ready times differ)."""
 _MAX_CONNECTS = 16384
 
 
-def _point_key(p: Point) -> tuple[float, ...]:
-    # the signs of zero count: -0.0 == 0.0, but a path handed back must start where asked
-    return (*p, math.copysign(1.0, p[0]), math.copysign(1.0, p[1]))
-
-
 def _connect(world: World, ra: Reach, rb: Reach) -> tuple[float, tuple[Point, ...]]:
     """``world.connect(ra, rb)`` (the path as a tuple), remembered per world and pair of points:
     a reach is a function of its point (:func:`_reach`), so the answer is too."""
-    key = (*_point_key(ra.point), *_point_key(rb.point))
-    table = _world_table(_CONNECTS, world)
+    key = (*point_key(ra.point), *point_key(rb.point))
+    table = world_table(_CONNECTS, world)
     found = table.get(key)
     if found is None:
         try:
@@ -238,8 +220,8 @@ def _side(world: World, reach: Reach, start_time: float, speed: float) -> Side:
     the points, labels and distances of a reach are kept per world and point, and only the
     times (``start_time + distance / speed``, the same operations) are computed anew.  The
     arrays are shared between questions and never written."""
-    key = _point_key(reach.point)
-    table = _world_table(_SIDES, world)
+    key = point_key(reach.point)
+    table = world_table(_SIDES, world)
     found = table.get(key)
     if found is None:
         unit = make_side(reach.point, 0.0, reach.to_node, 1.0, world.nodes)
@@ -257,8 +239,8 @@ def _side(world: World, reach: Reach, start_time: float, speed: float) -> Side:
 def _goal_distances(world: World, goal: Reach, start: Reach, side: Side) -> FloatArray:
     """A fresh copy of ``goal_distances_of(goal side, side, world)``, kept per world and pair
     of points (the labels of a side are those of its reach)."""
-    key = (*_point_key(goal.point), *_point_key(start.point))
-    table = _world_table(_GOAL_DISTANCES, world)
+    key = (*point_key(goal.point), *point_key(start.point))
+    table = world_table(_GOAL_DISTANCES, world)
     found = table.get(key)
     if found is None:
         found = goal_distances_of(_side(world, goal, 0.0, 1.0), side, world)

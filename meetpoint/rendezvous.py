@@ -23,6 +23,7 @@ import numpy.typing as npt
 import shapely
 from shapely.geometry import Polygon
 
+from meetpoint._memo import remembered_sight
 from meetpoint._numeric import GOLDEN
 from meetpoint.errors import GeometryError, InvalidRegionError, UnreachableError
 from meetpoint.search import make_side
@@ -43,7 +44,10 @@ def rendezvous(world: World, a: Mover, b: Mover, region: Sequence[Sequence[float
     kb = check_speed(b.speed, "b.speed")
     pa = world.require_free(a.position, "a.position")
     pb = world.require_free(b.position, "b.position")
-    length, path = world.connect(world.sight(pa, "a.position"), world.sight(pb, "b.position"))
+    # the movers' sights, remembered: a market asks about the same few robot positions
+    length, path = world.connect(
+        remembered_sight(world, pa, "a.position"), remembered_sight(world, pb, "b.position")
+    )
     t_star = max(a.ready_at, b.ready_at, (length + ka * a.ready_at + kb * b.ready_at) / (ka + kb))
     along = min(length, ka * (t_star - a.ready_at))
     head, point = _split(path, along)

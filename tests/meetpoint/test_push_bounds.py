@@ -205,3 +205,26 @@ def test_compiled_search_is_the_numpy_search_on_more_worlds(
                 assert rel_close(float(own[0]), plan.team_finish_time)
                 compared += 1
     assert compared > 5
+
+
+def test_remembered_sights_give_the_fresh_rendezvous() -> None:
+    """Rendezvous with the movers' sights remembered per world: every bit of the meeting of a
+    fresh world's, a point asked again gets the same sight, and -0.0 is not 0.0."""
+    from meetpoint import rendezvous
+    from meetpoint._memo import remembered_sight
+
+    spec = random_world(4700, size="medium")
+    oracle = spec.oracle()
+    world, fresh_world = World(**spec.kwargs()), World(**spec.kwargs())
+    rng = np.random.default_rng(3)
+    for _ in range(12):
+        box, helper, _, _ = random_push(oracle, rng)
+        a, b = Mover(box.position, 0.6, box.ready_at), _mover(helper)  # a box may not move alone
+        first = repr(rendezvous(world, a, b))
+        assert repr(rendezvous(world, a, b)) == first  # both sights remembered now
+        assert repr(rendezvous(fresh_world.replica(), a, b)) == first
+    square = World([[(2.0, 2.0), (3.0, 2.0), (3.0, 3.0), (2.0, 3.0)]], bounds=(-5.0, -5.0, 5.0, 5.0))
+    p = (0.0, 1.0)
+    plus, minus = remembered_sight(square, p, "p"), remembered_sight(square, (-0.0, 1.0), "p")
+    assert remembered_sight(square, p, "p") is plus and minus is not plus
+    assert math.copysign(1.0, minus.point[0]) == -1.0
