@@ -93,6 +93,7 @@ from protocol.actions import (
 )
 from protocol.call_tasks import FULL_CALL_EVERY, delta_of
 from protocol.codec import LocalProtocolError
+from protocol.fields import ENTRY_MAX_COORDINATE
 from protocol.keys import check_id
 from protocol.messages import (
     AUCTIONEER_ID,
@@ -123,6 +124,10 @@ TimedPoint = tuple[float, float, float]
 MAX_PLAN_SECONDS = 1e9
 """Prices and plan times beyond this (about 31 years) are refused: nobody means them, and
 they would only upset the MILP's numerics."""
+
+MAX_REPORT_COORDINATE = 2 * ENTRY_MAX_COORDINATE
+"""Metres: a reported waypoint or meeting point farther out than this lies outside every world a
+scenario may have (coordinates within +-1e6 m), with a factor 2 for float noise at its edge."""
 
 JOIN_TIMER = "join"
 RESYNC_TIMER = "resync"
@@ -202,6 +207,22 @@ def team_sizes(task: Task, team_bids: bool) -> frozenset[int]:
 
 _NUMBERS = {2: "two", 3: "three", 4: "four", 5: "five", 6: "six", 7: "seven", 8: "eight"}
 """Team sizes in words, for reasons read by people."""
+
+
+def _out_of_range(msg: TaskProgress) -> str | None:
+    """What of ``msg`` no honest report holds, or ``None``: a time beyond
+    :data:`MAX_PLAN_SECONDS`, a coordinate beyond :data:`MAX_REPORT_COORDINATE`.  Finite but huge
+    numbers are well-formed on the wire, and two finish times near the largest double add up to
+    infinity in ``total_time``, which no results document may hold."""
+    if msg.time > MAX_PLAN_SECONDS:
+        return f"time {msg.time:g} s"
+    for label, route in (("route", msg.route), ("box_route", msg.box_route)):
+        for t, x, y in route:
+            if t > MAX_PLAN_SECONDS or max(abs(x), abs(y)) > MAX_REPORT_COORDINATE:
+                return f"{label} waypoint ({t:g}, {x:g}, {y:g})"
+    if msg.meet_point is not None and max(map(abs, msg.meet_point)) > MAX_REPORT_COORDINATE:
+        return f"meet_point {msg.meet_point}"
+    return None
 
 
 def _step_back(route: Iterable[tuple[float, float, float]]) -> tuple[float, float] | None:
@@ -515,6 +536,8 @@ class Auctioneer:
         """The fencing term on our messages: this life of the ledger (``Resumed`` sets it)."""
         self._resync_pending: set[str] = set()
         """Robots whose ``SyncReport`` the market waits for before it starts anything new."""
+        self._sync_owed: set[str] = set()
+        """Robots the last ``Resync`` asked that have not answered: each reconciles once (late too)."""
 
     # ------------------------------------------------------------------ public view
 
@@ -751,6 +774,7 @@ class Auctioneer:
         elif team is not None and team.state in ("releasing", "awarding"):
             out.append(StartTimer(name=_team_ack_timer(team.trade_id), at=now + self.market.ack_timeout))
         self._resync_pending = set(self.alive_robots)
+        self._sync_owed = set(self._resync_pending)
         if self._resync_pending:
             out.append(self._send(BROADCAST, Resync))
             out.append(StartTimer(name=RESYNC_TIMER, at=now + self.market.ack_timeout))
@@ -773,6 +797,11 @@ class Auctioneer:
         if msg.resync_term != self.term:
             raise _Refuse("stale_sync", f"a report for term {msg.resync_term}, this is term {self.term}")
         sender = msg.sender
+        if sender not in self._sync_owed:
+            # an empty report would withdraw every task awarded to it, not as a failed attempt:
+            # a robot answers one resync once, and a report nobody asked for takes nothing back
+            raise _Refuse("sync_not_asked", f"{sender!r} was not asked to resync, or already did")
+        self._sync_owed.discard(sender)
         reported = {h.task_id: h for h in msg.held}
         cancelled: list[str] = []
         for holding in msg.held:
@@ -2763,6 +2792,9 @@ class Auctioneer:
         rec = self._tasks.get(msg.task_id)
         if rec is None:
             raise _Refuse("unknown_task", f"no task {msg.task_id!r}")
+        absurd = _out_of_range(msg)
+        if absurd is not None:
+            raise _Refuse("report_out_of_range", f"{msg.sender!r}'s report for {msg.task_id!r}: {absurd}")
         for label, route in (("route", msg.route), ("box_route", msg.box_route)):
             backwards = _step_back(route)
             if backwards is not None:  # kept, it would make the whole run's results invalid

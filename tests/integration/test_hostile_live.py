@@ -23,23 +23,17 @@ from __future__ import annotations
 
 import json
 import random
-import subprocess
-import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import pytest
 
 from launch_scripts.runtime.live import MarketClock
-from launch_scripts.swarm.launcher import endpoint_reachable
-from launch_scripts.testing.processes import Proc, child_env, free_tcp_port
-from launch_scripts.testing.processes import meetmarket_argv as meetmarket
+from launch_scripts.testing.processes import Proc, free_tcp_port
 from launch_scripts.testing.raw_client import RawPeer
 from protocol import keys
-from protocol.authority import message_id
 from protocol.codec import ProtocolError, decode, encode
 from protocol.messages import (
     AUCTIONEER_ID,
@@ -54,138 +48,38 @@ from protocol.messages import (
     VisitTask,
 )
 from tests.support.fuzz import every_key, hostile_frames, keys_sender
+from tests.support.hostile_swarm import (
+    FORGED_TERM,
+    Forger,
+    allocation,
+    log_lines,
+    make_keys,
+    peer,
+    refused_reasons,
+    robot_received,
+    start_peer,
+    start_run,
+    wait_for_clock,
+    wait_for_hub,
+)
+from tests.support.scenario_text import robots, visits
 
 pytestmark = pytest.mark.integration
 
 SWARM = "hostile"
 FUZZ_FRAMES = 1000
-SCENARIO = """
+SCENARIO = f"""
 name = "hostile"
 seed = 5
 [world]
 bounds = [0, 0, 10, 10]
-[[robots]]
-id = "r1"
-position = [1, 1]
-speed = 1.0
-[[robots]]
-id = "r2"
-position = [9, 9]
-speed = 1.0
-[[tasks]]
-id = "v1"
-kind = "visit"
-location = [2, 2]
-[[tasks]]
-id = "v2"
-kind = "visit"
-location = [8, 8]
-[[tasks]]
-id = "v3"
-kind = "visit"
-location = [2, 7]
+{robots(("r1", (1, 1), 1.0), ("r2", (9, 9), 1.0))}
+{visits(("v1", (2, 2)), ("v2", (8, 8)), ("v3", (2, 7)))}
 [market]
 team_bids = false
 bid_window = 0.6
 ack_timeout = 3.0
 """
-
-
-def make_keys(out: Path, scenario: Path, hub: str) -> None:
-    done = subprocess.run(
-        meetmarket("keys", str(scenario), "--out", str(out), "--hub", hub),
-        capture_output=True,
-        text=True,
-        env=child_env(),
-        timeout=60,
-    )
-    assert done.returncode == 0, done.stderr
-
-
-def start_run(
-    procs: Callable[..., Proc], name: str, scenario: Path, key_dir: Path, out: Path, logs: Path
-) -> Proc:
-    """``meetmarket run`` as a child of the test (stopped, with its swarm, when the test ends)."""
-    argv = meetmarket(
-        "run", str(scenario), "--keys", str(key_dir), "--out", str(out), "--log-dir", str(logs),
-        # The market (6.4 market s of work) must outlast the attack, whose wall time grows with
-        # the machine's load (1.6 s at load 17 on 2 cores) while the market's does not: at time
-        # scale 0.5 it lasts at least 12.8 wall s.
-        "--time-scale", "0.5", "--no-progress", "--quiet",
-    )  # fmt: skip
-    return procs(name, argv)
-
-
-def wait_for_hub(run: Proc, endpoint: str) -> None:
-    """Until the run's hub accepts connections: a client started before gives up after its
-    connect timeout (10 s), and on a loaded machine the hub can take longer to come up."""
-    deadline = time.monotonic() + 120
-    while not endpoint_reachable(endpoint):
-        assert run.process.poll() is None, run.log()
-        assert time.monotonic() < deadline, f"the run's hub did not listen on {endpoint}"
-        time.sleep(0.05)
-
-
-def start_peer(procs: Callable[..., Proc], name: str, *args: str) -> Proc:
-    argv = [sys.executable, "-m", "launch_scripts.runtime.raw_peer", *args]
-    return procs(name, argv, stdin=subprocess.PIPE, stdout=subprocess.PIPE)
-
-
-def peer(procs: Callable[..., Proc], name: str, *args: str) -> RawPeer:
-    return RawPeer(start_peer(procs, name, *args))
-
-
-def wait_for_clock(attacker: RawPeer) -> MarketClock:
-    clock_key = keys.clock_key(SWARM)
-    deadline = time.monotonic() + 60
-    while True:
-        found = [d for k, d in attacker.drain() if k == clock_key]
-        if found:
-            return MarketClock.from_bytes(found[-1], SWARM)
-        assert time.monotonic() < deadline, "no market clock"
-        attacker.get(clock_key)
-        time.sleep(0.1)
-
-
-def allocation(results: dict[str, Any]) -> dict[str, tuple[str, list[str]]]:
-    return {t["id"]: (t["status"], t["team"]) for t in results["tasks"]}
-
-
-def log_lines(path: Path) -> list[dict[str, Any]]:
-    lines = []
-    for text in path.read_text(encoding="utf-8", errors="replace").splitlines():
-        try:
-            lines.append(json.loads(text))
-        except ValueError:
-            continue
-    return lines
-
-
-def refused_reasons(path: Path) -> list[str]:
-    return [line["reason"] for line in log_lines(path) if line.get("event") == "refused"]
-
-
-def robot_received(path: Path) -> dict[str, int]:
-    down = [line for line in log_lines(path) if line.get("event") == "robot_down"]
-    assert down, f"{path.name}: the robot did not stop cleanly"
-    return dict(down[-1]["stats"]["received"])
-
-
-FORGED_TERM = 1 << 20
-"""The fencing term on forged auctioneer frames: an attacker who knows the rule (robots follow the
-highest term) claims a later one, so only authority (the hub's access control) can stop them."""
-
-
-class Forger:
-    """Frames in anyone's name, with fresh message ids (so only authority can refuse them)."""
-
-    def __init__(self) -> None:
-        self.n = 0
-        self.incarnation = int(time.time() * 1000)
-
-    def env(self, sender: str) -> dict[str, Any]:
-        self.n += 1
-        return {"swarm": SWARM, "sender": sender, "msg_id": message_id(self.incarnation, self.n)}
 
 
 ATTACK_END = "attack-end"
@@ -199,7 +93,9 @@ def put_end_of_attack(put: Callable[[str, bytes], None]) -> None:
     receiver in the order they were put, and it handles them in that order: once it has logged
     this refusal (:func:`attack_handled`), it has handled the whole attack."""
     for key in (keys.auctioneer_inbox_key(SWARM, "r1"), keys.robot_inbox_key(SWARM, "r2", "r1")):
-        end = TaskProgress(**Forger().env(ATTACK_END), task_id="v1", status="done", time=0.0, auction_id="a1")
+        end = TaskProgress(
+            **Forger(SWARM).env(ATTACK_END), task_id="v1", status="done", time=0.0, auction_id="a1"
+        )
         put(key, encode(end))
 
 
@@ -229,7 +125,12 @@ def heavy_frames(replays: list[tuple[str, bytes]]) -> HeavyFrames:
     big = tuple(VisitTask(id=f"t{i}", location=(1.0, 1.0)) for i in range(11_000))
     # its deadline is no matter: it is refused for its size before anyone looks at it
     huge = CallForBids(
-        **Forger().env(AUCTIONEER_ID), term=FORGED_TERM, auction_id="a8", round=8, tasks=big, deadline=1.0
+        **Forger(SWARM).env(AUCTIONEER_ID),
+        term=FORGED_TERM,
+        auction_id="a8",
+        round=8,
+        tasks=big,
+        deadline=1.0,
     )
     frame = encode(huge)
     assert 900_000 < len(frame) < 1 << 20
@@ -256,7 +157,7 @@ def attack(attacker: RawPeer, clock: MarketClock, heavy: HeavyFrames) -> None:
     """Everything robot ``r1``'s credentials might try (see the module docstring), then
     :func:`put_end_of_attack`.  The frames go in batches (:meth:`RawPeer.put_all`): put one by
     one, a thousand of them took longer than the market on a loaded machine."""
-    f = Forger()
+    f = Forger(SWARM)
     now = clock.now()
     plan = PlanSummary(robots=("evil",), start_time=now + 1, finish_time=now + 1)
     frames: list[tuple[str, bytes]] = []
@@ -382,7 +283,7 @@ def test_nothing_forged_is_accepted_and_the_allocation_is_the_clean_one(
     ):
         eavesdropper.subscribe(pattern)
     attacker.subscribe(keys.clock_key(SWARM))
-    clock = wait_for_clock(attacker)
+    clock = wait_for_clock(attacker, SWARM)
     attack(attacker, clock, heavy)
     assert attacked.wait(timeout=120) == 0, attacked.log() + _diagnosis(out, logs)
     # The checks below need the market to outlast the attack (see start_run): if not, say so.
@@ -490,7 +391,7 @@ def test_control_without_the_hubs_access_control_the_same_attack_gets_through(
     wait_for_hub(run, hub)
     attacker = peer(meetmarket_procs, "attacker", "--config", str(key_dir / "r1.json5"))
     attacker.subscribe(keys.clock_key(SWARM))
-    attack(attacker, wait_for_clock(attacker), heavy)
+    attack(attacker, wait_for_clock(attacker, SWARM), heavy)
     deadline = time.monotonic() + 120
     while run.process.poll() is None and not attack_handled(logs / "r2.log"):
         assert time.monotonic() < deadline, "r2 did not handle the attack:" + _diagnosis(out, logs)
