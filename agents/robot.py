@@ -103,6 +103,7 @@ from protocol.messages import (
     CancelTask,
     Holding,
     Objective,
+    PairFloor,
     PlanSummary,
     Release,
     ReleaseAck,
@@ -148,6 +149,18 @@ class _Auction:
     trials: dict[str, Schedule | None] = field(default_factory=dict)
     """In a re-auction, task id -> my schedule without that task, for each task my team holds
     (``None``: my leg of it may not move any more)."""
+    pair_floors: bool = False
+    """``CallForBids.pair_floors``: I may bound a pair instead of pricing it."""
+
+
+@dataclass(frozen=True, slots=True)
+class _BoundedPair:
+    """A pair I stated a floor for (``Bids.pair_floors``) instead of pricing it: what its
+    partner answered in auction ``auction_id``, to price it there once the market asks."""
+
+    auction_id: str
+    partner: Availability
+    slots: tuple[TeamSlot, ...]
 
 
 @dataclass(frozen=True, slots=True)
@@ -176,6 +189,8 @@ class _Outbox:
     """Auction -> all the bids sent in it, once the event finished my bidding there."""
     floors: dict[str, float] = field(default_factory=dict)
     """Auction -> my floor there (``Bids.floor``), when I priced it with floors and stopped."""
+    pair_floors: dict[str, list[PairFloor]] = field(default_factory=dict)
+    """Auction -> the pairs I bounded instead of pricing (``Bids.pair_floors``)."""
     invites: list[tuple[str, str, list[str]]] = field(default_factory=list)
     """(auction, partner, tasks) of the ``TeamInvite`` frames to send, in order."""
     open_invites: dict[tuple[str, str], list[str]] = field(default_factory=dict)
@@ -264,6 +279,7 @@ class RobotAgent:
         self._pricing: dict[str, int] = {}
         """Auctions I price in and have not yet sent my last ``Bids`` frame for -> bids sent in them."""
         self._consented: dict[tuple[str, str], dict[str, Availability]] = {}  # (auction, task) -> partners
+        self._bounded: dict[tuple[str, str], _BoundedPair] = {}  # (task, partner) -> a pair floor's answer
         self._early_invites: list[TeamInvite] = []
         self._calls_after_award: dict[str, CallForBids] = {}
         """Calls that name me in ``after_awards`` whose award has not arrived: handled with it."""
@@ -428,6 +444,7 @@ class RobotAgent:
             objective=cfb.objective,
             earliest_start=earliest,
             robots=robots,
+            pair_floors=cfb.pair_floors and not cfb.held_by,
         )
         if cfb.held_by and len(cfb.held_by) == len(tasks):
             auction.recreate = cfb.held_jointly
@@ -452,8 +469,16 @@ class RobotAgent:
         if repricing and self.robot_id not in repricing:
             return  # my bids stand; I only answer invitations in this auction
         self._pricing[cfb.auction_id] = 0
+        asked = [a for a in cfb.price_pairs if a.robots[0] == self.robot_id]
+        if asked and repricing:  # my schedule did not change: I price the pairs asked, only
+            for ask in asked:
+                self._price_bounded(out, auction, ask.task_id, ask.robots[1])
+            self._maybe_done(out, cfb.auction_id)
+            return
         floors = self._floors_in(cfb, auction)
         deepen = floors > 0 and self.robot_id in cfb.deepen
+        # an inviter asked for its pairs kept its schedule: it does not count as one that changed
+        changed = repricing - {a.robots[0] for a in cfb.price_pairs}
         if not auction.held and not deepen:  # a re-auction leaves the standing bids alone
             # every bid I made before this call is superseded (the auctioneer dropped them)
             self._supersede_offers(cfb.auction_id)
@@ -475,7 +500,7 @@ class RobotAgent:
                 else:
                     self._bid_single(out, auction, task)
             if cfb.team_bids and is_pair_task(task):
-                self._invite(out, auction, task, repricing)
+                self._invite(out, auction, task, changed)
         if floors:
             self._bid_with_floors(out, auction, singles, floors, deepen)
         self._maybe_done(out, cfb.auction_id)
@@ -615,6 +640,7 @@ class RobotAgent:
             for k, v in self._offers.items()
             if k[0] == auction_id or ((a := self._auctions.get(k[0])) is not None and bool(a.held))
         }
+        self._bounded = {k: v for k, v in self._bounded.items() if v.auction_id == auction_id}
 
     def _schedule_for(self, auction: _Auction, task_id: str) -> Schedule | None:
         """The schedule I price ``task_id`` on: mine, or in a re-auction of a task my team holds,
@@ -638,7 +664,7 @@ class RobotAgent:
 
     def _send_bids(self, out: _Outbox) -> None:
         """One ``Bids`` frame per auction the event priced in or finished my bidding in."""
-        for auction_id in dict.fromkeys([*out.bids, *out.done]):
+        for auction_id in dict.fromkeys([*out.bids, *out.pair_floors, *out.done]):
             total = out.done.get(auction_id)
             frame = Bids(
                 **self._envelope(),
@@ -647,6 +673,7 @@ class RobotAgent:
                 more=total is None,
                 total=total or 0,
                 floor=out.floors.get(auction_id) if total is not None else None,
+                pair_floors=tuple(out.pair_floors.get(auction_id, ())),
             )
             out.actions.append(Send(to=AUCTIONEER_ID, message=frame))
 
@@ -698,17 +725,21 @@ class RobotAgent:
         availability: Availability | None,
         partner_speed: float | None = None,
         values: tuple[float, ...] = (),
+        frame: str | None = None,
     ) -> None:
+        """Send ``quote`` as my bid in ``auction`` (in the ``Bids`` frame of auction ``frame``:
+        a pair floor's bid answers the call that asked for it, priced as in ``auction``)."""
         key = (auction.auction_id, quote.task_id, _unordered(*quote.plan.robots))
         self._offers[key] = _Offer(auction.earliest_start, auction.objective, availability, partner_speed)
-        if auction.auction_id in self._pricing:
-            self._pricing[auction.auction_id] += 1
+        frame = frame or auction.auction_id
+        if frame in self._pricing:
+            self._pricing[frame] += 1
         bid = Bid(task_id=quote.task_id, price=quote.price, plan=quote.plan, values=values)
-        out.bids.setdefault(auction.auction_id, []).append(bid)
+        out.bids.setdefault(frame, []).append(bid)
         out.log(
             "debug",
             "bid",
-            auction=auction.auction_id,
+            auction=frame,
             task=quote.task_id,
             team=list(quote.plan.robots),
             price=quote.price,
@@ -848,6 +879,19 @@ class RobotAgent:
         if schedule is None or schedule.leg(task.id) is not None:
             return
         me = self._my_availability(auction, schedule)
+        if 2 in task.team_sizes() and auction.pair_floors and not auction.held and not coalition_sizes(task):
+            bound = self._pair_floor(auction, task, partner, answer.slots)
+            if bound is not None:  # stated instead of priced: the market asks for it if it matters
+                floor, start = bound
+                self._bounded[(task.id, partner.robot)] = _BoundedPair(
+                    auction.auction_id, partner, answer.slots
+                )
+                pair_floor = PairFloor(task_id=task.id, partner=partner.robot, floor=floor, start_time=start)
+                out.pair_floors.setdefault(auction.auction_id, []).append(pair_floor)
+                out.log(
+                    "debug", "pair_floor", auction=auction.auction_id, task=task.id, partner=partner.robot
+                )
+                return
         if 2 in task.team_sizes():
             try:
                 quote, values = self._best_pair_quote(auction, task, partner, answer.slots, answer.value)
@@ -889,22 +933,7 @@ class RobotAgent:
         """The cheapest pair bid over my slots and the partner's (the ends of both robots' work
         first), with (in a re-auction) both robots' objective values after it in the plan's
         order; raises :class:`NoBid` with the reason of the plain pair when nothing prices."""
-        at = auction.earliest_start
-        schedule = self._schedule_for(auction, task.id) or self.schedule
-        mine = slots(schedule, task, not_before=at, now=at, limit=self.pair_slots, known_end=False)
-        mine.sort(key=lambda slot: -slot.index)  # the end of my work first
-        theirs = [Slot(index=-1, position=partner.position, ready_at=partner.ready_at)]
-        theirs += [
-            Slot(
-                index=j,
-                position=s.position,
-                ready_at=s.ready_at,
-                tail=s.tail,
-                tail_legs=s.tail_legs,
-                tail_offset=s.tail_offset,
-            )
-            for j, s in enumerate(offered)
-        ]
+        schedule, mine, theirs = self._pair_slot_lists(auction, task, partner, offered)
         best: tuple[tuple[float, float, int], Quote, Slot, Slot] | None = None
         first_error: NoBid | None = None
         hook = pricing_for(task.kind)
@@ -948,6 +977,106 @@ class RobotAgent:
             return quote, ()
         return quote, tuple(max(0.0, after[r] or 0.0) for r in quote.plan.robots)
 
+    def _pair_slot_lists(
+        self, auction: _Auction, task: Task, partner: Availability, offered: tuple[TeamSlot, ...]
+    ) -> tuple[Schedule, list[Slot], list[Slot]]:
+        """The schedule a pair quote for ``task`` prices on, my slots (the end of my work first)
+        and the partner's (the end of its work, then ``offered``)."""
+        at = auction.earliest_start
+        schedule = self._schedule_for(auction, task.id) or self.schedule
+        mine = slots(schedule, task, not_before=at, now=at, limit=self.pair_slots, known_end=False)
+        mine.sort(key=lambda slot: -slot.index)  # the end of my work first
+        theirs = [Slot(index=-1, position=partner.position, ready_at=partner.ready_at)]
+        theirs += [
+            Slot(
+                index=j,
+                position=s.position,
+                ready_at=s.ready_at,
+                tail=s.tail,
+                tail_legs=s.tail_legs,
+                tail_offset=s.tail_offset,
+            )
+            for j, s in enumerate(offered)
+        ]
+        return schedule, mine, theirs
+
+    def _pair_floor(
+        self, auction: _Auction, task: Task, partner: Availability, offered: tuple[TeamSlot, ...]
+    ) -> tuple[float, float] | None:
+        """(floor, start) of a :class:`PairFloor` for my pair with ``partner`` (s): no price of
+        :meth:`_best_pair_quote` is below ``floor``, and its plan starts at ``start`` (every pair
+        of slots starts there); ``None`` when I have no such bound (then I price the pair)."""
+        schedule, mine, theirs = self._pair_slot_lists(auction, task, partner, offered)
+        starts = {min(a.ready_at, b.ready_at) for a in mine for b in theirs}
+        if len(starts) != 1:
+            return None  # the plan's start (which a stale check reads) depends on the slots
+        hook = pricing_for(task.kind)
+        floors: list[float] = []
+        for my_slot, their_slot in ((a, b) for a in mine for b in theirs):
+            me = Availability(
+                robot=self.robot_id, position=my_slot.position, speed=self.speed, ready_at=my_slot.ready_at
+            )
+            other = Availability(
+                robot=partner.robot,
+                position=their_slot.position,
+                speed=partner.speed,
+                ready_at=their_slot.ready_at,
+            )
+            floor = self._pair_price_floor(
+                schedule, task, hook, me, other, (my_slot, their_slot), auction.objective
+            )
+            if floor is None:
+                return None
+            floors.append(floor)
+        least = min(floors)
+        least -= 2e-9 + 1e-9 * abs(least)  # a computed price sits a few rounding steps off its bound
+        return max(0.0, least), starts.pop()
+
+    def _price_bounded(self, out: _Outbox, call: _Auction, task_id: str, partner_id: str) -> None:
+        """Price the pair with ``partner_id`` for ``task_id`` I stated a floor for, as in the call
+        I stated it in, and bid it in ``call`` (``CallForBids.price_pairs``)."""
+        bounded = self._bounded.pop((task_id, partner_id), None)
+        auction = self._auctions.get(bounded.auction_id) if bounded is not None else None
+        task = auction.tasks.get(task_id) if auction is not None else None
+        schedule = self._schedule_for(auction, task_id) if auction is not None else None
+        if bounded is None or auction is None or task is None or schedule is None:
+            out.log(
+                "warning", "pair_floor_unknown", auction=call.auction_id, task=task_id, partner=partner_id
+            )
+            return
+        try:
+            quote, _ = self._best_pair_quote(auction, task, bounded.partner, bounded.slots)
+        except NoBid as exc:
+            out.log("info", "no_pair_bid", task=task_id, partner=partner_id, reason=str(exc))
+            return
+        me = self._my_availability(auction, schedule)
+        self._send_bid(
+            out, auction, quote, availability=me, partner_speed=bounded.partner.speed, frame=call.auction_id
+        )
+
+    def _pair_price_floor(
+        self,
+        schedule: Schedule,
+        task: Task,
+        hook: KindPricing,
+        me: Availability,
+        other: Availability,
+        pair: tuple[Slot, Slot],
+        objective: Objective,
+    ) -> float | None:
+        """A lower bound (s) of the price of the pair quote of ``me`` and ``other`` in ``pair``
+        (my slot, theirs), up to rounding: its price at the finish's lower bound, less rounding
+        room, with my tail at its least (a price grows with the finish); ``None``: no bound."""
+        try:
+            floor = hook.pair_finish_floor(self.geometry, task, me, other)
+            mine = least_tail(schedule, pair[0], hook.team_end(task))
+        except GeometryError:
+            return None
+        if floor == -math.inf:
+            return None
+        floor -= 2e-9 + 1e-9 * abs(floor)  # a computed finish sits a few rounding steps off its bound
+        return team_price(floor, [mine, pair[1]], objective)
+
     def _pair_loses(
         self,
         schedule: Schedule,
@@ -963,15 +1092,8 @@ class RobotAgent:
         above ``best`` (s) whatever it is: its price at the finish's lower bound, less rounding
         room, with my tail at its least, already is by more than rounding room (a price grows
         with the finish)."""
-        try:
-            floor = hook.pair_finish_floor(self.geometry, task, me, other)
-            mine = least_tail(schedule, pair[0], hook.team_end(task))
-        except GeometryError:
-            return False
-        if floor == -math.inf:
-            return False
-        floor -= 2e-9 + 1e-9 * abs(floor)  # a computed finish sits a few rounding steps off its bound
-        return team_price(floor, [mine, pair[1]], objective) > best + 2e-9 + 1e-9 * abs(best)
+        floor = self._pair_price_floor(schedule, task, hook, me, other, pair, objective)
+        return floor is not None and floor > best + 2e-9 + 1e-9 * abs(best)
 
     def _bid_coalitions(
         self, out: _Outbox, auction: _Auction, task: Task, me: Availability, partner: Availability

@@ -64,6 +64,7 @@ from auctioneer.lifecycle import (
     next_round_state,
     next_task_state,
 )
+from auctioneer.pair_floors import PairFloorBook, StandingPairFloor, pair_floor_walk
 from auctioneer.recreate import Recreation
 from auctioneer.results import TOLERANCE, MarketResults
 from auctioneer.trade_caps import insert_cap, short_floors, values_after
@@ -101,6 +102,7 @@ from protocol.messages import (
     Bids,
     CallForBids,
     CancelTask,
+    PairAsk,
     Placed,
     PlanSummary,
     Release,
@@ -316,6 +318,12 @@ class _Round:
     awards: dict[str, _Award] = field(default_factory=dict)
     bids_by: Counter[str] = field(default_factory=Counter)
     """Bids each robot sent in this round, refused ones included (bounded work per robot)."""
+    pair_floors: bool = False
+    """``CallForBids.pair_floors`` of its call."""
+    price_pairs: tuple[StandingPairFloor, ...] = ()
+    """The floors its call asked to be priced (``CallForBids.price_pairs``)."""
+    floors_in: dict[tuple[str, tuple[str, ...]], StandingPairFloor] = field(default_factory=dict)
+    """The pair floors that came in this round, by (task, sorted robots)."""
 
 
 @dataclass(slots=True)
@@ -468,6 +476,10 @@ class Auctioneer:
         """robot -> its floor in the book (auctioneer.floors): what its unpriced tasks cost at least."""
         self._deepen: set[str] = set()
         """Robots whose floor stopped the last clearing: they price more in the next call."""
+        self._pair_floors = PairFloorBook()
+        """The pair floors that stand (auctioneer.pair_floors)."""
+        self._pair_asks: list[StandingPairFloor] = []
+        """The pair floors that stopped the last clearing: the next call asks for their bids."""
         # trading (see auctioneer.trading)
         self._trades: dict[str, _Trade] = {}
         self._trade: _Trade | None = None
@@ -1118,6 +1130,7 @@ class Auctioneer:
         task_ids = tuple(tid for tid, rec in self._tasks.items() if rec.state is TaskState.OPEN)
         floors = self._floors_for(task_ids)
         repricing, deepen = self._repricing(task_ids, now + self.market.bid_window, floors > 0)
+        asks, self._pair_asks = tuple(self._pair_asks), []
         number = len(self._rounds) + 1
         rnd = _Round(
             auction_id=self._next_auction_id(),
@@ -1129,6 +1142,8 @@ class Auctioneer:
             deepen=deepen,
             asked=frozenset(repricing or self.alive_robots),
             after_awards=after_awards,
+            pair_floors=self.market.pair_floors_in_use,
+            price_pairs=asks,
         )
         self._round = self._rounds[rnd.auction_id] = rnd
         # a robot that prices a call drops every earlier offer, its trade quotes' too: they no
@@ -1154,6 +1169,8 @@ class Auctioneer:
                 after_awards=after_awards,
                 floors=floors,
                 deepen=deepen,
+                pair_floors=rnd.pair_floors,
+                price_pairs=tuple(PairAsk(task_id=f.task_id, robots=(f.inviter, f.partner)) for f in asks),
             )
         )
         out.append(StartTimer(name=_deadline_timer(rnd.auction_id), at=rnd.deadline))
@@ -1168,6 +1185,7 @@ class Auctioneer:
                     "repricing": list(repricing),
                     "after_awards": list(after_awards),
                     **({"floors": floors, "deepen": list(deepen)} if floors else {}),
+                    **({"price_pairs": [[f.task_id, f.inviter, f.partner] for f in asks]} if asks else {}),
                 },
             )
         )
@@ -1203,12 +1221,24 @@ class Auctioneer:
         for bid in self._book.pairs():
             if bid.plan.start_time < clears_at - 1e-6:
                 self._stale.update(bid.plan.robots)
+        for pair_floor in self._pair_floors:  # a floor stands for a bid, whose plan would start then
+            if pair_floor.start_time < clears_at - 1e-6:
+                self._stale.update((pair_floor.inviter, pair_floor.partner))
         stale = tuple(sorted(r for r in self._stale if self._robots[r].alive))
         deepen = tuple(sorted(r for r in self._deepen if self._robots[r].alive and r not in self._stale))
+        self._pair_asks = [
+            f
+            for f in self._pair_asks
+            if f.inviter not in self._stale
+            and f.partner not in self._stale
+            and self._robots[f.inviter].alive
+            and self._robots[f.partner].alive
+        ]
+        inviters = {f.inviter for f in self._pair_asks}
         full = (
             not self.market.standing_bids
             or self._need_full_call
-            or not (stale or deepen)
+            or not (stale or deepen or inviters)
             or not set(task_ids) <= self._book_tasks
             or (bool(self._floors) and not floors)
         )
@@ -1218,13 +1248,16 @@ class Auctioneer:
             self._need_full_call = False
             self._book.clear()
             self._floors.clear()
+            self._pair_floors.clear()
+            self._pair_asks = []
             self._book_tasks = set(task_ids)
             return (), ()
         changed = set(stale)
         self._book.drop_robots(changed)
+        self._pair_floors.drop_robots(changed)
         for robot in stale:
             self._floors.pop(robot, None)
-        return tuple(sorted(changed.union(deepen))), deepen
+        return tuple(sorted(changed.union(deepen, inviters))), deepen
 
     def _floors_for(self, task_ids: tuple[str, ...]) -> int:
         """``CallForBids.floors`` of a call for ``task_ids``: ``MarketConfig.floors_in_use``, but 0 while
@@ -1282,6 +1315,8 @@ class Auctioneer:
         """Each bid of ``frame`` on its own (a refusal refuses that bid alone), then, in its last
         frame (``more=False``), the end of the sender's bidding in the round."""
         self._each_bid(frame, lambda bid: self._on_bid(bid, now, out), out)
+        if frame.pair_floors:
+            self._on_pair_floors(frame, now, out)
         if not frame.more:
             self._alive_sender(frame.sender)
             rnd = self._round_for(frame.auction_id, RoundEvent.BID, now)
@@ -1292,6 +1327,40 @@ class Auctioneer:
                 raise _Refuse(
                     "floor_not_asked", f"a floor in auction {rnd.auction_id!r}, which asked for none"
                 )
+
+    def _on_pair_floors(self, frame: Bids, now: float, out: list[Action]) -> None:
+        """Take the pair floors of ``frame`` (each checked on its own, a bad one logged and left
+        out: the pair then simply has no bid); their consents are checked at clearing."""
+        rnd = self._round_for(frame.auction_id, RoundEvent.BID, now)
+        if not rnd.pair_floors:
+            raise _Refuse(
+                "pair_floor_not_asked", f"a pair floor in auction {rnd.auction_id!r}, which asked for none"
+            )
+        for item in frame.pair_floors:
+            rec = self._tasks.get(item.task_id)
+            partner = self._robots.get(item.partner)
+            problem = ""
+            if rec is None or item.task_id not in rnd.task_ids:
+                problem = "not a task of the round"
+            elif 2 not in team_sizes(rec.task, self.market.team_bids):
+                problem = "not a pair task"
+            elif partner is None or not partner.alive or item.partner == frame.sender:
+                problem = "no such partner"
+            elif max(item.floor, item.start_time) > MAX_PLAN_SECONDS:
+                problem = "out of range"
+            if problem:
+                out.append(
+                    Log(
+                        level="warning",
+                        event="pair_floor_refused",
+                        detail={"sender": frame.sender, "task": item.task_id, "reason": problem},
+                    )
+                )
+                continue
+            pair_floor = StandingPairFloor(
+                item.task_id, frame.sender, item.partner, item.floor, item.start_time, rnd.auction_id
+            )
+            rnd.floors_in[pair_floor.key] = pair_floor
 
     def _each_bid(self, frame: Bids, handle: Callable[[BookedBid], None], out: list[Action]) -> None:
         """``handle`` every bid of ``frame`` on its own: a refusal refuses that bid alone."""
@@ -1379,7 +1448,10 @@ class Auctioneer:
         for r in rnd.asked:  # runs on every bid: no list, stop at the first robot still pricing
             if robots[r].alive and (r not in done or received[r] < done[r]):
                 return
-        for bid in rnd.bids.values():
+        asked_for = {(f.key, f.inviter) for f in rnd.price_pairs}
+        for key, bid in rnd.bids.items():
+            if (key, bid.sender) in asked_for:
+                continue  # an asked pair's consent came with its floor
             consents = rnd.consents.get((bid.task_id, bid.sender), set())
             if any(r != bid.sender and r not in consents for r in bid.plan.robots):
                 return  # a partner's consent is still on its way
@@ -1418,6 +1490,8 @@ class Auctioneer:
 
     def _clear_round(self, rnd: _Round, now: float, out: list[Action]) -> None:
         self._move_round(rnd, RoundEvent.DEADLINE, out)
+        # the floors this call asked to be priced give way to their bids (or to none)
+        asked = {f.key: f for f in rnd.price_pairs if self._pair_floors.pop(f.key) is not None}
         for key, bid in rnd.bids.items():
             rec = self._tasks[bid.task_id]
             robots = bid.plan.robots
@@ -1425,6 +1499,17 @@ class Auctioneer:
                 continue  # cancelled or failed since the bid came in
             if not all(self._robots[r].alive for r in robots):
                 continue  # a bidder was lost since
+            bounded = asked.get(key)
+            if bounded is not None and bounded.inviter == bid.sender:
+                # the pair's consent came with its floor: booked as a bid of that call
+                self._book.add(
+                    key,
+                    bid,
+                    bounded.auction_id,
+                    team=self._team_task(bid.task_id),
+                    meeting=self._meeting_task(bid.task_id),
+                )
+                continue
             consents = rnd.consents.get((bid.task_id, bid.sender), set())
             silent = [r for r in robots if r != bid.sender and r not in consents]
             if silent:  # every partner of a team must have said yes
@@ -1456,19 +1541,49 @@ class Auctioneer:
                 self._floors.pop(robot, None)
             else:
                 self._floors[robot] = floor
+        for inviter in {f.inviter for f in asked.values()} - rnd.done.keys():
+            # its frame did not come in time: it prices afresh in the next call
+            self._book.drop_robots((inviter,))
+            self._pair_floors.drop_robots((inviter,))
+            self._stale.add(inviter)
+        for key, pair_floor in rnd.floors_in.items():
+            rec = self._tasks[pair_floor.task_id]
+            if rec.state is not TaskState.OPEN or rec.auction_id != rnd.auction_id:
+                continue
+            if pair_floor.partner not in rnd.consents.get((pair_floor.task_id, pair_floor.inviter), set()):
+                out.append(
+                    Log(
+                        level="warning",
+                        event="pair_floor_refused",
+                        detail={
+                            "sender": pair_floor.inviter,
+                            "task": pair_floor.task_id,
+                            "reason": f"no TeamReply(consent=true) from {pair_floor.partner!r}",
+                        },
+                    )
+                )
+                continue
+            if key not in rnd.bids and key not in self._book:
+                self._pair_floors.add(pair_floor)
         # the bids that may no longer win leave the book (only what changed is checked)
-        self._book.settle(now, rnd.auction_id, frozenset(self._working_robots()), self._is_open)
+        working = frozenset(self._working_robots())
+        self._book.settle(now, rnd.auction_id, working, self._is_open)
+        self._pair_floors.settle(now, rnd.auction_id, working, self._is_open)
+        self._pair_asks = []
         winners = self._winners()
         floors = self._standing_floors()
         if floors:
             winners, deepen = floor_cut(winners, floors)
             self._deepen.update(deepen)
         with_bids = self._book.tasks
-        for tid in rnd.task_ids:
+        bounded_tasks = self._pair_floors.tasks
+        # a round that only asks for pairs is no round of the market without pair floors: its
+        # tasks are not idle (and a full call would drop the floors it asks for)
+        for tid in () if self._pair_asks else rnd.task_ids:
             rec = self._tasks[tid]
             if rec.state is not TaskState.OPEN:
                 continue
-            if tid in with_bids or floors:  # (a floor may hide its bid: that robot prices more)
+            if tid in with_bids or floors or tid in bounded_tasks:  # (a floor may hide its bid)
                 rec.idle_rounds = 0
                 continue
             rec.idle_rounds += 1
@@ -1485,6 +1600,7 @@ class Auctioneer:
                     "bids": len(self._book),
                     "awards": [[c.task_id, list(c.robots), c.price] for c in winners],
                     **({"deepen": sorted(self._deepen)} if rnd.floors else {}),
+                    **({"pair_floors": len(self._pair_floors)} if rnd.pair_floors else {}),
                 },
             )
         )
@@ -1563,6 +1679,8 @@ class Auctioneer:
         teams = filters and self.market.team_first
         largest = self.market.team_order == "largest"
         walked = self.market.clearing == "sequential" and self.market.multi_award
+        if self._pair_floors:
+            return self._winners_with_pair_floors(meetings, teams, largest)
         if walked and not (
             (meetings and self._filters_meetings()) or (teams and self._filters_teams(largest))
         ):
@@ -1579,6 +1697,22 @@ class Auctioneer:
         if self.market.multi_award:
             return standing_awards(candidates, self.market.objective, current)
         return clear_sequential(candidates, self.market.objective, current)
+
+    def _winners_with_pair_floors(self, meetings: bool, teams: bool, largest: bool) -> list[Candidate]:
+        """:meth:`_winners` while pair floors stand (sequential clearing): the filters see each
+        floor as the bid it stands for, and the walk stops at a floor its bid could beat
+        (:func:`auctioneer.pair_floors.pair_floor_walk`); the floors to price go to the next call."""
+        bounded = {f.key: f for f in self._pair_floors}
+        candidates = [*self._book.candidates(), *(f.candidate for f in bounded.values())]
+        if meetings:
+            candidates = meetings_last(candidates, self._meeting_task)
+        if teams:
+            candidates = teams_first(candidates, self._team_task, largest=largest)
+        exact = [c for c in candidates if (c.task_id, c.team) not in bounded]
+        floors = [bounded[(c.task_id, c.team)] for c in candidates if (c.task_id, c.team) in bounded]
+        winners, asks = pair_floor_walk(exact, floors, multi_award=self.market.multi_award)
+        self._pair_asks = asks
+        return winners
 
     def _filters_meetings(self) -> bool:
         """Whether ``meetings_last`` leaves out some bid of the book (there are bids for

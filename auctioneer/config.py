@@ -152,6 +152,13 @@ class MarketConfig(BaseModel):
       awards as without floors (:mod:`auctioneer.floors`), for less pricing and sometimes one
       more round trip.  Calls with a team task in them go without floors.  ``floors_in_use``
       is the ``k`` the market's calls carry.
+    - ``pair_floors``: pair floors (``CallForBids.pair_floors``).  Unset (``None``), on where they
+      apply (``sequential`` clearing with ``standing_bids``); ``false`` turns them off; ``true``
+      with another clearing or without standing bids is refused.  An inviter bounds each pair
+      after its partner's consent instead of pricing it; the auctioneer awards a bid only when no
+      pair floor could beat it, and otherwise asks those pairs' inviters to price them
+      (``CallForBids.price_pairs``): the same awards as without pair floors
+      (:mod:`auctioneer.pair_floors`), for fewer pair questions and sometimes one more round.
     """
 
     model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
@@ -195,6 +202,8 @@ class MarketConfig(BaseModel):
     meetings_last: StrictBool = True
     floors: StrictInt | None = Field(default=None, ge=0, le=1 << 20)
     """``None``: ``DEFAULT_FLOORS`` where floors apply, else off (see ``floors_in_use``)."""
+    pair_floors: StrictBool | None = None
+    """``None``: on where pair floors apply, else off (see ``pair_floors_in_use``)."""
     pair_slots: StrictInt = Field(default=4, ge=1, le=9)
     """At most ``MAX_TEAM_SLOTS + 1`` (a partner offers its earlier places in a ``TeamReply``)."""
 
@@ -205,6 +214,14 @@ class MarketConfig(BaseModel):
         if self.floors is not None:
             return self.floors
         return DEFAULT_FLOORS if self.clearing == "sequential" and self.standing_bids else 0
+
+    @property
+    def pair_floors_in_use(self) -> bool:
+        """Whether ordinary calls carry ``CallForBids.pair_floors``: ``pair_floors`` when set,
+        else with sequential clearing and standing bids (the cut walks a book of standing bids)."""
+        if self.pair_floors is not None:
+            return self.pair_floors
+        return self.clearing == "sequential" and self.standing_bids
 
     @property
     def recreate_in_use(self) -> bool:
@@ -220,6 +237,11 @@ class MarketConfig(BaseModel):
             )
         if self.floors and self.clearing != "sequential":
             raise ValueError(f"floors = {self.floors} needs clearing = 'sequential', not {self.clearing!r}")
+        if self.pair_floors and not (self.standing_bids and self.clearing == "sequential"):
+            raise ValueError(
+                "pair_floors = true needs standing_bids = true and clearing = 'sequential' "
+                f"(they cut a book of standing bids), not clearing = {self.clearing!r}"
+            )
         if self.joint_team_trades and not self.team_trading:
             # joint re-auctions run inside team re-auctions: without them the switch would do nothing
             raise ValueError("joint_team_trades = true needs team_trading = true")

@@ -32,7 +32,7 @@ from protocol.tasks.push import PushTask as PushTask
 from protocol.tasks.rendezvous import RendezvousTask as RendezvousTask
 from protocol.tasks.visit import VisitTask as VisitTask
 
-PROTOCOL_VERSION = 11
+PROTOCOL_VERSION = 12
 """2: standing bids (``CallForBids.repricing``, ``Award.bid_auction``, ``BidsDone``), trading
 (``TradeCall``, ``TradeQuote``, ``Release``, ``ReleaseAck``) and receipted delivery
 (``Receipt``).  3: the auctioneer survives a restart: a fencing ``term`` on every auctioneer
@@ -50,8 +50,11 @@ may say which values cannot make a move, and a robot bounds those tasks instead 
 travel together: one ``TeamInvite`` per partner lists its tasks (``TeamInvite.tasks``), and one
 ``TeamReply`` answers them all (``TeamReply.answers``, :class:`TeamAnswer`).  11: a call for
 bids may carry only what changed since an earlier call (``CallForBids.since``,
-``CallForBids.dropped``; :mod:`protocol.call_tasks`).  Older peers are refused."""
-KNOWN_PROTOCOL_VERSIONS: frozenset[int] = frozenset({11})
+``CallForBids.dropped``; :mod:`protocol.call_tasks`).  12: pair floors: a robot may bound a
+pair instead of pricing it, and prices it once the market asks (``CallForBids.pair_floors``,
+``CallForBids.price_pairs``, ``Bids.pair_floors``, :class:`PairFloor`, :class:`PairAsk`).  Older
+peers are refused."""
+KNOWN_PROTOCOL_VERSIONS: frozenset[int] = frozenset({12})
 
 MAX_TERM = 1 << 31
 """The largest fencing term (a ledger restarted every second would take 68 years to reach it)."""
@@ -91,6 +94,15 @@ class Placed(Frozen):
     task_id: Identifier
     plan: PlanSummary
     bid_auction: Identifier
+
+
+class PairAsk(Frozen):
+    """In a call (``CallForBids.price_pairs``): the pair whose floor stopped the last clearing.
+    ``robots`` is (inviter, partner); the inviter prices the pair for ``task_id`` here."""
+
+    task_id: Identifier
+    robots: tuple[Identifier, Identifier]
+    """(the inviter, the partner)."""
 
 
 # --------------------------------------------------------------------------- envelope
@@ -190,6 +202,15 @@ class CallForBids(_AuctioneerEnvelope):
     dropped: tuple[Identifier, ...] = ()
     """With ``since``: the ids of that call's tasks that are not in this one (awarded,
     withdrawn, done)."""
+    pair_floors: bool = False
+    """Pair floors: an inviter may answer a partner's consent for a pair task with a
+    :class:`PairFloor` (in ``Bids.pair_floors``) instead of a bid, and prices that pair only
+    when a later call names it in ``price_pairs``.  Only in calls without ``held_by``."""
+    price_pairs: tuple[PairAsk, ...] = ()
+    """The pairs whose floor stopped the last clearing: each inviter (of ``repricing``, its
+    schedule unchanged) prices each of its pairs here as it would have in the call it stated
+    the floor in (the same availabilities and slots), sends the bid in this call's ``Bids``, and
+    prices nothing else: its other standing bids and floors stand."""
 
     # the schema states the validator's rule too (a full call lists a task and drops none; a
     # call of changes is no re-auction), so a JSON Schema validator judges frames alike
@@ -230,6 +251,18 @@ class Bid(Frozen):
     sum of its unfinished tasks' finish times).  Empty in an ordinary auction."""
 
 
+class PairFloor(Frozen):
+    """A pair the inviter bounded instead of pricing (``Bids.pair_floors``): its bid with
+    ``partner`` for ``task_id`` would cost at least ``floor`` (s), or there is none, and its plan
+    would start at ``start_time`` (s; the pair's fixed meeting makes a bid stale once that
+    passes)."""
+
+    task_id: Identifier
+    partner: Identifier
+    floor: NonNegative
+    start_time: NonNegative
+
+
 class Bids(_Envelope):
     """Bids of the sender in auction ``auction_id``: all it priced on one call, or on a reply.
 
@@ -251,6 +284,9 @@ class Bids(_Envelope):
     """With ``more`` false, in a call with ``floors``: the sender's price (s) for every
     single-robot task of the call it has no bid for in the book (this frame's and its standing
     ones) is at least this, or it cannot do that task.  ``None``: it priced every such task."""
+    pair_floors: tuple[PairFloor, ...] = ()
+    """In a call with ``pair_floors``: the pairs the sender (their inviter) bounded instead of
+    pricing, each after its partner's consenting answer."""
 
 
 class TeamInvite(_Envelope):
