@@ -180,6 +180,13 @@ def heard_clock(attacker: RawPeer) -> tuple[MarketClock, bytes]:
         time.sleep(0.05)
 
 
+def refused_on_arrival(log: Path, reason: str) -> bool:
+    """Whether the process writing ``log`` has refused a frame for ``reason`` on arrival."""
+    return log.exists() and any(
+        line.get("event") == "refused_on_arrival" and line.get("reason") == reason for line in log_lines(log)
+    )
+
+
 def done_by(logs: Path) -> dict[str, list[str]]:
     """task -> every robot that logged doing it."""
     out: dict[str, list[str]] = defaultdict(list)
@@ -220,6 +227,12 @@ def test_frames_outside_an_identitys_keys_never_reach_the_market(
     # frame had reached the hub while the market ran.
     r1.put_all([(keys.robot_inbox_key(SWARM, "r2", "r1"), b"{}")] * FLOOD)
     r1.put(keys.auctioneer_inbox_key(SWARM, "r1"), b" " * (MAX_FRAME_BYTES + 1))
+    # a session closed at once may not have sent its last megabyte: leave once it has arrived
+    deadline = time.monotonic() + 60
+    while not refused_on_arrival(logs / "auctioneer.log", "oversize_frame"):
+        assert run.process.poll() is None, "the market ended before the oversize frame reached it"
+        assert time.monotonic() < deadline, "the oversize frame never reached the auctioneer"
+        time.sleep(0.05)
     r1.proc.stop()  # its token goes while the real r1's stays: r1 is not lost (zenoh counts holders)
     assert run.wait(timeout=90) == 0, run.log()
 
