@@ -23,7 +23,7 @@ import pytest
 from meetpoint import Mover, PushPlan, World, box_push, search
 from meetpoint import boxpush as boxpush_module
 from tests.support.oracle import OMover, push_values, random_push, random_world, rel_close
-from tests.support.search_kernels import candidate_feasible, triple_values, use_search_kernels
+from tests.support.search_kernels import candidate_feasible, push_search_of, triple_values, use_search_kernels
 
 SPEEDS = [
     (0.3, 1.1, 0.8),
@@ -110,19 +110,6 @@ def _cases(
     return out
 
 
-def _search_of(world: World, box: OMover, helper: OMover, goal: tuple[float, float], joint: float) -> object:
-    """The PushSearch box_push builds for this question (the box moving alone: ka > 0)."""
-    from meetpoint.search import PushSearch, make_side
-
-    ra, rb, rg = (world.reach(p) for p in (box.position, helper.position, goal))
-    a = make_side(ra.point, box.ready_at, ra.to_node, box.speed, world.nodes)
-    b = make_side(rb.point, helper.ready_at, rb.to_node, helper.speed, world.nodes)
-    g = make_side(rg.point, 0.0, rg.to_node, 1.0, world.nodes)
-    found = PushSearch(world, a, b, g, box.speed, helper.speed, joint)
-    found.set_start_goal_distances(world.distance(box.position, goal), world.distance(helper.position, goal))
-    return found
-
-
 def test_triple_bounds_hold_for_every_feasible_candidate_in_worlds() -> None:
     """With the pair bounds and the geodesics to the goal, on random worlds: every triple of a
     random batch with a feasible candidate below the cap is listed, its bound not beyond it."""
@@ -133,7 +120,7 @@ def test_triple_bounds_hold_for_every_feasible_candidate_in_worlds() -> None:
     for world, _, (box, helper, goal, joint) in _cases(16, 4100):
         if box.speed == 0:
             continue
-        found = _search_of(world, box, helper, goal, joint)
+        found = push_search_of(world, box, helper, goal, joint)
         s: search.PushSearch = found  # type: ignore[assignment]
         for cap in rng.uniform(5, 60, 3).tolist():
             lb = s.lower_bounds(cap)
@@ -218,3 +205,26 @@ def test_compiled_search_is_the_numpy_search_on_more_worlds(
                 assert rel_close(float(own[0]), plan.team_finish_time)
                 compared += 1
     assert compared > 5
+
+
+def test_remembered_sights_give_the_fresh_rendezvous() -> None:
+    """Rendezvous with the movers' sights remembered per world: every bit of the meeting of a
+    fresh world's, a point asked again gets the same sight, and -0.0 is not 0.0."""
+    from meetpoint import rendezvous
+    from meetpoint._memo import remembered_sight
+
+    spec = random_world(4700, size="medium")
+    oracle = spec.oracle()
+    world, fresh_world = World(**spec.kwargs()), World(**spec.kwargs())
+    rng = np.random.default_rng(3)
+    for _ in range(12):
+        box, helper, _, _ = random_push(oracle, rng)
+        a, b = Mover(box.position, 0.6, box.ready_at), _mover(helper)  # a box may not move alone
+        first = repr(rendezvous(world, a, b))
+        assert repr(rendezvous(world, a, b)) == first  # both sights remembered now
+        assert repr(rendezvous(fresh_world.replica(), a, b)) == first
+    square = World([[(2.0, 2.0), (3.0, 2.0), (3.0, 3.0), (2.0, 3.0)]], bounds=(-5.0, -5.0, 5.0, 5.0))
+    p = (0.0, 1.0)
+    plus, minus = remembered_sight(square, p, "p"), remembered_sight(square, (-0.0, 1.0), "p")
+    assert remembered_sight(square, p, "p") is plus and minus is not plus
+    assert math.copysign(1.0, minus.point[0]) == -1.0
