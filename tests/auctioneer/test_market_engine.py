@@ -151,7 +151,9 @@ def test_standing_bids_and_multi_award_give_the_one_at_a_time_allocation(seed: i
             (NO_TRADING, None),
             (NO_TRADING, seed),  # another order of same-time messages
         ]:
-            got = _run(scenario.with_market(**options), shuffle=order)
+            # without pair floors (they add rounds that only ask for pairs; tests/auctioneer/
+            # test_pair_floors.py checks that they leave the allocation alone)
+            got = _run(scenario.with_market(**options, pair_floors=False), shuffle=order)
             assert _allocation(got) == _allocation(reference), (scenario.name, options, order)
             assert got.results["rounds"] <= reference.results["rounds"]
 
