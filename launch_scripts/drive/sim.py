@@ -645,6 +645,8 @@ def simulate(
     ``workers``: robots' work in that many worker processes
     (:mod:`launch_scripts.drive.parallel`; the same results and log to the byte; 1: in this
     process; ``"auto"``: :func:`~launch_scripts.drive.parallel.auto_workers` decides).
+    Automatic garbage collection is off for the call and back as it was on return
+    (:mod:`launch_scripts.drive.collector`).
     """
     if faults is not None and auctioneer_crash is not None:
         raise ValueError("simulate: an auctioneer crash with faults injected is not supported")
