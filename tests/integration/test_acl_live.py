@@ -11,7 +11,8 @@ well-formed frame that the application could not refuse (it is consistent with i
 - with the hub's own certificate and with a certificate of the swarm's CA for a name on no roster
   (``evil``): the same frames, and a subscription to every key of the swarm.
 
-And on ``r1``'s own keys, which the hub lets it use: 6,000 frames at once on its chunk of
+And on ``r1``'s own keys, which the hub lets it use: ``r1``'s liveliness token, held by the
+attacker too and dropped when it leaves (``r1`` must not look lost); 6,000 frames at once on its chunk of
 ``r2``'s inbox (``r2``'s gate admits a burst of 2,000 from one sender, then 500 a second) and a
 frame one byte over the 1 MiB limit on its chunk of the auctioneer's inbox.
 
@@ -27,7 +28,6 @@ import time
 from collections import defaultdict
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
 
 import pytest
 
@@ -36,11 +36,12 @@ from launch_scripts.runtime.live import MarketClock
 from launch_scripts.testing.processes import Proc, free_tcp_port
 from launch_scripts.testing.raw_client import RawPeer
 from protocol import keys
-from protocol.authority import message_id
 from protocol.clock import encode_clock
 from protocol.codec import MAX_FRAME_BYTES, encode
 from protocol.messages import AUCTIONEER_ID, Bid, Bids, CancelTask, PlanSummary, RobotState
 from tests.support.hostile_swarm import (
+    FORGED_TERM,
+    Forger,
     allocation,
     log_lines,
     make_keys,
@@ -84,7 +85,6 @@ location = [3, 7]
 team_bids = false
 """
 FLOOD = 6000
-FORGED_TERM = 1 << 20
 
 
 def mint_off_roster(key_dir: Path, ca_key: Path, name: str) -> Path:
@@ -115,18 +115,6 @@ def client_config_as(key_dir: Path, name: str) -> Path:
     return path
 
 
-class Forger:
-    """Frames in anyone's name, with fresh message ids (so only authority can refuse them)."""
-
-    def __init__(self) -> None:
-        self.n = 0
-        self.incarnation = int(time.time() * 1000)
-
-    def env(self, sender: str) -> dict[str, Any]:
-        self.n += 1
-        return {"swarm": SWARM, "sender": sender, "msg_id": message_id(self.incarnation, self.n)}
-
-
 def ending_frames(clock: MarketClock, real_clock: bytes) -> list[tuple[str, bytes]]:
     """The frames that end the market if anyone but the auctioneer may put them."""
     later_life = encode_clock(
@@ -137,7 +125,7 @@ def ending_frames(clock: MarketClock, real_clock: bytes) -> list[tuple[str, byte
 
 def takeover_frames(clock: MarketClock) -> list[tuple[str, bytes]]:
     """Price-0 bids and a state in r2's name on r2's keys; cancels in the auctioneer's name."""
-    f = Forger()
+    f = Forger(SWARM)
     now = clock.now()
     frames = []
     plan = PlanSummary(robots=("r2",), start_time=now, finish_time=now)
@@ -192,6 +180,13 @@ def heard_clock(attacker: RawPeer) -> tuple[MarketClock, bytes]:
         time.sleep(0.05)
 
 
+def refused_on_arrival(log: Path, reason: str) -> bool:
+    """Whether the process writing ``log`` has refused a frame for ``reason`` on arrival."""
+    return log.exists() and any(
+        line.get("event") == "refused_on_arrival" and line.get("reason") == reason for line in log_lines(log)
+    )
+
+
 def done_by(logs: Path) -> dict[str, list[str]]:
     """task -> every robot that logged doing it."""
     out: dict[str, list[str]] = defaultdict(list)
@@ -222,6 +217,7 @@ def test_frames_outside_an_identitys_keys_never_reach_the_market(
     for ear in ears:
         ear.subscribe(keys.swarm_pattern(SWARM))
     r1.subscribe(keys.clock_key(SWARM))
+    r1.token(keys.robot_alive_key(SWARM, "r1"))  # a second holder of r1's token
     clock, real_clock = heard_clock(r1)
     forged = ending_frames(clock, real_clock) + takeover_frames(clock)
     for attacker in (r1, watch, hub_client, evil):
@@ -231,6 +227,13 @@ def test_frames_outside_an_identitys_keys_never_reach_the_market(
     # frame had reached the hub while the market ran.
     r1.put_all([(keys.robot_inbox_key(SWARM, "r2", "r1"), b"{}")] * FLOOD)
     r1.put(keys.auctioneer_inbox_key(SWARM, "r1"), b" " * (MAX_FRAME_BYTES + 1))
+    # a session closed at once may not have sent its last megabyte: leave once it has arrived
+    deadline = time.monotonic() + 60
+    while not refused_on_arrival(logs / "auctioneer.log", "oversize_frame"):
+        assert run.process.poll() is None, "the market ended before the oversize frame reached it"
+        assert time.monotonic() < deadline, "the oversize frame never reached the auctioneer"
+        time.sleep(0.05)
+    r1.proc.stop()  # its token goes while the real r1's stays: r1 is not lost (zenoh counts holders)
     assert run.wait(timeout=90) == 0, run.log()
 
     results = json.loads((meetmarket_dir / "guarded.json").read_text())
@@ -252,6 +255,7 @@ def test_frames_outside_an_identitys_keys_never_reach_the_market(
             robot in line["robots"] for line in auctioneer_lines if line.get("event") == "reauction"
         )
         assert got.get("cancel", 0) == withdrawn, (robot, got)
+    assert not [line for line in auctioneer_lines if line.get("event") == "robot_lost"]
     for robot in ("r1", "r2"):  # every robot stayed to the market's real end
         (down,) = [line for line in log_lines(logs / f"{robot}.log") if line.get("event") == "robot_down"]
         assert down["reason"] == "market_closed", down

@@ -8,6 +8,8 @@ against the oracle, pick one here.
 
 from __future__ import annotations
 
+import numpy as np
+import numpy.typing as npt
 import pytest
 
 KERNELS = ("numpy", "compiled")
@@ -28,3 +30,54 @@ def use_search_kernels(monkeypatch: pytest.MonkeyPatch, which: str) -> None:
         monkeypatch.setattr(search, "_locus_minima_kernel", lambda n: search._generic_minima)
     else:
         raise ValueError(f"kernels must be one of {KERNELS}, got {which!r}")
+
+
+def triple_values(
+    found: object, ia: npt.NDArray[np.intp], ib: npt.NDArray[np.intp], flat: npt.NDArray[np.intp], cap: float
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+    """For flat triple indices ``pair * ng + goal point`` of the batch (ia, ib) of a
+    :class:`meetpoint.search.PushSearch`: the candidates' values (T, 2), points (T, 2, 2) and the
+    triples' nodes (T, 3, 2: box side, helper side, goal side), with the search's own kernel."""
+    from meetpoint import search
+
+    s: search.PushSearch = found  # type: ignore[assignment]
+    ng = len(s.G.points)
+    pair, tg = np.divmod(np.asarray(flat, dtype=np.intp), ng)
+    ta, tb = np.asarray(ia)[pair], np.asarray(ib)[pair]
+    values, points = search._triple_candidates(
+        s.A.points[ta], s.A.times[ta], s.B.points[tb], s.B.times[tb], s.G.points[tg], s.G.times[tg],
+        s.ka, s.kb, s.kj, cap,
+    )  # fmt: skip
+    nodes = np.stack([s.A.points[ta], s.B.points[tb], s.G.points[tg]], axis=1)
+    return values, points, nodes
+
+
+def candidate_feasible(world: object, point: npt.NDArray[np.float64], nodes: npt.NDArray[np.float64]) -> bool:
+    """Whether a candidate meeting point is feasible as the search judges it: free, and its
+    segments to its three nodes free (the world's own tests, this candidate alone)."""
+    from meetpoint import World
+
+    w: World = world  # type: ignore[assignment]
+    m = np.asarray(point, dtype=np.float64).reshape(1, 2)
+    if not bool(w._free_mask(m)[0]):
+        return False
+    return bool(w._segments_free(np.repeat(m, 3, axis=0), np.asarray(nodes, dtype=np.float64)).all())
+
+
+def push_search_of(
+    world: object, box: object, helper: object, goal: tuple[float, float], joint: float
+) -> object:
+    """The :class:`meetpoint.search.PushSearch` ``box_push`` builds for this question (movers
+    with ``position``, ``speed`` and ``ready_at``; the box moving alone: speed > 0)."""
+    from meetpoint import World
+    from meetpoint.search import PushSearch, make_side
+
+    w: World = world  # type: ignore[assignment]
+    b, h = box, helper
+    ra, rb, rg = (w.reach(p) for p in (b.position, h.position, goal))  # type: ignore[attr-defined]
+    a_side = make_side(ra.point, b.ready_at, ra.to_node, b.speed, w.nodes)  # type: ignore[attr-defined]
+    b_side = make_side(rb.point, h.ready_at, rb.to_node, h.speed, w.nodes)  # type: ignore[attr-defined]
+    g_side = make_side(rg.point, 0.0, rg.to_node, 1.0, w.nodes)
+    found = PushSearch(w, a_side, b_side, g_side, b.speed, h.speed, joint)  # type: ignore[attr-defined]
+    found.set_start_goal_distances(w.distance(b.position, goal), w.distance(h.position, goal))  # type: ignore[attr-defined]
+    return found
