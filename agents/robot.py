@@ -95,6 +95,7 @@ from protocol.actions import (
 )
 from protocol.messages import (
     AUCTIONEER_ID,
+    REMEMBERED_CALLS,
     Award,
     AwardAck,
     Bid,
@@ -121,7 +122,7 @@ from protocol.messages import (
 )
 from protocol.tasks.visit import VisitTask
 
-_KEEP_AUCTIONS = 256
+_KEEP_AUCTIONS = REMEMBERED_CALLS
 """Auctions remembered (to answer late invitations and awards); older ones are forgotten."""
 
 _TIMER_PREFIX = "task:"
@@ -458,16 +459,26 @@ class RobotAgent:
             # every bid I made before this call is superseded (the auctioneer dropped them)
             self._supersede_offers(cfb.auction_id)
         placed = {p.task_id for p in cfb.placed}
+        # a recreate step that names its bids (``CallForBids.wanted``): task -> my teams asked
+        wanted: dict[str, set[tuple[str, ...]]] = {}
+        for want in cfb.wanted:
+            if self.robot_id in want.team:
+                wanted.setdefault(want.task_id, set()).add(want.team)
         singles: list[Task] = []
         for task in tasks:
             if task.id in placed:
                 continue  # a recreate step: placed, not priced
+            if cfb.wanted and task.id not in wanted:
+                continue  # not asked of any team of mine
             schedule = self._schedule_for(auction, task.id)
             if schedule is None:
                 out.log("info", "leg_not_releasable", auction=cfb.auction_id, task=task.id)
                 continue
             if schedule.leg(task.id) is not None:
                 out.log("info", "already_committed", auction=cfb.auction_id, task=task.id)
+                continue
+            if cfb.wanted:
+                self._bid_wanted(out, auction, task, wanted[task.id])
                 continue
             if can_do_alone(task):
                 if floors:
@@ -717,6 +728,19 @@ class RobotAgent:
     def _my_availability(self, auction: _Auction, schedule: Schedule | None = None) -> Availability:
         position, ready = (schedule or self.schedule).availability(auction.earliest_start)
         return Availability(robot=self.robot_id, position=position, speed=self.speed, ready_at=ready)
+
+    def _bid_wanted(self, out: _Outbox, auction: _Auction, task: Task, teams: set[tuple[str, ...]]) -> None:
+        """The bids a recreate step asks of my ``teams`` for ``task`` (``CallForBids.wanted``):
+        alone, and with each partner of a pair whose smaller id I am (the other answers)."""
+        if (self.robot_id,) in teams and can_do_alone(task):
+            self._bid_single(out, auction, task)
+        partners = sorted(r for team in teams if len(team) == 2 for r in team if r > self.robot_id)
+        if not partners or not is_pair_task(task):
+            return
+        for partner in partners:
+            self._invited.add((auction.auction_id, task.id, partner))
+            out.invite(auction.auction_id, partner, task.id, alone=False)
+            out.log("debug", "invite", auction=auction.auction_id, task=task.id, partner=partner)
 
     def _invite(self, out: _Outbox, auction: _Auction, task: Task, repricing: frozenset[str]) -> None:
         # A pair is priced once: by its smaller id, unless only the larger one is repricing.

@@ -113,6 +113,7 @@ from protocol.messages import (
     TeamReply,
     TradeCall,
     TradeQuote,
+    Wanted,
 )
 from protocol.tasks import WireTask
 
@@ -2406,6 +2407,7 @@ class Auctioneer:
                 Placed(task_id=p.task_id, plan=p.bid.plan, bid_auction=p.bid.auction_id)
                 for p in recreation.prefix
             ),
+            wanted=tuple(Wanted(task_id=task_id, team=team) for task_id, team in recreation.wanted()),
         )
 
     def _recreate_step(self, trade: _TeamTrade, now: float, out: list[Action]) -> None:
@@ -2423,7 +2425,7 @@ class Auctioneer:
         if not intact or not all(r in trade.quotes for r in alive if r in trade.asked):
             out.append(Log(level="info", event="recreation_closed", detail={"moved": [], "broken": True}))
             return  # a task moved, started or was withdrawn, or a robot gave no value: try again later
-        if not recreation.prefix:
+        if not recreation.steps:  # the first step (a replay may start from no placement too)
             if not all(r in trade.quotes for r in alive):
                 out.append(Log(level="info", event="recreation_closed", detail={"moved": [], "broken": True}))
                 return

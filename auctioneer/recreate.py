@@ -43,15 +43,26 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 from auctioneer.bid_book import BookedBid
-from auctioneer.exchanges import Script, neighbours
+from auctioneer.exchanges import Script, neighbours, routes
 from auctioneer.trading import improves, team_objective
-from protocol.messages import Objective
+from protocol.messages import REMEMBERED_CALLS, Objective
 
-MAX_STEPS = 240
-"""Steps (calls) a recreation prices at most: a robot remembers the bids and consents of its
-last 256 calls (``agents.robot``), and the winning recreation's bids, the first step's among
-them, must still be on record when it is awarded (else the award is refused and the task goes
-back on the market)."""
+FRESH_STEPS = REMEMBERED_CALLS - 16
+"""How many steps (calls) back the bids of the recreation made may be: a robot remembers the
+bids and consents of its last :data:`protocol.messages.REMEMBERED_CALLS` calls, and an award of
+an older bid is refused (the task then goes back on the market); a few calls to spare.  A
+recreation that found its best plan longer ago prices it again before it is made
+(:meth:`Recreation.result`)."""
+
+MAX_STEPS = 2 * FRESH_STEPS
+"""Steps a recreation searches at most (then at most one step per task to price its best
+plan again, :data:`FRESH_STEPS`): what one recreation may cost."""
+
+CONFIRM = "confirm"
+"""The order of the replay that prices the best plan again with fresh bids."""
+
+_Key = tuple[str, tuple[str, ...]]
+"""A bid's place in a step's book: (task id, sorted team)."""
 
 _Signature = frozenset[tuple[str, tuple[BookedBid, ...]]]
 """For each robot, the bids placed with it in order (:func:`_signature`)."""
@@ -123,6 +134,23 @@ class Recreation:
     _root: Mapping[tuple[str, tuple[str, ...]], BookedBid] = field(default_factory=dict)
     _priced: dict[_Signature, Mapping[tuple[str, tuple[str, ...]], BookedBid]] = field(default_factory=dict)
     """The book of every step priced so far, by what it was priced after (:func:`_signature`)."""
+    _partial: dict[_Signature, dict[_Key, BookedBid]] = field(default_factory=dict)
+    """The bids known of steps only replays priced (:meth:`wanted`): some of each book, every
+    one of them as the full book would have it."""
+    _wanted: tuple[_Key, ...] = ()
+    """The bids the step under way asks for (empty: every bid of the team that reprices)."""
+    _ages: dict[str, int] = field(default_factory=dict)
+    """Call (auction id) -> the step it was (:attr:`steps` then)."""
+    _fresh: dict[_Signature, dict[_Key, BookedBid]] = field(default_factory=dict)
+    """The books of the replay that prices the best plan again (:data:`CONFIRM`): its own bids
+    only, none of the search's."""
+    _confirmed: bool = False
+    max_steps: int = MAX_STEPS
+    """Steps the search prices at most (:data:`MAX_STEPS`)."""
+    fresh_steps: int = FRESH_STEPS
+    """How many steps back the made recreation's bids may be (:data:`FRESH_STEPS`)."""
+    _replayed: set[frozenset[tuple[str, tuple[str, ...]]]] = field(default_factory=set)
+    """The routes (:func:`auctioneer.exchanges.routes`) of every plan replayed or exchanged around."""
     _seen: set[tuple[str, _Signature]] = field(default_factory=set)
     """(order, signature) of every step a rollout reached: a rollout reaching one again would
     go on as the first did, to the same end."""
@@ -166,31 +194,92 @@ class Recreation:
           or than the plan by the threshold, is dropped.  The rollouts run depth first, so the
           first one finished bounds the others early."""
         self.steps += 1
-        merged = {
-            key: bid
-            for key, bid in self._parent.items()
-            if key[0] not in {p.task_id for p in self.prefix}
-            and not (self.prefix and set(key[1]) & set(self.prefix[-1].team))
-        }
+        for bid in bids.values():
+            self._ages.setdefault(bid.auction_id, self.steps)
+        merged = _standing(self._parent, self.prefix)
+        full = not self._wanted
+        if not full:
+            merged.update(self._partials().get(_signature(self.prefix), {}))
         merged.update(bids)
         book: Mapping[tuple[str, tuple[str, ...]], BookedBid] = merged
         while True:
-            self._priced[_signature(self.prefix)] = book
-            if not self.prefix:
-                self._root = book
+            if full:
+                self._priced[_signature(self.prefix)] = book
+                if not self.prefix:
+                    self._root = book
+            else:
+                self._partials()[_signature(self.prefix)] = dict(book)
             self._book = book
             self._extend(book)
             nxt = self._next()
             if nxt is None:
                 return None
+            if self.order in self._scripts:
+                # a replay needs one bid per step: none is asked while the book has it
+                book, full, self._wanted = self._replay_book(nxt, self._scripts[self.order])
+                if self._wanted:
+                    return nxt
+                continue
+            self._wanted = ()
             known = self._priced.get(_signature(nxt))
             if known is None:
                 return nxt
-            book = known
+            book, full = known, True
+
+    def _book_of(self, prefix: tuple[Placement, ...]) -> Mapping[_Key, BookedBid]:
+        """The bids known of the step after ``prefix``: its whole book if a step priced it, else
+        the ones replays asked for."""
+        sig = _signature(prefix)
+        known = None if self.order == CONFIRM else self._priced.get(sig)
+        return known if known is not None else self._partials().get(sig, {})
+
+    def _partials(self) -> dict[_Signature, dict[_Key, BookedBid]]:
+        """Where the books of replays are kept: the search's, or the confirming replay's own."""
+        return self._fresh if self.order == CONFIRM else self._partial
+
+    def _replay_book(
+        self, prefix: tuple[Placement, ...], script: Script
+    ) -> tuple[Mapping[_Key, BookedBid], bool, tuple[_Key, ...]]:
+        """The bids known after ``prefix`` (of a replay of ``script``), whether that is the
+        whole book, and the bids to ask for (:meth:`wanted`; none if the book has the next
+        step's).  Asked: the next step's and every later step's whose team no step before it
+        (from the next on) shares a robot with, so priced now as it will be placed; a chain of
+        two pairs takes about half as many calls as steps."""
+        known = None if self.order == CONFIRM else self._priced.get(_signature(prefix))
+        if known is not None:
+            book: Mapping[_Key, BookedBid] = known
+        else:
+            book = _standing(self._parent, prefix) if prefix else {}
+            book.update(self._partials().get(_signature(prefix), {}))
+        rest = script[len(prefix) :]
+        if not rest or rest[0] in book:
+            return book, known is not None, ()
+        used: set[str] = set()
+        asked: list[_Key] = []
+        for key in rest:
+            if not used & set(key[1]) and key not in book:
+                asked.append(key)
+            used.update(key[1])
+        return book, known is not None, tuple(asked)
+
+    def wanted(self) -> tuple[tuple[str, tuple[str, ...]], ...]:
+        """The bids (task, sorted team) the next step asks for (``CallForBids.wanted``); empty:
+        the team of :meth:`repricing` prices every task still to place, with every partner."""
+        return self._wanted
 
     def _extend(self, book: Mapping[tuple[str, tuple[str, ...]], BookedBid]) -> None:
         """Queue the rollouts that extend :attr:`prefix` by one placement from ``book``."""
         found = self._candidates(self.prefix, book)
+        if self.order in self._scripts:
+            # a replay places what its script says, or ends (no bid for it: dropped)
+            script = self._scripts[self.order]
+            want = script[len(self.prefix)]
+            hit = next((f for f in found if (f[1], f[2]) == want), None)
+            if hit is not None:
+                nxt = (*self.prefix, hit[3])
+                bound = self._replay_bound(nxt, book, script)
+                self.todo.insert(0, (self.order, nxt, bound))
+            return
         floor = self._floor(found)
         if not self.prefix:
             # the first award of each rollout: the best bid of each task and team size, so a
@@ -204,12 +293,6 @@ class Recreation:
                 for after, first in ranked
                 for order in ("ssi", "market")
             ]
-        elif found and self.order in self._scripts:
-            # a replay places what its script says, or ends (no bid for it: dropped)
-            want = self._scripts[self.order][len(self.prefix)]
-            hit = next((f for f in found if (f[1], f[2]) == want), None)
-            if hit is not None:
-                self.todo.insert(0, (self.order, (*self.prefix, hit[3]), (max(floor, hit[0][0]), hit[0][1])))
         elif found:
             if self.order == "market":
                 found = [f for f in found if f[1] not in self.meetings] or found
@@ -284,7 +367,7 @@ class Recreation:
         discrepancy by SSI, which puts back the myopic choice the exchange undid; a replay keeps
         the rest of the plan.  The least bound first, then the cheapest (the latest first change:
         the steps before it are priced already), at most :attr:`exchanges` replays in a
-        recreation and none once it priced :data:`MAX_STEPS` steps; run again
+        recreation and none once it priced :attr:`max_steps` steps; run again
         around each better recreation found, after its detours.  ``False`` if nothing was queued."""
         if self.exchanges <= len(self._scripts) or self.best is None:
             return False
@@ -293,6 +376,7 @@ class Recreation:
         best = self.best[1]
         self._exchanged = self.best[0]
         plan = tuple((p.task_id, tuple(sorted(p.team))) for p in best)
+        self._replayed.add(routes(plan))
         teams: dict[str, list[tuple[str, ...]]] = {}
         for _, task_id, team, _ in sorted(self._candidates((), self._root), key=lambda f: f[1:3]):
             teams.setdefault(task_id, []).append(team)
@@ -302,17 +386,27 @@ class Recreation:
         for first, script in neighbours(plan, teams):
             if len(self._scripts) >= self.exchanges:
                 break
-            book = self._priced.get(_signature(best[:first]))
-            if book is None:
+            if routes(script) in self._replayed:
+                continue  # the same plan as one replayed already
+            prefix = best[:first]
+            book = self._priced.get(_signature(prefix))
+            if book is not None:
+                found = self._candidates(prefix, book)
+                hit = next((f for f in found if (f[1], f[2]) == script[first]), None)
+                if hit is None:
+                    continue  # nobody bid for the exchanged placement
+                start = (*prefix, hit[3])
+                bound = max(self._floor(found), self._replay_bound(start, book, script)[0]), hit[0][1]
+            elif first and _signature(prefix) in self._partial:
+                # a replay's plan: its steps are known only in part, the exchanged bid is asked
+                start = prefix
+                bound = self._replay_bound(prefix, self._partial[_signature(prefix)], script)
+            else:
                 continue
-            found = self._candidates(best[:first], book)
-            hit = next((f for f in found if (f[1], f[2]) == script[first]), None)
-            if hit is None:
-                continue  # nobody bid for the exchanged placement
             name = f"replay{len(self._scripts)}"
             self._scripts[name] = script
-            bound = (max(self._floor(found), hit[0][0]), hit[0][1])
-            queued.append((bound, -first, len(queued), (name, (*best[:first], hit[3]), bound)))
+            self._replayed.add(routes(script))
+            queued.append((bound, -first, len(queued), (name, start, bound)))
         # the most promising first (the least bound, then the cheapest): the steps run out
         # before the neighbours do
         queued.sort(key=lambda q: q[:3])
@@ -332,12 +426,30 @@ class Recreation:
             least[task_id] = min(least.get(task_id, after[0]), after[0])
         return max(least.values(), default=0.0)
 
+    def _replay_bound(
+        self, placed: tuple[Placement, ...], book: Mapping[_Key, BookedBid], script: Script
+    ) -> tuple[float, float]:
+        """A lower bound of where a replay of ``script`` ends once ``placed`` (its first steps)
+        are made: the team objective after them, under ``makespan`` raised to every value of
+        the bids ``book`` (priced after ``placed`` or before its last placement) has for the
+        script's later steps (a robot's value never falls when a task is placed with it, and
+        the script says who does each)."""
+        after = team_objective(self.values_after(placed), self.objective, self.baseline)
+        if self.objective != "makespan":
+            return after
+        least = after[0]
+        for key in script[len(placed) :]:
+            bid = book.get(key)
+            if bid is not None and bid.values:
+                least = max(least, *bid.values)
+        return (least, after[1])
+
     def _next(self) -> tuple[Placement, ...] | None:
         """Make the next queued rollout the one under way and return its placements (``None``:
         every rollout is done); finished ones are scored, hopeless ones dropped."""
-        while self.todo or self._detour() or self._exchange():
+        while self.todo or self._detour() or self._exchange() or self._confirm():
             order, nxt, bound = self.todo.pop(0)
-            if not self._promising(bound):
+            if order != CONFIRM and not self._promising(bound):
                 self.cut += 1
                 continue
             reached = (order, _signature(nxt))
@@ -345,17 +457,41 @@ class Recreation:
                 continue
             self._seen.add(reached)
             if len(nxt) < len(self.tasks):
-                if self.steps >= MAX_STEPS:
-                    continue  # out of steps: the bids of the first ones would be forgotten
+                if self.steps >= self.max_steps and order != CONFIRM:
+                    continue  # out of steps
                 # the book nxt's last placement came from (the one just priced, but for a detour)
-                self._parent = self._priced[_signature(nxt[:-1])]
-                self.prefix, self.order = nxt, order
+                self.order = order  # (the confirming replay keeps books of its own)
+                self._parent = self._book_of(nxt[:-1])
+                self.prefix = nxt
                 return nxt
             final = team_objective(self.values_after(nxt), self.objective, self.baseline)
+            if order == CONFIRM:
+                # the best plan priced again: made if it still beats the plan (result)
+                self.best, self._confirmed = (final, nxt), True
+                return None
             if self.best is None or final < self.best[0]:
                 # detours around a replay's plan go on under SSI (a script ends with its plan)
                 self.best, self.best_order = (final, nxt), ("ssi" if order in self._scripts else order)
         return None
+
+    def _stale(self) -> bool:
+        """Whether a bid of the best plan was made so many calls ago that a robot may have
+        forgotten it by the time the plan is awarded (:attr:`fresh_steps`)."""
+        if self.best is None:
+            return False
+        oldest = min(self._ages.get(p.bid.auction_id, 0) for p in self.best[1])
+        return self.steps + len(self.tasks) - oldest >= self.fresh_steps
+
+    def _confirm(self) -> bool:
+        """Once the search is done, queue the replay that prices the best plan again from the
+        first step, asking each team for its bid of the plan (:meth:`wanted`), if its bids are
+        stale (:meth:`_stale`) and it beats the plan; ``False`` if nothing was queued."""
+        if self._confirmed or CONFIRM in self._scripts or not self.result() or not self._stale():
+            return False
+        assert self.best is not None
+        self._scripts[CONFIRM] = tuple((p.task_id, tuple(sorted(p.team))) for p in self.best[1])
+        self.todo.append((CONFIRM, (), self.best[0]))
+        return True
 
     def _promising(self, bound: tuple[float, float]) -> bool:
         """Whether a rollout whose placements so far leave the team objective at ``bound`` (a
@@ -366,14 +502,31 @@ class Recreation:
 
     def repricing(self) -> tuple[str, ...]:
         """The robots that price the next step: the team of the last placement (every robot at
-        the first step)."""
+        the first step), or the teams of the bids it asks for (:meth:`wanted`)."""
+        if self._wanted:
+            return tuple(sorted({r for _, team in self._wanted for r in team}))
         return tuple(sorted(self.prefix[-1].team)) if self.prefix else ()
 
     def result(self) -> tuple[Placement, ...]:
-        """The best finished recreation, if it beats the plan by more than the threshold."""
+        """The best finished recreation, if it beats the plan by more than the threshold and its
+        bids are fresh (priced again if need be: :meth:`_confirm`; if that replay found no bid
+        for a step, nothing is made)."""
         if self.best is None or not improves(self.best[0], self.before, self.threshold):
             return ()
+        if CONFIRM in self._scripts and not self._confirmed:
+            return ()
         return self.best[1]
+
+
+def _standing(book: Mapping[_Key, BookedBid], prefix: tuple[Placement, ...]) -> dict[_Key, BookedBid]:
+    """The bids of ``book`` (priced after ``prefix`` but its last placement) that still stand
+    after ``prefix``: a robot's schedule changes only when a task is placed with it, so only the
+    bids of the last placement's team, and for the placed tasks, fall."""
+    if not prefix:
+        return dict(book)
+    placed = {p.task_id for p in prefix}
+    team = set(prefix[-1].team)
+    return {key: bid for key, bid in book.items() if key[0] not in placed and not set(key[1]) & team}
 
 
 def _signature(placements: tuple[Placement, ...]) -> frozenset[tuple[str, tuple[BookedBid, ...]]]:

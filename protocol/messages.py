@@ -32,7 +32,7 @@ from protocol.tasks.push import PushTask as PushTask
 from protocol.tasks.rendezvous import RendezvousTask as RendezvousTask
 from protocol.tasks.visit import VisitTask as VisitTask
 
-PROTOCOL_VERSION = 11
+PROTOCOL_VERSION = 12
 """2: standing bids (``CallForBids.repricing``, ``Award.bid_auction``, ``BidsDone``), trading
 (``TradeCall``, ``TradeQuote``, ``Release``, ``ReleaseAck``) and receipted delivery
 (``Receipt``).  3: the auctioneer survives a restart: a fencing ``term`` on every auctioneer
@@ -50,8 +50,15 @@ may say which values cannot make a move, and a robot bounds those tasks instead 
 travel together: one ``TeamInvite`` per partner lists its tasks (``TeamInvite.tasks``), and one
 ``TeamReply`` answers them all (``TeamReply.answers``, :class:`TeamAnswer`).  11: a call for
 bids may carry only what changed since an earlier call (``CallForBids.since``,
-``CallForBids.dropped``; :mod:`protocol.call_tasks`).  Older peers are refused."""
-KNOWN_PROTOCOL_VERSIONS: frozenset[int] = frozenset({11})
+``CallForBids.dropped``; :mod:`protocol.call_tasks`).  12: a recreate step may ask each team
+for the one bid it needs (``CallForBids.wanted``, :class:`Wanted`), and a robot remembers at
+least :data:`REMEMBERED_CALLS` calls.  Older peers are refused."""
+KNOWN_PROTOCOL_VERSIONS: frozenset[int] = frozenset({12})
+
+REMEMBERED_CALLS = 256
+"""How many calls for bids a robot remembers, with the bids and consents it made in them: an
+award of a bid made more calls ago than this may be refused (the market keeps what it awards
+within it: a recreation prices at most a little fewer steps, :data:`auctioneer.recreate.MAX_STEPS`)."""
 
 MAX_TERM = 1 << 31
 """The largest fencing term (a ledger restarted every second would take 68 years to reach it)."""
@@ -91,6 +98,14 @@ class Placed(Frozen):
     task_id: Identifier
     plan: PlanSummary
     bid_auction: Identifier
+
+
+class Wanted(Frozen):
+    """In a recreate step (``CallForBids.wanted``): the one bid asked of ``team`` (its robot
+    ids, sorted): ``task_id`` done by that team alone (one robot) or together (a pair)."""
+
+    task_id: Identifier
+    team: Annotated[tuple[Identifier, ...], Field(min_length=1, max_length=2)]
 
 
 # --------------------------------------------------------------------------- envelope
@@ -190,6 +205,14 @@ class CallForBids(_AuctioneerEnvelope):
     dropped: tuple[Identifier, ...] = ()
     """With ``since``: the ids of that call's tasks that are not in this one (awarded,
     withdrawn, done)."""
+    wanted: tuple[Wanted, ...] = ()
+    """With ``held_jointly`` (a recreate step, usually with ``placed``): only these bids are
+    asked.  A robot of ``repricing`` prices a task of ``tasks`` only as each entry names it:
+    alone if the entry's team is itself, with the entry's partner if it is a pair (the pair's
+    smaller id invites, the other answers); it prices nothing else, and its release quote is
+    as in any recreate step.  Empty: every robot of ``repricing`` prices every task not placed,
+    with every partner it would invite.  The market replays a plan it has in mind and needs one
+    bid per step, often several of teams that share no robot at once."""
 
     # the schema states the validator's rule too (a full call lists a task and drops none; a
     # call of changes is no re-auction), so a JSON Schema validator judges frames alike
@@ -201,6 +224,10 @@ class CallForBids(_AuctioneerEnvelope):
                 "properties": {"tasks": {"minItems": 1}, "dropped": {"maxItems": 0}},
             },
             "else": {"properties": {"held_by": {"maxItems": 0}, "placed": {"maxItems": 0}}},
+            "anyOf": [
+                {"properties": {"wanted": {"maxItems": 0}}},
+                {"properties": {"held_jointly": {"const": True}}, "required": ["held_jointly"]},
+            ],
         }
     )
 
@@ -213,6 +240,8 @@ class CallForBids(_AuctioneerEnvelope):
                 raise ValueError("dropped: only a call with since drops tasks")
         elif self.held_by or self.placed:
             raise ValueError("since: a re-auction (held_by, placed) lists its tasks in full")
+        if self.wanted and not self.held_jointly:
+            raise ValueError("wanted: only a recreate step (held_jointly) asks for named bids")
         return self
 
 

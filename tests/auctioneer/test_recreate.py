@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 
 from auctioneer.bid_book import BookedBid
 from auctioneer.config import MarketConfig
-from auctioneer.recreate import MAX_STEPS, Recreation
+from auctioneer.recreate import Recreation
 from auctioneer.trading import choose_joint_move, improves, team_objective
 from protocol.messages import PlanSummary
 
@@ -36,18 +36,22 @@ def booked(task_id: str, team: tuple[str, ...], values: tuple[float, ...], aucti
 def run(recreation: Recreation, price: dict[tuple[str, tuple[str, ...]], float]) -> int:
     """Drive ``recreation`` to its end: each step, every team bids for every task not placed its
     members' values after it: the largest of their current values plus ``price`` (a robot works
-    its tasks one after the other).  Returns the steps priced."""
+    its tasks one after the other); a step that names its bids (``wanted``) gets those only.
+    Returns the steps priced."""
     steps = 0
     while True:
         current = recreation.values_after(recreation.prefix)
         placed = {p.task_id for p in recreation.prefix}
         repricing = set(recreation.repricing()) or set(ROBOTS)
+        wanted = set(recreation.wanted())
         bids = {
             (task, tuple(sorted(team))): booked(
                 task, team, tuple(max(current[r] for r in team) + cost for _ in team), f"p{steps + 1}"
             )
             for (task, team), cost in price.items()
-            if task not in placed and set(team) & repricing
+            if task not in placed
+            and set(team) & repricing
+            and (not wanted or (task, tuple(sorted(team))) in wanted)
         }
         steps += 1
         if recreation.step(bids) is None:
@@ -64,6 +68,7 @@ def run(recreation: Recreation, price: dict[tuple[str, tuple[str, ...]], float])
     detours=st.integers(0, 2),
     depth=st.integers(1, 4),
     exchanges=st.integers(0, 40),
+    fresh=st.integers(4, 300),
 )
 def test_a_recreation_never_makes_the_objective_worse_and_places_every_task_once(
     tasks: int,
@@ -74,12 +79,13 @@ def test_a_recreation_never_makes_the_objective_worse_and_places_every_task_once
     detours: int,
     depth: int,
     exchanges: int,
+    fresh: int,
 ) -> None:
     ids = tuple(f"t{i}" for i in range(tasks))
     price = {(t, team): costs[i * len(TEAMS) + j] for i, t in enumerate(ids) for j, team in enumerate(TEAMS)}
     values = dict(zip(ROBOTS, now, strict=True))
 
-    def recreation_of(detours: int, exchanges: int = 0) -> Recreation:
+    def recreation_of(detours: int, exchanges: int = 0, fresh: int = 300) -> Recreation:
         made = Recreation(
             tasks=ids,
             held={t: held[i] for i, t in enumerate(ids)},
@@ -90,11 +96,13 @@ def test_a_recreation_never_makes_the_objective_worse_and_places_every_task_once
             detours=detours,
             detour_depth=depth,
             exchanges=exchanges,
+            fresh_steps=fresh,
+            max_steps=2 * fresh,
         )
         assert made.start(values, dict.fromkeys(ROBOTS, 0.0))
         return made
 
-    recreation = recreation_of(detours, exchanges)
+    recreation = recreation_of(detours, exchanges, fresh)
     steps = run(recreation, price)
     if not detours and not exchanges:
         assert steps <= 1 + 2 * width * (tasks - 1)
@@ -103,14 +111,21 @@ def test_a_recreation_never_makes_the_objective_worse_and_places_every_task_once
         # alone, nor than the detours' alone
         for plain in (recreation_of(0), recreation_of(detours)):
             run(plain, price)
-            if plain.best is not None:
+            if plain.best is not None and recreation.steps < 2 * fresh:
                 assert recreation.best is not None and recreation.best[0] <= plain.best[0]
-    assert recreation.steps <= MAX_STEPS  # the first bids stay on record with the robots
+    assert recreation.steps <= 2 * fresh + tasks  # the search, then the best priced again
     best = recreation.result()
     if best:
         assert sorted(p.task_id for p in best) == list(ids)  # every task once, none twice
         after = team_objective(recreation.values_after(best), "makespan", 0.0)
         assert improves(after, team_objective(values, "makespan", 0.0), 1e-3)
+        for k, place in enumerate(best):
+            # each bid priced after exactly the placements before it (no stale standing bid)
+            current = recreation.values_after(best[:k])
+            cost = price[(place.task_id, tuple(sorted(place.team)))]
+            assert place.values == tuple(max(current[r] for r in place.team) + cost for _ in place.team)
+            # and made within the robots' memory (the calls are p1, p2, ... in order)
+            assert steps - int(place.bid.auction_id[1:]) < fresh
     else:
         assert recreation.best is None or not improves(
             recreation.best[0], team_objective(values, "makespan", 0.0), 1e-3

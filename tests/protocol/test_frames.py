@@ -6,91 +6,92 @@ frame here, and tell every peer (robots, auctioneer, simulator) in the same comm
 
 from __future__ import annotations
 
+import pydantic
 import pytest
 
 from protocol.codec import MESSAGE_KINDS, decode, encode
-from protocol.messages import AUCTIONEER_ID, CallForBids, VisitTask
+from protocol.messages import AUCTIONEER_ID, CallForBids, Placed, PlanSummary, PushTask, VisitTask, Wanted
 from tests.support.strategies import EXAMPLES
 
 PINNED: dict[str, bytes] = {
     "robot_state": (
-        b'{"v":11,"swarm":"s1","sender":"r1","msg_id":"m7","kind":"robot_state","robot":"r1",'
+        b'{"v":12,"swarm":"s1","sender":"r1","msg_id":"m7","kind":"robot_state","robot":"r1",'
         b'"position":[1.0,2.0],"speed":0.5,"ready_at":0.0,"available":true}'
     ),
     "call_for_bids": (
-        b'{"v":11,"swarm":"s1","sender":"auctioneer","msg_id":"m7","term":1,"kind":"call_for_bids",'
+        b'{"v":12,"swarm":"s1","sender":"auctioneer","msg_id":"m7","term":1,"kind":"call_for_bids",'
         b'"auction_id":"a1","round":1,"tasks":[{"kind":"visit","id":"v1","location":[12.0,3.0],'
         b'"service_time":1.0,"release_at":0.0},{"kind":"push","id":"b1","box":[10.0,12.0],'
         b'"goal":[25.0,15.0],"solo_speed":0.0,"joint_speed":0.8,"release_at":0.0},'
         b'{"kind":"rendezvous","id":"m1","region":[[14.0,2.0],[18.0,2.0],[18.0,6.0]],'
         b'"release_at":5.0}],"deadline":0.2,"objective":"makespan","team_bids":true,'
         b'"robots":["r1","r2"],"repricing":["r2"],"after_awards":["r2"],"held_by":[],"floors":8,"deepen":["r2"],'
-        b'"held_jointly":false,"placed":[],"since":null,"dropped":[]}'
+        b'"held_jointly":false,"placed":[],"since":null,"dropped":[],"wanted":[]}'
     ),
     "bids": (
-        b'{"v":11,"swarm":"s1","sender":"r1","msg_id":"m7","kind":"bids","auction_id":"a1","bids":['
+        b'{"v":12,"swarm":"s1","sender":"r1","msg_id":"m7","kind":"bids","auction_id":"a1","bids":['
         b'{"task_id":"b1","price":9.25,"plan":{"robots":["r1","r2"],"start_time":1.5,'
         b'"finish_time":9.25,"meet_point":[4.0,2.5],"meet_time":3.0},"values":[9.25,9.25]},'
         b'{"task_id":"v1","price":4.5,"plan":{"robots":["r1"],"start_time":0.2,"finish_time":4.5,'
         b'"meet_point":null,"meet_time":null},"values":[]}],"more":false,"total":3,"floor":6.5}'
     ),
     "team_invite": (
-        b'{"v":11,"swarm":"s1","sender":"r1","msg_id":"m7","kind":"team_invite","auction_id":"a1",'
+        b'{"v":12,"swarm":"s1","sender":"r1","msg_id":"m7","kind":"team_invite","auction_id":"a1",'
         b'"tasks":["b1","m2"],"partner":"r2","speed":1.0}'
     ),
     "team_reply": (
-        b'{"v":11,"swarm":"s1","sender":"r2","msg_id":"m7","kind":"team_reply","auction_id":"a1",'
+        b'{"v":12,"swarm":"s1","sender":"r2","msg_id":"m7","kind":"team_reply","auction_id":"a1",'
         b'"inviter":"r1","speed":1.0,"answers":[{"task_id":"b1","consent":true,"position":[3.0,4.0],'
         b'"ready_at":2.0,"slots":[],"value":2.0},{"task_id":"m2","consent":false,'
         b'"position":[3.0,4.0],"ready_at":2.0,"slots":[],"value":null}]}'
     ),
     "award": (
-        b'{"v":11,"swarm":"s1","sender":"auctioneer","msg_id":"m7","term":1,"kind":"award",'
+        b'{"v":12,"swarm":"s1","sender":"auctioneer","msg_id":"m7","term":1,"kind":"award",'
         b'"auction_id":"a1","task_id":"b1","plan":{"robots":["r1","r2"],"start_time":1.5,'
         b'"finish_time":9.25,"meet_point":[4.0,2.5],"meet_time":3.0},"ack_deadline":1.2,'
         b'"bid_auction":"a0","reprice_in":"a2"}'
     ),
     "award_ack": (
-        b'{"v":11,"swarm":"s1","sender":"r2","msg_id":"m7","kind":"award_ack","auction_id":"a1",'
+        b'{"v":12,"swarm":"s1","sender":"r2","msg_id":"m7","kind":"award_ack","auction_id":"a1",'
         b'"task_id":"b1","accepted":true,"reason":""}'
     ),
     "task_progress": (
-        b'{"v":11,"swarm":"s1","sender":"r1","msg_id":"m7","kind":"task_progress","task_id":"b1",'
+        b'{"v":12,"swarm":"s1","sender":"r1","msg_id":"m7","kind":"task_progress","task_id":"b1",'
         b'"status":"done","time":9.25,"reason":"","route":[[1.5,1.0,2.0],[3.0,4.0,2.5]],'
         b'"box_route":[[3.0,10.0,12.0],[9.25,25.0,15.0]],"meet_point":[4.0,2.5],"auction_id":"a1",'
         b'"resent":false}'
     ),
     "cancel": (
-        b'{"v":11,"swarm":"s1","sender":"auctioneer","msg_id":"m7","term":1,"kind":"cancel",'
+        b'{"v":12,"swarm":"s1","sender":"auctioneer","msg_id":"m7","term":1,"kind":"cancel",'
         b'"task_id":"b1","reason":"cancelled"}'
     ),
     "trade_call": (
-        b'{"v":11,"swarm":"s1","sender":"auctioneer","msg_id":"m7","term":1,"kind":"trade_call",'
+        b'{"v":12,"swarm":"s1","sender":"auctioneer","msg_id":"m7","term":1,"kind":"trade_call",'
         b'"trade_id":"t1","tasks":[{"kind":"visit","id":"v1","location":[12.0,3.0],'
         b'"service_time":1.0,"release_at":0.0}],"holders":["r1"],"deadline":0.2,'
         b'"objective":"makespan","repricing":[],"improve_routes":true,"swaps":false,"insert_cap":30.0}'
     ),
     "trade_quote": (
-        b'{"v":11,"swarm":"s1","sender":"r2","msg_id":"m7","kind":"trade_quote","trade_id":"t1",'
+        b'{"v":12,"swarm":"s1","sender":"r2","msg_id":"m7","kind":"trade_quote","trade_id":"t1",'
         b'"value":20.5,"release":[],"insert":[{"task_id":"v1","value":31.0,"start_time":20.5,'
         b'"finish_time":31.0}],"swap":[{"give":"v2","take":"v1","value":25.0,"start_time":20.5,'
         b'"finish_time":25.0}],"floor":32.5}'
     ),
     "release": (
-        b'{"v":11,"swarm":"s1","sender":"auctioneer","msg_id":"m7","term":1,"kind":"release",'
+        b'{"v":12,"swarm":"s1","sender":"auctioneer","msg_id":"m7","term":1,"kind":"release",'
         b'"trade_id":"t1","task_id":"v1","buyer":"r2"}'
     ),
     "release_ack": (
-        b'{"v":11,"swarm":"s1","sender":"r1","msg_id":"m7","kind":"release_ack","trade_id":"t1",'
+        b'{"v":12,"swarm":"s1","sender":"r1","msg_id":"m7","kind":"release_ack","trade_id":"t1",'
         b'"task_id":"v1","accepted":true,"reason":""}'
     ),
-    "resync": (b'{"v":11,"swarm":"s1","sender":"auctioneer","msg_id":"m7","term":2,"kind":"resync"}'),
+    "resync": (b'{"v":12,"swarm":"s1","sender":"auctioneer","msg_id":"m7","term":2,"kind":"resync"}'),
     "sync_report": (
-        b'{"v":11,"swarm":"s1","sender":"r1","msg_id":"m7","kind":"sync_report","resync_term":2,'
+        b'{"v":12,"swarm":"s1","sender":"r1","msg_id":"m7","kind":"sync_report","resync_term":2,'
         b'"held":[{"task_id":"v1","auction_id":"a3","status":"started"},{"task_id":"b1",'
         b'"auction_id":"t1","status":"done"}]}'
     ),
-    "receipt": (b'{"v":11,"swarm":"s1","sender":"r1","msg_id":"r3","kind":"receipt","msg_ids":["m7","m9"]}'),
+    "receipt": (b'{"v":12,"swarm":"s1","sender":"r1","msg_id":"r3","kind":"receipt","msg_ids":["m7","m9"]}'),
 }
 
 
@@ -122,11 +123,11 @@ CHANGES_CALL = CallForBids(
     repricing=("r1",),
 )
 CHANGES_FRAME = (
-    b'{"v":11,"swarm":"s1","sender":"auctioneer","msg_id":"m9","term":1,"kind":"call_for_bids",'
+    b'{"v":12,"swarm":"s1","sender":"auctioneer","msg_id":"m9","term":1,"kind":"call_for_bids",'
     b'"auction_id":"a2","round":2,"tasks":[{"kind":"visit","id":"v3","location":[4.0,5.0],'
     b'"service_time":0.0,"release_at":0.0}],"deadline":0.4,"objective":"makespan","team_bids":true,'
     b'"robots":["r1","r2"],"repricing":["r1"],"after_awards":[],"held_by":[],"floors":0,"deepen":[],'
-    b'"held_jointly":false,"placed":[],"since":"a1","dropped":["v1","b1"]}'
+    b'"held_jointly":false,"placed":[],"since":"a1","dropped":["v1","b1"],"wanted":[]}'
 )
 
 
@@ -134,3 +135,50 @@ def test_a_call_of_changes_only_is_pinned() -> None:
     """Protocol 11: a call that names the earlier call it changes (``since``)."""
     assert encode(CHANGES_CALL) == CHANGES_FRAME
     assert decode(CHANGES_FRAME) == CHANGES_CALL
+
+
+REPLAY_STEP = CallForBids(
+    swarm="s1",
+    sender=AUCTIONEER_ID,
+    msg_id="m11",
+    auction_id="p4",
+    round=4,
+    tasks=(
+        PushTask(id="b1", box=(1.0, 2.0), goal=(5.0, 2.0), solo_speed=0.2, joint_speed=0.8),
+        VisitTask(id="v3", location=(4.0, 5.0)),
+    ),
+    deadline=0.4,
+    robots=("r1", "r2", "r3"),
+    repricing=("r1", "r3"),
+    held_by=(("r1", "r2"), ("r3",)),
+    held_jointly=True,
+    placed=(
+        Placed(
+            task_id="v3", plan=PlanSummary(robots=("r3",), start_time=0.4, finish_time=6.0), bid_auction="p1"
+        ),
+    ),
+    wanted=(Wanted(task_id="b1", team=("r1", "r3")),),
+)
+REPLAY_FRAME = (
+    b'{"v":12,"swarm":"s1","sender":"auctioneer","msg_id":"m11","term":1,"kind":"call_for_bids",'
+    b'"auction_id":"p4","round":4,"tasks":[{"kind":"push","id":"b1","box":[1.0,2.0],"goal":[5.0,2.0],'
+    b'"solo_speed":0.2,"joint_speed":0.8,"release_at":0.0},{"kind":"visit","id":"v3","location":[4.0,5.0],'
+    b'"service_time":0.0,"release_at":0.0}],"deadline":0.4,"objective":"makespan","team_bids":true,'
+    b'"robots":["r1","r2","r3"],"repricing":["r1","r3"],"after_awards":[],"held_by":[["r1","r2"],["r3"]],'
+    b'"floors":0,"deepen":[],"held_jointly":true,"placed":[{"task_id":"v3","plan":{"robots":["r3"],'
+    b'"start_time":0.4,"finish_time":6.0,"meet_point":null,"meet_time":null},"bid_auction":"p1"}],'
+    b'"since":null,"dropped":[],"wanted":[{"task_id":"b1","team":["r1","r3"]}]}'
+)
+
+
+def test_a_recreate_step_that_names_its_bids_is_pinned() -> None:
+    """Protocol 12: a recreate step asks a team for the one bid a replay needs (``wanted``)."""
+    assert encode(REPLAY_STEP) == REPLAY_FRAME
+    assert decode(REPLAY_FRAME) == REPLAY_STEP
+
+
+def test_only_a_recreate_step_names_its_bids() -> None:
+    with pytest.raises(pydantic.ValidationError, match="wanted"):
+        CallForBids.model_validate({**REPLAY_STEP.model_dump(), "held_jointly": False})
+    with pytest.raises(pydantic.ValidationError):
+        Wanted(task_id="b1", team=("r1", "r2", "r3"))
