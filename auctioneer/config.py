@@ -109,9 +109,10 @@ class MarketConfig(BaseModel):
       replayed with one exchange made and every other placement kept in its order — two tasks'
       teams swapped, two pairs re-formed, a task given to another team that bid for it, a task
       placed earlier or later (:mod:`auctioneer.exchanges`); the latest first change first, and
-      again around each better one found.  A recreation prices at most
-      ``auctioneer.recreate.MAX_STEPS`` steps, so the bids it awards are still on record with
-      the robots.
+      again around each better one found.  A recreation searches at most
+      ``auctioneer.recreate.MAX_STEPS`` steps, and prices its best plan again if its bids are
+      older than the robots remember (``protocol.messages.REMEMBERED_CALLS`` calls), so the bids
+      it awards are still on record with the robots.
     - ``pair_slots``: places a robot considers for a new team leg in its schedule, the end of
       its committed work included: 1 appends every team task after all committed work; more
       also try the earliest places between the flexible legs after its last anchor, which the

@@ -28,6 +28,13 @@ two pairs' chains, the cheapest next push often goes to the pair that must then 
 one after, where giving it to the other pair (or re-forming the pairs for it) ends both chains
 earlier; such a plan is one placement away from the best rollout, a few steps deep.
 
+Then exchanges (:mod:`auctioneer.exchanges`): the best recreation replayed with one change made
+and every other placement kept.  A replay needs one bid per step, so its calls name the bids
+(:meth:`Recreation.wanted`, ``CallForBids.wanted``): the next step's, and every later step's whose
+team no step in between shares a robot with; a step whose bid stands takes no call.  The robots
+remember only their last calls' bids: a best plan found longer ago is priced again, as a replay
+of its own from the first step, before it is made.
+
 This module is the auctioneer's bookkeeping, pure: which task to place next and which
 recreation won.  The auctioneer sends the calls and makes the move.
 
