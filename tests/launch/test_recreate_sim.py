@@ -137,3 +137,40 @@ def test_exchanges_never_make_things_worse_nor_beat_the_optimum(seed: int, robot
     check_sound(scenario, redone)
     assert redone.results["makespan"] <= plain.results["makespan"] + 1e-6
     assert redone.results["makespan"] >= exhaustive_optimum(scenario, "makespan").makespan - 1e-6
+
+
+def test_a_replay_step_is_priced_only_as_its_call_names() -> None:
+    """Push-heavy 4 x 8 seed 0: the replays' calls name the bids they need
+    (``CallForBids.wanted``); every robot bids in such a call only for a task and team it
+    names, with a team of its own, and only robots of ``repricing`` answer.  The recreation
+    searches past the robots' memory and prices its best plan again before it is made: every
+    award of it is accepted, and the end is the plan the recreation found."""
+    scenario = generate_scenario(0, 4, 8, push_heavy=True).with_market(
+        objective="makespan", clearing="sequential"
+    )
+    result = simulate(scenario)
+    check_sound(scenario, result)
+    frames = [json.loads(line) for line in result.log]
+    messages = [f for f in frames if f["type"] == "msg"]
+    calls = {
+        m["msg"]["auction_id"]: m["msg"]
+        for m in messages
+        if m["kind"] == "call_for_bids" and m["msg"]["wanted"]
+    }
+    assert len(calls) > 50
+    named = 0
+    for m in messages:
+        call = calls.get(m["msg"].get("auction_id", ""))
+        if call is None or m["kind"] not in ("bids", "trade_quote", "team_invite"):
+            continue
+        assert m["from"] in call["repricing"]
+        for bid in m["msg"].get("bids", []):
+            wanted = {(w["task_id"], tuple(w["team"])) for w in call["wanted"]}
+            assert (bid["task_id"], tuple(sorted(bid["plan"]["robots"]))) in wanted
+            named += 1
+    assert named >= len(calls)
+    refused = [m for m in messages if m["kind"] == "award_ack" and not m["msg"]["accepted"]]
+    assert refused == []
+    closed = recreations(result)
+    assert closed and closed[0]["moved"]
+    assert result.results["makespan"] == pytest.approx(closed[0]["best"][0], abs=1e-6)
