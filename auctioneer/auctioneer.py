@@ -1470,7 +1470,8 @@ class Auctioneer:
 
     def _maybe_clear_early(self, now: float, out: list[Action]) -> None:
         """Clear before the deadline once every robot asked has sent all its bids and every pair
-        bid's consent has arrived (a live partner's reply may come after the inviter's bid)."""
+        bid's and pair floor's consent has arrived (a partner's reply may come after the
+        inviter's bids, live or with delayed frames)."""
         rnd = self._round
         if rnd is None or rnd.state is not RoundState.ANNOUNCED or self._settling is not None:
             return  # (a pipelined round clears only once the awards it was priced after settled)
@@ -1485,6 +1486,9 @@ class Auctioneer:
             consents = rnd.consents.get((bid.task_id, bid.sender), set())
             if any(r != bid.sender and r not in consents for r in bid.plan.robots):
                 return  # a partner's consent is still on its way
+        for pair_floor in rnd.floors_in.values():
+            if pair_floor.partner not in rnd.consents.get((pair_floor.task_id, pair_floor.inviter), set()):
+                return  # a floor stands for a pair bid: its partner's consent is still on its way
         out.append(CancelTimer(name=_deadline_timer(rnd.auction_id)))
         self._clear_round(rnd, now, out)
 

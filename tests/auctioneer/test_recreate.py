@@ -7,7 +7,7 @@ from __future__ import annotations
 import itertools
 
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from auctioneer.bid_book import BookedBid
@@ -79,6 +79,17 @@ def run(recreation: Recreation, price: dict[tuple[str, tuple[str, ...]], float])
     exchanges=st.integers(0, 40),
     fresh=st.integers(4, 300),
 )
+@example(  # a best plan older than `fresh` steps, priced again
+    tasks=3,
+    costs=[3.0, 2.0, 3.0, 1.0, 2.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 0.5] + [2.0] + [1.0] * 11,
+    held=[("r1",)] * 4,
+    now=[0.0, 0.0, 3.0],
+    width=1,
+    detours=0,
+    depth=1,
+    exchanges=0,
+    fresh=4,
+)
 def test_a_recreation_never_makes_the_objective_worse_and_places_every_task_once(
     tasks: int,
     costs: list[float],
@@ -111,7 +122,10 @@ def test_a_recreation_never_makes_the_objective_worse_and_places_every_task_once
     recreation = recreation_of(detours, exchanges, fresh)
     steps = run(recreation, price)
     if not detours and not exchanges:
-        assert steps <= 1 + 2 * width * (tasks - 1)
+        bound = 1 + 2 * width * (tasks - 1)
+        if fresh <= bound:  # the best plan may be priced again: at most one call per task
+            bound += tasks
+        assert steps <= bound
     else:
         # detours and exchanges only add rollouts: the best is never worse than the rollouts'
         # alone, nor than the detours' alone

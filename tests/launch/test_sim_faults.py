@@ -15,7 +15,7 @@ from functools import cache
 from pathlib import Path
 
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from launch_scripts.drive.faults import FaultPlan, parse_faults
@@ -54,6 +54,8 @@ def check(name: str, plan: FaultPlan) -> SimResult:
     duplicate=st.floats(0.0, 0.3),
     delay=st.floats(0.0, 0.3),
 )
+# a partner's consent delayed past the inviter's pair floor: the round waits for it
+@example(seed=1067, drop=0.1875, duplicate=0.0, delay=0.1875)
 def test_every_task_is_done_exactly_once_under_faults(
     seed: int, drop: float, duplicate: float, delay: float
 ) -> None:

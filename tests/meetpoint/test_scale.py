@@ -17,7 +17,7 @@ from functools import cache
 import numpy as np
 import pytest
 import shapely
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from shapely.geometry import LineString
 
@@ -218,6 +218,7 @@ def test_random_points_at_random_scales_match_the_oracle(
     angle=st.floats(0.0, 2 * math.pi),
     exponent=st.integers(-6, 5),
 )
+@example(d=1.0, k1=1.0, k2=1.0, dt=1.0, f=0.5, angle=0.0, exponent=0)  # circles that touch
 def test_theorem_2_scales_exactly_and_matches_circle_intersections(
     d: float, k1: float, k2: float, dt: float, f: float, angle: float, exponent: int
 ) -> None:
@@ -234,7 +235,10 @@ def test_theorem_2_scales_exactly_and_matches_circle_intersections(
     p1 = (0.3 * s, -0.2 * s)
     p2 = (p1[0] + d * s * math.cos(angle), p1[1] + d * s * math.sin(angle))
     got = meet_points(p1, p2, k1 * s, k2 * s, dt, t)
-    truth = circle_intersections(p1, p2, k1 * s * max(t, 0.0), k2 * s * max(t - dt, 0.0))
-    assert len(got) == len(truth) == 2, (got, truth)
+    r1, r2 = k1 * s * max(t, 0.0), k2 * s * max(t - dt, 0.0)
+    truth = circle_intersections(p1, p2, r1, r2)
+    # equal speeds with k * dt = d: the circles touch at every t (the locus is a ray), one point
+    touching = math.isclose(abs(r1 - r2), d * s, rel_tol=1e-9)
+    assert len(got) == len(truth) == (1 if touching else 2), (got, truth)
     for g in got:  # 1e-7 of the radius: the circle construction loses sqrt(eps) near tangency
         assert min(math.dist(g, q) for q in truth) <= 1e-7 * max(d, k1 * t) * s, (g, truth)
