@@ -605,14 +605,12 @@ class ParallelEventLoop(EventLoop):
 
 # --------------------------------------------------------------------------- how many workers
 
-AUTO_SINGLE_WORK = 2000
+AUTO_SINGLE_WORK = 20000
 """Robots x tasks from which ``auto`` runs workers.  Measured on an idle 2-core machine
-(docs/BENCHMARKS.md, the lead's run): visit-only 10 x 100 (1,000) took 1.13x the serial wall time
-in parallel, 20 x 200 (4,000) 0.83x."""
-
-AUTO_TEAM_WORK = 120
-"""Team tasks x robots x partners (pair questions, a few ms each) from which ``auto`` runs
-workers (the bundled warehouse: 6 x 5 x 4, ~4.6 CPU s serially)."""
+(docs/BENCHMARKS.md, "`simulate` on main after the eighth pass"), parallel wall time against
+serial in fresh processes: visit-only 10 x 100 (1,000) 1.57x, 20 x 200 (4,000) 1.27x, 50 x 500
+(25,000) 0.96x; 10 x 40 mixed 1.26x (with pair floors its pair questions are few, so team tasks
+no longer make a run worth sharing out)."""
 
 AUTO_MIN_ROBOTS = 4
 """Fewer robots than this: ``auto`` stays serial (a worker's share would be one robot)."""
@@ -638,7 +636,7 @@ def idle_cpus() -> float:
 def auto_workers(scenario: Scenario) -> int:
     """How many processes ``--workers auto`` shares ``scenario``'s robots among: 2 when the
     instance is large enough to pay for the workers' start and round trips (:data:`AUTO_SINGLE_WORK`,
-    :data:`AUTO_TEAM_WORK`, :data:`AUTO_MIN_ROBOTS`) and a CPU is idle; else 1.
+    :data:`AUTO_MIN_ROBOTS`) and a CPU is idle; else 1.
 
     An idle CPU because on a busy machine each round trip waits for the scheduler: measured
     on 2 cores at load 8-12 (docs/BENCHMARKS.md), 20 x 200 visit-only took 2.9x the serial wall
@@ -649,7 +647,4 @@ def auto_workers(scenario: Scenario) -> int:
     robots = len(scenario.robots)
     if robots < AUTO_MIN_ROBOTS or idle_cpus() < 1.0:
         return 1
-    teams = sum(1 for task in scenario.protocol_tasks() if max(task.team_sizes()) > 1)
-    if robots * len(scenario.tasks) >= AUTO_SINGLE_WORK or teams * robots * (robots - 1) >= AUTO_TEAM_WORK:
-        return 2
-    return 1
+    return 2 if robots * len(scenario.tasks) >= AUTO_SINGLE_WORK else 1

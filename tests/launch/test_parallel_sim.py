@@ -145,11 +145,11 @@ def test_serial_where_parallel_cannot_help() -> None:
 
 
 def test_auto_runs_workers_for_large_instances_on_an_idle_machine(monkeypatch: pytest.MonkeyPatch) -> None:
-    large = generate_scenario(0, 20, 100, visit_only=True)
+    large = generate_scenario(0, 40, 500, visit_only=True)
     teams = load_scenario(bundled_scenario_path("warehouse"))
-    small = generate_scenario(0, 10, 100, visit_only=True)
+    small = generate_scenario(0, 20, 200, visit_only=True)
     monkeypatch.setattr(parallel, "idle_cpus", lambda: 2.0)
-    assert [parallel.auto_workers(s) for s in (large, teams, small)] == [2, 2, 1]
+    assert [parallel.auto_workers(s) for s in (large, teams, small)] == [2, 1, 1]
     monkeypatch.setattr(parallel, "idle_cpus", lambda: 0.5)  # a busy machine: round trips wait
     assert [parallel.auto_workers(s) for s in (large, teams, small)] == [1, 1, 1]
 
