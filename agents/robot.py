@@ -46,7 +46,7 @@ import bisect
 import dataclasses
 import math
 from collections import OrderedDict
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
@@ -961,16 +961,7 @@ class RobotAgent:
         best: tuple[tuple[float, float, int], Quote, Slot, Slot] | None = None
         first_error: NoBid | None = None
         hook = pricing_for(task.kind)
-        for order, (my_slot, their_slot) in enumerate((a, b) for a in mine for b in theirs):
-            me = Availability(
-                robot=self.robot_id, position=my_slot.position, speed=self.speed, ready_at=my_slot.ready_at
-            )
-            other = Availability(
-                robot=partner.robot,
-                position=their_slot.position,
-                speed=partner.speed,
-                ready_at=their_slot.ready_at,
-            )
+        for order, (my_slot, their_slot, me, other) in enumerate(self._slot_pairs(mine, theirs, partner)):
             if best is not None and self._pair_loses(
                 schedule, task, hook, me, other, (my_slot, their_slot), best[0][0], auction.objective
             ):
@@ -1024,6 +1015,27 @@ class RobotAgent:
         ]
         return schedule, mine, theirs
 
+    def _slot_pairs(
+        self, mine: list[Slot], theirs: list[Slot], partner: Availability
+    ) -> Iterator[tuple[Slot, Slot, Availability, Availability]]:
+        """Every (my slot, partner's slot) in pricing order, with both robots' availabilities
+        there: what a pair quote and a pair floor are computed over alike."""
+        for my_slot in mine:
+            for their_slot in theirs:
+                me = Availability(
+                    robot=self.robot_id,
+                    position=my_slot.position,
+                    speed=self.speed,
+                    ready_at=my_slot.ready_at,
+                )
+                other = Availability(
+                    robot=partner.robot,
+                    position=their_slot.position,
+                    speed=partner.speed,
+                    ready_at=their_slot.ready_at,
+                )
+                yield my_slot, their_slot, me, other
+
     def _pair_floor(
         self, auction: _Auction, task: Task, partner: Availability, offered: tuple[TeamSlot, ...]
     ) -> tuple[float, float] | None:
@@ -1036,16 +1048,7 @@ class RobotAgent:
             return None  # the plan's start (which a stale check reads) depends on the slots
         hook = pricing_for(task.kind)
         floors: list[float] = []
-        for my_slot, their_slot in ((a, b) for a in mine for b in theirs):
-            me = Availability(
-                robot=self.robot_id, position=my_slot.position, speed=self.speed, ready_at=my_slot.ready_at
-            )
-            other = Availability(
-                robot=partner.robot,
-                position=their_slot.position,
-                speed=partner.speed,
-                ready_at=their_slot.ready_at,
-            )
+        for my_slot, their_slot, me, other in self._slot_pairs(mine, theirs, partner):
             floor = self._pair_price_floor(
                 schedule, task, hook, me, other, (my_slot, their_slot), auction.objective
             )
