@@ -43,6 +43,7 @@ Nothing here asserts; it measures and prints.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import statistics
 import sys
@@ -52,6 +53,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from launch_scripts.bench.tables import markdown_table, print_table
+from launch_scripts.bench.world_families import FAMILIES
 
 
 @dataclass(frozen=True)
@@ -63,10 +65,14 @@ class Size:
     mix: str  # "mixed" or "visit"
     obstacles: int
     reference: str  # "optimum", "ortools" or "greedy"
+    family: str = ""
+    """A held-out world family of :mod:`launch_scripts.bench.world_families`; ``""`` is the
+    benchmark's own generator."""
 
     @property
     def label(self) -> str:
-        return f"{self.robots}x{self.tasks} {'visit-only' if self.mix == 'visit' else self.mix}"
+        label = f"{self.robots}x{self.tasks} {'visit-only' if self.mix == 'visit' else self.mix}"
+        return f"{label}, {self.family}" if self.family else label
 
 
 # Obstacle counts give worlds of about 20 m (13 obstacles) to 40 m (53) a side.
@@ -154,6 +160,12 @@ class Outcome:
 
 
 def make_scenario(size: Size, seed: int, **market: Any) -> Any:
+    if size.family:
+        from launch_scripts.bench.world_families import family_scenario
+
+        return family_scenario(
+            size.family, seed, size.robots, size.tasks, mix=size.mix, obstacles=size.obstacles, **market
+        )
     from launch_scripts.scenario.generate import generate_scenario
 
     return generate_scenario(
@@ -456,6 +468,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         "the market with team trades on (team-trades), without recreations (recreate), with recreations "
         "but no detours (detours), or without swaps after a stall (swaps)",
     )
+    parser.add_argument(
+        "--family",
+        nargs="+",
+        choices=list(FAMILIES),
+        metavar="FAMILY",
+        help="held-out world families to run every size in, one row each "
+        f"(launch_scripts/bench/world_families.py: {', '.join(FAMILIES)}); "
+        "default: the benchmark's own generator",
+    )
     parser.add_argument("--markdown", action="store_true", help="also print a Markdown table")
     args = parser.parse_args(argv)
     if args.first_seed < 0:
@@ -477,8 +498,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     have_ortools = ortools_available()
     rows: list[list[str]] = []
     notes: list[str] = []
-    for name in names:
-        size = every[name]
+    families = args.family or [""]
+    for name, family in [(n, f) for n in names for f in families]:
+        size = dataclasses.replace(every[name], family=family)
         count = large_seeds if size.tasks > 200 else seeds
         outcomes = []
         for seed in range(args.first_seed, args.first_seed + count):

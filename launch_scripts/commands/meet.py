@@ -335,7 +335,13 @@ def build_world(spec: WorldInput) -> Any:
 
 
 def check_free(world: Any, spec: WorldInput, flag: str, p: Point) -> None:
-    if world.is_free(p):
+    from meetpoint import GeometryError
+
+    try:
+        free = world.is_free(p)
+    except GeometryError as exc:  # a coordinate beyond meetpoint's range
+        raise InputError(f"{flag} {p[0]:g},{p[1]:g}: {exc}") from None
+    if free:
         return
     if spec.bounds is not None and not (
         spec.bounds[0] <= p[0] <= spec.bounds[2] and spec.bounds[1] <= p[1] <= spec.bounds[3]

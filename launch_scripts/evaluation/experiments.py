@@ -90,16 +90,29 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", metavar="DIR", default="experiment-out", help="output folder")
 
 
+MAX_SEEDS = 1_000_000
+"""The most instances one experiment runs (a larger count is a typo, not a plan)."""
+
+
 def _fail(message: str) -> int:
     print(f"meetmarket experiment: error: {message}", file=sys.stderr)
     return 2
 
 
 def run(args: argparse.Namespace) -> int:
-    if args.seeds < 1:
-        return _fail(f"--seeds must be >= 1, got {args.seeds}")
-    if args.robots < 1 or args.tasks < 1:
-        return _fail(f"--robots and --tasks must be >= 1, got {args.robots} and {args.tasks}")
+    from launch_scripts.scenario.limits import MAX_ROBOTS, MAX_TASKS
+
+    if not 1 <= args.seeds <= MAX_SEEDS:
+        return _fail(f"--seeds must be 1..{MAX_SEEDS}, got {args.seeds}")
+    if args.first_seed < 0:
+        return _fail(f"--first-seed must be >= 0, got {args.first_seed}")
+    if not (1 <= args.robots <= MAX_ROBOTS and 1 <= args.tasks <= MAX_TASKS):
+        return _fail(
+            f"--robots must be 1..{MAX_ROBOTS} and --tasks 1..{MAX_TASKS} (what a scenario accepts), "
+            f"got {args.robots} and {args.tasks}"
+        )
+    if args.node_limit < 1:
+        return _fail(f"--node-limit must be >= 1, got {args.node_limit}")
     objectives = OBJECTIVES if args.objective == "both" else (args.objective,)
     with_optimum = not args.no_optimum
     if with_optimum and (args.robots > OPTIMUM_LIMITS[0] or args.tasks > OPTIMUM_LIMITS[1]):

@@ -95,6 +95,12 @@ def _fmt_point(value: Sequence[float] | None) -> str:
     return "-" if value is None else f"({value[0]:.1f}, {value[1]:.1f})"
 
 
+def printable(text: str) -> str:
+    """``text`` with every character that is not printable (ANSI escapes, NUL, bidirectional
+    overrides, zero-width characters, line breaks) shown as its Python escape, e.g. ``\\x1b``."""
+    return "".join(c if c.isprintable() else c.encode("unicode_escape").decode("ascii") for c in text)
+
+
 _STATUS_STYLE = {"done": "green", "failed": "red", "cancelled": "yellow"}
 
 
@@ -131,10 +137,13 @@ def print_results_table(results: Mapping[str, Any] | Results, console: Any = Non
             _fmt_point(task.meet_point),
         )
     console.print(tasks)
-    # Reasons can be long: below the table, so the columns stay readable on 80 columns.
+    # Reasons can be long: below the table, so the columns stay readable on 80 columns.  A
+    # reason may quote a robot's own words (a failure report): plain text, never rich markup
+    # (``[/x]`` raised before the results were written) or terminal control sequences.
     for task in doc.tasks:
         if task.reason:
-            console.print(f"  {task.id} ({task.status.value}): {task.reason}", highlight=False)
+            line = f"  {task.id} ({task.status.value}): {printable(task.reason)}"
+            console.print(line, highlight=False, markup=False)
 
     robots = Table(title="robots", title_justify="left", box=box.SIMPLE_HEAD)
     for name in ("robot", "tasks", "distance (m)", "last move (s)"):

@@ -101,7 +101,7 @@ def _scenario_data(
         {"id": f"r{i + 1}", "position": p, "speed": round(float(rng.uniform(0.9, 1.2)), 3)}
         for i, p in enumerate(robot_points)
     ]
-    kinds = _task_kinds(rng, n_tasks, n_robots, mix)
+    kinds = task_kinds(rng, n_tasks, n_robots, mix)
     tasks: list[dict[str, object]] = []
     for i, kind in enumerate(kinds):
         if kind == "visit":
@@ -150,7 +150,8 @@ def _scenario_data(
     }
 
 
-def _task_kinds(rng: np.random.Generator, n_tasks: int, n_robots: int, mix: str) -> list[str]:
+def task_kinds(rng: np.random.Generator, n_tasks: int, n_robots: int, mix: str) -> list[str]:
+    """The kinds (``visit``, ``push``, ``rendezvous``) of ``n_tasks`` tasks of ``mix``, drawn from ``rng``."""
     if mix == "visit":
         return ["visit"] * n_tasks
     if mix == "push":

@@ -14,6 +14,9 @@ FLAW is one of:
   its schedule from before the award the call went out with;
 - ``dishonest-floor``: in a call with ``floors``, sends only its cheapest bid and states a floor
   above every price it priced (its other tasks cost less than that floor);
+- ``marked-up-failure``: reports every task it starts as failed instead, with a reason full of
+  rich markup (an unmatched closing tag), terminal escapes and bidirectional overrides
+  (:data:`MARKED_UP_REASON`);
 - ``dishonest-trade-floor``: in answer to a trade call with ``insert_cap``, sends no insert
   quote and states a trade floor far above its value with any task (twice its value plus 200 s).
 
@@ -30,10 +33,21 @@ from typing import Any
 from protocol.actions import Action, Send, StartTimer, TimerFired
 from protocol.messages import Award, AwardAck, Bids, CallForBids, TaskProgress, TradeCall, TradeQuote
 
-FLAWS = ("never-acks", "late-bids", "teleports", "prices-early", "dishonest-floor", "dishonest-trade-floor")
+FLAWS = (
+    "never-acks",
+    "late-bids",
+    "teleports",
+    "prices-early",
+    "dishonest-floor",
+    "dishonest-trade-floor",
+    "marked-up-failure",
+)
 LATE_TIMER = "broken:late-bids:"
 LATE_BY = 1.0
 """Market seconds after a call's deadline at which a late bidder sends its bids."""
+MARKED_UP_REASON = "[/bold] \x1b[2J\x1b]0;owned\x07 [link=file:///etc/passwd]click[/link] \u202egnp.exe"
+"""The failure reason of ``marked-up-failure``: what a robot's own words may hold (any text of at
+most 500 characters)."""
 HELD_AWARD_TIMER = "broken:held-award:"
 HELD_AWARD_FOR = 0.5
 """Market seconds an early pricer holds an award whose call has not come (then it handles it)."""
@@ -116,6 +130,13 @@ class Flawed:
                 floor = 2.0 * (message.value + 100.0)
                 message = message.model_copy(update={"insert": (), "floor": floor})
                 action = Send(to=action.to, message=message)
+            if (
+                self.flaw == "marked-up-failure"
+                and isinstance(message, TaskProgress)
+                and message.status == "started"
+            ):
+                failed = message.model_copy(update={"status": "failed", "reason": MARKED_UP_REASON})
+                action = Send(to=action.to, message=failed)
             if self.flaw == "teleports" and isinstance(message, TaskProgress) and len(message.route) >= 2:
                 (t0, x0, y0), (_, x1, y1) = message.route[0], message.route[-1]
                 jump = ((t0, x0, y0), (t0 + 1e-3, x1, y1))

@@ -116,6 +116,9 @@ def print_table(outcomes: Sequence[Outcome], console: Any = None) -> None:
     from rich import box
     from rich.console import Console
     from rich.table import Table
+    from rich.text import Text
+
+    from launch_scripts.evaluation.results import printable
 
     console = console or Console()
     table = Table(title="conformance", title_justify="left", box=box.SIMPLE_HEAD)
@@ -127,7 +130,8 @@ def print_table(outcomes: Sequence[Outcome], console: Any = None) -> None:
         table.add_row(
             o.rule.id,
             f"[{style.get(o.status, '')}]{o.status}[/]",
-            "\n".join(o.evidence) or o.rule.description,
+            # evidence quotes the agent's own words: plain text, never markup or escapes
+            Text("\n".join(printable(line) for line in o.evidence)) if o.evidence else o.rule.description,
         )
     console.print(table)
     passed = sum(o.status == "pass" for o in outcomes)

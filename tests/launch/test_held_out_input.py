@@ -1,0 +1,86 @@
+"""Bad input no other test gives, found by throwing held-out values at every command: each must
+be one line on stderr naming the flag and the value, exit 2, and no traceback; and text from a
+robot must reach the terminal as plain text.
+
+(Scenario-file fields with NaN, infinity, negative or huge speeds, zero-area or self-intersecting
+obstacles, starts inside obstacles, unreachable tasks, duplicate ids, empty robot lists and
+unicode ids are refused in one line already; ``launch/test_scenario.py``,
+``launch/test_scenario_limits.py`` and ``launch/test_held_out_worlds.py`` hold them.)
+"""
+
+from __future__ import annotations
+
+import io
+
+import pytest
+from rich.console import Console
+
+from launch_scripts.cli import main
+from launch_scripts.drive.sim import simulate
+from launch_scripts.evaluation.results import print_results_table, printable
+from launch_scripts.scenario.generate import generate_scenario
+
+MARKED_UP = "[/bold] \x1b[2J\x1b]0;owned\x07 \u202egnp.exe\u200b\nnext line"
+
+
+def run_cli(args: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str]:
+    try:
+        code = main(args)
+    except SystemExit as exc:  # argparse reports bad flags this way
+        code = int(exc.code or 0)
+    return code, capsys.readouterr().err
+
+
+def assert_one_line(code: int, err: str, *needles: str) -> None:
+    assert code == 2, err
+    assert "Traceback" not in err
+    (line,) = err.strip().splitlines()
+    for needle in needles:
+        assert needle in line, f"{needle!r} not in {line!r}"
+
+
+@pytest.mark.parametrize(
+    ("args", "needles"),
+    [
+        (["--a", "1e300,0", "--ka", "1", "--b", "1,0", "--kb", "1"], ("--a", "1e+300", "out of range")),
+        (["--a", "0,0", "--ka", "1", "--b", "0,-2e6", "--kb", "1"], ("--b", "-2e+06", "out of range")),
+        (["--movers", "0,0,1;1e7,0,1"], ("--movers (robot 2)", "1e+07", "out of range")),
+        (["--box", "0,0", "--k-solo", "1", "--helper", "1,0", "--k-helper", "1", "--goal", "9e9,0",
+          "--k-joint", "1"], ("--goal", "9e+09", "out of range")),
+    ],
+)  # fmt: skip
+def test_meet_with_a_coordinate_beyond_the_geometrys_range_is_one_line(
+    args: list[str], needles: tuple[str, ...], capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert_one_line(*run_cli(["meet", *args], capsys), *needles)
+
+
+@pytest.mark.parametrize(
+    ("args", "needles"),
+    [
+        (["--seeds", "99999999999999999999999"], ("--seeds", "99999999999999999999999")),
+        (["--first-seed", "-5"], ("--first-seed", "-5")),
+        (["--robots", "300"], ("--robots", "300")),
+        (["--tasks", "1001"], ("--tasks", "1001")),
+        (["--node-limit", "0"], ("--node-limit", "0")),
+    ],
+)
+def test_experiment_with_counts_no_scenario_accepts_is_one_line(
+    args: list[str], needles: tuple[str, ...], capsys: pytest.CaptureFixture[str], tmp_path: object
+) -> None:
+    assert_one_line(*run_cli(["experiment", *args, "--out", str(tmp_path)], capsys), *needles)
+
+
+def test_printable_escapes_control_and_invisible_characters_and_keeps_the_rest() -> None:
+    assert printable("plain [b]text[/b] ü 🤖") == "plain [b]text[/b] ü 🤖"
+    assert printable(MARKED_UP) == "[/bold] \\x1b[2J\\x1b]0;owned\\x07 \\u202egnp.exe\\u200b\\nnext line"
+
+
+def test_a_task_reason_with_markup_and_escapes_prints_as_plain_text() -> None:
+    results = simulate(generate_scenario(0, 2, 2)).results  # the results JSON, as a dict
+    results["tasks"][0]["reason"] = f"r1 failed: {MARKED_UP}"
+    stream = io.StringIO()
+    print_results_table(results, Console(file=stream, width=400, force_terminal=True))
+    printed = stream.getvalue()
+    assert f"r1 failed: {printable(MARKED_UP)}" in printed
+    assert "\x07" not in printed and "\u202e" not in printed and "\x1b[2J" not in printed
