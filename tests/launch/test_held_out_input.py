@@ -71,6 +71,22 @@ def test_experiment_with_counts_no_scenario_accepts_is_one_line(
     assert_one_line(*run_cli(["experiment", *args, "--out", str(tmp_path)], capsys), *needles)
 
 
+@pytest.mark.parametrize(
+    ("args", "needles"),
+    [
+        (["simulate", "warehouse", "--workers", "0"], ("--workers", "'0'", "--help")),
+        (["run", "--robots", "x"], ("--robots", "'x'")),
+        (["meet", "--a", "nan,0"], ("--a", "'nan'")),
+        (["protocol", "schema"], ("--out",)),
+        (["bogus"], ("'bogus'",)),
+    ],
+)
+def test_a_flag_argparse_refuses_is_one_line_without_the_usage_block(
+    args: list[str], needles: tuple[str, ...], capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert_one_line(*run_cli(args, capsys), *needles)
+
+
 def test_printable_escapes_control_and_invisible_characters_and_keeps_the_rest() -> None:
     assert printable("plain [b]text[/b] ü 🤖") == "plain [b]text[/b] ü 🤖"
     assert printable(MARKED_UP) == "[/bold] \\x1b[2J\\x1b]0;owned\\x07 \\u202egnp.exe\\u200b\\nnext line"
