@@ -87,19 +87,38 @@ def reach_bound(schedule: Schedule, task: Task, earliest: float, objective: Obje
     less than 0 over triangle-inequality distances); ``total-time``: the sum of finish times
     grows by at least the task's own finish.  0 for kinds other than visits.
     """
-    if not isinstance(task, VisitTask):
-        return 0.0
-    anchor = schedule.insertion_anchor(earliest)
-    if anchor < 0:
-        t, (x, y) = schedule.origin_time, schedule.origin_position
-    else:
-        leg = schedule.legs[anchor]
-        t, (x, y) = leg.finish_time, leg.end_position
-    lx, ly = task.location
-    reach = max(t + math.hypot(lx - x, ly - y) / schedule.speed, earliest, task.release_at)
-    finish = reach + task.service_time
-    bound = max(finish, schedule.end_time) if objective == "makespan" else finish
-    return max(0.0, bound * (1.0 - _ROUNDING) - _ROUNDING)
+    return ReachBounds(schedule, earliest, objective).of(task)
+
+
+class ReachBounds:
+    """:func:`reach_bound` of many tasks in one schedule as it is now: where and when its
+    unmovable work ends is found once, for every task of a call (the same arithmetic)."""
+
+    __slots__ = ("_earliest", "_end", "_makespan", "_speed", "_t", "_x", "_y")
+
+    def __init__(self, schedule: Schedule, earliest: float, objective: Objective) -> None:
+        anchor = schedule.insertion_anchor(earliest)
+        if anchor < 0:
+            t, (x, y) = schedule.origin_time, schedule.origin_position
+        else:
+            leg = schedule.legs[anchor]
+            t, (x, y) = leg.finish_time, leg.end_position
+        self._t, self._x, self._y = t, x, y
+        self._speed, self._earliest = schedule.speed, earliest
+        self._makespan = objective == "makespan"
+        self._end = schedule.end_time
+
+    def of(self, task: Task) -> float:
+        """:func:`reach_bound` of ``task`` (s)."""
+        if not isinstance(task, VisitTask):
+            return 0.0
+        lx, ly = task.location
+        reach = max(
+            self._t + math.hypot(lx - self._x, ly - self._y) / self._speed, self._earliest, task.release_at
+        )
+        finish = reach + task.service_time
+        bound = max(finish, self._end) if self._makespan else finish
+        return max(0.0, bound * (1.0 - _ROUNDING) - _ROUNDING)
 
 
 @dataclass(frozen=True, slots=True)
@@ -182,12 +201,13 @@ class FloorBidding:
             ids = [t for t in ids if t not in self.tried]
         else:
             self.k, self.tried = k, set()
+        reach = ReachBounds(schedule, earliest, objective)  # every bound is taken before any price
         out = price_cheapest(
             ids,
             self.bounds,
             price,
             None if self.k >= len(ids) else self.k,
-            lambda t: reach_bound(schedule, by_id[t], earliest, objective),
+            lambda t: reach.of(by_id[t]),
         )
         self.tried |= out.tried
         return out

@@ -29,7 +29,7 @@ Marginal cost of a new task at insertion position ``i`` (the price of a single b
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 from agents.kinds import NotPriced, pricing_for
@@ -46,12 +46,20 @@ the meeting, both then push together; ``meet`` is one side of a rendezvous.  A k
 (``agents/kinds``) are the pair roles."""
 
 
-_MAX_DURATIONS = 50_000
-"""Remembered job durations per schedule (tasks x places); past this many, all are forgotten."""
+_MAX_TIMED_JOBS = 1_000
+"""Jobs (task, role) whose durations a schedule remembers; past this many, all are forgotten."""
+
+
+_MAX_PLACES = 256
+"""Departure places remembered per job; past this many, that job's are forgotten."""
 
 
 _MAX_ANCHORS = 64
 """Remembered insertion anchors per version of a schedule (one per call time asked)."""
+
+
+_Timings = dict[Point, tuple[float, Point]]
+"""One job's remembered durations: departure place -> (seconds, where the job ends)."""
 
 
 _TIE = 1e-9
@@ -255,20 +263,27 @@ class _LegTimes:
     """What pricing reads of each leg of one version of a schedule (:meth:`Schedule._timing`)."""
 
     legs: tuple[Leg, ...]
+    listed: list[Leg]
+    """The same legs as a list, to compare with :attr:`Schedule.legs` without copying it."""
     not_before: list[float]
     finish: list[float]
     end: list[Point]
     pair: list[bool]
-    follow: list[tuple[float, Point] | None]
-    """:meth:`Schedule._follow` of each leg once asked (``None`` until then)."""
+    departs: list[tuple[float, Point]]
+    """Per position ``k >= 1``: the finish time (s) and end of ``legs[k - 1]``, where a job
+    inserted there departs (entry 0 stands for the schedule's origin, read afresh)."""
+    follow: list[tuple[float, float, float, Point] | None]
+    """Per leg ``k >= 1`` once asked (``None`` until then): its departure floor, its
+    :meth:`Schedule._follow` seconds, its finish time (s) and its end, what re-timing it after
+    an insertion before it reads."""
     index: dict[str, int]
     """Task id -> the position of its first leg (:meth:`Schedule.index_of`)."""
     next_pair: list[int]
     """Per position ``k`` (and ``len(legs)``): the first pair leg at or after it (``len(legs)``
     if none), where re-timing the legs after an insertion stops."""
-    prefilled: dict[tuple[str, str], Task] = field(default_factory=dict)
-    """(task id, role) -> the task whose durations :meth:`Schedule._prefill` memoised for these
-    legs (a second call for it finds them in the memo)."""
+    memos: list[_Timings | None]
+    """The :meth:`Schedule._memo` of each leg's job once asked (``None`` until then): an
+    insertion at position ``k`` times ``legs[k]`` from where the new job ends."""
     anchors: dict[tuple[float, bool], tuple[frozenset[str], int]] = field(default_factory=dict)
     """:meth:`Schedule.insertion_anchor` per (now, before_meetings), with the started legs it
     was found for."""
@@ -297,10 +312,10 @@ class Schedule:
     _tail: list[tuple[Job, Job, float, Point] | None] = field(default_factory=list, repr=False, compare=False)
     """Memo of :meth:`_follow`: entry ``k`` is the duration (s) and end of ``legs[k]`` after
     ``legs[k - 1]``, with both jobs, so a changed leg is never read from a stale entry."""
-    _durations: dict[tuple[str, str, Point], tuple[Task, float, Point]] = field(
+    _durations: dict[tuple[str, str], tuple[Task, _Timings]] = field(
         default_factory=dict, repr=False, compare=False
     )
-    """Memo of :meth:`_duration`: (task id, role, departure place) -> (task, s, end place)."""
+    """Memo of :meth:`_duration`: (task id, role) -> (the task, its :meth:`_memo`)."""
     _timed: _LegTimes | None = field(default=None, repr=False, compare=False)
     """Memo of :meth:`_timing`, for the legs it names."""
 
@@ -400,81 +415,85 @@ class Schedule:
         """:func:`job_duration` of the flexible ``job`` departing ``start``, memoised: it depends
         on the task, the role and the place only (``KindPricing.solo_duration``), and every round
         prices the same open tasks from the same few places of this schedule."""
-        key = (job.task.id, job.role, start)
-        entry = self._durations.get(key)
-        if entry is None or entry[0] is not job.task:
-            duration, end = job_duration(self.geometry, job, self.speed, start)
-            if len(self._durations) >= _MAX_DURATIONS:
-                self._durations.clear()
-            entry = (job.task, duration, end)
-            self._durations[key] = entry
-        return entry[1], entry[2]
+        memo = self._memo(job)
+        found = memo.get(start)
+        return self._time_from(memo, job, start) if found is None else found
 
-    def _prefill(self, job: Job, indices: Sequence[int], timed: _LegTimes) -> None:
-        """Memoise :meth:`_duration` of the flexible ``job`` from where each of ``indices``
-        departs (the first thing each position re-times), asked of the job's kind in one call
-        (:meth:`~agents.kinds.KindPricing.solo_durations`): the same values.  A start where it
-        raises is left to the re-timing, which raises the same error at the same position."""
-        durations, task, role = self._durations, job.task, job.role
-        if timed.prefilled.get((task.id, role)) is task:
-            return  # done for these legs: what a memo clear dropped since, the re-timing redoes
-        timed.prefilled[(task.id, role)] = task
-        missing: dict[Point, None] = {}
-        for index in indices:
-            here = self.origin_position if index == 0 else timed.end[index - 1]
-            entry = durations.get((task.id, role, here))
-            if entry is None or entry[0] is not task:
-                missing[here] = None
-        if len(missing) > 1:  # one start: the re-timing's own look-up costs the same
-            starts = list(missing)
-            found = pricing_for(task.kind).solo_durations(self.geometry, job, self.speed, starts)
-            self._remember(zip([job] * len(starts), starts, found, strict=True))
-        # the leg each position delays first departs where the new job ends, the same place for
-        # every position: by kind, in one call each
-        legs, next_pair = timed.legs, timed.next_pair
-        delays = [legs[index].job for index in indices if index < next_pair[index]]
+    def _memo(self, job: Job) -> _Timings:
+        """The remembered :func:`job_duration` of ``job`` by departure place, ``(s, end)`` each:
+        one dictionary per task and role, so pricing looks a place up without building a key;
+        a new task object under a known id starts afresh."""
+        key = (job.task.id, job.role)
+        found = self._durations.get(key)
+        if found is None or found[0] is not job.task:
+            if len(self._durations) >= _MAX_TIMED_JOBS:
+                self._durations.clear()  # forgotten values are recomputed the same
+            found = self._durations[key] = (job.task, {})
+        return found[1]
+
+    def _time_from(self, memo: _Timings, job: Job, start: Point) -> tuple[float, Point]:
+        """:func:`job_duration` of ``job`` from ``start``, kept in ``memo`` (its :meth:`_memo`)."""
+        found = job_duration(self.geometry, job, self.speed, start)
+        if len(memo) >= _MAX_PLACES:
+            memo.clear()
+        memo[start] = found
+        return found
+
+    def _first_pricing(self, job: Job, memo: _Timings, indices: Sequence[int], timed: _LegTimes) -> None:
+        """For a flexible ``job`` never timed from anywhere (its ``memo`` is empty): ask its kind
+        for its durations from every position's departure place in one call, and for those of
+        the legs it would delay first from where it ends, one call per kind
+        (:meth:`~agents.kinds.KindPricing.solo_durations`, ``durations_from``): the same values
+        as one by one.  A start where one raises is left to the re-timing, which raises the same
+        error at the same position."""
+        ends, legs, next_pair = timed.end, timed.legs, timed.next_pair
+        starts = list(dict.fromkeys(self.origin_position if i == 0 else ends[i - 1] for i in indices))
+        if len(starts) > 1:  # one start: the re-timing's own look-up costs the same
+            found = pricing_for(job.task.kind).solo_durations(self.geometry, job, self.speed, starts)
+            for start, timing in zip(starts, found, strict=True):
+                if timing is not None:
+                    memo[start] = timing
+        delays = [legs[i].job for i in indices if i < next_pair[i]]
         if len(delays) < 2:
             return  # no kind with two legs to time from there
         try:
             end = job_end(job)
         except NotPriced:
             return  # a kind with no fixed end: the re-timing times each leg as it goes
-        delayed: dict[str, list[Job]] = {}
+        by_kind: dict[str, list[Job]] = {}
         for later in delays:
-            entry = durations.get((later.task.id, later.role, end))
-            if entry is None or entry[0] is not later.task:
-                delayed.setdefault(later.task.kind, []).append(later)
-        for kind, jobs in delayed.items():
+            by_kind.setdefault(later.task.kind, []).append(later)
+        for kind, jobs in by_kind.items():
             if len(jobs) > 1:
                 found = pricing_for(kind).durations_from(self.geometry, jobs, self.speed, end)
-                self._remember(zip(jobs, [end] * len(jobs), found, strict=True))
-
-    def _remember(self, timings: Iterable[tuple[Job, Point, tuple[float, Point] | None]]) -> None:
-        """Memoise each ``(job, start, (seconds, end))`` as :meth:`_duration` would (``None``:
-        left to it)."""
-        durations = self._durations
-        for job, start, timing in timings:
-            if timing is not None:
-                if len(durations) >= _MAX_DURATIONS:
-                    durations.clear()
-                durations[(job.task.id, job.role, start)] = (job.task, timing[0], timing[1])
+                for later, timing in zip(jobs, found, strict=True):
+                    if timing is not None:
+                        memo = self._memo(later)
+                        if len(memo) >= _MAX_PLACES:
+                            memo.clear()
+                        memo[end] = timing
 
     def _timing(self) -> _LegTimes:
         """Per leg: its departure floor, finish time (s), whether it is a pair leg, and (filled
         on demand) its :meth:`_follow`, for the legs as they are now: made once per change of
         the schedule, read by every insertion position of every task priced."""
-        legs = tuple(self.legs)
         timed = self._timed
-        if timed is None or timed.legs != legs:
+        if timed is None or timed.listed != self.legs:
+            legs = tuple(self.legs)
+            finish = [leg.finish_time for leg in legs]
+            end = [leg.end_position for leg in legs]
             timed = _LegTimes(
                 legs=legs,
+                listed=list(legs),
                 not_before=[leg.job.not_before for leg in legs],
-                finish=[leg.finish_time for leg in legs],
-                end=[leg.end_position for leg in legs],
+                finish=finish,
+                end=end,
                 pair=[leg.job.is_pair for leg in legs],
+                departs=[(self.origin_time, self.origin_position), *zip(finish, end, strict=True)],
                 follow=[None] * len(legs),
                 index={},
                 next_pair=[len(legs)] * (len(legs) + 1),
+                memos=[None] * len(legs),
             )
             for i in range(len(legs) - 1, -1, -1):  # the first leg of a task id wins
                 timed.index[legs[i].job.task.id] = i
@@ -502,39 +521,39 @@ class Schedule:
         goes back, so it could not be chosen; it costs ``(inf, inf)``.
         """
         timed = self._timing()
-        if not job.is_pair:
-            self._prefill(job, indices, timed)
-        not_before, finish, follow, next_pair = timed.not_before, timed.finish, timed.follow, timed.next_pair
-        legs = self.legs
+        legs = timed.legs
         n = len(legs)
-        durations = self._durations
-        task, role, floor0 = job.task, job.role, job.not_before
+        not_before, finish, departs, follow, next_pair, memos = (
+            timed.not_before,
+            timed.finish,
+            timed.departs,
+            timed.follow,
+            timed.next_pair,
+            timed.memos,
+        )
+        mine = self._memo(job)
+        if not mine and not job.is_pair:
+            self._first_pricing(job, mine, indices, timed)
+        floor0 = job.not_before
         out: list[tuple[float, float]] = []
         prune = choosing_makespan and bool(indices) and not job.is_pair and next_pair[indices[0]] == n
         best: tuple[float, float, int] | None = None
         limit = math.inf
         for index in indices:
-            if index == 0:
-                t, here = self.origin_time, self.origin_position
-            else:
-                t, here = finish[index - 1], timed.end[index - 1]
-            entry = durations.get((task.id, role, here))  # _duration, inlined: the hot path
-            if entry is None or entry[0] is not task:
-                duration, here = self._duration(job, here)
-            else:
-                duration, here = entry[1], entry[2]
+            t, here = departs[index] if index else (self.origin_time, self.origin_position)
+            timing = mine.get(here)  # _duration, inlined: the hot path
+            duration, here = self._time_from(mine, job, here) if timing is None else timing
             if floor0 > t:
                 t = floor0
             t += duration
             added = t
             stop = next_pair[index]  # the flexible legs index .. stop - 1 are re-timed
             if index < stop:  # the first departs where the new job ends
-                after_job = legs[index].job
-                entry = durations.get((after_job.task.id, after_job.role, here))  # _duration, inlined
-                if entry is None or entry[0] is not after_job.task:
-                    duration, here = self._duration(after_job, here)
-                else:
-                    duration, here = entry[1], entry[2]
+                memo = memos[index]
+                if memo is None:
+                    memo = memos[index] = self._memo(legs[index].job)
+                timing = memo.get(here)
+                duration, here = self._time_from(memo, legs[index].job, here) if timing is None else timing
                 floor = not_before[index]
                 if floor > t:
                     t = floor
@@ -543,15 +562,15 @@ class Schedule:
                 for k in range(index + 1, stop):
                     if t > limit:
                         break
-                    after = follow[k]
-                    if after is None:
-                        after = follow[k] = self._follow(k)
-                    duration, here = after
-                    floor = not_before[k]
+                    step = follow[k]
+                    if step is None:
+                        seconds, place = self._follow(k)
+                        step = follow[k] = (not_before[k], seconds, finish[k], place)
+                    floor, duration, done, here = step
                     if floor > t:
                         t = floor
                     t += duration
-                    added += t - finish[k]
+                    added += t - done
             if prune:
                 if t > limit:
                     out.append((math.inf, math.inf))
@@ -594,16 +613,17 @@ class Schedule:
             t, here = leg_timing(self.geometry, job, self.speed, t0, here0)
         start, finish = max(t0, job.not_before), t
         finishes = [t]
-        pair = self._timing().pair
-        for k in range(index, len(self.legs)):
-            later = self.legs[k]
+        timed = self._timing()
+        legs, pair, geo, speed = timed.legs, timed.pair, self.geometry, self.speed
+        for k in range(index, len(legs)):
+            later = legs[k].job
             if pair[k]:  # keeps its meeting, or raises MissedMeeting
-                leg = build_leg(self.geometry, later.job, self.speed, t, here)
+                leg = build_leg(geo, later, speed, t, here)
                 t, here = leg.finish_time, leg.end_position
             else:
-                t, here = leg_timing(self.geometry, later.job, self.speed, t, here)
+                t, here = leg_timing(geo, later, speed, t, here)
             finishes.append(t)
-        added = sum(finishes) - sum(leg.finish_time for leg in self.legs[index:])
+        added = sum(finishes) - sum(timed.finish[index:])
         return Insertion(
             job=job,
             index=index,

@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import dataclasses
 import itertools
-import math
 import random
 
 import pytest
@@ -32,37 +31,13 @@ from agents.pair_quotes import PairQuotes
 from agents.pricing import Availability, NoBid, quote_pair
 from agents.route_improvement import improve_route
 from agents.routes import Geometry
-from agents.schedule import Job, MissedMeeting, Schedule, build_leg, job_duration, single_job
+from agents.schedule import Job, MissedMeeting, Schedule, build_leg, single_job
 from agents.tasks.push import best_push_order, push_legs, solo_push_finish, solo_push_speed, team_push_speed
 from agents.trading import value_with_swap
 from meetpoint import GeometryError, World
 from protocol.messages import PushTask, RendezvousTask, VisitTask
 from tests.support.oracle import rect
-
-
-def _retimed(sched: Schedule, job: Job, index: int) -> tuple[float, float]:
-    """(makespan, added finish time) of ``job`` at ``index``: each later leg re-timed as
-    ``max(t, not_before) + duration`` up to the first pair leg, which keeps its meeting."""
-    t, here = (
-        (sched.origin_time, sched.origin_position)
-        if index == 0
-        else (sched.legs[index - 1].finish_time, sched.legs[index - 1].end_position)
-    )
-    duration, here = job_duration(sched.geometry, job, sched.speed, here)
-    t = max(t, job.not_before) + duration
-    added = t
-    for leg in sched.legs[index:]:
-        if leg.job.is_pair:
-            try:
-                build_leg(sched.geometry, leg.job, sched.speed, t, here)
-            except MissedMeeting:
-                return (math.inf, math.inf)
-            return (sched.legs[-1].finish_time, added)
-        duration, here = job_duration(sched.geometry, leg.job, sched.speed, here)
-        t = max(t, leg.job.not_before) + duration
-        added += t - leg.finish_time
-    return (t, added)
-
+from tests.support.plain_insertion import retimed
 
 WALLED = {"obstacles": [rect(6.0, 6.0, 14.0, 12.0)], "bounds": (0.0, 0.0, 20.0, 20.0), "clearance": 0.25}
 
@@ -248,9 +223,9 @@ def test_an_insertion_prices_exactly_the_legs_its_commit_builds(seed: int, legs:
     positions = list(sched.insertion_positions(0.0))
     # every position at once (its durations memoised together first), then one at a time
     together = dataclasses.replace(sched, legs=list(sched.legs), _durations={}, _tail=[], _timed=None)
-    assert together._position_costs(probe, positions) == [_retimed(sched, probe, i) for i in positions]
+    assert together._position_costs(probe, positions) == [retimed(sched, probe, i) for i in positions]
     for index in positions:
-        assert sched._cheap_costs(probe, index) == _retimed(sched, probe, index)
+        assert sched._cheap_costs(probe, index) == retimed(sched, probe, index)
         trial = dataclasses.replace(sched, legs=list(sched.legs), started=set(sched.started))
         try:
             insertion = trial.insertion_at(probe, index, 0.0)
