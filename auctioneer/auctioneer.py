@@ -46,6 +46,7 @@ import math
 from collections import Counter
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
+from itertools import chain
 from typing import Any
 
 from auctioneer.bid_book import BookedBid, StandingBook, standing_awards, standing_walk
@@ -346,6 +347,12 @@ class _Round:
     """The floors its call asked to be priced (``CallForBids.price_pairs``)."""
     floors_in: dict[tuple[str, tuple[str, ...]], StandingPairFloor] = field(default_factory=dict)
     """The pair floors that came in this round, by (task, sorted robots)."""
+
+    def silent_partner(self, task_id: str, inviter: str, robots: Iterable[str]) -> str | None:
+        """The first of ``robots`` (besides ``inviter``) whose TeamReply(consent=True) to
+        ``inviter``'s invitation to ``task_id`` has not arrived; ``None`` once all have."""
+        consents = self.consents.get((task_id, inviter), ())
+        return next((r for r in robots if r != inviter and r not in consents), None)
 
 
 @dataclass(slots=True)
@@ -1480,15 +1487,16 @@ class Auctioneer:
             if robots[r].alive and (r not in done or received[r] < done[r]):
                 return
         asked_for = {(f.key, f.inviter) for f in rnd.price_pairs}
-        for key, bid in rnd.bids.items():
-            if (key, bid.sender) in asked_for:
-                continue  # an asked pair's consent came with its floor
-            consents = rnd.consents.get((bid.task_id, bid.sender), set())
-            if any(r != bid.sender and r not in consents for r in bid.plan.robots):
-                return  # a partner's consent is still on its way
-        for pair_floor in rnd.floors_in.values():
-            if pair_floor.partner not in rnd.consents.get((pair_floor.task_id, pair_floor.inviter), set()):
-                return  # a floor stands for a pair bid: its partner's consent is still on its way
+        invitations = chain(  # (an asked pair's consent came with its floor; a floor stands for a pair bid)
+            (
+                (bid.task_id, bid.sender, bid.plan.robots)
+                for key, bid in rnd.bids.items()
+                if (key, bid.sender) not in asked_for
+            ),
+            ((f.task_id, f.inviter, (f.partner,)) for f in rnd.floors_in.values()),
+        )
+        if any(rnd.silent_partner(*invitation) is not None for invitation in invitations):
+            return  # a partner's consent is still on its way
         out.append(CancelTimer(name=_deadline_timer(rnd.auction_id)))
         self._clear_round(rnd, now, out)
 
@@ -1535,30 +1543,23 @@ class Auctioneer:
                 continue  # a bidder was lost since
             bounded = asked.get(key)
             if bounded is not None and bounded.inviter == bid.sender:
-                # the pair's consent came with its floor: booked as a bid of that call
-                self._book.add(
-                    key,
-                    bid,
-                    bounded.auction_id,
-                    team=self._team_task(bid.task_id),
-                    meeting=self._meeting_task(bid.task_id),
-                )
-                continue
-            consents = rnd.consents.get((bid.task_id, bid.sender), set())
-            silent = [r for r in robots if r != bid.sender and r not in consents]
-            if silent:  # every partner of a team must have said yes
-                self._refuse(
-                    bid,
-                    "pair_without_consent",
-                    f"no TeamReply(consent=true) from {silent[0]!r} for {bid.sender!r}'s "
-                    f"invitation to {bid.task_id!r} in auction {rnd.auction_id!r}",
-                    out,
-                )
-                continue
+                booked_in = bounded.auction_id  # the pair's consent came with its floor: a bid of that call
+            else:
+                silent = rnd.silent_partner(bid.task_id, bid.sender, robots)
+                if silent is not None:  # every partner of a team must have said yes
+                    self._refuse(
+                        bid,
+                        "pair_without_consent",
+                        f"no TeamReply(consent=true) from {silent!r} for {bid.sender!r}'s "
+                        f"invitation to {bid.task_id!r} in auction {rnd.auction_id!r}",
+                        out,
+                    )
+                    continue
+                booked_in = rnd.auction_id
             self._book.add(
                 key,
                 bid,
-                rnd.auction_id,
+                booked_in,
                 team=self._team_task(bid.task_id),
                 meeting=self._meeting_task(bid.task_id),
             )
@@ -1584,7 +1585,7 @@ class Auctioneer:
             rec = self._tasks[pair_floor.task_id]
             if rec.state is not TaskState.OPEN or rec.auction_id != rnd.auction_id:
                 continue
-            if pair_floor.partner not in rnd.consents.get((pair_floor.task_id, pair_floor.inviter), set()):
+            if rnd.silent_partner(pair_floor.task_id, pair_floor.inviter, (pair_floor.partner,)) is not None:
                 out.append(
                     Log(
                         level="warning",
