@@ -67,6 +67,12 @@ _TIE = 1e-9
 wins it."""
 
 
+_SUM_ROUNDING = 1e-10
+"""Relative margin taken off a clock plus the float sum of the durations still to come, to make
+it a certain lower bound of the re-timed clock at the end (each of the at most a few thousand
+float additions of the re-timing, and of the sum, rounds by at most 2**-53 relative)."""
+
+
 def _improves(key: tuple[float, float, int], best: tuple[float, float, int]) -> bool:
     """Whether the insertion cost ``key`` (main cost, other cost, position) beats ``best``."""
     return key[0] < best[0] - _TIE or (key[0] <= best[0] + _TIE and key[1:] < best[1:])
@@ -284,6 +290,10 @@ class _LegTimes:
     memos: list[_Timings | None]
     """The :meth:`Schedule._memo` of each leg's job once asked (``None`` until then): an
     insertion at position ``k`` times ``legs[k]`` from where the new job ends."""
+    rest: list[float | None]
+    """Per leg ``k`` once asked (``None`` until then): the float sum of the :attr:`follow`
+    seconds of legs ``k .. len(legs) - 1`` (``-inf`` if one is negative: no bound), and 0.0 at
+    ``len(legs)`` (:meth:`Schedule._rest`)."""
     anchors: dict[tuple[float, bool], tuple[frozenset[str], int]] = field(default_factory=dict)
     """:meth:`Schedule.insertion_anchor` per (now, before_meetings), with the started legs it
     was found for."""
@@ -411,6 +421,24 @@ class Schedule:
             self._tail[k] = entry
         return entry[2], entry[3]
 
+    def _rest(self, timed: _LegTimes, k: int) -> float:
+        """:attr:`_LegTimes.rest` of leg ``k``, filled back from the last one known (every
+        :attr:`_LegTimes.follow` from ``k`` on is known: the first position priced re-timed
+        them all)."""
+        rest, follow = timed.rest, timed.follow
+        m = k
+        while rest[m] is None:
+            m += 1
+        total = rest[m]
+        assert total is not None  # rest[len(legs)] is 0.0
+        for j in range(m - 1, k - 1, -1):
+            step = follow[j]
+            assert step is not None  # re-timed by the first position of this pricing
+            seconds = step[1]
+            total = total + seconds if seconds >= 0.0 else -math.inf
+            rest[j] = total
+        return total
+
     def _duration(self, job: Job, start: Point) -> tuple[float, Point]:
         """:func:`job_duration` of the flexible ``job`` departing ``start``, memoised: it depends
         on the task, the role and the place only (``KindPricing.solo_duration``), and every round
@@ -494,6 +522,7 @@ class Schedule:
                 index={},
                 next_pair=[len(legs)] * (len(legs) + 1),
                 memos=[None] * len(legs),
+                rest=[*([None] * len(legs)), 0.0],
             )
             for i in range(len(legs) - 1, -1, -1):  # the first leg of a task id wins
                 timed.index[legs[i].job.task.id] = i
@@ -518,7 +547,12 @@ class Schedule:
         ``indices`` in order (:func:`_improves`).  Where no pair leg is at or after the first
         index (nothing can be missed), a position stops being re-timed once its clock is above
         the makespan of the position chosen so far by more than the tie margin: the clock never
-        goes back, so it could not be chosen; it costs ``(inf, inf)``.
+        goes back, so it could not be chosen; it costs ``(inf, inf)``.  A position is also left
+        right after the first leg it delays when a certain lower bound of its final clock is
+        above that limit: every later leg takes its :attr:`_LegTimes.follow` seconds (>= 0) and
+        waits for nothing, at best, so the clock ends no earlier than its value there plus the
+        sum of those seconds, less :data:`_SUM_ROUNDING` (:meth:`_rest`).  Only a position the
+        re-timing would also stop is left: its clock could only end above the limit.
         """
         timed = self._timing()
         legs = timed.legs
@@ -538,7 +572,8 @@ class Schedule:
         out: list[tuple[float, float]] = []
         prune = choosing_makespan and bool(indices) and not job.is_pair and next_pair[indices[0]] == n
         best: tuple[float, float, int] | None = None
-        limit = math.inf
+        limit = math.inf  # stays inf without prune
+        rest = timed.rest
         for index in indices:
             t, here = departs[index] if index else (self.origin_time, self.origin_position)
             timing = mine.get(here)  # _duration, inlined: the hot path
@@ -559,6 +594,13 @@ class Schedule:
                     t = floor
                 t += duration
                 added += t - finish[index]
+                if limit != math.inf and t >= 0.0:  # pruning, and a position chosen before
+                    least = rest[index + 1]
+                    if least is None:
+                        least = self._rest(timed, index + 1)
+                    if (t + least) * (1.0 - _SUM_ROUNDING) > limit:
+                        out.append((math.inf, math.inf))
+                        continue
                 for k in range(index + 1, stop):
                     if t > limit:
                         break
