@@ -54,6 +54,7 @@ from agents.coalition import best_team, coalition_sizes
 from agents.floors import FloorBidding
 from agents.insertion_bound import MakespanBound
 from agents.kinds import KindPricing, pricing_for
+from agents.left_out import LeftOut
 from agents.pair_insertion import Slot, best_team_insertion, least_tail, slots, team_price, with_tail
 from agents.pair_quotes import PairQuotes
 from agents.pricing import (
@@ -68,6 +69,7 @@ from agents.pricing import (
 from agents.route_improvement import improve_route
 from agents.routes import TIME_TOLERANCE, Geometry, Point
 from agents.schedule import Job, Leg, MissedMeeting, Schedule, Task, can_do_alone, single_job, solo_not_before
+from agents.trade_memo import TradeMemo
 from agents.trading import (
     releasable,
     schedule_value,
@@ -272,6 +274,7 @@ class RobotAgent:
         )
         self.pair_quotes = PairQuotes(self.geometry)
         self.floor_bidding = FloorBidding()
+        self._trade_memo: TradeMemo[TradePrice | None] = TradeMemo()
         self._peers: dict[str, Availability | None] = {}
         self._auctions: OrderedDict[str, _Auction] = OrderedDict()
         self._tasks: dict[str, Task] = {}
@@ -1295,8 +1298,12 @@ class RobotAgent:
         if call.repricing and self.robot_id not in call.repricing:
             return  # my quote from an earlier trade round stands
         now = _trade_time(now)
-        if call.improve_routes and improve_route(self.schedule, call.objective, now):
-            out.log("info", "route_improved", trade=call.trade_id, end=self.schedule.end_time)
+        memo = self._trade_memo
+        if call.improve_routes and not memo.settled(self.schedule, call.objective, now):
+            if improve_route(self.schedule, call.objective, now):
+                out.log("info", "route_improved", trade=call.trade_id, end=self.schedule.end_time)
+            else:
+                memo.note_settled(self.schedule, call.objective, now)
         # every quote I made before is superseded
         self._supersede_offers(call.trade_id)
         objective = call.objective
@@ -1307,19 +1314,18 @@ class RobotAgent:
         bound = None if cap is None else MakespanBound(self.schedule, now)
         above: list[tuple[float, str, Task]] = []  # (bound, task id, task) of the tasks left out
         screened: dict[str, float | None] = {}
+        held = self.schedule.index_of
+        jobs = {task.id: memo.job(task, self.robot_id, now) for task in tasks if held(task.id) is None}
         if bound is not None and cap is not None:
-            takes = [task for task in tasks if self.schedule.leg(task.id) is None and can_do_alone(task)]
+            takes = [task for task in tasks if jobs.get(task.id) is not None]
             floors = [solo_not_before(task, now) for task in takes]
-            screened = dict(
-                zip(
-                    (t.id for t in takes),
-                    bound.screen_tasks(takes, floors, cap, exact=call.swaps),
-                    strict=True,
-                )
-            )
+            # estimates, exact where they decide or may be the least: what a swap round's
+            # ranking reads beyond that, :meth:`_price_swap_ranking` bounds exactly itself
+            screened = dict(zip((t.id for t in takes), bound.screen_tasks(takes, floors, cap), strict=True))
         for task in tasks:
-            leg = self.schedule.leg(task.id)
-            if leg is not None:
+            if task.id not in jobs:
+                leg = self.schedule.leg(task.id)
+                assert leg is not None
                 if releasable(self.schedule, task.id, now):
                     value = value_without(self.schedule, task.id, objective)
                     release.append(
@@ -1334,13 +1340,13 @@ class RobotAgent:
             if (least := screened.get(task.id)) is not None:
                 above.append((least, task.id, task))
                 continue
-            job = single_job(task, self.robot_id, now)
+            job = jobs[task.id]
             if job is None:
                 continue
             self._price_insert(call.trade_id, job, objective, now, priced)
-        if call.swaps and above:
-            above = self._price_swap_ranking(call, now, priced, above)
         floor = min((least for least, _, _ in above), default=None)
+        if call.swaps and above and bound is not None:
+            floor = self._price_swap_ranking(call, now, priced, above, bound)
         insert = [priced[t.id] for t in tasks if t.id in priced]  # in the call's order
         swap: list[SwapPrice] = []
         if call.swaps:
@@ -1360,18 +1366,29 @@ class RobotAgent:
     def _price_insert(
         self, trade_id: str, job: Job, objective: Objective, now: float, priced: dict[str, TradePrice]
     ) -> TradePrice | None:
-        """Price taking on ``job`` in trade ``trade_id`` into ``priced`` (``None``: unreachable)."""
-        try:
-            insertion = self.schedule.best_insertion(job, objective, now)
-        except GeometryError:
+        """Price taking on ``job`` (made by the trade memo at ``now``) in trade ``trade_id`` into
+        ``priced`` (``None``: unreachable); what the memo has for my schedule as it is, if any."""
+        known, price = self._trade_memo.price(self.schedule, job, objective)
+        if not known:
+            try:
+                insertion = self.schedule.best_insertion(job, objective, now)
+            except GeometryError:
+                insertion = None
+            price = (
+                None
+                if insertion is None
+                else TradePrice(
+                    task_id=job.task_id,
+                    value=max(0.0, value_with(self.schedule, insertion, objective)),
+                    start_time=insertion.start_time,
+                    finish_time=insertion.finish_time,
+                )
+            )
+            self._trade_memo.store(job, price)
+        if price is None:
             return None
         self._offers[(trade_id, job.task_id, (self.robot_id,))] = _Offer(now, objective, traded=True)
-        price = priced[job.task_id] = TradePrice(
-            task_id=job.task_id,
-            value=max(0.0, value_with(self.schedule, insertion, objective)),
-            start_time=insertion.start_time,
-            finish_time=insertion.finish_time,
-        )
+        priced[job.task_id] = price
         return price
 
     def _price_swap_ranking(
@@ -1380,30 +1397,34 @@ class RobotAgent:
         now: float,
         priced: dict[str, TradePrice],
         above: list[tuple[float, str, Task]],
-    ) -> list[tuple[float, str, Task]]:
+        bound: MakespanBound,
+    ) -> float | None:
         """Price, least bound first, the tasks left out above the cap that the ranking of the
         tasks to swap for (:meth:`_swap_prices`, the ``swap_candidates`` least insert values)
         needs: until that many of the values found lie below the next bound, since no task left
-        out can then rank among them.  Returns the tasks still left out."""
+        out can then rank among them.  ``above``: (bound or a larger estimate, task id, task)
+        of each task left out by ``bound``'s screen (:class:`~agents.left_out.LeftOut`).
+        Returns the least bound (s) of the tasks still left out, to the bit."""
         mine = self.robot_id
         takes = {
             task.id
             for task, holder in zip(call.tasks, call.holders, strict=False)
             if holder != mine and self.schedule.leg(task.id) is None and can_do_alone(task)
         }
+        now_floor = {t.id: solo_not_before(t, now) for _, _, t in above}
+        left = LeftOut(above, lambda task: bound.of_task(task, now_floor[task.id]), call.insert_cap)
         limit = self.swap_candidates
         if limit is None or len(takes) <= limit:
-            return above  # every task is a swap candidate: no ranking
-        rest = sorted((entry for entry in above if entry[1] in takes), key=lambda e: (e[0], e[1]))
+            return left.least_all()  # every task is a swap candidate: no ranking
         found = sorted(p.value for t, p in priced.items() if t in takes)
-        while rest and bisect.bisect_left(found, rest[0][0]) < limit:
-            _, _, task = rest.pop(0)
-            job = single_job(task, mine, now)
+        while (least := left.least(takes)) is not None and bisect.bisect_left(found, least[0]) < limit:
+            task = left.pop(least[1])
+            job = self._trade_memo.job(task, mine, now)
             assert job is not None  # it was bounded: one robot can do it
             price = self._price_insert(call.trade_id, job, call.objective, now, priced)
             if price is not None:
                 bisect.insort(found, price.value)
-        return [entry for entry in above if entry[1] not in takes] + rest
+        return left.least_all()
 
     def _swap_prices(
         self, call: TradeCall, now: float, inserted: Mapping[str, float], cap: float | None
@@ -1420,11 +1441,13 @@ class RobotAgent:
         listed per task taken, then per task given, in the call's order."""
         mine = [t.id for t in call.tasks if releasable(self.schedule, t.id, now)]
         takes: list[tuple[Task, Job]] = []
+        held = self.schedule.index_of
         for task, holder in zip(call.tasks, call.holders, strict=False):
-            job = single_job(task, self.robot_id, now)
-            if holder == self.robot_id or job is None or self.schedule.leg(task.id) is not None:
+            if holder == self.robot_id or held(task.id) is not None:
                 continue
-            takes.append((task, job))
+            job = self._trade_memo.job(self._known(task), self.robot_id, now)
+            if job is not None:
+                takes.append((task, job))
         limit = self.swap_candidates
         if limit is not None and len(takes) > limit:
             ranked = sorted(takes, key=lambda tj: (inserted.get(tj[0].id, math.inf), tj[0].id))
