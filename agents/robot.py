@@ -275,6 +275,7 @@ class RobotAgent:
         self.pair_quotes = PairQuotes(self.geometry)
         self.floor_bidding = FloorBidding()
         self._trade_memo: TradeMemo[TradePrice | None] = TradeMemo()
+        self._task_traits: dict[str, tuple[Task, bool, bool]] = {}
         self._peers: dict[str, Availability | None] = {}
         self._auctions: OrderedDict[str, _Auction] = OrderedDict()
         self._tasks: dict[str, Task] = {}
@@ -493,6 +494,8 @@ class RobotAgent:
             if self.robot_id in want.team:
                 wanted.setdefault(want.task_id, set()).add(want.team)
         singles: list[Task] = []
+        mine = self.schedule
+        held = {leg.task_id for leg in mine.legs}  # what mine.leg(task id) finds, asked once
         for task in tasks:
             if task.id in placed:
                 continue  # a recreate step: placed, not priced
@@ -502,18 +505,19 @@ class RobotAgent:
             if schedule is None:
                 out.log("info", "leg_not_releasable", auction=cfb.auction_id, task=task.id)
                 continue
-            if schedule.leg(task.id) is not None:
+            if task.id in held if schedule is mine else schedule.leg(task.id) is not None:
                 out.log("info", "already_committed", auction=cfb.auction_id, task=task.id)
                 continue
             if cfb.wanted:
                 self._bid_wanted(out, auction, task, wanted[task.id])
                 continue
-            if can_do_alone(task):
+            alone, pair = self._traits(task)
+            if alone:
                 if floors:
                     singles.append(task)
                 else:
                     self._bid_single(out, auction, task)
-            if cfb.team_bids and is_pair_task(task):
+            if cfb.team_bids and pair:
                 self._invite(out, auction, task, changed)
         if floors:
             self._bid_with_floors(out, auction, singles, floors, deepen)
@@ -534,9 +538,18 @@ class RobotAgent:
     def _floors_in(self, cfb: CallForBids, auction: _Auction) -> int:
         """``CallForBids.floors`` where I may bid with floors (0: price every task): an ordinary
         call whose tasks are all single-robot ones (:mod:`agents.floors`)."""
-        if cfb.floors <= 0 or auction.held or any(is_pair_task(t) for t in auction.tasks.values()):
+        if cfb.floors <= 0 or auction.held or any(self._traits(t)[1] for t in auction.tasks.values()):
             return 0
         return cfb.floors
+
+    def _traits(self, task: Task) -> tuple[bool, bool]:
+        """Whether one robot can do ``task`` (:func:`~agents.schedule.can_do_alone`) and whether
+        a team can bid for it (:func:`~agents.pricing.is_pair_task`): of the task alone, asked of
+        every listed task in every call, so found once per task."""
+        known = self._task_traits.get(task.id)
+        if known is None or known[0] is not task:
+            known = self._task_traits[task.id] = (task, can_do_alone(task), is_pair_task(task))
+        return known[1], known[2]
 
     def _bid_with_floors(
         self, out: _Outbox, auction: _Auction, tasks: list[Task], k: int, deepen: bool
@@ -1314,8 +1327,8 @@ class RobotAgent:
         bound = None if cap is None else MakespanBound(self.schedule, now)
         above: list[tuple[float, str, Task]] = []  # (bound, task id, task) of the tasks left out
         screened: dict[str, float | None] = {}
-        held = self.schedule.index_of
-        jobs = {task.id: memo.job(task, self.robot_id, now) for task in tasks if held(task.id) is None}
+        held = {leg.task_id for leg in self.schedule.legs}  # what schedule.leg(task id) finds
+        jobs = {task.id: memo.job(task, self.robot_id, now) for task in tasks if task.id not in held}
         if bound is not None and cap is not None:
             takes = [task for task in tasks if jobs.get(task.id) is not None]
             floors = [solo_not_before(task, now) for task in takes]
@@ -1406,10 +1419,11 @@ class RobotAgent:
         of each task left out by ``bound``'s screen (:class:`~agents.left_out.LeftOut`).
         Returns the least bound (s) of the tasks still left out, to the bit."""
         mine = self.robot_id
+        held = {leg.task_id for leg in self.schedule.legs}
         takes = {
             task.id
             for task, holder in zip(call.tasks, call.holders, strict=False)
-            if holder != mine and self.schedule.leg(task.id) is None and can_do_alone(task)
+            if holder != mine and task.id not in held and self._traits(self._known(task))[0]
         }
         now_floor = {t.id: solo_not_before(t, now) for _, _, t in above}
         left = LeftOut(above, lambda task: bound.of_task(task, now_floor[task.id]), call.insert_cap)
@@ -1441,9 +1455,9 @@ class RobotAgent:
         listed per task taken, then per task given, in the call's order."""
         mine = [t.id for t in call.tasks if releasable(self.schedule, t.id, now)]
         takes: list[tuple[Task, Job]] = []
-        held = self.schedule.index_of
+        held = {leg.task_id for leg in self.schedule.legs}
         for task, holder in zip(call.tasks, call.holders, strict=False):
-            if holder == self.robot_id or held(task.id) is not None:
+            if holder == self.robot_id or task.id in held:
                 continue
             job = self._trade_memo.job(self._known(task), self.robot_id, now)
             if job is not None:
