@@ -136,8 +136,13 @@ class Proc:
 
 
 def start_hub(directory: Path, start: Any, timeout: float = 20.0, *, keys: Path | None = None) -> str:
-    """Start a ``meetmarket hub`` with ``start(name, argv)``; its endpoint, once it accepts
-    connections.
+    """Start a ``meetmarket hub`` with ``start(name, argv)``; its endpoint, once that hub says it
+    is ready (its session is open, so its listener is bound).
+
+    Not "once something accepts connections there": the TCP port comes from
+    :func:`free_tcp_port` before the hub binds it, and a port taken in between (by another test's
+    hub, say) is reachable while this hub exits with "Address already in use"; its clients then
+    talked TLS to a stranger's hub and failed with "Timeout!".
 
     Without ``keys``: ``--insecure`` on ``directory/hub.sock`` (a raw client has no credentials,
     and a private unix socket is reachable only by this user).  With ``keys`` (a folder from
@@ -145,7 +150,6 @@ def start_hub(directory: Path, start: Any, timeout: float = 20.0, *, keys: Path 
     access control.
     """
     from launch_scripts.runtime.credentials import read_key_set
-    from launch_scripts.swarm.launcher import endpoint_reachable
 
     if keys is None:
         endpoint = f"unixsock-stream/{directory / 'hub.sock'}"
@@ -155,7 +159,7 @@ def start_hub(directory: Path, start: Any, timeout: float = 20.0, *, keys: Path 
         argv = meetmarket_argv("hub", "--keys", str(keys))
     proc: Proc = start("hub", argv)
     deadline = time.monotonic() + timeout
-    while not endpoint_reachable(endpoint):
+    while "hub ready" not in proc.log():  # what ``meetmarket hub`` prints once its session is open
         if proc.process.poll() is not None:
             raise RuntimeError(f"the hub exited with {proc.process.returncode}:\n{proc.log()}")
         if time.monotonic() > deadline:

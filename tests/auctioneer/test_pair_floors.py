@@ -199,11 +199,15 @@ def test_a_floor_above_the_price_changes_the_market(monkeypatch: pytest.MonkeyPa
         bound = honest(self, *args)
         return None if bound is None else (bound[0] + 5.0, bound[1])
 
-    scenarios = [generate_scenario(seed, 4, 8) for seed in range(6)]
-    references = [_awards(simulate(s.with_market(pair_floors=False))) for s in scenarios]
-    monkeypatch.setattr(RobotAgent, "_pair_floor", too_high)
-    changed = [
-        _awards(simulate(s.with_market(pair_floors=True))) != ref
-        for s, ref in zip(scenarios, references, strict=True)
-    ]
-    assert any(changed), "a dishonest floor left every market as it was: the checks cannot fail"
+    def changed(seed: int) -> bool:
+        scenario = generate_scenario(seed, 4, 8)
+        reference = _awards(simulate(scenario.with_market(pair_floors=False)))
+        with monkeypatch.context() as patch:
+            patch.setattr(RobotAgent, "_pair_floor", too_high)
+            return _awards(simulate(scenario.with_market(pair_floors=True))) != reference
+
+    # the same six markets as before, run one at a time until one changes (``any`` stops there):
+    # the assertion is the same, and a market that changed needs no more company
+    assert any(changed(seed) for seed in range(6)), (
+        "a dishonest floor left every market as it was: the checks cannot fail"
+    )

@@ -1,12 +1,18 @@
 """The pytest plugin as a user sees it: the README's example test, run as its own test suite in a
-fresh directory (``pytester``), where only the installed plugin can provide the fixtures."""
+fresh directory (``pytester``), where only the installed plugin can provide the fixtures; and its
+hub start-up, which waits for its own hub."""
 
 from __future__ import annotations
 
 import re
+import socket
 from pathlib import Path
 
 import pytest
+
+from launch_scripts.runtime.credentials import write_swarm_keys
+from launch_scripts.testing.plugin import StartProc
+from launch_scripts.testing.processes import start_hub
 
 pytestmark = pytest.mark.integration
 
@@ -42,3 +48,18 @@ def test_a_broken_expectation_fails_with_what_arrived(pytester: pytest.Pytester)
     result = pytester.runpytest_subprocess("-p", "no:cacheprovider", "-q", timeout=170)
     result.assert_outcomes(failed=1)
     result.stdout.fnmatch_lines(["*TimeoutError: r1: no call_for_bids*"])
+
+
+def test_a_hub_that_cannot_bind_its_port_is_an_error_even_if_the_port_answers(
+    meetmarket_dir: Path, meetmarket_procs: StartProc
+) -> None:
+    """``start_hub`` waits for its own hub: a port taken between ``free_tcp_port`` and the hub's
+    bind answers connections (someone else listens there) while this hub exits."""
+    with socket.socket() as squatter:
+        squatter.bind(("127.0.0.1", 0))
+        squatter.listen()
+        port = squatter.getsockname()[1]
+        keys = meetmarket_dir / "keys"
+        write_swarm_keys(keys, "small", ("r1", "r2"), f"tls/127.0.0.1:{port}")
+        with pytest.raises(RuntimeError, match=r"(?s)the hub exited with .*Address already in use"):
+            start_hub(meetmarket_dir, meetmarket_procs, keys=keys)
