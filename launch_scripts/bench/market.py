@@ -2,7 +2,9 @@
 
 Prints one table; every number in it is measured in the same run on the same instances.  For each
 size (robots x tasks, a task mix) and seed, a scenario is generated
-(:func:`launch_scripts.scenario.generate.generate_scenario`: a 20-40 m world with random obstacles) and
+(:func:`launch_scripts.scenario.generate.generate_scenario`: a 20-40 m world with random obstacles;
+with ``--family``, one of the held-out world families of :mod:`launch_scripts.bench.world_families`,
+one row per family and size) and
 
 - the market runs in the simulator (``meetmarket simulate``: sequential clearing, team bids on,
   objective ``makespan``); its makespan is divided by the reference's;
