@@ -27,6 +27,7 @@ from __future__ import annotations
 import sys
 from collections.abc import Callable
 from functools import cache
+from types import ModuleType
 from typing import Any
 
 import numpy as np
@@ -64,9 +65,10 @@ def segment_status(
     ``tol`` is an absolute length (m): orientations within ``tol * length`` count as collinear.
     """
     global _numpy_work
-    # once numba is loaded in this process (by this kernel or another, e.g. the box-push
-    # search's) the compiled kernel is the one for every job: what is left of its load is small
-    if "numba" in sys.modules or _numpy_work > COMPILED_ABOVE:
+    # once compiled kernels are loaded in this process (by this kernel or another, e.g. the
+    # box-push search's) the compiled kernel is the one for every job: what is left of its load
+    # is small
+    if compiled_loaded() or _numpy_work > COMPILED_ABOVE:
         status: npt.NDArray[np.int8] = load_compiled_kernel()(starts, ends, edges, tol)
         return status
     work = len(starts) * len(edges)
@@ -299,9 +301,31 @@ class _Pairs:
         return crosses
 
 
+_ahead_kernels: ModuleType | None = None  # the kernels built ahead of time, once loaded
+_ahead_tried = False
+
+
+def load_ahead() -> ModuleType | None:
+    """The kernels built ahead of time (:mod:`meetpoint._ahead`), loaded at the first call of
+    this process; None when there is no build for this code (then numba compiles them)."""
+    global _ahead_kernels, _ahead_tried
+    if not _ahead_tried:
+        _ahead_tried = True
+        from meetpoint import _ahead
+
+        _ahead_kernels = _ahead.load()
+    return _ahead_kernels
+
+
+def compiled_loaded() -> bool:
+    """Whether this process has loaded compiled kernels (built ahead of time, or numba)."""
+    return _ahead_kernels is not None or "numba" in sys.modules
+
+
 @cache
 def load_compiled_kernel() -> Callable[..., npt.NDArray[np.int8]]:
-    """The compiled kernel, imported now (compiled, or loaded from numba's cache) if not yet.
+    """The compiled kernel: the one built ahead of time if there is a build for this code
+    (:func:`load_ahead`), else imported now (compiled, or loaded from numba's cache) if not yet.
 
     Worlds load it on their own once their work pays for it, and once it is loaded every World
     of the process uses it.  A long-running process that will answer many queries in large
@@ -310,6 +334,10 @@ def load_compiled_kernel() -> Callable[..., npt.NDArray[np.int8]]:
     the compiled code next to the module, or, where that is read-only (a system site-packages),
     in the user's cache directory (``NUMBA_CACHE_DIR`` overrides both).
     """
+    ahead = load_ahead()
+    if ahead is not None:
+        kernel: Callable[..., npt.NDArray[np.int8]] = ahead.segment_status_compiled
+        return kernel
     from meetpoint._compiled import segment_status_compiled
 
     return segment_status_compiled

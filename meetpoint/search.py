@@ -49,6 +49,7 @@ from types import ModuleType
 import numpy as np
 import numpy.typing as npt
 
+from meetpoint._kernels import compiled_loaded, load_ahead
 from meetpoint._numeric import GOLDEN, locus_points, windows
 from meetpoint.limits import ROUNDING_TOL
 from meetpoint.types import Point
@@ -118,9 +119,8 @@ def _triple_candidates(
         return np.full((n, 2), np.inf), np.zeros((n, 2, 2))
     minima = _locus_minima_kernel(n)
     if minima is _compiled_minima:
-        from meetpoint._compiled_locus import triple_candidates_compiled
-
-        kernel: Callable[..., tuple[FloatArray, FloatArray]] = triple_candidates_compiled
+        load_compiled_search()
+        kernel: Callable[..., tuple[FloatArray, FloatArray]] = _loaded_kernels().triple_candidates_compiled
         arrays = (np.ascontiguousarray(x, dtype=np.float64) for x in (a, alpha, b, beta, g, gamma))
         return kernel(*arrays, ka, kb, kj, float(cap), _STEPS, float(GOLDEN), GOLDEN_STEPS)
     values = np.full((n, 2), np.inf)
@@ -222,14 +222,15 @@ _NUMPY_CALL_S = 5e-3
 _NUMPY_TRIPLE_S = 2.7e-5
 """Measured cost of one triple (both branches, ~300 locus evaluations) in the numpy kernel, s."""
 _numpy_seconds = 0.0  # estimated numpy kernel work so far in this process (racy: an estimate)
+_ahead_kernels: ModuleType | None = None  # the kernels built ahead of time, once loaded
 
 
 def _locus_minima_kernel(triples: int) -> Callable[..., tuple[FloatArray, FloatArray]]:
     """The kernel for a job of ``triples``: the compiled one once this process has paid for it."""
     global _numpy_seconds
-    # numba already loaded (by this kernel, or the visibility kernel's own rent-or-buy): what is
+    # the kernels already loaded, or numba (by the visibility kernel's own rent-or-buy): what is
     # left of the load is small
-    if "numba" in sys.modules or _numpy_seconds > COMPILED_ABOVE:
+    if _compiled_kernels() is not None or compiled_loaded() or _numpy_seconds > COMPILED_ABOVE:
         return _compiled_minima
     _numpy_seconds += _NUMPY_CALL_S + _NUMPY_TRIPLE_S * triples
     return _generic_minima
@@ -239,15 +240,32 @@ def _locus_minima_kernel(triples: int) -> Callable[..., tuple[FloatArray, FloatA
 def load_compiled_search() -> None:
     """Switch this process's box-push search to the compiled kernels now (buy, not rent).
 
-    Imports numba and :mod:`meetpoint._compiled_locus`: from the next box push on, every bound,
-    candidate and locus minimum is computed by the compiled kernels (the same bits as numpy),
-    without the ~0.6 s of numpy work :data:`COMPILED_ABOVE` first lets a process spend.  Costs
-    ~0.4 s of CPU here and ~0.3 s more at the first box push (the kernels loaded from numba's
-    cache), or 6-7 s once after installation, when numba compiles them.  For a caller that
-    knows it will ask many box-push questions (the decision is the caller's); everyone else is
-    served by the rent-or-buy rule.
+    Loads the kernels built ahead of time (:mod:`meetpoint._ahead`; a few ms, no numba) if
+    there is a build for this code, else imports numba and :mod:`meetpoint._compiled_locus`:
+    from the next box push on, every bound, candidate and locus minimum is computed by the
+    compiled kernels (the same bits as numpy), without the ~0.6 s of numpy work
+    :data:`COMPILED_ABOVE` first lets a process spend.  Without a build, costs ~0.6 s of CPU
+    here and ~0.1 s more at the first box push (the kernels loaded from numba's cache), or 6-7
+    s once after installation, when numba compiles them.  For a caller that knows it will ask
+    many box-push questions (the decision is the caller's); everyone else is served by the
+    rent-or-buy rule.
     """
-    import meetpoint._compiled_locus  # noqa: F401 - the import is the switch
+    global _ahead_kernels
+    _ahead_kernels = load_ahead()
+    if _ahead_kernels is None:
+        import meetpoint._compiled_locus  # noqa: F401 - the import is the switch
+
+
+def compiled_search_loaded() -> bool:
+    """Whether this process's box-push search runs on the compiled kernels (of either build)."""
+    return _compiled_kernels() is not None
+
+
+def _loaded_kernels() -> ModuleType:
+    """:func:`_compiled_kernels` once :func:`load_compiled_search` has run."""
+    compiled = _compiled_kernels()
+    assert compiled is not None, "load_compiled_search() first"
+    return compiled
 
 
 def _compiled_minima(*triples_and_speeds: FloatArray | float) -> tuple[FloatArray, FloatArray]:
@@ -711,10 +729,11 @@ def _live_candidates(
 
 
 def _compiled_kernels() -> ModuleType | None:
-    """:mod:`meetpoint._compiled_locus` once this process uses the compiled locus kernel (see
+    """The kernels built ahead of time once :func:`load_compiled_search` loaded them, else
+    :mod:`meetpoint._compiled_locus` once this process uses the compiled locus kernel (see
     :func:`_locus_minima_kernel`): from then on the bounds and the candidates' order are compiled
     too, the same bits as the numpy code beside each call."""
-    return sys.modules.get("meetpoint._compiled_locus")
+    return _ahead_kernels or sys.modules.get("meetpoint._compiled_locus")
 
 
 _FIRST_TRIPLES = 32

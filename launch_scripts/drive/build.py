@@ -134,9 +134,11 @@ def buy_compiled_search(scenario: Scenario) -> bool:
     give the numpy bits), only the CPU time differs."""
     if expected_push_questions(scenario) < BUY_COMPILED_SEARCH_AT:
         return False
+    from launch_scripts.drive.ahead_build import start_background_build
     from meetpoint import load_compiled_search
 
     load_compiled_search()
+    start_background_build()  # unless built: the next process loads the build, not numba
     return True
 
 

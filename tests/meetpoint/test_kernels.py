@@ -16,6 +16,7 @@ import shapely
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from meetpoint._compiled import segment_status_compiled
 from meetpoint._kernels import (
     BLOCKED,
     DEGENERATE,
@@ -26,6 +27,7 @@ from meetpoint._kernels import (
     _status_searched,
     load_compiled_kernel,
 )
+from tests.support.search_kernels import built_ahead
 
 lattice = st.tuples(st.integers(0, 6), st.integers(0, 6))
 
@@ -47,8 +49,10 @@ def test_numpy_and_compiled_kernels_agree_and_match_shapely(
     seg, edg = base_seg * s, base_edg * s
     starts, ends = np.ascontiguousarray(seg[:, 0]), np.ascontiguousarray(seg[:, 1])
     fast = _status_numpy(starts, ends, edg, 1e-10 * 6 * s)
-    compiled = load_compiled_kernel()(starts, ends, edg, 1e-10 * 6 * s)
+    compiled = segment_status_compiled(starts, ends, edg, 1e-10 * 6 * s)
     assert np.array_equal(fast, compiled), (fast, compiled)
+    ahead = built_ahead().segment_status_compiled(starts, ends, edg, 1e-10 * 6 * s)
+    assert ahead.tobytes() == compiled.tobytes(), (ahead, compiled)
     searched = _status_searched(starts, ends, edg, 1e-10 * 6 * s)  # the grid of large jobs
     assert np.array_equal(searched, compiled), (searched, compiled)
     # scaled coordinates are rounded, but far less than the tolerance: same answers as unscaled

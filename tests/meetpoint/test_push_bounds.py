@@ -188,14 +188,14 @@ def test_compiled_search_is_the_numpy_search_on_more_worlds(
     for world, oracle, (box, helper, goal, joint) in _cases(15, first):
         args = (world, _mover(box), _mover(helper), goal, joint)
         plans = {}
-        for kernels in ("numpy", "compiled"):
+        for kernels in ("numpy", "compiled", "ahead"):
             use_search_kernels(monkeypatch, kernels)
             try:
                 plans[kernels] = _plan_bits(box_push(*args))
             except Exception as exc:  # the same refusal is the same answer
                 plans[kernels] = f"{type(exc).__name__}: {exc}"
         monkeypatch.undo()
-        assert plans["compiled"] == plans["numpy"], (box, helper, goal, joint)
+        assert plans["compiled"] == plans["ahead"] == plans["numpy"], (box, helper, goal, joint)
         if plans["numpy"].startswith("PushPlan"):
             plan = box_push(*args)
             exhaustive = box_push(*args, search="exhaustive")

@@ -174,7 +174,7 @@ def test_compiled_search_is_the_numpy_search_bit_for_bit(monkeypatch: pytest.Mon
         for kernels in KERNELS:
             use_search_kernels(monkeypatch, kernels)
             answers[kernels] = (_plan_bits(box_push(*args)), trace_pairs(*args))
-        assert answers["compiled"] == answers["numpy"], (box, helper, goal, joint)
+        assert answers["compiled"] == answers["ahead"] == answers["numpy"], (box, helper, goal, joint)
         monkeypatch.undo()
         plan = box_push(*args)
         if plan.meet is not None and math.isfinite(plan.team_finish_time):
@@ -215,7 +215,8 @@ def test_compiled_bounds_are_the_numpy_bounds(monkeypatch: pytest.MonkeyPatch) -
                 for kernels in KERNELS:
                     use_search_kernels(monkeypatch, kernels)
                     results.append(found._hopeful_triples(ia, ib, cap, flat[batch]))  # type: ignore[attr-defined]
-                (o1, _), (o2, b2) = results
+                (o1, _), (o2, b2), (o3, b3) = results
+                assert o2.tobytes() == o3.tobytes() and b2.tobytes() == b3.tobytes()  # built ahead
                 compiled_bound = dict(zip(o2.tolist(), b2.tolist(), strict=True))
                 for t, value in _feasible_values(found, ia, ib, o1, cap):
                     assert t in compiled_bound and not search._beyond(compiled_bound[t], value)
@@ -267,7 +268,7 @@ def test_compiled_candidates_are_the_numpy_candidates(
                         search._live_candidates(values, rank, cap, (float(v), i, (0.0, 0.0))).tolist()
                     )
             out.append((values.tobytes(), points.tobytes(), lives))
-        assert out[0] == out[1]
+        assert out[0] == out[1] == out[2]
         concentric += int(np.isfinite(np.frombuffer(out[0][0]).reshape(n, 2)[: n // 3, 0]).sum())
     monkeypatch.undo()
     assert concentric > 0 or ka == kb  # equal speeds: coincident nodes give no candidate

@@ -1,28 +1,46 @@
 """Run the box-push search on one of its two implementations, whatever this process has loaded.
 
 The search uses its numpy code until the process has done enough box-push work to load numba,
-then its compiled kernels (:mod:`meetpoint._compiled_locus`); which one a test gets would depend
-on the tests that ran before it in the same worker.  Tests that compare the two, or check each
-against the oracle, pick one here.
+then its compiled kernels (:mod:`meetpoint._compiled_locus`, or the same kernels built ahead of
+time, :mod:`meetpoint._ahead`, where there is a build); which one a test gets would depend on the
+tests that ran before it in the same worker and on the build.  Tests that compare them, or check
+each against the oracle, pick one here.
 """
 
 from __future__ import annotations
+
+from types import ModuleType
 
 import numpy as np
 import numpy.typing as npt
 import pytest
 
-KERNELS = ("numpy", "compiled")
+KERNELS = ("numpy", "compiled", "ahead")
+
+
+def built_ahead() -> ModuleType:
+    """The kernels built ahead of time for this code (:mod:`meetpoint._ahead`), built now if
+    there is no build yet (once per install and kernel change: ~7-15 CPU s)."""
+    from meetpoint import _ahead
+
+    kernels = _ahead.load()
+    if kernels is None:
+        _ahead.build()
+        kernels = _ahead.load()
+    assert kernels is not None, "the build did not load"
+    return kernels
 
 
 def use_search_kernels(monkeypatch: pytest.MonkeyPatch, which: str) -> None:
     """Make :mod:`meetpoint.search` use only its numpy code (``"numpy"``) or only its compiled
-    kernels (``"compiled"``: bounds, candidates and their order, the locus minima)."""
+    kernels (``"compiled"``: bounds, candidates and their order, the locus minima; ``"ahead"``:
+    the same built ahead of time, :func:`built_ahead`)."""
     from meetpoint import search
 
-    if which == "compiled":
-        import meetpoint._compiled_locus as compiled
+    if which in ("compiled", "ahead"):
+        import meetpoint._compiled_locus as jit
 
+        compiled = jit if which == "compiled" else built_ahead()
         monkeypatch.setattr(search, "_compiled_kernels", lambda: compiled)
         monkeypatch.setattr(search, "_locus_minima_kernel", lambda n: search._compiled_minima)
     elif which == "numpy":
