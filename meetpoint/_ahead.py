@@ -25,6 +25,7 @@ import importlib.util
 import os
 import sys
 import tempfile
+import warnings
 from collections.abc import Callable
 from pathlib import Path
 from types import ModuleType
@@ -157,7 +158,10 @@ def build(where: Path | None = None) -> Path:
 
     Compiled in a fresh temporary directory beside the target and moved into place in one
     rename, so a reader never sees half a file; builds of other digests there are removed."""
-    pycc: Any = importlib.import_module("numba.pycc")  # untyped: taken as Any
+    with warnings.catch_warnings():  # numba marks pycc "pending deprecation" (still in 0.68)
+        warnings.simplefilter("ignore", DeprecationWarning)
+        warnings.simplefilter("ignore", PendingDeprecationWarning)
+        pycc: Any = importlib.import_module("numba.pycc")  # untyped: taken as Any
     from meetpoint._ahead_exports import exports
 
     target = module_path(where)

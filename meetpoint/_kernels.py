@@ -20,6 +20,12 @@ have paid for the load (rent-or-buy: :data:`COMPILED_ABOVE`, counted in dense-ke
 at most about twice the better choice in hindsight): the first World, of any size, is built
 without numba, a robot process pricing tasks in a small warehouse never loads numba and its
 ~50 MB of resident memory, and a process answering many queries in a large world does.
+
+The compiled kernel may also come from a build ahead of time (:mod:`meetpoint._ahead`: one
+extension module, ~10 ms to load, no numba): :func:`load_compiled_kernel` takes it when there is
+one for this code, and once it is loaded (the box-push search loads it at its first question)
+this kernel runs on it.  Without a load, the numpy kernel stays first: on the visit-only market
+(many small path queries) starting on the build measured no faster.
 """
 
 from __future__ import annotations

@@ -216,20 +216,21 @@ COMPILED_ABOVE = 0.6
 """Estimated seconds of numpy locus-kernel work in one process after which the compiled kernel
 is loaded (rent-or-buy, as :data:`meetpoint._kernels.COMPILED_ABOVE`: loading numba costs about
 as much).  A process answering a few box pushes never loads it; one pricing box pushes all day
-does after about a second of this work."""
+does after about a second of this work.  Only without a build of the kernels ahead of time
+(:mod:`meetpoint._ahead`): a build loads in a few ms, and a process uses it from the start."""
 _NUMPY_CALL_S = 5e-3
 """Measured cost of one numpy kernel call (~150 array passes of Python overhead), s."""
 _NUMPY_TRIPLE_S = 2.7e-5
 """Measured cost of one triple (both branches, ~300 locus evaluations) in the numpy kernel, s."""
 _numpy_seconds = 0.0  # estimated numpy kernel work so far in this process (racy: an estimate)
-_ahead_kernels: ModuleType | None = None  # the kernels built ahead of time, once loaded
 
 
 def _locus_minima_kernel(triples: int) -> Callable[..., tuple[FloatArray, FloatArray]]:
-    """The kernel for a job of ``triples``: the compiled one once this process has paid for it."""
+    """The kernel for a job of ``triples``: the compiled one if there is a build of it ahead of
+    time, else once this process has paid for loading numba."""
     global _numpy_seconds
-    # the kernels already loaded, or numba (by the visibility kernel's own rent-or-buy): what is
-    # left of the load is small
+    # a build ahead of time, or numba already loaded (by the visibility kernel's own
+    # rent-or-buy): what is left of the load is small
     if _compiled_kernels() is not None or compiled_loaded() or _numpy_seconds > COMPILED_ABOVE:
         return _compiled_minima
     _numpy_seconds += _NUMPY_CALL_S + _NUMPY_TRIPLE_S * triples
@@ -248,16 +249,15 @@ def load_compiled_search() -> None:
     here and ~0.1 s more at the first box push (the kernels loaded from numba's cache), or 6-7
     s once after installation, when numba compiles them.  For a caller that knows it will ask
     many box-push questions (the decision is the caller's); everyone else is served by the
-    rent-or-buy rule.
+    rent-or-buy rule, which a build makes moot (a process uses a build from its first box push).
     """
-    global _ahead_kernels
-    _ahead_kernels = load_ahead()
-    if _ahead_kernels is None:
+    if load_ahead() is None:
         import meetpoint._compiled_locus  # noqa: F401 - the import is the switch
 
 
 def compiled_search_loaded() -> bool:
-    """Whether this process's box-push search runs on the compiled kernels (of either build)."""
+    """Whether this process's box-push search runs on the compiled kernels: the build ahead of
+    time (loaded now if there is one, as the search's next question would) or numba's."""
     return _compiled_kernels() is not None
 
 
@@ -729,11 +729,12 @@ def _live_candidates(
 
 
 def _compiled_kernels() -> ModuleType | None:
-    """The kernels built ahead of time once :func:`load_compiled_search` loaded them, else
+    """The kernels built ahead of time if there is a build for this code (loading them costs a
+    few ms, so a process uses them from its first box push: no rent-or-buy), else
     :mod:`meetpoint._compiled_locus` once this process uses the compiled locus kernel (see
     :func:`_locus_minima_kernel`): from then on the bounds and the candidates' order are compiled
     too, the same bits as the numpy code beside each call."""
-    return _ahead_kernels or sys.modules.get("meetpoint._compiled_locus")
+    return load_ahead() or sys.modules.get("meetpoint._compiled_locus")
 
 
 _FIRST_TRIPLES = 32

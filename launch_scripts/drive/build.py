@@ -113,7 +113,11 @@ load too: buying up front saves those ~0.6 s when the process gets that far, and
 (~0.7 s; 6-7 s on the first run after installing, when numba compiles) when it does not.  The
 threshold is twice the ~60 questions, so a process buys only when it would reach the switch even
 if its questions cost half the benchmark's; small worlds' questions are cheaper still (the
-bundled warehouse asks ~200 and never switches), and the bundled scenarios expect 2-80."""
+bundled warehouse asks ~200 and never switches), and the bundled scenarios expect 2-80.
+
+All this is about numba's kernels: with a build of the kernels ahead of time for this code
+(``meetpoint._ahead``, ~10 ms to load) every process uses the build from its first question, and
+buying only starts that build in the background when there is none."""
 
 
 def expected_push_questions(scenario: Scenario) -> int:

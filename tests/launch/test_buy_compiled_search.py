@@ -79,13 +79,21 @@ def test_a_push_heavy_simulation_asks_its_first_question_on_the_compiled_search(
     assert list(tmp_path.iterdir()) == [], "nothing built with the background build off"
 
 
-def test_the_bundled_scenarios_never_load_numba() -> None:
+@pytest.mark.parametrize("build", ["built ahead", "no build"])
+def test_the_bundled_scenarios_never_load_numba(build: str, tmp_path: Path) -> None:
+    """They do not buy; with a build they ask every question on it (it costs no numba), without
+    one none on the compiled search."""
     names = bundled_scenarios()
     for name in names:
         scenario = load_scenario(bundled_scenario_path(name))
         assert expected_push_questions(scenario) < BUY_COMPILED_SEARCH_AT, name
-    seen = python_json(SIMULATE.format(env={}, names=names))
+    if build == "built ahead":
+        built_ahead()
+        env = {}
+    else:
+        env = {_ahead.DIRECTORY_VARIABLE: str(tmp_path), ahead_build.SWITCH: "0"}
+    seen = python_json(SIMULATE.format(env=env, names=names))
     asked = seen["asked"]
     assert isinstance(asked, list) and len(asked) > 0, "the bundled markets ask box-push questions"
-    assert not any(asked)
+    assert all(asked) if build == "built ahead" else not any(asked)
     assert seen["numba"] is False

@@ -9,6 +9,7 @@ each against the oracle, pick one here.
 
 from __future__ import annotations
 
+import time
 from types import ModuleType
 
 import numpy as np
@@ -21,8 +22,13 @@ KERNELS = ("numpy", "compiled", "ahead")
 def built_ahead() -> ModuleType:
     """The kernels built ahead of time for this code (:mod:`meetpoint._ahead`), built now if
     there is no build yet (once per install and kernel change: ~7-15 CPU s)."""
+    from launch_scripts.drive.ahead_build import lock_path
     from meetpoint import _ahead
 
+    waited = 0
+    while _ahead.load() is None and lock_path().exists() and waited < 240:
+        time.sleep(0.5)  # a build under way (the suite's warm-up starts one): wait, not build too
+        waited += 1
     kernels = _ahead.load()
     if kernels is None:
         _ahead.build()
