@@ -355,6 +355,8 @@ class LiveDriver:
         self._key_for_send = key_for_send
         self.gate = gate
         self._floods: Counter[str] = Counter()
+        # per sender, the first and last arrival (Unix s) of the frames counted in ``_floods``
+        self._flood_spans: dict[str, tuple[float, float]] = {}
         self._floods_reported = 0.0
         self._decode = decode
         self._encode = encode
@@ -654,6 +656,8 @@ class LiveDriver:
             self.stats.refusals[verdict.reason] += 1
             if verdict.reason == "rate_limited":
                 self._floods[verdict.sender] += 1
+                first, last = self._flood_spans.get(verdict.sender, (item.arrival, item.arrival))
+                self._flood_spans[verdict.sender] = (min(first, item.arrival), max(last, item.arrival))
                 self.report_floods(now)
                 return
             log_event(
@@ -665,6 +669,7 @@ class LiveDriver:
                 why=verdict.detail,
                 sender=verdict.sender,
                 size=len(item.payload),
+                arrival=item.arrival,
             )
             self._dispatch(verdict.rejected(), now)
             return
@@ -695,8 +700,10 @@ class LiveDriver:
             return
         self._floods_reported = time.time()
         floods, self._floods = self._floods, Counter()
+        spans, self._flood_spans = self._flood_spans, {}
         for sender, count in sorted(floods.items()):
             detail = f"{count} frames from {sender!r} over the rate limit"
+            first, last = spans[sender]
             log_event(
                 self.logger,
                 "warning",
@@ -704,6 +711,8 @@ class LiveDriver:
                 reason="rate_limited",
                 sender=sender,
                 count=count,
+                first_arrival=first,
+                last_arrival=last,
             )
             if self.machine is not None:
                 self._dispatch(

@@ -211,12 +211,15 @@ class Child:
             elif self.forked_pid is not None:
                 os.kill(self.forked_pid, sig)
 
-    def log_tail(self, lines: int = 15) -> str:
+    def log_text(self) -> str:
+        """Everything it wrote so far ("" before its log exists)."""
         try:
-            text = self.log_path.read_text(encoding="utf-8", errors="replace")
+            return self.log_path.read_text(encoding="utf-8", errors="replace")
         except OSError:
             return ""
-        return "\n".join(text.splitlines()[-lines:])
+
+    def log_tail(self, lines: int = 15) -> str:
+        return _tail(self.log_text(), lines)
 
 
 class Supervisor:
@@ -909,39 +912,56 @@ def run_swarm(
                 (run_dir / "hub.sock").unlink()
 
 
-def endpoint_reachable(endpoint: str) -> bool | None:
-    """Whether something accepts connections at ``endpoint`` (None: cannot tell for this kind)."""
-    import socket
+HUB_READY = "hub ready"
+"""What ``meetmarket hub`` prints once its session is open (so its listener is bound)."""
 
-    kind, _, address = endpoint.partition("/")
-    address = address.split("#", 1)[0]
-    if kind.startswith("unixsock"):
-        return os.path.exists(address)
-    if kind in ("tcp", "tls"):
-        host, _, port = address.rpartition(":")
-        try:
-            with socket.create_connection((host.strip("[]"), int(port)), timeout=0.2):
-                return True
-        except (OSError, ValueError):
+
+class HubNotReady(RuntimeError):
+    """A hub we started exited, or did not say it was ready in time."""
+
+
+def wait_for_hub_ready(
+    log: Callable[[], str],
+    exit_code: Callable[[], int | None],
+    timeout: float,
+    *,
+    interrupted: Callable[[], bool] = lambda: False,
+    who: str = "the hub",
+) -> bool:
+    """Until the log of a hub we started says :data:`HUB_READY`: True then, False if
+    ``interrupted()`` first.  Raises :class:`HubNotReady` (with the log's tail) if ``exit_code()``
+    (of ``who``: the hub, or the process that started it) is not None first, or after ``timeout`` s.
+
+    Not "until something accepts connections on its port": a TCP port picked free before the hub
+    binds it can be taken in between (by another swarm's hub, say); it then answers while our
+    hub exits with "Address already in use", and our clients talk to a stranger's hub."""
+    deadline = time.monotonic() + timeout
+    while HUB_READY not in log():
+        code = exit_code()
+        if code is not None:
+            raise HubNotReady(f"{who} exited with {code}:\n{_tail(log())}")
+        if interrupted():
             return False
-    return None
+        if time.monotonic() > deadline:
+            raise HubNotReady(f"{who} did not say {HUB_READY!r} within {timeout:g} s:\n{_tail(log())}")
+        time.sleep(0.01)
+    return True
+
+
+def _tail(text: str, lines: int = 15) -> str:
+    return "\n".join(text.splitlines()[-lines:])
 
 
 def _wait_for_hub(
     hub: Child, endpoints: Sequence[str], interrupted: threading.Event, timeout: float = 20.0
 ) -> None:
-    """Wait until the hub accepts connections: a client's own retry backs off for a second."""
-    deadline = time.monotonic() + timeout
-    while not any(endpoint_reachable(e) is not False for e in endpoints):
-        if not hub.running():
-            raise SwarmError(f"the hub exited at once (code {hub.returncode()}):\n{hub.log_tail()}")
-        if interrupted.is_set():
-            raise Interrupted("interrupted while the hub started")
-        if time.monotonic() > deadline:
-            raise SwarmError(
-                f"the hub did not listen on {', '.join(endpoints)} within {timeout:.0f} s:\n{hub.log_tail()}"
-            )
-        time.sleep(0.01)
+    """Wait until our hub is ready (:func:`wait_for_hub_ready`) to listen on ``endpoints``."""
+    try:
+        ready = wait_for_hub_ready(hub.log_text, hub.returncode, timeout, interrupted=interrupted.is_set)
+    except HubNotReady as error:
+        raise SwarmError(f"{error} (to listen on {', '.join(endpoints)})") from None
+    if not ready:
+        raise Interrupted("interrupted while the hub started")
 
 
 def _connectable(endpoint: str) -> str:

@@ -9,7 +9,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 from typing import Any
 
@@ -17,6 +16,7 @@ import launch_scripts
 
 # re-exported: the plugin's users and the conformance stage take it from here
 from launch_scripts.swarm.launcher import free_tcp_port as free_tcp_port
+from launch_scripts.swarm.launcher import wait_for_hub_ready
 
 PACKAGE_ROOT = Path(launch_scripts.__file__).resolve().parents[1]
 """The directory holding the ``launch_scripts`` package (put on the children's ``PYTHONPATH``)."""
@@ -158,11 +158,5 @@ def start_hub(directory: Path, start: Any, timeout: float = 20.0, *, keys: Path 
         endpoint = read_key_set(keys).hub
         argv = meetmarket_argv("hub", "--keys", str(keys))
     proc: Proc = start("hub", argv)
-    deadline = time.monotonic() + timeout
-    while "hub ready" not in proc.log():  # what ``meetmarket hub`` prints once its session is open
-        if proc.process.poll() is not None:
-            raise RuntimeError(f"the hub exited with {proc.process.returncode}:\n{proc.log()}")
-        if time.monotonic() > deadline:
-            raise RuntimeError(f"the hub did not come up in {timeout:g} s:\n{proc.log()}")
-        time.sleep(0.02)
+    wait_for_hub_ready(proc.log, proc.process.poll, timeout)
     return endpoint

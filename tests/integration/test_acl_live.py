@@ -28,6 +28,7 @@ import time
 from collections import defaultdict
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -36,6 +37,7 @@ from launch_scripts.runtime.live import MarketClock
 from launch_scripts.testing.processes import Proc, free_tcp_port
 from launch_scripts.testing.raw_client import RawPeer
 from protocol import keys
+from protocol.authority import DEFAULT_LIMITS
 from protocol.clock import encode_clock
 from protocol.codec import MAX_FRAME_BYTES, encode
 from protocol.messages import AUCTIONEER_ID, Bid, Bids, CancelTask, PlanSummary, RobotState
@@ -163,7 +165,7 @@ def start_market(
         hub_config.write_text(json.dumps(config))
     out, logs = meetmarket_dir / f"{name}.json", meetmarket_dir / f"{name}-logs"
     run = start_run(procs, name, scenario, key_dir, out, logs, time_scale=1.0)
-    wait_for_hub(run, hub)
+    wait_for_hub(run, logs)
     return run, key_dir, ca_key, logs, hub
 
 
@@ -195,6 +197,42 @@ def done_by(logs: Path) -> dict[str, list[str]]:
             if line.get("event") == "task_done":
                 out[line["task"]].append(robot)
     return out
+
+
+def assert_flood_rate_limited(r2_lines: list[dict[str, Any]]) -> None:
+    """``r2``'s gate admitted a burst of ``r1``'s flood and then no more than its rate, however
+    fast the flood came: bounds from the flood's own arrival times at ``r2``, not the wall clock.
+
+    Every flood frame ``r2`` got was either admitted by the bucket (then refused one by one as
+    malformed, ``{}`` being no frame, logged with its arrival) or refused for the rate (reported
+    as counts with the first and last arrival counted).  Over the span from the first to the last
+    of these arrivals, a bucket full at the start (``burst`` tokens) gains at most ``rate`` per
+    second of it, so it admits at most ``burst + rate * span`` frames of ``r1``'s (the real
+    ``r1``'s own frames on its keys share the bucket and only lower that).  The bound is exact;
+    one frame of slack covers the float sum of the refills.  A gate that did not limit would admit
+    all ``FLOOD`` frames, more than the bound unless the flood took ``(FLOOD - burst) / rate``
+    seconds (8 s) or more to arrive."""
+    limits = DEFAULT_LIMITS
+    flood_key = keys.robot_inbox_key(SWARM, "r2", "r1")
+    from_r1 = [
+        line for line in r2_lines if line.get("event") == "refused_on_arrival" and line.get("sender") == "r1"
+    ]
+    limited = [line for line in from_r1 if line["reason"] == "rate_limited"]
+    admitted = [line for line in from_r1 if line["reason"] != "rate_limited" and line.get("key") == flood_key]
+    refused = sum(int(line["count"]) for line in limited)
+    arrivals = [line["arrival"] for line in admitted] + [
+        t for line in limited for t in (line["first_arrival"], line["last_arrival"])
+    ]
+    assert admitted, from_r1[:3]
+    span = max(arrivals) - min(arrivals)
+    bound = limits.burst + limits.rate * span
+    summary = (len(admitted), refused, round(span, 3), bound)
+    # the raw peer's puts block rather than drop: every flood frame reached r2's gate
+    assert len(admitted) + refused >= FLOOD, summary
+    assert len(admitted) <= bound + 1, summary  # no more than the bucket holds plus its refills
+    # so ``refused >= FLOOD - burst - rate * span - 1``: the rest of the flood was refused
+    # the whole burst went in at once: only the real r1's own recent frames can have taken tokens
+    assert len(admitted) >= limits.burst - 100, summary
 
 
 @pytest.mark.timeout(120)
@@ -259,13 +297,7 @@ def test_frames_outside_an_identitys_keys_never_reach_the_market(
     for robot in ("r1", "r2"):  # every robot stayed to the market's real end
         (down,) = [line for line in log_lines(logs / f"{robot}.log") if line.get("event") == "robot_down"]
         assert down["reason"] == "market_closed", down
-    # r2 admitted a burst of r1's frames, then refused the rest for the rate, reported as counts
-    limited = [
-        line
-        for line in log_lines(logs / "r2.log")
-        if line.get("event") == "refused_on_arrival" and line.get("reason") == "rate_limited"
-    ]
-    assert sum(int(line.get("count", 1)) for line in limited) >= FLOOD // 2, limited[:3]
+    assert_flood_rate_limited(log_lines(logs / "r2.log"))
     assert results["refusals"].get("oversize_frame") == 1, results["refusals"]
     # no process crashed on anything it was sent
     for log in logs.glob("*.log"):

@@ -106,7 +106,7 @@ def test_frames_of_another_swarm_odd_ids_and_escaped_duplicate_keys_are_refused_
     make_keys(key_dir, scenario, hub)
     out, logs = meetmarket_dir / "results.json", meetmarket_dir / "logs"
     run = start_run(meetmarket_procs, "run", scenario, key_dir, out, logs)
-    wait_for_hub(run, hub)
+    wait_for_hub(run, logs)
     attacker = peer(meetmarket_procs, "attacker", "--config", str(key_dir / "r1.json5"))
     attacker.subscribe(keys.clock_key(SWARM))
     clock = wait_for_clock(attacker, SWARM)

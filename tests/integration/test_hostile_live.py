@@ -252,7 +252,7 @@ def test_nothing_forged_is_accepted_and_the_allocation_is_the_clean_one(
     for attempt in range(3):
         logs = meetmarket_dir / f"clean-logs-{attempt}"
         clean = start_run(meetmarket_procs, f"clean-{attempt}", scenario, key_dir, clean_out, logs)
-        wait_for_hub(clean, hub)
+        wait_for_hub(clean, logs)
         recorder = peer(meetmarket_procs, f"recorder-{attempt}", "--config", str(key_dir / "watch.json5"))
         recorder.subscribe(keys.swarm_pattern(SWARM))
         assert clean.wait(timeout=120) == 0, clean.log()
@@ -269,7 +269,7 @@ def test_nothing_forged_is_accepted_and_the_allocation_is_the_clean_one(
     logs = meetmarket_dir / "attacked-logs"
     heavy = heavy_frames(replays)
     attacked = start_run(meetmarket_procs, "attacked", scenario, key_dir, out, logs)
-    wait_for_hub(attacked, hub)
+    wait_for_hub(attacked, logs)
     attacker = peer(meetmarket_procs, "attacker", "--config", str(key_dir / "r1.json5"))
     # While the hub is up (the attacker just connected): clients without credentials.
     tcp = start_peer(meetmarket_procs, "no-credentials", f"tcp/127.0.0.1:{port}")
@@ -388,7 +388,7 @@ def test_control_without_the_hubs_access_control_the_same_attack_gets_through(
     out, logs = meetmarket_dir / "control.json", meetmarket_dir / "control-logs"
     heavy = heavy_frames(replays=[])
     run = start_run(meetmarket_procs, "control", scenario, key_dir, out, logs)
-    wait_for_hub(run, hub)
+    wait_for_hub(run, logs)
     attacker = peer(meetmarket_procs, "attacker", "--config", str(key_dir / "r1.json5"))
     attacker.subscribe(keys.clock_key(SWARM))
     attack(attacker, wait_for_clock(attacker, SWARM), heavy)

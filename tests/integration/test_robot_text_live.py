@@ -69,7 +69,7 @@ def test_a_robots_marked_up_failure_reason_is_printed_escaped_and_the_results_ar
     out = meetmarket_dir / "results.json"
     run_argv = meetmarket_argv(
         "run", str(scenario), "--robots", "1", "--insecure", "--listen", endpoint,
-        "--time-scale", "2", "--out", str(out), "--no-progress",
+        "--time-scale", "2", "--out", str(out), "--no-progress", "--log-dir", str(meetmarket_dir / "logs"),
     )  # fmt: skip
     agent_argv = [
         sys.executable, "-m", "tests.support.broken_agent", "marked-up-failure", "--insecure",
@@ -77,7 +77,7 @@ def test_a_robots_marked_up_failure_reason_is_printed_escaped_and_the_results_ar
     ]  # fmt: skip
     with open(meetmarket_dir / "table.txt", "wb") as table:
         run = meetmarket_procs("run", run_argv, stdout=table)
-        wait_for_hub(run, endpoint)
+        wait_for_hub(run, meetmarket_dir / "logs")
         agent = meetmarket_procs("r2", agent_argv)
         deadline = time.monotonic() + 60
         while not _joined(agent):

@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from launch_scripts.runtime.live import MarketClock
-from launch_scripts.swarm.launcher import endpoint_reachable
+from launch_scripts.swarm.launcher import wait_for_hub_ready
 from launch_scripts.testing.processes import Proc, child_env
 from launch_scripts.testing.processes import meetmarket_argv as meetmarket
 from launch_scripts.testing.raw_client import RawPeer
@@ -73,14 +73,17 @@ def start_run(
     return procs(name, argv)
 
 
-def wait_for_hub(run: Proc, endpoint: str) -> None:
-    """Until the run's hub accepts connections: a client started before gives up after its
-    connect timeout (10 s), and on a loaded machine the hub can take longer to come up."""
-    deadline = time.monotonic() + 120
-    while not endpoint_reachable(endpoint):
-        assert run.process.poll() is None, run.log()
-        assert time.monotonic() < deadline, f"the run's hub did not listen on {endpoint}"
-        time.sleep(0.05)
+def wait_for_hub(run: Proc, logs: Path) -> None:
+    """Until the run's own hub (logging to ``logs/hub.log``) says it is ready: a client started
+    before gives up after its connect timeout (10 s), and on a loaded machine the hub can take
+    longer to come up.  Not until something answers on the hub's port: that may be another
+    test's hub, on a port taken after ours was picked free."""
+
+    def hub_log() -> str:
+        path = logs / "hub.log"
+        return path.read_text(encoding="utf-8", errors="replace") if path.exists() else ""
+
+    wait_for_hub_ready(hub_log, run.process.poll, 120, who=f"the run {run.name!r}")
 
 
 def start_peer(procs: Callable[..., Proc], name: str, *args: str) -> Proc:
