@@ -27,7 +27,7 @@ from tests.support.hostile_swarm import wait_for_hub
 pytestmark = pytest.mark.integration
 
 # r2 (outside) is near the task, r1 (started by the run) is far and slow: r2 wins it.  The task
-# is released once r2 has had time to join (20 wall s at time scale 2), and fails at r2's first
+# is released once r2 has had time to join (30 wall s at time scale 2), and fails at r2's first
 # failure report.
 SCENARIO = """
 name = "robot-text"
@@ -46,7 +46,7 @@ speed = 1.0
 id = "v1"
 kind = "visit"
 location = [8, 8]
-release_at = 40.0
+release_at = 60.0
 [market]
 team_bids = false
 open_joining = true
