@@ -105,11 +105,13 @@ class MarketConfig(BaseModel):
       (under the best one's order), the last step first; again around each better one found, so
       a push moved from one pair's chain to the other's, or two pairs re-formed, at the end of
       the plan is found for a few more steps.  ``recreate_detours = 0``: none.  Then
-      exchanges (``recreate_exchanges``: how many in all; 0, none): the best recreation
-      replayed with one exchange made and every other placement kept in its order — two tasks'
-      teams swapped, two pairs re-formed, a task given to another team that bid for it, a task
-      placed earlier or later (:mod:`auctioneer.exchanges`); the latest first change first, and
-      again around each better one found.  A recreation searches at most
+      exchanges (``recreate_exchanges``: how many around each plan; 0, none): the best
+      recreation replayed with one exchange made and every other placement kept in its order —
+      two tasks' teams swapped, two pairs re-formed, a task given to another team that bid for
+      it, a task placed earlier or later (:mod:`auctioneer.exchanges`); of those that can still
+      win, the latest first change first, and as many again around each better one found (an
+      iterated local search); once none beats the plan, once the wide neighbourhood around it
+      (member swaps, segment swaps, relocations).  A recreation searches at most
       ``auctioneer.recreate.MAX_STEPS`` steps, and prices its best plan again if its bids are
       older than the robots remember (``protocol.messages.REMEMBERED_CALLS`` calls), so the bids
       it awards are still on record with the robots.

@@ -16,12 +16,24 @@ other one as it was, in its order:
 - **reorder**: one task placed earlier or later in the sequence, so its team does it before or
   after another task one of its members does.
 
+The wide neighbourhood (``wide``: tried once the four above find nothing better) adds:
+
+- **member swap**: two tasks of different teams trade one member each (a push's robot does the
+  other task's visit and that task's robot joins the push: a push and a visit swapped between
+  two robots; for two singles it is the team swap, for two pairs a re-pairing);
+- **segment swap**: two robots trade their parts of a stretch of consecutive placements (each
+  task of it done by one of them goes to the other: from some step on, two pairs re-formed for
+  every push, or two robots' tails of work exchanged);
+- **relocation**: one task given to another team that bid for it *and* placed at another
+  position (a push moved into the other pair's chain where it fits there, not where it was).
+
 This module is pure and sees only task ids and robot ids: the bids that price a replayed plan
 come from the robots (:class:`auctioneer.recreate.Recreation`).
 """
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Iterator, Mapping, Sequence
 
 Step = tuple[str, tuple[str, ...]]
@@ -40,8 +52,9 @@ def routes(script: Script) -> frozenset[tuple[str, tuple[str, ...]]]:
     return frozenset((robot, tuple(tasks)) for robot, tasks in mine.items())
 
 
-def _moves(plan: Script, teams: Mapping[str, Sequence[tuple[str, ...]]]) -> Iterator[Script]:
-    """Every exchange of ``plan`` (some may leave it as it was, or repeat another)."""
+def _moves(plan: Script, teams: Mapping[str, Sequence[tuple[str, ...]]], wide: bool) -> Iterator[Script]:
+    """Every exchange of ``plan`` (some may leave it as it was, or repeat another); the last three
+    kinds of the module docstring only if ``wide``."""
     n = len(plan)
     for i in range(n):
         for j in range(i + 1, n):
@@ -63,21 +76,56 @@ def _moves(plan: Script, teams: Mapping[str, Sequence[tuple[str, ...]]]) -> Iter
             if i != j:
                 rest = plan[:i] + plan[i + 1 :]
                 yield (*rest[:j], plan[i], *rest[j:])
+    if not wide:
+        return
+    for i in range(n):  # member swap: one robot of each of two teams trades places
+        for j in range(i + 1, n):
+            (a, ta), (b, tb) = plan[i], plan[j]
+            for u in ta:
+                for w in tb:
+                    if u not in tb and w not in ta:
+                        yield _with(plan, {i: (a, _swapped(ta, u, w)), j: (b, _swapped(tb, w, u))})
+    robots = sorted({r for _, team in plan for r in team})
+    for i in range(n):  # segment swap: two robots trade their parts of a stretch of the plan
+        for j in range(i + 1, n + 1):
+            for u, w in itertools.combinations(robots, 2):
+                yield _with(plan, {k: (plan[k][0], _traded(plan[k][1], u, w)) for k in range(i, j)})
+    for i, (task, team) in enumerate(plan):  # relocation: another team at another position
+        rest = plan[:i] + plan[i + 1 :]
+        for other in teams.get(task, ()):
+            if other != team:
+                for j in range(n):
+                    if j != i:
+                        yield (*rest[:j], (task, other), *rest[j:])
+
+
+def _swapped(team: tuple[str, ...], out: str, into: str) -> tuple[str, ...]:
+    """``team`` with robot ``out`` replaced by ``into`` (sorted)."""
+    return tuple(sorted(into if r == out else r for r in team))
+
+
+def _traded(team: tuple[str, ...], u: str, w: str) -> tuple[str, ...]:
+    """``team`` with robots ``u`` and ``w`` exchanged (sorted; the same if it has both or neither)."""
+    return tuple(sorted(w if r == u else u if r == w else r for r in team))
 
 
 def _with(plan: Script, changes: Mapping[int, Step]) -> Script:
     return tuple(changes.get(k, step) for k, step in enumerate(plan))
 
 
-def neighbours(plan: Script, teams: Mapping[str, Sequence[tuple[str, ...]]]) -> list[tuple[int, Script]]:
+def neighbours(
+    plan: Script, teams: Mapping[str, Sequence[tuple[str, ...]]], *, wide: bool = False
+) -> list[tuple[int, Script]]:
     """The exchanges of ``plan`` that change some robot's route, each once, with the first
     position they change; the latest first change first (a replay re-prices only the steps
     from there on), then in the order of the list in the module docstring.  ``teams``: per
-    task, the teams that may do it (sorted robot ids, in a fixed order)."""
+    task, the teams that may do it (sorted robot ids, in a fixed order).  ``wide``: with the
+    member swaps, segment swaps and relocations too (many more neighbours, the first four kinds
+    among them)."""
     own = routes(plan)
     seen = {own}
     found: list[tuple[int, int, Script]] = []
-    for rank, script in enumerate(_moves(plan, teams)):
+    for rank, script in enumerate(_moves(plan, teams, wide)):
         key = routes(script)
         if key in seen:
             continue

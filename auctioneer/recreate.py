@@ -111,8 +111,9 @@ class Recreation:
     detour_depth: int = 3
     """At how many of the best recreation's last steps detours start."""
     exchanges: int = 0
-    """Once rollouts and detours are done, how many exchanges of the best recreation may be
-    replayed in all (:mod:`auctioneer.exchanges`); 0: none."""
+    """Once rollouts and detours are done, how many exchanges of the best recreation are
+    replayed, and as many again around each better plan they find (:mod:`auctioneer.exchanges`;
+    the search's steps, :attr:`max_steps`, bound them all); 0: none."""
     before: tuple[float, float] = (0.0, 0.0)
     base: dict[str, float] = field(default_factory=dict)
     """Robot -> its value (s) with every task of the recreation released."""
@@ -133,6 +134,8 @@ class Recreation:
     """The team objective of the last best recreation detoured from (:meth:`_detour`)."""
     _exchanged: tuple[float, float] | None = None
     """The team objective of the last best recreation exchanged around (:meth:`_exchange`)."""
+    _widened: tuple[float, float] | None = None
+    """The team objective of the last best recreation the wide neighbourhood was tried around."""
     _scripts: dict[str, Script] = field(default_factory=dict)
     """Replay order -> the (task, sorted team) it places at each step (:meth:`_exchange`)."""
     _parent: Mapping[tuple[str, tuple[str, ...]], BookedBid] = field(default_factory=dict)
@@ -372,26 +375,36 @@ class Recreation:
         pairs re-formed, a task given to another team, a task placed earlier; every other
         placement kept, in its order.  A rollout or a detour re-decides everything after its
         discrepancy by SSI, which puts back the myopic choice the exchange undid; a replay keeps
-        the rest of the plan.  The least bound first, then the cheapest (the latest first change:
-        the steps before it are priced already), at most :attr:`exchanges` replays in a
-        recreation and none once it priced :attr:`max_steps` steps; run again
-        around each better recreation found, after its detours.  ``False`` if nothing was queued."""
-        if self.exchanges <= len(self._scripts) or self.best is None:
+        the rest of the plan.  Of the neighbours, the cheapest (the latest first change: the steps
+        before it are priced already) that can still win (their bound, :meth:`_promising`: one
+        that cannot would be dropped as soon as it came up), at most :attr:`exchanges` of them,
+        then the least bound first; none once the search priced :attr:`max_steps` steps.  Run
+        again around each better recreation found, after its detours, with :attr:`exchanges`
+        replays more each time: the search goes on from the better plan (an iterated local
+        search) until no neighbour beats it or the steps run out.  ``False`` if nothing was
+        queued."""
+        if self.best is None or not self.exchanges:
             return False
+        wide = False
         if self._exchanged is not None and not improves(self.best[0], self._exchanged, self.threshold):
-            return False
+            if self._widened == self._exchanged:
+                return False
+            # no neighbour beat it: once, around the same plan, the wide neighbourhood (it comes
+            # only after the first four kinds converged, so it never displaces one of theirs)
+            wide, self._widened = True, self._exchanged
         best = self.best[1]
-        self._exchanged = self.best[0]
+        if not wide:
+            self._exchanged = self.best[0]
         plan = tuple((p.task_id, tuple(sorted(p.team))) for p in best)
         self._replayed.add(routes(plan))
         teams: dict[str, list[tuple[str, ...]]] = {}
         for _, task_id, team, _ in sorted(self._candidates((), self._root), key=lambda f: f[1:3]):
             teams.setdefault(task_id, []).append(team)
         queued: list[
-            tuple[tuple[float, float], int, int, tuple[str, tuple[Placement, ...], tuple[float, float]]]
+            tuple[tuple[float, float], int, int, tuple[Script, tuple[Placement, ...], tuple[float, float]]]
         ] = []
-        for first, script in neighbours(plan, teams):
-            if len(self._scripts) >= self.exchanges:
+        for first, script in neighbours(plan, teams, wide=wide):
+            if len(queued) >= self.exchanges:
                 break
             if routes(script) in self._replayed:
                 continue  # the same plan as one replayed already
@@ -410,14 +423,17 @@ class Recreation:
                 bound = self._replay_bound(prefix, self._partial[_signature(prefix)], script)
             else:
                 continue
-            name = f"replay{len(self._scripts)}"
-            self._scripts[name] = script
-            self._replayed.add(routes(script))
-            queued.append((bound, -first, len(queued), (name, start, bound)))
+            if not self._promising(bound):
+                continue  # it would be dropped as soon as it came up: room for another
+            queued.append((bound, -first, len(queued), (script, start, bound)))
         # the most promising first (the least bound, then the cheapest): the steps run out
         # before the neighbours do
         queued.sort(key=lambda q: q[:3])
-        self.todo.extend(q[3] for q in queued)
+        for _, _, _, (exchanged, start, bound) in queued:
+            name = f"replay{len(self._scripts)}"
+            self._scripts[name] = exchanged
+            self._replayed.add(routes(exchanged))
+            self.todo.append((name, start, bound))
         return bool(self.todo)
 
     def _floor(self, found: list[tuple[tuple[float, float], str, tuple[str, ...], Placement]]) -> float:

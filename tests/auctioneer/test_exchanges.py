@@ -1,6 +1,7 @@
 """The exchanges a recreation replays (:mod:`auctioneer.exchanges`): each neighbour is a whole
 plan of the same tasks, each placed once, that changes some robot's route, offered once, the
-latest first change first."""
+latest first change first; the wide neighbourhood adds member swaps, segment swaps and
+relocations."""
 
 from __future__ import annotations
 
@@ -42,16 +43,48 @@ def test_a_task_goes_to_each_team_that_bid_for_it() -> None:
     assert (("b", ("r1",)), ("a", ("r1", "r2"))) in found  # b before a: r1's route changes
 
 
+def test_a_push_and_a_visit_swap_robots_in_the_wide_neighbourhood_only() -> None:
+    plan: Script = (("b", ("r1", "r2")), ("v", ("r3",)))
+    wide = {script for _, script in neighbours(plan, {}, wide=True)}
+    swaps = {(("b", ("r2", "r3")), ("v", ("r1",))), (("b", ("r1", "r3")), ("v", ("r2",)))}
+    assert swaps <= wide
+    assert not swaps & {script for _, script in neighbours(plan, {})}
+
+
+def test_a_segment_swap_re_forms_the_pairs_of_every_later_push() -> None:
+    plan: Script = (
+        ("a", ("r1", "r2")),
+        ("b", ("r3", "r4")),
+        ("c", ("r1", "r2")),
+        ("d", ("r3", "r4")),
+    )
+    found = dict((script, first) for first, script in neighbours(plan, {}, wide=True))
+    tail = (*plan[:2], ("c", ("r1", "r3")), ("d", ("r2", "r4")))  # r2 and r3 traded from c on
+    assert found[tail] == 2
+    # every push re-paired at once: no exchange of one or two placements makes that
+    every = tuple((task, ("r1", "r3") if task in "ac" else ("r2", "r4")) for task, _ in plan)
+    assert found[every] == 0
+    assert every not in {script for _, script in neighbours(plan, {})}
+
+
+def test_a_relocation_moves_a_task_to_another_team_and_another_place() -> None:
+    plan: Script = (("a", ("r1",)), ("b", ("r2",)), ("c", ("r2",)))
+    moved = (("b", ("r2",)), ("c", ("r2",)), ("a", ("r2",)))  # a after r2's b and c
+    assert moved in {script for _, script in neighbours(plan, {"a": [("r1",), ("r2",)]}, wide=True)}
+    assert moved not in {script for _, script in neighbours(plan, {"a": [("r1",), ("r2",)]})}
+
+
 @settings(max_examples=60, deadline=None)
 @given(
     teams=st.lists(st.sampled_from(TEAMS), min_size=1, max_size=6),
     offered=st.lists(st.sampled_from(TEAMS), max_size=4),
+    wide=st.booleans(),
 )
 def test_every_neighbour_places_each_task_once_and_changes_a_route(
-    teams: list[tuple[str, ...]], offered: list[tuple[str, ...]]
+    teams: list[tuple[str, ...]], offered: list[tuple[str, ...]], wide: bool
 ) -> None:
     plan: Script = tuple((f"t{i}", team) for i, team in enumerate(teams))
-    found = neighbours(plan, {"t0": offered})
+    found = neighbours(plan, {"t0": offered}, wide=wide)
     keys = [routes(script) for _, script in found]
     assert len(set(keys)) == len(keys)  # each once
     assert routes(plan) not in keys
@@ -60,3 +93,8 @@ def test_every_neighbour_places_each_task_once_and_changes_a_route(
     for first, script in found:
         assert sorted(t for t, _ in script) == sorted(t for t, _ in plan)
         assert script[:first] == plan[:first] and script[first] != plan[first]
+        for _, team in script:
+            assert len(set(team)) == len(team) and list(team) == sorted(team)
+    # the plain neighbourhood is part of the wide one
+    if wide:
+        assert {routes(s) for _, s in neighbours(plan, {"t0": offered})} <= set(keys)
