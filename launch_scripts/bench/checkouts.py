@@ -28,30 +28,53 @@ def add_arguments(parser: argparse.ArgumentParser, default_size: str) -> None:
 
 def check_arguments(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
     """One clear line (``parser.error``) for a bad size, repeat count or baseline directory."""
+    check_sizes(parser, [args.size])
+    check_repeat_and_baseline(parser, args)
+
+
+def check_sizes(parser: argparse.ArgumentParser, sizes: list[str]) -> None:
+    """One clear line (``parser.error``) for the first size that is not ``ROBOTSxTASKS-KIND``."""
     from launch_scripts.bench.scaling import parse_size
 
-    try:
-        parse_size(args.size)
-    except argparse.ArgumentTypeError as exc:
-        parser.error(str(exc))
+    for size in sizes:
+        try:
+            parse_size(size)
+        except argparse.ArgumentTypeError as exc:
+            parser.error(str(exc))
+
+
+def check_repeat_and_baseline(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
+    """One clear line (``parser.error``) for ``--repeat`` below 1 or a ``--baseline`` that is not
+    a checkout of this repository."""
     if args.repeat < 1:
         parser.error(f"--repeat must be >= 1, got {args.repeat}")
     if args.baseline is not None and not os.path.isdir(os.path.join(args.baseline, "launch_scripts")):
         parser.error(f"--baseline {args.baseline!r} is not a checkout of this repository")
 
 
+def code_environment(code_dir: str | None) -> tuple[dict[str, str], str | None]:
+    """The environment and working directory of a fresh process that runs the code in
+    ``code_dir`` (``None``: this code)."""
+    env = dict(os.environ)
+    if code_dir is None:
+        return env, None
+    env["PYTHONPATH"] = os.path.abspath(code_dir)
+    return env, code_dir
+
+
+def script_command(script: str, argv: list[str]) -> list[str]:
+    """The command that runs the bench file ``script`` as ``__main__`` with ``sys.argv = argv``."""
+    here = os.path.abspath(script)
+    code = f"import runpy, sys; sys.argv = {argv!r}; runpy.run_path({here!r}, run_name='__main__')"
+    return [sys.executable, "-c", code]
+
+
 def run_child(script: str, argv: list[str], code_dir: str | None) -> dict[str, Any]:
     """Run the bench file ``script`` with ``argv`` in a fresh process on the code in ``code_dir``
     (``None``: this code); the last line it prints, as JSON."""
-    env = dict(os.environ)
-    cwd = None
-    if code_dir is not None:
-        env["PYTHONPATH"] = os.path.abspath(code_dir)
-        cwd = code_dir
-    here = os.path.abspath(script)
-    code = f"import runpy, sys; sys.argv = {argv!r}; runpy.run_path({here!r}, run_name='__main__')"
+    env, cwd = code_environment(code_dir)
     done = subprocess.run(
-        [sys.executable, "-c", code], env=env, cwd=cwd, capture_output=True, text=True, check=False
+        script_command(script, argv), env=env, cwd=cwd, capture_output=True, text=True, check=False
     )
     if done.returncode != 0:
         tail = (done.stderr.strip().splitlines() or ["no output"])[-1]

@@ -58,18 +58,12 @@ def child(kind: str, size_text: str, seed: int) -> dict[str, Any]:
     return {"wall": wall, "cpu": cpu, "digest": _digest(outcome.results, outcome.log_text)}
 
 
-def _env(code_dir: str | None) -> tuple[dict[str, str], str | None]:
-    env = dict(os.environ)
-    if code_dir is None:
-        return env, None
-    env["PYTHONPATH"] = os.path.abspath(code_dir)
-    return env, code_dir
-
-
 def _timed(argv: list[str], code_dir: str | None) -> tuple[float, float, str]:
     """Run ``argv`` in a fresh process on ``code_dir``'s code: its wall and CPU seconds (the
     parent's view, interpreter start included) and its stdout."""
-    env, cwd = _env(code_dir)
+    from launch_scripts.bench.checkouts import code_environment  # the parent's: see its docstring
+
+    env, cwd = code_environment(code_dir)
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     wall = time.perf_counter()
     done = subprocess.run(argv, env=env, cwd=cwd, capture_output=True, text=True, check=False)
@@ -84,10 +78,10 @@ def _timed(argv: list[str], code_dir: str | None) -> tuple[float, float, str]:
 
 def run_child(kind: str, size_text: str, seed: int, code_dir: str | None) -> dict[str, Any]:
     """:func:`child` in a fresh process on ``code_dir``'s code (``None``: this code)."""
-    here = os.path.abspath(__file__)
+    from launch_scripts.bench.checkouts import script_command
+
     argv = ["coldstart", "--child", kind, size_text, str(seed)]
-    code = f"import runpy, sys; sys.argv = {argv!r}; runpy.run_path({here!r}, run_name='__main__')"
-    wall, cpu, out = _timed([sys.executable, "-c", code], code_dir)
+    wall, cpu, out = _timed(script_command(__file__, argv), code_dir)
     result: dict[str, Any] = json.loads(out.strip().splitlines()[-1])
     if kind == "process":
         result["wall"], result["cpu"] = wall, cpu
@@ -122,18 +116,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--repeat", type=int, default=1, help="runs of each (default 1)")
     parser.add_argument("--markdown", action="store_true", help="also print a Markdown table")
     args = parser.parse_args(argv)
+    from launch_scripts.bench.checkouts import check_repeat_and_baseline, check_sizes
     from launch_scripts.bench.market import make_scenario
     from launch_scripts.bench.scaling import parse_size
 
-    for size in args.sizes:
-        try:
-            parse_size(size)
-        except argparse.ArgumentTypeError as exc:
-            parser.error(str(exc))
-    if args.repeat < 1:
-        parser.error(f"--repeat must be >= 1, got {args.repeat}")
-    if args.baseline is not None and not os.path.isdir(os.path.join(args.baseline, "launch_scripts")):
-        parser.error(f"--baseline {args.baseline!r} is not a checkout of this repository")
+    check_sizes(parser, args.sizes)
+    check_repeat_and_baseline(parser, args)
     codes: list[tuple[str, str | None]] = [("this", None)]
     if args.baseline is not None:
         codes.insert(0, ("baseline", args.baseline))

@@ -101,13 +101,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--baseline", metavar="DIR", help="another checkout to measure too, in the same run")
     parser.add_argument("--markdown", action="store_true", help="also print a Markdown table")
     args = parser.parse_args(argv)
-    from launch_scripts.bench.scaling import parse_size
 
-    for size in args.sizes:
-        try:
-            parse_size(size)
-        except argparse.ArgumentTypeError as exc:
-            parser.error(str(exc))
+    from launch_scripts.bench.checkouts import check_sizes
+
+    check_sizes(parser, args.sizes)
     if args.repeat < 1 or any(w < 2 for w in args.workers):
         parser.error("--repeat must be >= 1 and every --workers >= 2")
     if args.baseline is not None and not os.path.isdir(os.path.join(args.baseline, "launch_scripts")):
