@@ -58,6 +58,7 @@ def statuses(rules: dict[str, Any], status: str) -> set[str]:
 INSECURE_RULES = "announces,refuses-forged-frames,leaves-on-sigterm"
 FLOOR_RULES = "honest-floor,prices,acknowledges-awards"
 TRADE_FLOOR_RULES = "honest-trade-floor,prices,acknowledges-awards"
+FAILING_RULES = "valid-route,honours-cancellation"
 # Each run below is a real ``meetmarket conformance`` process.  They are independent and spend
 # most of their wall time waiting on market timers (a broken agent makes the auctioneer hold its
 # clock for the whole hold limit, again and again), so the module starts them all at once and
@@ -77,6 +78,7 @@ RUNS: dict[str, tuple[str, ...]] = {
         "--jobs",
         "1",
     ),
+    "marked-up-failure": ("--agent", broken("marked-up-failure"), "--rules", FAILING_RULES, "--jobs", "1"),
     "own": ("--agent", AGENT, "--jobs", "2"),
     "insecure": ("--agent", INSECURE_AGENT, "--insecure", "--rules", INSECURE_RULES, "--jobs", "1"),
 }
@@ -181,6 +183,19 @@ def test_an_agent_with_a_dishonest_floor_fails_the_floor_rule_alone(
     assert statuses(rules, "fail") == {rule}, json.dumps(rules, indent=1)
     assert statuses(rules, "pass") == set(selected.split(",")) - {rule}, json.dumps(rules, indent=1)
     assert rules[rule]["evidence"]
+    assert code == 1
+
+
+@pytest.mark.timeout(300)
+def test_an_agent_that_fails_every_task_fails_the_route_rule(runs: Runs) -> None:
+    """It reports each task failed (with a reason) as it starts it, so it never moves: the route
+    rule has no route to check, which is the agent's failure, not a pass.  The cancellation rule
+    never gets to cancel a task under way (the auctioneer withdrew them all first): blocked, and
+    the auctioneer's withdrawals of its failed tasks count as no cancellation it breached."""
+    code, rules = runs.result("marked-up-failure")
+    assert rules["valid-route"]["status"] == "fail", json.dumps(rules, indent=1)
+    assert "reported none of the 2 tasks it held done" in rules["valid-route"]["evidence"][0]
+    assert rules["honours-cancellation"]["status"] == "blocked", json.dumps(rules, indent=1)
     assert code == 1
 
 

@@ -20,6 +20,7 @@ from protocol.messages import (
     Bid,
     Bids,
     CallForBids,
+    CancelTask,
     Message,
     PlanSummary,
     RobotState,
@@ -290,3 +291,76 @@ def test_honest_floor_fails_a_floor_above_the_price_from_the_state_of_the_bids(t
     rec = floor_record(tmp_path, floor=20.0 + math.hypot(6.0, 1.0) + 1.0)
     verdict = rules.check_honest_floor(rec)
     assert verdict.status == "fail" and "at most 26.0828 s" in verdict.evidence[0], verdict
+
+
+def held(rec: Record, *tasks: str) -> None:
+    """r1 acknowledges the award of each of ``tasks`` (accepting it) in a1."""
+    for task in tasks:
+        ack = AwardAck(**env(rec, "r1"), auction_id="a1", task_id=task, accepted=True)
+        seen(rec, 1.0, keys.auctioneer_inbox_key(rec.swarm, "r1"), ack)
+
+
+def progress(rec: Record, task: str, status: str, at: float, **extra: object) -> None:
+    report = TaskProgress(**env(rec, "r1"), task_id=task, status=status, time=at, auction_id="a1", **extra)
+    seen(rec, at, keys.auctioneer_inbox_key(rec.swarm, "r1"), report)
+
+
+def test_valid_route_fails_an_agent_that_fails_every_task_it_holds(tmp_path: Path) -> None:
+    # Each failure has a reason, so no report is malformed: what is wrong is that none was done
+    # in a scenario whose tasks are all reachable, and so no route was ever checked.
+    rec = record(tmp_path, "valid-route")
+    held(rec, "v1", "v2")
+    for task in ("v1", "v2"):
+        progress(rec, task, "started", 2.0)
+        progress(rec, task, "failed", 3.0, reason="motor stalled")
+        # the auctioneer withdraws a failed task with a cancel: that took nothing from the agent
+        cancel = CancelTask(**env(rec, AUCTIONEER_ID), task_id=task, reason="failed")
+        seen(rec, 3.5, keys.robot_inbox_key(rec.swarm, "r1", AUCTIONEER_ID), cancel)
+    verdict = rules.check_progress_route(rec)
+    assert verdict.status == "fail", verdict
+    assert verdict.evidence == (
+        "r1 reported none of the 2 tasks it held done: 'v1' failed (motor stalled), 'v2' failed "
+        "(motor stalled); every task of this scenario is reachable, and no route of it was checked",
+    )
+
+
+def test_valid_route_checks_the_route_of_a_task_done_beside_one_failed(tmp_path: Path) -> None:
+    rec = record(tmp_path, "valid-route")
+    held(rec, "v1", "v2")
+    progress(rec, "v1", "started", 2.0)
+    progress(rec, "v1", "failed", 3.0, reason="motor stalled")
+    progress(rec, "v2", "started", 3.0)
+    # from (2, 2) over the wall's top (y = 7 m, clearance 0.2 m) to v2 at (16, 8), under 1 m/s
+    route = ((3.0, 2.0, 2.0), (20.0, 8.7, 7.3), (30.0, 11.3, 7.3), (40.0, 16.0, 8.0))
+    progress(rec, "v2", "done", 40.0, route=route)
+    assert rules.check_progress_route(rec) == rules.Verdict("pass")
+    # the same route, through the wall: the one done report is what gets checked
+    rec.frames.pop()
+    progress(rec, "v2", "done", 40.0, route=((3.0, 2.0, 2.0), (39.0, 16.0, 2.0), (40.0, 16.0, 8.0)))
+    assert rules.check_progress_route(rec).status == "fail"
+
+
+def test_valid_route_is_blocked_when_nothing_held_was_left_to_report(tmp_path: Path) -> None:
+    rec = record(tmp_path, "valid-route")
+    verdict = rules.check_progress_route(rec)
+    assert verdict.status == "blocked" and "accepted no award" in verdict.evidence[0], verdict
+    held(rec, "v1")
+    cancel = CancelTask(**env(rec, AUCTIONEER_ID), task_id="v1", reason="reauctioned")
+    seen(rec, 2.0, keys.robot_inbox_key(rec.swarm, "r1", AUCTIONEER_ID), cancel)
+    verdict = rules.check_progress_route(rec)
+    assert verdict.status == "blocked" and "was cancelled" in verdict.evidence[0], verdict
+
+
+def test_cancellation_rule_ignores_the_cancel_that_answers_the_agents_own_failure(tmp_path: Path) -> None:
+    # r1 fails v1 at once; the auctioneer withdraws it (a cancel) and calls for it again, and r1
+    # bids: that is no breach of a cancellation, and the scenario's cancel never came
+    rec = record(tmp_path, "honours-cancellation")
+    held(rec, "v1")
+    progress(rec, "v1", "failed", 2.0, reason="motor stalled")
+    cancel = CancelTask(**env(rec, AUCTIONEER_ID), task_id="v1", reason="failed")
+    seen(rec, 2.5, keys.robot_inbox_key(rec.swarm, "r1", AUCTIONEER_ID), cancel)
+    bid(rec, "v1", 30.0, 6.0, 30.0, at=3.0, auction="a2")
+    verdict = rules.check_cancellations(rec)
+    assert (
+        verdict.status == "blocked" and "had not accepted 'v1' when it was cancelled" in verdict.evidence[0]
+    )

@@ -143,6 +143,21 @@ def _verdict(evidence: list[str], exercised: bool, why_not: str) -> Verdict:
     return passed() if exercised else blocked(why_not)
 
 
+def _taking_cancels(rec: Record, robot: str) -> list[tuple[Seen, CancelTask]]:
+    """The cancels sent to ``robot`` that took a task from it: those not sent in answer to its own
+    ``failed`` report of the task (the auctioneer withdraws a task its holder reports failed, with
+    a cancel; that one takes nothing the robot still meant to do)."""
+    failures: dict[str, list[float]] = {}
+    for seen, report in rec.sent_by(robot, TaskProgress):
+        if report.status == "failed":
+            failures.setdefault(report.task_id, []).append(seen.wall)
+    return [
+        (seen, cancel)
+        for seen, cancel in rec.sent_to(robot, CancelTask)
+        if not any(wall <= seen.wall for wall in failures.get(cancel.task_id, ()))
+    ]
+
+
 # ---------------------------------------------------------------------------- announces
 
 
@@ -491,17 +506,33 @@ def check_honest_floor(rec: Record) -> Verdict:
 def check_progress_route(rec: Record) -> Verdict:
     """Every task it accepted (and still holds) is reported started, then done or failed (with a
     reason); the done reports' routes, joined from its start, are drivable (speed, obstacles,
-    bounds) and a visit's ends where the task is."""
+    bounds) and a visit's ends where the task is.  Every task of the rule's scenario is
+    reachable, so an agent that holds tasks and reports none of them done fails: failing them
+    all would otherwise pass with no route checked."""
     from launch_scripts.evaluation.route_check import route_violations
 
     evidence: list[str] = []
     accepted_any = False
+    held_any = False
     for robot in rec.agents:
         accepted = {ack.task_id for _, ack in rec.sent_by(robot, AwardAck) if ack.accepted}
-        cancelled = {cancel.task_id for _, cancel in rec.sent_to(robot, CancelTask)}
+        cancelled = {cancel.task_id for _, cancel in _taking_cancels(rec, robot)}
         reports = [report for _, report in rec.sent_by(robot, TaskProgress)]
         accepted_any = accepted_any or bool(accepted)
-        for task_id in sorted(accepted - cancelled):
+        held = accepted - cancelled
+        held_any = held_any or bool(held)
+        done_held = {r.task_id for r in reports if r.status == "done" and r.task_id in held}
+        failures: dict[str, str] = {}  # the first reason of each
+        for r in reports:
+            if r.status == "failed" and r.task_id in held:
+                failures.setdefault(r.task_id, r.reason)
+        if failures and not done_held:  # (a task never reported at all is evidence below)
+            said = ", ".join(f"{task_id!r} failed ({reason})" for task_id, reason in sorted(failures.items()))
+            evidence.append(
+                f"{robot} reported none of the {len(held)} tasks it held done: {said}; every task of "
+                "this scenario is reachable, and no route of it was checked"
+            )
+        for task_id in sorted(held):
             statuses = [r.status for r in reports if r.task_id == task_id]
             if "started" not in statuses:
                 evidence.append(f"{robot} never reported {task_id!r} started")
@@ -540,8 +571,11 @@ def check_progress_route(rec: Record) -> Verdict:
             evidence += [
                 str(v) for v in route_violations({"robots": [{"id": robot, "route": chain}]}, rec.scenario)
             ]
-    why = f"{', '.join(rec.agents)} accepted no award, so reported no route (see acknowledges-awards)"
-    return _verdict(evidence, accepted_any, why)
+    if accepted_any:
+        why = f"everything {', '.join(rec.agents)} accepted was cancelled, so no route was checked"
+    else:
+        why = f"{', '.join(rec.agents)} accepted no award, so reported no route (see acknowledges-awards)"
+    return _verdict(evidence, held_any, why)
 
 
 # ---------------------------------------------------------------------------- cancellations
@@ -554,9 +588,10 @@ def check_cancellations(rec: Record) -> Verdict:
     exercised = False
     for robot in rec.agents:
         accepted = {ack.task_id: s.wall for s, ack in reversed(rec.sent_by(robot, AwardAck)) if ack.accepted}
+        taking = _taking_cancels(rec, robot)
         cancels = [
             s
-            for s, cancel in rec.sent_to(robot, CancelTask)
+            for s, cancel in taking
             if cancel.task_id == CANCELLED and accepted.get(CANCELLED, math.inf) < s.wall
         ]
         if not cancels:
@@ -573,7 +608,7 @@ def check_cancellations(rec: Record) -> Verdict:
         for seen, _, bid in rec.bids_by(robot):
             if bid.task_id == CANCELLED and seen.wall > after:
                 evidence.append(f"{robot} bid for cancelled {CANCELLED!r} at {_at(rec, seen)}")
-        rest = set(accepted) - {cancel.task_id for _, cancel in rec.sent_to(robot, CancelTask)}
+        rest = set(accepted) - {cancel.task_id for _, cancel in taking}
         done = {report.task_id for _, report in reports if report.status == "done"}
         for task_id in sorted(rest - done):
             evidence.append(f"{robot} dropped {task_id!r} too: it never reported it done after the cancel")
@@ -949,7 +984,8 @@ RULES: tuple[Rule, ...] = (
     ),
     Rule(
         "valid-route",
-        "reports started and done for each task it holds, with a drivable route (speed, obstacles)",
+        "reports started and done for each task it holds, with a drivable route (speed, obstacles); "
+        "failing every one (the tasks are all reachable) is a failure, not a pass",
         _scenario("valid-route", [sc.visit("v1", 15, 2), sc.visit("v2", 16, 8)]),
         check_progress_route,
     ),
