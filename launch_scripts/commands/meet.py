@@ -58,8 +58,22 @@ def _finite(text: str, what: str) -> float:
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}") from None
     if not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f"expected a finite {what}, got {text!r}")
+        raise argparse.ArgumentTypeError(f"expected {what} (finite), got {text!r}")
     return value
+
+
+def _in_range(value: float, kind: str, *, allow_zero: bool = False) -> float:
+    """``value`` if meetpoint accepts it as a ``kind`` ("speed", "time"), else the range it is
+    outside, for argparse to print after the flag (``Mover`` would name its own field instead)."""
+    from meetpoint import GeometryError
+    from meetpoint.types import check_speed, check_time
+
+    try:
+        if kind == "speed":
+            return check_speed(value, kind, allow_zero=allow_zero)
+        return check_time(value, kind)
+    except GeometryError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def point_arg(text: str) -> Point:
@@ -74,7 +88,7 @@ def speed_arg(text: str) -> float:
     value = _finite(text, "a speed in m/s")
     if value <= 0:
         raise argparse.ArgumentTypeError(f"speed must be > 0 m/s, got {text!r}")
-    return value
+    return _in_range(value, "speed")
 
 
 def solo_speed_arg(text: str) -> float:
@@ -83,11 +97,11 @@ def solo_speed_arg(text: str) -> float:
         raise argparse.ArgumentTypeError(
             f"speed must be >= 0 m/s (0: one robot cannot move the box), got {text!r}"
         )
-    return value
+    return _in_range(value, "speed", allow_zero=True)
 
 
 def time_arg(text: str) -> float:
-    return _finite(text, "a time in seconds")
+    return _in_range(_finite(text, "a time in seconds"), "time")
 
 
 def region_arg(text: str) -> list[Point]:
@@ -117,9 +131,9 @@ def movers_arg(text: str) -> list[tuple[float, float, float, float]]:
         x, y = _finite(parts[0], "X,Y,K numbers"), _finite(parts[1], "X,Y,K numbers")
         try:
             k = speed_arg(parts[2])
+            ready = time_arg(parts[3]) if len(parts) == 4 else 0.0
         except argparse.ArgumentTypeError as exc:
             raise argparse.ArgumentTypeError(f"robot {i + 1} {robot!r}: {exc}") from None
-        ready = time_arg(parts[3]) if len(parts) == 4 else 0.0
         out.append((x, y, k, ready))
     return out
 

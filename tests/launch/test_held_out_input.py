@@ -55,6 +55,51 @@ def test_meet_with_a_coordinate_beyond_the_geometrys_range_is_one_line(
     assert_one_line(*run_cli(["meet", *args], capsys), *needles)
 
 
+PUSH = [
+    "--box",
+    "0,0",
+    "--k-solo",
+    "1",
+    "--helper",
+    "1,0",
+    "--k-helper",
+    "1",
+    "--goal",
+    "3,0",
+    "--k-joint",
+    "1",
+]
+
+
+def _with(args: list[str], flag: str, value: str) -> list[str]:
+    return [value if i and args[i - 1] == flag else a for i, a in enumerate(args)]
+
+
+@pytest.mark.parametrize(
+    ("args", "needles"),
+    [
+        (
+            ["--a", "0,0", "--ka", "1e300", "--b", "1,0", "--kb", "1"],
+            ("--ka", "speed 1e+300", "out of range"),
+        ),
+        (["--a", "0,0", "--ka", "1", "--b", "1,0", "--kb", "1e-12"], ("--kb", "speed 1e-12", "out of range")),
+        (["--a", "0,0", "--ka", "1", "--b", "1,0", "--kb", "1", "--sa", "1e300"], ("--sa", "time 1e+300")),
+        (_with(PUSH, "--k-solo", "1e300"), ("--k-solo", "speed 1e+300", "(or 0)")),
+        (_with(PUSH, "--k-helper", "1e300"), ("--k-helper", "speed 1e+300", "out of range")),
+        (_with(PUSH, "--k-joint", "1e300"), ("--k-joint", "speed 1e+300", "out of range")),
+        ([*PUSH, "--box-ready", "1e300"], ("--box-ready", "time 1e+300", "out of range")),
+        (["--movers", "0,0,1;1,0,1e300"], ("--movers", "robot 2", "speed 1e+300", "out of range")),
+        (["--movers", "0,0,1,1e300;1,0,1"], ("--movers", "robot 1", "time 1e+300", "out of range")),
+    ],
+)
+def test_meet_with_a_speed_or_time_beyond_the_geometrys_range_names_the_flag(
+    args: list[str], needles: tuple[str, ...], capsys: pytest.CaptureFixture[str]
+) -> None:
+    code, err = run_cli(["meet", *args], capsys)
+    assert_one_line(code, err, *needles)
+    assert "Mover." not in err and "joint_speed" not in err  # meetpoint's field names are not the flags
+
+
 @pytest.mark.parametrize(
     ("args", "needles"),
     [
