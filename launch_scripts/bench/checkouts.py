@@ -14,6 +14,8 @@ import subprocess
 import sys
 from typing import Any
 
+from launch_scripts.bench.tables import add_markdown_argument
+
 
 def add_arguments(parser: argparse.ArgumentParser, default_size: str) -> None:
     """``--size``, ``--seed``, ``--baseline``, ``--repeat`` and ``--markdown``."""
@@ -23,7 +25,12 @@ def add_arguments(parser: argparse.ArgumentParser, default_size: str) -> None:
     parser.add_argument("--seed", type=int, default=0, help="the generator's seed (default 0)")
     parser.add_argument("--baseline", metavar="DIR", help="another checkout to measure first")
     parser.add_argument("--repeat", type=int, default=1, help="runs of each code (default 1)")
-    parser.add_argument("--markdown", action="store_true", help="also print a Markdown table")
+    add_markdown_argument(parser)
+
+
+def add_sizes_argument(parser: argparse.ArgumentParser, default: tuple[str, ...]) -> None:
+    """``--sizes``: the ``ROBOTSxTASKS-KIND`` sizes to measure (check them with :func:`check_sizes`)."""
+    parser.add_argument("--sizes", nargs="+", default=list(default), help="ROBOTSxTASKS-visit or -mixed")
 
 
 def check_arguments(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:

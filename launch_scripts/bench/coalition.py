@@ -27,6 +27,8 @@ import time
 from collections.abc import Sequence
 from typing import Any
 
+from launch_scripts.bench.arguments import add_seed_arguments
+
 
 def measure(
     robots: int, tasks: int, seed: int, node_limit: int, coalition: bool = True, before: bool = False
@@ -76,8 +78,7 @@ def _fmt(ratios: list[float]) -> str:
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seeds", type=int, default=10, help="instances per size (default 10)")
-    parser.add_argument("--first-seed", type=int, default=0, help="the first instance's seed (default 0)")
+    add_seed_arguments(parser, seeds=10)
     parser.add_argument(
         "--sizes", default="3x3,3x4,3x5,4x3,4x4", help="robots x tasks, comma separated (default %(default)s)"
     )

@@ -32,7 +32,7 @@ import time
 from collections.abc import Sequence
 from typing import Any
 
-from launch_scripts.bench.tables import markdown_table, print_table
+from launch_scripts.bench.tables import add_markdown_argument, markdown_table, print_table
 
 DEFAULT_SIZES = ("10x40-mixed", "10x100-visit")
 
@@ -107,16 +107,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     if argv and argv[0] == "--child":
         print(json.dumps(child(argv[1], argv[2], int(argv[3]))))
         return 0
+    from launch_scripts.bench.checkouts import add_sizes_argument, check_repeat_and_baseline, check_sizes
+
     parser = argparse.ArgumentParser(prog="coldstart", description=__doc__.splitlines()[0])
-    parser.add_argument(
-        "--sizes", nargs="+", default=list(DEFAULT_SIZES), help="ROBOTSxTASKS-visit or -mixed"
-    )
+    add_sizes_argument(parser, DEFAULT_SIZES)
     parser.add_argument("--seeds", type=int, nargs="+", default=[0], help="generator seeds (default 0)")
     parser.add_argument("--baseline", metavar="DIR", help="another checkout to measure too, in the same run")
     parser.add_argument("--repeat", type=int, default=1, help="runs of each (default 1)")
-    parser.add_argument("--markdown", action="store_true", help="also print a Markdown table")
+    add_markdown_argument(parser)
     args = parser.parse_args(argv)
-    from launch_scripts.bench.checkouts import check_repeat_and_baseline, check_sizes
     from launch_scripts.bench.market import make_scenario
     from launch_scripts.bench.scaling import parse_size
 

@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 
 from launch_scripts.bench.child import stream_child
-from launch_scripts.bench.tables import markdown_table, print_table
+from launch_scripts.bench.tables import add_markdown_argument, markdown_table, print_table
 from launch_scripts.scenario.worldgen import GeneratedWorld, Point, random_free_points, random_world
 
 TOLERANCE = 1e-9
@@ -240,7 +240,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         default=300.0,
         help="seconds one (world, N) cell may take, both searches (default 300)",
     )
-    parser.add_argument("--markdown", action="store_true", help="also print a Markdown table")
+    add_markdown_argument(parser)
     args = parser.parse_args(argv)
     if args.queries < 1 or any(v < 3 for v in args.vertices) or any(n < 2 for n in args.movers):
         parser.error("--queries must be >= 1, --vertices >= 3 each, --movers >= 2 each")

@@ -46,6 +46,7 @@ from typing import Any
 import numpy as np
 
 from launch_scripts.bench.child import stream_child
+from launch_scripts.bench.tables import add_markdown_argument
 from launch_scripts.scenario.worldgen import GeneratedWorld, Point, random_free_points, random_world
 from meetpoint.types import polyline_length
 
@@ -481,7 +482,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         metavar="VERTICES",
         help="also cProfile World on one of the worlds (default: the largest) and print the hotspots",
     )
-    parser.add_argument("--markdown", action="store_true", help="also print a Markdown table")
+    add_markdown_argument(parser)
     parser.add_argument(
         "--no-first-run",
         action="store_true",

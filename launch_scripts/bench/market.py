@@ -54,7 +54,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-from launch_scripts.bench.tables import markdown_table, print_table
+from launch_scripts.bench.arguments import add_seed_arguments
+from launch_scripts.bench.tables import add_markdown_argument, markdown_table, print_table
 from launch_scripts.bench.world_families import FAMILIES
 
 
@@ -425,14 +426,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         metavar="SIZE",
         help=f"sizes to run (default: all of {', '.join(SIZES)})",
     )
-    parser.add_argument("--seeds", type=int, default=3, help="instances per size (default 3)")
-    parser.add_argument(
-        "--first-seed",
-        type=int,
-        default=0,
-        metavar="N",
-        help="the first instance's seed (default 0): held-out instances start past the tuned ones",
-    )
+    add_seed_arguments(parser, seeds=3, note=": held-out instances start past the tuned ones")
     parser.add_argument(
         "--large-seeds",
         type=int,
@@ -479,7 +473,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         f"(launch_scripts/bench/world_families.py: {', '.join(FAMILIES)}); "
         "default: the benchmark's own generator",
     )
-    parser.add_argument("--markdown", action="store_true", help="also print a Markdown table")
+    add_markdown_argument(parser)
     args = parser.parse_args(argv)
     if args.first_seed < 0:
         parser.error(f"--first-seed must be >= 0, got {args.first_seed}")

@@ -33,7 +33,7 @@ import time
 from collections.abc import Sequence
 from typing import Any
 
-from launch_scripts.bench.tables import markdown_table, print_table
+from launch_scripts.bench.tables import add_markdown_argument, markdown_table, print_table
 
 DEFAULT_SIZES = ("10x100-visit", "10x40-mixed", "20x200-visit", "50x500-visit")
 
@@ -89,21 +89,18 @@ def main(argv: Sequence[str] | None = None) -> int:
         size_text, seed, workers = argv[1], int(argv[2]), int(argv[3])
         print(json.dumps(measure(size_text, seed, workers)))
         return 0
+    from launch_scripts.bench.checkouts import add_sizes_argument, check_sizes
+
     parser = argparse.ArgumentParser(prog="parallel_sim", description=__doc__.splitlines()[0])
-    parser.add_argument(
-        "--sizes", nargs="+", default=list(DEFAULT_SIZES), help="ROBOTSxTASKS-visit or -mixed"
-    )
+    add_sizes_argument(parser, DEFAULT_SIZES)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument(
         "--workers", type=int, nargs="+", default=[2], help="parallel worker counts (default 2)"
     )
     parser.add_argument("--repeat", type=int, default=1, help="runs of each (default 1)")
     parser.add_argument("--baseline", metavar="DIR", help="another checkout to measure too, in the same run")
-    parser.add_argument("--markdown", action="store_true", help="also print a Markdown table")
+    add_markdown_argument(parser)
     args = parser.parse_args(argv)
-
-    from launch_scripts.bench.checkouts import check_sizes
-
     check_sizes(parser, args.sizes)
     if args.repeat < 1 or any(w < 2 for w in args.workers):
         parser.error("--repeat must be >= 1 and every --workers >= 2")

@@ -23,6 +23,7 @@ import time
 from collections.abc import Sequence
 from typing import Any
 
+from launch_scripts.bench.arguments import add_seed_arguments
 from launch_scripts.bench.tables import add_markdown_argument, print_tables
 
 MARKETS: dict[str, dict[str, Any]] = {
@@ -94,8 +95,7 @@ def measure(
 
 def add_instance_arguments(parser: argparse.ArgumentParser) -> None:
     """``--seeds``, ``--first-seed``, ``--robots`` and ``--tasks`` of the push-heavy instances."""
-    parser.add_argument("--seeds", type=int, default=10, help="instances (default 10)")
-    parser.add_argument("--first-seed", type=int, default=0, metavar="N", help="the first seed (default 0)")
+    add_seed_arguments(parser, seeds=10, per_size=False)
     parser.add_argument("--robots", type=int, default=4)
     parser.add_argument("--tasks", type=int, default=8)
 

@@ -32,7 +32,7 @@ from typing import Any
 from auctioneer.config import DEFAULT_FLOORS
 from launch_scripts.bench.floors_flag import add_floors_flag, check_floors_flag
 from launch_scripts.bench.market import Size, make_scenario
-from launch_scripts.bench.tables import markdown_table, print_table
+from launch_scripts.bench.tables import add_markdown_argument, markdown_table, print_table
 
 DEFAULT_SIZES = (
     "10x40-mixed",
@@ -148,7 +148,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument(
         "--budget", type=float, default=900.0, help="wall seconds one run may take (default 900)"
     )
-    parser.add_argument("--markdown", action="store_true", help="also print a Markdown table")
+    add_markdown_argument(parser)
     add_floors_flag(parser)
     args = parser.parse_args(argv)
     check_floors_flag(parser, args)

@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 
 from launch_scripts.bench.child import stream_child
-from launch_scripts.bench.tables import markdown_table, print_table
+from launch_scripts.bench.tables import add_markdown_argument, markdown_table, print_table
 from launch_scripts.scenario.worldgen import GeneratedWorld, Point, random_free_points, random_world
 
 TOLERANCE = 1e-9
@@ -270,7 +270,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         help="seconds one world may take (both searches, all queries) before it is cut off "
         "and noted in the table (default 600)",
     )
-    parser.add_argument("--markdown", action="store_true", help="also print a Markdown table")
+    add_markdown_argument(parser)
     parser.add_argument("--verbose", action="store_true", help="also print every query's numbers")
     args = parser.parse_args(argv)
     if args.queries < 1 or any(v < 3 for v in args.vertices) or args.budget <= 0:

@@ -18,6 +18,8 @@ import time
 from collections.abc import Sequence
 from typing import Any
 
+from launch_scripts.bench.arguments import add_seed_arguments
+
 VARIANTS: dict[str, dict[str, Any]] = {
     "default": {},
     "team_first off": {"team_first": False},
@@ -54,10 +56,7 @@ def add_instance_arguments(parser: argparse.ArgumentParser, sizes: str, seeds: i
         default=sizes,
         help="ROBOTSxTASKS[:mixed|push|coalition[:OBSTACLES]], comma separated (default %(default)s)",
     )
-    parser.add_argument("--seeds", type=int, default=seeds, help="instances per size (default %(default)s)")
-    parser.add_argument(
-        "--first-seed", type=int, default=first_seed, help="the first instance's seed (default %(default)s)"
-    )
+    add_seed_arguments(parser, seeds, first_seed)
     parser.add_argument("--per-seed", action="store_true", help="also print every instance's makespans")
 
 

@@ -16,6 +16,7 @@ import launch_scripts
 
 # re-exported: the plugin's users and the conformance stage take it from here
 from launch_scripts.swarm.launcher import free_tcp_port as free_tcp_port
+from launch_scripts.swarm.launcher import meetmarket_argv as meetmarket_argv
 from launch_scripts.swarm.launcher import wait_for_hub_ready
 
 PACKAGE_ROOT = Path(launch_scripts.__file__).resolve().parents[1]
@@ -47,11 +48,6 @@ def python_json(code: str, timeout: float = 300.0) -> Any:
     )
     assert done.returncode == 0, done.stderr
     return json.loads(done.stdout.strip().splitlines()[-1])
-
-
-def meetmarket_argv(*args: str) -> list[str]:
-    """The argv of ``meetmarket ARGS...`` run by this interpreter."""
-    return [sys.executable, "-m", "launch_scripts.cli", *args]
 
 
 def options_argv(options: dict[str, Any]) -> list[str]:

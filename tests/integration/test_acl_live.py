@@ -53,36 +53,19 @@ from tests.support.hostile_swarm import (
     wait_for_clock,
     wait_for_hub,
 )
+from tests.support.scenario_text import robots, visits
 
 pytestmark = pytest.mark.integration
 
 SWARM = "acl"
 TASKS = ("v1", "v2", "v3")
-SCENARIO = """
+SCENARIO = f"""
 name = "acl"
 seed = 5
 [world]
 bounds = [0, 0, 10, 10]
-[[robots]]
-id = "r1"
-position = [1, 1]
-speed = 1.0
-[[robots]]
-id = "r2"
-position = [9, 9]
-speed = 1.0
-[[tasks]]
-id = "v1"
-kind = "visit"
-location = [2, 4]
-[[tasks]]
-id = "v2"
-kind = "visit"
-location = [8, 6]
-[[tasks]]
-id = "v3"
-kind = "visit"
-location = [3, 7]
+{robots(("r1", (1, 1), 1.0), ("r2", (9, 9), 1.0))}
+{visits(("v1", (2, 4)), ("v2", (8, 6)), ("v3", (3, 7)))}
 [market]
 team_bids = false
 """

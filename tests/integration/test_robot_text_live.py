@@ -23,25 +23,19 @@ import pytest
 from launch_scripts.testing.processes import Proc, free_tcp_port, meetmarket_argv
 from tests.support.broken_agent import MARKED_UP_REASON
 from tests.support.hostile_swarm import wait_for_hub
+from tests.support.scenario_text import robots
 
 pytestmark = pytest.mark.integration
 
 # r2 (outside) is near the task, r1 (started by the run) is far and slow: r2 wins it.  The task
 # is released once r2 has had time to join (30 wall s at time scale 2), and fails at r2's first
 # failure report.
-SCENARIO = """
+SCENARIO = f"""
 name = "robot-text"
 seed = 1
 [world]
 bounds = [0, 0, 10, 10]
-[[robots]]
-id = "r1"
-position = [1, 1]
-speed = 0.2
-[[robots]]
-id = "r2"
-position = [9, 9]
-speed = 1.0
+{robots(("r1", (1, 1), 0.2), ("r2", (9, 9), 1.0))}
 [[tasks]]
 id = "v1"
 kind = "visit"
