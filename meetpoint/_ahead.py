@@ -153,15 +153,51 @@ def load(where: Path | None = None) -> ModuleType | None:
     return kernels
 
 
+class AheadUnavailable(RuntimeError):
+    """This install cannot build the kernels ahead of time (the message says why): processes use
+    the just-in-time kernels, which compute the same bits."""
+
+
+def _no_pycc() -> str:
+    try:
+        version = importlib.metadata.version("numba")
+    except importlib.metadata.PackageNotFoundError:
+        version = "(none installed)"
+    return (
+        f"numba {version} has no numba.pycc (its ahead-of-time compiler): the kernels run just in "
+        "time, none is built ahead of time"
+    )
+
+
+def _import_pycc() -> Any:
+    """``numba.pycc`` (untyped: taken as Any), or :class:`AheadUnavailable` saying why not."""
+    try:
+        with warnings.catch_warnings():  # numba marks pycc "pending deprecation" (still in 0.68)
+            warnings.simplefilter("ignore", DeprecationWarning)
+            warnings.simplefilter("ignore", PendingDeprecationWarning)
+            return importlib.import_module("numba.pycc")
+    except ImportError:  # a numba that dropped pycc, or no numba at all
+        raise AheadUnavailable(_no_pycc()) from None
+
+
+def unavailable() -> str | None:
+    """Why this install cannot build the kernels ahead of time (numba without ``numba.pycc``,
+    which numba marks pending deprecation), or None if it may.  Finds ``numba.pycc`` without
+    running it (numba itself is imported)."""
+    try:
+        found = importlib.util.find_spec("numba.pycc") is not None
+    except (ImportError, ValueError):
+        found = False
+    return None if found else _no_pycc()
+
+
 def build(where: Path | None = None) -> Path:
-    """Compile the exports into the module :func:`module_path` names (numba.pycc; ~15 CPU s).
+    """Compile the exports into the module :func:`module_path` names (numba.pycc; ~15 CPU s);
+    :class:`AheadUnavailable` where numba has no ``numba.pycc``.
 
     Compiled in a fresh temporary directory beside the target and moved into place in one
     rename, so a reader never sees half a file; builds of other digests there are removed."""
-    with warnings.catch_warnings():  # numba marks pycc "pending deprecation" (still in 0.68)
-        warnings.simplefilter("ignore", DeprecationWarning)
-        warnings.simplefilter("ignore", PendingDeprecationWarning)
-        pycc: Any = importlib.import_module("numba.pycc")  # untyped: taken as Any
+    pycc = _import_pycc()
     from meetpoint._ahead_exports import exports
 
     target = module_path(where)
@@ -182,4 +218,8 @@ def build(where: Path | None = None) -> Path:
 
 
 if __name__ == "__main__":
-    print(build(Path(sys.argv[1]) if len(sys.argv) > 1 else None))
+    try:
+        print(build(Path(sys.argv[1]) if len(sys.argv) > 1 else None))
+    except AheadUnavailable as exc:
+        print(f"python -m meetpoint._ahead: {exc}", file=sys.stderr)
+        raise SystemExit(3) from None

@@ -9,9 +9,12 @@ instead of reading wrong memory, and the background build starts once per build.
 
 from __future__ import annotations
 
+import json
+import logging
 import os
 import shutil
 import subprocess
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -19,6 +22,7 @@ import numpy as np
 import pytest
 
 from launch_scripts.drive import ahead_build
+from launch_scripts.testing.processes import child_env
 from meetpoint import _ahead
 from tests.support.search_kernels import built_ahead
 
@@ -122,3 +126,82 @@ def test_the_builder_removes_its_lock_once_built_and_keeps_it_when_the_build_fai
     with pytest.raises(RuntimeError, match="no C compiler"):
         ahead_build.main([str(lock)])
     assert lock.exists()
+
+
+def test_a_numba_without_pycc_builds_nothing_and_says_why_once(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, caplog: pytest.LogCaptureFixture
+) -> None:
+    """numba marks ``numba.pycc`` pending deprecation: a numba without it (simulated: the module
+    cannot be imported) must leave every process on the just-in-time kernels, start no build, and
+    say why once, not fail."""
+    monkeypatch.setenv(_ahead.DIRECTORY_VARIABLE, str(tmp_path))
+    monkeypatch.delenv(ahead_build.SWITCH, raising=False)
+    monkeypatch.setitem(sys.modules, "numba.pycc", None)  # import numba.pycc: ModuleNotFoundError
+    started: list[list[str]] = []
+    monkeypatch.setattr(subprocess, "Popen", lambda argv, **_: started.append(argv))
+    reason = _ahead.unavailable()
+    assert reason is not None and "has no numba.pycc" in reason and "just in time" in reason
+    with pytest.raises(_ahead.AheadUnavailable, match=r"has no numba\.pycc"):
+        _ahead.build()
+    with caplog.at_level(logging.WARNING, logger="meetmarket.kernels"):
+        assert not ahead_build.start_background_build()
+        assert not ahead_build.start_background_build(), "found once: not looked for again"
+    assert [r.getMessage() for r in caplog.records] == [reason]
+    assert started == [] and sorted(p.name for p in tmp_path.iterdir()) == [
+        ahead_build.unavailable_path().name
+    ]
+    # the builder itself, should a process have started it before: no traceback, its lock gone
+    ahead_build.unavailable_path().unlink()
+    monkeypatch.setattr(os, "nice", lambda _: 0)
+    lock = tmp_path / "x.lock"
+    lock.write_text("")
+    assert ahead_build.main([str(lock)]) == 0
+    assert not lock.exists() and ahead_build.unavailable_path().read_text().strip() == reason
+
+
+BLOCK_PYCC = """
+import json, os, sys
+os.environ[{variable!r}] = {directory!r}
+sys.modules["numba.pycc"] = None  # a numba that dropped its ahead-of-time compiler
+"""
+
+
+def test_a_process_without_pycc_runs_the_compiled_search_just_in_time(tmp_path: Path) -> None:
+    """In a fresh process whose numba has no ``numba.pycc``: ``python -m meetpoint._ahead`` says
+    so in one line (exit 3), and a market that buys the compiled search gets numba's kernels
+    (the same plan as the numpy search) with one warning and nothing built or started."""
+    prelude = BLOCK_PYCC.format(variable=_ahead.DIRECTORY_VARIABLE, directory=str(tmp_path))
+    run = "import runpy; runpy.run_module('meetpoint._ahead', run_name='__main__')"
+    done = subprocess.run(
+        [sys.executable, "-c", prelude + run], env=child_env(), capture_output=True, text=True, timeout=120
+    )
+    assert done.returncode == 3, done.stderr
+    (line,) = done.stderr.strip().splitlines()
+    assert "has no numba.pycc" in line and "Traceback" not in done.stderr
+    search = """
+from launch_scripts.bench.market import make_scenario
+from launch_scripts.bench.scaling import parse_size
+from launch_scripts.drive.build import buy_compiled_search
+from meetpoint import Mover, World, box_push
+from meetpoint.search import compiled_search_loaded
+
+bought = buy_compiled_search(make_scenario(parse_size("6x20-mixed"), 0))
+world = World(obstacles=[[(4, 0), (5, 0), (5, 6), (4, 6)]], bounds=(0, 0, 10, 10), clearance=0.2)
+plan = box_push(world, Mover((1, 1), 0.3), Mover((8, 8), 1.0), (8, 2), 0.8)
+print(json.dumps({"bought": bought, "compiled": compiled_search_loaded(), "finish": plan.finish_time}))
+"""
+    done = subprocess.run(
+        [sys.executable, "-c", prelude + search], env=child_env(), capture_output=True, text=True, timeout=300
+    )
+    assert done.returncode == 0, done.stderr
+    seen = json.loads(done.stdout.strip().splitlines()[-1])
+    assert seen["bought"] and seen["compiled"], seen
+    (warning,) = done.stderr.strip().splitlines()
+    assert "has no numba.pycc" in warning, done.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == [
+        _ahead.module_path(tmp_path).with_suffix(".unavailable").name
+    ]
+    from meetpoint import Mover, World, box_push
+
+    world = World(obstacles=[[(4, 0), (5, 0), (5, 6), (4, 6)]], bounds=(0, 0, 10, 10), clearance=0.2)
+    assert seen["finish"] == box_push(world, Mover((1, 1), 0.3), Mover((8, 8), 1.0), (8, 2), 0.8).finish_time

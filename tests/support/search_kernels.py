@@ -25,6 +25,9 @@ def built_ahead() -> ModuleType:
     from launch_scripts.drive.ahead_build import lock_path
     from meetpoint import _ahead
 
+    reason = _ahead.unavailable()
+    if reason is not None:  # a numba without numba.pycc: nothing to compare (tests of the JIT run)
+        pytest.skip(reason)
     waited = 0
     while _ahead.load() is None and lock_path().exists() and waited < 240:
         time.sleep(0.5)  # a build under way (the suite's warm-up starts one): wait, not build too
