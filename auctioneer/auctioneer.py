@@ -45,7 +45,6 @@ from __future__ import annotations
 import math
 from collections import Counter
 from collections.abc import Callable, Iterable, Mapping
-from dataclasses import dataclass, field
 from itertools import chain
 from typing import Any
 
@@ -65,9 +64,33 @@ from auctioneer.lifecycle import (
     next_round_state,
     next_task_state,
 )
+from auctioneer.limits import MAX_PLAN_SECONDS, first_step_back, report_out_of_range
 from auctioneer.pair_floors import PairFloorBook, StandingPairFloor, pair_floor_walk
+from auctioneer.records import (
+    AuctionRound,
+    AwardRecord,
+    CallBase,
+    RobotRecord,
+    TaskRecord,
+    TeamTrade,
+    TradeMove,
+    TradeRound,
+)
 from auctioneer.recreate import Recreation
+from auctioneer.refusals import MISSED_BIDS, Refuse
 from auctioneer.results import TOLERANCE, MarketResults
+from auctioneer.timers import (
+    JOIN_TIMER,
+    RESYNC_TIMER,
+    ack_timer,
+    cancel_timer,
+    deadline_timer,
+    release_timer,
+    team_ack_timer,
+    team_trade_timer,
+    trade_ack_timer,
+    trade_timer,
+)
 from auctioneer.trade_caps import insert_cap, short_floors, values_after
 from auctioneer.trade_columns import Lazy, QuoteColumns
 from auctioneer.trading import (
@@ -95,7 +118,6 @@ from protocol.actions import (
 )
 from protocol.call_tasks import FULL_CALL_EVERY, delta_of
 from protocol.codec import LocalProtocolError
-from protocol.fields import ENTRY_MAX_COORDINATE
 from protocol.keys import check_id
 from protocol.messages import (
     AUCTIONEER_ID,
@@ -125,47 +147,6 @@ Task = WireTask
 Point = tuple[float, float]
 TimedPoint = tuple[float, float, float]
 
-MAX_PLAN_SECONDS = 1e9
-"""Prices and plan times beyond this (about 31 years) are refused: nobody means them, and
-they would only upset the MILP's numerics."""
-
-MAX_REPORT_COORDINATE = 2 * ENTRY_MAX_COORDINATE
-"""Metres: a reported waypoint or meeting point farther out than this lies outside every world a
-scenario may have (coordinates within +-1e6 m), with a factor 2 for float noise at its edge."""
-
-JOIN_TIMER = "join"
-RESYNC_TIMER = "resync"
-
-_MISSED_BIDS = frozenset({"late_bid", "closed_auction", "late_team_reply", "pair_without_consent"})
-"""Refusals after which the sender's (and its partner's) standing bids are incomplete."""
-
-
-@dataclass(frozen=True, slots=True)
-class _CallBase:
-    """An ordinary call for bids, as the base of the next one (``CallForBids.since``):
-    ``chain`` calls in a row before it carried only changes."""
-
-    auction_id: str
-    term: int
-    task_ids: tuple[str, ...]
-    chain: int
-
-
-def _deadline_timer(auction_id: str) -> str:
-    return f"deadline:{auction_id}"
-
-
-def _ack_timer(auction_id: str) -> str:
-    return f"acks:{auction_id}"
-
-
-def _trade_timer(trade_id: str) -> str:
-    return f"trade:{trade_id}"
-
-
-def _trade_ack_timer(trade_id: str) -> str:
-    return f"tacks:{trade_id}"
-
 
 def joint_groups(held: Mapping[str, tuple[str, ...]]) -> list[tuple[str, ...]]:
     """The groups a joint re-auction offers: every two held team tasks whose teams share a
@@ -174,11 +155,7 @@ def joint_groups(held: Mapping[str, tuple[str, ...]]) -> list[tuple[str, ...]]:
     return [(a, b) for i, a in enumerate(ids) for b in ids[i + 1 :] if set(held[a]) & set(held[b])]
 
 
-def _team_trade_timer(trade_id: str) -> str:
-    return f"pairs:{trade_id}"
-
-
-def _team_trade_open(trade: _TeamTrade) -> Log:
+def _team_trade_open(trade: TeamTrade) -> Log:
     """The log line of a re-auction of held team tasks opening (``joint``: all moved at once)."""
     detail: dict[str, Any] = {
         "trade": trade.trade_id,
@@ -187,18 +164,6 @@ def _team_trade_open(trade: _TeamTrade) -> Log:
     if trade.joint:
         detail["joint"] = True
     return Log(level="info", event="team_trade_open", detail=detail)
-
-
-def _team_ack_timer(trade_id: str) -> str:
-    return f"packs:{trade_id}"
-
-
-def _release_timer(task_id: str) -> str:
-    return f"release:{task_id}"
-
-
-def _cancel_timer(task_id: str) -> str:
-    return f"cancel:{task_id}"
 
 
 def team_sizes(task: Task, team_bids: bool) -> frozenset[int]:
@@ -211,220 +176,6 @@ def team_sizes(task: Task, team_bids: bool) -> frozenset[int]:
 
 _NUMBERS = {2: "two", 3: "three", 4: "four", 5: "five", 6: "six", 7: "seven", 8: "eight"}
 """Team sizes in words, for reasons read by people."""
-
-
-def _out_of_range(msg: TaskProgress) -> str | None:
-    """What of ``msg`` no honest report holds, or ``None``: a time beyond
-    :data:`MAX_PLAN_SECONDS`, a coordinate beyond :data:`MAX_REPORT_COORDINATE`.  Finite but huge
-    numbers are well-formed on the wire, and two finish times near the largest double add up to
-    infinity in ``total_time``, which no results document may hold."""
-    if msg.time > MAX_PLAN_SECONDS:
-        return f"time {msg.time:g} s"
-    for label, route in (("route", msg.route), ("box_route", msg.box_route)):
-        for t, x, y in route:
-            if t > MAX_PLAN_SECONDS or max(abs(x), abs(y)) > MAX_REPORT_COORDINATE:
-                return f"{label} waypoint ({t:g}, {x:g}, {y:g})"
-    if msg.meet_point is not None and max(map(abs, msg.meet_point)) > MAX_REPORT_COORDINATE:
-        return f"meet_point {msg.meet_point}"
-    return None
-
-
-def _step_back(route: Iterable[tuple[float, float, float]]) -> tuple[float, float] | None:
-    """The first two consecutive times (s) of timed waypoints ``route`` that go back in time by
-    more than the results' tolerance, or ``None`` when they run forward."""
-    last = -math.inf
-    for t, _, _ in route:
-        if t < last - TOLERANCE:
-            return (last, t)
-        last = t
-    return None
-
-
-class _Refuse(Exception):
-    """Internal: abandon handling a message; it is logged and counted as ``reason``."""
-
-    def __init__(self, reason: str, detail: str) -> None:
-        super().__init__(detail)
-        self.reason = reason
-        self.detail = detail
-
-
-@dataclass(slots=True)
-class _Robot:
-    id: str
-    expected: bool
-    joined_at: float | None = None
-    start_position: Point | None = None
-    position: Point | None = None
-    speed: float | None = None
-    ready_at: float = 0.0
-    available: bool = True
-    token: bool | None = None
-    """Liveliness token: ``None`` never reported by the driver, then present / gone."""
-    lost_at: float | None = None
-    orphaned: set[str] = field(default_factory=set)
-    """Tasks re-auctioned when the robot was lost: cancelled with it should it come back."""
-
-    @property
-    def alive(self) -> bool:
-        return self.joined_at is not None and self.lost_at is None
-
-
-@dataclass(slots=True)
-class _Award:
-    auction_id: str
-    task_id: str
-    plan: PlanSummary
-    price: float
-    acks: set[str] = field(default_factory=set)
-    committed: bool = False
-    withdrawn_by: str = ""
-    """Why the award was taken back (``ack_timeout``, ``refused``, ``robot_lost``...); "" if not."""
-
-    @property
-    def withdrawn(self) -> bool:
-        return bool(self.withdrawn_by)
-
-    @property
-    def resolved(self) -> bool:
-        return self.committed or self.withdrawn
-
-
-@dataclass(slots=True)
-class _Task:
-    task: Task
-    state: TaskState = TaskState.PENDING
-    auction_id: str | None = None
-    award: _Award | None = None
-    started: dict[str, float] = field(default_factory=dict)
-    done: dict[str, TaskProgress] = field(default_factory=dict)
-    idle_rounds: int = 0
-    failed_awards: int = 0
-    awards: int = 0
-    reason: str = ""
-    former_holders: set[str] = field(default_factory=set)
-    start_time: float | None = None
-    finish_time: float | None = None
-    meet_point: Point | None = None
-    box_route: tuple[TimedPoint, ...] = ()
-
-
-@dataclass(slots=True)
-class _Round:
-    auction_id: str
-    number: int
-    deadline: float
-    task_ids: tuple[str, ...]
-    repricing: tuple[str, ...] = ()
-    """Standing bids: the robots asked to price in this round (empty: every robot)."""
-    floors: int = 0
-    """``CallForBids.floors`` of its call (0: every robot asked prices every task)."""
-    floor_of: dict[str, float | None] = field(default_factory=dict)
-    """robot -> the floor its last ``Bids`` frame stated (``None``: it priced every task)."""
-    deepen: tuple[str, ...] = ()
-    """``CallForBids.deepen`` of its call."""
-    after_awards: tuple[str, ...] = ()
-    """Pipelined rounds: robots that price here once they hold an award of the round before."""
-    overdue: bool = False
-    """Its deadline passed while the round before was still settling: it clears once that is."""
-    asked: frozenset[str] = frozenset()
-    """Robots whose last ``Bids`` frame lets the round clear before its deadline."""
-    done: dict[str, int] = field(default_factory=dict)
-    """robot -> the number of bids its last ``Bids`` frame (``more=False``) says it sent."""
-    received: Counter[str] = field(default_factory=Counter)
-    """robot -> bids that arrived from it in time (refused ones too)."""
-    state: RoundState = RoundState.ANNOUNCED
-    bids: dict[tuple[str, tuple[str, ...]], BookedBid] = field(default_factory=dict)
-    consents: dict[tuple[str, str], set[str]] = field(default_factory=dict)
-    """(task, inviter) -> partners whose TeamReply(consent=True) the auctioneer saw."""
-    declined: dict[tuple[str, str], set[str]] = field(default_factory=dict)
-    awards: dict[str, _Award] = field(default_factory=dict)
-    bids_by: Counter[str] = field(default_factory=Counter)
-    """Bids each robot sent in this round, refused ones included (bounded work per robot)."""
-    pair_floors: bool = False
-    """``CallForBids.pair_floors`` of its call."""
-    price_pairs: tuple[StandingPairFloor, ...] = ()
-    """The floors its call asked to be priced (``CallForBids.price_pairs``)."""
-    floors_in: dict[tuple[str, tuple[str, ...]], StandingPairFloor] = field(default_factory=dict)
-    """The pair floors that came in this round, by (task, sorted robots)."""
-
-    def silent_partner(self, task_id: str, inviter: str, robots: Iterable[str]) -> str | None:
-        """The first of ``robots`` (besides ``inviter``) whose TeamReply(consent=True) to
-        ``inviter``'s invitation to ``task_id`` has not arrived; ``None`` once all have."""
-        consents = self.consents.get((task_id, inviter), ())
-        return next((r for r in robots if r != inviter and r not in consents), None)
-
-
-@dataclass(slots=True)
-class _TradeMove:
-    """One move of a trade round: release by the seller, then the award to the buyer."""
-
-    move: Move
-    seller_award: _Award
-    bid_trade: str
-    """The trade round whose quote of the buyer the move uses (a standing quote's may be older)."""
-    stage: str = "release"
-    """``release`` (asked the seller) -> [``released``: half of a swap whose other half has not
-    been released yet] -> ``award`` (awarded the buyer) -> ``done`` | ``aborted``."""
-    award: _Award | None = None
-
-    @property
-    def resolved(self) -> bool:
-        if self.stage in ("done", "aborted"):
-            return True
-        if self.stage == "award":
-            return self.award is not None and self.award.withdrawn
-        return self.seller_award.withdrawn
-
-
-@dataclass(slots=True)
-class _Trade:
-    trade_id: str
-    deadline: float
-    tasks: tuple[str, ...]
-    asked: tuple[str, ...]
-    answered: set[str] = field(default_factory=set)
-    moves: dict[str, _TradeMove] = field(default_factory=dict)
-    swaps: bool = False
-    """Whether the robots were asked to quote swaps."""
-    insert_cap: float | None = None
-    """The call's ``TradeCall.insert_cap`` (:mod:`auctioneer.trade_caps`)."""
-    state: str = "quoting"
-    """``quoting`` -> ``moving`` -> ``closed``."""
-
-
-@dataclass(slots=True)
-class _TeamTrade:
-    """A re-auction of held team tasks (``CallForBids.held_by``): quotes and bids, then at most
-    one move: release by every holder, then the award to the new team."""
-
-    trade_id: str
-    deadline: float
-    held: dict[str, tuple[str, ...]]
-    """Task -> the team holding it when the re-auction opened."""
-    seller_awards: dict[str, _Award]
-    asked: tuple[str, ...]
-    quotes: dict[str, TradeQuote] = field(default_factory=dict)
-    done: dict[str, int] = field(default_factory=dict)
-    received: Counter[str] = field(default_factory=Counter)
-    bids: dict[tuple[str, tuple[str, ...]], BookedBid] = field(default_factory=dict)
-    consents: dict[tuple[str, str], set[str]] = field(default_factory=dict)
-    declined: dict[tuple[str, str], set[str]] = field(default_factory=dict)
-    state: str = "quoting"
-    """``quoting`` -> ``releasing`` (asked the holders) -> ``awarding`` (awarded the new teams)
-    -> ``closed``."""
-    joint: bool = False
-    """A joint re-auction (``CallForBids.held_jointly``): every task of ``held`` moves at once."""
-    moves: tuple[TeamMove, ...] = ()
-    """The move chosen (one task; in a joint re-auction, every task of it, each to its team)."""
-    released: set[tuple[str, str]] = field(default_factory=set)
-    """(robot, task) pairs whose release was acknowledged."""
-    awards: dict[str, _Award] = field(default_factory=dict)
-    """Task -> its award to the new team, once every release of the move is in."""
-    recreation: Recreation | None = None
-    """A recreate step: the recreation it prices for (``CallForBids.placed``)."""
-    won: dict[str, BookedBid] = field(default_factory=dict)
-    """A recreation's move: task -> the bid that placed it."""
 
 
 class Auctioneer:
@@ -444,11 +195,11 @@ class Auctioneer:
     ) -> None:
         self.swarm = check_id("swarm", swarm)
         self.market = market
-        self._tasks: dict[str, _Task] = {}
+        self._tasks: dict[str, TaskRecord] = {}
         for task in tasks:
             if task.id in self._tasks:
                 raise ValueError(f"task id {task.id!r} appears twice")
-            self._tasks[task.id] = _Task(task=task)
+            self._tasks[task.id] = TaskRecord(task=task)
         self._in_state: Counter[TaskState] = Counter(rec.state for rec in self._tasks.values())
         """How many tasks are in each state (kept by :meth:`_move`): the checks after every event
         read it instead of walking every task."""
@@ -460,14 +211,14 @@ class Auctioneer:
             (min(team_sizes(rec.task, market.team_bids), default=math.inf) for rec in self._tasks.values()),
             default=0,
         )
-        self._robots: dict[str, _Robot] = {}
+        self._robots: dict[str, RobotRecord] = {}
         for robot in robots:
             check_id("robot", robot)
             if robot == AUCTIONEER_ID:
                 raise ValueError(f"robot id {robot!r} is reserved for the auctioneer")
             if robot in self._robots:
                 raise ValueError(f"robot id {robot!r} appears twice")
-            self._robots[robot] = _Robot(id=robot, expected=True)
+            self._robots[robot] = RobotRecord(id=robot, expected=True)
         if not self._robots:
             raise ValueError("a market needs at least one expected robot")
         self._cancellations: dict[str, float] = {}
@@ -481,11 +232,11 @@ class Auctioneer:
         self._market_open = False
         self._now = 0.0
         self._msg_count = 0
-        self._round: _Round | None = None
-        self._settling: _Round | None = None
+        self._round: AuctionRound | None = None
+        self._settling: AuctionRound | None = None
         """The round before ``_round`` while its awards await acks (``pipeline_rounds``: the next
         call went out with the awards)."""
-        self._rounds: dict[str, _Round] = {}
+        self._rounds: dict[str, AuctionRound] = {}
         self._refusals: Counter[str] = Counter()
         self._reauctions: list[dict[str, Any]] = []
         self._segments: dict[str, list[tuple[TimedPoint, ...]]] = {}
@@ -498,7 +249,7 @@ class Auctioneer:
         self._stale: set[str] = set()
         """Robots whose schedules changed since they last priced (their bids are dropped)."""
         self._need_full_call = True
-        self._call_base: _CallBase | None = None
+        self._call_base: CallBase | None = None
         """The last ordinary call, which the next may carry only the changes since
         (``CallForBids.since``); ``None``: the next lists every task."""
         self._floors: dict[str, float] = {}
@@ -510,8 +261,8 @@ class Auctioneer:
         self._pair_asks: list[StandingPairFloor] = []
         """The pair floors that stopped the last clearing: the next call asks for their bids."""
         # trading (see auctioneer.trading)
-        self._trades: dict[str, _Trade] = {}
-        self._trade: _Trade | None = None
+        self._trades: dict[str, TradeRound] = {}
+        self._trade: TradeRound | None = None
         self._quotes: dict[str, tuple[TradeQuote, frozenset[str]]] = {}
         """robot -> (its standing quote, the tasks of the call it answered)."""
         self._quote_stale: set[str] = set()
@@ -531,8 +282,8 @@ class Auctioneer:
         self._swap_phase = False
         """Trade rounds quote swaps beyond ``swap_limit``: single moves stalled (``swaps_after_stall``)."""
         self._traded: list[dict[str, Any]] = []
-        self._team_trades: dict[str, _TeamTrade] = {}
-        self._team_trade: _TeamTrade | None = None
+        self._team_trades: dict[str, TeamTrade] = {}
+        self._team_trade: TeamTrade | None = None
         self._team_dirty = False
         # standing answers of the last re-auction: they hold until a robot's schedule changes
         self._team_quotes: dict[str, TradeQuote] = {}
@@ -641,12 +392,12 @@ class Auctioneer:
             if rec.task.release_at <= now:
                 self._move(rec, TaskEvent.RELEASE, out)
             else:
-                out.append(StartTimer(name=_release_timer(rec.task.id), at=rec.task.release_at))
+                out.append(StartTimer(name=release_timer(rec.task.id), at=rec.task.release_at))
         for task_id, at in self._cancellations.items():
             if at <= now:
                 self._cancel(self._tasks[task_id], now, out)
             else:
-                out.append(StartTimer(name=_cancel_timer(task_id), at=at))
+                out.append(StartTimer(name=cancel_timer(task_id), at=at))
         if not self.finished:
             out.append(StartTimer(name=JOIN_TIMER, at=now + self.market.join_timeout))
         self._after(now, out)
@@ -698,7 +449,7 @@ class Auctioneer:
         out: list[Action] = []
         try:
             self._dispatch(event, now, out)
-        except _Refuse as refusal:
+        except Refuse as refusal:
             if isinstance(event, TaskProgress) and event.resent:
                 # a report sent again after our restart: we had it, or it no longer matters
                 out.append(
@@ -721,12 +472,12 @@ class Auctioneer:
         elif isinstance(event, PeerLost):
             self._on_peer_lost(event.robot, now, out)
         elif isinstance(event, Rejected):
-            raise _Refuse(event.code, event.reason)
+            raise Refuse(event.code, event.reason)
         elif isinstance(event, Resumed):
             self._on_resumed(event, now, out)
         else:
             if event.swarm != self.swarm:
-                raise _Refuse("wrong_swarm", f"message for swarm {event.swarm!r}, this is {self.swarm!r}")
+                raise Refuse("wrong_swarm", f"message for swarm {event.swarm!r}, this is {self.swarm!r}")
             if isinstance(event, RobotState):
                 self._on_robot_state(event, now, out)
             elif isinstance(event, Bids | TeamReply | TradeQuote | ReleaseAck | AwardAck) and (
@@ -752,14 +503,14 @@ class Auctioneer:
             elif isinstance(event, SyncReport):
                 self._on_sync_report(event, now, out)
             else:
-                raise _Refuse("unexpected_kind", f"the auctioneer does not accept {event.kind!r} messages")
+                raise Refuse("unexpected_kind", f"the auctioneer does not accept {event.kind!r} messages")
 
     # ------------------------------------------------------------------ restart
 
     def _on_resumed(self, event: Resumed, now: float, out: list[Action]) -> None:
         """Take up a new life (see the module docstring, 5.)."""
         if event.term <= self.term:
-            raise _Refuse("stale_term", f"resumed at term {event.term}, already at term {self.term}")
+            raise Refuse("stale_term", f"resumed at term {event.term}, already at term {self.term}")
         self.term = event.term
         up = set(event.alive)
         for robot in [r for r in self.alive_robots if r not in up]:
@@ -769,30 +520,30 @@ class Auctioneer:
         if rnd is not None and rnd.state is RoundState.ANNOUNCED:
             # the bids sent while we were away are lost: end the round, idle for nobody
             interrupted = rnd.auction_id
-            out.append(CancelTimer(name=_deadline_timer(rnd.auction_id)))
+            out.append(CancelTimer(name=deadline_timer(rnd.auction_id)))
             self._move_round(rnd, RoundEvent.DEADLINE, out)
             self._move_round(rnd, RoundEvent.NOTHING_TO_AWARD, out)
             self._need_full_call = True
         elif rnd is not None and rnd.state is RoundState.AWARDING:
-            out.append(StartTimer(name=_ack_timer(rnd.auction_id), at=now + self.market.ack_timeout))
+            out.append(StartTimer(name=ack_timer(rnd.auction_id), at=now + self.market.ack_timeout))
         if self._settling is not None:  # the awards the interrupted round was priced after
             out.append(
-                StartTimer(name=_ack_timer(self._settling.auction_id), at=now + self.market.ack_timeout)
+                StartTimer(name=ack_timer(self._settling.auction_id), at=now + self.market.ack_timeout)
             )
         trade = self._trade
         if trade is not None and trade.state == "quoting":
             trade.state = "closed"
-            out.append(CancelTimer(name=_trade_timer(trade.trade_id)))
+            out.append(CancelTimer(name=trade_timer(trade.trade_id)))
         elif trade is not None and trade.state == "moving":
-            out.append(StartTimer(name=_trade_ack_timer(trade.trade_id), at=now + self.market.ack_timeout))
+            out.append(StartTimer(name=trade_ack_timer(trade.trade_id), at=now + self.market.ack_timeout))
         team = self._team_trade
         if team is not None and team.state == "quoting":
             team.state = "closed"  # its quotes and bids came from the last life: ask again later
             self._team_dirty = True
             self._recreate_dirty = True
-            out.append(CancelTimer(name=_team_trade_timer(team.trade_id)))
+            out.append(CancelTimer(name=team_trade_timer(team.trade_id)))
         elif team is not None and team.state in ("releasing", "awarding"):
-            out.append(StartTimer(name=_team_ack_timer(team.trade_id), at=now + self.market.ack_timeout))
+            out.append(StartTimer(name=team_ack_timer(team.trade_id), at=now + self.market.ack_timeout))
         self._resync_pending = set(self.alive_robots)
         self._sync_owed = set(self._resync_pending)
         if self._resync_pending:
@@ -815,12 +566,12 @@ class Auctioneer:
         """Reconcile what robot ``msg.sender`` holds with what the market gives it."""
         self._alive_sender(msg.sender)
         if msg.resync_term != self.term:
-            raise _Refuse("stale_sync", f"a report for term {msg.resync_term}, this is term {self.term}")
+            raise Refuse("stale_sync", f"a report for term {msg.resync_term}, this is term {self.term}")
         sender = msg.sender
         if sender not in self._sync_owed:
             # an empty report would withdraw every task awarded to it, not as a failed attempt:
             # a robot answers one resync once, and a report nobody asked for takes nothing back
-            raise _Refuse("sync_not_asked", f"{sender!r} was not asked to resync, or already did")
+            raise Refuse("sync_not_asked", f"{sender!r} was not asked to resync, or already did")
         self._sync_owed.discard(sender)
         reported = {h.task_id: h for h in msg.held}
         cancelled: list[str] = []
@@ -862,7 +613,7 @@ class Auctioneer:
                         self._on_trade_ack(ack, now, out)
                     else:
                         self._on_ack(ack, now, out)
-                except _Refuse as refusal:
+                except Refuse as refusal:
                     out.append(
                         Log(
                             level="debug",
@@ -907,17 +658,17 @@ class Auctioneer:
 
     def _on_robot_state(self, msg: RobotState, now: float, out: list[Action]) -> None:
         if msg.robot != msg.sender:
-            raise _Refuse("robot_state_for_other", f"{msg.sender!r} sent the state of {msg.robot!r}")
+            raise Refuse("robot_state_for_other", f"{msg.sender!r} sent the state of {msg.robot!r}")
         if msg.sender == AUCTIONEER_ID:
-            raise _Refuse("reserved_id", f"{AUCTIONEER_ID!r} is not a robot id")
+            raise Refuse("reserved_id", f"{AUCTIONEER_ID!r} is not a robot id")
         robot = self._robots.get(msg.sender)
         if robot is not None and robot.token is False:
-            raise _Refuse(
+            raise Refuse(
                 "sender_not_alive", f"{msg.sender!r} sent its state but its liveliness token is gone"
             )
         if robot is None:
             self._check_open(msg.sender)
-            robot = self._robots[msg.sender] = _Robot(id=msg.sender, expected=False)
+            robot = self._robots[msg.sender] = RobotRecord(id=msg.sender, expected=False)
         first = robot.joined_at is None
         robot.position, robot.speed = msg.position, msg.speed
         robot.ready_at, robot.available = msg.ready_at, msg.available
@@ -942,7 +693,7 @@ class Auctioneer:
         robot = self._robots.get(robot_id)
         if robot is None:
             self._check_open(robot_id)
-            robot = self._robots[robot_id] = _Robot(id=robot_id, expected=False)
+            robot = self._robots[robot_id] = RobotRecord(id=robot_id, expected=False)
         robot.token = True
         if robot.lost_at is not None and robot.joined_at is not None:
             self._rejoin(robot, now, out)
@@ -951,11 +702,9 @@ class Auctioneer:
 
     def _check_open(self, robot_id: str) -> None:
         if not self.market.open_joining:
-            raise _Refuse(
-                "not_in_roster", f"{robot_id!r} is not a robot of this market (open_joining is off)"
-            )
+            raise Refuse("not_in_roster", f"{robot_id!r} is not a robot of this market (open_joining is off)")
 
-    def _rejoin(self, robot: _Robot, now: float, out: list[Action]) -> None:
+    def _rejoin(self, robot: RobotRecord, now: float, out: list[Action]) -> None:
         """A lost robot is back: it may still hold tasks that were re-auctioned; drop them."""
         robot.lost_at = None
         self._need_full_call = True  # its bids were dropped while it was lost
@@ -1134,10 +883,10 @@ class Auctioneer:
                 )
             )
 
-    def _settle(self, rnd: _Round, out: list[Action]) -> None:
+    def _settle(self, rnd: AuctionRound, out: list[Action]) -> None:
         """Every award of ``rnd`` was acknowledged or withdrawn (or its ack timeout closed it)."""
         if rnd.state is RoundState.AWARDING:
-            out.append(CancelTimer(name=_ack_timer(rnd.auction_id)))
+            out.append(CancelTimer(name=ack_timer(rnd.auction_id)))
             self._move_round(rnd, RoundEvent.SETTLED, out)
 
     def _give_up_impossible(self, out: list[Action]) -> None:
@@ -1169,7 +918,7 @@ class Auctioneer:
         repricing, deepen = self._repricing(task_ids, now + self.market.bid_window, floors > 0)
         asks, self._pair_asks = tuple(self._pair_asks), []
         number = len(self._rounds) + 1
-        rnd = _Round(
+        rnd = AuctionRound(
             auction_id=self._next_auction_id(),
             number=number,
             deadline=now + self.market.bid_window,
@@ -1210,7 +959,7 @@ class Auctioneer:
                 price_pairs=tuple(PairAsk(task_id=f.task_id, robots=(f.inviter, f.partner)) for f in asks),
             )
         )
-        out.append(StartTimer(name=_deadline_timer(rnd.auction_id), at=rnd.deadline))
+        out.append(StartTimer(name=deadline_timer(rnd.auction_id), at=rnd.deadline))
         out.append(
             Log(
                 level="info",
@@ -1239,9 +988,9 @@ class Auctioneer:
         if base is not None and base.term == self.term and base.chain + 1 < FULL_CALL_EVERY:
             changes = delta_of(base.task_ids, task_ids)
         if base is None or changes is None:
-            self._call_base = _CallBase(auction_id, self.term, task_ids, 0)
+            self._call_base = CallBase(auction_id, self.term, task_ids, 0)
             return None, (), task_ids
-        self._call_base = _CallBase(auction_id, self.term, task_ids, base.chain + 1)
+        self._call_base = CallBase(auction_id, self.term, task_ids, base.chain + 1)
         dropped, added = changes
         return base.auction_id, dropped, added
 
@@ -1305,39 +1054,39 @@ class Auctioneer:
 
     # ------------------------------------------------------------------ bids
 
-    def _round_for(self, auction_id: str, event: RoundEvent, now: float) -> _Round:
+    def _round_for(self, auction_id: str, event: RoundEvent, now: float) -> AuctionRound:
         rnd = self._rounds.get(auction_id)
         if rnd is None:
-            raise _Refuse("unknown_auction", f"no auction {auction_id!r}")
+            raise Refuse("unknown_auction", f"no auction {auction_id!r}")
         if rnd is not self._round:
-            raise _Refuse("closed_auction", f"auction {auction_id!r} is closed")
+            raise Refuse("closed_auction", f"auction {auction_id!r} is closed")
         try:
             next_round_state(rnd.state, event)
         except TransitionRefused as refused:
-            raise _Refuse(refused.reason, f"auction {auction_id!r} is {rnd.state}") from None
+            raise Refuse(refused.reason, f"auction {auction_id!r} is {rnd.state}") from None
         if event in (RoundEvent.BID, RoundEvent.TEAM_REPLY) and now > rnd.deadline:
-            raise _Refuse(
+            raise Refuse(
                 "late_bid" if event is RoundEvent.BID else "late_team_reply",
                 f"arrived at {now:.6g} s, after the deadline {rnd.deadline:.6g} s",
             )
         return rnd
 
-    def _task_in_round(self, task_id: str, rnd: _Round, event: TaskEvent) -> _Task:
+    def _task_in_round(self, task_id: str, rnd: AuctionRound, event: TaskEvent) -> TaskRecord:
         rec = self._tasks.get(task_id)
         if rec is None:
-            raise _Refuse("unknown_task", f"no task {task_id!r}")
+            raise Refuse("unknown_task", f"no task {task_id!r}")
         if task_id not in rnd.task_ids:
-            raise _Refuse("task_not_in_auction", f"task {task_id!r} is not in auction {rnd.auction_id!r}")
+            raise Refuse("task_not_in_auction", f"task {task_id!r} is not in auction {rnd.auction_id!r}")
         self._check_allowed(rec, event)
         return rec
 
-    def _check_allowed(self, rec: _Task, event: TaskEvent) -> None:
+    def _check_allowed(self, rec: TaskRecord, event: TaskEvent) -> None:
         try:
             next_task_state(rec.state, event)
         except TransitionRefused as refused:
-            raise _Refuse(refused.reason, f"task {rec.task.id!r} is {rec.state}") from None
+            raise Refuse(refused.reason, f"task {rec.task.id!r} is {rec.state}") from None
 
-    def _alive_sender(self, sender: str) -> _Robot:
+    def _alive_sender(self, sender: str) -> RobotRecord:
         robot = self._robots.get(sender)
         if robot is None or not robot.alive:
             why = (
@@ -1345,7 +1094,7 @@ class Auctioneer:
                 if robot is not None and robot.lost_at is not None
                 else ("has not joined the swarm")
             )
-            raise _Refuse("sender_not_alive", f"{sender!r} {why}")
+            raise Refuse("sender_not_alive", f"{sender!r} {why}")
         return robot
 
     def _on_bids(self, frame: Bids, now: float, out: list[Action]) -> None:
@@ -1361,7 +1110,7 @@ class Auctioneer:
             if rnd.floors:
                 rnd.floor_of[frame.sender] = frame.floor
             elif frame.floor is not None:
-                raise _Refuse(
+                raise Refuse(
                     "floor_not_asked", f"a floor in auction {rnd.auction_id!r}, which asked for none"
                 )
 
@@ -1370,7 +1119,7 @@ class Auctioneer:
         out: the pair then simply has no bid); their consents are checked at clearing."""
         rnd = self._round_for(frame.auction_id, RoundEvent.BID, now)
         if not rnd.pair_floors:
-            raise _Refuse(
+            raise Refuse(
                 "pair_floor_not_asked", f"a pair floor in auction {rnd.auction_id!r}, which asked for none"
             )
         for item in frame.pair_floors:
@@ -1405,7 +1154,7 @@ class Auctioneer:
             bid = BookedBid.of(frame, item)
             try:
                 handle(bid)
-            except _Refuse as refusal:
+            except Refuse as refusal:
                 self._refuse(bid, refusal.reason, refusal.detail, out)
 
     def _on_bid(self, bid: BookedBid, now: float, out: list[Action]) -> None:
@@ -1415,21 +1164,21 @@ class Auctioneer:
         rnd.bids_by[bid.sender] += 1
         allowed = len(rnd.task_ids) * self.market.max_bids_per_task
         if rnd.bids_by[bid.sender] > allowed:
-            raise _Refuse(
+            raise Refuse(
                 "too_many_bids",
                 f"{bid.sender!r} sent more than {allowed} bids in auction {rnd.auction_id!r}",
             )
         rec = self._task_in_round(bid.task_id, rnd, TaskEvent.BID)
         plan = bid.plan
         if bid.sender not in plan.robots:
-            raise _Refuse("sender_not_bidder", f"{bid.sender!r} bid for {list(plan.robots)} without itself")
+            raise Refuse("sender_not_bidder", f"{bid.sender!r} bid for {list(plan.robots)} without itself")
         if len(set(plan.robots)) != len(plan.robots):
-            raise _Refuse("pair_repeats_robot", f"plan names {plan.robots[0]!r} twice")
+            raise Refuse("pair_repeats_robot", f"plan names {plan.robots[0]!r} twice")
         sizes = team_sizes(rec.task, self.market.team_bids)
         if len(plan.robots) not in sizes:
             if len(plan.robots) > 1 and not self.market.team_bids:
-                raise _Refuse("team_bids_disabled", "this market takes single-robot bids only")
-            raise _Refuse(
+                raise Refuse("team_bids_disabled", "this market takes single-robot bids only")
+            raise Refuse(
                 "wrong_team_size",
                 f"a {rec.task.kind} task {rec.task.id!r} takes {' or '.join(map(str, sorted(sizes)))}"
                 f" robot(s), the bid names {len(plan.robots)}",
@@ -1437,26 +1186,26 @@ class Auctioneer:
         for robot_id in plan.robots:
             robot = self._robots.get(robot_id)
             if robot is None or not robot.alive:
-                raise _Refuse("bidder_not_alive", f"plan names {robot_id!r}, who is not alive")
+                raise Refuse("bidder_not_alive", f"plan names {robot_id!r}, who is not alive")
         if not sender.available:
-            raise _Refuse("sender_unavailable", f"{bid.sender!r} reported it takes no new work")
+            raise Refuse("sender_unavailable", f"{bid.sender!r} reported it takes no new work")
         if plan.finish_time < plan.start_time:
-            raise _Refuse(
+            raise Refuse(
                 "inconsistent_plan",
                 f"plan finishes at {plan.finish_time} s, before it starts at {plan.start_time} s",
             )
         if max(bid.price, plan.finish_time) > MAX_PLAN_SECONDS:
-            raise _Refuse("price_out_of_range", f"price {bid.price} s / finish {plan.finish_time} s")
+            raise Refuse("price_out_of_range", f"price {bid.price} s / finish {plan.finish_time} s")
         key = (rec.task.id, tuple(sorted(plan.robots)))
         if key in rnd.bids or key in self._book:
-            raise _Refuse(
+            raise Refuse(
                 "duplicate_bid",
                 f"{list(key[1])} already bid for {rec.task.id!r} in auction {rnd.auction_id!r}",
             )
         declined = rnd.declined.get((rec.task.id, bid.sender), set())
         for partner in (r for r in plan.robots if r != bid.sender):  # every partner of a team
             if partner in declined:
-                raise _Refuse(
+                raise Refuse(
                     "pair_without_consent",
                     f"{partner!r} declined {bid.sender!r}'s invitation for {rec.task.id!r}",
                 )
@@ -1497,7 +1246,7 @@ class Auctioneer:
         )
         if any(rnd.silent_partner(*invitation) is not None for invitation in invitations):
             return  # a partner's consent is still on its way
-        out.append(CancelTimer(name=_deadline_timer(rnd.auction_id)))
+        out.append(CancelTimer(name=deadline_timer(rnd.auction_id)))
         self._clear_round(rnd, now, out)
 
     def _each_answer(self, frame: TeamReply, handle: Callable[[TeamAnswer], None], out: list[Action]) -> bool:
@@ -1507,7 +1256,7 @@ class Auctioneer:
         for answer in frame.answers:
             try:
                 handle(answer)
-            except _Refuse as refusal:
+            except Refuse as refusal:
                 self._refuse(frame, refusal.reason, refusal.detail, out)
             else:
                 taken = True
@@ -1518,7 +1267,7 @@ class Auctioneer:
         rnd = self._round_for(msg.auction_id, RoundEvent.TEAM_REPLY, now)
         rec = self._task_in_round(answer.task_id, rnd, TaskEvent.TEAM_REPLY)
         if msg.inviter == msg.sender:
-            raise _Refuse("team_reply_to_self", f"{msg.sender!r} answered its own invitation")
+            raise Refuse("team_reply_to_self", f"{msg.sender!r} answered its own invitation")
         key = (rec.task.id, msg.inviter)
         agreed = rnd.consents.setdefault(key, set())
         declined = rnd.declined.setdefault(key, set())
@@ -1530,7 +1279,7 @@ class Auctioneer:
             agreed.discard(msg.sender)
         self._move(rec, TaskEvent.TEAM_REPLY, out)
 
-    def _clear_round(self, rnd: _Round, now: float, out: list[Action]) -> None:
+    def _clear_round(self, rnd: AuctionRound, now: float, out: list[Action]) -> None:
         self._move_round(rnd, RoundEvent.DEADLINE, out)
         # the floors this call asked to be priced give way to their bids (or to none)
         asked = {f.key: f for f in rnd.price_pairs if self._pair_floors.pop(f.key) is not None}
@@ -1660,7 +1409,7 @@ class Auctioneer:
                 reprice_in=reprice_in,
             )
         self._move_round(rnd, RoundEvent.AWARDS_SENT, out)
-        out.append(StartTimer(name=_ack_timer(rnd.auction_id), at=ack_deadline))
+        out.append(StartTimer(name=ack_timer(rnd.auction_id), at=ack_deadline))
         if after_awards:
             # one round trip per SSI step: the next call goes out with the awards; its winners
             # price once they hold their award, and it clears once these awards are settled
@@ -1779,7 +1528,7 @@ class Auctioneer:
 
     # ------------------------------------------------------------------ trading
 
-    def _held_unstarted(self) -> list[tuple[_Task, _Award]]:
+    def _held_unstarted(self) -> list[tuple[TaskRecord, AwardRecord]]:
         """Held, committed tasks that have not started, with their awards: what a trade may move."""
         return [
             (rec, rec.award)
@@ -1790,7 +1539,7 @@ class Auctioneer:
             and not rec.started
         ]
 
-    def _tradable(self) -> list[_Task]:
+    def _tradable(self) -> list[TaskRecord]:
         """Held, committed, not started tasks that one robot does (they may move)."""
         return [
             rec
@@ -1822,7 +1571,7 @@ class Auctioneer:
         if not asked:
             return  # every quote stands: the last trade round's answer would not change
         self._quiet_trade_rounds += 1
-        trade = _Trade(
+        trade = TradeRound(
             trade_id=f"t{len(self._trades) + 1}",
             deadline=now + self.market.bid_window,
             tasks=tuple(rec.task.id for rec in tradable),
@@ -1847,7 +1596,7 @@ class Auctioneer:
             swaps=trade.swaps,
             insert_cap=trade.insert_cap,
         )
-        out.append(StartTimer(name=_trade_timer(trade.trade_id), at=trade.deadline))
+        out.append(StartTimer(name=trade_timer(trade.trade_id), at=trade.deadline))
         out.append(
             Log(
                 level="info",
@@ -1856,34 +1605,34 @@ class Auctioneer:
             )
         )
 
-    def _trade_for(self, trade_id: str) -> _Trade:
+    def _trade_for(self, trade_id: str) -> TradeRound:
         trade = self._trades.get(trade_id)
         if trade is None:
-            raise _Refuse("unknown_trade", f"no trade round {trade_id!r}")
+            raise Refuse("unknown_trade", f"no trade round {trade_id!r}")
         return trade
 
     def _on_trade_quote(self, msg: TradeQuote, now: float, out: list[Action]) -> None:
         self._alive_sender(msg.sender)
         trade = self._trade_for(msg.trade_id)
         if trade is not self._trade or trade.state != "quoting" or now > trade.deadline:
-            raise _Refuse("late_quote", f"trade round {msg.trade_id!r} no longer takes quotes")
+            raise Refuse("late_quote", f"trade round {msg.trade_id!r} no longer takes quotes")
         if msg.sender not in trade.asked:
-            raise _Refuse("quote_not_asked", f"{msg.sender!r} was not asked to quote in {msg.trade_id!r}")
+            raise Refuse("quote_not_asked", f"{msg.sender!r} was not asked to quote in {msg.trade_id!r}")
         if msg.sender in trade.answered:
-            raise _Refuse("duplicate_quote", f"{msg.sender!r} already quoted in {msg.trade_id!r}")
+            raise Refuse("duplicate_quote", f"{msg.sender!r} already quoted in {msg.trade_id!r}")
         if max([msg.value, *(p.value for p in (*msg.release, *msg.insert))]) > MAX_PLAN_SECONDS:
-            raise _Refuse("price_out_of_range", f"a value in {msg.sender!r}'s quote is out of range")
+            raise Refuse("price_out_of_range", f"a value in {msg.sender!r}'s quote is out of range")
         if msg.floor is not None and (trade.insert_cap is None or not msg.floor > trade.insert_cap):
-            raise _Refuse("floor_not_above_cap", f"{msg.sender!r}'s floor is not above the call's insert_cap")
+            raise Refuse("floor_not_above_cap", f"{msg.sender!r}'s floor is not above the call's insert_cap")
         trade.answered.add(msg.sender)
         self._quotes[msg.sender] = (msg, frozenset(trade.tasks))
         if trade.answered >= set(trade.asked):
             self._clear_trade(trade, now, out)  # everyone asked has answered: no need to wait
 
-    def _clear_trade(self, trade: _Trade, now: float, out: list[Action]) -> None:
+    def _clear_trade(self, trade: TradeRound, now: float, out: list[Action]) -> None:
         """Choose the round's moves from the standing quotes and ask the sellers to release."""
         trade.state = "moving"
-        out.append(CancelTimer(name=_trade_timer(trade.trade_id)))
+        out.append(CancelTimer(name=trade_timer(trade.trade_id)))
         alive = self._working_robots()
         moves: list[Move] = []
         if all(r in self._quotes for r in alive):  # a robot without a quote could be critical
@@ -1946,7 +1695,7 @@ class Auctioneer:
         for move in moves:
             rec = self._tasks[move.task_id]
             assert rec.award is not None
-            trade.moves[move.task_id] = _TradeMove(
+            trade.moves[move.task_id] = TradeMove(
                 move=move, seller_award=rec.award, bid_trade=self._quotes[move.buyer][0].trade_id
             )
             out.append(
@@ -1955,7 +1704,7 @@ class Auctioneer:
                 )
             )
         if moves:
-            out.append(StartTimer(name=_trade_ack_timer(trade.trade_id), at=now + self.market.ack_timeout))
+            out.append(StartTimer(name=trade_ack_timer(trade.trade_id), at=now + self.market.ack_timeout))
         else:
             trade.state = "closed"
             if not trade.swaps and self.market.swaps_after_stall:
@@ -1965,7 +1714,7 @@ class Auctioneer:
                 self._trade_dirty = True
                 out.append(Log(level="info", event="trade_swaps_on", detail={"trade": trade.trade_id}))
 
-    def _cap_short(self, trade: _Trade, short: list[str], out: list[Action]) -> None:
+    def _cap_short(self, trade: TradeRound, short: list[str], out: list[Action]) -> None:
         """A round whose cap was short (:mod:`auctioneer.trade_caps`): no move, and the robots
         whose floor does not clear the makespan quote again, every later call uncapped."""
         trade.state = "closed"
@@ -1976,17 +1725,17 @@ class Auctioneer:
             Log(level="warning", event="trade_cap_short", detail={"trade": trade.trade_id, "robots": short})
         )
 
-    def _close_trade(self, trade: _Trade, out: list[Action]) -> None:
+    def _close_trade(self, trade: TradeRound, out: list[Action]) -> None:
         trade.state = "closed"
-        out.append(CancelTimer(name=_trade_ack_timer(trade.trade_id)))
+        out.append(CancelTimer(name=trade_ack_timer(trade.trade_id)))
         done = [t for t, m in trade.moves.items() if m.stage == "done"]
         out.append(Log(level="info", event="trade_closed", detail={"trade": trade.trade_id, "moved": done}))
 
-    def _move_of(self, trade_id: str, task_id: str, sender: str, stage: str) -> _TradeMove:
+    def _move_of(self, trade_id: str, task_id: str, sender: str, stage: str) -> TradeMove:
         move = self._trade_for(trade_id).moves.get(task_id)
         who = "seller" if stage == "release" else "buyer"
         if move is None or getattr(move.move, who) != sender:
-            raise _Refuse("not_in_trade", f"{sender!r} is not the {who} of {task_id!r} in {trade_id!r}")
+            raise Refuse("not_in_trade", f"{sender!r} is not the {who} of {task_id!r} in {trade_id!r}")
         return move
 
     def _on_release_ack(self, msg: ReleaseAck, now: float, out: list[Action]) -> None:
@@ -2009,7 +1758,7 @@ class Auctioneer:
             if move.stage == "release":
                 move.stage = "aborted"
                 return
-            raise _Refuse("late_release_ack", f"the move of {msg.task_id!r} is {move.stage}")
+            raise Refuse("late_release_ack", f"the move of {msg.task_id!r} is {move.stage}")
         trade = self._trades[msg.trade_id]
         partner = None if move.move.swap_with is None else trade.moves[move.move.swap_with]
         if not msg.accepted:
@@ -2037,7 +1786,7 @@ class Auctioneer:
                 else:
                     self._award_move(half, msg.trade_id, now, out)
 
-    def _break_swap(self, move: _TradeMove, now: float, out: list[Action]) -> None:
+    def _break_swap(self, move: TradeMove, now: float, out: list[Action]) -> None:
         """Half of a swap was released but the other half was not: the released task goes back
         on the market (held by nobody, so by no two)."""
         move.stage = "aborted"
@@ -2053,7 +1802,7 @@ class Auctioneer:
                 counts_as_attempt=False,
             )
 
-    def _award_move(self, move: _TradeMove, trade_id: str, now: float, out: list[Action]) -> None:
+    def _award_move(self, move: TradeMove, trade_id: str, now: float, out: list[Action]) -> None:
         """The seller let go: award the task to the buyer (or re-auction it if the buyer is lost)."""
         rec = self._tasks[move.move.task_id]
         seller = move.move.seller
@@ -2092,7 +1841,7 @@ class Auctioneer:
         move = self._move_of(ack.auction_id, ack.task_id, ack.sender, "award")
         award = move.award
         if move.stage != "award" or award is None or award.withdrawn:
-            raise _Refuse("award_withdrawn", f"the trade award of {ack.task_id!r} is {move.stage}")
+            raise Refuse("award_withdrawn", f"the trade award of {ack.task_id!r} is {move.stage}")
         rec = self._tasks[ack.task_id]
         if not ack.accepted:
             move.stage = "aborted"
@@ -2122,7 +1871,7 @@ class Auctioneer:
         self._traded.append(entry)
         out.append(Log(level="info", event="traded", detail=dict(entry)))
 
-    def _trade_ack_timeout(self, trade: _Trade, now: float, out: list[Action]) -> None:
+    def _trade_ack_timeout(self, trade: TradeRound, now: float, out: list[Action]) -> None:
         for move in trade.moves.values():
             if not move.resolved and move.stage == "release":
                 move.stage = "aborted"  # a late release is taken care of when its ack comes
@@ -2145,7 +1894,7 @@ class Auctioneer:
 
     # ------------------------------------------------------------------ team trades (re-auctions)
 
-    def _team_tradable(self) -> list[_Task]:
+    def _team_tradable(self) -> list[TaskRecord]:
         """Held, committed, not started tasks that a team does, every member alive (they may move)."""
         return [
             rec
@@ -2185,16 +1934,16 @@ class Auctioneer:
     def _new_team_trade(
         self,
         held: dict[str, tuple[str, ...]],
-        recs: Iterable[_Task],
+        recs: Iterable[TaskRecord],
         asked: tuple[str, ...],
         now: float,
         *,
         joint: bool = False,
         recreation: Recreation | None = None,
-    ) -> _TeamTrade:
+    ) -> TeamTrade:
         """The next re-auction of the held tasks ``recs`` (``held``: their teams), open for one
         bid window from ``now`` (s), asking ``asked``; their current awards are what it may move."""
-        return _TeamTrade(
+        return TeamTrade(
             trade_id=f"p{len(self._team_trades) + 1}",
             deadline=now + self.market.bid_window,
             held=held,
@@ -2205,7 +1954,7 @@ class Auctioneer:
         )
 
     def _open_team_call(
-        self, trade: _TeamTrade, tasks: tuple[Task, ...], out: list[Action], **call: Any
+        self, trade: TeamTrade, tasks: tuple[Task, ...], out: list[Action], **call: Any
     ) -> None:
         """Make ``trade`` the re-auction under way and send its call for bids (``held_by``: its
         teams, in the order of ``tasks``; ``call``: the call's other fields)."""
@@ -2225,7 +1974,7 @@ class Auctioneer:
                 **call,
             )
         )
-        out.append(StartTimer(name=_team_trade_timer(trade.trade_id), at=trade.deadline))
+        out.append(StartTimer(name=team_trade_timer(trade.trade_id), at=trade.deadline))
 
     def _start_joint_trade(self, now: float, out: list[Action]) -> None:
         """Open a joint re-auction of the next group of ``_joint_todo`` still held as it was
@@ -2298,22 +2047,22 @@ class Auctioneer:
             self._on_team_award_ack(trade, msg, now, out)
             return
         if trade is not self._team_trade or trade.state != "quoting" or now > trade.deadline:
-            raise _Refuse("late_bid", f"re-auction {trade_id!r} no longer takes bids or quotes")
+            raise Refuse("late_bid", f"re-auction {trade_id!r} no longer takes bids or quotes")
         if isinstance(msg, Bids):
             self._each_bid(msg, lambda bid: self._on_team_bid(trade, bid), out)
             if not msg.more and msg.sender not in trade.asked:
-                raise _Refuse("quote_not_asked", f"{msg.sender!r} was not asked to price in {trade_id!r}")
+                raise Refuse("quote_not_asked", f"{msg.sender!r} was not asked to price in {trade_id!r}")
             if not msg.more:
                 trade.done[msg.sender] = msg.total
             self._maybe_clear_team_trade(trade, now, out)
             return
         if isinstance(msg, TradeQuote) and msg.sender not in trade.asked:
-            raise _Refuse("quote_not_asked", f"{msg.sender!r} was not asked to price in {trade_id!r}")
+            raise Refuse("quote_not_asked", f"{msg.sender!r} was not asked to price in {trade_id!r}")
         if isinstance(msg, TradeQuote):
             if msg.sender in trade.quotes:
-                raise _Refuse("duplicate_quote", f"{msg.sender!r} already quoted in {trade_id!r}")
+                raise Refuse("duplicate_quote", f"{msg.sender!r} already quoted in {trade_id!r}")
             if max([msg.value, *(p.value for p in msg.release)]) > MAX_PLAN_SECONDS:
-                raise _Refuse("price_out_of_range", f"a value in {msg.sender!r}'s quote is out of range")
+                raise Refuse("price_out_of_range", f"a value in {msg.sender!r}'s quote is out of range")
             trade.quotes[msg.sender] = msg
         self._maybe_clear_team_trade(trade, now, out)
 
@@ -2322,41 +2071,41 @@ class Auctioneer:
         self._alive_sender(msg.sender)
         trade = self._team_trades[msg.auction_id]
         if trade is not self._team_trade or trade.state != "quoting" or now > trade.deadline:
-            raise _Refuse("late_bid", f"re-auction {msg.auction_id!r} no longer takes bids or quotes")
+            raise Refuse("late_bid", f"re-auction {msg.auction_id!r} no longer takes bids or quotes")
         if answer.task_id not in trade.held:
-            raise _Refuse("task_not_in_auction", f"task {answer.task_id!r} is not in {trade.trade_id!r}")
+            raise Refuse("task_not_in_auction", f"task {answer.task_id!r} is not in {trade.trade_id!r}")
         key = (answer.task_id, msg.inviter)
         agreed = trade.consents.setdefault(key, set())
         declined = trade.declined.setdefault(key, set())
         (agreed if answer.consent else declined).add(msg.sender)
         (declined if answer.consent else agreed).discard(msg.sender)
 
-    def _on_team_bid(self, trade: _TeamTrade, bid: BookedBid) -> None:
+    def _on_team_bid(self, trade: TeamTrade, bid: BookedBid) -> None:
         trade.received[bid.sender] += 1
         if trade.received[bid.sender] > len(trade.held) * self.market.max_bids_per_task:
-            raise _Refuse("too_many_bids", f"{bid.sender!r} sent too many bids in {trade.trade_id!r}")
+            raise Refuse("too_many_bids", f"{bid.sender!r} sent too many bids in {trade.trade_id!r}")
         rec = self._tasks.get(bid.task_id)
         if rec is None or bid.task_id not in trade.held:
-            raise _Refuse("task_not_in_auction", f"task {bid.task_id!r} is not in {trade.trade_id!r}")
+            raise Refuse("task_not_in_auction", f"task {bid.task_id!r} is not in {trade.trade_id!r}")
         robots = bid.plan.robots
         if bid.sender not in robots or len(set(robots)) != len(robots):
-            raise _Refuse("sender_not_bidder", f"{bid.sender!r} bid for {list(robots)}")
+            raise Refuse("sender_not_bidder", f"{bid.sender!r} bid for {list(robots)}")
         if len(robots) not in team_sizes(rec.task, self.market.team_bids):
-            raise _Refuse("wrong_team_size", f"{rec.task.id!r} takes no team of {len(robots)}")
+            raise Refuse("wrong_team_size", f"{rec.task.id!r} takes no team of {len(robots)}")
         if len(bid.values) != len(robots):
-            raise _Refuse("missing_values", f"a re-auction bid gives each member's value ({list(robots)})")
+            raise Refuse("missing_values", f"a re-auction bid gives each member's value ({list(robots)})")
         if not all(r in self._robots and self._robots[r].alive for r in robots):
-            raise _Refuse("bidder_not_alive", f"plan names a robot that is not alive: {list(robots)}")
+            raise Refuse("bidder_not_alive", f"plan names a robot that is not alive: {list(robots)}")
         if bid.plan.finish_time < bid.plan.start_time:
-            raise _Refuse("inconsistent_plan", f"plan finishes at {bid.plan.finish_time} s, before its start")
+            raise Refuse("inconsistent_plan", f"plan finishes at {bid.plan.finish_time} s, before its start")
         if max(bid.price, bid.plan.finish_time, *bid.values) > MAX_PLAN_SECONDS:
-            raise _Refuse("price_out_of_range", f"price {bid.price} s / finish {bid.plan.finish_time} s")
+            raise Refuse("price_out_of_range", f"price {bid.price} s / finish {bid.plan.finish_time} s")
         key = (rec.task.id, tuple(sorted(robots)))
         if key in trade.bids:
-            raise _Refuse("duplicate_bid", f"{list(key[1])} already bid for {rec.task.id!r}")
+            raise Refuse("duplicate_bid", f"{list(key[1])} already bid for {rec.task.id!r}")
         trade.bids[key] = bid
 
-    def _maybe_clear_team_trade(self, trade: _TeamTrade, now: float, out: list[Action]) -> None:
+    def _maybe_clear_team_trade(self, trade: TeamTrade, now: float, out: list[Action]) -> None:
         """Clear once every robot asked quoted and sent all its bids, with every consent in."""
         if trade.state != "quoting":
             return
@@ -2371,9 +2120,9 @@ class Auctioneer:
                 return
         self._clear_team_trade(trade, now, out)
 
-    def _clear_team_trade(self, trade: _TeamTrade, now: float, out: list[Action]) -> None:
+    def _clear_team_trade(self, trade: TeamTrade, now: float, out: list[Action]) -> None:
         """Choose the re-auction's move (if any improves) and ask every holder to release."""
-        out.append(CancelTimer(name=_team_trade_timer(trade.trade_id)))
+        out.append(CancelTimer(name=team_trade_timer(trade.trade_id)))
         if trade.recreation is not None:
             self._recreate_step(trade, now, out)
             return
@@ -2428,7 +2177,7 @@ class Auctioneer:
         )
         self._release_team_moves(trade, () if move is None else (move,), now, out, logged=True)
 
-    def _joint_move(self, trade: _TeamTrade) -> tuple[TeamMove, ...]:
+    def _joint_move(self, trade: TeamTrade) -> tuple[TeamMove, ...]:
         """The compound move of a joint re-auction from its own quotes and bids (none stand)."""
         alive = self._working_robots()
         quotes = trade.quotes
@@ -2468,7 +2217,7 @@ class Auctioneer:
 
     def _release_team_moves(
         self,
-        trade: _TeamTrade,
+        trade: TeamTrade,
         moves: tuple[TeamMove, ...],
         now: float,
         out: list[Action],
@@ -2500,9 +2249,9 @@ class Auctioneer:
                         robot_id, Release, trade_id=trade.trade_id, task_id=move.task_id, buyer=move.team[0]
                     )
                 )
-        out.append(StartTimer(name=_team_ack_timer(trade.trade_id), at=now + self.market.ack_timeout))
+        out.append(StartTimer(name=team_ack_timer(trade.trade_id), at=now + self.market.ack_timeout))
 
-    def _team_bid(self, trade: _TeamTrade, move: TeamMove) -> BookedBid:
+    def _team_bid(self, trade: TeamTrade, move: TeamMove) -> BookedBid:
         """The bid that won ``move``: a joint re-auction's own, else the book's standing one."""
         if move.task_id in trade.won:
             return trade.won[move.task_id]
@@ -2548,7 +2297,7 @@ class Auctioneer:
         self._recreate_call(recreation, {rec.task.id: rec for rec in recs}, now, out)
 
     def _recreate_call(
-        self, recreation: Recreation, recs: Mapping[str, _Task], now: float, out: list[Action]
+        self, recreation: Recreation, recs: Mapping[str, TaskRecord], now: float, out: list[Action]
     ) -> None:
         """The call of the next step of ``recreation``, priced after its placements."""
         if self._quiet_trade_rounds >= self.market.max_trade_rounds:
@@ -2578,7 +2327,7 @@ class Auctioneer:
             wanted=tuple(Wanted(task_id=task_id, team=team) for task_id, team in recreation.wanted()),
         )
 
-    def _recreate_step(self, trade: _TeamTrade, now: float, out: list[Action]) -> None:
+    def _recreate_step(self, trade: TeamTrade, now: float, out: list[Action]) -> None:
         """One step of a recreation priced: place a task, start the next step, or, once every
         rollout is done, make the best recreation if it improves the plan."""
         recreation = trade.recreation
@@ -2646,10 +2395,10 @@ class Auctioneer:
         )
         self._release_team_moves(trade, moves, now, out, logged=True)
 
-    def _on_team_release_ack(self, trade: _TeamTrade, msg: ReleaseAck, now: float, out: list[Action]) -> None:
+    def _on_team_release_ack(self, trade: TeamTrade, msg: ReleaseAck, now: float, out: list[Action]) -> None:
         move = next((m for m in trade.moves if m.task_id == msg.task_id), None)
         if move is None or msg.sender not in move.holders:
-            raise _Refuse("not_in_trade", f"{msg.sender!r} holds no task released in {trade.trade_id!r}")
+            raise Refuse("not_in_trade", f"{msg.sender!r} holds no task released in {trade.trade_id!r}")
         rec = self._tasks[msg.task_id]
         seller = trade.seller_awards[msg.task_id]
         if (
@@ -2657,7 +2406,7 @@ class Auctioneer:
             or rec.award is not seller
             or (msg.sender, msg.task_id) in trade.released
         ):
-            raise _Refuse("late_release_ack", f"the move of {msg.task_id!r} is {trade.state}")
+            raise Refuse("late_release_ack", f"the move of {msg.task_id!r} is {trade.state}")
         if not msg.accepted:
             # the other holders may have let go already: nobody holds the whole task, it goes
             # back on the market (held by nobody, so by no two teams); so does every other task
@@ -2675,7 +2424,7 @@ class Auctioneer:
                         counts_as_attempt=False,
                     )
             trade.state = "closed"
-            out.append(CancelTimer(name=_team_ack_timer(trade.trade_id)))
+            out.append(CancelTimer(name=team_ack_timer(trade.trade_id)))
             return
         trade.released.add((msg.sender, msg.task_id))
         if any((r, m.task_id) not in trade.released for m in trade.moves for r in m.holders):
@@ -2714,16 +2463,16 @@ class Auctioneer:
         if not trade.awards:
             trade.state = "closed"
 
-    def _on_team_award_ack(self, trade: _TeamTrade, ack: AwardAck, now: float, out: list[Action]) -> None:
+    def _on_team_award_ack(self, trade: TeamTrade, ack: AwardAck, now: float, out: list[Action]) -> None:
         award = trade.awards.get(ack.task_id)
         if award is None or ack.sender not in award.plan.robots:
-            raise _Refuse(
+            raise Refuse(
                 "ack_not_awarded", f"{ack.sender!r} was not awarded {ack.task_id!r} in {trade.trade_id!r}"
             )
         if award.withdrawn or trade.state != "awarding":
-            raise _Refuse("award_withdrawn", f"the trade award of {ack.task_id!r} was withdrawn")
+            raise Refuse("award_withdrawn", f"the trade award of {ack.task_id!r} was withdrawn")
         if ack.sender in award.acks:
-            raise _Refuse("duplicate_ack", f"{ack.sender!r} already acknowledged {ack.task_id!r}")
+            raise Refuse("duplicate_ack", f"{ack.sender!r} already acknowledged {ack.task_id!r}")
         rec = self._tasks[ack.task_id]
         if not ack.accepted:
             self._withdraw(
@@ -2755,7 +2504,7 @@ class Auctioneer:
         self._traded.append(entry)
         out.append(Log(level="info", event="traded", detail=dict(entry)))
 
-    def _on_team_trade_timer(self, trade: _TeamTrade, kind: str, now: float, out: list[Action]) -> None:
+    def _on_team_trade_timer(self, trade: TeamTrade, kind: str, now: float, out: list[Action]) -> None:
         if kind == "pairs" and trade.state == "quoting":
             self._clear_team_trade(trade, now, out)
             return
@@ -2802,7 +2551,7 @@ class Auctioneer:
             settled = all(award.resolved for award in trade.awards.values())
         if settled:
             trade.state = "closed"
-            out.append(CancelTimer(name=_team_ack_timer(trade.trade_id)))
+            out.append(CancelTimer(name=team_ack_timer(trade.trade_id)))
             moved = [task_id for task_id, award in trade.awards.items() if award.committed]
             out.append(
                 Log(
@@ -2818,24 +2567,24 @@ class Auctioneer:
         self._alive_sender(ack.sender)
         rnd = self._rounds.get(ack.auction_id)
         if rnd is None:
-            raise _Refuse("unknown_auction", f"no auction {ack.auction_id!r}")
+            raise Refuse("unknown_auction", f"no auction {ack.auction_id!r}")
         rec = self._tasks.get(ack.task_id)
         if rec is None:
-            raise _Refuse("unknown_task", f"no task {ack.task_id!r}")
+            raise Refuse("unknown_task", f"no task {ack.task_id!r}")
         award = rnd.awards.get(ack.task_id)
         if award is None or ack.sender not in award.plan.robots:
-            raise _Refuse(
+            raise Refuse(
                 "ack_not_awarded",
                 f"{ack.sender!r} was not awarded {ack.task_id!r} in auction {ack.auction_id!r}",
             )
         if award.withdrawn:
             late = award.withdrawn_by == "ack_timeout"
-            raise _Refuse(
+            raise Refuse(
                 "late_ack" if late else "award_withdrawn",
                 f"the award of {ack.task_id!r} was withdrawn ({award.withdrawn_by})",
             )
         if ack.sender in award.acks:
-            raise _Refuse("duplicate_ack", f"{ack.sender!r} already acknowledged {ack.task_id!r}")
+            raise Refuse("duplicate_ack", f"{ack.sender!r} already acknowledged {ack.task_id!r}")
         if not ack.accepted:
             self._check_allowed(rec, TaskEvent.REFUSAL)
             self._withdraw(
@@ -2868,7 +2617,7 @@ class Auctioneer:
         if rec.started or rec.done:  # a partner started before the last ack arrived
             self._move(rec, TaskEvent.STARTED, out)
 
-    def _ack_timeout(self, rnd: _Round, now: float, out: list[Action]) -> None:
+    def _ack_timeout(self, rnd: AuctionRound, now: float, out: list[Action]) -> None:
         for task_id, award in rnd.awards.items():
             if award.resolved:
                 continue
@@ -2886,7 +2635,7 @@ class Auctioneer:
 
     def _withdraw(
         self,
-        rec: _Task,
+        rec: TaskRecord,
         event: TaskEvent,
         *,
         cause: str,
@@ -2932,14 +2681,14 @@ class Auctioneer:
         self._alive_sender(msg.sender)
         rec = self._tasks.get(msg.task_id)
         if rec is None:
-            raise _Refuse("unknown_task", f"no task {msg.task_id!r}")
-        absurd = _out_of_range(msg)
+            raise Refuse("unknown_task", f"no task {msg.task_id!r}")
+        absurd = report_out_of_range(msg)
         if absurd is not None:
-            raise _Refuse("report_out_of_range", f"{msg.sender!r}'s report for {msg.task_id!r}: {absurd}")
+            raise Refuse("report_out_of_range", f"{msg.sender!r}'s report for {msg.task_id!r}: {absurd}")
         for label, route in (("route", msg.route), ("box_route", msg.box_route)):
-            backwards = _step_back(route)
+            backwards = first_step_back(route)
             if backwards is not None:  # kept, it would make the whole run's results invalid
-                raise _Refuse(
+                raise Refuse(
                     "route_back_in_time",
                     f"{msg.sender!r}'s {label} for {msg.task_id!r} goes back in time "
                     f"({backwards[0]} -> {backwards[1]})",
@@ -2965,10 +2714,10 @@ class Auctioneer:
                 )
                 return
             if rec.state in TERMINAL_TASK_STATES:
-                raise _Refuse("task_finished", f"task {rec.task.id!r} is {rec.state}")
-            raise _Refuse("progress_not_holder", f"{msg.sender!r} does not hold {rec.task.id!r}")
+                raise Refuse("task_finished", f"task {rec.task.id!r} is {rec.state}")
+            raise Refuse("progress_not_holder", f"{msg.sender!r} does not hold {rec.task.id!r}")
         if rec.state is TaskState.AWARDED and msg.sender not in award.acks:
-            raise _Refuse("progress_before_ack", f"{msg.sender!r} reported {msg.status} before its ack")
+            raise Refuse("progress_before_ack", f"{msg.sender!r} reported {msg.status} before its ack")
         if msg.status == "failed":
             self._segments_add(msg)
             self._withdraw(
@@ -2983,13 +2732,13 @@ class Auctioneer:
             return
         if msg.status == "started":
             if msg.sender in rec.started:
-                raise _Refuse("duplicate_progress", f"{msg.sender!r} already started {rec.task.id!r}")
+                raise Refuse("duplicate_progress", f"{msg.sender!r} already started {rec.task.id!r}")
             self._check_allowed(rec, TaskEvent.STARTED)
             rec.started[msg.sender] = msg.time
             self._move(rec, TaskEvent.STARTED, out)
             return
         if msg.sender in rec.done:
-            raise _Refuse("duplicate_progress", f"{msg.sender!r} already reported {rec.task.id!r} done")
+            raise Refuse("duplicate_progress", f"{msg.sender!r} already reported {rec.task.id!r} done")
         everyone = set(rec.done) | {msg.sender} >= set(award.plan.robots)
         event = TaskEvent.ALL_DONE if everyone else TaskEvent.DONE
         self._check_allowed(rec, event)
@@ -3004,7 +2753,7 @@ class Auctioneer:
         if msg.route and msg.route not in segments:  # a report sent again adds no second copy
             segments.append(msg.route)
 
-    def _complete(self, rec: _Task, award: _Award, out: list[Action]) -> None:
+    def _complete(self, rec: TaskRecord, award: AwardRecord, out: list[Action]) -> None:
         reports = [rec.done[r] for r in award.plan.robots]
         rec.finish_time = max(p.time for p in reports)
         starts = list(rec.started.values()) or [award.plan.start_time]
@@ -3028,7 +2777,7 @@ class Auctioneer:
 
     # ------------------------------------------------------------------ endings
 
-    def _cancel(self, rec: _Task, now: float, out: list[Action]) -> None:
+    def _cancel(self, rec: TaskRecord, now: float, out: list[Action]) -> None:
         if rec.state in TERMINAL_TASK_STATES:
             out.append(
                 Log(
@@ -3049,7 +2798,7 @@ class Auctioneer:
         rec.reason = f"cancelled at {now:.6g} s"
         out.append(Log(level="info", event="task_cancelled", detail={"task": rec.task.id}))
 
-    def _fail(self, rec: _Task, reason: str, out: list[Action]) -> None:
+    def _fail(self, rec: TaskRecord, reason: str, out: list[Action]) -> None:
         self._move(rec, TaskEvent.GIVE_UP, out)
         rec.reason = reason
         out.append(Log(level="warning", event="task_failed", detail={"task": rec.task.id, "reason": reason}))
@@ -3058,7 +2807,7 @@ class Auctioneer:
 
     def _grant(
         self,
-        rec: _Task,
+        rec: TaskRecord,
         auction_id: str,
         plan: PlanSummary,
         price: float,
@@ -3067,11 +2816,11 @@ class Auctioneer:
         bid_auction: str | None,
         out: list[Action],
         reprice_in: str | None = None,
-    ) -> _Award:
+    ) -> AwardRecord:
         """Give ``rec`` to ``plan``'s team in ``auction_id`` (an auction round, a trade or a
         re-auction): the award on record, the task's state, and an ``Award`` to every member,
         naming the call its bid answered (``bid_auction``) when that was another one."""
-        award = _Award(auction_id=auction_id, task_id=rec.task.id, plan=plan, price=price)
+        award = AwardRecord(auction_id=auction_id, task_id=rec.task.id, plan=plan, price=price)
         for robot_id in plan.robots:
             self._ends[robot_id] = max(self._ends.get(robot_id, 0.0), price, plan.finish_time)
         rec.award = award
@@ -3094,7 +2843,7 @@ class Auctioneer:
             )
         return award
 
-    def _move(self, rec: _Task, event: TaskEvent, out: list[Action]) -> None:
+    def _move(self, rec: TaskRecord, event: TaskEvent, out: list[Action]) -> None:
         before = rec.state
         rec.state = next_task_state(before, event)
         if rec.state is not before:
@@ -3114,7 +2863,7 @@ class Auctioneer:
                 )
             )
 
-    def _move_round(self, rnd: _Round, event: RoundEvent, out: list[Action]) -> None:
+    def _move_round(self, rnd: AuctionRound, event: RoundEvent, out: list[Action]) -> None:
         before = rnd.state
         rnd.state = next_round_state(before, event)
         if rnd.state is not before:
@@ -3169,9 +2918,9 @@ class Auctioneer:
         bid = event if isinstance(event, BookedBid) else None
         self._refusals[reason] += event.count if isinstance(event, Rejected) else 1
         missed: tuple[str, ...] = ()
-        if reason in _MISSED_BIDS and bid is not None:
+        if reason in MISSED_BIDS and bid is not None:
             missed = (bid.sender, *bid.plan.robots)
-        elif reason in _MISSED_BIDS and isinstance(event, TeamReply):
+        elif reason in MISSED_BIDS and isinstance(event, TeamReply):
             missed = (event.sender, event.inviter)
         for robot_id in missed:  # its bid (or its consent to a team's) is not in the book: it prices again
             if robot_id in self._robots:
@@ -3262,7 +3011,7 @@ class Auctioneer:
             }
         ).to_json()
 
-    def _route(self, robot: _Robot) -> list[list[float]]:
+    def _route(self, robot: RobotRecord) -> list[list[float]]:
         """The robot's timed waypoints: its start, then its task routes in time order."""
         route: list[list[float]] = []
         if robot.start_position is not None:
