@@ -67,6 +67,7 @@ from auctioneer.lifecycle import (
 )
 from auctioneer.pair_floors import PairFloorBook, StandingPairFloor, pair_floor_walk
 from auctioneer.recreate import Recreation
+from auctioneer.refusal_lines import RefusalLines
 from auctioneer.results import TOLERANCE, MarketResults
 from auctioneer.trade_caps import insert_cap, short_floors, values_after
 from auctioneer.trade_columns import Lazy, QuoteColumns
@@ -487,6 +488,7 @@ class Auctioneer:
         call went out with the awards)."""
         self._rounds: dict[str, _Round] = {}
         self._refusals: Counter[str] = Counter()
+        self._refusal_lines = RefusalLines()
         self._reauctions: list[dict[str, Any]] = []
         self._segments: dict[str, list[tuple[TimedPoint, ...]]] = {}
         self._finish_logged = False
@@ -696,6 +698,7 @@ class Auctioneer:
         now = max(now, self._now)  # a driver's clock may jitter; market time never runs back
         self._now = now
         out: list[Action] = []
+        self._refusal_lines.begin()
         try:
             self._dispatch(event, now, out)
         except _Refuse as refusal:
@@ -710,6 +713,13 @@ class Auctioneer:
                 )
             else:
                 self._refuse(event, refusal.reason, refusal.detail, out)
+        summary = self._refusal_lines.summary(
+            getattr(event, "kind", type(event).__name__),
+            getattr(event, "sender", ""),
+            getattr(event, "msg_id", ""),
+        )
+        if summary is not None:
+            out.append(summary)
         self._after(now, out)
         return self._journaled(event, now, out, durable=any(isinstance(a, Send) for a in out))
 
@@ -3182,6 +3192,8 @@ class Auctioneer:
             kind, sender, msg_id = type(event).__name__, "", ""
         else:
             kind, sender, msg_id = event.kind, event.sender, event.msg_id
+        if not self._refusal_lines.take(reason):
+            return  # counted above; summed in the event's one ``refused_more`` line
         detail_of: dict[str, Any] = {"reason": reason, "kind": kind, "sender": sender, "msg_id": msg_id}
         if bid is not None:
             detail_of["task"] = bid.task_id
