@@ -256,6 +256,7 @@ def write_swarm_keys(
         check_id("robot", robot)
         if robot in RESERVED_IDS:
             raise CredentialsError(f"robot id {robot!r} is reserved ({', '.join(sorted(RESERVED_IDS))})")
+    check_file_names([HUB_ID, AUCTIONEER_ID, WATCH_ID, *robots])
     out = out.resolve()
     if ca_key_out is not None and ca_key_out.resolve().parent == out:
         raise CredentialsError(
@@ -280,6 +281,29 @@ def write_swarm_keys(
     summary = {"swarm": swarm, "hub": hub_endpoint, "robots": list(robots), "observers": [WATCH_ID]}
     (out / SWARM_FILE).write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
     return configs
+
+
+IDENTITY_FILES = (".pem", ".key", ".json5")
+"""What an identity's files are named: ``<id>`` and each of these."""
+
+
+def check_file_names(identities: Sequence[str]) -> None:
+    """:class:`CredentialsError` if two files of a keys folder would have one name: an identity's
+    file and the CA certificate or the swarm summary (a robot ``ca`` wrote its own certificate
+    over ``ca.pem``, and no piece could connect), or two identities' files.  Names are compared
+    case-folded: a folder copied to a machine whose file system ignores case (``R1`` and ``r1``)
+    must not give one identity another's key."""
+    owners = {CA_FILE.casefold(): "the CA certificate", SWARM_FILE.casefold(): "the swarm summary"}
+    for identity in identities:
+        owner = f"identity {identity!r}"
+        for suffix in IDENTITY_FILES:
+            name = f"{identity}{suffix}"
+            other = owners.setdefault(name.casefold(), owner)
+            if other != owner:
+                raise CredentialsError(
+                    f"robot id {identity!r}: its file {name} would overwrite the file of {other} "
+                    "(file names are compared ignoring case): rename the robot"
+                )
 
 
 def _endpoint_host(endpoint: str) -> str:

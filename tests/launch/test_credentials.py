@@ -67,6 +67,38 @@ def test_the_ca_key_is_kept_only_outside_the_keys_folder(tmp_path: Path) -> None
     assert stat.S_IMODE((tmp_path / "ca.key").stat().st_mode) == 0o600
 
 
+@pytest.mark.parametrize(
+    ("robots", "clash"),
+    [
+        (["ca", "r2"], "the CA certificate"),  # ca.pem
+        (["CA"], "the CA certificate"),
+        (["r1", "R1"], "identity 'r1'"),
+        (["Hub"], "identity 'hub'"),
+    ],
+)
+def test_a_robot_whose_files_would_overwrite_others_is_refused(
+    tmp_path: Path, robots: list[str], clash: str
+) -> None:
+    with pytest.raises(CredentialsError, match="would overwrite") as info:
+        write_swarm_keys(tmp_path / "k", "s", robots, "tls/127.0.0.1:1")
+    assert clash in str(info.value)
+    assert not (tmp_path / "k").exists()  # refused before anything was written
+
+
+def test_keys_for_a_scenario_with_a_robot_named_ca_are_refused_in_one_line(
+    tmp_path: Path, capsys: Any
+) -> None:
+    scenario = tmp_path / "ca.toml"
+    scenario.write_text(
+        'name = "ca"\nseed = 1\n[world]\nbounds = [0, 0, 10, 10]\n'
+        '[[robots]]\nid = "ca"\nposition = [1, 1]\nspeed = 1.0\n'
+        '[[tasks]]\nid = "v1"\nkind = "visit"\nlocation = [5, 5]\n'
+    )
+    assert main(["keys", str(scenario), "--out", str(tmp_path / "k")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "robot id 'ca'" in err and "ca.pem" in err, err
+
+
 def test_reserved_ids_cannot_be_robots(tmp_path: Path) -> None:
     for reserved in ("hub", "watch", "auctioneer"):
         with pytest.raises(CredentialsError, match="reserved"):
