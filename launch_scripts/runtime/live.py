@@ -94,10 +94,12 @@ if TYPE_CHECKING:
 
 EXIT_FENCED = 4
 """Exit code of an auctioneer that found another live auctioneer on its swarm (or whose ledger is
-in use), or stood down when it heard a life of higher rank: it never awards beside another."""
+in use), or stood down when it heard a life of higher rank: it never awards beside another.  Also
+of a robot that found another process holding its own id's token: it never bids beside it."""
 RIVAL_PROBE_SECONDS = 3.0
-"""How long an auctioneer waits for another auctioneer's token to go before it refuses to start
-(a killed one's token lingers until the hub notices its session is gone)."""
+"""How long an auctioneer (a robot) waits for another auctioneer's token (its own id's) to go
+before it refuses to start (a killed one's token lingers until the hub notices its session is
+gone)."""
 
 LOGGER_NAME = "meetmarket.live"
 CALL_AHEAD = 0.5
@@ -1114,6 +1116,10 @@ def run_robot_node(
                 keys.auctioneer_alive_key(swarm), on_auctioneer, history=True
             )
         )
+        twin = _twin_robot(session, swarm, robot_id, RIVAL_PROBE_SECONDS)
+        if twin:
+            log_event(logger, "error", "twin_robot", robot=robot_id, swarm=swarm, why=twin)
+            return NodeReport(exit_code=EXIT_FENCED, reason="twin", stats=driver.stats.as_dict())
         stack.enter_context(session.liveliness().declare_token(keys.robot_alive_key(swarm, robot_id)))
         stack.enter_context(stop_on_signals(stop))
         log_event(logger, "info", "robot_up", robot=robot_id, swarm=swarm)
@@ -1505,13 +1511,33 @@ def _rank_against(mine: tuple[int, int], other: ClockAnnouncement) -> str:
 def _rival_auctioneer(session: zenoh.Session, swarm: str, wait: float) -> str:
     """What tells of another live auctioneer on ``swarm`` (its liveliness token still up after
     ``wait`` seconds), or "" when there is none."""
+    key = keys.auctioneer_alive_key(swarm)
+    if not _token_stays(session, key, wait):
+        return ""
+    return f"another auctioneer holds {key}: one auctioneer per swarm"
+
+
+def _twin_robot(session: zenoh.Session, swarm: str, robot_id: str, wait: float) -> str:
+    """What tells of another live process with robot id ``robot_id`` (its liveliness token still
+    up after ``wait`` seconds), or "" when there is none.  Two processes with one id both bid;
+    the auctioneer's gate follows the newer one's ids, so the older one's reports of the work it
+    holds are refused (``stale``) and the market waits for that work while its token lives."""
+    key = keys.robot_alive_key(swarm, robot_id)
+    if not _token_stays(session, key, wait):
+        return ""
+    return f"another process holds {key}: one process per robot id (stop it, or wait until it is gone)"
+
+
+def _token_stays(session: zenoh.Session, key: str, wait: float) -> bool:
+    """Whether a liveliness token on ``key`` is up and stays up for ``wait`` seconds (a process
+    that just died leaves its token until the hub sees its link close)."""
     deadline = time.monotonic() + wait
     while True:
-        replies = list(session.liveliness().get(keys.auctioneer_alive_key(swarm), timeout=0.5))
+        replies = list(session.liveliness().get(key, timeout=0.5))
         if not any(reply.ok is not None for reply in replies):
-            return ""
+            return False
         if time.monotonic() >= deadline:
-            return f"another auctioneer holds {keys.auctioneer_alive_key(swarm)}: one auctioneer per swarm"
+            return True
         time.sleep(0.2)
 
 

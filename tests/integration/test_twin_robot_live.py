@@ -1,0 +1,79 @@
+"""A second robot process with the id of a live robot: real processes on loopback (a hub on a
+private socket, a real ``meetmarket auctioneer`` and real ``meetmarket agent`` robots r1, r2,
+then a second ``meetmarket agent --id r1`` once the market runs).
+
+Both processes would hear every call and both would bid as r1; the auctioneer's gate follows the
+newer incarnation, so the first r1's later frames are ``stale``: its reports of the work it holds
+are refused, and the market waits for them while its token lives.  The twin must refuse to start
+(exit 4, naming the token it found) and the market end with every task done once, by the robot
+the results name.
+"""
+
+from __future__ import annotations
+
+import time
+from collections import defaultdict
+from collections.abc import Callable
+from typing import Any
+
+import pytest
+
+from launch_scripts.testing.handles import AuctioneerHandle
+from launch_scripts.testing.processes import Proc
+
+pytestmark = pytest.mark.integration
+
+TASKS = ("v1", "v2", "v3", "v4")
+SCENARIO = """
+name = "twins"
+seed = 4
+[world]
+bounds = [0, 0, 30, 30]
+obstacles = []
+[[robots]]
+id = "r1"
+position = [1, 1]
+speed = 1.0
+[[robots]]
+id = "r2"
+position = [29, 29]
+speed = 1.0
+""" + "".join(
+    f'[[tasks]]\nid = "{t}"\nkind = "visit"\nlocation = [{x}, {y}]\nservice_time = 2.0\n'
+    for t, (x, y) in zip(TASKS, [(6, 6), (24, 24), (6, 24), (24, 6)], strict=True)
+)
+
+
+def _events(proc: Proc | AuctioneerHandle, event: str) -> list[dict[str, Any]]:
+    return [line for line in proc.log_lines() if line.get("event") == event]
+
+
+def _wait_for(what: Callable[[], bool], timeout: float, why: str) -> None:
+    deadline = time.monotonic() + timeout
+    while not what():
+        assert time.monotonic() < deadline, f"timed out waiting: {why}"
+        time.sleep(0.05)
+
+
+@pytest.mark.timeout(240)
+def test_a_second_process_with_a_live_robots_id_refuses_to_start(
+    start_auctioneer: Callable[..., AuctioneerHandle],
+    start_agent: Callable[..., Proc],
+) -> None:
+    auctioneer = start_auctioneer(SCENARIO, time_scale=1, wait_robots=60)
+    robots = [start_agent(robot, SCENARIO) for robot in ("r1", "r2")]
+    # the market runs: r1 holds work (an award it acknowledged)
+    _wait_for(lambda: bool(_events(robots[0], "committed")), 120, "r1 at work")
+    twin = start_agent("r1", SCENARIO)
+    assert twin.wait(90) == 4, twin.log()
+    assert _events(twin, "twin_robot") and not _events(twin, "clock"), twin.log()
+    results = auctioneer.results(timeout=180)
+    assert {t["id"]: t["status"] for t in results["tasks"]} == {t: "done" for t in TASKS}
+    for proc in robots:
+        assert proc.wait(30) == 0  # and its log is complete
+    done_by: dict[str, list[str]] = defaultdict(list)
+    for name, proc in zip(("r1", "r2"), robots, strict=True):
+        for line in _events(proc, "task_done"):
+            done_by[line["task"]].append(name)
+    for task in results["tasks"]:
+        assert sorted(done_by[task["id"]]) == sorted(task["team"]), task["id"]
