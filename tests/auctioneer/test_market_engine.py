@@ -349,12 +349,41 @@ BEFORE_OPTIONS = {
 }
 
 
-@pytest.mark.parametrize("seed", [11, 12, 13, 14, 15, 16])
-@pytest.mark.parametrize("mix", ["mixed", "push", "coalition"])
-def test_team_order_and_insertion_keep_every_task_once_and_routes_valid(seed: int, mix: str) -> None:
+def _task_cases(scenario: Any) -> set[str]:
+    """The kinds of task of ``scenario`` as the team options see them: ``visit``, ``rendezvous``,
+    ``gather3``, ``push`` (one robot may push it), ``push2``/``push3`` (only two/three can)."""
+    cases = set()
+    for task in scenario.protocol_tasks():
+        sizes = task.team_sizes()
+        if task.kind == "push":
+            cases.add("push" if min(sizes) == 1 else f"push{max(sizes)}")
+        else:
+            cases.add(task.kind + ("3" if max(sizes) > 2 else ""))
+    return cases
+
+
+# Two instances of each mix: together they hold every kind of task the mix draws (a visit, a
+# rendezvous, a push one robot may do, a push only two can, and in the coalition mix a gathering
+# and a push of three), and trades happen in each mix (seeds 11-16 of all three mixes took 4x
+# the CPU for no case these lack).
+@pytest.mark.parametrize(
+    ("mix", "seed", "cases"),
+    [
+        ("mixed", 13, {"visit", "rendezvous", "push"}),
+        ("mixed", 14, {"rendezvous", "push", "push2"}),
+        ("push", 13, {"visit", "push"}),
+        ("push", 15, {"visit", "push"}),
+        ("coalition", 13, {"visit", "rendezvous", "push", "push2", "push3"}),
+        ("coalition", 14, {"visit", "rendezvous", "gather3", "push", "push2"}),
+    ],
+)
+def test_team_order_and_insertion_keep_every_task_once_and_routes_valid(
+    mix: str, seed: int, cases: set[str]
+) -> None:
     scenario = generate_scenario(
         seed, 3 if mix != "coalition" else 4, 6, push_heavy=mix == "push", coalition=mix == "coalition"
     )
+    assert _task_cases(scenario) == cases, "the instance no longer holds the cases it stands for"
     for options in ({}, {"team_order": "largest"}, {"clearing": "combinatorial"}):
         result = _run(scenario.with_market(**options))
         assert result.finished, options
