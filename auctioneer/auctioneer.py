@@ -65,6 +65,7 @@ from auctioneer.lifecycle import (
     next_task_state,
 )
 from auctioneer.limits import MAX_PLAN_SECONDS, first_step_back, report_out_of_range
+from auctioneer.outcome import makespan, market_results, total_time
 from auctioneer.pair_floors import PairFloorBook, StandingPairFloor, pair_floor_walk
 from auctioneer.records import (
     AuctionRound,
@@ -78,7 +79,6 @@ from auctioneer.records import (
 )
 from auctioneer.recreate import Recreation
 from auctioneer.refusals import MISSED_BIDS, Refuse
-from auctioneer.results import TOLERANCE, MarketResults
 from auctioneer.timers import (
     JOIN_TIMER,
     RESYNC_TIMER,
@@ -877,7 +877,7 @@ class Auctioneer:
                     event="market_finished",
                     detail={
                         "makespan": self._makespan(),
-                        "total_time": self._total_time(),
+                        "total_time": total_time(self._tasks.values()),
                         "statuses": dict(Counter(r.state.value for r in self._tasks.values())),
                     },
                 )
@@ -2940,90 +2940,19 @@ class Auctioneer:
     # ------------------------------------------------------------------ results
 
     def _makespan(self) -> float:
-        return max(
-            (
-                r.finish_time
-                for r in self._tasks.values()
-                if r.finish_time is not None and r.state is TaskState.DONE
-            ),
-            default=0.0,
-        )
-
-    def _total_time(self) -> float:
-        return sum(
-            (
-                r.finish_time
-                for r in self._tasks.values()
-                if r.finish_time is not None and r.state is TaskState.DONE
-            ),
-            0.0,
-        )
+        return makespan(self._tasks.values())
 
     def results(self) -> dict[str, Any]:
         """The results JSON of docs/CONTRACTS.md, through :class:`~auctioneer.results.MarketResults`
         (the driver adds ``scenario`` and ``seed``: :func:`~auctioneer.results.results_document`)."""
-        tasks = []
-        for rec in self._tasks.values():
-            award = rec.award
-            start = rec.start_time
-            if start is None and rec.started:
-                start = min(rec.started.values())
-            tasks.append(
-                {
-                    "id": rec.task.id,
-                    "kind": rec.task.kind,
-                    "status": rec.state.value,
-                    "team": [] if award is None else list(award.plan.robots),
-                    "start_time": start,
-                    "finish_time": rec.finish_time if rec.state is TaskState.DONE else None,
-                    "meet_point": None if rec.meet_point is None else list(rec.meet_point),
-                    "reason": rec.reason,
-                }
-            )
-        robots = [
-            {
-                "id": robot.id,
-                "route": self._route(robot),
-                "lost_at": robot.lost_at,
-            }
-            for robot in self._robots.values()
-            if robot.expected or robot.joined_at is not None
-        ]
-        box_routes = {
-            rec.task.id: [list(p) for p in rec.box_route]
-            for rec in self._tasks.values()
-            if rec.task.HAS_BOX_ROUTE and rec.state is TaskState.DONE and rec.box_route
-        }
-        return MarketResults.model_validate(
-            {
-                "objective": self.market.objective,
-                "clearing": self.market.clearing,
-                "makespan": self._makespan(),
-                "total_time": self._total_time(),
-                "tasks": tasks,
-                "robots": robots,
-                "box_routes": box_routes,
-                "rounds": len(self._rounds),
-                "trade_rounds": len(self._trades),
-                "trades": self._traded,
-                "refusals": self.refusals,
-                "reauctions": self._reauctions,
-            }
-        ).to_json()
-
-    def _route(self, robot: RobotRecord) -> list[list[float]]:
-        """The robot's timed waypoints: its start, then its task routes in time order."""
-        route: list[list[float]] = []
-        if robot.start_position is not None:
-            route.append([0.0, robot.start_position[0], robot.start_position[1]])
-        segments = sorted((seg for seg in self._segments.get(robot.id, []) if seg), key=lambda seg: seg[0][0])
-        for segment in segments:
-            for point in segment:
-                waypoint = [float(point[0]), float(point[1]), float(point[2])]
-                # reports whose times overlap (a robot's word, unchecked) must not make the
-                # route go back in time: the point of the later-starting one is dropped
-                if route and waypoint[0] < route[-1][0] - TOLERANCE:
-                    continue
-                if not route or waypoint != route[-1]:
-                    route.append(waypoint)
-        return route
+        return market_results(
+            self.market,
+            list(self._tasks.values()),
+            self._robots.values(),
+            self._segments,
+            rounds=len(self._rounds),
+            trade_rounds=len(self._trades),
+            trades=self._traded,
+            refusals=self.refusals,
+            reauctions=self._reauctions,
+        )
