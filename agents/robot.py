@@ -47,14 +47,16 @@ import dataclasses
 import math
 from collections import OrderedDict
 from collections.abc import Iterator, Mapping
-from dataclasses import dataclass, field
-from typing import Any, Literal
+from typing import Any
 
+from agents.auctions import KEEP_AUCTIONS, Auction
 from agents.coalition import best_team, coalition_sizes
 from agents.floors import FloorBidding
 from agents.insertion_bound import MakespanBound
 from agents.kinds import KindPricing, pricing_for
 from agents.left_out import LeftOut
+from agents.offers import BoundedPair, Offer, offer_key
+from agents.outbox import Outbox
 from agents.pair_insertion import Slot, best_team_insertion, least_tail, slots, team_price, with_tail
 from agents.pair_quotes import PairQuotes
 from agents.pricing import (
@@ -66,9 +68,11 @@ from agents.pricing import (
     quote_single,
     rank_partners,
 )
+from agents.progress import ProgressReports
+from agents.progress import timer_name as timer_name  # where it was named before
 from agents.route_improvement import improve_route
 from agents.routes import TIME_TOLERANCE, Geometry, Point
-from agents.schedule import Job, Leg, MissedMeeting, Schedule, Task, can_do_alone, single_job, solo_not_before
+from agents.schedule import Job, MissedMeeting, Schedule, Task, can_do_alone, single_job, solo_not_before
 from agents.trade_memo import TradeMemo
 from agents.trading import (
     releasable,
@@ -84,27 +88,22 @@ from meetpoint import GeometryError, World
 from protocol.actions import (
     BROADCAST,
     Action,
-    CancelTimer,
     Event,
-    Log,
     PeerJoined,
     PeerLost,
     Rejected,
     Resumed,
     Send,
-    StartTimer,
     TimerFired,
 )
 from protocol.messages import (
     AUCTIONEER_ID,
-    REMEMBERED_CALLS,
     Award,
     AwardAck,
     Bid,
     Bids,
     CallForBids,
     CancelTask,
-    Holding,
     Objective,
     PairFloor,
     PlanSummary,
@@ -113,8 +112,6 @@ from protocol.messages import (
     Resync,
     RobotState,
     SwapPrice,
-    SyncReport,
-    TaskProgress,
     TeamAnswer,
     TeamInvite,
     TeamReply,
@@ -125,93 +122,8 @@ from protocol.messages import (
 )
 from protocol.tasks.visit import VisitTask
 
-_KEEP_AUCTIONS = REMEMBERED_CALLS
-"""Auctions remembered (to answer late invitations and awards); older ones are forgotten."""
-
-_TIMER_PREFIX = "task:"
-
-
-def timer_name(task_id: str, what: Literal["start", "done"]) -> str:
-    """The timer a robot sets for the start or the end of its leg of ``task_id``."""
-    return f"{_TIMER_PREFIX}{task_id}:{what}"
-
-
-@dataclass(slots=True)
-class _Auction:
-    auction_id: str
-    tasks: dict[str, Task]
-    deadline: float
-    objective: Objective
-    earliest_start: float
-    robots: frozenset[str] = frozenset()
-    """The swarm's robots as the call listed them (empty: the call did not say)."""
-    held: dict[str, tuple[str, ...]] = field(default_factory=dict)
-    """A re-auction (``CallForBids.held_by``): task id -> the team holding it."""
-    recreate: bool = False
-    """A recreate step (``CallForBids.placed``, or a joint re-auction that could be one)."""
-    trials: dict[str, Schedule | None] = field(default_factory=dict)
-    """In a re-auction, task id -> my schedule without that task, for each task my team holds
-    (``None``: my leg of it may not move any more)."""
-    pair_floors: bool = False
-    """``CallForBids.pair_floors``: I may bound a pair instead of pricing it."""
-
-
-@dataclass(frozen=True, slots=True)
-class _BoundedPair:
-    """A pair I stated a floor for (``Bids.pair_floors``) instead of pricing it: what its
-    partner answered in auction ``auction_id``, to price it there once the market asks."""
-
-    auction_id: str
-    partner: Availability
-    slots: tuple[TeamSlot, ...]
-
-
-@dataclass(frozen=True, slots=True)
-class _Offer:
-    """What the robot promised for an (auction, task, team): its start-time floor and objective,
-    and for a pair the partner's top speed (m/s; a pushing team is no faster than its slower
-    member)."""
-
-    earliest_start: float
-    objective: Objective
-    availability: Availability | None = None
-    partner_speed: float | None = None
-    traded: bool = False
-    """A trade quote: legs due to leave at the very instant are not yet under way (see
-    :func:`_trade_time`)."""
-
-
-@dataclass(slots=True)
-class _Outbox:
-    """Actions produced while handling one event, in order."""
-
-    actions: list[Action] = field(default_factory=list)
-    bids: dict[str, list[Bid]] = field(default_factory=dict)
-    """Auction -> bids priced while handling the event, sent together in one ``Bids`` frame."""
-    done: dict[str, int] = field(default_factory=dict)
-    """Auction -> all the bids sent in it, once the event finished my bidding there."""
-    floors: dict[str, float] = field(default_factory=dict)
-    """Auction -> my floor there (``Bids.floor``), when I priced it with floors and stopped."""
-    pair_floors: dict[str, list[PairFloor]] = field(default_factory=dict)
-    """Auction -> the pairs I bounded instead of pricing (``Bids.pair_floors``)."""
-    invites: list[tuple[str, str, list[str]]] = field(default_factory=list)
-    """(auction, partner, tasks) of the ``TeamInvite`` frames to send, in order."""
-    open_invites: dict[tuple[str, str], list[str]] = field(default_factory=dict)
-    """(auction, partner) -> the tasks of its frame in :attr:`invites` that more may join."""
-
-    def invite(self, auction_id: str, partner: str, task_id: str, *, alone: bool) -> None:
-        """Invite ``partner`` to ``task_id``: in the frame of that partner and auction, or
-        (``alone``) in a frame of its own."""
-        tasks = None if alone else self.open_invites.get((auction_id, partner))
-        if tasks is None:
-            tasks = []
-            self.invites.append((auction_id, partner, tasks))
-            if not alone:
-                self.open_invites[(auction_id, partner)] = tasks
-        tasks.append(task_id)
-
-    def log(self, level: Literal["debug", "info", "warning", "error"], event: str, **detail: Any) -> None:
-        self.actions.append(Log(level=level, event=event, detail=detail))
+_Auction = Auction
+"""The name :class:`agents.auctions.Auction` had here (tests build one)."""
 
 
 class RobotAgent:
@@ -277,14 +189,14 @@ class RobotAgent:
         self._trade_memo: TradeMemo[TradePrice | None] = TradeMemo()
         self._task_traits: dict[str, tuple[Task, bool, bool]] = {}
         self._peers: dict[str, Availability | None] = {}
-        self._auctions: OrderedDict[str, _Auction] = OrderedDict()
+        self._auctions: OrderedDict[str, Auction] = OrderedDict()
         self._tasks: dict[str, Task] = {}
-        self._offers: dict[tuple[str, str, tuple[str, ...]], _Offer] = {}
+        self._offers: dict[tuple[str, str, tuple[str, ...]], Offer] = {}
         self._invited: set[tuple[str, str, str]] = set()
         self._pricing: dict[str, int] = {}
         """Auctions I price in and have not yet sent my last ``Bids`` frame for -> bids sent in them."""
         self._consented: dict[tuple[str, str], dict[str, Availability]] = {}  # (auction, task) -> partners
-        self._bounded: dict[tuple[str, str], _BoundedPair] = {}  # (task, partner) -> a pair floor's answer
+        self._bounded: dict[tuple[str, str], BoundedPair] = {}  # (task, partner) -> a pair floor's answer
         self._early_invites: list[TeamInvite] = []
         self._calls_after_award: dict[str, CallForBids] = {}
         """Calls that name me in ``after_awards`` whose award has not arrived: handled with it."""
@@ -292,18 +204,14 @@ class RobotAgent:
         """Calls named by an award's ``reprice_in`` that have not arrived yet."""
         self._calls_without_base: dict[str, list[CallForBids]] = {}
         """Calls of changes only, by the earlier call they name (``since``), which has not arrived."""
-        self._timers: dict[str, float] = {}
-        self._awarded_in: dict[str, str] = {}  # task id -> auction of its committed award
-        self._finished: dict[str, str] = {}
-        """Task id -> the auction of the award under which it reported the task done."""
-        self._reports: list[TaskProgress] = []
-        """Every task report sent, to send again when a restarted auctioneer asks (``Resync``)."""
         self._reported_state: tuple[Point, float] | None = None
         self._seq = 0
         self.msg_prefix = "m"
         """What goes before the sequence number in our message ids (a live driver sets an
         incarnation here, see :mod:`protocol.authority`)."""
         self._running = False
+        self.progress = ProgressReports(self.schedule, self._envelope)
+        """Timers and reports of my committed legs (:mod:`agents.progress`)."""
 
     # ------------------------------------------------------------------ public API
 
@@ -316,7 +224,7 @@ class RobotAgent:
         """Begin at market time ``now`` (s): announce availability to the auctioneer."""
         self._running = True
         self.schedule.origin_time = float(now)
-        out = _Outbox()
+        out = Outbox()
         self._report_state(out, force=True)
         return out.actions
 
@@ -324,10 +232,10 @@ class RobotAgent:
         """React to one decoded message or local event at market time ``now`` (s)."""
         if not self._running:
             raise RuntimeError(f"robot {self.robot_id!r}: call start(now) before handle()")
-        out = _Outbox()
-        self._catch_up(out, now)
+        out = Outbox()
+        self.progress.catch_up(out, now)
         if isinstance(event, TimerFired):
-            self._on_timer(out, event, now)
+            self.progress.on_timer(out, event, now)
         elif isinstance(event, PeerJoined):
             if event.robot not in (self.robot_id, AUCTIONEER_ID):
                 self._peers.setdefault(event.robot, None)
@@ -382,54 +290,54 @@ class RobotAgent:
             out.log("debug", "ignored", kind=event.kind, sender=event.sender)
         self._send_invites(out)
         self._send_bids(out)
-        self._sync_timers(out)
+        self.progress.sync_timers(out)
         self._report_state(out)
         return out.actions
 
     # ------------------------------------------------------------------ auctions and bids
 
-    def _on_call(self, out: _Outbox, cfb: CallForBids, now: float) -> None:
+    def _on_call(self, out: Outbox, cfb: CallForBids, now: float) -> None:
         """A call that went out with an award of mine (``after_awards``) waits for that award:
         I price, and answer its invitations, on my schedule with the task (the two travel on
         different keys, so the call may come first)."""
         if cfb.since is not None and self._call_base(cfb) is None:
             # it carries only the changes since a call I do not have (yet): handled with it
-            if sum(map(len, self._calls_without_base.values())) < _KEEP_AUCTIONS:
+            if sum(map(len, self._calls_without_base.values())) < KEEP_AUCTIONS:
                 self._calls_without_base.setdefault(cfb.since, []).append(cfb)
             out.log("info", "call_base_missing", auction=cfb.auction_id, since=cfb.since)
             return
         waits = self.robot_id in cfb.after_awards and cfb.auction_id not in self._awards_before_call
-        if waits and len(self._calls_after_award) < _KEEP_AUCTIONS:
+        if waits and len(self._calls_after_award) < KEEP_AUCTIONS:
             self._calls_after_award[cfb.auction_id] = cfb
             return
         self._awards_before_call.discard(cfb.auction_id)
         self._handle_call(out, cfb, now)
 
-    def _handle_call(self, out: _Outbox, cfb: CallForBids, now: float) -> None:
+    def _handle_call(self, out: Outbox, cfb: CallForBids, now: float) -> None:
         """Handle ``cfb``, then the calls that waited for it (``CallForBids.since``)."""
         self._on_call_for_bids(out, cfb, now)
         for waiting in self._calls_without_base.pop(cfb.auction_id, ()):
             self._on_call(out, waiting, now)
 
-    def _call_base(self, cfb: CallForBids) -> _Auction | None:
+    def _call_base(self, cfb: CallForBids) -> Auction | None:
         """The earlier ordinary call ``cfb.since`` names, if I have it."""
         base = self._auctions.get(cfb.since) if cfb.since is not None else None
         return base if base is not None and not base.held else None
 
-    def _after_award(self, out: _Outbox, award: Award, now: float) -> None:
+    def _after_award(self, out: Outbox, award: Award, now: float) -> None:
         """Handle the call this award was sent with, if it is here and waited for the award."""
         if award.reprice_in is None:
             return
         waiting = self._calls_after_award.pop(award.reprice_in, None)
         if waiting is not None:
             self._handle_call(out, waiting, now)
-        elif award.reprice_in not in self._auctions and len(self._awards_before_call) < _KEEP_AUCTIONS:
+        elif award.reprice_in not in self._auctions and len(self._awards_before_call) < KEEP_AUCTIONS:
             self._awards_before_call.add(award.reprice_in)
 
-    def _on_call_for_bids(self, out: _Outbox, cfb: CallForBids, now: float) -> None:
+    def _on_call_for_bids(self, out: Outbox, cfb: CallForBids, now: float) -> None:
         earliest = max(now, cfb.deadline + self.start_margin)
         # A full call repeats the open tasks and the swarm's ids: keep one copy of each (the
-        # remembered auctions would otherwise hold _KEEP_AUCTIONS copies, megabytes per robot).
+        # remembered auctions would otherwise hold KEEP_AUCTIONS copies, megabytes per robot).
         # A call of changes only (protocol 11) takes the earlier call's copies: no walk.
         base = self._call_base(cfb)
         if cfb.since is not None and base is None:  # forgotten while it waited for its award
@@ -442,7 +350,7 @@ class RobotAgent:
         last = next(reversed(self._auctions.values()), None)
         if last is not None and last.robots == robots:
             robots = last.robots
-        auction = _Auction(
+        auction = Auction(
             auction_id=cfb.auction_id,
             tasks=listed,
             deadline=cfb.deadline,
@@ -524,7 +432,7 @@ class RobotAgent:
         self._maybe_done(out, cfb.auction_id)
 
     @staticmethod
-    def _listed_since(base: _Auction, cfb: CallForBids, fresh: list[Task]) -> dict[str, Task]:
+    def _listed_since(base: Auction, cfb: CallForBids, fresh: list[Task]) -> dict[str, Task]:
         """The tasks of ``cfb`` by id, in its order: those of ``base`` (call ``cfb.since``)
         without ``cfb.dropped`` and the ones listed again, then ``fresh`` (``cfb.tasks``)."""
         listed = dict(base.tasks)
@@ -535,7 +443,7 @@ class RobotAgent:
             listed[task.id] = task
         return listed
 
-    def _floors_in(self, cfb: CallForBids, auction: _Auction) -> int:
+    def _floors_in(self, cfb: CallForBids, auction: Auction) -> int:
         """``CallForBids.floors`` where I may bid with floors (0: price every task): an ordinary
         call whose tasks are all single-robot ones (:mod:`agents.floors`)."""
         if cfb.floors <= 0 or auction.held or any(self._traits(t)[1] for t in auction.tasks.values()):
@@ -552,7 +460,7 @@ class RobotAgent:
         return known[1], known[2]
 
     def _bid_with_floors(
-        self, out: _Outbox, auction: _Auction, tasks: list[Task], k: int, deepen: bool
+        self, out: Outbox, auction: Auction, tasks: list[Task], k: int, deepen: bool
     ) -> None:
         """Bid for the ``tasks`` my bounds rank cheapest, and state a floor for the rest."""
         quotes: dict[str, Quote] = {}
@@ -570,7 +478,7 @@ class RobotAgent:
             k=k,
             deepen=deepen,
             schedule=self.schedule,
-            finished=self._finished,
+            finished=self.progress.finished,
             earliest=auction.earliest_start,
             objective=auction.objective,
         )
@@ -581,7 +489,7 @@ class RobotAgent:
         if priced.floor is not None:
             out.floors[auction.auction_id] = priced.floor
 
-    def _open_reauction(self, out: _Outbox, auction: _Auction, cfb: CallForBids, now: float) -> None:
+    def _open_reauction(self, out: Outbox, auction: Auction, cfb: CallForBids, now: float) -> None:
         """A re-auction of held team tasks: keep a copy of my schedule without each task my team
         holds (to price on), and quote my value now and without each of them (``TradeQuote``)."""
         when = _trade_time(now)
@@ -616,7 +524,7 @@ class RobotAgent:
         )
         out.actions.append(Send(to=AUCTIONEER_ID, message=quote))
 
-    def _open_joint_reauction(self, auction: _Auction, cfb: CallForBids, now: float) -> list[TradePrice]:
+    def _open_joint_reauction(self, auction: Auction, cfb: CallForBids, now: float) -> list[TradePrice]:
         """A joint re-auction: one copy of my schedule without every listed task my team holds
         (removed in the call's order, as the releases will come), then with the call's placed
         tasks committed in order as their awards would commit them; on it I price every task of
@@ -669,27 +577,27 @@ class RobotAgent:
         }
         self._bounded = {k: v for k, v in self._bounded.items() if v.auction_id == auction_id}
 
-    def _schedule_for(self, auction: _Auction, task_id: str) -> Schedule | None:
+    def _schedule_for(self, auction: Auction, task_id: str) -> Schedule | None:
         """The schedule I price ``task_id`` on: mine, or in a re-auction of a task my team holds,
         mine without it (``None`` when my leg of it may not move)."""
         if task_id in auction.trials:
             return auction.trials[task_id]
         return self.schedule
 
-    def _value_after(self, auction: _Auction, quote: Quote, schedule: Schedule) -> tuple[float, ...]:
+    def _value_after(self, auction: Auction, quote: Quote, schedule: Schedule) -> tuple[float, ...]:
         """In a re-auction, my objective value (s) after a single-robot ``quote``; else ()."""
         if not auction.held or quote.insertion is None:
             return ()
         return (max(0.0, value_with(schedule, quote.insertion, auction.objective)),)
 
-    def _maybe_done(self, out: _Outbox, auction_id: str) -> None:
+    def _maybe_done(self, out: Outbox, auction_id: str) -> None:
         """My bidding in ``auction_id`` is over once every partner I invited answered: the frame
         of this event says so."""
         if auction_id not in self._pricing or any(k[0] == auction_id for k in self._invited):
             return
         out.done[auction_id] = self._pricing.pop(auction_id)
 
-    def _send_bids(self, out: _Outbox) -> None:
+    def _send_bids(self, out: Outbox) -> None:
         """One ``Bids`` frame per auction the event priced in or finished my bidding in."""
         for auction_id in dict.fromkeys([*out.bids, *out.pair_floors, *out.done]):
             total = out.done.get(auction_id)
@@ -717,7 +625,7 @@ class RobotAgent:
         known = self._tasks.get(task.id)
         return known if known is not None and (known is task or known == task) else task
 
-    def _bid_single(self, out: _Outbox, auction: _Auction, task: Task) -> None:
+    def _bid_single(self, out: Outbox, auction: Auction, task: Task) -> None:
         schedule = self._schedule_for(auction, task.id)
         assert schedule is not None  # the caller skips a task whose leg may not move
         quote = self._quote_single(out, auction, task)
@@ -726,7 +634,7 @@ class RobotAgent:
                 out, auction, quote, availability=None, values=self._value_after(auction, quote, schedule)
             )
 
-    def _quote_single(self, out: _Outbox, auction: _Auction, task: Task) -> Quote | None:
+    def _quote_single(self, out: Outbox, auction: Auction, task: Task) -> Quote | None:
         """My single-robot quote for ``task`` in ``auction`` (``None``, logged, if I cannot)."""
         schedule = self._schedule_for(auction, task.id)
         assert schedule is not None  # the caller skips a task whose leg may not move
@@ -746,8 +654,8 @@ class RobotAgent:
 
     def _send_bid(
         self,
-        out: _Outbox,
-        auction: _Auction,
+        out: Outbox,
+        auction: Auction,
         quote: Quote,
         availability: Availability | None,
         partner_speed: float | None = None,
@@ -756,8 +664,8 @@ class RobotAgent:
     ) -> None:
         """Send ``quote`` as my bid in ``auction`` (in the ``Bids`` frame of auction ``frame``:
         a pair floor's bid answers the call that asked for it, priced as in ``auction``)."""
-        key = (auction.auction_id, quote.task_id, _unordered(*quote.plan.robots))
-        self._offers[key] = _Offer(auction.earliest_start, auction.objective, availability, partner_speed)
+        key = (auction.auction_id, quote.task_id, offer_key(*quote.plan.robots))
+        self._offers[key] = Offer(auction.earliest_start, auction.objective, availability, partner_speed)
         frame = frame or auction.auction_id
         if frame in self._pricing:
             self._pricing[frame] += 1
@@ -772,11 +680,11 @@ class RobotAgent:
             price=quote.price,
         )
 
-    def _my_availability(self, auction: _Auction, schedule: Schedule | None = None) -> Availability:
+    def _my_availability(self, auction: Auction, schedule: Schedule | None = None) -> Availability:
         position, ready = (schedule or self.schedule).availability(auction.earliest_start)
         return Availability(robot=self.robot_id, position=position, speed=self.speed, ready_at=ready)
 
-    def _bid_wanted(self, out: _Outbox, auction: _Auction, task: Task, teams: set[tuple[str, ...]]) -> None:
+    def _bid_wanted(self, out: Outbox, auction: Auction, task: Task, teams: set[tuple[str, ...]]) -> None:
         """The bids a recreate step asks of my ``teams`` for ``task`` (``CallForBids.wanted``):
         alone, and with each partner of a pair whose smaller id I am (the other answers)."""
         if (self.robot_id,) in teams and can_do_alone(task):
@@ -789,7 +697,7 @@ class RobotAgent:
             out.invite(auction.auction_id, partner, task.id, alone=False)
             out.log("debug", "invite", auction=auction.auction_id, task=task.id, partner=partner)
 
-    def _invite(self, out: _Outbox, auction: _Auction, task: Task, repricing: frozenset[str]) -> None:
+    def _invite(self, out: Outbox, auction: Auction, task: Task, repricing: frozenset[str]) -> None:
         # A pair is priced once: by its smaller id, unless only the larger one is repricing.
         candidates = {
             r: a
@@ -809,7 +717,7 @@ class RobotAgent:
             out.invite(auction.auction_id, partner, task.id, alone=alone)
             out.log("debug", "invite", auction=auction.auction_id, task=task.id, partner=partner)
 
-    def _send_invites(self, out: _Outbox) -> None:
+    def _send_invites(self, out: Outbox) -> None:
         """One ``TeamInvite`` frame per partner and auction the event invited to (a coalition
         task in one of its own), in the order of their first task."""
         for auction_id, partner, tasks in out.invites:
@@ -822,13 +730,13 @@ class RobotAgent:
             )
             out.actions.append(Send(to=partner, message=invite))
 
-    def _on_invite(self, out: _Outbox, invite: TeamInvite, now: float) -> None:
+    def _on_invite(self, out: Outbox, invite: TeamInvite, now: float) -> None:
         if invite.partner != self.robot_id:
             out.log("warning", "invite_not_for_me", partner=invite.partner, sender=invite.sender)
             return
         self._peers.setdefault(invite.sender, None)
         auction = self._auctions.get(invite.auction_id)
-        if auction is None and len(self._early_invites) < _KEEP_AUCTIONS:
+        if auction is None and len(self._early_invites) < KEEP_AUCTIONS:
             # Live transports do not order messages from different senders: the invitation can
             # overtake the call for bids it refers to.  Answer it when the call arrives.
             self._early_invites.append(invite)
@@ -845,7 +753,7 @@ class RobotAgent:
         out.actions.append(Send(to=AUCTIONEER_ID, message=reply))
 
     def _answer(
-        self, out: _Outbox, invite: TeamInvite, task_id: str, auction: _Auction | None, now: float
+        self, out: Outbox, invite: TeamInvite, task_id: str, auction: Auction | None, now: float
     ) -> TeamAnswer:
         """My answer to ``invite`` for ``task_id`` (consent records my offer for the team)."""
         task = auction.tasks.get(task_id) if auction is not None else None
@@ -886,15 +794,15 @@ class RobotAgent:
             out.log("info", "invite_refused", task=task_id, inviter=invite.sender, reason=refusal)
             return answer
         assert auction is not None
-        team_key = (invite.auction_id, task_id, _unordered(self.robot_id, invite.sender))
-        self._offers[team_key] = _Offer(auction.earliest_start, auction.objective, me, invite.speed)
+        team_key = (invite.auction_id, task_id, offer_key(self.robot_id, invite.sender))
+        self._offers[team_key] = Offer(auction.earliest_start, auction.objective, me, invite.speed)
         return answer
 
-    def _on_reply(self, out: _Outbox, reply: TeamReply, now: float) -> None:
+    def _on_reply(self, out: Outbox, reply: TeamReply, now: float) -> None:
         for answer in reply.answers:  # in the invitation's order, as if each came on its own
             self._on_answer(out, reply, answer, now)
 
-    def _on_answer(self, out: _Outbox, reply: TeamReply, answer: TeamAnswer, now: float) -> None:
+    def _on_answer(self, out: Outbox, reply: TeamReply, answer: TeamAnswer, now: float) -> None:
         key = (reply.auction_id, answer.task_id, reply.sender)
         if reply.inviter != self.robot_id or key not in self._invited:
             out.log("warning", "unexpected_team_reply", task=answer.task_id, sender=reply.sender)
@@ -923,7 +831,7 @@ class RobotAgent:
             bound = self._pair_floor(auction, task, partner, answer.slots)
             if bound is not None:  # stated instead of priced: the market asks for it if it matters
                 floor, start = bound
-                self._bounded[(task.id, partner.robot)] = _BoundedPair(
+                self._bounded[(task.id, partner.robot)] = BoundedPair(
                     auction.auction_id, partner, answer.slots
                 )
                 pair_floor = PairFloor(task_id=task.id, partner=partner.robot, floor=floor, start_time=start)
@@ -944,7 +852,7 @@ class RobotAgent:
         if coalition_sizes(task) and not auction.held:  # a re-auction moves a task to a pair at most
             self._bid_coalitions(out, auction, task, me, partner)
 
-    def _partner_slots(self, auction: _Auction, task: Task) -> tuple[TeamSlot, ...]:
+    def _partner_slots(self, auction: Auction, task: Task) -> tuple[TeamSlot, ...]:
         """The earlier places I offer a partner for ``task`` (the end of my work is the reply's
         availability itself)."""
         at = auction.earliest_start
@@ -964,7 +872,7 @@ class RobotAgent:
 
     def _best_pair_quote(
         self,
-        auction: _Auction,
+        auction: Auction,
         task: Task,
         partner: Availability,
         offered: tuple[TeamSlot, ...],
@@ -1009,7 +917,7 @@ class RobotAgent:
         return quote, tuple(max(0.0, after[r] or 0.0) for r in quote.plan.robots)
 
     def _pair_slot_lists(
-        self, auction: _Auction, task: Task, partner: Availability, offered: tuple[TeamSlot, ...]
+        self, auction: Auction, task: Task, partner: Availability, offered: tuple[TeamSlot, ...]
     ) -> tuple[Schedule, list[Slot], list[Slot]]:
         """The schedule a pair quote for ``task`` prices on, my slots (the end of my work first)
         and the partner's (the end of its work, then ``offered``)."""
@@ -1053,7 +961,7 @@ class RobotAgent:
                 yield my_slot, their_slot, me, other
 
     def _pair_floor(
-        self, auction: _Auction, task: Task, partner: Availability, offered: tuple[TeamSlot, ...]
+        self, auction: Auction, task: Task, partner: Availability, offered: tuple[TeamSlot, ...]
     ) -> tuple[float, float] | None:
         """(floor, start) of a :class:`PairFloor` for my pair with ``partner`` (s): no price of
         :meth:`_best_pair_quote` is below ``floor``, and its plan starts at ``start`` (every pair
@@ -1075,7 +983,7 @@ class RobotAgent:
         least -= 2e-9 + 1e-9 * abs(least)  # a computed price sits a few rounding steps off its bound
         return max(0.0, least), starts.pop()
 
-    def _price_bounded(self, out: _Outbox, call: _Auction, task_id: str, partner_id: str) -> None:
+    def _price_bounded(self, out: Outbox, call: Auction, task_id: str, partner_id: str) -> None:
         """Price the pair with ``partner_id`` for ``task_id`` I stated a floor for, as in the call
         I stated it in, and bid it in ``call`` (``CallForBids.price_pairs``)."""
         bounded = self._bounded.pop((task_id, partner_id), None)
@@ -1139,7 +1047,7 @@ class RobotAgent:
         return floor is not None and floor > best + 2e-9 + 1e-9 * abs(best)
 
     def _bid_coalitions(
-        self, out: _Outbox, auction: _Auction, task: Task, me: Availability, partner: Availability
+        self, out: Outbox, auction: Auction, task: Task, me: Availability, partner: Availability
     ) -> None:
         """Bid the best team of each size of three or more from the partners consenting so far."""
         partners = self._consented.setdefault((auction.auction_id, task.id), {})
@@ -1152,13 +1060,13 @@ class RobotAgent:
             except NoBid as exc:
                 out.log("info", "no_team_bid", task=task.id, size=size, reason=str(exc))
                 continue
-            if (auction.auction_id, task.id, _unordered(*quote.plan.robots)) in self._offers:
+            if (auction.auction_id, task.id, offer_key(*quote.plan.robots)) in self._offers:
                 continue  # this team's bid is already in
             self._send_bid(out, auction, quote, availability=me)
 
     # ------------------------------------------------------------------ awards
 
-    def _on_award(self, out: _Outbox, award: Award, now: float) -> None:
+    def _on_award(self, out: Outbox, award: Award, now: float) -> None:
         team = award.plan.robots
         if self.robot_id not in team:
             out.log("warning", "award_not_for_me", task=award.task_id, team=list(team))
@@ -1187,7 +1095,7 @@ class RobotAgent:
         self._ack(out, award, accepted=not reason, reason=reason)
         self._forget_offers(award.task_id)
         if not reason:
-            self._awarded_in[award.task_id] = award.auction_id
+            self.progress.awarded_in[award.task_id] = award.auction_id
             out.log("info", "committed", task=award.task_id, team=list(team))
 
     def _commit_single(
@@ -1195,7 +1103,7 @@ class RobotAgent:
     ) -> str:
         """Insert an awarded single task (``plan``, won by a bid in ``bid_auction``) into
         ``schedule``; returns a refusal reason, or "" when committed."""
-        offer = self._offers.get((bid_auction, task.id, _unordered(*plan.robots)))
+        offer = self._offers.get((bid_auction, task.id, offer_key(*plan.robots)))
         if offer is None:
             return "no bid on record for this award"
         job = single_job(task, self.robot_id, max(now, offer.earliest_start))
@@ -1223,8 +1131,8 @@ class RobotAgent:
         """Put an awarded team task (a pair or more; ``plan``, won by a bid in ``bid_auction``)
         into ``schedule``; returns a refusal reason, or "" when committed."""
         # The bidder keeps its offer under the whole team; a partner under (itself, inviter).
-        keys = [_unordered(*plan.robots)] + [
-            _unordered(self.robot_id, r) for r in plan.robots if r != self.robot_id
+        keys = [offer_key(*plan.robots)] + [
+            offer_key(self.robot_id, r) for r in plan.robots if r != self.robot_id
         ]
         offer = next((o for k in keys if (o := self._offers.get((bid_auction, task.id, k)))), None)
         if offer is None:
@@ -1268,7 +1176,7 @@ class RobotAgent:
         schedule.commit(insertion)
         return ""
 
-    def _ack(self, out: _Outbox, award: Award, *, accepted: bool, reason: str = "") -> None:
+    def _ack(self, out: Outbox, award: Award, *, accepted: bool, reason: str = "") -> None:
         ack = AwardAck(
             **self._envelope(),
             auction_id=award.auction_id,
@@ -1295,7 +1203,7 @@ class RobotAgent:
 
     # ------------------------------------------------------------------ trading
 
-    def _on_trade_call(self, out: _Outbox, call: TradeCall, now: float) -> None:
+    def _on_trade_call(self, out: Outbox, call: TradeCall, now: float) -> None:
         """Quote every tradable task: my value without each task I may give up, with each task I
         could take on (see :mod:`agents.trading`); with ``insert_cap`` only the tasks whose
         straight-line bound (:mod:`agents.insertion_bound`) is at most the cap, and those the
@@ -1400,7 +1308,7 @@ class RobotAgent:
             self._trade_memo.store(job, price)
         if price is None:
             return None
-        self._offers[(trade_id, job.task_id, (self.robot_id,))] = _Offer(now, objective, traded=True)
+        self._offers[(trade_id, job.task_id, (self.robot_id,))] = Offer(now, objective, traded=True)
         priced[job.task_id] = price
         return price
 
@@ -1496,13 +1404,13 @@ class RobotAgent:
         for task, _ in takes:
             quoted = [found[(task.id, give)] for give in mine if (task.id, give) in found]
             if quoted:
-                self._offers[(call.trade_id, task.id, (self.robot_id,))] = _Offer(
+                self._offers[(call.trade_id, task.id, (self.robot_id,))] = Offer(
                     now, call.objective, traded=True
                 )
             prices += quoted
         return prices, floor
 
-    def _on_release(self, out: _Outbox, release: Release, now: float) -> None:
+    def _on_release(self, out: Outbox, release: Release, now: float) -> None:
         """Give up a traded task, unless it has started (then it stays mine)."""
         refusal = ""
         when = _trade_time(now)
@@ -1520,10 +1428,10 @@ class RobotAgent:
             # (a recreation's bids are those of its steps, every one a re-auction)
             recreating = (a := self._auctions.get(release.trade_id)) is not None and a.recreate
             self._forget_offers(release.task_id, keep=release.trade_id, reauctions=recreating)
-            self._awarded_in.pop(release.task_id, None)
+            self.progress.awarded_in.pop(release.task_id, None)
             out.log("info", "task_traded_away", task=release.task_id, to=release.buyer)
             for leg, reason in removal.missed:  # never expected: removal only makes legs earlier
-                self._progress(out, leg, "failed", now, reason=reason, with_route=False)
+                self.progress.report(out, leg, "failed", now, reason=reason, with_route=False)
         ack = ReleaseAck(
             **self._envelope(),
             trade_id=release.trade_id,
@@ -1537,7 +1445,7 @@ class RobotAgent:
 
     # ------------------------------------------------------------------ cancellation
 
-    def _on_cancel(self, out: _Outbox, cancel: CancelTask, now: float) -> None:
+    def _on_cancel(self, out: Outbox, cancel: CancelTask, now: float) -> None:
         self._forget_offers(cancel.task_id)
         removal = self.schedule.remove(cancel.task_id, now)
         if removal is None:
@@ -1545,35 +1453,22 @@ class RobotAgent:
             return
         why = f"cancelled: {cancel.reason}" if cancel.reason else "cancelled"
         if removal.was_started:
-            self._progress(out, removal.removed, "failed", now, reason=why)
+            self.progress.report(out, removal.removed, "failed", now, reason=why)
         else:
             out.log("info", "task_dropped", task=cancel.task_id, reason=why)
         for leg, reason in removal.missed:
-            self._progress(out, leg, "failed", now, reason=reason, with_route=False)
+            self.progress.report(out, leg, "failed", now, reason=reason, with_route=False)
 
     # ------------------------------------------------------------------ a restarted auctioneer
 
-    def _on_resync(self, out: _Outbox, resync: Resync) -> None:
+    def _on_resync(self, out: Outbox, resync: Resync) -> None:
         """Tell a restarted auctioneer what this robot holds and finished, then send every task
         report again (it may have lost them in its restart; it drops the copies it has)."""
-        held = [
-            Holding(
-                task_id=leg.task_id,
-                auction_id=self._awarded_in[leg.task_id],
-                status="started" if leg.task_id in self.schedule.started else "committed",
-            )
-            for leg in self.schedule.legs
-        ]
-        held += [Holding(task_id=t, auction_id=a, status="done") for t, a in self._finished.items()]
-        report = SyncReport(**self._envelope(), resync_term=resync.term, held=tuple(held))
-        out.actions.append(Send(to=AUCTIONEER_ID, message=report))
-        for sent in self._reports:
-            again = sent.model_copy(update={"msg_id": self._envelope()["msg_id"], "resent": True})
-            out.actions.append(Send(to=AUCTIONEER_ID, message=again))
+        held = self.progress.answer_resync(out, resync)
         self._report_state(out, force=True)
-        out.log("info", "resynced", term=resync.term, held=len(held), reports=len(self._reports))
+        out.log("info", "resynced", term=resync.term, held=held, reports=len(self.progress.reports))
 
-    def _on_lost_myself(self, out: _Outbox, now: float) -> None:
+    def _on_lost_myself(self, out: Outbox, now: float) -> None:
         """The swarm lost this robot (its driver saw the hub drop it): the auctioneer takes back
         every unfinished task of a lost robot, so none of them is this robot's any more.  Each
         is reported ``failed`` (a started one with its route cut at ``now``): to the auctioneer
@@ -1587,105 +1482,15 @@ class RobotAgent:
             if removal is None:
                 break
             reason = "dropped: this robot was lost to the swarm (stopped past its lease)"
-            self._progress(out, removal.removed, "failed", now, reason=reason, with_route=removal.was_started)
+            self.progress.report(
+                out, removal.removed, "failed", now, reason=reason, with_route=removal.was_started
+            )
             dropped.append(task_id)
             for leg, missed in removal.missed:
-                self._progress(out, leg, "failed", now, reason=missed, with_route=False)
+                self.progress.report(out, leg, "failed", now, reason=missed, with_route=False)
                 dropped.append(leg.task_id)
         self._offers.clear()  # a lost robot's bids were dropped with it
         out.log("warning", "lost_to_swarm", dropped=dropped)
-
-    # ------------------------------------------------------------------ progress on timers
-
-    def _on_timer(self, out: _Outbox, timer: TimerFired, now: float) -> None:
-        self._timers.pop(timer.name, None)
-        if not timer.name.startswith(_TIMER_PREFIX):
-            out.log("debug", "unknown_timer", name=timer.name)
-            return
-        task_id, _, what = timer.name[len(_TIMER_PREFIX) :].rpartition(":")
-        leg = self.schedule.leg(task_id)
-        if leg is None:
-            return  # a timer of a task that finished or was dropped
-        if what == "start":
-            self._finish_before(out, task_id, now)
-            self._start(out, leg, now)
-        elif what == "done" and leg.finish_time <= now + TIME_TOLERANCE:
-            self._complete_through(out, task_id, now)
-
-    def _start(self, out: _Outbox, leg: Leg, now: float) -> None:
-        if leg.task_id in self.schedule.started:
-            return
-        self.schedule.mark_started(leg.task_id)
-        # Report the planned instants: they are what the route shows, even if a live timer is late.
-        self._progress(out, leg, "started", leg.start_time, with_route=False)
-
-    def _finish_before(self, out: _Outbox, task_id: str, now: float) -> None:
-        """Complete the legs before ``task_id`` that are due (timers at equal times, any order)."""
-        index = self.schedule.index_of(task_id)
-        if index:
-            previous = self.schedule.legs[index - 1]
-            if previous.finish_time <= now + TIME_TOLERANCE:
-                self._complete_through(out, previous.task_id, now)
-
-    def _complete_through(self, out: _Outbox, task_id: str, now: float) -> None:
-        for leg in list(self.schedule.legs):
-            self._start(out, leg, now)
-            if leg.task_id == task_id:
-                break
-        for leg in self.schedule.complete(task_id):
-            self._progress(out, leg, "done", leg.finish_time)
-
-    def _catch_up(self, out: _Outbox, now: float) -> None:
-        """Report legs whose times passed without their timer (a late live timer)."""
-        for leg in list(self.schedule.legs):
-            if leg.finish_time < now - TIME_TOLERANCE:
-                self._complete_through(out, leg.task_id, now)
-            elif leg.start_time < now - TIME_TOLERANCE:
-                self._start(out, leg, now)
-                break
-            else:
-                break
-
-    def _progress(
-        self,
-        out: _Outbox,
-        leg: Leg,
-        status: Literal["started", "done", "failed"],
-        now: float,
-        *,
-        reason: str = "",
-        with_route: bool = True,
-    ) -> None:
-        msg = TaskProgress(
-            **self._envelope(),
-            task_id=leg.task_id,
-            status=status,
-            time=now,
-            reason=reason[:500],
-            route=leg.route if with_route else (),
-            box_route=leg.box_route if with_route else (),
-            meet_point=leg.job.meet_point,
-            auction_id=self._awarded_in[leg.task_id],  # every leg comes from a committed award
-        )
-        out.actions.append(Send(to=AUCTIONEER_ID, message=msg))
-        self._reports.append(msg)
-        if status == "done":
-            self._finished[leg.task_id] = msg.auction_id
-            out.log("info", "task_done", task=leg.task_id, auction=msg.auction_id, time=now)
-
-    def _sync_timers(self, out: _Outbox) -> None:
-        wanted: dict[str, float] = {}
-        for leg in self.schedule.legs:
-            if leg.task_id not in self.schedule.started:
-                wanted[timer_name(leg.task_id, "start")] = leg.start_time
-            wanted[timer_name(leg.task_id, "done")] = leg.finish_time
-        for name in sorted(set(self._timers) - set(wanted)):
-            out.actions.append(CancelTimer(name=name))
-            del self._timers[name]
-        for name, at in wanted.items():
-            if self._timers.get(name) != at:
-                out.actions.append(StartTimer(name=name, at=at))
-                self._timers[name] = at
 
     # ------------------------------------------------------------------ peers and state
 
@@ -1702,7 +1507,7 @@ class RobotAgent:
         else:
             self._peers.pop(state.robot, None)
 
-    def _report_state(self, out: _Outbox, *, force: bool = False) -> None:
+    def _report_state(self, out: Outbox, *, force: bool = False) -> None:
         state = (self.schedule.end_position, self.schedule.end_time)
         if not force and state == self._reported_state:
             return
@@ -1718,10 +1523,10 @@ class RobotAgent:
         if self.share_state:
             out.actions.append(Send(to=BROADCAST, message=msg))
 
-    def _remember(self, auction: _Auction) -> None:
+    def _remember(self, auction: Auction) -> None:
         self._auctions[auction.auction_id] = auction
         self._auctions.move_to_end(auction.auction_id)
-        while len(self._auctions) > _KEEP_AUCTIONS:
+        while len(self._auctions) > KEEP_AUCTIONS:
             old, _ = self._auctions.popitem(last=False)
             self._pricing.pop(old, None)
             # offers are kept: a standing bid may win long after its auction (they are dropped
@@ -1766,8 +1571,3 @@ def _member_value(
 def _bid_auction(award: Award) -> str:
     """The auction whose bid an award took (a standing bid's auction may be an earlier one)."""
     return award.bid_auction or award.auction_id
-
-
-def _unordered(*robots: str) -> tuple[str, ...]:
-    """The key of an offer: the bidders' ids, sorted (a pair's order is the solver's choice)."""
-    return tuple(sorted(robots))
