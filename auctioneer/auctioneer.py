@@ -79,6 +79,7 @@ from auctioneer.records import (
 )
 from auctioneer.recreate import Recreation
 from auctioneer.refusals import MISSED_BIDS, Refuse
+from auctioneer.roster import Roster
 from auctioneer.timers import (
     JOIN_TIMER,
     RESYNC_TIMER,
@@ -211,16 +212,7 @@ class Auctioneer:
             (min(team_sizes(rec.task, market.team_bids), default=math.inf) for rec in self._tasks.values()),
             default=0,
         )
-        self._robots: dict[str, RobotRecord] = {}
-        for robot in robots:
-            check_id("robot", robot)
-            if robot == AUCTIONEER_ID:
-                raise ValueError(f"robot id {robot!r} is reserved for the auctioneer")
-            if robot in self._robots:
-                raise ValueError(f"robot id {robot!r} appears twice")
-            self._robots[robot] = RobotRecord(id=robot, expected=True)
-        if not self._robots:
-            raise ValueError("a market needs at least one expected robot")
+        self._roster = Roster(robots, market.open_joining)
         self._cancellations: dict[str, float] = {}
         for task_id, at in (cancellations or {}).items():
             if task_id not in self._tasks:
@@ -354,11 +346,7 @@ class Auctioneer:
 
     @property
     def alive_robots(self) -> tuple[str, ...]:
-        return tuple(r.id for r in self._robots.values() if r.alive)
-
-    def _working_robots(self) -> tuple[str, ...]:
-        """Robots alive and taking work: the ones a trade or re-auction asks, in roster order."""
-        return tuple(r.id for r in self._robots.values() if r.alive and r.available)
+        return self._roster.alive()
 
     def task_state(self, task_id: str) -> TaskState:
         return self._tasks[task_id].state
@@ -382,7 +370,7 @@ class Auctioneer:
                 detail={
                     "swarm": self.swarm,
                     "tasks": list(self._tasks),
-                    "robots": list(self._robots),
+                    "robots": list(self._roster.robots),
                     "objective": self.market.objective,
                     "clearing": self.market.clearing,
                 },
@@ -564,7 +552,7 @@ class Auctioneer:
 
     def _on_sync_report(self, msg: SyncReport, now: float, out: list[Action]) -> None:
         """Reconcile what robot ``msg.sender`` holds with what the market gives it."""
-        self._alive_sender(msg.sender)
+        self._roster.alive_sender(msg.sender)
         if msg.resync_term != self.term:
             raise Refuse("stale_sync", f"a report for term {msg.resync_term}, this is term {self.term}")
         sender = msg.sender
@@ -657,56 +645,19 @@ class Auctioneer:
     # ------------------------------------------------------------------ robots
 
     def _on_robot_state(self, msg: RobotState, now: float, out: list[Action]) -> None:
-        if msg.robot != msg.sender:
-            raise Refuse("robot_state_for_other", f"{msg.sender!r} sent the state of {msg.robot!r}")
-        if msg.sender == AUCTIONEER_ID:
-            raise Refuse("reserved_id", f"{AUCTIONEER_ID!r} is not a robot id")
-        robot = self._robots.get(msg.sender)
-        if robot is not None and robot.token is False:
-            raise Refuse(
-                "sender_not_alive", f"{msg.sender!r} sent its state but its liveliness token is gone"
-            )
-        if robot is None:
-            self._check_open(msg.sender)
-            robot = self._robots[msg.sender] = RobotRecord(id=msg.sender, expected=False)
-        first = robot.joined_at is None
-        robot.position, robot.speed = msg.position, msg.speed
-        robot.ready_at, robot.available = msg.ready_at, msg.available
-        if first:
-            robot.joined_at = now
-            robot.start_position = msg.position
+        if self._roster.on_state(msg, now, out):
             self._need_full_call = True  # a newcomer has no bids in the book
             self._call_base = None  # nor the tasks of the earlier calls
-            out.append(
-                Log(
-                    level="info",
-                    event="robot_joined",
-                    detail={"robot": robot.id, "expected": robot.expected, "position": list(msg.position)},
-                )
-            )
-        if not self._market_open and all(
-            r.joined_at is not None for r in self._robots.values() if r.expected
-        ):
+        if not self._market_open and self._roster.every_expected_joined():
             self._open_market(now, out)
 
     def _on_peer_joined(self, robot_id: str, now: float, out: list[Action]) -> None:
-        robot = self._robots.get(robot_id)
-        if robot is None:
-            self._check_open(robot_id)
-            robot = self._robots[robot_id] = RobotRecord(id=robot_id, expected=False)
-        robot.token = True
-        if robot.lost_at is not None and robot.joined_at is not None:
+        robot = self._roster.on_token(robot_id)
+        if robot is not None:
             self._rejoin(robot, now, out)
-        elif robot.lost_at is not None:
-            robot.lost_at = None
-
-    def _check_open(self, robot_id: str) -> None:
-        if not self.market.open_joining:
-            raise Refuse("not_in_roster", f"{robot_id!r} is not a robot of this market (open_joining is off)")
 
     def _rejoin(self, robot: RobotRecord, now: float, out: list[Action]) -> None:
         """A lost robot is back: it may still hold tasks that were re-auctioned; drop them."""
-        robot.lost_at = None
         self._need_full_call = True  # its bids were dropped while it was lost
         self._call_base = None  # and it may have lost its memory of the calls
         for task_id in sorted(robot.orphaned):
@@ -723,15 +674,9 @@ class Auctioneer:
         robot.orphaned.clear()
 
     def _on_peer_lost(self, robot_id: str, now: float, out: list[Action]) -> None:
-        robot = self._robots.get(robot_id)
+        robot = self._roster.on_token_gone(robot_id, now, out)
         if robot is None:
-            out.append(Log(level="debug", event="unknown_peer_lost", detail={"robot": robot_id}))
             return
-        robot.token = False
-        if not robot.alive:
-            robot.lost_at = now if robot.lost_at is None else robot.lost_at
-            return
-        robot.lost_at = now
         held = [
             rec
             for rec in self._tasks.values()
@@ -762,8 +707,8 @@ class Auctioneer:
     def _open_market(self, now: float, out: list[Action]) -> None:
         self._market_open = True
         out.append(CancelTimer(name=JOIN_TIMER))
-        joined = [r.id for r in self._robots.values() if r.joined_at is not None]
-        missing = [r.id for r in self._robots.values() if r.expected and r.joined_at is None]
+        joined = [r.id for r in self._roster.robots.values() if r.joined_at is not None]
+        missing = [r.id for r in self._roster.robots.values() if r.expected and r.joined_at is None]
         out.append(Log(level="info", event="market_open", detail={"robots": joined, "missing": missing}))
 
     def _on_timer(self, name: str, now: float, out: list[Action]) -> None:
@@ -1010,15 +955,17 @@ class Auctioneer:
         for pair_floor in self._pair_floors:  # a floor stands for a bid, whose plan would start then
             if pair_floor.start_time < clears_at - 1e-6:
                 self._stale.update((pair_floor.inviter, pair_floor.partner))
-        stale = tuple(sorted(r for r in self._stale if self._robots[r].alive))
-        deepen = tuple(sorted(r for r in self._deepen if self._robots[r].alive and r not in self._stale))
+        stale = tuple(sorted(r for r in self._stale if self._roster.robots[r].alive))
+        deepen = tuple(
+            sorted(r for r in self._deepen if self._roster.robots[r].alive and r not in self._stale)
+        )
         self._pair_asks = [
             f
             for f in self._pair_asks
             if f.inviter not in self._stale
             and f.partner not in self._stale
-            and self._robots[f.inviter].alive
-            and self._robots[f.partner].alive
+            and self._roster.robots[f.inviter].alive
+            and self._roster.robots[f.partner].alive
         ]
         inviters = {f.inviter for f in self._pair_asks}
         full = (
@@ -1086,17 +1033,6 @@ class Auctioneer:
         except TransitionRefused as refused:
             raise Refuse(refused.reason, f"task {rec.task.id!r} is {rec.state}") from None
 
-    def _alive_sender(self, sender: str) -> RobotRecord:
-        robot = self._robots.get(sender)
-        if robot is None or not robot.alive:
-            why = (
-                "has been lost"
-                if robot is not None and robot.lost_at is not None
-                else ("has not joined the swarm")
-            )
-            raise Refuse("sender_not_alive", f"{sender!r} {why}")
-        return robot
-
     def _on_bids(self, frame: Bids, now: float, out: list[Action]) -> None:
         """Each bid of ``frame`` on its own (a refusal refuses that bid alone), then, in its last
         frame (``more=False``), the end of the sender's bidding in the round."""
@@ -1104,7 +1040,7 @@ class Auctioneer:
         if frame.pair_floors:
             self._on_pair_floors(frame, now, out)
         if not frame.more:
-            self._alive_sender(frame.sender)
+            self._roster.alive_sender(frame.sender)
             rnd = self._round_for(frame.auction_id, RoundEvent.BID, now)
             rnd.done[frame.sender] = frame.total
             if rnd.floors:
@@ -1124,7 +1060,7 @@ class Auctioneer:
             )
         for item in frame.pair_floors:
             rec = self._tasks.get(item.task_id)
-            partner = self._robots.get(item.partner)
+            partner = self._roster.robots.get(item.partner)
             problem = ""
             if rec is None or item.task_id not in rnd.task_ids:
                 problem = "not a task of the round"
@@ -1158,7 +1094,7 @@ class Auctioneer:
                 self._refuse(bid, refusal.reason, refusal.detail, out)
 
     def _on_bid(self, bid: BookedBid, now: float, out: list[Action]) -> None:
-        sender = self._alive_sender(bid.sender)
+        sender = self._roster.alive_sender(bid.sender)
         rnd = self._round_for(bid.auction_id, RoundEvent.BID, now)
         rnd.received[bid.sender] += 1
         rnd.bids_by[bid.sender] += 1
@@ -1184,7 +1120,7 @@ class Auctioneer:
                 f" robot(s), the bid names {len(plan.robots)}",
             )
         for robot_id in plan.robots:
-            robot = self._robots.get(robot_id)
+            robot = self._roster.robots.get(robot_id)
             if robot is None or not robot.alive:
                 raise Refuse("bidder_not_alive", f"plan names {robot_id!r}, who is not alive")
         if not sender.available:
@@ -1231,7 +1167,7 @@ class Auctioneer:
         rnd = self._round
         if rnd is None or rnd.state is not RoundState.ANNOUNCED or self._settling is not None:
             return  # (a pipelined round clears only once the awards it was priced after settled)
-        robots, done, received = self._robots, rnd.done, rnd.received
+        robots, done, received = self._roster.robots, rnd.done, rnd.received
         for r in rnd.asked:  # runs on every bid: no list, stop at the first robot still pricing
             if robots[r].alive and (r not in done or received[r] < done[r]):
                 return
@@ -1263,7 +1199,7 @@ class Auctioneer:
         return taken
 
     def _on_team_reply(self, msg: TeamReply, answer: TeamAnswer, now: float, out: list[Action]) -> None:
-        self._alive_sender(msg.sender)
+        self._roster.alive_sender(msg.sender)
         rnd = self._round_for(msg.auction_id, RoundEvent.TEAM_REPLY, now)
         rec = self._task_in_round(answer.task_id, rnd, TaskEvent.TEAM_REPLY)
         if msg.inviter == msg.sender:
@@ -1288,7 +1224,7 @@ class Auctioneer:
             robots = bid.plan.robots
             if rec.state is not TaskState.OPEN or rec.auction_id != rnd.auction_id:
                 continue  # cancelled or failed since the bid came in
-            if not all(self._robots[r].alive for r in robots):
+            if not all(self._roster.robots[r].alive for r in robots):
                 continue  # a bidder was lost since
             bounded = asked.get(key)
             if bounded is not None and bounded.inviter == bid.sender:
@@ -1350,7 +1286,7 @@ class Auctioneer:
             if key not in rnd.bids and key not in self._book:
                 self._pair_floors.add(pair_floor)
         # the bids that may no longer win leave the book (only what changed is checked)
-        working = frozenset(self._working_robots())
+        working = frozenset(self._roster.working())
         self._book.settle(now, rnd.auction_id, working, self._is_open)
         self._pair_floors.settle(now, rnd.auction_id, working, self._is_open)
         self._pair_asks = []
@@ -1435,7 +1371,11 @@ class Auctioneer:
 
     def _standing_floors(self) -> dict[str, float]:
         """The floors in the book of robots that may still win (alive, taking work)."""
-        return {r: f for r, f in self._floors.items() if self._robots[r].alive and self._robots[r].available}
+        return {
+            r: f
+            for r, f in self._floors.items()
+            if self._roster.robots[r].alive and self._roster.robots[r].available
+        }
 
     def _is_open(self, task_id: str) -> bool:
         """Whether ``task_id`` is open (a bid for it in the book may still win)."""
@@ -1560,7 +1500,7 @@ class Auctioneer:
         """Open a trade round: ask the robots whose quotes do not stand for a ``TradeQuote``."""
         self._trade_dirty = False
         tradable = self._tradable()
-        alive = self._working_robots()
+        alive = self._roster.working()
         if not tradable or len(alive) < 2 or self._quiet_trade_rounds >= self.market.max_trade_rounds:
             return
         task_ids = frozenset(rec.task.id for rec in tradable)
@@ -1579,7 +1519,7 @@ class Auctioneer:
             swaps=len(tradable) <= self.market.swap_limit or self._swap_phase,
         )
         if self._trade_caps:  # a robot never awarded anything is where its state said
-            known = (self._makespan(), *(self._ends.get(r, self._robots[r].ready_at) for r in alive))
+            known = (self._makespan(), *(self._ends.get(r, self._roster.robots[r].ready_at) for r in alive))
             trade.insert_cap = insert_cap(self.market.objective, known)
         self._trade = self._trades[trade.trade_id] = trade
         repricing = () if len(asked) == len(alive) else asked
@@ -1612,7 +1552,7 @@ class Auctioneer:
         return trade
 
     def _on_trade_quote(self, msg: TradeQuote, now: float, out: list[Action]) -> None:
-        self._alive_sender(msg.sender)
+        self._roster.alive_sender(msg.sender)
         trade = self._trade_for(msg.trade_id)
         if trade is not self._trade or trade.state != "quoting" or now > trade.deadline:
             raise Refuse("late_quote", f"trade round {msg.trade_id!r} no longer takes quotes")
@@ -1633,7 +1573,7 @@ class Auctioneer:
         """Choose the round's moves from the standing quotes and ask the sellers to release."""
         trade.state = "moving"
         out.append(CancelTimer(name=trade_timer(trade.trade_id)))
-        alive = self._working_robots()
+        alive = self._roster.working()
         moves: list[Move] = []
         if all(r in self._quotes for r in alive):  # a robot without a quote could be critical
             holders = {
@@ -1739,7 +1679,7 @@ class Auctioneer:
         return move
 
     def _on_release_ack(self, msg: ReleaseAck, now: float, out: list[Action]) -> None:
-        self._alive_sender(msg.sender)
+        self._roster.alive_sender(msg.sender)
         move = self._move_of(msg.trade_id, msg.task_id, msg.sender, "release")
         rec = self._tasks[msg.task_id]
         still_held = rec.award is move.seller_award and rec.state is TaskState.COMMITTED
@@ -1807,7 +1747,7 @@ class Auctioneer:
         rec = self._tasks[move.move.task_id]
         seller = move.move.seller
         buyer = move.move.buyer
-        if not self._robots[buyer].alive:
+        if not self._roster.robots[buyer].alive:
             move.stage = "aborted"
             self._withdraw(
                 rec,
@@ -1837,7 +1777,7 @@ class Auctioneer:
         )
 
     def _on_trade_ack(self, ack: AwardAck, now: float, out: list[Action]) -> None:
-        self._alive_sender(ack.sender)
+        self._roster.alive_sender(ack.sender)
         move = self._move_of(ack.auction_id, ack.task_id, ack.sender, "award")
         award = move.award
         if move.stage != "award" or award is None or award.withdrawn:
@@ -1899,7 +1839,7 @@ class Auctioneer:
         return [
             rec
             for rec, award in self._held_unstarted()
-            if len(award.plan.robots) > 1 and all(self._robots[r].alive for r in award.plan.robots)
+            if len(award.plan.robots) > 1 and all(self._roster.robots[r].alive for r in award.plan.robots)
         ]
 
     def _release_pending(self) -> bool:
@@ -1913,7 +1853,7 @@ class Auctioneer:
         """Open a re-auction of every held, unstarted team task (``CallForBids.held_by``)."""
         self._team_dirty = False
         tradable = self._team_tradable()
-        alive = self._working_robots()
+        alive = self._roster.working()
         if not tradable or len(alive) < 2 or self._quiet_trade_rounds >= self.market.max_trade_rounds:
             return
         held = {rec.task.id: rec.award.plan.robots for rec in tradable if rec.award is not None}
@@ -1979,7 +1919,7 @@ class Auctioneer:
     def _start_joint_trade(self, now: float, out: list[Action]) -> None:
         """Open a joint re-auction of the next group of ``_joint_todo`` still held as it was
         (``CallForBids.held_jointly``): every robot prices afresh, nothing stands."""
-        alive = self._working_robots()
+        alive = self._roster.working()
         while self._joint_todo:
             group = self._joint_todo.pop(0)
             tradable = {rec.task.id: rec for rec in self._team_tradable()}
@@ -2037,7 +1977,7 @@ class Auctioneer:
             if self._each_answer(reply, lambda answer: self._on_team_trade_answer(reply, answer, now), out):
                 self._maybe_clear_team_trade(self._team_trades[reply.auction_id], now, out)
             return
-        self._alive_sender(msg.sender)
+        self._roster.alive_sender(msg.sender)
         trade_id = msg.trade_id if isinstance(msg, TradeQuote | ReleaseAck) else msg.auction_id
         trade = self._team_trades[trade_id]
         if isinstance(msg, ReleaseAck):
@@ -2068,7 +2008,7 @@ class Auctioneer:
 
     def _on_team_trade_answer(self, msg: TeamReply, answer: TeamAnswer, now: float) -> None:
         """One answer of a partner in a re-auction (each answer is checked, and refused, alone)."""
-        self._alive_sender(msg.sender)
+        self._roster.alive_sender(msg.sender)
         trade = self._team_trades[msg.auction_id]
         if trade is not self._team_trade or trade.state != "quoting" or now > trade.deadline:
             raise Refuse("late_bid", f"re-auction {msg.auction_id!r} no longer takes bids or quotes")
@@ -2094,7 +2034,7 @@ class Auctioneer:
             raise Refuse("wrong_team_size", f"{rec.task.id!r} takes no team of {len(robots)}")
         if len(bid.values) != len(robots):
             raise Refuse("missing_values", f"a re-auction bid gives each member's value ({list(robots)})")
-        if not all(r in self._robots and self._robots[r].alive for r in robots):
+        if not all(r in self._roster.robots and self._roster.robots[r].alive for r in robots):
             raise Refuse("bidder_not_alive", f"plan names a robot that is not alive: {list(robots)}")
         if bid.plan.finish_time < bid.plan.start_time:
             raise Refuse("inconsistent_plan", f"plan finishes at {bid.plan.finish_time} s, before its start")
@@ -2109,7 +2049,7 @@ class Auctioneer:
         """Clear once every robot asked quoted and sent all its bids, with every consent in."""
         if trade.state != "quoting":
             return
-        alive = [r for r in trade.asked if self._robots[r].alive]
+        alive = [r for r in trade.asked if self._roster.robots[r].alive]
         if any(
             r not in trade.quotes or r not in trade.done or trade.received[r] < trade.done[r] for r in alive
         ):
@@ -2129,7 +2069,7 @@ class Auctioneer:
         if trade.joint:
             self._release_team_moves(trade, self._joint_move(trade), now, out)
             return
-        alive = self._working_robots()
+        alive = self._roster.working()
         for bid in trade.bids.values():
             consents = trade.consents.get((bid.task_id, bid.sender), set())
             if all(r == bid.sender or r in consents for r in bid.plan.robots):
@@ -2179,7 +2119,7 @@ class Auctioneer:
 
     def _joint_move(self, trade: TeamTrade) -> tuple[TeamMove, ...]:
         """The compound move of a joint re-auction from its own quotes and bids (none stand)."""
-        alive = self._working_robots()
+        alive = self._roster.working()
         quotes = trade.quotes
         if not all(r in quotes for r in alive):  # a robot without a value could be critical
             return ()
@@ -2267,9 +2207,9 @@ class Auctioneer:
         recs = [
             rec
             for rec, award in self._held_unstarted()
-            if all(self._robots[r].alive for r in award.plan.robots)
+            if all(self._roster.robots[r].alive for r in award.plan.robots)
         ]
-        alive = self._working_robots()
+        alive = self._roster.working()
         if not 2 <= len(recs) <= self.market.recreate_limit or len(alive) < 2:
             return
         recs.sort(key=lambda rec: rec.task.id)
@@ -2304,7 +2244,7 @@ class Auctioneer:
             out.append(Log(level="info", event="recreation_closed", detail={"moved": [], "cut": True}))
             return
         self._quiet_trade_rounds += 1
-        alive = self._working_robots()
+        alive = self._roster.working()
         repricing = recreation.repricing()
         trade = self._new_team_trade(
             dict(recreation.held),
@@ -2333,7 +2273,7 @@ class Auctioneer:
         recreation = trade.recreation
         assert recreation is not None
         trade.state = "closed"
-        alive = self._working_robots()
+        alive = self._roster.working()
         recs = {t: self._tasks[t] for t in recreation.tasks}
         intact = all(
             rec.award is trade.seller_awards[t] and rec.state is TaskState.COMMITTED
@@ -2435,7 +2375,7 @@ class Auctioneer:
             seller = trade.seller_awards[move.task_id]
             if rec.award is not seller:
                 continue  # withdrawn meanwhile (a holder was lost): back on the market
-            if not all(self._robots[r].alive for r in move.team):
+            if not all(self._roster.robots[r].alive for r in move.team):
                 self._withdraw(
                     rec,
                     TaskEvent.REPORTED_FAILED,
@@ -2564,7 +2504,7 @@ class Auctioneer:
     # ------------------------------------------------------------------ awards
 
     def _on_ack(self, ack: AwardAck, now: float, out: list[Action]) -> None:
-        self._alive_sender(ack.sender)
+        self._roster.alive_sender(ack.sender)
         rnd = self._rounds.get(ack.auction_id)
         if rnd is None:
             raise Refuse("unknown_auction", f"no auction {ack.auction_id!r}")
@@ -2657,7 +2597,7 @@ class Auctioneer:
         rec.started.clear()
         rec.done.clear()
         for robot_id in robots:
-            robot = self._robots.get(robot_id)
+            robot = self._roster.robots.get(robot_id)
             if robot is not None and robot.alive:
                 out.append(self._send(robot_id, CancelTask, task_id=rec.task.id, reason=f"{cause}: {detail}"))
         self._reauctions.append(
@@ -2678,7 +2618,7 @@ class Auctioneer:
     # ------------------------------------------------------------------ progress
 
     def _on_progress(self, msg: TaskProgress, now: float, out: list[Action]) -> None:
-        self._alive_sender(msg.sender)
+        self._roster.alive_sender(msg.sender)
         rec = self._tasks.get(msg.task_id)
         if rec is None:
             raise Refuse("unknown_task", f"no task {msg.task_id!r}")
@@ -2792,7 +2732,7 @@ class Auctioneer:
             award.withdrawn_by = "cancelled"
             rec.former_holders.update(award.plan.robots)
             for robot_id in award.plan.robots:
-                if self._robots[robot_id].alive:
+                if self._roster.robots[robot_id].alive:
                     out.append(self._send(robot_id, CancelTask, task_id=rec.task.id, reason="cancelled"))
         self._move(rec, TaskEvent.CANCEL, out)
         rec.reason = f"cancelled at {now:.6g} s"
@@ -2923,7 +2863,7 @@ class Auctioneer:
         elif reason in MISSED_BIDS and isinstance(event, TeamReply):
             missed = (event.sender, event.inviter)
         for robot_id in missed:  # its bid (or its consent to a team's) is not in the book: it prices again
-            if robot_id in self._robots:
+            if robot_id in self._roster.robots:
                 self._stale.add(robot_id)
         if isinstance(event, Rejected):
             kind, sender, msg_id = "frame", event.sender_hint, ""
@@ -2948,7 +2888,7 @@ class Auctioneer:
         return market_results(
             self.market,
             list(self._tasks.values()),
-            self._robots.values(),
+            self._roster.robots.values(),
             self._segments,
             rounds=len(self._rounds),
             trade_rounds=len(self._trades),
