@@ -50,6 +50,7 @@ from collections.abc import Iterator, Mapping
 from typing import Any
 
 from agents.auctions import KEEP_AUCTIONS, Auction
+from agents.call_order import CallOrder
 from agents.coalition import best_team, coalition_sizes
 from agents.floors import FloorBidding
 from agents.insertion_bound import MakespanBound
@@ -198,12 +199,8 @@ class RobotAgent:
         self._consented: dict[tuple[str, str], dict[str, Availability]] = {}  # (auction, task) -> partners
         self._bounded: dict[tuple[str, str], BoundedPair] = {}  # (task, partner) -> a pair floor's answer
         self._early_invites: list[TeamInvite] = []
-        self._calls_after_award: dict[str, CallForBids] = {}
-        """Calls that name me in ``after_awards`` whose award has not arrived: handled with it."""
-        self._awards_before_call: set[str] = set()
-        """Calls named by an award's ``reprice_in`` that have not arrived yet."""
-        self._calls_without_base: dict[str, list[CallForBids]] = {}
-        """Calls of changes only, by the earlier call they name (``since``), which has not arrived."""
+        self.call_order = CallOrder(robot_id, self._auctions)
+        """Calls that wait for their base call or for my award (:mod:`agents.call_order`)."""
         self._reported_state: tuple[Point, float] | None = None
         self._seq = 0
         self.msg_prefix = "m"
@@ -267,7 +264,7 @@ class RobotAgent:
         ):
             out.log("warning", "not_from_auctioneer", kind=event.kind, sender=event.sender)
         elif isinstance(event, CallForBids):
-            self._on_call(out, event, now)
+            self.call_order.on_call(out, event, lambda cfb: self._on_call_for_bids(out, cfb, now))
         elif isinstance(event, TeamInvite):
             self._on_invite(out, event, now)
         elif isinstance(event, TeamReply):
@@ -275,7 +272,7 @@ class RobotAgent:
             self._maybe_done(out, event.auction_id)
         elif isinstance(event, Award):
             self._on_award(out, event, now)
-            self._after_award(out, event, now)
+            self.call_order.after_award(out, event, lambda cfb: self._on_call_for_bids(out, cfb, now))
         elif isinstance(event, CancelTask):
             self._on_cancel(out, event, now)
         elif isinstance(event, TradeCall):
@@ -296,50 +293,12 @@ class RobotAgent:
 
     # ------------------------------------------------------------------ auctions and bids
 
-    def _on_call(self, out: Outbox, cfb: CallForBids, now: float) -> None:
-        """A call that went out with an award of mine (``after_awards``) waits for that award:
-        I price, and answer its invitations, on my schedule with the task (the two travel on
-        different keys, so the call may come first)."""
-        if cfb.since is not None and self._call_base(cfb) is None:
-            # it carries only the changes since a call I do not have (yet): handled with it
-            if sum(map(len, self._calls_without_base.values())) < KEEP_AUCTIONS:
-                self._calls_without_base.setdefault(cfb.since, []).append(cfb)
-            out.log("info", "call_base_missing", auction=cfb.auction_id, since=cfb.since)
-            return
-        waits = self.robot_id in cfb.after_awards and cfb.auction_id not in self._awards_before_call
-        if waits and len(self._calls_after_award) < KEEP_AUCTIONS:
-            self._calls_after_award[cfb.auction_id] = cfb
-            return
-        self._awards_before_call.discard(cfb.auction_id)
-        self._handle_call(out, cfb, now)
-
-    def _handle_call(self, out: Outbox, cfb: CallForBids, now: float) -> None:
-        """Handle ``cfb``, then the calls that waited for it (``CallForBids.since``)."""
-        self._on_call_for_bids(out, cfb, now)
-        for waiting in self._calls_without_base.pop(cfb.auction_id, ()):
-            self._on_call(out, waiting, now)
-
-    def _call_base(self, cfb: CallForBids) -> Auction | None:
-        """The earlier ordinary call ``cfb.since`` names, if I have it."""
-        base = self._auctions.get(cfb.since) if cfb.since is not None else None
-        return base if base is not None and not base.held else None
-
-    def _after_award(self, out: Outbox, award: Award, now: float) -> None:
-        """Handle the call this award was sent with, if it is here and waited for the award."""
-        if award.reprice_in is None:
-            return
-        waiting = self._calls_after_award.pop(award.reprice_in, None)
-        if waiting is not None:
-            self._handle_call(out, waiting, now)
-        elif award.reprice_in not in self._auctions and len(self._awards_before_call) < KEEP_AUCTIONS:
-            self._awards_before_call.add(award.reprice_in)
-
     def _on_call_for_bids(self, out: Outbox, cfb: CallForBids, now: float) -> None:
         earliest = max(now, cfb.deadline + self.start_margin)
         # A full call repeats the open tasks and the swarm's ids: keep one copy of each (the
         # remembered auctions would otherwise hold KEEP_AUCTIONS copies, megabytes per robot).
         # A call of changes only (protocol 11) takes the earlier call's copies: no walk.
-        base = self._call_base(cfb)
+        base = self.call_order.base_of(cfb)
         if cfb.since is not None and base is None:  # forgotten while it waited for its award
             out.log("warning", "call_base_missing", auction=cfb.auction_id, since=cfb.since)
             return
