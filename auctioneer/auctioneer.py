@@ -64,7 +64,7 @@ from auctioneer.lifecycle import (
     next_round_state,
     next_task_state,
 )
-from auctioneer.limits import MAX_PLAN_SECONDS, first_step_back, report_out_of_range
+from auctioneer.limits import MAX_PLAN_SECONDS
 from auctioneer.outcome import makespan, market_results, total_time
 from auctioneer.pair_floors import PairFloorBook, StandingPairFloor, pair_floor_walk
 from auctioneer.records import (
@@ -79,6 +79,7 @@ from auctioneer.records import (
 )
 from auctioneer.recreate import Recreation
 from auctioneer.refusals import MISSED_BIDS, Refuse
+from auctioneer.reports import ReportedRoutes, check_report, complete
 from auctioneer.roster import Roster
 from auctioneer.timers import (
     JOIN_TIMER,
@@ -231,7 +232,7 @@ class Auctioneer:
         self._rounds: dict[str, AuctionRound] = {}
         self._refusals: Counter[str] = Counter()
         self._reauctions: list[dict[str, Any]] = []
-        self._segments: dict[str, list[tuple[TimedPoint, ...]]] = {}
+        self._routes = ReportedRoutes()
         self._finish_logged = False
         # standing bids (see auctioneer.bid_book)
         self._book = StandingBook()
@@ -2622,17 +2623,7 @@ class Auctioneer:
         rec = self._tasks.get(msg.task_id)
         if rec is None:
             raise Refuse("unknown_task", f"no task {msg.task_id!r}")
-        absurd = report_out_of_range(msg)
-        if absurd is not None:
-            raise Refuse("report_out_of_range", f"{msg.sender!r}'s report for {msg.task_id!r}: {absurd}")
-        for label, route in (("route", msg.route), ("box_route", msg.box_route)):
-            backwards = first_step_back(route)
-            if backwards is not None:  # kept, it would make the whole run's results invalid
-                raise Refuse(
-                    "route_back_in_time",
-                    f"{msg.sender!r}'s {label} for {msg.task_id!r} goes back in time "
-                    f"({backwards[0]} -> {backwards[1]})",
-                )
+        check_report(msg)
         award = rec.award
         current = (
             award is not None
@@ -2644,7 +2635,7 @@ class Auctioneer:
         if award is None or not current or rec.state not in HELD_TASK_STATES:
             if not current and msg.sender in rec.former_holders and msg.route:
                 # it moved for the task before the task was taken back: keep its route whole
-                self._segments_add(msg)
+                self._routes.add(msg)
                 out.append(
                     Log(
                         level="info",
@@ -2659,7 +2650,7 @@ class Auctioneer:
         if rec.state is TaskState.AWARDED and msg.sender not in award.acks:
             raise Refuse("progress_before_ack", f"{msg.sender!r} reported {msg.status} before its ack")
         if msg.status == "failed":
-            self._segments_add(msg)
+            self._routes.add(msg)
             self._withdraw(
                 rec,
                 TaskEvent.REPORTED_FAILED,
@@ -2683,37 +2674,10 @@ class Auctioneer:
         event = TaskEvent.ALL_DONE if everyone else TaskEvent.DONE
         self._check_allowed(rec, event)
         rec.done[msg.sender] = msg
-        self._segments_add(msg)
+        self._routes.add(msg)
         self._move(rec, event, out)
         if everyone:
-            self._complete(rec, award, out)
-
-    def _segments_add(self, msg: TaskProgress) -> None:
-        segments = self._segments.setdefault(msg.sender, [])
-        if msg.route and msg.route not in segments:  # a report sent again adds no second copy
-            segments.append(msg.route)
-
-    def _complete(self, rec: TaskRecord, award: AwardRecord, out: list[Action]) -> None:
-        reports = [rec.done[r] for r in award.plan.robots]
-        rec.finish_time = max(p.time for p in reports)
-        starts = list(rec.started.values()) or [award.plan.start_time]
-        rec.start_time = min(min(starts), rec.finish_time)
-        rec.meet_point = next(
-            (p.meet_point for p in reports if p.meet_point is not None), award.plan.meet_point
-        )
-        rec.box_route = next((p.box_route for p in reports if p.box_route), ())
-        out.append(
-            Log(
-                level="info",
-                event="task_done",
-                detail={
-                    "task": rec.task.id,
-                    "robots": list(award.plan.robots),
-                    "start_time": rec.start_time,
-                    "finish_time": rec.finish_time,
-                },
-            )
-        )
+            complete(rec, award, out)
 
     # ------------------------------------------------------------------ endings
 
@@ -2889,7 +2853,7 @@ class Auctioneer:
             self.market,
             list(self._tasks.values()),
             self._roster.robots.values(),
-            self._segments,
+            self._routes.segments,
             rounds=len(self._rounds),
             trade_rounds=len(self._trades),
             trades=self._traded,
