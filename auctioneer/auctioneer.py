@@ -81,6 +81,7 @@ from auctioneer.recreate import Recreation
 from auctioneer.refusal_lines import RefusalLines
 from auctioneer.refusals import MISSED_BIDS, Refuse
 from auctioneer.reports import ReportedRoutes, check_report, complete
+from auctioneer.resync import ResyncWait, holds_current
 from auctioneer.roster import Roster
 from auctioneer.timers import (
     JOIN_TIMER,
@@ -300,10 +301,8 @@ class Auctioneer:
         """Put a :class:`~protocol.actions.Persist` of each event first in its actions."""
         self.term = 1
         """The fencing term on our messages: this life of the ledger (``Resumed`` sets it)."""
-        self._resync_pending: set[str] = set()
-        """Robots whose ``SyncReport`` the market waits for before it starts anything new."""
-        self._sync_owed: set[str] = set()
-        """Robots the last ``Resync`` asked that have not answered: each reconciles once (late too)."""
+        self._resync = ResyncWait()
+        """The robots a restart waits for (:mod:`auctioneer.resync`)."""
 
     # ------------------------------------------------------------------ public view
 
@@ -543,9 +542,7 @@ class Auctioneer:
             out.append(CancelTimer(name=team_trade_timer(team.trade_id)))
         elif team is not None and team.state in ("releasing", "awarding"):
             out.append(StartTimer(name=team_ack_timer(team.trade_id), at=now + self.market.ack_timeout))
-        self._resync_pending = set(self.alive_robots)
-        self._sync_owed = set(self._resync_pending)
-        if self._resync_pending:
+        if self._resync.begin(self.alive_robots):
             out.append(self._send(BROADCAST, Resync))
             out.append(StartTimer(name=RESYNC_TIMER, at=now + self.market.ack_timeout))
         out.append(
@@ -554,7 +551,7 @@ class Auctioneer:
                 event="market_resumed",
                 detail={
                     "term": self.term,
-                    "robots": sorted(self._resync_pending),
+                    "robots": sorted(self._resync.pending),
                     "interrupted_auction": interrupted,
                     "statuses": dict(Counter(r.state.value for r in self._tasks.values())),
                 },
@@ -564,28 +561,14 @@ class Auctioneer:
     def _on_sync_report(self, msg: SyncReport, now: float, out: list[Action]) -> None:
         """Reconcile what robot ``msg.sender`` holds with what the market gives it."""
         self._roster.alive_sender(msg.sender)
-        if msg.resync_term != self.term:
-            raise Refuse("stale_sync", f"a report for term {msg.resync_term}, this is term {self.term}")
+        self._resync.take(msg, self.term)
         sender = msg.sender
-        if sender not in self._sync_owed:
-            # an empty report would withdraw every task awarded to it, not as a failed attempt:
-            # a robot answers one resync once, and a report nobody asked for takes nothing back
-            raise Refuse("sync_not_asked", f"{sender!r} was not asked to resync, or already did")
-        self._sync_owed.discard(sender)
         reported = {h.task_id: h for h in msg.held}
         cancelled: list[str] = []
         for holding in msg.held:
             rec = self._tasks.get(holding.task_id)
             award = None if rec is None else rec.award
-            current = (
-                rec is not None
-                and award is not None
-                and rec.state in HELD_TASK_STATES
-                and not award.withdrawn
-                and sender in award.plan.robots
-                and award.auction_id == holding.auction_id
-            )
-            if not current:
+            if not holds_current(rec, sender, holding):
                 if holding.status != "done":  # it works on a task that is not (or no longer) its own
                     cancelled.append(holding.task_id)
                     out.append(
@@ -639,7 +622,7 @@ class Auctioneer:
                 out=out,
                 counts_as_attempt=False,
             )
-        self._resync_pending.discard(sender)
+        self._resync.answered(sender)
         out.append(
             Log(
                 level="info",
@@ -729,15 +712,7 @@ class Auctioneer:
             if not self._market_open:
                 self._open_market(now, out)
         elif name == RESYNC_TIMER:
-            if self._resync_pending:
-                out.append(
-                    Log(
-                        level="warning",
-                        event="resync_unanswered",
-                        detail={"robots": sorted(self._resync_pending)},
-                    )
-                )
-                self._resync_pending.clear()
+            self._resync.on_timer(out)
         elif kind == "deadline" and rnd is not None and rnd.auction_id == arg:
             if rnd.state is RoundState.ANNOUNCED and self._settling is not None:
                 rnd.overdue = True  # the awards it was priced after are not all settled yet
@@ -795,12 +770,8 @@ class Auctioneer:
             self._close_trade(trade, out)
         team = self._team_trade
         self._settle_team_trade(now, out)
-        if self._resync_pending:
-            self._resync_pending &= set(self.alive_robots)
-            if not self._resync_pending:
-                out.append(CancelTimer(name=RESYNC_TIMER))
-                out.append(Log(level="info", event="resynced", detail={"term": self.term}))
-        if self._market_open and not self._resync_pending:
+        self._resync.prune(self.alive_robots, self.term, out)
+        if self._market_open and not self._resync.waiting:
             self._give_up_impossible(out)
             idle = (
                 (rnd is None or rnd.state is RoundState.CLOSED)
@@ -1370,7 +1341,7 @@ class Auctioneer:
         robots' states, and the winners' new states would come after the call).  Every clearing
         rule gives a robot at most one award per round (its winners' teams are disjoint), so a
         winner knows it holds all it won here once its one award with ``reprice_in`` came."""
-        if not self.market.pipeline_rounds or self._resync_pending:
+        if not self.market.pipeline_rounds or self._resync.waiting:
             return ()
         awarded = {w.task_id for w in winners}
         still_open = [
