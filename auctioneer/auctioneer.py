@@ -49,6 +49,7 @@ from itertools import chain
 from typing import Any
 
 from auctioneer.bid_book import BookedBid, StandingBook, standing_awards, standing_walk
+from auctioneer.call_chain import CallChain
 from auctioneer.clearing import Candidate, clear, clear_sequential, meetings_last, teams_first
 from auctioneer.config import MarketConfig
 from auctioneer.floors import floor_cut
@@ -70,7 +71,6 @@ from auctioneer.pair_floors import PairFloorBook, StandingPairFloor, pair_floor_
 from auctioneer.records import (
     AuctionRound,
     AwardRecord,
-    CallBase,
     RobotRecord,
     TaskRecord,
     TeamTrade,
@@ -120,7 +120,6 @@ from protocol.actions import (
     StartTimer,
     TimerFired,
 )
-from protocol.call_tasks import FULL_CALL_EVERY, delta_of
 from protocol.codec import LocalProtocolError
 from protocol.keys import check_id
 from protocol.messages import (
@@ -245,9 +244,8 @@ class Auctioneer:
         self._stale: set[str] = set()
         """Robots whose schedules changed since they last priced (their bids are dropped)."""
         self._need_full_call = True
-        self._call_base: CallBase | None = None
-        """The last ordinary call, which the next may carry only the changes since
-        (``CallForBids.since``); ``None``: the next lists every task."""
+        self._calls = CallChain()
+        """The last ordinary call, which the next may carry only the changes since (``since``)."""
         self._floors: dict[str, float] = {}
         """robot -> its floor in the book (auctioneer.floors): what its unpriced tasks cost at least."""
         self._deepen: set[str] = set()
@@ -641,7 +639,7 @@ class Auctioneer:
     def _on_robot_state(self, msg: RobotState, now: float, out: list[Action]) -> None:
         if self._roster.on_state(msg, now, out):
             self._need_full_call = True  # a newcomer has no bids in the book
-            self._call_base = None  # nor the tasks of the earlier calls
+            self._calls.restart()  # nor the tasks of the earlier calls
         if not self._market_open and self._roster.every_expected_joined():
             self._open_market(now, out)
 
@@ -653,7 +651,7 @@ class Auctioneer:
     def _rejoin(self, robot: RobotRecord, now: float, out: list[Action]) -> None:
         """A lost robot is back: it may still hold tasks that were re-auctioned; drop them."""
         self._need_full_call = True  # its bids were dropped while it was lost
-        self._call_base = None  # and it may have lost its memory of the calls
+        self._calls.restart()  # and it may have lost its memory of the calls
         for task_id in sorted(robot.orphaned):
             out.append(
                 self._send(robot.id, CancelTask, task_id=task_id, reason="re-auctioned after you were lost")
@@ -864,7 +862,7 @@ class Auctioneer:
         self._quote_stale.update(rnd.asked)
         for tid in task_ids:
             self._tasks[tid].auction_id = rnd.auction_id
-        since, dropped, listed = self._call_changes(rnd.auction_id, task_ids)
+        since, dropped, listed = self._calls.changes(rnd.auction_id, task_ids, self.term)
         out.append(
             self._send(
                 BROADCAST,
@@ -902,24 +900,6 @@ class Auctioneer:
                 },
             )
         )
-
-    def _call_changes(
-        self, auction_id: str, task_ids: tuple[str, ...]
-    ) -> tuple[str | None, tuple[str, ...], tuple[str, ...]]:
-        """``(since, dropped, listed)`` of the call ``auction_id`` for ``task_ids``: only what
-        changed since the last ordinary call when every robot has that one's tasks (same term,
-        nobody joined since, fewer than ``FULL_CALL_EVERY`` such calls in a row) and the change
-        is smaller than the list; else every task, ``(None, (), task_ids)``."""
-        base = self._call_base
-        changes = None
-        if base is not None and base.term == self.term and base.chain + 1 < FULL_CALL_EVERY:
-            changes = delta_of(base.task_ids, task_ids)
-        if base is None or changes is None:
-            self._call_base = CallBase(auction_id, self.term, task_ids, 0)
-            return None, (), task_ids
-        self._call_base = CallBase(auction_id, self.term, task_ids, base.chain + 1)
-        dropped, added = changes
-        return base.auction_id, dropped, added
 
     def _repricing(
         self, task_ids: tuple[str, ...], clears_at: float, floors: bool

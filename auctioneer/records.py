@@ -23,17 +23,6 @@ Point = tuple[float, float]
 TimedPoint = tuple[float, float, float]
 
 
-@dataclass(frozen=True, slots=True)
-class CallBase:
-    """An ordinary call for bids, as the base of the next one (``CallForBids.since``):
-    ``chain`` calls in a row before it carried only changes."""
-
-    auction_id: str
-    term: int
-    task_ids: tuple[str, ...]
-    chain: int
-
-
 @dataclass(slots=True)
 class RobotRecord:
     id: str

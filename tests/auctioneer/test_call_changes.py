@@ -13,7 +13,7 @@ from typing import Any
 
 import pytest
 
-import auctioneer.auctioneer as auctioneer_module
+import auctioneer.call_chain as call_chain_module
 from launch_scripts.drive.faults import FaultPlan
 from launch_scripts.drive.sim import SimResult, simulate
 from launch_scripts.scenario.generate import generate_scenario
@@ -48,7 +48,7 @@ def _opened(result: SimResult) -> dict[str, list[str]]:
 
 def _both(monkeypatch: pytest.MonkeyPatch, run: object) -> tuple[SimResult, SimResult]:
     changes = run()  # type: ignore[operator]
-    monkeypatch.setattr(auctioneer_module, "FULL_CALL_EVERY", 1)
+    monkeypatch.setattr(call_chain_module, "FULL_CALL_EVERY", 1)
     full = run()  # type: ignore[operator]
     return changes, full
 
