@@ -619,6 +619,23 @@ def _hub_endpoint(run_dir: Path) -> str:
     return f"unixsock-stream/{run_dir / 'hub.sock'}"
 
 
+def _check_log_dir(path: Path) -> None:
+    """:class:`SwarmError` unless ``path`` is a folder (made if missing) this process can write
+    logs into: a file there, or a folder it cannot write, failed only once the hub's log was
+    opened, with a traceback."""
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        probe = path / f".write-check-{os.getpid()}"
+        probe.touch()
+        probe.unlink()
+    except FileExistsError:
+        raise SwarmError(f"--log-dir {str(path)!r} is a file, not a folder") from None
+    except OSError as error:
+        raise SwarmError(
+            f"--log-dir {str(path)!r}: cannot write logs there: {error.strerror or error}"
+        ) from None
+
+
 def _short_run_dir() -> Path:
     # A unix socket path must stay under ~108 bytes: a short private directory in /tmp.
     return Path(tempfile.mkdtemp(prefix="mm-", dir="/tmp" if os.path.isdir("/tmp") else None))
@@ -739,6 +756,8 @@ def run_swarm(
                 f"--kill {kill.robot!r}: no such robot; robots are {', '.join(scenario.robot_ids)}"
             )
 
+    if options.log_dir is not None:
+        _check_log_dir(options.log_dir)
     run_dir = _short_run_dir()
     log_dir = options.log_dir or run_dir / "logs"
     log_dir.mkdir(parents=True, exist_ok=True)
@@ -751,7 +770,11 @@ def run_swarm(
     auctioneer_dir = run_dir / AUCTIONEER  # its private folder: the ledger it resumes from
     auctioneer_dir.mkdir(mode=0o700)
     ledger_file = auctioneer_dir / "ledger.sqlite"
-    key_dir = None if options.insecure else _run_keys(options, run_dir, swarm, scenario)
+    try:
+        key_dir = None if options.insecure else _run_keys(options, run_dir, swarm, scenario)
+    except SwarmError:
+        shutil.rmtree(run_dir, ignore_errors=True)  # nothing ran: no logs to keep, no keys to leave
+        raise
     if key_dir is not None:
         hub_endpoints = [_key_set_hub(key_dir)]
     else:
