@@ -83,6 +83,7 @@ from auctioneer.refusals import MISSED_BIDS, Refuse
 from auctioneer.reports import ReportedRoutes, check_report, complete
 from auctioneer.resync import ResyncWait, holds_current
 from auctioneer.roster import Roster
+from auctioneer.teams import impossible_reason, team_sizes
 from auctioneer.timers import (
     JOIN_TIMER,
     RESYNC_TIMER,
@@ -147,8 +148,6 @@ from protocol.messages import (
 from protocol.tasks import WireTask
 
 Task = WireTask
-Point = tuple[float, float]
-TimedPoint = tuple[float, float, float]
 
 
 def joint_groups(held: Mapping[str, tuple[str, ...]]) -> list[tuple[str, ...]]:
@@ -167,18 +166,6 @@ def _team_trade_open(trade: TeamTrade) -> Log:
     if trade.joint:
         detail["joint"] = True
     return Log(level="info", event="team_trade_open", detail=detail)
-
-
-def team_sizes(task: Task, team_bids: bool) -> frozenset[int]:
-    """How many robots may do ``task``: its kind says (``protocol/tasks``: a visit one, a
-    rendezvous two, a push one or two, two only when ``solo_speed`` is 0); teams only with
-    ``team_bids``."""
-    sizes = task.team_sizes()
-    return sizes if team_bids else frozenset(n for n in sizes if n == 1)
-
-
-_NUMBERS = {2: "two", 3: "three", 4: "four", 5: "five", 6: "six", 7: "seven", 8: "eight"}
-"""Team sizes in words, for reasons read by people."""
 
 
 class Auctioneer:
@@ -821,17 +808,9 @@ class Auctioneer:
         for rec in self._tasks.values():
             if rec.state is not TaskState.OPEN:
                 continue
-            sizes = team_sizes(rec.task, self.market.team_bids)
-            if not sizes:
-                need = min(rec.task.team_sizes())
-                self._fail(rec, f"needs {_NUMBERS.get(need, need)} robots, but team bids are disabled", out)
-            elif min(sizes) > alive:
-                need = min(sizes)
-                self._fail(
-                    rec,
-                    f"needs {need} robot{'s' if need > 1 else ''}, {alive} alive in the swarm",
-                    out,
-                )
+            reason = impossible_reason(rec.task, self.market.team_bids, alive)
+            if reason is not None:
+                self._fail(rec, reason, out)
 
     def _next_auction_id(self) -> str:
         return f"a{len(self._rounds) + 1}"
