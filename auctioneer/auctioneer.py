@@ -48,9 +48,9 @@ from collections.abc import Callable, Iterable, Mapping
 from itertools import chain
 from typing import Any
 
-from auctioneer.bid_book import BookedBid, StandingBook, standing_awards, standing_walk
+from auctioneer.bid_book import BookedBid, StandingBook
 from auctioneer.call_chain import CallChain
-from auctioneer.clearing import Candidate, clear, clear_sequential, meetings_last, teams_first
+from auctioneer.clearing import Candidate
 from auctioneer.config import MarketConfig
 from auctioneer.floors import floor_cut
 from auctioneer.journal import entry_of, record_of
@@ -67,7 +67,7 @@ from auctioneer.lifecycle import (
 )
 from auctioneer.limits import MAX_PLAN_SECONDS
 from auctioneer.outcome import makespan, market_results, total_time
-from auctioneer.pair_floors import PairFloorBook, StandingPairFloor, pair_floor_walk
+from auctioneer.pair_floors import PairFloorBook, StandingPairFloor
 from auctioneer.records import (
     AuctionRound,
     AwardRecord,
@@ -83,6 +83,7 @@ from auctioneer.refusals import MISSED_BIDS, Refuse
 from auctioneer.reports import ReportedRoutes, check_report, complete
 from auctioneer.resync import ResyncWait, holds_current
 from auctioneer.roster import Roster
+from auctioneer.round_clearing import round_winners
 from auctioneer.teams import impossible_reason, team_sizes
 from auctioneer.timers import (
     JOIN_TIMER,
@@ -1230,8 +1231,14 @@ class Auctioneer:
         working = frozenset(self._roster.working())
         self._book.settle(now, rnd.auction_id, working, self._is_open)
         self._pair_floors.settle(now, rnd.auction_id, working, self._is_open)
-        self._pair_asks = []
-        winners = self._winners()
+        winners, self._pair_asks = round_winners(
+            self.market,
+            self._book,
+            self._pair_floors,
+            self._current_objective,
+            self._team_task,
+            self._meeting_task,
+        )
         floors = self._standing_floors()
         if floors:
             winners, deepen = floor_cut(winners, floors)
@@ -1334,61 +1341,6 @@ class Auctioneer:
     def _meeting_task(self, task_id: str) -> bool:
         """Whether ``task_id`` is only a meeting (see ``MarketConfig.meetings_last``)."""
         return self._tasks[task_id].task.MEETING_ONLY
-
-    def _winners(self) -> list[Candidate]:
-        """The awards of the round from the bids in the book (``MarketConfig.clearing``,
-        ``multi_award``, ``meetings_last``, ``team_first``)."""
-        makespan = self.market.objective == "makespan"
-        filters = makespan and self.market.clearing != "combinatorial"
-        meetings = filters and self.market.meetings_last
-        teams = filters and self.market.team_first
-        largest = self.market.team_order == "largest"
-        walked = self.market.clearing == "sequential" and self.market.multi_award
-        if self._pair_floors:
-            return self._winners_with_pair_floors(meetings, teams, largest)
-        if walked and not (
-            (meetings and self._filters_meetings()) or (teams and self._filters_teams(largest))
-        ):
-            # every bid in the book is a candidate: the walk reads the book's order
-            return standing_walk(self._book.walk())
-        current = self._current_objective()
-        candidates = self._book.candidates()
-        if meetings:
-            candidates = meetings_last(candidates, self._meeting_task)
-        if teams:
-            candidates = teams_first(candidates, self._team_task, largest=largest)
-        if self.market.clearing != "sequential":
-            return clear(candidates, self.market.objective, self.market.clearing, current)
-        if self.market.multi_award:
-            return standing_awards(candidates, self.market.objective, current)
-        return clear_sequential(candidates, self.market.objective, current)
-
-    def _winners_with_pair_floors(self, meetings: bool, teams: bool, largest: bool) -> list[Candidate]:
-        """:meth:`_winners` while pair floors stand (sequential clearing): the filters see each
-        floor as the bid it stands for, and the walk stops at a floor its bid could beat
-        (:func:`auctioneer.pair_floors.pair_floor_walk`); the floors to price go to the next call."""
-        bounded = {f.key: f for f in self._pair_floors}
-        candidates = [*self._book.candidates(), *(f.candidate for f in bounded.values())]
-        if meetings:
-            candidates = meetings_last(candidates, self._meeting_task)
-        if teams:
-            candidates = teams_first(candidates, self._team_task, largest=largest)
-        exact = [c for c in candidates if (c.task_id, c.team) not in bounded]
-        floors = [bounded[(c.task_id, c.team)] for c in candidates if (c.task_id, c.team) in bounded]
-        winners, asks = pair_floor_walk(exact, floors, multi_award=self.market.multi_award)
-        self._pair_asks = asks
-        return winners
-
-    def _filters_meetings(self) -> bool:
-        """Whether ``meetings_last`` leaves out some bid of the book (there are bids for
-        meetings and for other tasks)."""
-        return 0 < self._book.count(meeting=True) < len(self._book)
-
-    def _filters_teams(self, largest: bool) -> bool:
-        """Whether ``teams_first`` leaves out some bid of the book (there are bids for team tasks
-        and for others, or, ``largest``, for team tasks at all)."""
-        team_bids = self._book.count(team=True)
-        return team_bids > 0 and (largest or team_bids < len(self._book))
 
     def _current_objective(self) -> float:
         """The team objective (s) of the work awarded so far, as clearing weighs new awards."""
