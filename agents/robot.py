@@ -38,6 +38,12 @@ of the auction's bids).  A robot without team tasks answers a call with exactly 
 Timing: a bid assumes work starts no earlier than ``deadline + start_margin`` (the award cannot
 arrive sooner).  Live drivers, whose awards arrive some milliseconds after the deadline, set
 ``start_margin`` to cover that delay.
+
+The class keeps the dispatch, pricing, invitations, awards and trade quotes; it composes its
+progress reports on timers (:mod:`agents.progress`) and the calls that wait for their base call
+or for an award (:mod:`agents.call_order`) as components holding their own state, and the
+records of remembered calls, offers and one event's outbox (:mod:`agents.auctions`,
+:mod:`agents.offers`, :mod:`agents.outbox`).
 """
 
 from __future__ import annotations

@@ -38,6 +38,15 @@ Every message the rules do not allow is refused: a ``Log(event="refused")`` with
 code (``late_bid``, ``duplicate_bid``, ``pair_without_consent``...) and a human detail; refusals
 are counted by reason (:attr:`Auctioneer.refusals`, and ``results()["refusals"]``).  The states
 and their transitions are the tables of :mod:`auctioneer.lifecycle`.
+
+The class keeps the dispatch and the flows that run across parts (rounds, awards and acks,
+trades, re-auctions, recreations); each other concept is a module it composes.  A part with
+state of its own is a component given what it reads explicitly (:mod:`auctioneer.roster`,
+:mod:`auctioneer.resync`, :mod:`auctioneer.call_chain`, the routes of
+:mod:`auctioneer.reports`); a part without is functions of the records
+(:mod:`auctioneer.records`) it is given (:mod:`auctioneer.outcome`,
+:mod:`auctioneer.round_clearing`, :mod:`auctioneer.teams`, :mod:`auctioneer.limits`).  Components
+rather than mixins: each holds its own state, so what a part may change is what it is given.
 """
 
 from __future__ import annotations
