@@ -20,38 +20,29 @@ import pytest
 
 from launch_scripts.testing.handles import AuctioneerHandle
 from launch_scripts.testing.processes import Proc
+from tests.support.scenario_text import robots, visits
 
 pytestmark = pytest.mark.integration
 
 TASKS = ("v1", "v2", "v3", "v4")
-SCENARIO = """
+SCENARIO = f"""
 name = "twins"
 seed = 4
 [world]
 bounds = [0, 0, 30, 30]
 obstacles = []
-[[robots]]
-id = "r1"
-position = [1, 1]
-speed = 1.0
-[[robots]]
-id = "r2"
-position = [29, 29]
-speed = 1.0
-""" + "".join(
-    f'[[tasks]]\nid = "{t}"\nkind = "visit"\nlocation = [{x}, {y}]\nservice_time = 2.0\n'
-    for t, (x, y) in zip(TASKS, [(6, 6), (24, 24), (6, 24), (24, 6)], strict=True)
-)
+{robots(("r1", (1, 1), 1.0), ("r2", (29, 29), 1.0))}
+{visits(*((t, p, 2.0) for t, p in zip(TASKS, [(6, 6), (24, 24), (6, 24), (24, 6)], strict=True)))}
+"""
 
 
-def _events(proc: Proc | AuctioneerHandle, event: str) -> list[dict[str, Any]]:
-    return [line for line in proc.log_lines() if line.get("event") == event]
-
-
-def _wait_for(what: Callable[[], bool], timeout: float, why: str) -> None:
-    deadline = time.monotonic() + timeout
-    while not what():
-        assert time.monotonic() < deadline, f"timed out waiting: {why}"
+def _events(proc: Proc | AuctioneerHandle, event: str, wait: float = 0.0) -> list[dict[str, Any]]:
+    """``proc``'s log lines of ``event``; with ``wait``, once there is one (at most ``wait`` s)."""
+    deadline = time.monotonic() + wait
+    while True:
+        lines = [line for line in proc.log_lines() if line.get("event") == event]
+        if lines or time.monotonic() >= deadline:
+            return lines
         time.sleep(0.05)
 
 
@@ -61,18 +52,18 @@ def test_a_second_process_with_a_live_robots_id_refuses_to_start(
     start_agent: Callable[..., Proc],
 ) -> None:
     auctioneer = start_auctioneer(SCENARIO, time_scale=1, wait_robots=60)
-    robots = [start_agent(robot, SCENARIO) for robot in ("r1", "r2")]
+    agents = [start_agent(robot, SCENARIO) for robot in ("r1", "r2")]
     # the market runs: r1 holds work (an award it acknowledged)
-    _wait_for(lambda: bool(_events(robots[0], "committed")), 120, "r1 at work")
+    assert _events(agents[0], "committed", wait=120), "r1 never took on work"
     twin = start_agent("r1", SCENARIO)
     assert twin.wait(90) == 4, twin.log()
     assert _events(twin, "twin_robot") and not _events(twin, "clock"), twin.log()
     results = auctioneer.results(timeout=180)
     assert {t["id"]: t["status"] for t in results["tasks"]} == {t: "done" for t in TASKS}
-    for proc in robots:
+    for proc in agents:
         assert proc.wait(30) == 0  # and its log is complete
     done_by: dict[str, list[str]] = defaultdict(list)
-    for name, proc in zip(("r1", "r2"), robots, strict=True):
+    for name, proc in zip(("r1", "r2"), agents, strict=True):
         for line in _events(proc, "task_done"):
             done_by[line["task"]].append(name)
     for task in results["tasks"]:
