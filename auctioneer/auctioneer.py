@@ -74,7 +74,7 @@ from auctioneer.lifecycle import (
     next_round_state,
     next_task_state,
 )
-from auctioneer.limits import MAX_PLAN_SECONDS
+from auctioneer.limits import MAX_PLAN_SECONDS, REPORT_CLOCK_SLACK
 from auctioneer.outcome import makespan, market_results, total_time
 from auctioneer.pair_floors import PairFloorBook, StandingPairFloor
 from auctioneer.records import (
@@ -89,7 +89,13 @@ from auctioneer.records import (
 from auctioneer.recreate import Recreation
 from auctioneer.refusal_lines import RefusalLines
 from auctioneer.refusals import MISSED_BIDS, Refuse
-from auctioneer.reports import ReportedRoutes, check_report, complete
+from auctioneer.reports import (
+    ReportedRoutes,
+    check_report,
+    check_report_after_award,
+    check_report_time,
+    complete,
+)
 from auctioneer.resync import ResyncWait, holds_current
 from auctioneer.roster import Roster
 from auctioneer.round_clearing import round_winners
@@ -195,6 +201,8 @@ class Auctioneer:
     ) -> None:
         self.swarm = check_id("swarm", swarm)
         self.market = market
+        self.report_slack = REPORT_CLOCK_SLACK
+        """Market s a report's times may disagree with this clock (a live market widens it)."""
         self._tasks: dict[str, TaskRecord] = {}
         for task in tasks:
             if task.id in self._tasks:
@@ -2525,6 +2533,7 @@ class Auctioneer:
         if rec is None:
             raise Refuse("unknown_task", f"no task {msg.task_id!r}")
         check_report(msg)
+        check_report_time(msg, now, self.report_slack)
         award = rec.award
         current = (
             award is not None
@@ -2550,6 +2559,7 @@ class Auctioneer:
             raise Refuse("progress_not_holder", f"{msg.sender!r} does not hold {rec.task.id!r}")
         if rec.state is TaskState.AWARDED and msg.sender not in award.acks:
             raise Refuse("progress_before_ack", f"{msg.sender!r} reported {msg.status} before its ack")
+        check_report_after_award(msg, award, self.report_slack)
         if msg.status == "failed":
             self._routes.add(msg)
             self._withdraw(
@@ -2625,7 +2635,13 @@ class Auctioneer:
         """Give ``rec`` to ``plan``'s team in ``auction_id`` (an auction round, a trade or a
         re-auction): the award on record, the task's state, and an ``Award`` to every member,
         naming the call its bid answered (``bid_auction``) when that was another one."""
-        award = AwardRecord(auction_id=auction_id, task_id=rec.task.id, plan=plan, price=price)
+        award = AwardRecord(
+            auction_id=auction_id,
+            task_id=rec.task.id,
+            plan=plan,
+            price=price,
+            awarded_at=ack_deadline - self.market.ack_timeout,
+        )
         for robot_id in plan.robots:
             self._ends[robot_id] = max(self._ends.get(robot_id, 0.0), price, plan.finish_time)
         rec.award = award

@@ -45,3 +45,49 @@ def first_step_back(route: Iterable[tuple[float, float, float]]) -> tuple[float,
             return (last, t)
         last = t
     return None
+
+
+REPORT_CLOCK_SLACK = 1.0
+"""Market seconds a report's times may lie beyond the auctioneer's clock, or before the award
+it reports on, where every process reads one clock (the simulator: no skew at all; this is float
+noise with a wide margin).  A live market widens it (:func:`live_report_slack`)."""
+
+REPORT_WALL_SLACK = 60.0
+"""Wall seconds of clock disagreement a live report may carry on top of the clock holds: wall
+skew between machines (``--free-clock``), a clock frame that arrived late, trips through the hub."""
+
+
+def live_report_slack(time_scale: float, longest_hold: float) -> float:
+    """Market seconds an honest live robot's clock may run ahead of (or behind) the auctioneer's.
+
+    Robots follow the auctioneer's clock frames; the worst honest case is a robot that missed
+    a hold (its frame and the call lost in a hub outage) and ran on while the auctioneer's clock
+    stood still, for at most ``longest_hold`` wall s (the clock hold's total limit: 12 x 5 s by
+    default), plus :data:`REPORT_WALL_SLACK`; market time is wall time x ``time_scale``.
+    Reports sent again after an outage or a restart carry their original (past) times."""
+    return max(REPORT_CLOCK_SLACK, (longest_hold + REPORT_WALL_SLACK) * time_scale)
+
+
+def report_in_future(msg: TaskProgress, now: float, slack: float) -> str | None:
+    """What of ``msg`` lies beyond ``now + slack`` (s): its time or a route waypoint's, or
+    ``None``.  The auctioneer owns the market clock, so nobody honest reports the future; a
+    report sent again after an outage or a restart keeps its original, past times."""
+    latest = now + slack
+    if msg.time > latest:
+        return f"time {msg.time:g} s, the market is at {now:g} s"
+    for label, route in (("route", msg.route), ("box_route", msg.box_route)):
+        for t, _, _ in route:
+            if t > latest:
+                return f"{label} waypoint at {t:g} s, the market is at {now:g} s"
+    return None
+
+
+def report_before_award(msg: TaskProgress, earliest: float, slack: float) -> str | None:
+    """What of holder ``msg``'s ``started`` or ``done`` report lies before ``earliest - slack``,
+    or ``None``: ``earliest`` is its award's time (s), and nobody starts or finishes work before
+    it was given (a robot commits an award no earlier than it hears of it).  Only the report's
+    own time is held to this: a route starts where the robot was when it set off, and a
+    ``failed`` report is a withdrawal whatever its time."""
+    if msg.status != "failed" and msg.time < earliest - slack:
+        return f"time {msg.time:g} s, awarded at {earliest:g} s"
+    return None

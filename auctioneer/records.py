@@ -50,6 +50,8 @@ class AwardRecord:
     task_id: str
     plan: PlanSummary
     price: float
+    awarded_at: float = 0.0
+    """Market time (s) the award was given: no report of it may say its work happened before."""
     acks: set[str] = field(default_factory=set)
     committed: bool = False
     withdrawn_by: str = ""

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from auctioneer.limits import first_step_back, report_out_of_range
+from auctioneer.limits import first_step_back, report_before_award, report_in_future, report_out_of_range
 from auctioneer.records import AwardRecord, TaskRecord, TimedPoint
 from auctioneer.refusals import Refuse
 from protocol.actions import Action, Log
@@ -31,6 +31,21 @@ def check_report(msg: TaskProgress) -> None:
                 f"{msg.sender!r}'s {label} for {msg.task_id!r} goes back in time "
                 f"({backwards[0]} -> {backwards[1]})",
             )
+
+
+def check_report_time(msg: TaskProgress, now: float, slack: float) -> None:
+    """Refuse ``msg`` if it reports a time beyond the market's ``now + slack`` (s)."""
+    ahead = report_in_future(msg, now, slack)
+    if ahead is not None:
+        raise Refuse("report_in_future", f"{msg.sender!r}'s report for {msg.task_id!r}: {ahead}")
+
+
+def check_report_after_award(msg: TaskProgress, award: AwardRecord, slack: float) -> None:
+    """Refuse holder ``msg``'s report if it says the work happened more than ``slack`` (s) before
+    ``award`` was given: an honest robot sets off no earlier than it hears of the award."""
+    before = report_before_award(msg, award.awarded_at, slack)
+    if before is not None:
+        raise Refuse("report_before_award", f"{msg.sender!r}'s {msg.status} for {msg.task_id!r}: {before}")
 
 
 @dataclass(slots=True)

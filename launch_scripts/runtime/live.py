@@ -52,6 +52,7 @@ from typing import TYPE_CHECKING, Any, TextIO
 
 import zenoh
 
+from auctioneer.limits import live_report_slack
 from launch_scripts.drive.faults import FaultInjector, FaultPlan, Put, faulty_sender
 from launch_scripts.drive.kernel import (
     MESSAGE,
@@ -1246,7 +1247,7 @@ def run_auctioneer_node(
     ledger keeps the clock as it was last announced, and a resumed life lets a held clock run
     again from where it stood.
     """
-    from launch_scripts.runtime.clock_hold import ClockHold
+    from launch_scripts.runtime.clock_hold import TOTAL_LIMITS, ClockHold
     from launch_scripts.runtime.zenoh_config import open_session
 
     alive = parent_watch(parent_pid)
@@ -1419,6 +1420,8 @@ def run_auctioneer_node(
                 )
             if clock_hold is not None:
                 clock = clock_hold.start(clock)
+        # robots follow this clock from afar: their reports may disagree with it by this much
+        auction.report_slack = live_report_slack(clock.time_scale, TOTAL_LIMITS * hold_limit)
         if ledger is not None:
             driver.journal = ledger
             auction.journal = True

@@ -296,8 +296,11 @@ class Market:
     def progress(
         self, robot: str, task: str, status: str, time: float | None = None, **kw: Any
     ) -> list[Action]:
-        """``robot`` reports on ``task`` (about the task's last award unless ``auction_id=``)."""
-        at = kw.pop("at", None)
+        """``robot`` reports on ``task`` (about the task's last award unless ``auction_id=``).
+
+        The report arrives at its ``time`` if that is later than now (a robot reports when the
+        work is done, and the market refuses reports from its future), or at ``at=``."""
+        at = kw.pop("at", time)
         kw.setdefault("auction_id", self.awarded_in(task))
         return self.deliver(
             TaskProgress(
