@@ -74,7 +74,7 @@ def reference_plan(
     """The offline branch and bound below ``upper`` (s), then the local search from ``start``
     (the market's plan) and the branch and bound's: the best makespan (``None``: nothing better
     found), whether it is exact, task -> team, robot -> tasks in start order, CPU s, and which
-    search found it (``bnb``, ``ils``)."""
+    search found it (``bnb``, or the local search with what its best plan cost)."""
     from launch_scripts.evaluation.offline import TaskTimer, exhaustive_optimum
     from launch_scripts.evaluation.plan_search import iterated_local_search
 
@@ -86,7 +86,12 @@ def reference_plan(
         starts = [start] + ([tuple((s.task_id, s.team) for s in plan.steps)] if plan.steps else [])
         walked = iterated_local_search(scenario, starts, timer=timer, evaluations=evaluations)
         if walked.steps and (not plan.steps or walked.value() < plan.value() - 1e-9):
-            plan, found = walked, "ils"
+            at = walked.stats
+            plan = walked
+            found = (
+                f"local search, best after {at['best_at_evaluation']:.0f} plans, "
+                f"{at['best_at_pricings']:.0f} pricings"
+            )
     seconds = time.process_time() - clock
     if not plan.steps or plan.value() >= upper - 1e-9:
         return None, plan.exact, {}, {}, seconds, found

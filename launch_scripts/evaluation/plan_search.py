@@ -100,6 +100,9 @@ class _Search:
         self.scenario, self.timer, self.left = scenario, timer, evaluations
         self.teams = teams_for(scenario, timer)
         self.best: tuple[Value, tuple[Step, ...]] | None = None
+        self.best_at = (0, 0)
+        """(plans decoded, pairs and singles priced) when the best was found: what it cost."""
+        self.evaluations = evaluations
 
     def value(self, plan: Sequence_) -> Value | None:
         """The plan's value (``None``: infeasible, or the budget is spent); keeps the best."""
@@ -111,6 +114,7 @@ class _Search:
             return None
         if self.best is None or found[0] < self.best[0]:
             self.best = found
+            self.best_at = (self.evaluations - self.left, self.timer.calls)
         return found[0]
 
     def descend(self, plan: Sequence_, value: Value) -> tuple[Sequence_, Value]:
@@ -178,5 +182,11 @@ def iterated_local_search(
         objective="makespan",
         steps=search.best[1],
         exact=False,
-        stats={"evaluations": evaluations - search.left, "kicks": kicks, "pricings": timer.calls},
+        stats={
+            "evaluations": evaluations - search.left,
+            "kicks": kicks,
+            "pricings": timer.calls,
+            "best_at_evaluation": search.best_at[0],
+            "best_at_pricings": search.best_at[1],
+        },
     )
