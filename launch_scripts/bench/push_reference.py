@@ -26,10 +26,13 @@ import math
 import statistics
 import time
 from collections.abc import Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from launch_scripts.bench.push_heavy import MARKETS, add_instance_arguments
 from launch_scripts.bench.tables import add_markdown_argument, print_tables
+
+if TYPE_CHECKING:  # the search (and the robots' pricing it imports) loads only when it runs
+    from launch_scripts.evaluation.plan_search import Plan
 
 HEADERS = [
     "plan",
@@ -39,10 +42,6 @@ HEADERS = [
     "makespan (median) s",
     "CPU s",
 ]
-
-
-Plan = tuple[tuple[str, tuple[str, ...]], ...]
-"""(task, team) in finish order: a plan :func:`launch_scripts.evaluation.plan_search.decode` replays."""
 
 
 def market_plan(

@@ -29,7 +29,7 @@ from collections.abc import Iterator, Sequence
 from launch_scripts.evaluation.offline import OfflinePlan, Step, TaskTimer, _apply, initial_avails
 from launch_scripts.scenario.schema import Scenario
 
-Sequence_ = tuple[tuple[str, tuple[str, ...]], ...]
+Plan = tuple[tuple[str, tuple[str, ...]], ...]
 """A plan to decode: (task id, team) in order."""
 
 Value = tuple[float, float]
@@ -40,7 +40,7 @@ _WORSE_ACCEPTED = 0.05
 """How often the walk goes on from a kicked plan longer than the current one."""
 
 
-def decode(scenario: Scenario, timer: TaskTimer, plan: Sequence_) -> tuple[Value, tuple[Step, ...]] | None:
+def decode(scenario: Scenario, timer: TaskTimer, plan: Plan) -> tuple[Value, tuple[Step, ...]] | None:
     """The plan's steps, each started as soon as its team is free, and its (makespan, total
     time) in s; ``None`` if some team cannot do its task."""
     index = {r: i for i, r in enumerate(scenario.robot_ids)}
@@ -73,7 +73,7 @@ def teams_for(scenario: Scenario, timer: TaskTimer) -> dict[str, list[tuple[str,
     return out
 
 
-def moves(plan: Sequence_, teams: dict[str, list[tuple[str, ...]]]) -> Iterator[Sequence_]:
+def moves(plan: Plan, teams: dict[str, list[tuple[str, ...]]]) -> Iterator[Plan]:
     """Every team change, relocation and team swap of ``plan`` (some may repeat it)."""
     n = len(plan)
     for k, (task_id, team) in enumerate(plan):
@@ -104,7 +104,7 @@ class _Search:
         """(plans decoded, pairs and singles priced) when the best was found: what it cost."""
         self.evaluations = evaluations
 
-    def value(self, plan: Sequence_) -> Value | None:
+    def value(self, plan: Plan) -> Value | None:
         """The plan's value (``None``: infeasible, or the budget is spent); keeps the best."""
         if self.left <= 0:
             return None
@@ -117,7 +117,7 @@ class _Search:
             self.best_at = (self.evaluations - self.left, self.timer.calls)
         return found[0]
 
-    def descend(self, plan: Sequence_, value: Value) -> tuple[Sequence_, Value]:
+    def descend(self, plan: Plan, value: Value) -> tuple[Plan, Value]:
         """First-improvement local search from ``plan`` until no move lowers its value."""
         improved = True
         while improved and self.left > 0:
@@ -129,7 +129,7 @@ class _Search:
                     break
         return plan, value
 
-    def kick(self, plan: Sequence_, rng: random.Random) -> Sequence_:
+    def kick(self, plan: Plan, rng: random.Random) -> Plan:
         """Two to four random team changes, relocations or team swaps at once."""
         out = list(plan)
         for _ in range(rng.randint(2, 4)):
@@ -149,7 +149,7 @@ class _Search:
 
 def iterated_local_search(
     scenario: Scenario,
-    starts: Sequence[Sequence_],
+    starts: Sequence[Plan],
     *,
     timer: TaskTimer | None = None,
     evaluations: int = 20_000,
