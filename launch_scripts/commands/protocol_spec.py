@@ -5,7 +5,7 @@ Four tables would go stale if written by hand, so they are generated:
 - every key expression, by calling each function of :mod:`protocol.keys` with placeholder ids;
 - every message kind, from the union :data:`protocol.messages.Message`;
 - every refusal reason the code can emit, by reading the source of :mod:`protocol` and
-  :mod:`auctioneer` (the first argument of each ``_Refuse``, ``...ProtocolError`` and
+  :mod:`auctioneer` (the first argument of each ``Refuse``, ``...ProtocolError`` and
   ``TransitionRefused``, followed through helper functions and lookup tables).  A reason the
   reader cannot follow is an error, never a silent gap;
 - the conformance rules, from :data:`launch_scripts.testing.conformance.rules.RULES` (what an
@@ -37,7 +37,7 @@ SCANNED_PACKAGES = ("protocol", "auctioneer")
 """Where refusal reasons are read from (robots answer with free-text reasons instead)."""
 REFUSAL_CALLS = frozenset(
     {
-        "_Refuse",
+        "Refuse",
         "_refusal",  # the authority gate's: its checks return (reason, detail) pairs
         "ProtocolError",
         "RemoteProtocolError",

@@ -44,10 +44,10 @@ def test_the_reason_reader_finds_reasons_of_every_shape() -> None:
 
 
 def test_a_reason_the_reader_cannot_follow_is_an_error_naming_the_line() -> None:
-    source = "def f(x):\n    reason = compute(x)\n    raise _Refuse(reason, 'detail')\n"
+    source = "def f(x):\n    reason = compute(x)\n    raise Refuse(reason, 'detail')\n"
     with pytest.raises(SpecError, match=r"m\.py:3: cannot tell which reason 'reason' is"):
         reasons_in_source("m", source, "m.py")
-    constant = "REASON = 'from_a_constant'\ndef f():\n    raise _Refuse(REASON, 'detail')\n"
+    constant = "REASON = 'from_a_constant'\ndef f():\n    raise Refuse(REASON, 'detail')\n"
     assert [r.code for r in reasons_in_source("m", constant)] == ["from_a_constant"]
 
 
