@@ -11,7 +11,12 @@ from tests.support.auctioneer import Market, refusals, visit
 
 def held_task(at: float = 0.0, journal: bool = False) -> Market:
     """A market where r1 holds ``v1``, awarded at ``at`` s (and ``v2``, to keep it going)."""
-    m = Market([visit("v1"), visit("v2", 7.0, 7.0)], robots=("r1", "r2"), journal=journal)
+    m = Market(
+        [visit("v1"), visit("v2", 7.0, 7.0)],
+        robots=("r1", "r2"),
+        journal=journal,
+        report_slack=REPORT_CLOCK_SLACK,
+    )
     m.join("r1", "r2", at=at)
     m.award("v1", "r1")
     return m
@@ -49,19 +54,20 @@ def test_a_report_of_work_done_before_its_award_is_refused() -> None:
     assert m.auctioneer.results()["refusals"] == {"report_before_award": 2}
     assert m.auctioneer.task_state("v1") is TaskState.COMMITTED
     # a route may start before the award (where the robot was); the report's time may not
-    route = ((50.0, 0.0, 0.0), (m.now + 3.0, 5.0, 5.0))
-    assert refusals(m.progress("r1", "v1", "done", time=m.now + 3.0, route=route)) == []
+    done = m.now + 3.0
+    route = ((50.0, 0.0, 0.0), (done, 5.0, 5.0))
+    assert refusals(m.progress("r1", "v1", "done", time=done, route=route, at=done)) == []
     assert m.auctioneer.task_state("v1") is TaskState.DONE
 
 
 def test_a_task_awarded_again_is_held_to_its_new_award() -> None:
     m = held_task()
-    assert refusals(m.progress("r1", "v1", "failed", time=50.0)) == []  # taken back at 50 s
+    assert refusals(m.progress("r1", "v1", "failed", time=50.0, at=50.0)) == []  # taken back at 50 s
     m.fire("deadline")  # the round then open did not call for v1; the next one does
     m.award("v1", "r2")
     assert m.now >= 50.0
     assert refusals(m.progress("r2", "v1", "done", time=20.0)) == ["report_before_award"]
-    assert refusals(m.progress("r2", "v1", "done", time=m.now + 1.0)) == []
+    assert refusals(m.progress("r2", "v1", "done", time=m.now + 1.0, at=m.now + 1.0)) == []
     assert m.auctioneer.task_state("v1") is TaskState.DONE
 
 

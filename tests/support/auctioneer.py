@@ -13,6 +13,7 @@ from typing import Any
 
 from auctioneer.auctioneer import Auctioneer
 from auctioneer.config import MarketConfig
+from auctioneer.limits import MAX_PLAN_SECONDS
 from launch_scripts.drive.kernel import TimerHeap, perform
 from protocol.actions import Action, Event, Log, Resumed, Send, TimerFired
 from protocol.call_tasks import CallTasks
@@ -40,6 +41,11 @@ SWARM = "s1"
 Task = WireTask
 
 
+HAND_TIMED_SLACK = MAX_PLAN_SECONDS
+"""The market-clock slack of a :class:`Market` unless a test asks for the real one: most tests
+write report times by hand, apart from the harness's clock (``now`` moves only when they say)."""
+
+
 def visit(task_id: str, x: float = 5.0, y: float = 5.0, **kw: Any) -> VisitTask:
     return VisitTask(id=task_id, location=(x, y), **kw)
 
@@ -61,6 +67,7 @@ class Market:
         robots: Sequence[str] = ("r1", "r2"),
         cancellations: dict[str, float] | None = None,
         journal: bool = False,
+        report_slack: float = HAND_TIMED_SLACK,
         **market: Any,
     ) -> None:
         # The one-award-per-round, re-price-everything market these tests pin down; the standing
@@ -76,6 +83,7 @@ class Market:
         config = MarketConfig(**{**engine, **market})
         self.auctioneer = Auctioneer(SWARM, tasks, config, robots, cancellations)
         self.auctioneer.journal = journal
+        self.auctioneer.report_slack = self.report_slack = report_slack
         self.now = 0.0
         self.timer_heap = TimerHeap()
         self.history: list[Action] = []
@@ -127,6 +135,7 @@ class Market:
         self.records = [(r, True) for r in records]
         fresh = Auctioneer(SWARM, self.tasks, self.config, self.robots, self.cancellations)
         fresh.journal = True
+        fresh.report_slack = self.report_slack
         self.auctioneer = fresh
         self.timer_heap = TimerHeap()
         self._record(fresh.replay(records))
@@ -296,11 +305,8 @@ class Market:
     def progress(
         self, robot: str, task: str, status: str, time: float | None = None, **kw: Any
     ) -> list[Action]:
-        """``robot`` reports on ``task`` (about the task's last award unless ``auction_id=``).
-
-        The report arrives at its ``time`` if that is later than now (a robot reports when the
-        work is done, and the market refuses reports from its future), or at ``at=``."""
-        at = kw.pop("at", time)
+        """``robot`` reports on ``task`` (about the task's last award unless ``auction_id=``)."""
+        at = kw.pop("at", None)
         kw.setdefault("auction_id", self.awarded_in(task))
         return self.deliver(
             TaskProgress(
