@@ -37,6 +37,22 @@ def same_place(a: Point, b: Point) -> bool:
     return math.dist(a, b) <= _SAME_PLACE
 
 
+def clock_steps(here: Point, path: Sequence[Point], speed: float) -> tuple[tuple[float, ...], Point]:
+    """The seconds of each step :func:`clock_along` takes along ``path`` from ``here`` at
+    ``speed`` (m/s), and where it ends: adding them to a clock in order gives its time, to the
+    bit (each is the same ``step / speed``, and the same additions are made in the same order)."""
+    if speed <= 0.0:
+        raise ValueError(f"speed must be > 0 m/s to move, got {speed!r}")
+    steps: list[float] = []
+    for point in path:
+        step = math.dist(here, point)
+        if step <= _SAME_PLACE:
+            continue
+        steps.append(step / speed)
+        here = (float(point[0]), float(point[1]))
+    return tuple(steps), here
+
+
 def clock_along(t: float, here: Point, path: Sequence[Point], speed: float) -> tuple[float, Point]:
     """The time (s) and place after following ``path`` at ``speed`` (m/s) from ``here`` at
     ``t``: :meth:`Route.move_along`'s arithmetic, in its order (one step per segment longer
@@ -211,6 +227,7 @@ class Geometry:
         self._paths = _paths_of(world)
         self._sites = _sites_of(world)
         self._meetings: dict[tuple[object, ...], Point | GeometryError | None] = {}
+        self._steps: dict[tuple[Point, Point, float], tuple[tuple[float, ...], Point]] = {}
 
     def _lookup(self, a: Point, b: Point) -> tuple[tuple[Point, ...], float]:
         key = (a, b)
@@ -242,6 +259,19 @@ class Geometry:
     def path(self, a: Point, b: Point) -> tuple[Point, ...]:
         """Shortest obstacle-free polyline ``a`` -> ``b`` (raises ``meetpoint.GeometryError``)."""
         return self._lookup(a, b)[0]
+
+    def steps(self, a: Point, b: Point, speed: float) -> tuple[tuple[float, ...], Point]:
+        """:func:`clock_steps` along :meth:`path` from ``a`` to ``b`` at ``speed`` (m/s),
+        memoised: pricing re-times the same legs from the same places again and again, and
+        only the clock it starts from differs (raises as :meth:`path` does)."""
+        key = (a, b, speed)
+        found = self._steps.get(key)
+        if found is None:
+            found = clock_steps(a, self._lookup(a, b)[0], speed)
+            if len(self._steps) >= self._MAX_ENTRIES:
+                self._steps.clear()
+            self._steps[key] = found
+        return found
 
     def path_length(self, a: Point, b: Point) -> float:
         """:meth:`distance`, to the bit, read from the path memo (computing the path if it is

@@ -538,7 +538,16 @@ class Schedule:
     def _position_costs(
         self, job: Job, indices: Sequence[int], choosing_makespan: bool = False
     ) -> list[tuple[float, float]]:
-        """:meth:`_cheap_costs` at each of ``indices`` (one pass over the memos for them all).
+        """:meth:`_cheap_costs` at each of ``indices`` (one pass over the memos for them all);
+        ``choosing_makespan`` as in :meth:`_scan`."""
+        return self._scan(job, indices, choosing_makespan)[0]
+
+    def _scan(
+        self, job: Job, indices: Sequence[int], choosing_makespan: bool = False
+    ) -> tuple[list[tuple[float, float]], tuple[float, float, int] | None]:
+        """:meth:`_cheap_costs` at each of ``indices`` (one pass over the memos for them all),
+        and where it prunes (below) the key ``(makespan, added, index)`` it chose: the one
+        :meth:`best_insertion` would choose among these costs (``None`` where it does not prune).
 
         The same arithmetic, in the same order, as re-timing each later leg with
         ``max(t, not_before) + duration``: ``max`` keeps ``t`` unless the floor is later.
@@ -631,7 +640,7 @@ class Schedule:
                 out.append((math.inf, math.inf))
             else:
                 out.append((finish[-1], added))
-        return out
+        return out, best
 
     def insertion_at(self, job: Job, index: int, now: float) -> Insertion:
         """Insert ``job`` at position ``index`` (must be after the anchor), re-timing the flexible
@@ -686,10 +695,14 @@ class Schedule:
         """
         if self.index_of(job.task_id) is not None:
             raise ValueError(f"task {job.task_id!r} is already in the schedule")
+        positions = self.insertion_positions(now)
+        costs, chosen = self._scan(job, positions, choosing_makespan=objective == "makespan")
+        if chosen is not None:
+            # the scan pruned: it chose among the positions as the loop below would, and with
+            # no pair leg from the first position on, the insertion cannot miss a meeting
+            return self._insertion(job, chosen[2])
         best: tuple[float, float, int] | None = None
         keys: list[tuple[float, float, int]] = []
-        positions = self.insertion_positions(now)
-        costs = self._position_costs(job, positions, choosing_makespan=objective == "makespan")
         for index, (makespan, added) in zip(positions, costs, strict=True):
             key = (makespan, added, index) if objective == "makespan" else (added, makespan, index)
             keys.append(key)

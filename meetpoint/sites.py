@@ -38,12 +38,18 @@ from collections.abc import Sequence
 import numpy as np
 import numpy.typing as npt
 
+from meetpoint._kernels import load_ahead
 from meetpoint.errors import GeometryError
 from meetpoint.types import Point
 from meetpoint.world import FloatArray, Reach, World
 
 _CHUNK = 1_000_000
 """Entries of the (targets x visible nodes) matrices per pass (bounds temporary memory)."""
+
+_BUY_COMPILED_AT = 20_000
+"""Lengths in one pass from which the compiled visibility kernel is taken if a build of it is
+there (:func:`meetpoint._kernels.load_ahead`, a few ms): a market's first fill of its sites
+(500 task sites: 250,000 segments) runs ~6x faster on it than on numpy, to the same answers."""
 
 HUB_MISSES = 4
 """Computed lengths a place takes part in before it becomes a hub (a meeting point takes part
@@ -265,23 +271,29 @@ class SiteTable:
         sights = self._sights
         a_points = [sights[i].point for i in sources]
         b_points = [sights[t].point for t in targets]
-        same = np.array([pa == pb for pa, pb in zip(a_points, b_points, strict=True)], dtype=bool)
+        # per site once, then per pair by index: its point's coordinates (equal points: equal
+        # coordinates, as tuple equality compares them) and whether it lies on the boundary
+        involved = sorted(set(sources) | set(targets))
+        row_of = np.zeros(len(sights), dtype=np.intp)
+        row_of[involved] = np.arange(len(involved))
+        coords = np.array([sights[i].point for i in involved], dtype=np.float64).reshape(-1, 2)
+        boundary = np.array([sights[i].on_boundary for i in involved], dtype=bool)
+        src, dst = row_of[np.asarray(sources, dtype=np.intp)], row_of[np.asarray(targets, dtype=np.intp)]
+        same = (coords[src, 0] == coords[dst, 0]) & (coords[src, 1] == coords[dst, 1])
         out[same] = 0.0  # polyline_length([p, p])
         other = np.flatnonzero(~same)
         if len(other):
-            pick = other.tolist()
-            starts = np.array([a_points[p] for p in pick], dtype=np.float64).reshape(-1, 2)
-            ends = np.array([b_points[p] for p in pick], dtype=np.float64).reshape(-1, 2)
-            on_edge = np.array(
-                [sights[sources[p]].on_boundary or sights[targets[p]].on_boundary for p in pick], dtype=bool
-            )
-            seen = np.zeros(len(pick), dtype=bool)
+            if k >= _BUY_COMPILED_AT:
+                load_ahead()  # a build of the compiled kernels, if there is one (same answers)
+            starts, ends = coords[src[other]], coords[dst[other]]
+            on_edge = boundary[src[other]] | boundary[dst[other]]
+            seen = np.zeros(len(other), dtype=bool)
             if on_edge.any():
                 seen[on_edge] = world._segments_free_exact(starts[on_edge], ends[on_edge])
             if (~on_edge).any():
                 seen[~on_edge] = world._segments_free_each(starts[~on_edge], ends[~on_edge])
-            for p in other[seen].tolist():
-                out[p] = math.dist(a_points[p], b_points[p])
+            direct = other[seen].tolist()
+            out[direct] = [math.dist(a_points[p], b_points[p]) for p in direct]
             hidden = [
                 p
                 for p in other[~seen].tolist()
@@ -291,7 +303,7 @@ class SiteTable:
                 lengths, nodes = self._joined([sources[p] for p in hidden], [targets[p] for p in hidden])
                 out[hidden] = lengths
                 via = {hidden[h]: uw for h, uw in nodes.items()}
-        return [float(v) for v in out.tolist()], via
+        return out.tolist(), via
 
     def _through_of(self, i: int) -> FloatArray:
         """``min_u (direct[u] + dist[u, w])`` over the nodes ``u`` site ``i`` sees, per node ``w``."""

@@ -6,7 +6,7 @@ from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 from agents.kinds import KindPricing
-from agents.routes import WAIT_NOISE, Geometry, Point, Route, TimedPoint, clock_along
+from agents.routes import WAIT_NOISE, Geometry, Point, Route, TimedPoint
 from protocol.tasks.visit import VisitTask
 
 if TYPE_CHECKING:
@@ -57,7 +57,11 @@ class VisitPricing(KindPricing):
         assert isinstance(task, VisitTask)
         start = max(prev_time, job.not_before)
         t = start if start > prev_time + WAIT_NOISE else prev_time
-        t, here = clock_along(t, prev_pos, geo.path(prev_pos, task.location), speed)
+        steps, here = geo.steps(prev_pos, task.location, speed)
+        if not steps:
+            here = prev_pos  # clock_along stays where it was (this very point, its bits)
+        for seconds in steps:  # clock_along's additions, in its order
+            t += seconds
         done = t + task.service_time
         return (done if done > t + WAIT_NOISE else t), here
 
