@@ -50,6 +50,7 @@ from itertools import chain
 from typing import Any
 
 from auctioneer.bid_book import BookedBid, StandingBook, standing_awards, standing_walk
+from auctioneer.chains import choose_chain
 from auctioneer.clearing import Candidate, clear, clear_sequential, meetings_last, teams_first
 from auctioneer.config import MarketConfig
 from auctioneer.floors import floor_cut
@@ -1932,6 +1933,11 @@ class Auctioneer:
                 singles=self._quote_columns.columns(quotes, holders, release),
                 swap_columns=self._quote_columns.swaps(quotes, holders),
             )
+            if not moves and trade.swaps and self.market.chains:
+                moves = choose_chain(
+                    values, release, insert, holders, self.market.objective, baseline,
+                    self.market.trade_threshold, swap,
+                )  # fmt: skip
             self._ends.update(values_after(values, release, moves))
         out.append(
             Log(
@@ -2011,7 +2017,7 @@ class Auctioneer:
                 return
             raise _Refuse("late_release_ack", f"the move of {msg.task_id!r} is {move.stage}")
         trade = self._trades[msg.trade_id]
-        partner = None if move.move.swap_with is None else trade.moves[move.move.swap_with]
+        partners = [trade.moves[t] for t in move.move.partners]
         if not msg.accepted:
             move.stage = "aborted"
             out.append(
@@ -2021,17 +2027,18 @@ class Auctioneer:
                     detail={"task": rec.task.id, "robot": msg.sender, "reason": msg.reason},
                 )
             )
-            if partner is not None and partner.stage == "released":
-                self._break_swap(partner, now, out)
+            for partner in partners:
+                if partner.stage == "released":
+                    self._break_swap(partner, now, out)
             return
-        if partner is None:
+        if not partners:
             self._award_move(move, msg.trade_id, now, out)
             return
         move.stage = "released"
-        if partner.stage == "aborted":
+        if any(partner.stage == "aborted" for partner in partners):
             self._break_swap(move, now, out)
-        elif partner.stage == "released":
-            for half in sorted((move, partner), key=lambda m: m.move.task_id):
+        elif all(partner.stage == "released" for partner in partners):
+            for half in sorted((move, *partners), key=lambda m: m.move.task_id):
                 if half.seller_award.withdrawn_by not in ("", "traded"):
                     self._break_swap(half, now, out)
                 else:

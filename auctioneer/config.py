@@ -195,6 +195,7 @@ class MarketConfig(BaseModel):
     swaps_after_stall: StrictBool = True
     swap_candidates: StrictInt = Field(default=20, ge=1)
     trade_caps: StrictBool = True
+    chains: StrictBool = True
     open_joining: StrictBool = False
     """Robots outside the roster may join (refused ``not_in_roster`` otherwise)."""
     max_bids_per_task: StrictInt = Field(default=32, ge=1)

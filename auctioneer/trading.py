@@ -55,6 +55,17 @@ class Move:
     quote: TradePrice
     swap_with: str | None = None
     """The task that goes the other way when the move is half of a swap."""
+    linked: tuple[str, ...] = ()
+    """The other tasks of an ejection chain or cyclic exchange (:mod:`auctioneer.chains`) this
+    move is part of: it is awarded only once every one of them was released."""
+
+    @property
+    def partners(self) -> tuple[str, ...]:
+        """The tasks whose releases this move's award waits for (a swap's other half, a
+        chain's other tasks)."""
+        if self.linked:
+            return self.linked
+        return () if self.swap_with is None else (self.swap_with,)
 
 
 def team_objective(values: Mapping[str, float], objective: Objective, baseline: float) -> tuple[float, float]:
