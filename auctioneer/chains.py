@@ -16,14 +16,18 @@ schedule say the team objective improves by more than the round's threshold, and
 swap does: every seller releases first, then every buyer is awarded; if one release fails, the
 tasks already released go back on the market (:class:`auctioneer.trading.Move.linked`).
 
-The search (makespan only: under ``total-time`` a robot's swap quote still improves a sum that
-single moves reach step by step): depth first from each robot whose value is within the
-threshold of the makespan (at least one of them must give up work for the makespan to fall),
-each next robot among those whose quote for the task passed on is below the improvement bar
-(no robot of a chain may end at or above it), cheapest quote first, at most
-:data:`MAX_ROBOTS` robots in a chain and :data:`MAX_STEPS` quotes tried per round (a round's
-CPU stays bounded whatever the size).  The best chain found, by (team objective after it, its
-(task, buyer) list), is made.
+Only under ``makespan``: a chain is searched for to lower the makespan, which needs every robot
+within the threshold of it (the *plateau*) to give up work at once.  Depth first from each
+plateau robot's releasable tasks, each next robot among those whose insert or swap quote for
+the task passed on is below the improvement bar (no robot of a chain may end at or above it),
+cheapest quote first; at most :data:`MAX_ROBOTS` robots in a chain (none with a plateau of that
+many) and :data:`MAX_STEPS` quotes tried per round, so a round's CPU stays bounded whatever the
+size.  Every quote at or above the bar is dropped before the search, so a capped round
+(``trade_caps``), which leaves only such quotes out, finds the same chain.  Of the chains that
+improve the team objective, the one made ranks first by (makespan after it, every robot's value
+after it from the highest down, sum after it, its (task, buyer) list): among chains that lower
+the makespan equally, the one that leaves the fewest robots near the new makespan, so the next
+round's chains are not blocked by a plateau the last one made.
 """
 
 from __future__ import annotations
@@ -41,7 +45,9 @@ MAX_ROBOTS = 5
 MAX_STEPS = 20_000
 """Quotes tried in one round's search at most (each a few dictionary look-ups)."""
 
-_Key = tuple[tuple[float, float], tuple[tuple[str, str], ...]]
+_Key = tuple[float, tuple[float, ...], float, tuple[tuple[str, str], ...]]
+"""A chain's rank: the makespan after it, every robot's value after it from the highest down,
+the sum after it (s), its (task, buyer) list."""
 
 
 @dataclass(slots=True)
@@ -127,7 +133,8 @@ class _Search:
         if not improves(after, self.before, self.threshold):
             return
         buyers = [*self.robots[1:], last]
-        key: _Key = (after, tuple(zip(self.tasks, buyers, strict=True)))
+        levels = tuple(sorted(trial.values(), reverse=True))
+        key: _Key = (after[0], levels, after[1], tuple(zip(self.tasks, buyers, strict=True)))
         if self.best is not None and key >= self.best[0]:
             return
         linked = tuple(self.tasks)
@@ -171,13 +178,17 @@ def choose_chain(
     bar = before[0] - threshold
     if baseline >= bar:
         return []  # finished work sets the makespan: no trade lowers it
+    # only quotes below the bar can be in a chain: every other one is left out here, so the
+    # search is the same whether or not a capped round left those out already (trade_caps)
     takers: dict[str, list[tuple[float, str, TradePrice | None]]] = {}
     for (robot, task_id), price in insert.items():
-        if robot in values and holders.get(task_id) not in (None, robot):
+        if price.value < bar and robot in values and holders.get(task_id) not in (None, robot):
             takers.setdefault(task_id, []).append((price.value, robot, price))
     swapping: dict[tuple[str, str], list[tuple[float, str, SwapPrice]]] = {}
     for (robot, give, take), exchange in swap.items():
-        if robot in values and holders.get(give) == robot and holders.get(take) not in (None, robot):
+        if exchange.value >= bar or robot not in values:
+            continue
+        if holders.get(give) == robot and holders.get(take) not in (None, robot):
             swapping.setdefault((robot, take), []).append((exchange.value, give, exchange))
     quoted = {(robot, task_id) for task_id, found in takers.items() for _, robot, _ in found}
     for robot, take in swapping:

@@ -6,11 +6,16 @@ from __future__ import annotations
 
 from typing import Any
 
+import pytest
+
 from auctioneer.chains import choose_chain
 from auctioneer.lifecycle import TaskState
 from auctioneer.trading import choose_moves
+from launch_scripts.bench.world_families import family_scenario
+from launch_scripts.drive.sim import simulate
 from protocol.messages import SwapPrice, TradePrice, TradeQuote
 from tests.support.auctioneer import SWARM, Market, logs, sends, visit
+from tests.support.sim_check import route_problems
 from tests.support.trading import TRADING
 
 
@@ -165,3 +170,35 @@ def test_a_refused_release_breaks_the_chain_and_the_released_task_goes_back_on_t
     assert m.auctioneer.task_state("a") is TaskState.OPEN  # r1 let a go: nobody holds it
     assert m.auctioneer.task_team("a") == ()
     assert m.auctioneer.results()["trades"] == []
+
+
+def test_quotes_at_or_above_the_bar_change_nothing() -> None:
+    # what a capped round leaves out (quotes certainly above the makespan) is never in a chain
+    insert = {k: v for k, v in INSERT.items() if v.value < 10.0}
+    swap = {k: v for k, v in SWAP.items() if v.value < 10.0}
+    assert _chain(insert=insert, swap=swap) == _chain()
+
+
+def test_of_chains_that_lower_the_makespan_alike_the_one_that_levels_the_robots_wins() -> None:
+    values = {**VALUES, "r4": 0.0}
+    insert = {**INSERT, ("r4", "b"): _price("b", 8.95), ("r3", "b"): _price("b", 7.0)}
+    # b to r3 at 7 s: values (2, 9, 7, 0), sum 18; b to r4 at 8.95 s: (2, 9, 2, 8.95), sum
+    # 21.95.  Both leave the makespan at r2's 9 s; r3 ranks first on the levels and the sum.
+    assert [m[2] for m in _chain(values=values, insert=insert)] == ["r2", "r3"]
+    # b to r3 at 8.99 s: (2, 9, 8.99, 0), sum 19.99: still the lower sum, but r4's levels
+    # (9, 8.95, 2, 2) are lower from the second robot down: r4's chain wins
+    insert[("r3", "b")] = _price("b", 8.99)
+    assert [m[2] for m in _chain(values=values, insert=insert)] == ["r2", "r4"]
+
+
+@pytest.mark.parametrize("seed", [500, 518])
+def test_chains_in_the_simulator_never_worsen_lose_or_double_and_routes_stay_valid(seed: int) -> None:
+    scenario = family_scenario("corridors", seed, 3, 8, mix="visit", obstacles=13)
+    without = simulate(scenario.with_market(chains=False))
+    chained = simulate(scenario)
+    tasks = chained.document.tasks
+    assert sorted(t.id for t in tasks) == sorted(t.id for t in scenario.tasks)
+    assert all(t.status is TaskState.DONE and t.team for t in tasks)
+    assert route_problems(scenario, chained.results) == []
+    # these two corridor worlds are ones where a chain helps (measured: 2.3 % and 3.7 %)
+    assert chained.document.makespan < without.document.makespan - 0.1
