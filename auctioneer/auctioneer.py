@@ -38,6 +38,15 @@ Every message the rules do not allow is refused: a ``Log(event="refused")`` with
 code (``late_bid``, ``duplicate_bid``, ``pair_without_consent``...) and a human detail; refusals
 are counted by reason (:attr:`Auctioneer.refusals`, and ``results()["refusals"]``).  The states
 and their transitions are the tables of :mod:`auctioneer.lifecycle`.
+
+The class keeps the dispatch and the flows that run across parts (rounds, awards and acks,
+trades, re-auctions, recreations); each other concept is a module it composes.  A part with
+state of its own is a component given what it reads explicitly (:mod:`auctioneer.roster`,
+:mod:`auctioneer.resync`, :mod:`auctioneer.call_chain`, the routes of
+:mod:`auctioneer.reports`); a part without is functions of the records
+(:mod:`auctioneer.records`) it is given (:mod:`auctioneer.outcome`,
+:mod:`auctioneer.round_clearing`, :mod:`auctioneer.teams`, :mod:`auctioneer.limits`).  Components
+rather than mixins: each holds its own state, so what a part may change is what it is given.
 """
 
 from __future__ import annotations
@@ -48,9 +57,10 @@ from collections.abc import Callable, Iterable, Mapping
 from itertools import chain
 from typing import Any
 
-from auctioneer.bid_book import BookedBid, StandingBook, standing_awards, standing_walk
+from auctioneer.bid_book import BookedBid, StandingBook
+from auctioneer.call_chain import CallChain
 from auctioneer.chains import choose_chain
-from auctioneer.clearing import Candidate, clear, clear_sequential, meetings_last, teams_first
+from auctioneer.clearing import Candidate
 from auctioneer.config import MarketConfig
 from auctioneer.floors import floor_cut
 from auctioneer.journal import entry_of, record_of
@@ -65,12 +75,12 @@ from auctioneer.lifecycle import (
     next_round_state,
     next_task_state,
 )
-from auctioneer.limits import MAX_PLAN_SECONDS, first_step_back, report_out_of_range
-from auctioneer.pair_floors import PairFloorBook, StandingPairFloor, pair_floor_walk
+from auctioneer.limits import MAX_PLAN_SECONDS
+from auctioneer.outcome import makespan, market_results, total_time
+from auctioneer.pair_floors import PairFloorBook, StandingPairFloor
 from auctioneer.records import (
     AuctionRound,
     AwardRecord,
-    CallBase,
     RobotRecord,
     TaskRecord,
     TeamTrade,
@@ -80,7 +90,11 @@ from auctioneer.records import (
 from auctioneer.recreate import Recreation
 from auctioneer.refusal_lines import RefusalLines
 from auctioneer.refusals import MISSED_BIDS, Refuse
-from auctioneer.results import TOLERANCE, MarketResults
+from auctioneer.reports import ReportedRoutes, check_report, complete
+from auctioneer.resync import ResyncWait, holds_current
+from auctioneer.roster import Roster
+from auctioneer.round_clearing import round_winners
+from auctioneer.teams import impossible_reason, team_sizes
 from auctioneer.timers import (
     JOIN_TIMER,
     RESYNC_TIMER,
@@ -118,7 +132,6 @@ from protocol.actions import (
     StartTimer,
     TimerFired,
 )
-from protocol.call_tasks import FULL_CALL_EVERY, delta_of
 from protocol.codec import LocalProtocolError
 from protocol.keys import check_id
 from protocol.messages import (
@@ -146,8 +159,6 @@ from protocol.messages import (
 from protocol.tasks import WireTask
 
 Task = WireTask
-Point = tuple[float, float]
-TimedPoint = tuple[float, float, float]
 
 
 def joint_groups(held: Mapping[str, tuple[str, ...]]) -> list[tuple[str, ...]]:
@@ -166,18 +177,6 @@ def _team_trade_open(trade: TeamTrade) -> Log:
     if trade.joint:
         detail["joint"] = True
     return Log(level="info", event="team_trade_open", detail=detail)
-
-
-def team_sizes(task: Task, team_bids: bool) -> frozenset[int]:
-    """How many robots may do ``task``: its kind says (``protocol/tasks``: a visit one, a
-    rendezvous two, a push one or two, two only when ``solo_speed`` is 0); teams only with
-    ``team_bids``."""
-    sizes = task.team_sizes()
-    return sizes if team_bids else frozenset(n for n in sizes if n == 1)
-
-
-_NUMBERS = {2: "two", 3: "three", 4: "four", 5: "five", 6: "six", 7: "seven", 8: "eight"}
-"""Team sizes in words, for reasons read by people."""
 
 
 class Auctioneer:
@@ -213,16 +212,7 @@ class Auctioneer:
             (min(team_sizes(rec.task, market.team_bids), default=math.inf) for rec in self._tasks.values()),
             default=0,
         )
-        self._robots: dict[str, RobotRecord] = {}
-        for robot in robots:
-            check_id("robot", robot)
-            if robot == AUCTIONEER_ID:
-                raise ValueError(f"robot id {robot!r} is reserved for the auctioneer")
-            if robot in self._robots:
-                raise ValueError(f"robot id {robot!r} appears twice")
-            self._robots[robot] = RobotRecord(id=robot, expected=True)
-        if not self._robots:
-            raise ValueError("a market needs at least one expected robot")
+        self._roster = Roster(robots, market.open_joining)
         self._cancellations: dict[str, float] = {}
         for task_id, at in (cancellations or {}).items():
             if task_id not in self._tasks:
@@ -242,7 +232,7 @@ class Auctioneer:
         self._refusals: Counter[str] = Counter()
         self._refusal_lines = RefusalLines()
         self._reauctions: list[dict[str, Any]] = []
-        self._segments: dict[str, list[tuple[TimedPoint, ...]]] = {}
+        self._routes = ReportedRoutes()
         self._finish_logged = False
         # standing bids (see auctioneer.bid_book)
         self._book = StandingBook()
@@ -252,9 +242,8 @@ class Auctioneer:
         self._stale: set[str] = set()
         """Robots whose schedules changed since they last priced (their bids are dropped)."""
         self._need_full_call = True
-        self._call_base: CallBase | None = None
-        """The last ordinary call, which the next may carry only the changes since
-        (``CallForBids.since``); ``None``: the next lists every task."""
+        self._calls = CallChain()
+        """The last ordinary call, which the next may carry only the changes since (``since``)."""
         self._floors: dict[str, float] = {}
         """robot -> its floor in the book (auctioneer.floors): what its unpriced tasks cost at least."""
         self._deepen: set[str] = set()
@@ -308,10 +297,8 @@ class Auctioneer:
         """Put a :class:`~protocol.actions.Persist` of each event first in its actions."""
         self.term = 1
         """The fencing term on our messages: this life of the ledger (``Resumed`` sets it)."""
-        self._resync_pending: set[str] = set()
-        """Robots whose ``SyncReport`` the market waits for before it starts anything new."""
-        self._sync_owed: set[str] = set()
-        """Robots the last ``Resync`` asked that have not answered: each reconciles once (late too)."""
+        self._resync = ResyncWait()
+        """The robots a restart waits for (:mod:`auctioneer.resync`)."""
 
     # ------------------------------------------------------------------ public view
 
@@ -357,11 +344,7 @@ class Auctioneer:
 
     @property
     def alive_robots(self) -> tuple[str, ...]:
-        return tuple(r.id for r in self._robots.values() if r.alive)
-
-    def _working_robots(self) -> tuple[str, ...]:
-        """Robots alive and taking work: the ones a trade or re-auction asks, in roster order."""
-        return tuple(r.id for r in self._robots.values() if r.alive and r.available)
+        return self._roster.alive()
 
     def task_state(self, task_id: str) -> TaskState:
         return self._tasks[task_id].state
@@ -385,7 +368,7 @@ class Auctioneer:
                 detail={
                     "swarm": self.swarm,
                     "tasks": list(self._tasks),
-                    "robots": list(self._robots),
+                    "robots": list(self._roster.robots),
                     "objective": self.market.objective,
                     "clearing": self.market.clearing,
                 },
@@ -555,9 +538,7 @@ class Auctioneer:
             out.append(CancelTimer(name=team_trade_timer(team.trade_id)))
         elif team is not None and team.state in ("releasing", "awarding"):
             out.append(StartTimer(name=team_ack_timer(team.trade_id), at=now + self.market.ack_timeout))
-        self._resync_pending = set(self.alive_robots)
-        self._sync_owed = set(self._resync_pending)
-        if self._resync_pending:
+        if self._resync.begin(self.alive_robots):
             out.append(self._send(BROADCAST, Resync))
             out.append(StartTimer(name=RESYNC_TIMER, at=now + self.market.ack_timeout))
         out.append(
@@ -566,7 +547,7 @@ class Auctioneer:
                 event="market_resumed",
                 detail={
                     "term": self.term,
-                    "robots": sorted(self._resync_pending),
+                    "robots": sorted(self._resync.pending),
                     "interrupted_auction": interrupted,
                     "statuses": dict(Counter(r.state.value for r in self._tasks.values())),
                 },
@@ -575,29 +556,15 @@ class Auctioneer:
 
     def _on_sync_report(self, msg: SyncReport, now: float, out: list[Action]) -> None:
         """Reconcile what robot ``msg.sender`` holds with what the market gives it."""
-        self._alive_sender(msg.sender)
-        if msg.resync_term != self.term:
-            raise Refuse("stale_sync", f"a report for term {msg.resync_term}, this is term {self.term}")
+        self._roster.alive_sender(msg.sender)
+        self._resync.take(msg, self.term)
         sender = msg.sender
-        if sender not in self._sync_owed:
-            # an empty report would withdraw every task awarded to it, not as a failed attempt:
-            # a robot answers one resync once, and a report nobody asked for takes nothing back
-            raise Refuse("sync_not_asked", f"{sender!r} was not asked to resync, or already did")
-        self._sync_owed.discard(sender)
         reported = {h.task_id: h for h in msg.held}
         cancelled: list[str] = []
         for holding in msg.held:
             rec = self._tasks.get(holding.task_id)
             award = None if rec is None else rec.award
-            current = (
-                rec is not None
-                and award is not None
-                and rec.state in HELD_TASK_STATES
-                and not award.withdrawn
-                and sender in award.plan.robots
-                and award.auction_id == holding.auction_id
-            )
-            if not current:
+            if not holds_current(rec, sender, holding):
                 if holding.status != "done":  # it works on a task that is not (or no longer) its own
                     cancelled.append(holding.task_id)
                     out.append(
@@ -651,7 +618,7 @@ class Auctioneer:
                 out=out,
                 counts_as_attempt=False,
             )
-        self._resync_pending.discard(sender)
+        self._resync.answered(sender)
         out.append(
             Log(
                 level="info",
@@ -668,58 +635,21 @@ class Auctioneer:
     # ------------------------------------------------------------------ robots
 
     def _on_robot_state(self, msg: RobotState, now: float, out: list[Action]) -> None:
-        if msg.robot != msg.sender:
-            raise Refuse("robot_state_for_other", f"{msg.sender!r} sent the state of {msg.robot!r}")
-        if msg.sender == AUCTIONEER_ID:
-            raise Refuse("reserved_id", f"{AUCTIONEER_ID!r} is not a robot id")
-        robot = self._robots.get(msg.sender)
-        if robot is not None and robot.token is False:
-            raise Refuse(
-                "sender_not_alive", f"{msg.sender!r} sent its state but its liveliness token is gone"
-            )
-        if robot is None:
-            self._check_open(msg.sender)
-            robot = self._robots[msg.sender] = RobotRecord(id=msg.sender, expected=False)
-        first = robot.joined_at is None
-        robot.position, robot.speed = msg.position, msg.speed
-        robot.ready_at, robot.available = msg.ready_at, msg.available
-        if first:
-            robot.joined_at = now
-            robot.start_position = msg.position
+        if self._roster.on_state(msg, now, out):
             self._need_full_call = True  # a newcomer has no bids in the book
-            self._call_base = None  # nor the tasks of the earlier calls
-            out.append(
-                Log(
-                    level="info",
-                    event="robot_joined",
-                    detail={"robot": robot.id, "expected": robot.expected, "position": list(msg.position)},
-                )
-            )
-        if not self._market_open and all(
-            r.joined_at is not None for r in self._robots.values() if r.expected
-        ):
+            self._calls.restart()  # nor the tasks of the earlier calls
+        if not self._market_open and self._roster.every_expected_joined():
             self._open_market(now, out)
 
     def _on_peer_joined(self, robot_id: str, now: float, out: list[Action]) -> None:
-        robot = self._robots.get(robot_id)
-        if robot is None:
-            self._check_open(robot_id)
-            robot = self._robots[robot_id] = RobotRecord(id=robot_id, expected=False)
-        robot.token = True
-        if robot.lost_at is not None and robot.joined_at is not None:
+        robot = self._roster.on_token(robot_id)
+        if robot is not None:
             self._rejoin(robot, now, out)
-        elif robot.lost_at is not None:
-            robot.lost_at = None
-
-    def _check_open(self, robot_id: str) -> None:
-        if not self.market.open_joining:
-            raise Refuse("not_in_roster", f"{robot_id!r} is not a robot of this market (open_joining is off)")
 
     def _rejoin(self, robot: RobotRecord, now: float, out: list[Action]) -> None:
         """A lost robot is back: it may still hold tasks that were re-auctioned; drop them."""
-        robot.lost_at = None
         self._need_full_call = True  # its bids were dropped while it was lost
-        self._call_base = None  # and it may have lost its memory of the calls
+        self._calls.restart()  # and it may have lost its memory of the calls
         for task_id in sorted(robot.orphaned):
             out.append(
                 self._send(robot.id, CancelTask, task_id=task_id, reason="re-auctioned after you were lost")
@@ -734,15 +664,9 @@ class Auctioneer:
         robot.orphaned.clear()
 
     def _on_peer_lost(self, robot_id: str, now: float, out: list[Action]) -> None:
-        robot = self._robots.get(robot_id)
+        robot = self._roster.on_token_gone(robot_id, now, out)
         if robot is None:
-            out.append(Log(level="debug", event="unknown_peer_lost", detail={"robot": robot_id}))
             return
-        robot.token = False
-        if not robot.alive:
-            robot.lost_at = now if robot.lost_at is None else robot.lost_at
-            return
-        robot.lost_at = now
         held = [
             rec
             for rec in self._tasks.values()
@@ -773,8 +697,8 @@ class Auctioneer:
     def _open_market(self, now: float, out: list[Action]) -> None:
         self._market_open = True
         out.append(CancelTimer(name=JOIN_TIMER))
-        joined = [r.id for r in self._robots.values() if r.joined_at is not None]
-        missing = [r.id for r in self._robots.values() if r.expected and r.joined_at is None]
+        joined = [r.id for r in self._roster.robots.values() if r.joined_at is not None]
+        missing = [r.id for r in self._roster.robots.values() if r.expected and r.joined_at is None]
         out.append(Log(level="info", event="market_open", detail={"robots": joined, "missing": missing}))
 
     def _on_timer(self, name: str, now: float, out: list[Action]) -> None:
@@ -784,15 +708,7 @@ class Auctioneer:
             if not self._market_open:
                 self._open_market(now, out)
         elif name == RESYNC_TIMER:
-            if self._resync_pending:
-                out.append(
-                    Log(
-                        level="warning",
-                        event="resync_unanswered",
-                        detail={"robots": sorted(self._resync_pending)},
-                    )
-                )
-                self._resync_pending.clear()
+            self._resync.on_timer(out)
         elif kind == "deadline" and rnd is not None and rnd.auction_id == arg:
             if rnd.state is RoundState.ANNOUNCED and self._settling is not None:
                 rnd.overdue = True  # the awards it was priced after are not all settled yet
@@ -850,12 +766,8 @@ class Auctioneer:
             self._close_trade(trade, out)
         team = self._team_trade
         self._settle_team_trade(now, out)
-        if self._resync_pending:
-            self._resync_pending &= set(self.alive_robots)
-            if not self._resync_pending:
-                out.append(CancelTimer(name=RESYNC_TIMER))
-                out.append(Log(level="info", event="resynced", detail={"term": self.term}))
-        if self._market_open and not self._resync_pending:
+        self._resync.prune(self.alive_robots, self.term, out)
+        if self._market_open and not self._resync.waiting:
             self._give_up_impossible(out)
             idle = (
                 (rnd is None or rnd.state is RoundState.CLOSED)
@@ -888,7 +800,7 @@ class Auctioneer:
                     event="market_finished",
                     detail={
                         "makespan": self._makespan(),
-                        "total_time": self._total_time(),
+                        "total_time": total_time(self._tasks.values()),
                         "statuses": dict(Counter(r.state.value for r in self._tasks.values())),
                     },
                 )
@@ -907,17 +819,9 @@ class Auctioneer:
         for rec in self._tasks.values():
             if rec.state is not TaskState.OPEN:
                 continue
-            sizes = team_sizes(rec.task, self.market.team_bids)
-            if not sizes:
-                need = min(rec.task.team_sizes())
-                self._fail(rec, f"needs {_NUMBERS.get(need, need)} robots, but team bids are disabled", out)
-            elif min(sizes) > alive:
-                need = min(sizes)
-                self._fail(
-                    rec,
-                    f"needs {need} robot{'s' if need > 1 else ''}, {alive} alive in the swarm",
-                    out,
-                )
+            reason = impossible_reason(rec.task, self.market.team_bids, alive)
+            if reason is not None:
+                self._fail(rec, reason, out)
 
     def _next_auction_id(self) -> str:
         return f"a{len(self._rounds) + 1}"
@@ -948,7 +852,7 @@ class Auctioneer:
         self._quote_stale.update(rnd.asked)
         for tid in task_ids:
             self._tasks[tid].auction_id = rnd.auction_id
-        since, dropped, listed = self._call_changes(rnd.auction_id, task_ids)
+        since, dropped, listed = self._calls.changes(rnd.auction_id, task_ids, self.term)
         out.append(
             self._send(
                 BROADCAST,
@@ -987,24 +891,6 @@ class Auctioneer:
             )
         )
 
-    def _call_changes(
-        self, auction_id: str, task_ids: tuple[str, ...]
-    ) -> tuple[str | None, tuple[str, ...], tuple[str, ...]]:
-        """``(since, dropped, listed)`` of the call ``auction_id`` for ``task_ids``: only what
-        changed since the last ordinary call when every robot has that one's tasks (same term,
-        nobody joined since, fewer than ``FULL_CALL_EVERY`` such calls in a row) and the change
-        is smaller than the list; else every task, ``(None, (), task_ids)``."""
-        base = self._call_base
-        changes = None
-        if base is not None and base.term == self.term and base.chain + 1 < FULL_CALL_EVERY:
-            changes = delta_of(base.task_ids, task_ids)
-        if base is None or changes is None:
-            self._call_base = CallBase(auction_id, self.term, task_ids, 0)
-            return None, (), task_ids
-        self._call_base = CallBase(auction_id, self.term, task_ids, base.chain + 1)
-        dropped, added = changes
-        return base.auction_id, dropped, added
-
     def _repricing(
         self, task_ids: tuple[str, ...], clears_at: float, floors: bool
     ) -> tuple[tuple[str, ...], tuple[str, ...]]:
@@ -1021,15 +907,17 @@ class Auctioneer:
         for pair_floor in self._pair_floors:  # a floor stands for a bid, whose plan would start then
             if pair_floor.start_time < clears_at - 1e-6:
                 self._stale.update((pair_floor.inviter, pair_floor.partner))
-        stale = tuple(sorted(r for r in self._stale if self._robots[r].alive))
-        deepen = tuple(sorted(r for r in self._deepen if self._robots[r].alive and r not in self._stale))
+        stale = tuple(sorted(r for r in self._stale if self._roster.robots[r].alive))
+        deepen = tuple(
+            sorted(r for r in self._deepen if self._roster.robots[r].alive and r not in self._stale)
+        )
         self._pair_asks = [
             f
             for f in self._pair_asks
             if f.inviter not in self._stale
             and f.partner not in self._stale
-            and self._robots[f.inviter].alive
-            and self._robots[f.partner].alive
+            and self._roster.robots[f.inviter].alive
+            and self._roster.robots[f.partner].alive
         ]
         inviters = {f.inviter for f in self._pair_asks}
         full = (
@@ -1097,17 +985,6 @@ class Auctioneer:
         except TransitionRefused as refused:
             raise Refuse(refused.reason, f"task {rec.task.id!r} is {rec.state}") from None
 
-    def _alive_sender(self, sender: str) -> RobotRecord:
-        robot = self._robots.get(sender)
-        if robot is None or not robot.alive:
-            why = (
-                "has been lost"
-                if robot is not None and robot.lost_at is not None
-                else ("has not joined the swarm")
-            )
-            raise Refuse("sender_not_alive", f"{sender!r} {why}")
-        return robot
-
     def _on_bids(self, frame: Bids, now: float, out: list[Action]) -> None:
         """Each bid of ``frame`` on its own (a refusal refuses that bid alone), then, in its last
         frame (``more=False``), the end of the sender's bidding in the round."""
@@ -1115,7 +992,7 @@ class Auctioneer:
         if frame.pair_floors:
             self._on_pair_floors(frame, now, out)
         if not frame.more:
-            self._alive_sender(frame.sender)
+            self._roster.alive_sender(frame.sender)
             rnd = self._round_for(frame.auction_id, RoundEvent.BID, now)
             rnd.done[frame.sender] = frame.total
             if rnd.floors:
@@ -1135,7 +1012,7 @@ class Auctioneer:
             )
         for item in frame.pair_floors:
             rec = self._tasks.get(item.task_id)
-            partner = self._robots.get(item.partner)
+            partner = self._roster.robots.get(item.partner)
             problem = ""
             if rec is None or item.task_id not in rnd.task_ids:
                 problem = "not a task of the round"
@@ -1169,7 +1046,7 @@ class Auctioneer:
                 self._refuse(bid, refusal.reason, refusal.detail, out)
 
     def _on_bid(self, bid: BookedBid, now: float, out: list[Action]) -> None:
-        sender = self._alive_sender(bid.sender)
+        sender = self._roster.alive_sender(bid.sender)
         rnd = self._round_for(bid.auction_id, RoundEvent.BID, now)
         rnd.received[bid.sender] += 1
         rnd.bids_by[bid.sender] += 1
@@ -1195,7 +1072,7 @@ class Auctioneer:
                 f" robot(s), the bid names {len(plan.robots)}",
             )
         for robot_id in plan.robots:
-            robot = self._robots.get(robot_id)
+            robot = self._roster.robots.get(robot_id)
             if robot is None or not robot.alive:
                 raise Refuse("bidder_not_alive", f"plan names {robot_id!r}, who is not alive")
         if not sender.available:
@@ -1242,7 +1119,7 @@ class Auctioneer:
         rnd = self._round
         if rnd is None or rnd.state is not RoundState.ANNOUNCED or self._settling is not None:
             return  # (a pipelined round clears only once the awards it was priced after settled)
-        robots, done, received = self._robots, rnd.done, rnd.received
+        robots, done, received = self._roster.robots, rnd.done, rnd.received
         for r in rnd.asked:  # runs on every bid: no list, stop at the first robot still pricing
             if robots[r].alive and (r not in done or received[r] < done[r]):
                 return
@@ -1274,7 +1151,7 @@ class Auctioneer:
         return taken
 
     def _on_team_reply(self, msg: TeamReply, answer: TeamAnswer, now: float, out: list[Action]) -> None:
-        self._alive_sender(msg.sender)
+        self._roster.alive_sender(msg.sender)
         rnd = self._round_for(msg.auction_id, RoundEvent.TEAM_REPLY, now)
         rec = self._task_in_round(answer.task_id, rnd, TaskEvent.TEAM_REPLY)
         if msg.inviter == msg.sender:
@@ -1299,7 +1176,7 @@ class Auctioneer:
             robots = bid.plan.robots
             if rec.state is not TaskState.OPEN or rec.auction_id != rnd.auction_id:
                 continue  # cancelled or failed since the bid came in
-            if not all(self._robots[r].alive for r in robots):
+            if not all(self._roster.robots[r].alive for r in robots):
                 continue  # a bidder was lost since
             bounded = asked.get(key)
             if bounded is not None and bounded.inviter == bid.sender:
@@ -1361,11 +1238,17 @@ class Auctioneer:
             if key not in rnd.bids and key not in self._book:
                 self._pair_floors.add(pair_floor)
         # the bids that may no longer win leave the book (only what changed is checked)
-        working = frozenset(self._working_robots())
+        working = frozenset(self._roster.working())
         self._book.settle(now, rnd.auction_id, working, self._is_open)
         self._pair_floors.settle(now, rnd.auction_id, working, self._is_open)
-        self._pair_asks = []
-        winners = self._winners()
+        winners, self._pair_asks = round_winners(
+            self.market,
+            self._book,
+            self._pair_floors,
+            self._current_objective,
+            self._team_task,
+            self._meeting_task,
+        )
         floors = self._standing_floors()
         if floors:
             winners, deepen = floor_cut(winners, floors)
@@ -1434,7 +1317,7 @@ class Auctioneer:
         robots' states, and the winners' new states would come after the call).  Every clearing
         rule gives a robot at most one award per round (its winners' teams are disjoint), so a
         winner knows it holds all it won here once its one award with ``reprice_in`` came."""
-        if not self.market.pipeline_rounds or self._resync_pending:
+        if not self.market.pipeline_rounds or self._resync.waiting:
             return ()
         awarded = {w.task_id for w in winners}
         still_open = [
@@ -1446,7 +1329,11 @@ class Auctioneer:
 
     def _standing_floors(self) -> dict[str, float]:
         """The floors in the book of robots that may still win (alive, taking work)."""
-        return {r: f for r, f in self._floors.items() if self._robots[r].alive and self._robots[r].available}
+        return {
+            r: f
+            for r, f in self._floors.items()
+            if self._roster.robots[r].alive and self._roster.robots[r].available
+        }
 
     def _is_open(self, task_id: str) -> bool:
         """Whether ``task_id`` is open (a bid for it in the book may still win)."""
@@ -1464,61 +1351,6 @@ class Auctioneer:
     def _meeting_task(self, task_id: str) -> bool:
         """Whether ``task_id`` is only a meeting (see ``MarketConfig.meetings_last``)."""
         return self._tasks[task_id].task.MEETING_ONLY
-
-    def _winners(self) -> list[Candidate]:
-        """The awards of the round from the bids in the book (``MarketConfig.clearing``,
-        ``multi_award``, ``meetings_last``, ``team_first``)."""
-        makespan = self.market.objective == "makespan"
-        filters = makespan and self.market.clearing != "combinatorial"
-        meetings = filters and self.market.meetings_last
-        teams = filters and self.market.team_first
-        largest = self.market.team_order == "largest"
-        walked = self.market.clearing == "sequential" and self.market.multi_award
-        if self._pair_floors:
-            return self._winners_with_pair_floors(meetings, teams, largest)
-        if walked and not (
-            (meetings and self._filters_meetings()) or (teams and self._filters_teams(largest))
-        ):
-            # every bid in the book is a candidate: the walk reads the book's order
-            return standing_walk(self._book.walk())
-        current = self._current_objective()
-        candidates = self._book.candidates()
-        if meetings:
-            candidates = meetings_last(candidates, self._meeting_task)
-        if teams:
-            candidates = teams_first(candidates, self._team_task, largest=largest)
-        if self.market.clearing != "sequential":
-            return clear(candidates, self.market.objective, self.market.clearing, current)
-        if self.market.multi_award:
-            return standing_awards(candidates, self.market.objective, current)
-        return clear_sequential(candidates, self.market.objective, current)
-
-    def _winners_with_pair_floors(self, meetings: bool, teams: bool, largest: bool) -> list[Candidate]:
-        """:meth:`_winners` while pair floors stand (sequential clearing): the filters see each
-        floor as the bid it stands for, and the walk stops at a floor its bid could beat
-        (:func:`auctioneer.pair_floors.pair_floor_walk`); the floors to price go to the next call."""
-        bounded = {f.key: f for f in self._pair_floors}
-        candidates = [*self._book.candidates(), *(f.candidate for f in bounded.values())]
-        if meetings:
-            candidates = meetings_last(candidates, self._meeting_task)
-        if teams:
-            candidates = teams_first(candidates, self._team_task, largest=largest)
-        exact = [c for c in candidates if (c.task_id, c.team) not in bounded]
-        floors = [bounded[(c.task_id, c.team)] for c in candidates if (c.task_id, c.team) in bounded]
-        winners, asks = pair_floor_walk(exact, floors, multi_award=self.market.multi_award)
-        self._pair_asks = asks
-        return winners
-
-    def _filters_meetings(self) -> bool:
-        """Whether ``meetings_last`` leaves out some bid of the book (there are bids for
-        meetings and for other tasks)."""
-        return 0 < self._book.count(meeting=True) < len(self._book)
-
-    def _filters_teams(self, largest: bool) -> bool:
-        """Whether ``teams_first`` leaves out some bid of the book (there are bids for team tasks
-        and for others, or, ``largest``, for team tasks at all)."""
-        team_bids = self._book.count(team=True)
-        return team_bids > 0 and (largest or team_bids < len(self._book))
 
     def _current_objective(self) -> float:
         """The team objective (s) of the work awarded so far, as clearing weighs new awards."""
@@ -1571,7 +1403,7 @@ class Auctioneer:
         """Open a trade round: ask the robots whose quotes do not stand for a ``TradeQuote``."""
         self._trade_dirty = False
         tradable = self._tradable()
-        alive = self._working_robots()
+        alive = self._roster.working()
         if not tradable or len(alive) < 2 or self._quiet_trade_rounds >= self.market.max_trade_rounds:
             return
         task_ids = frozenset(rec.task.id for rec in tradable)
@@ -1590,7 +1422,7 @@ class Auctioneer:
             swaps=len(tradable) <= self.market.swap_limit or self._swap_phase,
         )
         if self._trade_caps:  # a robot never awarded anything is where its state said
-            known = (self._makespan(), *(self._ends.get(r, self._robots[r].ready_at) for r in alive))
+            known = (self._makespan(), *(self._ends.get(r, self._roster.robots[r].ready_at) for r in alive))
             trade.insert_cap = insert_cap(self.market.objective, known)
         self._trade = self._trades[trade.trade_id] = trade
         repricing = () if len(asked) == len(alive) else asked
@@ -1623,7 +1455,7 @@ class Auctioneer:
         return trade
 
     def _on_trade_quote(self, msg: TradeQuote, now: float, out: list[Action]) -> None:
-        self._alive_sender(msg.sender)
+        self._roster.alive_sender(msg.sender)
         trade = self._trade_for(msg.trade_id)
         if trade is not self._trade or trade.state != "quoting" or now > trade.deadline:
             raise Refuse("late_quote", f"trade round {msg.trade_id!r} no longer takes quotes")
@@ -1644,7 +1476,7 @@ class Auctioneer:
         """Choose the round's moves from the standing quotes and ask the sellers to release."""
         trade.state = "moving"
         out.append(CancelTimer(name=trade_timer(trade.trade_id)))
-        alive = self._working_robots()
+        alive = self._roster.working()
         moves: list[Move] = []
         if all(r in self._quotes for r in alive):  # a robot without a quote could be critical
             holders = {
@@ -1755,7 +1587,7 @@ class Auctioneer:
         return move
 
     def _on_release_ack(self, msg: ReleaseAck, now: float, out: list[Action]) -> None:
-        self._alive_sender(msg.sender)
+        self._roster.alive_sender(msg.sender)
         move = self._move_of(msg.trade_id, msg.task_id, msg.sender, "release")
         rec = self._tasks[msg.task_id]
         still_held = rec.award is move.seller_award and rec.state is TaskState.COMMITTED
@@ -1824,7 +1656,7 @@ class Auctioneer:
         rec = self._tasks[move.move.task_id]
         seller = move.move.seller
         buyer = move.move.buyer
-        if not self._robots[buyer].alive:
+        if not self._roster.robots[buyer].alive:
             move.stage = "aborted"
             self._withdraw(
                 rec,
@@ -1854,7 +1686,7 @@ class Auctioneer:
         )
 
     def _on_trade_ack(self, ack: AwardAck, now: float, out: list[Action]) -> None:
-        self._alive_sender(ack.sender)
+        self._roster.alive_sender(ack.sender)
         move = self._move_of(ack.auction_id, ack.task_id, ack.sender, "award")
         award = move.award
         if move.stage != "award" or award is None or award.withdrawn:
@@ -1916,7 +1748,7 @@ class Auctioneer:
         return [
             rec
             for rec, award in self._held_unstarted()
-            if len(award.plan.robots) > 1 and all(self._robots[r].alive for r in award.plan.robots)
+            if len(award.plan.robots) > 1 and all(self._roster.robots[r].alive for r in award.plan.robots)
         ]
 
     def _release_pending(self) -> bool:
@@ -1930,7 +1762,7 @@ class Auctioneer:
         """Open a re-auction of every held, unstarted team task (``CallForBids.held_by``)."""
         self._team_dirty = False
         tradable = self._team_tradable()
-        alive = self._working_robots()
+        alive = self._roster.working()
         if not tradable or len(alive) < 2 or self._quiet_trade_rounds >= self.market.max_trade_rounds:
             return
         held = {rec.task.id: rec.award.plan.robots for rec in tradable if rec.award is not None}
@@ -1996,7 +1828,7 @@ class Auctioneer:
     def _start_joint_trade(self, now: float, out: list[Action]) -> None:
         """Open a joint re-auction of the next group of ``_joint_todo`` still held as it was
         (``CallForBids.held_jointly``): every robot prices afresh, nothing stands."""
-        alive = self._working_robots()
+        alive = self._roster.working()
         while self._joint_todo:
             group = self._joint_todo.pop(0)
             tradable = {rec.task.id: rec for rec in self._team_tradable()}
@@ -2054,7 +1886,7 @@ class Auctioneer:
             if self._each_answer(reply, lambda answer: self._on_team_trade_answer(reply, answer, now), out):
                 self._maybe_clear_team_trade(self._team_trades[reply.auction_id], now, out)
             return
-        self._alive_sender(msg.sender)
+        self._roster.alive_sender(msg.sender)
         trade_id = msg.trade_id if isinstance(msg, TradeQuote | ReleaseAck) else msg.auction_id
         trade = self._team_trades[trade_id]
         if isinstance(msg, ReleaseAck):
@@ -2085,7 +1917,7 @@ class Auctioneer:
 
     def _on_team_trade_answer(self, msg: TeamReply, answer: TeamAnswer, now: float) -> None:
         """One answer of a partner in a re-auction (each answer is checked, and refused, alone)."""
-        self._alive_sender(msg.sender)
+        self._roster.alive_sender(msg.sender)
         trade = self._team_trades[msg.auction_id]
         if trade is not self._team_trade or trade.state != "quoting" or now > trade.deadline:
             raise Refuse("late_bid", f"re-auction {msg.auction_id!r} no longer takes bids or quotes")
@@ -2111,7 +1943,7 @@ class Auctioneer:
             raise Refuse("wrong_team_size", f"{rec.task.id!r} takes no team of {len(robots)}")
         if len(bid.values) != len(robots):
             raise Refuse("missing_values", f"a re-auction bid gives each member's value ({list(robots)})")
-        if not all(r in self._robots and self._robots[r].alive for r in robots):
+        if not all(r in self._roster.robots and self._roster.robots[r].alive for r in robots):
             raise Refuse("bidder_not_alive", f"plan names a robot that is not alive: {list(robots)}")
         if bid.plan.finish_time < bid.plan.start_time:
             raise Refuse("inconsistent_plan", f"plan finishes at {bid.plan.finish_time} s, before its start")
@@ -2126,7 +1958,7 @@ class Auctioneer:
         """Clear once every robot asked quoted and sent all its bids, with every consent in."""
         if trade.state != "quoting":
             return
-        alive = [r for r in trade.asked if self._robots[r].alive]
+        alive = [r for r in trade.asked if self._roster.robots[r].alive]
         if any(
             r not in trade.quotes or r not in trade.done or trade.received[r] < trade.done[r] for r in alive
         ):
@@ -2146,7 +1978,7 @@ class Auctioneer:
         if trade.joint:
             self._release_team_moves(trade, self._joint_move(trade), now, out)
             return
-        alive = self._working_robots()
+        alive = self._roster.working()
         for bid in trade.bids.values():
             consents = trade.consents.get((bid.task_id, bid.sender), set())
             if all(r == bid.sender or r in consents for r in bid.plan.robots):
@@ -2196,7 +2028,7 @@ class Auctioneer:
 
     def _joint_move(self, trade: TeamTrade) -> tuple[TeamMove, ...]:
         """The compound move of a joint re-auction from its own quotes and bids (none stand)."""
-        alive = self._working_robots()
+        alive = self._roster.working()
         quotes = trade.quotes
         if not all(r in quotes for r in alive):  # a robot without a value could be critical
             return ()
@@ -2284,9 +2116,9 @@ class Auctioneer:
         recs = [
             rec
             for rec, award in self._held_unstarted()
-            if all(self._robots[r].alive for r in award.plan.robots)
+            if all(self._roster.robots[r].alive for r in award.plan.robots)
         ]
-        alive = self._working_robots()
+        alive = self._roster.working()
         if not 2 <= len(recs) <= self.market.recreate_limit or len(alive) < 2:
             return
         recs.sort(key=lambda rec: rec.task.id)
@@ -2321,7 +2153,7 @@ class Auctioneer:
             out.append(Log(level="info", event="recreation_closed", detail={"moved": [], "cut": True}))
             return
         self._quiet_trade_rounds += 1
-        alive = self._working_robots()
+        alive = self._roster.working()
         repricing = recreation.repricing()
         trade = self._new_team_trade(
             dict(recreation.held),
@@ -2350,7 +2182,7 @@ class Auctioneer:
         recreation = trade.recreation
         assert recreation is not None
         trade.state = "closed"
-        alive = self._working_robots()
+        alive = self._roster.working()
         recs = {t: self._tasks[t] for t in recreation.tasks}
         intact = all(
             rec.award is trade.seller_awards[t] and rec.state is TaskState.COMMITTED
@@ -2452,7 +2284,7 @@ class Auctioneer:
             seller = trade.seller_awards[move.task_id]
             if rec.award is not seller:
                 continue  # withdrawn meanwhile (a holder was lost): back on the market
-            if not all(self._robots[r].alive for r in move.team):
+            if not all(self._roster.robots[r].alive for r in move.team):
                 self._withdraw(
                     rec,
                     TaskEvent.REPORTED_FAILED,
@@ -2581,7 +2413,7 @@ class Auctioneer:
     # ------------------------------------------------------------------ awards
 
     def _on_ack(self, ack: AwardAck, now: float, out: list[Action]) -> None:
-        self._alive_sender(ack.sender)
+        self._roster.alive_sender(ack.sender)
         rnd = self._rounds.get(ack.auction_id)
         if rnd is None:
             raise Refuse("unknown_auction", f"no auction {ack.auction_id!r}")
@@ -2674,7 +2506,7 @@ class Auctioneer:
         rec.started.clear()
         rec.done.clear()
         for robot_id in robots:
-            robot = self._robots.get(robot_id)
+            robot = self._roster.robots.get(robot_id)
             if robot is not None and robot.alive:
                 out.append(self._send(robot_id, CancelTask, task_id=rec.task.id, reason=f"{cause}: {detail}"))
         self._reauctions.append(
@@ -2695,21 +2527,11 @@ class Auctioneer:
     # ------------------------------------------------------------------ progress
 
     def _on_progress(self, msg: TaskProgress, now: float, out: list[Action]) -> None:
-        self._alive_sender(msg.sender)
+        self._roster.alive_sender(msg.sender)
         rec = self._tasks.get(msg.task_id)
         if rec is None:
             raise Refuse("unknown_task", f"no task {msg.task_id!r}")
-        absurd = report_out_of_range(msg)
-        if absurd is not None:
-            raise Refuse("report_out_of_range", f"{msg.sender!r}'s report for {msg.task_id!r}: {absurd}")
-        for label, route in (("route", msg.route), ("box_route", msg.box_route)):
-            backwards = first_step_back(route)
-            if backwards is not None:  # kept, it would make the whole run's results invalid
-                raise Refuse(
-                    "route_back_in_time",
-                    f"{msg.sender!r}'s {label} for {msg.task_id!r} goes back in time "
-                    f"({backwards[0]} -> {backwards[1]})",
-                )
+        check_report(msg)
         award = rec.award
         current = (
             award is not None
@@ -2721,7 +2543,7 @@ class Auctioneer:
         if award is None or not current or rec.state not in HELD_TASK_STATES:
             if not current and msg.sender in rec.former_holders and msg.route:
                 # it moved for the task before the task was taken back: keep its route whole
-                self._segments_add(msg)
+                self._routes.add(msg)
                 out.append(
                     Log(
                         level="info",
@@ -2736,7 +2558,7 @@ class Auctioneer:
         if rec.state is TaskState.AWARDED and msg.sender not in award.acks:
             raise Refuse("progress_before_ack", f"{msg.sender!r} reported {msg.status} before its ack")
         if msg.status == "failed":
-            self._segments_add(msg)
+            self._routes.add(msg)
             self._withdraw(
                 rec,
                 TaskEvent.REPORTED_FAILED,
@@ -2760,37 +2582,10 @@ class Auctioneer:
         event = TaskEvent.ALL_DONE if everyone else TaskEvent.DONE
         self._check_allowed(rec, event)
         rec.done[msg.sender] = msg
-        self._segments_add(msg)
+        self._routes.add(msg)
         self._move(rec, event, out)
         if everyone:
-            self._complete(rec, award, out)
-
-    def _segments_add(self, msg: TaskProgress) -> None:
-        segments = self._segments.setdefault(msg.sender, [])
-        if msg.route and msg.route not in segments:  # a report sent again adds no second copy
-            segments.append(msg.route)
-
-    def _complete(self, rec: TaskRecord, award: AwardRecord, out: list[Action]) -> None:
-        reports = [rec.done[r] for r in award.plan.robots]
-        rec.finish_time = max(p.time for p in reports)
-        starts = list(rec.started.values()) or [award.plan.start_time]
-        rec.start_time = min(min(starts), rec.finish_time)
-        rec.meet_point = next(
-            (p.meet_point for p in reports if p.meet_point is not None), award.plan.meet_point
-        )
-        rec.box_route = next((p.box_route for p in reports if p.box_route), ())
-        out.append(
-            Log(
-                level="info",
-                event="task_done",
-                detail={
-                    "task": rec.task.id,
-                    "robots": list(award.plan.robots),
-                    "start_time": rec.start_time,
-                    "finish_time": rec.finish_time,
-                },
-            )
-        )
+            complete(rec, award, out)
 
     # ------------------------------------------------------------------ endings
 
@@ -2809,7 +2604,7 @@ class Auctioneer:
             award.withdrawn_by = "cancelled"
             rec.former_holders.update(award.plan.robots)
             for robot_id in award.plan.robots:
-                if self._robots[robot_id].alive:
+                if self._roster.robots[robot_id].alive:
                     out.append(self._send(robot_id, CancelTask, task_id=rec.task.id, reason="cancelled"))
         self._move(rec, TaskEvent.CANCEL, out)
         rec.reason = f"cancelled at {now:.6g} s"
@@ -2940,7 +2735,7 @@ class Auctioneer:
         elif reason in MISSED_BIDS and isinstance(event, TeamReply):
             missed = (event.sender, event.inviter)
         for robot_id in missed:  # its bid (or its consent to a team's) is not in the book: it prices again
-            if robot_id in self._robots:
+            if robot_id in self._roster.robots:
                 self._stale.add(robot_id)
         if isinstance(event, Rejected):
             kind, sender, msg_id = "frame", event.sender_hint, ""
@@ -2959,90 +2754,19 @@ class Auctioneer:
     # ------------------------------------------------------------------ results
 
     def _makespan(self) -> float:
-        return max(
-            (
-                r.finish_time
-                for r in self._tasks.values()
-                if r.finish_time is not None and r.state is TaskState.DONE
-            ),
-            default=0.0,
-        )
-
-    def _total_time(self) -> float:
-        return sum(
-            (
-                r.finish_time
-                for r in self._tasks.values()
-                if r.finish_time is not None and r.state is TaskState.DONE
-            ),
-            0.0,
-        )
+        return makespan(self._tasks.values())
 
     def results(self) -> dict[str, Any]:
         """The results JSON of docs/CONTRACTS.md, through :class:`~auctioneer.results.MarketResults`
         (the driver adds ``scenario`` and ``seed``: :func:`~auctioneer.results.results_document`)."""
-        tasks = []
-        for rec in self._tasks.values():
-            award = rec.award
-            start = rec.start_time
-            if start is None and rec.started:
-                start = min(rec.started.values())
-            tasks.append(
-                {
-                    "id": rec.task.id,
-                    "kind": rec.task.kind,
-                    "status": rec.state.value,
-                    "team": [] if award is None else list(award.plan.robots),
-                    "start_time": start,
-                    "finish_time": rec.finish_time if rec.state is TaskState.DONE else None,
-                    "meet_point": None if rec.meet_point is None else list(rec.meet_point),
-                    "reason": rec.reason,
-                }
-            )
-        robots = [
-            {
-                "id": robot.id,
-                "route": self._route(robot),
-                "lost_at": robot.lost_at,
-            }
-            for robot in self._robots.values()
-            if robot.expected or robot.joined_at is not None
-        ]
-        box_routes = {
-            rec.task.id: [list(p) for p in rec.box_route]
-            for rec in self._tasks.values()
-            if rec.task.HAS_BOX_ROUTE and rec.state is TaskState.DONE and rec.box_route
-        }
-        return MarketResults.model_validate(
-            {
-                "objective": self.market.objective,
-                "clearing": self.market.clearing,
-                "makespan": self._makespan(),
-                "total_time": self._total_time(),
-                "tasks": tasks,
-                "robots": robots,
-                "box_routes": box_routes,
-                "rounds": len(self._rounds),
-                "trade_rounds": len(self._trades),
-                "trades": self._traded,
-                "refusals": self.refusals,
-                "reauctions": self._reauctions,
-            }
-        ).to_json()
-
-    def _route(self, robot: RobotRecord) -> list[list[float]]:
-        """The robot's timed waypoints: its start, then its task routes in time order."""
-        route: list[list[float]] = []
-        if robot.start_position is not None:
-            route.append([0.0, robot.start_position[0], robot.start_position[1]])
-        segments = sorted((seg for seg in self._segments.get(robot.id, []) if seg), key=lambda seg: seg[0][0])
-        for segment in segments:
-            for point in segment:
-                waypoint = [float(point[0]), float(point[1]), float(point[2])]
-                # reports whose times overlap (a robot's word, unchecked) must not make the
-                # route go back in time: the point of the later-starting one is dropped
-                if route and waypoint[0] < route[-1][0] - TOLERANCE:
-                    continue
-                if not route or waypoint != route[-1]:
-                    route.append(waypoint)
-        return route
+        return market_results(
+            self.market,
+            list(self._tasks.values()),
+            self._roster.robots.values(),
+            self._routes.segments,
+            rounds=len(self._rounds),
+            trade_rounds=len(self._trades),
+            trades=self._traded,
+            refusals=self.refusals,
+            reauctions=self._reauctions,
+        )
