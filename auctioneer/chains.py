@@ -36,7 +36,7 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
-from auctioneer.trading import Move, improves, team_objective
+from auctioneer.trading import Move, as_price, improves, team_objective
 from protocol.messages import Objective, SwapPrice, TradePrice
 
 MAX_ROBOTS = 5
@@ -94,7 +94,7 @@ class _Search:
                 if self._spent() or value >= self.bar:
                     break
                 if give == self.tasks[0]:
-                    self._consider(first, value, _as_price(passed, exchange))
+                    self._consider(first, value, as_price(passed, exchange))
         for value, robot, price in self.takers.get(passed, ()):
             if self._spent():
                 return
@@ -112,7 +112,7 @@ class _Search:
                 # ``robot`` takes ``passed`` for ``give``, which the next robot takes on
                 self.robots.append(robot)
                 self.tasks.append(give)
-                self.prices.append(_as_price(passed, exchange))
+                self.prices.append(as_price(passed, exchange))
                 self.chain_values.append(swapped)
                 self._extend()
                 self.robots.pop()
@@ -151,12 +151,6 @@ class _Search:
             )
         ]
         self.best = (key, moves)
-
-
-def _as_price(task_id: str, swap: SwapPrice) -> TradePrice:
-    return TradePrice(
-        task_id=task_id, value=swap.value, start_time=swap.start_time, finish_time=swap.finish_time
-    )
 
 
 def choose_chain(

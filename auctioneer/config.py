@@ -71,6 +71,11 @@ class MarketConfig(BaseModel):
       a robot holds, not with all of them.  ``trade_caps`` (on by default; it changes no move):
       under ``makespan`` each trade call says above which value no quote can be in a move, and
       robots bound those quotes instead of pricing them (:mod:`auctioneer.trade_caps`).
+      ``chains`` (on by default; ``makespan`` only): a round with swaps in which no single move
+      or swap improves makes the best ejection chain or cyclic exchange its quotes allow
+      instead — a task from each robot to the next along a line of robots, all released first
+      and then awarded, each changed schedule priced by its robot's own release, swap or insert
+      quote (:mod:`auctioneer.chains`).
       With ``team_trading`` (off by default: every
       re-auction re-prices each held team task by every robot and pair, up to about 1.5 times
       the CPU of the rest of the market on team-heavy instances), held, unstarted team

@@ -257,13 +257,13 @@ def _best_swap(
         key = (after, give, buyer)
         if best is not None and key >= best[0]:
             continue
-        there = Move(task_id=give, seller=seller, buyer=buyer, quote=_as_price(give, theirs), swap_with=take)
-        back = Move(task_id=take, seller=buyer, buyer=seller, quote=_as_price(take, mine), swap_with=give)
+        there = Move(task_id=give, seller=seller, buyer=buyer, quote=as_price(give, theirs), swap_with=take)
+        back = Move(task_id=take, seller=buyer, buyer=seller, quote=as_price(take, mine), swap_with=give)
         best = (key, there, back)
     return best
 
 
-def _as_price(task_id: str, swap: SwapPrice) -> TradePrice:
+def as_price(task_id: str, swap: SwapPrice) -> TradePrice:
     """A swap quote as the award of its ``take`` task needs it."""
     return TradePrice(
         task_id=task_id, value=swap.value, start_time=swap.start_time, finish_time=swap.finish_time
@@ -353,9 +353,9 @@ class _IndexedSearch:
             (give, buyer, take), (mine, theirs) = pair[1], pair[2]
             seller = self.holders[give]
             there = Move(
-                task_id=give, seller=seller, buyer=buyer, quote=_as_price(give, theirs), swap_with=take
+                task_id=give, seller=seller, buyer=buyer, quote=as_price(give, theirs), swap_with=take
             )
-            back = Move(task_id=take, seller=buyer, buyer=seller, quote=_as_price(take, mine), swap_with=give)
+            back = Move(task_id=take, seller=buyer, buyer=seller, quote=as_price(take, mine), swap_with=give)
             return [there, back]
         if single is None:
             return None
