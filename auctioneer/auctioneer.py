@@ -59,6 +59,7 @@ from typing import Any
 
 from auctioneer.bid_book import BookedBid, StandingBook
 from auctioneer.call_chain import CallChain
+from auctioneer.chains import choose_chain
 from auctioneer.clearing import Candidate
 from auctioneer.config import MarketConfig
 from auctioneer.floors import floor_cut
@@ -1531,6 +1532,11 @@ class Auctioneer:
                 singles=self._quote_columns.columns(quotes, holders, release),
                 swap_columns=self._quote_columns.swaps(quotes, holders),
             )
+            if not moves and trade.swaps and self.market.chains:
+                moves = choose_chain(
+                    values, release, insert, holders, self.market.objective, baseline,
+                    self.market.trade_threshold, swap,
+                )  # fmt: skip
             self._ends.update(values_after(values, release, moves))
         out.append(
             Log(
@@ -1610,7 +1616,7 @@ class Auctioneer:
                 return
             raise Refuse("late_release_ack", f"the move of {msg.task_id!r} is {move.stage}")
         trade = self._trades[msg.trade_id]
-        partner = None if move.move.swap_with is None else trade.moves[move.move.swap_with]
+        partners = [trade.moves[t] for t in move.move.partners]
         if not msg.accepted:
             move.stage = "aborted"
             out.append(
@@ -1620,17 +1626,18 @@ class Auctioneer:
                     detail={"task": rec.task.id, "robot": msg.sender, "reason": msg.reason},
                 )
             )
-            if partner is not None and partner.stage == "released":
-                self._break_swap(partner, now, out)
+            for partner in partners:
+                if partner.stage == "released":
+                    self._break_swap(partner, now, out)
             return
-        if partner is None:
+        if not partners:
             self._award_move(move, msg.trade_id, now, out)
             return
         move.stage = "released"
-        if partner.stage == "aborted":
+        if any(partner.stage == "aborted" for partner in partners):
             self._break_swap(move, now, out)
-        elif partner.stage == "released":
-            for half in sorted((move, partner), key=lambda m: m.move.task_id):
+        elif all(partner.stage == "released" for partner in partners):
+            for half in sorted((move, *partners), key=lambda m: m.move.task_id):
                 if half.seller_award.withdrawn_by not in ("", "traded"):
                     self._break_swap(half, now, out)
                 else:

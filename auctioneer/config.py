@@ -71,6 +71,11 @@ class MarketConfig(BaseModel):
       a robot holds, not with all of them.  ``trade_caps`` (on by default; it changes no move):
       under ``makespan`` each trade call says above which value no quote can be in a move, and
       robots bound those quotes instead of pricing them (:mod:`auctioneer.trade_caps`).
+      ``chains`` (on by default; ``makespan`` only): a round with swaps in which no single move
+      or swap improves makes the best ejection chain or cyclic exchange its quotes allow
+      instead — a task from each robot to the next along a line of robots, all released first
+      and then awarded, each changed schedule priced by its robot's own release, swap or insert
+      quote (:mod:`auctioneer.chains`).
       With ``team_trading`` (off by default: every
       re-auction re-prices each held team task by every robot and pair, up to about 1.5 times
       the CPU of the rest of the market on team-heavy instances), held, unstarted team
@@ -195,6 +200,7 @@ class MarketConfig(BaseModel):
     swaps_after_stall: StrictBool = True
     swap_candidates: StrictInt = Field(default=20, ge=1)
     trade_caps: StrictBool = True
+    chains: StrictBool = True
     open_joining: StrictBool = False
     """Robots outside the roster may join (refused ``not_in_roster`` otherwise)."""
     max_bids_per_task: StrictInt = Field(default=32, ge=1)
