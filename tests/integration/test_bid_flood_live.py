@@ -26,23 +26,12 @@ from launch_scripts.testing.raw_client import RobotClient
 from protocol import keys
 from protocol.codec import encode
 from protocol.messages import Bid, Bids, PlanSummary, RobotState
-from tests.support.scenario_text import robots, visits
+from tests.support.scenario_text import two_robot_swarm
 
 pytestmark = pytest.mark.integration
 
 SWARM = "bidflood"
-SCENARIO = f"""
-name = "bidflood"
-seed = 6
-[world]
-bounds = [0, 0, 10, 10]
-{robots(("r1", (1, 1), 1.0), ("r2", (9, 9), 1.0))}
-{visits(("v1", (2, 2)), ("v2", (8, 8)), ("v3", (2, 7)))}
-[market]
-team_bids = false
-bid_window = 0.6
-ack_timeout = 3.0
-"""
+SCENARIO = two_robot_swarm("bidflood", 6)
 
 FRAMES = 3
 """Frames of the flood: their bytes stay within one sender's byte burst (4 MiB)."""

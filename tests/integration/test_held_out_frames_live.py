@@ -38,23 +38,12 @@ from tests.support.hostile_swarm import (
     wait_for_clock,
     wait_for_hub,
 )
-from tests.support.scenario_text import robots, visits
+from tests.support.scenario_text import two_robot_swarm
 
 pytestmark = pytest.mark.integration
 
 SWARM = "heldout"
-SCENARIO = f"""
-name = "heldout"
-seed = 5
-[world]
-bounds = [0, 0, 10, 10]
-{robots(("r1", (1, 1), 1.0), ("r2", (9, 9), 1.0))}
-{visits(("v1", (2, 2)), ("v2", (8, 8)), ("v3", (2, 7)))}
-[market]
-team_bids = false
-bid_window = 0.6
-ack_timeout = 3.0
-"""
+SCENARIO = two_robot_swarm("heldout", 5)
 
 
 def forged_frames(f: Forger, now: float) -> tuple[list[tuple[str, bytes]], dict[str, int]]:

@@ -62,24 +62,13 @@ from tests.support.hostile_swarm import (
     wait_for_clock,
     wait_for_hub,
 )
-from tests.support.scenario_text import robots, visits
+from tests.support.scenario_text import two_robot_swarm
 
 pytestmark = pytest.mark.integration
 
 SWARM = "hostile"
 FUZZ_FRAMES = 1000
-SCENARIO = f"""
-name = "hostile"
-seed = 5
-[world]
-bounds = [0, 0, 10, 10]
-{robots(("r1", (1, 1), 1.0), ("r2", (9, 9), 1.0))}
-{visits(("v1", (2, 2)), ("v2", (8, 8)), ("v3", (2, 7)))}
-[market]
-team_bids = false
-bid_window = 0.6
-ack_timeout = 3.0
-"""
+SCENARIO = two_robot_swarm("hostile", 5)
 
 
 ATTACK_END = "attack-end"

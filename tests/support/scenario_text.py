@@ -31,3 +31,20 @@ def visits(*specs: tuple[str, Point] | tuple[str, Point, float]) -> str:
         block = f'[[tasks]]\nid = "{task}"\nkind = "visit"\nlocation = {_point(location)}'
         blocks.append(block + "".join(f"\nservice_time = {_number(s)}" for s in service))
     return "\n".join(blocks)
+
+
+def two_robot_swarm(name: str, seed: int) -> str:
+    """The live attack tests' swarm: robots r1 at (1, 1) and r2 at (9, 9) in a 10 m world, three
+    visits, single-robot bids only, a 0.6 s bid window and a 3 s ack timeout."""
+    return f"""
+name = "{name}"
+seed = {seed}
+[world]
+bounds = [0, 0, 10, 10]
+{robots(("r1", (1, 1), 1.0), ("r2", (9, 9), 1.0))}
+{visits(("v1", (2, 2)), ("v2", (8, 8)), ("v3", (2, 7)))}
+[market]
+team_bids = false
+bid_window = 0.6
+ack_timeout = 3.0
+"""
