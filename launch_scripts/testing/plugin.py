@@ -33,6 +33,7 @@ import shutil
 import subprocess
 import sys
 import tempfile
+from collections import Counter
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
@@ -71,12 +72,17 @@ def meetmarket_dir() -> Iterator[Path]:
 
 @pytest.fixture
 def meetmarket_procs(meetmarket_dir: Path) -> Iterator[StartProc]:
-    """``start(name, argv, **popen)`` starts a child with its output in ``meetmarket_dir/<name>.log``;
-    every child is stopped at the end of the test, the last started first."""
+    """``start(name, argv, **popen)`` starts a child with its output in ``meetmarket_dir/<name>.log``
+    (``<name>-2.log``, ``<name>-3.log``... for a name already used in the test: a second process
+    with one robot's id must not truncate the first one's log); every child is stopped at the end
+    of the test, the last started first."""
     started: list[Proc] = []
+    used: Counter[str] = Counter()
 
     def start(name: str, argv: list[str], **popen: Any) -> Proc:
-        proc = Proc(name, argv, meetmarket_dir, **popen)
+        used[name] += 1
+        unique = name if used[name] == 1 else f"{name}-{used[name]}"
+        proc = Proc(unique, argv, meetmarket_dir, **popen)
         started.append(proc)
         return proc
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import re
 import socket
+import sys
 from pathlib import Path
 
 import pytest
@@ -63,3 +64,17 @@ def test_a_hub_that_cannot_bind_its_port_is_an_error_even_if_the_port_answers(
         write_swarm_keys(keys, "small", ("r1", "r2"), f"tls/127.0.0.1:{port}")
         with pytest.raises(RuntimeError, match=r"(?s)the hub exited with .*Address already in use"):
             start_hub(meetmarket_dir, meetmarket_procs, keys=keys)
+
+
+def test_two_processes_started_under_one_name_keep_their_own_logs(
+    meetmarket_dir: Path, meetmarket_procs: StartProc
+) -> None:
+    """A second process under a name already used (a twin robot, a restart) gets its own log file:
+    opening the first one's again would truncate what the first one wrote."""
+    script = "import sys; print(sys.argv[1], flush=True)"
+    first = meetmarket_procs("r1", [sys.executable, "-c", script, "first"])
+    assert first.wait(30) == 0
+    second = meetmarket_procs("r1", [sys.executable, "-c", script, "second"])
+    assert second.wait(30) == 0
+    assert (first.log(), second.log()) == ("first\n", "second\n")
+    assert first.log_path != second.log_path and second.log_path.name == "r1-2.log"

@@ -67,7 +67,6 @@ def test_a_second_process_with_a_live_robots_id_refuses_to_start(
         for line in _events(proc, "task_done"):
             done_by[line["task"]].append(name)
     for task in results["tasks"]:
-        # never done twice, never by a robot outside its team (one CI run of two found r1's log
-        # without the task_done line of a task the market has as done by r1: not yet explained)
-        doers = done_by[task["id"]]
-        assert len(doers) == len(set(doers)) and set(doers) <= set(task["team"]), task["id"]
+        # done once, by the robot the market has it done by (the twin writes its own log file,
+        # so r1's is whole)
+        assert done_by[task["id"]] == task["team"], (task["id"], dict(done_by))
