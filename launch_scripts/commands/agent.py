@@ -97,12 +97,16 @@ def run_loaded(scenario: Any, args: argparse.Namespace, adapt: Callable[[Any], A
     ``adapt`` wraps the state machine (a test's deliberately broken robot)."""
     from launch_scripts.commands.auctioneer import faults_from_args, make_gate, secure
     from launch_scripts.runtime.credentials import CredentialsError
+    from launch_scripts.runtime.flag_ranges import seconds_problem
     from launch_scripts.runtime.live import MarketClock, configure_logging, run_robot_node
     from launch_scripts.runtime.zenoh_config import ZenohConfigError, config_from_args
 
     patience = scenario.market.patience if args.patience is None else args.patience
-    if not (patience > 0 and patience < float("inf")):
-        return _fail(f"--patience must be a positive number of seconds, got {patience}")
+    problem = seconds_problem("--patience", patience) or seconds_problem(
+        "--clock-timeout", args.clock_timeout
+    )
+    if problem is not None:
+        return _fail(problem)
     try:
         faults = faults_from_args(args)
     except ValueError as error:

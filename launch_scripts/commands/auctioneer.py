@@ -60,9 +60,9 @@ def add_clock_arguments(parser: argparse.ArgumentParser) -> None:
 
 def check_clock_arguments(args: argparse.Namespace) -> str | None:
     """Why the clock flags are unusable, or ``None``."""
-    if not (args.hold_limit > 0 and args.hold_limit < float("inf")):
-        return f"--hold-limit must be a positive number of seconds, got {args.hold_limit}"
-    return None
+    from launch_scripts.runtime.flag_ranges import seconds_problem
+
+    return seconds_problem("--hold-limit", args.hold_limit)
 
 
 def add_common_arguments(parser: argparse.ArgumentParser) -> None:
@@ -202,12 +202,16 @@ def write_atomically(path: Path, text: str) -> None:
 def run(args: argparse.Namespace) -> int:
     from launch_scripts.commands.outputs import output_problem
     from launch_scripts.runtime.credentials import CredentialsError
+    from launch_scripts.runtime.flag_ranges import seconds_problem, time_scale_problem
     from launch_scripts.runtime.live import configure_logging, run_auctioneer_node
     from launch_scripts.runtime.zenoh_config import ZenohConfigError, config_from_args
     from launch_scripts.scenario.schema import ScenarioError
 
-    if not (args.time_scale > 0 and args.time_scale < float("inf")):
-        return _fail(f"--time-scale must be a positive number, got {args.time_scale}")
+    problem = time_scale_problem("--time-scale", args.time_scale) or seconds_problem(
+        "--wait-robots", args.wait_robots, zero=True
+    )
+    if problem is not None:
+        return _fail(problem)
     problem = check_clock_arguments(args)
     if problem is not None:
         return _fail(problem)

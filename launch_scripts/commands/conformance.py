@@ -85,8 +85,13 @@ def run(args: argparse.Namespace) -> int:
         return _fail(f"--rules: {error}")
     if not rules:
         return _fail("--rules names no rule")
-    if not (0 < args.time_scale < float("inf")):
-        return _fail(f"--time-scale must be a positive number, got {args.time_scale}")
+    from launch_scripts.runtime.flag_ranges import seconds_problem, time_scale_problem
+
+    problem = time_scale_problem("--time-scale", args.time_scale) or seconds_problem(
+        "--timeout", args.timeout
+    )
+    if problem is not None:
+        return _fail(problem)
     if args.jobs < 1:
         return _fail(f"--jobs must be at least 1, got {args.jobs}")
     options = StageOptions(insecure=args.insecure, time_scale=args.time_scale, timeout=args.timeout)

@@ -32,7 +32,6 @@ import json
 import math
 import re
 import sys
-import tomllib
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -123,6 +122,14 @@ def movers_arg(text: str) -> list[tuple[float, float, float, float]]:
     robots = [r for r in (part.strip() for part in text.split(";")) if r]
     if len(robots) < 2:
         raise argparse.ArgumentTypeError(f"expected at least 2 robots 'X,Y,K;X,Y,K', got {text!r}")
+    from protocol.tasks.gather import MAX_GATHER_TEAM
+
+    if len(robots) > MAX_GATHER_TEAM:
+        # The exact search grows steeply with the movers (32 in the warehouse: 18 CPU s; 2,000 in
+        # a free plane ran for ever); a gather task's team has at most this many.
+        raise argparse.ArgumentTypeError(
+            f"at most {MAX_GATHER_TEAM} robots gather (a gather task's largest team), got {len(robots)}"
+        )
     out = []
     for i, robot in enumerate(robots):
         parts = [p.strip() for p in robot.split(",")]
@@ -286,17 +293,16 @@ def _number(value: Any, where: str) -> float:
 
 def load_world_file(path: Path) -> WorldInput:
     """Read and check the ``[world]`` table of a TOML file (errors name file, field, value)."""
-    try:
-        with path.open("rb") as fh:
-            data = tomllib.load(fh)
-    except FileNotFoundError:
-        raise InputError(f"--world {path}: no such file") from None
-    except IsADirectoryError:
-        raise InputError(f"--world {path}: is a directory, not a TOML file") from None
-    except OSError as exc:
-        raise InputError(f"--world {path}: cannot read it ({exc.strerror})") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"{path}: not valid TOML ({exc})") from None
+    from launch_scripts.scenario.schema import ScenarioError, read_toml_file
+
+    if not path.exists():
+        raise InputError(f"--world {path}: no such file")
+    if path.is_dir():
+        raise InputError(f"--world {path}: is a directory, not a TOML file")
+    try:  # the scenario files' reader and limits: a binary file was a UnicodeDecodeError traceback
+        data = read_toml_file(path)
+    except ScenarioError as exc:
+        raise InputError(f"--world {exc}") from None
     table: Any = data.get("world", data)
     prefix = "world." if "world" in data else ""
     if not isinstance(table, dict):
@@ -333,6 +339,14 @@ def load_world_file(path: Path) -> WorldInput:
                 raise InputError(f"{where}[{j}]: expected [x, y], got {corner!r}")
             corners.append((_number(corner[0], f"{where}[{j}][0]"), _number(corner[1], f"{where}[{j}][1]")))
         obstacles.append(corners)
+    from launch_scripts.scenario.limits import MAX_VERTICES
+
+    vertices = sum(len(o) for o in obstacles)
+    if vertices > MAX_VERTICES:
+        raise InputError(
+            f"{path}: {prefix}obstacles: too many obstacle vertices: at most {MAX_VERTICES} in all "
+            f"are accepted (got {vertices})"
+        )
     return WorldInput(str(path), (b[0], b[1], b[2], b[3]), clearance, obstacles)
 
 

@@ -142,16 +142,20 @@ def _fail(message: str, code: int) -> int:
 
 
 def _options(args: argparse.Namespace) -> Any:
+    from launch_scripts.runtime.flag_ranges import lease_problem, seconds_problem, time_scale_problem
     from launch_scripts.runtime.zenoh_config import load_config_file
     from launch_scripts.scenario.schema import resolve_scenario_path
     from launch_scripts.swarm.launcher import Kill, SwarmOptions
 
-    if not (args.time_scale > 0 and args.time_scale < float("inf")):
-        raise ValueError(f"--time-scale must be a positive number, got {args.time_scale}")
     if args.robots is not None and args.robots < 1:
         raise ValueError(f"--robots must be at least 1, got {args.robots}")
-    if args.lease_ms <= 0:
-        raise ValueError(f"--lease-ms must be positive, got {args.lease_ms}")
+    for problem in (
+        time_scale_problem("--time-scale", args.time_scale),
+        lease_problem("--lease-ms", args.lease_ms),
+        seconds_problem("--timeout", args.timeout),
+    ):
+        if problem is not None:
+            raise ValueError(problem)
     if args.keys is not None and args.insecure:
         raise ValueError("give either --keys DIR or --insecure, not both")
     if args.zenoh_config is not None and not args.insecure:

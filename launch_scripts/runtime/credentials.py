@@ -24,6 +24,9 @@ import datetime as dt
 import ipaddress
 import json
 import os
+import re
+import shutil
+import tempfile
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -232,7 +235,32 @@ def check_hub_endpoint(endpoint: str) -> str:
             f"hub endpoint {endpoint!r} must be tls/HOST:PORT (certificates need TLS links; "
             "zenoh has no certificate identity on tcp or unix sockets)"
         )
+    if not 1 <= int(port) <= 65535:
+        raise CredentialsError(f"hub endpoint {endpoint!r}: the port must be 1 to 65535, got {port}")
+    check_host(f"hub endpoint {endpoint!r}", host.strip("[]") if host.startswith("[") else host)
     return endpoint
+
+
+_DNS_LABEL = re.compile(r"[A-Za-z0-9]([A-Za-z0-9-]{0,61}[A-Za-z0-9])?")
+
+
+def check_host(what: str, host: str) -> str:
+    """``host`` if a certificate can name it (an IP address, or an ASCII DNS name of at most 253
+    characters), else :class:`CredentialsError` naming ``what`` and the value.  Checked before
+    anything is written: the certificate library refused such a name only once the CA's
+    certificate was on disk (``DNSName values should be passed as an A-label string``)."""
+    try:
+        ipaddress.ip_address(host)
+        return host
+    except ValueError:
+        pass
+    labels = host.removesuffix(".").split(".")
+    if len(host) > 253 or not all(_DNS_LABEL.fullmatch(label) for label in labels):
+        raise CredentialsError(
+            f"{what}: {host!r} is neither an IP address nor a DNS name (letters, digits and '-' "
+            "between dots; a name with other letters in its punycode form, xn--...)"
+        )
+    return host
 
 
 def write_swarm_keys(
@@ -257,29 +285,42 @@ def write_swarm_keys(
         if robot in RESERVED_IDS:
             raise CredentialsError(f"robot id {robot!r} is reserved ({', '.join(sorted(RESERVED_IDS))})")
     check_file_names([HUB_ID, AUCTIONEER_ID, WATCH_ID, *robots])
+    hosts = tuple(dict.fromkeys([*hosts, _endpoint_host(hub_endpoint)]))
+    for host in hosts:
+        check_host("--host", host)
     out = out.resolve()
     if ca_key_out is not None and ca_key_out.resolve().parent == out:
         raise CredentialsError(
             f"--ca-key {str(ca_key_out)!r} must not be inside the keys folder {str(out)!r}"
         )
+    if ca_key_out is not None and ca_key_out.is_dir():
+        raise CredentialsError(f"--ca-key {str(ca_key_out)!r} is a directory, expected a file name")
     out.mkdir(mode=0o700, parents=True, exist_ok=True)
-    hosts = tuple(dict.fromkeys([*hosts, _endpoint_host(hub_endpoint)]))
-    ca = make_ca()
-    (out / CA_FILE).write_bytes(ca.cert_pem)
-    if ca_key_out is not None:
-        write_secret(ca_key_out, ca.key_pem)
-    acl = access_control(swarm, robots, observers=[WATCH_ID])
-    configs: dict[str, Path] = {}
-    for identity in [HUB_ID, AUCTIONEER_ID, WATCH_ID, *robots]:
-        issued = issue(ca, identity, hosts)
-        (out / f"{identity}.pem").write_bytes(issued.cert_pem)
-        write_secret(out / f"{identity}.key", issued.key_pem)
-        path = out / f"{identity}.json5"
-        config = session_config(out, identity, hub_endpoint, acl=acl, lease_ms=lease_ms)
-        write_secret(path, (json.dumps(config, indent=2) + "\n").encode())
-        configs[identity] = path
-    summary = {"swarm": swarm, "hub": hub_endpoint, "robots": list(robots), "observers": [WATCH_ID]}
-    (out / SWARM_FILE).write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
+    # Everything is written into a staging folder inside ``out`` and moved into place only once
+    # it is all there: a failure half-way (``--force`` over a working set) used to leave a new
+    # ``ca.pem`` beside the old certificates, and no piece of the swarm could connect.
+    staging = Path(tempfile.mkdtemp(prefix=".writing-", dir=out))
+    try:
+        ca = make_ca()
+        (staging / CA_FILE).write_bytes(ca.cert_pem)
+        acl = access_control(swarm, robots, observers=[WATCH_ID])
+        configs: dict[str, Path] = {}
+        for identity in [HUB_ID, AUCTIONEER_ID, WATCH_ID, *robots]:
+            issued = issue(ca, identity, hosts)
+            (staging / f"{identity}.pem").write_bytes(issued.cert_pem)
+            write_secret(staging / f"{identity}.key", issued.key_pem)
+            config = session_config(out, identity, hub_endpoint, acl=acl, lease_ms=lease_ms)
+            write_secret(staging / f"{identity}.json5", (json.dumps(config, indent=2) + "\n").encode())
+            configs[identity] = out / f"{identity}.json5"
+        summary = {"swarm": swarm, "hub": hub_endpoint, "robots": list(robots), "observers": [WATCH_ID]}
+        (staging / SWARM_FILE).write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
+        if ca_key_out is not None:
+            write_secret(ca_key_out, ca.key_pem)
+        # The summary last: a folder without it is no key set (``read_key_set``).
+        for name in sorted(os.listdir(staging), key=lambda n: n == SWARM_FILE):
+            os.replace(staging / name, out / name)
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
     return configs
 
 

@@ -87,12 +87,15 @@ class ZenohSettings:
     """More ``key: value`` pairs inserted last (values are JSON-able Python objects)."""
 
 
-_RUST_LOCATION = re.compile(r"\s*at /\S+\.rs:\d+\.?\s*$")
+_RUST_LOCATION = re.compile(r"\s*at /\S+\.rs:\d+\.?")
+_JSON5_MESSAGE = re.compile(r'Json5Err\(Message \{ msg: "(.*?)", location: .*\}\)', re.DOTALL)
 
 
 def _zenoh_reason(error: BaseException) -> str:
-    """The readable part of a ``ZError`` (zenoh appends the Rust source location)."""
-    return _RUST_LOCATION.sub("", str(error)).strip()
+    """The readable part of a ``ZError``: zenoh appends the Rust source location (also inside a
+    nested error, e.g. ``--connect bogus``) and wraps a config value's error in ``Json5Err``."""
+    text = _RUST_LOCATION.sub("", str(error)).strip()
+    return _JSON5_MESSAGE.sub(lambda m: m.group(1), text).strip()
 
 
 def _insert(config: zenoh.Config, key: str, value: Any, origin: str) -> None:
@@ -278,8 +281,11 @@ def settings_from_args(args: argparse.Namespace) -> ZenohSettings:
     mode = args.mode or default_mode
     if listen is None and args.zenoh_config is None and mode != "client":
         listen = tuple(getattr(args, "_zenoh_default_listen", ())) or None
-    if args.lease_ms <= 0:
-        raise ZenohConfigError(f"--lease-ms must be a positive number of ms, got {args.lease_ms}")
+    from launch_scripts.runtime.flag_ranges import lease_problem
+
+    problem = lease_problem("--lease-ms", args.lease_ms)
+    if problem is not None:
+        raise ZenohConfigError(problem)
     return ZenohSettings(
         mode=args.mode,
         default_mode=default_mode,

@@ -303,6 +303,13 @@ def load_scenario(path: str | Path) -> Scenario:
     an oversized or pathological file is refused at once (:mod:`launch_scripts.scenario.limits`).
     """
     path = Path(path)
+    return scenario_from_dict(read_toml_file(path), source=str(path))
+
+
+def read_toml_file(path: Path) -> dict[str, Any]:
+    """The TOML table of the file at ``path`` within the scenario files' size and nesting limits;
+    any problem (unreadable, too large, not UTF-8, too deep, not TOML) is a
+    :class:`ScenarioError` naming the file.  Also reads ``meetmarket meet --world`` files."""
     try:
         with path.open("rb") as fh:
             raw = fh.read(limits.MAX_FILE_BYTES + 1)
@@ -328,7 +335,7 @@ def load_scenario(path: str | Path) -> Scenario:
         raise ScenarioError(path, "", f"invalid TOML: {exc}") from None
     except RecursionError:  # pragma: no cover - the nesting scan refuses such files first
         raise ScenarioError(path, "", "arrays or tables nested too deeply") from None
-    return scenario_from_dict(data, source=str(path))
+    return data
 
 
 def _file_size(path: Path) -> int:

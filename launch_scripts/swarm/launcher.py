@@ -750,9 +750,9 @@ def run_swarm(
             kills.append(Kill(robot.id, robot.fail_at))
     for kill in kills:
         if kill.robot == AUCTIONEER and kill.at is None:
-            raise SwarmError("--kill auctioneer@start: give the auctioneer a time (auctioneer@SECONDS)")
-        if kill.robot not in known and kill.robot not in (ANY_ROBOT, AUCTIONEER):
-            raise SwarmError(
+            raise ValueError("--kill auctioneer@start: give the auctioneer a time (auctioneer@SECONDS)")
+        if kill.robot not in known and kill.robot not in (ANY_ROBOT, AUCTIONEER):  # bad input: exit 2
+            raise ValueError(
                 f"--kill {kill.robot!r}: no such robot; robots are {', '.join(scenario.robot_ids)}"
             )
 

@@ -287,7 +287,7 @@ def test_meet_point_inside_an_obstacle_names_the_flag(
             "[world]\nbounds = [0, 0, 10, 6]\nobstacles = [[[1, 1], [3, 3], [3, 1], [1, 3]]]\n",
             ["obstacles[0]"],
         ),  # self-intersecting bow tie: reported by meetpoint, file named
-        ("[world\n", ["not valid TOML"]),
+        ("[world\n", ["invalid TOML"]),
         ("[world]\nbounds = [0, 0, 10, 6]\nobstacle = []\n", ["world.obstacle", "unknown"]),
     ],
 )
