@@ -80,6 +80,7 @@ from agents.progress import timer_name as timer_name  # where it was named befor
 from agents.route_improvement import improve_route
 from agents.routes import TIME_TOLERANCE, Geometry, Point
 from agents.schedule import Job, MissedMeeting, Schedule, Task, can_do_alone, single_job, solo_not_before
+from agents.swap_screen import screen_swaps
 from agents.trade_memo import TradeMemo
 from agents.trading import (
     releasable,
@@ -1342,14 +1343,13 @@ class RobotAgent:
             takes = [tj for tj in takes if tj[0].id in keep]
         found: dict[tuple[str, str], SwapPrice] = {}
         floor: float | None = None
-        for give in mine:
-            without = schedule_without(self.schedule, give, now)
-            bound = None if cap is None else MakespanBound(without, now)
-            screened = (
-                [None] * len(takes)
-                if bound is None or cap is None
-                else bound.screen([j for _, j in takes], cap)
-            )
+        withouts = [schedule_without(self.schedule, give, now) for give in mine]
+        screens: list[list[float | None]] = (
+            [[None] * len(takes) for _ in mine]
+            if cap is None
+            else screen_swaps([MakespanBound(w, now) for w in withouts], [j for _, j in takes], cap)
+        )
+        for give, without, screened in zip(mine, withouts, screens, strict=True):
             for (task, job), least in zip(takes, screened, strict=True):
                 if least is not None:
                     floor = _least(floor, least)
