@@ -52,7 +52,7 @@ import bisect
 import dataclasses
 import math
 from collections import OrderedDict
-from collections.abc import Iterator, Mapping
+from collections.abc import Collection, Iterator, Mapping, Sequence
 from typing import Any
 
 from agents.auctions import KEEP_AUCTIONS, Auction
@@ -1203,6 +1203,7 @@ class RobotAgent:
         screened: dict[str, float | None] = {}
         held = {leg.task_id for leg in self.schedule.legs}  # what schedule.leg(task id) finds
         jobs = {task.id: memo.job(task, self.robot_id, now) for task in tasks if task.id not in held}
+        gives: list[str] = []  # the tasks I may give up, in the call's order
         if bound is not None and cap is not None:
             takes = [task for task in tasks if jobs.get(task.id) is not None]
             floors = [solo_not_before(task, now) for task in takes]
@@ -1214,6 +1215,7 @@ class RobotAgent:
                 leg = self.schedule.leg(task.id)
                 assert leg is not None
                 if releasable(self.schedule, task.id, now):
+                    gives.append(task.id)
                     value = value_without(self.schedule, task.id, objective)
                     release.append(
                         TradePrice(
@@ -1232,12 +1234,19 @@ class RobotAgent:
                 continue
             self._price_insert(call.trade_id, job, objective, now, priced)
         floor = min((least for least, _, _ in above), default=None)
+        # the tasks another robot holds that I could take for one of mine, in the call's order
+        swappable = [
+            (task.id, job)
+            for task, holder in zip(tasks, call.holders, strict=False)
+            if holder != self.robot_id and (job := jobs.get(task.id)) is not None
+        ]
         if call.swaps and above and bound is not None:
-            floor = self._price_swap_ranking(call, now, priced, above, bound)
+            floor = self._price_swap_ranking(call, now, priced, above, bound, {t for t, _ in swappable})
         insert = [priced[t.id] for t in tasks if t.id in priced]  # in the call's order
         swap: list[SwapPrice] = []
         if call.swaps:
-            swap, swap_floor = self._swap_prices(call, now, {p.task_id: p.value for p in insert}, cap)
+            inserted = {p.task_id: p.value for p in insert}
+            swap, swap_floor = self._swap_prices(call, now, gives, swappable, inserted, cap)
             floor = floor if swap_floor is None else _least(floor, swap_floor)
         quote = TradeQuote(
             **self._envelope(),
@@ -1285,20 +1294,16 @@ class RobotAgent:
         priced: dict[str, TradePrice],
         above: list[tuple[float, str, Task]],
         bound: MakespanBound,
+        takes: Collection[str],
     ) -> float | None:
         """Price, least bound first, the tasks left out above the cap that the ranking of the
         tasks to swap for (:meth:`_swap_prices`, the ``swap_candidates`` least insert values)
         needs: until that many of the values found lie below the next bound, since no task left
         out can then rank among them.  ``above``: (bound or a larger estimate, task id, task)
-        of each task left out by ``bound``'s screen (:class:`~agents.left_out.LeftOut`).
+        of each task left out by ``bound``'s screen (:class:`~agents.left_out.LeftOut`); ``takes``:
+        the tasks another robot holds that one robot can do and I do not hold, the candidates.
         Returns the least bound (s) of the tasks still left out, to the bit."""
         mine = self.robot_id
-        held = {leg.task_id for leg in self.schedule.legs}
-        takes = {
-            task.id
-            for task, holder in zip(call.tasks, call.holders, strict=False)
-            if holder != mine and task.id not in held and self._traits(self._known(task))[0]
-        }
         now_floor = {t.id: solo_not_before(t, now) for _, _, t in above}
         left = LeftOut(above, lambda task: bound.of_task(task, now_floor[task.id]), call.insert_cap)
         limit = self.swap_candidates
@@ -1315,32 +1320,32 @@ class RobotAgent:
         return left.least_all()
 
     def _swap_prices(
-        self, call: TradeCall, now: float, inserted: Mapping[str, float], cap: float | None
+        self,
+        call: TradeCall,
+        now: float,
+        mine: Sequence[str],
+        candidates: Sequence[tuple[str, Job]],
+        inserted: Mapping[str, float],
+        cap: float | None,
     ) -> tuple[list[SwapPrice], float | None]:
         """My value after exchanging each task I may give up for each task another robot holds,
         and the least bound (s) of the exchanges left out because they are certainly above
         ``cap`` (``None``: none left out; :mod:`agents.insertion_bound`).
 
-        ``inserted``: my value (s) with each task I could take on, from my insert quotes.  With
+        ``mine``: the tasks I may give up (:func:`~agents.trading.releasable`); ``candidates``:
+        (task id, my job of it) of each task another robot holds that I could take on, both in
+        the call's order; ``inserted``: my value (s) with each, from my insert quotes.  With
         ``swap_candidates`` only that many tasks to take: the ones with the least value (ties by
         id), since a far task is rarely worth an exchange and every candidate costs an insertion
         per task I give.  One copy of my schedule without each task I may give up, shared by
         every task I could take for it (the same values as :func:`value_with_swap` per pair);
         listed per task taken, then per task given, in the call's order."""
-        mine = [t.id for t in call.tasks if releasable(self.schedule, t.id, now)]
-        takes: list[tuple[Task, Job]] = []
-        held = {leg.task_id for leg in self.schedule.legs}
-        for task, holder in zip(call.tasks, call.holders, strict=False):
-            if holder == self.robot_id or task.id in held:
-                continue
-            job = self._trade_memo.job(self._known(task), self.robot_id, now)
-            if job is not None:
-                takes.append((task, job))
+        takes = list(candidates)
         limit = self.swap_candidates
         if limit is not None and len(takes) > limit:
-            ranked = sorted(takes, key=lambda tj: (inserted.get(tj[0].id, math.inf), tj[0].id))
-            keep = {task.id for task, _ in ranked[:limit]}
-            takes = [tj for tj in takes if tj[0].id in keep]
+            ranked = sorted(takes, key=lambda tj: (inserted.get(tj[0], math.inf), tj[0]))
+            keep = {task_id for task_id, _ in ranked[:limit]}
+            takes = [tj for tj in takes if tj[0] in keep]
         found: dict[tuple[str, str], SwapPrice] = {}
         floor: float | None = None
         withouts = [schedule_without(self.schedule, give, now) for give in mine]
@@ -1350,7 +1355,7 @@ class RobotAgent:
             else screen_swaps([MakespanBound(w, now) for w in withouts], [j for _, j in takes], cap)
         )
         for give, without, screened in zip(mine, withouts, screens, strict=True):
-            for (task, job), least in zip(takes, screened, strict=True):
+            for (take, job), least in zip(takes, screened, strict=True):
                 if least is not None:
                     floor = _least(floor, least)
                     continue
@@ -1358,18 +1363,18 @@ class RobotAgent:
                     value, insertion = value_with_insertion(without, job, call.objective, now)
                 except GeometryError:
                     continue
-                found[(task.id, give)] = SwapPrice(
+                found[(take, give)] = SwapPrice(
                     give=give,
-                    take=task.id,
+                    take=take,
                     value=max(0.0, value),
                     start_time=insertion.start_time,
                     finish_time=insertion.finish_time,
                 )
         prices: list[SwapPrice] = []
-        for task, _ in takes:
-            quoted = [found[(task.id, give)] for give in mine if (task.id, give) in found]
+        for take, _ in takes:
+            quoted = [found[(take, give)] for give in mine if (take, give) in found]
             if quoted:
-                self._offers[(call.trade_id, task.id, (self.robot_id,))] = Offer(
+                self._offers[(call.trade_id, take, (self.robot_id,))] = Offer(
                     now, call.objective, traded=True
                 )
             prices += quoted
