@@ -66,6 +66,7 @@ from agents.offers import BoundedPair, Offer, offer_key
 from agents.outbox import Outbox
 from agents.pair_insertion import Slot, best_team_insertion, least_tail, slots, team_price, with_tail
 from agents.pair_quotes import PairQuotes
+from agents.price_book import Page, PriceBook
 from agents.pricing import (
     Availability,
     NoBid,
@@ -89,7 +90,6 @@ from agents.trading import (
     team_releasable,
     trial_copy,
     value_with,
-    value_with_insertion,
     value_without,
 )
 from meetpoint import GeometryError, World
@@ -195,6 +195,7 @@ class RobotAgent:
         self.pair_quotes = PairQuotes(self.geometry)
         self.floor_bidding = FloorBidding()
         self._trade_memo: TradeMemo[TradePrice | None] = TradeMemo()
+        self._price_book = PriceBook()
         self._task_traits: dict[str, tuple[Task, bool, bool]] = {}
         self._peers: dict[str, Availability | None] = {}
         self._auctions: OrderedDict[str, Auction] = OrderedDict()
@@ -1193,6 +1194,7 @@ class RobotAgent:
                 memo.note_settled(self.schedule, call.objective, now)
         # every quote I made before is superseded
         self._supersede_offers(call.trade_id)
+        page = self._price_book.page(self.schedule, now)
         objective = call.objective
         release: list[TradePrice] = []
         priced: dict[str, TradePrice] = {}
@@ -1232,7 +1234,7 @@ class RobotAgent:
             job = jobs[task.id]
             if job is None:
                 continue
-            self._price_insert(call.trade_id, job, objective, now, priced)
+            self._price_insert(call.trade_id, job, objective, now, priced, page)
         floor = min((least for least, _, _ in above), default=None)
         # the tasks another robot holds that I could take for one of mine, in the call's order
         swappable = [
@@ -1241,7 +1243,8 @@ class RobotAgent:
             if holder != self.robot_id and (job := jobs.get(task.id)) is not None
         ]
         if call.swaps and above and bound is not None:
-            floor = self._price_swap_ranking(call, now, priced, above, bound, {t for t, _ in swappable})
+            candidates = {t for t, _ in swappable}
+            floor = self._price_swap_ranking(call, now, priced, above, bound, candidates, page)
         insert = [priced[t.id] for t in tasks if t.id in priced]  # in the call's order
         swap: list[SwapPrice] = []
         if call.swaps:
@@ -1260,24 +1263,25 @@ class RobotAgent:
         out.actions.append(Send(to=AUCTIONEER_ID, message=quote))
 
     def _price_insert(
-        self, trade_id: str, job: Job, objective: Objective, now: float, priced: dict[str, TradePrice]
+        self,
+        trade_id: str,
+        job: Job,
+        objective: Objective,
+        now: float,
+        priced: dict[str, TradePrice],
+        page: Page,
     ) -> TradePrice | None:
         """Price taking on ``job`` (made by the trade memo at ``now``) in trade ``trade_id`` into
-        ``priced`` (``None``: unreachable); what the memo has for my schedule as it is, if any."""
+        ``priced`` (``None``: unreachable); what the memo has for my schedule as it is, if any,
+        else what ``page`` (my price book's for my schedule) has."""
         known, price = self._trade_memo.price(self.schedule, job, objective)
         if not known:
-            try:
-                insertion = self.schedule.best_insertion(job, objective, now)
-            except GeometryError:
-                insertion = None
+            found = page.price(self.schedule, job, objective, now)
             price = (
                 None
-                if insertion is None
+                if found is None
                 else TradePrice(
-                    task_id=job.task_id,
-                    value=max(0.0, value_with(self.schedule, insertion, objective)),
-                    start_time=insertion.start_time,
-                    finish_time=insertion.finish_time,
+                    task_id=job.task_id, value=max(0.0, found[0]), start_time=found[1], finish_time=found[2]
                 )
             )
             self._trade_memo.store(job, price)
@@ -1295,13 +1299,15 @@ class RobotAgent:
         above: list[tuple[float, str, Task]],
         bound: MakespanBound,
         takes: Collection[str],
+        page: Page,
     ) -> float | None:
         """Price, least bound first, the tasks left out above the cap that the ranking of the
         tasks to swap for (:meth:`_swap_prices`, the ``swap_candidates`` least insert values)
         needs: until that many of the values found lie below the next bound, since no task left
         out can then rank among them.  ``above``: (bound or a larger estimate, task id, task)
         of each task left out by ``bound``'s screen (:class:`~agents.left_out.LeftOut`); ``takes``:
-        the tasks another robot holds that one robot can do and I do not hold, the candidates.
+        the tasks another robot holds that one robot can do and I do not hold, the candidates;
+        ``page``: my price book's for my schedule.
         Returns the least bound (s) of the tasks still left out, to the bit."""
         mine = self.robot_id
         now_floor = {t.id: solo_not_before(t, now) for _, _, t in above}
@@ -1314,7 +1320,7 @@ class RobotAgent:
             task = left.pop(least[1])
             job = self._trade_memo.job(task, mine, now)
             assert job is not None  # it was bounded: one robot can do it
-            price = self._price_insert(call.trade_id, job, call.objective, now, priced)
+            price = self._price_insert(call.trade_id, job, call.objective, now, priced, page)
             if price is not None:
                 bisect.insort(found, price.value)
         return left.least_all()
@@ -1355,20 +1361,16 @@ class RobotAgent:
             else screen_swaps([MakespanBound(w, now) for w in withouts], [j for _, j in takes], cap)
         )
         for give, without, screened in zip(mine, withouts, screens, strict=True):
+            page = self._price_book.page(without, now)
             for (take, job), least in zip(takes, screened, strict=True):
                 if least is not None:
                     floor = _least(floor, least)
                     continue
-                try:
-                    value, insertion = value_with_insertion(without, job, call.objective, now)
-                except GeometryError:
-                    continue
+                price = page.price(without, job, call.objective, now)
+                if price is None:
+                    continue  # unreachable
                 found[(take, give)] = SwapPrice(
-                    give=give,
-                    take=take,
-                    value=max(0.0, value),
-                    start_time=insertion.start_time,
-                    finish_time=insertion.finish_time,
+                    give=give, take=take, value=max(0.0, price[0]), start_time=price[1], finish_time=price[2]
                 )
         prices: list[SwapPrice] = []
         for take, _ in takes:

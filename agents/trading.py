@@ -65,9 +65,15 @@ def trial_copy(schedule: Schedule) -> Schedule:
 def schedule_without(schedule: Schedule, task_id: str, now: float) -> Schedule:
     """A copy of ``schedule`` without the leg of ``task_id`` (removed at ``now``, s), the legs after
     it re-timed as a real release would (raises ``KeyError`` if the task is not in it)."""
+    index = schedule.index_of(task_id)
     trial = trial_copy(schedule)
-    if trial.remove(task_id, now) is None:
+    if index is None or trial.remove(task_id, now) is None:
         raise KeyError(f"task {task_id!r} is not in the schedule")
+    # the remembered durations of each leg after its predecessor (entry k: leg k after k - 1,
+    # checked against both jobs when read) move with the legs: only the leg now after the gap
+    # has a new predecessor
+    tail = trial._tail
+    trial._tail = [*tail[:index], None, *tail[index + 2 :]] if len(tail) > index + 1 else tail[:index]
     return trial
 
 

@@ -14,6 +14,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from agents.insertion_bound import MakespanBound
+from agents.price_book import PriceBook
 from agents.robot import RobotAgent
 from agents.routes import TIME_TOLERANCE, Geometry
 from agents.schedule import single_job
@@ -85,7 +86,7 @@ def test_asked_again_it_answers_as_a_robot_asked_first(
     again = _ask(robot, held, "t2", cap, swaps)  # the memo's answers, the route already improved
     fresh = _robot(held, candidates)
     _ask(fresh, held, "t1", None, False)  # the same route improvement, nothing else remembered
-    fresh._trade_memo = TradeMemo()
+    fresh._trade_memo, fresh._price_book = TradeMemo(), PriceBook()
     assert _entries(again) == _entries(_ask(fresh, held, "t2", cap, swaps))
     # a changed schedule: priced anew, as a robot that has that schedule from the start
     extra = next(k for k in range(24) if k not in held)
