@@ -8,15 +8,12 @@ is, without that task, the one it priced inserts on before.  :meth:`Schedule.bes
 reads of a schedule only its origin, started legs, whether it inserts before meetings, and per
 leg the job (the same object), its start and finish times and where it ends, besides the job
 inserted, the objective and the instant; so a price found for a schedule with the same
-:class:`Contents` is the price a fresh computation finds, to the bit.
+:data:`Contents` is the price a fresh computation finds, to the bit.
 """
 
 from __future__ import annotations
 
-from collections import OrderedDict
-from dataclasses import dataclass
-
-from agents.routes import Point
+from agents.routes import Point, TimedPoint
 from agents.schedule import Job, Schedule
 from agents.trading import value_with_insertion
 from meetpoint import GeometryError
@@ -30,28 +27,20 @@ _SCHEDULES = 64
 """Schedules a book remembers prices for; past that, the one priced first is forgotten."""
 
 
-@dataclass(frozen=True, slots=True)
-class Contents:
-    """What pricing reads of a schedule at an instant, but its jobs: compared by value.  The jobs
-    are compared by identity (:meth:`PriceBook.find`), since a job's task is compared field by
-    field otherwise."""
+Contents = tuple[float, float, Point, bool, frozenset[str], tuple[tuple[float, float, TimedPoint], ...]]
+"""What pricing reads of a schedule at an instant, but its jobs, compared by value: the instant,
+the origin (s, m), whether it inserts before meetings, its started legs, and per leg its start
+and finish times (s) and the last point of its route (where it ends).  The jobs are compared by
+identity (:meth:`PriceBook.page`), since a job's task is compared field by field otherwise."""
 
-    origin: tuple[float, Point]
-    started: frozenset[str]
-    before_meetings: bool
-    legs: tuple[tuple[float, float, Point], ...]
-    """Per leg: start time, finish time (s) and where it ends."""
-    now: float
+_NONE_STARTED: frozenset[str] = frozenset()
 
-    @staticmethod
-    def of(schedule: Schedule, now: float) -> Contents:
-        return Contents(
-            (schedule.origin_time, schedule.origin_position),
-            frozenset(schedule.started),
-            schedule.before_meetings,
-            tuple((leg.start_time, leg.finish_time, leg.end_position) for leg in schedule.legs),
-            now,
-        )
+
+def contents(schedule: Schedule, now: float) -> Contents:
+    """:data:`Contents` of ``schedule`` at ``now`` (s)."""
+    started = frozenset(schedule.started) if schedule.started else _NONE_STARTED
+    legs = tuple((leg.start_time, leg.finish_time, leg.route[-1]) for leg in schedule.legs)
+    return (now, schedule.origin_time, schedule.origin_position, schedule.before_meetings, started, legs)
 
 
 class Page:
@@ -89,19 +78,18 @@ class PriceBook:
     geometry and speed, so they are not part of what is compared."""
 
     def __init__(self) -> None:
-        self._pages: OrderedDict[Contents, tuple[tuple[Job, ...], Page]] = OrderedDict()
+        self._pages: dict[Contents, tuple[tuple[Job, ...], Page]] = {}
 
     def page(self, schedule: Schedule, now: float) -> Page:
         """The page of the schedules with the contents and jobs ``schedule`` has at ``now`` (s):
         a new one if there is none."""
-        contents = Contents.of(schedule, now)
+        key = contents(schedule, now)
         jobs = tuple(leg.job for leg in schedule.legs)
-        found = self._pages.get(contents)
+        found = self._pages.get(key)
         if found is not None and all(a is b for a, b in zip(found[0], jobs, strict=True)):
             return found[1]
         page = Page()
-        self._pages[contents] = (jobs, page)
-        self._pages.move_to_end(contents)
+        self._pages[key] = (jobs, page)
         if len(self._pages) > _SCHEDULES:
-            self._pages.popitem(last=False)
+            del self._pages[next(iter(self._pages))]  # the one written first
         return page
