@@ -18,6 +18,7 @@ from agents.schedule import Job, Schedule, single_job
 from agents.trading import releasable, schedule_without, trial_copy, value_with_insertion
 from meetpoint import GeometryError
 from protocol.messages import Objective
+from tests.support import schedules
 from tests.support.market_runs import visit_only
 
 _SCENARIO = visit_only(5, 3, 20)
@@ -27,15 +28,7 @@ _NOW = -2 * TIME_TOLERANCE  # the instant a trade call at 0 s sees
 
 
 def _schedule(robot: int, held: list[int]) -> Schedule:
-    spec = _SCENARIO.robots[robot]
-    schedule = Schedule(
-        geometry=_GEOMETRY, speed=spec.speed, origin_position=(spec.position[0], spec.position[1])
-    )
-    for k in held:
-        job = single_job(_TASKS[k], spec.id, 0.0)
-        assert job is not None
-        schedule.commit(schedule.best_insertion(job, "makespan", 0.0))
-    return schedule
+    return schedules.committed(_SCENARIO, _GEOMETRY, robot, _TASKS, held)
 
 
 def _plain(schedule: Schedule, job: Job, objective: Objective) -> Price:

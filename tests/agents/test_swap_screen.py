@@ -17,9 +17,10 @@ from hypothesis import strategies as st
 from agents import swap_screen
 from agents.insertion_bound import MakespanBound
 from agents.routes import Geometry
-from agents.schedule import Job, Schedule, single_job
+from agents.schedule import Job, single_job
 from agents.swap_screen import screen_swaps
 from agents.trading import releasable, schedule_without
+from tests.support import schedules
 from tests.support.market_runs import visit_only
 
 _SCENARIOS = [visit_only(seed, 3, 16) for seed in (2, 7)]
@@ -43,11 +44,7 @@ def _round(
     scenario, geometry = _SCENARIOS[which], _GEOMETRY[which]
     spec = scenario.robots[robot]
     tasks = [t.to_task() for t in scenario.tasks]
-    schedule = Schedule(geometry=geometry, speed=spec.speed, origin_position=tuple(spec.position))
-    for k in committed:
-        job = single_job(tasks[k], spec.id, 0.0)
-        assert job is not None
-        schedule.commit(schedule.best_insertion(job, "makespan", 0.0))
+    schedule = schedules.committed(scenario, geometry, robot, tasks, committed)
     gives = [tasks[k].id for k in committed if releasable(schedule, tasks[k].id, now)]
     bounds = [MakespanBound(schedule_without(schedule, give, now), now) for give in gives]
     jobs = [
