@@ -20,14 +20,33 @@ import math
 from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, ClassVar, TypeVar
 
+from agents.routes import WAIT_NOISE, Point
 from meetpoint import GeometryError
 
 if TYPE_CHECKING:  # the hooks build on these, which dispatch through this module
     from agents.pricing import Availability
-    from agents.routes import Geometry, Point, Route, TimedPoint
+    from agents.routes import Geometry, Route, TimedPoint
     from agents.schedule import Job, Leg
     from protocol.messages import PlanSummary
     from protocol.tasks import WireTask
+
+
+ClockPlan = tuple[tuple[float, ...], Point, float]
+"""A solo leg as a plain clock (:meth:`KindPricing.solo_plan`): the seconds of each step of its
+walk, where it ends (m), and the seconds it then stays."""
+
+
+def plan_clock(prev_time: float, not_before: float, plan: ClockPlan) -> float:
+    """The finish time (s) of a leg timed by ``plan`` after a leg that finished at
+    ``prev_time``, departing no earlier than ``not_before`` (s): a
+    :class:`~agents.routes.RouteClock`'s arithmetic, in its order (wait for the departure, add
+    each step, stay).  Schedules write it out in their hot loops; this is the reference."""
+    steps, _, stay = plan
+    t = not_before if not_before > prev_time + WAIT_NOISE else prev_time
+    for seconds in steps:
+        t += seconds
+    done = t + stay
+    return done if done > t + WAIT_NOISE else t
 
 
 _Item = TypeVar("_Item")
@@ -93,6 +112,15 @@ class KindPricing:
         route.wait_until(max(prev_time, job.not_before))
         self.walk(geo, job, speed, route)
         return route.time, route.position
+
+    def solo_plan(self, geo: Geometry, job: Job, speed: float, start: Point) -> ClockPlan | None:
+        """A solo ``job`` departing ``start`` as a plain clock, for kinds whose leg is: wait for
+        the departure floor, walk, stay: the seconds of each step of the walk (added in order),
+        where it ends, and the seconds it then stays.  :func:`plan_clock` of it is
+        :meth:`solo_clock`'s finish to the bit, so a schedule keeps the plan of each leg and
+        re-times it without asking the kind again.  ``None`` (the default): no such plan, the
+        schedule asks :meth:`solo_clock`."""
+        return None
 
     def walk(self, geo: Geometry, job: Job, speed: float, route: Route) -> tuple[TimedPoint, ...]:
         """Move ``route`` (the robot, at its departure) through ``job``; the box's timed route

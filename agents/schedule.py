@@ -31,9 +31,10 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Literal
 
-from agents.kinds import NotPriced, pricing_for
-from agents.routes import TIME_TOLERANCE, Geometry, Point, Route, TimedPoint, route_until
+from agents.kinds import ClockPlan, NotPriced, pricing_for
+from agents.routes import TIME_TOLERANCE, WAIT_NOISE, Geometry, Point, Route, TimedPoint, route_until
 from meetpoint import GeometryError
 from protocol.messages import Objective
 from protocol.tasks import WireTask
@@ -287,13 +288,18 @@ class _LegTimes:
     next_pair: list[int]
     """Per position ``k`` (and ``len(legs)``): the first pair leg at or after it (``len(legs)``
     if none), where re-timing the legs after an insertion stops."""
-    memos: list[_Timings | None]
-    """The :meth:`Schedule._memo` of each leg's job once asked (``None`` until then): an
-    insertion at position ``k`` times ``legs[k]`` from where the new job ends."""
     rest: list[float | None]
     """Per leg ``k`` once asked (``None`` until then): the float sum of the :attr:`follow`
     seconds of legs ``k .. len(legs) - 1`` (``-inf`` if one is negative: no bound), and 0.0 at
     ``len(legs)`` (:meth:`Schedule._rest`)."""
+    plans: list[ClockPlan | Literal[False] | None]
+    """Per leg ``k >= 1`` once asked (``None`` until then): its kind's
+    :meth:`~agents.kinds.KindPricing.solo_plan` departing where ``legs[k - 1]`` ends (``False``:
+    a pair leg, or a kind with no plan), what :meth:`Schedule._insertion` re-times it by."""
+    after: dict[Point, list[tuple[float, Point] | None]] = field(default_factory=dict)
+    """Per place a new job ends at (its kind's ``solo_end``): each leg's :meth:`Schedule._duration`
+    departing there once asked (``None`` until then), the leg an insertion before it delays
+    first; one look-up per priced job instead of one per position."""
     anchors: dict[tuple[float, bool], tuple[frozenset[str], int]] = field(default_factory=dict)
     """:meth:`Schedule.insertion_anchor` per (now, before_meetings), with the started legs it
     was found for."""
@@ -422,9 +428,8 @@ class Schedule:
         return entry[2], entry[3]
 
     def _rest(self, timed: _LegTimes, k: int) -> float:
-        """:attr:`_LegTimes.rest` of leg ``k``, filled back from the last one known (every
-        :attr:`_LegTimes.follow` from ``k`` on is known: the first position priced re-timed
-        them all)."""
+        """:attr:`_LegTimes.rest` of leg ``k``, filled back from the last one known (and the
+        :attr:`_LegTimes.follow` of those legs not re-timed yet)."""
         rest, follow = timed.rest, timed.follow
         m = k
         while rest[m] is None:
@@ -433,7 +438,9 @@ class Schedule:
         assert total is not None  # rest[len(legs)] is 0.0
         for j in range(m - 1, k - 1, -1):
             step = follow[j]
-            assert step is not None  # re-timed by the first position of this pricing
+            if step is None:  # a seeded scan may leave a position before re-timing it
+                seconds, end = self._follow(j)
+                step = follow[j] = (timed.not_before[j], seconds, timed.finish[j], end)
             seconds = step[1]
             total = total + seconds if seconds >= 0.0 else -math.inf
             rest[j] = total
@@ -521,8 +528,8 @@ class Schedule:
                 follow=[None] * len(legs),
                 index={},
                 next_pair=[len(legs)] * (len(legs) + 1),
-                memos=[None] * len(legs),
                 rest=[*([None] * len(legs)), 0.0],
+                plans=[None] * len(legs),
             )
             for i in range(len(legs) - 1, -1, -1):  # the first leg of a task id wins
                 timed.index[legs[i].job.task.id] = i
@@ -562,27 +569,67 @@ class Schedule:
         waits for nothing, at best, so the clock ends no earlier than its value there plus the
         sum of those seconds, less :data:`_SUM_ROUNDING` (:meth:`_rest`).  Only a position the
         re-timing would also stop is left: its clock could only end above the limit.
+
+        Before any position is chosen, the limit is that of the last position (the end of the
+        schedule, the cheapest to time) plus twice the tie margin (:meth:`_seeded_limit`): the
+        positions it stops could not have been chosen in the end, and the first position kept
+        beats each of them by more than the tie margin (checked: if it does not, the scan runs
+        again without that limit), so the choice among the others is the same.
         """
         timed = self._timing()
+        n = len(timed.legs)
+        mine = self._memo(job)
+        if not mine and not job.is_pair:
+            self._first_pricing(job, mine, indices, timed)
+        prune = choosing_makespan and bool(indices) and not job.is_pair and timed.next_pair[indices[0]] == n
+        if prune and len(indices) > 1 and indices[-1] == n:
+            seeded = self._scan_positions(
+                job, mine, indices, timed, True, self._seeded_limit(job, mine, timed)
+            )
+            if seeded is not None:
+                return seeded
+        found = self._scan_positions(job, mine, indices, timed, prune, math.inf)
+        assert found is not None  # only a seeded scan gives up
+        return found
+
+    def _seeded_limit(self, job: Job, mine: _Timings, timed: _LegTimes) -> float:
+        """The clock (s) of ``job`` appended at the end of the schedule, plus twice the tie
+        margin: the limit a makespan scan starts with (:meth:`_scan`)."""
+        n = len(timed.legs)
+        t, here = timed.departs[n] if n else (self.origin_time, self.origin_position)
+        timing = mine.get(here)
+        duration, _ = self._time_from(mine, job, here) if timing is None else timing
+        return max(t, job.not_before) + duration + 2.0 * _TIE
+
+    def _scan_positions(
+        self,
+        job: Job,
+        mine: _Timings,
+        indices: Sequence[int],
+        timed: _LegTimes,
+        prune: bool,
+        seed: float,
+    ) -> tuple[list[tuple[float, float]], tuple[float, float, int] | None] | None:
+        """:meth:`_scan` with ``prune`` decided and its limit before a position is chosen
+        (``seed``, s; ``inf``: none); ``None`` where a finite ``seed`` cannot be shown not to
+        change the choice."""
         legs = timed.legs
         n = len(legs)
-        not_before, finish, departs, follow, next_pair, memos = (
+        not_before, finish, departs, follow, next_pair, after = (
             timed.not_before,
             timed.finish,
             timed.departs,
             timed.follow,
             timed.next_pair,
-            timed.memos,
+            timed.after,
         )
-        mine = self._memo(job)
-        if not mine and not job.is_pair:
-            self._first_pricing(job, mine, indices, timed)
         floor0 = job.not_before
         out: list[tuple[float, float]] = []
-        prune = choosing_makespan and bool(indices) and not job.is_pair and next_pair[indices[0]] == n
         best: tuple[float, float, int] | None = None
-        limit = math.inf  # stays inf without prune
+        limit = seed  # stays inf without prune
         rest = timed.rest
+        place: Point | None = None  # where the new job ends, and its row of after
+        row: list[tuple[float, Point] | None] = []
         for index in indices:
             t, here = departs[index] if index else (self.origin_time, self.origin_position)
             timing = mine.get(here)  # _duration, inlined: the hot path
@@ -593,17 +640,24 @@ class Schedule:
             added = t
             stop = next_pair[index]  # the flexible legs index .. stop - 1 are re-timed
             if index < stop:  # the first departs where the new job ends
-                memo = memos[index]
-                if memo is None:
-                    memo = memos[index] = self._memo(legs[index].job)
-                timing = memo.get(here)
-                duration, here = self._time_from(memo, legs[index].job, here) if timing is None else timing
+                if here is not place:
+                    place = here
+                    found = after.get(here)
+                    if found is None:
+                        if len(after) >= _MAX_PLACES:
+                            after.clear()
+                        found = after[here] = [None] * n
+                    row = found
+                timing = row[index]
+                if timing is None:
+                    timing = row[index] = self._duration(legs[index].job, here)
+                duration, here = timing
                 floor = not_before[index]
                 if floor > t:
                     t = floor
                 t += duration
                 added += t - finish[index]
-                if limit != math.inf and t >= 0.0:  # pruning, and a position chosen before
+                if limit != math.inf and t >= 0.0:  # pruning, and a limit
                     least = rest[index + 1]
                     if least is None:
                         least = self._rest(timed, index + 1)
@@ -615,8 +669,8 @@ class Schedule:
                         break
                     step = follow[k]
                     if step is None:
-                        seconds, place = self._follow(k)
-                        step = follow[k] = (not_before[k], seconds, finish[k], place)
+                        seconds, end = self._follow(k)
+                        step = follow[k] = (not_before[k], seconds, finish[k], end)
                     floor, duration, done, here = step
                     if floor > t:
                         t = floor
@@ -627,7 +681,11 @@ class Schedule:
                     out.append((math.inf, math.inf))
                     continue
                 key = (t, added, index)
-                if best is None or _improves(key, best):
+                if best is None:
+                    if out and not t < seed - _TIE:
+                        return None  # the seed stopped a position this one may not beat
+                    best, limit = key, t + _TIE
+                elif _improves(key, best):
                     best, limit = key, key[0] + _TIE
             if stop == n:
                 out.append((t, added))
@@ -654,7 +712,14 @@ class Schedule:
         return self._insertion(job, index)
 
     def _insertion(self, job: Job, index: int) -> Insertion:
-        """:meth:`insertion_at` without its checks: the new leg built, the later legs timed."""
+        """:meth:`insertion_at` without its checks: the new leg built, the later legs timed.
+
+        A flexible leg with a clock plan (:meth:`_plan`) is re-timed by it, written out
+        (:func:`agents.kinds.plan_clock`, the same arithmetic in the same order); any other by
+        :func:`leg_timing` or :func:`build_leg`.  Once the clock and place a leg departs from
+        are those it departs from now, the legs from there on are timed as they are (each was
+        built from the one before it: the same inputs give the same bits), so their finish times
+        are read, not re-timed."""
         t0, here0 = self._previous_end(index)
         first: Leg | None = None
         if job.is_pair:  # built now: it raises MissedMeeting if it cannot make its meeting
@@ -666,7 +731,30 @@ class Schedule:
         finishes = [t]
         timed = self._timing()
         legs, pair, geo, speed = timed.legs, timed.pair, self.geometry, self.speed
-        for k in range(index, len(legs)):
+        ends, done, not_before, plans = timed.end, timed.finish, timed.not_before, timed.plans
+        n = len(legs)
+        for k in range(index, n):
+            if k > index:
+                place = ends[k - 1]
+                if here is place or here == place:
+                    if t == done[k - 1]:  # departs as it does now: the rest is as it is
+                        finishes += done[k:]
+                        break
+                    plan = plans[k]
+                    if plan is None:
+                        plan = self._plan(timed, k)
+                    if plan is not False:  # plan_clock, written out
+                        floor = not_before[k]
+                        if floor > t + WAIT_NOISE:
+                            t = floor
+                        for seconds in plan[0]:
+                            t += seconds
+                        stay = t + plan[2]
+                        if stay > t + WAIT_NOISE:
+                            t = stay
+                        here = plan[1]
+                        finishes.append(t)
+                        continue
             later = legs[k].job
             if pair[k]:  # keeps its meeting, or raises MissedMeeting
                 leg = build_leg(geo, later, speed, t, here)
@@ -674,7 +762,7 @@ class Schedule:
             else:
                 t, here = leg_timing(geo, later, speed, t, here)
             finishes.append(t)
-        added = sum(finishes) - sum(timed.finish[index:])
+        added = sum(finishes) - sum(done[index:])
         return Insertion(
             job=job,
             index=index,
@@ -686,6 +774,16 @@ class Schedule:
             departure=(self.geometry, self.speed, t0, here0),
             built=first,
         )
+
+    def _plan(self, timed: _LegTimes, k: int) -> ClockPlan | Literal[False]:
+        """:attr:`_LegTimes.plans` of leg ``k`` (k >= 1), asked of its kind now."""
+        job = timed.legs[k].job
+        found = None
+        if not timed.pair[k]:
+            found = pricing_for(job.task.kind).solo_plan(self.geometry, job, self.speed, timed.end[k - 1])
+        plan: ClockPlan | Literal[False] = False if found is None else found
+        timed.plans[k] = plan
+        return plan
 
     def best_insertion(self, job: Job, objective: Objective, now: float) -> Insertion:
         """The insertion of ``job`` with the least marginal cost under ``objective``.

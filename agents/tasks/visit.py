@@ -5,8 +5,8 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
-from agents.kinds import KindPricing
-from agents.routes import WAIT_NOISE, Geometry, Point, Route, TimedPoint
+from agents.kinds import ClockPlan, KindPricing, plan_clock
+from agents.routes import Geometry, Point, Route, TimedPoint
 from protocol.tasks.visit import VisitTask
 
 if TYPE_CHECKING:
@@ -49,21 +49,20 @@ class VisitPricing(KindPricing):
         assert isinstance(task, VisitTask)
         return task.location
 
+    def solo_plan(self, geo: Geometry, job: Job, speed: float, start: Point) -> ClockPlan:
+        # walk()'s moves on a RouteClock, written out: the steps of the path, then the service
+        task = job.task
+        assert isinstance(task, VisitTask)
+        steps, here = geo.steps(start, task.location, speed)
+        if not steps:
+            here = start  # clock_along stays where it was (this very point, its bits)
+        return steps, here, task.service_time
+
     def solo_clock(
         self, geo: Geometry, job: Job, speed: float, prev_time: float, prev_pos: Point
     ) -> tuple[float, Point]:
-        # walk()'s moves on a RouteClock, written out: wait for the departure, go, serve
-        task = job.task
-        assert isinstance(task, VisitTask)
-        start = max(prev_time, job.not_before)
-        t = start if start > prev_time + WAIT_NOISE else prev_time
-        steps, here = geo.steps(prev_pos, task.location, speed)
-        if not steps:
-            here = prev_pos  # clock_along stays where it was (this very point, its bits)
-        for seconds in steps:  # clock_along's additions, in its order
-            t += seconds
-        done = t + task.service_time
-        return (done if done > t + WAIT_NOISE else t), here
+        plan = self.solo_plan(geo, job, speed, prev_pos)
+        return plan_clock(prev_time, job.not_before, plan), plan[1]
 
     def walk(self, geo: Geometry, job: Job, speed: float, route: Route) -> tuple[TimedPoint, ...]:
         task = job.task
