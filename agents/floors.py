@@ -110,15 +110,23 @@ class ReachBounds:
 
     def of(self, task: Task) -> float:
         """:func:`reach_bound` of ``task`` (s)."""
-        if not isinstance(task, VisitTask):
-            return 0.0
-        lx, ly = task.location
-        reach = max(
-            self._t + math.hypot(lx - self._x, ly - self._y) / self._speed, self._earliest, task.release_at
-        )
-        finish = reach + task.service_time
-        bound = max(finish, self._end) if self._makespan else finish
-        return max(0.0, bound * (1.0 - _ROUNDING) - _ROUNDING)
+        return self.of_each((task,))[0]
+
+    def of_each(self, tasks: Iterable[Task]) -> list[float]:
+        """:meth:`of` each of ``tasks`` (s), in one loop: a call bounds every task it offers."""
+        t, x, y, speed, earliest, end = self._t, self._x, self._y, self._speed, self._earliest, self._end
+        makespan, hypot, keep = self._makespan, math.hypot, 1.0 - _ROUNDING
+        out: list[float] = []
+        for task in tasks:
+            if not isinstance(task, VisitTask):
+                out.append(0.0)
+                continue
+            lx, ly = task.location
+            reach = max(t + hypot(lx - x, ly - y) / speed, earliest, task.release_at)
+            finish = reach + task.service_time
+            bound = max(finish, end) if makespan else finish
+            out.append(max(0.0, bound * keep - _ROUNDING))
+        return out
 
 
 @dataclass(frozen=True, slots=True)
@@ -147,9 +155,11 @@ def price_cheapest(
     priced, and a bound is never above the price.
     """
     least = dict.fromkeys(task_ids, 0.0)
+    known = bounds.bounds
     for task_id in least:
-        least[task_id] = max(bounds.bound(task_id), lower(task_id) if lower is not None else 0.0)
-    order = sorted(least, key=lambda t: (least[t], t))
+        least[task_id] = max(known.get(task_id, 0.0), lower(task_id) if lower is not None else 0.0)
+    # by bound, then id (ids are unique: the same order as sorting by the key (bound, id))
+    order = [task_id for _, task_id in sorted(zip(least.values(), least, strict=True))]
     prices: dict[str, float] = {}
     found_sorted: list[float] = []
     for i, task_id in enumerate(order):
@@ -201,13 +211,12 @@ class FloorBidding:
             ids = [t for t in ids if t not in self.tried]
         else:
             self.k, self.tried = k, set()
-        reach = ReachBounds(schedule, earliest, objective)  # every bound is taken before any price
+        # every bound is taken before any price
+        reach = dict(
+            zip(ids, ReachBounds(schedule, earliest, objective).of_each(by_id[t] for t in ids), strict=True)
+        )
         out = price_cheapest(
-            ids,
-            self.bounds,
-            price,
-            None if self.k >= len(ids) else self.k,
-            lambda t: reach.of(by_id[t]),
+            ids, self.bounds, price, None if self.k >= len(ids) else self.k, reach.__getitem__
         )
         self.tried |= out.tried
         return out

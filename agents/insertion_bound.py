@@ -151,31 +151,31 @@ class MakespanBound:
         estimate = self._estimates(tasks, not_before)
         slack = _ESTIMATE_SLACK * (float(np.abs(estimate).max()) + abs(cap) + 1.0)
         out: list[float | None] = [None] * len(jobs)
-        guessed: list[int] = []
-        for k, guess in enumerate(estimate.tolist()):
-            if guess <= cap - slack:
-                continue  # certainly at most the cap
-            if guess > cap + slack:
-                out[k] = guess
-                guessed.append(k)
-                continue
+        # estimates at most cap - slack: certainly at most the cap (None); above cap + slack:
+        # certainly above it (the estimate); in between: the bound itself decides
+        above = estimate > cap + slack
+        for k in np.flatnonzero(~above & ~(estimate <= cap - slack)).tolist():
             bound = self.of_task(*jobs[k])
             out[k] = None if bound <= cap else bound
-        if guessed:
+        guessed = np.flatnonzero(above)
+        if len(guessed):
+            for k, guess in zip(guessed.tolist(), estimate[guessed].tolist(), strict=True):
+                out[k] = guess
             # the least bound is within 2 slack of the least estimate: those get their bound
-            least = min(estimate[k] for k in guessed) + 2.0 * slack
-            for k in guessed:
-                if estimate[k] <= least:
-                    out[k] = self.of_task(*jobs[k])
+            least = float(estimate[guessed].min()) + 2.0 * slack
+            for k in guessed[estimate[guessed] <= least].tolist():
+                out[k] = self.of_task(*jobs[k])
         return out
 
     def _estimates(self, tasks: Sequence[Task], not_before: Sequence[float]) -> npt.NDArray[np.float64]:
         """:meth:`of_task` of each visit, but with numpy's ``hypot``: within a few units in the
         last place of the bound (the same sums, in the same order)."""
         t0, x, y, tail, nx, ny, nservice, has_next = self._position_arrays()
-        lx = np.array([task.location[0] for task in tasks])  # type: ignore[attr-defined]
-        ly = np.array([task.location[1] for task in tasks])  # type: ignore[attr-defined]
-        service = np.array([task.service_time for task in tasks])  # type: ignore[attr-defined]
+        places = np.array(
+            [(*task.location, task.service_time) for task in tasks],  # type: ignore[attr-defined]
+            dtype=np.float64,
+        ).reshape(-1, 3)
+        lx, ly, service = places[:, 0], places[:, 1], places[:, 2]
         floor = np.array(not_before, dtype=np.float64)
         speed = self.speed
         t = np.maximum(t0[:, None], floor[None, :]) + np.hypot(lx - x[:, None], ly - y[:, None]) / speed

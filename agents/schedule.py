@@ -164,7 +164,7 @@ class Leg:
 
     @property
     def task_id(self) -> str:
-        return self.job.task_id
+        return self.job.task.id  # Job.task_id, inlined: asked of every leg by every call
 
     @property
     def end_position(self) -> Point:
@@ -288,6 +288,9 @@ class _LegTimes:
     next_pair: list[int]
     """Per position ``k`` (and ``len(legs)``): the first pair leg at or after it (``len(legs)``
     if none), where re-timing the legs after an insertion stops."""
+    memos: list[_Timings | None]
+    """The :meth:`Schedule._memo` of each leg's job once asked (``None`` until then): an
+    insertion at position ``k`` times ``legs[k]`` from where the new job ends."""
     rest: list[float | None]
     """Per leg ``k`` once asked (``None`` until then): the float sum of the :attr:`follow`
     seconds of legs ``k .. len(legs) - 1`` (``-inf`` if one is negative: no bound), and 0.0 at
@@ -296,10 +299,6 @@ class _LegTimes:
     """Per leg ``k >= 1`` once asked (``None`` until then): its kind's
     :meth:`~agents.kinds.KindPricing.solo_plan` departing where ``legs[k - 1]`` ends (``False``:
     a pair leg, or a kind with no plan), what :meth:`Schedule._insertion` re-times it by."""
-    after: dict[Point, list[tuple[float, Point] | None]] = field(default_factory=dict)
-    """Per place a new job ends at (its kind's ``solo_end``): each leg's :meth:`Schedule._duration`
-    departing there once asked (``None`` until then), the leg an insertion before it delays
-    first; one look-up per priced job instead of one per position."""
     anchors: dict[tuple[float, bool], tuple[frozenset[str], int]] = field(default_factory=dict)
     """:meth:`Schedule.insertion_anchor` per (now, before_meetings), with the started legs it
     was found for."""
@@ -529,6 +528,7 @@ class Schedule:
                 index={},
                 next_pair=[len(legs)] * (len(legs) + 1),
                 rest=[*([None] * len(legs)), 0.0],
+                memos=[None] * len(legs),
                 plans=[None] * len(legs),
             )
             for i in range(len(legs) - 1, -1, -1):  # the first leg of a task id wins
@@ -615,21 +615,19 @@ class Schedule:
         change the choice."""
         legs = timed.legs
         n = len(legs)
-        not_before, finish, departs, follow, next_pair, after = (
+        not_before, finish, departs, follow, next_pair, memos = (
             timed.not_before,
             timed.finish,
             timed.departs,
             timed.follow,
             timed.next_pair,
-            timed.after,
+            timed.memos,
         )
         floor0 = job.not_before
         out: list[tuple[float, float]] = []
         best: tuple[float, float, int] | None = None
         limit = seed  # stays inf without prune
         rest = timed.rest
-        place: Point | None = None  # where the new job ends, and its row of after
-        row: list[tuple[float, Point] | None] = []
         for index in indices:
             t, here = departs[index] if index else (self.origin_time, self.origin_position)
             timing = mine.get(here)  # _duration, inlined: the hot path
@@ -640,18 +638,11 @@ class Schedule:
             added = t
             stop = next_pair[index]  # the flexible legs index .. stop - 1 are re-timed
             if index < stop:  # the first departs where the new job ends
-                if here is not place:
-                    place = here
-                    found = after.get(here)
-                    if found is None:
-                        if len(after) >= _MAX_PLACES:
-                            after.clear()
-                        found = after[here] = [None] * n
-                    row = found
-                timing = row[index]
-                if timing is None:
-                    timing = row[index] = self._duration(legs[index].job, here)
-                duration, here = timing
+                memo = memos[index]
+                if memo is None:
+                    memo = memos[index] = self._memo(legs[index].job)
+                timing = memo.get(here)
+                duration, here = self._time_from(memo, legs[index].job, here) if timing is None else timing
                 floor = not_before[index]
                 if floor > t:
                     t = floor
