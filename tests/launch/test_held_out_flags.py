@@ -19,25 +19,9 @@ import pytest
 
 from launch_scripts.cli import main
 from launch_scripts.runtime.credentials import read_key_set
+from tests.support.cli_errors import assert_one_line, run_cli
 
 HUB = "tls/127.0.0.1:17093"
-
-
-def run_cli(args: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str]:
-    try:
-        code = main(args)
-    except SystemExit as exc:  # argparse reports bad flags this way
-        code = int(exc.code or 0)
-    return code, capsys.readouterr().err
-
-
-def assert_one_line(code: int, err: str, *needles: str) -> None:
-    assert code == 2, err
-    assert "Traceback" not in err
-    lines = [line for line in err.strip().splitlines() if "running without credentials" not in line]
-    assert len(lines) == 1, err
-    for needle in needles:
-        assert needle in lines[0], f"{needle!r} not in {lines[0]!r}"
 
 
 RUN = ["run", "small", "--insecure", "--no-progress", "--quiet"]

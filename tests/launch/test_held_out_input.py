@@ -15,28 +15,12 @@ import io
 import pytest
 from rich.console import Console
 
-from launch_scripts.cli import main
 from launch_scripts.drive.sim import simulate
 from launch_scripts.evaluation.results import print_results_table, printable
 from launch_scripts.scenario.generate import generate_scenario
+from tests.support.cli_errors import assert_one_line, run_cli
 
 MARKED_UP = "[/bold] \x1b[2J\x1b]0;owned\x07 \u202egnp.exe\u200b\nnext line"
-
-
-def run_cli(args: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str]:
-    try:
-        code = main(args)
-    except SystemExit as exc:  # argparse reports bad flags this way
-        code = int(exc.code or 0)
-    return code, capsys.readouterr().err
-
-
-def assert_one_line(code: int, err: str, *needles: str) -> None:
-    assert code == 2, err
-    assert "Traceback" not in err
-    (line,) = err.strip().splitlines()
-    for needle in needles:
-        assert needle in line, f"{needle!r} not in {line!r}"
 
 
 @pytest.mark.parametrize(
