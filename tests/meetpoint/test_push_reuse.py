@@ -25,7 +25,7 @@ from meetpoint._numeric import windows
 from tests.support.oracle import OMover, push_values, random_push, random_world, rel_close
 from tests.support.search_kernels import (
     KERNELS,
-    candidate_feasible,
+    candidates_feasible,
     push_search_of,
     triple_values,
     use_search_kernels,
@@ -231,13 +231,10 @@ def _feasible_values(
 ) -> list[tuple[int, float]]:
     """(flat triple index, value) of every feasible candidate below ``cap`` of these triples."""
     values, points, nodes = triple_values(found, ia, ib, flat, cap)  # type: ignore[arg-type]
-    out = []
-    for row, t in enumerate(np.asarray(flat).tolist()):
-        for branch in range(2):
-            v = float(values[row, branch])
-            if v < cap and candidate_feasible(found.world, points[row, branch], nodes[row]):  # type: ignore[attr-defined]
-                out.append((t, v))
-    return out
+    rows, branches = np.nonzero(values < cap)  # row-major: each triple's branches in order
+    feasible = candidates_feasible(found.world, points[rows, branches], nodes[rows])  # type: ignore[attr-defined]
+    triples = np.asarray(flat)[rows]
+    return [(int(triples[i]), float(values[rows[i], branches[i]])) for i in np.flatnonzero(feasible).tolist()]
 
 
 @pytest.mark.parametrize("speeds", [(1.0, 1.0, 2.0), (1.3, 0.7, 1.0), (0.5, 2.0, 0.8)])

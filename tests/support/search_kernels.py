@@ -91,6 +91,35 @@ def candidate_feasible(world: object, point: npt.NDArray[np.float64], nodes: npt
     return bool(w._segments_free(np.repeat(m, 3, axis=0), np.asarray(nodes, dtype=np.float64)).all())
 
 
+def candidates_feasible(
+    world: object, points: npt.NDArray[np.float64], nodes: npt.NDArray[np.float64]
+) -> npt.NDArray[np.bool_]:
+    """:func:`candidate_feasible` of each row (points (N, 2), their triples' nodes (N, 3, 2)) in a
+    few batched calls instead of two per candidate: the same tests with the same rounding
+    tolerance per candidate (the largest coordinate of its own three segments), candidates of
+    one tolerance judged together (a segment's answer does not depend on the others')."""
+    from meetpoint import World
+    from meetpoint.limits import ROUNDING_TOL
+
+    w: World = world  # type: ignore[assignment]
+    m = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    n = np.asarray(nodes, dtype=np.float64).reshape(-1, 3, 2)
+    ok = np.zeros(len(m), dtype=bool)
+    if len(m) == 0:
+        return ok
+    free = np.flatnonzero(w._free_mask(m))
+    if len(free) == 0:
+        return ok
+    far = np.maximum(np.abs(m[free]).max(axis=1), np.abs(n[free]).max(axis=(1, 2)))
+    tols = np.maximum(w._tol, ROUNDING_TOL * far)
+    for tol in np.unique(tols):  # almost always one value: the world's own tolerance
+        rows = free[tols == tol]
+        starts = np.repeat(m[rows], 3, axis=0)
+        ends = n[rows].reshape(-1, 2)
+        ok[rows] = w._segments_free_within(starts, ends, float(tol)).reshape(-1, 3).all(axis=1)
+    return ok
+
+
 def push_search_of(
     world: object, box: object, helper: object, goal: tuple[float, float], joint: float
 ) -> object:
