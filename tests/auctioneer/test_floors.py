@@ -208,11 +208,23 @@ def test_floors_give_the_awards_and_results_of_full_pricing(
 
 @pytest.mark.parametrize("seed", [1, 2, 3])
 def test_floors_leave_mixed_markets_alone_until_their_team_tasks_are_awarded(seed: int) -> None:
-    scenario = generate_scenario(seed, 4, 8)
+    """A mixed market whose visits come 20 s after its team tasks: every round open to a team
+    task prices without floors, the visits' later rounds with them, and the awards are those of
+    the market without floors."""
+    base = generate_scenario(seed, 4, 8)
+    team_tasks = {t.id for t in base.tasks if t.kind != "visit"}
+    assert team_tasks and len(team_tasks) < len(base.tasks)
+    tasks = tuple(t if t.id in team_tasks else t.model_copy(update={"release_at": 20.0}) for t in base.tasks)
+    scenario = dataclasses.replace(base, tasks=tasks)
     reference = run_shuffled(scenario)
     got = run_shuffled(scenario.with_market(floors=2))
     assert _awards(got) == _awards(reference)
     assert _but_rounds(got) == _but_rounds(reference)
+    opened = [json.loads(line)["detail"] for line in got.log if '"round_open"' in line]
+    with_team = [d.get("floors", 0) for d in opened if team_tasks & set(d["tasks"])]
+    singles_only = [d.get("floors", 0) for d in opened if not team_tasks & set(d["tasks"])]
+    assert with_team and set(with_team) == {0}, with_team
+    assert 2 in singles_only, singles_only
 
 
 def test_floors_price_fewer_insertions() -> None:
