@@ -2147,6 +2147,7 @@ class Auctioneer:
             detours=self.market.recreate_detours,
             detour_depth=self.market.recreate_detour_depth,
             exchanges=self.market.recreate_exchanges,
+            kicks=self.market.recreate_kicks,
             team_tasks=frozenset(t for t in held if self._team_task(t) and not self._meeting_task(t)),
             meetings=frozenset(t for t in held if self._meeting_task(t)),
         )

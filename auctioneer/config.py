@@ -195,6 +195,7 @@ class MarketConfig(BaseModel):
     recreate_detours: StrictInt = Field(default=1, ge=0)
     recreate_detour_depth: StrictInt = Field(default=3, ge=1)
     recreate_exchanges: StrictInt = Field(default=256, ge=0)
+    recreate_kicks: StrictInt = Field(default=24, ge=0)
     max_trade_rounds: StrictInt = Field(default=1000, ge=0)
     swap_limit: StrictInt = Field(default=40, ge=0)
     swaps_after_stall: StrictBool = True

@@ -27,6 +27,12 @@ The wide neighbourhood (``wide``: tried once the four above find nothing better)
 - **relocation**: one task given to another team that bid for it *and* placed at another
   position (a push moved into the other pair's chain where it fits there, not where it was).
 
+A **relabelling** (:func:`relabellings`) is not a neighbour but a kick: the same plan with its
+tail (from some step on) handed to other robots, each robot's part of it done by another robot
+(a permutation of the robots applied to every team of the tail: every pair of the tail
+re-formed, each chain given to other robots).  It is usually worse than the plan, and a local
+search that goes on from it reaches local optima the plan's own neighbourhood does not.
+
 This module is pure and sees only task ids and robot ids: the bids that price a replayed plan
 come from the robots (:class:`auctioneer.recreate.Recreation`).
 """
@@ -111,6 +117,27 @@ def _traded(team: tuple[str, ...], u: str, w: str) -> tuple[str, ...]:
 
 def _with(plan: Script, changes: Mapping[int, Step]) -> Script:
     return tuple(changes.get(k, step) for k, step in enumerate(plan))
+
+
+def relabellings(plan: Script, start: int, limit: int) -> list[Script]:
+    """At most ``limit`` relabellings of ``plan`` from step ``start`` on: the robots of the
+    tail permuted (every permutation but the identity, in lexicographic order of the sorted
+    robot ids), each changing some robot's route, each once up to equal routes (a permutation
+    that swaps the two members of every pair of the tail changes nothing)."""
+    robots = sorted({r for _, team in plan[start:] for r in team})
+    seen = {routes(plan)}
+    found: list[Script] = []
+    for image in itertools.permutations(robots):
+        if len(found) >= limit:
+            break
+        rename = dict(zip(robots, image, strict=True))
+        tail = tuple((task, tuple(sorted(rename[r] for r in team))) for task, team in plan[start:])
+        script = (*plan[:start], *tail)
+        key = routes(script)
+        if key not in seen:
+            seen.add(key)
+            found.append(script)
+    return found
 
 
 def neighbours(

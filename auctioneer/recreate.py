@@ -50,7 +50,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 from auctioneer.bid_book import BookedBid
-from auctioneer.exchanges import Script, neighbours, routes
+from auctioneer.exchanges import Script, neighbours, relabellings, routes
 from auctioneer.trading import improves, team_objective
 from protocol.messages import REMEMBERED_CALLS, Objective
 
@@ -114,6 +114,11 @@ class Recreation:
     """Once rollouts and detours are done, how many exchanges of the best recreation are
     replayed, and as many again around each better plan they find (:mod:`auctioneer.exchanges`;
     the search's steps, :attr:`max_steps`, bound them all); 0: none."""
+    kicks: int = 0
+    """Once the exchanges around the best recreation converged, how many relabellings of its
+    tail (:func:`auctioneer.exchanges.relabellings`) are replayed as kicks, the exchanges then
+    going on from the best of them though it is worse than the best plan (:meth:`_kick`); 0:
+    none."""
     before: tuple[float, float] = (0.0, 0.0)
     base: dict[str, float] = field(default_factory=dict)
     """Robot -> its value (s) with every task of the recreation released."""
@@ -136,6 +141,17 @@ class Recreation:
     """The team objective of the last best recreation exchanged around (:meth:`_exchange`)."""
     _widened: tuple[float, float] | None = None
     """The team objective of the last best recreation the wide neighbourhood was tried around."""
+    _centre: tuple[tuple[float, float], tuple[Placement, ...]] | None = None
+    """The plan the exchanges go on from after a kick (the best replay since it, perhaps worse
+    than :attr:`best`); ``None``: the best plan (:meth:`_around`)."""
+    _kicked: tuple[float, float] | None = None
+    """The team objective of the last best recreation kicked from (:meth:`_kick`)."""
+    _kick_plans: list[frozenset[tuple[str, tuple[str, ...]]]] = field(default_factory=list)
+    """The routes of the relabellings of the last kick, in order; each is descended from once."""
+    _finished: dict[
+        frozenset[tuple[str, tuple[str, ...]]], tuple[tuple[float, float], tuple[Placement, ...]]
+    ] = field(default_factory=dict)
+    """Routes -> the team objective and placements of every replay that finished."""
     _scripts: dict[str, Script] = field(default_factory=dict)
     """Replay order -> the (task, sorted team) it places at each step (:meth:`_exchange`)."""
     _parent: Mapping[tuple[str, tuple[str, ...]], BookedBid] = field(default_factory=dict)
@@ -383,18 +399,23 @@ class Recreation:
         replays more each time: the search goes on from the better plan (an iterated local
         search) until no neighbour beats it or the steps run out.  ``False`` if nothing was
         queued."""
-        if self.best is None or not self.exchanges:
+        centre = self._around()
+        if centre is None or not self.exchanges:
             return False
         wide = False
-        if self._exchanged is not None and not improves(self.best[0], self._exchanged, self.threshold):
-            if self._widened == self._exchanged:
+        if self._exchanged is not None and not improves(centre[0], self._exchanged, self.threshold):
+            if self._centre is not None or self._widened == self._exchanged:
                 return False
+            if self.kicks and (
+                self._kick_plans or self._kicked is None or improves(centre[0], self._kicked, self.threshold)
+            ):
+                return False  # kick first (:meth:`_kick`): the wide neighbourhood once its kicks are done
             # no neighbour beat it: once, around the same plan, the wide neighbourhood (it comes
             # only after the first four kinds converged, so it never displaces one of theirs)
             wide, self._widened = True, self._exchanged
-        best = self.best[1]
+        best = centre[1]
         if not wide:
-            self._exchanged = self.best[0]
+            self._exchanged = centre[0]
         plan = tuple((p.task_id, tuple(sorted(p.team))) for p in best)
         self._replayed.add(routes(plan))
         teams: dict[str, list[tuple[str, ...]]] = {}
@@ -423,7 +444,7 @@ class Recreation:
                 bound = self._replay_bound(prefix, self._partial[_signature(prefix)], script)
             else:
                 continue
-            if not self._promising(bound):
+            if not self._promising(bound, "replay"):
                 continue  # it would be dropped as soon as it came up: room for another
             queued.append((bound, -first, len(queued), (script, start, bound)))
         # the most promising first (the least bound, then the cheapest): the steps run out
@@ -470,9 +491,9 @@ class Recreation:
     def _next(self) -> tuple[Placement, ...] | None:
         """Make the next queued rollout the one under way and return its placements (``None``:
         every rollout is done); finished ones are scored, hopeless ones dropped."""
-        while self.todo or self._detour() or self._exchange() or self._confirm():
+        while self.todo or self._detour() or self._exchange() or self._kick() or self._confirm():
             order, nxt, bound = self.todo.pop(0)
-            if order != CONFIRM and not self._promising(bound):
+            if order != CONFIRM and not self._promising(bound, order):
                 self.cut += 1
                 continue
             reached = (order, _signature(nxt))
@@ -495,6 +516,10 @@ class Recreation:
             if self.best is None or final < self.best[0]:
                 # detours around a replay's plan go on under SSI (a script ends with its plan)
                 self.best, self.best_order = (final, nxt), ("ssi" if order in self._scripts else order)
+            if order in self._scripts:
+                self._finished.setdefault(routes(self._scripts[order]), (final, nxt))
+                if self._centre is not None and final < self._centre[0]:
+                    self._centre = (final, nxt)  # the search goes on from here
         return None
 
     def _stale(self) -> bool:
@@ -516,9 +541,65 @@ class Recreation:
         self.todo.append((CONFIRM, (), self.best[0]))
         return True
 
-    def _promising(self, bound: tuple[float, float]) -> bool:
+    def _around(self) -> tuple[tuple[float, float], tuple[Placement, ...]] | None:
+        """The plan the exchanges go on from: the best one since the last kick, else the best."""
+        return self._centre if self._centre is not None else self.best
+
+    def _kick(self) -> bool:
+        """Once the exchanges around the best recreation converged, kick (an iterated local
+        search's kick, Lourenço, Martin and Stützle): replay the best plan with its tail, from
+        its middle step on, relabelled (:func:`auctioneer.exchanges.relabellings`, at most
+        :attr:`kicks` of them: every pair of the tail re-formed, each chain handed to other
+        robots), then descend from each of them in turn, the shortest first: the exchanges go
+        on from it (:meth:`_around`) though it is worse than the best plan, their replays cut
+        against it rather than against the best, until none beats it.  A local search from a
+        worse plan reaches local optima the best one's neighbourhood does not; any plan on the
+        way that beats the best is the best.  Once per best plan; ``False`` once every kick of
+        it was descended from (nothing queued)."""
+        if not self.kicks or not self.exchanges or self.best is None:
+            return False
+        if self._kicked is None or improves(self.best[0], self._kicked, self.threshold):
+            self._kicked, self._centre = self.best[0], None
+            best = self.best[1]
+            plan = tuple((p.task_id, tuple(sorted(p.team))) for p in best)
+            start = len(best) // 2
+            self._kick_plans = []
+            for script in relabellings(plan, start, self.kicks):
+                key = routes(script)
+                self._kick_plans.append(key)
+                if key in self._finished:
+                    continue  # replayed already (an exchange of an earlier plan): known
+                name = f"kick{len(self._scripts)}"
+                self._scripts[name] = script
+                self._replayed.add(key)
+                self.todo.append((name, best[:start], (0.0, 0.0)))
+            if self.todo:
+                return True
+        # the kicks are priced: descend from the shortest one not descended from yet
+        while self._kick_plans:
+            known = [(self._finished[k], n, k) for n, k in enumerate(self._kick_plans) if k in self._finished]
+            if not known:
+                self._kick_plans = []
+                break
+            (start_plan, _, key) = min(known, key=lambda f: (f[0][0], f[1]))
+            self._kick_plans.remove(key)
+            self._centre, self._exchanged = start_plan, None
+            if self._exchange():
+                return True
+        # every kick descended from: the exchanges go on around the best plan (its wide
+        # neighbourhood, if not tried yet)
+        self._centre, self._exchanged = None, self.best[0]
+        return self._exchange()
+
+    def _promising(self, bound: tuple[float, float], order: str = "ssi") -> bool:
         """Whether a rollout whose placements so far leave the team objective at ``bound`` (a
-        lower bound of its end) can still beat the best finished recreation and the plan."""
+        lower bound of its end) can still beat the best finished recreation and the plan; a
+        kick (:meth:`_kick`) always may, and after one a replay is measured against the plan
+        the search goes on from (:meth:`_around`)."""
+        if order.startswith("kick"):
+            return True
+        if self._centre is not None and (order == "replay" or order in self._scripts):
+            return bound < self._centre[0]
         if self.best is not None and not bound < self.best[0]:
             return False
         return improves(bound, self.before, self.threshold)

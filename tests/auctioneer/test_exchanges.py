@@ -1,14 +1,16 @@
 """The exchanges a recreation replays (:mod:`auctioneer.exchanges`): each neighbour is a whole
 plan of the same tasks, each placed once, that changes some robot's route, offered once, the
 latest first change first; the wide neighbourhood adds member swaps, segment swaps and
-relocations."""
+relocations; a relabelling (a kick) hands a plan's tail to other robots."""
 
 from __future__ import annotations
+
+import itertools
 
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from auctioneer.exchanges import Script, neighbours, routes
+from auctioneer.exchanges import Script, neighbours, relabellings, routes
 
 TEAMS = [
     ("r1",),
@@ -98,3 +100,60 @@ def test_every_neighbour_places_each_task_once_and_changes_a_route(
     # the plain neighbourhood is part of the wide one
     if wide:
         assert {routes(s) for _, s in neighbours(plan, {"t0": offered})} <= set(keys)
+
+
+def test_a_relabelling_hands_the_tail_to_other_robots() -> None:
+    """Two pairs' chains: from step 2 on, r1 + r3 / r2 + r4 become r3 + r4 / r1 + r2 (r1 -> r4,
+    r2 -> r1, r4 -> r2 applied to every team of the tail), the first two steps kept."""
+    plan: Script = (
+        ("a", ("r1", "r2")),
+        ("v", ("r3",)),
+        ("b", ("r1", "r3")),
+        ("c", ("r2", "r4")),
+    )
+    found = relabellings(plan, 2, 100)
+    assert (("a", ("r1", "r2")), ("v", ("r3",)), ("b", ("r3", "r4")), ("c", ("r1", "r2"))) in found
+    # two pairs of four robots: 3 pairings x 2 ways round, less the plan itself
+    assert len(found) == 5
+    assert all(script[:2] == plan[:2] for script in found)
+    assert len(relabellings(plan, 2, 2)) == 2
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    teams=st.lists(st.sampled_from(TEAMS), min_size=1, max_size=7),
+    start=st.integers(0, 6),
+    limit=st.integers(0, 30),
+)
+def test_every_relabelling_is_the_plan_with_its_tail_permuted_each_once(
+    teams: list[tuple[str, ...]], start: int, limit: int
+) -> None:
+    plan: Script = tuple((f"t{i}", team) for i, team in enumerate(teams))
+    start = min(start, len(plan))
+    found = relabellings(plan, start, limit)
+    assert len(found) <= limit
+    keys = [routes(script) for script in found]
+    assert len(set(keys)) == len(keys)  # each once, up to equal routes
+    assert routes(plan) not in keys  # each changes some route
+    robots = sorted({r for _, team in plan[start:] for r in team})
+    # in a fixed order (the permutations of the sorted robot ids), not the order of a set
+    order = []
+    for image in itertools.permutations(robots):
+        rename = dict(zip(robots, image, strict=True))
+        key = routes(
+            (*plan[:start], *((t, tuple(sorted(rename[r] for r in team))) for t, team in plan[start:]))
+        )
+        if key != routes(plan) and key not in order:
+            order.append(key)
+    assert keys == order[:limit]
+    for script in found:
+        assert [task for task, _ in script] == [task for task, _ in plan]  # every task once
+        assert script[:start] == plan[:start]
+        # one permutation of the tail's robots maps every team of the tail
+        assert any(
+            all(
+                team == tuple(sorted(dict(zip(robots, image, strict=True))[r] for r in old))
+                for (_, old), (_, team) in zip(plan[start:], script[start:], strict=True)
+            )
+            for image in itertools.permutations(robots)
+        )

@@ -5,6 +5,9 @@ objective worse, place every task exactly once, and a joint move gives no robot 
 from __future__ import annotations
 
 import itertools
+import os
+import subprocess
+import sys
 
 import pytest
 from hypothesis import example, given, settings
@@ -15,6 +18,7 @@ from auctioneer.config import MarketConfig
 from auctioneer.recreate import Recreation
 from auctioneer.trading import choose_joint_move, improves, team_objective
 from protocol.messages import PlanSummary
+from tests.support import kicked_recreation
 
 ROBOTS = ("r1", "r2", "r3")
 TEAMS = [(r,) for r in ROBOTS] + list(itertools.combinations(ROBOTS, 2))
@@ -78,6 +82,7 @@ def run(recreation: Recreation, price: dict[tuple[str, tuple[str, ...]], float])
     depth=st.integers(1, 4),
     exchanges=st.integers(0, 40),
     fresh=st.integers(4, 300),
+    kicks=st.integers(0, 6),
 )
 @example(  # a best plan older than `fresh` steps, priced again
     tasks=3,
@@ -89,6 +94,7 @@ def run(recreation: Recreation, price: dict[tuple[str, tuple[str, ...]], float])
     depth=1,
     exchanges=0,
     fresh=4,
+    kicks=0,
 )
 def test_a_recreation_never_makes_the_objective_worse_and_places_every_task_once(
     tasks: int,
@@ -100,6 +106,7 @@ def test_a_recreation_never_makes_the_objective_worse_and_places_every_task_once
     depth: int,
     exchanges: int,
     fresh: int,
+    kicks: int,
 ) -> None:
     ids = tuple(f"t{i}" for i in range(tasks))
     price = {(t, team): costs[i * len(TEAMS) + j] for i, t in enumerate(ids) for j, team in enumerate(TEAMS)}
@@ -113,6 +120,7 @@ def test_a_recreation_never_makes_the_objective_worse_and_places_every_task_once
             detours=detours,
             detour_depth=depth,
             exchanges=exchanges,
+            kicks=kicks if exchanges else 0,
             fresh_steps=fresh,
             max_steps=2 * fresh,
         )
@@ -127,8 +135,8 @@ def test_a_recreation_never_makes_the_objective_worse_and_places_every_task_once
             bound += tasks
         assert steps <= bound
     else:
-        # detours and exchanges only add rollouts: the best is never worse than the rollouts'
-        # alone, nor than the detours' alone
+        # detours, exchanges and kicks only add rollouts: the best is never worse than the
+        # rollouts' alone, nor than the detours' alone
         for plain in (recreation_of(0), recreation_of(detours)):
             run(plain, price)
             if plain.best is not None and recreation.steps < 2 * fresh:
@@ -285,3 +293,43 @@ def test_recreations_are_on_wherever_trades_run_unless_set() -> None:
     assert MarketConfig(recreate=True).recreate_in_use
     with pytest.raises(ValueError, match="recreate = true needs trading = true"):
         MarketConfig(recreate=True, trading=False)
+
+
+def test_only_a_kick_gets_out_of_the_local_optimum() -> None:
+    """Every rollout, detour and exchange (plain and wide) of this recreation ends at 18 s: the
+    plan is a local optimum of them all.  Its tail relabelled (d and e handed to other robots)
+    is no better, but the exchanges that go on from it reach 17 s: d by r3 alone, a by r1."""
+    found = {}
+    for kicks in (0, 24):
+        made = kicked_recreation.recreation(kicks)
+        kicked_recreation.drive(made)
+        found[kicks] = made.result()
+    assert team_objective(Recreation.values_after(made, found[0]), "makespan", 0.0)[0] == 18.0
+    best = found[24]
+    assert team_objective(Recreation.values_after(made, best), "makespan", 0.0)[0] == 17.0
+    assert sorted(p.task_id for p in best) == sorted(kicked_recreation.TASKS)  # every task once
+    assert [(p.task_id, p.team) for p in best] == [
+        ("d", ("r3",)),
+        ("c", ("r2",)),
+        ("b", ("r2",)),
+        ("e", ("r1",)),
+        ("a", ("r1",)),
+    ]
+
+
+def test_a_kicked_recreation_is_the_same_under_any_hash_seed() -> None:
+    """The relabellings, their descents and the plan made do not depend on the order of sets
+    or dicts of strings: processes with different hash seeds price the same steps in the same
+    order and make the same plan."""
+    printed = set()
+    for hashseed in ("1", "2", "3"):
+        done = subprocess.run(
+            [sys.executable, "-m", "tests.support.kicked_recreation"],
+            capture_output=True,
+            text=True,
+            check=True,
+            env={**os.environ, "PYTHONHASHSEED": hashseed},
+        )
+        printed.add(done.stdout)
+    assert len(printed) == 1
+    assert "('a', ('r1',)" in printed.pop()
