@@ -35,6 +35,11 @@ team no step in between shares a robot with; a step whose bid stands takes no ca
 remember only their last calls' bids: a best plan found longer ago is priced again, as a replay
 of its own from the first step, before it is made.
 
+Once the exchanges converge, kicks: the best plan with its tail handed to other robots (a
+relabelling, :func:`auctioneer.exchanges.relabellings`), replayed, and the exchanges going on from
+it though it is worse than the best (:meth:`Recreation._kick`): the local optima that a descent
+from the best plan cannot leave.
+
 This module is the auctioneer's bookkeeping, pure: which task to place next and which
 recreation won.  The auctioneer sends the calls and makes the move.
 
@@ -406,10 +411,6 @@ class Recreation:
         if self._exchanged is not None and not improves(centre[0], self._exchanged, self.threshold):
             if self._centre is not None or self._widened == self._exchanged:
                 return False
-            if self.kicks and (
-                self._kick_plans or self._kicked is None or improves(centre[0], self._kicked, self.threshold)
-            ):
-                return False  # kick first (:meth:`_kick`): the wide neighbourhood once its kicks are done
             # no neighbour beat it: once, around the same plan, the wide neighbourhood (it comes
             # only after the first four kinds converged, so it never displaces one of theirs)
             wide, self._widened = True, self._exchanged
@@ -546,7 +547,8 @@ class Recreation:
         return self._centre if self._centre is not None else self.best
 
     def _kick(self) -> bool:
-        """Once the exchanges around the best recreation converged, kick (an iterated local
+        """Once the exchanges around the best recreation converged, its wide neighbourhood too,
+        kick (an iterated local
         search's kick, Lourenço, Martin and Stützle): replay the best plan with its tail, from
         its middle step on, relabelled (:func:`auctioneer.exchanges.relabellings`, at most
         :attr:`kicks` of them: every pair of the tail re-formed, each chain handed to other
@@ -554,8 +556,10 @@ class Recreation:
         on from it (:meth:`_around`) though it is worse than the best plan, their replays cut
         against it rather than against the best, until none beats it.  A local search from a
         worse plan reaches local optima the best one's neighbourhood does not; any plan on the
-        way that beats the best is the best.  Once per best plan; ``False`` once every kick of
-        it was descended from (nothing queued)."""
+        way that beats the best is the best.  Kicks start only once everything else converged,
+        so within the same steps they never make the recreation worse than without them.  Once
+        per best plan (descents from the kicks are plain: no wide round); ``False`` once every
+        kick of it was descended from and nothing else is queued."""
         if not self.kicks or not self.exchanges or self.best is None:
             return False
         if self._kicked is None or improves(self.best[0], self._kicked, self.threshold):

@@ -20,7 +20,8 @@ one row per family and size) and
   and with ``--before-what recreate`` the market without recreations (:data:`NO_RECREATE`), against
   the default with them; with ``--before-what detours`` the market whose recreations make no
   detours around their best plan (:data:`NO_DETOURS`); with ``--before-what exchanges`` the
-  market whose recreations replay no exchanges of their best plan (:data:`NO_EXCHANGES`);
+  market whose recreations replay no exchanges of their best plan (:data:`NO_EXCHANGES`); with
+  ``--before-what kicks`` the market whose recreations make no kicks (:data:`NO_KICKS`);
   with ``--before-what swaps``, the market without swaps after a stall
   (:data:`NO_STALLED_SWAPS`: above ``swap_limit`` tradable tasks, single moves only);
 - the reference: the exact optimum (:func:`launch_scripts.evaluation.offline.exhaustive_optimum`) on the
@@ -114,6 +115,9 @@ NO_DETOURS: dict[str, Any] = {"recreate_detours": 0}
 NO_EXCHANGES: dict[str, Any] = {"recreate_exchanges": 0}
 """The market whose recreations replay no exchanges of their best plan (``recreate_exchanges``)."""
 
+NO_KICKS: dict[str, Any] = {"recreate_kicks": 0}
+"""The market whose recreations make no kicks once their exchanges converge (``recreate_kicks``)."""
+
 NO_STALLED_SWAPS: dict[str, Any] = {"swaps_after_stall": False}
 """The market before swaps after a stall: above ``swap_limit`` tradable tasks, single moves only."""
 
@@ -123,6 +127,7 @@ BASELINES: dict[str, dict[str, Any]] = {
     "recreate": NO_RECREATE,
     "detours": NO_DETOURS,
     "exchanges": NO_EXCHANGES,
+    "kicks": NO_KICKS,
     "swaps": NO_STALLED_SWAPS,
 }
 """What ``--before`` compares with (``--before-what``)."""
@@ -462,7 +467,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         default="ordering",
         help="what --before runs: the market before team ordering and insertion (default), "
         "the market with team trades on (team-trades), without recreations (recreate), with recreations "
-        "but no detours (detours), or without swaps after a stall (swaps)",
+        "but no detours (detours), no exchanges (exchanges) or no kicks (kicks), "
+        "or without swaps after a stall (swaps)",
     )
     parser.add_argument(
         "--family",

@@ -141,6 +141,13 @@ def test_a_recreation_never_makes_the_objective_worse_and_places_every_task_once
             run(plain, price)
             if plain.best is not None and recreation.steps < 2 * fresh:
                 assert recreation.best is not None and recreation.best[0] <= plain.best[0]
+    if kicks and exchanges:
+        # kicks start once everything else converged, within the same steps: never worse
+        unkicked = recreation_of(detours, exchanges, fresh)
+        unkicked.kicks = 0
+        run(unkicked, price)
+        if unkicked.best is not None:
+            assert recreation.best is not None and recreation.best[0] <= unkicked.best[0]
     assert recreation.steps <= 2 * fresh + tasks  # the search, then the best priced again
     best = recreation.result()
     if best:
