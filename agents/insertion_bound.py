@@ -171,11 +171,9 @@ class MakespanBound:
         """:meth:`of_task` of each visit, but with numpy's ``hypot``: within a few units in the
         last place of the bound (the same sums, in the same order)."""
         t0, x, y, tail, nx, ny, nservice, has_next = self._position_arrays()
-        places = np.array(
-            [(*task.location, task.service_time) for task in tasks],  # type: ignore[attr-defined]
-            dtype=np.float64,
-        ).reshape(-1, 3)
-        lx, ly, service = places[:, 0], places[:, 1], places[:, 2]
+        lx = np.array([task.location[0] for task in tasks])  # type: ignore[attr-defined]
+        ly = np.array([task.location[1] for task in tasks])  # type: ignore[attr-defined]
+        service = np.array([task.service_time for task in tasks])  # type: ignore[attr-defined]
         floor = np.array(not_before, dtype=np.float64)
         speed = self.speed
         t = np.maximum(t0[:, None], floor[None, :]) + np.hypot(lx - x[:, None], ly - y[:, None]) / speed

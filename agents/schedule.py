@@ -711,7 +711,8 @@ class Schedule:
         are those it departs from now, the legs from there on are timed as they are (each was
         built from the one before it: the same inputs give the same bits), so their finish times
         are read, not re-timed."""
-        t0, here0 = self._previous_end(index)
+        timed = self._timing()
+        t0, here0 = timed.departs[index] if index else (self.origin_time, self.origin_position)
         first: Leg | None = None
         if job.is_pair:  # built now: it raises MissedMeeting if it cannot make its meeting
             first = build_leg(self.geometry, job, self.speed, t0, here0)
@@ -720,7 +721,6 @@ class Schedule:
             t, here = leg_timing(self.geometry, job, self.speed, t0, here0)
         start, finish = max(t0, job.not_before), t
         finishes = [t]
-        timed = self._timing()
         legs, pair, geo, speed = timed.legs, timed.pair, self.geometry, self.speed
         ends, done, not_before, plans = timed.end, timed.finish, timed.not_before, timed.plans
         n = len(legs)

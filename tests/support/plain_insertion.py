@@ -59,7 +59,7 @@ def _beats(key: tuple[float, float, int], best: tuple[float, float, int]) -> boo
     return key[0] < best[0] - TIE or (key[0] <= best[0] + TIE and key[1:] < best[1:])
 
 
-def _timed_at(sched: Schedule, job: Job, index: int) -> PlainInsertion:
+def plain_timed_at(sched: Schedule, job: Job, index: int) -> PlainInsertion:
     """``job`` at ``index`` timed as :meth:`Schedule.commit` builds the legs (raises
     :class:`MissedMeeting` where a pair leg would be late)."""
     if index == 0:
@@ -91,11 +91,11 @@ def plain_best_insertion(sched: Schedule, job: Job, objective: Objective, now: f
         if _beats(key, best):
             best = key
     try:
-        return _timed_at(sched, job, best[2])
+        return plain_timed_at(sched, job, best[2])
     except MissedMeeting:
         for key in sorted(k for k in keys if k != best and math.isfinite(k[0])):
             try:
-                return _timed_at(sched, job, key[2])
+                return plain_timed_at(sched, job, key[2])
             except MissedMeeting:
                 continue
         raise
