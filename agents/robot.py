@@ -52,7 +52,7 @@ import bisect
 import dataclasses
 import math
 from collections import OrderedDict
-from collections.abc import Iterator, Mapping
+from collections.abc import Collection, Iterator, Mapping, Sequence
 from typing import Any
 
 from agents.auctions import KEEP_AUCTIONS, Auction
@@ -66,6 +66,7 @@ from agents.offers import BoundedPair, Offer, offer_key
 from agents.outbox import Outbox
 from agents.pair_insertion import Slot, best_team_insertion, least_tail, slots, team_price, with_tail
 from agents.pair_quotes import PairQuotes
+from agents.price_book import Page, PriceBook
 from agents.pricing import (
     Availability,
     NoBid,
@@ -80,6 +81,7 @@ from agents.progress import timer_name as timer_name  # where it was named befor
 from agents.route_improvement import improve_route
 from agents.routes import TIME_TOLERANCE, Geometry, Point
 from agents.schedule import Job, MissedMeeting, Schedule, Task, can_do_alone, single_job, solo_not_before
+from agents.swap_screen import screen_swaps
 from agents.trade_memo import TradeMemo
 from agents.trading import (
     releasable,
@@ -88,7 +90,6 @@ from agents.trading import (
     team_releasable,
     trial_copy,
     value_with,
-    value_with_insertion,
     value_without,
 )
 from meetpoint import GeometryError, World
@@ -194,6 +195,7 @@ class RobotAgent:
         self.pair_quotes = PairQuotes(self.geometry)
         self.floor_bidding = FloorBidding()
         self._trade_memo: TradeMemo[TradePrice | None] = TradeMemo()
+        self._price_book = PriceBook()
         self._task_traits: dict[str, tuple[Task, bool, bool]] = {}
         self._peers: dict[str, Availability | None] = {}
         self._auctions: OrderedDict[str, Auction] = OrderedDict()
@@ -1192,6 +1194,7 @@ class RobotAgent:
                 memo.note_settled(self.schedule, call.objective, now)
         # every quote I made before is superseded
         self._supersede_offers(call.trade_id)
+        page = self._price_book.page(self.schedule, now)
         objective = call.objective
         release: list[TradePrice] = []
         priced: dict[str, TradePrice] = {}
@@ -1202,6 +1205,7 @@ class RobotAgent:
         screened: dict[str, float | None] = {}
         held = {leg.task_id for leg in self.schedule.legs}  # what schedule.leg(task id) finds
         jobs = {task.id: memo.job(task, self.robot_id, now) for task in tasks if task.id not in held}
+        gives: list[str] = []  # the tasks I may give up, in the call's order
         if bound is not None and cap is not None:
             takes = [task for task in tasks if jobs.get(task.id) is not None]
             floors = [solo_not_before(task, now) for task in takes]
@@ -1213,6 +1217,7 @@ class RobotAgent:
                 leg = self.schedule.leg(task.id)
                 assert leg is not None
                 if releasable(self.schedule, task.id, now):
+                    gives.append(task.id)
                     value = value_without(self.schedule, task.id, objective)
                     release.append(
                         TradePrice(
@@ -1229,14 +1234,22 @@ class RobotAgent:
             job = jobs[task.id]
             if job is None:
                 continue
-            self._price_insert(call.trade_id, job, objective, now, priced)
+            self._price_insert(call.trade_id, job, objective, now, priced, page)
         floor = min((least for least, _, _ in above), default=None)
+        # the tasks another robot holds that I could take for one of mine, in the call's order
+        swappable = [
+            (task.id, job)
+            for task, holder in zip(tasks, call.holders, strict=False)
+            if holder != self.robot_id and (job := jobs.get(task.id)) is not None
+        ]
         if call.swaps and above and bound is not None:
-            floor = self._price_swap_ranking(call, now, priced, above, bound)
+            candidates = {t for t, _ in swappable}
+            floor = self._price_swap_ranking(call, now, priced, above, bound, candidates, page)
         insert = [priced[t.id] for t in tasks if t.id in priced]  # in the call's order
         swap: list[SwapPrice] = []
         if call.swaps:
-            swap, swap_floor = self._swap_prices(call, now, {p.task_id: p.value for p in insert}, cap)
+            inserted = {p.task_id: p.value for p in insert}
+            swap, swap_floor = self._swap_prices(call, now, gives, swappable, inserted, cap)
             floor = floor if swap_floor is None else _least(floor, swap_floor)
         quote = TradeQuote(
             **self._envelope(),
@@ -1250,24 +1263,25 @@ class RobotAgent:
         out.actions.append(Send(to=AUCTIONEER_ID, message=quote))
 
     def _price_insert(
-        self, trade_id: str, job: Job, objective: Objective, now: float, priced: dict[str, TradePrice]
+        self,
+        trade_id: str,
+        job: Job,
+        objective: Objective,
+        now: float,
+        priced: dict[str, TradePrice],
+        page: Page,
     ) -> TradePrice | None:
         """Price taking on ``job`` (made by the trade memo at ``now``) in trade ``trade_id`` into
-        ``priced`` (``None``: unreachable); what the memo has for my schedule as it is, if any."""
+        ``priced`` (``None``: unreachable); what the memo has for my schedule as it is, if any,
+        else what ``page`` (my price book's for my schedule) has."""
         known, price = self._trade_memo.price(self.schedule, job, objective)
         if not known:
-            try:
-                insertion = self.schedule.best_insertion(job, objective, now)
-            except GeometryError:
-                insertion = None
+            found = page.price(self.schedule, job, objective, now)
             price = (
                 None
-                if insertion is None
+                if found is None
                 else TradePrice(
-                    task_id=job.task_id,
-                    value=max(0.0, value_with(self.schedule, insertion, objective)),
-                    start_time=insertion.start_time,
-                    finish_time=insertion.finish_time,
+                    task_id=job.task_id, value=max(0.0, found[0]), start_time=found[1], finish_time=found[2]
                 )
             )
             self._trade_memo.store(job, price)
@@ -1284,20 +1298,18 @@ class RobotAgent:
         priced: dict[str, TradePrice],
         above: list[tuple[float, str, Task]],
         bound: MakespanBound,
+        takes: Collection[str],
+        page: Page,
     ) -> float | None:
         """Price, least bound first, the tasks left out above the cap that the ranking of the
         tasks to swap for (:meth:`_swap_prices`, the ``swap_candidates`` least insert values)
         needs: until that many of the values found lie below the next bound, since no task left
         out can then rank among them.  ``above``: (bound or a larger estimate, task id, task)
-        of each task left out by ``bound``'s screen (:class:`~agents.left_out.LeftOut`).
+        of each task left out by ``bound``'s screen (:class:`~agents.left_out.LeftOut`); ``takes``:
+        the tasks another robot holds that one robot can do and I do not hold, the candidates;
+        ``page``: my price book's for my schedule.
         Returns the least bound (s) of the tasks still left out, to the bit."""
         mine = self.robot_id
-        held = {leg.task_id for leg in self.schedule.legs}
-        takes = {
-            task.id
-            for task, holder in zip(call.tasks, call.holders, strict=False)
-            if holder != mine and task.id not in held and self._traits(self._known(task))[0]
-        }
         now_floor = {t.id: solo_not_before(t, now) for _, _, t in above}
         left = LeftOut(above, lambda task: bound.of_task(task, now_floor[task.id]), call.insert_cap)
         limit = self.swap_candidates
@@ -1308,68 +1320,63 @@ class RobotAgent:
             task = left.pop(least[1])
             job = self._trade_memo.job(task, mine, now)
             assert job is not None  # it was bounded: one robot can do it
-            price = self._price_insert(call.trade_id, job, call.objective, now, priced)
+            price = self._price_insert(call.trade_id, job, call.objective, now, priced, page)
             if price is not None:
                 bisect.insort(found, price.value)
         return left.least_all()
 
     def _swap_prices(
-        self, call: TradeCall, now: float, inserted: Mapping[str, float], cap: float | None
+        self,
+        call: TradeCall,
+        now: float,
+        mine: Sequence[str],
+        candidates: Sequence[tuple[str, Job]],
+        inserted: Mapping[str, float],
+        cap: float | None,
     ) -> tuple[list[SwapPrice], float | None]:
         """My value after exchanging each task I may give up for each task another robot holds,
         and the least bound (s) of the exchanges left out because they are certainly above
         ``cap`` (``None``: none left out; :mod:`agents.insertion_bound`).
 
-        ``inserted``: my value (s) with each task I could take on, from my insert quotes.  With
+        ``mine``: the tasks I may give up (:func:`~agents.trading.releasable`); ``candidates``:
+        (task id, my job of it) of each task another robot holds that I could take on, both in
+        the call's order; ``inserted``: my value (s) with each, from my insert quotes.  With
         ``swap_candidates`` only that many tasks to take: the ones with the least value (ties by
         id), since a far task is rarely worth an exchange and every candidate costs an insertion
         per task I give.  One copy of my schedule without each task I may give up, shared by
         every task I could take for it (the same values as :func:`value_with_swap` per pair);
         listed per task taken, then per task given, in the call's order."""
-        mine = [t.id for t in call.tasks if releasable(self.schedule, t.id, now)]
-        takes: list[tuple[Task, Job]] = []
-        held = {leg.task_id for leg in self.schedule.legs}
-        for task, holder in zip(call.tasks, call.holders, strict=False):
-            if holder == self.robot_id or task.id in held:
-                continue
-            job = self._trade_memo.job(self._known(task), self.robot_id, now)
-            if job is not None:
-                takes.append((task, job))
+        takes = list(candidates)
         limit = self.swap_candidates
         if limit is not None and len(takes) > limit:
-            ranked = sorted(takes, key=lambda tj: (inserted.get(tj[0].id, math.inf), tj[0].id))
-            keep = {task.id for task, _ in ranked[:limit]}
-            takes = [tj for tj in takes if tj[0].id in keep]
+            ranked = sorted(takes, key=lambda tj: (inserted.get(tj[0], math.inf), tj[0]))
+            keep = {task_id for task_id, _ in ranked[:limit]}
+            takes = [tj for tj in takes if tj[0] in keep]
         found: dict[tuple[str, str], SwapPrice] = {}
         floor: float | None = None
-        for give in mine:
-            without = schedule_without(self.schedule, give, now)
-            bound = None if cap is None else MakespanBound(without, now)
-            screened = (
-                [None] * len(takes)
-                if bound is None or cap is None
-                else bound.screen([j for _, j in takes], cap)
-            )
-            for (task, job), least in zip(takes, screened, strict=True):
+        withouts = [schedule_without(self.schedule, give, now) for give in mine]
+        screens: list[list[float | None]] = (
+            [[None] * len(takes) for _ in mine]
+            if cap is None
+            else screen_swaps([MakespanBound(w, now) for w in withouts], [j for _, j in takes], cap)
+        )
+        for give, without, screened in zip(mine, withouts, screens, strict=True):
+            page = self._price_book.page(without, now)
+            for (take, job), least in zip(takes, screened, strict=True):
                 if least is not None:
                     floor = _least(floor, least)
                     continue
-                try:
-                    value, insertion = value_with_insertion(without, job, call.objective, now)
-                except GeometryError:
-                    continue
-                found[(task.id, give)] = SwapPrice(
-                    give=give,
-                    take=task.id,
-                    value=max(0.0, value),
-                    start_time=insertion.start_time,
-                    finish_time=insertion.finish_time,
+                price = page.price(without, job, call.objective, now)
+                if price is None:
+                    continue  # unreachable
+                found[(take, give)] = SwapPrice(
+                    give=give, take=take, value=max(0.0, price[0]), start_time=price[1], finish_time=price[2]
                 )
         prices: list[SwapPrice] = []
-        for task, _ in takes:
-            quoted = [found[(task.id, give)] for give in mine if (task.id, give) in found]
+        for take, _ in takes:
+            quoted = [found[(take, give)] for give in mine if (take, give) in found]
             if quoted:
-                self._offers[(call.trade_id, task.id, (self.robot_id,))] = Offer(
+                self._offers[(call.trade_id, take, (self.robot_id,))] = Offer(
                     now, call.objective, traded=True
                 )
             prices += quoted
