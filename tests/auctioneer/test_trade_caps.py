@@ -24,7 +24,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from agents import insertion_bound
+from agents import insertion_bound, swap_screen
 from agents.insertion_bound import MakespanBound
 from agents.routes import Geometry
 from agents.schedule import Schedule, single_job
@@ -315,9 +315,15 @@ def _bound_raised_by(seconds: float) -> Iterator[None]:
     def estimates(self: MakespanBound, tasks: Any, not_before: Any) -> Any:  # the screen's, of ``of_task``
         return honest_estimates(self, tasks, not_before) + seconds
 
+    honest_swaps = swap_screen._estimates
+
+    def swap_estimates(bounds: Any, jobs: Any) -> Any:  # the swap round's screen, of ``of_task``
+        return honest_swaps(bounds, jobs) + seconds
+
     with (
         mock.patch.object(insertion_bound.MakespanBound, "of_task", of_task),
         mock.patch.object(insertion_bound.MakespanBound, "_estimates", estimates),
+        mock.patch.object(swap_screen, "_estimates", swap_estimates),
     ):
         yield
 
