@@ -100,6 +100,7 @@ from auctioneer.reports import (
 from auctioneer.resync import ResyncWait, holds_current
 from auctioneer.roster import Roster
 from auctioneer.round_clearing import round_winners
+from auctioneer.string_ruins import string_ruins
 from auctioneer.teams import impossible_reason, team_sizes
 from auctioneer.timers import (
     JOIN_TIMER,
@@ -293,6 +294,9 @@ class Auctioneer:
         self._joint_todo: list[tuple[str, ...]] = []
         self._recreate_dirty = False
         """A schedule changed since the last recreation (``recreate``)."""
+        self._ruins: list[tuple[str, ...]] | None = None
+        """String ruins still to try on this plan (:mod:`auctioneer.string_ruins`); ``None``:
+        not found yet since a schedule last changed."""
         self._recreated: tuple[tuple[str, ...], int] | None = None
         """The tasks of the last recreation and how many tasks had started then: the same again
         would recreate the same plan (every one of them is released, the rest is unchanged)."""
@@ -543,6 +547,7 @@ class Auctioneer:
             team.state = "closed"  # its quotes and bids came from the last life: ask again later
             self._team_dirty = True
             self._recreate_dirty = True
+            self._ruins = None
             out.append(CancelTimer(name=team_trade_timer(team.trade_id)))
         elif team is not None and team.state in ("releasing", "awarding"):
             out.append(StartTimer(name=team_ack_timer(team.trade_id), at=now + self.market.ack_timeout))
@@ -800,6 +805,8 @@ class Auctioneer:
                         self._start_joint_trade(now, out)
                     elif self.market.recreate_in_use and self._recreate_dirty:
                         self._start_recreation(now, out)
+                    if self.market.recreate_in_use and self._team_trade is team and self._ruins != []:
+                        self._start_string_ruin(now, out)  # nothing else opened: a string ruin
         if self.finished and not self._finish_logged:
             self._finish_logged = True
             out.append(
@@ -2137,6 +2144,11 @@ class Auctioneer:
         if self._recreated == (tuple(held), started):
             return
         self._recreated = (tuple(held), started)
+        self._open_recreation(recs, now, out)
+
+    def _open_recreation(self, recs: list[TaskRecord], now: float, out: list[Action]) -> None:
+        """The first call of a recreation of ``recs`` (sorted by task id)."""
+        held = {rec.task.id: rec.award.plan.robots for rec in recs if rec.award is not None}
         recreation = Recreation(
             tasks=tuple(held),
             held=held,
@@ -2152,6 +2164,53 @@ class Auctioneer:
         )
         out.append(Log(level="info", event="recreation_open", detail={"tasks": list(held)}))
         self._recreate_call(recreation, {rec.task.id: rec for rec in recs}, now, out)
+
+    def _start_string_ruin(self, now: float, out: list[Action]) -> None:
+        """Recreate the next string ruin (:mod:`auctioneer.string_ruins`): a task of the
+        makespan robot and the block of another robot's route it displaces, from the last
+        trade round's quotes; the candidates are found once per plan."""
+        if self._ruins is None:
+            self._ruins = self._string_ruin_candidates()
+        tradable = {rec.task.id: rec for rec in self._tradable()}
+        alive = self._roster.working()
+        while self._ruins:
+            ruin = self._ruins.pop(0)
+            if len(alive) < 2 or not all(t in tradable for t in ruin):
+                continue
+            out.append(Log(level="info", event="string_ruin", detail={"tasks": list(ruin)}))
+            self._open_recreation([tradable[t] for t in ruin], now, out)
+            return
+
+    def _string_ruin_candidates(self) -> list[tuple[str, ...]]:
+        """The string ruins of the plan from the standing trade quotes (none if a robot's is stale)."""
+        alive = self._roster.working()
+        limit = self.market.string_ruins
+        if self.market.objective != "makespan" or limit <= 0 or self._quote_stale:
+            return []
+        if len(self._tradable()) > self.market.string_ruin_limit:
+            return []  # each ruin is a recreation: small markets only, as recreations are
+        if not all(r in self._quotes for r in alive):
+            return []
+        quotes = {r: self._quotes[r][0] for r in alive}
+        routes: dict[str, list[tuple[float, str]]] = {}
+        for rec in self._tradable():
+            if rec.award is not None:
+                plan = rec.award.plan
+                routes.setdefault(plan.robots[0], []).append((plan.start_time, rec.task.id))
+        holders = {t: r for r, route in routes.items() for _, t in route}
+        for route in routes.values():
+            route.sort()
+        release = {
+            (r, p.task_id): p.value for r in alive for p in quotes[r].release if holders.get(p.task_id) == r
+        }
+        insert = {
+            (r, p.task_id): p
+            for r in alive
+            for p in quotes[r].insert
+            if p.task_id in holders and holders[p.task_id] != r
+        }
+        values = {r: q.value for r, q in quotes.items()}
+        return string_ruins(values, release, insert, routes, self._makespan(), limit)
 
     def _recreate_call(
         self, recreation: Recreation, recs: Mapping[str, TaskRecord], now: float, out: list[Action]
@@ -2731,6 +2790,7 @@ class Auctioneer:
             self._team_dirty = True
             self._team_stale.add(to)
             self._recreate_dirty = True
+            self._ruins = None
         self._msg_count += 1
         message = kind(
             swarm=self.swarm,

@@ -195,6 +195,10 @@ class MarketConfig(BaseModel):
     recreate_detours: StrictInt = Field(default=1, ge=0)
     recreate_detour_depth: StrictInt = Field(default=3, ge=1)
     recreate_exchanges: StrictInt = Field(default=256, ge=0)
+    string_ruins: StrictInt = Field(default=8, ge=0)
+    """String ruins tried per plan once nothing else helps (:mod:`auctioneer.string_ruins`); 0: none."""
+    string_ruin_limit: StrictInt = Field(default=24, ge=2)
+    """String ruins run only where at most this many single-robot tasks are held and unstarted."""
     max_trade_rounds: StrictInt = Field(default=1000, ge=0)
     swap_limit: StrictInt = Field(default=40, ge=0)
     swaps_after_stall: StrictBool = True
