@@ -120,6 +120,14 @@ class MarketConfig(BaseModel):
       ``auctioneer.recreate.MAX_STEPS`` steps, and prices its best plan again if its bids are
       older than the robots remember (``protocol.messages.REMEMBERED_CALLS`` calls), so the bids
       it awards are still on record with the robots.
+    - ``string_ruins``: once no trade, re-auction or recreation helps, how many string ruins
+      (:mod:`auctioneer.string_ruins`) are tried on the plan (0: none): a task of the makespan
+      robot and the block of another robot's route it displaces (up to
+      ``auctioneer.string_ruins.MAX_BLOCK`` tasks), chosen from the last trade round's quotes,
+      recreated as a recreation is (every other task kept) and made only if that improves the
+      team objective by more than ``trade_threshold``; only under ``makespan``, and only where
+      at most ``string_ruin_limit`` single-robot tasks are held and unstarted (each ruin is a
+      recreation: several calls to every robot).
     - ``pair_slots``: places a robot considers for a new team leg in its schedule, the end of
       its committed work included: 1 appends every team task after all committed work; more
       also try the earliest places between the flexible legs after its last anchor, which the

@@ -1,0 +1,62 @@
+"""String ruins (:mod:`auctioneer.string_ruins`): which few held tasks the market recreates
+together once no trade helps, from the last trade round's quotes only."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from auctioneer.string_ruins import MAX_BLOCK, string_ruins
+from protocol.messages import TradePrice
+
+
+def _price(task: str, value: float, start: float) -> TradePrice:
+    return TradePrice(task_id=task, value=value, start_time=start, finish_time=value)
+
+
+# r1 (the makespan robot, 30 s) holds a (saves 12 s) and b (saves 4 s); r2 (20 s) holds c, d, e
+# starting at 1, 5 and 9 s; r3 (10 s) holds f.  r2 quoted a and b; r3 quoted neither (left
+# out above a cap).
+VALUES = {"r1": 30.0, "r2": 20.0, "r3": 10.0}
+RELEASE = {("r1", "a"): 18.0, ("r1", "b"): 26.0, ("r2", "c"): 15.0, ("r3", "f"): 2.0}
+INSERT = {("r2", "a"): _price("a", 28.0, 4.0), ("r2", "b"): _price("b", 25.0, 12.0)}
+ROUTES = {"r1": [(0.0, "a"), (8.0, "b")], "r2": [(1.0, "c"), (5.0, "d"), (9.0, "e")], "r3": [(0.0, "f")]}
+
+
+def _ruins(**changes: Any) -> list[tuple[str, ...]]:
+    args: dict[str, Any] = {
+        "values": VALUES,
+        "release": RELEASE,
+        "insert": INSERT,
+        "routes": ROUTES,
+        "baseline": 0.0,
+        "limit": 10,
+        **changes,
+    }
+    return string_ruins(**args)
+
+
+def test_the_largest_saving_first_quoted_robots_first_then_the_least_loaded() -> None:
+    # a (saves 12 s) before b; for each, r2 (quoted) before r3 (not quoted); a route no longer
+    # than MAX_BLOCK goes whole
+    assert _ruins() == [("a", "c", "d", "e"), ("a", "f"), ("b", "c", "d", "e"), ("b", "f")]
+
+
+def test_a_long_route_gives_the_block_of_at_most_max_block_tasks_from_the_quoted_place() -> None:
+    long = [(float(i), f"t{i}") for i in range(MAX_BLOCK + 4)]
+    insert = {("r2", "a"): _price("a", 28.0, 2.5)}  # between t2 and t3
+    found = _ruins(routes={**ROUTES, "r2": long}, insert=insert, limit=1)
+    assert found == [tuple(sorted(["a", *(f"t{i}" for i in range(3, 3 + MAX_BLOCK))]))]
+    # with no quote (left out above a cap) the block is the route's tail
+    found = _ruins(routes={**ROUTES, "r2": long}, insert={}, values={**VALUES, "r3": 25.0}, limit=1)
+    assert found == [tuple(sorted(["a", *(f"t{i}" for i in range(4, 4 + MAX_BLOCK))]))]
+
+
+def test_the_limit_cuts_the_list() -> None:
+    assert _ruins(limit=2) == _ruins()[:2]
+    assert _ruins(limit=0) == []
+
+
+def test_none_where_no_trade_can_lower_the_makespan() -> None:
+    assert _ruins(baseline=30.0) == []  # finished work sets the makespan
+    assert _ruins(routes={k: v for k, v in ROUTES.items() if k != "r1"}) == []  # r1 holds nothing tradable
+    assert _ruins(values={}) == []
