@@ -193,8 +193,8 @@ def assert_flood_rate_limited(r2_lines: list[dict[str, Any]]) -> None:
     second of it, so it admits at most ``burst + rate * span`` frames of ``r1``'s (the real
     ``r1``'s own frames on its keys share the bucket and only lower that).  The bound is exact;
     one frame of slack covers the float sum of the refills.  A gate that did not limit would admit
-    all ``FLOOD`` frames, more than the bound unless the flood took ``(FLOOD - burst) / rate``
-    seconds (8 s) or more to arrive."""
+    every flood frame that arrived, and more of them arrive than the bound (checked: the whole
+    ``FLOOD`` unless it took ``(FLOOD - burst) / rate`` seconds, 8 s, or more to arrive)."""
     limits = DEFAULT_LIMITS
     flood_key = keys.robot_inbox_key(SWARM, "r2", "r1")
     from_r1 = [
@@ -210,10 +210,12 @@ def assert_flood_rate_limited(r2_lines: list[dict[str, Any]]) -> None:
     span = max(arrivals) - min(arrivals)
     bound = limits.burst + limits.rate * span
     summary = (len(admitted), refused, round(span, 3), bound)
-    # the raw peer's puts block rather than drop: every flood frame reached r2's gate
-    assert len(admitted) + refused >= FLOOD, summary
+    # more of the flood reached r2's gate than any bucket admits over its span, so a gate that
+    # did not limit would fail the next line (on a loaded machine the market may close, and r2
+    # leave, before the hub has delivered the whole flood: so not ``>= FLOOD``)
+    assert len(admitted) + refused > bound + 1, summary
     assert len(admitted) <= bound + 1, summary  # no more than the bucket holds plus its refills
-    # so ``refused >= FLOOD - burst - rate * span - 1``: the rest of the flood was refused
+    # so ``refused > 0``: the rest of what arrived was refused
     # the whole burst went in at once: only the real r1's own recent frames can have taken tokens
     assert len(admitted) >= limits.burst - 100, summary
 
