@@ -122,6 +122,8 @@ from auctioneer.trading import (
     choose_joint_move,
     choose_moves,
     choose_team_move,
+    insert_prices,
+    release_prices,
     team_objective,
 )
 from protocol.actions import (
@@ -1494,25 +1496,11 @@ class Auctioneer:
         alive = self._roster.working()
         moves: list[Move] = []
         if all(r in self._quotes for r in alive):  # a robot without a quote could be critical
-            holders = {
-                rec.task.id: rec.award.plan.robots[0] for rec in self._tradable() if rec.award is not None
-            }
+            holders = self._single_holders()
             values = {r: self._quotes[r][0].value for r in alive}
-            release = {
-                (r, p.task_id): p.value
-                for r in alive
-                for p in self._quotes[r][0].release
-                if holders.get(p.task_id) == r
-            }
             quotes = {r: self._quotes[r][0] for r in alive}
-            insert = Lazy(
-                lambda: {
-                    (r, p.task_id): p
-                    for r in alive
-                    for p in quotes[r].insert
-                    if p.task_id in holders and holders[p.task_id] != r
-                }
-            )
+            release = release_prices(quotes, holders)
+            insert = Lazy(lambda: insert_prices(quotes, holders))
             swap = Lazy(
                 lambda: {
                     (r, p.give, p.take): p
@@ -2198,20 +2186,16 @@ class Auctioneer:
             if rec.award is not None:
                 plan = rec.award.plan
                 routes.setdefault(plan.robots[0], []).append((plan.start_time, rec.task.id))
-        holders = {t: r for r, route in routes.items() for _, t in route}
         for route in routes.values():
             route.sort()
-        release = {
-            (r, p.task_id): p.value for r in alive for p in quotes[r].release if holders.get(p.task_id) == r
-        }
-        insert = {
-            (r, p.task_id): p
-            for r in alive
-            for p in quotes[r].insert
-            if p.task_id in holders and holders[p.task_id] != r
-        }
+        holders = self._single_holders()
+        release, insert = release_prices(quotes, holders), insert_prices(quotes, holders)
         values = {r: q.value for r, q in quotes.items()}
         return string_ruins(values, release, insert, routes, self._makespan(), limit)
+
+    def _single_holders(self) -> dict[str, str]:
+        """Task -> the robot holding it, of every tradable task (what trade quotes are read by)."""
+        return {rec.task.id: rec.award.plan.robots[0] for rec in self._tradable() if rec.award is not None}
 
     def _recreate_call(
         self, recreation: Recreation, recs: Mapping[str, TaskRecord], now: float, out: list[Action]

@@ -42,7 +42,7 @@ from dataclasses import dataclass
 
 from auctioneer.move_index import MoveIndex
 from auctioneer.trade_columns import SingleColumns, SwapColumns
-from protocol.messages import Objective, SwapPrice, TradePrice
+from protocol.messages import Objective, SwapPrice, TradePrice, TradeQuote
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -66,6 +66,31 @@ class Move:
         if self.linked:
             return self.linked
         return () if self.swap_with is None else (self.swap_with,)
+
+
+def release_prices(
+    quotes: Mapping[str, TradeQuote], holders: Mapping[str, str]
+) -> dict[tuple[str, str], float]:
+    """(robot, task) -> the robot's value (s) without a task it holds, from its standing quote;
+    ``holders``: task -> the robot holding it."""
+    return {
+        (r, p.task_id): p.value
+        for r, quote in quotes.items()
+        for p in quote.release
+        if holders.get(p.task_id) == r
+    }
+
+
+def insert_prices(
+    quotes: Mapping[str, TradeQuote], holders: Mapping[str, str]
+) -> dict[tuple[str, str], TradePrice]:
+    """(robot, task) -> the robot's insert quote for a task another robot holds."""
+    return {
+        (r, p.task_id): p
+        for r, quote in quotes.items()
+        for p in quote.insert
+        if p.task_id in holders and holders[p.task_id] != r
+    }
 
 
 def team_objective(values: Mapping[str, float], objective: Objective, baseline: float) -> tuple[float, float]:
