@@ -15,9 +15,10 @@ those through the market as a recreation does, every other task staying where it
 and recreate with string removals: Christiaens and Vanden Berghe, "Slack induction by string
 removals for vehicle routing problems", Transportation Science 54 (2020)).  The candidates
 come from the last trade round's quotes only: ``M``'s tasks with the largest release saving
-first; for each, the :data:`NEIGHBOURS` robots whose insert quote for it is cheapest; for
-each of those, the next 1 to :data:`MAX_BLOCK` of its tasks from where its quote puts ``t``
-(its awards' start times give the order).  A ruin is made only if its recreation improves the
+first; for each, the other robots, those with an insert quote for it below the makespan
+cheapest first, then the rest least loaded first; for each of those, up to :data:`MAX_BLOCK`
+tasks of its route from where its quote puts ``t`` (its route's tail without a quote; its
+awards' start times give the order).  A ruin is made only if its recreation improves the
 team objective by more than the threshold, by the robots' own prices, as every recreation.
 """
 
@@ -42,7 +43,8 @@ def string_ruins(
     """At most ``limit`` sets of held tasks to recreate (each sorted), the most promising first.
 
     ``values``: robot -> its value now (s); ``release``: (robot, task) -> its value without the
-    task; ``insert``: (robot, task) -> its quote with the task; ``routes``: robot -> its tradable
+    task; ``insert``: (robot, task) -> its quote with the task (read only below the makespan,
+    the quotes every round has, capped or not); ``routes``: robot -> its tradable
     tasks as (planned start s, task), in route order.  Only under ``makespan`` (the caller's
     check): the makespan robot is the one with the highest value, ties to the smaller id; if
     finished work (``baseline``) sets the makespan, nothing lowers it and there is none.
@@ -56,8 +58,10 @@ def string_ruins(
     own.sort(key=lambda t: (release[(top, t)], t))  # the largest saving first
     wanted = set(own)
     quoted: dict[str, dict[str, TradePrice]] = {}
+    # only quotes below the makespan: a capped round (``trade_caps``) leaves out only quotes
+    # above it, so the ruins are the same with or without caps
     for (robot, t), price in insert.items():
-        if t in wanted and robot != top and robot in values:
+        if t in wanted and robot != top and robot in values and price.value < values[top]:
             quoted.setdefault(t, {})[robot] = price
     others = [r for r in values if r != top and routes.get(r)]
     found: list[tuple[str, ...]] = []

@@ -21,7 +21,7 @@ from typing import Any
 from unittest import mock
 
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from agents import insertion_bound, swap_screen
@@ -249,6 +249,7 @@ def _same_market(scenario: Scenario) -> tuple[SimResult, SimResult]:
     tasks=st.integers(4, 24),
     objective=st.sampled_from(["makespan", "total-time"]),
 )
+@example(seed=2, robots=5, tasks=13, objective="makespan")  # string ruins once read capped quotes
 def test_capped_quotes_give_the_market_of_full_ones_on_visits(
     seed: int, robots: int, tasks: int, objective: str
 ) -> None:
