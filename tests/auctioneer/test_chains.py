@@ -13,10 +13,10 @@ from auctioneer.lifecycle import TaskState
 from auctioneer.trading import choose_moves
 from launch_scripts.bench.world_families import family_scenario
 from launch_scripts.drive.sim import simulate
-from protocol.messages import SwapPrice, TradePrice, TradeQuote
-from tests.support.auctioneer import SWARM, Market, logs, sends, visit
+from protocol.messages import SwapPrice, TradePrice
+from tests.support.auctioneer import Market, logs, sends, visit
 from tests.support.sim_check import route_problems
-from tests.support.trading import TRADING
+from tests.support.trading import TRADING, quote
 
 
 def _price(task: str, value: float) -> TradePrice:
@@ -111,22 +111,14 @@ def _three_robots() -> Market:
 
 
 def _quote(m: Market, robot: str, trade: str) -> list[Any]:
-    def mine(table: dict[tuple[str, str], Any]) -> tuple[Any, ...]:
-        return tuple(p for (r, _), p in table.items() if r == robot)
-
-    release = tuple(_price(t, v) for (r, t), v in RELEASE.items() if r == robot)
-    swap = tuple(p for (r, _, _), p in SWAP.items() if r == robot)
-    return m.deliver(
-        TradeQuote(
-            swarm=SWARM,
-            sender=robot,
-            msg_id=m.msg_id(),
-            trade_id=trade,
-            value=VALUES[robot],
-            release=release,
-            insert=mine(INSERT),
-            swap=swap,
-        )
+    return quote(
+        m,
+        robot,
+        trade,
+        VALUES[robot],
+        release={t: v for (r, t), v in RELEASE.items() if r == robot},
+        insert={t: p.value for (r, t), p in INSERT.items() if r == robot},
+        swap={(p.give, p.take): p.value for (r, _, _), p in SWAP.items() if r == robot},
     )
 
 

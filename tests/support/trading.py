@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from protocol.messages import TradePrice, TradeQuote
+from protocol.messages import SwapPrice, TradePrice, TradeQuote
 from tests.support.auctioneer import SWARM, Market, visit
 
 TRADING = {"standing_bids": True, "multi_award": True, "trading": True, "bid_window": 0.0}
@@ -28,13 +28,19 @@ def market_with_a_bad_allocation(**market: Any) -> Market:
 def quote(
     m: Market, robot: str, trade: str, value: float, floor: float | None = None, **prices: Any
 ) -> list[Any]:
-    """``robot``'s ``TradeQuote`` in ``trade``: ``release=`` / ``insert=`` task -> value (s)."""
+    """``robot``'s ``TradeQuote`` in ``trade``: ``release=`` / ``insert=`` task -> value (s),
+    ``swap=`` (task given, task taken) -> value (s)."""
 
     def entries(kind: str) -> tuple[TradePrice, ...]:
         return tuple(
             TradePrice(task_id=t, value=v, start_time=0.0, finish_time=v)
             for t, v in prices.get(kind, {}).items()
         )
+
+    swaps = tuple(
+        SwapPrice(give=give, take=take, value=v, start_time=0.0, finish_time=v)
+        for (give, take), v in prices.get("swap", {}).items()
+    )
 
     return m.deliver(
         TradeQuote(
@@ -45,6 +51,7 @@ def quote(
             value=value,
             release=entries("release"),
             insert=entries("insert"),
+            swap=swaps,
             floor=floor,
         )
     )
