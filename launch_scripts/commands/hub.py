@@ -31,7 +31,7 @@ def run(args: argparse.Namespace) -> int:
     from launch_scripts.commands.titles import set_process_title
     from launch_scripts.drive.signals import stop_on_signals
     from launch_scripts.runtime.credentials import HUB_ID, CredentialsError
-    from launch_scripts.runtime.live import parent_watch
+    from launch_scripts.runtime.parent import parent_watch
     from launch_scripts.runtime.security import INSECURE_WARNING, apply_credentials
     from launch_scripts.runtime.zenoh_config import ZenohConfigError, config_from_args, open_session
 

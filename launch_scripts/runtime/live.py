@@ -38,7 +38,6 @@ import contextlib
 import itertools
 import json
 import logging
-import os
 import queue
 import sys
 import threading
@@ -68,6 +67,7 @@ from launch_scripts.drive.signals import stop_on_signals
 from launch_scripts.runtime.callbacks import in_link_order
 from launch_scripts.runtime.hub_link import HubLink, watch_hub_link
 from launch_scripts.runtime.outbox import Outbox
+from launch_scripts.runtime.parent import parent_watch
 from launch_scripts.runtime.presence import Change, Presence
 from launch_scripts.runtime.silence import SilenceHint, no_clock_detail, robots_missing_detail
 from protocol import codec, keys
@@ -869,13 +869,6 @@ class Delivery:
         if self.machine is not None:
             report |= self.machine.stats.as_dict()
         return report
-
-
-def parent_watch(parent_pid: int | None) -> Callable[[], bool]:
-    """``alive()`` that turns false once ``parent_pid`` is no longer our parent (it died)."""
-    if parent_pid is None:
-        return lambda: True
-    return lambda: os.getppid() == parent_pid
 
 
 class _Latch:
