@@ -10,7 +10,7 @@ import signal
 import subprocess
 import sys
 from pathlib import Path
-from typing import Any
+from typing import IO, TYPE_CHECKING, Any
 
 import launch_scripts
 
@@ -18,6 +18,9 @@ import launch_scripts
 from launch_scripts.swarm.launcher import free_tcp_port as free_tcp_port
 from launch_scripts.swarm.launcher import meetmarket_argv as meetmarket_argv
 from launch_scripts.swarm.launcher import wait_for_hub_ready
+
+if TYPE_CHECKING:
+    from launch_scripts.testing.forked import ForkedProcess, ForkHost
 
 PACKAGE_ROOT = Path(launch_scripts.__file__).resolve().parents[1]
 """The directory holding the ``launch_scripts`` package (put on the children's ``PYTHONPATH``)."""
@@ -83,17 +86,40 @@ def scenario_argument(scenario: Scenario, directory: Path) -> str | None:
 
 class Proc:
     """A child process with its output (stdout and stderr) in ``log_dir/<name>.log``; stopped
-    (TERM, then KILL after ``grace`` seconds) by :meth:`stop`."""
+    (TERM, then KILL after ``grace`` seconds) by :meth:`stop`.
 
-    def __init__(self, name: str, argv: list[str], log_dir: Path, **popen: Any) -> None:
+    With a ``host`` (:class:`~launch_scripts.testing.forked.ForkHost`) a ``meetmarket hub`` or
+    ``meetmarket auctioneer`` argv is forked from it instead of started from scratch (the same
+    code run, without its seconds of imports); any other argv is started as usual.
+    """
+
+    def __init__(
+        self, name: str, argv: list[str], log_dir: Path, *, host: ForkHost | None = None, **popen: Any
+    ) -> None:
+        from launch_scripts.testing.forked import forkable
+
         self.name = name
         self.log_path = log_dir / f"{name}.log"
+        self._log: IO[bytes] | None = None
+        command = forkable(argv) if host is not None and not popen else None
+        if host is not None and command is not None:
+            self.log_path.write_bytes(b"")  # there before the child opens it: readers poll it at once
+            self.process: subprocess.Popen[bytes] | ForkedProcess = host.start(
+                command, log_dir, self.log_path
+            )
+            return
         self._log = open(self.log_path, "wb")  # noqa: SIM115 - closed in stop()
         popen.setdefault("stdout", self._log)
         popen.setdefault("cwd", log_dir)
         self.process = subprocess.Popen(
             argv, stderr=self._log, env=child_env(), start_new_session=True, **popen
         )
+
+    @property
+    def popen(self) -> subprocess.Popen[bytes]:
+        """The process as ``subprocess`` started it (one with pipes is never forked)."""
+        assert isinstance(self.process, subprocess.Popen), f"{self.name} was forked, it has no pipes"
+        return self.process
 
     def log(self) -> str:
         """Everything the process wrote so far."""
@@ -111,8 +137,7 @@ class Proc:
 
     def kill(self) -> None:
         """``kill -9`` it (no chance to clean up: what a crash leaves is what a restart finds)."""
-        with contextlib.suppress(ProcessLookupError):
-            os.kill(self.process.pid, signal.SIGKILL)
+        self.process.kill()
         self.process.wait(timeout=10)
 
     def wait(self, timeout: float) -> int:
@@ -125,10 +150,14 @@ class Proc:
             try:
                 self.process.wait(timeout=grace)
             except subprocess.TimeoutExpired:
-                with contextlib.suppress(ProcessLookupError):
-                    os.killpg(self.process.pid, signal.SIGKILL)
+                if isinstance(self.process, subprocess.Popen):
+                    with contextlib.suppress(ProcessLookupError):
+                        os.killpg(self.process.pid, signal.SIGKILL)
+                else:
+                    self.process.send_signal(signal.SIGKILL, group=True)
                 self.process.wait(timeout=5)
-        self._log.close()
+        if self._log is not None:
+            self._log.close()
 
 
 def start_hub(directory: Path, start: Any, timeout: float = 20.0, *, keys: Path | None = None) -> str:

@@ -60,8 +60,8 @@ class RawPeer:
             raise RuntimeError(f"raw peer could not connect: {self.refused}\n{self.proc.log()}")
 
     def _read(self) -> None:
-        assert self.proc.process.stdout is not None
-        for line in self.proc.process.stdout:
+        assert self.proc.popen.stdout is not None
+        for line in self.proc.popen.stdout:
             self._events.put(json.loads(line))
 
     def _expect(self, match: Callable[[dict[str, Any]], bool], timeout: float) -> dict[str, Any]:
@@ -92,10 +92,10 @@ class RawPeer:
         commands in order, so then every one of them is done (one round trip, not one each)."""
         if not commands:
             return
-        assert self.proc.process.stdin is not None
+        assert self.proc.popen.stdin is not None
         for command in commands:
-            self.proc.process.stdin.write((json.dumps(command) + "\n").encode())
-        self.proc.process.stdin.flush()
+            self.proc.popen.stdin.write((json.dumps(command) + "\n").encode())
+        self.proc.popen.stdin.flush()
         self._n += len(commands)
         last = self._n - 1
         self._expect(lambda e: e["event"] == "ok" and e["n"] == last, COMMAND_TIMEOUT)

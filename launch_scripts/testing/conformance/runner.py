@@ -20,6 +20,7 @@ from typing import Any
 from launch_scripts.testing.conformance.rules import Rule, Verdict
 from launch_scripts.testing.conformance.stage import StageOptions, stage
 from launch_scripts.testing.conformance.template import AgentTemplate
+from launch_scripts.testing.forked import ForkHost
 
 
 @dataclass(frozen=True, slots=True)
@@ -40,19 +41,27 @@ def run_rule(
     options: StageOptions,
     directory: Path,
     agent_flags: tuple[str, ...] = (),
+    host: ForkHost | None = None,
 ) -> Outcome:
-    """Run one rule in ``directory``: its stage, its script, the market to its end, the check."""
+    """Run one rule in ``directory``: its stage, its script, the market to its end, the check
+    (the stage's hub and auctioneers forked from ``host``, if given)."""
     began = time.monotonic()
     try:
         with stage(
-            directory, rule.scenario, template, options, raw_robots=rule.raw_robots, agent_flags=agent_flags
+            directory,
+            rule.scenario,
+            template,
+            options,
+            raw_robots=rule.raw_robots,
+            agent_flags=agent_flags,
+            host=host,
         ) as s:
             s.start_auctioneer(*(s.auctioneer_state_flags() if rule.keeps_state else ()))
             s.start_agents()
             rule.script(s)
             s.finish()
             verdict: Verdict = rule.check(s.record())
-    except (RuntimeError, TimeoutError, OSError, ValueError) as error:
+    except (RuntimeError, TimeoutError, OSError, ValueError) as error:  # ForkHostError too
         first = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
         return Outcome(rule, "error", (first,), time.monotonic() - began, directory)
     return Outcome(rule, verdict.status, verdict.evidence, time.monotonic() - began, directory)
@@ -69,20 +78,21 @@ def run_rules(
 ) -> list[Outcome]:
     """Every rule of ``rules``, ``jobs`` at a time, in registry order.  Each rule's processes log
     into ``work_dir/<rule id>/`` (kept), or into a private folder under /tmp removed afterwards
-    (unix socket paths must stay short)."""
+    (unix socket paths must stay short).  The rules' hubs and auctioneers are forked from one
+    :class:`~launch_scripts.testing.forked.ForkHost` (loaded once for all of them)."""
 
     def one(rule: Rule) -> Outcome:
         if work_dir is not None:
             directory = work_dir / rule.id
             directory.mkdir(parents=True, exist_ok=True)
-            return run_rule(rule, template, options, directory, agent_flags)
+            return run_rule(rule, template, options, directory, agent_flags, host)
         directory = Path(tempfile.mkdtemp(prefix="mmc-", dir="/tmp"))
         try:
-            return run_rule(rule, template, options, directory, agent_flags)
+            return run_rule(rule, template, options, directory, agent_flags, host)
         finally:
             shutil.rmtree(directory, ignore_errors=True)
 
-    with ThreadPoolExecutor(max_workers=max(1, jobs)) as pool:
+    with ForkHost() as host, ThreadPoolExecutor(max_workers=max(1, jobs)) as pool:
         return list(pool.map(one, rules))
 
 

@@ -33,6 +33,7 @@ from protocol.messages import AUCTIONEER_ID, Bid, Bids, CallForBids, Message, Ta
 if TYPE_CHECKING:
     from launch_scripts.runtime.live import MarketClock
     from launch_scripts.scenario.schema import Scenario
+    from launch_scripts.testing.forked import ForkHost
 
 M = TypeVar("M", bound=Message)
 
@@ -176,10 +177,12 @@ class Stage:
         *,
         raw_robots: tuple[str, ...] = (),
         agent_flags: tuple[str, ...] = (),
+        host: ForkHost | None = None,
     ) -> None:
         from launch_scripts.scenario.schema import load_scenario
 
         self.directory = directory
+        self.host = host
         self.options = options
         self.template = template
         self.agent_flags = agent_flags
@@ -203,8 +206,10 @@ class Stage:
 
     # ---------------------------------------------------------------- processes
 
-    def _proc(self, name: str, argv: list[str], **popen: Any) -> Proc:
-        proc = Proc(name, argv, self.directory, **popen)
+    def _proc(self, name: str, argv: list[str], *, forked: bool = False, **popen: Any) -> Proc:
+        """Start ``argv`` as ``name``; ``forked``: from :attr:`host`, if any (the runner's own
+        hub and auctioneer, never the agent under test nor a raw peer)."""
+        proc = Proc(name, argv, self.directory, host=self.host if forked else None, **popen)
         self._procs.append(proc)
         return proc
 
@@ -227,7 +232,9 @@ class Stage:
             write_swarm_keys(
                 self.key_dir, self.swarm, self.scenario.robot_ids, f"tls/127.0.0.1:{free_tcp_port()}"
             )
-        self.endpoint = start_hub(self.directory, self._proc, keys=self.key_dir)
+        self.endpoint = start_hub(
+            self.directory, lambda name, argv: self._proc(name, argv, forked=True), keys=self.key_dir
+        )
         from launch_scripts.runtime.credentials import WATCH_ID
 
         self.watcher = self._peer("watch", WATCH_ID)
@@ -262,7 +269,7 @@ class Stage:
             f"{WAIT_ROBOTS:g}",
             *extra,
         )
-        self.auctioneer = AuctioneerHandle(self._proc(name, argv), out, self.swarm)
+        self.auctioneer = AuctioneerHandle(self._proc(name, argv, forked=True), out, self.swarm)
         self.auctioneers.append(self.auctioneer)
         return self.auctioneer
 
