@@ -62,11 +62,15 @@ FAILING_RULES = "valid-route,honours-cancellation"
 # Each run below is a real ``meetmarket conformance`` process.  They are independent and spend
 # most of their wall time waiting on market timers (a broken agent makes the auctioneer hold its
 # clock for the whole hold limit, again and again), so the module starts them all at once and
-# each test waits for its own.  ``--jobs`` per run keeps about a dozen rules side by side in all,
-# the never-acking agent's (the longest rules) the most.
+# each test waits for its own.  The worker that runs this module is blocked until the longest
+# run ends, so ``--jobs`` per run is set for the runs to end together: the never-acking agent's
+# rules mostly wait (eight of its thirteen take 40-60 s, nearly all of it the auctioneer holding
+# its clock), so ten of them run side by side (two waves, about 75 s; at five, three waves and
+# about 135 s); about two dozen rules side by side in all, whose start-ups cost less CPU than
+# the 18 of before the hubs and auctioneers were forked (``launch_scripts/testing/forked.py``).
 RUNS: dict[str, tuple[str, ...]] = {
-    "never-acks": ("--agent", broken("never-acks"), "--jobs", "5"),
-    "late-bids": ("--agent", broken("late-bids"), "--jobs", "3"),
+    "never-acks": ("--agent", broken("never-acks"), "--jobs", "10"),
+    "late-bids": ("--agent", broken("late-bids"), "--jobs", "4"),
     "teleports": ("--agent", broken("teleports"), "--jobs", "2"),
     "prices-early": ("--agent", broken("prices-early"), "--jobs", "2"),
     "dishonest-floor": ("--agent", broken("dishonest-floor"), "--rules", FLOOR_RULES, "--jobs", "1"),
