@@ -556,6 +556,10 @@ class LiveDriver:
                     self._last_now = max(self._last_now, at, self._market_now())
                 self._dispatch(TimerFired(name=name), self._last_now)
             else:
+                # Nothing due: the over-rate frames counted since the last report are reported
+                # now, not only when the next one arrives (a flood that stopped would otherwise
+                # stay unreported until this process exits).
+                self.report_floods(self._last_now)
                 return
             if self._finished():
                 return
@@ -698,10 +702,12 @@ class LiveDriver:
 
     def report_floods(self, now: float, *, force: bool = False) -> None:
         """Hand the machine the rate-limited refusals counted since the last report (at most
-        once a wall second, or now with ``force``)."""
-        if not self._floods or (not force and time.time() < self._floods_reported + 1.0):
+        once a wall second, or now with ``force``).  Called on every over-rate frame and
+        whenever the worker has nothing due, so the last of a flood is reported about a second
+        after it, whether or not another frame follows."""
+        if not self._floods or (not force and self._wall() < self._floods_reported + 1.0):
             return
-        self._floods_reported = time.time()
+        self._floods_reported = self._wall()
         floods, self._floods = self._floods, Counter()
         spans, self._flood_spans = self._flood_spans, {}
         for sender, count in sorted(floods.items()):

@@ -1,4 +1,4 @@
-"""What the hub's access control alone stops: real processes, loopback mTLS, ``meetmarket run``.
+"""What the hub's access control alone stops: real processes, loopback mTLS.
 
 While a two-robot market runs, clients put what would end it or take it over, each a single
 well-formed frame that the application could not refuse (it is consistent with its key):
@@ -16,10 +16,14 @@ attacker too and dropped when it leaves (``r1`` must not look lost); 6,000 frame
 ``r2``'s inbox (``r2``'s gate admits a burst of 2,000 from one sender, then 500 a second) and a
 frame one byte over the 1 MiB limit on its chunk of the auctioneer's inbox.
 
-The market ends normally with every task done by exactly one robot, none for price 0; the
-identities off the roster heard nothing; ``r2`` refused the flood for its rate and the auctioneer
-the big frame for its size.  The control run, on a hub without access control, shows that the
-test can fail: there the same market-closed and clock frames end the market at once."""
+The pieces are started by hand (``meetmarket hub``, ``auctioneer``, ``agent``), ``r2`` with
+``--stay``: the market may end before the hub has delivered the whole flood (on a loaded
+machine it does), and ``r2`` must still be there to count it.  The market ends normally with
+every task done by exactly one robot, none for price 0; the identities off the roster heard
+nothing; ``r2`` counted every frame of the flood, admitted no more than its bucket holds and
+refused the rest for its rate, and the auctioneer refused the big frame for its size.  The
+control run (``meetmarket run``, on a hub without access control) shows that the test can fail:
+there the same market-closed and clock frames end the market at once."""
 
 from __future__ import annotations
 
@@ -34,7 +38,7 @@ import pytest
 
 from launch_scripts.runtime.credentials import CA_FILE, Issued, issue
 from launch_scripts.runtime.live import MarketClock
-from launch_scripts.testing.processes import Proc, free_tcp_port
+from launch_scripts.testing.processes import Proc, free_tcp_port, meetmarket_argv
 from launch_scripts.testing.raw_client import RawPeer
 from protocol import keys
 from protocol.authority import DEFAULT_LIMITS
@@ -132,24 +136,60 @@ def takeover_frames(clock: MarketClock) -> list[tuple[str, bytes]]:
     return frames
 
 
-def start_market(
-    meetmarket_dir: Path, procs: Callable[..., Proc], name: str, *, access_control: bool
-) -> tuple[Proc, Path, Path, Path, str]:
-    """Keys (the CA key kept) and ``meetmarket run`` at time scale 1: (run, keys, ca key, logs, hub)."""
+def start_open_market(meetmarket_dir: Path, procs: Callable[..., Proc]) -> tuple[Proc, Path, Path]:
+    """Keys, with the hub's access control taken out of its config, and ``meetmarket run`` on
+    them at time scale 1: (run, keys, logs)."""
+    scenario = meetmarket_dir / "acl.toml"
+    scenario.write_text(SCENARIO)
+    key_dir = meetmarket_dir / "open-keys"
+    make_keys(key_dir, scenario, f"tls/127.0.0.1:{free_tcp_port()}")
+    hub_config = key_dir / "hub.json5"
+    config = json.loads(hub_config.read_text())
+    del config["access_control"]
+    hub_config.write_text(json.dumps(config))
+    out, logs = meetmarket_dir / "open.json", meetmarket_dir / "open-logs"
+    run = start_run(procs, "open", scenario, key_dir, out, logs, time_scale=1.0)
+    wait_for_hub(run, logs)
+    return run, key_dir, logs
+
+
+def start_pieces(
+    meetmarket_dir: Path, procs: Callable[..., Proc]
+) -> tuple[Proc, dict[str, Proc], Path, Path]:
+    """Keys (the CA key kept), then the hub, the auctioneer (time scale 1) and both robots, each
+    logging to ``meetmarket_dir/<name>.log``; ``r2`` stays after the market (``--stay``) until
+    the test stops it.  (auctioneer, {robot: process}, keys, ca key), once the hub is ready."""
     scenario = meetmarket_dir / "acl.toml"
     scenario.write_text(SCENARIO)
     hub = f"tls/127.0.0.1:{free_tcp_port()}"
-    key_dir, ca_key = meetmarket_dir / f"{name}-keys", meetmarket_dir / f"{name}-ca.key"
+    key_dir, ca_key = meetmarket_dir / "keys", meetmarket_dir / "ca.key"
     make_keys(key_dir, scenario, hub, "--ca-key", str(ca_key))
-    if not access_control:
-        hub_config = key_dir / "hub.json5"
-        config = json.loads(hub_config.read_text())
-        del config["access_control"]
-        hub_config.write_text(json.dumps(config))
-    out, logs = meetmarket_dir / f"{name}.json", meetmarket_dir / f"{name}-logs"
-    run = start_run(procs, name, scenario, key_dir, out, logs, time_scale=1.0)
-    wait_for_hub(run, logs)
-    return run, key_dir, ca_key, logs, hub
+    wait_for_hub(procs("hub", meetmarket_argv("hub", "--keys", str(key_dir))), meetmarket_dir)
+    common = ["--keys", str(key_dir), "--scenario", str(scenario)]
+    out = meetmarket_dir / "results.json"
+    auctioneer = procs(
+        "auctioneer", meetmarket_argv("auctioneer", *common, "--time-scale", "1", "--out", str(out))
+    )
+    robots = {
+        "r1": procs("r1", meetmarket_argv("agent", *common, "--id", "r1")),
+        "r2": procs("r2", meetmarket_argv("agent", *common, "--id", "r2", "--stay")),
+    }
+    return auctioneer, robots, key_dir, ca_key
+
+
+def flood_counted(r2_log: Path) -> int:
+    """How many frames of ``r1``'s flood ``r2`` has logged so far: admitted (each refused as
+    malformed) or refused for the rate (counted, reported at most once a second)."""
+    flood_key = keys.robot_inbox_key(SWARM, "r2", "r1")
+    n = 0
+    for line in log_lines(r2_log):
+        if line.get("event") != "refused_on_arrival" or line.get("sender") != "r1":
+            continue
+        if line["reason"] == "rate_limited":
+            n += int(line["count"])
+        elif line.get("key") == flood_key:
+            n += 1
+    return n
 
 
 def heard_clock(attacker: RawPeer) -> tuple[MarketClock, bytes]:
@@ -190,11 +230,12 @@ def assert_flood_rate_limited(r2_lines: list[dict[str, Any]]) -> None:
     malformed, ``{}`` being no frame, logged with its arrival) or refused for the rate (reported
     as counts with the first and last arrival counted).  Over the span from the first to the last
     of these arrivals, a bucket full at the start (``burst`` tokens) gains at most ``rate`` per
-    second of it, so it admits at most ``burst + rate * span`` frames of ``r1``'s (the real
-    ``r1``'s own frames on its keys share the bucket and only lower that).  The bound is exact;
-    one frame of slack covers the float sum of the refills.  A gate that did not limit would admit
-    every flood frame that arrived, and more of them arrive than the bound (checked: the whole
-    ``FLOOD`` unless it took ``(FLOOD - burst) / rate`` seconds, 8 s, or more to arrive)."""
+    second of it, so it admits at most ``burst + rate * span`` frames of ``r1``'s.  The scenario
+    has no team task, so the real ``r1`` sends ``r2`` nothing: every frame of ``r1``'s that
+    ``r2`` counts is the flood's, and it must count all of them.  The bound is exact; one frame
+    of slack covers the float sum of the refills.  A gate that did not limit would admit the
+    whole flood, more than the bound unless it took ``(FLOOD - burst) / rate`` seconds (8 s) or
+    more to arrive."""
     limits = DEFAULT_LIMITS
     flood_key = keys.robot_inbox_key(SWARM, "r2", "r1")
     from_r1 = [
@@ -210,23 +251,18 @@ def assert_flood_rate_limited(r2_lines: list[dict[str, Any]]) -> None:
     span = max(arrivals) - min(arrivals)
     bound = limits.burst + limits.rate * span
     summary = (len(admitted), refused, round(span, 3), bound)
-    # more of the flood reached r2's gate than any bucket admits over its span, so a gate that
-    # did not limit would fail the next line (on a loaded machine the market may close, and r2
-    # leave, before the hub has delivered the whole flood: so not ``>= FLOOD``)
-    assert len(admitted) + refused > bound + 1, summary
+    assert len(admitted) + refused == FLOOD, summary  # the whole flood reached r2, once each
     assert len(admitted) <= bound + 1, summary  # no more than the bucket holds plus its refills
-    # so ``refused > 0``: the rest of what arrived was refused
-    # the whole burst went in at once: only the real r1's own recent frames can have taken tokens
-    assert len(admitted) >= limits.burst - 100, summary
+    assert refused > 0, summary  # the rest was refused for the rate
+    assert len(admitted) >= limits.burst, summary  # the whole burst went in at once
 
 
-@pytest.mark.timeout(120)
+@pytest.mark.timeout(150)
 def test_frames_outside_an_identitys_keys_never_reach_the_market(
     meetmarket_dir: Path, meetmarket_procs: Callable[..., Proc]
 ) -> None:
-    run, key_dir, ca_key, logs, _ = start_market(
-        meetmarket_dir, meetmarket_procs, "guarded", access_control=True
-    )
+    auctioneer, robots, key_dir, ca_key = start_pieces(meetmarket_dir, meetmarket_procs)
+    logs = meetmarket_dir
     r1 = peer(meetmarket_procs, "as-r1", "--config", str(key_dir / "r1.json5"))
     watch = peer(meetmarket_procs, "as-watch", "--config", str(key_dir / "watch.json5"))
     hub_config, evil_config = client_config_as(key_dir, "hub"), mint_off_roster(key_dir, ca_key, "evil")
@@ -246,20 +282,29 @@ def test_frames_outside_an_identitys_keys_never_reach_the_market(
     for attacker in (r1, watch, hub_client, evil):
         attacker.put_all(forged)
     # r1's own keys: a flood on its chunk of r2's inbox, a frame over the size limit.  Each
-    # put_all returns once its peer has put every frame, so once r2 logs the flood, every forged
-    # frame had reached the hub while the market ran.
+    # put_all returns once its peer has put every frame, so once the auctioneer logs the big
+    # frame, every forged frame had reached the hub while the market ran.
     r1.put_all([(keys.robot_inbox_key(SWARM, "r2", "r1"), b"{}")] * FLOOD)
     r1.put(keys.auctioneer_inbox_key(SWARM, "r1"), b" " * (MAX_FRAME_BYTES + 1))
     # a session closed at once may not have sent its last megabyte: leave once it has arrived
     deadline = time.monotonic() + 60
     while not refused_on_arrival(logs / "auctioneer.log", "oversize_frame"):
-        assert run.process.poll() is None, "the market ended before the oversize frame reached it"
+        assert auctioneer.process.poll() is None, "the market ended before the oversize frame reached it"
         assert time.monotonic() < deadline, "the oversize frame never reached the auctioneer"
         time.sleep(0.05)
     r1.proc.stop()  # its token goes while the real r1's stays: r1 is not lost (zenoh counts holders)
-    assert run.wait(timeout=90) == 0, run.log()
+    assert auctioneer.wait(timeout=90) == 0, auctioneer.log()
+    assert robots["r1"].wait(timeout=30) == 0, robots["r1"].log()
+    # r2 stays after the market: the hub delivers the rest of the flood, and r2 reports the
+    # frames it refused for the rate at most a second after the last of them
+    deadline = time.monotonic() + 60
+    while flood_counted(logs / "r2.log") < FLOOD:
+        assert robots["r2"].process.poll() is None, robots["r2"].log()[-2000:]
+        assert time.monotonic() < deadline, f"r2 counted {flood_counted(logs / 'r2.log')} of {FLOOD}"
+        time.sleep(0.05)
+    robots["r2"].stop()
 
-    results = json.loads((meetmarket_dir / "guarded.json").read_text())
+    results = json.loads((meetmarket_dir / "results.json").read_text())
     assert {status for status, _ in allocation(results).values()} == {"done"}
     did = done_by(logs)
     for task, (_, team) in allocation(results).items():
@@ -279,9 +324,11 @@ def test_frames_outside_an_identitys_keys_never_reach_the_market(
         )
         assert got.get("cancel", 0) == withdrawn, (robot, got)
     assert not [line for line in auctioneer_lines if line.get("event") == "robot_lost"]
-    for robot in ("r1", "r2"):  # every robot stayed to the market's real end
+    # r1 stayed to the market's real end (a forged end would have made it leave with its work
+    # undone); r2 stays after any end (``--stay``) until it is stopped
+    for robot, reason in (("r1", "market_closed"), ("r2", "signal")):
         (down,) = [line for line in log_lines(logs / f"{robot}.log") if line.get("event") == "robot_down"]
-        assert down["reason"] == "market_closed", down
+        assert down["reason"] == reason, down
     assert_flood_rate_limited(log_lines(logs / "r2.log"))
     assert results["refusals"].get("oversize_frame") == 1, results["refusals"]
     # no process crashed on anything it was sent
@@ -298,7 +345,7 @@ def test_frames_outside_an_identitys_keys_never_reach_the_market(
 def test_control_without_access_control_one_forged_frame_ends_the_market(
     meetmarket_dir: Path, meetmarket_procs: Callable[..., Proc]
 ) -> None:
-    run, key_dir, _, logs, _ = start_market(meetmarket_dir, meetmarket_procs, "open", access_control=False)
+    run, key_dir, logs = start_open_market(meetmarket_dir, meetmarket_procs)
     r1 = peer(meetmarket_procs, "as-r1", "--config", str(key_dir / "r1.json5"))
     r1.subscribe(keys.clock_key(SWARM))
     clock, real_clock = heard_clock(r1)

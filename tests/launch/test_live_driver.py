@@ -14,6 +14,7 @@ import pytest
 
 from launch_scripts.drive.kernel import TimerHeap
 from launch_scripts.runtime.live import LiveDriver, MarketClock, configure_logging
+from protocol import keys
 from protocol.actions import (
     Action,
     CancelTimer,
@@ -25,6 +26,7 @@ from protocol.actions import (
     StartTimer,
     TimerFired,
 )
+from protocol.authority import Gate, Limits
 from protocol.codec import RemoteProtocolError
 from protocol.messages import MESSAGE_ADAPTER, CancelTask
 
@@ -87,7 +89,7 @@ class Harness:
     """A driver on a fake wall clock; the test calls :meth:`LiveDriver.handle_due` itself (no
     worker thread), so every market time it sees is exact."""
 
-    def __init__(self, machine: Recorder, time_scale: float = 100.0) -> None:
+    def __init__(self, machine: Recorder, time_scale: float = 100.0, gate: Gate | None = None) -> None:
         self.machine = machine
         self.published: list[tuple[str, bytes]] = []
         self.log = io.StringIO()
@@ -104,6 +106,7 @@ class Harness:
             logger=configure_logging("me", "debug", self.log),
             finished=lambda: machine.finished,
             wall=self.wall,
+            gate=gate,
         )
         self.clock = MarketClock(epoch=EPOCH, time_scale=time_scale)
 
@@ -283,6 +286,30 @@ def test_local_events_are_handled_in_arrival_order() -> None:
     h.driver.on_bytes("test/s1/me", encode(cancel("r1", "t1")))
     h.at(EPOCH)
     assert [e for e, _ in machine.seen] == [PeerJoined(robot="r1"), cancel("r1", "t1")]
+
+
+def test_the_last_frames_of_a_flood_are_reported_a_second_later_though_no_frame_follows() -> None:
+    # a bucket of 2 frames that never refills: of 5 frames at once, 3 are over the rate
+    gate = Gate(SWARM, "me", roster=["r1"], limits=Limits(rate=1e-9, burst=2.0))
+    h = Harness(Recorder(), gate=gate).begin()
+    for _ in range(5):
+        h.driver.on_bytes(keys.robot_inbox_key(SWARM, "me", "r1"), b"{}")
+    h.at(EPOCH)
+
+    def reported() -> list[int]:
+        return [
+            line["count"]
+            for line in h.log_lines()
+            if line.get("event") == "refused_on_arrival" and line.get("reason") == "rate_limited"
+        ]
+
+    assert reported() == [1]  # the first at once, the next two held for a second
+    h.at(EPOCH + 0.5)
+    assert reported() == [1]
+    h.at(EPOCH + 1.0)  # nothing arrived since: the two are reported all the same
+    assert reported() == [1, 2]
+    counts = [e.count for e, _ in h.machine.seen if isinstance(e, Rejected) and e.code == "rate_limited"]
+    assert counts == [1, 2]
 
 
 def test_the_worker_thread_stops_by_itself_when_the_machine_is_finished() -> None:
