@@ -94,6 +94,12 @@ def run(args: argparse.Namespace) -> int:
         return _fail(problem)
     if args.jobs < 1:
         return _fail(f"--jobs must be at least 1, got {args.jobs}")
+    if args.work_dir is not None:
+        from launch_scripts.commands.outputs import folder_problem
+
+        problem = folder_problem("--work-dir", args.work_dir, what="the rules' logs")
+        if problem is not None:
+            return _fail(problem)
     options = StageOptions(insecure=args.insecure, time_scale=args.time_scale, timeout=args.timeout)
     outcomes = run_rules(rules, template, options, jobs=args.jobs, work_dir=args.work_dir)
     if args.json:

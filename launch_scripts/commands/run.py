@@ -69,7 +69,8 @@ def configure(parser: argparse.ArgumentParser) -> None:
         metavar="ROBOT@T",
         help="like --kill, but stop the process (SIGSTOP): it keeps its socket open, so only its "
         "zenoh lease (--lease-ms) tells the swarm it is gone; ROBOT@T+W resumes it (SIGCONT) W wall "
-        "seconds later: it rejoins under its id, the tasks re-auctioned meanwhile cancelled on it",
+        "seconds later: it rejoins under its id, the tasks re-auctioned meanwhile cancelled on it; "
+        "auctioneer@T+W stops the auctioneer (a W is required: it must resume)",
     )
     parser.add_argument("--swarm", default=None, metavar="ID", help="swarm id (default: the scenario's name)")
     parser.add_argument(
@@ -278,7 +279,7 @@ def print_run_report(results: dict[str, Any], console: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     from rich.console import Console
 
-    from launch_scripts.commands.outputs import output_problem
+    from launch_scripts.commands.outputs import folder_problem, output_problem
     from launch_scripts.evaluation.results import (
         ResultsError,
         exit_code_for,
@@ -295,7 +296,9 @@ def run(args: argparse.Namespace) -> int:
     except (ValueError, ZenohConfigError) as error:
         return _fail(str(error), 2)
     problem = None if args.out is None else output_problem("--out", args.out)
-    if problem is not None:  # found now, not after the whole run
+    if problem is None and args.log_dir is not None:
+        problem = folder_problem("--log-dir", args.log_dir, what="logs")
+    if problem is not None:  # found now, not after the whole run: bad input, as any flag's
         return _fail(problem, 2)
     console = Console()
     err_console = Console(stderr=True)

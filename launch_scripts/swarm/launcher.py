@@ -623,17 +623,11 @@ def _check_log_dir(path: Path) -> None:
     """:class:`SwarmError` unless ``path`` is a folder (made if missing) this process can write
     logs into: a file there, or a folder it cannot write, failed only once the hub's log was
     opened, with a traceback."""
-    try:
-        path.mkdir(parents=True, exist_ok=True)
-        probe = path / f".write-check-{os.getpid()}"
-        probe.touch()
-        probe.unlink()
-    except FileExistsError:
-        raise SwarmError(f"--log-dir {str(path)!r} is a file, not a folder") from None
-    except OSError as error:
-        raise SwarmError(
-            f"--log-dir {str(path)!r}: cannot write logs there: {error.strerror or error}"
-        ) from None
+    from launch_scripts.commands.outputs import folder_problem
+
+    problem = folder_problem("--log-dir", path, what="logs")
+    if problem is not None:
+        raise SwarmError(problem)
 
 
 def _short_run_dir() -> Path:
@@ -751,6 +745,12 @@ def run_swarm(
     for kill in kills:
         if kill.robot == AUCTIONEER and kill.at is None:
             raise ValueError("--kill auctioneer@start: give the auctioneer a time (auctioneer@SECONDS)")
+        if kill.robot == AUCTIONEER and kill.hang and kill.resume_after is None:
+            # stopped for ever, it is neither gone (no restart) nor there: no market could end
+            raise ValueError(
+                "--hang auctioneer@T: an auctioneer never resumed ends no market; "
+                "give it a time to resume after (auctioneer@T+W, W wall seconds)"
+            )
         if kill.robot not in known and kill.robot not in (ANY_ROBOT, AUCTIONEER):  # bad input: exit 2
             raise ValueError(
                 f"--kill {kill.robot!r}: no such robot; robots are {', '.join(scenario.robot_ids)}"

@@ -3,7 +3,9 @@ each refused in one line naming the flag and the value, exit 2, before anything 
 failed ``meetmarket keys --force`` leaves the key set it would have replaced as it was.
 
 Before, ``run --time-scale 1e-308`` and ``run --lease-ms 1`` started a swarm that never ended
-(the flags below add ``--timeout`` only so that such a run ends), ``--timeout -1`` started the
+(the flags below add ``--timeout`` only so that such a run ends; so did ``run --hang
+auctioneer@T`` without a resume: robots gave up after their patience, the run after its
+timeout), ``--timeout -1`` started the
 whole swarm to fail after it, NaN waits waited for ever, a failed ``keys --force`` left a new
 ``ca.pem`` beside the old certificates (no piece could connect again), and ``meet --world`` of a
 binary file or 2,000 ``--movers`` was a traceback or a search that never ended.
@@ -43,6 +45,7 @@ AGENT = ["agent", "--id", "r1", "--scenario", "small", "--insecure"]
         ([*RUN, "--timeout", "0"], ("--timeout", "got 0")),
         ([*RUN, "--hold-limit", "1e308", "--timeout", "5"], ("--hold-limit", "1e+308")),
         ([*RUN, "--kill", "r9@3", "--timeout", "5"], ("--kill 'r9'", "no such robot")),
+        ([*RUN, "--hang", "auctioneer@1", "--timeout", "5"], ("--hang auctioneer@T", "auctioneer@T+W")),
         ([*AUCTIONEER, "--time-scale", "1e-308"], ("--time-scale",)),
         ([*AUCTIONEER, "--wait-robots", "nan"], ("--wait-robots", "nan")),
         ([*AUCTIONEER, "--wait-robots", "-1"], ("--wait-robots", "-1")),
