@@ -1724,9 +1724,24 @@ class Auctioneer:
         out.append(Log(level="info", event="traded", detail=dict(entry)))
 
     def _trade_ack_timeout(self, trade: TradeRound, now: float, out: list[Action]) -> None:
-        for move in trade.moves.values():
-            if not move.resolved and move.stage == "release":
-                move.stage = "aborted"  # a late release is taken care of when its ack comes
+        unanswered = [m for m in trade.moves.values() if not m.resolved and m.stage == "release"]
+        for move in unanswered:
+            move.stage = "aborted"
+        for move in unanswered:
+            # The seller may have let go (its ack lost, or it stopped answering): kept as its
+            # own, the task would be done by nobody and the market never end.  So it goes back
+            # on the market, cancelled on the seller, as a team trade's unanswered release does.
+            rec = self._tasks[move.move.task_id]
+            if rec.award is move.seller_award and rec.state is TaskState.COMMITTED:
+                self._withdraw(
+                    rec,
+                    TaskEvent.REPORTED_FAILED,
+                    cause="ack_timeout",
+                    detail=f"no release ack from {move.move.seller} in trade {trade.trade_id} by {now:.6g} s",
+                    now=now,
+                    out=out,
+                    counts_as_attempt=False,
+                )
         for task_id, move in trade.moves.items():
             if move.resolved:
                 continue

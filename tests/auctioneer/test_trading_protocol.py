@@ -108,13 +108,19 @@ def test_a_missing_trade_ack_is_withdrawn_at_the_timeout() -> None:
     assert refusals(m.ack("r2", "v2", auction="t1")) == ["award_withdrawn"]
 
 
-def test_a_release_ack_after_the_timeout_puts_a_released_task_back_on_the_market() -> None:
+def test_a_release_unanswered_at_the_timeout_puts_the_task_back_on_the_market() -> None:
+    # the seller may have let go and its ack be lost (or it stopped answering): kept as the
+    # seller's, the task was done by nobody and the market waited for it for ever
     m = market_with_a_bad_allocation()
     quoted(m)
-    m.fire("tacks")  # the seller did not answer in time: the move is given up
-    assert m.auctioneer.task_team("v2") == ("r1",)
-    release_ack(m, "r1", "t1", "v2")  # ... but it had let go: nobody holds v2 now
+    out = m.fire("tacks")
     assert m.auctioneer.task_state("v2") is TaskState.OPEN and m.auctioneer.task_team("v2") == ()
+    (cancel,) = sends(out, "cancel")
+    assert cancel.to == "r1" and cancel.message.task_id == "v2"  # whatever r1 did, it drops v2
+    (entry,) = m.auctioneer.results()["reauctions"]
+    assert entry["cause"] == "ack_timeout" and entry["robots"] == ["r1"]
+    assert refusals(release_ack(m, "r1", "t1", "v2")) == ["late_release_ack"]
+    assert m.auctioneer.task_state("v2") is TaskState.OPEN  # and nobody holds it until re-awarded
 
 
 def test_quotes_are_checked() -> None:
