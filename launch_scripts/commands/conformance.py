@@ -95,7 +95,7 @@ def run(args: argparse.Namespace) -> int:
     if args.jobs < 1:
         return _fail(f"--jobs must be at least 1, got {args.jobs}")
     if args.work_dir is not None:
-        from launch_scripts.commands.outputs import folder_problem
+        from launch_scripts.runtime.folders import folder_problem
 
         problem = folder_problem("--work-dir", args.work_dir, what="the rules' logs")
         if problem is not None:

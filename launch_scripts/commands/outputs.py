@@ -9,7 +9,6 @@ option and the path.
 from __future__ import annotations
 
 import contextlib
-import os
 from pathlib import Path
 
 
@@ -41,23 +40,6 @@ def output_problem(option: str, path: str | Path, *, image: bool = False) -> str
     if not existed:
         with contextlib.suppress(OSError):
             target.unlink()
-    return None
-
-
-def folder_problem(option: str, path: str | Path, *, what: str = "files") -> str | None:
-    """Why ``path`` (given with ``option``, e.g. ``--log-dir``) is not a folder this process can
-    write ``what`` into, or ``None``.  The folder is made if missing (with its parents), and the
-    check is a write: a file created there and removed."""
-    target = Path(path)
-    try:
-        target.mkdir(parents=True, exist_ok=True)
-        probe = target / f".write-check-{os.getpid()}"
-        probe.touch()
-        probe.unlink()
-    except FileExistsError:
-        return f"{option} {str(path)!r} is a file, not a folder"
-    except OSError as error:
-        return f"{option} {str(path)!r}: cannot write {what} there: {error.strerror or error}"
     return None
 
 

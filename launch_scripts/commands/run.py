@@ -279,13 +279,14 @@ def print_run_report(results: dict[str, Any], console: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     from rich.console import Console
 
-    from launch_scripts.commands.outputs import folder_problem, output_problem
+    from launch_scripts.commands.outputs import output_problem
     from launch_scripts.evaluation.results import (
         ResultsError,
         exit_code_for,
         print_results_table,
         write_results,
     )
+    from launch_scripts.runtime.folders import folder_problem
     from launch_scripts.runtime.security import INSECURE_WARNING
     from launch_scripts.runtime.zenoh_config import ZenohConfigError
     from launch_scripts.scenario.schema import ScenarioError

@@ -623,7 +623,7 @@ def _check_log_dir(path: Path) -> None:
     """:class:`SwarmError` unless ``path`` is a folder (made if missing) this process can write
     logs into: a file there, or a folder it cannot write, failed only once the hub's log was
     opened, with a traceback."""
-    from launch_scripts.commands.outputs import folder_problem
+    from launch_scripts.runtime.folders import folder_problem
 
     problem = folder_problem("--log-dir", path, what="logs")
     if problem is not None:
