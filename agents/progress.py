@@ -17,7 +17,7 @@ from agents.outbox import Outbox
 from agents.routes import TIME_TOLERANCE
 from agents.schedule import Leg, Schedule
 from protocol.actions import CancelTimer, Send, StartTimer, TimerFired
-from protocol.messages import AUCTIONEER_ID, Holding, Resync, SyncReport, TaskProgress
+from protocol.messages import AUCTIONEER_ID, MAX_REASON_CHARS, Holding, Resync, SyncReport, TaskProgress
 
 _TIMER_PREFIX = "task:"
 
@@ -105,7 +105,7 @@ class ProgressReports:
             task_id=leg.task_id,
             status=status,
             time=now,
-            reason=reason[:500],
+            reason=reason[:MAX_REASON_CHARS],
             route=leg.route if with_route else (),
             box_route=leg.box_route if with_route else (),
             meet_point=leg.job.meet_point,

@@ -106,6 +106,7 @@ from protocol.actions import (
 )
 from protocol.messages import (
     AUCTIONEER_ID,
+    MAX_REASON_CHARS,
     Award,
     AwardAck,
     Bid,
@@ -1149,7 +1150,7 @@ class RobotAgent:
             auction_id=award.auction_id,
             task_id=award.task_id,
             accepted=accepted,
-            reason=reason[:500],
+            reason=reason[:MAX_REASON_CHARS],
         )
         out.actions.append(Send(to=AUCTIONEER_ID, message=ack))
         if not accepted:

@@ -145,6 +145,7 @@ from protocol.codec import LocalProtocolError
 from protocol.keys import check_id
 from protocol.messages import (
     AUCTIONEER_ID,
+    MAX_REASON_CHARS,
     Award,
     AwardAck,
     Bids,
@@ -2575,7 +2576,9 @@ class Auctioneer:
         for robot_id in robots:
             robot = self._roster.robots.get(robot_id)
             if robot is not None and robot.alive:
-                out.append(self._send(robot_id, CancelTask, task_id=rec.task.id, reason=f"{cause}: {detail}"))
+                # the detail may quote a robot's reason, as long as the field holds
+                reason = f"{cause}: {detail}"[:MAX_REASON_CHARS]
+                out.append(self._send(robot_id, CancelTask, task_id=rec.task.id, reason=reason))
         self._reauctions.append(
             {"task": rec.task.id, "time": now, "cause": cause, "robots": list(robots), "detail": detail}
         )

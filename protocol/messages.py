@@ -69,6 +69,10 @@ MAX_TERM = 1 << 31
 AUCTIONEER_ID = "auctioneer"
 """The sender id of the auctioneer; robots may not use it."""
 
+MAX_REASON_CHARS = 500
+"""Longest ``reason`` text of an ack, a report or a cancel (characters): whoever quotes another's
+reason in one of its own cuts it to this."""
+
 # --------------------------------------------------------------------------- tasks
 
 # The task kinds live in protocol/tasks/ (one module each); the union is the registered kinds.
@@ -402,7 +406,7 @@ class AwardAck(_Envelope):
     auction_id: Identifier
     task_id: Identifier
     accepted: bool
-    reason: str = Field(default="", max_length=500)
+    reason: str = Field(default="", max_length=MAX_REASON_CHARS)
 
 
 class TaskProgress(_Envelope):
@@ -417,7 +421,7 @@ class TaskProgress(_Envelope):
     task_id: Identifier
     status: Literal["started", "done", "failed"]
     time: NonNegative
-    reason: str = Field(default="", max_length=500)
+    reason: str = Field(default="", max_length=MAX_REASON_CHARS)
     route: tuple[TimedPoint, ...] = ()
     box_route: tuple[TimedPoint, ...] = ()
     meet_point: Point | None = None
@@ -432,7 +436,7 @@ class CancelTask(_AuctioneerEnvelope):
 
     kind: Literal["cancel"] = "cancel"
     task_id: Identifier
-    reason: str = Field(default="", max_length=500)
+    reason: str = Field(default="", max_length=MAX_REASON_CHARS)
 
 
 class TradeCall(_AuctioneerEnvelope):
@@ -520,7 +524,7 @@ class ReleaseAck(_Envelope):
     trade_id: Identifier
     task_id: Identifier
     accepted: bool
-    reason: str = Field(default="", max_length=500)
+    reason: str = Field(default="", max_length=MAX_REASON_CHARS)
 
 
 class Resync(_AuctioneerEnvelope):
