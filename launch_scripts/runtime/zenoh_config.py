@@ -89,13 +89,32 @@ class ZenohSettings:
 
 _RUST_LOCATION = re.compile(r"\s*at /\S+\.rs:\d+\.?")
 _JSON5_MESSAGE = re.compile(r'Json5Err\(Message \{ msg: "(.*?)", location: .*\}\)', re.DOTALL)
+_SERDE_MESSAGE = re.compile(
+    r'(?:JSON error: )?Message \{ msg: "(.*?)", location: '
+    r"(?:Some\(Location \{ line: (\d+), column: (\d+) \}\)|None) \}",
+    re.DOTALL,
+)
+_SYNTAX_AT = re.compile(r"-->\s*(\d+):(\d+)")
+_SYNTAX_WHAT = re.compile(r"^\s*=\s*(.+)$", re.MULTILINE)
+
+
+def _serde_message(match: re.Match[str]) -> str:
+    where = f" (at line {match.group(2)}, column {match.group(3)})" if match.group(2) else ""
+    return match.group(1) + where
 
 
 def _zenoh_reason(error: BaseException) -> str:
-    """The readable part of a ``ZError``: zenoh appends the Rust source location (also inside a
-    nested error, e.g. ``--connect bogus``) and wraps a config value's error in ``Json5Err``."""
+    """The readable part of a ``ZError``, on one line: zenoh appends the Rust source location
+    (also inside a nested error, e.g. ``--connect bogus``), wraps a config value's error in
+    ``Json5Err`` and a config file's in ``Message { msg, location }``, and reports a file's
+    syntax error as a drawing of the line over several lines."""
     text = _RUST_LOCATION.sub("", str(error)).strip()
-    return _JSON5_MESSAGE.sub(lambda m: m.group(1), text).strip()
+    text = _JSON5_MESSAGE.sub(lambda m: m.group(1), text)
+    text = _SERDE_MESSAGE.sub(_serde_message, text)
+    at, what = _SYNTAX_AT.search(text), _SYNTAX_WHAT.search(text)
+    if at is not None and what is not None:
+        text = f"{what.group(1).strip()} (at line {at.group(1)}, column {at.group(2)})"
+    return " ".join(text.split())
 
 
 def _insert(config: zenoh.Config, key: str, value: Any, origin: str) -> None:
@@ -123,7 +142,8 @@ def load_config_file(path: Path) -> zenoh.Config:
     import zenoh
 
     if not path.is_file():
-        raise ZenohConfigError(f"zenoh config file {str(path)!r} does not exist")
+        what = "is a directory" if path.is_dir() else "is not a file" if path.exists() else "does not exist"
+        raise ZenohConfigError(f"zenoh config file {str(path)!r} {what}")
     try:
         return zenoh.Config.from_file(str(path))
     except zenoh.ZError as error:

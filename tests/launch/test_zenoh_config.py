@@ -108,6 +108,34 @@ def test_an_invalid_file_names_the_file_and_the_problem(tmp_path: Path) -> None:
     assert ".rs:" not in message  # no Rust source locations
 
 
+@pytest.mark.parametrize(
+    ("text", "reason"),
+    [
+        ("{\n", "expected identifier or string (at line 2, column 1)"),
+        (
+            '{"mode": "banana"}',
+            "unknown variant `banana`, expected one of `router`, `peer`, `client` (at line 1, column 10)",
+        ),
+    ],
+    ids=["syntax", "value"],
+)
+def test_an_invalid_file_is_one_line_without_zenohs_internals(tmp_path: Path, text: str, reason: str) -> None:
+    # before: a syntax error was zenoh's five-line drawing of the line, a bad value its Rust
+    # ``Message { msg: ..., location: Some(Location { ... }) }``
+    path = tmp_path / "bad.json5"
+    path.write_text(text)
+    with pytest.raises(ZenohConfigError) as info:
+        build_config(ZenohSettings(config_file=path))
+    assert str(info.value) == f"zenoh config file {str(path)!r} is invalid: {reason}"
+
+
+def test_a_directory_or_a_device_is_not_called_missing(tmp_path: Path) -> None:
+    with pytest.raises(ZenohConfigError, match="is a directory"):
+        build_config(ZenohSettings(config_file=tmp_path))
+    with pytest.raises(ZenohConfigError, match="is not a file"):
+        build_config(ZenohSettings(config_file=Path("/dev/null")))
+
+
 def test_a_missing_file_is_named(tmp_path: Path) -> None:
     with pytest.raises(ZenohConfigError, match=r"nope\.json5.*does not exist"):
         build_config(ZenohSettings(config_file=tmp_path / "nope.json5"))
