@@ -362,7 +362,8 @@ class KeySet:
     robots: tuple[str, ...]
 
     def config_file(self, identity: str) -> Path:
-        """``<id>.json5``, or :class:`CredentialsError` naming what is missing."""
+        """``<id>.json5``, or :class:`CredentialsError` naming what is missing or is no PEM file
+        (found here: zenoh would only fail to connect, after its timeout)."""
         path = self.directory / f"{identity}.json5"
         for needed in (path, self.directory / f"{identity}.key", self.directory / f"{identity}.pem"):
             if not needed.is_file():
@@ -370,6 +371,12 @@ class KeySet:
                     f"--keys {str(self.directory)!r} has no credentials for {identity!r} "
                     f"({needed.name} missing; it holds {', '.join(self.identities())})"
                 )
+        for pem, marker, what in (
+            (self.directory / CA_FILE, _CERTIFICATE_PEM, "the swarm's CA certificate"),
+            (self.directory / f"{identity}.pem", _CERTIFICATE_PEM, f"the certificate of {identity!r}"),
+            (self.directory / f"{identity}.key", _PRIVATE_KEY_PEM, f"the private key of {identity!r}"),
+        ):
+            _check_pem(pem, marker, what)
         return path
 
     def identities(self) -> list[str]:
@@ -383,13 +390,38 @@ def read_key_set(directory: Path) -> KeySet:
         raise CredentialsError(
             f"--keys {str(directory)!r} is not a keys folder (no {SWARM_FILE}; see `meetmarket keys`)"
         )
+    where = repr(str(summary))
     try:
         fields = json.loads(summary.read_text(encoding="utf-8"))
-        return KeySet(
-            directory=directory,
-            swarm=str(fields["swarm"]),
-            hub=str(fields["hub"]),
-            robots=tuple(str(r) for r in fields["robots"]),
+    except (OSError, ValueError) as error:
+        raise CredentialsError(f"{where} is not valid JSON: {error}") from None
+    if not isinstance(fields, dict):
+        raise CredentialsError(f"{where} is not valid: expected an object, got {type(fields).__name__}")
+    for name, kind, what in (
+        ("swarm", str, "a string"),
+        ("hub", str, "a string"),
+        ("robots", list, "a list"),
+    ):
+        if not isinstance(fields.get(name), kind):
+            got = "nothing" if name not in fields else repr(fields[name])[:80]
+            raise CredentialsError(f"{where} is not valid: {name!r} must be {what}, got {got}")
+    robots = fields["robots"]
+    if not all(isinstance(r, str) for r in robots):
+        raise CredentialsError(f"{where} is not valid: 'robots' must list robot ids, got {robots!r:.80}")
+    return KeySet(directory=directory, swarm=fields["swarm"], hub=fields["hub"], robots=tuple(robots))
+
+
+_CERTIFICATE_PEM = "-----BEGIN CERTIFICATE-----"
+_PRIVATE_KEY_PEM = "PRIVATE KEY-----"
+
+
+def _check_pem(path: Path, marker: str, what: str) -> None:
+    """:class:`CredentialsError` unless ``path`` is a readable PEM file holding ``marker``."""
+    try:
+        text = path.read_bytes()[: 1 << 20].decode("ascii", errors="replace")
+    except OSError as error:
+        raise CredentialsError(f"{str(path)!r} ({what}): cannot read it: {error.strerror or error}") from None
+    if marker not in text:
+        raise CredentialsError(
+            f"{str(path)!r} is not {what} in PEM form: regenerate the folder with `meetmarket keys`"
         )
-    except (ValueError, KeyError, TypeError) as error:
-        raise CredentialsError(f"{str(summary)!r} is not valid: {type(error).__name__} {error}") from None

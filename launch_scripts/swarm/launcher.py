@@ -638,7 +638,13 @@ def _short_run_dir() -> Path:
 def _run_keys(options: SwarmOptions, run_dir: Path, swarm: str, scenario: Scenario) -> Path:
     """The key folder of this run: ``options.keys`` (checked against the swarm), or a fresh set
     in the run directory for a hub on ``options.hub_listen`` or a free loopback port."""
-    from launch_scripts.runtime.credentials import CredentialsError, read_key_set, write_swarm_keys
+    from launch_scripts.runtime.credentials import (
+        HUB_ID,
+        WATCH_ID,
+        CredentialsError,
+        read_key_set,
+        write_swarm_keys,
+    )
 
     try:
         if options.keys is not None:
@@ -650,6 +656,8 @@ def _run_keys(options: SwarmOptions, run_dir: Path, swarm: str, scenario: Scenar
             missing = [r for r in scenario.robot_ids if r not in key_set.robots]
             if missing:
                 raise SwarmError(f"--keys {str(options.keys)!r} has no credentials for {', '.join(missing)}")
+            for identity in (HUB_ID, AUCTIONEER, WATCH_ID, *scenario.robot_ids):
+                key_set.config_file(identity)  # each file there and in PEM form, before any start
             return options.keys
         listen = list(options.hub_listen)
         if len(listen) > 1:

@@ -181,3 +181,45 @@ def test_only_the_auctioneer_closes_the_market_and_every_robot_hears_it() -> Non
 def test_identities_must_be_unique() -> None:
     with pytest.raises(ValueError, match="appear twice"):
         access_control("s1", ["r1", "r1"])
+
+
+@pytest.mark.parametrize(
+    ("summary", "message"),
+    [
+        ("[]", "expected an object, got list"),
+        ('{"swarm": 5}', "'swarm' must be a string, got 5"),
+        ('{"swarm": "s", "robots": []}', "'hub' must be a string, got nothing"),
+        ('{"swarm": "s", "hub": "tls/127.0.0.1:1", "robots": [1]}', "'robots' must list robot ids"),
+    ],
+)
+def test_a_broken_swarm_summary_names_its_field_not_a_python_exception(
+    tmp_path: Path, summary: str, message: str
+) -> None:
+    (tmp_path / "swarm.json").write_text(summary)
+    with pytest.raises(CredentialsError) as info:
+        read_key_set(tmp_path)
+    assert message in str(info.value) and "Error" not in str(info.value), info.value
+
+
+@pytest.mark.parametrize(
+    ("broken", "message"),
+    [
+        ("ca.pem", "is not the swarm's CA certificate in PEM form"),
+        ("r1.pem", "is not the certificate of 'r1' in PEM form"),
+        ("r1.key", "is not the private key of 'r1' in PEM form"),
+    ],
+)
+def test_a_garbled_certificate_or_key_is_named_before_any_piece_starts(
+    tmp_path: Path, capsys: Any, broken: str, message: str
+) -> None:
+    # before: the piece started and, its TLS config unusable, failed after its 10 s connect
+    # timeout with "Unable to connect", naming no file
+    key_dir = tmp_path / "keys"
+    assert main(["keys", "small", "--out", str(key_dir), "--hub", "tls/127.0.0.1:17094"]) == 0
+    (key_dir / broken).write_text("not a PEM file\n")
+    with pytest.raises(CredentialsError, match=message):
+        read_key_set(key_dir).config_file("r1")
+    capsys.readouterr()
+    assert main(["run", "small", "--keys", str(key_dir), "--no-progress", "--quiet"]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and str(key_dir / broken) in err[0] and message in err[0], err
