@@ -10,15 +10,13 @@ ends with every task done, each by exactly one team, the one the results name.""
 
 from __future__ import annotations
 
-import json
-from collections import defaultdict
 from typing import Any
 
 from launch_scripts.drive.build import build_machines
 from launch_scripts.drive.sim import AUCTIONEER_ID, EventLoop
 from launch_scripts.scenario.schema import bundled_scenario_path, load_scenario
 from protocol.actions import Action, Send
-from tests.support.sim_restart import sim_gate
+from tests.support.sim_restart import done_reports, sim_gate
 
 
 class SilentSeller:
@@ -55,16 +53,11 @@ def test_a_seller_that_never_acknowledges_a_release_does_not_stall_the_market() 
     assert seller.dropped > 0  # the case happened: a release went unanswered
     results = built.auctioneer.results()
     assert finished, [(t["id"], t["status"]) for t in results["tasks"] if t["status"] != "done"]
-    done_by: dict[str, list[str]] = defaultdict(list)
-    for line in loop.log:
-        entry = json.loads(line)
-        msg = entry.get("msg")
-        if entry.get("type") == "msg" and entry.get("kind") == "task_progress" and msg["status"] == "done":
-            done_by[msg["task_id"]].append(msg["sender"])
+    done_by = done_reports(loop)  # task -> the robots whose done report reached the auctioneer
     for task in results["tasks"]:
         if task["status"] == "cancelled":  # the scenario cancels it (cancel_at)
             continue
         assert task["status"] == "done", task
-        assert sorted(set(done_by[task["id"]])) == sorted(task["team"]), (task["id"], done_by[task["id"]])
+        assert done_by[task["id"]] == set(task["team"]), (task["id"], done_by[task["id"]])
     causes = {r["cause"] for r in results["reauctions"] if silent in r["robots"]}
     assert "ack_timeout" in causes, results["reauctions"]
