@@ -226,6 +226,8 @@ def run(args: argparse.Namespace) -> int:
     except ValueError as error:  # --robots out of range
         return _fail(str(error))
     problem = None if args.out is None else output_problem("--out", args.out)
+    if problem is None and args.state is not None:  # a directory, or under a file
+        problem = output_problem("--state", args.state)
     if problem is not None:  # found now, not after the whole market
         return _fail(problem)
     from launch_scripts.commands.titles import set_process_title

@@ -148,3 +148,16 @@ def test_meet_gathers_at_most_a_gather_tasks_team(capsys: pytest.CaptureFixture[
     assert_one_line(*run_cli(["meet", "--movers", many], capsys), "--movers", "at most 8", "got 2000")
     eight = ";".join(f"{i},{i % 3},1" for i in range(8))
     assert run_cli(["meet", "--movers", eight, "--json"], capsys)[0] == 0
+
+
+@pytest.mark.parametrize("under", [False, True], ids=["a directory", "under a file"])
+def test_an_auctioneer_state_file_that_cannot_be_a_ledger_names_the_flag(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], under: bool
+) -> None:
+    # before: "DIR: not a meetmarket ledger (unable to open database file)" and "FILE/x: cannot
+    # open its lock file: File exists", neither naming the flag nor what is wrong with the path
+    (tmp_path / "a-file").write_text("not a folder")
+    state = tmp_path / "a-file" / "ledger.db" if under else tmp_path
+    code, err = run_cli([*AUCTIONEER, "--wait-robots", "1", "--state", str(state)], capsys)
+    assert_one_line(code, err, f"--state {state}", "a file, not a folder" if under else "is a directory")
+    assert (tmp_path / "a-file").read_text() == "not a folder"
