@@ -58,6 +58,7 @@ from typing import Any
 from agents.auctions import KEEP_AUCTIONS, Auction
 from agents.call_order import CallOrder
 from agents.coalition import best_team, coalition_sizes
+from agents.envelope import Envelopes
 from agents.floors import FloorBidding
 from agents.insertion_bound import MakespanBound
 from agents.kinds import KindPricing, pricing_for
@@ -210,12 +211,10 @@ class RobotAgent:
         self.call_order = CallOrder(robot_id, self._auctions)
         """Calls that wait for their base call or for my award (:mod:`agents.call_order`)."""
         self._reported_state: tuple[Point, float] | None = None
-        self._seq = 0
-        self.msg_prefix = "m"
-        """What goes before the sequence number in our message ids (a live driver sets an
-        incarnation here, see :mod:`protocol.authority`)."""
+        self._envelopes = Envelopes(swarm, robot_id)
+        """The ids of my messages (its own object: my parts hold it with no cycle back to me)."""
         self._running = False
-        self.progress = ProgressReports(self.schedule, self._envelope)
+        self.progress = ProgressReports(self.schedule, self._envelopes)
         """Timers and reports of my committed legs (:mod:`agents.progress`)."""
 
     # ------------------------------------------------------------------ public API
@@ -1506,9 +1505,18 @@ class RobotAgent:
             self._invited = {k for k in self._invited if k[0] != old}
             self._consented = {k: v for k, v in self._consented.items() if k[0] != old}
 
+    @property
+    def msg_prefix(self) -> str:
+        """What goes before the sequence number in our message ids (a live driver sets an
+        incarnation here, see :mod:`protocol.authority`)."""
+        return self._envelopes.prefix
+
+    @msg_prefix.setter
+    def msg_prefix(self, value: str) -> None:
+        self._envelopes.prefix = value
+
     def _envelope(self) -> dict[str, Any]:
-        self._seq += 1
-        return {"swarm": self.swarm, "sender": self.robot_id, "msg_id": f"{self.msg_prefix}{self._seq}"}
+        return self._envelopes()
 
 
 def _least(floor: float | None, bound: float) -> float:
