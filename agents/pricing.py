@@ -69,21 +69,25 @@ class Availability:
 class Quote:
     """A priced offer for one task.
 
-    ``legs`` pairs each bidder (plan order) with the leg it would commit; for a single bid
-    ``insertion`` says where in the bidder's schedule it goes.
+    ``legs`` pairs each bidder of a team bid (plan order) with the leg it would commit; a single
+    bid has none there: ``insertion`` says where in the bidder's schedule it goes, and its
+    :attr:`~agents.schedule.Insertion.leg` is built only if asked for (:meth:`leg_of`), since
+    most single bids are never awarded.
     """
 
     task_id: str
     price: float
     finish_time: float
     plan: PlanSummary
-    legs: tuple[tuple[str, Leg], ...]
+    legs: tuple[tuple[str, Leg], ...] = ()
     insertion: Insertion | None = None
 
     def leg_of(self, robot: str) -> Leg:
         for who, leg in self.legs:
             if who == robot:
                 return leg
+        if self.insertion is not None and self.plan.robots == (robot,):
+            return self.insertion.leg
         raise KeyError(f"robot {robot!r} is not in the plan of {self.task_id!r}")
 
 
@@ -116,14 +120,14 @@ def quote_single(
         insertion = schedule.best_insertion(job, objective, now)
     except GeometryError as exc:
         raise NoBid(f"task {task.id!r} is unreachable: {exc}") from None
-    leg = insertion.leg
-    plan = PlanSummary(robots=(robot,), start_time=leg.start_time, finish_time=leg.finish_time)
+    # the insertion's times are its leg's to the bit (:class:`~agents.schedule.Insertion`)
+    finish = insertion.finish_time
+    plan = PlanSummary(robots=(robot,), start_time=insertion.start_time, finish_time=finish)
     return Quote(
         task_id=task.id,
         price=max(0.0, insertion.cost(objective)),
-        finish_time=leg.finish_time,
+        finish_time=finish,
         plan=plan,
-        legs=((robot, leg),),
         insertion=insertion,
     )
 

@@ -79,10 +79,13 @@ def build_robot(
     time_scale: float | None = None,
     geometry: Geometry | None = None,
     hold: bool = False,
+    team_tasks: bool | None = None,
 ) -> RobotAgent:
     """Robot ``robot_id`` of ``scenario``; ``geometry``: paths already planned in its world;
     ``hold``: live on a clock that stops while the market deliberates.  It shares its state with
-    its peers only when the market has team tasks (peers read it only to choose partners)."""
+    its peers only when the market has team tasks (peers read it only to choose partners):
+    ``team_tasks``, :func:`has_team_tasks` of ``scenario`` if the caller found it already (it
+    reads every task: once per scenario, not once per robot)."""
     from agents.robot import RobotAgent
 
     spec = scenario.robot(robot_id)
@@ -93,7 +96,7 @@ def build_robot(
         spec.position,
         spec.speed,
         start_margin=start_margin(time_scale, hold=hold),
-        share_state=has_team_tasks(scenario),
+        share_state=has_team_tasks(scenario) if team_tasks is None else team_tasks,
         geometry=geometry,
         pair_slots=scenario.market.pair_slots,
         before_meetings=scenario.market.insert_before_meetings,
@@ -164,10 +167,13 @@ def build_machines(
     scenario: Scenario, *, swarm: str | None = None, time_scale: float | None = None
 ) -> Machines:
     """Every machine of ``scenario``, as :func:`build_auctioneer` and :func:`build_robot` make them."""
+    team_tasks = has_team_tasks(scenario)
     return Machines(
         auctioneer=build_auctioneer(scenario, swarm=swarm, time_scale=time_scale),
         robots={
-            robot_id: build_robot(scenario, robot_id, swarm=swarm, time_scale=time_scale)
+            robot_id: build_robot(
+                scenario, robot_id, swarm=swarm, time_scale=time_scale, team_tasks=team_tasks
+            )
             for robot_id in scenario.robot_ids
         },
     )

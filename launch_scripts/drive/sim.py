@@ -28,7 +28,8 @@ every fired timer (``timer``), every peer event (``peer``), every ``Log`` action
 with fault injection, every frame dropped, duplicated or delayed (``fault``).
 A delivered message's line is written when the log is read (:class:`EventLog`), from the frame's
 bytes, which the deliveries of one broadcast share: a run keeps one copy of each frame, not one
-rendered line per recipient, and renders each frame once however many robots it reached.
+rendered line per recipient, and renders each frame once however many robots it reached.  So is
+the line of a ``Log`` action whose detail holds plain values only (kept as a copy of them).
 """
 
 from __future__ import annotations
@@ -44,7 +45,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal, NamedTuple
 
 from auctioneer.results import Results, results_document
-from launch_scripts.drive.build import build_auctioneer, build_robot, buy_compiled_search
+from launch_scripts.drive.build import build_auctioneer, build_robot, buy_compiled_search, has_team_tasks
 from launch_scripts.drive.collector import collector_paused
 from launch_scripts.drive.faults import DELIVERED, Fate, FaultInjector, FaultPlan
 from launch_scripts.drive.kernel import (
@@ -148,19 +149,62 @@ _Delivered = tuple[float, str, str, str, bytes]
 """A delivered message as the log keeps it: (time s, from, to, kind, frame)."""
 
 
+class _Logged(NamedTuple):
+    """A machine's ``Log`` action as the log keeps it until its line is read: the detail is a
+    copy of plain values only (:func:`_settled`), so the line rendered later is the line it
+    would have been when it was logged."""
+
+    owner: str
+    level: str
+    event: str
+    detail: dict[str, Any]
+    now: float
+
+
+_PLAIN = frozenset({str, int, float, bool, type(None)})
+"""The types of detail values a line may be rendered from later: none can change."""
+
+
+def _settled(detail: Mapping[str, Any]) -> dict[str, Any] | None:
+    """A copy of ``detail`` that renders as it does now whatever happens to its values later:
+    plain values as they are, a list or tuple of plain values as a tuple (json renders both
+    alike); ``None`` if a value is anything else (render it now)."""
+    out: dict[str, Any] = {}
+    for key, value in detail.items():
+        kind = type(value)
+        if kind in _PLAIN:
+            out[key] = value
+        elif (kind is list or kind is tuple) and all(type(item) in _PLAIN for item in value):
+            out[key] = tuple(value)
+        else:
+            return None
+    return out
+
+
 class EventLog(Sequence[str]):
     """The event log: one JSON line per entry (sorted keys, compact), rendered when read.
 
     Entries are kept as lines, except delivered messages, kept as their frame (shared by every
-    delivery of it) until a line is asked for; each frame's JSON is rendered once per read.
+    delivery of it) until a line is asked for; each frame's JSON is rendered once per read; and
+    ``Log`` actions whose detail holds plain values only, kept as those values (a run that is
+    never asked for its log never renders them: most lines of a large run are such logs).
     """
 
     def __init__(self) -> None:
-        self._entries: list[str | _Delivered] = []
+        self._entries: list[str | _Delivered | _Logged] = []
         self._frame_text: tuple[bytes, str] | None = None
 
     def append(self, line: str) -> None:
         self._entries.append(line)
+
+    def append_action(self, owner: str, action: Log, now: float) -> None:
+        """The line of ``owner``'s ``action`` at ``now`` (s), :func:`log_line`'s, rendered when
+        read if its detail allows (:func:`_settled`), else now."""
+        detail = _settled(action.detail)
+        if detail is None:
+            self._entries.append(log_line(owner, action, now))
+        else:
+            self._entries.append(_Logged(owner, action.level, action.event, detail, now))
 
     def append_delivery(self, t: float, sender: str, recipient: str, kind: str, data: bytes) -> None:
         self._entries.append((t, sender, recipient, kind, data))
@@ -176,9 +220,11 @@ class EventLog(Sequence[str]):
     def __iter__(self) -> Iterator[str]:
         return (self._line(e) for e in self._entries)
 
-    def _line(self, entry: str | _Delivered) -> str:
+    def _line(self, entry: str | _Delivered | _Logged) -> str:
         if isinstance(entry, str):
             return entry
+        if isinstance(entry, _Logged):
+            return _log_text(entry.owner, entry.level, entry.event, entry.detail, entry.now)
         t, sender, recipient, kind, data = entry
         # json.dumps of {"t", "type": "msg", "from", "to", "kind", "msg"} with sorted keys, put
         # together from its parts so the frame's JSON is rendered once for all its deliveries
@@ -442,7 +488,7 @@ class EventLoop:
             raise SimulationError(str(exc)) from None
 
     def log_action(self, owner: str, action: Log) -> None:
-        self.log.append(log_line(owner, action, self.now))
+        self.log.append_action(owner, action, self.now)
 
     def send(self, sender: str, action: Send) -> None:
         """Put ``action``'s message, encoded, on the bus at the present time (kernel ``Effects``)."""
@@ -509,12 +555,17 @@ def machine_failure(name: str, now: float, exc: BaseException) -> str:
 
 def log_line(owner: str, action: Log, now: float) -> str:
     """The event log's line for ``owner``'s ``action`` at market time ``now`` (s)."""
+    return _log_text(owner, action.level, action.event, action.detail, now)
+
+
+def _log_text(owner: str, level: str, event: str, detail: Mapping[str, Any], now: float) -> str:
+    """:func:`log_line` from the parts of the action."""
     # _dumps({"t", "type": "log", "who", "level", "event", "detail"}), its sorted keys written
     # out: json.dumps renders a value nested as it renders it alone, so only the detail
     # (the one part that differs line to line) is rendered here
     return (
-        f'{{"detail":{_dumps(action.detail)},"event":{_json_text(action.event)},'
-        f'"level":{_json_text(action.level)},"t":{_json_number(now)},'
+        f'{{"detail":{_dumps(detail)},"event":{_json_text(event)},'
+        f'"level":{_json_text(level)},"t":{_json_number(now)},'
         f'"type":"log","who":{_json_text(owner)}}}'
     )
 
@@ -617,7 +668,8 @@ def _receipted(machine: Machine, name: str, scenario: Scenario) -> ReceiptedDeli
 
 def robot_machines(scenario: Scenario, names: Iterable[str], *, receipted: bool) -> dict[str, Machine]:
     """Robots ``names`` of ``scenario`` as :func:`simulate` runs them (``receipted``: with faults)."""
-    robots: dict[str, Machine] = {name: build_robot(scenario, name) for name in names}
+    team_tasks = has_team_tasks(scenario)
+    robots: dict[str, Machine] = {name: build_robot(scenario, name, team_tasks=team_tasks) for name in names}
     if receipted:
         return {name: _receipted(m, name, scenario) for name, m in robots.items()}
     return robots

@@ -195,6 +195,25 @@ def test_single_bids_price_the_best_insertion_under_the_objective() -> None:
     assert ts.insertion is not None and ts.insertion.index == 3
 
 
+def test_a_single_bids_plan_and_finish_are_its_legs_to_the_bit() -> None:
+    """A single quote's plan times come from its insertion, its leg built only when asked
+    (:meth:`Quote.leg_of`): the leg has those times exactly, round obstacles and with waits."""
+    geo = Geometry(World(**WALLED))
+    sched = Schedule(geometry=geo, speed=0.7, origin_position=(1.0, 1.0))
+    places = [(17.3, 15.1), (2.2, 18.4), (15.9, 2.6), (3.3, 9.1), (18.6, 8.8), (9.7, 16.2)]
+    for i, place in enumerate(places):
+        task = VisitTask(id=f"v{i}", location=place, service_time=0.3 * i, release_at=2.0 * i)
+        for objective in ("makespan", "total-time"):
+            quote = quote_single(sched, task, "r1", objective, now=0.5, earliest_start=0.5 + i)
+            leg = quote.leg_of("r1")
+            assert (quote.plan.start_time, quote.plan.finish_time) == (leg.start_time, leg.finish_time)
+            assert quote.finish_time == leg.finish_time
+            with pytest.raises(KeyError):
+                quote.leg_of("r2")
+        assert quote.insertion is not None
+        sched.commit(quote.insertion)
+
+
 def test_no_single_bid_for_work_one_robot_cannot_do() -> None:
     geo = Geometry(World(**WALLED))
     sched = Schedule(geometry=geo, speed=1.0, origin_position=(1.0, 1.0))

@@ -76,3 +76,25 @@ def test_delivery_lines_at_any_time_are_the_sorted_json_of_the_entry() -> None:
     for t in times:
         log.append_delivery(t, "auctioneer", "r1", "x", data)
     assert list(log) == [_expected(t, "auctioneer", "r1", "x", data) for t in times]
+
+
+def test_log_action_lines_are_those_of_the_moment_logged() -> None:
+    """A line may be rendered only when the log is read; a detail (or a list or dict in it)
+    changed after its action was logged does not change the line."""
+    loop = EventLoop({})
+    team = ["r1", "r2"]
+    nested = {"a": [1, 2]}
+    plain: dict[str, Any] = {"task": "v1", "team": team, "price": 1.5}
+    deep: dict[str, Any] = {"task": "v2", "nested": nested}
+    loop.now = 2.0
+    loop.log_action("r1", Log(level="info", event="bid", detail=plain))
+    loop.log_action("r1", Log(level="info", event="deep", detail=deep))
+    expected = [
+        _sorted_json({"t": 2.0, "type": "log", "who": "r1", "level": "info", "event": e, "detail": d})
+        for e, d in (("bid", plain), ("deep", deep))
+    ]
+    team.append("r3")
+    plain["price"] = 9.0
+    nested["a"].append(3)
+    deep["task"] = "v3"
+    assert list(loop.log) == expected
