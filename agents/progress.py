@@ -40,9 +40,13 @@ class ProgressReports:
         """Task id -> the auction of the award under which it reported the task done."""
         self.reports: list[TaskProgress] = []
         """Every task report sent, to send again when a restarted auctioneer asks (``Resync``)."""
+        self._synced: tuple[list[Leg], set[str]] | None = None
+        """The legs (the same objects) and started tasks the armed timers were last made to
+        match (:meth:`sync_timers`); ``None`` once a timer went, or before the first sync."""
 
     def on_timer(self, out: Outbox, timer: TimerFired, now: float) -> None:
         self._timers.pop(timer.name, None)
+        self._synced = None
         if not timer.name.startswith(_TIMER_PREFIX):
             out.log("debug", "unknown_timer", name=timer.name)
             return
@@ -118,6 +122,16 @@ class ProgressReports:
             out.log("info", "task_done", task=leg.task_id, auction=msg.auction_id, time=now)
 
     def sync_timers(self, out: Outbox) -> None:
+        """Arm the start and end timers of my legs as they are now, and cancel the others.
+
+        Every event the robot handles ends here, and most change nothing: when the legs are
+        the same objects (a leg is frozen: same times) and the same tasks have started as at
+        the last sync, with no timer gone since, the timers already match."""
+        legs, started = self.schedule.legs, self.schedule.started
+        synced = self._synced
+        if synced is not None and synced[0] == legs and synced[1] == started:
+            return
+        self._synced = (list(legs), set(started))
         wanted: dict[str, float] = {}
         for leg in self.schedule.legs:
             if leg.task_id not in self.schedule.started:
