@@ -216,7 +216,7 @@ def check_on_time(task_id: str, role: str, arrival: float, meet_time: float) -> 
         )
 
 
-@dataclass(frozen=True, slots=True, kw_only=True)
+@dataclass(slots=True, kw_only=True, eq=False)
 class Insertion:
     """The outcome of inserting ``job`` at position ``index`` of a schedule (not yet committed).
 
@@ -225,6 +225,10 @@ class Insertion:
     (s).  Most insertions priced are never committed, so a flexible job's leg is only timed here
     (:func:`leg_timing`) and :attr:`leg` builds it when first asked, to the same times; the legs
     after it are only timed too, and :meth:`Schedule.commit` builds them.
+
+    Read-only by convention, not frozen: every best insertion priced makes one, and a frozen
+    dataclass's ``__init__`` (a generic ``object.__setattr__`` per field) costs it about three
+    times a plain one's.  Compared and hashed by identity.
     """
 
     job: Job
@@ -244,7 +248,7 @@ class Insertion:
         """The new leg, built on first use (:func:`build_leg`, the times above to the bit)."""
         if self.built is None:
             geo, speed, t, here = self.departure
-            object.__setattr__(self, "built", build_leg(geo, self.job, speed, t, here))
+            self.built = build_leg(geo, self.job, speed, t, here)
         assert self.built is not None
         return self.built
 
