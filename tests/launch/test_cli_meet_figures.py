@@ -366,8 +366,12 @@ def test_random_free_points_keep_their_margin() -> None:
 
     spec = random_world(40, seed=1)
     pts = random_free_points(spec, 50, np.random.default_rng(0))
+    assert len(pts) == 50
     polys = [Polygon(o) for o in spec.obstacles]
+    xmin, ymin, xmax, ymax = spec.bounds
+    margin = spec.gap / 2 * 0.999
     for x, y in pts:
         from shapely.geometry import Point
 
-        assert all(p.distance(Point(x, y)) >= spec.gap / 2 * 0.999 for p in polys)
+        assert all(p.distance(Point(x, y)) >= margin for p in polys)
+        assert min(x - xmin, xmax - x, y - ymin, ymax - y) >= margin  # and from the boundary

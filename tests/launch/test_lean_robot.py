@@ -41,20 +41,26 @@ scenario = load_live_scenario(argparse.Namespace(scenario="warehouse", robots=No
 a, b = scenario.robots[:2]
 robot = RobotAgent(a.id, "s", scenario.world, a.position, a.speed)
 at = lambda r: Availability(robot=r.id, position=r.position, speed=r.speed, ready_at=0.0)
+priced = {{"single": 0, "pair": 0}}
 for task in scenario.protocol_tasks():
-    try:
+    try:  # a kind one robot cannot do (a heavy box) refuses; the others price
         quote_single(robot.schedule, task, a.id, "makespan", now=0.0, earliest_start=0.0)
+        priced["single"] += 1
     except Exception:
         pass
     try:
         quote_pair(robot.geometry, task, at(a), at(b), "makespan")
+        priced["pair"] += 1
     except Exception:
         pass
-print(json.dumps(sorted({{m.split(".")[0] for m in sys.modules}})))
+print(json.dumps({{"priced": priced, "modules": sorted({{m.split(".")[0] for m in sys.modules}})}}))
 """
 
 
 def test_a_robot_process_imports_no_plotting_ui_solver_or_compiler(tmp_path: Path) -> None:
-    loaded = set(python_json(ROBOT.format(sock=tmp_path / "nobody.sock"), timeout=120))
+    got = python_json(ROBOT.format(sock=tmp_path / "nobody.sock"), timeout=120)
+    loaded = set(got["modules"])
     assert {"zenoh", "agents", "meetpoint", "setproctitle"} <= loaded, "the robot really ran"
+    # the pricing path really ran too: a swallowed error in every quote would import nothing
+    assert got["priced"]["single"] > 0 and got["priced"]["pair"] > 0, got["priced"]
     assert sorted(loaded & set(NOT_IN_A_ROBOT)) == []
