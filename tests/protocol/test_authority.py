@@ -29,12 +29,14 @@ from protocol.messages import (
     Bids,
     CallForBids,
     CancelTask,
+    Holding,
     Message,
     PlanSummary,
     Receipt,
     Release,
     ReleaseAck,
     RobotState,
+    SyncReport,
     TaskProgress,
     TeamInvite,
     TradeCall,
@@ -260,6 +262,21 @@ def test_calls_for_bids_over_the_task_bound_are_refused() -> None:
     gate = Gate(SWARM, "r2", roster=ROSTER, limits=Limits(max_tasks_per_call=10))
     assert isinstance(verdict(gate, keys.broadcast_key(SWARM), cfb(tasks=10)), CallForBids)
     assert reason(verdict(gate, keys.broadcast_key(SWARM), cfb(tasks=11))) == "too_many_tasks"
+
+
+def test_sync_reports_over_the_task_bound_are_refused() -> None:
+    gate = Gate(SWARM, AUCTIONEER_ID, roster=ROSTER, limits=Limits(max_tasks_per_call=10))
+
+    def report(held: int) -> SyncReport:
+        holdings = tuple(Holding(task_id=f"v{i}", auction_id="a1", status="committed") for i in range(held))
+        return SyncReport(**env("r1"), resync_term=1, held=holdings)
+
+    at_bound = report(10)
+    assert verdict(gate, key_of(at_bound, AUCTIONEER_ID), at_bound) == at_bound
+    over = report(11)
+    refused = verdict(gate, key_of(over, AUCTIONEER_ID), over)
+    assert reason(refused) == "too_many_tasks"
+    assert isinstance(refused, Refusal) and "11 tasks in one sync report (at most 10)" in refused.detail
 
 
 def test_undecodable_frames_are_refused_with_the_codecs_reason(auctioneer: Gate) -> None:
