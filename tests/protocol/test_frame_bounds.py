@@ -89,3 +89,11 @@ def test_a_burst_is_admitted_to_its_last_frame_and_the_next_is_rate_limited() ->
 def test_a_byte_order_mark_or_invalid_utf8_is_refused() -> None:
     assert reason(gate().admit(KEY, b"\xef\xbb\xbf" + report(), 0.0)) == "invalid_message"
     assert reason(gate().admit(KEY, report().replace(b'"v1"', b'"v\xff"'), 0.0)) == "bad_json"
+
+
+def test_the_bounds_are_the_ones_the_security_model_states() -> None:
+    # The edge tests above follow the constants; docs/SECURITY.md states the numbers to other
+    # implementations (1 MiB frames, 32 levels, 256 tasks per call, 32 bids per robot per task),
+    # so a bound changed without them fails here.
+    assert (MAX_FRAME_BYTES, MAX_JSON_DEPTH) == (1024 * 1024, 32)
+    assert (DEFAULT_LIMITS.max_tasks_per_call, DEFAULT_LIMITS.max_bids_per_task) == (256, 32)
