@@ -54,6 +54,7 @@ def test_the_book_prices_as_a_fresh_insertion_on_every_schedule_with_those_conte
     jobs = [job for k, t in enumerate(_TASKS) if k not in held and (job := single_job(t, spec.id, _NOW))]
     book = PriceBook()
     gives = [_TASKS[k].id for k in held if releasable(schedule, _TASKS[k].id, _NOW)]
+    assert len(gives) == len(held)  # visits, none departed before 0 s: the loop below runs for each
     for give in gives:
         without = schedule_without(schedule, give, _NOW)
         page = book.page(without, _NOW)
