@@ -547,6 +547,13 @@ def test_refusals_are_counted_by_reason_in_the_results() -> None:
     assert refused[0].detail["task"] == "v1"  # a bid of a frame is refused alone, by its task
 
 
+def test_a_flood_the_driver_reports_in_one_refusal_counts_every_frame() -> None:
+    # a live driver reports a sender's burst over its rate as one event of ``count`` frames
+    m = market_in_round()
+    m.event(Rejected(sender_hint="r1", reason="over the rate", code="rate_limited", count=200))
+    assert m.auctioneer.results()["refusals"] == {"rate_limited": 200}
+
+
 # --------------------------------------------------------------------------- awards that fall through
 
 
