@@ -15,7 +15,7 @@ settings.  The shape is stable: keys may be added, never renamed::
     speed = 1.0                      # m/s
     [[tasks]]
     id = "v1"
-    kind = "visit"                   # visit | push | rendezvous
+    kind = "visit"                   # visit | push | rendezvous | gather
     location = [12, 3]
     [market]
     objective = "makespan"           # makespan | total-time
@@ -406,10 +406,12 @@ def _scenario_error(exc: ValidationError, source: str, data: Any) -> ScenarioErr
     elif kind == "missing":
         reason, value = "missing required key", _NO_VALUE
     elif kind == "union_tag_invalid":
-        reason, field = "kind must be one of 'visit', 'push', 'rendezvous'", f"{field}.kind"
+        # the registered kinds, read now: a kind registered after import is one of them
+        known = ", ".join(repr(name) for name in TASK_KINDS.names())
+        reason, field = f"kind must be one of {known}", f"{field}.kind"
         value = first.get("ctx", {}).get("tag", value)
     elif kind == "union_tag_not_found":
-        reason, value = "missing key 'kind' (visit | push | rendezvous)", _NO_VALUE
+        reason, value = f"missing key 'kind' ({' | '.join(TASK_KINDS.names())})", _NO_VALUE
     else:
         reason = first["msg"].removeprefix("Value error, ")
     more = len(errors) - 1

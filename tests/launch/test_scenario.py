@@ -23,6 +23,7 @@ from launch_scripts.scenario.schema import (
     resolve_scenario_path,
 )
 from meetpoint import World
+from protocol.tasks import TASK_KINDS
 
 BASE = """\
 name = "t"
@@ -243,12 +244,15 @@ def test_nan_speed(tmp_path: Path) -> None:
 
 def test_unknown_task_kind(tmp_path: Path) -> None:
     err = _error(tmp_path, _base().replace('kind = "rendezvous"', 'kind = "fly"'))
-    _assert_names(err, "tasks[2].kind", "visit", "'fly'")
+    # every registered kind is offered, not a list written once by hand
+    kinds = ", ".join(repr(name) for name in TASK_KINDS.names())
+    assert "gather" in kinds
+    _assert_names(err, "tasks[2].kind", f"kind must be one of {kinds}", "'fly'")
 
 
 def test_missing_task_kind(tmp_path: Path) -> None:
     err = _error(tmp_path, _base().replace('kind = "rendezvous"\n', ""))
-    _assert_names(err, "tasks[2]", "missing key 'kind'")
+    _assert_names(err, "tasks[2]", "missing key 'kind'", " | ".join(TASK_KINDS.names()))
 
 
 def test_missing_required_field(tmp_path: Path) -> None:
