@@ -100,7 +100,7 @@ from auctioneer.reports import (
 from auctioneer.resync import ResyncWait, holds_current
 from auctioneer.roster import Roster
 from auctioneer.round_clearing import round_winners
-from auctioneer.string_ruins import string_ruins
+from auctioneer.string_ruins import leaves_idle, string_ruins
 from auctioneer.teams import impossible_reason, team_sizes
 from auctioneer.timers import (
     JOIN_TIMER,
@@ -2176,11 +2176,14 @@ class Auctioneer:
         limit = self.market.string_ruins
         if self.market.objective != "makespan" or limit <= 0 or self._quote_stale:
             return []
-        if len(self._tradable()) > self.market.string_ruin_limit:
-            return []  # each ruin is a recreation: small markets only, as recreations are
         if not all(r in self._quotes for r in alive):
             return []
         quotes = {r: self._quotes[r][0] for r in alive}
+        values = {r: q.value for r, q in quotes.items()}
+        if len(self._tradable()) > self.market.string_ruin_limit and not leaves_idle(
+            values, self.market.string_ruin_idle
+        ):
+            return []  # each ruin is a recreation: in a large market only where a robot idles
         routes: dict[str, list[tuple[float, str]]] = {}
         for rec in self._tradable():
             if rec.award is not None:
@@ -2190,7 +2193,6 @@ class Auctioneer:
             route.sort()
         holders = self._single_holders()
         release, insert = release_prices(quotes, holders), insert_prices(quotes, holders)
-        values = {r: q.value for r, q in quotes.items()}
         return string_ruins(values, release, insert, routes, self._makespan(), limit)
 
     def _single_holders(self) -> dict[str, str]:

@@ -133,7 +133,11 @@ class MarketConfig(BaseModel):
       recreated as a recreation is (every other task kept) and made only if that improves the
       team objective by more than ``trade_threshold``; only under ``makespan``, and only where
       at most ``string_ruin_limit`` single-robot tasks are held and unstarted (each ruin is a
-      recreation: several calls to every robot).
+      recreation: several calls to every robot), and above it on a plan that leaves robots
+      idle: at least two of them with values below ``string_ruin_idle`` (0.5) of the makespan
+      (0: never above the limit).  In the benchmark's worlds at most one robot is left that
+      idle and no ruin runs above the limit; behind walls with few doorways several robots are
+      left nearly idle, and there the ruins find shorter plans.
     - ``pair_slots``: places a robot considers for a new team leg in its schedule, the end of
       its committed work included: 1 appends every team task after all committed work; more
       also try the earliest places between the flexible legs after its last anchor, which the
@@ -213,7 +217,12 @@ class MarketConfig(BaseModel):
     string_ruins: StrictInt = Field(default=8, ge=0)
     """String ruins tried per plan once nothing else helps (:mod:`auctioneer.string_ruins`); 0: none."""
     string_ruin_limit: StrictInt = Field(default=24, ge=2)
-    """String ruins run only where at most this many single-robot tasks are held and unstarted."""
+    """String ruins run on every plan where at most this many single-robot tasks are held and
+    unstarted; above it, only as ``string_ruin_idle`` says."""
+    string_ruin_idle: StrictFloat = Field(default=0.5, ge=0.0, le=1.0)
+    """Above ``string_ruin_limit`` held tasks, string ruins run only on a plan in which at least
+    two robots' values are below this fraction of the makespan
+    (:func:`auctioneer.string_ruins.leaves_idle`); 0: never."""
     max_trade_rounds: StrictInt = Field(default=1000, ge=0)
     swap_limit: StrictInt = Field(default=40, ge=0)
     swaps_after_stall: StrictBool = True

@@ -20,6 +20,13 @@ cheapest first, then the rest least loaded first; for each of those, up to :data
 tasks of its route from where its quote puts ``t`` (its route's tail without a quote; its
 awards' start times give the order).  A ruin is made only if its recreation improves the
 team objective by more than the threshold, by the robots' own prices, as every recreation.
+
+Each ruin is a recreation (several calls to every robot), so above a size the market tries them
+only on a plan that leaves robots idle for a large part of the makespan (:func:`leaves_idle`):
+where every robot works until near the makespan (the benchmark's own worlds), a block moved
+anywhere lands on a robot with no room for it and the ruins find nothing for their cost; a
+plan that leaves robots nearly idle while others finish late (walls with few doorways: the
+nearest robot to a task behind a wall is not the one that should take it) is where they pay.
 """
 
 from __future__ import annotations
@@ -30,6 +37,21 @@ from protocol.messages import TradePrice
 
 MAX_BLOCK = 6
 """Tasks of the other robot's route released with the makespan robot's task, at most."""
+
+
+IDLE_ROBOTS = 2
+"""Robots a plan must leave idle (:func:`leaves_idle`) for string ruins above the size limit."""
+
+
+def leaves_idle(values: Mapping[str, float], fraction: float) -> bool:
+    """Whether at least :data:`IDLE_ROBOTS` robots' values (s) are below ``fraction`` of the
+    highest: robots free for more than ``1 - fraction`` of the makespan (``fraction`` 0: never).
+    One such robot is often one that starts far from the work; several are a plan that leaves
+    part of the fleet out."""
+    if not values:
+        return False
+    top = max(values.values())
+    return sum(1 for v in values.values() if v < fraction * top) >= IDLE_ROBOTS
 
 
 def string_ruins(

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from auctioneer.string_ruins import MAX_BLOCK, string_ruins
+from auctioneer.string_ruins import IDLE_ROBOTS, MAX_BLOCK, leaves_idle, string_ruins
 from protocol.messages import TradePrice
 
 
@@ -60,3 +60,14 @@ def test_none_where_no_trade_can_lower_the_makespan() -> None:
     assert _ruins(baseline=30.0) == []  # finished work sets the makespan
     assert _ruins(routes={k: v for k, v in ROUTES.items() if k != "r1"}) == []  # r1 holds nothing tradable
     assert _ruins(values={}) == []
+
+
+def test_a_plan_leaves_robots_idle_when_two_values_are_below_the_fraction_of_the_highest() -> None:
+    assert IDLE_ROBOTS == 2
+    two = {"r1": 30.0, "r2": 14.0, "r3": 10.0}
+    assert leaves_idle(two, 0.5)  # r2 and r3 below 15 s
+    assert not leaves_idle(two, 0.4)  # only r3 below 12 s
+    assert not leaves_idle(VALUES, 0.5)  # only r3 (10 s of 30 s): one robot far from the work
+    assert not leaves_idle({"r1": 30.0, "r2": 15.0, "r3": 15.0}, 0.5)  # not below
+    assert not leaves_idle(two, 0.0)  # 0: never
+    assert not leaves_idle({}, 0.5)

@@ -1,4 +1,5 @@
-"""String ruins in the simulator (``string_ruins``, on in small markets): once no trade or
+"""String ruins in the simulator (``string_ruins``, on in small markets; above
+``string_ruin_limit`` held tasks only on a plan that leaves robots idle): once no trade or
 recreation helps, the market recreates a task of the makespan robot with the block of another
 robot's route it displaces, and makes it only if the robots' prices say the team objective
 improves.  On the held-out ``corridors`` world of ``bench.market`` 3 x 8 visit-only seed 504 that
@@ -56,10 +57,21 @@ def test_string_ruins_give_byte_identical_logs() -> None:
     assert list(first.log) == list(second.log)
 
 
-def test_more_held_tasks_than_the_limit_are_not_ruined() -> None:
+def test_above_the_limit_ruins_run_only_on_a_plan_that_leaves_robots_idle() -> None:
+    # 3 x 8 seed 504 over a limit of 7 held tasks: its plan leaves one robot free for most of
+    # the makespan, not two (auctioneer.string_ruins.IDLE_ROBOTS), so no ruin runs
     result = simulate(corridors(504).with_market(string_ruin_limit=7))
     assert ruins(result) == []
     assert result.results["makespan"] > 50.0
+    # 5 robots, 10 tasks, seed 702, over a limit of 4: its plan leaves two robots idle (values
+    # below half the makespan, measured), so the ruins run, unless string_ruin_idle says never
+    scenario = family_scenario("corridors", 702, 5, 10, mix="visit", obstacles=13)
+    scenario = scenario.with_market(string_ruin_limit=4)
+    idle = simulate(scenario)
+    never = simulate(scenario.with_market(string_ruin_idle=0.0))
+    check_sound(scenario, idle)
+    assert ruins(idle) and ruins(never) == []
+    assert idle.results["makespan"] <= never.results["makespan"] + 1e-9
 
 
 @pytest.mark.parametrize("seed", [500, 504, 506])
