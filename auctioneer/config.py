@@ -134,8 +134,8 @@ class MarketConfig(BaseModel):
       team objective by more than ``trade_threshold``; only under ``makespan``, and only where
       at most ``string_ruin_limit`` single-robot tasks are held and unstarted (each ruin is a
       recreation: several calls to every robot), and above it on a plan that leaves robots
-      idle: at least two of them with values below ``string_ruin_idle`` (0.5) of the makespan
-      (0: never above the limit).  In the benchmark's worlds at most one robot is left that
+      idle: a fifth of them (at least two) with values below ``string_ruin_idle`` (0.5) of the
+      makespan (0: never above the limit).  In the benchmark's worlds at most one robot is left that
       idle and no ruin runs above the limit; behind walls with few doorways several robots are
       left nearly idle, and there the ruins find shorter plans.
     - ``pair_slots``: places a robot considers for a new team leg in its schedule, the end of
@@ -220,8 +220,8 @@ class MarketConfig(BaseModel):
     """String ruins run on every plan where at most this many single-robot tasks are held and
     unstarted; above it, only as ``string_ruin_idle`` says."""
     string_ruin_idle: StrictFloat = Field(default=0.5, ge=0.0, le=1.0)
-    """Above ``string_ruin_limit`` held tasks, string ruins run only on a plan in which at least
-    two robots' values are below this fraction of the makespan
+    """Above ``string_ruin_limit`` held tasks, string ruins run only on a plan in which a fifth of
+    the robots (at least two) have values below this fraction of the makespan
     (:func:`auctioneer.string_ruins.leaves_idle`); 0: never."""
     max_trade_rounds: StrictInt = Field(default=1000, ge=0)
     swap_limit: StrictInt = Field(default=40, ge=0)

@@ -39,19 +39,21 @@ MAX_BLOCK = 6
 """Tasks of the other robot's route released with the makespan robot's task, at most."""
 
 
-IDLE_ROBOTS = 2
-"""Robots a plan must leave idle (:func:`leaves_idle`) for string ruins above the size limit."""
+IDLE_SHARE = 5
+"""A plan leaves part of the fleet idle (:func:`leaves_idle`) when one robot in this many is."""
 
 
 def leaves_idle(values: Mapping[str, float], fraction: float) -> bool:
-    """Whether at least :data:`IDLE_ROBOTS` robots' values (s) are below ``fraction`` of the
-    highest: robots free for more than ``1 - fraction`` of the makespan (``fraction`` 0: never).
-    One such robot is often one that starts far from the work; several are a plan that leaves
-    part of the fleet out."""
+    """Whether a fifth of the robots (:data:`IDLE_SHARE`), and at least two, have values (s)
+    below ``fraction`` of the highest: robots free for more than ``1 - fraction`` of the
+    makespan (``fraction`` 0: never).  One such robot is often one that starts far from the
+    work, and in a large fleet a few are (the benchmark's 50 x 500 plans leave about one robot
+    in ten so); a fifth of the fleet is a plan that leaves part of it out."""
     if not values:
         return False
     top = max(values.values())
-    return sum(1 for v in values.values() if v < fraction * top) >= IDLE_ROBOTS
+    idle = sum(1 for v in values.values() if v < fraction * top)
+    return idle >= max(2, -(-len(values) // IDLE_SHARE))
 
 
 def string_ruins(

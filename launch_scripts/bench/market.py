@@ -119,6 +119,9 @@ NO_EXCHANGES: dict[str, Any] = {"recreate_exchanges": 0}
 KICKS: dict[str, Any] = {"recreate_kicks": 24}
 """The market whose recreations kick once their exchanges converge (``recreate_kicks``, off by default)."""
 
+NO_LARGE_RUINS: dict[str, Any] = {"string_ruin_idle": 0.0}
+"""The market without string ruins above ``string_ruin_limit`` held tasks (``string_ruin_idle = 0``)."""
+
 NO_STALLED_SWAPS: dict[str, Any] = {"swaps_after_stall": False}
 """The market before swaps after a stall: above ``swap_limit`` tradable tasks, single moves only."""
 
@@ -129,6 +132,7 @@ BASELINES: dict[str, dict[str, Any]] = {
     "detours": NO_DETOURS,
     "exchanges": NO_EXCHANGES,
     "kicks": KICKS,
+    "large-ruins": NO_LARGE_RUINS,
     "swaps": NO_STALLED_SWAPS,
 }
 """What ``--before`` compares with (``--before-what``)."""
@@ -469,6 +473,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         help="what --before runs: the market before team ordering and insertion (default), "
         "the market with team trades on (team-trades), without recreations (recreate), with recreations "
         "but no detours (detours), no exchanges (exchanges) or with kicks (kicks), "
+        "without string ruins above their size limit (large-ruins), "
         "or without swaps after a stall (swaps)",
     )
     parser.add_argument(

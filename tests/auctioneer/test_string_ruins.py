@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from auctioneer.string_ruins import IDLE_ROBOTS, MAX_BLOCK, leaves_idle, string_ruins
+from auctioneer.string_ruins import IDLE_SHARE, MAX_BLOCK, leaves_idle, string_ruins
 from protocol.messages import TradePrice
 
 
@@ -62,8 +62,7 @@ def test_none_where_no_trade_can_lower_the_makespan() -> None:
     assert _ruins(values={}) == []
 
 
-def test_a_plan_leaves_robots_idle_when_two_values_are_below_the_fraction_of_the_highest() -> None:
-    assert IDLE_ROBOTS == 2
+def test_a_plan_leaves_robots_idle_when_a_fifth_of_them_at_least_two_are_below_the_fraction() -> None:
     two = {"r1": 30.0, "r2": 14.0, "r3": 10.0}
     assert leaves_idle(two, 0.5)  # r2 and r3 below 15 s
     assert not leaves_idle(two, 0.4)  # only r3 below 12 s
@@ -71,3 +70,9 @@ def test_a_plan_leaves_robots_idle_when_two_values_are_below_the_fraction_of_the
     assert not leaves_idle({"r1": 30.0, "r2": 15.0, "r3": 15.0}, 0.5)  # not below
     assert not leaves_idle(two, 0.0)  # 0: never
     assert not leaves_idle({}, 0.5)
+    # ten robots: two idle are a fifth; eleven: three are needed
+    ten = {f"r{i}": 30.0 for i in range(8)} | {"a": 5.0, "b": 6.0}
+    assert IDLE_SHARE == 5
+    assert leaves_idle(ten, 0.5)
+    assert not leaves_idle(ten | {"r9": 30.0}, 0.5)
+    assert leaves_idle(ten | {"c": 7.0}, 0.5)

@@ -59,7 +59,7 @@ def test_string_ruins_give_byte_identical_logs() -> None:
 
 def test_above_the_limit_ruins_run_only_on_a_plan_that_leaves_robots_idle() -> None:
     # 3 x 8 seed 504 over a limit of 7 held tasks: its plan leaves one robot free for most of
-    # the makespan, not two (auctioneer.string_ruins.IDLE_ROBOTS), so no ruin runs
+    # the makespan, not two (auctioneer.string_ruins.leaves_idle), so no ruin runs
     result = simulate(corridors(504).with_market(string_ruin_limit=7))
     assert ruins(result) == []
     assert result.results["makespan"] > 50.0
