@@ -134,7 +134,7 @@ class MarketConfig(BaseModel):
       team objective by more than ``trade_threshold``; only under ``makespan``, and only where
       at most ``string_ruin_limit`` single-robot tasks are held and unstarted (each ruin is a
       recreation: several calls to every robot), and above it on a plan that leaves robots
-      idle: a fifth of them (at least two) with values below ``string_ruin_idle`` (0.5) of the
+      idle: a fifth of them (at least two) with values below ``string_ruin_idle`` (0.55) of the
       makespan (0: never above the limit).  In the benchmark's worlds at most one robot is left that
       idle and no ruin runs above the limit; behind walls with few doorways several robots are
       left nearly idle, and there the ruins find shorter plans.
@@ -219,7 +219,7 @@ class MarketConfig(BaseModel):
     string_ruin_limit: StrictInt = Field(default=24, ge=2)
     """String ruins run on every plan where at most this many single-robot tasks are held and
     unstarted; above it, only as ``string_ruin_idle`` says."""
-    string_ruin_idle: StrictFloat = Field(default=0.5, ge=0.0, le=1.0)
+    string_ruin_idle: StrictFloat = Field(default=0.55, ge=0.0, le=1.0)
     """Above ``string_ruin_limit`` held tasks, string ruins run only on a plan in which a fifth of
     the robots (at least two) have values below this fraction of the makespan
     (:func:`auctioneer.string_ruins.leaves_idle`); 0: never."""

@@ -64,7 +64,7 @@ def test_above_the_limit_ruins_run_only_on_a_plan_that_leaves_robots_idle() -> N
     assert ruins(result) == []
     assert result.results["makespan"] > 50.0
     # 5 robots, 10 tasks, seed 702, over a limit of 4: its plan leaves two robots idle (values
-    # below half the makespan, measured), so the ruins run, unless string_ruin_idle says never
+    # below 0.55 of the makespan, measured), so the ruins run, unless string_ruin_idle says never
     scenario = family_scenario("corridors", 702, 5, 10, mix="visit", obstacles=13)
     scenario = scenario.with_market(string_ruin_limit=4)
     idle = simulate(scenario)
