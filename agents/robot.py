@@ -483,6 +483,8 @@ class RobotAgent:
             release = self._open_joint_reauction(auction, cfb, now)
         if now > cfb.deadline or (cfb.repricing and self.robot_id not in cfb.repricing):
             return  # my quote from an earlier re-auction stands
+        if not cfb.quoted:
+            return  # a recreation's later step: the market has my values from its first
         quote = TradeQuote(
             **self._envelope(),
             trade_id=cfb.auction_id,

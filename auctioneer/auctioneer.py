@@ -1811,21 +1811,22 @@ class Auctioneer:
         """Make ``trade`` the re-auction under way and send its call for bids (``held_by``: its
         teams, in the order of ``tasks``; ``call``: the call's other fields)."""
         self._team_trade = self._team_trades[trade.trade_id] = trade
-        out.append(
-            self._send(
-                BROADCAST,
-                CallForBids,
-                auction_id=trade.trade_id,
-                round=len(self._team_trades),
-                tasks=tasks,
-                deadline=trade.deadline,
-                objective=self.market.objective,
-                team_bids=self.market.team_bids,
-                robots=self.alive_robots,
-                held_by=tuple(trade.held[task.id] for task in tasks),
-                **call,
-            )
+        send = self._send(
+            BROADCAST,
+            CallForBids,
+            auction_id=trade.trade_id,
+            round=len(self._team_trades),
+            tasks=tasks,
+            deadline=trade.deadline,
+            objective=self.market.objective,
+            team_bids=self.market.team_bids,
+            robots=self.alive_robots,
+            held_by=tuple(trade.held[task.id] for task in tasks),
+            **call,
         )
+        assert isinstance(send.message, CallForBids)
+        trade.quoted = send.message.quoted
+        out.append(send)
         out.append(StartTimer(name=team_trade_timer(trade.trade_id), at=trade.deadline))
 
     def _start_joint_trade(self, now: float, out: list[Action]) -> None:
@@ -1884,6 +1885,11 @@ class Auctioneer:
         now: float,
         out: list[Action],
     ) -> None:
+        counted = self._team_trades[
+            msg.trade_id if isinstance(msg, TradeQuote | ReleaseAck) else msg.auction_id
+        ]
+        if counted.recreation is not None and counted.state == "quoting":
+            counted.recreation.frames[msg.sender] += 1  # what its steps cost the robot's gate
         if isinstance(msg, TeamReply):  # each answer checked (and refused, and counted) alone
             reply = msg
             if self._each_answer(reply, lambda answer: self._on_team_trade_answer(reply, answer, now), out):
@@ -1908,8 +1914,8 @@ class Auctioneer:
                 trade.done[msg.sender] = msg.total
             self._maybe_clear_team_trade(trade, now, out)
             return
-        if isinstance(msg, TradeQuote) and msg.sender not in trade.asked:
-            raise Refuse("quote_not_asked", f"{msg.sender!r} was not asked to price in {trade_id!r}")
+        if isinstance(msg, TradeQuote) and (msg.sender not in trade.asked or not trade.quoted):
+            raise Refuse("quote_not_asked", f"{msg.sender!r} was not asked to quote in {trade_id!r}")
         if isinstance(msg, TradeQuote):
             if msg.sender in trade.quotes:
                 raise Refuse("duplicate_quote", f"{msg.sender!r} already quoted in {trade_id!r}")
@@ -1963,7 +1969,10 @@ class Auctioneer:
             return
         alive = [r for r in trade.asked if self._roster.robots[r].alive]
         if any(
-            r not in trade.quotes or r not in trade.done or trade.received[r] < trade.done[r] for r in alive
+            (trade.quoted and r not in trade.quotes)
+            or r not in trade.done
+            or trade.received[r] < trade.done[r]
+            for r in alive
         ):
             return
         for bid in trade.bids.values():
@@ -2200,11 +2209,14 @@ class Auctioneer:
     def _recreate_call(
         self, recreation: Recreation, recs: Mapping[str, TaskRecord], now: float, out: list[Action]
     ) -> None:
-        """The call of the next step of ``recreation``, priced after its placements."""
-        if self._quiet_trade_rounds >= self.market.max_trade_rounds:
-            out.append(Log(level="info", event="recreation_closed", detail={"moved": [], "cut": True}))
-            return
-        self._quiet_trade_rounds += 1
+        """The call of the next step of ``recreation``, priced after its placements.  A
+        recreation is one trade round of its quiet spell (``max_trade_rounds``): its own steps
+        are bounded (``Recreation.max_steps``), and a cut in the middle would lose its move."""
+        if not recreation.steps:
+            if self._quiet_trade_rounds >= self.market.max_trade_rounds:
+                out.append(Log(level="info", event="recreation_closed", detail={"moved": [], "cut": True}))
+                return
+            self._quiet_trade_rounds += 1
         alive = self._roster.working()
         repricing = recreation.repricing()
         trade = self._new_team_trade(
@@ -2240,7 +2252,7 @@ class Auctioneer:
             rec.award is trade.seller_awards[t] and rec.state is TaskState.COMMITTED
             for t, rec in recs.items()
         )
-        if not intact or not all(r in trade.quotes for r in alive if r in trade.asked):
+        if not intact or (trade.quoted and not all(r in trade.quotes for r in alive if r in trade.asked)):
             out.append(Log(level="info", event="recreation_closed", detail={"moved": [], "broken": True}))
             return  # a task moved, started or was withdrawn, or a robot gave no value: try again later
         if not recreation.steps:  # the first step (a replay may start from no placement too)

@@ -209,7 +209,7 @@ class MarketConfig(BaseModel):
     recreate_detours: StrictInt = Field(default=1, ge=0)
     recreate_detour_depth: StrictInt = Field(default=3, ge=1)
     recreate_exchanges: StrictInt = Field(default=256, ge=0)
-    recreate_kicks: StrictInt = Field(default=0, ge=0)
+    recreate_kicks: StrictInt = Field(default=24, ge=0)
     string_ruins: StrictInt = Field(default=8, ge=0)
     """String ruins tried per plan once nothing else helps (:mod:`auctioneer.string_ruins`); 0: none."""
     string_ruin_limit: StrictInt = Field(default=24, ge=2)

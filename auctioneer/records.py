@@ -199,5 +199,8 @@ class TeamTrade:
     """Task -> its award to the new team, once every release of the move is in."""
     recreation: Recreation | None = None
     """A recreate step: the recreation it prices for (``CallForBids.placed``)."""
+    quoted: bool = True
+    """Whether the robots asked answer with a ``TradeQuote`` too (``CallForBids.quoted``: not in
+    a recreation's later steps)."""
     won: dict[str, BookedBid] = field(default_factory=dict)
     """A recreation's move: task -> the bid that placed it."""

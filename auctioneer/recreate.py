@@ -51,6 +51,7 @@ using the ruin and recreate principle", J. Comput. Phys. 159 (2000); Zheng, Koen
 
 from __future__ import annotations
 
+from collections import Counter
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
@@ -66,9 +67,21 @@ an older bid is refused (the task then goes back on the market); a few calls to 
 recreation that found its best plan longer ago prices it again before it is made
 (:meth:`Recreation.result`)."""
 
-MAX_STEPS = 2 * FRESH_STEPS
+MAX_STEPS = 1500
 """Steps a recreation searches at most (then at most one step per task to price its best
-plan again, :data:`FRESH_STEPS`): what one recreation may cost."""
+plan again, :data:`FRESH_STEPS`): what one recreation may cost.  Most recreations converge in
+far fewer; a push-heavy one with kicks (:meth:`Recreation._kick`) needs about 1100-1350.  A
+replayed step costs each robot it asks one frame (protocol 14), so the steps fit the gate's
+burst of frames per sender (:class:`protocol.authority.Limits`) even where the simulator
+delivers a whole recreation at one instant (:data:`FRAMES_PER_ROBOT`)."""
+
+FRAMES_PER_ROBOT = 1200
+"""Frames a recreation's calls may draw from one robot before its search stops (then its best
+plan is priced again if need be, a frame per task at most): well within the gate's burst of
+2000 frames per sender, the rest left for the market around it, since the simulator delivers
+a whole recreation at one instant and the gate's bucket does not refill meanwhile (live, the
+steps take time and it does).  A replayed step costs each robot it asks one frame; a step
+that re-prices every task a few."""
 
 CONFIRM = "confirm"
 """The order of the replay that prices the best plan again with fresh bids."""
@@ -178,6 +191,10 @@ class Recreation:
     _confirmed: bool = False
     max_steps: int = MAX_STEPS
     """Steps the search prices at most (:data:`MAX_STEPS`)."""
+    frames: Counter[str] = field(default_factory=Counter)
+    """Robot -> the frames it sent answering this recreation's calls (the auctioneer counts)."""
+    max_frames: int = FRAMES_PER_ROBOT
+    """Frames one robot may send before the search stops (:data:`FRAMES_PER_ROBOT`)."""
     fresh_steps: int = FRESH_STEPS
     """How many steps back the made recreation's bids may be (:data:`FRESH_STEPS`)."""
     _replayed: set[frozenset[tuple[str, tuple[str, ...]]]] = field(default_factory=set)
@@ -502,7 +519,7 @@ class Recreation:
                 continue
             self._seen.add(reached)
             if len(nxt) < len(self.tasks):
-                if self.steps >= self.max_steps and order != CONFIRM:
+                if order != CONFIRM and (self.steps >= self.max_steps or self._out_of_frames()):
                     continue  # out of steps
                 # the book nxt's last placement came from (the one just priced, but for a detour)
                 self.order = order  # (the confirming replay keeps books of its own)
@@ -522,6 +539,10 @@ class Recreation:
                 if self._centre is not None and final < self._centre[0]:
                     self._centre = (final, nxt)  # the search goes on from here
         return None
+
+    def _out_of_frames(self) -> bool:
+        """Whether a robot sent so many frames to this recreation that the search must stop."""
+        return max(self.frames.values(), default=0) >= self.max_frames
 
     def _stale(self) -> bool:
         """Whether a bid of the best plan was made so many calls ago that a robot may have
@@ -610,9 +631,11 @@ class Recreation:
 
     def repricing(self) -> tuple[str, ...]:
         """The robots that price the next step: the team of the last placement (every robot at
-        the first step), or the teams of the bids it asks for (:meth:`wanted`)."""
+        the first step), or of each bid it asks for (:meth:`wanted`) the robot that makes it: the
+        robot alone, or the pair's smaller id, which invites the other (whose answer is all
+        the other sends: it prices nothing, so it is not asked)."""
         if self._wanted:
-            return tuple(sorted({r for _, team in self._wanted for r in team}))
+            return tuple(sorted({team[0] for _, team in self._wanted}))
         return tuple(sorted(self.prefix[-1].team)) if self.prefix else ()
 
     def result(self) -> tuple[Placement, ...]:

@@ -32,7 +32,7 @@ from protocol.tasks.push import PushTask as PushTask
 from protocol.tasks.rendezvous import RendezvousTask as RendezvousTask
 from protocol.tasks.visit import VisitTask as VisitTask
 
-PROTOCOL_VERSION = 13
+PROTOCOL_VERSION = 14
 """2: standing bids (``CallForBids.repricing``, ``Award.bid_auction``, ``BidsDone``), trading
 (``TradeCall``, ``TradeQuote``, ``Release``, ``ReleaseAck``) and receipted delivery
 (``Receipt``).  3: the auctioneer survives a restart: a fencing ``term`` on every auctioneer
@@ -54,9 +54,11 @@ bids may carry only what changed since an earlier call (``CallForBids.since``,
 pair instead of pricing it, and prices it once the market asks (``CallForBids.pair_floors``,
 ``CallForBids.price_pairs``, ``Bids.pair_floors``, :class:`PairFloor`, :class:`PairAsk`).  13: a
 recreate step may ask each team for the one bid it needs (``CallForBids.wanted``,
-:class:`Wanted`), and a robot remembers at least :data:`REMEMBERED_CALLS` calls.  Older peers
-are refused."""
-KNOWN_PROTOCOL_VERSIONS: frozenset[int] = frozenset({13})
+:class:`Wanted`), and a robot remembers at least :data:`REMEMBERED_CALLS` calls.  14: a recreate
+step after the first (``placed`` or ``wanted``) is answered without a ``TradeQuote``
+(:attr:`CallForBids.quoted`): the market has the values it needs from the recreation's first
+step, and a replayed step costs a robot one frame.  Older peers are refused."""
+KNOWN_PROTOCOL_VERSIONS: frozenset[int] = frozenset({14})
 
 REMEMBERED_CALLS = 256
 """How many calls for bids a robot remembers, with the bids and consents it made in them: an
@@ -234,6 +236,13 @@ class CallForBids(_AuctioneerEnvelope):
     as in any recreate step.  Empty: every robot of ``repricing`` prices every task not placed,
     with every partner it would invite.  The market replays a plan it has in mind and needs one
     bid per step, often several of teams that share no robot at once."""
+
+    @property
+    def quoted(self) -> bool:
+        """Whether a robot of ``repricing`` answers this call with a ``TradeQuote`` too: every
+        re-auction (``held_by``) but a recreate step after the first (``held_jointly`` with
+        ``placed`` or ``wanted``), whose values the market took from that first step's quotes."""
+        return bool(self.held_by) and not (self.held_jointly and (self.placed or self.wanted))
 
     # the schema states the validator's rule too (a full call lists a task and drops none; a
     # call of changes is no re-auction), so a JSON Schema validator judges frames alike

@@ -67,7 +67,7 @@ def test_each_kind_round_trips(kind: str) -> None:
 def test_frames_are_compact_json() -> None:
     data = encode(EXAMPLES["bids"])
     assert b" " not in data and b"\n" not in data
-    assert data.startswith(b'{"v":13,"swarm":"s1","sender":"r1","msg_id":"m7","kind":"bids"')
+    assert data.startswith(b'{"v":14,"swarm":"s1","sender":"r1","msg_id":"m7","kind":"bids"')
 
 
 def test_decode_accepts_bytearray_and_memoryview() -> None:
@@ -223,7 +223,7 @@ def test_unknown_field() -> None:
 
 
 def test_many_errors_are_summarised() -> None:
-    err = refusal(b'{"v":13,"kind":"award"}')
+    err = refusal(b'{"v":14,"kind":"award"}')
     assert str(err).endswith("; and 4 more")  # 7 missing fields: 3 shown
 
 
@@ -255,7 +255,7 @@ def test_brackets_outside_strings_are_those_the_string_pattern_leaves(pieces: li
 
 
 def test_duplicate_keys() -> None:
-    data = frame().replace(b'"v": 13', b'"v": 13, "v": 13')
+    data = frame().replace(b'"v": 14', b'"v": 14, "v": 14')
     err = refusal(data)
     assert err.reason == "duplicate_key" and "'v'" in str(err)
 

@@ -26,11 +26,11 @@ from tests.support.strategies import EXAMPLES
 
 PINNED: dict[str, bytes] = {
     "robot_state": (
-        b'{"v":13,"swarm":"s1","sender":"r1","msg_id":"m7","kind":"robot_state","robot":"r1",'
+        b'{"v":14,"swarm":"s1","sender":"r1","msg_id":"m7","kind":"robot_state","robot":"r1",'
         b'"position":[1.0,2.0],"speed":0.5,"ready_at":0.0,"available":true}'
     ),
     "call_for_bids": (
-        b'{"v":13,"swarm":"s1","sender":"auctioneer","msg_id":"m7","term":1,"kind":"call_for_bids",'
+        b'{"v":14,"swarm":"s1","sender":"auctioneer","msg_id":"m7","term":1,"kind":"call_for_bids",'
         b'"auction_id":"a1","round":1,"tasks":[{"kind":"visit","id":"v1","location":[12.0,3.0],'
         b'"service_time":1.0,"release_at":0.0},{"kind":"push","id":"b1","box":[10.0,12.0],'
         b'"goal":[25.0,15.0],"solo_speed":0.0,"joint_speed":0.8,"release_at":0.0},'
@@ -40,7 +40,7 @@ PINNED: dict[str, bytes] = {
         b'"held_jointly":false,"placed":[],"since":null,"dropped":[],"pair_floors":false,"price_pairs":[],"wanted":[]}'
     ),
     "bids": (
-        b'{"v":13,"swarm":"s1","sender":"r1","msg_id":"m7","kind":"bids","auction_id":"a1","bids":['
+        b'{"v":14,"swarm":"s1","sender":"r1","msg_id":"m7","kind":"bids","auction_id":"a1","bids":['
         b'{"task_id":"b1","price":9.25,"plan":{"robots":["r1","r2"],"start_time":1.5,'
         b'"finish_time":9.25,"meet_point":[4.0,2.5],"meet_time":3.0},"values":[9.25,9.25]},'
         b'{"task_id":"v1","price":4.5,"plan":{"robots":["r1"],"start_time":0.2,"finish_time":4.5,'
@@ -48,62 +48,62 @@ PINNED: dict[str, bytes] = {
         b'"pair_floors":[]}'
     ),
     "team_invite": (
-        b'{"v":13,"swarm":"s1","sender":"r1","msg_id":"m7","kind":"team_invite","auction_id":"a1",'
+        b'{"v":14,"swarm":"s1","sender":"r1","msg_id":"m7","kind":"team_invite","auction_id":"a1",'
         b'"tasks":["b1","m2"],"partner":"r2","speed":1.0}'
     ),
     "team_reply": (
-        b'{"v":13,"swarm":"s1","sender":"r2","msg_id":"m7","kind":"team_reply","auction_id":"a1",'
+        b'{"v":14,"swarm":"s1","sender":"r2","msg_id":"m7","kind":"team_reply","auction_id":"a1",'
         b'"inviter":"r1","speed":1.0,"answers":[{"task_id":"b1","consent":true,"position":[3.0,4.0],'
         b'"ready_at":2.0,"slots":[],"value":2.0},{"task_id":"m2","consent":false,'
         b'"position":[3.0,4.0],"ready_at":2.0,"slots":[],"value":null}]}'
     ),
     "award": (
-        b'{"v":13,"swarm":"s1","sender":"auctioneer","msg_id":"m7","term":1,"kind":"award",'
+        b'{"v":14,"swarm":"s1","sender":"auctioneer","msg_id":"m7","term":1,"kind":"award",'
         b'"auction_id":"a1","task_id":"b1","plan":{"robots":["r1","r2"],"start_time":1.5,'
         b'"finish_time":9.25,"meet_point":[4.0,2.5],"meet_time":3.0},"ack_deadline":1.2,'
         b'"bid_auction":"a0","reprice_in":"a2"}'
     ),
     "award_ack": (
-        b'{"v":13,"swarm":"s1","sender":"r2","msg_id":"m7","kind":"award_ack","auction_id":"a1",'
+        b'{"v":14,"swarm":"s1","sender":"r2","msg_id":"m7","kind":"award_ack","auction_id":"a1",'
         b'"task_id":"b1","accepted":true,"reason":""}'
     ),
     "task_progress": (
-        b'{"v":13,"swarm":"s1","sender":"r1","msg_id":"m7","kind":"task_progress","task_id":"b1",'
+        b'{"v":14,"swarm":"s1","sender":"r1","msg_id":"m7","kind":"task_progress","task_id":"b1",'
         b'"status":"done","time":9.25,"reason":"","route":[[1.5,1.0,2.0],[3.0,4.0,2.5]],'
         b'"box_route":[[3.0,10.0,12.0],[9.25,25.0,15.0]],"meet_point":[4.0,2.5],"auction_id":"a1",'
         b'"resent":false}'
     ),
     "cancel": (
-        b'{"v":13,"swarm":"s1","sender":"auctioneer","msg_id":"m7","term":1,"kind":"cancel",'
+        b'{"v":14,"swarm":"s1","sender":"auctioneer","msg_id":"m7","term":1,"kind":"cancel",'
         b'"task_id":"b1","reason":"cancelled"}'
     ),
     "trade_call": (
-        b'{"v":13,"swarm":"s1","sender":"auctioneer","msg_id":"m7","term":1,"kind":"trade_call",'
+        b'{"v":14,"swarm":"s1","sender":"auctioneer","msg_id":"m7","term":1,"kind":"trade_call",'
         b'"trade_id":"t1","tasks":[{"kind":"visit","id":"v1","location":[12.0,3.0],'
         b'"service_time":1.0,"release_at":0.0}],"holders":["r1"],"deadline":0.2,'
         b'"objective":"makespan","repricing":[],"improve_routes":true,"swaps":false,"insert_cap":30.0}'
     ),
     "trade_quote": (
-        b'{"v":13,"swarm":"s1","sender":"r2","msg_id":"m7","kind":"trade_quote","trade_id":"t1",'
+        b'{"v":14,"swarm":"s1","sender":"r2","msg_id":"m7","kind":"trade_quote","trade_id":"t1",'
         b'"value":20.5,"release":[],"insert":[{"task_id":"v1","value":31.0,"start_time":20.5,'
         b'"finish_time":31.0}],"swap":[{"give":"v2","take":"v1","value":25.0,"start_time":20.5,'
         b'"finish_time":25.0}],"floor":32.5}'
     ),
     "release": (
-        b'{"v":13,"swarm":"s1","sender":"auctioneer","msg_id":"m7","term":1,"kind":"release",'
+        b'{"v":14,"swarm":"s1","sender":"auctioneer","msg_id":"m7","term":1,"kind":"release",'
         b'"trade_id":"t1","task_id":"v1","buyer":"r2"}'
     ),
     "release_ack": (
-        b'{"v":13,"swarm":"s1","sender":"r1","msg_id":"m7","kind":"release_ack","trade_id":"t1",'
+        b'{"v":14,"swarm":"s1","sender":"r1","msg_id":"m7","kind":"release_ack","trade_id":"t1",'
         b'"task_id":"v1","accepted":true,"reason":""}'
     ),
-    "resync": (b'{"v":13,"swarm":"s1","sender":"auctioneer","msg_id":"m7","term":2,"kind":"resync"}'),
+    "resync": (b'{"v":14,"swarm":"s1","sender":"auctioneer","msg_id":"m7","term":2,"kind":"resync"}'),
     "sync_report": (
-        b'{"v":13,"swarm":"s1","sender":"r1","msg_id":"m7","kind":"sync_report","resync_term":2,'
+        b'{"v":14,"swarm":"s1","sender":"r1","msg_id":"m7","kind":"sync_report","resync_term":2,'
         b'"held":[{"task_id":"v1","auction_id":"a3","status":"started"},{"task_id":"b1",'
         b'"auction_id":"t1","status":"done"}]}'
     ),
-    "receipt": (b'{"v":13,"swarm":"s1","sender":"r1","msg_id":"r3","kind":"receipt","msg_ids":["m7","m9"]}'),
+    "receipt": (b'{"v":14,"swarm":"s1","sender":"r1","msg_id":"r3","kind":"receipt","msg_ids":["m7","m9"]}'),
 }
 
 
@@ -135,7 +135,7 @@ CHANGES_CALL = CallForBids(
     repricing=("r1",),
 )
 CHANGES_FRAME = (
-    b'{"v":13,"swarm":"s1","sender":"auctioneer","msg_id":"m9","term":1,"kind":"call_for_bids",'
+    b'{"v":14,"swarm":"s1","sender":"auctioneer","msg_id":"m9","term":1,"kind":"call_for_bids",'
     b'"auction_id":"a2","round":2,"tasks":[{"kind":"visit","id":"v3","location":[4.0,5.0],'
     b'"service_time":0.0,"release_at":0.0}],"deadline":0.4,"objective":"makespan","team_bids":true,'
     b'"robots":["r1","r2"],"repricing":["r1"],"after_awards":[],"held_by":[],"floors":0,"deepen":[],'
@@ -173,7 +173,7 @@ REPLAY_STEP = CallForBids(
     wanted=(Wanted(task_id="b1", team=("r1", "r3")),),
 )
 REPLAY_FRAME = (
-    b'{"v":13,"swarm":"s1","sender":"auctioneer","msg_id":"m11","term":1,"kind":"call_for_bids",'
+    b'{"v":14,"swarm":"s1","sender":"auctioneer","msg_id":"m11","term":1,"kind":"call_for_bids",'
     b'"auction_id":"p4","round":4,"tasks":[{"kind":"push","id":"b1","box":[1.0,2.0],"goal":[5.0,2.0],'
     b'"solo_speed":0.2,"joint_speed":0.8,"release_at":0.0},{"kind":"visit","id":"v3","location":[4.0,5.0],'
     b'"service_time":0.0,"release_at":0.0}],"deadline":0.4,"objective":"makespan","team_bids":true,'
@@ -211,7 +211,7 @@ PAIR_FLOOR_CALL = CallForBids(
     price_pairs=(PairAsk(task_id="b1", robots=("r1", "r3")),),
 )
 PAIR_FLOOR_CALL_FRAME = (
-    b'{"v":13,"swarm":"s1","sender":"auctioneer","msg_id":"m9","term":1,"kind":"call_for_bids",'
+    b'{"v":14,"swarm":"s1","sender":"auctioneer","msg_id":"m9","term":1,"kind":"call_for_bids",'
     b'"auction_id":"a3","round":3,"tasks":[],"deadline":0.4,"objective":"makespan","team_bids":true,'
     b'"robots":["r1","r2","r3"],"repricing":["r1"],"after_awards":[],"held_by":[],"floors":0,'
     b'"deepen":[],"held_jointly":false,"placed":[],"since":"a2","dropped":[],"pair_floors":true,'
@@ -226,7 +226,7 @@ PAIR_FLOOR_BIDS = Bids(
     pair_floors=(PairFloor(task_id="b1", partner="r3", floor=12.5, start_time=2.0),),
 )
 PAIR_FLOOR_BIDS_FRAME = (
-    b'{"v":13,"swarm":"s1","sender":"r1","msg_id":"m8","kind":"bids","auction_id":"a2","bids":[],'
+    b'{"v":14,"swarm":"s1","sender":"r1","msg_id":"m8","kind":"bids","auction_id":"a2","bids":[],'
     b'"more":true,"total":0,"floor":null,"pair_floors":[{"task_id":"b1","partner":"r3",'
     b'"floor":12.5,"start_time":2.0}]}'
 )
