@@ -11,7 +11,7 @@ from typing import Any
 from auctioneer.lifecycle import TaskState
 from protocol.actions import PeerLost
 from protocol.messages import CallForBids, TradePrice, TradeQuote
-from tests.support.auctioneer import SWARM, Market, logs, one_bid, rendezvous, sends
+from tests.support.auctioneer import SWARM, Market, logs, one_bid, refusals, rendezvous, sends
 
 RECREATE = {"standing_bids": True, "multi_award": True, "trading": True, "recreate": True, "bid_window": 0.0}
 HELD = {"m1": ("r1", "r2"), "m2": ("r2", "r3")}
@@ -38,8 +38,9 @@ def market_with_two_held_meetings() -> tuple[Market, list[Any]]:
 
 
 def answer(m: Market, call: CallForBids) -> list[Any]:
-    """Every robot asked answers ``call`` as the robots would: its quote, then its bids with each
-    partner's consent (the smaller robot of a pair of two repricing robots prices it)."""
+    """Every robot asked answers ``call`` as the robots would: its quote (in the first step
+    only), then its bids with each partner's consent (the smaller robot of a pair of two
+    repricing robots prices it)."""
     placed = [p.task_id for p in call.placed]
     ended = {"r1": 0.0, "r2": 0.0, "r3": 0.0}
     for p in call.placed:
@@ -47,7 +48,7 @@ def answer(m: Market, call: CallForBids) -> list[Any]:
             ended[robot] = p.plan.finish_time
     asked = call.repricing or ("r1", "r2", "r3")
     out: list[Any] = []
-    for robot in asked:
+    for robot in asked if call.quoted else ():
         release = tuple(
             TradePrice(task_id=t, value=0.0, start_time=1.0, finish_time=NOW[robot])
             for t, team in HELD.items()
@@ -104,6 +105,25 @@ def test_later_steps_are_priced_by_the_team_of_the_last_placement_only() -> None
     assert first.message.held_jointly and first.message.placed == () and first.message.repricing == ()
     second = sends(answer(m, first.message), "call_for_bids")[0].message
     assert [p.task_id for p in second.placed] == ["m1"] and second.repricing == ("r1", "r3")
+
+
+def quote(m: Market, robot: str, call: CallForBids) -> list[Any]:
+    return m.deliver(
+        TradeQuote(swarm=SWARM, sender=robot, msg_id=m.msg_id(), trade_id=call.auction_id, value=NOW[robot])
+    )
+
+
+def test_later_steps_take_bids_without_quotes_and_refuse_one() -> None:
+    m, out = market_with_two_held_meetings()
+    (first,) = sends(out, "call_for_bids")
+    assert first.message.quoted
+    second = sends(answer(m, first.message), "call_for_bids")[0].message
+    assert second.placed and not second.quoted
+    # the market has every value from the first step: a quote here is one it did not ask for
+    assert refusals(quote(m, "r1", second)) == ["quote_not_asked"]
+    # and the step clears on the bids alone: the next call goes out
+    third = [s.message for s in sends(answer(m, second), "call_for_bids") if s.message.held_jointly]
+    assert third and third[0].auction_id != second.auction_id
 
 
 def test_the_best_recreation_is_every_release_then_every_award_in_order() -> None:

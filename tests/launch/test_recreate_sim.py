@@ -8,6 +8,7 @@ than without; logs are byte-identical."""
 from __future__ import annotations
 
 import json
+from collections import Counter
 
 import pytest
 from hypothesis import given, settings
@@ -142,9 +143,11 @@ def test_exchanges_never_make_things_worse_nor_beat_the_optimum(seed: int, robot
 def test_a_replay_step_is_priced_only_as_its_call_names() -> None:
     """Push-heavy 4 x 8 seed 0: the replays' calls name the bids they need
     (``CallForBids.wanted``); every robot bids in such a call only for a task and team it
-    names, with a team of its own, and only robots of ``repricing`` answer.  The recreation
-    searches past the robots' memory and prices its best plan again before it is made: every
-    award of it is accepted, and the end is the plan the recreation found."""
+    names, with a team of its own, and only robots of ``repricing`` answer (a pair's partner
+    only answers its invitation).  No step after the first is answered with a trade quote, so
+    a robot such a call asks sends the auctioneer one frame.  The recreation searches past the
+    robots' memory and prices its best plan again before it is made: every award of it is
+    accepted, and the end is the plan the recreation found."""
     scenario = generate_scenario(0, 4, 8, push_heavy=True).with_market(
         objective="makespan", clearing="sequential"
     )
@@ -169,6 +172,21 @@ def test_a_replay_step_is_priced_only_as_its_call_names() -> None:
             assert (bid["task_id"], tuple(sorted(bid["plan"]["robots"]))) in wanted
             named += 1
     assert named >= len(calls)
+    later = {
+        m["msg"]["auction_id"]
+        for m in messages
+        if m["kind"] == "call_for_bids"
+        and m["msg"]["held_jointly"]
+        and (m["msg"]["placed"] or m["msg"]["wanted"])
+    }
+    quotes = [m for m in messages if m["kind"] == "trade_quote"]
+    assert quotes and not [q for q in quotes if q["msg"]["trade_id"] in later]
+    answers = Counter(
+        (m["msg"]["auction_id"], m["from"])
+        for m in messages
+        if m["to"] == "auctioneer" and m["kind"] in ("bids", "team_reply") and m["msg"]["auction_id"] in calls
+    )
+    assert answers and max(answers.values()) == 1
     refused = [m for m in messages if m["kind"] == "award_ack" and not m["msg"]["accepted"]]
     assert refused == []
     closed = recreations(result)
