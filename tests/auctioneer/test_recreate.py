@@ -50,13 +50,15 @@ def run(recreation: Recreation, price: dict[tuple[str, tuple[str, ...]], float])
     """Drive ``recreation`` to its end: each step, every team bids for every task not placed its
     members' values after it: the largest of their current values plus ``price`` (a robot works
     its tasks one after the other); a step that names its bids (``wanted``) gets those only.
-    Returns the steps priced."""
+    Each robot asked (of ``repricing``, or a partner a bid names) sends the step one frame, as
+    the auctioneer counts them.  Returns the steps priced."""
     steps = 0
     while True:
         current = recreation.values_after(recreation.prefix)
         placed = {p.task_id for p in recreation.prefix}
         repricing = set(recreation.repricing()) or set(ROBOTS)
         wanted = set(recreation.wanted())
+        recreation.frames.update(repricing | {r for _, team in wanted for r in team})
         bids = {
             (task, tuple(sorted(team))): booked(
                 task, team, tuple(max(current[r] for r in team) + cost for _ in team), f"p{steps + 1}"
@@ -322,6 +324,24 @@ def test_only_a_kick_gets_out_of_the_local_optimum() -> None:
         ("e", ("r1",)),
         ("a", ("r1",)),
     ]
+
+
+def test_the_search_stops_once_a_robot_sent_its_frames() -> None:
+    """The steps' frames come out of the gate's burst per sender (the simulator delivers a
+    whole recreation at one instant): once a robot sent ``max_frames`` to the recreation, it
+    searches no more, and makes the best plan found so far, never one worse than the plan."""
+    free = kicked_recreation.recreation(24)
+    run(free, kicked_recreation.PRICE)
+    most = max(free.frames.values())
+    capped = kicked_recreation.recreation(24)
+    capped.max_frames = most // 3
+    run(capped, kicked_recreation.PRICE)
+    assert capped.steps < free.steps
+    # a step under way when the cap is reached, then at most a call per task to price the best again
+    assert max(capped.frames.values()) <= capped.max_frames + 1 + len(kicked_recreation.TASKS)
+    best = capped.result()
+    assert best and sorted(p.task_id for p in best) == sorted(kicked_recreation.TASKS)
+    assert improves(team_objective(capped.values_after(best), "makespan", 0.0), capped.before, 1e-3)
 
 
 def test_a_kicked_recreation_is_the_same_under_any_hash_seed() -> None:

@@ -22,8 +22,8 @@ AFTER = {("m1", ("r1", "r3")): 5.0, ("m2", ("r2", "r3")): 8.0}
 r3 at 8 s, or 9 s once r3 did m1 first."""
 
 
-def market_with_two_held_meetings() -> tuple[Market, list[Any]]:
-    m = Market([rendezvous("m1"), rendezvous("m2")], robots=("r1", "r2", "r3"), **RECREATE)
+def market_with_two_held_meetings(**market: Any) -> tuple[Market, list[Any]]:
+    m = Market([rendezvous("m1"), rendezvous("m2")], robots=("r1", "r2", "r3"), **{**RECREATE, **market})
     m.join("r1", "r2", "r3")
     out: list[Any] = []
     for task, (a, b) in HELD.items():
@@ -195,3 +195,13 @@ def test_a_recreation_that_does_not_improve_moves_nothing() -> None:
         AFTER[("m1", ("r1", "r3"))] = 5.0
     assert sends(out, "release") == []
     assert {t: m.auctioneer.task_team(t) for t in HELD} == HELD
+
+
+def test_a_recreation_is_one_trade_round_of_its_quiet_spell() -> None:
+    """``max_trade_rounds`` bounds the rounds of a quiet spell; a recreation is one of them
+    (its steps are bounded by its own search): with room for one round only, its three steps
+    are priced and its move is made, not cut after the first."""
+    m, out = market_with_two_held_meetings(max_trade_rounds=1)
+    out = recreate(m, out)
+    (closed,) = logs(out, "recreation_closed")
+    assert closed.detail["moved"] == [["m1", ["r1", "r3"]], ["m2", ["r2", "r3"]]]
