@@ -117,13 +117,14 @@ class MarketConfig(BaseModel):
       win, the latest first change first, and as many again around each better one found (an
       iterated local search); once none beats the plan, once the wide neighbourhood around it
       (member swaps, segment swaps, relocations); once those converge too, once per best plan, kicks
-      (``recreate_kicks``: how many; 0, the default, none): the best plan's tail from its middle step on
+      (``recreate_kicks``: how many, 24 by default; 0, none): the best plan's tail from its middle step on
       relabelled (a permutation of the robots applied to every team of it: every pair
       re-formed, each chain handed to other robots), each replayed and the exchanges then going
       on from it, the shortest first, though it is worse than the best plan: a descent from a
       worse plan reaches local optima the best one's neighbourhood does not; any plan on the way
       that beats the best is the best (an iterated local search's kick).  A recreation searches at most
-      ``auctioneer.recreate.MAX_STEPS`` steps, and prices its best plan again if its bids are
+      ``auctioneer.recreate.MAX_STEPS`` steps (fewer once a robot sent it
+      ``auctioneer.recreate.FRAMES_PER_ROBOT`` frames), and prices its best plan again if its bids are
       older than the robots remember (``protocol.messages.REMEMBERED_CALLS`` calls), so the bids
       it awards are still on record with the robots.
     - ``string_ruins``: once no trade, re-auction or recreation helps, how many string ruins

@@ -63,7 +63,8 @@ KNOWN_PROTOCOL_VERSIONS: frozenset[int] = frozenset({14})
 REMEMBERED_CALLS = 256
 """How many calls for bids a robot remembers, with the bids and consents it made in them: an
 award of a bid made more calls ago than this may be refused (the market keeps what it awards
-within it: a recreation prices at most a little fewer steps, :data:`auctioneer.recreate.MAX_STEPS`)."""
+within it: a recreation whose best plan was priced longer ago prices it again before it is made,
+:data:`auctioneer.recreate.FRESH_STEPS`)."""
 
 MAX_TERM = 1 << 31
 """The largest fencing term (a ledger restarted every second would take 68 years to reach it)."""

@@ -21,8 +21,8 @@ one row per family and size) and
   the default with them; with ``--before-what detours`` the market whose recreations make no
   detours around their best plan (:data:`NO_DETOURS`); with ``--before-what exchanges`` the
   market whose recreations replay no exchanges of their best plan (:data:`NO_EXCHANGES`); with
-  ``--before-what kicks`` the market whose recreations kick once their exchanges converge
-  (:data:`KICKS`, ``recreate_kicks`` 24; off by default);
+  ``--before-what kicks`` the market whose recreations make no kicks once their exchanges
+  converge (:data:`NO_KICKS`, ``recreate_kicks`` 0; 24 by default);
   with ``--before-what swaps``, the market without swaps after a stall
   (:data:`NO_STALLED_SWAPS`: above ``swap_limit`` tradable tasks, single moves only);
 - the reference: the exact optimum (:func:`launch_scripts.evaluation.offline.exhaustive_optimum`) on the
@@ -116,8 +116,9 @@ NO_DETOURS: dict[str, Any] = {"recreate_detours": 0}
 NO_EXCHANGES: dict[str, Any] = {"recreate_exchanges": 0}
 """The market whose recreations replay no exchanges of their best plan (``recreate_exchanges``)."""
 
-KICKS: dict[str, Any] = {"recreate_kicks": 24}
-"""The market whose recreations kick once their exchanges converge (``recreate_kicks``, off by default)."""
+NO_KICKS: dict[str, Any] = {"recreate_kicks": 0}
+"""The market whose recreations make no kicks once their exchanges converge (``recreate_kicks`` 0;
+24 by default)."""
 
 NO_STALLED_SWAPS: dict[str, Any] = {"swaps_after_stall": False}
 """The market before swaps after a stall: above ``swap_limit`` tradable tasks, single moves only."""
@@ -128,7 +129,7 @@ BASELINES: dict[str, dict[str, Any]] = {
     "recreate": NO_RECREATE,
     "detours": NO_DETOURS,
     "exchanges": NO_EXCHANGES,
-    "kicks": KICKS,
+    "kicks": NO_KICKS,
     "swaps": NO_STALLED_SWAPS,
 }
 """What ``--before`` compares with (``--before-what``)."""
@@ -468,7 +469,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         default="ordering",
         help="what --before runs: the market before team ordering and insertion (default), "
         "the market with team trades on (team-trades), without recreations (recreate), with recreations "
-        "but no detours (detours), no exchanges (exchanges) or with kicks (kicks), "
+        "but no detours (detours), no exchanges (exchanges) or no kicks (kicks), "
         "or without swaps after a stall (swaps)",
     )
     parser.add_argument(
