@@ -623,17 +623,11 @@ def _check_log_dir(path: Path) -> None:
     """:class:`SwarmError` unless ``path`` is a folder (made if missing) this process can write
     logs into: a file there, or a folder it cannot write, failed only once the hub's log was
     opened, with a traceback."""
-    try:
-        path.mkdir(parents=True, exist_ok=True)
-        probe = path / f".write-check-{os.getpid()}"
-        probe.touch()
-        probe.unlink()
-    except FileExistsError:
-        raise SwarmError(f"--log-dir {str(path)!r} is a file, not a folder") from None
-    except OSError as error:
-        raise SwarmError(
-            f"--log-dir {str(path)!r}: cannot write logs there: {error.strerror or error}"
-        ) from None
+    from launch_scripts.runtime.folders import folder_problem
+
+    problem = folder_problem("--log-dir", path, what="logs")
+    if problem is not None:
+        raise SwarmError(problem)
 
 
 def _short_run_dir() -> Path:
@@ -644,7 +638,13 @@ def _short_run_dir() -> Path:
 def _run_keys(options: SwarmOptions, run_dir: Path, swarm: str, scenario: Scenario) -> Path:
     """The key folder of this run: ``options.keys`` (checked against the swarm), or a fresh set
     in the run directory for a hub on ``options.hub_listen`` or a free loopback port."""
-    from launch_scripts.runtime.credentials import CredentialsError, read_key_set, write_swarm_keys
+    from launch_scripts.runtime.credentials import (
+        HUB_ID,
+        WATCH_ID,
+        CredentialsError,
+        read_key_set,
+        write_swarm_keys,
+    )
 
     try:
         if options.keys is not None:
@@ -656,6 +656,8 @@ def _run_keys(options: SwarmOptions, run_dir: Path, swarm: str, scenario: Scenar
             missing = [r for r in scenario.robot_ids if r not in key_set.robots]
             if missing:
                 raise SwarmError(f"--keys {str(options.keys)!r} has no credentials for {', '.join(missing)}")
+            for identity in (HUB_ID, AUCTIONEER, WATCH_ID, *scenario.robot_ids):
+                key_set.config_file(identity)  # each file there and in PEM form, before any start
             return options.keys
         listen = list(options.hub_listen)
         if len(listen) > 1:
@@ -751,6 +753,12 @@ def run_swarm(
     for kill in kills:
         if kill.robot == AUCTIONEER and kill.at is None:
             raise ValueError("--kill auctioneer@start: give the auctioneer a time (auctioneer@SECONDS)")
+        if kill.robot == AUCTIONEER and kill.hang and kill.resume_after is None:
+            # stopped for ever, it is neither gone (no restart) nor there: no market could end
+            raise ValueError(
+                "--hang auctioneer@T: an auctioneer never resumed ends no market; "
+                "give it a time to resume after (auctioneer@T+W, W wall seconds)"
+            )
         if kill.robot not in known and kill.robot not in (ANY_ROBOT, AUCTIONEER):  # bad input: exit 2
             raise ValueError(
                 f"--kill {kill.robot!r}: no such robot; robots are {', '.join(scenario.robot_ids)}"
