@@ -117,13 +117,14 @@ class MarketConfig(BaseModel):
       win, the latest first change first, and as many again around each better one found (an
       iterated local search); once none beats the plan, once the wide neighbourhood around it
       (member swaps, segment swaps, relocations); once those converge too, once per best plan, kicks
-      (``recreate_kicks``: how many; 0, the default, none): the best plan's tail from its middle step on
+      (``recreate_kicks``: how many, 24 by default; 0, none): the best plan's tail from its middle step on
       relabelled (a permutation of the robots applied to every team of it: every pair
       re-formed, each chain handed to other robots), each replayed and the exchanges then going
       on from it, the shortest first, though it is worse than the best plan: a descent from a
       worse plan reaches local optima the best one's neighbourhood does not; any plan on the way
       that beats the best is the best (an iterated local search's kick).  A recreation searches at most
-      ``auctioneer.recreate.MAX_STEPS`` steps, and prices its best plan again if its bids are
+      ``auctioneer.recreate.MAX_STEPS`` steps (fewer once a robot sent it
+      ``auctioneer.recreate.FRAMES_PER_ROBOT`` frames), and prices its best plan again if its bids are
       older than the robots remember (``protocol.messages.REMEMBERED_CALLS`` calls), so the bids
       it awards are still on record with the robots.
     - ``string_ruins``: once no trade, re-auction or recreation helps, how many string ruins
@@ -133,7 +134,11 @@ class MarketConfig(BaseModel):
       recreated as a recreation is (every other task kept) and made only if that improves the
       team objective by more than ``trade_threshold``; only under ``makespan``, and only where
       at most ``string_ruin_limit`` single-robot tasks are held and unstarted (each ruin is a
-      recreation: several calls to every robot).
+      recreation: several calls to every robot), and above it on a plan that leaves robots
+      idle: a fifth of them (at least two) with values below ``string_ruin_idle`` (0.55) of the
+      makespan (0: never above the limit).  In the benchmark's worlds at most one robot is left that
+      idle and no ruin runs above the limit; behind walls with few doorways several robots are
+      left nearly idle, and there the ruins find shorter plans.
     - ``pair_slots``: places a robot considers for a new team leg in its schedule, the end of
       its committed work included: 1 appends every team task after all committed work; more
       also try the earliest places between the flexible legs after its last anchor, which the
@@ -209,11 +214,16 @@ class MarketConfig(BaseModel):
     recreate_detours: StrictInt = Field(default=1, ge=0)
     recreate_detour_depth: StrictInt = Field(default=3, ge=1)
     recreate_exchanges: StrictInt = Field(default=256, ge=0)
-    recreate_kicks: StrictInt = Field(default=0, ge=0)
+    recreate_kicks: StrictInt = Field(default=24, ge=0)
     string_ruins: StrictInt = Field(default=8, ge=0)
     """String ruins tried per plan once nothing else helps (:mod:`auctioneer.string_ruins`); 0: none."""
     string_ruin_limit: StrictInt = Field(default=24, ge=2)
-    """String ruins run only where at most this many single-robot tasks are held and unstarted."""
+    """String ruins run on every plan where at most this many single-robot tasks are held and
+    unstarted; above it, only as ``string_ruin_idle`` says."""
+    string_ruin_idle: StrictFloat = Field(default=0.55, ge=0.0, le=1.0)
+    """Above ``string_ruin_limit`` held tasks, string ruins run only on a plan in which a fifth of
+    the robots (at least two) have values below this fraction of the makespan
+    (:func:`auctioneer.string_ruins.leaves_idle`); 0: never."""
     max_trade_rounds: StrictInt = Field(default=1000, ge=0)
     swap_limit: StrictInt = Field(default=40, ge=0)
     swaps_after_stall: StrictBool = True
