@@ -1901,19 +1901,16 @@ class Auctioneer:
         now: float,
         out: list[Action],
     ) -> None:
-        counted = self._team_trades[
-            msg.trade_id if isinstance(msg, TradeQuote | ReleaseAck) else msg.auction_id
-        ]
-        if counted.recreation is not None and counted.state == "quoting":
-            counted.recreation.frames[msg.sender] += 1  # what its steps cost the robot's gate
+        trade_id = msg.trade_id if isinstance(msg, TradeQuote | ReleaseAck) else msg.auction_id
+        trade = self._team_trades[trade_id]
+        if trade.recreation is not None and trade.state == "quoting":
+            trade.recreation.frames[msg.sender] += 1  # what its steps cost the robot's gate
         if isinstance(msg, TeamReply):  # each answer checked (and refused, and counted) alone
             reply = msg
             if self._each_answer(reply, lambda answer: self._on_team_trade_answer(reply, answer, now), out):
-                self._maybe_clear_team_trade(self._team_trades[reply.auction_id], now, out)
+                self._maybe_clear_team_trade(trade, now, out)
             return
         self._roster.alive_sender(msg.sender)
-        trade_id = msg.trade_id if isinstance(msg, TradeQuote | ReleaseAck) else msg.auction_id
-        trade = self._team_trades[trade_id]
         if isinstance(msg, ReleaseAck):
             self._on_team_release_ack(trade, msg, now, out)
             return
