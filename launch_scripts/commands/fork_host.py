@@ -39,8 +39,9 @@ import select
 import signal
 import sys
 import time
-import traceback
 from typing import Any
+
+from launch_scripts.runtime.forking import emit, exit_code, fork_child
 
 COMMANDS = ("hub", "auctioneer")
 """What the host forks: the conformance runner's own pieces (the agent under test never)."""
@@ -57,12 +58,6 @@ PRELOAD = (
 """Modules every forked piece imports besides its command's own (none of them imports zenoh)."""
 GRACE_SECONDS = 3.0
 """Wall seconds the children have to exit after SIGTERM once the runner went away."""
-
-
-def _exit_code(status: int) -> int:
-    if os.WIFSIGNALED(status):
-        return -os.WTERMSIG(status)
-    return os.WEXITSTATUS(status) if os.WIFEXITED(status) else 1
 
 
 def _parser(command: str) -> argparse.ArgumentParser:
@@ -105,34 +100,17 @@ class _Host:
         self.pids: dict[int, int] = {}  # piece number -> pid, while not reaped
         self.closing_at: float | None = None
 
-    def emit(self, item: dict[str, Any]) -> None:
-        sys.stdout.write(json.dumps(item) + "\n")
-        sys.stdout.flush()
-
     def start(self, request: dict[str, Any]) -> None:
         number = int(request["start"])
         argv = [str(a) for a in request["argv"]]
         if not argv or argv[0] not in COMMANDS:
-            self.emit({"started": number, "error": f"the fork host starts only {', '.join(COMMANDS)}"})
+            emit({"started": number, "error": f"the fork host starts only {', '.join(COMMANDS)}"})
             return
-        if "zenoh" in sys.modules:
-            raise RuntimeError("fork host imported zenoh before forking: refusing to fork")
-        sys.stdout.flush()
-        pid = os.fork()
-        if pid == 0:
-            code = 1
-            try:
-                code = _child(argv, str(request["cwd"]), str(request["log"]))
-            except BaseException:
-                traceback.print_exc()
-            finally:
-                with contextlib.suppress(Exception):
-                    sys.stdout.flush()
-                    sys.stderr.flush()
-                os._exit(code)
+        cwd, log = str(request["cwd"]), str(request["log"])
+        pid = fork_child("fork host", lambda: _child(argv, cwd, log))
         self.children[pid] = number
         self.pids[number] = pid
-        self.emit({"started": number, "pid": pid})
+        emit({"started": number, "pid": pid})
 
     def signal(self, request: dict[str, Any]) -> None:
         pid = self.pids.get(int(request["signal"]))
@@ -155,7 +133,7 @@ class _Host:
             number = self.children.pop(pid, None)
             if number is not None:
                 del self.pids[number]
-                self.emit({"exited": number, "code": _exit_code(status)})
+                emit({"exited": number, "code": exit_code(status)})
 
     def close(self) -> None:
         if self.closing_at is None:

@@ -25,15 +25,16 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import functools
 import gc
-import json
 import os
 import signal
 import sys
 import time
-import traceback
 from pathlib import Path
 from typing import Any
+
+from launch_scripts.runtime.forking import emit, exit_code, fork_child
 
 GRACE_SECONDS = 3.0
 
@@ -49,17 +50,6 @@ def configure(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--stay", action="store_true")
     parser.add_argument("--patience", type=float, default=None)
     add_zenoh_arguments(parser)
-
-
-def _emit(item: dict[str, Any]) -> None:
-    sys.stdout.write(json.dumps(item) + "\n")
-    sys.stdout.flush()
-
-
-def _exit_code(status: int) -> int:
-    if os.WIFSIGNALED(status):
-        return -os.WTERMSIG(status)
-    return os.WEXITSTATUS(status) if os.WIFEXITED(status) else 1
 
 
 def _child(robot: str, scenario: Any, args: argparse.Namespace, log_path: Path) -> int:
@@ -116,23 +106,12 @@ def run(args: argparse.Namespace) -> int:
         gc.collect()
         gc.freeze()  # keep the collector off the pages the children share
         for robot in args.ids:
-            if "zenoh" in sys.modules:
-                raise RuntimeError("robot host imported zenoh before forking: refusing to fork")
             if stopping["at"] is not None:
                 break
-            pid = os.fork()
-            if pid == 0:
-                code = 1
-                try:
-                    code = _child(robot, scenario, args, args.log_dir / f"{robot}.log")
-                except BaseException:
-                    traceback.print_exc()
-                finally:
-                    sys.stdout.flush()
-                    sys.stderr.flush()
-                    os._exit(code)
+            log_path = args.log_dir / f"{robot}.log"
+            pid = fork_child("robot host", functools.partial(_child, robot, scenario, args, log_path))
             children[pid] = robot
-            _emit({"robot": robot, "pid": pid})
+            emit({"robot": robot, "pid": pid})
 
         parent = args.parent_pid
         while children:
@@ -143,7 +122,7 @@ def run(args: argparse.Namespace) -> int:
             if pid:
                 robot = children.pop(pid, None)
                 if robot is not None:
-                    _emit({"robot": robot, "exit": _exit_code(status)})
+                    emit({"robot": robot, "exit": exit_code(status)})
                 continue
             if parent is not None and os.getppid() != parent:
                 stop()
@@ -152,7 +131,7 @@ def run(args: argparse.Namespace) -> int:
                 for pid in list(children):
                     _signal(pid, signal.SIGKILL)
             time.sleep(0.02)
-    _emit({"host": "done"})
+    emit({"host": "done"})
     return 0
 
 
