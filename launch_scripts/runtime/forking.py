@@ -14,11 +14,10 @@ import json
 import os
 import sys
 import traceback
-from collections.abc import Callable
-from typing import Any
+from collections.abc import Callable, Mapping
 
 
-def emit(item: dict[str, Any]) -> None:
+def emit(item: Mapping[str, object]) -> None:
     """One JSON line to the host's parent, flushed at once."""
     sys.stdout.write(json.dumps(item) + "\n")
     sys.stdout.flush()
