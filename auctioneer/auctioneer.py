@@ -58,6 +58,7 @@ from itertools import chain
 from typing import Any
 
 from auctioneer.bid_book import BookedBid, StandingBook
+from auctioneer.box_moves import left_at, moved_task, open_wait
 from auctioneer.call_chain import CallChain
 from auctioneer.chains import choose_chain
 from auctioneer.clearing import Candidate
@@ -84,6 +85,7 @@ from auctioneer.records import (
     RobotRecord,
     TaskRecord,
     TeamTrade,
+    TimedPoint,
     TradeMove,
     TradeRound,
 )
@@ -167,6 +169,7 @@ from protocol.messages import (
     Wanted,
 )
 from protocol.tasks import WireTask
+from protocol.tasks.push import PushTask
 
 Task = WireTask
 
@@ -695,6 +698,15 @@ class Auctioneer:
                 detail={"robot": robot_id, "tasks": [rec.task.id for rec in held]},
             )
         )
+        for rec in self._tasks.values():
+            wait = rec.box_wait
+            if wait is not None and robot_id in wait.awaited and rec.state is TaskState.PENDING:
+                wait.awaited.discard(robot_id)  # its report will not come
+                if robot_id in wait.reporters:
+                    wait.unplaced = f"{robot_id} was lost at {now:.6g} s before it said where it left the box"
+                if not wait.awaited:
+                    out.append(CancelTimer(name=f"boxwait:{rec.task.id}"))
+                    self._place_box(rec, now, out)
         for rec in held:
             robot.orphaned.add(rec.task.id)
             self._withdraw(
@@ -742,6 +754,10 @@ class Auctioneer:
                 out.append(Log(level="info", event="task_released", detail={"task": arg}))
         elif kind == "cancel" and arg in self._tasks:
             self._cancel(self._tasks[arg], now, out)
+        elif kind == "boxwait" and arg in self._tasks:
+            rec = self._tasks[arg]
+            if rec.box_wait is not None and rec.state is TaskState.PENDING:
+                self._place_box(rec, now, out)
         elif kind == "trade" and self._trade is not None and self._trade.trade_id == arg:
             if self._trade.state == "quoting":
                 self._clear_trade(self._trade, now, out)
@@ -2571,8 +2587,10 @@ class Auctioneer:
         now: float,
         out: list[Action],
         counts_as_attempt: bool,
+        reported: Mapping[str, tuple[TimedPoint, ...]] | None = None,
     ) -> None:
-        """Take a held task back (to ``OPEN``) and tell its other holders to release it."""
+        """Take a held task back (to ``OPEN``) and tell its other holders to release it
+        (``reported``: the ``failed`` reports in hand, robot -> box route)."""
         award = rec.award
         assert award is not None
         award.withdrawn_by = cause
@@ -2582,6 +2600,9 @@ class Auctioneer:
         self._move(rec, event, out)
         rec.award = None
         rec.auction_id = None
+        started = dict(rec.started)
+        # a holder that reported its part done sends nothing more: its report says where the box is
+        in_hand = {robot_id: p.box_route for robot_id, p in rec.done.items()}
         rec.started.clear()
         rec.done.clear()
         for robot_id in robots:
@@ -2604,6 +2625,86 @@ class Auctioneer:
             rec.failed_awards += 1
             if rec.failed_awards >= self.market.max_award_attempts:
                 self._fail(rec, f"{rec.failed_awards} awards fell through (last: {cause}: {detail})", out)
+        if rec.state is TaskState.OPEN:
+            self._await_box(rec, award, started, {**in_hand, **(reported or {})}, now, out)
+
+    # ------------------------------------------------------------------ where a box was left
+
+    def _await_box(
+        self,
+        rec: TaskRecord,
+        award: AwardRecord,
+        started: Mapping[str, float],
+        reported: Mapping[str, tuple[TimedPoint, ...]],
+        now: float,
+        out: list[Action],
+    ) -> None:
+        """A push withdrawn after it started: off the market until its holders in the swarm
+        report where they left the box, at most ``ack_timeout`` (:mod:`auctioneer.box_moves`)."""
+        wait = open_wait(
+            rec.task,
+            award.plan,
+            award.auction_id,
+            started,
+            self._roster.robots,
+            self._routes.segments,
+            reported,
+        )
+        if wait is None:
+            return
+        rec.box_wait = wait
+        if not wait.awaited:
+            self._place_box(rec, now, out)
+            return
+        self._move(rec, TaskEvent.AWAIT_BOX, out)
+        out.append(StartTimer(name=f"boxwait:{rec.task.id}", at=now + self.market.ack_timeout))
+        out.append(
+            Log(
+                level="info",
+                event="box_awaited",
+                detail={"task": rec.task.id, "robots": sorted(wait.awaited)},
+            )
+        )
+
+    def _box_reported(self, rec: TaskRecord, msg: TaskProgress, now: float, out: list[Action]) -> None:
+        """A holder's ``failed`` report about the withdrawn push ``rec`` waits on."""
+        wait = rec.box_wait
+        if wait is None or msg.auction_id != wait.auction_id or msg.sender not in wait.awaited:
+            return
+        wait.awaited.discard(msg.sender)
+        wait.box_routes[msg.sender] = msg.box_route
+        if not wait.awaited:
+            out.append(CancelTimer(name=f"boxwait:{rec.task.id}"))
+            self._place_box(rec, now, out)
+
+    def _place_box(self, rec: TaskRecord, now: float, out: list[Action]) -> None:
+        """Every report awaited came (or the wait ended): the push goes back on the market with
+        its box where it was left, or fails if nobody can say where that is."""
+        wait = rec.box_wait
+        assert wait is not None and isinstance(rec.task, PushTask)
+        rec.box_wait = None
+        silent = sorted(wait.awaited & wait.reporters)
+        if silent and not wait.unplaced:
+            wait.unplaced = f"no report from {', '.join(silent)} by {now:.6g} s: the box may have moved"
+        cut = left_at(rec.task, wait)
+        if cut:
+            rec.box_cuts.append(cut)
+        if rec.state is TaskState.PENDING:
+            self._move(rec, TaskEvent.RELEASE, out)
+        if wait.unplaced:
+            self._fail(rec, f"box_unknown: {wait.unplaced}", out)
+            return
+        moved = moved_task(rec.task, cut)
+        if moved is not rec.task:
+            rec.task = moved
+            self._calls.restart()  # an earlier call's copy of the task has the box where it was
+            out.append(
+                Log(
+                    level="info",
+                    event="box_moved",
+                    detail={"task": rec.task.id, "box": list(moved.box), "at": cut[-1][0]},
+                )
+            )
 
     # ------------------------------------------------------------------ progress
 
@@ -2623,6 +2724,8 @@ class Auctioneer:
             and msg.auction_id == award.auction_id
         )
         if award is None or not current or rec.state not in HELD_TASK_STATES:
+            if not current and msg.status == "failed":
+                self._box_reported(rec, msg, now, out)
             if not current and msg.sender in rec.former_holders and msg.route:
                 # it moved for the task before the task was taken back: keep its route whole
                 self._routes.add(msg)
@@ -2650,6 +2753,7 @@ class Auctioneer:
                 now=now,
                 out=out,
                 counts_as_attempt=True,
+                reported={msg.sender: msg.box_route},
             )
             return
         if msg.status == "started":

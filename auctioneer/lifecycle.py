@@ -5,7 +5,8 @@ Two machines run side by side:
 - an **auction round** (one call for bids): ``ANNOUNCED`` (collecting bids and team replies) ->
   ``CLEARING`` (winner determination, instantaneous) -> ``AWARDING`` (awaiting acks) ->
   ``CLOSED``; a round with nothing to award goes straight from ``CLEARING`` to ``CLOSED``;
-- a **task**: ``PENDING`` (not yet released) -> ``OPEN`` (in the market) -> ``AWARDED`` (awards
+- a **task**: ``PENDING`` (not yet released, or a withdrawn push waiting to hear where its box
+  was left) -> ``OPEN`` (in the market) -> ``AWARDED`` (awards
   sent) -> ``COMMITTED`` (every awarded robot acknowledged) -> ``IN_PROGRESS`` -> ``DONE``; it
   goes back to ``OPEN`` when an award is refused or not acknowledged in time, when a holder
   reports failure, or when a holder is lost; it ends ``FAILED`` when the market gives up on it and
@@ -82,6 +83,8 @@ class TaskEvent(StrEnum):
     CANCEL = "cancel"
     TRADE = "trade"
     """Its holder released it in a trade; the buyer has been sent the award."""
+    AWAIT_BOX = "await_box"
+    """Withdrawn after it started: off the market until its holders say where its box was left."""
 
 
 TERMINAL_TASK_STATES: frozenset[TaskState] = frozenset(
@@ -130,7 +133,7 @@ _HOLDER_EVENTS = {
 }
 TASK_TRANSITIONS: Mapping[TaskState, Mapping[TaskEvent, TaskState]] = _frozen(
     {
-        _T.PENDING: {_TE.RELEASE: _T.OPEN, _TE.CANCEL: _T.CANCELLED},
+        _T.PENDING: {_TE.RELEASE: _T.OPEN, _TE.CANCEL: _T.CANCELLED, _TE.GIVE_UP: _T.FAILED},
         _T.OPEN: {
             _TE.BID: _T.OPEN,
             _TE.TEAM_REPLY: _T.OPEN,
@@ -138,6 +141,7 @@ TASK_TRANSITIONS: Mapping[TaskState, Mapping[TaskEvent, TaskState]] = _frozen(
             _TE.IDLE_ROUND: _T.OPEN,
             _TE.GIVE_UP: _T.FAILED,
             _TE.CANCEL: _T.CANCELLED,
+            _TE.AWAIT_BOX: _T.PENDING,
         },
         _T.AWARDED: {
             _TE.ACK: _T.AWARDED,

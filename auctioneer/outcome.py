@@ -8,6 +8,7 @@ from __future__ import annotations
 from collections.abc import Iterable, Mapping, Sequence
 from typing import Any
 
+from auctioneer.box_moves import join_box_routes
 from auctioneer.config import MarketConfig
 from auctioneer.lifecycle import TaskState
 from auctioneer.records import RobotRecord, TaskRecord, TimedPoint
@@ -89,10 +90,13 @@ def market_results(
         for robot in robots
         if robot.expected or robot.joined_at is not None
     ]
+    # a done push's whole box path; a push not done shows how far its cut attempts moved the box
     box_routes = {
-        rec.task.id: [list(p) for p in rec.box_route]
+        rec.task.id: [
+            list(p) for p in (rec.box_route if rec.state is TaskState.DONE else join_box_routes(rec.box_cuts))
+        ]
         for rec in tasks
-        if rec.task.HAS_BOX_ROUTE and rec.state is TaskState.DONE and rec.box_route
+        if rec.task.HAS_BOX_ROUTE and (rec.box_route if rec.state is TaskState.DONE else rec.box_cuts)
     }
     return MarketResults.model_validate(
         {

@@ -10,6 +10,7 @@ from __future__ import annotations
 from collections import Counter
 from collections.abc import Iterable
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 from auctioneer.bid_book import BookedBid
 from auctioneer.lifecycle import RoundState, TaskState
@@ -18,6 +19,9 @@ from auctioneer.recreate import Recreation
 from auctioneer.trading import Move, TeamMove
 from protocol.messages import PlanSummary, TaskProgress, TradeQuote
 from protocol.tasks import WireTask
+
+if TYPE_CHECKING:
+    from auctioneer.box_moves import BoxWait
 
 Point = tuple[float, float]
 TimedPoint = tuple[float, float, float]
@@ -83,6 +87,10 @@ class TaskRecord:
     finish_time: float | None = None
     meet_point: Point | None = None
     box_route: tuple[TimedPoint, ...] = ()
+    box_cuts: list[tuple[TimedPoint, ...]] = field(default_factory=list)
+    """The box routes of attempts cut off after the box moved, in order (:mod:`auctioneer.box_moves`)."""
+    box_wait: BoxWait | None = None
+    """Withdrawn after it started: the reports awaited before it goes back on the market."""
 
 
 @dataclass(slots=True)

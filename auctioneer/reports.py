@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from auctioneer.box_moves import join_box_routes
 from auctioneer.limits import first_step_back, report_before_award, report_in_future, report_out_of_range
 from auctioneer.records import AwardRecord, TaskRecord, TimedPoint
 from auctioneer.refusals import Refuse
@@ -69,7 +70,8 @@ def complete(rec: TaskRecord, award: AwardRecord, out: list[Action]) -> None:
     starts = list(rec.started.values()) or [award.plan.start_time]
     rec.start_time = min(min(starts), rec.finish_time)
     rec.meet_point = next((p.meet_point for p in reports if p.meet_point is not None), award.plan.meet_point)
-    rec.box_route = next((p.box_route for p in reports if p.box_route), ())
+    done_route = next((p.box_route for p in reports if p.box_route), ())
+    rec.box_route = join_box_routes([*rec.box_cuts, done_route]) if rec.box_cuts else done_route
     out.append(
         Log(
             level="info",

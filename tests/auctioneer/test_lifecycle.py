@@ -36,6 +36,8 @@ EXPECTED_TASK = _table(
     """
     pending release open
     pending cancel cancelled
+    pending give_up failed
+    open await_box pending
     open bid open
     open team_reply open
     open award awarded
@@ -105,7 +107,7 @@ def _expected_task_refusal(state: str, event: str) -> str:
 
 
 def test_the_tables_allow_exactly_the_documented_pairs() -> None:
-    assert len(EXPECTED_TASK) == 30 and len(EXPECTED_ROUND) == 8
+    assert len(EXPECTED_TASK) == 32 and len(EXPECTED_ROUND) == 8
     task_allowed = {(s.value, e.value) for s, row in TASK_TRANSITIONS.items() for e in row}
     round_allowed = {(s.value, e.value) for s, row in ROUND_TRANSITIONS.items() for e in row}
     assert task_allowed == set(EXPECTED_TASK)

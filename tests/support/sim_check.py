@@ -67,8 +67,53 @@ def route_problems(scenario: Scenario, results: Mapping[str, Any]) -> list[str]:
                     f"{label}: leg {a} -> {b} comes {gap:.6f} m from obstacle {i} (clearance {clearance} m)"
                 )
 
+    box_routes: dict[str, list[Any]] = dict(results.get("box_routes") or {})
+    # Pushes cut off (re-auctioned): the team that was on it and when it stopped.  A robot's
+    # legs into the cut are credited at that push's speeds; a lost member's last moves are in
+    # no report, so it may be on a box leg of the cut whose span its route says nothing of.
+    cuts = [
+        (tasks[r["task"]], float(r["time"]), tuple(r["robots"]))
+        for r in results.get("reauctions") or []
+        if isinstance(tasks.get(r["task"]), PushSpec)
+    ]
+    lost_at = {r["id"]: r.get("lost_at") for r in results["robots"]}
+
+    def pushing_into_a_cut(rid: str, route: Sequence[Sequence[float]]) -> set[int]:
+        """The indices of ``rid``'s legs that run at a cut push's speeds into its cut."""
+        credited: set[int] = set()
+        for task, at, team in cuts:
+            if rid not in team:
+                continue
+            assert isinstance(task, PushSpec)
+            table = [v for v in task.speed_table().values() if v > 0]
+            end = next((i for i, p in enumerate(route) if abs(p[0] - at) <= TOL), None)
+            while end is not None and end > 0:
+                a, b = route[end - 1], route[end]
+                dist, dt = math.dist(a[1:], b[1:]), b[0] - a[0]
+                if dist > TOL and not (
+                    dt > TOL and any(abs(dist / dt - v) <= 1e-6 * max(1.0, v) for v in table)
+                ):
+                    break
+                credited.add(end - 1)
+                end -= 1
+        return credited
+
+    def with_a_box(a: Sequence[float], b: Sequence[float]) -> set[float]:
+        """The push speeds of every box that is where the robot is at both ends of its leg
+        (a robot moving a box, in a push done or in an attempt cut off)."""
+        found: set[float] = set()
+        for task_id, box_route in box_routes.items():
+            task = tasks.get(task_id)
+            if not isinstance(task, PushSpec) or not box_route:
+                continue
+            ends = [_position_at(box_route, t) for t in (a[0], b[0])]
+            if all(p is not None and _close(p, q, 1e-4) for p, q in zip(ends, (a[1:], b[1:]), strict=True)):
+                found |= set(task.speed_table().values())
+        return found
+
     # Robots: start where the scenario says, never faster than allowed.  While a robot is on a
-    # push team, the push speeds are allowed too; otherwise a leg is a wait or at full speed.
+    # push team, or with a box at both ends of a leg, the push speeds are allowed too; otherwise
+    # a leg is a wait or at full speed.
     for robot in results["robots"]:
         rid, route = robot["id"], robot["route"]
         spec_robot = scenario.robot(rid)
@@ -82,12 +127,22 @@ def route_problems(scenario: Scenario, results: Mapping[str, Any]) -> list[str]:
             for t in results["tasks"]
             if t["kind"] == "push" and rid in (t.get("team") or []) and t["status"] == "done"
         ]
-        for a, b in itertools.pairwise(route):
+        into_cut = pushing_into_a_cut(rid, route)
+        for index, (a, b) in enumerate(itertools.pairwise(route)):
             speeds = {spec_robot.speed}
+            if index in into_cut:
+                speeds |= {
+                    v
+                    for cut_task, at, team in cuts
+                    if rid in team and b[0] <= at + TOL and isinstance(cut_task, PushSpec)
+                    for v in cut_task.speed_table().values()
+                }
             for task, rep in pushes:
                 if rep["start_time"] - TOL <= a[0] and b[0] <= rep["finish_time"] + TOL:
                     assert isinstance(task, PushSpec)
                     speeds |= set(task.speed_table().values())
+            if math.dist(a[1:], b[1:]) > TOL:
+                speeds |= with_a_box(a, b)
             check_leg(f"robot {rid}", a, b, max(speeds))
             dist, dt = math.dist(a[1:], b[1:]), b[0] - a[0]
             if dist > TOL and dt > TOL:
@@ -100,7 +155,7 @@ def route_problems(scenario: Scenario, results: Mapping[str, Any]) -> list[str]:
 
     # Boxes: start at the box, end at the goal when done, move only with a pusher on them.
     routes = {r["id"]: r["route"] for r in results["robots"]}
-    for task_id, route in (results.get("box_routes") or {}).items():
+    for task_id, route in box_routes.items():
         task = tasks.get(task_id)
         if not isinstance(task, PushSpec):
             problems.append(f"box route for {task_id!r}, which is not a push task")
@@ -115,13 +170,13 @@ def route_problems(scenario: Scenario, results: Mapping[str, Any]) -> list[str]:
                 problems.append(
                     f"box {task_id}: reaches the goal at {route[-1][0]}, finish_time {rep['finish_time']}"
                 )
-        team = rep.get("team") or []
         for a, b in itertools.pairwise(route):
             if math.dist(a[1:], b[1:]) <= TOL:
                 continue
+            # any robot may have pushed a leg: a push cut off is shown with the one done later
             with_box = [
                 r
-                for r in team
+                for r in routes
                 if all(
                     (p := _position_at(routes.get(r, []), t)) is not None and _close(p, q, 1e-4)
                     for t, q in ((a[0], a[1:]), (b[0], b[1:]))
@@ -130,6 +185,15 @@ def route_problems(scenario: Scenario, results: Mapping[str, Any]) -> list[str]:
             if not with_box:
                 problems.append(f"box {task_id}: leg {a} -> {b} moves with no robot pushing it")
                 continue
+            with_box += [
+                r
+                for cut_task, at, team in cuts
+                if cut_task.id == task_id and b[0] <= at + TOL
+                for r in team
+                if r not in with_box
+                and lost_at.get(r) is not None
+                and (routes.get(r) or [[0.0]])[-1][0] <= a[0] + TOL
+            ]
             table = task.speed_table()  # the fastest any team of at most len(with_box) pushes it
             top = max(v for k, v in table.items() if k <= len(with_box))
             if top <= 0.0:
