@@ -58,7 +58,7 @@ from itertools import chain
 from typing import Any
 
 from auctioneer.bid_book import BookedBid, StandingBook
-from auctioneer.box_moves import left_at, moved_task, open_wait
+from auctioneer.box_moves import Report, left_at, moved_task, open_wait
 from auctioneer.call_chain import CallChain
 from auctioneer.chains import choose_chain
 from auctioneer.clearing import Candidate
@@ -85,7 +85,6 @@ from auctioneer.records import (
     RobotRecord,
     TaskRecord,
     TeamTrade,
-    TimedPoint,
     TradeMove,
     TradeRound,
 )
@@ -2587,10 +2586,10 @@ class Auctioneer:
         now: float,
         out: list[Action],
         counts_as_attempt: bool,
-        reported: Mapping[str, tuple[TimedPoint, ...]] | None = None,
+        reported: Mapping[str, Report] | None = None,
     ) -> None:
         """Take a held task back (to ``OPEN``) and tell its other holders to release it
-        (``reported``: the ``failed`` reports in hand, robot -> box route)."""
+        (``reported``: the ``failed`` reports in hand, robot -> its route and box route)."""
         award = rec.award
         assert award is not None
         award.withdrawn_by = cause
@@ -2602,7 +2601,7 @@ class Auctioneer:
         rec.auction_id = None
         started = dict(rec.started)
         # a holder that reported its part done sends nothing more: its report says where the box is
-        in_hand = {robot_id: p.box_route for robot_id, p in rec.done.items()}
+        in_hand = {robot_id: (p.route, p.box_route) for robot_id, p in rec.done.items()}
         rec.started.clear()
         rec.done.clear()
         for robot_id in robots:
@@ -2635,7 +2634,7 @@ class Auctioneer:
         rec: TaskRecord,
         award: AwardRecord,
         started: Mapping[str, float],
-        reported: Mapping[str, tuple[TimedPoint, ...]],
+        reported: Mapping[str, Report],
         now: float,
         out: list[Action],
     ) -> None:
@@ -2672,7 +2671,7 @@ class Auctioneer:
         if wait is None or msg.auction_id != wait.auction_id or msg.sender not in wait.awaited:
             return
         wait.awaited.discard(msg.sender)
-        wait.box_routes[msg.sender] = msg.box_route
+        wait.reports[msg.sender] = (msg.route, msg.box_route)
         if not wait.awaited:
             out.append(CancelTimer(name=f"boxwait:{rec.task.id}"))
             self._place_box(rec, now, out)
@@ -2753,7 +2752,7 @@ class Auctioneer:
                 now=now,
                 out=out,
                 counts_as_attempt=True,
-                reported={msg.sender: msg.box_route},
+                reported={msg.sender: (msg.route, msg.box_route)},
             )
             return
         if msg.status == "started":

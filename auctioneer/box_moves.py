@@ -8,13 +8,15 @@ knows that place:
 - every holder still in the swarm that reported ``started`` is sent ``CancelTask`` and answers
   ``failed`` with its route and box route cut where it stopped (docs/CONTRACTS.md); the task waits
   off the market (``PENDING``) for those reports, at most the market's ``ack_timeout`` (s);
-- a lost holder sends nothing.  The box is known not to have moved if no robot that could move it
-  alone (a push's first robot; for a team of three or more, the box moves only with the whole
-  team) could have reached it before it was lost: it set off from where its last reported route
-  ended, at the earliest when it reported ``started``, at most at its speed along a straight line
-  (no path is shorter).  Otherwise, with no report from a holder that was with the box, nobody
-  knows where the box is, and the task fails (``box_unknown``) rather than be done from a place
-  the box may not be.
+- a lost holder sends nothing.  The box is known not to have moved if it could not have moved
+  without that robot: a team of three or more (or a box one robot cannot move) lost a member
+  before the meeting, or a push's first robot (it reaches the box first and pushes it alone to
+  the meeting) could not have reached it before it was lost -- it set off from where its last
+  reported route ended, at the earliest when it reported ``started``, at most at its speed along
+  a straight line (no path is shorter).  A partner that met a lost first robot at a box one
+  robot cannot move pushed it on from the meeting: its route from there is the box's.
+  Otherwise, with no report from a holder that was with the box, nobody knows where the box is,
+  and the task fails (``box_unknown``) rather than be done from a place the box may not be.
 
 What was cut off (:func:`join_box_routes`) comes first in the task's box route in the results:
 the whole path of the box, each leg with the robots that pushed it.  Times are market seconds,
@@ -42,25 +44,19 @@ class BoxWait:
 
     auction_id: str
     """The auction of the withdrawn award (the reports name it)."""
+    plan: PlanSummary
     awaited: set[str]
     """Holders in the swarm that started and have not reported yet."""
     reporters: frozenset[str]
-    """The robots whose report places the box (those that would be with it when it moves)."""
-    box_routes: dict[str, tuple[TimedPoint, ...]] = field(default_factory=dict)
-    """Robot -> the box route its ``failed`` report carried (empty: it did not move the box)."""
+    """The robots whose report places the box (those with it whenever it may have moved)."""
+    reports: dict[str, Report] = field(default_factory=dict)
+    """Robot -> the route and box route of its report (empty: it did not move the box)."""
     unplaced: str = ""
     """Why the box may have moved with no report to say where (empty: no such worry)."""
 
 
-def movers(task: WireTask, plan: PlanSummary) -> frozenset[str]:
-    """The robots of ``plan`` that move ``task``'s box whenever it moves: for one robot or a pair,
-    the first (it reaches the box first and pushes it to the meeting); for a team of three or
-    more, every member (the box moves only with the whole team on it)."""
-    if not isinstance(task, PushTask):
-        return frozenset()
-    if len(plan.robots) >= 3:
-        return frozenset(plan.robots)
-    return frozenset(plan.robots[:1])
+Report = tuple[tuple[TimedPoint, ...], tuple[TimedPoint, ...]]
+"""A holder's reported (route, box route) of the attempt cut off."""
 
 
 def may_have_reached(
@@ -84,6 +80,10 @@ def may_have_reached(
     return earliest < lost_at
 
 
+def _lost_before(robot: RobotRecord | None, t: float | None) -> bool:
+    return robot is not None and robot.lost_at is not None and t is not None and robot.lost_at <= t
+
+
 def open_wait(
     task: WireTask,
     plan: PlanSummary,
@@ -91,46 +91,73 @@ def open_wait(
     started: Mapping[str, float],
     robots: Mapping[str, RobotRecord],
     segments: Mapping[str, Sequence[tuple[TimedPoint, ...]]],
-    reported: Mapping[str, tuple[TimedPoint, ...]],
+    reported: Mapping[str, Report],
 ) -> BoxWait | None:
     """The wait of a push withdrawn from ``plan`` (award ``auction_id``; ``started``: holder ->
-    when it reported started; ``reported``: the ``failed`` reports already in hand), or ``None``
-    if no robot of the plan started (the box is where it was)."""
+    when it reported started; ``reported``: the reports already in hand), or ``None`` if no
+    robot of the plan started (the box is where it was).
+
+    Who can say where the box is: for a team of three or more, any member (the box moves only
+    with the whole team, every member reports its route); for one robot or a pair, the first
+    (it reaches the box first and pushes it, alone, to the meeting), or, when it is lost, a
+    partner that met it (a box one robot cannot move never left the meeting point before then,
+    and moves on with the partner)."""
     if not isinstance(task, PushTask) or not started:
         return None
-    reporters = movers(task, plan)
+    alive = {r for r in plan.robots if (rec := robots.get(r)) is not None and rec.alive}
     wait = BoxWait(
         auction_id=auction_id,
-        awaited={
-            r for r in started if r not in reported and (rec := robots.get(r)) is not None and rec.alive
-        },
-        reporters=reporters,
-        box_routes=dict(reported),
+        plan=plan,
+        awaited={r for r in started if r not in reported and r in alive},
+        reporters=frozenset(),
+        reports=dict(reported),
     )
-    lost = sorted(r for r in reporters & set(started) if (rec := robots.get(r)) is None or not rec.alive)
-    placed_by_others = any(r in reported or r in wait.awaited for r in reporters)
-    for robot_id in lost:
-        rec = robots.get(robot_id)
-        if placed_by_others:
-            break  # a member still with the box tells where it is
-        if rec is None or may_have_reached(rec, started[robot_id], task.box, segments.get(robot_id, ())):
-            wait.unplaced = (
-                f"{robot_id} was lost at {rec.lost_at if rec else None} s while pushing it or on "
-                f"its way (started {started[robot_id]:.6g} s): the box may have moved, no report says where"
-            )
-            break
+    first = plan.robots[0]
+    if len(plan.robots) >= 3:
+        wait.reporters = frozenset(plan.robots)
+        if any(r in wait.awaited or r in reported for r in plan.robots):
+            return wait
+        lost_first = min(
+            plan.robots, key=lambda r: robots[r].lost_at or math.inf if r in robots else math.inf
+        )
+        if not _lost_before(robots.get(lost_first), plan.meet_time):
+            wait.unplaced = f"every member of the team was lost after {plan.meet_time} s, when it could push"
+        return wait
+    wait.reporters = frozenset({first})
+    if first not in started or first in alive or first in reported:
+        return wait  # the box is where it was, or the first robot says where it is
+    lost = robots.get(first)
+    partner = plan.robots[1] if len(plan.robots) == 2 else None
+    if task.solo_speed <= 0.0 and partner is not None:
+        if _lost_before(lost, plan.meet_time):
+            return wait  # the box waits for both at the meeting: it never moved
+        if partner in started and (partner in alive or partner in reported):
+            wait.reporters = frozenset({partner})  # after the meeting the box is where it is
+            return wait
+    elif lost is not None and not may_have_reached(lost, started[first], task.box, segments.get(first, ())):
+        return wait
+    when = "at an unknown time" if lost is None else f"at {lost.lost_at:.6g} s"
+    wait.unplaced = (
+        f"{first} was lost {when}, after it set off to push it (started {started[first]:.6g} s): "
+        "the box may have moved and no report says where"
+    )
     return wait
 
 
 def left_at(task: PushTask, wait: BoxWait) -> tuple[TimedPoint, ...]:
-    """The box route of the attempt cut off: the latest-ending one the reports carried (every
-    robot with the box reports the same), or empty if the box did not move."""
-    cut = max(
-        (route for route in wait.box_routes.values() if route),
-        key=lambda route: (route[-1][0], len(route)),
-        default=(),
-    )
-    return cut
+    """The box route of the attempt cut off, or empty if the box did not move: the
+    latest-ending box route of the reports (every robot with the box reports the same), or,
+    when only the partner of a lost first robot can tell, the partner's route from the meeting
+    on (it pushes with the box from there)."""
+    cuts = [box for robot, (_, box) in wait.reports.items() if box and robot in wait.reporters]
+    plan = wait.plan
+    if not cuts and plan.meet_time is not None and plan.meet_point is not None:
+        for robot, (route, _) in wait.reports.items():
+            if robot in wait.reporters and robot != plan.robots[0]:
+                after = [p for p in route if p[0] > plan.meet_time]
+                if after:
+                    cuts.append(((plan.meet_time, *plan.meet_point), *after))
+    return max(cuts, key=lambda route: (route[-1][0], len(route)), default=())
 
 
 def moved_task(task: PushTask, cut: Sequence[TimedPoint]) -> PushTask:

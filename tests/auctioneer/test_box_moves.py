@@ -12,7 +12,7 @@ from collections import Counter
 
 import pytest
 
-from auctioneer.box_moves import join_box_routes, may_have_reached, moved_task, open_wait
+from auctioneer.box_moves import join_box_routes, left_at, may_have_reached, moved_task, open_wait
 from auctioneer.records import RobotRecord
 from launch_scripts.drive.sim import SimResult
 from launch_scripts.scenario.generate import generate_scenario
@@ -136,3 +136,18 @@ def test_a_moved_box_is_a_new_site_and_its_path_is_joined() -> None:
     assert moved.box == (2.2, 2.0) and moved.id == BOX.id and moved != BOX
     assert moved_task(BOX, ()) is BOX
     assert join_box_routes([cut, ((4.0, 2.2, 2.0), (9.0, 3.0, 2.0))]) == (*cut, (9.0, 3.0, 2.0))
+
+
+def test_a_box_one_robot_cannot_move_is_placed_by_the_partner_that_met_its_lost_pusher() -> None:
+    heavy = BOX.model_copy(update={"solo_speed": 0.0})
+    plan = PlanSummary(
+        robots=("r1", "r2"), start_time=0.0, finish_time=30.0, meet_point=heavy.box, meet_time=4.0
+    )
+    robots = {"r1": _robot("r1", 3.0), "r2": _robot("r2", None)}
+    wait = open_wait(heavy, plan, "a1", {"r1": 0.0, "r2": 0.0}, robots, {}, {})
+    assert wait is not None and not wait.unplaced and wait.reporters == {"r1"}  # lost before the meeting
+    robots["r1"].lost_at = 6.0
+    wait = open_wait(heavy, plan, "a1", {"r1": 0.0, "r2": 0.0}, robots, {}, {})
+    assert wait is not None and not wait.unplaced and wait.reporters == {"r2"} and wait.awaited == {"r2"}
+    wait.reports["r2"] = (((0.0, 2.0, 4.0), (4.0, 2.0, 2.0), (6.0, 3.0, 2.0)), ())
+    assert left_at(heavy, wait) == ((4.0, 2.0, 2.0), (6.0, 3.0, 2.0))

@@ -69,8 +69,9 @@ def route_problems(scenario: Scenario, results: Mapping[str, Any]) -> list[str]:
 
     box_routes: dict[str, list[Any]] = dict(results.get("box_routes") or {})
     # Pushes cut off (re-auctioned): the team that was on it and when it stopped.  A robot's
-    # legs into the cut are credited at that push's speeds; a lost member's last moves are in
-    # no report, so it may be on a box leg of the cut whose span its route says nothing of.
+    # legs with a box are credited at its push's speeds (the box route must show them), and into
+    # the cut of a push given up as `box_unknown`; a lost member's last moves are in no report,
+    # so it may be on a box leg of the cut whose span its route says nothing of.
     cuts = [
         (tasks[r["task"]], float(r["time"]), tuple(r["robots"]))
         for r in results.get("reauctions") or []
@@ -79,10 +80,16 @@ def route_problems(scenario: Scenario, results: Mapping[str, Any]) -> list[str]:
     lost_at = {r["id"]: r.get("lost_at") for r in results["robots"]}
 
     def pushing_into_a_cut(rid: str, route: Sequence[Sequence[float]]) -> set[int]:
-        """The indices of ``rid``'s legs that run at a cut push's speeds into its cut."""
+        """The indices of ``rid``'s legs that run at a cut push's speeds into its cut, for a
+        push given up because nobody can say where its box is (so no box route shows it)."""
         credited: set[int] = set()
         for task, at, team in cuts:
-            if rid not in team:
+            rep = reported.get(task.id) or {}
+            if (
+                rid not in team
+                or rep.get("status") != "failed"
+                or not rep.get("reason", "").startswith("box_unknown")
+            ):
                 continue
             assert isinstance(task, PushSpec)
             table = [v for v in task.speed_table().values() if v > 0]
