@@ -117,7 +117,7 @@ class MarketConfig(BaseModel):
       win, the latest first change first, and as many again around each better one found (an
       iterated local search); once none beats the plan, once the wide neighbourhood around it
       (member swaps, segment swaps, relocations); once those converge too, once per best plan, kicks
-      (``recreate_kicks``: how many; 0, the default, none): the best plan's tail from its middle step on
+      (``recreate_kicks``: how many; 24 by default, 0 none): the best plan's tail from its middle step on
       relabelled (a permutation of the robots applied to every team of it: every pair
       re-formed, each chain handed to other robots), each replayed and the exchanges then going
       on from it, the shortest first, though it is worse than the best plan: a descent from a
@@ -214,7 +214,7 @@ class MarketConfig(BaseModel):
     recreate_detours: StrictInt = Field(default=1, ge=0)
     recreate_detour_depth: StrictInt = Field(default=3, ge=1)
     recreate_exchanges: StrictInt = Field(default=256, ge=0)
-    recreate_kicks: StrictInt = Field(default=0, ge=0)
+    recreate_kicks: StrictInt = Field(default=24, ge=0)
     string_ruins: StrictInt = Field(default=8, ge=0)
     """String ruins tried per plan once nothing else helps (:mod:`auctioneer.string_ruins`); 0: none."""
     string_ruin_limit: StrictInt = Field(default=24, ge=2)

@@ -21,8 +21,8 @@ one row per family and size) and
   the default with them; with ``--before-what detours`` the market whose recreations make no
   detours around their best plan (:data:`NO_DETOURS`); with ``--before-what exchanges`` the
   market whose recreations replay no exchanges of their best plan (:data:`NO_EXCHANGES`); with
-  ``--before-what kicks`` the market whose recreations make kicks once their exchanges
-  converge (:data:`KICKS`, ``recreate_kicks`` 24; off by default);
+  ``--before-what kicks`` the market whose recreations make no kicks once their exchanges
+  converge (:data:`NO_KICKS`, ``recreate_kicks`` 0; 24 by default);
   with ``--before-what swaps``, the market without swaps after a stall
   (:data:`NO_STALLED_SWAPS`: above ``swap_limit`` tradable tasks, single moves only);
 - the reference: the exact optimum (:func:`launch_scripts.evaluation.offline.exhaustive_optimum`) on the
@@ -116,10 +116,10 @@ NO_DETOURS: dict[str, Any] = {"recreate_detours": 0}
 NO_EXCHANGES: dict[str, Any] = {"recreate_exchanges": 0}
 """The market whose recreations replay no exchanges of their best plan (``recreate_exchanges``)."""
 
-KICKS: dict[str, Any] = {"recreate_kicks": 24}
-"""The market whose recreations make kicks once their exchanges converge (``recreate_kicks`` 24;
-off by default: a push withdrawn after its pusher began alone restarts from the box's first place,
-and kicks make such plans; see docs/BENCHMARKS.md)."""
+NO_KICKS: dict[str, Any] = {"recreate_kicks": 0}
+"""The market whose recreations make no kicks once their exchanges converge (``recreate_kicks``
+0; 24 by default since a withdrawn push is offered again from where its box was left)."""
+
 
 NO_LARGE_RUINS: dict[str, Any] = {"string_ruin_idle": 0.0}
 """The market without string ruins above ``string_ruin_limit`` held tasks (``string_ruin_idle = 0``)."""
@@ -133,7 +133,7 @@ BASELINES: dict[str, dict[str, Any]] = {
     "recreate": NO_RECREATE,
     "detours": NO_DETOURS,
     "exchanges": NO_EXCHANGES,
-    "kicks": KICKS,
+    "kicks": NO_KICKS,
     "large-ruins": NO_LARGE_RUINS,
     "swaps": NO_STALLED_SWAPS,
 }

@@ -32,7 +32,7 @@ MARKETS: dict[str, dict[str, Any]] = {
     "team bids, no recreate": {"recreate": False},
     "team bids, no detours": {"recreate_detours": 0, "recreate_exchanges": 0},
     "team bids, no exchanges": {"recreate_exchanges": 0},
-    "team bids, kicks": {"recreate_kicks": 24},
+    "team bids, no kicks": {"recreate_kicks": 0},
     "team bids (default)": {},
     "team bids, team trades": {"team_trading": True},
     "team bids, team trades + joint": {"team_trading": True, "joint_team_trades": True},
