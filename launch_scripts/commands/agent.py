@@ -95,11 +95,11 @@ def run(args: argparse.Namespace, adapt: Callable[[Any], Any] | None = None) -> 
 def run_loaded(scenario: Any, args: argparse.Namespace, adapt: Callable[[Any], Any] | None = None) -> int:
     """Run robot ``args.id`` of an already loaded ``scenario`` (also used by the robot host);
     ``adapt`` wraps the state machine (a test's deliberately broken robot)."""
-    from launch_scripts.commands.auctioneer import faults_from_args, make_gate, secure
+    from launch_scripts.commands.auctioneer import faults_from_args, make_gate, secure, warn_insecure
     from launch_scripts.runtime.credentials import CredentialsError
     from launch_scripts.runtime.flag_ranges import seconds_problem
     from launch_scripts.runtime.live import MarketClock, configure_logging, run_robot_node
-    from launch_scripts.runtime.zenoh_config import ZenohConfigError, config_from_args
+    from launch_scripts.runtime.zenoh_config import ZenohConfigError
 
     patience = scenario.market.patience if args.patience is None else args.patience
     problem = seconds_problem("--patience", patience) or seconds_problem(
@@ -118,10 +118,11 @@ def run_loaded(scenario: Any, args: argparse.Namespace, adapt: Callable[[Any], A
         )
     swarm = args.swarm or scenario.name
     try:
-        secure(args, args.id, swarm, "agent")
-        config = config_from_args(args)
+        config, insecure = secure(args, args.id, swarm)
     except (ZenohConfigError, CredentialsError) as error:
         return _fail(str(error))
+    if insecure:
+        warn_insecure("agent")
 
     from agents.robot import RobotAgent
     from agents.routes import Geometry

@@ -130,13 +130,23 @@ def make_gate(scenario: Any, me: str, swarm: str) -> Any:
     )
 
 
-def secure(args: argparse.Namespace, identity: str, swarm: str, command: str) -> None:
-    """Apply ``--keys``/``--insecure`` (see :mod:`launch_scripts.runtime.security`); warn once
-    when insecure.  Raises ``CredentialsError``."""
-    from launch_scripts.runtime.security import INSECURE_WARNING, apply_credentials
+def secure(args: argparse.Namespace, identity: str, swarm: str) -> tuple[Any, bool]:
+    """Apply ``--keys``/``--insecure`` (see :mod:`launch_scripts.runtime.security`) and build
+    the zenoh config: the config and whether it is insecure (the caller warns with
+    :func:`warn_insecure` once every flag is checked, so a bad one is the only line printed).
+    Raises ``CredentialsError`` or ``ZenohConfigError``."""
+    from launch_scripts.runtime.security import apply_credentials
+    from launch_scripts.runtime.zenoh_config import config_from_args
 
-    if apply_credentials(args, identity, swarm) is None:
-        print(f"meetmarket {command}: {INSECURE_WARNING}", file=sys.stderr, flush=True)
+    insecure = apply_credentials(args, identity, swarm) is None
+    return config_from_args(args), insecure
+
+
+def warn_insecure(command: str) -> None:
+    """The one warning line of a piece started with ``--insecure``."""
+    from launch_scripts.runtime.security import INSECURE_WARNING
+
+    print(f"meetmarket {command}: {INSECURE_WARNING}", file=sys.stderr, flush=True)
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -204,7 +214,7 @@ def run(args: argparse.Namespace) -> int:
     from launch_scripts.runtime.credentials import CredentialsError
     from launch_scripts.runtime.flag_ranges import seconds_problem, time_scale_problem
     from launch_scripts.runtime.live import configure_logging, run_auctioneer_node
-    from launch_scripts.runtime.zenoh_config import ZenohConfigError, config_from_args
+    from launch_scripts.runtime.zenoh_config import ZenohConfigError
     from launch_scripts.scenario.schema import ScenarioError
 
     problem = time_scale_problem("--time-scale", args.time_scale) or seconds_problem(
@@ -235,8 +245,7 @@ def run(args: argparse.Namespace) -> int:
     swarm = args.swarm or scenario.name
     set_process_title("auctioneer", swarm=swarm)
     try:
-        secure(args, "auctioneer", swarm, "auctioneer")
-        config = config_from_args(args)
+        config, insecure = secure(args, "auctioneer", swarm)
     except (ZenohConfigError, CredentialsError) as error:
         return _fail(str(error))
 
@@ -261,6 +270,8 @@ def run(args: argparse.Namespace) -> int:
                 file=sys.stderr,
             )
             time_scale = kept
+    if insecure:  # every flag and the ledger are good: the warning is not printed above an error
+        warn_insecure("auctioneer")
     # Receipted delivery re-sends on market-time timers, which a held clock stops while the
     # market waits for the very frames to re-send: with faults the clock runs free.
     hold = not args.free_clock and faults is None

@@ -39,9 +39,10 @@ def run(args: argparse.Namespace) -> int:
     alive = parent_watch(args.parent_pid)
     stop = threading.Event()
     try:
-        if apply_credentials(args, HUB_ID, None) is None:
-            print(f"meetmarket hub: {INSECURE_WARNING}", file=sys.stderr)
+        insecure = apply_credentials(args, HUB_ID, None) is None
         config = config_from_args(args)
+        if insecure:  # after every flag is checked: a bad one is the only line printed
+            print(f"meetmarket hub: {INSECURE_WARNING}", file=sys.stderr)
         with open_session(config), stop_on_signals(stop.set):
             print("hub ready", file=sys.stderr, flush=True)
             while not stop.wait(0.1):

@@ -290,7 +290,7 @@ def run(args: argparse.Namespace) -> int:
     from launch_scripts.runtime.security import INSECURE_WARNING
     from launch_scripts.runtime.zenoh_config import ZenohConfigError
     from launch_scripts.scenario.schema import ScenarioError
-    from launch_scripts.swarm.launcher import Interrupted, SwarmError, run_swarm
+    from launch_scripts.swarm.launcher import Interrupted, SwarmError, plan_swarm, run_swarm
 
     try:
         options = _options(args)
@@ -301,15 +301,17 @@ def run(args: argparse.Namespace) -> int:
         problem = folder_problem("--log-dir", args.log_dir, what="logs")
     if problem is not None:  # found now, not after the whole run: bad input, as any flag's
         return _fail(problem, 2)
+    try:  # the scenario, --robots and --kill checked before any warning or process
+        plan = plan_swarm(options)
+    except (ScenarioError, ValueError) as error:
+        return _fail(str(error), 2)
     console = Console()
     err_console = Console(stderr=True)
     if options.insecure:
         print(f"meetmarket run: {INSECURE_WARNING}", file=sys.stderr)
     try:
         with _Progress(err_console, options.progress and err_console.is_terminal) as progress:
-            outcome = run_swarm(options, on_update=progress.update, on_event=progress.event)
-    except ScenarioError as error:
-        return _fail(str(error), 2)
+            outcome = run_swarm(options, on_update=progress.update, on_event=progress.event, plan=plan)
     except Interrupted:
         return _fail("interrupted; every process was stopped", 130)
     except (SwarmError, ZenohConfigError) as error:

@@ -719,23 +719,20 @@ class Interrupted(SwarmError):
     """Ctrl-C (SIGINT) or SIGTERM stopped the run."""
 
 
-def run_swarm(
-    options: SwarmOptions,
-    *,
-    on_update: Callable[[SwarmWatch, Scenario], None] = lambda watch, scenario: None,
-    on_event: Callable[[str], None] = lambda text: None,
-) -> SwarmOutcome:
-    """Run the swarm described by ``options`` to the end; see the module docstring.
+@dataclass(frozen=True)
+class SwarmPlan:
+    """What a run will start, worked out before anything is: the scenario (resized to
+    ``--robots N``), the swarm id and every kill (the scenario's ``fail_at`` included)."""
 
-    ``on_update(watch, scenario)`` is called about ten times a second (progress display);
-    ``on_event(text)`` for notable events (a kill, a robot lost, a task re-awarded).
-    Raises :class:`SwarmError` (or :class:`Interrupted`) when the run cannot complete; the
-    processes are gone either way.
-    """
-    from launch_scripts.runtime.callbacks import message_callback, token_callback
-    from launch_scripts.runtime.hub_link import HubLink, watch_hub_link
-    from launch_scripts.runtime.presence import Presence
-    from launch_scripts.runtime.zenoh_config import ZenohSettings, build_config, open_session
+    scenario: Scenario
+    swarm: str
+    kills: tuple[Kill, ...]
+
+
+def plan_swarm(options: SwarmOptions) -> SwarmPlan:
+    """Load and check everything ``options`` names (scenario, ``--robots``, swarm id, kills)
+    without a side effect: ``ScenarioError`` or ``ValueError`` with one line on bad input, so a
+    caller can refuse it before it prints or starts anything."""
     from launch_scripts.scenario.robot_count import scenario_with_robot_count
     from launch_scripts.scenario.schema import load_scenario
     from protocol import keys
@@ -763,7 +760,33 @@ def run_swarm(
             raise ValueError(
                 f"--kill {kill.robot!r}: no such robot; robots are {', '.join(scenario.robot_ids)}"
             )
+    return SwarmPlan(scenario, swarm, tuple(kills))
 
+
+def run_swarm(
+    options: SwarmOptions,
+    *,
+    on_update: Callable[[SwarmWatch, Scenario], None] = lambda watch, scenario: None,
+    on_event: Callable[[str], None] = lambda text: None,
+    plan: SwarmPlan | None = None,
+) -> SwarmOutcome:
+    """Run the swarm described by ``options`` to the end; see the module docstring.
+
+    ``plan``: what :func:`plan_swarm` made of ``options`` (made here if not given).
+
+    ``on_update(watch, scenario)`` is called about ten times a second (progress display);
+    ``on_event(text)`` for notable events (a kill, a robot lost, a task re-awarded).
+    Raises :class:`SwarmError` (or :class:`Interrupted`) when the run cannot complete; the
+    processes are gone either way.
+    """
+    from launch_scripts.runtime.callbacks import message_callback, token_callback
+    from launch_scripts.runtime.hub_link import HubLink, watch_hub_link
+    from launch_scripts.runtime.presence import Presence
+    from launch_scripts.runtime.zenoh_config import ZenohSettings, build_config, open_session
+    from protocol import keys
+
+    plan = plan_swarm(options) if plan is None else plan
+    scenario, swarm, kills = plan.scenario, plan.swarm, list(plan.kills)
     if options.log_dir is not None:
         _check_log_dir(options.log_dir)
     run_dir = _short_run_dir()

@@ -7,7 +7,7 @@ import pytest
 from launch_scripts.cli import main
 
 INSECURE_WARNING = "running without credentials"
-"""The warning line a piece started with ``--insecure`` prints before anything else."""
+"""The warning line a piece started with ``--insecure`` prints once its flags are checked."""
 
 
 def run_cli(args: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str]:
