@@ -75,7 +75,7 @@ from auctioneer.lifecycle import (
     next_round_state,
     next_task_state,
 )
-from auctioneer.limits import MAX_PLAN_SECONDS, REPORT_CLOCK_SLACK
+from auctioneer.limits import MAX_PLAN_SECONDS, REPORT_CLOCK_SLACK, quote_out_of_range
 from auctioneer.outcome import makespan, market_results, total_time
 from auctioneer.pair_floors import PairFloorBook, StandingPairFloor
 from auctioneer.records import (
@@ -1481,8 +1481,8 @@ class Auctioneer:
             raise Refuse("quote_not_asked", f"{msg.sender!r} was not asked to quote in {msg.trade_id!r}")
         if msg.sender in trade.answered:
             raise Refuse("duplicate_quote", f"{msg.sender!r} already quoted in {msg.trade_id!r}")
-        if max([msg.value, *(p.value for p in (*msg.release, *msg.insert))]) > MAX_PLAN_SECONDS:
-            raise Refuse("price_out_of_range", f"a value in {msg.sender!r}'s quote is out of range")
+        if (problem := quote_out_of_range(msg)) is not None:
+            raise Refuse("price_out_of_range", f"{msg.sender!r}'s quote: {problem}")
         if msg.floor is not None and (trade.insert_cap is None or not msg.floor > trade.insert_cap):
             raise Refuse("floor_not_above_cap", f"{msg.sender!r}'s floor is not above the call's insert_cap")
         trade.answered.add(msg.sender)
@@ -1932,8 +1932,8 @@ class Auctioneer:
         if isinstance(msg, TradeQuote):
             if msg.sender in trade.quotes:
                 raise Refuse("duplicate_quote", f"{msg.sender!r} already quoted in {trade_id!r}")
-            if max([msg.value, *(p.value for p in msg.release)]) > MAX_PLAN_SECONDS:
-                raise Refuse("price_out_of_range", f"a value in {msg.sender!r}'s quote is out of range")
+            if (problem := quote_out_of_range(msg)) is not None:
+                raise Refuse("price_out_of_range", f"{msg.sender!r}'s quote: {problem}")
             trade.quotes[msg.sender] = msg
         self._maybe_clear_team_trade(trade, now, out)
 

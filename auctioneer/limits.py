@@ -8,7 +8,7 @@ from collections.abc import Iterable
 
 from auctioneer.results import TOLERANCE
 from protocol.fields import ENTRY_MAX_COORDINATE
-from protocol.messages import TaskProgress
+from protocol.messages import TaskProgress, TradeQuote
 
 MAX_PLAN_SECONDS = 1e9
 """Prices and plan times beyond this (about 31 years) are refused: nobody means them, and
@@ -33,6 +33,23 @@ def report_out_of_range(msg: TaskProgress) -> str | None:
                 return f"{label} waypoint ({t:g}, {x:g}, {y:g})"
     if msg.meet_point is not None and max(map(abs, msg.meet_point)) > MAX_REPORT_COORDINATE:
         return f"meet_point {msg.meet_point}"
+    return None
+
+
+def quote_out_of_range(msg: TradeQuote) -> str | None:
+    """What of ``msg`` no honest quote holds, or ``None``: a value, floor or leg time beyond
+    :data:`MAX_PLAN_SECONDS` (a bid's limit), or an insert or swap leg that finishes before it
+    starts (a bid's ``inconsistent_plan``).  Every entry is checked, the swaps too: a trade
+    awards the buyer its insert or swap leg as quoted, so an unchecked one put a plan ending at
+    1e300 s into an award."""
+    if max(msg.value, msg.floor or 0.0) > MAX_PLAN_SECONDS:
+        return f"value {msg.value:g} s / floor {msg.floor} s"
+    for label, prices in (("release", msg.release), ("insert", msg.insert), ("swap", msg.swap)):
+        for price in prices:
+            if max(price.value, price.start_time, price.finish_time) > MAX_PLAN_SECONDS:
+                return f"{label} value {price.value:g} s, leg {price.start_time:g}..{price.finish_time:g} s"
+            if label != "release" and price.finish_time < price.start_time:
+                return f"{label} leg ends at {price.finish_time:g} s, before its start {price.start_time:g} s"
     return None
 
 
