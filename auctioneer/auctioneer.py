@@ -100,6 +100,7 @@ from auctioneer.reports import (
 from auctioneer.resync import ResyncWait, holds_current
 from auctioneer.roster import Roster
 from auctioneer.round_clearing import round_winners
+from auctioneer.step_frames import StepFrame, answered, asked_for
 from auctioneer.string_ruins import leaves_idle, string_ruins
 from auctioneer.teams import impossible_reason, team_sizes
 from auctioneer.timers import (
@@ -1903,11 +1904,12 @@ class Auctioneer:
     ) -> None:
         trade_id = msg.trade_id if isinstance(msg, TradeQuote | ReleaseAck) else msg.auction_id
         trade = self._team_trades[trade_id]
-        if trade.recreation is not None and trade.state == "quoting":
-            trade.recreation.frames[msg.sender] += 1  # what its steps cost the robot's gate
+        counted = trade.recreation is not None and trade.state == "quoting" and asked_for(trade, msg)
+        before = answered(trade, msg) if counted else None  # (see _count_step_frame)
         if isinstance(msg, TeamReply):  # each answer checked (and refused, and counted) alone
             reply = msg
             if self._each_answer(reply, lambda answer: self._on_team_trade_answer(reply, answer, now), out):
+                self._count_step_frame(trade, msg, before)
                 self._maybe_clear_team_trade(trade, now, out)
             return
         self._roster.alive_sender(msg.sender)
@@ -1925,6 +1927,7 @@ class Auctioneer:
                 raise Refuse("quote_not_asked", f"{msg.sender!r} was not asked to price in {trade_id!r}")
             if not msg.more:
                 trade.done[msg.sender] = msg.total
+            self._count_step_frame(trade, msg, before)
             self._maybe_clear_team_trade(trade, now, out)
             return
         if isinstance(msg, TradeQuote) and (msg.sender not in trade.asked or not trade.quoted):
@@ -1935,7 +1938,15 @@ class Auctioneer:
             if (problem := quote_out_of_range(msg)) is not None:
                 raise Refuse("price_out_of_range", f"{msg.sender!r}'s quote: {problem}")
             trade.quotes[msg.sender] = msg
+        self._count_step_frame(trade, msg, before)
         self._maybe_clear_team_trade(trade, now, out)
+
+    def _count_step_frame(self, trade: TeamTrade, msg: StepFrame, before: tuple[int, ...] | None) -> None:
+        """Count ``msg`` against its sender's frames for the recreation (what its steps cost the
+        robot's gate, :mod:`auctioneer.step_frames`) if the step asked for it and it moved the
+        step on; counted before the step may clear, where the search checks the budget."""
+        if before is not None and trade.recreation is not None and answered(trade, msg) != before:
+            trade.recreation.frames[msg.sender] += 1
 
     def _on_team_trade_answer(self, msg: TeamReply, answer: TeamAnswer, now: float) -> None:
         """One answer of a partner in a re-auction (each answer is checked, and refused, alone)."""
