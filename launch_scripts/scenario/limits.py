@@ -116,6 +116,19 @@ def nesting_depth(text: str) -> int:
     return deepest
 
 
+_DOTTED = re.compile(r"(?:\.[ \t]*[A-Za-z0-9_\-]*[ \t]*)+")
+
+
+def dotted_depth(text: str) -> int:
+    """How many parts the longest dotted key of the TOML ``text`` has (``[market.x]``: 2;
+    ``a . b . c = 1``: 3); quoted parts count too.  A float (``1.5``) scans as 2, so this bounds
+    keys, never numbers.  tomllib takes time quadratic in a key's parts (a 400 kB header of
+    200,000 parts ran for minutes), and builds a table as deep as the key is long, which the
+    bracket scan (:func:`nesting_depth`) does not see."""
+    runs = _DOTTED.findall(_NOT_STRUCTURE.sub('""', text))
+    return 1 + max((run.count(".") for run in runs), default=0)
+
+
 def crossing_length(width: float, height: float, blocked_perimeter: float) -> float:
     """An upper bound (m) on the length of any shortest path in a world of ``width`` x ``height``
     metres whose obstacles (grown by the clearance) have ``blocked_perimeter`` metres of boundary.
@@ -137,7 +150,31 @@ def plan_horizon(
     return latest + 2.0 * work
 
 
+INT64 = (-(2**63), 2**63 - 1)
+"""TOML's integers: 64-bit signed (TOML 1.0 says a parser must refuse others; Python's does not)."""
+
+
+def wide_integer(value: object, where: str = "") -> tuple[str, int] | None:
+    """The first integer of a parsed TOML document outside :data:`INT64`, with its field path
+    (``tasks[0].location[0]``), or ``None``: a seed of 10**20 was taken as is."""
+    if isinstance(value, bool):
+        return None
+    if isinstance(value, int):
+        return (where, value) if not INT64[0] <= value <= INT64[1] else None
+    items: list[tuple[str, object]] = []
+    if isinstance(value, dict):
+        items = [(f"{where}.{k}" if where else str(k), v) for k, v in value.items()]
+    elif isinstance(value, list):
+        items = [(f"{where}[{i}]", v) for i, v in enumerate(value)]
+    for path, item in items:
+        found = wide_integer(item, path)
+        if found is not None:
+            return found
+    return None
+
+
 __all__ = [
+    "INT64",
     "MAX_CLEARANCE",
     "MAX_COORDINATE",
     "MAX_FILE_BYTES",
@@ -155,6 +192,8 @@ __all__ = [
     "MIN_SPEED",
     "MIN_WORLD_SIDE",
     "crossing_length",
+    "dotted_depth",
     "nesting_depth",
     "plan_horizon",
+    "wide_integer",
 ]

@@ -324,10 +324,19 @@ def read_toml_file(path: Path) -> dict[str, Any]:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as exc:
         raise ScenarioError(path, "", f"not UTF-8 text (byte {exc.start})") from None
+    if text.startswith("\ufeff"):  # TOML has no byte-order mark: the parser said "line 1, column 1"
+        raise ScenarioError(
+            path, "", "starts with a UTF-8 byte-order mark (BOM): save it as UTF-8 without one"
+        )
     depth = limits.nesting_depth(text)
     if depth > limits.MAX_NESTING:
         raise ScenarioError(
             path, "", f"arrays or tables nested too deeply: at most {limits.MAX_NESTING} levels", depth
+        )
+    parts = limits.dotted_depth(text)
+    if parts > limits.MAX_NESTING:
+        raise ScenarioError(
+            path, "", f"a dotted key of too many parts: at most {limits.MAX_NESTING} are accepted", parts
         )
     try:
         data = tomllib.loads(text)
@@ -335,6 +344,11 @@ def read_toml_file(path: Path) -> dict[str, Any]:
         raise ScenarioError(path, "", f"invalid TOML: {exc}") from None
     except RecursionError:  # pragma: no cover - the nesting scan refuses such files first
         raise ScenarioError(path, "", "arrays or tables nested too deeply") from None
+    except ValueError:  # Python's own limit on the digits of an integer (4300) raised in the parser
+        raise ScenarioError(path, "", "invalid TOML: an integer with thousands of digits") from None
+    wide = limits.wide_integer(data)
+    if wide is not None:
+        raise ScenarioError(path, wide[0], "invalid TOML: integers are 64-bit signed", wide[1])
     return data
 
 
