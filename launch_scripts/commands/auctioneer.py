@@ -24,7 +24,6 @@ ids continuing, the robots re-synced, and the results cover the whole run.  It r
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 import time
 from pathlib import Path
@@ -201,14 +200,6 @@ def _fail(message: str, code: int = 2) -> int:
     return code
 
 
-def write_atomically(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` so a reader never sees half a file."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    partial = path.with_name(f".{path.name}.{os.getpid()}.partial")
-    partial.write_text(text, encoding="utf-8")
-    os.replace(partial, path)
-
-
 def run(args: argparse.Namespace) -> int:
     from launch_scripts.commands.outputs import output_problem
     from launch_scripts.runtime.credentials import CredentialsError
@@ -306,7 +297,7 @@ def run(args: argparse.Namespace) -> int:
     if report.reason != "finished":
         return report.exit_code or 1
     from auctioneer.results import results_document
-    from launch_scripts.evaluation.results import ResultsError, results_text
+    from launch_scripts.evaluation.results import ResultsError, results_text, write_text_atomically
 
     live = {
         "swarm": swarm,
@@ -329,7 +320,7 @@ def run(args: argparse.Namespace) -> int:
         return _fail(f"the market produced invalid results: {error}", 1)
     if args.out:
         try:
-            write_atomically(Path(args.out), text)
+            write_text_atomically(Path(args.out), text)
         except OSError as error:  # it went away during the run: the results go to stdout instead
             sys.stdout.write(text)
             return _fail(

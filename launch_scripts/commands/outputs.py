@@ -9,7 +9,10 @@ option and the path.
 from __future__ import annotations
 
 import contextlib
+import sys
+from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
 
 def output_problem(option: str, path: str | Path, *, image: bool = False) -> str | None:
@@ -53,3 +56,16 @@ def _image_format_problem(target: Path) -> str | None:
     if suffix in formats:
         return None
     return f"{suffix!r} is not an image format (one of {', '.join(formats)})"
+
+
+def results_kept(error: OSError, out: str | None, results: Mapping[str, Any]) -> str:
+    """When writing ``--out`` failed at the end of a run (``error``; a full disk: the path was
+    checked before the run), write the results JSON to stdout instead, so the run is not lost;
+    what to add to the error line ("" for a failure of another output)."""
+    from launch_scripts.evaluation.results import results_text
+
+    if out is None or error.filename != str(out):
+        return ""
+    sys.stdout.write(results_text(results))
+    sys.stdout.flush()
+    return "; the results are on stdout"

@@ -279,7 +279,7 @@ def print_run_report(results: dict[str, Any], console: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     from rich.console import Console
 
-    from launch_scripts.commands.outputs import output_problem
+    from launch_scripts.commands.outputs import output_problem, results_kept
     from launch_scripts.evaluation.results import (
         ResultsError,
         exit_code_for,
@@ -325,7 +325,8 @@ def run(args: argparse.Namespace) -> int:
         try:
             write_results(outcome.results, args.out)
         except OSError as error:
-            return _fail(f"cannot write {error.filename}: {error.strerror}", 2)
+            kept = results_kept(error, args.out, outcome.results)
+            return _fail(f"cannot write {error.filename}: {error.strerror}{kept}", 2)
         except ResultsError as error:
             return _fail(f"the auctioneer produced invalid results: {error}", 1)
     return exit_code_for(outcome.results)

@@ -75,7 +75,7 @@ def _fail(message: str, code: int) -> int:
 
 def run(args: argparse.Namespace) -> int:
     from launch_scripts.commands.auctioneer import faults_from_args
-    from launch_scripts.commands.outputs import output_problem
+    from launch_scripts.commands.outputs import output_problem, results_kept
     from launch_scripts.drive.sim import SimulationError, simulate
     from launch_scripts.evaluation.results import (
         ResultsError,
@@ -131,7 +131,9 @@ def run(args: argparse.Namespace) -> int:
 
             plot_routes(scenario, outcome.results, args.plot)
     except OSError as exc:
-        return _fail(f"cannot write {exc.filename}: {exc.strerror}", 2)
+        return _fail(
+            f"cannot write {exc.filename}: {exc.strerror}{results_kept(exc, args.out, outcome.results)}", 2
+        )
     except ResultsError as exc:
         return _fail(f"the simulator produced invalid results: {exc}", 1)
     if not outcome.finished:

@@ -7,9 +7,11 @@ document is checked against it before it is written, and read through it before 
 
 from __future__ import annotations
 
+import contextlib
 import itertools
 import json
 import math
+import os
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -58,13 +60,32 @@ def results_text(results: Mapping[str, Any] | Results) -> str:
 
 
 def write_results(results: Mapping[str, Any] | Results, path: str | Path) -> Path:
-    """Check ``results`` and write it to ``path`` as indented JSON."""
+    """Check ``results`` and write it to ``path`` as indented JSON (:func:`write_text_atomically`)."""
     text = results_text(results)
     path = Path(path)
-    if path.parent != Path():
-        path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(text, encoding="utf-8")
+    write_text_atomically(path, text)
     return path
+
+
+def write_text_atomically(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` so that a reader never sees half a file and a failed write
+    (a full disk, a file size limit) leaves a file that was there as it was: a partial file
+    beside it, then a rename.  A path that is not a regular file (``/dev/stdout``, a fifo) is
+    written in place.  An ``OSError`` names ``path``: a write that failed at a flush had none,
+    and the commands printed "cannot write None"."""
+    target = Path(os.path.realpath(path))  # through a symlink, as a plain write would go
+    target.parent.mkdir(parents=True, exist_ok=True)
+    in_place = target.exists() and not target.is_file()
+    partial = target if in_place else target.with_name(f".{target.name}.{os.getpid()}.partial")
+    try:
+        partial.write_text(text, encoding="utf-8")
+        if not in_place:
+            os.replace(partial, target)
+    except OSError as error:
+        if not in_place:
+            with contextlib.suppress(OSError):
+                partial.unlink()
+        raise OSError(error.errno, error.strerror, str(path)) from None
 
 
 # ----------------------------------------------------------------------------- summaries
