@@ -1,4 +1,4 @@
-"""Stopping a driver process cleanly on SIGINT (Ctrl-C) or SIGTERM."""
+"""Stopping a driver process cleanly on SIGINT (Ctrl-C), SIGTERM or SIGHUP (its terminal closed)."""
 
 from __future__ import annotations
 
@@ -11,7 +11,10 @@ from types import FrameType
 
 @contextmanager
 def stop_on_signals(stop: Callable[[], None]) -> Iterator[None]:
-    """Call ``stop()`` on SIGINT/SIGTERM inside the block, then restore the previous handlers.
+    """Call ``stop()`` on SIGINT/SIGTERM inside the block, then restore the previous handlers;
+    on SIGHUP too, unless it is ignored (``nohup``: the process is meant to outlive its
+    terminal).  A closed terminal's SIGHUP killed ``meetmarket run`` at once, before it stopped
+    its children and removed the run's fresh keys.
 
     Only the main thread may set signal handlers: elsewhere the block runs without them.
     """
@@ -22,7 +25,10 @@ def stop_on_signals(stop: Callable[[], None]) -> Iterator[None]:
     def handler(signum: int, frame: FrameType | None) -> None:
         stop()
 
-    previous = {sig: signal.signal(sig, handler) for sig in (signal.SIGINT, signal.SIGTERM)}
+    signals = [signal.SIGINT, signal.SIGTERM]
+    if signal.getsignal(signal.SIGHUP) is not signal.SIG_IGN:
+        signals.append(signal.SIGHUP)
+    previous = {sig: signal.signal(sig, handler) for sig in signals}
     try:
         yield
     finally:

@@ -959,11 +959,13 @@ def run_swarm(
         # and fail their tasks on the way out.  Then the robots, then the hub they talk through.
         for stage in (["auctioneer"], [n for n in supervisor.children if n != "hub"], ["hub"]):
             supervisor.shutdown([n for n in stage if n in supervisor.children])
-        if ok and options.log_dir is None:
+        if ok:  # (the logs are in --log-dir, if given, not here)
             shutil.rmtree(run_dir, ignore_errors=True)
-        elif not ok:
+        else:  # the logs (and the ledger) are kept to read; the run's own keys are not
             with contextlib.suppress(OSError):
                 (run_dir / "hub.sock").unlink()
+            if key_dir is not None and key_dir != options.keys:
+                shutil.rmtree(key_dir, ignore_errors=True)
 
 
 HUB_READY = "hub ready"

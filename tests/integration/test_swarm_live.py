@@ -218,7 +218,11 @@ def test_a_hung_robot_is_lost_when_its_lease_expires_and_its_tasks_move(start_sw
 
 
 @pytest.mark.timeout(120)
-def test_ctrl_c_stops_every_process(start_swarm: StartSwarm) -> None:
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGHUP], ids=["ctrl-c", "hangup"])
+def test_ctrl_c_stops_every_process(start_swarm: StartSwarm, sig: signal.Signals) -> None:
+    """Ctrl-C, or the terminal closing (SIGHUP: before, it killed the launcher at once, its
+    children left to notice, the run's private keys left behind), stops every process cleanly
+    and removes the run's fresh keys (the logs stay)."""
     swarm = start_swarm(SMALL.replace(f"bid_window = {BID_WINDOW}\n", "bid_window = 1.0\n", 1), time_scale=1)
     me = psutil.Process(swarm.proc.process.pid)
     deadline = time.monotonic() + 60
@@ -231,11 +235,16 @@ def test_ctrl_c_stops_every_process(start_swarm: StartSwarm) -> None:
             break
         time.sleep(0.1)
     assert len(children) == 6, children
-    os.kill(swarm.proc.process.pid, signal.SIGINT)
+    # the run's private folder holds the auctioneer's ledger (titles hide the command lines)
+    ledger = next(Path(f.path) for c in children for f in c.open_files() if f.path.endswith("ledger.sqlite"))
+    keys = ledger.parent.parent / "keys"
+    assert (keys / "ca.pem").exists()
+    os.kill(swarm.proc.process.pid, sig)
     assert swarm.wait(timeout=30) == 130, swarm.log()
     assert "interrupted" in swarm.log()
     _gone, alive = psutil.wait_procs(children, timeout=5)
     assert not alive, alive
+    assert not keys.exists()
     # ... and they went cleanly, on their signal, not by SIGKILL after the grace period.
     for name in ("r1", "r2", "r3", "auctioneer"):
         last = json.loads(swarm.process_log(name).splitlines()[-1])
