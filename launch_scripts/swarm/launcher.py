@@ -23,8 +23,9 @@ What :func:`run_swarm` does, in order:
 7. waits for the auctioneer to finish (every task done, failed or cancelled) and reads the
    results JSON it wrote, adds a ``live`` section (kills, losses, re-awards, message counts,
    announce-to-award latencies) and returns it;
-8. always, also on Ctrl-C or an error: SIGTERM to every child still running, SIGKILL after a
-   grace period, sessions closed, nothing left behind.
+8. always, also on Ctrl-C, SIGTERM, SIGHUP or an error: SIGTERM to every child still running,
+   SIGKILL after a grace period, sessions closed, the run's fresh keys removed (a failed run
+   keeps its logs and ledger to read; a finished one leaves nothing behind).
 
 Processes are started with ``subprocess`` (fork + exec), never a bare fork: a process that ever
 opened a zenoh session hangs in a forked child (measured with zenoh 1.x).
