@@ -107,6 +107,25 @@ def test_a_pair_bid_is_sent_only_after_the_partner_consents() -> None:
     assert pair.price < min(b.price for b in singles), "the team beats pushing alone"
 
 
+def test_a_robot_numbers_its_messages_under_the_incarnation_it_was_given() -> None:
+    """A live driver gives each life of a robot an incarnation prefix (``msg_prefix``) so that
+    its message ids never repeat an earlier life's, which the receivers' gates would refuse as
+    duplicates: every frame the robot sends, to the auctioneer or to a partner, carries it, and
+    no two the same id."""
+    robots = {n: RobotAgent(n, "s", WORLD, STARTS[n], SPEEDS[n]) for n in ("r1", "r2")}
+    robots["r1"].msg_prefix = "i1700000000500.m"
+    bus = Bus(robots=robots)
+    bus.start()
+    call(bus, PUSH, FAR)
+    by_id: dict[str, Any] = {}
+    for sender, _, message in bus.sent:
+        if sender == "r1":  # one message sent to several receivers keeps its id, no other has it
+            assert by_id.setdefault(message.msg_id, message) == message
+    assert len(by_id) >= 3  # its state, an invitation and its bids
+    assert all(i.startswith("i1700000000500.m") for i in by_id)
+    assert all(not m.msg_id.startswith("i") for sender, _, m in bus.sent if sender == "r2")
+
+
 def test_a_partner_gets_one_invitation_and_answers_once_per_call() -> None:
     bus = make_bus("r1", "r2")
     meet = RendezvousTask(id="m")

@@ -326,6 +326,33 @@ def test_only_a_kick_gets_out_of_the_local_optimum() -> None:
     ]
 
 
+def _steps_of(made: Recreation) -> list[kicked_recreation.Asked]:
+    """Drive ``made`` as :func:`kicked_recreation.drive` does; what each step asked."""
+    asked: list[kicked_recreation.Asked] = []
+    kicked_recreation.drive(made, asked=asked)
+    return asked
+
+
+def test_a_kick_keeps_the_plan_before_its_middle_step() -> None:
+    """A kick relabels the best plan's tail from its middle step on: every step a kick's replay
+    prices comes after at least the first half of the plan's placements, kept as they were."""
+    steps = _steps_of(kicked_recreation.recreation(24))
+    kicked = [placed for order, placed, _, _ in steps if order.startswith("kick")]
+    assert kicked, "no kick was replayed"
+    assert min(kicked) >= len(kicked_recreation.TASKS) // 2
+
+
+def test_a_named_pair_bid_is_asked_of_the_robot_that_invites() -> None:
+    """A replayed step that names its bids asks, for each, the robot that makes it: the robot
+    alone, or the pair's smaller id, which invites the other (protocol 13); the other is not
+    asked to price."""
+    steps = _steps_of(kicked_recreation.recreation(24))
+    named = [(repricing, wanted) for _, _, repricing, wanted in steps if wanted]
+    assert any(len(team) == 2 for _, wanted in named for _, team in wanted), "no pair bid was named"
+    for repricing, wanted in named:
+        assert set(repricing) == {min(team) for _, team in wanted}
+
+
 def test_the_search_stops_once_a_robot_sent_its_frames() -> None:
     """The steps' frames come out of the gate's burst per sender (the simulator delivers a
     whole recreation at one instant): once a robot sent ``max_frames`` to the recreation, it
@@ -342,6 +369,25 @@ def test_the_search_stops_once_a_robot_sent_its_frames() -> None:
     best = capped.result()
     assert best and sorted(p.task_id for p in best) == sorted(kicked_recreation.TASKS)
     assert improves(team_objective(capped.values_after(best), "makespan", 0.0), capped.before, 1e-3)
+
+
+@pytest.mark.parametrize("share", [2, 3, 5])
+def test_the_frame_cap_is_exact_no_step_starts_once_a_robot_reached_it(share: int) -> None:
+    """``max_frames`` is what a robot may send, not one more: a step is asked of a robot only
+    while every robot sent fewer, so (with no repricing of the best plan afterwards: its bids
+    never go stale here) the robot that sent most sent exactly the cap.  Each step asks a robot
+    for one frame (the driver here, as protocol 14's later steps), so a search that starts one
+    step too many ends one frame over."""
+    free = kicked_recreation.recreation(24)
+    free.fresh_steps = 10**6
+    run(free, kicked_recreation.PRICE)
+    most = max(free.frames.values())
+    capped = kicked_recreation.recreation(24)
+    capped.fresh_steps = 10**6
+    capped.max_frames = most // share
+    assert capped.max_frames > 1
+    run(capped, kicked_recreation.PRICE)
+    assert max(capped.frames.values()) == capped.max_frames
 
 
 def test_a_kicked_recreation_is_the_same_under_any_hash_seed() -> None:

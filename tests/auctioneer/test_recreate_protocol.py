@@ -6,9 +6,12 @@ an interrupted move (a refused release, a lost holder) leaves every task with on
 
 from __future__ import annotations
 
+from collections import Counter
 from typing import Any
 
+import auctioneer.auctioneer as auctioneer_module
 from auctioneer.lifecycle import TaskState
+from auctioneer.recreate import Recreation
 from protocol.actions import PeerLost
 from protocol.messages import CallForBids, TradePrice, TradeQuote
 from tests.support.auctioneer import SWARM, Market, logs, one_bid, refusals, rendezvous, sends
@@ -205,3 +208,70 @@ def test_a_recreation_is_one_trade_round_of_its_quiet_spell() -> None:
     out = recreate(m, out)
     (closed,) = logs(out, "recreation_closed")
     assert closed.detail["moved"] == [["m1", ["r1", "r3"]], ["m2", ["r2", "r3"]]]
+
+
+def _spied_recreations(monkeypatch: Any, max_frames: int | None = None) -> list[Recreation]:
+    """Every recreation the auctioneer opens, in order (``max_frames`` set on each, if given)."""
+    made: list[Recreation] = []
+
+    def spy(**fields: Any) -> Recreation:
+        recreation = Recreation(**fields)
+        if max_frames is not None:
+            recreation.max_frames = max_frames
+        made.append(recreation)
+        return recreation
+
+    monkeypatch.setattr(auctioneer_module, "Recreation", spy)
+    return made
+
+
+def _frames_sent(m: Market, call: CallForBids) -> tuple[list[Any], Counter[str]]:
+    """Every robot asked answers ``call`` (:func:`answer`); the actions and each robot's frames."""
+    sent: Counter[str] = Counter()
+    deliver = m.deliver
+
+    def counting(message: Any, at: float | None = None) -> list[Any]:
+        sent[message.sender] += 1
+        return deliver(message, at)
+
+    m.deliver = counting  # type: ignore[method-assign]
+    try:
+        return answer(m, call), sent
+    finally:
+        m.deliver = deliver  # type: ignore[method-assign]
+
+
+def test_the_recreation_counts_every_frame_each_robot_sent_its_calls(monkeypatch: Any) -> None:
+    """What the gate's burst per sender pays for: each quote, invitation answer and bids frame a
+    robot sends a recreation's calls counts once for it, step after step."""
+    made = _spied_recreations(monkeypatch)
+    m, out = market_with_two_held_meetings()
+    total: Counter[str] = Counter()
+    steps = 0
+    while call := [s.message for s in sends(out, "call_for_bids") if s.message.held_jointly]:
+        out, sent = _frames_sent(m, call[0])
+        total += sent
+        steps += 1
+        assert len(made) == 1 and made[0].frames == total, steps
+    assert steps == 3 and set(total) == {"r1", "r2", "r3"}
+
+
+def test_a_robot_that_sent_the_frame_cap_stops_the_search(monkeypatch: Any) -> None:
+    """Once a robot sent a recreation ``max_frames`` frames, no further step is asked: with the
+    cap at what the first step costs its busiest robot, the recreation prices one step, finds
+    no whole plan and moves nothing (without the cap it prices three,
+    :func:`test_the_recreation_counts_every_frame_each_robot_sent_its_calls`)."""
+    _spied_recreations(monkeypatch)
+    m, out = market_with_two_held_meetings()
+    (first,) = [s.message for s in sends(out, "call_for_bids") if s.message.held_jointly]
+    _, sent = _frames_sent(m, first)
+    busiest = max(sent.values())
+    made = _spied_recreations(monkeypatch, max_frames=busiest)
+    m, out = market_with_two_held_meetings()
+    (first,) = [s.message for s in sends(out, "call_for_bids") if s.message.held_jointly]
+    out, _ = _frames_sent(m, first)
+    assert len(made) == 1 and max(made[0].frames.values()) == busiest
+    assert not [s for s in sends(out, "call_for_bids") if s.message.held_jointly]
+    assert not sends(out, "release")
+    closed = logs(m.history, "recreation_closed")
+    assert closed and closed[-1].detail["moved"] == []

@@ -76,3 +76,43 @@ def test_a_plan_leaves_robots_idle_when_a_fifth_of_them_at_least_two_are_below_t
     assert leaves_idle(ten, 0.5)
     assert not leaves_idle(ten | {"r9": 30.0}, 0.5)
     assert leaves_idle(ten | {"c": 7.0}, 0.5)
+
+
+def test_a_quote_at_the_makespan_is_no_quote() -> None:
+    """Only quotes below the makespan put a robot among the quoted ones, first (the quotes a
+    capped round keeps): r3 (25 s) quoting a at exactly r1's 30 s stays behind the less loaded
+    r2 (20 s), as with no quote; quoting it at 29 s it comes first."""
+    values = {**VALUES, "r3": 25.0}
+    unquoted = _ruins(values=values, insert={})
+    assert unquoted[:2] == [("a", "c", "d", "e"), ("a", "f")]
+    assert _ruins(values=values, insert={("r3", "a"): _price("a", 30.0, 0.5)}) == unquoted
+    below = _ruins(values=values, insert={("r3", "a"): _price("a", 29.0, 0.5)})
+    assert below[:2] == [("a", "f"), ("a", "c", "d", "e")]
+
+
+def test_the_block_starts_at_the_task_the_quoted_insertion_displaces() -> None:
+    """A task that starts exactly where the quote puts ``a`` is the one ``a`` takes the place
+    of: the block starts there (tasks starting earlier stay)."""
+    long = [(float(i), f"t{i}") for i in range(MAX_BLOCK + 4)]
+    insert = {("r2", "a"): _price("a", 28.0, 3.0)}  # where t3 starts
+    found = _ruins(routes={**ROUTES, "r2": long}, insert=insert, limit=1)
+    assert found == [tuple(sorted(["a", *(f"t{i}" for i in range(3, 3 + MAX_BLOCK))]))]
+
+
+def test_of_two_robots_at_the_makespan_the_smaller_id_is_the_makespan_robot() -> None:
+    """Ties go to the smaller id: with r2 at r1's 30 s too the ruins are r1's (a and b, as
+    without the tie); with r2 renamed r0 they are its own (d, its one releasable task) with
+    the blocks of the others, the least loaded first (no quotes)."""
+    assert _ruins(values={**VALUES, "r2": 30.0}) == [
+        ("a", "c", "d", "e"),
+        ("a", "f"),
+        ("b", "c", "d", "e"),
+        ("b", "f"),
+    ]
+    found = _ruins(
+        values={"r1": 30.0, "r0": 30.0, "r3": 10.0},
+        routes={"r1": ROUTES["r1"], "r0": ROUTES["r2"], "r3": ROUTES["r3"]},
+        release={**RELEASE, ("r0", "d"): 20.0},
+        insert={},
+    )
+    assert found == [("d", "f"), ("a", "b", "d")]

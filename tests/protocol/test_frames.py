@@ -190,6 +190,20 @@ def test_a_recreate_step_that_names_its_bids_is_pinned() -> None:
     assert decode(REPLAY_FRAME) == REPLAY_STEP
 
 
+def test_a_recreate_step_after_the_first_is_answered_without_a_quote() -> None:
+    """Protocol 14 (``CallForBids.quoted``): a re-auction is quoted, and so is a recreation's
+    first step; a later one, one with ``placed`` or one with ``wanted`` (a replay's first step
+    names its bids and places nothing yet), is not.  Neither is a call that re-auctions nothing."""
+    step = REPLAY_STEP.model_dump()
+    assert not REPLAY_STEP.quoted  # placed and wanted
+    assert not CallForBids.model_validate({**step, "placed": ()}).quoted  # wanted only
+    assert not CallForBids.model_validate({**step, "wanted": ()}).quoted  # placed only
+    assert CallForBids.model_validate({**step, "placed": (), "wanted": ()}).quoted  # the first step
+    team_trade = {**step, "placed": (), "wanted": (), "held_jointly": False, "held_by": (("r1", "r2"),)}
+    assert CallForBids.model_validate({**team_trade, "tasks": step["tasks"][:1]}).quoted
+    assert not CHANGES_CALL.quoted  # no re-auction: a round's call
+
+
 def test_only_a_recreate_step_names_its_bids() -> None:
     with pytest.raises(pydantic.ValidationError, match="wanted"):
         CallForBids.model_validate({**REPLAY_STEP.model_dump(), "held_jointly": False})

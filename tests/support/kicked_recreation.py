@@ -56,14 +56,21 @@ def recreation(kicks: int) -> Recreation:
     return made
 
 
-def drive(made: Recreation, trace: list[str] | None = None) -> int:
+Asked = tuple[str, int, tuple[str, ...], tuple[tuple[str, tuple[str, ...]], ...]]
+"""What a step asked: its order, how many placements it was priced after, the robots asked to
+price (``repricing``) and the bids it named (``wanted``)."""
+
+
+def drive(made: Recreation, trace: list[str] | None = None, asked: list[Asked] | None = None) -> int:
     """Price every step of ``made`` from :data:`PRICE` until it is done (a step that names its
     bids gets those only); the steps priced.  ``trace``: gets what each step was priced after
-    and the bids it asked for."""
+    and the bids it asked for; ``asked``: what each step asked (:data:`Asked`)."""
     steps = 0
     while True:
         if trace is not None:
             trace.append(f"{[(p.task_id, p.team) for p in made.prefix]} {made.wanted()}")
+        if asked is not None:
+            asked.append((made.order, len(made.prefix), made.repricing(), made.wanted()))
         current = made.values_after(made.prefix)
         placed = {p.task_id for p in made.prefix}
         repricing = set(made.repricing()) or set(ROBOTS)
