@@ -128,3 +128,45 @@ def test_a_file_or_a_folder_under_a_file_is_named_in_one_line(tmp_path: Path) ->
     assert problem is not None and "\n" not in problem
     assert problem.startswith(f"--log-dir {str(under)!r}: cannot write logs there: ")
     assert (tmp_path / "a-file").read_text() == "kept"
+
+
+def test_a_folder_that_exists_but_takes_no_files_is_found_by_the_write() -> None:
+    """Existing is not enough: the check writes.  ``/proc/self`` exists for every process and
+    takes no new file, even for root (whom permission bits would not stop)."""
+    problem = folder_problem("--log-dir", "/proc/self", what="logs")
+    assert problem is not None and problem.startswith("--log-dir '/proc/self': cannot write logs there: ")
+
+
+REAPED = """
+import json, os, sys
+from launch_scripts.commands import fork_host
+
+host = fork_host._Host()
+host.start({"start": 0, "argv": ["hub", "--help"], "cwd": sys.argv[1], "log": sys.argv[2]})
+while host.children:
+    host.reap()  # the piece prints its help and exits 0
+signalled = []
+os.kill = lambda pid, sig: signalled.append(pid)
+os.killpg = lambda pid, sig: signalled.append(pid)
+host.signal({"signal": 0, "number": 15})
+host.signal({"signal": 0, "number": 15, "group": True})
+print(json.dumps({"signalled": signalled}))
+"""
+
+
+def test_the_fork_host_never_signals_a_piece_it_reaped(tmp_path: Path) -> None:
+    """Once the host reaped a piece, the piece's pid may be another process's: a signal the
+    runner asks for then goes nowhere.  The host answers on stdout in JSON lines: its start and
+    exit reports, then what this script prints."""
+    log = tmp_path / "hub.log"
+    done = subprocess.run(
+        [sys.executable, "-c", REAPED, str(tmp_path), str(log)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=True,
+    )
+    items = [json.loads(line) for line in done.stdout.splitlines()]
+    assert items[0]["started"] == 0 and items[1] == {"exited": 0, "code": 0}
+    assert items[-1] == {"signalled": []}
+    assert "usage: meetmarket hub" in log.read_text()

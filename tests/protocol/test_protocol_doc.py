@@ -4,6 +4,7 @@ every message kind and every refusal reason the code can emit."""
 from __future__ import annotations
 
 import inspect
+import re
 from pathlib import Path
 
 import pytest
@@ -75,3 +76,29 @@ def test_a_stale_table_is_found_and_rewritten(tmp_path: Path) -> None:
 def test_a_document_without_a_block_is_refused() -> None:
     with pytest.raises(SpecError, match="no generated block for"):
         update_document("no blocks here\n")
+
+
+def _properties(schema: dict[str, object]) -> set[str]:
+    """Every property name of a JSON Schema and of its definitions, nested ones included."""
+    found: set[str] = set()
+    stack: list[object] = [schema]
+    while stack:
+        node = stack.pop()
+        if isinstance(node, dict):
+            properties = node.get("properties")
+            if isinstance(properties, dict):
+                found |= set(properties)
+            stack.extend(node.values())
+        elif isinstance(node, list):
+            stack.extend(node)
+    return found
+
+
+def test_every_field_of_every_frame_is_named_in_the_doc() -> None:
+    """Every field on the wire, of a frame or of anything inside one (a task, a plan, a bid, a
+    slot), is named in code somewhere in the document (`field`, `Model.field`, `"field"`)."""
+    text = DOC.read_text()
+    fields = set().union(*(_properties(model.model_json_schema()) for model in message_models().values()))
+    assert {"msg_id", "wanted", "tail_offset", "service_time"} <= fields  # frames, nested, tasks
+    missing = sorted(f for f in fields if not re.search(rf"[`.\"]{f}\b", text))
+    assert not missing, f"docs/PROTOCOL.md names no field {missing}"
