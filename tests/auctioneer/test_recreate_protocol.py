@@ -6,79 +6,16 @@ an interrupted move (a refused release, a lost holder) leaves every task with on
 
 from __future__ import annotations
 
+from collections import Counter
 from typing import Any
 
+import auctioneer.auctioneer as auctioneer_module
 from auctioneer.lifecycle import TaskState
+from auctioneer.recreate import Recreation
 from protocol.actions import PeerLost
-from protocol.messages import CallForBids, TradePrice, TradeQuote
-from tests.support.auctioneer import SWARM, Market, logs, one_bid, refusals, rendezvous, sends
-
-RECREATE = {"standing_bids": True, "multi_award": True, "trading": True, "recreate": True, "bid_window": 0.0}
-HELD = {"m1": ("r1", "r2"), "m2": ("r2", "r3")}
-NOW = {"r1": 10.0, "r2": 20.0, "r3": 20.0}
-"""The plan: m1 by r1 + r2 (both end at 10 s), then m2 by r2 + r3 (both end at 20 s)."""
-AFTER = {("m1", ("r1", "r3")): 5.0, ("m2", ("r2", "r3")): 8.0}
-"""What the robots' bids say, on schedules without both: m1 by r1 + r3 ends at 5 s, m2 by r2 +
-r3 at 8 s, or 9 s once r3 did m1 first."""
-
-
-def market_with_two_held_meetings(**market: Any) -> tuple[Market, list[Any]]:
-    m = Market([rendezvous("m1"), rendezvous("m2")], robots=("r1", "r2", "r3"), **{**RECREATE, **market})
-    m.join("r1", "r2", "r3")
-    out: list[Any] = []
-    for task, (a, b) in HELD.items():
-        auction = m.auction
-        m.reply(b, a, task)
-        m.bid(a, task, NOW[b], team=(a, b))
-        m.fire("deadline")
-        m.ack(a, task, auction=auction)
-        out = m.ack(b, task, auction=auction)
-    assert {t: m.auctioneer.task_team(t) for t in HELD} == HELD
-    return m, out
-
-
-def answer(m: Market, call: CallForBids) -> list[Any]:
-    """Every robot asked answers ``call`` as the robots would: its quote (in the first step
-    only), then its bids with each partner's consent (the smaller robot of a pair of two
-    repricing robots prices it)."""
-    placed = [p.task_id for p in call.placed]
-    ended = {"r1": 0.0, "r2": 0.0, "r3": 0.0}
-    for p in call.placed:
-        for robot in p.plan.robots:
-            ended[robot] = p.plan.finish_time
-    asked = call.repricing or ("r1", "r2", "r3")
-    out: list[Any] = []
-    for robot in asked if call.quoted else ():
-        release = tuple(
-            TradePrice(task_id=t, value=0.0, start_time=1.0, finish_time=NOW[robot])
-            for t, team in HELD.items()
-            if robot in team
-        )
-        value = NOW[robot]
-        out += m.deliver(
-            TradeQuote(
-                swarm=SWARM,
-                sender=robot,
-                msg_id=m.msg_id(),
-                trade_id=call.auction_id,
-                value=value,
-                release=release,
-            )
-        )
-    sent = {r: 0 for r in asked}
-    for (task, team), finish in AFTER.items():
-        if task in placed or not set(team) & set(asked):
-            continue
-        sender = next(r for r in team if r in asked)
-        partner = next(r for r in team if r != sender)
-        end = max(ended[r] for r in team) + finish - (4.0 if ended["r3"] else 0.0)
-        out += m.reply(partner, sender, task, auction=call.auction_id)
-        bid = one_bid(sender, task, end, team=team, values=(end, end))
-        out += m.deliver(m.bids_frame(sender, [bid], auction=call.auction_id))
-        sent[sender] += 1
-    for robot in asked:
-        out += m.bids_done(robot, sent[robot], auction=call.auction_id)
-    return out
+from protocol.messages import CallForBids, TradeQuote
+from tests.support.auctioneer import SWARM, Market, logs, refusals, sends
+from tests.support.recreate_market import AFTER, HELD, NOW, answer, market_with_two_held_meetings
 
 
 def recreate(m: Market, out: list[Any], steps: int = 3) -> list[Any]:
@@ -205,3 +142,70 @@ def test_a_recreation_is_one_trade_round_of_its_quiet_spell() -> None:
     out = recreate(m, out)
     (closed,) = logs(out, "recreation_closed")
     assert closed.detail["moved"] == [["m1", ["r1", "r3"]], ["m2", ["r2", "r3"]]]
+
+
+def _spied_recreations(monkeypatch: Any, max_frames: int | None = None) -> list[Recreation]:
+    """Every recreation the auctioneer opens, in order (``max_frames`` set on each, if given)."""
+    made: list[Recreation] = []
+
+    def spy(**fields: Any) -> Recreation:
+        recreation = Recreation(**fields)
+        if max_frames is not None:
+            recreation.max_frames = max_frames
+        made.append(recreation)
+        return recreation
+
+    monkeypatch.setattr(auctioneer_module, "Recreation", spy)
+    return made
+
+
+def _frames_sent(m: Market, call: CallForBids) -> tuple[list[Any], Counter[str]]:
+    """Every robot asked answers ``call`` (:func:`answer`); the actions and each robot's frames."""
+    sent: Counter[str] = Counter()
+    deliver = m.deliver
+
+    def counting(message: Any, at: float | None = None) -> list[Any]:
+        sent[message.sender] += 1
+        return deliver(message, at)
+
+    m.deliver = counting  # type: ignore[method-assign]
+    try:
+        return answer(m, call), sent
+    finally:
+        m.deliver = deliver  # type: ignore[method-assign]
+
+
+def test_the_recreation_counts_every_frame_each_robot_sent_its_calls(monkeypatch: Any) -> None:
+    """What the gate's burst per sender pays for: each quote, invitation answer and bids frame a
+    robot sends a recreation's calls counts once for it, step after step."""
+    made = _spied_recreations(monkeypatch)
+    m, out = market_with_two_held_meetings()
+    total: Counter[str] = Counter()
+    steps = 0
+    while call := [s.message for s in sends(out, "call_for_bids") if s.message.held_jointly]:
+        out, sent = _frames_sent(m, call[0])
+        total += sent
+        steps += 1
+        assert len(made) == 1 and made[0].frames == total, steps
+    assert steps == 3 and set(total) == {"r1", "r2", "r3"}
+
+
+def test_a_robot_that_sent_the_frame_cap_stops_the_search(monkeypatch: Any) -> None:
+    """Once a robot sent a recreation ``max_frames`` frames, no further step is asked: with the
+    cap at what the first step costs its busiest robot, the recreation prices one step, finds
+    no whole plan and moves nothing (without the cap it prices three,
+    :func:`test_the_recreation_counts_every_frame_each_robot_sent_its_calls`)."""
+    _spied_recreations(monkeypatch)
+    m, out = market_with_two_held_meetings()
+    (first,) = [s.message for s in sends(out, "call_for_bids") if s.message.held_jointly]
+    _, sent = _frames_sent(m, first)
+    busiest = max(sent.values())
+    made = _spied_recreations(monkeypatch, max_frames=busiest)
+    m, out = market_with_two_held_meetings()
+    (first,) = [s.message for s in sends(out, "call_for_bids") if s.message.held_jointly]
+    out, _ = _frames_sent(m, first)
+    assert len(made) == 1 and max(made[0].frames.values()) == busiest
+    assert not [s for s in sends(out, "call_for_bids") if s.message.held_jointly]
+    assert not sends(out, "release")
+    closed = logs(m.history, "recreation_closed")
+    assert closed and closed[-1].detail["moved"] == []
