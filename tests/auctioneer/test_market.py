@@ -684,8 +684,10 @@ def test_peer_lost_releases_the_partner_of_a_pair_task() -> None:
     out = m.event(PeerLost(robot="r2"), at=1.0)
     (cancel,) = sends(out, "cancel")
     assert cancel.to == "r1"
-    assert m.auctioneer.task_state("b1") is TaskState.OPEN
-    # a late report of the released partner only adds its route, it does not finish the task
+    # r1 started: off the market until it says where it left the box (auctioneer/box_moves.py)
+    assert m.auctioneer.task_state("b1") is TaskState.PENDING
+    # the released partner's report only adds its route (and the box's place), it does not
+    # finish the task
     m.progress("r1", "b1", "failed", reason="cancelled", route=((0.2, 0.0, 0.0), (1.0, 0.8, 0.0)))
     assert m.auctioneer.task_state("b1") is TaskState.OPEN
     assert m.auctioneer.results()["robots"][0]["route"][-1] == [1.0, 0.8, 0.0]
@@ -955,3 +957,22 @@ def test_team_order_largest_awards_the_team_task_whose_best_bid_is_largest() -> 
             m.bid("r1", task_id, price, team=("r1", "r2"))
         out = m.fire("deadline")
         assert {s.message.task_id for s in sends(out, "award")} == {first}  # type: ignore[union-attr]
+
+
+def test_a_push_cut_off_after_its_box_moved_is_called_again_from_where_the_box_was_left() -> None:
+    m = Market([push("b1", solo_speed=0.5)], robots=("r1", "r2", "r3"))
+    m.join("r1", "r2", "r3")
+    m.reply("r2", "r1", "b1")
+    m.bid("r1", "b1", 5.0, team=("r1", "r2"))
+    m.fire("deadline")
+    m.ack("r1", "b1")
+    m.ack("r2", "b1")
+    m.progress("r1", "b1", "started")
+    m.event(PeerLost(robot="r2"), at=1.0)
+    assert m.auctioneer.task_state("b1") is TaskState.PENDING  # no call before r1's report
+    cut = ((0.5, 2.0, 2.0), (1.0, 2.25, 2.0))
+    out = m.progress("r1", "b1", "failed", reason="cancelled", route=((0.0, 1.0, 2.0), *cut), box_route=cut)
+    (call,) = sends(out, "call_for_bids")
+    (task,) = [t for t in call.message.tasks if t.id == "b1"]
+    assert task.box == (2.25, 2.0) and task.goal == (8.0, 8.0)
+    assert logs(out, "box_moved")
