@@ -6,7 +6,7 @@ to the run (``rest``: what no entry point covers).  Cheaper to run than cProfile
 inflate code that makes many small calls, so the shares are those of an unprofiled run.
 
 With ``--baseline DIR`` the same run is measured first on the code in ``DIR`` (another checkout
-of this repository, e.g. ``git worktree add /tmp/before main``), then on this code, each in a
+of this repository, e.g. ``git worktree add ../before main``), then on this code, each in a
 fresh process, alternating ``--repeat`` times; the table gives the median CPU seconds of both and
 their ratio.  The instance is generated as :mod:`launch_scripts.bench.scaling` makes it.  Nothing
 here asserts; the machine may be shared, so compare the two columns of one run only.

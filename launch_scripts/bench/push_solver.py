@@ -3,7 +3,7 @@
 One ``simulate`` of a generated instance (as :mod:`launch_scripts.bench.scaling` makes it) records
 every :func:`meetpoint.box_push` call the robots make (world, movers, goal, joint speed); the
 calls are then answered again, in a fresh process per run, by this code and, with ``--baseline
-DIR``, by the code in another checkout (e.g. ``git worktree add /tmp/before main``), alternating
+DIR``, by the code in another checkout (e.g. ``git worktree add ../before main``), alternating
 ``--repeat`` times.  Each run imports numba first, so every answer comes from the compiled search
 (``--numpy``: never import it, so the numpy search answers).  The table gives CPU seconds (median
 of the runs), the median per call, and whether every plan (all fields but the wall-clock stat)

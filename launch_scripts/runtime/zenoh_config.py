@@ -70,7 +70,7 @@ class ZenohSettings:
     """What a process asks of zenoh; :func:`build_config` turns it into a ``zenoh.Config``.
 
     ``listen``/``connect`` are zenoh endpoints (``tcp/127.0.0.1:7447``,
-    ``unixsock-stream//tmp/hub.sock``).  ``listen=None`` means the default: loopback on a free port
+    ``unixsock-stream//run/meetmarket/hub.sock``).  ``listen=None`` means the default: loopback on a free port
     for peers and routers, nothing for clients.  ``mode=None`` keeps the file's mode (or
     ``default_mode``).
     """

@@ -108,13 +108,24 @@ class ForkHost:
     def signal(self, number: int, signum: int, *, group: bool = False) -> None:
         self._send({"signal": number, "number": signum, "group": group})
 
+    @property
+    def pid(self) -> int:
+        """The host process's own pid."""
+        return self._process.pid
+
     def code(self, number: int) -> int | None:
         with self._changed:
             return self._codes.get(number)
 
     def wait(self, number: int, timeout: float | None) -> int | None:
+        """Piece ``number``'s exit code, or ``None`` if it is still running after ``timeout`` s.
+
+        Raises :class:`ForkHostError` if the host went away without reporting it: that piece's
+        exit will never be known, which waiting longer cannot change."""
         with self._changed:
             self._changed.wait_for(lambda: number in self._codes or self._gone, timeout)
+            if number not in self._codes and self._gone:
+                raise ForkHostError("the fork host is gone before reporting how its piece ended")
             return self._codes.get(number)
 
     def close(self) -> None:

@@ -5,6 +5,7 @@ them), it forks nothing else, and closing it stops what it forked.  Real process
 
 from __future__ import annotations
 
+import os
 import signal
 import subprocess
 from pathlib import Path
@@ -77,3 +78,15 @@ def test_closing_the_host_stops_what_it_forked(tmp_path: Path) -> None:
     hub = _hub(tmp_path, host)
     host.close()
     assert hub.process.poll() == 0  # SIGTERM from the host: the hub's clean exit
+
+
+def test_waiting_on_a_piece_of_a_host_that_died_says_so(tmp_path: Path) -> None:
+    host = ForkHost()
+    hub = _hub(tmp_path, host)
+    try:
+        os.kill(host.pid, signal.SIGKILL)  # the host dies without reporting the hub's exit
+        with pytest.raises(ForkHostError, match="fork host is gone"):
+            hub.process.wait()  # no timeout: it would otherwise wait for ever, or time out at 0
+    finally:
+        os.kill(hub.process.pid, signal.SIGKILL)  # the orphaned hub
+        host.close()
