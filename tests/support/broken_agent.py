@@ -19,6 +19,9 @@ FLAW is one of:
   (:data:`MARKED_UP_REASON`);
 - ``dishonest-trade-floor``: in answer to a trade call with ``insert_cap``, sends no insert
   quote and states a trade floor far above its value with any task (twice its value plus 200 s).
+- ``meddles``: with each award it accepts, also acks the same award again (a fresh message
+  id), acks the same auction's award of :data:`MEDDLE_TASK` (given to another robot), and sends
+  :data:`MEDDLE_SYNCS` sync reports no resync asked for, each of its own ids.
 
 Everything else is the real state machine (:class:`agents.robot.RobotAgent`) in the real live
 driver, through :func:`launch_scripts.commands.agent.run` and its ``adapt`` hook.
@@ -31,7 +34,16 @@ import sys
 from typing import Any
 
 from protocol.actions import Action, Send, StartTimer, TimerFired
-from protocol.messages import Award, AwardAck, Bids, CallForBids, TaskProgress, TradeCall, TradeQuote
+from protocol.messages import (
+    Award,
+    AwardAck,
+    Bids,
+    CallForBids,
+    SyncReport,
+    TaskProgress,
+    TradeCall,
+    TradeQuote,
+)
 
 FLAWS = (
     "never-acks",
@@ -41,7 +53,12 @@ FLAWS = (
     "dishonest-floor",
     "dishonest-trade-floor",
     "marked-up-failure",
+    "meddles",
 )
+MEDDLE_TASK = "v2"
+"""The task whose award a meddler acks without having got it."""
+MEDDLE_SYNCS = 20
+"""Sync reports a meddler sends with each award it accepts."""
 LATE_TIMER = "broken:late-bids:"
 LATE_BY = 1.0
 """Market seconds after a call's deadline at which a late bidder sends its bids."""
@@ -142,7 +159,17 @@ class Flawed:
                 jump = ((t0, x0, y0), (t0 + 1e-3, x1, y1))
                 action = Send(to=action.to, message=message.model_copy(update={"route": jump}))  # type: ignore[union-attr]
             out.append(action)
+            if self.flaw == "meddles" and isinstance(message, AwardAck) and message.accepted:
+                out += self._meddle(action.to, message)  # type: ignore[union-attr]
         return out
+
+    def _meddle(self, to: str, ack: AwardAck) -> list[Action]:
+        """What a meddler sends after ``ack``, each frame with a fresh id of its own sequence."""
+        envelope = self.robot._envelope
+        again = ack.model_copy(update=envelope())
+        never = ack.model_copy(update={**envelope(), "task_id": MEDDLE_TASK})
+        syncs = [SyncReport(**envelope(), resync_term=1) for _ in range(MEDDLE_SYNCS)]
+        return [Send(to=to, message=m) for m in (again, never, *syncs)]
 
 
 def main(argv: list[str]) -> int:
