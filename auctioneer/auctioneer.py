@@ -62,6 +62,7 @@ from auctioneer.call_chain import CallChain
 from auctioneer.chains import choose_chain
 from auctioneer.clearing import Candidate
 from auctioneer.config import MarketConfig
+from auctioneer.exchanges import Script
 from auctioneer.floors import floor_cut
 from auctioneer.journal import entry_of, record_of
 from auctioneer.lifecycle import (
@@ -76,6 +77,7 @@ from auctioneer.lifecycle import (
     next_task_state,
 )
 from auctioneer.limits import MAX_PLAN_SECONDS, REPORT_CLOCK_SLACK
+from auctioneer.line_shifts import line_shifts
 from auctioneer.outcome import makespan, market_results, total_time
 from auctioneer.pair_floors import PairFloorBook, StandingPairFloor
 from auctioneer.records import (
@@ -300,6 +302,8 @@ class Auctioneer:
         self._ruins: list[tuple[str, ...]] | None = None
         """String ruins still to try on this plan (:mod:`auctioneer.string_ruins`); ``None``:
         not found yet since a schedule last changed."""
+        self._line_seeds: dict[tuple[str, ...], Script] = {}
+        """The line shifts among :attr:`_ruins` (:mod:`auctioneer.line_shifts`): ruin -> its seeded plan."""
         self._recreated: tuple[tuple[str, ...], int] | None = None
         """The tasks of the last recreation and how many tasks had started then: the same again
         would recreate the same plan (every one of them is released, the rest is unchanged)."""
@@ -2156,8 +2160,11 @@ class Auctioneer:
         self._recreated = (tuple(held), started)
         self._open_recreation(recs, now, out)
 
-    def _open_recreation(self, recs: list[TaskRecord], now: float, out: list[Action]) -> None:
-        """The first call of a recreation of ``recs`` (sorted by task id)."""
+    def _open_recreation(
+        self, recs: list[TaskRecord], now: float, out: list[Action], seed: Script | None = None
+    ) -> None:
+        """The first call of a recreation of ``recs`` (sorted by task id); with ``seed`` (a line
+        shift, :mod:`auctioneer.line_shifts`), only that plan is replayed, no rollouts."""
         held = {rec.task.id: rec.award.plan.robots for rec in recs if rec.award is not None}
         recreation = Recreation(
             tasks=tuple(held),
@@ -2165,7 +2172,8 @@ class Auctioneer:
             objective=self.market.objective,
             baseline=self._makespan() if self.market.objective == "makespan" else 0.0,
             threshold=self.market.trade_threshold,
-            width=self.market.recreate_width,
+            width=self.market.recreate_width if seed is None else 0,
+            seeds=() if seed is None else (seed,),
             detours=self.market.recreate_detours,
             detour_depth=self.market.recreate_detour_depth,
             exchanges=self.market.recreate_exchanges,
@@ -2188,8 +2196,10 @@ class Auctioneer:
             ruin = self._ruins.pop(0)
             if len(alive) < 2 or not all(t in tradable for t in ruin):
                 continue
-            out.append(Log(level="info", event="string_ruin", detail={"tasks": list(ruin)}))
-            self._open_recreation([tradable[t] for t in ruin], now, out)
+            seed = self._line_seeds.get(ruin)
+            event = "string_ruin" if seed is None else "line_shift"
+            out.append(Log(level="info", event=event, detail={"tasks": list(ruin)}))
+            self._open_recreation([tradable[t] for t in ruin], now, out, seed)
             return
 
     def _string_ruin_candidates(self) -> list[tuple[str, ...]]:
@@ -2215,7 +2225,23 @@ class Auctioneer:
             route.sort()
         holders = self._single_holders()
         release, insert = release_prices(quotes, holders), insert_prices(quotes, holders)
-        return string_ruins(values, release, insert, routes, self._makespan(), limit)
+        found = string_ruins(values, release, insert, routes, self._makespan(), limit)
+        self._line_seeds = {}
+        if self.market.line_shifts and leaves_idle(values, self.market.string_ruin_idle):
+            # once every string ruin failed: work moved along a line of robots to an idle one
+            for script in line_shifts(
+                values,
+                insert,
+                routes,
+                self._makespan(),
+                self.market.string_ruin_idle,
+                self.market.line_shifts,
+            ):
+                ruin = tuple(sorted(t for t, _ in script))
+                if ruin not in self._line_seeds and ruin not in found:
+                    self._line_seeds[ruin] = script
+                    found.append(ruin)
+        return found
 
     def _single_holders(self) -> dict[str, str]:
         """Task -> the robot holding it, of every tradable task (what trade quotes are read by)."""

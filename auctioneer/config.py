@@ -224,6 +224,9 @@ class MarketConfig(BaseModel):
     """Above ``string_ruin_limit`` held tasks, string ruins run only on a plan in which a fifth of
     the robots (at least two) have values below this fraction of the makespan
     (:func:`auctioneer.string_ruins.leaves_idle`); 0: never."""
+    line_shifts: StrictInt = Field(default=4, ge=0)
+    """Line shifts tried per plan once the string ruins found nothing, on a plan that leaves
+    robots idle as ``string_ruin_idle`` says, at any size (:mod:`auctioneer.line_shifts`); 0: none."""
     max_trade_rounds: StrictInt = Field(default=1000, ge=0)
     swap_limit: StrictInt = Field(default=40, ge=0)
     swaps_after_stall: StrictBool = True

@@ -360,3 +360,79 @@ def test_a_kicked_recreation_is_the_same_under_any_hash_seed() -> None:
         printed.add(done.stdout)
     assert len(printed) == 1
     assert "('a', ('r1',)" in printed.pop()
+
+
+def test_a_seeded_recreation_descends_from_its_seed_though_the_seed_is_worse() -> None:
+    """A line shift's recreation (:mod:`auctioneer.line_shifts`): no rollout (``width`` 0), only
+    the seeded plan replayed, here worse than the plan (r3 takes both tasks: 40 s), and the
+    exchanges descend from it to the better plan (a to r2, b to r3: 22 s against 30 s)."""
+    price = {
+        ("a", ("r1",)): 20.0,
+        ("a", ("r2",)): 12.0,
+        ("a", ("r3",)): 26.0,
+        ("b", ("r2",)): 15.0,
+        ("b", ("r3",)): 14.0,
+        ("b", ("r1",)): 30.0,
+    }
+    seed = (("a", ("r3",)), ("b", ("r3",)))
+
+    def seeded(seeds: tuple[tuple[tuple[str, tuple[str, ...]], ...], ...]) -> Recreation:
+        made = makespan_recreation(("a", "b"), {"a": ("r1",), "b": ("r2",)}, width=0, exchanges=16)
+        made.seeds = seeds
+        assert made.start({"r1": 30.0, "r2": 25.0, "r3": 0.0}, {"r1": 10.0, "r2": 10.0})
+        return made
+
+    unseeded = seeded(())
+    run(unseeded, price)
+    assert unseeded.result() == ()  # no rollout, no seed: nothing to make
+    recreation = seeded((seed,))
+    run(recreation, price)
+    best = recreation.result()
+    assert sorted((p.task_id, p.team) for p in best) == [("a", ("r2",)), ("b", ("r3",))]
+    assert team_objective(recreation.values_after(best), "makespan", 0.0)[0] == pytest.approx(22.0)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    tasks=st.integers(2, 4),
+    costs=st.lists(st.floats(0.5, 30.0), min_size=4 * len(TEAMS), max_size=4 * len(TEAMS)),
+    held=st.lists(st.sampled_from(TEAMS), min_size=4, max_size=4),
+    now=st.lists(st.floats(0.0, 80.0), min_size=3, max_size=3),
+    seed_teams=st.lists(st.sampled_from(TEAMS), min_size=4, max_size=4),
+    order=st.permutations(range(4)),
+    width=st.integers(0, 2),
+    exchanges=st.integers(0, 40),
+)
+def test_a_seeded_recreation_never_makes_the_objective_worse_and_places_every_task_once(
+    tasks: int,
+    costs: list[float],
+    held: list[tuple[str, ...]],
+    now: list[float],
+    seed_teams: list[tuple[str, ...]],
+    order: list[int],
+    width: int,
+    exchanges: int,
+) -> None:
+    ids = tuple(f"t{i}" for i in range(tasks))
+    price = {(t, team): costs[i * len(TEAMS) + j] for i, t in enumerate(ids) for j, team in enumerate(TEAMS)}
+    values = dict(zip(ROBOTS, now, strict=True))
+    seed = tuple((ids[i], tuple(sorted(seed_teams[i]))) for i in order if i < tasks)
+    recreation = makespan_recreation(
+        ids, {t: held[i] for i, t in enumerate(ids)}, width=width, exchanges=exchanges, max_steps=200
+    )
+    recreation.seeds = (seed,)
+    assert recreation.start(values, dict.fromkeys(ROBOTS, 0.0))
+    steps = run(recreation, price)
+    best = recreation.result()
+    if width == 0 and recreation.steps < 200:
+        # no rollout: the seed was replayed to its end, so a plan was found (perhaps no better)
+        assert recreation.best is not None
+    if best:
+        assert sorted(p.task_id for p in best) == list(ids)  # every task once, none twice
+        after = team_objective(recreation.values_after(best), "makespan", 0.0)
+        assert improves(after, team_objective(values, "makespan", 0.0), 1e-3)
+        for k, place in enumerate(best):
+            current = recreation.values_after(best[:k])
+            cost = price[(place.task_id, tuple(sorted(place.team)))]
+            assert place.values == tuple(max(current[r] for r in place.team) + cost for _ in place.team)
+            assert steps - int(place.bid.auction_id[1:]) < recreation.fresh_steps
