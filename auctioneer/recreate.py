@@ -139,8 +139,9 @@ class Recreation:
     none."""
     seeds: tuple[Script, ...] = ()
     """Plans replayed from the first step besides the rollouts (a line shift's,
-    :mod:`auctioneer.line_shifts`): each places every task as its script says, then the
-    exchanges go on from the best plan found, as from a rollout's."""
+    :mod:`auctioneer.line_shifts`): each places every task as its script says, cut as a
+    rollout is once it cannot beat the plan; the exchanges go on from the best plan found, as
+    from a rollout's."""
     before: tuple[float, float] = (0.0, 0.0)
     base: dict[str, float] = field(default_factory=dict)
     """Robot -> its value (s) with every task of the recreation released."""
@@ -549,8 +550,6 @@ class Recreation:
             if self.best is None or final < self.best[0]:
                 # detours around a replay's plan go on under SSI (a script ends with its plan)
                 self.best, self.best_order = (final, nxt), ("ssi" if order in self._scripts else order)
-            if order.startswith("seed") and (self._centre is None or final < self._centre[0]):
-                self._centre = (final, nxt)  # the exchanges descend from it, though it may be worse
             if order in self._scripts:
                 self._finished.setdefault(routes(self._scripts[order]), (final, nxt))
                 if self._centre is not None and final < self._centre[0]:
@@ -638,8 +637,8 @@ class Recreation:
         lower bound of its end) can still beat the best finished recreation and the plan; a
         kick (:meth:`_kick`) always may, and after one a replay is measured against the plan
         the search goes on from (:meth:`_around`)."""
-        if order.startswith(("kick", "seed")):
-            return True  # a seeded plan is a start to descend from, as a kick is (_next)
+        if order.startswith("kick"):
+            return True
         if self._centre is not None and (order == "replay" or order in self._scripts):
             return bound < self._centre[0]
         if self.best is not None and not bound < self.best[0]:

@@ -23,6 +23,7 @@ one row per family and size) and
   market whose recreations replay no exchanges of their best plan (:data:`NO_EXCHANGES`); with
   ``--before-what kicks`` the market whose recreations make kicks once their exchanges
   converge (:data:`KICKS`, ``recreate_kicks`` 24; off by default);
+  with ``--before-what line-shifts``, the market without line shifts (:data:`NO_LINE_SHIFTS`);
   with ``--before-what swaps``, the market without swaps after a stall
   (:data:`NO_STALLED_SWAPS`: above ``swap_limit`` tradable tasks, single moves only);
 - the reference: the exact optimum (:func:`launch_scripts.evaluation.offline.exhaustive_optimum`) on the
@@ -124,6 +125,9 @@ and kicks make such plans; see docs/BENCHMARKS.md)."""
 NO_LARGE_RUINS: dict[str, Any] = {"string_ruin_idle": 0.0}
 """The market without string ruins above ``string_ruin_limit`` held tasks (``string_ruin_idle = 0``)."""
 
+NO_LINE_SHIFTS: dict[str, Any] = {"line_shifts": 0}
+"""The market without line shifts (:mod:`auctioneer.line_shifts`; ``line_shifts = 0``)."""
+
 NO_STALLED_SWAPS: dict[str, Any] = {"swaps_after_stall": False}
 """The market before swaps after a stall: above ``swap_limit`` tradable tasks, single moves only."""
 
@@ -135,6 +139,7 @@ BASELINES: dict[str, dict[str, Any]] = {
     "exchanges": NO_EXCHANGES,
     "kicks": KICKS,
     "large-ruins": NO_LARGE_RUINS,
+    "line-shifts": NO_LINE_SHIFTS,
     "swaps": NO_STALLED_SWAPS,
 }
 """What ``--before`` compares with (``--before-what``)."""
@@ -475,7 +480,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         help="what --before runs: the market before team ordering and insertion (default), "
         "the market with team trades on (team-trades), without recreations (recreate), with recreations "
         "but no detours (detours), no exchanges (exchanges) or with kicks (kicks), "
-        "without string ruins above their size limit (large-ruins), "
+        "without string ruins above their size limit (large-ruins), without line shifts (line-shifts), "
         "or without swaps after a stall (swaps)",
     )
     parser.add_argument(

@@ -362,14 +362,14 @@ def test_a_kicked_recreation_is_the_same_under_any_hash_seed() -> None:
     assert "('a', ('r1',)" in printed.pop()
 
 
-def test_a_seeded_recreation_descends_from_its_seed_though_the_seed_is_worse() -> None:
+def test_a_seeded_recreation_replays_its_seed_and_exchanges_go_on_from_it() -> None:
     """A line shift's recreation (:mod:`auctioneer.line_shifts`): no rollout (``width`` 0), only
-    the seeded plan replayed, here worse than the plan (r3 takes both tasks: 40 s), and the
-    exchanges descend from it to the better plan (a to r2, b to r3: 22 s against 30 s)."""
+    the seeded plan replayed (r3 takes both tasks: 24 s against the plan's 30 s), and the
+    exchanges go on from it to a better plan (a to r2, b to r3: 22 s)."""
     price = {
         ("a", ("r1",)): 20.0,
         ("a", ("r2",)): 12.0,
-        ("a", ("r3",)): 26.0,
+        ("a", ("r3",)): 10.0,
         ("b", ("r2",)): 15.0,
         ("b", ("r3",)): 14.0,
         ("b", ("r1",)): 30.0,
@@ -424,9 +424,16 @@ def test_a_seeded_recreation_never_makes_the_objective_worse_and_places_every_ta
     assert recreation.start(values, dict.fromkeys(ROBOTS, 0.0))
     steps = run(recreation, price)
     best = recreation.result()
-    if width == 0 and recreation.steps < 200:
-        # no rollout: the seed was replayed to its end, so a plan was found (perhaps no better)
-        assert recreation.best is not None
+    seeded = dict.fromkeys(ROBOTS, 0.0)  # every robot's value with the tasks released
+    for task, team in seed:
+        seeded.update(dict.fromkeys(team, max(seeded[r] for r in team) + price[(task, team)]))
+    seed_beats = improves(
+        team_objective(seeded, "makespan", 0.0), team_objective(values, "makespan", 0.0), 1e-3
+    )
+    if width == 0 and not seed_beats:
+        assert not best  # no rollout: only the seed and the exchanges around a better one
+    elif width == 0:
+        assert best  # the seed beats the plan: made, or a better plan the exchanges found
     if best:
         assert sorted(p.task_id for p in best) == list(ids)  # every task once, none twice
         after = team_objective(recreation.values_after(best), "makespan", 0.0)
