@@ -139,6 +139,12 @@ class MarketConfig(BaseModel):
       makespan (0: never above the limit).  In the benchmark's worlds at most one robot is left that
       idle and no ruin runs above the limit; behind walls with few doorways several robots are
       left nearly idle, and there the ruins find shorter plans.
+    - ``line_shifts``: on such a plan (``string_ruin_idle``, at any size), once the string ruins
+      found nothing, how many line shifts (:mod:`auctioneer.line_shifts`) are tried (0: none):
+      blocks of work moved along a line of robots, each to the next, from the makespan robot to
+      an idle one (the line from the standing insert quotes), a recreation seeded with that
+      plan (no rollouts) whose exchanges go on from it, made only if the team objective
+      improves by more than ``trade_threshold``.
     - ``pair_slots``: places a robot considers for a new team leg in its schedule, the end of
       its committed work included: 1 appends every team task after all committed work; more
       also try the earliest places between the flexible legs after its last anchor, which the
