@@ -24,6 +24,12 @@ ROBOTS = ("r1", "r2", "r3")
 TEAMS = [(r,) for r in ROBOTS] + list(itertools.combinations(ROBOTS, 2))
 ABC = ("a", "b", "c")
 
+# a random recreation: 2-4 tasks, every team's cost for each, who holds each, every robot's value
+TASKS = st.integers(2, 4)
+COSTS = st.lists(st.floats(0.5, 30.0), min_size=4 * len(TEAMS), max_size=4 * len(TEAMS))
+HELD = st.lists(st.sampled_from(TEAMS), min_size=4, max_size=4)
+NOW = st.lists(st.floats(0.0, 80.0), min_size=3, max_size=3)
+
 
 def booked(task_id: str, team: tuple[str, ...], values: tuple[float, ...], auction: str = "p1") -> BookedBid:
     plan = PlanSummary(robots=team, start_time=0.0, finish_time=max(values))
@@ -73,12 +79,36 @@ def run(recreation: Recreation, price: dict[tuple[str, tuple[str, ...]], float])
             return steps
 
 
+def check_made(
+    recreation: Recreation,
+    ids: tuple[str, ...],
+    values: dict[str, float],
+    price: dict[tuple[str, tuple[str, ...]], float],
+    steps: int,
+    fresh: int,
+) -> None:
+    """The recreation made (:meth:`Recreation.result`, not empty) places every task once,
+    improves the team objective, and each of its bids was priced after exactly the placements
+    before it, within the robots' memory of ``fresh`` calls."""
+    best = recreation.result()
+    assert sorted(p.task_id for p in best) == list(ids)  # every task once, none twice
+    after = team_objective(recreation.values_after(best), "makespan", 0.0)
+    assert improves(after, team_objective(values, "makespan", 0.0), 1e-3)
+    for k, place in enumerate(best):
+        # each bid priced after exactly the placements before it (no stale standing bid)
+        current = recreation.values_after(best[:k])
+        cost = price[(place.task_id, tuple(sorted(place.team)))]
+        assert place.values == tuple(max(current[r] for r in place.team) + cost for _ in place.team)
+        # and made within the robots' memory (the calls are p1, p2, ... in order)
+        assert steps - int(place.bid.auction_id[1:]) < fresh
+
+
 @settings(max_examples=60, deadline=None)
 @given(
-    tasks=st.integers(2, 4),
-    costs=st.lists(st.floats(0.5, 30.0), min_size=4 * len(TEAMS), max_size=4 * len(TEAMS)),
-    held=st.lists(st.sampled_from(TEAMS), min_size=4, max_size=4),
-    now=st.lists(st.floats(0.0, 80.0), min_size=3, max_size=3),
+    tasks=TASKS,
+    costs=COSTS,
+    held=HELD,
+    now=NOW,
     width=st.integers(1, 8),
     detours=st.integers(0, 2),
     depth=st.integers(1, 4),
@@ -153,16 +183,7 @@ def test_a_recreation_never_makes_the_objective_worse_and_places_every_task_once
     assert recreation.steps <= 2 * fresh + tasks  # the search, then the best priced again
     best = recreation.result()
     if best:
-        assert sorted(p.task_id for p in best) == list(ids)  # every task once, none twice
-        after = team_objective(recreation.values_after(best), "makespan", 0.0)
-        assert improves(after, team_objective(values, "makespan", 0.0), 1e-3)
-        for k, place in enumerate(best):
-            # each bid priced after exactly the placements before it (no stale standing bid)
-            current = recreation.values_after(best[:k])
-            cost = price[(place.task_id, tuple(sorted(place.team)))]
-            assert place.values == tuple(max(current[r] for r in place.team) + cost for _ in place.team)
-            # and made within the robots' memory (the calls are p1, p2, ... in order)
-            assert steps - int(place.bid.auction_id[1:]) < fresh
+        check_made(recreation, ids, values, price, steps, fresh)
     else:
         assert recreation.best is None or not improves(
             recreation.best[0], team_objective(values, "makespan", 0.0), 1e-3
@@ -394,10 +415,10 @@ def test_a_seeded_recreation_replays_its_seed_and_exchanges_go_on_from_it() -> N
 
 @settings(max_examples=60, deadline=None)
 @given(
-    tasks=st.integers(2, 4),
-    costs=st.lists(st.floats(0.5, 30.0), min_size=4 * len(TEAMS), max_size=4 * len(TEAMS)),
-    held=st.lists(st.sampled_from(TEAMS), min_size=4, max_size=4),
-    now=st.lists(st.floats(0.0, 80.0), min_size=3, max_size=3),
+    tasks=TASKS,
+    costs=COSTS,
+    held=HELD,
+    now=NOW,
     seed_teams=st.lists(st.sampled_from(TEAMS), min_size=4, max_size=4),
     order=st.permutations(range(4)),
     width=st.integers(0, 2),
@@ -435,11 +456,4 @@ def test_a_seeded_recreation_never_makes_the_objective_worse_and_places_every_ta
     elif width == 0:
         assert best  # the seed beats the plan: made, or a better plan the exchanges found
     if best:
-        assert sorted(p.task_id for p in best) == list(ids)  # every task once, none twice
-        after = team_objective(recreation.values_after(best), "makespan", 0.0)
-        assert improves(after, team_objective(values, "makespan", 0.0), 1e-3)
-        for k, place in enumerate(best):
-            current = recreation.values_after(best[:k])
-            cost = price[(place.task_id, tuple(sorted(place.team)))]
-            assert place.values == tuple(max(current[r] for r in place.team) + cost for _ in place.team)
-            assert steps - int(place.bid.auction_id[1:]) < recreation.fresh_steps
+        check_made(recreation, ids, values, price, steps, recreation.fresh_steps)
