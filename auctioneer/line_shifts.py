@@ -19,10 +19,11 @@ the threshold, as every recreation.  The auctioneer never sees the world, so the
 from the standing trade quotes: ``N`` is ``R``'s neighbour by how little ``N``'s insert quote for
 ``R``'s task adds to ``N``'s value, the cheapest such task of ``R``'s route (the robots the makespan
 robot's tasks have no quote from are no neighbours: a line needs every link priced).  From the
-makespan robot, the cheapest path (the sum of its links' added values) to each robot the plan
-leaves nearly idle (:func:`auctioneer.string_ruins.leaves_idle`'s fraction), at most
-:data:`MAX_LINE` robots; each link's block is the tasks of ``R`` ``N``'s quotes add least for,
-:data:`BLOCKS` sizes of it.
+makespan robot, Dijkstra's search over the links (a link costs the least value ``N``'s quotes
+add for a task of ``R``), which extends no path past :data:`MAX_LINE` robots, gives one line to
+each robot the plan leaves nearly idle (:func:`auctioneer.string_ruins.leaves_idle`'s
+fraction); each link's block is the tasks of ``R`` that ``N``'s quotes add least for, in
+:data:`BLOCKS` sizes.
 """
 
 from __future__ import annotations
