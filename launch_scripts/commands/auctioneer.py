@@ -24,7 +24,6 @@ ids continuing, the robots re-synced, and the results cover the whole run.  It r
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 import time
 from pathlib import Path
@@ -130,13 +129,23 @@ def make_gate(scenario: Any, me: str, swarm: str) -> Any:
     )
 
 
-def secure(args: argparse.Namespace, identity: str, swarm: str, command: str) -> None:
-    """Apply ``--keys``/``--insecure`` (see :mod:`launch_scripts.runtime.security`); warn once
-    when insecure.  Raises ``CredentialsError``."""
-    from launch_scripts.runtime.security import INSECURE_WARNING, apply_credentials
+def secure(args: argparse.Namespace, identity: str, swarm: str) -> tuple[Any, bool]:
+    """Apply ``--keys``/``--insecure`` (see :mod:`launch_scripts.runtime.security`) and build
+    the zenoh config: the config and whether it is insecure (the caller warns with
+    :func:`warn_insecure` once every flag is checked, so a bad one is the only line printed).
+    Raises ``CredentialsError`` or ``ZenohConfigError``."""
+    from launch_scripts.runtime.security import apply_credentials
+    from launch_scripts.runtime.zenoh_config import config_from_args
 
-    if apply_credentials(args, identity, swarm) is None:
-        print(f"meetmarket {command}: {INSECURE_WARNING}", file=sys.stderr, flush=True)
+    insecure = apply_credentials(args, identity, swarm) is None
+    return config_from_args(args), insecure
+
+
+def warn_insecure(command: str) -> None:
+    """The one warning line of a piece started with ``--insecure``."""
+    from launch_scripts.runtime.security import INSECURE_WARNING
+
+    print(f"meetmarket {command}: {INSECURE_WARNING}", file=sys.stderr, flush=True)
 
 
 def configure(parser: argparse.ArgumentParser) -> None:
@@ -191,20 +200,12 @@ def _fail(message: str, code: int = 2) -> int:
     return code
 
 
-def write_atomically(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` so a reader never sees half a file."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    partial = path.with_name(f".{path.name}.{os.getpid()}.partial")
-    partial.write_text(text, encoding="utf-8")
-    os.replace(partial, path)
-
-
 def run(args: argparse.Namespace) -> int:
     from launch_scripts.commands.outputs import output_problem
     from launch_scripts.runtime.credentials import CredentialsError
     from launch_scripts.runtime.flag_ranges import seconds_problem, time_scale_problem
     from launch_scripts.runtime.live import configure_logging, run_auctioneer_node
-    from launch_scripts.runtime.zenoh_config import ZenohConfigError, config_from_args
+    from launch_scripts.runtime.zenoh_config import ZenohConfigError
     from launch_scripts.scenario.schema import ScenarioError
 
     problem = time_scale_problem("--time-scale", args.time_scale) or seconds_problem(
@@ -235,8 +236,7 @@ def run(args: argparse.Namespace) -> int:
     swarm = args.swarm or scenario.name
     set_process_title("auctioneer", swarm=swarm)
     try:
-        secure(args, "auctioneer", swarm, "auctioneer")
-        config = config_from_args(args)
+        config, insecure = secure(args, "auctioneer", swarm)
     except (ZenohConfigError, CredentialsError) as error:
         return _fail(str(error))
 
@@ -261,6 +261,8 @@ def run(args: argparse.Namespace) -> int:
                 file=sys.stderr,
             )
             time_scale = kept
+    if insecure:  # every flag and the ledger are good: the warning is not printed above an error
+        warn_insecure("auctioneer")
     # Receipted delivery re-sends on market-time timers, which a held clock stops while the
     # market waits for the very frames to re-send: with faults the clock runs free.
     hold = not args.free_clock and faults is None
@@ -295,7 +297,7 @@ def run(args: argparse.Namespace) -> int:
     if report.reason != "finished":
         return report.exit_code or 1
     from auctioneer.results import results_document
-    from launch_scripts.evaluation.results import ResultsError, results_text
+    from launch_scripts.evaluation.results import ResultsError, results_text, write_text_atomically
 
     live = {
         "swarm": swarm,
@@ -318,7 +320,7 @@ def run(args: argparse.Namespace) -> int:
         return _fail(f"the market produced invalid results: {error}", 1)
     if args.out:
         try:
-            write_atomically(Path(args.out), text)
+            write_text_atomically(Path(args.out), text)
         except OSError as error:  # it went away during the run: the results go to stdout instead
             sys.stdout.write(text)
             return _fail(

@@ -23,8 +23,9 @@ What :func:`run_swarm` does, in order:
 7. waits for the auctioneer to finish (every task done, failed or cancelled) and reads the
    results JSON it wrote, adds a ``live`` section (kills, losses, re-awards, message counts,
    announce-to-award latencies) and returns it;
-8. always, also on Ctrl-C or an error: SIGTERM to every child still running, SIGKILL after a
-   grace period, sessions closed, nothing left behind.
+8. always, also on Ctrl-C, SIGTERM, SIGHUP or an error: SIGTERM to every child still running,
+   SIGKILL after a grace period, sessions closed, the run's fresh keys removed (a failed run
+   keeps its logs and ledger to read; a finished one leaves nothing behind).
 
 Processes are started with ``subprocess`` (fork + exec), never a bare fork: a process that ever
 opened a zenoh session hangs in a forked child (measured with zenoh 1.x).
@@ -719,23 +720,20 @@ class Interrupted(SwarmError):
     """Ctrl-C (SIGINT) or SIGTERM stopped the run."""
 
 
-def run_swarm(
-    options: SwarmOptions,
-    *,
-    on_update: Callable[[SwarmWatch, Scenario], None] = lambda watch, scenario: None,
-    on_event: Callable[[str], None] = lambda text: None,
-) -> SwarmOutcome:
-    """Run the swarm described by ``options`` to the end; see the module docstring.
+@dataclass(frozen=True)
+class SwarmPlan:
+    """What a run will start, worked out before anything is: the scenario (resized to
+    ``--robots N``), the swarm id and every kill (the scenario's ``fail_at`` included)."""
 
-    ``on_update(watch, scenario)`` is called about ten times a second (progress display);
-    ``on_event(text)`` for notable events (a kill, a robot lost, a task re-awarded).
-    Raises :class:`SwarmError` (or :class:`Interrupted`) when the run cannot complete; the
-    processes are gone either way.
-    """
-    from launch_scripts.runtime.callbacks import message_callback, token_callback
-    from launch_scripts.runtime.hub_link import HubLink, watch_hub_link
-    from launch_scripts.runtime.presence import Presence
-    from launch_scripts.runtime.zenoh_config import ZenohSettings, build_config, open_session
+    scenario: Scenario
+    swarm: str
+    kills: tuple[Kill, ...]
+
+
+def plan_swarm(options: SwarmOptions) -> SwarmPlan:
+    """Load and check everything ``options`` names (scenario, ``--robots``, swarm id, kills)
+    without a side effect: ``ScenarioError`` or ``ValueError`` with one line on bad input, so a
+    caller can refuse it before it prints or starts anything."""
     from launch_scripts.scenario.robot_count import scenario_with_robot_count
     from launch_scripts.scenario.schema import load_scenario
     from protocol import keys
@@ -763,7 +761,33 @@ def run_swarm(
             raise ValueError(
                 f"--kill {kill.robot!r}: no such robot; robots are {', '.join(scenario.robot_ids)}"
             )
+    return SwarmPlan(scenario, swarm, tuple(kills))
 
+
+def run_swarm(
+    options: SwarmOptions,
+    *,
+    on_update: Callable[[SwarmWatch, Scenario], None] = lambda watch, scenario: None,
+    on_event: Callable[[str], None] = lambda text: None,
+    plan: SwarmPlan | None = None,
+) -> SwarmOutcome:
+    """Run the swarm described by ``options`` to the end; see the module docstring.
+
+    ``plan``: what :func:`plan_swarm` made of ``options`` (made here if not given).
+
+    ``on_update(watch, scenario)`` is called about ten times a second (progress display);
+    ``on_event(text)`` for notable events (a kill, a robot lost, a task re-awarded).
+    Raises :class:`SwarmError` (or :class:`Interrupted`) when the run cannot complete; the
+    processes are gone either way.
+    """
+    from launch_scripts.runtime.callbacks import message_callback, token_callback
+    from launch_scripts.runtime.hub_link import HubLink, watch_hub_link
+    from launch_scripts.runtime.presence import Presence
+    from launch_scripts.runtime.zenoh_config import ZenohSettings, build_config, open_session
+    from protocol import keys
+
+    plan = plan_swarm(options) if plan is None else plan
+    scenario, swarm, kills = plan.scenario, plan.swarm, list(plan.kills)
     if options.log_dir is not None:
         _check_log_dir(options.log_dir)
     run_dir = _short_run_dir()
@@ -936,11 +960,13 @@ def run_swarm(
         # and fail their tasks on the way out.  Then the robots, then the hub they talk through.
         for stage in (["auctioneer"], [n for n in supervisor.children if n != "hub"], ["hub"]):
             supervisor.shutdown([n for n in stage if n in supervisor.children])
-        if ok and options.log_dir is None:
+        if ok:  # (the logs are in --log-dir, if given, not here)
             shutil.rmtree(run_dir, ignore_errors=True)
-        elif not ok:
+        else:  # the logs (and the ledger) are kept to read; the run's own keys are not
             with contextlib.suppress(OSError):
                 (run_dir / "hub.sock").unlink()
+            if key_dir is not None and key_dir != options.keys:
+                shutil.rmtree(key_dir, ignore_errors=True)
 
 
 HUB_READY = "hub ready"
