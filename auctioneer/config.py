@@ -139,6 +139,12 @@ class MarketConfig(BaseModel):
       makespan (0: never above the limit).  In the benchmark's worlds at most one robot is left that
       idle and no ruin runs above the limit; behind walls with few doorways several robots are
       left nearly idle, and there the ruins find shorter plans.
+    - ``line_shifts``: on such a plan (``string_ruin_idle``, at any size), once the string ruins
+      found nothing, how many line shifts (:mod:`auctioneer.line_shifts`) are tried (0: none):
+      blocks of work moved along a line of robots, each to the next, from the makespan robot to
+      an idle one (the line from the standing insert quotes), a recreation seeded with that
+      plan (no rollouts) whose exchanges go on from it, made only if the team objective
+      improves by more than ``trade_threshold``.
     - ``pair_slots``: places a robot considers for a new team leg in its schedule, the end of
       its committed work included: 1 appends every team task after all committed work; more
       also try the earliest places between the flexible legs after its last anchor, which the
@@ -224,6 +230,9 @@ class MarketConfig(BaseModel):
     """Above ``string_ruin_limit`` held tasks, string ruins run only on a plan in which a fifth of
     the robots (at least two) have values below this fraction of the makespan
     (:func:`auctioneer.string_ruins.leaves_idle`); 0: never."""
+    line_shifts: StrictInt = Field(default=4, ge=0)
+    """Line shifts tried per plan once the string ruins found nothing, on a plan that leaves
+    robots idle as ``string_ruin_idle`` says, at any size (:mod:`auctioneer.line_shifts`); 0: none."""
     max_trade_rounds: StrictInt = Field(default=1000, ge=0)
     swap_limit: StrictInt = Field(default=40, ge=0)
     swaps_after_stall: StrictBool = True

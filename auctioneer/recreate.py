@@ -137,6 +137,11 @@ class Recreation:
     tail (:func:`auctioneer.exchanges.relabellings`) are replayed as kicks, the exchanges then
     going on from the best of them though it is worse than the best plan (:meth:`_kick`); 0:
     none."""
+    seeds: tuple[Script, ...] = ()
+    """Plans replayed from the first step besides the rollouts (a line shift's,
+    :mod:`auctioneer.line_shifts`): each places every task as its script says, cut as a
+    rollout is once it cannot beat the plan; the exchanges go on from the best plan found, as
+    from a rollout's."""
     before: tuple[float, float] = (0.0, 0.0)
     base: dict[str, float] = field(default_factory=dict)
     """Robot -> its value (s) with every task of the recreation released."""
@@ -341,6 +346,17 @@ class Recreation:
                 for after, first in ranked
                 for order in ("ssi", "market")
             ]
+            for number, seed in enumerate(self.seeds):
+                hit = next((f for f in found if (f[1], f[2]) == seed[0]), None)
+                if hit is None or len(seed) != len(self.tasks):
+                    continue  # nobody bid for its first placement, or it is not a plan of the tasks
+                name = f"seed{number}"
+                self._scripts[name] = seed
+                self._replayed.add(routes(seed))
+                start = (hit[3],)
+                self.todo.append(
+                    (name, start, (max(floor, self._replay_bound(start, book, seed)[0]), hit[0][1]))
+                )
         elif found:
             if self.order == "market":
                 found = [f for f in found if f[1] not in self.meetings] or found

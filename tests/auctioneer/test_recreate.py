@@ -24,6 +24,12 @@ ROBOTS = ("r1", "r2", "r3")
 TEAMS = [(r,) for r in ROBOTS] + list(itertools.combinations(ROBOTS, 2))
 ABC = ("a", "b", "c")
 
+# a random recreation: 2-4 tasks, every team's cost for each, who holds each, every robot's value
+TASKS = st.integers(2, 4)
+COSTS = st.lists(st.floats(0.5, 30.0), min_size=4 * len(TEAMS), max_size=4 * len(TEAMS))
+HELD = st.lists(st.sampled_from(TEAMS), min_size=4, max_size=4)
+NOW = st.lists(st.floats(0.0, 80.0), min_size=3, max_size=3)
+
 
 def booked(task_id: str, team: tuple[str, ...], values: tuple[float, ...], auction: str = "p1") -> BookedBid:
     plan = PlanSummary(robots=team, start_time=0.0, finish_time=max(values))
@@ -73,12 +79,36 @@ def run(recreation: Recreation, price: dict[tuple[str, tuple[str, ...]], float])
             return steps
 
 
+def check_made(
+    recreation: Recreation,
+    ids: tuple[str, ...],
+    values: dict[str, float],
+    price: dict[tuple[str, tuple[str, ...]], float],
+    steps: int,
+    fresh: int,
+) -> None:
+    """The recreation made (:meth:`Recreation.result`, not empty) places every task once,
+    improves the team objective, and each of its bids was priced after exactly the placements
+    before it, within the robots' memory of ``fresh`` calls."""
+    best = recreation.result()
+    assert sorted(p.task_id for p in best) == list(ids)  # every task once, none twice
+    after = team_objective(recreation.values_after(best), "makespan", 0.0)
+    assert improves(after, team_objective(values, "makespan", 0.0), 1e-3)
+    for k, place in enumerate(best):
+        # each bid priced after exactly the placements before it (no stale standing bid)
+        current = recreation.values_after(best[:k])
+        cost = price[(place.task_id, tuple(sorted(place.team)))]
+        assert place.values == tuple(max(current[r] for r in place.team) + cost for _ in place.team)
+        # and made within the robots' memory (the calls are p1, p2, ... in order)
+        assert steps - int(place.bid.auction_id[1:]) < fresh
+
+
 @settings(max_examples=60, deadline=None)
 @given(
-    tasks=st.integers(2, 4),
-    costs=st.lists(st.floats(0.5, 30.0), min_size=4 * len(TEAMS), max_size=4 * len(TEAMS)),
-    held=st.lists(st.sampled_from(TEAMS), min_size=4, max_size=4),
-    now=st.lists(st.floats(0.0, 80.0), min_size=3, max_size=3),
+    tasks=TASKS,
+    costs=COSTS,
+    held=HELD,
+    now=NOW,
     width=st.integers(1, 8),
     detours=st.integers(0, 2),
     depth=st.integers(1, 4),
@@ -153,16 +183,7 @@ def test_a_recreation_never_makes_the_objective_worse_and_places_every_task_once
     assert recreation.steps <= 2 * fresh + tasks  # the search, then the best priced again
     best = recreation.result()
     if best:
-        assert sorted(p.task_id for p in best) == list(ids)  # every task once, none twice
-        after = team_objective(recreation.values_after(best), "makespan", 0.0)
-        assert improves(after, team_objective(values, "makespan", 0.0), 1e-3)
-        for k, place in enumerate(best):
-            # each bid priced after exactly the placements before it (no stale standing bid)
-            current = recreation.values_after(best[:k])
-            cost = price[(place.task_id, tuple(sorted(place.team)))]
-            assert place.values == tuple(max(current[r] for r in place.team) + cost for _ in place.team)
-            # and made within the robots' memory (the calls are p1, p2, ... in order)
-            assert steps - int(place.bid.auction_id[1:]) < fresh
+        check_made(recreation, ids, values, price, steps, fresh)
     else:
         assert recreation.best is None or not improves(
             recreation.best[0], team_objective(values, "makespan", 0.0), 1e-3
@@ -406,3 +427,79 @@ def test_a_kicked_recreation_is_the_same_under_any_hash_seed() -> None:
         printed.add(done.stdout)
     assert len(printed) == 1
     assert "('a', ('r1',)" in printed.pop()
+
+
+def test_a_seeded_recreation_replays_its_seed_and_exchanges_go_on_from_it() -> None:
+    """A line shift's recreation (:mod:`auctioneer.line_shifts`): no rollout (``width`` 0), only
+    the seeded plan replayed (r3 takes both tasks: 24 s against the plan's 30 s), and the
+    exchanges go on from it to a better plan (a to r2, b to r3: 22 s)."""
+    price = {
+        ("a", ("r1",)): 20.0,
+        ("a", ("r2",)): 12.0,
+        ("a", ("r3",)): 10.0,
+        ("b", ("r2",)): 15.0,
+        ("b", ("r3",)): 14.0,
+        ("b", ("r1",)): 30.0,
+    }
+    seed = (("a", ("r3",)), ("b", ("r3",)))
+
+    def seeded(seeds: tuple[tuple[tuple[str, tuple[str, ...]], ...], ...]) -> Recreation:
+        made = makespan_recreation(("a", "b"), {"a": ("r1",), "b": ("r2",)}, width=0, exchanges=16)
+        made.seeds = seeds
+        assert made.start({"r1": 30.0, "r2": 25.0, "r3": 0.0}, {"r1": 10.0, "r2": 10.0})
+        return made
+
+    unseeded = seeded(())
+    run(unseeded, price)
+    assert unseeded.result() == ()  # no rollout, no seed: nothing to make
+    recreation = seeded((seed,))
+    run(recreation, price)
+    best = recreation.result()
+    assert sorted((p.task_id, p.team) for p in best) == [("a", ("r2",)), ("b", ("r3",))]
+    assert team_objective(recreation.values_after(best), "makespan", 0.0)[0] == pytest.approx(22.0)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    tasks=TASKS,
+    costs=COSTS,
+    held=HELD,
+    now=NOW,
+    seed_teams=st.lists(st.sampled_from(TEAMS), min_size=4, max_size=4),
+    order=st.permutations(range(4)),
+    width=st.integers(0, 2),
+    exchanges=st.integers(0, 40),
+)
+def test_a_seeded_recreation_never_makes_the_objective_worse_and_places_every_task_once(
+    tasks: int,
+    costs: list[float],
+    held: list[tuple[str, ...]],
+    now: list[float],
+    seed_teams: list[tuple[str, ...]],
+    order: list[int],
+    width: int,
+    exchanges: int,
+) -> None:
+    ids = tuple(f"t{i}" for i in range(tasks))
+    price = {(t, team): costs[i * len(TEAMS) + j] for i, t in enumerate(ids) for j, team in enumerate(TEAMS)}
+    values = dict(zip(ROBOTS, now, strict=True))
+    seed = tuple((ids[i], tuple(sorted(seed_teams[i]))) for i in order if i < tasks)
+    recreation = makespan_recreation(
+        ids, {t: held[i] for i, t in enumerate(ids)}, width=width, exchanges=exchanges, max_steps=200
+    )
+    recreation.seeds = (seed,)
+    assert recreation.start(values, dict.fromkeys(ROBOTS, 0.0))
+    steps = run(recreation, price)
+    best = recreation.result()
+    seeded = dict.fromkeys(ROBOTS, 0.0)  # every robot's value with the tasks released
+    for task, team in seed:
+        seeded.update(dict.fromkeys(team, max(seeded[r] for r in team) + price[(task, team)]))
+    seed_beats = improves(
+        team_objective(seeded, "makespan", 0.0), team_objective(values, "makespan", 0.0), 1e-3
+    )
+    if width == 0 and not seed_beats:
+        assert not best  # no rollout: only the seed and the exchanges around a better one
+    elif width == 0:
+        assert best  # the seed beats the plan: made, or a better plan the exchanges found
+    if best:
+        check_made(recreation, ids, values, price, steps, recreation.fresh_steps)
