@@ -80,6 +80,11 @@ def may_have_reached(
     return earliest < lost_at
 
 
+def _lost_at(robot: RobotRecord | None) -> float:
+    """When ``robot`` was lost (s; infinity if it was not, or is unknown)."""
+    return math.inf if robot is None or robot.lost_at is None else robot.lost_at
+
+
 def _lost_before(robot: RobotRecord | None, t: float | None) -> bool:
     return robot is not None and robot.lost_at is not None and t is not None and robot.lost_at <= t
 
@@ -117,9 +122,7 @@ def open_wait(
         wait.reporters = frozenset(plan.robots)
         if any(r in wait.awaited or r in reported for r in plan.robots):
             return wait
-        lost_first = min(
-            plan.robots, key=lambda r: robots[r].lost_at or math.inf if r in robots else math.inf
-        )
+        lost_first = min(plan.robots, key=lambda r: _lost_at(robots.get(r)))
         if not _lost_before(robots.get(lost_first), plan.meet_time):
             wait.unplaced = f"every member of the team was lost after {plan.meet_time} s, when it could push"
         return wait
