@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import json
 import sys
-import time
 from collections.abc import Callable
 from pathlib import Path
 
@@ -20,7 +19,7 @@ import pytest
 
 from launch_scripts.testing.processes import Proc, free_tcp_port, meetmarket_argv
 from tests.support.broken_agent import MEDDLE_SYNCS, MEDDLE_TASK
-from tests.support.hostile_swarm import log_lines, wait_for_hub
+from tests.support.hostile_swarm import log_lines, wait_for_agent_clock, wait_for_hub
 from tests.support.scenario_text import robots
 
 pytestmark = pytest.mark.integration
@@ -49,10 +48,6 @@ open_joining = true
 """
 
 
-def _joined(agent: Proc) -> bool:
-    return any(line.get("event") == "clock" for line in agent.log_lines())
-
-
 @pytest.mark.timeout(180)
 def test_acks_of_awards_never_given_and_unasked_sync_reports_are_refused_and_counted(
     meetmarket_dir: Path, meetmarket_procs: Callable[..., Proc]
@@ -72,11 +67,7 @@ def test_acks_of_awards_never_given_and_unasked_sync_reports_are_refused_and_cou
     run = meetmarket_procs("run", run_argv)
     wait_for_hub(run, logs)
     agent = meetmarket_procs("r2", agent_argv)
-    deadline = time.monotonic() + 60
-    while not _joined(agent):
-        assert agent.process.poll() is None, agent.log()
-        assert time.monotonic() < deadline, "r2 never heard the market clock"
-        time.sleep(0.1)
+    wait_for_agent_clock(agent)
     assert run.wait(timeout=150) == 0, run.log()
 
     results = json.loads(out.read_text())

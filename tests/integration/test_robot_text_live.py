@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import json
 import sys
-import time
 from collections.abc import Callable
 from pathlib import Path
 
@@ -22,7 +21,7 @@ import pytest
 
 from launch_scripts.testing.processes import Proc, free_tcp_port, meetmarket_argv
 from tests.support.broken_agent import MARKED_UP_REASON
-from tests.support.hostile_swarm import wait_for_hub
+from tests.support.hostile_swarm import wait_for_agent_clock, wait_for_hub
 from tests.support.scenario_text import robots
 
 pytestmark = pytest.mark.integration
@@ -49,10 +48,6 @@ max_award_attempts = 1
 CONTROL = ("\x1b", "\x07", "\u202e")
 
 
-def _joined(agent: Proc) -> bool:
-    return any(line.get("event") == "clock" for line in agent.log_lines())
-
-
 @pytest.mark.timeout(180)
 def test_a_robots_marked_up_failure_reason_is_printed_escaped_and_the_results_are_written(
     meetmarket_dir: Path, meetmarket_procs: Callable[..., Proc]
@@ -73,11 +68,7 @@ def test_a_robots_marked_up_failure_reason_is_printed_escaped_and_the_results_ar
         run = meetmarket_procs("run", run_argv, stdout=table)
         wait_for_hub(run, meetmarket_dir / "logs")
         agent = meetmarket_procs("r2", agent_argv)
-        deadline = time.monotonic() + 60
-        while not _joined(agent):
-            assert agent.process.poll() is None, agent.log()
-            assert time.monotonic() < deadline, "r2 never heard the market clock"
-            time.sleep(0.1)
+        wait_for_agent_clock(agent)
         code = run.wait(timeout=150)
     printed = (meetmarket_dir / "table.txt").read_text(encoding="utf-8")
     assert code == 3, run.log() + printed

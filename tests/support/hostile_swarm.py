@@ -86,6 +86,16 @@ def wait_for_hub(run: Proc, logs: Path) -> None:
     wait_for_hub_ready(hub_log, run.process.poll, 120, who=f"the run {run.name!r}")
 
 
+def wait_for_agent_clock(agent: Proc, timeout: float = 60.0) -> None:
+    """Until robot process ``agent`` logged the market's clock (it joined the swarm): it must
+    still run, and hear it within ``timeout`` wall s."""
+    deadline = time.monotonic() + timeout
+    while not any(line.get("event") == "clock" for line in agent.log_lines()):
+        assert agent.process.poll() is None, agent.log()
+        assert time.monotonic() < deadline, f"{agent.name} never heard the market clock"
+        time.sleep(0.1)
+
+
 def start_peer(procs: Callable[..., Proc], name: str, *args: str) -> Proc:
     """A raw peer process (:mod:`launch_scripts.runtime.raw_peer`) with ``args``."""
     argv = [sys.executable, "-m", "launch_scripts.runtime.raw_peer", *args]
