@@ -672,7 +672,8 @@ def test_peer_lost_reauctions_the_robots_unfinished_tasks() -> None:
     assert results["robots"][0]["lost_at"] == 2.0
 
 
-def test_peer_lost_releases_the_partner_of_a_pair_task() -> None:
+def _pair_push_started() -> Market:
+    """A market whose push b1 is awarded to r1 + r2 (r1 first, at the box) and started by r1."""
     m = Market([push("b1", solo_speed=0.5)], robots=("r1", "r2", "r3"))
     m.join("r1", "r2", "r3")
     m.reply("r2", "r1", "b1")
@@ -681,6 +682,11 @@ def test_peer_lost_releases_the_partner_of_a_pair_task() -> None:
     m.ack("r1", "b1")
     m.ack("r2", "b1")
     m.progress("r1", "b1", "started")
+    return m
+
+
+def test_peer_lost_releases_the_partner_of_a_pair_task() -> None:
+    m = _pair_push_started()
     out = m.event(PeerLost(robot="r2"), at=1.0)
     (cancel,) = sends(out, "cancel")
     assert cancel.to == "r1"
@@ -960,14 +966,7 @@ def test_team_order_largest_awards_the_team_task_whose_best_bid_is_largest() -> 
 
 
 def test_a_push_cut_off_after_its_box_moved_is_called_again_from_where_the_box_was_left() -> None:
-    m = Market([push("b1", solo_speed=0.5)], robots=("r1", "r2", "r3"))
-    m.join("r1", "r2", "r3")
-    m.reply("r2", "r1", "b1")
-    m.bid("r1", "b1", 5.0, team=("r1", "r2"))
-    m.fire("deadline")
-    m.ack("r1", "b1")
-    m.ack("r2", "b1")
-    m.progress("r1", "b1", "started")
+    m = _pair_push_started()
     m.event(PeerLost(robot="r2"), at=1.0)
     assert m.auctioneer.task_state("b1") is TaskState.PENDING  # no call before r1's report
     cut = ((0.5, 2.0, 2.0), (1.0, 2.25, 2.0))
